@@ -1,0 +1,208 @@
+"""Built-in models: pymeshlab's Stanford Bunny, procedural solids, optional large scans.
+
+Everything here works offline. The bunny ships inside the installed pymeshlab
+package; the sphere, box, slab and torus are generated, closed and outward
+oriented. Larger public scans (Dragon, Buddha, Armadillo) are looked up in a
+local folder: ``$SSS_DATA_DIR`` or the ``shared/data`` folder beside the
+checkout.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.errors import SSSInputError
+from sss_core.mesh import Mesh, load_mesh, mesh_from_arrays
+
+PROCEDURAL_MODELS = ("sphere", "box", "slab", "torus")
+BUILTIN_MODELS = ("bunny", *PROCEDURAL_MODELS)
+LARGE_MODELS = ("dragon", "buddha", "armadillo")
+
+
+def bunny_path() -> Path:
+    """The path of the watertight Stanford Bunny that pymeshlab installs."""
+    import pymeshlab
+
+    return Path(pymeshlab.__file__).parent / "tests" / "sample_meshes" / "bunny.obj"
+
+
+def load_bunny() -> Mesh:
+    """The Stanford Bunny (28k vertices, closed, genus 0), in its file units.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_bunny
+    >>> bunny = load_bunny()
+    >>> bunny.faces.shape
+    (56172, 3)
+    """
+    path = bunny_path()
+    if not path.is_file():
+        raise SSSInputError(f"pymeshlab's bundled bunny is missing at '{path}'; reinstall pymeshlab.")
+    mesh = load_mesh(path)
+    # The scan is y-up; the project's scenes are z-up: (x, y, z) -> (x, -z, y), a proper rotation.
+    vertices = mesh.vertices[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0])
+    return Mesh(vertices, mesh.faces, "bunny")
+
+
+def _merge_vertices(vertices: NDArray[np.float64], faces: NDArray[np.int64], name: str) -> Mesh:
+    """Weld coincident vertices so that separately generated patches close up."""
+    keys = np.round(vertices, 9)
+    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+    merged = inverse.reshape(-1)[faces]
+    keep = (merged[:, 0] != merged[:, 1]) & (merged[:, 1] != merged[:, 2]) & (merged[:, 0] != merged[:, 2])
+    return mesh_from_arrays(unique, merged[keep], name=name)
+
+
+def load_sphere(*, radius: float = 1.0, subdivisions: int = 4) -> Mesh:
+    """An icosphere: closed, outward, nearly uniform triangles.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_sphere
+    >>> import math
+    >>> abs(load_sphere(subdivisions=4).volume() - 4 / 3 * math.pi) < 0.02
+    True
+    """
+    t = (1.0 + 5.0**0.5) / 2.0
+    vertices = np.array(
+        [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+         [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
+        dtype=np.float64,
+    )
+    faces = np.array(
+        [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]],
+        dtype=np.int64,
+    )
+    vertices /= np.linalg.norm(vertices, axis=1, keepdims=True)
+    for _ in range(subdivisions):
+        a, b, c = faces[:, 0], faces[:, 1], faces[:, 2]
+        n = len(vertices)
+        mids = np.concatenate([vertices[a] + vertices[b], vertices[b] + vertices[c], vertices[c] + vertices[a]])
+        mids /= np.linalg.norm(mids, axis=1, keepdims=True)
+        m = len(faces)
+        ab, bc, ca = n + np.arange(m), n + m + np.arange(m), n + 2 * m + np.arange(m)
+        vertices = np.concatenate([vertices, mids])
+        faces = np.concatenate(
+            [np.stack([a, ab, ca], 1), np.stack([b, bc, ab], 1), np.stack([c, ca, bc], 1), np.stack([ab, bc, ca], 1)]
+        )
+        mesh = _merge_vertices(vertices, faces, "sphere")
+        vertices, faces = mesh.vertices, mesh.faces
+        vertices /= np.linalg.norm(vertices, axis=1, keepdims=True)
+    return mesh_from_arrays(vertices * radius, faces, name="sphere")
+
+
+def load_box(*, size: tuple[float, float, float] = (1.0, 1.0, 1.0), divisions: int = 8, name: str = "box") -> Mesh:
+    """An axis-aligned box centred on the origin, each face a grid of triangles.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_box
+    >>> round(load_box(size=(2.0, 1.0, 1.0)).volume(), 6)
+    2.0
+    """
+    grid = np.linspace(-0.5, 0.5, divisions + 1)
+    u, v = np.meshgrid(grid, grid, indexing="ij")
+    quad = np.arange((divisions + 1) ** 2).reshape(divisions + 1, divisions + 1)
+    i0, i1, i2, i3 = quad[:-1, :-1].ravel(), quad[1:, :-1].ravel(), quad[1:, 1:].ravel(), quad[:-1, 1:].ravel()
+    patch_faces = np.concatenate([np.stack([i0, i1, i2], 1), np.stack([i0, i2, i3], 1)])
+    all_vertices, all_faces = [], []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            points = np.zeros((u.size, 3))
+            others = [k for k in range(3) if k != axis]
+            points[:, axis] = 0.5 * sign
+            points[:, others[0]] = u.ravel()
+            points[:, others[1]] = v.ravel()
+            faces = patch_faces.copy()
+            # The (others[0], others[1]) patch faces +axis for axis 0 and 2 and -axis for axis 1.
+            outward = sign * (1.0 if axis != 1 else -1.0)
+            if outward < 0:
+                faces = faces[:, ::-1]
+            all_faces.append(faces + sum(len(p) for p in all_vertices))
+            all_vertices.append(points)
+    vertices = np.concatenate(all_vertices) * np.asarray(size, dtype=np.float64)
+    return _merge_vertices(vertices, np.concatenate(all_faces), name)
+
+
+def load_slab(*, width: float = 4.0, thickness: float = 1.0, divisions: int = 16) -> Mesh:
+    """A wide flat box (``width`` × ``width`` × ``thickness``), thin along z."""
+    return load_box(size=(width, width, thickness), divisions=divisions, name="slab")
+
+
+def load_torus(*, major_radius: float = 1.0, minor_radius: float = 0.4, segments: int = 96, rings: int = 48) -> Mesh:
+    """A ring torus around the z axis.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_torus
+    >>> import math
+    >>> abs(load_torus().volume() - 2 * math.pi**2 * 1.0 * 0.4**2) < 0.02
+    True
+    """
+    theta = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
+    phi = np.linspace(0.0, 2.0 * np.pi, rings, endpoint=False)
+    th, ph = np.meshgrid(theta, phi, indexing="ij")
+    radius = major_radius + minor_radius * np.cos(ph)
+    vertices = np.stack([radius * np.cos(th), radius * np.sin(th), minor_radius * np.sin(ph)], axis=-1).reshape(-1, 3)
+    i = np.arange(segments)[:, None]
+    j = np.arange(rings)[None, :]
+    a = (i * rings + j).ravel()
+    b = (((i + 1) % segments) * rings + j).ravel()
+    c = (((i + 1) % segments) * rings + (j + 1) % rings).ravel()
+    d = (i * rings + (j + 1) % rings).ravel()
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    return mesh_from_arrays(vertices, faces, name="torus")
+
+
+def data_dirs() -> list[Path]:
+    """Folders searched for the large scans, in order."""
+    dirs = []
+    if os.environ.get("SSS_DATA_DIR"):
+        dirs.append(Path(os.environ["SSS_DATA_DIR"]))
+    dirs.append(Path(__file__).resolve().parent.parent.parent / "shared" / "data")
+    dirs.append(Path.cwd().parent / "shared" / "data")
+    return dirs
+
+
+def find_large_model(name: str) -> Path | None:
+    """The local file of a large scan (``dragon``, ``buddha``, ``armadillo``), or None."""
+    for folder in data_dirs():
+        candidate = folder / f"{name}.ply"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def load_model(name_or_path: str) -> Mesh:
+    """A built-in model by name, a large scan by name, or any mesh file by path.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_model
+    >>> load_model("torus").name
+    'torus'
+    """
+    loaders = {"bunny": load_bunny, "sphere": load_sphere, "box": load_box, "slab": load_slab, "torus": load_torus}
+    if name_or_path in loaders:
+        return loaders[name_or_path]()
+    if name_or_path in LARGE_MODELS:
+        path = find_large_model(name_or_path)
+        if path is None:
+            raise SSSInputError(
+                f"The model '{name_or_path}' is not on this machine; put {name_or_path}.ply in a folder and set "
+                "SSS_DATA_DIR to it, or give the path of the mesh file."
+            )
+        mesh = load_mesh(path)
+        return Mesh(mesh.vertices, mesh.faces, name_or_path)
+    if os.path.exists(name_or_path) or os.sep in name_or_path or "." in name_or_path:
+        return load_mesh(name_or_path)
+    raise SSSInputError(
+        f"Unknown model '{name_or_path}'; use one of {', '.join(BUILTIN_MODELS + LARGE_MODELS)} or a mesh file path."
+    )

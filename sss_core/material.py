@@ -1,0 +1,236 @@
+"""Materials: measured scattering presets, per-voxel fields, and the edge attenuation κ.
+
+Coefficients are in mm⁻¹ per RGB channel: reduced scattering σs' and
+absorption σa, from the table of Jensen, Marschner, Levoy and Hanrahan, "A
+Practical Model for Subsurface Light Transport" (SIGGRAPH 2001), the same
+values as pbrt-v4's named media.
+
+The attenuation κ put on graph edges has two modes:
+
+``transport`` (default)
+    κ = σtr = sqrt(3 σa (σa + σs')), the decay rate of multiply scattered light
+    in diffusion theory. Marble keeps light for centimetres.
+``extinction``
+    κ = σt' = σa + σs', the paper's literal wording. This is the decay of light
+    that has not scattered at all: marble is black (exp(-22) in red) after one
+    centimetre, so only thin features show any translucency.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.errors import SSSInputError
+from sss_core.voxelize import VoxelGrid
+
+CoefficientMode = Literal["transport", "extinction"]
+COEFFICIENT_MODES: tuple[str, ...] = ("transport", "extinction")
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Measured coefficients of one material, mm⁻¹ per RGB channel."""
+
+    sigma_s_prime: tuple[float, float, float]
+    sigma_a: tuple[float, float, float]
+
+
+#: Jensen et al. 2001, Table 2 (σs', σa in mm⁻¹ for R, G, B).
+PRESETS: dict[str, Preset] = {
+    "apple": Preset((2.29, 2.39, 1.97), (0.0030, 0.0034, 0.046)),
+    "chicken1": Preset((0.15, 0.21, 0.38), (0.015, 0.077, 0.19)),
+    "chicken2": Preset((0.19, 0.25, 0.32), (0.018, 0.088, 0.20)),
+    "cream": Preset((7.38, 5.47, 3.15), (0.0002, 0.0028, 0.0163)),
+    "ketchup": Preset((0.18, 0.07, 0.03), (0.061, 0.97, 1.45)),
+    "marble": Preset((2.19, 2.62, 3.00), (0.0021, 0.0041, 0.0071)),
+    "potato": Preset((0.68, 0.70, 0.55), (0.0024, 0.0090, 0.12)),
+    "skimmilk": Preset((0.70, 1.22, 1.90), (0.0014, 0.0025, 0.0142)),
+    "skin1": Preset((0.74, 0.88, 1.01), (0.032, 0.17, 0.48)),
+    "skin2": Preset((1.09, 1.59, 1.79), (0.013, 0.070, 0.145)),
+    "spectralon": Preset((11.6, 20.4, 14.9), (0.0, 0.0, 0.0)),
+    "wholemilk": Preset((2.55, 3.21, 3.77), (0.0011, 0.0024, 0.014)),
+}
+
+#: Procedural heterogeneous materials: a mix of two presets over the grid.
+HETEROGENEOUS_KINDS: tuple[str, ...] = ("layered", "veined")
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    """What material to build: a preset, or a layered or veined mix of two.
+
+    The text form (``MaterialSpec.parse``) is ``marble``, ``layered:skin1+marble``
+    or ``veined:marble+ketchup``; the bare names ``layered`` and ``veined`` mean
+    ``layered:skin1+marble`` and ``veined:marble+ketchup``.
+    """
+
+    kind: str = "preset"
+    primary: str = "marble"
+    secondary: str = "ketchup"
+    scale_mm: float = 6.0
+    seed: int = 7
+
+    @staticmethod
+    def parse(text: str) -> MaterialSpec:
+        """Read the text form.
+
+        Examples
+        --------
+        >>> from sss_core.material import MaterialSpec
+        >>> MaterialSpec.parse("veined:marble+ketchup")
+        MaterialSpec(kind='veined', primary='marble', secondary='ketchup', scale_mm=6.0, seed=7)
+        """
+        name = text.strip().lower()
+        if name in PRESETS:
+            return MaterialSpec("preset", name)
+        defaults = {"layered": ("skin1", "marble"), "veined": ("marble", "ketchup")}
+        kind, _, rest = name.partition(":")
+        if kind in defaults:
+            first, second = rest.split("+", 1) if "+" in rest else defaults[kind]
+            for preset in (first, second):
+                if preset not in PRESETS:
+                    raise SSSInputError(_unknown_material(preset))
+            return MaterialSpec(kind, first, second)
+        raise SSSInputError(_unknown_material(text))
+
+    def __str__(self) -> str:
+        return self.primary if self.kind == "preset" else f"{self.kind}:{self.primary}+{self.secondary}"
+
+
+def _unknown_material(name: str) -> str:
+    return (
+        f"Unknown material '{name}'; use one of {', '.join(sorted(PRESETS))}, or layered:A+B / veined:A+B "
+        "with two of them."
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class MaterialField:
+    """Per-voxel coefficients, ``(nx, ny, nz, 3)`` in mm⁻¹ (0 outside the object)."""
+
+    sigma_s_prime: NDArray[np.float64]
+    sigma_a: NDArray[np.float64]
+    description: str = "material"
+    homogeneous: bool = True
+
+
+def validate_coefficients(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating]) -> None:
+    """Refuse negative or non-finite coefficients with one sentence."""
+    for label, values in (("reduced scattering", sigma_s_prime), ("absorption", sigma_a)):
+        values = np.asarray(values)
+        if not np.all(np.isfinite(values)):
+            raise SSSInputError(f"The {label} coefficient has non-finite values; give finite numbers in mm^-1.")
+        if np.any(values < 0):
+            raise SSSInputError(
+                f"The {label} coefficient must not be negative; got {float(values.min())} mm^-1."
+            )
+
+
+def attenuation(
+    sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating], *, mode: CoefficientMode = "transport"
+) -> NDArray[np.float64]:
+    """The edge attenuation κ in mm⁻¹ from σs' and σa.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.material import PRESETS, attenuation
+    >>> marble = PRESETS["marble"]
+    >>> np.round(attenuation(np.array(marble.sigma_s_prime), np.array(marble.sigma_a)), 4)
+    array([0.1177, 0.1797, 0.2527])
+    >>> np.round(attenuation(np.array(marble.sigma_s_prime), np.array(marble.sigma_a), mode="extinction"), 4)
+    array([2.1921, 2.6241, 3.0071])
+    """
+    sigma_s_prime = np.asarray(sigma_s_prime, dtype=np.float64)
+    sigma_a = np.asarray(sigma_a, dtype=np.float64)
+    validate_coefficients(sigma_s_prime, sigma_a)
+    if mode == "transport":
+        return np.sqrt(3.0 * sigma_a * (sigma_a + sigma_s_prime))
+    if mode == "extinction":
+        return sigma_a + sigma_s_prime
+    raise SSSInputError(f"Unknown coefficient mode '{mode}'; use 'transport' or 'extinction'.")
+
+
+def _preset_arrays(name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    if name not in PRESETS:
+        raise SSSInputError(_unknown_material(name))
+    preset = PRESETS[name]
+    return np.array(preset.sigma_s_prime), np.array(preset.sigma_a)
+
+
+def _value_noise(points: NDArray[np.float64], *, scale_mm: float, seed: int) -> NDArray[np.float64]:
+    """Smooth pseudo-random noise in [-1, 1] (trilinear value noise, three octaves)."""
+    rng = np.random.default_rng(seed)
+    lattice = rng.uniform(-1.0, 1.0, size=(64, 64, 64))
+    total = np.zeros(len(points))
+    amplitude, norm = 1.0, 0.0
+    for octave in range(3):
+        p = points / (scale_mm / 2**octave) + 17.0 * octave
+        base = np.floor(p).astype(np.int64)
+        frac = p - base
+        frac = frac * frac * (3 - 2 * frac)
+        value = np.zeros(len(points))
+        for corner in np.ndindex(2, 2, 2):
+            idx = (base + corner) % 64
+            weight = np.prod(np.where(corner, frac, 1 - frac), axis=1)
+            value += weight * lattice[idx[:, 0], idx[:, 1], idx[:, 2]]
+        total += amplitude * value
+        norm += amplitude
+        amplitude *= 0.5
+    return total / norm
+
+
+def build_material(grid: VoxelGrid, spec: MaterialSpec) -> MaterialField:
+    """Per-voxel σs' and σa for a grid.
+
+    ``layered`` puts ``primary`` in a skin of ``scale_mm / 3`` mm around the top
+    (+z) of the object and ``secondary`` below it; ``veined`` threads veins of
+    ``secondary`` through ``primary`` where smooth noise of feature size
+    ``scale_mm`` crosses zero.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_sphere
+    >>> from sss_core.material import MaterialSpec, build_material
+    >>> from sss_core.mesh import scale_to_mm
+    >>> from sss_core.voxelize import solid_voxelize
+    >>> grid = solid_voxelize(scale_to_mm(load_sphere(), size_mm=20), resolution=16)
+    >>> field = build_material(grid, MaterialSpec.parse("marble"))
+    >>> field.sigma_a.shape
+    (18, 18, 18, 3)
+    """
+    occupied = grid.occupancy
+    shape = (*grid.shape, 3)
+    sigma_s = np.zeros(shape)
+    sigma_a = np.zeros(shape)
+    s1, a1 = _preset_arrays(spec.primary)
+    if spec.kind == "preset":
+        sigma_s[occupied] = s1
+        sigma_a[occupied] = a1
+        return MaterialField(sigma_s, sigma_a, spec.primary)
+    s2, a2 = _preset_arrays(spec.secondary)
+    index = np.flatnonzero(occupied)
+    centres = grid.centres(index)
+    if spec.kind == "layered":
+        top = centres[:, 2].max()
+        weight = np.clip((top - centres[:, 2]) / (spec.scale_mm / 3.0) - 1.0, 0.0, 1.0)
+    elif spec.kind == "veined":
+        noise = _value_noise(centres, scale_mm=spec.scale_mm, seed=spec.seed)
+        weight = np.clip(1.0 - np.abs(noise) / 0.08, 0.0, 1.0)
+    else:
+        raise SSSInputError(f"Unknown material kind '{spec.kind}'; use preset, layered or veined.")
+    mix = weight[:, None]
+    flat_s = sigma_s.reshape(-1, 3)
+    flat_a = sigma_a.reshape(-1, 3)
+    flat_s[index] = (1 - mix) * s1 + mix * s2
+    flat_a[index] = (1 - mix) * a1 + mix * a2
+    return MaterialField(sigma_s, sigma_a, str(spec), homogeneous=False)
+
+
+def attenuation_field(material: MaterialField, *, mode: CoefficientMode = "transport") -> NDArray[np.float64]:
+    """κ per voxel and channel, ``(nx, ny, nz, 3)``, 0 outside the object."""
+    return attenuation(material.sigma_s_prime, material.sigma_a, mode=mode)

@@ -1,0 +1,246 @@
+"""Triangle meshes: the in-memory type, loading, checking, repair and scaling.
+
+A :class:`Mesh` is plain arrays (vertices in millimetres once scaled, faces as
+vertex indices). Loading and repair go through pymeshlab, which reads every
+format a user is likely to have (PLY, OBJ, STL, OFF, ...).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.errors import SSSInputError
+
+MESH_SUFFIXES = (".ply", ".obj", ".stl", ".off")
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """A triangle mesh.
+
+    Parameters
+    ----------
+    vertices : numpy.ndarray
+        ``(n, 3)`` float64 vertex positions.
+    faces : numpy.ndarray
+        ``(m, 3)`` int64 vertex indices, counter-clockwise seen from outside.
+    name : str, default: "mesh"
+        A short name for titles and statistics.
+    notes : tuple of str, default: ()
+        What checking and repair did to the mesh, in sentences for people.
+    """
+
+    vertices: NDArray[np.float64]
+    faces: NDArray[np.int64]
+    name: str = "mesh"
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The lower and upper corners of the axis-aligned bounding box."""
+        return self.vertices.min(axis=0), self.vertices.max(axis=0)
+
+    @property
+    def longest_side(self) -> float:
+        """The longest side of the bounding box."""
+        lower, upper = self.bounds
+        return float(np.max(upper - lower))
+
+    def face_normals(self) -> NDArray[np.float64]:
+        """Unit normals of the faces, ``(m, 3)``."""
+        tri = self.vertices[self.faces]
+        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
+
+    def vertex_normals(self) -> NDArray[np.float64]:
+        """Area-weighted unit vertex normals, ``(n, 3)``."""
+        tri = self.vertices[self.faces]
+        weighted = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        normals = np.zeros_like(self.vertices)
+        for corner in range(3):
+            np.add.at(normals, self.faces[:, corner], weighted)
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
+
+    def volume(self) -> float:
+        """Signed volume (positive for an outward-oriented closed mesh)."""
+        tri = self.vertices[self.faces]
+        return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
+
+    def with_notes(self, *notes: str) -> Mesh:
+        """The same mesh with sentences appended to :attr:`notes`."""
+        return Mesh(self.vertices, self.faces, self.name, self.notes + tuple(notes))
+
+
+def mesh_from_arrays(
+    vertices: NDArray[np.floating] | list[list[float]],
+    faces: NDArray[np.integer] | list[list[int]],
+    *,
+    name: str = "mesh",
+) -> Mesh:
+    """Make a :class:`Mesh` from array-likes, validating shapes and values.
+
+    Examples
+    --------
+    >>> from sss_core.mesh import mesh_from_arrays
+    >>> tetra = mesh_from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
+    ...                          [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    >>> round(tetra.volume(), 4)
+    0.1667
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
+        raise SSSInputError(
+            f"The mesh '{name}' must have (n, 3) vertices and (m, 3) triangle faces; "
+            f"got vertices {v.shape} and faces {f.shape}."
+        )
+    if len(v) == 0 or len(f) == 0:
+        raise SSSInputError(f"The mesh '{name}' is empty: it has no vertices or no faces.")
+    if not np.all(np.isfinite(v)):
+        raise SSSInputError(
+            f"The mesh '{name}' has non-finite vertex coordinates (NaN or infinity); "
+            "fix or re-export it."
+        )
+    if f.min() < 0 or f.max() >= len(v):
+        raise SSSInputError(f"The mesh '{name}' has faces that name vertices it does not have.")
+    return Mesh(v, f, name)
+
+
+def _meshset_to_mesh(meshset: object, name: str) -> Mesh:
+    current = meshset.current_mesh()  # type: ignore[attr-defined]
+    return mesh_from_arrays(current.vertex_matrix(), current.face_matrix(), name=name)
+
+
+def _mesh_to_meshset(mesh: Mesh) -> object:
+    import pymeshlab
+
+    meshset = pymeshlab.MeshSet()
+    meshset.add_mesh(pymeshlab.Mesh(vertex_matrix=mesh.vertices, face_matrix=mesh.faces.astype(np.int32)))
+    return meshset
+
+
+def load_mesh(path: str | os.PathLike[str]) -> Mesh:
+    """Read a triangle mesh file (PLY, OBJ, STL, OFF) with pymeshlab.
+
+    Raises
+    ------
+    SSSInputError
+        When the file does not exist, is not a mesh, or holds no triangles.
+    """
+    import pymeshlab
+
+    path = os.fspath(path)
+    name = os.path.splitext(os.path.basename(path))[0]
+    if not os.path.isfile(path):
+        raise SSSInputError(f"The mesh file '{path}' does not exist; give the path of a PLY, OBJ, STL or OFF file.")
+    if not path.lower().endswith(MESH_SUFFIXES):
+        raise SSSInputError(
+            f"The file '{path}' is not a mesh file this tool reads; use PLY, OBJ, STL or OFF."
+        )
+    meshset = pymeshlab.MeshSet()
+    try:
+        meshset.load_new_mesh(path)
+    except pymeshlab.PyMeshLabException as error:
+        raise SSSInputError(f"The file '{path}' could not be read as a mesh ({str(error).strip()}).") from None
+    current = meshset.current_mesh()
+    if current.vertex_number() == 0 or current.face_number() == 0:
+        raise SSSInputError(f"The mesh file '{path}' holds no triangles; it may be a point cloud.")
+    return _meshset_to_mesh(meshset, name)
+
+
+def check_and_repair(mesh: Mesh) -> Mesh:
+    """Make a mesh closed and consistently oriented, or refuse it.
+
+    Duplicated vertices and faces, zero-area faces, unreferenced vertices and
+    non-manifold edges are removed; small holes are closed; faces are oriented
+    coherently and outwards. Every repair is recorded in :attr:`Mesh.notes`.
+
+    Raises
+    ------
+    SSSInputError
+        When the mesh still has open boundaries after repair, since a solid
+        voxelization needs a closed surface.
+    """
+    import pymeshlab
+
+    meshset = _mesh_to_meshset(mesh)
+    before = meshset.get_topological_measures()  # type: ignore[attr-defined]
+    notes: list[str] = []
+    watertight = before["boundary_edges"] == 0 and before["is_mesh_two_manifold"]
+    if not watertight:
+        n_faces = meshset.current_mesh().face_number()  # type: ignore[attr-defined]
+        meshset.meshing_remove_duplicate_vertices()  # type: ignore[attr-defined]
+        meshset.meshing_remove_duplicate_faces()  # type: ignore[attr-defined]
+        meshset.meshing_remove_null_faces()  # type: ignore[attr-defined]
+        meshset.meshing_remove_unreferenced_vertices()  # type: ignore[attr-defined]
+        meshset.meshing_repair_non_manifold_edges()  # type: ignore[attr-defined]
+        meshset.meshing_repair_non_manifold_vertices()  # type: ignore[attr-defined]
+        try:
+            meshset.meshing_close_holes(maxholesize=1000)  # type: ignore[attr-defined]
+        except pymeshlab.PyMeshLabException:
+            pass
+        meshset.meshing_remove_unreferenced_vertices()  # type: ignore[attr-defined]
+        after = meshset.get_topological_measures()  # type: ignore[attr-defined]
+        notes.append(
+            f"Repaired the mesh: {before['boundary_edges']} open and {before['non_two_manifold_edges']} "
+            f"non-manifold edges before, {after['boundary_edges']} and {after['non_two_manifold_edges']} after; "
+            f"{n_faces} faces became {meshset.current_mesh().face_number()}."  # type: ignore[attr-defined]
+        )
+        if after["boundary_edges"] > 0:
+            raise SSSInputError(
+                f"The mesh '{mesh.name}' is not closed ({after['boundary_edges']} open edges remain after repair); "
+                "a translucent solid needs a watertight surface, so close it in a mesh editor first."
+            )
+    try:
+        meshset.meshing_re_orient_faces_coherently()  # type: ignore[attr-defined]
+    except pymeshlab.PyMeshLabException:
+        pass
+    repaired = _meshset_to_mesh(meshset, mesh.name)
+    if repaired.volume() < 0:
+        repaired = Mesh(repaired.vertices, repaired.faces[:, ::-1].copy(), repaired.name)
+        notes.append("Flipped the faces so that their normals point outwards.")
+    return Mesh(repaired.vertices, repaired.faces, mesh.name, mesh.notes + tuple(notes))
+
+
+def scale_to_mm(
+    mesh: Mesh, *, size_mm: float | None = 50.0, mm_per_unit: float | None = None
+) -> Mesh:
+    """Scale a mesh to millimetres and centre its bounding box on the origin.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh in its file's units.
+    size_mm : float, default: 50.0
+        The longest bounding-box side after scaling; ignored when
+        ``mm_per_unit`` is given.
+    mm_per_unit : float, optional
+        Millimetres per file unit (e.g. 1000 for a mesh in metres).
+
+    Examples
+    --------
+    >>> from sss_core.data import load_box
+    >>> from sss_core.mesh import scale_to_mm
+    >>> round(scale_to_mm(load_box(), size_mm=20.0).longest_side, 6)
+    20.0
+    """
+    if mm_per_unit is not None:
+        if not np.isfinite(mm_per_unit) or mm_per_unit <= 0:
+            raise SSSInputError(f"mm_per_unit must be a positive number; got {mm_per_unit}.")
+        factor = float(mm_per_unit)
+    else:
+        if size_mm is None or not np.isfinite(size_mm) or size_mm <= 0:
+            raise SSSInputError(f"size_mm must be a positive number of millimetres; got {size_mm}.")
+        longest = mesh.longest_side
+        if longest <= 0:
+            raise SSSInputError(f"The mesh '{mesh.name}' is flat or a single point; it has no volume to render.")
+        factor = float(size_mm) / longest
+    lower, upper = mesh.bounds
+    centre = (lower + upper) / 2.0
+    return Mesh((mesh.vertices - centre) * factor, mesh.faces, mesh.name, mesh.notes)

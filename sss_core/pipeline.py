@@ -1,0 +1,233 @@
+"""The method end to end, recomputing only the stages whose inputs changed.
+
+Stages and what each depends on::
+
+    mesh      model, size_mm, mm_per_unit
+    grid      mesh, resolution, voxelize_method
+    material  grid, material
+    kappa     material, coefficient_mode
+    shadow    mesh, light geometry (kind, direction or position), shadow_map_resolution
+    seeds     grid, shadow
+    solve     kappa, seeds, neighbourhood
+    shade     solve, light intensity and colour
+
+Moving the light re-runs shadow, seeds, solve and shade; changing the material
+re-runs material, kappa, solve and shade; light colour only shade.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.data import load_model
+from sss_core.light import Light, Seeds, ShadowMap, render_shadow_map, seeds_from_shadow_map
+from sss_core.material import CoefficientMode, MaterialField, MaterialSpec, attenuation_field, build_material
+from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
+from sss_core.paths import OpticalPaths, shortest_optical_paths
+from sss_core.radiance import radiance_field, vertex_radiance
+from sss_core.voxelize import VoxelGrid, VoxelizeMethod, _raycasting_scene, solid_voxelize
+
+STAGES = ("mesh", "grid", "material", "kappa", "shadow", "seeds", "solve", "shade")
+
+
+@dataclass(frozen=True)
+class SceneSettings:
+    """Everything that determines a result. All lengths in mm.
+
+    Parameters
+    ----------
+    model : str, default: "bunny"
+        A built-in model name or a mesh file path.
+    size_mm : float, default: 50.0
+    mm_per_unit : float, optional
+    resolution : int, default: 128
+    voxelize_method : {"parity", "occupancy"}, default: "parity"
+    material : str, default: "marble"
+        A preset name or ``layered:A+B`` / ``veined:A+B``.
+    coefficient_mode : {"transport", "extinction"}, default: "transport"
+    light : Light, default: Light()
+    shadow_map_resolution : int, default: 512
+    neighbourhood : {6, 18, 26}, default: 26
+    """
+
+    model: str = "bunny"
+    size_mm: float = 50.0
+    mm_per_unit: float | None = None
+    resolution: int = 128
+    voxelize_method: VoxelizeMethod = "parity"
+    material: str = "marble"
+    coefficient_mode: CoefficientMode = "transport"
+    light: Light = field(default_factory=Light)
+    shadow_map_resolution: int = 512
+    neighbourhood: int = 26
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready values."""
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(values: dict[str, Any]) -> SceneSettings:
+        """The inverse of :meth:`to_dict`; unknown keys are refused."""
+        values = dict(values)
+        light = values.pop("light", None)
+        known = set(SceneSettings.__dataclass_fields__)
+        unknown = set(values) - known
+        if unknown:
+            from sss_core.errors import SSSInputError
+
+            raise SSSInputError(f"Unknown scene settings {sorted(unknown)}; known ones are {sorted(known)}.")
+        settings = SceneSettings(**values)
+        if light is not None:
+            light = {k: tuple(v) if isinstance(v, list) else v for k, v in light.items()}
+            settings = replace(settings, light=Light(**light))
+        return settings
+
+
+@dataclass(frozen=True, eq=False)
+class SceneResult:
+    """Every stage's output for one set of settings, plus the time each stage took this update."""
+
+    settings: SceneSettings
+    mesh: Mesh
+    grid: VoxelGrid
+    material: MaterialField
+    kappa: NDArray[np.float64]
+    shadow_map: ShadowMap
+    seeds: Seeds
+    paths: OpticalPaths
+    radiance: NDArray[np.float64]
+    vertex_radiance: NDArray[np.float64]
+    timings_ms: dict[str, float]
+    recomputed: tuple[str, ...]
+
+    @property
+    def seed_irradiance(self) -> NDArray[np.float64]:
+        """``(nx, ny, nz, 3)`` E_s at seed voxels, 0 elsewhere."""
+        out = np.zeros((*self.grid.shape, 3))
+        out.reshape(-1, 3)[self.seeds.voxel_index] = self.seeds.factor[:, None] * self.settings.light.rgb_intensity
+        return out
+
+    def statistics(self) -> dict[str, Any]:
+        """Run statistics for the JSON export."""
+        return {
+            "model": self.mesh.name,
+            "grid_shape": list(self.grid.shape),
+            "voxel_size_mm": self.grid.voxel_size,
+            "occupied_voxels": self.grid.n_occupied,
+            "seeds": len(self.seeds),
+            "neighbourhood": self.settings.neighbourhood,
+            "coefficient_mode": self.settings.coefficient_mode,
+            "material": self.material.description,
+            "solver": self.paths.algorithm,
+            "timings_ms": dict(self.timings_ms),
+            "mesh_notes": list(self.mesh.notes),
+        }
+
+
+def _light_geometry(light: Light, map_resolution: int) -> tuple[Any, ...]:
+    where = tuple(light.direction) if light.kind == "directional" else tuple(light.position)
+    return (light.kind, where, map_resolution)
+
+
+class Pipeline:
+    """Runs the method and keeps each stage's result keyed by its inputs.
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from sss_core.light import Light
+    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> pipeline = Pipeline()
+    >>> first = pipeline.update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
+    >>> moved = pipeline.update(replace(first.settings, light=Light(direction=(0, 0, 1))))
+    >>> moved.recomputed
+    ('shadow', 'seeds', 'solve', 'shade')
+    """
+
+    def __init__(self, *, mesh_loader: Callable[[str], Mesh] = load_model) -> None:
+        self._load = mesh_loader
+        self._keys: dict[str, Any] = {}
+        self._values: dict[str, Any] = {}
+        self._meshes: dict[str, Mesh] = {}
+
+    def set_mesh(self, name: str, mesh: Mesh) -> None:
+        """Register an in-memory mesh (a deformed or edited one) to use as ``model=name``."""
+        self._meshes[name] = mesh
+        self._keys.pop("mesh", None)
+
+    def _stage(self, name: str, key: Any, compute: Callable[[], Any], timings: dict[str, float], ran: list[str]) -> Any:
+        if self._keys.get(name) != key or name not in self._values:
+            start = time.perf_counter()
+            self._values[name] = compute()
+            timings[name] = (time.perf_counter() - start) * 1000.0
+            self._keys[name] = key
+            ran.append(name)
+        return self._values[name]
+
+    def update(self, settings: SceneSettings) -> SceneResult:
+        """Bring every stage up to date with ``settings`` and return the result."""
+        timings: dict[str, float] = {}
+        ran: list[str] = []
+        mesh_key = (settings.model, id(self._meshes.get(settings.model)), settings.size_mm, settings.mm_per_unit)
+
+        def make_mesh() -> tuple[Mesh, Any]:
+            raw = self._meshes.get(settings.model) or self._load(settings.model)
+            mesh = scale_to_mm(check_and_repair(raw), size_mm=settings.size_mm, mm_per_unit=settings.mm_per_unit)
+            return mesh, _raycasting_scene(mesh)
+
+        mesh, ray_scene = self._stage("mesh", mesh_key, make_mesh, timings, ran)
+        grid_key = (mesh_key, settings.resolution, settings.voxelize_method)
+        grid: VoxelGrid = self._stage(
+            "grid", grid_key,
+            lambda: solid_voxelize(mesh, resolution=settings.resolution, method=settings.voxelize_method),
+            timings, ran,
+        )
+        material_key = (grid_key, settings.material)
+        spec = MaterialSpec.parse(settings.material)
+        material: MaterialField = self._stage("material", material_key, lambda: build_material(grid, spec), timings, ran)
+        kappa_key = (material_key, settings.coefficient_mode)
+        kappa = self._stage(
+            "kappa", kappa_key, lambda: attenuation_field(material, mode=settings.coefficient_mode), timings, ran
+        )
+        light = settings.light
+        shadow_key = (mesh_key, _light_geometry(light, settings.shadow_map_resolution))
+        shadow_map: ShadowMap = self._stage(
+            "shadow", shadow_key,
+            lambda: render_shadow_map(mesh, light, resolution=settings.shadow_map_resolution, scene=ray_scene),
+            timings, ran,
+        )
+        seeds_key = (grid_key, shadow_key)
+        seeds: Seeds = self._stage("seeds", seeds_key, lambda: seeds_from_shadow_map(grid, shadow_map, light), timings, ran)
+        solve_key = (kappa_key, seeds_key, settings.neighbourhood)
+        paths: OpticalPaths = self._stage(
+            "solve", solve_key,
+            lambda: shortest_optical_paths(
+                grid.occupancy, kappa, grid.voxel_size, seeds.voxel_index, seeds.initial_depth,
+                neighbourhood=settings.neighbourhood,
+            ),
+            timings, ran,
+        )
+        shade_key = (solve_key, tuple(light.rgb_intensity))
+
+        def shade() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+            field_ = radiance_field(paths.optical_depth, light.rgb_intensity)
+            return field_, vertex_radiance(grid, field_, mesh.vertices)
+
+        radiance, per_vertex = self._stage("shade", shade_key, shade, timings, ran)
+        timings["total"] = sum(timings.values())
+        # The cached seeds depend on the light's geometry only; their irradiance follows its current intensity.
+        seeds = Seeds(seeds.voxel_index, seeds.factor, seeds.factor[:, None] * light.rgb_intensity, seeds.hits)
+        return SceneResult(
+            settings, mesh, grid, material, kappa, shadow_map, seeds, paths, radiance, per_vertex, timings, tuple(ran)
+        )
+
+
+def run_scene(settings: SceneSettings) -> SceneResult:
+    """One-shot: the result for ``settings`` with a fresh pipeline."""
+    return Pipeline().update(settings)
