@@ -1,0 +1,166 @@
+"""How close one radiance estimate is to another, up to one unknown scale.
+
+Methods disagree on units and normalisation (the voxel graph carries
+irradiance along its best path, diffusion gives radiant exitance, a path
+tracer gives radiance), so every comparison first finds the single scale
+factor s, the same for all samples and channels, that best fits the estimate
+to the reference in the weighted least-squares sense:
+
+    s = Σ w e·r / Σ w e·e
+
+and then reports
+
+``relative_rmse``
+    sqrt(Σ w |s e − r|²) / sqrt(Σ w |r|²) over all channels: 0 is a perfect
+    match, 1 is as far off as predicting black.
+``correlation_log_luminance``
+    Pearson correlation of log luminance (Rec. 709 weights), weighted: whether
+    the two agree on where the object is bright and dark, over its whole
+    dynamic range. It does not depend on s.
+``correlation_log_rgb``
+    The same over the three channels pooled.
+``log_rmse_stops``
+    The RMS difference of log₂ luminance after the best constant shift (in
+    stops; 1 means typically off by a factor of two).
+
+Values below ``floor`` times the reference's largest luminance are raised to
+it before taking logs, so unlit black regions count as "very dark" rather
+than as minus infinity.
+
+Samples are surface points: mesh vertices weighted by a third of the area of
+their triangles (so a densely meshed ear does not outvote a flat back), or
+image pixels on the object's mask, weighted equally.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.errors import SSSInputError
+from sss_core.mesh import Mesh
+
+LUMINANCE_WEIGHTS = np.array([0.2126, 0.7152, 0.0722])
+
+
+def luminance(rgb: NDArray[np.floating]) -> NDArray[np.float64]:
+    """Rec. 709 luminance of ``(..., 3)`` linear RGB.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.metrics import luminance
+    >>> float(luminance(np.array([1.0, 1.0, 1.0])))
+    1.0
+    """
+    values = np.asarray(rgb, dtype=np.float64)
+    if values.shape[-1] == 1:
+        return values[..., 0]
+    return values @ LUMINANCE_WEIGHTS
+
+
+def vertex_area_weights(mesh: Mesh) -> NDArray[np.float64]:
+    """A third of the area of the triangles around each vertex, ``(n,)``."""
+    tri = mesh.vertices[mesh.faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    return np.bincount(mesh.faces.ravel(), weights=np.repeat(area / 3.0, 3), minlength=len(mesh.vertices))
+
+
+def best_scale(
+    estimate: NDArray[np.floating], reference: NDArray[np.floating], weights: NDArray[np.floating] | None = None
+) -> float:
+    """The factor s minimising Σ w |s · estimate − reference|² (1 when the estimate is all zero).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.metrics import best_scale
+    >>> best_scale(np.array([[1.0], [2.0]]), np.array([[3.0], [6.0]]))
+    3.0
+    """
+    e, r, w = _prepare(estimate, reference, weights)
+    denominator = float(np.sum(w[:, None] * e * e))
+    if denominator <= 0:
+        return 1.0
+    return float(np.sum(w[:, None] * e * r)) / denominator
+
+
+def _prepare(
+    estimate: NDArray[np.floating], reference: NDArray[np.floating], weights: NDArray[np.floating] | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    e = np.asarray(estimate, dtype=np.float64)
+    r = np.asarray(reference, dtype=np.float64)
+    e = e[:, None] if e.ndim == 1 else e
+    r = r[:, None] if r.ndim == 1 else r
+    if e.shape != r.shape or e.ndim != 2:
+        raise SSSInputError(f"An estimate and its reference must have the same (samples, channels) shape; "
+                            f"got {e.shape} and {r.shape}.")
+    if len(e) == 0:
+        raise SSSInputError("There is nothing to compare: the estimate has no samples (an empty mask or mesh).")
+    w = np.ones(len(e)) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
+    if len(w) != len(e) or np.any(w < 0) or not np.all(np.isfinite(w)):
+        raise SSSInputError(f"The weights must be {len(e)} finite non-negative numbers, one per sample.")
+    finite = np.all(np.isfinite(e), axis=1) & np.all(np.isfinite(r), axis=1)
+    return np.where(finite[:, None], e, 0.0), np.where(finite[:, None], r, 0.0), np.where(finite, w, 0.0)
+
+
+def _weighted_correlation(x: NDArray[np.float64], y: NDArray[np.float64], w: NDArray[np.float64]) -> float:
+    total = w.sum()
+    if total <= 0:
+        return float("nan")
+    mx, my = (w * x).sum() / total, (w * y).sum() / total
+    cov = (w * (x - mx) * (y - my)).sum()
+    var = np.sqrt((w * (x - mx) ** 2).sum() * (w * (y - my) ** 2).sum())
+    return float(cov / var) if var > 0 else float("nan")
+
+
+def comparison_metrics(
+    estimate: NDArray[np.floating],
+    reference: NDArray[np.floating],
+    *,
+    weights: NDArray[np.floating] | None = None,
+    floor: float = 1e-4,
+) -> dict[str, float]:
+    """Scale, relative RMSE and log correlations of an estimate against a reference (see the module doc).
+
+    Parameters
+    ----------
+    estimate, reference : numpy.ndarray
+        ``(samples, channels)`` linear values (or ``(samples,)``).
+    weights : numpy.ndarray, optional
+        ``(samples,)`` non-negative weights (e.g. vertex areas).
+    floor : float, default: 1e-4
+        Values below ``floor`` × the reference's largest luminance are raised to it before logs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.metrics import comparison_metrics
+    >>> reference = np.array([[1.0, 1.0, 1.0], [0.1, 0.1, 0.1], [0.01, 0.01, 0.01]])
+    >>> metrics = comparison_metrics(reference * 7.0, reference)
+    >>> round(metrics["scale"], 6), round(metrics["relative_rmse"], 6), round(metrics["correlation_log_luminance"], 6)
+    (0.142857, 0.0, 1.0)
+    """
+    if not np.isfinite(floor) or floor <= 0:
+        raise SSSInputError(f"The log floor must be a positive fraction; got {floor}.")
+    e, r, w = _prepare(estimate, reference, weights)
+    scale = best_scale(e, r, w)
+    residual = float(np.sqrt(np.sum(w[:, None] * (scale * e - r) ** 2)))
+    norm = float(np.sqrt(np.sum(w[:, None] * r * r)))
+    lum_e, lum_r = luminance(scale * e), luminance(r)
+    tiny = floor * max(float(lum_r.max()), 1e-300)
+    log_e, log_r = np.log2(np.maximum(lum_e, tiny)), np.log2(np.maximum(lum_r, tiny))
+    total = w.sum()
+    shift = float((w * (log_r - log_e)).sum() / total) if total > 0 else 0.0
+    log_rmse = float(np.sqrt((w * (log_e + shift - log_r) ** 2).sum() / total)) if total > 0 else float("nan")
+    tiny_rgb = floor * max(float(r.max()), 1e-300)
+    rgb_e = np.log(np.maximum(scale * e, tiny_rgb)).ravel()
+    rgb_r = np.log(np.maximum(r, tiny_rgb)).ravel()
+    return {
+        "scale": scale,
+        "relative_rmse": residual / norm if norm > 0 else float("nan"),
+        "correlation_log_luminance": _weighted_correlation(log_e, log_r, w),
+        "correlation_log_rgb": _weighted_correlation(rgb_e, rgb_r, np.repeat(w, e.shape[1])),
+        "log_rmse_stops": log_rmse,
+        "samples": float(np.count_nonzero(w > 0)),
+    }

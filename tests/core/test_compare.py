@@ -1,0 +1,206 @@
+"""compare(), the metrics after the best scale, the PNG panel, the JSON and the CLI entry, with made-up methods."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from sss_core import plugins
+from sss_core.camera import default_camera
+from sss_core.compare import (
+    add_compare_arguments,
+    compare,
+    format_comparison,
+    parse_method_options,
+    run_compare,
+    write_comparison_json,
+    write_panel,
+)
+from sss_core.errors import SSSInputError
+from sss_core.metrics import best_scale, comparison_metrics, vertex_area_weights
+from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+from sss_core.plugins import MethodEstimate
+from sss_core.raster import render_linear_image
+from sss_core.warnings import SSSWarning
+
+
+class Scaled:
+    """The project's result times a constant, with optional noise: a method whose answer is known."""
+
+    label = "scaled dijkstra"
+
+    def __init__(self, name: str, factor: float, *, noise: float = 0.0) -> None:
+        self.name, self.factor, self.noise = name, factor, noise
+
+    def estimate(self, scene: SceneResult, *, camera: Any = None, options: Any = None,
+                 progress: Any = None) -> MethodEstimate:
+        values = self.factor * scene.vertex_radiance
+        if self.noise:
+            values = values * np.exp(np.random.default_rng(1).normal(0.0, self.noise, values.shape))
+        if progress is not None:
+            progress(0.5, "halfway")
+        return MethodEstimate(vertex_radiance=values, timings_ms={"work": 1.0}, info={"factor": self.factor})
+
+
+class ImageReference:
+    """A reference that, like a path tracer, answers with an image seen by the camera."""
+
+    name = "image-ref"
+    label = "an image reference"
+
+    def estimate(self, scene: SceneResult, *, camera: Any = None, options: Any = None,
+                 progress: Any = None) -> MethodEstimate:
+        image, _ = render_linear_image(scene.mesh, 3.0 * scene.vertex_radiance, camera, 64, 48)
+        return MethodEstimate(vertex_radiance=np.zeros_like(scene.vertex_radiance), image=image)
+
+
+class Crashing:
+    name = "crashing"
+    label = "a method with a bug"
+
+    def estimate(self, scene: SceneResult, **_: Any) -> MethodEstimate:
+        raise ZeroDivisionError("oops")
+
+
+@pytest.fixture(scope="module")
+def scene() -> SceneResult:
+    return Pipeline().update(SceneSettings(model="sphere", size_mm=20, resolution=16, shadow_map_resolution=64))
+
+
+def test_best_scale_and_metrics_on_known_numbers() -> None:
+    reference = np.array([[4.0, 4.0, 4.0], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]])
+    assert best_scale(reference / 2.0, reference) == pytest.approx(2.0)
+    off = np.array([[4.0, 4.0, 4.0], [2.0, 2.0, 2.0], [0.0, 0.0, 0.0]])
+    metrics = comparison_metrics(off, reference)
+    # s = (16 + 2) / (16 + 4) per channel; residual and norm by hand.
+    scale = 18.0 / 20.0
+    expected = np.sqrt(((scale * 4 - 4) ** 2 + (scale * 2 - 1) ** 2) / (16 + 1))
+    assert metrics["scale"] == pytest.approx(scale)
+    assert metrics["relative_rmse"] == pytest.approx(expected)
+    weighted = comparison_metrics(off, reference, weights=np.array([1.0, 0.0, 0.0]))
+    assert weighted["scale"] == pytest.approx(1.0) and weighted["relative_rmse"] == pytest.approx(0.0)
+    with pytest.raises(SSSInputError, match="same"):
+        comparison_metrics(off, reference[:2])
+
+
+def test_vertex_area_weights_sum_to_the_surface_area(scene: SceneResult) -> None:
+    tri = scene.mesh.vertices[scene.mesh.faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    assert vertex_area_weights(scene.mesh).sum() == pytest.approx(area)
+
+
+def test_a_scaled_method_matches_after_the_best_scale(scene: SceneResult) -> None:
+    seen: list[tuple[float, str]] = []
+    result = compare(scene, ["dijkstra", Scaled("double", 2.0)], reference="double",
+                     progress=lambda f, m: seen.append((f, m)))
+    metrics = result.results["dijkstra"].metrics
+    assert result.reference == "double" and result.space == "vertex"
+    assert result.results["double"].metrics is None
+    assert metrics is not None
+    assert metrics["scale"] == pytest.approx(2.0)
+    assert metrics["relative_rmse"] == pytest.approx(0.0, abs=1e-12)
+    assert metrics["correlation_log_luminance"] == pytest.approx(1.0)
+    fractions = [f for f, _ in seen]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    assert any(m == "double: halfway" for _, m in seen)
+
+
+def test_the_reference_defaults_to_the_first_method_that_is_not_the_one_under_test(scene: SceneResult) -> None:
+    result = compare(scene, ["dijkstra", Scaled("noisy", 1.0, noise=0.3)])
+    assert result.reference == "noisy"
+    metrics = result.results["dijkstra"].metrics
+    assert metrics is not None and 0.05 < metrics["relative_rmse"] < 0.6
+    assert 0.5 < metrics["correlation_log_luminance"] < 0.999
+
+
+def test_an_image_reference_moves_the_metrics_to_image_space(scene: SceneResult) -> None:
+    camera = default_camera(scene.mesh)
+    result = compare(scene, ["dijkstra", ImageReference()], reference="image-ref", camera=camera)
+    metrics = result.results["dijkstra"].metrics
+    assert result.space == "image" and metrics is not None
+    assert metrics["scale"] == pytest.approx(3.0)
+    assert metrics["relative_rmse"] == pytest.approx(0.0, abs=1e-9)
+    _, mask = render_linear_image(scene.mesh, scene.vertex_radiance, camera, 64, 48)
+    assert metrics["samples"] == mask.sum()
+    assert "vertex_relative_rmse" in metrics
+
+
+def test_a_crashing_method_is_left_out_with_a_warning(scene: SceneResult) -> None:
+    with pytest.warns(SSSWarning, match="'crashing' failed and is left out: ZeroDivisionError"):
+        result = compare(scene, ["dijkstra", Scaled("ref", 1.0), Crashing()], reference="ref")
+    assert list(result.results) == ["dijkstra", "ref"] and "crashing" in result.skipped
+    with pytest.raises(SSSInputError, match="reference method 'crashing' failed"):
+        compare(scene, ["dijkstra", Crashing()])
+
+
+def test_a_plugin_that_fails_to_load_is_left_out(scene: SceneResult, monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken() -> Any:
+        raise ImportError("no module named mitsuba")
+
+    monkeypatch.setattr(plugins, "_registered", {"broken": broken})
+    monkeypatch.setattr(plugins, "_instances", {})
+    with pytest.warns(SSSWarning, match="'broken'.*failed to load"):
+        result = compare(scene, ["dijkstra", Scaled("ref", 1.0), "broken"], reference="ref")
+    assert result.skipped == {"broken": "failed to load"}
+
+
+@pytest.mark.parametrize(
+    ("methods", "kwargs", "message"),
+    [
+        ([], {}, "Name at least one comparison method"),
+        (["dijkstra", "no-such-method"], {}, "Unknown comparison method 'no-such-method'"),
+        (["dijkstra", "dijkstra"], {}, "named once"),
+        (["dijkstra"], {"options": {"tet-diffusion": {"eta": 1.3}}}, "not being compared"),
+        (["dijkstra"], {"reference": "nope"}, "Unknown comparison method 'nope'"),
+        ([object()], {}, "neither a method name nor"),
+    ],
+)
+def test_bad_input_is_one_sentence(scene: SceneResult, methods: list[Any], kwargs: dict[str, Any], message: str) -> None:
+    with pytest.raises(SSSInputError, match=message):
+        compare(scene, methods, **kwargs)
+
+
+def test_the_panel_and_the_json(scene: SceneResult, tmp_path: Path) -> None:
+    import matplotlib.image
+
+    result = compare(scene, ["dijkstra", Scaled("noisy", 0.5, noise=0.2)])
+    panel = write_panel(result, tmp_path / "panel.png", width=120, height=90)
+    pixels = matplotlib.image.imread(panel)
+    assert pixels.ndim == 3 and pixels.shape[1] >= 2 * 120
+    document = json.loads(write_comparison_json(result, tmp_path / "compare.json").read_text())
+    assert document["reference"] == "noisy"
+    assert document["methods"]["dijkstra"]["metrics"]["scale"] == pytest.approx(result.results["dijkstra"].metrics["scale"])
+    assert document["methods"]["noisy"]["info"] == {"factor": 0.5}
+    assert "dijkstra" in format_comparison(result)
+    with pytest.raises(SSSInputError, match="PNG"):
+        write_panel(result, tmp_path / "panel.jpg")
+    with pytest.raises(SSSInputError, match="does not exist"):
+        write_comparison_json(result, tmp_path / "missing" / "compare.json")
+
+
+def test_method_options_from_the_command_line() -> None:
+    assert parse_method_options(["a.x=1", "a.y=true", "b.z=text"]) == {"a": {"x": 1, "y": True}, "b": {"z": "text"}}
+    with pytest.raises(SSSInputError, match="METHOD.OPTION=VALUE"):
+        parse_method_options(["eta=1.3"])
+
+
+def test_run_compare_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setattr(plugins, "_registered", {"half": lambda: Scaled("half", 0.5)})
+    monkeypatch.setattr(plugins, "_instances", {})
+    parser = argparse.ArgumentParser()
+    add_compare_arguments(parser)
+    args = parser.parse_args([
+        "--model", "sphere", "--size-mm", "20", "--resolution", "16", "--shadow-map", "64", "--method", "half",
+        "--width", "80", "--height", "60", "--out", str(tmp_path / "c.png"), "--json", str(tmp_path / "c.json"),
+    ])
+    assert run_compare(args) == 0
+    document = json.loads((tmp_path / "c.json").read_text())
+    assert document["reference"] == "half" and document["methods"]["dijkstra"]["metrics"]["scale"] == pytest.approx(0.5)
+    assert {"scene", "panel", "total", "method_half"} <= set(document["timings_ms"])
+    assert (tmp_path / "c.png").is_file()
+    assert "half" in capsys.readouterr().out
