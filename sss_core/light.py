@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -219,8 +220,9 @@ def render_shadow_map(mesh: Mesh, light: Light, *, resolution: int = 512, scene:
     rays = np.concatenate([origins, directions], axis=-1).reshape(-1, 6).astype(np.float32)
     hit = scene.cast_rays(o3d.core.Tensor(rays))  # type: ignore[attr-defined]
     t_hit = hit["t_hit"].numpy().reshape(n, n)
-    normals = hit["primitive_normals"].numpy().reshape(n, n, 3)
     found = np.isfinite(t_hit)
+    # Face normals, not smoothed vertex normals: a smoothed box would light its sides through its edges.
+    normals = hit["primitive_normals"].numpy().reshape(n, n, 3).astype(np.float64)
     data = np.full((n, n, 4), np.nan, dtype=np.float32)
     data[..., 3] = 0.0
     position = origins + directions * np.where(found, t_hit, 0.0)[..., None]
@@ -231,7 +233,44 @@ def render_shadow_map(mesh: Mesh, light: Light, *, resolution: int = 512, scene:
     return ShadowMap(data, np.where(found, t_hit, np.inf).astype(np.float32))
 
 
-_NEIGHBOUR_BLOCK = np.array(list(np.ndindex(3, 3, 3)), dtype=np.int64) - 1
+@numba.njit(cache=True, nogil=True)
+def _bin_hits(
+    points: NDArray[np.float64],
+    weight: NDArray[np.float64],
+    occupancy: NDArray[np.bool_],
+    origin: NDArray[np.float64],
+    voxel_size: float,
+    weight_sum: NDArray[np.float64],
+    hit_count: NDArray[np.int64],
+) -> int:
+    """Add each hit to its voxel, or to the nearest occupied voxel of the 3×3×3 block; return hits dropped."""
+    nx, ny, nz = occupancy.shape
+    dropped = 0
+    for h in range(points.shape[0]):
+        fx = (points[h, 0] - origin[0]) / voxel_size
+        fy = (points[h, 1] - origin[1]) / voxel_size
+        fz = (points[h, 2] - origin[2]) / voxel_size
+        i = min(max(int(np.floor(fx + 0.5)), 1), nx - 2)
+        j = min(max(int(np.floor(fy + 0.5)), 1), ny - 2)
+        k = min(max(int(np.floor(fz + 0.5)), 1), nz - 2)
+        if not occupancy[i, j, k]:
+            best = np.inf
+            bi, bj, bk = -1, -1, -1
+            for di in range(-1, 2):
+                for dj in range(-1, 2):
+                    for dk in range(-1, 2):
+                        if occupancy[i + di, j + dj, k + dk]:
+                            d2 = (i + di - fx) ** 2 + (j + dj - fy) ** 2 + (k + dk - fz) ** 2
+                            if d2 < best:
+                                best, bi, bj, bk = d2, i + di, j + dj, k + dk
+            if bi < 0:
+                dropped += 1  # a feature thinner than the grid resolves
+                continue
+            i, j, k = bi, bj, bk
+        linear = (i * ny + j) * nz + k
+        weight_sum[linear] += weight[h]
+        hit_count[linear] += 1
+    return dropped
 
 
 def seeds_from_shadow_map(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) -> Seeds:
@@ -258,24 +297,10 @@ def seeds_from_shadow_map(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) 
     if len(points) == 0:
         empty = np.zeros(0, dtype=np.int64)
         return Seeds(empty, np.zeros(0), np.zeros((0, 3)), empty)
-    shape = np.asarray(grid.shape)
-    ijk = grid.voxel_of(points)
-    occupied = grid.occupancy[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
-    if not occupied.all():
-        stray = np.flatnonzero(~occupied)
-        candidates = np.clip(ijk[stray, None, :] + _NEIGHBOUR_BLOCK[None], 0, shape - 1)
-        cand_occ = grid.occupancy[candidates[..., 0], candidates[..., 1], candidates[..., 2]]
-        cand_dist = np.sum((grid.origin + candidates * grid.voxel_size - points[stray, None, :]) ** 2, axis=-1)
-        cand_dist[~cand_occ] = np.inf
-        best = np.argmin(cand_dist, axis=1)
-        has = np.isfinite(cand_dist[np.arange(len(stray)), best])
-        ijk[stray] = candidates[np.arange(len(stray)), best]
-        keep = np.ones(len(points), dtype=bool)
-        keep[stray[~has]] = False  # hits on features thinner than the grid resolves
-        ijk, weight = ijk[keep], weight[keep]
-    linear = np.ravel_multi_index((ijk[:, 0], ijk[:, 1], ijk[:, 2]), grid.shape)
-    voxel_index, inverse, hits = np.unique(linear, return_inverse=True, return_counts=True)
-    factor = np.bincount(inverse, weights=weight, minlength=len(voxel_index)) / hits
-    keep_seed = factor > 0
-    voxel_index, factor, hits = voxel_index[keep_seed], factor[keep_seed], hits[keep_seed]
+    weight_sum = np.zeros(grid.occupancy.size)
+    hit_count = np.zeros(grid.occupancy.size, dtype=np.int64)
+    _bin_hits(points, weight, grid.occupancy, grid.origin, grid.voxel_size, weight_sum, hit_count)
+    voxel_index = np.flatnonzero(weight_sum > 0)
+    hits = hit_count[voxel_index]
+    factor = weight_sum[voxel_index] / hits
     return Seeds(voxel_index.astype(np.int64), factor, factor[:, None] * light.rgb_intensity, hits.astype(np.int64))

@@ -220,7 +220,7 @@ def build_material(grid: VoxelGrid, spec: MaterialSpec) -> MaterialField:
         weight = np.clip((top - centres[:, 2]) / (spec.scale_mm / 3.0) - 1.0, 0.0, 1.0)
     elif spec.kind == "veined":
         noise = _value_noise(centres, scale_mm=spec.scale_mm, seed=spec.seed)
-        weight = np.clip(1.0 - np.abs(noise) / 0.08, 0.0, 1.0)
+        weight = np.clip((0.09 - np.abs(noise)) / 0.06, 0.0, 1.0)  # solid veins with soft edges
     else:
         raise SSSInputError(f"Unknown material kind '{spec.kind}'; use preset, layered or veined.")
     mix = weight[:, None]

@@ -179,12 +179,14 @@ def check_and_repair(mesh: Mesh) -> Mesh:
         meshset.meshing_remove_duplicate_faces()  # type: ignore[attr-defined]
         meshset.meshing_remove_null_faces()  # type: ignore[attr-defined]
         meshset.meshing_remove_unreferenced_vertices()  # type: ignore[attr-defined]
-        meshset.meshing_repair_non_manifold_edges()  # type: ignore[attr-defined]
-        meshset.meshing_repair_non_manifold_vertices()  # type: ignore[attr-defined]
-        try:
-            meshset.meshing_close_holes(maxholesize=1000)  # type: ignore[attr-defined]
-        except pymeshlab.PyMeshLabException:
-            pass
+        if meshset.get_topological_measures()["non_two_manifold_edges"] > 0:  # type: ignore[attr-defined]
+            meshset.meshing_repair_non_manifold_edges()  # type: ignore[attr-defined]
+            meshset.meshing_repair_non_manifold_vertices()  # type: ignore[attr-defined]
+        for _ in range(2):
+            try:
+                meshset.meshing_close_holes(maxholesize=1000)  # type: ignore[attr-defined]
+            except pymeshlab.PyMeshLabException:
+                break
         meshset.meshing_remove_unreferenced_vertices()  # type: ignore[attr-defined]
         after = meshset.get_topological_measures()  # type: ignore[attr-defined]
         notes.append(

@@ -46,61 +46,61 @@ MAX_BUCKETS = 1 << 22
 
 @dataclass(frozen=True, eq=False)
 class OpticalPaths:
-    """Solver output.
+    """Solver output, stored channel-first.
 
     Parameters
     ----------
-    optical_depth : numpy.ndarray
-        ``(nx, ny, nz, 3)`` float64 D per channel; inf where unreachable or empty.
-    predecessor : numpy.ndarray
-        ``(nx, ny, nz, 3)`` int64 linear index of the previous voxel on the path,
-        -1 at seeds, empty voxels and unreachable ones.
-    source_seed : numpy.ndarray
-        ``(nx, ny, nz, 3)`` int64 linear index of the seed each path starts from, -1 where none.
+    depth_by_channel : numpy.ndarray
+        ``(C, nx, ny, nz)`` float64 D; inf where unreachable or empty.
+    predecessor_by_channel : numpy.ndarray
+        ``(C, nx, ny, nz)`` int32 linear index of the previous voxel on the
+        path; -1 at seeds, empty voxels and unreachable ones.
     algorithm : str
-        "buckets" or "heap" (per solve; the same for all channels).
+        "buckets" or "heap".
     """
 
-    optical_depth: NDArray[np.float64]
-    predecessor: NDArray[np.int64]
-    source_seed: NDArray[np.int64]
+    depth_by_channel: NDArray[np.float64]
+    predecessor_by_channel: NDArray[np.int32]
     algorithm: str
 
+    @property
+    def optical_depth(self) -> NDArray[np.float64]:
+        """D as ``(nx, ny, nz, C)`` (a view)."""
+        return np.moveaxis(self.depth_by_channel, 0, -1)
 
-@numba.njit(cache=True, nogil=True)
-def _settle_from(
-    p: np.int64,
-    d: np.float64,
-    occupancy: NDArray[np.uint8],
-    kappa: NDArray[np.float64],
-    steps: NDArray[np.int64],
-    lengths: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    pred: NDArray[np.int64],
-    root: NDArray[np.int64],
-    settled: NDArray[np.uint8],
-    out_nodes: NDArray[np.int64],
-) -> int:
-    """Relax the edges of settled node p; write improved neighbours to out_nodes, return their count."""
-    count = 0
-    kp = kappa[p]
-    for k in range(steps.shape[0]):
-        q = p + steps[k]
-        if occupancy[q] == 0 or settled[q] != 0:
-            continue
-        nd = d + lengths[k] * (kp + kappa[q]) * 0.5
-        if nd < dist[q]:
-            dist[q] = nd
-            pred[q] = p
-            root[q] = root[p]
-            out_nodes[count] = q
-            count += 1
-    return count
+    @property
+    def predecessor(self) -> NDArray[np.int32]:
+        """Predecessors as ``(nx, ny, nz, C)`` (a view)."""
+        return np.moveaxis(self.predecessor_by_channel, 0, -1)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _edge_weights(kappa: NDArray[np.float64], p: np.int64, lengths: NDArray[np.float64],
+                  out: NDArray[np.float64]) -> None:
+    """Per-offset edge weights from a voxel of a homogeneous medium (κ(u) = κ(v))."""
+    for k in range(lengths.shape[0]):
+        out[k] = lengths[k] * kappa[p]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _push(node: np.int64, slot: np.int64, head: NDArray[np.int64], entry_node: NDArray[np.int64],
+          entry_next: NDArray[np.int64], used: np.int64) -> tuple[NDArray[np.int64], NDArray[np.int64], np.int64]:
+    """Append node to the bucket list at slot, growing the entry pool when full."""
+    if used == entry_node.shape[0]:
+        grown_node = np.empty(2 * used, dtype=np.int64)
+        grown_next = np.empty(2 * used, dtype=np.int64)
+        grown_node[:used] = entry_node
+        grown_next[:used] = entry_next
+        entry_node, entry_next = grown_node, grown_next
+    entry_node[used] = node
+    entry_next[used] = head[slot]
+    head[slot] = used
+    return entry_node, entry_next, used + 1
 
 
 @numba.njit(cache=True, nogil=True)
 def _solve_buckets(
-    occupancy: NDArray[np.uint8],
+    state: NDArray[np.uint8],
     kappa: NDArray[np.float64],
     steps: NDArray[np.int64],
     lengths: NDArray[np.float64],
@@ -108,29 +108,31 @@ def _solve_buckets(
     seed_depth: NDArray[np.float64],
     delta: float,
     n_buckets: int,
+    homogeneous: bool,
     dist: NDArray[np.float64],
-    pred: NDArray[np.int64],
-    root: NDArray[np.int64],
+    pred: NDArray[np.int32],
 ) -> None:
-    n = occupancy.shape[0]
-    settled = np.zeros(n, dtype=np.uint8)
-    inv_delta = 1.0 / delta
-    head = np.full(n_buckets, -1, dtype=np.int64)
-    capacity = max(1024, 2 * seed_index.shape[0] + n // 4)
-    entry_node = np.empty(capacity, dtype=np.int64)
-    entry_next = np.empty(capacity, dtype=np.int64)
-    free = -1
-    used = 0
-    live = 0
-    improved = np.empty(steps.shape[0], dtype=np.int64)
+    """Dial-style bucket queue with width delta <= lightest edge; n_buckets is a power of two.
 
-    order = np.argsort(seed_depth)
+    state: 0 empty voxel, 1 open, 2 settled (changed in place).
+    """
+    inv_delta = 1.0 / delta
+    mask = n_buckets - 1
+    head = np.full(n_buckets, -1, dtype=np.int64)
+    entry_node = np.empty(max(1024, 2 * seed_index.shape[0] + state.shape[0] // 8), dtype=np.int64)
+    entry_next = np.empty_like(entry_node)
+    used = np.int64(0)
+    live = 0
+    batch = np.empty(4096, dtype=np.int64)
+    weights = np.empty(steps.shape[0])
+    if homogeneous and seed_index.shape[0] > 0:
+        _edge_weights(kappa, seed_index[0], lengths, weights)
+
     for i in range(seed_index.shape[0]):
         s = seed_index[i]
         if seed_depth[i] < dist[s]:
             dist[s] = seed_depth[i]
-            pred[s] = -1
-            root[s] = s
+    order = np.argsort(seed_depth)
     next_seed = 0
     n_seeds = order.shape[0]
     current = np.int64(0)
@@ -142,158 +144,137 @@ def _solve_buckets(
             b = np.int64(seed_depth[order[next_seed]] * inv_delta)
             if b > current:
                 current = b
-        # Seeds whose value falls in this bucket join the queue now, unless a neighbour already beat them.
+        # Seeds whose value falls in this bucket join now, unless a neighbour already beat them.
         while next_seed < n_seeds and np.int64(seed_depth[order[next_seed]] * inv_delta) <= current:
-            s = seed_index[order[next_seed]]
+            i = order[next_seed]
             next_seed += 1
-            if settled[s] == 0 and dist[s] == seed_depth[order[next_seed - 1]] and pred[s] == -1:
-                slot = current % n_buckets
-                if free >= 0:
-                    e = free
-                    free = entry_next[e]
-                else:
-                    if used == capacity:
-                        capacity *= 2
-                        grown_node = np.empty(capacity, dtype=np.int64)
-                        grown_next = np.empty(capacity, dtype=np.int64)
-                        grown_node[:used] = entry_node[:used]
-                        grown_next[:used] = entry_next[:used]
-                        entry_node = grown_node
-                        entry_next = grown_next
-                    e = used
-                    used += 1
-                entry_node[e] = s
-                entry_next[e] = head[slot]
-                head[slot] = e
+            s = seed_index[i]
+            if state[s] == 1 and pred[s] == -1 and dist[s] == seed_depth[i]:
+                entry_node, entry_next, used = _push(s, current & mask, head, entry_node, entry_next, used)
                 live += 1
-        slot = current % n_buckets
+        # Everything in this bucket is final: take it all, then relax in memory order for locality.
+        slot = current & mask
+        m = 0
         while head[slot] >= 0:
             e = head[slot]
             head[slot] = entry_next[e]
-            entry_next[e] = free
-            free = e
             live -= 1
             p = entry_node[e]
-            if settled[p] != 0:
+            if state[p] != 1:
                 continue
+            state[p] = 2
+            if m == batch.shape[0]:
+                grown = np.empty(2 * m, dtype=np.int64)
+                grown[:m] = batch
+                batch = grown
+            batch[m] = p
+            m += 1
+        if m > 1:
+            batch[:m].sort()
+        for j in range(m):
+            p = batch[j]
             d = dist[p]
-            settled[p] = 1
-            count = _settle_from(p, d, occupancy, kappa, steps, lengths, dist, pred, root, settled, improved)
-            for j in range(count):
-                q = improved[j]
-                b = np.int64(dist[q] * inv_delta)
-                if b <= current:
-                    b = current + 1  # rounding can put a value a hair below the next bucket
-                target = b % n_buckets
-                if free >= 0:
-                    e2 = free
-                    free = entry_next[e2]
+            kp = kappa[p]
+            for k in range(steps.shape[0]):
+                q = p + steps[k]
+                if state[q] != 1:
+                    continue
+                if homogeneous:
+                    nd = d + weights[k]
                 else:
-                    if used == capacity:
-                        capacity *= 2
-                        grown_node = np.empty(capacity, dtype=np.int64)
-                        grown_next = np.empty(capacity, dtype=np.int64)
-                        grown_node[:used] = entry_node[:used]
-                        grown_next[:used] = entry_next[:used]
-                        entry_node = grown_node
-                        entry_next = grown_next
-                    e2 = used
-                    used += 1
-                entry_node[e2] = q
-                entry_next[e2] = head[target]
-                head[target] = e2
-                live += 1
+                    nd = d + lengths[k] * (kp + kappa[q]) * 0.5
+                if nd < dist[q]:
+                    dist[q] = nd
+                    pred[q] = p
+                    b = np.int64(nd * inv_delta)
+                    if b <= current:
+                        b = current + 1  # rounding can put a value a hair below the next bucket
+                    entry_node, entry_next, used = _push(q, b & mask, head, entry_node, entry_next, used)
+                    live += 1
+        if live == 0 and next_seed >= n_seeds:
+            break
         current += 1
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _heap_push(key: float, node: np.int64, size: np.int64, keys: NDArray[np.float64],
+               nodes: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64], np.int64]:
+    if size == keys.shape[0]:
+        grown_keys = np.empty(2 * size)
+        grown_nodes = np.empty(2 * size, dtype=np.int64)
+        grown_keys[:size] = keys
+        grown_nodes[:size] = nodes
+        keys, nodes = grown_keys, grown_nodes
+    c = size
+    while c > 0:
+        parent = (c - 1) >> 1
+        if keys[parent] <= key:
+            break
+        keys[c] = keys[parent]
+        nodes[c] = nodes[parent]
+        c = parent
+    keys[c] = key
+    nodes[c] = node
+    return keys, nodes, size + 1
 
 
 @numba.njit(cache=True, nogil=True)
 def _solve_heap(
-    occupancy: NDArray[np.uint8],
+    state: NDArray[np.uint8],
     kappa: NDArray[np.float64],
     steps: NDArray[np.int64],
     lengths: NDArray[np.float64],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
     dist: NDArray[np.float64],
-    pred: NDArray[np.int64],
-    root: NDArray[np.int64],
+    pred: NDArray[np.int32],
 ) -> None:
-    n = occupancy.shape[0]
-    settled = np.zeros(n, dtype=np.uint8)
-    capacity = max(1024, seed_index.shape[0] + n // 4)
-    heap_key = np.empty(capacity, dtype=np.float64)
-    heap_node = np.empty(capacity, dtype=np.int64)
-    size = 0
-    improved = np.empty(steps.shape[0], dtype=np.int64)
+    """Dijkstra with a binary heap and lazy deletion (any κ >= 0)."""
+    keys = np.empty(max(1024, seed_index.shape[0] + state.shape[0] // 8))
+    nodes = np.empty(keys.shape[0], dtype=np.int64)
+    size = np.int64(0)
     for i in range(seed_index.shape[0]):
         s = seed_index[i]
         if seed_depth[i] < dist[s]:
             dist[s] = seed_depth[i]
-            pred[s] = -1
-            root[s] = s
     for i in range(seed_index.shape[0]):
         s = seed_index[i]
-        if dist[s] != seed_depth[i]:
-            continue
-        if size == capacity:
-            capacity *= 2
-            heap_key = np.concatenate((heap_key, np.empty(capacity - size)))
-            heap_node = np.concatenate((heap_node, np.empty(capacity - size, dtype=np.int64)))
-        # sift up
-        c = size
-        size += 1
-        while c > 0:
-            parent = (c - 1) >> 1
-            if heap_key[parent] <= seed_depth[i]:
-                break
-            heap_key[c] = heap_key[parent]
-            heap_node[c] = heap_node[parent]
-            c = parent
-        heap_key[c] = seed_depth[i]
-        heap_node[c] = s
+        if dist[s] == seed_depth[i]:
+            keys, nodes, size = _heap_push(seed_depth[i], s, size, keys, nodes)
     while size > 0:
-        d = heap_key[0]
-        p = heap_node[0]
+        d = keys[0]
+        p = nodes[0]
         size -= 1
-        last_key = heap_key[size]
-        last_node = heap_node[size]
+        last_key = keys[size]
+        last_node = nodes[size]
         c = 0
         while True:
             child = 2 * c + 1
             if child >= size:
                 break
-            if child + 1 < size and heap_key[child + 1] < heap_key[child]:
+            if child + 1 < size and keys[child + 1] < keys[child]:
                 child += 1
-            if heap_key[child] >= last_key:
+            if keys[child] >= last_key:
                 break
-            heap_key[c] = heap_key[child]
-            heap_node[c] = heap_node[child]
+            keys[c] = keys[child]
+            nodes[c] = nodes[child]
             c = child
         if size > 0:
-            heap_key[c] = last_key
-            heap_node[c] = last_node
-        if settled[p] != 0 or d > dist[p]:
+            keys[c] = last_key
+            nodes[c] = last_node
+        if state[p] != 1 or d > dist[p]:
             continue
-        settled[p] = 1
-        count = _settle_from(p, d, occupancy, kappa, steps, lengths, dist, pred, root, settled, improved)
-        for j in range(count):
-            q = improved[j]
-            key = dist[q]
-            if size == capacity:
-                capacity *= 2
-                heap_key = np.concatenate((heap_key, np.empty(capacity - size)))
-                heap_node = np.concatenate((heap_node, np.empty(capacity - size, dtype=np.int64)))
-            c = size
-            size += 1
-            while c > 0:
-                parent = (c - 1) >> 1
-                if heap_key[parent] <= key:
-                    break
-                heap_key[c] = heap_key[parent]
-                heap_node[c] = heap_node[parent]
-                c = parent
-            heap_key[c] = key
-            heap_node[c] = q
+        state[p] = 2
+        kp = kappa[p]
+        for k in range(steps.shape[0]):
+            q = p + steps[k]
+            if state[q] != 1:
+                continue
+            nd = d + lengths[k] * (kp + kappa[q]) * 0.5
+            if nd < dist[q]:
+                dist[q] = nd
+                pred[q] = p
+                keys, nodes, size = _heap_push(nd, q, size, keys, nodes)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -306,16 +287,17 @@ def _solve_channels(
     seed_depth: NDArray[np.float64],
     deltas: NDArray[np.float64],
     n_buckets: NDArray[np.int64],
+    homogeneous: bool,
     dist: NDArray[np.float64],
-    pred: NDArray[np.int64],
-    root: NDArray[np.int64],
+    pred: NDArray[np.int32],
 ) -> None:
     for c in numba.prange(kappa.shape[0]):
+        state = occupancy.copy()
         if deltas[c] > 0:
-            _solve_buckets(occupancy, kappa[c], steps, lengths, seed_index, seed_depth[c], deltas[c],
-                           n_buckets[c], dist[c], pred[c], root[c])
+            _solve_buckets(state, kappa[c], steps, lengths, seed_index, seed_depth[c], deltas[c], n_buckets[c],
+                           homogeneous, dist[c], pred[c])
         else:
-            _solve_heap(occupancy, kappa[c], steps, lengths, seed_index, seed_depth[c], dist[c], pred[c], root[c])
+            _solve_heap(state, kappa[c], steps, lengths, seed_index, seed_depth[c], dist[c], pred[c])
 
 
 def shortest_optical_paths(
@@ -406,20 +388,15 @@ def shortest_optical_paths(
             if not fits.all():
                 raise SSSInputError("The bucket solver needs every κ > 0 and a moderate κ contrast; use 'heap'.")
             deltas = lightest * (1.0 - 1e-9)
-            n_buckets = (np.floor(heaviest / deltas) + 3).astype(np.int64)
+            n_buckets = (2 ** np.ceil(np.log2(np.floor(heaviest / deltas) + 3))).astype(np.int64)
             used = "buckets"
+    homogeneous = bool(occ_flat.any()) and bool(np.all(inside == inside[:, :1])) if used == "buckets" else False
     dist = np.full((n_channels, occ_flat.size), np.inf)
-    pred = np.full((n_channels, occ_flat.size), -1, dtype=np.int64)
-    root = np.full((n_channels, occ_flat.size), -1, dtype=np.int64)
+    pred = np.full((n_channels, occ_flat.size), -1, dtype=np.int32)
     depth_cf = np.ascontiguousarray(seed_depth.T)
-    _solve_channels(occ_flat, kappa_cf, steps, lengths, seed_index, depth_cf, deltas, n_buckets, dist, pred, root)
-    shape = (*occupancy.shape, n_channels)
-    return OpticalPaths(
-        np.moveaxis(dist, 0, 1).reshape(shape),
-        np.moveaxis(pred, 0, 1).reshape(shape),
-        np.moveaxis(root, 0, 1).reshape(shape),
-        used,
-    )
+    _solve_channels(occ_flat, kappa_cf, steps, lengths, seed_index, depth_cf, deltas, n_buckets, homogeneous,
+                    dist, pred)
+    return OpticalPaths(dist.reshape(n_channels, *occupancy.shape), pred.reshape(n_channels, *occupancy.shape), used)
 
 
 def trace_path(paths: OpticalPaths, voxel: int, *, channel: int = 0) -> NDArray[np.int64]:
@@ -427,9 +404,22 @@ def trace_path(paths: OpticalPaths, voxel: int, *, channel: int = 0) -> NDArray[
 
     The first element is ``voxel``, the last the seed. Empty when the voxel is
     unreachable or empty.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.paths import shortest_optical_paths, trace_path
+    >>> occ = np.zeros((6, 3, 3), bool); occ[1:5, 1, 1] = True
+    >>> seed = np.ravel_multi_index((1, 1, 1), occ.shape)
+    >>> paths = shortest_optical_paths(occ, np.ones((6, 3, 3, 1)), 1.0, np.array([seed]), np.array([0.0]))
+    >>> [int(np.unravel_index(v, occ.shape)[0]) for v in trace_path(paths, np.ravel_multi_index((4, 1, 1), occ.shape))]
+    [4, 3, 2, 1]
     """
-    pred = paths.predecessor.reshape(-1, paths.predecessor.shape[-1])[:, channel]
-    depth = paths.optical_depth.reshape(-1, paths.optical_depth.shape[-1])[:, channel]
+    n_channels = paths.depth_by_channel.shape[0]
+    if not 0 <= channel < n_channels:
+        raise SSSInputError(f"Channel {channel} does not exist; there are {n_channels}.")
+    pred = paths.predecessor_by_channel[channel].reshape(-1)
+    depth = paths.depth_by_channel[channel].reshape(-1)
     if not 0 <= voxel < len(pred):
         raise SSSInputError(f"Voxel {voxel} is outside the grid.")
     if not np.isfinite(depth[voxel]):

@@ -17,6 +17,7 @@ re-runs material, kappa, solve and shade; light colour only shade.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
@@ -101,10 +102,14 @@ class SceneResult:
     shadow_map: ShadowMap
     seeds: Seeds
     paths: OpticalPaths
-    radiance: NDArray[np.float64]
     vertex_radiance: NDArray[np.float64]
     timings_ms: dict[str, float]
     recomputed: tuple[str, ...]
+
+    @functools.cached_property
+    def radiance(self) -> NDArray[np.float64]:
+        """``(nx, ny, nz, 3)`` L = I·exp(−D), computed on first use (slices, exports)."""
+        return radiance_field(self.paths.optical_depth, self.settings.light.rgb_intensity)
 
     @property
     def seed_irradiance(self) -> NDArray[np.float64]:
@@ -215,16 +220,16 @@ class Pipeline:
         )
         shade_key = (solve_key, tuple(light.rgb_intensity))
 
-        def shade() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-            field_ = radiance_field(paths.optical_depth, light.rgb_intensity)
-            return field_, vertex_radiance(grid, field_, mesh.vertices)
-
-        radiance, per_vertex = self._stage("shade", shade_key, shade, timings, ran)
+        per_vertex = self._stage(
+            "shade", shade_key,
+            lambda: vertex_radiance(grid, paths.depth_by_channel, light.rgb_intensity, mesh.vertices),
+            timings, ran,
+        )
         timings["total"] = sum(timings.values())
         # The cached seeds depend on the light's geometry only; their irradiance follows its current intensity.
         seeds = Seeds(seeds.voxel_index, seeds.factor, seeds.factor[:, None] * light.rgb_intensity, seeds.hits)
         return SceneResult(
-            settings, mesh, grid, material, kappa, shadow_map, seeds, paths, radiance, per_vertex, timings, tuple(ran)
+            settings, mesh, grid, material, kappa, shadow_map, seeds, paths, per_vertex, timings, tuple(ran)
         )
 
 

@@ -9,6 +9,7 @@ surface; a vertex with no such voxel around it takes its nearest reached voxel.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -69,12 +70,84 @@ def sample_at_points(
     return out
 
 
-def vertex_radiance(grid: VoxelGrid, radiance: NDArray[np.float64], vertices: NDArray[np.floating]) -> NDArray[np.float64]:
-    """Per-vertex radiance ``(n, 3)`` interpolated from the reached occupied voxels."""
-    reached = grid.occupancy & np.any(radiance > 0, axis=-1)
-    if not reached.any():
-        return np.zeros((len(vertices), radiance.shape[-1]))
-    return sample_at_points(grid, radiance, vertices, valid=reached)
+@numba.njit(cache=True, nogil=True)
+def _radiance_at_points(
+    points: NDArray[np.float64],
+    depth: NDArray[np.float64],
+    occupancy: NDArray[np.bool_],
+    origin: NDArray[np.float64],
+    voxel_size: float,
+    intensity: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> NDArray[np.bool_]:
+    """Trilinear I·exp(−D) over the reached occupied corners; returns points that found none."""
+    n_channels, nx, ny, nz = depth.shape
+    missing = np.zeros(points.shape[0], dtype=np.bool_)
+    for p in range(points.shape[0]):
+        fx = (points[p, 0] - origin[0]) / voxel_size
+        fy = (points[p, 1] - origin[1]) / voxel_size
+        fz = (points[p, 2] - origin[2]) / voxel_size
+        i0 = min(max(int(np.floor(fx)), 0), nx - 2)
+        j0 = min(max(int(np.floor(fy)), 0), ny - 2)
+        k0 = min(max(int(np.floor(fz)), 0), nz - 2)
+        tx = min(max(fx - i0, 0.0), 1.0)
+        ty = min(max(fy - j0, 0.0), 1.0)
+        tz = min(max(fz - k0, 0.0), 1.0)
+        total_w = 0.0
+        for c in range(n_channels):
+            out[p, c] = 0.0
+        for di in range(2):
+            wx = tx if di else 1.0 - tx
+            for dj in range(2):
+                wy = ty if dj else 1.0 - ty
+                for dk in range(2):
+                    wz = tz if dk else 1.0 - tz
+                    i, j, k = i0 + di, j0 + dj, k0 + dk
+                    if not occupancy[i, j, k] or not np.isfinite(depth[0, i, j, k]):
+                        continue
+                    w = wx * wy * wz
+                    total_w += w
+                    for c in range(n_channels):
+                        out[p, c] += w * intensity[c] * np.exp(-depth[c, i, j, k])
+        if total_w > 1e-12:
+            for c in range(n_channels):
+                out[p, c] /= total_w
+            continue
+        # No reached corner: the nearest reached voxel centre within two voxels.
+        best = np.inf
+        bi, bj, bk = -1, -1, -1
+        ic, jc, kc = int(np.floor(fx + 0.5)), int(np.floor(fy + 0.5)), int(np.floor(fz + 0.5))
+        for i in range(max(ic - 2, 0), min(ic + 3, nx)):
+            for j in range(max(jc - 2, 0), min(jc + 3, ny)):
+                for k in range(max(kc - 2, 0), min(kc + 3, nz)):
+                    if occupancy[i, j, k] and np.isfinite(depth[0, i, j, k]):
+                        d2 = (i - fx) ** 2 + (j - fy) ** 2 + (k - fz) ** 2
+                        if d2 < best:
+                            best, bi, bj, bk = d2, i, j, k
+        if bi >= 0:
+            for c in range(n_channels):
+                out[p, c] = intensity[c] * np.exp(-depth[c, bi, bj, bk])
+        else:
+            missing[p] = True
+    return missing
+
+
+def vertex_radiance(
+    grid: VoxelGrid, depth_by_channel: NDArray[np.float64], intensity: NDArray[np.floating],
+    vertices: NDArray[np.floating],
+) -> NDArray[np.float64]:
+    """Per-vertex radiance ``(n, C)`` from the optical depth ``(C, nx, ny, nz)`` (see the module doc)."""
+    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+    intensity = np.asarray(intensity, dtype=np.float64)
+    out = np.zeros((len(vertices), depth_by_channel.shape[0]))
+    missing = _radiance_at_points(vertices, depth_by_channel, grid.occupancy, grid.origin, grid.voxel_size,
+                                  intensity, out)
+    if missing.any():
+        reached = grid.occupancy & np.isfinite(depth_by_channel[0])
+        if reached.any():
+            field = radiance_field(np.moveaxis(depth_by_channel, 0, -1), intensity)
+            out[missing] = sample_at_points(grid, field, vertices[missing], valid=reached)
+    return out
 
 
 def tone_map(linear: NDArray[np.floating], *, exposure: float = 0.0) -> NDArray[np.uint8]:

@@ -1,0 +1,31 @@
+# conda env create -f environment.yml && conda activate sss-explorer
+name: sss-explorer
+channels:
+  - conda-forge
+dependencies:
+  - python=3.11
+  - numpy>=1.26
+  - scipy>=1.11
+  - numba>=0.59
+  - pyvista>=0.44
+  - vtk>=9.3
+  - matplotlib>=3.8
+  - pillow>=10
+  - pyside6>=6.6
+  - qtpy>=2.4
+  - pyvistaqt>=0.11
+  - psygnal>=0.11
+  - pyamg>=5.0
+  - pytest>=8
+  - pytest-qt>=4.4
+  - mypy
+  - ruff
+  - pip
+  - pip:
+      - open3d>=0.18
+      - pymeshlab>=2023.12
+      - pytetwild>=0.1
+      - mitsuba>=3.5
+      - import-linter>=2.0
+      - pytest-xvfb>=3.0
+      - -e .

@@ -1,0 +1,171 @@
+"""``sss bench``: per-stage figures of the method beside scipy's Dijkstra on the same graph.
+
+For each model and resolution:
+
+- ``full_ms``: every stage from the mesh in memory (check, scale, voxelize,
+  material, shadow map, seeds, solve, shade); the file read is ``load_ms``.
+- ``relight_ms``: a light change (shadow map, seeds, solve, shade), each
+  repeat with a new light direction.
+- ``solve_ms``: our exact solver, all three channels.
+- ``scipy_solve_ms``: ``scipy.sparse.csgraph.dijkstra`` from the virtual
+  super-source on the same graph, all three channels one after the other;
+  building the scipy matrix is not counted (``scipy_build_ms``).
+- ``max_rel_diff_vs_scipy``: the largest relative difference of optical depth.
+
+Every figure is the median over ``repeats`` runs (scipy: over
+``min(repeats, 3)``, since it is the slow part of a benchmark).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from sss_core.data import load_model
+from sss_core.pipeline import Pipeline, SceneSettings
+
+
+def machine_info() -> dict[str, Any]:
+    """What the figures were measured on."""
+    import numba
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as info:
+            for line in info:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "numba_threads": numba.get_num_threads(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+    }
+
+
+def _light_directions(count: int) -> list[tuple[float, float, float]]:
+    angles = np.linspace(0.0, np.pi / 2, count, endpoint=False) + 0.3
+    return [(float(-np.cos(a)), float(np.sin(a) * 0.5), float(np.sin(a))) for a in angles]
+
+
+def scipy_baseline(settings: SceneSettings, pipeline: Pipeline, repeats: int) -> dict[str, float]:
+    """scipy's dijkstra on the graph of the pipeline's current result, timed per solve."""
+    from scipy.sparse.csgraph import dijkstra
+
+    from sss_core.graph import scipy_graph
+
+    result = pipeline.update(settings)
+    grid, seeds = result.grid, result.seeds
+    ours = result.paths.depth_by_channel.reshape(3, -1)
+    build_ms, solve_ms, worst = [], [], 0.0
+    matrices = []
+    start = time.perf_counter()
+    for channel in range(3):
+        matrices.append(scipy_graph(grid.occupancy, result.kappa, grid.voxel_size, seeds.voxel_index,
+                                    seeds.initial_depth, neighbourhood=settings.neighbourhood, channel=channel))
+    build_ms.append((time.perf_counter() - start) * 1000.0)
+    for _ in range(max(1, min(repeats, 3))):
+        start = time.perf_counter()
+        depths = [dijkstra(matrix, indices=matrix.shape[0] - 1)[:-1] - 1.0 for matrix, _ in matrices]
+        solve_ms.append((time.perf_counter() - start) * 1000.0)
+    for channel, (depth, (_, nodes)) in enumerate(zip(depths, matrices)):
+        mine = ours[channel, nodes]
+        finite = np.isfinite(depth)
+        if not np.array_equal(finite, np.isfinite(mine)):
+            worst = float("inf")
+            continue
+        if finite.any():
+            rel = np.abs(mine[finite] - depth[finite]) / np.maximum(np.abs(depth[finite]), 1e-12)
+            worst = max(worst, float(rel.max()))
+    return {
+        "scipy_build_ms": statistics.median(build_ms),
+        "scipy_solve_ms": statistics.median(solve_ms),
+        "max_rel_diff_vs_scipy": worst,
+        "edges": int(matrices[0][0].nnz - len(seeds)),
+    }
+
+
+def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: int = 5,
+                  scipy: bool = True) -> dict[str, Any]:
+    """Figures for one model and resolution."""
+    start = time.perf_counter()
+    raw = load_model(model)
+    load_ms = (time.perf_counter() - start) * 1000.0
+    settings = replace(base, model=model, resolution=resolution)
+    full, stages = [], {name: [] for name in ("grid", "shadow", "seeds", "solve", "shade")}
+    pipeline = Pipeline()
+    for _ in range(repeats):
+        pipeline = Pipeline()
+        pipeline.set_mesh(model, raw)
+        result = pipeline.update(settings)
+        full.append(result.timings_ms["total"])
+        stages["grid"].append(result.timings_ms["grid"])
+    relight = []
+    for direction in _light_directions(repeats + 1)[1:]:
+        result = pipeline.update(replace(settings, light=replace(settings.light, kind="directional", direction=direction)))
+        relight.append(result.timings_ms["total"])
+        for name in ("shadow", "seeds", "solve", "shade"):
+            stages[name].append(result.timings_ms[name])
+    row: dict[str, Any] = {
+        "model": model,
+        "resolution": resolution,
+        "grid_shape": list(result.grid.shape),
+        "voxel_size_mm": result.grid.voxel_size,
+        "occupied_voxels": result.grid.n_occupied,
+        "seeds": len(result.seeds),
+        "neighbourhood": settings.neighbourhood,
+        "material": settings.material,
+        "solver": result.paths.algorithm,
+        "repeats": repeats,
+        "load_ms": load_ms,
+        "full_ms": statistics.median(full),
+        "relight_ms": statistics.median(relight),
+        **{f"{name}_ms": statistics.median(values) for name, values in stages.items()},
+        "machine": machine_info(),
+    }
+    if scipy:
+        row.update(scipy_baseline(result.settings, pipeline, repeats))
+        row["speedup_vs_scipy"] = row["scipy_solve_ms"] / row["solve_ms"]
+    return row
+
+
+def run_benchmarks(base: SceneSettings, *, models: list[str], resolutions: list[int], repeats: int = 5,
+                   scipy: bool = True) -> list[dict[str, Any]]:
+    """Figures for every model × resolution."""
+    if repeats < 1:
+        from sss_core.errors import SSSInputError
+
+        raise SSSInputError(f"--repeats must be at least 1; got {repeats}.")
+    return [benchmark_one(base, model, resolution, repeats=repeats, scipy=scipy)
+            for model in models for resolution in resolutions]
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """The figures as a fixed-width table."""
+    columns = [
+        ("model", "{}"), ("resolution", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"), ("full_ms", "{:.0f}"),
+        ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"), ("solve_ms", "{:.0f}"),
+        ("shade_ms", "{:.1f}"), ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
+        ("max_rel_diff_vs_scipy", "{:.1e}"),
+    ]
+    header = [name for name, _ in columns]
+    body = [[fmt.format(row[name]) if name in row else "-" for name, fmt in columns] for row in rows]
+    widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(header)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in body]
+    if rows:
+        m = rows[0]["machine"]
+        lines.append(f"machine: {m['cpu']}, {m['cores']} cores, numba threads {m['numba_threads']}, "
+                     f"medians of {rows[0]['repeats']} repeats (ms)")
+    return "\n".join(lines)
+

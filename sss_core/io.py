@@ -1,0 +1,108 @@
+"""Writing results to files: fields (.vti), the shaded surface (.vtp), run statistics (.json).
+
+The names of arrays and field data are part of the interface (DESIGN.md, Exports):
+point arrays ``occupancy``, ``kappa``, ``seed_irradiance``, ``optical_depth``,
+``radiance`` on voxel centres, with origin and spacing in mm; field data
+``light_intensity``, ``neighbourhood``, ``coefficient_mode``, ``voxel_size_mm``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from sss_core.errors import SSSInputError
+
+if TYPE_CHECKING:
+    import pyvista
+
+    from sss_core.pipeline import SceneResult
+
+
+def _check_writable(path: str | os.PathLike[str], suffix: str) -> Path:
+    target = Path(path)
+    if target.suffix.lower() != suffix:
+        raise SSSInputError(f"The file '{target}' should end in {suffix}.")
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise SSSInputError(f"The folder '{folder}' does not exist; create it or choose another path for '{target.name}'.")
+    return target
+
+
+def fields_image(result: SceneResult) -> pyvista.ImageData:
+    """The voxel fields as a PyVista ImageData (points at voxel centres)."""
+    import pyvista as pv
+
+    grid = result.grid
+    image = pv.ImageData(dimensions=grid.shape, spacing=(grid.voxel_size,) * 3, origin=tuple(grid.origin))
+
+    def point_array(values: np.ndarray) -> np.ndarray:
+        # ImageData point order is x fastest; our arrays are C order (z fastest).
+        if values.ndim == 3:
+            return np.ascontiguousarray(values.transpose(2, 1, 0).reshape(-1))
+        return np.ascontiguousarray(values.transpose(2, 1, 0, 3).reshape(-1, values.shape[-1]))
+
+    image.point_data["occupancy"] = point_array(grid.occupancy.astype(np.uint8))
+    image.point_data["kappa"] = point_array(result.kappa)
+    image.point_data["seed_irradiance"] = point_array(result.seed_irradiance)
+    image.point_data["optical_depth"] = point_array(result.paths.optical_depth)
+    image.point_data["radiance"] = point_array(result.radiance)
+    image.field_data["light_intensity"] = np.asarray(result.settings.light.rgb_intensity)
+    image.field_data["neighbourhood"] = np.array([result.settings.neighbourhood])
+    image.field_data["coefficient_mode"] = np.array([result.settings.coefficient_mode])
+    image.field_data["voxel_size_mm"] = np.array([grid.voxel_size])
+    return image
+
+
+def surface_mesh(result: SceneResult) -> pyvista.PolyData:
+    """The object's surface in mm with per-vertex ``radiance`` (3 components)."""
+    import pyvista as pv
+
+    faces = np.hstack([np.full((len(result.mesh.faces), 1), 3), result.mesh.faces]).astype(np.int64)
+    surface = pv.PolyData(result.mesh.vertices, faces.reshape(-1))
+    surface.point_data["radiance"] = result.vertex_radiance
+    return surface
+
+
+def write_fields(result: SceneResult, path: str | os.PathLike[str]) -> Path:
+    """Write the voxel fields to a ``.vti`` file."""
+    target = _check_writable(path, ".vti")
+    fields_image(result).save(target)
+    # The writer records each array's L2-norm range as an information key; for optical_depth, whose
+    # unreachable voxels are inf, VTK's reader cannot parse that key back and warns. The key is only
+    # a cache, so drop the ones holding inf (the arrays are base64 text and never contain the tag).
+    text = target.read_text(encoding="latin-1")
+    cleaned = re.sub(r"\s*<InformationKey name=\"L2_NORM_RANGE\"[^>]*>(?:(?!</InformationKey>).)*?inf"
+                     r"(?:(?!</InformationKey>).)*</InformationKey>", "", text, flags=re.S)
+    if cleaned != text:
+        target.write_text(cleaned, encoding="latin-1")
+    return target
+
+
+def write_surface(result: SceneResult, path: str | os.PathLike[str]) -> Path:
+    """Write the shaded surface to a ``.vtp`` file."""
+    target = _check_writable(path, ".vtp")
+    surface_mesh(result).save(target)
+    return target
+
+
+def write_json(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
+    """Write a JSON document (statistics, benchmark figures, sessions)."""
+    target = _check_writable(path, ".json")
+    target.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+    return target
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    raise TypeError(f"cannot write {type(value).__name__} as JSON")

@@ -1,0 +1,78 @@
+"""Offscreen images of a result with PyVista (no window, no Qt).
+
+The surface is coloured by the method's per-vertex radiance, tone mapped
+(exposure, sRGB); VTK's own lighting is off, since the radiance *is* the
+shading.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.camera import Camera, default_camera
+from sss_core.errors import SSSInputError
+from sss_core.radiance import tone_map
+
+if TYPE_CHECKING:
+    from sss_core.pipeline import SceneResult
+
+BACKGROUND = (0.08, 0.08, 0.1)
+
+
+def render_image(
+    result: SceneResult,
+    *,
+    camera: Camera | None = None,
+    width: int = 800,
+    height: int = 600,
+    exposure: float = 0.0,
+) -> NDArray[np.uint8]:
+    """An ``(height, width, 3)`` sRGB image of the shaded surface."""
+    import pyvista as pv
+
+    from sss_core.io import surface_mesh
+
+    if not (16 <= width <= 8192 and 16 <= height <= 8192):
+        raise SSSInputError(f"The image size must be 16 to 8192 pixels a side; got {width}x{height}.")
+    camera = camera or default_camera(result.mesh)
+    surface = surface_mesh(result)
+    surface.point_data["colour"] = tone_map(result.vertex_radiance, exposure=exposure)
+    plotter = pv.Plotter(off_screen=True, window_size=(width, height))
+    try:
+        plotter.set_background(BACKGROUND)
+        plotter.add_mesh(surface, scalars="colour", rgb=True, lighting=False, smooth_shading=True)
+        plotter.camera.position = camera.position
+        plotter.camera.focal_point = camera.focal_point
+        plotter.camera.up = camera.view_up
+        plotter.camera.view_angle = camera.view_angle
+        plotter.camera.clipping_range = (1.0, 1e5)
+        image = plotter.screenshot(return_img=True)
+    finally:
+        plotter.close()
+    return np.asarray(image)[..., :3]
+
+
+def render_png(
+    result: SceneResult,
+    path: str | os.PathLike[str],
+    *,
+    camera: Camera | None = None,
+    width: int = 800,
+    height: int = 600,
+    exposure: float = 0.0,
+) -> Path:
+    """Render the shaded surface and save it as a PNG file."""
+    from PIL import Image
+
+    target = Path(path)
+    if target.suffix.lower() != ".png":
+        raise SSSInputError(f"The image file '{target}' should end in .png.")
+    if not (target.parent if str(target.parent) else Path(".")).is_dir():
+        raise SSSInputError(f"The folder '{target.parent}' does not exist; create it or choose another path.")
+    Image.fromarray(render_image(result, camera=camera, width=width, height=height, exposure=exposure)).save(target)
+    return target

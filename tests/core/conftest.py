@@ -1,0 +1,11 @@
+from __future__ import annotations
+
+import pytest
+
+from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+
+
+@pytest.fixture(scope="session")
+def bunny_result() -> SceneResult:
+    """The bunny at a small resolution, lit from the left."""
+    return Pipeline().update(SceneSettings(model="bunny", resolution=32, shadow_map_resolution=256))

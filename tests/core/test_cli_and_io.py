@@ -1,0 +1,99 @@
+"""The ``sss`` command as a user runs it: real processes, real files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import pyvista as pv
+
+from sss_core.cli import main
+from sss_core.io import fields_image
+from sss_core.pipeline import Pipeline, SceneSettings
+
+
+def run_sss(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "sss_core.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_render_writes_every_export_with_the_interface_names(tmp_path):
+    out = run_sss("render", "--model", "sphere", "--resolution", "16", "--shadow-map", "96", "--width", "160",
+                  "--height", "120", "--out", str(tmp_path / "image.png"), "--fields", str(tmp_path / "fields.vti"),
+                  "--surface", str(tmp_path / "surface.vtp"), "--json", str(tmp_path / "stats.json"))
+    assert out.returncode == 0, out.stderr
+    fields = pv.read(tmp_path / "fields.vti")
+    for name, components in [("occupancy", 1), ("kappa", 3), ("seed_irradiance", 3), ("optical_depth", 3), ("radiance", 3)]:
+        assert name in fields.point_data
+        array = fields.point_data[name]
+        assert (array.shape[1] if array.ndim == 2 else 1) == components
+    assert fields.point_data["occupancy"].dtype == np.uint8
+    for name in ("light_intensity", "neighbourhood", "coefficient_mode", "voxel_size_mm"):
+        assert name in fields.field_data
+    assert fields.spacing[0] == pytest.approx(float(fields.field_data["voxel_size_mm"][0]))
+    surface = pv.read(tmp_path / "surface.vtp")
+    assert surface.point_data["radiance"].shape == (surface.n_points, 3)
+    stats = json.loads((tmp_path / "stats.json").read_text())
+    assert {"grid_shape", "voxel_size_mm", "occupied_voxels", "seeds", "timings_ms"} <= set(stats)
+    assert {"grid", "solve", "shade"} <= set(stats["timings_ms"])
+    image = pv.read(tmp_path / "image.png")
+    assert image.dimensions[:2] == (160, 120)
+
+
+def test_vti_point_order_matches_the_grid():
+    result = Pipeline().update(SceneSettings(model="box", resolution=10, shadow_map_resolution=64))
+    image = fields_image(result)
+    grid = result.grid
+    occupied = np.argwhere(grid.occupancy)[0]
+    point = grid.origin + occupied * grid.voxel_size
+    index = image.find_closest_point(point)
+    assert image.point_data["occupancy"][index] == 1
+    np.testing.assert_allclose(image.point_data["optical_depth"][index], result.paths.optical_depth[tuple(occupied)])
+    assert image.point_data["occupancy"][image.find_closest_point(grid.origin)] == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--model", "missing.ply"], "does not exist"),
+        (["--model", "teapot"], "Unknown model"),
+        (["--resolution", "4"], "from 8 to 512"),
+        (["--material", "jade"], "Unknown material"),
+        (["--light-dir", "0,0,0"], "non-zero"),
+        (["--light-dir", "1,2"], "three comma-separated numbers"),
+        (["--intensity", "-1"], "positive"),
+        (["--size-mm", "-5"], "positive"),
+        (["--out", "/nonexistent/folder/x.png"], "does not exist"),
+    ],
+)
+def test_bad_input_gives_one_sentence_and_exit_code_2(args, message, capsys):
+    model = [] if "--model" in args else ["--model", "sphere"]
+    code = main(["render", *model, "--resolution", "12", "--shadow-map", "64", *args])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert "Traceback" not in err and err.count("\n") == 1
+
+
+def test_a_file_that_is_not_a_mesh_fails_cleanly_in_a_real_process(tmp_path):
+    bogus = tmp_path / "bogus.stl"
+    bogus.write_bytes(b"\x00\x01garbage")
+    out = run_sss("render", "--model", str(bogus), "--resolution", "12")
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr
+    assert out.stderr.startswith("sss: ")
+
+
+def test_bench_prints_figures_beside_scipy(tmp_path, capsys):
+    code = main(["bench", "--models", "sphere", "--resolutions", "16", "--repeats", "1", "--shadow-map", "96",
+                 "--json", str(tmp_path / "bench.json")])
+    assert code == 0
+    table = capsys.readouterr().out
+    assert "scipy_solve_ms" in table and "relight_ms" in table
+    rows = json.loads((tmp_path / "bench.json").read_text())["results"]
+    row = rows[0]
+    for key in ("relight_ms", "full_ms", "solve_ms", "scipy_solve_ms", "max_rel_diff_vs_scipy"):
+        assert key in row
+    assert row["max_rel_diff_vs_scipy"] <= 1e-6

@@ -1,0 +1,125 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sss_core.data import BUILTIN_MODELS, LARGE_MODELS, find_large_model, load_box, load_model
+from sss_core.errors import SSSInputError
+from sss_core.mesh import check_and_repair, load_mesh, mesh_from_arrays, scale_to_mm
+
+
+@pytest.mark.parametrize("name", BUILTIN_MODELS)
+def test_built_in_models_are_closed_and_outward(name):
+    import pymeshlab
+
+    mesh = load_model(name)
+    assert mesh.volume() > 0
+    meshset = pymeshlab.MeshSet()
+    meshset.add_mesh(pymeshlab.Mesh(mesh.vertices, mesh.faces.astype(np.int32)))
+    topology = meshset.get_topological_measures()
+    assert topology["boundary_edges"] == 0
+    assert topology["is_mesh_two_manifold"]
+    assert check_and_repair(mesh).notes == ()
+
+
+def test_scale_to_mm_sets_the_longest_side_or_the_unit():
+    box = load_box(size=(2.0, 1.0, 0.5))
+    assert scale_to_mm(box, size_mm=50.0).longest_side == pytest.approx(50.0)
+    assert scale_to_mm(box, mm_per_unit=1000.0).longest_side == pytest.approx(2000.0)
+    with pytest.raises(SSSInputError, match="size_mm must be a positive"):
+        scale_to_mm(box, size_mm=-1.0)
+    with pytest.raises(SSSInputError, match="mm_per_unit must be a positive"):
+        scale_to_mm(box, mm_per_unit=0.0)
+
+
+def test_mesh_files_round_trip_through_pymeshlab(tmp_path):
+    import pymeshlab
+
+    box = load_box()
+    for suffix in ("ply", "obj", "stl", "off"):
+        meshset = pymeshlab.MeshSet()
+        meshset.add_mesh(pymeshlab.Mesh(box.vertices, box.faces.astype(np.int32)))
+        path = tmp_path / f"box.{suffix}"
+        meshset.save_current_mesh(str(path))
+        loaded = load_mesh(path)
+        assert check_and_repair(loaded).volume() == pytest.approx(1.0, rel=1e-5)
+
+
+def test_bad_mesh_files_give_one_sentence(tmp_path):
+    with pytest.raises(SSSInputError, match="does not exist"):
+        load_mesh(tmp_path / "missing.ply")
+    text = tmp_path / "notes.txt"
+    text.write_text("not a mesh")
+    with pytest.raises(SSSInputError, match="not a mesh file"):
+        load_mesh(text)
+    broken = tmp_path / "broken.ply"
+    broken.write_text("this is not a ply file\n")
+    with pytest.raises(SSSInputError, match="could not be read"):
+        load_mesh(broken)
+    with pytest.raises(SSSInputError, match="Unknown model"):
+        load_model("teapot")
+
+
+def test_arrays_are_validated():
+    with pytest.raises(SSSInputError, match="non-finite"):
+        mesh_from_arrays([[0, 0, 0], [1, 0, 0], [np.nan, 1, 0]], [[0, 1, 2]])
+    with pytest.raises(SSSInputError, match="empty"):
+        mesh_from_arrays(np.zeros((0, 3)), np.zeros((0, 3), int))
+    with pytest.raises(SSSInputError, match="name vertices"):
+        mesh_from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 5]])
+
+
+def test_a_box_with_a_missing_face_is_repaired_and_says_so():
+    box = load_box(divisions=2)
+    keep = np.ones(len(box.faces), dtype=bool)
+    keep[:2] = False  # open a hole of two triangles
+    opened = mesh_from_arrays(box.vertices, box.faces[keep], name="open box")
+    repaired = check_and_repair(opened)
+    assert repaired.notes and "Repaired" in repaired.notes[0]
+    assert repaired.volume() == pytest.approx(1.0, rel=1e-6)
+
+
+def test_inside_out_meshes_are_flipped():
+    box = load_box()
+    inverted = mesh_from_arrays(box.vertices, box.faces[:, ::-1], name="inverted")
+    fixed = check_and_repair(inverted)
+    assert fixed.volume() == pytest.approx(1.0)
+
+
+def test_a_surface_that_cannot_be_closed_is_refused():
+    # A strip of triangles with a long open boundary: hole closing cannot make it a solid.
+    n = 1500
+    x = np.linspace(0, 10, n)
+    vertices = np.concatenate([np.stack([x, np.zeros(n), np.zeros(n)], 1), np.stack([x, np.ones(n), np.zeros(n)], 1)])
+    i = np.arange(n - 1)
+    faces = np.concatenate([np.stack([i, i + 1, n + i], 1), np.stack([i + 1, n + i + 1, n + i], 1)])
+    with pytest.raises(SSSInputError, match="not closed"):
+        check_and_repair(mesh_from_arrays(vertices, faces, name="strip"))
+
+
+@pytest.mark.parametrize("name", LARGE_MODELS)
+def test_large_models_load_when_present(name):
+    path = find_large_model(name)
+    if path is None:
+        pytest.skip(f"{name}.ply is not in SSS_DATA_DIR or ../shared/data")
+    mesh = load_model(name)
+    assert len(mesh.faces) > 90_000
+
+
+def test_the_raw_dragon_scan_is_checked_and_repaired_or_refused():
+    path = find_large_model("dragon_raw_scan")
+    if path is None:
+        pytest.skip("dragon_raw_scan.ply is not in SSS_DATA_DIR or ../shared/data")
+    try:
+        repaired = check_and_repair(load_mesh(path))
+    except SSSInputError as error:
+        assert "not closed" in str(error)
+    else:
+        assert repaired.notes
+        assert repaired.volume() > 0
+
+
+def test_sphere_volume_is_close_to_analytic():
+    assert load_model("sphere").volume() == pytest.approx(4 / 3 * math.pi, rel=0.01)

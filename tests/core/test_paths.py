@@ -1,0 +1,124 @@
+"""The solver against scipy.sparse.csgraph.dijkstra with a virtual super-source."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import dijkstra
+
+from sss_core.errors import SSSInputError
+from sss_core.graph import scipy_graph, stencil
+from sss_core.paths import shortest_optical_paths, trace_path
+
+
+def scipy_depth(occupancy, kappa, h, seeds, depth, neighbourhood):
+    out = np.full((kappa.shape[-1], occupancy.size), np.inf)
+    for channel in range(kappa.shape[-1]):
+        matrix, nodes = scipy_graph(occupancy, kappa, h, seeds, depth[:, channel], neighbourhood=neighbourhood,
+                                    channel=channel)
+        out[channel, nodes] = dijkstra(matrix, indices=matrix.shape[0] - 1)[:-1] - 1.0
+    return out
+
+
+def random_problem(seed: int, shape=(13, 11, 9), fill=0.7, n_seeds=12, contrast=20.0):
+    rng = np.random.default_rng(seed)
+    occupancy = np.zeros(shape, dtype=bool)
+    occupancy[1:-1, 1:-1, 1:-1] = rng.random(tuple(s - 2 for s in shape)) < fill
+    kappa = rng.uniform(1.0, contrast, (*shape, 3)) * 0.05
+    seeds = rng.choice(np.flatnonzero(occupancy), n_seeds, replace=False)
+    depth = rng.uniform(0.0, 4.0, (n_seeds, 3))
+    return occupancy, kappa, 0.6, seeds, depth
+
+
+@pytest.mark.parametrize("neighbourhood", [6, 18, 26])
+@pytest.mark.parametrize("algorithm", ["buckets", "heap"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_solver_equals_scipy_on_random_heterogeneous_grids(neighbourhood, algorithm, seed):
+    occupancy, kappa, h, seeds, depth = random_problem(seed)
+    paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=neighbourhood, algorithm=algorithm)
+    assert paths.algorithm == algorithm
+    expected = scipy_depth(occupancy, kappa, h, seeds, depth, neighbourhood)
+    ours = paths.depth_by_channel.reshape(3, -1)
+    assert np.array_equal(np.isfinite(ours), np.isfinite(expected))
+    finite = np.isfinite(expected)
+    np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("neighbourhood", [6, 26])
+def test_solver_equals_scipy_on_the_bunny(bunny_result, neighbourhood):
+    grid, seeds = bunny_result.grid, bunny_result.seeds
+    paths = shortest_optical_paths(grid.occupancy, bunny_result.kappa, grid.voxel_size, seeds.voxel_index,
+                                   seeds.initial_depth, neighbourhood=neighbourhood)
+    depth = np.repeat(seeds.initial_depth[:, None], 3, axis=1)
+    expected = scipy_depth(grid.occupancy, bunny_result.kappa, grid.voxel_size, seeds.voxel_index, depth, neighbourhood)
+    ours = paths.depth_by_channel.reshape(3, -1)
+    finite = np.isfinite(expected)
+    assert finite.sum() == 3 * grid.n_occupied  # the bunny is one connected solid
+    np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9)
+
+
+def test_zero_attenuation_falls_back_to_the_heap_and_stays_exact():
+    occupancy, kappa, h, seeds, depth = random_problem(5)
+    kappa[..., 1] = 0.0  # a channel with no attenuation at all (spectralon in transport mode)
+    paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth)
+    assert paths.algorithm == "heap"
+    ours = paths.depth_by_channel.reshape(3, -1)
+    # scipy drops explicit zero weights, so give it a negligible one instead.
+    expected = scipy_depth(occupancy, np.where(kappa > 0, kappa, 1e-12), h, seeds, depth, 26)
+    finite = np.isfinite(expected)
+    assert np.array_equal(np.isfinite(ours), finite)
+    np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-9)
+
+
+def test_predecessors_form_shortest_path_trees_ending_at_seeds():
+    occupancy, kappa, h, seeds, depth = random_problem(3)
+    paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=26)
+    offsets = {tuple(o): float(np.linalg.norm(o)) for o in stencil(26)}
+    flat_kappa = kappa.reshape(-1, 3)
+    d = paths.depth_by_channel.reshape(3, -1)
+    reached = np.flatnonzero(np.isfinite(d[2]))
+    rng = np.random.default_rng(0)
+    for voxel in rng.choice(reached, 20, replace=False):
+        path = trace_path(paths, int(voxel), channel=2)
+        assert path[0] == voxel
+        assert path[-1] in set(seeds.tolist())
+        seed_row = int(np.flatnonzero(seeds == path[-1])[0])
+        total = depth[seed_row, 2]
+        for a, b in zip(path[::-1][:-1], path[::-1][1:]):
+            offset = tuple(np.subtract(np.unravel_index(b, occupancy.shape), np.unravel_index(a, occupancy.shape)))
+            total += h * offsets[offset] * (flat_kappa[a, 2] + flat_kappa[b, 2]) / 2
+            assert d[2, b] == pytest.approx(total, rel=1e-12)
+        assert d[2, voxel] == pytest.approx(total, rel=1e-12)
+
+
+def test_unreachable_voxels_are_infinite_and_have_no_path():
+    occupancy = np.zeros((8, 4, 4), dtype=bool)
+    occupancy[1:3, 1:3, 1:3] = True
+    occupancy[5:7, 1:3, 1:3] = True  # a separate island
+    seed = np.ravel_multi_index((1, 1, 1), occupancy.shape)
+    paths = shortest_optical_paths(occupancy, np.ones((*occupancy.shape, 3)), 1.0, np.array([seed]), np.zeros(1))
+    assert np.isinf(paths.optical_depth[5, 1, 1]).all()
+    assert trace_path(paths, int(np.ravel_multi_index((5, 1, 1), occupancy.shape))).size == 0
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"kappa": -1.0}, "non-negative"),
+        ({"neighbourhood": 10}, "6, 18 or 26"),
+        ({"seed_in_empty": True}, "empty voxel"),
+        ({"no_padding": True}, "padding"),
+    ],
+)
+def test_bad_solver_input_is_refused_with_a_sentence(change, message):
+    occupancy = np.zeros((5, 5, 5), dtype=bool)
+    occupancy[1:4, 1:4, 1:4] = True
+    kappa = np.ones((5, 5, 5, 3)) * change.get("kappa", 1.0)
+    seed = np.ravel_multi_index((1, 1, 1), occupancy.shape)
+    if change.get("seed_in_empty"):
+        seed = 0
+    if change.get("no_padding"):
+        occupancy[0, 0, 0] = True
+    with pytest.raises(SSSInputError, match=message):
+        shortest_optical_paths(occupancy, kappa, 1.0, np.array([seed]), np.zeros(1),
+                               neighbourhood=change.get("neighbourhood", 26))

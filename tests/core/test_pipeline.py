@@ -1,0 +1,72 @@
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sss_core.data import load_sphere
+from sss_core.errors import SSSInputError
+from sss_core.light import Light
+from sss_core.pipeline import Pipeline, SceneSettings
+
+BASE = SceneSettings(model="sphere", size_mm=20.0, resolution=20, shadow_map_resolution=96)
+
+
+@pytest.fixture()
+def pipeline():
+    p = Pipeline()
+    p.update(BASE)
+    return p
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        ({"light": Light(direction=(0.0, 1.0, 0.0))}, ("shadow", "seeds", "solve", "shade")),
+        ({"light": Light(intensity=2.0)}, ("shade",)),
+        ({"material": "skin1"}, ("material", "kappa", "solve", "shade")),
+        ({"coefficient_mode": "extinction"}, ("kappa", "solve", "shade")),
+        ({"neighbourhood": 6}, ("solve", "shade")),
+        ({"resolution": 24}, ("grid", "material", "kappa", "seeds", "solve", "shade")),
+        ({"size_mm": 30.0}, ("mesh", "grid", "material", "kappa", "shadow", "seeds", "solve", "shade")),
+        ({}, ()),
+    ],
+)
+def test_only_the_stages_that_depend_on_a_change_rerun(pipeline, change, expected):
+    result = pipeline.update(replace(BASE, **change))
+    assert result.recomputed == expected
+    assert set(result.timings_ms) == set(expected) | {"total"}
+
+
+def test_intensity_scales_radiance_without_a_new_solve(pipeline):
+    first = pipeline.update(BASE)
+    brighter = pipeline.update(replace(BASE, light=Light(intensity=3.0, colour=(1.0, 0.5, 0.25))))
+    np.testing.assert_allclose(brighter.vertex_radiance, first.vertex_radiance * [3.0, 1.5, 0.75])
+    np.testing.assert_allclose(brighter.seeds.irradiance, first.seeds.irradiance * [3.0, 1.5, 0.75])
+    assert brighter.paths is first.paths
+
+
+def test_radiance_is_exactly_the_best_seed_contribution(pipeline):
+    result = pipeline.update(BASE)
+    depth = result.paths.optical_depth
+    np.testing.assert_allclose(result.radiance, np.exp(-depth))
+    # Seeds keep at least their own irradiance.
+    flat = result.radiance.reshape(-1, 3)[result.seeds.voxel_index]
+    assert np.all(flat >= result.seeds.irradiance * (1 - 1e-12))
+
+
+def test_settings_round_trip_through_dicts():
+    settings = replace(BASE, light=Light(kind="point", position=(0.0, 0.0, 80.0), colour=(1.0, 0.9, 0.8)))
+    assert SceneSettings.from_dict(settings.to_dict()) == settings
+    with pytest.raises(SSSInputError, match="Unknown scene settings"):
+        SceneSettings.from_dict({"resolutoin": 3})
+
+
+def test_an_in_memory_mesh_can_replace_the_model():
+    pipeline = Pipeline()
+    pipeline.set_mesh("deformed", load_sphere(radius=1.0, subdivisions=3))
+    result = pipeline.update(replace(BASE, model="deformed"))
+    assert result.mesh.name == "sphere"
+    stats = result.statistics()
+    assert stats["occupied_voxels"] == result.grid.n_occupied and stats["seeds"] == len(result.seeds)
