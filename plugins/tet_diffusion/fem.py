@@ -1,0 +1,393 @@
+"""P1 finite elements for steady diffusion on a tetrahedral mesh, with the partial-current boundary.
+
+Pure arrays in, arrays out: nothing here knows about scenes, shadow maps or
+files, so the analytic tests drive it directly. See the package docstring of
+:mod:`plugins.tet_diffusion` for the equations and references.
+
+The discrete problem, per colour channel, is
+
+    (K + M + B / (2A)) φ = f
+
+with, over tetrahedra e with per-tetrahedron D_e and σa_e and linear hat
+functions v_i,
+
+    K_ij = Σ_e D_e ∫_e ∇v_i · ∇v_j dV        (stiffness)
+    M_ij = Σ_e σa_e ∫_e v_i v_j dV            (absorption mass, vol/20 · (1 + δij))
+    B_ij = ∫_Γ v_i v_j dS                     (boundary mass on the Robin faces, area/12 · (1 + δij))
+    f_i  = 2/(1 + F_dr) ∫_Γ q v_i dS          (the incident flux q that enters)
+
+Every element matrix is computed for all elements at once with numpy and
+assembled with one ``scipy.sparse.coo_matrix`` per matrix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from sss_core.errors import SSSInputError
+
+LinearSolver = Literal["auto", "direct", "amg"]
+
+#: Below this many unknowns a sparse LU (SuperLU) is quicker than building a multigrid hierarchy.
+DIRECT_SOLVER_LIMIT = 40_000
+
+# The four faces of a tetrahedron (a, b, c, d), each listed opposite one vertex.
+_TET_FACES = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]], dtype=np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class TetMesh:
+    """A tetrahedral mesh in mm.
+
+    Parameters
+    ----------
+    vertices : numpy.ndarray
+        ``(n, 3)`` float64 positions.
+    tets : numpy.ndarray
+        ``(m, 4)`` int64 vertex indices (either orientation).
+    """
+
+    vertices: NDArray[np.float64]
+    tets: NDArray[np.int64]
+    _cache: dict[str, NDArray[np.float64] | NDArray[np.int64]] = field(default_factory=dict, repr=False)
+
+    @property
+    def n_vertices(self) -> int:
+        """Number of vertices."""
+        return int(len(self.vertices))
+
+    @property
+    def n_tets(self) -> int:
+        """Number of tetrahedra."""
+        return int(len(self.tets))
+
+    def centroids(self) -> NDArray[np.float64]:
+        """Centroids of the tetrahedra, ``(m, 3)``."""
+        return self.vertices[self.tets].mean(axis=1)
+
+    def volumes(self) -> NDArray[np.float64]:
+        """Unsigned volumes of the tetrahedra, ``(m,)``."""
+        p = self.vertices[self.tets]
+        return np.abs(np.linalg.det(p[:, 1:] - p[:, :1])) / 6.0
+
+    def boundary_faces(self) -> NDArray[np.int64]:
+        """Triangles that belong to one tetrahedron only, ``(k, 3)``, oriented outwards.
+
+        Examples
+        --------
+        >>> from plugins.tet_diffusion.fem import structured_box
+        >>> structured_box((0, 0, 0), (1, 1, 1), (1, 1, 1)).boundary_faces().shape
+        (12, 3)
+        """
+        if "boundary" not in self._cache:
+            p = self.vertices[self.tets]
+            positive = np.linalg.det(p[:, 1:] - p[:, :1]) > 0
+            tets = np.where(positive[:, None], self.tets, self.tets[:, [1, 0, 2, 3]])
+            faces = tets[:, _TET_FACES].reshape(-1, 3)
+            key = np.sort(faces, axis=1)
+            _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+            self._cache["boundary"] = faces[counts[inverse.reshape(-1)] == 1]
+        return self._cache["boundary"].astype(np.int64)
+
+
+def tet_mesh_from_arrays(vertices: NDArray[np.floating], tets: NDArray[np.integer]) -> TetMesh:
+    """Validate and wrap arrays as a :class:`TetMesh`, dropping degenerate tetrahedra."""
+    v = np.ascontiguousarray(vertices, dtype=np.float64)
+    t = np.ascontiguousarray(tets, dtype=np.int64)
+    if v.ndim != 2 or v.shape[1] != 3 or t.ndim != 2 or t.shape[1] != 4 or len(t) == 0:
+        raise SSSInputError(f"A tetrahedral mesh needs (n, 3) vertices and (m, 4) tets; got {v.shape} and {t.shape}.")
+    if t.min() < 0 or t.max() >= len(v) or not np.all(np.isfinite(v)):
+        raise SSSInputError("The tetrahedral mesh names vertices it does not have or has non-finite coordinates.")
+    mesh = TetMesh(v, t)
+    volume = mesh.volumes()
+    keep = volume > 1e-12 * max(float(volume.max()), 1e-300)
+    return mesh if keep.all() else TetMesh(v, t[keep])
+
+
+def structured_box(
+    lower: tuple[float, float, float], upper: tuple[float, float, float], divisions: tuple[int, int, int]
+) -> TetMesh:
+    """A box split into ``divisions`` cells, each cut into six tetrahedra around its main diagonal.
+
+    The Kuhn (Freudenthal) subdivision: conforming, every tetrahedron the same
+    shape, so refinement by halving the cells is exactly nested. Used by the
+    analytic tests.
+
+    Examples
+    --------
+    >>> from plugins.tet_diffusion.fem import structured_box
+    >>> box = structured_box((0, 0, 0), (2, 1, 1), (2, 1, 1))
+    >>> box.n_tets, round(float(box.volumes().sum()), 12)
+    (12, 2.0)
+    """
+    nx, ny, nz = (int(d) for d in divisions)
+    if min(nx, ny, nz) < 1:
+        raise SSSInputError(f"A structured box needs at least one cell along each axis; got {divisions}.")
+    axes = [np.linspace(lo, hi, n + 1) for lo, hi, n in zip(lower, upper, (nx, ny, nz), strict=True)]
+    gx, gy, gz = np.meshgrid(*axes, indexing="ij")
+    vertices = np.column_stack([gx.ravel(), gy.ravel(), gz.ravel()])
+    index = np.arange(len(vertices)).reshape(nx + 1, ny + 1, nz + 1)
+    i, j, k = (a.ravel() for a in np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"))
+    tets = []
+    # Each of the 6 permutations of the axes gives the monotone lattice path from corner 000 to 111.
+    for order in ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)):
+        step = np.zeros(3, dtype=np.int64)
+        corners = [index[i, j, k]]
+        for axis in order:
+            step[axis] += 1
+            corners.append(index[i + step[0], j + step[1], k + step[2]])
+        tets.append(np.stack(corners, axis=1))
+    return TetMesh(vertices, np.concatenate(tets))
+
+
+def _gradients(mesh: TetMesh) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Gradients of the four hat functions per tetrahedron ``(m, 4, 3)`` and volumes ``(m,)``."""
+    p = mesh.vertices[mesh.tets]
+    edges = p[:, 1:] - p[:, :1]  # rows are p1-p0, p2-p0, p3-p0
+    determinant = np.linalg.det(edges)
+    if np.any(np.abs(determinant) <= 0):
+        raise SSSInputError("The tetrahedral mesh has flat tetrahedra; tetrahedralize it again.")
+    # λ_k for k = 1..3 has gradient = row k-1 of inv(edges)^T's columns, i.e. inv(edges)[:, :, k-1].
+    inverse = np.linalg.inv(edges)
+    grad = np.empty((mesh.n_tets, 4, 3))
+    grad[:, 1:] = np.transpose(inverse, (0, 2, 1))
+    grad[:, 0] = -grad[:, 1:].sum(axis=1)
+    return grad, np.abs(determinant) / 6.0
+
+
+def _element_pairs(cells: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    k = cells.shape[1]
+    rows = np.repeat(cells, k, axis=1).ravel()
+    cols = np.tile(cells, (1, k)).ravel()
+    return rows, cols
+
+
+def _mass_pattern(k: int) -> NDArray[np.float64]:
+    """∫ v_i v_j over a simplex of unit measure with k vertices (k = 3 triangle, 4 tetrahedron)."""
+    denominator = {3: 12.0, 4: 20.0}[k]
+    return (np.ones((k, k)) + np.eye(k)) / denominator
+
+
+def stiffness_and_mass(
+    mesh: TetMesh, diffusion: NDArray[np.floating], absorption: NDArray[np.floating]
+) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """Assemble K (with D per tetrahedron) and M (with σa per tetrahedron) as CSR matrices."""
+    diffusion = np.asarray(diffusion, dtype=np.float64).reshape(-1)
+    absorption = np.asarray(absorption, dtype=np.float64).reshape(-1)
+    if len(diffusion) != mesh.n_tets or len(absorption) != mesh.n_tets:
+        raise SSSInputError(
+            f"Coefficients must be given per tetrahedron ({mesh.n_tets}); got {len(diffusion)} and {len(absorption)}."
+        )
+    grad, volume = _gradients(mesh)
+    local_k = np.einsum("eia,eja->eij", grad, grad) * (volume * diffusion)[:, None, None]
+    local_m = _mass_pattern(4)[None] * (volume * absorption)[:, None, None]
+    rows, cols = _element_pairs(mesh.tets)
+    n = mesh.n_vertices
+    stiffness = sp.coo_matrix((local_k.ravel(), (rows, cols)), shape=(n, n)).tocsr()
+    mass = sp.coo_matrix((local_m.ravel(), (rows, cols)), shape=(n, n)).tocsr()
+    return stiffness, mass
+
+
+def face_areas(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Areas of triangles, ``(k,)``."""
+    p = vertices[faces]
+    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+
+
+def boundary_mass(mesh: TetMesh, faces: NDArray[np.int64] | None = None) -> sp.csr_matrix:
+    """B_ij = ∫ v_i v_j dS over ``faces`` (default: the whole boundary)."""
+    faces = mesh.boundary_faces() if faces is None else np.asarray(faces, dtype=np.int64)
+    local = _mass_pattern(3)[None] * face_areas(mesh.vertices, faces)[:, None, None]
+    rows, cols = _element_pairs(faces)
+    n = mesh.n_vertices
+    return sp.coo_matrix((local.ravel(), (rows, cols)), shape=(n, n)).tocsr()
+
+
+def lumped_boundary_area(mesh: TetMesh, faces: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
+    """A third of the area of the boundary triangles around each vertex (0 inside), ``(n,)``."""
+    faces = mesh.boundary_faces() if faces is None else np.asarray(faces, dtype=np.int64)
+    areas = np.repeat(face_areas(mesh.vertices, faces) / 3.0, 3)
+    return np.bincount(faces.ravel(), weights=areas, minlength=mesh.n_vertices).astype(np.float64)
+
+
+def diffuse_fresnel_reflectance(eta: float) -> float:
+    """F_dr, the internal diffuse Fresnel reflectance (Egan and Hilgeman's fit, as in Jensen et al. 2001).
+
+    Exactly 0 for ``eta == 1`` (index matched), where the fit itself is not.
+
+    Examples
+    --------
+    >>> from plugins.tet_diffusion.fem import diffuse_fresnel_reflectance
+    >>> diffuse_fresnel_reflectance(1.0), round(diffuse_fresnel_reflectance(1.3), 3)
+    (0.0, 0.445)
+    """
+    if not np.isfinite(eta) or eta <= 0:
+        raise SSSInputError(f"The relative index of refraction must be a positive number; got {eta}.")
+    if eta == 1.0:
+        return 0.0
+    return float(-1.440 / eta**2 + 0.710 / eta + 0.668 + 0.0636 * eta)
+
+
+def boundary_coefficient_a(eta: float) -> float:
+    """A = (1 + F_dr) / (1 − F_dr), 1 when index matched."""
+    reflectance = diffuse_fresnel_reflectance(eta)
+    return (1.0 + reflectance) / (1.0 - reflectance)
+
+
+def fresnel_transmittance(cos_incident: NDArray[np.floating], eta: float) -> NDArray[np.float64]:
+    """1 − F_r(θ) for unpolarized light entering a medium of relative index ``eta``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plugins.tet_diffusion.fem import fresnel_transmittance
+    >>> np.round(fresnel_transmittance(np.array([1.0, 0.5]), 1.5), 3)
+    array([0.96 , 0.911])
+    """
+    cos_i = np.clip(np.asarray(cos_incident, dtype=np.float64), 0.0, 1.0)
+    if eta == 1.0:
+        return np.ones_like(cos_i)
+    sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_i**2)) / eta
+    cos_t = np.sqrt(np.maximum(0.0, 1.0 - sin_t**2))
+    r_s = ((cos_i - eta * cos_t) / (cos_i + eta * cos_t)) ** 2
+    r_p = ((eta * cos_i - cos_t) / (eta * cos_i + cos_t)) ** 2
+    reflectance = np.where(sin_t >= 1.0, 1.0, 0.5 * (r_s + r_p))
+    return 1.0 - reflectance
+
+
+def solve_diffusion(
+    mesh: TetMesh,
+    sigma_s_prime: NDArray[np.floating],
+    sigma_a: NDArray[np.floating],
+    boundary_flux: NDArray[np.floating],
+    *,
+    eta: float = 1.0,
+    robin_faces: NDArray[np.int64] | None = None,
+    solver: LinearSolver = "auto",
+    tolerance: float = 1e-10,
+) -> NDArray[np.float64]:
+    """Fluence φ at the vertices for coefficients per tetrahedron and the inward flux at the boundary.
+
+    Parameters
+    ----------
+    mesh : TetMesh
+    sigma_s_prime, sigma_a : numpy.ndarray
+        ``(m,)`` or ``(m, C)`` reduced scattering and absorption per tetrahedron, mm⁻¹.
+    boundary_flux : numpy.ndarray
+        ``(n,)`` or ``(n, C)``: the load ∫_Γ q v_i dS of the transmitted incident
+        flux q (W mm⁻²) per vertex, e.g. ``boundary_mass(mesh, faces) @ q`` or
+        point loads from sampled hits. The factor 2/(1 + F_dr) is applied here.
+    eta : float, default: 1.0
+        Relative index of refraction; 1 is index matched (A = 1).
+    robin_faces : numpy.ndarray, optional
+        Boundary triangles that carry the partial-current condition (default:
+        all of them). Faces left out have zero flux, a mirror symmetry plane.
+    solver : {"auto", "direct", "amg"}, default: "auto"
+        SuperLU, or conjugate gradients preconditioned by smoothed-aggregation
+        multigrid (pyamg); "auto" picks by size.
+    tolerance : float, default: 1e-10
+        Relative residual for the iterative solver.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, C)`` fluence φ (W mm⁻²).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plugins.tet_diffusion.fem import boundary_mass, structured_box, solve_diffusion
+    >>> box = structured_box((0, 0, 0), (1, 1, 1), (2, 2, 2))
+    >>> phi = solve_diffusion(box, np.full(box.n_tets, 1.0), np.full(box.n_tets, 0.0),
+    ...                       boundary_mass(box) @ np.ones(box.n_vertices))
+    >>> bool(np.allclose(phi, 4.0))  # no absorption: φ = 4q everywhere, whatever D is
+    True
+    """
+    s = np.asarray(sigma_s_prime, dtype=np.float64)
+    a = np.asarray(sigma_a, dtype=np.float64)
+    f = np.asarray(boundary_flux, dtype=np.float64)
+    s = s[:, None] if s.ndim == 1 else s
+    a = a[:, None] if a.ndim == 1 else a
+    f = f[:, None] if f.ndim == 1 else f
+    channels = max(s.shape[1], a.shape[1], f.shape[1])
+    s, a = np.broadcast_to(s, (mesh.n_tets, channels)), np.broadcast_to(a, (mesh.n_tets, channels))
+    f = np.broadcast_to(f, (mesh.n_vertices, channels))
+    if np.any(~np.isfinite(s)) or np.any(~np.isfinite(a)) or np.any(s < 0) or np.any(a < 0):
+        raise SSSInputError("The scattering and absorption coefficients must be finite and non-negative.")
+    extinction = s + a
+    if np.any(extinction <= 0):
+        raise SSSInputError("Diffusion needs σs' + σa > 0 everywhere; the material has a tetrahedron with neither.")
+    reflectance = diffuse_fresnel_reflectance(eta)
+    coefficient_a = (1.0 + reflectance) / (1.0 - reflectance)
+    robin = boundary_mass(mesh, robin_faces) / (2.0 * coefficient_a)
+    phi = np.empty((mesh.n_vertices, channels))
+    for channel in range(channels):
+        stiffness, mass = stiffness_and_mass(mesh, 1.0 / (3.0 * extinction[:, channel]), a[:, channel])
+        system = (stiffness + mass + robin).tocsr()
+        rhs = f[:, channel] * (2.0 / (1.0 + reflectance))
+        phi[:, channel] = _linear_solve(system, rhs, solver=solver, tolerance=tolerance)
+    return phi
+
+
+def _linear_solve(system: sp.csr_matrix, rhs: NDArray[np.float64], *, solver: LinearSolver,
+                  tolerance: float) -> NDArray[np.float64]:
+    if solver not in ("auto", "direct", "amg"):
+        raise SSSInputError(f"Unknown linear solver '{solver}'; use 'auto', 'direct' or 'amg'.")
+    if solver == "direct" or (solver == "auto" and system.shape[0] <= DIRECT_SOLVER_LIMIT):
+        import scipy.sparse.linalg as spla
+
+        return np.asarray(spla.spsolve(system.tocsc(), rhs), dtype=np.float64)
+    import pyamg
+
+    hierarchy = pyamg.smoothed_aggregation_solver(system, symmetry="symmetric")
+    residuals: list[float] = []
+    x = hierarchy.solve(rhs, tol=tolerance, accel="cg", maxiter=500, residuals=residuals)
+    if residuals and residuals[-1] > 1e3 * tolerance * max(residuals[0], 1e-300):
+        raise RuntimeError(f"The multigrid solve did not converge (relative residual {residuals[-1] / residuals[0]:.2e}).")
+    return np.asarray(x, dtype=np.float64)
+
+
+def radiant_exitance(
+    phi: NDArray[np.floating], incident_flux: NDArray[np.floating], *, eta: float = 1.0
+) -> NDArray[np.float64]:
+    """The flux leaving the surface, M = (φ/2 − q) / A, clipped at 0 (see the package docstring).
+
+    ``incident_flux`` is the transmitted incident flux density q at the same
+    points (0 where unlit).
+    """
+    coefficient_a = boundary_coefficient_a(eta)
+    return np.maximum(0.0, (np.asarray(phi) / 2.0 - np.asarray(incident_flux)) / coefficient_a)
+
+
+def slab_fluence(
+    depth: NDArray[np.floating], *, thickness: float, sigma_s_prime: float, sigma_a: float, flux: float = 1.0,
+    eta: float = 1.0,
+) -> NDArray[np.float64]:
+    """The exact φ(z) of an infinitely wide slab ``0 ≤ z ≤ thickness`` whose face z = 0 receives ``flux``.
+
+    Solves φ'' = φ / L², L² = D / σa, with φ − 2AD φ' = 4q/(1 − F_dr) at z = 0
+    and φ + 2AD φ' = 0 at z = thickness (the partial-current conditions with
+    outward normals −z and +z).
+
+    Examples
+    --------
+    >>> from plugins.tet_diffusion.fem import slab_fluence
+    >>> round(float(slab_fluence(0.0, thickness=1e3, sigma_s_prime=1.0, sigma_a=1e-2)), 4)
+    3.5878
+    """
+    z = np.asarray(depth, dtype=np.float64)
+    diffusion = 1.0 / (3.0 * (sigma_s_prime + sigma_a))
+    reflectance = diffuse_fresnel_reflectance(eta)
+    coefficient_a = (1.0 + reflectance) / (1.0 - reflectance)
+    length = np.sqrt(diffusion / sigma_a)
+    k = 2.0 * coefficient_a * diffusion / length
+    # φ = c1 exp(−z/L) + c2 exp((z − d)/L), written so that neither exponential overflows.
+    decay = np.exp(-thickness / length)
+    matrix = np.array([[1.0 + k, decay * (1.0 - k)], [decay * (1.0 - k), 1.0 + k]])
+    c1, c2 = np.linalg.solve(matrix, np.array([4.0 * flux / (1.0 - reflectance), 0.0]))
+    return np.asarray(c1 * np.exp(-z / length) + c2 * np.exp((z - thickness) / length), dtype=np.float64)

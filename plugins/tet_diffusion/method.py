@@ -1,0 +1,236 @@
+"""The tetrahedral diffusion comparison method: scene in, radiant exitance per scene-mesh vertex out."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from plugins.tet_diffusion.fem import (
+    TetMesh,
+    boundary_coefficient_a,
+    fresnel_transmittance,
+    lumped_boundary_area,
+    radiant_exitance,
+    solve_diffusion,
+)
+from plugins.tet_diffusion.mesher import TetSettings, tetrahedralize
+from sss_core.errors import SSSInputError
+from sss_core.plugins import MethodEstimate, ProgressCallback
+from sss_core.radiance import sample_at_points
+
+if TYPE_CHECKING:
+    from sss_core.camera import Camera
+    from sss_core.light import ShadowMap
+    from sss_core.mesh import Mesh
+    from sss_core.pipeline import SceneResult
+
+#: Options :meth:`TetDiffusionMethod.estimate` accepts, with their defaults.
+DEFAULT_OPTIONS: dict[str, Any] = {
+    "target_faces": 5000,
+    "edge_length_fac": 0.03,
+    "stop_energy": 100.0,
+    "epsilon": 1e-3,
+    "eta": 1.0,
+    "solver": "auto",
+    "use_cache": True,
+    "volume": True,
+}
+
+
+def hit_power(mesh: Mesh, shadow_map: ShadowMap, light_kind: str, light_position: NDArray[np.float64],
+              rgb_intensity: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Lit shadow-map hits, their N·L and the power (W) each carries, ``(k, 3)``, ``(k,)``, ``(k, 3)``.
+
+    A pixel of a directional light's orthographic map covers the same area
+    ``(2 r / n)²`` of the plane facing the light, so it carries
+    ``I · (2 r / n)²`` whatever the slope of the surface it lands on (the
+    ``N·L`` of ``E = I N·L`` is undone by the footprint ``1 / N·L``). A point
+    light's pixel covers the solid angle ``(2 tan(half) / n)² cos³θ`` and
+    carries ``I`` times that. ``r`` and ``half`` are the bounding sphere and
+    cone :func:`~sss_core.light.render_shadow_map` frames the object with.
+    """
+    lit = shadow_map.lit
+    points = shadow_map.position[lit].astype(np.float64)
+    n_dot_l = shadow_map.n_dot_l[lit].astype(np.float64)
+    n = shadow_map.data.shape[0]
+    lower, upper = mesh.bounds
+    centre = (lower + upper) / 2.0
+    radius = float(np.linalg.norm(mesh.vertices - centre, axis=1).max()) * 1.001
+    if light_kind == "directional":
+        measure = np.full(len(points), (2.0 * radius / n) ** 2)
+    else:
+        eye = np.asarray(light_position, dtype=np.float64)
+        to_centre = centre - eye
+        distance = float(np.linalg.norm(to_centre))
+        half = np.tan(np.arcsin(min(radius / distance, 1.0)))
+        rays = points - eye
+        cos_theta = rays @ (to_centre / distance) / np.linalg.norm(rays, axis=1)
+        measure = (2.0 * half / n) ** 2 * cos_theta**3
+    return points, n_dot_l, measure[:, None] * np.asarray(rgb_intensity, dtype=np.float64)[None, :]
+
+
+def material_at_tets(scene: SceneResult, tet_mesh: TetMesh) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """σs' and σa ``(m, 3)`` per tetrahedron: the scene's voxel material interpolated at the centroids.
+
+    Only occupied voxels take part (:func:`sss_core.radiance.sample_at_points`),
+    so a tetrahedron at the surface is not diluted by the empty voxels outside.
+    """
+    centroids = tet_mesh.centroids()
+    sigma_s_prime = sample_at_points(scene.grid, scene.material.sigma_s_prime, centroids)
+    sigma_a = sample_at_points(scene.grid, scene.material.sigma_a, centroids)
+    return sigma_s_prime, sigma_a
+
+
+def _closest_on_surface(vertices: NDArray[np.float64], faces: NDArray[np.int64],
+                        points: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """For each point, the nearest triangle and the barycentric weights of the nearest point on it."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(vertices.astype(np.float32)),  # type: ignore[call-overload]
+                        o3d.core.Tensor(faces.astype(np.uint32)))  # type: ignore[call-overload]
+    closest = scene.compute_closest_points(o3d.core.Tensor(points.astype(np.float32)))  # type: ignore[call-overload]
+    triangle = closest["primitive_ids"].numpy().astype(np.int64)
+    uv = closest["primitive_uvs"].numpy().astype(np.float64)
+    weights = np.column_stack([1.0 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]])
+    return triangle, np.clip(weights, 0.0, 1.0)
+
+
+def boundary_source(tet_mesh: TetMesh, points: NDArray[np.float64], power: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The load vector ∫ q v_i dS of point sources of ``power`` (k, C) at ``points`` snapped onto the boundary."""
+    faces = tet_mesh.boundary_faces()
+    load = np.zeros((tet_mesh.n_vertices, power.shape[1]))
+    if len(points) == 0:
+        return load
+    triangle, weights = _closest_on_surface(tet_mesh.vertices, faces, points)
+    corners = faces[triangle]
+    for corner in range(3):
+        for channel in range(power.shape[1]):
+            load[:, channel] += np.bincount(corners[:, corner], weights=weights[:, corner] * power[:, channel],
+                                            minlength=tet_mesh.n_vertices)
+    return load
+
+
+def _sample_volume(tet_mesh: TetMesh, values: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Linear interpolation of vertex values at points (VTK probe); points outside take the nearest vertex."""
+    import pyvista as pv
+    from scipy.spatial import cKDTree
+
+    grid = pv.UnstructuredGrid({pv.CellType.TETRA: tet_mesh.tets}, tet_mesh.vertices)
+    grid.point_data["values"] = values
+    probed = pv.PolyData(points).sample(grid)
+    out = np.asarray(probed.point_data["values"], dtype=np.float64).reshape(len(points), -1)
+    valid = np.asarray(probed.point_data["vtkValidPointMask"]).astype(bool)
+    if (~valid).any():
+        _, nearest = cKDTree(tet_mesh.vertices).query(points[~valid])
+        out[~valid] = values[nearest]
+    return out
+
+
+class TetDiffusionMethod:
+    """Steady diffusion on a tetrahedral mesh of the object (see :mod:`plugins.tet_diffusion`).
+
+    Options (all optional, passed as ``options={...}`` to :meth:`estimate`):
+    ``target_faces`` (5000), ``edge_length_fac`` (0.03), ``stop_energy``
+    (100), ``epsilon`` (1e-3) for the mesh; ``eta`` (1.0, index matched) for
+    the boundary; ``solver`` ("auto", "direct" or "amg"); ``use_cache``
+    (True); ``volume`` (True: also sample the field on the voxel grid).
+    """
+
+    name = "tet-diffusion"
+    label = "Diffusion, P1 FEM on tetrahedra"
+
+    def estimate(
+        self,
+        scene: SceneResult,
+        *,
+        camera: Camera | None = None,
+        options: Mapping[str, Any] | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> MethodEstimate:
+        """Radiant exitance per scene-mesh vertex and mean radiance φ/4π on the occupied voxels."""
+        settings = dict(DEFAULT_OPTIONS)
+        unknown = set(options or {}) - set(settings)
+        if unknown:
+            raise SSSInputError(
+                f"Unknown tet-diffusion options {sorted(unknown)}; the known ones are {sorted(DEFAULT_OPTIONS)}."
+            )
+        settings.update(options or {})
+        report = progress or (lambda fraction, message: None)
+        eta = float(settings["eta"])
+        coefficient_a = boundary_coefficient_a(eta)
+        tet_settings = TetSettings(
+            target_faces=int(settings["target_faces"]), edge_length_fac=float(settings["edge_length_fac"]),
+            stop_energy=float(settings["stop_energy"]), epsilon=float(settings["epsilon"]),
+        )
+        timings: dict[str, float] = {}
+
+        def mesher_progress(fraction: float, message: str) -> None:
+            report(0.6 * fraction, message)
+
+        start = time.perf_counter()
+        tet_mesh, mesh_info = tetrahedralize(scene.mesh, tet_settings, use_cache=bool(settings["use_cache"]),
+                                             progress=mesher_progress)
+        timings["tet_mesh"] = (time.perf_counter() - start) * 1000.0
+        timings.update({f"tet_mesh_{k}": v for k, v in mesh_info.pop("timings_ms").items()})
+
+        report(0.62, "sampling the material at the tetrahedra")
+        start = time.perf_counter()
+        sigma_s_prime, sigma_a = material_at_tets(scene, tet_mesh)
+        timings["coefficients"] = (time.perf_counter() - start) * 1000.0
+
+        report(0.66, "putting the shadow-map light on the boundary")
+        start = time.perf_counter()
+        light = scene.settings.light
+        points, n_dot_l, power = hit_power(scene.mesh, scene.shadow_map, light.kind,
+                                           np.asarray(light.position, dtype=np.float64), light.rgb_intensity)
+        power = power * fresnel_transmittance(n_dot_l, eta)[:, None]
+        load = boundary_source(tet_mesh, points, power)
+        boundary_faces = tet_mesh.boundary_faces()
+        area = lumped_boundary_area(tet_mesh, boundary_faces)
+        on_boundary = area > 0
+        incident_flux = np.zeros_like(load)
+        incident_flux[on_boundary] = load[on_boundary] / area[on_boundary, None]
+        timings["source"] = (time.perf_counter() - start) * 1000.0
+
+        report(0.7, f"solving diffusion on {tet_mesh.n_vertices} vertices, {tet_mesh.n_tets} tetrahedra")
+        start = time.perf_counter()
+        phi = solve_diffusion(tet_mesh, sigma_s_prime, sigma_a, load, eta=eta, solver=settings["solver"])
+        timings["solve"] = (time.perf_counter() - start) * 1000.0
+
+        report(0.9, "radiant exitance at the surface")
+        start = time.perf_counter()
+        exitance = radiant_exitance(phi, incident_flux, eta=eta)
+        triangle, weights = _closest_on_surface(tet_mesh.vertices, boundary_faces, scene.mesh.vertices)
+        vertex_exitance = np.einsum("vk,vkc->vc", weights, exitance[boundary_faces[triangle]])
+        timings["exitance"] = (time.perf_counter() - start) * 1000.0
+
+        volume: NDArray[np.float64] | None = None
+        if settings["volume"]:
+            report(0.94, "sampling the fluence on the voxel grid")
+            start = time.perf_counter()
+            occupied = np.flatnonzero(scene.grid.occupancy)
+            volume = np.zeros((*scene.grid.shape, phi.shape[1]))
+            volume.reshape(-1, phi.shape[1])[occupied] = _sample_volume(
+                tet_mesh, phi / (4.0 * np.pi), scene.grid.centres(occupied)
+            )
+            timings["volume"] = (time.perf_counter() - start) * 1000.0
+        report(1.0, "diffusion done")
+        diagonal = float(np.linalg.norm(np.subtract(*scene.mesh.bounds[::-1])))
+        info = {
+            **mesh_info,
+            "tet_vertices": tet_mesh.n_vertices,
+            "tets": tet_mesh.n_tets,
+            "boundary_faces": int(len(boundary_faces)),
+            "edge_length_mm": tet_settings.edge_length_fac * diagonal,
+            "eta": eta,
+            "boundary_A": coefficient_a,
+            "incident_power_w": power.sum(axis=0).tolist(),
+            "lit_hits": int(len(points)),
+            "exitance": "M = (phi/2 - q)/A per scene vertex (W mm^-2); volume is phi/(4 pi)",
+        }
+        return MethodEstimate(vertex_radiance=vertex_exitance, volume_radiance=volume, timings_ms=timings, info=info)
