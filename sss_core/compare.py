@@ -352,8 +352,10 @@ def write_panel(
     norm = float(np.quantile(ref_lum[mask], 0.99)) if mask.any() else 1.0
     norm = norm if norm > 0 else 1.0
     columns = len(results)
-    figure, axes = plt.subplots(2, columns, figsize=(columns * width / 100.0, 2 * height / 100.0 + 0.8), dpi=100,
-                                squeeze=False)
+    tile_width = max(width / 100.0, 3.6)  # inches; room for the titles however small the images
+    tile_height = tile_width * height / width
+    figure, axes = plt.subplots(2, columns, figsize=(columns * tile_width, 2 * tile_height + 1.4), dpi=100,
+                                squeeze=False, layout="constrained")
     colour_map = None
     for column, (name, result) in enumerate(results.items()):
         top, bottom = axes[0, column], axes[1, column]
@@ -372,13 +374,13 @@ def write_panel(
             ratio = np.where(mask, ratio, np.nan)
             colour_map = bottom.imshow(ratio, cmap="RdBu_r", vmin=-stops, vmax=stops)
             assert result.metrics is not None
-            bottom.set_title(f"log2({name} / {comparison.reference}): rel. RMSE {result.metrics['relative_rmse']:.3f}, "
+            bottom.set_title(f"log2({name} / {comparison.reference})\nrel. RMSE {result.metrics['relative_rmse']:.3f}, "
                              f"corr(log L) {result.metrics['correlation_log_luminance']:.3f}", fontsize=8)
         for axis in (top, bottom):
             axis.set_xticks([])
             axis.set_yticks([])
     if colour_map is not None:
-        bar = figure.colorbar(colour_map, ax=list(axes[1]), orientation="horizontal", fraction=0.05, pad=0.04)
+        bar = figure.colorbar(colour_map, ax=list(axes[1]), orientation="horizontal", fraction=0.05, shrink=0.6)
         bar.set_label("stops (log2 ratio of luminance after the best scale)", fontsize=8)
     figure.suptitle(f"{comparison.scene.mesh.name}, {comparison.scene.material.description}: "
                     f"compared in {comparison.space} space against {comparison.reference}", fontsize=10)
