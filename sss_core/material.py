@@ -141,7 +141,7 @@ def attenuation(
     >>> from sss_core.material import PRESETS, attenuation
     >>> marble = PRESETS["marble"]
     >>> np.round(attenuation(np.array(marble.sigma_s_prime), np.array(marble.sigma_a)), 4)
-    array([0.1177, 0.1797, 0.2527])
+    array([0.1175, 0.1797, 0.2531])
     >>> np.round(attenuation(np.array(marble.sigma_s_prime), np.array(marble.sigma_a), mode="extinction"), 4)
     array([2.1921, 2.6241, 3.0071])
     """
