@@ -1,0 +1,494 @@
+"""A path-traced reference with Mitsuba 3's volumetric path tracer (``volpath``).
+
+The scene is the project's scene, unchanged:
+
+- **Mesh**: the scene mesh in mm, passed to Mitsuba as arrays (no file).
+- **Medium**: inside the mesh, σt = σa + σs' and single-scattering albedo
+  σs' / σt per channel with an isotropic phase function (the similarity
+  relation: the reduced coefficients with g = 0 have the same diffusion limit
+  as the measured medium), ``scale`` 1 because lengths are already mm.
+  Homogeneous materials give a ``homogeneous`` medium; heterogeneous ones a
+  ``heterogeneous`` medium whose σt and albedo are ``gridvolume`` s built from
+  the voxel coefficients (empty voxels take their nearest occupied voxel's
+  value so that trilinear lookups do not fade at the surface).
+- **Boundary**: ``index-matched`` (default) is a ``null`` BSDF, as in the
+  method, which has no Fresnel terms. ``dielectric`` is a *rough* dielectric
+  (GGX, ``roughness`` 0.05 by default, η from ``eta``: 1.5 for marble, 1.3
+  otherwise). A smooth dielectric would be black: the directional and point
+  lights are delta lights, which neither a shadow ray through a refracting
+  surface nor a sampled refracted path can ever reach.
+- **Light**: a directional light becomes Mitsuba's ``directional`` emitter with
+  ``irradiance`` I (direction −L: the way the light travels); a point light
+  the ``point`` emitter with ``intensity`` I at its position.
+- **Camera**: by default every sample of pixel (row, col) is the ray
+  ``Camera.rays(width, height)[row, col]`` through the pixel centre, exactly
+  the rays of :func:`sss_core.raster.render_linear_image`, so the reference
+  and a rasterized method agree pixel by pixel, silhouette included.
+  ``sampling="sensor"`` uses Mitsuba's own ``perspective`` sensor instead
+  (``fov`` = view angle, ``fov_axis`` "y", box filter over each pixel: edges
+  are anti-aliased); the scalar fallback variant always does this.
+
+Colour. volpath samples distances with one channel's σt and has no spectral
+MIS (its documentation says so), which is noisy for media whose σt varies
+with colour, as all the presets do. So each RGB channel is rendered on its
+own with a grey medium and emitter; in the ``llvm_ad_mono`` variant that costs
+about what one RGB render costs.
+
+Depth. Marble's albedo is 0.999: light makes thousands of scattering events
+before it leaves a 50 mm object, most of all when back-lit. ``max_depth``
+defaults to 4096 and Russian roulette starts only at ``max_depth`` (volpath's
+default, depth 5, kills deep paths with probability ≥ 5% per event and leaves
+a back-lit image to a few huge-weight samples).
+
+Noise. The image is the mean of passes of ``pass_spp`` samples; the standard
+error per pixel is estimated from the spread of the passes, and
+``info["relative_noise"]`` is its mean over the mask divided by the mean
+luminance over the mask.
+
+Vertex radiance. The estimate's ``vertex_radiance`` holds, at each vertex
+visible from the camera, the reference pixel it projects to; 0 at hidden
+vertices (``info["visible_vertices"]`` says how many). The ``image`` is the
+reference; the per-vertex values are for display only.
+
+Results are cached on disk (``$SSS_CACHE_DIR`` or ``~/.cache/sss-explorer``,
+folder ``path-traced``) keyed by a hash of the mesh arrays, the material
+coefficients, the light, the camera, the resolved options and the Mitsuba
+version and variant.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from plugins.path_traced.mitsuba_env import mitsuba
+from sss_core.camera import Camera, default_camera
+from sss_core.errors import SSSInputError
+from sss_core.plugins import MethodEstimate, ProgressCallback
+
+if TYPE_CHECKING:
+    from sss_core.pipeline import SceneResult
+
+CACHE_FORMAT = 1
+BOUNDARIES = ("index-matched", "dielectric")
+SAMPLINGS = ("pixel-centre", "sensor")
+MEDIA = ("auto", "grid")
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+@dataclass(frozen=True)
+class PathTracedOptions:
+    """The options of the path-traced reference (all keyword options of ``estimate``).
+
+    Parameters
+    ----------
+    spp : int, default: 64
+        Samples per pixel and channel.
+    width, height : int, default: 160, 120
+    max_depth : int, default: 4096
+        Longest path (scattering events plus surface crossings).
+    rr_depth : int, optional
+        Depth where Russian roulette starts; default ``max_depth`` (none).
+    boundary : {"index-matched", "dielectric"}, default: "index-matched"
+    eta : float, optional
+        Relative index of refraction for ``dielectric``; default 1.5 for marble, 1.3 otherwise.
+    roughness : float, default: 0.05
+        GGX roughness of the dielectric boundary.
+    pass_spp : int, default: 4
+        Samples per pixel in one pass; progress is reported after each pass.
+    sampling : {"pixel-centre", "sensor"}, default: "pixel-centre"
+    medium : {"auto", "grid"}, default: "auto"
+        ``grid`` forces the grid medium even for a homogeneous material.
+    seed : int, default: 0
+    cache : bool, default: True
+    """
+
+    spp: int = 64
+    width: int = 160
+    height: int = 120
+    max_depth: int = 4096
+    rr_depth: int | None = None
+    boundary: str = "index-matched"
+    eta: float | None = None
+    roughness: float = 0.05
+    pass_spp: int = 4
+    sampling: str = "pixel-centre"
+    medium: str = "auto"
+    seed: int = 0
+    cache: bool = True
+
+    @staticmethod
+    def from_mapping(options: Mapping[str, Any] | None, *, material: str) -> PathTracedOptions:
+        """Validate ``options`` and fill in the defaults that depend on the material."""
+        values = dict(options or {})
+        known = set(PathTracedOptions.__dataclass_fields__)
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise SSSInputError(f"Unknown path-traced options {unknown}; known ones are {sorted(known)}.")
+        for name in ("spp", "width", "height", "max_depth", "pass_spp", "seed"):
+            if name in values:
+                values[name] = _whole(values[name], name, minimum=0 if name == "seed" else 1)
+        if values.get("rr_depth") is not None:
+            values["rr_depth"] = _whole(values["rr_depth"], "rr_depth", minimum=1)
+        for name in ("width", "height"):
+            if values.get(name, 1) > 8192:
+                raise SSSInputError(f"The path-traced image {name} must be at most 8192 pixels; got {values[name]}.")
+        _choice(values.get("boundary", "index-matched"), "boundary", BOUNDARIES)
+        _choice(values.get("sampling", "pixel-centre"), "sampling", SAMPLINGS)
+        _choice(values.get("medium", "auto"), "medium", MEDIA)
+        if values.get("eta") is None:
+            values["eta"] = 1.5 if material.split(":")[-1].split("+")[0] == "marble" else 1.3
+        eta = float(values["eta"])
+        if not np.isfinite(eta) or not 1.0 <= eta <= 3.0:
+            raise SSSInputError(f"The index of refraction eta must be from 1 to 3; got {values['eta']}.")
+        values["eta"] = eta
+        roughness = float(values.get("roughness", 0.05))
+        if not np.isfinite(roughness) or not 0.001 <= roughness <= 1.0:
+            raise SSSInputError(f"The dielectric roughness must be from 0.001 to 1; got {values.get('roughness')}.")
+        values["roughness"] = roughness
+        values["cache"] = bool(values.get("cache", True))
+        resolved = PathTracedOptions(**values)
+        if resolved.rr_depth is None:
+            resolved = PathTracedOptions(**{**asdict(resolved), "rr_depth": resolved.max_depth})
+        return resolved
+
+
+def _whole(value: Any, name: str, *, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < minimum:
+        raise SSSInputError(f"The path-traced option {name} must be a whole number of at least {minimum}; got {value!r}.")
+    return int(value)
+
+
+def _choice(value: Any, name: str, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise SSSInputError(f"Unknown path-traced {name} '{value}'; use one of {', '.join(choices)}.")
+
+
+def cache_dir() -> Path:
+    """Where cached references are kept: ``$SSS_CACHE_DIR/path-traced`` or ``~/.cache/sss-explorer/path-traced``."""
+    root = os.environ.get("SSS_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "sss-explorer")
+    return Path(root) / "path-traced"
+
+
+def _digest(*arrays: NDArray[Any]) -> str:
+    h = hashlib.sha256()
+    for array in arrays:
+        contiguous = np.ascontiguousarray(array)
+        h.update(str((contiguous.dtype.str, contiguous.shape)).encode())
+        h.update(contiguous.tobytes())
+    return h.hexdigest()
+
+
+def _channel_coefficients(scene: SceneResult) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Homogeneous σs' and σa ``(3,)`` from the occupied voxels (they are all equal for a preset)."""
+    occupied = scene.grid.occupancy
+    return scene.material.sigma_s_prime[occupied][0].astype(np.float64), scene.material.sigma_a[occupied][0].astype(np.float64)
+
+
+def scene_key(scene: SceneResult, camera: Camera, options: PathTracedOptions, variant: str, version: str) -> str:
+    """The cache key: a hash of everything that changes the rendered image."""
+    light = scene.settings.light
+    material: dict[str, Any] = {"homogeneous": bool(scene.material.homogeneous) and options.medium == "auto"}
+    if material["homogeneous"]:
+        sigma_s, sigma_a = _channel_coefficients(scene)
+        material.update(sigma_s_prime=sigma_s.tolist(), sigma_a=sigma_a.tolist())
+    else:
+        material.update(
+            arrays=_digest(scene.material.sigma_s_prime, scene.material.sigma_a, scene.grid.occupancy),
+            origin=np.asarray(scene.grid.origin, float).tolist(), voxel_size=float(scene.grid.voxel_size),
+        )
+    description = {
+        "format": CACHE_FORMAT,
+        "mitsuba": version,
+        "variant": variant,
+        "mesh": _digest(scene.mesh.vertices, scene.mesh.faces),
+        "material": material,
+        "light": {
+            "kind": light.kind,
+            "direction": np.asarray(light.unit_direction if light.kind == "directional" else light.position, float).tolist(),
+            "rgb": np.asarray(light.rgb_intensity, float).tolist(),
+        },
+        "camera": asdict(camera),
+        "options": {k: v for k, v in asdict(options).items() if k != "cache"},
+    }
+    return hashlib.sha256(json.dumps(description, sort_keys=True, default=float).encode()).hexdigest()[:32]
+
+
+def _filled_grid(values: NDArray[np.float64], occupancy: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Copy each empty voxel's nearest occupied value into it, so trilinear lookups near the surface stay inside."""
+    from scipy import ndimage
+
+    _, nearest = ndimage.distance_transform_edt(~occupancy, return_indices=True)
+    return values[nearest[0], nearest[1], nearest[2]]
+
+
+class _Scenes:
+    """Builds the Mitsuba scene of one colour channel."""
+
+    def __init__(self, mi: Any, scene: SceneResult, camera: Camera, options: PathTracedOptions) -> None:
+        self.mi = mi
+        self.scene = scene
+        self.camera = camera
+        self.options = options
+        self.grid_medium = (not scene.material.homogeneous) or options.medium == "grid"
+        if self.grid_medium:
+            occupied = scene.grid.occupancy
+            sigma_t = scene.material.sigma_a + scene.material.sigma_s_prime
+            albedo = np.divide(
+                scene.material.sigma_s_prime, sigma_t, out=np.zeros_like(sigma_t), where=sigma_t > 0
+            )
+            self.sigma_t_grid = _filled_grid(sigma_t, occupied)
+            self.albedo_grid = _filled_grid(albedo, occupied)
+        else:
+            self.sigma_s, self.sigma_a = _channel_coefficients(scene)
+
+    def _medium(self, channel: int) -> Any:
+        mi = self.mi
+        if not self.grid_medium:
+            sigma_t = float(self.sigma_s[channel] + self.sigma_a[channel])
+            albedo = float(self.sigma_s[channel] / sigma_t) if sigma_t > 0 else 0.0
+            return {"type": "homogeneous", "sigma_t": sigma_t, "albedo": albedo, "scale": 1.0,
+                    "phase": {"type": "isotropic"}}
+        grid = self.scene.grid
+        lower = np.asarray(grid.origin, float) - grid.voxel_size / 2.0
+        extent = np.asarray(grid.shape, float) * grid.voxel_size
+        to_world = mi.ScalarTransform4f().translate(lower.tolist()).scale(extent.tolist())
+
+        def volume(values: NDArray[np.float64]) -> dict[str, Any]:
+            # Mitsuba's grids are indexed [z, y, x, channel]; ours [x, y, z].
+            data = np.ascontiguousarray(values[..., channel].transpose(2, 1, 0)[..., None], dtype=np.float32)
+            return {"type": "gridvolume", "grid": mi.VolumeGrid(data), "to_world": to_world, "filter_type": "trilinear"}
+
+        return {"type": "heterogeneous", "sigma_t": volume(self.sigma_t_grid), "albedo": volume(self.albedo_grid),
+                "scale": 1.0, "phase": {"type": "isotropic"}}
+
+    def _boundary(self) -> dict[str, Any]:
+        if self.options.boundary == "index-matched":
+            return {"type": "null"}
+        return {"type": "roughdielectric", "distribution": "ggx", "alpha": self.options.roughness,
+                "int_ior": self.options.eta, "ext_ior": 1.0}
+
+    def _emitter(self, channel: int) -> dict[str, Any]:
+        light = self.scene.settings.light
+        power = float(light.rgb_intensity[channel])
+        if light.kind == "directional":
+            return {"type": "directional", "direction": (-light.unit_direction).tolist(), "irradiance": power}
+        return {"type": "point", "position": [float(x) for x in light.position], "intensity": power}
+
+    def _sensor(self) -> dict[str, Any]:
+        mi, camera, options = self.mi, self.camera, self.options
+        return {
+            "type": "perspective",
+            "fov": float(camera.view_angle),
+            "fov_axis": "y",
+            "near_clip": 1e-3,
+            "far_clip": 1e7,
+            "to_world": mi.ScalarTransform4f().look_at(
+                origin=list(camera.position), target=list(camera.focal_point), up=list(camera.view_up)
+            ),
+            "sampler": {"type": "independent", "sample_count": options.pass_spp},
+            "film": {"type": "hdrfilm", "width": options.width, "height": options.height,
+                     "rfilter": {"type": "box"},
+                     "pixel_format": "luminance" if mi.variant().endswith("mono") else "rgb"},
+        }
+
+    def build(self, channel: int) -> Any:
+        mi = self.mi
+        mesh = self.scene.mesh
+        props = mi.Properties()
+        props["bsdf"] = mi.load_dict(self._boundary())
+        props["interior"] = mi.load_dict(self._medium(channel))
+        shape = mi.Mesh("object", len(mesh.vertices), len(mesh.faces), props=props)
+        params = mi.traverse(shape)
+        params["vertex_positions"] = mi.Float(np.ascontiguousarray(mesh.vertices, dtype=np.float32).ravel())
+        params["faces"] = mi.UInt32(np.ascontiguousarray(mesh.faces, dtype=np.uint32).ravel())
+        params.update()
+        return mi.load_dict({
+            "type": "scene",
+            "integrator": {"type": "volpath", "max_depth": self.options.max_depth, "rr_depth": self.options.rr_depth},
+            "object": shape,
+            "light": self._emitter(channel),
+            "sensor": self._sensor(),
+        })
+
+
+def _grey(mi: Any, spectrum: Any) -> NDArray[np.float64]:
+    """One value per lane from a mono or (grey) RGB spectrum."""
+    array = np.asarray(spectrum if mi.variant().endswith("mono") else spectrum[0], dtype=np.float64)
+    return array.reshape(-1)
+
+
+def _render_pass_rays(mi: Any, scene: Any, rays: NDArray[np.float32], spp: int, seed: int) -> NDArray[np.float64]:
+    """Mean over ``spp`` samples of the radiance along each given ray, ``(n,)``."""
+    n = len(rays)
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(seed, n * spp)
+    tiled = np.tile(rays, (spp, 1))
+    ray = mi.Ray3f(
+        mi.Point3f(*(mi.Float(np.ascontiguousarray(tiled[:, k])) for k in range(3))),
+        mi.Vector3f(*(mi.Float(np.ascontiguousarray(tiled[:, 3 + k])) for k in range(3))),
+    )
+    spectrum, _, _ = scene.integrator().sample(scene, sampler, ray, None, True)
+    return _grey(mi, spectrum).reshape(spp, n).mean(axis=0)
+
+
+def _render_pass_sensor(mi: Any, scene: Any, spp: int, seed: int) -> NDArray[np.float64]:
+    image = np.asarray(mi.render(scene, spp=spp, seed=seed), dtype=np.float64)
+    return image[..., 0].reshape(-1)
+
+
+def object_mask(mesh: Any, camera: Camera, width: int, height: int) -> NDArray[np.bool_]:
+    """Pixels whose centre ray hits the mesh (the raster's mask)."""
+    from sss_core.raster import render_linear_image
+
+    return render_linear_image(mesh, np.zeros(len(mesh.vertices)), camera, width, height)[1]
+
+
+def project_to_vertices(
+    mesh: Any, image: NDArray[np.float64], camera: Camera
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Each camera-visible vertex takes the image pixel it projects to; hidden vertices 0."""
+    import open3d as o3d
+
+    from sss_core.voxelize import _raycasting_scene
+
+    height, width = image.shape[:2]
+    forward, right, up = camera.frame()
+    eye = np.asarray(camera.position, float)
+    offset = mesh.vertices - eye
+    depth = offset @ forward
+    tan_half = np.tan(np.radians(camera.view_angle) / 2.0)
+    safe_depth = np.where(depth > 1e-9, depth, 1.0)
+    x = (offset @ right) / safe_depth / (tan_half * width / height)
+    y = (offset @ up) / safe_depth / tan_half
+    col = np.floor(np.clip((x + 1.0) / 2.0 * width, -1.0, width)).astype(np.int64)
+    row = np.floor(np.clip((1.0 - y) / 2.0 * height, -1.0, height)).astype(np.int64)
+    inside = (depth > 0) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
+    distance = np.linalg.norm(offset, axis=1)
+    directions = offset / np.maximum(distance, 1e-12)[:, None]
+    rays = np.concatenate([np.broadcast_to(eye, offset.shape), directions], axis=1).astype(np.float32)
+    t_hit = _raycasting_scene(mesh).cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()  # type: ignore[attr-defined,call-overload]
+    visible = inside & (t_hit >= distance * (1.0 - 1e-3) - 1e-3)
+    values = np.zeros((len(mesh.vertices), image.shape[2]))
+    values[visible] = image[row[visible], col[visible]]
+    return values, visible
+
+
+class PathTracedMethod:
+    """Mitsuba 3 ``volpath`` reference (see the module documentation)."""
+
+    name = "path-traced"
+    label = "Path-traced reference (Mitsuba 3)"
+
+    def estimate(
+        self,
+        scene: SceneResult,
+        *,
+        camera: Camera | None = None,
+        options: Mapping[str, Any] | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> MethodEstimate:
+        """Render the reference image of ``scene`` seen by ``camera`` (default: ``default_camera(scene.mesh)``)."""
+        start = time.perf_counter()
+        opts = PathTracedOptions.from_mapping(options, material=scene.material.description)
+        camera = camera if camera is not None else default_camera(scene.mesh)
+        mi, variant = mitsuba()
+        sampling = "sensor" if variant.startswith("scalar") else opts.sampling
+        key = scene_key(scene, camera, opts, variant, str(mi.__version__)) + ("-s" if sampling != opts.sampling else "")
+        path = cache_dir() / f"{key}.npz"
+        if opts.cache and path.is_file():
+            try:
+                with np.load(path, allow_pickle=False) as stored:
+                    image = np.asarray(stored["image"], dtype=np.float64)
+                    info = json.loads(str(stored["info"]))
+            except (OSError, ValueError, KeyError):
+                pass  # a damaged cache entry is rendered again
+            else:
+                if progress is not None:
+                    progress(1.0, "path-traced: from the cache")
+                vertex, visible = project_to_vertices(scene.mesh, image, camera)
+                info.update(cache="hit", cache_file=str(path), visible_vertices=int(visible.sum()))
+                elapsed = (time.perf_counter() - start) * 1000.0
+                return MethodEstimate(vertex, image=image, timings_ms={"total": elapsed}, info=info)
+        image, info, timings = self._render(mi, variant, sampling, scene, camera, opts, progress)
+        if opts.cache:
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                partial = path.with_suffix(f".{os.getpid()}.tmp.npz")
+                np.savez_compressed(partial, image=image, info=np.array(json.dumps(info)))
+                os.replace(partial, path)
+                info["cache_file"] = str(path)
+            except OSError as error:
+                info["cache_error"] = str(error)
+        info["cache"] = "miss" if opts.cache else "off"
+        vertex, visible = project_to_vertices(scene.mesh, image, camera)
+        info["visible_vertices"] = int(visible.sum())
+        timings["total"] = (time.perf_counter() - start) * 1000.0
+        return MethodEstimate(vertex, image=image, timings_ms=timings, info=info)
+
+    def _render(
+        self, mi: Any, variant: str, sampling: str, scene: SceneResult, camera: Camera, opts: PathTracedOptions,
+        progress: ProgressCallback | None,
+    ) -> tuple[NDArray[np.float64], dict[str, Any], dict[str, float]]:
+        width, height = opts.width, opts.height
+        passes = [min(opts.pass_spp, opts.spp - done) for done in range(0, opts.spp, opts.pass_spp)]
+        t0 = time.perf_counter()
+        builder = _Scenes(mi, scene, camera, opts)
+        rays = camera.rays(width, height).reshape(-1, 6).astype(np.float32)
+        build_ms = render_ms = 0.0
+        accumulated = np.zeros((height * width, 3))
+        second_moment = np.zeros((height * width, 3))
+        total_steps = 3 * len(passes)
+        for channel in range(3):
+            t_build = time.perf_counter()
+            mitsuba_scene = builder.build(channel)
+            build_ms += (time.perf_counter() - t_build) * 1000.0
+            t_render = time.perf_counter()
+            for index, spp in enumerate(passes):
+                seed = opts.seed * 1_000_003 + channel * 10_007 + index
+                if sampling == "sensor":
+                    values = _render_pass_sensor(mi, mitsuba_scene, spp, seed)
+                else:
+                    values = _render_pass_rays(mi, mitsuba_scene, rays, spp, seed)
+                accumulated[:, channel] += values * spp
+                second_moment[:, channel] += values**2 * spp
+                if progress is not None:
+                    step = channel * len(passes) + index + 1
+                    progress(step / total_steps, f"path-traced: {'RGB'[channel]} channel, pass {index + 1}/{len(passes)}")
+            render_ms += (time.perf_counter() - t_render) * 1000.0
+        mean = accumulated / opts.spp
+        # Spread of the passes (weighted by their sample counts) gives the standard error of the mean.
+        variance = np.maximum(second_moment / opts.spp - mean**2, 0.0)
+        stderr = np.sqrt(variance / max(len(passes) - 1, 1)).reshape(height, width, 3)
+        image: NDArray[np.float64] = mean.reshape(height, width, 3)
+        mask = object_mask(scene.mesh, camera, width, height)
+        luminance = image @ LUMINANCE
+        mean_luminance = float(luminance[mask].mean()) if mask.any() else 0.0
+        relative_noise = float((stderr @ LUMINANCE)[mask].mean() / mean_luminance) if mean_luminance > 0 else float("nan")
+        info: dict[str, Any] = {
+            "renderer": f"Mitsuba {mi.__version__} volpath",
+            "variant": variant,
+            "sampling": sampling,
+            "spp": opts.spp,
+            "passes": len(passes),
+            "width": width,
+            "height": height,
+            "max_depth": opts.max_depth,
+            "rr_depth": opts.rr_depth,
+            "boundary": opts.boundary if opts.boundary == "index-matched" else f"rough dielectric eta {opts.eta} alpha {opts.roughness}",
+            "medium": "grid (gridvolume)" if builder.grid_medium else "homogeneous",
+            "material": scene.material.description,
+            "relative_noise": relative_noise,
+            "vertex_radiance": "reference pixel at camera-visible vertices, 0 at hidden ones",
+            "render_s": (time.perf_counter() - t0),
+        }
+        return image, info, {"build_scene": build_ms, "render": render_ms}

@@ -1,0 +1,143 @@
+"""The Jensen dipole: analytic properties of the profile, the shadow-map samples, and the plugin on simple solids."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+from plugins.dipole import DipoleMethod
+from plugins.dipole.method import surface_samples
+from plugins.dipole.model import (
+    boundary_factor,
+    diffuse_reflectance_profile,
+    dipole_exitance,
+    fresnel_transmittance,
+    total_diffuse_reflectance,
+)
+from sss_core.camera import Camera
+from sss_core.data import load_sphere
+from sss_core.errors import SSSInputError
+from sss_core.light import Light, render_shadow_map
+from sss_core.material import PRESETS
+from sss_core.pipeline import Pipeline, SceneSettings
+
+
+@pytest.mark.parametrize("preset", ["marble", "skin1", "ketchup"])
+@pytest.mark.parametrize("A", [1.0, boundary_factor(1.3, index_matched=False)])
+def test_profile_integrates_to_the_closed_form_total_reflectance(preset, A):
+    sigma_s = np.array(PRESETS[preset].sigma_s_prime)
+    sigma_a = np.array(PRESETS[preset].sigma_a)
+    albedo = sigma_s / (sigma_s + sigma_a)
+    for channel in range(3):
+        def ring(r, c=channel):
+            return diffuse_reflectance_profile(np.array(r), sigma_s[c:c + 1], sigma_a[c:c + 1], A=A)[0] * 2 * np.pi * r
+
+        # The profile peaks within z_v of the origin and decays as exp(-sigma_tr r): split the range there.
+        numeric = sum(integrate.quad(ring, a, b, limit=400)[0] for a, b in [(0, 1), (1, 20), (20, 400), (400, np.inf)])
+        assert numeric == pytest.approx(float(total_diffuse_reflectance(albedo[channel], A=A)), rel=1e-5)
+
+
+def test_boundary_factor_and_fresnel_limits():
+    assert boundary_factor(1.0, index_matched=True) == 1.0
+    assert boundary_factor(1.5, index_matched=False) > boundary_factor(1.3, index_matched=False) > 1.0
+    np.testing.assert_allclose(fresnel_transmittance(np.array([1.0, 0.0]), 1.0), [1.0, 0.0], atol=1e-12)
+    # Normal incidence: 1 - ((eta - 1) / (eta + 1))^2.
+    assert float(fresnel_transmittance(1.0, 1.3)) == pytest.approx(1 - (0.3 / 2.3) ** 2)
+    with pytest.raises(SSSInputError, match="eta"):
+        boundary_factor(0.5, index_matched=False)
+
+
+@pytest.mark.parametrize(("preset", "tolerance"), [("marble", 0.01), ("skin1", 0.03)])
+def test_clustering_converges_to_the_sample_by_sample_sum(preset, tolerance):
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-10, 10, size=(3000, 3)) * [1, 1, 0.05]
+    power = rng.uniform(0.5, 1.5, size=3000)
+    targets = rng.uniform(-12, 12, size=(50, 3)) * [1, 1, 0]
+    sigma_s, sigma_a = np.array(PRESETS[preset].sigma_s_prime), np.array(PRESETS[preset].sigma_a)
+    r = np.linalg.norm(targets[:, None] - points[None], axis=-1)
+    exact = np.einsum("tsc,s->tc", diffuse_reflectance_profile(r, sigma_s, sigma_a), power)
+    # With a near zone larger than the whole sample cloud, every pair is evaluated exactly.
+    everything, _ = dipole_exitance(targets, points, power, sigma_s, sigma_a, near_clusters=1e6)
+    np.testing.assert_allclose(everything, exact, rtol=1e-10)
+    clustered, n_clusters = dipole_exitance(targets, points, power, sigma_s, sigma_a, cluster_mm=1.0)
+    assert n_clusters < len(points)
+    # A far cell counts at its centroid; the error grows as (sigma_tr * cell)^2, so steeply decaying skin is worse.
+    np.testing.assert_allclose(clustered, exact, rtol=tolerance)
+
+
+def test_shadow_map_samples_carry_the_flux_through_the_light_s_projected_area():
+    radius = 10.0
+    sphere = load_sphere(radius=radius, subdivisions=5)
+    directional = Light(direction=(0.3, -0.2, 1.0))
+    _, power, _ = surface_samples(render_shadow_map(sphere, directional, resolution=400), directional, sphere)
+    assert power.sum() == pytest.approx(np.pi * radius**2, rel=0.01)
+    distance = 40.0
+    point = Light(kind="point", position=(0.0, -distance, 0.0))
+    _, power, _ = surface_samples(render_shadow_map(sphere, point, resolution=400), point, sphere)
+    solid_angle = 2 * np.pi * (1 - np.sqrt(1 - (radius / distance) ** 2))
+    assert power.sum() == pytest.approx(solid_angle, rel=0.01)
+
+
+@pytest.fixture(scope="module")
+def slab_scene():
+    # 100 x 100 x 25 mm of skin, lit from straight above: far wider than skin's diffusion length (1 / 0.27 mm).
+    light = Light(direction=(0.0, 0.0, 1.0), intensity=2.0)
+    return Pipeline().update(SceneSettings(model="slab", size_mm=100.0, resolution=16, material="skin1", light=light))
+
+
+def _top_centre(scene):
+    v = scene.mesh.vertices
+    return (v[:, 2] > v[:, 2].max() - 1e-6) & (np.abs(v[:, 0]) < 20.0) & (np.abs(v[:, 1]) < 20.0)
+
+
+def test_lit_slab_has_uniform_exitance_equal_to_the_total_diffuse_reflectance(slab_scene):
+    estimate = DipoleMethod().estimate(slab_scene)
+    centre = _top_centre(slab_scene)
+    assert centre.sum() >= 25
+    exitance = estimate.vertex_radiance[centre] * np.pi / slab_scene.settings.light.intensity
+    expected = np.array(estimate.info["total_diffuse_reflectance"])
+    np.testing.assert_allclose(exitance, np.tile(expected, (int(centre.sum()), 1)), rtol=0.01)
+    # The bottom, 25 mm under the light, gets almost nothing.
+    bottom = slab_scene.mesh.vertices[:, 2] < slab_scene.mesh.vertices[:, 2].min() + 1e-6
+    assert estimate.vertex_radiance[bottom].max() < 1e-3 * estimate.vertex_radiance[centre].min()
+
+
+def test_dielectric_boundary_applies_fresnel_and_the_reflection_parameter(slab_scene):
+    camera = Camera(position=(0.0, 0.0, 300.0), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 1.0, 0.0))
+    matched = DipoleMethod().estimate(slab_scene, camera=camera)
+    dielectric = DipoleMethod().estimate(slab_scene, camera=camera, options={"boundary": "dielectric", "eta": 1.3})
+    centre = _top_centre(slab_scene)
+    sigma_s, sigma_a = np.array(PRESETS["skin1"].sigma_s_prime), np.array(PRESETS["skin1"].sigma_a)
+    albedo = sigma_s / (sigma_s + sigma_a)
+    A = boundary_factor(1.3, index_matched=False)
+    transmit = float(fresnel_transmittance(1.0, 1.3))
+    expected = total_diffuse_reflectance(albedo, A=A) / total_diffuse_reflectance(albedo) * transmit**2
+    ratio = dielectric.vertex_radiance[centre] / matched.vertex_radiance[centre]
+    # Vertices away from the centre see the camera slightly off-normal: F_t there is within 0.2% of normal incidence.
+    np.testing.assert_allclose(ratio, np.tile(expected, (int(centre.sum()), 1)), rtol=0.01)
+    assert dielectric.info["A"] == pytest.approx(A)
+
+
+def test_heterogeneous_material_is_refused_unless_the_mean_is_asked_for():
+    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=16, material="layered",
+                                            shadow_map_resolution=64))
+    with pytest.raises(SSSInputError, match="homogeneous materials only"):
+        DipoleMethod().estimate(scene)
+    estimate = DipoleMethod().estimate(scene, options={"heterogeneous": "mean"})
+    assert "mean coefficients" in estimate.info["material"]
+    assert np.all(np.isfinite(estimate.vertex_radiance)) and estimate.vertex_radiance.max() > 0
+    with pytest.raises(SSSInputError, match="Unknown dipole options"):
+        DipoleMethod().estimate(scene, options={"spp": 3})
+
+
+def test_point_light_lights_the_near_side_of_a_sphere():
+    light = Light(kind="point", position=(-80.0, 0.0, 0.0))
+    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=16, material="skin1",
+                                            light=light, shadow_map_resolution=128))
+    messages = []
+    estimate = DipoleMethod().estimate(scene, progress=lambda fraction, text: messages.append(fraction))
+    x = scene.mesh.vertices[:, 0]
+    near, far = estimate.vertex_radiance[x < -8].mean(axis=0), estimate.vertex_radiance[x > 8].mean(axis=0)
+    assert np.all(near > 20 * far) and np.all(far >= 0)
+    assert messages[0] == 0.0 and messages[-1] == 1.0

@@ -1,0 +1,134 @@
+"""The Mitsuba 3 reference: options, the same rays as the raster, media, the cache and progress.
+
+Images are tiny and sample counts low; assertions allow for the Monte Carlo noise they measure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mitsuba")
+
+from plugins.path_traced import PathTracedMethod, PathTracedOptions  # noqa: E402
+from plugins.path_traced.mitsuba_env import _llvm_major, find_libllvm, mitsuba  # noqa: E402
+from sss_core.camera import Camera  # noqa: E402
+from sss_core.errors import SSSInputError  # noqa: E402
+from sss_core.light import Light  # noqa: E402
+from sss_core.pipeline import Pipeline, SceneSettings  # noqa: E402
+from sss_core.raster import render_linear_image  # noqa: E402
+
+WIDTH, HEIGHT = 32, 24
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SSS_CACHE_DIR", str(tmp_path / "cache"))
+
+
+@pytest.fixture(scope="module")
+def skin_sphere():
+    # skin1 keeps paths short (albedo <= 0.96), so a few samples give a usable image.
+    return Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=16, material="skin1",
+                                           light=Light(direction=(-1.0, -0.5, 0.3)), shadow_map_resolution=64))
+
+
+def _camera(focal_point=(0.0, 0.0, 0.0)) -> Camera:
+    return Camera(position=(0.0, -70.0, 0.0), focal_point=focal_point, view_up=(0.0, 0.0, 1.0), view_angle=30.0)
+
+
+def _options(**extra):
+    return {"spp": 4, "pass_spp": 2, "width": WIDTH, "height": HEIGHT, "max_depth": 256, **extra}
+
+
+def test_options_are_validated_and_defaults_follow_the_material():
+    assert PathTracedOptions.from_mapping(None, material="marble").eta == 1.5
+    assert PathTracedOptions.from_mapping(None, material="skin1").eta == 1.3
+    assert PathTracedOptions.from_mapping({"max_depth": 64}, material="skin1").rr_depth == 64
+    with pytest.raises(SSSInputError, match="Unknown path-traced options"):
+        PathTracedOptions.from_mapping({"samples": 4}, material="marble")
+    with pytest.raises(SSSInputError, match="boundary"):
+        PathTracedOptions.from_mapping({"boundary": "glass"}, material="marble")
+    with pytest.raises(SSSInputError, match="spp"):
+        PathTracedOptions.from_mapping({"spp": 0}, material="marble")
+
+
+def test_llvm_lookup_prefers_new_versions_and_skips_llvm_14():
+    assert _llvm_major("/usr/lib/x86_64-linux-gnu/libLLVM-19.so") == 19
+    assert _llvm_major("/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1") == 19
+    assert _llvm_major("/usr/lib/llvm-15/lib/libLLVM.so") == 15
+    found = find_libllvm()
+    assert found is None or _llvm_major(found) == 0 or _llvm_major(found) >= 15
+    _, variant = mitsuba()
+    assert variant in ("llvm_ad_mono", "llvm_ad_rgb", "scalar_rgb")
+
+
+def test_reference_uses_the_raster_s_rays_reports_progress_and_caches(skin_sphere):
+    camera = _camera(focal_point=(4.0, 0.0, 3.0))  # off-centre, so a mirrored image would not match
+    calls = []
+    first = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options(),
+                                        progress=lambda fraction, text: calls.append((fraction, text)))
+    image = first.image
+    assert image is not None and image.shape == (HEIGHT, WIDTH, 3)
+    _, mask = render_linear_image(skin_sphere.mesh, np.zeros(len(skin_sphere.mesh.vertices)), camera, WIDTH, HEIGHT)
+    assert mask.sum() > 50 and np.all(np.isfinite(image)) and np.all(image >= 0)
+    if first.info["sampling"] == "pixel-centre":
+        # Same rays as the raster: nothing outside its mask, light on (almost) every pixel of its lit left half.
+        assert np.all(image[~mask] == 0)
+        left = mask & (np.arange(WIDTH) < WIDTH // 2)[None, :]
+        assert np.mean(np.any(image[left] > 0, axis=-1)) > 0.95
+    fractions = [f for f, _ in calls]
+    assert len(calls) == 3 * 2 and fractions == sorted(fractions) and fractions[-1] == 1.0
+    assert first.info["cache"] == "miss" and 0 < first.info["relative_noise"] < 1
+    assert first.vertex_radiance.shape == (len(skin_sphere.mesh.vertices), 3)
+    assert 0 < first.info["visible_vertices"] < len(skin_sphere.mesh.vertices)
+    second = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options())
+    assert second.info["cache"] == "hit"
+    np.testing.assert_array_equal(second.image, image)
+    moved = PathTracedMethod().estimate(skin_sphere, camera=_camera(), options=_options())
+    assert moved.info["cache"] == "miss"
+
+
+def test_mitsuba_perspective_sensor_sees_what_the_project_camera_sees():
+    # Lit from the camera's side, so every covered pixel gets some light.
+    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="marble",
+                                            shadow_map_resolution=64, light=Light(direction=(0.0, -1.0, 0.0))))
+    camera = _camera(focal_point=(4.0, 0.0, 3.0))
+    estimate = PathTracedMethod().estimate(scene, camera=camera,
+                                           options=_options(sampling="sensor", cache=False, max_depth=128))
+    _, mask = render_linear_image(scene.mesh, np.zeros(len(scene.mesh.vertices)), camera, WIDTH, HEIGHT)
+    covered = np.any(estimate.image > 0, axis=-1)
+    iou = (covered & mask).sum() / (covered | mask).sum()
+    mirrored = (covered[:, ::-1] & mask).sum() / (covered[:, ::-1] | mask).sum()
+    flipped = (covered[::-1] & mask).sum() / (covered[::-1] | mask).sum()
+    assert iou > 0.85 and mirrored < 0.7 and flipped < 0.7
+
+
+def test_grid_medium_matches_the_homogeneous_medium(skin_sphere):
+    homogeneous = PathTracedMethod().estimate(skin_sphere, camera=_camera(), options=_options(spp=8, cache=False))
+    grid = PathTracedMethod().estimate(skin_sphere, camera=_camera(), options=_options(spp=8, cache=False, medium="grid"))
+    assert grid.info["medium"].startswith("grid") and homogeneous.info["medium"] == "homogeneous"
+    mask = np.any(homogeneous.image > 0, axis=-1)
+    ratio = grid.image[mask].mean(axis=0) / homogeneous.image[mask].mean(axis=0)
+    # Each mean is over ~200 pixels x 8 samples with ~30% per-pixel noise: a few percent apart at most.
+    np.testing.assert_allclose(ratio, 1.0, atol=0.08)
+
+
+def test_heterogeneous_material_renders_through_a_grid_medium():
+    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="layered",
+                                            shadow_map_resolution=64, light=Light(direction=(0.0, -1.0, 1.0))))
+    estimate = PathTracedMethod().estimate(scene, camera=_camera(), options=_options(width=16, height=12, cache=False))
+    assert estimate.info["medium"].startswith("grid")
+    assert np.all(np.isfinite(estimate.image)) and estimate.image.max() > 0
+
+
+def test_dielectric_boundary_and_point_light_give_light():
+    light = Light(kind="point", position=(-60.0, -40.0, 20.0), intensity=3000.0)
+    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="skin1",
+                                            shadow_map_resolution=64, light=light))
+    estimate = PathTracedMethod().estimate(scene, camera=_camera(),
+                                           options=_options(width=16, height=12, cache=False, boundary="dielectric"))
+    assert estimate.info["boundary"].startswith("rough dielectric eta 1.3")
+    # Lit from the left: the left half of the disc is brighter than the right.
+    image = estimate.image.sum(axis=-1)
+    assert image[:, :8].sum() > 2 * image[:, 8:].sum() > 0
