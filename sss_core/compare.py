@@ -281,16 +281,18 @@ def compare(
     space: Space = "image" if ref_estimate.image is not None else "vertex"
     results: dict[str, MethodResult] = {}
     weights = vertex_area_weights(scene.mesh)
+    if space == "image":
+        ref_image = np.asarray(ref_estimate.image, dtype=np.float64)
+        others = {name: estimate for name, (_, estimate, _) in estimates.items() if name != reference}
+        images, mask = _method_images(scene.mesh, others, camera, ref_image.shape[1], ref_image.shape[0])
+        mask = mask & np.all(np.isfinite(ref_image), axis=-1)
     for name, (label, estimate, wall) in estimates.items():
         metrics: dict[str, float] | None = None
         if name != reference:
             metrics = comparison_metrics(estimate.vertex_radiance, ref_estimate.vertex_radiance, weights=weights)
             if space == "image":
                 vertex_metrics = metrics
-                ref_image = np.asarray(ref_estimate.image, dtype=np.float64)
-                image, mask = _method_image(scene.mesh, estimate, camera, ref_image.shape[1], ref_image.shape[0])
-                mask = mask & np.all(np.isfinite(ref_image), axis=-1)
-                metrics = comparison_metrics(image[mask], ref_image[mask])
+                metrics = comparison_metrics(images[name][mask], ref_image[mask])
                 metrics.update({f"vertex_{k}": v for k, v in vertex_metrics.items()})
         results[name] = MethodResult(name, label, estimate, wall, metrics)
     timings["metrics"] = (time.perf_counter() - start) * 1000.0
@@ -298,13 +300,23 @@ def compare(
     return Comparison(scene, reference, space, results, camera, timings, skipped)
 
 
-def _method_image(mesh: Mesh, estimate: MethodEstimate, camera: Camera, width: int,
-                  height: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """The estimate in image space: its own image when it has one of this size, else its vertices ray-cast."""
-    image, mask = _surface_image(mesh, estimate.vertex_radiance, camera, width, height)
-    if estimate.image is not None and np.shape(estimate.image)[:2] == (height, width):
-        image = np.asarray(estimate.image, dtype=np.float64)
-    return image, mask
+def _method_images(mesh: Mesh, estimates: Mapping[str, MethodEstimate], camera: Camera, width: int,
+                   height: int) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.bool_]]:
+    """Each estimate in image space: its own image when it has one of this size, else its vertices ray-cast.
+
+    All the per-vertex estimates go through one ray cast, stacked as channels.
+    """
+    names = list(estimates)
+    stacked = np.concatenate([np.asarray(estimates[n].vertex_radiance, dtype=np.float64) for n in names], axis=1)
+    image, mask = _surface_image(mesh, stacked, camera, width, height)
+    images: dict[str, NDArray[np.float64]] = {}
+    for index, name in enumerate(names):
+        own = estimates[name].image
+        if own is not None and np.shape(own)[:2] == (height, width):
+            images[name] = np.asarray(own, dtype=np.float64)
+        else:
+            images[name] = image[..., 3 * index:3 * index + 3]
+    return images, mask
 
 
 def write_panel(
@@ -340,14 +352,9 @@ def write_panel(
     reference = results[comparison.reference].estimate
     if reference.image is not None:
         height, width = reference.image.shape[:2]
-    images: dict[str, NDArray[np.float64]] = {}
-    mask: NDArray[np.bool_] | None = None
-    for name, result in results.items():
-        image, seen = _method_image(comparison.scene.mesh, result.estimate, comparison.camera, width, height)
-        scale = result.metrics["scale"] if result.metrics else 1.0
-        images[name] = image * scale
-        mask = seen if mask is None else mask
-    assert mask is not None
+    raw, mask = _method_images(comparison.scene.mesh, {n: r.estimate for n, r in results.items()},
+                               comparison.camera, width, height)
+    images = {name: raw[name] * (r.metrics["scale"] if r.metrics else 1.0) for name, r in results.items()}
     ref_lum = luminance(images[comparison.reference])
     norm = float(np.quantile(ref_lum[mask], 0.99)) if mask.any() else 1.0
     norm = norm if norm > 0 else 1.0

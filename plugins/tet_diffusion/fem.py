@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
@@ -32,9 +33,6 @@ from numpy.typing import NDArray
 from sss_core.errors import SSSInputError
 
 LinearSolver = Literal["auto", "direct", "amg"]
-
-#: Below this many unknowns a sparse LU (SuperLU) is quicker than building a multigrid hierarchy.
-DIRECT_SOLVER_LIMIT = 40_000
 
 # The four faces of a tetrahedron (a, b, c, d), each listed opposite one vertex.
 _TET_FACES = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]], dtype=np.int64)
@@ -89,8 +87,11 @@ class TetMesh:
             positive = np.linalg.det(p[:, 1:] - p[:, :1]) > 0
             tets = np.where(positive[:, None], self.tets, self.tets[:, [1, 0, 2, 3]])
             faces = tets[:, _TET_FACES].reshape(-1, 3)
-            key = np.sort(faces, axis=1)
-            _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+            ordered = np.sort(faces, axis=1)
+            n = np.int64(self.n_vertices)
+            # One integer per face (exact while n³ fits in int64: n < 2 million) makes np.unique fast.
+            key = (ordered[:, 0] * n + ordered[:, 1]) * n + ordered[:, 2]
+            _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
             self._cache["boundary"] = faces[counts[inverse.reshape(-1)] == 1]
         return self._cache["boundary"].astype(np.int64)
 
@@ -288,10 +289,11 @@ def solve_diffusion(
         Boundary triangles that carry the partial-current condition (default:
         all of them). Faces left out have zero flux, a mirror symmetry plane.
     solver : {"auto", "direct", "amg"}, default: "auto"
-        SuperLU, or conjugate gradients preconditioned by smoothed-aggregation
-        multigrid (pyamg); "auto" picks by size.
+        "auto" is conjugate gradients with a Jacobi preconditioner, falling
+        back to "amg" (CG preconditioned by pyamg's smoothed-aggregation
+        multigrid) if it stalls; "direct" is SuperLU.
     tolerance : float, default: 1e-10
-        Relative residual for the iterative solver.
+        Relative residual for the iterative solvers.
 
     Returns
     -------
@@ -325,10 +327,17 @@ def solve_diffusion(
     reflectance = diffuse_fresnel_reflectance(eta)
     coefficient_a = (1.0 + reflectance) / (1.0 - reflectance)
     robin = boundary_mass(mesh, robin_faces) / (2.0 * coefficient_a)
-    phi = np.empty((mesh.n_vertices, channels))
+    # The geometry of the element matrices is shared by all channels; only the coefficients change.
+    grad, volume = _gradients(mesh)
+    unit_k = np.einsum("eia,eja->eij", grad, grad) * volume[:, None, None]
+    unit_m = _mass_pattern(4)[None] * volume[:, None, None]
+    rows, cols = _element_pairs(mesh.tets)
+    n = mesh.n_vertices
+    phi = np.empty((n, channels))
     for channel in range(channels):
-        stiffness, mass = stiffness_and_mass(mesh, 1.0 / (3.0 * extinction[:, channel]), a[:, channel])
-        system = (stiffness + mass + robin).tocsr()
+        diffusion = 1.0 / (3.0 * extinction[:, channel])
+        local = unit_k * diffusion[:, None, None] + unit_m * a[:, channel, None, None]
+        system = (sp.coo_matrix((local.ravel(), (rows, cols)), shape=(n, n)).tocsr() + robin).tocsr()
         rhs = f[:, channel] * (2.0 / (1.0 + reflectance))
         phi[:, channel] = _linear_solve(system, rhs, solver=solver, tolerance=tolerance)
     return phi
@@ -336,12 +345,26 @@ def solve_diffusion(
 
 def _linear_solve(system: sp.csr_matrix, rhs: NDArray[np.float64], *, solver: LinearSolver,
                   tolerance: float) -> NDArray[np.float64]:
+    """SuperLU, Jacobi-preconditioned CG, or multigrid-preconditioned CG.
+
+    The absorption and boundary terms keep the system well conditioned at the
+    mesh sizes used here, so plain Jacobi-CG converges in tens of iterations;
+    "auto" falls back to multigrid when it does not.
+    """
+    import scipy.sparse.linalg as spla
+
     if solver not in ("auto", "direct", "amg"):
         raise SSSInputError(f"Unknown linear solver '{solver}'; use 'auto', 'direct' or 'amg'.")
-    if solver == "direct" or (solver == "auto" and system.shape[0] <= DIRECT_SOLVER_LIMIT):
-        import scipy.sparse.linalg as spla
-
+    if solver == "direct":
         return np.asarray(spla.spsolve(system.tocsc(), rhs), dtype=np.float64)
+    if not np.any(rhs):
+        return np.zeros_like(rhs)
+    if solver == "auto":
+        inverse_diagonal = 1.0 / system.diagonal()
+        preconditioner = spla.LinearOperator(system.shape, matvec=lambda v: inverse_diagonal * v, dtype=np.float64)
+        x, info = spla.cg(system, rhs, rtol=tolerance, atol=0.0, maxiter=2000, M=preconditioner)
+        if info == 0:
+            return np.asarray(x, dtype=np.float64)
     import pyamg
 
     hierarchy = pyamg.smoothed_aggregation_solver(system, symmetry="symmetric")
@@ -391,3 +414,93 @@ def slab_fluence(
     matrix = np.array([[1.0 + k, decay * (1.0 - k)], [decay * (1.0 - k), 1.0 + k]])
     c1, c2 = np.linalg.solve(matrix, np.array([4.0 * flux / (1.0 - reflectance), 0.0]))
     return np.asarray(c1 * np.exp(-z / length) + c2 * np.exp((z - thickness) / length), dtype=np.float64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _rasterize(vertices: NDArray[np.float64], tets: NDArray[np.int64], grad: NDArray[np.float64],
+               values: NDArray[np.float64], origin: NDArray[np.float64], spacing: float,
+               mask: NDArray[np.bool_], out: NDArray[np.float64], found: NDArray[np.bool_]) -> None:  # pragma: no cover
+    nx, ny, nz = mask.shape
+    tolerance = -1e-9
+    for e in range(tets.shape[0]):
+        lower = np.empty(3, dtype=np.int64)
+        upper = np.empty(3, dtype=np.int64)
+        for axis in range(3):
+            low = np.inf
+            high = -np.inf
+            for k in range(4):
+                coordinate = vertices[tets[e, k], axis]
+                low = min(low, coordinate)
+                high = max(high, coordinate)
+            size = (nx, ny, nz)[axis]
+            lower[axis] = max(0, int(np.ceil((low - origin[axis]) / spacing)))
+            upper[axis] = min(size - 1, int(np.floor((high - origin[axis]) / spacing)))
+        for i in range(lower[0], upper[0] + 1):
+            for j in range(lower[1], upper[1] + 1):
+                for m in range(lower[2], upper[2] + 1):
+                    if not mask[i, j, m] or found[i, j, m]:
+                        continue
+                    point = (origin[0] + i * spacing, origin[1] + j * spacing, origin[2] + m * spacing)
+                    weights = np.empty(4)
+                    inside = True
+                    for k in range(4):
+                        corner = tets[e, k]
+                        # λ_k(x) = 1 + ∇λ_k · (x − p_k)
+                        weight = 1.0
+                        for axis in range(3):
+                            weight += grad[e, k, axis] * (point[axis] - vertices[corner, axis])
+                        weights[k] = weight
+                        if weight < tolerance:
+                            inside = False
+                            break
+                    if not inside:
+                        continue
+                    found[i, j, m] = True
+                    for c in range(values.shape[1]):
+                        total = 0.0
+                        for k in range(4):
+                            total += weights[k] * values[tets[e, k], c]
+                        out[i, j, m, c] = total
+
+
+def sample_on_grid(
+    mesh: TetMesh, values: NDArray[np.floating], *, origin: NDArray[np.floating], spacing: float,
+    mask: NDArray[np.bool_],
+) -> NDArray[np.float64]:
+    """Linear interpolation of vertex values at the centres of a regular grid's ``mask`` voxels.
+
+    Each tetrahedron visits the grid points in its bounding box and keeps
+    those its barycentric coordinates contain (a numba kernel). Masked points
+    that no tetrahedron contains (the mesh's boundary lies slightly inside the
+    voxels') take the value of the nearest mesh vertex. Unmasked points are 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(nx, ny, nz, C)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from plugins.tet_diffusion.fem import sample_on_grid, structured_box
+    >>> box = structured_box((0, 0, 0), (1, 1, 1), (2, 2, 2))
+    >>> grid = sample_on_grid(box, box.vertices[:, :1] * 2.0, origin=np.zeros(3), spacing=0.25,
+    ...                       mask=np.ones((5, 5, 5), dtype=bool))
+    >>> bool(np.allclose(grid[:, 0, 0, 0], [0.0, 0.5, 1.0, 1.5, 2.0]))
+    True
+    """
+    from scipy.spatial import cKDTree
+
+    table = np.asarray(values, dtype=np.float64)
+    table = table[:, None] if table.ndim == 1 else table
+    mask = np.ascontiguousarray(mask, dtype=np.bool_)
+    out = np.zeros((*mask.shape, table.shape[1]))
+    found = np.zeros(mask.shape, dtype=np.bool_)
+    grad, _ = _gradients(mesh)
+    _rasterize(mesh.vertices, mesh.tets, grad, np.ascontiguousarray(table), np.asarray(origin, dtype=np.float64),
+               float(spacing), mask, out, found)
+    missing = np.argwhere(mask & ~found)
+    if len(missing):
+        _, nearest = cKDTree(mesh.vertices).query(np.asarray(origin) + missing * spacing)
+        out[missing[:, 0], missing[:, 1], missing[:, 2]] = table[nearest]
+    return out

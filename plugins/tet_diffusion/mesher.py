@@ -16,6 +16,7 @@ The cache folder is ``$SSS_CACHE_DIR/tets`` when that variable is set, else
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata
 import os
 import tempfile
 import time
@@ -79,13 +80,15 @@ def cache_dir() -> Path:
 
 def cache_key(mesh: Mesh, settings: TetSettings) -> str:
     """A hex digest of the surface arrays, the settings and the mesher's version."""
-    import pytetwild
-
+    try:
+        version = importlib.metadata.version("pytetwild")
+    except importlib.metadata.PackageNotFoundError:
+        version = "?"
     digest = hashlib.sha256()
     digest.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
     digest.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
     digest.update(repr(sorted(asdict(settings).items())).encode())
-    digest.update(f"pytetwild {getattr(pytetwild, '__version__', '?')} format {CACHE_FORMAT}".encode())
+    digest.update(f"pytetwild {version} format {CACHE_FORMAT}".encode())
     return digest.hexdigest()[:32]
 
 

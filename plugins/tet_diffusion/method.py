@@ -15,6 +15,7 @@ from plugins.tet_diffusion.fem import (
     fresnel_transmittance,
     lumped_boundary_area,
     radiant_exitance,
+    sample_on_grid,
     solve_diffusion,
 )
 from plugins.tet_diffusion.mesher import TetSettings, tetrahedralize
@@ -79,10 +80,10 @@ def material_at_tets(scene: SceneResult, tet_mesh: TetMesh) -> tuple[NDArray[np.
     Only occupied voxels take part (:func:`sss_core.radiance.sample_at_points`),
     so a tetrahedron at the surface is not diluted by the empty voxels outside.
     """
-    centroids = tet_mesh.centroids()
-    sigma_s_prime = sample_at_points(scene.grid, scene.material.sigma_s_prime, centroids)
-    sigma_a = sample_at_points(scene.grid, scene.material.sigma_a, centroids)
-    return sigma_s_prime, sigma_a
+    both = np.concatenate([scene.material.sigma_s_prime, scene.material.sigma_a], axis=-1)
+    sampled = sample_at_points(scene.grid, both, tet_mesh.centroids())
+    channels = scene.material.sigma_a.shape[-1]
+    return sampled[:, :channels], sampled[:, channels:]
 
 
 def _closest_on_surface(vertices: NDArray[np.float64], faces: NDArray[np.int64],
@@ -113,22 +114,6 @@ def boundary_source(tet_mesh: TetMesh, points: NDArray[np.float64], power: NDArr
             load[:, channel] += np.bincount(corners[:, corner], weights=weights[:, corner] * power[:, channel],
                                             minlength=tet_mesh.n_vertices)
     return load
-
-
-def _sample_volume(tet_mesh: TetMesh, values: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Linear interpolation of vertex values at points (VTK probe); points outside take the nearest vertex."""
-    import pyvista as pv
-    from scipy.spatial import cKDTree
-
-    grid = pv.UnstructuredGrid({pv.CellType.TETRA: tet_mesh.tets}, tet_mesh.vertices)
-    grid.point_data["values"] = values
-    probed = pv.PolyData(points).sample(grid)
-    out = np.asarray(probed.point_data["values"], dtype=np.float64).reshape(len(points), -1)
-    valid = np.asarray(probed.point_data["vtkValidPointMask"]).astype(bool)
-    if (~valid).any():
-        _, nearest = cKDTree(tet_mesh.vertices).query(points[~valid])
-        out[~valid] = values[nearest]
-    return out
 
 
 class TetDiffusionMethod:
@@ -213,11 +198,8 @@ class TetDiffusionMethod:
         if settings["volume"]:
             report(0.94, "sampling the fluence on the voxel grid")
             start = time.perf_counter()
-            occupied = np.flatnonzero(scene.grid.occupancy)
-            volume = np.zeros((*scene.grid.shape, phi.shape[1]))
-            volume.reshape(-1, phi.shape[1])[occupied] = _sample_volume(
-                tet_mesh, phi / (4.0 * np.pi), scene.grid.centres(occupied)
-            )
+            volume = sample_on_grid(tet_mesh, phi / (4.0 * np.pi), origin=scene.grid.origin,
+                                    spacing=scene.grid.voxel_size, mask=scene.grid.occupancy)
             timings["volume"] = (time.perf_counter() - start) * 1000.0
         report(1.0, "diffusion done")
         diagonal = float(np.linalg.norm(np.subtract(*scene.mesh.bounds[::-1])))
