@@ -1,0 +1,150 @@
+"""Benchmark: how many new images per second the real window shows during a continuous light drag.
+
+Opens the explorer's main window (under a private Xvfb when there is no
+display), waits for the first result, then drags the light handle with
+scripted mouse events at 60 Hz for ``--seconds`` seconds, sweeping it across
+the view. It prints the updates per second (results computed *and* drawn
+while the drag lasted), how many requests were dropped as stale, and the mean
+stage timings.
+
+Run: ``python -m app.bench_drag --resolution 64``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+
+def _display_xy(plotter: Any, point: np.ndarray) -> tuple[int, int]:
+    renderer = plotter.renderer
+    renderer.SetWorldPoint(float(point[0]), float(point[1]), float(point[2]), 1.0)
+    renderer.WorldToDisplay()
+    x, y, _ = renderer.GetDisplayPoint()
+    return int(round(x)), int(round(y))
+
+
+def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, window_size: tuple[int, int] = (1280, 800),
+        model: str = "bunny", drag_quality: bool = True) -> dict[str, Any]:
+    """Drag the light handle and measure; returns the figures as a dict."""
+    from dataclasses import replace
+
+    from qtpy import QtCore, QtWidgets
+
+    from app.main_window import MainWindow
+    from app.state import default_settings
+
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
+    window = MainWindow(replace(default_settings(resolution), model=model))
+    window.bridge.drag_quality = drag_quality
+    window.resize(*window_size)
+    window.show()
+    if not window.wait_for_result(300):
+        raise RuntimeError("The first result did not arrive within 5 minutes.")
+    plotter = window.plotter
+    # Warm the light-dependent stages (numba kernels, caches) before measuring.
+    window.state.update_light(direction=(0.3, 0.9, 0.3))
+    window.wait_for_result(60)
+    window.state.update_light(direction=(0.26, 0.92, 0.28))
+    window.wait_for_result(60)
+    for _ in range(10):
+        app.processEvents()
+    widget = window.renderer._light_widget
+    start_xy = _display_xy(plotter, np.asarray(widget.GetCenter()))
+    width, _ = plotter.window_size
+    iren = plotter.iren
+    iren._mouse_left_button_press(*start_xy)
+    if not window.state.dragging:
+        raise RuntimeError("The scripted press did not grab the light handle.")
+    frames: list[float] = []
+    timings: list[dict[str, float]] = []
+
+    def seen(result: Any) -> None:
+        frames.append(time.perf_counter())
+        timings.append(dict(result.timings_ms))
+
+    window.state.result_changed.connect(seen)
+    span = 0.6 * width
+    steps = 0
+    t0 = time.perf_counter()
+    while (now := time.perf_counter() - t0) < seconds:
+        # The hand's position is a function of time (a smooth back-and-forth sweep across the view); like Qt's
+        # mouse-move compression, a busy event loop sees fewer, larger moves rather than a growing backlog.
+        phase = np.sin(2.0 * np.pi * now / seconds)
+        x = int(start_xy[0] - span / 2 * phase)
+        iren._mouse_move(x, start_xy[1] + int(40 * np.sin(6.0 * np.pi * now / seconds)))
+        steps += 1
+        next_tick = t0 + steps / rate_hz
+        app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 5)
+        while time.perf_counter() < next_tick:
+            app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 2)
+            time.sleep(0.001)
+    elapsed = time.perf_counter() - t0
+    during = len(frames)
+    iren._mouse_left_button_release()
+    window.wait_for_result(60)
+    window.state.result_changed.disconnect(seen)
+    stages: dict[str, float] = {}
+    for name in ("shadow", "seeds", "solve", "shade", "total"):
+        values = [t[name] for t in timings if name in t]
+        if values:
+            stages[name] = round(statistics.mean(values), 1)
+    import os
+
+    figures = {
+        "resolution": resolution,
+        "model": model,
+        "window": list(window_size),
+        "drag_quality": drag_quality,
+        "shadow_map_during_drag": int(window.state.result.settings.shadow_map_resolution)
+        if window.state.result is not None else None,
+        "input_events": steps,
+        "seconds": round(elapsed, 2),
+        "updates": during,
+        "updates_per_second": round(during / elapsed, 2),
+        "dropped_requests": window.bridge.engine.dropped,
+        "mean_stage_ms": stages,
+        "mean_draw_ms": round(window.renderer.clock.last_draw_ms, 1),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "cpu_count": os.cpu_count(),
+    }
+    window.close()
+    return figures
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m app.bench_drag", description=__doc__.splitlines()[0])
+    parser.add_argument("--resolution", type=int, default=64)
+    parser.add_argument("--seconds", type=float, default=6.0)
+    parser.add_argument("--rate", type=float, default=60.0, help="mouse events per second")
+    parser.add_argument("--model", default="bunny")
+    parser.add_argument("--full-quality", action="store_true", help="keep the full shadow map while dragging")
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON only")
+    args = parser.parse_args(argv)
+    from app.display import Xvfb, has_display
+
+    xvfb = None
+    if not has_display():
+        # The server ends by itself when Qt disconnects at exit.
+        xvfb = Xvfb(end_with_last_client=True)
+        xvfb.start()
+    figures = run(args.resolution, args.seconds, args.rate, model=args.model, drag_quality=not args.full_quality)
+    if args.json:
+        print(json.dumps(figures))
+    else:
+        print(f"{figures['updates_per_second']:.1f} updates/s at resolution {args.resolution} "
+              f"({figures['updates']} images in {figures['seconds']} s of dragging, "
+              f"{figures['input_events']} mouse moves, {figures['dropped_requests']} stale requests dropped)")
+        print(f"mean stage ms: {figures['mean_stage_ms']}, last draw {figures['mean_draw_ms']} ms, "
+              f"load average {figures['load_average_1min']} on {figures['cpu_count']} CPUs")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,161 @@
+"""Runs the core pipeline off the GUI thread: one worker, the newest request wins.
+
+The engine owns one :class:`sss_core.pipeline.Pipeline`, so a light move only
+re-runs shadow, seeds, solve and shade. Requests are kept in a single slot:
+while a computation runs, newer requests overwrite older waiting ones, which
+are dropped unseen, so a fast light drag never builds a queue. The numba
+solver and Open3D ray casting release the GIL, so the GUI thread keeps
+drawing while the worker computes.
+
+Qt-free: results and errors are handed to plain callbacks *on the worker
+thread*; the Qt bridge (:mod:`app.qt.bridge`) moves them to the GUI thread.
+
+Examples
+--------
+>>> import threading
+>>> from app.engine import Engine
+>>> from sss_core.pipeline import SceneSettings
+>>> done = threading.Event()
+>>> got = []
+>>> engine = Engine(on_result=lambda result, ticket: (got.append(result), done.set()))
+>>> engine.submit(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
+1
+>>> done.wait(120)
+True
+>>> got[0].grid.shape
+(14, 14, 14)
+>>> engine.close()
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from collections.abc import Callable
+
+from sss_core.errors import SSSInputError
+from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+
+ResultCallback = Callable[[SceneResult, int], None]
+ErrorCallback = Callable[[str, SceneSettings, int], None]
+BusyCallback = Callable[[bool], None]
+
+
+class Engine:
+    """A single background worker around one pipeline.
+
+    Parameters
+    ----------
+    on_result : callable
+        ``on_result(result, ticket)`` after each finished computation.
+    on_error : callable, optional
+        ``on_error(message, settings, ticket)`` when the core refuses the settings
+        (:class:`~sss_core.errors.SSSInputError`) or fails unexpectedly.
+    on_busy : callable, optional
+        ``on_busy(True)`` when the worker starts on a request, ``on_busy(False)`` when it has nothing left.
+    pipeline : Pipeline, optional
+    """
+
+    def __init__(
+        self,
+        on_result: ResultCallback,
+        *,
+        on_error: ErrorCallback | None = None,
+        on_busy: BusyCallback | None = None,
+        pipeline: Pipeline | None = None,
+    ) -> None:
+        self.pipeline = pipeline if pipeline is not None else Pipeline()
+        self._on_result = on_result
+        self._on_error = on_error
+        self._on_busy = on_busy
+        self._condition = threading.Condition()
+        self._pending: tuple[SceneSettings, int] | None = None
+        self._ticket = 0
+        self._closed = False
+        self._running = False
+        #: Requests overwritten before the worker reached them.
+        self.dropped = 0
+        #: Finished computations.
+        self.completed = 0
+        self._thread = threading.Thread(target=self._loop, name="sss-engine", daemon=True)
+        self._thread.start()
+
+    def submit(self, settings: SceneSettings) -> int:
+        """Ask for the result of ``settings``; returns the request's ticket (increasing)."""
+        with self._condition:
+            if self._closed:
+                raise RuntimeError("The engine is closed.")
+            self._ticket += 1
+            if self._pending is not None:
+                self.dropped += 1
+            self._pending = (settings, self._ticket)
+            self._condition.notify()
+            return self._ticket
+
+    @property
+    def idle(self) -> bool:
+        """True when nothing is running or waiting."""
+        with self._condition:
+            return self._pending is None and not self._running
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until the engine is idle (for scripts and tests); False on timeout."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self._condition:
+            while self._pending is not None or self._running:
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
+                    return False
+                self._condition.wait(left)
+            return True
+
+    def close(self) -> None:
+        """Stop taking requests and wait for the current computation to finish."""
+        with self._condition:
+            self._closed = True
+            self._pending = None
+            self._condition.notify_all()
+        with self._condition:
+            while self._running:
+                self._condition.wait(30)
+
+    def _loop(self) -> None:
+        while True:
+            with self._condition:
+                while self._pending is None and not self._closed:
+                    if self._running:
+                        self._running = False
+                        self._condition.notify_all()
+                        if self._on_busy is not None:
+                            self._on_busy(False)
+                    self._condition.wait()
+                if self._closed:
+                    self._running = False
+                    self._condition.notify_all()
+                    break
+                settings, ticket = self._pending  # type: ignore[misc]
+                self._pending = None
+                if not self._running and self._on_busy is not None:
+                    self._on_busy(True)
+                self._running = True
+            try:
+                result = self.pipeline.update(settings)
+            except SSSInputError as err:
+                if self._on_error is not None:
+                    self._on_error(str(err), settings, ticket)
+                continue
+            except Exception as err:  # noqa: BLE001 - an unexpected failure must not kill the worker
+                if self._on_error is not None:
+                    detail = traceback.format_exception_only(type(err), err)[-1].strip()
+                    self._on_error(f"The computation failed unexpectedly ({detail}).", settings, ticket)
+                continue
+            self.completed += 1
+            try:
+                self._on_result(result, ticket)
+            except RuntimeError:
+                pass  # the receiver was deleted while this computation ran (a window closed mid-update)
+        # The thread parks instead of ending: a thread that ran pymeshlab and then exits makes the process abort
+        # at interpreter exit (glibc "malloc_consolidate(): unaligned fastbin chunk"). A parked daemon thread
+        # costs nothing and is dropped when the process ends.
+        threading.Event().wait()

@@ -1,0 +1,238 @@
+"""The explorer's main window: a PyVista view in the middle, panels in docks, menus for files.
+
+The window wires the three tiers together (state, render layer, widgets) and
+owns the engine bridge; it holds no scene logic of its own.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from pyvistaqt import QtInteractor
+from qtpy import QtCore, QtGui, QtWidgets
+
+from app.qt.bridge import EngineBridge
+from app.qt.panels import LightPanel, ScenePanel, ViewPanel
+from app.qt.views import PathPanel, ShadowMapView
+from app.render.scene import SceneRenderer
+from app.state import AppState
+from sss_core.data import BUILTIN_MODELS
+from sss_core.errors import SSSInputError
+from sss_core.mesh import MESH_SUFFIXES
+from sss_core.pipeline import Pipeline, SceneSettings
+
+MESH_FILTER = "Meshes (" + " ".join(f"*{s}" for s in MESH_SUFFIXES) + ");;All files (*)"
+
+
+class MainWindow(QtWidgets.QMainWindow):
+    """SSS Explorer.
+
+    Parameters
+    ----------
+    settings : SceneSettings, optional
+        The scene to open; the marble bunny lit from behind by default.
+    exposure : float, default: 0.0
+    pipeline : Pipeline, optional
+        Share a pipeline (tests use this to keep caches between windows).
+    """
+
+    def __init__(
+        self, settings: SceneSettings | None = None, *, exposure: float = 0.0, pipeline: Pipeline | None = None,
+        parent: QtWidgets.QWidget | None = None,
+    ) -> None:
+        super().__init__(parent)
+        self.setWindowTitle("SSS Explorer")
+        self.resize(1400, 900)
+        self.state = AppState(settings)
+        self.state.view.exposure = exposure
+        # No periodic re-render (pyvistaqt's default is 5 per second): the render layer draws when something changes.
+        # off_screen=False: a window's view is on screen even where PYVISTA_OFF_SCREEN is set for offscreen scripts.
+        self.plotter = QtInteractor(self, auto_update=False, off_screen=False)
+        self.setCentralWidget(self.plotter.interactor)
+        self.renderer = SceneRenderer(self.plotter, self.state)
+        self.bridge = EngineBridge(self.state, pipeline=pipeline, parent=self)
+        #: The last error shown to the person (a non-modal message box, so nothing blocks).
+        self.last_error: str | None = None
+        self.error_box: QtWidgets.QMessageBox | None = None
+
+        self.scene_panel = ScenePanel(self.state)
+        self.light_panel = LightPanel(self.state)
+        self.view_panel = ViewPanel(self.state)
+        self.path_panel = PathPanel(self.state)
+        self.shadow_view = ShadowMapView(self.state)
+        left = QtCore.Qt.DockWidgetArea.LeftDockWidgetArea
+        right = QtCore.Qt.DockWidgetArea.RightDockWidgetArea
+        self.scene_dock = self._dock("Material and grid", self.scene_panel, left)
+        self.light_dock = self._dock("Light", self.light_panel, left)
+        self.view_dock = self._dock("View and slices", self.view_panel, left)
+        self.path_dock = self._dock("Light path", self.path_panel, right)
+        self.shadow_dock = self._dock("Reflective shadow map", self.shadow_view, right)
+        # A place for the comparison with plugin methods (diffusion, path tracing); its panel comes later.
+        placeholder = QtWidgets.QLabel("Comparison with other methods will appear here.")
+        placeholder.setWordWrap(True)
+        self.comparison_dock = self._dock("Comparison", placeholder, right)
+        self.comparison_dock.setObjectName("comparison")
+        self.comparison_dock.hide()
+
+        self.status = QtWidgets.QLabel("Starting…")
+        self.busy = QtWidgets.QLabel("")
+        self.statusBar().addWidget(self.status, 1)
+        self.statusBar().addPermanentWidget(self.busy)
+        self.state.status_changed.connect(lambda text: self.status.setText(text))
+        self.state.busy_changed.connect(lambda on: self.busy.setText("computing…" if on else ""))
+        self.state.error.connect(self.show_error)
+        self._build_menus()
+        self.bridge.submit()
+
+    def _dock(self, title: str, widget: QtWidgets.QWidget, area: QtCore.Qt.DockWidgetArea) -> QtWidgets.QDockWidget:
+        dock = QtWidgets.QDockWidget(title, self)
+        dock.setObjectName(title.lower().replace(" ", "-"))
+        dock.setWidget(widget)
+        self.addDockWidget(area, dock)
+        return dock
+
+    def _build_menus(self) -> None:
+        bar = self.menuBar()
+        file_menu = bar.addMenu("&File")
+        self._action(file_menu, "&Open mesh…", lambda: self.open_mesh(), QtGui.QKeySequence.StandardKey.Open)
+        models = file_menu.addMenu("Built-in models")
+        for name in BUILTIN_MODELS:
+            self._action(models, name, lambda name=name: self.state.update_settings(model=name))
+        file_menu.addSeparator()
+        self._action(file_menu, "Open &session…", lambda: self.load_session())
+        self._action(file_menu, "&Save session…", lambda: self.save_session(), QtGui.QKeySequence.StandardKey.Save)
+        file_menu.addSeparator()
+        self._action(file_menu, "Export screen&shot…", lambda: self.export_screenshot())
+        self._action(file_menu, "Export &fields (.vti)…", lambda: self.export_fields())
+        self._action(file_menu, "Export s&urface (.vtp)…", lambda: self.export_surface())
+        file_menu.addSeparator()
+        self._action(file_menu, "&Quit", self.close, QtGui.QKeySequence.StandardKey.Quit)
+        view_menu = bar.addMenu("&View")
+        self._action(view_menu, "Reset camera", self.renderer.reset_camera)
+        view_menu.addSeparator()
+        for dock in (self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.shadow_dock,
+                     self.comparison_dock):
+            view_menu.addAction(dock.toggleViewAction())
+
+    def _action(self, menu: QtWidgets.QMenu, text: str, slot: Any, shortcut: Any = None) -> QtGui.QAction:
+        action = menu.addAction(text)
+        action.triggered.connect(lambda _checked=False: slot())
+        if shortcut is not None:
+            action.setShortcut(shortcut)
+        return action
+
+    # -- messages ------------------------------------------------------------------------------------------------
+    def show_error(self, message: str) -> None:
+        """Tell the person what went wrong without blocking; the scene stays as it was."""
+        self.last_error = message
+        self.statusBar().showMessage(message, 10000)
+        if self.error_box is None:
+            self.error_box = QtWidgets.QMessageBox(
+                QtWidgets.QMessageBox.Icon.Warning, "SSS Explorer", message, QtWidgets.QMessageBox.StandardButton.Ok,
+                self,
+            )
+            self.error_box.setModal(False)
+        self.error_box.setText(message)
+        self.error_box.open()
+
+    def _ask_path(self, title: str, pattern: str, *, save: bool, suffix: str = "") -> Path | None:
+        dialog = QtWidgets.QFileDialog.getSaveFileName if save else QtWidgets.QFileDialog.getOpenFileName
+        name, _ = dialog(self, title, "", pattern)
+        if not name:
+            return None
+        path = Path(name)
+        return path.with_suffix(suffix) if save and suffix and path.suffix == "" else path
+
+    # -- files ---------------------------------------------------------------------------------------------------
+    def open_mesh(self, path: str | Path | None = None) -> None:
+        """Load any mesh file; a bad one gives a message and the current scene stays."""
+        if path is None:
+            path = self._ask_path("Open mesh", MESH_FILTER, save=False)
+            if path is None:
+                return
+        self.state.update_settings(model=str(path))
+
+    def save_session(self, path: str | Path | None = None) -> Path | None:
+        """Write settings, view and camera as readable JSON."""
+        if path is None:
+            path = self._ask_path("Save session", "Sessions (*.json)", save=True, suffix=".json")
+            if path is None:
+                return None
+        path = Path(path)
+        path.write_text(json.dumps(self.state.session(self.renderer.camera_dict()), indent=2) + "\n")
+        self.statusBar().showMessage(f"Saved the session to {path}.", 5000)
+        return path
+
+    def load_session(self, path: str | Path | None = None) -> bool:
+        """Read a session file; a bad one gives a message and changes nothing."""
+        if path is None:
+            path = self._ask_path("Open session", "Sessions (*.json);;All files (*)", save=False)
+            if path is None:
+                return False
+        try:
+            data = json.loads(Path(path).read_text())
+            camera = self.state.apply_session(data)
+        except (OSError, json.JSONDecodeError) as err:
+            self.show_error(f"The session file '{path}' could not be read ({err}).")
+            return False
+        except (SSSInputError, TypeError) as err:
+            self.show_error(f"The session file '{path}' is not usable: {err}")
+            return False
+        self.renderer.apply_camera(camera)
+        return True
+
+    def export_screenshot(self, path: str | Path | None = None) -> Path | None:
+        """Save the 3D view as a PNG."""
+        if path is None:
+            path = self._ask_path("Export screenshot", "PNG images (*.png)", save=True, suffix=".png")
+            if path is None:
+                return None
+        self.plotter.render()
+        self.plotter.screenshot(str(path))
+        return Path(path)
+
+    def _export(self, kind: str, path: str | Path | None, writer_name: str) -> Path | None:
+        from sss_core import io as core_io  # on first export only: it imports the VTK writers
+
+        result = self.state.result
+        if result is None:
+            self.show_error("There is no result to export yet; wait for the first computation to finish.")
+            return None
+        if path is None:
+            path = self._ask_path(f"Export {kind}", f"VTK files (*{kind})", save=True, suffix=kind)
+            if path is None:
+                return None
+        try:
+            return getattr(core_io, writer_name)(result, path)
+        except (OSError, SSSInputError) as err:
+            self.show_error(f"Could not write '{path}' ({err}).")
+            return None
+
+    def export_fields(self, path: str | Path | None = None) -> Path | None:
+        """Save the voxel fields as ``.vti``."""
+        return self._export(".vti", path, "write_fields")
+
+    def export_surface(self, path: str | Path | None = None) -> Path | None:
+        """Save the surface with per-vertex radiance as ``.vtp``."""
+        return self._export(".vtp", path, "write_surface")
+
+    # -- life cycle ----------------------------------------------------------------------------------------------
+    def wait_for_result(self, timeout_s: float = 120.0) -> bool:
+        """Process events until the engine is idle and its last result is applied (for scripts and tests)."""
+        deadline = QtCore.QDeadlineTimer(int(timeout_s * 1000))
+        app = QtWidgets.QApplication.instance()
+        while not deadline.hasExpired():
+            if self.bridge.engine.idle:
+                app.processEvents()  # deliver the queued result
+                if self.bridge.engine.idle and self.state.result is not None and not self.state.busy:
+                    return True
+            app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 20)
+            QtCore.QThread.msleep(5)
+        return False
+
+    def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt's name
+        self.bridge.close()
+        self.plotter.close()
+        super().closeEvent(event)

@@ -1,0 +1,72 @@
+"""Glue between the state and the background engine: requests out, results back on the GUI thread."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from qtpy import QtCore
+
+from app.engine import Engine
+from app.state import AppState
+from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+
+
+def drag_settings(settings: SceneSettings) -> SceneSettings:
+    """Settings used while the light is being dragged: half the shadow-map pixels (at least 128).
+
+    The reflective shadow map and its seeds are the stages that grow with map
+    size; halving the map during the drag keeps the image following the hand,
+    and the full map is traced again when the drag ends.
+    """
+    reduced = max(128, settings.shadow_map_resolution // 2)
+    return replace(settings, shadow_map_resolution=min(reduced, settings.shadow_map_resolution))
+
+
+class EngineBridge(QtCore.QObject):
+    """Submits every settings change to the engine and applies the newest result to the state."""
+
+    _result_ready = QtCore.Signal(object, int)
+    _failed = QtCore.Signal(str, object, int)
+    _busy = QtCore.Signal(bool)
+
+    def __init__(self, state: AppState, *, pipeline: Pipeline | None = None, parent: QtCore.QObject | None = None) -> None:
+        super().__init__(parent)
+        self.state = state
+        self._latest = 0
+        self._applied = 0
+        #: Reduce the shadow map while the light is dragged (see :func:`drag_settings`).
+        self.drag_quality = True
+        self._result_ready.connect(self._apply_result)
+        self._failed.connect(self._apply_error)
+        self._busy.connect(self._apply_busy)
+        # Engine callbacks run on the worker thread; emitting a Qt signal from there queues the slot onto ours.
+        self.engine = Engine(
+            lambda result, ticket: self._result_ready.emit(result, ticket),
+            on_error=lambda message, settings, ticket: self._failed.emit(message, settings, ticket),
+            on_busy=lambda busy: self._busy.emit(busy),
+            pipeline=pipeline,
+        )
+        state.settings_changed.connect(self.submit)
+
+    def submit(self, settings: SceneSettings | None = None) -> int:
+        settings = self.state.settings if settings is None else settings
+        if self.state.dragging and self.drag_quality:
+            settings = drag_settings(settings)
+        self._latest = self.engine.submit(settings)
+        return self._latest
+
+    def _apply_result(self, result: SceneResult, ticket: int) -> None:
+        if ticket < self._applied:
+            return  # an older request finished after a newer one (cannot happen with one worker, kept for safety)
+        self._applied = ticket
+        self.state.result = result
+
+    def _apply_error(self, message: str, settings: SceneSettings, ticket: int) -> None:
+        if ticket == self._latest:
+            self.state.reject(message)
+
+    def _apply_busy(self, busy: bool) -> None:
+        self.state.busy = busy
+
+    def close(self) -> None:
+        self.engine.close()

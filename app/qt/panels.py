@@ -1,0 +1,313 @@
+"""Control panels. Each one shows part of the state and sets it; none knows another.
+
+Every panel follows the same pattern: build the controls, ``_show(...)``
+copies the state into them with their signals blocked, and each control's
+signal sets one thing in the state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from qtpy import QtCore, QtGui, QtWidgets
+
+from app.state import CHANNEL_NAMES, SLICE_FIELDS, AppState, angles_from_direction, direction_from_angles
+from sss_core.data import BUILTIN_MODELS
+from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS, MaterialSpec
+from sss_core.pipeline import SceneSettings
+from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
+
+
+@contextmanager
+def quiet(*widgets: QtWidgets.QWidget) -> Iterator[None]:
+    """Block the widgets' signals while the state is copied into them."""
+    blocked = [w.blockSignals(True) for w in widgets]
+    try:
+        yield
+    finally:
+        for w, was in zip(widgets, blocked, strict=False):
+            w.blockSignals(was)
+
+
+def _spin(low: float, high: float, step: float, decimals: int, suffix: str = "") -> QtWidgets.QDoubleSpinBox:
+    spin = QtWidgets.QDoubleSpinBox()
+    spin.setRange(low, high)
+    spin.setSingleStep(step)
+    spin.setDecimals(decimals)
+    spin.setKeyboardTracking(False)  # one request per finished edit, not per keystroke
+    if suffix:
+        spin.setSuffix(suffix)
+    return spin
+
+
+class ScenePanel(QtWidgets.QWidget):
+    """Model, material and grid: the inputs that need re-voxelizing or re-solving."""
+
+    def __init__(self, state: AppState, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.state = state
+        form = QtWidgets.QFormLayout(self)
+        self.model = QtWidgets.QComboBox()
+        self.model.addItems(list(BUILTIN_MODELS))
+        self.model.setToolTip("A built-in model; File > Open reads any PLY, OBJ, STL or OFF mesh.")
+        self.preset = QtWidgets.QComboBox()
+        self.preset.addItems(sorted(PRESETS))
+        self.mix = QtWidgets.QComboBox()
+        self.mix.addItems(["homogeneous", *HETEROGENEOUS_KINDS])
+        self.mix.setToolTip("layered: a skin of the preset over the second material; veined: veins of the second one.")
+        self.secondary = QtWidgets.QComboBox()
+        self.secondary.addItems(sorted(PRESETS))
+        self.mode = QtWidgets.QComboBox()
+        self.mode.addItems(list(COEFFICIENT_MODES))
+        self.mode.setToolTip(
+            "transport: kappa = sqrt(3 sa (sa + ss')), diffusion decay (default). "
+            "extinction: kappa = sa + ss', the paper's wording; marble turns black within 1 cm."
+        )
+        self.size = _spin(1.0, 5000.0, 5.0, 1, " mm")
+        self.resolution = QtWidgets.QSpinBox()
+        self.resolution.setRange(MIN_RESOLUTION, MAX_RESOLUTION)
+        self.resolution.setSingleStep(8)
+        self.resolution.setKeyboardTracking(False)
+        self.resolution.setToolTip("Voxels along the longest side.")
+        self.neighbourhood = QtWidgets.QComboBox()
+        self.neighbourhood.addItems(["6", "18", "26"])
+        form.addRow("Model", self.model)
+        form.addRow("Material", self.preset)
+        form.addRow("Structure", self.mix)
+        form.addRow("Second material", self.secondary)
+        form.addRow("Coefficient", self.mode)
+        form.addRow("Size", self.size)
+        form.addRow("Resolution", self.resolution)
+        form.addRow("Neighbourhood", self.neighbourhood)
+        self.model.activated.connect(lambda i: state.update_settings(model=self.model.itemText(i)))
+        for combo in (self.preset, self.mix, self.secondary):
+            combo.activated.connect(lambda _: self._set_material())
+        self.mode.activated.connect(lambda i: state.update_settings(coefficient_mode=self.mode.itemText(i)))
+        self.size.valueChanged.connect(lambda v: state.update_settings(size_mm=float(v)))
+        self.resolution.valueChanged.connect(lambda v: state.update_settings(resolution=int(v)))
+        self.neighbourhood.activated.connect(
+            lambda i: state.update_settings(neighbourhood=int(self.neighbourhood.itemText(i)))
+        )
+        state.settings_changed.connect(self._show)
+        self._show(state.settings)
+
+    def _set_material(self) -> None:
+        primary, kind = self.preset.currentText(), self.mix.currentText()
+        text = primary if kind == "homogeneous" else f"{kind}:{primary}+{self.secondary.currentText()}"
+        self.state.update_settings(material=text)
+
+    def _show(self, settings: SceneSettings) -> None:
+        widgets = (self.model, self.preset, self.mix, self.secondary, self.mode, self.size, self.resolution,
+                   self.neighbourhood)
+        with quiet(*widgets):
+            if self.model.findText(settings.model) < 0:
+                self.model.addItem(settings.model)  # a file path opened from the menu
+            self.model.setCurrentText(settings.model)
+            spec = MaterialSpec.parse(settings.material)
+            self.preset.setCurrentText(spec.primary)
+            self.mix.setCurrentText("homogeneous" if spec.kind == "preset" else spec.kind)
+            self.secondary.setCurrentText(spec.secondary)
+            self.secondary.setEnabled(spec.kind != "preset")
+            self.mode.setCurrentText(settings.coefficient_mode)
+            self.size.setValue(settings.size_mm)
+            self.resolution.setValue(settings.resolution)
+            self.neighbourhood.setCurrentText(str(settings.neighbourhood))
+
+
+class LightPanel(QtWidgets.QWidget):
+    """Kind, direction (azimuth, elevation), distance for a point light, intensity and colour."""
+
+    def __init__(self, state: AppState, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.state = state
+        form = QtWidgets.QFormLayout(self)
+        self.kind = QtWidgets.QComboBox()
+        self.kind.addItems(["directional", "point"])
+        self.azimuth = _spin(-180.0, 180.0, 5.0, 1, "°")
+        self.azimuth.setWrapping(True)
+        self.azimuth.setToolTip("Around z from +x towards +y; the default camera looks along +y.")
+        self.elevation = _spin(-90.0, 90.0, 5.0, 1, "°")
+        self.distance = _spin(1.0, 1e5, 10.0, 1, " mm")
+        self.distance.setToolTip("Distance of a point light from the object's centre.")
+        self.intensity = _spin(1e-3, 1e9, 0.1, 3)
+        self.intensity.setToolTip("Irradiance of a directional light; intensity per steradian of a point light (r in mm).")
+        self.colour = QtWidgets.QPushButton()
+        self.colour.setToolTip("Light colour")
+        form.addRow("Light", self.kind)
+        form.addRow("Azimuth", self.azimuth)
+        form.addRow("Elevation", self.elevation)
+        form.addRow("Distance", self.distance)
+        form.addRow("Intensity", self.intensity)
+        form.addRow("Colour", self.colour)
+        hint = QtWidgets.QLabel("Drag the yellow handle in the 3D view to move the light.")
+        hint.setWordWrap(True)
+        form.addRow(hint)
+        self.kind.activated.connect(lambda i: self._set_kind(self.kind.itemText(i)))
+        self.azimuth.valueChanged.connect(lambda _: self._set_direction())
+        self.elevation.valueChanged.connect(lambda _: self._set_direction())
+        self.distance.valueChanged.connect(lambda _: self._set_direction())
+        self.intensity.valueChanged.connect(lambda v: state.update_light(intensity=float(v)))
+        self.colour.clicked.connect(self._pick_colour)
+        state.settings_changed.connect(self._show)
+        self._show(state.settings)
+
+    def _vector(self) -> tuple[float, float, float]:
+        return direction_from_angles(self.azimuth.value(), self.elevation.value())
+
+    def _set_direction(self) -> None:
+        direction = self._vector()
+        if self.state.settings.light.kind == "point":
+            d = self.distance.value()
+            self.state.update_light(position=tuple(d * c for c in direction))
+        else:
+            self.state.update_light(direction=direction)
+
+    def _set_kind(self, kind: str) -> None:
+        direction = self._vector()
+        if kind == "point":
+            # Start the point light at a few object sizes along the current direction (the mesh is centred on 0).
+            d = max(self.distance.value(), 3.0 * self.state.settings.size_mm)
+            self.state.update_light(kind="point", position=tuple(d * c for c in direction))
+        else:
+            self.state.update_light(kind="directional", direction=direction)
+
+    def _pick_colour(self) -> None:
+        r, g, b = self.state.settings.light.colour
+        scale = max(r, g, b, 1e-9)
+        start = QtGui.QColor.fromRgbF(r / scale, g / scale, b / scale)
+        colour = QtWidgets.QColorDialog.getColor(start, self, "Light colour")
+        if colour.isValid():
+            self.state.update_light(colour=(colour.redF(), colour.greenF(), colour.blueF()))
+
+    def _show(self, settings: SceneSettings) -> None:
+        light = settings.light
+        if light.kind == "point":
+            x, y, z = light.position
+            distance = math.sqrt(x * x + y * y + z * z)
+            vector: Any = light.position if distance > 0 else (1.0, 0.0, 0.0)
+        else:
+            distance, vector = self.distance.value(), light.direction
+        azimuth, elevation = angles_from_direction(vector)
+        widgets = (self.kind, self.azimuth, self.elevation, self.distance, self.intensity)
+        with quiet(*widgets):
+            self.kind.setCurrentText(light.kind)
+            # Keep what the person typed when it already gives this direction (e.g. azimuth at the poles).
+            if abs(elevation) < 89.99 and abs((self.azimuth.value() - azimuth + 180.0) % 360.0 - 180.0) > 0.05:
+                self.azimuth.setValue(azimuth)
+            if abs(self.elevation.value() - elevation) > 0.05:
+                self.elevation.setValue(elevation)
+            self.distance.setValue(distance)
+            self.distance.setEnabled(light.kind == "point")
+            self.intensity.setValue(light.intensity)
+        r, g, b = light.colour
+        scale = max(r, g, b, 1e-9)
+        colour = QtGui.QColor.fromRgbF(r / scale, g / scale, b / scale)
+        self.colour.setText(f"{r:.2f}, {g:.2f}, {b:.2f}")
+        self.colour.setStyleSheet(f"background-color: {colour.name()}; color: {'black' if colour.lightness() > 128 else 'white'}")
+
+
+class ViewPanel(QtWidgets.QWidget):
+    """Exposure, reflection, and which layers show: surface, slices (field, channel, position), seeds."""
+
+    def __init__(self, state: AppState, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.state = state
+        view = state.view
+        form = QtWidgets.QFormLayout(self)
+        self.exposure = _spin(-20.0, 40.0, 0.25, 2, " EV")
+        self.exposure.setKeyboardTracking(True)
+        self.auto_exposure = QtWidgets.QPushButton("Auto")
+        self.auto_exposure.setToolTip("Map the brightest lit vertices (99th percentile) to white.")
+        row = QtWidgets.QHBoxLayout()
+        row.addWidget(self.exposure, 1)
+        row.addWidget(self.auto_exposure)
+        self.reflection = _spin(0.0, 1.0, 0.05, 2)
+        self.reflection.setKeyboardTracking(True)
+        self.reflection.setToolTip("Adds this fraction of unshadowed Lambertian surface reflection to the radiance.")
+        self.show_surface = QtWidgets.QCheckBox("Surface")
+        self.opacity = _spin(0.0, 1.0, 0.05, 2)
+        self.opacity.setKeyboardTracking(True)
+        self.opacity.setToolTip("See the slices inside the object through a translucent surface.")
+        self.show_seeds = QtWidgets.QCheckBox("Seed glyphs")
+        self.show_light = QtWidgets.QCheckBox("Light handle")
+        self.show_slices = QtWidgets.QCheckBox("Slices")
+        self.slice_handles = QtWidgets.QCheckBox("Slice handles")
+        self.field = QtWidgets.QComboBox()
+        for key, label in SLICE_FIELDS.items():
+            self.field.addItem(label, key)
+        self.channel = QtWidgets.QComboBox()
+        self.channel.addItems(list(CHANNEL_NAMES))
+        self.positions = []
+        for _ in range(3):
+            slider = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
+            slider.setRange(0, 1000)
+            self.positions.append(slider)
+        layers = QtWidgets.QGridLayout()
+        layers.addWidget(self.show_surface, 0, 0)
+        layers.addWidget(self.show_seeds, 0, 1)
+        layers.addWidget(self.show_light, 1, 0)
+        layers.addWidget(self.show_slices, 1, 1)
+        layers.addWidget(self.slice_handles, 2, 1)
+        form.addRow("Exposure", row)
+        form.addRow("Reflection", self.reflection)
+        form.addRow("Surface opacity", self.opacity)
+        form.addRow(layers)
+        form.addRow("Slice field", self.field)
+        form.addRow("Channel", self.channel)
+        for axis, slider in zip("xyz", self.positions, strict=False):
+            form.addRow(f"Slice {axis}", slider)
+        self.exposure.valueChanged.connect(lambda v: setattr(view, "exposure", float(v)))
+        self.auto_exposure.clicked.connect(self._auto)
+        self.reflection.valueChanged.connect(lambda v: setattr(view, "reflection", float(v)))
+        self.show_surface.toggled.connect(lambda on: setattr(view, "show_surface", bool(on)))
+        self.show_seeds.toggled.connect(lambda on: setattr(view, "show_seeds", bool(on)))
+        self.show_light.toggled.connect(lambda on: setattr(view, "show_light_widget", bool(on)))
+        self.opacity.valueChanged.connect(lambda v: setattr(view, "surface_opacity", float(v)))
+        self.show_slices.toggled.connect(self._set_slices)
+        self.slice_handles.toggled.connect(lambda on: setattr(view, "slice_handles", bool(on)))
+        self.field.activated.connect(lambda i: setattr(view, "slice_field", self.field.itemData(i)))
+        self.channel.activated.connect(lambda i: setattr(view, "slice_channel", int(i)))
+        for axis, slider in enumerate(self.positions):
+            slider.valueChanged.connect(lambda v, axis=axis: self._set_position(axis, v))
+        view.events.connect(lambda *_: self._show())
+        self._show()
+
+    def _set_slices(self, on: bool) -> None:
+        # Slices lie inside the object: when they appear behind an opaque surface, make the surface see-through.
+        if on and self.state.view.surface_opacity >= 1.0:
+            self.state.view.surface_opacity = 0.25
+        self.state.view.show_slices = bool(on)
+
+    def _auto(self) -> None:
+        from app.render.layers import auto_exposure
+
+        if self.state.result is not None:
+            self.state.view.exposure = round(auto_exposure(self.state.result), 2)
+
+    def _set_position(self, axis: int, value: int) -> None:
+        position = list(self.state.view.slice_position)
+        position[axis] = value / 1000.0
+        self.state.view.slice_position = tuple(position)
+
+    def _show(self) -> None:
+        view = self.state.view
+        widgets = (self.exposure, self.reflection, self.opacity, self.show_surface, self.show_seeds, self.show_light,
+                   self.show_slices, self.slice_handles, self.field, self.channel, *self.positions)
+        with quiet(*widgets):
+            self.exposure.setValue(view.exposure)
+            self.reflection.setValue(view.reflection)
+            self.opacity.setValue(view.surface_opacity)
+            self.show_surface.setChecked(view.show_surface)
+            self.show_seeds.setChecked(view.show_seeds)
+            self.show_light.setChecked(view.show_light_widget)
+            self.show_slices.setChecked(view.show_slices)
+            self.slice_handles.setChecked(view.slice_handles)
+            self.field.setCurrentIndex(max(0, self.field.findData(view.slice_field)))
+            self.channel.setCurrentIndex(int(view.slice_channel))
+            for slider, fraction in zip(self.positions, view.slice_position, strict=False):
+                slider.setValue(round(fraction * 1000))
+            for w in (self.field, self.channel, self.slice_handles, *self.positions):
+                w.setEnabled(view.show_slices)

@@ -1,0 +1,179 @@
+"""Read-mostly views in docks: the light-path explorer and the reflective shadow map."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from qtpy import QtCore, QtGui, QtWidgets
+
+from app.state import CHANNEL_NAMES, AppState, LightPath
+from sss_core.pipeline import SceneResult
+
+#: Views redraw at most this often (ms): a light drag delivers results faster than a plot needs to follow.
+REDRAW_MS = 150
+
+
+class _Coalescer(QtCore.QObject):
+    """Runs a function once after a burst of requests, at most every ``interval`` ms."""
+
+    def __init__(self, function: Any, interval: int, parent: QtCore.QObject) -> None:
+        super().__init__(parent)
+        self._timer = QtCore.QTimer(self)
+        self._timer.setSingleShot(True)
+        self._timer.setInterval(interval)
+        self._timer.timeout.connect(function)
+
+    def request(self) -> None:
+        if not self._timer.isActive():
+            self._timer.start()
+
+
+class PathPanel(QtWidgets.QWidget):
+    """The picked voxel's light path: where it starts, its seed, its optical depth, and D along the path."""
+
+    def __init__(self, state: AppState, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.state = state
+        layout = QtWidgets.QVBoxLayout(self)
+        row = QtWidgets.QHBoxLayout()
+        row.addWidget(QtWidgets.QLabel("Channel"))
+        self.channel = QtWidgets.QComboBox()
+        self.channel.addItems(list(CHANNEL_NAMES))
+        row.addWidget(self.channel, 1)
+        self.clear = QtWidgets.QPushButton("Clear")
+        row.addWidget(self.clear)
+        layout.addLayout(row)
+        self.info = QtWidgets.QLabel("Right-click the surface or a slice (or press P over it) to trace a light path.")
+        self.info.setWordWrap(True)
+        self.info.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
+        layout.addWidget(self.info)
+        self.canvas: Any = None
+        self._axes: Any = None
+        self._plot_area = QtWidgets.QVBoxLayout()
+        layout.addLayout(self._plot_area, 1)
+        self._redraw = _Coalescer(self._draw_plot, REDRAW_MS, self)
+        self.channel.activated.connect(lambda i: setattr(state.view, "path_channel", int(i)))
+        self.clear.clicked.connect(lambda: state.pick_point(None))
+        state.view.events.path_channel.connect(self._show_channel)
+        state.path_changed.connect(self._on_path)
+
+    def _show_channel(self, channel: int) -> None:
+        self.channel.blockSignals(True)
+        self.channel.setCurrentIndex(int(channel))
+        self.channel.blockSignals(False)
+
+    def describe(self, path: LightPath | None) -> str:
+        """The text the panel shows for a path."""
+        result = self.state.result
+        if path is None or result is None:
+            if self.state.picked_voxel is not None:
+                return "No light reaches the picked voxel in this channel."
+            return "Right-click the surface or a slice (or press P over it) to trace a light path."
+        grid = result.grid
+        start = np.unravel_index(int(path.voxels[0]), grid.shape)
+        seed = np.unravel_index(path.seed, grid.shape)
+        channel = CHANNEL_NAMES[path.channel]
+        depth = float(path.optical_depth[0])
+        seed_depth = float(path.optical_depth[-1])
+        seed_index = int(np.searchsorted(result.seeds.voxel_index, path.seed))
+        factor = float(result.seeds.factor[seed_index]) if seed_index < len(result.seeds) else float("nan")
+        px, py, pz = path.points[0]
+        sx, sy, sz = path.points[-1]
+        return (
+            f"<b>Voxel</b> {tuple(int(i) for i in start)} at ({px:.1f}, {py:.1f}, {pz:.1f}) mm<br>"
+            f"<b>Optical depth</b> D = {depth:.3f} ({channel}), radiance L/I = {np.exp(-depth):.3g}<br>"
+            f"<b>Seed</b> {tuple(int(i) for i in seed)} at ({sx:.1f}, {sy:.1f}, {sz:.1f}) mm, "
+            f"E_s/I = {factor:.3f} (D = {seed_depth:.3f})<br>"
+            f"<b>Path</b> {len(path.voxels)} voxels, {path.length_mm:.1f} mm"
+        )
+
+    def _on_path(self, path: LightPath | None) -> None:
+        self.info.setText(self.describe(path))
+        self._redraw.request()
+
+    def _ensure_canvas(self) -> None:
+        if self.canvas is not None:
+            return
+        # matplotlib is imported on first use so that start-up stays quick.
+        from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
+        from matplotlib.figure import Figure
+
+        figure = Figure(figsize=(3.2, 2.2), dpi=90, layout="constrained")
+        self.canvas = FigureCanvasQTAgg(figure)
+        self._axes = figure.add_subplot()
+        self._plot_area.addWidget(self.canvas)
+
+    def _draw_plot(self) -> None:
+        path = self.state.path
+        if path is None and self.canvas is None:
+            return
+        self._ensure_canvas()
+        axes = self._axes
+        axes.clear()
+        if path is not None:
+            # Distance measured from the seed, so the curve reads in the direction light travels.
+            steps = np.linalg.norm(np.diff(path.points[::-1], axis=0), axis=1)
+            distance = np.concatenate([[0.0], np.cumsum(steps)])
+            colour = ("tab:red", "tab:green", "tab:blue")[path.channel]
+            axes.plot(distance, path.optical_depth[::-1], color=colour, marker=".", markersize=3)
+            axes.set_xlabel("distance from seed along path (mm)")
+            axes.set_ylabel(f"optical depth D ({CHANNEL_NAMES[path.channel]})")
+            axes.grid(alpha=0.3)
+        self.canvas.draw_idle()
+
+
+class ShadowMapView(QtWidgets.QWidget):
+    """The reflective shadow map's channels as images: hit position x, y, z and N·L."""
+
+    def __init__(self, state: AppState, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.state = state
+        layout = QtWidgets.QVBoxLayout(self)
+        self.caption = QtWidgets.QLabel("position x | position y | position z | N·L  (seen from the light)")
+        layout.addWidget(self.caption)
+        self.image = QtWidgets.QLabel()
+        self.image.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
+        self.image.setMinimumSize(200, 60)
+        self.image.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Ignored)
+        layout.addWidget(self.image, 1)
+        self._shown: int | None = None
+        self._pixmap: QtGui.QPixmap | None = None
+        self._redraw = _Coalescer(self._draw, REDRAW_MS, self)
+        state.result_changed.connect(lambda _: self._redraw.request())
+
+    def tiles(self) -> np.ndarray | None:
+        """The image shown now, ``(H, W, 3)`` uint8, or None before the first result."""
+        result: SceneResult | None = self.state.result
+        if result is None:
+            return None
+        from app.render.layers import shadow_map_tiles
+
+        return shadow_map_tiles(result)
+
+    def _draw(self) -> None:
+        result = self.state.result
+        if result is None or id(result.shadow_map) == self._shown or not self.isVisible():
+            return
+        self._shown = id(result.shadow_map)
+        tiles = self.tiles()
+        assert tiles is not None
+        height, width, _ = tiles.shape
+        image = QtGui.QImage(tiles.data, width, height, 3 * width, QtGui.QImage.Format.Format_RGB888).copy()
+        self._pixmap = QtGui.QPixmap.fromImage(image)
+        self._fit()
+
+    def _fit(self) -> None:
+        if self._pixmap is not None:
+            self.image.setPixmap(
+                self._pixmap.scaled(self.image.size(), QtCore.Qt.AspectRatioMode.KeepAspectRatio,
+                                    QtCore.Qt.TransformationMode.SmoothTransformation)
+            )
+
+    def resizeEvent(self, event: QtGui.QResizeEvent) -> None:  # noqa: N802 - Qt's name
+        super().resizeEvent(event)
+        self._fit()
+
+    def showEvent(self, event: QtGui.QShowEvent) -> None:  # noqa: N802 - Qt's name
+        super().showEvent(event)
+        self._redraw.request()

@@ -1,0 +1,229 @@
+"""Pure functions from core results to PyVista datasets and display settings.
+
+No Qt and no plotter here: the interactive view (:mod:`app.render.scene`) and
+the offscreen fallback renderer (:mod:`app.render.offscreen`) both build their
+actors from these.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pyvista as pv
+from numpy.typing import NDArray
+
+from sss_core.mesh import Mesh
+from sss_core.pipeline import SceneResult
+from sss_core.radiance import tone_map
+
+
+@dataclass(frozen=True)
+class FieldStyle:
+    """How a slice field is coloured: colour map, log scale, and the title of its colour bar."""
+
+    cmap: str
+    log_scale: bool
+    title: str
+
+
+FIELD_STYLES: dict[str, FieldStyle] = {
+    # Low optical depth means much light: a perceptually uniform map whose bright end is the lit side.
+    "optical_depth": FieldStyle("viridis_r", False, "optical depth D"),
+    # Radiance falls exponentially with depth, so only a log scale shows the interior.
+    "radiance": FieldStyle("inferno", True, "radiance L"),
+    "seed_irradiance": FieldStyle("hot", False, "seed irradiance E_s"),
+    "kappa": FieldStyle("cividis", False, "kappa (1/mm)"),
+}
+
+
+#: Surfaces with more triangles are shown decimated: software OpenGL draws a 56k-triangle bunny 3x slower
+#: than a 20k one, and the radiance, sampled from voxels, has no detail that the extra triangles would show.
+MAX_DISPLAY_TRIANGLES = 20_000
+
+
+def surface_polydata(mesh: Mesh, *, max_triangles: int | None = MAX_DISPLAY_TRIANGLES) -> pv.PolyData:
+    """The mesh as PolyData for display, decimated to about ``max_triangles`` (None keeps every triangle).
+
+    Decimation (``vtkDecimatePro``) only removes vertices, never moves them, so
+    every display vertex is an original one: its index is in the point array
+    ``vertex_index`` and its colour is the core's radiance at that vertex.
+    ``Normals`` holds the original vertex normals.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_sphere
+    >>> from app.render.layers import surface_polydata
+    >>> poly = surface_polydata(load_sphere(subdivisions=4), max_triangles=1000)
+    >>> poly.n_cells <= 1100, sorted(poly.point_data.keys())
+    (True, ['Normals', 'vertex_index'])
+    """
+    faces = np.hstack([np.full((len(mesh.faces), 1), 3, dtype=np.int64), mesh.faces.astype(np.int64)]).ravel()
+    poly = pv.PolyData(np.asarray(mesh.vertices, dtype=np.float64), faces)
+    index = np.arange(len(mesh.vertices), dtype=np.int64)
+    if max_triangles is not None and len(mesh.faces) > max_triangles:
+        from scipy.spatial import cKDTree
+
+        poly = poly.decimate_pro(1.0 - max_triangles / len(mesh.faces), preserve_topology=True)
+        _, index = cKDTree(mesh.vertices).query(np.asarray(poly.points))
+        index = np.asarray(index, dtype=np.int64)
+        poly.point_data.clear()
+    poly.point_data["vertex_index"] = index
+    poly.point_data["Normals"] = mesh.vertex_normals()[index]
+    return poly
+
+
+def direct_irradiance(result: SceneResult, vertices: NDArray[np.floating], normals: NDArray[np.floating]) -> NDArray[np.float64]:
+    """Unshadowed Lambertian irradiance I max(0, N·L) (÷ r² for a point light) per vertex, ``(n, 3)``."""
+    light = result.settings.light
+    vertices = np.asarray(vertices, dtype=np.float64)
+    if light.kind == "directional":
+        towards = np.broadcast_to(light.unit_direction, vertices.shape)
+        falloff = np.ones(len(vertices))
+    else:
+        offset = np.asarray(light.position, dtype=np.float64) - vertices
+        r2 = np.maximum(np.sum(offset**2, axis=1), 1e-12)
+        towards = offset / np.sqrt(r2)[:, None]
+        falloff = 1.0 / r2
+    n_dot_l = np.maximum(np.einsum("ij,ij->i", normals, towards), 0.0)
+    return (n_dot_l * falloff)[:, None] * light.rgb_intensity[None, :]
+
+
+def surface_colours(
+    result: SceneResult, surface: pv.PolyData, *, exposure: float = 0.0, reflection: float = 0.0
+) -> NDArray[np.uint8]:
+    """8-bit sRGB per display vertex: the method's radiance plus ``reflection`` times the direct term, tone mapped."""
+    index = np.asarray(surface.point_data["vertex_index"])
+    linear = result.vertex_radiance[index]
+    if reflection > 0.0:
+        linear = linear + reflection * direct_irradiance(
+            result, result.mesh.vertices[index], np.asarray(surface.point_data["Normals"])
+        )
+    return tone_map(linear, exposure=exposure)
+
+
+def auto_exposure(result: SceneResult, *, percentile: float = 99.0) -> float:
+    """The exposure (stops) that maps the given percentile of lit-vertex radiance to white.
+
+    Examples
+    --------
+    >>> from app.render.layers import auto_exposure
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
+    >>> -2.0 < auto_exposure(result) < 2.0
+    True
+    """
+    values = result.vertex_radiance.max(axis=1)
+    values = values[values > 0]
+    if len(values) == 0:
+        return 0.0
+    level = float(np.percentile(values, percentile))
+    return float(np.clip(-np.log2(level), -20.0, 30.0)) if level > 0 else 0.0
+
+
+def field_values(result: SceneResult, name: str, channel: int) -> NDArray[np.float64]:
+    """A scalar voxel field ``(nx, ny, nz)``: one channel of a slice field, NaN outside the object or where unreached."""
+    if name == "optical_depth":
+        values = result.paths.optical_depth[..., channel].astype(np.float64, copy=True)
+    elif name == "radiance":
+        values = result.radiance[..., channel].astype(np.float64, copy=True)
+    elif name == "seed_irradiance":
+        values = result.seed_irradiance[..., channel]
+    elif name == "kappa":
+        values = result.kappa[..., channel].astype(np.float64, copy=True)
+    else:
+        raise ValueError(f"Unknown slice field '{name}'; use one of {', '.join(FIELD_STYLES)}.")
+    values[~result.grid.occupancy] = np.nan
+    values[~np.isfinite(values)] = np.nan
+    if name == "radiance":
+        values[values <= 0] = np.nan
+    return values
+
+
+def field_range(values: NDArray[np.float64], name: str) -> tuple[float, float]:
+    """Colour range for a field: the finite span, from a small fraction of the peak for log-scaled fields."""
+    finite = values[np.isfinite(values)]
+    if len(finite) == 0:
+        return (0.0, 1.0)
+    high = float(finite.max())
+    low = float(finite.min())
+    if FIELD_STYLES[name].log_scale:
+        high = max(high, 1e-30)
+        low = max(low, high * 1e-4)
+    elif name in ("optical_depth", "seed_irradiance"):
+        low = 0.0
+    if high <= low:
+        high = low + max(abs(low) * 1e-3, 1e-9)
+    return (low, high)
+
+
+def slice_dataset(result: SceneResult, values: NDArray[np.float64], axis: int, index: int) -> pv.ImageData:
+    """One axis-aligned plane of voxel centres (index ``index`` along ``axis``) carrying ``values`` as ``field``."""
+    grid = result.grid
+    dims = list(grid.shape)
+    dims[axis] = 1
+    origin = np.array(grid.origin, dtype=np.float64)
+    origin[axis] += index * grid.voxel_size
+    image = pv.ImageData(dimensions=dims, spacing=(grid.voxel_size,) * 3, origin=origin)
+    image.point_data["field"] = np.take(values, [index], axis=axis).ravel(order="F")
+    return image
+
+
+def slice_index(result: SceneResult, axis: int, fraction: float) -> int:
+    """Voxel index along an axis for a fractional position in the grid."""
+    n = result.grid.shape[axis]
+    return int(np.clip(round(float(fraction) * (n - 1)), 0, n - 1))
+
+
+def seed_points(result: SceneResult) -> pv.PolyData:
+    """Seed voxel centres with their light fraction ``E_s / I`` as ``factor``."""
+    points = pv.PolyData(result.grid.centres(result.seeds.voxel_index))
+    points.point_data["factor"] = result.seeds.factor
+    return points
+
+
+def light_marker_position(result: SceneResult, distance_factor: float = 0.9) -> NDArray[np.float64]:
+    """Where to draw the light: its position for a point light, or out along its direction for a directional one."""
+    light = result.settings.light
+    lower, upper = result.mesh.bounds
+    centre = (lower + upper) / 2.0
+    if light.kind == "point":
+        return np.asarray(light.position, dtype=np.float64)
+    return centre + light.unit_direction * float(np.linalg.norm(upper - lower)) * distance_factor
+
+
+def path_polyline(points: NDArray[np.floating]) -> pv.PolyData:
+    """A polyline through path points (a single vertex when the picked voxel is itself a seed)."""
+    points = np.asarray(points, dtype=np.float64)
+    if len(points) == 1:
+        return pv.PolyData(points)
+    return pv.lines_from_points(points)
+
+
+def shadow_map_tiles(result: SceneResult) -> NDArray[np.uint8]:
+    """The reflective shadow map's channels side by side as an RGB image ``(H, 4 W + 3 gaps, 3)``.
+
+    Tiles, left to right: world x, y and z of the first hit (normalized to the
+    mesh's bounding box, black where the map misses), and N·L (grey).
+    """
+    data = result.shadow_map.data
+    lower, upper = result.mesh.bounds
+    span = np.where(upper - lower > 0, upper - lower, 1.0)
+    hit = np.isfinite(data[..., 0])
+    tiles = []
+    for c in range(3):
+        value = np.where(hit, (data[..., c] - lower[c]) / span[c], 0.0)
+        tiles.append(np.clip(value, 0.0, 1.0))
+    tiles.append(np.clip(data[..., 3], 0.0, 1.0))
+    cmap_position = np.array([[0.25, 0.45, 1.0], [0.2, 0.8, 0.3], [1.0, 0.4, 0.3]])
+    height = data.shape[0]
+    gap = np.full((height, 3, 3), 40, dtype=np.uint8)
+    parts = []
+    for c, tile in enumerate(tiles):
+        colour = cmap_position[c] if c < 3 else np.ones(3)
+        rgb = tile[..., None] * colour[None, None, :]
+        rgb = np.where(hit[..., None] | (c == 3), rgb, 0.0)
+        parts.append(np.round(rgb * 255.0).astype(np.uint8))
+        if c < 3:
+            parts.append(gap)
+    return np.ascontiguousarray(np.concatenate(parts, axis=1))

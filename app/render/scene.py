@@ -1,0 +1,433 @@
+"""The render tier: keeps a PyVista plotter's actors in step with the app state.
+
+Like napari's ``_vispy`` layer, this listens to :class:`app.state.AppState`
+and owns every actor; the only thing it writes back into the state is what a
+person does in the 3D view itself (dragging the light or a slice, picking a
+point).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+import pyvista as pv
+from numpy.typing import NDArray
+
+from app.render import layers
+from app.state import CHANNEL_NAMES, AppState, LightPath
+from sss_core.pipeline import SceneResult
+
+BACKGROUND_TOP = (0.16, 0.17, 0.20)
+BACKGROUND_BOTTOM = (0.02, 0.02, 0.03)
+PATH_COLOUR = (0.2, 0.9, 1.0)
+SEED_COLOUR = (1.0, 0.85, 0.1)
+#: While dragging, redraw at least this often (s) even when no new result has arrived, so the handle follows.
+DRAG_REDRAW_S = 0.1
+
+
+class FrameClock:
+    """Counts displayed results to report updates per second and the render time."""
+
+    def __init__(self, window_s: float = 2.0) -> None:
+        self.window_s = window_s
+        self.stamps: deque[float] = deque(maxlen=120)
+        self.frames = 0
+        self.last_draw_ms = 0.0
+
+    def tick(self) -> None:
+        self.frames += 1
+        self.stamps.append(time.perf_counter())
+
+    def rate(self) -> float:
+        """Displayed updates per second over the last ``window_s`` seconds (0 when idle)."""
+        now = time.perf_counter()
+        recent = [t for t in self.stamps if now - t <= self.window_s]
+        if len(recent) < 2:
+            return 0.0
+        return (len(recent) - 1) / max(recent[-1] - recent[0], 1e-9)
+
+
+class SceneRenderer:
+    """Builds and updates the actors of the 3D view.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter or pyvistaqt.QtInteractor
+    state : AppState
+    interactive : bool, default: True
+        Add the light widget, slice handles and picking (off for offscreen renders).
+    """
+
+    def __init__(self, plotter: Any, state: AppState, *, interactive: bool = True) -> None:
+        self.plotter = plotter
+        self.state = state
+        self.interactive = interactive
+        self.clock = FrameClock()
+        self._mesh_id: int | None = None
+        self._grid_id: int | None = None
+        self._surface: pv.PolyData | None = None
+        self._surface_actor: Any = None
+        self._slice_key: tuple[Any, ...] | None = None
+        self._slice_actors: list[Any] = []
+        self._slice_data: list[pv.ImageData] = []
+        self._plane_widgets: list[Any] = []
+        self._light_widget: Any = None
+        self._light_line: pv.PolyData | None = None
+        self._camera_set = False
+        self._last_render = 0.0
+        plotter.set_background(BACKGROUND_BOTTOM, top=BACKGROUND_TOP)
+        state.result_changed.connect(self._on_result)
+        state.path_changed.connect(self._on_path)
+        state.settings_changed.connect(self._on_settings)
+        view = state.view.events
+        view.exposure.connect(self._recolour)
+        view.reflection.connect(self._recolour)
+        view.show_surface.connect(self._on_surface_visibility)
+        view.surface_opacity.connect(self._on_surface_visibility)
+        for name in ("show_slices", "slice_field", "slice_channel", "slice_handles"):
+            getattr(view, name).connect(self._on_slice_style)
+        view.slice_position.connect(self._on_slice_position)
+        view.show_seeds.connect(lambda _: self._update_seeds(render=True))
+        view.show_light_widget.connect(self._on_light_widget_visibility)
+        if interactive:
+            plotter.enable_point_picking(
+                callback=self._on_pick, use_picker=True, show_message=False, show_point=False,
+                left_clicking=False, picker="cell", tolerance=0.005,
+            )
+
+    # -- results -------------------------------------------------------------------------------------------------
+    def _on_result(self, result: SceneResult | None) -> None:
+        if result is None:
+            return
+        start = time.perf_counter()
+        if id(result.mesh) != self._mesh_id:
+            self._build_surface(result)
+        else:
+            self._recolour(render=False)
+        self._update_slices(result)
+        self._update_seeds(render=False)
+        self._update_light(result)
+        if not self._camera_set:
+            self.reset_camera()
+            self._camera_set = True
+        self._render()
+        self.clock.last_draw_ms = (time.perf_counter() - start) * 1000.0
+        self.clock.tick()
+        self.state.status_changed.emit(self.status_text(result))
+
+    def _render(self) -> None:
+        self._last_render = time.perf_counter()
+        self.plotter.render()
+
+    def status_text(self, result: SceneResult) -> str:
+        """fps, per-stage timings and sizes, for the status bar."""
+        stages = " ".join(
+            f"{name} {ms:.0f}" for name, ms in result.timings_ms.items() if name != "total"
+        ) or "cached"
+        rate = self.clock.rate()
+        fps = f"{rate:.1f} updates/s" if rate > 0 else "idle"
+        return (
+            f"{fps} | stages ms: {stages} | compute {result.timings_ms.get('total', 0.0):.0f} ms, "
+            f"draw {self.clock.last_draw_ms:.0f} ms | grid {'x'.join(map(str, result.grid.shape))}, "
+            f"{result.grid.n_occupied} voxels, {len(result.seeds)} seeds, {result.paths.algorithm}"
+        )
+
+    def reset_camera(self) -> None:
+        """Frame the object from the front-left, slightly above (z up), looking along +y."""
+        result = self.state.result
+        if result is None:
+            return
+        lower, upper = result.mesh.bounds
+        centre = (lower + upper) / 2.0
+        radius = float(np.linalg.norm(upper - lower)) / 2.0
+        distance = radius / np.sin(np.radians(15.0)) * 0.95
+        direction = np.array([-0.25, -1.0, 0.22])
+        direction /= np.linalg.norm(direction)
+        self.plotter.camera_position = [tuple(centre + distance * direction), tuple(centre), (0.0, 0.0, 1.0)]
+        self.plotter.camera.view_angle = 30.0
+        self.plotter.reset_camera_clipping_range()
+
+    def _build_surface(self, result: SceneResult) -> None:
+        self._mesh_id = id(result.mesh)
+        self._surface = layers.surface_polydata(result.mesh)
+        self._surface.point_data["colour"] = layers.surface_colours(
+            result, self._surface, exposure=self.state.view.exposure, reflection=self.state.view.reflection
+        )
+        if self._surface_actor is not None:
+            self.plotter.remove_actor(self._surface_actor, render=False)
+        # The colours already are the method's radiance, so VTK's own lighting is switched off.
+        self._surface_actor = self.plotter.add_mesh(
+            self._surface, scalars="colour", rgb=True, lighting=False, name="surface", render=False,
+            reset_camera=False, pickable=True,
+        )
+        self._surface_actor.SetVisibility(self.state.view.show_surface)
+        self._surface_actor.prop.opacity = self.state.view.surface_opacity
+        if self._camera_set:
+            self.plotter.reset_camera_clipping_range()
+
+    def _recolour(self, *_: Any, render: bool = True) -> None:
+        result = self.state.result
+        if result is None or self._surface is None:
+            return
+        colours = layers.surface_colours(
+            result, self._surface, exposure=self.state.view.exposure, reflection=self.state.view.reflection
+        )
+        self._surface.point_data["colour"][:] = colours
+        self._surface.point_data["colour"].Modified()
+        self._surface.Modified()
+        if render:
+            self.plotter.render()
+
+    def surface_colours(self) -> NDArray[np.uint8] | None:
+        """The colours the surface shows now, ``(n, 3)`` uint8 (for tests and exports)."""
+        return None if self._surface is None else np.asarray(self._surface.point_data["colour"])
+
+    def _on_surface_visibility(self, *_: Any) -> None:
+        if self._surface_actor is not None:
+            self._surface_actor.SetVisibility(bool(self.state.view.show_surface))
+            self._surface_actor.prop.opacity = float(self.state.view.surface_opacity)
+            self.plotter.render()
+
+    # -- slices --------------------------------------------------------------------------------------------------
+    def _on_slice_style(self, *_: Any) -> None:
+        self._slice_key = None
+        if self.state.result is not None:
+            self._update_slices(self.state.result)
+            self.plotter.render()
+
+    def _on_slice_position(self, *_: Any) -> None:
+        result = self.state.result
+        if result is None or not self._slice_data:
+            return
+        self._update_slices(result, force_values=True)
+        self.plotter.render()
+
+    def slice_datasets(self) -> list[pv.ImageData]:
+        """The three slice planes shown now (empty when slices are hidden)."""
+        return list(self._slice_data)
+
+    def _update_slices(self, result: SceneResult, *, force_values: bool = False) -> None:
+        view = self.state.view
+        if not view.show_slices:
+            self._clear_slices()
+            return
+        name, channel = view.slice_field, int(view.slice_channel)
+        values = layers.field_values(result, name, channel)
+        clim = layers.field_range(values, name)
+        indices = [layers.slice_index(result, axis, view.slice_position[axis]) for axis in range(3)]
+        key = (id(result.grid), name, channel, view.slice_handles)
+        style = layers.FIELD_STYLES[name]
+        if key != self._slice_key:
+            self._clear_slices()
+            self._slice_key = key
+            title = f"{style.title} ({CHANNEL_NAMES[channel]})"
+            for axis in range(3):
+                data = layers.slice_dataset(result, values, axis, indices[axis])
+                actor = self.plotter.add_mesh(
+                    data, scalars="field", cmap=style.cmap, log_scale=style.log_scale, clim=clim, nan_opacity=0.0,
+                    name=f"slice-{axis}", render=False, reset_camera=False, pickable=True, lighting=False,
+                    scalar_bar_args={"title": title, "vertical": True, "position_x": 0.88, "position_y": 0.25,
+                                     "height": 0.5, "width": 0.06, "title_font_size": 14, "label_font_size": 12,
+                                     "fmt": "%.3g"},
+                    show_scalar_bar=axis == 0,
+                )
+                self._slice_actors.append(actor)
+                self._slice_data.append(data)
+            if self.interactive and view.slice_handles:
+                self._add_plane_widgets(result)
+            return
+        for axis, data in enumerate(self._slice_data):
+            fresh = layers.slice_dataset(result, values, axis, indices[axis])
+            data.origin = fresh.origin
+            data.point_data["field"][:] = fresh.point_data["field"]
+            data.point_data["field"].Modified()
+            data.Modified()
+            self._slice_actors[axis].mapper.scalar_range = clim
+
+    def _clear_slices(self) -> None:
+        for actor in self._slice_actors:
+            self.plotter.remove_actor(actor, render=False)
+        if self._slice_actors:
+            self.plotter.remove_scalar_bar()
+        for widget in self._plane_widgets:
+            widget.Off()
+        self._plane_widgets.clear()
+        self._slice_actors.clear()
+        self._slice_data.clear()
+        self._slice_key = None
+
+    def _add_plane_widgets(self, result: SceneResult) -> None:
+        grid = result.grid
+        lower = grid.origin
+        upper = grid.origin + (np.asarray(grid.shape) - 1) * grid.voxel_size
+        bounds = (lower[0], upper[0], lower[1], upper[1], lower[2], upper[2])
+        for axis, normal in enumerate("xyz"):
+            origin = (lower + upper) / 2.0
+            origin[axis] = lower[axis] + self.state.view.slice_position[axis] * (upper[axis] - lower[axis])
+
+            def moved(_normal: Any, origin_: Any, axis: int = axis) -> None:
+                fraction = float(np.clip((origin_[axis] - lower[axis]) / max(upper[axis] - lower[axis], 1e-9), 0, 1))
+                position = list(self.state.view.slice_position)
+                position[axis] = round(fraction, 4)
+                self.state.view.slice_position = tuple(position)
+
+            widget = self.plotter.add_plane_widget(
+                moved, normal=normal, origin=origin, bounds=bounds, factor=1.0, normal_rotation=False,
+                outline_translation=False, origin_translation=True, implicit=True, test_callback=False,
+                interaction_event="always", outline_opacity=0.0,
+            )
+            self._plane_widgets.append(widget)
+
+    # -- seeds, light and path -----------------------------------------------------------------------------------
+    def _update_seeds(self, *, render: bool) -> None:
+        result = self.state.result
+        if result is None or not self.state.view.show_seeds or len(result.seeds) == 0:
+            self.plotter.remove_actor("seeds", render=render)
+            return
+        self.plotter.add_mesh(
+            layers.seed_points(result), scalars="factor", cmap="hot", clim=(0.0, 1.0), point_size=6,
+            render_points_as_spheres=True, name="seeds", render=False, reset_camera=False, pickable=False,
+            show_scalar_bar=False, lighting=False,
+        )
+        if render:
+            self.plotter.render()
+
+    def _light_anchor(self, result: SceneResult) -> tuple[NDArray[np.float64], float]:
+        lower, upper = result.mesh.bounds
+        return (lower + upper) / 2.0, float(np.linalg.norm(upper - lower))
+
+    def _update_light(self, result: SceneResult) -> None:
+        position = self._marker_for(result)
+        centre, _ = self._light_anchor(result)
+        line = pv.Line(position, centre)
+        if self._light_line is None:
+            self._light_line = line
+            self.plotter.add_mesh(
+                self._light_line, color=(1.0, 0.95, 0.6), line_width=2, opacity=0.6, name="light-ray",
+                render=False, reset_camera=False, pickable=False, lighting=False,
+            )
+        else:
+            self._light_line.points = line.points
+        if not self.interactive:
+            return
+        if self._light_widget is None:
+            self._add_light_widget(result, position)
+        elif not self.state.dragging:
+            self._light_widget.SetCenter(*position)
+
+    def _marker_for(self, result: SceneResult) -> NDArray[np.float64]:
+        light = self.state.settings.light
+        centre, diagonal = self._light_anchor(result)
+        if light.kind == "point":
+            return np.asarray(light.position, dtype=np.float64)
+        return centre + light.unit_direction * diagonal * 0.9
+
+    def _add_light_widget(self, result: SceneResult, position: NDArray[np.float64]) -> None:
+        _, diagonal = self._light_anchor(result)
+
+        def moved(centre: Any) -> None:
+            self.drag_light_to(np.asarray(centre, dtype=np.float64))
+
+        widget = self.plotter.add_sphere_widget(
+            moved, center=tuple(position), radius=diagonal * 0.035, color=(1.0, 0.9, 0.4), selected_color=(1.0, 1.0, 1.0),
+            test_callback=False, interaction_event="always",
+        )
+        widget.AddObserver("StartInteractionEvent", lambda *_: self._start_drag())
+        widget.AddObserver("EndInteractionEvent", lambda *_: self._end_drag())
+        widget.SetEnabled(self.state.view.show_light_widget)
+        self._light_widget = widget
+
+    def drag_light_to(self, point: NDArray[np.float64]) -> None:
+        """What the light widget does when moved to ``point`` (mm): aim or place the light there."""
+        result = self.state.result
+        if result is None:
+            return
+        if self.state.settings.light.kind == "point":
+            self.state.update_light(position=tuple(float(c) for c in point))
+            return
+        centre, _ = self._light_anchor(result)
+        offset = point - centre
+        if np.linalg.norm(offset) > 1e-9:
+            direction = offset / np.linalg.norm(offset)
+            self.state.update_light(direction=tuple(float(c) for c in np.round(direction, 6)))
+
+    def _start_drag(self) -> None:
+        self.state.dragging = True
+        # VTK widgets render the whole window on every mouse move; on a software OpenGL that is as costly as a
+        # new result, so during a drag the view is drawn when a result arrives (or at least every
+        # DRAG_REDRAW_S while the computation lags), not per mouse event.
+        self.plotter.iren.interactor.EnableRenderOff()
+
+    def _end_drag(self) -> None:
+        self.state.dragging = False
+        self.plotter.iren.interactor.EnableRenderOn()
+        result = self.state.result
+        if result is not None and self._light_widget is not None:
+            # Put the handle back on its sphere around the object, where the next drag expects it.
+            self._light_widget.SetCenter(*self._marker_for(result))
+        # The last request of a drag may have been made with drag-time quality; ask once more at full quality.
+        self.state.settings_changed.emit(self.state.settings)
+
+    def _on_settings(self, settings: Any) -> None:
+        result = self.state.result
+        if result is None or self._light_widget is None:
+            return
+        if self.state.dragging:
+            if time.perf_counter() - self._last_render > DRAG_REDRAW_S:
+                self._render()
+            return
+        self._light_widget.SetCenter(*self._marker_for(result))
+
+    def _on_light_widget_visibility(self, visible: bool) -> None:
+        if self._light_widget is not None:
+            self._light_widget.SetEnabled(bool(visible))
+            self.plotter.render()
+
+    def _on_pick(self, point: Any, picker: Any) -> None:
+        if point is None or picker is None or picker.GetActor() is None:
+            return
+        self.state.pick_point(np.asarray(point, dtype=np.float64))
+
+    def _on_path(self, path: LightPath | None) -> None:
+        if path is None:
+            for name in ("path", "path-start", "path-seed"):
+                self.plotter.remove_actor(name, render=False)
+            self.plotter.render()
+            return
+        self.plotter.add_mesh(
+            layers.path_polyline(path.points), color=PATH_COLOUR, line_width=5, render_lines_as_tubes=True,
+            name="path", render=False, reset_camera=False, pickable=False, lighting=False, point_size=10,
+        )
+        self.plotter.add_mesh(
+            pv.PolyData(path.points[:1]), color=(1.0, 1.0, 1.0), point_size=14, render_points_as_spheres=True,
+            name="path-start", render=False, reset_camera=False, pickable=False,
+        )
+        self.plotter.add_mesh(
+            pv.PolyData(path.points[-1:]), color=SEED_COLOUR, point_size=16, render_points_as_spheres=True,
+            name="path-seed", render=False, reset_camera=False, pickable=False,
+        )
+        self.plotter.render()
+
+    # -- camera for sessions -------------------------------------------------------------------------------------
+    def camera_dict(self) -> dict[str, Any]:
+        """The camera as plain values (mm, degrees)."""
+        camera = self.plotter.camera
+        return {
+            "position": list(camera.position),
+            "focal_point": list(camera.focal_point),
+            "view_up": list(camera.up),
+            "view_angle": float(camera.view_angle),
+        }
+
+    def apply_camera(self, camera: dict[str, Any] | None) -> None:
+        """Restore a camera from :meth:`camera_dict` output."""
+        if not camera:
+            return
+        self.plotter.camera_position = [tuple(camera["position"]), tuple(camera["focal_point"]), tuple(camera["view_up"])]
+        self.plotter.camera.view_angle = float(camera.get("view_angle", 30.0))
+        self.plotter.reset_camera_clipping_range()
+        self._camera_set = True
+        self.plotter.render()

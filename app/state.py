@@ -1,0 +1,348 @@
+"""Observable state of the explorer: what the person asked for and what the core last computed.
+
+This is the model tier (like napari's ``components``): plain Python with
+psygnal signals, no Qt and no VTK. Widgets set fields; the render layer and
+the engine listen. Every field is a value with a meaningful ``==`` so that
+setting an unchanged value emits nothing.
+
+Examples
+--------
+>>> from app.state import AppState
+>>> state = AppState()
+>>> seen = []
+>>> _ = state.events.exposure.connect(seen.append)
+>>> state.exposure = 1.5
+>>> state.exposure = 1.5
+>>> seen
+[1.5]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from psygnal import Signal, evented
+
+from sss_core.light import Light
+from sss_core.pipeline import SceneResult, SceneSettings
+from sss_core.voxelize import VoxelGrid
+
+#: The fields a slice can show, in menu order, with the label people read.
+SLICE_FIELDS: dict[str, str] = {
+    "optical_depth": "Optical depth D (path length)",
+    "radiance": "Radiance L = I exp(-D)",
+    "seed_irradiance": "Seed irradiance E_s",
+    "kappa": "Attenuation coefficient kappa (1/mm)",
+}
+CHANNEL_NAMES = ("red", "green", "blue")
+
+
+def default_shadow_map_resolution(resolution: int) -> int:
+    """Shadow-map pixels per side for a voxel resolution: about four pixels per voxel, 128 to 1024.
+
+    Four hits per voxel side sample every surface voxel several times, so the
+    seeds are smooth, while the map stays cheap enough to re-trace at every
+    step of a light drag.
+
+    Examples
+    --------
+    >>> from app.state import default_shadow_map_resolution
+    >>> default_shadow_map_resolution(64), default_shadow_map_resolution(128)
+    (256, 512)
+    """
+    return int(min(1024, max(128, 4 * int(resolution))))
+
+
+def direction_from_angles(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
+    """Unit vector towards the light from azimuth (in the xy plane, from +x towards +y) and elevation (towards +z).
+
+    Examples
+    --------
+    >>> from app.state import direction_from_angles
+    >>> [round(c, 6) + 0.0 for c in direction_from_angles(180.0, 0.0)]
+    [-1.0, 0.0, 0.0]
+    """
+    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+    return (math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el))
+
+
+def angles_from_direction(direction: tuple[float, float, float] | NDArray[np.floating]) -> tuple[float, float]:
+    """The inverse of :func:`direction_from_angles`, degrees (azimuth in (-180, 180]).
+
+    Examples
+    --------
+    >>> from app.state import angles_from_direction
+    >>> angles_from_direction((0.0, 0.0, 1.0))
+    (0.0, 90.0)
+    """
+    x, y, z = (float(c) for c in direction)
+    length = math.sqrt(x * x + y * y + z * z)
+    if length == 0.0:
+        raise ValueError("The light direction must be non-zero; got (0, 0, 0).")
+    elevation = math.degrees(math.asin(max(-1.0, min(1.0, z / length))))
+    azimuth = math.degrees(math.atan2(y, x)) if abs(x) + abs(y) > 1e-12 else 0.0
+    return azimuth, elevation
+
+
+def nearest_occupied_voxel(grid: VoxelGrid, point: tuple[float, float, float] | NDArray[np.floating]) -> int:
+    """C-order linear index of the occupied voxel whose centre is nearest to a point in mm.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.voxelize import VoxelGrid
+    >>> from app.state import nearest_occupied_voxel
+    >>> occupancy = np.zeros((4, 4, 4), bool)
+    >>> occupancy[1, 1, 1] = occupancy[2, 2, 2] = True
+    >>> grid = VoxelGrid(occupancy, np.zeros(3), 1.0)
+    >>> int(np.ravel_multi_index((2, 2, 2), grid.shape)) == nearest_occupied_voxel(grid, (3.0, 3.0, 2.5))
+    True
+    """
+    p = np.asarray(point, dtype=np.float64).reshape(3)
+    ijk = grid.voxel_of(p[None])[0]
+    shape = np.asarray(grid.shape)
+    # Search growing blocks around the containing voxel: a picked surface point is within a voxel or two of
+    # an occupied centre, so this almost always ends at radius 1 without touching the whole grid.
+    for radius in (1, 2, 4):
+        lo = np.maximum(ijk - radius, 0)
+        hi = np.minimum(ijk + radius + 1, shape)
+        block = grid.occupancy[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
+        if block.any():
+            local = np.argwhere(block) + lo
+            centres = grid.origin + local * grid.voxel_size
+            best = local[np.argmin(np.sum((centres - p) ** 2, axis=1))]
+            # A voxel outside the block can only be nearer when the best one is further than the block's margin.
+            if np.sqrt(np.sum((grid.origin + best * grid.voxel_size - p) ** 2)) <= radius * grid.voxel_size:
+                return int(np.ravel_multi_index(tuple(best), grid.shape))
+    index = np.flatnonzero(grid.occupancy)
+    if len(index) == 0:
+        raise ValueError("The grid has no occupied voxel to pick.")
+    return int(index[np.argmin(np.sum((grid.centres(index) - p) ** 2, axis=1))])
+
+
+@dataclass(frozen=True)
+class LightPath:
+    """One traced light path, from the picked voxel back to its seed.
+
+    Parameters
+    ----------
+    voxels : numpy.ndarray
+        ``(k,)`` linear voxel indices, the picked voxel first and the seed last.
+    points : numpy.ndarray
+        ``(k, 3)`` voxel centres in mm.
+    optical_depth : numpy.ndarray
+        ``(k,)`` D along the path for its channel.
+    channel : int
+    """
+
+    voxels: NDArray[np.int64] = field(compare=False)
+    points: NDArray[np.float64] = field(compare=False)
+    optical_depth: NDArray[np.float64] = field(compare=False)
+    channel: int
+
+    @property
+    def seed(self) -> int:
+        """Linear index of the seed the path starts from."""
+        return int(self.voxels[-1])
+
+    @property
+    def length_mm(self) -> float:
+        """Geometric length of the polyline in mm."""
+        return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+
+
+def light_path(result: SceneResult, voxel: int, channel: int) -> LightPath | None:
+    """Trace the light path of a voxel in a result, or None when no light reaches it."""
+    from sss_core.paths import trace_path
+
+    voxels = trace_path(result.paths, int(voxel), channel=int(channel))
+    if len(voxels) == 0:
+        return None
+    depth = result.paths.optical_depth.reshape(-1, 3)[voxels, int(channel)]
+    return LightPath(voxels, result.grid.centres(voxels), depth, int(channel))
+
+
+@evented
+@dataclass
+class ViewState:
+    """How the result is shown; never changes what is computed."""
+
+    exposure: float = 0.0
+    reflection: float = 0.0
+    show_surface: bool = True
+    surface_opacity: float = 1.0
+    show_slices: bool = False
+    slice_handles: bool = True
+    slice_field: str = "optical_depth"
+    slice_channel: int = 0
+    #: Slice positions as fractions (0 to 1) of the grid along x, y and z.
+    slice_position: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    show_seeds: bool = False
+    show_light_widget: bool = True
+    path_channel: int = 0
+
+
+class AppState:
+    """The whole state: scene settings in, latest result out, plus the view.
+
+    Attribute writes go through properties so that every change is one signal.
+    ``settings`` and ``result`` are set from the GUI thread only (the engine's
+    results are handed over by the Qt bridge).
+    """
+
+    settings_changed = Signal(object)
+    result_changed = Signal(object)
+    picked_changed = Signal(object)
+    path_changed = Signal(object)
+    busy_changed = Signal(bool)
+    error = Signal(str)
+    #: A human-readable line for the status bar (fps and stage timings).
+    status_changed = Signal(str)
+
+    def __init__(self, settings: SceneSettings | None = None) -> None:
+        self._settings = settings if settings is not None else default_settings()
+        self._result: SceneResult | None = None
+        self._picked_voxel: int | None = None
+        self._path: LightPath | None = None
+        self._busy = False
+        self.view = ViewState()
+        self.view.events.path_channel.connect(lambda _: self._retrace())
+        #: True while the person drags the light widget; the engine may use it to favour speed.
+        self.dragging = False
+
+    # -- scene settings ------------------------------------------------------------------------------------------
+    @property
+    def settings(self) -> SceneSettings:
+        return self._settings
+
+    @settings.setter
+    def settings(self, value: SceneSettings) -> None:
+        if value != self._settings:
+            self._settings = value
+            self.settings_changed.emit(value)
+
+    def update_settings(self, **changes: Any) -> None:
+        """Replace some settings (``resolution=64``); the shadow map follows the resolution unless given."""
+        if "resolution" in changes and "shadow_map_resolution" not in changes:
+            changes["shadow_map_resolution"] = default_shadow_map_resolution(changes["resolution"])
+        self.settings = replace(self._settings, **changes)
+
+    def update_light(self, **changes: Any) -> None:
+        """Replace some fields of the light (``direction=(0, 0, 1)``, ``intensity=2``)."""
+        from sss_core.errors import SSSInputError
+
+        try:
+            light = replace(self._settings.light, **changes)
+        except SSSInputError as err:
+            self.error.emit(str(err))
+            return
+        self.settings = replace(self._settings, light=light)
+
+    # -- results -------------------------------------------------------------------------------------------------
+    @property
+    def result(self) -> SceneResult | None:
+        return self._result
+
+    @result.setter
+    def result(self, value: SceneResult | None) -> None:
+        if value is self._result:
+            return
+        old = self._result
+        self._result = value
+        if value is not None and old is not None and value.grid is not old.grid:
+            self._picked_voxel = None  # a new grid has other voxels
+        self.result_changed.emit(value)
+        self._retrace()
+
+    def reject(self, message: str) -> None:
+        """The core refused the requested settings: say why and go back to the last good ones."""
+        if self._result is not None:
+            self._settings = self._result.settings
+            self.settings_changed.emit(self._settings)
+        self.error.emit(message)
+
+    @property
+    def busy(self) -> bool:
+        return self._busy
+
+    @busy.setter
+    def busy(self, value: bool) -> None:
+        if value != self._busy:
+            self._busy = value
+            self.busy_changed.emit(value)
+
+    # -- light-path explorer -------------------------------------------------------------------------------------
+    @property
+    def picked_voxel(self) -> int | None:
+        return self._picked_voxel
+
+    def pick_point(self, point: tuple[float, float, float] | NDArray[np.floating] | None) -> None:
+        """Pick the occupied voxel nearest to a point in mm (None clears the pick)."""
+        if point is None or self._result is None:
+            self._picked_voxel = None
+        else:
+            self._picked_voxel = nearest_occupied_voxel(self._result.grid, point)
+        self.picked_changed.emit(self._picked_voxel)
+        self._retrace()
+
+    @property
+    def path(self) -> LightPath | None:
+        """The light path of the picked voxel in the current result, for the chosen channel."""
+        return self._path
+
+    def _retrace(self) -> None:
+        new = None
+        if self._picked_voxel is not None and self._result is not None:
+            new = light_path(self._result, self._picked_voxel, self.view.path_channel)
+        if new is None and self._path is None:
+            return
+        self._path = new
+        self.path_changed.emit(new)
+
+    # -- sessions ------------------------------------------------------------------------------------------------
+    def session(self, camera: dict[str, Any] | None = None) -> dict[str, Any]:
+        """A JSON-ready description of the session: scene settings, view and camera."""
+        view = {name: getattr(self.view, name) for name in ViewState.__dataclass_fields__}
+        view["slice_position"] = list(view["slice_position"])
+        return {
+            "format": "sss-explorer-session",
+            "version": 1,
+            "settings": self._settings.to_dict(),
+            "view": view,
+            "camera": camera,
+        }
+
+    def apply_session(self, data: dict[str, Any]) -> dict[str, Any] | None:
+        """Take settings and view from :meth:`session` output; returns its camera. Raises SSSInputError."""
+        from sss_core.errors import SSSInputError
+
+        if not isinstance(data, dict) or data.get("format") != "sss-explorer-session":
+            raise SSSInputError("The file is not an SSS Explorer session; save one with File > Save session.")
+        settings = SceneSettings.from_dict(data.get("settings", {}))
+        view = data.get("view", {}) or {}
+        unknown = set(view) - set(ViewState.__dataclass_fields__)
+        if unknown:
+            raise SSSInputError(f"Unknown view settings {sorted(unknown)} in the session file.")
+        self.settings = settings
+        for name, value in view.items():
+            setattr(self.view, name, tuple(value) if isinstance(value, list) else value)
+        return data.get("camera")
+
+
+def default_settings(resolution: int = 64) -> SceneSettings:
+    """The scene the explorer opens on: the marble bunny, lit from behind and a little above.
+
+    The default camera looks along +y (from -y), so a light at azimuth 75°,
+    elevation 25° sits behind the bunny: its thin ears glow and its thick body
+    stays darker, the look of translucency.
+    """
+    return SceneSettings(
+        model="bunny",
+        resolution=resolution,
+        shadow_map_resolution=default_shadow_map_resolution(resolution),
+        light=Light(direction=direction_from_angles(75.0, 25.0)),
+    )

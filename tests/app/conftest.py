@@ -1,0 +1,63 @@
+"""App tests run the real window on a private X server.
+
+Qt's ``offscreen`` platform cannot host the OpenGL widget of the 3D view
+(QOpenGLWidget is unsupported there), so these tests start their own Xvfb
+(24-bit colour, fixed size, ending with its last client) before any
+QApplication exists and point Qt at it with the ``xcb`` platform, whatever
+QT_QPA_PLATFORM the caller set. Without Xvfb and without a display the
+window tests are skipped with that reason.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from dataclasses import replace
+
+import pytest
+
+from app.display import Xvfb
+
+os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
+
+_SERVER: Xvfb | None = None
+if Xvfb.available():
+    _SERVER = Xvfb(1600, 1000, end_with_last_client=True)
+    _SERVER.start()
+elif os.environ.get("DISPLAY"):
+    os.environ["QT_QPA_PLATFORM"] = "xcb"
+
+HAS_WINDOW = _SERVER is not None or bool(os.environ.get("DISPLAY"))
+needs_window = pytest.mark.skipif(not HAS_WINDOW, reason="no X display and no Xvfb to run the window on")
+
+#: Small scenes keep every window test to a second or two.
+SMALL = dict(model="sphere", resolution=24, shadow_map_resolution=128)
+
+
+@pytest.fixture
+def small_settings():  # type: ignore[no-untyped-def]
+    from app.state import default_settings
+
+    return replace(default_settings(24), **SMALL)
+
+
+@pytest.fixture
+def window(qtbot, small_settings) -> Iterator[object]:  # type: ignore[no-untyped-def]
+    """The main window on a small sphere, shown, with its first result in."""
+    if not HAS_WINDOW:
+        pytest.skip("no X display and no Xvfb to run the window on")
+    from app.main_window import MainWindow
+
+    win = MainWindow(small_settings)
+    qtbot.addWidget(win)
+    win.resize(1000, 700)
+    win.show()
+    qtbot.waitExposed(win)
+    assert win.wait_for_result(120)
+    yield win
+    win.close()
+
+
+def settle(win, timeout_s: float = 60.0) -> None:  # type: ignore[no-untyped-def]
+    """Wait until every submitted request is computed and shown."""
+    assert win.wait_for_result(timeout_s), "the engine did not finish in time"

@@ -1,0 +1,266 @@
+"""The main window driven like a person would: controls, the light handle, clicks in the 3D view, files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import pyvista as pv
+from qtpy import QtCore
+
+from app.state import direction_from_angles
+from sss_core.material import PRESETS, attenuation
+
+from .conftest import needs_window, settle
+
+pytestmark = needs_window
+
+
+def display_xy(win, point):  # type: ignore[no-untyped-def]
+    """Where a world point (mm) appears in the 3D view, in VTK display pixels (origin bottom left)."""
+    renderer = win.plotter.renderer
+    renderer.SetWorldPoint(*map(float, point), 1.0)
+    renderer.WorldToDisplay()
+    x, y, _ = renderer.GetDisplayPoint()
+    return int(round(x)), int(round(y))
+
+
+def qt_pos(win, xy):  # type: ignore[no-untyped-def]
+    """VTK display pixels to the Qt widget position of the interactor (origin top left)."""
+    ratio = win.plotter.interactor.devicePixelRatioF()
+    height = win.plotter.interactor.height()
+    return QtCore.QPoint(int(round(xy[0] / ratio)), int(round(height - 1 - xy[1] / ratio)))
+
+
+def test_window_opens_on_the_settings_and_shows_timings(window):
+    result = window.state.result
+    assert result.settings.model == "sphere" and result.grid.shape == (26, 26, 26)
+    assert set(result.recomputed) == {"mesh", "grid", "material", "kappa", "shadow", "seeds", "solve", "shade"}
+    status = window.status.text()
+    assert "solve" in status and "shade" in status and "ms" in status
+    colours = window.renderer.surface_colours()
+    assert colours is not None and colours.dtype == np.uint8 and colours.max() > 100
+
+
+def test_resolution_spin_box_re_voxelizes(window, qtbot):
+    spin = window.scene_panel.resolution
+    spin.setValue(32)
+    settle(window)
+    result = window.state.result
+    assert window.state.settings.resolution == 32 and result.grid.shape == (34, 34, 34)
+    assert "grid" in result.recomputed and "mesh" not in result.recomputed
+    assert result.settings.shadow_map_resolution == 128
+
+
+def test_material_choice_re_solves_without_re_tracing(window):
+    combo = window.scene_panel.preset
+    index = combo.findText("skin1")
+    combo.setCurrentIndex(index)
+    combo.activated.emit(index)
+    settle(window)
+    result = window.state.result
+    assert result.settings.material == "skin1"
+    assert result.recomputed == ("material", "kappa", "solve", "shade")
+    inside = result.grid.occupancy
+    expected = attenuation(np.array(PRESETS["skin1"].sigma_s_prime), np.array(PRESETS["skin1"].sigma_a))
+    assert np.allclose(result.kappa[inside], expected)
+    # A veined mix of two presets makes kappa vary inside the object.
+    window.scene_panel.mix.setCurrentText("veined")
+    window.scene_panel.mix.activated.emit(window.scene_panel.mix.currentIndex())
+    settle(window)
+    assert window.state.result.settings.material.startswith("veined:skin1+")
+    assert not window.state.result.material.homogeneous
+
+
+def test_light_spin_boxes_move_the_light_and_only_light_stages_run(window):
+    before = window.state.result
+    window.light_panel.azimuth.setValue(-90.0)
+    window.light_panel.elevation.setValue(0.0)
+    settle(window)
+    result = window.state.result
+    assert np.allclose(result.settings.light.direction, direction_from_angles(-90.0, 0.0), atol=1e-9)
+    assert result.recomputed == ("shadow", "seeds", "solve", "shade")
+    assert result.grid is before.grid
+    # Light from -y: the seeds sit on the -y half of the sphere.
+    seeds = result.grid.centres(result.seeds.voxel_index)
+    assert np.mean(seeds[:, 1] < 0) > 0.95
+
+
+def test_dragging_the_light_handle_aims_the_light(window):
+    renderer = window.renderer
+    widget = renderer._light_widget
+    iren = window.plotter.iren
+    start = display_xy(window, widget.GetCenter())
+    old = np.array(window.state.settings.light.direction)
+    iren._mouse_left_button_press(*start)
+    assert window.state.dragging
+    for step in range(1, 6):
+        iren._mouse_move(start[0] - 25 * step, start[1])
+    settle(window)
+    during = window.state.result
+    iren._mouse_left_button_release()
+    assert not window.state.dragging
+    settle(window)
+    new = np.array(window.state.settings.light.direction)
+    assert np.degrees(np.arccos(np.clip(old @ new, -1, 1))) > 5.0
+    centre = np.zeros(3)
+    towards_widget = np.asarray(widget.GetCenter()) - centre
+    assert np.allclose(towards_widget / np.linalg.norm(towards_widget), new, atol=1e-3)
+    assert during.settings.light.direction == window.state.result.settings.light.direction
+    # The full shadow map is traced again once the drag ends.
+    assert window.state.result.settings.shadow_map_resolution == window.state.settings.shadow_map_resolution
+
+
+def test_click_traces_a_path_from_the_clicked_voxel_to_a_seed(window, qtbot):
+    result = window.state.result
+    # A surface point facing the camera, on the side away from the light, so its path runs through the object.
+    camera = np.asarray(window.plotter.camera.position)
+    points = result.mesh.vertices
+    facing = points @ (camera / np.linalg.norm(camera))
+    target = points[np.argmax(facing - 0.5 * (points @ result.settings.light.unit_direction))]
+    position = qt_pos(window, display_xy(window, target))
+    qtbot.mouseClick(window.plotter.interactor, QtCore.Qt.MouseButton.RightButton, pos=position)
+    qtbot.waitUntil(lambda: window.state.path is not None, timeout=5000)
+    picked = window.state.picked_voxel
+    path = window.state.path
+    # The pick landed on the surface near the target, and the picked voxel is the occupied voxel nearest to it.
+    picked_centre = result.grid.centres([picked])[0]
+    assert np.linalg.norm(picked_centre - target) < 3 * result.grid.voxel_size
+    line = window.plotter.actors["path"].mapper.dataset
+    assert np.allclose(line.points[0], picked_centre)
+    assert path.voxels[0] == picked
+    assert path.seed in set(result.seeds.voxel_index.tolist())
+    end_voxel = result.grid.voxel_of(line.points[-1:])[0]
+    assert np.ravel_multi_index(tuple(end_voxel), result.grid.shape) == path.seed
+    # Optical depth rises from the seed to the picked voxel, and the panel reports the picked value.
+    depth = path.optical_depth
+    assert np.all(np.diff(depth[::-1]) >= -1e-12)
+    assert np.isclose(depth[0], result.paths.optical_depth.reshape(-1, 3)[picked, 0])
+    assert f"D = {depth[0]:.3f}" in window.path_panel.info.text()
+    # A new light keeps the pick and re-traces its path.
+    window.light_panel.azimuth.setValue(window.light_panel.azimuth.value() + 40.0)
+    settle(window)
+    assert window.state.picked_voxel == picked and window.state.path.voxels[0] == picked
+    window.path_panel.clear.click()
+    assert window.state.path is None and "path" not in window.plotter.actors
+
+
+def test_slices_show_the_chosen_field(window):
+    view = window.state.view
+    window.view_panel.show_slices.setChecked(True)
+    assert view.show_slices and view.surface_opacity < 1.0
+    result = window.state.result
+    slices = window.renderer.slice_datasets()
+    assert len(slices) == 3
+    index = int(round(0.5 * (result.grid.shape[0] - 1)))
+    _, ny, nz = result.grid.shape
+    values = np.asarray(slices[0].point_data["field"]).reshape(nz, ny).T
+    expected = result.paths.optical_depth[index, :, :, 0]
+    inside = result.grid.occupancy[index] & np.isfinite(expected)
+    assert inside.any() and np.allclose(values[inside], expected[inside])
+    assert np.all(np.isnan(values[~result.grid.occupancy[index]]))
+    combo = window.view_panel.field
+    combo.setCurrentIndex(combo.findData("kappa"))
+    combo.activated.emit(combo.currentIndex())
+    window.view_panel.channel.setCurrentIndex(2)
+    window.view_panel.channel.activated.emit(2)
+    assert view.slice_field == "kappa" and view.slice_channel == 2
+    field = np.asarray(window.renderer.slice_datasets()[2].point_data["field"])
+    assert np.allclose(np.unique(field[np.isfinite(field)]), result.kappa[result.grid.occupancy][0, 2])
+    window.view_panel.positions[2].setValue(250)
+    assert view.slice_position[2] == 0.25
+    z_slice = window.renderer.slice_datasets()[2]
+    expected_z = result.grid.origin[2] + round(0.25 * (result.grid.shape[2] - 1)) * result.grid.voxel_size
+    assert np.isclose(z_slice.origin[2], expected_z)
+
+
+def test_seed_glyphs_and_shadow_map_view(window):
+    window.view_panel.show_seeds.setChecked(True)
+    seeds = window.plotter.actors["seeds"].mapper.dataset
+    assert seeds.n_points == len(window.state.result.seeds)
+    tiles = window.shadow_view.tiles()
+    data = window.state.result.shadow_map.data
+    assert tiles.shape == (data.shape[0], 4 * data.shape[1] + 9, 3)
+    # The N·L tile is white where the map faces the light.
+    n_dot_l = tiles[:, -data.shape[1]:, 0]
+    assert np.corrcoef(n_dot_l.ravel(), data[..., 3].ravel())[0, 1] > 0.99
+
+
+def test_exposure_brightens_the_surface(window):
+    before = window.renderer.surface_colours().astype(int).sum()
+    window.view_panel.exposure.setValue(2.0)
+    assert window.state.view.exposure == 2.0
+    assert window.renderer.surface_colours().astype(int).sum() > before
+    window.view_panel.auto_exposure.click()
+    assert window.state.view.exposure != 2.0
+
+
+def test_bad_mesh_file_keeps_the_last_good_scene(window, tmp_path):
+    before = window.state.result
+    bad = tmp_path / "broken.ply"
+    bad.write_bytes(b"ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2\n")
+    window.open_mesh(bad)
+    settle(window)
+    assert window.last_error is not None and "broken.ply" in window.last_error
+    assert window.error_box is not None and window.error_box.isVisible()
+    assert window.state.settings.model == "sphere"
+    assert window.state.result.mesh is before.mesh
+    assert window.scene_panel.model.currentText() == "sphere"
+    # The window still works after the refusal.
+    window.scene_panel.resolution.setValue(20)
+    settle(window)
+    assert window.state.result.grid.shape == (22, 22, 22)
+
+
+def test_open_a_good_mesh_file(window, tmp_path):
+    path = tmp_path / "cube.stl"
+    pv.Cube(x_length=2.0, y_length=1.0, z_length=1.0).triangulate().save(path)
+    window.open_mesh(path)
+    settle(window)
+    assert window.last_error is None
+    result = window.state.result
+    assert result.mesh.name == "cube" and np.isclose(result.mesh.longest_side, 50.0)
+
+
+def test_session_save_and_load(window, tmp_path):
+    window.view_panel.exposure.setValue(1.5)
+    window.light_panel.elevation.setValue(40.0)
+    settle(window)
+    window.plotter.camera.azimuth = 30.0
+    camera = window.renderer.camera_dict()
+    path = window.save_session(tmp_path / "session.json")
+    data = json.loads(path.read_text())
+    assert data["settings"]["model"] == "sphere" and data["view"]["exposure"] == 1.5
+    saved = window.state.settings
+    window.view_panel.exposure.setValue(0.0)
+    window.light_panel.elevation.setValue(-10.0)
+    window.plotter.camera_position = "xy"
+    settle(window)
+    assert window.load_session(path)
+    settle(window)
+    assert window.state.settings == saved and window.state.view.exposure == 1.5
+    assert np.allclose(window.renderer.camera_dict()["position"], camera["position"])
+    assert window.light_panel.elevation.value() == pytest.approx(40.0)
+    (tmp_path / "bad.json").write_text("{not json")
+    assert not window.load_session(tmp_path / "bad.json")
+    assert "could not be read" in window.last_error and window.state.settings == saved
+
+
+def test_exports(window, tmp_path):
+    fields = window.export_fields(tmp_path / "fields.vti")
+    surface = window.export_surface(tmp_path / "surface.vtp")
+    shot = window.export_screenshot(tmp_path / "view.png")
+    image = pv.read(fields)
+    for name in ("occupancy", "kappa", "seed_irradiance", "optical_depth", "radiance"):
+        assert name in image.point_data
+    assert image.dimensions == window.state.result.grid.shape
+    mesh = pv.read(surface)
+    assert mesh.point_data["radiance"].shape == (len(window.state.result.mesh.vertices), 3)
+    assert shot.stat().st_size > 1000
+
+
+def test_comparison_dock_is_reserved(window):
+    dock = window.comparison_dock
+    assert dock.objectName() == "comparison" and not dock.isVisible()
+    assert dock.toggleViewAction() in window.menuBar().actions()[1].menu().actions()

@@ -1,0 +1,96 @@
+"""The state tier on its own: no Qt, no window."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from app.state import (
+    AppState,
+    angles_from_direction,
+    default_settings,
+    default_shadow_map_resolution,
+    direction_from_angles,
+    nearest_occupied_voxel,
+)
+from sss_core.errors import SSSInputError
+from sss_core.voxelize import VoxelGrid
+
+
+def test_angles_round_trip():
+    for azimuth, elevation in [(0.0, 0.0), (75.0, 25.0), (-120.0, -40.0), (179.0, 80.0)]:
+        direction = direction_from_angles(azimuth, elevation)
+        assert np.isclose(np.linalg.norm(direction), 1.0)
+        assert np.allclose(angles_from_direction(direction), (azimuth, elevation))
+
+
+def test_nearest_occupied_voxel_matches_brute_force():
+    rng = np.random.default_rng(3)
+    occupancy = rng.random((9, 8, 7)) < 0.08
+    grid = VoxelGrid(occupancy, np.array([-4.0, -3.5, -3.0]), 1.0)
+    index = np.flatnonzero(occupancy)
+    for point in rng.uniform(-6, 6, size=(50, 3)):
+        got = nearest_occupied_voxel(grid, point)
+        distances = np.linalg.norm(grid.centres(index) - point, axis=1)
+        assert np.isclose(np.linalg.norm(grid.centres([got])[0] - point), distances.min())
+
+
+def test_resolution_change_sets_a_matching_shadow_map():
+    state = AppState(default_settings(64))
+    state.update_settings(resolution=128)
+    assert state.settings.shadow_map_resolution == default_shadow_map_resolution(128) == 512
+    state.update_settings(resolution=32, shadow_map_resolution=300)
+    assert state.settings.shadow_map_resolution == 300
+
+
+def test_unchanged_settings_emit_nothing():
+    state = AppState()
+    seen = []
+    state.settings_changed.connect(seen.append)
+    state.update_settings(material=state.settings.material)
+    state.update_light(direction=state.settings.light.direction)
+    assert seen == []
+    state.update_light(intensity=2.0)
+    assert len(seen) == 1 and seen[0].light.intensity == 2.0
+
+
+def test_bad_light_value_is_reported_not_raised():
+    state = AppState()
+    errors = []
+    state.error.connect(errors.append)
+    before = state.settings
+    state.update_light(intensity=-1.0)
+    assert state.settings == before
+    assert errors and "intensity" in errors[0]
+
+
+def test_session_round_trip_is_json(tmp_path):
+    state = AppState(default_settings(48))
+    state.update_settings(material="veined:marble+ketchup")
+    state.update_light(direction=direction_from_angles(10.0, 60.0), colour=(1.0, 0.5, 0.25))
+    state.view.exposure = 1.25
+    state.view.slice_position = (0.2, 0.4, 0.6)
+    camera = {"position": [1.0, 2.0, 3.0], "focal_point": [0.0, 0.0, 0.0], "view_up": [0.0, 0.0, 1.0], "view_angle": 30.0}
+    text = json.dumps(state.session(camera))
+    other = AppState()
+    assert other.apply_session(json.loads(text)) == camera
+    assert other.settings == state.settings
+    assert other.view.exposure == 1.25 and other.view.slice_position == (0.2, 0.4, 0.6)
+
+
+@pytest.mark.parametrize(
+    "data, match",
+    [
+        ({"format": "something-else"}, "not an SSS Explorer session"),
+        ({"format": "sss-explorer-session", "settings": {"colour": 1}}, "Unknown scene settings"),
+        ({"format": "sss-explorer-session", "settings": {}, "view": {"zoom": 2}}, "Unknown view settings"),
+    ],
+)
+def test_bad_session_is_refused_and_changes_nothing(data, match):
+    state = AppState()
+    before = state.settings
+    with pytest.raises(SSSInputError, match=match):
+        state.apply_session(data)
+    assert state.settings == before
