@@ -82,20 +82,15 @@ def _edge_weights(kappa: NDArray[np.float64], p: np.int64, lengths: NDArray[np.f
         out[k] = lengths[k] * kappa[p]
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _push(node: np.int64, slot: np.int64, head: NDArray[np.int64], entry_node: NDArray[np.int64],
-          entry_next: NDArray[np.int64], used: np.int64) -> tuple[NDArray[np.int64], NDArray[np.int64], np.int64]:
-    """Append node to the bucket list at slot, growing the entry pool when full."""
-    if used == entry_node.shape[0]:
-        grown_node = np.empty(2 * used, dtype=np.int64)
-        grown_next = np.empty(2 * used, dtype=np.int64)
-        grown_node[:used] = entry_node
-        grown_next[:used] = entry_next
-        entry_node, entry_next = grown_node, grown_next
-    entry_node[used] = node
-    entry_next[used] = head[slot]
-    head[slot] = used
-    return entry_node, entry_next, used + 1
+@numba.njit(cache=True, nogil=True)
+def _grow_pool(entry_node: NDArray[np.int64], entry_next: NDArray[np.int64],
+               used: np.int64) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Twice the room for bucket entries, keeping the first ``used``."""
+    grown_node = np.empty(2 * entry_node.shape[0], dtype=np.int64)
+    grown_next = np.empty(2 * entry_node.shape[0], dtype=np.int64)
+    grown_node[:used] = entry_node[:used]
+    grown_next[:used] = entry_next[:used]
+    return grown_node, grown_next
 
 
 @numba.njit(cache=True, nogil=True)
@@ -150,10 +145,17 @@ def _solve_buckets(
             next_seed += 1
             s = seed_index[i]
             if state[s] == 1 and pred[s] == -1 and dist[s] == seed_depth[i]:
-                entry_node, entry_next, used = _push(s, current & mask, head, entry_node, entry_next, used)
+                if used == entry_node.shape[0]:
+                    entry_node, entry_next = _grow_pool(entry_node, entry_next, used)
+                entry_node[used] = s
+                entry_next[used] = head[current & mask]
+                head[current & mask] = used
+                used += 1
                 live += 1
         # Everything in this bucket is final: take it all, then relax in memory order for locality.
         slot = current & mask
+        if live > batch.shape[0]:
+            batch = np.empty(2 * live, dtype=np.int64)  # room for every queued entry, so none below
         m = 0
         while head[slot] >= 0:
             e = head[slot]
@@ -163,16 +165,16 @@ def _solve_buckets(
             if state[p] != 1:
                 continue
             state[p] = 2
-            if m == batch.shape[0]:
-                grown = np.empty(2 * m, dtype=np.int64)
-                grown[:m] = batch
-                batch = grown
             batch[m] = p
             m += 1
         if m > 1:
             batch[:m].sort()
         for j in range(m):
             p = batch[j]
+            # Grow the pool here, not in the loop below: a possible reallocation inside the hot loop
+            # keeps numba from hoisting the arrays' data pointers and costs about half the solve.
+            if used + steps.shape[0] > entry_node.shape[0]:
+                entry_node, entry_next = _grow_pool(entry_node, entry_next, used)
             d = dist[p]
             kp = kappa[p]
             for k in range(steps.shape[0]):
@@ -189,22 +191,30 @@ def _solve_buckets(
                     b = np.int64(nd * inv_delta)
                     if b <= current:
                         b = current + 1  # rounding can put a value a hair below the next bucket
-                    entry_node, entry_next, used = _push(q, b & mask, head, entry_node, entry_next, used)
+                    target = b & mask
+                    entry_node[used] = q
+                    entry_next[used] = head[target]
+                    head[target] = used
+                    used += 1
                     live += 1
         if live == 0 and next_seed >= n_seeds:
             break
         current += 1
 
 
+@numba.njit(cache=True, nogil=True)
+def _grow_heap(keys: NDArray[np.float64], nodes: NDArray[np.int64],
+               size: np.int64) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    grown_keys = np.empty(2 * keys.shape[0])
+    grown_nodes = np.empty(2 * keys.shape[0], dtype=np.int64)
+    grown_keys[:size] = keys[:size]
+    grown_nodes[:size] = nodes[:size]
+    return grown_keys, grown_nodes
+
+
 @numba.njit(cache=True, nogil=True, inline="always")
-def _heap_push(key: float, node: np.int64, size: np.int64, keys: NDArray[np.float64],
-               nodes: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64], np.int64]:
-    if size == keys.shape[0]:
-        grown_keys = np.empty(2 * size)
-        grown_nodes = np.empty(2 * size, dtype=np.int64)
-        grown_keys[:size] = keys
-        grown_nodes[:size] = nodes
-        keys, nodes = grown_keys, grown_nodes
+def _sift_up(key: float, node: np.int64, size: np.int64, keys: NDArray[np.float64], nodes: NDArray[np.int64]) -> None:
+    """Insert at position size (the caller guarantees room) and restore the heap order."""
     c = size
     while c > 0:
         parent = (c - 1) >> 1
@@ -215,7 +225,6 @@ def _heap_push(key: float, node: np.int64, size: np.int64, keys: NDArray[np.floa
         c = parent
     keys[c] = key
     nodes[c] = node
-    return keys, nodes, size + 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -240,7 +249,10 @@ def _solve_heap(
     for i in range(seed_index.shape[0]):
         s = seed_index[i]
         if dist[s] == seed_depth[i]:
-            keys, nodes, size = _heap_push(seed_depth[i], s, size, keys, nodes)
+            if size == keys.shape[0]:
+                keys, nodes = _grow_heap(keys, nodes, size)
+            _sift_up(seed_depth[i], s, size, keys, nodes)
+            size += 1
     while size > 0:
         d = keys[0]
         p = nodes[0]
@@ -265,6 +277,8 @@ def _solve_heap(
         if state[p] != 1 or d > dist[p]:
             continue
         state[p] = 2
+        if size + steps.shape[0] > keys.shape[0]:
+            keys, nodes = _grow_heap(keys, nodes, size)
         kp = kappa[p]
         for k in range(steps.shape[0]):
             q = p + steps[k]
@@ -274,7 +288,8 @@ def _solve_heap(
             if nd < dist[q]:
                 dist[q] = nd
                 pred[q] = p
-                keys, nodes, size = _heap_push(nd, q, size, keys, nodes)
+                _sift_up(nd, q, size, keys, nodes)
+                size += 1
 
 
 @numba.njit(cache=True, parallel=True)
@@ -298,6 +313,106 @@ def _solve_channels(
                            homogeneous, dist[c], pred[c])
         else:
             _solve_heap(state, kappa[c], steps, lengths, seed_index, seed_depth[c], dist[c], pred[c])
+
+
+@dataclass(frozen=True, eq=False)
+class Medium:
+    """The graph and its edge weights prepared for solving, reusable across light changes.
+
+    Build it with :func:`prepare_medium`; it depends on the grid, κ and the
+    neighbourhood only, so moving the light reuses it.
+    """
+
+    shape: tuple[int, int, int]
+    occupancy: NDArray[np.uint8]
+    kappa: NDArray[np.float64]
+    steps: NDArray[np.int64]
+    lengths: NDArray[np.float64]
+    deltas: NDArray[np.float64]
+    n_buckets: NDArray[np.int64]
+    homogeneous: bool
+    algorithm: str
+
+    @property
+    def n_channels(self) -> int:
+        """Number of channels C."""
+        return int(self.kappa.shape[0])
+
+
+def prepare_medium(
+    occupancy: NDArray[np.bool_],
+    kappa: NDArray[np.floating],
+    voxel_size: float,
+    *,
+    neighbourhood: int = 26,
+    algorithm: Algorithm = "auto",
+) -> Medium:
+    """Validate a grid and κ field and choose the algorithm (see :func:`shortest_optical_paths`)."""
+    occupancy = np.asarray(occupancy, dtype=bool)
+    if occupancy.ndim != 3:
+        raise SSSInputError(f"The occupancy grid must be 3-D; got shape {occupancy.shape}.")
+    if occupancy[[0, -1]].any() or occupancy[:, [0, -1]].any() or occupancy[:, :, [0, -1]].any():
+        raise SSSInputError("The occupancy grid must have an empty outer layer of voxels (padding).")
+    kappa = np.asarray(kappa, dtype=np.float64)
+    if kappa.ndim == 3:
+        kappa = kappa[..., None]
+    if kappa.shape[:3] != occupancy.shape:
+        raise SSSInputError(f"The kappa field {kappa.shape} does not match the grid {occupancy.shape}.")
+    if not np.all(np.isfinite(kappa)) or np.any(kappa < 0):
+        raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
+    if not np.isfinite(voxel_size) or voxel_size <= 0:
+        raise SSSInputError(f"The voxel size must be positive; got {voxel_size}.")
+    if algorithm not in ("auto", "buckets", "heap"):
+        raise SSSInputError(f"Unknown solver algorithm '{algorithm}'; use auto, buckets or heap.")
+    n_channels = kappa.shape[3]
+    offsets = stencil(neighbourhood)
+    steps = linear_offsets(occupancy.shape, offsets)
+    lengths = voxel_size * np.linalg.norm(offsets, axis=1)
+    occ_flat = np.ascontiguousarray(occupancy.reshape(-1), dtype=np.uint8)
+    kappa_cf = np.ascontiguousarray(np.moveaxis(kappa.reshape(-1, n_channels), 1, 0))
+    deltas = np.zeros(n_channels)
+    n_buckets = np.zeros(n_channels, dtype=np.int64)
+    used, homogeneous = "heap", False
+    if algorithm != "heap" and occ_flat.any():
+        inside = kappa_cf[:, occupancy.reshape(-1)]
+        k_min, k_max = inside.min(axis=1), inside.max(axis=1)
+        lightest = lengths.min() * k_min
+        heaviest = lengths.max() * k_max
+        spans = np.divide(heaviest, lightest, out=np.full(n_channels, np.inf), where=lightest > 0)
+        fits = (lightest > 0) & (spans + 3 < MAX_BUCKETS)
+        if not fits.all() and algorithm == "buckets":
+            raise SSSInputError("The bucket solver needs every κ > 0 and a moderate κ contrast; use 'heap'.")
+        if fits.all():
+            deltas = lightest * (1.0 - 1e-9)
+            n_buckets = (2 ** np.ceil(np.log2(np.floor(heaviest / deltas) + 3))).astype(np.int64)
+            used = "buckets"
+            homogeneous = bool(np.all(k_min == k_max))
+    return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, homogeneous, used)
+
+
+def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating]) -> OpticalPaths:
+    """Shortest optical paths from seeds through a prepared medium."""
+    n_channels = medium.n_channels
+    seed_index = np.asarray(seed_index, dtype=np.int64).reshape(-1)
+    seed_depth = np.asarray(seed_depth, dtype=np.float64)
+    if seed_depth.ndim == 1:
+        seed_depth = np.repeat(seed_depth[:, None], n_channels, axis=1)
+    if seed_depth.shape != (len(seed_index), n_channels):
+        raise SSSInputError(f"seed_depth must be (k,) or (k, {n_channels}); got {seed_depth.shape}.")
+    if len(seed_index) and (seed_index.min() < 0 or seed_index.max() >= medium.occupancy.size):
+        raise SSSInputError("A seed index lies outside the grid.")
+    if len(seed_index) and not medium.occupancy[seed_index].all():
+        raise SSSInputError("A seed lies in an empty voxel; seeds must be occupied voxels.")
+    if not np.all(np.isfinite(seed_depth)):
+        raise SSSInputError("Seed depths must be finite; a seed with no light should be left out.")
+    size = medium.occupancy.size
+    dist = np.full((n_channels, size), np.inf)
+    pred = np.full((n_channels, size), -1, dtype=np.int32)
+    _solve_channels(medium.occupancy, medium.kappa, medium.steps, medium.lengths, seed_index,
+                    np.ascontiguousarray(seed_depth.T), medium.deltas, medium.n_buckets, medium.homogeneous,
+                    dist, pred)
+    return OpticalPaths(dist.reshape(n_channels, *medium.shape), pred.reshape(n_channels, *medium.shape),
+                        medium.algorithm)
 
 
 def shortest_optical_paths(
@@ -338,65 +453,8 @@ def shortest_optical_paths(
     >>> paths.optical_depth[1:6, 1, 1, 0]
     array([0., 1., 2., 3., 4.])
     """
-    occupancy = np.asarray(occupancy, dtype=bool)
-    if occupancy.ndim != 3:
-        raise SSSInputError(f"The occupancy grid must be 3-D; got shape {occupancy.shape}.")
-    if occupancy[[0, -1]].any() or occupancy[:, [0, -1]].any() or occupancy[:, :, [0, -1]].any():
-        raise SSSInputError("The occupancy grid must have an empty outer layer of voxels (padding).")
-    kappa = np.asarray(kappa, dtype=np.float64)
-    if kappa.ndim == 3:
-        kappa = kappa[..., None]
-    if kappa.shape[:3] != occupancy.shape:
-        raise SSSInputError(f"The kappa field {kappa.shape} does not match the grid {occupancy.shape}.")
-    if not np.all(np.isfinite(kappa)) or np.any(kappa < 0):
-        raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
-    if not np.isfinite(voxel_size) or voxel_size <= 0:
-        raise SSSInputError(f"The voxel size must be positive; got {voxel_size}.")
-    n_channels = kappa.shape[3]
-    seed_index = np.asarray(seed_index, dtype=np.int64).reshape(-1)
-    seed_depth = np.asarray(seed_depth, dtype=np.float64)
-    if seed_depth.ndim == 1:
-        seed_depth = np.repeat(seed_depth[:, None], n_channels, axis=1)
-    if seed_depth.shape != (len(seed_index), n_channels):
-        raise SSSInputError(f"seed_depth must be (k,) or (k, {n_channels}); got {seed_depth.shape}.")
-    if len(seed_index) and (seed_index.min() < 0 or seed_index.max() >= occupancy.size):
-        raise SSSInputError("A seed index lies outside the grid.")
-    if len(seed_index) and not occupancy.reshape(-1)[seed_index].all():
-        raise SSSInputError("A seed lies in an empty voxel; seeds must be occupied voxels.")
-    if not np.all(np.isfinite(seed_depth)):
-        raise SSSInputError("Seed depths must be finite; a seed with no light should be left out.")
-
-    offsets = stencil(neighbourhood)
-    steps = linear_offsets(occupancy.shape, offsets)
-    lengths = voxel_size * np.linalg.norm(offsets, axis=1)
-    occ_flat = np.ascontiguousarray(occupancy.reshape(-1), dtype=np.uint8)
-    kappa_cf = np.ascontiguousarray(np.moveaxis(kappa.reshape(-1, n_channels), 1, 0))
-    deltas = np.zeros(n_channels)
-    n_buckets = np.zeros(n_channels, dtype=np.int64)
-    used = "heap"
-    if algorithm not in ("auto", "buckets", "heap"):
-        raise SSSInputError(f"Unknown solver algorithm '{algorithm}'; use auto, buckets or heap.")
-    if algorithm != "heap" and occ_flat.any():
-        inside = kappa_cf[:, occ_flat.astype(bool)]
-        k_min, k_max = inside.min(axis=1), inside.max(axis=1)
-        lightest = lengths.min() * k_min
-        heaviest = lengths.max() * k_max
-        with np.errstate(divide="ignore"):
-            spans = np.where(lightest > 0, heaviest / np.where(lightest > 0, lightest, 1.0), np.inf)
-        fits = (lightest > 0) & (spans + 2 < MAX_BUCKETS)
-        if fits.all() or algorithm == "buckets":
-            if not fits.all():
-                raise SSSInputError("The bucket solver needs every κ > 0 and a moderate κ contrast; use 'heap'.")
-            deltas = lightest * (1.0 - 1e-9)
-            n_buckets = (2 ** np.ceil(np.log2(np.floor(heaviest / deltas) + 3))).astype(np.int64)
-            used = "buckets"
-    homogeneous = bool(occ_flat.any()) and bool(np.all(inside == inside[:, :1])) if used == "buckets" else False
-    dist = np.full((n_channels, occ_flat.size), np.inf)
-    pred = np.full((n_channels, occ_flat.size), -1, dtype=np.int32)
-    depth_cf = np.ascontiguousarray(seed_depth.T)
-    _solve_channels(occ_flat, kappa_cf, steps, lengths, seed_index, depth_cf, deltas, n_buckets, homogeneous,
-                    dist, pred)
-    return OpticalPaths(dist.reshape(n_channels, *occupancy.shape), pred.reshape(n_channels, *occupancy.shape), used)
+    medium = prepare_medium(occupancy, kappa, voxel_size, neighbourhood=neighbourhood, algorithm=algorithm)
+    return solve_medium(medium, seed_index, seed_depth)
 
 
 def trace_path(paths: OpticalPaths, voxel: int, *, channel: int = 0) -> NDArray[np.int64]:

@@ -6,13 +6,14 @@ Stages and what each depends on::
     grid      mesh, resolution, voxelize_method
     material  grid, material
     kappa     material, coefficient_mode
+    medium    kappa, neighbourhood (the solver's prepared graph)
     shadow    mesh, light geometry (kind, direction or position), shadow_map_resolution
     seeds     grid, shadow
     solve     kappa, seeds, neighbourhood
     shade     solve, light intensity and colour
 
 Moving the light re-runs shadow, seeds, solve and shade; changing the material
-re-runs material, kappa, solve and shade; light colour only shade.
+re-runs material, kappa, medium, solve and shade; light colour only shade.
 """
 
 from __future__ import annotations
@@ -30,11 +31,11 @@ from sss_core.data import load_model
 from sss_core.light import Light, Seeds, ShadowMap, render_shadow_map, seeds_from_shadow_map
 from sss_core.material import CoefficientMode, MaterialField, MaterialSpec, attenuation_field, build_material
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
-from sss_core.paths import OpticalPaths, shortest_optical_paths
+from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
 from sss_core.radiance import radiance_field, vertex_radiance
 from sss_core.voxelize import VoxelGrid, VoxelizeMethod, _raycasting_scene, solid_voxelize
 
-STAGES = ("mesh", "grid", "material", "kappa", "shadow", "seeds", "solve", "shade")
+STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
 
 
 @dataclass(frozen=True)
@@ -200,6 +201,12 @@ class Pipeline:
         kappa = self._stage(
             "kappa", kappa_key, lambda: attenuation_field(material, mode=settings.coefficient_mode), timings, ran
         )
+        medium_key = (kappa_key, settings.neighbourhood)
+        medium: Medium = self._stage(
+            "medium", medium_key,
+            lambda: prepare_medium(grid.occupancy, kappa, grid.voxel_size, neighbourhood=settings.neighbourhood),
+            timings, ran,
+        )
         light = settings.light
         shadow_key = (mesh_key, _light_geometry(light, settings.shadow_map_resolution))
         shadow_map: ShadowMap = self._stage(
@@ -209,14 +216,9 @@ class Pipeline:
         )
         seeds_key = (grid_key, shadow_key)
         seeds: Seeds = self._stage("seeds", seeds_key, lambda: seeds_from_shadow_map(grid, shadow_map, light), timings, ran)
-        solve_key = (kappa_key, seeds_key, settings.neighbourhood)
+        solve_key = (medium_key, seeds_key)
         paths: OpticalPaths = self._stage(
-            "solve", solve_key,
-            lambda: shortest_optical_paths(
-                grid.occupancy, kappa, grid.voxel_size, seeds.voxel_index, seeds.initial_depth,
-                neighbourhood=settings.neighbourhood,
-            ),
-            timings, ran,
+            "solve", solve_key, lambda: solve_medium(medium, seeds.voxel_index, seeds.initial_depth), timings, ran
         )
         shade_key = (solve_key, tuple(light.rgb_intensity))
 

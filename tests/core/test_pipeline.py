@@ -25,11 +25,11 @@ def pipeline():
     [
         ({"light": Light(direction=(0.0, 1.0, 0.0))}, ("shadow", "seeds", "solve", "shade")),
         ({"light": Light(intensity=2.0)}, ("shade",)),
-        ({"material": "skin1"}, ("material", "kappa", "solve", "shade")),
-        ({"coefficient_mode": "extinction"}, ("kappa", "solve", "shade")),
-        ({"neighbourhood": 6}, ("solve", "shade")),
-        ({"resolution": 24}, ("grid", "material", "kappa", "seeds", "solve", "shade")),
-        ({"size_mm": 30.0}, ("mesh", "grid", "material", "kappa", "shadow", "seeds", "solve", "shade")),
+        ({"material": "skin1"}, ("material", "kappa", "medium", "solve", "shade")),
+        ({"coefficient_mode": "extinction"}, ("kappa", "medium", "solve", "shade")),
+        ({"neighbourhood": 6}, ("medium", "solve", "shade")),
+        ({"resolution": 24}, ("grid", "material", "kappa", "medium", "seeds", "solve", "shade")),
+        ({"size_mm": 30.0}, ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")),
         ({}, ()),
     ],
 )
