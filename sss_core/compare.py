@@ -391,7 +391,7 @@ def write_panel(
         bar.set_label("stops (log2 ratio of luminance after the best scale)", fontsize=8)
     figure.suptitle(f"{comparison.scene.mesh.name}, {comparison.scene.material.description}: "
                     f"compared in {comparison.space} space against {comparison.reference}", fontsize=10)
-    figure.savefig(target, dpi=100)
+    figure.savefig(target, dpi=100, pil_kwargs={"compress_level": 1})  # zlib's fastest: seconds saved on big panels
     plt.close(figure)
     return target
 

@@ -113,6 +113,7 @@ def tetrahedralize(
     settings: TetSettings | None = None,
     *,
     use_cache: bool = True,
+    subprocess: bool = True,
     progress: ProgressCallback | None = None,
 ) -> tuple[TetMesh, dict[str, Any]]:
     """The tetrahedral mesh of a closed surface, from the disk cache when it is there.
@@ -124,9 +125,15 @@ def tetrahedralize(
     settings : TetSettings, optional
     use_cache : bool, default: True
         Read and write the disk cache.
+    subprocess : bool, default: True
+        Run fTetWild in a child process. It holds the GIL for its whole run,
+        so in-process it would freeze every other Python thread (a GUI, the
+        progress reports); in a child the caller's threads keep running and
+        progress ticks every half second. Falls back to in-process where a
+        child cannot be started.
     progress : callable, optional
-        ``progress(fraction, message)``; fTetWild itself reports nothing, so
-        the fraction jumps from decimation to done.
+        ``progress(fraction, message)``. fTetWild reports nothing itself, so
+        while it runs the fraction creeps up with the elapsed time.
 
     Returns
     -------
@@ -153,18 +160,13 @@ def tetrahedralize(
             report(1.0, f"tetrahedral mesh read from the cache ({tet_mesh.n_tets} tets)")
             return tet_mesh, {"cache_hit": True, "cache_path": str(path), "surface_faces": surface_faces,
                               "timings_ms": timings}
-    import pytetwild
-
     report(0.0, f"decimating {len(mesh.faces)} faces to {settings.target_faces or len(mesh.faces)}")
     start = time.perf_counter()
     vertices, faces = decimate(mesh, settings.target_faces)
     timings["decimate"] = (time.perf_counter() - start) * 1000.0
-    report(0.1, f"tetrahedralizing {len(faces)} faces with fTetWild (seconds to minutes)")
+    report(0.1, f"tetrahedralizing {len(faces)} faces with fTetWild")
     start = time.perf_counter()
-    tet_vertices, tets = pytetwild.tetrahedralize(  # type: ignore[attr-defined]
-        vertices, faces, edge_length_fac=settings.edge_length_fac, stop_energy=settings.stop_energy,
-        epsilon=settings.epsilon, quiet=True,
-    )
+    tet_vertices, tets = _run_ftetwild(vertices, faces, settings, subprocess=subprocess, report=report)
     timings["tetrahedralize"] = (time.perf_counter() - start) * 1000.0
     if len(tets) == 0:
         raise SSSInputError(
@@ -176,6 +178,50 @@ def tetrahedralize(
     report(1.0, f"tetrahedral mesh built ({tet_mesh.n_tets} tets)")
     return tet_mesh, {"cache_hit": False, "cache_path": str(path) if use_cache else None,
                       "surface_faces": int(len(faces)), "timings_ms": timings}
+
+
+def _ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32],
+              settings: TetSettings) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
+    import pytetwild
+
+    tet_vertices, tets = pytetwild.tetrahedralize(  # type: ignore[attr-defined]
+        vertices, faces, edge_length_fac=settings.edge_length_fac, stop_energy=settings.stop_energy,
+        epsilon=settings.epsilon, quiet=True,
+    )
+    return np.asarray(tet_vertices, dtype=np.float64), np.asarray(tets, dtype=np.int32)
+
+
+def _run_ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32], settings: TetSettings, *,
+                  subprocess: bool, report: ProgressCallback) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
+    if not subprocess:
+        return _ftetwild(vertices, faces, settings)
+    import concurrent.futures
+    import multiprocessing
+
+    # A rough expectation (about 1.5 ms per input face on two cores) only shapes the progress curve.
+    expected_s = max(2.0, 1.5e-3 * len(faces))
+    try:
+        # spawn, not fork: the parent may hold threads (Qt, OpenMP) that a forked child would inherit broken.
+        executor = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    except (OSError, NotImplementedError):
+        return _ftetwild(vertices, faces, settings)
+    with executor:
+        try:
+            future = executor.submit(_ftetwild, vertices, faces, settings)
+        except (OSError, RuntimeError):
+            return _ftetwild(vertices, faces, settings)
+        start = time.perf_counter()
+        while True:
+            try:
+                return future.result(timeout=0.5)
+            except concurrent.futures.TimeoutError:
+                elapsed = time.perf_counter() - start
+                report(0.1 + 0.85 * (1.0 - np.exp(-elapsed / expected_s)),
+                       f"tetrahedralizing {len(faces)} faces with fTetWild ({elapsed:.0f} s)")
+            except concurrent.futures.process.BrokenProcessPool:
+                # The child died (out of memory, a crash in fTetWild): try once in this process, which
+                # raises a real error if it fails here too.
+                return _ftetwild(vertices, faces, settings)
 
 
 def _write_atomically(path: Path, tet_mesh: TetMesh, surface_faces: int) -> None:

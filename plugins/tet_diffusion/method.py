@@ -80,10 +80,9 @@ def material_at_tets(scene: SceneResult, tet_mesh: TetMesh) -> tuple[NDArray[np.
     Only occupied voxels take part (:func:`sss_core.radiance.sample_at_points`),
     so a tetrahedron at the surface is not diluted by the empty voxels outside.
     """
-    both = np.concatenate([scene.material.sigma_s_prime, scene.material.sigma_a], axis=-1)
-    sampled = sample_at_points(scene.grid, both, tet_mesh.centroids())
-    channels = scene.material.sigma_a.shape[-1]
-    return sampled[:, :channels], sampled[:, channels:]
+    centroids = tet_mesh.centroids()
+    sigma_s_prime = sample_at_points(scene.grid, scene.material.sigma_s_prime, centroids)
+    return sigma_s_prime, sample_at_points(scene.grid, scene.material.sigma_a, centroids)
 
 
 def _closest_on_surface(vertices: NDArray[np.float64], faces: NDArray[np.int64],

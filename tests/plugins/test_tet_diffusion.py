@@ -143,6 +143,7 @@ def test_a_point_light_delivers_intensity_times_solid_angle() -> None:
     assert power[:, 0].sum() == pytest.approx(2.0 * solid_angle, rel=0.03)
 
 
+@pytest.mark.slow
 def test_the_mesher_caches_on_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("SSS_CACHE_DIR", str(tmp_path))
     box = scale_to_mm(load_sphere(subdivisions=2), size_mm=10)
@@ -158,7 +159,7 @@ def test_the_mesher_caches_on_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     assert seen[-1][0] == 1.0 and any("fTetWild" in m for _, m in seen)
     assert cache_key(box, settings) != cache_key(box, TetSettings(target_faces=0, edge_length_fac=0.2))
     Path(warm_info["cache_path"]).write_bytes(b"not an npz")  # a damaged entry is rebuilt, not trusted
-    rebuilt, rebuilt_info = tetrahedralize(box, settings)
+    rebuilt, rebuilt_info = tetrahedralize(box, settings, subprocess=False)
     assert not rebuilt_info["cache_hit"] and rebuilt.n_tets > 0
 
 
