@@ -16,11 +16,13 @@ package's ``pyproject.toml``; ``sss compare --method thickness`` then finds it::
 Here, in a script, it is simply passed to :func:`sss_core.compare.compare`
 (or registered by name with :func:`sss_core.plugins.register_method`).
 
-Run: ``python examples/custom_method_plugin.py [panel.png]``.
+Run: ``python examples/custom_method_plugin.py [panel.png]`` (by default the
+panel goes to ``$SSS_EXAMPLE_OUT`` or a temporary folder).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -75,7 +77,8 @@ class ThicknessMethod:
 
 
 def main(argv: list[str]) -> int:
-    out = Path(argv[1]) if len(argv) > 1 else Path(tempfile.mkdtemp()) / "custom_method.png"
+    folder = Path(os.environ.get("SSS_EXAMPLE_OUT") or tempfile.mkdtemp())
+    out = Path(argv[1]) if len(argv) > 1 else folder / "custom_method.png"
     scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20, resolution=24, shadow_map_resolution=128))
 
     # Measure the shortest-path method ("dijkstra") against the new method.
