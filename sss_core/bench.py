@@ -78,7 +78,7 @@ def scipy_baseline(settings: SceneSettings, pipeline: Pipeline, repeats: int) ->
         start = time.perf_counter()
         depths = [dijkstra(matrix, indices=matrix.shape[0] - 1)[:-1] - 1.0 for matrix, _ in matrices]
         solve_ms.append((time.perf_counter() - start) * 1000.0)
-    for channel, (depth, (_, nodes)) in enumerate(zip(depths, matrices)):
+    for channel, (depth, (_, nodes)) in enumerate(zip(depths, matrices, strict=False)):
         mine = ours[channel, nodes]
         finite = np.isfinite(depth)
         if not np.array_equal(finite, np.isfinite(mine)):
@@ -102,7 +102,8 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
     raw = load_model(model)
     load_ms = (time.perf_counter() - start) * 1000.0
     settings = replace(base, model=model, resolution=resolution)
-    full, stages = [], {name: [] for name in ("grid", "shadow", "seeds", "solve", "shade")}
+    full: list[float] = []
+    stages: dict[str, list[float]] = {name: [] for name in ("grid", "shadow", "seeds", "solve", "shade")}
     pipeline = Pipeline()
     for _ in range(repeats):
         pipeline = Pipeline()
@@ -161,8 +162,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     header = [name for name, _ in columns]
     body = [[fmt.format(row[name]) if name in row else "-" for name, fmt in columns] for row in rows]
     widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(header)]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths))]
-    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in body]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths, strict=False))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=False)) for r in body]
     if rows:
         m = rows[0]["machine"]
         lines.append(f"machine: {m['cpu']}, {m['cores']} cores, numba threads {m['numba_threads']}, "

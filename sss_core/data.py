@@ -112,7 +112,8 @@ def load_box(*, size: tuple[float, float, float] = (1.0, 1.0, 1.0), divisions: i
     quad = np.arange((divisions + 1) ** 2).reshape(divisions + 1, divisions + 1)
     i0, i1, i2, i3 = quad[:-1, :-1].ravel(), quad[1:, :-1].ravel(), quad[1:, 1:].ravel(), quad[:-1, 1:].ravel()
     patch_faces = np.concatenate([np.stack([i0, i1, i2], 1), np.stack([i0, i2, i3], 1)])
-    all_vertices, all_faces = [], []
+    all_vertices: list[NDArray[np.float64]] = []
+    all_faces: list[NDArray[np.int64]] = []
     for axis in range(3):
         for sign in (-1.0, 1.0):
             points = np.zeros((u.size, 3))
@@ -125,7 +126,7 @@ def load_box(*, size: tuple[float, float, float] = (1.0, 1.0, 1.0), divisions: i
             outward = sign * (1.0 if axis != 1 else -1.0)
             if outward < 0:
                 faces = faces[:, ::-1]
-            all_faces.append(faces + sum(len(p) for p in all_vertices))
+            all_faces.append(faces + int(sum(len(p) for p in all_vertices)))
             all_vertices.append(points)
     vertices = np.concatenate(all_vertices) * np.asarray(size, dtype=np.float64)
     return _merge_vertices(vertices, np.concatenate(all_faces), name)

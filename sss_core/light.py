@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.mesh import Mesh
-from sss_core.voxelize import VoxelGrid
+from sss_core.voxelize import VoxelGrid, o3d_tensor
 
 LightKind = Literal["directional", "point"]
 
@@ -183,7 +183,6 @@ def render_shadow_map(mesh: Mesh, light: Light, *, resolution: int = 512, scene:
     >>> rsm.data.shape, bool(rsm.n_dot_l.max() > 0.99)
     ((64, 64, 4), True)
     """
-    import open3d as o3d
 
     if not 4 <= int(resolution) <= 8192:
         raise SSSInputError(f"The shadow-map resolution must be 4 to 8192 pixels; got {resolution}.")
@@ -218,7 +217,7 @@ def render_shadow_map(mesh: Mesh, light: Light, *, resolution: int = 512, scene:
         directions = directions / np.linalg.norm(directions, axis=-1, keepdims=True)
         origins = np.broadcast_to(eye, directions.shape)
     rays = np.concatenate([origins, directions], axis=-1).reshape(-1, 6).astype(np.float32)
-    hit = scene.cast_rays(o3d.core.Tensor(rays))  # type: ignore[attr-defined]
+    hit = scene.cast_rays(o3d_tensor(rays))  # type: ignore[attr-defined]
     t_hit = hit["t_hit"].numpy().reshape(n, n)
     found = np.isfinite(t_hit)
     # Face normals, not smoothed vertex normals: a smoothed box would light its sides through its edges.

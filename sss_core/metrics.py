@@ -63,7 +63,8 @@ def vertex_area_weights(mesh: Mesh) -> NDArray[np.float64]:
     """A third of the area of the triangles around each vertex, ``(n,)``."""
     tri = mesh.vertices[mesh.faces]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    return np.bincount(mesh.faces.ravel(), weights=np.repeat(area / 3.0, 3), minlength=len(mesh.vertices))
+    weights = np.repeat(area / 3.0, 3)
+    return np.bincount(mesh.faces.ravel(), weights=weights, minlength=len(mesh.vertices)).astype(np.float64)
 
 
 def best_scale(

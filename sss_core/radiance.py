@@ -137,16 +137,15 @@ def vertex_radiance(
     vertices: NDArray[np.floating],
 ) -> NDArray[np.float64]:
     """Per-vertex radiance ``(n, C)`` from the optical depth ``(C, nx, ny, nz)`` (see the module doc)."""
-    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
-    intensity = np.asarray(intensity, dtype=np.float64)
-    out = np.zeros((len(vertices), depth_by_channel.shape[0]))
-    missing = _radiance_at_points(vertices, depth_by_channel, grid.occupancy, grid.origin, grid.voxel_size,
-                                  intensity, out)
+    points: NDArray[np.float64] = np.ascontiguousarray(vertices, dtype=np.float64)
+    rgb: NDArray[np.float64] = np.asarray(intensity, dtype=np.float64)
+    out = np.zeros((len(points), depth_by_channel.shape[0]))
+    missing = _radiance_at_points(points, depth_by_channel, grid.occupancy, grid.origin, grid.voxel_size, rgb, out)
     if missing.any():
         reached = grid.occupancy & np.isfinite(depth_by_channel[0])
         if reached.any():
-            field = radiance_field(np.moveaxis(depth_by_channel, 0, -1), intensity)
-            out[missing] = sample_at_points(grid, field, vertices[missing], valid=reached)
+            field = radiance_field(np.moveaxis(depth_by_channel, 0, -1), rgb)
+            out[missing] = sample_at_points(grid, field, points[missing], valid=reached)
     return out
 
 

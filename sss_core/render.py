@@ -42,9 +42,9 @@ def render_image(
     camera = camera or default_camera(result.mesh)
     surface = surface_mesh(result)
     surface.point_data["colour"] = tone_map(result.vertex_radiance, exposure=exposure)
-    plotter = pv.Plotter(off_screen=True, window_size=(width, height))
+    plotter = pv.Plotter(off_screen=True, window_size=[width, height])
     try:
-        plotter.set_background(BACKGROUND)
+        plotter.set_background(BACKGROUND)  # type: ignore[arg-type]
         plotter.add_mesh(surface, scalars="colour", rgb=True, lighting=False, smooth_shading=True)
         plotter.camera.position = camera.position
         plotter.camera.focal_point = camera.focal_point

@@ -18,7 +18,7 @@ the mesh. Two ways are offered:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -89,18 +89,22 @@ def grid_for_mesh(mesh: Mesh, resolution: int) -> tuple[NDArray[np.float64], flo
     return origin, h, (int(counts[0]), int(counts[1]), int(counts[2]))
 
 
+def o3d_tensor(array: NDArray[Any]) -> Any:
+    """An Open3D tensor sharing a numpy array's values (Open3D's stubs only list the dtype/device form)."""
+    import open3d as o3d
+
+    return o3d.core.Tensor(array)  # type: ignore[call-overload]
+
+
 def _raycasting_scene(mesh: Mesh) -> object:
     import open3d as o3d
 
     scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(
-        o3d.core.Tensor(mesh.vertices.astype(np.float32)), o3d.core.Tensor(mesh.faces.astype(np.uint32))
-    )
+    scene.add_triangles(o3d_tensor(mesh.vertices.astype(np.float32)), o3d_tensor(mesh.faces.astype(np.uint32)))
     return scene
 
 
 def _parity_along(scene: object, origin: NDArray[np.float64], h: float, shape: tuple[int, int, int], axis: int) -> NDArray[np.bool_]:
-    import open3d as o3d
 
     others = [a for a in range(3) if a != axis]
     na, nb, nc = shape[others[0]], shape[others[1]], shape[axis]
@@ -113,7 +117,7 @@ def _parity_along(scene: object, origin: NDArray[np.float64], h: float, shape: t
     start[:, axis] = origin[axis] - h
     direction = np.zeros_like(start)
     direction[:, axis] = 1.0
-    rays = o3d.core.Tensor(np.concatenate([start, direction], axis=1).astype(np.float32))
+    rays = o3d_tensor(np.concatenate([start, direction], axis=1).astype(np.float32))
     hits = scene.list_intersections(rays)  # type: ignore[attr-defined]
     splits = hits["ray_splits"].numpy()
     t_hit = hits["t_hit"].numpy().astype(np.float64)
@@ -153,11 +157,10 @@ def solid_voxelize(mesh: Mesh, *, resolution: int = 128, method: VoxelizeMethod 
         votes = sum(_parity_along(scene, origin, h, shape, axis).astype(np.uint8) for axis in range(3))
         occupancy = np.asarray(votes) >= 2
     elif method == "occupancy":
-        import open3d as o3d
 
         ijk = np.indices(shape).reshape(3, -1).T
         centres = (origin + ijk * h).astype(np.float32)
-        occ = scene.compute_occupancy(o3d.core.Tensor(centres), nsamples=3)  # type: ignore[attr-defined]
+        occ = scene.compute_occupancy(o3d_tensor(centres), nsamples=3)  # type: ignore[attr-defined]
         occupancy = occ.numpy().astype(bool).reshape(shape)
     else:
         raise SSSInputError(f"Unknown voxelization method '{method}'; use 'parity' or 'occupancy'.")

@@ -84,7 +84,7 @@ def test_predecessors_form_shortest_path_trees_ending_at_seeds():
         assert path[-1] in set(seeds.tolist())
         seed_row = int(np.flatnonzero(seeds == path[-1])[0])
         total = depth[seed_row, 2]
-        for a, b in zip(path[::-1][:-1], path[::-1][1:]):
+        for a, b in zip(path[::-1][:-1], path[::-1][1:], strict=False):
             offset = tuple(np.subtract(np.unravel_index(b, occupancy.shape), np.unravel_index(a, occupancy.shape)))
             total += h * offsets[offset] * (flat_kappa[a, 2] + flat_kappa[b, 2]) / 2
             assert d[2, b] == pytest.approx(total, rel=1e-12)
