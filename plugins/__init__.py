@@ -1,0 +1,7 @@
+"""The project's built-in plugins.
+
+Each one registers in ``pyproject.toml`` under the same entry-point group a
+third party would use, ``[project.entry-points."sss_explorer.methods"]``, and
+is imported only when first asked for (:func:`sss_core.plugins.get_method`).
+Nothing in the core imports this package; plugins never import the GUI.
+"""

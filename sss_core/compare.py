@@ -319,6 +319,42 @@ def _method_images(mesh: Mesh, estimates: Mapping[str, MethodEstimate], camera: 
     return images, mask
 
 
+def difference_maps(
+    comparison: Comparison, name: str, *, floor: float = 1e-4
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """log₂ of one method's luminance over the reference's, after its best scale: per vertex and per voxel.
+
+    The volume map is given where both the method and the reference have a
+    volume field (NaN outside the object), for slices; it is None otherwise.
+    Values below ``floor`` × the reference's largest luminance are raised to it.
+
+    Examples
+    --------
+    >>> from sss_core.compare import compare, difference_maps
+    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
+    >>> surface, volume = difference_maps(compare(scene, ["dijkstra"]), "dijkstra")
+    >>> float(abs(surface).max()), volume.shape == scene.grid.shape
+    (0.0, True)
+    """
+    if name not in comparison.results:
+        raise SSSInputError(f"'{name}' is not in this comparison; it has {', '.join(comparison.results)}.")
+    result, reference = comparison.results[name], comparison.results[comparison.reference].estimate
+    scale = result.metrics["scale"] if result.metrics else 1.0
+
+    def log_ratio(values: NDArray[np.float64], against: NDArray[np.float64]) -> NDArray[np.float64]:
+        lum, lum_ref = luminance(scale * np.asarray(values)), luminance(np.asarray(against))
+        tiny = floor * max(float(np.nanmax(lum_ref)) if lum_ref.size else 0.0, 1e-300)
+        return np.asarray(np.log2(np.maximum(lum, tiny) / np.maximum(lum_ref, tiny)), dtype=np.float64)
+
+    surface = log_ratio(result.estimate.vertex_radiance, reference.vertex_radiance)
+    volume = None
+    if result.estimate.volume_radiance is not None and reference.volume_radiance is not None:
+        volume = log_ratio(result.estimate.volume_radiance, reference.volume_radiance)
+        volume[~comparison.scene.grid.occupancy] = np.nan
+    return surface, volume
+
+
 def write_panel(
     comparison: Comparison,
     path: str | os.PathLike[str],

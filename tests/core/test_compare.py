@@ -15,6 +15,7 @@ from sss_core.camera import default_camera
 from sss_core.compare import (
     add_compare_arguments,
     compare,
+    difference_maps,
     format_comparison,
     parse_method_options,
     run_compare,
@@ -204,3 +205,23 @@ def test_run_compare_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     assert {"scene", "panel", "total", "method_half"} <= set(document["timings_ms"])
     assert (tmp_path / "c.png").is_file()
     assert "half" in capsys.readouterr().out
+
+
+class ScaledWithVolume(Scaled):
+    def estimate(self, scene: SceneResult, **kwargs: Any) -> MethodEstimate:
+        base = super().estimate(scene, **kwargs)
+        return MethodEstimate(vertex_radiance=base.vertex_radiance, volume_radiance=self.factor * scene.radiance)
+
+
+def test_difference_maps_on_the_surface_and_in_the_volume(scene: SceneResult) -> None:
+    result = compare(scene, ["dijkstra", ScaledWithVolume("triple", 3.0)])
+    surface, volume = difference_maps(result, "dijkstra")
+    np.testing.assert_allclose(surface, 0.0, atol=1e-9)
+    assert volume is not None and volume.shape == scene.grid.shape
+    reached = scene.grid.occupancy & (scene.radiance[..., 1] > 0)
+    np.testing.assert_allclose(volume[reached], 0.0, atol=1e-9)
+    assert np.isnan(volume[~scene.grid.occupancy]).all()
+    no_volume = compare(scene, ["dijkstra", Scaled("plain", 3.0)])
+    assert difference_maps(no_volume, "dijkstra")[1] is None
+    with pytest.raises(SSSInputError, match="not in this comparison"):
+        difference_maps(result, "nope")
