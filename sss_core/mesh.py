@@ -154,6 +154,32 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     return _meshset_to_mesh(meshset, name)
 
 
+def is_closed_and_oriented(mesh: Mesh) -> bool:
+    """True when every edge is shared by exactly two faces that traverse it in opposite directions.
+
+    That is a closed, edge-manifold, coherently oriented surface: the fast path
+    of :func:`check_and_repair`, which needs no repair then.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_box
+    >>> from sss_core.mesh import is_closed_and_oriented, mesh_from_arrays
+    >>> box = load_box()
+    >>> is_closed_and_oriented(box), is_closed_and_oriented(mesh_from_arrays(box.vertices, box.faces[1:]))
+    (True, False)
+    """
+    faces = mesh.faces
+    n = np.int64(len(mesh.vertices))
+    start = faces.reshape(-1)
+    end = faces[:, [1, 2, 0]].reshape(-1)
+    directed = start * n + end
+    unique = np.unique(directed)
+    if len(unique) != len(directed) or np.any(start == end):
+        return False
+    reverse = end * n + start
+    return bool(np.all(np.isin(reverse, unique, assume_unique=True)))
+
+
 def check_and_repair(mesh: Mesh) -> Mesh:
     """Make a mesh closed and consistently oriented, or refuse it.
 
@@ -167,6 +193,11 @@ def check_and_repair(mesh: Mesh) -> Mesh:
         When the mesh still has open boundaries after repair, since a solid
         voxelization needs a closed surface.
     """
+    if is_closed_and_oriented(mesh):
+        if mesh.volume() < 0:
+            return Mesh(mesh.vertices, mesh.faces[:, ::-1].copy(), mesh.name,
+                        mesh.notes + ("Flipped the faces so that their normals point outwards.",))
+        return mesh
     import pymeshlab
 
     meshset = _mesh_to_meshset(mesh)
