@@ -417,8 +417,8 @@ def write_panel(
             ratio = np.where(mask, ratio, np.nan)
             colour_map = bottom.imshow(ratio, cmap="RdBu_r", vmin=-stops, vmax=stops)
             assert result.metrics is not None
-            bottom.set_title(f"log2({name} / {comparison.reference})\nrel. RMSE {result.metrics['relative_rmse']:.3f}, "
-                             f"corr(log L) {result.metrics['correlation_log_luminance']:.3f}", fontsize=8)
+            bottom.set_xlabel(f"log2({name} / {comparison.reference}): rel. RMSE {result.metrics['relative_rmse']:.3f}, "
+                              f"corr(log L) {result.metrics['correlation_log_luminance']:.3f}", fontsize=8)
         for axis in (top, bottom):
             axis.set_xticks([])
             axis.set_yticks([])
