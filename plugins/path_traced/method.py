@@ -43,7 +43,7 @@ a back-lit image to a few huge-weight samples).
 Noise. The image is the mean of passes of ``pass_spp`` samples; the standard
 error per pixel is estimated from the spread of the passes, and
 ``info["relative_noise"]`` is its mean over the mask divided by the mean
-luminance over the mask.
+luminance over the mask (None when there was a single pass).
 
 Vertex radiance. The estimate's ``vertex_radiance`` holds, at each vertex
 visible from the camera, the reference pixel it projects to; 0 at hidden
@@ -78,7 +78,7 @@ from sss_core.plugins import MethodEstimate, ProgressCallback
 if TYPE_CHECKING:
     from sss_core.pipeline import SceneResult
 
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
 BOUNDARIES = ("index-matched", "dielectric")
 SAMPLINGS = ("pixel-centre", "sensor")
 MEDIA = ("auto", "grid")
@@ -454,7 +454,9 @@ class PathTracedMethod:
             build_ms += (time.perf_counter() - t_build) * 1000.0
             t_render = time.perf_counter()
             for index, spp in enumerate(passes):
-                seed = opts.seed * 1_000_003 + channel * 10_007 + index
+                # The same random numbers in every channel: their noise is correlated, so it shows as grey
+                # speckle rather than colour speckle, and each channel on its own is as unbiased as before.
+                seed = opts.seed * 1_000_003 + index
                 if sampling == "sensor":
                     values = _render_pass_sensor(mi, mitsuba_scene, spp, seed)
                 else:
@@ -473,7 +475,11 @@ class PathTracedMethod:
         mask = object_mask(scene.mesh, camera, width, height)
         luminance = image @ LUMINANCE
         mean_luminance = float(luminance[mask].mean()) if mask.any() else 0.0
-        relative_noise = float((stderr @ LUMINANCE)[mask].mean() / mean_luminance) if mean_luminance > 0 else float("nan")
+        # With one pass there is no spread to measure: the noise is unknown (None), not zero.
+        relative_noise = (
+            float((stderr @ LUMINANCE)[mask].mean() / mean_luminance)
+            if mean_luminance > 0 and len(passes) > 1 else None
+        )
         info: dict[str, Any] = {
             "renderer": f"Mitsuba {mi.__version__} volpath",
             "variant": variant,
