@@ -10,9 +10,9 @@ Examples
 >>> from app.state import AppState
 >>> state = AppState()
 >>> seen = []
->>> _ = state.events.exposure.connect(seen.append)
->>> state.exposure = 1.5
->>> state.exposure = 1.5
+>>> _ = state.view.events.exposure.connect(seen.append)
+>>> state.view.exposure = 1.5
+>>> state.view.exposure = 1.5
 >>> seen
 [1.5]
 """

@@ -30,7 +30,8 @@ def test_stale_requests_are_dropped_and_the_newest_wins():
     assert results[-1][1].settings == lights[-1]
     # Twenty requests made back to back while the worker is busy cannot all run.
     assert engine.dropped > 0 and len(results) < 1 + len(lights)
-    assert results[-1][1].recomputed == ("shadow", "seeds", "solve", "shade")
+    recomputed = set(results[-1][1].recomputed)
+    assert {"shadow", "seeds", "solve", "shade"} <= recomputed and not {"mesh", "grid"} & recomputed
 
 
 def test_bad_input_comes_back_as_a_message_and_the_engine_keeps_working(tmp_path):

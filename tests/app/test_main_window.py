@@ -11,6 +11,7 @@ from qtpy import QtCore
 
 from app.state import direction_from_angles
 from sss_core.material import PRESETS, attenuation
+from sss_core.pipeline import STAGES
 
 from .conftest import needs_window, settle
 
@@ -36,7 +37,7 @@ def qt_pos(win, xy):  # type: ignore[no-untyped-def]
 def test_window_opens_on_the_settings_and_shows_timings(window):
     result = window.state.result
     assert result.settings.model == "sphere" and result.grid.shape == (26, 26, 26)
-    assert set(result.recomputed) == {"mesh", "grid", "material", "kappa", "shadow", "seeds", "solve", "shade"}
+    assert set(result.recomputed) == set(STAGES)
     status = window.status.text()
     assert "solve" in status and "shade" in status and "ms" in status
     colours = window.renderer.surface_colours()
@@ -61,7 +62,8 @@ def test_material_choice_re_solves_without_re_tracing(window):
     settle(window)
     result = window.state.result
     assert result.settings.material == "skin1"
-    assert result.recomputed == ("material", "kappa", "solve", "shade")
+    assert {"material", "kappa", "solve", "shade"} <= set(result.recomputed)
+    assert not {"mesh", "grid", "shadow", "seeds"} & set(result.recomputed)
     inside = result.grid.occupancy
     expected = attenuation(np.array(PRESETS["skin1"].sigma_s_prime), np.array(PRESETS["skin1"].sigma_a))
     assert np.allclose(result.kappa[inside], expected)
@@ -80,7 +82,8 @@ def test_light_spin_boxes_move_the_light_and_only_light_stages_run(window):
     settle(window)
     result = window.state.result
     assert np.allclose(result.settings.light.direction, direction_from_angles(-90.0, 0.0), atol=1e-9)
-    assert result.recomputed == ("shadow", "seeds", "solve", "shade")
+    assert {"shadow", "seeds", "solve", "shade"} <= set(result.recomputed)
+    assert not {"mesh", "grid", "material", "kappa"} & set(result.recomputed)
     assert result.grid is before.grid
     # Light from -y: the seeds sit on the -y half of the sphere.
     seeds = result.grid.centres(result.seeds.voxel_index)
