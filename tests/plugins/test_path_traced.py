@@ -123,7 +123,7 @@ def test_heterogeneous_material_renders_through_a_grid_medium():
 
 
 def test_dielectric_boundary_and_point_light_give_light():
-    light = Light(kind="point", position=(-60.0, -40.0, 20.0), intensity=3000.0)
+    light = Light(kind="point", position=(-80.0, -10.0, 0.0), intensity=3000.0)
     scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="skin1",
                                             shadow_map_resolution=64, light=light))
     estimate = PathTracedMethod().estimate(scene, camera=_camera(),
@@ -131,4 +131,4 @@ def test_dielectric_boundary_and_point_light_give_light():
     assert estimate.info["boundary"].startswith("rough dielectric eta 1.3")
     # Lit from the left: the left half of the disc is brighter than the right.
     image = estimate.image.sum(axis=-1)
-    assert image[:, :8].sum() > 2 * image[:, 8:].sum() > 0
+    assert image[:, :8].sum() > 3 * image[:, 8:].sum() > 0
