@@ -404,7 +404,7 @@ def write_panel(
         top, bottom = axes[0, column], axes[1, column]
         shown = tone_map(images[name] * (0.9 / norm), exposure=exposure)
         shown[~mask] = 40
-        top.imshow(shown)
+        top.imshow(shown, interpolation="nearest")
         role = "reference" if name == comparison.reference else f"× {result.metrics['scale']:.3g}" if result.metrics else ""
         top.set_title(f"{result.label}\n{name} ({role}), {result.wall_ms / 1000.0:.2f} s", fontsize=9)
         if name == comparison.reference:
@@ -415,7 +415,7 @@ def write_panel(
             tiny = 1e-4 * max(float(ref_lum.max()), 1e-300)
             ratio = np.log2(np.maximum(luminance(images[name]), tiny) / np.maximum(ref_lum, tiny))
             ratio = np.where(mask, ratio, np.nan)
-            colour_map = bottom.imshow(ratio, cmap="RdBu_r", vmin=-stops, vmax=stops)
+            colour_map = bottom.imshow(ratio, cmap="RdBu_r", vmin=-stops, vmax=stops, interpolation="nearest")
             assert result.metrics is not None
             bottom.set_xlabel(f"log2({name} / {comparison.reference}): rel. RMSE {result.metrics['relative_rmse']:.3f}, "
                               f"corr(log L) {result.metrics['correlation_log_luminance']:.3f}", fontsize=8)
@@ -503,7 +503,8 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
                        help="an option for one method, e.g. tet-diffusion.edge_length_fac=0.02; repeatable")
     group.add_argument("--list-methods", action="store_true", help="print the available methods and exit")
     if "--out" not in parser._option_string_actions:
-        group.add_argument("--out", help="PNG panel: each method on the surface and the difference maps")
+        group.add_argument("--out", help="PNG panel: each method on the surface and the difference maps; "
+                           "--width and --height size the panel, its columns share the width")
     if "--json" not in parser._option_string_actions:
         group.add_argument("--json", help="metrics, timings and settings as JSON")
 
@@ -550,7 +551,10 @@ def run_compare(args: argparse.Namespace) -> int:
     extra = {"scene": scene_ms, **{f"scene_{k}": v for k, v in scene.timings_ms.items() if k != "total"}}
     if args.out:
         start = time.perf_counter()
-        write_panel(comparison, args.out, width=args.width, height=args.height, exposure=args.exposure)
+        # --width and --height size the whole panel: its columns share the width.
+        columns = len(comparison.results)
+        write_panel(comparison, args.out, width=max(1, args.width // columns), height=max(1, args.height // columns),
+                    exposure=args.exposure)
         extra["panel"] = (time.perf_counter() - start) * 1000.0
     extra["total"] = (time.perf_counter() - start_all) * 1000.0
     comparison.timings_ms.update(extra)
