@@ -11,7 +11,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-DEFAULT_EXPOSURE = 0.0
+from app.state import DEFAULT_EXPOSURE
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,7 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("model", nargs="?", default="bunny", help="built-in model name or mesh file (default: bunny)")
     parser.add_argument("--resolution", type=int, default=64, help="voxels along the longest side (default: 64)")
     parser.add_argument("--material", default="marble", help="preset, or layered:A+B / veined:A+B (default: marble)")
-    parser.add_argument("--exposure", type=float, default=DEFAULT_EXPOSURE, help="exposure in stops (default: 0)")
+    parser.add_argument("--exposure", type=float, default=DEFAULT_EXPOSURE, help=f"exposure in stops (default: {DEFAULT_EXPOSURE})")
     parser.add_argument("--session", type=Path, help="open a saved session (JSON)")
     parser.add_argument(
         "--output", type=Path, default=Path("sss-explorer.png"),

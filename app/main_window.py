@@ -17,7 +17,7 @@ from app.qt.bridge import EngineBridge
 from app.qt.panels import LightPanel, ScenePanel, ViewPanel
 from app.qt.views import PathPanel, ShadowMapView
 from app.render.scene import SceneRenderer
-from app.state import AppState
+from app.state import DEFAULT_EXPOSURE, AppState
 from sss_core.data import BUILTIN_MODELS
 from sss_core.errors import SSSInputError
 from sss_core.mesh import MESH_SUFFIXES
@@ -33,13 +33,15 @@ class MainWindow(QtWidgets.QMainWindow):
     ----------
     settings : SceneSettings, optional
         The scene to open; the marble bunny lit from behind by default.
-    exposure : float, default: 0.0
+    exposure : float, default: -0.5
+        Stops; see :data:`app.state.DEFAULT_EXPOSURE`.
     pipeline : Pipeline, optional
         Share a pipeline (tests use this to keep caches between windows).
     """
 
     def __init__(
-        self, settings: SceneSettings | None = None, *, exposure: float = 0.0, pipeline: Pipeline | None = None,
+        self, settings: SceneSettings | None = None, *, exposure: float = DEFAULT_EXPOSURE,
+        pipeline: Pipeline | None = None,
         parent: QtWidgets.QWidget | None = None,
     ) -> None:
         super().__init__(parent)

@@ -39,6 +39,9 @@ SLICE_FIELDS: dict[str, str] = {
     "kappa": "Attenuation coefficient kappa (1/mm)",
 }
 CHANNEL_NAMES = ("red", "green", "blue")
+#: Half a stop down from 1:1: the thin, back-lit ears of the default bunny glow near white while its thick body
+#: stays visibly darker (at 0 EV the brightest ears clip and the contrast reads flatter).
+DEFAULT_EXPOSURE = -0.5
 
 
 def default_shadow_map_resolution(resolution: int) -> int:
@@ -171,7 +174,7 @@ def light_path(result: SceneResult, voxel: int, channel: int) -> LightPath | Non
 class ViewState:
     """How the result is shown; never changes what is computed."""
 
-    exposure: float = 0.0
+    exposure: float = DEFAULT_EXPOSURE
     reflection: float = 0.0
     show_surface: bool = True
     surface_opacity: float = 1.0

@@ -229,9 +229,9 @@ class SceneRenderer:
                 actor = self.plotter.add_mesh(
                     data, scalars="field", cmap=style.cmap, log_scale=style.log_scale, clim=clim, nan_opacity=0.0,
                     name=f"slice-{axis}", render=False, reset_camera=False, pickable=True, lighting=False,
-                    scalar_bar_args={"title": title, "vertical": True, "position_x": 0.88, "position_y": 0.25,
-                                     "height": 0.5, "width": 0.06, "title_font_size": 14, "label_font_size": 12,
-                                     "fmt": "%.3g"},
+                    scalar_bar_args={"title": title, "vertical": False, "position_x": 0.25, "position_y": 0.03,
+                                     "height": 0.06, "width": 0.5, "title_font_size": 14, "label_font_size": 12,
+                                     "fmt": "%.3g", "color": "white"},
                     show_scalar_bar=axis == 0,
                 )
                 self._slice_actors.append(actor)
@@ -279,6 +279,9 @@ class SceneRenderer:
                 outline_translation=False, origin_translation=True, implicit=True, test_callback=False,
                 interaction_event="always", outline_opacity=0.0,
             )
+            # Faint frames: findable without hiding the slices they move (VTK colours these edges by scalars, so
+            # only their opacity can be set).
+            widget.GetEdgesProperty().SetOpacity(0.3)
             self._plane_widgets.append(widget)
 
     # -- seeds, light and path -----------------------------------------------------------------------------------
@@ -309,6 +312,7 @@ class SceneRenderer:
                 self._light_line, color=(1.0, 0.95, 0.6), line_width=2, opacity=0.6, name="light-ray",
                 render=False, reset_camera=False, pickable=False, lighting=False,
             )
+            self.plotter.actors["light-ray"].SetVisibility(self.state.view.show_light_widget)
         else:
             self._light_line.points = line.points
         if not self.interactive:
@@ -384,7 +388,9 @@ class SceneRenderer:
     def _on_light_widget_visibility(self, visible: bool) -> None:
         if self._light_widget is not None:
             self._light_widget.SetEnabled(bool(visible))
-            self.plotter.render()
+        if "light-ray" in self.plotter.actors:
+            self.plotter.actors["light-ray"].SetVisibility(bool(visible))
+        self.plotter.render()
 
     def _on_pick(self, point: Any, picker: Any) -> None:
         if point is None or picker is None or picker.GetActor() is None:

@@ -1,0 +1,78 @@
+"""Regenerate the README screenshots in ``docs/screenshots/`` with the real window.
+
+Run: ``python -m app.screenshots`` (starts a private Xvfb when there is no display).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path(__file__).resolve().parent.parent / "docs" / "screenshots"
+
+
+def _front_point(window) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """A vertex of the bunny's flank that faces the camera (its path runs through the body)."""
+    result = window.state.result
+    camera = np.asarray(window.plotter.camera.position)
+    vertices = result.mesh.vertices
+    facing = (camera - vertices) / np.linalg.norm(camera - vertices, axis=1, keepdims=True)
+    normals = result.mesh.vertex_normals()
+    score = np.einsum("ij,ij->i", normals, facing) - 0.02 * np.abs(vertices[:, 2] - 0.0) - 0.01 * np.abs(vertices[:, 0])
+    return vertices[np.argmax(score)]
+
+
+def main(out: Path = OUT) -> int:
+    from app.display import Xvfb, has_display
+
+    if not has_display():
+        Xvfb(1600, 1000, end_with_last_client=True).start()
+    from qtpy import QtWidgets
+
+    from app.main_window import MainWindow
+    from app.state import default_settings, direction_from_angles
+
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
+    out.mkdir(parents=True, exist_ok=True)
+    window = MainWindow(default_settings(64))
+    window.resize(1500, 950)
+    window.show()
+    if not window.wait_for_result(300):
+        raise RuntimeError("The default scene did not finish computing.")
+    window.state.view.show_light_widget = False
+    for _ in range(5):
+        app.processEvents()
+    window.export_screenshot(out / "bunny_backlit.png")
+    window.state.view.show_light_widget = True
+    window.state.pick_point(_front_point(window))
+    window.state.view.slice_field = "optical_depth"
+    window.view_panel.show_slices.setChecked(True)
+    window.state.view.slice_position = (0.5, 0.62, 0.45)
+    window.wait_for_result(30)
+    for _ in range(20):
+        app.processEvents()
+    window.path_panel._draw_plot()
+    window.shadow_view._draw()
+    for _ in range(20):
+        app.processEvents()
+    window.grab().save(str(out / "explorer_window.png"))
+    # A heterogeneous material: veins of ketchup through marble, lit from the side.
+    window.state.pick_point(None)
+    window.view_panel.show_slices.setChecked(False)
+    window.state.view.surface_opacity = 1.0
+    window.state.view.show_light_widget = False
+    window.state.update_settings(material="veined:marble+ketchup")
+    window.state.update_light(direction=direction_from_angles(160.0, 30.0))
+    window.wait_for_result(60)
+    for _ in range(5):
+        app.processEvents()
+    window.export_screenshot(out / "bunny_veined.png")
+    window.close()
+    print(f"wrote screenshots to {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
