@@ -179,14 +179,14 @@ class DipoleMethod:
         sigma_s, sigma_a, source = homogeneous_coefficients(scene, policy)
         A = boundary_factor(eta, index_matched=index_matched)
         if progress is not None:
-            progress(0.0, "dipole: surface samples from the shadow map")
+            progress(0.0, "surface samples from the shadow map")
         light = scene.settings.light
         points, power, n_dot_l = surface_samples(scene.shadow_map, light, scene.mesh)
         if not index_matched:
             power = power * fresnel_transmittance(n_dot_l, eta)
         t_samples = time.perf_counter()
         if progress is not None:
-            progress(0.1, f"dipole: {len(points)} samples to {len(scene.mesh.vertices)} vertices")
+            progress(0.1, f"{len(points)} samples to {len(scene.mesh.vertices)} vertices")
         exitance, n_clusters = dipole_exitance(
             scene.mesh.vertices, points, power, sigma_s, sigma_a, A=A, cluster_mm=cluster_mm,
             near_clusters=near_clusters,
@@ -201,7 +201,7 @@ class DipoleMethod:
             cos_out = np.einsum("ij,ij->i", scene.mesh.vertex_normals(), to_eye)
             radiance = radiance * fresnel_transmittance(cos_out, eta)[:, None]
         if progress is not None:
-            progress(1.0, "dipole: done")
+            progress(1.0, "done")
         sigma_t = sigma_s + sigma_a
         info: dict[str, Any] = {
             "material": source,

@@ -414,7 +414,7 @@ class PathTracedMethod:
                 pass  # a damaged cache entry is rendered again
             else:
                 if progress is not None:
-                    progress(1.0, "path-traced: from the cache")
+                    progress(1.0, "from the cache")
                 vertex, visible = project_to_vertices(scene.mesh, image, camera)
                 info.update(cache="hit", cache_file=str(path), visible_vertices=int(visible.sum()))
                 elapsed = (time.perf_counter() - start) * 1000.0
@@ -465,7 +465,7 @@ class PathTracedMethod:
                 second_moment[:, channel] += values**2 * spp
                 if progress is not None:
                     step = channel * len(passes) + index + 1
-                    progress(step / total_steps, f"path-traced: {'RGB'[channel]} channel, pass {index + 1}/{len(passes)}")
+                    progress(step / total_steps, f"{'RGB'[channel]} channel, pass {index + 1}/{len(passes)}")
             render_ms += (time.perf_counter() - t_render) * 1000.0
         mean = accumulated / opts.spp
         # Spread of the passes (weighted by their sample counts) gives the standard error of the mean.
