@@ -309,8 +309,9 @@ class _Scenes:
         props["interior"] = mi.load_dict(self._medium(channel))
         shape = mi.Mesh("object", len(mesh.vertices), len(mesh.faces), props=props)
         params = mi.traverse(shape)
-        params["vertex_positions"] = mi.Float(np.ascontiguousarray(mesh.vertices, dtype=np.float32).ravel())
-        params["faces"] = mi.UInt32(np.ascontiguousarray(mesh.faces, dtype=np.uint32).ravel())
+        # The buffers' own types: mi.Float in the JIT variants, Dr.Jit's dynamic scalar arrays in scalar ones.
+        for key, values in (("vertex_positions", mesh.vertices.astype(np.float32)), ("faces", mesh.faces.astype(np.uint32))):
+            params[key] = type(params[key])(np.ascontiguousarray(values).ravel())
         params.update()
         return mi.load_dict({
             "type": "scene",

@@ -5,6 +5,10 @@ Images are tiny and sample counts low; assertions allow for the Monte Carlo nois
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -132,3 +136,22 @@ def test_dielectric_boundary_and_point_light_give_light():
     # Lit from the left: the left half of the disc is brighter than the right.
     image = estimate.image.sum(axis=-1)
     assert image[:, :8].sum() > 3 * image[:, 8:].sum() > 0
+
+
+def test_without_llvm_the_scalar_variant_renders_through_the_sensor(tmp_path):
+    script = """
+import plugins.path_traced.mitsuba_env as env
+env._LLVM_GLOBS = ()
+from plugins.path_traced import PathTracedMethod
+from sss_core.camera import Camera
+from sss_core.pipeline import Pipeline, SceneSettings
+scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="skin1",
+                                        shadow_map_resolution=64))
+estimate = PathTracedMethod().estimate(scene, camera=Camera(position=(0.0, -70.0, 0.0)),
+    options=dict(spp=2, pass_spp=1, width=12, height=9, max_depth=64, cache=False))
+print(estimate.info["variant"], estimate.info["sampling"], float(estimate.image.sum()) > 0)
+"""
+    env = {**os.environ, "DRJIT_LIBLLVM_PATH": str(tmp_path / "no-llvm.so")}
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.split()[-3:] == ["scalar_rgb", "sensor", "True"]
