@@ -65,26 +65,37 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     frames: list[float] = []
     timings: list[dict[str, float]] = []
 
+    maps: set[int] = set()
+
     def seen(result: Any) -> None:
         frames.append(time.perf_counter())
         timings.append(dict(result.timings_ms))
+        maps.add(int(result.settings.shadow_map_resolution))
 
     window.state.result_changed.connect(seen)
     span = 0.6 * width
-    steps = 0
+    moves = [0]
     t0 = time.perf_counter()
-    while (now := time.perf_counter() - t0) < seconds:
-        # The hand's position is a function of time (a smooth back-and-forth sweep across the view); like Qt's
-        # mouse-move compression, a busy event loop sees fewer, larger moves rather than a growing backlog.
+
+    def move() -> None:
+        # The hand's position is a function of time (a smooth back-and-forth sweep across the view). Mouse moves
+        # arrive as timer events, so while the GUI is busy they wait in the queue and coalesce, as real ones do.
+        now = time.perf_counter() - t0
         phase = np.sin(2.0 * np.pi * now / seconds)
         x = int(start_xy[0] - span / 2 * phase)
         iren._mouse_move(x, start_xy[1] + int(40 * np.sin(6.0 * np.pi * now / seconds)))
-        steps += 1
-        next_tick = t0 + steps / rate_hz
-        app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 5)
-        while time.perf_counter() < next_tick:
-            app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 2)
-            time.sleep(0.001)
+        moves[0] += 1
+
+    timer = QtCore.QTimer()
+    timer.setTimerType(QtCore.Qt.TimerType.PreciseTimer)
+    timer.setInterval(max(1, int(round(1000.0 / rate_hz))))
+    timer.timeout.connect(move)
+    loop = QtCore.QEventLoop()
+    timer.start()
+    QtCore.QTimer.singleShot(int(seconds * 1000), loop.quit)
+    loop.exec()
+    timer.stop()
+    steps = moves[0]
     elapsed = time.perf_counter() - t0
     during = len(frames)
     iren._mouse_left_button_release()
@@ -102,8 +113,8 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
         "model": model,
         "window": list(window_size),
         "drag_quality": drag_quality,
-        "shadow_map_during_drag": int(window.state.result.settings.shadow_map_resolution)
-        if window.state.result is not None else None,
+        "shadow_map_during_drag": sorted(maps),
+        "shadow_map_after_drag": int(window.state.result.settings.shadow_map_resolution),
         "input_events": steps,
         "seconds": round(elapsed, 2),
         "updates": during,
@@ -118,6 +129,47 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     return figures
 
 
+def responsiveness(resolution: int = 128, light_moves: int = 5) -> dict[str, Any]:
+    """While the window recomputes at ``resolution`` (a re-voxelization, then light moves), how long can the GUI
+    thread go without running its event loop? Measured with a 10 ms Qt timer; returns the longest gap in ms."""
+    from dataclasses import replace
+
+    from qtpy import QtCore, QtWidgets
+
+    from app.main_window import MainWindow
+    from app.state import default_settings, direction_from_angles
+
+    QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
+    window = MainWindow(replace(default_settings(64)))
+    window.resize(1280, 800)
+    window.show()
+    window.wait_for_result(300)
+    ticks: list[float] = []
+    timer = QtCore.QTimer()
+    timer.setInterval(10)
+    timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
+    timer.start()
+    t0 = time.perf_counter()
+    window.state.update_settings(resolution=resolution)
+    window.wait_for_result(600)
+    first = time.perf_counter() - t0
+    for step in range(light_moves):
+        window.state.update_light(direction=direction_from_angles(75.0 + 15.0 * (step + 1), 25.0))
+        window.wait_for_result(600)
+    total = time.perf_counter() - t0
+    timer.stop()
+    gaps = np.diff(np.asarray(ticks)) * 1000.0
+    figures = {
+        "resolution": resolution,
+        "first_result_s": round(first, 2),
+        "seconds": round(total, 2),
+        "longest_event_loop_gap_ms": round(float(gaps.max()), 1) if len(gaps) else None,
+        "median_gap_ms": round(float(np.median(gaps)), 1) if len(gaps) else None,
+    }
+    window.close()
+    return figures
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m app.bench_drag", description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", type=int, default=64)
@@ -126,6 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--model", default="bunny")
     parser.add_argument("--full-quality", action="store_true", help="keep the full shadow map while dragging")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON only")
+    parser.add_argument("--responsiveness", type=int, metavar="RESOLUTION",
+                        help="instead, measure the longest GUI stall while recomputing at this resolution")
     args = parser.parse_args(argv)
     from app.display import Xvfb, has_display
 
@@ -134,6 +188,13 @@ def main(argv: list[str] | None = None) -> int:
         # The server ends by itself when Qt disconnects at exit.
         xvfb = Xvfb(end_with_last_client=True)
         xvfb.start()
+    if args.responsiveness:
+        figures = responsiveness(args.responsiveness)
+        print(json.dumps(figures) if args.json else
+              f"resolution {figures['resolution']}: first result in {figures['first_result_s']} s; the GUI event "
+              f"loop never waited longer than {figures['longest_event_loop_gap_ms']} ms "
+              f"(median {figures['median_gap_ms']} ms)")
+        return 0
     figures = run(args.resolution, args.seconds, args.rate, model=args.model, drag_quality=not args.full_quality)
     if args.json:
         print(json.dumps(figures))

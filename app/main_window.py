@@ -51,9 +51,10 @@ class MainWindow(QtWidgets.QMainWindow):
         self.state.view.exposure = exposure
         # No periodic re-render (pyvistaqt's default is 5 per second): the render layer draws when something changes.
         # off_screen=False: a window's view is on screen even where PYVISTA_OFF_SCREEN is set for offscreen scripts.
-        self.plotter = QtInteractor(self, auto_update=False, off_screen=False)
+        # multi_samples=0: 4x MSAA (PyVista's default) makes software OpenGL (llvmpipe) draw 2.5x slower.
+        self.plotter = QtInteractor(self, auto_update=False, off_screen=False, multi_samples=0)
         self.setCentralWidget(self.plotter.interactor)
-        self.renderer = SceneRenderer(self.plotter, self.state)
+        self.renderer = SceneRenderer(self.plotter, self.state, defer=lambda draw: QtCore.QTimer.singleShot(0, draw))
         self.bridge = EngineBridge(self.state, pipeline=pipeline, parent=self)
         #: The last error shown to the person (a non-modal message box, so nothing blocks).
         self.last_error: str | None = None
@@ -228,7 +229,9 @@ class MainWindow(QtWidgets.QMainWindow):
         while not deadline.hasExpired():
             if self.bridge.engine.idle:
                 app.processEvents()  # deliver the queued result
-                if self.bridge.engine.idle and self.state.result is not None and not self.state.busy:
+                app.processEvents()  # and run the render it scheduled
+                if (self.bridge.engine.idle and self.state.result is not None and not self.state.busy
+                        and not self.renderer.render_pending):
                     return True
             app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 20)
             QtCore.QThread.msleep(5)

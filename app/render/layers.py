@@ -42,8 +42,10 @@ FIELD_STYLES: dict[str, FieldStyle] = {
 MAX_DISPLAY_TRIANGLES = 20_000
 
 
-def surface_polydata(mesh: Mesh, *, max_triangles: int | None = MAX_DISPLAY_TRIANGLES) -> pv.PolyData:
+def surface_polydata(mesh: Mesh, *, max_triangles: int | None = -1) -> pv.PolyData:
     """The mesh as PolyData for display, decimated to about ``max_triangles`` (None keeps every triangle).
+
+    ``max_triangles`` defaults (-1) to :data:`MAX_DISPLAY_TRIANGLES`, read at call time.
 
     Decimation (``vtkDecimatePro``) only removes vertices, never moves them, so
     every display vertex is an original one: its index is in the point array
@@ -58,6 +60,8 @@ def surface_polydata(mesh: Mesh, *, max_triangles: int | None = MAX_DISPLAY_TRIA
     >>> poly.n_cells <= 1100, sorted(poly.point_data.keys())
     (True, ['Normals', 'vertex_index'])
     """
+    if max_triangles == -1:
+        max_triangles = MAX_DISPLAY_TRIANGLES
     faces = np.hstack([np.full((len(mesh.faces), 1), 3, dtype=np.int64), mesh.faces.astype(np.int64)]).ravel()
     poly = pv.PolyData(np.asarray(mesh.vertices, dtype=np.float64), faces)
     index = np.arange(len(mesh.vertices), dtype=np.int64)

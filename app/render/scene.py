@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -20,12 +21,13 @@ from app.render import layers
 from app.state import CHANNEL_NAMES, AppState, LightPath
 from sss_core.pipeline import SceneResult
 
-BACKGROUND_TOP = (0.16, 0.17, 0.20)
-BACKGROUND_BOTTOM = (0.02, 0.02, 0.03)
+#: A flat dark background: a gradient costs a full-screen pass, noticeable on software OpenGL.
+BACKGROUND = (0.07, 0.075, 0.09)
 PATH_COLOUR = (0.2, 0.9, 1.0)
 SEED_COLOUR = (1.0, 0.85, 0.1)
-#: While dragging, redraw at least this often (s) even when no new result has arrived, so the handle follows.
-DRAG_REDRAW_S = 0.1
+#: While dragging, redraw at least this often (s) even when no new result has arrived, so the handle follows a
+#: slow computation (resolution 128 and up). Shorter than a typical update it would double the drawing work.
+DRAG_REDRAW_S = 0.4
 
 
 class FrameClock:
@@ -61,8 +63,16 @@ class SceneRenderer:
         Add the light widget, slice handles and picking (off for offscreen renders).
     """
 
-    def __init__(self, plotter: Any, state: AppState, *, interactive: bool = True) -> None:
+    def __init__(
+        self, plotter: Any, state: AppState, *, interactive: bool = True,
+        defer: Callable[[Callable[[], None]], None] | None = None,
+    ) -> None:
         self.plotter = plotter
+        #: How a new result's render is scheduled. The window passes "after the pending events" (a zero-delay Qt
+        #: timer), so mouse moves that queued up meanwhile reach the engine first and its next computation
+        #: overlaps this render; without it the render runs at once.
+        self._defer = defer
+        self._render_pending = False
         self.state = state
         self.interactive = interactive
         self.clock = FrameClock()
@@ -78,7 +88,11 @@ class SceneRenderer:
         self._light_line: pv.PolyData | None = None
         self._camera_set = False
         self._last_render = 0.0
-        plotter.set_background(BACKGROUND_BOTTOM, top=BACKGROUND_TOP)
+        self._prepare_ms = 0.0
+        plotter.set_background(BACKGROUND)
+        if interactive:
+            # Smooth edges when still; switched off while the light is dragged (FXAA costs ~30 ms a frame on llvmpipe).
+            plotter.enable_anti_aliasing("fxaa")
         state.result_changed.connect(self._on_result)
         state.path_changed.connect(self._on_path)
         state.settings_changed.connect(self._on_settings)
@@ -113,8 +127,26 @@ class SceneRenderer:
         if not self._camera_set:
             self.reset_camera()
             self._camera_set = True
+        self._prepare_ms = (time.perf_counter() - start) * 1000.0
+        if self._defer is None:
+            self._draw_result()
+        elif not self._render_pending:
+            self._render_pending = True
+            self._defer(self._draw_result)
+
+    @property
+    def render_pending(self) -> bool:
+        """True between a new result and its deferred render."""
+        return self._render_pending
+
+    def _draw_result(self) -> None:
+        self._render_pending = False
+        result = self.state.result
+        if result is None:
+            return
+        start = time.perf_counter()
         self._render()
-        self.clock.last_draw_ms = (time.perf_counter() - start) * 1000.0
+        self.clock.last_draw_ms = self._prepare_ms + (time.perf_counter() - start) * 1000.0
         self.clock.tick()
         self.state.status_changed.emit(self.status_text(result))
 
@@ -337,7 +369,7 @@ class SceneRenderer:
 
         widget = self.plotter.add_sphere_widget(
             moved, center=tuple(position), radius=diagonal * 0.035, color=(1.0, 0.9, 0.4), selected_color=(1.0, 1.0, 1.0),
-            test_callback=False, interaction_event="always",
+            test_callback=False, interaction_event="always", theta_resolution=16, phi_resolution=12,
         )
         widget.AddObserver("StartInteractionEvent", lambda *_: self._start_drag())
         widget.AddObserver("EndInteractionEvent", lambda *_: self._end_drag())
@@ -364,10 +396,12 @@ class SceneRenderer:
         # new result, so during a drag the view is drawn when a result arrives (or at least every
         # DRAG_REDRAW_S while the computation lags), not per mouse event.
         self.plotter.iren.interactor.EnableRenderOff()
+        self.plotter.disable_anti_aliasing()
 
     def _end_drag(self) -> None:
         self.state.dragging = False
         self.plotter.iren.interactor.EnableRenderOn()
+        self.plotter.enable_anti_aliasing("fxaa")
         result = self.state.result
         if result is not None and self._light_widget is not None:
             # Put the handle back on its sphere around the object, where the next drag expects it.

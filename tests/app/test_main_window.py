@@ -267,3 +267,13 @@ def test_comparison_dock_is_reserved(window):
     dock = window.comparison_dock
     assert dock.objectName() == "comparison" and not dock.isVisible()
     assert dock.toggleViewAction() in window.menuBar().actions()[1].menu().actions()
+
+
+def test_drag_benchmark_runs_and_the_image_follows_the_drag(qtbot):
+    from app import bench_drag
+
+    figures = bench_drag.run(resolution=48, seconds=1.5, model="sphere", window_size=(800, 600))
+    # The scripted drag reached the handle, moved the light, and new images came while dragging, computed with
+    # the drag-time shadow map (half of 4 x 48, at least 128); the full one is traced once the drag ends.
+    assert figures["input_events"] > 3 and figures["updates"] >= 1
+    assert figures["shadow_map_during_drag"][0] == 128 and figures["shadow_map_after_drag"] == 192
