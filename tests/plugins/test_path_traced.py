@@ -155,3 +155,23 @@ print(estimate.info["variant"], estimate.info["sampling"], float(estimate.image.
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.split()[-3:] == ["scalar_rgb", "sensor", "True"]
+
+
+@pytest.mark.parametrize("material", ["marble", "skin1"])
+def test_lit_slab_seen_from_above_reflects_what_diffusion_theory_predicts(material):
+    from plugins.dipole.model import total_diffuse_reflectance
+    from sss_core.material import PRESETS
+
+    # 100 x 100 x 25 mm, index-matched, lit and seen straight from above: close to a lit half-space.
+    scene = Pipeline().update(SceneSettings(model="slab", size_mm=100.0, resolution=16, material=material,
+                                            light=Light(direction=(0.0, 0.0, 1.0), intensity=2.0),
+                                            shadow_map_resolution=64))
+    camera = Camera(position=(0.0, 0.0, 300.0), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 1.0, 0.0), view_angle=5.0)
+    estimate = PathTracedMethod().estimate(scene, camera=camera,
+                                           options={"spp": 64, "pass_spp": 8, "width": 8, "height": 6, "cache": False})
+    sigma_s, sigma_a = np.array(PRESETS[material].sigma_s_prime), np.array(PRESETS[material].sigma_a)
+    diffusion = total_diffuse_reflectance(sigma_s / (sigma_s + sigma_a))
+    # Radiance times pi over irradiance is the reflectance of a Lambertian surface; the dipole leaves out single
+    # scattering and the path tracer solves the full transport, so they agree to within several percent.
+    reflectance = estimate.image.reshape(-1, 3).mean(axis=0) * np.pi / 2.0
+    np.testing.assert_allclose(reflectance, diffusion, rtol=0.12)
