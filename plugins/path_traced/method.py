@@ -191,6 +191,8 @@ def _digest(*arrays: NDArray[Any]) -> str:
 def _channel_coefficients(scene: SceneResult) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Homogeneous σs' and σa ``(3,)`` from the occupied voxels (they are all equal for a preset)."""
     occupied = scene.grid.occupancy
+    if not occupied.any():
+        raise SSSInputError("The scene has no occupied voxels, so it has no material to path-trace; raise the resolution.")
     return scene.material.sigma_s_prime[occupied][0].astype(np.float64), scene.material.sigma_a[occupied][0].astype(np.float64)
 
 
