@@ -191,6 +191,21 @@ def _ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32],
     return np.asarray(tet_vertices, dtype=np.float64), np.asarray(tets, dtype=np.int32)
 
 
+def _ftetwild_in_scratch(vertices: NDArray[np.float64], faces: NDArray[np.int32],
+                         settings: TetSettings) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
+    """fTetWild in a child process whose working folder is a scratch one.
+
+    fTetWild writes a debugging file (``__tracked_surface.stl``) into the working folder; a child
+    process may change its own without touching the caller's.
+    """
+    import os
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="sss-ftetwild-") as scratch:
+        os.chdir(scratch)
+        return _ftetwild(vertices, faces, settings)
+
+
 def _run_ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32], settings: TetSettings, *,
                   subprocess: bool, report: ProgressCallback) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
     if not subprocess:
@@ -207,7 +222,7 @@ def _run_ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32], setti
         return _ftetwild(vertices, faces, settings)
     with executor:
         try:
-            future = executor.submit(_ftetwild, vertices, faces, settings)
+            future = executor.submit(_ftetwild_in_scratch, vertices, faces, settings)
         except (OSError, RuntimeError):
             return _ftetwild(vertices, faces, settings)
         start = time.perf_counter()
