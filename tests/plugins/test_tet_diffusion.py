@@ -146,6 +146,7 @@ def test_a_point_light_delivers_intensity_times_solid_angle() -> None:
 @pytest.mark.slow
 def test_the_mesher_caches_on_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("SSS_CACHE_DIR", str(tmp_path))
+    monkeypatch.chdir(tmp_path)  # fTetWild in this process writes a debugging file into the working folder
     box = scale_to_mm(load_sphere(subdivisions=2), size_mm=10)
     settings = TetSettings(target_faces=0, edge_length_fac=0.25)
     seen: list[tuple[float, str]] = []
