@@ -168,11 +168,13 @@ class LightPanel(QtWidgets.QWidget):
     def _set_kind(self, kind: str) -> None:
         direction = self._vector()
         if kind == "point":
-            # Start the point light at a few object sizes along the current direction (the mesh is centred on 0).
+            # Start the point light at a few object sizes along the current direction (the mesh is centred on 0),
+            # with intensity d² so the object receives about the irradiance the directional light gave it.
             d = max(self.distance.value(), 3.0 * self.state.settings.size_mm)
-            self.state.update_light(kind="point", position=tuple(d * c for c in direction))
+            self.state.update_light(kind="point", position=tuple(d * c for c in direction),
+                                    intensity=float(round(d * d)))
         else:
-            self.state.update_light(kind="directional", direction=direction)
+            self.state.update_light(kind="directional", direction=direction, intensity=1.0)
 
     def _pick_colour(self) -> None:
         r, g, b = self.state.settings.light.colour

@@ -161,8 +161,14 @@ def field_range(values: NDArray[np.float64], name: str) -> tuple[float, float]:
     return (low, high)
 
 
-def slice_dataset(result: SceneResult, values: NDArray[np.float64], axis: int, index: int) -> pv.ImageData:
-    """One axis-aligned plane of voxel centres (index ``index`` along ``axis``) carrying ``values`` as ``field``."""
+def slice_dataset(result: SceneResult, values: NDArray[np.float64], axis: int, index: int) -> pv.UnstructuredGrid:
+    """The object's cross-section on one axis-aligned plane of voxel centres, carrying ``values`` as ``field``.
+
+    Only the quads whose four corners are occupied voxels are kept, so the
+    slice has the object's outline and a click on it always lands inside the
+    object (a full plane with transparent empty cells would catch the picks
+    meant for what lies behind it).
+    """
     grid = result.grid
     dims = list(grid.shape)
     dims[axis] = 1
@@ -170,7 +176,9 @@ def slice_dataset(result: SceneResult, values: NDArray[np.float64], axis: int, i
     origin[axis] += index * grid.voxel_size
     image = pv.ImageData(dimensions=dims, spacing=(grid.voxel_size,) * 3, origin=origin)
     image.point_data["field"] = np.take(values, [index], axis=axis).ravel(order="F")
-    return image
+    occupied = np.take(grid.occupancy, index, axis=axis)
+    inside = occupied[:-1, :-1] & occupied[1:, :-1] & occupied[:-1, 1:] & occupied[1:, 1:]
+    return image.extract_cells(np.flatnonzero(inside.ravel(order="F")))
 
 
 def slice_index(result: SceneResult, axis: int, fraction: float) -> int:

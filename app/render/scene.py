@@ -82,7 +82,7 @@ class SceneRenderer:
         self._surface_actor: Any = None
         self._slice_key: tuple[Any, ...] | None = None
         self._slice_actors: list[Any] = []
-        self._slice_data: list[pv.ImageData] = []
+        self._slice_data: list[pv.UnstructuredGrid] = []
         self._plane_widgets: list[Any] = []
         self._light_widget: Any = None
         self._light_line: pv.PolyData | None = None
@@ -195,8 +195,7 @@ class SceneRenderer:
             self._surface, scalars="colour", rgb=True, lighting=False, name="surface", render=False,
             reset_camera=False, pickable=True,
         )
-        self._surface_actor.SetVisibility(self.state.view.show_surface)
-        self._surface_actor.prop.opacity = self.state.view.surface_opacity
+        self._apply_surface_style()
         if self._camera_set:
             self.plotter.reset_camera_clipping_range()
 
@@ -219,13 +218,21 @@ class SceneRenderer:
 
     def _on_surface_visibility(self, *_: Any) -> None:
         if self._surface_actor is not None:
-            self._surface_actor.SetVisibility(bool(self.state.view.show_surface))
-            self._surface_actor.prop.opacity = float(self.state.view.surface_opacity)
+            self._apply_surface_style()
             self.plotter.render()
+
+    def _apply_surface_style(self) -> None:
+        view = self.state.view
+        self._surface_actor.SetVisibility(bool(view.show_surface))
+        self._surface_actor.prop.opacity = float(view.surface_opacity)
+        # Through a see-through surface a click means the slice behind it, so only an opaque surface is picked.
+        self._surface_actor.SetPickable(not (view.show_slices and view.surface_opacity < 1.0))
 
     # -- slices --------------------------------------------------------------------------------------------------
     def _on_slice_style(self, *_: Any) -> None:
         self._slice_key = None
+        if self._surface_actor is not None:
+            self._apply_surface_style()
         if self.state.result is not None:
             self._update_slices(self.state.result)
             self.plotter.render()
@@ -237,7 +244,7 @@ class SceneRenderer:
         self._update_slices(result, force_values=True)
         self.plotter.render()
 
-    def slice_datasets(self) -> list[pv.ImageData]:
+    def slice_datasets(self) -> list[pv.UnstructuredGrid]:
         """The three slice planes shown now (empty when slices are hidden)."""
         return list(self._slice_data)
 
@@ -271,12 +278,10 @@ class SceneRenderer:
             if self.interactive and view.slice_handles:
                 self._add_plane_widgets(result)
             return
-        for axis, data in enumerate(self._slice_data):
+        for axis in range(3):
             fresh = layers.slice_dataset(result, values, axis, indices[axis])
-            data.origin = fresh.origin
-            data.point_data["field"][:] = fresh.point_data["field"]
-            data.point_data["field"].Modified()
-            data.Modified()
+            self._slice_data[axis] = fresh
+            self._slice_actors[axis].mapper.SetInputData(fresh)
             self._slice_actors[axis].mapper.scalar_range = clim
 
     def _clear_slices(self) -> None:

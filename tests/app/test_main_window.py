@@ -157,12 +157,16 @@ def test_slices_show_the_chosen_field(window):
     slices = window.renderer.slice_datasets()
     assert len(slices) == 3
     index = int(round(0.5 * (result.grid.shape[0] - 1)))
-    _, ny, nz = result.grid.shape
-    values = np.asarray(slices[0].point_data["field"]).reshape(nz, ny).T
-    expected = result.paths.optical_depth[index, :, :, 0]
-    inside = result.grid.occupancy[index] & np.isfinite(expected)
-    assert inside.any() and np.allclose(values[inside], expected[inside])
-    assert np.all(np.isnan(values[~result.grid.occupancy[index]]))
+    x_slice = slices[0]
+    # Every point of the x slice is an occupied voxel centre on plane `index`, carrying that voxel's red D.
+    ijk = result.grid.voxel_of(np.asarray(x_slice.points))
+    assert np.all(ijk[:, 0] == index) and result.grid.occupancy[tuple(ijk.T)].all()
+    assert np.allclose(np.asarray(x_slice.points), result.grid.origin + ijk * result.grid.voxel_size)
+    expected = result.paths.optical_depth[tuple(ijk.T)][:, 0]
+    values = np.asarray(x_slice.point_data["field"])
+    reached = np.isfinite(expected)
+    assert reached.all() and np.allclose(values, expected)
+    assert x_slice.n_points == pytest.approx(result.grid.occupancy[index].sum(), rel=0.25)
     combo = window.view_panel.field
     combo.setCurrentIndex(combo.findData("kappa"))
     combo.activated.emit(combo.currentIndex())
@@ -175,7 +179,7 @@ def test_slices_show_the_chosen_field(window):
     assert view.slice_position[2] == 0.25
     z_slice = window.renderer.slice_datasets()[2]
     expected_z = result.grid.origin[2] + round(0.25 * (result.grid.shape[2] - 1)) * result.grid.voxel_size
-    assert np.isclose(z_slice.origin[2], expected_z)
+    assert np.allclose(np.asarray(z_slice.points)[:, 2], expected_z)
 
 
 def test_seed_glyphs_and_shadow_map_view(window):
@@ -277,3 +281,43 @@ def test_drag_benchmark_runs_and_the_image_follows_the_drag(qtbot):
     # the drag-time shadow map (half of 4 x 48, at least 128); the full one is traced once the drag ends.
     assert figures["input_events"] > 3 and figures["updates"] >= 1
     assert figures["shadow_map_during_drag"][0] == 128 and figures["shadow_map_after_drag"] == 192
+
+
+def test_point_light_and_colour(window):
+    panel = window.light_panel
+    index = panel.kind.findText("point")
+    panel.kind.setCurrentIndex(index)
+    panel.kind.activated.emit(index)
+    settle(window)
+    light = window.state.result.settings.light
+    assert light.kind == "point" and np.isclose(np.linalg.norm(light.position), 150.0)
+    assert np.isclose(light.intensity, 150.0**2) and len(window.state.result.seeds) > 0
+    assert panel.distance.isEnabled() and panel.distance.value() == pytest.approx(150.0)
+    lit = window.state.result.vertex_radiance.max()
+    assert 0.05 < lit < 20.0  # the d² intensity keeps the object about as bright as under the directional light
+    panel.distance.setValue(300.0)
+    settle(window)
+    assert np.isclose(np.linalg.norm(window.state.result.settings.light.position), 300.0)
+    # Colour only re-shades.
+    window.state.update_light(colour=(1.0, 0.5, 0.25))
+    settle(window)
+    result = window.state.result
+    assert "shade" in result.recomputed and not {"shadow", "seeds", "solve"} & set(result.recomputed)
+    assert panel.colour.text() == "1.00, 0.50, 0.25"
+
+
+def test_click_on_a_slice_through_the_see_through_surface(window, qtbot):
+    window.view_panel.show_slices.setChecked(True)
+    window.state.view.slice_handles = False
+    settle(window)
+    result = window.state.result
+    # Below and right of the centre, clear of the light handle's ray that ends at the centre.
+    centre = result.grid.origin + (np.asarray(result.grid.shape) - 1) / 2.0 * result.grid.voxel_size
+    position = qt_pos(window, display_xy(window, centre + np.array([6.0, 0.0, -6.0])))
+    qtbot.mouseClick(window.plotter.interactor, QtCore.Qt.MouseButton.RightButton, pos=position)
+    qtbot.waitUntil(lambda: window.state.picked_voxel is not None, timeout=5000)
+    # The pick went through the surface to a slice: the voxel lies on one of the three slice planes.
+    ijk = np.unravel_index(window.state.picked_voxel, result.grid.shape)
+    planes = [round(0.5 * (n - 1)) for n in result.grid.shape]
+    assert any(int(ijk[axis]) == planes[axis] for axis in range(3))
+    assert window.state.path is not None and window.state.path.seed in set(result.seeds.voxel_index.tolist())
