@@ -82,22 +82,34 @@ def main(argv: list[str] | None = None) -> int:
     pipeline.set_mesh("validation", mesh)
     # Lit from the side (the viewer's left), as in the paper.
     light = Light(direction=(-1.0, 0.0, 0.0))
-    scene = pipeline.update(SceneSettings(model="validation", size_mm=50.0, resolution=args.resolution,
-                                          material=args.material, light=light,
-                                          shadow_map_resolution=args.shadow_map))
+    scene = pipeline.update(
+        SceneSettings(
+            model="validation",
+            size_mm=50.0,
+            resolution=args.resolution,
+            material=args.material,
+            light=light,
+            shadow_map_resolution=args.shadow_map,
+        )
+    )
     camera = front_camera(scene.mesh)
-    print(f"{mesh.name}: {len(scene.mesh.faces)} faces, grid {scene.grid.shape}, {args.material}, "
-          f"shortest paths in {scene.timings_ms['total']:.0f} ms")
+    print(
+        f"{mesh.name}: {len(scene.mesh.faces)} faces, grid {scene.grid.shape}, {args.material}, "
+        f"shortest paths in {scene.timings_ms['total']:.0f} ms"
+    )
 
     reference = PathTracedMethod().estimate(
-        scene, camera=camera,
+        scene,
+        camera=camera,
         options={"spp": args.spp, "width": args.width, "height": args.height, "max_depth": args.max_depth},
     )
     assert reference.image is not None
     noise = reference.info.get("relative_noise")
-    print(f"path-traced reference: {args.width}x{args.height}, {args.spp} spp, "
-          f"{reference.timings_ms['total'] / 1000:.1f} s ({reference.info['cache']}), "
-          f"relative noise {noise if noise is None else f'{noise:.1%}'}")
+    print(
+        f"path-traced reference: {args.width}x{args.height}, {args.spp} spp, "
+        f"{reference.timings_ms['total'] / 1000:.1f} s ({reference.info['cache']}), "
+        f"relative noise {noise if noise is None else f'{noise:.1%}'}"
+    )
     dipole = DipoleMethod().estimate(scene, camera=camera)
 
     panels = [reference.image]
@@ -108,8 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     ):
         image, mask = render_linear_image(scene.mesh, values, camera, args.width, args.height)
         metrics = comparison_metrics(image[mask], reference.image[mask])
-        print(f"{name:<14}{metrics['relative_rmse']:>10.3f}{metrics['correlation_log_luminance']:>16.3f}"
-              f"{metrics['scale']:>10.3g}{ms:>8.0f} ms")
+        print(
+            f"{name:<14}{metrics['relative_rmse']:>10.3f}{metrics['correlation_log_luminance']:>16.3f}"
+            f"{metrics['scale']:>10.3g}{ms:>8.0f} ms"
+        )
         panels.append(image * metrics["scale"])
 
     out = Path(args.out) if args.out else Path(os.environ.get("SSS_EXAMPLE_OUT", ".")) / "validate_buddha.png"

@@ -74,7 +74,9 @@ def render_linear_image(
 
     for label, value in (("width", width), ("height", height)):
         if not isinstance(value, (int, np.integer)) or not 1 <= int(value) <= MAX_IMAGE_SIDE:
-            raise SSSInputError(f"The image {label} must be a whole number of 1 to {MAX_IMAGE_SIDE} pixels; got {value}.")
+            raise SSSInputError(
+                f"The image {label} must be a whole number of 1 to {MAX_IMAGE_SIDE} pixels; got {value}."
+            )
     values = np.asarray(vertex_radiance, dtype=np.float64)
     if values.ndim == 1:
         values = values[:, None]

@@ -137,8 +137,11 @@ def homogeneous_coefficients(scene: SceneResult, policy: str) -> tuple[NDArray[n
     if scene.material.homogeneous:
         return sigma_s[0].astype(np.float64), sigma_a[0].astype(np.float64), f"homogeneous {scene.material.description}"
     if policy == "mean":
-        return (sigma_s.mean(axis=0), sigma_a.mean(axis=0),
-                f"mean coefficients of the heterogeneous {scene.material.description} over its occupied voxels")
+        return (
+            sigma_s.mean(axis=0),
+            sigma_a.mean(axis=0),
+            f"mean coefficients of the heterogeneous {scene.material.description} over its occupied voxels",
+        )
     raise SSSInputError(
         f"The dipole models homogeneous materials only, and '{scene.material.description}' is heterogeneous; "
         "choose a preset material, or pass the option heterogeneous='mean' to use its mean coefficients."
@@ -188,7 +191,13 @@ class DipoleMethod:
         if progress is not None:
             progress(0.1, f"{len(points)} samples to {len(scene.mesh.vertices)} vertices")
         exitance, n_clusters = dipole_exitance(
-            scene.mesh.vertices, points, power, sigma_s, sigma_a, A=A, cluster_mm=cluster_mm,
+            scene.mesh.vertices,
+            points,
+            power,
+            sigma_s,
+            sigma_a,
+            A=A,
+            cluster_mm=cluster_mm,
             near_clusters=near_clusters,
         )
         exitance = exitance * light.rgb_intensity

@@ -91,14 +91,18 @@ def _check_eta(eta: float) -> float:
     return eta
 
 
-def _coefficients(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating]) -> tuple[NDArray[np.float64], ...]:
+def _coefficients(
+    sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating]
+) -> tuple[NDArray[np.float64], ...]:
     sigma_s_prime = np.asarray(sigma_s_prime, dtype=np.float64)
     sigma_a = np.asarray(sigma_a, dtype=np.float64)
     if np.any(~np.isfinite(sigma_s_prime)) or np.any(~np.isfinite(sigma_a)) or np.any(sigma_a < 0):
         raise SSSInputError("The dipole needs finite, non-negative absorption and reduced scattering coefficients.")
     sigma_t = sigma_s_prime + sigma_a
     if np.any(sigma_t <= 0):
-        raise SSSInputError("The dipole needs a positive extinction (absorption plus reduced scattering) in every channel.")
+        raise SSSInputError(
+            "The dipole needs a positive extinction (absorption plus reduced scattering) in every channel."
+        )
     return sigma_t, sigma_s_prime / sigma_t, np.sqrt(3.0 * sigma_a * sigma_t)
 
 
@@ -235,7 +239,9 @@ def dipole_exitance(
     points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     power = np.ascontiguousarray(power, dtype=np.float64).reshape(-1)
     if len(points) != len(power):
-        raise SSSInputError(f"Each surface sample needs one power value; got {len(points)} samples and {len(power)} values.")
+        raise SSSInputError(
+            f"Each surface sample needs one power value; got {len(points)} samples and {len(power)} values."
+        )
     if not np.isfinite(cluster_mm) or cluster_mm <= 0:
         raise SSSInputError(f"The dipole cluster size must be a positive length in mm; got {cluster_mm}.")
     sigma_t, albedo, sigma_tr = _coefficients(sigma_s_prime, sigma_a)
@@ -255,7 +261,16 @@ def dipole_exitance(
     safe = np.where(cluster_weight != 0, cluster_weight, 1.0)
     centroids = np.stack([np.bincount(cluster_of, weights=power * points[:, k]) / safe for k in range(3)], axis=1)
     exitance = _exitance_kernel(
-        targets, points, power, cluster_start, np.ascontiguousarray(centroids), cluster_weight,
-        float((near_clusters * cluster_mm) ** 2), z_r, z_v, sigma_tr, albedo / (4.0 * np.pi),
+        targets,
+        points,
+        power,
+        cluster_start,
+        np.ascontiguousarray(centroids),
+        cluster_weight,
+        float((near_clusters * cluster_mm) ** 2),
+        z_r,
+        z_v,
+        sigma_tr,
+        albedo / (4.0 * np.pi),
     )
     return exitance, len(counts)

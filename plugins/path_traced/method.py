@@ -164,7 +164,9 @@ class PathTracedOptions:
 
 def _whole(value: Any, name: str, *, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < minimum:
-        raise SSSInputError(f"The path-traced option {name} must be a whole number of at least {minimum}; got {value!r}.")
+        raise SSSInputError(
+            f"The path-traced option {name} must be a whole number of at least {minimum}; got {value!r}."
+        )
     return int(value)
 
 
@@ -192,8 +194,12 @@ def _channel_coefficients(scene: SceneResult) -> tuple[NDArray[np.float64], NDAr
     """Homogeneous σs' and σa ``(3,)`` from the occupied voxels (they are all equal for a preset)."""
     occupied = scene.grid.occupancy
     if not occupied.any():
-        raise SSSInputError("The scene has no occupied voxels, so it has no material to path-trace; raise the resolution.")
-    return scene.material.sigma_s_prime[occupied][0].astype(np.float64), scene.material.sigma_a[occupied][0].astype(np.float64)
+        raise SSSInputError(
+            "The scene has no occupied voxels, so it has no material to path-trace; raise the resolution."
+        )
+    return scene.material.sigma_s_prime[occupied][0].astype(np.float64), scene.material.sigma_a[occupied][0].astype(
+        np.float64
+    )
 
 
 def scene_key(scene: SceneResult, camera: Camera, options: PathTracedOptions, variant: str, version: str) -> str:
@@ -206,7 +212,8 @@ def scene_key(scene: SceneResult, camera: Camera, options: PathTracedOptions, va
     else:
         material.update(
             arrays=_digest(scene.material.sigma_s_prime, scene.material.sigma_a, scene.grid.occupancy),
-            origin=np.asarray(scene.grid.origin, float).tolist(), voxel_size=float(scene.grid.voxel_size),
+            origin=np.asarray(scene.grid.origin, float).tolist(),
+            voxel_size=float(scene.grid.voxel_size),
         )
     description = {
         "format": CACHE_FORMAT,
@@ -216,7 +223,9 @@ def scene_key(scene: SceneResult, camera: Camera, options: PathTracedOptions, va
         "material": material,
         "light": {
             "kind": light.kind,
-            "direction": np.asarray(light.unit_direction if light.kind == "directional" else light.position, float).tolist(),
+            "direction": np.asarray(
+                light.unit_direction if light.kind == "directional" else light.position, float
+            ).tolist(),
             "rgb": np.asarray(light.rgb_intensity, float).tolist(),
         },
         "camera": asdict(camera),
@@ -245,9 +254,7 @@ class _Scenes:
         if self.grid_medium:
             occupied = scene.grid.occupancy
             sigma_t = scene.material.sigma_a + scene.material.sigma_s_prime
-            albedo = np.divide(
-                scene.material.sigma_s_prime, sigma_t, out=np.zeros_like(sigma_t), where=sigma_t > 0
-            )
+            albedo = np.divide(scene.material.sigma_s_prime, sigma_t, out=np.zeros_like(sigma_t), where=sigma_t > 0)
             self.sigma_t_grid = _filled_grid(sigma_t, occupied)
             self.albedo_grid = _filled_grid(albedo, occupied)
         else:
@@ -258,8 +265,13 @@ class _Scenes:
         if not self.grid_medium:
             sigma_t = float(self.sigma_s[channel] + self.sigma_a[channel])
             albedo = float(self.sigma_s[channel] / sigma_t) if sigma_t > 0 else 0.0
-            return {"type": "homogeneous", "sigma_t": sigma_t, "albedo": albedo, "scale": 1.0,
-                    "phase": {"type": "isotropic"}}
+            return {
+                "type": "homogeneous",
+                "sigma_t": sigma_t,
+                "albedo": albedo,
+                "scale": 1.0,
+                "phase": {"type": "isotropic"},
+            }
         grid = self.scene.grid
         lower = np.asarray(grid.origin, float) - grid.voxel_size / 2.0
         extent = np.asarray(grid.shape, float) * grid.voxel_size
@@ -270,14 +282,24 @@ class _Scenes:
             data = np.ascontiguousarray(values[..., channel].transpose(2, 1, 0)[..., None], dtype=np.float32)
             return {"type": "gridvolume", "grid": mi.VolumeGrid(data), "to_world": to_world, "filter_type": "trilinear"}
 
-        return {"type": "heterogeneous", "sigma_t": volume(self.sigma_t_grid), "albedo": volume(self.albedo_grid),
-                "scale": 1.0, "phase": {"type": "isotropic"}}
+        return {
+            "type": "heterogeneous",
+            "sigma_t": volume(self.sigma_t_grid),
+            "albedo": volume(self.albedo_grid),
+            "scale": 1.0,
+            "phase": {"type": "isotropic"},
+        }
 
     def _boundary(self) -> dict[str, Any]:
         if self.options.boundary == "index-matched":
             return {"type": "null"}
-        return {"type": "roughdielectric", "distribution": "ggx", "alpha": self.options.roughness,
-                "int_ior": self.options.eta, "ext_ior": 1.0}
+        return {
+            "type": "roughdielectric",
+            "distribution": "ggx",
+            "alpha": self.options.roughness,
+            "int_ior": self.options.eta,
+            "ext_ior": 1.0,
+        }
 
     def _emitter(self, channel: int) -> dict[str, Any]:
         light = self.scene.settings.light
@@ -298,9 +320,13 @@ class _Scenes:
                 origin=list(camera.position), target=list(camera.focal_point), up=list(camera.view_up)
             ),
             "sampler": {"type": "independent", "sample_count": options.pass_spp},
-            "film": {"type": "hdrfilm", "width": options.width, "height": options.height,
-                     "rfilter": {"type": "box"},
-                     "pixel_format": "luminance" if mi.variant().endswith("mono") else "rgb"},
+            "film": {
+                "type": "hdrfilm",
+                "width": options.width,
+                "height": options.height,
+                "rfilter": {"type": "box"},
+                "pixel_format": "luminance" if mi.variant().endswith("mono") else "rgb",
+            },
         }
 
     def build(self, channel: int) -> Any:
@@ -312,16 +338,25 @@ class _Scenes:
         shape = mi.Mesh("object", len(mesh.vertices), len(mesh.faces), props=props)
         params = mi.traverse(shape)
         # The buffers' own types: mi.Float in the JIT variants, Dr.Jit's dynamic scalar arrays in scalar ones.
-        for key, values in (("vertex_positions", mesh.vertices.astype(np.float32)), ("faces", mesh.faces.astype(np.uint32))):
+        for key, values in (
+            ("vertex_positions", mesh.vertices.astype(np.float32)),
+            ("faces", mesh.faces.astype(np.uint32)),
+        ):
             params[key] = type(params[key])(np.ascontiguousarray(values).ravel())
         params.update()
-        return mi.load_dict({
-            "type": "scene",
-            "integrator": {"type": "volpath", "max_depth": self.options.max_depth, "rr_depth": self.options.rr_depth},
-            "object": shape,
-            "light": self._emitter(channel),
-            "sensor": self._sensor(),
-        })
+        return mi.load_dict(
+            {
+                "type": "scene",
+                "integrator": {
+                    "type": "volpath",
+                    "max_depth": self.options.max_depth,
+                    "rr_depth": self.options.rr_depth,
+                },
+                "object": shape,
+                "light": self._emitter(channel),
+                "sensor": self._sensor(),
+            }
+        )
 
 
 def _grey(mi: Any, spectrum: Any) -> NDArray[np.float64]:
@@ -439,7 +474,13 @@ class PathTracedMethod:
         return MethodEstimate(vertex, image=image, timings_ms=timings, info=info)
 
     def _render(
-        self, mi: Any, variant: str, sampling: str, scene: SceneResult, camera: Camera, opts: PathTracedOptions,
+        self,
+        mi: Any,
+        variant: str,
+        sampling: str,
+        scene: SceneResult,
+        camera: Camera,
+        opts: PathTracedOptions,
         progress: ProgressCallback | None,
     ) -> tuple[NDArray[np.float64], dict[str, Any], dict[str, float]]:
         width, height = opts.width, opts.height
@@ -481,7 +522,8 @@ class PathTracedMethod:
         # With one pass there is no spread to measure: the noise is unknown (None), not zero.
         relative_noise = (
             float((stderr @ LUMINANCE)[mask].mean() / mean_luminance)
-            if mean_luminance > 0 and len(passes) > 1 else None
+            if mean_luminance > 0 and len(passes) > 1
+            else None
         )
         info: dict[str, Any] = {
             "renderer": f"Mitsuba {mi.__version__} volpath",
@@ -493,7 +535,9 @@ class PathTracedMethod:
             "height": height,
             "max_depth": opts.max_depth,
             "rr_depth": opts.rr_depth,
-            "boundary": opts.boundary if opts.boundary == "index-matched" else f"rough dielectric eta {opts.eta} alpha {opts.roughness}",
+            "boundary": opts.boundary
+            if opts.boundary == "index-matched"
+            else f"rough dielectric eta {opts.eta} alpha {opts.roughness}",
             "medium": "grid (gridvolume)" if builder.grid_medium else "homogeneous",
             "material": scene.material.description,
             "relative_noise": relative_noise,

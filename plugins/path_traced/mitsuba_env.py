@@ -72,7 +72,9 @@ def find_libllvm() -> str | None:
             if real not in best or major > best[real][0]:
                 best[real] = (major, path)
     # An unversioned name (libLLVM.so, libLLVM.dylib) ranks just below the oldest usable versioned one.
-    usable = [(major or MIN_LLVM_MAJOR - 0.5, path) for major, path in best.values() if major == 0 or major >= MIN_LLVM_MAJOR]
+    usable = [
+        (major or MIN_LLVM_MAJOR - 0.5, path) for major, path in best.values() if major == 0 or major >= MIN_LLVM_MAJOR
+    ]
     if not usable:
         return None
     return max(usable)[1]

@@ -30,8 +30,11 @@ def test_profile_integrates_to_the_closed_form_total_reflectance(preset, A):
     sigma_a = np.array(PRESETS[preset].sigma_a)
     albedo = sigma_s / (sigma_s + sigma_a)
     for channel in range(3):
+
         def ring(r, c=channel):
-            return diffuse_reflectance_profile(np.array(r), sigma_s[c:c + 1], sigma_a[c:c + 1], A=A)[0] * 2 * np.pi * r
+            return (
+                diffuse_reflectance_profile(np.array(r), sigma_s[c : c + 1], sigma_a[c : c + 1], A=A)[0] * 2 * np.pi * r
+            )
 
         # The profile peaks within z_v of the origin and decays as exp(-sigma_tr r): split the range there.
         numeric = sum(integrate.quad(ring, a, b, limit=400)[0] for a, b in [(0, 1), (1, 20), (20, 400), (400, np.inf)])
@@ -120,8 +123,9 @@ def test_dielectric_boundary_applies_fresnel_and_the_reflection_parameter(slab_s
 
 
 def test_heterogeneous_material_is_refused_unless_the_mean_is_asked_for():
-    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=16, material="layered",
-                                            shadow_map_resolution=64))
+    scene = Pipeline().update(
+        SceneSettings(model="sphere", size_mm=20.0, resolution=16, material="layered", shadow_map_resolution=64)
+    )
     with pytest.raises(SSSInputError, match="homogeneous materials only"):
         DipoleMethod().estimate(scene)
     estimate = DipoleMethod().estimate(scene, options={"heterogeneous": "mean"})
@@ -133,8 +137,11 @@ def test_heterogeneous_material_is_refused_unless_the_mean_is_asked_for():
 
 def test_point_light_lights_the_near_side_of_a_sphere():
     light = Light(kind="point", position=(-80.0, 0.0, 0.0))
-    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=16, material="skin1",
-                                            light=light, shadow_map_resolution=128))
+    scene = Pipeline().update(
+        SceneSettings(
+            model="sphere", size_mm=20.0, resolution=16, material="skin1", light=light, shadow_map_resolution=128
+        )
+    )
     messages = []
     estimate = DipoleMethod().estimate(scene, progress=lambda fraction, text: messages.append(fraction))
     x = scene.mesh.vertices[:, 0]

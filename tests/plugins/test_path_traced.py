@@ -33,8 +33,16 @@ def private_cache(tmp_path, monkeypatch):
 @pytest.fixture(scope="module")
 def skin_sphere():
     # skin1 keeps paths short (albedo <= 0.96), so a few samples give a usable image.
-    return Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=16, material="skin1",
-                                           light=Light(direction=(-1.0, -0.5, 0.3)), shadow_map_resolution=64))
+    return Pipeline().update(
+        SceneSettings(
+            model="sphere",
+            size_mm=20.0,
+            resolution=16,
+            material="skin1",
+            light=Light(direction=(-1.0, -0.5, 0.3)),
+            shadow_map_resolution=64,
+        )
+    )
 
 
 def _camera(focal_point=(0.0, 0.0, 0.0)) -> Camera:
@@ -70,8 +78,9 @@ def test_llvm_lookup_prefers_new_versions_and_skips_llvm_14():
 def test_reference_uses_the_raster_s_rays_reports_progress_and_caches(skin_sphere):
     camera = _camera(focal_point=(4.0, 0.0, 3.0))  # off-centre, so a mirrored image would not match
     calls = []
-    first = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options(),
-                                        progress=lambda fraction, text: calls.append((fraction, text)))
+    first = PathTracedMethod().estimate(
+        skin_sphere, camera=camera, options=_options(), progress=lambda fraction, text: calls.append((fraction, text))
+    )
     image = first.image
     assert image is not None and image.shape == (HEIGHT, WIDTH, 3)
     _, mask = render_linear_image(skin_sphere.mesh, np.zeros(len(skin_sphere.mesh.vertices)), camera, WIDTH, HEIGHT)
@@ -95,11 +104,20 @@ def test_reference_uses_the_raster_s_rays_reports_progress_and_caches(skin_spher
 
 def test_mitsuba_perspective_sensor_sees_what_the_project_camera_sees():
     # Lit from the camera's side, so every covered pixel gets some light.
-    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="marble",
-                                            shadow_map_resolution=64, light=Light(direction=(0.0, -1.0, 0.0))))
+    scene = Pipeline().update(
+        SceneSettings(
+            model="sphere",
+            size_mm=20.0,
+            resolution=12,
+            material="marble",
+            shadow_map_resolution=64,
+            light=Light(direction=(0.0, -1.0, 0.0)),
+        )
+    )
     camera = _camera(focal_point=(4.0, 0.0, 3.0))
-    estimate = PathTracedMethod().estimate(scene, camera=camera,
-                                           options=_options(sampling="sensor", cache=False, max_depth=128))
+    estimate = PathTracedMethod().estimate(
+        scene, camera=camera, options=_options(sampling="sensor", cache=False, max_depth=128)
+    )
     _, mask = render_linear_image(scene.mesh, np.zeros(len(scene.mesh.vertices)), camera, WIDTH, HEIGHT)
     covered = np.any(estimate.image > 0, axis=-1)
     iou = (covered & mask).sum() / (covered | mask).sum()
@@ -110,7 +128,9 @@ def test_mitsuba_perspective_sensor_sees_what_the_project_camera_sees():
 
 def test_grid_medium_matches_the_homogeneous_medium(skin_sphere):
     homogeneous = PathTracedMethod().estimate(skin_sphere, camera=_camera(), options=_options(spp=8, cache=False))
-    grid = PathTracedMethod().estimate(skin_sphere, camera=_camera(), options=_options(spp=8, cache=False, medium="grid"))
+    grid = PathTracedMethod().estimate(
+        skin_sphere, camera=_camera(), options=_options(spp=8, cache=False, medium="grid")
+    )
     assert grid.info["medium"].startswith("grid") and homogeneous.info["medium"] == "homogeneous"
     mask = np.any(homogeneous.image > 0, axis=-1)
     ratio = grid.image[mask].mean(axis=0) / homogeneous.image[mask].mean(axis=0)
@@ -119,8 +139,16 @@ def test_grid_medium_matches_the_homogeneous_medium(skin_sphere):
 
 
 def test_heterogeneous_material_renders_through_a_grid_medium():
-    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="layered",
-                                            shadow_map_resolution=64, light=Light(direction=(0.0, -1.0, 1.0))))
+    scene = Pipeline().update(
+        SceneSettings(
+            model="sphere",
+            size_mm=20.0,
+            resolution=12,
+            material="layered",
+            shadow_map_resolution=64,
+            light=Light(direction=(0.0, -1.0, 1.0)),
+        )
+    )
     estimate = PathTracedMethod().estimate(scene, camera=_camera(), options=_options(width=16, height=12, cache=False))
     assert estimate.info["medium"].startswith("grid")
     assert np.all(np.isfinite(estimate.image)) and estimate.image.max() > 0
@@ -128,10 +156,14 @@ def test_heterogeneous_material_renders_through_a_grid_medium():
 
 def test_dielectric_boundary_and_point_light_give_light():
     light = Light(kind="point", position=(-80.0, -10.0, 0.0), intensity=3000.0)
-    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="skin1",
-                                            shadow_map_resolution=64, light=light))
-    estimate = PathTracedMethod().estimate(scene, camera=_camera(),
-                                           options=_options(width=16, height=12, cache=False, boundary="dielectric"))
+    scene = Pipeline().update(
+        SceneSettings(
+            model="sphere", size_mm=20.0, resolution=12, material="skin1", shadow_map_resolution=64, light=light
+        )
+    )
+    estimate = PathTracedMethod().estimate(
+        scene, camera=_camera(), options=_options(width=16, height=12, cache=False, boundary="dielectric")
+    )
     assert estimate.info["boundary"].startswith("rough dielectric eta 1.3")
     # Lit from the left: the left half of the disc is brighter than the right.
     image = estimate.image.sum(axis=-1)
@@ -163,12 +195,20 @@ def test_lit_slab_seen_from_above_reflects_what_diffusion_theory_predicts(materi
     from sss_core.material import PRESETS
 
     # 100 x 100 x 25 mm, index-matched, lit and seen straight from above: close to a lit half-space.
-    scene = Pipeline().update(SceneSettings(model="slab", size_mm=100.0, resolution=16, material=material,
-                                            light=Light(direction=(0.0, 0.0, 1.0), intensity=2.0),
-                                            shadow_map_resolution=64))
+    scene = Pipeline().update(
+        SceneSettings(
+            model="slab",
+            size_mm=100.0,
+            resolution=16,
+            material=material,
+            light=Light(direction=(0.0, 0.0, 1.0), intensity=2.0),
+            shadow_map_resolution=64,
+        )
+    )
     camera = Camera(position=(0.0, 0.0, 300.0), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 1.0, 0.0), view_angle=5.0)
-    estimate = PathTracedMethod().estimate(scene, camera=camera,
-                                           options={"spp": 64, "pass_spp": 8, "width": 8, "height": 6, "cache": False})
+    estimate = PathTracedMethod().estimate(
+        scene, camera=camera, options={"spp": 64, "pass_spp": 8, "width": 8, "height": 6, "cache": False}
+    )
     sigma_s, sigma_a = np.array(PRESETS[material].sigma_s_prime), np.array(PRESETS[material].sigma_a)
     diffusion = total_diffuse_reflectance(sigma_s / (sigma_s + sigma_a))
     # Radiance times pi over irradiance is the reflectance of a Lambertian surface; the dipole leaves out single
