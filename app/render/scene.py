@@ -111,6 +111,7 @@ class SceneRenderer:
                 callback=self._on_pick, use_picker=True, show_message=False, show_point=False,
                 left_clicking=False, picker="cell", tolerance=0.005,
             )
+            plotter.add_key_event("p", self._pick_under_mouse)
 
     # -- results -------------------------------------------------------------------------------------------------
     def _on_result(self, result: SceneResult | None) -> None:
@@ -430,6 +431,12 @@ class SceneRenderer:
         if "light-ray" in self.plotter.actors:
             self.plotter.actors["light-ray"].SetVisibility(bool(visible))
         self.plotter.render()
+
+    def _pick_under_mouse(self) -> None:
+        """The P key: pick what is under the mouse, as a right-click does."""
+        iren = self.plotter.iren
+        x, y = iren.get_event_position()
+        iren.picker.Pick(x, y, 0, iren.get_poked_renderer(x, y))
 
     def _on_pick(self, point: Any, picker: Any) -> None:
         if point is None or picker is None or picker.GetActor() is None:

@@ -1,11 +1,11 @@
 """App tests run the real window on a private X server.
 
 Qt's ``offscreen`` platform cannot host the OpenGL widget of the 3D view
-(QOpenGLWidget is unsupported there), so these tests start their own Xvfb
-(24-bit colour, fixed size, ending with its last client) before any
-QApplication exists and point Qt at it with the ``xcb`` platform, whatever
-QT_QPA_PLATFORM the caller set. Without Xvfb and without a display the
-window tests are skipped with that reason.
+(QOpenGLWidget is unsupported there), so these tests run Qt on X with the
+``xcb`` platform, whatever QT_QPA_PLATFORM the caller set: on the display
+pytest-xvfb starts for the session, or, when there is none (``--no-xvfb``
+without a display), on a private Xvfb started here before any QApplication
+exists. Without either the window tests are skipped with that reason.
 """
 
 from __future__ import annotations
@@ -21,11 +21,13 @@ from app.display import Xvfb
 os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
 
 _SERVER: Xvfb | None = None
-if Xvfb.available():
+if os.environ.get("DISPLAY"):
+    # pytest-xvfb (a test dependency) has started a virtual display for the whole session: use it, so that the
+    # other packages' tests keep the display they were given.
+    os.environ["QT_QPA_PLATFORM"] = "xcb"
+elif Xvfb.available():
     _SERVER = Xvfb(1600, 1000, end_with_last_client=True)
     _SERVER.start()
-elif os.environ.get("DISPLAY"):
-    os.environ["QT_QPA_PLATFORM"] = "xcb"
 
 HAS_WINDOW = _SERVER is not None or bool(os.environ.get("DISPLAY"))
 needs_window = pytest.mark.skipif(not HAS_WINDOW, reason="no X display and no Xvfb to run the window on")

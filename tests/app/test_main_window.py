@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import pyvista as pv
-from qtpy import QtCore
+from qtpy import QtCore, QtGui, QtWidgets
 
 from app.state import direction_from_angles
 from sss_core.material import PRESETS, attenuation
@@ -321,3 +321,20 @@ def test_click_on_a_slice_through_the_see_through_surface(window, qtbot):
     planes = [round(0.5 * (n - 1)) for n in result.grid.shape]
     assert any(int(ijk[axis]) == planes[axis] for axis in range(3))
     assert window.state.path is not None and window.state.path.seed in set(result.seeds.voxel_index.tolist())
+
+
+def test_p_key_picks_under_the_mouse(window, qtbot):
+    result = window.state.result
+    target = result.mesh.vertices[np.argmin(result.mesh.vertices[:, 1])]  # the point nearest the camera side
+    position = qt_pos(window, display_xy(window, target))
+    # A synthetic move event: QTest.mouseMove warps the X pointer, which sends nothing when it is already there.
+    widget = window.plotter.interactor
+    move = QtGui.QMouseEvent(
+        QtCore.QEvent.Type.MouseMove, QtCore.QPointF(position), QtCore.QPointF(widget.mapToGlobal(position)),
+        QtCore.Qt.MouseButton.NoButton, QtCore.Qt.MouseButton.NoButton, QtCore.Qt.KeyboardModifier.NoModifier,
+    )
+    QtWidgets.QApplication.sendEvent(widget, move)
+    qtbot.keyClick(widget, QtCore.Qt.Key.Key_P)
+    qtbot.waitUntil(lambda: window.state.path is not None, timeout=5000)
+    picked = result.grid.centres([window.state.picked_voxel])[0]
+    assert np.linalg.norm(picked - target) < 3 * result.grid.voxel_size
