@@ -169,7 +169,8 @@ def build_parser() -> argparse.ArgumentParser:
         add_scene_arguments(compare)
         add_camera_arguments(compare)
         add_compare_arguments(compare)
-        compare.set_defaults(run=run_compare)
+        # Each method's image is small by default: a path-traced reference costs its pixel count times --spp.
+        compare.set_defaults(run=run_compare, width=160, height=120)
     return parser
 
 

@@ -289,11 +289,12 @@ def compare(
     for name, (label, estimate, wall) in estimates.items():
         metrics: dict[str, float] | None = None
         if name != reference:
-            metrics = comparison_metrics(estimate.vertex_radiance, ref_estimate.vertex_radiance, weights=weights)
+            # In image space the reference's per-vertex values are only its visible pixels (a path
+            # tracer sees no hidden vertex), so only the image on the object's mask is compared.
             if space == "image":
-                vertex_metrics = metrics
                 metrics = comparison_metrics(images[name][mask], ref_image[mask])
-                metrics.update({f"vertex_{k}": v for k, v in vertex_metrics.items()})
+            else:
+                metrics = comparison_metrics(estimate.vertex_radiance, ref_estimate.vertex_radiance, weights=weights)
         results[name] = MethodResult(name, label, estimate, wall, metrics)
     timings["metrics"] = (time.perf_counter() - start) * 1000.0
     report(1.0, "comparison done")
@@ -501,10 +502,12 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
                        "(default: the first --method)")
     group.add_argument("--method-option", action="append", default=None, metavar="METHOD.OPTION=VALUE",
                        help="an option for one method, e.g. tet-diffusion.edge_length_fac=0.02; repeatable")
+    group.add_argument("--spp", type=int, default=None,
+                       help="samples per pixel of the path-traced reference (its image is --width x --height)")
     group.add_argument("--list-methods", action="store_true", help="print the available methods and exit")
     if "--out" not in parser._option_string_actions:
-        group.add_argument("--out", help="PNG panel: each method on the surface and the difference maps; "
-                           "--width and --height size the panel, its columns share the width")
+        group.add_argument("--out", help="PNG panel: each method on the surface and the difference maps, "
+                           "each tile --width x --height pixels")
     if "--json" not in parser._option_string_actions:
         group.add_argument("--json", help="metrics, timings and settings as JSON")
 
@@ -532,6 +535,16 @@ def run_compare(args: argparse.Namespace) -> int:
     requested = [name.strip() for item in (args.method or [DEFAULT_METHOD]) for name in item.split(",") if name.strip()]
     methods = requested if UNDER_TEST in requested else [*requested, UNDER_TEST]
     options = parse_method_options(args.method_option)
+    if "path-traced" in methods or args.reference == "path-traced":
+        # The reference renders the camera's image itself: its size and samples come from the command line
+        # unless --method-option path-traced.* says otherwise.
+        traced = options.setdefault("path-traced", {})
+        traced.setdefault("width", args.width)
+        traced.setdefault("height", args.height)
+        if args.spp is not None:
+            if args.spp < 1:
+                raise SSSInputError(f"--spp must be at least 1 sample per pixel; got {args.spp}.")
+            traced.setdefault("spp", args.spp)
     for path, suffix in ((args.out, ".png"), (args.json, ".json")):
         if path and not Path(path).parent.exists():
             raise SSSInputError(f"The folder of '{path}' does not exist; create it first.")
@@ -551,10 +564,7 @@ def run_compare(args: argparse.Namespace) -> int:
     extra = {"scene": scene_ms, **{f"scene_{k}": v for k, v in scene.timings_ms.items() if k != "total"}}
     if args.out:
         start = time.perf_counter()
-        # --width and --height size the whole panel: its columns share the width.
-        columns = len(comparison.results)
-        write_panel(comparison, args.out, width=max(1, args.width // columns), height=max(1, args.height // columns),
-                    exposure=args.exposure)
+        write_panel(comparison, args.out, width=args.width, height=args.height, exposure=args.exposure)
         extra["panel"] = (time.perf_counter() - start) * 1000.0
     extra["total"] = (time.perf_counter() - start_all) * 1000.0
     comparison.timings_ms.update(extra)

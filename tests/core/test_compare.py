@@ -128,7 +128,8 @@ def test_an_image_reference_moves_the_metrics_to_image_space(scene: SceneResult)
     assert metrics["relative_rmse"] == pytest.approx(0.0, abs=1e-9)
     _, mask = render_linear_image(scene.mesh, scene.vertex_radiance, camera, 64, 48)
     assert metrics["samples"] == mask.sum()
-    assert "vertex_relative_rmse" in metrics
+    # The reference's per-vertex values (zeros here, as for hidden vertices of a path tracer) are not compared.
+    assert not any(key.startswith("vertex_") for key in metrics)
 
 
 def test_a_crashing_method_is_left_out_with_a_warning(scene: SceneResult) -> None:
