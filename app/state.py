@@ -202,6 +202,8 @@ class AppState:
     picked_changed = Signal(object)
     path_changed = Signal(object)
     busy_changed = Signal(bool)
+    #: True while the person drags the light handle; the engine bridge favours speed then.
+    dragging_changed = Signal(bool)
     error = Signal(str)
     #: A human-readable line for the status bar (fps and stage timings).
     status_changed = Signal(str)
@@ -214,8 +216,9 @@ class AppState:
         self._busy = False
         self.view = ViewState()
         self.view.events.path_channel.connect(lambda _: self._retrace())
-        #: True while the person drags the light widget; the engine may use it to favour speed.
-        self.dragging = False
+        self._dragging = False
+        #: The settings of the newest result as they were asked for (before any drag-time reduction).
+        self._good_settings: SceneSettings | None = None
 
     # -- scene settings ------------------------------------------------------------------------------------------
     @property
@@ -261,12 +264,28 @@ class AppState:
         self.result_changed.emit(value)
         self._retrace()
 
+    def accept(self, result: SceneResult, requested: SceneSettings | None = None) -> None:
+        """Take a new result; ``requested`` is what was asked for when the engine computed a reduced variant."""
+        self._good_settings = requested if requested is not None else result.settings
+        self.result = result
+
     def reject(self, message: str) -> None:
         """The core refused the requested settings: say why and go back to the last good ones."""
-        if self._result is not None:
-            self._settings = self._result.settings
-            self.settings_changed.emit(self._settings)
+        good = self._good_settings or (self._result.settings if self._result is not None else None)
+        if good is not None and good != self._settings:
+            self._settings = good
+            self.settings_changed.emit(good)
         self.error.emit(message)
+
+    @property
+    def dragging(self) -> bool:
+        return self._dragging
+
+    @dragging.setter
+    def dragging(self, value: bool) -> None:
+        if bool(value) != self._dragging:
+            self._dragging = bool(value)
+            self.dragging_changed.emit(self._dragging)
 
     @property
     def busy(self) -> bool:

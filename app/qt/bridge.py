@@ -46,20 +46,29 @@ class EngineBridge(QtCore.QObject):
             on_busy=lambda busy: self._busy.emit(busy),
             pipeline=pipeline,
         )
+        #: What was asked for, by ticket, when the engine was given a reduced variant (during a drag).
+        self._requested: dict[int, SceneSettings] = {}
         state.settings_changed.connect(self.submit)
+        # When a drag ends, its last request may have had the drag-time shadow map: ask again at full quality.
+        state.dragging_changed.connect(lambda dragging: None if dragging else self.submit())
 
     def submit(self, settings: SceneSettings | None = None) -> int:
+        """Send settings (the state's by default) to the engine; returns the ticket."""
         settings = self.state.settings if settings is None else settings
-        if self.state.dragging and self.drag_quality:
-            settings = drag_settings(settings)
-        self._latest = self.engine.submit(settings)
+        sent = drag_settings(settings) if self.state.dragging and self.drag_quality else settings
+        self._latest = self.engine.submit(sent)
+        if sent is not settings:
+            self._requested[self._latest] = settings
         return self._latest
 
     def _apply_result(self, result: SceneResult, ticket: int) -> None:
         if ticket < self._applied:
             return  # an older request finished after a newer one (cannot happen with one worker, kept for safety)
         self._applied = ticket
-        self.state.result = result
+        requested = self._requested.pop(ticket, None)
+        for old in [t for t in self._requested if t < ticket]:
+            del self._requested[old]
+        self.state.accept(result, requested)
 
     def _apply_error(self, message: str, settings: SceneSettings, ticket: int) -> None:
         if ticket == self._latest:

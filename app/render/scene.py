@@ -405,15 +405,13 @@ class SceneRenderer:
         self.plotter.disable_anti_aliasing()
 
     def _end_drag(self) -> None:
-        self.state.dragging = False
         self.plotter.iren.interactor.EnableRenderOn()
         self.plotter.enable_anti_aliasing("fxaa")
+        self.state.dragging = False
         result = self.state.result
         if result is not None and self._light_widget is not None:
             # Put the handle back on its sphere around the object, where the next drag expects it.
             self._light_widget.SetCenter(*self._marker_for(result))
-        # The last request of a drag may have been made with drag-time quality; ask once more at full quality.
-        self.state.settings_changed.emit(self.state.settings)
 
     def _on_settings(self, settings: Any) -> None:
         result = self.state.result

@@ -94,3 +94,19 @@ def test_bad_session_is_refused_and_changes_nothing(data, match):
     with pytest.raises(SSSInputError, match=match):
         state.apply_session(data)
     assert state.settings == before
+
+
+def test_reject_goes_back_to_what_was_asked_for_not_to_a_reduced_variant():
+    from dataclasses import replace
+
+    from sss_core.pipeline import SceneSettings, run_scene
+
+    asked = SceneSettings(model="sphere", resolution=12, shadow_map_resolution=256)
+    reduced = run_scene(replace(asked, shadow_map_resolution=128))
+    state = AppState(asked)
+    state.accept(reduced, asked)
+    state.update_settings(model="no_such_model")
+    errors = []
+    state.error.connect(errors.append)
+    state.reject("Unknown model 'no_such_model'.")
+    assert state.settings == asked and errors == ["Unknown model 'no_such_model'."]
