@@ -350,7 +350,8 @@ class SceneRenderer:
                 self._light_line, color=(1.0, 0.95, 0.6), line_width=2, opacity=0.6, name="light-ray",
                 render=False, reset_camera=False, pickable=False, lighting=False,
             )
-            self.plotter.actors["light-ray"].SetVisibility(self.state.view.show_light_widget)
+            # Offscreen pictures have no handle, so no ray pointing at it either.
+            self.plotter.actors["light-ray"].SetVisibility(self.state.view.show_light_widget and self.interactive)
         else:
             self._light_line.points = line.points
         if not self.interactive:

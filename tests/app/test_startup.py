@@ -54,7 +54,11 @@ def test_without_a_display_it_says_so_and_writes_a_png(tmp_path):
     # Neither the optional plugins nor Qt are loaded for the headless picture.
     assert imported_optional(done.stdout) == []
     image = np.asarray(Image.open(tmp_path / "scene.png").convert("RGB"))
-    assert image.shape == (768, 1024, 3) and image.max() > 150
+    assert image.shape == (768, 1024, 3)
+    # The sphere, not an empty frame: a good part of the picture differs from the background corner, and the rim
+    # towards the light (behind it, above) is lit.
+    difference = np.abs(image.astype(int) - image[0, 0].astype(int)).sum(axis=2)
+    assert (difference > 15).mean() > 0.1 and image.max() > 100
 
 
 def test_a_bad_model_gives_one_sentence_and_exit_code_2(tmp_path):
