@@ -338,3 +338,23 @@ def test_p_key_picks_under_the_mouse(window, qtbot):
     qtbot.waitUntil(lambda: window.state.path is not None, timeout=5000)
     picked = result.grid.centres([window.state.picked_voxel])[0]
     assert np.linalg.norm(picked - target) < 3 * result.grid.voxel_size
+
+
+def test_neighbourhood_coefficient_mode_and_size(window):
+    panel = window.scene_panel
+    panel.neighbourhood.setCurrentText("6")
+    panel.neighbourhood.activated.emit(panel.neighbourhood.currentIndex())
+    settle(window)
+    result = window.state.result
+    assert result.settings.neighbourhood == 6
+    assert "solve" in result.recomputed and not {"grid", "kappa", "shadow"} & set(result.recomputed)
+    panel.mode.setCurrentText("extinction")
+    panel.mode.activated.emit(panel.mode.currentIndex())
+    settle(window)
+    result = window.state.result
+    marble = PRESETS["marble"]
+    assert np.allclose(result.kappa[result.grid.occupancy][0], np.add(marble.sigma_a, marble.sigma_s_prime))
+    assert "kappa" in result.recomputed and "material" not in result.recomputed
+    panel.size.setValue(20.0)
+    settle(window)
+    assert np.isclose(window.state.result.mesh.longest_side, 20.0) and "mesh" in window.state.result.recomputed
