@@ -9,3 +9,7 @@ from __future__ import annotations
 
 class SSSInputError(ValueError):
     """Input that a person gave (a file, a number, a name) is not usable."""
+
+
+class Cancelled(Exception):
+    """A computation was stopped on request because its result is no longer wanted."""

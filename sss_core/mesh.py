@@ -11,6 +11,11 @@ import os
 from dataclasses import dataclass, field
 
 import numpy as np
+
+# pymeshlab is imported with this module, not lazily: first imported on a worker thread (the GUI's engine)
+# it corrupts the heap at interpreter exit ("malloc_consolidate(): unaligned fastbin chunk"); imported on
+# the main thread, as modules normally are, it does not.
+import pymeshlab
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
@@ -118,8 +123,6 @@ def _meshset_to_mesh(meshset: object, name: str) -> Mesh:
 
 
 def _mesh_to_meshset(mesh: Mesh) -> object:
-    import pymeshlab
-
     meshset = pymeshlab.MeshSet()
     meshset.add_mesh(pymeshlab.Mesh(vertex_matrix=mesh.vertices, face_matrix=mesh.faces.astype(np.int32)))
     return meshset
@@ -133,8 +136,6 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     SSSInputError
         When the file does not exist, is not a mesh, or holds no triangles.
     """
-    import pymeshlab
-
     path = os.fspath(path)
     name = os.path.splitext(os.path.basename(path))[0]
     if not os.path.isfile(path):
@@ -198,8 +199,6 @@ def check_and_repair(mesh: Mesh) -> Mesh:
             return Mesh(mesh.vertices, mesh.faces[:, ::-1].copy(), mesh.name,
                         mesh.notes + ("Flipped the faces so that their normals point outwards.",))
         return mesh
-    import pymeshlab
-
     meshset = _mesh_to_meshset(mesh)
     before = meshset.get_topological_measures()  # type: ignore[attr-defined]
     notes: list[str] = []

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.data import load_model
+from sss_core.errors import Cancelled
 from sss_core.light import Light, Seeds, ShadowMap, render_shadow_map, seeds_from_shadow_map
 from sss_core.material import CoefficientMode, MaterialField, MaterialSpec, attenuation_field, build_material
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
@@ -161,6 +162,7 @@ class Pipeline:
         self._keys: dict[str, Any] = {}
         self._values: dict[str, Any] = {}
         self._meshes: dict[str, Mesh] = {}
+        self._should_stop: Callable[[], bool] | None = None
 
     def set_mesh(self, name: str, mesh: Mesh) -> None:
         """Register an in-memory mesh (a deformed or edited one) to use as ``model=name``."""
@@ -169,6 +171,8 @@ class Pipeline:
 
     def _stage(self, name: str, key: Any, compute: Callable[[], Any], timings: dict[str, float], ran: list[str]) -> Any:
         if self._keys.get(name) != key or name not in self._values:
+            if self._should_stop is not None and self._should_stop():
+                raise Cancelled(f"stopped before the {name} stage")
             start = time.perf_counter()
             self._values[name] = compute()
             timings[name] = (time.perf_counter() - start) * 1000.0
@@ -176,8 +180,20 @@ class Pipeline:
             ran.append(name)
         return self._values[name]
 
-    def update(self, settings: SceneSettings) -> SceneResult:
-        """Bring every stage up to date with ``settings`` and return the result."""
+    def update(self, settings: SceneSettings, *, should_stop: Callable[[], bool] | None = None) -> SceneResult:
+        """Bring every stage up to date with ``settings`` and return the result.
+
+        ``should_stop`` is asked before each stage that must run; when it answers
+        True, :class:`~sss_core.errors.Cancelled` is raised. The stages finished
+        so far stay cached, so a later update resumes where this one stopped.
+        """
+        self._should_stop = should_stop
+        try:
+            return self._update(settings)
+        finally:
+            self._should_stop = None
+
+    def _update(self, settings: SceneSettings) -> SceneResult:
         timings: dict[str, float] = {}
         ran: list[str] = []
         mesh_key = (settings.model, id(self._meshes.get(settings.model)), settings.size_mm, settings.mm_per_unit)

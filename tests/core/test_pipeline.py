@@ -70,3 +70,37 @@ def test_an_in_memory_mesh_can_replace_the_model():
     assert result.mesh.name == "sphere"
     stats = result.statistics()
     assert stats["occupied_voxels"] == result.grid.n_occupied and stats["seeds"] == len(result.seeds)
+
+
+def test_a_pipeline_run_on_a_worker_thread_exits_cleanly():
+    # The GUI runs the pipeline on a worker thread; pymeshlab loaded there used to abort the process at exit.
+    import subprocess
+    import sys
+
+    code = (
+        "import threading\n"
+        "from sss_core.pipeline import run_scene, SceneSettings\n"
+        "t = threading.Thread(target=lambda: run_scene(SceneSettings(model='bunny', resolution=16, "
+        "shadow_map_resolution=64)))\n"
+        "t.start(); t.join(); print('done')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "done"
+
+
+def test_a_cancelled_update_keeps_its_finished_stages():
+    from sss_core.errors import Cancelled
+
+    pipeline = Pipeline()
+    asked: list[int] = []
+
+    def stop_after_two() -> bool:
+        asked.append(1)
+        return len(asked) > 2
+
+    with pytest.raises(Cancelled, match="before the material stage"):
+        pipeline.update(BASE, should_stop=stop_after_two)
+    resumed = pipeline.update(BASE)
+    assert resumed.recomputed[0] == "material" and "grid" not in resumed.recomputed
+    assert pipeline.update(BASE, should_stop=lambda: True).recomputed == ()  # nothing to run, nothing to stop
