@@ -232,5 +232,14 @@ def build_material(grid: VoxelGrid, spec: MaterialSpec) -> MaterialField:
 
 
 def attenuation_field(material: MaterialField, *, mode: CoefficientMode = "transport") -> NDArray[np.float64]:
-    """κ per voxel and channel, ``(nx, ny, nz, 3)``, 0 outside the object."""
-    return attenuation(material.sigma_s_prime, material.sigma_a, mode=mode)
+    """κ per voxel and channel, ``(nx, ny, nz, 3)``, 0 outside the object.
+
+    The values are stored channel-first (the returned array is a view of a
+    C-contiguous ``(3, nx, ny, nz)`` one), the layout the solver reads, so
+    preparing the solver's medium needs no second copy of the field.
+    """
+    channel_first = np.stack(
+        [attenuation(material.sigma_s_prime[..., c], material.sigma_a[..., c], mode=mode)
+         for c in range(material.sigma_a.shape[-1])]
+    )
+    return np.moveaxis(channel_first, 0, -1)

@@ -369,7 +369,7 @@ def prepare_medium(
     steps = linear_offsets(occupancy.shape, offsets)
     lengths = voxel_size * np.linalg.norm(offsets, axis=1)
     occ_flat = np.ascontiguousarray(occupancy.reshape(-1), dtype=np.uint8)
-    kappa_cf = np.ascontiguousarray(np.moveaxis(kappa.reshape(-1, n_channels), 1, 0))
+    kappa_cf = np.ascontiguousarray(np.moveaxis(kappa, -1, 0)).reshape(n_channels, -1)  # no copy if channel-first
     deltas = np.zeros(n_channels)
     n_buckets = np.zeros(n_channels, dtype=np.int64)
     used, homogeneous = "heap", False
