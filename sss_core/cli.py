@@ -6,9 +6,10 @@ Bad input gives one sentence on stderr and exit code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from sss_core.errors import SSSInputError
 
@@ -16,7 +17,15 @@ EXIT_BAD_INPUT = 2
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error in one sentence, like every other bad input."""
+    """argparse that reports a usage error in one sentence, like every other bad input.
+
+    It also reads ``--light-dir -1,0,0`` as a value: plain argparse takes only
+    single negative numbers for values and would see ``-1,0,0`` as an option.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\d*\.?\d+(?:[eE][-+]?\d+)?(?:,-?\d*\.?\d+(?:[eE][-+]?\d+)?)*$")
 
     def error(self, message: str) -> NoReturn:
         sys.stderr.write(f"sss: {message[0].upper() + message[1:]}; see '{self.prog} --help'.\n")

@@ -77,6 +77,14 @@ def test_bad_input_gives_one_sentence_and_exit_code_2(args, message, capsys):
     assert "Traceback" not in err and err.count("\n") == 1
 
 
+def test_negative_vectors_are_values_not_options(tmp_path):
+    code = main(["render", "--model", "sphere", "--resolution", "12", "--shadow-map", "64", "--light-dir", "-1,-0.5,0.3",
+                 "--json", str(tmp_path / "stats.json")])
+    assert code == 0
+    settings = json.loads((tmp_path / "stats.json").read_text())
+    assert settings["seeds"] > 0
+
+
 def test_a_file_that_is_not_a_mesh_fails_cleanly_in_a_real_process(tmp_path):
     bogus = tmp_path / "bogus.stl"
     bogus.write_bytes(b"\x00\x01garbage")
