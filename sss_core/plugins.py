@@ -25,7 +25,7 @@ import functools
 import importlib.metadata
 import inspect
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import EntryPoint
 from typing import TYPE_CHECKING, Any, NoReturn, Protocol, runtime_checkable
@@ -44,6 +44,25 @@ ENTRY_POINT_GROUP = "sss_explorer.methods"
 
 #: progress(fraction in [0, 1], message)
 ProgressCallback = Callable[[float, str], None]
+
+
+def checked_options(method: str, options: Mapping[str, Any] | None, known: Iterable[str]) -> dict[str, Any]:
+    """A method's options as a new dict, refusing names it does not know in one sentence.
+
+    Examples
+    --------
+    >>> from sss_core.plugins import checked_options
+    >>> checked_options("dipole", {"eta": 1.3}, ["eta", "boundary"])
+    {'eta': 1.3}
+    """
+    from sss_core.errors import SSSInputError
+
+    values = dict(options or {})
+    allowed = sorted(known)
+    unknown = sorted(set(values) - set(allowed))
+    if unknown:
+        raise SSSInputError(f"Unknown {method} options {unknown}; the known ones are {allowed}.")
+    return values
 
 
 @dataclass(frozen=True, eq=False)

@@ -50,7 +50,7 @@ from plugins.dipole.model import (
 )
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
-from sss_core.plugins import MethodEstimate, ProgressCallback
+from sss_core.plugins import MethodEstimate, ProgressCallback, checked_options
 
 if TYPE_CHECKING:
     from sss_core.light import Light, ShadowMap
@@ -164,10 +164,7 @@ class DipoleMethod:
     ) -> MethodEstimate:
         """Per-vertex outgoing radiance of the dipole for ``scene`` (see the module documentation)."""
         start = time.perf_counter()
-        values = dict(options or {})
-        unknown = sorted(set(values) - set(KNOWN_OPTIONS))
-        if unknown:
-            raise SSSInputError(f"Unknown dipole options {unknown}; known ones are {list(KNOWN_OPTIONS)}.")
+        values = checked_options("dipole", options, KNOWN_OPTIONS)
         boundary = values.get("boundary", "index-matched")
         if boundary not in BOUNDARIES:
             raise SSSInputError(f"Unknown dipole boundary '{boundary}'; use one of {', '.join(BOUNDARIES)}.")

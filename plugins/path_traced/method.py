@@ -73,7 +73,7 @@ from numpy.typing import NDArray
 from plugins.path_traced.mitsuba_env import mitsuba
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
-from sss_core.plugins import MethodEstimate, ProgressCallback
+from sss_core.plugins import MethodEstimate, ProgressCallback, checked_options
 
 if TYPE_CHECKING:
     from sss_core.pipeline import SceneResult
@@ -129,11 +129,7 @@ class PathTracedOptions:
     @staticmethod
     def from_mapping(options: Mapping[str, Any] | None, *, material: str) -> PathTracedOptions:
         """Validate ``options`` and fill in the defaults that depend on the material."""
-        values = dict(options or {})
-        known = set(PathTracedOptions.__dataclass_fields__)
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise SSSInputError(f"Unknown path-traced options {unknown}; known ones are {sorted(known)}.")
+        values = checked_options("path-traced", options, PathTracedOptions.__dataclass_fields__)
         for name in ("spp", "width", "height", "max_depth", "pass_spp", "seed"):
             if name in values:
                 values[name] = _whole(values[name], name, minimum=0 if name == "seed" else 1)

@@ -19,8 +19,7 @@ from plugins.tet_diffusion.fem import (
     solve_diffusion,
 )
 from plugins.tet_diffusion.mesher import TetSettings, tetrahedralize
-from sss_core.errors import SSSInputError
-from sss_core.plugins import MethodEstimate, ProgressCallback
+from sss_core.plugins import MethodEstimate, ProgressCallback, checked_options
 from sss_core.radiance import sample_at_points
 
 if TYPE_CHECKING:
@@ -137,13 +136,7 @@ class TetDiffusionMethod:
         progress: ProgressCallback | None = None,
     ) -> MethodEstimate:
         """Radiant exitance per scene-mesh vertex and mean radiance φ/4π on the occupied voxels."""
-        settings = dict(DEFAULT_OPTIONS)
-        unknown = set(options or {}) - set(settings)
-        if unknown:
-            raise SSSInputError(
-                f"Unknown tet-diffusion options {sorted(unknown)}; the known ones are {sorted(DEFAULT_OPTIONS)}."
-            )
-        settings.update(options or {})
+        settings = {**DEFAULT_OPTIONS, **checked_options("tet-diffusion", options, DEFAULT_OPTIONS)}
         report = progress or (lambda fraction, message: None)
         eta = float(settings["eta"])
         coefficient_a = boundary_coefficient_a(eta)
