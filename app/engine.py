@@ -33,6 +33,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable
+from typing import Any
 
 from sss_core.errors import SSSInputError
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
@@ -159,3 +160,175 @@ class Engine:
         # at interpreter exit (glibc "malloc_consolidate(): unaligned fastbin chunk"). A parked daemon thread
         # costs nothing and is dropped when the process ends.
         threading.Event().wait()
+
+
+class ComparisonCancelled(BaseException):
+    """Raised from the progress callback to stop a cancelled comparison.
+
+    A ``BaseException`` (as ``asyncio.CancelledError`` is) so that
+    :func:`sss_core.compare.compare`, which turns a method's ``Exception`` into
+    a skipped method, lets it through and the whole comparison stops.
+    """
+
+
+class ComparisonRunner:
+    """Runs :func:`sss_core.compare.compare` on one background thread, one request at a time.
+
+    Qt-free, like :class:`Engine`: every callback runs *on the worker thread*
+    and gets the request's ticket. Progress reports are passed on at most every
+    ``progress_interval_s`` (and whenever the message changes), so a method
+    that reports thousands of times a second cannot flood the GUI.
+
+    Parameters
+    ----------
+    on_done : callable
+        ``on_done(comparison, ticket)``.
+    on_error : callable
+        ``on_error(message, ticket)``: one sentence, never a traceback.
+    on_progress : callable
+        ``on_progress(fraction, message, ticket)``.
+    on_cancelled : callable
+        ``on_cancelled(ticket)`` when a cancelled comparison has stopped.
+
+    Examples
+    --------
+    >>> import threading
+    >>> from app.engine import ComparisonRunner
+    >>> from app.state import ComparisonRequest
+    >>> from sss_core.pipeline import run_scene, SceneSettings
+    >>> scene = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
+    >>> done, got = threading.Event(), []
+    >>> runner = ComparisonRunner(lambda c, t: (got.append(c), done.set()), on_error=print,
+    ...                           on_progress=lambda f, m, t: None, on_cancelled=print)
+    >>> runner.submit(ComparisonRequest(scene, ("dijkstra",), "dijkstra"))
+    1
+    >>> done.wait(60), got[0].reference
+    (True, 'dijkstra')
+    >>> runner.close()
+    """
+
+    def __init__(
+        self,
+        on_done: Callable[[Any, int], None],
+        *,
+        on_error: Callable[[str, int], None],
+        on_progress: Callable[[float, str, int], None],
+        on_cancelled: Callable[[int], None],
+        progress_interval_s: float = 0.05,
+    ) -> None:
+        self._on_done = on_done
+        self._on_error = on_error
+        self._on_progress = on_progress
+        self._on_cancelled = on_cancelled
+        self.progress_interval_s = progress_interval_s
+        self._condition = threading.Condition()
+        self._pending: tuple[Any, int] | None = None
+        self._ticket = 0
+        self._cancel_ticket = 0
+        self._running = False
+        self._closed = False
+        # One long-lived thread, parked at the end like the engine's (see Engine._loop).
+        self._thread = threading.Thread(target=self._loop, name="sss-compare", daemon=True)
+        self._thread.start()
+
+    def submit(self, request: Any) -> int:
+        """Queue a :class:`app.state.ComparisonRequest`; it replaces one still waiting. Returns its ticket."""
+        with self._condition:
+            if self._closed:
+                raise RuntimeError("The comparison runner is closed.")
+            self._ticket += 1
+            self._pending = (request, self._ticket)
+            self._condition.notify_all()
+            return self._ticket
+
+    def cancel(self) -> None:
+        """Stop the running (and any waiting) comparison at its next progress report."""
+        dropped = None
+        with self._condition:
+            self._cancel_ticket = self._ticket
+            if self._pending is not None:
+                _, dropped = self._pending
+                self._pending = None
+            self._condition.notify_all()
+        if dropped is not None:
+            self._on_cancelled(dropped)
+
+    @property
+    def idle(self) -> bool:
+        with self._condition:
+            return self._pending is None and not self._running
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until nothing runs or waits (for scripts and tests); False on timeout."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self._condition:
+            while self._pending is not None or self._running:
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
+                    return False
+                self._condition.wait(left)
+            return True
+
+    def close(self) -> None:
+        """Cancel what runs, take no more requests; does not wait for a method that never reports progress."""
+        self.cancel()
+        with self._condition:
+            self._closed = True
+            self._condition.notify_all()
+
+    def _cancelled(self, ticket: int) -> bool:
+        return ticket <= self._cancel_ticket
+
+    def _progress_for(self, ticket: int) -> Callable[[float, str], None]:
+        last = [0.0, ""]
+
+        def progress(fraction: float, message: str) -> None:
+            if self._cancelled(ticket):
+                raise ComparisonCancelled
+            now = time.monotonic()
+            if message != last[1] or now - last[0] >= self.progress_interval_s or fraction >= 1.0:
+                last[0], last[1] = now, message
+                self._on_progress(float(fraction), str(message), ticket)
+
+        return progress
+
+    def _loop(self) -> None:
+        while True:
+            with self._condition:
+                while self._pending is None and not self._closed:
+                    self._condition.wait()
+                if self._closed:
+                    break
+                request, ticket = self._pending  # type: ignore[misc]
+                self._pending = None
+                self._running = True
+            try:
+                self._run(request, ticket)
+            except RuntimeError:
+                pass  # the receiver was deleted while the comparison ran (the window closed)
+            finally:
+                with self._condition:
+                    self._running = False
+                    self._condition.notify_all()
+        threading.Event().wait()
+
+    def _run(self, request: Any, ticket: int) -> None:
+        try:
+            from sss_core.compare import compare  # on first use: plugins are imported only when compared
+
+            comparison = compare(request.scene, list(request.methods), reference=request.reference,
+                                 progress=self._progress_for(ticket))
+        except ComparisonCancelled:
+            self._on_cancelled(ticket)
+            return
+        except SSSInputError as err:
+            self._on_error(str(err), ticket)
+            return
+        except Exception as err:  # noqa: BLE001 - a plugin's bug must not kill the worker or show a traceback
+            detail = traceback.format_exception_only(type(err), err)[-1].strip()
+            self._on_error(f"The comparison failed ({detail}); the previous results stay.", ticket)
+            return
+        if self._cancelled(ticket):
+            self._on_cancelled(ticket)  # finished after Cancel without reporting progress again: drop it
+        else:
+            self._on_done(comparison, ticket)

@@ -13,9 +13,11 @@ from typing import Any
 from pyvistaqt import QtInteractor
 from qtpy import QtCore, QtGui, QtWidgets
 
-from app.qt.bridge import EngineBridge
+from app.qt.bridge import ComparisonBridge, EngineBridge
+from app.qt.compare import ComparisonPanel
 from app.qt.panels import LightPanel, ScenePanel, ViewPanel
 from app.qt.views import PathPanel, ShadowMapView
+from app.render.compare_view import ComparisonRenderer
 from app.render.scene import SceneRenderer
 from app.state import DEFAULT_EXPOSURE, AppState
 from sss_core.data import BUILTIN_MODELS
@@ -72,12 +74,19 @@ class MainWindow(QtWidgets.QMainWindow):
         self.view_dock = self._dock("View and slices", self.view_panel, left)
         self.path_dock = self._dock("Light path", self.path_panel, right)
         self.shadow_dock = self._dock("Reflective shadow map", self.shadow_view, right)
-        # A place for the comparison with plugin methods (diffusion, path tracing); its panel comes later.
-        placeholder = QtWidgets.QLabel("Comparison with other methods will appear here.")
-        placeholder.setWordWrap(True)
-        self.comparison_dock = self._dock("Comparison", placeholder, right)
+        # The comparison with plugin methods (diffusion, path tracing): hidden until asked for from the View menu.
+        self.compare_bridge = ComparisonBridge(self.state, parent=self)
+        self.comparison_panel = ComparisonPanel(self.state)
+        self.comparison_dock = self._dock("Comparison", self.comparison_panel, right)
         self.comparison_dock.setObjectName("comparison")
         self.comparison_dock.hide()
+        #: The side-by-side view (method | reference), made when the first comparison arrives: a second OpenGL
+        #: view costs start-up time and memory that most sessions never need.
+        self.compare_plotter: QtInteractor | None = None
+        self.compare_renderer: ComparisonRenderer | None = None
+        self.compare_view_dock: QtWidgets.QDockWidget | None = None
+        self.state.comparison.comparison_changed.connect(self._ensure_comparison_view)
+        self.state.comparison.error.connect(self.show_error)
 
         self.status = QtWidgets.QLabel("Starting…")
         self.busy = QtWidgets.QLabel("")
@@ -113,11 +122,26 @@ class MainWindow(QtWidgets.QMainWindow):
         file_menu.addSeparator()
         self._action(file_menu, "&Quit", self.close, QtGui.QKeySequence.StandardKey.Quit)
         view_menu = bar.addMenu("&View")
+        self._view_menu = view_menu
         self._action(view_menu, "Reset camera", self.renderer.reset_camera)
         view_menu.addSeparator()
         for dock in (self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.shadow_dock,
                      self.comparison_dock):
             view_menu.addAction(dock.toggleViewAction())
+
+    def _ensure_comparison_view(self, comparison: object) -> None:
+        if comparison is None or self.compare_plotter is not None:
+            return
+        self.compare_plotter = QtInteractor(self, shape=(1, 2), auto_update=False, off_screen=False, multi_samples=0,
+                                            border=False)
+        self.compare_plotter.interactor.setMinimumHeight(220)
+        self.compare_view_dock = self._dock("Side by side: method | reference", self.compare_plotter.interactor,
+                                            QtCore.Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.compare_view_dock.setObjectName("comparison-view")
+        self.compare_renderer = ComparisonRenderer(self.compare_plotter, self.state)
+        self.compare_renderer.apply_camera(self.renderer.camera_dict())
+        self._view_menu.addAction(self.compare_view_dock.toggleViewAction())
+        self.compare_renderer.update()  # the comparison that made the view: it arrived before the view listened
 
     def _action(self, menu: QtWidgets.QMenu, text: str, slot: Any, shortcut: Any = None) -> QtGui.QAction:
         action = menu.addAction(text)
@@ -239,5 +263,8 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt's name
         self.bridge.close()
+        self.compare_bridge.close()
         self.plotter.close()
+        if self.compare_plotter is not None:
+            self.compare_plotter.close()
         super().closeEvent(event)

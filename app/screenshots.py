@@ -1,6 +1,7 @@
 """Regenerate the README screenshots in ``docs/screenshots/`` with the real window.
 
-Run: ``python -m app.screenshots`` (starts a private Xvfb when there is no display).
+Run: ``python -m app.screenshots`` (starts a private Xvfb when there is no display); name some of
+``backlit window veined compare`` to write only those.
 """
 
 from __future__ import annotations
@@ -24,11 +25,53 @@ def _front_point(window) -> np.ndarray:  # type: ignore[no-untyped-def]
     return vertices[np.argmax(score)]
 
 
-def main(out: Path = OUT) -> int:
+def compare_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped-def]
+    """The Comparison dock and the side-by-side view: tetrahedral diffusion against the shortest paths."""
+    from qtpy import QtCore
+
+    from app.state import direction_from_angles
+
+    window.state.pick_point(None)
+    window.view_panel.show_slices.setChecked(False)
+    window.state.view.surface_opacity = 1.0
+    window.state.view.show_light_widget = False
+    window.state.update_settings(material="marble")
+    window.state.update_light(direction=direction_from_angles(160.0, 30.0))
+    window.wait_for_result(60)
+    window.comparison_dock.show()
+    comparison = window.state.comparison
+    comparison.refresh_available()
+    comparison.settings.reference = "tet-diffusion"
+    comparison.settings.methods = ("dijkstra",)
+    if not comparison.request_run(window.state.result):
+        raise RuntimeError(f"The comparison did not start: {comparison.note}")
+    deadline = QtCore.QDeadlineTimer(600_000)
+    while comparison.running and not deadline.hasExpired():
+        app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 50)
+    if comparison.comparison is None:
+        raise RuntimeError(f"The comparison failed: {comparison.note}")
+    window.comparison_panel.difference.setChecked(True)
+    window.resize(1500, 1150)
+    for _ in range(10):
+        app.processEvents()
+    # The docks above keep their own height; a minimum height makes room for the two views.
+    window.compare_plotter.interactor.setMinimumHeight(430)
+    for _ in range(30):
+        app.processEvents()
+    window.compare_renderer.reset_camera()
+    window.compare_plotter.render()
+    path = out / "explorer_compare.png"
+    window.grab().save(str(path))
+    window.compare_plotter.interactor.setMinimumHeight(220)
+    return path
+
+
+def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
+    """Write every screenshot, or only those named (``backlit``, ``window``, ``veined``, ``compare``)."""
     from app.display import Xvfb, has_display
 
     if not has_display():
-        Xvfb(1600, 1000, end_with_last_client=True).start()
+        Xvfb(1600, 1200, end_with_last_client=True).start()  # tall enough for the comparison view
     from qtpy import QtWidgets
 
     from app.main_window import MainWindow
@@ -44,7 +87,8 @@ def main(out: Path = OUT) -> int:
     window.state.view.show_light_widget = False
     for _ in range(5):
         app.processEvents()
-    window.export_screenshot(out / "bunny_backlit.png")
+    if not names or "backlit" in names:
+        window.export_screenshot(out / "bunny_backlit.png")
     window.state.view.show_light_widget = True
     window.state.pick_point(_front_point(window))
     window.state.view.slice_field = "optical_depth"
@@ -57,7 +101,8 @@ def main(out: Path = OUT) -> int:
     window.shadow_view._draw()
     for _ in range(20):
         app.processEvents()
-    window.grab().save(str(out / "explorer_window.png"))
+    if not names or "window" in names:
+        window.grab().save(str(out / "explorer_window.png"))
     # A heterogeneous material: veins of ketchup through marble, lit from the side.
     window.state.pick_point(None)
     window.view_panel.show_slices.setChecked(False)
@@ -68,11 +113,14 @@ def main(out: Path = OUT) -> int:
     window.wait_for_result(60)
     for _ in range(5):
         app.processEvents()
-    window.export_screenshot(out / "bunny_veined.png")
+    if not names or "veined" in names:
+        window.export_screenshot(out / "bunny_veined.png")
+    if not names or "compare" in names:
+        compare_screenshot(window, app, out)
     window.close()
     print(f"wrote screenshots to {out}", file=sys.stderr)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(names=tuple(sys.argv[1:])))

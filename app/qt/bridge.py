@@ -79,3 +79,55 @@ class EngineBridge(QtCore.QObject):
 
     def close(self) -> None:
         self.engine.close()
+
+
+class ComparisonBridge(QtCore.QObject):
+    """Runs the comparisons the state asks for on a :class:`app.engine.ComparisonRunner`; results back on our thread."""
+
+    _done = QtCore.Signal(object, int)
+    _failed = QtCore.Signal(str, int)
+    _progress = QtCore.Signal(float, str, int)
+    _cancelled = QtCore.Signal(int)
+
+    def __init__(self, state: AppState, *, parent: QtCore.QObject | None = None) -> None:
+        super().__init__(parent)
+        from app.engine import ComparisonRunner
+
+        self.comparison = state.comparison
+        self._ticket = 0
+        self._done.connect(self._apply_done)
+        self._failed.connect(self._apply_failed)
+        self._progress.connect(self._apply_progress)
+        self._cancelled.connect(self._apply_cancelled)
+        # The runner's callbacks run on its thread; emitting from there queues the slots onto the GUI thread.
+        self.runner = ComparisonRunner(
+            lambda comparison, ticket: self._done.emit(comparison, ticket),
+            on_error=lambda message, ticket: self._failed.emit(message, ticket),
+            on_progress=lambda fraction, message, ticket: self._progress.emit(fraction, message, ticket),
+            on_cancelled=lambda ticket: self._cancelled.emit(ticket),
+        )
+        self.comparison.run_requested.connect(self._run)
+        self.comparison.cancel_requested.connect(self.runner.cancel)
+
+    def _run(self, request: object) -> None:
+        self.comparison.begin()
+        self._ticket = self.runner.submit(request)
+
+    def _apply_done(self, comparison: object, ticket: int) -> None:
+        if ticket == self._ticket:
+            self.comparison.accept(comparison)
+
+    def _apply_failed(self, message: str, ticket: int) -> None:
+        if ticket == self._ticket:
+            self.comparison.fail(message)
+
+    def _apply_progress(self, fraction: float, message: str, ticket: int) -> None:
+        if ticket == self._ticket and self.comparison.running:
+            self.comparison.set_progress(fraction, message)
+
+    def _apply_cancelled(self, ticket: int) -> None:
+        if ticket == self._ticket:
+            self.comparison.cancelled()
+
+    def close(self) -> None:
+        self.runner.close()

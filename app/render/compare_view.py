@@ -1,0 +1,198 @@
+"""The render tier of the comparison: a method and the reference side by side, or their difference.
+
+A plotter with two subplots (``shape=(1, 2)``) and one shared camera: on the
+left the shown method, on the right the reference. With the difference on, the
+left surface (and its slices, where both methods have a volume field) is
+coloured by log2 of the method's luminance over the reference's, on a
+diverging map with symmetric limits. It listens to
+:class:`app.state.ComparisonState` and the view's slice settings; it writes
+nothing back.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pyvista as pv
+from numpy.typing import NDArray
+
+from app.render import layers
+from app.render.scene import BACKGROUND
+from app.state import AppState
+from sss_core.radiance import tone_map
+
+TEXT_COLOUR = "white"
+#: Surface opacity while slices show: enough of the outline to place them, without hiding them.
+SEE_THROUGH = 0.3
+
+
+class ComparisonRenderer:
+    """Keeps a two-subplot plotter in step with the comparison state.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter or pyvistaqt.QtInteractor
+        With ``shape=(1, 2)``.
+    state : AppState
+    """
+
+    def __init__(self, plotter: Any, state: AppState) -> None:
+        self.plotter = plotter
+        self.state = state
+        self.comparison = state.comparison
+        plotter.set_background(BACKGROUND)
+        plotter.link_views()
+        #: The log2 ratio shown on the left surface per display vertex (None when the difference is off).
+        self.shown_difference: NDArray[np.float64] | None = None
+        #: Its colour limit ±L.
+        self.difference_limit: float | None = None
+        self._surfaces: list[pv.PolyData] = []
+        self._slices: list[pv.UnstructuredGrid] = []
+        self._camera_set = False
+        self._base: tuple[Any, pv.PolyData] | None = None
+        self.comparison.comparison_changed.connect(lambda _: self.update())
+        events = self.comparison.settings.events
+        for name in ("shown", "show_difference", "raw_difference", "show_slices"):
+            getattr(events, name).connect(lambda *_: self.update())
+        view = self.state.view.events
+        view.slice_position.connect(lambda *_: self.update() if self.comparison.settings.show_slices else None)
+
+    # -- what is shown -------------------------------------------------------------------------------------------
+    def surfaces(self) -> list[pv.PolyData]:
+        """The left (method) and right (reference) surfaces shown now."""
+        return list(self._surfaces)
+
+    def slice_datasets(self) -> list[pv.UnstructuredGrid]:
+        """The slices shown now, left ones first (empty when slices are off or there is no volume field)."""
+        return list(self._slices)
+
+    def update(self) -> None:
+        """Rebuild both subplots from the state (a handful of actors on a small mesh: cheap and always right)."""
+        plotter = self.plotter
+        plotter.clear_actors()
+        plotter.scalar_bars.clear()
+        self._surfaces, self._slices = [], []
+        self.shown_difference, self.difference_limit = None, None
+        comparison = self.comparison.comparison
+        settings = self.comparison.settings
+        if comparison is None or settings.shown not in comparison.results:
+            plotter.render()
+            return
+        name, reference = settings.shown, comparison.reference
+        method, ref = comparison.results[name], comparison.results[reference]
+        scene = comparison.scene
+        scale = 1.0 if settings.raw_difference or method.metrics is None else float(method.metrics["scale"])
+        gain = layers.comparison_gain(ref.estimate.vertex_radiance)
+        surface_diff, volume_diff = (None, None)
+        if settings.show_difference:
+            surface_diff, volume_diff = layers.difference_values(comparison, name, raw=settings.raw_difference)
+            limit = layers.symmetric_limit(surface_diff)
+            self.difference_limit = limit
+        slices_on = bool(settings.show_slices)
+        opacity = SEE_THROUGH if slices_on else 1.0
+        # Vertical bars at the right edge of each subplot: the title sits above, clear of the labels.
+        bar = {"vertical": True, "position_x": 0.86, "position_y": 0.12, "height": 0.72, "width": 0.07,
+               "title_font_size": 12, "label_font_size": 11, "fmt": "%.2g", "color": TEXT_COLOUR, "n_labels": 5}
+
+        # Left: the method, as radiance or as its difference from the reference.
+        plotter.subplot(0, 0)
+        left = self._display_surface(scene.mesh)
+        index = np.asarray(left.point_data["vertex_index"])
+        scale_text = "" if method.metrics is None else (
+            "unscaled" if settings.raw_difference else f"× {method.metrics['scale']:.3g}")
+        if surface_diff is not None:
+            assert self.difference_limit is not None
+            left.point_data["log2 ratio"] = surface_diff[index]
+            self.shown_difference = np.asarray(left.point_data["log2 ratio"])
+            plotter.add_mesh(
+                left, scalars="log2 ratio", cmap=layers.DIFFERENCE_CMAP, clim=(-self.difference_limit, self.difference_limit),
+                lighting=False, name="method-surface", render=False, reset_camera=False, opacity=opacity,
+                scalar_bar_args={"title": "log2 ratio", **bar},
+            )
+            title = f"{name} {scale_text} vs {reference}: log2 ratio"
+        else:
+            left.point_data["colour"] = tone_map(method.estimate.vertex_radiance[index] * scale * gain)
+            plotter.add_mesh(left, scalars="colour", rgb=True, lighting=False, name="method-surface", render=False,
+                             reset_camera=False, opacity=opacity)
+            title = f"{name} {scale_text}"
+        plotter.add_text(title, position="upper_left", font_size=9, color=TEXT_COLOUR, name="method-title")
+        self._surfaces.append(left)
+        if slices_on:
+            if volume_diff is not None:
+                self._add_slices(scene, volume_diff, "log2 ratio", cmap=layers.DIFFERENCE_CMAP,
+                                 clim=(-self.difference_limit, self.difference_limit), log_scale=False, bar=None)
+            elif surface_diff is None and method.estimate.volume_radiance is not None:
+                values = layers.volume_luminance(method.estimate.volume_radiance * scale * gain, scene.grid.occupancy)
+                self._add_slices(scene, values, "radiance", cmap="inferno", clim=_log_range(values), log_scale=True,
+                                 bar=None)
+
+        # Right: the reference, tone mapped the same way.
+        plotter.subplot(0, 1)
+        right = self._display_surface(scene.mesh)
+        right.point_data["colour"] = tone_map(ref.estimate.vertex_radiance[right.point_data["vertex_index"]] * gain)
+        plotter.add_mesh(right, scalars="colour", rgb=True, lighting=False, name="reference-surface", render=False,
+                         reset_camera=False, opacity=opacity)
+        plotter.add_text(f"{reference} (reference)", position="upper_left", font_size=9, color=TEXT_COLOUR,
+                         name="reference-title")
+        self._surfaces.append(right)
+        if slices_on and ref.estimate.volume_radiance is not None:
+            values = layers.volume_luminance(ref.estimate.volume_radiance * gain, scene.grid.occupancy)
+            self._add_slices(scene, values, "reference radiance", cmap="inferno", clim=_log_range(values),
+                             log_scale=True, bar={"title": "luminance (log)", **bar})
+        plotter.subplot(0, 0)
+        if not self._camera_set:
+            self.reset_camera()
+        plotter.render()
+
+    def _display_surface(self, mesh: Any) -> pv.PolyData:
+        # Decimating a large mesh takes a while: once per mesh, then copies that each subplot colours.
+        if self._base is None or self._base[0] is not mesh:
+            self._base = (mesh, layers.surface_polydata(mesh))
+        return self._base[1].copy(deep=True)
+
+    def _add_slices(self, scene: Any, values: NDArray[np.float64], title: str, *, cmap: str,
+                    clim: tuple[float, float], log_scale: bool, bar: dict[str, Any] | None) -> None:
+        for axis in range(3):
+            index = layers.slice_index(scene, axis, self.state.view.slice_position[axis])
+            data = layers.slice_dataset(scene, values, axis, index)
+            if data.n_cells == 0:
+                continue
+            self.plotter.add_mesh(
+                data, scalars="field", cmap=cmap, clim=clim, log_scale=log_scale, nan_opacity=0.0, lighting=False,
+                render=False, reset_camera=False, name=f"{title}-slice-{axis}", show_scalar_bar=bar is not None,
+                scalar_bar_args=bar or {},
+            )
+            self._slices.append(data)
+
+    # -- camera --------------------------------------------------------------------------------------------------
+    def reset_camera(self) -> None:
+        """Frame the object as the main view does first (front-left, a little above); both subplots share it."""
+        comparison = self.comparison.comparison
+        if comparison is None:
+            return
+        lower, upper = comparison.scene.mesh.bounds
+        centre = (lower + upper) / 2.0
+        radius = float(np.linalg.norm(upper - lower)) / 2.0
+        direction = np.array([-0.25, -1.0, 0.22])
+        direction /= np.linalg.norm(direction)
+        self.plotter.camera_position = [tuple(centre + radius / np.sin(np.radians(15.0)) * direction),
+                                        tuple(centre), (0.0, 0.0, 1.0)]
+        self.plotter.camera.view_angle = 30.0
+        self.plotter.reset_camera_clipping_range()
+        self._camera_set = True
+
+    def apply_camera(self, camera: dict[str, Any] | None) -> None:
+        """Take a camera from :meth:`app.render.scene.SceneRenderer.camera_dict` (the main view's, at first)."""
+        if not camera:
+            return
+        self.plotter.camera_position = [tuple(camera["position"]), tuple(camera["focal_point"]),
+                                        tuple(camera["view_up"])]
+        self.plotter.camera.view_angle = float(camera.get("view_angle", 30.0))
+        self.plotter.reset_camera_clipping_range()
+        self._camera_set = True
+        self.plotter.render()
+
+
+def _log_range(values: NDArray[np.float64]) -> tuple[float, float]:
+    return layers.field_range(values, "radiance")
