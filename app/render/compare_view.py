@@ -90,6 +90,11 @@ class ComparisonRenderer:
             limit = layers.symmetric_limit(surface_diff)
             self.difference_limit = limit
         slices_on = bool(settings.show_slices)
+        reference_volume = None
+        reference_range = None
+        if slices_on and ref.estimate.volume_radiance is not None:
+            reference_volume = layers.volume_luminance(ref.estimate.volume_radiance * gain, scene.grid.occupancy)
+            reference_range = _log_range(reference_volume)
         opacity = SEE_THROUGH if slices_on else 1.0
         # Vertical bars at the right edge of each subplot: the title sits above, clear of the labels.
         bar = {"vertical": True, "position_x": 0.86, "position_y": 0.12, "height": 0.72, "width": 0.07,
@@ -124,8 +129,9 @@ class ComparisonRenderer:
                                  clim=(-self.difference_limit, self.difference_limit), log_scale=False, bar=None)
             elif surface_diff is None and method.estimate.volume_radiance is not None:
                 values = layers.volume_luminance(method.estimate.volume_radiance * scale * gain, scene.grid.occupancy)
-                self._add_slices(scene, values, "radiance", cmap="inferno", clim=_log_range(values), log_scale=True,
-                                 bar=None)
+                # The reference's range on both sides, so equal colours mean equal luminance.
+                self._add_slices(scene, values, "radiance", cmap="inferno", clim=reference_range or _log_range(values),
+                                 log_scale=True, bar=None)
 
         # Right: the reference, tone mapped the same way.
         plotter.subplot(0, 1)
@@ -136,9 +142,8 @@ class ComparisonRenderer:
         plotter.add_text(f"{reference} (reference)", position="upper_left", font_size=9, color=TEXT_COLOUR,
                          name="reference-title")
         self._surfaces.append(right)
-        if slices_on and ref.estimate.volume_radiance is not None:
-            values = layers.volume_luminance(ref.estimate.volume_radiance * gain, scene.grid.occupancy)
-            self._add_slices(scene, values, "reference radiance", cmap="inferno", clim=_log_range(values),
+        if reference_volume is not None and reference_range is not None:
+            self._add_slices(scene, reference_volume, "reference radiance", cmap="inferno", clim=reference_range,
                              log_scale=True, bar={"title": "luminance (log)", **bar})
         plotter.subplot(0, 0)
         if not self._camera_set:
