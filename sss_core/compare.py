@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.metrics import comparison_metrics, luminance, vertex_area_weights
+from sss_core.metrics import best_scale, comparison_metrics, luminance, vertex_area_weights
 from sss_core.plugins import ComparisonMethod, MethodEstimate, ProgressCallback, available_methods, get_method
 from sss_core.warnings import SSSWarning
 
@@ -197,7 +197,10 @@ def compare(
     options : dict, optional
         Options per method name, e.g. ``{"tet-diffusion": {"edge_length_fac": 0.02}}``.
     progress : callable, optional
-        ``progress(fraction, message)`` over the whole comparison.
+        ``progress(fraction, message)`` over the whole comparison. It is also
+        the way to stop a comparison: an exception that is not an
+        ``Exception`` subclass (e.g. a ``BaseException`` of the caller's own)
+        raised from it is never caught here and ends the run.
 
     Returns
     -------
@@ -251,11 +254,11 @@ def compare(
         start = time.perf_counter()
         try:
             method = _resolve(entry)
-        except SSSInputError:
+        except SSSInputError as error:
             if name == reference or not isinstance(entry, str):
                 raise
             # get_method has already warned with the cause; a broken plugin must not stop the others.
-            skipped[name] = "failed to load"
+            skipped[name] = str(error)
             continue
         try:
             estimate = _check_estimate(name, method.estimate(
@@ -321,13 +324,18 @@ def _method_images(mesh: Mesh, estimates: Mapping[str, MethodEstimate], camera: 
 
 
 def difference_maps(
-    comparison: Comparison, name: str, *, floor: float = 1e-4
+    comparison: Comparison, name: str, *, floor: float = 1e-4, scaled: bool = True
 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    """log₂ of one method's luminance over the reference's, after its best scale: per vertex and per voxel.
+    """log₂ of one method's luminance over the reference's: per vertex and per voxel.
 
     The volume map is given where both the method and the reference have a
     volume field (NaN outside the object), for slices; it is None otherwise.
     Values below ``floor`` × the reference's largest luminance are raised to it.
+    With ``scaled`` (default) the surface map is taken after the method's best
+    scale factor, and the volume map after a best scale of its own: methods'
+    volume fields need not be the same quantity (radiance along the best path,
+    fluence / 4π), only proportional where they agree. ``scaled=False`` compares
+    the raw values.
 
     Examples
     --------
@@ -341,18 +349,23 @@ def difference_maps(
     if name not in comparison.results:
         raise SSSInputError(f"'{name}' is not in this comparison; it has {', '.join(comparison.results)}.")
     result, reference = comparison.results[name], comparison.results[comparison.reference].estimate
-    scale = result.metrics["scale"] if result.metrics else 1.0
+    surface_scale = result.metrics["scale"] if (scaled and result.metrics) else 1.0
 
-    def log_ratio(values: NDArray[np.float64], against: NDArray[np.float64]) -> NDArray[np.float64]:
+    def log_ratio(values: NDArray[np.float64], against: NDArray[np.float64], scale: float) -> NDArray[np.float64]:
         lum, lum_ref = luminance(scale * np.asarray(values)), luminance(np.asarray(against))
         tiny = floor * max(float(np.nanmax(lum_ref)) if lum_ref.size else 0.0, 1e-300)
         return np.asarray(np.log2(np.maximum(lum, tiny) / np.maximum(lum_ref, tiny)), dtype=np.float64)
 
-    surface = log_ratio(result.estimate.vertex_radiance, reference.vertex_radiance)
+    surface = log_ratio(result.estimate.vertex_radiance, reference.vertex_radiance, surface_scale)
     volume = None
     if result.estimate.volume_radiance is not None and reference.volume_radiance is not None:
-        volume = log_ratio(result.estimate.volume_radiance, reference.volume_radiance)
-        volume[~comparison.scene.grid.occupancy] = np.nan
+        occupied = comparison.scene.grid.occupancy
+        volume_scale = 1.0
+        if scaled:
+            volume_scale = best_scale(np.asarray(result.estimate.volume_radiance)[occupied],
+                                      np.asarray(reference.volume_radiance)[occupied])
+        volume = log_ratio(result.estimate.volume_radiance, reference.volume_radiance, volume_scale)
+        volume[~occupied] = np.nan
     return surface, volume
 
 

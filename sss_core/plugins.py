@@ -187,6 +187,12 @@ def method_entry_points() -> dict[str, EntryPoint]:
     return found
 
 
+def unregister_method(name: str) -> None:
+    """Forget a method added with :func:`register_method` (entry points are not affected)."""
+    _registered.pop(name, None)
+    _instances.pop(name, None)
+
+
 def register_method(name: str, factory: Callable[[], ComparisonMethod]) -> None:
     """Make a method available by name in this process, without an entry point.
 

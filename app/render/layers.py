@@ -7,7 +7,7 @@ actors from these.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -250,17 +250,12 @@ DIFFERENCE_CMAP = "RdBu_r"
 def difference_values(comparison: Any, name: str, *, raw: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
     """log2 of a method's luminance over the reference's per vertex and per voxel (None without volumes).
 
-    After the method's best scale factor, as
-    :func:`sss_core.compare.difference_maps` gives it, or before it (``raw``):
-    the same function on the comparison with that method's scale set to 1.
+    After the method's best scale factors, as
+    :func:`sss_core.compare.difference_maps` gives it, or of the raw values (``raw``).
     """
     from sss_core.compare import difference_maps
 
-    result = comparison.results[name]
-    if raw and result.metrics is not None:
-        unscaled = replace(result, metrics={**result.metrics, "scale": 1.0})
-        comparison = replace(comparison, results={**comparison.results, name: unscaled})
-    return difference_maps(comparison, name)
+    return difference_maps(comparison, name, scaled=not raw)
 
 
 def symmetric_limit(values: NDArray[np.floating], *, quantile: float = 0.9, step: float = 0.25,

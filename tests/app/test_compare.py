@@ -213,8 +213,8 @@ def test_a_slow_method_leaves_the_gui_responsive_and_moves_the_progress_bar(wind
         pytest.param("crashing", "the plugin has a bug",
                      marks=pytest.mark.filterwarnings("ignore::sss_core.warnings.SSSWarning"), id="warnings-off"),
         pytest.param("broken", "not_installed", id="broken-plugin"),
-        # With the warning ignored only compare()'s 'skipped' reason is left, which does not give the cause.
-        pytest.param("broken", "broken: failed to load",
+        # With the warning ignored, compare()'s 'skipped' reason still carries the cause.
+        pytest.param("broken", "not_installed",
                      marks=pytest.mark.filterwarnings("ignore::sss_core.warnings.SSSWarning"), id="broken-quiet"),
     ],
 )

@@ -148,7 +148,7 @@ def test_a_plugin_that_fails_to_load_is_left_out(scene: SceneResult, monkeypatch
     monkeypatch.setattr(plugins, "_instances", {})
     with pytest.warns(SSSWarning, match="'broken'.*failed to load"):
         result = compare(scene, ["dijkstra", Scaled("ref", 1.0), "broken"], reference="ref")
-    assert result.skipped == {"broken": "failed to load"}
+    assert list(result.skipped) == ["broken"] and "ImportError: no module named mitsuba" in result.skipped["broken"]
 
 
 @pytest.mark.parametrize(
@@ -222,6 +222,10 @@ def test_difference_maps_on_the_surface_and_in_the_volume(scene: SceneResult) ->
     reached = scene.grid.occupancy & (scene.radiance[..., 1] > 0)
     np.testing.assert_allclose(volume[reached], 0.0, atol=1e-9)
     assert np.isnan(volume[~scene.grid.occupancy]).all()
+    raw_surface, raw_volume = difference_maps(result, "dijkstra", scaled=False)
+    np.testing.assert_allclose(raw_surface[scene.vertex_radiance[:, 1] > 0], -np.log2(3.0), atol=1e-9)
+    assert raw_volume is not None
+    np.testing.assert_allclose(raw_volume[reached], -np.log2(3.0), atol=1e-9)
     no_volume = compare(scene, ["dijkstra", Scaled("plain", 3.0)])
     assert difference_maps(no_volume, "dijkstra")[1] is None
     with pytest.raises(SSSInputError, match="not in this comparison"):
