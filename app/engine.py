@@ -35,8 +35,13 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
-from sss_core.errors import SSSInputError
+from sss_core.errors import Cancelled, SSSInputError
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+
+#: Stages that can take seconds at high resolution (a new mesh, grid or material); a request that a newer one
+#: has made stale is abandoned before them. Light stages (shadow, seeds, solve, shade) always finish, so
+#: the image keeps following a continuous light drag.
+HEAVY_STAGES = frozenset({"mesh", "grid", "material", "kappa", "medium"})
 
 ResultCallback = Callable[[SceneResult, int], None]
 ErrorCallback = Callable[[str, SceneSettings, int], None]
@@ -79,6 +84,8 @@ class Engine:
         self.dropped = 0
         #: Finished computations.
         self.completed = 0
+        #: Computations given up between stages because a newer request made them stale.
+        self.abandoned = 0
         self._thread = threading.Thread(target=self._loop, name="sss-engine", daemon=True)
         self._thread.start()
 
@@ -121,6 +128,10 @@ class Engine:
             while self._running:
                 self._condition.wait(30)
 
+    def _superseded(self, stage: str) -> bool:
+        """Give up a stale request before a heavy stage; finish light ones, so a drag keeps showing images."""
+        return stage in HEAVY_STAGES and self._pending is not None
+
     def _loop(self) -> None:
         while True:
             with self._condition:
@@ -141,7 +152,10 @@ class Engine:
                     self._on_busy(True)
                 self._running = True
             try:
-                result = self.pipeline.update(settings)
+                result = self.pipeline.update(settings, should_stop=self._superseded)
+            except Cancelled:
+                self.abandoned += 1
+                continue
             except SSSInputError as err:
                 if self._on_error is not None:
                     self._on_error(str(err), settings, ticket)

@@ -162,7 +162,7 @@ class Pipeline:
         self._keys: dict[str, Any] = {}
         self._values: dict[str, Any] = {}
         self._meshes: dict[str, Mesh] = {}
-        self._should_stop: Callable[[], bool] | None = None
+        self._should_stop: Callable[[str], bool] | None = None
 
     def set_mesh(self, name: str, mesh: Mesh) -> None:
         """Register an in-memory mesh (a deformed or edited one) to use as ``model=name``."""
@@ -171,7 +171,7 @@ class Pipeline:
 
     def _stage(self, name: str, key: Any, compute: Callable[[], Any], timings: dict[str, float], ran: list[str]) -> Any:
         if self._keys.get(name) != key or name not in self._values:
-            if self._should_stop is not None and self._should_stop():
+            if self._should_stop is not None and self._should_stop(name):
                 raise Cancelled(f"stopped before the {name} stage")
             start = time.perf_counter()
             self._values[name] = compute()
@@ -180,12 +180,13 @@ class Pipeline:
             ran.append(name)
         return self._values[name]
 
-    def update(self, settings: SceneSettings, *, should_stop: Callable[[], bool] | None = None) -> SceneResult:
+    def update(self, settings: SceneSettings, *, should_stop: Callable[[str], bool] | None = None) -> SceneResult:
         """Bring every stage up to date with ``settings`` and return the result.
 
-        ``should_stop`` is asked before each stage that must run; when it answers
-        True, :class:`~sss_core.errors.Cancelled` is raised. The stages finished
-        so far stay cached, so a later update resumes where this one stopped.
+        ``should_stop(stage)`` is asked before each stage that must run, with
+        the stage's name; when it answers True, :class:`~sss_core.errors.Cancelled`
+        is raised. The stages finished so far stay cached, so a later update
+        resumes where this one stopped.
         """
         self._should_stop = should_stop
         try:

@@ -50,3 +50,32 @@ def test_bad_input_comes_back_as_a_message_and_the_engine_keeps_working(tmp_path
     assert len(errors) == 1 and "broken.ply" in errors[0][0]
     assert errors[0][0].endswith(".") and "Traceback" not in errors[0][0]
     assert len(results) == 1 and results[0].settings == SMALL
+
+
+def test_a_stale_request_is_abandoned_before_heavy_stages_but_light_ones_finish():
+    import threading
+
+    from app.engine import HEAVY_STAGES, Engine
+    from sss_core.pipeline import Pipeline, SceneSettings
+
+    gate = threading.Event()
+    results = []
+
+    class GatedPipeline(Pipeline):
+        def update(self, settings, *, should_stop=None):
+            gate.wait(60)  # hold the first request until a second one is queued
+            return super().update(settings, should_stop=should_stop)
+
+    engine = Engine(on_result=lambda result, ticket: results.append(ticket), pipeline=GatedPipeline())
+    try:
+        first = engine.submit(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
+        second = engine.submit(SceneSettings(model="sphere", resolution=14, shadow_map_resolution=32))
+        assert second > first
+        gate.set()
+        assert engine.wait_idle(120)
+        # The first was either dropped unseen or abandoned at its mesh stage; only the newest is shown.
+        assert results == [second]
+        assert "mesh" in HEAVY_STAGES and "solve" not in HEAVY_STAGES
+        assert engine.dropped + engine.abandoned == 1
+    finally:
+        engine.close()

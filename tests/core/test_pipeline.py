@@ -93,14 +93,15 @@ def test_a_cancelled_update_keeps_its_finished_stages():
     from sss_core.errors import Cancelled
 
     pipeline = Pipeline()
-    asked: list[int] = []
+    asked: list[str] = []
 
-    def stop_after_two() -> bool:
-        asked.append(1)
-        return len(asked) > 2
+    def stop_at_material(stage: str) -> bool:
+        asked.append(stage)
+        return stage == "material"
 
     with pytest.raises(Cancelled, match="before the material stage"):
-        pipeline.update(BASE, should_stop=stop_after_two)
+        pipeline.update(BASE, should_stop=stop_at_material)
+    assert asked == ["mesh", "grid", "material"]
     resumed = pipeline.update(BASE)
     assert resumed.recomputed[0] == "material" and "grid" not in resumed.recomputed
-    assert pipeline.update(BASE, should_stop=lambda: True).recomputed == ()  # nothing to run, nothing to stop
+    assert pipeline.update(BASE, should_stop=lambda stage: True).recomputed == ()  # nothing to run, nothing to stop
