@@ -238,8 +238,5 @@ def attenuation_field(material: MaterialField, *, mode: CoefficientMode = "trans
     C-contiguous ``(3, nx, ny, nz)`` one), the layout the solver reads, so
     preparing the solver's medium needs no second copy of the field.
     """
-    channel_first = np.stack(
-        [attenuation(material.sigma_s_prime[..., c], material.sigma_a[..., c], mode=mode)
-         for c in range(material.sigma_a.shape[-1])]
-    )
-    return np.moveaxis(channel_first, 0, -1)
+    kappa = attenuation(material.sigma_s_prime, material.sigma_a, mode=mode)
+    return np.moveaxis(np.ascontiguousarray(np.moveaxis(kappa, -1, 0)), 0, -1)
