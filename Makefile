@@ -26,6 +26,7 @@ render: setup
 	$(VENV)/bin/sss render --model bunny --out out/bunny.png --fields out/bunny.vti --surface out/bunny.vtp --json out/bunny.json
 
 bench: setup
+	mkdir -p out
 	$(VENV)/bin/sss bench --models bunny --resolutions 64,128 --repeats 5 --json out/bench.json
 
 test: setup
