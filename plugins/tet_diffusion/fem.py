@@ -501,6 +501,8 @@ def sample_on_grid(
                float(spacing), mask, out, found)
     missing = np.argwhere(mask & ~found)
     if len(missing):
-        _, nearest = cKDTree(mesh.vertices).query(np.asarray(origin) + missing * spacing)
-        out[missing[:, 0], missing[:, 1], missing[:, 2]] = table[nearest]
+        # Only vertices of some tetrahedron carry a solution; dropping degenerate tets can leave others unused.
+        used = np.unique(mesh.tets)
+        _, nearest = cKDTree(mesh.vertices[used]).query(np.asarray(origin) + missing * spacing)
+        out[missing[:, 0], missing[:, 1], missing[:, 2]] = table[used[nearest]]
     return out
