@@ -13,9 +13,9 @@ from typing import Any
 from pyvistaqt import QtInteractor
 from qtpy import QtCore, QtGui, QtWidgets
 
-from app.qt.bridge import ComparisonBridge, EngineBridge
+from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer
 from app.qt.compare import ComparisonPanel
-from app.qt.panels import LightPanel, ScenePanel, ViewPanel
+from app.qt.panels import FrontPanel, LightPanel, ScenePanel, ViewPanel
 from app.qt.views import PathPanel, ShadowMapView
 from app.render.compare_view import ComparisonRenderer
 from app.render.scene import SceneRenderer
@@ -65,13 +65,22 @@ class MainWindow(QtWidgets.QMainWindow):
         self.scene_panel = ScenePanel(self.state)
         self.light_panel = LightPanel(self.state)
         self.view_panel = ViewPanel(self.state)
+        self.front_panel = FrontPanel(self.state)
+        #: Play for the front: a GUI-thread timer that moves t on (the solve is already done).
+        self.front_player = FrontPlayer(self.state, parent=self)
         self.path_panel = PathPanel(self.state)
         self.shadow_view = ShadowMapView(self.state)
         left = QtCore.Qt.DockWidgetArea.LeftDockWidgetArea
         right = QtCore.Qt.DockWidgetArea.RightDockWidgetArea
         self.scene_dock = self._dock("Material and grid", self.scene_panel, left)
         self.light_dock = self._dock("Light", self.light_panel, left)
-        self.view_dock = self._dock("View and slices", self.view_panel, left)
+        view_and_front = QtWidgets.QWidget()
+        column = QtWidgets.QVBoxLayout(view_and_front)
+        column.setContentsMargins(0, 0, 0, 0)
+        column.addWidget(self.view_panel)
+        column.addWidget(self.front_panel)
+        column.addStretch(1)
+        self.view_dock = self._dock("View and slices", view_and_front, left)
         self.path_dock = self._dock("Light path", self.path_panel, right)
         self.shadow_dock = self._dock("Reflective shadow map", self.shadow_view, right)
         # The comparison with plugin methods (diffusion, path tracing): hidden until asked for from the View menu.
@@ -262,6 +271,7 @@ class MainWindow(QtWidgets.QMainWindow):
         return False
 
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt's name
+        self.front_player.stop()
         self.bridge.close()
         self.compare_bridge.close()
         self.plotter.close()

@@ -1,7 +1,7 @@
 """Regenerate the README screenshots in ``docs/screenshots/`` with the real window.
 
 Run: ``python -m app.screenshots`` (starts a private Xvfb when there is no display); name some of
-``backlit window veined compare`` to write only those.
+``backlit window veined front compare`` to write only those.
 """
 
 from __future__ import annotations
@@ -23,6 +23,29 @@ def _front_point(window) -> np.ndarray:  # type: ignore[no-untyped-def]
     normals = result.mesh.vertex_normals()
     score = np.einsum("ij,ij->i", normals, facing) - 0.02 * np.abs(vertices[:, 2] - 0.0) - 0.01 * np.abs(vertices[:, 0])
     return vertices[np.argmax(score)]
+
+
+def front_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped-def]
+    """The shortest-path front in the marble bunny lit from the left: D on the slices where it has arrived."""
+    from app.state import direction_from_angles
+
+    window.state.pick_point(None)
+    window.state.view.show_light_widget = True
+    window.state.update_settings(material="marble")
+    window.state.update_light(direction=direction_from_angles(170.0, 20.0))
+    window.state.view.slice_field = "optical_depth"
+    window.state.view.slice_channel = 0
+    window.view_panel.show_slices.setChecked(True)
+    window.state.view.slice_position = (0.5, 0.62, 0.45)
+    window.wait_for_result(60)
+    window.front_panel.show_front.setChecked(True)
+    window.state.front.depth = round(0.3 * window.state.front_limit(), 2)
+    for _ in range(20):
+        app.processEvents()
+    path = out / "explorer_front.png"
+    window.grab().save(str(path))
+    window.front_panel.show_front.setChecked(False)
+    return path
 
 
 def compare_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped-def]
@@ -67,7 +90,7 @@ def compare_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyp
 
 
 def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
-    """Write every screenshot, or only those named (``backlit``, ``window``, ``veined``, ``compare``)."""
+    """Write every screenshot, or only those named (``backlit``, ``window``, ``veined``, ``front``, ``compare``)."""
     from app.display import Xvfb, has_display
 
     if not has_display():
@@ -115,6 +138,8 @@ def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
         app.processEvents()
     if not names or "veined" in names:
         window.export_screenshot(out / "bunny_veined.png")
+    if not names or "front" in names:
+        front_screenshot(window, app, out)
     if not names or "compare" in names:
         compare_screenshot(window, app, out)
     window.close()

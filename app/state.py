@@ -189,6 +189,41 @@ class ViewState:
     path_channel: int = 0
 
 
+#: Seconds Play takes to sweep the front from t = 0 to the largest finite D.
+FRONT_PLAY_S = 5.0
+
+
+@evented
+@dataclass
+class FrontSettings:
+    """The shortest-path front: the voxels the solve had settled when its queue reached optical depth ``depth``.
+
+    The front uses the slice channel's D; ``depth`` is in that channel's optical-depth units. It is a view of the
+    finished solve (Dijkstra settles voxels in order of D, so ``D <= t`` is the settled set at t), so it is never
+    saved in a session and changing it computes nothing.
+    """
+
+    enabled: bool = False
+    #: The threshold t, from 0 to the largest finite D of the current result (:meth:`AppState.front_limit`).
+    depth: float = 0.0
+    #: True while Play sweeps t towards the largest D.
+    playing: bool = False
+
+
+def finite_max(values: NDArray[np.floating]) -> float:
+    """The largest finite value of an array, 0 when it has none.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from app.state import finite_max
+    >>> finite_max(np.array([0.5, np.inf, 2.0])), finite_max(np.full(3, np.inf))
+    (2.0, 0.0)
+    """
+    finite = values[np.isfinite(values)]
+    return float(finite.max()) if finite.size else 0.0
+
+
 class AppState:
     """The whole state: scene settings in, latest result out, plus the view.
 
@@ -218,6 +253,13 @@ class AppState:
         #: The comparison with other methods (its own settings, result and progress).
         self.comparison = ComparisonState()
         self.view.events.path_channel.connect(lambda _: self._retrace())
+        #: The shortest-path front (a threshold on the slice channel's D, and Play).
+        self.front = FrontSettings()
+        self._front_limit_of: tuple[SceneResult, int] | None = None
+        self._front_limit = 0.0
+        self.front.events.playing.connect(self._on_front_playing)
+        self.front.events.enabled.connect(self._on_front_enabled)
+        self.view.events.slice_channel.connect(lambda _: self.clamp_front())
         self._dragging = False
         #: The settings of the newest result as they were asked for (before any drag-time reduction).
         self._good_settings: SceneSettings | None = None
@@ -265,6 +307,7 @@ class AppState:
             self._picked_voxel = None  # a new grid has other voxels
         self.result_changed.emit(value)
         self._retrace()
+        self.clamp_front()  # keep t where it was, within the new result's range
 
     def accept(self, result: SceneResult, requested: SceneSettings | None = None) -> None:
         """Take a new result; ``requested`` is what was asked for when the engine computed a reduced variant."""
@@ -326,6 +369,69 @@ class AppState:
             return
         self._path = new
         self.path_changed.emit(new)
+
+    # -- shortest-path front -------------------------------------------------------------------------------------
+    @property
+    def front_channel(self) -> int:
+        """The channel the front follows: the slice channel."""
+        return int(self.view.slice_channel)
+
+    def front_depth_field(self) -> NDArray[np.float64] | None:
+        """D ``(nx, ny, nz)`` of the front's channel in the current result (a view; inf where unreached), or None."""
+        if self._result is None:
+            return None
+        return self._result.paths.depth_by_channel[self.front_channel]
+
+    def front_limit(self) -> float:
+        """The largest finite D of the front's channel in the current result (0 without one): t's upper end."""
+        if self._result is None:
+            return 0.0
+        cached = self._front_limit_of
+        if cached is None or cached[0] is not self._result or cached[1] != self.front_channel:
+            depth = self.front_depth_field()
+            assert depth is not None
+            self._front_limit = finite_max(depth[self._result.grid.occupancy])
+            self._front_limit_of = (self._result, self.front_channel)
+        return self._front_limit
+
+    def front_fraction(self, depth: float | None = None) -> float:
+        """The fraction of occupied voxels the front has reached, ``mean(D[occupied] <= t)`` (0 without a result)."""
+        field = self.front_depth_field()
+        if field is None or self._result is None:
+            return 0.0
+        t = self.front.depth if depth is None else float(depth)
+        reached = field[self._result.grid.occupancy]
+        return float(np.count_nonzero(reached <= t)) / max(reached.size, 1)
+
+    def clamp_front(self) -> None:
+        """Keep t within ``[0, front_limit()]`` (after a new result or another channel)."""
+        if self._result is None:
+            return
+        t = min(max(float(self.front.depth), 0.0), self.front_limit())
+        if t != self.front.depth:
+            self.front.depth = t
+
+    def advance_front(self, seconds: float, duration_s: float = FRONT_PLAY_S) -> None:
+        """Move t on by ``seconds`` of a Play that sweeps 0 to the largest D in ``duration_s``; stops at the end."""
+        if not self.front.playing:
+            return
+        limit = self.front_limit()
+        t = min(self.front.depth + limit * max(float(seconds), 0.0) / duration_s, limit)
+        self.front.depth = t
+        if t >= limit:
+            self.front.playing = False
+
+    def _on_front_playing(self, playing: bool) -> None:
+        if not playing:
+            return
+        if not self.front.enabled:
+            self.front.enabled = True
+        if self.front.depth >= self.front_limit():
+            self.front.depth = 0.0  # Play at the end starts again from the seeds
+
+    def _on_front_enabled(self, enabled: bool) -> None:
+        if not enabled and self.front.playing:
+            self.front.playing = False
 
     # -- sessions ------------------------------------------------------------------------------------------------
     def session(self, camera: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -131,3 +131,38 @@ class ComparisonBridge(QtCore.QObject):
 
     def close(self) -> None:
         self.runner.close()
+
+
+class FrontPlayer(QtCore.QObject):
+    """Play for the shortest-path front: a GUI-thread timer that moves t on by the time since its last tick.
+
+    Nothing is computed: the solve is done, and each tick only sets ``state.front.depth``, which the render
+    layer and the panel follow. Steps follow the clock, not the tick count, so a sweep takes
+    :data:`app.state.FRONT_PLAY_S` however long each frame takes to draw.
+    """
+
+    #: Milliseconds between ticks (about 30 per second where drawing keeps up).
+    INTERVAL_MS = 33
+
+    def __init__(self, state: AppState, parent: QtCore.QObject | None = None) -> None:
+        super().__init__(parent)
+        self.state = state
+        self.timer = QtCore.QTimer(self)
+        self.timer.setInterval(self.INTERVAL_MS)
+        self.timer.timeout.connect(self._tick)
+        self._clock = QtCore.QElapsedTimer()
+        state.front.events.playing.connect(self._on_playing)
+
+    def _on_playing(self, playing: bool) -> None:
+        if playing:
+            self._clock.start()
+            self.timer.start()
+        else:
+            self.timer.stop()
+
+    def _tick(self) -> None:
+        seconds = self._clock.restart() / 1000.0
+        self.state.advance_front(seconds)
+
+    def stop(self) -> None:
+        self.timer.stop()

@@ -14,7 +14,14 @@ from typing import Any
 
 from qtpy import QtCore, QtGui, QtWidgets
 
-from app.state import CHANNEL_NAMES, SLICE_FIELDS, AppState, angles_from_direction, direction_from_angles
+from app.state import (
+    CHANNEL_NAMES,
+    FRONT_PLAY_S,
+    SLICE_FIELDS,
+    AppState,
+    angles_from_direction,
+    direction_from_angles,
+)
 from sss_core.data import BUILTIN_MODELS
 from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS, MaterialSpec
 from sss_core.pipeline import SceneSettings
@@ -313,3 +320,83 @@ class ViewPanel(QtWidgets.QWidget):
                 slider.setValue(round(fraction * 1000))
             for w in (self.field, self.channel, self.slice_handles, *self.positions):
                 w.setEnabled(view.show_slices)
+
+
+class FrontPanel(QtWidgets.QGroupBox):
+    """The shortest-path front: on/off, the threshold t, Play/Pause and how much of the object it has reached.
+
+    The front is the set of voxels with D <= t in the slice channel: what Dijkstra had settled when its queue
+    reached t. Play (driven by :class:`app.qt.bridge.FrontPlayer`) sweeps t from 0 to the largest D.
+    """
+
+    #: Slider steps from t = 0 to the largest finite D.
+    STEPS = 1000
+
+    def __init__(self, state: AppState, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__("Front", parent)
+        self.state = state
+        front = state.front
+        form = QtWidgets.QFormLayout(self)
+        self.show_front = QtWidgets.QCheckBox("Shortest-path front")
+        self.show_front.setToolTip(
+            "Show the voxels the shortest paths reach within optical depth t (D <= t in the slice channel): "
+            "what Dijkstra had settled when its queue reached t. The pink surface is D = t."
+        )
+        self.play = QtWidgets.QPushButton("Play")
+        self.play.setToolTip(f"Grow the front from the seeds to the largest D in {FRONT_PLAY_S:g} s.")
+        row = QtWidgets.QHBoxLayout()
+        row.addWidget(self.show_front, 1)
+        row.addWidget(self.play)
+        self.threshold = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
+        self.threshold.setRange(0, self.STEPS)
+        self.threshold.setToolTip("The optical depth t the front has reached, from 0 to the largest D.")
+        self.label = QtWidgets.QLabel()
+        self.label.setWordWrap(True)
+        form.addRow(row)
+        form.addRow("t", self.threshold)
+        form.addRow(self.label)
+        self.show_front.toggled.connect(self._set_enabled)
+        self.threshold.valueChanged.connect(self._set_depth)
+        self.play.clicked.connect(self._toggle_play)
+        front.events.connect(lambda *_: self._show())
+        state.result_changed.connect(lambda _: self._show())
+        state.view.events.slice_channel.connect(lambda _: self._show())
+        self._show()
+
+    def _see_through(self) -> None:
+        # The front lies inside the object: an opaque surface would hide it.
+        if self.state.view.surface_opacity >= 1.0:
+            self.state.view.surface_opacity = 0.25
+
+    def _set_enabled(self, on: bool) -> None:
+        if on:
+            self._see_through()
+        self.state.front.enabled = bool(on)
+
+    def _toggle_play(self) -> None:
+        front = self.state.front
+        if not front.playing:
+            self._see_through()
+        front.playing = not front.playing
+
+    def _set_depth(self, value: int) -> None:
+        self.state.front.depth = value / self.STEPS * self.state.front_limit()
+
+    def text(self) -> str:
+        """The label's line: t, its range and channel, and the fraction of occupied voxels reached."""
+        front, limit = self.state.front, self.state.front_limit()
+        if self.state.result is None:
+            return "t: waiting for the first result"
+        channel = CHANNEL_NAMES[self.state.front_channel]
+        return (f"t = {front.depth:.4g} of {limit:.4g} ({channel} D); "
+                f"reached {100.0 * self.state.front_fraction():.1f}% of the voxels")
+
+    def _show(self) -> None:
+        front, limit = self.state.front, self.state.front_limit()
+        with quiet(self.show_front, self.threshold):
+            self.show_front.setChecked(front.enabled)
+            self.threshold.setValue(round(front.depth / limit * self.STEPS) if limit > 0 else 0)
+        self.threshold.setEnabled(limit > 0)
+        self.play.setEnabled(limit > 0)
+        self.play.setText("Pause" if front.playing else "Play")
+        self.label.setText(self.text())

@@ -25,6 +25,12 @@ from sss_core.pipeline import SceneResult
 BACKGROUND = (0.07, 0.075, 0.09)
 PATH_COLOUR = (0.2, 0.9, 1.0)
 SEED_COLOUR = (1.0, 0.85, 0.1)
+#: The shortest-path front D = t: a warm pink that no slice colour map (viridis, inferno, hot, cividis) uses.
+FRONT_COLOUR = (1.0, 0.3, 0.6)
+FRONT_OPACITY = 0.35
+#: Slice voxels the front has not reached yet, while the front is shown.
+NOT_REACHED_COLOUR = (0.55, 0.55, 0.58)
+NOT_REACHED_OPACITY = 0.35
 #: While dragging, redraw at least this often (s) even when no new result has arrived, so the handle follows a
 #: slow computation (resolution 128 and up). Shorter than a typical update it would double the drawing work.
 DRAG_REDRAW_S = 0.4
@@ -86,6 +92,11 @@ class SceneRenderer:
         self._plane_widgets: list[Any] = []
         self._light_widget: Any = None
         self._light_line: pv.PolyData | None = None
+        #: The front's contour source, for (result, channel, subsample); rebuilt only when one of them changes.
+        self._front_image: tuple[SceneResult, int, int, pv.ImageData] | None = None
+        self._front_key: tuple[Any, ...] | None = None
+        self._front_actor: Any = None
+        self._front_surface: pv.PolyData | None = None
         self._camera_set = False
         self._last_render = 0.0
         self._prepare_ms = 0.0
@@ -106,6 +117,10 @@ class SceneRenderer:
         view.slice_position.connect(self._on_slice_position)
         view.show_seeds.connect(lambda _: self._update_seeds(render=True))
         view.show_light_widget.connect(self._on_light_widget_visibility)
+        front = state.front.events
+        front.enabled.connect(self._on_slice_style)  # the slices' "not reached" colour comes and goes with it
+        front.depth.connect(self._on_front_depth)
+        front.playing.connect(lambda _: self._on_front_depth())  # full detail again when Play stops
         if interactive:
             plotter.enable_point_picking(
                 callback=self._on_pick, use_picker=True, show_message=False, show_point=False,
@@ -123,6 +138,7 @@ class SceneRenderer:
         else:
             self._recolour(render=False)
         self._update_slices(result)
+        self._update_front(result)
         self._update_seeds(render=False)
         self._update_light(result)
         if not self._camera_set:
@@ -236,6 +252,7 @@ class SceneRenderer:
             self._apply_surface_style()
         if self.state.result is not None:
             self._update_slices(self.state.result)
+            self._update_front(self.state.result)
             self.plotter.render()
 
     def _on_slice_position(self, *_: Any) -> None:
@@ -257,17 +274,26 @@ class SceneRenderer:
         name, channel = view.slice_field, int(view.slice_channel)
         values = layers.field_values(result, name, channel)
         clim = layers.field_range(values, name)
+        front = self.state.front
+        if front.enabled:
+            # The colours keep the whole field's range, so a voxel keeps its colour as the front passes it.
+            depth = self.state.front_depth_field()
+            assert depth is not None
+            values = layers.beyond_front(values, depth, front.depth)
         indices = [layers.slice_index(result, axis, view.slice_position[axis]) for axis in range(3)]
-        key = (id(result.grid), name, channel, view.slice_handles)
+        key = (id(result.grid), name, channel, view.slice_handles, front.enabled)
         style = layers.FIELD_STYLES[name]
         if key != self._slice_key:
             self._clear_slices()
             self._slice_key = key
             title = f"{style.title} ({CHANNEL_NAMES[channel]})"
+            # NaN is outside the object or unreached: invisible, or grey "not reached yet" while the front shows.
+            nan = {"nan_color": NOT_REACHED_COLOUR, "nan_opacity": NOT_REACHED_OPACITY} if front.enabled else {
+                "nan_opacity": 0.0}
             for axis in range(3):
                 data = layers.slice_dataset(result, values, axis, indices[axis])
                 actor = self.plotter.add_mesh(
-                    data, scalars="field", cmap=style.cmap, log_scale=style.log_scale, clim=clim, nan_opacity=0.0,
+                    data, scalars="field", cmap=style.cmap, log_scale=style.log_scale, clim=clim, **nan,
                     name=f"slice-{axis}", render=False, reset_camera=False, pickable=True, lighting=False,
                     scalar_bar_args={"title": title, "vertical": False, "position_x": 0.25, "position_y": 0.03,
                                      "height": 0.06, "width": 0.5, "title_font_size": 14, "label_font_size": 12,
@@ -321,6 +347,63 @@ class SceneRenderer:
             # only their opacity can be set).
             widget.GetEdgesProperty().SetOpacity(0.3)
             self._plane_widgets.append(widget)
+
+    # -- shortest-path front -------------------------------------------------------------------------------------
+    def front_surface(self) -> pv.PolyData | None:
+        """The isosurface D = t shown now (None while the front is off)."""
+        return self._front_surface if self._front_actor is not None else None
+
+    def _on_front_depth(self, *_: Any) -> None:
+        result = self.state.result
+        if result is None:
+            return
+        if self._slice_data:
+            self._update_slices(result, force_values=True)
+        self._update_front(result)
+        if not self._render_pending:  # a new result's render is on its way and will show this too
+            self._render()
+
+    def _update_front(self, result: SceneResult) -> None:
+        front = self.state.front
+        if not front.enabled:
+            self._clear_front()
+            return
+        channel = self.state.front_channel
+        # Play redraws many times a second: on a big grid it contours every second voxel until it stops.
+        step = 2 if front.playing and result.grid.occupancy.size > layers.FRONT_SUBSAMPLE_VOXELS else 1
+        key = (id(result), channel, step, float(front.depth))
+        if key == self._front_key and self._front_actor is not None:
+            return
+        cached = self._front_image
+        if cached is None or cached[0] is not result or cached[1] != channel or cached[2] != step:
+            cached = (result, channel, step, layers.front_image(result, channel, subsample=step))
+            self._front_image = cached
+        surface = layers.front_surface(cached[3], front.depth)
+        self._front_key = key
+        self._front_surface = surface
+        if self._front_actor is None:
+            # An actor of its own rather than add_mesh, which refuses the empty surface of t = 0.
+            mapper = pv.DataSetMapper(surface)
+            mapper.scalar_visibility = False
+            actor = pv.Actor(mapper=mapper)
+            actor.prop.color = FRONT_COLOUR
+            actor.prop.opacity = FRONT_OPACITY
+            actor.prop.specular = 0.3
+            actor.prop.interpolation = "gouraud"
+            actor.SetPickable(False)
+            self.plotter.add_actor(actor, name="front", reset_camera=False, render=False, pickable=False)
+            self._front_actor = actor
+        else:
+            self._front_actor.mapper.SetInputData(surface)
+        self._front_actor.SetVisibility(surface.n_points > 0)
+
+    def _clear_front(self) -> None:
+        if self._front_actor is not None:
+            self.plotter.remove_actor(self._front_actor, render=False)
+        self._front_actor = None
+        self._front_surface = None
+        self._front_key = None
+        self._front_image = None
 
     # -- seeds, light and path -----------------------------------------------------------------------------------
     def _update_seeds(self, *, render: bool) -> None:
