@@ -9,9 +9,14 @@ import argparse
 import re
 import sys
 from collections.abc import Sequence
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from sss_core.errors import SSSInputError
+
+if TYPE_CHECKING:
+    from sss_core.camera import Camera
+    from sss_core.mesh import Mesh
+    from sss_core.pipeline import SceneSettings
 
 EXIT_BAD_INPUT = 2
 
@@ -76,7 +81,7 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
     view.add_argument("--exposure", type=float, default=0.0, help="stops: the image is scaled by 2**exposure")
 
 
-def settings_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+def settings_from_args(args: argparse.Namespace) -> SceneSettings:
     """SceneSettings from parsed scene options."""
     from sss_core.light import Light
     from sss_core.material import MaterialSpec
@@ -93,7 +98,7 @@ def settings_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def
     )
 
 
-def camera_from_args(args: argparse.Namespace, mesh):  # type: ignore[no-untyped-def]
+def camera_from_args(args: argparse.Namespace, mesh: Mesh) -> Camera:
     """The camera the options describe, framing ``mesh``."""
     from sss_core.camera import default_camera
 
