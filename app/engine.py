@@ -48,7 +48,35 @@ ErrorCallback = Callable[[str, SceneSettings, int], None]
 BusyCallback = Callable[[bool], None]
 
 
-class Engine:
+class _OneSlotWorker:
+    """What both workers share: one waiting request at most, one running, and a condition guarding both.
+
+    Subclasses set ``_condition``, ``_pending`` and ``_running``.
+    """
+
+    _condition: threading.Condition
+    _pending: tuple[Any, int] | None
+    _running: bool
+
+    @property
+    def idle(self) -> bool:
+        """True when nothing is running or waiting."""
+        with self._condition:
+            return self._pending is None and not self._running
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until nothing runs or waits (for scripts and tests); False on timeout."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self._condition:
+            while self._pending is not None or self._running:
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
+                    return False
+                self._condition.wait(left)
+            return True
+
+
+class Engine(_OneSlotWorker):
     """A single background worker around one pipeline.
 
     Parameters
@@ -100,23 +128,6 @@ class Engine:
             self._pending = (settings, self._ticket)
             self._condition.notify()
             return self._ticket
-
-    @property
-    def idle(self) -> bool:
-        """True when nothing is running or waiting."""
-        with self._condition:
-            return self._pending is None and not self._running
-
-    def wait_idle(self, timeout: float | None = None) -> bool:
-        """Block until the engine is idle (for scripts and tests); False on timeout."""
-        deadline = None if timeout is None else time.monotonic() + timeout
-        with self._condition:
-            while self._pending is not None or self._running:
-                left = None if deadline is None else deadline - time.monotonic()
-                if left is not None and left <= 0:
-                    return False
-                self._condition.wait(left)
-            return True
 
     def close(self) -> None:
         """Stop taking requests and wait for the current computation to finish."""
@@ -185,7 +196,7 @@ class ComparisonCancelled(BaseException):
     """
 
 
-class ComparisonRunner:
+class ComparisonRunner(_OneSlotWorker):
     """Runs :func:`sss_core.compare.compare` on one background thread, one request at a time.
 
     Qt-free, like :class:`Engine`: every callback runs *on the worker thread*
@@ -266,22 +277,6 @@ class ComparisonRunner:
             self._condition.notify_all()
         if dropped is not None:
             self._on_cancelled(dropped)
-
-    @property
-    def idle(self) -> bool:
-        with self._condition:
-            return self._pending is None and not self._running
-
-    def wait_idle(self, timeout: float | None = None) -> bool:
-        """Block until nothing runs or waits (for scripts and tests); False on timeout."""
-        deadline = None if timeout is None else time.monotonic() + timeout
-        with self._condition:
-            while self._pending is not None or self._running:
-                left = None if deadline is None else deadline - time.monotonic()
-                if left is not None and left <= 0:
-                    return False
-                self._condition.wait(left)
-            return True
 
     def close(self) -> None:
         """Cancel what runs, take no more requests; does not wait for a method that never reports progress."""
