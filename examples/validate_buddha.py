@@ -32,9 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from sss_core.camera import Camera
-from sss_core.data import find_large_model, load_bunny
+from sss_core.data import find_large_model, load_bunny, load_model
 from sss_core.light import Light
-from sss_core.mesh import Mesh, load_mesh
+from sss_core.mesh import Mesh
 from sss_core.metrics import comparison_metrics
 from sss_core.pipeline import Pipeline, SceneSettings
 from sss_core.radiance import tone_map
@@ -47,9 +47,7 @@ def validation_mesh() -> Mesh:
     if path is None:
         print("buddha.ply is not in the shared data folder (set SSS_DATA_DIR); using the Stanford Bunny.")
         return load_bunny()
-    mesh = load_mesh(path)
-    # The scan is y-up like the bunny; the project's scenes are z-up: (x, y, z) -> (x, -z, y).
-    return Mesh(mesh.vertices[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0]), mesh.faces, "buddha")
+    return load_model("buddha")  # turned z-up like the bunny
 
 
 def front_camera(mesh: Mesh, view_angle: float = 30.0) -> Camera:

@@ -43,10 +43,22 @@ def load_bunny() -> Mesh:
     path = bunny_path()
     if not path.is_file():
         raise SSSInputError(f"pymeshlab's bundled bunny is missing at '{path}'; reinstall pymeshlab.")
-    mesh = load_mesh(path)
-    # The scan is y-up; the project's scenes are z-up: (x, y, z) -> (x, -z, y), a proper rotation.
-    vertices = mesh.vertices[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0])
-    return Mesh(vertices, mesh.faces, "bunny")
+    return y_up_to_z_up(load_mesh(path), "bunny")
+
+
+def y_up_to_z_up(mesh: Mesh, name: str) -> Mesh:
+    """Turn a y-up scan (the Stanford models) z-up, as the project's scenes are: (x, y, z) -> (x, -z, y).
+
+    A proper rotation, so the faces keep their orientation.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_box, y_up_to_z_up
+    >>> turned = y_up_to_z_up(load_box(size=(1.0, 3.0, 2.0)), "box")
+    >>> [round(float(side), 6) for side in turned.bounds[1] - turned.bounds[0]]
+    [1.0, 2.0, 3.0]
+    """
+    return Mesh(mesh.vertices[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0]), mesh.faces, name, mesh.notes)
 
 
 def _merge_vertices(vertices: NDArray[np.float64], faces: NDArray[np.int64], name: str) -> Mesh:
@@ -200,8 +212,7 @@ def load_model(name_or_path: str) -> Mesh:
                 f"The model '{name_or_path}' is not on this machine; put {name_or_path}.ply in a folder and set "
                 "SSS_DATA_DIR to it, or give the path of the mesh file."
             )
-        mesh = load_mesh(path)
-        return Mesh(mesh.vertices, mesh.faces, name_or_path)
+        return y_up_to_z_up(load_mesh(path), name_or_path)
     if os.path.exists(name_or_path) or os.sep in name_or_path or "." in name_or_path:
         return load_mesh(name_or_path)
     raise SSSInputError(
