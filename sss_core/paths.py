@@ -113,6 +113,9 @@ def _solve_buckets(
     """
     inv_delta = 1.0 / delta
     mask = n_buckets - 1
+    for i in range(state.shape[0]):
+        if state[i] == 0:
+            dist[i] = -np.inf
     head = np.full(n_buckets, -1, dtype=np.int64)
     entry_node = np.empty(max(1024, 2 * seed_index.shape[0] + state.shape[0] // 8), dtype=np.int64)
     entry_next = np.empty_like(entry_node)
@@ -179,8 +182,8 @@ def _solve_buckets(
             kp = kappa[p]
             for k in range(steps.shape[0]):
                 q = p + steps[k]
-                if state[q] != 1:
-                    continue
+                # No state check: empty voxels hold -inf and settled ones their final value, so the
+                # comparison below rejects both; one load fewer per edge is about a fifth of the solve.
                 if homogeneous:
                     nd = d + weights[k]
                 else:
@@ -200,6 +203,9 @@ def _solve_buckets(
         if live == 0 and next_seed >= n_seeds:
             break
         current += 1
+    for i in range(state.shape[0]):
+        if state[i] == 0:
+            dist[i] = np.inf
 
 
 @numba.njit(cache=True, nogil=True)
