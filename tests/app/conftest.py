@@ -43,14 +43,13 @@ def small_settings():  # type: ignore[no-untyped-def]
     return replace(default_settings(24), **SMALL)
 
 
-@pytest.fixture
-def window(qtbot, small_settings) -> Iterator[object]:  # type: ignore[no-untyped-def]
-    """The main window on a small sphere, shown, with its first result in."""
+def open_window(qtbot, settings, **kwargs) -> Iterator[object]:  # type: ignore[no-untyped-def]
+    """Show the main window on ``settings``, wait for its first result, yield it, close it (for fixtures)."""
     if not HAS_WINDOW:
         pytest.skip("no X display and no Xvfb to run the window on")
     from app.main_window import MainWindow
 
-    win = MainWindow(small_settings)
+    win = MainWindow(settings, **kwargs)
     qtbot.addWidget(win)
     win.resize(1000, 700)
     win.show()
@@ -58,6 +57,12 @@ def window(qtbot, small_settings) -> Iterator[object]:  # type: ignore[no-untype
     assert win.wait_for_result(120)
     yield win
     win.close()
+
+
+@pytest.fixture
+def window(qtbot, small_settings) -> Iterator[object]:  # type: ignore[no-untyped-def]
+    """The main window on a small sphere, shown, with its first result in."""
+    yield from open_window(qtbot, small_settings)
 
 
 def settle(win, timeout_s: float = 60.0) -> None:  # type: ignore[no-untyped-def]

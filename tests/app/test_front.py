@@ -10,7 +10,7 @@ import pytest
 
 from sss_core.pipeline import Pipeline
 
-from .conftest import HAS_WINDOW, needs_window, settle
+from .conftest import needs_window, open_window, settle
 
 pytestmark = needs_window
 
@@ -23,18 +23,7 @@ def pipeline():  # type: ignore[no-untyped-def]
 @pytest.fixture
 def window(qtbot, small_settings, pipeline):  # type: ignore[no-untyped-def]
     """The main window on a 20-voxel sphere with a 64-pixel shadow map (the front needs no more)."""
-    if not HAS_WINDOW:
-        pytest.skip("no X display and no Xvfb to run the window on")
-    from app.main_window import MainWindow
-
-    win = MainWindow(replace(small_settings, resolution=20, shadow_map_resolution=64), pipeline=pipeline)
-    qtbot.addWidget(win)
-    win.resize(1000, 700)
-    win.show()
-    qtbot.waitExposed(win)
-    assert win.wait_for_result(120)
-    yield win
-    win.close()
+    yield from open_window(qtbot, replace(small_settings, resolution=20, shadow_map_resolution=64), pipeline=pipeline)
 
 
 def reached_percent(win) -> float:  # type: ignore[no-untyped-def]
