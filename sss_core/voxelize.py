@@ -73,8 +73,15 @@ class VoxelGrid:
         return np.clip(ijk, 0, np.asarray(self.shape) - 1)
 
 
-def grid_for_mesh(mesh: Mesh, resolution: int) -> tuple[NDArray[np.float64], float, tuple[int, int, int]]:
-    """Origin, voxel size and shape of the padded grid for a mesh at a resolution."""
+def grid_for_mesh(
+    mesh: Mesh, resolution: int, *, voxel_size: float | None = None
+) -> tuple[NDArray[np.float64], float, tuple[int, int, int]]:
+    """Origin, voxel size and shape of the padded grid for a mesh at a resolution.
+
+    ``voxel_size`` (mm), when given, replaces longest side / ``resolution``: an
+    animation keeps its rest pose's voxel size on every frame, so the grid's
+    shape follows the deformed mesh's bounding box instead.
+    """
     if not isinstance(resolution, (int, np.integer)) or not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
         raise SSSInputError(
             f"The resolution must be a whole number from {MIN_RESOLUTION} to {MAX_RESOLUTION} voxels along the "
@@ -82,7 +89,17 @@ def grid_for_mesh(mesh: Mesh, resolution: int) -> tuple[NDArray[np.float64], flo
         )
     lower, upper = mesh.bounds
     extent = upper - lower
-    h = float(extent.max()) / int(resolution)
+    if voxel_size is None:
+        h = float(extent.max()) / int(resolution)
+    elif not np.isfinite(voxel_size) or voxel_size <= 0:
+        raise SSSInputError(f"The voxel size must be a positive number of millimetres; got {voxel_size}.")
+    else:
+        h = float(voxel_size)
+        if float(extent.max()) / h > 2 * MAX_RESOLUTION:
+            raise SSSInputError(
+                f"A voxel size of {h:.4g} mm puts {float(extent.max()) / h:.0f} voxels along the longest side of "
+                f"'{mesh.name}', more than {2 * MAX_RESOLUTION}; use larger voxels or a smaller deformation."
+            )
     counts = np.maximum(np.ceil(extent / h - 1e-9).astype(np.int64), 1) + 2
     centre = (lower + upper) / 2.0
     origin = centre - (counts - 1) / 2.0 * h
@@ -131,7 +148,9 @@ def _parity_along(scene: object, origin: NDArray[np.float64], h: float, shape: t
     return np.transpose(inside, order)
 
 
-def solid_voxelize(mesh: Mesh, *, resolution: int = 128, method: VoxelizeMethod = "parity") -> VoxelGrid:
+def solid_voxelize(
+    mesh: Mesh, *, resolution: int = 128, method: VoxelizeMethod = "parity", voxel_size: float | None = None
+) -> VoxelGrid:
     """Voxelize a closed mesh as a solid.
 
     Parameters
@@ -142,6 +161,9 @@ def solid_voxelize(mesh: Mesh, *, resolution: int = 128, method: VoxelizeMethod 
         Voxels along the longest bounding-box side, 8 to 512.
     method : {"parity", "occupancy"}, default: "parity"
         See the module documentation.
+    voxel_size : float, optional
+        The voxel size in mm instead of longest side / ``resolution`` (see
+        :func:`grid_for_mesh`); an animation passes its rest pose's.
 
     Examples
     --------
@@ -151,7 +173,7 @@ def solid_voxelize(mesh: Mesh, *, resolution: int = 128, method: VoxelizeMethod 
     >>> grid.shape, grid.n_occupied
     ((10, 10, 10), 512)
     """
-    origin, h, shape = grid_for_mesh(mesh, resolution)
+    origin, h, shape = grid_for_mesh(mesh, resolution, voxel_size=voxel_size)
     scene = _raycasting_scene(mesh)
     if method == "parity":
         votes = sum(_parity_along(scene, origin, h, shape, axis).astype(np.uint8) for axis in range(3))
