@@ -18,6 +18,7 @@ The attenuation κ put on graph edges has two modes:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -184,13 +185,31 @@ def _value_noise(points: NDArray[np.float64], *, scale_mm: float, seed: int) -> 
     return total / norm
 
 
-def build_material(grid: VoxelGrid, spec: MaterialSpec) -> MaterialField:
+def build_material(
+    grid: VoxelGrid,
+    spec: MaterialSpec,
+    *,
+    rest_position: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None = None,
+) -> MaterialField:
     """Per-voxel σs' and σa for a grid.
 
     ``layered`` puts ``primary`` in a skin of ``scale_mm / 3`` mm around the top
     (+z) of the object and ``secondary`` below it; ``veined`` threads veins of
     ``secondary`` through ``primary`` where smooth noise of feature size
     ``scale_mm`` crosses zero.
+
+    Parameters
+    ----------
+    grid : VoxelGrid
+        The occupied voxels to fill.
+    spec : MaterialSpec
+        What to fill them with.
+    rest_position : callable, optional
+        For an object that moves: maps ``(k, 3)`` points in mm (voxel centres
+        of this grid, the deformed pose) to where they are in the rest pose.
+        A heterogeneous material is evaluated there, so its layers and veins
+        move with the object; presets do not depend on position. Without it
+        the material is evaluated where the voxels are.
 
     Examples
     --------
@@ -202,6 +221,13 @@ def build_material(grid: VoxelGrid, spec: MaterialSpec) -> MaterialField:
     >>> field = build_material(grid, MaterialSpec.parse("marble"))
     >>> field.sigma_a.shape
     (18, 18, 18, 3)
+
+    A material moved 5 mm along x is the rest material 5 mm back:
+
+    >>> veined = MaterialSpec.parse("veined")
+    >>> moved = build_material(grid, veined, rest_position=lambda points: points - [5.0, 0.0, 0.0])
+    >>> bool((moved.sigma_a != build_material(grid, veined).sigma_a).any())
+    True
     """
     occupied = grid.occupancy
     shape = (*grid.shape, 3)
@@ -215,6 +241,14 @@ def build_material(grid: VoxelGrid, spec: MaterialSpec) -> MaterialField:
     s2, a2 = _preset_arrays(spec.secondary)
     index = np.flatnonzero(occupied)
     centres = grid.centres(index)
+    if rest_position is not None:
+        rest = np.asarray(rest_position(centres), dtype=np.float64)
+        if rest.shape != centres.shape or not np.all(np.isfinite(rest)):
+            raise SSSInputError(
+                f"The rest-position map must give finite (k, 3) points for the {len(centres)} voxel centres; "
+                f"got an array of shape {rest.shape}."
+            )
+        centres = rest
     if spec.kind == "layered":
         top = centres[:, 2].max()
         weight = np.clip((top - centres[:, 2]) / (spec.scale_mm / 3.0) - 1.0, 0.0, 1.0)

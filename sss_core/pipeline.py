@@ -14,6 +14,11 @@ Stages and what each depends on::
 
 Moving the light re-runs shadow, seeds, solve and shade; changing the material
 re-runs material, kappa, medium, solve and shade; light colour only shade.
+
+An object that moves registers each frame with :meth:`Pipeline.set_mesh`
+(``in_mm=True``, the rest pose's voxel size and the map back to the rest pose,
+see :mod:`sss_core.animation`): every registration is a new mesh, so every
+stage from ``mesh`` on runs again for the frame.
 """
 
 from __future__ import annotations
@@ -137,6 +142,17 @@ class SceneResult:
         }
 
 
+@dataclass(frozen=True, eq=False)
+class _RegisteredMesh:
+    """An in-memory mesh given to :meth:`Pipeline.set_mesh`, with how to use it."""
+
+    mesh: Mesh
+    number: int
+    in_mm: bool
+    voxel_size: float | None
+    rest_position: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None
+
+
 def _light_geometry(light: Light, map_resolution: int) -> tuple[Any, ...]:
     where = tuple(light.direction) if light.kind == "directional" else tuple(light.position)
     return (light.kind, where, map_resolution)
@@ -161,12 +177,45 @@ class Pipeline:
         self._load = mesh_loader
         self._keys: dict[str, Any] = {}
         self._values: dict[str, Any] = {}
-        self._meshes: dict[str, Mesh] = {}
+        self._meshes: dict[str, _RegisteredMesh] = {}
+        self._registrations = 0
         self._should_stop: Callable[[str], bool] | None = None
 
-    def set_mesh(self, name: str, mesh: Mesh) -> None:
-        """Register an in-memory mesh (a deformed or edited one) to use as ``model=name``."""
-        self._meshes[name] = mesh
+    def set_mesh(
+        self,
+        name: str,
+        mesh: Mesh,
+        *,
+        in_mm: bool = False,
+        voxel_size: float | None = None,
+        rest_position: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None = None,
+    ) -> None:
+        """Register an in-memory mesh (a deformed or edited one) to use as ``model=name``.
+
+        Parameters
+        ----------
+        name : str
+            The model name that selects it in :class:`SceneSettings`.
+        mesh : Mesh
+            The surface. It is checked (and repaired) like a loaded one.
+        in_mm : bool, default: False
+            The mesh is already in millimetres where it should be: it is
+            neither scaled nor moved, and ``size_mm`` / ``mm_per_unit`` do
+            not apply to it (an animation frame, deformed around its rest
+            pose).
+        voxel_size : float, optional
+            The grid's voxel size in mm instead of longest side /
+            ``resolution`` (an animation keeps its rest pose's on every frame).
+        rest_position : callable, optional
+            Maps ``(k, 3)`` points of this mesh's space (mm) to the rest pose,
+            where heterogeneous materials are evaluated
+            (:func:`~sss_core.material.build_material`).
+
+        Every call counts as a new mesh: the stages from ``mesh`` on run
+        again at the next update that uses ``name``.
+        """
+        self._registrations += 1
+        self._meshes[name] = _RegisteredMesh(mesh, self._registrations, in_mm, voxel_size, rest_position)
         self._keys.pop("mesh", None)
 
     def _stage(self, name: str, key: Any, compute: Callable[[], Any], timings: dict[str, float], ran: list[str]) -> Any:
@@ -197,23 +246,32 @@ class Pipeline:
     def _update(self, settings: SceneSettings) -> SceneResult:
         timings: dict[str, float] = {}
         ran: list[str] = []
-        mesh_key = (settings.model, id(self._meshes.get(settings.model)), settings.size_mm, settings.mm_per_unit)
+        registered = self._meshes.get(settings.model)
+        # A registration's number, not id(): a replaced mesh may be freed and its id reused by the next frame.
+        mesh_key = (settings.model, registered.number if registered else None, settings.size_mm, settings.mm_per_unit)
 
         def make_mesh() -> tuple[Mesh, Any]:
-            raw = self._meshes.get(settings.model) or self._load(settings.model)
-            mesh = scale_to_mm(check_and_repair(raw), size_mm=settings.size_mm, mm_per_unit=settings.mm_per_unit)
+            raw = registered.mesh if registered else self._load(settings.model)
+            mesh = check_and_repair(raw)
+            if not (registered and registered.in_mm):
+                mesh = scale_to_mm(mesh, size_mm=settings.size_mm, mm_per_unit=settings.mm_per_unit)
             return mesh, _raycasting_scene(mesh)
 
         mesh, ray_scene = self._stage("mesh", mesh_key, make_mesh, timings, ran)
-        grid_key = (mesh_key, settings.resolution, settings.voxelize_method)
+        voxel_size = registered.voxel_size if registered else None
+        grid_key = (mesh_key, settings.resolution, settings.voxelize_method, voxel_size)
         grid: VoxelGrid = self._stage(
             "grid", grid_key,
-            lambda: solid_voxelize(mesh, resolution=settings.resolution, method=settings.voxelize_method),
+            lambda: solid_voxelize(mesh, resolution=settings.resolution, method=settings.voxelize_method,
+                                   voxel_size=voxel_size),
             timings, ran,
         )
         material_key = (grid_key, settings.material)
         spec = MaterialSpec.parse(settings.material)
-        material: MaterialField = self._stage("material", material_key, lambda: build_material(grid, spec), timings, ran)
+        rest_position = registered.rest_position if registered else None
+        material: MaterialField = self._stage(
+            "material", material_key, lambda: build_material(grid, spec, rest_position=rest_position), timings, ran
+        )
         kappa_key = (material_key, settings.coefficient_mode)
         kappa = self._stage(
             "kappa", kappa_key, lambda: attenuation_field(material, mode=settings.coefficient_mode), timings, ran
