@@ -1,13 +1,29 @@
-"""Solid voxelization of a closed mesh with Open3D ray casting.
+"""Solid voxelization of a closed mesh: scan conversion, or Open3D ray casting.
 
 The grid has ``resolution`` voxels along the mesh's longest side plus one empty
 voxel of padding on every side; a voxel is occupied when its centre is inside
-the mesh. Two ways are offered:
+the mesh. Three ways are offered:
 
-``parity`` (default)
-    One ray along each grid column in each of the three axis directions. Along
-    a column, a voxel centre is inside when an odd number of surface crossings
-    lie before it. The three axis votes are combined by majority, which removes
+``scan`` (default)
+    Exact parity by scan conversion, in one numba pass over the triangles. For
+    every triangle, the grid columns along z whose centre line (x_i, y_j)
+    crosses it are found from its three edge functions in the xy plane, and the
+    crossing height z toggles the first voxel centre at or above it; a running
+    XOR up each column then marks the centres with an odd number of crossings
+    below them. Each edge function is evaluated in one canonical vertex order
+    (lower vertex index first) and negated for the other triangle, so the two
+    triangles sharing an edge always see a column on opposite sides of it; a
+    column exactly on an edge or vertex is placed by simulation of simplicity
+    (as if moved by (ε, ε²)), so it crosses exactly one triangle of a closed
+    surface there, or two at a silhouette fold (no change). Along a column the
+    parity of a closed mesh is then exact up to float64 rounding of the
+    crossing height (centres within ~1e-12 voxel of the surface). Cost is
+    about one triangle setup per face plus one XOR per voxel of the columns
+    the mesh covers: a few ms at R = 128.
+``parity``
+    Open3D: one float32 ray along each grid column in each of the three axis
+    directions. Along a column, a voxel centre is inside when an odd number of
+    surface crossings lie before it. The three axis votes are combined by majority, which removes
     the stray columns a ray grazing an edge or vertex would otherwise leave.
     About ``3 R²`` rays.
 ``occupancy``
@@ -20,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -29,7 +46,7 @@ from sss_core.mesh import Mesh
 MIN_RESOLUTION = 8
 MAX_RESOLUTION = 512
 
-VoxelizeMethod = Literal["parity", "occupancy"]
+VoxelizeMethod = Literal["scan", "parity", "occupancy"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,6 +138,123 @@ def _raycasting_scene(mesh: Mesh) -> object:
     return scene
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _edge_side(
+    uv: NDArray[np.float64], p: int, q: int, x: float, y: float
+) -> tuple[float, int]:
+    """Edge function of the directed edge p→q at column (x, y) and its sign with ties broken.
+
+    The value is twice the signed area of (p, q, column) in the xy plane. It is
+    computed with the lower vertex index first and negated otherwise, so both
+    triangles of a shared edge get exactly opposite values. A zero value takes
+    the sign the column would have after a move by (ε, ε²) (simulation of
+    simplicity); 0 only for an edge that projects to a point.
+    """
+    flip = 1
+    if q < p:
+        p, q = q, p
+        flip = -1
+    dx = uv[q, 0] - uv[p, 0]
+    dy = uv[q, 1] - uv[p, 1]
+    value = dx * (y - uv[p, 1]) - dy * (x - uv[p, 0])
+    if value > 0.0:
+        side = 1
+    elif value < 0.0:
+        side = -1
+    elif dy != 0.0:
+        side = -1 if dy > 0.0 else 1
+    elif dx != 0.0:
+        side = 1 if dx > 0.0 else -1
+    else:
+        side = 0
+    return flip * value, flip * side
+
+
+@numba.njit(cache=True, nogil=True)
+def _scan_parity(uvw: NDArray[np.float64], faces: NDArray[np.int64], inside: NDArray[np.uint8]) -> None:
+    """Fill ``inside`` (zeros on entry, ``(nx, ny, nz)``) with the parity of crossings below each centre.
+
+    ``uvw`` holds the vertices in voxel units, voxel (i, j, k)'s centre at (i, j, k).
+    """
+    nx, ny, nz = inside.shape
+    touched = np.zeros((nx, ny), dtype=np.bool_)
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        lo_x = min(uvw[a, 0], uvw[b, 0], uvw[c, 0])
+        hi_x = max(uvw[a, 0], uvw[b, 0], uvw[c, 0])
+        lo_y = min(uvw[a, 1], uvw[b, 1], uvw[c, 1])
+        hi_y = max(uvw[a, 1], uvw[b, 1], uvw[c, 1])
+        # Inclusive bounds: a column on the box's edge may still belong to the triangle by the tie rule.
+        i_lo, i_hi = max(int(np.ceil(lo_x)), 0), min(int(np.floor(hi_x)), nx - 1)
+        j_lo, j_hi = max(int(np.ceil(lo_y)), 0), min(int(np.floor(hi_y)), ny - 1)
+        for i in range(i_lo, i_hi + 1):
+            x = float(i)
+            for j in range(j_lo, j_hi + 1):
+                y = float(j)
+                w_a, s_a = _edge_side(uvw, b, c, x, y)
+                if s_a == 0:
+                    continue
+                w_b, s_b = _edge_side(uvw, c, a, x, y)
+                if s_b != s_a:
+                    continue
+                w_c, s_c = _edge_side(uvw, a, b, x, y)
+                if s_c != s_a:
+                    continue
+                total = w_a + w_b + w_c
+                if total == 0.0:
+                    continue  # only for a triangle with no area in xy, which the signs already exclude
+                z = (w_a * uvw[a, 2] + w_b * uvw[b, 2] + w_c * uvw[c, 2]) / total
+                # The crossing toggles every centre at or above it (as the ray parity does).
+                k = max(int(np.ceil(z)), 0)
+                if k < nz:
+                    inside[i, j, k] ^= 1
+                    touched[i, j] = True
+    for i in range(nx):
+        for j in range(ny):
+            if touched[i, j]:
+                running = np.uint8(0)
+                for k in range(nz):
+                    running ^= inside[i, j, k]
+                    inside[i, j, k] = running
+
+
+def scan_voxelize_occupancy(
+    mesh: Mesh, origin: NDArray[np.float64], voxel_size: float, shape: tuple[int, int, int]
+) -> NDArray[np.bool_]:
+    """Occupancy of the voxel centres of a grid by exact parity scan conversion (see the module doc).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        A closed mesh in mm (its orientation does not matter).
+    origin : numpy.ndarray
+        Centre of voxel ``(0, 0, 0)`` in mm.
+    voxel_size : float
+        Voxel edge length in mm.
+    shape : tuple of int
+        Grid shape ``(nx, ny, nz)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(nx, ny, nz)`` bool, True where the centre has an odd number of surface crossings below it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.data import load_box
+    >>> from sss_core.voxelize import scan_voxelize_occupancy
+    >>> inside = scan_voxelize_occupancy(load_box(), np.full(3, -0.75), 0.5, (4, 4, 4))
+    >>> int(inside.sum()), bool(inside[1:3, 1:3, 1:3].all())
+    (8, True)
+    """
+    # One transform per vertex, so triangles sharing a vertex see bit-identical coordinates.
+    uvw = (np.asarray(mesh.vertices, dtype=np.float64) - np.asarray(origin, dtype=np.float64)) / float(voxel_size)
+    inside = np.zeros(shape, dtype=np.uint8)
+    _scan_parity(np.ascontiguousarray(uvw), np.ascontiguousarray(mesh.faces, dtype=np.int64), inside)
+    return inside.view(np.bool_)
+
+
 def _parity_along(scene: object, origin: NDArray[np.float64], h: float, shape: tuple[int, int, int], axis: int) -> NDArray[np.bool_]:
 
     others = [a for a in range(3) if a != axis]
@@ -149,7 +283,7 @@ def _parity_along(scene: object, origin: NDArray[np.float64], h: float, shape: t
 
 
 def solid_voxelize(
-    mesh: Mesh, *, resolution: int = 128, method: VoxelizeMethod = "parity", voxel_size: float | None = None
+    mesh: Mesh, *, resolution: int = 128, method: VoxelizeMethod = "scan", voxel_size: float | None = None
 ) -> VoxelGrid:
     """Voxelize a closed mesh as a solid.
 
@@ -159,7 +293,7 @@ def solid_voxelize(
         A closed, outward-oriented mesh in mm.
     resolution : int, default: 128
         Voxels along the longest bounding-box side, 8 to 512.
-    method : {"parity", "occupancy"}, default: "parity"
+    method : {"scan", "parity", "occupancy"}, default: "scan"
         See the module documentation.
     voxel_size : float, optional
         The voxel size in mm instead of longest side / ``resolution`` (see
@@ -174,18 +308,20 @@ def solid_voxelize(
     ((10, 10, 10), 512)
     """
     origin, h, shape = grid_for_mesh(mesh, resolution, voxel_size=voxel_size)
-    scene = _raycasting_scene(mesh)
-    if method == "parity":
+    if method == "scan":
+        occupancy = scan_voxelize_occupancy(mesh, origin, h, shape)
+    elif method == "parity":
+        scene = _raycasting_scene(mesh)
         votes = sum(_parity_along(scene, origin, h, shape, axis).astype(np.uint8) for axis in range(3))
         occupancy = np.asarray(votes) >= 2
     elif method == "occupancy":
-
+        scene = _raycasting_scene(mesh)
         ijk = np.indices(shape).reshape(3, -1).T
         centres = (origin + ijk * h).astype(np.float32)
         occ = scene.compute_occupancy(o3d_tensor(centres), nsamples=3)  # type: ignore[attr-defined]
         occupancy = occ.numpy().astype(bool).reshape(shape)
     else:
-        raise SSSInputError(f"Unknown voxelization method '{method}'; use 'parity' or 'occupancy'.")
+        raise SSSInputError(f"Unknown voxelization method '{method}'; use 'scan', 'parity' or 'occupancy'.")
     occupancy[[0, -1], :, :] = False
     occupancy[:, [0, -1], :] = False
     occupancy[:, :, [0, -1]] = False

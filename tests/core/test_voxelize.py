@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from sss_core.data import load_bunny, load_sphere, load_torus
+from sss_core.data import load_box, load_bunny, load_sphere, load_torus
 from sss_core.errors import SSSInputError
-from sss_core.mesh import scale_to_mm
-from sss_core.voxelize import solid_voxelize
+from sss_core.mesh import mesh_from_arrays, scale_to_mm
+from sss_core.voxelize import scan_voxelize_occupancy, solid_voxelize
 
 
 def test_grid_has_padding_and_resolution_along_the_longest_side():
@@ -21,7 +21,7 @@ def test_grid_has_padding_and_resolution_along_the_longest_side():
     assert not grid.occupancy[:, :, [0, -1]].any()
 
 
-@pytest.mark.parametrize("method", ["parity", "occupancy"])
+@pytest.mark.parametrize("method", ["scan", "parity", "occupancy"])
 def test_sphere_voxel_volume_matches_the_mesh(method):
     mesh = scale_to_mm(load_sphere(), size_mm=30.0)
     grid = solid_voxelize(mesh, resolution=48, method=method)
@@ -56,3 +56,55 @@ def test_torus_hole_stays_empty():
 def test_resolution_out_of_range_is_refused(resolution):
     with pytest.raises(SSSInputError, match="resolution must be a whole number from 8 to 512"):
         solid_voxelize(load_sphere(), resolution=resolution)
+
+
+@pytest.mark.parametrize(
+    ("name", "load", "resolution", "most"),
+    [
+        ("bunny", load_bunny, 64, 4),
+        ("sphere", load_sphere, 64, 4),
+        ("torus", load_torus, 64, 4),
+        ("box", load_box, 32, 0),
+        ("box 1x3x2", lambda: load_box(size=(1.0, 3.0, 2.0)), 48, 0),
+    ],
+)
+def test_scan_conversion_matches_open3d_ray_parity(name, load, resolution, most):
+    # Open3D's float32 rays may only disagree where a centre lies within float32 rounding of the surface.
+    mesh = scale_to_mm(load(), size_mm=40.0)
+    scan = solid_voxelize(mesh, resolution=resolution, method="scan")
+    parity = solid_voxelize(mesh, resolution=resolution, method="parity")
+    assert scan.shape == parity.shape
+    assert np.count_nonzero(scan.occupancy != parity.occupancy) <= most, name
+    assert scan.n_occupied > 0
+
+
+def test_scan_columns_through_vertices_and_edges_cross_once():
+    # A 4-unit box whose face grid has a vertex on every column line and an edge through many:
+    # each column must cross the top and the bottom exactly once. The tie rule places a column on
+    # the rim as if moved by (+ε, +ε²), so x = -2 and y = -2 are in and x = +2 and y = +2 out.
+    box = load_box(size=(4.0, 4.0, 4.0), divisions=4)
+    inside = scan_voxelize_occupancy(box, np.array([-3.0, -3.0, -3.5]), 1.0, (7, 7, 8))
+    expected = np.zeros((7, 7, 8), dtype=bool)
+    expected[1:5, 1:5, 2:6] = True  # x, y in -2..1; z centres -1.5..1.5
+    np.testing.assert_array_equal(inside, expected)
+
+
+def test_scan_ignores_the_orientation_of_the_faces():
+    mesh = scale_to_mm(load_torus(), size_mm=30.0)
+    flipped = mesh_from_arrays(mesh.vertices, mesh.faces[:, ::-1], name="flipped")
+    np.testing.assert_array_equal(
+        solid_voxelize(mesh, resolution=40).occupancy, solid_voxelize(flipped, resolution=40).occupancy
+    )
+
+
+def test_scan_keeps_a_given_voxel_size():
+    mesh = scale_to_mm(load_sphere(), size_mm=20.0)
+    grid = solid_voxelize(mesh, resolution=16, voxel_size=0.5)
+    assert grid.voxel_size == 0.5
+    assert grid.shape == (42, 42, 42)
+    assert grid.n_occupied * 0.5**3 == pytest.approx(mesh.volume(), rel=0.03)
+
+
+def test_unknown_voxelization_method_is_refused():
+    with pytest.raises(SSSInputError, match="Unknown voxelization method 'rays'; use 'scan', 'parity' or 'occupancy'"):
+        solid_voxelize(load_sphere(), resolution=16, method="rays")  # type: ignore[arg-type]
