@@ -1,4 +1,4 @@
-"""The ``sss`` command: ``sss render``, ``sss bench`` and ``sss compare``.
+"""The ``sss`` command: ``sss render``, ``sss animate``, ``sss bench`` and ``sss compare``.
 
 Bad input gives one sentence on stderr and exit code 2, never a traceback.
 """
@@ -52,7 +52,8 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     from sss_core.material import COEFFICIENT_MODES
 
     scene = parser.add_argument_group("scene")
-    scene.add_argument("--model", default="bunny", help="bunny, sphere, box, slab, torus, dragon, buddha, armadillo, or a mesh file")
+    scene.add_argument("--model", default="bunny",
+                       help="bunny, sphere, box, slab, torus, blobs, dragon, buddha, armadillo, or a mesh file")
     scene.add_argument("--resolution", type=int, default=128, help="voxels along the longest side (8-512)")
     scene.add_argument("--material", default="marble", help="a preset (marble, skin1, ...) or layered:A+B / veined:A+B")
     scene.add_argument("--coefficients", choices=COEFFICIENT_MODES, default="transport", help="edge attenuation: sigma_tr or sigma_t'")
@@ -136,18 +137,156 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _animation_spec(args: argparse.Namespace) -> Any:
+    """The AnimationSpec that ``sss animate`` options describe; one sentence for a mix that says nothing clear."""
+    from sss_core.animation import AnimationSpec
+
+    if args.sequence is not None:
+        if args.model is not None or args.deform is not None:
+            raise SSSInputError("A sequence brings its own meshes; give --sequence without --model or --deform.")
+        return AnimationSpec(kind="sequence", path=args.sequence, speed=args.speed, amplitude=args.amplitude,
+                             n_frames=args.frames, fps=args.fps)
+    if args.model == "blobs":
+        if args.deform is not None:
+            raise SSSInputError("The blobs move on their own; give --model blobs without --deform.")
+        return AnimationSpec(kind="blobs", speed=args.speed, amplitude=args.amplitude, n_frames=args.frames,
+                             fps=args.fps)
+    if args.deform is None:
+        raise SSSInputError(
+            "Say what moves: --deform twist|bend|squash|wave with a --model, --model blobs, or --sequence FOLDER_OR_PVD."
+        )
+    return AnimationSpec(kind="deform", model=args.model or "bunny", deformer=args.deform, amplitude=args.amplitude,
+                         speed=args.speed, n_frames=args.frames, fps=args.fps)
+
+
+def _animate(args: argparse.Namespace) -> int:
+    import contextlib
+    import time
+
+    from tqdm import tqdm
+
+    from sss_core.animation import Animation, frame_statistics, summarize, update_frame, warm_up
+    from sss_core.io import write_json
+    from sss_core.movie import MovieWriter
+    from sss_core.pipeline import Pipeline
+    from sss_core.render import render_image
+
+    spec = _animation_spec(args)
+    args.model = spec.model if spec.kind == "deform" else spec.kind  # the frames replace it; the material is checked
+    settings = settings_from_args(args)
+    if args.json:
+        from sss_core.io import _check_writable
+
+        _check_writable(args.json, ".json")  # refuse a bad path before minutes of frames
+    # Opened before any frame is computed, so an output it cannot write is refused at once.
+    movie = MovieWriter(args.out, fps=spec.fps) if args.out else None
+    with movie if movie is not None else contextlib.nullcontext():
+        animation = Animation.from_settings(spec, settings)
+        for note in animation.rest_mesh.notes:
+            print(f"note: {note}", file=sys.stderr)
+        camera = camera_from_args(args, animation.framing_box())  # fixed over the animation, framed on the rest pose
+        warm_up(animation, settings)  # so that frame_ms holds no compile time
+        pipeline = Pipeline()
+        frames, render_ms = [], []
+        with tqdm(total=animation.n_frames, file=sys.stderr, unit="frame", disable=None if args.progress else True,
+                  desc=spec.description) as progress:
+            for index in range(animation.n_frames):
+                frame = animation.frame(index)
+                result = update_frame(pipeline, settings, frame)
+                frames.append(frame_statistics(frame, result))
+                if movie is not None:
+                    start = time.perf_counter()
+                    movie.append(render_image(result, camera=camera, width=args.width, height=args.height,
+                                              exposure=args.exposure))
+                    render_ms.append((time.perf_counter() - start) * 1000.0)
+                progress.set_postfix_str(f"{frames[-1].frame_ms:.0f} ms, {frames[-1].components} part(s)")
+                progress.update()
+    figures = summarize(frames)
+    report = {
+        "kind": spec.kind,
+        "model": spec.description if spec.kind != "deform" else spec.model,
+        "deformer": spec.deformer if spec.kind == "deform" else None,
+        "amplitude": animation.deformation.amplitude if animation.deformation else None,
+        "speed": animation.speed,
+        "fps": animation.fps,
+        "resolution": settings.resolution,
+        "voxel_size_mm": animation.rest_mesh.longest_side / settings.resolution,
+        "material": settings.material,
+        **figures,
+        "render_ms": render_ms,
+        "settings": settings.to_dict(),
+    }
+    print(f"{spec.description}: {figures['frames']} frames at resolution {settings.resolution}, full recompute per "
+          f"frame median {figures['median_frame_ms']:.0f} ms (min {figures['min_frame_ms']:.0f}, max "
+          f"{figures['max_frame_ms']:.0f}), components per frame {sorted(set(figures['components']))}")
+    if movie is not None:
+        print(f"  wrote {movie.path}" + ("/" if movie.kind == "png" else ""))
+    if args.json:
+        print(f"  wrote {write_json(report, args.json)}")
+    return 0
+
+
+def _bench_grid(args: argparse.Namespace) -> tuple[list[str], list[int]]:
+    """Models and resolutions of ``sss bench``: --model/--resolution are the one-item forms of --models/--resolutions."""
+    for one, many in (("model", "models"), ("resolution", "resolutions")):
+        if getattr(args, one) is not None and getattr(args, many) is not None:
+            raise SSSInputError(f"Give --{one} or --{many} to sss bench, not both (--{one} X is --{many} X).")
+    models = [m for m in (args.models or args.model or "bunny").split(",") if m]
+    text = args.resolutions or (str(args.resolution) if args.resolution is not None else "64,128")
+    try:
+        resolutions = [int(r) for r in text.split(",")]
+    except ValueError:
+        raise SSSInputError(f"--resolutions must be comma-separated whole numbers such as 64,128; got '{text}'.") from None
+    if not models:
+        raise SSSInputError("--models must name at least one model.")
+    return models, resolutions
+
+
 def _bench(args: argparse.Namespace) -> int:
-    from sss_core.bench import format_table, run_benchmarks
     from sss_core.io import write_json
 
+    models, resolutions = _bench_grid(args)
+    args.model, args.resolution = models[0], resolutions[0]
     base = settings_from_args(args)
-    rows = run_benchmarks(base, models=args.models.split(","), resolutions=[int(r) for r in args.resolutions.split(",")],
-                          repeats=args.repeats, scipy=not args.no_scipy)
+    if args.deform is not None:
+        from dataclasses import replace
+
+        from sss_core.animation import AnimationSpec, benchmark_animation, format_benchmark
+
+        specs = [AnimationSpec(model=model, deformer=args.deform, amplitude=args.amplitude, speed=args.speed,
+                               n_frames=args.frames) for model in models]  # every spec is checked before any run
+        rows = [benchmark_animation(replace(base, resolution=resolution), spec)
+                for spec in specs for resolution in resolutions]
+        print(format_benchmark(rows))
+        if args.json:
+            from sss_core.bench import machine_info
+
+            write_json({"machine": machine_info(), "animations": rows}, args.json)
+            print(f"wrote {args.json}")
+        return 0
+    from sss_core.bench import format_table, run_benchmarks
+
+    rows = run_benchmarks(base, models=models, resolutions=resolutions, repeats=args.repeats, scipy=not args.no_scipy)
     print(format_table(rows))
     if args.json:
         write_json({"machine": rows[0]["machine"] if rows else {}, "results": rows}, args.json)
         print(f"wrote {args.json}")
     return 0
+
+
+def _add_motion_arguments(parser: argparse.ArgumentParser, *, frames_default: int | None) -> None:
+    from sss_core.deform import DEFORMERS
+
+    motion = parser.add_argument_group("motion")
+    motion.add_argument("--deform", choices=tuple(DEFORMERS), default=None,
+                        help="deform the model: " + "; ".join(f"{d.name}: amplitude = {d.amplitude_meaning} "
+                                                              f"(default {d.default_amplitude}, at most "
+                                                              f"{d.max_amplitude})" for d in DEFORMERS.values()))
+    motion.add_argument("--amplitude", type=float, default=None, help="the deformer's amplitude (see --deform)")
+    motion.add_argument("--speed", type=float, default=None,
+                        help="cycles per second of a deformer or the blobs (default: one cycle over the frames)")
+    motion.add_argument("--frames", type=int, default=frames_default,
+                        help=f"number of frames (default {frames_default or 'a sequence: one per file, else 48'})")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -165,14 +304,32 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--json", help="run statistics (.json)")
     render.set_defaults(run=_render)
 
+    animate = commands.add_parser(
+        "animate", help="an object that moves (a deformer, the merging blobs, or mesh files), every frame in full, "
+                        "as a movie")
+    add_scene_arguments(animate)
+    add_camera_arguments(animate)
+    _add_motion_arguments(animate, frames_default=None)
+    animate.add_argument("--sequence", help="a folder of PLY/OBJ/STL/OFF frames (natural order) or a ParaView .pvd")
+    animate.add_argument("--fps", type=float, default=24.0, help="frames per second (default 24)")
+    out = animate.add_argument_group("outputs")
+    out.add_argument("--out", help="X.mp4 (H.264), X.gif, or a folder (ending in /) for PNG frames")
+    out.add_argument("--json", help="per-frame figures (.json): frames, frame_ms, components, ...")
+    out.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar on stderr")
+    # No default model: --model names what a deformer moves, and a sequence brings its own meshes.
+    animate.set_defaults(run=_animate, model=None)
+
     bench = commands.add_parser("bench", help="per-stage timings next to scipy's dijkstra on the same graph")
     add_scene_arguments(bench)
-    bench.add_argument("--models", default="bunny", help="comma-separated models")
-    bench.add_argument("--resolutions", default="64,128", help="comma-separated resolutions")
+    bench.add_argument("--models", default=None, help="comma-separated models (default bunny; --model X is --models X)")
+    bench.add_argument("--resolutions", default=None,
+                       help="comma-separated resolutions (default 64,128; --resolution R is --resolutions R)")
     bench.add_argument("--repeats", type=int, default=5)
     bench.add_argument("--no-scipy", action="store_true", help="skip the scipy baseline")
     bench.add_argument("--json", help="write the figures as JSON")
-    bench.set_defaults(run=_bench)
+    _add_motion_arguments(bench, frames_default=24)
+    # None tells "not given" from the defaults, so --model and --models together can be refused.
+    bench.set_defaults(run=_bench, model=None, resolution=None)
 
     try:
         from sss_core.compare import add_compare_arguments, run_compare

@@ -2,7 +2,9 @@
 
 Everything here works offline. The bunny ships inside the installed pymeshlab
 package; the sphere, box, slab and torus are generated, closed and outward
-oriented. Larger public scans (Dragon, Buddha, Armadillo) are looked up in a
+oriented, and so are the ``blobs``: two metaballs, an implicit surface meshed
+with VTK's flying edges, that merge and split again over a cycle
+(:func:`load_blobs`; ``load_model("blobs")`` is their rest frame, apart). Larger public scans (Dragon, Buddha, Armadillo) are looked up in a
 local folder: ``$SSS_DATA_DIR`` or the ``shared/data`` folder beside the
 checkout.
 """
@@ -18,7 +20,7 @@ from numpy.typing import NDArray
 from sss_core.errors import SSSInputError
 from sss_core.mesh import Mesh, load_mesh, mesh_from_arrays
 
-PROCEDURAL_MODELS = ("sphere", "box", "slab", "torus")
+PROCEDURAL_MODELS = ("sphere", "box", "slab", "torus", "blobs")
 BUILTIN_MODELS = ("bunny", *PROCEDURAL_MODELS)
 LARGE_MODELS = ("dragon", "buddha", "armadillo")
 
@@ -174,6 +176,70 @@ def load_torus(*, major_radius: float = 1.0, minor_radius: float = 0.4, segments
     return mesh_from_arrays(vertices, faces, name="torus")
 
 
+#: The metaballs' field is a sum of two Gaussians exp(-r² / 2) (unit width); the surface is where it is 0.5.
+BLOB_LEVEL = 0.5
+#: Distance between the two centres when furthest apart (phase 0) and closest (phase 0.5), in blob widths.
+#: They join when the distance falls below 2·sqrt(2 ln 4) ≈ 3.33, so the blobs are one for phases 0.19 to 0.81.
+BLOB_DISTANCE_APART = 4.2
+BLOB_DISTANCE_TOGETHER = 1.5
+
+
+def blob_distance(phase: float) -> float:
+    """The distance between the blobs' centres at a phase of their cycle (0 apart, 0.5 together, 1 apart).
+
+    Examples
+    --------
+    >>> from sss_core.data import blob_distance
+    >>> blob_distance(0.0), blob_distance(0.5), blob_distance(1.0)
+    (4.2, 1.5, 4.2)
+    """
+    together = (1.0 - np.cos(2.0 * np.pi * phase)) / 2.0
+    return round(float(BLOB_DISTANCE_APART - (BLOB_DISTANCE_APART - BLOB_DISTANCE_TOGETHER) * together), 12)
+
+
+def load_blobs(*, phase: float = 0.0, spacing: float = 1.0 / 12.0) -> Mesh:
+    """Two metaballs on the x axis at a phase of their cycle: apart at 0, one blob at 0.5, apart again at 1.
+
+    The field exp(-|p - c₁|² / 2) + exp(-|p - c₂|² / 2) is sampled on a fixed
+    box that holds every phase (samples ``spacing`` apart, in blob widths) and
+    its 0.5 level is meshed with VTK's flying edges. The surface is closed and
+    outward; it has two connected parts at phases near 0 and one from about
+    0.19 to 0.81 (:func:`blob_distance`). Units are blob widths; the pipeline
+    scales the mesh to mm like any model.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_blobs
+    >>> from sss_core.mesh import is_closed_and_oriented
+    >>> apart, together = load_blobs(), load_blobs(phase=0.5)
+    >>> is_closed_and_oriented(apart), apart.volume() > 0, together.longest_side < apart.longest_side
+    (True, True, True)
+    """
+    import pyvista as pv
+
+    if not 0.01 <= spacing <= 0.5:
+        raise ValueError(f"spacing must be 0.01 to 0.5 blob widths; got {spacing}.")
+    # Beyond this radius from either centre the field is below the level even with both blobs on top of each other.
+    reach = float(np.sqrt(2.0 * np.log(2.0 / BLOB_LEVEL))) + 3.0 * spacing
+    half = np.array([BLOB_DISTANCE_APART / 2.0 + reach, reach, reach])
+    counts = np.ceil(2.0 * half / spacing).astype(np.int64) + 1
+    origin = -(counts - 1) * spacing / 2.0
+    image = pv.ImageData(dimensions=tuple(int(c) for c in counts), spacing=(spacing,) * 3, origin=tuple(origin))
+    points = np.asarray(image.points)
+    distance = blob_distance(phase)
+    field = np.zeros(len(points))
+    for centre_x in (-distance / 2.0, distance / 2.0):
+        field += np.exp(-((points[:, 0] - centre_x) ** 2 + points[:, 1] ** 2 + points[:, 2] ** 2) / 2.0)
+    image.point_data["field"] = field
+    surface = image.contour([BLOB_LEVEL], scalars="field", method="flying_edges", compute_normals=False,
+                            compute_scalars=False).triangulate()
+    faces = np.asarray(surface.faces).reshape(-1, 4)[:, 1:]
+    mesh = mesh_from_arrays(np.asarray(surface.points, dtype=np.float64), faces, name="blobs")
+    if mesh.volume() < 0:  # flying edges orients by the field's gradient; make the normals point outwards
+        mesh = Mesh(mesh.vertices, mesh.faces[:, ::-1].copy(), mesh.name)
+    return mesh
+
+
 def data_dirs() -> list[Path]:
     """Folders searched for the large scans, in order."""
     dirs = []
@@ -202,7 +268,8 @@ def load_model(name_or_path: str) -> Mesh:
     >>> load_model("torus").name
     'torus'
     """
-    loaders = {"bunny": load_bunny, "sphere": load_sphere, "box": load_box, "slab": load_slab, "torus": load_torus}
+    loaders = {"bunny": load_bunny, "sphere": load_sphere, "box": load_box, "slab": load_slab, "torus": load_torus,
+               "blobs": load_blobs}
     if name_or_path in loaders:
         return loaders[name_or_path]()
     if name_or_path in LARGE_MODELS:
