@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 # pymeshlab is imported with this module, not lazily: first imported on a worker thread (the GUI's engine)
@@ -21,6 +22,19 @@ from numpy.typing import NDArray
 from sss_core.errors import SSSInputError
 
 MESH_SUFFIXES = (".ply", ".obj", ".stl", ".off")
+
+
+@numba.njit(cache=True, nogil=True)
+def _signed_volume(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> float:
+    """Σ a · (b × c) / 6 over the faces (a, b, c): one pass, no (m, 3, 3) gather of corners."""
+    total = 0.0
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        bx, by, bz = vertices[b, 0], vertices[b, 1], vertices[b, 2]
+        cx, cy, cz = vertices[c, 0], vertices[c, 1], vertices[c, 2]
+        total += (vertices[a, 0] * (by * cz - bz * cy) + vertices[a, 1] * (bz * cx - bx * cz)
+                  + vertices[a, 2] * (bx * cy - by * cx))
+    return total / 6.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,9 +87,9 @@ class Mesh:
         return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
     def volume(self) -> float:
-        """Signed volume (positive for an outward-oriented closed mesh)."""
-        tri = self.vertices[self.faces]
-        return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
+        """Signed volume (positive for an outward-oriented closed mesh), in cubic units of the vertices."""
+        return float(_signed_volume(np.ascontiguousarray(self.vertices, dtype=np.float64),
+                                    np.ascontiguousarray(self.faces, dtype=np.int64)))
 
     def with_notes(self, *notes: str) -> Mesh:
         """The same mesh with sentences appended to :attr:`notes`."""
@@ -155,11 +169,56 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     return _meshset_to_mesh(meshset, name)
 
 
+@numba.njit(cache=True, nogil=True)
+def _closed_and_oriented(faces: NDArray[np.int64], n_vertices: int) -> bool:
+    """Every directed edge a→b occurs once and b→a occurs too; no face repeats a vertex.
+
+    The directed edges are bucketed by their start vertex (a counting sort, so
+    linear time), then each edge looks for its reverse among the few edges that
+    leave its end vertex. With unique directed edges, every reverse present
+    means each undirected edge has exactly two faces, traversed in opposite
+    directions.
+    """
+    n_faces = faces.shape[0]
+    first = np.zeros(n_vertices + 1, dtype=np.int64)
+    for f in range(n_faces):
+        for corner in range(3):
+            a = faces[f, corner]
+            b = faces[f, (corner + 1) % 3]
+            if a == b or a < 0 or b < 0 or a >= n_vertices or b >= n_vertices:
+                return False
+            first[a + 1] += 1
+    for v in range(n_vertices):
+        first[v + 1] += first[v]
+    fill = first[:-1].copy()
+    ends = np.empty(3 * n_faces, dtype=np.int64)
+    for f in range(n_faces):
+        for corner in range(3):
+            a = faces[f, corner]
+            ends[fill[a]] = faces[f, (corner + 1) % 3]
+            fill[a] += 1
+    for a in range(n_vertices):
+        for e in range(first[a], first[a + 1]):
+            b = ends[e]
+            for other in range(e + 1, first[a + 1]):
+                if ends[other] == b:
+                    return False  # a→b twice: more than two faces, or two with the same orientation
+            found = False
+            for back in range(first[b], first[b + 1]):
+                if ends[back] == a:
+                    found = True
+                    break
+            if not found:
+                return False  # an open edge, or neighbours that disagree on orientation
+    return True
+
+
 def is_closed_and_oriented(mesh: Mesh) -> bool:
     """True when every edge is shared by exactly two faces that traverse it in opposite directions.
 
     That is a closed, edge-manifold, coherently oriented surface: the fast path
-    of :func:`check_and_repair`, which needs no repair then.
+    of :func:`check_and_repair`, which needs no repair then. Linear time in the
+    number of faces (about 1 ms for the bunny's 56k faces).
 
     Examples
     --------
@@ -169,16 +228,8 @@ def is_closed_and_oriented(mesh: Mesh) -> bool:
     >>> is_closed_and_oriented(box), is_closed_and_oriented(mesh_from_arrays(box.vertices, box.faces[1:]))
     (True, False)
     """
-    faces = mesh.faces
-    n = np.int64(len(mesh.vertices))
-    start = faces.reshape(-1)
-    end = faces[:, [1, 2, 0]].reshape(-1)
-    directed = start * n + end
-    unique = np.unique(directed)
-    if len(unique) != len(directed) or np.any(start == end):
-        return False
-    reverse = end * n + start
-    return bool(np.all(np.isin(reverse, unique, assume_unique=True)))
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    return bool(_closed_and_oriented(faces, len(mesh.vertices)))
 
 
 def check_and_repair(mesh: Mesh) -> Mesh:

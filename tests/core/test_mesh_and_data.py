@@ -123,3 +123,63 @@ def test_the_raw_dragon_scan_is_checked_and_repaired_or_refused():
 
 def test_sphere_volume_is_close_to_analytic():
     assert load_model("sphere").volume() == pytest.approx(4 / 3 * math.pi, rel=0.01)
+
+
+def _closed_and_oriented_by_sorting(faces, n_vertices):
+    """The definition spelled out with numpy set operations: the oracle for the linear-time check."""
+    start, end = faces.reshape(-1), faces[:, [1, 2, 0]].reshape(-1)
+    directed = start * n_vertices + end
+    unique = np.unique(directed)
+    if len(unique) != len(directed) or np.any(start == end):
+        return False
+    return bool(np.all(np.isin(end * n_vertices + start, unique)))
+
+
+def _broken_variants(faces):
+    flipped_one = faces.copy()
+    flipped_one[5] = flipped_one[5, ::-1]
+    degenerate = faces.copy()
+    degenerate[7, 1] = degenerate[7, 0]
+    return {
+        "as is": faces,
+        "shuffled": faces[np.random.default_rng(0).permutation(len(faces))],
+        "corners rotated": np.roll(faces, 1, axis=1),
+        "all flipped": faces[:, ::-1],
+        "a face missing": faces[1:],
+        "one face flipped": flipped_one,
+        "a face twice": np.concatenate([faces, faces[:1]]),
+        "every face twice": np.concatenate([faces, faces]),
+        "plus a reversed copy": np.concatenate([faces, faces[:, ::-1]]),
+        "a repeated corner": degenerate,
+    }
+
+
+@pytest.mark.parametrize("name", ["box", "torus", "sphere"])
+def test_closed_and_oriented_check_agrees_with_its_definition(name):
+    from sss_core.mesh import is_closed_and_oriented
+
+    mesh = load_model(name)
+    answers = {}
+    for variant, faces in _broken_variants(mesh.faces).items():
+        faces = np.ascontiguousarray(faces)
+        answers[variant] = is_closed_and_oriented(mesh_from_arrays(mesh.vertices, faces))
+        assert answers[variant] == _closed_and_oriented_by_sorting(faces, len(mesh.vertices)), variant
+    assert answers["as is"] and answers["shuffled"] and answers["all flipped"]
+    assert not answers["a face missing"] and not answers["one face flipped"] and not answers["every face twice"]
+
+
+def test_two_tetrahedra_sharing_only_an_edge_are_not_edge_manifold():
+    from sss_core.mesh import is_closed_and_oriented
+
+    tetra = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [0, 1, 1]]
+    # The second tetrahedron (0, 1, 4, 5) touches the first along edge 0-1 only: four faces meet there.
+    second = np.array([[0, 4, 1], [0, 1, 5], [0, 5, 4], [1, 4, 5]])
+    assert is_closed_and_oriented(mesh_from_arrays(vertices[:4], tetra))
+    assert not is_closed_and_oriented(mesh_from_arrays(vertices, np.concatenate([tetra, second])))
+
+
+def test_signed_volume_of_a_box_and_its_inverse():
+    box = load_box(size=(2.0, 3.0, 0.5))
+    assert box.volume() == pytest.approx(3.0, rel=1e-12)
+    assert mesh_from_arrays(box.vertices, box.faces[:, ::-1]).volume() == pytest.approx(-3.0, rel=1e-12)
