@@ -246,6 +246,8 @@ def _bench(args: argparse.Namespace) -> int:
     from sss_core.io import write_json
 
     models, resolutions = _bench_grid(args)
+    if args.deform is None and (args.amplitude is not None or args.speed is not None):
+        raise SSSInputError("--amplitude and --speed describe a deformer; give them with --deform.")
     args.model, args.resolution = models[0], resolutions[0]
     base = settings_from_args(args)
     if args.deform is not None:
@@ -278,7 +280,8 @@ def _add_motion_arguments(parser: argparse.ArgumentParser, *, frames_default: in
     from sss_core.deform import DEFORMERS
 
     motion = parser.add_argument_group("motion")
-    motion.add_argument("--deform", choices=tuple(DEFORMERS), default=None,
+    # Checked by AnimationSpec, not argparse: one message for the CLI and the app alike.
+    motion.add_argument("--deform", default=None, metavar="|".join(DEFORMERS),
                         help="deform the model: " + "; ".join(f"{d.name}: amplitude = {d.amplitude_meaning} "
                                                               f"(default {d.default_amplitude}, at most "
                                                               f"{d.max_amplitude})" for d in DEFORMERS.values()))

@@ -122,7 +122,11 @@ def _read_with_pyvista(file: Path) -> Mesh:
         raise SSSInputError(f"The file '{file}' could not be read as a mesh ({str(error).strip() or type(error).__name__}).") from None
     if isinstance(data, pv.MultiBlock):
         data = data.combine()
-    surface = data.extract_surface().triangulate()
+    try:
+        surface = data.extract_surface(pass_pointid=False, pass_cellid=False, algorithm=None)
+    except TypeError:  # PyVista before 0.47 has one algorithm and no keyword for it
+        surface = data.extract_surface(pass_pointid=False, pass_cellid=False)
+    surface = surface.triangulate()
     if surface.n_cells == 0:
         raise SSSInputError(f"The file '{file}' holds no surface; a frame must be a closed mesh.")
     faces = np.asarray(surface.faces).reshape(-1, 4)[:, 1:]
