@@ -398,7 +398,8 @@ def run_animation(animation: Animation, settings: SceneSettings, *,
 
 
 def summarize(frames: list[FrameStatistics]) -> dict[str, Any]:
-    """Per-frame lists and their median, min and max frame time, JSON-ready."""
+    """Per-frame lists (frame time, components, voxels, grid shape, label, each stage's time) and the median,
+    min and max frame time, JSON-ready."""
     times = [f.frame_ms for f in frames]
     stages = sorted({name for f in frames for name in f.timings_ms if name != "total"})
     return {
@@ -412,18 +413,18 @@ def summarize(frames: list[FrameStatistics]) -> dict[str, Any]:
         "grid_shapes": [list(f.grid_shape) for f in frames],
         "labels": [f.label for f in frames],
         "median_stage_ms": {name: statistics.median(f.timings_ms.get(name, 0.0) for f in frames) for name in stages},
+        "stage_ms": {name: [f.timings_ms.get(name, 0.0) for f in frames] for name in stages},
     }
 
 
 def warm_up(animation: Animation, settings: SceneSettings) -> None:
-    """Run the first frame once on a small grid, so that no frame's time includes compiling the kernels.
+    """Run the first frame once, untimed, so that no frame's time includes compiling kernels.
 
-    numba compiles a kernel for the types of its arguments, not their sizes,
-    so a coarse copy of the scene compiles everything the real frames use.
+    numba compiles a kernel once per argument type, and an array's memory
+    layout is part of its type, so the warm-up runs the real scene rather
+    than a coarse copy of it.
     """
-    small = replace(settings, resolution=min(settings.resolution, 12),
-                    shadow_map_resolution=min(settings.shadow_map_resolution, 64))
-    update_frame(Pipeline(), small, animation.frame(0))
+    update_frame(Pipeline(), settings, animation.frame(0))
 
 
 def benchmark_animation(settings: SceneSettings, spec: AnimationSpec) -> dict[str, Any]:
