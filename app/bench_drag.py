@@ -3,9 +3,16 @@
 Opens the explorer's main window (under a private Xvfb when there is no
 display), waits for the first result, then drags the light handle with
 scripted mouse events at 60 Hz for ``--seconds`` seconds, sweeping it across
-the view. It prints the updates per second (results computed *and* drawn
-while the drag lasted), how many requests were dropped as stale, and the mean
-stage timings.
+the view. It prints the new images per second (results computed *and* put on
+screen while the drag lasted), and per image shown, the mean compute time (the
+pipeline's stages) and the mean draw time on the GUI thread, split into
+prepare (updating the actors' data), render (VTK) and compose (Qt composing the
+window and swapping its buffers, from the buffer-swap signal). Compute and
+draw overlap (the engine computes the next result while the GUI draws this
+one), so images per second is about 1 / max(compute, draw) when the two do not
+fight over the CPU. It also prints how many requests were dropped as stale,
+how many results were replaced by a newer one before they were drawn, and the
+load average before and after.
 
 Run: ``python -m app.bench_drag --resolution 64``.
 """
@@ -14,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
@@ -62,13 +70,13 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     iren._mouse_left_button_press(*start_xy)
     if not window.state.dragging:
         raise RuntimeError("The scripted press did not grab the light handle.")
-    frames: list[float] = []
     timings: list[dict[str, float]] = []
-
     maps: set[int] = set()
+    clock = window.renderer.clock
+    completed_before = window.bridge.engine.completed
+    load_before = os.getloadavg()[0]
 
     def seen(result: Any) -> None:
-        frames.append(time.perf_counter())
         timings.append(dict(result.timings_ms))
         maps.add(int(result.settings.shadow_map_resolution))
 
@@ -96,8 +104,12 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     loop.exec()
     timer.stop()
     steps = moves[0]
-    elapsed = time.perf_counter() - t0
-    during = len(frames)
+    t_end = time.perf_counter()
+    elapsed = t_end - t0
+    completed = window.bridge.engine.completed - completed_before
+    accepted = len(timings)
+    shown = [image for image in clock.images if t0 <= image.shown_at <= t_end]
+    during = len(shown)
     iren._mouse_left_button_release()
     window.wait_for_result(60)
     window.state.result_changed.disconnect(seen)
@@ -106,8 +118,16 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
         values = [t[name] for t in timings if name in t]
         if values:
             stages[name] = round(statistics.mean(values), 1)
-    import os
 
+    def mean(values: list[float]) -> float:
+        return round(statistics.mean(values), 1) if values else 0.0
+
+    draw = {
+        "prepare": mean([image.prepare_ms for image in shown]),
+        "render": mean([image.render_ms for image in shown]),
+        "compose": mean([image.compose_ms for image in shown]),
+        "total": mean([image.draw_ms for image in shown]),
+    }
     figures = {
         "resolution": resolution,
         "model": model,
@@ -119,9 +139,15 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
         "seconds": round(elapsed, 2),
         "updates": during,
         "updates_per_second": round(during / elapsed, 2),
+        "results_computed": completed,
+        # Results that arrived while the GUI was still drawing an older one and were replaced before being drawn.
+        "results_not_drawn": max(accepted - during, 0),
         "dropped_requests": window.bridge.engine.dropped,
         "mean_stage_ms": stages,
-        "mean_draw_ms": round(window.renderer.clock.last_draw_ms, 1),
+        "mean_compute_ms": mean([image.compute_ms for image in shown]),
+        "mean_draw_ms": draw["total"],
+        "draw_ms": draw,
+        "load_average_before": round(load_before, 2),
         "load_average_1min": round(os.getloadavg()[0], 2),
         "cpu_count": os.cpu_count(),
     }
@@ -199,11 +225,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(figures))
     else:
-        print(f"{figures['updates_per_second']:.1f} updates/s at resolution {args.resolution} "
-              f"({figures['updates']} images in {figures['seconds']} s of dragging, "
-              f"{figures['input_events']} mouse moves, {figures['dropped_requests']} stale requests dropped)")
-        print(f"mean stage ms: {figures['mean_stage_ms']}, last draw {figures['mean_draw_ms']} ms, "
-              f"load average {figures['load_average_1min']} on {figures['cpu_count']} CPUs")
+        draw = figures["draw_ms"]
+        stages = ", ".join(f"{name} {ms}" for name, ms in figures["mean_stage_ms"].items() if name != "total")
+        print(f"{figures['updates_per_second']:.1f} images/s at resolution {args.resolution} "
+              f"({figures['updates']} new images in {figures['seconds']} s of dragging; "
+              f"{figures['results_computed']} results computed, {figures['results_not_drawn']} replaced before "
+              f"drawn; {figures['input_events']} mouse moves, {figures['dropped_requests']} stale requests dropped)")
+        print(f"per image: compute {figures['mean_compute_ms']} ms ({stages}); draw {draw['total']} ms "
+              f"(prepare {draw['prepare']}, render {draw['render']}, compose {draw['compose']})")
+        print(f"load average {figures['load_average_before']} before, {figures['load_average_1min']} after, "
+              f"on {figures['cpu_count']} CPUs")
     return 0
 
 

@@ -57,6 +57,10 @@ class MainWindow(QtWidgets.QMainWindow):
         self.plotter = QtInteractor(self, auto_update=False, off_screen=False, multi_samples=0)
         self.setCentralWidget(self.plotter.interactor)
         self.renderer = SceneRenderer(self.plotter, self.state, defer=lambda draw: QtCore.QTimer.singleShot(0, draw))
+        # A result is on screen once Qt has composed the window and swapped its buffers (on software OpenGL that
+        # costs as much as VTK's render): the frame clock counts and times it then.
+        self.renderer.clock.reports_swaps = True
+        self.plotter.frameSwapped.connect(self.renderer.frame_shown)
         self.bridge = EngineBridge(self.state, pipeline=pipeline, parent=self)
         #: The last error shown to the person (a non-modal message box, so nothing blocks).
         self.last_error: str | None = None
