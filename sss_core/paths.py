@@ -9,9 +9,15 @@ v on that path, so the light path of any voxel can be traced back to its seed.
 This is exactly Dijkstra from a virtual super-source joined to every seed by an
 edge of weight d_s.
 
-Two exact algorithms are used:
+Three exact algorithms are used:
 
-``buckets`` (default when it applies)
+``parallel`` (default when it applies)
+    The bucket queue below, with the grid cut into one slab per core and the
+    slabs of all channels solved side by side, exchanging what crosses the
+    cuts until nothing changes (see :mod:`sss_core.parallel_buckets`). It
+    needs a short ring of buckets, that is a κ contrast within a channel
+    below about 3, as in every homogeneous material.
+``buckets``
     A bucket queue whose bucket width Δ is just below the lightest edge of the
     graph, h · min κ. Every node whose tentative value lies in the lowest
     non-empty bucket is already final: any other path to it passes an unsettled
@@ -23,7 +29,8 @@ Two exact algorithms are used:
     Dijkstra with a binary heap and lazy deletion. Used when some κ is 0 (Δ
     would be 0) or the edge weights span too many buckets.
 
-Channels are independent and run in parallel.
+With ``buckets`` and ``heap`` the channels are independent and run in
+parallel, one thread each (:mod:`sss_core.serial_solvers`).
 """
 
 from __future__ import annotations
@@ -31,14 +38,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.graph import linear_offsets, stencil
+from sss_core.parallel_buckets import MAX_RING_BUCKETS, best_split_axis, default_workers, slab_owner, solve_slabs
+from sss_core.serial_solvers import solve_channels_serial
 
-Algorithm = Literal["auto", "buckets", "heap"]
+Algorithm = Literal["auto", "parallel", "buckets", "heap"]
 
 #: Beyond this many circular buckets the heap is used instead.
 MAX_BUCKETS = 1 << 22
@@ -56,7 +64,7 @@ class OpticalPaths:
         ``(C, nx, ny, nz)`` int32 linear index of the previous voxel on the
         path; -1 at seeds, empty voxels and unreachable ones.
     algorithm : str
-        "buckets" or "heap".
+        "parallel", "buckets" or "heap".
     """
 
     depth_by_channel: NDArray[np.float64]
@@ -72,253 +80,6 @@ class OpticalPaths:
     def predecessor(self) -> NDArray[np.int32]:
         """Predecessors as ``(nx, ny, nz, C)`` (a view)."""
         return np.moveaxis(self.predecessor_by_channel, 0, -1)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _edge_weights(kappa: NDArray[np.float64], p: np.int64, lengths: NDArray[np.float64],
-                  out: NDArray[np.float64]) -> None:
-    """Per-offset edge weights from a voxel of a homogeneous medium (κ(u) = κ(v))."""
-    for k in range(lengths.shape[0]):
-        out[k] = lengths[k] * kappa[p]
-
-
-@numba.njit(cache=True, nogil=True)
-def _grow_pool(entry_node: NDArray[np.int64], entry_next: NDArray[np.int64],
-               used: np.int64) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Twice the room for bucket entries, keeping the first ``used``."""
-    grown_node = np.empty(2 * entry_node.shape[0], dtype=np.int64)
-    grown_next = np.empty(2 * entry_node.shape[0], dtype=np.int64)
-    grown_node[:used] = entry_node[:used]
-    grown_next[:used] = entry_next[:used]
-    return grown_node, grown_next
-
-
-@numba.njit(cache=True, nogil=True)
-def _solve_buckets(
-    state: NDArray[np.uint8],
-    kappa: NDArray[np.float64],
-    steps: NDArray[np.int64],
-    lengths: NDArray[np.float64],
-    seed_index: NDArray[np.int64],
-    seed_depth: NDArray[np.float64],
-    delta: float,
-    n_buckets: int,
-    homogeneous: bool,
-    dist: NDArray[np.float64],
-    pred: NDArray[np.int32],
-) -> None:
-    """Dial-style bucket queue with width delta <= lightest edge; n_buckets is a power of two.
-
-    state: 0 empty voxel, 1 open, 2 settled (changed in place).
-    """
-    inv_delta = 1.0 / delta
-    mask = n_buckets - 1
-    for i in range(state.shape[0]):
-        if state[i] == 0:
-            dist[i] = -np.inf
-    head = np.full(n_buckets, -1, dtype=np.int64)
-    entry_node = np.empty(max(1024, 2 * seed_index.shape[0] + state.shape[0] // 8), dtype=np.int64)
-    entry_next = np.empty_like(entry_node)
-    used = np.int64(0)
-    live = 0
-    batch = np.empty(4096, dtype=np.int64)
-    weights = np.empty(steps.shape[0])
-    if homogeneous and seed_index.shape[0] > 0:
-        _edge_weights(kappa, seed_index[0], lengths, weights)
-
-    for i in range(seed_index.shape[0]):
-        s = seed_index[i]
-        if seed_depth[i] < dist[s]:
-            dist[s] = seed_depth[i]
-    order = np.argsort(seed_depth)
-    next_seed = 0
-    n_seeds = order.shape[0]
-    current = np.int64(0)
-    if n_seeds > 0:
-        current = np.int64(seed_depth[order[0]] * inv_delta)
-    while next_seed < n_seeds or live > 0:
-        if live == 0:
-            # Nothing queued: jump straight to the next seed's bucket.
-            b = np.int64(seed_depth[order[next_seed]] * inv_delta)
-            if b > current:
-                current = b
-        # Seeds whose value falls in this bucket join now, unless a neighbour already beat them.
-        while next_seed < n_seeds and np.int64(seed_depth[order[next_seed]] * inv_delta) <= current:
-            i = order[next_seed]
-            next_seed += 1
-            s = seed_index[i]
-            if state[s] == 1 and pred[s] == -1 and dist[s] == seed_depth[i]:
-                if used == entry_node.shape[0]:
-                    entry_node, entry_next = _grow_pool(entry_node, entry_next, used)
-                entry_node[used] = s
-                entry_next[used] = head[current & mask]
-                head[current & mask] = used
-                used += 1
-                live += 1
-        # Everything in this bucket is final: take it all, then relax in memory order for locality.
-        slot = current & mask
-        if live > batch.shape[0]:
-            batch = np.empty(2 * live, dtype=np.int64)  # room for every queued entry, so none below
-        m = 0
-        while head[slot] >= 0:
-            e = head[slot]
-            head[slot] = entry_next[e]
-            live -= 1
-            p = entry_node[e]
-            if state[p] != 1:
-                continue
-            state[p] = 2
-            batch[m] = p
-            m += 1
-        if m > 1:
-            batch[:m].sort()
-        for j in range(m):
-            p = batch[j]
-            # Grow the pool here, not in the loop below: a possible reallocation inside the hot loop
-            # keeps numba from hoisting the arrays' data pointers and costs about half the solve.
-            if used + steps.shape[0] > entry_node.shape[0]:
-                entry_node, entry_next = _grow_pool(entry_node, entry_next, used)
-            d = dist[p]
-            kp = kappa[p]
-            for k in range(steps.shape[0]):
-                q = p + steps[k]
-                # No state check: empty voxels hold -inf and settled ones their final value, so the
-                # comparison below rejects both; one load fewer per edge is about a fifth of the solve.
-                if homogeneous:
-                    nd = d + weights[k]
-                else:
-                    nd = d + lengths[k] * (kp + kappa[q]) * 0.5
-                if nd < dist[q]:
-                    dist[q] = nd
-                    pred[q] = p
-                    b = np.int64(nd * inv_delta)
-                    if b <= current:
-                        b = current + 1  # rounding can put a value a hair below the next bucket
-                    target = b & mask
-                    entry_node[used] = q
-                    entry_next[used] = head[target]
-                    head[target] = used
-                    used += 1
-                    live += 1
-        if live == 0 and next_seed >= n_seeds:
-            break
-        current += 1
-    for i in range(state.shape[0]):
-        if state[i] == 0:
-            dist[i] = np.inf
-
-
-@numba.njit(cache=True, nogil=True)
-def _grow_heap(keys: NDArray[np.float64], nodes: NDArray[np.int64],
-               size: np.int64) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    grown_keys = np.empty(2 * keys.shape[0])
-    grown_nodes = np.empty(2 * keys.shape[0], dtype=np.int64)
-    grown_keys[:size] = keys[:size]
-    grown_nodes[:size] = nodes[:size]
-    return grown_keys, grown_nodes
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _sift_up(key: float, node: np.int64, size: np.int64, keys: NDArray[np.float64], nodes: NDArray[np.int64]) -> None:
-    """Insert at position size (the caller guarantees room) and restore the heap order."""
-    c = size
-    while c > 0:
-        parent = (c - 1) >> 1
-        if keys[parent] <= key:
-            break
-        keys[c] = keys[parent]
-        nodes[c] = nodes[parent]
-        c = parent
-    keys[c] = key
-    nodes[c] = node
-
-
-@numba.njit(cache=True, nogil=True)
-def _solve_heap(
-    state: NDArray[np.uint8],
-    kappa: NDArray[np.float64],
-    steps: NDArray[np.int64],
-    lengths: NDArray[np.float64],
-    seed_index: NDArray[np.int64],
-    seed_depth: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    pred: NDArray[np.int32],
-) -> None:
-    """Dijkstra with a binary heap and lazy deletion (any κ >= 0)."""
-    keys = np.empty(max(1024, seed_index.shape[0] + state.shape[0] // 8))
-    nodes = np.empty(keys.shape[0], dtype=np.int64)
-    size = np.int64(0)
-    for i in range(seed_index.shape[0]):
-        s = seed_index[i]
-        if seed_depth[i] < dist[s]:
-            dist[s] = seed_depth[i]
-    for i in range(seed_index.shape[0]):
-        s = seed_index[i]
-        if dist[s] == seed_depth[i]:
-            if size == keys.shape[0]:
-                keys, nodes = _grow_heap(keys, nodes, size)
-            _sift_up(seed_depth[i], s, size, keys, nodes)
-            size += 1
-    while size > 0:
-        d = keys[0]
-        p = nodes[0]
-        size -= 1
-        last_key = keys[size]
-        last_node = nodes[size]
-        c = 0
-        while True:
-            child = 2 * c + 1
-            if child >= size:
-                break
-            if child + 1 < size and keys[child + 1] < keys[child]:
-                child += 1
-            if keys[child] >= last_key:
-                break
-            keys[c] = keys[child]
-            nodes[c] = nodes[child]
-            c = child
-        if size > 0:
-            keys[c] = last_key
-            nodes[c] = last_node
-        if state[p] != 1 or d > dist[p]:
-            continue
-        state[p] = 2
-        if size + steps.shape[0] > keys.shape[0]:
-            keys, nodes = _grow_heap(keys, nodes, size)
-        kp = kappa[p]
-        for k in range(steps.shape[0]):
-            q = p + steps[k]
-            if state[q] != 1:
-                continue
-            nd = d + lengths[k] * (kp + kappa[q]) * 0.5
-            if nd < dist[q]:
-                dist[q] = nd
-                pred[q] = p
-                _sift_up(nd, q, size, keys, nodes)
-                size += 1
-
-
-@numba.njit(cache=True, parallel=True)
-def _solve_channels(
-    occupancy: NDArray[np.uint8],
-    kappa: NDArray[np.float64],
-    steps: NDArray[np.int64],
-    lengths: NDArray[np.float64],
-    seed_index: NDArray[np.int64],
-    seed_depth: NDArray[np.float64],
-    deltas: NDArray[np.float64],
-    n_buckets: NDArray[np.int64],
-    homogeneous: bool,
-    dist: NDArray[np.float64],
-    pred: NDArray[np.int32],
-) -> None:
-    for c in numba.prange(kappa.shape[0]):
-        state = occupancy.copy()
-        if deltas[c] > 0:
-            _solve_buckets(state, kappa[c], steps, lengths, seed_index, seed_depth[c], deltas[c], n_buckets[c],
-                           homogeneous, dist[c], pred[c])
-        else:
-            _solve_heap(state, kappa[c], steps, lengths, seed_index, seed_depth[c], dist[c], pred[c])
 
 
 @dataclass(frozen=True, eq=False)
@@ -344,6 +105,14 @@ class Medium:
         """Number of channels C."""
         return int(self.kappa.shape[0])
 
+    def slab_owners(self, n_slabs: int) -> list[NDArray[np.uint8]]:
+        """The parallel solver's slab of each voxel, for a cut across each axis (made once per slab count)."""
+        cache: dict[int, list[NDArray[np.uint8]]] = self.__dict__.setdefault("_slab_owners", {})
+        if n_slabs not in cache:
+            occupancy = self.occupancy.reshape(self.shape) > 0
+            cache[n_slabs] = [slab_owner(occupancy, axis, n_slabs) for axis in range(3)]
+        return cache[n_slabs]
+
 
 def prepare_medium(
     occupancy: NDArray[np.bool_],
@@ -368,8 +137,8 @@ def prepare_medium(
         raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
     if not np.isfinite(voxel_size) or voxel_size <= 0:
         raise SSSInputError(f"The voxel size must be positive; got {voxel_size}.")
-    if algorithm not in ("auto", "buckets", "heap"):
-        raise SSSInputError(f"Unknown solver algorithm '{algorithm}'; use auto, buckets or heap.")
+    if algorithm not in ("auto", "parallel", "buckets", "heap"):
+        raise SSSInputError(f"Unknown solver algorithm '{algorithm}'; use auto, parallel, buckets or heap.")
     n_channels = kappa.shape[3]
     offsets = stencil(neighbourhood)
     steps = linear_offsets(occupancy.shape, offsets)
@@ -386,12 +155,19 @@ def prepare_medium(
         heaviest = lengths.max() * k_max
         spans = np.divide(heaviest, lightest, out=np.full(n_channels, np.inf), where=lightest > 0)
         fits = (lightest > 0) & (spans + 3 < MAX_BUCKETS)
-        if not fits.all() and algorithm == "buckets":
-            raise SSSInputError("The bucket solver needs every κ > 0 and a moderate κ contrast; use 'heap'.")
+        if not fits.all() and algorithm in ("buckets", "parallel"):
+            raise SSSInputError("The bucket solvers need every κ > 0 and a moderate κ contrast; use 'heap'.")
         if fits.all():
             deltas = lightest * (1.0 - 1e-9)
             n_buckets = (2 ** np.ceil(np.log2(np.floor(heaviest / deltas) + 3))).astype(np.int64)
-            used = "buckets"
+            short_ring = bool(n_buckets.max() <= MAX_RING_BUCKETS)
+            if algorithm == "parallel" and not short_ring:
+                raise SSSInputError(
+                    f"The parallel solver needs a κ contrast within each channel below about "
+                    f"{(MAX_RING_BUCKETS - 3) / np.sqrt(3):.1f}; this medium needs {int(n_buckets.max())} buckets, "
+                    "so use 'buckets'."
+                )
+            used = "parallel" if short_ring and algorithm in ("auto", "parallel") else "buckets"
             homogeneous = bool(np.all(k_min == k_max))
     return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, homogeneous, used)
 
@@ -412,11 +188,27 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
     if not np.all(np.isfinite(seed_depth)):
         raise SSSInputError("Seed depths must be finite; a seed with no light should be left out.")
     size = medium.occupancy.size
-    dist = np.full((n_channels, size), np.inf)
-    pred = np.full((n_channels, size), -1, dtype=np.int32)
-    _solve_channels(medium.occupancy, medium.kappa, medium.steps, medium.lengths, seed_index,
-                    np.ascontiguousarray(seed_depth.T), medium.deltas, medium.n_buckets, medium.homogeneous,
-                    dist, pred)
+    depth_by_seed = np.ascontiguousarray(seed_depth.T)
+    if medium.algorithm == "parallel":
+        # The slab solver fills every entry itself, so there is nothing to initialise here.
+        dist = np.empty((n_channels, size))
+        pred = np.empty((n_channels, size), dtype=np.int32)
+        n_workers = default_workers()
+        owners = medium.slab_owners(n_workers)
+        owner = owners[best_split_axis(medium.shape, owners, seed_index, n_workers)]
+        try:
+            solve_slabs(medium.occupancy, owner, n_workers, medium.kappa, medium.steps, medium.lengths, seed_index,
+                        depth_by_seed, medium.deltas, medium.n_buckets, medium.homogeneous, dist, pred,
+                        n_workers=n_workers)
+        except RuntimeError:  # a shape whose light paths cross the cut too often: one slab is always right
+            solve_slabs(medium.occupancy, np.zeros(size, dtype=np.uint8), 1, medium.kappa, medium.steps,
+                        medium.lengths, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
+                        medium.homogeneous, dist, pred, n_workers=1)
+    else:
+        dist = np.full((n_channels, size), np.inf)
+        pred = np.full((n_channels, size), -1, dtype=np.int32)
+        solve_channels_serial(medium.occupancy, medium.kappa, medium.steps, medium.lengths, seed_index,
+                              depth_by_seed, medium.deltas, medium.n_buckets, medium.homogeneous, dist, pred)
     return OpticalPaths(dist.reshape(n_channels, *medium.shape), pred.reshape(n_channels, *medium.shape),
                         medium.algorithm)
 
@@ -446,7 +238,8 @@ def shortest_optical_paths(
     seed_depth : numpy.ndarray
         ``(k,)`` or ``(k, C)`` initial optical depth −ln(E_s / I) of each seed.
     neighbourhood : {6, 18, 26}, default: 26
-    algorithm : {"auto", "buckets", "heap"}, default: "auto"
+    algorithm : {"auto", "parallel", "buckets", "heap"}, default: "auto"
+        "auto" takes the first that applies of parallel, buckets and heap.
 
     Examples
     --------

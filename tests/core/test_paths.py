@@ -8,7 +8,8 @@ from scipy.sparse.csgraph import dijkstra
 
 from sss_core.errors import SSSInputError
 from sss_core.graph import scipy_graph, stencil
-from sss_core.paths import shortest_optical_paths, trace_path
+from sss_core.parallel_buckets import MAX_PHASES, slab_owner, solve_slabs
+from sss_core.paths import prepare_medium, shortest_optical_paths, trace_path
 
 
 def scipy_depth(occupancy, kappa, h, seeds, depth, neighbourhood):
@@ -44,6 +45,59 @@ def test_solver_equals_scipy_on_random_heterogeneous_grids(neighbourhood, algori
     np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.parametrize("neighbourhood", [6, 18, 26])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_parallel_solver_equals_scipy_on_random_low_contrast_grids(neighbourhood, seed):
+    # A grid wide enough for several checkerboard blocks, so fronts cross between threads many times.
+    occupancy, kappa, h, seeds, depth = random_problem(seed, shape=(34, 30, 12), fill=0.8, n_seeds=40, contrast=1.4)
+    paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=neighbourhood, algorithm="parallel")
+    assert paths.algorithm == "parallel"
+    expected = scipy_depth(occupancy, kappa, h, seeds, depth, neighbourhood)
+    ours = paths.depth_by_channel.reshape(3, -1)
+    assert np.array_equal(np.isfinite(ours), np.isfinite(expected))
+    finite = np.isfinite(expected)
+    np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+@pytest.mark.parametrize(("n_slabs", "n_workers"), [(1, 1), (2, 2), (3, 2), (5, 1)])
+def test_slab_solver_gives_the_same_answer_for_any_cut(axis, n_slabs, n_workers):
+    occupancy, kappa, h, seeds, depth = random_problem(7, shape=(30, 26, 22), fill=0.85, n_seeds=25, contrast=1.2)
+    kappa[...] = kappa[:1, :1, :1]  # homogeneous: the specialised edge weights
+    medium = prepare_medium(occupancy, kappa, h, algorithm="parallel")
+    assert medium.homogeneous
+    owner = slab_owner(occupancy, axis, n_slabs)
+    assert set(np.unique(owner[medium.occupancy > 0]).tolist()) == set(range(n_slabs))
+    dist = np.empty((3, occupancy.size))
+    pred = np.empty((3, occupancy.size), dtype=np.int32)
+    phases = solve_slabs(medium.occupancy, owner, n_slabs, medium.kappa, medium.steps, medium.lengths,
+                         seeds.astype(np.int64), np.ascontiguousarray(depth.T), medium.deltas, medium.n_buckets,
+                         medium.homogeneous, dist, pred, n_workers=n_workers)
+    assert 1 <= phases < MAX_PHASES
+    if n_slabs > 1:
+        assert phases > 1  # light crossed a cut, so the exchange between slabs was exercised
+    expected = scipy_depth(occupancy, kappa, h, seeds, depth, 26)
+    assert np.array_equal(np.isfinite(dist), np.isfinite(expected))
+    finite = np.isfinite(expected)
+    np.testing.assert_allclose(dist[finite], expected[finite], rtol=1e-9, atol=1e-12)
+    # Every predecessor link is an edge of the graph whose weight closes the gap exactly.
+    flat = np.flatnonzero(finite[0] & (pred[0] >= 0))
+    a = np.stack(np.unravel_index(pred[0, flat], occupancy.shape), axis=1)
+    b = np.stack(np.unravel_index(flat, occupancy.shape), axis=1)
+    assert np.abs(b - a).max() == 1
+    step = np.linalg.norm(b - a, axis=1)
+    np.testing.assert_allclose(dist[0, flat], dist[0, pred[0, flat]] + h * step * kappa.reshape(-1, 3)[flat, 0],
+                               rtol=1e-12)
+    assert set(np.flatnonzero(finite[0] & (pred[0] < 0)).tolist()) <= set(seeds.tolist())
+
+
+def test_parallel_solver_refuses_a_strong_contrast():
+    occupancy, kappa, h, seeds, depth = random_problem(0, contrast=20.0)
+    with pytest.raises(SSSInputError, match="parallel solver needs a κ contrast"):
+        shortest_optical_paths(occupancy, kappa, h, seeds, depth, algorithm="parallel")
+    assert shortest_optical_paths(occupancy, kappa, h, seeds, depth).algorithm == "buckets"
+
+
 @pytest.mark.parametrize("neighbourhood", [6, 26])
 def test_solver_equals_scipy_on_the_bunny(bunny_result, neighbourhood):
     grid, seeds = bunny_result.grid, bunny_result.seeds
@@ -51,6 +105,7 @@ def test_solver_equals_scipy_on_the_bunny(bunny_result, neighbourhood):
                                    seeds.initial_depth, neighbourhood=neighbourhood)
     depth = np.repeat(seeds.initial_depth[:, None], 3, axis=1)
     expected = scipy_depth(grid.occupancy, bunny_result.kappa, grid.voxel_size, seeds.voxel_index, depth, neighbourhood)
+    assert paths.algorithm == "parallel"
     ours = paths.depth_by_channel.reshape(3, -1)
     finite = np.isfinite(expected)
     assert finite.sum() == 3 * grid.n_occupied  # the bunny is one connected solid
@@ -70,9 +125,10 @@ def test_zero_attenuation_falls_back_to_the_heap_and_stays_exact():
     np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-9)
 
 
-def test_predecessors_form_shortest_path_trees_ending_at_seeds():
-    occupancy, kappa, h, seeds, depth = random_problem(3)
-    paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=26)
+@pytest.mark.parametrize(("algorithm", "contrast"), [("buckets", 20.0), ("parallel", 1.4), ("heap", 20.0)])
+def test_predecessors_form_shortest_path_trees_ending_at_seeds(algorithm, contrast):
+    occupancy, kappa, h, seeds, depth = random_problem(3, shape=(26, 22, 9), contrast=contrast)
+    paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=26, algorithm=algorithm)
     offsets = {tuple(o): float(np.linalg.norm(o)) for o in stencil(26)}
     flat_kappa = kappa.reshape(-1, 3)
     d = paths.depth_by_channel.reshape(3, -1)

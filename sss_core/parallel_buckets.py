@@ -1,0 +1,369 @@
+"""The exact bucket solver split over the cores: slabs of the grid solved side by side (numba).
+
+The algorithm inside each piece is the bucket queue of :mod:`sss_core.paths`:
+bucket width Δ just below the lightest edge, so every node in the lowest
+non-empty bucket is final and a whole bucket is settled at once. Each bucket
+is a flat array in a short ring (``n_buckets`` of them, four for a
+homogeneous medium), emptied as it is settled, and a node lowered within the
+bucket it already waits in is not queued again.
+
+Work split
+    The grid is cut into T slabs across one axis, with equal numbers of
+    occupied voxels. The axis is chosen per solve as the one that shares the
+    seeds out most evenly, so that every slab has light of its own (for a
+    light along x the cut runs along y or z). Each (channel, slab) pair is
+    one task; T worker threads run them with the GIL released.
+Phases
+    A task solves its slab exactly from the seeds it holds, reading but never
+    writing the other slabs. An edge into another slab that would lower its
+    value becomes a message (voxel, value, predecessor). Between phases the
+    messages are applied; every voxel they lower becomes a seed of the next
+    phase in its slab, which corrects only what that light improves. When no
+    message lowers anything, every slab holds the exact shortest paths of the
+    whole graph: a light path crosses the cut once per phase, and real ones
+    cross it once or twice. Reading a value another thread is writing is
+    harmless, since a stale value is only ever larger: it can let a useless
+    message through, never stop a useful one.
+
+A phase waits for its slowest task only a few times per solve, so a busy core
+(the window drawing, another program) delays the solve by a task's length at
+most, never once per bucket.
+
+The result equals the serial solvers' (and scipy's) to rounding; ties between
+equally short paths may pick another predecessor.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+#: Rings longer than this (a strong κ contrast) would need too much room; the serial solver takes them.
+MAX_RING_BUCKETS = 8
+#: Each phase's marks are two values of a uint8 per voxel; past this many phases the solve starts over serially.
+MAX_PHASES = 120
+
+
+@numba.njit(cache=True, nogil=True)
+def _grow_ring(ring: NDArray[np.int32], count: NDArray[np.int64], cap: int, new_cap: int) -> NDArray[np.int32]:
+    out = np.empty(count.shape[0] * new_cap, dtype=np.int32)
+    for b in range(count.shape[0]):
+        out[b * new_cap:b * new_cap + count[b]] = ring[b * cap:b * cap + count[b]]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _grow_messages(node: NDArray[np.int64], value: NDArray[np.float64], pred: NDArray[np.int64], used: int,
+                   new_cap: int) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
+    grown_node = np.empty(new_cap, dtype=np.int64)
+    grown_value = np.empty(new_cap)
+    grown_pred = np.empty(new_cap, dtype=np.int64)
+    grown_node[:used] = node[:used]
+    grown_value[:used] = value[:used]
+    grown_pred[:used] = pred[:used]
+    return grown_node, grown_value, grown_pred
+
+
+@numba.njit(cache=True, nogil=True)
+def initialise_range(occupancy: NDArray[np.uint8], start: int, stop: int, dist: NDArray[np.float64],
+                     pred: NDArray[np.int32], state: NDArray[np.uint8]) -> None:
+    """Voxels start:stop: +inf where occupied, -inf where empty (so every comparison rejects them)."""
+    for i in range(start, stop):
+        dist[i] = np.inf if occupancy[i] else -np.inf
+        pred[i] = -1
+        state[i] = 0
+
+
+@numba.njit(cache=True, nogil=True)
+def finish_range(start: int, stop: int, dist: NDArray[np.float64]) -> None:
+    """Empty voxels back to +inf, the solver's answer for 'not reached'."""
+    for i in range(start, stop):
+        if dist[i] == -np.inf:
+            dist[i] = np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def _relax_bucket(
+    batch: NDArray[np.int32], m: int, me: int, owner: NDArray[np.uint8], current: np.int64, inv_delta: float,
+    mask: np.int64, queued: np.uint8, dist: NDArray[np.float64], pred: NDArray[np.int32], state: NDArray[np.uint8],
+    kappa: NDArray[np.float64], steps: NDArray[np.int64], weights: NDArray[np.float64], lengths: NDArray[np.float64],
+    homogeneous: bool, ring: NDArray[np.int32], count: NDArray[np.int64], cap: int,
+    msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64], n_msg: int,
+) -> tuple[int, int]:
+    """Relax every edge out of the settled nodes of one bucket; returns (entries queued, messages written)."""
+    added = 0
+    nsteps = steps.shape[0]
+    for j in range(m):
+        p = np.int64(batch[j])
+        d = dist[p]
+        kp = kappa[p]
+        for k in range(nsteps):
+            q = p + steps[k]
+            if homogeneous:
+                nd = d + weights[k]
+            else:
+                nd = d + lengths[k] * (kp + kappa[q]) * 0.5
+            # No state check: empty voxels hold -inf and settled ones their final value, so this rejects both.
+            old = dist[q]
+            if nd < old:
+                if owner[q] != me:
+                    msg_node[n_msg] = q
+                    msg_value[n_msg] = nd
+                    msg_pred[n_msg] = p
+                    n_msg += 1
+                    continue
+                b = np.int64(nd * inv_delta)
+                if b <= current:
+                    b = current + 1  # rounding can put a value a hair below the next bucket
+                dist[q] = nd
+                pred[q] = p
+                if state[q] == queued:
+                    # q waits in the bucket of its old value already: queue it again only if that changed.
+                    waiting = np.int64(old * inv_delta)
+                    if waiting <= current:
+                        waiting = current + 1
+                    if waiting == b:
+                        continue
+                state[q] = queued
+                slot = b & mask
+                ring[slot * cap + count[slot]] = q
+                count[slot] += 1
+                added += 1
+    return added, n_msg
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_slab(
+    me: int, owner: NDArray[np.uint8], phase: int, dist: NDArray[np.float64], pred: NDArray[np.int32],
+    state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64], lengths: NDArray[np.float64],
+    homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int,
+) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
+    """One phase of one slab: settle everything its seeds improve; return the messages to other slabs.
+
+    The seeds' values are already in ``dist`` (and their predecessors in
+    ``pred``). ``state`` holds ``2 * phase - 1`` for a voxel queued in this
+    phase and ``2 * phase`` for one settled in it, so nothing is reset
+    between phases.
+    """
+    queued = np.uint8(2 * phase - 1)
+    settled = np.uint8(2 * phase)
+    inv_delta = 1.0 / delta
+    mask = np.int64(n_buckets - 1)
+    nsteps = steps.shape[0]
+    cap = max(1024, 4 * seed_index.shape[0])
+    ring = np.empty(n_buckets * cap, dtype=np.int32)
+    count = np.zeros(n_buckets, dtype=np.int64)
+    live = 0
+    batch = np.empty(4096, dtype=np.int32)
+    msg_cap = 4096
+    msg_node = np.empty(msg_cap, dtype=np.int64)
+    msg_value = np.empty(msg_cap)
+    msg_pred = np.empty(msg_cap, dtype=np.int64)
+    n_msg = 0
+    weights = np.empty(nsteps)
+    if homogeneous and seed_index.shape[0] > 0:
+        for k in range(nsteps):
+            weights[k] = lengths[k] * kappa[seed_index[0]]
+    order = np.argsort(seed_depth)
+    next_seed = 0
+    n_seeds = order.shape[0]
+    current = np.int64(0)
+    if n_seeds > 0:
+        current = np.int64(seed_depth[order[0]] * inv_delta)
+    while next_seed < n_seeds or live > 0:
+        if live == 0:
+            # Nothing queued: jump straight to the next seed's bucket.
+            b = np.int64(seed_depth[order[next_seed]] * inv_delta)
+            if b > current:
+                current = b
+        slot = current & mask
+        # Seeds whose value falls in this bucket join now, unless something already beat them.
+        while next_seed < n_seeds and np.int64(seed_depth[order[next_seed]] * inv_delta) <= current:
+            i = order[next_seed]
+            next_seed += 1
+            s = seed_index[i]
+            if state[s] != settled and dist[s] == seed_depth[i]:
+                if count[slot] == cap:
+                    ring = _grow_ring(ring, count, cap, 2 * cap)
+                    cap *= 2
+                state[s] = queued
+                ring[slot * cap + count[slot]] = s
+                count[slot] += 1
+                live += 1
+        waiting = count[slot]
+        if waiting > batch.shape[0]:
+            batch = np.empty(2 * waiting, dtype=np.int32)
+        base = slot * cap
+        m = 0
+        for e in range(waiting):
+            p = ring[base + e]
+            if state[p] == settled:
+                continue  # a stale entry: the node was settled from a lower bucket
+            state[p] = settled
+            batch[m] = p
+            m += 1
+        count[slot] = 0
+        live -= waiting
+        # Room for the worst case before relaxing, so no array is reallocated inside the hot loop.
+        need = int(count.max()) + m * nsteps
+        if need > cap:
+            new_cap = cap
+            while new_cap < need:
+                new_cap *= 2
+            ring = _grow_ring(ring, count, cap, new_cap)
+            cap = new_cap
+        if n_msg + m * nsteps > msg_cap:
+            while msg_cap < n_msg + m * nsteps:
+                msg_cap *= 2
+            msg_node, msg_value, msg_pred = _grow_messages(msg_node, msg_value, msg_pred, n_msg, msg_cap)
+        added, n_msg = _relax_bucket(batch, m, me, owner, current, inv_delta, mask, queued, dist, pred, state, kappa,
+                                     steps, weights, lengths, homogeneous, ring, count, cap, msg_node, msg_value,
+                                     msg_pred, n_msg)
+        live += added
+        current += 1
+    return msg_node[:n_msg], msg_value[:n_msg], msg_pred[:n_msg]
+
+
+@numba.njit(cache=True, nogil=True)
+def apply_messages(
+    msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
+    dist: NDArray[np.float64], pred: NDArray[np.int32], flag: NDArray[np.uint8],
+) -> NDArray[np.int64]:
+    """Lower every voxel a message improves; return those voxels, each once (``flag`` is left all zero)."""
+    lowered = np.empty(msg_node.shape[0], dtype=np.int64)
+    n = 0
+    for e in range(msg_node.shape[0]):
+        q = msg_node[e]
+        if msg_value[e] < dist[q]:
+            dist[q] = msg_value[e]
+            pred[q] = msg_pred[e]
+            if flag[q] == 0:
+                flag[q] = 1
+                lowered[n] = q
+                n += 1
+    for e in range(n):
+        flag[lowered[e]] = 0
+    return lowered[:n]
+
+
+def slab_owner(occupancy: NDArray[np.bool_], axis: int, n_slabs: int) -> NDArray[np.uint8]:
+    """Slabs across ``axis`` holding equal numbers of occupied voxels, as a flat C-order owner per voxel.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.parallel_buckets import slab_owner
+    >>> occupancy = np.zeros((6, 3, 3), bool); occupancy[1:5, 1, 1] = True
+    >>> slab_owner(occupancy, 0, 2).reshape(6, 3, 3)[:, 1, 1].tolist()
+    [0, 0, 0, 1, 1, 1]
+    """
+    other = tuple(a for a in range(3) if a != axis)
+    per_layer = np.count_nonzero(occupancy, axis=other)
+    cumulative = np.cumsum(per_layer)
+    total = max(int(cumulative[-1]), 1)
+    layer_owner = np.minimum((cumulative - per_layer / 2) * n_slabs // total, n_slabs - 1).astype(np.uint8)
+    shape = [1, 1, 1]
+    shape[axis] = occupancy.shape[axis]
+    return np.ascontiguousarray(np.broadcast_to(layer_owner.reshape(shape), occupancy.shape)).reshape(-1)
+
+
+def best_split_axis(shape: tuple[int, int, int], owners: list[NDArray[np.uint8]], seed_index: NDArray[np.int64],
+                    n_slabs: int) -> int:
+    """The axis whose slabs share the seeds out most evenly (the smallest slab's share is largest)."""
+    best_axis, best_share = 0, -1.0
+    for axis, owner in enumerate(owners):
+        share = np.bincount(owner[seed_index], minlength=n_slabs).min() / max(len(seed_index), 1)
+        if share > best_share:
+            best_axis, best_share = axis, share
+    return best_axis
+
+
+_POOL: ThreadPoolExecutor | None = None
+_POOL_SIZE = 0
+_POOL_LOCK = threading.Lock()
+
+
+def worker_pool(n_workers: int) -> ThreadPoolExecutor:
+    """One shared pool of solver threads (the kernels release the GIL)."""
+    global _POOL, _POOL_SIZE
+    with _POOL_LOCK:
+        if _POOL is None or _POOL_SIZE != n_workers:
+            if _POOL is not None:
+                _POOL.shutdown(wait=False)
+            _POOL = ThreadPoolExecutor(max_workers=n_workers, thread_name_prefix="sss-solver")
+            _POOL_SIZE = n_workers
+        return _POOL
+
+
+def default_workers() -> int:
+    """Solver threads: numba's thread count, at most the cores this process may use."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, numba.get_num_threads()))
+
+
+def solve_slabs(
+    occupancy: NDArray[np.uint8], owner: NDArray[np.uint8], n_slabs: int, kappa: NDArray[np.float64],
+    steps: NDArray[np.int64], lengths: NDArray[np.float64], seed_index: NDArray[np.int64],
+    seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64], homogeneous: bool,
+    dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
+) -> int:
+    """Solve every channel over ``n_slabs`` slabs (see the module doc); returns the number of phases.
+
+    ``kappa`` is ``(C, n)``, ``seed_depth`` ``(C, k)``; ``dist`` and ``pred``
+    ``(C, n)`` are filled completely. Raises RuntimeError past
+    :data:`MAX_PHASES` (the caller then solves serially).
+    """
+    n_channels = kappa.shape[0]
+    state = np.empty((n_channels, occupancy.shape[0]), dtype=np.uint8)
+    pool = worker_pool(n_workers)
+
+    def run_all(function, tasks):  # type: ignore[no-untyped-def]
+        if n_workers == 1 or len(tasks) == 1:
+            return [function(*task) for task in tasks]
+        return list(pool.map(lambda task: function(*task), tasks))
+
+    size = occupancy.shape[0]
+    bounds = np.linspace(0, size, n_workers + 1).astype(np.int64)
+    ranges = [(int(bounds[w]), int(bounds[w + 1])) for w in range(n_workers)]
+    run_all(initialise_range, [(occupancy, start, stop, dist[c], pred[c], state[c])
+                               for c in range(n_channels) for start, stop in ranges])
+    seed_owner = owner[seed_index]
+    seeds: dict[tuple[int, int], tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
+    for c in range(n_channels):
+        # Duplicate seed voxels keep their smallest value, as from the virtual super-source.
+        np.minimum.at(dist[c], seed_index, seed_depth[c])
+        for s in range(n_slabs):
+            mine = seed_owner == s
+            if mine.any():
+                seeds[(c, s)] = (seed_index[mine], seed_depth[c][mine])
+    flag = np.zeros(size, dtype=np.uint8)
+    phase = 0
+    while seeds:
+        phase += 1
+        if phase > MAX_PHASES:
+            raise RuntimeError("the slab solver did not settle within its phase limit")
+        keys = list(seeds)
+        tasks = [(s, owner, phase, dist[c], pred[c], state[c], kappa[c], steps, lengths, homogeneous,
+                  seeds[(c, s)][0], seeds[(c, s)][1], float(deltas[c]), int(n_buckets[c])) for c, s in keys]
+        results = run_all(solve_slab, tasks)
+        seeds = {}
+        for c in range(n_channels):
+            messages = [results[i] for i, key in enumerate(keys) if key[0] == c and len(results[i][0])]
+            if not messages:
+                continue
+            node, value, came_from = (np.concatenate(parts) for parts in zip(*messages, strict=True))
+            improved = apply_messages(node, value, came_from, dist[c], pred[c], flag)
+            for s in range(n_slabs):
+                mine = improved[owner[improved] == s]
+                if len(mine):
+                    seeds[(c, s)] = (mine.astype(np.int64), dist[c][mine])
+    run_all(finish_range, [(start, stop, dist[c]) for c in range(n_channels) for start, stop in ranges])
+    return phase
