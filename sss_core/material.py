@@ -18,10 +18,12 @@ The attenuation κ put on graph edges has two modes:
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -111,12 +113,52 @@ def _unknown_material(name: str) -> str:
 
 @dataclass(frozen=True, eq=False)
 class MaterialField:
-    """Per-voxel coefficients, ``(nx, ny, nz, 3)`` in mm⁻¹ (0 outside the object)."""
+    """Per-voxel coefficients σs' and σa, ``(nx, ny, nz, 3)`` in mm⁻¹ (0 outside the object).
 
-    sigma_s_prime: NDArray[np.float64]
-    sigma_a: NDArray[np.float64]
+    Make one with :meth:`uniform` (one value per channel everywhere inside)
+    or :meth:`per_voxel`. A uniform field keeps only its occupancy and its
+    three values; the per-voxel arrays are made on first use, so moving the
+    light or reshaping a homogeneous object never pays for them (at
+    resolution 256 they are 0.4 GB each).
+    """
+
+    occupancy: NDArray[np.bool_]
     description: str = "material"
-    homogeneous: bool = True
+    values: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+    arrays: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+
+    @staticmethod
+    def uniform(occupancy: NDArray[np.bool_], sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating],
+                description: str) -> MaterialField:
+        """The same coefficients, ``(3,)`` each, in every occupied voxel."""
+        return MaterialField(np.asarray(occupancy, dtype=bool), description,
+                             values=(np.asarray(sigma_s_prime, dtype=np.float64), np.asarray(sigma_a, dtype=np.float64)))
+
+    @staticmethod
+    def per_voxel(sigma_s_prime: NDArray[np.float64], sigma_a: NDArray[np.float64], description: str) -> MaterialField:
+        """Coefficients given per voxel, ``(nx, ny, nz, 3)`` each."""
+        return MaterialField(np.any(sigma_s_prime + sigma_a > 0, axis=-1), description, arrays=(sigma_s_prime, sigma_a))
+
+    @property
+    def homogeneous(self) -> bool:
+        """True when every occupied voxel has the same coefficients."""
+        return self.values is not None
+
+    def _expanded(self, which: int) -> NDArray[np.float64]:
+        if self.arrays is not None:
+            return self.arrays[which]
+        assert self.values is not None
+        return self.occupancy[..., None] * self.values[which]
+
+    @functools.cached_property
+    def sigma_s_prime(self) -> NDArray[np.float64]:
+        """σs' per voxel and channel, ``(nx, ny, nz, 3)``."""
+        return self._expanded(0)
+
+    @functools.cached_property
+    def sigma_a(self) -> NDArray[np.float64]:
+        """σa per voxel and channel, ``(nx, ny, nz, 3)``."""
+        return self._expanded(1)
 
 
 def validate_coefficients(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating]) -> None:
@@ -230,14 +272,12 @@ def build_material(
     True
     """
     occupied = grid.occupancy
+    s1, a1 = _preset_arrays(spec.primary)
+    if spec.kind == "preset":
+        return MaterialField.uniform(occupied, s1, a1, spec.primary)
     shape = (*grid.shape, 3)
     sigma_s = np.zeros(shape)
     sigma_a = np.zeros(shape)
-    s1, a1 = _preset_arrays(spec.primary)
-    if spec.kind == "preset":
-        sigma_s[occupied] = s1
-        sigma_a[occupied] = a1
-        return MaterialField(sigma_s, sigma_a, spec.primary)
     s2, a2 = _preset_arrays(spec.secondary)
     index = np.flatnonzero(occupied)
     centres = grid.centres(index)
@@ -262,7 +302,7 @@ def build_material(
     flat_a = sigma_a.reshape(-1, 3)
     flat_s[index] = (1 - mix) * s1 + mix * s2
     flat_a[index] = (1 - mix) * a1 + mix * a2
-    return MaterialField(sigma_s, sigma_a, str(spec), homogeneous=False)
+    return MaterialField(occupied, str(spec), arrays=(sigma_s, sigma_a))
 
 
 def attenuation_field(material: MaterialField, *, mode: CoefficientMode = "transport") -> NDArray[np.float64]:
@@ -270,7 +310,22 @@ def attenuation_field(material: MaterialField, *, mode: CoefficientMode = "trans
 
     The values are stored channel-first (the returned array is a view of a
     C-contiguous ``(3, nx, ny, nz)`` one), the layout the solver reads, so
-    preparing the solver's medium needs no second copy of the field.
+    preparing the solver's medium needs no second copy of the field. A
+    uniform material is written in one pass from its three values.
     """
+    if material.values is not None:
+        per_channel = attenuation(*material.values, mode=mode)
+        occupancy = np.ascontiguousarray(material.occupancy)
+        channel_first = np.empty((len(per_channel), *occupancy.shape))
+        _fill_channels(occupancy.reshape(-1), per_channel, channel_first.reshape(len(per_channel), -1))
+        return np.moveaxis(channel_first, 0, -1)
     kappa = attenuation(material.sigma_s_prime, material.sigma_a, mode=mode)
     return np.moveaxis(np.ascontiguousarray(np.moveaxis(kappa, -1, 0)), 0, -1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_channels(occupancy: NDArray[np.bool_], values: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    for c in range(values.shape[0]):
+        value = values[c]
+        for i in range(occupancy.shape[0]):
+            out[c, i] = value if occupancy[i] else 0.0

@@ -38,6 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -133,8 +134,6 @@ def prepare_medium(
         kappa = kappa[..., None]
     if kappa.shape[:3] != occupancy.shape:
         raise SSSInputError(f"The kappa field {kappa.shape} does not match the grid {occupancy.shape}.")
-    if not np.all(np.isfinite(kappa)) or np.any(kappa < 0):
-        raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
     if not np.isfinite(voxel_size) or voxel_size <= 0:
         raise SSSInputError(f"The voxel size must be positive; got {voxel_size}.")
     if algorithm not in ("auto", "parallel", "buckets", "heap"):
@@ -143,14 +142,15 @@ def prepare_medium(
     offsets = stencil(neighbourhood)
     steps = linear_offsets(occupancy.shape, offsets)
     lengths = voxel_size * np.linalg.norm(offsets, axis=1)
-    occ_flat = np.ascontiguousarray(occupancy.reshape(-1), dtype=np.uint8)
+    occ_flat = np.ascontiguousarray(occupancy.reshape(-1)).view(np.uint8)
     kappa_cf = np.ascontiguousarray(np.moveaxis(kappa, -1, 0)).reshape(n_channels, -1)  # no copy if channel-first
+    k_min, k_max = np.empty(n_channels), np.empty(n_channels)
+    if not _kappa_range(kappa_cf, occ_flat, k_min, k_max):
+        raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
     deltas = np.zeros(n_channels)
     n_buckets = np.zeros(n_channels, dtype=np.int64)
     used, homogeneous = "heap", False
-    if algorithm != "heap" and occ_flat.any():
-        inside = kappa_cf[:, occupancy.reshape(-1)]
-        k_min, k_max = inside.min(axis=1), inside.max(axis=1)
+    if algorithm != "heap" and np.isfinite(k_min).all():
         lightest = lengths.min() * k_min
         heaviest = lengths.max() * k_max
         spans = np.divide(heaviest, lightest, out=np.full(n_channels, np.inf), where=lightest > 0)
@@ -170,6 +170,24 @@ def prepare_medium(
             used = "parallel" if short_ring and algorithm in ("auto", "parallel") else "buckets"
             homogeneous = bool(np.all(k_min == k_max))
     return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, homogeneous, used)
+
+
+@numba.njit(cache=True, nogil=True)
+def _kappa_range(kappa: NDArray[np.float64], occupancy: NDArray[np.uint8], k_min: NDArray[np.float64],
+                 k_max: NDArray[np.float64]) -> bool:
+    """κ's range over the occupied voxels per channel (inf, -inf if none); False if any κ is negative or not finite."""
+    for c in range(kappa.shape[0]):
+        low, high = np.inf, -np.inf
+        for i in range(kappa.shape[1]):
+            value = kappa[c, i]
+            if not (value >= 0.0 and value < np.inf):
+                return False
+            if occupancy[i]:
+                low = min(low, value)
+                high = max(high, value)
+        k_min[c] = low
+        k_max[c] = high
+    return True
 
 
 def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating]) -> OpticalPaths:

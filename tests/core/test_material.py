@@ -5,7 +5,7 @@ import pytest
 
 from sss_core.data import load_sphere
 from sss_core.errors import SSSInputError
-from sss_core.material import PRESETS, MaterialSpec, attenuation, build_material
+from sss_core.material import PRESETS, MaterialSpec, attenuation, attenuation_field, build_material
 from sss_core.mesh import scale_to_mm
 from sss_core.voxelize import solid_voxelize
 
@@ -47,6 +47,16 @@ def test_presets_fill_only_occupied_voxels(sphere_grid):
     assert field.homogeneous
     np.testing.assert_array_equal(field.sigma_a[sphere_grid.occupancy], np.tile(PRESETS["skin1"].sigma_a, (sphere_grid.n_occupied, 1)))
     assert not field.sigma_a[~sphere_grid.occupancy].any()
+
+
+@pytest.mark.parametrize("mode", ["transport", "extinction"])
+def test_a_uniform_material_gives_the_same_kappa_as_its_per_voxel_arrays(sphere_grid, mode):
+    field = build_material(sphere_grid, MaterialSpec.parse("marble"))
+    assert field.arrays is None  # nothing per voxel is made until someone asks
+    kappa = attenuation_field(field, mode=mode)
+    assert np.moveaxis(kappa, -1, 0).flags.c_contiguous  # the solver's layout, shared without a copy
+    np.testing.assert_array_equal(kappa, attenuation(field.sigma_s_prime, field.sigma_a, mode=mode))
+    assert not kappa[~sphere_grid.occupancy].any()
 
 
 @pytest.mark.parametrize("text", ["veined:marble+ketchup", "layered:skin1+marble"])
