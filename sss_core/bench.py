@@ -13,13 +13,19 @@ For each model and resolution:
 - ``max_rel_diff_vs_scipy``: the largest relative difference of optical depth.
 
 Every figure is the median over ``repeats`` runs (scipy: over
-``min(repeats, 3)``, since it is the slow part of a benchmark).
+``min(repeats, 3)``, since it is the slow part of a benchmark). One full run
+before the timed ones loads or compiles the numba kernels for the scene's
+array layouts, so no figure includes compile time. ``peak_rss_mb`` is the
+process's peak resident memory (``ru_maxrss``) after the row's own runs,
+before the scipy baseline; it only ever grows within one command, so measure
+a large grid in a command of its own.
 """
 
 from __future__ import annotations
 
 import os
 import platform
+import resource
 import statistics
 import time
 from dataclasses import replace
@@ -103,14 +109,20 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
     load_ms = (time.perf_counter() - start) * 1000.0
     settings = replace(base, model=model, resolution=resolution)
     full: list[float] = []
-    stages: dict[str, list[float]] = {name: [] for name in ("grid", "shadow", "seeds", "solve", "shade")}
+    stages: dict[str, list[float]] = {name: [] for name in ("mesh", "grid", "material", "kappa", "medium", "shadow",
+                                                           "seeds", "solve", "shade")}
+    warm_up = Pipeline()
+    warm_up.set_mesh(model, raw)
+    warm_up.update(settings)
+    del warm_up
     pipeline = Pipeline()
     for _ in range(repeats):
         pipeline = Pipeline()
         pipeline.set_mesh(model, raw)
         result = pipeline.update(settings)
         full.append(result.timings_ms["total"])
-        stages["grid"].append(result.timings_ms["grid"])
+        for name in ("mesh", "grid", "material", "kappa", "medium"):
+            stages[name].append(result.timings_ms[name])
     relight = []
     for direction in _light_directions(repeats + 1)[1:]:
         result = pipeline.update(replace(settings, light=replace(settings.light, kind="directional", direction=direction)))
@@ -132,6 +144,7 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
         "full_ms": statistics.median(full),
         "relight_ms": statistics.median(relight),
         **{f"{name}_ms": statistics.median(values) for name, values in stages.items()},
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "machine": machine_info(),
     }
     if scipy:
@@ -155,9 +168,9 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     """The figures as a fixed-width table."""
     columns = [
         ("model", "{}"), ("resolution", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"), ("full_ms", "{:.0f}"),
-        ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"), ("solve_ms", "{:.0f}"),
-        ("shade_ms", "{:.1f}"), ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
-        ("max_rel_diff_vs_scipy", "{:.1e}"),
+        ("grid_ms", "{:.1f}"), ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"),
+        ("solve_ms", "{:.0f}"), ("shade_ms", "{:.1f}"), ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
+        ("max_rel_diff_vs_scipy", "{:.1e}"), ("peak_rss_mb", "{:.0f}"),
     ]
     header = [name for name, _ in columns]
     body = [[fmt.format(row[name]) if name in row else "-" for name, fmt in columns] for row in rows]
