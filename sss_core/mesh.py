@@ -37,6 +37,21 @@ def _signed_volume(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> f
     return total / 6.0
 
 
+@numba.njit(cache=True, nogil=True)
+def _face_normals(vertices: NDArray[np.float64], faces: NDArray[np.int64], out: NDArray[np.float64]) -> None:
+    """Unit (b − a) × (c − a) per face into ``out`` (0 where the face has no area), one pass."""
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        ux, uy, uz = vertices[b, 0] - vertices[a, 0], vertices[b, 1] - vertices[a, 1], vertices[b, 2] - vertices[a, 2]
+        vx, vy, vz = vertices[c, 0] - vertices[a, 0], vertices[c, 1] - vertices[a, 1], vertices[c, 2] - vertices[a, 2]
+        nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        length = np.sqrt(nx * nx + ny * ny + nz * nz)
+        if length > 0.0:
+            out[f, 0], out[f, 1], out[f, 2] = nx / length, ny / length, nz / length
+        else:
+            out[f, 0], out[f, 1], out[f, 2] = 0.0, 0.0, 0.0
+
+
 @dataclass(frozen=True, eq=False)
 class Mesh:
     """A triangle mesh.
@@ -70,11 +85,11 @@ class Mesh:
         return float(np.max(upper - lower))
 
     def face_normals(self) -> NDArray[np.float64]:
-        """Unit normals of the faces, ``(m, 3)``."""
-        tri = self.vertices[self.faces]
-        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        length = np.linalg.norm(normals, axis=1, keepdims=True)
-        return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
+        """Unit normals of the faces, ``(m, 3)``: (b − a) × (c − a) normalized, 0 for a face with no area."""
+        normals = np.empty((len(self.faces), 3))
+        _face_normals(np.ascontiguousarray(self.vertices, dtype=np.float64),
+                      np.ascontiguousarray(self.faces, dtype=np.int64), normals)
+        return normals
 
     def vertex_normals(self) -> NDArray[np.float64]:
         """Area-weighted unit vertex normals, ``(n, 3)``."""
