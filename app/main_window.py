@@ -106,10 +106,24 @@ class MainWindow(QtWidgets.QMainWindow):
         self.statusBar().addWidget(self.status, 1)
         self.statusBar().addPermanentWidget(self.busy)
         self.state.status_changed.connect(lambda text: self.status.setText(text))
-        self.state.busy_changed.connect(lambda on: self.busy.setText("computing…" if on else ""))
+        # During a drag the engine is idle for a few ms between results: clearing "computing…" only after a pause
+        # keeps the status bar from repainting (and the window from being composed again) twice per result.
+        self._busy_clear = QtCore.QTimer(self)
+        self._busy_clear.setSingleShot(True)
+        self._busy_clear.setInterval(250)
+        self._busy_clear.timeout.connect(lambda: None if self.state.busy else self.busy.setText(""))
+        self.state.busy_changed.connect(self._show_busy)
         self.state.error.connect(self.show_error)
         self._build_menus()
         self.bridge.submit()
+
+    def _show_busy(self, busy: bool) -> None:
+        if busy:
+            self._busy_clear.stop()
+            if self.busy.text() != "computing…":
+                self.busy.setText("computing…")
+        else:
+            self._busy_clear.start()
 
     def _dock(self, title: str, widget: QtWidgets.QWidget, area: QtCore.Qt.DockWidgetArea) -> QtWidgets.QDockWidget:
         dock = QtWidgets.QDockWidget(title, self)

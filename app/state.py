@@ -165,7 +165,8 @@ def light_path(result: SceneResult, voxel: int, channel: int) -> LightPath | Non
     voxels = trace_path(result.paths, int(voxel), channel=int(channel))
     if len(voxels) == 0:
         return None
-    depth = result.paths.optical_depth.reshape(-1, 3)[voxels, int(channel)]
+    # The channel-first array: reshaping the channel-last view would copy the whole field (90 ms at resolution 128).
+    depth = result.paths.depth_by_channel[int(channel)].reshape(-1)[voxels]
     return LightPath(voxels, result.grid.centres(voxels), depth, int(channel))
 
 
@@ -405,8 +406,8 @@ class AppState:
 
     def clamp_front(self) -> None:
         """Keep t within ``[0, front_limit()]`` (after a new result or another channel)."""
-        if self._result is None:
-            return
+        if self._result is None or self.front.depth == 0.0:
+            return  # t = 0 is in every range; finding the largest D costs a pass over the grid at every result
         t = min(max(float(self.front.depth), 0.0), self.front_limit())
         if t != self.front.depth:
             self.front.depth = t

@@ -14,6 +14,7 @@ from typing import Any
 
 from qtpy import QtCore, QtGui, QtWidgets
 
+from app.qt.throttle import DRAG_REDRAW_MS, Coalescer
 from app.state import (
     CHANNEL_NAMES,
     FRONT_PLAY_S,
@@ -98,6 +99,7 @@ class ScenePanel(QtWidgets.QWidget):
         self.neighbourhood.activated.connect(
             lambda i: state.update_settings(neighbourhood=int(self.neighbourhood.itemText(i)))
         )
+        self._shown: tuple[Any, ...] | None = None
         state.settings_changed.connect(self._show)
         self._show(state.settings)
 
@@ -107,6 +109,12 @@ class ScenePanel(QtWidgets.QWidget):
         self.state.update_settings(material=text)
 
     def _show(self, settings: SceneSettings) -> None:
+        # A light drag changes the settings at every mouse move; only the light's fields change then.
+        shown = (settings.model, settings.material, settings.coefficient_mode, settings.size_mm, settings.resolution,
+                 settings.neighbourhood)
+        if shown == self._shown:
+            return
+        self._shown = shown
         widgets = (self.model, self.preset, self.mix, self.secondary, self.mode, self.size, self.resolution,
                    self.neighbourhood)
         with quiet(*widgets):
@@ -158,8 +166,17 @@ class LightPanel(QtWidgets.QWidget):
         self.distance.valueChanged.connect(lambda _: self._set_direction())
         self.intensity.valueChanged.connect(lambda v: state.update_light(intensity=float(v)))
         self.colour.clicked.connect(self._pick_colour)
-        state.settings_changed.connect(self._show)
+        self._colour_shown: tuple[float, float, float] | None = None
+        # While the handle is dragged the fields follow a few times a second, not at every mouse move.
+        self._follow = Coalescer(lambda: self._show(self.state.settings), DRAG_REDRAW_MS, self)
+        state.settings_changed.connect(self._on_settings)
         self._show(state.settings)
+
+    def _on_settings(self, settings: SceneSettings) -> None:
+        if self.state.dragging:
+            self._follow.request()
+        else:
+            self._show(settings)
 
     def _vector(self) -> tuple[float, float, float]:
         return direction_from_angles(self.azimuth.value(), self.elevation.value())
@@ -211,6 +228,9 @@ class LightPanel(QtWidgets.QWidget):
             self.distance.setValue(distance)
             self.distance.setEnabled(light.kind == "point")
             self.intensity.setValue(light.intensity)
+        if light.colour == self._colour_shown:
+            return  # a style sheet costs a re-polish of the button
+        self._colour_shown = light.colour
         r, g, b = light.colour
         scale = max(r, g, b, 1e-9)
         colour = QtGui.QColor.fromRgbF(r / scale, g / scale, b / scale)
@@ -359,7 +379,9 @@ class FrontPanel(QtWidgets.QGroupBox):
         self.threshold.valueChanged.connect(self._set_depth)
         self.play.clicked.connect(self._toggle_play)
         front.events.connect(lambda *_: self._show())
-        state.result_changed.connect(lambda _: self._show())
+        # Each new result has a new largest D: while the light is dragged the label follows a few times a second.
+        self._follow = Coalescer(self._show, DRAG_REDRAW_MS, self)
+        state.result_changed.connect(lambda _: self._follow.request() if state.dragging else self._show())
         state.view.events.slice_channel.connect(lambda _: self._show())
         self._show()
 

@@ -7,26 +7,9 @@ from typing import Any
 import numpy as np
 from qtpy import QtCore, QtGui, QtWidgets
 
+from app.qt.throttle import DRAG_REDRAW_MS, REDRAW_MS, Coalescer
 from app.state import CHANNEL_NAMES, AppState, LightPath
 from sss_core.pipeline import SceneResult
-
-#: Views redraw at most this often (ms): a light drag delivers results faster than a plot needs to follow.
-REDRAW_MS = 150
-
-
-class _Coalescer(QtCore.QObject):
-    """Runs a function once after a burst of requests, at most every ``interval`` ms."""
-
-    def __init__(self, function: Any, interval: int, parent: QtCore.QObject) -> None:
-        super().__init__(parent)
-        self._timer = QtCore.QTimer(self)
-        self._timer.setSingleShot(True)
-        self._timer.setInterval(interval)
-        self._timer.timeout.connect(function)
-
-    def request(self) -> None:
-        if not self._timer.isActive():
-            self._timer.start()
 
 
 class PathPanel(QtWidgets.QWidget):
@@ -52,7 +35,7 @@ class PathPanel(QtWidgets.QWidget):
         self._axes: Any = None
         self._plot_area = QtWidgets.QVBoxLayout()
         layout.addLayout(self._plot_area, 1)
-        self._redraw = _Coalescer(self._draw_plot, REDRAW_MS, self)
+        self._redraw = Coalescer(self._draw, REDRAW_MS, self)
         self.channel.activated.connect(lambda i: setattr(state.view, "path_channel", int(i)))
         self.clear.clicked.connect(lambda: state.pick_point(None))
         state.view.events.path_channel.connect(self._show_channel)
@@ -89,8 +72,15 @@ class PathPanel(QtWidgets.QWidget):
         )
 
     def _on_path(self, path: LightPath | None) -> None:
+        if self.state.dragging:
+            self._redraw.request(DRAG_REDRAW_MS)  # the text too: a label that changes length relayouts the dock
+            return
         self.info.setText(self.describe(path))
         self._redraw.request()
+
+    def _draw(self) -> None:
+        self.info.setText(self.describe(self.state.path))
+        self._draw_plot()
 
     def _ensure_canvas(self) -> None:
         if self.canvas is not None:
@@ -139,8 +129,8 @@ class ShadowMapView(QtWidgets.QWidget):
         layout.addWidget(self.image, 1)
         self._shown: int | None = None
         self._pixmap: QtGui.QPixmap | None = None
-        self._redraw = _Coalescer(self._draw, REDRAW_MS, self)
-        state.result_changed.connect(lambda _: self._redraw.request())
+        self._redraw = Coalescer(self._draw, REDRAW_MS, self)
+        state.result_changed.connect(lambda _: self._redraw.request(DRAG_REDRAW_MS if state.dragging else None))
 
     def tiles(self) -> np.ndarray | None:
         """The image shown now, ``(H, W, 3)`` uint8, or None before the first result."""

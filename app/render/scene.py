@@ -35,6 +35,8 @@ NOT_REACHED_OPACITY = 0.35
 #: While dragging, redraw at least this often (s) even when no new result has arrived, so the handle follows a
 #: slow computation (resolution 128 and up). Shorter than a typical update it would double the drawing work.
 DRAG_REDRAW_S = 0.4
+#: While dragging, the status line (updates/s and stage timings) changes at most this often (s).
+STATUS_DRAG_S = 0.3
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,7 @@ class SceneRenderer:
         self._grid_id: int | None = None
         self._surface: pv.PolyData | None = None
         self._surface_actor: Any = None
+        self._surface_outward = False
         self._slice_key: tuple[Any, ...] | None = None
         self._slice_actors: list[Any] = []
         self._slice_data: list[pv.UnstructuredGrid] = []
@@ -147,6 +150,7 @@ class SceneRenderer:
         self._front_surface: pv.PolyData | None = None
         self._camera_set = False
         self._last_render = 0.0
+        self._last_status = 0.0
         self._prepare_ms = 0.0
         plotter.set_background(BACKGROUND)
         if interactive:
@@ -213,7 +217,12 @@ class SceneRenderer:
         self._render()
         self.clock.drawn(self._prepare_ms, (time.perf_counter() - start) * 1000.0,
                          float(result.timings_ms.get("total", 0.0)))
-        self.state.status_changed.emit(self.status_text(result))
+        # A new status line repaints the status bar, and on software OpenGL any repaint makes Qt compose the whole
+        # window again: while dragging, a few lines a second (the last result after the drag always gets one).
+        now = time.perf_counter()
+        if not self.state.dragging or now - self._last_status >= STATUS_DRAG_S:
+            self._last_status = now
+            self.state.status_changed.emit(self.status_text(result))
 
     def frame_shown(self) -> None:
         """The view has put a frame on screen (the window connects this to its buffer swaps)."""
@@ -254,6 +263,8 @@ class SceneRenderer:
     def _build_surface(self, result: SceneResult) -> None:
         self._mesh_id = id(result.mesh)
         self._surface = layers.surface_polydata(result.mesh)
+        # The core hands over closed meshes oriented outwards (positive signed volume); see _apply_surface_style.
+        self._surface_outward = result.mesh.volume() > 0.0
         self._surface.point_data["colour"] = layers.surface_colours(
             result, self._surface, exposure=self.state.view.exposure, reflection=self.state.view.reflection
         )
@@ -294,6 +305,11 @@ class SceneRenderer:
         view = self.state.view
         self._surface_actor.SetVisibility(bool(view.show_surface))
         self._surface_actor.prop.opacity = float(view.surface_opacity)
+        # An opaque closed surface hides its back faces behind its front ones: not drawing them changes no pixel
+        # and halves what software OpenGL rasterises (about 10 ms a frame in a 1280 x 800 window). Seen through, the
+        # far side shows, so every face is drawn.
+        cull = view.surface_opacity >= 1.0 and self._surface_outward
+        self._surface_actor.prop.culling = "back" if cull else "none"
         # Through a see-through surface a click means the slice behind it, so only an opaque surface is picked.
         self._surface_actor.SetPickable(not (view.show_slices and view.surface_opacity < 1.0))
 
