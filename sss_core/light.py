@@ -182,17 +182,23 @@ def bounding_sphere(mesh: Mesh) -> tuple[NDArray[np.float64], float]:
 
 
 def shadow_map_resolution_for(
-    voxel_size: float, radius: float, *, pixels_per_voxel: float = 2.0, multiple: int = 32
+    voxel_size: float, radius: float, *, pixels_per_voxel: float = 3.0, multiple: int = 32
 ) -> int:
     """Shadow-map pixels per side that put ``pixels_per_voxel`` pixels across a voxel (for a directional light).
 
     The orthographic map spans the bounding sphere's diameter, so this is
     ``pixels_per_voxel · 2 radius / voxel_size`` rounded up to a multiple of
     ``multiple``, and clipped to the 16 to 8192 that :func:`render_shadow_map`
-    takes. A voxel facing the light then gets about ``pixels_per_voxel²`` hits
-    and one seen at a grazing angle still gets some; a point light's
-    perspective map spreads the same pixels over the same sphere seen from
-    closer, so it is at least as fine on the lit side.
+    takes. A point light's perspective map spreads the same pixels over the
+    same sphere seen from closer, so it is at least as fine on the lit side.
+
+    Why 3: a seed is an occupied voxel that some lit hit falls in (or next
+    to), so the seed set fills in as the map gets finer. On the bunny,
+    against a map of 12 pixels per voxel, 2 pixels per voxel miss 7 % of the
+    seed irradiance (mostly seeds one voxel deeper than their neighbours) and
+    move the mean vertex radiance by up to 0.7 %; 3 pixels miss 3 % and move
+    it by under 0.1 %, as the fixed 512² map does at R = 128 (3 px/voxel
+    there, but 1.5 at R = 256, where it misses 11 %).
 
     Parameters
     ----------
@@ -200,7 +206,7 @@ def shadow_map_resolution_for(
         The grid's voxel edge length h in mm.
     radius : float
         The mesh's bounding-sphere radius in mm (:func:`bounding_sphere`).
-    pixels_per_voxel : float, default: 2.0
+    pixels_per_voxel : float, default: 3.0
         Map pixels per voxel edge.
     multiple : int, default: 32
         Round the side up to a multiple of this.
@@ -209,7 +215,7 @@ def shadow_map_resolution_for(
     --------
     >>> from sss_core.light import shadow_map_resolution_for
     >>> shadow_map_resolution_for(50.0 / 128, 33.5)
-    352
+    544
     """
     if not np.isfinite(voxel_size) or voxel_size <= 0 or not np.isfinite(radius) or radius <= 0:
         raise SSSInputError(

@@ -184,10 +184,10 @@ def test_seeds_are_exactly_the_binning_rule(model, resolution, light):
 
 
 def test_shadow_map_resolution_follows_the_voxel_size():
-    assert shadow_map_resolution_for(50.0 / 128, 33.5) == 352  # 2 · 67 mm / 0.39 mm = 343 → 352
-    assert shadow_map_resolution_for(50.0 / 64, 33.5) == 192
+    assert shadow_map_resolution_for(50.0 / 128, 33.5) == 544  # 3 · 67 mm / 0.39 mm = 515 → 544
+    assert shadow_map_resolution_for(50.0 / 64, 33.5, pixels_per_voxel=2.0) == 192  # 171.5 → 192
     assert shadow_map_resolution_for(1.0, 10.0, pixels_per_voxel=3.0, multiple=1) == 60
-    assert shadow_map_resolution_for(10.0, 1.0) == 32  # rounded up to a multiple of 32
+    assert shadow_map_resolution_for(10.0, 1.0) == 32  # 0.6, rounded up to a multiple of 32
     assert shadow_map_resolution_for(10.0, 1.0, multiple=1) == 16  # never below 16
     assert shadow_map_resolution_for(1e-4, 100.0) == 8192  # nor above what render_shadow_map takes
     with pytest.raises(SSSInputError, match="voxel size and bounding radius must be positive"):
