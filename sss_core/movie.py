@@ -16,7 +16,7 @@ leaves the previous file as it was.
 from __future__ import annotations
 
 import os
-import tempfile
+import uuid
 from collections.abc import Iterable
 from pathlib import Path
 from types import TracebackType
@@ -64,6 +64,12 @@ def _writable_folder(folder: Path, target: str) -> Path:
     return folder
 
 
+def _temporary_path(folder: Path, stem: str, suffix: str) -> Path:
+    # A fresh name, not a file made by mkstemp: the encoder creates it, so it gets the usual permissions
+    # (mkstemp's are owner-only). The suffix stays last, since ffmpeg picks the container by it.
+    return folder / f".{stem}.{uuid.uuid4().hex[:12]}.partial{suffix}"
+
+
 class MovieWriter:
     """Write frames one at a time to a movie or a folder of PNGs, atomically.
 
@@ -106,9 +112,7 @@ class MovieWriter:
             _writable_folder(self.path, str(self.path))
             return
         folder = _writable_folder(self.path.parent, str(self.path))
-        handle, name = tempfile.mkstemp(dir=folder, prefix=f".{self.path.stem}.", suffix=self.path.suffix.lower())
-        os.close(handle)
-        self._temporary = Path(name)
+        self._temporary = _temporary_path(folder, self.path.stem, self.path.suffix.lower())
 
     def _open(self) -> None:
         assert self._temporary is not None
@@ -151,13 +155,12 @@ class MovieWriter:
         from PIL import Image
 
         target = self.path / PNG_PATTERN.format(self.frames_written)
-        handle, name = tempfile.mkstemp(dir=self.path, prefix=f".{target.stem}.", suffix=".png")
-        os.close(handle)
+        temporary = _temporary_path(self.path, target.stem, ".png")
         try:
-            Image.fromarray(frame).save(name, format="PNG")
-            os.replace(name, target)
+            Image.fromarray(frame).save(temporary, format="PNG")
+            os.replace(temporary, target)
         except BaseException:
-            Path(name).unlink(missing_ok=True)
+            temporary.unlink(missing_ok=True)
             raise
 
     def close(self) -> Path:

@@ -99,3 +99,15 @@ def test_frames_of_another_size_and_no_frames_are_refused(tmp_path):
     with pytest.raises(SSSInputError, match="No frames"):
         write_movie([], tmp_path / "empty.mp4")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX file modes")
+@pytest.mark.parametrize("name", ["perm.mp4", "perm.gif", "perm/"])
+def test_movies_get_the_usual_file_permissions(tmp_path, name):
+    previous = os.umask(0o022)
+    try:
+        written = write_movie(_frames(2), str(tmp_path / name) + ("/" if name.endswith("/") else ""))
+    finally:
+        os.umask(previous)
+    files = sorted(written.iterdir()) if written.is_dir() else [written]
+    assert files and all(f.stat().st_mode & 0o777 == 0o644 for f in files)  # not a temporary file's 0o600
