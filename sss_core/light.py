@@ -259,10 +259,10 @@ def _canonical_edge(
 
 @numba.njit(cache=True, nogil=True)
 def _rasterize_nearest(
-    screen: NDArray[np.float64], key: NDArray[np.float64], faces: NDArray[np.int64],
+    screen: NDArray[np.float64], key: NDArray[np.float64], faces: NDArray[np.int64], drawn: NDArray[np.bool_],
     nearest: NDArray[np.float64], face_of: NDArray[np.int64],
 ) -> None:
-    """Depth-buffer the triangles: per pixel, the smallest interpolated ``key`` and its face (-1: none).
+    """Depth-buffer the ``drawn`` triangles: per pixel, the smallest interpolated ``key`` and its face (-1: none).
 
     ``screen`` holds each vertex's (column, row) with pixel centres at whole
     numbers; ``key`` is affine in screen space over a triangle (distance for an
@@ -278,6 +278,8 @@ def _rasterize_nearest(
     """
     rows, cols = nearest.shape
     for f in range(faces.shape[0]):
+        if not drawn[f]:
+            continue
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
         ax, ay, bx, by, cx, cy = screen[a, 0], screen[a, 1], screen[b, 0], screen[b, 1], screen[c, 0], screen[c, 1]
         x_lo, x_hi = max(int(np.ceil(min(ax, bx, cx))), 0), min(int(np.floor(max(ax, bx, cx))), cols - 1)
@@ -362,7 +364,7 @@ def _shade_shadow_map(
 
 def render_shadow_map(
     mesh: Mesh, light: Light, *, resolution: int = 512, scene: object | None = None,
-    method: ShadowMapMethod = "raster",
+    method: ShadowMapMethod = "raster", cull_back_faces: bool = False,
 ) -> ShadowMap:
     """Trace the reflective shadow map of a mesh from a light.
 
@@ -379,6 +381,14 @@ def render_shadow_map(
     method : {"raster", "rays"}, default: "raster"
         Rasterize the triangles into a depth buffer (numba), or cast the
         pixels' rays with Open3D (see the module doc); the same first hits.
+    cull_back_faces : bool, default: False
+        For ``method="raster"``: draw only the faces turned towards the light,
+        half the work. The same map for a closed, outward-oriented mesh (what
+        :func:`~sss_core.mesh.check_and_repair` gives), whose first hit seen
+        from outside is always a face turned towards the viewer; a pixel can
+        only differ where a face and the back face meeting it at the outline
+        are at one depth to rounding, which then gives a lit hit with N·L ≈ 0
+        instead of an unlit one. Leave it off for an open or inside-out mesh.
 
     Examples
     --------
@@ -429,12 +439,18 @@ def render_shadow_map(
     nearest = np.full((n, n), np.inf)
     face_of = np.full((n, n), -1, dtype=np.int64)
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
-    _rasterize_nearest(screen, np.ascontiguousarray(key), faces, nearest, face_of)
+    # Face normals, not smoothed vertex normals: a smoothed box would light its sides through its edges.
+    normals = mesh.face_normals()
+    if not cull_back_faces:
+        drawn = np.ones(len(faces), dtype=np.bool_)
+    elif light.kind == "directional":
+        drawn = normals @ w < 0.0
+    else:
+        drawn = np.einsum("ij,ij->i", relative[faces[:, 0]], normals) < 0.0  # the light on the face's outer side
+    _rasterize_nearest(screen, np.ascontiguousarray(key), faces, drawn, nearest, face_of)
     data = np.empty((n, n, 4), dtype=np.float32)
     distance = np.empty((n, n), dtype=np.float32)
-    # Face normals, not smoothed vertex normals: a smoothed box would light its sides through its edges.
-    _shade_shadow_map(face_of, nearest, mesh.face_normals(), light.kind == "point", eye, u, v, w, scale,
-                      data, distance)
+    _shade_shadow_map(face_of, nearest, normals, light.kind == "point", eye, u, v, w, scale, data, distance)
     return ShadowMap(data, distance)
 
 

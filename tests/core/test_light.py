@@ -102,6 +102,8 @@ def test_rasterized_map_is_the_first_hit_of_the_same_rays(load, light):
     mesh = scale_to_mm(load(), size_mm=30.0)
     raster = render_shadow_map(mesh, light, resolution=128)
     rays = render_shadow_map(mesh, light, resolution=128, method="rays")
+    culled = render_shadow_map(mesh, light, resolution=128, cull_back_faces=True)
+    np.testing.assert_array_equal(culled.data, raster.data)  # a closed mesh is first hit on its front faces
     hit_raster, hit_rays = np.isfinite(raster.distance), np.isfinite(rays.distance)
     assert hit_raster.sum() > 1000
     assert np.count_nonzero(hit_raster != hit_rays) <= 2
@@ -212,7 +214,7 @@ def test_raster_tiles_a_triangulated_square_whose_edges_pass_through_pixel_centr
     faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]).astype(np.int64)
     nearest = np.full((11, 11), np.inf)
     face_of = np.full((11, 11), -1, dtype=np.int64)
-    _rasterize_nearest(screen, np.zeros(len(screen)), faces, nearest, face_of)
+    _rasterize_nearest(screen, np.zeros(len(screen)), faces, np.ones(len(faces), dtype=bool), nearest, face_of)
     covered = face_of >= 0
     # (row, col) = (y, x): the rim belongs to the square on the side the tie rule's (+ε, +ε²) move keeps inside.
     expected = np.zeros((11, 11), dtype=bool)
@@ -237,3 +239,17 @@ def test_a_hit_beside_an_empty_voxel_goes_to_the_nearest_occupied_one_even_acros
     seeds = seeds_from_shadow_map(grid, ShadowMap(data, np.ones((1, 2), dtype=np.float32)), light)
     np.testing.assert_array_equal(seeds.voxel_index, np.ravel_multi_index(([3, 5], [4, 5], [4, 5]), grid.shape))
     np.testing.assert_allclose(seeds.factor, [0.5, 0.25])
+
+
+def test_culling_back_faces_shows_the_inside_of_an_open_mesh_differently():
+    # Not for open meshes: a box without its lit face shows its inner back wall, which culling removes.
+    from sss_core.mesh import Mesh
+
+    box = load_box(size=(2.0, 2.0, 2.0), divisions=2)
+    top = box.face_normals()[:, 2] > 0.5
+    open_box = Mesh(box.vertices, box.faces[~top], "open box")
+    light = Light(direction=(0.0, 0.0, 1.0))
+    seen = render_shadow_map(open_box, light, resolution=32)
+    culled = render_shadow_map(open_box, light, resolution=32, cull_back_faces=True)
+    assert np.isfinite(seen.distance).sum() > 100 and not seen.lit.any()  # the bottom, seen from inside
+    assert not np.isfinite(culled.distance).any()
