@@ -11,6 +11,9 @@ dependencies:
   - vtk>=9.3
   - matplotlib>=3.8
   - pillow>=10
+  - imageio>=2.34
+  - imageio-ffmpeg>=0.5
+  - tqdm>=4.66
   - pyside6>=6.6
   - qtpy>=2.4
   - pyvistaqt>=0.11
