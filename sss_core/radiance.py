@@ -132,20 +132,59 @@ def _radiance_at_points(
     return missing
 
 
+@numba.njit(cache=True, nogil=True)
+def _reached_outline(occupancy: NDArray[np.bool_], depth: NDArray[np.float64]) -> NDArray[np.int64]:
+    """C-order linear indices of the reached voxels with a face neighbour that is not reached.
+
+    The nearest reached voxel centre to a point more than 1.5 voxels from
+    every reached one is always such a voxel: from any other, a step along
+    the axis of the largest offset to the point is both reached and nearer.
+    """
+    nx, ny, nz = occupancy.shape
+    found = np.empty(occupancy.size, dtype=np.int64)
+    count = 0
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                if not (occupancy[i, j, k] and np.isfinite(depth[0, i, j, k])):
+                    continue
+                outline = i == 0 or j == 0 or k == 0 or i == nx - 1 or j == ny - 1 or k == nz - 1
+                if not outline:
+                    for di, dj, dk in ((-1, 0, 0), (1, 0, 0), (0, -1, 0), (0, 1, 0), (0, 0, -1), (0, 0, 1)):
+                        a, b, c = i + di, j + dj, k + dk
+                        if not (occupancy[a, b, c] and np.isfinite(depth[0, a, b, c])):
+                            outline = True
+                            break
+                if outline:
+                    found[count] = (i * ny + j) * nz + k
+                    count += 1
+    return found[:count].copy()
+
+
 def vertex_radiance(
     grid: VoxelGrid, depth_by_channel: NDArray[np.float64], intensity: NDArray[np.floating],
     vertices: NDArray[np.floating],
 ) -> NDArray[np.float64]:
-    """Per-vertex radiance ``(n, C)`` from the optical depth ``(C, nx, ny, nz)`` (see the module doc)."""
+    """Per-vertex radiance ``(n, C)`` from the optical depth ``(C, nx, ny, nz)`` (see the module doc).
+
+    Vertices with no reached voxel within two voxels (a part of the object
+    that no light path reaches, such as a blob hidden behind another) take the
+    radiance of the nearest reached voxel centre, found among the outline of
+    the reached region only, so neither the whole radiance field nor a tree of
+    every reached voxel is built.
+    """
     points: NDArray[np.float64] = np.ascontiguousarray(vertices, dtype=np.float64)
     rgb: NDArray[np.float64] = np.asarray(intensity, dtype=np.float64)
     out = np.zeros((len(points), depth_by_channel.shape[0]))
     missing = _radiance_at_points(points, depth_by_channel, grid.occupancy, grid.origin, grid.voxel_size, rgb, out)
     if missing.any():
-        reached = grid.occupancy & np.isfinite(depth_by_channel[0])
-        if reached.any():
-            field = radiance_field(np.moveaxis(depth_by_channel, 0, -1), rgb)
-            out[missing] = sample_at_points(grid, field, points[missing], valid=reached)
+        from scipy.spatial import cKDTree
+
+        outline = _reached_outline(grid.occupancy, depth_by_channel)
+        if len(outline):
+            _, nearest = cKDTree(grid.centres(outline)).query(points[missing])
+            depth = depth_by_channel.reshape(depth_by_channel.shape[0], -1)[:, outline[nearest]]
+            out[missing] = radiance_field(depth.T, rgb)
     return out
 
 
