@@ -126,23 +126,52 @@ def auto_exposure(result: SceneResult, *, percentile: float = 99.0) -> float:
     return float(np.clip(-np.log2(level), -20.0, 30.0)) if level > 0 else 0.0
 
 
-def field_values(result: SceneResult, name: str, channel: int) -> NDArray[np.float64]:
-    """A scalar voxel field ``(nx, ny, nz)``: one channel of a slice field, NaN outside the object or where unreached."""
+def _channel_field(result: SceneResult, name: str, channel: int) -> NDArray[np.floating]:
+    """One channel of a slice field as a ``(nx, ny, nz)`` view of the result (never to be written to)."""
     if name == "optical_depth":
-        values = result.paths.optical_depth[..., channel].astype(np.float64, copy=True)
-    elif name == "radiance":
-        values = result.radiance[..., channel].astype(np.float64, copy=True)
-    elif name == "seed_irradiance":
-        values = result.seed_irradiance[..., channel]
-    elif name == "kappa":
-        values = result.kappa[..., channel].astype(np.float64, copy=True)
-    else:
-        raise ValueError(f"Unknown slice field '{name}'; use one of {', '.join(FIELD_STYLES)}.")
-    values[~result.grid.occupancy] = np.nan
-    values[~np.isfinite(values)] = np.nan
+        return result.paths.depth_by_channel[int(channel)]
     if name == "radiance":
-        values[values <= 0] = np.nan
-    return values
+        return np.moveaxis(result.radiance, -1, 0)[int(channel)]
+    if name == "seed_irradiance":
+        return np.moveaxis(result.seed_irradiance, -1, 0)[int(channel)]
+    if name == "kappa":
+        return np.moveaxis(result.kappa, -1, 0)[int(channel)]
+    raise ValueError(f"Unknown slice field '{name}'; use one of {', '.join(FIELD_STYLES)}.")
+
+
+def _shown(values: NDArray[np.floating], occupied: NDArray[np.bool_], name: str) -> NDArray[np.float64]:
+    """A copy of field values in float64 with NaN where nothing is shown: outside, unreached, non-positive radiance."""
+    out = np.array(values, dtype=np.float64, copy=True)
+    hidden = ~occupied | ~np.isfinite(out)
+    if name == "radiance":
+        hidden |= out <= 0
+    out[hidden] = np.nan
+    return out
+
+
+def field_values(result: SceneResult, name: str, channel: int) -> NDArray[np.float64]:
+    """A scalar voxel field ``(nx, ny, nz)``: one channel of a slice field, NaN outside the object or where unreached.
+
+    A copy: the result's arrays are never written to.
+    """
+    return _shown(_channel_field(result, name, channel), result.grid.occupancy, name)
+
+
+def field_plane(result: SceneResult, name: str, channel: int, axis: int, index: int) -> NDArray[np.float64]:
+    """One plane of :func:`field_values`, ``np.take(field_values(...), index, axis)``, without the whole field.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from app.render.layers import field_plane, field_values
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
+    >>> whole = field_values(result, "optical_depth", 1)
+    >>> np.array_equal(field_plane(result, "optical_depth", 1, 2, 6), whole[:, :, 6], equal_nan=True)
+    True
+    """
+    values = np.take(_channel_field(result, name, channel), int(index), axis=int(axis))
+    return _shown(values, np.take(result.grid.occupancy, int(index), axis=int(axis)), name)
 
 
 def field_range(values: NDArray[np.float64], name: str) -> tuple[float, float]:
@@ -150,8 +179,10 @@ def field_range(values: NDArray[np.float64], name: str) -> tuple[float, float]:
     finite = values[np.isfinite(values)]
     if len(finite) == 0:
         return (0.0, 1.0)
-    high = float(finite.max())
-    low = float(finite.min())
+    return _range_from(float(finite.min()), float(finite.max()), name)
+
+
+def _range_from(low: float, high: float, name: str) -> tuple[float, float]:
     if FIELD_STYLES[name].log_scale:
         high = max(high, 1e-30)
         low = max(low, high * 1e-4)
@@ -162,6 +193,33 @@ def field_range(values: NDArray[np.float64], name: str) -> tuple[float, float]:
     return (low, high)
 
 
+def result_field_range(result: SceneResult, name: str, channel: int) -> tuple[float, float]:
+    """``field_range(field_values(result, name, channel), name)`` in reductions over the result's own array.
+
+    No float64 copy of the grid and no gathered array of finite values: at
+    resolution 128 this is a few milliseconds, where building the field was
+    about thirty, at every new result while the slices show.
+
+    Examples
+    --------
+    >>> from app.render.layers import field_range, field_values, result_field_range
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
+    >>> all(result_field_range(result, name, 2) == field_range(field_values(result, name, 2), name)
+    ...     for name in ("optical_depth", "radiance", "seed_irradiance", "kappa"))
+    True
+    """
+    values = _channel_field(result, name, channel)
+    shown = result.grid.occupancy & np.isfinite(values)
+    if name == "radiance":
+        shown &= values > 0
+    if not shown.any():
+        return (0.0, 1.0)
+    low = float(np.min(values, where=shown, initial=np.inf))
+    high = float(np.max(values, where=shown, initial=-np.inf))
+    return _range_from(low, high, name)
+
+
 def slice_dataset(result: SceneResult, values: NDArray[np.float64], axis: int, index: int) -> pv.UnstructuredGrid:
     """The object's cross-section on one axis-aligned plane of voxel centres, carrying ``values`` as ``field``.
 
@@ -170,16 +228,38 @@ def slice_dataset(result: SceneResult, values: NDArray[np.float64], axis: int, i
     object (a full plane with transparent empty cells would catch the picks
     meant for what lies behind it).
     """
+    cells = slice_cells(result, axis, index)
+    set_slice_values(cells, np.take(values, index, axis=axis))
+    return cells
+
+
+def slice_cells(result: SceneResult, axis: int, index: int) -> pv.UnstructuredGrid:
+    """The cross-section's geometry (see :func:`slice_dataset`) with a ``field`` array still to be filled.
+
+    It depends only on the grid, the axis and the index, so a view keeps it
+    while new results arrive and only refills ``field``
+    (:func:`set_slice_values`). Point array ``vtkOriginalPointIds`` holds each
+    point's index in the plane, in Fortran order.
+    """
     grid = result.grid
     dims = list(grid.shape)
     dims[axis] = 1
     origin = np.array(grid.origin, dtype=np.float64)
     origin[axis] += index * grid.voxel_size
     image = pv.ImageData(dimensions=dims, spacing=(grid.voxel_size,) * 3, origin=origin)
-    image.point_data["field"] = np.take(values, [index], axis=axis).ravel(order="F")
+    image.point_data["field"] = np.zeros(image.n_points)
     occupied = np.take(grid.occupancy, index, axis=axis)
     inside = occupied[:-1, :-1] & occupied[1:, :-1] & occupied[:-1, 1:] & occupied[1:, 1:]
     return image.extract_cells(np.flatnonzero(inside.ravel(order="F")))
+
+
+def set_slice_values(cells: pv.UnstructuredGrid, plane: NDArray[np.float64]) -> None:
+    """Fill a :func:`slice_cells` cross-section's ``field`` in place from the plane's values (2D)."""
+    ids = np.asarray(cells.point_data["vtkOriginalPointIds"])
+    field = cells.point_data["field"]
+    field[:] = np.asarray(plane, dtype=np.float64).ravel(order="F")[ids]
+    field.Modified()
+    cells.Modified()
 
 
 def slice_index(result: SceneResult, axis: int, fraction: float) -> int:
@@ -280,28 +360,29 @@ def shadow_map_tiles(result: SceneResult) -> NDArray[np.uint8]:
 
     Tiles, left to right: world x, y and z of the first hit (normalized to the
     mesh's bounding box, black where the map misses), and N·L (grey).
+    Computed in float32 straight into the image (10 ms for a 512² map, three
+    times less than in float64 with temporaries).
     """
     data = result.shadow_map.data
     lower, upper = result.mesh.bounds
     span = np.where(upper - lower > 0, upper - lower, 1.0)
+    height, width = data.shape[:2]
     hit = np.isfinite(data[..., 0])
-    tiles = []
+    image = np.full((height, 4 * width + 9, 3), 40, dtype=np.uint8)  # the gaps stay dark grey
+    # Each position tile's colour at full scale, in 8-bit units.
+    colours = np.array([[0.25, 0.45, 1.0], [0.2, 0.8, 0.3], [1.0, 0.4, 0.3]], dtype=np.float32) * np.float32(255.0)
+    scale = (1.0 / span).astype(np.float32)
+    offset = (-lower / span).astype(np.float32)
+    half = np.float32(0.5)  # + 0.5 then truncation: rounding to the nearest level
     for c in range(3):
-        value = np.where(hit, (data[..., c] - lower[c]) / span[c], 0.0)
-        tiles.append(np.clip(value, 0.0, 1.0))
-    tiles.append(np.clip(data[..., 3], 0.0, 1.0))
-    cmap_position = np.array([[0.25, 0.45, 1.0], [0.2, 0.8, 0.3], [1.0, 0.4, 0.3]])
-    height = data.shape[0]
-    gap = np.full((height, 3, 3), 40, dtype=np.uint8)
-    parts = []
-    for c, tile in enumerate(tiles):
-        colour = cmap_position[c] if c < 3 else np.ones(3)
-        rgb = tile[..., None] * colour[None, None, :]
-        rgb = np.where(hit[..., None] | (c == 3), rgb, 0.0)
-        parts.append(np.round(rgb * 255.0).astype(np.uint8))
-        if c < 3:
-            parts.append(gap)
-    return np.ascontiguousarray(np.concatenate(parts, axis=1))
+        value = data[..., c].astype(np.float32) * scale[c] + offset[c]
+        np.clip(value, 0.0, 1.0, out=value)
+        value[~hit] = 0.0
+        column = c * (width + 3)
+        image[:, column : column + width] = value[..., None] * colours[c] + half
+    grey = np.clip(data[..., 3].astype(np.float32), 0.0, 1.0) * np.float32(255.0) + half
+    image[:, 3 * (width + 3) :] = grey[..., None]
+    return image
 
 
 # -- comparison ------------------------------------------------------------------------------------------------------

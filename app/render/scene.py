@@ -140,6 +140,8 @@ class SceneRenderer:
         self._slice_key: tuple[Any, ...] | None = None
         self._slice_actors: list[Any] = []
         self._slice_data: list[pv.UnstructuredGrid] = []
+        #: The voxel index along its axis of each slice shown.
+        self._slice_indices: list[int] = []
         self._plane_widgets: list[Any] = []
         self._light_widget: Any = None
         self._light_line: pv.PolyData | None = None
@@ -327,27 +329,27 @@ class SceneRenderer:
         result = self.state.result
         if result is None or not self._slice_data:
             return
-        self._update_slices(result, force_values=True)
+        self._update_slices(result)
         self.plotter.render()
 
     def slice_datasets(self) -> list[pv.UnstructuredGrid]:
         """The three slice planes shown now (empty when slices are hidden)."""
         return list(self._slice_data)
 
-    def _update_slices(self, result: SceneResult, *, force_values: bool = False) -> None:
+    def _update_slices(self, result: SceneResult) -> None:
+        """Show the slices of the result: actors made once per grid and field, their values refilled in place.
+
+        A new result of the same grid (a light move) refills the ``field`` of the three cross-sections kept from
+        the previous one; a slice moved to another index gets new cells. The colour range is the whole field's.
+        """
         view = self.state.view
         if not view.show_slices:
             self._clear_slices()
             return
         name, channel = view.slice_field, int(view.slice_channel)
-        values = layers.field_values(result, name, channel)
-        clim = layers.field_range(values, name)
+        # The colours keep the whole field's range, so a voxel keeps its colour as the front passes it.
+        clim = layers.result_field_range(result, name, channel)
         front = self.state.front
-        if front.enabled:
-            # The colours keep the whole field's range, so a voxel keeps its colour as the front passes it.
-            depth = self.state.front_depth_field()
-            assert depth is not None
-            values = layers.beyond_front(values, depth, front.depth)
         indices = [layers.slice_index(result, axis, view.slice_position[axis]) for axis in range(3)]
         key = (id(result.grid), name, channel, view.slice_handles, front.enabled)
         style = layers.FIELD_STYLES[name]
@@ -359,7 +361,8 @@ class SceneRenderer:
             nan = {"nan_color": NOT_REACHED_COLOUR, "nan_opacity": NOT_REACHED_OPACITY} if front.enabled else {
                 "nan_opacity": 0.0}
             for axis in range(3):
-                data = layers.slice_dataset(result, values, axis, indices[axis])
+                data = layers.slice_cells(result, axis, indices[axis])
+                self._fill_slice(result, data, axis, indices[axis])
                 actor = self.plotter.add_mesh(
                     data, scalars="field", cmap=style.cmap, log_scale=style.log_scale, clim=clim, **nan,
                     name=f"slice-{axis}", render=False, reset_camera=False, pickable=True, lighting=False,
@@ -369,15 +372,28 @@ class SceneRenderer:
                     show_scalar_bar=axis == 0,
                 )
                 self._slice_actors.append(actor)
-                self._slice_data.append(data)
+                self._slice_data.append(actor.mapper.dataset)  # what the actor draws, refilled in place later
+                self._slice_indices.append(indices[axis])
             if self.interactive and view.slice_handles:
                 self._add_plane_widgets(result)
             return
         for axis in range(3):
-            fresh = layers.slice_dataset(result, values, axis, indices[axis])
-            self._slice_data[axis] = fresh
-            self._slice_actors[axis].mapper.SetInputData(fresh)
-            self._slice_actors[axis].mapper.scalar_range = clim
+            mapper = self._slice_actors[axis].mapper
+            if indices[axis] != self._slice_indices[axis]:
+                self._slice_data[axis] = layers.slice_cells(result, axis, indices[axis])
+                self._slice_indices[axis] = indices[axis]
+                mapper.dataset = self._slice_data[axis]
+            self._fill_slice(result, self._slice_data[axis], axis, indices[axis])
+            mapper.scalar_range = clim
+
+    def _fill_slice(self, result: SceneResult, cells: pv.UnstructuredGrid, axis: int, index: int) -> None:
+        view, front = self.state.view, self.state.front
+        plane = layers.field_plane(result, view.slice_field, int(view.slice_channel), axis, index)
+        if front.enabled:
+            depth = self.state.front_depth_field()
+            assert depth is not None
+            plane = layers.beyond_front(plane, np.take(depth, index, axis=axis), front.depth)
+        layers.set_slice_values(cells, plane)
 
     def _clear_slices(self) -> None:
         for actor in self._slice_actors:
@@ -389,6 +405,7 @@ class SceneRenderer:
         self._plane_widgets.clear()
         self._slice_actors.clear()
         self._slice_data.clear()
+        self._slice_indices.clear()
         self._slice_key = None
 
     def _add_plane_widgets(self, result: SceneResult) -> None:
@@ -426,7 +443,7 @@ class SceneRenderer:
         if result is None:
             return
         if self._slice_data:
-            self._update_slices(result, force_values=True)
+            self._update_slices(result)
         self._update_front(result)
         if not self._render_pending:  # a new result's render is on its way and will show this too
             self._render()
@@ -462,7 +479,7 @@ class SceneRenderer:
             self.plotter.add_actor(actor, name="front", reset_camera=False, render=False, pickable=False)
             self._front_actor = actor
         else:
-            self._front_actor.mapper.SetInputData(surface)
+            self._front_actor.mapper.dataset = surface
         self._front_actor.SetVisibility(surface.n_points > 0)
 
     def _clear_front(self) -> None:
@@ -477,15 +494,24 @@ class SceneRenderer:
     def _update_seeds(self, *, render: bool) -> None:
         result = self.state.result
         if result is None or not self.state.view.show_seeds or len(result.seeds) == 0:
-            self.plotter.remove_actor("seeds", render=render)
+            if "seeds" in self.plotter.actors:
+                self.plotter.remove_actor("seeds", render=False)
+                if render:
+                    self._render_unless_pending()
             return
-        self.plotter.add_mesh(
-            layers.seed_points(result), scalars="factor", cmap="hot", clim=(0.0, 1.0), point_size=6,
-            render_points_as_spheres=True, name="seeds", render=False, reset_camera=False, pickable=False,
-            show_scalar_bar=False, lighting=False,
-        )
+        points = layers.seed_points(result)
+        actor = self.plotter.actors.get("seeds")
+        if actor is not None:
+            # New seeds at every light move: the actor, its colour map and sphere sprites stay, the points change.
+            actor.mapper.dataset = points  # through PyVista, which keeps "factor" the active scalars
+        else:
+            self.plotter.add_mesh(
+                points, scalars="factor", cmap="hot", clim=(0.0, 1.0), point_size=6,
+                render_points_as_spheres=True, name="seeds", render=False, reset_camera=False, pickable=False,
+                show_scalar_bar=False, lighting=False,
+            )
         if render:
-            self.plotter.render()
+            self._render_unless_pending()
 
     def _light_anchor(self, result: SceneResult) -> tuple[NDArray[np.float64], float]:
         lower, upper = result.mesh.bounds
@@ -594,24 +620,37 @@ class SceneRenderer:
         self.state.pick_point(np.asarray(point, dtype=np.float64))
 
     def _on_path(self, path: LightPath | None) -> None:
+        names = ("path", "path-start", "path-seed")
         if path is None:
-            for name in ("path", "path-start", "path-seed"):
+            for name in names:
                 self.plotter.remove_actor(name, render=False)
-            self.plotter.render()
+            self._render_unless_pending()
             return
-        self.plotter.add_mesh(
-            layers.path_polyline(path.points), color=PATH_COLOUR, line_width=5, render_lines_as_tubes=True,
-            name="path", render=False, reset_camera=False, pickable=False, lighting=False, point_size=10,
-        )
-        self.plotter.add_mesh(
-            pv.PolyData(path.points[:1]), color=(1.0, 1.0, 1.0), point_size=14, render_points_as_spheres=True,
-            name="path-start", render=False, reset_camera=False, pickable=False,
-        )
-        self.plotter.add_mesh(
-            pv.PolyData(path.points[-1:]), color=SEED_COLOUR, point_size=16, render_points_as_spheres=True,
-            name="path-seed", render=False, reset_camera=False, pickable=False,
-        )
-        self.plotter.render()
+        # A picked voxel is traced again at every new result (every step of a light drag): the three actors are
+        # made once and then only given the new points.
+        datasets = (layers.path_polyline(path.points), pv.PolyData(path.points[:1]), pv.PolyData(path.points[-1:]))
+        if all(name in self.plotter.actors for name in names):
+            for name, data in zip(names, datasets, strict=True):
+                self.plotter.actors[name].mapper.dataset = data
+        else:
+            self.plotter.add_mesh(
+                datasets[0], color=PATH_COLOUR, line_width=5, render_lines_as_tubes=True,
+                name="path", render=False, reset_camera=False, pickable=False, lighting=False, point_size=10,
+            )
+            self.plotter.add_mesh(
+                datasets[1], color=(1.0, 1.0, 1.0), point_size=14, render_points_as_spheres=True,
+                name="path-start", render=False, reset_camera=False, pickable=False,
+            )
+            self.plotter.add_mesh(
+                datasets[2], color=SEED_COLOUR, point_size=16, render_points_as_spheres=True,
+                name="path-seed", render=False, reset_camera=False, pickable=False,
+            )
+        self._render_unless_pending()
+
+    def _render_unless_pending(self) -> None:
+        """Render now, unless a new result's render is already scheduled (it will show this change too)."""
+        if not self._render_pending:
+            self._render()
 
     # -- camera for sessions -------------------------------------------------------------------------------------
     def camera_dict(self) -> dict[str, Any]:
