@@ -651,8 +651,9 @@ def seeds_from_shadow_map(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) 
     data = np.ascontiguousarray(shadow_map.data, dtype=np.float32)
     eye = np.asarray(light.position, dtype=np.float64)
     origin = np.asarray(grid.origin, dtype=np.float64)
-    # A voxel per 8 pixels or fewer at the start (the map is usually finer than the grid); it doubles when needed.
-    bits = max(int(data.shape[0] * data.shape[1] // 4).bit_length(), 10)
+    # Room for a seed per 16 pixels at the start (about one per 6 lit pixels at 3 pixels per voxel, and under half
+    # the map is lit); the table doubles when needed, so this only saves clearing and scanning unused slots.
+    bits = max(int(data.shape[0] * data.shape[1] // 16).bit_length(), 10)
     keys, shift = np.full(1 << bits, -1, dtype=np.int64), 64 - bits
     weight_sum, hit_count = np.zeros(1 << bits), np.zeros(1 << bits, dtype=np.int64)
     pixel, used = 0, 0

@@ -166,7 +166,7 @@ def _seeds_by_definition(grid, shadow_map, light):
         ("torus", 40, Light(kind="point", position=(-60.0, 20.0, 30.0))),
         # The slab's faces lie on voxel boundaries: hits tie between voxels, and the first in order must win.
         ("slab", 40, Light(direction=(0.0, 0.0, 1.0))),
-        # More seed voxels than the hash table first holds (1024 for a 64² map), so it must grow.
+        # More seed voxels than the hash table first holds (512 for a 64² map), so it must grow.
         ("sphere", 96, Light(direction=(-1.0, 0.2, 0.1))),
     ],
 )
@@ -182,7 +182,7 @@ def test_seeds_are_exactly_the_binning_rule(model, resolution, light):
     np.testing.assert_array_equal(seeds.hits, hits)
     np.testing.assert_allclose(seeds.factor, factor, rtol=1e-14)
     if resolution == 96:
-        assert len(seeds) > 1024
+        assert len(seeds) > 512
 
 
 def test_shadow_map_resolution_follows_the_voxel_size():
