@@ -234,7 +234,7 @@ def shadow_map_resolution_for(
 def _canonical_edge(
     screen: NDArray[np.float64], p: int, q: int
 ) -> tuple[float, float, float, float, float, float]:
-    """Start, step, orientation and tie sign of edge p→q, computed from its lower-index end.
+    """Start, step, orientation and tie sign of edge p→q, from its end with the smaller (x, y).
 
     Returns ``(x0, y0, dx, dy, flip, tie)``: the edge function at (x, y) is
     ``flip · (dx (y − y0) − dy (x − x0))``, as in
@@ -243,7 +243,7 @@ def _canonical_edge(
     ``flip``; 0 for an edge seen end-on.
     """
     flip = 1.0
-    if q < p:
+    if screen[q, 0] < screen[p, 0] or (screen[q, 0] == screen[p, 0] and screen[q, 1] < screen[p, 1]):
         p, q = q, p
         flip = -1.0
     x0, y0 = screen[p, 0], screen[p, 1]

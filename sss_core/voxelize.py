@@ -11,11 +11,13 @@ the mesh. Three ways are offered:
     crossing height z toggles the first voxel centre at or above it; a running
     XOR up each column then marks the centres with an odd number of crossings
     below them. Each edge function is evaluated in one canonical vertex order
-    (lower vertex index first) and negated for the other triangle, so the two
-    triangles sharing an edge always see a column on opposite sides of it; a
-    column exactly on an edge or vertex is placed by simulation of simplicity
-    (as if moved by (ε, ε²)), so it crosses exactly one triangle of a closed
-    surface there, or two at a silhouette fold (no change). Along a column the
+    (from the end with the smaller (x, y), lexicographically) and negated for
+    the other direction, so the two triangles sharing an edge always see a
+    column on opposite sides of it, even when they do not share its vertices'
+    indices (an unwelded mesh); a column exactly on an edge or vertex is
+    placed by simulation of simplicity (as if moved by (ε, ε²)), so it crosses
+    exactly one triangle of a closed surface there, or two at a silhouette
+    fold (no change). Along a column the
     parity of a closed mesh is then exact up to float64 rounding of the
     crossing height (centres within ~1e-12 voxel of the surface). Cost is
     about one triangle setup per face plus one XOR per voxel of the columns
@@ -145,13 +147,14 @@ def _edge_side(
     """Edge function of the directed edge p→q at column (x, y) and its sign with ties broken.
 
     The value is twice the signed area of (p, q, column) in the xy plane. It is
-    computed with the lower vertex index first and negated otherwise, so both
-    triangles of a shared edge get exactly opposite values. A zero value takes
+    computed from the end with the smaller (x, y) (lexicographic, so it
+    depends on the edge's coordinates only) and negated for the other
+    direction, so both triangles of a shared edge get exactly opposite values. A zero value takes
     the sign the column would have after a move by (ε, ε²) (simulation of
     simplicity); 0 only for an edge that projects to a point.
     """
     flip = 1
-    if q < p:
+    if uv[q, 0] < uv[p, 0] or (uv[q, 0] == uv[p, 0] and uv[q, 1] < uv[p, 1]):
         p, q = q, p
         flip = -1
     dx = uv[q, 0] - uv[p, 0]

@@ -253,3 +253,18 @@ def test_culling_back_faces_shows_the_inside_of_an_open_mesh_differently():
     culled = render_shadow_map(open_box, light, resolution=32, cull_back_faces=True)
     assert np.isfinite(seen.distance).sum() > 100 and not seen.lit.any()  # the bottom, seen from inside
     assert not np.isfinite(culled.distance).any()
+
+
+def test_a_pixel_on_an_unwelded_shared_edge_is_covered():
+    # A diagonal through pixel (1, 1) whose edge function, rounded, puts the pixel on the same side of it seen
+    # from either end; the two triangles do not share vertex indices, only coordinates.
+    from sss_core.light import _rasterize_nearest
+
+    a, b = np.array([1.3036961372355746, 0.8540547880853835]), np.array([0.00618024416917784, 1.4775932818570983])
+    across = np.array([b[1] - a[1], a[0] - b[0]])
+    screen = np.array([a, b, (a + b) / 2 + 0.8 * across, b, a, (a + b) / 2 - 0.8 * across])
+    faces = np.array([[0, 1, 2], [3, 4, 5]])
+    nearest = np.full((3, 3), np.inf)
+    face_of = np.full((3, 3), -1, dtype=np.int64)
+    _rasterize_nearest(np.ascontiguousarray(screen), np.zeros(6), faces, np.ones(2, dtype=bool), nearest, face_of)
+    assert face_of[1, 1] >= 0

@@ -108,3 +108,37 @@ def test_scan_keeps_a_given_voxel_size():
 def test_unknown_voxelization_method_is_refused():
     with pytest.raises(SSSInputError, match="Unknown voxelization method 'rays'; use 'scan', 'parity' or 'occupancy'"):
         solid_voxelize(load_sphere(), resolution=16, method="rays")  # type: ignore[arg-type]
+
+
+def test_scan_of_an_unwelded_mesh_is_the_same():
+    # Every face with vertices of its own (as an STL file stores them): shared edges no longer share vertex
+    # indices, only coordinates, and columns through them must still cross exactly once.
+    box = load_box(size=(4.0, 4.0, 4.0), divisions=4)
+    unwelded = mesh_from_arrays(box.vertices[box.faces].reshape(-1, 3), np.arange(3 * len(box.faces)).reshape(-1, 3))
+    origin = np.array([-3.0, -3.0, -3.5])
+    np.testing.assert_array_equal(scan_voxelize_occupancy(unwelded, origin, 1.0, (7, 7, 8)),
+                                  scan_voxelize_occupancy(box, origin, 1.0, (7, 7, 8)))
+    torus = scale_to_mm(load_torus(), size_mm=30.0)
+    loose = mesh_from_arrays(torus.vertices[torus.faces].reshape(-1, 3), np.arange(3 * len(torus.faces)).reshape(-1, 3))
+    np.testing.assert_array_equal(solid_voxelize(loose, resolution=48).occupancy,
+                                  solid_voxelize(torus, resolution=48).occupancy)
+
+
+# A diagonal through the column (1, 1) whose edge function, rounded, puts the column on the same side of it
+# seen from either end: the two triangles must evaluate it from the same end, whatever their vertex indices.
+DIAGONAL = (np.array([1.3036961372355746, 0.8540547880853835]), np.array([0.00618024416917784, 1.4775932818570983]))
+
+
+def _unwelded_quad_on_the_diagonal():
+    a, b = DIAGONAL
+    across = np.array([b[1] - a[1], a[0] - b[0]])
+    c, d = (a + b) / 2 + 0.8 * across, (a + b) / 2 - 0.8 * across
+    corners = np.array([a, b, c, b, a, d])
+    return corners, np.array([[0, 1, 2], [3, 4, 5]])
+
+
+def test_a_column_through_an_unwelded_shared_edge_crosses_it_once():
+    corners, faces = _unwelded_quad_on_the_diagonal()
+    vertices = np.column_stack([corners, np.full(6, 0.5)])
+    inside = scan_voxelize_occupancy(mesh_from_arrays(vertices, faces), np.zeros(3), 1.0, (3, 3, 3))
+    np.testing.assert_array_equal(inside[1, 1], [False, True, True])
