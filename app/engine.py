@@ -35,6 +35,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
+from app.animation import FrameInfo, FrameMaker, FrameRequest
 from sss_core.errors import Cancelled, SSSInputError
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 
@@ -44,6 +45,7 @@ from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 HEAVY_STAGES = frozenset({"mesh", "grid", "material", "kappa", "medium"})
 
 ResultCallback = Callable[[SceneResult, int], None]
+FrameCallback = Callable[[SceneResult, FrameInfo, int], None]
 ErrorCallback = Callable[[str, SceneSettings, int], None]
 BusyCallback = Callable[[bool], None]
 
@@ -89,6 +91,9 @@ class Engine(_OneSlotWorker):
     on_busy : callable, optional
         ``on_busy(True)`` when the worker starts on a request, ``on_busy(False)`` when it has nothing left.
     pipeline : Pipeline, optional
+    on_frame : callable, optional
+        ``on_frame(result, frame_info, ticket)`` instead of ``on_result`` for a request with a frame of a
+        moving object (:class:`app.animation.FrameRequest`).
     """
 
     def __init__(
@@ -98,13 +103,17 @@ class Engine(_OneSlotWorker):
         on_error: ErrorCallback | None = None,
         on_busy: BusyCallback | None = None,
         pipeline: Pipeline | None = None,
+        on_frame: FrameCallback | None = None,
     ) -> None:
         self.pipeline = pipeline if pipeline is not None else Pipeline()
+        #: Animation frames are made on this worker, the only thread that touches them.
+        self.frames = FrameMaker()
         self._on_result = on_result
+        self._on_frame = on_frame
         self._on_error = on_error
         self._on_busy = on_busy
         self._condition = threading.Condition()
-        self._pending: tuple[SceneSettings, int] | None = None
+        self._pending: tuple[tuple[SceneSettings, FrameRequest | None], int] | None = None
         self._ticket = 0
         self._closed = False
         self._running = False
@@ -117,15 +126,15 @@ class Engine(_OneSlotWorker):
         self._thread = threading.Thread(target=self._loop, name="sss-engine", daemon=True)
         self._thread.start()
 
-    def submit(self, settings: SceneSettings) -> int:
-        """Ask for the result of ``settings``; returns the request's ticket (increasing)."""
+    def submit(self, settings: SceneSettings, *, frame: FrameRequest | None = None) -> int:
+        """Ask for the result of ``settings`` (on one frame of a moving object); returns the ticket (increasing)."""
         with self._condition:
             if self._closed:
                 raise RuntimeError("The engine is closed.")
             self._ticket += 1
             if self._pending is not None:
                 self.dropped += 1
-            self._pending = (settings, self._ticket)
+            self._pending = ((settings, frame), self._ticket)
             self._condition.notify()
             return self._ticket
 
@@ -157,13 +166,19 @@ class Engine(_OneSlotWorker):
                     self._running = False
                     self._condition.notify_all()
                     break
-                settings, ticket = self._pending  # type: ignore[misc]
+                (settings, frame), ticket = self._pending  # type: ignore[misc]
                 self._pending = None
                 if not self._running and self._on_busy is not None:
                     self._on_busy(True)
                 self._running = True
+            info = None
             try:
-                result = self.pipeline.update(settings, should_stop=self._superseded)
+                if frame is None:
+                    result = self.pipeline.update(settings, should_stop=self._superseded)
+                else:
+                    # A frame always finishes: the player asks for the next one only when this one is back, so
+                    # frames never queue, and an abandoned one would leave it waiting.
+                    result, info = self.frames.compute(self.pipeline, settings, frame)
             except Cancelled:
                 self.abandoned += 1
                 continue
@@ -178,7 +193,10 @@ class Engine(_OneSlotWorker):
                 continue
             self.completed += 1
             try:
-                self._on_result(result, ticket)
+                if info is not None and self._on_frame is not None:
+                    self._on_frame(result, info, ticket)
+                else:
+                    self._on_result(result, ticket)
             except RuntimeError:
                 pass  # the receiver was deleted while this computation ran (a window closed mid-update)
         # The thread parks instead of ending: a thread that ran pymeshlab and then exits makes the process abort

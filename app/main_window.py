@@ -13,13 +13,16 @@ from typing import Any
 from pyvistaqt import QtInteractor
 from qtpy import QtCore, QtGui, QtWidgets
 
-from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer
+from app.animation import AnimationPlayer, AnimationState
+from app.qt.animation_panel import AnimationPanel, MovieProgressDialog
+from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer, MovieExportBridge
 from app.qt.compare import ComparisonPanel
 from app.qt.panels import FrontPanel, LightPanel, ScenePanel, ViewPanel
 from app.qt.views import PathPanel, ShadowMapView
 from app.render.compare_view import ComparisonRenderer
 from app.render.scene import SceneRenderer
 from app.state import DEFAULT_EXPOSURE, AppState
+from sss_core.camera import Camera
 from sss_core.data import BUILTIN_MODELS
 from sss_core.errors import SSSInputError
 from sss_core.mesh import MESH_SUFFIXES
@@ -87,6 +90,16 @@ class MainWindow(QtWidgets.QMainWindow):
         self.view_dock = self._dock("View and slices", view_and_front, left)
         self.path_dock = self._dock("Light path", self.path_panel, right)
         self.shadow_dock = self._dock("Reflective shadow map", self.shadow_view, right)
+        # Objects that move: the player asks the engine for one frame at a time, through the same bridge.
+        self.animation = AnimationState()
+        self.animation_player = AnimationPlayer(self.state, self.animation, lambda frame: self.bridge.submit(frame=frame),
+                                                shown_rate=self.renderer.clock.rate)
+        self.bridge.player = self.animation_player
+        self.animation_panel = AnimationPanel(self.state, self.animation)
+        self.animation_dock = self._dock("Animation", self.animation_panel, right)
+        self.movie_bridge = MovieExportBridge(self.state, self.animation, camera=self._movie_camera, parent=self)
+        self.movie_progress = MovieProgressDialog(self.animation, self)
+        self.animation.error.connect(self.show_error)
         # The comparison with plugin methods (diffusion, path tracing): hidden until asked for from the View menu.
         self.compare_bridge = ComparisonBridge(self.state, parent=self)
         self.comparison_panel = ComparisonPanel(self.state)
@@ -146,6 +159,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._action(file_menu, "Export screen&shot…", lambda: self.export_screenshot())
         self._action(file_menu, "Export &fields (.vti)…", lambda: self.export_fields())
         self._action(file_menu, "Export s&urface (.vtp)…", lambda: self.export_surface())
+        self._action(file_menu, "Export animation as &movie…", lambda: self.animation_panel.export_movie())
         file_menu.addSeparator()
         self._action(file_menu, "&Quit", self.close, QtGui.QKeySequence.StandardKey.Quit)
         view_menu = bar.addMenu("&View")
@@ -153,7 +167,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._action(view_menu, "Reset camera", self.renderer.reset_camera)
         view_menu.addSeparator()
         for dock in (self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.shadow_dock,
-                     self.comparison_dock):
+                     self.animation_dock, self.comparison_dock):
             view_menu.addAction(dock.toggleViewAction())
 
     def _ensure_comparison_view(self, comparison: object) -> None:
@@ -264,6 +278,12 @@ class MainWindow(QtWidgets.QMainWindow):
             self.show_error(f"Could not write '{path}' ({err}).")
             return None
 
+    def _movie_camera(self) -> Camera:
+        """The 3D view's camera, for a movie that looks like the view."""
+        camera = self.renderer.camera_dict()
+        return Camera(tuple(camera["position"]), tuple(camera["focal_point"]), tuple(camera["view_up"]),
+                      float(camera["view_angle"]))
+
     def export_fields(self, path: str | Path | None = None) -> Path | None:
         """Save the voxel fields as ``.vti``."""
         return self._export(".vti", path, "write_fields")
@@ -290,6 +310,8 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt's name
         self.front_player.stop()
+        self.animation.settings.playing = False
+        self.movie_bridge.close()
         self.bridge.close()
         self.compare_bridge.close()
         self.plotter.close()

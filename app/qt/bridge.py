@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
+from typing import Protocol
 
 from qtpy import QtCore
 
+from app.animation import AnimationState, ExportRequest, FrameInfo, FrameRequest, MovieExportRunner
 from app.engine import Engine
 from app.state import AppState
+from sss_core.camera import Camera
+from sss_core.errors import SSSInputError
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 
 
@@ -22,10 +27,25 @@ def drag_settings(settings: SceneSettings) -> SceneSettings:
     return replace(settings, shadow_map_resolution=min(reduced, settings.shadow_map_resolution))
 
 
+class FramePlayer(Protocol):
+    """What the bridge asks of an animation player (:class:`app.animation.AnimationPlayer`)."""
+
+    @property
+    def holds_requests(self) -> bool: ...
+    def frame_request(self) -> FrameRequest | None: ...
+    def frame_done(self, frame: FrameInfo, ticket: int) -> None: ...
+    def frame_failed(self, message: str, request: FrameRequest, ticket: int) -> None: ...
+
+
 class EngineBridge(QtCore.QObject):
-    """Submits every settings change to the engine and applies the newest result to the state."""
+    """Submits every settings change to the engine and applies the newest result to the state.
+
+    With an animation ``player`` set, a settings change asks for the frame on screen while the animation is on,
+    and sends nothing while it plays (the player's next frame is computed with the new settings).
+    """
 
     _result_ready = QtCore.Signal(object, int)
+    _frame_ready = QtCore.Signal(object, object, int)
     _failed = QtCore.Signal(str, object, int)
     _busy = QtCore.Signal(bool)
 
@@ -37,6 +57,7 @@ class EngineBridge(QtCore.QObject):
         #: Reduce the shadow map while the light is dragged (see :func:`drag_settings`).
         self.drag_quality = True
         self._result_ready.connect(self._apply_result)
+        self._frame_ready.connect(self._apply_frame)
         self._failed.connect(self._apply_error)
         self._busy.connect(self._apply_busy)
         # Engine callbacks run on the worker thread; emitting a Qt signal from there queues the slot onto ours.
@@ -45,34 +66,55 @@ class EngineBridge(QtCore.QObject):
             on_error=lambda message, settings, ticket: self._failed.emit(message, settings, ticket),
             on_busy=lambda busy: self._busy.emit(busy),
             pipeline=pipeline,
+            on_frame=lambda result, frame, ticket: self._frame_ready.emit(result, frame, ticket),
         )
-        #: What was asked for, by ticket, when the engine was given a reduced variant (during a drag).
+        #: What was asked for, by ticket, when the engine was given a reduced variant (during a drag, or a frame).
         self._requested: dict[int, SceneSettings] = {}
+        #: The animation player, once the window has one.
+        self.player: FramePlayer | None = None
+        #: The frame each waiting frame request asked for, by ticket.
+        self._frames: dict[int, FrameRequest] = {}
         state.settings_changed.connect(self.submit)
         # When a drag ends, its last request may have had the drag-time shadow map: ask again at full quality.
         state.dragging_changed.connect(lambda dragging: None if dragging else self.submit())
 
-    def submit(self, settings: SceneSettings | None = None) -> int:
-        """Send settings (the state's by default) to the engine; returns the ticket."""
+    def submit(self, settings: SceneSettings | None = None, *, frame: FrameRequest | None = None) -> int:
+        """Send settings (the state's by default) to the engine, on a frame of a moving object; returns the ticket."""
         settings = self.state.settings if settings is None else settings
+        if frame is None and self.player is not None:
+            if self.player.holds_requests:
+                return self._latest
+            frame = self.player.frame_request()
         sent = drag_settings(settings) if self.state.dragging and self.drag_quality else settings
-        self._latest = self.engine.submit(sent)
-        if sent is not settings:
-            self._requested[self._latest] = settings
+        self._latest = self.engine.submit(sent, frame=frame)
+        if sent is not settings or frame is not None:
+            self._requested[self._latest] = settings  # a frame's result names the frame as its model
+        if frame is not None:
+            self._frames[self._latest] = frame
         return self._latest
 
-    def _apply_result(self, result: SceneResult, ticket: int) -> None:
+    def _apply_result(self, result: SceneResult, ticket: int) -> bool:
         if ticket < self._applied:
-            return  # an older request finished after a newer one (cannot happen with one worker, kept for safety)
+            return False  # an older request finished after a newer one (cannot happen with one worker, kept for safety)
         self._applied = ticket
         requested = self._requested.pop(ticket, None)
         for old in [t for t in self._requested if t < ticket]:
             del self._requested[old]
+        for old in [t for t in self._frames if t <= ticket]:
+            del self._frames[old]
         self.state.accept(result, requested)
+        return True
+
+    def _apply_frame(self, result: SceneResult, frame: FrameInfo, ticket: int) -> None:
+        if self._apply_result(result, ticket) and self.player is not None:
+            self.player.frame_done(frame, ticket)
 
     def _apply_error(self, message: str, settings: SceneSettings, ticket: int) -> None:
+        frame = self._frames.pop(ticket, None)
         if ticket == self._latest:
             self.state.reject(message)
+        if frame is not None and self.player is not None:
+            self.player.frame_failed(message, frame, ticket)
 
     def _apply_busy(self, busy: bool) -> None:
         self.state.busy = busy
@@ -166,3 +208,52 @@ class FrontPlayer(QtCore.QObject):
 
     def stop(self) -> None:
         self.timer.stop()
+
+
+class MovieExportBridge(QtCore.QObject):
+    """Writes the movies the animation state asks for on a :class:`app.animation.MovieExportRunner`.
+
+    The movie is of the animation as the panel describes it, on the scene's settings, from ``camera()`` (the
+    3D view's camera, so the movie looks like the view) at the panel's movie size and the view's exposure.
+    """
+
+    _done = QtCore.Signal(str)
+    _failed = QtCore.Signal(str)
+    _progress = QtCore.Signal(int, int)
+    _cancelled = QtCore.Signal()
+
+    def __init__(self, state: AppState, animation: AnimationState, *, camera: Callable[[], Camera | None],
+                 parent: QtCore.QObject | None = None) -> None:
+        super().__init__(parent)
+        self.state = state
+        self.animation = animation
+        self._camera = camera
+        self._done.connect(animation.export_done)
+        self._failed.connect(animation.export_failed)
+        self._progress.connect(animation.export_progress_update)
+        self._cancelled.connect(animation.export_cancelled)
+        # The runner's callbacks run on its thread; emitting from there queues the slots onto the GUI thread.
+        self.runner = MovieExportRunner(
+            on_done=lambda path: self._done.emit(path),
+            on_error=lambda message: self._failed.emit(message),
+            on_progress=lambda done, total: self._progress.emit(done, total),
+            on_cancelled=lambda: self._cancelled.emit(),
+        )
+        animation.export_requested.connect(self._start)
+        animation.cancel_export_requested.connect(self.runner.cancel)
+
+    def _start(self, path: str) -> None:
+        settings = self.state.settings
+        try:
+            spec = self.animation.spec(settings.model)
+            width, height = self.animation.settings.movie_size
+            request = ExportRequest(spec, settings, path, self._camera(), int(width), int(height),
+                                    float(self.state.view.exposure))
+        except SSSInputError as err:
+            self.animation.export_failed(f"The movie was not written: {err}")
+            return
+        self.animation.export_started()
+        self.runner.submit(request)
+
+    def close(self) -> None:
+        self.runner.cancel()
