@@ -38,6 +38,49 @@ def _display_xy(plotter: Any, point: np.ndarray) -> tuple[int, int]:
     return int(round(x)), int(round(y))
 
 
+def _thread_cpu_s() -> dict[int, tuple[str, float]]:
+    """CPU seconds (user + system) so far of each thread of this process, with its name (Linux; {} elsewhere)."""
+    ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+    threads: dict[int, tuple[str, float]] = {}
+    try:
+        tasks = os.listdir("/proc/self/task")
+    except OSError:
+        return threads
+    for task in tasks:
+        try:
+            with open(f"/proc/self/task/{task}/comm") as comm, open(f"/proc/self/task/{task}/stat") as stat:
+                name = comm.read().strip()
+                fields = stat.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # the thread ended meanwhile
+        threads[int(task)] = (name, (int(fields[11]) + int(fields[12])) / ticks)
+    return threads
+
+
+def _cpu_by_role(before: dict[int, tuple[str, float]], after: dict[int, tuple[str, float]],
+                 images: int) -> dict[str, float]:
+    """CPU milliseconds per image shown, by what the threads do.
+
+    ``gui``: the main thread (Qt, VTK's render calls, the render layer); ``opengl``: software OpenGL's rasterizer
+    threads (llvmpipe); ``compute``: the other threads Python started (the engine's, numba's workers); ``other``:
+    the rest (Qt's X connection). Robust to other processes' load, which inflates wall times.
+    """
+    roles = {"gui": 0.0, "opengl": 0.0, "compute": 0.0, "other": 0.0}
+    main = os.getpid()
+    for tid, (name, seconds) in after.items():
+        spent = seconds - before.get(tid, (name, 0.0))[1]
+        if tid == main:
+            role = "gui"
+        elif name.startswith("llvmpipe"):
+            role = "opengl"
+        elif name.startswith(("python", "numba")):
+            role = "compute"
+        else:
+            role = "other"
+        roles[role] += spent
+    return {role: round(1000.0 * seconds / max(images, 1), 1) for role, seconds in roles.items()}
+
+
 def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, window_size: tuple[int, int] = (1280, 800),
         model: str = "bunny", drag_quality: bool = True) -> dict[str, Any]:
     """Drag the light handle and measure; returns the figures as a dict."""
@@ -75,6 +118,7 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     clock = window.renderer.clock
     completed_before = window.bridge.engine.completed
     load_before = os.getloadavg()[0]
+    cpu_before = _thread_cpu_s()
 
     def seen(result: Any) -> None:
         timings.append(dict(result.timings_ms))
@@ -105,6 +149,7 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     timer.stop()
     steps = moves[0]
     t_end = time.perf_counter()
+    cpu_after = _thread_cpu_s()
     elapsed = t_end - t0
     completed = window.bridge.engine.completed - completed_before
     accepted = len(timings)
@@ -147,6 +192,7 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
         "mean_compute_ms": mean([image.compute_ms for image in shown]),
         "mean_draw_ms": draw["total"],
         "draw_ms": draw,
+        "cpu_ms_per_image": _cpu_by_role(cpu_before, cpu_after, during),
         "load_average_before": round(load_before, 2),
         "load_average_1min": round(os.getloadavg()[0], 2),
         "cpu_count": os.cpu_count(),
@@ -233,6 +279,9 @@ def main(argv: list[str] | None = None) -> int:
               f"drawn; {figures['input_events']} mouse moves, {figures['dropped_requests']} stale requests dropped)")
         print(f"per image: compute {figures['mean_compute_ms']} ms ({stages}); draw {draw['total']} ms "
               f"(prepare {draw['prepare']}, render {draw['render']}, compose {draw['compose']})")
+        cpu = figures["cpu_ms_per_image"]
+        print(f"CPU per image: compute {cpu['compute']} ms, GUI thread {cpu['gui']} ms, software OpenGL threads "
+              f"{cpu['opengl']} ms, other {cpu['other']} ms")
         print(f"load average {figures['load_average_before']} before, {figures['load_average_1min']} after, "
               f"on {figures['cpu_count']} CPUs")
     return 0
