@@ -206,23 +206,27 @@ def _closed_and_oriented(faces: NDArray[np.int64], n_vertices: int) -> bool:
     for v in range(n_vertices):
         first[v + 1] += first[v]
     fill = first[:-1].copy()
-    ends = np.empty(3 * n_faces, dtype=np.int64)
+    # Vertex indices fit in 32 bits (the caller checks): half the memory traffic of the buckets.
+    ends = np.empty(3 * n_faces, dtype=np.int32)
     for f in range(n_faces):
-        for corner in range(3):
-            a = faces[f, corner]
-            ends[fill[a]] = faces[f, (corner + 1) % 3]
-            fill[a] += 1
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        ends[fill[a]] = b
+        fill[a] += 1
+        ends[fill[b]] = c
+        fill[b] += 1
+        ends[fill[c]] = a
+        fill[c] += 1
     for a in range(n_vertices):
-        for e in range(first[a], first[a + 1]):
+        lo, hi = first[a], first[a + 1]
+        for e in range(lo, hi):
             b = ends[e]
-            for other in range(e + 1, first[a + 1]):
+            for other in range(e + 1, hi):
                 if ends[other] == b:
                     return False  # a→b twice: more than two faces, or two with the same orientation
+            # No early exit: a fixed short loop without an unpredictable branch is faster.
             found = False
             for back in range(first[b], first[b + 1]):
-                if ends[back] == a:
-                    found = True
-                    break
+                found |= ends[back] == a
             if not found:
                 return False  # an open edge, or neighbours that disagree on orientation
     return True
@@ -233,7 +237,7 @@ def is_closed_and_oriented(mesh: Mesh) -> bool:
 
     That is a closed, edge-manifold, coherently oriented surface: the fast path
     of :func:`check_and_repair`, which needs no repair then. Linear time in the
-    number of faces (about 1 ms for the bunny's 56k faces).
+    number of faces (about 2 ms for the bunny's 56k faces).
 
     Examples
     --------
@@ -244,6 +248,8 @@ def is_closed_and_oriented(mesh: Mesh) -> bool:
     (True, False)
     """
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    if len(mesh.vertices) >= 2**31:
+        raise SSSInputError(f"The mesh '{mesh.name}' has {len(mesh.vertices)} vertices, more than this tool handles.")
     return bool(_closed_and_oriented(faces, len(mesh.vertices)))
 
 
