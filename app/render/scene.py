@@ -135,6 +135,8 @@ class SceneRenderer:
         self._mesh_id: int | None = None
         self._grid_id: int | None = None
         self._surface: pv.PolyData | None = None
+        #: The triangles of the mesh the surface was built from (an animation's deformer keeps them).
+        self._surface_faces: NDArray[np.int64] | None = None
         self._surface_actor: Any = None
         self._surface_outward = False
         self._slice_key: tuple[Any, ...] | None = None
@@ -188,7 +190,10 @@ class SceneRenderer:
             return
         start = time.perf_counter()
         if id(result.mesh) != self._mesh_id:
-            self._build_surface(result)
+            if self._surface is not None and result.mesh.faces is self._surface_faces:
+                self._move_surface(result)  # an animation frame of a deformer: the same triangles, moved
+            else:
+                self._build_surface(result)
         else:
             self._recolour(render=False)
         self._update_slices(result)
@@ -264,6 +269,7 @@ class SceneRenderer:
 
     def _build_surface(self, result: SceneResult) -> None:
         self._mesh_id = id(result.mesh)
+        self._surface_faces = result.mesh.faces
         self._surface = layers.surface_polydata(result.mesh)
         # The core hands over closed meshes oriented outwards (positive signed volume); see _apply_surface_style.
         self._surface_outward = result.mesh.volume() > 0.0
@@ -278,6 +284,21 @@ class SceneRenderer:
             reset_camera=False, pickable=True,
         )
         self._apply_surface_style()
+        if self._camera_set:
+            self.plotter.reset_camera_clipping_range()
+
+    def _move_surface(self, result: SceneResult) -> None:
+        """A new mesh with the triangles of the one shown (a deformer moves its vertices): move the display
+        vertices in place instead of building the surface again. Decimating a 56k-triangle bunny for display
+        costs 100 to 300 ms, every frame of a twist; the display vertices are original ones, so they move exactly.
+        A mesh with other triangles (the blobs, a sequence's next file) gets a new surface."""
+        assert self._surface is not None
+        self._mesh_id = id(result.mesh)
+        index = np.asarray(self._surface.point_data["vertex_index"])
+        self._surface.points[:] = result.mesh.vertices[index]
+        self._surface.point_data["Normals"][:] = result.mesh.vertex_normals()[index]
+        self._surface.GetPoints().Modified()
+        self._recolour(render=False)
         if self._camera_set:
             self.plotter.reset_camera_clipping_range()
 

@@ -111,12 +111,14 @@ def test_scrubbing_shows_that_frame_and_a_light_move_then_redraws_it_in_place(bo
     assert win.plotter.actors["surface"] is actor
     assert not np.array_equal(np.asarray(actor.mapper.dataset.point_data["colour"]), before)
     assert win.animation.frame.index == 5
-    # A different frame is a new mesh again.
+    # Another frame is a new mesh with the same triangles: the surface's vertices move, in the same actor.
     win.animation_panel.time.setValue(9)
     settle(win)
     assert win.state.result.mesh is not result.mesh and win.animation.frame.index == 9
+    assert win.plotter.actors["surface"] is actor
     points, index = displayed(win)
     np.testing.assert_allclose(points, win.state.result.mesh.vertices[index])
+    np.testing.assert_allclose(win.state.result.mesh.vertices, expected_mesh(win).vertices, atol=1e-9)
 
 
 def test_blobs_report_two_components_then_one(window):
@@ -130,6 +132,7 @@ def test_blobs_report_two_components_then_one(window):
     assert apart.index == 1 and apart.components == 2
     assert "2 parts" in panel.frame_label.text()
     vertices_apart = len(window.state.result.mesh.vertices)
+    actor = window.plotter.actors["surface"]
     panel.time.setValue(4)  # phase 1/2: one blob
     settle(window)
     together = window.animation.frame
@@ -137,7 +140,7 @@ def test_blobs_report_two_components_then_one(window):
     assert "1 part" in panel.frame_label.text()
     # A change of topology: another vertex count, and the view draws the new surface whole.
     result = window.state.result
-    assert len(result.mesh.vertices) != vertices_apart
+    assert len(result.mesh.vertices) != vertices_apart and window.plotter.actors["surface"] is not actor
     points, index = displayed(window)
     np.testing.assert_allclose(points, result.mesh.vertices[index])
 
