@@ -35,6 +35,10 @@ NOT_REACHED_OPACITY = 0.35
 #: While dragging, redraw at least this often (s) even when no new result has arrived, so the handle follows a
 #: slow computation (resolution 128 and up). Shorter than a typical update it would double the drawing work.
 DRAG_REDRAW_S = 0.4
+#: The ray from the light handle to the object: opaque, in the colour a 60 % pale yellow had over the background.
+#: One translucent actor makes VTK add its order-independent transparency passes to every frame (8 ms of a 16 ms
+#: render on software OpenGL in a 1280 x 800 window), so the default view has none.
+LIGHT_RAY_COLOUR = tuple(0.6 * c + 0.4 * b for c, b in zip((1.0, 0.95, 0.6), BACKGROUND, strict=True))
 #: While dragging, the status line (updates/s and stage timings) changes at most this often (s).
 STATUS_DRAG_S = 0.3
 
@@ -545,7 +549,7 @@ class SceneRenderer:
         if self._light_line is None:
             self._light_line = line
             self.plotter.add_mesh(
-                self._light_line, color=(1.0, 0.95, 0.6), line_width=2, opacity=0.6, name="light-ray",
+                self._light_line, color=LIGHT_RAY_COLOUR, line_width=2, name="light-ray",
                 render=False, reset_camera=False, pickable=False, lighting=False,
             )
             # Offscreen pictures have no handle, so no ray pointing at it either.

@@ -276,7 +276,8 @@ def test_comparison_dock_is_reserved(window):
 def test_drag_benchmark_runs_and_the_image_follows_the_drag(qtbot):
     from app import bench_drag
 
-    figures = bench_drag.run(resolution=48, seconds=1.5, model="sphere", window_size=(800, 600))
+    # The docks need about 760 pixels of the width: a window of 1280 leaves the 3D view about 500.
+    figures = bench_drag.run(resolution=48, seconds=1.5, model="sphere", window_size=(1280, 800))
     # The scripted drag reached the handle, moved the light, and new images came while dragging, computed with
     # the drag-time shadow map (half of 4 x 48, at least 128); the full one is traced once the drag ends.
     assert figures["input_events"] > 3 and figures["updates"] >= 1
