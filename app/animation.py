@@ -416,6 +416,8 @@ class AnimationPlayer:
         self.requests = 0
         #: Frames shown while playing.
         self.frames_played = 0
+        self._model = scene.settings.model
+        scene.settings_changed.connect(self._on_scene)
         events = animation.settings.events
         events.playing.connect(self._on_playing)
         events.time_s.connect(self._on_time)
@@ -522,6 +524,11 @@ class AnimationPlayer:
         spec = self._spec(announce=False)  # an edit may be half made (a sequence without its path yet)
         if spec is not None:
             self._send(FrameRequest(spec, self._time_within(float(settings.time_s))))
+
+    def _on_scene(self, settings: SceneSettings) -> None:
+        model, self._model = self._model, settings.model
+        if model != settings.model and self.animation.settings.active and self.animation.settings.kind != "deform":
+            self._switch_off(submit=True)  # a new model was opened: show it (a deformer would move it instead)
 
     # -- requests ------------------------------------------------------------------------------------------------
     def _spec(self, *, announce: bool = True) -> AnimationSpec | None:

@@ -158,3 +158,14 @@ def test_the_frame_maker_reruns_only_what_changed_for_the_frame_it_holds():
     assert again.mesh is result.mesh and not {"mesh", "grid"} & set(again.recomputed)
     together, info = maker.compute(pipeline, moved, FrameRequest(spec, 0.5))
     assert info.index == 2 and info.components == 1 and "mesh" in together.recomputed
+
+
+def test_opening_another_model_shows_it_unless_a_deformer_moves_it():
+    player, animation, sent, clock = player_with()
+    animation.settings.time_s = 0.25
+    player.scene.update_settings(model="sphere")
+    assert animation.settings.active  # the twist now deforms the sphere
+    assert player.frame_request().spec.model == "sphere"
+    animation.choose_source("blobs")
+    player.scene.update_settings(model="torus")
+    assert not animation.settings.active and sent[-1] is None  # the still torus is asked for
