@@ -102,7 +102,7 @@ class AnimationPanel(QtWidgets.QWidget):
         self.message.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
         self.movie_size = QtWidgets.QComboBox()
         for width, height in MOVIE_SIZES:
-            self.movie_size.addItem(f"{width} x {height}", (width, height))
+            self.movie_size.addItem(f"{width} x {height}", f"{width}x{height}")  # a tuple would come back a list
         self.export = QtWidgets.QPushButton("Export movie…")
         self.export.setToolTip("Every frame of the animation, computed in full and rendered offscreen, as .mp4, "
                                ".gif or a folder of PNGs.")
@@ -136,7 +136,8 @@ class AnimationPanel(QtWidgets.QWidget):
         self.still.clicked.connect(lambda: setattr(settings, "active", False))
         self.loop.toggled.connect(lambda on: setattr(settings, "loop", bool(on)))
         self.time.valueChanged.connect(lambda i: setattr(settings, "time_s", i / float(settings.fps)))
-        self.movie_size.activated.connect(lambda i: setattr(settings, "movie_size", self.movie_size.itemData(i)))
+        self.movie_size.activated.connect(
+            lambda i: setattr(settings, "movie_size", tuple(int(n) for n in self.movie_size.itemData(i).split("x"))))
         self.export.clicked.connect(lambda: self.export_movie())
         settings.events.connect(lambda *_: self._show())
         animation.frame_changed.connect(lambda _: self._show())
@@ -223,7 +224,8 @@ class AnimationPanel(QtWidgets.QWidget):
             self.time.setRange(0, max((frames or 1) - 1, 0))
             index = int(settings.time_s * settings.fps + 1e-6)
             self.time.setValue(min(index, (frames or 1) - 1))
-            self.movie_size.setCurrentIndex(max(0, self.movie_size.findData(tuple(settings.movie_size))))
+            width, height = settings.movie_size
+            self.movie_size.setCurrentIndex(max(0, self.movie_size.findData(f"{width}x{height}")))
         for widget in (self.amplitude, self.amplitude_slider):
             widget.setEnabled(deform)
         self.speed.setEnabled(settings.kind != "sequence")

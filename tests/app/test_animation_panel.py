@@ -256,7 +256,12 @@ def test_movie_export_from_the_panel_writes_every_frame(box_window, qtbot, tmp_p
 
     win = box_window
     short(win, frames=4)
-    win.animation.settings.movie_size = (32, 24)
+    combo = win.animation_panel.movie_size
+    assert combo.currentText() == "640 x 480"
+    combo.setCurrentIndex(combo.findText("320 x 240"))
+    combo.activated.emit(combo.currentIndex())
+    assert win.animation.settings.movie_size == (320, 240)
+    win.animation.settings.movie_size = (32, 24)  # tiny, for the test
     target = tmp_path / "twist.mp4"
     assert win.animation_panel.export_movie(target)
     assert win.animation.export_running and win.movie_progress.isVisible()
