@@ -447,7 +447,7 @@ class AnimationPlayer:
     def frame_done(self, frame: FrameInfo, ticket: int) -> None:
         """A frame's result is now the scene's: show its figures, and while playing ask for the next frame."""
         if not self.animation.settings.active:
-            return  # switched off while it was computed; the still scene follows
+            return  # asked for before the animation was switched off: the still scene, asked for since, follows
         self._good = frame.request
         self.animation.show_frame(frame)
         self._set(time_s=frame.request.time_s)
@@ -617,10 +617,10 @@ class AnimationPlayer:
         self._good = None
         self.animation.set_rate(0.0)
         self.animation.show_frame(None)
-        result = self.scene.result
-        if submit and (result is None or result.settings.model == FRAME_MODEL
-                       or result.settings != self.scene.settings):
-            self._submit(None)  # the still model, with the scene as it is now
+        if submit:
+            # The still model, with the scene as it is now; also when it is on screen already, since a frame
+            # asked for before may still arrive (this newer request then replaces it).
+            self._submit(None)
 
 
 # -- movies --------------------------------------------------------------------------------------------------------

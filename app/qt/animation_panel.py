@@ -226,12 +226,12 @@ class AnimationPanel(QtWidgets.QWidget):
             self.time.setValue(min(index, (frames or 1) - 1))
             width, height = settings.movie_size
             self.movie_size.setCurrentIndex(max(0, self.movie_size.findData(f"{width}x{height}")))
-        for widget in (self.amplitude, self.amplitude_slider):
-            widget.setEnabled(deform)
+        self.amplitude.setEnabled(deform)
+        self.amplitude_slider.setEnabled(deform)
         self.speed.setEnabled(settings.kind != "sequence")
         self.frames.setEnabled(settings.kind != "sequence")
-        for widget in (self.path, self.folder, self.series):
-            widget.setEnabled(settings.kind == "sequence")
+        for control in (self.path, self.folder, self.series):
+            control.setEnabled(settings.kind == "sequence")
         self.time.setEnabled(frames is not None)
         self.play.setText("Pause" if settings.playing else "Play")
         self.still.setEnabled(settings.active)

@@ -307,3 +307,14 @@ def test_the_stanford_dragon_is_never_animated(window, tmp_path):
     assert not window.animation.settings.playing and not window.animation.settings.active
     assert window.animation_player.requests == 0
     assert window.state.result.settings.model == str(path)
+
+
+def test_still_model_right_after_play_ends_on_the_still_model(box_window):
+    win = box_window
+    win.animation_panel.play.click()  # its first frame is still being computed ...
+    win.animation_panel.still.click()  # ... when the animation is switched off
+    settle(win)
+    assert not win.animation.settings.active and win.animation.frame is None
+    assert win.state.result.settings.model == "box"
+    points, index = displayed(win)
+    np.testing.assert_allclose(points, win.state.result.mesh.vertices[index])
