@@ -318,3 +318,36 @@ def test_still_model_right_after_play_ends_on_the_still_model(box_window):
     assert win.state.result.settings.model == "box"
     points, index = displayed(win)
     np.testing.assert_allclose(points, win.state.result.mesh.vertices[index])
+
+
+def test_dragging_the_light_handle_while_playing_aims_the_next_frames(box_window, qtbot):
+    win = box_window
+    win.state.update_settings(shadow_map_resolution=256)  # a drag halves it (not below 128)
+    settle(win)
+    short(win)
+    win.animation_panel.play.click()
+    wait_frames(qtbot, win, 1)
+    widget, iren, renderer = win.renderer._light_widget, win.plotter.iren, win.plotter.renderer
+    renderer.SetWorldPoint(*map(float, widget.GetCenter()), 1.0)
+    renderer.WorldToDisplay()
+    x, y, _ = (int(round(c)) for c in renderer.GetDisplayPoint())
+    old = np.array(win.state.settings.light.direction)
+    iren._mouse_left_button_press(x, y)
+    assert win.state.dragging
+    for step in range(1, 6):
+        iren._mouse_move(x - 25 * step, y)
+    moved = np.array(win.state.settings.light.direction)
+    assert np.degrees(np.arccos(np.clip(old @ moved, -1.0, 1.0))) > 5.0
+    qtbot.waitUntil(lambda: np.allclose(win.state.result.settings.light.direction, moved), timeout=120_000)
+    during = win.state.result
+    assert during.settings.model == FRAME_MODEL and win.animation.settings.playing
+    # While dragging, frames are traced with the drag's smaller shadow map, as a still scene's light drag is.
+    assert during.settings.shadow_map_resolution < win.state.settings.shadow_map_resolution
+    iren._mouse_left_button_release()
+    assert not win.state.dragging
+    # The frame in flight at the release was asked for during the drag; the ones after it have the full map.
+    qtbot.waitUntil(lambda: win.state.result.settings.shadow_map_resolution == 256, timeout=120_000)
+    after = win.state.result
+    assert after.settings.model == FRAME_MODEL and np.allclose(after.settings.light.direction, moved)
+    win.animation_panel.play.click()
+    settle(win)
