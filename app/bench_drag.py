@@ -126,7 +126,7 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
 
     def seen(result: Any) -> None:
         timings.append(dict(result.timings_ms))
-        maps.add(int(result.settings.shadow_map_resolution))
+        maps.add(int(result.shadow_map.data.shape[0]))
 
     window.state.result_changed.connect(seen)
     span = 0.6 * width
@@ -183,7 +183,7 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
         "window": list(window_size),
         "drag_quality": drag_quality,
         "shadow_map_during_drag": sorted(maps),
-        "shadow_map_after_drag": int(window.state.result.settings.shadow_map_resolution),
+        "shadow_map_after_drag": int(window.state.result.shadow_map.data.shape[0]),
         "input_events": steps,
         "seconds": round(elapsed, 2),
         "updates": during,

@@ -44,22 +44,6 @@ CHANNEL_NAMES = ("red", "green", "blue")
 DEFAULT_EXPOSURE = -0.5
 
 
-def default_shadow_map_resolution(resolution: int) -> int:
-    """Shadow-map pixels per side for a voxel resolution: about four pixels per voxel, 128 to 1024.
-
-    Four hits per voxel side sample every surface voxel several times, so the
-    seeds are smooth, while the map stays cheap enough to re-trace at every
-    step of a light drag.
-
-    Examples
-    --------
-    >>> from app.state import default_shadow_map_resolution
-    >>> default_shadow_map_resolution(64), default_shadow_map_resolution(128)
-    (256, 512)
-    """
-    return int(min(1024, max(128, 4 * int(resolution))))
-
-
 def direction_from_angles(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
     """Unit vector towards the light from azimuth (in the xy plane, from +x towards +y) and elevation (towards +z).
 
@@ -277,9 +261,7 @@ class AppState:
             self.settings_changed.emit(value)
 
     def update_settings(self, **changes: Any) -> None:
-        """Replace some settings (``resolution=64``); the shadow map follows the resolution unless given."""
-        if "resolution" in changes and "shadow_map_resolution" not in changes:
-            changes["shadow_map_resolution"] = default_shadow_map_resolution(changes["resolution"])
+        """Replace some settings (``resolution=64``); an automatic shadow map follows the grid by itself."""
         self.settings = replace(self._settings, **changes)
 
     def update_light(self, **changes: Any) -> None:
@@ -474,7 +456,6 @@ def default_settings(resolution: int = 64) -> SceneSettings:
     return SceneSettings(
         model="bunny",
         resolution=resolution,
-        shadow_map_resolution=default_shadow_map_resolution(resolution),
         light=Light(direction=direction_from_angles(75.0, 25.0)),
     )
 

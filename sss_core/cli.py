@@ -66,8 +66,10 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     scene.add_argument("--intensity", type=float, default=1.0)
     scene.add_argument("--light-colour", type=_vector, default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
     scene.add_argument("--neighbourhood", type=int, choices=(6, 18, 26), default=26)
-    scene.add_argument("--shadow-map", type=int, default=512, help="shadow-map pixels per side")
-    scene.add_argument("--voxelize", choices=("parity", "occupancy"), default="parity")
+    scene.add_argument("--shadow-map", type=int, default=None,
+                       help="shadow-map pixels per side (default: 3 pixels per voxel across the object)")
+    scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
+                       help="scan: exact parity by scan conversion (default); parity, occupancy: Open3D ray casting")
 
 
 def add_camera_arguments(parser: argparse.ArgumentParser) -> None:

@@ -7,7 +7,7 @@ Stages and what each depends on::
     material  grid, material
     kappa     material, coefficient_mode
     medium    kappa, neighbourhood (the solver's prepared graph)
-    shadow    mesh, light geometry (kind, direction or position), shadow_map_resolution
+    shadow    mesh, light geometry (kind, direction or position), map size (set, or sized to the grid)
     seeds     grid, shadow
     solve     kappa, seeds, neighbourhood
     shade     solve, light intensity and colour
@@ -34,12 +34,20 @@ from numpy.typing import NDArray
 
 from sss_core.data import load_model
 from sss_core.errors import Cancelled
-from sss_core.light import Light, Seeds, ShadowMap, render_shadow_map, seeds_from_shadow_map
+from sss_core.light import (
+    Light,
+    Seeds,
+    ShadowMap,
+    bounding_sphere,
+    render_shadow_map,
+    seeds_from_shadow_map,
+    shadow_map_resolution_for,
+)
 from sss_core.material import CoefficientMode, MaterialField, MaterialSpec, attenuation_field, build_material
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
 from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
 from sss_core.radiance import radiance_field, vertex_radiance
-from sss_core.voxelize import VoxelGrid, VoxelizeMethod, _raycasting_scene, solid_voxelize
+from sss_core.voxelize import VoxelGrid, VoxelizeMethod, solid_voxelize
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
 
@@ -55,12 +63,17 @@ class SceneSettings:
     size_mm : float, default: 50.0
     mm_per_unit : float, optional
     resolution : int, default: 128
-    voxelize_method : {"parity", "occupancy"}, default: "parity"
+    voxelize_method : {"scan", "parity", "occupancy"}, default: "scan"
     material : str, default: "marble"
         A preset name or ``layered:A+B`` / ``veined:A+B``.
     coefficient_mode : {"transport", "extinction"}, default: "transport"
     light : Light, default: Light()
-    shadow_map_resolution : int, default: 512
+    shadow_map_resolution : int, optional
+        Shadow-map pixels per side; by default sized to the grid, with
+        ``shadow_map_pixels_per_voxel`` pixels across a voxel
+        (:func:`~sss_core.light.shadow_map_resolution_for`).
+    shadow_map_pixels_per_voxel : float, default: 3.0
+        Used when ``shadow_map_resolution`` is not given.
     neighbourhood : {6, 18, 26}, default: 26
     """
 
@@ -68,12 +81,26 @@ class SceneSettings:
     size_mm: float = 50.0
     mm_per_unit: float | None = None
     resolution: int = 128
-    voxelize_method: VoxelizeMethod = "parity"
+    voxelize_method: VoxelizeMethod = "scan"
     material: str = "marble"
     coefficient_mode: CoefficientMode = "transport"
     light: Light = field(default_factory=Light)
-    shadow_map_resolution: int = 512
+    shadow_map_resolution: int | None = None
+    shadow_map_pixels_per_voxel: float = 3.0
     neighbourhood: int = 26
+
+    def __post_init__(self) -> None:
+        ppv = self.shadow_map_pixels_per_voxel
+        if not isinstance(ppv, (int, float)) or not np.isfinite(ppv) or not 0.25 <= ppv <= 64:
+            from sss_core.errors import SSSInputError
+
+            raise SSSInputError(f"The shadow map's pixels per voxel must be a number from 0.25 to 64; got {ppv!r}.")
+
+    def shadow_map_side(self, voxel_size: float, radius: float) -> int:
+        """The shadow map's pixels per side for a grid of ``voxel_size`` around a bounding sphere of ``radius`` mm."""
+        if self.shadow_map_resolution is not None:
+            return int(self.shadow_map_resolution)
+        return shadow_map_resolution_for(voxel_size, radius, pixels_per_voxel=self.shadow_map_pixels_per_voxel)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values."""
@@ -250,14 +277,14 @@ class Pipeline:
         # A registration's number, not id(): a replaced mesh may be freed and its id reused by the next frame.
         mesh_key = (settings.model, registered.number if registered else None, settings.size_mm, settings.mm_per_unit)
 
-        def make_mesh() -> tuple[Mesh, Any]:
+        def make_mesh() -> tuple[Mesh, float]:
             raw = registered.mesh if registered else self._load(settings.model)
             mesh = check_and_repair(raw)
             if not (registered and registered.in_mm):
                 mesh = scale_to_mm(mesh, size_mm=settings.size_mm, mm_per_unit=settings.mm_per_unit)
-            return mesh, _raycasting_scene(mesh)
+            return mesh, bounding_sphere(mesh)[1]
 
-        mesh, ray_scene = self._stage("mesh", mesh_key, make_mesh, timings, ran)
+        mesh, radius = self._stage("mesh", mesh_key, make_mesh, timings, ran)
         voxel_size = registered.voxel_size if registered else None
         grid_key = (mesh_key, settings.resolution, settings.voxelize_method, voxel_size)
         grid: VoxelGrid = self._stage(
@@ -283,10 +310,12 @@ class Pipeline:
             timings, ran,
         )
         light = settings.light
-        shadow_key = (mesh_key, _light_geometry(light, settings.shadow_map_resolution))
+        map_side = settings.shadow_map_side(grid.voxel_size, radius)
+        shadow_key = (mesh_key, _light_geometry(light, map_side))
+        # check_and_repair gives a closed, outward-oriented surface, so culling back faces leaves the map unchanged.
         shadow_map: ShadowMap = self._stage(
             "shadow", shadow_key,
-            lambda: render_shadow_map(mesh, light, resolution=settings.shadow_map_resolution, scene=ray_scene),
+            lambda: render_shadow_map(mesh, light, resolution=map_side, cull_back_faces=True),
             timings, ran,
         )
         seeds_key = (grid_key, shadow_key)

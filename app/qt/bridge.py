@@ -17,12 +17,17 @@ from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 
 
 def drag_settings(settings: SceneSettings) -> SceneSettings:
-    """Settings used while the light is being dragged: half the shadow-map pixels (at least 128).
+    """Settings used while the light is being dragged: half the shadow-map pixels per side.
 
     The reflective shadow map and its seeds are the stages that grow with map
     size; halving the map during the drag keeps the image following the hand,
-    and the full map is traced again when the drag ends.
+    and the full map is traced again when the drag ends. An automatic map
+    halves its pixels per voxel (to no fewer than 1.5); a fixed one its side
+    (to no fewer than 128).
     """
+    if settings.shadow_map_resolution is None:
+        per_voxel = settings.shadow_map_pixels_per_voxel
+        return replace(settings, shadow_map_pixels_per_voxel=min(per_voxel, max(1.5, per_voxel / 2)))
     reduced = max(128, settings.shadow_map_resolution // 2)
     return replace(settings, shadow_map_resolution=min(reduced, settings.shadow_map_resolution))
 

@@ -278,10 +278,17 @@ def test_drag_benchmark_runs_and_the_image_follows_the_drag(qtbot):
 
     # The docks need about 760 pixels of the width: a window of 1280 leaves the 3D view about 500.
     figures = bench_drag.run(resolution=48, seconds=1.5, model="sphere", window_size=(1280, 800))
+    from sss_core.data import load_sphere
+    from sss_core.light import bounding_sphere, shadow_map_resolution_for
+    from sss_core.mesh import scale_to_mm
+
     # The scripted drag reached the handle, moved the light, and new images came while dragging, computed with
-    # the drag-time shadow map (half of 4 x 48, at least 128); the full one is traced once the drag ends.
+    # the drag-time shadow map (1.5 pixels per voxel); the full one (3 per voxel) is traced once the drag ends.
     assert figures["input_events"] > 3 and figures["updates"] >= 1
-    assert figures["shadow_map_during_drag"][0] == 128 and figures["shadow_map_after_drag"] == 192
+    radius = bounding_sphere(scale_to_mm(load_sphere(), size_mm=50.0))[1]
+    full = shadow_map_resolution_for(50.0 / 48, radius)
+    during = shadow_map_resolution_for(50.0 / 48, radius, pixels_per_voxel=1.5)
+    assert figures["shadow_map_during_drag"][0] == during < full == figures["shadow_map_after_drag"]
 
 
 def test_point_light_and_colour(window):

@@ -11,7 +11,6 @@ from app.state import (
     AppState,
     angles_from_direction,
     default_settings,
-    default_shadow_map_resolution,
     direction_from_angles,
     nearest_occupied_voxel,
 )
@@ -37,12 +36,13 @@ def test_nearest_occupied_voxel_matches_brute_force():
         assert np.isclose(np.linalg.norm(grid.centres([got])[0] - point), distances.min())
 
 
-def test_resolution_change_sets_a_matching_shadow_map():
+def test_the_shadow_map_follows_the_grid_unless_fixed():
     state = AppState(default_settings(64))
     state.update_settings(resolution=128)
-    assert state.settings.shadow_map_resolution == default_shadow_map_resolution(128) == 512
+    assert state.settings.shadow_map_resolution is None
+    assert state.settings.shadow_map_side(voxel_size=50.0 / 128, radius=30.0) == 480  # 3 px per voxel, multiple of 32
     state.update_settings(resolution=32, shadow_map_resolution=300)
-    assert state.settings.shadow_map_resolution == 300
+    assert state.settings.shadow_map_resolution == 300 and state.settings.shadow_map_side(1.0, 30.0) == 300
 
 
 def test_unchanged_settings_emit_nothing():
@@ -110,3 +110,16 @@ def test_reject_goes_back_to_what_was_asked_for_not_to_a_reduced_variant():
     state.error.connect(errors.append)
     state.reject("Unknown model 'no_such_model'.")
     assert state.settings == asked and errors == ["Unknown model 'no_such_model'."]
+
+
+def test_a_drag_halves_the_shadow_map_whether_automatic_or_fixed():
+    from dataclasses import replace
+
+    from app.qt.bridge import drag_settings
+
+    automatic = default_settings(128)
+    assert drag_settings(automatic).shadow_map_pixels_per_voxel == 1.5
+    assert drag_settings(drag_settings(automatic)) == drag_settings(automatic)
+    fixed = replace(automatic, shadow_map_resolution=512)
+    assert drag_settings(fixed).shadow_map_resolution == 256
+    assert drag_settings(replace(fixed, shadow_map_resolution=128)).shadow_map_resolution == 128

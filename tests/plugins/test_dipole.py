@@ -86,7 +86,10 @@ def test_shadow_map_samples_carry_the_flux_through_the_light_s_projected_area():
 def slab_scene():
     # 100 x 100 x 25 mm of skin, lit from straight above: far wider than skin's diffusion length (1 / 0.27 mm).
     light = Light(direction=(0.0, 0.0, 1.0), intensity=2.0)
-    return Pipeline().update(SceneSettings(model="slab", size_mm=100.0, resolution=16, material="skin1", light=light))
+    # The dipole integrates over the shadow map's samples, so they must be finer than skin's diffusion length: a
+    # map sized to this coarse grid (96², 1.5 mm pixels) is not, a fixed 512² (0.3 mm) is.
+    return Pipeline().update(SceneSettings(model="slab", size_mm=100.0, resolution=16, material="skin1", light=light,
+                                           shadow_map_resolution=512))
 
 
 def _top_centre(scene):
