@@ -34,19 +34,12 @@ from numpy.typing import NDArray
 
 from sss_core.data import load_model
 from sss_core.errors import Cancelled
-from sss_core.light import (
-    Light,
-    Seeds,
-    ShadowMap,
-    bounding_sphere,
-    render_shadow_map,
-    seeds_from_shadow_map,
-    shadow_map_resolution_for,
-)
+from sss_core.light import Light, ShadowMap, bounding_sphere, render_shadow_map, shadow_map_resolution_for
 from sss_core.material import CoefficientMode, MaterialField, MaterialSpec, attenuation_field, build_material
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
 from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
 from sss_core.radiance import radiance_field, vertex_radiance
+from sss_core.seeds import Seeds, seeds_from_shadow_map
 from sss_core.voxelize import VoxelGrid, VoxelizeMethod, solid_voxelize
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")

@@ -9,10 +9,10 @@ from sss_core.light import (
     Light,
     bounding_sphere,
     render_shadow_map,
-    seeds_from_shadow_map,
     shadow_map_resolution_for,
 )
 from sss_core.mesh import scale_to_mm
+from sss_core.seeds import seeds_from_shadow_map
 from sss_core.voxelize import solid_voxelize
 
 
@@ -204,7 +204,7 @@ def test_unknown_shadow_map_method_is_refused():
 def test_raster_tiles_a_triangulated_square_whose_edges_pass_through_pixel_centres():
     # Vertices on pixel centres: every internal edge and vertex of the 4×4 quads lies on pixel centres. With
     # the tie rule a pixel there belongs to one of its triangles; without it, cracks open along the edges.
-    from sss_core.light import _rasterize_nearest
+    from sss_core.shadow_raster import _rasterize_nearest
 
     side = 5
     x, y = np.meshgrid(np.arange(side) * 2.0, np.arange(side) * 2.0, indexing="ij")
@@ -258,7 +258,7 @@ def test_culling_back_faces_shows_the_inside_of_an_open_mesh_differently():
 def test_a_pixel_on_an_unwelded_shared_edge_is_covered():
     # A diagonal through pixel (1, 1) whose edge function, rounded, puts the pixel on the same side of it seen
     # from either end; the two triangles do not share vertex indices, only coordinates.
-    from sss_core.light import _rasterize_nearest
+    from sss_core.shadow_raster import _rasterize_nearest
 
     a, b = np.array([1.3036961372355746, 0.8540547880853835]), np.array([0.00618024416917784, 1.4775932818570983])
     across = np.array([b[1] - a[1], a[0] - b[0]])
