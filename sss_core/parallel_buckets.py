@@ -38,6 +38,7 @@ from __future__ import annotations
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numba
 import numpy as np
@@ -142,28 +143,30 @@ def solve_slab(
     me: int, owner: NDArray[np.uint8], phase: int, dist: NDArray[np.float64], pred: NDArray[np.int32],
     state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64], lengths: NDArray[np.float64],
     homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int,
-) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
-    """One phase of one slab: settle everything its seeds improve; return the messages to other slabs.
+    ring: NDArray[np.int32], batch: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64],
+    msg_pred: NDArray[np.int64],
+) -> tuple[int, NDArray[np.int32], NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
+    """One phase of one slab: settle everything its seeds improve, and write the messages to other slabs.
 
     The seeds' values are already in ``dist`` (and their predecessors in
     ``pred``). ``state`` holds ``2 * phase - 1`` for a voxel queued in this
     phase and ``2 * phase`` for one settled in it, so nothing is reset
-    between phases.
+    between phases. ``ring``, ``batch`` and the three message arrays are
+    scratch space kept between calls (fresh memory costs page faults, a
+    tenth of a solve); they are grown when too small and returned, with the
+    number of messages written at the start of the message arrays.
     """
     queued = np.uint8(2 * phase - 1)
     settled = np.uint8(2 * phase)
     inv_delta = 1.0 / delta
     mask = np.int64(n_buckets - 1)
     nsteps = steps.shape[0]
-    cap = max(1024, 4 * seed_index.shape[0])
-    ring = np.empty(n_buckets * cap, dtype=np.int32)
+    cap = max(1024, ring.shape[0] // n_buckets)
+    if ring.shape[0] < n_buckets * cap:
+        ring = np.empty(n_buckets * cap, dtype=np.int32)
     count = np.zeros(n_buckets, dtype=np.int64)
     live = 0
-    batch = np.empty(4096, dtype=np.int32)
-    msg_cap = 4096
-    msg_node = np.empty(msg_cap, dtype=np.int64)
-    msg_value = np.empty(msg_cap)
-    msg_pred = np.empty(msg_cap, dtype=np.int64)
+    msg_cap = msg_node.shape[0]
     n_msg = 0
     weights = np.empty(nsteps)
     if homogeneous and seed_index.shape[0] > 0:
@@ -219,14 +222,14 @@ def solve_slab(
             cap = new_cap
         if n_msg + m * nsteps > msg_cap:
             while msg_cap < n_msg + m * nsteps:
-                msg_cap *= 2
+                msg_cap = max(2 * msg_cap, 4096)
             msg_node, msg_value, msg_pred = _grow_messages(msg_node, msg_value, msg_pred, n_msg, msg_cap)
         added, n_msg = _relax_bucket(batch, m, me, owner, current, inv_delta, mask, queued, dist, pred, state, kappa,
                                      steps, weights, lengths, homogeneous, ring, count, cap, msg_node, msg_value,
                                      msg_pred, n_msg)
         live += added
         current += 1
-    return msg_node[:n_msg], msg_value[:n_msg], msg_pred[:n_msg]
+    return n_msg, ring, batch, msg_node, msg_value, msg_pred
 
 
 @numba.njit(cache=True, nogil=True)
@@ -309,6 +312,28 @@ def default_workers() -> int:
     return max(1, min(cores, numba.get_num_threads()))
 
 
+_SCRATCH = threading.local()
+
+
+def _scratch(name: str, dtype: type, size: int = 4096) -> NDArray[Any]:
+    """This thread's scratch array ``name`` (made on first use, then whatever size it grew to)."""
+    array: NDArray[Any] | None = getattr(_SCRATCH, name, None)
+    if array is None:
+        array = np.empty(size, dtype=dtype)
+        setattr(_SCRATCH, name, array)
+    return array
+
+
+def _solve_slab_with_scratch(*task: Any) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
+    """:func:`solve_slab` with the calling worker thread's scratch arrays; returns copies of its messages."""
+    n_msg, ring, batch, node, value, came_from = solve_slab(  # type: ignore[call-arg]
+        *task, _scratch("ring", np.int32), _scratch("batch", np.int32), _scratch("node", np.int64),
+        _scratch("value", np.float64), _scratch("came_from", np.int64),
+    )
+    _SCRATCH.ring, _SCRATCH.batch, _SCRATCH.node, _SCRATCH.value, _SCRATCH.came_from = ring, batch, node, value, came_from
+    return node[:n_msg].copy(), value[:n_msg].copy(), came_from[:n_msg].copy()
+
+
 def solve_slabs(
     occupancy: NDArray[np.uint8], owner: NDArray[np.uint8], n_slabs: int, kappa: NDArray[np.float64],
     steps: NDArray[np.int64], lengths: NDArray[np.float64], seed_index: NDArray[np.int64],
@@ -322,7 +347,11 @@ def solve_slabs(
     :data:`MAX_PHASES` (the caller then solves serially).
     """
     n_channels = kappa.shape[0]
-    state = np.empty((n_channels, occupancy.shape[0]), dtype=np.uint8)
+    # Per calling thread, so two solves at once (the window and a comparison) never share it.
+    state = _scratch("state", np.uint8, 0)
+    if state.shape[0] < n_channels * occupancy.shape[0]:
+        state = _SCRATCH.state = np.empty(n_channels * occupancy.shape[0], dtype=np.uint8)
+    state = state[:n_channels * occupancy.shape[0]].reshape(n_channels, -1)
     pool = worker_pool(n_workers)
 
     def run_all(function, tasks):  # type: ignore[no-untyped-def]
@@ -353,7 +382,7 @@ def solve_slabs(
         keys = list(seeds)
         tasks = [(s, owner, phase, dist[c], pred[c], state[c], kappa[c], steps, lengths, homogeneous,
                   seeds[(c, s)][0], seeds[(c, s)][1], float(deltas[c]), int(n_buckets[c])) for c, s in keys]
-        results = run_all(solve_slab, tasks)
+        results = run_all(_solve_slab_with_scratch, tasks)
         seeds = {}
         for c in range(n_channels):
             messages = [results[i] for i, key in enumerate(keys) if key[0] == c and len(results[i][0])]
