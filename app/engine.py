@@ -36,6 +36,7 @@ from collections.abc import Callable
 from typing import Any
 
 from app.animation import FrameInfo, FrameMaker, FrameRequest
+from app.workers import OneSlotWorker
 from sss_core.errors import Cancelled, SSSInputError
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 
@@ -50,35 +51,7 @@ ErrorCallback = Callable[[str, SceneSettings, int], None]
 BusyCallback = Callable[[bool], None]
 
 
-class _OneSlotWorker:
-    """What both workers share: one waiting request at most, one running, and a condition guarding both.
-
-    Subclasses set ``_condition``, ``_pending`` and ``_running``.
-    """
-
-    _condition: threading.Condition
-    _pending: tuple[Any, int] | None
-    _running: bool
-
-    @property
-    def idle(self) -> bool:
-        """True when nothing is running or waiting."""
-        with self._condition:
-            return self._pending is None and not self._running
-
-    def wait_idle(self, timeout: float | None = None) -> bool:
-        """Block until nothing runs or waits (for scripts and tests); False on timeout."""
-        deadline = None if timeout is None else time.monotonic() + timeout
-        with self._condition:
-            while self._pending is not None or self._running:
-                left = None if deadline is None else deadline - time.monotonic()
-                if left is not None and left <= 0:
-                    return False
-                self._condition.wait(left)
-            return True
-
-
-class Engine(_OneSlotWorker):
+class Engine(OneSlotWorker):
     """A single background worker around one pipeline.
 
     Parameters
@@ -214,7 +187,7 @@ class ComparisonCancelled(BaseException):
     """
 
 
-class ComparisonRunner(_OneSlotWorker):
+class ComparisonRunner(OneSlotWorker):
     """Runs :func:`sss_core.compare.compare` on one background thread, one request at a time.
 
     Qt-free, like :class:`Engine`: every callback runs *on the worker thread*

@@ -8,7 +8,9 @@ import importlib
 import pytest
 
 
-@pytest.mark.parametrize("module", ["app.state", "app.engine", "app.animation", "app.render.layers", "app.display"])
+@pytest.mark.parametrize("module", [
+    "app.state", "app.engine", "app.animation", "app.animation.state", "app.render.layers", "app.display",
+])
 def test_docstring_examples(module):
     failures, _ = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
     assert failures == 0
