@@ -59,7 +59,12 @@ class MainWindow(QtWidgets.QMainWindow):
         # multi_samples=0: 4x MSAA (PyVista's default) makes software OpenGL (llvmpipe) draw 2.5x slower.
         self.plotter = QtInteractor(self, auto_update=False, off_screen=False, multi_samples=0)
         self.setCentralWidget(self.plotter.interactor)
-        self.renderer = SceneRenderer(self.plotter, self.state, defer=lambda draw: QtCore.QTimer.singleShot(0, draw))
+        self.renderer = SceneRenderer(
+            self.plotter, self.state, defer=lambda draw: QtCore.QTimer.singleShot(0, draw),
+            # Qt posts a window's repaint with low priority, after every other waiting event: compose a new frame
+            # (with the panels refreshed with it) as soon as they are done.
+            present=lambda: QtCore.QCoreApplication.sendPostedEvents(self, QtCore.QEvent.Type.UpdateRequest),
+        )
         # A result is on screen once Qt has composed the window and swapped its buffers (on software OpenGL that
         # costs as much as VTK's render): the frame clock counts and times it then.
         self.renderer.clock.reports_swaps = True

@@ -167,14 +167,17 @@ class LightPanel(QtWidgets.QWidget):
         self.intensity.valueChanged.connect(lambda v: state.update_light(intensity=float(v)))
         self.colour.clicked.connect(self._pick_colour)
         self._colour_shown: tuple[float, float, float] | None = None
-        # While the handle is dragged the fields follow a few times a second, not at every mouse move.
+        # While the handle is dragged the fields follow a few times a second, with the new images (see
+        # app.qt.throttle), not at every mouse move; the drag's end shows where it ended.
         self._follow = Coalescer(lambda: self._show(self.state.settings), DRAG_REDRAW_MS, self)
         state.settings_changed.connect(self._on_settings)
+        state.result_changed.connect(lambda _: self._follow.request_with_result() if state.dragging else None)
+        state.dragging_changed.connect(lambda dragging: None if dragging else self._show(self.state.settings))
         self._show(state.settings)
 
     def _on_settings(self, settings: SceneSettings) -> None:
         if self.state.dragging:
-            self._follow.request()
+            self._follow.request(2 * DRAG_REDRAW_MS)  # in case no result comes soon (a slow resolution)
         else:
             self._show(settings)
 
@@ -379,11 +382,18 @@ class FrontPanel(QtWidgets.QGroupBox):
         self.threshold.valueChanged.connect(self._set_depth)
         self.play.clicked.connect(self._toggle_play)
         front.events.connect(lambda *_: self._show())
-        # Each new result has a new largest D: while the light is dragged the label follows a few times a second.
+        # Each new result has a new largest D. While the light is dragged, the label follows a few times a second
+        # if the front is shown, and once at the drag's end if not (a label that changes relays out every dock).
         self._follow = Coalescer(self._show, DRAG_REDRAW_MS, self)
-        state.result_changed.connect(lambda _: self._follow.request() if state.dragging else self._show())
+        state.result_changed.connect(self._on_result)
         state.view.events.slice_channel.connect(lambda _: self._show())
         self._show()
+
+    def _on_result(self, _: object) -> None:
+        if not self.state.dragging:
+            self._show()
+        elif self.state.front.enabled:
+            self._follow.request_with_result()
 
     def _see_through(self) -> None:
         # The front lies inside the object: an opaque surface would hide it.

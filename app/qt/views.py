@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from qtpy import QtCore, QtGui, QtWidgets
 
-from app.qt.throttle import DRAG_REDRAW_MS, REDRAW_MS, Coalescer
+from app.qt.throttle import REDRAW_MS, Coalescer
 from app.state import CHANNEL_NAMES, AppState, LightPath
 from sss_core.pipeline import SceneResult
 
@@ -73,7 +73,7 @@ class PathPanel(QtWidgets.QWidget):
 
     def _on_path(self, path: LightPath | None) -> None:
         if self.state.dragging:
-            self._redraw.request(DRAG_REDRAW_MS)  # the text too: a label that changes length relayouts the dock
+            self._redraw.request_with_result()  # the text too: a label that changes length relayouts the dock
             return
         self.info.setText(self.describe(path))
         self._redraw.request()
@@ -113,6 +113,39 @@ class PathPanel(QtWidgets.QWidget):
         self.canvas.draw_idle()
 
 
+class ImageView(QtWidgets.QWidget):
+    """An image scaled to fit, aspect kept, centred.
+
+    Painted by the widget itself rather than shown as a QLabel's pixmap: a new
+    pixmap changes a label's size hint, and that relays out the whole main window
+    (every dock) at each new image during a light drag.
+    """
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self._image: QtGui.QImage | None = None
+        self.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Ignored)
+
+    def image(self) -> QtGui.QImage | None:
+        """The image shown (None before the first)."""
+        return self._image
+
+    def set_image(self, image: QtGui.QImage) -> None:
+        self._image = image
+        self.update()
+
+    def paintEvent(self, event: QtGui.QPaintEvent) -> None:  # noqa: N802 - Qt's name
+        if self._image is None or self._image.isNull():
+            return
+        size = self._image.size().scaled(self.size(), QtCore.Qt.AspectRatioMode.KeepAspectRatio)
+        target = QtCore.QRect(QtCore.QPoint(0, 0), size)
+        target.moveCenter(self.rect().center())
+        painter = QtGui.QPainter(self)
+        painter.setRenderHint(QtGui.QPainter.RenderHint.SmoothPixmapTransform)
+        painter.drawImage(target, self._image)
+        painter.end()
+
+
 class ShadowMapView(QtWidgets.QWidget):
     """The reflective shadow map's channels as images: hit position x, y, z and N·L."""
 
@@ -122,15 +155,13 @@ class ShadowMapView(QtWidgets.QWidget):
         layout = QtWidgets.QVBoxLayout(self)
         self.caption = QtWidgets.QLabel("position x | position y | position z | N·L  (seen from the light)")
         layout.addWidget(self.caption)
-        self.image = QtWidgets.QLabel()
-        self.image.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
+        self.image = ImageView()
         self.image.setMinimumSize(200, 60)
-        self.image.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Ignored)
         layout.addWidget(self.image, 1)
         self._shown: int | None = None
-        self._pixmap: QtGui.QPixmap | None = None
         self._redraw = Coalescer(self._draw, REDRAW_MS, self)
-        state.result_changed.connect(lambda _: self._redraw.request(DRAG_REDRAW_MS if state.dragging else None))
+        state.result_changed.connect(
+            lambda _: self._redraw.request_with_result() if state.dragging else self._redraw.request())
 
     def tiles(self) -> np.ndarray | None:
         """The image shown now, ``(H, W, 3)`` uint8, or None before the first result."""
@@ -149,20 +180,7 @@ class ShadowMapView(QtWidgets.QWidget):
         tiles = self.tiles()
         assert tiles is not None
         height, width, _ = tiles.shape
-        image = QtGui.QImage(tiles.data, width, height, 3 * width, QtGui.QImage.Format.Format_RGB888).copy()
-        self._pixmap = QtGui.QPixmap.fromImage(image)
-        self._fit()
-
-    def _fit(self) -> None:
-        if self._pixmap is not None:
-            self.image.setPixmap(
-                self._pixmap.scaled(self.image.size(), QtCore.Qt.AspectRatioMode.KeepAspectRatio,
-                                    QtCore.Qt.TransformationMode.SmoothTransformation)
-            )
-
-    def resizeEvent(self, event: QtGui.QResizeEvent) -> None:  # noqa: N802 - Qt's name
-        super().resizeEvent(event)
-        self._fit()
+        self.image.set_image(QtGui.QImage(tiles.data, width, height, 3 * width, QtGui.QImage.Format.Format_RGB888).copy())
 
     def showEvent(self, event: QtGui.QShowEvent) -> None:  # noqa: N802 - Qt's name
         super().showEvent(event)

@@ -126,8 +126,13 @@ class SceneRenderer:
     def __init__(
         self, plotter: Any, state: AppState, *, interactive: bool = True,
         defer: Callable[[Callable[[], None]], None] | None = None,
+        present: Callable[[], None] | None = None,
     ) -> None:
         self.plotter = plotter
+        #: Puts a new result's rendered frame on screen, scheduled right after its render (and after the panels that
+        #: refresh with it). The window passes "process the pending paint now": otherwise Qt composes the window
+        #: after every other waiting event, and the next result's render can replace a frame never shown.
+        self._present = present
         #: How a new result's render is scheduled. The window passes "after the pending events" (a zero-delay Qt
         #: timer), so mouse moves that queued up meanwhile reach the engine first and its next computation
         #: overlaps this render; without it the render runs at once.
@@ -234,6 +239,12 @@ class SceneRenderer:
         if not self.state.dragging or now - self._last_status >= STATUS_DRAG_S:
             self._last_status = now
             self.state.status_changed.emit(self.status_text(result))
+        if self._present is not None:
+            # After the panels that refresh with this result (their zero-delay timers come after this one).
+            if self._defer is not None:
+                self._defer(self._present)
+            else:
+                self._present()
 
     def frame_shown(self) -> None:
         """The view has put a frame on screen (the window connects this to its buffer swaps)."""

@@ -138,3 +138,20 @@ def test_the_light_panel_follows_a_drag_and_ends_on_its_last_direction(window, q
     assert panel.elevation.value() == pytest.approx(10.0, abs=0.05)
     window.state.dragging = False
     settle(window)
+
+
+def test_a_panel_refreshes_with_a_result_at_most_once_per_interval_and_always_catches_up(qtbot):
+    from app.qt.throttle import Coalescer
+
+    runs: list[int] = []
+    refresh = Coalescer(lambda: runs.append(1), 150)
+    refresh.request_with_result(200)
+    assert runs == [] and refresh.pending  # with the result's draw (the next pass of zero-delay timers), not inside it
+    qtbot.waitUntil(lambda: len(runs) == 1, timeout=1000)
+    refresh.request_with_result(200)  # too soon after the last: later, however many results come meanwhile
+    refresh.request_with_result(200)
+    qtbot.wait(100)
+    assert len(runs) == 1
+    qtbot.waitUntil(lambda: len(runs) == 2, timeout=1000)  # the burst's last state is shown
+    qtbot.wait(500)
+    assert len(runs) == 2
