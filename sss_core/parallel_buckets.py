@@ -89,20 +89,27 @@ def finish_range(start: int, stop: int, dist: NDArray[np.float64]) -> None:
 
 
 @numba.njit(cache=True, nogil=True)
-def _relax_bucket(
-    batch: NDArray[np.int32], m: int, me: int, owner: NDArray[np.uint8], current: np.int64, inv_delta: float,
-    mask: np.int64, queued: np.uint8, dist: NDArray[np.float64], pred: NDArray[np.int32], state: NDArray[np.uint8],
-    kappa: NDArray[np.float64], steps: NDArray[np.int64], weights: NDArray[np.float64], lengths: NDArray[np.float64],
-    homogeneous: bool, ring: NDArray[np.int32], count: NDArray[np.int64], cap: int,
-    msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64], n_msg: int,
+def _settle_bucket(
+    ring: NDArray[np.int32], base: int, waiting: int, me: int, owner: NDArray[np.uint8], current: np.int64,
+    inv_delta: float, mask: np.int64, queued: np.uint8, settled: np.uint8, dist: NDArray[np.float64],
+    pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64],
+    weights: NDArray[np.float64], lengths: NDArray[np.float64], homogeneous: bool, count: NDArray[np.int64],
+    cap: int, msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64], n_msg: int,
 ) -> tuple[int, int]:
-    """Relax every edge out of the settled nodes of one bucket; returns (entries queued, messages written)."""
+    """Settle the ``waiting`` entries of one bucket and relax their edges; returns (entries queued, messages written).
+
+    Relaxing never queues into the bucket being settled (the ring holds more
+    buckets than one edge can span), so its entries are read in place.
+    """
     added = 0
     nsteps = steps.shape[0]
-    for j in range(m):
-        p = np.int64(batch[j])
+    for e in range(waiting):
+        p = np.int64(ring[base + e])
+        if state[p] == settled:
+            continue  # a stale entry: the node was settled from a lower bucket
+        state[p] = settled
         d = dist[p]
-        kp = kappa[p]
+        kp = 0.0 if homogeneous else kappa[p]
         for k in range(nsteps):
             q = p + steps[k]
             if homogeneous:
@@ -125,10 +132,10 @@ def _relax_bucket(
                 pred[q] = p
                 if state[q] == queued:
                     # q waits in the bucket of its old value already: queue it again only if that changed.
-                    waiting = np.int64(old * inv_delta)
-                    if waiting <= current:
-                        waiting = current + 1
-                    if waiting == b:
+                    old_bucket = np.int64(old * inv_delta)
+                    if old_bucket <= current:
+                        old_bucket = current + 1
+                    if old_bucket == b:
                         continue
                 state[q] = queued
                 slot = b & mask
@@ -143,15 +150,14 @@ def solve_slab(
     me: int, owner: NDArray[np.uint8], phase: int, dist: NDArray[np.float64], pred: NDArray[np.int32],
     state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64], lengths: NDArray[np.float64],
     homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int,
-    ring: NDArray[np.int32], batch: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64],
-    msg_pred: NDArray[np.int64],
-) -> tuple[int, NDArray[np.int32], NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
+    ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
+) -> tuple[int, NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     """One phase of one slab: settle everything its seeds improve, and write the messages to other slabs.
 
     The seeds' values are already in ``dist`` (and their predecessors in
     ``pred``). ``state`` holds ``2 * phase - 1`` for a voxel queued in this
     phase and ``2 * phase`` for one settled in it, so nothing is reset
-    between phases. ``ring``, ``batch`` and the three message arrays are
+    between phases. ``ring`` and the three message arrays are
     scratch space kept between calls (fresh memory costs page faults, a
     tenth of a solve); they are grown when too small and returned, with the
     number of messages written at the start of the message arrays.
@@ -199,37 +205,26 @@ def solve_slab(
                 count[slot] += 1
                 live += 1
         waiting = count[slot]
-        if waiting > batch.shape[0]:
-            batch = np.empty(2 * waiting, dtype=np.int32)
-        base = slot * cap
-        m = 0
-        for e in range(waiting):
-            p = ring[base + e]
-            if state[p] == settled:
-                continue  # a stale entry: the node was settled from a lower bucket
-            state[p] = settled
-            batch[m] = p
-            m += 1
-        count[slot] = 0
-        live -= waiting
         # Room for the worst case before relaxing, so no array is reallocated inside the hot loop.
-        need = int(count.max()) + m * nsteps
+        need = int(count.max()) + waiting * nsteps
         if need > cap:
             new_cap = cap
             while new_cap < need:
                 new_cap *= 2
             ring = _grow_ring(ring, count, cap, new_cap)
             cap = new_cap
-        if n_msg + m * nsteps > msg_cap:
-            while msg_cap < n_msg + m * nsteps:
+        if n_msg + waiting * nsteps > msg_cap:
+            while msg_cap < n_msg + waiting * nsteps:
                 msg_cap = max(2 * msg_cap, 4096)
             msg_node, msg_value, msg_pred = _grow_messages(msg_node, msg_value, msg_pred, n_msg, msg_cap)
-        added, n_msg = _relax_bucket(batch, m, me, owner, current, inv_delta, mask, queued, dist, pred, state, kappa,
-                                     steps, weights, lengths, homogeneous, ring, count, cap, msg_node, msg_value,
-                                     msg_pred, n_msg)
+        added, n_msg = _settle_bucket(ring, slot * cap, waiting, me, owner, current, inv_delta, mask, queued, settled,
+                                      dist, pred, state, kappa, steps, weights, lengths, homogeneous, count, cap,
+                                      msg_node, msg_value, msg_pred, n_msg)
+        count[slot] = 0
+        added -= waiting
         live += added
         current += 1
-    return n_msg, ring, batch, msg_node, msg_value, msg_pred
+    return n_msg, ring, msg_node, msg_value, msg_pred
 
 
 @numba.njit(cache=True, nogil=True)
@@ -326,11 +321,11 @@ def _scratch(name: str, dtype: type, size: int = 4096) -> NDArray[Any]:
 
 def _solve_slab_with_scratch(*task: Any) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     """:func:`solve_slab` with the calling worker thread's scratch arrays; returns copies of its messages."""
-    n_msg, ring, batch, node, value, came_from = solve_slab(  # type: ignore[call-arg]
-        *task, _scratch("ring", np.int32), _scratch("batch", np.int32), _scratch("node", np.int64),
-        _scratch("value", np.float64), _scratch("came_from", np.int64),
+    n_msg, ring, node, value, came_from = solve_slab(  # type: ignore[call-arg]
+        *task, _scratch("ring", np.int32), _scratch("node", np.int64), _scratch("value", np.float64),
+        _scratch("came_from", np.int64),
     )
-    _SCRATCH.ring, _SCRATCH.batch, _SCRATCH.node, _SCRATCH.value, _SCRATCH.came_from = ring, batch, node, value, came_from
+    _SCRATCH.ring, _SCRATCH.node, _SCRATCH.value, _SCRATCH.came_from = ring, node, value, came_from
     return node[:n_msg].copy(), value[:n_msg].copy(), came_from[:n_msg].copy()
 
 
