@@ -149,8 +149,8 @@ def _settle_bucket(
 def solve_slab(
     me: int, owner: NDArray[np.uint8], phase: int, dist: NDArray[np.float64], pred: NDArray[np.int32],
     state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64], lengths: NDArray[np.float64],
-    homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int,
-    ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
+    weights: NDArray[np.float64], homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64],
+    delta: float, n_buckets: int, ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
 ) -> tuple[int, NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     """One phase of one slab: settle everything its seeds improve, and write the messages to other slabs.
 
@@ -174,10 +174,6 @@ def solve_slab(
     live = 0
     msg_cap = msg_node.shape[0]
     n_msg = 0
-    weights = np.empty(nsteps)
-    if homogeneous and seed_index.shape[0] > 0:
-        for k in range(nsteps):
-            weights[k] = lengths[k] * kappa[seed_index[0]]
     order = np.argsort(seed_depth)
     next_seed = 0
     n_seeds = order.shape[0]
@@ -332,16 +328,20 @@ def _solve_slab_with_scratch(*task: Any) -> tuple[NDArray[np.int64], NDArray[np.
 def solve_slabs(
     occupancy: NDArray[np.uint8], owner: NDArray[np.uint8], n_slabs: int, kappa: NDArray[np.float64],
     steps: NDArray[np.int64], lengths: NDArray[np.float64], seed_index: NDArray[np.int64],
-    seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64], homogeneous: bool,
-    dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
+    seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64],
+    uniform_kappa: NDArray[np.float64] | None, dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
 ) -> int:
     """Solve every channel over ``n_slabs`` slabs (see the module doc); returns the number of phases.
 
     ``kappa`` is ``(C, n)``, ``seed_depth`` ``(C, k)``; ``dist`` and ``pred``
-    ``(C, n)`` are filled completely. Raises RuntimeError past
-    :data:`MAX_PHASES` (the caller then solves serially).
+    ``(C, n)`` are filled completely. For a homogeneous medium give its κ per
+    channel as ``uniform_kappa``; ``kappa`` is then never read and may be
+    ``(C, 0)``. Raises RuntimeError past :data:`MAX_PHASES` (the caller then
+    solves serially).
     """
     n_channels = kappa.shape[0]
+    homogeneous = uniform_kappa is not None
+    weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]
     # Per calling thread, so two solves at once (the window and a comparison) never share it.
     state = _scratch("state", np.uint8, 0)
     if state.shape[0] < n_channels * occupancy.shape[0]:
@@ -375,7 +375,7 @@ def solve_slabs(
         if phase > MAX_PHASES:
             raise RuntimeError("the slab solver did not settle within its phase limit")
         keys = list(seeds)
-        tasks = [(s, owner, phase, dist[c], pred[c], state[c], kappa[c], steps, lengths, homogeneous,
+        tasks = [(s, owner, phase, dist[c], pred[c], state[c], kappa[c], steps, lengths, weights[c], homogeneous,
                   seeds[(c, s)][0], seeds[(c, s)][1], float(deltas[c]), int(n_buckets[c])) for c, s in keys]
         results = run_all(_solve_slab_with_scratch, tasks)
         seeds = {}

@@ -100,6 +100,8 @@ class Medium:
     n_buckets: NDArray[np.int64]
     homogeneous: bool
     algorithm: str
+    #: κ per channel of a homogeneous medium; the parallel solver then needs no κ field (``kappa`` is ``(C, 0)``).
+    uniform_kappa: NDArray[np.float64] | None = None
 
     @property
     def n_channels(self) -> int:
@@ -123,16 +125,26 @@ def prepare_medium(
     neighbourhood: int = 26,
     algorithm: Algorithm = "auto",
 ) -> Medium:
-    """Validate a grid and κ field and choose the algorithm (see :func:`shortest_optical_paths`)."""
+    """Validate a grid and κ field and choose the algorithm (see :func:`shortest_optical_paths`).
+
+    ``kappa`` is a field ``(nx, ny, nz[, C])``, or ``(C,)``: one value per
+    channel in every occupied voxel. With the latter and the parallel solver
+    no field is made at all (0.4 GB at resolution 256).
+    """
     occupancy = np.asarray(occupancy, dtype=bool)
     if occupancy.ndim != 3:
         raise SSSInputError(f"The occupancy grid must be 3-D; got shape {occupancy.shape}.")
     if occupancy[[0, -1]].any() or occupancy[:, [0, -1]].any() or occupancy[:, :, [0, -1]].any():
         raise SSSInputError("The occupancy grid must have an empty outer layer of voxels (padding).")
     kappa = np.asarray(kappa, dtype=np.float64)
-    if kappa.ndim == 3:
+    uniform = kappa.ndim == 1
+    if uniform:
+        if not np.all(np.isfinite(kappa)) or np.any(kappa < 0):
+            raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
+        kappa = kappa.reshape(1, 1, 1, -1)
+    elif kappa.ndim == 3:
         kappa = kappa[..., None]
-    if kappa.shape[:3] != occupancy.shape:
+    if not uniform and kappa.shape[:3] != occupancy.shape:
         raise SSSInputError(f"The kappa field {kappa.shape} does not match the grid {occupancy.shape}.")
     if not np.isfinite(voxel_size) or voxel_size <= 0:
         raise SSSInputError(f"The voxel size must be positive; got {voxel_size}.")
@@ -143,10 +155,17 @@ def prepare_medium(
     steps = linear_offsets(occupancy.shape, offsets)
     lengths = voxel_size * np.linalg.norm(offsets, axis=1)
     occ_flat = np.ascontiguousarray(occupancy.reshape(-1)).view(np.uint8)
-    kappa_cf = np.ascontiguousarray(np.moveaxis(kappa, -1, 0)).reshape(n_channels, -1)  # no copy if channel-first
     k_min, k_max = np.empty(n_channels), np.empty(n_channels)
-    if not _kappa_range(kappa_cf, occ_flat, k_min, k_max):
-        raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
+    if uniform:
+        values = kappa.reshape(-1)
+        occupied = bool(occ_flat.any())
+        k_min[:] = values if occupied else np.inf
+        k_max[:] = values if occupied else -np.inf
+        kappa_cf = np.zeros((n_channels, 0))
+    else:
+        kappa_cf = np.ascontiguousarray(np.moveaxis(kappa, -1, 0)).reshape(n_channels, -1)  # no copy if channel-first
+        if not _kappa_range(kappa_cf, occ_flat, k_min, k_max):
+            raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
     deltas = np.zeros(n_channels)
     n_buckets = np.zeros(n_channels, dtype=np.int64)
     used, homogeneous = "heap", False
@@ -168,8 +187,13 @@ def prepare_medium(
                     "so use 'buckets'."
                 )
             used = "parallel" if short_ring and algorithm in ("auto", "parallel") else "buckets"
-            homogeneous = bool(np.all(k_min == k_max))
-    return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, homogeneous, used)
+    homogeneous = bool(np.isfinite(k_min).all() and np.all(k_min == k_max))
+    if uniform and used != "parallel":
+        # The serial solvers read κ per voxel.
+        kappa_cf = occ_flat[None, :] * kappa.reshape(-1, 1)
+    uniform_kappa = k_min.copy() if homogeneous else None
+    return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, homogeneous, used,
+                  uniform_kappa)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -216,12 +240,12 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
         owner = owners[best_split_axis(medium.shape, owners, seed_index, n_workers)]
         try:
             solve_slabs(medium.occupancy, owner, n_workers, medium.kappa, medium.steps, medium.lengths, seed_index,
-                        depth_by_seed, medium.deltas, medium.n_buckets, medium.homogeneous, dist, pred,
+                        depth_by_seed, medium.deltas, medium.n_buckets, medium.uniform_kappa, dist, pred,
                         n_workers=n_workers)
         except RuntimeError:  # a shape whose light paths cross the cut too often: one slab is always right
             solve_slabs(medium.occupancy, np.zeros(size, dtype=np.uint8), 1, medium.kappa, medium.steps,
                         medium.lengths, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
-                        medium.homogeneous, dist, pred, n_workers=1)
+                        medium.uniform_kappa, dist, pred, n_workers=1)
     else:
         dist = np.full((n_channels, size), np.inf)
         pred = np.full((n_channels, size), -1, dtype=np.int32)

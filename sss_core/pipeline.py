@@ -35,7 +35,14 @@ from numpy.typing import NDArray
 from sss_core.data import load_model
 from sss_core.errors import Cancelled
 from sss_core.light import Light, ShadowMap, bounding_sphere, render_shadow_map, shadow_map_resolution_for
-from sss_core.material import CoefficientMode, MaterialField, MaterialSpec, attenuation_field, build_material
+from sss_core.material import (
+    CoefficientMode,
+    MaterialField,
+    MaterialSpec,
+    attenuation,
+    attenuation_field,
+    build_material,
+)
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
 from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
 from sss_core.radiance import radiance_field, vertex_radiance
@@ -125,13 +132,25 @@ class SceneResult:
     mesh: Mesh
     grid: VoxelGrid
     material: MaterialField
-    kappa: NDArray[np.float64]
+    attenuation: NDArray[np.float64]
     shadow_map: ShadowMap
     seeds: Seeds
     paths: OpticalPaths
     vertex_radiance: NDArray[np.float64]
     timings_ms: dict[str, float]
     recomputed: tuple[str, ...]
+
+    @functools.cached_property
+    def kappa(self) -> NDArray[np.float64]:
+        """``(nx, ny, nz, 3)`` κ in mm⁻¹, 0 outside the object.
+
+        The kappa stage keeps a uniform material's κ as three values
+        (``attenuation``, ``(3,)``), which is all the solver needs; the field
+        is made here on first use (slices, exports, the scipy oracle).
+        """
+        if self.attenuation.ndim == 1:
+            return attenuation_field(self.material, mode=self.settings.coefficient_mode)
+        return self.attenuation
 
     @functools.cached_property
     def radiance(self) -> NDArray[np.float64]:
@@ -171,6 +190,13 @@ class _RegisteredMesh:
     in_mm: bool
     voxel_size: float | None
     rest_position: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None
+
+
+def attenuation_of(material: MaterialField, mode: CoefficientMode) -> NDArray[np.float64]:
+    """The kappa stage: κ per channel ``(3,)`` for a uniform material, else its field ``(nx, ny, nz, 3)``."""
+    if material.values is not None:
+        return attenuation(*material.values, mode=mode)
+    return attenuation_field(material, mode=mode)
 
 
 def _light_geometry(light: Light, map_resolution: int) -> tuple[Any, ...]:
@@ -293,9 +319,7 @@ class Pipeline:
             "material", material_key, lambda: build_material(grid, spec, rest_position=rest_position), timings, ran
         )
         kappa_key = (material_key, settings.coefficient_mode)
-        kappa = self._stage(
-            "kappa", kappa_key, lambda: attenuation_field(material, mode=settings.coefficient_mode), timings, ran
-        )
+        kappa = self._stage("kappa", kappa_key, lambda: attenuation_of(material, settings.coefficient_mode), timings, ran)
         medium_key = (kappa_key, settings.neighbourhood)
         medium: Medium = self._stage(
             "medium", medium_key,

@@ -72,7 +72,7 @@ def test_slab_solver_gives_the_same_answer_for_any_cut(axis, n_slabs, n_workers)
     pred = np.empty((3, occupancy.size), dtype=np.int32)
     phases = solve_slabs(medium.occupancy, owner, n_slabs, medium.kappa, medium.steps, medium.lengths,
                          seeds.astype(np.int64), np.ascontiguousarray(depth.T), medium.deltas, medium.n_buckets,
-                         medium.homogeneous, dist, pred, n_workers=n_workers)
+                         medium.uniform_kappa, dist, pred, n_workers=n_workers)
     assert 1 <= phases < MAX_PHASES
     if n_slabs > 1:
         assert phases > 1  # light crossed a cut, so the exchange between slabs was exercised
@@ -89,6 +89,23 @@ def test_slab_solver_gives_the_same_answer_for_any_cut(axis, n_slabs, n_workers)
     np.testing.assert_allclose(dist[0, flat], dist[0, pred[0, flat]] + h * step * kappa.reshape(-1, 3)[flat, 0],
                                rtol=1e-12)
     assert set(np.flatnonzero(finite[0] & (pred[0] < 0)).tolist()) <= set(seeds.tolist())
+
+
+@pytest.mark.parametrize("algorithm", ["parallel", "buckets", "heap"])
+def test_a_uniform_kappa_given_per_channel_equals_its_field(algorithm):
+    occupancy, kappa, h, seeds, depth = random_problem(4, shape=(24, 20, 12), contrast=1.0)
+    values = np.array([0.05, 0.11, 0.3])
+    field = np.where(occupancy[..., None], values, 0.0)
+    by_value = prepare_medium(occupancy, values, h, algorithm=algorithm)
+    assert by_value.homogeneous and by_value.algorithm == algorithm
+    assert by_value.kappa.shape[1] == (0 if algorithm == "parallel" else occupancy.size)  # no field unless needed
+    from sss_core.paths import solve_medium
+
+    ours = solve_medium(by_value, seeds, depth).depth_by_channel.reshape(3, -1)
+    expected = scipy_depth(occupancy, field, h, seeds, depth, 26)
+    assert np.array_equal(np.isfinite(ours), np.isfinite(expected))
+    finite = np.isfinite(expected)
+    np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-12)
 
 
 def test_parallel_solver_refuses_a_strong_contrast():
