@@ -256,22 +256,35 @@ def slab_owner(occupancy: NDArray[np.bool_], axis: int, n_slabs: int) -> NDArray
     >>> slab_owner(occupancy, 0, 2).reshape(6, 3, 3)[:, 1, 1].tolist()
     [0, 0, 0, 1, 1, 1]
     """
+    return owner_from_layers(layer_owner(occupancy, axis, n_slabs), occupancy.shape, axis)
+
+
+def layer_owner(occupancy: NDArray[np.bool_], axis: int, n_slabs: int) -> NDArray[np.uint8]:
+    """The slab of each grid layer across ``axis``, so that the slabs hold equal numbers of occupied voxels."""
     other = tuple(a for a in range(3) if a != axis)
     per_layer = np.count_nonzero(occupancy, axis=other)
     cumulative = np.cumsum(per_layer)
     total = max(int(cumulative[-1]), 1)
-    layer_owner = np.minimum((cumulative - per_layer / 2) * n_slabs // total, n_slabs - 1).astype(np.uint8)
-    shape = [1, 1, 1]
-    shape[axis] = occupancy.shape[axis]
-    return np.ascontiguousarray(np.broadcast_to(layer_owner.reshape(shape), occupancy.shape)).reshape(-1)
+    return np.minimum((cumulative - per_layer / 2) * n_slabs // total, n_slabs - 1).astype(np.uint8)
 
 
-def best_split_axis(shape: tuple[int, int, int], owners: list[NDArray[np.uint8]], seed_index: NDArray[np.int64],
+def owner_from_layers(layers: NDArray[np.uint8], shape: tuple[int, ...], axis: int) -> NDArray[np.uint8]:
+    """The flat C-order slab of every voxel from the slab of each layer across ``axis``."""
+    layer_shape = [1, 1, 1]
+    layer_shape[axis] = shape[axis]
+    return np.ascontiguousarray(np.broadcast_to(layers.reshape(layer_shape), shape)).reshape(-1)
+
+
+def best_split_axis(shape: tuple[int, int, int], layers: list[NDArray[np.uint8]], seed_index: NDArray[np.int64],
                     n_slabs: int) -> int:
-    """The axis whose slabs share the seeds out most evenly (the smallest slab's share is largest)."""
+    """The axis whose slabs share the seeds out most evenly (the smallest slab's share is largest).
+
+    ``layers[axis]`` is :func:`layer_owner` across that axis.
+    """
+    coordinates = np.unravel_index(seed_index, shape)
     best_axis, best_share = 0, -1.0
-    for axis, owner in enumerate(owners):
-        share = np.bincount(owner[seed_index], minlength=n_slabs).min() / max(len(seed_index), 1)
+    for axis, layer in enumerate(layers):
+        share = np.bincount(layer[coordinates[axis]], minlength=n_slabs).min() / max(len(seed_index), 1)
         if share > best_share:
             best_axis, best_share = axis, share
     return best_axis

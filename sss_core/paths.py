@@ -44,7 +44,14 @@ from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.graph import linear_offsets, stencil
-from sss_core.parallel_buckets import MAX_RING_BUCKETS, best_split_axis, default_workers, slab_owner, solve_slabs
+from sss_core.parallel_buckets import (
+    MAX_RING_BUCKETS,
+    best_split_axis,
+    default_workers,
+    layer_owner,
+    owner_from_layers,
+    solve_slabs,
+)
 from sss_core.serial_solvers import solve_channels_serial
 
 Algorithm = Literal["auto", "parallel", "buckets", "heap"]
@@ -108,13 +115,20 @@ class Medium:
         """Number of channels C."""
         return int(self.kappa.shape[0])
 
-    def slab_owners(self, n_slabs: int) -> list[NDArray[np.uint8]]:
-        """The parallel solver's slab of each voxel, for a cut across each axis (made once per slab count)."""
-        cache: dict[int, list[NDArray[np.uint8]]] = self.__dict__.setdefault("_slab_owners", {})
+    def slab_layers(self, n_slabs: int) -> list[NDArray[np.uint8]]:
+        """The parallel solver's slab of each grid layer, for a cut across each axis (made once per slab count)."""
+        cache: dict[int, list[NDArray[np.uint8]]] = self.__dict__.setdefault("_slab_layers", {})
         if n_slabs not in cache:
-            occupancy = self.occupancy.reshape(self.shape) > 0
-            cache[n_slabs] = [slab_owner(occupancy, axis, n_slabs) for axis in range(3)]
+            occupancy = self.occupancy.reshape(self.shape).view(bool)
+            cache[n_slabs] = [layer_owner(occupancy, axis, n_slabs) for axis in range(3)]
         return cache[n_slabs]
+
+    def slab_owner(self, n_slabs: int, axis: int) -> NDArray[np.uint8]:
+        """The slab of every voxel for a cut across ``axis`` (made once per slab count and axis)."""
+        cache: dict[tuple[int, int], NDArray[np.uint8]] = self.__dict__.setdefault("_slab_owners", {})
+        if (n_slabs, axis) not in cache:
+            cache[(n_slabs, axis)] = owner_from_layers(self.slab_layers(n_slabs)[axis], self.shape, axis)
+        return cache[(n_slabs, axis)]
 
 
 def prepare_medium(
@@ -236,8 +250,8 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
         dist = np.empty((n_channels, size))
         pred = np.empty((n_channels, size), dtype=np.int32)
         n_workers = default_workers()
-        owners = medium.slab_owners(n_workers)
-        owner = owners[best_split_axis(medium.shape, owners, seed_index, n_workers)]
+        axis = best_split_axis(medium.shape, medium.slab_layers(n_workers), seed_index, n_workers)
+        owner = medium.slab_owner(n_workers, axis)
         try:
             solve_slabs(medium.occupancy, owner, n_workers, medium.kappa, medium.steps, medium.lengths, seed_index,
                         depth_by_seed, medium.deltas, medium.n_buckets, medium.uniform_kappa, dist, pred,
