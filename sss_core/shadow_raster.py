@@ -11,32 +11,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _canonical_edge(
-    screen: NDArray[np.float64], p: int, q: int
-) -> tuple[float, float, float, float, float, float]:
-    """Start, step, orientation and tie sign of edge p→q, from its end with the smaller (x, y).
-
-    Returns ``(x0, y0, dx, dy, flip, tie)``: the edge function at (x, y) is
-    ``flip · (dx (y − y0) − dy (x − x0))``, as in
-    :func:`sss_core.voxelize._edge_side`, and ``tie`` is its sign for a
-    pixel exactly on the edge (simulation of simplicity), already multiplied by
-    ``flip``; 0 for an edge seen end-on.
-    """
-    flip = 1.0
-    if screen[q, 0] < screen[p, 0] or (screen[q, 0] == screen[p, 0] and screen[q, 1] < screen[p, 1]):
-        p, q = q, p
-        flip = -1.0
-    x0, y0 = screen[p, 0], screen[p, 1]
-    dx, dy = screen[q, 0] - x0, screen[q, 1] - y0
-    if dy != 0.0:
-        tie = -1.0 if dy > 0.0 else 1.0
-    elif dx != 0.0:
-        tie = 1.0 if dx > 0.0 else -1.0
-    else:
-        tie = 0.0
-    return x0, y0, dx, dy, flip, tie * flip
+from sss_core.voxelize import canonical_edge
 
 
 @numba.njit(cache=True, nogil=True)
@@ -69,9 +44,9 @@ def _rasterize_nearest(
         if x_lo > x_hi or y_lo > y_hi:
             continue
         # Edge e is opposite corner e: (b, c), (c, a), (a, b); its function is corner e's barycentric weight.
-        x0, y0, dx0, dy0, f0, t0 = _canonical_edge(screen, b, c)
-        x1, y1, dx1, dy1, f1, t1 = _canonical_edge(screen, c, a)
-        x2, y2, dx2, dy2, f2, t2 = _canonical_edge(screen, a, b)
+        x0, y0, dx0, dy0, f0, t0 = canonical_edge(screen, b, c)
+        x1, y1, dx1, dy1, f1, t1 = canonical_edge(screen, c, a)
+        x2, y2, dx2, dy2, f2, t2 = canonical_edge(screen, a, b)
         if t0 == 0.0 or t1 == 0.0 or t2 == 0.0:
             continue  # an edge seen end-on: the triangle has no area on the map
         ka, kb, kc = key[a], key[b], key[c]

@@ -141,6 +141,34 @@ def _raycasting_scene(mesh: Mesh) -> object:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def canonical_edge(
+    screen: NDArray[np.float64], p: int, q: int
+) -> tuple[float, float, float, float, float, float]:
+    """Start, step, orientation and tie sign of edge p→q, from its end with the smaller (x, y).
+
+    Returns ``(x0, y0, dx, dy, flip, tie)``: the edge function at (x, y) is
+    ``flip · (dx (y − y0) − dy (x − x0))``, and ``tie`` is its sign for a
+    point exactly on the edge (simulation of simplicity), already multiplied by
+    ``flip``; 0 for an edge seen end-on. The scan voxelizer and the shadow-map
+    raster both use it, so a column or pixel centre on a shared edge belongs to
+    exactly one of its triangles in both.
+    """
+    flip = 1.0
+    if screen[q, 0] < screen[p, 0] or (screen[q, 0] == screen[p, 0] and screen[q, 1] < screen[p, 1]):
+        p, q = q, p
+        flip = -1.0
+    x0, y0 = screen[p, 0], screen[p, 1]
+    dx, dy = screen[q, 0] - x0, screen[q, 1] - y0
+    if dy != 0.0:
+        tie = -1.0 if dy > 0.0 else 1.0
+    elif dx != 0.0:
+        tie = 1.0 if dx > 0.0 else -1.0
+    else:
+        tie = 0.0
+    return x0, y0, dx, dy, flip, tie * flip
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def _edge_side(
     uv: NDArray[np.float64], p: int, q: int, x: float, y: float
 ) -> tuple[float, int]:
@@ -153,24 +181,13 @@ def _edge_side(
     the sign the column would have after a move by (ε, ε²) (simulation of
     simplicity); 0 only for an edge that projects to a point.
     """
-    flip = 1
-    if uv[q, 0] < uv[p, 0] or (uv[q, 0] == uv[p, 0] and uv[q, 1] < uv[p, 1]):
-        p, q = q, p
-        flip = -1
-    dx = uv[q, 0] - uv[p, 0]
-    dy = uv[q, 1] - uv[p, 1]
-    value = dx * (y - uv[p, 1]) - dy * (x - uv[p, 0])
+    x0, y0, dx, dy, flip, tie = canonical_edge(uv, p, q)
+    value = flip * (dx * (y - y0) - dy * (x - x0))
     if value > 0.0:
-        side = 1
-    elif value < 0.0:
-        side = -1
-    elif dy != 0.0:
-        side = -1 if dy > 0.0 else 1
-    elif dx != 0.0:
-        side = 1 if dx > 0.0 else -1
-    else:
-        side = 0
-    return flip * value, flip * side
+        return value, 1
+    if value < 0.0:
+        return value, -1
+    return value, int(tie)
 
 
 @numba.njit(cache=True, nogil=True)
