@@ -35,6 +35,8 @@ parallel, one thread each (:mod:`sss_core.serial_solvers`).
 
 from __future__ import annotations
 
+import sys
+import threading
 from dataclasses import dataclass
 from typing import Literal
 
@@ -210,6 +212,35 @@ def prepare_medium(
                   uniform_kappa)
 
 
+#: Output arrays of earlier solves, for reuse once nothing else holds them (fresh pages cost ~10 % of a solve).
+_RECYCLED: list[tuple[NDArray[np.float64], NDArray[np.int32]]] = []
+_RECYCLED_LOCK = threading.Lock()
+#: Recycle only grids up to this many voxels times channels (resolution ~160), so large grids keep no spare copy.
+_RECYCLE_MAX_ENTRIES = 3 * 4_000_000
+
+
+def _output_arrays(n_channels: int, size: int) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
+    """D and predecessor arrays ``(C, n)`` for a solve: a recycled pair that nobody references, or new ones.
+
+    A pair is free when the recycling list holds its only references: every
+    result keeps views of them, whose ``base`` counts. The list keeps the
+    three most recent pairs (a window holds the result shown and the one
+    being computed).
+    """
+    if n_channels * size > _RECYCLE_MAX_ENTRIES:
+        return np.empty((n_channels, size)), np.empty((n_channels, size), dtype=np.int32)
+    with _RECYCLED_LOCK:
+        for i, (dist, pred) in enumerate(_RECYCLED):
+            # References: the list's tuple, this loop's name and getrefcount's own argument.
+            if dist.shape == (n_channels, size) and sys.getrefcount(dist) == 3 and sys.getrefcount(pred) == 3:
+                _RECYCLED.append(_RECYCLED.pop(i))
+                return dist, pred
+        pair = (np.empty((n_channels, size)), np.empty((n_channels, size), dtype=np.int32))
+        _RECYCLED.append(pair)
+        del _RECYCLED[:-3]
+        return pair
+
+
 @numba.njit(cache=True, nogil=True)
 def _kappa_range(kappa: NDArray[np.float64], occupancy: NDArray[np.uint8], k_min: NDArray[np.float64],
                  k_max: NDArray[np.float64]) -> bool:
@@ -246,9 +277,8 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
     size = medium.occupancy.size
     depth_by_seed = np.ascontiguousarray(seed_depth.T)
     if medium.algorithm == "parallel":
-        # The slab solver fills every entry itself, so there is nothing to initialise here.
-        dist = np.empty((n_channels, size))
-        pred = np.empty((n_channels, size), dtype=np.int32)
+        # The slab solver fills every entry itself, so any memory will do: recycle an earlier result's.
+        dist, pred = _output_arrays(n_channels, size)
         n_workers = default_workers()
         axis = best_split_axis(medium.shape, medium.slab_layers(n_workers), seed_index, n_workers)
         owner = medium.slab_owner(n_workers, axis)

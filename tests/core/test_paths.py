@@ -195,3 +195,20 @@ def test_bad_solver_input_is_refused_with_a_sentence(change, message):
     with pytest.raises(SSSInputError, match=message):
         shortest_optical_paths(occupancy, kappa, 1.0, np.array([seed]), np.zeros(1),
                                neighbourhood=change.get("neighbourhood", 26))
+
+
+def test_a_later_solve_never_writes_into_a_result_still_held():
+    occupancy, kappa, h, seeds, depth = random_problem(9, shape=(20, 18, 10), contrast=1.2)
+    medium = prepare_medium(occupancy, kappa, h, algorithm="parallel")
+    from sss_core.paths import solve_medium
+
+    first = solve_medium(medium, seeds, depth)
+    kept = first.depth_by_channel.copy()
+    for scale in (0.5, 2.0, 3.0, 4.0):  # more solves than the recycler keeps
+        later = solve_medium(medium, seeds, depth * scale)
+        assert not np.shares_memory(later.depth_by_channel, first.depth_by_channel)
+    np.testing.assert_array_equal(first.depth_by_channel, kept)
+    del first
+    # Once nothing holds a result, its arrays are used again.
+    again = solve_medium(medium, seeds, depth)
+    np.testing.assert_array_equal(again.depth_by_channel, kept)
