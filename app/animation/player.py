@@ -115,10 +115,8 @@ class AnimationPlayer:
         if not playing:
             self._stop()  # the frame being computed still shows; nothing more is asked for
             return
-        self._clear_message()
-        spec = self._spec()
+        spec = self._fresh_spec_or_stop()
         if spec is None:
-            self._stop()
             return
         settings = self.animation.settings
         if not settings.active:
@@ -133,10 +131,8 @@ class AnimationPlayer:
     def _on_time(self, time_s: float) -> None:
         if self._quiet:
             return
-        self._clear_message()
-        spec = self._spec()
+        spec = self._fresh_spec_or_stop()
         if spec is None:
-            self._stop()
             return
         settings = self.animation.settings
         if settings.playing:
@@ -181,6 +177,14 @@ class AnimationPlayer:
         except SSSInputError as err:
             self.animation.say(str(err), error=announce)
             return None
+
+    def _fresh_spec_or_stop(self) -> AnimationSpec | None:
+        """For Play and the time slider: the last refusal is old news; a spec the core refuses stops playback."""
+        self._clear_message()
+        spec = self._spec()
+        if spec is None:
+            self._stop()
+        return spec
 
     def _clear_message(self) -> None:
         """The person changed the animation: the last refusal is old news."""
