@@ -12,7 +12,10 @@ Work split
     occupied voxels. The axis is chosen per solve as the one that shares the
     seeds out most evenly, so that every slab has light of its own (for a
     light along x the cut runs along y or z). Each (channel, slab) pair is
-    one task; T worker threads run them with the GIL released.
+    one task; T worker threads run them with the GIL released. Empty voxels
+    belong to no slab: they keep +inf throughout, and an edge into one is
+    dropped where an edge into another slab would become a message (only at
+    the object's surface), so only the occupied voxels are reset per solve.
 Phases
     A task solves its slab exactly from the seeds it holds, reading but never
     writing the other slabs. An edge into another slab that would lower its
@@ -70,22 +73,27 @@ def _grow_messages(node: NDArray[np.int64], value: NDArray[np.float64], pred: ND
     return grown_node, grown_value, grown_pred
 
 
+#: The owner of an empty voxel: no slab, so an edge into it is dropped where it would become a message.
+EMPTY = 255
+
+
 @numba.njit(cache=True, nogil=True)
-def initialise_range(occupancy: NDArray[np.uint8], start: int, stop: int, dist: NDArray[np.float64],
-                     pred: NDArray[np.int32], state: NDArray[np.uint8]) -> None:
-    """Voxels start:stop: +inf where occupied, -inf where empty (so every comparison rejects them)."""
+def initialise_range(start: int, stop: int, dist: NDArray[np.float64], pred: NDArray[np.int32]) -> None:
+    """Voxels start:stop not reached, with no predecessor (the answer for empty voxels, kept there)."""
     for i in range(start, stop):
-        dist[i] = np.inf if occupancy[i] else -np.inf
+        dist[i] = np.inf
+        pred[i] = -1
+
+
+@numba.njit(cache=True, nogil=True)
+def initialise_occupied(occupied: NDArray[np.int64], dist: NDArray[np.float64], pred: NDArray[np.int32],
+                        state: NDArray[np.uint8]) -> None:
+    """The given occupied voxels not reached yet, with no predecessor and no mark."""
+    for j in range(occupied.shape[0]):
+        i = occupied[j]
+        dist[i] = np.inf
         pred[i] = -1
         state[i] = 0
-
-
-@numba.njit(cache=True, nogil=True)
-def finish_range(start: int, stop: int, dist: NDArray[np.float64]) -> None:
-    """Empty voxels back to +inf, the solver's answer for 'not reached'."""
-    for i in range(start, stop):
-        if dist[i] == -np.inf:
-            dist[i] = np.inf
 
 
 @numba.njit(cache=True, nogil=True)
@@ -116,10 +124,14 @@ def _settle_bucket(
                 nd = d + weights[k]
             else:
                 nd = d + lengths[k] * (kp + kappa[q]) * 0.5
-            # No state check: empty voxels hold -inf and settled ones their final value, so this rejects both.
+            # No state check: settled voxels hold their final value, so this rejects them; an empty voxel (+inf)
+            # passes, but only at the object's surface, and its owner (EMPTY) drops it below.
             old = dist[q]
             if nd < old:
-                if owner[q] != me:
+                o = owner[q]
+                if o != me:
+                    if o == EMPTY:
+                        continue
                     msg_node[n_msg] = q
                     msg_value[n_msg] = nd
                     msg_pred[n_msg] = p
@@ -254,9 +266,11 @@ def slab_owner(occupancy: NDArray[np.bool_], axis: int, n_slabs: int) -> NDArray
     >>> from sss_core.parallel_buckets import slab_owner
     >>> occupancy = np.zeros((6, 3, 3), bool); occupancy[1:5, 1, 1] = True
     >>> slab_owner(occupancy, 0, 2).reshape(6, 3, 3)[:, 1, 1].tolist()
-    [0, 0, 0, 1, 1, 1]
+    [255, 0, 0, 1, 1, 255]
+
+    Empty voxels belong to no slab (:data:`EMPTY`).
     """
-    return owner_from_layers(layer_owner(occupancy, axis, n_slabs), occupancy.shape, axis)
+    return owner_from_layers(layer_owner(occupancy, axis, n_slabs), occupancy, axis)
 
 
 def layer_owner(occupancy: NDArray[np.bool_], axis: int, n_slabs: int) -> NDArray[np.uint8]:
@@ -268,11 +282,11 @@ def layer_owner(occupancy: NDArray[np.bool_], axis: int, n_slabs: int) -> NDArra
     return np.minimum((cumulative - per_layer / 2) * n_slabs // total, n_slabs - 1).astype(np.uint8)
 
 
-def owner_from_layers(layers: NDArray[np.uint8], shape: tuple[int, ...], axis: int) -> NDArray[np.uint8]:
-    """The flat C-order slab of every voxel from the slab of each layer across ``axis``."""
+def owner_from_layers(layers: NDArray[np.uint8], occupancy: NDArray[np.bool_], axis: int) -> NDArray[np.uint8]:
+    """The flat C-order slab of every occupied voxel from the slab of each layer across ``axis``; EMPTY elsewhere."""
     layer_shape = [1, 1, 1]
-    layer_shape[axis] = shape[axis]
-    return np.ascontiguousarray(np.broadcast_to(layers.reshape(layer_shape), shape)).reshape(-1)
+    layer_shape[axis] = occupancy.shape[axis]
+    return np.where(occupancy, layers.reshape(layer_shape), np.uint8(EMPTY)).astype(np.uint8).reshape(-1)
 
 
 def best_split_axis(shape: tuple[int, int, int], layers: list[NDArray[np.uint8]], seed_index: NDArray[np.int64],
@@ -339,27 +353,33 @@ def _solve_slab_with_scratch(*task: Any) -> tuple[NDArray[np.int64], NDArray[np.
 
 
 def solve_slabs(
-    occupancy: NDArray[np.uint8], owner: NDArray[np.uint8], n_slabs: int, kappa: NDArray[np.float64],
+    occupied: NDArray[np.int64], owner: NDArray[np.uint8], n_slabs: int, kappa: NDArray[np.float64],
     steps: NDArray[np.int64], lengths: NDArray[np.float64], seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64],
     uniform_kappa: NDArray[np.float64] | None, dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
+    empty_ready: bool = False,
 ) -> int:
     """Solve every channel over ``n_slabs`` slabs (see the module doc); returns the number of phases.
 
-    ``kappa`` is ``(C, n)``, ``seed_depth`` ``(C, k)``; ``dist`` and ``pred``
-    ``(C, n)`` are filled completely. For a homogeneous medium give its κ per
-    channel as ``uniform_kappa``; ``kappa`` is then never read and may be
-    ``(C, 0)``. Raises RuntimeError past :data:`MAX_PHASES` (the caller then
-    solves serially).
+    ``occupied`` lists the occupied voxels (flat indices), ``owner`` gives
+    every voxel's slab (:data:`EMPTY` for empty ones, as :func:`slab_owner`
+    makes it). ``kappa`` is ``(C, n)``, ``seed_depth`` ``(C, k)``; ``dist``
+    and ``pred`` ``(C, n)`` are filled completely, except that with
+    ``empty_ready`` the empty voxels are taken to hold +inf and -1 already
+    (arrays of an earlier solve on the same grid: the solver never writes
+    there). For a homogeneous medium give its κ per channel as
+    ``uniform_kappa``; ``kappa`` is then never read and may be ``(C, 0)``.
+    Raises RuntimeError past :data:`MAX_PHASES` (the caller then solves
+    serially).
     """
     n_channels = kappa.shape[0]
     homogeneous = uniform_kappa is not None
     weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]
     # Per calling thread, so two solves at once (the window and a comparison) never share it.
     state = _scratch("state", np.uint8, 0)
-    if state.shape[0] < n_channels * occupancy.shape[0]:
-        state = _SCRATCH.state = np.empty(n_channels * occupancy.shape[0], dtype=np.uint8)
-    state = state[:n_channels * occupancy.shape[0]].reshape(n_channels, -1)
+    if state.shape[0] < dist.size:
+        state = _SCRATCH.state = np.empty(dist.size, dtype=np.uint8)
+    state = state[:dist.size].reshape(n_channels, -1)
     pool = worker_pool(n_workers)
 
     def run_all(function, tasks):  # type: ignore[no-untyped-def]
@@ -367,11 +387,13 @@ def solve_slabs(
             return [function(*task) for task in tasks]
         return list(pool.map(lambda task: function(*task), tasks))
 
-    size = occupancy.shape[0]
-    bounds = np.linspace(0, size, n_workers + 1).astype(np.int64)
-    ranges = [(int(bounds[w]), int(bounds[w + 1])) for w in range(n_workers)]
-    run_all(initialise_range, [(occupancy, start, stop, dist[c], pred[c], state[c])
-                               for c in range(n_channels) for start, stop in ranges])
+    size = dist.shape[1]
+    if not empty_ready:
+        bounds = np.linspace(0, size, n_workers + 1).astype(np.int64)
+        run_all(initialise_range, [(int(bounds[w]), int(bounds[w + 1]), dist[c], pred[c])
+                                   for c in range(n_channels) for w in range(n_workers)])
+    run_all(initialise_occupied, [(part, dist[c], pred[c], state[c])
+                                  for c in range(n_channels) for part in np.array_split(occupied, n_workers)])
     seed_owner = owner[seed_index]
     seeds: dict[tuple[int, int], tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
     for c in range(n_channels):
@@ -402,5 +424,4 @@ def solve_slabs(
                 mine = improved[owner[improved] == s]
                 if len(mine):
                     seeds[(c, s)] = (mine.astype(np.int64), dist[c][mine])
-    run_all(finish_range, [(start, stop, dist[c]) for c in range(n_channels) for start, stop in ranges])
     return phase

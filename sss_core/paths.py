@@ -35,10 +35,12 @@ parallel, one thread each (:mod:`sss_core.serial_solvers`).
 
 from __future__ import annotations
 
+import functools
 import sys
 import threading
+import weakref
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numba
 import numpy as np
@@ -117,6 +119,11 @@ class Medium:
         """Number of channels C."""
         return int(self.kappa.shape[0])
 
+    @functools.cached_property
+    def occupied(self) -> NDArray[np.int64]:
+        """Flat indices of the occupied voxels."""
+        return np.flatnonzero(self.occupancy)
+
     def slab_layers(self, n_slabs: int) -> list[NDArray[np.uint8]]:
         """The parallel solver's slab of each grid layer, for a cut across each axis (made once per slab count)."""
         cache: dict[int, list[NDArray[np.uint8]]] = self.__dict__.setdefault("_slab_layers", {})
@@ -129,7 +136,8 @@ class Medium:
         """The slab of every voxel for a cut across ``axis`` (made once per slab count and axis)."""
         cache: dict[tuple[int, int], NDArray[np.uint8]] = self.__dict__.setdefault("_slab_owners", {})
         if (n_slabs, axis) not in cache:
-            cache[(n_slabs, axis)] = owner_from_layers(self.slab_layers(n_slabs)[axis], self.shape, axis)
+            occupancy = self.occupancy.reshape(self.shape).view(bool)
+            cache[(n_slabs, axis)] = owner_from_layers(self.slab_layers(n_slabs)[axis], occupancy, axis)
         return cache[(n_slabs, axis)]
 
 
@@ -213,32 +221,37 @@ def prepare_medium(
 
 
 #: Output arrays of earlier solves, for reuse once nothing else holds them (fresh pages cost ~10 % of a solve).
-_RECYCLED: list[tuple[NDArray[np.float64], NDArray[np.int32]]] = []
+_RECYCLED: list[list[Any]] = []
 _RECYCLED_LOCK = threading.Lock()
 #: Recycle only grids up to this many voxels times channels (resolution ~160), so large grids keep no spare copy.
 _RECYCLE_MAX_ENTRIES = 3 * 4_000_000
 
 
-def _output_arrays(n_channels: int, size: int) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
-    """D and predecessor arrays ``(C, n)`` for a solve: a recycled pair that nobody references, or new ones.
+def _output_arrays(medium: Medium) -> tuple[NDArray[np.float64], NDArray[np.int32], bool]:
+    """D and predecessor arrays ``(C, n)`` for a solve, and whether their empty voxels already hold inf and -1.
 
-    A pair is free when the recycling list holds its only references: every
-    result keeps views of them, whose ``base`` counts. The list keeps the
-    three most recent pairs (a window holds the result shown and the one
-    being computed).
+    A recycled pair is used when nobody else references it (every result
+    keeps views of its arrays, whose ``base`` counts); it is ready when its
+    last solve was on this medium's grid, whose empty voxels the solver never
+    writes. The list keeps the three most recent pairs (a window holds the
+    result shown and the one being computed).
     """
+    n_channels, size = medium.n_channels, medium.occupancy.size
     if n_channels * size > _RECYCLE_MAX_ENTRIES:
-        return np.empty((n_channels, size)), np.empty((n_channels, size), dtype=np.int32)
+        return np.empty((n_channels, size)), np.empty((n_channels, size), dtype=np.int32), False
     with _RECYCLED_LOCK:
-        for i, (dist, pred) in enumerate(_RECYCLED):
-            # References: the list's tuple, this loop's name and getrefcount's own argument.
+        for i, entry in enumerate(_RECYCLED):
+            dist, pred, grid = entry
+            # References: the list's entry, this loop's name and getrefcount's own argument.
             if dist.shape == (n_channels, size) and sys.getrefcount(dist) == 3 and sys.getrefcount(pred) == 3:
                 _RECYCLED.append(_RECYCLED.pop(i))
-                return dist, pred
-        pair = (np.empty((n_channels, size)), np.empty((n_channels, size), dtype=np.int32))
-        _RECYCLED.append(pair)
+                ready = grid() is medium.occupancy
+                entry[2] = weakref.ref(medium.occupancy)
+                return dist, pred, ready
+        dist, pred = np.empty((n_channels, size)), np.empty((n_channels, size), dtype=np.int32)
+        _RECYCLED.append([dist, pred, weakref.ref(medium.occupancy)])
         del _RECYCLED[:-3]
-        return pair
+        return dist, pred, False
 
 
 @numba.njit(cache=True, nogil=True)
@@ -278,18 +291,18 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
     depth_by_seed = np.ascontiguousarray(seed_depth.T)
     if medium.algorithm == "parallel":
         # The slab solver fills every entry itself, so any memory will do: recycle an earlier result's.
-        dist, pred = _output_arrays(n_channels, size)
+        dist, pred, empty_ready = _output_arrays(medium)
         n_workers = default_workers()
         axis = best_split_axis(medium.shape, medium.slab_layers(n_workers), seed_index, n_workers)
-        owner = medium.slab_owner(n_workers, axis)
         try:
-            solve_slabs(medium.occupancy, owner, n_workers, medium.kappa, medium.steps, medium.lengths, seed_index,
-                        depth_by_seed, medium.deltas, medium.n_buckets, medium.uniform_kappa, dist, pred,
-                        n_workers=n_workers)
-        except RuntimeError:  # a shape whose light paths cross the cut too often: one slab is always right
-            solve_slabs(medium.occupancy, np.zeros(size, dtype=np.uint8), 1, medium.kappa, medium.steps,
+            solve_slabs(medium.occupied, medium.slab_owner(n_workers, axis), n_workers, medium.kappa, medium.steps,
                         medium.lengths, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
-                        medium.uniform_kappa, dist, pred, n_workers=1)
+                        medium.uniform_kappa, dist, pred, n_workers=n_workers, empty_ready=empty_ready)
+        except RuntimeError:  # a shape whose light paths cross the cut too often: one slab is always right
+            # The solver never writes empty voxels, so they are ready whatever happened above.
+            solve_slabs(medium.occupied, medium.slab_owner(1, 0), 1, medium.kappa, medium.steps, medium.lengths,
+                        seed_index, depth_by_seed, medium.deltas, medium.n_buckets, medium.uniform_kappa, dist, pred,
+                        n_workers=1, empty_ready=True)
     else:
         dist = np.full((n_channels, size), np.inf)
         pred = np.full((n_channels, size), -1, dtype=np.int32)

@@ -8,7 +8,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from sss_core.errors import SSSInputError
 from sss_core.graph import scipy_graph, stencil
-from sss_core.parallel_buckets import MAX_PHASES, slab_owner, solve_slabs
+from sss_core.parallel_buckets import EMPTY, MAX_PHASES, slab_owner, solve_slabs
 from sss_core.paths import prepare_medium, shortest_optical_paths, trace_path
 
 
@@ -68,9 +68,10 @@ def test_slab_solver_gives_the_same_answer_for_any_cut(axis, n_slabs, n_workers)
     assert medium.homogeneous
     owner = slab_owner(occupancy, axis, n_slabs)
     assert set(np.unique(owner[medium.occupancy > 0]).tolist()) == set(range(n_slabs))
+    assert (owner[medium.occupancy == 0] == EMPTY).all()
     dist = np.empty((3, occupancy.size))
     pred = np.empty((3, occupancy.size), dtype=np.int32)
-    phases = solve_slabs(medium.occupancy, owner, n_slabs, medium.kappa, medium.steps, medium.lengths,
+    phases = solve_slabs(medium.occupied, owner, n_slabs, medium.kappa, medium.steps, medium.lengths,
                          seeds.astype(np.int64), np.ascontiguousarray(depth.T), medium.deltas, medium.n_buckets,
                          medium.uniform_kappa, dist, pred, n_workers=n_workers)
     assert 1 <= phases < MAX_PHASES
@@ -212,3 +213,27 @@ def test_a_later_solve_never_writes_into_a_result_still_held():
     # Once nothing holds a result, its arrays are used again.
     again = solve_medium(medium, seeds, depth)
     np.testing.assert_array_equal(again.depth_by_channel, kept)
+
+
+def test_recycled_arrays_from_another_grid_of_the_same_shape_are_reset():
+    from sss_core.paths import solve_medium
+
+    first_occupancy, kappa, h, seeds, depth = random_problem(11, shape=(22, 18, 10), fill=0.9, contrast=1.0)
+    second_occupancy = first_occupancy.copy()
+    second_occupancy[:, :9] = False  # half the voxels that held finite depths are empty now
+    kept = seeds[second_occupancy.reshape(-1)[seeds]]
+    addresses = []
+    for occupancy, chosen in ((first_occupancy, seeds), (second_occupancy, kept)):
+        medium = prepare_medium(occupancy, kappa[1, 1, 1], h, algorithm="parallel")
+        picked = np.isin(seeds, chosen)
+        paths = solve_medium(medium, chosen, depth[picked])
+        ours = paths.depth_by_channel.reshape(3, -1)
+        field = np.where(occupancy[..., None], kappa[1, 1, 1], 0.0)
+        expected = scipy_depth(occupancy, field, h, chosen, depth[picked], 26)
+        assert np.array_equal(np.isfinite(ours), np.isfinite(expected))
+        assert (paths.predecessor_by_channel.reshape(3, -1)[:, ~occupancy.reshape(-1)] == -1).all()
+        finite = np.isfinite(expected)
+        np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-12)
+        addresses.append(paths.depth_by_channel.__array_interface__["data"][0])
+        del paths, ours  # free for the next grid to recycle
+    assert addresses[0] == addresses[1]  # the second grid did get the first one's arrays
