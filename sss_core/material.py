@@ -115,8 +115,8 @@ def _unknown_material(name: str) -> str:
 class MaterialField:
     """Per-voxel coefficients σs' and σa, ``(nx, ny, nz, 3)`` in mm⁻¹ (0 outside the object).
 
-    Make one with :meth:`uniform` (one value per channel everywhere inside)
-    or :meth:`per_voxel`. A uniform field keeps only its occupancy and its
+    :meth:`uniform` makes one with one value per channel everywhere inside;
+    a heterogeneous one holds its per-voxel ``arrays``. A uniform field keeps only its occupancy and its
     three values; the per-voxel arrays are made on first use, so moving the
     light or reshaping a homogeneous object never pays for them (at
     resolution 256 they are 0.4 GB each).
@@ -133,11 +133,6 @@ class MaterialField:
         """The same coefficients, ``(3,)`` each, in every occupied voxel."""
         return MaterialField(np.asarray(occupancy, dtype=bool), description,
                              values=(np.asarray(sigma_s_prime, dtype=np.float64), np.asarray(sigma_a, dtype=np.float64)))
-
-    @staticmethod
-    def per_voxel(sigma_s_prime: NDArray[np.float64], sigma_a: NDArray[np.float64], description: str) -> MaterialField:
-        """Coefficients given per voxel, ``(nx, ny, nz, 3)`` each."""
-        return MaterialField(np.any(sigma_s_prime + sigma_a > 0, axis=-1), description, arrays=(sigma_s_prime, sigma_a))
 
     @property
     def homogeneous(self) -> bool:
@@ -305,6 +300,17 @@ def build_material(
     return MaterialField(occupied, str(spec), arrays=(sigma_s, sigma_a))
 
 
+def attenuation_of(material: MaterialField, mode: CoefficientMode) -> NDArray[np.float64]:
+    """The pipeline's kappa stage: κ per channel ``(3,)`` for a uniform material, else its field.
+
+    Three values are all the solver needs for a uniform material; the field
+    (:func:`attenuation_field`) is made only when someone asks for it.
+    """
+    if material.values is not None:
+        return attenuation(*material.values, mode=mode)
+    return attenuation_field(material, mode=mode)
+
+
 def attenuation_field(material: MaterialField, *, mode: CoefficientMode = "transport") -> NDArray[np.float64]:
     """κ per voxel and channel, ``(nx, ny, nz, 3)``, 0 outside the object.
 
@@ -314,7 +320,7 @@ def attenuation_field(material: MaterialField, *, mode: CoefficientMode = "trans
     uniform material is written in one pass from its three values.
     """
     if material.values is not None:
-        per_channel = attenuation(*material.values, mode=mode)
+        per_channel = attenuation_of(material, mode)
         occupancy = np.ascontiguousarray(material.occupancy)
         channel_first = np.empty((len(per_channel), *occupancy.shape))
         _fill_channels(occupancy.reshape(-1), per_channel, channel_first.reshape(len(per_channel), -1))

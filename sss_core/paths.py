@@ -109,10 +109,14 @@ class Medium:
     lengths: NDArray[np.float64]
     deltas: NDArray[np.float64]
     n_buckets: NDArray[np.int64]
-    homogeneous: bool
     algorithm: str
     #: κ per channel of a homogeneous medium; the parallel solver then needs no κ field (``kappa`` is ``(C, 0)``).
     uniform_kappa: NDArray[np.float64] | None = None
+
+    @property
+    def homogeneous(self) -> bool:
+        """True when κ is the same in every occupied voxel (per channel)."""
+        return self.uniform_kappa is not None
 
     @property
     def n_channels(self) -> int:
@@ -192,7 +196,7 @@ def prepare_medium(
             raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
     deltas = np.zeros(n_channels)
     n_buckets = np.zeros(n_channels, dtype=np.int64)
-    used, homogeneous = "heap", False
+    used = "heap"
     if algorithm != "heap" and np.isfinite(k_min).all():
         lightest = lengths.min() * k_min
         heaviest = lengths.max() * k_max
@@ -216,8 +220,7 @@ def prepare_medium(
         # The serial solvers read κ per voxel.
         kappa_cf = occ_flat[None, :] * kappa.reshape(-1, 1)
     uniform_kappa = k_min.copy() if homogeneous else None
-    return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, homogeneous, used,
-                  uniform_kappa)
+    return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, used, uniform_kappa)
 
 
 #: Output arrays of earlier solves, for reuse once nothing else holds them (fresh pages cost ~10 % of a solve).

@@ -39,8 +39,8 @@ from sss_core.material import (
     CoefficientMode,
     MaterialField,
     MaterialSpec,
-    attenuation,
     attenuation_field,
+    attenuation_of,
     build_material,
 )
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
@@ -190,13 +190,6 @@ class _RegisteredMesh:
     in_mm: bool
     voxel_size: float | None
     rest_position: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None
-
-
-def attenuation_of(material: MaterialField, mode: CoefficientMode) -> NDArray[np.float64]:
-    """The kappa stage: κ per channel ``(3,)`` for a uniform material, else its field ``(nx, ny, nz, 3)``."""
-    if material.values is not None:
-        return attenuation(*material.values, mode=mode)
-    return attenuation_field(material, mode=mode)
 
 
 def _light_geometry(light: Light, map_resolution: int) -> tuple[Any, ...]:
