@@ -19,7 +19,7 @@ import os
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from sss_core.errors import SSSInputError
 
@@ -105,7 +105,7 @@ def _keep_mode(temporary: Path, target: Path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_open(path: str | os.PathLike[str], mode: str = "w", *, encoding: str | None = "utf-8") -> Iterator[IO]:
+def atomic_open(path: str | os.PathLike[str], mode: str = "w", *, encoding: str | None = "utf-8") -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path`` for writing; renamed onto ``path`` when the block ends cleanly.
 
     ``mode`` is ``"w"`` (text) or ``"wb"`` (bytes). The data are flushed and

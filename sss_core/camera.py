@@ -7,7 +7,9 @@ convention). Images are ``height`` rows by ``width`` columns, row 0 at the top.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +40,40 @@ class Camera:
             raise SSSInputError("The camera position and focal point must be finite and different.")
         if not 1.0 <= self.view_angle <= 170.0:
             raise SSSInputError(f"The camera view angle must be 1 to 170 degrees; got {self.view_angle}.")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The camera as JSON-ready data (sessions, comparison reports); :meth:`from_dict` reads it back.
+
+        Examples
+        --------
+        >>> from sss_core.camera import Camera
+        >>> camera = Camera(position=(0.0, -100.0, 0.0))
+        >>> Camera.from_dict(camera.to_dict()) == camera
+        True
+        """
+        return {"position": [float(v) for v in self.position], "focal_point": [float(v) for v in self.focal_point],
+                "view_up": [float(v) for v in self.view_up], "view_angle": float(self.view_angle)}
+
+    @classmethod
+    def from_dict(cls, data: object, *, what: str = "camera") -> Camera:
+        """A camera from :meth:`to_dict` data; anything malformed is one sentence naming the key.
+
+        ``view_up`` and ``view_angle`` may be left out (z up, 30 degrees).
+        """
+        if not isinstance(data, Mapping):
+            raise SSSInputError(f"The {what} must be a table with position, focal_point, view_up and view_angle.")
+        missing = [key for key in ("position", "focal_point") if key not in data]
+        if missing:
+            raise SSSInputError(f"The {what} has no {' or '.join(missing)}.")
+        unknown = sorted(set(data) - {"position", "focal_point", "view_up", "view_angle"})
+        if unknown:
+            raise SSSInputError(f"The {what} has unknown keys: {', '.join(map(str, unknown))}.")
+        vectors = {key: _vector(data[key], f"the {what}'s {key}") for key in ("position", "focal_point", "view_up")
+                   if key in data}
+        angle = data.get("view_angle", 30.0)
+        if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not np.isfinite(angle):
+            raise SSSInputError(f"The {what}'s view_angle must be a number of degrees; got {angle!r}.")
+        return cls(vectors["position"], vectors["focal_point"], vectors.get("view_up", (0.0, 0.0, 1.0)), float(angle))
 
     def frame(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Unit forward, right and up vectors."""
@@ -72,16 +108,54 @@ class Camera:
         return np.concatenate([origins, directions], axis=-1)
 
 
-def default_camera(mesh: Mesh, *, azimuth: float = -60.0, elevation: float = 20.0, view_angle: float = 30.0,
-                   zoom: float = 1.0) -> Camera:
-    """A camera that frames the mesh's bounding sphere, seen from an azimuth and elevation (degrees).
+def _vector(value: object, what: str) -> tuple[float, float, float]:
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
+        raise SSSInputError(f"{what[0].upper() + what[1:]} must be three numbers; got {value!r}.")
+    numbers = []
+    for item in value:
+        if isinstance(item, bool) or not isinstance(item, (int, float, np.number)) or not np.isfinite(item):
+            raise SSSInputError(f"{what[0].upper() + what[1:]} must be three finite numbers; got {value!r}.")
+        numbers.append(float(item))
+    return (numbers[0], numbers[1], numbers[2])
 
-    Azimuth is measured in the xy plane from -y towards +x; z is up.
+
+def framing(lower: NDArray[np.float64], upper: NDArray[np.float64], *, azimuth: float = -60.0,
+            elevation: float = 20.0, view_angle: float = 30.0, zoom: float = 1.0) -> Camera:
+    """The one framing rule: a camera whose view cone holds the bounding sphere of the box ``lower``–``upper``.
+
+    Seen from ``azimuth`` and ``elevation`` (degrees); azimuth is measured in
+    the xy plane from -y towards +x, z is up; ``zoom`` > 1 comes closer. Every
+    view (the window's main and comparison views, ``sss render``, Mitsuba, the
+    examples) frames a scene with this.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.camera import framing
+    >>> camera = framing(np.zeros(3), np.full(3, 10.0), azimuth=0.0, elevation=0.0)
+    >>> camera.focal_point, round(camera.position[1], 2)
+    ((5.0, 5.0, 5.0), -28.46)
     """
-    lower, upper = mesh.bounds
+    if not (np.isfinite(zoom) and zoom > 0):
+        raise SSSInputError(f"The zoom must be a positive number; got {zoom}.")
+    if not (np.isfinite(azimuth) and np.isfinite(elevation)):
+        raise SSSInputError("The camera's azimuth and elevation must be finite numbers of degrees.")
+    if not 1.0 <= view_angle <= 170.0:
+        raise SSSInputError(f"The camera view angle must be 1 to 170 degrees; got {view_angle}.")
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     centre = (lower + upper) / 2.0
-    radius = float(np.linalg.norm(upper - lower)) / 2.0
+    radius = max(float(np.linalg.norm(upper - lower)) / 2.0, 1e-9)
     distance = radius / np.sin(np.radians(view_angle) / 2.0) / zoom
     az, el = np.radians(azimuth), np.radians(elevation)
     direction = np.array([np.sin(az) * np.cos(el), -np.cos(az) * np.cos(el), np.sin(el)])
-    return Camera(tuple(centre + distance * direction), tuple(centre), (0.0, 0.0, 1.0), view_angle)
+    up = (0.0, 0.0, 1.0) if abs(direction[2]) < 0.999 else (0.0, 1.0, 0.0)
+    eye = centre + distance * direction
+    return Camera((float(eye[0]), float(eye[1]), float(eye[2])),
+                  (float(centre[0]), float(centre[1]), float(centre[2])), up, float(view_angle))
+
+
+def default_camera(mesh: Mesh, *, azimuth: float = -60.0, elevation: float = 20.0, view_angle: float = 30.0,
+                   zoom: float = 1.0) -> Camera:
+    """A camera that frames the mesh's bounding sphere (:func:`framing` of its bounds)."""
+    lower, upper = mesh.bounds
+    return framing(lower, upper, azimuth=azimuth, elevation=elevation, view_angle=view_angle, zoom=zoom)
