@@ -1,0 +1,211 @@
+"""The one on-disk cache: tetrahedral meshes, path-traced images, anything slow to rebuild and keyed by its inputs.
+
+Where
+    ``$SSS_CACHE_DIR`` when that variable is set (tests point it at a
+    temporary folder), else the user cache folder of the platform
+    (``platformdirs.user_cache_path("sss-explorer")``: ``~/.cache/sss-explorer``
+    on Linux). Each kind of entry has its own sub-folder (``tets``,
+    ``path-traced``).
+Keys
+    :func:`cache_key` hashes everything that changes the result: arrays by
+    dtype, shape and bytes; everything else by its JSON text with sorted keys.
+    A format number or library version belongs in the key, so that a new
+    format never reads an old entry.
+Writes
+    Through :mod:`sss_core.atomic`: a temporary file beside the entry, then a
+    rename. Two processes that build the same entry at once both write it and
+    the last rename wins; a reader never sees half a file, and one that has
+    the old file open keeps reading the old data.
+Damage
+    An entry that cannot be read (empty, truncated, not a zip, wrong arrays or
+    shapes, values the caller's check refuses) is removed and reported as
+    ``"damaged"``: the caller rebuilds it. A cache that cannot be written
+    costs time, never the result: :func:`write_npz` warns and goes on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from sss_core.atomic import atomic_path
+from sss_core.errors import SSSInputError
+from sss_core.warnings import SSSWarning
+
+__all__ = ["ENV_VAR", "CacheRead", "cache_folder", "cache_key", "cache_root", "read_npz", "write_npz"]
+
+#: Set it to a folder to keep the cache there (tests use a temporary one).
+ENV_VAR = "SSS_CACHE_DIR"
+APP_NAME = "sss-explorer"
+
+Status = Literal["hit", "miss", "damaged"]
+Arrays = dict[str, NDArray[Any]]
+
+
+def cache_root() -> Path:
+    """The cache's top folder: ``$SSS_CACHE_DIR``, else the platform's user cache folder (not created here).
+
+    Examples
+    --------
+    >>> import os
+    >>> from sss_core.cache import cache_root
+    >>> os.environ["SSS_CACHE_DIR"] = "/tmp/sss-cache-example"
+    >>> str(cache_root())
+    '/tmp/sss-cache-example'
+    >>> del os.environ["SSS_CACHE_DIR"]
+    """
+    override = os.environ.get(ENV_VAR)
+    if override:
+        return Path(override).expanduser()
+    import platformdirs
+
+    return Path(platformdirs.user_cache_path(APP_NAME))
+
+
+def cache_folder(kind: str) -> Path:
+    """The folder of one kind of entry, e.g. ``cache_folder("tets")`` (not created here)."""
+    if not kind or "/" in kind or kind.startswith("."):
+        raise ValueError(f"A cache kind is a plain folder name; got {kind!r}")
+    return cache_root() / kind
+
+
+def _feed(digest: Any, part: object) -> None:
+    if isinstance(part, np.ndarray):
+        contiguous = np.ascontiguousarray(part)
+        digest.update(f"array {contiguous.dtype.str} {contiguous.shape}".encode())
+        digest.update(contiguous.tobytes())
+    elif isinstance(part, bytes):
+        digest.update(b"bytes")
+        digest.update(part)
+    else:
+        digest.update(json.dumps(part, sort_keys=True, default=float).encode())
+    digest.update(b"\0")
+
+
+def cache_key(*parts: object) -> str:
+    """A 32-hex-digit key from arrays, bytes and JSON-able values, in order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.cache import cache_key
+    >>> a = cache_key(np.zeros(3), {"spp": 4}, "format 1")
+    >>> a == cache_key(np.zeros(3), {"spp": 4}, "format 1"), a == cache_key(np.zeros(3), {"spp": 8}, "format 1")
+    (True, False)
+    >>> len(a)
+    32
+    """
+    digest = hashlib.sha256()
+    for part in parts:
+        _feed(digest, part)
+    return digest.hexdigest()[:32]
+
+
+def entry_path(kind: str, key: str) -> Path:
+    """Where the entry ``key`` of ``kind`` is (or would be) stored."""
+    if not key or not all(c.isalnum() or c in "-_" for c in key):
+        raise ValueError(f"A cache key is letters, digits, '-' and '_'; got {key!r}")
+    return cache_folder(kind) / f"{key}.npz"
+
+
+@dataclass(frozen=True)
+class CacheRead:
+    """What :func:`read_npz` found.
+
+    Parameters
+    ----------
+    status : {"hit", "miss", "damaged"}
+        ``damaged``: an entry was there but unusable; it has been removed.
+    path : Path
+    arrays : dict, optional
+        The stored arrays on a hit, else None.
+    reason : str
+        Why a damaged entry was refused ("" otherwise).
+    """
+
+    status: Status
+    path: Path
+    arrays: Arrays | None = None
+    reason: str = ""
+
+
+def read_npz(kind: str, key: str, *, required: Mapping[str, int | None],
+             check: Callable[[Arrays], None] | None = None) -> CacheRead:
+    """Read an entry, or say why not; a damaged one is removed so that the caller rebuilds it.
+
+    Parameters
+    ----------
+    kind, key : str
+    required : dict
+        Array name to its number of dimensions (None: any), e.g. ``{"image": 3}``.
+    check : callable, optional
+        ``check(arrays)`` raises ``ValueError`` (or :class:`SSSInputError`) for
+        values that do not make a valid entry (shapes that disagree, NaN).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> import numpy as np
+    >>> from sss_core.cache import read_npz, write_npz
+    >>> os.environ["SSS_CACHE_DIR"] = tempfile.mkdtemp()
+    >>> _ = write_npz("demo", "k1", {"values": np.arange(3.0)})
+    >>> read_npz("demo", "k1", required={"values": 1}).arrays["values"]
+    array([0., 1., 2.])
+    >>> _ = (read_npz("demo", "k1", required={}).path).write_bytes(b"")  # an empty file, as a killed write leaves
+    >>> read_npz("demo", "k1", required={"values": 1}).status
+    'damaged'
+    >>> read_npz("demo", "k1", required={"values": 1}).status
+    'miss'
+    >>> del os.environ["SSS_CACHE_DIR"]
+    """
+    path = entry_path(kind, key)
+    if not path.is_file():
+        return CacheRead("miss", path)
+    try:
+        with np.load(path, allow_pickle=False) as stored:
+            names = set(getattr(stored, "files", ()))
+            missing = sorted(set(required) - names)
+            if missing:
+                raise ValueError(f"it lacks {', '.join(missing)}")
+            arrays = {name: np.array(stored[name]) for name in names}
+        for name, ndim in required.items():
+            if ndim is not None and arrays[name].ndim != ndim:
+                raise ValueError(f"its {name} has {arrays[name].ndim} dimensions, not {ndim}")
+        if check is not None:
+            check(arrays)
+    except Exception as error:  # any unreadable entry is rebuilt, never fatal
+        # np.load raises EOFError on an empty file, BadZipFile on a truncated one, ValueError on text, OSError...
+        reason = f"{type(error).__name__}: {error}"
+        try:
+            path.unlink()
+        except OSError:
+            pass  # another process removed or replaced it first
+        return CacheRead("damaged", path, reason=reason)
+    return CacheRead("hit", path, arrays)
+
+
+def write_npz(kind: str, key: str, arrays: Mapping[str, ArrayLike], *, compressed: bool = False) -> Path | None:
+    """Store an entry atomically; returns its path, or None (with a warning) when the cache cannot be written."""
+    path = entry_path(kind, key)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path, allow_empty=False) as temporary, open(temporary, "wb") as stream:
+            stored = {name: np.asarray(values) for name, values in arrays.items()}
+            if compressed:
+                np.savez_compressed(stream, **stored)  # type: ignore[arg-type]
+            else:
+                np.savez(stream, **stored)  # type: ignore[arg-type]
+    except (OSError, SSSInputError) as error:
+        warnings.warn(f"The {kind} cache could not be written at '{path}' ({error}); set {ENV_VAR} to a writable "
+                      "folder to reuse results.", SSSWarning, stacklevel=2)
+        return None
+    return path

@@ -1,0 +1,111 @@
+"""The one on-disk cache: where it lives, keys, atomic writes, and damaged entries removed and rebuilt."""
+
+from __future__ import annotations
+
+import io
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sss_core import cache
+from sss_core.warnings import SSSWarning
+
+
+@pytest.fixture
+def cache_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.setenv(cache.ENV_VAR, str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def test_the_environment_variable_overrides_the_user_cache_folder(cache_dir: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    import platformdirs
+
+    assert cache.cache_root() == cache_dir and cache.cache_folder("tets") == cache_dir / "tets"
+    monkeypatch.delenv(cache.ENV_VAR)
+    assert cache.cache_root() == Path(platformdirs.user_cache_path("sss-explorer"))
+
+
+def test_keys_change_with_every_input() -> None:
+    base = cache.cache_key(np.arange(3.0), {"a": 1}, "v1")
+    assert base == cache.cache_key(np.arange(3.0), {"a": 1}, "v1")
+    others = {
+        cache.cache_key(np.arange(3.0).astype(np.float32), {"a": 1}, "v1"),  # dtype
+        cache.cache_key(np.arange(3.0).reshape(3, 1), {"a": 1}, "v1"),  # shape
+        cache.cache_key(np.arange(3.0), {"a": 2}, "v1"),
+        cache.cache_key(np.arange(3.0), {"a": 1}, "v2"),
+    }
+    assert base not in others and len(others) == 4
+
+
+def test_a_written_entry_reads_back_and_leaves_no_temporary_file(cache_dir: Path) -> None:
+    path = cache.write_npz("demo", "key", {"values": np.arange(4.0), "count": np.int64(4)})
+    assert path == cache_dir / "demo" / "key.npz"
+    found = cache.read_npz("demo", "key", required={"values": 1, "count": 0})
+    assert found.status == "hit" and found.arrays is not None
+    np.testing.assert_array_equal(found.arrays["values"], np.arange(4.0))
+    # A second writer (another process building the same entry) replaces it whole: the last one wins.
+    cache.write_npz("demo", "key", {"values": np.arange(5.0), "count": np.int64(5)})
+    found = cache.read_npz("demo", "key", required={"values": 1, "count": 0})
+    assert found.arrays is not None and int(found.arrays["count"]) == 5
+    assert sorted(p.name for p in (cache_dir / "demo").iterdir()) == ["key.npz"]
+    assert cache.read_npz("demo", "other", required={}).status == "miss"
+
+
+def _zip_without_arrays() -> bytes:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        archive.writestr("readme.txt", "a zip, but no arrays in it")
+    return buffer.getvalue()
+
+
+def _npz(**arrays: object) -> bytes:
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)  # type: ignore[arg-type]
+    return buffer.getvalue()
+
+
+@pytest.mark.parametrize(
+    ("content", "reason"),
+    [
+        pytest.param(b"", "EOFError|ValueError", id="empty"),
+        pytest.param("truncated", "BadZipFile|EOFError|ValueError|Error", id="truncated"),
+        pytest.param(b"not an npz at all\n", "ValueError|pickle", id="text"),
+        pytest.param(_zip_without_arrays(), "lacks values", id="zip-without-arrays"),
+        pytest.param(_npz(other=np.zeros(3)), "lacks values", id="wrong-arrays"),
+        pytest.param(_npz(values=np.zeros((2, 2))), "2 dimensions, not 1", id="wrong-shape"),
+        pytest.param(_npz(values=np.array([1.0, np.nan])), "NaN", id="refused-by-the-check"),
+    ],
+)
+def test_a_damaged_entry_is_removed_and_reported(cache_dir: Path, content: bytes | str, reason: str) -> None:
+    path = cache.write_npz("demo", "key", {"values": np.arange(100.0)})
+    assert path is not None
+    if content == "truncated":
+        content = path.read_bytes()[: path.stat().st_size // 2]
+    assert isinstance(content, bytes)
+    path.write_bytes(content)
+
+    def finite(arrays: dict[str, np.ndarray]) -> None:
+        if not np.all(np.isfinite(arrays["values"])):
+            raise ValueError("NaN in the values")
+
+    found = cache.read_npz("demo", "key", required={"values": 1}, check=finite)
+    assert found.status == "damaged" and found.arrays is None
+    assert any(part in found.reason for part in reason.split("|")), found.reason
+    assert not path.exists()  # removed, so the caller's rebuild is written in its place
+    assert cache.read_npz("demo", "key", required={"values": 1}).status == "miss"
+
+
+def test_an_unwritable_cache_warns_and_costs_only_time(cache_dir: Path) -> None:
+    cache_dir.mkdir(parents=True)
+    (cache_dir / "demo").write_text("a file where the folder should be")
+    with pytest.warns(SSSWarning, match="demo cache could not be written"):
+        assert cache.write_npz("demo", "key", {"values": np.zeros(2)}) is None
+
+
+@pytest.mark.parametrize("key", ["", "../escape", "a/b", "a.b"])
+def test_keys_are_plain_names(cache_dir: Path, key: str) -> None:
+    with pytest.raises(ValueError, match="cache key"):
+        cache.read_npz("demo", key, required={})
