@@ -48,9 +48,10 @@ from plugins.dipole.model import (
     fresnel_transmittance,
     total_diffuse_reflectance,
 )
+from plugins.dipole.options import DipoleOptions
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
-from sss_core.plugins import MethodEstimate, ProgressCallback, checked_options
+from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
 
 if TYPE_CHECKING:
     from sss_core.light import Light, ShadowMap
@@ -58,7 +59,6 @@ if TYPE_CHECKING:
     from sss_core.pipeline import SceneResult
 
 BOUNDARIES = ("index-matched", "dielectric")
-KNOWN_OPTIONS = ("boundary", "eta", "cluster_mm", "near_clusters", "heterogeneous")
 
 
 def _orthonormal_pair(axis: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -153,6 +153,7 @@ class DipoleMethod:
 
     name = "dipole"
     label = "Dipole diffusion (Jensen et al. 2001)"
+    options_type = DipoleOptions
 
     def estimate(
         self,
@@ -164,29 +165,22 @@ class DipoleMethod:
     ) -> MethodEstimate:
         """Per-vertex outgoing radiance of the dipole for ``scene`` (see the module documentation)."""
         start = time.perf_counter()
-        values = checked_options("dipole", options, KNOWN_OPTIONS)
-        boundary = values.get("boundary", "index-matched")
-        if boundary not in BOUNDARIES:
-            raise SSSInputError(f"Unknown dipole boundary '{boundary}'; use one of {', '.join(BOUNDARIES)}.")
-        policy = values.get("heterogeneous", "refuse")
-        if policy not in ("refuse", "mean"):
-            raise SSSInputError(f"Unknown heterogeneous policy '{policy}'; use 'refuse' or 'mean'.")
+        opts = validate_options("dipole", DipoleOptions, options)
+        boundary, policy = opts.boundary, opts.heterogeneous
+        progress = progress or no_progress
         description = scene.material.description
-        eta = float(values.get("eta") or (1.5 if description.split(":")[-1].split("+")[0] == "marble" else 1.3))
+        eta = opts.eta if opts.eta is not None else (1.5 if description.split(":")[-1].split("+")[0] == "marble" else 1.3)
         index_matched = boundary == "index-matched"
-        cluster_mm = float(values.get("cluster_mm", 1.0))
-        near_clusters = float(values.get("near_clusters", 3.0))
+        cluster_mm, near_clusters = opts.cluster_mm, opts.near_clusters
         sigma_s, sigma_a, source = homogeneous_coefficients(scene, policy)
         A = boundary_factor(eta, index_matched=index_matched)
-        if progress is not None:
-            progress(0.0, "surface samples from the shadow map")
+        progress(0.0, "surface samples from the shadow map")
         light = scene.settings.light
         points, power, n_dot_l = surface_samples(scene.shadow_map, light, scene.mesh)
         if not index_matched:
             power = power * fresnel_transmittance(n_dot_l, eta)
         t_samples = time.perf_counter()
-        if progress is not None:
-            progress(0.1, f"{len(points)} samples to {len(scene.mesh.vertices)} vertices")
+        progress(0.1, f"{len(points)} samples to {len(scene.mesh.vertices)} vertices")
         exitance, n_clusters = dipole_exitance(
             scene.mesh.vertices,
             points,
@@ -206,8 +200,7 @@ class DipoleMethod:
             to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-12)
             cos_out = np.einsum("ij,ij->i", scene.mesh.vertex_normals(), to_eye)
             radiance = radiance * fresnel_transmittance(cos_out, eta)[:, None]
-        if progress is not None:
-            progress(1.0, "done")
+        progress(1.0, "done")
         sigma_t = sigma_s + sigma_a
         info: dict[str, Any] = {
             "material": source,

@@ -50,44 +50,41 @@ visible from the camera, the reference pixel it projects to; 0 at hidden
 vertices (``info["visible_vertices"]`` says how many). The ``image`` is the
 reference; the per-vertex values are for display only.
 
-Results are cached on disk (``$SSS_CACHE_DIR`` or ``~/.cache/sss-explorer``,
-folder ``path-traced``) keyed by a hash of the mesh arrays, the material
-coefficients, the light, the camera, the resolved options and the Mitsuba
-version and variant.
+Results are kept in the project's cache (:mod:`sss_core.cache`, kind
+``path-traced``) keyed by a hash of the mesh arrays, the material
+coefficients, the light, the camera (``Camera.to_dict()``), the resolved
+options and the Mitsuba version and variant; a damaged entry is removed and
+rendered again.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 import time
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from plugins.path_traced.mitsuba_env import mitsuba
+from sss_core import cache
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
-from sss_core.plugins import MethodEstimate, ProgressCallback, checked_options
+from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, option, validate_options
 
 if TYPE_CHECKING:
     from sss_core.pipeline import SceneResult
 
 CACHE_FORMAT = 2
-BOUNDARIES = ("index-matched", "dielectric")
-SAMPLINGS = ("pixel-centre", "sensor")
-MEDIA = ("auto", "grid")
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
 @dataclass(frozen=True)
 class PathTracedOptions:
-    """The options of the path-traced reference (all keyword options of ``estimate``).
+    """The options of the path-traced reference, validated by :func:`sss_core.plugins.validate_options`.
 
     Parameters
     ----------
@@ -112,78 +109,48 @@ class PathTracedOptions:
     cache : bool, default: True
     """
 
-    spp: int = 64
-    width: int = 160
-    height: int = 120
-    max_depth: int = 4096
-    rr_depth: int | None = None
-    boundary: str = "index-matched"
-    eta: float | None = None
-    roughness: float = 0.05
-    pass_spp: int = 4
-    sampling: str = "pixel-centre"
-    medium: str = "auto"
-    seed: int = 0
-    cache: bool = True
+    spp: int = option(64, minimum=1, maximum=1_000_000, help="samples per pixel and channel")
+    width: int = option(160, minimum=1, maximum=8192, help="image width, pixels")
+    height: int = option(120, minimum=1, maximum=8192, help="image height, pixels")
+    max_depth: int = option(4096, minimum=1, maximum=1_000_000, help="longest path")
+    rr_depth: int | None = option(None, minimum=1, maximum=1_000_000, help="Russian roulette from (default max_depth)")
+    boundary: Literal["index-matched", "dielectric"] = "index-matched"
+    eta: float | None = option(None, minimum=1.0, maximum=3.0, help="index of refraction of a dielectric boundary")
+    roughness: float = option(0.05, minimum=0.001, maximum=1.0, help="GGX roughness of the dielectric")
+    pass_spp: int = option(4, minimum=1, maximum=1_000_000, help="samples per pixel in one pass")
+    sampling: Literal["pixel-centre", "sensor"] = "pixel-centre"
+    medium: Literal["auto", "grid"] = "auto"
+    seed: int = option(0, minimum=0, maximum=2**31 - 1, help="random seed")
+    cache: bool = option(True, help="read and write the image cache")
 
     @staticmethod
-    def from_mapping(options: Mapping[str, Any] | None, *, material: str) -> PathTracedOptions:
-        """Validate ``options`` and fill in the defaults that depend on the material."""
-        values = checked_options("path-traced", options, PathTracedOptions.__dataclass_fields__)
-        for name in ("spp", "width", "height", "max_depth", "pass_spp", "seed"):
-            if name in values:
-                values[name] = _whole(values[name], name, minimum=0 if name == "seed" else 1)
-        if values.get("rr_depth") is not None:
-            values["rr_depth"] = _whole(values["rr_depth"], "rr_depth", minimum=1)
-        for name in ("width", "height"):
-            if values.get(name, 1) > 8192:
-                raise SSSInputError(f"The path-traced image {name} must be at most 8192 pixels; got {values[name]}.")
-        _choice(values.get("boundary", "index-matched"), "boundary", BOUNDARIES)
-        _choice(values.get("sampling", "pixel-centre"), "sampling", SAMPLINGS)
-        _choice(values.get("medium", "auto"), "medium", MEDIA)
-        if values.get("eta") is None:
-            values["eta"] = 1.5 if material.split(":")[-1].split("+")[0] == "marble" else 1.3
-        eta = float(values["eta"])
-        if not np.isfinite(eta) or not 1.0 <= eta <= 3.0:
-            raise SSSInputError(f"The index of refraction eta must be from 1 to 3; got {values['eta']}.")
-        values["eta"] = eta
-        roughness = float(values.get("roughness", 0.05))
-        if not np.isfinite(roughness) or not 0.001 <= roughness <= 1.0:
-            raise SSSInputError(f"The dielectric roughness must be from 0.001 to 1; got {values.get('roughness')}.")
-        values["roughness"] = roughness
-        values["cache"] = bool(values.get("cache", True))
-        resolved = PathTracedOptions(**values)
+    def from_mapping(options: Mapping[str, Any] | PathTracedOptions | None, *, material: str) -> PathTracedOptions:
+        """Validate ``options`` and fill in the defaults that depend on the material or on other options."""
+        resolved = validate_options("path-traced", PathTracedOptions, options)
+        if resolved.eta is None:
+            resolved = replace(resolved, eta=1.5 if material.split(":")[-1].split("+")[0] == "marble" else 1.3)
         if resolved.rr_depth is None:
-            resolved = PathTracedOptions(**{**asdict(resolved), "rr_depth": resolved.max_depth})
+            resolved = replace(resolved, rr_depth=resolved.max_depth)
         return resolved
 
 
-def _whole(value: Any, name: str, *, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < minimum:
-        raise SSSInputError(
-            f"The path-traced option {name} must be a whole number of at least {minimum}; got {value!r}."
-        )
-    return int(value)
-
-
-def _choice(value: Any, name: str, choices: tuple[str, ...]) -> None:
-    if value not in choices:
-        raise SSSInputError(f"Unknown path-traced {name} '{value}'; use one of {', '.join(choices)}.")
+CACHE_KIND = "path-traced"
 
 
 def cache_dir() -> Path:
-    """Where cached references are kept: ``$SSS_CACHE_DIR/path-traced`` or ``~/.cache/sss-explorer/path-traced``."""
-    root = os.environ.get("SSS_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "sss-explorer")
-    return Path(root) / "path-traced"
+    """Where cached references are kept: ``path-traced`` in :func:`sss_core.cache.cache_root`."""
+    return cache.cache_folder(CACHE_KIND)
 
 
-def _digest(*arrays: NDArray[Any]) -> str:
-    h = hashlib.sha256()
-    for array in arrays:
-        contiguous = np.ascontiguousarray(array)
-        h.update(str((contiguous.dtype.str, contiguous.shape)).encode())
-        h.update(contiguous.tobytes())
-    return h.hexdigest()
+def _check_entry(arrays: dict[str, NDArray[Any]], width: int, height: int) -> None:
+    """A cached reference must be the image asked for, finite, with its info as a JSON table."""
+    image = arrays["image"]
+    if image.shape != (height, width, 3) or not np.issubdtype(image.dtype, np.floating):
+        raise ValueError(f"its image has shape {image.shape} and type {image.dtype}, not ({height}, {width}, 3) floats")
+    if not np.all(np.isfinite(image)):
+        raise ValueError("its image has NaN or infinite values")
+    if not isinstance(json.loads(str(arrays["info"])), dict):
+        raise ValueError("its info is not a JSON table")
 
 
 def _channel_coefficients(scene: SceneResult) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -207,7 +174,7 @@ def scene_key(scene: SceneResult, camera: Camera, options: PathTracedOptions, va
         material.update(sigma_s_prime=sigma_s.tolist(), sigma_a=sigma_a.tolist())
     else:
         material.update(
-            arrays=_digest(scene.material.sigma_s_prime, scene.material.sigma_a, scene.grid.occupancy),
+            arrays=cache.cache_key(scene.material.sigma_s_prime, scene.material.sigma_a, scene.grid.occupancy),
             origin=np.asarray(scene.grid.origin, float).tolist(),
             voxel_size=float(scene.grid.voxel_size),
         )
@@ -215,7 +182,7 @@ def scene_key(scene: SceneResult, camera: Camera, options: PathTracedOptions, va
         "format": CACHE_FORMAT,
         "mitsuba": version,
         "variant": variant,
-        "mesh": _digest(scene.mesh.vertices, scene.mesh.faces),
+        "mesh": cache.cache_key(scene.mesh.vertices, scene.mesh.faces),
         "material": material,
         "light": {
             "kind": light.kind,
@@ -224,10 +191,10 @@ def scene_key(scene: SceneResult, camera: Camera, options: PathTracedOptions, va
             ).tolist(),
             "rgb": np.asarray(light.rgb_intensity, float).tolist(),
         },
-        "camera": asdict(camera),
+        "camera": camera.to_dict(),
         "options": {k: v for k, v in asdict(options).items() if k != "cache"},
     }
-    return hashlib.sha256(json.dumps(description, sort_keys=True, default=float).encode()).hexdigest()[:32]
+    return cache.cache_key(description)
 
 
 def _filled_grid(values: NDArray[np.float64], occupancy: NDArray[np.bool_]) -> NDArray[np.float64]:
@@ -422,6 +389,7 @@ class PathTracedMethod:
 
     name = "path-traced"
     label = "Path-traced reference (Mitsuba 3)"
+    options_type = PathTracedOptions
 
     def estimate(
         self,
@@ -433,37 +401,33 @@ class PathTracedMethod:
     ) -> MethodEstimate:
         """Render the reference image of ``scene`` seen by ``camera`` (default: ``default_camera(scene.mesh)``)."""
         start = time.perf_counter()
+        report = progress or no_progress
         opts = PathTracedOptions.from_mapping(options, material=scene.material.description)
         camera = camera if camera is not None else default_camera(scene.mesh)
         mi, variant = mitsuba()
         sampling = "sensor" if variant.startswith("scalar") else opts.sampling
         key = scene_key(scene, camera, opts, variant, str(mi.__version__)) + ("-s" if sampling != opts.sampling else "")
-        path = cache_dir() / f"{key}.npz"
-        if opts.cache and path.is_file():
-            try:
-                with np.load(path, allow_pickle=False) as stored:
-                    image = np.asarray(stored["image"], dtype=np.float64)
-                    info = json.loads(str(stored["info"]))
-            except (OSError, ValueError, KeyError):
-                pass  # a damaged cache entry is rendered again
-            else:
-                if progress is not None:
-                    progress(1.0, "from the cache")
+        found = None
+        if opts.cache:
+            found = cache.read_npz(CACHE_KIND, key, required={"image": 3, "info": 0},
+                                   check=lambda arrays: _check_entry(arrays, opts.width, opts.height))
+            if found.arrays is not None:
+                image = np.asarray(found.arrays["image"], dtype=np.float64)
+                info = json.loads(str(found.arrays["info"]))
+                report(1.0, "from the cache")
                 vertex, visible = project_to_vertices(scene.mesh, image, camera)
-                info.update(cache="hit", cache_file=str(path), visible_vertices=int(visible.sum()))
+                info.update(cache="hit", cache_file=str(found.path), visible_vertices=int(visible.sum()))
                 elapsed = (time.perf_counter() - start) * 1000.0
                 return MethodEstimate(vertex, image=image, timings_ms={"total": elapsed}, info=info)
-        image, info, timings = self._render(mi, variant, sampling, scene, camera, opts, progress)
+        image, info, timings = self._render(mi, variant, sampling, scene, camera, opts, report)
         if opts.cache:
-            try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                partial = path.with_suffix(f".{os.getpid()}.tmp.npz")
-                np.savez_compressed(partial, image=image, info=np.array(json.dumps(info)))
-                os.replace(partial, path)
-                info["cache_file"] = str(path)
-            except OSError as error:
-                info["cache_error"] = str(error)
-        info["cache"] = "miss" if opts.cache else "off"
+            stored = cache.write_npz(CACHE_KIND, key, {"image": image, "info": np.array(json.dumps(info))},
+                                     compressed=True)
+            if stored is not None:
+                info["cache_file"] = str(stored)
+        info["cache"] = "off" if found is None else found.status  # "miss", or "damaged" (removed, rendered again)
+        if found is not None and found.status == "damaged":
+            info["cache_damaged"] = found.reason
         vertex, visible = project_to_vertices(scene.mesh, image, camera)
         info["visible_vertices"] = int(visible.sum())
         timings["total"] = (time.perf_counter() - start) * 1000.0
@@ -477,7 +441,7 @@ class PathTracedMethod:
         scene: SceneResult,
         camera: Camera,
         opts: PathTracedOptions,
-        progress: ProgressCallback | None,
+        progress: ProgressCallback,
     ) -> tuple[NDArray[np.float64], dict[str, Any], dict[str, float]]:
         width, height = opts.width, opts.height
         passes = [min(opts.pass_spp, opts.spp - done) for done in range(0, opts.spp, opts.pass_spp)]
@@ -503,9 +467,8 @@ class PathTracedMethod:
                     values = _render_pass_rays(mi, mitsuba_scene, rays, spp, seed)
                 accumulated[:, channel] += values * spp
                 second_moment[:, channel] += values**2 * spp
-                if progress is not None:
-                    step = channel * len(passes) + index + 1
-                    progress(step / total_steps, f"{'RGB'[channel]} channel, pass {index + 1}/{len(passes)}")
+                step = channel * len(passes) + index + 1
+                progress(step / total_steps, f"{'RGB'[channel]} channel, pass {index + 1}/{len(passes)}")
             render_ms += (time.perf_counter() - t_render) * 1000.0
         mean = accumulated / opts.spp
         # Spread of the passes (weighted by their sample counts) gives the standard error of the mean.

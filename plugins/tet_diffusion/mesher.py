@@ -5,22 +5,24 @@ dense scans: about 10 minutes for the 56k-face bunny at its defaults on a
 2-core machine, a few seconds after a quadric decimation to about 5k faces
 with a looser stopping energy. Diffusion is smooth on the scale of the
 transport length (millimetres for marble), so the coarser surface costs
-little accuracy. The result is stored as ``.npz`` under the cache folder,
-keyed by a hash of the mesh arrays, every setting and the pytetwild version,
-so a second run with the same object reads it back in milliseconds.
+little accuracy. The result is stored in the project's cache
+(:mod:`sss_core.cache`, kind ``tets``), keyed by a hash of the mesh arrays,
+every setting and the pytetwild version, so a second run with the same object
+reads it back in milliseconds; a damaged entry is removed and rebuilt.
 
-The cache folder is ``$SSS_CACHE_DIR/tets`` when that variable is set, else
-``~/.cache/sss-explorer/tets``.
+fTetWild runs in a child process (``ftetwild_worker.py``) that dies with its
+parent: killing ``sss compare`` (SIGTERM, SIGINT, even SIGKILL on Linux)
+leaves no fTetWild behind.
 """
 
 from __future__ import annotations
 
-import hashlib
 import importlib.metadata
 import os
+import subprocess as child_processes
+import sys
 import tempfile
 import time
-import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -29,10 +31,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plugins.tet_diffusion.fem import TetMesh, tet_mesh_from_arrays
+from sss_core import cache
 from sss_core.errors import SSSInputError
 from sss_core.mesh import Mesh
-from sss_core.plugins import ProgressCallback
-from sss_core.warnings import SSSWarning
+from sss_core.plugins import ProgressCallback, no_progress
 
 CACHE_FORMAT = 1
 
@@ -71,11 +73,13 @@ class TetSettings:
             raise SSSInputError(f"epsilon must be 1e-5 to 0.1 of the bounding-box diagonal; got {self.epsilon}.")
 
 
+CACHE_KIND = "tets"
+WORKER = Path(__file__).with_name("ftetwild_worker.py")
+
+
 def cache_dir() -> Path:
-    """The folder holding cached tetrahedral meshes (not created here)."""
-    base = os.environ.get("SSS_CACHE_DIR")
-    root = Path(base) if base else Path.home() / ".cache" / "sss-explorer"
-    return root / "tets"
+    """The folder holding cached tetrahedral meshes (not created here): ``tets`` in :func:`sss_core.cache.cache_root`."""
+    return cache.cache_folder(CACHE_KIND)
 
 
 def cache_key(mesh: Mesh, settings: TetSettings) -> str:
@@ -84,12 +88,15 @@ def cache_key(mesh: Mesh, settings: TetSettings) -> str:
         version = importlib.metadata.version("pytetwild")
     except importlib.metadata.PackageNotFoundError:
         version = "?"
-    digest = hashlib.sha256()
-    digest.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
-    digest.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
-    digest.update(repr(sorted(asdict(settings).items())).encode())
-    digest.update(f"pytetwild {version} format {CACHE_FORMAT}".encode())
-    return digest.hexdigest()[:32]
+    return cache.cache_key(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64),
+                           asdict(settings), f"pytetwild {version} format {CACHE_FORMAT}")
+
+
+def _check_entry(arrays: dict[str, NDArray[Any]]) -> None:
+    """A stored tetrahedral mesh must be a valid one (``tet_mesh_from_arrays`` refuses bad shapes and indices)."""
+    tet_mesh_from_arrays(arrays["vertices"], arrays["tets"])
+    if arrays["surface_faces"].size != 1:
+        raise ValueError("its surface_faces is not one number")
 
 
 def decimate(mesh: Mesh, target_faces: int) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
@@ -143,23 +150,20 @@ def tetrahedralize(
         ``timings_ms`` of ``decimate``, ``tetrahedralize`` or ``cache_read``.
     """
     settings = settings or TetSettings()
-    report = progress or (lambda fraction, message: None)
+    report = progress or no_progress
     key = cache_key(mesh, settings)
-    path = cache_dir() / f"{key}.npz"
     timings: dict[str, float] = {}
-    if use_cache and path.is_file():
+    found: cache.CacheRead | None = None
+    if use_cache:
         start = time.perf_counter()
-        try:
-            with np.load(path) as stored:
-                tet_mesh = tet_mesh_from_arrays(stored["vertices"], stored["tets"])
-                surface_faces = int(stored["surface_faces"])
-        except (OSError, KeyError, ValueError, SSSInputError):
-            pass  # a damaged cache entry is rebuilt below
-        else:
+        found = cache.read_npz(CACHE_KIND, key, required={"vertices": 2, "tets": 2, "surface_faces": None},
+                               check=_check_entry)
+        if found.arrays is not None:
+            tet_mesh = tet_mesh_from_arrays(found.arrays["vertices"], found.arrays["tets"])
             timings["cache_read"] = (time.perf_counter() - start) * 1000.0
             report(1.0, f"tetrahedral mesh read from the cache ({tet_mesh.n_tets} tets)")
-            return tet_mesh, {"cache_hit": True, "cache_path": str(path), "surface_faces": surface_faces,
-                              "timings_ms": timings}
+            return tet_mesh, {"cache_hit": True, "cache": "hit", "cache_path": str(found.path),
+                              "surface_faces": int(found.arrays["surface_faces"]), "timings_ms": timings}
     report(0.0, f"decimating {len(mesh.faces)} faces to {settings.target_faces or len(mesh.faces)}")
     start = time.perf_counter()
     vertices, faces = decimate(mesh, settings.target_faces)
@@ -173,11 +177,17 @@ def tetrahedralize(
             f"fTetWild made no tetrahedra from '{mesh.name}'; the surface may be open or flat, so repair it first."
         )
     tet_mesh = tet_mesh_from_arrays(tet_vertices, tets)
+    stored = None
     if use_cache:
-        _write_atomically(path, tet_mesh, len(faces))
+        stored = cache.write_npz(CACHE_KIND, key, {"vertices": tet_mesh.vertices, "tets": tet_mesh.tets.astype(np.int32),
+                                                   "surface_faces": np.int64(len(faces))})
     report(1.0, f"tetrahedral mesh built ({tet_mesh.n_tets} tets)")
-    return tet_mesh, {"cache_hit": False, "cache_path": str(path) if use_cache else None,
-                      "surface_faces": int(len(faces)), "timings_ms": timings}
+    info: dict[str, Any] = {"cache_hit": False, "cache": "off" if found is None else found.status,
+                            "cache_path": str(stored) if stored is not None else None,
+                            "surface_faces": int(len(faces)), "timings_ms": timings}
+    if found is not None and found.status == "damaged":
+        info["cache_damaged"] = found.reason  # it was removed and has just been rebuilt
+    return tet_mesh, info
 
 
 def _ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32],
@@ -191,67 +201,57 @@ def _ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32],
     return np.asarray(tet_vertices, dtype=np.float64), np.asarray(tets, dtype=np.int32)
 
 
-def _ftetwild_in_scratch(vertices: NDArray[np.float64], faces: NDArray[np.int32],
-                         settings: TetSettings) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
-    """fTetWild in a child process whose working folder is a scratch one.
-
-    fTetWild writes a debugging file (``__tracked_surface.stl``) into the working folder; a child
-    process may change its own without touching the caller's.
-    """
-    import os
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="sss-ftetwild-") as scratch:
-        os.chdir(scratch)
-        return _ftetwild(vertices, faces, settings)
-
-
 def _run_ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32], settings: TetSettings, *,
                   subprocess: bool, report: ProgressCallback) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
     if not subprocess:
         return _ftetwild(vertices, faces, settings)
-    import concurrent.futures
-    import multiprocessing
-
-    # A rough expectation (about 1.5 ms per input face on two cores) only shapes the progress curve.
-    expected_s = max(2.0, 1.5e-3 * len(faces))
-    try:
-        # spawn, not fork: the parent may hold threads (Qt, OpenMP) that a forked child would inherit broken.
-        executor = concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-    except (OSError, NotImplementedError):
-        return _ftetwild(vertices, faces, settings)
-    with executor:
-        try:
-            future = executor.submit(_ftetwild_in_scratch, vertices, faces, settings)
-        except (OSError, RuntimeError):
-            return _ftetwild(vertices, faces, settings)
-        start = time.perf_counter()
-        while True:
+    with tempfile.TemporaryDirectory(prefix="sss-ftetwild-") as scratch:
+        source, target = os.path.join(scratch, "surface.npz"), os.path.join(scratch, "tets.npz")
+        np.savez(source, vertices=vertices, faces=faces, edge_length_fac=settings.edge_length_fac,
+                 stop_energy=settings.stop_energy, epsilon=settings.epsilon)
+        log_path = os.path.join(scratch, "stderr.txt")
+        with open(log_path, "wb") as log:
             try:
-                return future.result(timeout=0.5)
-            except concurrent.futures.TimeoutError:
-                elapsed = time.perf_counter() - start
-                report(0.1 + 0.85 * (1.0 - np.exp(-elapsed / expected_s)),
-                       f"tetrahedralizing {len(faces)} faces with fTetWild ({elapsed:.0f} s)")
-            except concurrent.futures.process.BrokenProcessPool:
-                # The child died (out of memory, a crash in fTetWild): try once in this process, which
-                # raises a real error if it fails here too.
-                return _ftetwild(vertices, faces, settings)
+                # The working folder is the scratch one: fTetWild writes a debugging file (__tracked_surface.stl)
+                # there. Its messages go to a file, not a pipe, which a chatty run could fill and stall on.
+                child = child_processes.Popen([sys.executable, str(WORKER), str(os.getpid()), source, target],
+                                              cwd=scratch, stdin=child_processes.DEVNULL, stdout=log, stderr=log)
+            except OSError:
+                return _ftetwild(vertices, faces, settings)  # no child can be started here: run in this process
+            try:
+                _wait_for(child, len(faces), report)
+            finally:
+                _stop(child)  # whatever ends the wait (a crash, Cancelled, KeyboardInterrupt, SystemExit): no orphan
+        if child.returncode != 0 or not os.path.isfile(target):
+            with open(log_path, "rb") as log_file:
+                lines = [line.strip() for line in log_file.read().decode(errors="replace").splitlines() if line.strip()]
+            raise RuntimeError(f"fTetWild's child process failed (exit code {child.returncode}"
+                               + (f": {lines[-1]}" if lines else "") + ")")
+        with np.load(target, allow_pickle=False) as result:
+            return np.asarray(result["vertices"], dtype=np.float64), np.asarray(result["tets"], dtype=np.int32)
 
 
-def _write_atomically(path: Path, tet_mesh: TetMesh, surface_faces: int) -> None:
-    """Write through a temporary file and rename, so a reader never sees half a file."""
-    temporary: str | None = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
-        with os.fdopen(handle, "wb") as stream:
-            np.savez(stream, vertices=tet_mesh.vertices, tets=tet_mesh.tets.astype(np.int32),
-                     surface_faces=np.int64(surface_faces))
-        os.replace(temporary, path)
-    except OSError as error:
-        # An unwritable cache only costs time on the next run, so say so and go on.
-        warnings.warn(f"The tetrahedral mesh could not be cached at '{path}' ({error}); set SSS_CACHE_DIR to a "
-                      "writable folder to reuse it.", SSSWarning, stacklevel=3)
-        if temporary is not None and os.path.exists(temporary):
-            os.remove(temporary)
+def _wait_for(child: child_processes.Popen[bytes], n_faces: int, report: ProgressCallback) -> None:
+    """Wait for the child, reporting progress every half second (a cancelled comparison stops in ``report``)."""
+    # A rough expectation (about 1.5 ms per input face on two cores) only shapes the progress curve.
+    expected_s = max(2.0, 1.5e-3 * n_faces)
+    start = time.perf_counter()
+    while True:
+        try:
+            child.wait(timeout=0.5)
+            return
+        except child_processes.TimeoutExpired:
+            elapsed = time.perf_counter() - start
+            report(0.1 + 0.85 * (1.0 - np.exp(-elapsed / expected_s)),
+                   f"tetrahedralizing {n_faces} faces with fTetWild ({elapsed:.0f} s)")
+
+
+def _stop(child: child_processes.Popen[bytes]) -> None:
+    """End the child if it still runs: terminate, then kill; always reap it."""
+    if child.poll() is None:
+        child.terminate()
+        try:
+            child.wait(timeout=2.0)
+        except child_processes.TimeoutExpired:
+            child.kill()
+            child.wait()

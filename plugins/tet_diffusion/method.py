@@ -19,7 +19,8 @@ from plugins.tet_diffusion.fem import (
     solve_diffusion,
 )
 from plugins.tet_diffusion.mesher import TetSettings, tetrahedralize
-from sss_core.plugins import MethodEstimate, ProgressCallback, checked_options
+from plugins.tet_diffusion.options import TetDiffusionOptions
+from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
 from sss_core.radiance import sample_at_points
 
 if TYPE_CHECKING:
@@ -27,19 +28,6 @@ if TYPE_CHECKING:
     from sss_core.light import ShadowMap
     from sss_core.mesh import Mesh
     from sss_core.pipeline import SceneResult
-
-#: Options :meth:`TetDiffusionMethod.estimate` accepts, with their defaults.
-DEFAULT_OPTIONS: dict[str, Any] = {
-    "target_faces": 5000,
-    "edge_length_fac": 0.03,
-    "stop_energy": 100.0,
-    "epsilon": 1e-3,
-    "eta": 1.0,
-    "solver": "auto",
-    "use_cache": True,
-    "volume": True,
-}
-
 
 def hit_power(mesh: Mesh, shadow_map: ShadowMap, light_kind: str, light_position: NDArray[np.float64],
               rgb_intensity: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -117,15 +105,13 @@ def boundary_source(tet_mesh: TetMesh, points: NDArray[np.float64], power: NDArr
 class TetDiffusionMethod:
     """Steady diffusion on a tetrahedral mesh of the object (see :mod:`plugins.tet_diffusion`).
 
-    Options (all optional, passed as ``options={...}`` to :meth:`estimate`):
-    ``target_faces`` (5000), ``edge_length_fac`` (0.03), ``stop_energy``
-    (100), ``epsilon`` (1e-3) for the mesh; ``eta`` (1.0, index matched) for
-    the boundary; ``solver`` ("auto", "direct" or "amg"); ``use_cache``
-    (True); ``volume`` (True: also sample the field on the voxel grid).
+    Options: :class:`~plugins.tet_diffusion.options.TetDiffusionOptions`
+    (passed as ``options={...}`` to :meth:`estimate`).
     """
 
     name = "tet-diffusion"
     label = "Diffusion, P1 FEM on tetrahedra"
+    options_type = TetDiffusionOptions
 
     def estimate(
         self,
@@ -136,21 +122,19 @@ class TetDiffusionMethod:
         progress: ProgressCallback | None = None,
     ) -> MethodEstimate:
         """Radiant exitance per scene-mesh vertex and mean radiance φ/4π on the occupied voxels."""
-        settings = {**DEFAULT_OPTIONS, **checked_options("tet-diffusion", options, DEFAULT_OPTIONS)}
-        report = progress or (lambda fraction, message: None)
-        eta = float(settings["eta"])
+        opts = validate_options("tet-diffusion", TetDiffusionOptions, options)
+        report = progress or no_progress
+        eta = opts.eta
         coefficient_a = boundary_coefficient_a(eta)
-        tet_settings = TetSettings(
-            target_faces=int(settings["target_faces"]), edge_length_fac=float(settings["edge_length_fac"]),
-            stop_energy=float(settings["stop_energy"]), epsilon=float(settings["epsilon"]),
-        )
+        tet_settings = TetSettings(target_faces=opts.target_faces, edge_length_fac=opts.edge_length_fac,
+                                   stop_energy=opts.stop_energy, epsilon=opts.epsilon)
         timings: dict[str, float] = {}
 
         def mesher_progress(fraction: float, message: str) -> None:
             report(0.6 * fraction, message)
 
         start = time.perf_counter()
-        tet_mesh, mesh_info = tetrahedralize(scene.mesh, tet_settings, use_cache=bool(settings["use_cache"]),
+        tet_mesh, mesh_info = tetrahedralize(scene.mesh, tet_settings, use_cache=opts.use_cache,
                                              progress=mesher_progress)
         timings["tet_mesh"] = (time.perf_counter() - start) * 1000.0
         timings.update({f"tet_mesh_{k}": v for k, v in mesh_info.pop("timings_ms").items()})
@@ -176,7 +160,7 @@ class TetDiffusionMethod:
 
         report(0.7, f"solving diffusion on {tet_mesh.n_vertices} vertices, {tet_mesh.n_tets} tetrahedra")
         start = time.perf_counter()
-        phi = solve_diffusion(tet_mesh, sigma_s_prime, sigma_a, load, eta=eta, solver=settings["solver"])
+        phi = solve_diffusion(tet_mesh, sigma_s_prime, sigma_a, load, eta=eta, solver=opts.solver)
         timings["solve"] = (time.perf_counter() - start) * 1000.0
 
         report(0.9, "radiant exitance at the surface")
@@ -187,7 +171,7 @@ class TetDiffusionMethod:
         timings["exitance"] = (time.perf_counter() - start) * 1000.0
 
         volume: NDArray[np.float64] | None = None
-        if settings["volume"]:
+        if opts.volume:
             report(0.94, "sampling the fluence on the voxel grid")
             start = time.perf_counter()
             volume = sample_on_grid(tet_mesh, phi / (4.0 * np.pi), origin=scene.grid.origin,

@@ -215,3 +215,53 @@ def test_lit_slab_seen_from_above_reflects_what_diffusion_theory_predicts(materi
     # scattering and the path tracer solves the full transport, so they agree to within several percent.
     reflectance = estimate.image.reshape(-1, 3).mean(axis=0) * np.pi / 2.0
     np.testing.assert_allclose(reflectance, diffusion, rtol=0.12)
+
+
+@pytest.mark.parametrize("damage", ["empty", "truncated", "text", "wrong image"])
+def test_a_damaged_cached_reference_is_removed_and_rendered_again(skin_sphere, damage):
+    from sss_core.cache import write_npz
+
+    camera = _camera()
+    first = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options())
+    path = first.info["cache_file"]
+    good = open(path, "rb").read()
+    if damage == "empty":
+        open(path, "wb").close()
+    elif damage == "truncated":
+        open(path, "wb").write(good[: len(good) // 2])
+    elif damage == "text":
+        open(path, "w").write("not a zip at all\n")
+    else:  # a valid npz of the wrong image size, as another version might have left
+        key = os.path.basename(path).removesuffix(".npz")
+        write_npz("path-traced", key, {"image": np.zeros((3, 3, 3)), "info": np.array("{}")})
+    again = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options())
+    assert again.info["cache"] == "damaged" and again.info["cache_damaged"]
+    assert again.image.shape == (HEIGHT, WIDTH, 3) and np.all(np.isfinite(again.image))
+    assert PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options()).info["cache"] == "hit"
+
+
+def test_the_cache_key_follows_the_camera_through_its_dict(skin_sphere):
+    from plugins.path_traced.method import scene_key
+
+    options = PathTracedOptions.from_mapping(_options(), material="skin1")
+    key = scene_key(skin_sphere, _camera(), options, "llvm_ad_mono", "3")
+    assert key == scene_key(skin_sphere, Camera.from_dict(_camera().to_dict()), options, "llvm_ad_mono", "3")
+    assert key != scene_key(skin_sphere, _camera(focal_point=(1.0, 0.0, 0.0)), options, "llvm_ad_mono", "3")
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"spp": 1.5}, "spp must be a whole number"),
+        ({"spp": True}, "spp must be a whole number"),
+        ({"width": 9000}, "width must be a whole number from 1 to 8192"),
+        ({"eta": float("nan")}, "eta must be a finite number from 1 to 3"),
+        ({"eta": "1.5"}, "eta must be a"),
+        ({"roughness": 0}, "roughness must be a finite number from 0.001 to 1"),
+        ({"sampling": "random"}, "sampling must be one of pixel-centre, sensor"),
+        ({"cache": "yes"}, "cache must be true or false"),
+    ],
+)
+def test_each_bad_option_is_one_sentence(options, message):
+    with pytest.raises(SSSInputError, match=message):
+        PathTracedOptions.from_mapping(options, material="marble")
