@@ -178,15 +178,6 @@ class Engine(OneSlotWorker):
         threading.Event().wait()
 
 
-class ComparisonCancelled(BaseException):
-    """Raised from the progress callback to stop a cancelled comparison.
-
-    A ``BaseException`` (as ``asyncio.CancelledError`` is) so that
-    :func:`sss_core.compare.compare`, which turns a method's ``Exception`` into
-    a skipped method, lets it through and the whole comparison stops.
-    """
-
-
 class ComparisonRunner(OneSlotWorker):
     """Runs :func:`sss_core.compare.compare` on one background thread, one request at a time.
 
@@ -194,6 +185,11 @@ class ComparisonRunner(OneSlotWorker):
     and gets the request's ticket. Progress reports are passed on at most every
     ``progress_interval_s`` (and whenever the message changes), so a method
     that reports thousands of times a second cannot flood the GUI.
+
+    :meth:`cancel` uses the core's one mechanism: :func:`~sss_core.compare.compare`
+    asks ``should_stop(method)`` at each progress report of a method and raises
+    :class:`~sss_core.errors.Cancelled` (a ``BaseException``, so a plugin's own
+    ``except Exception`` cannot swallow it).
 
     Parameters
     ----------
@@ -283,8 +279,6 @@ class ComparisonRunner(OneSlotWorker):
         last = [0.0, ""]
 
         def progress(fraction: float, message: str) -> None:
-            if self._cancelled(ticket):
-                raise ComparisonCancelled
             now = time.monotonic()
             if message != last[1] or now - last[0] >= self.progress_interval_s or fraction >= 1.0:
                 last[0], last[1] = now, message
@@ -317,8 +311,8 @@ class ComparisonRunner(OneSlotWorker):
             from sss_core.compare import compare  # on first use: plugins are imported only when compared
 
             comparison = compare(request.scene, list(request.methods), reference=request.reference,
-                                 progress=self._progress_for(ticket))
-        except ComparisonCancelled:
+                                 progress=self._progress_for(ticket), should_stop=lambda _method: self._cancelled(ticket))
+        except Cancelled:
             self._on_cancelled(ticket)
             return
         except SSSInputError as err:

@@ -6,6 +6,7 @@ Bad input gives one sentence on stderr and exit code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import functools
 import re
 import sys
 from collections.abc import Sequence
@@ -337,7 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(run=_bench, model=None, resolution=None)
 
     try:
-        from sss_core.compare import add_compare_arguments, run_compare
+        from sss_core.compare.command import add_compare_arguments, run_compare
     except ImportError:
         pass
     else:
@@ -346,7 +347,9 @@ def build_parser() -> argparse.ArgumentParser:
         add_camera_arguments(compare)
         add_compare_arguments(compare)
         # Each method's image is small by default: a path-traced reference costs its pixel count times --spp.
-        compare.set_defaults(run=run_compare, width=160, height=120)
+        # The command gets this module's readers of the scene and camera options, so it never imports sss_core.cli.
+        compare.set_defaults(run=functools.partial(run_compare, settings_from_args=settings_from_args,
+                                                   camera_from_args=camera_from_args), width=160, height=120)
     return parser
 
 

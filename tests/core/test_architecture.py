@@ -20,10 +20,12 @@ def test_import_linter_contracts_hold():
 
 
 def test_importing_every_core_module_loads_no_qt():
-    modules = sorted(p.stem for p in (ROOT / "sss_core").glob("*.py") if p.stem != "__init__")
+    # Sub-packages (sss_core.compare) too: every module file, as a dotted name.
+    modules = sorted(".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+                     for p in (ROOT / "sss_core").rglob("*.py"))
     code = (
         "import importlib, sys\n"
-        f"for name in {modules!r}: importlib.import_module('sss_core.' + name)\n"
+        f"for name in {modules!r}: importlib.import_module(name)\n"
         "bad = [m for m in sys.modules if m.split('.')[0] in ('PySide6', 'qtpy', 'pyvistaqt', 'app', 'plugins')]\n"
         "print(','.join(bad))\n"
     )

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 from typing import Any
@@ -12,13 +11,12 @@ import pytest
 
 from sss_core import plugins
 from sss_core.camera import default_camera
+from sss_core.cli import main
 from sss_core.compare import (
-    add_compare_arguments,
     compare,
     difference_maps,
     format_comparison,
     parse_method_options,
-    run_compare,
     write_comparison_json,
     write_panel,
 )
@@ -194,13 +192,12 @@ def test_method_options_from_the_command_line() -> None:
 def test_run_compare_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setattr(plugins, "_registered", {"half": lambda: Scaled("half", 0.5)})
     monkeypatch.setattr(plugins, "_instances", {})
-    parser = argparse.ArgumentParser()
-    add_compare_arguments(parser)
-    args = parser.parse_args([
-        "--model", "sphere", "--size-mm", "20", "--resolution", "16", "--shadow-map", "64", "--method", "half",
-        "--width", "80", "--height", "60", "--out", str(tmp_path / "c.png"), "--json", str(tmp_path / "c.json"),
+    code = main([
+        "compare", "--model", "sphere", "--size-mm", "20", "--resolution", "16", "--shadow-map", "64",
+        "--method", "half", "--width", "80", "--height", "60", "--out", str(tmp_path / "c.png"),
+        "--json", str(tmp_path / "c.json"),
     ])
-    assert run_compare(args) == 0
+    assert code == 0
     document = json.loads((tmp_path / "c.json").read_text())
     assert document["reference"] == "half" and document["methods"]["dijkstra"]["metrics"]["scale"] == pytest.approx(0.5)
     assert {"scene", "panel", "total", "method_half"} <= set(document["timings_ms"])
@@ -230,3 +227,33 @@ def test_difference_maps_on_the_surface_and_in_the_volume(scene: SceneResult) ->
     assert difference_maps(no_volume, "dijkstra")[1] is None
     with pytest.raises(SSSInputError, match="not in this comparison"):
         difference_maps(result, "nope")
+
+
+def test_the_report_writes_the_camera_s_own_dict_and_keeps_an_old_file_on_failure(
+        scene: SceneResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from sss_core.camera import Camera
+
+    camera = default_camera(scene.mesh, azimuth=30.0)
+    result = compare(scene, ["dijkstra", Scaled("double", 2.0)], camera=camera)
+    target = write_comparison_json(result, tmp_path / "compare.json")
+    assert Camera.from_dict(json.loads(target.read_text())["camera"]) == camera
+    panel = write_panel(result, tmp_path / "panel.png", width=40, height=30)
+    old_json, old_panel = target.read_bytes(), panel.read_bytes()
+
+    import matplotlib.figure
+
+    def failing_savefig(self: Any, *args: Any, **kwargs: Any) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", failing_savefig)
+    with pytest.raises(SSSInputError, match="disk is full"):
+        write_panel(result, panel, width=40, height=30)
+
+    def failing_fsync(fd: int) -> None:  # the JSON is written, then the disk fills before it is synced
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("os.fsync", failing_fsync)
+    with pytest.raises(SSSInputError, match="disk is full"):
+        write_comparison_json(result, target)
+    assert target.read_bytes() == old_json and panel.read_bytes() == old_panel
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["compare.json", "panel.png"]  # no temporary left

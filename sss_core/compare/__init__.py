@@ -1,0 +1,57 @@
+"""Compare the shortest-path method with other estimates of the same scene: metrics, a PNG panel, JSON.
+
+:func:`compare` runs every named :class:`~sss_core.plugins.ComparisonMethod`
+on one :class:`~sss_core.pipeline.SceneResult` and measures each against a
+reference method after the best single scale factor (see
+:mod:`sss_core.metrics`).
+
+Where the comparison happens
+----------------------------
+``vertex`` (the usual case)
+    Every method gives radiance per scene-mesh vertex; samples are the
+    vertices, weighted by their share of the surface area.
+``image``
+    When the reference returns an ``image`` (a path tracer rendering with the
+    comparison's camera), the others are put in the same image space, either
+    their own ``image`` of the same size or their per-vertex values
+    ray-cast through :func:`sss_core.raster.render_linear_image`, and the
+    metrics are taken over the pixels where the object is seen.
+
+The reference defaults to the first method that is not ``dijkstra`` (the
+method under test); a method that fails to load, crashes or returns NaN is
+skipped with an :class:`~sss_core.warnings.SSSWarning`, unless it is the
+reference.
+
+The parts
+---------
+:mod:`sss_core.compare.result`
+    The result model: :class:`MethodResult`, :class:`Comparison`.
+:mod:`sss_core.compare.engine`
+    :func:`compare` and :func:`difference_maps`.
+:mod:`sss_core.compare.report`
+    The PNG panel, the JSON report, the terminal table.
+:mod:`sss_core.compare.command`
+    ``sss compare``: :func:`add_compare_arguments` and :func:`run_compare`.
+"""
+
+from sss_core.compare.command import add_compare_arguments, parse_method_options, run_compare
+from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, check_estimate, compare, difference_maps
+from sss_core.compare.report import format_comparison, write_comparison_json, write_panel
+from sss_core.compare.result import Comparison, MethodResult, Space
+
+__all__ = [
+    "DEFAULT_METHOD",
+    "UNDER_TEST",
+    "Comparison",
+    "MethodResult",
+    "Space",
+    "add_compare_arguments",
+    "check_estimate",
+    "compare",
+    "difference_maps",
+    "format_comparison",
+    "parse_method_options",
+    "run_compare",
+    "write_comparison_json",
+    "write_panel",
+]

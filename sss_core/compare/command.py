@@ -1,0 +1,194 @@
+"""``sss compare``: its options and its run, from parsed arguments.
+
+This module does not import :mod:`sss_core.cli`; the ``sss`` command adds the
+scene and camera options and passes the functions that read them
+(``settings_from_args``, ``camera_from_args``) to :func:`run_compare`, so the
+dependency goes one way only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import signal
+import sys
+import threading
+import time
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any
+
+from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, compare
+from sss_core.compare.report import check_output_path, format_comparison, write_comparison_json, write_panel
+from sss_core.errors import SSSInputError
+from sss_core.plugins import available_methods, get_method, method_options, option_help
+
+if TYPE_CHECKING:
+    from sss_core.camera import Camera
+    from sss_core.mesh import Mesh
+    from sss_core.pipeline import SceneSettings
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during ``sss compare``, raised like Ctrl-C so that every clean-up (a child process, a temporary file) runs."""
+
+
+def parse_method_options(items: Sequence[str] | None) -> dict[str, dict[str, Any]]:
+    """``["tet-diffusion.edge_length_fac=0.02", ...]`` as ``{"tet-diffusion": {"edge_length_fac": 0.02}}``.
+
+    Values are read as JSON where they parse (numbers, true/false, null) and
+    kept as text otherwise; each method's declared options then check them
+    (:func:`sss_core.plugins.validate_options`).
+
+    Examples
+    --------
+    >>> from sss_core.compare import parse_method_options
+    >>> parse_method_options(["tet-diffusion.edge_length_fac=0.02", "tet-diffusion.solver=amg"])
+    {'tet-diffusion': {'edge_length_fac': 0.02, 'solver': 'amg'}}
+    """
+    parsed: dict[str, dict[str, Any]] = {}
+    for item in items or []:
+        key, equals, text = item.partition("=")
+        method, dot, option = key.partition(".")
+        if not equals or not dot or not method or not option:
+            raise SSSInputError(f"'{item}' is not a method option; write METHOD.OPTION=VALUE, e.g. tet-diffusion.eta=1.3.")
+        try:
+            value: Any = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        if option in parsed.get(method, {}):
+            raise SSSInputError(f"The option {method}.{option} is given twice; give it once.")
+        parsed.setdefault(method, {})[option] = value
+    return parsed
+
+
+def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``sss compare`` beyond the scene and camera ones (which ``sss_core.cli`` adds)."""
+    group = parser.add_argument_group("comparison")
+    group.add_argument("--method", action="append", default=None, metavar="NAME[,NAME]",
+                       help=f"method(s) to compare with dijkstra (default {DEFAULT_METHOD}); repeat or comma-separate")
+    group.add_argument("--reference", default=None, help="the method the others are measured against "
+                       "(default: the first --method)")
+    group.add_argument("--method-option", action="append", default=None, metavar="METHOD.OPTION=VALUE",
+                       help="an option for one method, e.g. tet-diffusion.edge_length_fac=0.02; repeatable "
+                            "(--list-methods shows each method's options)")
+    group.add_argument("--spp", type=int, default=None,
+                       help="samples per pixel of the path-traced reference (its image is --width x --height)")
+    group.add_argument("--list-methods", action="store_true", help="print the available methods and their options")
+    if "--out" not in parser._option_string_actions:
+        group.add_argument("--out", help="PNG panel: each method on the surface and the difference maps, "
+                           "each tile --width x --height pixels")
+    if "--json" not in parser._option_string_actions:
+        group.add_argument("--json", help="metrics, timings and settings as JSON (.json)")
+
+
+class _ProgressPrinter:
+    """Progress on stderr, one line per new message."""
+
+    def __init__(self) -> None:
+        self._last = ""
+
+    def __call__(self, fraction: float, message: str) -> None:
+        if message != self._last:
+            self._last = message
+            print(f"  [{100.0 * fraction:5.1f}%] {message}", file=sys.stderr, flush=True)
+
+
+def describe_methods() -> str:
+    """Every method's name, and for those that declare them, their options (one line each)."""
+    lines = []
+    for name in available_methods():
+        lines.append(name)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a broken plugin is listed; it fails, with its warning, when used
+            try:
+                schema = getattr(get_method(name), "options_type", None)
+            except SSSInputError:
+                lines.append("    (its plugin does not load)")
+                continue
+        if schema is not None:
+            lines.extend(f"    {line}" for line in option_help(schema))
+    return "\n".join(lines)
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """While the block runs, SIGTERM raises :class:`Terminated` (only the main thread may set signal handlers)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminate(signum: int, frame: Any) -> None:
+        raise Terminated("terminated")
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def run_compare(
+    args: argparse.Namespace,
+    *,
+    settings_from_args: Callable[[argparse.Namespace], SceneSettings],
+    camera_from_args: Callable[[argparse.Namespace, Mesh], Camera],
+) -> int:
+    """Run ``sss compare`` from parsed arguments; returns the exit code.
+
+    ``settings_from_args`` and ``camera_from_args`` read the scene and camera
+    options (``sss_core.cli`` passes its own).
+    """
+    from sss_core.pipeline import Pipeline
+
+    if getattr(args, "list_methods", False):
+        print(describe_methods())
+        return 0
+    requested = [name.strip() for item in (args.method or [DEFAULT_METHOD]) for name in item.split(",") if name.strip()]
+    methods = requested if UNDER_TEST in requested else [*requested, UNDER_TEST]
+    options = parse_method_options(args.method_option)
+    if "path-traced" in methods or args.reference == "path-traced":
+        # The reference renders the camera's image itself: its size and samples come from the command line
+        # unless --method-option path-traced.* says otherwise.
+        traced = options.setdefault("path-traced", {})
+        traced.setdefault("width", args.width)
+        traced.setdefault("height", args.height)
+        if args.spp is not None:
+            if args.spp < 1:
+                raise SSSInputError(f"--spp must be at least 1 sample per pixel; got {args.spp}.")
+            traced.setdefault("spp", args.spp)
+    if args.out:
+        check_output_path(args.out, ".png", "The comparison panel", "--out")
+    if args.json:
+        check_output_path(args.json, ".json", "The comparison report", "--json")
+    for name in options:  # every option is checked before minutes of work, by the method's own declaration
+        if name in methods or name == args.reference:
+            method_options(get_method(name), options[name])
+    with _sigterm_as_interrupt():
+        start_all = time.perf_counter()
+        settings = settings_from_args(args)
+        progress = _ProgressPrinter()
+        progress(0.0, "scene: voxel graph and shortest paths")
+        start = time.perf_counter()
+        scene = Pipeline().update(settings)
+        scene_ms = (time.perf_counter() - start) * 1000.0
+        for note in scene.mesh.notes:
+            print(f"note: {note}", file=sys.stderr)
+        camera = camera_from_args(args, scene.mesh)
+        comparison = compare(scene, methods, reference=args.reference, camera=camera, options=options,
+                             progress=progress)
+        extra = {"scene": scene_ms, **{f"scene_{k}": v for k, v in scene.timings_ms.items() if k != "total"}}
+        if args.out:
+            start = time.perf_counter()
+            write_panel(comparison, args.out, width=args.width, height=args.height, exposure=args.exposure)
+            extra["panel"] = (time.perf_counter() - start) * 1000.0
+        extra["total"] = (time.perf_counter() - start_all) * 1000.0
+        comparison.timings_ms.update(extra)
+        if args.json:
+            write_comparison_json(comparison, args.json)
+    print(format_comparison(comparison))
+    for path in (args.out, args.json):
+        if path:
+            print(f"  wrote {path}")
+    return 0

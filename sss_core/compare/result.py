@@ -1,0 +1,113 @@
+"""The result model of a comparison: one :class:`MethodResult` per method, gathered in a :class:`Comparison`."""
+
+from __future__ import annotations
+
+import os
+import platform
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+from sss_core.plugins import MethodEstimate
+
+if TYPE_CHECKING:
+    from sss_core.camera import Camera
+    from sss_core.pipeline import SceneResult
+
+Space = Literal["vertex", "image"]
+
+
+@dataclass(frozen=True, eq=False)
+class MethodResult:
+    """One method's estimate in a comparison.
+
+    Parameters
+    ----------
+    name, label : str
+    estimate : MethodEstimate
+    wall_ms : float
+        Wall time of its ``estimate`` call (loading the plugin included).
+    metrics : dict, optional
+        Against the reference (None for the reference itself).
+    """
+
+    name: str
+    label: str
+    estimate: MethodEstimate
+    wall_ms: float
+    metrics: dict[str, float] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """The outcome of :func:`sss_core.compare.compare`.
+
+    Parameters
+    ----------
+    scene : SceneResult
+    reference : str
+        Name of the reference method.
+    space : {"vertex", "image"}
+        Where the metrics were taken.
+    results : dict
+        :class:`MethodResult` per method name, in the order asked for.
+    camera : Camera
+        The camera given to the methods and used for images.
+    timings_ms : dict
+        Wall time of each stage of the comparison.
+    skipped : dict
+        Methods that failed, with the reason.
+    """
+
+    scene: SceneResult
+    reference: str
+    space: Space
+    results: dict[str, MethodResult]
+    camera: Camera
+    timings_ms: dict[str, float] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready values: settings, statistics, camera, per-method timings, info and metrics."""
+        return plain({
+            "scene": self.scene.settings.to_dict(),
+            "statistics": self.scene.statistics(),
+            "reference": self.reference,
+            "space": self.space,
+            "camera": self.camera.to_dict(),
+            "methods": {
+                name: {"label": r.label, "wall_ms": r.wall_ms, "timings_ms": r.estimate.timings_ms,
+                       "info": r.estimate.info, "metrics": r.metrics,
+                       "has_volume": r.estimate.volume_radiance is not None, "has_image": r.estimate.image is not None}
+                for name, r in self.results.items()
+            },
+            "skipped": self.skipped,
+            "timings_ms": self.timings_ms,
+            "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+                        "cpu_count": os.cpu_count(), "python": platform.python_version()},
+        })
+
+
+def plain(value: Any) -> Any:
+    """``value`` with numpy arrays and scalars as lists and numbers, and NaN or infinity as None (JSON has neither).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.compare.result import plain
+    >>> plain({"a": np.array([1.0, np.nan]), "b": (np.int64(2),)})
+    {'a': [1.0, None], 'b': [2]}
+    """
+    if isinstance(value, Mapping):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return plain(value.tolist())
+    if isinstance(value, np.generic):
+        return plain(value.item())
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
