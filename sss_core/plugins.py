@@ -14,6 +14,11 @@ A plugin registers a class (or a factory) in its ``pyproject.toml``::
     my-method = "my_package.module:MyMethod"
 
 and :func:`get_method("my-method") <get_method>` returns an instance of it.
+
+Options are typed: a method declares ``options_type``, a frozen dataclass
+whose fields are made with :func:`option` (type, default, valid range;
+``Literal`` for choices), and :func:`validate_options` checks what the CLI's
+``--method-option``, the app or a script gives, in one sentence per fault.
 The project's own method, ``dijkstra``, is built in
 (:class:`ShortestPathMethod`); scripts can add one without installing
 anything through :func:`register_method`.

@@ -85,8 +85,14 @@ and returned as :attr:`MethodEstimate.vertex_radiance`; the mean radiance
 
 The mesh
 --------
-pytetwild (fTetWild) after a pymeshlab decimation of the surface, cached on
-disk (:mod:`plugins.tet_diffusion.mesher`).
+pytetwild (fTetWild, in a child process that dies with its parent) after a
+pymeshlab decimation of the surface, kept in the project's cache
+(:mod:`sss_core.cache`; see :mod:`plugins.tet_diffusion.mesher`).
+
+Options
+-------
+:class:`~plugins.tet_diffusion.options.TetDiffusionOptions`, validated by
+:func:`sss_core.plugins.validate_options`.
 
 References
 ----------
@@ -108,5 +114,6 @@ References
 """
 
 from plugins.tet_diffusion.method import TetDiffusionMethod
+from plugins.tet_diffusion.options import TetDiffusionOptions
 
-__all__ = ["TetDiffusionMethod"]
+__all__ = ["TetDiffusionMethod", "TetDiffusionOptions"]

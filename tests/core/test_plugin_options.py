@@ -161,3 +161,14 @@ def test_list_methods_shows_the_declared_options(capsys: pytest.CaptureFixture[s
     out = capsys.readouterr().out
     assert "dipole" in out and "    eta (float, default derived, from 1 to 3)" in out
     assert "    solver (auto|direct|amg, default auto)" in out
+
+
+def test_the_options_modules_examples_run() -> None:
+    import doctest
+
+    import plugins.dipole.options
+    import plugins.tet_diffusion.options
+
+    for module in (plugins.dipole.options, plugins.tet_diffusion.options):
+        failures, tried = doctest.testmod(module)
+        assert failures == 0 and tried > 0
