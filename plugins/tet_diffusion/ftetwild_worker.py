@@ -9,7 +9,9 @@ It must never outlive the process that started it: on Linux it asks the kernel
 for SIGKILL when its parent dies (``PR_SET_PDEATHSIG``), which covers a parent
 killed by SIGKILL too, and it exits at once if the parent is already gone.
 Elsewhere the parent's own clean-up (kill the child in a ``finally``) is what
-stops it.
+stops it. (Linux sends that signal when the parent *thread* that started the
+child ends; the mesher waits for the child on that very thread, so it cannot
+end first.)
 """
 
 from __future__ import annotations

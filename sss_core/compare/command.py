@@ -163,8 +163,9 @@ def run_compare(
     if args.json:
         check_output_path(args.json, ".json", "The comparison report", "--json")
     for name in options:  # every option is checked before minutes of work, by the method's own declaration
-        if name in methods or name == args.reference:
-            method_options(get_method(name), options[name])
+        if name not in methods and name != args.reference:
+            raise SSSInputError(f"--method-option names '{name}', which is not being compared; add it with --method.")
+        method_options(get_method(name), options[name])
     with _sigterm_as_interrupt():
         start_all = time.perf_counter()
         settings = settings_from_args(args)

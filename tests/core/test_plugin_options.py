@@ -150,6 +150,12 @@ def test_bad_method_options_on_the_command_line_are_one_sentence_and_exit_2(
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in captured.err
 
 
+def test_an_option_for_a_method_not_compared_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["compare", "--model", "sphere", "--resolution", "8", "--method", "dipole",
+                 "--method-option", "tet-diffusion.eta=1.3"]) == 2
+    assert "'tet-diffusion', which is not being compared" in capsys.readouterr().err
+
+
 def test_an_option_given_twice_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["compare", "--model", "sphere", "--resolution", "8", "--method", "dipole",
                  "--method-option", "dipole.eta=1.3", "--method-option", "dipole.eta=1.4"]) == 2
