@@ -15,7 +15,9 @@ Writes
     Through :mod:`sss_core.atomic`: a temporary file beside the entry, then a
     rename. Two processes that build the same entry at once both write it and
     the last rename wins; a reader never sees half a file, and one that has
-    the old file open keeps reading the old data.
+    the old file open keeps reading the old data. A writer killed mid-write
+    leaves only its temporary file, which a later write removes once it is
+    an hour old.
 Damage
     An entry that cannot be read (empty, truncated, not a zip, wrong arrays or
     shapes, values the caller's check refuses) is removed and reported as
@@ -28,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import time
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -193,11 +196,27 @@ def read_npz(kind: str, key: str, *, required: Mapping[str, int | None],
     return CacheRead("hit", path, arrays)
 
 
+#: A temporary file this old was left by a writer that was killed; a live writer renames its own within seconds.
+STALE_TEMPORARY_S = 3600.0
+
+
+def _remove_stale_temporaries(folder: Path) -> None:
+    """Remove the temporary files of writers killed mid-write (SIGKILL, power loss), never a live writer's."""
+    now = time.time()
+    for leftover in folder.glob(".*.part.npz"):
+        try:
+            if now - leftover.stat().st_mtime > STALE_TEMPORARY_S:
+                leftover.unlink()
+        except OSError:
+            pass  # its writer renamed or removed it meanwhile
+
+
 def write_npz(kind: str, key: str, arrays: Mapping[str, ArrayLike], *, compressed: bool = False) -> Path | None:
     """Store an entry atomically; returns its path, or None (with a warning) when the cache cannot be written."""
     path = entry_path(kind, key)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        _remove_stale_temporaries(path.parent)
         with atomic_path(path, allow_empty=False) as temporary, open(temporary, "wb") as stream:
             stored = {name: np.asarray(values) for name, values in arrays.items()}
             if compressed:

@@ -109,3 +109,18 @@ def test_an_unwritable_cache_warns_and_costs_only_time(cache_dir: Path) -> None:
 def test_keys_are_plain_names(cache_dir: Path, key: str) -> None:
     with pytest.raises(ValueError, match="cache key"):
         cache.read_npz("demo", key, required={})
+
+
+def test_a_killed_writer_s_temporary_file_is_cleared_later_but_a_live_one_is_kept(cache_dir: Path) -> None:
+    import os
+    import time
+
+    folder = cache_dir / "demo"
+    folder.mkdir(parents=True)
+    stale, live = folder / ".old.npz.abc.part.npz", folder / ".new.npz.def.part.npz"
+    stale.write_bytes(b"half a file")
+    live.write_bytes(b"being written")
+    hours_ago = time.time() - 2 * cache.STALE_TEMPORARY_S
+    os.utime(stale, (hours_ago, hours_ago))
+    cache.write_npz("demo", "key", {"values": np.zeros(2)})
+    assert not stale.exists() and live.exists()
