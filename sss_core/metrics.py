@@ -39,24 +39,7 @@ from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.mesh import Mesh
-
-LUMINANCE_WEIGHTS = np.array([0.2126, 0.7152, 0.0722])
-
-
-def luminance(rgb: NDArray[np.floating]) -> NDArray[np.float64]:
-    """Rec. 709 luminance of ``(..., 3)`` linear RGB.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sss_core.metrics import luminance
-    >>> float(luminance(np.array([1.0, 1.0, 1.0])))
-    1.0
-    """
-    values = np.asarray(rgb, dtype=np.float64)
-    if values.shape[-1] == 1:
-        return values[..., 0]
-    return values @ LUMINANCE_WEIGHTS
+from sss_core.optics import luminance as luminance  # re-exported: the metrics are stated in luminance
 
 
 def vertex_area_weights(mesh: Mesh) -> NDArray[np.float64]:
