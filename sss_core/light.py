@@ -94,6 +94,100 @@ class Light:
 
 
 @dataclass(frozen=True, eq=False)
+class ShadowMapFrame:
+    """Where a shadow map looks from and how its pixels lie: what every user of the map needs to know.
+
+    Pixel (row, col) has map coordinates px = (col + ½)/n · 2 − 1 and
+    py = 1 − (row + ½)/n · 2 in [−1, 1] (row 0 at the top). A directional
+    light's map is orthographic: the pixel's ray starts at
+    ``eye + scale (px u + py v)`` on the plane perpendicular to the light and
+    runs along ``w``, and the pixel covers a square of ``(2 scale / n)²`` mm²
+    of that plane. A point light's map is a perspective one from
+    ``eye`` (the light): the ray runs along ``w + scale (px u + py v)``, and
+    the pixel covers the solid angle of its square on the plane at unit
+    distance along ``w``, exactly (:meth:`pixel_footprint`).
+
+    Parameters
+    ----------
+    kind : {"directional", "point"}
+    centre : numpy.ndarray
+        ``(3,)`` centre of the sphere the map covers, mm.
+    radius : float
+        Its radius, mm.
+    eye : numpy.ndarray
+        ``(3,)`` the centre of the map's plane (directional, 1.5 radii from the
+        centre towards the light) or the light's position (point), mm.
+    u, v : numpy.ndarray
+        ``(3,)`` unit vectors along the map's columns and up its rows.
+    w : numpy.ndarray
+        ``(3,)`` unit vector the rays travel along (the map's axis): −L for a
+        directional light, from the light towards the centre for a point light.
+    scale : float
+        Half the map's width: in mm on the plane (directional) or the tangent
+        of the half-angle of its cone (point).
+    resolution : int
+        Pixels per side, n.
+    """
+
+    kind: LightKind
+    centre: NDArray[np.float64]
+    radius: float
+    eye: NDArray[np.float64]
+    u: NDArray[np.float64]
+    v: NDArray[np.float64]
+    w: NDArray[np.float64]
+    scale: float
+    resolution: int
+
+    def pixel_footprint(self, rows: NDArray[np.integer], cols: NDArray[np.integer]) -> NDArray[np.float64]:
+        """Each given pixel's measure: mm² of the plane facing the light, or steradians seen from a point light.
+
+        The solid angle of the pixel's rectangle [x₀, x₁] × [y₀, y₁] on the
+        plane at unit distance is F(x₁, y₁) − F(x₀, y₁) − F(x₁, y₀) + F(x₀, y₀)
+        with F(x, y) = atan(x y / sqrt(1 + x² + y²)), so the pixels of a map
+        add up to the solid angle of its whole square, to rounding.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sss_core.data import load_sphere
+        >>> from sss_core.light import Light, render_shadow_map
+        >>> frame = render_shadow_map(load_sphere(), Light(kind="point", position=(0, 0, 5)), resolution=8).frame
+        >>> rows, cols = np.divmod(np.arange(64), 8)
+        >>> whole = 4 * np.arcsin(frame.scale**2 / (1 + frame.scale**2))  # a square of half-width scale at distance 1
+        >>> bool(np.isclose(frame.pixel_footprint(rows, cols).sum(), whole, rtol=1e-12))
+        True
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        cols = np.asarray(cols, dtype=np.int64)
+        pitch = 2.0 * self.scale / self.resolution
+        if self.kind == "directional":
+            return np.full(rows.shape, pitch * pitch)
+        x0 = np.asarray(cols * pitch - self.scale, dtype=np.float64)
+        y0 = np.asarray(self.scale - (rows + 1) * pitch, dtype=np.float64)
+        x1, y1 = x0 + pitch, y0 + pitch
+
+        def corner(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.asarray(np.arctan(x * y / np.sqrt(1.0 + x * x + y * y)), dtype=np.float64)
+
+        solid_angle = corner(x1, y1) - corner(x0, y1) - corner(x1, y0) + corner(x0, y0)
+        return np.asarray(solid_angle, dtype=np.float64)
+
+    def check_light(self, light: Light) -> None:
+        """Refuse, with one sentence, a light whose geometry is not the one this map was traced from."""
+        if light.kind == self.kind:
+            if light.kind == "directional" and np.allclose(-self.w, light.unit_direction, rtol=0.0, atol=1e-12):
+                return
+            if light.kind == "point" and np.allclose(self.eye, light.position, rtol=1e-12, atol=1e-12):
+                return
+        where = tuple(light.direction) if light.kind == "directional" else tuple(light.position)
+        raise SSSInputError(
+            f"The shadow map was traced from another light than the {light.kind} light at {where}; "
+            "trace it again for this light."
+        )
+
+
+@dataclass(frozen=True, eq=False)
 class ShadowMap:
     """A reflective shadow map.
 
@@ -103,10 +197,13 @@ class ShadowMap:
         ``(H, W, 4)`` float32: world position (mm, NaN where no hit) and N·L.
     distance : numpy.ndarray
         ``(H, W)`` float32 distance from the light plane or point to the hit (inf where none).
+    frame : ShadowMapFrame
+        Where the map looks from and what each pixel covers.
     """
 
     data: NDArray[np.float32]
     distance: NDArray[np.float32]
+    frame: ShadowMapFrame
 
     @property
     def position(self) -> NDArray[np.float32]:
@@ -190,9 +287,67 @@ def shadow_map_resolution_for(
     return int(min(max(rounded, 16), 8192))
 
 
+def shadow_map_frame(
+    mesh: Mesh, light: Light, resolution: int, *, sphere: tuple[NDArray[np.floating], float] | None = None
+) -> ShadowMapFrame:
+    """The one framing rule of the shadow map: the map just covers a sphere around the mesh.
+
+    A directional light's orthographic map is the sphere's square of side
+    2 radius, on a plane 1.5 radii from the centre towards the light; a point
+    light's perspective map is the square cone from the light that just holds
+    the sphere (the light must be outside it).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    light : Light
+    resolution : int
+        Pixels per side.
+    sphere : (centre, radius), optional
+        The sphere to cover, in mm; default :func:`bounding_sphere`. It must
+        hold every vertex.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_sphere
+    >>> from sss_core.light import Light, shadow_map_frame
+    >>> frame = shadow_map_frame(load_sphere(radius=10.0), Light(direction=(0, 0, 1)), 64)
+    >>> frame.w.tolist(), round(frame.scale, 2)
+    ([-0.0, -0.0, -1.0], 10.01)
+    """
+    if sphere is None:
+        centre, radius = bounding_sphere(mesh)
+    else:
+        centre, radius = np.asarray(sphere[0], dtype=np.float64).reshape(3), float(sphere[1])
+        farthest = float(np.linalg.norm(mesh.vertices - centre, axis=1).max())
+        if not (np.all(np.isfinite(centre)) and np.isfinite(radius) and farthest < radius):
+            raise SSSInputError(
+                f"The shadow map's sphere (radius {radius} mm around {tuple(np.round(centre, 3).tolist())}) must "
+                f"hold the whole mesh, whose farthest vertex is {farthest:.3f} mm from that centre; make it larger."
+            )
+    if light.kind == "directional":
+        towards = light.unit_direction
+        u, v = _basis(towards)
+        return ShadowMapFrame("directional", centre, radius, centre + towards * (radius * 1.5), u, v, -towards,
+                              radius, int(resolution))
+    eye = np.asarray(light.position, dtype=np.float64)
+    to_centre = centre - eye
+    dist = float(np.linalg.norm(to_centre))
+    if dist <= radius:
+        raise SSSInputError(
+            f"The point light at {tuple(light.position)} mm is inside the object's bounding sphere "
+            f"(radius {radius:.1f} mm around {tuple(np.round(centre, 1))}); move it further out."
+        )
+    w = to_centre / dist
+    u, v = _basis(-w)
+    return ShadowMapFrame("point", centre, radius, eye, u, v, w, float(np.tan(np.arcsin(radius / dist))),
+                          int(resolution))
+
+
 def render_shadow_map(
     mesh: Mesh, light: Light, *, resolution: int = 512, scene: object | None = None,
     method: ShadowMapMethod = "raster", cull_back_faces: bool = False,
+    sphere: tuple[NDArray[np.floating], float] | None = None,
 ) -> ShadowMap:
     """Trace the reflective shadow map of a mesh from a light.
 
@@ -217,6 +372,9 @@ def render_shadow_map(
         only differ where a face and the back face meeting it at the outline
         are at one depth to rounding, which then gives a lit hit with N·L ≈ 0
         instead of an unlit one. Leave it off for an open or inside-out mesh.
+    sphere : (centre, radius), optional
+        The sphere (mm) the map covers, which must hold the mesh; default
+        :func:`bounding_sphere` (see :func:`shadow_map_frame`).
 
     Examples
     --------
@@ -232,31 +390,15 @@ def render_shadow_map(
         raise SSSInputError(f"The shadow-map resolution must be 4 to 8192 pixels; got {resolution}.")
     if method not in ("raster", "rays"):
         raise SSSInputError(f"Unknown shadow-map method '{method}'; use 'raster' or 'rays'.")
-    centre, radius = bounding_sphere(mesh)
-    n = int(resolution)
-    if light.kind == "directional":
-        towards = light.unit_direction
-        u, v = _basis(towards)
-        eye, w, scale = centre + towards * (radius * 1.5), -towards, radius
-    else:
-        eye = np.asarray(light.position, dtype=np.float64)
-        to_centre = centre - eye
-        dist = float(np.linalg.norm(to_centre))
-        if dist <= radius:
-            raise SSSInputError(
-                f"The point light at {tuple(light.position)} mm is inside the object's bounding sphere "
-                f"(radius {radius:.1f} mm around {tuple(np.round(centre, 1))}); move it further out."
-            )
-        w = to_centre / dist
-        u, v = _basis(-w)
-        scale = float(np.tan(np.arcsin(radius / dist)))
+    frame = shadow_map_frame(mesh, light, int(resolution), sphere=sphere)
+    n, eye, u, v, w, scale = frame.resolution, frame.eye, frame.u, frame.v, frame.w, frame.scale
     if method == "rays":
-        return _shadow_map_by_rays(mesh, light, n, scene, eye, u, v, w, scale)
-    relative = mesh.vertices - (eye if light.kind == "point" else centre)
+        return _shadow_map_by_rays(mesh, scene, frame)
+    relative = mesh.vertices - (eye if light.kind == "point" else frame.centre)
     along_u, along_v, along_w = relative @ u, relative @ v, relative @ w
     if light.kind == "directional":
         px, py = along_u / scale, along_v / scale
-        key = 1.5 * radius + along_w  # the distance from the ray's start on the map plane
+        key = 1.5 * frame.radius + along_w  # the distance from the ray's start on the map plane
     else:
         # Every vertex is in front of the light (it is outside the bounding sphere), so along_w > 0.
         px, py = along_u / (along_w * scale), along_v / (along_w * scale)
@@ -279,21 +421,19 @@ def render_shadow_map(
     data = np.empty((n, n, 4), dtype=np.float32)
     distance = np.empty((n, n), dtype=np.float32)
     _shade_shadow_map(face_of, nearest, normals, light.kind == "point", eye, u, v, w, scale, data, distance)
-    return ShadowMap(data, distance)
+    return ShadowMap(data, distance, frame)
 
 
-def _shadow_map_by_rays(
-    mesh: Mesh, light: Light, n: int, scene: object | None, eye: NDArray[np.float64], u: NDArray[np.float64],
-    v: NDArray[np.float64], w: NDArray[np.float64], scale: float,
-) -> ShadowMap:
+def _shadow_map_by_rays(mesh: Mesh, scene: object | None, frame: ShadowMapFrame) -> ShadowMap:
     """The map by Open3D ray casting, the same rays as :func:`~sss_core.shadow_raster._shade_shadow_map`."""
+    n, eye, u, v, w, scale = frame.resolution, frame.eye, frame.u, frame.v, frame.w, frame.scale
     if scene is None:
         from sss_core.voxelize import _raycasting_scene
 
         scene = _raycasting_scene(mesh)
     pixel = (np.arange(n) + 0.5) / n * 2.0 - 1.0
     px, py = np.meshgrid(pixel, pixel[::-1], indexing="xy")
-    if light.kind == "directional":
+    if frame.kind == "directional":
         origins = eye + scale * (px[..., None] * u + py[..., None] * v)
         directions = np.broadcast_to(w, origins.shape)
     else:
@@ -310,5 +450,5 @@ def _shadow_map_by_rays(
     data[found, :3] = position[found]
     n_dot_l = -np.einsum("ijk,ijk->ij", normals, directions)
     data[..., 3] = np.where(found, np.maximum(n_dot_l, 0.0), 0.0)
-    return ShadowMap(data, np.where(found, t_hit, np.inf).astype(np.float32))
+    return ShadowMap(data, np.where(found, t_hit, np.inf).astype(np.float32), frame)
 

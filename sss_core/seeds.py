@@ -207,6 +207,9 @@ def _grown_table(
 def seeds_from_shadow_map(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) -> Seeds:
     """Seed voxels and their irradiance from a reflective shadow map (see the module doc).
 
+    ``light`` gives the intensity and colour; its geometry must be the one
+    the map was traced from.
+
     Examples
     --------
     >>> from sss_core.data import load_sphere
@@ -220,8 +223,9 @@ def seeds_from_shadow_map(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) 
     >>> bool(len(seeds) > 0 and (seeds.factor <= 1).all())
     True
     """
+    shadow_map.frame.check_light(light)
     data = np.ascontiguousarray(shadow_map.data, dtype=np.float32)
-    eye = np.asarray(light.position, dtype=np.float64)
+    eye = np.asarray(shadow_map.frame.eye, dtype=np.float64)
     origin = np.asarray(grid.origin, dtype=np.float64)
     # Room for a seed per 16 pixels at the start (about one per 6 lit pixels at 3 pixels per voxel, and under half
     # the map is lit); the table doubles when needed, so this only saves clearing and scanning unused slots.

@@ -226,7 +226,7 @@ def test_a_hit_beside_an_empty_voxel_goes_to_the_nearest_occupied_one_even_acros
     # The hit sits just past the centre of empty voxel (4, 4, 4), towards +x +y +z. Of the voxels on that side
     # only the corner (5, 5, 5) is occupied (0.9² · 3 = 2.4 away); the face neighbour behind, (3, 4, 4), is
     # 1.1 away and must win.
-    from sss_core.light import ShadowMap
+    from sss_core.light import ShadowMap, ShadowMapFrame
     from sss_core.voxelize import VoxelGrid
 
     occupancy = np.zeros((9, 9, 9), dtype=bool)
@@ -236,7 +236,9 @@ def test_a_hit_beside_an_empty_voxel_goes_to_the_nearest_occupied_one_even_acros
     data[0, 0] = (4.1, 4.1, 4.1, 0.5)
     data[0, 1] = (4.4, 4.4, 4.4, 0.25)  # nearer the corner: 0.6² · 3 = 1.08 against 1.4² + 2 · 0.4² = 2.28
     light = Light(direction=(1.0, 0.0, 0.0))
-    seeds = seeds_from_shadow_map(grid, ShadowMap(data, np.ones((1, 2), dtype=np.float32)), light)
+    frame = ShadowMapFrame("directional", np.full(3, 4.0), 8.0, np.array([16.0, 4.0, 4.0]), np.array([0.0, 1.0, 0.0]),
+                           np.array([0.0, 0.0, 1.0]), np.array([-1.0, 0.0, 0.0]), 8.0, 2)
+    seeds = seeds_from_shadow_map(grid, ShadowMap(data, np.ones((1, 2), dtype=np.float32), frame), light)
     np.testing.assert_array_equal(seeds.voxel_index, np.ravel_multi_index(([3, 5], [4, 5], [4, 5]), grid.shape))
     np.testing.assert_allclose(seeds.factor, [0.5, 0.25])
 
