@@ -444,7 +444,7 @@ def benchmark_animation(settings: SceneSettings, spec: AnimationSpec) -> dict[st
         "speed": animation.speed,
         "fps": animation.fps,
         "resolution": settings.resolution,
-        "material": settings.material,
+        "material": str(settings.material),
         "voxel_size_mm": animation.rest_mesh.longest_side / settings.resolution,
         **summarize(frames),
     }

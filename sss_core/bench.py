@@ -137,7 +137,7 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
         "occupied_voxels": result.grid.n_occupied,
         "seeds": len(result.seeds),
         "neighbourhood": settings.neighbourhood,
-        "material": settings.material,
+        "material": str(settings.material),
         "solver": result.paths.algorithm,
         "repeats": repeats,
         "load_ms": load_ms,

@@ -90,12 +90,12 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
     from sss_core.material import MaterialSpec
     from sss_core.pipeline import SceneSettings
 
-    MaterialSpec.parse(args.material)  # refuse an unknown material before any heavy work
+    material = MaterialSpec.parse(args.material)  # the one parse, before any heavy work
     light = Light(kind=args.light, direction=args.light_dir, position=args.light_pos, intensity=args.intensity,
                   colour=args.light_colour)
     return SceneSettings(
         model=args.model, size_mm=args.size_mm if args.mm_per_unit is None else 50.0, mm_per_unit=args.mm_per_unit,
-        resolution=args.resolution, voxelize_method=args.voxelize, material=args.material,
+        resolution=args.resolution, voxelize_method=args.voxelize, material=material,
         coefficient_mode=args.coefficients, light=light, shadow_map_resolution=args.shadow_map,
         neighbourhood=args.neighbourhood,
     )
@@ -213,7 +213,7 @@ def _animate(args: argparse.Namespace) -> int:
         "fps": animation.fps,
         "resolution": settings.resolution,
         "voxel_size_mm": animation.rest_mesh.longest_side / settings.resolution,
-        "material": settings.material,
+        "material": str(settings.material),
         **figures,
         "render_ms": render_ms,
         "settings": settings.to_dict(),

@@ -19,15 +19,17 @@ The attenuation κ put on graph edges has two modes:
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
+from sss_core.optics import check_eta, transport_coefficient
 from sss_core.voxelize import VoxelGrid
 
 CoefficientMode = Literal["transport", "extinction"]
@@ -36,20 +38,22 @@ COEFFICIENT_MODES: tuple[str, ...] = ("transport", "extinction")
 
 @dataclass(frozen=True)
 class Preset:
-    """Measured coefficients of one material, mm⁻¹ per RGB channel."""
+    """Measured coefficients of one material, mm⁻¹ per RGB channel, and its relative index of refraction."""
 
     sigma_s_prime: tuple[float, float, float]
     sigma_a: tuple[float, float, float]
+    eta: float = 1.3
 
 
-#: Jensen et al. 2001, Table 2 (σs', σa in mm⁻¹ for R, G, B).
+#: Jensen et al. 2001, Table 2 (σs', σa in mm⁻¹ for R, G, B). Their table is for η = 1.3, which every preset
+#: takes but marble, which keeps the 1.5 of calcite that the comparison methods have always used for it.
 PRESETS: dict[str, Preset] = {
     "apple": Preset((2.29, 2.39, 1.97), (0.0030, 0.0034, 0.046)),
     "chicken1": Preset((0.15, 0.21, 0.38), (0.015, 0.077, 0.19)),
     "chicken2": Preset((0.19, 0.25, 0.32), (0.018, 0.088, 0.20)),
     "cream": Preset((7.38, 5.47, 3.15), (0.0002, 0.0028, 0.0163)),
     "ketchup": Preset((0.18, 0.07, 0.03), (0.061, 0.97, 1.45)),
-    "marble": Preset((2.19, 2.62, 3.00), (0.0021, 0.0041, 0.0071)),
+    "marble": Preset((2.19, 2.62, 3.00), (0.0021, 0.0041, 0.0071), eta=1.5),
     "potato": Preset((0.68, 0.70, 0.55), (0.0024, 0.0090, 0.12)),
     "skimmilk": Preset((0.70, 1.22, 1.90), (0.0014, 0.0025, 0.0142)),
     "skin1": Preset((0.74, 0.88, 1.01), (0.032, 0.17, 0.48)),
@@ -61,54 +65,166 @@ PRESETS: dict[str, Preset] = {
 #: Procedural heterogeneous materials: a mix of two presets over the grid.
 HETEROGENEOUS_KINDS: tuple[str, ...] = ("layered", "veined")
 
+#: The kinds of :class:`MaterialSpec`.
+MATERIAL_KINDS: tuple[str, ...] = ("preset", *HETEROGENEOUS_KINDS)
+
+#: The pair a bare ``layered`` or ``veined`` means.
+DEFAULT_MIXES: dict[str, tuple[str, str]] = {"layered": ("skin1", "marble"), "veined": ("marble", "ketchup")}
+
+_DEFAULT_SCALE_MM = 6.0
+_DEFAULT_SEED = 7
+
 
 @dataclass(frozen=True)
 class MaterialSpec:
-    """What material to build: a preset, or a layered or veined mix of two.
+    """What material to build: a preset, or a layered or veined mix of two; validated when made.
 
-    The text form (``MaterialSpec.parse``) is ``marble``, ``layered:skin1+marble``
-    or ``veined:marble+ketchup``; the bare names ``layered`` and ``veined`` mean
-    ``layered:skin1+marble`` and ``veined:marble+ketchup``.
+    The text form, read by :meth:`parse` and written by ``str()``, is a
+    preset (``marble``), a mix (``layered:skin1+marble``, ``veined:marble+ketchup``;
+    a bare ``layered`` or ``veined`` means those two pairs), then optional
+    ``,key=value`` options: ``eta=`` the relative index of refraction (default
+    the primary preset's own), and for mixes ``scale=`` the feature size in mm
+    (``layered``: three times the skin's thickness; ``veined``: the noise's
+    feature size), and for ``veined`` ``seed=`` the noise's seed. ``str()``
+    gives the canonical text, leaving out values at their defaults, and
+    ``MaterialSpec.parse(str(spec)) == spec``.
+
+    Parameters
+    ----------
+    kind : {"preset", "layered", "veined"}, default: "preset"
+    primary : str, default: "marble"
+        The preset, or the mix's first preset (the skin of ``layered``, the bulk of ``veined``).
+    secondary : str, default: "ketchup"
+        The mix's second preset (unused by ``preset``).
+    scale_mm : float, default: 6.0
+    seed : int, default: 7
+    eta : float, optional
+        Relative index of refraction from 1 to 3, for methods with a refracting
+        boundary; default the primary preset's (:attr:`Preset.eta`).
     """
 
     kind: str = "preset"
     primary: str = "marble"
     secondary: str = "ketchup"
-    scale_mm: float = 6.0
-    seed: int = 7
+    scale_mm: float = _DEFAULT_SCALE_MM
+    seed: int = _DEFAULT_SEED
+    eta: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in MATERIAL_KINDS:
+            raise SSSInputError(
+                f"Unknown material kind '{self.kind}'; use {', '.join(MATERIAL_KINDS)}."
+            )
+        for name in (self.primary, self.secondary):
+            if name not in PRESETS:
+                raise SSSInputError(_unknown_preset(name))
+        scale = self.scale_mm
+        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale <= 0:
+            raise SSSInputError(f"The material's scale must be a positive length in mm; got {scale!r}.")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise SSSInputError(f"The material's seed must be a whole number from 0; got {self.seed!r}.")
+        eta = PRESETS[self.primary].eta if self.eta is None else check_eta(self.eta, what="material's eta")
+        object.__setattr__(self, "scale_mm", float(scale))
+        object.__setattr__(self, "eta", eta)
 
     @staticmethod
     def parse(text: str) -> MaterialSpec:
-        """Read the text form.
+        """Read the text form (see the class doc); anything else is refused with one sentence.
 
         Examples
         --------
         >>> from sss_core.material import MaterialSpec
         >>> MaterialSpec.parse("veined:marble+ketchup")
-        MaterialSpec(kind='veined', primary='marble', secondary='ketchup', scale_mm=6.0, seed=7)
+        MaterialSpec(kind='veined', primary='marble', secondary='ketchup', scale_mm=6.0, seed=7, eta=1.5)
+        >>> str(MaterialSpec.parse("Layered , scale=4"))
+        'layered:skin1+marble,scale=4'
         """
-        name = text.strip().lower()
-        if name in PRESETS:
-            return MaterialSpec("preset", name)
-        defaults = {"layered": ("skin1", "marble"), "veined": ("marble", "ketchup")}
-        kind, _, rest = name.partition(":")
-        if kind in defaults:
-            first, second = rest.split("+", 1) if "+" in rest else defaults[kind]
-            for preset in (first, second):
-                if preset not in PRESETS:
-                    raise SSSInputError(_unknown_material(preset))
-            return MaterialSpec(kind, first, second)
-        raise SSSInputError(_unknown_material(text))
+        if not isinstance(text, str):
+            raise SSSInputError(f"A material is text such as 'marble' or 'veined:marble+ketchup'; got {text!r}.")
+        base, *options = [part.strip() for part in text.strip().lower().split(",")]
+        if not base:
+            raise SSSInputError(f"The material '{text}' names no material; {_KNOWN}")
+        kind, colon, pair = (part.strip() for part in base.partition(":"))
+        if not colon and kind in PRESETS:
+            fields: dict[str, Any] = {"kind": "preset", "primary": kind}
+        elif kind in HETEROGENEOUS_KINDS:
+            if colon:
+                names = [name.strip() for name in pair.split("+")]
+                for name in names:
+                    if name and name not in PRESETS:
+                        raise SSSInputError(_unknown_preset(name, text))
+                if len(names) != 2 or not all(names):
+                    raise SSSInputError(
+                        f"The material '{text}' needs two presets after '{kind}:', as in "
+                        f"{kind}:{'+'.join(DEFAULT_MIXES[kind])}; {_KNOWN}"
+                    )
+            else:
+                names = list(DEFAULT_MIXES[kind])
+            fields = {"kind": kind, "primary": names[0], "secondary": names[1]}
+        elif colon and kind in PRESETS:
+            raise SSSInputError(
+                f"The material '{text}' puts a pair after the preset '{kind}'; a preset stands alone, and only "
+                f"{' and '.join(HETEROGENEOUS_KINDS)} take two presets, as in layered:A+B."
+            )
+        elif colon:
+            raise SSSInputError(f"Unknown material kind '{kind}' in '{text}'; use {' or '.join(HETEROGENEOUS_KINDS)}.")
+        else:
+            raise SSSInputError(_unknown_preset(base, text))
+        allowed = {"preset": ("eta",), "layered": ("eta", "scale"), "veined": ("eta", "scale", "seed")}[fields["kind"]]
+        for option in options:
+            key, equals, value = (part.strip() for part in option.partition("="))
+            if key in allowed and not value:
+                raise SSSInputError(f"The material option '{option}' in '{text}' needs a value, as in {key}=2.")
+            if not equals or key not in allowed:
+                raise SSSInputError(
+                    f"The material option '{option}' in '{text}' is not one a {fields['kind']} material takes; "
+                    f"write ,{'=..., '.join(allowed)}=..."
+                )
+            field_name = {"eta": "eta", "scale": "scale_mm", "seed": "seed"}[key]
+            if field_name in fields:
+                raise SSSInputError(f"The material option '{key}' is given twice in '{text}'; give it once.")
+            fields[field_name] = _number(key, value, text, whole=key == "seed")
+        return MaterialSpec(**fields)
+
+    @staticmethod
+    def coerce(value: MaterialSpec | str) -> MaterialSpec:
+        """A spec as it is, or one parsed from its text form."""
+        return value if isinstance(value, MaterialSpec) else MaterialSpec.parse(value)
 
     def __str__(self) -> str:
-        return self.primary if self.kind == "preset" else f"{self.kind}:{self.primary}+{self.secondary}"
+        text = self.primary if self.kind == "preset" else f"{self.kind}:{self.primary}+{self.secondary}"
+        if self.kind != "preset" and self.scale_mm != _DEFAULT_SCALE_MM:
+            text += f",scale={_shortest(self.scale_mm)}"
+        if self.kind == "veined" and self.seed != _DEFAULT_SEED:
+            text += f",seed={self.seed}"
+        if self.eta is not None and self.eta != PRESETS[self.primary].eta:
+            text += f",eta={_shortest(self.eta)}"
+        return text
 
 
-def _unknown_material(name: str) -> str:
-    return (
-        f"Unknown material '{name}'; use one of {', '.join(sorted(PRESETS))}, or layered:A+B / veined:A+B "
-        "with two of them."
-    )
+def _shortest(value: float) -> str:
+    """The short form of a number when it reads back the same (4, not 4.0), else its exact repr."""
+    short = f"{value:g}"
+    return short if float(short) == value else repr(value)
+
+
+_KNOWN = f"the presets are {', '.join(sorted(PRESETS))}, and layered:A+B / veined:A+B mix two of them."
+
+
+def _unknown_preset(name: str, text: str | None = None) -> str:
+    where = f" in '{text}'" if text is not None and text.strip().lower() != name else ""
+    return f"Unknown material preset '{name}'{where}; {_KNOWN}"
+
+
+def _number(key: str, value: str, text: str, *, whole: bool) -> float | int:
+    try:
+        number: float | int = int(value) if whole else float(value)
+    except ValueError:
+        kind = "a whole number" if whole else "a number"
+        raise SSSInputError(f"The material option {key}={value} in '{text}' must be {kind}.") from None
+    if not whole and not math.isfinite(number):
+        raise SSSInputError(f"The material option {key}={value} in '{text}' must be a finite number.")
+    return number
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,7 +303,7 @@ def attenuation(
     sigma_a = np.asarray(sigma_a, dtype=np.float64)
     validate_coefficients(sigma_s_prime, sigma_a)
     if mode == "transport":
-        return np.sqrt(3.0 * sigma_a * (sigma_a + sigma_s_prime))
+        return transport_coefficient(sigma_s_prime, sigma_a)
     if mode == "extinction":
         return sigma_a + sigma_s_prime
     raise SSSInputError(f"Unknown coefficient mode '{mode}'; use 'transport' or 'extinction'.")
@@ -195,7 +311,7 @@ def attenuation(
 
 def _preset_arrays(name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     if name not in PRESETS:
-        raise SSSInputError(_unknown_material(name))
+        raise SSSInputError(_unknown_preset(name))
     preset = PRESETS[name]
     return np.array(preset.sigma_s_prime), np.array(preset.sigma_a)
 

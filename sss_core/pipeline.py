@@ -64,8 +64,10 @@ class SceneSettings:
     mm_per_unit : float, optional
     resolution : int, default: 128
     voxelize_method : {"scan", "parity", "occupancy"}, default: "scan"
-    material : str, default: "marble"
-        A preset name or ``layered:A+B`` / ``veined:A+B``.
+    material : MaterialSpec, default: MaterialSpec() (marble)
+        What the object is made of. Its text form (``"marble"``,
+        ``"veined:marble+ketchup"``, see :class:`~sss_core.material.MaterialSpec`)
+        is accepted too and parsed once, here; :meth:`to_dict` writes it back.
     coefficient_mode : {"transport", "extinction"}, default: "transport"
     light : Light, default: Light()
     shadow_map_resolution : int, optional
@@ -82,7 +84,7 @@ class SceneSettings:
     mm_per_unit: float | None = None
     resolution: int = 128
     voxelize_method: VoxelizeMethod = "scan"
-    material: str = "marble"
+    material: MaterialSpec = field(default_factory=MaterialSpec)
     coefficient_mode: CoefficientMode = "transport"
     light: Light = field(default_factory=Light)
     shadow_map_resolution: int | None = None
@@ -90,6 +92,7 @@ class SceneSettings:
     neighbourhood: int = 26
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "material", MaterialSpec.coerce(self.material))
         ppv = self.shadow_map_pixels_per_voxel
         if not isinstance(ppv, (int, float)) or not np.isfinite(ppv) or not 0.25 <= ppv <= 64:
             from sss_core.errors import SSSInputError
@@ -103,8 +106,10 @@ class SceneSettings:
         return shadow_map_resolution_for(voxel_size, radius, pixels_per_voxel=self.shadow_map_pixels_per_voxel)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready values."""
-        return asdict(self)
+        """Plain JSON-ready values; the material as its canonical text."""
+        values = asdict(self)
+        values["material"] = str(self.material)
+        return values
 
     @staticmethod
     def from_dict(values: dict[str, Any]) -> SceneSettings:
@@ -305,8 +310,9 @@ class Pipeline:
                                    voxel_size=voxel_size),
             timings, ran,
         )
-        material_key = (grid_key, settings.material)
-        spec = MaterialSpec.parse(settings.material)
+        spec = settings.material
+        # η is for methods with a refracting boundary; the voxels' coefficients do not depend on it.
+        material_key = (grid_key, spec.kind, spec.primary, spec.secondary, spec.scale_mm, spec.seed)
         rest_position = registered.rest_position if registered else None
         material: MaterialField = self._stage(
             "material", material_key, lambda: build_material(grid, spec, rest_position=rest_position), timings, ran

@@ -24,7 +24,7 @@ from app.state import (
     direction_from_angles,
 )
 from sss_core.data import BUILTIN_MODELS
-from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS, MaterialSpec
+from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS
 from sss_core.pipeline import SceneSettings
 from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
 
@@ -121,7 +121,7 @@ class ScenePanel(QtWidgets.QWidget):
             if self.model.findText(settings.model) < 0:
                 self.model.addItem(settings.model)  # a file path opened from the menu
             self.model.setCurrentText(settings.model)
-            spec = MaterialSpec.parse(settings.material)
+            spec = settings.material
             self.preset.setCurrentText(spec.primary)
             self.mix.setCurrentText("homogeneous" if spec.kind == "preset" else spec.kind)
             self.secondary.setCurrentText(spec.secondary)
