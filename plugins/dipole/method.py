@@ -1,23 +1,13 @@
 """The Jensen dipole as a comparison method, fed by the scene's own reflective shadow map.
 
 Surface samples. Every lit pixel of the shadow map (N·L > 0) is a sample
-x_i at its world position. The map samples the surface evenly in the light's
-projected area, so the flux entering through a pixel's patch does not depend
-on its N·L:
-
-- directional light: the patch has area A_i = a / (N·L) for the pixel's
-  projected area a (perpendicular to the light) and irradiance E_i = I N·L,
-  so E_i A_i = I a;
-- point light: the pixel subtends a solid angle ω_i from the light, the patch
-  has area ω_i r² / (N·L) and irradiance I N·L / r², so E_i A_i = I ω_i.
-
-a and ω_i are measured from the map itself: the hits, projected on the plane
-perpendicular to the light (directional) or onto the tangent plane at unit
-distance (point), lie on the map's pixel lattice, and a least-squares fit of
-that lattice gives the pixel's area (for a point light ω_i = a cos³θ_i); a fit
-that is not a lattice (a map made some other way) is refused. With a
-dielectric boundary the entering flux is further multiplied by the Fresnel
-transmittance F_t(η, N·L).
+x_i at its world position, with the flux Φ_i = E_i A_i that reaches its patch
+of surface: I times the pixel's area facing a directional light, or I times
+its solid angle seen from a point light, whatever the patch's N·L
+(:func:`sss_core.lit_samples.lit_samples`, which reads both from the map's
+own frame). With a dielectric boundary the entering flux is further
+multiplied by the Fresnel transmittance F_t(η, N·L), and η defaults to the
+material's own (:attr:`sss_core.material.MaterialSpec.eta`).
 
 Exitance and radiance. At every scene-mesh vertex x the radiant exitance is
 M(x) = Σ_i R_d(|x − x_i|) E_i A_i (Euclidean distance, as in the paper's use
@@ -41,90 +31,24 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from plugins.dipole.model import (
-    boundary_factor,
-    dipole_exitance,
-    fresnel_diffuse_reflectance,
-    fresnel_transmittance,
-    total_diffuse_reflectance,
-)
+from plugins.dipole.model import dipole_exitance, total_diffuse_reflectance
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
+from sss_core.lit_samples import lit_samples
+from sss_core.optics import (
+    boundary_coefficient_a,
+    check_eta,
+    diffuse_fresnel_reflectance,
+    fresnel_transmittance,
+    transport_coefficient,
+)
 from sss_core.plugins import MethodEstimate, ProgressCallback, checked_options
 
 if TYPE_CHECKING:
-    from sss_core.light import Light, ShadowMap
-    from sss_core.mesh import Mesh
     from sss_core.pipeline import SceneResult
 
 BOUNDARIES = ("index-matched", "dielectric")
 KNOWN_OPTIONS = ("boundary", "eta", "cluster_mm", "near_clusters", "heterogeneous")
-
-
-def _orthonormal_pair(axis: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    first = np.cross(axis, helper)
-    first /= np.linalg.norm(first)
-    return first, np.cross(axis, first)
-
-
-def _lattice_cell_area(coords: NDArray[np.float64], rows: NDArray[np.int64], cols: NDArray[np.int64]) -> float:
-    """Area of one pixel cell from a least-squares fit coords ≈ origin + col·g_x + row·g_y."""
-    design = np.column_stack([np.ones(len(rows)), cols, rows]).astype(np.float64)
-    solution, *_ = np.linalg.lstsq(design, coords, rcond=None)
-    g_x, g_y = solution[1], solution[2]
-    area = abs(float(g_x[0] * g_y[1] - g_x[1] * g_y[0]))
-    residual = float(np.abs(design @ solution - coords).max())
-    pitch = float(np.sqrt(area))
-    if not np.isfinite(area) or area <= 0 or residual > 1e-3 * pitch + 1e-6 * float(np.abs(coords).max()):
-        raise SSSInputError(
-            "The shadow map's hits do not lie on a regular pixel lattice, so the dipole cannot weight them by area; "
-            "it needs the orthographic (directional) or centred perspective (point) map of sss_core.light."
-        )
-    return area
-
-
-def surface_samples(
-    shadow_map: ShadowMap, light: Light, mesh: Mesh
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Lit samples of a shadow map: positions ``(k, 3)``, E_i A_i / I ``(k,)`` in mm² (or sr), and N·L ``(k,)``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sss_core.data import load_sphere
-    >>> from sss_core.light import Light, render_shadow_map
-    >>> from plugins.dipole.method import surface_samples
-    >>> sphere = load_sphere(radius=10.0)
-    >>> light = Light(direction=(0, 0, 1))
-    >>> _, power, _ = surface_samples(render_shadow_map(sphere, light, resolution=256), light, sphere)
-    >>> bool(abs(power.sum() / (np.pi * 10.0**2) - 1) < 0.01)
-    True
-    """
-    lit = shadow_map.lit
-    rows, cols = np.nonzero(lit)
-    points = shadow_map.position[lit].astype(np.float64)
-    n_dot_l = shadow_map.n_dot_l[lit].astype(np.float64)
-    if len(points) < 3:
-        return points, np.zeros(len(points)), n_dot_l
-    if light.kind == "directional":
-        towards = light.unit_direction
-        e1, e2 = _orthonormal_pair(towards)
-        coords = np.column_stack([points @ e1, points @ e2])
-        power = np.full(len(points), _lattice_cell_area(coords, rows, cols))
-    else:
-        eye = np.asarray(light.position, dtype=np.float64)
-        lower, upper = mesh.bounds
-        forward = (lower + upper) / 2.0 - eye
-        forward /= np.linalg.norm(forward)
-        e1, e2 = _orthonormal_pair(forward)
-        rays = points - eye
-        along = rays @ forward
-        tangent = rays / along[:, None]
-        coords = np.column_stack([tangent @ e1, tangent @ e2])
-        cos_theta = along / np.linalg.norm(rays, axis=1)
-        power = _lattice_cell_area(coords, rows, cols) * cos_theta**3
-    return points, power, n_dot_l
 
 
 def homogeneous_coefficients(scene: SceneResult, policy: str) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
@@ -171,19 +95,20 @@ class DipoleMethod:
         policy = values.get("heterogeneous", "refuse")
         if policy not in ("refuse", "mean"):
             raise SSSInputError(f"Unknown heterogeneous policy '{policy}'; use 'refuse' or 'mean'.")
-        description = scene.material.description
-        eta = float(values.get("eta") or (1.5 if description.split(":")[-1].split("+")[0] == "marble" else 1.3))
+        eta = check_eta(values["eta"] if values.get("eta") is not None else scene.settings.material.eta,
+                        what="dipole option eta (the index of refraction)")
         index_matched = boundary == "index-matched"
         cluster_mm = float(values.get("cluster_mm", 1.0))
         near_clusters = float(values.get("near_clusters", 3.0))
         sigma_s, sigma_a, source = homogeneous_coefficients(scene, policy)
-        A = boundary_factor(eta, index_matched=index_matched)
+        A = boundary_coefficient_a(1.0 if index_matched else eta)
         if progress is not None:
             progress(0.0, "surface samples from the shadow map")
         light = scene.settings.light
-        points, power, n_dot_l = surface_samples(scene.shadow_map, light, scene.mesh)
-        if not index_matched:
-            power = power * fresnel_transmittance(n_dot_l, eta)
+        samples = lit_samples(scene.shadow_map, light)
+        points = samples.positions
+        # The flux per unit intensity: the kernel weights samples by one number, the colour scales its result.
+        power = samples.footprint if index_matched else samples.footprint * fresnel_transmittance(samples.cos_theta, eta)
         t_samples = time.perf_counter()
         if progress is not None:
             progress(0.1, f"{len(points)} samples to {len(scene.mesh.vertices)} vertices")
@@ -210,12 +135,14 @@ class DipoleMethod:
             progress(1.0, "done")
         sigma_t = sigma_s + sigma_a
         info: dict[str, Any] = {
+            "incident_power_w": samples.flux.sum(axis=0).tolist(),
+            "entering_power_w": (power.sum() * light.rgb_intensity).tolist(),
             "material": source,
             "sigma_s_prime": sigma_s.tolist(),
             "sigma_a": sigma_a.tolist(),
-            "sigma_tr": np.sqrt(3.0 * sigma_a * sigma_t).tolist(),
+            "sigma_tr": transport_coefficient(sigma_s, sigma_a).tolist(),
             "boundary": boundary if index_matched else f"dielectric eta {eta}",
-            "F_dr": 0.0 if index_matched else fresnel_diffuse_reflectance(eta),
+            "F_dr": diffuse_fresnel_reflectance(1.0 if index_matched else eta),
             "A": A,
             "total_diffuse_reflectance": total_diffuse_reflectance(sigma_s / sigma_t, A=A).tolist(),
             "surface_samples": int(len(points)),

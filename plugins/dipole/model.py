@@ -8,10 +8,8 @@ and relative index of refraction η, the diffuse reflectance profile is
 with σt' = σa + σs', α' = σs'/σt', σtr = sqrt(3 σa σt'), the real source at
 depth z_r = 1/σt', the virtual source at height z_v = z_r (1 + 4A/3),
 d_r = sqrt(r² + z_r²), d_v = sqrt(r² + z_v²), and A = (1 + F_dr)/(1 − F_dr)
-from the diffuse Fresnel reflectance fit
-F_dr = −1.440/η² + 0.710/η + 0.668 + 0.0636 η. At an index-matched boundary
-there is no internal reflection, F_dr = 0 and A = 1 exactly (the fit gives
-0.0016 at η = 1; we use the exact value).
+from the diffuse Fresnel reflectance F_dr (:mod:`sss_core.optics`, shared
+with the other methods: A = 1 exactly at an index-matched boundary).
 
 Its integral over the plane has the closed form (Jensen et al., eq. 14)
 
@@ -27,68 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-
-
-def fresnel_diffuse_reflectance(eta: float) -> float:
-    """F_dr, the polynomial fit of Jensen et al. (eq. 5 of the paper) for relative index ``eta``.
-
-    Examples
-    --------
-    >>> from plugins.dipole.model import fresnel_diffuse_reflectance
-    >>> round(fresnel_diffuse_reflectance(1.3), 4)
-    0.4448
-    """
-    eta = _check_eta(eta)
-    return -1.440 / eta**2 + 0.710 / eta + 0.668 + 0.0636 * eta
-
-
-def boundary_factor(eta: float, *, index_matched: bool) -> float:
-    """A = (1 + F_dr) / (1 − F_dr); exactly 1 at an index-matched boundary.
-
-    Examples
-    --------
-    >>> from plugins.dipole.model import boundary_factor
-    >>> boundary_factor(1.5, index_matched=True)
-    1.0
-    >>> round(boundary_factor(1.3, index_matched=False), 3)
-    2.602
-    """
-    if index_matched:
-        return 1.0
-    f_dr = fresnel_diffuse_reflectance(eta)
-    return (1.0 + f_dr) / (1.0 - f_dr)
-
-
-def fresnel_transmittance(cos_theta: NDArray[np.floating] | float, eta: float) -> NDArray[np.float64]:
-    """1 − F_r for unpolarized light crossing a smooth boundary from outside (index 1) into index ``eta``.
-
-    ``cos_theta`` is the cosine of the angle to the normal on the outside; by
-    reciprocity the same value applies to light leaving towards that direction.
-
-    Examples
-    --------
-    >>> from plugins.dipole.model import fresnel_transmittance
-    >>> round(float(fresnel_transmittance(1.0, 1.5)), 4)
-    0.96
-    >>> float(fresnel_transmittance(0.0, 1.5))
-    0.0
-    """
-    eta = _check_eta(eta)
-    cos_i = np.clip(np.abs(np.asarray(cos_theta, dtype=np.float64)), 0.0, 1.0)
-    sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_i**2)) / eta
-    cos_t = np.sqrt(np.maximum(0.0, 1.0 - sin_t**2))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r_s = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
-        r_p = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
-    reflectance = np.where(cos_i > 0.0, 0.5 * (r_s**2 + r_p**2), 1.0)
-    return 1.0 - reflectance
-
-
-def _check_eta(eta: float) -> float:
-    eta = float(eta)
-    if not np.isfinite(eta) or not 1.0 <= eta <= 3.0:
-        raise SSSInputError(f"The index of refraction eta must be from 1 to 3; got {eta}.")
-    return eta
+from sss_core.optics import transport_coefficient
 
 
 def _coefficients(
@@ -103,7 +40,7 @@ def _coefficients(
         raise SSSInputError(
             "The dipole needs a positive extinction (absorption plus reduced scattering) in every channel."
         )
-    return sigma_t, sigma_s_prime / sigma_t, np.sqrt(3.0 * sigma_a * sigma_t)
+    return sigma_t, sigma_s_prime / sigma_t, transport_coefficient(sigma_s_prime, sigma_a)
 
 
 def diffuse_reflectance_profile(

@@ -13,8 +13,9 @@ The scene is the project's scene, unchanged:
   value so that trilinear lookups do not fade at the surface).
 - **Boundary**: ``index-matched`` (default) is a ``null`` BSDF, as in the
   method, which has no Fresnel terms. ``dielectric`` is a *rough* dielectric
-  (GGX, ``roughness`` 0.05 by default, η from ``eta``: 1.5 for marble, 1.3
-  otherwise). A smooth dielectric would be black: the directional and point
+  (GGX, ``roughness`` 0.05 by default, η from ``eta``, by default the
+  material's own, :attr:`sss_core.material.MaterialSpec.eta`).
+  A smooth dielectric would be black: the directional and point
   lights are delta lights, which neither a shadow ray through a refracting
   surface nor a sampled refracted path can ever reach.
 - **Light**: a directional light becomes Mitsuba's ``directional`` emitter with
@@ -73,6 +74,8 @@ from numpy.typing import NDArray
 from plugins.path_traced.mitsuba_env import mitsuba
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
+from sss_core.material import MaterialSpec
+from sss_core.optics import LUMINANCE_WEIGHTS, check_eta
 from sss_core.plugins import MethodEstimate, ProgressCallback, checked_options
 
 if TYPE_CHECKING:
@@ -82,7 +85,6 @@ CACHE_FORMAT = 2
 BOUNDARIES = ("index-matched", "dielectric")
 SAMPLINGS = ("pixel-centre", "sensor")
 MEDIA = ("auto", "grid")
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
 @dataclass(frozen=True)
@@ -100,7 +102,8 @@ class PathTracedOptions:
         Depth where Russian roulette starts; default ``max_depth`` (none).
     boundary : {"index-matched", "dielectric"}, default: "index-matched"
     eta : float, optional
-        Relative index of refraction for ``dielectric``; default 1.5 for marble, 1.3 otherwise.
+        Relative index of refraction for ``dielectric``; default the material's own (1.5 for marble, 1.3 for
+        the other presets).
     roughness : float, default: 0.05
         GGX roughness of the dielectric boundary.
     pass_spp : int, default: 4
@@ -127,8 +130,8 @@ class PathTracedOptions:
     cache: bool = True
 
     @staticmethod
-    def from_mapping(options: Mapping[str, Any] | None, *, material: str) -> PathTracedOptions:
-        """Validate ``options`` and fill in the defaults that depend on the material."""
+    def from_mapping(options: Mapping[str, Any] | None, *, material: MaterialSpec | str) -> PathTracedOptions:
+        """Validate ``options`` and fill in the defaults that depend on the material (its η)."""
         values = checked_options("path-traced", options, PathTracedOptions.__dataclass_fields__)
         for name in ("spp", "width", "height", "max_depth", "pass_spp", "seed"):
             if name in values:
@@ -142,11 +145,8 @@ class PathTracedOptions:
         _choice(values.get("sampling", "pixel-centre"), "sampling", SAMPLINGS)
         _choice(values.get("medium", "auto"), "medium", MEDIA)
         if values.get("eta") is None:
-            values["eta"] = 1.5 if material.split(":")[-1].split("+")[0] == "marble" else 1.3
-        eta = float(values["eta"])
-        if not np.isfinite(eta) or not 1.0 <= eta <= 3.0:
-            raise SSSInputError(f"The index of refraction eta must be from 1 to 3; got {values['eta']}.")
-        values["eta"] = eta
+            values["eta"] = MaterialSpec.coerce(material).eta
+        values["eta"] = check_eta(values["eta"], what="path-traced option eta (the index of refraction)")
         roughness = float(values.get("roughness", 0.05))
         if not np.isfinite(roughness) or not 0.001 <= roughness <= 1.0:
             raise SSSInputError(f"The dielectric roughness must be from 0.001 to 1; got {values.get('roughness')}.")
@@ -433,7 +433,7 @@ class PathTracedMethod:
     ) -> MethodEstimate:
         """Render the reference image of ``scene`` seen by ``camera`` (default: ``default_camera(scene.mesh)``)."""
         start = time.perf_counter()
-        opts = PathTracedOptions.from_mapping(options, material=scene.material.description)
+        opts = PathTracedOptions.from_mapping(options, material=scene.settings.material)
         camera = camera if camera is not None else default_camera(scene.mesh)
         mi, variant = mitsuba()
         sampling = "sensor" if variant.startswith("scalar") else opts.sampling
@@ -513,11 +513,11 @@ class PathTracedMethod:
         stderr = np.sqrt(variance / max(len(passes) - 1, 1)).reshape(height, width, 3)
         image: NDArray[np.float64] = mean.reshape(height, width, 3)
         mask = object_mask(scene.mesh, camera, width, height)
-        luminance = image @ LUMINANCE
+        luminance = image @ LUMINANCE_WEIGHTS
         mean_luminance = float(luminance[mask].mean()) if mask.any() else 0.0
         # With one pass there is no spread to measure: the noise is unknown (None), not zero.
         relative_noise = (
-            float((stderr @ LUMINANCE)[mask].mean() / mean_luminance)
+            float((stderr @ LUMINANCE_WEIGHTS)[mask].mean() / mean_luminance)
             if mean_luminance > 0 and len(passes) > 1
             else None
         )

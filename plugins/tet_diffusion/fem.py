@@ -31,6 +31,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
+from sss_core.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
 
 LinearSolver = Literal["auto", "direct", "amg"]
 
@@ -216,51 +217,6 @@ def lumped_boundary_area(mesh: TetMesh, faces: NDArray[np.int64] | None = None) 
     return np.bincount(faces.ravel(), weights=areas, minlength=mesh.n_vertices).astype(np.float64)
 
 
-def diffuse_fresnel_reflectance(eta: float) -> float:
-    """F_dr, the internal diffuse Fresnel reflectance (Egan and Hilgeman's fit, as in Jensen et al. 2001).
-
-    Exactly 0 for ``eta == 1`` (index matched), where the fit itself is not.
-
-    Examples
-    --------
-    >>> from plugins.tet_diffusion.fem import diffuse_fresnel_reflectance
-    >>> diffuse_fresnel_reflectance(1.0), round(diffuse_fresnel_reflectance(1.3), 3)
-    (0.0, 0.445)
-    """
-    if not np.isfinite(eta) or eta <= 0:
-        raise SSSInputError(f"The relative index of refraction must be a positive number; got {eta}.")
-    if eta == 1.0:
-        return 0.0
-    return float(-1.440 / eta**2 + 0.710 / eta + 0.668 + 0.0636 * eta)
-
-
-def boundary_coefficient_a(eta: float) -> float:
-    """A = (1 + F_dr) / (1 − F_dr), 1 when index matched."""
-    reflectance = diffuse_fresnel_reflectance(eta)
-    return (1.0 + reflectance) / (1.0 - reflectance)
-
-
-def fresnel_transmittance(cos_incident: NDArray[np.floating], eta: float) -> NDArray[np.float64]:
-    """1 − F_r(θ) for unpolarized light entering a medium of relative index ``eta``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from plugins.tet_diffusion.fem import fresnel_transmittance
-    >>> np.round(fresnel_transmittance(np.array([1.0, 0.5]), 1.5), 3)
-    array([0.96 , 0.911])
-    """
-    cos_i = np.clip(np.asarray(cos_incident, dtype=np.float64), 0.0, 1.0)
-    if eta == 1.0:
-        return np.ones_like(cos_i)
-    sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_i**2)) / eta
-    cos_t = np.sqrt(np.maximum(0.0, 1.0 - sin_t**2))
-    r_s = ((cos_i - eta * cos_t) / (cos_i + eta * cos_t)) ** 2
-    r_p = ((eta * cos_i - cos_t) / (eta * cos_i + cos_t)) ** 2
-    reflectance = np.where(sin_t >= 1.0, 1.0, 0.5 * (r_s + r_p))
-    return 1.0 - reflectance
-
-
 def solve_diffusion(
     mesh: TetMesh,
     sigma_s_prime: NDArray[np.floating],
@@ -325,7 +281,7 @@ def solve_diffusion(
     if np.any(extinction <= 0):
         raise SSSInputError("Diffusion needs σs' + σa > 0 everywhere; the material has a tetrahedron with neither.")
     reflectance = diffuse_fresnel_reflectance(eta)
-    coefficient_a = (1.0 + reflectance) / (1.0 - reflectance)
+    coefficient_a = boundary_coefficient_a(eta)
     robin = boundary_mass(mesh, robin_faces) / (2.0 * coefficient_a)
     # The geometry of the element matrices is shared by all channels; only the coefficients change.
     grad, volume = _gradients(mesh)
@@ -406,7 +362,7 @@ def slab_fluence(
     z = np.asarray(depth, dtype=np.float64)
     diffusion = 1.0 / (3.0 * (sigma_s_prime + sigma_a))
     reflectance = diffuse_fresnel_reflectance(eta)
-    coefficient_a = (1.0 + reflectance) / (1.0 - reflectance)
+    coefficient_a = boundary_coefficient_a(eta)
     length = np.sqrt(diffusion / sigma_a)
     k = 2.0 * coefficient_a * diffusion / length
     # φ = c1 exp(−z/L) + c2 exp((z − d)/L), written so that neither exponential overflows.

@@ -11,21 +11,19 @@ from numpy.typing import NDArray
 
 from plugins.tet_diffusion.fem import (
     TetMesh,
-    boundary_coefficient_a,
-    fresnel_transmittance,
     lumped_boundary_area,
     radiant_exitance,
     sample_on_grid,
     solve_diffusion,
 )
 from plugins.tet_diffusion.mesher import TetSettings, tetrahedralize
+from sss_core.lit_samples import LitSamples, lit_samples
+from sss_core.optics import boundary_coefficient_a, check_eta, fresnel_transmittance
 from sss_core.plugins import MethodEstimate, ProgressCallback, checked_options
 from sss_core.radiance import sample_at_points
 
 if TYPE_CHECKING:
     from sss_core.camera import Camera
-    from sss_core.light import ShadowMap
-    from sss_core.mesh import Mesh
     from sss_core.pipeline import SceneResult
 
 #: Options :meth:`TetDiffusionMethod.estimate` accepts, with their defaults.
@@ -41,36 +39,14 @@ DEFAULT_OPTIONS: dict[str, Any] = {
 }
 
 
-def hit_power(mesh: Mesh, shadow_map: ShadowMap, light_kind: str, light_position: NDArray[np.float64],
-              rgb_intensity: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Lit shadow-map hits, their N·L and the power (W) each carries, ``(k, 3)``, ``(k,)``, ``(k, 3)``.
+def entering_power(scene: SceneResult, eta: float) -> tuple[LitSamples, NDArray[np.float64]]:
+    """The scene's lit samples and the power (W) each brings into the object, ``(k, 3)``: its flux times F_t(η, N·L).
 
-    A pixel of a directional light's orthographic map covers the same area
-    ``(2 r / n)²`` of the plane facing the light, so it carries
-    ``I · (2 r / n)²`` whatever the slope of the surface it lands on (the
-    ``N·L`` of ``E = I N·L`` is undone by the footprint ``1 / N·L``). A point
-    light's pixel covers the solid angle ``(2 tan(half) / n)² cos³θ`` and
-    carries ``I`` times that. ``r`` and ``half`` are the bounding sphere and
-    cone :func:`~sss_core.light.render_shadow_map` frames the object with.
+    The samples and their flux are the core's (:func:`sss_core.lit_samples.lit_samples`), read from the shadow
+    map's own frame, so this follows any change of the light's framing.
     """
-    lit = shadow_map.lit
-    points = shadow_map.position[lit].astype(np.float64)
-    n_dot_l = shadow_map.n_dot_l[lit].astype(np.float64)
-    n = shadow_map.data.shape[0]
-    lower, upper = mesh.bounds
-    centre = (lower + upper) / 2.0
-    radius = float(np.linalg.norm(mesh.vertices - centre, axis=1).max()) * 1.001
-    if light_kind == "directional":
-        measure = np.full(len(points), (2.0 * radius / n) ** 2)
-    else:
-        eye = np.asarray(light_position, dtype=np.float64)
-        to_centre = centre - eye
-        distance = float(np.linalg.norm(to_centre))
-        half = np.tan(np.arcsin(min(radius / distance, 1.0)))
-        rays = points - eye
-        cos_theta = rays @ (to_centre / distance) / np.linalg.norm(rays, axis=1)
-        measure = (2.0 * half / n) ** 2 * cos_theta**3
-    return points, n_dot_l, measure[:, None] * np.asarray(rgb_intensity, dtype=np.float64)[None, :]
+    samples = lit_samples(scene.shadow_map, scene.settings.light)
+    return samples, samples.flux * fresnel_transmittance(samples.cos_theta, eta)[:, None]
 
 
 def material_at_tets(scene: SceneResult, tet_mesh: TetMesh) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -138,7 +114,7 @@ class TetDiffusionMethod:
         """Radiant exitance per scene-mesh vertex and mean radiance φ/4π on the occupied voxels."""
         settings = {**DEFAULT_OPTIONS, **checked_options("tet-diffusion", options, DEFAULT_OPTIONS)}
         report = progress or (lambda fraction, message: None)
-        eta = float(settings["eta"])
+        eta = check_eta(settings["eta"], what="tet-diffusion option eta (the index of refraction)")
         coefficient_a = boundary_coefficient_a(eta)
         tet_settings = TetSettings(
             target_faces=int(settings["target_faces"]), edge_length_fac=float(settings["edge_length_fac"]),
@@ -162,10 +138,8 @@ class TetDiffusionMethod:
 
         report(0.66, "putting the shadow-map light on the boundary")
         start = time.perf_counter()
-        light = scene.settings.light
-        points, n_dot_l, power = hit_power(scene.mesh, scene.shadow_map, light.kind,
-                                           np.asarray(light.position, dtype=np.float64), light.rgb_intensity)
-        power = power * fresnel_transmittance(n_dot_l, eta)[:, None]
+        samples, power = entering_power(scene, eta)
+        points = samples.positions
         load = boundary_source(tet_mesh, points, power)
         boundary_faces = tet_mesh.boundary_faces()
         area = lumped_boundary_area(tet_mesh, boundary_faces)
@@ -203,7 +177,8 @@ class TetDiffusionMethod:
             "edge_length_mm": tet_settings.edge_length_fac * diagonal,
             "eta": eta,
             "boundary_A": coefficient_a,
-            "incident_power_w": power.sum(axis=0).tolist(),
+            "incident_power_w": samples.flux.sum(axis=0).tolist(),
+            "entering_power_w": power.sum(axis=0).tolist(),
             "lit_hits": int(len(points)),
             "exitance": "M = (phi/2 - q)/A per scene vertex (W mm^-2); volume is phi/(4 pi)",
         }

@@ -7,24 +7,17 @@ import pytest
 from scipy import integrate
 
 from plugins.dipole import DipoleMethod
-from plugins.dipole.method import surface_samples
-from plugins.dipole.model import (
-    boundary_factor,
-    diffuse_reflectance_profile,
-    dipole_exitance,
-    fresnel_transmittance,
-    total_diffuse_reflectance,
-)
+from plugins.dipole.model import diffuse_reflectance_profile, dipole_exitance, total_diffuse_reflectance
 from sss_core.camera import Camera
-from sss_core.data import load_sphere
 from sss_core.errors import SSSInputError
-from sss_core.light import Light, render_shadow_map
+from sss_core.light import Light
 from sss_core.material import PRESETS
+from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
 from sss_core.pipeline import Pipeline, SceneSettings
 
 
 @pytest.mark.parametrize("preset", ["marble", "skin1", "ketchup"])
-@pytest.mark.parametrize("A", [1.0, boundary_factor(1.3, index_matched=False)])
+@pytest.mark.parametrize("A", [1.0, boundary_coefficient_a(1.3)])
 def test_profile_integrates_to_the_closed_form_total_reflectance(preset, A):
     sigma_s = np.array(PRESETS[preset].sigma_s_prime)
     sigma_a = np.array(PRESETS[preset].sigma_a)
@@ -39,16 +32,6 @@ def test_profile_integrates_to_the_closed_form_total_reflectance(preset, A):
         # The profile peaks within z_v of the origin and decays as exp(-sigma_tr r): split the range there.
         numeric = sum(integrate.quad(ring, a, b, limit=400)[0] for a, b in [(0, 1), (1, 20), (20, 400), (400, np.inf)])
         assert numeric == pytest.approx(float(total_diffuse_reflectance(albedo[channel], A=A)), rel=1e-5)
-
-
-def test_boundary_factor_and_fresnel_limits():
-    assert boundary_factor(1.0, index_matched=True) == 1.0
-    assert boundary_factor(1.5, index_matched=False) > boundary_factor(1.3, index_matched=False) > 1.0
-    np.testing.assert_allclose(fresnel_transmittance(np.array([1.0, 0.0]), 1.0), [1.0, 0.0], atol=1e-12)
-    # Normal incidence: 1 - ((eta - 1) / (eta + 1))^2.
-    assert float(fresnel_transmittance(1.0, 1.3)) == pytest.approx(1 - (0.3 / 2.3) ** 2)
-    with pytest.raises(SSSInputError, match="eta"):
-        boundary_factor(0.5, index_matched=False)
 
 
 @pytest.mark.parametrize(("preset", "tolerance"), [("marble", 0.01), ("skin1", 0.03)])
@@ -69,17 +52,38 @@ def test_clustering_converges_to_the_sample_by_sample_sum(preset, tolerance):
     np.testing.assert_allclose(clustered, exact, rtol=tolerance)
 
 
-def test_shadow_map_samples_carry_the_flux_through_the_light_s_projected_area():
-    radius = 10.0
-    sphere = load_sphere(radius=radius, subdivisions=5)
-    directional = Light(direction=(0.3, -0.2, 1.0))
-    _, power, _ = surface_samples(render_shadow_map(sphere, directional, resolution=400), directional, sphere)
-    assert power.sum() == pytest.approx(np.pi * radius**2, rel=0.01)
-    distance = 40.0
-    point = Light(kind="point", position=(0.0, -distance, 0.0))
-    _, power, _ = surface_samples(render_shadow_map(sphere, point, resolution=400), point, sphere)
-    solid_angle = 2 * np.pi * (1 - np.sqrt(1 - (radius / distance) ** 2))
-    assert power.sum() == pytest.approx(solid_angle, rel=0.01)
+@pytest.mark.parametrize("map_side", [256, 700])
+def test_the_flux_the_dipole_receives_is_the_light_through_the_silhouette(map_side):
+    # A 20 mm cube lit along (0.3, -0.5, 0.8): its shadow covers s² (|dx| + |dy| + |dz|). The samples come from
+    # the core's lit_samples, which reads the footprint from the map's own frame; two map sizes, two footprints.
+    direction = np.array([0.3, -0.5, 0.8])
+    light = Light(direction=tuple(direction), intensity=2.0, colour=(1.0, 0.5, 0.25))
+    scene = Pipeline().update(SceneSettings(model="box", size_mm=20.0, resolution=8, material="skin1", light=light,
+                                            shadow_map_resolution=map_side))
+    expected = light.rgb_intensity * 400.0 * np.abs(direction / np.linalg.norm(direction)).sum()
+    pitch = 2.0 * scene.shadow_map.frame.scale / map_side
+    matched = DipoleMethod().estimate(scene).info
+    np.testing.assert_allclose(matched["incident_power_w"], expected, rtol=2.0 * pitch / 20.0)
+    np.testing.assert_allclose(matched["entering_power_w"], matched["incident_power_w"], rtol=1e-12)
+    dielectric = DipoleMethod().estimate(scene, options={"boundary": "dielectric"}).info
+    # Through a dielectric boundary only F_t(η, N·L) of it enters: between the normal and the most oblique face's.
+    ratio = np.array(dielectric["entering_power_w"]) / np.array(dielectric["incident_power_w"])
+    cosines = np.abs(direction / np.linalg.norm(direction))
+    assert np.all((fresnel_transmittance(cosines.min(), 1.3) < ratio) & (ratio < fresnel_transmittance(1.0, 1.3)))
+
+
+def test_eta_defaults_to_the_material_s_own_and_a_bad_eta_is_refused():
+    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=10.0, resolution=8, material="marble",
+                                            shadow_map_resolution=32))
+    assert DipoleMethod().estimate(scene, options={"boundary": "dielectric"}).info["boundary"] == "dielectric eta 1.5"
+    for bad in (-1.0, 0.0, float("nan"), 0.5, 3.5, "glass"):
+        with pytest.raises(SSSInputError, match="dipole option eta .* must be a number from 1 to 3; got"):
+            DipoleMethod().estimate(scene, options={"boundary": "dielectric", "eta": bad})
+    with pytest.raises(SSSInputError, match="dipole option eta"):
+        DipoleMethod().estimate(scene, options={"eta": -1.0})  # refused even where the boundary does not use it
+    custom = Pipeline().update(SceneSettings(model="sphere", size_mm=10.0, resolution=8, material="skin1,eta=1.44",
+                                             shadow_map_resolution=32))
+    assert DipoleMethod().estimate(custom, options={"boundary": "dielectric"}).info["boundary"] == "dielectric eta 1.44"
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +120,7 @@ def test_dielectric_boundary_applies_fresnel_and_the_reflection_parameter(slab_s
     centre = _top_centre(slab_scene)
     sigma_s, sigma_a = np.array(PRESETS["skin1"].sigma_s_prime), np.array(PRESETS["skin1"].sigma_a)
     albedo = sigma_s / (sigma_s + sigma_a)
-    A = boundary_factor(1.3, index_matched=False)
+    A = boundary_coefficient_a(1.3)
     transmit = float(fresnel_transmittance(1.0, 1.3))
     expected = total_diffuse_reflectance(albedo, A=A) / total_diffuse_reflectance(albedo) * transmit**2
     ratio = dielectric.vertex_radiance[centre] / matched.vertex_radiance[centre]

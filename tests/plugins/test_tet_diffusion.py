@@ -29,12 +29,13 @@ from plugins.tet_diffusion.fem import (
     structured_box,
 )
 from plugins.tet_diffusion.mesher import TetSettings, cache_key, tetrahedralize
-from plugins.tet_diffusion.method import boundary_source, hit_power, material_at_tets
+from plugins.tet_diffusion.method import boundary_source, entering_power, material_at_tets
 from sss_core.data import load_sphere
 from sss_core.errors import SSSInputError
 from sss_core.light import Light
 from sss_core.material import PRESETS
 from sss_core.mesh import scale_to_mm
+from sss_core.optics import diffuse_fresnel_reflectance, fresnel_transmittance
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import ComparisonMethod
 
@@ -79,7 +80,7 @@ def test_the_slab_error_falls_as_the_mesh_is_refined() -> None:
 def test_the_analytic_slab_satisfies_its_boundary_conditions() -> None:
     d, eta = THICKNESS, 1.4
     diffusion = 1.0 / (3.0 * (SIGMA_S_PRIME + SIGMA_A))
-    reflectance = fem.diffuse_fresnel_reflectance(eta)
+    reflectance = diffuse_fresnel_reflectance(eta)
     a = (1.0 + reflectance) / (1.0 - reflectance)
     step = 1e-6
     phi = lambda z: float(slab_fluence(z, thickness=d, sigma_s_prime=SIGMA_S_PRIME, sigma_a=SIGMA_A, eta=eta))  # noqa: E731
@@ -127,20 +128,43 @@ def sphere_scene() -> SceneResult:
 
 
 def test_the_shadow_map_pixels_carry_the_light_the_object_intercepts(sphere_scene: SceneResult) -> None:
-    light = sphere_scene.settings.light
-    _, _, power = hit_power(sphere_scene.mesh, sphere_scene.shadow_map, "directional", np.zeros(3), light.rgb_intensity)
+    _, power = entering_power(sphere_scene, 1.0)
     radius = np.linalg.norm(sphere_scene.mesh.vertices, axis=1).mean()
     assert power[:, 0].sum() == pytest.approx(math.pi * radius**2, rel=0.02)
+
+
+@pytest.mark.parametrize("map_side", [256, 700])
+def test_the_power_put_on_the_boundary_is_the_light_through_the_silhouette(map_side: int) -> None:
+    # A 20 mm cube lit along (0.3, -0.5, 0.8) shadows s² (|dx| + |dy| + |dz|) of the plane facing the light.
+    # The plugin takes its samples from the core (sss_core.lit_samples), which reads the pixel footprint from the
+    # map's own frame: two map sizes, two footprints, one total.
+    direction = np.array([0.3, -0.5, 0.8])
+    light = Light(direction=(0.3, -0.5, 0.8), intensity=2.0, colour=(1.0, 0.5, 0.25))
+    scene = Pipeline().update(SceneSettings(model="box", size_mm=20.0, resolution=8, light=light,
+                                            shadow_map_resolution=map_side))
+    samples, power = entering_power(scene, 1.0)
+    pitch = 2.0 * scene.shadow_map.frame.scale / map_side
+    expected = light.rgb_intensity * 400.0 * np.abs(direction / np.linalg.norm(direction)).sum()
+    np.testing.assert_allclose(power.sum(axis=0), expected, rtol=2.0 * pitch / 20.0)
+    _, through_glass = entering_power(scene, 1.4)
+    np.testing.assert_allclose(through_glass, power * fresnel_transmittance(samples.cos_theta, 1.4)[:, None])
 
 
 def test_a_point_light_delivers_intensity_times_solid_angle() -> None:
     light = Light(kind="point", position=(-40.0, 0.0, 0.0), intensity=2.0)
     scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20, resolution=16, shadow_map_resolution=128,
                                             light=light))
-    _, _, power = hit_power(scene.mesh, scene.shadow_map, "point", np.array(light.position), light.rgb_intensity)
+    _, power = entering_power(scene, 1.0)
     radius = np.linalg.norm(scene.mesh.vertices, axis=1).mean()
     solid_angle = 2 * math.pi * (1 - math.sqrt(1 - (radius / 40.0) ** 2))
     assert power[:, 0].sum() == pytest.approx(2.0 * solid_angle, rel=0.03)
+
+
+@pytest.mark.parametrize("eta", [0.5, -1.0, 0.0, float("nan"), 3.5, "glass"])
+def test_an_eta_outside_one_to_three_is_refused(sphere_scene: SceneResult, eta: object) -> None:
+    # eta = 0.5 once gave F_dr = -3.6 and a negative boundary factor A: a nonsense solve instead of a sentence.
+    with pytest.raises(SSSInputError, match="tet-diffusion option eta .* must be a number from 1 to 3; got"):
+        TetDiffusionMethod().estimate(sphere_scene, options={"eta": eta})
 
 
 @pytest.mark.slow
