@@ -55,7 +55,8 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     scene.add_argument("--model", default="bunny",
                        help="bunny, sphere, box, slab, torus, blobs, dragon, buddha, armadillo, or a mesh file")
     scene.add_argument("--resolution", type=int, default=128, help="voxels along the longest side (8-512)")
-    scene.add_argument("--material", default="marble", help="a preset (marble, skin1, ...) or layered:A+B / veined:A+B")
+    scene.add_argument("--material", default="marble", help="a preset (marble, skin1, ...) or layered:A+B / veined:A+B, "
+                       "then options such as ,eta=1.4 ,scale=4 (mm) ,seed=3")
     scene.add_argument("--coefficients", choices=COEFFICIENT_MODES, default="transport", help="edge attenuation: sigma_tr or sigma_t'")
     size = scene.add_mutually_exclusive_group()
     size.add_argument("--size-mm", type=float, default=50.0, help="longest bounding-box side in mm (default 50)")

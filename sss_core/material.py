@@ -186,6 +186,21 @@ class MaterialSpec:
             fields[field_name] = _number(key, value, text, whole=key == "seed")
         return MaterialSpec(**fields)
 
+    def with_presets(self, kind: str, primary: str, secondary: str | None = None) -> MaterialSpec:
+        """Another kind or presets, keeping this spec's scale, seed and an η that was given rather than defaulted.
+
+        Examples
+        --------
+        >>> from sss_core.material import MaterialSpec
+        >>> str(MaterialSpec.parse("veined,scale=4,eta=1.4").with_presets("layered", "skin1", "cream"))
+        'layered:skin1+cream,scale=4,eta=1.4'
+        >>> MaterialSpec.parse("marble").with_presets("preset", "skin1").eta  # marble's 1.5 was its default
+        1.3
+        """
+        given_eta = None if self.eta == PRESETS[self.primary].eta else self.eta
+        return MaterialSpec(kind, primary, self.secondary if secondary is None else secondary, self.scale_mm,
+                            self.seed, given_eta)
+
     @staticmethod
     def coerce(value: MaterialSpec | str) -> MaterialSpec:
         """A spec as it is, or one parsed from its text form."""

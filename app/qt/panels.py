@@ -105,8 +105,10 @@ class ScenePanel(QtWidgets.QWidget):
 
     def _set_material(self) -> None:
         primary, kind = self.preset.currentText(), self.mix.currentText()
-        text = primary if kind == "homogeneous" else f"{kind}:{primary}+{self.secondary.currentText()}"
-        self.state.update_settings(material=text)
+        # The spec, not a text rebuilt from the combos, so a mix's scale and seed and a given eta are kept.
+        spec = self.state.settings.material.with_presets("preset" if kind == "homogeneous" else kind, primary,
+                                                         self.secondary.currentText())
+        self.state.update_settings(material=spec)
 
     def _show(self, settings: SceneSettings) -> None:
         # A light drag changes the settings at every mouse move; only the light's fields change then.

@@ -61,7 +61,7 @@ def test_material_choice_re_solves_without_re_tracing(window):
     combo.activated.emit(index)
     settle(window)
     result = window.state.result
-    assert result.settings.material == "skin1"
+    assert str(result.settings.material) == "skin1"
     assert {"material", "kappa", "solve", "shade"} <= set(result.recomputed)
     assert not {"mesh", "grid", "shadow", "seeds"} & set(result.recomputed)
     inside = result.grid.occupancy
@@ -71,7 +71,7 @@ def test_material_choice_re_solves_without_re_tracing(window):
     window.scene_panel.mix.setCurrentText("veined")
     window.scene_panel.mix.activated.emit(window.scene_panel.mix.currentIndex())
     settle(window)
-    assert window.state.result.settings.material.startswith("veined:skin1+")
+    assert str(window.state.result.settings.material).startswith("veined:skin1+")
     assert not window.state.result.material.homogeneous
 
 
