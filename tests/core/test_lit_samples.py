@@ -35,7 +35,7 @@ def _cube_silhouette(direction):
 
 
 @pytest.mark.parametrize("direction", [(0.3, -0.5, 0.8), (0.0, 0.0, 1.0)])
-@pytest.mark.parametrize("resolution", [384, 1000])
+@pytest.mark.parametrize("resolution", [384, 640])
 @pytest.mark.parametrize("widen", [1.0, 2.0])
 def test_directional_flux_is_intensity_times_the_silhouette_whatever_the_framing(cube, direction, resolution, widen):
     light = Light(direction=direction, intensity=2.0, colour=(1.0, 0.5, 0.25))

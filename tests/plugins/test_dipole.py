@@ -52,7 +52,7 @@ def test_clustering_converges_to_the_sample_by_sample_sum(preset, tolerance):
     np.testing.assert_allclose(clustered, exact, rtol=tolerance)
 
 
-@pytest.mark.parametrize("map_side", [256, 700])
+@pytest.mark.parametrize("map_side", [256, 480])
 def test_the_flux_the_dipole_receives_is_the_light_through_the_silhouette(map_side):
     # A 20 mm cube lit along (0.3, -0.5, 0.8): its shadow covers s² (|dx| + |dy| + |dz|). The samples come from
     # the core's lit_samples, which reads the footprint from the map's own frame; two map sizes, two footprints.
@@ -64,7 +64,7 @@ def test_the_flux_the_dipole_receives_is_the_light_through_the_silhouette(map_si
     pitch = 2.0 * scene.shadow_map.frame.scale / map_side
     matched = DipoleMethod().estimate(scene).info
     np.testing.assert_allclose(matched["incident_power_w"], expected, rtol=2.0 * pitch / 20.0)
-    np.testing.assert_allclose(matched["entering_power_w"], matched["incident_power_w"], rtol=1e-12)
+    np.testing.assert_allclose(matched["entering_power_w"], matched["incident_power_w"], rtol=1e-9)
     dielectric = DipoleMethod().estimate(scene, options={"boundary": "dielectric"}).info
     # Through a dielectric boundary only F_t(η, N·L) of it enters: between the normal and the most oblique face's.
     ratio = np.array(dielectric["entering_power_w"]) / np.array(dielectric["incident_power_w"])

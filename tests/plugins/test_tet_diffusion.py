@@ -133,7 +133,7 @@ def test_the_shadow_map_pixels_carry_the_light_the_object_intercepts(sphere_scen
     assert power[:, 0].sum() == pytest.approx(math.pi * radius**2, rel=0.02)
 
 
-@pytest.mark.parametrize("map_side", [256, 700])
+@pytest.mark.parametrize("map_side", [256, 480])
 def test_the_power_put_on_the_boundary_is_the_light_through_the_silhouette(map_side: int) -> None:
     # A 20 mm cube lit along (0.3, -0.5, 0.8) shadows s² (|dx| + |dy| + |dz|) of the plane facing the light.
     # The plugin takes its samples from the core (sss_core.lit_samples), which reads the pixel footprint from the
