@@ -72,6 +72,17 @@ def homogeneous_coefficients(scene: SceneResult, policy: str) -> tuple[NDArray[n
     )
 
 
+def _number_option(value: Any, name: str, wanted: str, above: float | None) -> float:
+    """A finite number option, greater than ``above`` (or at least 0 when ``above`` is None), or one sentence."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = float("nan")
+    if isinstance(value, bool) or not np.isfinite(number) or (number <= above if above is not None else number < 0):
+        raise SSSInputError(f"The dipole option {name} must be {wanted}; got {value!r}.")
+    return number
+
+
 class DipoleMethod:
     """Jensen et al. 2001 dipole diffusion, integrated over the shadow map's lit samples per vertex."""
 
@@ -98,8 +109,8 @@ class DipoleMethod:
         eta = check_eta(values["eta"] if values.get("eta") is not None else scene.settings.material.eta,
                         what="dipole option eta (the index of refraction)")
         index_matched = boundary == "index-matched"
-        cluster_mm = float(values.get("cluster_mm", 1.0))
-        near_clusters = float(values.get("near_clusters", 3.0))
+        cluster_mm = _number_option(values.get("cluster_mm", 1.0), "cluster_mm", "a positive length in mm", 0.0)
+        near_clusters = _number_option(values.get("near_clusters", 3.0), "near_clusters", "a number from 0", None)
         sigma_s, sigma_a, source = homogeneous_coefficients(scene, policy)
         A = boundary_coefficient_a(1.0 if index_matched else eta)
         if progress is not None:

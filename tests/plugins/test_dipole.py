@@ -142,6 +142,22 @@ def test_heterogeneous_material_is_refused_unless_the_mean_is_asked_for():
         DipoleMethod().estimate(scene, options={"spp": 3})
 
 
+@pytest.mark.parametrize(
+    ("option", "value", "match"),
+    [
+        ("cluster_mm", "abc", "cluster_mm must be a positive length in mm; got 'abc'"),
+        ("cluster_mm", 0.0, "cluster_mm must be a positive length"),
+        ("cluster_mm", float("inf"), "cluster_mm must be a positive length"),
+        ("near_clusters", -1.0, "near_clusters must be a number from 0; got -1.0"),  # once squared into +1
+        ("near_clusters", "nan", "near_clusters must be a number from 0"),
+    ],
+)
+def test_bad_numeric_options_are_refused_with_one_sentence(option, value, match):
+    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=10.0, resolution=8, shadow_map_resolution=32))
+    with pytest.raises(SSSInputError, match=match):
+        DipoleMethod().estimate(scene, options={option: value})
+
+
 def test_point_light_lights_the_near_side_of_a_sphere():
     light = Light(kind="point", position=(-80.0, 0.0, 0.0))
     scene = Pipeline().update(
