@@ -56,7 +56,8 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     scene.add_argument("--model", default="bunny",
                        help="bunny, sphere, box, slab, torus, blobs, dragon, buddha, armadillo, or a mesh file")
     scene.add_argument("--resolution", type=int, default=128, help="voxels along the longest side (8-512)")
-    scene.add_argument("--material", default="marble", help="a preset (marble, skin1, ...) or layered:A+B / veined:A+B")
+    scene.add_argument("--material", default="marble", help="a preset (marble, skin1, ...) or layered:A+B / veined:A+B, "
+                       "then options such as ,eta=1.4 ,scale=4 (mm) ,seed=3")
     scene.add_argument("--coefficients", choices=COEFFICIENT_MODES, default="transport", help="edge attenuation: sigma_tr or sigma_t'")
     size = scene.add_mutually_exclusive_group()
     size.add_argument("--size-mm", type=float, default=50.0, help="longest bounding-box side in mm (default 50)")
@@ -91,12 +92,12 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
     from sss_core.material import MaterialSpec
     from sss_core.pipeline import SceneSettings
 
-    MaterialSpec.parse(args.material)  # refuse an unknown material before any heavy work
+    material = MaterialSpec.parse(args.material)  # the one parse, before any heavy work
     light = Light(kind=args.light, direction=args.light_dir, position=args.light_pos, intensity=args.intensity,
                   colour=args.light_colour)
     return SceneSettings(
         model=args.model, size_mm=args.size_mm if args.mm_per_unit is None else 50.0, mm_per_unit=args.mm_per_unit,
-        resolution=args.resolution, voxelize_method=args.voxelize, material=args.material,
+        resolution=args.resolution, voxelize_method=args.voxelize, material=material,
         coefficient_mode=args.coefficients, light=light, shadow_map_resolution=args.shadow_map,
         neighbourhood=args.neighbourhood,
     )
@@ -214,7 +215,7 @@ def _animate(args: argparse.Namespace) -> int:
         "fps": animation.fps,
         "resolution": settings.resolution,
         "voxel_size_mm": animation.rest_mesh.longest_side / settings.resolution,
-        "material": settings.material,
+        "material": str(settings.material),
         **figures,
         "render_ms": render_ms,
         "settings": settings.to_dict(),

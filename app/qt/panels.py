@@ -24,7 +24,7 @@ from app.state import (
     direction_from_angles,
 )
 from sss_core.data import BUILTIN_MODELS
-from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS, MaterialSpec
+from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS
 from sss_core.pipeline import SceneSettings
 from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
 
@@ -105,8 +105,10 @@ class ScenePanel(QtWidgets.QWidget):
 
     def _set_material(self) -> None:
         primary, kind = self.preset.currentText(), self.mix.currentText()
-        text = primary if kind == "homogeneous" else f"{kind}:{primary}+{self.secondary.currentText()}"
-        self.state.update_settings(material=text)
+        # The spec, not a text rebuilt from the combos, so a mix's scale and seed and a given eta are kept.
+        spec = self.state.settings.material.with_presets("preset" if kind == "homogeneous" else kind, primary,
+                                                         self.secondary.currentText())
+        self.state.update_settings(material=spec)
 
     def _show(self, settings: SceneSettings) -> None:
         # A light drag changes the settings at every mouse move; only the light's fields change then.
@@ -121,7 +123,7 @@ class ScenePanel(QtWidgets.QWidget):
             if self.model.findText(settings.model) < 0:
                 self.model.addItem(settings.model)  # a file path opened from the menu
             self.model.setCurrentText(settings.model)
-            spec = MaterialSpec.parse(settings.material)
+            spec = settings.material
             self.preset.setCurrentText(spec.primary)
             self.mix.setCurrentText("homogeneous" if spec.kind == "preset" else spec.kind)
             self.secondary.setCurrentText(spec.secondary)
