@@ -107,6 +107,36 @@ class Camera:
         origins = np.broadcast_to(np.asarray(self.position, float), directions.shape)
         return np.concatenate([origins, directions], axis=-1)
 
+    def project(self, points: NDArray[np.float64], width: int, height: int) -> tuple[
+            NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
+        """The pixel each point falls in: ``(row, col, depth, inside)`` for ``(n, 3)`` points.
+
+        The inverse of :meth:`rays` (a pixel's ray passes through the points
+        that project into it). ``depth`` is the distance along the view
+        direction; ``inside`` is true for points in front of the camera and
+        within the image.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sss_core.camera import Camera
+        >>> camera = Camera(position=(0, -100, 0))
+        >>> row, col, depth, inside = camera.project(np.array([[0.0, 0.0, 0.0]]), 5, 3)
+        >>> int(row[0]), int(col[0]), float(depth[0]), bool(inside[0])
+        (1, 2, 100.0, True)
+        """
+        forward, right, up = self.frame()
+        offset = np.asarray(points, float) - np.asarray(self.position, float)
+        depth = offset @ forward
+        tan_half = np.tan(np.radians(self.view_angle) / 2.0)
+        safe_depth = np.where(depth > 1e-9, depth, 1.0)
+        x = (offset @ right) / safe_depth / (tan_half * width / height)
+        y = (offset @ up) / safe_depth / tan_half
+        col = np.floor(np.clip((x + 1.0) / 2.0 * width, -1.0, width)).astype(np.int64)
+        row = np.floor(np.clip((1.0 - y) / 2.0 * height, -1.0, height)).astype(np.int64)
+        inside = (depth > 1e-9) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
+        return row, col, depth, inside
+
 
 def _vector(value: object, what: str) -> tuple[float, float, float]:
     if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:

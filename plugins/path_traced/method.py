@@ -367,17 +367,9 @@ def project_to_vertices(
     from sss_core.voxelize import _raycasting_scene
 
     height, width = image.shape[:2]
-    forward, right, up = camera.frame()
+    row, col, _, inside = camera.project(mesh.vertices, width, height)
     eye = np.asarray(camera.position, float)
     offset = mesh.vertices - eye
-    depth = offset @ forward
-    tan_half = np.tan(np.radians(camera.view_angle) / 2.0)
-    safe_depth = np.where(depth > 1e-9, depth, 1.0)
-    x = (offset @ right) / safe_depth / (tan_half * width / height)
-    y = (offset @ up) / safe_depth / tan_half
-    col = np.floor(np.clip((x + 1.0) / 2.0 * width, -1.0, width)).astype(np.int64)
-    row = np.floor(np.clip((1.0 - y) / 2.0 * height, -1.0, height)).astype(np.int64)
-    inside = (depth > 0) & (col >= 0) & (col < width) & (row >= 0) & (row < height)
     distance = np.linalg.norm(offset, axis=1)
     directions = offset / np.maximum(distance, 1e-12)[:, None]
     rays = np.concatenate([np.broadcast_to(eye, offset.shape), directions], axis=1).astype(np.float32)

@@ -41,3 +41,16 @@ def test_framing_holds_the_bounding_sphere_and_refuses_a_bad_zoom():
     for zoom in (-1.0, 0.0, float("nan")):
         with pytest.raises(SSSInputError, match="zoom must be a positive number"):
             framing(lower, upper, zoom=zoom)
+
+
+def test_project_is_the_inverse_of_rays():
+    camera = Camera((10.0, -80.0, 15.0), (1.0, 2.0, 3.0), (0.0, 0.0, 1.0), 35.0)
+    width, height = 7, 5
+    rays = camera.rays(width, height)
+    points = rays[..., :3] + 42.0 * rays[..., 3:]  # a point on every pixel's central ray
+    row, col, depth, inside = camera.project(points.reshape(-1, 3), width, height)
+    rows, cols = np.mgrid[0:height, 0:width]
+    assert inside.all() and np.all(depth > 0)
+    assert np.array_equal(row, rows.ravel()) and np.array_equal(col, cols.ravel())
+    behind = camera.project(np.array([camera.position]) * 2.0 - np.array([camera.focal_point]), width, height)[3]
+    assert not behind[0]
