@@ -18,8 +18,10 @@ import pyvista as pv
 from numpy.typing import NDArray
 
 from app.render import layers
-from app.render.scene import BACKGROUND
+from app.render.style import BACKGROUND
+from app.render.view_camera import initial_camera, put_camera
 from app.state import AppState
+from sss_core.camera import Camera
 from sss_core.radiance import tone_map
 
 TEXT_COLOUR = "white"
@@ -172,29 +174,20 @@ class ComparisonRenderer:
 
     # -- camera --------------------------------------------------------------------------------------------------
     def reset_camera(self) -> None:
-        """Frame the object as the main view does first (front-left, a little above); both subplots share it."""
+        """Frame the object as the main view does first (:func:`app.render.view_camera.initial_camera`)."""
         comparison = self.comparison.comparison
         if comparison is None:
             return
         lower, upper = comparison.scene.mesh.bounds
-        centre = (lower + upper) / 2.0
-        radius = float(np.linalg.norm(upper - lower)) / 2.0
-        direction = np.array([-0.25, -1.0, 0.22])
-        direction /= np.linalg.norm(direction)
-        self.plotter.camera_position = [tuple(centre + radius / np.sin(np.radians(15.0)) * direction),
-                                        tuple(centre), (0.0, 0.0, 1.0)]
-        self.plotter.camera.view_angle = 30.0
-        self.plotter.reset_camera_clipping_range()
+        put_camera(self.plotter, initial_camera(lower, upper))
         self._camera_set = True
 
-    def apply_camera(self, camera: dict[str, Any] | None) -> None:
-        """Take a camera from :meth:`app.render.scene.SceneRenderer.camera_dict` (the main view's, at first)."""
-        if not camera:
+    def apply_camera(self, camera: Camera | None) -> None:
+        """Take a camera (the main view's :meth:`app.render.scene.SceneRenderer.camera`, at first); both subplots
+        share it."""
+        if camera is None:
             return
-        self.plotter.camera_position = [tuple(camera["position"]), tuple(camera["focal_point"]),
-                                        tuple(camera["view_up"])]
-        self.plotter.camera.view_angle = float(camera.get("view_angle", 30.0))
-        self.plotter.reset_camera_clipping_range()
+        put_camera(self.plotter, camera)
         self._camera_set = True
         self.plotter.render()
 

@@ -6,6 +6,8 @@ import os
 from pathlib import Path
 
 from app.state import AppState
+from sss_core.atomic import write_with
+from sss_core.camera import Camera
 from sss_core.pipeline import SceneResult
 
 WINDOW_SIZE = (1024, 768)
@@ -13,13 +15,15 @@ WINDOW_SIZE = (1024, 768)
 
 def render_scene_png(
     result: SceneResult, path: str | os.PathLike[str], *, exposure: float = 0.0, reflection: float = 0.0,
-    window_size: tuple[int, int] = WINDOW_SIZE,
+    window_size: tuple[int, int] = WINDOW_SIZE, camera: Camera | None = None,
 ) -> Path:
     """Draw the result exactly as the explorer's 3D view does (same render layer and camera) into ``path``.
 
     An offscreen PyVista plotter (VTK picks EGL or OSMesa where there is no
     display) drives :class:`app.render.scene.SceneRenderer` without its
-    interactive widgets, so the headless picture matches the window.
+    interactive widgets, so the headless picture matches the window. ``camera``
+    (a session's, say) replaces the view's first framing. The PNG is written
+    atomically: a failure leaves any earlier file at ``path`` as it was.
     """
     import pyvista as pv
 
@@ -31,9 +35,10 @@ def render_scene_png(
     state.view.reflection = reflection
     plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
     try:
-        SceneRenderer(plotter, state, interactive=False)
+        renderer = SceneRenderer(plotter, state, interactive=False)
         state.result = result
-        plotter.screenshot(str(path))
+        renderer.apply_camera(camera)
+        write_with(path, lambda temporary: plotter.screenshot(str(temporary)))
     finally:
         plotter.close()
     return path

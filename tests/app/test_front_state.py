@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from app.state import FRONT_PLAY_S, AppState
+from app.state.session import session_data
 from sss_core.pipeline import Pipeline, SceneSettings
 
 
@@ -78,7 +79,8 @@ def test_front_is_not_saved_in_sessions(results):
     state = AppState(big.settings)
     state.accept(big)
     state.front.enabled = True
-    assert "front" not in state.session()["view"] and "enabled" not in state.session()["view"]
+    view = session_data(state, None)["view"]
+    assert "front" not in view and "enabled" not in view and "depth" not in view
 
 
 @pytest.mark.parametrize("subsample", [1, 2])

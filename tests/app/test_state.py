@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
 from app.state import (
+    SEE_THROUGH_OPACITY,
     AppState,
     angles_from_direction,
     default_settings,
@@ -66,34 +65,20 @@ def test_bad_light_value_is_reported_not_raised():
     assert errors and "intensity" in errors[0]
 
 
-def test_session_round_trip_is_json(tmp_path):
-    state = AppState(default_settings(48))
-    state.update_settings(material="veined:marble+ketchup")
-    state.update_light(direction=direction_from_angles(10.0, 60.0), colour=(1.0, 0.5, 0.25))
-    state.view.exposure = 1.25
-    state.view.slice_position = (0.2, 0.4, 0.6)
-    camera = {"position": [1.0, 2.0, 3.0], "focal_point": [0.0, 0.0, 0.0], "view_up": [0.0, 0.0, 1.0], "view_angle": 30.0}
-    text = json.dumps(state.session(camera))
-    other = AppState()
-    assert other.apply_session(json.loads(text)) == camera
-    assert other.settings == state.settings
-    assert other.view.exposure == 1.25 and other.view.slice_position == (0.2, 0.4, 0.6)
-
-
-@pytest.mark.parametrize(
-    "data, match",
-    [
-        ({"format": "something-else"}, "not an SSS Explorer session"),
-        ({"format": "sss-explorer-session", "settings": {"colour": 1}}, "Unknown scene settings"),
-        ({"format": "sss-explorer-session", "settings": {}, "view": {"zoom": 2}}, "Unknown view settings"),
-    ],
-)
-def test_bad_session_is_refused_and_changes_nothing(data, match):
+def test_slices_make_the_surface_see_through_and_hiding_them_makes_it_opaque_again():
     state = AppState()
-    before = state.settings
-    with pytest.raises(SSSInputError, match=match):
-        state.apply_session(data)
-    assert state.settings == before
+    state.view.show_slices = True
+    assert state.view.surface_opacity == SEE_THROUGH_OPACITY
+    state.front.enabled = True
+    state.view.show_slices = False
+    assert state.view.surface_opacity == SEE_THROUGH_OPACITY  # the front still lies inside
+    state.front.enabled = False
+    assert state.view.surface_opacity == 1.0
+    # An opacity the person chose stays when the slices go.
+    state.view.show_slices = True
+    state.view.surface_opacity = 0.6
+    state.view.show_slices = False
+    assert state.view.surface_opacity == 0.6
 
 
 def test_reject_goes_back_to_what_was_asked_for_not_to_a_reduced_variant():

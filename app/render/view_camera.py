@@ -1,0 +1,61 @@
+"""The views' camera as a :class:`sss_core.camera.Camera`: read from a plotter, put on one, and the first framing.
+
+Every 3D view of the app (the main view, the side-by-side comparison, the
+offscreen picture) frames an object with :func:`initial_camera`, which is
+:func:`sss_core.camera.framing` seen from the front-left, a little above.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.camera import Camera, framing
+
+#: The first view looks from -y, a little to the left (-x) and above, along this direction from the object, z up
+#: (the stored test images were made with it).
+VIEW_FROM = (-0.25, -1.0, 0.22)
+VIEW_AZIMUTH = math.degrees(math.atan2(VIEW_FROM[0], -VIEW_FROM[1]))
+VIEW_ELEVATION = math.degrees(math.asin(VIEW_FROM[2] / math.hypot(*VIEW_FROM)))
+VIEW_ANGLE = 30.0
+#: A little closer than the view cone that just holds the bounding sphere: the object fills the view.
+VIEW_ZOOM = 1.0 / 0.95
+
+
+def initial_camera(lower: NDArray[np.floating], upper: NDArray[np.floating]) -> Camera:
+    """The camera a view opens with on the box ``lower``–``upper`` (mm).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from app.render.view_camera import initial_camera
+    >>> camera = initial_camera(np.full(3, -1.0), np.full(3, 1.0))
+    >>> camera.focal_point, camera.position[1] < 0 < camera.position[2]
+    ((0.0, 0.0, 0.0), True)
+    """
+    return framing(np.asarray(lower, float), np.asarray(upper, float), azimuth=VIEW_AZIMUTH,
+                   elevation=VIEW_ELEVATION, view_angle=VIEW_ANGLE, zoom=VIEW_ZOOM)
+
+
+def camera_of(plotter: Any) -> Camera:
+    """The plotter's (active renderer's) camera."""
+    camera = plotter.camera
+    return Camera(tuple(float(v) for v in camera.position), tuple(float(v) for v in camera.focal_point),
+                  tuple(float(v) for v in camera.up), float(camera.view_angle))
+
+
+def put_camera(plotter: Any, camera: Camera) -> None:
+    """Set the plotter's camera (position, focal point, up, view angle) and fit its clipping range."""
+    plotter.camera_position = [camera.position, camera.focal_point, camera.view_up]
+    plotter.camera.view_angle = float(camera.view_angle)
+    plotter.reset_camera_clipping_range()
+
+
+def viewport_aspect(plotter: Any) -> float:
+    """Width over height of the plotter's active renderer, in pixels (1 before it has a size)."""
+    renderer = plotter.renderer
+    width, height = renderer.GetSize()
+    return float(width) / float(height) if width > 0 and height > 0 else 1.0

@@ -1,0 +1,110 @@
+"""The picked light path (polyline, picked voxel, seed) and the right-click that picks it.
+
+A right-click (or the P key) casts a ray through the pixel. While the surface
+is see-through over slices, the slices come first: a click means the slice
+behind the surface. Where no slice lies behind, the surface point is picked
+(the nearest occupied voxel to it); where the ray meets nothing, the status
+line says why nothing was picked.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pyvista as pv
+import vtk
+
+from app.render import layers
+from app.render.style import PATH_COLOUR, SEED_COLOUR
+from app.state import AppState, LightPath
+
+#: The status line when a right-click meets nothing to pick.
+NOTHING_PICKED = "Nothing picked: right-click on the object (or on a slice) to trace its light path."
+#: The picker's tolerance, as a fraction of the window's diagonal.
+PICK_TOLERANCE = 0.005
+
+
+class PathVisual:
+    """The three actors of the picked path, made once and given new points at every result."""
+
+    NAMES = ("path", "path-start", "path-seed")
+
+    def __init__(self, plotter: Any, state: AppState) -> None:
+        self.plotter = plotter
+        self.state = state
+
+    def update(self, path: LightPath | None) -> None:
+        if path is None:
+            for name in self.NAMES:
+                self.plotter.remove_actor(name, render=False)
+            return
+        datasets = (layers.path_polyline(path.points), pv.PolyData(path.points[:1]), pv.PolyData(path.points[-1:]))
+        if all(name in self.plotter.actors for name in self.NAMES):
+            for name, data in zip(self.NAMES, datasets, strict=True):
+                self.plotter.actors[name].mapper.dataset = data
+            return
+        self.plotter.add_mesh(
+            datasets[0], color=PATH_COLOUR, line_width=5, render_lines_as_tubes=True,
+            name="path", render=False, reset_camera=False, pickable=False, lighting=False, point_size=10,
+        )
+        self.plotter.add_mesh(
+            datasets[1], color=(1.0, 1.0, 1.0), point_size=14, render_points_as_spheres=True,
+            name="path-start", render=False, reset_camera=False, pickable=False,
+        )
+        self.plotter.add_mesh(
+            datasets[2], color=SEED_COLOUR, point_size=16, render_points_as_spheres=True,
+            name="path-seed", render=False, reset_camera=False, pickable=False,
+        )
+
+
+class Picker:
+    """Turns a click at a display position into a picked point in the state (or a status line saying why not).
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter
+    state : AppState
+    slices : callable
+        The slice actors shown now.
+    surface : callable
+        The surface actor (or None) and whether it is see-through over slices now.
+    """
+
+    def __init__(self, plotter: Any, state: AppState, slices: Any, surface: Any) -> None:
+        self.plotter = plotter
+        self.state = state
+        self._slices = slices
+        self._surface = surface
+        self._picker = vtk.vtkCellPicker()
+        self._picker.SetTolerance(PICK_TOLERANCE)
+
+    def _cast(self, x: float, y: float, actors: list[Any]) -> np.ndarray | None:
+        """The nearest point of ``actors`` under display position (x, y), or None."""
+        actors = [actor for actor in actors if actor is not None and actor.GetVisibility()]
+        if not actors:
+            return None
+        picker = self._picker
+        picker.InitializePickList()
+        for actor in actors:
+            picker.AddPickList(actor)
+        picker.PickFromListOn()
+        if not picker.Pick(x, y, 0, self.plotter.renderer) or picker.GetActor() is None:
+            return None
+        return np.array(picker.GetPickPosition(), dtype=np.float64)
+
+    def pick_at(self, x: float, y: float) -> bool:
+        """Pick what lies under display position (x, y); True when a point was picked."""
+        if self.state.result is None:
+            return False
+        surface, see_through = self._surface()
+        slices = self._slices()
+        # Slices before a see-through surface (a click means the slice behind it), the surface where none lies.
+        candidates = [slices, [surface]] if see_through else [[surface, *slices]]
+        for actors in candidates:
+            point = self._cast(x, y, actors)
+            if point is not None:
+                self.state.pick_point(point)
+                return True
+        self.state.status_changed.emit(NOTHING_PICKED)
+        return False

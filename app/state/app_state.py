@@ -1,0 +1,273 @@
+"""The whole state of the explorer: scene settings in, the latest result out, the view, the pick and the front.
+
+This is the model tier (like napari's ``components``): plain Python with
+psygnal signals, no Qt and no VTK. Widgets set fields; the render layer and
+the engine listen. Every field is a value with a meaningful ``==`` so that
+setting an unchanged value emits nothing.
+
+Examples
+--------
+>>> from app.state import AppState
+>>> state = AppState()
+>>> seen = []
+>>> _ = state.view.events.exposure.connect(seen.append)
+>>> state.view.exposure = 1.5
+>>> state.view.exposure = 1.5
+>>> seen
+[1.5]
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from psygnal import Signal
+
+from app.state.comparison import ComparisonState
+from app.state.front import FRONT_PLAY_S, FrontSettings, finite_max
+from app.state.light_angles import direction_from_angles
+from app.state.light_path import LightPath, light_path, nearest_occupied_voxel
+from app.state.view import SEE_THROUGH_OPACITY, ViewState
+from sss_core.errors import SSSInputError
+from sss_core.light import Light
+from sss_core.pipeline import SceneResult, SceneSettings
+
+
+class AppState:
+    """The whole state: scene settings in, latest result out, plus the view.
+
+    Attribute writes go through properties so that every change is one signal.
+    ``settings`` and ``result`` are set from the GUI thread only (the engine's
+    results are handed over by the Qt bridge).
+    """
+
+    settings_changed = Signal(object)
+    result_changed = Signal(object)
+    picked_changed = Signal(object)
+    path_changed = Signal(object)
+    busy_changed = Signal(bool)
+    #: True while the person drags the light handle; the engine bridge favours speed then.
+    dragging_changed = Signal(bool)
+    error = Signal(str)
+    #: A human-readable line for the status bar (fps and stage timings).
+    status_changed = Signal(str)
+
+    def __init__(self, settings: SceneSettings | None = None) -> None:
+        self._settings = settings if settings is not None else default_settings()
+        self._result: SceneResult | None = None
+        self._picked_voxel: int | None = None
+        self._path: LightPath | None = None
+        self._busy = False
+        self.view = ViewState()
+        #: The comparison with other methods (its own settings, result and progress).
+        self.comparison = ComparisonState()
+        self.view.events.path_channel.connect(lambda _: self._retrace())
+        #: The shortest-path front (a threshold on the slice channel's D, and Play).
+        self.front = FrontSettings()
+        self._front_limit_of: tuple[SceneResult, int] | None = None
+        self._front_limit = 0.0
+        self.front.events.playing.connect(self._on_front_playing)
+        self.front.events.enabled.connect(self._on_front_enabled)
+        self.view.events.slice_channel.connect(lambda _: self.clamp_front())
+        self._dragging = False
+        #: The settings of the newest result as they were asked for (before any drag-time reduction).
+        self._good_settings: SceneSettings | None = None
+        self.view.events.show_slices.connect(self._see_through)
+        self.front.events.enabled.connect(self._see_through)
+
+    # -- scene settings ------------------------------------------------------------------------------------------
+    @property
+    def settings(self) -> SceneSettings:
+        return self._settings
+
+    @settings.setter
+    def settings(self, value: SceneSettings) -> None:
+        if value != self._settings:
+            self._settings = value
+            self.settings_changed.emit(value)
+
+    def update_settings(self, **changes: Any) -> None:
+        """Replace some settings (``resolution=64``); an automatic shadow map follows the grid by itself."""
+        self.settings = replace(self._settings, **changes)
+
+    def update_light(self, **changes: Any) -> None:
+        """Replace some fields of the light (``direction=(0, 0, 1)``, ``intensity=2``)."""
+        try:
+            light = replace(self._settings.light, **changes)
+        except SSSInputError as err:
+            self.error.emit(str(err))
+            return
+        self.settings = replace(self._settings, light=light)
+
+    # -- results -------------------------------------------------------------------------------------------------
+    @property
+    def result(self) -> SceneResult | None:
+        return self._result
+
+    @result.setter
+    def result(self, value: SceneResult | None) -> None:
+        if value is self._result:
+            return
+        old = self._result
+        self._result = value
+        if value is not None and old is not None and value.grid is not old.grid:
+            self._picked_voxel = None  # a new grid has other voxels
+        self.result_changed.emit(value)
+        self._retrace()
+        self.clamp_front()  # keep t where it was, within the new result's range
+
+    def accept(self, result: SceneResult, requested: SceneSettings | None = None) -> None:
+        """Take a new result; ``requested`` is what was asked for when the engine computed a reduced variant."""
+        self._good_settings = requested if requested is not None else result.settings
+        self.result = result
+
+    def reject(self, message: str) -> None:
+        """The core refused the requested settings: say why and go back to the last good ones."""
+        good = self._good_settings or (self._result.settings if self._result is not None else None)
+        if good is not None and good != self._settings:
+            self._settings = good
+            self.settings_changed.emit(good)
+        self.error.emit(message)
+
+    @property
+    def dragging(self) -> bool:
+        return self._dragging
+
+    @dragging.setter
+    def dragging(self, value: bool) -> None:
+        if bool(value) != self._dragging:
+            self._dragging = bool(value)
+            self.dragging_changed.emit(self._dragging)
+
+    @property
+    def busy(self) -> bool:
+        return self._busy
+
+    @busy.setter
+    def busy(self, value: bool) -> None:
+        if value != self._busy:
+            self._busy = value
+            self.busy_changed.emit(value)
+
+    # -- light-path explorer -------------------------------------------------------------------------------------
+    @property
+    def picked_voxel(self) -> int | None:
+        return self._picked_voxel
+
+    def pick_point(self, point: tuple[float, float, float] | NDArray[np.floating] | None) -> None:
+        """Pick the occupied voxel nearest to a point in mm (None clears the pick)."""
+        if point is None or self._result is None:
+            self._picked_voxel = None
+        else:
+            self._picked_voxel = nearest_occupied_voxel(self._result.grid, point)
+        self.picked_changed.emit(self._picked_voxel)
+        self._retrace()
+
+    @property
+    def path(self) -> LightPath | None:
+        """The light path of the picked voxel in the current result, for the chosen channel."""
+        return self._path
+
+    def _retrace(self) -> None:
+        new = None
+        if self._picked_voxel is not None and self._result is not None:
+            new = light_path(self._result, self._picked_voxel, self.view.path_channel)
+        if new is None and self._path is None:
+            return
+        self._path = new
+        self.path_changed.emit(new)
+
+    # -- shortest-path front -------------------------------------------------------------------------------------
+    @property
+    def front_channel(self) -> int:
+        """The channel the front follows: the slice channel."""
+        return int(self.view.slice_channel)
+
+    def front_depth_field(self) -> NDArray[np.float64] | None:
+        """D ``(nx, ny, nz)`` of the front's channel in the current result (a view; inf where unreached), or None."""
+        if self._result is None:
+            return None
+        return self._result.paths.depth_by_channel[self.front_channel]
+
+    def front_limit(self) -> float:
+        """The largest finite D of the front's channel in the current result (0 without one): t's upper end."""
+        if self._result is None:
+            return 0.0
+        cached = self._front_limit_of
+        if cached is None or cached[0] is not self._result or cached[1] != self.front_channel:
+            depth = self.front_depth_field()
+            assert depth is not None
+            self._front_limit = finite_max(depth[self._result.grid.occupancy])
+            self._front_limit_of = (self._result, self.front_channel)
+        return self._front_limit
+
+    def front_fraction(self, depth: float | None = None) -> float:
+        """The fraction of occupied voxels the front has reached, ``mean(D[occupied] <= t)`` (0 without a result)."""
+        field = self.front_depth_field()
+        if field is None or self._result is None:
+            return 0.0
+        t = self.front.depth if depth is None else float(depth)
+        reached = field[self._result.grid.occupancy]
+        return float(np.count_nonzero(reached <= t)) / max(reached.size, 1)
+
+    def clamp_front(self) -> None:
+        """Keep t within ``[0, front_limit()]`` (after a new result or another channel)."""
+        if self._result is None or self.front.depth == 0.0:
+            return  # t = 0 is in every range; finding the largest D costs a pass over the grid at every result
+        t = min(max(float(self.front.depth), 0.0), self.front_limit())
+        if t != self.front.depth:
+            self.front.depth = t
+
+    def advance_front(self, seconds: float, duration_s: float = FRONT_PLAY_S) -> None:
+        """Move t on by ``seconds`` of a Play that sweeps 0 to the largest D in ``duration_s``; stops at the end."""
+        if not self.front.playing:
+            return
+        limit = self.front_limit()
+        t = min(self.front.depth + limit * max(float(seconds), 0.0) / duration_s, limit)
+        self.front.depth = t
+        if t >= limit:
+            self.front.playing = False
+
+    def _on_front_playing(self, playing: bool) -> None:
+        if not playing:
+            return
+        if not self.front.enabled:
+            self.front.enabled = True
+        if self.front.depth >= self.front_limit():
+            self.front.depth = 0.0  # Play at the end starts again from the seeds
+
+    def _on_front_enabled(self, enabled: bool) -> None:
+        if not enabled and self.front.playing:
+            self.front.playing = False
+
+    # -- the surface over what lies inside it ------------------------------------------------------------------
+    def _see_through(self, *_: Any) -> None:
+        """Slices and the front lie inside the object: the surface turns see-through while one shows, opaque after.
+
+        An opaque surface becomes :data:`~app.state.view.SEE_THROUGH_OPACITY` when slices or the front appear, and
+        that opacity becomes 1 again when neither shows; an opacity the person chose otherwise stays as it is.
+        """
+        inside = self.view.show_slices or self.front.enabled
+        if inside and self.view.surface_opacity >= 1.0:
+            self.view.surface_opacity = SEE_THROUGH_OPACITY
+        elif not inside and self.view.surface_opacity == SEE_THROUGH_OPACITY:
+            self.view.surface_opacity = 1.0
+
+
+def default_settings(resolution: int = 64) -> SceneSettings:
+    """The scene the explorer opens on: the marble bunny, lit from behind and a little above.
+
+    The default camera looks along +y (from -y), so a light at azimuth 75°,
+    elevation 25° sits behind the bunny: its thin ears glow and its thick body
+    stays darker, the look of translucency.
+    """
+    return SceneSettings(
+        model="bunny",
+        resolution=resolution,
+        light=Light(direction=direction_from_angles(75.0, 25.0)),
+    )
+
+

@@ -1,0 +1,249 @@
+"""Session files: the scene settings, the view and the camera, as readable JSON.
+
+A session is read and checked whole (:func:`read_session`, :func:`parse_session`)
+before any of it is applied (:func:`apply_session`): a file that is missing, a
+folder, not UTF-8, not JSON, or wrong anywhere (a light given as a list, a
+camera without a focal point, an exposure as text, a slice channel of 7, an
+unknown key, a resolution out of range, a material that does not parse) is one
+sentence (:class:`~sss_core.errors.SSSInputError`) and the state stays as it
+was. Saving (:func:`write_session`) goes through :mod:`sss_core.atomic`, so a
+failed save leaves the old file as it was.
+
+Examples
+--------
+>>> import json
+>>> from app.state import AppState
+>>> from app.state.session import parse_session, session_data
+>>> state = AppState()
+>>> data = json.loads(json.dumps(session_data(state, None)))
+>>> parse_session(data).settings == state.settings
+True
+>>> parse_session({**data, "view": {"exposure": "bright"}})
+Traceback (most recent call last):
+...
+sss_core.errors.SSSInputError: The view's exposure must be a number from -20 to 40; got 'bright'.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from app.state.app_state import AppState
+from app.state.view import validate_view, view_values
+from sss_core.atomic import write_text
+from sss_core.camera import Camera
+from sss_core.data import BUILTIN_MODELS, LARGE_MODELS
+from sss_core.errors import SSSInputError
+from sss_core.light import Light
+from sss_core.material import CoefficientMode, MaterialSpec
+from sss_core.pipeline import SceneSettings
+from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION, VoxelizeMethod
+
+SESSION_FORMAT = "sss-explorer-session"
+SESSION_VERSION = 1
+SESSION_KEYS = ("format", "version", "settings", "view", "camera")
+#: Session files are small (a few kB); anything much larger is not one, and is not read into memory.
+MAX_SESSION_BYTES = 1 << 20
+#: Shadow-map pixels per side a session may ask for.
+SHADOW_MAP_RANGE = (16, 8192)
+
+
+@dataclass(frozen=True)
+class Session:
+    """A checked session: everything in it is valid and ready to apply.
+
+    Parameters
+    ----------
+    settings : SceneSettings
+    view : dict
+        View values (some or all of :class:`~app.state.view.ViewState`'s fields), already checked.
+    camera : Camera or None
+    """
+
+    settings: SceneSettings
+    view: dict[str, Any] = field(default_factory=dict)
+    camera: Camera | None = None
+
+
+def session_data(state: AppState, camera: Camera | None) -> dict[str, Any]:
+    """A JSON-ready description of the session: scene settings, view and camera."""
+    return {
+        "format": SESSION_FORMAT,
+        "version": SESSION_VERSION,
+        "settings": state.settings.to_dict() | {"material": str(state.settings.material)},
+        "view": view_values(state.view),
+        "camera": None if camera is None else camera.to_dict(),
+    }
+
+
+def write_session(path: str | os.PathLike[str], state: AppState, camera: Camera | None) -> Path:
+    """Save the session atomically: a failure is one sentence and leaves any earlier file at ``path`` as it was."""
+    return write_text(path, json.dumps(session_data(state, camera), indent=2) + "\n")
+
+
+def read_session(path: str | os.PathLike[str]) -> Session:
+    """Read and check a session file; every problem is one sentence naming the file. Nothing is applied here."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise SSSInputError(f"'{path}' is a folder, not a session file; choose a .json file saved by the explorer.")
+        if not path.exists():
+            raise SSSInputError(f"The session file '{path}' does not exist; check the name or save a session first.")
+        if path.stat().st_size > MAX_SESSION_BYTES:
+            raise SSSInputError(f"'{path}' is too large to be a session file (over {MAX_SESSION_BYTES >> 20} MB).")
+        raw = path.read_bytes()
+    except OSError as error:
+        raise SSSInputError(f"The session file '{path}' could not be read ({error.strerror or error}).") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise SSSInputError(f"The session file '{path}' could not be read: it is not UTF-8 text (byte "
+                            f"{error.start}); choose a .json file saved by the explorer.") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise SSSInputError(f"The session file '{path}' could not be read: it is not JSON ({error.msg} at line "
+                            f"{error.lineno}, column {error.colno}).") from None
+    except RecursionError:
+        raise SSSInputError(f"The session file '{path}' could not be read: it nests too deeply to be JSON "
+                            "saved by the explorer.") from None
+    try:
+        return parse_session(data)
+    except SSSInputError as error:
+        raise SSSInputError(f"The session file '{path}' is not usable: {error}") from None
+
+
+def parse_session(data: object) -> Session:
+    """Check session data (from JSON) whole; returns a :class:`Session` or raises one sentence.
+
+    ``view`` and ``camera`` may be absent (the view stays, the camera is not moved).
+    """
+    if not isinstance(data, Mapping) or data.get("format") != SESSION_FORMAT:
+        raise SSSInputError("The file is not an SSS Explorer session; save one with File > Save session.")
+    unknown = sorted(str(key) for key in data if key not in SESSION_KEYS)
+    if unknown:
+        raise SSSInputError(f"Unknown session entries {unknown}; a session holds {', '.join(SESSION_KEYS)}.")
+    version = data.get("version", SESSION_VERSION)
+    if version != SESSION_VERSION or isinstance(version, bool):
+        raise SSSInputError(f"Session format version {version!r} is not supported; this explorer reads version "
+                            f"{SESSION_VERSION}.")
+    settings = validate_settings(data.get("settings", {}))
+    view = validate_view(data.get("view") or {})
+    camera_data = data.get("camera")
+    camera = None if camera_data is None else Camera.from_dict(camera_data, what="session's camera")
+    return Session(settings, view, camera)
+
+
+def apply_session(state: AppState, session: Session) -> None:
+    """Put a checked session into the state (settings first, then the view); it cannot fail half-way."""
+    state.settings = session.settings
+    for name, value in session.view.items():
+        setattr(state.view, name, value)
+
+
+# -- the scene settings of a session -------------------------------------------------------------------------------
+def _number(values: Mapping[str, Any], key: str, *, optional: bool = False) -> None:
+    value = values.get(key)
+    if value is None and optional:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise SSSInputError(f"The setting {key} must be a positive number; got {value!r}.")
+
+
+def _whole(values: Mapping[str, Any], key: str, low: int, high: int, *, optional: bool = False) -> None:
+    value = values.get(key)
+    if value is None and optional:
+        return
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise SSSInputError(f"The setting {key} must be a whole number from {low} to {high}; got {value!r}.")
+
+
+def _choice(values: Mapping[str, Any], key: str, choices: tuple[Any, ...]) -> None:
+    value = values.get(key)
+    if isinstance(value, bool) or value not in choices:
+        raise SSSInputError(f"The setting {key} must be one of {', '.join(map(str, choices))}; got {value!r}.")
+
+
+def _light(data: object) -> Light:
+    if not isinstance(data, Mapping):
+        raise SSSInputError(f"The light must be a table with kind, direction, position, intensity and colour; got "
+                            f"{type(data).__name__}.")
+    known = Light.__dataclass_fields__
+    unknown = sorted(str(key) for key in data if key not in known)
+    if unknown:
+        raise SSSInputError(f"Unknown light settings {unknown}; known ones are {sorted(known)}.")
+    values: dict[str, Any] = {}
+    for key, value in data.items():
+        if key in ("direction", "position", "colour"):
+            if (not isinstance(value, (list, tuple)) or len(value) != 3
+                    or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+                raise SSSInputError(f"The light's {key} must be three numbers; got {value!r}.")
+            values[key] = tuple(float(v) for v in value)
+        elif key == "intensity":
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise SSSInputError(f"The light's intensity must be a positive number; got {value!r}.")
+            values[key] = float(value)
+        else:
+            if not isinstance(value, str):
+                raise SSSInputError(f"The light's kind must be 'directional' or 'point'; got {value!r}.")
+            values[key] = value
+    return Light(**values)  # checks directions, finiteness and ranges, one sentence each
+
+
+def validate_settings(data: object) -> SceneSettings:
+    """Scene settings from a session's ``settings`` table, each value checked; raises one sentence.
+
+    Examples
+    --------
+    >>> from app.state.session import validate_settings
+    >>> validate_settings({"model": "sphere", "resolution": 24}).resolution
+    24
+    >>> validate_settings({"resolution": 4096})
+    Traceback (most recent call last):
+    ...
+    sss_core.errors.SSSInputError: The setting resolution must be a whole number from 8 to 512; got 4096.
+    """
+    if not isinstance(data, Mapping):
+        raise SSSInputError(f"The session's settings must be a table of scene settings; got {type(data).__name__}.")
+    known = SceneSettings.__dataclass_fields__
+    unknown = sorted(str(key) for key in data if key not in known)
+    if unknown:
+        raise SSSInputError(f"Unknown scene settings {unknown}; known ones are {sorted(known)}.")
+    values = dict(data)
+    defaults = SceneSettings()
+    for key in known:
+        values.setdefault(key, getattr(defaults, key))
+    model = values["model"]
+    if not isinstance(model, str) or not model.strip():
+        raise SSSInputError(f"The setting model must be a built-in model name or a mesh file; got {model!r}.")
+    if model not in BUILTIN_MODELS + LARGE_MODELS and not Path(model).is_file():
+        raise SSSInputError(f"The session's model '{model}' is neither a built-in model ({', '.join(BUILTIN_MODELS)})"
+                            " nor an existing mesh file; put the mesh back or edit the session's model.")
+    _number(values, "size_mm")
+    _number(values, "mm_per_unit", optional=True)
+    _whole(values, "resolution", MIN_RESOLUTION, MAX_RESOLUTION)
+    _choice(values, "voxelize_method", typing.get_args(VoxelizeMethod))
+    material = values["material"]
+    if not isinstance(material, str):
+        raise SSSInputError(f"The setting material must be text such as 'marble' or 'veined:marble+ketchup'; got "
+                            f"{material!r}.")
+    MaterialSpec.parse(material)  # one sentence naming the unknown preset
+    _choice(values, "coefficient_mode", typing.get_args(CoefficientMode))
+    light = values.pop("light")
+    _whole(values, "shadow_map_resolution", *SHADOW_MAP_RANGE, optional=True)
+    _number(values, "shadow_map_pixels_per_voxel")
+    _choice(values, "neighbourhood", (6, 18, 26))
+    light = light if isinstance(light, Light) else _light(light)
+    try:
+        return replace(SceneSettings.from_dict(values), light=light)
+    except SSSInputError:
+        raise
+    except (TypeError, ValueError) as error:  # a check the core makes that the ones above do not
+        raise SSSInputError(f"The session's settings are not usable: {error}.") from None
