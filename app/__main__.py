@@ -39,20 +39,20 @@ def _settings(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def render_headless(args: argparse.Namespace) -> int:
-    """No window possible: compute the scene and save a PNG."""
-    import json
-
+    """No window possible: compute the scene and save a PNG (a bad session is one sentence, before computing)."""
     from app.render.offscreen import render_scene_png
     from app.state import AppState
+    from app.state.session import apply_session, read_session
     from sss_core.pipeline import run_scene
 
-    settings, exposure = _settings(args), args.exposure
+    settings, exposure, camera = _settings(args), args.exposure, None
     if args.session is not None:
+        session = read_session(args.session)
         state = AppState(settings)
-        state.apply_session(json.loads(args.session.read_text()))
-        settings, exposure = state.settings, state.view.exposure
+        apply_session(state, session)
+        settings, exposure, camera = state.settings, state.view.exposure, session.camera
     result = run_scene(settings)
-    path = render_scene_png(result, args.output, exposure=exposure)
+    path = render_scene_png(result, args.output, exposure=exposure, camera=camera)
     print(f"sss-explorer: wrote {path} ({result.grid.n_occupied} voxels, {result.timings_ms['total']:.0f} ms).",
           file=sys.stderr)
     return 0

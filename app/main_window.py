@@ -6,7 +6,6 @@ owns the engine bridge; it holds no scene logic of its own.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +21,7 @@ from app.qt.views import PathPanel, ShadowMapView
 from app.render.compare_view import ComparisonRenderer
 from app.render.scene import SceneRenderer
 from app.state import DEFAULT_EXPOSURE, AppState
+from app.state.session import apply_session, read_session, write_session
 from sss_core.camera import Camera
 from sss_core.data import BUILTIN_MODELS
 from sss_core.errors import SSSInputError
@@ -185,7 +185,7 @@ class MainWindow(QtWidgets.QMainWindow):
                                             QtCore.Qt.DockWidgetArea.BottomDockWidgetArea)
         self.compare_view_dock.setObjectName("comparison-view")
         self.compare_renderer = ComparisonRenderer(self.compare_plotter, self.state)
-        self.compare_renderer.apply_camera(self.renderer.camera_dict())
+        self.compare_renderer.apply_camera(self.renderer.camera())
         self._view_menu.addAction(self.compare_view_dock.toggleViewAction())
         self.compare_renderer.update()  # the comparison that made the view: it arrived before the view listened
 
@@ -228,32 +228,32 @@ class MainWindow(QtWidgets.QMainWindow):
         self.state.update_settings(model=str(path))
 
     def save_session(self, path: str | Path | None = None) -> Path | None:
-        """Write settings, view and camera as readable JSON."""
+        """Write settings, view and camera as readable JSON; a failed save is a message and the old file stays."""
         if path is None:
             path = self._ask_path("Save session", "Sessions (*.json)", save=True, suffix=".json")
             if path is None:
                 return None
-        path = Path(path)
-        path.write_text(json.dumps(self.state.session(self.renderer.camera_dict()), indent=2) + "\n")
+        try:
+            path = write_session(path, self.state, self.renderer.camera())
+        except SSSInputError as err:
+            self.show_error(f"The session was not saved: {err}")
+            return None
         self.statusBar().showMessage(f"Saved the session to {path}.", 5000)
         return path
 
     def load_session(self, path: str | Path | None = None) -> bool:
-        """Read a session file; a bad one gives a message and changes nothing."""
+        """Read a session file, checked whole first: a bad one gives a message and changes nothing."""
         if path is None:
             path = self._ask_path("Open session", "Sessions (*.json);;All files (*)", save=False)
             if path is None:
                 return False
         try:
-            data = json.loads(Path(path).read_text())
-            camera = self.state.apply_session(data)
-        except (OSError, json.JSONDecodeError) as err:
-            self.show_error(f"The session file '{path}' could not be read ({err}).")
+            session = read_session(path)
+        except SSSInputError as err:
+            self.show_error(str(err))
             return False
-        except (SSSInputError, TypeError) as err:
-            self.show_error(f"The session file '{path}' is not usable: {err}")
-            return False
-        self.renderer.apply_camera(camera)
+        apply_session(self.state, session)
+        self.renderer.apply_camera(session.camera)
         return True
 
     def export_screenshot(self, path: str | Path | None = None) -> Path | None:
@@ -285,9 +285,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _movie_camera(self) -> Camera:
         """The 3D view's camera, for a movie that looks like the view."""
-        camera = self.renderer.camera_dict()
-        return Camera(tuple(camera["position"]), tuple(camera["focal_point"]), tuple(camera["view_up"]),
-                      float(camera["view_angle"]))
+        return self.renderer.camera()
 
     def export_fields(self, path: str | Path | None = None) -> Path | None:
         """Save the voxel fields as ``.vti``."""

@@ -235,7 +235,7 @@ def test_session_save_and_load(window, tmp_path):
     window.light_panel.elevation.setValue(40.0)
     settle(window)
     window.plotter.camera.azimuth = 30.0
-    camera = window.renderer.camera_dict()
+    camera = window.renderer.camera()
     path = window.save_session(tmp_path / "session.json")
     data = json.loads(path.read_text())
     assert data["settings"]["model"] == "sphere" and data["view"]["exposure"] == 1.5
@@ -247,7 +247,7 @@ def test_session_save_and_load(window, tmp_path):
     assert window.load_session(path)
     settle(window)
     assert window.state.settings == saved and window.state.view.exposure == 1.5
-    assert np.allclose(window.renderer.camera_dict()["position"], camera["position"])
+    assert np.allclose(window.renderer.camera().position, camera.position)
     assert window.light_panel.elevation.value() == pytest.approx(40.0)
     (tmp_path / "bad.json").write_text("{not json")
     assert not window.load_session(tmp_path / "bad.json")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from app.state import (
     SEE_THROUGH_OPACITY,
@@ -13,7 +12,6 @@ from app.state import (
     direction_from_angles,
     nearest_occupied_voxel,
 )
-from sss_core.errors import SSSInputError
 from sss_core.voxelize import VoxelGrid
 
 
