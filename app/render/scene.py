@@ -31,6 +31,9 @@ from app.state import AppState, LightPath
 from sss_core.camera import Camera
 from sss_core.pipeline import SceneResult
 
+#: The right-click pick's observer priority: above VTK's widgets (0.5) and interactor styles (0).
+PICK_PRIORITY = 10.0
+
 __all__ = ["BACKGROUND", "DRAG_REDRAW_S", "STATUS_DRAG_S", "FrameClock", "SceneRenderer", "ShownImage"]
 
 
@@ -101,7 +104,10 @@ class SceneRenderer:
         front.depth.connect(self._on_front_depth)
         front.playing.connect(lambda _: self._on_front_depth())  # full detail again when Play stops
         if interactive:
-            plotter.iren.add_observer("RightButtonPressEvent", lambda *_: self._pick_under_mouse())
+            # Before the slice handles (VTK plane widgets take the right button wherever their plane lies, which is
+            # across the whole object) and the camera: a right-click always picks.
+            plotter.iren.interactor.AddObserver("RightButtonPressEvent", lambda *_: self._pick_under_mouse(),
+                                                PICK_PRIORITY)
             plotter.add_key_event("p", self._pick_under_mouse)
             # The handle stays reachable when the camera turns, zooms or pans (it is pulled into the view).
             plotter.camera.AddObserver("ModifiedEvent", lambda *_: self.light.place())

@@ -103,7 +103,7 @@ class SurfaceVisual:
         # far side shows, so every face is drawn.
         cull = view.surface_opacity >= 1.0 and self._outward
         self.actor.prop.culling = "back" if cull else "none"
-        # Through a see-through surface a click means the slice behind it: the picker tries the slices first and
-        # falls back on the surface where no slice lies behind (see app.render.visuals.picked_path).
-        self.actor.SetPickable(bool(view.show_surface) and not self.see_through)
+        # Through a see-through surface a click means the slice behind it: the view's picker tries the slices first
+        # and falls back on the surface where no slice lies behind (see app.render.visuals.picked_path).
+        self.actor.SetPickable(bool(view.show_surface))
         return True
