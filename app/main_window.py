@@ -22,6 +22,7 @@ from app.render.compare_view import ComparisonRenderer
 from app.render.scene import SceneRenderer
 from app.state import DEFAULT_EXPOSURE, AppState
 from app.state.session import apply_session, read_session, write_session
+from sss_core.atomic import write_with
 from sss_core.camera import Camera
 from sss_core.data import BUILTIN_MODELS
 from sss_core.errors import SSSInputError
@@ -263,8 +264,11 @@ class MainWindow(QtWidgets.QMainWindow):
             if path is None:
                 return None
         self.plotter.render()
-        self.plotter.screenshot(str(path))
-        return Path(path)
+        try:
+            return write_with(path, lambda temporary: self.plotter.screenshot(str(temporary)))
+        except SSSInputError as err:
+            self.show_error(f"The screenshot was not saved: {err}")
+            return None
 
     def _export(self, kind: str, path: str | Path | None, writer_name: str) -> Path | None:
         from sss_core import io as core_io  # on first export only: it imports the VTK writers

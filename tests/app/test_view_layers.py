@@ -133,3 +133,19 @@ def test_a_malformed_session_in_the_window_is_a_message_and_changes_nothing(wind
     assert not window.load_session(bad)
     assert "light must be a table" in window.last_error
     assert window.state.settings == before and window.state.view.exposure == exposure
+
+
+def test_a_failing_screenshot_export_is_a_message_and_the_old_picture_stays(window, tmp_path, monkeypatch):
+    shot = window.export_screenshot(tmp_path / "view.png")
+    old = shot.read_bytes()
+
+    def full_disk(*_args, **_kwargs):  # type: ignore[no-untyped-def]
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "replace", full_disk)
+    assert window.export_screenshot(shot) is None
+    monkeypatch.undo()
+    assert shot.read_bytes() == old and "disk is full" in window.last_error
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["view.png"]
+    assert window.export_screenshot(tmp_path / "nowhere" / "view.png") is None
+    assert "does not exist" in window.last_error
