@@ -110,7 +110,7 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     if min(view) < 200:
         raise RuntimeError(f"The 3D view is only {view[0]} x {view[1]} pixels in a {window_size[0]} x "
                            f"{window_size[1]} window (the docks take the rest); give the window more room.")
-    widget = window.renderer._light_widget
+    widget = window.renderer.light_widget
     start_xy = _display_xy(plotter, np.asarray(widget.GetCenter()))
     width, _ = plotter.window_size
     iren = plotter.iren
