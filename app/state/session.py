@@ -144,7 +144,8 @@ def parse_session(data: object) -> Session:
 def apply_session(state: AppState, session: Session) -> None:
     """Put a checked session into the state (settings first, then the view); it cannot fail half-way."""
     state.settings = session.settings
-    for name, value in session.view.items():
+    # The opacity last: showing slices turns an opaque surface see-through, and the file's opacity is what was saved.
+    for name, value in sorted(session.view.items(), key=lambda item: item[0] == "surface_opacity"):
         setattr(state.view, name, value)
 
 

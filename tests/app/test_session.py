@@ -167,3 +167,14 @@ def test_headless_explorer_with_a_bad_session_prints_one_sentence_and_exits_2(tm
     lines = [line for line in out.stderr.splitlines() if line.startswith("sss-explorer: ") and "no display" not in line]
     assert len(lines) == 1 and "light must be a table" in lines[0], out.stderr
     assert "Traceback" not in out.stderr and not (tmp_path / "x.png").exists()
+
+
+def test_a_session_keeps_its_opacity_whatever_the_slices(tmp_path):
+    state = _state()
+    state.view.show_slices = True
+    state.view.surface_opacity = 1.0  # the person made the surface opaque again over the slices
+    path = write_session(tmp_path / "s.json", state, None)
+    other = AppState()
+    apply_session(other, read_session(path))
+    assert other.view.show_slices and other.view.surface_opacity == 1.0
+    assert read_session(path).camera is None

@@ -33,16 +33,16 @@ VIEW_MARGIN = 0.85
 REACH_STEPS = 48
 
 
-def _in_view(point: NDArray[np.float64], camera: Camera, aspect: float, margin: float) -> bool:
+def _in_view(points: NDArray[np.float64], camera: Camera, aspect: float, margin: float) -> NDArray[np.bool_]:
+    """Which of ``(n, 3)`` points project inside the view, within ``margin`` of its half-width and half-height."""
     forward, right, up = camera.frame()
-    offset = point - np.asarray(camera.position, float)
-    depth = float(offset @ forward)
-    if depth <= 1e-9:
-        return False
+    offset = points - np.asarray(camera.position, float)
+    depth = offset @ forward
     tan_half = np.tan(np.radians(camera.view_angle) / 2.0)
-    x = float(offset @ right) / (depth * tan_half * aspect)
-    y = float(offset @ up) / (depth * tan_half)
-    return abs(x) <= margin and abs(y) <= margin
+    safe = np.where(depth > 1e-9, depth, 1.0)
+    x = (offset @ right) / (safe * tan_half * aspect)
+    y = (offset @ up) / (safe * tan_half)
+    return (depth > 1e-9) & (np.abs(x) <= margin) & (np.abs(y) <= margin)
 
 
 def _hidden(point: NDArray[np.float64], centre: NDArray[np.float64], radius: float, camera: Camera) -> bool:
@@ -103,12 +103,13 @@ def handle_position(
     towards_camera = np.asarray(camera.position, float) - centre
     towards_camera /= max(float(np.linalg.norm(towards_camera)), 1e-12)
 
+    reaches = np.linspace(reach, 0.0, REACH_STEPS, endpoint=False)
+
     def along(d: NDArray[np.float64]) -> NDArray[np.float64]:
-        for t in np.linspace(reach, 0.0, REACH_STEPS, endpoint=False):
-            point = centre + t * d
-            if _in_view(point, camera, aspect, margin):
-                return point
-        return centre + reach * d  # the centre itself is out of view (the person panned away): nothing to keep
+        points = centre + reaches[:, None] * d
+        inside = np.flatnonzero(_in_view(points, camera, aspect, margin))
+        # The farthest point in view; where even the centre is out of view (the person panned away), the full reach.
+        return points[inside[0]] if len(inside) else points[0]
 
     point = along(unit)
     if _hidden(point, centre, radius, camera):
@@ -138,6 +139,8 @@ class LightHandleVisual:
         self._towards_camera = np.array([0.0, -1.0, 0.0])
         self._placing = False
         self._radius_of: tuple[int, float] | None = None
+        #: What the handle was last placed for (result, light, camera, aspect): the camera changes many times a frame.
+        self._placed_for: tuple[Any, ...] | None = None
 
     # -- where ---------------------------------------------------------------------------------------------------
     @staticmethod
@@ -185,16 +188,22 @@ class LightHandleVisual:
             self._add_widget(result, position)
         elif not self.state.dragging:
             self.widget.SetCenter(*position)
+        self._placed_for = None  # a new result: the next camera change places it again
 
     def place(self) -> None:
         """Put the handle where it belongs for the current light and camera (not while it is being dragged)."""
         result = self.state.result
         if result is None or self.widget is None or self.state.dragging or self._placing:
             return
-        self._placing = True  # moving the handle never moves the camera, but a render may, and calls back here
+        camera = self.plotter.camera
+        key = (id(result), self.state.settings.light, camera.position, camera.focal_point, camera.up,
+               camera.view_angle, viewport_aspect(self.plotter))
+        if key == self._placed_for:
+            return
+        self._placing = True  # moving the handle never moves the camera, but guard against a callback loop anyway
         try:
             self.widget.SetCenter(*self.position_for(result))
-            self._update_ray(result)
+            self._placed_for = key
         finally:
             self._placing = False
 
@@ -275,5 +284,6 @@ class LightHandleVisual:
             return False
         if self.state.dragging:
             return time.perf_counter() - last_render > DRAG_REDRAW_S
+        self._update_ray(self.state.result)
         self.place()
         return False
