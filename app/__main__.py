@@ -45,14 +45,16 @@ def render_headless(args: argparse.Namespace) -> int:
     from app.state.session import apply_session, read_session
     from sss_core.pipeline import run_scene
 
-    settings, exposure, camera = _settings(args), args.exposure, None
+    state = AppState(_settings(args))
+    state.view.exposure = args.exposure
+    camera = None
     if args.session is not None:
         session = read_session(args.session)
-        state = AppState(settings)
         apply_session(state, session)
-        settings, exposure, camera = state.settings, state.view.exposure, session.camera
-    result = run_scene(settings)
-    path = render_scene_png(result, args.output, exposure=exposure, camera=camera)
+        camera = session.camera
+    result = run_scene(state.settings)
+    path = render_scene_png(result, args.output, exposure=state.view.exposure, reflection=state.view.reflection,
+                            camera=camera)
     print(f"sss-explorer: wrote {path} ({result.grid.n_occupied} voxels, {result.timings_ms['total']:.0f} ms).",
           file=sys.stderr)
     return 0

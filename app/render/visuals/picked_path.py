@@ -21,6 +21,8 @@ from app.state import AppState, LightPath
 
 #: The status line when a right-click meets nothing to pick.
 NOTHING_PICKED = "Nothing picked: right-click on the object (or on a slice) to trace its light path."
+#: The status line when a right-click comes before the first result.
+NOT_YET = "Nothing picked: the first result is still being computed."
 #: The picker's tolerance, as a fraction of the window's diagonal.
 PICK_TOLERANCE = 0.005
 
@@ -96,6 +98,7 @@ class Picker:
     def pick_at(self, x: float, y: float) -> bool:
         """Pick what lies under display position (x, y); True when a point was picked."""
         if self.state.result is None:
+            self.state.status_changed.emit(NOT_YET)
             return False
         surface, see_through = self._surface()
         slices = self._slices()
