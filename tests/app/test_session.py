@@ -78,6 +78,8 @@ MALFORMED = [
     ("not utf-8", b'{"format": "sss-explorer-session", "view": {"exposure": "\xff\xfe"}}', "not UTF-8"),
     ("empty file", b"", "not JSON"),
     ("json list", b"[1, 2, 3]", "not an SSS Explorer session"),
+    ("nested too deeply", b"[" * 100_000, "nests too deeply"),
+    ("too large", b" " * (1 << 20) + b"{}", "too large to be a session file"),
     ("another format", _set("format", "something-else"), "not an SSS Explorer session"),
     ("version 2", _set("version", 2), "version 2"),
     ("unknown top-level key", _set("zoom", 2), r"Unknown session entries \['zoom'\]"),
