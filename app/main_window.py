@@ -237,7 +237,7 @@ class MainWindow(QtWidgets.QMainWindow):
         try:
             path = write_session(path, self.state, self.renderer.camera())
         except SSSInputError as err:
-            self.show_error(f"The session was not saved: {err}")
+            self.show_error(str(err))  # names the file and what went wrong; the old file is unchanged
             return None
         self.statusBar().showMessage(f"Saved the session to {path}.", 5000)
         return path
@@ -267,7 +267,7 @@ class MainWindow(QtWidgets.QMainWindow):
         try:
             return write_with(path, lambda temporary: self.plotter.screenshot(str(temporary)))
         except SSSInputError as err:
-            self.show_error(f"The screenshot was not saved: {err}")
+            self.show_error(str(err))
             return None
 
     def _export(self, kind: str, path: str | Path | None, writer_name: str) -> Path | None:
