@@ -109,8 +109,9 @@ class SceneRenderer:
             plotter.iren.interactor.AddObserver("RightButtonPressEvent", lambda *_: self._pick_under_mouse(),
                                                 PICK_PRIORITY)
             plotter.add_key_event("p", self._pick_under_mouse)
-            # The handle stays reachable when the camera turns, zooms or pans (it is pulled into the view).
-            plotter.camera.AddObserver("ModifiedEvent", lambda *_: self.light.place())
+            # The handle stays reachable when the camera turns, zooms or pans and when the view is resized: before
+            # each render it is placed again if the light, camera or view size changed (a few dot products if so).
+            plotter.renderer.AddObserver("StartEvent", lambda *_: self.light.place())
 
     # -- what is shown (for tests, exports and the window) ------------------------------------------------------
     def surface_colours(self) -> NDArray[np.uint8] | None:

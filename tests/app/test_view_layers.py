@@ -149,3 +149,14 @@ def test_a_failing_screenshot_export_is_a_message_and_the_old_picture_stays(wind
     assert sorted(p.name for p in tmp_path.iterdir()) == ["view.png"]
     assert window.export_screenshot(tmp_path / "nowhere" / "view.png") is None
     assert "does not exist" in window.last_error
+
+
+def test_the_light_handle_follows_the_camera_into_the_view(window):
+    window.state.update_light(direction=direction_from_angles(180.0, 0.0))
+    settle(window)
+    window.plotter.camera.azimuth = 60.0  # turn the camera as a drag in the view does; the next render follows
+    window.plotter.render()
+    _handle_on_screen(window)
+    window.plotter.camera.zoom(2.5)
+    window.plotter.render()
+    _handle_on_screen(window)
