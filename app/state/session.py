@@ -77,7 +77,7 @@ def session_data(state: AppState, camera: Camera | None) -> dict[str, Any]:
     return {
         "format": SESSION_FORMAT,
         "version": SESSION_VERSION,
-        "settings": state.settings.to_dict() | {"material": str(state.settings.material)},
+        "settings": state.settings.to_dict(),
         "view": view_values(state.view),
         "camera": None if camera is None else camera.to_dict(),
     }
@@ -218,9 +218,9 @@ def validate_settings(data: object) -> SceneSettings:
     if unknown:
         raise SSSInputError(f"Unknown scene settings {unknown}; known ones are {sorted(known)}.")
     values = dict(data)
-    defaults = SceneSettings()
+    defaults = SceneSettings().to_dict()  # in the file's own form (the material as text, the light as a table)
     for key in known:
-        values.setdefault(key, getattr(defaults, key))
+        values.setdefault(key, defaults[key])
     model = values["model"]
     if not isinstance(model, str) or not model.strip():
         raise SSSInputError(f"The setting model must be a built-in model name or a mesh file; got {model!r}.")
@@ -235,13 +235,13 @@ def validate_settings(data: object) -> SceneSettings:
     if not isinstance(material, str):
         raise SSSInputError(f"The setting material must be text such as 'marble' or 'veined:marble+ketchup'; got "
                             f"{material!r}.")
-    MaterialSpec.parse(material)  # one sentence naming the unknown preset
+    values["material"] = MaterialSpec.parse(material)  # one sentence naming what is wrong with the text
     _choice(values, "coefficient_mode", typing.get_args(CoefficientMode))
     light = values.pop("light")
     _whole(values, "shadow_map_resolution", *SHADOW_MAP_RANGE, optional=True)
     _number(values, "shadow_map_pixels_per_voxel")
     _choice(values, "neighbourhood", (6, 18, 26))
-    light = light if isinstance(light, Light) else _light(light)
+    light = _light(light)
     try:
         return replace(SceneSettings.from_dict(values), light=light)
     except SSSInputError:

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import pytest
 
+from app.state.session import session_data
 from sss_core.material import MaterialSpec
 
 from .conftest import open_window, settle
@@ -25,4 +26,4 @@ def test_choosing_another_preset_keeps_the_mix_s_scale_seed_and_given_eta(veined
     settle(veined_window)
     spec = veined_window.state.result.settings.material
     assert spec == MaterialSpec("veined", "marble", "skin1", scale_mm=4.0, seed=3, eta=1.4)
-    assert veined_window.state.session()["settings"]["material"] == "veined:marble+skin1,scale=4,seed=3,eta=1.4"
+    assert session_data(veined_window.state, None)["settings"]["material"] == "veined:marble+skin1,scale=4,seed=3,eta=1.4"
