@@ -54,8 +54,7 @@ def put_camera(plotter: Any, camera: Camera) -> None:
     plotter.reset_camera_clipping_range()
 
 
-def viewport_aspect(plotter: Any) -> float:
-    """Width over height of the plotter's active renderer, in pixels (1 before it has a size)."""
-    renderer = plotter.renderer
-    width, height = renderer.GetSize()
-    return float(width) / float(height) if width > 0 and height > 0 else 1.0
+def viewport_size(plotter: Any) -> tuple[int, int]:
+    """Width and height of the plotter's active renderer in pixels (at least 1 each, before it has a size)."""
+    width, height = plotter.renderer.GetSize()
+    return max(int(width), 1), max(int(height), 1)

@@ -20,7 +20,7 @@ import pyvista as pv
 from numpy.typing import NDArray
 
 from app.render.style import DRAG_REDRAW_S, LIGHT_HANDLE_COLOUR, LIGHT_RAY_COLOUR
-from app.render.view_camera import camera_of, viewport_aspect
+from app.render.view_camera import camera_of, viewport_size
 from app.state import AppState
 from sss_core.camera import Camera
 from sss_core.pipeline import SceneResult
@@ -33,16 +33,14 @@ VIEW_MARGIN = 0.85
 REACH_STEPS = 48
 
 
-def _in_view(points: NDArray[np.float64], camera: Camera, aspect: float, margin: float) -> NDArray[np.bool_]:
-    """Which of ``(n, 3)`` points project inside the view, within ``margin`` of its half-width and half-height."""
-    forward, right, up = camera.frame()
-    offset = points - np.asarray(camera.position, float)
-    depth = offset @ forward
-    tan_half = np.tan(np.radians(camera.view_angle) / 2.0)
-    safe = np.where(depth > 1e-9, depth, 1.0)
-    x = (offset @ right) / (safe * tan_half * aspect)
-    y = (offset @ up) / (safe * tan_half)
-    return (depth > 1e-9) & (np.abs(x) <= margin) & (np.abs(y) <= margin)
+def _in_view(points: NDArray[np.float64], camera: Camera, size: tuple[int, int], margin: float) -> NDArray[np.bool_]:
+    """Which of ``(n, 3)`` points the camera sees within ``margin`` of the view's half-width and half-height."""
+    width, height = size
+    row, col, _, inside = camera.project(points, width, height)
+    # Pixel centres, relative to the view's centre as fractions of its half-size.
+    x = np.abs((col + 0.5) / width * 2.0 - 1.0)
+    y = np.abs((row + 0.5) / height * 2.0 - 1.0)
+    return inside & (x <= margin) & (y <= margin)
 
 
 def _hidden(point: NDArray[np.float64], centre: NDArray[np.float64], radius: float, camera: Camera) -> bool:
@@ -63,7 +61,7 @@ def mirror(direction: NDArray[np.float64], towards_camera: NDArray[np.float64]) 
 
 def handle_position(
     centre: NDArray[np.floating], direction: NDArray[np.floating], *, reach: float, radius: float, camera: Camera,
-    aspect: float = 1.0, margin: float = VIEW_MARGIN,
+    size: tuple[int, int] = (400, 400), margin: float = VIEW_MARGIN,
 ) -> tuple[NDArray[np.float64], bool]:
     """Where the handle of a directional light goes, and whether it is mirrored to the view-facing side.
 
@@ -79,8 +77,8 @@ def handle_position(
         The radius (mm) of the smallest sphere about ``centre`` that holds the object: the handle counts as
         hidden when it lies beyond the centre within that sphere's outline on screen.
     camera : Camera
-    aspect : float, default: 1.0
-        The view's width over its height.
+    size : tuple of int, default: (400, 400)
+        The view's width and height in pixels.
 
     Examples
     --------
@@ -107,7 +105,7 @@ def handle_position(
 
     def along(d: NDArray[np.float64]) -> NDArray[np.float64]:
         points = centre + reaches[:, None] * d
-        inside = np.flatnonzero(_in_view(points, camera, aspect, margin))
+        inside = np.flatnonzero(_in_view(points, camera, size, margin))
         # The farthest point in view; where even the centre is out of view (the person panned away), the full reach.
         return points[inside[0]] if len(inside) else points[0]
 
@@ -139,7 +137,7 @@ class LightHandleVisual:
         self._towards_camera = np.array([0.0, -1.0, 0.0])
         self._placing = False
         self._radius_of: tuple[int, float] | None = None
-        #: What the handle was last placed for (result, light, camera, aspect): the camera changes many times a frame.
+        #: What the handle was last placed for (result, light, camera, view size): the camera changes many times a frame.
         self._placed_for: tuple[Any, ...] | None = None
 
     # -- where ---------------------------------------------------------------------------------------------------
@@ -159,7 +157,7 @@ class LightHandleVisual:
         camera = camera_of(self.plotter)
         point, self.mirrored = handle_position(centre, light.unit_direction, reach=diagonal * HANDLE_REACH,
                                                radius=self._radius(result, centre), camera=camera,
-                                               aspect=viewport_aspect(self.plotter))
+                                               size=viewport_size(self.plotter))
         towards = np.asarray(camera.position, float) - centre
         self._towards_camera = towards / max(float(np.linalg.norm(towards)), 1e-12)
         return point
@@ -197,7 +195,7 @@ class LightHandleVisual:
             return
         camera = self.plotter.camera
         key = (id(result), self.state.settings.light, camera.position, camera.focal_point, camera.up,
-               camera.view_angle, viewport_aspect(self.plotter))
+               camera.view_angle, viewport_size(self.plotter))
         if key == self._placed_for:
             return
         self._placing = True  # moving the handle never moves the camera, but guard against a callback loop anyway
