@@ -54,6 +54,8 @@ UNANIMATABLE_MODELS: tuple[str, ...] = ("dragon", "buddha")
 FRAME_MODEL = "<animation frame>"
 DEFAULT_FRAMES = 48
 MAX_FRAMES = 10_000
+#: Cycles per second: beyond this, frames 1/240 s apart sample the motion at random.
+MAX_SPEED = 1000.0
 
 
 def _refuse_unanimatable(name: str) -> None:
@@ -120,8 +122,10 @@ class AnimationSpec:
             isinstance(self.n_frames, (int, np.integer)) and 1 <= self.n_frames <= MAX_FRAMES
         ):
             raise SSSInputError(f"The number of frames must be a whole number from 1 to {MAX_FRAMES}; got {self.n_frames}.")
-        if self.speed is not None and not (np.isfinite(self.speed) and self.speed >= 0):
-            raise SSSInputError(f"The speed must be a non-negative number of cycles per second; got {self.speed}.")
+        if self.speed is not None and not (np.isfinite(self.speed) and 0 <= self.speed <= MAX_SPEED):
+            raise SSSInputError(
+                f"The speed must be a number of cycles per second from 0 to {MAX_SPEED:g}; got {self.speed}."
+            )
         if self.kind == "deform":
             get_deformer(self.deformer)
             if self.amplitude is not None:

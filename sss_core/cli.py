@@ -7,9 +7,12 @@ from __future__ import annotations
 
 import argparse
 import functools
+import math
+import os
 import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from sss_core.errors import SSSInputError
@@ -20,6 +23,7 @@ if TYPE_CHECKING:
     from sss_core.pipeline import SceneSettings
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL_ERROR = 1
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,52 +42,166 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
-def _vector(text: str) -> tuple[float, float, float]:
+# -- numbers on the command line ------------------------------------------------------------------------------------
+# Every numeric option is parsed by one of these, so a value that is not a number, not finite or out of range is
+# refused while the options are read, in one sentence, before a mesh is loaded; the ranges keep the arithmetic far
+# from overflow, so no numpy warning comes before (or instead of) the sentence.
+#: Longest side of a scene in mm, and any coordinate given in mm (a light's position): 1 µm to 1 km.
+MIN_LENGTH_MM, MAX_LENGTH_MM = 1e-3, 1e6
+#: A light's intensity (irradiance, or radiant intensity of a point light) and each factor of its colour.
+MAX_INTENSITY, MAX_COLOUR = 1e6, 1e3
+#: The camera's zoom factor.
+MIN_ZOOM, MAX_ZOOM = 0.01, 100.0
+MAX_REPEATS = 1000
+
+
+def _number_text(text: str) -> float:
     try:
-        parts = tuple(float(p) for p in text.split(","))
+        value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not three comma-separated numbers such as -1,0,0") from None
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"'{text}' is not a finite number")
+    return value
+
+
+def _real(low: float, high: float, unit: str = "", *, exclusive_low: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number from ``low`` to ``high`` (above ``low`` when ``exclusive_low``)."""
+
+    def parse(text: str) -> float:
+        value = _number_text(text)
+        if value > high or value < low or (exclusive_low and value == low):
+            span = f"above {low:g} and at most {high:g}" if exclusive_low else f"from {low:g} to {high:g}"
+            raise argparse.ArgumentTypeError(f"must be a number {span}{unit}; got '{text}'")
+        return value
+
+    return parse
+
+
+def _finite(text: str) -> float:
+    """An argparse type: any finite number (its range is checked where the value is used, in one sentence)."""
+    return _number_text(text)
+
+
+def _whole(low: int, high: int, unit: str = "") -> Callable[[str], int]:
+    """An argparse type: a whole number from ``low`` to ``high``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be a whole number from {low} to {high}{unit}; got '{text}'")
+        return value
+
+    return parse
+
+
+def _resolution(text: str) -> int:
+    from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
+
+    return _whole(MIN_RESOLUTION, MAX_RESOLUTION, " voxels along the longest side")(text)
+
+
+def _image_side(text: str) -> int:
+    from sss_core.render import MAX_IMAGE_SIDE, MIN_IMAGE_SIDE
+
+    return _whole(MIN_IMAGE_SIDE, MAX_IMAGE_SIDE, " pixels")(text)
+
+
+def _exposure(text: str) -> float:
+    from sss_core.render import MAX_EXPOSURE_STOPS
+
+    return _real(-MAX_EXPOSURE_STOPS, MAX_EXPOSURE_STOPS, " stops")(text)
+
+
+def _frames(text: str) -> int:
+    from sss_core.animation import MAX_FRAMES
+
+    return _whole(1, MAX_FRAMES)(text)
+
+
+#: The sizes :func:`sss_core.light.render_shadow_map` accepts.
+_shadow_map_side = _whole(4, 8192, " pixels a side")
+
+
+def _triple(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(f"'{text}' is not three comma-separated numbers such as -1,0,0")
-    return parts[0], parts[1], parts[2]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not three comma-separated numbers such as -1,0,0") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"'{text}' holds a number that is not finite")
+    return values[0], values[1], values[2]
+
+
+def _vector_within(limit: float, what: str, *, non_negative: bool = False) -> Callable[[str], tuple[float, float, float]]:
+    """An argparse type: three finite numbers, each within ±``limit`` (within 0 to ``limit`` when ``non_negative``)."""
+
+    def parse(text: str) -> tuple[float, float, float]:
+        values = _triple(text)
+        if any(abs(v) > limit or (non_negative and v < 0) for v in values):
+            span = f"from 0 to {limit:g}" if non_negative else f"within ±{limit:g}"
+            raise argparse.ArgumentTypeError(f"each {what} must be {span}; got '{text}'")
+        return values
+
+    return parse
 
 
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options that describe a scene, shared by render, bench and compare."""
+    """The options that describe a scene, shared by render, bench and compare; their defaults are the window's."""
+    from sss_core import defaults
     from sss_core.material import COEFFICIENT_MODES
 
     scene = parser.add_argument_group("scene")
     scene.add_argument("--model", default="bunny",
                        help="bunny, sphere, box, slab, torus, blobs, dragon, buddha, armadillo, or a mesh file")
-    scene.add_argument("--resolution", type=int, default=128, help="voxels along the longest side (8-512)")
+    scene.add_argument("--resolution", type=_resolution, default=defaults.RESOLUTION,
+                       help=f"voxels along the longest side (8-512, default {defaults.RESOLUTION})")
     scene.add_argument("--material", default="marble", help="a preset (marble, skin1, ...) or layered:A+B / veined:A+B, "
                        "then options such as ,eta=1.4 ,scale=4 (mm) ,seed=3")
     scene.add_argument("--coefficients", choices=COEFFICIENT_MODES, default="transport", help="edge attenuation: sigma_tr or sigma_t'")
     size = scene.add_mutually_exclusive_group()
-    size.add_argument("--size-mm", type=float, default=50.0, help="longest bounding-box side in mm (default 50)")
-    size.add_argument("--mm-per-unit", type=float, default=None, help="millimetres per mesh unit, instead of --size-mm")
+    size.add_argument("--size-mm", type=_real(MIN_LENGTH_MM, MAX_LENGTH_MM, " mm"), default=50.0,
+                      help="longest bounding-box side in mm (default 50)")
+    size.add_argument("--mm-per-unit", type=_real(0.0, 1e9, exclusive_low=True), default=None,
+                      help="millimetres per mesh unit, instead of --size-mm")
     scene.add_argument("--light", choices=("directional", "point"), default="directional")
-    scene.add_argument("--light-dir", type=_vector, default=(-1.0, 0.0, 0.0), help="direction towards a directional light, X,Y,Z")
-    scene.add_argument("--light-pos", type=_vector, default=(-150.0, 0.0, 0.0), help="point light position in mm, X,Y,Z")
-    scene.add_argument("--intensity", type=float, default=1.0)
-    scene.add_argument("--light-colour", type=_vector, default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
+    scene.add_argument("--light-dir", type=_vector_within(MAX_LENGTH_MM, "component"),
+                       default=defaults.LIGHT_DIRECTION,
+                       help="direction towards a directional light, X,Y,Z (default: from behind, a little above)")
+    scene.add_argument("--light-pos", type=_vector_within(MAX_LENGTH_MM, "coordinate (mm)"),
+                       default=defaults.LIGHT_POSITION,
+                       help="point light position in mm, X,Y,Z (default: the default direction, 150 mm away)")
+    scene.add_argument("--intensity", type=_real(0.0, MAX_INTENSITY, exclusive_low=True), default=1.0)
+    scene.add_argument("--light-colour", type=_vector_within(MAX_COLOUR, "factor", non_negative=True),
+                       default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
     scene.add_argument("--neighbourhood", type=int, choices=(6, 18, 26), default=26)
-    scene.add_argument("--shadow-map", type=int, default=None,
+    scene.add_argument("--shadow-map", type=_shadow_map_side, default=None,
                        help="shadow-map pixels per side (default: 3 pixels per voxel across the object)")
     scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
                        help="scan: exact parity by scan conversion (default); parity, occupancy: Open3D ray casting")
 
 
 def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
-    """Image size and camera options."""
+    """Image size and camera options; their defaults are the window's view."""
+    from sss_core import defaults
     view = parser.add_argument_group("camera")
-    view.add_argument("--width", type=int, default=800)
-    view.add_argument("--height", type=int, default=600)
-    view.add_argument("--azimuth", type=float, default=-60.0, help="degrees around z, from -y towards +x")
-    view.add_argument("--elevation", type=float, default=20.0, help="degrees above the xy plane")
-    view.add_argument("--zoom", type=float, default=1.0)
-    view.add_argument("--view-angle", type=float, default=30.0, help="vertical field of view, degrees")
-    view.add_argument("--exposure", type=float, default=0.0, help="stops: the image is scaled by 2**exposure")
+    view.add_argument("--width", type=_image_side, default=800)
+    view.add_argument("--height", type=_image_side, default=600)
+    view.add_argument("--azimuth", type=_real(-360.0, 360.0, " degrees"), default=defaults.CAMERA_AZIMUTH_DEG,
+                      help="degrees around z, from -y towards +x")
+    view.add_argument("--elevation", type=_real(-90.0, 90.0, " degrees"), default=defaults.CAMERA_ELEVATION_DEG,
+                      help="degrees above the xy plane")
+    view.add_argument("--zoom", type=_real(MIN_ZOOM, MAX_ZOOM), default=defaults.CAMERA_ZOOM)
+    view.add_argument("--view-angle", type=_real(1.0, 170.0, " degrees"), default=defaults.CAMERA_VIEW_ANGLE_DEG,
+                      help="vertical field of view, degrees")
+    view.add_argument("--exposure", type=_exposure, default=defaults.EXPOSURE_STOPS,
+                      help="stops: the image is scaled by 2**exposure")
 
 
 def settings_from_args(args: argparse.Namespace) -> SceneSettings:
@@ -116,6 +234,13 @@ def _render(args: argparse.Namespace) -> int:
     from sss_core.render import render_png
 
     settings = settings_from_args(args)
+    default_out = not (args.out or args.fields or args.surface or args.json)
+    if default_out:  # asked for nothing: the image, named after the model, in the current folder
+        args.out = f"{Path(args.model).stem or 'image'}.png"
+    for option, path, suffix in (("--out", args.out, ".png"), ("--fields", args.fields, ".vti"),
+                                 ("--surface", args.surface, ".vtp"), ("--json", args.json, ".json")):
+        if path:  # a path that cannot be written is refused before the scene is computed
+            check_output_path(path, suffix, option=option)
     result = run_scene(settings)
     for note in result.mesh.notes:
         print(f"note: {note}", file=sys.stderr)
@@ -137,7 +262,8 @@ def _render(args: argparse.Namespace) -> int:
     )
     print("  " + ", ".join(f"{k} {v:.1f} ms" for k, v in result.timings_ms.items()))
     for path in written:
-        print(f"  wrote {path}")
+        print(f"  wrote {path}" + (" (no output was named, so the image went to the current folder)"
+                                   if default_out else ""))
     return 0
 
 
@@ -179,9 +305,7 @@ def _animate(args: argparse.Namespace) -> int:
     args.model = spec.model if spec.kind == "deform" else spec.kind  # the frames replace it; the material is checked
     settings = settings_from_args(args)
     if args.json:
-        from sss_core.io import _check_writable
-
-        _check_writable(args.json, ".json")  # refuse a bad path before minutes of frames
+        check_output_path(args.json, ".json", option="--json")  # refuse a bad path before minutes of frames
     # Opened before any frame is computed, so an output it cannot write is refused at once.
     movie = MovieWriter(args.out, fps=spec.fps) if args.out else None
     with movie if movie is not None else contextlib.nullcontext():
@@ -238,9 +362,9 @@ def _bench_grid(args: argparse.Namespace) -> tuple[list[str], list[int]]:
     models = [m for m in (args.models or args.model or "bunny").split(",") if m]
     text = args.resolutions or (str(args.resolution) if args.resolution is not None else "64,128")
     try:
-        resolutions = [int(r) for r in text.split(",")]
-    except ValueError:
-        raise SSSInputError(f"--resolutions must be comma-separated whole numbers such as 64,128; got '{text}'.") from None
+        resolutions = [_resolution(r) for r in text.split(",")]
+    except argparse.ArgumentTypeError as error:
+        raise SSSInputError(f"--resolutions must be comma-separated resolutions such as 64,128: each {error}.") from None
     if not models:
         raise SSSInputError("--models must name at least one model.")
     return models, resolutions
@@ -289,10 +413,10 @@ def _add_motion_arguments(parser: argparse.ArgumentParser, *, frames_default: in
                         help="deform the model: " + "; ".join(f"{d.name}: amplitude = {d.amplitude_meaning} "
                                                               f"(default {d.default_amplitude}, at most "
                                                               f"{d.max_amplitude})" for d in DEFORMERS.values()))
-    motion.add_argument("--amplitude", type=float, default=None, help="the deformer's amplitude (see --deform)")
-    motion.add_argument("--speed", type=float, default=None,
+    motion.add_argument("--amplitude", type=_finite, default=None, help="the deformer's amplitude (see --deform)")
+    motion.add_argument("--speed", type=_finite, default=None,
                         help="cycles per second of a deformer or the blobs (default: one cycle over the frames)")
-    motion.add_argument("--frames", type=int, default=frames_default,
+    motion.add_argument("--frames", type=_frames, default=frames_default,
                         help=f"number of frames (default {frames_default or 'a sequence: one per file, else 48'})")
 
 
@@ -305,7 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_scene_arguments(render)
     add_camera_arguments(render)
     out = render.add_argument_group("outputs")
-    out.add_argument("--out", help="PNG image of the shaded surface")
+    out.add_argument("--out", help="PNG image of the shaded surface (when no output is named: MODEL.png here)")
     out.add_argument("--fields", help="VTK ImageData (.vti) with occupancy, kappa, seed_irradiance, optical_depth, radiance")
     out.add_argument("--surface", help="VTK PolyData (.vtp) with per-vertex radiance")
     out.add_argument("--json", help="run statistics (.json)")
@@ -318,7 +442,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_camera_arguments(animate)
     _add_motion_arguments(animate, frames_default=None)
     animate.add_argument("--sequence", help="a folder of PLY/OBJ/STL/OFF frames (natural order) or a ParaView .pvd")
-    animate.add_argument("--fps", type=float, default=24.0, help="frames per second (default 24)")
+    animate.add_argument("--fps", type=_finite, default=24.0, help="frames per second (default 24)")
     out = animate.add_argument_group("outputs")
     out.add_argument("--out", help="X.mp4 (H.264), X.gif, or a folder (ending in /) for PNG frames")
     out.add_argument("--json", help="per-frame figures (.json): frames, frame_ms, components, ...")
@@ -331,7 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--models", default=None, help="comma-separated models (default bunny; --model X is --models X)")
     bench.add_argument("--resolutions", default=None,
                        help="comma-separated resolutions (default 64,128; --resolution R is --resolutions R)")
-    bench.add_argument("--repeats", type=int, default=5)
+    bench.add_argument("--repeats", type=_whole(1, MAX_REPEATS), default=5)
     bench.add_argument("--no-scipy", action="store_true", help="skip the scipy baseline")
     bench.add_argument("--json", help="write the figures as JSON")
     _add_motion_arguments(bench, frames_default=24)
@@ -354,24 +478,80 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def check_output_path(path: str, suffix: str, *, option: str) -> Path:
+    """Refuse an output path before any work: the wrong suffix, a folder, or a folder that does not exist.
+
+    Examples
+    --------
+    >>> from sss_core.cli import check_output_path
+    >>> check_output_path("stats.txt", ".json", option="--json")
+    Traceback (most recent call last):
+    ...
+    sss_core.errors.SSSInputError: --json names 'stats.txt', which should end in .json.
+    """
+    target = Path(path)
+    if target.suffix.lower() != suffix:
+        raise SSSInputError(f"{option} names '{target}', which should end in {suffix}.")
+    if target.is_dir():
+        raise SSSInputError(f"{option} names '{target}', which is a folder; give a file name ending in {suffix}.")
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise SSSInputError(f"The folder '{folder}' for {option} does not exist; create it or choose another path.")
+    return target
+
+
+def _one_line(text: object) -> str:
+    """A message as one line: library messages (pymeshlab's, VTK's) may span several."""
+    return " ".join(str(text).split())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``sss`` console script."""
+    """Entry point of the ``sss`` console script.
+
+    Returns 0 on success, 2 for bad input (one sentence on stderr), 1 for an
+    error of the program itself (one line asking for a report; the traceback
+    only with ``SSS_DEBUG=1``) and 130 when interrupted.
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> from sss_core.cli import main
+    >>> stderr = io.StringIO()
+    >>> with contextlib.redirect_stderr(stderr):
+    ...     code = main(["render", "--exposure", "nan"])
+    >>> code, stderr.getvalue().count("\\n")
+    (2, 1)
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as stop:  # --help, or a usage error already reported in one sentence
-        return int(stop.code or 0)
+        return stop.code if isinstance(stop.code, int) else EXIT_BAD_INPUT
     try:
         code: int = args.run(args)
     except SSSInputError as error:
-        print(f"sss: {error}", file=sys.stderr)
+        print(f"sss: {_one_line(error)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError:
+        print("sss: There was not enough memory for this scene; choose a lower resolution or a smaller shadow map.",
+              file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as error:
-        print(f"sss: {error.strerror or error} ({getattr(error, 'filename', '') or 'file'}).", file=sys.stderr)
+        where = getattr(error, "filename", "") or "a file"
+        print(f"sss: {_one_line(error.strerror or error)} ({where}).", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("sss: interrupted.", file=sys.stderr)
         return 130
+    except (Exception, SystemExit) as error:  # a plugin or a library failing: our fault, not the user's
+        if os.environ.get("SSS_DEBUG") == "1":
+            raise
+        what = _one_line(error) or type(error).__name__
+        if isinstance(error, SystemExit):
+            what = f"a component stopped the program (SystemExit {error.code!r})"
+        print(f"sss: internal error: {type(error).__name__}: {what}; please report it (SSS_DEBUG=1 shows where).",
+              file=sys.stderr)
+        return EXIT_INTERNAL_ERROR
     return code
 
 

@@ -7,6 +7,7 @@ shading.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -22,6 +23,10 @@ if TYPE_CHECKING:
     from sss_core.pipeline import SceneResult
 
 BACKGROUND = (0.08, 0.08, 0.1)
+#: Exposure in stops either way: the image is scaled by 2**exposure, and 2**30 is already far beyond use.
+MAX_EXPOSURE_STOPS = 30.0
+#: Pixels a side of an image.
+MIN_IMAGE_SIDE, MAX_IMAGE_SIDE = 16, 8192
 
 
 def render_image(
@@ -37,8 +42,15 @@ def render_image(
 
     from sss_core.io import surface_mesh
 
-    if not (16 <= width <= 8192 and 16 <= height <= 8192):
-        raise SSSInputError(f"The image size must be 16 to 8192 pixels a side; got {width}x{height}.")
+    if not (MIN_IMAGE_SIDE <= width <= MAX_IMAGE_SIDE and MIN_IMAGE_SIDE <= height <= MAX_IMAGE_SIDE):
+        raise SSSInputError(
+            f"The image size must be {MIN_IMAGE_SIDE} to {MAX_IMAGE_SIDE} pixels a side; got {width}x{height}."
+        )
+    if not (isinstance(exposure, (int, float)) and math.isfinite(exposure) and abs(exposure) <= MAX_EXPOSURE_STOPS):
+        raise SSSInputError(
+            f"The exposure must be a number of stops from -{MAX_EXPOSURE_STOPS:g} to {MAX_EXPOSURE_STOPS:g}; "
+            f"got {exposure}."
+        )
     camera = camera or default_camera(result.mesh)
     surface = surface_mesh(result)
     surface.point_data["colour"] = tone_map(result.vertex_radiance, exposure=exposure)
@@ -69,10 +81,13 @@ def render_png(
     """Render the shaded surface and save it as a PNG file."""
     from PIL import Image
 
+    from sss_core.atomic import write_with
+
     target = Path(path)
     if target.suffix.lower() != ".png":
         raise SSSInputError(f"The image file '{target}' should end in .png.")
     if not (target.parent if str(target.parent) else Path(".")).is_dir():
         raise SSSInputError(f"The folder '{target.parent}' does not exist; create it or choose another path.")
-    Image.fromarray(render_image(result, camera=camera, width=width, height=height, exposure=exposure)).save(target)
+    image = Image.fromarray(render_image(result, camera=camera, width=width, height=height, exposure=exposure))
+    write_with(target, lambda temporary: image.save(temporary, format="PNG"))  # a failed write keeps the old file
     return target

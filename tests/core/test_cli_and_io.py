@@ -54,29 +54,6 @@ def test_vti_point_order_matches_the_grid():
     assert image.point_data["occupancy"][image.find_closest_point(grid.origin)] == 0
 
 
-@pytest.mark.parametrize(
-    ("args", "message"),
-    [
-        (["--model", "missing.ply"], "does not exist"),
-        (["--model", "teapot"], "Unknown model"),
-        (["--resolution", "4"], "from 8 to 512"),
-        (["--material", "jade"], "Unknown material"),
-        (["--light-dir", "0,0,0"], "non-zero"),
-        (["--light-dir", "1,2"], "three comma-separated numbers"),
-        (["--intensity", "-1"], "positive"),
-        (["--size-mm", "-5"], "positive"),
-        (["--out", "/nonexistent/folder/x.png"], "does not exist"),
-    ],
-)
-def test_bad_input_gives_one_sentence_and_exit_code_2(args, message, capsys):
-    model = [] if "--model" in args else ["--model", "sphere"]
-    code = main(["render", *model, "--resolution", "12", "--shadow-map", "64", *args])
-    assert code == 2
-    err = capsys.readouterr().err
-    assert message in err
-    assert "Traceback" not in err and err.count("\n") == 1
-
-
 def test_negative_vectors_are_values_not_options(tmp_path):
     code = main(["render", "--model", "sphere", "--resolution", "12", "--shadow-map", "64", "--light-dir", "-1,-0.5,0.3",
                  "--json", str(tmp_path / "stats.json")])

@@ -1,0 +1,177 @@
+"""Every numeric option of every ``sss`` subcommand refuses a bad number in one sentence, with exit code 2.
+
+Through the real entry point in-process (``main(argv)``): the exit code, one
+line on stderr, no traceback and no numpy warning before the sentence. The
+bad values are refused while the options are read, or by the core's own
+check before any heavy work, so each case costs milliseconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import warnings
+
+import pytest
+
+import sss_core.pipeline
+from sss_core.cli import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, build_parser, main
+
+#: Values no numeric option accepts.
+NOT_NUMBERS = ["nan", "inf", "-inf", "1e300", "-1e300", "abc", ""]
+
+#: Per option: values out of its range (besides NOT_NUMBERS), and what the option needs to be checked at all.
+OUT_OF_RANGE: dict[str, list[str]] = {
+    "--resolution": ["0", "-3", "4", "513", "1e9", "12.5"],
+    "--size-mm": ["0", "-5", "1e7"],
+    "--mm-per-unit": ["0", "-1", "1e10"],
+    "--intensity": ["0", "-1", "1e7"],
+    "--shadow-map": ["0", "3", "100000", "64.5"],
+    "--width": ["0", "-1", "15", "9000"],
+    "--height": ["0", "8193"],
+    "--azimuth": ["361", "-1000"],
+    "--elevation": ["91", "-90.5"],
+    "--zoom": ["0", "-1", "1000"],
+    "--view-angle": ["0", "171"],
+    "--exposure": ["31", "-40"],
+    "--repeats": ["0", "-2", "1.5"],
+    "--frames": ["0", "-1", "10001", "2.5"],
+    "--amplitude": ["-50", "1e6"],
+    "--speed": ["-1", "1e6"],
+    "--fps": ["0", "-24", "1000"],
+    "--neighbourhood": ["0", "7", "27"],
+}
+VECTORS: dict[str, list[str]] = {
+    "--light-dir": ["0,0,0", "1,2", "1,2,3,4", "1e300,0,0", "nan,0,1", "a,b,c", "1,,0"],
+    "--light-pos": ["1e300,0,0", "0,inf,0", "1,2", "x,y,z"],
+    "--light-colour": ["-1,1,1", "0,0,0", "nan,1,1", "1e300,1,1", "1,1"],
+}
+#: What each subcommand needs besides the bad option, so that nothing else is wrong.
+BASE = {
+    "render": ["--model", "sphere", "--resolution", "12", "--shadow-map", "64", "--json", "unused.json"],
+    "animate": ["--model", "sphere", "--deform", "twist", "--resolution", "12", "--shadow-map", "64", "--frames", "2"],
+    "bench": ["--models", "sphere", "--resolutions", "12", "--repeats", "1", "--no-scipy"],
+    "compare": ["--model", "sphere", "--resolution", "12", "--shadow-map", "64"],
+}
+#: Options that make sense only with another one.
+NEEDS = {"--amplitude": ["--deform", "twist"], "--speed": ["--deform", "twist"]}
+
+
+def _subcommands() -> dict[str, argparse.ArgumentParser]:
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(action.choices)
+
+
+def _numeric_options(subparser: argparse.ArgumentParser) -> list[str]:
+    return [action.option_strings[-1] for action in subparser._actions
+            if action.option_strings and action.type is not None and action.type is not str]
+
+
+def _cases() -> list[tuple[str, str, str]]:
+    cases = []
+    for command, subparser in _subcommands().items():
+        for option in _numeric_options(subparser):
+            values = VECTORS[option] if option in VECTORS else NOT_NUMBERS + OUT_OF_RANGE.get(option, [])
+            cases += [(command, option, value) for value in values]
+    return cases
+
+
+def _refused(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a numpy RuntimeWarning before the sentence fails the test
+        code = main(argv)
+    captured = capsys.readouterr()
+    assert code == EXIT_BAD_INPUT, (argv, captured.err)
+    assert captured.err.startswith("sss: ") and captured.err.count("\n") == 1, captured.err
+    assert "Traceback" not in captured.err and "Warning" not in captured.err
+    return captured.err
+
+
+def test_every_numeric_option_is_in_the_table():
+    """A new numeric option must come with its bad values here (and a check of them)."""
+    known = set(OUT_OF_RANGE) | set(VECTORS) | {"--spp"}
+    for command, subparser in _subcommands().items():
+        missing = set(_numeric_options(subparser)) - known
+        assert not missing, f"sss {command}: numeric options without bad values in this test: {sorted(missing)}"
+
+
+@pytest.mark.parametrize(("command", "option", "value"), _cases())
+def test_a_bad_number_is_one_sentence_and_exit_2(command, option, value, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    argv = [command, *BASE[command], *NEEDS.get(option, [])]
+    if command == "bench" and option == "--resolution":
+        argv = [a for a in argv if a not in ("--resolutions", "12")]
+    err = _refused([*argv, f"{option}={value}"], capsys)
+    assert option in err or "must" in err or "resolution" in err.lower()
+    assert not list(tmp_path.iterdir()), "a refused command wrote a file"
+
+
+@pytest.mark.parametrize("value", ["abc", "64,abc", "64,,128", "64,1000", "0", "nan", "1e9"])
+def test_bench_resolutions_lists_are_checked(value, capsys):
+    err = _refused(["bench", "--models", "sphere", "--resolutions", value, "--repeats", "1"], capsys)
+    assert "--resolutions" in err
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--model", "missing.ply"], "does not exist"),
+        (["--model", "teapot"], "Unknown model"),
+        (["--material", "jade"], "Unknown material"),
+        (["--light-dir", "0,0,0"], "non-zero"),
+        (["--light-dir", "1,2"], "three comma-separated numbers"),
+        (["--intensity", "-1"], "above 0"),
+        (["--size-mm", "-5"], "from 0.001"),
+        (["--out", "/nonexistent/folder/x.png"], "does not exist"),
+        (["--out", "image.jpg"], "should end in .png"),
+        (["--json", "stats.txt"], "should end in .json"),
+        (["--fields", "fields.vtk"], "should end in .vti"),
+        (["--surface", "."], "should end in .vtp"),
+    ],
+)
+def test_render_refuses_bad_input_before_computing(args, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    model = [] if "--model" in args else ["--model", "sphere"]
+    err = _refused(["render", *model, "--resolution", "12", "--shadow-map", "64", *args], capsys)
+    assert message in err
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("fault", "code", "message"),
+    [
+        (SystemExit(0), EXIT_INTERNAL_ERROR, "internal error: SystemExit"),
+        (SystemExit("plugin quit"), EXIT_INTERNAL_ERROR, "internal error: SystemExit"),
+        (RuntimeError("kernel\nfailed\n  badly"), EXIT_INTERNAL_ERROR, "internal error: RuntimeError: kernel failed badly"),
+        (ZeroDivisionError("division by zero"), EXIT_INTERNAL_ERROR, "please report it"),
+        (MemoryError(), EXIT_BAD_INPUT, "not enough memory"),
+    ],
+)
+def test_an_unexpected_fault_is_one_line_and_a_non_zero_exit(fault, code, message, capsys, monkeypatch, tmp_path):
+    """Fault injection: the pipeline (where plugins and libraries run) raises what a broken component would."""
+    monkeypatch.chdir(tmp_path)
+
+    def broken(settings):
+        raise fault
+
+    monkeypatch.delenv("SSS_DEBUG", raising=False)
+    monkeypatch.setattr(sss_core.pipeline, "run_scene", broken)
+    assert main(["render", "--model", "sphere", "--resolution", "12", "--json", "x.json"]) == code
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_sss_debug_shows_the_traceback_of_an_internal_error(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    def broken(settings):
+        raise RuntimeError("boom")
+
+    monkeypatch.setenv("SSS_DEBUG", "1")
+    monkeypatch.setattr(sss_core.pipeline, "run_scene", broken)
+    with pytest.raises(RuntimeError, match="boom"):
+        main(["render", "--model", "sphere", "--resolution", "12", "--json", "x.json"])
+
+
+def test_help_exits_0(capsys):
+    assert main(["render", "--help"]) == 0
+    assert "--exposure" in capsys.readouterr().out
