@@ -7,7 +7,10 @@ format a user is likely to have (PLY, OBJ, STL, OFF, ...).
 
 from __future__ import annotations
 
+import contextlib
 import os
+import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numba
@@ -20,6 +23,7 @@ import pymeshlab
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
+from sss_core.mesh_files import check_read_counts, declared_counts, display_path, pymeshlab_reason
 
 MESH_SUFFIXES = (".ply", ".obj", ".stl", ".off")
 
@@ -158,30 +162,77 @@ def _mesh_to_meshset(mesh: Mesh) -> object:
 
 
 def load_mesh(path: str | os.PathLike[str]) -> Mesh:
-    """Read a triangle mesh file (PLY, OBJ, STL, OFF) with pymeshlab.
+    """Read a triangle mesh file (PLY, OBJ, STL, OFF) with pymeshlab, refusing damaged data.
+
+    The file's declared counts are checked against its size before reading
+    and against what was read after (:mod:`sss_core.mesh_files`), so a NaN
+    vertex or a face naming a missing vertex is refused instead of dropped.
 
     Raises
     ------
     SSSInputError
-        When the file does not exist, is not a mesh, or holds no triangles.
+        When the file does not exist or is a folder, is not a mesh, is
+        damaged, or holds no triangles.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from sss_core.mesh import load_mesh
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "bad.obj"
+    >>> _ = path.write_text("v 0 0 0\\nv 1 0 0\\nv 0 1 0\\nf 1 2 7\\n")
+    >>> load_mesh(path)
+    Traceback (most recent call last):
+    ...
+    sss_core.errors.SSSInputError: Face 1 of the mesh file '...bad.obj' names vertex 7, but the file has 3 vertices (numbered 1 to 3); fix or re-export it.
     """
     path = os.fspath(path)
-    name = os.path.splitext(os.path.basename(path))[0]
+    shown = display_path(path)
+    name = os.path.splitext(os.path.basename(shown))[0]
+    if os.path.isdir(path):
+        raise SSSInputError(f"'{shown}' is a folder, not a mesh file; give the path of a PLY, OBJ, STL or OFF file.")
     if not os.path.isfile(path):
-        raise SSSInputError(f"The mesh file '{path}' does not exist; give the path of a PLY, OBJ, STL or OFF file.")
+        raise SSSInputError(f"The mesh file '{shown}' does not exist; give the path of a PLY, OBJ, STL or OFF file.")
     if not path.lower().endswith(MESH_SUFFIXES):
         raise SSSInputError(
-            f"The file '{path}' is not a mesh file this tool reads; use PLY, OBJ, STL or OFF."
+            f"The file '{shown}' is not a mesh file this tool reads; use PLY, OBJ, STL or OFF."
         )
-    meshset = pymeshlab.MeshSet()
+    if os.path.getsize(path) == 0:
+        raise SSSInputError(f"The mesh file '{shown}' is empty (0 bytes); give a PLY, OBJ, STL or OFF file with triangles.")
     try:
-        meshset.load_new_mesh(path)
+        declared = declared_counts(path, os.path.getsize(path))
+    except OSError as error:
+        raise SSSInputError(f"The mesh file '{shown}' could not be read: {error.strerror or error}.") from None
+    try:
+        with _readable_name(path) as readable:
+            meshset = pymeshlab.MeshSet()
+            meshset.load_new_mesh(readable)
     except pymeshlab.PyMeshLabException as error:
-        raise SSSInputError(f"The file '{path}' could not be read as a mesh ({str(error).strip()}).") from None
+        raise SSSInputError(f"The file '{shown}' could not be read as a mesh: {pymeshlab_reason(error)}.") from None
+    except (ValueError, MemoryError, RuntimeError) as error:  # pymeshlab's allocation failures, among others
+        raise SSSInputError(
+            f"The file '{shown}' could not be read as a mesh ({pymeshlab_reason(error)}); it may be damaged."
+        ) from None
+    except OSError as error:
+        raise SSSInputError(f"The mesh file '{shown}' could not be read: {error.strerror or error}.") from None
     current = meshset.current_mesh()
     if current.vertex_number() == 0 or current.face_number() == 0:
-        raise SSSInputError(f"The mesh file '{path}' holds no triangles; it may be a point cloud.")
+        raise SSSInputError(f"The mesh file '{shown}' holds no triangles; it may be a point cloud.")
+    check_read_counts(shown, declared, current.vertex_number(), current.face_number(), path)
     return _meshset_to_mesh(meshset, name)
+
+
+@contextlib.contextmanager
+def _readable_name(path: str) -> Iterator[str]:
+    """``path``, or a link to it under a plain name when its name is not valid UTF-8 (pymeshlab takes only text)."""
+    try:
+        path.encode("utf-8")
+    except UnicodeEncodeError:
+        with tempfile.TemporaryDirectory(prefix="sss-mesh-") as folder:
+            link = os.path.join(folder, "mesh" + os.path.splitext(path)[1].lower())
+            os.symlink(os.path.abspath(path), link)
+            yield link
+        return
+    yield path
 
 
 @numba.njit(cache=True, nogil=True)
@@ -253,6 +304,16 @@ def is_closed_and_oriented(mesh: Mesh) -> bool:
     return bool(_closed_and_oriented(faces, len(mesh.vertices)))
 
 
+def _refuse_flat(mesh: Mesh) -> None:
+    """A closed surface that encloses no volume (every vertex on a line or plane, or faces folded onto each other)."""
+    side = mesh.longest_side
+    if side <= 0 or abs(mesh.volume()) <= 1e-9 * side**3:
+        raise SSSInputError(
+            f"The mesh '{mesh.name}' encloses no volume (it is flat, or its faces lie on each other); "
+            "a translucent solid needs a closed surface around a volume."
+        )
+
+
 def check_and_repair(mesh: Mesh) -> Mesh:
     """Make a mesh closed and consistently oriented, or refuse it.
 
@@ -267,6 +328,7 @@ def check_and_repair(mesh: Mesh) -> Mesh:
         voxelization needs a closed surface.
     """
     if is_closed_and_oriented(mesh):
+        _refuse_flat(mesh)
         if mesh.volume() < 0:
             return Mesh(mesh.vertices, mesh.faces[:, ::-1].copy(), mesh.name,
                         mesh.notes + ("Flipped the faces so that their normals point outwards.",))
@@ -306,6 +368,7 @@ def check_and_repair(mesh: Mesh) -> Mesh:
     except pymeshlab.PyMeshLabException:
         pass
     repaired = _meshset_to_mesh(meshset, mesh.name)
+    _refuse_flat(repaired)
     if repaired.volume() < 0:
         repaired = Mesh(repaired.vertices, repaired.faces[:, ::-1].copy(), repaired.name)
         notes.append("Flipped the faces so that their normals point outwards.")

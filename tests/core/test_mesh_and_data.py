@@ -56,7 +56,7 @@ def test_bad_mesh_files_give_one_sentence(tmp_path):
         load_mesh(text)
     broken = tmp_path / "broken.ply"
     broken.write_text("this is not a ply file\n")
-    with pytest.raises(SSSInputError, match="could not be read"):
+    with pytest.raises(SSSInputError, match="is not a PLY mesh: it has no PLY header"):
         load_mesh(broken)
     with pytest.raises(SSSInputError, match="Unknown model"):
         load_model("teapot")

@@ -1,0 +1,211 @@
+"""What a mesh file declares, checked against its size before it is read and against what pymeshlab read after.
+
+pymeshlab reads every common format, but it quietly drops what it cannot
+use: a vertex whose coordinate is NaN or infinite (and every face that uses
+it), an OBJ face naming a vertex the file does not have. The result is a
+different solid, "repaired" without a word. So a file is checked twice:
+
+- before reading, its header's counts against its size (a PLY header that
+  claims billions of vertices would otherwise make pymeshlab try to allocate
+  them), and an OBJ's face indices against its vertex count;
+- after reading, pymeshlab's vertex and face counts against the ones the
+  file declares: anything missing is refused, naming what is wrong.
+
+pymeshlab's own messages span several lines; :func:`pymeshlab_reason`
+keeps their one informative line for our sentence.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+
+from sss_core.errors import SSSInputError
+
+#: Bytes of each PLY scalar type.
+_PLY_SIZES = {
+    "char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2, "uint16": 2,
+    "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4, "double": 8, "float64": 8,
+}
+#: A PLY header is a few hundred bytes; one that does not end within this many is not a PLY header.
+_MAX_HEADER_BYTES = 1 << 16
+_NON_FINITE = re.compile(rb"(?<![A-Za-z_])[-+]?(?:nan|inf(?:inity)?)(?![A-Za-z_])", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class DeclaredCounts:
+    """How many vertices a file declares, and the least number of triangles its faces make."""
+
+    vertices: int
+    triangles: int
+
+
+def display_path(path: str) -> str:
+    """The path as text that can always be printed and written: undecodable bytes become U+FFFD.
+
+    Examples
+    --------
+    >>> from sss_core.mesh_files import display_path
+    >>> display_path("caf\\udce9.obj")
+    'caf\\ufffd.obj'
+    """
+    return os.fsencode(path).decode("utf-8", errors="replace")
+
+
+def pymeshlab_reason(error: BaseException) -> str:
+    """pymeshlab's multi-line message as one short clause (its ``Error details`` line when it has one).
+
+    Examples
+    --------
+    >>> from sss_core.mesh_files import pymeshlab_reason
+    >>> message = 'Unable to open file: a.ply\\nError encountered while loading file:\\n"a.ply"\\n\\nError details: Header not found'
+    >>> pymeshlab_reason(RuntimeError(message))
+    'header not found'
+    """
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    # Drop the lines that only repeat which file it was (the sentence names it already).
+    informative = [line for line in lines if not line.startswith(("Unable to open file", "Error encountered while"))
+                   and not (line.startswith('"') and line.endswith('"'))]
+    details = [line for line in lines if line.startswith("Error details:")]
+    reason = (details or informative or lines or [""])[0]
+    reason = re.sub(r"^Error details:\s*", "", reason)
+    reason = " ".join(reason.split()).rstrip(".")
+    return (reason[:1].lower() + reason[1:]) if reason else type(error).__name__
+
+
+def declared_counts(path: str, size: int) -> DeclaredCounts | None:
+    """The counts a PLY, OFF or OBJ file declares, refusing a header that its size cannot hold; None for STL."""
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix == ".ply":
+        return _ply_counts(path, size)
+    if suffix == ".off":
+        return _off_counts(path, size)
+    if suffix == ".obj":
+        return _obj_counts(path)
+    return None
+
+
+def check_read_counts(name: str, declared: DeclaredCounts | None, vertices: int, triangles: int, path: str) -> None:
+    """Refuse a file of which pymeshlab read fewer vertices or triangles than the file declares."""
+    if declared is None:
+        return
+    short_vertices = vertices < declared.vertices
+    if not (short_vertices or triangles < declared.triangles):
+        return
+    if _has_non_finite_number(path):
+        raise SSSInputError(
+            f"The mesh file '{name}' has vertex coordinates that are not finite numbers (NaN or infinity); "
+            "fix or re-export it."
+        )
+    raise SSSInputError(
+        f"The mesh file '{name}' declares {declared.vertices} vertices and {declared.triangles} triangles, but only "
+        f"{vertices} and {triangles} of them could be read (damaged or non-finite data); fix or re-export it."
+    )
+
+
+def _has_non_finite_number(path: str) -> bool:
+    """A text mesh file that spells a NaN or an infinity (binary files are not searched: any byte may look so)."""
+    try:
+        with open(path, "rb") as stream:
+            data = stream.read()
+    except OSError:
+        return False
+    if data.startswith(b"ply") and b"format ascii" not in data[:_MAX_HEADER_BYTES]:
+        return False
+    return _NON_FINITE.search(data) is not None
+
+
+def _damaged(name: str, what: str) -> SSSInputError:
+    return SSSInputError(f"The mesh file '{name}' {what}; it is truncated or damaged, so fix or re-export it.")
+
+
+def _ply_counts(path: str, size: int) -> DeclaredCounts:
+    name = display_path(path)
+    with open(path, "rb") as stream:
+        head = stream.read(_MAX_HEADER_BYTES)
+    end = head.find(b"end_header")
+    if not head.startswith(b"ply") or end < 0:
+        raise SSSInputError(f"The file '{name}' is not a PLY mesh: it has no PLY header; fix or re-export it.")
+    header_bytes = end + len(b"end_header") + 1
+    try:
+        lines = head[:end].decode("ascii").splitlines()
+    except UnicodeDecodeError:
+        raise SSSInputError(f"The PLY header of '{name}' is not plain text; fix or re-export the file.") from None
+    binary = any(line.startswith("format binary") for line in lines)
+    elements: list[tuple[str, int, int, int]] = []  # name, count, fixed bytes, list items' least bytes
+    for line in lines:
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == "element" and len(words) == 3:
+            try:
+                count = int(words[2])
+            except ValueError:
+                raise SSSInputError(f"The PLY header of '{name}' has an element count that is not a number "
+                                    f"('{line}'); fix or re-export the file.") from None
+            if count < 0:
+                raise _damaged(name, f"declares a negative count ('{line}')")
+            elements.append((words[1], count, 0, 0))
+        elif words[0] == "property" and elements:
+            element, count, fixed, listed = elements[-1]
+            if words[1] == "list" and len(words) >= 5:
+                # A face lists at least three indices; any other list may be empty.
+                least = 3 if element == "face" else 0
+                fixed += _PLY_SIZES.get(words[2], 1)
+                listed += least * _PLY_SIZES.get(words[3], 1)
+            else:
+                fixed += _PLY_SIZES.get(words[1], 1)
+            elements[-1] = (element, count, fixed, listed)
+    counts = {element: count for element, count, _, _ in elements}
+    if binary:
+        least_bytes = sum(count * (fixed + listed) for _, count, fixed, listed in elements)
+    else:  # a number and a space at least, per value
+        least_bytes = sum(count * 2 * max(1, (fixed and 1) + (listed and 3)) for _, count, fixed, listed in elements)
+    if header_bytes + least_bytes > size:
+        raise _damaged(name, f"declares {counts.get('vertex', 0)} vertices and {counts.get('face', 0)} faces, more "
+                             f"than its {size} bytes can hold")
+    return DeclaredCounts(counts.get("vertex", 0), counts.get("face", 0))
+
+
+def _off_counts(path: str, size: int) -> DeclaredCounts | None:
+    name = display_path(path)
+    with open(path, "rb") as stream:
+        head = stream.read(4096)
+    words = re.sub(rb"#[^\n]*", b"", head).split()
+    if not words or not words[0].endswith(b"OFF") or words[0].startswith(b"C") or len(words) < 3:
+        return None  # a variant (COFF, binary OFF, ...) pymeshlab reads on its own
+    try:
+        vertices, faces = int(words[1]), int(words[2])
+    except ValueError:
+        raise SSSInputError(f"The OFF header of '{name}' has counts that are not numbers; fix or re-export it.") from None
+    if vertices < 0 or faces < 0:
+        raise _damaged(name, "declares a negative count")
+    if 6 * vertices + 8 * faces > size:  # "x y z\n" and "3 a b c\n": two bytes a value at least
+        raise _damaged(name, f"declares {vertices} vertices and {faces} faces, more than its {size} bytes can hold")
+    return DeclaredCounts(vertices, faces)
+
+
+def _obj_counts(path: str) -> DeclaredCounts:
+    """Vertex count and triangles of an OBJ, refusing a face index that names no vertex (OBJ counts from 1)."""
+    name = display_path(path)
+    with open(path, "rb") as stream:
+        data = stream.read()
+    vertices = len(re.findall(rb"^[ \t]*v[ \t]", data, re.M))
+    triangles = 0
+    for line_number, face in enumerate(re.findall(rb"^[ \t]*f[ \t]+([^\r\n#]*)", data, re.M), start=1):
+        corners = face.split()
+        for corner in corners:
+            text = corner.split(b"/", 1)[0]
+            try:
+                index = int(text)
+            except ValueError:
+                raise SSSInputError(f"Face {line_number} of the mesh file '{name}' has a vertex index that is not a "
+                                    f"whole number ({text.decode('ascii', 'replace')!r}); fix or re-export it.") from None
+            if index == 0 or abs(index) > vertices:  # negative indices count back from the last vertex
+                raise SSSInputError(
+                    f"Face {line_number} of the mesh file '{name}' names vertex {index}, but the file has "
+                    f"{vertices} vertices (numbered 1 to {vertices}); fix or re-export it."
+                )
+        triangles += max(0, len(corners) - 2)
+    return DeclaredCounts(vertices, triangles)
