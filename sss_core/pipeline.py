@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.data import load_model
-from sss_core.errors import Cancelled
+from sss_core.errors import Cancelled, SSSInputError
 from sss_core.light import Light, ShadowMap, bounding_sphere, render_shadow_map, shadow_map_resolution_for
 from sss_core.material import (
     CoefficientMode,
@@ -43,11 +43,12 @@ from sss_core.material import (
     attenuation_of,
     build_material,
 )
+from sss_core.memory import check_memory
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
 from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
 from sss_core.radiance import radiance_field, vertex_radiance
 from sss_core.seeds import Seeds, seeds_from_shadow_map
-from sss_core.voxelize import VoxelGrid, VoxelizeMethod, solid_voxelize
+from sss_core.voxelize import VoxelGrid, VoxelizeMethod, grid_for_mesh, solid_voxelize
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
 
@@ -267,7 +268,12 @@ class Pipeline:
             if self._should_stop is not None and self._should_stop(name):
                 raise Cancelled(f"stopped before the {name} stage")
             start = time.perf_counter()
-            self._values[name] = compute()
+            try:
+                self._values[name] = compute()
+            except MemoryError:
+                raise SSSInputError(
+                    f"The {name} stage ran out of memory; choose a lower resolution or a smaller shadow map."
+                ) from None
             timings[name] = (time.perf_counter() - start) * 1000.0
             self._keys[name] = key
             ran.append(name)
@@ -304,13 +310,17 @@ class Pipeline:
         mesh, radius = self._stage("mesh", mesh_key, make_mesh, timings, ran)
         voxel_size = registered.voxel_size if registered else None
         grid_key = (mesh_key, settings.resolution, settings.voxelize_method, voxel_size)
-        grid: VoxelGrid = self._stage(
-            "grid", grid_key,
-            lambda: solid_voxelize(mesh, resolution=settings.resolution, method=settings.voxelize_method,
-                                   voxel_size=voxel_size),
-            timings, ran,
-        )
         spec = settings.material
+
+        def make_grid() -> VoxelGrid:
+            # The shape is known before any array is: a grid that will not fit is refused here, not by a
+            # MemoryError minutes later.
+            _, _, shape = grid_for_mesh(mesh, settings.resolution, voxel_size=voxel_size)
+            check_memory(shape, resolution=settings.resolution, heterogeneous=spec.kind != "preset")
+            return solid_voxelize(mesh, resolution=settings.resolution, method=settings.voxelize_method,
+                                  voxel_size=voxel_size)
+
+        grid: VoxelGrid = self._stage("grid", grid_key, make_grid, timings, ran)
         # η is for methods with a refracting boundary; the voxels' coefficients do not depend on it.
         material_key = (grid_key, spec.kind, spec.primary, spec.secondary, spec.scale_mm, spec.seed)
         rest_position = registered.rest_position if registered else None

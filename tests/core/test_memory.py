@@ -1,0 +1,74 @@
+"""A grid that will not fit in memory is refused before it is allocated, with an estimate."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from sss_core.errors import SSSInputError
+from sss_core.memory import available_memory_bytes, check_memory, scene_memory_bytes
+from sss_core.pipeline import Pipeline, SceneSettings
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_limited(code: str, limit_gb: float) -> subprocess.CompletedProcess[str]:
+    """Python code in a process whose address space is limited, as ``ulimit -v`` does."""
+    script = textwrap.dedent(f"""
+        import resource
+        resource.setrlimit(resource.RLIMIT_AS, ({int(limit_gb * 1024**3)}, resource.RLIM_INFINITY))
+    """) + textwrap.dedent(code)
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT)
+
+
+def test_resolution_512_under_a_3_gb_limit_is_refused_before_allocating(tmp_path):
+    out = run_limited(f"""
+        import sys
+        from sss_core.cli import main
+        sys.exit(main(["render", "--model", "sphere", "--resolution", "512", "--json", {str(tmp_path / "s.json")!r}]))
+    """, 3)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr
+    assert out.stderr.startswith("sss: Resolution 512 needs about ") and "GB is available" in out.stderr
+    assert "Choose a lower resolution." in out.stderr
+    assert not (tmp_path / "s.json").exists()
+
+
+def test_the_process_limit_bounds_the_available_memory():
+    out = run_limited("""
+        from sss_core.memory import available_memory_bytes
+        print(available_memory_bytes())
+    """, 3)
+    assert out.returncode == 0, out.stderr
+    available = int(out.stdout)
+    assert 0 <= available < 3 * 1024**3
+    unlimited = available_memory_bytes()
+    assert unlimited is None or unlimited > 0
+
+
+def test_the_estimate_grows_with_voxels_channels_and_a_heterogeneous_material():
+    small = scene_memory_bytes((66, 52, 66))
+    assert scene_memory_bytes((132, 104, 132)) == 8 * small
+    assert scene_memory_bytes((66, 52, 66), channels=1) * 3 == small
+    assert scene_memory_bytes((66, 52, 66), heterogeneous=True) > 2 * small
+    # The bunny at R = 128 measured 106 bytes a voxel (see sss_core/memory.py); the estimate covers it.
+    assert 106 * 130 * 101 * 129 <= scene_memory_bytes((130, 101, 129)) < 1.5 * 106 * 130 * 101 * 129
+
+
+def test_a_grid_no_machine_holds_is_refused_and_a_small_one_is_not():
+    check_memory((16, 16, 16), resolution=14)
+    with pytest.raises(SSSInputError, match=r"^Resolution 99999 needs about [\d.]+ GB for the grid and its fields; "
+                                            r"[\d.]+ GB is available\. Choose a lower resolution\.$"):
+        check_memory((100_000, 100_000, 100_000), resolution=99999)
+
+
+def test_running_out_of_memory_anyway_is_one_sentence():
+    def exhausted(name: str):
+        raise MemoryError
+
+    with pytest.raises(SSSInputError, match="The mesh stage ran out of memory; choose a lower resolution"):
+        Pipeline(mesh_loader=exhausted).update(SceneSettings(model="bunny", resolution=16))
