@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from sss_core.atomic import atomic_path, write_text, write_with
 from sss_core.errors import SSSInputError
 
 if TYPE_CHECKING:
@@ -70,31 +71,54 @@ def surface_mesh(result: SceneResult) -> pyvista.PolyData:
 
 
 def write_fields(result: SceneResult, path: str | os.PathLike[str]) -> Path:
-    """Write the voxel fields to a ``.vti`` file."""
+    """Write the voxel fields to a ``.vti`` file (atomically: a failed write keeps any earlier file).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile, pyvista
+    >>> from sss_core.io import write_fields
+    >>> from sss_core.pipeline import run_scene, SceneSettings
+    >>> result = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32))
+    >>> path = write_fields(result, pathlib.Path(tempfile.mkdtemp()) / "box.vti")
+    >>> "optical_depth" in pyvista.read(path).point_data
+    True
+    """
     target = _check_writable(path, ".vti")
-    fields_image(result).save(target)
-    # The writer records each array's L2-norm range as an information key; for optical_depth, whose
-    # unreachable voxels are inf, VTK's reader cannot parse that key back and warns. The key is only
-    # a cache, so drop the ones holding inf (the arrays are base64 text and never contain the tag).
-    text = target.read_text(encoding="latin-1")
-    cleaned = re.sub(r"\s*<InformationKey name=\"L2_NORM_RANGE\"[^>]*>(?:(?!</InformationKey>).)*?inf"
-                     r"(?:(?!</InformationKey>).)*</InformationKey>", "", text, flags=re.S)
-    if cleaned != text:
-        target.write_text(cleaned, encoding="latin-1")
+    with atomic_path(target, allow_empty=False) as temporary:
+        fields_image(result).save(temporary)
+        # The writer records each array's L2-norm range as an information key; for optical_depth, whose
+        # unreachable voxels are inf, VTK's reader cannot parse that key back and warns. The key is only
+        # a cache, so drop the ones holding inf (the arrays are base64 text and never contain the tag).
+        text = temporary.read_text(encoding="latin-1")
+        cleaned = re.sub(r"\s*<InformationKey name=\"L2_NORM_RANGE\"[^>]*>(?:(?!</InformationKey>).)*?inf"
+                         r"(?:(?!</InformationKey>).)*</InformationKey>", "", text, flags=re.S)
+        if cleaned != text:
+            temporary.write_text(cleaned, encoding="latin-1")
     return target
 
 
 def write_surface(result: SceneResult, path: str | os.PathLike[str]) -> Path:
-    """Write the shaded surface to a ``.vtp`` file."""
+    """Write the shaded surface to a ``.vtp`` file (atomically: a failed write keeps any earlier file)."""
     target = _check_writable(path, ".vtp")
-    surface_mesh(result).save(target)
+    surface = surface_mesh(result)
+    write_with(target, surface.save)
     return target
 
 
 def write_json(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
-    """Write a JSON document (statistics, benchmark figures, sessions)."""
+    """Write a JSON document (statistics, benchmark figures), atomically: a failed write keeps any earlier file.
+
+    Examples
+    --------
+    >>> import json, pathlib, tempfile
+    >>> from sss_core.io import write_json
+    >>> path = write_json({"seeds": 3}, pathlib.Path(tempfile.mkdtemp()) / "stats.json")
+    >>> json.loads(path.read_text())
+    {'seeds': 3}
+    """
     target = _check_writable(path, ".json")
-    target.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+    text = json.dumps(data, indent=2, default=_json_default) + "\n"  # a value JSON cannot hold fails before any write
+    write_text(target, text)
     return target
 
 

@@ -154,14 +154,10 @@ class MovieWriter:
     def _write_png(self, frame: NDArray[np.uint8]) -> None:
         from PIL import Image
 
-        target = self.path / PNG_PATTERN.format(self.frames_written)
-        temporary = _temporary_path(self.path, target.stem, ".png")
-        try:
-            Image.fromarray(frame).save(temporary, format="PNG")
-            os.replace(temporary, target)
-        except BaseException:
-            temporary.unlink(missing_ok=True)
-            raise
+        from sss_core.atomic import write_with
+
+        image = Image.fromarray(frame)
+        write_with(self.path / PNG_PATTERN.format(self.frames_written), lambda temporary: image.save(temporary, format="PNG"))
 
     def close(self) -> Path:
         """Finish the movie and put it in place; returns its path (the folder, for PNG frames)."""
@@ -178,7 +174,13 @@ class MovieWriter:
             raise SSSInputError(f"No frames were given, so the movie '{self.path}' was not written.")
         self._writer.close()
         self._writer = None
-        os.replace(self._temporary, self.path)
+        try:
+            os.replace(self._temporary, self.path)
+        except OSError as error:
+            self.abort()
+            from sss_core.atomic import describe_os_error
+
+            raise SSSInputError(describe_os_error(error, self.path)) from None
         self._temporary = None
         return self.path
 

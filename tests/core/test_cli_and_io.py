@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from sss_core.cli import main
+from sss_core.cli import build_parser, main, settings_from_args
 from sss_core.io import fields_image
 from sss_core.pipeline import Pipeline, SceneSettings
 
@@ -82,3 +83,30 @@ def test_bench_prints_figures_beside_scipy(tmp_path, capsys):
     for key in ("relight_ms", "full_ms", "solve_ms", "scipy_solve_ms", "max_rel_diff_vs_scipy"):
         assert key in row
     assert row["max_rel_diff_vs_scipy"] <= 1e-6
+
+
+def test_render_with_no_output_writes_the_model_image_here_and_says_so(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code = main(["render", "--model", "sphere", "--resolution", "12", "--shadow-map", "64", "--width", "48",
+                 "--height", "32"])
+    assert code == 0
+    assert os.listdir(tmp_path) == ["sphere.png"]
+    assert "wrote sphere.png (no output was named" in capsys.readouterr().out
+    assert pv.read(tmp_path / "sphere.png").dimensions[:2] == (48, 32)
+
+
+def test_render_defaults_are_the_windows_back_lit_scene():
+    from sss_core import defaults
+    from sss_core.camera import framing
+
+    args = build_parser().parse_args(["render"])
+    assert (args.model, args.material, args.resolution) == ("bunny", "marble", defaults.RESOLUTION)
+    assert args.light_dir == defaults.LIGHT_DIRECTION and args.exposure == defaults.EXPOSURE_STOPS
+    settings = settings_from_args(args)
+    assert settings.light == defaults.default_scene().light
+    camera = framing(np.full(3, -1.0), np.full(3, 1.0), azimuth=args.azimuth, elevation=args.elevation,
+                     view_angle=args.view_angle, zoom=args.zoom)
+    forward = np.subtract(camera.focal_point, camera.position)
+    # Back-lit: the light is on the far side of the object, seen from the camera, and above it.
+    assert np.dot(forward / np.linalg.norm(forward), settings.light.unit_direction) > 0.5
+    assert settings.light.unit_direction[2] > 0
