@@ -1,0 +1,68 @@
+"""Metrication: how much longer than a straight line the shortest voxel path is, in 3-D.
+
+A homogeneous block (κ = 1 mm⁻¹, h = 1 mm) lit at one corner voxel: the
+solver's optical depth of every voxel is then the length of its shortest
+lattice path from the corner. Over every direction the grid holds, the worst
+ratio to the straight (Euclidean) distance must stay within the stencil's
+bound and come close to it (so the README's figures are the real ones):
+
+- 26 neighbours: |(1, √2−1, √3−√2)| = 1.128 (12.8 %), near (1, 0.41, 0.32);
+- 18 neighbours: √6/2 = 1.225 (22.5 %), along (1, 1, 1);
+- 6 neighbours: √3 = 1.732 (73.2 %), along (1, 1, 1).
+
+With 26 or 6 neighbours the bound holds for every offset; with 18 it holds
+where a+b+c is even, and elsewhere the path is at most 1 − √2/2 voxel longer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sss_core.paths import shortest_optical_paths
+
+SIDE = 24  # occupied voxels along each side; offsets from the corner up to SIDE - 1
+BOUNDS = {
+    26: math.sqrt(1 + (math.sqrt(2) - 1) ** 2 + (math.sqrt(3) - math.sqrt(2)) ** 2),
+    18: math.sqrt(6) / 2,
+    6: math.sqrt(3),
+}
+WORST_DIRECTIONS = {26: (1.0, math.sqrt(2) - 1, math.sqrt(3) - math.sqrt(2)), 18: (1.0, 1.0, 1.0), 6: (1.0, 1.0, 1.0)}
+
+
+@pytest.mark.parametrize("neighbourhood", [26, 18, 6])
+def test_oblique_straight_paths_are_overestimated_by_at_most_the_stencils_bound(neighbourhood):
+    occupancy = np.zeros((SIDE + 2,) * 3, dtype=bool)
+    occupancy[1:-1, 1:-1, 1:-1] = True
+    corner = np.ravel_multi_index((1, 1, 1), occupancy.shape)
+    paths = shortest_optical_paths(occupancy, np.ones((1,)), 1.0, np.array([corner]), np.zeros(1),
+                                   neighbourhood=neighbourhood)
+    depth = paths.optical_depth[1:-1, 1:-1, 1:-1, 0]
+    offsets = np.stack(np.meshgrid(*(np.arange(SIDE),) * 3, indexing="ij"), axis=-1).astype(float)
+    distance = np.linalg.norm(offsets, axis=-1)
+    far = distance >= SIDE / 2  # near the corner, few directions exist and rounding to the lattice dominates
+    ratio = depth[far] / distance[far]
+    assert np.all(ratio >= 1.0 - 1e-12), "a lattice path cannot be shorter than the straight line"
+    if neighbourhood == 18:
+        # Diagonal steps change a+b+c by 2: an offset of odd a+b+c (such as (n, n, n), n odd) needs one axis step
+        # more, at most 1 − √2/2 longer than the bound's path. The bound holds for the even offsets.
+        excess = depth[far] - BOUNDS[18] * distance[far]
+        assert excess.max() <= 1 - math.sqrt(2) / 2 + 1e-9
+        far &= offsets.sum(axis=-1) % 2 == 0
+        ratio = depth[far] / distance[far]
+    worst = float(ratio.max())
+    assert worst <= BOUNDS[neighbourhood] + 1e-12
+    assert worst >= BOUNDS[neighbourhood] - 0.002, f"{neighbourhood}: worst {worst:.4f}, bound {BOUNDS[neighbourhood]:.4f}"
+    # The worst voxel lies along the direction the analysis names (within the lattice's rounding).
+    where = offsets[far][int(np.argmax(ratio))]
+    expected = np.sort(np.asarray(WORST_DIRECTIONS[neighbourhood]))[::-1]
+    expected /= np.linalg.norm(expected)
+    assert np.dot(np.sort(where)[::-1] / np.linalg.norm(where), expected) > 0.999
+    # Axis-aligned straight paths are exact in every stencil.
+    np.testing.assert_allclose(depth[:, 0, 0], np.arange(SIDE))
+
+
+def test_the_bounds_are_the_readmes_figures():
+    assert [round(100 * (BOUNDS[n] - 1), 1) for n in (26, 18, 6)] == [12.8, 22.5, 73.2]
