@@ -10,9 +10,28 @@ import os
 import sys
 from typing import TYPE_CHECKING
 
-# numba's default threading layer probes TBB first and warns when the TBB that other wheels ship is too
-# old; OpenMP (libgomp) is always there on Linux, and the workqueue layer everywhere else.
-os.environ.setdefault("NUMBA_THREADING_LAYER", "omp" if sys.platform.startswith("linux") else "workqueue")
+
+def numba_environment() -> dict[str, str]:
+    """The environment numba needs, for this process and any child process: its threading layer.
+
+    numba's default threading layer probes TBB first and warns when the TBB
+    that other wheels ship is too old; OpenMP (libgomp) is always there on
+    Linux, and the workqueue layer everywhere else. A layer the caller chose
+    is kept. This is the one place the choice is made: importing
+    :mod:`sss_core` applies it, and a child process gets it with
+    ``dict(os.environ, **numba_environment())``.
+
+    Examples
+    --------
+    >>> import sss_core
+    >>> sorted(sss_core.numba_environment())
+    ['NUMBA_THREADING_LAYER']
+    """
+    default = "omp" if sys.platform.startswith("linux") else "workqueue"
+    return {"NUMBA_THREADING_LAYER": os.environ.get("NUMBA_THREADING_LAYER") or default}
+
+
+os.environ.update(numba_environment())  # before any module imports numba
 
 __version__ = "0.1.0"
 
@@ -46,7 +65,7 @@ _EXPORTS: dict[str, str] = {
     "write_movie": "sss_core.movie",
 }
 __all__ = [
-    "__version__", "SSSInputError", "Pipeline", "SceneSettings", "SceneResult", "run_scene", "Light", "MaterialSpec",
+    "__version__", "numba_environment", "SSSInputError", "Pipeline", "SceneSettings", "SceneResult", "run_scene", "Light", "MaterialSpec",
     "load_model", "load_blobs", "Camera", "default_camera", "render_image", "render_png", "write_fields",
     "write_surface", "write_json", "DEFORMERS", "Deformation", "Animation", "AnimationFrame", "AnimationSpec",
     "occupancy_components", "update_frame", "MovieWriter", "write_movie",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
-os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
+import sss_core  # noqa: F401  (sets NUMBA_THREADING_LAYER, in its one place, before any test imports numba)
+
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 os.environ.setdefault("SSS_CACHE_DIR", os.path.join(os.path.dirname(__file__), "..", ".sss_cache", "tests"))

@@ -18,8 +18,6 @@ import pytest
 
 from app.display import Xvfb
 
-os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
-
 _SERVER: Xvfb | None = None
 if os.environ.get("DISPLAY"):
     # pytest-xvfb (a test dependency) has started a virtual display for the whole session: use it, so that the

@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from sss_core import numba_environment
+
 from .conftest import needs_window
 
 OPTIONAL = ("plugins", "mitsuba", "pytetwild")
@@ -37,7 +39,7 @@ def imported_optional(stdout: str) -> list[str]:
 
 def headless_env() -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
-    env["NUMBA_THREADING_LAYER"] = "omp"
+    env.update(numba_environment())
     return env
 
 
@@ -84,7 +86,7 @@ def test_window_start_up_loads_no_optional_plugin(tmp_path):
         + REPORT.format(optional=set(OPTIONAL))
         + "\nwindow.close()\n"
     )
-    env = dict(os.environ, NUMBA_THREADING_LAYER="omp", QT_QPA_PLATFORM="xcb")
+    env = dict(os.environ, **numba_environment(), QT_QPA_PLATFORM="xcb")
     done = run_python(code, tmp_path, env)
     assert done.returncode == 0, done.stderr
     assert "RESULT (26, 26, 26)" in done.stdout
