@@ -32,9 +32,18 @@ from typing import Any
 
 import numpy as np
 
-from sss_core.compare import compare, format_comparison, write_panel
-from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
-from sss_core.plugins import MethodEstimate, ProgressCallback, get_method, register_method
+from sss_core import (
+    MethodEstimate,
+    Pipeline,
+    ProgressCallback,
+    SceneResult,
+    SceneSettings,
+    compare,
+    format_comparison,
+    get_method,
+    register_method,
+    write_panel,
+)
 
 
 class ThicknessMethod:

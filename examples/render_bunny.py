@@ -9,11 +9,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from sss_core.camera import default_camera
-from sss_core.io import write_fields, write_json
-from sss_core.light import Light
-from sss_core.pipeline import Pipeline, SceneSettings
-from sss_core.render import render_png
+from sss_core import Light, Pipeline, SceneSettings, default_camera, render_png, write_fields, write_json
 
 out = Path(os.environ.get("SSS_EXAMPLE_OUT", "."))
 quick = os.environ.get("SSS_EXAMPLE_QUICK") == "1"

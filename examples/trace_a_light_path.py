@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sss_core.light import Light
-from sss_core.paths import trace_path
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core import Light, Pipeline, SceneSettings, trace_path
 
 result = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=24, material="skin1",
                                          light=Light(direction=(1.0, 0.0, 0.0)), shadow_map_resolution=128))

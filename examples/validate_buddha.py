@@ -31,14 +31,19 @@ from pathlib import Path
 
 import numpy as np
 
-from sss_core.camera import Camera
-from sss_core.data import find_large_model, load_bunny, load_model
-from sss_core.light import Light
-from sss_core.mesh import Mesh
-from sss_core.metrics import comparison_metrics
-from sss_core.pipeline import Pipeline, SceneSettings
-from sss_core.radiance import tone_map
-from sss_core.raster import render_linear_image
+from sss_core import (
+    Camera,
+    Light,
+    Mesh,
+    Pipeline,
+    SceneSettings,
+    comparison_metrics,
+    find_large_model,
+    load_bunny,
+    load_model,
+    render_linear_image,
+    tone_map,
+)
 
 
 def validation_mesh() -> Mesh:

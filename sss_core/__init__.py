@@ -36,24 +36,52 @@ os.environ.update(numba_environment())  # before any module imports numba
 __version__ = "0.1.0"
 
 # The public API in one flat namespace (``from sss_core import Pipeline, Animation``), imported on first use
-# so that ``import sss_core`` stays light for the CLI and the app's start-up.
+# so that ``import sss_core`` stays light for the CLI and the app's start-up. What a script needs to build a
+# scene, run the pipeline, export and show its result, animate it and compare it with other methods; each
+# example in ``examples/`` imports only from here (a test checks both).
 _EXPORTS: dict[str, str] = {
+    # errors
     "SSSInputError": "sss_core.errors",
+    "Cancelled": "sss_core.errors",
+    # the scene: meshes, models, light, material, the defaults
+    "Mesh": "sss_core.mesh",
+    "load_mesh": "sss_core.mesh",
+    "mesh_from_arrays": "sss_core.mesh",
+    "check_and_repair": "sss_core.mesh",
+    "scale_to_mm": "sss_core.mesh",
+    "load_model": "sss_core.data",
+    "load_bunny": "sss_core.data",
+    "load_blobs": "sss_core.data",
+    "find_large_model": "sss_core.data",
+    "Light": "sss_core.light",
+    "MaterialSpec": "sss_core.material",
+    "default_scene": "sss_core.defaults",
+    "default_light": "sss_core.defaults",
+    # the pipeline and its parts
     "Pipeline": "sss_core.pipeline",
     "SceneSettings": "sss_core.pipeline",
     "SceneResult": "sss_core.pipeline",
     "run_scene": "sss_core.pipeline",
-    "Light": "sss_core.light",
-    "MaterialSpec": "sss_core.material",
-    "load_model": "sss_core.data",
-    "load_blobs": "sss_core.data",
+    "VoxelGrid": "sss_core.voxelize",
+    "solid_voxelize": "sss_core.voxelize",
+    "OpticalPaths": "sss_core.paths",
+    "shortest_optical_paths": "sss_core.paths",
+    "trace_path": "sss_core.paths",
+    "check_memory": "sss_core.memory",
+    # views and exporters
     "Camera": "sss_core.camera",
     "default_camera": "sss_core.camera",
+    "framing": "sss_core.camera",
     "render_image": "sss_core.render",
     "render_png": "sss_core.render",
+    "render_linear_image": "sss_core.raster",
+    "tone_map": "sss_core.radiance",
+    "fields_image": "sss_core.io",
+    "surface_mesh": "sss_core.io",
     "write_fields": "sss_core.io",
     "write_surface": "sss_core.io",
     "write_json": "sss_core.io",
+    # objects that move
     "DEFORMERS": "sss_core.deform",
     "Deformation": "sss_core.deform",
     "Animation": "sss_core.animation",
@@ -63,26 +91,52 @@ _EXPORTS: dict[str, str] = {
     "update_frame": "sss_core.animation",
     "MovieWriter": "sss_core.movie",
     "write_movie": "sss_core.movie",
+    # comparison with other methods, and plugins that add them
+    "compare": "sss_core.compare",
+    "format_comparison": "sss_core.compare",
+    "write_panel": "sss_core.compare",
+    "comparison_metrics": "sss_core.metrics",
+    "MethodEstimate": "sss_core.plugins",
+    "ProgressCallback": "sss_core.plugins",
+    "available_methods": "sss_core.plugins",
+    "get_method": "sss_core.plugins",
+    "register_method": "sss_core.plugins",
 }
+# A literal list, so that linters see it; a test keeps it equal to the table.
 __all__ = [
-    "__version__", "numba_environment", "SSSInputError", "Pipeline", "SceneSettings", "SceneResult", "run_scene", "Light", "MaterialSpec",
-    "load_model", "load_blobs", "Camera", "default_camera", "render_image", "render_png", "write_fields",
-    "write_surface", "write_json", "DEFORMERS", "Deformation", "Animation", "AnimationFrame", "AnimationSpec",
-    "occupancy_components", "update_frame", "MovieWriter", "write_movie",
+    "__version__", "numba_environment", "SSSInputError", "Cancelled", "Mesh", "load_mesh", "mesh_from_arrays",
+    "check_and_repair", "scale_to_mm", "load_model", "load_bunny", "load_blobs", "find_large_model", "Light",
+    "MaterialSpec", "default_scene", "default_light", "Pipeline", "SceneSettings", "SceneResult", "run_scene",
+    "VoxelGrid", "solid_voxelize", "OpticalPaths", "shortest_optical_paths", "trace_path", "check_memory", "Camera",
+    "default_camera", "framing", "render_image", "render_png", "render_linear_image", "tone_map", "fields_image",
+    "surface_mesh", "write_fields", "write_surface", "write_json", "DEFORMERS", "Deformation", "Animation",
+    "AnimationFrame", "AnimationSpec", "occupancy_components", "update_frame", "MovieWriter", "write_movie",
+    "compare", "format_comparison", "write_panel", "comparison_metrics", "MethodEstimate", "ProgressCallback",
+    "available_methods", "get_method", "register_method",
 ]
 
 if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__ imports on first use
     from sss_core.animation import Animation, AnimationFrame, AnimationSpec, occupancy_components, update_frame
-    from sss_core.camera import Camera, default_camera
-    from sss_core.data import load_blobs, load_model
+    from sss_core.camera import Camera, default_camera, framing
+    from sss_core.compare import compare, format_comparison, write_panel
+    from sss_core.data import find_large_model, load_blobs, load_bunny, load_model
+    from sss_core.defaults import default_light, default_scene
     from sss_core.deform import DEFORMERS, Deformation
-    from sss_core.errors import SSSInputError
-    from sss_core.io import write_fields, write_json, write_surface
+    from sss_core.errors import Cancelled, SSSInputError
+    from sss_core.io import fields_image, surface_mesh, write_fields, write_json, write_surface
     from sss_core.light import Light
     from sss_core.material import MaterialSpec
+    from sss_core.memory import check_memory
+    from sss_core.mesh import Mesh, check_and_repair, load_mesh, mesh_from_arrays, scale_to_mm
+    from sss_core.metrics import comparison_metrics
     from sss_core.movie import MovieWriter, write_movie
+    from sss_core.paths import OpticalPaths, shortest_optical_paths, trace_path
     from sss_core.pipeline import Pipeline, SceneResult, SceneSettings, run_scene
+    from sss_core.plugins import MethodEstimate, ProgressCallback, available_methods, get_method, register_method
+    from sss_core.radiance import tone_map
+    from sss_core.raster import render_linear_image
     from sss_core.render import render_image, render_png
+    from sss_core.voxelize import VoxelGrid, solid_voxelize
 
 
 def __getattr__(name: str) -> object:
