@@ -147,7 +147,15 @@ def load_box(*, size: tuple[float, float, float] = (1.0, 1.0, 1.0), divisions: i
 
 
 def load_slab(*, width: float = 4.0, thickness: float = 1.0, divisions: int = 16) -> Mesh:
-    """A wide flat box (``width`` × ``width`` × ``thickness``), thin along z."""
+    """A wide flat box (``width`` × ``width`` × ``thickness``), thin along z.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_slab
+    >>> lower, upper = load_slab().bounds
+    >>> (upper - lower).tolist()
+    [4.0, 4.0, 1.0]
+    """
     return load_box(size=(width, width, thickness), divisions=divisions, name="slab")
 
 

@@ -41,7 +41,15 @@ def stencil(neighbourhood: int) -> NDArray[np.int64]:
 
 
 def linear_offsets(shape: tuple[int, int, int], offsets: NDArray[np.int64]) -> NDArray[np.int64]:
-    """C-order linear index steps of the stencil offsets in a grid of this shape."""
+    """C-order linear index steps of the stencil offsets in a grid of this shape.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.graph import linear_offsets
+    >>> linear_offsets((4, 5, 6), np.array([[1, 0, 0], [0, 1, 0], [0, 0, -1]])).tolist()
+    [30, 6, -1]
+    """
     strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
     return offsets @ strides
 

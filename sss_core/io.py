@@ -36,7 +36,16 @@ def _check_writable(path: str | os.PathLike[str], suffix: str) -> Path:
 
 
 def fields_image(result: SceneResult) -> pyvista.ImageData:
-    """The voxel fields as a PyVista ImageData (points at voxel centres)."""
+    """The voxel fields as a PyVista ImageData (points at voxel centres).
+
+    Examples
+    --------
+    >>> from sss_core.io import fields_image
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> image = fields_image(run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32)))
+    >>> image.dimensions, sorted(image.point_data.keys())[:2]
+    ((10, 10, 10), ['kappa', 'occupancy'])
+    """
     import pyvista as pv
 
     grid = result.grid
@@ -61,7 +70,16 @@ def fields_image(result: SceneResult) -> pyvista.ImageData:
 
 
 def surface_mesh(result: SceneResult) -> pyvista.PolyData:
-    """The object's surface in mm with per-vertex ``radiance`` (3 components)."""
+    """The object's surface in mm with per-vertex ``radiance`` (3 components).
+
+    Examples
+    --------
+    >>> from sss_core.io import surface_mesh
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> result = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32))
+    >>> surface_mesh(result).point_data["radiance"].shape == (len(result.mesh.vertices), 3)
+    True
+    """
     import pyvista as pv
 
     faces = np.hstack([np.full((len(result.mesh.faces), 1), 3), result.mesh.faces]).astype(np.int64)
@@ -98,7 +116,17 @@ def write_fields(result: SceneResult, path: str | os.PathLike[str]) -> Path:
 
 
 def write_surface(result: SceneResult, path: str | os.PathLike[str]) -> Path:
-    """Write the shaded surface to a ``.vtp`` file (atomically: a failed write keeps any earlier file)."""
+    """Write the shaded surface to a ``.vtp`` file (atomically: a failed write keeps any earlier file).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile, pyvista
+    >>> from sss_core.io import write_surface
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> result = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32))
+    >>> "radiance" in pyvista.read(write_surface(result, pathlib.Path(tempfile.mkdtemp()) / "box.vtp")).point_data
+    True
+    """
     target = _check_writable(path, ".vtp")
     surface = surface_mesh(result)
     write_with(target, surface.save)

@@ -325,7 +325,16 @@ def check_and_repair(mesh: Mesh) -> Mesh:
     ------
     SSSInputError
         When the mesh still has open boundaries after repair, since a solid
-        voxelization needs a closed surface.
+        voxelization needs a closed surface, or encloses no volume.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_box
+    >>> from sss_core.mesh import check_and_repair, mesh_from_arrays
+    >>> box = load_box()
+    >>> inside_out = mesh_from_arrays(box.vertices, box.faces[:, ::-1])
+    >>> check_and_repair(inside_out).notes
+    ('Flipped the faces so that their normals point outwards.',)
     """
     if is_closed_and_oriented(mesh):
         _refuse_flat(mesh)

@@ -366,5 +366,13 @@ class Pipeline:
 
 
 def run_scene(settings: SceneSettings) -> SceneResult:
-    """One-shot: the result for ``settings`` with a fresh pipeline."""
+    """One-shot: the result for ``settings`` with a fresh pipeline.
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> result = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32))
+    >>> result.grid.shape, result.recomputed[0], result.recomputed[-1]
+    ((10, 10, 10), 'mesh', 'shade')
+    """
     return Pipeline().update(settings)

@@ -37,7 +37,17 @@ def render_image(
     height: int = 600,
     exposure: float = 0.0,
 ) -> NDArray[np.uint8]:
-    """An ``(height, width, 3)`` sRGB image of the shaded surface."""
+    """An ``(height, width, 3)`` sRGB image of the shaded surface.
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.render import render_image
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
+    >>> image = render_image(result, width=32, height=24)
+    >>> image.shape, image.dtype.name
+    ((24, 32, 3), 'uint8')
+    """
     import pyvista as pv
 
     from sss_core.io import surface_mesh
@@ -78,7 +88,18 @@ def render_png(
     height: int = 600,
     exposure: float = 0.0,
 ) -> Path:
-    """Render the shaded surface and save it as a PNG file."""
+    """Render the shaded surface and save it as a PNG file (atomically: a failed write keeps any earlier file).
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.render import render_png
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
+    >>> render_png(result, "image.jpg")
+    Traceback (most recent call last):
+    ...
+    sss_core.errors.SSSInputError: The image file 'image.jpg' should end in .png.
+    """
     from PIL import Image
 
     from sss_core.atomic import write_with

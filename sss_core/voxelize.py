@@ -100,6 +100,14 @@ def grid_for_mesh(
     ``voxel_size`` (mm), when given, replaces longest side / ``resolution``: an
     animation keeps its rest pose's voxel size on every frame, so the grid's
     shape follows the deformed mesh's bounding box instead.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_box
+    >>> from sss_core.voxelize import grid_for_mesh
+    >>> origin, h, shape = grid_for_mesh(load_box(), 8)
+    >>> h, shape
+    (0.125, (10, 10, 10))
     """
     if not isinstance(resolution, (int, np.integer)) or not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
         raise SSSInputError(
