@@ -205,7 +205,16 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def settings_from_args(args: argparse.Namespace) -> SceneSettings:
-    """SceneSettings from parsed scene options."""
+    """SceneSettings from parsed scene options.
+
+    Examples
+    --------
+    >>> from sss_core.cli import build_parser, settings_from_args
+    >>> args = build_parser().parse_args(["render", "--model", "torus", "--resolution", "64"])
+    >>> settings = settings_from_args(args)
+    >>> settings.model, settings.resolution, settings.light.kind
+    ('torus', 64, 'directional')
+    """
     from sss_core.light import Light
     from sss_core.material import MaterialSpec
     from sss_core.pipeline import SceneSettings
@@ -374,6 +383,8 @@ def _bench(args: argparse.Namespace) -> int:
     from sss_core.io import write_json
 
     models, resolutions = _bench_grid(args)
+    if args.json:
+        check_output_path(args.json, ".json", option="--json")  # before minutes of benchmarks
     if args.deform is None and (args.amplitude is not None or args.speed is not None):
         raise SSSInputError("--amplitude and --speed describe a deformer; give them with --deform.")
     args.model, args.resolution = models[0], resolutions[0]

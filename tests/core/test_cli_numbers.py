@@ -106,6 +106,15 @@ def test_a_bad_number_is_one_sentence_and_exit_2(command, option, value, capsys,
     assert not list(tmp_path.iterdir()), "a refused command wrote a file"
 
 
+@pytest.mark.parametrize("command", ["bench", "animate"])
+@pytest.mark.parametrize("json_path", ["figures.txt", "missing/figures.json", "."])
+def test_a_bad_json_path_is_refused_before_any_work(command, json_path, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    err = _refused([command, *BASE[command], "--json", json_path], capsys)
+    assert "--json" in err or "folder" in err
+    assert not list(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize("value", ["abc", "64,abc", "64,,128", "64,1000", "0", "nan", "1e9"])
 def test_bench_resolutions_lists_are_checked(value, capsys):
     err = _refused(["bench", "--models", "sphere", "--resolutions", value, "--repeats", "1"], capsys)
