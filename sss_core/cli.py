@@ -46,8 +46,8 @@ class _Parser(argparse.ArgumentParser):
 # Every numeric option is parsed by one of these, so a value that is not a number, not finite or out of range is
 # refused while the options are read, in one sentence, before a mesh is loaded; the ranges keep the arithmetic far
 # from overflow, so no numpy warning comes before (or instead of) the sentence.
-#: Longest side of a scene in mm, and any coordinate given in mm (a light's position): 1 µm to 1 km.
-MIN_LENGTH_MM, MAX_LENGTH_MM = 1e-3, 1e6
+#: Any coordinate given in mm (a light's position): within a km, as a scene's size (sss_core.mesh.MAX_SIZE_MM).
+MAX_LENGTH_MM = 1e6
 #: A light's intensity (irradiance, or radiant intensity of a point light) and each factor of its colour.
 MAX_INTENSITY, MAX_COLOUR = 1e6, 1e3
 #: The camera's zoom factor.
@@ -156,6 +156,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     """The options that describe a scene, shared by render, bench and compare; their defaults are the window's."""
     from sss_core import defaults
     from sss_core.material import COEFFICIENT_MODES
+    from sss_core.mesh import MAX_SIZE_MM, MIN_SIZE_MM
 
     scene = parser.add_argument_group("scene")
     scene.add_argument("--model", default="bunny",
@@ -166,7 +167,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
                        "then options such as ,eta=1.4 ,scale=4 (mm) ,seed=3")
     scene.add_argument("--coefficients", choices=COEFFICIENT_MODES, default="transport", help="edge attenuation: sigma_tr or sigma_t'")
     size = scene.add_mutually_exclusive_group()
-    size.add_argument("--size-mm", type=_real(MIN_LENGTH_MM, MAX_LENGTH_MM, " mm"), default=50.0,
+    size.add_argument("--size-mm", type=_real(MIN_SIZE_MM, MAX_SIZE_MM, " mm"), default=50.0,
                       help="longest bounding-box side in mm (default 50)")
     size.add_argument("--mm-per-unit", type=_real(0.0, 1e9, exclusive_low=True), default=None,
                       help="millimetres per mesh unit, instead of --size-mm")

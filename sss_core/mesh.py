@@ -26,6 +26,8 @@ from sss_core.errors import SSSInputError
 from sss_core.mesh_files import check_read_counts, declared_counts, display_path, pymeshlab_reason
 
 MESH_SUFFIXES = (".ply", ".obj", ".stl", ".off")
+#: The longest side of a scaled mesh, mm: 1 µm to 1 km keeps every length, area and volume far from float limits.
+MIN_SIZE_MM, MAX_SIZE_MM = 1e-3, 1e6
 
 
 @numba.njit(cache=True, nogil=True)
@@ -417,6 +419,13 @@ def scale_to_mm(
         if longest <= 0:
             raise SSSInputError(f"The mesh '{mesh.name}' is flat or a single point; it has no volume to render.")
         factor = float(size_mm) / longest
+    size = mesh.longest_side * factor
+    if not MIN_SIZE_MM <= size <= MAX_SIZE_MM:
+        given = f"At {factor:g} mm per unit the mesh '{mesh.name}' would be" if mm_per_unit is not None else (
+            f"A size of {size_mm:g} mm makes the mesh '{mesh.name}'")
+        raise SSSInputError(
+            f"{given} {size:.3g} mm across; choose a scale that makes it {MIN_SIZE_MM:g} to {MAX_SIZE_MM:g} mm."
+        )
     lower, upper = mesh.bounds
     centre = (lower + upper) / 2.0
     return Mesh((mesh.vertices - centre) * factor, mesh.faces, mesh.name, mesh.notes)

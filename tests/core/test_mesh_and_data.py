@@ -183,3 +183,9 @@ def test_signed_volume_of_a_box_and_its_inverse():
     box = load_box(size=(2.0, 3.0, 0.5))
     assert box.volume() == pytest.approx(3.0, rel=1e-12)
     assert mesh_from_arrays(box.vertices, box.faces[:, ::-1]).volume() == pytest.approx(-3.0, rel=1e-12)
+
+
+@pytest.mark.parametrize(("mm_per_unit", "size_mm"), [(1e-9, None), (1e9, None), (None, 1e7), (None, 1e-4)])
+def test_a_scale_that_puts_the_mesh_outside_a_micrometre_to_a_kilometre_is_refused(mm_per_unit, size_mm):
+    with pytest.raises(SSSInputError, match="choose a scale that makes it 0.001 to 1e\\+06 mm"):
+        scale_to_mm(load_box(), size_mm=size_mm, mm_per_unit=mm_per_unit)
