@@ -75,7 +75,7 @@ def pymeshlab_reason(error: BaseException) -> str:
 
 
 def declared_counts(path: str, size: int) -> DeclaredCounts | None:
-    """The counts a PLY, OFF or OBJ file declares, refusing a header that its size cannot hold; None for STL."""
+    """The counts a PLY, OFF, OBJ or STL file declares, refusing a header that its size cannot hold."""
     suffix = os.path.splitext(path)[1].lower()
     if suffix == ".ply":
         return _ply_counts(path, size)
@@ -83,6 +83,8 @@ def declared_counts(path: str, size: int) -> DeclaredCounts | None:
         return _off_counts(path, size)
     if suffix == ".obj":
         return _obj_counts(path)
+    if suffix == ".stl":
+        return _stl_counts(path, size)
     return None
 
 
@@ -113,6 +115,8 @@ def _has_non_finite_number(path: str) -> bool:
         return False
     if data.startswith(b"ply") and b"format ascii" not in data[:_MAX_HEADER_BYTES]:
         return False
+    if path.lower().endswith(".stl") and not data.lstrip().startswith(b"solid"):
+        return False  # binary STL: checked value by value before reading (_stl_counts)
     return _NON_FINITE.search(data) is not None
 
 
@@ -209,3 +213,25 @@ def _obj_counts(path: str) -> DeclaredCounts:
                 )
         triangles += max(0, len(corners) - 2)
     return DeclaredCounts(vertices, triangles)
+
+
+def _stl_counts(path: str, size: int) -> DeclaredCounts:
+    """The triangles of an STL: a binary one's header count must match its size, and its corners be finite."""
+    import numpy as np
+
+    name = display_path(path)
+    with open(path, "rb") as stream:
+        data = stream.read()
+    count = int.from_bytes(data[80:84], "little") if size >= 84 else -1
+    if count >= 0 and size == 84 + 50 * count:  # binary: 80-byte header, count, 50 bytes a triangle
+        record = np.dtype([("normal", "<f4", 3), ("corners", "<f4", 9), ("attribute", "<u2")])
+        corners = np.frombuffer(data, dtype=record, count=count, offset=84)["corners"]
+        if not np.isfinite(corners).all():
+            raise SSSInputError(f"The mesh file '{name}' has vertex coordinates that are not finite numbers "
+                                "(NaN or infinity); fix or re-export it.")
+        return DeclaredCounts(0, count)
+    if data.lstrip()[:5].lower() == b"solid" and b"facet" in data[:4096].lower():
+        return DeclaredCounts(0, len(re.findall(rb"^\s*facet\s", data, re.M | re.I)))
+    if count >= 0 and not data.lstrip()[:5].lower() == b"solid":
+        raise _damaged(name, f"declares {count} triangles ({84 + 50 * count} bytes), but has {size} bytes")
+    return DeclaredCounts(0, 0)

@@ -203,3 +203,33 @@ def test_the_sss_command_refuses_each_bad_file_in_one_line(tmp_path, name, capsy
     assert code == 2, err
     assert err.startswith("sss: ") and err.count("\n") == 1 and "Traceback" not in err
     assert not (tmp_path / "stats.json").exists()
+
+
+def binary_stl(triangles: list[list[tuple[float, float, float]]], *, count: int | None = None) -> bytes:
+    data = b"\0" * 80 + struct.pack("<I", len(triangles) if count is None else count)
+    for corners in triangles:
+        data += struct.pack("<3f", 0, 0, 0) + struct.pack("<9f", *(c for corner in corners for c in corner)) + b"\0\0"
+    return data
+
+
+def tetra_triangles() -> list[list[tuple[float, float, float]]]:
+    points = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)]
+    return [[points[i] for i in face] for face in TETRA_FACES]
+
+
+def ascii_stl(triangles: list[list[tuple[float, float, float]]]) -> str:
+    facets = "".join("facet normal 0 0 0\nouter loop\n" + "".join(f"vertex {x} {y} {z}\n" for x, y, z in corners)
+                     + "endloop\nendfacet\n" for corners in triangles)
+    return f"solid t\n{facets}endsolid t\n"
+
+
+def test_stl_files_good_truncated_claiming_or_non_finite(tmp_path):
+    for path in (write(tmp_path, "t.stl", binary_stl(tetra_triangles())), write(tmp_path, "a.stl", ascii_stl(tetra_triangles()))):
+        assert check_and_repair(load_mesh(path)).volume() == pytest.approx(1 / 6)
+    refused(write(tmp_path, "cut.stl", binary_stl(tetra_triangles())[:-20]), "declares 4 triangles .* but has")
+    refused(write(tmp_path, "claims.stl", binary_stl(tetra_triangles(), count=4_000_000_000)),
+            "declares 4000000000 triangles")
+    bad = tetra_triangles()
+    bad[3][2] = (0.0, float("nan"), 1.0)
+    refused(write(tmp_path, "nan.stl", binary_stl(bad)), "not finite numbers")
+    refused(write(tmp_path, "nan_ascii.stl", ascii_stl(bad)), "not finite numbers")
