@@ -124,7 +124,7 @@ class AnimationSpec:
             raise SSSInputError(f"The number of frames must be a whole number from 1 to {MAX_FRAMES}; got {self.n_frames}.")
         if self.speed is not None and not (np.isfinite(self.speed) and 0 <= self.speed <= MAX_SPEED):
             raise SSSInputError(
-                f"The speed must be a number of cycles per second from 0 to {MAX_SPEED:g}; got {self.speed}."
+                f"The speed must be a non-negative number of cycles per second, at most {MAX_SPEED:g}; got {self.speed}."
             )
         if self.kind == "deform":
             get_deformer(self.deformer)
