@@ -32,18 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from sss_core import (
-    MethodEstimate,
-    Pipeline,
-    ProgressCallback,
-    SceneResult,
-    SceneSettings,
-    compare,
-    format_comparison,
-    get_method,
-    register_method,
-    write_panel,
-)
+from sss_core import MethodEstimate, Pipeline, ProgressCallback, SceneResult, SceneSettings, get_method, register_method
+from sss_core.compare import compare, format_comparison, write_panel
 
 
 class ThicknessMethod:

@@ -91,10 +91,8 @@ _EXPORTS: dict[str, str] = {
     "update_frame": "sss_core.animation",
     "MovieWriter": "sss_core.movie",
     "write_movie": "sss_core.movie",
-    # comparison with other methods, and plugins that add them
-    "compare": "sss_core.compare",
-    "format_comparison": "sss_core.compare",
-    "write_panel": "sss_core.compare",
+    # comparison with other methods (its engine, report and command are the public sss_core.compare package: a
+    # function called compare here would be shadowed by that package), and plugins that add methods
     "comparison_metrics": "sss_core.metrics",
     "MethodEstimate": "sss_core.plugins",
     "ProgressCallback": "sss_core.plugins",
@@ -111,14 +109,13 @@ __all__ = [
     "default_camera", "framing", "render_image", "render_png", "render_linear_image", "tone_map", "fields_image",
     "surface_mesh", "write_fields", "write_surface", "write_json", "DEFORMERS", "Deformation", "Animation",
     "AnimationFrame", "AnimationSpec", "occupancy_components", "update_frame", "MovieWriter", "write_movie",
-    "compare", "format_comparison", "write_panel", "comparison_metrics", "MethodEstimate", "ProgressCallback",
+    "comparison_metrics", "MethodEstimate", "ProgressCallback",
     "available_methods", "get_method", "register_method",
 ]
 
 if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__ imports on first use
     from sss_core.animation import Animation, AnimationFrame, AnimationSpec, occupancy_components, update_frame
     from sss_core.camera import Camera, default_camera, framing
-    from sss_core.compare import compare, format_comparison, write_panel
     from sss_core.data import find_large_model, load_blobs, load_bunny, load_model
     from sss_core.defaults import default_light, default_scene
     from sss_core.deform import DEFORMERS, Deformation

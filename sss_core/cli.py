@@ -119,7 +119,7 @@ def _exposure(text: str) -> float:
 def _frames(text: str) -> int:
     from sss_core.animation import MAX_FRAMES
 
-    return _whole(1, MAX_FRAMES)(text)
+    return _whole(1, MAX_FRAMES, " (the number of frames)")(text)
 
 
 #: The sizes :func:`sss_core.light.render_shadow_map` accepts.
@@ -374,7 +374,7 @@ def _bench_grid(args: argparse.Namespace) -> tuple[list[str], list[int]]:
     try:
         resolutions = [_resolution(r) for r in text.split(",")]
     except argparse.ArgumentTypeError as error:
-        raise SSSInputError(f"--resolutions must be comma-separated resolutions such as 64,128: each {error}.") from None
+        raise SSSInputError(f"--resolutions must be comma-separated whole numbers such as 64,128: each {error}.") from None
     if not models:
         raise SSSInputError("--models must name at least one model.")
     return models, resolutions

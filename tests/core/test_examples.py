@@ -24,12 +24,14 @@ def test_example_runs(script, tmp_path):
 
 
 def test_examples_use_only_the_public_api():
-    """Each example imports from ``sss_core`` itself (and from plugins), never from its modules."""
+    """Each example imports from ``sss_core`` itself, its public ``sss_core.compare`` package and plugins only."""
     import ast
 
+    public = {"sss_core.compare"}
     for script in EXAMPLES:
         for node in ast.walk(ast.parse(script.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("sss_core."):
+            if (isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("sss_core.")
+                    and node.module not in public):
                 raise AssertionError(f"{script.name} imports from {node.module}; use 'from sss_core import ...'")
             if isinstance(node, ast.Import):
                 assert not any(alias.name.startswith("sss_core.") for alias in node.names), script.name
