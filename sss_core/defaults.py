@@ -78,9 +78,11 @@ def default_scene(resolution: int = RESOLUTION) -> SceneSettings:
     --------
     >>> from sss_core.defaults import default_scene
     >>> scene = default_scene(resolution=64)
-    >>> scene.model, scene.material, scene.resolution
+    >>> scene.model, str(scene.material), scene.resolution
     ('bunny', 'marble', 64)
     """
+    from sss_core.material import MaterialSpec
     from sss_core.pipeline import SceneSettings
 
-    return SceneSettings(model="bunny", material="marble", resolution=resolution, light=default_light())
+    return SceneSettings(model="bunny", material=MaterialSpec("preset", "marble"), resolution=resolution,
+                         light=default_light())
