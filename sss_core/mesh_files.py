@@ -137,7 +137,8 @@ def _ply_counts(path: str, size: int) -> DeclaredCounts:
     except UnicodeDecodeError:
         raise SSSInputError(f"The PLY header of '{name}' is not plain text; fix or re-export the file.") from None
     binary = any(line.startswith("format binary") for line in lines)
-    elements: list[tuple[str, int, int, int]] = []  # name, count, fixed bytes, list items' least bytes
+    # Per element: its name, count, and the least bytes one of its records takes in binary and in text.
+    elements: list[tuple[str, int, int, int]] = []
     for line in lines:
         words = line.split()
         if not words:
@@ -152,20 +153,18 @@ def _ply_counts(path: str, size: int) -> DeclaredCounts:
                 raise _damaged(name, f"declares a negative count ('{line}')")
             elements.append((words[1], count, 0, 0))
         elif words[0] == "property" and elements:
-            element, count, fixed, listed = elements[-1]
+            element, count, binary_bytes, text_bytes = elements[-1]
             if words[1] == "list" and len(words) >= 5:
                 # A face lists at least three indices; any other list may be empty.
                 least = 3 if element == "face" else 0
-                fixed += _PLY_SIZES.get(words[2], 1)
-                listed += least * _PLY_SIZES.get(words[3], 1)
+                binary_bytes += _PLY_SIZES.get(words[2], 1) + least * _PLY_SIZES.get(words[3], 1)
+                text_bytes += 2 * (1 + least)  # the length and each index: a digit and a separator at least
             else:
-                fixed += _PLY_SIZES.get(words[1], 1)
-            elements[-1] = (element, count, fixed, listed)
+                binary_bytes += _PLY_SIZES.get(words[1], 1)
+                text_bytes += 2
+            elements[-1] = (element, count, binary_bytes, text_bytes)
     counts = {element: count for element, count, _, _ in elements}
-    if binary:
-        least_bytes = sum(count * (fixed + listed) for _, count, fixed, listed in elements)
-    else:  # a number and a space at least, per value
-        least_bytes = sum(count * 2 * max(1, (fixed and 1) + (listed and 3)) for _, count, fixed, listed in elements)
+    least_bytes = sum(count * (binary_bytes if binary else text_bytes) for _, count, binary_bytes, text_bytes in elements)
     if header_bytes + least_bytes > size:
         raise _damaged(name, f"declares {counts.get('vertex', 0)} vertices and {counts.get('face', 0)} faces, more "
                              f"than its {size} bytes can hold")

@@ -233,3 +233,11 @@ def test_stl_files_good_truncated_claiming_or_non_finite(tmp_path):
     bad[3][2] = (0.0, float("nan"), 1.0)
     refused(write(tmp_path, "nan.stl", binary_stl(bad)), "not finite numbers")
     refused(write(tmp_path, "nan_ascii.stl", ascii_stl(bad)), "not finite numbers")
+
+
+@pytest.mark.parametrize(("line", "match"), [("element vertex -4", "negative count"),
+                                             ("element vertex four", "not a number"),
+                                             ("element vertex 5", "declares 5 vertices .* more than its")])
+def test_a_ply_header_with_a_bad_count_is_refused(tmp_path, line, match):
+    text = ascii_ply(TETRA_VERTICES, TETRA_FACES).replace("element vertex 4", line)
+    refused(write(tmp_path, "bad.ply", text), match)
