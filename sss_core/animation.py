@@ -403,7 +403,17 @@ def run_animation(animation: Animation, settings: SceneSettings, *,
 
 def summarize(frames: list[FrameStatistics]) -> dict[str, Any]:
     """Per-frame lists (frame time, components, voxels, grid shape, label, each stage's time) and the median,
-    min and max frame time, JSON-ready."""
+    min and max frame time, JSON-ready.
+
+    Examples
+    --------
+    >>> from sss_core.animation import FrameStatistics, summarize
+    >>> frames = [FrameStatistics(i, i / 24, f"t={i}", ms, 1, 100, (10, 10, 10), {"grid": 1.0, "total": ms})
+    ...           for i, ms in enumerate([30.0, 10.0, 20.0])]
+    >>> figures = summarize(frames)
+    >>> figures["frames"], figures["median_frame_ms"], figures["max_frame_ms"]
+    (3, 20.0, 30.0)
+    """
     times = [f.frame_ms for f in frames]
     stages = sorted({name for f in frames for name in f.timings_ms if name != "total"})
     return {

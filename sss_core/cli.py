@@ -433,7 +433,15 @@ def _add_motion_arguments(parser: argparse.ArgumentParser, *, frames_default: in
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``sss`` command."""
+    """The argument parser of the ``sss`` command.
+
+    Examples
+    --------
+    >>> from sss_core.cli import build_parser
+    >>> args = build_parser().parse_args(["bench", "--resolutions", "32,64", "--repeats", "2"])
+    >>> args.command, args.resolutions, args.repeats
+    ('bench', '32,64', 2)
+    """
     parser = _Parser(prog="sss", description="Shortest optical paths through translucent objects.")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 

@@ -75,7 +75,17 @@ def pymeshlab_reason(error: BaseException) -> str:
 
 
 def declared_counts(path: str, size: int) -> DeclaredCounts | None:
-    """The counts a PLY, OFF, OBJ or STL file declares, refusing a header that its size cannot hold."""
+    """The counts a PLY, OFF, OBJ or STL file declares, refusing a header that its size cannot hold.
+
+    Examples
+    --------
+    >>> import os, pathlib, tempfile
+    >>> from sss_core.mesh_files import declared_counts
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "quad.obj"
+    >>> _ = path.write_text("v 0 0 0\\nv 1 0 0\\nv 1 1 0\\nv 0 1 0\\nf 1 2 3 4\\n")
+    >>> declared_counts(str(path), os.path.getsize(path))
+    DeclaredCounts(vertices=4, triangles=2)
+    """
     suffix = os.path.splitext(path)[1].lower()
     if suffix == ".ply":
         return _ply_counts(path, size)
@@ -89,7 +99,16 @@ def declared_counts(path: str, size: int) -> DeclaredCounts | None:
 
 
 def check_read_counts(name: str, declared: DeclaredCounts | None, vertices: int, triangles: int, path: str) -> None:
-    """Refuse a file of which pymeshlab read fewer vertices or triangles than the file declares."""
+    """Refuse a file of which pymeshlab read fewer vertices or triangles than the file declares.
+
+    Examples
+    --------
+    >>> from sss_core.mesh_files import DeclaredCounts, check_read_counts
+    >>> check_read_counts("a.ply", DeclaredCounts(4, 4), 3, 1, "a.ply")
+    Traceback (most recent call last):
+    ...
+    sss_core.errors.SSSInputError: The mesh file 'a.ply' declares 4 vertices and 4 triangles, but only 3 and 1 of them could be read (damaged or non-finite data); fix or re-export it.
+    """
     if declared is None:
         return
     short_vertices = vertices < declared.vertices

@@ -114,7 +114,15 @@ class SceneSettings:
 
     @staticmethod
     def from_dict(values: dict[str, Any]) -> SceneSettings:
-        """The inverse of :meth:`to_dict`; unknown keys are refused."""
+        """The inverse of :meth:`to_dict`; unknown keys are refused.
+
+        Examples
+        --------
+        >>> from sss_core.pipeline import SceneSettings
+        >>> settings = SceneSettings(model="torus", resolution=48, material="veined:marble+ketchup")
+        >>> SceneSettings.from_dict(settings.to_dict()) == settings
+        True
+        """
         values = dict(values)
         light = values.pop("light", None)
         known = set(SceneSettings.__dataclass_fields__)
