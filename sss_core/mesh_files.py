@@ -209,28 +209,64 @@ def _off_counts(path: str, size: int) -> DeclaredCounts | None:
 
 
 def _obj_counts(path: str) -> DeclaredCounts:
-    """Vertex count and triangles of an OBJ, refusing a face index that names no vertex (OBJ counts from 1)."""
-    name = display_path(path)
+    """Vertex count and triangles of an OBJ, refusing a face index that names no vertex (OBJ counts from 1).
+
+    The indices are checked in one pass over all faces (the bunny's 56k in some tens of ms); only a file with a
+    bad or a relative (negative) index is walked line by line, to name the face and to resolve relative indices
+    against the vertices defined before it.
+    """
     with open(path, "rb") as stream:
         data = stream.read()
-    vertices = len(re.findall(rb"^[ \t]*v[ \t]", data, re.M))
-    triangles = 0
-    for line_number, face in enumerate(re.findall(rb"^[ \t]*f[ \t]+([^\r\n#]*)", data, re.M), start=1):
-        corners = face.split()
-        for corner in corners:
+    if b"\n " in data or b"\n\t" in data:  # indented lines: only a pattern finds every vertex line
+        vertices = len(re.findall(rb"^[ \t]*v[ \t]", data, re.M))
+    else:
+        vertices = data.count(b"\nv ") + data.count(b"\nv\t") + int(data.startswith((b"v ", b"v\t")))
+    faces = re.findall(rb"^[ \t]*f[ \t]+([^\r\n#]*)", data, re.M)
+    joined = b" ".join(faces)
+    tokens = joined.split()
+    if b"/" in joined:  # v/vt/vn corners: the vertex index is the first
+        fields = len(faces[0].split()[0].replace(b"/", b" ").split()) if faces and faces[0].split() else 1
+        spread = joined.replace(b"/", b" ").split()
+        if len(spread) == fields * len(tokens) and len(faces[-1].split()[-1].replace(b"/", b" ").split()) == fields:
+            tokens = spread[::fields]  # every corner has the same fields (the usual file): one pass
+        else:
+            tokens = [corner.split(b"/", 1)[0] for corner in tokens]
+    triangles = len(tokens) - 2 * len(faces)
+    if len(tokens) != 3 * len(faces):  # polygons: each face of k corners makes k - 2 triangles
+        triangles = sum(max(0, len(face.split()) - 2) for face in faces)
+    try:
+        indices = list(map(int, tokens))
+    except ValueError:
+        indices = None
+    if indices is not None and (not indices or (min(indices) >= 1 and max(indices) <= vertices)):
+        return DeclaredCounts(vertices, triangles)
+    _check_obj_faces(path, data, vertices)
+    return DeclaredCounts(vertices, triangles)
+
+
+def _check_obj_faces(path: str, data: bytes, total: int) -> None:
+    """Walk the vertex and face lines in order and refuse the first face index that names no vertex."""
+    name = display_path(path)
+    defined, face_number = 0, 0
+    for match in re.finditer(rb"^[ \t]*(v|f)[ \t]+([^\r\n#]*)", data, re.M):
+        if match.group(1) == b"v":
+            defined += 1
+            continue
+        face_number += 1
+        for corner in match.group(2).split():
             text = corner.split(b"/", 1)[0]
             try:
                 index = int(text)
             except ValueError:
-                raise SSSInputError(f"Face {line_number} of the mesh file '{name}' has a vertex index that is not a "
+                raise SSSInputError(f"Face {face_number} of the mesh file '{name}' has a vertex index that is not a "
                                     f"whole number ({text.decode('ascii', 'replace')!r}); fix or re-export it.") from None
-            if index == 0 or abs(index) > vertices:  # negative indices count back from the last vertex
+            # A negative index counts back from the last vertex defined so far; 0 is never a vertex.
+            if index == 0 or index > total or (index < 0 and -index > defined):
                 raise SSSInputError(
-                    f"Face {line_number} of the mesh file '{name}' names vertex {index}, but the file has "
-                    f"{vertices} vertices (numbered 1 to {vertices}); fix or re-export it."
+                    f"Face {face_number} of the mesh file '{name}' names vertex {index}, but the file has "
+                    f"{total} vertices (numbered 1 to {total}"
+                    + (f", {defined} of them before this face" if index < 0 else "") + "); fix or re-export it."
                 )
-        triangles += max(0, len(corners) - 2)
-    return DeclaredCounts(vertices, triangles)
 
 
 def _stl_counts(path: str, size: int) -> DeclaredCounts:

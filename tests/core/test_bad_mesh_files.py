@@ -241,3 +241,27 @@ def test_stl_files_good_truncated_claiming_or_non_finite(tmp_path):
 def test_a_ply_header_with_a_bad_count_is_refused(tmp_path, line, match):
     text = ascii_ply(TETRA_VERTICES, TETRA_FACES).replace("element vertex 4", line)
     refused(write(tmp_path, "bad.ply", text), match)
+
+
+@pytest.mark.parametrize("corner", ["{i}", "{i}/{i}", "{i}//{i}", "{i}/{i}/{i}"])
+def test_obj_corner_forms_are_read_and_their_vertex_index_checked(tmp_path, corner):
+    def faces(bad: int | None) -> str:
+        rows = [list(face) for face in TETRA_FACES]
+        if bad is not None:
+            rows[-1][-1] = bad
+        return "".join("f " + " ".join(corner.format(i=i + 1) for i in face) + "\n" for face in rows)
+
+    head = "".join(f"v {v}\n" for v in TETRA_VERTICES) + "vt 0 0\n" * 4 + "vn 0 0 1\n" * 4
+    assert load_mesh(write(tmp_path, "good.obj", head + faces(None))).faces.shape == (4, 3)
+    refused(write(tmp_path, "bad.obj", head + faces(6)), "names vertex 7, but the file has 4")
+
+
+def test_obj_quads_count_two_triangles_and_relative_indices_resolve(tmp_path):
+    cube = ["0 0 0", "1 0 0", "1 1 0", "0 1 0", "0 0 1", "1 0 1", "1 1 1", "0 1 1"]
+    quads = ["1 4 3 2", "5 6 7 8", "1 2 6 5", "2 3 7 6", "3 4 8 7", "4 1 5 8"]
+    text = "".join(f"v {v}\n" for v in cube) + "".join(f"f {q}\n" for q in quads)
+    assert check_and_repair(load_mesh(write(tmp_path, "cube.obj", text))).volume() == pytest.approx(1.0)
+    relative = text.replace("f 4 1 5 8", "f -5 -8 -4 -1")  # the same face, counted back from the last vertex
+    assert check_and_repair(load_mesh(write(tmp_path, "relative.obj", relative))).volume() == pytest.approx(1.0)
+    early = "v 0 0 0\nf -1 -2 -3\n" + text  # relative indices before enough vertices are defined
+    refused(write(tmp_path, "early.obj", early), "names vertex -2, .* 1 of them before this face")
