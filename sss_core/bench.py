@@ -165,7 +165,16 @@ def run_benchmarks(base: SceneSettings, *, models: list[str], resolutions: list[
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
-    """The figures as a fixed-width table."""
+    """The figures as a fixed-width table.
+
+    Examples
+    --------
+    >>> from sss_core.bench import format_table
+    >>> row = {"model": "box", "resolution": 8, "full_ms": 12.3, "solve_ms": 1.0,
+    ...        "machine": {"cpu": "x", "cores": 2, "numba_threads": 2}, "repeats": 1}
+    >>> print(format_table([row]).splitlines()[0].split()[:5])
+    ['model', 'resolution', 'occupied_voxels', 'seeds', 'full_ms']
+    """
     columns = [
         ("model", "{}"), ("resolution", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"), ("full_ms", "{:.0f}"),
         ("grid_ms", "{:.1f}"), ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"),

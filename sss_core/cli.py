@@ -232,7 +232,16 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
 
 
 def camera_from_args(args: argparse.Namespace, mesh: Mesh) -> Camera:
-    """The camera the options describe, framing ``mesh``."""
+    """The camera the options describe, framing ``mesh``.
+
+    Examples
+    --------
+    >>> from sss_core.cli import build_parser, camera_from_args
+    >>> from sss_core.data import load_box
+    >>> camera = camera_from_args(build_parser().parse_args(["render", "--view-angle", "40"]), load_box())
+    >>> camera.focal_point, camera.view_angle
+    ((0.0, 0.0, 0.0), 40.0)
+    """
     from sss_core.camera import default_camera
 
     return default_camera(mesh, azimuth=args.azimuth, elevation=args.elevation, view_angle=args.view_angle, zoom=args.zoom)

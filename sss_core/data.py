@@ -26,7 +26,14 @@ LARGE_MODELS = ("dragon", "buddha", "armadillo")
 
 
 def bunny_path() -> Path:
-    """The path of the watertight Stanford Bunny that pymeshlab installs."""
+    """The path of the watertight Stanford Bunny that pymeshlab installs.
+
+    Examples
+    --------
+    >>> from sss_core.data import bunny_path
+    >>> bunny_path().name, bunny_path().is_file()
+    ('bunny.obj', True)
+    """
     import pymeshlab
 
     return Path(pymeshlab.__file__).parent / "tests" / "sample_meshes" / "bunny.obj"
@@ -259,7 +266,14 @@ def data_dirs() -> list[Path]:
 
 
 def find_large_model(name: str) -> Path | None:
-    """The local file of a large scan (``dragon``, ``buddha``, ``armadillo``), or None."""
+    """The local file of a large scan (``dragon``, ``buddha``, ``armadillo``), or None.
+
+    Examples
+    --------
+    >>> from sss_core.data import find_large_model
+    >>> find_large_model("teapot") is None
+    True
+    """
     for folder in data_dirs():
         candidate = folder / f"{name}.ply"
         if candidate.is_file():

@@ -71,6 +71,19 @@ def scipy_graph(
     the linear grid index of each node. The super-source edges weigh
     ``seed_depth + source_offset``, since an explicit zero would be dropped by
     scipy; subtract ``source_offset`` from the distances.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy.sparse.csgraph import dijkstra
+    >>> from sss_core.graph import scipy_graph
+    >>> occupancy = np.zeros((5, 3, 3), dtype=bool)
+    >>> occupancy[1:4, 1, 1] = True  # three voxels in a row
+    >>> kappa = np.full((5, 3, 3, 1), 2.0)
+    >>> seed = np.ravel_multi_index((1, 1, 1), occupancy.shape)
+    >>> matrix, nodes = scipy_graph(occupancy, kappa, 0.5, np.array([seed]), np.zeros(1))
+    >>> (dijkstra(matrix, indices=matrix.shape[0] - 1)[:-1] - 1.0).tolist()  # h·κ per step
+    [0.0, 1.0, 2.0]
     """
     occupied = np.flatnonzero(occupancy)
     node_of = np.full(occupancy.size, -1, dtype=np.int64)
