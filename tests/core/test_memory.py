@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -22,7 +23,11 @@ def run_limited(code: str, limit_gb: float) -> subprocess.CompletedProcess[str]:
         import resource
         resource.setrlimit(resource.RLIMIT_AS, ({int(limit_gb * 1024**3)}, resource.RLIM_INFINITY))
     """) + textwrap.dedent(code)
-    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    # Few threads and malloc arenas, so that importing the libraries fits the limit on a machine with many cores
+    # (each thread's arena reserves 64 MB of address space).
+    env = dict(os.environ, MALLOC_ARENA_MAX="2", NUMBA_NUM_THREADS="2", OMP_NUM_THREADS="2")
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                          env=env)
 
 
 def test_resolution_512_under_a_3_gb_limit_is_refused_before_allocating(tmp_path):
