@@ -7,14 +7,14 @@ from __future__ import annotations
 
 import argparse
 import functools
-import math
 import os
 import re
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
+from sss_core import cli_types
 from sss_core.errors import SSSInputError
 
 if TYPE_CHECKING:
@@ -42,116 +42,6 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
-# -- numbers on the command line ------------------------------------------------------------------------------------
-# Every numeric option is parsed by one of these, so a value that is not a number, not finite or out of range is
-# refused while the options are read, in one sentence, before a mesh is loaded; the ranges keep the arithmetic far
-# from overflow, so no numpy warning comes before (or instead of) the sentence.
-#: Any coordinate given in mm (a light's position): within a km, as a scene's size (sss_core.mesh.MAX_SIZE_MM).
-MAX_LENGTH_MM = 1e6
-#: A light's intensity (irradiance, or radiant intensity of a point light) and each factor of its colour.
-MAX_INTENSITY, MAX_COLOUR = 1e6, 1e3
-#: The camera's zoom factor.
-MIN_ZOOM, MAX_ZOOM = 0.01, 100.0
-MAX_REPEATS = 1000
-
-
-def _number_text(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"'{text}' is not a finite number")
-    return value
-
-
-def _real(low: float, high: float, unit: str = "", *, exclusive_low: bool = False) -> Callable[[str], float]:
-    """An argparse type: a finite number from ``low`` to ``high`` (above ``low`` when ``exclusive_low``)."""
-
-    def parse(text: str) -> float:
-        value = _number_text(text)
-        if value > high or value < low or (exclusive_low and value == low):
-            span = f"above {low:g} and at most {high:g}" if exclusive_low else f"from {low:g} to {high:g}"
-            raise argparse.ArgumentTypeError(f"must be a number {span}{unit}; got '{text}'")
-        return value
-
-    return parse
-
-
-def _finite(text: str) -> float:
-    """An argparse type: any finite number (its range is checked where the value is used, in one sentence)."""
-    return _number_text(text)
-
-
-def _whole(low: int, high: int, unit: str = "") -> Callable[[str], int]:
-    """An argparse type: a whole number from ``low`` to ``high``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = None
-        if value is None or not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be a whole number from {low} to {high}{unit}; got '{text}'")
-        return value
-
-    return parse
-
-
-def _resolution(text: str) -> int:
-    from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
-
-    return _whole(MIN_RESOLUTION, MAX_RESOLUTION, " voxels along the longest side")(text)
-
-
-def _image_side(text: str) -> int:
-    from sss_core.render import MAX_IMAGE_SIDE, MIN_IMAGE_SIDE
-
-    return _whole(MIN_IMAGE_SIDE, MAX_IMAGE_SIDE, " pixels")(text)
-
-
-def _exposure(text: str) -> float:
-    from sss_core.render import MAX_EXPOSURE_STOPS
-
-    return _real(-MAX_EXPOSURE_STOPS, MAX_EXPOSURE_STOPS, " stops")(text)
-
-
-def _frames(text: str) -> int:
-    from sss_core.animation import MAX_FRAMES
-
-    return _whole(1, MAX_FRAMES, " (the number of frames)")(text)
-
-
-#: The sizes :func:`sss_core.light.render_shadow_map` accepts.
-_shadow_map_side = _whole(4, 8192, " pixels a side")
-
-
-def _triple(text: str) -> tuple[float, float, float]:
-    parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"'{text}' is not three comma-separated numbers such as -1,0,0")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not three comma-separated numbers such as -1,0,0") from None
-    if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"'{text}' holds a number that is not finite")
-    return values[0], values[1], values[2]
-
-
-def _vector_within(limit: float, what: str, *, non_negative: bool = False) -> Callable[[str], tuple[float, float, float]]:
-    """An argparse type: three finite numbers, each within ±``limit`` (within 0 to ``limit`` when ``non_negative``)."""
-
-    def parse(text: str) -> tuple[float, float, float]:
-        values = _triple(text)
-        if any(abs(v) > limit or (non_negative and v < 0) for v in values):
-            span = f"from 0 to {limit:g}" if non_negative else f"within ±{limit:g}"
-            raise argparse.ArgumentTypeError(f"each {what} must be {span}; got '{text}'")
-        return values
-
-    return parse
-
-
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     """The options that describe a scene, shared by render, bench and compare; their defaults are the window's."""
     from sss_core import defaults
@@ -161,28 +51,28 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     scene = parser.add_argument_group("scene")
     scene.add_argument("--model", default="bunny",
                        help="bunny, sphere, box, slab, torus, blobs, dragon, buddha, armadillo, or a mesh file")
-    scene.add_argument("--resolution", type=_resolution, default=defaults.RESOLUTION,
+    scene.add_argument("--resolution", type=cli_types.resolution, default=defaults.RESOLUTION,
                        help=f"voxels along the longest side (8-512, default {defaults.RESOLUTION})")
     scene.add_argument("--material", default="marble", help="a preset (marble, skin1, ...) or layered:A+B / veined:A+B, "
                        "then options such as ,eta=1.4 ,scale=4 (mm) ,seed=3")
     scene.add_argument("--coefficients", choices=COEFFICIENT_MODES, default="transport", help="edge attenuation: sigma_tr or sigma_t'")
     size = scene.add_mutually_exclusive_group()
-    size.add_argument("--size-mm", type=_real(MIN_SIZE_MM, MAX_SIZE_MM, " mm"), default=50.0,
+    size.add_argument("--size-mm", type=cli_types.real(MIN_SIZE_MM, MAX_SIZE_MM, " mm"), default=50.0,
                       help="longest bounding-box side in mm (default 50)")
-    size.add_argument("--mm-per-unit", type=_real(0.0, 1e9, exclusive_low=True), default=None,
+    size.add_argument("--mm-per-unit", type=cli_types.real(0.0, 1e9, exclusive_low=True), default=None,
                       help="millimetres per mesh unit, instead of --size-mm")
     scene.add_argument("--light", choices=("directional", "point"), default="directional")
-    scene.add_argument("--light-dir", type=_vector_within(MAX_LENGTH_MM, "component"),
+    scene.add_argument("--light-dir", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "component"),
                        default=defaults.LIGHT_DIRECTION,
                        help="direction towards a directional light, X,Y,Z (default: from behind, a little above)")
-    scene.add_argument("--light-pos", type=_vector_within(MAX_LENGTH_MM, "coordinate (mm)"),
+    scene.add_argument("--light-pos", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "coordinate (mm)"),
                        default=defaults.LIGHT_POSITION,
                        help="point light position in mm, X,Y,Z (default: the default direction, 150 mm away)")
-    scene.add_argument("--intensity", type=_real(0.0, MAX_INTENSITY, exclusive_low=True), default=1.0)
-    scene.add_argument("--light-colour", type=_vector_within(MAX_COLOUR, "factor", non_negative=True),
+    scene.add_argument("--intensity", type=cli_types.real(0.0, cli_types.MAX_INTENSITY, exclusive_low=True), default=1.0)
+    scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True),
                        default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
     scene.add_argument("--neighbourhood", type=int, choices=(6, 18, 26), default=26)
-    scene.add_argument("--shadow-map", type=_shadow_map_side, default=None,
+    scene.add_argument("--shadow-map", type=cli_types.shadow_map_side, default=None,
                        help="shadow-map pixels per side (default: 3 pixels per voxel across the object)")
     scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
                        help="scan: exact parity by scan conversion (default); parity, occupancy: Open3D ray casting")
@@ -192,16 +82,16 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
     """Image size and camera options; their defaults are the window's view."""
     from sss_core import defaults
     view = parser.add_argument_group("camera")
-    view.add_argument("--width", type=_image_side, default=800)
-    view.add_argument("--height", type=_image_side, default=600)
-    view.add_argument("--azimuth", type=_real(-360.0, 360.0, " degrees"), default=defaults.CAMERA_AZIMUTH_DEG,
+    view.add_argument("--width", type=cli_types.image_side, default=800)
+    view.add_argument("--height", type=cli_types.image_side, default=600)
+    view.add_argument("--azimuth", type=cli_types.real(-360.0, 360.0, " degrees"), default=defaults.CAMERA_AZIMUTH_DEG,
                       help="degrees around z, from -y towards +x")
-    view.add_argument("--elevation", type=_real(-90.0, 90.0, " degrees"), default=defaults.CAMERA_ELEVATION_DEG,
+    view.add_argument("--elevation", type=cli_types.real(-90.0, 90.0, " degrees"), default=defaults.CAMERA_ELEVATION_DEG,
                       help="degrees above the xy plane")
-    view.add_argument("--zoom", type=_real(MIN_ZOOM, MAX_ZOOM), default=defaults.CAMERA_ZOOM)
-    view.add_argument("--view-angle", type=_real(1.0, 170.0, " degrees"), default=defaults.CAMERA_VIEW_ANGLE_DEG,
+    view.add_argument("--zoom", type=cli_types.real(cli_types.MIN_ZOOM, cli_types.MAX_ZOOM), default=defaults.CAMERA_ZOOM)
+    view.add_argument("--view-angle", type=cli_types.real(1.0, 170.0, " degrees"), default=defaults.CAMERA_VIEW_ANGLE_DEG,
                       help="vertical field of view, degrees")
-    view.add_argument("--exposure", type=_exposure, default=defaults.EXPOSURE_STOPS,
+    view.add_argument("--exposure", type=cli_types.exposure, default=defaults.EXPOSURE_STOPS,
                       help="stops: the image is scaled by 2**exposure")
 
 
@@ -259,7 +149,7 @@ def _render(args: argparse.Namespace) -> int:
     for option, path, suffix in (("--out", args.out, ".png"), ("--fields", args.fields, ".vti"),
                                  ("--surface", args.surface, ".vtp"), ("--json", args.json, ".json")):
         if path:  # a path that cannot be written is refused before the scene is computed
-            check_output_path(path, suffix, option=option)
+            cli_types.check_output_path(path, suffix, option=option)
     result = run_scene(settings)
     for note in result.mesh.notes:
         print(f"note: {note}", file=sys.stderr)
@@ -324,7 +214,7 @@ def _animate(args: argparse.Namespace) -> int:
     args.model = spec.model if spec.kind == "deform" else spec.kind  # the frames replace it; the material is checked
     settings = settings_from_args(args)
     if args.json:
-        check_output_path(args.json, ".json", option="--json")  # refuse a bad path before minutes of frames
+        cli_types.check_output_path(args.json, ".json", option="--json")  # refuse a bad path before minutes of frames
     # Opened before any frame is computed, so an output it cannot write is refused at once.
     movie = MovieWriter(args.out, fps=spec.fps) if args.out else None
     with movie if movie is not None else contextlib.nullcontext():
@@ -381,7 +271,7 @@ def _bench_grid(args: argparse.Namespace) -> tuple[list[str], list[int]]:
     models = [m for m in (args.models or args.model or "bunny").split(",") if m]
     text = args.resolutions or (str(args.resolution) if args.resolution is not None else "64,128")
     try:
-        resolutions = [_resolution(r) for r in text.split(",")]
+        resolutions = [cli_types.resolution(r) for r in text.split(",")]
     except argparse.ArgumentTypeError as error:
         raise SSSInputError(f"--resolutions must be comma-separated whole numbers such as 64,128: each {error}.") from None
     if not models:
@@ -394,7 +284,7 @@ def _bench(args: argparse.Namespace) -> int:
 
     models, resolutions = _bench_grid(args)
     if args.json:
-        check_output_path(args.json, ".json", option="--json")  # before minutes of benchmarks
+        cli_types.check_output_path(args.json, ".json", option="--json")  # before minutes of benchmarks
     if args.deform is None and (args.amplitude is not None or args.speed is not None):
         raise SSSInputError("--amplitude and --speed describe a deformer; give them with --deform.")
     args.model, args.resolution = models[0], resolutions[0]
@@ -434,10 +324,10 @@ def _add_motion_arguments(parser: argparse.ArgumentParser, *, frames_default: in
                         help="deform the model: " + "; ".join(f"{d.name}: amplitude = {d.amplitude_meaning} "
                                                               f"(default {d.default_amplitude}, at most "
                                                               f"{d.max_amplitude})" for d in DEFORMERS.values()))
-    motion.add_argument("--amplitude", type=_finite, default=None, help="the deformer's amplitude (see --deform)")
-    motion.add_argument("--speed", type=_finite, default=None,
+    motion.add_argument("--amplitude", type=cli_types.finite, default=None, help="the deformer's amplitude (see --deform)")
+    motion.add_argument("--speed", type=cli_types.finite, default=None,
                         help="cycles per second of a deformer or the blobs (default: one cycle over the frames)")
-    motion.add_argument("--frames", type=_frames, default=frames_default,
+    motion.add_argument("--frames", type=cli_types.frames, default=frames_default,
                         help=f"number of frames (default {frames_default or 'a sequence: one per file, else 48'})")
 
 
@@ -471,7 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_camera_arguments(animate)
     _add_motion_arguments(animate, frames_default=None)
     animate.add_argument("--sequence", help="a folder of PLY/OBJ/STL/OFF frames (natural order) or a ParaView .pvd")
-    animate.add_argument("--fps", type=_finite, default=24.0, help="frames per second (default 24)")
+    animate.add_argument("--fps", type=cli_types.finite, default=24.0, help="frames per second (default 24)")
     out = animate.add_argument_group("outputs")
     out.add_argument("--out", help="X.mp4 (H.264), X.gif, or a folder (ending in /) for PNG frames")
     out.add_argument("--json", help="per-frame figures (.json): frames, frame_ms, components, ...")
@@ -484,7 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--models", default=None, help="comma-separated models (default bunny; --model X is --models X)")
     bench.add_argument("--resolutions", default=None,
                        help="comma-separated resolutions (default 64,128; --resolution R is --resolutions R)")
-    bench.add_argument("--repeats", type=_whole(1, MAX_REPEATS), default=5)
+    bench.add_argument("--repeats", type=cli_types.whole(1, cli_types.MAX_REPEATS), default=5)
     bench.add_argument("--no-scipy", action="store_true", help="skip the scipy baseline")
     bench.add_argument("--json", help="write the figures as JSON")
     _add_motion_arguments(bench, frames_default=24)
@@ -505,28 +395,6 @@ def build_parser() -> argparse.ArgumentParser:
         compare.set_defaults(run=functools.partial(run_compare, settings_from_args=settings_from_args,
                                                    camera_from_args=camera_from_args), width=160, height=120)
     return parser
-
-
-def check_output_path(path: str, suffix: str, *, option: str) -> Path:
-    """Refuse an output path before any work: the wrong suffix, a folder, or a folder that does not exist.
-
-    Examples
-    --------
-    >>> from sss_core.cli import check_output_path
-    >>> check_output_path("stats.txt", ".json", option="--json")
-    Traceback (most recent call last):
-    ...
-    sss_core.errors.SSSInputError: --json names 'stats.txt', which should end in .json.
-    """
-    target = Path(path)
-    if target.suffix.lower() != suffix:
-        raise SSSInputError(f"{option} names '{target}', which should end in {suffix}.")
-    if target.is_dir():
-        raise SSSInputError(f"{option} names '{target}', which is a folder; give a file name ending in {suffix}.")
-    folder = target.parent if str(target.parent) else Path(".")
-    if not folder.is_dir():
-        raise SSSInputError(f"The folder '{folder}' for {option} does not exist; create it or choose another path.")
-    return target
 
 
 def _one_line(text: object) -> str:
