@@ -30,6 +30,8 @@ from sss_core.errors import SSSInputError
 BYTES_PER_VOXEL_CHANNEL = 40
 #: The same for a heterogeneous material (layered, veined), whose coefficients are per-voxel arrays (measured: 296).
 HETEROGENEOUS_BYTES_PER_VOXEL_CHANNEL = 100
+#: Bytes per shadow-map pixel while the map is made (measured with tracemalloc at 1024² and 2048²: 36 at the peak).
+BYTES_PER_SHADOW_MAP_PIXEL = 40
 _GB = 1e9
 
 
@@ -67,7 +69,8 @@ def available_memory_bytes() -> int | None:
     return min(candidates) if candidates else None
 
 
-def scene_memory_bytes(grid_shape: tuple[int, int, int], channels: int = 3, *, heterogeneous: bool = False) -> int:
+def scene_memory_bytes(grid_shape: tuple[int, int, int], channels: int = 3, *, heterogeneous: bool = False,
+                       shadow_map_side: int = 0) -> int:
     """Bytes a scene on a grid of ``grid_shape`` needs: the grid and every field of its result.
 
     Parameters
@@ -78,6 +81,8 @@ def scene_memory_bytes(grid_shape: tuple[int, int, int], channels: int = 3, *, h
         Colour channels solved.
     heterogeneous : bool, default: False
         The material has per-voxel coefficients (``layered``, ``veined``).
+    shadow_map_side : int, default: 0
+        Pixels per side of the shadow map made for the grid.
 
     Examples
     --------
@@ -86,11 +91,12 @@ def scene_memory_bytes(grid_shape: tuple[int, int, int], channels: int = 3, *, h
     203
     """
     per_voxel = HETEROGENEOUS_BYTES_PER_VOXEL_CHANNEL if heterogeneous else BYTES_PER_VOXEL_CHANNEL
-    return math.prod(int(n) for n in grid_shape) * per_voxel * int(channels)
+    return (math.prod(int(n) for n in grid_shape) * per_voxel * int(channels)
+            + int(shadow_map_side) ** 2 * BYTES_PER_SHADOW_MAP_PIXEL)
 
 
 def check_memory(grid_shape: tuple[int, int, int], *, resolution: int | None = None, channels: int = 3,
-                 heterogeneous: bool = False) -> None:
+                 heterogeneous: bool = False, shadow_map_side: int = 0) -> None:
     """Refuse, in one sentence, a grid whose scene will not fit in the memory this process can still use.
 
     Raises
@@ -103,12 +109,13 @@ def check_memory(grid_shape: tuple[int, int, int], *, resolution: int | None = N
     >>> from sss_core.memory import check_memory
     >>> check_memory((10, 10, 10))  # a thousand voxels always fit
     """
-    needed = scene_memory_bytes(grid_shape, channels, heterogeneous=heterogeneous)
+    needed = scene_memory_bytes(grid_shape, channels, heterogeneous=heterogeneous, shadow_map_side=shadow_map_side)
     available = available_memory_bytes()
     if available is None or needed <= available:
         return
+    map_share = int(shadow_map_side) ** 2 * BYTES_PER_SHADOW_MAP_PIXEL / needed
     what = f"Resolution {resolution}" if resolution is not None else f"A grid of {'x'.join(map(str, grid_shape))}"
     raise SSSInputError(
         f"{what} needs about {needed / _GB:.1f} GB for the grid and its fields; {available / _GB:.1f} GB is "
-        "available. Choose a lower resolution."
+        "available. Choose a lower resolution" + (" or a smaller shadow map." if map_share > 0.5 else ".")
     )

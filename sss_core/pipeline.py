@@ -323,8 +323,9 @@ class Pipeline:
         def make_grid() -> VoxelGrid:
             # The shape is known before any array is: a grid that will not fit is refused here, not by a
             # MemoryError minutes later.
-            _, _, shape = grid_for_mesh(mesh, settings.resolution, voxel_size=voxel_size)
-            check_memory(shape, resolution=settings.resolution, heterogeneous=spec.kind != "preset")
+            _, h, shape = grid_for_mesh(mesh, settings.resolution, voxel_size=voxel_size)
+            check_memory(shape, resolution=settings.resolution, heterogeneous=spec.kind != "preset",
+                         shadow_map_side=settings.shadow_map_side(h, radius))
             return solid_voxelize(mesh, resolution=settings.resolution, method=settings.voxelize_method,
                                   voxel_size=voxel_size)
 

@@ -77,3 +77,9 @@ def test_running_out_of_memory_anyway_is_one_sentence():
 
     with pytest.raises(SSSInputError, match="The mesh stage ran out of memory; choose a lower resolution"):
         Pipeline(mesh_loader=exhausted).update(SceneSettings(model="bunny", resolution=16))
+
+
+def test_the_shadow_map_counts_and_a_huge_one_is_named():
+    assert scene_memory_bytes((10, 10, 10), shadow_map_side=1000) == scene_memory_bytes((10, 10, 10)) + 40 * 10**6
+    with pytest.raises(SSSInputError, match=r"Choose a lower resolution or a smaller shadow map\.$"):
+        check_memory((10, 10, 10), resolution=8, shadow_map_side=10_000_000)
