@@ -57,6 +57,7 @@ _EXPORTS: dict[str, str] = {
     "MaterialSpec": "sss_core.material",
     "default_scene": "sss_core.defaults",
     "default_light": "sss_core.defaults",
+    "default_view": "sss_core.defaults",
     # the pipeline and its parts
     "Pipeline": "sss_core.pipeline",
     "SceneSettings": "sss_core.pipeline",
@@ -104,7 +105,7 @@ _EXPORTS: dict[str, str] = {
 __all__ = [
     "__version__", "numba_environment", "SSSInputError", "Cancelled", "Mesh", "load_mesh", "mesh_from_arrays",
     "check_and_repair", "scale_to_mm", "load_model", "load_bunny", "load_blobs", "find_large_model", "Light",
-    "MaterialSpec", "default_scene", "default_light", "Pipeline", "SceneSettings", "SceneResult", "run_scene",
+    "MaterialSpec", "default_scene", "default_light", "default_view", "Pipeline", "SceneSettings", "SceneResult", "run_scene",
     "VoxelGrid", "solid_voxelize", "OpticalPaths", "shortest_optical_paths", "trace_path", "check_memory", "Camera",
     "default_camera", "framing", "render_image", "render_png", "render_linear_image", "tone_map", "fields_image",
     "surface_mesh", "write_fields", "write_surface", "write_json", "DEFORMERS", "Deformation", "Animation",
@@ -117,7 +118,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from sss_core.animation import Animation, AnimationFrame, AnimationSpec, occupancy_components, update_frame
     from sss_core.camera import Camera, default_camera, framing
     from sss_core.data import find_large_model, load_blobs, load_bunny, load_model
-    from sss_core.defaults import default_light, default_scene
+    from sss_core.defaults import default_light, default_scene, default_view
     from sss_core.deform import DEFORMERS, Deformation
     from sss_core.errors import Cancelled, SSSInputError
     from sss_core.io import fields_image, surface_mesh, write_fields, write_json, write_surface

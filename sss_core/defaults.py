@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING
 from sss_core.light import Light
 
 if TYPE_CHECKING:
+    from sss_core.camera import Camera
+    from sss_core.mesh import Mesh
     from sss_core.pipeline import SceneSettings
 
 #: Where the light comes from (towards the light).
@@ -86,3 +88,21 @@ def default_scene(resolution: int = RESOLUTION) -> SceneSettings:
 
     return SceneSettings(model="bunny", material=MaterialSpec("preset", "marble"), resolution=resolution,
                          light=default_light())
+
+
+def default_view(mesh: Mesh) -> Camera:
+    """The default camera on a mesh: :func:`sss_core.camera.framing` of its bounds with the window's angles.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_box
+    >>> from sss_core.defaults import default_view
+    >>> camera = default_view(load_box())
+    >>> camera.focal_point, camera.position[1] < 0 < camera.position[2]  # in front (-y), a little above
+    ((0.0, 0.0, 0.0), True)
+    """
+    from sss_core.camera import framing
+
+    lower, upper = mesh.bounds
+    return framing(lower, upper, azimuth=CAMERA_AZIMUTH_DEG, elevation=CAMERA_ELEVATION_DEG,
+                   view_angle=CAMERA_VIEW_ANGLE_DEG, zoom=CAMERA_ZOOM)

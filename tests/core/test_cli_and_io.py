@@ -110,3 +110,18 @@ def test_render_defaults_are_the_windows_back_lit_scene():
     # Back-lit: the light is on the far side of the object, seen from the camera, and above it.
     assert np.dot(forward / np.linalg.norm(forward), settings.light.unit_direction) > 0.5
     assert settings.light.unit_direction[2] > 0
+
+
+def test_the_default_view_is_the_windows_camera():
+    """The window frames the object from centre + radius / sin(15°) · 0.95 along (-0.25, -1, 0.22) (app/render)."""
+    from sss_core.data import load_bunny
+    from sss_core.defaults import default_view
+
+    mesh = load_bunny()
+    lower, upper = mesh.bounds
+    centre, radius = (lower + upper) / 2, np.linalg.norm(upper - lower) / 2
+    direction = np.array([-0.25, -1.0, 0.22]) / np.linalg.norm([-0.25, -1.0, 0.22])
+    camera = default_view(mesh)
+    np.testing.assert_allclose(camera.position, centre + radius / np.sin(np.radians(15.0)) * 0.95 * direction)
+    np.testing.assert_allclose(camera.focal_point, centre)
+    assert camera.view_angle == 30.0
