@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -169,4 +170,6 @@ def check_output_path(path: str, suffix: str, *, option: str) -> Path:
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise SSSInputError(f"The folder '{folder}' for {option} does not exist; create it or choose another path.")
+    if not os.access(folder, os.W_OK):
+        raise SSSInputError(f"There is no permission to write in '{folder}' for {option}; choose another folder.")
     return target
