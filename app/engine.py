@@ -49,6 +49,7 @@ ResultCallback = Callable[[SceneResult, int], None]
 FrameCallback = Callable[[SceneResult, FrameInfo, int], None]
 ErrorCallback = Callable[[str, SceneSettings, int], None]
 BusyCallback = Callable[[bool], None]
+StageCallback = Callable[[str, int], None]
 
 
 class Engine(OneSlotWorker):
@@ -67,6 +68,11 @@ class Engine(OneSlotWorker):
     on_frame : callable, optional
         ``on_frame(result, frame_info, ticket)`` instead of ``on_result`` for a request with a frame of a
         moving object (:class:`app.animation.FrameRequest`).
+    on_stage : callable, optional
+        ``on_stage(stage, ticket)`` just before each pipeline stage that must run (a name of
+        :data:`sss_core.pipeline.STAGES`, in that order), for progress. Animation frames report none.
+    on_cancelled : callable, optional
+        ``on_cancelled(ticket)`` when :meth:`cancel` has stopped a computation (or dropped a waiting one).
     """
 
     def __init__(
@@ -77,6 +83,8 @@ class Engine(OneSlotWorker):
         on_busy: BusyCallback | None = None,
         pipeline: Pipeline | None = None,
         on_frame: FrameCallback | None = None,
+        on_stage: StageCallback | None = None,
+        on_cancelled: Callable[[int], None] | None = None,
     ) -> None:
         self.pipeline = pipeline if pipeline is not None else Pipeline()
         #: Animation frames are made on this worker, the only thread that touches them.
@@ -85,6 +93,10 @@ class Engine(OneSlotWorker):
         self._on_frame = on_frame
         self._on_error = on_error
         self._on_busy = on_busy
+        self._on_stage = on_stage
+        self._on_cancelled = on_cancelled
+        #: Requests up to this ticket were cancelled (:meth:`cancel`).
+        self._cancelled_upto = 0
         self._condition = threading.Condition()
         self._pending: tuple[tuple[SceneSettings, FrameRequest | None], int] | None = None
         self._ticket = 0
@@ -96,6 +108,8 @@ class Engine(OneSlotWorker):
         self.completed = 0
         #: Computations given up between stages because a newer request made them stale.
         self.abandoned = 0
+        #: Computations stopped between stages by :meth:`cancel`.
+        self.cancelled = 0
         self._thread = threading.Thread(target=self._loop, name="sss-engine", daemon=True)
         self._thread.start()
 
@@ -111,6 +125,22 @@ class Engine(OneSlotWorker):
             self._condition.notify()
             return self._ticket
 
+    def cancel(self) -> None:
+        """Stop the running computation before its next stage and drop a waiting one; frames are left alone.
+
+        The pipeline keeps the stages it finished, so asking again later resumes there. ``on_cancelled``
+        follows for a request that is dropped or stopped; one that was past its last stage finishes.
+        """
+        dropped = None
+        with self._condition:
+            self._cancelled_upto = self._ticket
+            if self._pending is not None and self._pending[0][1] is None:
+                dropped = self._pending[1]
+                self._pending = None
+                self._condition.notify_all()
+        if dropped is not None and self._on_cancelled is not None:
+            self._on_cancelled(dropped)
+
     def close(self) -> None:
         """Stop taking requests and wait for the current computation to finish."""
         with self._condition:
@@ -124,6 +154,18 @@ class Engine(OneSlotWorker):
     def _superseded(self, stage: str) -> bool:
         """Give up a stale request before a heavy stage; finish light ones, so a drag keeps showing images."""
         return stage in HEAVY_STAGES and self._pending is not None
+
+    def _should_stop_for(self, ticket: int) -> Callable[[str], bool]:
+        """The pipeline's stage hook for one request: stop when cancelled or stale, else report the stage."""
+
+        def should_stop(stage: str) -> bool:
+            if ticket <= self._cancelled_upto or self._superseded(stage):
+                return True
+            if self._on_stage is not None:
+                self._on_stage(stage, ticket)
+            return False
+
+        return should_stop
 
     def _loop(self) -> None:
         while True:
@@ -147,17 +189,27 @@ class Engine(OneSlotWorker):
             info = None
             try:
                 if frame is None:
-                    result = self.pipeline.update(settings, should_stop=self._superseded)
+                    result = self.pipeline.update(settings, should_stop=self._should_stop_for(ticket))
                 else:
                     # A frame always finishes: the player asks for the next one only when this one is back, so
                     # frames never queue, and an abandoned one would leave it waiting.
                     result, info = self.frames.compute(self.pipeline, settings, frame)
             except Cancelled:
-                self.abandoned += 1
+                if ticket <= self._cancelled_upto:
+                    self.cancelled += 1
+                    if self._on_cancelled is not None:
+                        self._on_cancelled(ticket)
+                else:
+                    self.abandoned += 1
                 continue
             except SSSInputError as err:
                 if self._on_error is not None:
                     self._on_error(str(err), settings, ticket)
+                continue
+            except MemoryError:
+                if self._on_error is not None:
+                    self._on_error(f"There was not enough memory to compute the scene at resolution "
+                                   f"{settings.resolution}; choose a lower resolution.", settings, ticket)
                 continue
             except Exception as err:  # noqa: BLE001 - an unexpected failure must not kill the worker
                 if self._on_error is not None:

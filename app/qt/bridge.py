@@ -13,7 +13,7 @@ from app.engine import Engine
 from app.state import AppState
 from sss_core.camera import Camera
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+from sss_core.pipeline import STAGES, Pipeline, SceneResult, SceneSettings
 
 
 def drag_settings(settings: SceneSettings) -> SceneSettings:
@@ -47,24 +47,41 @@ class EngineBridge(QtCore.QObject):
 
     With an animation ``player`` set, a settings change asks for the frame on screen while the animation is on,
     and sends nothing while it plays (the player's next frame is computed with the new settings).
+
+    Settings equal to those of the result on screen ask for nothing: whatever still runs for other settings is
+    cancelled, and its result would be dropped. :meth:`cancel` stops the computation on the person's request and
+    goes back to the settings of the result on screen. When the first scene cannot be computed (a missing or
+    corrupt mesh file), the bridge opens ``fallback`` instead and says why.
     """
 
     _result_ready = QtCore.Signal(object, int)
     _frame_ready = QtCore.Signal(object, object, int)
     _failed = QtCore.Signal(str, object, int)
     _busy = QtCore.Signal(bool)
+    _stage = QtCore.Signal(str, int)
+    #: ``(stage, index, total)`` when the newest computation starts a stage of :data:`sss_core.pipeline.STAGES`.
+    stage_started = QtCore.Signal(str, int, int)
+    #: The computation the person cancelled has stopped (the engine is idle again).
+    cancel_done = QtCore.Signal()
 
-    def __init__(self, state: AppState, *, pipeline: Pipeline | None = None, parent: QtCore.QObject | None = None) -> None:
+    def __init__(self, state: AppState, *, pipeline: Pipeline | None = None, parent: QtCore.QObject | None = None,
+                 fallback: SceneSettings | None = None) -> None:
         super().__init__(parent)
         self.state = state
+        self.fallback = fallback
         self._latest = 0
         self._applied = 0
+        #: Results of requests up to this ticket are not wanted any more (cancelled, or back to the shown result).
+        self._discard_upto = 0
+        #: True from :meth:`cancel` until the engine is idle.
+        self.cancelling = False
         #: Reduce the shadow map while the light is dragged (see :func:`drag_settings`).
         self.drag_quality = True
         self._result_ready.connect(self._apply_result)
         self._frame_ready.connect(self._apply_frame)
         self._failed.connect(self._apply_error)
         self._busy.connect(self._apply_busy)
+        self._stage.connect(self._apply_stage)
         # Engine callbacks run on the worker thread; emitting a Qt signal from there queues the slot onto ours.
         self.engine = Engine(
             lambda result, ticket: self._result_ready.emit(result, ticket),
@@ -72,6 +89,7 @@ class EngineBridge(QtCore.QObject):
             on_busy=lambda busy: self._busy.emit(busy),
             pipeline=pipeline,
             on_frame=lambda result, frame, ticket: self._frame_ready.emit(result, frame, ticket),
+            on_stage=lambda stage, ticket: self._stage.emit(stage, ticket),
         )
         #: What was asked for, by ticket, when the engine was given a reduced variant (during a drag, or a frame).
         self._requested: dict[int, SceneSettings] = {}
@@ -90,6 +108,15 @@ class EngineBridge(QtCore.QObject):
             if self.player.holds_requests:
                 return self._latest
             frame = self.player.frame_request()
+        shown = self.state.result
+        if (frame is None and not self.state.dragging and not self._frames and shown is not None
+                and settings == shown.settings):
+            # Back to what is on screen (a refusal, a cancel, or a change undone): nothing to compute, and
+            # anything still running for other settings is stale. (A frame on its way is always shown, so the
+            # still scene must then be asked for again after it.)
+            self._discard_upto = self._latest
+            self.engine.cancel()
+            return self._latest
         sent = drag_settings(settings) if self.state.dragging and self.drag_quality else settings
         self._latest = self.engine.submit(sent, frame=frame)
         if sent is not settings or frame is not None:
@@ -98,7 +125,36 @@ class EngineBridge(QtCore.QObject):
             self._frames[self._latest] = frame
         return self._latest
 
+    def cancel(self) -> bool:
+        """Stop the computation under way (before its next stage) and keep the result on screen.
+
+        Returns False when there is nothing to cancel. Animation frames are not stopped (Stop the animation).
+        """
+        if self.state.dragging or (self.player is not None and self.player.holds_requests):
+            return False  # the drag's and the animation's own requests: they end with the drag or Stop
+        if self.engine.idle or not self._latest > self._discard_upto:
+            return False
+        self.cancelling = True
+        self._discard_upto = self._latest
+        self.engine.cancel()
+        self.state.restore_good_settings()
+        if self.engine.idle:
+            self._finish_cancel()
+        return True
+
+    def _finish_cancel(self) -> None:
+        if self.cancelling:
+            self.cancelling = False
+            self.cancel_done.emit()
+
+    def _apply_stage(self, stage: str, ticket: int) -> None:
+        if ticket == self._latest and ticket > self._discard_upto:
+            self.stage_started.emit(stage, STAGES.index(stage), len(STAGES))
+
     def _apply_result(self, result: SceneResult, ticket: int) -> bool:
+        if ticket <= self._discard_upto and ticket not in self._frames:
+            self._requested.pop(ticket, None)
+            return False
         if ticket < self._applied:
             return False  # an older request finished after a newer one (cannot happen with one worker, kept for safety)
         self._applied = ticket
@@ -116,13 +172,23 @@ class EngineBridge(QtCore.QObject):
 
     def _apply_error(self, message: str, settings: SceneSettings, ticket: int) -> None:
         frame = self._frames.pop(ticket, None)
-        if ticket == self._latest:
-            self.state.reject(message)
+        if ticket == self._latest and ticket > self._discard_upto:
+            fallback = self.fallback
+            if frame is None and self.state.result is None and fallback is not None and self.state.settings != fallback:
+                # Nothing on screen yet (the file given at start-up is missing or corrupt): open the default scene.
+                self.fallback = None
+                self.state.settings = fallback
+                self.state.error.emit(f"{message.rstrip('.')} (the explorer opened the default scene, the "
+                                      f"{fallback.model} model, instead).")
+            else:
+                self.state.reject(message)
         if frame is not None and self.player is not None:
             self.player.frame_failed(message, frame, ticket)
 
     def _apply_busy(self, busy: bool) -> None:
         self.state.busy = busy
+        if not busy:
+            self._finish_cancel()
 
     def close(self) -> None:
         self.engine.close()

@@ -199,7 +199,7 @@ class SceneRenderer:
             f"{name} {ms:.0f}" for name, ms in result.timings_ms.items() if name != "total"
         ) or "cached"
         rate = self.clock.rate()
-        fps = f"{rate:.1f} updates/s" if rate > 0 else "idle"
+        fps = f"{rate:.1f} updates/s" if rate > 0 else "ready"
         return (
             f"{fps} | stages ms: {stages} | compute {result.timings_ms.get('total', 0.0):.0f} ms, "
             f"draw {self.clock.last_draw_ms:.0f} ms | grid {'x'.join(map(str, result.grid.shape))}, "

@@ -126,11 +126,15 @@ class AppState:
 
     def reject(self, message: str) -> None:
         """The core refused the requested settings: say why and go back to the last good ones."""
+        self.restore_good_settings()
+        self.error.emit(message)
+
+    def restore_good_settings(self) -> None:
+        """Go back to the settings of the result on screen (after a refusal or a cancelled computation)."""
         good = self._good_settings or (self._result.settings if self._result is not None else None)
         if good is not None and good != self._settings:
             self._settings = good
             self.settings_changed.emit(good)
-        self.error.emit(message)
 
     @property
     def dragging(self) -> bool:
