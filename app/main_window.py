@@ -2,6 +2,11 @@
 
 The window wires the three tiers together (state, render layer, widgets) and
 owns the engine bridge; it holds no scene logic of its own.
+
+It fits a 1280 x 720 screen with every dock shown: each dock's panel scrolls
+when the dock is shorter than the panel, Animation and Comparison share one
+place as tabs, and the side-by-side comparison view is a tab of the central
+area rather than a dock below it.
 """
 
 from __future__ import annotations
@@ -16,13 +21,15 @@ from app.animation import AnimationPlayer, AnimationState
 from app.qt.animation_panel import AnimationPanel, MovieProgressDialog
 from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer, MovieExportBridge
 from app.qt.compare import ComparisonPanel
+from app.qt.layout import scrolling
 from app.qt.panels import FrontPanel, LightPanel, ScenePanel, ViewPanel
+from app.qt.status import ComputeProgress, stage_text
 from app.qt.views import PathPanel, ShadowMapView
 from app.render.compare_view import ComparisonRenderer
 from app.render.scene import SceneRenderer
-from app.state import DEFAULT_EXPOSURE, AppState
+from app.state import DEFAULT_EXPOSURE, AppState, default_settings
 from app.state.session import apply_session, read_session, write_session
-from sss_core.atomic import write_with
+from sss_core.atomic import atomic_path
 from sss_core.camera import Camera
 from sss_core.data import BUILTIN_MODELS
 from sss_core.errors import SSSInputError
@@ -43,12 +50,16 @@ class MainWindow(QtWidgets.QMainWindow):
         Stops; see :data:`app.state.DEFAULT_EXPOSURE`.
     pipeline : Pipeline, optional
         Share a pipeline (tests use this to keep caches between windows).
+    fallback : SceneSettings, optional
+        The scene to open instead when ``settings`` cannot be computed at start-up (a missing or corrupt mesh
+        file); :func:`app.state.default_settings` by default.
     """
 
     def __init__(
         self, settings: SceneSettings | None = None, *, exposure: float = DEFAULT_EXPOSURE,
         pipeline: Pipeline | None = None,
         parent: QtWidgets.QWidget | None = None,
+        fallback: SceneSettings | None = None,
     ) -> None:
         super().__init__(parent)
         self.setWindowTitle("SSS Explorer")
@@ -59,7 +70,12 @@ class MainWindow(QtWidgets.QMainWindow):
         # off_screen=False: a window's view is on screen even where PYVISTA_OFF_SCREEN is set for offscreen scripts.
         # multi_samples=0: 4x MSAA (PyVista's default) makes software OpenGL (llvmpipe) draw 2.5x slower.
         self.plotter = QtInteractor(self, auto_update=False, off_screen=False, multi_samples=0)
-        self.setCentralWidget(self.plotter.interactor)
+        #: The central area: the 3D view, and the side-by-side comparison view as a second tab once there is one.
+        self.views = QtWidgets.QTabWidget()
+        self.views.setDocumentMode(True)
+        self.views.setTabBarAutoHide(True)
+        self.views.addTab(self.plotter.interactor, "3D view")
+        self.setCentralWidget(self.views)
         self.renderer = SceneRenderer(
             self.plotter, self.state, defer=lambda draw: QtCore.QTimer.singleShot(0, draw),
             # Qt posts a window's repaint with low priority, after every other waiting event: compose a new frame
@@ -70,7 +86,8 @@ class MainWindow(QtWidgets.QMainWindow):
         # costs as much as VTK's render): the frame clock counts and times it then.
         self.renderer.clock.reports_swaps = True
         self.plotter.frameSwapped.connect(self.renderer.frame_shown)
-        self.bridge = EngineBridge(self.state, pipeline=pipeline, parent=self)
+        self.bridge = EngineBridge(self.state, pipeline=pipeline, parent=self,
+                                   fallback=default_settings() if fallback is None else fallback)
         #: The last error shown to the person (a non-modal message box, so nothing blocks).
         self.last_error: str | None = None
         self.error_box: QtWidgets.QMessageBox | None = None
@@ -106,25 +123,42 @@ class MainWindow(QtWidgets.QMainWindow):
         self.movie_bridge = MovieExportBridge(self.state, self.animation, camera=self._movie_camera, parent=self)
         self.movie_progress = MovieProgressDialog(self.animation, self)
         self.animation.error.connect(self.show_error)
-        # The comparison with plugin methods (diffusion, path tracing): hidden until asked for from the View menu.
+        # The comparison with plugin methods (diffusion, path tracing): hidden until asked for from the View menu,
+        # then a tab beside Animation (raised when shown), so the right column does not grow taller.
         self.compare_bridge = ComparisonBridge(self.state, parent=self)
         self.comparison_panel = ComparisonPanel(self.state)
         self.comparison_dock = self._dock("Comparison", self.comparison_panel, right)
         self.comparison_dock.setObjectName("comparison")
+        self.tabifyDockWidget(self.animation_dock, self.comparison_dock)
         self.comparison_dock.hide()
+        self.comparison_dock.toggleViewAction().toggled.connect(
+            lambda shown: self.comparison_dock.raise_() if shown else None)
         #: The side-by-side view (method | reference), made when the first comparison arrives: a second OpenGL
-        #: view costs start-up time and memory that most sessions never need.
+        #: view costs start-up time and memory that most sessions never need. A tab of :attr:`views`.
         self.compare_plotter: QtInteractor | None = None
         self.compare_renderer: ComparisonRenderer | None = None
-        self.compare_view_dock: QtWidgets.QDockWidget | None = None
         self.state.comparison.comparison_changed.connect(self._ensure_comparison_view)
         self.state.comparison.error.connect(self.show_error)
 
         self.status = QtWidgets.QLabel("Starting…")
+        # A long status line must not set the window's minimum width: it is cut instead.
+        self.status.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Preferred)
         self.busy = QtWidgets.QLabel("")
+        #: The stage and progress of a recompute, with Cancel (Esc does the same).
+        self.progress = ComputeProgress()
         self.statusBar().addWidget(self.status, 1)
+        self.statusBar().addPermanentWidget(self.progress)
         self.statusBar().addPermanentWidget(self.busy)
-        self.state.status_changed.connect(lambda text: self.status.setText(text))
+        #: The status line of the result on screen, shown again when a recompute ends without a new one.
+        self._result_status = ""
+        self.state.status_changed.connect(self._show_result_status)
+        self.bridge.stage_started.connect(self._show_stage)
+        self.bridge.cancel_done.connect(self._show_cancelled)
+        self.progress.cancel_requested.connect(self.cancel_recompute)
+        self._escape = QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key.Key_Escape), self)
+        self._escape.setContext(QtCore.Qt.ShortcutContext.WindowShortcut)
+        self._escape.activated.connect(self.cancel_recompute)
+        self._escape.setEnabled(False)
         # During a drag the engine is idle for a few ms between results: clearing "computing…" only after a pause
         # keeps the status bar from repainting (and the window from being composed again) twice per result.
         self._busy_clear = QtCore.QTimer(self)
@@ -137,17 +171,54 @@ class MainWindow(QtWidgets.QMainWindow):
         self.bridge.submit()
 
     def _show_busy(self, busy: bool) -> None:
+        self._escape.setEnabled(busy)
         if busy:
             self._busy_clear.stop()
             if self.busy.text() != "computing…":
                 self.busy.setText("computing…")
         else:
             self._busy_clear.start()
+            if self.progress.isVisible() and not self.renderer.render_pending:
+                # Ended without a new result (a refusal, or a stale request dropped): the shown result's line.
+                self.progress.finish()
+                self.status.setText(self._result_status or "No scene computed yet.")
+
+    # -- recompute progress ----------------------------------------------------------------------------------------
+    def _show_stage(self, stage: str, index: int, total: int) -> None:
+        # A light drag or a playing animation gets a result many times a second: a stage line for each would
+        # repaint the status bar (and recompose the window) several times per image.
+        if self.state.dragging or self.animation.settings.playing or self.bridge.cancelling:
+            return
+        self.status.setText(stage_text(stage, index, total))
+        self.progress.show_stage(index, total)
+        self.busy.setText("")  # the stage says it
+
+    def _show_result_status(self, text: str) -> None:
+        self._result_status = text
+        self.progress.finish()
+        self.status.setText(text)
+
+    def cancel_recompute(self) -> bool:
+        """Stop the recompute under way (Cancel or Esc); the result on screen and its settings stay.
+
+        Returns False when nothing was being computed.
+        """
+        if not self.bridge.cancel():
+            return False
+        if self.bridge.cancelling:
+            self.progress.cancelling()
+            self.status.setText("Cancelling: the computation stops after the current stage…")
+        return True
+
+    def _show_cancelled(self) -> None:
+        self.progress.finish()
+        shown = "the result on screen stays" if self.state.result is not None else "nothing is computed yet"
+        self.status.setText(f"Cancelled; {shown}.")
 
     def _dock(self, title: str, widget: QtWidgets.QWidget, area: QtCore.Qt.DockWidgetArea) -> QtWidgets.QDockWidget:
         dock = QtWidgets.QDockWidget(title, self)
         dock.setObjectName(title.lower().replace(" ", "-"))
-        dock.setWidget(widget)
+        dock.setWidget(scrolling(widget))
         self.addDockWidget(area, dock)
         return dock
 
@@ -172,23 +243,26 @@ class MainWindow(QtWidgets.QMainWindow):
         self._view_menu = view_menu
         self._action(view_menu, "Reset camera", self.renderer.reset_camera)
         view_menu.addSeparator()
-        for dock in (self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.shadow_dock,
-                     self.animation_dock, self.comparison_dock):
+        for dock in self.docks():
             view_menu.addAction(dock.toggleViewAction())
 
+    def docks(self) -> list[QtWidgets.QDockWidget]:
+        """Every dock, in the View menu's order."""
+        return [self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.shadow_dock,
+                self.animation_dock, self.comparison_dock]
+
     def _ensure_comparison_view(self, comparison: object) -> None:
-        if comparison is None or self.compare_plotter is not None:
+        if comparison is None:
             return
-        self.compare_plotter = QtInteractor(self, shape=(1, 2), auto_update=False, off_screen=False, multi_samples=0,
-                                            border=False)
-        self.compare_plotter.interactor.setMinimumHeight(220)
-        self.compare_view_dock = self._dock("Side by side: method | reference", self.compare_plotter.interactor,
-                                            QtCore.Qt.DockWidgetArea.BottomDockWidgetArea)
-        self.compare_view_dock.setObjectName("comparison-view")
-        self.compare_renderer = ComparisonRenderer(self.compare_plotter, self.state)
-        self.compare_renderer.apply_camera(self.renderer.camera())
-        self._view_menu.addAction(self.compare_view_dock.toggleViewAction())
-        self.compare_renderer.update()  # the comparison that made the view: it arrived before the view listened
+        if self.compare_plotter is None:
+            self.compare_plotter = QtInteractor(self, shape=(1, 2), auto_update=False, off_screen=False,
+                                                multi_samples=0, border=False)
+            self.views.addTab(self.compare_plotter.interactor, "Side by side: method | reference")
+            self.compare_renderer = ComparisonRenderer(self.compare_plotter, self.state)
+            self.compare_renderer.apply_camera(self.renderer.camera())
+            self.compare_renderer.update()  # the comparison that made the view: it arrived before the view listened
+        # A new comparison is what the person waited for: show it (the 3D view is one click away).
+        self.views.setCurrentWidget(self.compare_plotter.interactor)
 
     def _action(self, menu: QtWidgets.QMenu, text: str, slot: Any, shortcut: Any = None) -> QtGui.QAction:
         action = menu.addAction(text)
@@ -200,6 +274,7 @@ class MainWindow(QtWidgets.QMainWindow):
     # -- messages ------------------------------------------------------------------------------------------------
     def show_error(self, message: str) -> None:
         """Tell the person what went wrong without blocking; the scene stays as it was."""
+        message = " ".join(message.split())  # one line, whatever a library's message held
         self.last_error = message
         self.statusBar().showMessage(message, 10000)
         if self.error_box is None:
@@ -258,17 +333,20 @@ class MainWindow(QtWidgets.QMainWindow):
         return True
 
     def export_screenshot(self, path: str | Path | None = None) -> Path | None:
-        """Save the 3D view as a PNG."""
+        """Save the 3D view as a PNG; a failed write (no folder, no permission, a full disk) gives a message."""
         if path is None:
             path = self._ask_path("Export screenshot", "PNG images (*.png)", save=True, suffix=".png")
             if path is None:
                 return None
         self.plotter.render()
         try:
-            return write_with(path, lambda temporary: self.plotter.screenshot(str(temporary)))
+            with atomic_path(path, allow_empty=False) as temporary:
+                self.plotter.screenshot(str(temporary))
         except SSSInputError as err:
-            self.show_error(str(err))
+            self.show_error(str(err))  # the atomic writer's sentence names the file and keeps the old one
             return None
+        self.statusBar().showMessage(f"Saved the screenshot to {path}.", 5000)
+        return Path(path)
 
     def _export(self, kind: str, path: str | Path | None, writer_name: str) -> Path | None:
         from sss_core import io as core_io  # on first export only: it imports the VTK writers

@@ -93,7 +93,10 @@ def fakes(monkeypatch):  # type: ignore[no-untyped-def]
 
 def open_panel(window, methods, reference="dijkstra"):  # type: ignore[no-untyped-def]
     """Show the Comparison dock and tick ``methods`` against ``reference`` with the panel's widgets."""
-    window.comparison_dock.show()
+    shown = window.comparison_dock.toggleViewAction()
+    if not shown.isChecked():
+        shown.trigger()  # as from the View menu: shown, and raised over the Animation tab it shares a place with
+    assert window.comparison_dock.isVisible() and window.comparison_panel.isVisible()
     panel = window.comparison_panel
     names = [panel.methods.item(i).text() for i in range(panel.methods.count())]
     assert {"dijkstra", "double", "tet-diffusion"} <= set(names)
@@ -115,7 +118,10 @@ def run(window, qtbot, panel, timeout_ms=60000):  # type: ignore[no-untyped-def]
 
 
 def test_panel_lists_the_methods_and_defaults_to_the_diffusion_reference(window):
-    window.comparison_dock.show()
+    shown = window.comparison_dock.toggleViewAction()
+    if not shown.isChecked():
+        shown.trigger()  # as from the View menu: shown, and raised over the Animation tab it shares a place with
+    assert window.comparison_dock.isVisible() and window.comparison_panel.isVisible()
     panel = window.comparison_panel
     names = [panel.methods.item(i).text() for i in range(panel.methods.count())]
     assert "dijkstra" in names and "tet-diffusion" in names
@@ -138,8 +144,10 @@ def test_a_comparison_fills_the_state_table_and_side_by_side_view(window, qtbot,
     assert rows[0][1] == "reference" and rows[1][1] == "0.5" and rows[1][2] == "0.000"
     assert panel.progress.value() == panel.progress.maximum() and panel.message.text() == "comparison done"
     assert window.state.comparison.settings.shown == "double"
-    # The side-by-side view appeared, with the method on the left and the reference on the right.
-    assert window.compare_view_dock is not None and window.compare_view_dock.isVisible()
+    # The side-by-side view appeared as the central area's current tab (the 3D view is the other one), with the
+    # method on the left and the reference on the right.
+    assert window.views.count() == 2 and window.views.currentWidget() is window.compare_plotter.interactor
+    assert window.compare_plotter.interactor.isVisible() and not window.plotter.interactor.isVisible()
     left, right = window.compare_renderer.surfaces()
     assert left.n_points == right.n_points > 0
     plotter = window.compare_plotter

@@ -267,6 +267,25 @@ def test_exports(window, tmp_path):
     assert shot.stat().st_size > 1000
 
 
+def test_a_failed_screenshot_gives_a_message_and_keeps_the_old_file(window, tmp_path, monkeypatch):
+    import errno
+
+    missing = tmp_path / "no_such_folder" / "view.png"
+    assert window.export_screenshot(missing) is None
+    assert "does not exist" in window.last_error and "view.png" in window.last_error and not missing.parent.exists()
+    good = window.export_screenshot(tmp_path / "view.png")
+    old = good.read_bytes()
+
+    def disk_full(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(window.plotter, "screenshot", disk_full)
+    window.last_error = None
+    assert window.export_screenshot(good) is None
+    assert "disk is full" in window.last_error and window.error_box.isVisible()
+    assert good.read_bytes() == old and sorted(p.name for p in tmp_path.iterdir()) == ["view.png"]
+
+
 def test_comparison_dock_is_reserved(window):
     dock = window.comparison_dock
     assert dock.objectName() == "comparison" and not dock.isVisible()

@@ -1,0 +1,106 @@
+"""The window fits a 1280 x 720 screen with every dock shown, before and after a comparison."""
+
+from __future__ import annotations
+
+import pytest
+from qtpy import QtCore, QtWidgets
+
+from sss_core import plugins
+from sss_core.plugins import MethodEstimate
+
+from .conftest import needs_window
+
+pytestmark = needs_window
+
+#: A 1280 x 720 screen less a title bar.
+SCREEN = (1280, 680)
+
+
+class HalfMethod:
+    """Half the shortest-path radiance: a comparison that runs in no time."""
+
+    name = "half"
+    label = "Half the shortest-path radiance"
+
+    def estimate(self, scene, *, camera=None, options=None, progress=None):  # type: ignore[no-untyped-def]
+        return MethodEstimate(vertex_radiance=0.5 * scene.vertex_radiance)
+
+
+def process(qtbot) -> None:  # type: ignore[no-untyped-def]
+    for _ in range(5):
+        QtWidgets.QApplication.processEvents()
+    qtbot.wait(1)
+
+
+def assert_fits(win) -> None:  # type: ignore[no-untyped-def]
+    for size in (win.minimumSizeHint(), win.minimumSize()):
+        assert size.width() <= SCREEN[0] and size.height() <= SCREEN[1], f"the window needs {size}, more than {SCREEN}"
+
+
+def assert_every_dock_is_reachable(win, qtbot) -> None:  # type: ignore[no-untyped-def]
+    """At 1280 x 700, every dock (raised, when it shares its place) shows some lines and scrolls to the rest."""
+    win.resize(1280, 700)
+    process(qtbot)
+    assert win.height() <= 700 and win.width() <= 1280
+    for dock in win.docks():
+        dock.raise_()
+        process(qtbot)
+        area = dock.widget()
+        assert isinstance(area, QtWidgets.QScrollArea), dock.windowTitle()
+        panel = area.widget()
+        assert dock.isVisible() and area.viewport().height() >= 40, f"'{dock.windowTitle()}' has no room"
+        # Not squashed below what its controls need: what does not fit is reachable by scrolling.
+        assert panel.height() >= panel.minimumSizeHint().height(), dock.windowTitle()
+        assert area.viewport().height() + area.verticalScrollBar().maximum() >= panel.height()
+        assert win.rect().contains(dock.geometry()), f"'{dock.windowTitle()}' lies outside the window"
+    bar = win.statusBar()
+    assert bar.isVisible() and bar.geometry().bottom() <= win.height() and bar.height() > 0
+    assert win.views.height() >= 200
+
+
+def test_every_dock_fits_a_small_screen_before_and_after_a_comparison(window, qtbot, monkeypatch):
+    for dock in window.docks():
+        action = dock.toggleViewAction()
+        if not action.isChecked():
+            action.trigger()
+    process(qtbot)
+    assert all(not dock.isFloating() and dock.toggleViewAction().isChecked() for dock in window.docks())
+    assert window.comparison_dock.isVisible()  # raised over Animation, with which it shares a place
+    assert_fits(window)
+    assert_every_dock_is_reachable(window, qtbot)
+
+    monkeypatch.setattr(plugins, "_registered", dict(plugins._registered))
+    monkeypatch.setattr(plugins, "_instances", dict(plugins._instances))
+    plugins.register_method("half", HalfMethod)
+    comparison = window.state.comparison
+    comparison.refresh_available()
+    comparison.settings.reference = "dijkstra"
+    comparison.settings.methods = ("half",)
+    assert comparison.request_run(window.state.result)
+    qtbot.waitUntil(lambda: not comparison.running, timeout=60000)
+    assert comparison.comparison is not None, comparison.note
+    process(qtbot)
+    # The side-by-side view is a tab of the central area, not a dock that makes the window taller.
+    assert window.views.currentWidget() is window.compare_plotter.interactor
+    assert window.compare_plotter.interactor.height() >= 200
+    assert_fits(window)
+    assert_every_dock_is_reachable(window, qtbot)
+    window.views.setCurrentIndex(0)
+    process(qtbot)
+    assert window.plotter.interactor.isVisible()
+
+
+def test_a_long_status_line_does_not_widen_the_window(window, qtbot):
+    window.state.status_changed.emit("a very long status line " * 40)
+    process(qtbot)
+    assert window.minimumSizeHint().width() <= SCREEN[0]
+    assert window.status.text().startswith("a very long status line")
+
+
+@pytest.mark.parametrize("area", ["left", "right"])
+def test_a_column_of_docks_shrinks_to_what_fits(window, qtbot, area):
+    """Each dock's minimum height is a few lines, whatever its panel holds: they scroll."""
+    side = QtCore.Qt.DockWidgetArea.LeftDockWidgetArea if area == "left" else QtCore.Qt.DockWidgetArea.RightDockWidgetArea
+    docks = [dock for dock in window.docks() if window.dockWidgetArea(dock) == side and not dock.isHidden()]
+    assert len(docks) >= 3
+    assert sum(dock.minimumSizeHint().height() for dock in docks) <= SCREEN[1] - 100
