@@ -1,5 +1,6 @@
 # Two commands do everything on a fresh machine:
-#   make run    set up, then open the explorer on the built-in bunny (no display: render it to out/bunny.png)
+#   make run    set up, then open the explorer on the built-in bunny (no display: render it to out/bunny.png,
+#               making out/, and print that path)
 #   make test   set up, then run the test suite
 PYTHON ?= python3
 VENV ?= .venv
@@ -19,7 +20,7 @@ $(STAMP): pyproject.toml scripts/install-system-deps.sh
 	touch $@
 
 run: setup
-	$(VENV)/bin/sss-explorer
+	$(VENV)/bin/sss-explorer --output out/bunny.png
 
 render: setup
 	mkdir -p out

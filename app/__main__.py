@@ -1,7 +1,10 @@
 """Start SSS Explorer: ``python -m app`` or ``sss-explorer``.
 
 Opens the window on the built-in bunny. Where no window can open (no X or
-Wayland display), it says so on stderr and renders the scene to a PNG instead.
+Wayland display), it says so on stderr and renders the scene to a PNG instead
+(``--output``; its folder is made when missing). A mesh file that cannot be
+opened gives one sentence: in the window, which then shows the default scene;
+without a display, on stderr with exit code 2.
 """
 
 from __future__ import annotations
@@ -12,6 +15,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from app.state import DEFAULT_EXPOSURE
+from sss_core.atomic import describe_os_error
+from sss_core.errors import SSSInputError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,7 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--session", type=Path, help="open a saved session (JSON)")
     parser.add_argument(
         "--output", type=Path, default=Path("sss-explorer.png"),
-        help="where to write the picture when no display is available (default: ./sss-explorer.png)",
+        help="where to write the picture when no display is available; a missing folder is made "
+             "(default: ./sss-explorer.png)",
     )
     return parser
 
@@ -53,18 +59,37 @@ def render_headless(args: argparse.Namespace) -> int:
         apply_session(state, session)
         camera = session.camera
     result = run_scene(state.settings)
-    path = render_scene_png(result, args.output, exposure=state.view.exposure, reflection=state.view.reflection,
-                            camera=camera)
+    output = Path(args.output)
+    try:
+        output.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise SSSInputError(describe_os_error(err, output)) from None
+    path = render_scene_png(result, output, exposure=state.view.exposure, reflection=state.view.reflection,
+                            camera=camera)  # written atomically
     print(f"sss-explorer: wrote {path} ({result.grid.n_occupied} voxels, {result.timings_ms['total']:.0f} ms).",
           file=sys.stderr)
     return 0
+
+
+def build_window(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """The main window for the command line's scene (a QApplication must exist); not shown yet.
+
+    A model that cannot be computed (a missing or corrupt file) opens the default scene at the same resolution
+    instead, with a message.
+    """
+    from app.main_window import MainWindow
+    from app.state import default_settings
+
+    window = MainWindow(_settings(args), exposure=args.exposure, fallback=default_settings(args.resolution))
+    if args.session is not None:
+        window.load_session(args.session)
+    return window
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``sss-explorer`` and ``python -m app``."""
     args = build_parser().parse_args(argv)
     from app.display import has_display
-    from sss_core.errors import SSSInputError
 
     try:
         if not has_display():
@@ -76,12 +101,8 @@ def main(argv: list[str] | None = None) -> int:
             return render_headless(args)
         from qtpy import QtWidgets
 
-        from app.main_window import MainWindow
-
         app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
-        window = MainWindow(_settings(args), exposure=args.exposure)
-        if args.session is not None:
-            window.load_session(args.session)
+        window = build_window(args)
         window.show()
         return int(app.exec())
     except SSSInputError as err:

@@ -1,17 +1,21 @@
 """Regenerate the README screenshots in ``docs/screenshots/`` with the real window.
 
 Run: ``python -m app.screenshots`` (starts a private Xvfb when there is no display); name some of
-``backlit window veined front compare`` to write only those.
+``backlit window veined front compare`` to write only those, ``--out FOLDER`` to write elsewhere,
+``--help`` for the usage.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "screenshots"
+#: The screenshots this script makes, in the order it makes them.
+NAMES = ("backlit", "window", "veined", "front", "compare")
 
 
 def _front_point(window) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -62,6 +66,7 @@ def compare_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyp
     window.state.update_light(direction=direction_from_angles(160.0, 30.0))
     window.wait_for_result(60)
     window.comparison_dock.show()
+    window.comparison_dock.raise_()
     comparison = window.state.comparison
     comparison.refresh_available()
     comparison.settings.reference = "tet-diffusion"
@@ -74,19 +79,38 @@ def compare_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyp
     if comparison.comparison is None:
         raise RuntimeError(f"The comparison failed: {comparison.note}")
     window.comparison_panel.difference.setChecked(True)
-    window.resize(1500, 1150)
-    for _ in range(10):
-        app.processEvents()
-    # The docks above keep their own height; a minimum height makes room for the two views.
-    window.compare_plotter.interactor.setMinimumHeight(430)
+    # The side-by-side view is a tab of the central area, shown when the comparison arrives.
+    window.views.setCurrentWidget(window.compare_plotter.interactor)
     for _ in range(30):
         app.processEvents()
     window.compare_renderer.reset_camera()
     window.compare_plotter.render()
     path = out / "explorer_compare.png"
     window.grab().save(str(path))
-    window.compare_plotter.interactor.setMinimumHeight(220)
+    window.views.setCurrentIndex(0)
     return path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m app.screenshots",
+        description="Regenerate the README screenshots with the real window (a private Xvfb where there is no "
+                    "display).",
+    )
+    parser.add_argument("names", nargs="*", metavar="NAME",
+                        help=f"write only these screenshots: {', '.join(NAMES)} (default: all)")
+    parser.add_argument("--out", type=Path, default=OUT, help=f"the folder to write them to (default: {OUT})")
+    return parser
+
+
+def cli(argv: list[str] | None = None) -> int:
+    """``python -m app.screenshots [NAME ...] [--out FOLDER]``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    unknown = [name for name in args.names if name not in NAMES]
+    if unknown:
+        parser.error(f"there is no screenshot named '{unknown[0]}'; choose from {', '.join(NAMES)}")
+    return main(args.out, tuple(args.names))
 
 
 def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
@@ -148,4 +172,4 @@ def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(names=tuple(sys.argv[1:])))
+    sys.exit(cli())

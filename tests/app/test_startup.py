@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -26,8 +27,14 @@ REPORT = (
 )
 
 
+#: The checkout under test, which may not be the one the environment's editable install points at.
+ROOT = Path(__file__).resolve().parents[2]
+
+
 def run_python(code: str, cwd: Path, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
-    # -I: isolated, as an installed program runs: no current folder on sys.path, no PYTHON* variables.
+    # -I: isolated, as an installed program runs: no current folder on sys.path, no PYTHON* variables; then this
+    # checkout's packages first, so the test runs the code under test.
+    code = f"import sys; sys.path.insert(0, {str(ROOT)!r})\n" + code
     return subprocess.run([sys.executable, "-I", "-c", code], cwd=cwd, env=env, capture_output=True, text=True,
                           timeout=300)
 
@@ -46,16 +53,18 @@ def headless_env() -> dict[str, str]:
 def test_without_a_display_it_says_so_and_writes_a_png(tmp_path):
     code = (
         "import sys; from app.__main__ import main; "
-        "rc = main(['sphere', '--resolution', '24', '--output', 'scene.png']); "
+        "rc = main(['sphere', '--resolution', '24', '--output', 'out/scene.png']); "
         + REPORT.format(optional=set(OPTIONAL) | {"qtpy", "PySide6", "pyvistaqt"})
         + "; sys.exit(rc)"
     )
     done = run_python(code, tmp_path, headless_env())
     assert done.returncode == 0, done.stderr
-    assert "no display" in done.stderr and "scene.png" in done.stderr
+    assert "no display" in done.stderr and "wrote out/scene.png" in done.stderr
     # Neither the optional plugins nor Qt are loaded for the headless picture.
     assert imported_optional(done.stdout) == []
-    image = np.asarray(Image.open(tmp_path / "scene.png").convert("RGB"))
+    # The missing folder was made, and only the picture is in it (no temporary file left beside it).
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["scene.png"]
+    image = np.asarray(Image.open(tmp_path / "out" / "scene.png").convert("RGB"))
     assert image.shape == (768, 1024, 3)
     # The sphere, not an empty frame: a good part of the picture differs from the background corner, and the rim
     # towards the light (behind it, above) is lit.
@@ -100,3 +109,40 @@ def test_console_script_and_module_entry_point(tmp_path):
         done = subprocess.run(command, cwd=tmp_path, env=headless_env(), capture_output=True, text=True, timeout=120)
         assert done.returncode == 0, done.stderr
         assert "usage: sss-explorer" in done.stdout and "--resolution" in done.stdout
+
+
+def test_without_a_display_an_output_that_cannot_be_written_is_one_sentence(tmp_path):
+    (tmp_path / "taken").write_text("a file where the folder should be\n")
+    code = ("import sys; from app.__main__ import main; "
+            "sys.exit(main(['sphere', '--resolution', '12', '--output', 'taken/scene.png']))")
+    done = run_python(code, tmp_path, headless_env())
+    assert done.returncode == 2, done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("sss-explorer: ") and "taken" in last and "Traceback" not in done.stderr
+    assert (tmp_path / "taken").read_text() == "a file where the folder should be\n"
+
+
+def test_make_run_writes_where_the_makefile_says():
+    makefile = (ROOT / "Makefile").read_text()
+    promised = re.search(r"make run .*no display: render it to (\S+?)[,)]", makefile)
+    recipe = re.search(r"^run:.*\n\t(.+)$", makefile, re.MULTILINE)
+    assert promised and recipe, "the Makefile's run target or its comment has moved"
+    written = re.search(r"--output (\S+)", recipe.group(1))
+    assert written is not None and written.group(1) == promised.group(1) == "out/bunny.png"
+    assert "sss-explorer" in recipe.group(1)
+
+
+def test_the_screenshot_script_has_a_real_command_line(tmp_path):
+    command = [sys.executable, "-I", "-c", f"import sys, runpy; sys.path.insert(0, {str(ROOT)!r}); "
+               "runpy.run_module('app.screenshots', run_name='__main__')"]
+    done = subprocess.run([*command, "--help"], cwd=tmp_path, env=headless_env(), capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "usage: python -m app.screenshots" in done.stdout and "compare" in done.stdout and "--out" in done.stdout
+    done = subprocess.run([*command, "backlit", "--help-me"], cwd=tmp_path, env=headless_env(), capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 2 and "unrecognized arguments: --help-me" in done.stderr
+    done = subprocess.run([*command, "bogus"], cwd=tmp_path, env=headless_env(), capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2 and "there is no screenshot named 'bogus'" in done.stderr.splitlines()[-1]
+    assert not list(tmp_path.iterdir())  # nothing was written, no X server was started for it
