@@ -63,7 +63,7 @@ class MainWindow(QtWidgets.QMainWindow):
     ) -> None:
         super().__init__(parent)
         self.setWindowTitle("SSS Explorer")
-        self.resize(1400, 900)
+        self.resize(*self._first_size())
         self.state = AppState(settings)
         self.state.view.exposure = exposure
         # No periodic re-render (pyvistaqt's default is 5 per second): the render layer draws when something changes.
@@ -169,6 +169,15 @@ class MainWindow(QtWidgets.QMainWindow):
         self.state.error.connect(self.show_error)
         self._build_menus()
         self.bridge.submit()
+
+    def _first_size(self) -> tuple[int, int]:
+        """1400 x 900, or the screen's free area where that is smaller (a window larger than its screen opens cut)."""
+        screen = self.screen() or QtGui.QGuiApplication.primaryScreen()
+        if screen is None:
+            return 1400, 900
+        free = screen.availableGeometry()
+        frame = 40  # a title bar and borders the window manager adds
+        return min(1400, free.width()), min(900, max(400, free.height() - frame))
 
     def _show_busy(self, busy: bool) -> None:
         self._escape.setEnabled(busy)

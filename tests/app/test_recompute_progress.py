@@ -190,3 +190,32 @@ def test_the_status_module_examples_run():
 
     failures, tried = doctest.testmod(app.qt.status)
     assert failures == 0 and tried > 0
+
+
+def test_the_engine_cancels_before_the_next_stage_and_drops_a_waiting_request(held):
+    from app.engine import Engine
+    from sss_core.pipeline import SceneSettings
+
+    results, cancelled, stages = [], [], []
+    engine = Engine(lambda result, ticket: results.append(ticket), pipeline=Pipeline(mesh_loader=held),
+                    on_stage=lambda stage, ticket: stages.append((stage, ticket)),
+                    on_cancelled=cancelled.append)
+    try:
+        small = SceneSettings(model="held-sphere", resolution=12, shadow_map_resolution=32)
+        first = engine.submit(small)
+        assert held.waiting.wait(60)
+        second = engine.submit(replace(small, model="box"))  # waits behind the held one
+        engine.cancel()
+        assert cancelled == [second]  # the waiting one is dropped at once
+        held.gate.set()
+        assert engine.wait_idle(60)
+        # The running one stopped after its mesh stage: no other stage was announced, nothing was shown.
+        assert cancelled == [second, first] and results == [] and stages == [("mesh", first)]
+        assert engine.cancelled == 1 and engine.abandoned == 0
+        # The finished mesh stage stays cached: asking again resumes after it.
+        third = engine.submit(small)
+        assert engine.wait_idle(60)
+        assert results == [third] and [stage for stage, ticket in stages if ticket == third][0] == "grid"
+    finally:
+        held.gate.set()
+        engine.close()

@@ -104,3 +104,57 @@ def test_a_column_of_docks_shrinks_to_what_fits(window, qtbot, area):
     docks = [dock for dock in window.docks() if window.dockWidgetArea(dock) == side and not dock.isHidden()]
     assert len(docks) >= 3
     assert sum(dock.minimumSizeHint().height() for dock in docks) <= SCREEN[1] - 100
+
+
+def test_on_a_1280_by_720_screen_the_window_opens_within_it(tmp_path):
+    """A fresh process on its own 1280 x 720 X server: the window's first size fits the screen, docks included."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from app.display import Xvfb
+
+    if not Xvfb.available():
+        pytest.skip("Xvfb is not installed")
+    root = Path(__file__).resolve().parents[2]
+    code = f"""
+import json, sys
+sys.path.insert(0, {str(root)!r})
+from app.display import Xvfb
+Xvfb(1280, 720, end_with_last_client=True).start()
+from dataclasses import replace
+from qtpy import QtWidgets
+app = QtWidgets.QApplication(sys.argv[:1])
+from app.main_window import MainWindow
+from app.state import default_settings
+window = MainWindow(replace(default_settings(16), model="sphere", shadow_map_resolution=64))
+window.show()
+assert window.wait_for_result(120)
+for dock in window.docks():
+    if not dock.toggleViewAction().isChecked():
+        dock.toggleViewAction().trigger()
+for _ in range(20):
+    app.processEvents()
+screen = window.screen().availableGeometry()
+inside = window.rect()
+print("FIT=" + json.dumps(dict(
+    screen=[screen.width(), screen.height()], window=[window.width(), window.height()],
+    docks_inside=all(inside.contains(dock.geometry()) and dock.height() > 60 for dock in window.docks()
+                     if not dock.visibleRegion().isEmpty()),
+    shown=sum(not dock.visibleRegion().isEmpty() for dock in window.docks()),
+    status_inside=inside.contains(window.statusBar().geometry()))))
+window.close()
+"""
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
+    env["NUMBA_THREADING_LAYER"] = "omp"
+    done = subprocess.run([sys.executable, "-I", "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    fit = json.loads([line for line in done.stdout.splitlines() if line.startswith("FIT=")][-1][4:])
+    assert fit["screen"] == [1280, 720]
+    assert fit["window"][0] <= 1280 and fit["window"][1] <= 720 - 40
+    # Every dock but the one behind the raised Comparison tab is on screen, with room, inside the window.
+    assert fit["shown"] == len(("scene", "light", "view", "path", "shadow", "comparison")) and fit["docks_inside"]
+    assert fit["status_inside"]
