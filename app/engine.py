@@ -142,9 +142,10 @@ class Engine(OneSlotWorker):
             self._on_cancelled(dropped)
 
     def close(self) -> None:
-        """Stop taking requests and wait for the current computation to finish."""
+        """Stop taking requests, stop the current computation before its next stage, and wait for it."""
         with self._condition:
             self._closed = True
+            self._cancelled_upto = self._ticket  # a window closed during a long recompute need not wait for it all
             self._pending = None
             self._condition.notify_all()
         with self._condition:

@@ -90,8 +90,18 @@ class AppState:
             self.settings_changed.emit(value)
 
     def update_settings(self, **changes: Any) -> None:
-        """Replace some settings (``resolution=64``); an automatic shadow map follows the grid by itself."""
-        self.settings = replace(self._settings, **changes)
+        """Replace some settings (``resolution=64``); an automatic shadow map follows the grid by itself.
+
+        Settings that :class:`SceneSettings` refuses are an ``error`` message and change nothing.
+        """
+        from sss_core.errors import SSSInputError
+
+        try:
+            settings = replace(self._settings, **changes)
+        except SSSInputError as err:
+            self.error.emit(str(err))
+            return
+        self.settings = settings
 
     def update_light(self, **changes: Any) -> None:
         """Replace some fields of the light (``direction=(0, 0, 1)``, ``intensity=2``)."""

@@ -219,3 +219,13 @@ def test_the_engine_cancels_before_the_next_stage_and_drops_a_waiting_request(he
     finally:
         held.gate.set()
         engine.close()
+
+
+def test_settings_the_scene_refuses_give_a_message_and_change_nothing(window):
+    before_settings, before = window.state.settings, window.state.result
+    tickets = window.bridge._latest
+    window.state.update_settings(shadow_map_pixels_per_voxel=float("nan"))
+    assert "pixels per voxel" in window.last_error and "nan" in window.last_error
+    assert window.state.settings is before_settings and window.bridge._latest == tickets  # nothing was asked for
+    settle(window)
+    assert window.state.result is before
