@@ -29,6 +29,7 @@ True
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 import traceback
@@ -199,7 +200,8 @@ class Engine(OneSlotWorker):
                 if ticket <= self._cancelled_upto:
                     self.cancelled += 1
                     if self._on_cancelled is not None:
-                        self._on_cancelled(ticket)
+                        with contextlib.suppress(RuntimeError):  # the receiver may be gone (the window closed)
+                            self._on_cancelled(ticket)
                 else:
                     self.abandoned += 1
                 continue
