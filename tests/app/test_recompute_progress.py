@@ -178,8 +178,10 @@ def test_running_out_of_memory_anyway_is_one_sentence_and_keeps_the_last_good_st
     before = win.state.result
     win.state.update_settings(model="oom-box")
     settle(win)
-    assert win.last_error == ("There was not enough memory to compute the scene at resolution 24; choose a lower "
-                              "resolution.")
+    # One sentence, the engine's or the core's own (which names the stage), never "failed unexpectedly".
+    message = win.last_error
+    assert message is not None and "memory" in message and "choose a lower resolution" in message
+    assert "unexpectedly" not in message and "\n" not in message
     assert win.state.result is before and win.state.settings == before.settings
 
 
@@ -229,3 +231,26 @@ def test_settings_the_scene_refuses_give_a_message_and_change_nothing(window):
     assert window.state.settings is before_settings and window.bridge._latest == tickets  # nothing was asked for
     settle(window)
     assert window.state.result is before
+
+
+def test_a_resolution_that_will_not_fit_in_memory_is_refused_with_an_estimate(window):
+    """The core's memory check, under a limit on this process's address space a little above what it uses."""
+    import resource
+
+    pytest.importorskip("sss_core.memory", reason="the core has no memory check yet")
+    from sss_core.memory import available_memory_bytes
+
+    good = window.state.result
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    with open("/proc/self/status") as status:
+        used = next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmSize:"))
+    resource.setrlimit(resource.RLIMIT_AS, (used + 2 * 2**30, hard))
+    try:
+        assert available_memory_bytes() <= 2 * 2**30 + 2**28
+        window.scene_panel.resolution.setValue(512)
+        settle(window)
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+    message = window.last_error
+    assert message is not None and "Resolution 512 needs about" in message and "GB" in message
+    assert window.state.result is good and window.scene_panel.resolution.value() == 24
