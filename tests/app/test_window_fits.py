@@ -106,8 +106,11 @@ def test_a_column_of_docks_shrinks_to_what_fits(window, qtbot, area):
     assert sum(dock.minimumSizeHint().height() for dock in docks) <= SCREEN[1] - 100
 
 
-def test_on_a_1280_by_720_screen_the_window_opens_within_it(tmp_path):
-    """A fresh process on its own 1280 x 720 X server: the window's first size fits the screen, docks included."""
+def test_on_a_1080p_screen_at_150_percent_the_window_opens_within_it(tmp_path):
+    """A fresh process on its own 1920 x 1080 X server at 150 % (1280 x 720 logical pixels): the window's first
+    size fits the screen, docks and status bar included (the window used to open at 1400 x 900 whatever the
+    screen)."""
+    screen, scale = (1920, 1080), "1.5"
     import json
     import os
     import subprocess
@@ -123,7 +126,7 @@ def test_on_a_1280_by_720_screen_the_window_opens_within_it(tmp_path):
 import json, sys
 sys.path.insert(0, {str(root)!r})
 from app.display import Xvfb
-Xvfb(1280, 720, end_with_last_client=True).start()
+Xvfb({screen[0]}, {screen[1]}, end_with_last_client=True).start()
 from dataclasses import replace
 from qtpy import QtWidgets
 app = QtWidgets.QApplication(sys.argv[:1])
@@ -149,6 +152,7 @@ window.close()
 """
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
     env["NUMBA_THREADING_LAYER"] = "omp"
+    env["QT_SCALE_FACTOR"] = scale
     done = subprocess.run([sys.executable, "-I", "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 0, done.stderr
