@@ -111,8 +111,9 @@ class MainWindow(QtWidgets.QMainWindow):
         column.addWidget(self.front_panel)
         column.addStretch(1)
         self.view_dock = self._dock("View and slices", view_and_front, left)
-        self.path_dock = self._dock("Light path", self.path_panel, right)
-        self.shadow_dock = self._dock("Reflective shadow map", self.shadow_view, right)
+        # Docks that show something that grows (a plot, images, a table) get the height the controls leave.
+        self.path_dock = self._dock("Light path", self.path_panel, right, fill=True)
+        self.shadow_dock = self._dock("Reflective shadow map", self.shadow_view, right, fill=True)
         # Objects that move: the player asks the engine for one frame at a time, through the same bridge.
         self.animation = AnimationState()
         self.animation_player = AnimationPlayer(self.state, self.animation, lambda frame: self.bridge.submit(frame=frame),
@@ -127,7 +128,7 @@ class MainWindow(QtWidgets.QMainWindow):
         # then a tab beside Animation (raised when shown), so the right column does not grow taller.
         self.compare_bridge = ComparisonBridge(self.state, parent=self)
         self.comparison_panel = ComparisonPanel(self.state)
-        self.comparison_dock = self._dock("Comparison", self.comparison_panel, right)
+        self.comparison_dock = self._dock("Comparison", self.comparison_panel, right, fill=True)
         self.comparison_dock.setObjectName("comparison")
         self.tabifyDockWidget(self.animation_dock, self.comparison_dock)
         self.comparison_dock.hide()
@@ -224,10 +225,11 @@ class MainWindow(QtWidgets.QMainWindow):
         shown = "the result on screen stays" if self.state.result is not None else "nothing is computed yet"
         self.status.setText(f"Cancelled; {shown}.")
 
-    def _dock(self, title: str, widget: QtWidgets.QWidget, area: QtCore.Qt.DockWidgetArea) -> QtWidgets.QDockWidget:
+    def _dock(self, title: str, widget: QtWidgets.QWidget, area: QtCore.Qt.DockWidgetArea, *,
+              fill: bool = False) -> QtWidgets.QDockWidget:
         dock = QtWidgets.QDockWidget(title, self)
         dock.setObjectName(title.lower().replace(" ", "-"))
-        dock.setWidget(scrolling(widget))
+        dock.setWidget(scrolling(widget, fill=fill))
         self.addDockWidget(area, dock)
         return dock
 
