@@ -47,6 +47,7 @@ def front_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped
     for _ in range(20):
         app.processEvents()
     path = out / "explorer_front.png"
+    window.statusBar().clearMessage()  # not the last save's note
     window.grab().save(str(path))
     window.front_panel.show_front.setChecked(False)
     return path
@@ -86,6 +87,7 @@ def compare_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyp
     window.compare_renderer.reset_camera()
     window.compare_plotter.render()
     path = out / "explorer_compare.png"
+    window.statusBar().clearMessage()  # not the last save's note
     window.grab().save(str(path))
     window.views.setCurrentIndex(0)
     return path
@@ -149,6 +151,7 @@ def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
     for _ in range(20):
         app.processEvents()
     if not names or "window" in names:
+        window.statusBar().clearMessage()  # not the last save's note
         window.grab().save(str(out / "explorer_window.png"))
     # A heterogeneous material: veins of ketchup through marble, lit from the side.
     window.state.pick_point(None)

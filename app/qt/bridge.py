@@ -130,8 +130,8 @@ class EngineBridge(QtCore.QObject):
 
         Returns False when there is nothing to cancel. Animation frames are not stopped (Stop the animation).
         """
-        if self.state.dragging or (self.player is not None and self.player.holds_requests):
-            return False  # the drag's and the animation's own requests: they end with the drag or Stop
+        if self.state.dragging or self._frames or (self.player is not None and self.player.holds_requests):
+            return False  # the drag's and the animation's own requests (frames always finish): they end by themselves
         if self.engine.idle or not self._latest > self._discard_upto:
             return False
         self.cancelling = True
