@@ -220,6 +220,33 @@ def test_bad_mesh_file_keeps_the_last_good_scene(window, tmp_path):
     assert window.state.result.grid.shape == (22, 22, 22)
 
 
+BAD_MESH_FILES = {
+    "missing": None,
+    "empty": b"",
+    "garbage": bytes(range(256)) * 2,
+    "not_a_mesh": b"hello\n",
+    "folder": "folder",
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_MESH_FILES))
+def test_every_kind_of_unusable_mesh_file_is_one_sentence_and_the_scene_stays(window, tmp_path, case):
+    content = BAD_MESH_FILES[case]
+    path = tmp_path / {"not_a_mesh": "notes.txt", "folder": "meshes.ply"}.get(case, f"{case}.stl")
+    if content == "folder":
+        path.mkdir()
+    elif content is not None:
+        path.write_bytes(content)
+    before = window.state.result
+    window.open_mesh(path)
+    settle(window)
+    message = window.last_error
+    assert message is not None and path.name in message and message.endswith(".")
+    assert "\n" not in message and "Traceback" not in message and "unexpectedly" not in message
+    assert window.state.result is before and window.state.settings.model == "sphere"
+    assert window.scene_panel.model.currentText() == "sphere"
+
+
 def test_open_a_good_mesh_file(window, tmp_path):
     path = tmp_path / "cube.stl"
     pv.Cube(x_length=2.0, y_length=1.0, z_length=1.0).triangulate().save(path)
