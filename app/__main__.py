@@ -46,11 +46,13 @@ def _settings(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 def render_headless(args: argparse.Namespace) -> int:
     """No window possible: compute the scene and save a PNG (a bad session is one sentence, before computing)."""
+    from app.pictures import picture_path
     from app.render.offscreen import render_scene_png
     from app.state import AppState
     from app.state.session import apply_session, read_session
     from sss_core.pipeline import run_scene
 
+    output = picture_path(args.output)  # before any work
     state = AppState(_settings(args))
     state.view.exposure = args.exposure
     camera = None
@@ -58,12 +60,11 @@ def render_headless(args: argparse.Namespace) -> int:
         session = read_session(args.session)
         apply_session(state, session)
         camera = session.camera
-    result = run_scene(state.settings)
-    output = Path(args.output)
     try:
-        output.parent.mkdir(parents=True, exist_ok=True)
+        output.parent.mkdir(parents=True, exist_ok=True)  # before the work too: a folder that cannot be made
     except OSError as err:
         raise SSSInputError(describe_os_error(err, output)) from None
+    result = run_scene(state.settings)
     path = render_scene_png(result, output, exposure=state.view.exposure, reflection=state.view.reflection,
                             camera=camera)  # written atomically
     print(f"sss-explorer: wrote {path} ({result.grid.n_occupied} voxels, {result.timings_ms['total']:.0f} ms).",
@@ -93,6 +94,9 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         if not has_display():
+            from app.pictures import picture_path
+
+            picture_path(args.output)  # a name no picture can have is refused before anything is said or done
             print(
                 "sss-explorer: no display is available (DISPLAY and WAYLAND_DISPLAY are unset, or Qt's platform is "
                 f"offscreen), so no window opens; rendering the scene to {args.output} instead.",

@@ -18,6 +18,7 @@ from pyvistaqt import QtInteractor
 from qtpy import QtCore, QtGui, QtWidgets
 
 from app.animation import AnimationPlayer, AnimationState
+from app.pictures import picture_path
 from app.qt.animation_panel import AnimationPanel, MovieProgressDialog
 from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer, MovieExportBridge
 from app.qt.compare import ComparisonPanel
@@ -349,8 +350,9 @@ class MainWindow(QtWidgets.QMainWindow):
             path = self._ask_path("Export screenshot", "PNG images (*.png)", save=True, suffix=".png")
             if path is None:
                 return None
-        self.plotter.render()
         try:
+            path = picture_path(path)
+            self.plotter.render()
             with atomic_path(path, allow_empty=False) as temporary:
                 self.plotter.screenshot(str(temporary))
         except SSSInputError as err:

@@ -306,6 +306,8 @@ def test_a_failed_screenshot_gives_a_message_and_keeps_the_old_file(window, tmp_
     def disk_full(*args, **kwargs):  # type: ignore[no-untyped-def]
         raise OSError(errno.ENOSPC, "No space left on device")
 
+    assert window.export_screenshot(tmp_path / "view.gif") is None  # no format of the 3D view's screenshots
+    assert "must end in .png" in window.last_error and not (tmp_path / "view.gif").exists()
     monkeypatch.setattr(window.plotter, "screenshot", disk_full)
     window.last_error = None
     assert window.export_screenshot(good) is None

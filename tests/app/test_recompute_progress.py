@@ -185,12 +185,12 @@ def test_running_out_of_memory_anyway_is_one_sentence_and_keeps_the_last_good_st
     assert win.state.result is before and win.state.settings == before.settings
 
 
-def test_the_status_module_examples_run():
+@pytest.mark.parametrize("module", ["app.qt.status", "app.pictures"])
+def test_the_examples_in_these_modules_run(module):
     import doctest
+    import importlib
 
-    import app.qt.status
-
-    failures, tried = doctest.testmod(app.qt.status)
+    failures, tried = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
     assert failures == 0 and tried > 0
 
 

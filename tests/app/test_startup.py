@@ -122,6 +122,19 @@ def test_without_a_display_an_output_that_cannot_be_written_is_one_sentence(tmp_
     assert (tmp_path / "taken").read_text() == "a file where the folder should be\n"
 
 
+def test_without_a_display_an_output_that_is_no_picture_is_refused_before_any_work(tmp_path):
+    code = ("import sys; from app.__main__ import main; "
+            "sys.exit(main(['no_such_model', '--output', 'scene.gif']))")
+    done = run_python(code, tmp_path, headless_env())
+    assert done.returncode == 2, done.stderr
+    # One line, about the name (checked before the model, so before any work), and nothing written.
+    assert done.stderr.strip().splitlines() == [
+        "sss-explorer: The picture 'scene.gif' must end in .png, .jpg, .jpeg, .bmp, .tif or .tiff; give a name such "
+        "as 'scene.png'."
+    ]
+    assert not list(tmp_path.iterdir())
+
+
 def test_make_run_writes_where_the_makefile_says():
     makefile = (ROOT / "Makefile").read_text()
     promised = re.search(r"make run .*no display: render it to (\S+?)[,)]", makefile)
