@@ -14,9 +14,31 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from app.pictures import EXPOSURE_RANGE, checked_exposure, picture_path
 from app.state import DEFAULT_EXPOSURE
 from sss_core.atomic import describe_os_error
 from sss_core.errors import SSSInputError
+
+
+def _resolution(text: str) -> int:
+    from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or not MIN_RESOLUTION <= value <= MAX_RESOLUTION:
+        raise argparse.ArgumentTypeError(
+            f"must be a whole number of voxels from {MIN_RESOLUTION} to {MAX_RESOLUTION}; got '{text}'")
+    return value
+
+
+def _exposure(text: str) -> float:
+    try:
+        return checked_exposure(float(text))
+    except (ValueError, SSSInputError):  # SSSInputError is a ValueError: both become argparse's one line
+        low, high = EXPOSURE_RANGE
+        raise argparse.ArgumentTypeError(f"must be a number of stops from {low:g} to {high:g}; got '{text}'") from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,9 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Explore subsurface light paths: drag the light, pick paths, slice the fields.",
     )
     parser.add_argument("model", nargs="?", default="bunny", help="built-in model name or mesh file (default: bunny)")
-    parser.add_argument("--resolution", type=int, default=64, help="voxels along the longest side (default: 64)")
+    parser.add_argument("--resolution", type=_resolution, default=64, help="voxels along the longest side (default: 64)")
     parser.add_argument("--material", default="marble", help="preset, or layered:A+B / veined:A+B (default: marble)")
-    parser.add_argument("--exposure", type=float, default=DEFAULT_EXPOSURE, help=f"exposure in stops (default: {DEFAULT_EXPOSURE})")
+    parser.add_argument("--exposure", type=_exposure, default=DEFAULT_EXPOSURE, help=f"exposure in stops (default: {DEFAULT_EXPOSURE})")
     parser.add_argument("--session", type=Path, help="open a saved session (JSON)")
     parser.add_argument(
         "--output", type=Path, default=Path("sss-explorer.png"),
@@ -46,7 +68,6 @@ def _settings(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 def render_headless(args: argparse.Namespace) -> int:
     """No window possible: compute the scene and save a PNG (a bad session is one sentence, before computing)."""
-    from app.pictures import picture_path
     from app.render.offscreen import render_scene_png
     from app.state import AppState
     from app.state.session import apply_session, read_session
@@ -94,8 +115,6 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         if not has_display():
-            from app.pictures import picture_path
-
             picture_path(args.output)  # a name no picture can have is refused before anything is said or done
             print(
                 "sss-explorer: no display is available (DISPLAY and WAYLAND_DISPLAY are unset, or Qt's platform is "

@@ -14,6 +14,7 @@ from typing import Any
 
 from qtpy import QtCore, QtGui, QtWidgets
 
+from app.pictures import EXPOSURE_RANGE
 from app.qt.throttle import DRAG_REDRAW_MS, Coalescer
 from app.state import (
     CHANNEL_NAMES,
@@ -251,7 +252,7 @@ class ViewPanel(QtWidgets.QWidget):
         self.state = state
         view = state.view
         form = QtWidgets.QFormLayout(self)
-        self.exposure = _spin(-20.0, 40.0, 0.25, 2, " EV")
+        self.exposure = _spin(*EXPOSURE_RANGE, 0.25, 2, " EV")
         self.exposure.setKeyboardTracking(True)
         self.auto_exposure = QtWidgets.QPushButton("Auto")
         self.auto_exposure.setToolTip("Map the brightest lit vertices (99th percentile) to white.")

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from sss_core import numba_environment
@@ -133,6 +134,32 @@ def test_without_a_display_an_output_that_is_no_picture_is_refused_before_any_wo
         "as 'scene.png'."
     ]
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "says"),
+    [
+        ("--resolution", "0", "from 8 to 512"),
+        ("--resolution", "-3", "from 8 to 512"),
+        ("--resolution", "abc", "whole number"),
+        ("--resolution", "1e9", "whole number"),
+        ("--resolution", "100000", "from 8 to 512"),
+        ("--exposure", "nan", "from -20 to 40"),
+        ("--exposure", "inf", "from -20 to 40"),
+        ("--exposure", "1e300", "from -20 to 40"),
+        ("--exposure", "-30", "from -20 to 40"),
+        ("--exposure", "bright", "number of stops"),
+    ],
+)
+def test_a_bad_number_on_the_command_line_is_one_line_and_exit_code_2(capsys, option, value, says):
+    from app.__main__ import main
+
+    with pytest.raises(SystemExit) as stopped:
+        main(["sphere", option, value])
+    assert stopped.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith(f"sss-explorer: error: argument {option}: must be a ")
+    assert says in err[-1] and repr(value) in err[-1] and "Traceback" not in "\n".join(err)
 
 
 def test_make_run_writes_where_the_makefile_says():
