@@ -223,11 +223,20 @@ def test_the_engine_cancels_before_the_next_stage_and_drops_a_waiting_request(he
         engine.close()
 
 
-def test_settings_the_scene_refuses_give_a_message_and_change_nothing(window):
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        ({"shadow_map_pixels_per_voxel": float("nan")}, "pixels per voxel"),
+        ({"material": "layered:jelly"}, "Unknown material preset 'jelly'"),
+        ({"material": "layered:"}, "needs two presets"),
+    ],
+    ids=["nan-map-density", "unknown-preset", "empty-mix"],
+)
+def test_settings_the_scene_refuses_give_a_message_and_change_nothing(window, change, says):
     before_settings, before = window.state.settings, window.state.result
     tickets = window.bridge._latest
-    window.state.update_settings(shadow_map_pixels_per_voxel=float("nan"))
-    assert "pixels per voxel" in window.last_error and "nan" in window.last_error
+    window.state.update_settings(**change)
+    assert says in window.last_error and "\n" not in window.last_error
     assert window.state.settings is before_settings and window.bridge._latest == tickets  # nothing was asked for
     settle(window)
     assert window.state.result is before
