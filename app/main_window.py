@@ -133,7 +133,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.comparison_dock.setObjectName("comparison")
         self.tabifyDockWidget(self.animation_dock, self.comparison_dock)
         self.comparison_dock.hide()
-        self.comparison_dock.toggleViewAction().toggled.connect(
+        # After the dock's own slot has shown it (``toggled`` comes before that, when raising does nothing).
+        self.comparison_dock.toggleViewAction().triggered.connect(
             lambda shown: self.comparison_dock.raise_() if shown else None)
         #: The side-by-side view (method | reference), made when the first comparison arrives: a second OpenGL
         #: view costs start-up time and memory that most sessions never need. A tab of :attr:`views`.

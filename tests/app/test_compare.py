@@ -96,7 +96,8 @@ def open_panel(window, methods, reference="dijkstra"):  # type: ignore[no-untype
     shown = window.comparison_dock.toggleViewAction()
     if not shown.isChecked():
         shown.trigger()  # as from the View menu: shown, and raised over the Animation tab it shares a place with
-    assert window.comparison_dock.isVisible() and window.comparison_panel.isVisible()
+    # On screen, not only "visible" behind the Animation tab (a tabified dock's widgets all report isVisible()).
+    assert not window.comparison_panel.visibleRegion().isEmpty()
     panel = window.comparison_panel
     names = [panel.methods.item(i).text() for i in range(panel.methods.count())]
     assert {"dijkstra", "double", "tet-diffusion"} <= set(names)
@@ -121,7 +122,8 @@ def test_panel_lists_the_methods_and_defaults_to_the_diffusion_reference(window)
     shown = window.comparison_dock.toggleViewAction()
     if not shown.isChecked():
         shown.trigger()  # as from the View menu: shown, and raised over the Animation tab it shares a place with
-    assert window.comparison_dock.isVisible() and window.comparison_panel.isVisible()
+    # On screen, not only "visible" behind the Animation tab (a tabified dock's widgets all report isVisible()).
+    assert not window.comparison_panel.visibleRegion().isEmpty()
     panel = window.comparison_panel
     names = [panel.methods.item(i).text() for i in range(panel.methods.count())]
     assert "dijkstra" in names and "tet-diffusion" in names

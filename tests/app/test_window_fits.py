@@ -48,7 +48,8 @@ def assert_every_dock_is_reachable(win, qtbot) -> None:  # type: ignore[no-untyp
         area = dock.widget()
         assert isinstance(area, QtWidgets.QScrollArea), dock.windowTitle()
         panel = area.widget()
-        assert dock.isVisible() and area.viewport().height() >= 40, f"'{dock.windowTitle()}' has no room"
+        assert not panel.visibleRegion().isEmpty(), f"'{dock.windowTitle()}' is not on screen when raised"
+        assert area.viewport().height() >= 40, f"'{dock.windowTitle()}' has no room"
         # Not squashed below what its controls need: what does not fit is reachable by scrolling.
         assert panel.height() >= panel.minimumSizeHint().height(), dock.windowTitle()
         assert area.viewport().height() + area.verticalScrollBar().maximum() >= panel.height()
@@ -65,7 +66,8 @@ def test_every_dock_fits_a_small_screen_before_and_after_a_comparison(window, qt
             action.trigger()
     process(qtbot)
     assert all(not dock.isFloating() and dock.toggleViewAction().isChecked() for dock in window.docks())
-    assert window.comparison_dock.isVisible()  # raised over Animation, with which it shares a place
+    # Raised over Animation, with which it shares a place (behind it, it would still report isVisible()).
+    assert not window.comparison_panel.visibleRegion().isEmpty() and window.animation_panel.visibleRegion().isEmpty()
     assert_fits(window)
     assert_every_dock_is_reachable(window, qtbot)
 
