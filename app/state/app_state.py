@@ -94,8 +94,6 @@ class AppState:
 
         Settings that :class:`SceneSettings` refuses are an ``error`` message and change nothing.
         """
-        from sss_core.errors import SSSInputError
-
         try:
             settings = replace(self._settings, **changes)
         except SSSInputError as err:
