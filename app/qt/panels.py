@@ -301,7 +301,8 @@ class ViewPanel(QtWidgets.QWidget):
         self.show_seeds.toggled.connect(lambda on: setattr(view, "show_seeds", bool(on)))
         self.show_light.toggled.connect(lambda on: setattr(view, "show_light_widget", bool(on)))
         self.opacity.valueChanged.connect(lambda v: setattr(view, "surface_opacity", float(v)))
-        self.show_slices.toggled.connect(self._set_slices)
+        # The state makes an opaque surface see-through while slices show (AppState._see_through).
+        self.show_slices.toggled.connect(lambda on: setattr(view, "show_slices", bool(on)))
         self.slice_handles.toggled.connect(lambda on: setattr(view, "slice_handles", bool(on)))
         self.field.activated.connect(lambda i: setattr(view, "slice_field", self.field.itemData(i)))
         self.channel.activated.connect(lambda i: setattr(view, "slice_channel", int(i)))
@@ -309,12 +310,6 @@ class ViewPanel(QtWidgets.QWidget):
             slider.valueChanged.connect(lambda v, axis=axis: self._set_position(axis, v))
         view.events.connect(lambda *_: self._show())
         self._show()
-
-    def _set_slices(self, on: bool) -> None:
-        # Slices lie inside the object: when they appear behind an opaque surface, make the surface see-through.
-        if on and self.state.view.surface_opacity >= 1.0:
-            self.state.view.surface_opacity = 0.25
-        self.state.view.show_slices = bool(on)
 
     def _auto(self) -> None:
         from app.render.layers import auto_exposure
@@ -404,9 +399,7 @@ class FrontPanel(QtWidgets.QGroupBox):
             self.state.view.surface_opacity = 0.25
 
     def _set_enabled(self, on: bool) -> None:
-        if on:
-            self._see_through()
-        self.state.front.enabled = bool(on)
+        self.state.front.enabled = bool(on)  # the state makes an opaque surface see-through while the front shows
 
     def _toggle_play(self) -> None:
         front = self.state.front

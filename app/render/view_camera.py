@@ -2,27 +2,19 @@
 
 Every 3D view of the app (the main view, the side-by-side comparison, the
 offscreen picture) frames an object with :func:`initial_camera`, which is
-:func:`sss_core.camera.framing` seen from the front-left, a little above.
+:func:`sss_core.camera.framing` with the angles of :mod:`sss_core.defaults`
+(front-left, a little above), the same camera ``sss render`` uses.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from sss_core import defaults
 from sss_core.camera import Camera, framing
-
-#: The first view looks from -y, a little to the left (-x) and above, along this direction from the object, z up
-#: (the stored test images were made with it).
-VIEW_FROM = (-0.25, -1.0, 0.22)
-VIEW_AZIMUTH = math.degrees(math.atan2(VIEW_FROM[0], -VIEW_FROM[1]))
-VIEW_ELEVATION = math.degrees(math.asin(VIEW_FROM[2] / math.hypot(*VIEW_FROM)))
-VIEW_ANGLE = 30.0
-#: A little closer than the view cone that just holds the bounding sphere: the object fills the view.
-VIEW_ZOOM = 1.0 / 0.95
 
 
 def initial_camera(lower: NDArray[np.floating], upper: NDArray[np.floating]) -> Camera:
@@ -36,8 +28,9 @@ def initial_camera(lower: NDArray[np.floating], upper: NDArray[np.floating]) -> 
     >>> camera.focal_point, camera.position[1] < 0 < camera.position[2]
     ((0.0, 0.0, 0.0), True)
     """
-    return framing(np.asarray(lower, float), np.asarray(upper, float), azimuth=VIEW_AZIMUTH,
-                   elevation=VIEW_ELEVATION, view_angle=VIEW_ANGLE, zoom=VIEW_ZOOM)
+    return framing(np.asarray(lower, float), np.asarray(upper, float), azimuth=defaults.CAMERA_AZIMUTH_DEG,
+                   elevation=defaults.CAMERA_ELEVATION_DEG, view_angle=defaults.CAMERA_VIEW_ANGLE_DEG,
+                   zoom=defaults.CAMERA_ZOOM)
 
 
 def camera_of(plotter: Any) -> Camera:

@@ -28,11 +28,10 @@ from psygnal import Signal
 
 from app.state.comparison import ComparisonState
 from app.state.front import FRONT_PLAY_S, FrontSettings, finite_max
-from app.state.light_angles import direction_from_angles
 from app.state.light_path import LightPath, light_path, nearest_occupied_voxel
 from app.state.view import SEE_THROUGH_OPACITY, ViewState
+from sss_core.defaults import default_scene
 from sss_core.errors import SSSInputError
-from sss_core.light import Light
 from sss_core.pipeline import SceneResult, SceneSettings
 
 
@@ -270,16 +269,8 @@ class AppState:
 
 
 def default_settings(resolution: int = 64) -> SceneSettings:
-    """The scene the explorer opens on: the marble bunny, lit from behind and a little above.
-
-    The default camera looks along +y (from -y), so a light at azimuth 75°,
-    elevation 25° sits behind the bunny: its thin ears glow and its thick body
-    stays darker, the look of translucency.
-    """
-    return SceneSettings(
-        model="bunny",
-        resolution=resolution,
-        light=Light(direction=direction_from_angles(75.0, 25.0)),
-    )
+    """The scene the explorer opens on: :func:`sss_core.defaults.default_scene` (the back-lit marble bunny of
+    ``sss render`` too) at a resolution low enough to open quickly."""
+    return default_scene(resolution=resolution)
 
 

@@ -7,22 +7,15 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from sss_core.defaults import light_direction
 
-def direction_from_angles(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
-    """Unit vector towards the light from azimuth (in the xy plane, from +x towards +y) and elevation (towards +z).
-
-    Examples
-    --------
-    >>> from app.state import direction_from_angles
-    >>> [round(c, 6) + 0.0 for c in direction_from_angles(180.0, 0.0)]
-    [-1.0, 0.0, 0.0]
-    """
-    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
-    return (math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el))
+#: Unit vector towards the light from azimuth (xy plane, from +x towards +y) and elevation (towards +z), degrees:
+#: the core's rule (:func:`sss_core.defaults.light_direction`), under the name the panels use.
+direction_from_angles = light_direction
 
 
 def angles_from_direction(direction: tuple[float, float, float] | NDArray[np.floating]) -> tuple[float, float]:
-    """The inverse of :func:`direction_from_angles`, degrees (azimuth in (-180, 180]).
+    """The inverse of :func:`sss_core.defaults.light_direction`, degrees (azimuth in (-180, 180]).
 
     Examples
     --------

@@ -21,6 +21,7 @@ from typing import Any
 
 from psygnal import evented
 
+from sss_core.defaults import EXPOSURE_STOPS
 from sss_core.errors import SSSInputError
 
 #: The fields a slice can show, in menu order, with the label people read.
@@ -31,9 +32,8 @@ SLICE_FIELDS: dict[str, str] = {
     "kappa": "Attenuation coefficient kappa (1/mm)",
 }
 CHANNEL_NAMES = ("red", "green", "blue")
-#: Half a stop down from 1:1: the thin, back-lit ears of the default bunny glow near white while its thick body
-#: stays visibly darker (at 0 EV the brightest ears clip and the contrast reads flatter).
-DEFAULT_EXPOSURE = -0.5
+#: The exposure the view opens with, in stops: the core's default (:data:`sss_core.defaults.EXPOSURE_STOPS`).
+DEFAULT_EXPOSURE = EXPOSURE_STOPS
 #: The exposure range the view accepts, in stops (the panel's spin box has the same).
 EXPOSURE_RANGE = (-20.0, 40.0)
 #: The surface's opacity while something inside it is shown (slices, the front) and the person left it opaque.
