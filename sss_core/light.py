@@ -335,8 +335,8 @@ def shadow_map_frame(
     dist = float(np.linalg.norm(to_centre))
     if dist <= radius:
         raise SSSInputError(
-            f"The point light at {tuple(light.position)} mm is inside the object's bounding sphere "
-            f"(radius {radius:.1f} mm around {tuple(np.round(centre, 1))}); move it further out."
+            f"The point light at ({', '.join(f'{c:g}' for c in light.position)}) mm is inside the object's bounding "
+            f"sphere (radius {radius:.1f} mm around ({', '.join(f'{c:.1f}' for c in centre)})); move it further out."
         )
     w = to_centre / dist
     u, v = _basis(-w)

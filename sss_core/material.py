@@ -119,8 +119,10 @@ class MaterialSpec:
             if name not in PRESETS:
                 raise SSSInputError(_unknown_preset(name))
         scale = self.scale_mm
-        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale <= 0:
-            raise SSSInputError(f"The material's scale must be a positive length in mm; got {scale!r}.")
+        if (isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale <= 0
+                or scale > 1e6):
+            raise SSSInputError(f"The material's scale must be a positive length in mm, at most 1e6 (a km); "
+                                f"got {scale!r}.")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise SSSInputError(f"The material's seed must be a whole number from 0; got {self.seed!r}.")
         eta = PRESETS[self.primary].eta if self.eta is None else check_eta(self.eta, what="material's eta")

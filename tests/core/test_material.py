@@ -66,7 +66,8 @@ KNOWN_LIST = "the presets are apple, chicken1, .*wholemilk"
         ("veined,seed=1.5", "seed=1.5 .* must be a whole number"),
         ("marble,eta=1,3", "'3' in 'marble,eta=1,3' is not one"),
         # Negative, zero, NaN or infinite values.
-        ("veined,scale=-1", "scale must be a positive length in mm; got -1.0"),
+        ("veined,scale=-1", "scale must be a positive length in mm, at most 1e6 .*; got -1.0"),
+        ("veined,scale=1e300", "scale must be a positive length in mm, at most 1e6"),
         ("layered,scale=0", "scale must be a positive length"),
         ("veined,scale=nan", "scale=nan .* must be a finite number"),
         ("veined,scale=inf", "scale=inf .* must be a finite number"),

@@ -16,7 +16,7 @@ from sss_core.cli import main
         ("layered:", "needs two presets after 'layered:'"),  # empty part
         ("veined:marble+ketchup+cream", "needs two presets after 'veined:'"),  # too many parts
         ("veined,scale=big", "scale=big in 'veined,scale=big' must be a number"),  # bad number
-        ("veined,scale=-3", "scale must be a positive length in mm; got -3.0"),  # negative
+        ("veined,scale=-3", "scale must be a positive length in mm, at most 1e6 (a km); got -3.0"),  # negative
         ("marble,eta=nan", "eta=nan in 'marble,eta=nan' must be a finite number"),  # NaN
         ("striped:marble+ketchup", "Unknown material kind 'striped'"),  # unknown mode
     ],
