@@ -38,6 +38,7 @@ from sss_core import (
     Pipeline,
     SceneSettings,
     comparison_metrics,
+    default_camera,
     find_large_model,
     load_bunny,
     load_model,
@@ -57,11 +58,7 @@ def validation_mesh() -> Mesh:
 
 def front_camera(mesh: Mesh, view_angle: float = 30.0) -> Camera:
     """Looking at the object from -y (its front), level with its centre, framing its bounding sphere."""
-    lower, upper = mesh.bounds
-    centre = (lower + upper) / 2.0
-    radius = float(np.linalg.norm(upper - lower)) / 2.0
-    distance = radius / np.sin(np.radians(view_angle) / 2.0)
-    return Camera(tuple(centre - np.array([0.0, distance, 0.0])), tuple(centre), (0.0, 0.0, 1.0), view_angle)
+    return default_camera(mesh, azimuth=0.0, elevation=0.0, view_angle=view_angle)
 
 
 def main(argv: list[str] | None = None) -> int:
