@@ -14,31 +14,14 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from app.pictures import EXPOSURE_RANGE, checked_exposure, picture_path
+from app.pictures import EXPOSURE_RANGE, picture_path
 from app.state import DEFAULT_EXPOSURE
+from sss_core import cli_types
 from sss_core.atomic import describe_os_error
 from sss_core.errors import SSSInputError
 
-
-def _resolution(text: str) -> int:
-    from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
-
-    try:
-        value = int(text)
-    except ValueError:
-        value = None
-    if value is None or not MIN_RESOLUTION <= value <= MAX_RESOLUTION:
-        raise argparse.ArgumentTypeError(
-            f"must be a whole number of voxels from {MIN_RESOLUTION} to {MAX_RESOLUTION}; got '{text}'")
-    return value
-
-
-def _exposure(text: str) -> float:
-    try:
-        return checked_exposure(float(text))
-    except (ValueError, SSSInputError):  # SSSInputError is a ValueError: both become argparse's one line
-        low, high = EXPOSURE_RANGE
-        raise argparse.ArgumentTypeError(f"must be a number of stops from {low:g} to {high:g}; got '{text}'") from None
+#: The window's exposure range, read on the command line as the View panel reads it.
+_exposure = cli_types.real(*EXPOSURE_RANGE, " stops")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Explore subsurface light paths: drag the light, pick paths, slice the fields.",
     )
     parser.add_argument("model", nargs="?", default="bunny", help="built-in model name or mesh file (default: bunny)")
-    parser.add_argument("--resolution", type=_resolution, default=64, help="voxels along the longest side (default: 64)")
+    parser.add_argument("--resolution", type=cli_types.resolution, default=64, help="voxels along the longest side (default: 64)")
     parser.add_argument("--material", default="marble", help="preset, or layered:A+B / veined:A+B (default: marble)")
     parser.add_argument("--exposure", type=_exposure, default=DEFAULT_EXPOSURE, help=f"exposure in stops (default: {DEFAULT_EXPOSURE})")
     parser.add_argument("--session", type=Path, help="open a saved session (JSON)")

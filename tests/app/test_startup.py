@@ -144,11 +144,11 @@ def test_without_a_display_an_output_that_is_no_picture_is_refused_before_any_wo
         ("--resolution", "abc", "whole number"),
         ("--resolution", "1e9", "whole number"),
         ("--resolution", "100000", "from 8 to 512"),
-        ("--exposure", "nan", "from -20 to 40"),
-        ("--exposure", "inf", "from -20 to 40"),
-        ("--exposure", "1e300", "from -20 to 40"),
-        ("--exposure", "-30", "from -20 to 40"),
-        ("--exposure", "bright", "number of stops"),
+        ("--exposure", "nan", "'nan' is not a finite number"),
+        ("--exposure", "inf", "'inf' is not a finite number"),
+        ("--exposure", "1e300", "from -20 to 40 stops"),
+        ("--exposure", "-30", "from -20 to 40 stops"),
+        ("--exposure", "bright", "'bright' is not a number"),
     ],
 )
 def test_a_bad_number_on_the_command_line_is_one_line_and_exit_code_2(capsys, option, value, says):
