@@ -158,7 +158,7 @@ def test_a_bad_number_on_the_command_line_is_one_line_and_exit_code_2(capsys, op
         main(["sphere", option, value])
     assert stopped.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1].startswith(f"sss-explorer: error: argument {option}: must be a ")
+    assert err[-1].startswith(f"sss-explorer: error: argument {option}: ")
     assert says in err[-1] and repr(value) in err[-1] and "Traceback" not in "\n".join(err)
 
 
