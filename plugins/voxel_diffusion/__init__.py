@@ -1,0 +1,105 @@
+r"""Voxel diffusion: the diffusion equation solved by finite volumes on the scene's own occupied voxels.
+
+The same physics as :mod:`plugins.tet_diffusion` (the diffusion
+approximation of multiple scattering with the partial-current boundary), on
+the voxel grid the shortest-path method already has. It needs no tetrahedral
+mesh, so it runs every frame on a deforming object or one whose topology
+changes, and while only the light moves it reuses its matrices and multigrid
+hierarchies and only solves.
+
+The equation
+------------
+Per RGB channel the fluence φ (W mm⁻²) satisfies
+
+.. math::
+
+    -\nabla\cdot\big(D\,\nabla\phi\big) + \sigma_a\,\phi = q \quad\text{in } V,
+    \qquad D = \frac{1}{3\sigma_t'}, \quad \sigma_t' = \sigma_a + \sigma_s',
+
+with σs' and σa per voxel from the scene's :class:`~sss_core.material.MaterialField`
+(heterogeneous materials included) and the partial-current (Robin) condition
+φ + 2AD ∂φ/∂n = 0 on the surface, A = (1 + F_dr)/(1 − F_dr)
+(:func:`sss_core.optics.boundary_coefficient_a`; A = 1 index matched, the default
+``eta = 1`` as for ``tet-diffusion``).
+
+Finite volumes
+--------------
+Each occupied voxel is a cell. Across a face between two occupied voxels the
+flux is h·D_f (φ_i − φ_j) with D_f the harmonic mean of their D (exact for a
+layered medium: two half-cells of conductance in series). A face between an
+occupied and an empty voxel carries the Robin condition: half a cell of
+diffusion in series with the boundary's 1/(2A), so its outward flux density,
+which is also the radiant exitance there, is M = φ_i / (h/(2D_i) + 2A). A
+staircase of voxel faces has ‖n‖₁ = |n_x| + |n_y| + |n_z| times the area of
+the surface it stands for, so each open face counts 1/‖n‖₁ of its area
+(n from the smoothed occupancy; option ``area_correction``): without it a
+sphere leaks through 1.5 times its area and its exitance depends on how the
+surface faces the grid. See :mod:`plugins.voxel_diffusion.fvm`.
+
+The source: in the surface voxels, as a volume source
+-----------------------------------------------------
+The incident light is the scene's reflective shadow map, exactly as for
+``tet-diffusion``: every lit pixel is a sample carrying the flux
+:func:`sss_core.lit_samples.lit_samples` gives it, of which F_t(η, N·L)
+enters (:func:`sss_core.optics.fresnel_transmittance`). Each sample's
+entering power is a volume source P in the cells around its hit point
+(trilinear weights over the occupied voxels among the eight around it,
+renormalised: in practice the surface layer), and the Robin faces get no
+incident flux. As h → 0 this is a source at depth 0⁺, the boundary source
+of the tet method in the limit (φ − 2AD ∂φ/∂z = 2AS at the face; the tet
+method's q gives the same φ for S = 2q/(1 + F_dr) and reports M = φ/(2A) − q/A,
+so the two agree to within the albedo's few per cent). Why not a boundary
+flux on the faces, as the tet method has: on the voxels the boundary is a
+staircase whose open faces are not the surface, so a boundary q would be
+spread over faces of the wrong area and orientation, and the exitance
+(φ/2 − q)/A would subtract two nearly equal numbers on them. A volume source
+puts every watt into the cells exactly (``info`` has the power balance:
+entering = exitant + absorbed, to the solver's tolerance), and M = φ_b/(2A)
+is a plain positive flux.
+
+``source="depth"`` instead puts the power one reduced mean free path 1/σt'
+along each ray (per channel), where Jensen et al. and Farrell et al. put the
+first scattering. It is exact in 1-D (the tests check it against the
+analytic slab), but at the resolutions this tool runs (h ≈ 1/σt', 0.4 mm at
+R = 128 on a 50 mm marble object) the point lands zero to two staircase cells
+deep depending on how the surface meets the grid; measured on a 20 mm marble
+sphere at R = 48 it lowers the lit cap's exitance by 12 % and raises the
+terminator's by 50 % against both ``tet-diffusion`` and the surface source,
+and converges slowly with R. Hence "surface" is the default.
+
+The solve
+---------
+The matrix is symmetric positive definite; it is solved per channel by
+conjugate gradients preconditioned by a V-cycle of pyamg's classical
+(Ruge-Stüben) multigrid (``solver="amg"``, default) or by Jacobi (``"cg"``, no set-up).
+The matrices and hierarchies are kept in the method instance, keyed by the
+identity of the scene's grid and material (which the pipeline keeps while
+only the light changes), and the previous frame's φ is the starting guess.
+
+The output
+----------
+``vertex_radiance`` is the radiant exitance M at every scene-mesh vertex,
+interpolated trilinearly from the voxels with open faces (as
+``tet-diffusion``, which also returns M); ``volume_radiance`` is the mean
+radiance φ/(4π) on the occupied voxels (4π times it is the fluence), 0 outside.
+
+References
+----------
+- H. W. Jensen, S. R. Marschner, M. Levoy, P. Hanrahan, "A practical model for
+  subsurface light transport", SIGGRAPH 2001: the source at 1/σt', the
+  partial-current boundary, A and F_dr.
+- T. J. Farrell, M. S. Patterson, B. Wilson, "A diffusion theory model of
+  spatially resolved, steady-state diffusion reflectance", Medical Physics
+  19(4), 1992: the isotropic source at one transport mean free path.
+- J. Wang, S. Zhao, X. Tong, S. Lin, Z. Lin, Y. Dong, B. Guo, H.-Y. Shum,
+  "Modeling and rendering of heterogeneous translucent materials using the
+  diffusion equation", ACM TOG 27(1), 2008: the diffusion equation on a
+  regular grid (their polygrid) with this boundary.
+- R. Eymard, T. Gallouët, R. Herbin, "Finite volume methods", Handbook of
+  Numerical Analysis VII, 2000: two-point fluxes with harmonic means.
+"""
+
+from plugins.voxel_diffusion.method import VoxelDiffusionMethod
+from plugins.voxel_diffusion.options import VoxelDiffusionOptions
+
+__all__ = ["VoxelDiffusionMethod", "VoxelDiffusionOptions"]

@@ -1,0 +1,50 @@
+"""The voxel diffusion's options, validated by :func:`sss_core.plugins.validate_options`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from sss_core.plugins import option
+
+SourcePlacement = Literal["surface", "depth"]
+
+
+@dataclass(frozen=True)
+class VoxelDiffusionOptions:
+    """Options of the ``voxel-diffusion`` comparison method.
+
+    Parameters
+    ----------
+    eta : float, default: 1.0
+        Relative index of refraction of the boundary (1: index matched, as ``tet-diffusion``'s default).
+    solver : {"amg", "cg"}, default: "amg"
+        "amg": CG preconditioned by pyamg's classical multigrid, its hierarchy kept while only the light
+        changes; "cg": Jacobi-preconditioned CG, no set-up (the better choice when the object deforms).
+    source : {"surface", "depth"}, default: "surface"
+        Where each lit sample's entering power goes: into the voxels at its hit point, or one reduced mean
+        free path 1/σt' along its ray (see :mod:`plugins.voxel_diffusion` for why "surface" is the default).
+    tolerance : float, default: 1e-4
+        Relative residual of each channel's solve (1e-4 moves the exitance by far less than the method's own error).
+    area_correction : bool, default: True
+        Count each open voxel face at 1/‖n‖₁ of its area, so the staircase leaks through the surface's true area.
+    warm_start : bool, default: True
+        Start each solve from the previous frame's fluence when the matrices are the same.
+    volume : bool, default: True
+        Also return the mean radiance φ/(4π) on the voxel grid.
+
+    Examples
+    --------
+    >>> from sss_core.plugins import validate_options
+    >>> from plugins.voxel_diffusion.options import VoxelDiffusionOptions
+    >>> validate_options("voxel-diffusion", VoxelDiffusionOptions, {"solver": "cg"}).solver
+    'cg'
+    """
+
+    eta: float = option(1.0, minimum=1.0, maximum=3.0, help="index of refraction of the boundary")
+    solver: Literal["amg", "cg"] = "amg"
+    source: SourcePlacement = "surface"
+    tolerance: float = option(1e-4, minimum=1e-12, maximum=1e-2, help="relative residual of each channel's solve")
+    area_correction: bool = option(True, help="count open faces at the surface's true area")
+    warm_start: bool = option(True, help="start from the previous frame's fluence")
+    volume: bool = option(True, help="also return phi/(4 pi) on the voxel grid")
