@@ -11,6 +11,7 @@ face z = d, and the light is a plane source at depth 1/σt'.
 from __future__ import annotations
 
 import doctest
+import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -25,6 +26,7 @@ from plugins.tet_diffusion import TetDiffusionMethod
 from plugins.tet_diffusion.fem import slab_fluence
 from plugins.voxel_diffusion import VoxelDiffusionMethod
 from plugins.voxel_diffusion.analytic import layered_slab_fluence
+from plugins.voxel_diffusion.bench import main as bench_main
 from plugins.voxel_diffusion.fvm import assemble, check_occupancy, deposit, exitance, solve
 from sss_core.errors import SSSInputError
 from sss_core.light import Light
@@ -274,3 +276,21 @@ def test_the_plugin_is_declared_as_an_entry_point() -> None:
     module = __import__(module_name, fromlist=[attribute])
     assert getattr(module, attribute) is VoxelDiffusionMethod
     assert VoxelDiffusionMethod.name == "voxel-diffusion"
+
+
+def test_the_benchmark_prints_its_figures(capsys: pytest.CaptureFixture[str]) -> None:
+    assert bench_main(["--model", "sphere", "--resolution", "8", "--frames", "1", "--no-tet"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["voxel_relight_ms"] > 0 and figures["dijkstra_solve_ms"] > 0 and "tet_ms" not in figures
+    assert figures["voxel_relight_over_dijkstra_solve"] == pytest.approx(
+        figures["voxel_relight_ms"] / figures["dijkstra_solve_ms"])
+
+
+@pytest.mark.parametrize("argv", [["--resolution", "3"], ["--frames", "0"], ["--model", "no-such-model"]])
+def test_the_benchmark_refuses_bad_input_in_one_sentence(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    try:
+        status = bench_main(argv)
+    except SystemExit as stop:
+        status = int(stop.code or 0)
+    error = capsys.readouterr().err
+    assert status == 2 and error.startswith("error: ") and len(error.strip().splitlines()) == 1
