@@ -240,15 +240,32 @@ def cell_index(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
     return index
 
 
+def nearest_cells(index: NDArray[np.int64], among: NDArray[np.bool_] | None = None) -> tuple[Any, NDArray[np.int64]]:
+    """A k-d tree over the grid coordinates of the numbered voxels (or of those in ``among``), and their numbers.
+
+    :func:`trilinear_weights` sends a point with no numbered voxel around it
+    to the nearest one. A caller that keeps this pair across frames, built
+    over the open cells only (a point off the surface is nearest to one of
+    those), saves building a tree over the whole object each time.
+    """
+    from scipy.spatial import cKDTree
+
+    chosen = index >= 0 if among is None else among & (index >= 0)
+    coordinates = np.argwhere(chosen)
+    return cKDTree(coordinates.astype(np.float64)), index[tuple(coordinates.T)]
+
+
 def trilinear_weights(
-    index: NDArray[np.int64], *, origin: NDArray[np.floating], voxel_size: float, points: NDArray[np.floating]
+    index: NDArray[np.int64], *, origin: NDArray[np.floating], voxel_size: float, points: NDArray[np.floating],
+    nearest: tuple[Any, NDArray[np.int64]] | None = None,
 ) -> sp.csr_matrix:
     """``(k, n)`` weights of the cells around ``points``: trilinear over the numbered voxels, renormalised.
 
     ``index`` numbers the cells that count (:func:`cell_index`; -1 for the
     others). Each row sums to 1: the numbered voxels among the eight around
     the point share it by trilinear weights, and a point with none of them
-    around it goes to the nearest numbered voxel. The same matrix spreads
+    around it goes to the nearest numbered voxel (of ``nearest``, from
+    :func:`nearest_cells`, if given). The same matrix spreads
     point sources onto cells (its transpose) and reads cell values at points.
 
     Examples
@@ -278,11 +295,9 @@ def trilinear_weights(
     total = weights.sum(axis=1)
     stray = total <= 1e-12
     if stray.any():
-        from scipy.spatial import cKDTree
-
-        numbered = np.argwhere(index >= 0)
-        _, nearest = cKDTree(numbered.astype(np.float64)).query(local[stray])
-        cells[stray, 0] = index[tuple(numbered[nearest].T)]
+        tree, numbers = nearest_cells(index) if nearest is None else nearest
+        _, closest = tree.query(local[stray])
+        cells[stray, 0] = numbers[closest]
         weights[stray, 0], total[stray] = 1.0, 1.0
         weights[stray, 1:] = 0.0
     used = weights > 0
@@ -298,6 +313,7 @@ def deposit(
     points: NDArray[np.floating],
     power: NDArray[np.floating],
     index: NDArray[np.int64] | None = None,
+    nearest: tuple[Any, NDArray[np.int64]] | None = None,
 ) -> NDArray[np.float64]:
     """Point sources of ``power`` ``(k, C)`` (W) at ``points`` ``(k, 3)`` (mm) as the source P per occupied voxel.
 
@@ -306,7 +322,7 @@ def deposit(
     occupied; a point with no occupied voxel among them goes to the nearest
     occupied voxel (:func:`trilinear_weights`). No power is lost or invented:
     the result sums to ``power.sum(axis=0)``. ``index`` is
-    :func:`cell_index` of ``occupancy``, if the caller keeps it.
+    :func:`cell_index` of ``occupancy`` and ``nearest`` :func:`nearest_cells`, if the caller keeps them.
 
     Returns
     -------
@@ -329,7 +345,7 @@ def deposit(
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(points) == 0:
         return np.zeros((int(numbers.max()) + 1, power.shape[1]))
-    weights = trilinear_weights(numbers, origin=origin, voxel_size=voxel_size, points=points)
+    weights = trilinear_weights(numbers, origin=origin, voxel_size=voxel_size, points=points, nearest=nearest)
     return np.asarray(weights.T @ power, dtype=np.float64)
 
 

@@ -19,6 +19,7 @@ from plugins.voxel_diffusion.fvm import (
     check_occupancy,
     deposit,
     exitance,
+    nearest_cells,
     solve,
     trilinear_weights,
 )
@@ -55,14 +56,17 @@ def extinction_at(scene: SceneResult, points: NDArray[np.float64]) -> NDArray[np
 
 
 def volume_source(scene: SceneResult, eta: float, placement: SourcePlacement = "surface", *,
-                  index: NDArray[np.int64] | None = None) -> tuple[LitSamples, NDArray[np.float64], NDArray[np.float64]]:
+                  index: NDArray[np.int64] | None = None, nearest: tuple[Any, NDArray[np.int64]] | None = None,
+                  ) -> tuple[LitSamples, NDArray[np.float64], NDArray[np.float64]]:
     """The lit samples, the power each brings in ``(k, 3)`` (flux × F_t), and P per occupied voxel ``(n, 3)``.
 
     ``placement`` "surface" puts each sample's entering power at its hit
     point; "depth" one reduced mean free path 1/σt' (per channel) further
     along its ray. Either way the power is shared among the occupied voxels
     around that point (:func:`plugins.voxel_diffusion.fvm.deposit`), so every
-    watt that enters is in the source.
+    watt that enters is in the source. ``index`` and ``nearest`` are the
+    grid's :func:`~plugins.voxel_diffusion.fvm.cell_index` and
+    :func:`~plugins.voxel_diffusion.fvm.nearest_cells`, when the caller keeps them.
     """
     samples = lit_samples(scene.shadow_map, scene.settings.light)
     power = samples.flux * fresnel_transmittance(samples.cos_theta, eta)[:, None]
@@ -72,13 +76,13 @@ def volume_source(scene: SceneResult, eta: float, placement: SourcePlacement = "
         return samples, power, np.zeros((grid.n_occupied, 3))
     if placement == "surface":
         return samples, power, deposit(grid.occupancy, origin=grid.origin, voxel_size=grid.voxel_size,
-                                      points=samples.positions, power=power, index=index)
+                                      points=samples.positions, power=power, index=index, nearest=nearest)
     source = np.zeros((grid.n_occupied, 3))
     free_path = 1.0 / extinction_at(scene, samples.positions)
     for channel in range(3):
         points = samples.positions - samples.towards_light * free_path[:, channel, None]
         source[:, channel] = deposit(grid.occupancy, origin=grid.origin, voxel_size=grid.voxel_size, points=points,
-                                     power=power[:, channel], index=index)[:, 0]
+                                     power=power[:, channel], index=index, nearest=nearest)[:, 0]
     return samples, power, source
 
 
@@ -98,6 +102,7 @@ class _Prepared:
     solver: str
     system: VoxelSystem
     index: NDArray[np.int64]
+    nearest: tuple[Any, NDArray[np.int64]]
     vertex_weights: sp.csr_matrix
     hierarchies: list[object] = field(default_factory=list)
     phi: NDArray[np.float64] | None = None
@@ -156,15 +161,17 @@ class VoxelDiffusionMethod:
                     len(system.open_cells))
                 weights = trilinear_weights(open_index, origin=grid.origin, voxel_size=grid.voxel_size,
                                             points=scene.mesh.vertices)
+                nearest = nearest_cells(index, among=open_index >= 0)
                 prepared = _Prepared(grid, scene.material, scene.mesh, eta, opts.area_correction, opts.solver, system,
-                                     index, weights)
+                                     index, nearest, weights)
                 self._prepared = prepared
             system = prepared.system
             timings["assemble"] = (time.perf_counter() - start) * 1000.0
 
             report(0.2, f"putting the shadow-map light into the voxels ({opts.source})")
             start = time.perf_counter()
-            samples, power, source = volume_source(scene, eta, opts.source, index=prepared.index)
+            samples, power, source = volume_source(scene, eta, opts.source, index=prepared.index,
+                                                  nearest=prepared.nearest)
             timings["source"] = (time.perf_counter() - start) * 1000.0
 
             report(0.3, "solving diffusion" + (" (matrices kept from the last frame)" if reused else ""))
