@@ -24,8 +24,9 @@ class VoxelDiffusionOptions:
     source : {"surface", "depth"}, default: "surface"
         Where each lit sample's entering power goes: into the voxels at its hit point, or one reduced mean
         free path 1/σt' along its ray (see :mod:`plugins.voxel_diffusion` for why "surface" is the default).
-    tolerance : float, default: 1e-4
-        Relative residual of each channel's solve (1e-4 moves the exitance by far less than the method's own error).
+    tolerance : float, default: 1e-3
+        Relative residual of each channel's solve. On the R = 64 bunny, 1e-3 (3 iterations) moved the vertex
+        exitance by at most 0.13 % (median 4e-5) from a 1e-9 solve, far below the method's own error.
     area_correction : bool, default: True
         Count each open voxel face at 1/‖n‖₁ of its area, so the staircase leaks through the surface's true area.
     warm_start : bool, default: True
@@ -44,7 +45,7 @@ class VoxelDiffusionOptions:
     eta: float = option(1.0, minimum=1.0, maximum=3.0, help="index of refraction of the boundary")
     solver: Literal["amg", "cg"] = "amg"
     source: SourcePlacement = "surface"
-    tolerance: float = option(1e-4, minimum=1e-12, maximum=1e-2, help="relative residual of each channel's solve")
+    tolerance: float = option(1e-3, minimum=1e-12, maximum=1e-2, help="relative residual of each channel's solve")
     area_correction: bool = option(True, help="count open faces at the surface's true area")
     warm_start: bool = option(True, help="start from the previous frame's fluence")
     volume: bool = option(True, help="also return phi/(4 pi) on the voxel grid")
