@@ -76,6 +76,27 @@ The matrices and hierarchies are kept in the method instance, keyed by the
 identity of the scene's grid and material (which the pipeline keeps while
 only the light changes), and the previous frame's φ is the starting guess.
 
+Speed
+-----
+``python -m plugins.voxel_diffusion.bench`` times, in one run, a first frame
+(assembly, multigrid set-up, solve: what every frame of a deforming object
+costs), relit frames (matrices kept) and, on the same scene, the pipeline's
+Dijkstra solve and ``tet-diffusion`` with its mesh cached. Measured on the
+project's shared two-core machine under load from other work (ratios within
+one run hold; the absolute figures do not), bunny at R = 128 (419 435
+occupied voxels), two runs, with ``OPENBLAS_NUM_THREADS=1`` and with the
+default: a relit frame took 2.8 s in both (solve 1.2–2.4 s, 3 CG iterations
+per channel; source 0.25–0.36 s), 5.9 and 6.4 times the Dijkstra solve of the
+same run (0.46 and 0.44 s); a first frame 24–40 s (about 12 s with
+``solver="cg"``, whose 300-odd Jacobi iterations need no set-up);
+``tet-diffusion`` 1.3 s on its coarse 4 636-vertex mesh. The 150 ms target is
+not met on this machine: each multigrid-preconditioned iteration on 0.4
+million unknowns costs about 0.15 s here, three channels times three
+iterations. numpy's multithreaded BLAS was the largest single cost before
+this module's CG loop took its inner products from numba: a dot product of
+177 000 numbers took 6.7 ms with two BLAS threads on the loaded machine and
+0.23 ms with one, and pyamg's set-up was 9 times slower with two.
+
 The output
 ----------
 ``vertex_radiance`` is the radiant exitance M at every scene-mesh vertex,
