@@ -91,7 +91,7 @@ same run (0.46 and 0.44 s); a first frame 24–40 s (about 12 s with
 ``solver="cg"``, whose 300-odd Jacobi iterations need no set-up);
 ``tet-diffusion`` 1.3 s on its coarse 4 636-vertex mesh. The 150 ms target is
 not met on this machine: each multigrid-preconditioned iteration on 0.4
-million unknowns costs about 0.15 s here, three channels times three
+million unknowns costs 0.13–0.27 s here, three channels times three
 iterations. numpy's multithreaded BLAS was the largest single cost before
 this module's CG loop took its inner products from numba: a dot product of
 177 000 numbers took 6.7 ms with two BLAS threads on the loaded machine and
