@@ -27,24 +27,22 @@ axis-aligned wall, 1/√3 on a 45° diagonal in all three axes).
 
 The matrix is symmetric positive definite (every row's diagonal is the sum of
 its off-diagonal conductances plus the Robin and absorption terms, which are
-positive), assembled once per channel with ``scipy.sparse``.
+positive), assembled once per channel with ``scipy.sparse``. The sources
+and the reading of cell values at points are in
+:mod:`plugins.voxel_diffusion.sources`, the linear solve in
+:mod:`plugins.voxel_diffusion.solver`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
 
-import numba
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.optics import boundary_coefficient_a
-
-LinearSolver = Literal["amg", "cg"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,7 +84,8 @@ class VoxelSystem:
         return len(self.matrices)
 
 
-def _per_cell(values: NDArray[np.floating], n: int, what: str) -> NDArray[np.float64]:
+def per_cell(values: NDArray[np.floating], n: int, what: str) -> NDArray[np.float64]:
+    """``values`` as ``(n, C)`` float64, refused in one sentence unless it has one row per occupied voxel."""
     array = np.asarray(values, dtype=np.float64)
     array = array[:, None] if array.ndim == 1 else array
     if array.ndim != 2 or array.shape[0] != n:
@@ -180,8 +179,8 @@ def assemble(
     if not np.isfinite(h) or h <= 0:
         raise SSSInputError(f"The voxel size must be a positive number of mm; got {voxel_size}.")
     n = int(np.count_nonzero(grid))
-    scattering = _per_cell(sigma_s_prime, n, "reduced scattering coefficient")
-    absorption = _per_cell(sigma_a, n, "absorption coefficient")
+    scattering = per_cell(sigma_s_prime, n, "reduced scattering coefficient")
+    absorption = per_cell(sigma_a, n, "absorption coefficient")
     channels = max(scattering.shape[1], absorption.shape[1])
     scattering = np.broadcast_to(scattering, (n, channels))
     absorption = np.broadcast_to(absorption, (n, channels))
@@ -230,274 +229,6 @@ def assemble(
         values = np.concatenate([-conductance, -conductance, diagonal])
         matrices.append(sp.csr_matrix((values, (rows, cols)), shape=(n, n)))
     return VoxelSystem(grid, h, tuple(matrices), open_cells.astype(np.int64), exit_conductance, open_area)
-
-
-def cell_index(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """The unknown's number of every occupied voxel (C order), -1 elsewhere, ``(nx, ny, nz)``."""
-    grid = check_occupancy(occupancy)
-    index = np.full(grid.shape, -1, dtype=np.int64)
-    index[grid] = np.arange(int(np.count_nonzero(grid)))
-    return index
-
-
-def nearest_cells(index: NDArray[np.int64], among: NDArray[np.bool_] | None = None) -> tuple[Any, NDArray[np.int64]]:
-    """A k-d tree over the grid coordinates of the numbered voxels (or of those in ``among``), and their numbers.
-
-    :func:`trilinear_weights` sends a point with no numbered voxel around it
-    to the nearest one. A caller that keeps this pair across frames, built
-    over the open cells only (a point off the surface is nearest to one of
-    those), saves building a tree over the whole object each time.
-    """
-    from scipy.spatial import cKDTree
-
-    chosen = index >= 0 if among is None else among & (index >= 0)
-    coordinates = np.argwhere(chosen)
-    return cKDTree(coordinates.astype(np.float64)), index[tuple(coordinates.T)]
-
-
-def trilinear_weights(
-    index: NDArray[np.int64], *, origin: NDArray[np.floating], voxel_size: float, points: NDArray[np.floating],
-    nearest: tuple[Any, NDArray[np.int64]] | None = None,
-) -> sp.csr_matrix:
-    """``(k, n)`` weights of the cells around ``points``: trilinear over the numbered voxels, renormalised.
-
-    ``index`` numbers the cells that count (:func:`cell_index`; -1 for the
-    others). Each row sums to 1: the numbered voxels among the eight around
-    the point share it by trilinear weights, and a point with none of them
-    around it goes to the nearest numbered voxel (of ``nearest``, from
-    :func:`nearest_cells`, if given). The same matrix spreads
-    point sources onto cells (its transpose) and reads cell values at points.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from plugins.voxel_diffusion.fvm import cell_index, trilinear_weights
-    >>> index = cell_index(np.array([True, True, False]).reshape(3, 1, 1))
-    >>> trilinear_weights(index, origin=np.zeros(3), voxel_size=1.0, points=np.array([[0.25, 0, 0]])).toarray()
-    array([[0.75, 0.25]])
-    """
-    shape = np.asarray(index.shape)
-    n = int(index.max()) + 1
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    local = (points - np.asarray(origin, dtype=np.float64)) / float(voxel_size)
-    base = np.floor(local).astype(np.int64)
-    frac = local - base
-    cells = np.empty((len(points), 8), dtype=np.int64)
-    weights = np.empty((len(points), 8))
-    for corner_number, corner in enumerate(np.ndindex(2, 2, 2)):
-        ijk = base + np.asarray(corner)
-        inside = np.all((ijk >= 0) & (ijk < shape), axis=1)
-        clipped = np.clip(ijk, 0, shape - 1)
-        cell = np.where(inside, index[clipped[:, 0], clipped[:, 1], clipped[:, 2]], -1)
-        cells[:, corner_number] = cell
-        weight = np.prod(np.where(np.asarray(corner) == 1, frac, 1.0 - frac), axis=1)
-        weights[:, corner_number] = np.where(cell >= 0, np.clip(weight, 0.0, 1.0), 0.0)
-    total = weights.sum(axis=1)
-    stray = total <= 1e-12
-    if stray.any():
-        tree, numbers = nearest_cells(index) if nearest is None else nearest
-        _, closest = tree.query(local[stray])
-        cells[stray, 0] = numbers[closest]
-        weights[stray, 0], total[stray] = 1.0, 1.0
-        weights[stray, 1:] = 0.0
-    used = weights > 0
-    rows = np.nonzero(used)[0]
-    return sp.csr_matrix(((weights / total[:, None])[used], (rows, cells[used])), shape=(len(points), n))
-
-
-def deposit(
-    occupancy: NDArray[np.bool_],
-    *,
-    origin: NDArray[np.floating],
-    voxel_size: float,
-    points: NDArray[np.floating],
-    power: NDArray[np.floating],
-    index: NDArray[np.int64] | None = None,
-    nearest: tuple[Any, NDArray[np.int64]] | None = None,
-) -> NDArray[np.float64]:
-    """Point sources of ``power`` ``(k, C)`` (W) at ``points`` ``(k, 3)`` (mm) as the source P per occupied voxel.
-
-    Each point's power is shared among the occupied voxels of the eight
-    around it by trilinear weights, renormalised over those that are
-    occupied; a point with no occupied voxel among them goes to the nearest
-    occupied voxel (:func:`trilinear_weights`). No power is lost or invented:
-    the result sums to ``power.sum(axis=0)``. ``index`` is
-    :func:`cell_index` of ``occupancy`` and ``nearest`` :func:`nearest_cells`, if the caller keeps them.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(n, C)`` in the C order of the occupied voxels.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from plugins.voxel_diffusion.fvm import deposit
-    >>> grid = np.zeros((3, 1, 1), dtype=bool); grid[:2] = True
-    >>> deposit(grid, origin=np.zeros(3), voxel_size=1.0, points=np.array([[0.25, 0, 0], [1.5, 0, 0]]),
-    ...         power=np.array([[1.0], [2.0]]))
-    array([[0.75],
-           [2.25]])
-    """
-    numbers = cell_index(occupancy) if index is None else index
-    power = np.asarray(power, dtype=np.float64)
-    power = power[:, None] if power.ndim == 1 else power
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    if len(points) == 0:
-        return np.zeros((int(numbers.max()) + 1, power.shape[1]))
-    weights = trilinear_weights(numbers, origin=origin, voxel_size=voxel_size, points=points, nearest=nearest)
-    return np.asarray(weights.T @ power, dtype=np.float64)
-
-
-@numba.njit(cache=True, nogil=True)
-def _dot(x: NDArray[np.float64], y: NDArray[np.float64]) -> float:  # pragma: no cover
-    total = 0.0
-    for k in range(x.shape[0]):
-        total += x[k] * y[k]
-    return total
-
-
-def _v_cycle(hierarchy: Any, level: int, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
-    """One symmetric V-cycle of a pyamg hierarchy from a zero guess, from its levels' own operators and smoothers."""
-    levels = hierarchy.levels
-    matrix = levels[level].A
-    if level == len(levels) - 1:
-        return np.asarray(hierarchy.coarse_solver(matrix, rhs), dtype=np.float64).reshape(-1)
-    x = np.zeros_like(rhs)
-    levels[level].presmoother(matrix, x, rhs)
-    coarse = _v_cycle(hierarchy, level + 1, np.asarray(levels[level].R @ (rhs - matrix @ x)))
-    x += levels[level].P @ coarse
-    levels[level].postsmoother(matrix, x, rhs)
-    return x
-
-
-def _conjugate_gradients(
-    matrix: sp.csr_matrix,
-    rhs: NDArray[np.float64],
-    precondition: Callable[[NDArray[np.float64]], NDArray[np.float64]],
-    start: NDArray[np.float64] | None,
-    tolerance: float,
-    limit: int,
-) -> tuple[NDArray[np.float64], int]:
-    """Preconditioned CG to ‖r‖ ≤ tolerance ‖b‖, with numba inner products.
-
-    Written out rather than taken from scipy or pyamg because their inner
-    products go through a multithreaded BLAS, which on a loaded two-core
-    machine was measured 30 times slower than one thread (6.7 ms against
-    0.23 ms for a dot of 177 000 numbers): most of a solve's time.
-    """
-    x = np.zeros_like(rhs) if start is None else start.copy()
-    residual = rhs - matrix @ x if start is not None else rhs.copy()
-    goal = tolerance * np.sqrt(_dot(rhs, rhs))
-    if np.sqrt(_dot(residual, residual)) <= goal:
-        return x, 0
-    z = precondition(residual)
-    direction = z.copy()
-    rz = _dot(residual, z)
-    for iteration in range(1, limit + 1):
-        product = matrix @ direction
-        step = rz / _dot(direction, product)
-        x += step * direction
-        residual -= step * product
-        if np.sqrt(_dot(residual, residual)) <= goal:
-            return x, iteration
-        z = precondition(residual)
-        rz_next = _dot(residual, z)
-        direction = z + (rz_next / rz) * direction
-        rz = rz_next
-    return x, limit
-
-
-def solve(
-    system: VoxelSystem,
-    source: NDArray[np.floating],
-    *,
-    solver: LinearSolver = "amg",
-    tolerance: float = 1e-4,
-    hierarchies: list[Any] | None = None,
-    initial: NDArray[np.floating] | None = None,
-) -> tuple[NDArray[np.float64], list[int]]:
-    """φ per occupied voxel and channel, ``(n, C)``, and the iterations each channel took.
-
-    Parameters
-    ----------
-    system : VoxelSystem
-    source : numpy.ndarray
-        ``(n, C)`` power P per occupied voxel, W.
-    solver : {"amg", "cg"}, default: "amg"
-        "amg": conjugate gradients preconditioned by one V-cycle of pyamg's
-        classical (Ruge-Stüben) multigrid, Gauss-Seidel forward before and
-        backward after (a symmetric preconditioner); "cg": conjugate gradients with a
-        Jacobi preconditioner (no set-up, more iterations).
-    tolerance : float, default: 1e-4
-        Relative residual ‖Aφ − P‖ / ‖P‖ per channel.
-    hierarchies : list, optional
-        The multigrid hierarchy per channel, made here once and kept in this
-        list by the caller so that a later solve with the same matrices (only
-        the light moved) skips the set-up.
-    initial : numpy.ndarray, optional
-        ``(n, C)`` a starting guess (the previous frame's φ).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from plugins.voxel_diffusion.fvm import assemble, solve
-    >>> system = assemble(np.ones((4, 4, 4), dtype=bool), np.full(64, 1.0), np.full(64, 0.1), voxel_size=0.5)
-    >>> phi, _ = solve(system, np.ones((64, 1)), tolerance=1e-10)
-    >>> bool(np.allclose(system.matrices[0] @ phi[:, 0], 1.0, atol=1e-8))
-    True
-    """
-    if solver not in ("amg", "cg"):
-        raise SSSInputError(f"Unknown linear solver '{solver}'; use 'amg' or 'cg'.")
-    rhs_all = _per_cell(source, system.n_cells, "source")
-    rhs_all = np.broadcast_to(rhs_all, (system.n_cells, system.channels))
-    phi = np.zeros((system.n_cells, system.channels))
-    iterations: list[int] = []
-    for channel, matrix in enumerate(system.matrices):
-        rhs = np.ascontiguousarray(rhs_all[:, channel])
-        norm = float(np.sqrt(_dot(rhs, rhs)))
-        if norm == 0.0:
-            iterations.append(0)
-            continue
-        start = None if initial is None else np.ascontiguousarray(np.asarray(initial, dtype=np.float64)[:, channel])
-        precondition: Callable[[NDArray[np.float64]], NDArray[np.float64]]
-        if solver == "cg":
-            inverse_diagonal = 1.0 / matrix.diagonal()
-
-            def precondition(v: NDArray[np.float64], d: NDArray[np.float64] = inverse_diagonal) -> NDArray[np.float64]:
-                return d * v
-
-            limit = 20 * system.n_cells
-        else:
-            import pyamg
-
-            if hierarchies is not None and len(hierarchies) > channel:
-                hierarchy = hierarchies[channel]
-            else:
-                # Classical (Ruge-Stüben) AMG suits this M-matrix: on the R = 96 bunny it set up as fast as
-                # smoothed aggregation and its CG solve took half the time (4 iterations to 1e-4 either way).
-                hierarchy = pyamg.ruge_stuben_solver(
-                    matrix,
-                    presmoother=("gauss_seidel", {"sweep": "forward"}),
-                    postsmoother=("gauss_seidel", {"sweep": "backward"}),
-                )
-                if hierarchies is not None:
-                    hierarchies.append(hierarchy)
-
-            def precondition(v: NDArray[np.float64], h: Any = hierarchy) -> NDArray[np.float64]:
-                return _v_cycle(h, 0, v)
-
-            limit = 500
-        phi[:, channel], count = _conjugate_gradients(matrix, rhs, precondition, start, tolerance, limit)
-        iterations.append(count)
-        residual = rhs - matrix @ phi[:, channel]
-        achieved = float(np.sqrt(_dot(residual, residual))) / norm
-        if not achieved <= 10.0 * tolerance:
-            raise SSSInputError(
-                f"The voxel diffusion solve reached a relative residual of {achieved:.1e} only (asked for "
-                f"{tolerance:.0e}); loosen the tolerance option or try the other solver."
-            )
-    return phi, iterations
 
 
 def exitance(system: VoxelSystem, phi: NDArray[np.floating]) -> NDArray[np.float64]:

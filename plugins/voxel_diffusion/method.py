@@ -12,18 +12,10 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from plugins.voxel_diffusion.fvm import (
-    VoxelSystem,
-    assemble,
-    cell_index,
-    check_occupancy,
-    deposit,
-    exitance,
-    nearest_cells,
-    solve,
-    trilinear_weights,
-)
+from plugins.voxel_diffusion.fvm import VoxelSystem, assemble, check_occupancy, exitance
 from plugins.voxel_diffusion.options import SourcePlacement, VoxelDiffusionOptions
+from plugins.voxel_diffusion.solver import solve
+from plugins.voxel_diffusion.sources import cell_index, deposit, nearest_cells, trilinear_weights
 from sss_core.lit_samples import LitSamples, lit_samples
 from sss_core.optics import boundary_coefficient_a, check_eta, fresnel_transmittance
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
@@ -63,10 +55,10 @@ def volume_source(scene: SceneResult, eta: float, placement: SourcePlacement = "
     ``placement`` "surface" puts each sample's entering power at its hit
     point; "depth" one reduced mean free path 1/σt' (per channel) further
     along its ray. Either way the power is shared among the occupied voxels
-    around that point (:func:`plugins.voxel_diffusion.fvm.deposit`), so every
+    around that point (:func:`plugins.voxel_diffusion.sources.deposit`), so every
     watt that enters is in the source. ``index`` and ``nearest`` are the
-    grid's :func:`~plugins.voxel_diffusion.fvm.cell_index` and
-    :func:`~plugins.voxel_diffusion.fvm.nearest_cells`, when the caller keeps them.
+    grid's :func:`~plugins.voxel_diffusion.sources.cell_index` and
+    :func:`~plugins.voxel_diffusion.sources.nearest_cells`, when the caller keeps them.
     """
     samples = lit_samples(scene.shadow_map, scene.settings.light)
     power = samples.flux * fresnel_transmittance(samples.cos_theta, eta)[:, None]

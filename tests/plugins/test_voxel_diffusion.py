@@ -22,12 +22,16 @@ import pytest
 
 import plugins.voxel_diffusion.analytic as analytic
 import plugins.voxel_diffusion.fvm as fvm
+import plugins.voxel_diffusion.solver as solver
+import plugins.voxel_diffusion.sources as sources
 from plugins.tet_diffusion import TetDiffusionMethod
 from plugins.tet_diffusion.fem import slab_fluence
 from plugins.voxel_diffusion import VoxelDiffusionMethod
 from plugins.voxel_diffusion.analytic import layered_slab_fluence
 from plugins.voxel_diffusion.bench import main as bench_main
-from plugins.voxel_diffusion.fvm import assemble, check_occupancy, deposit, exitance, solve
+from plugins.voxel_diffusion.fvm import assemble, check_occupancy, exitance
+from plugins.voxel_diffusion.solver import solve
+from plugins.voxel_diffusion.sources import deposit
 from sss_core.errors import SSSInputError
 from sss_core.light import Light
 from sss_core.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
@@ -106,7 +110,7 @@ def test_the_analytic_slab_meets_its_conditions_and_the_tet_methods_slab() -> No
 
 
 def test_the_module_examples() -> None:
-    for module in (fvm, analytic):
+    for module in (fvm, sources, solver, analytic):
         failures, tried = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
         assert tried > 0 and failures == 0, module.__name__
 
