@@ -82,20 +82,32 @@ Speed
 (assembly, multigrid set-up, solve: what every frame of a deforming object
 costs), relit frames (matrices kept) and, on the same scene, the pipeline's
 Dijkstra solve and ``tet-diffusion`` with its mesh cached. Measured on the
-project's shared two-core machine under load from other work (ratios within
-one run hold; the absolute figures do not), bunny at R = 128 (419 435
-occupied voxels), two runs, with ``OPENBLAS_NUM_THREADS=1`` and with the
-default: a relit frame took 2.8 s in both (solve 1.2–2.4 s, 3 CG iterations
-per channel; source 0.25–0.36 s), 5.9 and 6.4 times the Dijkstra solve of the
-same run (0.46 and 0.44 s); a first frame 24–40 s (about 12 s with
-``solver="cg"``, whose 300-odd Jacobi iterations need no set-up);
-``tet-diffusion`` 1.3 s on its coarse 4 636-vertex mesh. The 150 ms target is
-not met on this machine: each multigrid-preconditioned iteration on 0.4
-million unknowns costs 0.13–0.27 s here, three channels times three
-iterations. numpy's multithreaded BLAS was the largest single cost before
-this module's CG loop took its inner products from numba: a dot product of
-177 000 numbers took 6.7 ms with two BLAS threads on the loaded machine and
-0.23 ms with one, and pyamg's set-up was 9 times slower with two.
+project's shared two-core machine (load average 4.7 from other work; ratios
+within one run hold, absolute figures move with the load), bunny, marble,
+``OPENBLAS_NUM_THREADS=1``:
+
+========================  ====================  ====================
+figure                    R = 64 (52 372 vox)   R = 128 (419 435 vox)
+========================  ====================  ====================
+relit frame               105 ms                707 ms
+  of which solve          55 ms                 411–562 ms
+Dijkstra solve, same run  26 ms                 152 ms
+relit / Dijkstra          4.0                   4.7
+first frame (amg)         1.0 s                 8.2 s
+first frame (cg)          0.19 s                3.6 s
+tet-diffusion (cached)    246 ms                277 ms (4 636 vertices)
+========================  ====================  ====================
+
+So the 150 ms target is met at R = 64 and not at R = 128 on this machine: a
+relit frame there is three channels times three CG iterations at about 46 ms
+each (a V-cycle of classical multigrid whose operator complexity is 2.8).
+Under heavier load (the test suite running beside it) the same R = 128 frame
+took 2.8 s against a 0.44–0.46 s Dijkstra solve (6×). For a deforming
+object ``solver="cg"`` is the faster choice (no set-up). numpy's
+multithreaded BLAS was the largest single cost before this plugin's CG loop
+took its inner products from numba: a dot product of 177 000 numbers took
+6.7 ms with two BLAS threads on the loaded machine and 0.23 ms with one, and
+pyamg's set-up was 9 times slower with two.
 
 The output
 ----------
