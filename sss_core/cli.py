@@ -47,6 +47,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     from sss_core import defaults
     from sss_core.material import COEFFICIENT_MODES
     from sss_core.mesh import MAX_SIZE_MM, MIN_SIZE_MM
+    from sss_core.spreading import RADIANCE_MODELS
 
     scene = parser.add_argument_group("scene")
     scene.add_argument("--model", default="bunny",
@@ -72,6 +73,9 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True),
                        default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
     scene.add_argument("--neighbourhood", type=int, choices=(6, 18, 26), default=26)
+    scene.add_argument("--radiance-model", choices=RADIANCE_MODELS, default="paper",
+                       help="paper: I*exp(-D) (default); spreading: diffusion's level, depth law and lateral "
+                       "spreading on the same paths")
     scene.add_argument("--shadow-map", type=cli_types.shadow_map_side, default=None,
                        help="shadow-map pixels per side (default: 3 pixels per voxel across the object)")
     scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
@@ -117,7 +121,7 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
         model=args.model, size_mm=args.size_mm if args.mm_per_unit is None else 50.0, mm_per_unit=args.mm_per_unit,
         resolution=args.resolution, voxelize_method=args.voxelize, material=material,
         coefficient_mode=args.coefficients, light=light, shadow_map_resolution=args.shadow_map,
-        neighbourhood=args.neighbourhood,
+        neighbourhood=args.neighbourhood, radiance_model=args.radiance_model,
     )
 
 

@@ -10,10 +10,12 @@ Stages and what each depends on::
     shadow    mesh, light geometry (kind, direction or position), map size (set, or sized to the grid)
     seeds     grid, shadow
     solve     kappa, seeds, neighbourhood
-    shade     solve, light intensity and colour
+    shade     solve, light intensity and colour, radiance model (the
+              ``spreading`` model also reads the material, η and the shadow map)
 
 Moving the light re-runs shadow, seeds, solve and shade; changing the material
-re-runs material, kappa, medium, solve and shade; light colour only shade.
+re-runs material, kappa, medium, solve and shade; light colour or the radiance
+model only shade.
 
 An object that moves registers each frame with :meth:`Pipeline.set_mesh`
 (``in_mm=True``, the rest pose's voxel size and the map back to the rest pose,
@@ -45,9 +47,11 @@ from sss_core.material import (
 )
 from sss_core.memory import check_memory
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
+from sss_core.optics import check_eta
 from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
 from sss_core.radiance import radiance_field, vertex_radiance
 from sss_core.seeds import Seeds, seeds_from_shadow_map
+from sss_core.spreading import RadianceModel, check_radiance_model, lit_area, spreading_depth
 from sss_core.voxelize import VoxelGrid, VoxelizeMethod, grid_for_mesh, solid_voxelize
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
@@ -78,6 +82,10 @@ class SceneSettings:
     shadow_map_pixels_per_voxel : float, default: 3.0
         Used when ``shadow_map_resolution`` is not given.
     neighbourhood : {6, 18, 26}, default: 26
+    radiance_model : {"paper", "spreading"}, default: "paper"
+        What is made of the shortest paths: the paper's L = I·exp(−D), or
+        diffusion's level, depth law and lateral spreading on the same
+        paths (:mod:`sss_core.spreading`).
     """
 
     model: str = "bunny"
@@ -91,9 +99,11 @@ class SceneSettings:
     shadow_map_resolution: int | None = None
     shadow_map_pixels_per_voxel: float = 3.0
     neighbourhood: int = 26
+    radiance_model: RadianceModel = "paper"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "material", MaterialSpec.coerce(self.material))
+        check_radiance_model(self.radiance_model)
         ppv = self.shadow_map_pixels_per_voxel
         if not isinstance(ppv, (int, float)) or not np.isfinite(ppv) or not 0.25 <= ppv <= 64:
             from sss_core.errors import SSSInputError
@@ -153,6 +163,8 @@ class SceneResult:
     vertex_radiance: NDArray[np.float64]
     timings_ms: dict[str, float]
     recomputed: tuple[str, ...]
+    #: ``(C, nx, ny, nz)`` −ln(L/I) of the radiance model; None for ``paper``, where it is D itself.
+    radiance_depth: NDArray[np.float64] | None = None
 
     @functools.cached_property
     def kappa(self) -> NDArray[np.float64]:
@@ -168,8 +180,19 @@ class SceneResult:
 
     @functools.cached_property
     def radiance(self) -> NDArray[np.float64]:
-        """``(nx, ny, nz, 3)`` L = I·exp(−D), computed on first use (slices, exports)."""
-        return radiance_field(self.paths.optical_depth, self.settings.light.rgb_intensity)
+        """``(nx, ny, nz, 3)`` radiance of the settings' model (``paper``: I·exp(−D)), made on first use."""
+        depth = self.paths.optical_depth if self.radiance_depth is None else np.moveaxis(self.radiance_depth, 0, -1)
+        return radiance_field(depth, self.settings.light.rgb_intensity)
+
+    def spreading_depth(self) -> NDArray[np.float64]:
+        """``(C, nx, ny, nz)`` −ln(L/I) of the ``spreading`` model on this result's paths, whatever its settings."""
+        if self.radiance_depth is not None:
+            return self.radiance_depth
+        return spreading_depth(
+            self.paths, self.seeds.voxel_index, self.seeds.initial_depth, self.material,
+            eta=check_eta(self.settings.material.eta), coefficient_mode=self.settings.coefficient_mode,
+            lit_area_mm2=lit_area(self.shadow_map, self.settings.light),
+        )
 
     @property
     def seed_irradiance(self) -> NDArray[np.float64]:
@@ -190,6 +213,7 @@ class SceneResult:
             "coefficient_mode": self.settings.coefficient_mode,
             "material": self.material.description,
             "solver": self.paths.algorithm,
+            "radiance_model": self.settings.radiance_model,
             "timings_ms": dict(self.timings_ms),
             "mesh_notes": list(self.mesh.notes),
         }
@@ -359,18 +383,26 @@ class Pipeline:
         paths: OpticalPaths = self._stage(
             "solve", solve_key, lambda: solve_medium(medium, seeds.voxel_index, seeds.initial_depth), timings, ran
         )
-        shade_key = (solve_key, tuple(light.rgb_intensity))
+        model = settings.radiance_model
+        shade_key = (solve_key, tuple(light.rgb_intensity), model,
+                     (material_key, spec.eta, settings.coefficient_mode) if model == "spreading" else None)
 
-        per_vertex = self._stage(
-            "shade", shade_key,
-            lambda: vertex_radiance(grid, paths.depth_by_channel, light.rgb_intensity, mesh.vertices),
-            timings, ran,
-        )
+        def shade() -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
+            depth = None
+            if model == "spreading":
+                depth = spreading_depth(paths, seeds.voxel_index, seeds.initial_depth, material, eta=check_eta(spec.eta),
+                                        coefficient_mode=settings.coefficient_mode,
+                                        lit_area_mm2=lit_area(shadow_map, light))
+            used = paths.depth_by_channel if depth is None else depth
+            return depth, vertex_radiance(grid, used, light.rgb_intensity, mesh.vertices)
+
+        radiance_depth, per_vertex = self._stage("shade", shade_key, shade, timings, ran)
         timings["total"] = sum(timings.values())
         # The cached seeds depend on the light's geometry only; their irradiance follows its current intensity.
         seeds = Seeds(seeds.voxel_index, seeds.factor, seeds.factor[:, None] * light.rgb_intensity, seeds.hits)
         return SceneResult(
-            settings, mesh, grid, material, kappa, shadow_map, seeds, paths, per_vertex, timings, tuple(ran)
+            settings, mesh, grid, material, kappa, shadow_map, seeds, paths, per_vertex, timings, tuple(ran),
+            radiance_depth,
         )
 
 

@@ -20,7 +20,8 @@ whose fields are made with :func:`option` (type, default, valid range;
 ``Literal`` for choices), and :func:`validate_options` checks what the CLI's
 ``--method-option``, the app or a script gives, in one sentence per fault.
 The project's own method, ``dijkstra``, is built in
-(:class:`ShortestPathMethod`); scripts can add one without installing
+(:class:`ShortestPathMethod`), and so is ``dijkstra-spreading``, the same
+paths with the ``spreading`` radiance model (:class:`SpreadingPathMethod`); scripts can add one without installing
 anything through :func:`register_method`.
 """
 
@@ -289,6 +290,7 @@ class ShortestPathMethod:
 
     name = "dijkstra"
     label = "Shortest optical path (voxel graph)"
+    radiance_model = "paper"
 
     def estimate(
         self,
@@ -298,28 +300,64 @@ class ShortestPathMethod:
         options: Mapping[str, Any] | None = None,
         progress: ProgressCallback | None = None,
     ) -> MethodEstimate:
-        """Wrap ``scene.vertex_radiance`` and ``scene.radiance``."""
+        """Wrap ``scene.vertex_radiance`` and ``scene.radiance`` when the scene uses this method's radiance model.
+
+        Otherwise the same paths are shaded with this method's model here (and that time is ``shade_ms``).
+        """
+        import time
+
+        from sss_core.radiance import radiance_field, vertex_radiance
+
         if options:
-            raise SSSInputError(f"The method 'dijkstra' takes no options; got {sorted(options)}.")
+            raise SSSInputError(f"The method '{self.name}' takes no options; got {sorted(options)}.")
         (progress or no_progress)(1.0, "shortest paths: taken from the pipeline")
         timings = {f"pipeline_{stage}": value for stage, value in scene.timings_ms.items() if stage != "total"}
+        vertex, volume = scene.vertex_radiance, scene.radiance
+        if scene.settings.radiance_model != self.radiance_model:
+            start = time.perf_counter()
+            rgb = scene.settings.light.rgb_intensity
+            depth = scene.spreading_depth() if self.radiance_model == "spreading" else scene.paths.depth_by_channel
+            vertex = vertex_radiance(scene.grid, depth, rgb, scene.mesh.vertices)
+            volume = radiance_field(np.moveaxis(depth, 0, -1), rgb)
+            timings["shade_ms"] = (time.perf_counter() - start) * 1000.0
         return MethodEstimate(
-            vertex_radiance=np.asarray(scene.vertex_radiance, dtype=np.float64),
-            volume_radiance=np.asarray(scene.radiance, dtype=np.float64),
+            vertex_radiance=np.asarray(vertex, dtype=np.float64),
+            volume_radiance=np.asarray(volume, dtype=np.float64),
             timings_ms=timings,
             info={
                 "solver": scene.paths.algorithm,
                 "neighbourhood": scene.settings.neighbourhood,
                 "coefficient_mode": scene.settings.coefficient_mode,
+                "radiance_model": self.radiance_model,
                 "stages_recomputed": list(scene.recomputed),
             },
         )
 
 
+class SpreadingPathMethod(ShortestPathMethod):
+    """The same shortest paths shaded with the ``spreading`` radiance model (:mod:`sss_core.spreading`).
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.plugins import SpreadingPathMethod
+    >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
+    >>> estimate = SpreadingPathMethod().estimate(scene)
+    >>> bool((estimate.vertex_radiance < scene.vertex_radiance).all())  # diffusion's level is below E
+    True
+    """
+
+    name = "dijkstra-spreading"
+    label = "Shortest optical path with diffusion's level and spreading (voxel graph)"
+    radiance_model = "spreading"
+
+
 #: Methods that come with the core itself and need no entry point. The core may
 #: not import ``plugins/`` (see the import-linter contracts), so the method the
 #: whole project is about lives here.
-BUILTIN_METHODS: dict[str, Callable[[], ComparisonMethod]] = {"dijkstra": ShortestPathMethod}
+BUILTIN_METHODS: dict[str, Callable[[], ComparisonMethod]] = {
+    "dijkstra": ShortestPathMethod, "dijkstra-spreading": SpreadingPathMethod,
+}
 
 _registered: dict[str, Callable[[], ComparisonMethod]] = {}
 _instances: dict[str, ComparisonMethod] = {}

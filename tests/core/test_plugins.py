@@ -82,8 +82,9 @@ def small_scene() -> Any:
 
 def test_listing_reads_the_metadata_once_and_imports_nothing(fake_plugins: dict[str, int]) -> None:
     # Listing a broken plugin must not import it: the warnings-as-errors setting would fail this test if it did.
-    assert available_methods() == ["dijkstra", "exploding", "good", "missing-module", "not-a-method"]
-    assert available_methods() == ["dijkstra", "exploding", "good", "missing-module", "not-a-method"]
+    names = ["dijkstra", "dijkstra-spreading", "exploding", "good", "missing-module", "not-a-method"]
+    assert available_methods() == names
+    assert available_methods() == names
     assert fake_plugins["reads"] == 1
     assert GoodMethod.created == 0
 

@@ -1,0 +1,351 @@
+"""The ``spreading`` radiance model: the best path's tree, with diffusion's level, depth law and lateral sum.
+
+The ``paper`` model gives a voxel L(v) = I·exp(−D(v)) = E_s·exp(−τ(s → v)),
+the light of its best seed s attenuated along one path. Against the
+path-traced reference (issue 10) that is 5–17× too bright, and too flat:
+the lit surface leaves with its irradiance E instead of a diffuse exitance,
+a path's light never spreads out, and the light of the many seeds around the
+best one is never added. ``spreading`` keeps the same graph, the same solve
+and the same shortest-path tree (so the light-path view shows the same path,
+the one of largest contribution) and replaces what is made of it by three
+factors, each from diffusion theory:
+
+    L(v) = (F_t · R_d / π) · E_s · G(t; s0, sb) · S(t, p)                     (1)
+
+with s the root of v's path in the tree, t the path's optical length in units
+of σtr, and the rest as follows.
+
+**(a) Level at the lit surface.** A surface lit over a broad area with
+irradiance E lets F_t(η) of it in, and diffusion sends back the total
+diffuse reflectance R_d of it (Jensen, Marschner, Levoy and Hanrahan 2001,
+eq. 14). Spread over the hemisphere as a diffuse exitance, the radiance is
+
+    L_lit = F_t · R_d · E / π,   R_d = (α'/2) (e^(−s0) + e^(−s0 − 2sb)),
+
+with α' = σs'/σt', s0 = σtr z_r = sqrt(3(1 − α')) the optical depth of the
+dipole's real source z_r = 1/σt', and sb = σtr z_b, z_b = 2AD = 2A/(3σt')
+the extrapolated-boundary distance (A from :func:`sss_core.optics.boundary_coefficient_a`),
+so 2sb = (4/3) A s0: exactly Jensen's closed form. F_t is taken at normal
+incidence (within 2 % of the angle's own value below 60° for η ≤ 1.5; the seed's
+E already carries the cosine).
+
+**(b) Depth law: the slab.** A path of optical length t from a lit point to
+a voxel is read as a slab of that thickness: the light that reaches a surface
+voxel there is what diffusion transmits through a slab lit on its other face.
+Between the extrapolated boundaries −z_b and d + z_b, with the source at z_r,
+the 1-D diffusion Green's function gives the transmitted and (thick slab)
+reflected flux per unit incident flux
+
+    T(d) = α' sinh(s0 + sb) cosh(sb) / sinh(σtr d + 2sb),
+    R_d  = α' cosh(sb) e^(−s0 − sb)
+
+(the same R_d as above: the dipole is this Green's function's image pair).
+So relative to the lit face the light at optical depth t = σtr d is
+
+    G(t) = T / R_d = sinh(s0 + sb) e^(s0 + sb) / sinh(t + 2sb)  → (e^(2(s0+sb)) − 1) e^(−2sb) e^(−t),
+
+capped at 1, and 1 at the lit point itself (t = 0, where a "slab" thinner than
+the source depth means nothing; g(0) ≈ (s0 + sb)/(2sb) is below 1). A seed
+voxel keeps at least its own lit-face level: on a curved lit surface a dim
+seed is often reached more cheaply from a brighter neighbour, whose path the
+paper model takes, but its own face still shows its own light.
+Far from the lit face the light falls as e^(−t) like the paper's, but with a
+prefactor of about 2(s0 + sb) (≈ 0.3 for marble, η = 1.3): the light that
+diffuses through an object is much dimmer than what the lit face shows,
+which is the paper model's missing contrast. In ``transport`` mode t is the
+path part of D (κ = σtr); in ``extinction`` mode it is rescaled by σtr/σt'
+at the seed, so this model always decays at diffusion's rate.
+
+**(c) Lateral spreading and the sum over seeds.** A lit patch is a sum of
+point sources, each falling as e^(−σtr r)/r (Farrell, Patterson and Wilson
+1992). Summed over a lit disc of optical radius p centred on the foot of a
+path of optical length t,
+
+    ∫₀^p e^(−√(t² + q²)) / √(t² + q²) 2πq dq = 2π (e^(−t) − e^(−√(t² + p²))),
+
+that is the infinite plane's 2π e^(−t) times
+
+    S(t, p) = 1 − exp(−(√(t² + p²) − t))  ≈ p² / (2t) for t ≫ p,
+
+so a broad lit patch keeps the slab's law (S → 1) and a small one falls off
+like one point source, 1/t, once the path is longer than the patch is wide.
+p is the patch's optical radius σtr·sqrt(A_lit/π), A_lit the lit area the
+light sees (the shadow map's lit footprint: the object's silhouette for a
+directional light). This is the sum of many seeds' light in closed form; it
+assumes the lit area around a path's foot is a disc facing the path, which is
+exact for the lit slab and the lit half-space and an approximation elsewhere
+(one lit area for the whole object; a back-lit thin part sees the same p as
+a thick one).
+
+Measured on the issue's scenes, the paper model's darkest fifth is ~4 stops
+too bright: (b) removes about 2 stops of that at depth, (a) most of the
+overall scale, (c) the rest where the lit patch is small. Where the real
+light adds up along several different routes (concave shapes lit from
+several sides) a single tree still misses it.
+
+A channel without absorption (σtr = 0) loses no light on the way: there G
+and S are 1, as in the paper model, and only the level (a) applies.
+
+References: H. W. Jensen, S. R. Marschner, M. Levoy, P. Hanrahan, "A
+practical model for subsurface light transport", SIGGRAPH 2001; T. J.
+Farrell, M. S. Patterson, B. Wilson, "A diffusion theory model of spatially
+resolved, steady-state diffuse reflectance", Med. Phys. 19 (1992).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.errors import SSSInputError
+from sss_core.light import Light, ShadowMap
+from sss_core.lit_samples import lit_samples
+from sss_core.material import CoefficientMode, MaterialField
+from sss_core.optics import boundary_coefficient_a, fresnel_transmittance, transport_coefficient
+from sss_core.paths import OpticalPaths
+
+RadianceModel = Literal["paper", "spreading"]
+
+#: The radiance models, the default first.
+RADIANCE_MODELS: tuple[RadianceModel, ...] = ("paper", "spreading")
+
+
+def check_radiance_model(value: object) -> RadianceModel:
+    """``value`` as a radiance model name, refused with one sentence otherwise.
+
+    Examples
+    --------
+    >>> from sss_core.spreading import check_radiance_model
+    >>> check_radiance_model("spreading")
+    'spreading'
+    """
+    if not isinstance(value, str) or value not in RADIANCE_MODELS:
+        raise SSSInputError(f"Unknown radiance model {value!r}; use one of {', '.join(RADIANCE_MODELS)}.")
+    return value  # one of RADIANCE_MODELS, checked above
+
+
+def lit_face_level(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating], *, eta: float
+                   ) -> NDArray[np.float64]:
+    """F_t · R_d / π: the radiance of a broadly lit face per unit irradiance (part (a) of the module doc).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.spreading import lit_face_level
+    >>> level = lit_face_level(np.array([2.19]), np.array([0.0021]), eta=1.0)  # index matched: F_t = 1
+    >>> bool(np.isclose(level[0] * np.pi, 0.8352, atol=1e-4))  # Jensen's R_d for marble red, A = 1
+    True
+    """
+    s0, sb, albedo = _optical_constants(sigma_s_prime, sigma_a, eta=eta)
+    reflectance = 0.5 * albedo * (np.exp(-s0) + np.exp(-s0 - 2.0 * sb))
+    return np.asarray(float(fresnel_transmittance(1.0, eta)) * reflectance / np.pi, dtype=np.float64)
+
+
+def slab_factor(t: NDArray[np.floating] | float, s0: NDArray[np.floating] | float,
+                sb: NDArray[np.floating] | float) -> NDArray[np.float64]:
+    """G(t) = T(t) / R_d, capped at 1: light at optical depth t relative to the lit face (part (b)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.spreading import slab_factor
+    >>> s0, sb = 0.05, 0.1
+    >>> deep = slab_factor(np.array([10.0, 11.0]), s0, sb)
+    >>> bool(np.isclose(deep[1] / deep[0], np.exp(-1.0)))  # e^(−t) far from the lit face
+    True
+    >>> bool(np.isclose(deep[0], np.expm1(2 * (s0 + sb)) * np.exp(-2 * sb - 10.0), rtol=1e-6))
+    True
+    >>> float(slab_factor(0.0, s0, sb))  # the lit point itself
+    1.0
+    """
+    return np.exp(-_slab_log_loss(np.asarray(t, dtype=np.float64), np.asarray(s0, dtype=np.float64),
+                                  np.asarray(sb, dtype=np.float64)))
+
+
+def patch_factor(t: NDArray[np.floating] | float, p: NDArray[np.floating] | float) -> NDArray[np.float64]:
+    """S(t, p) = 1 − exp(−(√(t² + p²) − t)): a lit disc of optical radius p against the whole plane (part (c)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.spreading import patch_factor
+    >>> bool(np.isclose(patch_factor(0.0, 50.0), 1.0)), bool(np.isclose(patch_factor(100.0, 1.0), 1 / 200, rtol=0.01))
+    (True, True)
+    """
+    t = np.asarray(t, dtype=np.float64)
+    p = np.asarray(p, dtype=np.float64)
+    return np.asarray(-np.expm1(-(p * p) / (np.sqrt(t * t + p * p) + t)), dtype=np.float64)
+
+
+def lit_area(shadow_map: ShadowMap, light: Light) -> float:
+    """The lit area the light sees, mm²: its footprint on the plane facing it (directional), or at each hit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.data import load_sphere
+    >>> from sss_core.light import Light, render_shadow_map
+    >>> from sss_core.spreading import lit_area
+    >>> light = Light(direction=(0, 0, 1))
+    >>> area = lit_area(render_shadow_map(load_sphere(radius=10.0), light, resolution=256), light)
+    >>> bool(abs(area / (np.pi * 100.0) - 1) < 0.01)  # the silhouette, a disc of radius 10 mm
+    True
+    """
+    samples = lit_samples(shadow_map, light)
+    if light.kind == "directional":
+        return float(samples.footprint.sum())
+    distance2 = np.sum((samples.positions - shadow_map.frame.eye) ** 2, axis=1)
+    return float(np.sum(samples.footprint * distance2))
+
+
+def spreading_depth(
+    paths: OpticalPaths,
+    seed_index: NDArray[np.integer],
+    seed_depth: NDArray[np.floating],
+    material: MaterialField,
+    *,
+    eta: float,
+    coefficient_mode: CoefficientMode,
+    lit_area_mm2: float,
+) -> NDArray[np.float64]:
+    """−ln(L/I) of the spreading model (1), ``(C, nx, ny, nz)``; inf where no light path reaches.
+
+    Parameters
+    ----------
+    paths : OpticalPaths
+        The solve (its D and its tree).
+    seed_index, seed_depth : numpy.ndarray
+        ``(k,)`` the seeds' voxels and their −ln(E_s / I), as given to the solver.
+    material : MaterialField
+        σs' and σa, read at the seeds.
+    eta : float
+        The relative index of refraction of the boundary.
+    coefficient_mode : {"transport", "extinction"}
+        What κ on the edges was.
+    lit_area_mm2 : float
+        The lit area (:func:`lit_area`).
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> scene = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32,
+    ...                                 radiance_model="spreading"))
+    >>> bool((scene.radiance <= scene.settings.light.rgb_intensity).all())  # never above the paper's E at a seed
+    True
+    """
+    seed_index = np.asarray(seed_index, dtype=np.int64).reshape(-1)
+    seed_depth = np.asarray(seed_depth, dtype=np.float64).reshape(-1)
+    n_channels = paths.depth_by_channel.shape[0]
+    if material.values is not None:
+        sigma_s_prime = np.broadcast_to(material.values[0], (len(seed_index), n_channels))
+        sigma_a = np.broadcast_to(material.values[1], (len(seed_index), n_channels))
+    else:
+        sigma_s_prime = material.sigma_s_prime.reshape(-1, n_channels)[seed_index]
+        sigma_a = material.sigma_a.reshape(-1, n_channels)[seed_index]
+    if not np.isfinite(lit_area_mm2) or lit_area_mm2 < 0:
+        raise SSSInputError(f"The lit area must be a finite, non-negative number of mm²; got {lit_area_mm2!r}.")
+    s0, sb, _ = _optical_constants(sigma_s_prime, sigma_a, eta=eta)
+    sigma_tr = transport_coefficient(sigma_s_prime, sigma_a)
+    kappa = sigma_tr if coefficient_mode == "transport" else sigma_s_prime + sigma_a
+    to_transport = np.divide(sigma_tr, kappa, out=np.zeros_like(sigma_tr), where=kappa > 0)
+    base = seed_depth[:, None] - np.log(lit_face_level(sigma_s_prime, sigma_a, eta=eta))
+    patch = sigma_tr * np.sqrt(lit_area_mm2 / np.pi)
+    shape = paths.depth_by_channel.shape
+    seed_number = np.full(int(np.prod(shape[1:])), -1, dtype=np.int64)
+    seed_number[seed_index] = np.arange(len(seed_index))
+    out = np.full((n_channels, seed_number.size), np.inf)
+    _spreading_kernel(
+        paths.depth_by_channel.reshape(n_channels, -1), paths.predecessor_by_channel.reshape(n_channels, -1),
+        seed_number, seed_depth, np.ascontiguousarray(base.T), np.ascontiguousarray(np.asarray(s0).T),
+        np.ascontiguousarray(np.asarray(sb).T), np.ascontiguousarray(to_transport.T), np.ascontiguousarray(patch.T),
+        out,
+    )
+    return out.reshape(shape)
+
+
+def _optical_constants(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating], *, eta: float
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """s0 = σtr/σt', sb = σtr z_b and α' per element (see the module doc)."""
+    sigma_s_prime = np.asarray(sigma_s_prime, dtype=np.float64)
+    sigma_a = np.asarray(sigma_a, dtype=np.float64)
+    sigma_t = sigma_s_prime + sigma_a
+    if np.any(~np.isfinite(sigma_t)) or np.any(sigma_t <= 0) or np.any(sigma_a < 0):
+        raise SSSInputError("The spreading model needs finite, non-negative coefficients with a positive "
+                            "extinction in every channel; choose another material or the paper model.")
+    albedo = sigma_s_prime / sigma_t
+    s0 = np.sqrt(3.0 * np.clip(1.0 - albedo, 0.0, None))
+    sb = (2.0 / 3.0) * boundary_coefficient_a(eta) * s0
+    return s0, sb, albedo
+
+
+def _slab_log_loss(t: NDArray[np.float64], s0: NDArray[np.float64], sb: NDArray[np.float64]) -> NDArray[np.float64]:
+    """−ln G(t), computed without overflow for any t ≥ 0 (0 where s0 = 0: no absorption)."""
+    x = t + 2.0 * sb
+    with np.errstate(divide="ignore", invalid="ignore"):
+        loss = -np.log(np.expm1(2.0 * (s0 + sb))) + 2.0 * sb + t + np.log1p(-np.exp(-2.0 * x))
+    return np.asarray(np.where((s0 > 0) & (t > 0), np.maximum(loss, 0.0), 0.0), dtype=np.float64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _spreading_kernel(
+    depth: NDArray[np.float64],
+    predecessor: NDArray[np.int32],
+    seed_number: NDArray[np.int64],
+    seed_depth: NDArray[np.float64],
+    base: NDArray[np.float64],
+    s0: NDArray[np.float64],
+    sb: NDArray[np.float64],
+    to_transport: NDArray[np.float64],
+    patch: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:
+    """Fill ``out`` (C, n) with −ln(L/I) of (1): each reached voxel's root seed, found once along its path."""
+    n_channels, size = depth.shape
+    root = np.full(size, -1, dtype=np.int64)
+    stack = np.empty(size, dtype=np.int64)
+    for c in range(n_channels):
+        root[:] = -1
+        for v in range(size):
+            if not np.isfinite(depth[c, v]) or root[v] >= 0:
+                continue
+            top = 0
+            u = v
+            while root[u] < 0 and predecessor[c, u] >= 0:
+                stack[top] = u
+                top += 1
+                u = predecessor[c, u]
+            r = root[u] if root[u] >= 0 else u
+            root[u] = r
+            for i in range(top):
+                root[stack[i]] = r
+            # The root of every voxel on this stretch is now known: shade them all.
+            for i in range(top + 1):
+                w = stack[i] if i < top else u
+                s = seed_number[r]
+                if s < 0:  # a tree whose root is not a seed cannot happen for a solve of these seeds
+                    continue
+                t = max(depth[c, w] - seed_depth[s], 0.0) * to_transport[c, s]
+                loss = base[c, s]
+                if s0[c, s] > 0.0 and w != r:
+                    x = t + 2.0 * sb[c, s]
+                    slab = -np.log(np.expm1(2.0 * (s0[c, s] + sb[c, s]))) + 2.0 * sb[c, s] + t \
+                        + np.log1p(-np.exp(-2.0 * x))
+                    loss += max(slab, 0.0)
+                loss += _patch_loss(t, patch[c, s], s0[c, s])
+                own = seed_number[w]
+                if own >= 0:  # a lit voxel shows at least its own lit face
+                    loss = min(loss, base[c, own] + _patch_loss(0.0, patch[c, own], s0[c, own]))
+                out[c, w] = loss
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _patch_loss(t: float, p: float, s0: float) -> float:
+    """−ln S(t, p); 0 without absorption (s0 = 0), inf without a lit patch."""
+    if s0 <= 0.0:
+        return 0.0
+    if p <= 0.0:
+        return np.inf
+    return float(-np.log(-np.expm1(-(p * p) / (np.sqrt(t * t + p * p) + t))))

@@ -1,0 +1,176 @@
+"""The ``spreading`` radiance model against diffusion theory's analytic answers, and its bad input.
+
+The lit half-space and the slab are a wide marble slab lit straight from
+above (200 mm across, so the lit patch's optical radius is about 13 and its
+edges are 8 diffusion lengths from the centre column read here). The slab's
+reference is an independent 1-D finite-difference diffusion solve with the
+partial-current (Robin) boundary, not the model's own closed form.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.sparse
+import scipy.sparse.linalg
+from scipy.integrate import quad
+
+from plugins.dipole.model import total_diffuse_reflectance
+from sss_core.cli import main
+from sss_core.errors import SSSInputError
+from sss_core.light import Light
+from sss_core.material import PRESETS
+from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
+from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.plugins import get_method
+from sss_core.spreading import lit_face_level, patch_factor, slab_factor, spreading_depth
+
+MARBLE = PRESETS["marble"]
+
+
+def _slab(thickness: float, radiance_model: str = "spreading", material: str = "marble"):
+    # load_slab is 4 × 4 × thickness units; size_mm scales the 4 to 200 mm.
+    from sss_core.data import load_slab
+
+    return SceneSettings(model=f"slab-{thickness}", size_mm=200.0, resolution=24, shadow_map_resolution=128,
+                         light=Light(direction=(0, 0, 1)), radiance_model=radiance_model,  # type: ignore[arg-type]
+                         material=material), load_slab(thickness=thickness)
+
+
+def _run(thickness: float, radiance_model: str = "spreading", material: str = "marble"):
+    settings, mesh = _slab(thickness, radiance_model, material)
+    pipeline = Pipeline()
+    pipeline.set_mesh(settings.model, mesh)
+    return pipeline.update(settings)
+
+
+def _centre_column(result) -> tuple[np.ndarray, np.ndarray]:
+    """Radiance ``(k, 3)`` down the centre column from the lit face, and each voxel's distance to it (mm)."""
+    i, j = np.array(result.grid.shape[:2]) // 2
+    ks = np.flatnonzero(result.grid.occupancy[i, j])[::-1]
+    return result.radiance[i, j, ks], (ks[0] - ks) * result.grid.voxel_size
+
+
+def _diffusion_slab(sigma_s_prime: float, sigma_a: float, A: float, thickness: float, n: int = 4000):
+    """Reflected and transmitted flux of a slab with a unit collimated flux (source α' at 1/σt'), by finite differences."""
+    sigma_t = sigma_s_prime + sigma_a
+    D, albedo = 1.0 / (3.0 * sigma_t), sigma_s_prime / sigma_t
+    dz = thickness / (n - 1)
+    main_diag = np.full(n, 2.0 * D / dz**2 + sigma_a)
+    main_diag[[0, -1]] += 1.0 / (A * dz)  # ghost nodes for φ ∓ 2AD φ' = 0
+    upper = np.full(n - 1, -D / dz**2)
+    lower = upper.copy()
+    upper[0] = lower[-1] = -2.0 * D / dz**2
+    matrix = scipy.sparse.diags([lower, main_diag, upper], [-1, 0, 1], format="csc")
+    source = np.zeros(n)
+    source[int(round(1.0 / sigma_t / dz))] = albedo / dz
+    fluence = scipy.sparse.linalg.spsolve(matrix, source)
+    return fluence[0] / (2.0 * A), fluence[-1] / (2.0 * A)  # the exit flux at each face
+
+
+def test_lit_half_space_leaves_with_the_diffusion_reflectance():
+    """A broadly lit face shows F_t · R_d · E / π (Jensen's total diffuse reflectance), not E."""
+    spreading, paper = _run(1.0), _run(1.0, "paper")
+    face = _centre_column(spreading)[0][0]
+    sigma_s, sigma_a = np.array(MARBLE.sigma_s_prime), np.array(MARBLE.sigma_a)
+    A = boundary_coefficient_a(MARBLE.eta)
+    expected = fresnel_transmittance(1.0, MARBLE.eta) * total_diffuse_reflectance(sigma_s / (sigma_s + sigma_a), A=A)
+    np.testing.assert_allclose(face, expected / np.pi, rtol=1e-3)
+    np.testing.assert_allclose(_centre_column(paper)[0][0], 1.0)  # the paper model's lit face is E itself
+
+
+@pytest.mark.parametrize("thickness", [0.5, 1.0])
+def test_slab_transmission_follows_one_dimensional_diffusion(thickness):
+    """Back face over lit face against a finite-difference diffusion slab: within 3 % over 2-10 decay lengths."""
+    result = _run(thickness)
+    column, distance = _centre_column(result)
+    d = distance[-1]
+    A = boundary_coefficient_a(MARBLE.eta)
+    for c in range(3):
+        reflected, _ = _diffusion_slab(MARBLE.sigma_s_prime[c], MARBLE.sigma_a[c], A, 40.0 / 0.1)
+        _, transmitted = _diffusion_slab(MARBLE.sigma_s_prime[c], MARBLE.sigma_a[c], A, d)
+        assert column[-1, c] / column[0, c] == pytest.approx(transmitted / reflected, rel=0.03), c
+    # The paper model has the same decay but not diffusion's prefactor (2(s0 + sb) when thick, a third for marble).
+    paper, _ = _centre_column(_run(thickness, "paper"))
+    prefactor = (column[-1] / column[0]) / (paper[-1] / paper[0])
+    assert np.all((prefactor > 0.25) & (prefactor < 0.6)), prefactor
+
+
+def test_the_lateral_sum_is_the_disc_integral_of_point_sources():
+    """S(t, p) is ∫ over a lit disc of e^(−r)/r against the whole plane's 2π e^(−t), by quadrature."""
+    for t, p in [(0.5, 1.0), (3.0, 2.0), (8.0, 0.5), (2.0, 20.0)]:
+        disc, _ = quad(lambda q, t=t: np.exp(-np.hypot(t, q)) / np.hypot(t, q) * 2.0 * np.pi * q, 0.0, p)
+        assert patch_factor(t, p) == pytest.approx(disc / (2.0 * np.pi * np.exp(-t)), rel=1e-6)
+    # Far from a small lit patch the light falls like one point source's, e^(−t)/t.
+    near, far = patch_factor(np.array([20.0, 40.0]), 1.0) * np.exp(-np.array([20.0, 40.0]))
+    assert near / far == pytest.approx(2.0 * np.exp(20.0), rel=0.01)
+
+
+def test_slab_factor_decays_at_the_transport_rate_and_is_one_at_the_lit_point():
+    t = np.array([0.0, 1e-9, 5.0, 6.0, 800.0])
+    g = slab_factor(t, 0.05, 0.1)
+    assert g[0] == 1.0 and 0.0 < g[1] <= 1.0 and g[-1] == 0.0  # far beyond the float range: 0, not nan
+    assert g[3] / g[2] == pytest.approx(np.exp(-1.0), rel=1e-4)
+    assert np.all(slab_factor(t, 0.0, 0.0) == 1.0)  # no absorption: nothing is lost on the way
+
+
+def test_spreading_keeps_the_paths_and_only_shading_changes():
+    """Same solve, same tree (the light-path view shows the same path); switching is a shade-only update."""
+    pipeline = Pipeline()
+    paper = pipeline.update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
+    spreading = pipeline.update(replace(paper.settings, radiance_model="spreading"))
+    assert spreading.recomputed == ("shade",)
+    assert spreading.paths is paper.paths
+    np.testing.assert_allclose(paper.radiance, np.exp(-paper.paths.optical_depth))  # the paper model is unchanged
+    reached = np.isfinite(paper.paths.optical_depth)
+    assert np.all(spreading.radiance[reached] < paper.radiance[reached])
+    assert np.array_equal(np.isfinite(spreading.radiance_depth), np.moveaxis(reached, -1, 0))
+    assert pipeline.update(paper.settings).recomputed == ("shade",)
+    # The comparison methods give each model whatever the scene's own is.
+    np.testing.assert_allclose(get_method("dijkstra-spreading").estimate(paper).vertex_radiance,
+                               spreading.vertex_radiance)
+    np.testing.assert_allclose(get_method("dijkstra").estimate(spreading).vertex_radiance, paper.vertex_radiance)
+    assert spreading.statistics()["radiance_model"] == "spreading"
+
+
+def test_a_material_without_absorption_keeps_its_level_everywhere():
+    result = _run(0.5, material="spectralon")
+    column, _ = _centre_column(result)
+    np.testing.assert_allclose(column, np.broadcast_to(column[0], column.shape))
+    expected = lit_face_level(np.array(PRESETS["spectralon"].sigma_s_prime), np.zeros(3), eta=PRESETS["spectralon"].eta)
+    np.testing.assert_allclose(column[0], expected)
+
+
+def test_settings_round_trip_the_radiance_model():
+    settings = SceneSettings(model="torus", resolution=24, radiance_model="spreading")
+    assert SceneSettings.from_dict(settings.to_dict()) == settings
+    assert SceneSettings().radiance_model == "paper"
+
+
+@pytest.mark.parametrize("value", ["dipole", "Spreading", "", 1, None])
+def test_an_unknown_radiance_model_is_one_sentence(value):
+    with pytest.raises(SSSInputError, match=r"^Unknown radiance model .*; use one of paper, spreading\.$"):
+        SceneSettings(radiance_model=value)  # type: ignore[arg-type]
+    with pytest.raises(SSSInputError, match="Unknown radiance model"):
+        SceneSettings.from_dict({"radiance_model": value})
+
+
+@pytest.mark.parametrize("command", ["render", "bench", "compare", "animate"])
+def test_the_cli_refuses_an_unknown_radiance_model(command, capsys):
+    assert main([command, "--radiance-model", "dipole"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sss: ") and err.count("\n") == 1 and "--radiance-model" in err and "spreading" in err
+
+
+def test_impossible_inputs_of_the_model_are_one_sentence():
+    with pytest.raises(SSSInputError, match="positive extinction"):
+        lit_face_level(np.zeros(3), np.zeros(3), eta=1.3)
+    with pytest.raises(SSSInputError, match="eta"):
+        lit_face_level(np.ones(3), np.ones(3), eta=0.5)
+    scene = _run(0.5)
+    for area in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(SSSInputError, match="lit area must be a finite, non-negative"):
+            spreading_depth(scene.paths, scene.seeds.voxel_index, scene.seeds.initial_depth, scene.material,
+                            eta=1.3, coefficient_mode="transport", lit_area_mm2=area)
