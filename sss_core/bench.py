@@ -7,6 +7,10 @@ For each model and resolution:
 - ``relight_ms``: a light change (shadow map, seeds, solve, shade), each
   repeat with a new light direction.
 - ``solve_ms``: our exact solver, all three channels.
+- ``spreading_ms``: the ``spreading`` radiance model's own step on the same
+  paths (:func:`sss_core.spreading.spreading_depth`), and
+  ``spreading_solve_vs_paper`` = (solve + spreading) / solve, the model's
+  cost beside the paper model's, measured in the same run.
 - ``scipy_solve_ms``: ``scipy.sparse.csgraph.dijkstra`` from the virtual
   super-source on the same graph, all three channels one after the other;
   building the scipy matrix is not counted (``scipy_build_ms``).
@@ -129,6 +133,11 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
         relight.append(result.timings_ms["total"])
         for name in ("shadow", "seeds", "solve", "shade"):
             stages[name].append(result.timings_ms[name])
+    spreading = []
+    for _ in range(repeats):  # the spreading model's own step on the same paths, beside the solve it follows
+        start = time.perf_counter()
+        replace(result, radiance_depth=None).spreading_depth()
+        spreading.append((time.perf_counter() - start) * 1000.0)
     row: dict[str, Any] = {
         "model": model,
         "resolution": resolution,
@@ -144,9 +153,11 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
         "full_ms": statistics.median(full),
         "relight_ms": statistics.median(relight),
         **{f"{name}_ms": statistics.median(values) for name, values in stages.items()},
+        "spreading_ms": statistics.median(spreading),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "machine": machine_info(),
     }
+    row["spreading_solve_vs_paper"] = (row["solve_ms"] + row["spreading_ms"]) / row["solve_ms"]
     if scipy:
         row.update(scipy_baseline(result.settings, pipeline, repeats))
         row["speedup_vs_scipy"] = row["scipy_solve_ms"] / row["solve_ms"]
@@ -178,7 +189,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     columns = [
         ("model", "{}"), ("resolution", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"), ("full_ms", "{:.0f}"),
         ("grid_ms", "{:.1f}"), ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"),
-        ("solve_ms", "{:.0f}"), ("shade_ms", "{:.1f}"), ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
+        ("solve_ms", "{:.0f}"), ("shade_ms", "{:.1f}"), ("spreading_ms", "{:.0f}"), ("spreading_solve_vs_paper", "{:.2f}"), ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
         ("max_rel_diff_vs_scipy", "{:.1e}"), ("peak_rss_mb", "{:.0f}"),
     ]
     header = [name for name, _ in columns]

@@ -83,6 +83,11 @@ class ScenePanel(QtWidgets.QWidget):
         self.resolution.setToolTip("Voxels along the longest side.")
         self.neighbourhood = QtWidgets.QComboBox()
         self.neighbourhood.addItems(["6", "18", "26"])
+        self.spreading = QtWidgets.QCheckBox("Diffusion level and spreading")
+        self.spreading.setToolTip(
+            "Off: the paper's model, L = I exp(-D) along the single best path. On: the same paths with "
+            "diffusion's lit-face level, its decay through a slab and the light of the whole lit patch added up."
+        )
         form.addRow("Model", self.model)
         form.addRow("Material", self.preset)
         form.addRow("Structure", self.mix)
@@ -91,6 +96,7 @@ class ScenePanel(QtWidgets.QWidget):
         form.addRow("Size", self.size)
         form.addRow("Resolution", self.resolution)
         form.addRow("Neighbourhood", self.neighbourhood)
+        form.addRow("Radiance", self.spreading)
         self.model.activated.connect(lambda i: state.update_settings(model=self.model.itemText(i)))
         for combo in (self.preset, self.mix, self.secondary):
             combo.activated.connect(lambda _: self._set_material())
@@ -99,6 +105,9 @@ class ScenePanel(QtWidgets.QWidget):
         self.resolution.valueChanged.connect(lambda v: state.update_settings(resolution=int(v)))
         self.neighbourhood.activated.connect(
             lambda i: state.update_settings(neighbourhood=int(self.neighbourhood.itemText(i)))
+        )
+        self.spreading.toggled.connect(
+            lambda on: state.update_settings(radiance_model="spreading" if on else "paper")
         )
         self._shown: tuple[Any, ...] | None = None
         state.settings_changed.connect(self._show)
@@ -114,12 +123,12 @@ class ScenePanel(QtWidgets.QWidget):
     def _show(self, settings: SceneSettings) -> None:
         # A light drag changes the settings at every mouse move; only the light's fields change then.
         shown = (settings.model, settings.material, settings.coefficient_mode, settings.size_mm, settings.resolution,
-                 settings.neighbourhood)
+                 settings.neighbourhood, settings.radiance_model)
         if shown == self._shown:
             return
         self._shown = shown
         widgets = (self.model, self.preset, self.mix, self.secondary, self.mode, self.size, self.resolution,
-                   self.neighbourhood)
+                   self.neighbourhood, self.spreading)
         with quiet(*widgets):
             if self.model.findText(settings.model) < 0:
                 self.model.addItem(settings.model)  # a file path opened from the menu
@@ -133,6 +142,7 @@ class ScenePanel(QtWidgets.QWidget):
             self.size.setValue(settings.size_mm)
             self.resolution.setValue(settings.resolution)
             self.neighbourhood.setCurrentText(str(settings.neighbourhood))
+            self.spreading.setChecked(settings.radiance_model == "spreading")
 
 
 class LightPanel(QtWidgets.QWidget):

@@ -44,6 +44,7 @@ from sss_core.errors import SSSInputError
 from sss_core.light import Light
 from sss_core.material import CoefficientMode, MaterialSpec
 from sss_core.pipeline import SceneSettings
+from sss_core.spreading import RADIANCE_MODELS
 from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION, VoxelizeMethod
 
 SESSION_FORMAT = "sss-explorer-session"
@@ -241,6 +242,7 @@ def validate_settings(data: object) -> SceneSettings:
     _whole(values, "shadow_map_resolution", *SHADOW_MAP_RANGE, optional=True)
     _number(values, "shadow_map_pixels_per_voxel")
     _choice(values, "neighbourhood", (6, 18, 26))
+    _choice(values, "radiance_model", RADIANCE_MODELS)
     light = _light(light)
     try:
         return replace(SceneSettings.from_dict(values), light=light)

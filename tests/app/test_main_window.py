@@ -75,6 +75,22 @@ def test_material_choice_re_solves_without_re_tracing(window):
     assert not window.state.result.material.homogeneous
 
 
+def test_the_radiance_toggle_reshades_the_same_paths(window):
+    before = window.state.result
+    box = window.scene_panel.spreading
+    assert not box.isChecked() and before.settings.radiance_model == "paper"
+    box.setChecked(True)
+    settle(window)
+    after = window.state.result
+    assert after.settings.radiance_model == "spreading" and after.recomputed == ("shade",)
+    assert after.paths is before.paths  # the light-path view shows the same path
+    assert np.all(after.vertex_radiance < before.vertex_radiance)
+    box.setChecked(False)
+    settle(window)
+    assert window.state.result.settings.radiance_model == "paper"
+    np.testing.assert_allclose(window.state.result.vertex_radiance, before.vertex_radiance)
+
+
 def test_light_spin_boxes_move_the_light_and_only_light_stages_run(window):
     before = window.state.result
     window.light_panel.azimuth.setValue(-90.0)

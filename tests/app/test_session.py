@@ -23,7 +23,7 @@ CAMERA = Camera(position=(10.0, -120.0, 30.0), focal_point=(0.0, 0.0, 5.0), view
 
 def _state() -> AppState:
     state = AppState(default_settings(24))
-    state.update_settings(model="sphere", material="veined:marble+ketchup")
+    state.update_settings(model="sphere", material="veined:marble+ketchup", radiance_model="spreading")
     state.update_light(direction=direction_from_angles(10.0, 60.0), colour=(1.0, 0.5, 0.25))
     state.view.exposure = 1.25
     state.view.slice_position = (0.2, 0.4, 0.6)
@@ -98,6 +98,8 @@ MALFORMED = [
     ("material mix without presets", _set("settings.material", "layered:"), "needs two presets"),
     ("material option out of range", _set("settings.material", "marble,eta=-1"), "eta must be a number from 1 to 3"),
     ("neighbourhood 7", _set("settings.neighbourhood", 7), "neighbourhood must be one of 6, 18, 26"),
+    ("radiance model unknown", _set("settings.radiance_model", "dipole"), "radiance_model must be one of paper, spread"),
+    ("radiance model not text", _set("settings.radiance_model", 1), "radiance_model must be one of paper, spreading"),
     ("size negative", _set("settings.size_mm", -5), "size_mm must be a positive number"),
     ("missing mesh file", _set("settings.model", "/nowhere/missing.ply"), "neither a built-in model"),
     ("exposure as text", _set("view.exposure", "bright"), "exposure must be a number"),
@@ -182,3 +184,13 @@ def test_a_session_keeps_its_opacity_whatever_the_slices(tmp_path):
     apply_session(other, read_session(path))
     assert other.view.show_slices and other.view.surface_opacity == 1.0
     assert read_session(path).camera is None
+
+
+def test_a_session_from_before_the_radiance_models_opens_with_the_paper_model(tmp_path):
+    data = _good()
+    del data["settings"]["radiance_model"]
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(data))
+    state = AppState()
+    apply_session(state, read_session(path))
+    assert state.settings.radiance_model == "paper" and state.settings.model == "sphere"
