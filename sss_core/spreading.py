@@ -177,7 +177,9 @@ def patch_factor(t: NDArray[np.floating] | float, p: NDArray[np.floating] | floa
     """
     t = np.asarray(t, dtype=np.float64)
     p = np.asarray(p, dtype=np.float64)
-    return np.asarray(-np.expm1(-(p * p) / (np.sqrt(t * t + p * p) + t)), dtype=np.float64)
+    reach = np.sqrt(t * t + p * p) + t
+    q = np.divide(p * p, reach, out=np.zeros(np.broadcast(p, reach).shape), where=reach > 0)  # no patch: no light
+    return np.asarray(-np.expm1(-q), dtype=np.float64)
 
 
 def lit_area(shadow_map: ShadowMap, light: Light) -> float:
@@ -251,16 +253,25 @@ def spreading_depth(
     sigma_tr = transport_coefficient(sigma_s_prime, sigma_a)
     kappa = sigma_tr if coefficient_mode == "transport" else sigma_s_prime + sigma_a
     to_transport = np.divide(sigma_tr, kappa, out=np.zeros_like(sigma_tr), where=kappa > 0)
-    base = seed_depth[:, None] - np.log(lit_face_level(sigma_s_prime, sigma_a, eta=eta))
+    level_loss = -np.log(lit_face_level(sigma_s_prime, sigma_a, eta=eta))
     patch = sigma_tr * np.sqrt(lit_area_mm2 / np.pi)
+    absorbing = np.asarray(s0) > 0
+    with np.errstate(divide="ignore"):
+        face_loss = seed_depth[:, None] + level_loss - np.where(absorbing, np.log(patch_factor(0.0, patch)), 0.0)
+        slab_const = np.where(absorbing, -np.log(np.expm1(2.0 * (s0 + sb))) + 2.0 * sb, -np.inf)
     shape = paths.depth_by_channel.shape
     seed_number = np.full(int(np.prod(shape[1:])), -1, dtype=np.int64)
     seed_number[seed_index] = np.arange(len(seed_index))
     out = np.full((n_channels, seed_number.size), np.inf)
+    occupied = np.flatnonzero(material.occupancy)
+
+    def channel_first(values: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.ascontiguousarray(np.broadcast_to(values, (len(seed_index), n_channels)).T)
+
     _spreading_kernel(
         paths.depth_by_channel.reshape(n_channels, -1), paths.predecessor_by_channel.reshape(n_channels, -1),
-        seed_number, seed_depth, np.ascontiguousarray(base.T), np.ascontiguousarray(np.asarray(s0).T),
-        np.ascontiguousarray(np.asarray(sb).T), np.ascontiguousarray(to_transport.T), np.ascontiguousarray(patch.T),
+        occupied, seed_number, seed_depth, channel_first(level_loss), channel_first(face_loss),
+        channel_first(slab_const), channel_first(np.asarray(sb)), channel_first(to_transport), channel_first(patch),
         out,
     )
     return out.reshape(shape)
@@ -289,27 +300,35 @@ def _slab_log_loss(t: NDArray[np.float64], s0: NDArray[np.float64], sb: NDArray[
     return np.asarray(np.where((s0 > 0) & (t > 0), np.maximum(loss, 0.0), 0.0), dtype=np.float64)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, parallel=True)
 def _spreading_kernel(
     depth: NDArray[np.float64],
     predecessor: NDArray[np.int32],
+    occupied: NDArray[np.int64],
     seed_number: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
-    base: NDArray[np.float64],
-    s0: NDArray[np.float64],
+    level_loss: NDArray[np.float64],
+    face_loss: NDArray[np.float64],
+    slab_const: NDArray[np.float64],
     sb: NDArray[np.float64],
     to_transport: NDArray[np.float64],
     patch: NDArray[np.float64],
     out: NDArray[np.float64],
 ) -> None:
-    """Fill ``out`` (C, n) with −ln(L/I) of (1): each reached voxel's root seed, found once along its path."""
+    """Fill ``out`` (C, n) with −ln(L/I) of (1) at the occupied voxels, one channel per thread.
+
+    Each voxel's root seed is found once, walking up its path until a voxel
+    whose root is known. Per seed and channel: ``level_loss`` −ln(F_t R_d/π),
+    ``face_loss`` its own lit face, d_s + level_loss − ln S(0, p), and
+    ``slab_const`` −ln(e^(2(s0+sb)) − 1) + 2sb, −inf without absorption
+    (nothing is lost on the way, and there is no patch to spread over).
+    """
     n_channels, size = depth.shape
-    root = np.full(size, -1, dtype=np.int64)
-    stack = np.empty(size, dtype=np.int64)
-    for c in range(n_channels):
-        root[:] = -1
-        for v in range(size):
-            if not np.isfinite(depth[c, v]) or root[v] >= 0:
+    for c in numba.prange(n_channels):
+        root = np.full(size, -1, dtype=np.int64)
+        stack = np.empty(size, dtype=np.int64)
+        for v in occupied:
+            if root[v] >= 0 or not np.isfinite(depth[c, v]):
                 continue
             top = 0
             u = v
@@ -318,34 +337,29 @@ def _spreading_kernel(
                 top += 1
                 u = predecessor[c, u]
             r = root[u] if root[u] >= 0 else u
-            root[u] = r
+            if root[u] < 0:
+                stack[top] = u
+                top += 1
+            s = seed_number[r]
             for i in range(top):
-                root[stack[i]] = r
-            # The root of every voxel on this stretch is now known: shade them all.
-            for i in range(top + 1):
-                w = stack[i] if i < top else u
-                s = seed_number[r]
+                w = stack[i]
+                root[w] = r
                 if s < 0:  # a tree whose root is not a seed cannot happen for a solve of these seeds
                     continue
+                if w == r:
+                    out[c, w] = face_loss[c, s]
+                    continue
+                if slab_const[c, s] == -np.inf:
+                    out[c, w] = seed_depth[s] + level_loss[c, s]
+                    continue
                 t = max(depth[c, w] - seed_depth[s], 0.0) * to_transport[c, s]
-                loss = base[c, s]
-                if s0[c, s] > 0.0 and w != r:
-                    x = t + 2.0 * sb[c, s]
-                    slab = -np.log(np.expm1(2.0 * (s0[c, s] + sb[c, s]))) + 2.0 * sb[c, s] + t \
-                        + np.log1p(-np.exp(-2.0 * x))
-                    loss += max(slab, 0.0)
-                loss += _patch_loss(t, patch[c, s], s0[c, s])
+                x = t + 2.0 * sb[c, s]
+                slab = slab_const[c, s] + t + (np.log1p(-np.exp(-2.0 * x)) if x < 20.0 else 0.0)
+                p = patch[c, s]
+                q = p * p / (np.sqrt(t * t + p * p) + t) if p > 0.0 else 0.0
+                spread = (-np.log(-np.expm1(-q)) if q < 40.0 else 0.0) if q > 0.0 else np.inf
+                loss = seed_depth[s] + level_loss[c, s] + max(slab, 0.0) + spread
                 own = seed_number[w]
                 if own >= 0:  # a lit voxel shows at least its own lit face
-                    loss = min(loss, base[c, own] + _patch_loss(0.0, patch[c, own], s0[c, own]))
+                    loss = min(loss, face_loss[c, own])
                 out[c, w] = loss
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _patch_loss(t: float, p: float, s0: float) -> float:
-    """−ln S(t, p); 0 without absorption (s0 = 0), inf without a lit patch."""
-    if s0 <= 0.0:
-        return 0.0
-    if p <= 0.0:
-        return np.inf
-    return float(-np.log(-np.expm1(-(p * p) / (np.sqrt(t * t + p * p) + t))))

@@ -146,7 +146,9 @@ def run_compare(
         print(describe_methods())
         return 0
     requested = [name.strip() for item in (args.method or [DEFAULT_METHOD]) for name in item.split(",") if name.strip()]
-    methods = requested if UNDER_TEST in requested else [*requested, UNDER_TEST]
+    # The method under test is the project's own, with the radiance model the scene options chose.
+    under_test = "dijkstra-spreading" if getattr(args, "radiance_model", "paper") == "spreading" else UNDER_TEST
+    methods = requested if under_test in requested else [*requested, under_test]
     options = parse_method_options(args.method_option)
     if "path-traced" in methods or args.reference == "path-traced":
         # The reference renders the camera's image itself: its size and samples come from the command line

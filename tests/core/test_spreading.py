@@ -174,3 +174,19 @@ def test_impossible_inputs_of_the_model_are_one_sentence():
         with pytest.raises(SSSInputError, match="lit area must be a finite, non-negative"):
             spreading_depth(scene.paths, scene.seeds.voxel_index, scene.seeds.initial_depth, scene.material,
                             eta=1.3, coefficient_mode="transport", lit_area_mm2=area)
+
+
+def test_compare_with_the_spreading_model_puts_it_under_test(tmp_path, capsys):
+    """``sss compare --radiance-model spreading`` measures dijkstra-spreading; dijkstra stays the paper model."""
+    out = tmp_path / "c.json"
+    code = main(["compare", "--model", "sphere", "--size-mm", "20", "--resolution", "12", "--shadow-map", "48",
+                 "--radiance-model", "spreading", "--method", "dijkstra", "--reference", "dijkstra", "--width", "40",
+                 "--height", "30",
+                 "--json", str(out)])
+    assert code == 0, capsys.readouterr().err
+    import json
+
+    methods = json.loads(out.read_text())["methods"]
+    assert set(methods) == {"dijkstra", "dijkstra-spreading"}
+    # Against the paper model, the spreading one is dimmer: its best scale is above 1.
+    assert methods["dijkstra-spreading"]["metrics"]["scale"] > 1.5
