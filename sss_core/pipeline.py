@@ -51,7 +51,7 @@ from sss_core.optics import check_eta
 from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
 from sss_core.radiance import radiance_field, vertex_radiance
 from sss_core.seeds import Seeds, seeds_from_shadow_map
-from sss_core.spreading import RadianceModel, check_radiance_model, lit_area, spreading_depth
+from sss_core.spreading import RadianceModel, check_radiance_model, light_travel, lit_area, spreading_depth
 from sss_core.voxelize import VoxelGrid, VoxelizeMethod, grid_for_mesh, solid_voxelize
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
@@ -192,6 +192,7 @@ class SceneResult:
             self.paths, self.seeds.voxel_index, self.seeds.initial_depth, self.material,
             eta=check_eta(self.settings.material.eta), coefficient_mode=self.settings.coefficient_mode,
             lit_area_mm2=lit_area(self.shadow_map, self.settings.light),
+            light_travel=light_travel(self.settings.light, self.grid.centres(self.seeds.voxel_index)),
         )
 
     @property
@@ -392,7 +393,8 @@ class Pipeline:
             if model == "spreading":
                 depth = spreading_depth(paths, seeds.voxel_index, seeds.initial_depth, material, eta=check_eta(spec.eta),
                                         coefficient_mode=settings.coefficient_mode,
-                                        lit_area_mm2=lit_area(shadow_map, light))
+                                        lit_area_mm2=lit_area(shadow_map, light),
+                                        light_travel=light_travel(light, grid.centres(seeds.voxel_index)))
             used = paths.depth_by_channel if depth is None else depth
             return depth, vertex_radiance(grid, used, light.rgb_intensity, mesh.vertices)
 

@@ -165,6 +165,33 @@ def slab_factor(t: NDArray[np.floating] | float, s0: NDArray[np.floating] | floa
                                   np.asarray(sb, dtype=np.float64)))
 
 
+def surface_factor(t: NDArray[np.floating] | float, s0: NDArray[np.floating] | float,
+                   sb: NDArray[np.floating] | float) -> NDArray[np.float64]:
+    """F(t): light beside a lit half-plane, t from its edge, relative to the lit face (part (d)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.spreading import surface_factor
+    >>> f = surface_factor(np.array([4.0, 5.0]), 0.05, 0.1)
+    >>> bool(f[1] / f[0] < np.exp(-1.0))  # faster than the slab's e^(−t)
+    True
+    """
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        value = np.exp(-_surface_loss(np.asarray(t, dtype=np.float64), np.asarray(s0, dtype=np.float64),
+                                      np.asarray(sb, dtype=np.float64)))
+    return np.asarray(np.minimum(1.0, value), dtype=np.float64)
+
+
+def _surface_loss(t: NDArray[np.float64], s0: NDArray[np.float64], sb: NDArray[np.float64]) -> NDArray[np.float64]:
+    """−ln F(t), at least 0 (see the module doc, part (d))."""
+    real, virtual = s0, s0 + 2.0 * sb
+    sources = real * np.exp(-real**2 / (2.0 * t)) + virtual * np.exp(-virtual**2 / (2.0 * t))
+    constant = sources / np.sqrt(2.0 * np.pi) * np.exp(s0) / (1.0 + np.exp(-2.0 * sb))
+    loss = -np.log(constant) + t + 1.5 * np.log(t) + np.log1p(1.0 / (t + 1.0 / 3.0))
+    return np.asarray(np.maximum(loss, 0.0), dtype=np.float64)
+
+
 def patch_factor(t: NDArray[np.floating] | float, p: NDArray[np.floating] | float) -> NDArray[np.float64]:
     """S(t, p) = 1 − exp(−(√(t² + p²) − t)): a lit disc of optical radius p against the whole plane (part (c)).
 
@@ -203,6 +230,26 @@ def lit_area(shadow_map: ShadowMap, light: Light) -> float:
     return float(np.sum(samples.footprint * distance2))
 
 
+def light_travel(light: Light, points: NDArray[np.floating]) -> NDArray[np.float64]:
+    """Unit directions ``(k, 3)`` in which ``light`` travels at ``points`` (mm).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.light import Light
+    >>> from sss_core.spreading import light_travel
+    >>> light_travel(Light(direction=(0, 0, 2)), np.zeros((1, 3)))
+    array([[ 0.,  0., -1.]])
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if light.kind == "directional":
+        away = -np.broadcast_to(np.asarray(light.direction, dtype=np.float64), points.shape)
+    else:
+        away = points - np.asarray(light.position, dtype=np.float64)
+    length = np.linalg.norm(away, axis=1, keepdims=True)
+    return np.asarray(np.divide(away, length, out=np.zeros_like(away), where=length > 0), dtype=np.float64)
+
+
 def spreading_depth(
     paths: OpticalPaths,
     seed_index: NDArray[np.integer],
@@ -212,6 +259,7 @@ def spreading_depth(
     eta: float,
     coefficient_mode: CoefficientMode,
     lit_area_mm2: float,
+    light_travel: NDArray[np.floating],
 ) -> NDArray[np.float64]:
     """−ln(L/I) of the spreading model (1), ``(C, nx, ny, nz)``; inf where no light path reaches.
 
@@ -229,6 +277,8 @@ def spreading_depth(
         What κ on the edges was.
     lit_area_mm2 : float
         The lit area (:func:`lit_area`).
+    light_travel : numpy.ndarray
+        ``(3,)`` or ``(k, 3)``: the direction the light travels at each seed (:func:`light_travel`).
 
     Examples
     --------
@@ -259,6 +309,9 @@ def spreading_depth(
     with np.errstate(divide="ignore"):
         face_loss = seed_depth[:, None] + level_loss - np.where(absorbing, np.log(patch_factor(0.0, patch)), 0.0)
         slab_const = np.where(absorbing, -np.log(np.expm1(2.0 * (s0 + sb))) + 2.0 * sb, -np.inf)
+        surface_const = -np.log(np.exp(s0) / (np.sqrt(2.0 * np.pi) * (1.0 + np.exp(-2.0 * sb))))
+    travel = np.broadcast_to(np.asarray(light_travel, dtype=np.float64), (len(seed_index), 3))
+    travel = np.ascontiguousarray(travel / np.linalg.norm(travel, axis=1, keepdims=True))
     shape = paths.depth_by_channel.shape
     seed_number = np.full(int(np.prod(shape[1:])), -1, dtype=np.int64)
     seed_number[seed_index] = np.arange(len(seed_index))
@@ -272,7 +325,7 @@ def spreading_depth(
         paths.depth_by_channel.reshape(n_channels, -1), paths.predecessor_by_channel.reshape(n_channels, -1),
         occupied, seed_number, seed_depth, channel_first(level_loss), channel_first(face_loss),
         channel_first(slab_const), channel_first(np.asarray(sb)), channel_first(to_transport), channel_first(patch),
-        out,
+        channel_first(surface_const), channel_first(np.asarray(s0)), travel, (int(shape[1]), int(shape[2]), int(shape[3])), out,
     )
     return out.reshape(shape)
 
@@ -313,6 +366,10 @@ def _spreading_kernel(
     sb: NDArray[np.float64],
     to_transport: NDArray[np.float64],
     patch: NDArray[np.float64],
+    surface_const: NDArray[np.float64],
+    s0: NDArray[np.float64],
+    travel: NDArray[np.float64],
+    shape: tuple[int, int, int],
     out: NDArray[np.float64],
 ) -> None:
     """Fill ``out`` (C, n) with −ln(L/I) of (1) at the occupied voxels, one channel per thread.
@@ -321,9 +378,12 @@ def _spreading_kernel(
     whose root is known. Per seed and channel: ``level_loss`` −ln(F_t R_d/π),
     ``face_loss`` its own lit face, d_s + level_loss − ln S(0, p), and
     ``slab_const`` −ln(e^(2(s0+sb)) − 1) + 2sb, −inf without absorption
-    (nothing is lost on the way, and there is no patch to spread over).
+    (nothing is lost on the way, and there is no patch to spread over);
+    ``surface_const`` −ln of the along-the-surface law's constant (its sources' part apart); ``travel`` ``(k, 3)``
+    the light's direction of travel at each seed.
     """
     n_channels, size = depth.shape
+    plane = shape[1] * shape[2]
     for c in numba.prange(n_channels):
         root = np.full(size, -1, dtype=np.int64)
         stack = np.empty(size, dtype=np.int64)
@@ -358,7 +418,25 @@ def _spreading_kernel(
                 p = patch[c, s]
                 q = p * p / (np.sqrt(t * t + p * p) + t) if p > 0.0 else 0.0
                 spread = (-np.log(-np.expm1(-q)) if q < 40.0 else 0.0) if q > 0.0 else np.inf
-                loss = seed_depth[s] + level_loss[c, s] + max(slab, 0.0) + spread
+                through = max(slab, 0.0) + spread
+                # How much the path goes into the object along the light (a slab) or beside the lit surface.
+                dx = w // plane - r // plane
+                dy = (w // shape[2]) % shape[1] - (r // shape[2]) % shape[1]
+                dz = w % shape[2] - r % shape[2]
+                norm = np.sqrt(dx * dx + dy * dy + dz * dz)
+                along = (dx * travel[s, 0] + dy * travel[s, 1] + dz * travel[s, 2]) / norm if norm > 0 else 1.0
+                along = min(max(along, 0.0), 1.0)
+                if along < 1.0:
+                    tt = max(t, 1e-12)
+                    real, virtual = s0[c, s], s0[c, s] + 2.0 * sb[c, s]
+                    sources = real * np.exp(-real * real / (2.0 * tt)) + virtual * np.exp(-virtual * virtual / (2.0 * tt))
+                    beside = max(surface_const[c, s] - np.log(sources) + tt + 1.5 * np.log(tt)
+                                 + np.log1p(1.0 / (tt + 1.0 / 3.0)), 0.0)
+                    a = -np.log(along) + through if along > 0.0 else np.inf
+                    b = -np.log(1.0 - along) + beside
+                    low = min(a, b)
+                    through = low - np.log(np.exp(low - a) + np.exp(low - b))
+                loss = seed_depth[s] + level_loss[c, s] + through
                 own = seed_number[w]
                 if own >= 0:  # a lit voxel shows at least its own lit face
                     loss = min(loss, face_loss[c, own])

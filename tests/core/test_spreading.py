@@ -17,7 +17,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 from scipy.integrate import quad
 
-from plugins.dipole.model import total_diffuse_reflectance
+from plugins.dipole.model import diffuse_reflectance_profile, total_diffuse_reflectance
 from sss_core.cli import main
 from sss_core.errors import SSSInputError
 from sss_core.light import Light
@@ -25,7 +25,14 @@ from sss_core.material import PRESETS
 from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
 from sss_core.pipeline import Pipeline, SceneSettings
 from sss_core.plugins import get_method
-from sss_core.spreading import lit_face_level, patch_factor, slab_factor, spreading_depth
+from sss_core.spreading import (
+    light_travel,
+    lit_face_level,
+    patch_factor,
+    slab_factor,
+    spreading_depth,
+    surface_factor,
+)
 
 MARBLE = PRESETS["marble"]
 
@@ -108,6 +115,29 @@ def test_the_lateral_sum_is_the_disc_integral_of_point_sources():
     assert near / far == pytest.approx(2.0 * np.exp(20.0), rel=0.01)
 
 
+@pytest.mark.parametrize("preset", ["marble", "skin1"])
+def test_the_law_beside_a_lit_surface_is_the_dipole_summed_over_a_lit_half_plane(preset):
+    """F(t) against the dipole profile integrated (dblquad) over a half-plane lit up to t/σtr away: within 5 %."""
+    from scipy.integrate import dblquad
+
+    sigma_s, sigma_a, eta = PRESETS[preset].sigma_s_prime[0], PRESETS[preset].sigma_a[0], 1.3
+    A = boundary_coefficient_a(eta)
+    sigma_tr = np.sqrt(3.0 * sigma_a * (sigma_a + sigma_s))
+    albedo = sigma_s / (sigma_s + sigma_a)
+    s0 = np.sqrt(3.0 * (1.0 - albedo))
+    total = total_diffuse_reflectance(albedo, A=A)
+    far = 60.0 / sigma_tr
+    for t in (1.0, 2.0, 4.0, 8.0):
+        edge = t / sigma_tr
+
+        def profile(y: float, x: float, edge: float = edge) -> float:
+            r = np.array([np.hypot(x + edge, y)])
+            return float(diffuse_reflectance_profile(r, np.array([sigma_s]), np.array([sigma_a]), A=A)[0, 0])
+
+        summed, _ = dblquad(profile, 0.0, far, -far, far, epsabs=1e-13)
+        assert surface_factor(t, s0, (2.0 / 3.0) * A * s0) == pytest.approx(summed / total, rel=0.05), t
+
+
 def test_slab_factor_decays_at_the_transport_rate_and_is_one_at_the_lit_point():
     t = np.array([0.0, 1e-9, 5.0, 6.0, 800.0])
     g = slab_factor(t, 0.05, 0.1)
@@ -173,7 +203,8 @@ def test_impossible_inputs_of_the_model_are_one_sentence():
     for area in (-1.0, float("nan"), float("inf")):
         with pytest.raises(SSSInputError, match="lit area must be a finite, non-negative"):
             spreading_depth(scene.paths, scene.seeds.voxel_index, scene.seeds.initial_depth, scene.material,
-                            eta=1.3, coefficient_mode="transport", lit_area_mm2=area)
+                            eta=1.3, coefficient_mode="transport", lit_area_mm2=area,
+                            light_travel=light_travel(scene.settings.light, np.zeros((1, 3))))
 
 
 def test_compare_with_the_spreading_model_puts_it_under_test(tmp_path, capsys):
