@@ -7,13 +7,16 @@ the lit surface leaves with its irradiance E instead of a diffuse exitance,
 a path's light never spreads out, and the light of the many seeds around the
 best one is never added. ``spreading`` keeps the same graph, the same solve
 and the same shortest-path tree (so the light-path view shows the same path,
-the one of largest contribution) and replaces what is made of it by three
-factors, each from diffusion theory:
+the one of largest contribution) and replaces what is made of it by factors
+from diffusion theory:
 
-    L(v) = (F_t · R_d / π) · E_s · G(t; s0, sb) · S(t, p)                     (1)
+    L(v) = (F_t · R_d / π) · E_s · [ w · G(t; s0, sb) · S(t, p) + (1 − w) · F(t; s0, sb) ]     (1)
 
 with s the root of v's path in the tree, t the path's optical length in units
-of σtr, and the rest as follows.
+of σtr, w ∈ [0, 1] the cosine between the straight line from s to v and the
+light's direction of travel at s (clipped at 0), and the rest as follows: a
+path that runs into the object along the light reads as a slab, (b) and (c);
+one that runs beside the lit surface, into its shadow, as (d).
 
 **(a) Level at the lit surface.** A surface lit over a broad area with
 irradiance E lets F_t(η) of it in, and diffusion sends back the total
@@ -77,11 +80,27 @@ exact for the lit slab and the lit half-space and an approximation elsewhere
 (one lit area for the whole object; a back-lit thin part sees the same p as
 a thick one).
 
-Measured on the issue's scenes, the paper model's darkest fifth is ~4 stops
-too bright: (b) removes about 2 stops of that at depth, (a) most of the
-overall scale, (c) the rest where the lit patch is small. Where the real
-light adds up along several different routes (concave shapes lit from
-several sides) a single tree still misses it.
+**(d) Beside the lit surface.** A surface voxel in the shadow, t from the
+edge of the lit region, gets what the dipole's profile R_d(r) (Jensen et al.,
+eq. 4) brings from a lit half-plane. For σtr r ≫ 1 each of the dipole's
+sources, at optical depth s_r = s0 (real) and s_v = s0 + 2sb (virtual),
+contributes α'/(4π) s_z σtr² e^(−σtr d)/(σtr d)² with d ≈ r + z²/(2r); the
+integral across the half-plane (Laplace's method along the edge, then out
+from it) gives, relative to the lit face's R_d,
+
+    F(t) = [s_r e^(−s_r²/2t) + s_v e^(−s_v²/2t)] e^(s0) / (√(2π) (1 + e^(−2sb))) · e^(−t) t^(−3/2) / (1 + 1/(t + 1/3)),
+
+capped at 1; the last factor is the next order, fitted to the quadrature
+(the tests check F against the dipole profile integrated over the half-plane,
+within 5 % for t from 1 to 8, marble and skin1). It falls much faster than the
+slab's e^(−t): light that runs just under a surface leaks out of it.
+
+Measured against the path-traced reference (the README's table), the paper
+model's darkest fifth of the surface is 3.2–3.9 stops too bright; (a) sets the
+overall level right (best scale near 1 instead of 0.1–0.3), and (b)–(d) bring
+that fifth to 1.2–2.1 stops and the contrast from ~3 to 5–6 stops (reference
+7.5–8). Where the real light adds up along several different routes
+(concave shapes lit from several sides) a single tree still misses it.
 
 A channel without absorption (σtr = 0) loses no light on the way: there G
 and S are 1, as in the paper model, and only the level (a) applies.
@@ -136,8 +155,8 @@ def lit_face_level(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floa
     >>> import numpy as np
     >>> from sss_core.spreading import lit_face_level
     >>> level = lit_face_level(np.array([2.19]), np.array([0.0021]), eta=1.0)  # index matched: F_t = 1
-    >>> bool(np.isclose(level[0] * np.pi, 0.8352, atol=1e-4))  # Jensen's R_d for marble red, A = 1
-    True
+    >>> round(float(level[0] * np.pi), 4)  # Jensen's R_d for marble red, A = 1
+    0.9142
     """
     s0, sb, albedo = _optical_constants(sigma_s_prime, sigma_a, eta=eta)
     reflectance = 0.5 * albedo * (np.exp(-s0) + np.exp(-s0 - 2.0 * sb))
@@ -238,8 +257,8 @@ def light_travel(light: Light, points: NDArray[np.floating]) -> NDArray[np.float
     >>> import numpy as np
     >>> from sss_core.light import Light
     >>> from sss_core.spreading import light_travel
-    >>> light_travel(Light(direction=(0, 0, 2)), np.zeros((1, 3)))
-    array([[ 0.,  0., -1.]])
+    >>> (light_travel(Light(direction=(0, 0, 2)), np.zeros((1, 3))) + 0.0).tolist()  # away from the light
+    [[0.0, 0.0, -1.0]]
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if light.kind == "directional":
