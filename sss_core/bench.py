@@ -7,8 +7,9 @@ For each model and resolution:
 - ``relight_ms``: a light change (shadow map, seeds, solve, shade), each
   repeat with a new light direction.
 - ``solve_ms``: our exact solver, all three channels.
-- ``spreading_ms``: the ``spreading`` radiance model's own step on the same
-  paths (:func:`sss_core.spreading.spreading_depth`), and
+- ``spreading_ms``: the ``spreading`` radiance model's step on a frame, on
+  the same paths: the surface shell the vertices read
+  (:func:`sss_core.spreading.spreading_depth`), and
   ``spreading_solve_vs_paper`` = (solve + spreading) / solve, the model's
   cost beside the paper model's, measured in the same run.
 - ``scipy_solve_ms``: ``scipy.sparse.csgraph.dijkstra`` from the virtual
@@ -38,7 +39,9 @@ from typing import Any
 import numpy as np
 
 from sss_core.data import load_model
+from sss_core.optics import check_eta
 from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.spreading import light_travel, lit_area, spreading_depth, surface_shell
 
 
 def machine_info() -> dict[str, Any]:
@@ -134,9 +137,13 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
         for name in ("shadow", "seeds", "solve", "shade"):
             stages[name].append(result.timings_ms[name])
     spreading = []
-    for _ in range(repeats):  # the spreading model's own step on the same paths, beside the solve it follows
+    for _ in range(repeats):  # the spreading model's step on a frame (the surface shell), beside the solve it follows
         start = time.perf_counter()
-        replace(result, radiance_depth=None).spreading_depth()
+        spreading_depth(result.paths, result.seeds.voxel_index, result.seeds.initial_depth, result.material,
+                        eta=check_eta(settings.material.eta), coefficient_mode=settings.coefficient_mode,
+                        lit_area_mm2=lit_area(result.shadow_map, result.settings.light),
+                        light_travel=light_travel(result.settings.light, result.grid.centres(result.seeds.voxel_index)),
+                        voxels=surface_shell(result.grid.occupancy))
         spreading.append((time.perf_counter() - start) * 1000.0)
     row: dict[str, Any] = {
         "model": model,

@@ -51,7 +51,14 @@ from sss_core.optics import check_eta
 from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
 from sss_core.radiance import radiance_field, vertex_radiance
 from sss_core.seeds import Seeds, seeds_from_shadow_map
-from sss_core.spreading import RadianceModel, check_radiance_model, light_travel, lit_area, spreading_depth
+from sss_core.spreading import (
+    RadianceModel,
+    check_radiance_model,
+    light_travel,
+    lit_area,
+    spreading_depth,
+    surface_shell,
+)
 from sss_core.voxelize import VoxelGrid, VoxelizeMethod, grid_for_mesh, solid_voxelize
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
@@ -163,7 +170,8 @@ class SceneResult:
     vertex_radiance: NDArray[np.float64]
     timings_ms: dict[str, float]
     recomputed: tuple[str, ...]
-    #: ``(C, nx, ny, nz)`` −ln(L/I) of the radiance model; None for ``paper``, where it is D itself.
+    #: ``(C, nx, ny, nz)`` −ln(L/I) of the radiance model at the surface shell the vertices read (inf elsewhere);
+    #: None for ``paper``, where it is D itself.
     radiance_depth: NDArray[np.float64] | None = None
 
     @functools.cached_property
@@ -181,13 +189,16 @@ class SceneResult:
     @functools.cached_property
     def radiance(self) -> NDArray[np.float64]:
         """``(nx, ny, nz, 3)`` radiance of the settings' model (``paper``: I·exp(−D)), made on first use."""
-        depth = self.paths.optical_depth if self.radiance_depth is None else np.moveaxis(self.radiance_depth, 0, -1)
+        paper = self.settings.radiance_model == "paper"
+        depth = self.paths.optical_depth if paper else np.moveaxis(self.spreading_depth(), 0, -1)
         return radiance_field(depth, self.settings.light.rgb_intensity)
 
     def spreading_depth(self) -> NDArray[np.float64]:
-        """``(C, nx, ny, nz)`` −ln(L/I) of the ``spreading`` model on this result's paths, whatever its settings."""
-        if self.radiance_depth is not None:
-            return self.radiance_depth
+        """``(C, nx, ny, nz)`` −ln(L/I) of the ``spreading`` model in every voxel, whatever the settings' model."""
+        return self._spreading_depth
+
+    @functools.cached_property
+    def _spreading_depth(self) -> NDArray[np.float64]:
         return spreading_depth(
             self.paths, self.seeds.voxel_index, self.seeds.initial_depth, self.material,
             eta=check_eta(self.settings.material.eta), coefficient_mode=self.settings.coefficient_mode,
@@ -394,7 +405,8 @@ class Pipeline:
                 depth = spreading_depth(paths, seeds.voxel_index, seeds.initial_depth, material, eta=check_eta(spec.eta),
                                         coefficient_mode=settings.coefficient_mode,
                                         lit_area_mm2=lit_area(shadow_map, light),
-                                        light_travel=light_travel(light, grid.centres(seeds.voxel_index)))
+                                        light_travel=light_travel(light, grid.centres(seeds.voxel_index)),
+                                        voxels=surface_shell(grid.occupancy))
             used = paths.depth_by_channel if depth is None else depth
             return depth, vertex_radiance(grid, used, light.rgb_intensity, mesh.vertices)
 

@@ -279,6 +279,7 @@ def spreading_depth(
     coefficient_mode: CoefficientMode,
     lit_area_mm2: float,
     light_travel: NDArray[np.floating],
+    voxels: NDArray[np.integer] | None = None,
 ) -> NDArray[np.float64]:
     """−ln(L/I) of the spreading model (1), ``(C, nx, ny, nz)``; inf where no light path reaches.
 
@@ -298,6 +299,9 @@ def spreading_depth(
         The lit area (:func:`lit_area`).
     light_travel : numpy.ndarray
         ``(3,)`` or ``(k, 3)``: the direction the light travels at each seed (:func:`light_travel`).
+    voxels : numpy.ndarray, optional
+        Linear indices of the occupied voxels to shade (others stay inf), such
+        as :func:`surface_shell`; by default every occupied voxel.
 
     Examples
     --------
@@ -335,18 +339,58 @@ def spreading_depth(
     seed_number = np.full(int(np.prod(shape[1:])), -1, dtype=np.int64)
     seed_number[seed_index] = np.arange(len(seed_index))
     out = np.full((n_channels, seed_number.size), np.inf)
-    occupied = np.flatnonzero(material.occupancy)
+    occupied = np.flatnonzero(material.occupancy) if voxels is None else np.asarray(voxels, dtype=np.int64)
 
     def channel_first(values: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.ascontiguousarray(np.broadcast_to(values, (len(seed_index), n_channels)).T)
 
+    depth = paths.depth_by_channel.reshape(n_channels, -1)
+    roots = _path_roots(depth, paths.predecessor_by_channel.reshape(n_channels, -1), occupied)
     _spreading_kernel(
-        paths.depth_by_channel.reshape(n_channels, -1), paths.predecessor_by_channel.reshape(n_channels, -1),
-        occupied, seed_number, seed_depth, channel_first(level_loss), channel_first(face_loss),
+        depth, roots, occupied, seed_number, seed_depth, channel_first(level_loss), channel_first(face_loss),
         channel_first(slab_const), channel_first(np.asarray(sb)), channel_first(to_transport), channel_first(patch),
         channel_first(surface_const), channel_first(np.asarray(s0)), travel, (int(shape[1]), int(shape[2]), int(shape[3])), out,
     )
     return out.reshape(shape)
+
+
+def surface_shell(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Linear indices of the occupied voxels with an empty voxel among their 26 neighbours.
+
+    These are all the voxels a surface vertex's trilinear shading reads
+    (:func:`sss_core.radiance.vertex_radiance`), so a frame shades only them.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.spreading import surface_shell
+    >>> block = np.zeros((7, 7, 7), bool); block[1:6, 1:6, 1:6] = True
+    >>> len(surface_shell(block)) == 5**3 - 3**3
+    True
+    """
+    return _surface_shell(np.ascontiguousarray(occupancy, dtype=np.bool_))
+
+
+@numba.njit(cache=True, nogil=True)
+def _surface_shell(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
+    nx, ny, nz = occupancy.shape
+    found = np.empty(occupancy.size, dtype=np.int64)
+    count = 0
+    for i in range(1, nx - 1):
+        for j in range(1, ny - 1):
+            for k in range(1, nz - 1):
+                if not occupancy[i, j, k]:
+                    continue
+                edge = False
+                for a in range(i - 1, i + 2):
+                    for b in range(j - 1, j + 2):
+                        for c in range(k - 1, k + 2):
+                            if not occupancy[a, b, c]:
+                                edge = True
+                if edge:
+                    found[count] = (i * ny + j) * nz + k
+                    count += 1
+    return found[:count].copy()
 
 
 def _optical_constants(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating], *, eta: float
@@ -373,9 +417,38 @@ def _slab_log_loss(t: NDArray[np.float64], s0: NDArray[np.float64], sb: NDArray[
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
+def _path_roots(depth: NDArray[np.float64], predecessor: NDArray[np.int32], occupied: NDArray[np.int64]
+                ) -> NDArray[np.int32]:
+    """``(C, n)`` the root (seed voxel) of every reached occupied voxel's path, -1 elsewhere; one channel a thread.
+
+    Each voxel's root is found once, walking up its path until a voxel whose
+    root is known.
+    """
+    n_channels, size = depth.shape
+    roots = np.full((n_channels, size), -1, dtype=np.int32)
+    for c in numba.prange(n_channels):
+        root = roots[c]
+        stack = np.empty(size, dtype=np.int64)
+        for v in occupied:
+            if root[v] >= 0 or not np.isfinite(depth[c, v]):
+                continue
+            top = 0
+            u = v
+            while root[u] < 0 and predecessor[c, u] >= 0:
+                stack[top] = u
+                top += 1
+                u = predecessor[c, u]
+            r = root[u] if root[u] >= 0 else u
+            root[u] = r
+            for i in range(top):
+                root[stack[i]] = r
+    return roots
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
 def _spreading_kernel(
     depth: NDArray[np.float64],
-    predecessor: NDArray[np.int32],
+    roots: NDArray[np.int32],
     occupied: NDArray[np.int64],
     seed_number: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
@@ -391,72 +464,56 @@ def _spreading_kernel(
     shape: tuple[int, int, int],
     out: NDArray[np.float64],
 ) -> None:
-    """Fill ``out`` (C, n) with −ln(L/I) of (1) at the occupied voxels, one channel per thread.
+    """Fill ``out`` (C, n) with −ln(L/I) of (1) at the reached occupied voxels, the voxels split among the threads.
 
-    Each voxel's root seed is found once, walking up its path until a voxel
-    whose root is known. Per seed and channel: ``level_loss`` −ln(F_t R_d/π),
-    ``face_loss`` its own lit face, d_s + level_loss − ln S(0, p), and
-    ``slab_const`` −ln(e^(2(s0+sb)) − 1) + 2sb, −inf without absorption
-    (nothing is lost on the way, and there is no patch to spread over);
-    ``surface_const`` −ln of the along-the-surface law's constant (its sources' part apart); ``travel`` ``(k, 3)``
+    Per seed and channel: ``level_loss`` −ln(F_t R_d/π), ``face_loss`` its own
+    lit face, d_s + level_loss − ln S(0, p), ``slab_const``
+    −ln(e^(2(s0+sb)) − 1) + 2sb, −inf without absorption (nothing is lost on
+    the way, and there is no patch to spread over), ``surface_const`` −ln of the
+    beside-the-surface law's constant (its sources apart); ``travel`` ``(k, 3)``
     the light's direction of travel at each seed.
     """
-    n_channels, size = depth.shape
+    n_channels = depth.shape[0]
     plane = shape[1] * shape[2]
-    for c in numba.prange(n_channels):
-        root = np.full(size, -1, dtype=np.int64)
-        stack = np.empty(size, dtype=np.int64)
-        for v in occupied:
-            if root[v] >= 0 or not np.isfinite(depth[c, v]):
+    for index in numba.prange(occupied.shape[0]):
+        w = occupied[index]
+        own = seed_number[w]
+        for c in range(n_channels):
+            r = roots[c, w]
+            if r < 0:
                 continue
-            top = 0
-            u = v
-            while root[u] < 0 and predecessor[c, u] >= 0:
-                stack[top] = u
-                top += 1
-                u = predecessor[c, u]
-            r = root[u] if root[u] >= 0 else u
-            if root[u] < 0:
-                stack[top] = u
-                top += 1
             s = seed_number[r]
-            for i in range(top):
-                w = stack[i]
-                root[w] = r
-                if s < 0:  # a tree whose root is not a seed cannot happen for a solve of these seeds
-                    continue
-                if w == r:
-                    out[c, w] = face_loss[c, s]
-                    continue
-                if slab_const[c, s] == -np.inf:
-                    out[c, w] = seed_depth[s] + level_loss[c, s]
-                    continue
-                t = max(depth[c, w] - seed_depth[s], 0.0) * to_transport[c, s]
-                x = t + 2.0 * sb[c, s]
-                slab = slab_const[c, s] + t + (np.log1p(-np.exp(-2.0 * x)) if x < 20.0 else 0.0)
-                p = patch[c, s]
-                q = p * p / (np.sqrt(t * t + p * p) + t) if p > 0.0 else 0.0
-                spread = (-np.log(-np.expm1(-q)) if q < 40.0 else 0.0) if q > 0.0 else np.inf
-                through = max(slab, 0.0) + spread
-                # How much the path goes into the object along the light (a slab) or beside the lit surface.
-                dx = w // plane - r // plane
-                dy = (w // shape[2]) % shape[1] - (r // shape[2]) % shape[1]
-                dz = w % shape[2] - r % shape[2]
-                norm = np.sqrt(dx * dx + dy * dy + dz * dz)
-                along = (dx * travel[s, 0] + dy * travel[s, 1] + dz * travel[s, 2]) / norm if norm > 0 else 1.0
-                along = min(max(along, 0.0), 1.0)
-                if along < 1.0:
-                    tt = max(t, 1e-12)
-                    real, virtual = s0[c, s], s0[c, s] + 2.0 * sb[c, s]
-                    sources = real * np.exp(-real * real / (2.0 * tt)) + virtual * np.exp(-virtual * virtual / (2.0 * tt))
-                    beside = max(surface_const[c, s] - np.log(sources) + tt + 1.5 * np.log(tt)
-                                 + np.log1p(1.0 / (tt + 1.0 / 3.0)), 0.0)
-                    a = -np.log(along) + through if along > 0.0 else np.inf
-                    b = -np.log(1.0 - along) + beside
-                    low = min(a, b)
-                    through = low - np.log(np.exp(low - a) + np.exp(low - b))
-                loss = seed_depth[s] + level_loss[c, s] + through
-                own = seed_number[w]
-                if own >= 0:  # a lit voxel shows at least its own lit face
-                    loss = min(loss, face_loss[c, own])
-                out[c, w] = loss
+            if s < 0:  # a tree whose root is not a seed cannot happen for a solve of these seeds
+                continue
+            if w == r:
+                out[c, w] = face_loss[c, s]
+                continue
+            if slab_const[c, s] == -np.inf:
+                out[c, w] = seed_depth[s] + level_loss[c, s]
+                continue
+            t = max(depth[c, w] - seed_depth[s], 1e-12) * to_transport[c, s]
+            decay = np.exp(-t)
+            x = t + 2.0 * sb[c, s]
+            # G·S, the slab under a lit disc, in linear terms (e^(−t) shared with F).
+            slab = np.exp(-slab_const[c, s]) * decay / (1.0 - np.exp(-2.0 * x)) if x < 20.0 else \
+                np.exp(-slab_const[c, s]) * decay
+            p = patch[c, s]
+            q = p * p / (np.sqrt(t * t + p * p) + t)
+            mixed = min(slab, 1.0) * (-np.expm1(-q) if q < 40.0 else 1.0)
+            # How much the path goes into the object along the light (a slab) or beside the lit surface.
+            dx = w // plane - r // plane
+            dy = (w // shape[2]) % shape[1] - (r // shape[2]) % shape[1]
+            dz = w % shape[2] - r % shape[2]
+            norm = np.sqrt(dx * dx + dy * dy + dz * dz)
+            along = (dx * travel[s, 0] + dy * travel[s, 1] + dz * travel[s, 2]) / norm if norm > 0 else 1.0
+            along = min(max(along, 0.0), 1.0)
+            if along < 1.0:
+                real, virtual = s0[c, s], s0[c, s] + 2.0 * sb[c, s]
+                sources = real * np.exp(-real * real / (2.0 * t)) + virtual * np.exp(-virtual * virtual / (2.0 * t))
+                beside = min(np.exp(-surface_const[c, s]) * sources * decay / (t * np.sqrt(t))
+                             / (1.0 + 1.0 / (t + 1.0 / 3.0)), 1.0)
+                mixed = along * mixed + (1.0 - along) * beside
+            loss = seed_depth[s] + level_loss[c, s] - np.log(mixed) if mixed > 0.0 else np.inf
+            if own >= 0:  # a lit voxel shows at least its own lit face
+                loss = min(loss, face_loss[c, own])
+            out[c, w] = loss

@@ -156,7 +156,11 @@ def test_spreading_keeps_the_paths_and_only_shading_changes():
     np.testing.assert_allclose(paper.radiance, np.exp(-paper.paths.optical_depth))  # the paper model is unchanged
     reached = np.isfinite(paper.paths.optical_depth)
     assert np.all(spreading.radiance[reached] < paper.radiance[reached])
-    assert np.array_equal(np.isfinite(spreading.radiance_depth), np.moveaxis(reached, -1, 0))
+    assert np.array_equal(np.isfinite(spreading.spreading_depth()), np.moveaxis(reached, -1, 0))
+    # A frame shades only the surface shell the vertices read, and the same values there.
+    shell = np.isfinite(spreading.radiance_depth)
+    assert 0 < shell.sum() < reached.sum()
+    np.testing.assert_array_equal(spreading.radiance_depth[shell], spreading.spreading_depth()[shell])
     assert pipeline.update(paper.settings).recomputed == ("shade",)
     # The comparison methods give each model whatever the scene's own is.
     np.testing.assert_allclose(get_method("dijkstra-spreading").estimate(paper).vertex_radiance,
