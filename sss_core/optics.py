@@ -158,6 +158,23 @@ def transport_coefficient(
     return np.asarray(np.sqrt(3.0 * sigma_a * (sigma_a + sigma_s_prime)), dtype=np.float64)
 
 
+def total_diffuse_reflectance(albedo: NDArray[np.floating] | float, *, A: float = 1.0) -> NDArray[np.float64]:
+    """R_d: the dipole's closed-form total diffuse reflectance ∫ R_d(r) 2πr dr for reduced albedo α' = σs'/σt'.
+
+    With s0 = sqrt(3 (1 − α')): R_d = (α'/2) (1 + exp(−(4/3) A s0)) exp(−s0) (Jensen et al. 2001,
+    eq. 5 integrated over the plane). The dipole plugin and the spreading model's lit-face level both use it.
+
+    Examples
+    --------
+    >>> from sss_core.optics import total_diffuse_reflectance
+    >>> round(float(total_diffuse_reflectance(0.99904)), 4)
+    0.9141
+    """
+    albedo = np.asarray(albedo, dtype=np.float64)
+    root = np.sqrt(3.0 * np.clip(1.0 - albedo, 0.0, None))
+    return np.asarray((albedo / 2.0) * (1.0 + np.exp(-(4.0 / 3.0) * A * root)) * np.exp(-root), dtype=np.float64)
+
+
 def luminance(rgb: NDArray[np.floating]) -> NDArray[np.float64]:
     """Rec. 709 luminance of ``(..., 3)`` linear RGB (a single channel ``(..., 1)`` is its own luminance).
 

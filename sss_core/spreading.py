@@ -122,7 +122,12 @@ from sss_core.errors import SSSInputError
 from sss_core.light import Light, ShadowMap
 from sss_core.lit_samples import lit_samples
 from sss_core.material import CoefficientMode, MaterialField
-from sss_core.optics import boundary_coefficient_a, fresnel_transmittance, transport_coefficient
+from sss_core.optics import (
+    boundary_coefficient_a,
+    fresnel_transmittance,
+    total_diffuse_reflectance,
+    transport_coefficient,
+)
 from sss_core.paths import OpticalPaths
 from sss_core.spreading_kernels import path_roots, spreading_kernel, surface_shell_kernel
 
@@ -158,8 +163,8 @@ def lit_face_level(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floa
     >>> round(float(level[0] * np.pi), 4)  # Jensen's R_d for marble red, A = 1
     0.9142
     """
-    s0, sb, albedo = _optical_constants(sigma_s_prime, sigma_a, eta=eta)
-    reflectance = 0.5 * albedo * (np.exp(-s0) + np.exp(-s0 - 2.0 * sb))
+    _, _, albedo = _optical_constants(sigma_s_prime, sigma_a, eta=eta)
+    reflectance = total_diffuse_reflectance(albedo, A=boundary_coefficient_a(eta))
     return np.asarray(float(fresnel_transmittance(1.0, eta)) * reflectance / np.pi, dtype=np.float64)
 
 

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from plugins.dipole.model import dipole_exitance, total_diffuse_reflectance
+from plugins.dipole.model import dipole_exitance
 from plugins.dipole.options import DipoleOptions
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
@@ -41,6 +41,7 @@ from sss_core.optics import (
     check_eta,
     diffuse_fresnel_reflectance,
     fresnel_transmittance,
+    total_diffuse_reflectance,
     transport_coefficient,
 )
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options

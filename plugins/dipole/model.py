@@ -68,20 +68,6 @@ def diffuse_reflectance_profile(
     )
 
 
-def total_diffuse_reflectance(albedo: NDArray[np.floating] | float, *, A: float = 1.0) -> NDArray[np.float64]:
-    """The closed-form ∫ R_d(r) 2πr dr for reduced albedo α' = σs'/σt'.
-
-    Examples
-    --------
-    >>> from plugins.dipole.model import total_diffuse_reflectance
-    >>> round(float(total_diffuse_reflectance(0.99904)), 4)
-    0.9141
-    """
-    albedo = np.asarray(albedo, dtype=np.float64)
-    root = np.sqrt(3.0 * (1.0 - albedo))
-    return (albedo / 2.0) * (1.0 + np.exp(-(4.0 / 3.0) * A * root)) * np.exp(-root)
-
-
 @numba.njit(cache=True)
 def _profile(r2: float, z_r: float, z_v: float, sigma_tr: float, scale: float) -> float:
     d_r = np.sqrt(r2 + z_r * z_r)

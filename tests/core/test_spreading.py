@@ -17,12 +17,12 @@ import scipy.sparse
 import scipy.sparse.linalg
 from scipy.integrate import quad
 
-from plugins.dipole.model import diffuse_reflectance_profile, total_diffuse_reflectance
+from plugins.dipole.model import diffuse_reflectance_profile
 from sss_core.cli import main
 from sss_core.errors import SSSInputError
 from sss_core.light import Light
 from sss_core.material import PRESETS
-from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
+from sss_core.optics import boundary_coefficient_a, fresnel_transmittance, total_diffuse_reflectance
 from sss_core.pipeline import Pipeline, SceneSettings
 from sss_core.plugins import get_method
 from sss_core.spreading import (

@@ -191,8 +191,8 @@ print(estimate.info["variant"], estimate.info["sampling"], float(estimate.image.
 
 @pytest.mark.parametrize("material", ["marble", "skin1"])
 def test_lit_slab_seen_from_above_reflects_what_diffusion_theory_predicts(material):
-    from plugins.dipole.model import total_diffuse_reflectance
     from sss_core.material import PRESETS
+    from sss_core.optics import total_diffuse_reflectance
 
     # 100 x 100 x 25 mm, index-matched, lit and seen straight from above: close to a lit half-space.
     scene = Pipeline().update(
