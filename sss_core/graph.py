@@ -1,11 +1,48 @@
 """The voxel graph: neighbourhood stencils, edge costs, and the scipy form of the graph.
 
-Occupied voxels are nodes. Voxels u and v at integer offset o (each component
-in {-1, 0, 1}) are joined when both are occupied and o is in the stencil:
-6 (faces), 18 (faces and edges) or 26 (faces, edges and corners). The cost of
-the edge, per channel, is
+Occupied voxels are nodes. Voxels u and v at integer offset o are joined when
+both are occupied, o is in the stencil, and every voxel the straight segment
+from u's centre to v's crosses is occupied too (:func:`segment_voxels`). The
+stencils are
 
-    c(u, v) = h · |o| · (κ(u) + κ(v)) / 2.
+- 6 (faces), 18 (faces and edges) and 26 (faces, edges and corners): each
+  component of o in {-1, 0, 1}; their segments cross no other voxel;
+- 98 and 290: every *primitive* offset (gcd of the components' magnitudes 1)
+  with components up to 2 (the 5×5×5 cube) or 3 (the 7×7×7 cube). A
+  non-primitive offset such as (2, 0, 0) repeats a shorter one, so it would
+  add nothing but edges.
+
+The cost of the edge, per channel, is
+
+    c(u, v) = h · |o| · (κ(u) + κ(v)) / 2,
+
+the DESIGN formula for every stencil: κ along a long edge is taken as the mean
+of its two ends, not integrated over the voxels it crosses. That keeps the
+cost symmetric and local (one κ read per end) and equal to the sum over the
+crossed voxels wherever κ varies linearly, as it does across a smooth vein;
+at a sharp κ step inside a long edge it is the trapezoidal rule's error of one
+voxel or two.
+
+Why the crossed voxels must be occupied: a long edge must not jump over empty
+voxels or leave the object. An empty plane one voxel thick between two parts
+stops every segment (each crosses the plane's interior), so light cannot
+tunnel through a thin gap that the 26-neighbour graph respects. Two voxels
+that touch only at a corner or an edge stay joined, as they are with 26.
+
+How much the stencils overestimate a straight optical length (metrication) is
+the largest ratio of the stencil's norm to the Euclidean one, the reciprocal
+of the inradius of the convex hull of the unit directions o/|o|. Its worst
+facet's normal gives it in closed form (see tests/core/test_metrication.py):
+
+==== ======== ====================================== =================
+K    overest. worst facet normal                     along
+==== ======== ====================================== =================
+6    73.2 %   (1, 1, 1)                              (1, 1, 1)
+18   22.5 %   (1, 1, 1) · √6/2 / √3                  (1, 1, 1)
+26   12.8 %   (1, √2−1, √3−√2)                       (1, 0.41, 0.32)
+98   4.94 %   (1, √5−2, √6−√5)                       (1, 0.24, 0.21)
+290  2.48 %   (1, √10−3, √11−√10)                    (1, 0.16, 0.15)
+==== ======== ====================================== =================
 
 :func:`scipy_graph` builds the same graph as a ``scipy.sparse`` matrix with a
 virtual super-source (the last node) joined to every seed; it is the oracle in
@@ -14,30 +51,132 @@ tests and the baseline in benchmarks, never part of the interactive path.
 
 from __future__ import annotations
 
+import functools
+import math
+from fractions import Fraction
+
 import numpy as np
 import scipy.sparse
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 
-NEIGHBOURHOODS = (6, 18, 26)
+#: The stencils, by their number of offsets.
+NEIGHBOURHOODS = (6, 18, 26, 98, 290)
+#: The largest component of an offset in the primitive stencils.
+_PRIMITIVE_REACH = {98: 2, 290: 3}
+
+
+def check_neighbourhood(neighbourhood: object) -> int:
+    """``neighbourhood`` as an int if it names a stencil; otherwise one sentence saying which do.
+
+    Examples
+    --------
+    >>> from sss_core.graph import check_neighbourhood
+    >>> check_neighbourhood(98)
+    98
+    """
+    if isinstance(neighbourhood, bool) or not isinstance(neighbourhood, (int, np.integer)) \
+            or int(neighbourhood) not in NEIGHBOURHOODS:
+        names = ", ".join(str(n) for n in NEIGHBOURHOODS[:-1]) + f" or {NEIGHBOURHOODS[-1]}"
+        raise SSSInputError(f"The neighbourhood must be {names}; got {neighbourhood!r}.")
+    return int(neighbourhood)
+
+
+@functools.lru_cache(maxsize=None)
+def _stencil(neighbourhood: int) -> NDArray[np.int64]:
+    reach = _PRIMITIVE_REACH.get(neighbourhood, 1)
+    side = 2 * reach + 1
+    offsets = np.array(list(np.ndindex(side, side, side)), dtype=np.int64) - reach
+    size = np.abs(offsets)
+    if reach == 1:
+        order = size.sum(axis=1)
+        keep = (order > 0) & (order <= {6: 1, 18: 2, 26: 3}[neighbourhood])
+    else:
+        keep = np.gcd.reduce(size, axis=1) == 1
+    out = offsets[keep]
+    out.setflags(write=False)
+    return out
 
 
 def stencil(neighbourhood: int) -> NDArray[np.int64]:
-    """Integer offsets ``(K, 3)`` of a 6, 18 or 26 neighbourhood.
+    """Integer offsets ``(K, 3)`` of a 6, 18, 26, 98 or 290 neighbourhood (read-only).
 
     Examples
     --------
     >>> from sss_core.graph import stencil
-    >>> [len(stencil(n)) for n in (6, 18, 26)]
-    [6, 18, 26]
+    >>> [len(stencil(n)) for n in (6, 18, 26, 98, 290)]
+    [6, 18, 26, 98, 290]
+    >>> [2, 0, 0] in stencil(98).tolist(), [2, 1, 0] in stencil(98).tolist()
+    (False, True)
     """
-    if neighbourhood not in NEIGHBOURHOODS:
-        raise SSSInputError(f"The neighbourhood must be 6, 18 or 26; got {neighbourhood}.")
-    offsets = np.array([o for o in np.ndindex(3, 3, 3)], dtype=np.int64) - 1
-    order = np.abs(offsets).sum(axis=1)
-    keep = (order > 0) & (order <= {6: 1, 18: 2, 26: 3}[neighbourhood])
-    return offsets[keep]
+    return _stencil(check_neighbourhood(neighbourhood))
+
+
+def segment_voxels(offset: tuple[int, int, int] | NDArray[np.int64]) -> NDArray[np.int64]:
+    """Offsets ``(m, 3)`` of the voxels whose interior the segment from 0 to ``offset`` crosses, ends excluded.
+
+    The segment joins voxel centres; it enters a new voxel where a coordinate
+    crosses a half-integer. Between two consecutive crossings it lies inside
+    one voxel, found at the interval's midpoint (exact rational arithmetic, so
+    a segment through a voxel edge or corner, as (1, 1, 0) runs, crosses no
+    voxel there).
+
+    Examples
+    --------
+    >>> from sss_core.graph import segment_voxels
+    >>> segment_voxels((1, 1, 1)).tolist()
+    []
+    >>> segment_voxels((2, 1, 0)).tolist()
+    [[1, 0, 0], [1, 1, 0]]
+    >>> segment_voxels((2, 2, 1)).tolist()
+    [[1, 1, 0], [1, 1, 1]]
+    """
+    components = [int(c) for c in offset]
+    crossings = {Fraction(0), Fraction(1)}
+    for c in components:
+        crossings.update(Fraction(2 * m + 1, 2 * abs(c)) for m in range(abs(c)))
+    times = sorted(crossings)
+    cells: list[tuple[int, ...]] = []
+    for start, stop in zip(times[:-1], times[1:], strict=True):
+        middle = (start + stop) / 2
+        cell = tuple(math.floor(middle * c + Fraction(1, 2)) for c in components)
+        if cell != (0, 0, 0) and cell != tuple(components) and cell not in cells:
+            cells.append(cell)
+    return np.array(cells, dtype=np.int64).reshape(-1, 3)
+
+
+@functools.lru_cache(maxsize=None)
+def _clearance(neighbourhood: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    parts = [segment_voxels(offset) for offset in stencil(neighbourhood)]
+    start = np.zeros(len(parts) + 1, dtype=np.int64)
+    start[1:] = np.cumsum([len(part) for part in parts])
+    crossed = np.concatenate(parts).astype(np.int64).reshape(-1, 3)
+    start.setflags(write=False)
+    crossed.setflags(write=False)
+    return start, crossed
+
+
+def edge_clearance(neighbourhood: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The voxels each stencil edge crosses, in CSR form: ``(start (K + 1,), offsets (M, 3))``.
+
+    The edge along ``stencil(n)[k]`` crosses ``offsets[start[k]:start[k + 1]]``
+    (relative to its first end); it exists only where they are all occupied.
+    Every step from one end through the crossed voxels to the other changes
+    each coordinate by at most one, so with the grid's empty padding an edge
+    whose crossed voxels are occupied never leaves the grid.
+
+    Examples
+    --------
+    >>> from sss_core.graph import edge_clearance
+    >>> start, crossed = edge_clearance(26)
+    >>> int(start[-1])  # no 26-neighbour edge crosses a voxel
+    0
+    >>> start, crossed = edge_clearance(98)
+    >>> len(start) - 1, int(start[-1])
+    (98, 144)
+    """
+    return _clearance(check_neighbourhood(neighbourhood))
 
 
 def linear_offsets(shape: tuple[int, int, int], offsets: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -92,12 +231,21 @@ def scipy_graph(
     coords = np.stack(np.unravel_index(occupied, occupancy.shape), axis=1)
     shape = np.asarray(occupancy.shape)
     rows, cols, weights = [], [], []
-    for offset in stencil(neighbourhood):
+    start, crossed = edge_clearance(neighbourhood)
+
+    def occupied_at(offset: NDArray[np.int64]) -> NDArray[np.int64]:
+        """The node at every occupied voxel's ``offset``; -1 where that is empty or outside the grid."""
         other = coords + offset
         inside = np.all((other >= 0) & (other < shape), axis=1)
         target = np.full(len(occupied), -1, dtype=np.int64)
         target[inside] = node_of[np.ravel_multi_index(other[inside].T, occupancy.shape)]
+        return target
+
+    for index, offset in enumerate(stencil(neighbourhood)):
+        target = occupied_at(offset)
         ok = target >= 0
+        for step in crossed[start[index]:start[index + 1]]:
+            ok &= occupied_at(step) >= 0
         rows.append(np.flatnonzero(ok))
         cols.append(target[ok])
         weights.append(voxel_size * np.linalg.norm(offset) * (k[occupied[ok]] + k[occupied[target[ok]]]) / 2.0)

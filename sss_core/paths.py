@@ -47,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.graph import linear_offsets, stencil
+from sss_core.graph import edge_clearance, linear_offsets, stencil
 from sss_core.parallel_buckets import (
     MAX_RING_BUCKETS,
     best_split_axis,
@@ -110,6 +110,10 @@ class Medium:
     deltas: NDArray[np.float64]
     n_buckets: NDArray[np.int64]
     algorithm: str
+    #: The voxels each edge crosses (:func:`~sss_core.graph.edge_clearance`) as linear steps from its first end:
+    #: edge k needs ``crossed_steps[crossed_start[k]:crossed_start[k + 1]]`` occupied (none for 6, 18 and 26).
+    crossed_start: NDArray[np.int64]
+    crossed_steps: NDArray[np.int64]
     #: κ per channel of a homogeneous medium; the parallel solver then needs no κ field (``kappa`` is ``(C, 0)``).
     uniform_kappa: NDArray[np.float64] | None = None
 
@@ -182,6 +186,8 @@ def prepare_medium(
     offsets = stencil(neighbourhood)
     steps = linear_offsets(occupancy.shape, offsets)
     lengths = voxel_size * np.linalg.norm(offsets, axis=1)
+    crossed_start, crossed = edge_clearance(neighbourhood)
+    crossed_steps = linear_offsets(occupancy.shape, crossed)
     occ_flat = np.ascontiguousarray(occupancy.reshape(-1)).view(np.uint8)
     k_min, k_max = np.empty(n_channels), np.empty(n_channels)
     if uniform:
@@ -211,8 +217,8 @@ def prepare_medium(
             if algorithm == "parallel" and not short_ring:
                 raise SSSInputError(
                     f"The parallel solver needs a κ contrast within each channel below about "
-                    f"{(MAX_RING_BUCKETS - 3) / np.sqrt(3):.1f}; this medium needs {int(n_buckets.max())} buckets, "
-                    "so use 'buckets'."
+                    f"{(MAX_RING_BUCKETS - 3) * lengths.min() / lengths.max():.2f} with {neighbourhood} neighbours; "
+                    f"this medium needs {int(n_buckets.max())} buckets, so use 'buckets'."
                 )
             used = "parallel" if short_ring and algorithm in ("auto", "parallel") else "buckets"
     homogeneous = bool(np.isfinite(k_min).all() and np.all(k_min == k_max))
@@ -220,7 +226,8 @@ def prepare_medium(
         # The serial solvers read κ per voxel.
         kappa_cf = occ_flat[None, :] * kappa.reshape(-1, 1)
     uniform_kappa = k_min.copy() if homogeneous else None
-    return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, used, uniform_kappa)
+    return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, used,
+                  np.array(crossed_start), crossed_steps, uniform_kappa)
 
 
 #: Output arrays of earlier solves, for reuse once nothing else holds them (fresh pages cost ~10 % of a solve).
@@ -300,17 +307,19 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
         try:
             solve_slabs(medium.occupied, medium.slab_owner(n_workers, axis), n_workers, medium.kappa, medium.steps,
                         medium.lengths, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
-                        medium.uniform_kappa, dist, pred, n_workers=n_workers, empty_ready=empty_ready)
+                        medium.uniform_kappa, dist, pred, n_workers=n_workers, empty_ready=empty_ready,
+                        crossed=(medium.crossed_start, medium.crossed_steps))
         except RuntimeError:  # a shape whose light paths cross the cut too often: one slab is always right
             # The solver never writes empty voxels, so they are ready whatever happened above.
             solve_slabs(medium.occupied, medium.slab_owner(1, 0), 1, medium.kappa, medium.steps, medium.lengths,
                         seed_index, depth_by_seed, medium.deltas, medium.n_buckets, medium.uniform_kappa, dist, pred,
-                        n_workers=1, empty_ready=True)
+                        n_workers=1, empty_ready=True, crossed=(medium.crossed_start, medium.crossed_steps))
     else:
         dist = np.full((n_channels, size), np.inf)
         pred = np.full((n_channels, size), -1, dtype=np.int32)
-        solve_channels_serial(medium.occupancy, medium.kappa, medium.steps, medium.lengths, seed_index,
-                              depth_by_seed, medium.deltas, medium.n_buckets, medium.homogeneous, dist, pred)
+        solve_channels_serial(medium.occupancy, medium.kappa, medium.steps, medium.lengths, medium.crossed_start,
+                              medium.crossed_steps, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
+                              medium.homogeneous, dist, pred)
     return OpticalPaths(dist.reshape(n_channels, *medium.shape), pred.reshape(n_channels, *medium.shape),
                         medium.algorithm)
 
@@ -339,7 +348,11 @@ def shortest_optical_paths(
         ``(k,)`` linear indices of seed voxels (occupied).
     seed_depth : numpy.ndarray
         ``(k,)`` or ``(k, C)`` initial optical depth −ln(E_s / I) of each seed.
-    neighbourhood : {6, 18, 26}, default: 26
+    neighbourhood : {6, 18, 26, 98, 290}, default: 26
+        The stencil (:mod:`sss_core.graph`): 98 and 290 join voxels up to two
+        or three apart along every primitive direction, cutting the worst
+        overestimate of a straight optical length from 12.8 % (26) to 4.9 %
+        and 2.5 %, for about 4× and 12× the edges.
     algorithm : {"auto", "parallel", "buckets", "heap"}, default: "auto"
         "auto" takes the first that applies of parallel, buckets and heap.
 

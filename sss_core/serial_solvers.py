@@ -22,6 +22,20 @@ def _edge_weights(kappa: NDArray[np.float64], p: np.int64, lengths: NDArray[np.f
         out[k] = lengths[k] * kappa[p]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _blocked(state: NDArray[np.uint8], p: np.int64, k: int, crossed_start: NDArray[np.int64],
+             crossed_steps: NDArray[np.int64]) -> bool:
+    """Whether edge k from p crosses an empty voxel (state 0); checked before its far end is read.
+
+    The crossed voxels lead from p to the far end in steps of at most one per axis, so once
+    they are occupied the far end lies inside the padded grid.
+    """
+    for j in range(crossed_start[k], crossed_start[k + 1]):
+        if state[p + crossed_steps[j]] == 0:
+            return True
+    return False
+
+
 @numba.njit(cache=True, nogil=True)
 def _grow_pool(entry_node: NDArray[np.int64], entry_next: NDArray[np.int64],
                used: np.int64) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -39,6 +53,8 @@ def _solve_buckets(
     kappa: NDArray[np.float64],
     steps: NDArray[np.int64],
     lengths: NDArray[np.float64],
+    crossed_start: NDArray[np.int64],
+    crossed_steps: NDArray[np.int64],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
     delta: float,
@@ -49,8 +65,10 @@ def _solve_buckets(
 ) -> None:
     """Dial-style bucket queue with width delta <= lightest edge; n_buckets is a power of two.
 
-    state: 0 empty voxel, 1 open, 2 settled (changed in place).
+    state: 0 empty voxel, 1 open, 2 settled (changed in place). Edge k exists where the voxels
+    ``crossed_steps[crossed_start[k]:crossed_start[k + 1]]`` from its start are occupied.
     """
+    clear = crossed_steps.shape[0] == 0  # 6, 18, 26: no edge crosses a voxel
     inv_delta = 1.0 / delta
     mask = n_buckets - 1
     for i in range(state.shape[0]):
@@ -121,6 +139,8 @@ def _solve_buckets(
             d = dist[p]
             kp = kappa[p]
             for k in range(steps.shape[0]):
+                if not clear and _blocked(state, p, k, crossed_start, crossed_steps):
+                    continue
                 q = p + steps[k]
                 # No state check: empty voxels hold -inf and settled ones their final value, so the
                 # comparison below rejects both; one load fewer per edge is about a fifth of the solve.
@@ -179,12 +199,15 @@ def _solve_heap(
     kappa: NDArray[np.float64],
     steps: NDArray[np.int64],
     lengths: NDArray[np.float64],
+    crossed_start: NDArray[np.int64],
+    crossed_steps: NDArray[np.int64],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
     dist: NDArray[np.float64],
     pred: NDArray[np.int32],
 ) -> None:
     """Dijkstra with a binary heap and lazy deletion (any κ >= 0)."""
+    clear = crossed_steps.shape[0] == 0
     keys = np.empty(max(1024, seed_index.shape[0] + state.shape[0] // 8))
     nodes = np.empty(keys.shape[0], dtype=np.int64)
     size = np.int64(0)
@@ -227,6 +250,8 @@ def _solve_heap(
             keys, nodes = _grow_heap(keys, nodes, size)
         kp = kappa[p]
         for k in range(steps.shape[0]):
+            if not clear and _blocked(state, p, k, crossed_start, crossed_steps):
+                continue
             q = p + steps[k]
             if state[q] != 1:
                 continue
@@ -244,6 +269,8 @@ def solve_channels_serial(
     kappa: NDArray[np.float64],
     steps: NDArray[np.int64],
     lengths: NDArray[np.float64],
+    crossed_start: NDArray[np.int64],
+    crossed_steps: NDArray[np.int64],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
     deltas: NDArray[np.float64],
@@ -255,7 +282,8 @@ def solve_channels_serial(
     for c in numba.prange(kappa.shape[0]):
         state = occupancy.copy()
         if deltas[c] > 0:
-            _solve_buckets(state, kappa[c], steps, lengths, seed_index, seed_depth[c], deltas[c], n_buckets[c],
-                           homogeneous, dist[c], pred[c])
+            _solve_buckets(state, kappa[c], steps, lengths, crossed_start, crossed_steps, seed_index, seed_depth[c],
+                           deltas[c], n_buckets[c], homogeneous, dist[c], pred[c])
         else:
-            _solve_heap(state, kappa[c], steps, lengths, seed_index, seed_depth[c], dist[c], pred[c])
+            _solve_heap(state, kappa[c], steps, lengths, crossed_start, crossed_steps, seed_index, seed_depth[c],
+                        dist[c], pred[c])
