@@ -7,7 +7,7 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 from sss_core.errors import SSSInputError
-from sss_core.graph import scipy_graph, stencil
+from sss_core.graph import edge_clearance, linear_offsets, scipy_graph, segment_voxels, stencil
 from sss_core.parallel_buckets import EMPTY, MAX_PHASES, slab_owner, solve_slabs
 from sss_core.paths import prepare_medium, shortest_optical_paths, trace_path
 
@@ -31,7 +31,7 @@ def random_problem(seed: int, shape=(13, 11, 9), fill=0.7, n_seeds=12, contrast=
     return occupancy, kappa, 0.6, seeds, depth
 
 
-@pytest.mark.parametrize("neighbourhood", [6, 18, 26])
+@pytest.mark.parametrize("neighbourhood", [6, 18, 26, 98, 290])
 @pytest.mark.parametrize("algorithm", ["buckets", "heap"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_solver_equals_scipy_on_random_heterogeneous_grids(neighbourhood, algorithm, seed):
@@ -45,11 +45,14 @@ def test_solver_equals_scipy_on_random_heterogeneous_grids(neighbourhood, algori
     np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-12)
 
 
-@pytest.mark.parametrize("neighbourhood", [6, 18, 26])
+@pytest.mark.parametrize("neighbourhood", [6, 18, 26, 98, 290])
 @pytest.mark.parametrize("seed", [0, 1])
 def test_parallel_solver_equals_scipy_on_random_low_contrast_grids(neighbourhood, seed):
-    # A grid wide enough for several checkerboard blocks, so fronts cross between threads many times.
-    occupancy, kappa, h, seeds, depth = random_problem(seed, shape=(34, 30, 12), fill=0.8, n_seeds=40, contrast=1.4)
+    # A grid wide enough for several checkerboard blocks, so fronts cross between threads many times. The longest
+    # edge of 290 (|(3, 3, 2)| = 4.7 voxels) spans more buckets, so its ring fits a smaller contrast.
+    contrast = 1.05 if neighbourhood == 290 else 1.4
+    occupancy, kappa, h, seeds, depth = random_problem(seed, shape=(34, 30, 12), fill=0.8, n_seeds=40,
+                                                       contrast=contrast)
     paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=neighbourhood, algorithm="parallel")
     assert paths.algorithm == "parallel"
     expected = scipy_depth(occupancy, kappa, h, seeds, depth, neighbourhood)
@@ -143,11 +146,12 @@ def test_zero_attenuation_falls_back_to_the_heap_and_stays_exact():
     np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.parametrize("neighbourhood", [26, 98])
 @pytest.mark.parametrize(("algorithm", "contrast"), [("buckets", 20.0), ("parallel", 1.4), ("heap", 20.0)])
-def test_predecessors_form_shortest_path_trees_ending_at_seeds(algorithm, contrast):
+def test_predecessors_form_shortest_path_trees_ending_at_seeds(algorithm, contrast, neighbourhood):
     occupancy, kappa, h, seeds, depth = random_problem(3, shape=(26, 22, 9), contrast=contrast)
-    paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=26, algorithm=algorithm)
-    offsets = {tuple(o): float(np.linalg.norm(o)) for o in stencil(26)}
+    paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=neighbourhood, algorithm=algorithm)
+    offsets = {tuple(o): float(np.linalg.norm(o)) for o in stencil(neighbourhood)}
     flat_kappa = kappa.reshape(-1, 3)
     d = paths.depth_by_channel.reshape(3, -1)
     reached = np.flatnonzero(np.isfinite(d[2]))
@@ -161,6 +165,9 @@ def test_predecessors_form_shortest_path_trees_ending_at_seeds(algorithm, contra
         for a, b in zip(path[::-1][:-1], path[::-1][1:], strict=False):
             offset = tuple(np.subtract(np.unravel_index(b, occupancy.shape), np.unravel_index(a, occupancy.shape)))
             total += h * offsets[offset] * (flat_kappa[a, 2] + flat_kappa[b, 2]) / 2
+            # A long step's crossed voxels are occupied (no step over a hole).
+            start = np.array(np.unravel_index(a, occupancy.shape))
+            assert all(occupancy[tuple(start + cell)] for cell in segment_voxels(offset))
             assert d[2, b] == pytest.approx(total, rel=1e-12)
         assert d[2, voxel] == pytest.approx(total, rel=1e-12)
 
@@ -179,7 +186,9 @@ def test_unreachable_voxels_are_infinite_and_have_no_path():
     ("change", "message"),
     [
         ({"kappa": -1.0}, "non-negative"),
-        ({"neighbourhood": 10}, "6, 18 or 26"),
+        ({"neighbourhood": 10}, "6, 18, 26, 98 or 290"),
+        ({"neighbourhood": 27}, "must be 6, 18, 26, 98 or 290; got 27"),
+        ({"neighbourhood": True}, "must be 6, 18, 26, 98 or 290; got True"),
         ({"seed_in_empty": True}, "empty voxel"),
         ({"no_padding": True}, "padding"),
     ],
@@ -237,3 +246,95 @@ def test_recycled_arrays_from_another_grid_of_the_same_shape_are_reset():
         addresses.append(paths.depth_by_channel.__array_interface__["data"][0])
         del paths, ours  # free for the next grid to recycle
     assert addresses[0] == addresses[1]  # the second grid did get the first one's arrays
+
+
+@pytest.mark.parametrize("neighbourhood", [98, 290])
+@pytest.mark.parametrize("n_slabs", [1, 15, 28])
+def test_slab_solver_is_exact_when_long_edges_jump_over_whole_slabs(neighbourhood, n_slabs):
+    # 28 slabs over 28 occupied layers: every slab is one layer thick, so an edge two or three voxels long reaches a
+    # slab that is not adjacent, and its crossed voxels lie in a third.
+    occupancy, kappa, h, seeds, depth = random_problem(8, shape=(30, 16, 12), fill=0.85, n_seeds=20, contrast=1.0)
+    medium = prepare_medium(occupancy, kappa[1, 1, 1], h, neighbourhood=neighbourhood, algorithm="parallel")
+    owner = slab_owner(occupancy, 0, n_slabs)
+    layers = np.unique(owner.reshape(occupancy.shape)[1:-1], axis=None)
+    assert len(layers[layers != EMPTY]) == n_slabs
+    dist = np.empty((3, occupancy.size))
+    pred = np.empty((3, occupancy.size), dtype=np.int32)
+    phases = solve_slabs(medium.occupied, owner, n_slabs, medium.kappa, medium.steps, medium.lengths,
+                         seeds.astype(np.int64), np.ascontiguousarray(depth.T), medium.deltas, medium.n_buckets,
+                         medium.uniform_kappa, dist, pred, n_workers=2,
+                         crossed=(medium.crossed_start, medium.crossed_steps))
+    assert phases < MAX_PHASES
+    field = np.where(occupancy[..., None], kappa[1, 1, 1], 0.0)
+    expected = scipy_depth(occupancy, field, h, seeds, depth, neighbourhood)
+    assert np.array_equal(np.isfinite(dist), np.isfinite(expected))
+    finite = np.isfinite(expected)
+    np.testing.assert_allclose(dist[finite], expected[finite], rtol=1e-9, atol=1e-12)
+    # Some light did take a long edge straight into a slab that is not the next one.
+    flat = np.flatnonzero(finite[0] & (pred[0] >= 0))
+    jump = np.abs(owner[flat].astype(int) - owner[pred[0, flat]].astype(int))
+    assert n_slabs == 1 or jump.max() >= 2
+
+
+@pytest.mark.parametrize("neighbourhood", [98, 290])
+@pytest.mark.parametrize("algorithm", ["parallel", "buckets", "heap"])
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_light_does_not_tunnel_through_a_one_voxel_gap(neighbourhood, algorithm, axis):
+    # Two blocks apart by one empty layer: 26 neighbours cannot cross it, and no long edge may either.
+    occupancy = np.zeros((11, 11, 11), dtype=bool)
+    occupancy[1:-1, 1:-1, 1:-1] = True
+    gap = [slice(None)] * 3
+    gap[axis] = 5
+    occupancy[tuple(gap)] = False
+    seed = np.ravel_multi_index((2, 2, 2), occupancy.shape)
+    paths = shortest_optical_paths(occupancy, np.full(3, 0.2), 1.0, np.array([seed]), np.zeros(1),
+                                   neighbourhood=neighbourhood, algorithm=algorithm)
+    depth = paths.optical_depth[..., 0]
+    index = np.indices(occupancy.shape)[axis]
+    assert np.isfinite(depth[occupancy & (index < 5)]).all()
+    assert np.isinf(depth[occupancy & (index > 5)]).all()
+    # With one voxel of the gap filled, light goes through that hole only.
+    hole = [5, 5, 5]
+    occupancy[tuple(hole)] = True
+    paths = shortest_optical_paths(occupancy, np.full(3, 0.2), 1.0, np.array([seed]), np.zeros(1),
+                                   neighbourhood=neighbourhood, algorithm=algorithm)
+    expected = scipy_depth(occupancy, np.where(occupancy[..., None], 0.2, 0.0), 1.0, np.array([seed]), np.zeros((1, 3)),
+                           neighbourhood)[0]
+    ours = paths.depth_by_channel[0].reshape(-1)
+    assert np.array_equal(np.isfinite(ours), np.isfinite(expected))
+    np.testing.assert_allclose(ours[np.isfinite(ours)], expected[np.isfinite(expected)], rtol=1e-12)
+    far = np.ravel_multi_index(tuple(7 if a == axis else 5 for a in range(3)), occupancy.shape)
+    path = trace_path(paths, int(far))
+    assert np.ravel_multi_index(tuple(hole), occupancy.shape) in path.tolist()
+
+
+@pytest.mark.parametrize("algorithm", ["parallel", "buckets", "heap"])
+def test_a_long_edge_needs_every_voxel_its_segment_crosses(algorithm):
+    # (1, 1, 1) to (3, 2, 1) is the 98-stencil edge (2, 1, 0), |o| = √5; its segment crosses (2, 1, 1) and (2, 2, 1).
+    assert segment_voxels((2, 1, 0)).tolist() == [[1, 0, 0], [1, 1, 0]]
+    occupancy = np.zeros((5, 4, 3), dtype=bool)
+    occupancy[1, 1, 1] = occupancy[3, 2, 1] = occupancy[2, 1, 1] = occupancy[2, 2, 1] = True
+    seed = np.ravel_multi_index((1, 1, 1), occupancy.shape)
+    end = (3, 2, 1)
+
+    def depth_at_end() -> float:
+        paths = shortest_optical_paths(occupancy, np.ones(1), 1.0, np.array([seed]), np.zeros(1), neighbourhood=98,
+                                       algorithm=algorithm)
+        return float(paths.optical_depth[(*end, 0)])
+
+    assert depth_at_end() == pytest.approx(np.sqrt(5), rel=1e-12)  # the straight edge
+    occupancy[2, 2, 1] = False
+    assert depth_at_end() == pytest.approx(1 + np.sqrt(2), rel=1e-12)  # around, through (2, 1, 1)
+    occupancy[2, 2, 1], occupancy[2, 1, 1] = True, False
+    assert depth_at_end() == pytest.approx(np.sqrt(2) + 1, rel=1e-12)  # around, through (2, 2, 1)
+
+
+def test_the_crossed_voxels_lead_from_one_end_to_the_other_in_unit_steps():
+    # What keeps a long edge inside the padded grid: each step changes every coordinate by at most one.
+    for neighbourhood in (98, 290):
+        start, crossed = edge_clearance(neighbourhood)
+        for k, offset in enumerate(stencil(neighbourhood)):
+            chain = np.vstack([[0, 0, 0], crossed[start[k]:start[k + 1]], offset])
+            assert np.abs(np.diff(chain, axis=0)).max() == 1
+            assert len(chain) - 2 >= (np.abs(offset).max() - 1)  # at least one voxel per layer between the ends
+    assert linear_offsets((4, 5, 6), edge_clearance(26)[1]).size == 0
