@@ -45,6 +45,7 @@ class _Parser(argparse.ArgumentParser):
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     """The options that describe a scene, shared by render, bench and compare; their defaults are the window's."""
     from sss_core import defaults
+    from sss_core.graph import NEIGHBOURHOODS
     from sss_core.material import COEFFICIENT_MODES
     from sss_core.mesh import MAX_SIZE_MM, MIN_SIZE_MM
     from sss_core.spreading import RADIANCE_MODELS
@@ -72,7 +73,9 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     scene.add_argument("--intensity", type=cli_types.real(0.0, cli_types.MAX_INTENSITY, exclusive_low=True), default=1.0)
     scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True),
                        default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
-    scene.add_argument("--neighbourhood", type=int, choices=(6, 18, 26), default=26)
+    scene.add_argument("--neighbourhood", type=int, choices=NEIGHBOURHOODS, default=26,
+                       help="the solver's stencil: 26 (default) overestimates straight paths by up to 12.8 %%, "
+                            "98 by 4.9 %%, 290 by 2.5 %%")
     scene.add_argument("--radiance-model", choices=RADIANCE_MODELS, default="paper",
                        help="paper: I*exp(-D) (default); spreading: diffusion's level, depth law and lateral "
                        "spreading on the same paths")

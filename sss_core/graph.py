@@ -55,11 +55,15 @@ import functools
 import math
 from fractions import Fraction
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import scipy.sparse
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
+
+if TYPE_CHECKING:
+    import scipy.sparse
 
 #: The stencils, by their number of offsets.
 NEIGHBOURHOODS = (6, 18, 26, 98, 290)
@@ -224,6 +228,8 @@ def scipy_graph(
     >>> (dijkstra(matrix, indices=matrix.shape[0] - 1)[:-1] - 1.0).tolist()  # h·κ per step
     [0.0, 1.0, 2.0]
     """
+    import scipy.sparse  # the oracle's only need of scipy; the CLI reads the stencil names without it
+
     occupied = np.flatnonzero(occupancy)
     node_of = np.full(occupancy.size, -1, dtype=np.int64)
     node_of[occupied] = np.arange(len(occupied))

@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from sss_core.data import load_model
 from sss_core.errors import Cancelled, SSSInputError
+from sss_core.graph import check_neighbourhood
 from sss_core.light import Light, ShadowMap, bounding_sphere, render_shadow_map, shadow_map_resolution_for
 from sss_core.material import (
     CoefficientMode,
@@ -88,7 +89,9 @@ class SceneSettings:
         (:func:`~sss_core.light.shadow_map_resolution_for`).
     shadow_map_pixels_per_voxel : float, default: 3.0
         Used when ``shadow_map_resolution`` is not given.
-    neighbourhood : {6, 18, 26}, default: 26
+    neighbourhood : {6, 18, 26, 98, 290}, default: 26
+        The solver's stencil (:mod:`sss_core.graph`); 98 and 290 overestimate
+        straight optical lengths by at most 4.9 % and 2.5 % instead of 12.8 %.
     radiance_model : {"paper", "spreading"}, default: "paper"
         What is made of the shortest paths: the paper's L = I·exp(−D), or
         diffusion's level, depth law and lateral spreading on the same
@@ -111,6 +114,7 @@ class SceneSettings:
     def __post_init__(self) -> None:
         object.__setattr__(self, "material", MaterialSpec.coerce(self.material))
         check_radiance_model(self.radiance_model)
+        object.__setattr__(self, "neighbourhood", check_neighbourhood(self.neighbourhood))
         ppv = self.shadow_map_pixels_per_voxel
         if not isinstance(ppv, (int, float)) or not np.isfinite(ppv) or not 0.25 <= ppv <= 64:
             from sss_core.errors import SSSInputError

@@ -25,6 +25,7 @@ from app.state import (
     direction_from_angles,
 )
 from sss_core.data import BUILTIN_MODELS
+from sss_core.graph import NEIGHBOURHOODS
 from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS
 from sss_core.pipeline import SceneSettings
 from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
@@ -82,7 +83,11 @@ class ScenePanel(QtWidgets.QWidget):
         self.resolution.setKeyboardTracking(False)
         self.resolution.setToolTip("Voxels along the longest side.")
         self.neighbourhood = QtWidgets.QComboBox()
-        self.neighbourhood.addItems(["6", "18", "26"])
+        self.neighbourhood.addItems([str(n) for n in NEIGHBOURHOODS])
+        self.neighbourhood.setToolTip(
+            "The solver's stencil. A straight path is up to 12.8 % too long with 26 neighbours, 4.9 % with 98 and "
+            "2.5 % with 290 (about 4 and 12 times the edges)."
+        )
         self.spreading = QtWidgets.QCheckBox("Diffusion level and spreading")
         self.spreading.setToolTip(
             "Off: the paper's model, L = I exp(-D) along the single best path. On: the same paths with "

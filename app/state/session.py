@@ -41,6 +41,7 @@ from sss_core.atomic import write_text
 from sss_core.camera import Camera
 from sss_core.data import BUILTIN_MODELS, LARGE_MODELS
 from sss_core.errors import SSSInputError
+from sss_core.graph import NEIGHBOURHOODS
 from sss_core.light import Light
 from sss_core.material import CoefficientMode, MaterialSpec
 from sss_core.pipeline import SceneSettings
@@ -241,7 +242,7 @@ def validate_settings(data: object) -> SceneSettings:
     light = values.pop("light")
     _whole(values, "shadow_map_resolution", *SHADOW_MAP_RANGE, optional=True)
     _number(values, "shadow_map_pixels_per_voxel")
-    _choice(values, "neighbourhood", (6, 18, 26))
+    _choice(values, "neighbourhood", NEIGHBOURHOODS)
     _choice(values, "radiance_model", RADIANCE_MODELS)
     light = _light(light)
     try:

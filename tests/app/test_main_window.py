@@ -420,6 +420,13 @@ def test_neighbourhood_coefficient_mode_and_size(window):
     result = window.state.result
     assert result.settings.neighbourhood == 6
     assert "solve" in result.recomputed and not {"grid", "kappa", "shadow"} & set(result.recomputed)
+    assert [panel.neighbourhood.itemText(i) for i in range(panel.neighbourhood.count())] == ["6", "18", "26", "98",
+                                                                                             "290"]
+    panel.neighbourhood.setCurrentText("98")
+    panel.neighbourhood.activated.emit(panel.neighbourhood.currentIndex())
+    settle(window)
+    result = window.state.result
+    assert result.settings.neighbourhood == 98 and "medium" in result.recomputed
     panel.mode.setCurrentText("extinction")
     panel.mode.activated.emit(panel.mode.currentIndex())
     settle(window)

@@ -38,7 +38,7 @@ OUT_OF_RANGE: dict[str, list[str]] = {
     "--amplitude": ["-50", "1e6"],
     "--speed": ["-1", "1e6"],
     "--fps": ["0", "-24", "1000"],
-    "--neighbourhood": ["0", "7", "27"],
+    "--neighbourhood": ["0", "7", "27", "124", "98.0"],
 }
 VECTORS: dict[str, list[str]] = {
     "--light-dir": ["0,0,0", "1,2", "1,2,3,4", "1e300,0,0", "nan,0,1", "a,b,c", "1,,0"],

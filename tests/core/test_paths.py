@@ -119,7 +119,7 @@ def test_parallel_solver_refuses_a_strong_contrast():
     assert shortest_optical_paths(occupancy, kappa, h, seeds, depth).algorithm == "buckets"
 
 
-@pytest.mark.parametrize("neighbourhood", [6, 26])
+@pytest.mark.parametrize("neighbourhood", [6, 26, 98])
 def test_solver_equals_scipy_on_the_bunny(bunny_result, neighbourhood):
     grid, seeds = bunny_result.grid, bunny_result.seeds
     paths = shortest_optical_paths(grid.occupancy, bunny_result.kappa, grid.voxel_size, seeds.voxel_index,
@@ -338,3 +338,16 @@ def test_the_crossed_voxels_lead_from_one_end_to_the_other_in_unit_steps():
             assert np.abs(np.diff(chain, axis=0)).max() == 1
             assert len(chain) - 2 >= (np.abs(offset).max() - 1)  # at least one voxel per layer between the ends
     assert linear_offsets((4, 5, 6), edge_clearance(26)[1]).size == 0
+
+
+def test_a_wider_stencil_never_lengthens_a_path():
+    # 290 holds every edge of 98, which holds every edge of 26 (same crossed-voxel rule), so depths only fall.
+    occupancy, kappa, h, seeds, depth = random_problem(12, shape=(16, 14, 12), fill=0.75)
+    by_stencil = {n: shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=n).depth_by_channel
+                  for n in (6, 18, 26, 98, 290)}
+    reached = np.isfinite(by_stencil[26])
+    for wide in (98, 290):  # a long edge's crossed voxels chain its ends by 26-steps: nothing new is reached
+        assert np.array_equal(np.isfinite(by_stencil[wide]), reached)
+    for narrow, wide in ((6, 18), (18, 26), (26, 98), (98, 290)):
+        assert np.all(by_stencil[wide][reached] <= by_stencil[narrow][reached] * (1 + 1e-12))
+    assert np.any(by_stencil[98][reached] < by_stencil[26][reached] * (1 - 1e-3))  # and some fall noticeably

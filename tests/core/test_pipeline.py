@@ -61,6 +61,14 @@ def test_settings_round_trip_through_dicts():
     assert SceneSettings.from_dict(settings.to_dict()) == settings
     with pytest.raises(SSSInputError, match="Unknown scene settings"):
         SceneSettings.from_dict({"resolutoin": 3})
+    wide = replace(BASE, neighbourhood=98)
+    assert SceneSettings.from_dict(wide.to_dict()) == wide
+
+
+@pytest.mark.parametrize("neighbourhood", [27, 0, "98", 98.0, True, None])
+def test_a_neighbourhood_that_is_no_stencil_is_refused_when_the_settings_are_made(neighbourhood):
+    with pytest.raises(SSSInputError, match=r"The neighbourhood must be 6, 18, 26, 98 or 290; got "):
+        SceneSettings(neighbourhood=neighbourhood)
 
 
 def test_an_in_memory_mesh_can_replace_the_model():
