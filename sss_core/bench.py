@@ -6,7 +6,8 @@ For each model and resolution:
   material, shadow map, seeds, solve, shade); the file read is ``load_ms``.
 - ``relight_ms``: a light change (shadow map, seeds, solve, shade), each
   repeat with a new light direction.
-- ``solve_ms``: our exact solver, all three channels.
+- ``solve_ms``: our exact solver, all three channels, on the row's stencil
+  (``sss bench --neighbourhoods 26,98,290`` times several in one run).
 - ``spreading_ms``: the ``spreading`` radiance model's step on a frame, on
   the same paths: the surface shell the vertices read
   (:func:`sss_core.spreading.spreading_depth`), and
@@ -172,14 +173,19 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
 
 
 def run_benchmarks(base: SceneSettings, *, models: list[str], resolutions: list[int], repeats: int = 5,
-                   scipy: bool = True) -> list[dict[str, Any]]:
-    """Figures for every model × resolution."""
+                   scipy: bool = True, neighbourhoods: list[int] | None = None) -> list[dict[str, Any]]:
+    """Figures for every model × resolution × stencil (``neighbourhoods``, default the base settings' one).
+
+    The stencils of one model and resolution are timed one after the other in
+    the same run, so their ratios are what to compare on a shared machine.
+    """
     if repeats < 1:
         from sss_core.errors import SSSInputError
 
         raise SSSInputError(f"--repeats must be at least 1; got {repeats}.")
-    return [benchmark_one(base, model, resolution, repeats=repeats, scipy=scipy)
-            for model in models for resolution in resolutions]
+    stencils = [base.neighbourhood] if neighbourhoods is None else neighbourhoods
+    return [benchmark_one(replace(base, neighbourhood=stencil), model, resolution, repeats=repeats, scipy=scipy)
+            for model in models for resolution in resolutions for stencil in stencils]
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
@@ -191,10 +197,11 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     >>> row = {"model": "box", "resolution": 8, "full_ms": 12.3, "solve_ms": 1.0,
     ...        "machine": {"cpu": "x", "cores": 2, "numba_threads": 2}, "repeats": 1}
     >>> print(format_table([row]).splitlines()[0].split()[:5])
-    ['model', 'resolution', 'occupied_voxels', 'seeds', 'full_ms']
+    ['model', 'resolution', 'neighbourhood', 'occupied_voxels', 'seeds']
     """
     columns = [
-        ("model", "{}"), ("resolution", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"), ("full_ms", "{:.0f}"),
+        ("model", "{}"), ("resolution", "{}"), ("neighbourhood", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"),
+        ("full_ms", "{:.0f}"),
         ("grid_ms", "{:.1f}"), ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"),
         ("solve_ms", "{:.0f}"), ("shade_ms", "{:.1f}"), ("spreading_ms", "{:.0f}"), ("spreading_solve_vs_paper", "{:.2f}"), ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
         ("max_rel_diff_vs_scipy", "{:.1e}"), ("peak_rss_mb", "{:.0f}"),

@@ -286,10 +286,30 @@ def _bench_grid(args: argparse.Namespace) -> tuple[list[str], list[int]]:
     return models, resolutions
 
 
+def _bench_stencils(args: argparse.Namespace) -> list[int]:
+    """Stencils of ``sss bench``: --neighbourhood N is the one-item form of --neighbourhoods."""
+    from sss_core.graph import NEIGHBOURHOODS
+
+    if args.neighbourhoods is None:
+        return [26 if args.neighbourhood is None else args.neighbourhood]
+    if args.neighbourhood is not None:
+        raise SSSInputError("Give --neighbourhood or --neighbourhoods to sss bench, not both (--neighbourhood N is "
+                            "--neighbourhoods N).")
+    stencils = []
+    for text in args.neighbourhoods.split(","):
+        if text.strip() not in {str(n) for n in NEIGHBOURHOODS}:
+            raise SSSInputError(f"--neighbourhoods must be comma-separated stencils from "
+                                f"{', '.join(map(str, NEIGHBOURHOODS))}, such as 26,98; {text!r} is not one.")
+        stencils.append(int(text))
+    return stencils
+
+
 def _bench(args: argparse.Namespace) -> int:
     from sss_core.io import write_json
 
     models, resolutions = _bench_grid(args)
+    stencils = _bench_stencils(args)
+    args.neighbourhood = stencils[0]
     if args.json:
         cli_types.check_output_path(args.json, ".json", option="--json")  # before minutes of benchmarks
     if args.deform is None and (args.amplitude is not None or args.speed is not None):
@@ -297,6 +317,9 @@ def _bench(args: argparse.Namespace) -> int:
     args.model, args.resolution = models[0], resolutions[0]
     base = settings_from_args(args)
     if args.deform is not None:
+        if len(stencils) > 1:
+            raise SSSInputError("sss bench --deform times one stencil; give --neighbourhood N instead of "
+                                "--neighbourhoods.")
         from dataclasses import replace
 
         from sss_core.animation import AnimationSpec, benchmark_animation, format_benchmark
@@ -314,7 +337,8 @@ def _bench(args: argparse.Namespace) -> int:
         return 0
     from sss_core.bench import format_table, run_benchmarks
 
-    rows = run_benchmarks(base, models=models, resolutions=resolutions, repeats=args.repeats, scipy=not args.no_scipy)
+    rows = run_benchmarks(base, models=models, resolutions=resolutions, repeats=args.repeats, scipy=not args.no_scipy,
+                          neighbourhoods=stencils)
     print(format_table(rows))
     if args.json:
         write_json({"machine": rows[0]["machine"] if rows else {}, "results": rows}, args.json)
@@ -381,12 +405,15 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--models", default=None, help="comma-separated models (default bunny; --model X is --models X)")
     bench.add_argument("--resolutions", default=None,
                        help="comma-separated resolutions (default 64,128; --resolution R is --resolutions R)")
+    bench.add_argument("--neighbourhoods", default=None,
+                       help="comma-separated stencils timed side by side in one run, such as 26,98,290 (default 26; "
+                            "--neighbourhood N is --neighbourhoods N)")
     bench.add_argument("--repeats", type=cli_types.whole(1, cli_types.MAX_REPEATS), default=5)
     bench.add_argument("--no-scipy", action="store_true", help="skip the scipy baseline")
     bench.add_argument("--json", help="write the figures as JSON")
     _add_motion_arguments(bench, frames_default=24)
     # None tells "not given" from the defaults, so --model and --models together can be refused.
-    bench.set_defaults(run=_bench, model=None, resolution=None)
+    bench.set_defaults(run=_bench, model=None, resolution=None, neighbourhood=None)
 
     try:
         from sss_core.compare.command import add_compare_arguments, run_compare
