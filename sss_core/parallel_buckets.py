@@ -102,7 +102,8 @@ def _settle_bucket(
     inv_delta: float, mask: np.int64, queued: np.uint8, settled: np.uint8, dist: NDArray[np.float64],
     pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64],
     weights: NDArray[np.float64], lengths: NDArray[np.float64], crossed_start: NDArray[np.int64],
-    crossed_steps: NDArray[np.int64], homogeneous: bool, count: NDArray[np.int64], cap: int, msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64], n_msg: int,
+    crossed_steps: NDArray[np.int64], unobstructed: NDArray[np.uint8], homogeneous: bool, count: NDArray[np.int64],
+    cap: int, msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64], n_msg: int,
 ) -> tuple[int, int]:
     """Settle the ``waiting`` entries of one bucket and relax their edges; returns (entries queued, messages written).
 
@@ -119,8 +120,9 @@ def _settle_bucket(
         state[p] = settled
         d = dist[p]
         kp = 0.0 if homogeneous else kappa[p]
+        check = not clear and unobstructed[p] == 0  # deep inside, every edge exists
         for k in range(nsteps):
-            if not clear:
+            if check:
                 # A long edge exists only over occupied voxels (any slab's); checked before its far end is read,
                 # which then lies inside the padded grid.
                 blocked = False
@@ -173,7 +175,7 @@ def solve_slab(
     me: int, owner: NDArray[np.uint8], phase: int, dist: NDArray[np.float64], pred: NDArray[np.int32],
     state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64], lengths: NDArray[np.float64],
     weights: NDArray[np.float64], crossed_start: NDArray[np.int64], crossed_steps: NDArray[np.int64],
-    homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int, ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
+    unobstructed: NDArray[np.uint8], homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int, ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
 ) -> tuple[int, NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     """One phase of one slab: settle everything its seeds improve, and write the messages to other slabs.
 
@@ -238,7 +240,7 @@ def solve_slab(
             msg_node, msg_value, msg_pred = _grow_messages(msg_node, msg_value, msg_pred, n_msg, msg_cap)
         added, n_msg = _settle_bucket(ring, slot * cap, waiting, me, owner, current, inv_delta, mask, queued, settled,
                                       dist, pred, state, kappa, steps, weights, lengths, crossed_start,
-                                      crossed_steps, homogeneous, count, cap,
+                                      crossed_steps, unobstructed, homogeneous, count, cap,
                                       msg_node, msg_value, msg_pred, n_msg)
         count[slot] = 0
         added -= waiting
@@ -369,7 +371,8 @@ def solve_slabs(
     steps: NDArray[np.int64], lengths: NDArray[np.float64], seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64],
     uniform_kappa: NDArray[np.float64] | None, dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
-    empty_ready: bool = False, crossed: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None,
+    empty_ready: bool = False,
+    crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]] | None = None,
 ) -> int:
     """Solve every channel over ``n_slabs`` slabs (see the module doc); returns the number of phases.
 
@@ -381,15 +384,18 @@ def solve_slabs(
     (arrays of an earlier solve on the same grid: the solver never writes
     there). For a homogeneous medium give its κ per channel as
     ``uniform_kappa``; ``kappa`` is then never read and may be ``(C, 0)``.
-    ``crossed`` is ``(start, steps)``: the voxels each edge crosses as
-    linear steps, in the CSR form of :func:`~sss_core.graph.edge_clearance`
-    (the stencils 98 and 290); none by default (6, 18, 26).
+    ``crossing`` is ``(start, steps, unobstructed)``: the voxels each edge
+    crosses as linear steps, in the CSR form of
+    :func:`~sss_core.graph.edge_clearance`, and the voxels from which none
+    can be empty (:func:`~sss_core.graph.unobstructed_voxels`), as
+    :attr:`~sss_core.paths.Medium.crossing` holds them for the stencils 98
+    and 290; by default none (6, 18, 26).
     Raises RuntimeError past :data:`MAX_PHASES` (the caller then solves
     serially).
     """
-    if crossed is None:
-        crossed = (np.zeros(len(steps) + 1, dtype=np.int64), np.zeros(0, dtype=np.int64))
-    crossed_start, crossed_steps = crossed
+    if crossing is None:
+        crossing = (np.zeros(len(steps) + 1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, np.uint8))
+    crossed_start, crossed_steps, unobstructed = crossing
     n_channels = kappa.shape[0]
     homogeneous = uniform_kappa is not None
     weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]
@@ -429,7 +435,7 @@ def solve_slabs(
             raise RuntimeError("the slab solver did not settle within its phase limit")
         keys = list(seeds)
         tasks = [(s, owner, phase, dist[c], pred[c], state[c], kappa[c], steps, lengths, weights[c], crossed_start,
-                  crossed_steps, homogeneous,
+                  crossed_steps, unobstructed, homogeneous,
                   seeds[(c, s)][0], seeds[(c, s)][1], float(deltas[c]), int(n_buckets[c])) for c, s in keys]
         results = run_all(_solve_slab_with_scratch, tasks)
         seeds = {}

@@ -47,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.graph import edge_clearance, linear_offsets, stencil
+from sss_core.graph import edge_clearance, linear_offsets, stencil, unobstructed_voxels
 from sss_core.parallel_buckets import (
     MAX_RING_BUCKETS,
     best_split_axis,
@@ -114,6 +114,8 @@ class Medium:
     #: edge k needs ``crossed_steps[crossed_start[k]:crossed_start[k + 1]]`` occupied (none for 6, 18 and 26).
     crossed_start: NDArray[np.int64]
     crossed_steps: NDArray[np.int64]
+    #: 1 per voxel where no edge can be blocked (:func:`~sss_core.graph.unobstructed_voxels`); ``(0,)`` if none can.
+    unobstructed: NDArray[np.uint8]
     #: κ per channel of a homogeneous medium; the parallel solver then needs no κ field (``kappa`` is ``(C, 0)``).
     uniform_kappa: NDArray[np.float64] | None = None
 
@@ -121,6 +123,11 @@ class Medium:
     def homogeneous(self) -> bool:
         """True when κ is the same in every occupied voxel (per channel)."""
         return self.uniform_kappa is not None
+
+    @property
+    def crossing(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]]:
+        """``(crossed_start, crossed_steps, unobstructed)``: what the solvers need to skip blocked edges."""
+        return self.crossed_start, self.crossed_steps, self.unobstructed
 
     @property
     def n_channels(self) -> int:
@@ -227,7 +234,7 @@ def prepare_medium(
         kappa_cf = occ_flat[None, :] * kappa.reshape(-1, 1)
     uniform_kappa = k_min.copy() if homogeneous else None
     return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, used,
-                  np.array(crossed_start), crossed_steps, uniform_kappa)
+                  np.array(crossed_start), crossed_steps, unobstructed_voxels(occupancy, neighbourhood), uniform_kappa)
 
 
 #: Output arrays of earlier solves, for reuse once nothing else holds them (fresh pages cost ~10 % of a solve).
@@ -308,18 +315,18 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
             solve_slabs(medium.occupied, medium.slab_owner(n_workers, axis), n_workers, medium.kappa, medium.steps,
                         medium.lengths, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
                         medium.uniform_kappa, dist, pred, n_workers=n_workers, empty_ready=empty_ready,
-                        crossed=(medium.crossed_start, medium.crossed_steps))
+                        crossing=medium.crossing)
         except RuntimeError:  # a shape whose light paths cross the cut too often: one slab is always right
             # The solver never writes empty voxels, so they are ready whatever happened above.
             solve_slabs(medium.occupied, medium.slab_owner(1, 0), 1, medium.kappa, medium.steps, medium.lengths,
                         seed_index, depth_by_seed, medium.deltas, medium.n_buckets, medium.uniform_kappa, dist, pred,
-                        n_workers=1, empty_ready=True, crossed=(medium.crossed_start, medium.crossed_steps))
+                        n_workers=1, empty_ready=True, crossing=medium.crossing)
     else:
         dist = np.full((n_channels, size), np.inf)
         pred = np.full((n_channels, size), -1, dtype=np.int32)
-        solve_channels_serial(medium.occupancy, medium.kappa, medium.steps, medium.lengths, medium.crossed_start,
-                              medium.crossed_steps, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
-                              medium.homogeneous, dist, pred)
+        solve_channels_serial(medium.occupancy, medium.kappa, medium.steps, medium.lengths, *medium.crossing,
+                              seed_index, depth_by_seed, medium.deltas, medium.n_buckets, medium.homogeneous, dist,
+                              pred)
     return OpticalPaths(dist.reshape(n_channels, *medium.shape), pred.reshape(n_channels, *medium.shape),
                         medium.algorithm)
 

@@ -55,6 +55,7 @@ def _solve_buckets(
     lengths: NDArray[np.float64],
     crossed_start: NDArray[np.int64],
     crossed_steps: NDArray[np.int64],
+    unobstructed: NDArray[np.uint8],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
     delta: float,
@@ -66,7 +67,8 @@ def _solve_buckets(
     """Dial-style bucket queue with width delta <= lightest edge; n_buckets is a power of two.
 
     state: 0 empty voxel, 1 open, 2 settled (changed in place). Edge k exists where the voxels
-    ``crossed_steps[crossed_start[k]:crossed_start[k + 1]]`` from its start are occupied.
+    ``crossed_steps[crossed_start[k]:crossed_start[k + 1]]`` from its start are occupied; from a
+    voxel with ``unobstructed`` 1 every edge exists.
     """
     clear = crossed_steps.shape[0] == 0  # 6, 18, 26: no edge crosses a voxel
     inv_delta = 1.0 / delta
@@ -138,8 +140,9 @@ def _solve_buckets(
                 entry_node, entry_next = _grow_pool(entry_node, entry_next, used)
             d = dist[p]
             kp = kappa[p]
+            check = not clear and unobstructed[p] == 0
             for k in range(steps.shape[0]):
-                if not clear and _blocked(state, p, k, crossed_start, crossed_steps):
+                if check and _blocked(state, p, k, crossed_start, crossed_steps):
                     continue
                 q = p + steps[k]
                 # No state check: empty voxels hold -inf and settled ones their final value, so the
@@ -201,6 +204,7 @@ def _solve_heap(
     lengths: NDArray[np.float64],
     crossed_start: NDArray[np.int64],
     crossed_steps: NDArray[np.int64],
+    unobstructed: NDArray[np.uint8],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
     dist: NDArray[np.float64],
@@ -249,8 +253,9 @@ def _solve_heap(
         if size + steps.shape[0] > keys.shape[0]:
             keys, nodes = _grow_heap(keys, nodes, size)
         kp = kappa[p]
+        check = not clear and unobstructed[p] == 0
         for k in range(steps.shape[0]):
-            if not clear and _blocked(state, p, k, crossed_start, crossed_steps):
+            if check and _blocked(state, p, k, crossed_start, crossed_steps):
                 continue
             q = p + steps[k]
             if state[q] != 1:
@@ -271,6 +276,7 @@ def solve_channels_serial(
     lengths: NDArray[np.float64],
     crossed_start: NDArray[np.int64],
     crossed_steps: NDArray[np.int64],
+    unobstructed: NDArray[np.uint8],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
     deltas: NDArray[np.float64],
@@ -282,8 +288,8 @@ def solve_channels_serial(
     for c in numba.prange(kappa.shape[0]):
         state = occupancy.copy()
         if deltas[c] > 0:
-            _solve_buckets(state, kappa[c], steps, lengths, crossed_start, crossed_steps, seed_index, seed_depth[c],
-                           deltas[c], n_buckets[c], homogeneous, dist[c], pred[c])
+            _solve_buckets(state, kappa[c], steps, lengths, crossed_start, crossed_steps, unobstructed, seed_index,
+                           seed_depth[c], deltas[c], n_buckets[c], homogeneous, dist[c], pred[c])
         else:
-            _solve_heap(state, kappa[c], steps, lengths, crossed_start, crossed_steps, seed_index, seed_depth[c],
-                        dist[c], pred[c])
+            _solve_heap(state, kappa[c], steps, lengths, crossed_start, crossed_steps, unobstructed, seed_index,
+                        seed_depth[c], dist[c], pred[c])

@@ -7,7 +7,7 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 from sss_core.errors import SSSInputError
-from sss_core.graph import edge_clearance, linear_offsets, scipy_graph, segment_voxels, stencil
+from sss_core.graph import edge_clearance, linear_offsets, scipy_graph, segment_voxels, stencil, unobstructed_voxels
 from sss_core.parallel_buckets import EMPTY, MAX_PHASES, slab_owner, solve_slabs
 from sss_core.paths import prepare_medium, shortest_optical_paths, trace_path
 
@@ -263,7 +263,7 @@ def test_slab_solver_is_exact_when_long_edges_jump_over_whole_slabs(neighbourhoo
     phases = solve_slabs(medium.occupied, owner, n_slabs, medium.kappa, medium.steps, medium.lengths,
                          seeds.astype(np.int64), np.ascontiguousarray(depth.T), medium.deltas, medium.n_buckets,
                          medium.uniform_kappa, dist, pred, n_workers=2,
-                         crossed=(medium.crossed_start, medium.crossed_steps))
+                         crossing=medium.crossing)
     assert phases < MAX_PHASES
     field = np.where(occupancy[..., None], kappa[1, 1, 1], 0.0)
     expected = scipy_depth(occupancy, field, h, seeds, depth, neighbourhood)
@@ -351,3 +351,21 @@ def test_a_wider_stencil_never_lengthens_a_path():
     for narrow, wide in ((6, 18), (18, 26), (26, 98), (98, 290)):
         assert np.all(by_stencil[wide][reached] <= by_stencil[narrow][reached] * (1 + 1e-12))
     assert np.any(by_stencil[98][reached] < by_stencil[26][reached] * (1 - 1e-3))  # and some fall noticeably
+
+
+@pytest.mark.parametrize("neighbourhood", [98, 290])
+def test_the_unobstructed_voxels_are_exactly_where_no_edge_can_be_blocked(neighbourhood):
+    # The solvers skip the per-edge check from these voxels, so every edge from them must cross occupied voxels only;
+    # and every voxel left out has some edge that crosses an empty voxel (none is checked needlessly).
+    occupancy = random_problem(13, shape=(16, 15, 14), fill=0.995)[0]
+    flags = unobstructed_voxels(occupancy, neighbourhood).reshape(occupancy.shape)
+    start, crossed = edge_clearance(neighbourhood)
+    padded = np.pad(occupancy, 3)
+    centres = np.argwhere(occupancy) + 3
+    every_crossed_voxel = np.unique(crossed, axis=0)
+    all_clear = np.ones(len(centres), dtype=bool)
+    for cell in every_crossed_voxel:
+        all_clear &= padded[tuple((centres + cell).T)]
+    assert np.array_equal(flags[occupancy].astype(bool), all_clear)
+    assert 0 < flags.sum() < occupancy.sum()
+    assert not flags[~occupancy].any()
