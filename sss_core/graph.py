@@ -54,7 +54,6 @@ from __future__ import annotations
 import functools
 import math
 from fractions import Fraction
-
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -87,7 +86,7 @@ def check_neighbourhood(neighbourhood: object) -> int:
     return int(neighbourhood)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _stencil(neighbourhood: int) -> NDArray[np.int64]:
     reach = _PRIMITIVE_REACH.get(neighbourhood, 1)
     side = 2 * reach + 1
@@ -150,7 +149,7 @@ def segment_voxels(offset: tuple[int, int, int] | NDArray[np.int64]) -> NDArray[
     return np.array(cells, dtype=np.int64).reshape(-1, 3)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _clearance(neighbourhood: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     parts = [segment_voxels(offset) for offset in stencil(neighbourhood)]
     start = np.zeros(len(parts) + 1, dtype=np.int64)
