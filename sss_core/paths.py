@@ -16,7 +16,10 @@ Three exact algorithms are used:
     slabs of all channels solved side by side, exchanging what crosses the
     cuts until nothing changes (see :mod:`sss_core.parallel_buckets`). It
     needs a short ring of buckets, that is a κ contrast within a channel
-    below about 3, as in every homogeneous material.
+    below about 3 with 26 neighbours (1.7 with 98, 1.07 with 290: the ring
+    spans the longest edge over the shortest), as in every homogeneous
+    material. A long edge of the 98 or 290 stencil may reach a slab that is
+    not the next one; the exchange never assumes otherwise.
 ``buckets``
     A bucket queue whose bucket width Δ is just below the lightest edge of the
     graph, h · min κ. Every node whose tentative value lies in the lowest
