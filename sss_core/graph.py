@@ -196,38 +196,6 @@ def linear_offsets(shape: tuple[int, int, int], offsets: NDArray[np.int64]) -> N
     return offsets @ strides
 
 
-def unobstructed_voxels(occupancy: NDArray[np.bool_], neighbourhood: int) -> NDArray[np.uint8]:
-    """Flat C-order 1 where no stencil edge from the voxel can cross an empty voxel; 0 elsewhere.
-
-    That is where the voxel and every voxel some edge from it crosses
-    (:func:`edge_clearance`; within 3×3×3 for 98, 5×5×5 for 290) are occupied: deep in
-    the object the solvers then skip the per-edge check, which only the
-    object's outer layers need. Empty (shape ``(0,)``) for the stencils whose
-    edges cross no voxel.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sss_core.graph import unobstructed_voxels
-    >>> occupancy = np.zeros((7, 7, 7), bool); occupancy[1:6, 1:6, 1:6] = True
-    >>> unobstructed_voxels(occupancy, 98).reshape(7, 7, 7)[:, 3, 3].tolist()
-    [0, 0, 1, 1, 1, 0, 0]
-    >>> unobstructed_voxels(occupancy, 26).shape
-    (0,)
-    """
-    _, crossed = edge_clearance(neighbourhood)
-    if len(crossed) == 0:
-        return np.zeros(0, dtype=np.uint8)
-    from scipy.ndimage import minimum_filter
-
-    half_width = int(np.abs(crossed).max())
-    footprint = np.zeros((2 * half_width + 1,) * 3, dtype=bool)
-    footprint[tuple((crossed + half_width).T)] = True  # the voxels some edge crosses (symmetric: so is the stencil)
-    footprint[(half_width,) * 3] = True
-    solid = np.ascontiguousarray(occupancy, dtype=np.uint8)
-    return np.ascontiguousarray(minimum_filter(solid, footprint=footprint, mode="constant", cval=0)).reshape(-1)
-
-
 def scipy_graph(
     occupancy: NDArray[np.bool_],
     kappa: NDArray[np.float64],

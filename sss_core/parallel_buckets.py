@@ -387,7 +387,7 @@ def solve_slabs(
     ``crossing`` is ``(start, steps, unobstructed)``: the voxels each edge
     crosses as linear steps, in the CSR form of
     :func:`~sss_core.graph.edge_clearance`, and the voxels from which none
-    can be empty (:func:`~sss_core.graph.unobstructed_voxels`), as
+    can be empty (:func:`~sss_core.paths.unobstructed_voxels`), as
     :attr:`~sss_core.paths.Medium.crossing` holds them for the stencils 98
     and 290; by default none (6, 18, 26).
     Raises RuntimeError past :data:`MAX_PHASES` (the caller then solves

@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.graph import edge_clearance, linear_offsets, stencil, unobstructed_voxels
+from sss_core.graph import edge_clearance, linear_offsets, stencil
 from sss_core.parallel_buckets import (
     MAX_RING_BUCKETS,
     best_split_axis,
@@ -117,7 +117,7 @@ class Medium:
     #: edge k needs ``crossed_steps[crossed_start[k]:crossed_start[k + 1]]`` occupied (none for 6, 18 and 26).
     crossed_start: NDArray[np.int64]
     crossed_steps: NDArray[np.int64]
-    #: 1 per voxel where no edge can be blocked (:func:`~sss_core.graph.unobstructed_voxels`); ``(0,)`` if none can.
+    #: 1 per voxel where no edge can be blocked (:func:`~sss_core.paths.unobstructed_voxels`); ``(0,)`` if none can.
     unobstructed: NDArray[np.uint8]
     #: κ per channel of a homogeneous medium; the parallel solver then needs no κ field (``kappa`` is ``(C, 0)``).
     uniform_kappa: NDArray[np.float64] | None = None
@@ -238,6 +238,60 @@ def prepare_medium(
     uniform_kappa = k_min.copy() if homogeneous else None
     return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, used,
                   np.array(crossed_start), crossed_steps, unobstructed_voxels(occupancy, neighbourhood), uniform_kappa)
+
+
+def unobstructed_voxels(occupancy: NDArray[np.bool_], neighbourhood: int) -> NDArray[np.uint8]:
+    """Flat C-order 1 where no stencil edge from the voxel can cross an empty voxel; 0 elsewhere.
+
+    That is an occupied voxel all of whose voxels that some edge from it
+    crosses (:func:`~sss_core.graph.edge_clearance`, within its 3×3×3 cube for
+    98 and 5×5×5 for 290) are occupied too: deep in the object the solvers then
+    skip the per-edge check, which only the object's outer layers need. Empty
+    (shape ``(0,)``) for the stencils whose edges cross no voxel.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.paths import unobstructed_voxels
+    >>> occupancy = np.zeros((7, 7, 7), bool); occupancy[1:6, 1:6, 1:6] = True
+    >>> unobstructed_voxels(occupancy, 98).reshape(7, 7, 7)[:, 3, 3].tolist()
+    [0, 0, 1, 1, 1, 0, 0]
+    >>> unobstructed_voxels(occupancy, 26).shape
+    (0,)
+    """
+    _, crossed = edge_clearance(neighbourhood)
+    if len(crossed) == 0:
+        return np.zeros(0, dtype=np.uint8)
+    occupancy = np.asarray(occupancy, dtype=bool)
+    cells = np.unique(crossed, axis=0)
+    flat = np.ascontiguousarray(occupancy.reshape(-1)).view(np.uint8)
+    out = np.zeros(flat.shape[0], dtype=np.uint8)
+    _mark_unobstructed(flat, occupancy.shape[0], occupancy.shape[1], occupancy.shape[2], int(np.abs(cells).max()),
+                       linear_offsets(occupancy.shape, cells), out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _mark_unobstructed(occupancy: NDArray[np.uint8], nx: int, ny: int, nz: int, reach: int,
+                       steps: NDArray[np.int64], out: NDArray[np.uint8]) -> None:
+    """out[v] = 1 for each occupied v at least ``reach`` from the grid's border whose ``steps`` are all occupied.
+
+    The crossed voxels reach ``reach`` along every axis in both directions,
+    so a voxel nearer the border has one outside the grid and stays 0.
+    """
+    for x in range(reach, nx - reach):
+        for y in range(reach, ny - reach):
+            row = (x * ny + y) * nz
+            for z in range(reach, nz - reach):
+                v = row + z
+                if occupancy[v] == 0:
+                    continue
+                clear = np.uint8(1)
+                for c in range(steps.shape[0]):
+                    if occupancy[v + steps[c]] == 0:
+                        clear = np.uint8(0)
+                        break
+                out[v] = clear
 
 
 #: Output arrays of earlier solves, for reuse once nothing else holds them (fresh pages cost ~10 % of a solve).

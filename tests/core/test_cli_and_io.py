@@ -85,6 +85,28 @@ def test_bench_prints_figures_beside_scipy(tmp_path, capsys):
     assert row["max_rel_diff_vs_scipy"] <= 1e-6
 
 
+def test_bench_times_several_stencils_side_by_side_each_exact_against_scipy(tmp_path, capsys):
+    code = main(["bench", "--models", "sphere", "--resolutions", "12", "--repeats", "1", "--shadow-map", "64",
+                 "--neighbourhoods", "26,98", "--json", str(tmp_path / "bench.json")])
+    assert code == 0
+    rows = json.loads((tmp_path / "bench.json").read_text())["results"]
+    assert [row["neighbourhood"] for row in rows] == [26, 98]
+    assert rows[1]["edges"] > 2 * rows[0]["edges"]  # scipy got the wider graph
+    assert all(row["max_rel_diff_vs_scipy"] <= 1e-9 for row in rows)
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    (["--neighbourhoods", "26,97"], "--neighbourhoods must be comma-separated stencils from 6, 18, 26, 98, 290"),
+    (["--neighbourhoods", "26,"], "'' is not one"),
+    (["--neighbourhoods", "98", "--neighbourhood", "26"], "Give --neighbourhood or --neighbourhoods"),
+    (["--neighbourhoods", "26,98", "--deform", "twist"], "--deform times one stencil"),
+])
+def test_bench_refuses_a_bad_stencil_list_in_one_sentence(options, message, capsys):
+    assert main(["bench", "--models", "sphere", "--resolutions", "12", "--repeats", "1", "--no-scipy", *options]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+
+
 def test_render_with_no_output_writes_the_model_image_here_and_says_so(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     code = main(["render", "--model", "sphere", "--resolution", "12", "--shadow-map", "64", "--width", "48",

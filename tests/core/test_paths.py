@@ -7,9 +7,9 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 from sss_core.errors import SSSInputError
-from sss_core.graph import edge_clearance, linear_offsets, scipy_graph, segment_voxels, stencil, unobstructed_voxels
+from sss_core.graph import edge_clearance, linear_offsets, scipy_graph, segment_voxels, stencil
 from sss_core.parallel_buckets import EMPTY, MAX_PHASES, slab_owner, solve_slabs
-from sss_core.paths import prepare_medium, shortest_optical_paths, trace_path
+from sss_core.paths import prepare_medium, shortest_optical_paths, trace_path, unobstructed_voxels
 
 
 def scipy_depth(occupancy, kappa, h, seeds, depth, neighbourhood):
@@ -362,10 +362,17 @@ def test_the_unobstructed_voxels_are_exactly_where_no_edge_can_be_blocked(neighb
     start, crossed = edge_clearance(neighbourhood)
     padded = np.pad(occupancy, 3)
     centres = np.argwhere(occupancy) + 3
-    every_crossed_voxel = np.unique(crossed, axis=0)
     all_clear = np.ones(len(centres), dtype=bool)
-    for cell in every_crossed_voxel:
+    for cell in np.unique(crossed, axis=0):
         all_clear &= padded[tuple((centres + cell).T)]
     assert np.array_equal(flags[occupancy].astype(bool), all_clear)
     assert 0 < flags.sum() < occupancy.sum()
     assert not flags[~occupancy].any()
+    # Deep inside a solid block, every voxel is flagged.
+    block = np.zeros((12, 12, 12), dtype=bool)
+    block[1:-1, 1:-1, 1:-1] = True
+    reach = int(np.abs(crossed).max())
+    inner = unobstructed_voxels(block, neighbourhood).reshape(block.shape).astype(bool)
+    expected = np.zeros_like(block)
+    expected[1 + reach:-1 - reach, 1 + reach:-1 - reach, 1 + reach:-1 - reach] = True
+    assert np.array_equal(inner, expected)
