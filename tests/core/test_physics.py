@@ -1,10 +1,11 @@
 """Analytic cases: slabs and a sphere.
 
-Metrication of the stencils: a path along a grid axis is exact in all three
-neighbourhoods (its edges have |o| = 1), so a slab lit face-on gives exactly
+Metrication of the stencils: a path along a grid axis is exact in every
+neighbourhood (its edges have |o| = 1), so a slab lit face-on gives exactly
 κ × (distance between the lit and the far layer of voxel centres), that is
 κ (T − h) for a slab T thick with voxels of size h. Oblique paths are longer
-than the straight line by at most 8.2 % (26), 8.8 % (18) or 73 % (6).
+than the straight line by at most 73.2 % (6), 22.5 % (18), 12.8 % (26),
+4.94 % (98) or 2.48 % (290): see tests/core/test_metrication.py.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def test_slab_seeds_are_the_lit_face_at_full_irradiance(slab_result):
     np.testing.assert_allclose(seeds.factor, 1.0, rtol=1e-6)
 
 
-@pytest.mark.parametrize("neighbourhood", [6, 18, 26])
+@pytest.mark.parametrize("neighbourhood", [6, 18, 26, 98, 290])
 def test_slab_far_face_depth_is_kappa_times_thickness(slab_result, neighbourhood):
     grid, seeds = slab_result.grid, slab_result.seeds
     paths = shortest_optical_paths(grid.occupancy, slab_result.kappa, grid.voxel_size, seeds.voxel_index,
