@@ -96,14 +96,24 @@ def initialise_occupied(occupied: NDArray[np.int64], dist: NDArray[np.float64], 
         state[i] = 0
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _crosses_empty(owner: NDArray[np.uint8], p: np.int64, k: int, crossed_start: NDArray[np.int64],
+                   crossed_steps: NDArray[np.int64]) -> bool:
+    """Whether edge k from p crosses an empty voxel (one of no slab)."""
+    for j in range(crossed_start[k], crossed_start[k + 1]):
+        if owner[p + crossed_steps[j]] == EMPTY:
+            return True
+    return False
+
+
 @numba.njit(cache=True, nogil=True)
 def _settle_bucket(
     ring: NDArray[np.int32], base: int, waiting: int, me: int, owner: NDArray[np.uint8], current: np.int64,
     inv_delta: float, mask: np.int64, queued: np.uint8, settled: np.uint8, dist: NDArray[np.float64],
     pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64],
     weights: NDArray[np.float64], lengths: NDArray[np.float64], crossed_start: NDArray[np.int64],
-    crossed_steps: NDArray[np.int64], unobstructed: NDArray[np.uint8], homogeneous: bool, count: NDArray[np.int64],
-    cap: int, msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64], n_msg: int,
+    crossed_steps: NDArray[np.int64] | None, unobstructed: NDArray[np.uint8], homogeneous: bool,
+    count: NDArray[np.int64], cap: int, msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64], n_msg: int,
 ) -> tuple[int, int]:
     """Settle the ``waiting`` entries of one bucket and relax their edges; returns (entries queued, messages written).
 
@@ -112,7 +122,6 @@ def _settle_bucket(
     """
     added = 0
     nsteps = steps.shape[0]
-    clear = crossed_steps.shape[0] == 0  # 6, 18, 26: no edge crosses a voxel
     for e in range(waiting):
         p = np.int64(ring[base + e])
         if state[p] == settled:
@@ -120,17 +129,15 @@ def _settle_bucket(
         state[p] = settled
         d = dist[p]
         kp = 0.0 if homogeneous else kappa[p]
-        check = not clear and unobstructed[p] == 0  # deep inside, every edge exists
+        # A long edge exists only over occupied voxels (any slab's), checked before its far end is read, which
+        # then lies inside the padded grid; deep inside every edge exists. With 6, 18 or 26 neighbours
+        # crossed_steps is None and numba compiles the check away (a test left in the loop cost a tenth of the solve).
+        check = False
+        if crossed_steps is not None:
+            check = unobstructed[p] == 0
         for k in range(nsteps):
-            if check:
-                # A long edge exists only over occupied voxels (any slab's); checked before its far end is read,
-                # which then lies inside the padded grid.
-                blocked = False
-                for j in range(crossed_start[k], crossed_start[k + 1]):
-                    if owner[p + crossed_steps[j]] == EMPTY:
-                        blocked = True
-                        break
-                if blocked:
+            if crossed_steps is not None:
+                if check and _crosses_empty(owner, p, k, crossed_start, crossed_steps):
                     continue
             q = p + steps[k]
             if homogeneous:
@@ -174,7 +181,7 @@ def _settle_bucket(
 def solve_slab(
     me: int, owner: NDArray[np.uint8], phase: int, dist: NDArray[np.float64], pred: NDArray[np.int32],
     state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64], lengths: NDArray[np.float64],
-    weights: NDArray[np.float64], crossed_start: NDArray[np.int64], crossed_steps: NDArray[np.int64],
+    weights: NDArray[np.float64], crossed_start: NDArray[np.int64], crossed_steps: NDArray[np.int64] | None,
     unobstructed: NDArray[np.uint8], homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int, ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
 ) -> tuple[int, NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     """One phase of one slab: settle everything its seeds improve, and write the messages to other slabs.
@@ -396,6 +403,8 @@ def solve_slabs(
     if crossing is None:
         crossing = (np.zeros(len(steps) + 1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, np.uint8))
     crossed_start, crossed_steps, unobstructed = crossing
+    # None for the stencils whose edges cross no voxel: the kernels are then compiled without the check.
+    crossed_steps_or_none = crossed_steps if len(crossed_steps) else None
     n_channels = kappa.shape[0]
     homogeneous = uniform_kappa is not None
     weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]
@@ -435,7 +444,7 @@ def solve_slabs(
             raise RuntimeError("the slab solver did not settle within its phase limit")
         keys = list(seeds)
         tasks = [(s, owner, phase, dist[c], pred[c], state[c], kappa[c], steps, lengths, weights[c], crossed_start,
-                  crossed_steps, unobstructed, homogeneous,
+                  crossed_steps_or_none, unobstructed, homogeneous,
                   seeds[(c, s)][0], seeds[(c, s)][1], float(deltas[c]), int(n_buckets[c])) for c, s in keys]
         results = run_all(_solve_slab_with_scratch, tasks)
         seeds = {}

@@ -381,9 +381,11 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
     else:
         dist = np.full((n_channels, size), np.inf)
         pred = np.full((n_channels, size), -1, dtype=np.int32)
-        solve_channels_serial(medium.occupancy, medium.kappa, medium.steps, medium.lengths, *medium.crossing,
-                              seed_index, depth_by_seed, medium.deltas, medium.n_buckets, medium.homogeneous, dist,
-                              pred)
+        crossed_start, crossed_steps, unobstructed = medium.crossing
+        # None where no edge crosses a voxel (6, 18, 26): the kernels are then compiled without the check.
+        solve_channels_serial(medium.occupancy, medium.kappa, medium.steps, medium.lengths, crossed_start,
+                              crossed_steps if len(crossed_steps) else None, unobstructed, seed_index, depth_by_seed,
+                              medium.deltas, medium.n_buckets, medium.homogeneous, dist, pred)
     return OpticalPaths(dist.reshape(n_channels, *medium.shape), pred.reshape(n_channels, *medium.shape),
                         medium.algorithm)
 

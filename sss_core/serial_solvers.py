@@ -54,7 +54,7 @@ def _solve_buckets(
     steps: NDArray[np.int64],
     lengths: NDArray[np.float64],
     crossed_start: NDArray[np.int64],
-    crossed_steps: NDArray[np.int64],
+    crossed_steps: NDArray[np.int64] | None,
     unobstructed: NDArray[np.uint8],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
@@ -68,9 +68,9 @@ def _solve_buckets(
 
     state: 0 empty voxel, 1 open, 2 settled (changed in place). Edge k exists where the voxels
     ``crossed_steps[crossed_start[k]:crossed_start[k + 1]]`` from its start are occupied; from a
-    voxel with ``unobstructed`` 1 every edge exists.
+    voxel with ``unobstructed`` 1 every edge exists. With 6, 18 or 26 neighbours ``crossed_steps``
+    is None and numba compiles the check away (a test left in the loop costs a tenth of the solve).
     """
-    clear = crossed_steps.shape[0] == 0  # 6, 18, 26: no edge crosses a voxel
     inv_delta = 1.0 / delta
     mask = n_buckets - 1
     for i in range(state.shape[0]):
@@ -140,10 +140,13 @@ def _solve_buckets(
                 entry_node, entry_next = _grow_pool(entry_node, entry_next, used)
             d = dist[p]
             kp = kappa[p]
-            check = not clear and unobstructed[p] == 0
+            check = False
+            if crossed_steps is not None:
+                check = unobstructed[p] == 0
             for k in range(steps.shape[0]):
-                if check and _blocked(state, p, k, crossed_start, crossed_steps):
-                    continue
+                if crossed_steps is not None:
+                    if check and _blocked(state, p, k, crossed_start, crossed_steps):
+                        continue
                 q = p + steps[k]
                 # No state check: empty voxels hold -inf and settled ones their final value, so the
                 # comparison below rejects both; one load fewer per edge is about a fifth of the solve.
@@ -203,15 +206,14 @@ def _solve_heap(
     steps: NDArray[np.int64],
     lengths: NDArray[np.float64],
     crossed_start: NDArray[np.int64],
-    crossed_steps: NDArray[np.int64],
+    crossed_steps: NDArray[np.int64] | None,
     unobstructed: NDArray[np.uint8],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
     dist: NDArray[np.float64],
     pred: NDArray[np.int32],
 ) -> None:
-    """Dijkstra with a binary heap and lazy deletion (any κ >= 0)."""
-    clear = crossed_steps.shape[0] == 0
+    """Dijkstra with a binary heap and lazy deletion (any κ >= 0); ``crossed_steps`` as in ``_solve_buckets``."""
     keys = np.empty(max(1024, seed_index.shape[0] + state.shape[0] // 8))
     nodes = np.empty(keys.shape[0], dtype=np.int64)
     size = np.int64(0)
@@ -253,10 +255,13 @@ def _solve_heap(
         if size + steps.shape[0] > keys.shape[0]:
             keys, nodes = _grow_heap(keys, nodes, size)
         kp = kappa[p]
-        check = not clear and unobstructed[p] == 0
+        check = False
+        if crossed_steps is not None:
+            check = unobstructed[p] == 0
         for k in range(steps.shape[0]):
-            if check and _blocked(state, p, k, crossed_start, crossed_steps):
-                continue
+            if crossed_steps is not None:
+                if check and _blocked(state, p, k, crossed_start, crossed_steps):
+                    continue
             q = p + steps[k]
             if state[q] != 1:
                 continue
@@ -275,7 +280,7 @@ def solve_channels_serial(
     steps: NDArray[np.int64],
     lengths: NDArray[np.float64],
     crossed_start: NDArray[np.int64],
-    crossed_steps: NDArray[np.int64],
+    crossed_steps: NDArray[np.int64] | None,
     unobstructed: NDArray[np.uint8],
     seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64],
