@@ -418,7 +418,7 @@ def shortest_optical_paths(
         The stencil (:mod:`sss_core.graph`): 98 and 290 join voxels up to two
         or three apart along every primitive direction, cutting the worst
         overestimate of a straight optical length from 12.8 % (26) to 4.9 %
-        and 2.5 %, for about 4× and 12× the edges.
+        and 2.5 %, for about 3.7× and 10× the edges.
     algorithm : {"auto", "parallel", "buckets", "heap"}, default: "auto"
         "auto" takes the first that applies of parallel, buckets and heap.
 

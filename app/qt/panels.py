@@ -86,7 +86,7 @@ class ScenePanel(QtWidgets.QWidget):
         self.neighbourhood.addItems([str(n) for n in NEIGHBOURHOODS])
         self.neighbourhood.setToolTip(
             "The solver's stencil. A straight path is up to 12.8 % too long with 26 neighbours, 4.9 % with 98 and "
-            "2.5 % with 290 (about 4 and 12 times the edges)."
+            "2.5 % with 290 (about 4 and 10 times the edges, 2-4 and 9-13 times the solve)."
         )
         self.spreading = QtWidgets.QCheckBox("Diffusion level and spreading")
         self.spreading.setToolTip(
