@@ -424,10 +424,12 @@ def build_parser() -> argparse.ArgumentParser:
         add_scene_arguments(compare)
         add_camera_arguments(compare)
         add_compare_arguments(compare)
-        # Each method's image is small by default: a path-traced reference costs its pixel count times --spp.
+        # --width, --height and --resolution are None when not given: one comparison fills in a small image
+        # (a path-traced reference costs its pixel count times --spp), a --suite keeps its own sizes.
         # The command gets this module's readers of the scene and camera options, so it never imports sss_core.cli.
         compare.set_defaults(run=functools.partial(run_compare, settings_from_args=settings_from_args,
-                                                   camera_from_args=camera_from_args), width=160, height=120)
+                                                   camera_from_args=camera_from_args), width=None, height=None,
+                             resolution=None)
     return parser
 
 

@@ -23,6 +23,12 @@ and then reports
     The RMS difference of log₂ luminance after the best constant shift (in
     stops; 1 means typically off by a factor of two).
 
+and, for each estimate on its own (the reference's too), ``contrast_stops``:
+log₂ of the 95th over the 5th percentile of its luminance on the samples
+(:func:`contrast_stops`), the dynamic range a viewer sees; it does not depend
+on scale, so a method that flattens the picture shows fewer stops than the
+reference.
+
 Values below ``floor`` times the reference's largest luminance are raised to
 it before taking logs, so unlit black regions count as "very dark" rather
 than as minus infinity.
@@ -148,3 +154,92 @@ def comparison_metrics(
         "log_rmse_stops": log_rmse,
         "samples": float(np.count_nonzero(w > 0)),
     }
+
+
+def weighted_quantile(values: NDArray[np.floating], quantile: float,
+                      weights: NDArray[np.floating] | None = None) -> float:
+    """The ``quantile`` (0-1) of ``values`` with ``weights`` (equal by default), by the inverted weighted CDF.
+
+    A sample's weight is its share of the total; the quantile is the smallest
+    value whose cumulative share reaches ``quantile`` (with equal weights, the
+    ``inverted_cdf`` method of :func:`numpy.quantile`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.metrics import weighted_quantile
+    >>> weighted_quantile(np.array([1.0, 2.0, 3.0, 4.0]), 0.5)
+    2.0
+    >>> weighted_quantile(np.array([1.0, 2.0, 3.0, 4.0]), 0.5, np.array([0.0, 0.0, 1.0, 1.0]))
+    3.0
+    """
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    w = np.ones(len(v)) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
+    if len(w) != len(v) or np.any(w < 0) or not np.all(np.isfinite(w)):
+        raise SSSInputError(f"The weights must be {len(v)} finite non-negative numbers, one per sample.")
+    if not 0.0 <= quantile <= 1.0:
+        raise SSSInputError(f"A quantile is a fraction from 0 to 1; got {quantile}.")
+    keep = np.isfinite(v) & (w > 0)
+    v, w = v[keep], w[keep]
+    if len(v) == 0:
+        raise SSSInputError("There is nothing to take a quantile of: no finite sample has a positive weight.")
+    order = np.argsort(v, kind="stable")
+    cumulative = np.cumsum(w[order])
+    index = int(np.searchsorted(cumulative, quantile * cumulative[-1], side="left"))
+    return float(v[order][min(index, len(v) - 1)])
+
+
+#: The percentiles :func:`contrast_stops` spans.
+CONTRAST_LOW, CONTRAST_HIGH = 0.05, 0.95
+
+
+def contrast_stops(
+    radiance: NDArray[np.floating],
+    *,
+    weights: NDArray[np.floating] | None = None,
+    floor: float = 1e-4,
+) -> float:
+    """Contrast in stops: log₂ of the 95th over the 5th percentile of luminance over the samples.
+
+    The dynamic range a viewer sees on the object, robust to a few hot or
+    black pixels. It does not depend on the estimate's scale, so the method's
+    and the reference's contrasts compare directly: a method that flattens
+    the picture has fewer stops than the reference. Luminance below ``floor``
+    × the largest is raised to it (as in :func:`comparison_metrics`), so an
+    unlit region counts as very dark rather than as infinitely many stops;
+    an all-black estimate has no contrast (0).
+
+    Parameters
+    ----------
+    radiance : numpy.ndarray
+        ``(samples, 3)`` linear RGB (or ``(samples,)``, ``(samples, 1)`` grey) on the
+        object: image pixels on its mask, or mesh vertices.
+    weights : numpy.ndarray, optional
+        ``(samples,)`` non-negative weights (vertex areas); pixels weigh the same.
+    floor : float, default: 1e-4
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.metrics import contrast_stops
+    >>> grey = np.geomspace(1.0, 1024.0, 101)  # 10 stops from end to end
+    >>> round(contrast_stops(grey), 6)  # the 5th to the 95th sample: 9 stops
+    9.0
+    """
+    if not np.isfinite(floor) or floor <= 0:
+        raise SSSInputError(f"The log floor must be a positive fraction; got {floor}.")
+    values = np.asarray(radiance, dtype=np.float64)
+    values = values[:, None] if values.ndim == 1 else values
+    if values.ndim != 2 or values.shape[1] not in (1, 3):
+        raise SSSInputError(f"Contrast is taken over (samples, 3) RGB or (samples,) grey values; got shape {values.shape}.")
+    lum = luminance(values)
+    finite = np.isfinite(lum)
+    if not finite.any():
+        raise SSSInputError("There is nothing to take a contrast of: the estimate has no finite samples.")
+    brightest = float(lum[finite].max())
+    if brightest <= 0:
+        return 0.0
+    lum = np.maximum(lum, floor * brightest)
+    low = weighted_quantile(lum, CONTRAST_LOW, weights)
+    high = weighted_quantile(lum, CONTRAST_HIGH, weights)
+    return float(np.log2(high / low))

@@ -30,6 +30,10 @@ if TYPE_CHECKING:
     from sss_core.pipeline import SceneSettings
 
 
+#: The image of one comparison, pixels: small, since a path-traced reference costs its pixel count times --spp.
+COMPARE_WIDTH, COMPARE_HEIGHT = 160, 120
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM during ``sss compare``, raised like Ctrl-C so that every clean-up (a child process, a temporary file) runs."""
 
@@ -76,6 +80,12 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--spp", type=int, default=None,
                        help="samples per pixel of the path-traced reference (its image is --width x --height)")
     group.add_argument("--list-methods", action="store_true", help="print the available methods and their options")
+    group.add_argument("--suite", default=None, metavar="NAME",
+                       help="run a fixed list of scenes against path-traced and write one table and the panels "
+                            "into the --out FOLDER (standard, or quick for CI); --resolution, --spp, --width, "
+                            "--height and --method override the suite's; finished scenes are not recomputed")
+    # The suite has its own scenes: a scene option given with it is refused, which needs the options' defaults.
+    parser.set_defaults(compare_parser=parser)
     if "--out" not in parser._option_string_actions:
         group.add_argument("--out", help="PNG panel: each method on the surface and the difference maps, "
                            "each tile --width x --height pixels")
@@ -83,7 +93,7 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
         group.add_argument("--json", help="metrics, timings and settings as JSON (.json)")
 
 
-class _ProgressPrinter:
+class ProgressPrinter:
     """Progress on stderr, one line per new message."""
 
     def __init__(self) -> None:
@@ -113,7 +123,7 @@ def describe_methods() -> str:
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
+def sigterm_as_interrupt() -> Iterator[None]:
     """While the block runs, SIGTERM raises :class:`Terminated` (only the main thread may set signal handlers)."""
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -145,6 +155,16 @@ def run_compare(
     if getattr(args, "list_methods", False):
         print(describe_methods())
         return 0
+    if getattr(args, "suite", None) is not None:
+        from sss_core.compare.suite_command import run_suite_command
+
+        return run_suite_command(args)
+    # None means "not given" (the suite has sizes of its own); one comparison gets these.
+    from sss_core.defaults import RESOLUTION
+
+    for dest, value in (("width", COMPARE_WIDTH), ("height", COMPARE_HEIGHT), ("resolution", RESOLUTION)):
+        if getattr(args, dest, None) is None:
+            setattr(args, dest, value)
     requested = [name.strip() for item in (args.method or [DEFAULT_METHOD]) for name in item.split(",") if name.strip()]
     # The method under test is the project's own, with the radiance model the scene options chose.
     under_test = "dijkstra-spreading" if getattr(args, "radiance_model", "paper") == "spreading" else UNDER_TEST
@@ -168,10 +188,10 @@ def run_compare(
         if name not in methods and name != args.reference:
             raise SSSInputError(f"--method-option names '{name}', which is not being compared; add it with --method.")
         method_options(get_method(name), options[name])
-    with _sigterm_as_interrupt():
+    with sigterm_as_interrupt():
         start_all = time.perf_counter()
         settings = settings_from_args(args)
-        progress = _ProgressPrinter()
+        progress = ProgressPrinter()
         progress(0.0, "scene: voxel graph and shortest paths")
         start = time.perf_counter()
         scene = Pipeline().update(settings)

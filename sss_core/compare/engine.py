@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from sss_core.compare.result import Comparison, MethodResult, Space
 from sss_core.errors import Cancelled, SSSInputError
-from sss_core.metrics import best_scale, comparison_metrics, luminance, vertex_area_weights
+from sss_core.metrics import best_scale, comparison_metrics, contrast_stops, luminance, vertex_area_weights
 from sss_core.plugins import (
     ComparisonMethod,
     MethodEstimate,
@@ -249,7 +249,9 @@ def compare(
     weights = vertex_area_weights(scene.mesh)
     if space == "image":
         ref_image = np.asarray(ref_estimate.image, dtype=np.float64)
-        others = {name: estimate for name, (_, estimate, _) in estimates.items() if name != reference}
+        # The mask is the object's in the camera; with the reference alone, its own vertices give it.
+        others = {name: estimate for name, (_, estimate, _) in estimates.items() if name != reference} or {
+            reference: ref_estimate}
         images, mask = method_images(scene.mesh, others, camera, ref_image.shape[1], ref_image.shape[0])
         if len(estimates) > 1:
             _check_reference(reference, ref_image[mask])
@@ -257,17 +259,30 @@ def compare(
         _check_reference(reference, np.asarray(ref_estimate.vertex_radiance, dtype=np.float64)[weights > 0])
     for name, (label, estimate, wall) in estimates.items():
         metrics: dict[str, float] | None = None
+        # In image space the reference's per-vertex values are only its visible pixels (a path
+        # tracer sees no hidden vertex), so only the image on the object's mask is compared.
+        if space == "image":
+            samples = ref_image[mask] if name == reference else images[name][mask]
+            sample_weights = None
+        else:
+            samples, sample_weights = np.asarray(estimate.vertex_radiance, dtype=np.float64), weights
         if name != reference:
-            # In image space the reference's per-vertex values are only its visible pixels (a path
-            # tracer sees no hidden vertex), so only the image on the object's mask is compared.
             if space == "image":
-                metrics = comparison_metrics(images[name][mask], ref_image[mask])
+                metrics = comparison_metrics(samples, ref_image[mask])
             else:
-                metrics = comparison_metrics(estimate.vertex_radiance, ref_estimate.vertex_radiance, weights=weights)
-        results[name] = MethodResult(name, label, estimate, wall, metrics)
+                metrics = comparison_metrics(samples, ref_estimate.vertex_radiance, weights=weights)
+        results[name] = MethodResult(name, label, estimate, wall, metrics,
+                                     _contrast_or_nan(samples, sample_weights))
     timings["metrics"] = (time.perf_counter() - start) * 1000.0
     report(1.0, "comparison done")
     return Comparison(scene, reference, space, results, camera, timings, skipped)
+
+
+def _contrast_or_nan(samples: NDArray[np.float64], weights: NDArray[np.float64] | None) -> float:
+    """:func:`sss_core.metrics.contrast_stops`, or NaN where there is nothing to measure (no sample on the mask)."""
+    if len(samples) == 0 or (weights is not None and not np.any(weights > 0)):
+        return float("nan")
+    return contrast_stops(samples, weights=weights)
 
 
 def method_images(mesh: Mesh, estimates: Mapping[str, MethodEstimate], camera: Camera, width: int,

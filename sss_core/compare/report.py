@@ -120,7 +120,7 @@ def write_panel(
 def _summary_text(comparison: Comparison) -> str:
     lines = [f"reference: {comparison.reference} ({comparison.space} space)", ""]
     for name, result in comparison.results.items():
-        lines.append(f"{name}: {result.wall_ms / 1000.0:.2f} s")
+        lines.append(f"{name}: {result.wall_ms / 1000.0:.2f} s, contrast {result.contrast_stops:.1f} stops")
         if result.metrics:
             m = result.metrics
             lines.append(f"  scale {m['scale']:.3g}, rel. RMSE {m['relative_rmse']:.3f}")
@@ -148,13 +148,13 @@ def format_comparison(comparison: Comparison) -> str:
         f"{scene.mesh.name} ({scene.material.description}, {scene.grid.shape[0]}x{scene.grid.shape[1]}x"
         f"{scene.grid.shape[2]} voxels, h = {scene.grid.voxel_size:.3f} mm): reference {comparison.reference}, "
         f"{comparison.space} space",
-        f"  {'method':<16}{'time s':>9}{'scale':>11}{'rel RMSE':>10}{'corr logL':>11}{'log RMSE':>10}",
+        f"  {'method':<16}{'time s':>9}{'contrast':>9}{'scale':>11}{'rel RMSE':>10}{'corr logL':>11}{'log RMSE':>10}",
     ]
     for name, result in comparison.results.items():
         m = result.metrics
         figures = (f"{m['scale']:>11.4g}{m['relative_rmse']:>10.3f}{m['correlation_log_luminance']:>11.3f}"
                    f"{m['log_rmse_stops']:>10.2f}") if m else "  (reference)"
-        lines.append(f"  {name:<16}{result.wall_ms / 1000.0:>9.2f}{figures}")
+        lines.append(f"  {name:<16}{result.wall_ms / 1000.0:>9.2f}{result.contrast_stops:>9.2f}{figures}")
     for name, reason in comparison.skipped.items():
         lines.append(f"  {name:<16} skipped: {reason}")
     if comparison.timings_ms:

@@ -31,6 +31,9 @@ class MethodResult:
         Wall time of its ``estimate`` call (loading the plugin included).
     metrics : dict, optional
         Against the reference (None for the reference itself).
+    contrast_stops : float, default: NaN
+        Its own contrast on the compared samples (:func:`sss_core.metrics.contrast_stops`),
+        the reference's included; NaN where there was nothing to measure.
     """
 
     name: str
@@ -38,6 +41,7 @@ class MethodResult:
     estimate: MethodEstimate
     wall_ms: float
     metrics: dict[str, float] | None = None
+    contrast_stops: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,7 +74,7 @@ class Comparison:
     skipped: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready values: settings, statistics, camera, per-method timings, info and metrics."""
+        """Plain JSON-ready values: settings, statistics, camera, per-method timings, info, metrics and contrast."""
         return plain({
             "scene": self.scene.settings.to_dict(),
             "statistics": self.scene.statistics(),
@@ -80,9 +84,12 @@ class Comparison:
             "methods": {
                 name: {"label": r.label, "wall_ms": r.wall_ms, "timings_ms": r.estimate.timings_ms,
                        "info": r.estimate.info, "metrics": r.metrics,
+                       "contrast_stops": r.contrast_stops,
                        "has_volume": r.estimate.volume_radiance is not None, "has_image": r.estimate.image is not None}
                 for name, r in self.results.items()
             },
+            "reference_contrast_stops": self.results[self.reference].contrast_stops if self.reference in self.results
+            else None,
             "skipped": self.skipped,
             "timings_ms": self.timings_ms,
             "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),

@@ -1,0 +1,551 @@
+"""The accuracy suite: a fixed list of scenes, every available method against the path-traced reference, one table.
+
+``sss compare --suite standard --out FOLDER`` runs :data:`SUITES` ``["standard"]``:
+the bunny, the sphere, the torus and (when its file is present, see
+:func:`sss_core.data.find_large_model`) the armadillo, in marble, skin1 and a
+veined marble, lit from the front (the camera's side) and from behind. Each
+scene is compared (:func:`sss_core.compare.compare`) in the reference's image
+space, and the suite writes
+
+``FOLDER/suite.csv``, ``FOLDER/suite.json``
+    One row per scene and method (:data:`TABLE_COLUMNS`): rRMSE, correlation of
+    log luminance and best scale against the reference, the method's and the
+    reference's contrast in stops, the method's wall time (for ``dijkstra``,
+    the whole pipeline: voxels, shadow map, seeds, shortest paths, shading),
+    and a note where a method is absent or failed. The JSON adds the suite's settings, the machine
+    and which scenes are still to be computed.
+``FOLDER/<scene>.png``, ``FOLDER/<scene>.json``
+    The comparison panel and the comparison's own JSON (with the suite's key
+    and rows under ``"suite"``) for each scene.
+
+Resuming. A scene whose JSON in FOLDER carries the same key (a hash of its
+settings, camera, methods and their options, see :func:`scene_key`) and whose
+panel is there too is read back, not recomputed; change anything and it is
+computed again. Every file is written atomically (:mod:`sss_core.atomic`) and the
+two tables are rewritten after each scene, so an interrupted suite (Ctrl-C)
+leaves a consistent table of the scenes finished so far, and running the same
+command again picks up where it stopped.
+
+Methods. The suite runs whichever of :data:`SUITE_METHODS` are available
+(:func:`sss_core.plugins.available_methods`); an absent one gets a row with a
+note instead of figures, as does one that failed on a scene.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import os
+import platform
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+from sss_core.atomic import write_text
+from sss_core.compare.result import plain
+from sss_core.errors import SSSInputError
+from sss_core.plugins import ProgressCallback, available_methods, no_progress
+
+if TYPE_CHECKING:
+    from sss_core.compare.result import Comparison
+    from sss_core.pipeline import SceneSettings
+
+Lighting = Literal["front", "back"]
+
+#: The methods a suite compares, in table order; the last is the reference.
+SUITE_METHODS: tuple[str, ...] = ("dijkstra", "dijkstra-spreading", "voxel-diffusion", "dipole", "tet-diffusion",
+                                  "path-traced")
+REFERENCE = "path-traced"
+#: The table's columns, in the CSV's order.
+TABLE_COLUMNS: tuple[str, ...] = (
+    "scene", "method", "relative_rmse", "correlation_log_luminance", "best_scale", "contrast_stops",
+    "reference_contrast_stops", "time_s", "note",
+)
+TABLE_CSV, TABLE_JSON = "suite.csv", "suite.json"
+
+
+@dataclass(frozen=True)
+class SuiteScene:
+    """One scene of a suite: a model, a material and where the light comes from.
+
+    Parameters
+    ----------
+    model : str
+        A built-in model or a large scan's name (``armadillo``).
+    material : str
+        A material's text form (``marble``, ``veined:marble+ketchup``).
+    lighting : {"front", "back"}
+        ``back``: the default light, from behind and a little above
+        (:data:`sss_core.defaults.LIGHT_DIRECTION`); ``front``: the opposite
+        azimuth at the same elevation, from the camera's side.
+    """
+
+    model: str
+    material: str
+    lighting: Lighting
+
+    @property
+    def label(self) -> str:
+        """``"bunny, marble, back-lit"``."""
+        return f"{self.model}, {self.material}, {self.lighting}-lit"
+
+    @property
+    def slug(self) -> str:
+        """A file name stem: ``"bunny-marble-back"``.
+
+        Examples
+        --------
+        >>> from sss_core.compare.suite import SuiteScene
+        >>> SuiteScene("torus", "veined:marble+ketchup", "front").slug
+        'torus-veined-marble-ketchup-front'
+        """
+        material = "".join(c if c.isalnum() else "-" for c in self.material).strip("-")
+        return f"{self.model}-{material}-{self.lighting}"
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A fixed list of scenes and the sizes they are computed at.
+
+    Parameters
+    ----------
+    name : str
+    scenes : tuple of SuiteScene
+    resolution : int
+        Voxels along the longest side.
+    width, height : int
+        The reference's image, pixels (the others are compared in it).
+    spp : int
+        The reference's samples per pixel.
+    size_mm : float, default: 50.0
+        The longest bounding-box side of every model.
+    options : dict, optional
+        Options per method (as ``--method-option`` gives them), under those of the command line.
+    """
+
+    name: str
+    scenes: tuple[SuiteScene, ...]
+    resolution: int
+    width: int
+    height: int
+    spp: int
+    size_mm: float = 50.0
+    options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+
+def _cross(models: Sequence[str], materials: Sequence[str], lightings: Sequence[Lighting]) -> tuple[SuiteScene, ...]:
+    return tuple(SuiteScene(m, mat, lit) for m in models for mat in materials for lit in lightings)
+
+
+#: The suites by name. ``standard``: each model in marble front- and back-lit, and in skin1 and a veined
+#: marble back-lit (where translucency shows most); ``quick``: two tiny scenes for CI (seconds).
+SUITES: dict[str, Suite] = {
+    "standard": Suite(
+        "standard",
+        _cross(("bunny", "sphere", "torus", "armadillo"), ("marble",), ("front", "back"))
+        + _cross(("bunny", "sphere", "torus", "armadillo"), ("skin1", "veined:marble+ketchup"), ("back",)),
+        resolution=128, width=160, height=120, spp=128,
+    ),
+    "quick": Suite(
+        "quick",
+        (SuiteScene("sphere", "marble", "back"), SuiteScene("torus", "skin1", "front")),
+        resolution=12, width=24, height=18, spp=4, size_mm=20.0,
+        # fTetWild's default mesh costs seconds even on a tiny scene; a coarse one is enough to see it run.
+        options={"tet-diffusion": {"target_faces": 500, "edge_length_fac": 0.1}},
+    ),
+}
+
+
+def get_suite(name: str) -> Suite:
+    """The suite called ``name``; one sentence naming the known ones otherwise.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import get_suite
+    >>> get_suite("quick").resolution
+    12
+    >>> get_suite("huge")
+    Traceback (most recent call last):
+    ...
+    sss_core.errors.SSSInputError: There is no suite called 'huge'; the suites are quick, standard.
+    """
+    if name not in SUITES:
+        raise SSSInputError(f"There is no suite called '{name}'; the suites are {', '.join(sorted(SUITES))}.")
+    return SUITES[name]
+
+
+def scene_light_direction(lighting: Lighting) -> tuple[float, float, float]:
+    """The direction towards the light of a ``front``- or ``back``-lit suite scene.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import scene_light_direction
+    >>> from sss_core.defaults import LIGHT_DIRECTION
+    >>> scene_light_direction("back") == LIGHT_DIRECTION
+    True
+    """
+    from sss_core import defaults
+
+    if lighting == "back":
+        return defaults.LIGHT_DIRECTION
+    if lighting == "front":
+        return defaults.light_direction(defaults.LIGHT_AZIMUTH_DEG - 180.0, defaults.LIGHT_ELEVATION_DEG)
+    raise SSSInputError(f"A suite scene is lit from the 'front' or the 'back'; got {lighting!r}.")
+
+
+def scene_settings(suite: Suite, scene: SuiteScene) -> SceneSettings:
+    """The :class:`~sss_core.pipeline.SceneSettings` of one suite scene (the defaults for all else).
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import SUITES, scene_settings
+    >>> settings = scene_settings(SUITES["quick"], SUITES["quick"].scenes[0])
+    >>> settings.model, settings.resolution, str(settings.material)
+    ('sphere', 12, 'marble')
+    """
+    from sss_core.light import Light
+    from sss_core.pipeline import SceneSettings
+
+    return SceneSettings(model=scene.model, size_mm=suite.size_mm, resolution=suite.resolution,
+                         material=scene.material, light=Light(direction=scene_light_direction(scene.lighting)))
+
+
+def scene_key(settings: SceneSettings, methods: Sequence[str], options: Mapping[str, Mapping[str, Any]],
+              panel: tuple[int, int]) -> str:
+    """A short hash of everything a suite scene's results depend on.
+
+    The scene's settings, the methods and their options (the reference's image
+    size and samples among them) and the panel's size; the camera is the
+    default framing of the model, which the settings fix. Equal inputs give
+    equal keys in any process.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import SUITES, scene_key, scene_settings
+    >>> settings = scene_settings(SUITES["quick"], SUITES["quick"].scenes[0])
+    >>> key = scene_key(settings, ["dijkstra", "path-traced"], {}, (24, 18))
+    >>> key == scene_key(settings, ["dijkstra", "path-traced"], {}, (24, 18)), len(key)
+    (True, 16)
+    >>> key == scene_key(settings, ["dijkstra", "path-traced"], {"path-traced": {"spp": 8}}, (24, 18))
+    False
+    """
+    from sss_core import defaults
+
+    document = {
+        "settings": settings.to_dict(), "methods": list(methods), "panel": list(panel),
+        "options": {name: dict(values) for name, values in sorted(options.items())},
+        "camera": [defaults.CAMERA_AZIMUTH_DEG, defaults.CAMERA_ELEVATION_DEG, defaults.CAMERA_VIEW_ANGLE_DEG,
+                   defaults.CAMERA_ZOOM],
+    }
+    text = json.dumps(plain(document), sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def check_suite_folder(path: str | os.PathLike[str]) -> Path:
+    """``path`` as the suite's folder, created if missing; one sentence when it is a file or cannot be made.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from sss_core.compare.suite import check_suite_folder
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     check_suite_folder(Path(folder) / "suite").is_dir()
+    True
+    """
+    from sss_core.atomic import describe_os_error
+
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise SSSInputError(f"The suite writes a folder of results, but '{folder}' is a file; give --out a folder.")
+    if not folder.exists():
+        if not folder.parent.is_dir():
+            raise SSSInputError(f"The folder '{folder.parent}' does not exist; create it or choose another --out "
+                                "folder for the suite.")
+        try:
+            folder.mkdir()
+        except OSError as error:
+            raise SSSInputError(f"The suite's folder '{folder}' cannot be made: {describe_os_error(error)}.") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise SSSInputError(f"The suite cannot write in '{folder}'; choose a folder you can write to.")
+    return folder
+
+
+def _number(value: Any) -> float | None:
+    return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else None
+
+
+def comparison_rows(comparison: Comparison, scene: SuiteScene, absent: Sequence[str]) -> list[dict[str, Any]]:
+    """The table's rows of one compared scene: one per method, absent and failed ones with a note."""
+    reference = comparison.results[comparison.reference]
+    rows: list[dict[str, Any]] = []
+    for name in SUITE_METHODS:
+        row: dict[str, Any] = dict.fromkeys(TABLE_COLUMNS)
+        row.update(scene=scene.label, method=name, reference_contrast_stops=_number(reference.contrast_stops), note="")
+        if name in comparison.results:
+            result = comparison.results[name]
+            metrics = result.metrics or {}
+            row.update(relative_rmse=_number(metrics.get("relative_rmse")),
+                       correlation_log_luminance=_number(metrics.get("correlation_log_luminance")),
+                       best_scale=_number(metrics.get("scale")), contrast_stops=_number(result.contrast_stops),
+                       time_s=_number(result.wall_ms / 1000.0))
+            if name == comparison.reference:
+                row["note"] = "reference"
+        elif name in comparison.skipped:
+            row["note"] = f"failed: {' '.join(comparison.skipped[name].split())}"
+        elif name in absent:
+            row["note"] = "not available: no such method is installed"
+        else:
+            continue  # left out on purpose (--method)
+        rows.append(row)
+    return rows
+
+
+def _absent_rows(scene: SuiteScene, note: str) -> list[dict[str, Any]]:
+    row: dict[str, Any] = dict.fromkeys(TABLE_COLUMNS)
+    row.update(scene=scene.label, method="", note=note)
+    return [row]
+
+
+def format_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The table as CSV text, :data:`TABLE_COLUMNS` in order, numbers to 4 significant digits, missing ones empty.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import format_csv
+    >>> print(format_csv([{"scene": "s", "method": "dijkstra", "best_scale": 0.123456}]).splitlines()[1])
+    s,dijkstra,,,0.1235,,,,
+    """
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(TABLE_COLUMNS)
+    for row in rows:
+        writer.writerow(["" if row.get(c) is None else f"{row[c]:.4g}" if isinstance(row[c], float) else row[c]
+                         for c in TABLE_COLUMNS])
+    return buffer.getvalue()
+
+
+def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The table as Markdown, for the terminal and the README.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import format_table
+    >>> print(format_table([{"scene": "s", "method": "dijkstra", "best_scale": 0.5, "note": ""}]).splitlines()[2])
+    | s | dijkstra |  |  | 0.5 |  |  |  |  |
+    """
+    headers = ("scene", "method", "rRMSE", "corr log L", "best scale", "stops", "ref stops", "time s", "note")
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    for row in rows:
+        cells = [str(row.get("scene") or ""), str(row.get("method") or "")]
+        for column, digits in (("relative_rmse", ".3f"), ("correlation_log_luminance", ".3f"), ("best_scale", ".3g"),
+                               ("contrast_stops", ".1f"), ("reference_contrast_stops", ".1f"), ("time_s", ".2f")):
+            value = row.get(column)
+            cells.append("" if value is None else format(value, digits))
+        cells.append(str(row.get("note") or ""))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _read_finished(path: Path, panel: Path, key: str) -> list[dict[str, Any]] | None:
+    """The rows a finished scene left in the folder, or None when it has to be computed (missing, stale, unreadable)."""
+    if not (path.is_file() and panel.is_file()):
+        return None
+    try:
+        document = json.loads(path.read_text())
+        suite_part = document["suite"]
+        if suite_part["key"] != key:
+            return None
+        rows = suite_part["rows"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # a file we did not write, or an older format: compute it again
+    if not isinstance(rows, list) or not all(isinstance(r, dict) and set(TABLE_COLUMNS) <= set(r) for r in rows):
+        return None
+    return rows
+
+
+@dataclass(frozen=True)
+class SuiteRun:
+    """What :func:`run_suite` did.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The table (:data:`TABLE_COLUMNS`).
+    computed, reused : list of str
+        Scene labels computed now and read back from the folder.
+    csv_path, json_path : Path
+    """
+
+    rows: list[dict[str, Any]]
+    computed: list[str]
+    reused: list[str]
+    csv_path: Path
+    json_path: Path
+
+
+def run_suite(
+    suite: Suite,
+    folder: str | os.PathLike[str],
+    *,
+    methods: Sequence[str] | None = None,
+    options: Mapping[str, Mapping[str, Any]] | None = None,
+    exposure: float = 0.0,
+    progress: ProgressCallback | None = None,
+    note: Callable[[str], None] | None = None,
+) -> SuiteRun:
+    """Run every scene of ``suite`` not already in ``folder``, and write the table and the panels there.
+
+    Parameters
+    ----------
+    suite : Suite
+        E.g. ``SUITES["quick"]``; :func:`dataclasses.replace` it for other sizes.
+    folder : path
+        Created if missing (its parent must exist).
+    methods : sequence of str, optional
+        A subset of :data:`SUITE_METHODS` (``dijkstra`` and the reference are
+        always run); default all of them.
+    options : dict, optional
+        Options per method, as for :func:`sss_core.compare.compare`; the
+        reference's ``width``, ``height`` and ``spp`` default to the suite's.
+    exposure : float, default: 0.0
+        Of the panels, stops.
+    progress : callable, optional
+        ``progress(fraction, message)`` over the whole suite.
+    note : callable, optional
+        Called with each note of a scene's mesh (repairs and the like).
+
+    Returns
+    -------
+    SuiteRun
+
+    Examples
+    --------
+    >>> import dataclasses, tempfile
+    >>> from sss_core.compare.suite import SUITES, run_suite
+    >>> one_scene = dataclasses.replace(SUITES["quick"], scenes=SUITES["quick"].scenes[:1])
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     first = run_suite(one_scene, folder, methods=["dijkstra"])
+    ...     again = run_suite(one_scene, folder, methods=["dijkstra"])
+    >>> first.computed, again.computed, again.reused
+    (['sphere, marble, back-lit'], [], ['sphere, marble, back-lit'])
+    >>> [row["method"] for row in again.rows]
+    ['dijkstra', 'path-traced']
+    """
+    from sss_core.camera import default_camera
+    from sss_core.compare.engine import UNDER_TEST, compare
+    from sss_core.compare.report import write_panel
+    from sss_core.data import LARGE_MODELS, find_large_model
+    from sss_core.pipeline import Pipeline
+
+    report = progress or no_progress
+    target = check_suite_folder(folder)
+    chosen = list(SUITE_METHODS if methods is None else methods)
+    unknown = [m for m in chosen if m not in SUITE_METHODS]
+    if unknown:
+        raise SSSInputError(f"The suite compares {', '.join(SUITE_METHODS)}; '{unknown[0]}' is not one of them.")
+    known = set(available_methods())
+    absent = [m for m in SUITE_METHODS if m in chosen and m not in known]
+    if REFERENCE in absent:
+        raise SSSInputError(f"The suite measures every method against '{REFERENCE}', which is not installed; "
+                            "install Mitsuba 3 (pip install mitsuba) to run it.")
+    run_methods = [m for m in SUITE_METHODS if (m in chosen or m in (UNDER_TEST, REFERENCE)) and m in known]
+    method_options = {name: dict(values) for name, values in suite.options.items() if name in run_methods}
+    for name, values in (options or {}).items():
+        method_options.setdefault(name, {}).update(values)
+    traced = method_options.setdefault(REFERENCE, {})
+    traced.setdefault("width", suite.width)
+    traced.setdefault("height", suite.height)
+    traced.setdefault("spp", suite.spp)
+    panel = (int(traced["width"]), int(traced["height"]))
+
+    rows: list[dict[str, Any]] = []
+    computed: list[str] = []
+    reused: list[str] = []
+    pending = [scene.label for scene in suite.scenes]
+    csv_path, json_path = target / TABLE_CSV, target / TABLE_JSON
+    settings_of_suite = {"suite": suite.name, "resolution": suite.resolution, "size_mm": suite.size_mm,
+                         "reference": REFERENCE, "methods": run_methods, "absent_methods": absent,
+                         "options": method_options}
+
+    def write_tables() -> None:
+        write_text(csv_path, format_csv(rows))
+        write_text(json_path, json.dumps(plain({
+            **settings_of_suite, "complete": not pending, "pending": pending, "columns": list(TABLE_COLUMNS),
+            "rows": rows, "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
+                                      "processor": platform.processor() or platform.machine(),
+                                      "python": platform.python_version()},
+        }), indent=2, allow_nan=False))
+
+    for index, scene in enumerate(suite.scenes):
+        low, high = index / len(suite.scenes), (index + 1) / len(suite.scenes)
+        heading = f"scene {index + 1}/{len(suite.scenes)}: {scene.label}"
+        if scene.model in LARGE_MODELS and find_large_model(scene.model) is None:
+            report(low, f"{heading}: skipped, its mesh is not present")
+            rows.extend(_absent_rows(scene, f"skipped: {scene.model}.ply is not in $SSS_DATA_DIR or ../shared/data"))
+            pending.remove(scene.label)
+            write_tables()
+            continue
+        settings = scene_settings(suite, scene)
+        key = scene_key(settings, run_methods, method_options, panel)
+        json_file, panel_file = target / f"{scene.slug}.json", target / f"{scene.slug}.png"
+        finished = _read_finished(json_file, panel_file, key)
+        if finished is not None:
+            report(high, f"{heading}: already in {target}, not recomputed")
+            rows.extend(finished)
+            reused.append(scene.label)
+            pending.remove(scene.label)
+            write_tables()
+            continue
+        report(low, f"{heading}: voxel graph and shortest paths")
+        start = time.perf_counter()
+        result = Pipeline().update(settings)
+        scene_ms = (time.perf_counter() - start) * 1000.0
+        for text in result.mesh.notes:
+            if note is not None:
+                note(f"{scene.label}: {text}")
+
+        def scene_progress(fraction: float, message: str, low: float = low, high: float = high,
+                           heading: str = heading) -> None:
+            report(low + (high - low) * fraction, f"{heading}: {message}")
+
+        comparison = compare(result, run_methods, reference=REFERENCE, camera=default_camera(result.mesh),
+                             options=method_options, progress=scene_progress)
+        comparison.timings_ms["scene"] = scene_ms
+        if UNDER_TEST in comparison.results:  # the pipeline is that method: its time is the pipeline's
+            under_test = comparison.results[UNDER_TEST]
+            comparison.results[UNDER_TEST] = replace(under_test, wall_ms=under_test.wall_ms + scene_ms)
+        write_panel(comparison, panel_file, width=panel[0], height=panel[1], exposure=exposure)
+        scene_rows = comparison_rows(comparison, scene, absent)
+        document = comparison.to_dict()
+        document["suite"] = {"key": key, "suite": suite.name, "scene": scene.label, "rows": scene_rows}
+        # The scene's JSON is written last: a scene interrupted before it is computed again next time.
+        write_text(json_file, json.dumps(plain(document), indent=2, allow_nan=False))
+        rows.extend(scene_rows)
+        computed.append(scene.label)
+        pending.remove(scene.label)
+        write_tables()
+    if not suite.scenes:
+        write_tables()
+    report(1.0, f"suite {suite.name} done: {len(computed)} computed, {len(reused)} read back")
+    return SuiteRun(rows, computed, reused, csv_path, json_path)
+
+
+def resized(suite: Suite, *, resolution: int | None = None, width: int | None = None, height: int | None = None,
+            spp: int | None = None) -> Suite:
+    """``suite`` at other sizes where given (a reduced ``standard`` on a small machine).
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import SUITES, resized
+    >>> resized(SUITES["standard"], resolution=64, spp=32).resolution
+    64
+    """
+    return replace(suite, resolution=suite.resolution if resolution is None else resolution,
+                   width=suite.width if width is None else width, height=suite.height if height is None else height,
+                   spp=suite.spp if spp is None else spp)
