@@ -32,9 +32,15 @@ The parts
     The PNG panel, the JSON report, the terminal table.
 :mod:`sss_core.compare.command`
     ``sss compare``: :func:`add_compare_arguments` and :func:`run_compare`.
+:mod:`sss_core.compare.console`
+    What the commands share: progress on stderr, SIGTERM as Ctrl-C, ``--method-option`` parsing.
+:mod:`sss_core.compare.suite`, :mod:`sss_core.compare.suite_command`
+    The accuracy suite (``sss compare --suite standard|quick --out FOLDER``): fixed scenes against the
+    path-traced reference, one table.
 """
 
-from sss_core.compare.command import add_compare_arguments, parse_method_options, run_compare
+from sss_core.compare.command import add_compare_arguments, run_compare
+from sss_core.compare.console import parse_method_options
 from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, check_estimate, compare, difference_maps
 from sss_core.compare.report import format_comparison, write_comparison_json, write_panel
 from sss_core.compare.result import Comparison, MethodResult, Space

@@ -9,16 +9,13 @@ dependency goes one way only.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import json
-import signal
 import sys
-import threading
 import time
 import warnings
-from collections.abc import Callable, Iterator, Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
+from sss_core.compare.console import ProgressPrinter, parse_method_options, sigterm_as_interrupt
 from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, compare
 from sss_core.compare.report import check_output_path, format_comparison, write_comparison_json, write_panel
 from sss_core.errors import SSSInputError
@@ -32,39 +29,6 @@ if TYPE_CHECKING:
 
 #: The image of one comparison, pixels: small, since a path-traced reference costs its pixel count times --spp.
 COMPARE_WIDTH, COMPARE_HEIGHT = 160, 120
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM during ``sss compare``, raised like Ctrl-C so that every clean-up (a child process, a temporary file) runs."""
-
-
-def parse_method_options(items: Sequence[str] | None) -> dict[str, dict[str, Any]]:
-    """``["tet-diffusion.edge_length_fac=0.02", ...]`` as ``{"tet-diffusion": {"edge_length_fac": 0.02}}``.
-
-    Values are read as JSON where they parse (numbers, true/false, null) and
-    kept as text otherwise; each method's declared options then check them
-    (:func:`sss_core.plugins.validate_options`).
-
-    Examples
-    --------
-    >>> from sss_core.compare import parse_method_options
-    >>> parse_method_options(["tet-diffusion.edge_length_fac=0.02", "tet-diffusion.solver=amg"])
-    {'tet-diffusion': {'edge_length_fac': 0.02, 'solver': 'amg'}}
-    """
-    parsed: dict[str, dict[str, Any]] = {}
-    for item in items or []:
-        key, equals, text = item.partition("=")
-        method, dot, option = key.partition(".")
-        if not equals or not dot or not method or not option:
-            raise SSSInputError(f"'{item}' is not a method option; write METHOD.OPTION=VALUE, e.g. tet-diffusion.eta=1.3.")
-        try:
-            value: Any = json.loads(text)
-        except json.JSONDecodeError:
-            value = text
-        if option in parsed.get(method, {}):
-            raise SSSInputError(f"The option {method}.{option} is given twice; give it once.")
-        parsed.setdefault(method, {})[option] = value
-    return parsed
 
 
 def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
@@ -93,18 +57,6 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
         group.add_argument("--json", help="metrics, timings and settings as JSON (.json)")
 
 
-class ProgressPrinter:
-    """Progress on stderr, one line per new message."""
-
-    def __init__(self) -> None:
-        self._last = ""
-
-    def __call__(self, fraction: float, message: str) -> None:
-        if message != self._last:
-            self._last = message
-            print(f"  [{100.0 * fraction:5.1f}%] {message}", file=sys.stderr, flush=True)
-
-
 def describe_methods() -> str:
     """Every method's name, and for those that declare them, their options (one line each)."""
     lines = []
@@ -120,23 +72,6 @@ def describe_methods() -> str:
         if schema is not None:
             lines.extend(f"    {line}" for line in option_help(schema))
     return "\n".join(lines)
-
-
-@contextlib.contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """While the block runs, SIGTERM raises :class:`Terminated` (only the main thread may set signal handlers)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def terminate(signum: int, frame: Any) -> None:
-        raise Terminated("terminated")
-
-    previous = signal.signal(signal.SIGTERM, terminate)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def run_compare(

@@ -209,10 +209,11 @@ def scene_settings(suite: Suite, scene: SuiteScene) -> SceneSettings:
     ('sphere', 12, 'marble')
     """
     from sss_core.light import Light
+    from sss_core.material import MaterialSpec
     from sss_core.pipeline import SceneSettings
 
     return SceneSettings(model=scene.model, size_mm=suite.size_mm, resolution=suite.resolution,
-                         material=scene.material, light=Light(direction=scene_light_direction(scene.lighting)))
+                         material=MaterialSpec.parse(scene.material), light=Light(direction=scene_light_direction(scene.lighting)))
 
 
 def scene_key(settings: SceneSettings, methods: Sequence[str], options: Mapping[str, Mapping[str, Any]],
@@ -270,7 +271,7 @@ def check_suite_folder(path: str | os.PathLike[str]) -> Path:
         try:
             folder.mkdir()
         except OSError as error:
-            raise SSSInputError(f"The suite's folder '{folder}' cannot be made: {describe_os_error(error)}.") from None
+            raise SSSInputError(describe_os_error(error, folder)) from None
     if not os.access(folder, os.W_OK | os.X_OK):
         raise SSSInputError(f"The suite cannot write in '{folder}'; choose a folder you can write to.")
     return folder

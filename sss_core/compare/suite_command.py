@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sss_core.compare.command import ProgressPrinter, parse_method_options, sigterm_as_interrupt
+from sss_core.compare.console import ProgressPrinter, parse_method_options, sigterm_as_interrupt
 from sss_core.compare.suite import REFERENCE, SUITE_METHODS, format_table, get_suite, resized, run_suite
 from sss_core.errors import SSSInputError
 

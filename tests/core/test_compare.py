@@ -257,3 +257,34 @@ def test_the_report_writes_the_camera_s_own_dict_and_keeps_an_old_file_on_failur
         write_comparison_json(result, target)
     assert target.read_bytes() == old_json and panel.read_bytes() == old_panel
     assert sorted(p.name for p in tmp_path.iterdir()) == ["compare.json", "panel.png"]  # no temporary left
+
+
+def test_every_comparison_reports_the_contrast_of_each_method_and_the_reference(scene: SceneResult,
+                                                                                   tmp_path: Path) -> None:
+    from sss_core.metrics import contrast_stops
+
+    result = compare(scene, ["dijkstra", Scaled("double", 2.0), Scaled("noisy", 1.0, noise=0.5)], reference="double")
+    weights = vertex_area_weights(scene.mesh)
+    expected = contrast_stops(scene.vertex_radiance, weights=weights)
+    assert expected > 0.5  # a lit sphere is not flat
+    # Scale does not change contrast; noise spreads the luminance and adds stops.
+    assert result.results["dijkstra"].contrast_stops == pytest.approx(expected)
+    assert result.results["double"].contrast_stops == pytest.approx(expected)
+    assert result.results["noisy"].contrast_stops > expected + 0.5
+    document = json.loads(write_comparison_json(result, tmp_path / "c.json").read_text())
+    assert document["reference_contrast_stops"] == pytest.approx(expected)
+    assert {name: m["contrast_stops"] for name, m in document["methods"].items()} == pytest.approx(
+        {name: r.contrast_stops for name, r in result.results.items()})
+    assert "contrast" in format_comparison(result)
+
+
+def test_contrast_in_image_space_is_taken_on_the_objects_pixels(scene: SceneResult) -> None:
+    from sss_core.metrics import contrast_stops
+
+    camera = default_camera(scene.mesh)
+    result = compare(scene, ["dijkstra", ImageReference()], reference="image-ref", camera=camera)
+    image, mask = render_linear_image(scene.mesh, 3.0 * scene.vertex_radiance, camera, 64, 48)
+    assert result.results["image-ref"].contrast_stops == pytest.approx(contrast_stops(image[mask]))
+    assert result.results["dijkstra"].contrast_stops == pytest.approx(contrast_stops(image[mask]))
+    alone = compare(scene, [ImageReference()], reference="image-ref", camera=camera)
+    assert alone.results["image-ref"].contrast_stops == pytest.approx(contrast_stops(image[mask]))
