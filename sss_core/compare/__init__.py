@@ -44,13 +44,17 @@ from sss_core.compare.console import parse_method_options
 from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, check_estimate, compare, difference_maps
 from sss_core.compare.report import format_comparison, write_comparison_json, write_panel
 from sss_core.compare.result import Comparison, MethodResult, Space
+from sss_core.compare.suite import SUITES, Suite, SuiteScene, run_suite
 
 __all__ = [
     "DEFAULT_METHOD",
     "UNDER_TEST",
     "Comparison",
     "MethodResult",
+    "SUITES",
     "Space",
+    "Suite",
+    "SuiteScene",
     "add_compare_arguments",
     "check_estimate",
     "compare",
@@ -58,6 +62,7 @@ __all__ = [
     "format_comparison",
     "parse_method_options",
     "run_compare",
+    "run_suite",
     "write_comparison_json",
     "write_panel",
 ]

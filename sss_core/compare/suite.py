@@ -353,6 +353,82 @@ def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+#: The summary's columns: per method, medians over the scenes it ran on.
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "method", "scenes", "median_relative_rmse", "median_correlation_log_luminance", "median_best_scale",
+    "median_contrast_gap_stops", "median_back_lit_contrast_gap_stops", "median_time_s",
+)
+
+
+def summarize_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per method, the medians over the scenes it ran on: the figures the issue's goals are stated in.
+
+    The contrast gap is the method's stops minus the reference's (negative:
+    flatter than the truth); the back-lit one is over the ``back-lit`` scenes.
+    Rows without figures (absent, failed, the reference's) are left out.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import summarize_rows
+    >>> rows = [{"scene": f"s{i}, marble, back-lit", "method": "dipole", "relative_rmse": r, "best_scale": 1.0,
+    ...          "correlation_log_luminance": 0.9, "contrast_stops": 5.0, "reference_contrast_stops": 6.0,
+    ...          "time_s": 1.0} for i, r in enumerate((0.1, 0.3, 0.2))]
+    >>> summary = summarize_rows(rows)[0]
+    >>> summary["scenes"], summary["median_relative_rmse"], summary["median_back_lit_contrast_gap_stops"]
+    (3, 0.2, -1.0)
+    """
+    import numpy as np
+
+    def median(values: list[float]) -> float | None:
+        return float(np.median(values)) if values else None
+
+    summary = []
+    methods = list(dict.fromkeys(str(row.get("method")) for row in rows))
+    for method in methods:
+        measured = [r for r in rows if r.get("method") == method and r.get("relative_rmse") is not None]
+        if not measured:
+            continue
+
+        def column(name: str, among: Sequence[Mapping[str, Any]] = measured) -> list[float]:
+            return [float(r[name]) for r in among if r.get(name) is not None]
+
+        gaps = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in measured
+                if r.get("contrast_stops") is not None and r.get("reference_contrast_stops") is not None]
+        back = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in measured
+                if str(r.get("scene", "")).endswith("back-lit") and r.get("contrast_stops") is not None
+                and r.get("reference_contrast_stops") is not None]
+        summary.append({
+            "method": method, "scenes": len(measured), "median_relative_rmse": median(column("relative_rmse")),
+            "median_correlation_log_luminance": median(column("correlation_log_luminance")),
+            "median_best_scale": median(column("best_scale")), "median_contrast_gap_stops": median(gaps),
+            "median_back_lit_contrast_gap_stops": median(back), "median_time_s": median(column("time_s")),
+        })
+    return summary
+
+
+def format_summary(summary: Sequence[Mapping[str, Any]]) -> str:
+    """The summary as Markdown.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import format_summary
+    >>> print(format_summary([{"method": "dipole", "scenes": 3, "median_relative_rmse": 0.2}]).splitlines()[2])
+    | dipole | 3 | 0.200 |  |  |  |  |  |
+    """
+    headers = ("method", "scenes", "median rRMSE", "median corr log L", "median best scale",
+               "median stops − ref", "back-lit stops − ref", "median time s")
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    for entry in summary:
+        cells = [str(entry.get("method", "")), str(entry.get("scenes", ""))]
+        for column, digits in (("median_relative_rmse", ".3f"), ("median_correlation_log_luminance", ".3f"),
+                               ("median_best_scale", ".3g"), ("median_contrast_gap_stops", "+.1f"),
+                               ("median_back_lit_contrast_gap_stops", "+.1f"), ("median_time_s", ".2f")):
+            value = entry.get(column)
+            cells.append("" if value is None else format(value, digits))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _read_finished(path: Path, panel: Path, key: str) -> list[dict[str, Any]] | None:
     """The rows a finished scene left in the folder, or None when it has to be computed (missing, stale, unreadable)."""
     if not (path.is_file() and panel.is_file()):
@@ -478,7 +554,7 @@ def run_suite(
         write_text(csv_path, format_csv(rows))
         write_text(json_path, json.dumps(plain({
             **settings_of_suite, "complete": not pending, "pending": pending, "columns": list(TABLE_COLUMNS),
-            "rows": rows, "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
+            "rows": rows, "summary": summarize_rows(rows), "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
                                       "processor": platform.processor() or platform.machine(),
                                       "python": platform.python_version()},
         }), indent=2, allow_nan=False))

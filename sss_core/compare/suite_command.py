@@ -13,7 +13,16 @@ import argparse
 import sys
 
 from sss_core.compare.console import ProgressPrinter, parse_method_options, sigterm_as_interrupt
-from sss_core.compare.suite import REFERENCE, SUITE_METHODS, format_table, get_suite, resized, run_suite
+from sss_core.compare.suite import (
+    REFERENCE,
+    SUITE_METHODS,
+    format_summary,
+    format_table,
+    get_suite,
+    resized,
+    run_suite,
+    summarize_rows,
+)
 from sss_core.errors import SSSInputError
 
 #: Options that describe a scene or its camera, which a suite fixes itself.
@@ -81,6 +90,8 @@ def run_suite_command(args: argparse.Namespace) -> int:
     print(f"suite {sized.name}: resolution {sized.resolution}, {sized.width}x{sized.height} pixels, "
           f"{sized.spp} spp, against {REFERENCE}")
     print(format_table(run.rows))
+    print()
+    print(format_summary(summarize_rows(run.rows)))
     print(f"  computed {len(run.computed)} scene(s), read back {len(run.reused)}; wrote {run.csv_path} and "
           f"{run.json_path}")
     return 0

@@ -114,6 +114,16 @@ def test_quick_suite_end_to_end_then_resumed(tmp_path: Path, capsys: pytest.Capt
             assert float(row["best_scale"]) > 0
     table = json.loads((out / "suite.json").read_text())
     assert table["complete"] and table["pending"] == [] and len(table["rows"]) == len(rows)
+    summary = {entry["method"]: entry for entry in table["summary"]}
+    assert set(summary) == {"dijkstra", "dipole"}  # the reference has no figures against itself
+    for method, entry in summary.items():
+        mine = [r for r in rows if r["method"] == method]
+        assert entry["scenes"] == 2
+        assert entry["median_relative_rmse"] == pytest.approx(np.median([float(r["relative_rmse"]) for r in mine]),
+                                                              rel=1e-3)
+        back = next(r for r in mine if r["scene"].endswith("back-lit"))
+        assert entry["median_back_lit_contrast_gap_stops"] == pytest.approx(
+            float(back["contrast_stops"]) - float(back["reference_contrast_stops"]), rel=1e-3, abs=1e-3)
     for scene in TWO_SCENES.scenes:
         assert (out / f"{scene.slug}.png").stat().st_size > 0
         document = json.loads((out / f"{scene.slug}.json").read_text())
@@ -122,6 +132,7 @@ def test_quick_suite_end_to_end_then_resumed(tmp_path: Path, capsys: pytest.Capt
     assert sorted(p.name for p in out.iterdir() if not p.name.endswith((".png", ".json", ".csv"))) == []
     first = capsys.readouterr()
     assert "scene 2/2: torus, skin1, front-lit" in first.err and "| dipole |" in first.out
+    assert "median rRMSE" in first.out
 
     # Again: nothing is recomputed, and the table is the same.
     panel_times = {p.name: p.stat().st_mtime_ns for p in out.glob("*.png")}
