@@ -87,6 +87,31 @@ def check_estimate(estimate: Any, scene: SceneResult) -> MethodEstimate:
     return estimate
 
 
+#: Negative radiance within this fraction of the largest magnitude is rounding (a float32 renderer's), read as 0.
+ROUNDING_NEGATIVE = 1e-6
+
+
+def without_rounding_negatives(values: NDArray[np.floating]) -> NDArray[np.float64]:
+    """``values`` with negatives of rounding size (≤ :data:`ROUNDING_NEGATIVE` × the largest magnitude) set to 0.
+
+    Mitsuba's grid media give a few pixels of -1e-25 on a veined sphere whose
+    brightest pixel is 0.27: float noise, not light, which must not make the
+    reference "negative". Larger negatives are kept, for the check to refuse.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.compare.engine import without_rounding_negatives
+    >>> without_rounding_negatives(np.array([0.27, -1e-25, -0.1])).tolist()
+    [0.27, 0.0, -0.1]
+    """
+    array = np.asarray(values, dtype=np.float64)
+    if array.size == 0:
+        return array
+    tolerance = ROUNDING_NEGATIVE * float(np.max(np.abs(array)))
+    return np.where((array < 0) & (array >= -tolerance), 0.0, array)
+
+
 def _check_reference(name: str, values: NDArray[np.float64]) -> None:
     """Refuse a reference nothing can be measured against: negative, or black on every compared sample."""
     negative = int(np.count_nonzero(values < 0))
@@ -118,6 +143,7 @@ def compare(
     options: Mapping[str, Mapping[str, Any]] | None = None,
     progress: ProgressCallback | None = None,
     should_stop: Callable[[str], bool] | None = None,
+    skip_refusals: bool = False,
 ) -> Comparison:
     """Run comparison methods on a scene and measure them against a reference.
 
@@ -145,6 +171,12 @@ def compare(
         progress reports and after it returns, as the pipeline asks
         ``should_stop(stage)``; True ends the comparison with
         :class:`~sss_core.errors.Cancelled`.
+    skip_refusals : bool, default: False
+        A method other than the reference that refuses the scene in a sentence
+        (:class:`~sss_core.errors.SSSInputError`, e.g. the dipole and a
+        heterogeneous material) is left out with that sentence as its reason,
+        as a failing one is, instead of ending the comparison (the suite, which
+        runs every method on every scene, asks for this).
 
     Returns
     -------
@@ -220,8 +252,13 @@ def compare(
         try:
             estimate = check_estimate(method.estimate(scene, camera=camera, options=method_opts,
                                                       progress=method_progress), scene)
-        except SSSInputError:
-            raise  # bad options or scene: the person can fix it
+        except SSSInputError as refusal:
+            if not skip_refusals or name == reference:
+                raise  # bad options or scene: the person can fix it
+            warnings.warn(f"The comparison method '{name}' refused this scene and is left out: {refusal}",
+                          SSSWarning, stacklevel=2)
+            skipped[name] = f"refused: {refusal}"
+            continue
         except (Exception, SystemExit) as error:  # a plugin's bug (or exit) becomes that method's failure
             if stop(name):
                 raise Cancelled(f"the comparison was stopped during {name}") from None
@@ -247,8 +284,9 @@ def compare(
     space: Space = "image" if ref_estimate.image is not None else "vertex"
     results: dict[str, MethodResult] = {}
     weights = vertex_area_weights(scene.mesh)
+    ref_vertices = without_rounding_negatives(np.asarray(ref_estimate.vertex_radiance, dtype=np.float64))
     if space == "image":
-        ref_image = np.asarray(ref_estimate.image, dtype=np.float64)
+        ref_image = without_rounding_negatives(np.asarray(ref_estimate.image, dtype=np.float64))
         # The mask is the object's in the camera; with the reference alone, its own vertices give it.
         others = {name: estimate for name, (_, estimate, _) in estimates.items() if name != reference} or {
             reference: ref_estimate}
@@ -256,7 +294,7 @@ def compare(
         if len(estimates) > 1:
             _check_reference(reference, ref_image[mask])
     elif len(estimates) > 1:
-        _check_reference(reference, np.asarray(ref_estimate.vertex_radiance, dtype=np.float64)[weights > 0])
+        _check_reference(reference, ref_vertices[weights > 0])
     for name, (label, estimate, wall) in estimates.items():
         metrics: dict[str, float] | None = None
         # In image space the reference's per-vertex values are only its visible pixels (a path
@@ -265,12 +303,13 @@ def compare(
             samples = ref_image[mask] if name == reference else images[name][mask]
             sample_weights = None
         else:
-            samples, sample_weights = np.asarray(estimate.vertex_radiance, dtype=np.float64), weights
+            samples = ref_vertices if name == reference else np.asarray(estimate.vertex_radiance, dtype=np.float64)
+            sample_weights = weights
         if name != reference:
             if space == "image":
                 metrics = comparison_metrics(samples, ref_image[mask])
             else:
-                metrics = comparison_metrics(samples, ref_estimate.vertex_radiance, weights=weights)
+                metrics = comparison_metrics(samples, ref_vertices, weights=weights)
         results[name] = MethodResult(name, label, estimate, wall, metrics,
                                      _contrast_or_nan(samples, sample_weights))
     timings["metrics"] = (time.perf_counter() - start) * 1000.0

@@ -216,6 +216,31 @@ def scene_settings(suite: Suite, scene: SuiteScene) -> SceneSettings:
                          material=MaterialSpec.parse(scene.material), light=Light(direction=scene_light_direction(scene.lighting)))
 
 
+def scene_options(settings: SceneSettings, options: Mapping[str, Mapping[str, Any]],
+                  methods: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """The method options for one scene: ``options``, and the dipole on a heterogeneous material's mean coefficients.
+
+    The dipole models a homogeneous medium and refuses a veined or layered one
+    unless told ``heterogeneous="mean"``; a suite wants its figure all the same
+    (with a note in the table), unless the command line said otherwise.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite import SUITES, SuiteScene, scene_options, scene_settings
+    >>> veined = scene_settings(SUITES["quick"], SuiteScene("sphere", "veined:marble+ketchup", "back"))
+    >>> scene_options(veined, {"path-traced": {"spp": 4}}, ["dipole", "path-traced"])["dipole"]
+    {'heterogeneous': 'mean'}
+    >>> "dipole" in scene_options(veined, {}, ["dijkstra", "path-traced"])
+    False
+    """
+    from sss_core.material import HETEROGENEOUS_KINDS
+
+    chosen = {name: dict(values) for name, values in options.items()}
+    if settings.material.kind in HETEROGENEOUS_KINDS and "dipole" in methods:
+        chosen.setdefault("dipole", {}).setdefault("heterogeneous", "mean")
+    return chosen
+
+
 def scene_key(settings: SceneSettings, methods: Sequence[str], options: Mapping[str, Mapping[str, Any]],
               panel: tuple[int, int]) -> str:
     """A short hash of everything a suite scene's results depend on.
@@ -298,7 +323,8 @@ def comparison_rows(comparison: Comparison, scene: SuiteScene, absent: Sequence[
             if name == comparison.reference:
                 row["note"] = "reference"
         elif name in comparison.skipped:
-            row["note"] = f"failed: {' '.join(comparison.skipped[name].split())}"
+            reason = " ".join(comparison.skipped[name].split())
+            row["note"] = reason if reason.startswith("refused: ") else f"failed: {reason}"
         elif name in absent:
             row["note"] = "not available: no such method is installed"
         else:
@@ -569,7 +595,8 @@ def run_suite(
             write_tables()
             continue
         settings = scene_settings(suite, scene)
-        key = scene_key(settings, run_methods, method_options, panel)
+        options_here = scene_options(settings, method_options, run_methods)
+        key = scene_key(settings, run_methods, options_here, panel)
         json_file, panel_file = target / f"{scene.slug}.json", target / f"{scene.slug}.png"
         finished = _read_finished(json_file, panel_file, key)
         if finished is not None:
@@ -592,13 +619,16 @@ def run_suite(
             report(low + (high - low) * fraction, f"{heading}: {message}")
 
         comparison = compare(result, run_methods, reference=REFERENCE, camera=default_camera(result.mesh),
-                             options=method_options, progress=scene_progress)
+                             options=options_here, progress=scene_progress, skip_refusals=True)
         comparison.timings_ms["scene"] = scene_ms
         if UNDER_TEST in comparison.results:  # the pipeline is that method: its time is the pipeline's
             under_test = comparison.results[UNDER_TEST]
             comparison.results[UNDER_TEST] = replace(under_test, wall_ms=under_test.wall_ms + scene_ms)
         write_panel(comparison, panel_file, width=panel[0], height=panel[1], exposure=exposure)
         scene_rows = comparison_rows(comparison, scene, absent)
+        for row in scene_rows:
+            if row["method"] == "dipole" and options_here.get("dipole", {}).get("heterogeneous") == "mean":
+                row["note"] = row["note"] or "mean coefficients (the dipole is homogeneous)"
         document = comparison.to_dict()
         document["suite"] = {"key": key, "suite": suite.name, "scene": scene.label, "rows": scene_rows}
         # The scene's JSON is written last: a scene interrupted before it is computed again next time.

@@ -288,3 +288,19 @@ def test_contrast_in_image_space_is_taken_on_the_objects_pixels(scene: SceneResu
     assert result.results["dijkstra"].contrast_stops == pytest.approx(contrast_stops(image[mask]))
     alone = compare(scene, [ImageReference()], reference="image-ref", camera=camera)
     assert alone.results["image-ref"].contrast_stops == pytest.approx(contrast_stops(image[mask]))
+
+
+class RoundingNegative(Scaled):
+    """The scene's radiance with one vertex at -1e-25, as Mitsuba's grid media give: rounding, not light."""
+
+    def estimate(self, scene: SceneResult, **kwargs: Any) -> MethodEstimate:
+        values = np.array(scene.vertex_radiance, dtype=np.float64)
+        values[int(np.argmax(vertex_area_weights(scene.mesh)))] = -1e-25
+        return MethodEstimate(vertex_radiance=values)
+
+
+def test_a_reference_negative_by_rounding_only_is_measured(scene: SceneResult) -> None:
+    result = compare(scene, ["dijkstra", RoundingNegative("rounded", 1.0)], reference="rounded")
+    assert result.results["dijkstra"].metrics is not None
+    assert result.results["dijkstra"].metrics["relative_rmse"] < 0.05
+    assert np.isfinite(result.results["rounded"].contrast_stops)

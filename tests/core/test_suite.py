@@ -218,3 +218,40 @@ def test_bad_suite_input_is_one_sentence_and_exit_2(extra: list[str], match: str
     err = capsys.readouterr().err
     assert match in err and err.count("\n") == 1 and "Traceback" not in err
     assert not (tmp_path / "s" / "suite.csv").exists()
+
+
+def test_the_dipole_gets_mean_coefficients_on_a_veined_scene_or_its_refusal_is_a_note(tmp_path: Path) -> None:
+    veined = dataclasses.replace(ONE_SCENE, scenes=(SuiteScene("sphere", "veined:marble+ketchup", "back"),))
+    run = run_suite(veined, tmp_path / "mean", methods=["dipole"])
+    dipole = next(row for row in run.rows if row["method"] == "dipole")
+    assert dipole["note"] == "mean coefficients (the dipole is homogeneous)" and dipole["relative_rmse"] > 0
+    # Told to refuse, the dipole's sentence is its row's note, and the suite goes on with the others.
+    with pytest.warns(SSSWarning, match="refused"):
+        run = run_suite(veined, tmp_path / "refuse", methods=["dipole"],
+                        options={"dipole": {"heterogeneous": "refuse"}})
+    notes = {row["method"]: row["note"] for row in run.rows}
+    assert notes["dipole"].startswith("refused: The dipole models homogeneous materials only")
+    assert notes["dijkstra"] == "" and notes["path-traced"] == "reference"
+
+
+class Refusing:
+    name = "refusing"
+    label = "a method that refuses every scene"
+
+    def estimate(self, scene: SceneResult, **_: Any) -> MethodEstimate:
+        raise SSSInputError("This method refuses every scene.")
+
+
+def test_compare_leaves_out_a_refusing_method_only_when_asked() -> None:
+    from sss_core.compare import compare
+    from sss_core.pipeline import Pipeline
+
+    scene = Pipeline().update(dataclasses.replace(suite_module.scene_settings(ONE_SCENE, ONE_SCENE.scenes[0]),
+                                                  shadow_map_resolution=32))
+    with pytest.raises(SSSInputError, match="refuses every scene"):
+        compare(scene, ["dijkstra", Refusing()], reference="dijkstra")
+    with pytest.warns(SSSWarning, match="refused this scene"):
+        result = compare(scene, ["dijkstra", Refusing()], reference="dijkstra", skip_refusals=True)
+    assert list(result.results) == ["dijkstra"] and result.skipped == {"refusing": "refused: This method refuses every scene."}
+    with pytest.raises(SSSInputError, match="refuses every scene"):  # the reference's refusal still ends it
+        compare(scene, ["dijkstra", Refusing()], reference="refusing", skip_refusals=True)
