@@ -52,7 +52,7 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(compare_parser=parser)
     if "--out" not in parser._option_string_actions:
         group.add_argument("--out", help="PNG panel: each method on the surface and the difference maps, "
-                           "each tile --width x --height pixels")
+                           "each tile --width x --height pixels; with --suite, the folder of results")
     if "--json" not in parser._option_string_actions:
         group.add_argument("--json", help="metrics, timings and settings as JSON (.json)")
 
