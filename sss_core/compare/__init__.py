@@ -34,7 +34,7 @@ The parts
     ``sss compare``: :func:`add_compare_arguments` and :func:`run_compare`.
 :mod:`sss_core.compare.console`
     What the commands share: progress on stderr, SIGTERM as Ctrl-C, ``--method-option`` parsing.
-:mod:`sss_core.compare.suite`, :mod:`sss_core.compare.suite_command`
+:mod:`sss_core.compare.suite`, :mod:`sss_core.compare.suite_table`, :mod:`sss_core.compare.suite_command`
     The accuracy suite (``sss compare --suite standard|quick --out FOLDER``): fixed scenes against the
     path-traced reference, one table.
 """

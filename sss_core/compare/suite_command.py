@@ -13,16 +13,8 @@ import argparse
 import sys
 
 from sss_core.compare.console import ProgressPrinter, parse_method_options, sigterm_as_interrupt
-from sss_core.compare.suite import (
-    REFERENCE,
-    SUITE_METHODS,
-    format_summary,
-    format_table,
-    get_suite,
-    resized,
-    run_suite,
-    summarize_rows,
-)
+from sss_core.compare.suite import REFERENCE, SUITE_METHODS, get_suite, resized, run_suite
+from sss_core.compare.suite_table import format_summary, format_table, summarize_rows
 from sss_core.errors import SSSInputError
 
 #: Options that describe a scene or its camera, which a suite fixes itself.

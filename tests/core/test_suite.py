@@ -23,11 +23,11 @@ from sss_core.cli import main
 from sss_core.compare import suite as suite_module
 from sss_core.compare.suite import (
     SUITES,
-    TABLE_COLUMNS,
     SuiteScene,
     run_suite,
     scene_light_direction,
 )
+from sss_core.compare.suite_table import TABLE_COLUMNS
 from sss_core.data import load_sphere
 from sss_core.errors import SSSInputError
 from sss_core.metrics import contrast_stops, weighted_quantile

@@ -1,0 +1,172 @@
+"""The accuracy suite's table: its rows from a comparison, CSV and Markdown, and the medians per method.
+
+See :mod:`sss_core.compare.suite` for what the suite runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from sss_core.compare.result import Comparison
+
+#: The table's columns, in the CSV's order.
+TABLE_COLUMNS: tuple[str, ...] = (
+    "scene", "method", "relative_rmse", "correlation_log_luminance", "best_scale", "contrast_stops",
+    "reference_contrast_stops", "time_s", "note",
+)
+
+def _number(value: Any) -> float | None:
+    return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else None
+
+
+def comparison_rows(comparison: Comparison, scene_label: str, methods: Sequence[str],
+                    absent: Sequence[str]) -> list[dict[str, Any]]:
+    """The table's rows of one compared scene, in the order of ``methods``: absent, failed and refusing ones with a note.
+
+    A method in neither the comparison, its skipped ones nor ``absent`` was
+    left out on purpose and gets no row.
+    """
+    reference = comparison.results[comparison.reference]
+    rows: list[dict[str, Any]] = []
+    for name in methods:
+        row: dict[str, Any] = dict.fromkeys(TABLE_COLUMNS)
+        row.update(scene=scene_label, method=name, reference_contrast_stops=_number(reference.contrast_stops), note="")
+        if name in comparison.results:
+            result = comparison.results[name]
+            metrics = result.metrics or {}
+            row.update(relative_rmse=_number(metrics.get("relative_rmse")),
+                       correlation_log_luminance=_number(metrics.get("correlation_log_luminance")),
+                       best_scale=_number(metrics.get("scale")), contrast_stops=_number(result.contrast_stops),
+                       time_s=_number(result.wall_ms / 1000.0))
+            if name == comparison.reference:
+                row["note"] = "reference"
+        elif name in comparison.skipped:
+            reason = " ".join(comparison.skipped[name].split())
+            row["note"] = reason if reason.startswith("refused: ") else f"failed: {reason}"
+        elif name in absent:
+            row["note"] = "not available: no such method is installed"
+        else:
+            continue  # left out on purpose (--method)
+        rows.append(row)
+    return rows
+
+
+def format_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The table as CSV text, :data:`TABLE_COLUMNS` in order, numbers to 4 significant digits, missing ones empty.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite_table import format_csv
+    >>> print(format_csv([{"scene": "s", "method": "dijkstra", "best_scale": 0.123456}]).splitlines()[1])
+    s,dijkstra,,,0.1235,,,,
+    """
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(TABLE_COLUMNS)
+    for row in rows:
+        writer.writerow(["" if row.get(c) is None else f"{row[c]:.4g}" if isinstance(row[c], float) else row[c]
+                         for c in TABLE_COLUMNS])
+    return buffer.getvalue()
+
+
+def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The table as Markdown, for the terminal and the README.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite_table import format_table
+    >>> print(format_table([{"scene": "s", "method": "dijkstra", "best_scale": 0.5, "note": ""}]).splitlines()[2])
+    | s | dijkstra |  |  | 0.5 |  |  |  |  |
+    """
+    headers = ("scene", "method", "rRMSE", "corr log L", "best scale", "stops", "ref stops", "time s", "note")
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    for row in rows:
+        cells = [str(row.get("scene") or ""), str(row.get("method") or "")]
+        for column, digits in (("relative_rmse", ".3f"), ("correlation_log_luminance", ".3f"), ("best_scale", ".3g"),
+                               ("contrast_stops", ".1f"), ("reference_contrast_stops", ".1f"), ("time_s", ".2f")):
+            value = row.get(column)
+            cells.append("" if value is None else format(value, digits))
+        cells.append(str(row.get("note") or ""))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+#: The summary's columns: per method, medians over the scenes it ran on.
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "method", "scenes", "median_relative_rmse", "median_correlation_log_luminance", "median_best_scale",
+    "median_contrast_gap_stops", "median_back_lit_contrast_gap_stops", "median_time_s",
+)
+
+
+def summarize_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per method, the medians over the scenes it ran on: the figures the issue's goals are stated in.
+
+    The contrast gap is the method's stops minus the reference's (negative:
+    flatter than the truth); the back-lit one is over the ``back-lit`` scenes.
+    Rows without figures (absent, failed, the reference's) are left out.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite_table import summarize_rows
+    >>> rows = [{"scene": f"s{i}, marble, back-lit", "method": "dipole", "relative_rmse": r, "best_scale": 1.0,
+    ...          "correlation_log_luminance": 0.9, "contrast_stops": 5.0, "reference_contrast_stops": 6.0,
+    ...          "time_s": 1.0} for i, r in enumerate((0.1, 0.3, 0.2))]
+    >>> summary = summarize_rows(rows)[0]
+    >>> summary["scenes"], summary["median_relative_rmse"], summary["median_back_lit_contrast_gap_stops"]
+    (3, 0.2, -1.0)
+    """
+    import numpy as np
+
+    def median(values: list[float]) -> float | None:
+        return float(np.median(values)) if values else None
+
+    summary = []
+    methods = list(dict.fromkeys(str(row.get("method")) for row in rows))
+    for method in methods:
+        measured = [r for r in rows if r.get("method") == method and r.get("relative_rmse") is not None]
+        if not measured:
+            continue
+
+        def column(name: str, among: Sequence[Mapping[str, Any]] = measured) -> list[float]:
+            return [float(r[name]) for r in among if r.get(name) is not None]
+
+        gaps = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in measured
+                if r.get("contrast_stops") is not None and r.get("reference_contrast_stops") is not None]
+        back = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in measured
+                if str(r.get("scene", "")).endswith("back-lit") and r.get("contrast_stops") is not None
+                and r.get("reference_contrast_stops") is not None]
+        summary.append({
+            "method": method, "scenes": len(measured), "median_relative_rmse": median(column("relative_rmse")),
+            "median_correlation_log_luminance": median(column("correlation_log_luminance")),
+            "median_best_scale": median(column("best_scale")), "median_contrast_gap_stops": median(gaps),
+            "median_back_lit_contrast_gap_stops": median(back), "median_time_s": median(column("time_s")),
+        })
+    return summary
+
+
+def format_summary(summary: Sequence[Mapping[str, Any]]) -> str:
+    """The summary as Markdown.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite_table import format_summary
+    >>> print(format_summary([{"method": "dipole", "scenes": 3, "median_relative_rmse": 0.2}]).splitlines()[2])
+    | dipole | 3 | 0.200 |  |  |  |  |  |
+    """
+    headers = ("method", "scenes", "median rRMSE", "median corr log L", "median best scale",
+               "median stops − ref", "back-lit stops − ref", "median time s")
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    for entry in summary:
+        cells = [str(entry.get("method", "")), str(entry.get("scenes", ""))]
+        for column, digits in (("median_relative_rmse", ".3f"), ("median_correlation_log_luminance", ".3f"),
+                               ("median_best_scale", ".3g"), ("median_contrast_gap_stops", "+.1f"),
+                               ("median_back_lit_contrast_gap_stops", "+.1f"), ("median_time_s", ".2f")):
+            value = entry.get(column)
+            cells.append("" if value is None else format(value, digits))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
