@@ -32,6 +32,10 @@ BYTES_PER_VOXEL_CHANNEL = 40
 HETEROGENEOUS_BYTES_PER_VOXEL_CHANNEL = 100
 #: Bytes per shadow-map pixel while the map is made (measured with tracemalloc at 1024² and 2048²: 36 at the peak).
 BYTES_PER_SHADOW_MAP_PIXEL = 40
+#: Extra bytes per voxel of the wider stencils (their crossed-voxel tables and the solver's larger working set),
+#: measured with ``ru_maxrss`` on the bunny against the 26-neighbour run: 98 adds 37–41, 290 adds 168–186 at
+#: R=64 and R=128.
+STENCIL_BYTES_PER_VOXEL = {98: 45, 290: 190}
 _GB = 1e9
 
 
@@ -70,7 +74,7 @@ def available_memory_bytes() -> int | None:
 
 
 def scene_memory_bytes(grid_shape: tuple[int, int, int], channels: int = 3, *, heterogeneous: bool = False,
-                       shadow_map_side: int = 0) -> int:
+                       shadow_map_side: int = 0, neighbourhood: int = 26) -> int:
     """Bytes a scene on a grid of ``grid_shape`` needs: the grid and every field of its result.
 
     Parameters
@@ -83,20 +87,25 @@ def scene_memory_bytes(grid_shape: tuple[int, int, int], channels: int = 3, *, h
         The material has per-voxel coefficients (``layered``, ``veined``).
     shadow_map_side : int, default: 0
         Pixels per side of the shadow map made for the grid.
+    neighbourhood : int, default: 26
+        The graph's stencil; 98 and 290 need more (:data:`STENCIL_BYTES_PER_VOXEL`).
 
     Examples
     --------
     >>> from sss_core.memory import scene_memory_bytes
     >>> round(scene_memory_bytes((130, 101, 129)) / 1e6)
     203
+    >>> round(scene_memory_bytes((130, 101, 129), neighbourhood=290) / 1e6)
+    525
     """
     per_voxel = HETEROGENEOUS_BYTES_PER_VOXEL_CHANNEL if heterogeneous else BYTES_PER_VOXEL_CHANNEL
-    return (math.prod(int(n) for n in grid_shape) * per_voxel * int(channels)
+    voxels = math.prod(int(n) for n in grid_shape)
+    return (voxels * (per_voxel * int(channels) + STENCIL_BYTES_PER_VOXEL.get(int(neighbourhood), 0))
             + int(shadow_map_side) ** 2 * BYTES_PER_SHADOW_MAP_PIXEL)
 
 
 def check_memory(grid_shape: tuple[int, int, int], *, resolution: int | None = None, channels: int = 3,
-                 heterogeneous: bool = False, shadow_map_side: int = 0) -> None:
+                 heterogeneous: bool = False, shadow_map_side: int = 0, neighbourhood: int = 26) -> None:
     """Refuse, in one sentence, a grid whose scene will not fit in the memory this process can still use.
 
     Raises
@@ -109,7 +118,8 @@ def check_memory(grid_shape: tuple[int, int, int], *, resolution: int | None = N
     >>> from sss_core.memory import check_memory
     >>> check_memory((10, 10, 10))  # a thousand voxels always fit
     """
-    needed = scene_memory_bytes(grid_shape, channels, heterogeneous=heterogeneous, shadow_map_side=shadow_map_side)
+    needed = scene_memory_bytes(grid_shape, channels, heterogeneous=heterogeneous, shadow_map_side=shadow_map_side,
+                                neighbourhood=neighbourhood)
     available = available_memory_bytes()
     if available is None or needed <= available:
         return

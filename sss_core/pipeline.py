@@ -365,7 +365,7 @@ class Pipeline:
             # MemoryError minutes later.
             _, h, shape = grid_for_mesh(mesh, settings.resolution, voxel_size=voxel_size)
             check_memory(shape, resolution=settings.resolution, heterogeneous=spec.kind != "preset",
-                         shadow_map_side=settings.shadow_map_side(h, radius))
+                         shadow_map_side=settings.shadow_map_side(h, radius), neighbourhood=settings.neighbourhood)
             return solid_voxelize(mesh, resolution=settings.resolution, method=settings.voxelize_method,
                                   voxel_size=voxel_size)
 

@@ -62,6 +62,10 @@ def test_the_estimate_grows_with_voxels_channels_and_a_heterogeneous_material():
     assert scene_memory_bytes((66, 52, 66), heterogeneous=True) > 2 * small
     # The bunny at R = 128 measured 106 bytes a voxel (see sss_core/memory.py); the estimate covers it.
     assert 106 * 130 * 101 * 129 <= scene_memory_bytes((130, 101, 129)) < 1.5 * 106 * 130 * 101 * 129
+    # The wider stencils cost more per voxel (measured: 98 about 40 bytes more, 290 about 180).
+    base = scene_memory_bytes((130, 101, 129))
+    wide, wider = (scene_memory_bytes((130, 101, 129), neighbourhood=n) for n in (98, 290))
+    assert base + 37 * 130 * 101 * 129 <= wide < wider and wider >= base + 168 * 130 * 101 * 129
 
 
 def test_a_grid_no_machine_holds_is_refused_and_a_small_one_is_not():
