@@ -3,7 +3,7 @@
 The names of arrays and field data are part of the interface (DESIGN.md, Exports):
 point arrays ``occupancy``, ``kappa``, ``seed_irradiance``, ``optical_depth``,
 ``radiance`` on voxel centres, with origin and spacing in mm; field data
-``light_intensity``, ``neighbourhood``, ``coefficient_mode``, ``voxel_size_mm``.
+``light_intensity``, ``neighbourhood``, ``coefficient_mode``, ``radiance_model``, ``voxel_size_mm``.
 """
 
 from __future__ import annotations
@@ -65,6 +65,8 @@ def fields_image(result: SceneResult) -> pyvista.ImageData:
     image.field_data["light_intensity"] = np.asarray(result.settings.light.rgb_intensity)
     image.field_data["neighbourhood"] = np.array([result.settings.neighbourhood])
     image.field_data["coefficient_mode"] = np.array([result.settings.coefficient_mode])
+    # Which model made ``radiance`` (paper: I·exp(−D); spreading: see sss_core.spreading), so a file says it.
+    image.field_data["radiance_model"] = np.array([result.settings.radiance_model])
     image.field_data["voxel_size_mm"] = np.array([grid.voxel_size])
     return image
 

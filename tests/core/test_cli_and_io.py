@@ -31,8 +31,9 @@ def test_render_writes_every_export_with_the_interface_names(tmp_path):
         array = fields.point_data[name]
         assert (array.shape[1] if array.ndim == 2 else 1) == components
     assert fields.point_data["occupancy"].dtype == np.uint8
-    for name in ("light_intensity", "neighbourhood", "coefficient_mode", "voxel_size_mm"):
+    for name in ("light_intensity", "neighbourhood", "coefficient_mode", "radiance_model", "voxel_size_mm"):
         assert name in fields.field_data
+    assert str(fields.field_data["radiance_model"][0]) == "paper"
     assert fields.spacing[0] == pytest.approx(float(fields.field_data["voxel_size_mm"][0]))
     surface = pv.read(tmp_path / "surface.vtp")
     assert surface.point_data["radiance"].shape == (surface.n_points, 3)
