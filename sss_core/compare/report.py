@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import textwrap
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -87,7 +88,9 @@ def write_panel(
         shown[~mask] = 40
         top.imshow(shown, interpolation="nearest")
         role = "reference" if name == comparison.reference else f"× {result.metrics['scale']:.3g}" if result.metrics else ""
-        top.set_title(f"{result.label}\n{name} ({role}), {result.wall_ms / 1000.0:.2f} s", fontsize=9)
+        # A long label is wrapped to its tile (about 6 px a character at 9 pt), so it does not run into the next one.
+        label = textwrap.fill(result.label, width=max(int(tile_width * 100 / 6.5), 20))
+        top.set_title(f"{label}\n{name} ({role}), {result.wall_ms / 1000.0:.2f} s", fontsize=9)
         if name == comparison.reference:
             bottom.axis("off")
             bottom.text(0.0, 1.0, _summary_text(comparison), va="top", ha="left", fontsize=8, family="monospace",
@@ -98,7 +101,8 @@ def write_panel(
             ratio = np.where(mask, ratio, np.nan)
             colour_map = bottom.imshow(ratio, cmap="RdBu_r", vmin=-stops, vmax=stops, interpolation="nearest")
             assert result.metrics is not None
-            bottom.set_xlabel(f"log2({name} / {comparison.reference}): rel. RMSE {result.metrics['relative_rmse']:.3f}, "
+            # Two lines: on one, neighbouring tiles' labels ran into each other.
+            bottom.set_xlabel(f"log2({name} / {comparison.reference})\nrel. RMSE {result.metrics['relative_rmse']:.3f}, "
                               f"corr(log L) {result.metrics['correlation_log_luminance']:.3f}", fontsize=8)
         for axis in (top, bottom):
             axis.set_xticks([])
