@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from sss_core.optics import ETA_RANGE
 from sss_core.plugins import option
 
 
@@ -33,7 +34,7 @@ class DipoleOptions:
     """
 
     boundary: Literal["index-matched", "dielectric"] = "index-matched"
-    eta: float | None = option(None, minimum=1.0, maximum=3.0, help="index of refraction (default: the material's)")
+    eta: float | None = option(None, minimum=ETA_RANGE[0], maximum=ETA_RANGE[1], help="index of refraction (default: the material's)")
     cluster_mm: float = option(1.0, above=0.0, maximum=1000.0, help="cluster size for far samples, mm")
     near_clusters: float = option(3.0, above=0.0, maximum=1000.0, help="cluster sizes summed sample by sample")
     heterogeneous: Literal["refuse", "mean"] = "refuse"

@@ -75,7 +75,7 @@ from sss_core import cache
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
 from sss_core.material import MaterialSpec
-from sss_core.optics import LUMINANCE_WEIGHTS, check_eta
+from sss_core.optics import ETA_RANGE, LUMINANCE_WEIGHTS, check_eta
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, option, validate_options
 
 if TYPE_CHECKING:
@@ -118,7 +118,7 @@ class PathTracedOptions:
     max_depth: int = option(4096, minimum=1, maximum=1_000_000, help="longest path")
     rr_depth: int | None = option(None, minimum=1, maximum=1_000_000, help="Russian roulette from (default max_depth)")
     boundary: Literal["index-matched", "dielectric"] = "index-matched"
-    eta: float | None = option(None, minimum=1.0, maximum=3.0, help="index of refraction of a dielectric boundary")
+    eta: float | None = option(None, minimum=ETA_RANGE[0], maximum=ETA_RANGE[1], help="index of refraction of a dielectric boundary")
     roughness: float = option(0.05, minimum=0.001, maximum=1.0, help="GGX roughness of the dielectric")
     pass_spp: int = option(4, minimum=1, maximum=1_000_000, help="samples per pixel in one pass")
     sampling: Literal["pixel-centre", "sensor"] = "pixel-centre"

@@ -19,7 +19,7 @@ from plugins.tet_diffusion.fem import (
 from plugins.tet_diffusion.mesher import TetSettings, tetrahedralize
 from plugins.tet_diffusion.options import TetDiffusionOptions
 from sss_core.lit_samples import LitSamples, lit_samples
-from sss_core.optics import boundary_coefficient_a, check_eta, fresnel_transmittance
+from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
 from sss_core.radiance import sample_at_points
 
@@ -100,7 +100,7 @@ class TetDiffusionMethod:
         """Radiant exitance per scene-mesh vertex and mean radiance φ/4π on the occupied voxels."""
         opts = validate_options("tet-diffusion", TetDiffusionOptions, options)
         report = progress or no_progress
-        eta = check_eta(opts.eta, what="tet-diffusion option eta (the index of refraction)")
+        eta = opts.eta  # its range (1 to 3, the optics' ETA_RANGE) is checked by validate_options
         coefficient_a = boundary_coefficient_a(eta)
         tet_settings = TetSettings(target_faces=opts.target_faces, edge_length_fac=opts.edge_length_fac,
                                    stop_energy=opts.stop_energy, epsilon=opts.epsilon)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from sss_core.optics import ETA_RANGE
 from sss_core.plugins import option
 
 
@@ -42,7 +43,7 @@ class TetDiffusionOptions:
     edge_length_fac: float = option(0.03, minimum=1e-3, maximum=0.5, help="edge length / bounding-box diagonal")
     stop_energy: float = option(100.0, above=3.0, maximum=1e6, help="fTetWild's stopping energy")
     epsilon: float = option(1e-3, minimum=1e-5, maximum=0.1, help="fTetWild's envelope / diagonal")
-    eta: float = option(1.0, minimum=1.0, maximum=3.0, help="index of refraction of the boundary")
+    eta: float = option(1.0, minimum=ETA_RANGE[0], maximum=ETA_RANGE[1], help="index of refraction of the boundary")
     solver: Literal["auto", "direct", "amg"] = "auto"
     use_cache: bool = option(True, help="use the tetrahedral mesh cache")
     volume: bool = option(True, help="also sample the fluence on the voxel grid")

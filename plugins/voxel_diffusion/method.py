@@ -17,7 +17,7 @@ from plugins.voxel_diffusion.options import SourcePlacement, VoxelDiffusionOptio
 from plugins.voxel_diffusion.solver import solve
 from plugins.voxel_diffusion.sources import cell_index, deposit, nearest_cells, trilinear_weights
 from sss_core.lit_samples import LitSamples, lit_samples
-from sss_core.optics import boundary_coefficient_a, check_eta, fresnel_transmittance
+from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
 from sss_core.radiance import sample_at_points
 
@@ -133,7 +133,7 @@ class VoxelDiffusionMethod:
         """Radiant exitance per scene-mesh vertex and mean radiance φ/4π on the occupied voxels."""
         opts = validate_options("voxel-diffusion", VoxelDiffusionOptions, options)
         report = progress or no_progress
-        eta = check_eta(opts.eta, what="voxel-diffusion option eta (the index of refraction)")
+        eta = opts.eta  # its range (1 to 3, the optics' ETA_RANGE) is checked by validate_options
         grid = scene.grid
         check_occupancy(grid.occupancy)
         timings: dict[str, float] = {}

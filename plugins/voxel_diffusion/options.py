@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from sss_core.optics import ETA_RANGE
 from sss_core.plugins import option
 
 SourcePlacement = Literal["surface", "depth"]
@@ -42,7 +43,7 @@ class VoxelDiffusionOptions:
     'cg'
     """
 
-    eta: float = option(1.0, minimum=1.0, maximum=3.0, help="index of refraction of the boundary")
+    eta: float = option(1.0, minimum=ETA_RANGE[0], maximum=ETA_RANGE[1], help="index of refraction of the boundary")
     solver: Literal["amg", "cg"] = "amg"
     source: SourcePlacement = "surface"
     tolerance: float = option(1e-3, minimum=1e-12, maximum=1e-2, help="relative residual of each channel's solve")
