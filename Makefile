@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml scripts/install-system-deps.sh
 	bash scripts/install-system-deps.sh
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[app,diffusion,reference,test]'
+	$(PY) -m pip install --quiet -e '.[app,diffusion,reference,sweep,gpu,notebook,test]'
 	rm -f $(VENV)/.installed-*
 	touch $@
 
