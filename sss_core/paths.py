@@ -49,6 +49,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from sss_core.channel_buckets import channel_state, solve_all_channels
 from sss_core.errors import SSSInputError
 from sss_core.graph import edge_clearance, linear_offsets, stencil
 from sss_core.parallel_buckets import (
@@ -141,6 +142,11 @@ class Medium:
     def occupied(self) -> NDArray[np.int64]:
         """Flat indices of the occupied voxels."""
         return np.flatnonzero(self.occupancy)
+
+    @functools.cached_property
+    def channel_state(self) -> NDArray[np.uint8]:
+        """The whole-channel solver's state template: empty voxels marked (:func:`~sss_core.channel_buckets.channel_state`)."""
+        return channel_state(self.occupancy)
 
     def slab_layers(self, n_slabs: int) -> list[NDArray[np.uint8]]:
         """The parallel solver's slab of each grid layer, for a cut across each axis (made once per slab count)."""
@@ -366,13 +372,18 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
     if medium.algorithm == "parallel":
         # The slab solver fills every entry itself, so any memory will do: recycle an earlier result's.
         dist, pred, empty_ready = _output_arrays(medium)
-        n_workers = default_workers()
-        axis = best_split_axis(medium.shape, medium.slab_layers(n_workers), seed_index, n_workers)
+        if not empty_ready:
+            dist.fill(np.inf)
+            pred.fill(-1)
+
+        def owner(n_slabs: int) -> NDArray[np.uint8]:
+            axis = best_split_axis(medium.shape, medium.slab_layers(n_slabs), seed_index, n_slabs)
+            return medium.slab_owner(n_slabs, axis)
+
         try:
-            solve_slabs(medium.occupied, medium.slab_owner(n_workers, axis), n_workers, medium.kappa, medium.steps,
-                        medium.lengths, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
-                        medium.uniform_kappa, dist, pred, n_workers=n_workers, empty_ready=empty_ready,
-                        crossing=medium.crossing)
+            solve_all_channels(medium.occupied, medium.channel_state, owner, medium.kappa, medium.steps,
+                               medium.lengths, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
+                               medium.uniform_kappa, dist, pred, n_workers=default_workers(), crossing=medium.crossing)
         except RuntimeError:  # a shape whose light paths cross the cut too often: one slab is always right
             # The solver never writes empty voxels, so they are ready whatever happened above.
             solve_slabs(medium.occupied, medium.slab_owner(1, 0), 1, medium.kappa, medium.steps, medium.lengths,
