@@ -50,7 +50,7 @@ from sss_core.memory import check_memory
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
 from sss_core.optics import check_eta
 from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
-from sss_core.radiance import radiance_field, vertex_radiance
+from sss_core.radiance import VertexSampler, radiance_field, vertex_radiance, vertex_sampler
 from sss_core.seeds import Seeds, seeds_from_shadow_map
 from sss_core.spreading import (
     RadianceModel,
@@ -273,6 +273,8 @@ class Pipeline:
         self._meshes: dict[str, _RegisteredMesh] = {}
         self._registrations = 0
         self._should_stop: Callable[[str], bool] | None = None
+        # Where the vertices read the grid: made by the first shading of a grid and mesh, kept across light changes.
+        self._sampler: tuple[Any, VertexSampler] | None = None
 
     def set_mesh(
         self,
@@ -412,7 +414,9 @@ class Pipeline:
                                         light_travel=light_travel(light, grid.centres(seeds.voxel_index)),
                                         voxels=surface_shell(grid.occupancy))
             used = paths.depth_by_channel if depth is None else depth
-            return depth, vertex_radiance(grid, used, light.rgb_intensity, mesh.vertices)
+            if self._sampler is None or self._sampler[0] != grid_key:
+                self._sampler = (grid_key, vertex_sampler(grid, mesh.vertices))
+            return depth, vertex_radiance(grid, used, light.rgb_intensity, mesh.vertices, sampler=self._sampler[1])
 
         radiance_depth, per_vertex = self._stage("shade", shade_key, shade, timings, ran)
         timings["total"] = sum(timings.values())

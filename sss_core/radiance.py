@@ -9,6 +9,8 @@ surface; a vertex with no such voxel around it takes its nearest reached voxel.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numba
 import numpy as np
 from numpy.typing import NDArray
@@ -161,22 +163,162 @@ def _reached_outline(occupancy: NDArray[np.bool_], depth: NDArray[np.float64]) -
     return found[:count].copy()
 
 
+@dataclass(frozen=True, eq=False)
+class VertexSampler:
+    """Where each vertex of a mesh reads a grid's fields: its eight corner voxels, with their trilinear weights.
+
+    It depends on the grid and the vertices only, so a light change reuses it
+    and evaluates I·exp(−D) once per corner voxel (``voxels``) instead of
+    once per vertex and corner: the exponentials were most of the shading.
+
+    Attributes
+    ----------
+    points : numpy.ndarray
+        ``(P, 3)`` float64 vertices (mm).
+    voxels : numpy.ndarray
+        ``(U,)`` flat indices of the occupied voxels that are a corner of some vertex.
+    corner : numpy.ndarray
+        ``(P, 8)`` int32 position in ``voxels`` of each corner; -1 where the corner is empty.
+    weight : numpy.ndarray
+        ``(P, 8)`` float64 trilinear weight of each corner.
+    """
+
+    points: NDArray[np.float64]
+    voxels: NDArray[np.int64]
+    corner: NDArray[np.int32]
+    weight: NDArray[np.float64]
+
+
+def vertex_sampler(grid: VoxelGrid, vertices: NDArray[np.floating]) -> VertexSampler:
+    """The :class:`VertexSampler` of ``vertices`` on ``grid``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.data import load_box
+    >>> from sss_core.radiance import vertex_sampler
+    >>> from sss_core.voxelize import solid_voxelize
+    >>> grid = solid_voxelize(load_box(), resolution=8)
+    >>> sampler = vertex_sampler(grid, grid.centres(np.flatnonzero(grid.occupancy))[:3])
+    >>> sampler.corner.shape, bool(np.allclose(sampler.weight.sum(axis=1), 1.0))
+    ((3, 8), True)
+    """
+    points: NDArray[np.float64] = np.ascontiguousarray(vertices, dtype=np.float64)
+    corner = np.empty((len(points), 8), dtype=np.int32)
+    weight = np.empty((len(points), 8))
+    voxels = _corner_voxels(points, grid.occupancy, np.asarray(grid.origin, dtype=np.float64), float(grid.voxel_size),
+                            corner, weight)
+    # In memory order, so that reading D at them walks the field forwards instead of in the mesh's vertex order.
+    order = np.argsort(voxels)
+    position = np.empty(len(voxels) + 1, dtype=np.int32)
+    position[order] = np.arange(len(voxels), dtype=np.int32)
+    position[-1] = -1  # an empty corner (-1) stays -1
+    return VertexSampler(points, voxels[order], position[corner], weight)
+
+
+@numba.njit(cache=True, nogil=True)
+def _corner_voxels(points: NDArray[np.float64], occupancy: NDArray[np.bool_], origin: NDArray[np.float64],
+                   voxel_size: float, corner: NDArray[np.int32], weight: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Fill each point's corners and weights (the same clamping as :func:`_radiance_at_points`); return the voxels."""
+    nx, ny, nz = occupancy.shape
+    position = np.full(occupancy.size, -1, dtype=np.int32)
+    voxels = np.empty(min(8 * points.shape[0], occupancy.size), dtype=np.int64)
+    used = 0
+    for p in range(points.shape[0]):
+        fx = (points[p, 0] - origin[0]) / voxel_size
+        fy = (points[p, 1] - origin[1]) / voxel_size
+        fz = (points[p, 2] - origin[2]) / voxel_size
+        i0 = min(max(int(np.floor(fx)), 0), nx - 2)
+        j0 = min(max(int(np.floor(fy)), 0), ny - 2)
+        k0 = min(max(int(np.floor(fz)), 0), nz - 2)
+        tx = min(max(fx - i0, 0.0), 1.0)
+        ty = min(max(fy - j0, 0.0), 1.0)
+        tz = min(max(fz - k0, 0.0), 1.0)
+        slot = 0
+        for di in range(2):
+            wx = tx if di else 1.0 - tx
+            for dj in range(2):
+                wy = ty if dj else 1.0 - ty
+                for dk in range(2):
+                    wz = tz if dk else 1.0 - tz
+                    i, j, k = i0 + di, j0 + dj, k0 + dk
+                    weight[p, slot] = wx * wy * wz
+                    corner[p, slot] = -1
+                    if occupancy[i, j, k]:
+                        flat = (i * ny + j) * nz + k
+                        if position[flat] < 0:
+                            position[flat] = used
+                            voxels[used] = flat
+                            used += 1
+                        corner[p, slot] = position[flat]
+                    slot += 1
+    return voxels[:used].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def _sampled_radiance(depth: NDArray[np.float64], voxels: NDArray[np.int64], corner: NDArray[np.int32],
+                      weight: NDArray[np.float64], intensity: NDArray[np.float64],
+                      out: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Trilinear I·exp(−D) over each point's reached occupied corners; returns the points that found none."""
+    n_channels = depth.shape[0]
+    radiance = np.zeros((voxels.shape[0], n_channels))
+    reached = np.zeros(voxels.shape[0], dtype=np.bool_)
+    for u in range(voxels.shape[0]):
+        v = voxels[u]
+        if np.isfinite(depth[0, v]):
+            reached[u] = True
+            for c in range(n_channels):
+                radiance[u, c] = intensity[c] * np.exp(-depth[c, v])
+    missing = np.zeros(corner.shape[0], dtype=np.bool_)
+    for p in range(corner.shape[0]):
+        total_w = 0.0
+        for c in range(n_channels):
+            out[p, c] = 0.0
+        for slot in range(8):
+            u = corner[p, slot]
+            if u < 0 or not reached[u]:
+                continue
+            w = weight[p, slot]
+            total_w += w
+            for c in range(n_channels):
+                out[p, c] += w * radiance[u, c]
+        if total_w > 1e-12:
+            for c in range(n_channels):
+                out[p, c] /= total_w
+        else:
+            missing[p] = True
+    return missing
+
+
 def vertex_radiance(
     grid: VoxelGrid, depth_by_channel: NDArray[np.float64], intensity: NDArray[np.floating],
-    vertices: NDArray[np.floating],
+    vertices: NDArray[np.floating], *, sampler: VertexSampler | None = None,
 ) -> NDArray[np.float64]:
     """Per-vertex radiance ``(n, C)`` from the optical depth ``(C, nx, ny, nz)`` (see the module doc).
 
+    ``sampler`` is :func:`vertex_sampler` of these vertices on this grid,
+    made here when not given (keep it across light changes).
     Vertices with no reached voxel within two voxels (a part of the object
     that no light path reaches, such as a blob hidden behind another) take the
     radiance of the nearest reached voxel centre, found among the outline of
     the reached region only, so neither the whole radiance field nor a tree of
     every reached voxel is built.
     """
-    points: NDArray[np.float64] = np.ascontiguousarray(vertices, dtype=np.float64)
+    if sampler is None:
+        sampler = vertex_sampler(grid, vertices)
+    points = sampler.points
     rgb: NDArray[np.float64] = np.asarray(intensity, dtype=np.float64)
-    out = np.zeros((len(points), depth_by_channel.shape[0]))
-    missing = _radiance_at_points(points, depth_by_channel, grid.occupancy, grid.origin, grid.voxel_size, rgb, out)
+    n_channels = depth_by_channel.shape[0]
+    out = np.zeros((len(points), n_channels))
+    flat = depth_by_channel.reshape(n_channels, -1)
+    missing = _sampled_radiance(flat, sampler.voxels, sampler.corner, sampler.weight, rgb, out)
+    if missing.any():
+        # No reached corner: the nearest reached voxel centre within two voxels, else the reached region's outline.
+        part = np.zeros((int(missing.sum()), n_channels))
+        still = _radiance_at_points(np.ascontiguousarray(points[missing]), depth_by_channel, grid.occupancy,
+                                    grid.origin, grid.voxel_size, rgb, part)
+        out[missing] = part
+        missing[np.flatnonzero(missing)[~still]] = False
     if missing.any():
         from scipy.spatial import cKDTree
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.radiance import radiance_field, sample_at_points, vertex_radiance
+from sss_core.radiance import radiance_field, sample_at_points, vertex_radiance, vertex_sampler
 from sss_core.voxelize import VoxelGrid
 
 
@@ -60,3 +60,21 @@ def test_radiance_at_a_reached_voxel_centre_is_its_own(seed):
     index = np.flatnonzero(grid.occupancy & np.isfinite(depth[0]))[::7]
     got = vertex_radiance(grid, depth, np.ones(3), grid.centres(index))
     np.testing.assert_allclose(got, np.exp(-depth.reshape(3, -1)[:, index].T), rtol=1e-12)
+
+
+def test_a_sampler_kept_across_solves_gives_what_a_fresh_one_gives():
+    # The pipeline keeps one sampler per grid and mesh while the light moves: which corners are reached changes.
+    grid, first = _grid_with_depth(5)
+    _, second = _grid_with_depth(6)
+    second[:, 2:4] = np.inf  # part of the block reached before is not now
+    points = grid.origin + np.random.default_rng(7).uniform([1.0, 1.0, 1.0], [11.0, 9.0, 8.0], (300, 3)) * grid.voxel_size
+    sampler = vertex_sampler(grid, points)
+    assert len(sampler.voxels) == len(set(sampler.voxels.tolist()))  # each corner voxel once
+    assert grid.occupancy.reshape(-1)[sampler.voxels].all()
+    for depth in (first, second):
+        np.testing.assert_array_equal(vertex_radiance(grid, depth, np.ones(3), points, sampler=sampler),
+                                      vertex_radiance(grid, depth, np.ones(3), points))
+        reached = grid.occupancy & np.isfinite(depth[0])
+        expected = sample_at_points(grid, radiance_field(np.moveaxis(depth, 0, -1), np.ones(3)), points, valid=reached)
+        np.testing.assert_allclose(vertex_radiance(grid, depth, np.ones(3), points, sampler=sampler), expected,
+                                   rtol=1e-12)
