@@ -55,6 +55,54 @@ def channel_state(occupancy: NDArray[np.uint8]) -> NDArray[np.uint8]:
     return np.where(np.asarray(occupancy, dtype=bool).reshape(-1), np.uint8(0), EMPTY).astype(np.uint8)
 
 
+@numba.njit(cache=True, nogil=True)
+def _dilate_axis(mask: NDArray[np.uint8], axis: int, reach: int) -> NDArray[np.uint8]:
+    """1 where ``mask`` is 1 within ``reach`` voxels along ``axis`` (a running window, one pass)."""
+    nx, ny, nz = mask.shape
+    out = np.zeros_like(mask)
+    n = mask.shape[axis]
+    for a in range(nx if axis != 0 else ny):
+        for b in range(nz if axis != 2 else ny):
+            last = -(1 << 30)  # the position of the last 1 seen
+            # Forwards: within reach after a 1; backwards: within reach before one.
+            for t in range(n):
+                i, j, k = (t, a, b) if axis == 0 else ((a, t, b) if axis == 1 else (a, b, t))
+                if mask[i, j, k]:
+                    last = t
+                if t - last <= reach:
+                    out[i, j, k] = 1
+            last = 1 << 30
+            for t in range(n - 1, -1, -1):
+                i, j, k = (t, a, b) if axis == 0 else ((a, t, b) if axis == 1 else (a, b, t))
+                if mask[i, j, k]:
+                    last = t
+                if last - t <= reach:
+                    out[i, j, k] = 1
+    return out
+
+
+def empty_shell(occupancy: NDArray[np.bool_], reach: int) -> NDArray[np.int64]:
+    """Flat indices of the empty voxels within ``reach`` voxels (per axis) of an occupied one.
+
+    Every empty voxel an edge of a stencil of that reach can end in is among
+    them. The solvers hold −inf there while they run, so the one comparison
+    ``nd < dist[q]`` already drops an edge out of the object, with no further
+    test (+inf there, as the result has it, passes it and needs one).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.channel_buckets import empty_shell
+    >>> occupancy = np.zeros((5, 5, 5), bool); occupancy[2, 2, 2] = True
+    >>> len(empty_shell(occupancy, 1)), len(empty_shell(occupancy, 2))
+    (26, 124)
+    """
+    mask = np.ascontiguousarray(occupancy, dtype=np.uint8)
+    for axis in range(3):
+        mask = _dilate_axis(mask, axis, reach)
+    return np.flatnonzero(mask.reshape(-1) > np.asarray(occupancy, dtype=np.uint8).reshape(-1))
+
+
 @numba.njit(cache=True, nogil=True, inline="always")
 def _crosses_empty(state: NDArray[np.uint8], p: np.int64, k: int, crossed_start: NDArray[np.int64],
                    crossed_steps: NDArray[np.int64]) -> bool:
@@ -180,6 +228,7 @@ def solve_all_channels(
     seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64],
     uniform_kappa: NDArray[np.float64] | None, dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
     crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]],
+    shell: NDArray[np.int64] | None = None,
 ) -> None:
     """Every channel's shortest paths, the channels sharing ``n_workers`` threads as the module doc says.
 
@@ -187,8 +236,28 @@ def solve_all_channels(
     ``state_template`` from :func:`channel_state` and ``slab_owner(n_slabs)``
     returning the cut for a split channel (called only when one is split).
     The empty voxels of ``dist`` and ``pred`` must already hold +inf and -1:
-    no solver writes there.
+    no solver writes there. ``shell`` is :func:`empty_shell` for the
+    stencil's reach: −inf there during the solve, +inf again after it
+    (whatever happens), which spares a test per edge out of the object.
     """
+    n_channels = dist.shape[0]
+    if shell is not None:
+        dist[:, shell] = -np.inf
+    try:
+        _solve_all(occupied, state_template, slab_owner, kappa, steps, lengths, seed_index, seed_depth, deltas,
+                   n_buckets, uniform_kappa, dist, pred, n_workers=n_workers, crossing=crossing)
+    finally:
+        if shell is not None:
+            dist[:, shell] = np.inf
+
+
+def _solve_all(
+    occupied: NDArray[np.int64], state_template: NDArray[np.uint8], slab_owner: Any, kappa: NDArray[np.float64],
+    steps: NDArray[np.int64], lengths: NDArray[np.float64], seed_index: NDArray[np.int64],
+    seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64],
+    uniform_kappa: NDArray[np.float64] | None, dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
+    crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]],
+) -> None:
     n_channels = dist.shape[0]
     homogeneous = uniform_kappa is not None
     weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]

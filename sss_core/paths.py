@@ -49,7 +49,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.channel_buckets import channel_state, solve_all_channels
+from sss_core.channel_buckets import channel_state, empty_shell, solve_all_channels
 from sss_core.errors import SSSInputError
 from sss_core.graph import edge_clearance, linear_offsets, stencil
 from sss_core.parallel_buckets import (
@@ -147,6 +147,12 @@ class Medium:
     def channel_state(self) -> NDArray[np.uint8]:
         """The whole-channel solver's state template: empty voxels marked (:func:`~sss_core.channel_buckets.channel_state`)."""
         return channel_state(self.occupancy)
+
+    @functools.cached_property
+    def empty_shell(self) -> NDArray[np.int64]:
+        """The empty voxels an edge can end in (:func:`~sss_core.channel_buckets.empty_shell` for the stencil's reach)."""
+        reach = int(np.abs(stencil(len(self.steps))).max())  # the stencil is named by its number of neighbours
+        return empty_shell(self.occupancy.reshape(self.shape).view(bool), reach)
 
     def slab_layers(self, n_slabs: int) -> list[NDArray[np.uint8]]:
         """The parallel solver's slab of each grid layer, for a cut across each axis (made once per slab count)."""
@@ -383,7 +389,8 @@ def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: ND
         try:
             solve_all_channels(medium.occupied, medium.channel_state, owner, medium.kappa, medium.steps,
                                medium.lengths, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
-                               medium.uniform_kappa, dist, pred, n_workers=default_workers(), crossing=medium.crossing)
+                               medium.uniform_kappa, dist, pred, n_workers=default_workers(), crossing=medium.crossing,
+                               shell=medium.empty_shell)
         except RuntimeError:  # a shape whose light paths cross the cut too often: one slab is always right
             # The solver never writes empty voxels, so they are ready whatever happened above.
             solve_slabs(medium.occupied, medium.slab_owner(1, 0), 1, medium.kappa, medium.steps, medium.lengths,

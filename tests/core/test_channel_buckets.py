@@ -66,3 +66,28 @@ def test_the_state_template_is_never_changed_by_a_solve():
     np.testing.assert_array_equal(medium.channel_state, before)
     assert set(np.unique(before)) <= {0, int(EMPTY)}
     np.testing.assert_array_equal(channel_state(occupancy) == 0, occupancy.reshape(-1))
+
+
+@pytest.mark.parametrize("neighbourhood", [6, 18, 26, 98, 290])
+def test_the_empty_shell_holds_every_empty_voxel_an_edge_can_end_in_and_nothing_occupied(neighbourhood):
+    from sss_core.graph import stencil
+
+    occupancy, kappa, h, _, _ = random_problem(neighbourhood, shape=(15, 13, 12), fill=0.5)
+    medium = prepare_medium(occupancy, kappa, h, neighbourhood=neighbourhood)
+    shell = set(medium.empty_shell.tolist())
+    padded = np.pad(occupancy, 3)
+    ends = set()
+    for offset in stencil(neighbourhood):
+        moved = np.roll(padded, tuple(offset), axis=(0, 1, 2))[3:-3, 3:-3, 3:-3]  # voxels with an occupied p - offset
+        ends |= set(np.flatnonzero(moved & ~occupancy).tolist())
+    assert ends <= shell
+    assert not occupancy.reshape(-1)[sorted(shell)].any()
+
+
+def test_after_a_solve_every_empty_voxel_holds_plus_infinity_again():
+    occupancy, kappa, h, seeds, depth = random_problem(8, contrast=1.4)
+    medium = prepare_medium(occupancy, kappa, h, algorithm="parallel")
+    paths = solve_medium(medium, seeds, depth)
+    empty = ~occupancy
+    assert (paths.depth_by_channel[:, empty] == np.inf).all()
+    assert (paths.predecessor_by_channel[:, empty] == -1).all()
