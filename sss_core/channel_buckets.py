@@ -240,7 +240,6 @@ def solve_all_channels(
     stencil's reach: −inf there during the solve, +inf again after it
     (whatever happens), which spares a test per edge out of the object.
     """
-    n_channels = dist.shape[0]
     if shell is not None:
         dist[:, shell] = -np.inf
     try:
