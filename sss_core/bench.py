@@ -156,6 +156,7 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
         "neighbourhood": settings.neighbourhood,
         "material": str(settings.material),
         "solver": result.paths.algorithm,
+        "backend": result.backend,
         "repeats": repeats,
         "load_ms": load_ms,
         "full_ms": statistics.median(full),
@@ -197,10 +198,10 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     >>> row = {"model": "box", "resolution": 8, "full_ms": 12.3, "solve_ms": 1.0,
     ...        "machine": {"cpu": "x", "cores": 2, "numba_threads": 2}, "repeats": 1}
     >>> print(format_table([row]).splitlines()[0].split()[:5])
-    ['model', 'resolution', 'neighbourhood', 'occupied_voxels', 'seeds']
+    ['model', 'backend', 'resolution', 'neighbourhood', 'occupied_voxels']
     """
     columns = [
-        ("model", "{}"), ("resolution", "{}"), ("neighbourhood", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"),
+        ("model", "{}"), ("backend", "{}"), ("resolution", "{}"), ("neighbourhood", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"),
         ("full_ms", "{:.0f}"),
         ("grid_ms", "{:.1f}"), ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"),
         ("solve_ms", "{:.0f}"), ("shade_ms", "{:.1f}"), ("spreading_ms", "{:.0f}"), ("spreading_solve_vs_paper", "{:.2f}"), ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),

@@ -83,6 +83,9 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
                        help="shadow-map pixels per side (default: 3 pixels per voxel across the object)")
     scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
                        help="scan: exact parity by scan conversion (default); parity, occupancy: Open3D ray casting")
+    scene.add_argument("--backend", choices=("cpu", "gpu", "auto"), default="cpu",
+                       help="cpu: numba (default); gpu: NVIDIA Warp on a CUDA GPU (the gpu extra); auto: the GPU "
+                            "where one is usable, else the CPU")
 
 
 def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
@@ -124,7 +127,7 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
         model=args.model, size_mm=args.size_mm if args.mm_per_unit is None else 50.0, mm_per_unit=args.mm_per_unit,
         resolution=args.resolution, voxelize_method=args.voxelize, material=material,
         coefficient_mode=args.coefficients, light=light, shadow_map_resolution=args.shadow_map,
-        neighbourhood=args.neighbourhood, radiance_model=args.radiance_model,
+        neighbourhood=args.neighbourhood, radiance_model=args.radiance_model, backend=args.backend,
     )
 
 

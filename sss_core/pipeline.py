@@ -34,10 +34,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sss_core.backends import stages_for
 from sss_core.data import load_model
 from sss_core.errors import Cancelled, SSSInputError
+from sss_core.gpu.device import check_backend, resolve_backend
 from sss_core.graph import check_neighbourhood
-from sss_core.light import Light, ShadowMap, bounding_sphere, render_shadow_map, shadow_map_resolution_for
+from sss_core.light import Light, ShadowMap, bounding_sphere, shadow_map_resolution_for
 from sss_core.material import (
     CoefficientMode,
     MaterialField,
@@ -46,12 +48,11 @@ from sss_core.material import (
     attenuation_of,
     build_material,
 )
-from sss_core.memory import check_memory
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
 from sss_core.optics import check_eta
-from sss_core.paths import Medium, OpticalPaths, prepare_medium, solve_medium
+from sss_core.paths import OpticalPaths
 from sss_core.radiance import VertexSampler, radiance_field, vertex_radiance, vertex_sampler
-from sss_core.seeds import Seeds, seeds_from_shadow_map
+from sss_core.seeds import Seeds
 from sss_core.spreading import (
     RadianceModel,
     check_radiance_model,
@@ -60,7 +61,7 @@ from sss_core.spreading import (
     spreading_depth,
     surface_shell,
 )
-from sss_core.voxelize import VoxelGrid, VoxelizeMethod, grid_for_mesh, solid_voxelize
+from sss_core.voxelize import VoxelGrid, VoxelizeMethod, grid_for_mesh
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
 
@@ -96,6 +97,10 @@ class SceneSettings:
         What is made of the shortest paths: the paper's L = I·exp(−D), or
         diffusion's level, depth law and lateral spreading on the same
         paths (:mod:`sss_core.spreading`).
+    backend : {"cpu", "gpu", "auto"}, default: "cpu"
+        What computes the stages: numba on the CPU, NVIDIA Warp on a GPU
+        (the ``gpu`` extra), or the GPU when one is usable and the CPU
+        otherwise (:mod:`sss_core.gpu.device`).
     """
 
     model: str = "bunny"
@@ -110,8 +115,10 @@ class SceneSettings:
     shadow_map_pixels_per_voxel: float = 3.0
     neighbourhood: int = 26
     radiance_model: RadianceModel = "paper"
+    backend: str = "cpu"
 
     def __post_init__(self) -> None:
+        check_backend(self.backend)
         object.__setattr__(self, "material", MaterialSpec.coerce(self.material))
         check_radiance_model(self.radiance_model)
         object.__setattr__(self, "neighbourhood", check_neighbourhood(self.neighbourhood))
@@ -177,6 +184,8 @@ class SceneResult:
     #: ``(C, nx, ny, nz)`` −ln(L/I) of the radiance model at the surface shell the vertices read (inf elsewhere);
     #: None for ``paper``, where it is D itself.
     radiance_depth: NDArray[np.float64] | None = None
+    #: What ran the stages: "cpu" or "gpu" (``settings.backend`` resolved on this machine).
+    backend: str = "cpu"
 
     @functools.cached_property
     def kappa(self) -> NDArray[np.float64]:
@@ -229,6 +238,7 @@ class SceneResult:
             "coefficient_mode": self.settings.coefficient_mode,
             "material": self.material.description,
             "solver": self.paths.algorithm,
+            "backend": self.backend,
             "radiance_model": self.settings.radiance_model,
             "timings_ms": dict(self.timings_ms),
             "mesh_notes": list(self.mesh.notes),
@@ -346,6 +356,8 @@ class Pipeline:
     def _update(self, settings: SceneSettings) -> SceneResult:
         timings: dict[str, float] = {}
         ran: list[str] = []
+        backend = resolve_backend(settings.backend)
+        stages = stages_for(backend)
         registered = self._meshes.get(settings.model)
         # A registration's number, not id(): a replaced mesh may be freed and its id reused by the next frame.
         mesh_key = (settings.model, registered.number if registered else None, settings.size_mm, settings.mm_per_unit)
@@ -359,17 +371,16 @@ class Pipeline:
 
         mesh, radius = self._stage("mesh", mesh_key, make_mesh, timings, ran)
         voxel_size = registered.voxel_size if registered else None
-        grid_key = (mesh_key, settings.resolution, settings.voxelize_method, voxel_size)
+        grid_key = (mesh_key, settings.resolution, settings.voxelize_method, voxel_size, backend)
         spec = settings.material
 
         def make_grid() -> VoxelGrid:
             # The shape is known before any array is: a grid that will not fit is refused here, not by a
             # MemoryError minutes later.
             _, h, shape = grid_for_mesh(mesh, settings.resolution, voxel_size=voxel_size)
-            check_memory(shape, resolution=settings.resolution, heterogeneous=spec.kind != "preset",
-                         shadow_map_side=settings.shadow_map_side(h, radius), neighbourhood=settings.neighbourhood)
-            return solid_voxelize(mesh, resolution=settings.resolution, method=settings.voxelize_method,
-                                  voxel_size=voxel_size)
+            stages.check_memory(shape, settings.resolution, spec.kind != "preset", settings.shadow_map_side(h, radius),
+                                settings.neighbourhood, len(mesh.faces))
+            return stages.voxelize(mesh, settings.resolution, settings.voxelize_method, voxel_size)
 
         grid: VoxelGrid = self._stage("grid", grid_key, make_grid, timings, ran)
         # η is for methods with a refracting boundary; the voxels' coefficients do not depend on it.
@@ -381,25 +392,18 @@ class Pipeline:
         kappa_key = (material_key, settings.coefficient_mode)
         kappa = self._stage("kappa", kappa_key, lambda: attenuation_of(material, settings.coefficient_mode), timings, ran)
         medium_key = (kappa_key, settings.neighbourhood)
-        medium: Medium = self._stage(
-            "medium", medium_key,
-            lambda: prepare_medium(grid.occupancy, kappa, grid.voxel_size, neighbourhood=settings.neighbourhood),
-            timings, ran,
-        )
+        medium = self._stage("medium", medium_key, lambda: stages.medium(grid, kappa, settings.neighbourhood),
+                             timings, ran)
         light = settings.light
         map_side = settings.shadow_map_side(grid.voxel_size, radius)
-        shadow_key = (mesh_key, _light_geometry(light, map_side))
-        # check_and_repair gives a closed, outward-oriented surface, so culling back faces leaves the map unchanged.
-        shadow_map: ShadowMap = self._stage(
-            "shadow", shadow_key,
-            lambda: render_shadow_map(mesh, light, resolution=map_side, cull_back_faces=True),
-            timings, ran,
-        )
+        shadow_key = (mesh_key, _light_geometry(light, map_side), backend)
+        shadow_map: ShadowMap = self._stage("shadow", shadow_key, lambda: stages.shadow(mesh, light, map_side),
+                                            timings, ran)
         seeds_key = (grid_key, shadow_key)
-        seeds: Seeds = self._stage("seeds", seeds_key, lambda: seeds_from_shadow_map(grid, shadow_map, light), timings, ran)
+        seeds: Seeds = self._stage("seeds", seeds_key, lambda: stages.seeds(grid, shadow_map, light), timings, ran)
         solve_key = (medium_key, seeds_key)
         paths: OpticalPaths = self._stage(
-            "solve", solve_key, lambda: solve_medium(medium, seeds.voxel_index, seeds.initial_depth), timings, ran
+            "solve", solve_key, lambda: stages.solve(medium, seeds), timings, ran
         )
         model = settings.radiance_model
         shade_key = (solve_key, tuple(light.rgb_intensity), model,
@@ -413,10 +417,11 @@ class Pipeline:
                                         lit_area_mm2=lit_area(shadow_map, light),
                                         light_travel=light_travel(light, grid.centres(seeds.voxel_index)),
                                         voxels=surface_shell(grid.occupancy))
-            used = paths.depth_by_channel if depth is None else depth
             if self._sampler is None or self._sampler[0] != grid_key:
                 self._sampler = (grid_key, vertex_sampler(grid, mesh.vertices))
-            return depth, vertex_radiance(grid, used, light.rgb_intensity, mesh.vertices, sampler=self._sampler[1])
+            if depth is None:
+                return depth, stages.vertex_radiance(grid, paths, light.rgb_intensity, self._sampler[1])
+            return depth, vertex_radiance(grid, depth, light.rgb_intensity, mesh.vertices, sampler=self._sampler[1])
 
         radiance_depth, per_vertex = self._stage("shade", shade_key, shade, timings, ran)
         timings["total"] = sum(timings.values())
@@ -424,7 +429,7 @@ class Pipeline:
         seeds = Seeds(seeds.voxel_index, seeds.factor, seeds.factor[:, None] * light.rgb_intensity, seeds.hits)
         return SceneResult(
             settings, mesh, grid, material, kappa, shadow_map, seeds, paths, per_vertex, timings, tuple(ran),
-            radiance_depth,
+            radiance_depth, backend,
         )
 
 

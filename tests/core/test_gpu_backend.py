@@ -1,0 +1,256 @@
+"""The gpu backend: its Warp kernels, run on Warp's CPU device, against scipy and the numba stages.
+
+Every test here runs the real kernels (``SSS_WARP_DEVICE=cpu``); the ones
+marked ``cuda`` need an NVIDIA GPU and skip without one. Warp compiles each
+kernel module once into ~/.cache/warp, so only a first run pays for it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sss_core.cli import main
+from sss_core.errors import SSSInputError
+from sss_core.gpu.device import DEVICE_VARIABLE, resolve_backend
+from sss_core.graph import NEIGHBOURHOODS, scipy_graph
+from sss_core.pipeline import Pipeline, SceneSettings
+
+wp = pytest.importorskip("warp", reason="the gpu extra (warp-lang) is not installed")
+
+from sss_core.gpu.device import cuda_device_count  # noqa: E402
+from sss_core.gpu.geometry import seeds_on_device, shadow_map_on_device, voxelize_on_device  # noqa: E402
+from sss_core.gpu.memory import check_device_memory, device_memory_bytes  # noqa: E402
+from sss_core.gpu.solver import prepare_device_medium, solve_on_device  # noqa: E402
+
+needs_cuda = pytest.mark.skipif(cuda_device_count() == 0, reason="no CUDA device: the GPU-only checks need one")
+
+
+@pytest.fixture
+def warp_cpu(monkeypatch):  # type: ignore[no-untyped-def]
+    """The gpu backend's kernels on Warp's CPU device."""
+    monkeypatch.setenv(DEVICE_VARIABLE, "cpu")
+
+
+@pytest.fixture
+def no_override(monkeypatch):  # type: ignore[no-untyped-def]
+    monkeypatch.delenv(DEVICE_VARIABLE, raising=False)
+
+
+def _scipy_depth(occupancy, kappa, h, seeds, depth, neighbourhood):  # type: ignore[no-untyped-def]
+    from scipy.sparse.csgraph import dijkstra
+
+    out = []
+    for channel in range(kappa.shape[-1]):
+        matrix, nodes = scipy_graph(occupancy, kappa, h, seeds, depth[:, channel], neighbourhood=neighbourhood,
+                                    channel=channel)
+        full = np.full(occupancy.size, np.inf)
+        full[nodes] = dijkstra(matrix, indices=matrix.shape[0] - 1)[:-1] - 1.0
+        out.append(full)
+    return np.stack(out)
+
+
+def _assert_equal_depth(mine, reference):  # type: ignore[no-untyped-def]
+    assert np.array_equal(np.isfinite(mine), np.isfinite(reference))
+    finite = np.isfinite(reference)
+    assert finite.any()
+    rel = np.abs(mine[finite] - reference[finite]) / np.maximum(np.abs(reference[finite]), 1e-12)
+    assert rel.max() <= 1e-9
+
+
+def _assert_paths_consistent(paths, occupancy, seeds):  # type: ignore[no-untyped-def]
+    """Every reached non-seed voxel's predecessor is a reached neighbour with a smaller D; no cycles."""
+    depth = paths.depth_by_channel.reshape(paths.depth_by_channel.shape[0], -1)
+    pred = paths.predecessor_by_channel.reshape(depth.shape)
+    for channel in range(depth.shape[0]):
+        reached = np.flatnonzero(np.isfinite(depth[channel]))
+        linked = reached[pred[channel, reached] >= 0]
+        assert np.all(depth[channel, pred[channel, linked]] <= depth[channel, linked])
+        assert set(reached[pred[channel, reached] < 0]) <= set(seeds.tolist())
+
+
+@pytest.mark.parametrize("neighbourhood", NEIGHBOURHOODS)
+def test_the_warp_solver_equals_scipy_on_random_heterogeneous_grids(warp_cpu, neighbourhood):
+    rng = np.random.default_rng(neighbourhood)
+    shape = (13, 11, 10)  # more than one brick along x and y
+    occupancy = np.zeros(shape, dtype=bool)
+    occupancy[1:-1, 1:-1, 1:-1] = rng.random((11, 9, 8)) < 0.8  # holes, so the 98/290 crossed-voxel rule bites
+    kappa = rng.uniform(0.05, 3.0, (*shape, 3))
+    seeds = rng.choice(np.flatnonzero(occupancy), 4, replace=False)
+    depth = rng.uniform(0.0, 1.0, (4, 3))
+    paths = solve_on_device(prepare_device_medium(occupancy, kappa, 0.7, neighbourhood=neighbourhood), seeds, depth)
+    _assert_equal_depth(paths.depth_by_channel.reshape(3, -1),
+                        _scipy_depth(occupancy, kappa, 0.7, seeds, depth, neighbourhood))
+    _assert_paths_consistent(paths, occupancy, seeds)
+
+
+def test_the_warp_solver_equals_scipy_with_a_uniform_kappa_and_zero_cost_edges(warp_cpu):
+    occupancy = np.zeros((12, 9, 9), dtype=bool)
+    occupancy[1:-1, 1:-1, 1:-1] = True
+    seeds = np.array([np.ravel_multi_index((2, 4, 4), occupancy.shape), np.ravel_multi_index((9, 2, 6), occupancy.shape)])
+    depth = np.array([[0.3, 0.0, 1.0], [0.0, 2.0, 0.5]])
+    paths = solve_on_device(prepare_device_medium(occupancy, np.array([0.4, 1.5, 0.0]), 0.5), seeds, depth)
+    field = np.broadcast_to(np.array([0.4, 1.5, 0.0]), (*occupancy.shape, 3)) * occupancy[..., None]
+    reference = _scipy_depth(occupancy, field, 0.5, seeds, depth, 26)
+    _assert_equal_depth(paths.depth_by_channel[:2].reshape(2, -1), reference[:2])
+    # κ = 0: every voxel connected to a seed gets the smallest seed depth of its component (scipy drops zero edges)
+    assert np.all(paths.depth_by_channel[2][occupancy] == 0.5)
+
+
+def test_the_warp_solver_equals_scipy_on_the_bunny(warp_cpu, bunny_result):
+    grid, seeds = bunny_result.grid, bunny_result.seeds
+    kappa = bunny_result.kappa
+    paths = solve_on_device(prepare_device_medium(grid.occupancy, kappa, grid.voxel_size), seeds.voxel_index,
+                            seeds.initial_depth)
+    reference = _scipy_depth(grid.occupancy, kappa, grid.voxel_size, seeds.voxel_index,
+                             np.repeat(seeds.initial_depth[:, None], 3, axis=1), 26)
+    _assert_equal_depth(paths.depth_by_channel.reshape(3, -1), reference)
+    _assert_paths_consistent(paths, grid.occupancy, seeds.voxel_index)
+
+
+def test_the_device_solver_refuses_bad_grids_and_seeds_in_one_sentence(warp_cpu):
+    occupancy = np.zeros((6, 6, 6), dtype=bool)
+    occupancy[1:5, 1:5, 1:5] = True
+    with pytest.raises(SSSInputError, match="empty outer layer"):
+        prepare_device_medium(np.ones((4, 4, 4), dtype=bool), np.ones(3), 1.0)
+    with pytest.raises(SSSInputError, match="finite and non-negative"):
+        prepare_device_medium(occupancy, np.array([1.0, -1.0, 1.0]), 1.0)
+    with pytest.raises(SSSInputError, match="does not match the grid"):
+        prepare_device_medium(occupancy, np.ones((5, 6, 6, 3)), 1.0)
+    medium = prepare_device_medium(occupancy, np.ones(3), 1.0)
+    with pytest.raises(SSSInputError, match="empty voxel"):
+        solve_on_device(medium, np.array([0]), np.zeros(1))
+    with pytest.raises(SSSInputError, match="must be finite"):
+        solve_on_device(medium, np.array([np.ravel_multi_index((2, 2, 2), occupancy.shape)]), np.array([np.inf]))
+
+
+@pytest.mark.parametrize(("model", "resolution"), [("bunny", 24), ("box", 8), ("torus", 16)])
+def test_voxelization_on_the_device_equals_the_scan_voxelizer(warp_cpu, model, resolution):
+    from sss_core.data import load_model
+    from sss_core.mesh import check_and_repair, scale_to_mm
+    from sss_core.voxelize import solid_voxelize
+
+    mesh = scale_to_mm(check_and_repair(load_model(model)), size_mm=50.0)
+    mine, reference = voxelize_on_device(mesh, resolution=resolution), solid_voxelize(mesh, resolution=resolution)
+    assert mine.shape == reference.shape and np.allclose(mine.origin, reference.origin)
+    # The documented tolerance is voxel centres within float32 rounding of the surface; none on these models.
+    assert np.array_equal(mine.occupancy, reference.occupancy)
+
+
+def test_shadow_map_and_seeds_on_the_device_match_the_cpu_stages(warp_cpu):
+    from sss_core.data import load_model
+    from sss_core.light import Light, render_shadow_map
+    from sss_core.mesh import check_and_repair, scale_to_mm
+    from sss_core.seeds import seeds_from_shadow_map
+    from sss_core.voxelize import solid_voxelize
+
+    mesh = scale_to_mm(check_and_repair(load_model("bunny")), size_mm=50.0)
+    grid = solid_voxelize(mesh, resolution=24)
+    for light in (Light(direction=(-1.0, 0.3, 0.2)), Light(kind="point", position=(0.0, -90.0, 30.0))):
+        mine = shadow_map_on_device(mesh, light, resolution=96)
+        reference = render_shadow_map(mesh, light, resolution=96, cull_back_faces=True)
+        assert np.array_equal(mine.lit, reference.lit)
+        lit = reference.lit
+        assert np.abs(mine.position[lit] - reference.position[lit]).max() < 1e-3  # mm, float32 ray hits
+        assert np.abs(mine.n_dot_l - reference.n_dot_l).max() < 1e-5
+        # The seeds rule on the device is the numba one: from the same map, the same seeds.
+        on_device, on_host = seeds_on_device(grid, mine, light), seeds_from_shadow_map(grid, mine, light)
+        assert np.array_equal(on_device.voxel_index, on_host.voxel_index)
+        assert np.array_equal(on_device.hits, on_host.hits)
+        np.testing.assert_allclose(on_device.factor, on_host.factor, rtol=1e-12)
+        # From the CPU's own map: the same seed voxels (a hit within rounding of a voxel face may change sides).
+        cpu = seeds_from_shadow_map(grid, reference, light)
+        assert np.array_equal(on_device.voxel_index, cpu.voxel_index)
+
+
+def test_the_pipeline_on_the_gpu_backend_gives_the_cpu_result(warp_cpu):
+    settings = SceneSettings(model="bunny", resolution=24, shadow_map_resolution=128)
+    cpu = Pipeline().update(settings)
+    pipeline = Pipeline()
+    gpu = pipeline.update(replace(settings, backend="gpu"))
+    assert gpu.backend == "gpu" and gpu.paths.algorithm == "warp-bricks" and cpu.backend == "cpu"
+    assert gpu.statistics()["backend"] == "gpu"
+    assert np.array_equal(gpu.grid.occupancy, cpu.grid.occupancy)
+    assert np.array_equal(gpu.seeds.voxel_index, cpu.seeds.voxel_index)
+    # Seeds from float32 hits: a seed's mean N·L may take one hit more or less than the float64 map gives it.
+    np.testing.assert_allclose(gpu.vertex_radiance, cpu.vertex_radiance, rtol=0.02, atol=1e-6)
+    moved = pipeline.update(replace(gpu.settings, light=replace(gpu.settings.light, direction=(0.0, 1.0, 0.0))))
+    assert moved.recomputed == ("shadow", "seeds", "solve", "shade")
+    back = pipeline.update(settings)  # switching the backend recomputes from the grid on
+    assert back.backend == "cpu" and "grid" in back.recomputed and "solve" in back.recomputed
+
+
+def test_auto_falls_back_to_the_cpu_without_a_gpu(no_override):
+    if cuda_device_count() > 0:
+        pytest.skip("this machine has a CUDA device, so auto picks it")
+    assert resolve_backend("auto") == "cpu"
+    result = Pipeline().update(SceneSettings(model="box", resolution=8, shadow_map_resolution=32, backend="auto"))
+    assert result.backend == "cpu" and result.paths.algorithm != "warp-bricks"
+
+
+def test_the_gpu_backend_without_a_gpu_is_one_sentence_and_exit_2(no_override, tmp_path):
+    if cuda_device_count() > 0:
+        pytest.skip("this machine has a CUDA device")
+    with pytest.raises(SSSInputError, match="needs an NVIDIA GPU"):
+        resolve_backend("gpu")
+    stderr = io.StringIO()
+    with contextlib.redirect_stderr(stderr):
+        code = main(["render", "--model", "box", "--resolution", "8", "--backend", "gpu",
+                     "--out", str(tmp_path / "box.png")])
+    assert code == 2
+    assert stderr.getvalue().count("\n") == 1 and "--backend cpu" in stderr.getvalue()
+    assert not (tmp_path / "box.png").exists()
+
+
+def test_bad_backend_names_are_refused(warp_cpu, monkeypatch):
+    with pytest.raises(SSSInputError, match="backend must be cpu, gpu or auto; got 'cuda'"):
+        SceneSettings(backend="cuda")
+    monkeypatch.setenv(DEVICE_VARIABLE, "tpu:7")
+    with pytest.raises(SSSInputError, match="is not a Warp device"):
+        resolve_backend("gpu")
+    stderr = io.StringIO()
+    with contextlib.redirect_stderr(stderr):
+        assert main(["render", "--backend", "fast"]) == 2
+    assert stderr.getvalue().count("\n") == 1
+
+
+def test_device_memory_is_reported_and_a_grid_that_does_not_fit_is_refused(warp_cpu):
+    assert device_memory_bytes((258, 258, 258)) == 258**3 * 61
+    assert device_memory_bytes((258, 258, 258), heterogeneous=True) == 258**3 * 85
+    free = wp.get_device("cpu").free_memory
+    side = int((free / 61) ** (1 / 3)) + 200  # a grid larger than what is free
+    with pytest.raises(SSSInputError, match=r"Resolution 512 needs about .* GB on the GPU"):
+        check_device_memory((side, side, side), resolution=512)
+
+
+def test_bench_prints_the_backend_it_ran(warp_cpu, capsys):
+    assert main(["bench", "--model", "box", "--resolution", "8", "--repeats", "1", "--no-scipy", "--backend",
+                 "gpu", "--shadow-map", "32"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    header, row = table[0].split(), table[1].split()
+    assert header[1] == "backend" and row[1] == "gpu"
+
+
+@needs_cuda
+def test_the_cuda_solver_equals_scipy_on_the_bunny(bunny_result, no_override):
+    grid, seeds = bunny_result.grid, bunny_result.seeds
+    medium = prepare_device_medium(grid.occupancy, bunny_result.kappa, grid.voxel_size, neighbourhood=98)
+    assert medium.device.is_cuda
+    paths = solve_on_device(medium, seeds.voxel_index, seeds.initial_depth)
+    reference = _scipy_depth(grid.occupancy, bunny_result.kappa, grid.voxel_size, seeds.voxel_index,
+                             np.repeat(seeds.initial_depth[:, None], 3, axis=1), 98)
+    _assert_equal_depth(paths.depth_by_channel.reshape(3, -1), reference)
+
+
+@needs_cuda
+def test_the_cuda_pipeline_gives_the_cpu_result(no_override):
+    settings = SceneSettings(model="bunny", resolution=64)
+    cpu, gpu = Pipeline().update(settings), Pipeline().update(replace(settings, backend="auto"))
+    assert gpu.backend == "gpu"
+    assert np.array_equal(gpu.grid.occupancy, cpu.grid.occupancy)
+    np.testing.assert_allclose(gpu.vertex_radiance, cpu.vertex_radiance, rtol=0.02, atol=1e-6)
+
