@@ -25,6 +25,7 @@ from app.state import (
     direction_from_angles,
 )
 from sss_core.data import BUILTIN_MODELS
+from sss_core.gpu.device import BACKENDS
 from sss_core.graph import NEIGHBOURHOODS
 from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS
 from sss_core.pipeline import SceneSettings
@@ -102,6 +103,14 @@ class ScenePanel(QtWidgets.QWidget):
         form.addRow("Resolution", self.resolution)
         form.addRow("Neighbourhood", self.neighbourhood)
         form.addRow("Radiance", self.spreading)
+        self.backend = QtWidgets.QComboBox()
+        self.backend.addItems(list(BACKENDS))
+        self.backend.setToolTip(
+            "What computes the scene: cpu (numba), gpu (NVIDIA Warp on a CUDA GPU, the gpu extra) or auto "
+            "(the GPU where one is usable). A choice this machine cannot run is refused and the scene stays."
+        )
+        form.addRow("Backend", self.backend)
+        self.backend.activated.connect(lambda i: state.update_settings(backend=self.backend.itemText(i)))
         self.model.activated.connect(lambda i: state.update_settings(model=self.model.itemText(i)))
         for combo in (self.preset, self.mix, self.secondary):
             combo.activated.connect(lambda _: self._set_material())
@@ -128,12 +137,12 @@ class ScenePanel(QtWidgets.QWidget):
     def _show(self, settings: SceneSettings) -> None:
         # A light drag changes the settings at every mouse move; only the light's fields change then.
         shown = (settings.model, settings.material, settings.coefficient_mode, settings.size_mm, settings.resolution,
-                 settings.neighbourhood, settings.radiance_model)
+                 settings.neighbourhood, settings.radiance_model, settings.backend)
         if shown == self._shown:
             return
         self._shown = shown
         widgets = (self.model, self.preset, self.mix, self.secondary, self.mode, self.size, self.resolution,
-                   self.neighbourhood, self.spreading)
+                   self.neighbourhood, self.spreading, self.backend)
         with quiet(*widgets):
             if self.model.findText(settings.model) < 0:
                 self.model.addItem(settings.model)  # a file path opened from the menu
@@ -148,6 +157,7 @@ class ScenePanel(QtWidgets.QWidget):
             self.resolution.setValue(settings.resolution)
             self.neighbourhood.setCurrentText(str(settings.neighbourhood))
             self.spreading.setChecked(settings.radiance_model == "spreading")
+            self.backend.setCurrentText(settings.backend)
 
 
 class LightPanel(QtWidgets.QWidget):

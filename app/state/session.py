@@ -41,6 +41,7 @@ from sss_core.atomic import write_text
 from sss_core.camera import Camera
 from sss_core.data import BUILTIN_MODELS, LARGE_MODELS
 from sss_core.errors import SSSInputError
+from sss_core.gpu.device import BACKENDS
 from sss_core.graph import NEIGHBOURHOODS
 from sss_core.light import Light
 from sss_core.material import CoefficientMode, MaterialSpec
@@ -244,6 +245,7 @@ def validate_settings(data: object) -> SceneSettings:
     _number(values, "shadow_map_pixels_per_voxel")
     _choice(values, "neighbourhood", NEIGHBOURHOODS)
     _choice(values, "radiance_model", RADIANCE_MODELS)
+    _choice(values, "backend", BACKENDS)
     light = _light(light)
     try:
         return replace(SceneSettings.from_dict(values), light=light)
