@@ -101,15 +101,16 @@ def voxelize_on_device(mesh: Mesh, *, resolution: int = 128, voxel_size: float |
     if len(columns):
         wp.launch(kernels.voxelize_by_winding, dim=(len(columns), shape[2]), device=device,
                   inputs=[wmesh.id, wp.array(columns, dtype=wp.vec2i, device=device), corner, float(h), inside])
-    occupancy = inside.numpy().astype(bool)
-    # The mesh lies inside the padding, so its outer layer is empty; cleared as the numba voxelizer does.
-    occupancy[[0, -1]] = occupancy[:, [0, -1]] = occupancy[:, :, [0, -1]] = False
+    # The outer layer is empty by construction, with no clearing: the outer columns' centre lines pass outside the
+    # mesh's box, the bottom centres lie below its first crossing and the top ones above its last (where a column's
+    # parity is back to 0), and the winding number is 0 outside.
+    occupancy = inside.numpy().view(np.bool_)
     if not occupancy.any():
         raise SSSInputError(
             f"No voxel centre of '{mesh.name}' is inside the mesh at resolution {resolution}; the mesh may be open "
             "or too thin, so raise the resolution or repair the mesh."
         )
-    return DeviceVoxelGrid(occupancy, origin, h, wp.array(occupancy.view(np.uint8), dtype=wp.uint8, device=device))
+    return DeviceVoxelGrid(occupancy, origin, h, inside)
 
 
 class DeviceShadowMap(ShadowMap):

@@ -57,6 +57,21 @@ def place_seeds(
 
 
 @wp.kernel
+def mark_occupied_bricks(
+    occupancy: wp.array(dtype=wp.uint8),
+    ny: int,
+    nz: int,
+    bricks_y: int,
+    bricks_z: int,
+    has_voxels: wp.array(dtype=wp.int32),
+):
+    """has_voxels[b] = 1 for each brick holding an occupied voxel (zeros on entry)."""
+    v = wp.tid()
+    if occupancy[v] != wp.uint8(0):
+        has_voxels[_brick_of(v // (ny * nz), (v // nz) % ny, v % nz, bricks_y, bricks_z)] = 1
+
+
+@wp.kernel
 def relax_active_bricks(
     active: wp.array(dtype=wp.int32),
     occupancy: wp.array(dtype=wp.uint8),

@@ -26,8 +26,11 @@ from sss_core.paths import OpticalPaths
 ALGORITHM = "warp-bricks"
 #: Voxels along a brick's side (kernels.BRICK).
 BRICK_SIDE = 8
-#: Relaxation sweeps of the active bricks between two updates of the active set.
-SWEEPS_PER_ROUND = 2
+#: Relaxation sweeps of the active bricks between two updates of the active set (each update reads one count
+#: back from the device). On a GPU the threads of a sweep run side by side, so a front moves about one voxel a
+#: sweep and 4 sweeps carry it halfway across a brick; Warp's CPU device runs them in order (Gauss-Seidel), which
+#: moves it further, so 2 do there.
+SWEEPS_PER_ROUND = {"cuda": 4, "cpu": 2}
 
 
 def _kernels() -> Any:
@@ -104,13 +107,13 @@ def prepare_device_medium(
     start, crossed = edge_clearance(neighbourhood)
     flat = np.ascontiguousarray(occupancy.reshape(-1)).view(np.uint8)
     bricks = tuple(-(-n // BRICK_SIDE) for n in occupancy.shape)
-    padded = np.zeros(tuple(b * BRICK_SIDE for b in bricks), dtype=bool)
-    padded[: occupancy.shape[0], : occupancy.shape[1], : occupancy.shape[2]] = occupancy
-    has_voxels = padded.reshape(bricks[0], BRICK_SIDE, bricks[1], BRICK_SIDE, bricks[2], BRICK_SIDE).any(axis=(1, 3, 5))
     if device_occupancy is None:
         device_occupancy = wp.array(flat, dtype=wp.uint8, device=device)
     else:
         device_occupancy = device_occupancy.flatten()
+    has_voxels = wp.zeros(int(np.prod(bricks)), dtype=wp.int32, device=device)
+    wp.launch(_kernels().mark_occupied_bricks, dim=flat.size, device=device,
+              inputs=[device_occupancy, occupancy.shape[1], occupancy.shape[2], bricks[1], bricks[2], has_voxels])
     return DeviceMedium(
         tuple(int(n) for n in occupancy.shape), n_channels, int(neighbourhood), device, flat, device_occupancy,  # type: ignore[arg-type]
         wp.array(np.ascontiguousarray(channel_first), dtype=wp.float64, device=device), uniform,
@@ -118,8 +121,7 @@ def prepare_device_medium(
         wp.array(voxel_size * np.linalg.norm(offsets, axis=1), dtype=wp.float64, device=device),
         wp.array(start.astype(np.int32), dtype=wp.int32, device=device),
         wp.array(crossed.astype(np.int32).reshape(-1, 3), dtype=wp.vec3i, device=device),
-        bricks,
-        wp.array(has_voxels.reshape(-1).astype(np.int32), dtype=wp.int32, device=device),
+        bricks, has_voxels,
     )
 
 
@@ -172,6 +174,8 @@ def _unique_seeds(medium: DeviceMedium, seed_index: NDArray[np.integer],
         raise SSSInputError("A seed lies in an empty voxel; seeds must be occupied voxels.")
     if not np.all(np.isfinite(depth)):
         raise SSSInputError("Seed depths must be finite; a seed with no light should be left out.")
+    if np.all(index[1:] > index[:-1]):  # sorted and unique, as the seed stages give them
+        return index.astype(np.int32), depth
     unique, inverse = np.unique(index, return_inverse=True)
     smallest = np.full((len(unique), medium.n_channels), np.inf)
     np.minimum.at(smallest, inverse, depth)
@@ -236,7 +240,7 @@ def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
         rounds += 1
         if rounds > limit:
             raise RuntimeError("The brick relaxation did not converge; the solve is corrupt.")
-        for _ in range(SWEEPS_PER_ROUND):
+        for _ in range(SWEEPS_PER_ROUND["cuda" if device.is_cuda else "cpu"]):
             wp.launch(kernels.relax_active_bricks, dim=n_active * BRICK_SIDE**3, device=device,
                       inputs=[active, *relax_inputs])
     return DeviceOpticalPaths(dist, pred, medium.shape, rounds)
