@@ -29,6 +29,7 @@ dependencies:
       - pymeshlab>=2023.12
       - pytetwild>=0.1
       - mitsuba>=3.5
+      - warp-lang>=1.5
       - import-linter>=2.0
       - pytest-xvfb>=3.0
       - -e .
