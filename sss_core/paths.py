@@ -352,21 +352,39 @@ def _kappa_range(kappa: NDArray[np.float64], occupancy: NDArray[np.uint8], k_min
     return True
 
 
+def check_seeds(occupancy: NDArray[np.uint8], n_channels: int, seed_index: NDArray[np.integer],
+                seed_depth: NDArray[np.floating]) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Seeds as ``(k,)`` int64 indices and ``(k, C)`` depths, each refused in one sentence when unusable.
+
+    ``occupancy`` is the flat C-order grid; a seed must be an occupied voxel with a finite depth.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.paths import check_seeds
+    >>> index, depth = check_seeds(np.array([0, 1, 1], np.uint8), 3, np.array([2]), np.array([0.5]))
+    >>> index.tolist(), depth.tolist()
+    ([2], [[0.5, 0.5, 0.5]])
+    """
+    index: NDArray[np.int64] = np.asarray(seed_index, dtype=np.int64).reshape(-1)
+    depth: NDArray[np.float64] = np.asarray(seed_depth, dtype=np.float64)
+    if depth.ndim == 1:
+        depth = np.repeat(depth[:, None], n_channels, axis=1)
+    if depth.shape != (len(index), n_channels):
+        raise SSSInputError(f"seed_depth must be (k,) or (k, {n_channels}); got {depth.shape}.")
+    if len(index) and (index.min() < 0 or index.max() >= occupancy.size):
+        raise SSSInputError("A seed index lies outside the grid.")
+    if len(index) and not occupancy[index].all():
+        raise SSSInputError("A seed lies in an empty voxel; seeds must be occupied voxels.")
+    if not np.all(np.isfinite(depth)):
+        raise SSSInputError("Seed depths must be finite; a seed with no light should be left out.")
+    return index, depth
+
+
 def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating]) -> OpticalPaths:
     """Shortest optical paths from seeds through a prepared medium."""
     n_channels = medium.n_channels
-    seed_index = np.asarray(seed_index, dtype=np.int64).reshape(-1)
-    seed_depth = np.asarray(seed_depth, dtype=np.float64)
-    if seed_depth.ndim == 1:
-        seed_depth = np.repeat(seed_depth[:, None], n_channels, axis=1)
-    if seed_depth.shape != (len(seed_index), n_channels):
-        raise SSSInputError(f"seed_depth must be (k,) or (k, {n_channels}); got {seed_depth.shape}.")
-    if len(seed_index) and (seed_index.min() < 0 or seed_index.max() >= medium.occupancy.size):
-        raise SSSInputError("A seed index lies outside the grid.")
-    if len(seed_index) and not medium.occupancy[seed_index].all():
-        raise SSSInputError("A seed lies in an empty voxel; seeds must be occupied voxels.")
-    if not np.all(np.isfinite(seed_depth)):
-        raise SSSInputError("Seed depths must be finite; a seed with no light should be left out.")
+    seed_index, seed_depth = check_seeds(medium.occupancy, n_channels, seed_index, seed_depth)
     size = medium.occupancy.size
     depth_by_seed = np.ascontiguousarray(seed_depth.T)
     if medium.algorithm == "parallel":

@@ -113,23 +113,34 @@ def resolve_backend(backend: str) -> str:
     return "gpu"
 
 
-def warp_device() -> Any:
-    """The Warp device of the ``gpu`` backend: ``SSS_WARP_DEVICE`` if set, else the first CUDA device."""
+def warp_device(name: Any = None) -> Any:
+    """The Warp device ``name`` (``"cpu"``, ``"cuda:0"``); by default the ``gpu`` backend's.
+
+    That is ``SSS_WARP_DEVICE`` if set, else the first CUDA device; without
+    one (or without Warp) one sentence says so.
+
+    Examples
+    --------
+    >>> from sss_core.gpu.device import warp_device
+    >>> str(warp_device("cpu"))
+    'cpu'
+    """
     wp = warp_module()
     if wp is None:
         raise SSSInputError(
             "The gpu backend needs NVIDIA Warp, which is not installed; install the gpu extra "
             "(pip install -e '.[gpu]') or use --backend cpu."
         )
-    wanted = os.environ.get(DEVICE_VARIABLE, "").strip()
+    if name is not None and not isinstance(name, str):
+        return wp.get_device(name)  # already a device
+    wanted = (os.environ.get(DEVICE_VARIABLE, "") if name is None else name).strip()
     if wanted:
         try:
             return wp.get_device(wanted)
         except Exception:
             names = ", ".join(str(d) for d in wp.get_devices())
-            raise SSSInputError(
-                f"{DEVICE_VARIABLE}={wanted!r} is not a Warp device on this machine; the devices are {names}."
-            ) from None
+            what = f"{DEVICE_VARIABLE}={wanted!r}" if name is None else repr(wanted)
+            raise SSSInputError(f"{what} is not a Warp device on this machine; the devices are {names}.") from None
     if wp.get_cuda_device_count() == 0:
         raise SSSInputError(
             "The gpu backend needs an NVIDIA GPU with a working CUDA driver and this machine has none; "

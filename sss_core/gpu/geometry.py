@@ -54,10 +54,10 @@ def _kernels() -> Any:
 _DEVICE_MESHES: weakref.WeakKeyDictionary[Mesh, tuple[Any, Any]] = weakref.WeakKeyDictionary()
 
 
-def device_mesh(mesh: Mesh) -> Any:
+def device_mesh(mesh: Mesh, device: Any = None) -> Any:
     """The mesh as a ``wp.Mesh`` (float32, with winding-number data) on the Warp device, built once per mesh."""
     wp = warp_module()
-    device = warp_device()
+    device = warp_device(device)
     cached = _DEVICE_MESHES.get(mesh)
     if cached is not None and cached[0] == device:
         return cached[1]
@@ -75,24 +75,22 @@ class DeviceVoxelGrid(VoxelGrid):
     device_occupancy: Any = None
 
 
-def voxelize_on_device(mesh: Mesh, *, resolution: int = 128, voxel_size: float | None = None) -> DeviceVoxelGrid:
+def voxelize_on_device(mesh: Mesh, *, resolution: int = 128, voxel_size: float | None = None,
+                       device: str | None = None) -> DeviceVoxelGrid:
     """Solid voxelization on the Warp device (see the module doc).
 
     Examples
     --------
-    >>> import os
-    >>> os.environ.setdefault("SSS_WARP_DEVICE", "cpu")
-    'cpu'
     >>> from sss_core.data import load_box
     >>> from sss_core.gpu.geometry import voxelize_on_device
-    >>> grid = voxelize_on_device(load_box(), resolution=8)
+    >>> grid = voxelize_on_device(load_box(), resolution=8, device="cpu")  # Warp's CPU device: no GPU needed
     >>> grid.shape, grid.n_occupied
     ((10, 10, 10), 512)
     """
     wp, kernels = warp_module(), _kernels()
-    device = warp_device()
+    device = warp_device(device)
     origin, h, shape = grid_for_mesh(mesh, resolution, voxel_size=voxel_size)
-    wmesh = device_mesh(mesh)
+    wmesh = device_mesh(mesh, device)
     inside = wp.zeros(shape, dtype=wp.uint8, device=device)
     odd = wp.zeros(shape[:2], dtype=wp.int32, device=device)
     corner = wp.vec3(*(float(c) for c in origin))
@@ -135,25 +133,23 @@ class DeviceShadowMap(ShadowMap):
         return np.asarray(self.device_distance.numpy(), dtype=np.float32)
 
 
-def shadow_map_on_device(mesh: Mesh, light: Light, *, resolution: int = 512) -> DeviceShadowMap:
+def shadow_map_on_device(mesh: Mesh, light: Light, *, resolution: int = 512,
+                         device: str | None = None) -> DeviceShadowMap:
     """The reflective shadow map traced on the Warp device (see the module doc).
 
     Examples
     --------
-    >>> import os
-    >>> os.environ.setdefault("SSS_WARP_DEVICE", "cpu")
-    'cpu'
     >>> from sss_core.data import load_sphere
     >>> from sss_core.gpu.geometry import shadow_map_on_device
     >>> from sss_core.light import Light
-    >>> rsm = shadow_map_on_device(load_sphere(), Light(direction=(0, 0, 1)), resolution=32)
+    >>> rsm = shadow_map_on_device(load_sphere(), Light(direction=(0, 0, 1)), resolution=32, device="cpu")
     >>> rsm.data.shape, bool(rsm.n_dot_l.max() > 0.99)
     ((32, 32, 4), True)
     """
     if not 4 <= int(resolution) <= 8192:
         raise SSSInputError(f"The shadow-map resolution must be 4 to 8192 pixels; got {resolution}.")
     wp, kernels = warp_module(), _kernels()
-    device = warp_device()
+    device = warp_device(device)
     frame = shadow_map_frame(mesh, light, int(resolution))
     n = frame.resolution
     data = wp.empty((n, n, 4), dtype=wp.float32, device=device)
@@ -161,31 +157,29 @@ def shadow_map_on_device(mesh: Mesh, light: Light, *, resolution: int = 512) -> 
     normals = wp.array(mesh.face_normals(), dtype=wp.vec3d, device=device)
     reach = float(np.linalg.norm(frame.eye - frame.centre) + 2.0 * frame.radius) * 1.01
     wp.launch(kernels.trace_shadow_map, dim=(n, n), device=device,
-              inputs=[device_mesh(mesh).id, normals, int(frame.kind == "point"), wp.vec3d(*frame.eye),
+              inputs=[device_mesh(mesh, device).id, normals, int(frame.kind == "point"), wp.vec3d(*frame.eye),
                       wp.vec3d(*frame.u), wp.vec3d(*frame.v), wp.vec3d(*frame.w), wp.float64(frame.scale), reach,
                       data, distance])
     return DeviceShadowMap(data, distance, frame)
 
 
-def seeds_on_device(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) -> Seeds:
+def seeds_on_device(grid: VoxelGrid, shadow_map: ShadowMap, light: Light, *, device: str | None = None) -> Seeds:
     """Seed voxels and their irradiance from a shadow map, binned on the device (see the module doc).
 
     Examples
     --------
-    >>> import os
-    >>> os.environ.setdefault("SSS_WARP_DEVICE", "cpu")
-    'cpu'
     >>> from sss_core.data import load_sphere
     >>> from sss_core.gpu.geometry import seeds_on_device, shadow_map_on_device, voxelize_on_device
     >>> from sss_core.light import Light
     >>> light = Light(direction=(0, 0, 1))
-    >>> seeds = seeds_on_device(voxelize_on_device(load_sphere(), resolution=12),
-    ...                         shadow_map_on_device(load_sphere(), light, resolution=48), light)
+    >>> grid = voxelize_on_device(load_sphere(), resolution=12, device="cpu")
+    >>> seeds = seeds_on_device(grid, shadow_map_on_device(load_sphere(), light, resolution=48, device="cpu"), light,
+    ...                         device="cpu")
     >>> bool(len(seeds) > 0 and (seeds.factor <= 1).all())
     True
     """
     wp, kernels = warp_module(), _kernels()
-    device = warp_device()
+    device = warp_device(device)
     shadow_map.frame.check_light(light)
     size = grid.occupancy.size
     data = getattr(shadow_map, "device_data", None)
@@ -230,7 +224,7 @@ def vertex_radiance_on_device(grid: VoxelGrid, paths: OpticalPaths, intensity: N
     if not isinstance(paths, DeviceOpticalPaths):
         return vertex_radiance(grid, paths.depth_by_channel, intensity, vertices)
     wp, kernels = warp_module(), _kernels()
-    device = warp_device()
+    device = paths.device_depth.device
     points = np.ascontiguousarray(vertices, dtype=np.float64)
     n_channels = paths.device_depth.shape[0]
     out = wp.zeros((len(points), n_channels), dtype=wp.float64, device=device)

@@ -84,20 +84,18 @@ def device_memory_report() -> dict[str, dict[str, float]]:
 
 
 def check_device_memory(grid_shape: tuple[int, int, int], *, resolution: int | None = None, channels: int = 3,
-                        heterogeneous: bool = False, shadow_map_side: int = 0, triangles: int = 0) -> None:
+                        heterogeneous: bool = False, shadow_map_side: int = 0, triangles: int = 0,
+                        device: str | None = None) -> None:
     """Refuse, in one sentence, a scene that will not fit in the Warp device's free memory.
 
     Examples
     --------
-    >>> import os
-    >>> os.environ.setdefault("SSS_WARP_DEVICE", "cpu")
-    'cpu'
     >>> from sss_core.gpu.memory import check_device_memory
-    >>> check_device_memory((10, 10, 10))  # a thousand voxels always fit
+    >>> check_device_memory((10, 10, 10), device="cpu")  # a thousand voxels always fit
     """
     needed = device_memory_bytes(grid_shape, channels, heterogeneous=heterogeneous, shadow_map_side=shadow_map_side,
                                  triangles=triangles)
-    device = warp_device()
+    device = warp_device(device)
     free = int(getattr(device, "free_memory", 0) or 0)
     if free <= 0 or needed <= free:
         return

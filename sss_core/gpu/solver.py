@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from sss_core.errors import SSSInputError
 from sss_core.gpu.device import warp_device, warp_module
 from sss_core.graph import edge_clearance, stencil
-from sss_core.paths import OpticalPaths
+from sss_core.paths import OpticalPaths, check_seeds
 
 #: The solver's name in statistics and benchmarks.
 ALGORITHM = "warp-bricks"
@@ -64,26 +64,26 @@ class DeviceMedium:
 
 def prepare_device_medium(
     occupancy: NDArray[np.bool_], kappa: NDArray[np.floating], voxel_size: float, *, neighbourhood: int = 26,
-    device_occupancy: Any = None,
+    device_occupancy: Any = None, device: str | None = None,
 ) -> DeviceMedium:
     """Check a grid and κ (``(nx, ny, nz[, C])`` or ``(C,)`` uniform) and put them on the Warp device.
 
     ``device_occupancy``, when given, is the grid's occupancy already on the
-    device (``(nx, ny, nz)`` uint8, from :func:`sss_core.gpu.geometry.voxelize_on_device`).
+    device (``(nx, ny, nz)`` uint8, from :func:`sss_core.gpu.geometry.voxelize_on_device`). ``device`` names
+    a Warp device (``"cpu"``: Warp's CPU device); by default the ``gpu`` backend's
+    (:func:`~sss_core.gpu.device.warp_device`).
 
     Examples
     --------
-    >>> import numpy as np, os
-    >>> os.environ.setdefault("SSS_WARP_DEVICE", "cpu")  # no GPU needed: Warp's CPU device
-    'cpu'
+    >>> import numpy as np
     >>> from sss_core.gpu.solver import prepare_device_medium
     >>> occ = np.zeros((5, 4, 4), bool); occ[1:4, 1:3, 1:3] = True
-    >>> medium = prepare_device_medium(occ, np.array([0.5, 1.0, 2.0]), 1.0)
+    >>> medium = prepare_device_medium(occ, np.array([0.5, 1.0, 2.0]), 1.0, device="cpu")  # no GPU needed
     >>> medium.bricks, medium.uniform
     ((1, 1, 1), True)
     """
     wp = warp_module()
-    device = warp_device()
+    device = warp_device(device)
     occupancy = np.asarray(occupancy, dtype=bool)
     if occupancy.ndim != 3:
         raise SSSInputError(f"The occupancy grid must be 3-D; got shape {occupancy.shape}.")
@@ -162,18 +162,7 @@ class DeviceOpticalPaths(OpticalPaths):
 def _unique_seeds(medium: DeviceMedium, seed_index: NDArray[np.integer],
                   seed_depth: NDArray[np.floating]) -> tuple[NDArray[np.int32], NDArray[np.float64]]:
     """Checked seeds, one entry per voxel (the smallest depth per channel where a voxel is given twice)."""
-    index = np.asarray(seed_index, dtype=np.int64).reshape(-1)
-    depth = np.asarray(seed_depth, dtype=np.float64)
-    if depth.ndim == 1:
-        depth = np.repeat(depth[:, None], medium.n_channels, axis=1)
-    if depth.shape != (len(index), medium.n_channels):
-        raise SSSInputError(f"seed_depth must be (k,) or (k, {medium.n_channels}); got {depth.shape}.")
-    if len(index) and (index.min() < 0 or index.max() >= medium.occupancy.size):
-        raise SSSInputError("A seed index lies outside the grid.")
-    if len(index) and not medium.occupancy[index].all():
-        raise SSSInputError("A seed lies in an empty voxel; seeds must be occupied voxels.")
-    if not np.all(np.isfinite(depth)):
-        raise SSSInputError("Seed depths must be finite; a seed with no light should be left out.")
+    index, depth = check_seeds(medium.occupancy, medium.n_channels, seed_index, seed_depth)
     if np.all(index[1:] > index[:-1]):  # sorted and unique, as the seed stages give them
         return index.astype(np.int32), depth
     unique, inverse = np.unique(index, return_inverse=True)
@@ -196,12 +185,10 @@ def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
 
     Examples
     --------
-    >>> import numpy as np, os
-    >>> os.environ.setdefault("SSS_WARP_DEVICE", "cpu")
-    'cpu'
+    >>> import numpy as np
     >>> from sss_core.gpu.solver import prepare_device_medium, solve_on_device
     >>> occ = np.zeros((7, 3, 3), bool); occ[1:6, 1, 1] = True
-    >>> medium = prepare_device_medium(occ, np.full((7, 3, 3, 1), 0.5), 2.0, neighbourhood=6)
+    >>> medium = prepare_device_medium(occ, np.full((7, 3, 3, 1), 0.5), 2.0, neighbourhood=6, device="cpu")
     >>> paths = solve_on_device(medium, np.array([np.ravel_multi_index((1, 1, 1), occ.shape)]), np.array([0.0]))
     >>> paths.optical_depth[1:6, 1, 1, 0]
     array([0., 1., 2., 3., 4.])
