@@ -254,3 +254,29 @@ def test_the_cuda_pipeline_gives_the_cpu_result(no_override):
     assert np.array_equal(gpu.grid.occupancy, cpu.grid.occupancy)
     np.testing.assert_allclose(gpu.vertex_radiance, cpu.vertex_radiance, rtol=0.02, atol=1e-6)
 
+
+
+def test_a_gpu_result_converts_at_the_boundary_exports_paths_and_the_spreading_model(warp_cpu, tmp_path):
+    import pyvista as pv
+
+    from sss_core.paths import trace_path
+
+    fields = {}
+    for backend in ("cpu", "gpu"):
+        assert main(["render", "--model", "sphere", "--resolution", "16", "--shadow-map", "64", "--backend", backend,
+                     "--fields", str(tmp_path / f"{backend}.vti"), "--json", str(tmp_path / f"{backend}.json")]) == 0
+        fields[backend] = np.asarray(pv.read(tmp_path / f"{backend}.vti").point_data["optical_depth"])
+        assert f'"backend": "{backend}"' in (tmp_path / f"{backend}.json").read_text()
+    finite = np.isfinite(fields["cpu"])
+    assert finite.any() and np.array_equal(finite, np.isfinite(fields["gpu"]))
+    # Not 1e-9: a few seeds take one float32 hit more or less than from the CPU's map (see the pipeline test).
+    np.testing.assert_allclose(fields["gpu"][finite], fields["cpu"][finite], rtol=1e-3)
+    settings = SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64, backend="gpu")
+    gpu = Pipeline().update(settings)
+    reached = np.flatnonzero(np.isfinite(gpu.paths.depth_by_channel[0]).reshape(-1))
+    deepest = int(reached[np.argmax(gpu.paths.depth_by_channel[0].reshape(-1)[reached])])
+    path = trace_path(gpu.paths, deepest)
+    assert len(path) > 1 and int(path[-1]) in set(gpu.seeds.voxel_index.tolist())
+    spreading = Pipeline().update(replace(settings, radiance_model="spreading"))
+    on_cpu = Pipeline().update(replace(settings, backend="cpu", radiance_model="spreading"))
+    np.testing.assert_allclose(spreading.vertex_radiance, on_cpu.vertex_radiance, rtol=0.02, atol=1e-6)
