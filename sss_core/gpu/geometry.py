@@ -50,22 +50,36 @@ def _kernels() -> Any:
     return kernels
 
 
-#: The device copy (a ``wp.Mesh``) of each mesh in use, dropped with the mesh.
-_DEVICE_MESHES: weakref.WeakKeyDictionary[Mesh, tuple[Any, Any]] = weakref.WeakKeyDictionary()
+#: What each mesh in use has on the device, dropped with the mesh: {(device, what): array or wp.Mesh}.
+_ON_DEVICE: weakref.WeakKeyDictionary[Mesh, dict[tuple[str, str], Any]] = weakref.WeakKeyDictionary()
 
 
-def device_mesh(mesh: Mesh, device: Any = None) -> Any:
-    """The mesh as a ``wp.Mesh`` (float32, with winding-number data) on the Warp device, built once per mesh."""
+def device_mesh(mesh: Mesh, device: Any = None, *, winding_number: bool = False) -> Any:
+    """The mesh as a ``wp.Mesh`` (float32) on the Warp device, built once per mesh.
+
+    ``winding_number`` asks for the one that also answers winding-number
+    queries, built only when a voxelization needs it (a column whose ray
+    crossings do not pair up), since its extra data costs build time.
+    """
     wp = warp_module()
     device = warp_device(device)
-    cached = _DEVICE_MESHES.get(mesh)
-    if cached is not None and cached[0] == device:
-        return cached[1]
-    points = wp.array(np.asarray(mesh.vertices, dtype=np.float32), dtype=wp.vec3, device=device)
-    indices = wp.array(np.asarray(mesh.faces, dtype=np.int32).reshape(-1), dtype=wp.int32, device=device)
-    built = wp.Mesh(points=points, indices=indices, support_winding_number=True)
-    _DEVICE_MESHES[mesh] = (device, built)
-    return built
+    held = _ON_DEVICE.setdefault(mesh, {})
+    key = (str(device), "winding" if winding_number else "rays")
+    if key not in held:
+        points = wp.array(np.asarray(mesh.vertices, dtype=np.float32), dtype=wp.vec3, device=device)
+        indices = wp.array(np.asarray(mesh.faces, dtype=np.int32).reshape(-1), dtype=wp.int32, device=device)
+        held[key] = wp.Mesh(points=points, indices=indices, support_winding_number=winding_number)
+    return held[key]
+
+
+def _face_normals(mesh: Mesh, device: Any) -> Any:
+    """The mesh's float64 face normals on the device (the CPU map's), uploaded once per mesh."""
+    held = _ON_DEVICE.setdefault(mesh, {})
+    key = (str(device), "normals")
+    if key not in held:
+        wp = warp_module()
+        held[key] = wp.array(mesh.face_normals(), dtype=wp.vec3d, device=device)
+    return held[key]
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,7 +112,7 @@ def voxelize_on_device(mesh: Mesh, *, resolution: int = 128, voxel_size: float |
     columns = np.argwhere(odd.numpy() != 0).astype(np.int32)
     if len(columns):
         wp.launch(kernels.voxelize_by_winding, dim=(len(columns), shape[2]), device=device,
-                  inputs=[wmesh.id, wp.array(columns, dtype=wp.vec2i, device=device), corner, float(h), inside])
+                  inputs=[device_mesh(mesh, device, winding_number=True).id, wp.array(columns, dtype=wp.vec2i, device=device), corner, float(h), inside])
     # The outer layer is empty by construction, with no clearing: the outer columns' centre lines pass outside the
     # mesh's box, the bottom centres lie below its first crossing and the top ones above its last (where a column's
     # parity is back to 0), and the winding number is 0 outside.
@@ -154,7 +168,7 @@ def shadow_map_on_device(mesh: Mesh, light: Light, *, resolution: int = 512,
     n = frame.resolution
     data = wp.empty((n, n, 4), dtype=wp.float32, device=device)
     distance = wp.empty((n, n), dtype=wp.float32, device=device)
-    normals = wp.array(mesh.face_normals(), dtype=wp.vec3d, device=device)
+    normals = _face_normals(mesh, device)
     reach = float(np.linalg.norm(frame.eye - frame.centre) + 2.0 * frame.radius) * 1.01
     wp.launch(kernels.trace_shadow_map, dim=(n, n), device=device,
               inputs=[device_mesh(mesh, device).id, normals, int(frame.kind == "point"), wp.vec3d(*frame.eye),

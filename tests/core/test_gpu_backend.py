@@ -141,6 +141,27 @@ def test_voxelization_on_the_device_equals_the_scan_voxelizer(warp_cpu, model, r
     assert np.array_equal(mine.occupancy, reference.occupancy)
 
 
+@pytest.mark.parametrize("model", ["bunny", "torus"])
+def test_the_winding_number_fallback_alone_gives_the_scan_voxelizer_s_grid(model):
+    """The kernel that settles the columns whose ray crossings do not pair up, run here on every column."""
+    from sss_core.data import load_model
+    from sss_core.gpu import kernels
+    from sss_core.gpu.device import warp_device
+    from sss_core.gpu.geometry import device_mesh
+    from sss_core.mesh import check_and_repair, scale_to_mm
+    from sss_core.voxelize import grid_for_mesh, solid_voxelize
+
+    mesh = scale_to_mm(check_and_repair(load_model(model)), size_mm=50.0)
+    origin, h, shape = grid_for_mesh(mesh, 20)
+    device = warp_device("cpu")
+    inside = wp.zeros(shape, dtype=wp.uint8, device=device)
+    columns = np.argwhere(np.ones(shape[:2], dtype=bool)).astype(np.int32)
+    wp.launch(kernels.voxelize_by_winding, dim=(len(columns), shape[2]), device=device,
+              inputs=[device_mesh(mesh, device, winding_number=True).id, wp.array(columns, dtype=wp.vec2i, device=device),
+                      wp.vec3(*origin.tolist()), float(h), inside])
+    assert np.array_equal(inside.numpy().astype(bool), solid_voxelize(mesh, resolution=20).occupancy)
+
+
 def test_shadow_map_and_seeds_on_the_device_match_the_cpu_stages(warp_cpu):
     from sss_core.data import load_model
     from sss_core.light import Light, render_shadow_map
