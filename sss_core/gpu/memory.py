@@ -19,7 +19,9 @@ bytes a pixel (positions, N·L, distance) and the mesh about 200 bytes a
 triangle (float32 vertices, indices, face normals, the BVH and the
 winding-number data). A cube of 256³ voxels (258³ with the padding) needs
 1.05 GB uniform, 1.46 GB heterogeneous; 512³ needs 8.3 GB and 11.5 GB
-(:func:`device_memory_report`).
+(:func:`device_memory_report`). The window keeps the result on screen while it
+computes the next, so it holds D and the predecessors of two results, 36
+bytes a voxel more than this estimate while a recompute runs.
 """
 
 from __future__ import annotations
