@@ -68,6 +68,27 @@ bench cpu --backend cpu --resolutions "$RESOLUTIONS" --repeats 5 --no-scipy
 # Exactness on the GPU against scipy on the same graph, at the first resolution (scipy at 256 takes minutes).
 bench gpu-vs-scipy --backend gpu --resolutions "$FIRST" --repeats 1
 
+step "solver sweeps per round at the last resolution (same result; rounds and ms, median of 5)"
+timeout 600 "$PY" - "${RESOLUTIONS##*,}" <<'PYEOF' || echo "device-check: the sweeps timing failed"
+import statistics, sys, time
+from sss_core.gpu.device import warp_device, warp_module
+from sss_core.gpu.solver import SWEEPS_PER_ROUND, prepare_device_medium, solve_on_device
+from sss_core.pipeline import SceneSettings, run_scene
+result = run_scene(SceneSettings(model="bunny", resolution=int(sys.argv[1]), backend="gpu"))
+grid, seeds, wp, device = result.grid, result.seeds, warp_module(), warp_device()
+medium = prepare_device_medium(grid.occupancy, result.kappa, grid.voxel_size,
+                               device_occupancy=getattr(grid, "device_occupancy", None))
+print("default", SWEEPS_PER_ROUND, "device", device)
+for sweeps in (2, 4, 8, 16):
+    times = []
+    for _ in range(5):
+        start = time.perf_counter()
+        paths = solve_on_device(medium, seeds.voxel_index, seeds.initial_depth, sweeps_per_round=sweeps)
+        wp.synchronize_device(device)
+        times.append((time.perf_counter() - start) * 1000.0)
+    print(f"sweeps {sweeps:2d}: rounds {paths.rounds:4d}, solve {statistics.median(times):8.2f} ms")
+PYEOF
+
 step "figures (ms, medians; goal at R=256 on the GPU: light change <= 16, full recompute <= 50)"
 "$PY" - "$OUT" <<'PYEOF'
 import json, pathlib, sys

@@ -28,9 +28,10 @@ ALGORITHM = "warp-bricks"
 BRICK_SIDE = 8
 #: Relaxation sweeps of the active bricks between two updates of the active set (each update reads one count
 #: back from the device). On a GPU the threads of a sweep run side by side, so a front moves about one voxel a
-#: sweep and 4 sweeps carry it halfway across a brick; Warp's CPU device runs them in order (Gauss-Seidel), which
-#: moves it further, so 2 do there.
-SWEEPS_PER_ROUND = {"cuda": 4, "cpu": 2}
+#: sweep, and within a round it can cross the bricks next to those that changed: 8 sweeps carry it across one.
+#: Warp's CPU device runs them in order (Gauss-Seidel), which moves it further, so 2 do there. (A guess for the
+#: GPU until measured: scripts/device-check-gpu.sh times 2 to 16.)
+SWEEPS_PER_ROUND = {"cuda": 8, "cpu": 2}
 
 
 def _kernels() -> Any:
@@ -172,7 +173,7 @@ def _unique_seeds(medium: DeviceMedium, seed_index: NDArray[np.integer],
 
 
 def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
-                    seed_depth: NDArray[np.floating]) -> DeviceOpticalPaths:
+                    seed_depth: NDArray[np.floating], *, sweeps_per_round: int | None = None) -> DeviceOpticalPaths:
     """Shortest optical paths from seeds through a device medium (see :mod:`sss_core.gpu.kernels`).
 
     Parameters
@@ -182,6 +183,10 @@ def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
         ``(k,)`` C-order linear indices of occupied seed voxels.
     seed_depth : numpy.ndarray
         ``(k,)`` or ``(k, C)`` −ln(E_s / I) of each seed.
+    sweeps_per_round : int, optional
+        Relaxations of the active bricks between updates of the active set;
+        default :data:`SWEEPS_PER_ROUND` for the device. Any value gives the
+        same result; it only trades work against reads from the device.
 
     Examples
     --------
@@ -194,6 +199,9 @@ def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
     array([0., 1., 2., 3., 4.])
     """
     wp, kernels = warp_module(), _kernels()
+    sweeps = SWEEPS_PER_ROUND["cuda" if medium.device.is_cuda else "cpu"] if sweeps_per_round is None else sweeps_per_round
+    if not isinstance(sweeps, int) or sweeps < 1:
+        raise SSSInputError(f"sweeps_per_round must be a whole number of at least 1; got {sweeps!r}.")
     index, depth = _unique_seeds(medium, seed_index, seed_depth)
     device, (_, by, bz) = medium.device, medium.bricks
     nx, ny, nz = medium.shape
@@ -227,7 +235,7 @@ def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
         rounds += 1
         if rounds > limit:
             raise RuntimeError("The brick relaxation did not converge; the solve is corrupt.")
-        for _ in range(SWEEPS_PER_ROUND["cuda" if device.is_cuda else "cpu"]):
+        for _ in range(sweeps):
             wp.launch(kernels.relax_active_bricks, dim=n_active * BRICK_SIDE**3, device=device,
                       inputs=[active, *relax_inputs])
     return DeviceOpticalPaths(dist, pred, medium.shape, rounds)

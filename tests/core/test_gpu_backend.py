@@ -88,6 +88,20 @@ def test_the_warp_solver_equals_scipy_on_random_heterogeneous_grids(warp_cpu, ne
     _assert_paths_consistent(paths, occupancy, seeds)
 
 
+def test_the_sweeps_per_round_change_the_rounds_not_the_result(warp_cpu):
+    rng = np.random.default_rng(7)
+    occupancy = np.zeros((20, 10, 10), dtype=bool)
+    occupancy[1:-1, 1:-1, 1:-1] = True
+    kappa = rng.uniform(0.2, 2.0, (*occupancy.shape, 3))
+    medium = prepare_device_medium(occupancy, kappa, 0.5, neighbourhood=18)
+    seeds, depth = np.array([np.ravel_multi_index((1, 5, 5), occupancy.shape)]), np.zeros((1, 3))
+    one, eight = (solve_on_device(medium, seeds, depth, sweeps_per_round=n) for n in (1, 8))
+    np.testing.assert_allclose(one.depth_by_channel, eight.depth_by_channel, rtol=1e-12)
+    assert eight.rounds < one.rounds
+    with pytest.raises(SSSInputError, match="sweeps_per_round must be a whole number of at least 1; got 0"):
+        solve_on_device(medium, seeds, depth, sweeps_per_round=0)
+
+
 def test_the_warp_solver_equals_scipy_with_a_uniform_kappa_and_zero_cost_edges(warp_cpu):
     occupancy = np.zeros((12, 9, 9), dtype=bool)
     occupancy[1:-1, 1:-1, 1:-1] = True
