@@ -315,3 +315,23 @@ def test_a_gpu_result_converts_at_the_boundary_exports_paths_and_the_spreading_m
     spreading = Pipeline().update(replace(settings, radiance_model="spreading"))
     on_cpu = Pipeline().update(replace(settings, backend="cpu", radiance_model="spreading"))
     np.testing.assert_allclose(spreading.vertex_radiance, on_cpu.vertex_radiance, rtol=0.02, atol=1e-6)
+
+
+def test_the_kernels_compile_for_an_h100_with_nvrtc_even_without_a_gpu():
+    """CUDA code generation is checked here too: Warp compiles the module to PTX for sm_90 without a driver.
+
+    Into the tests' cache folder, where Warp finds the PTX of unchanged kernels again (10 s the first time).
+    """
+    import os
+    from pathlib import Path
+
+    from sss_core.gpu import kernels
+    from sss_core.gpu.device import warp_module
+
+    warp_module()
+    if 90 not in wp.get_cuda_supported_archs():
+        pytest.skip("this Warp build has no NVRTC for sm_90, so it cannot compile CUDA code here")
+    folder = Path(os.environ["SSS_CACHE_DIR"]) / "warp-ptx"
+    artifacts = wp.compile_aot_module(kernels, arch=90, module_dir=folder, use_ptx=True)
+    assert len(artifacts) == 1 and artifacts[0].suffix == ".ptx"
+    assert ".entry" in artifacts[0].read_text()  # the kernels' PTX entry points
