@@ -335,3 +335,17 @@ def test_the_kernels_compile_for_an_h100_with_nvrtc_even_without_a_gpu():
     artifacts = wp.compile_aot_module(kernels, arch=90, module_dir=folder, use_ptx=True)
     assert len(artifacts) == 1 and artifacts[0].suffix == ".ptx"
     assert ".entry" in artifacts[0].read_text()  # the kernels' PTX entry points
+
+
+def test_shading_on_the_device_equals_the_cpu_shading_from_the_same_depth(bunny_result):
+    from sss_core.gpu.geometry import vertex_radiance_on_device
+    from sss_core.gpu.solver import DeviceOpticalPaths
+
+    depth = bunny_result.paths.depth_by_channel
+    flat = depth.reshape(depth.shape[0], -1)
+    on_device = DeviceOpticalPaths(wp.array(flat, dtype=wp.float64, device="cpu"),
+                                   wp.array(np.full(flat.shape, -1, np.int32), dtype=wp.int32, device="cpu"),
+                                   bunny_result.grid.shape, 0)
+    light = bunny_result.settings.light
+    mine = vertex_radiance_on_device(bunny_result.grid, on_device, light.rgb_intensity, bunny_result.mesh.vertices)
+    np.testing.assert_allclose(mine, bunny_result.vertex_radiance, rtol=1e-12, atol=1e-300)
