@@ -21,16 +21,20 @@ from sss_core.stages import Stages, _check_host_memory
 _Result = TypeVar("_Result")
 
 
-def _finished(compute: Callable[..., _Result]) -> Callable[..., _Result]:
-    """``compute`` followed by a wait for the device, so each stage's time holds its own kernels.
+def _on_device(compute: Callable[..., _Result]) -> Callable[..., _Result]:
+    """``compute`` with the device current on the calling thread, then a wait for the device.
 
-    Launches on a CUDA device return at once; without the wait a stage's
-    kernels would be timed in the next stage that reads a result back.
+    The window runs the pipeline on a worker thread: ``wp.ScopedDevice``
+    makes the device's CUDA context current there. Launches on a CUDA
+    device return at once; the wait keeps each stage's kernels in its own
+    time instead of that of the next stage that reads a result back.
     """
 
     def run(*args: Any) -> _Result:
-        out = compute(*args)
-        warp_module().synchronize_device(warp_device())
+        wp, device = warp_module(), warp_device()
+        with wp.ScopedDevice(device):
+            out = compute(*args)
+            wp.synchronize_device(device)
         return out
 
     return run
@@ -45,13 +49,15 @@ def _check_memory(shape: tuple[int, int, int], resolution: int, heterogeneous: b
 
 GPU_STAGES = Stages(
     name="gpu",
-    voxelize=lambda mesh, resolution, method, h: voxelize_on_device(mesh, resolution=resolution, voxel_size=h),
-    medium=_finished(lambda grid, kappa, neighbourhood: prepare_device_medium(
+    voxelize=_on_device(lambda mesh, resolution, method, h: voxelize_on_device(mesh, resolution=resolution,
+                                                                                voxel_size=h)),
+    medium=_on_device(lambda grid, kappa, neighbourhood: prepare_device_medium(
         grid.occupancy, kappa, grid.voxel_size, neighbourhood=neighbourhood,
         device_occupancy=getattr(grid, "device_occupancy", None))),
-    shadow=_finished(lambda mesh, light, side: shadow_map_on_device(mesh, light, resolution=side)),
-    seeds=seeds_on_device,
-    solve=lambda medium, seeds: solve_on_device(medium, seeds.voxel_index, seeds.initial_depth),
-    vertex_radiance=lambda grid, paths, rgb, sampler: vertex_radiance_on_device(grid, paths, rgb, sampler.points),
+    shadow=_on_device(lambda mesh, light, side: shadow_map_on_device(mesh, light, resolution=side)),
+    seeds=_on_device(seeds_on_device),
+    solve=_on_device(lambda medium, seeds: solve_on_device(medium, seeds.voxel_index, seeds.initial_depth)),
+    vertex_radiance=_on_device(lambda grid, paths, rgb, sampler: vertex_radiance_on_device(grid, paths, rgb,
+                                                                                           sampler.points)),
     check_memory=_check_memory,
 )
