@@ -45,6 +45,7 @@ class _Parser(argparse.ArgumentParser):
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     """The options that describe a scene, shared by render, bench and compare; their defaults are the window's."""
     from sss_core import defaults
+    from sss_core.gpu.device import BACKENDS
     from sss_core.graph import NEIGHBOURHOODS
     from sss_core.material import COEFFICIENT_MODES
     from sss_core.mesh import MAX_SIZE_MM, MIN_SIZE_MM
@@ -83,7 +84,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
                        help="shadow-map pixels per side (default: 3 pixels per voxel across the object)")
     scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
                        help="scan: exact parity by scan conversion (default); parity, occupancy: Open3D ray casting")
-    scene.add_argument("--backend", choices=("cpu", "gpu", "auto"), default="cpu",
+    scene.add_argument("--backend", choices=BACKENDS, default="cpu",
                        help="cpu: numba (default); gpu: NVIDIA Warp on a CUDA GPU (the gpu extra); auto: the GPU "
                             "where one is usable, else the CPU")
 

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from sss_core.backends import stages_for
 from sss_core.data import load_model
 from sss_core.errors import Cancelled, SSSInputError
-from sss_core.gpu.device import check_backend, resolve_backend
+from sss_core.gpu.device import Backend, check_backend, resolve_backend
 from sss_core.graph import check_neighbourhood
 from sss_core.light import Light, ShadowMap, bounding_sphere, shadow_map_resolution_for
 from sss_core.material import (
@@ -115,7 +115,7 @@ class SceneSettings:
     shadow_map_pixels_per_voxel: float = 3.0
     neighbourhood: int = 26
     radiance_model: RadianceModel = "paper"
-    backend: str = "cpu"
+    backend: Backend = "cpu"
 
     def __post_init__(self) -> None:
         check_backend(self.backend)
