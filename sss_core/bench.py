@@ -17,6 +17,9 @@ For each model and resolution:
   super-source on the same graph, all three channels one after the other;
   building the scipy matrix is not counted (``scipy_build_ms``).
 - ``max_rel_diff_vs_scipy``: the largest relative difference of optical depth.
+- ``backend``: what ran the stages (``--backend cpu|gpu|auto`` resolved on this
+  machine; :mod:`sss_core.gpu`). On ``gpu`` each stage's time includes waiting
+  for its kernels, and the warm-up run also compiles or loads Warp's.
 
 Every figure is the median over ``repeats`` runs (scipy: over
 ``min(repeats, 3)``, since it is the slow part of a benchmark). One full run
@@ -156,6 +159,7 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
         "neighbourhood": settings.neighbourhood,
         "material": str(settings.material),
         "solver": result.paths.algorithm,
+        "backend": result.backend,
         "repeats": repeats,
         "load_ms": load_ms,
         "full_ms": statistics.median(full),
@@ -197,10 +201,10 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     >>> row = {"model": "box", "resolution": 8, "full_ms": 12.3, "solve_ms": 1.0,
     ...        "machine": {"cpu": "x", "cores": 2, "numba_threads": 2}, "repeats": 1}
     >>> print(format_table([row]).splitlines()[0].split()[:5])
-    ['model', 'resolution', 'neighbourhood', 'occupied_voxels', 'seeds']
+    ['model', 'backend', 'resolution', 'neighbourhood', 'occupied_voxels']
     """
     columns = [
-        ("model", "{}"), ("resolution", "{}"), ("neighbourhood", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"),
+        ("model", "{}"), ("backend", "{}"), ("resolution", "{}"), ("neighbourhood", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"),
         ("full_ms", "{:.0f}"),
         ("grid_ms", "{:.1f}"), ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"),
         ("solve_ms", "{:.0f}"), ("shade_ms", "{:.1f}"), ("spreading_ms", "{:.0f}"), ("spreading_solve_vs_paper", "{:.2f}"), ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
