@@ -23,6 +23,9 @@ if TYPE_CHECKING:
     from sss_core.pipeline import SceneSettings
 
 EXIT_BAD_INPUT = 2
+#: What ``sss render --preset`` still takes from the command line: the grid, the image and its outputs.
+PRESET_KEEPS = frozenset({"resolution", "width", "height", "exposure", "out", "fields", "surface", "json", "preset",
+                          "list_presets", "help"})
 EXIT_INTERNAL_ERROR = 1
 
 
@@ -113,6 +116,7 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
     >>> settings.model, settings.resolution, settings.light.kind
     ('torus', 64, 'directional')
     """
+    from sss_core import defaults
     from sss_core.light import Light
     from sss_core.material import MaterialSpec
     from sss_core.pipeline import SceneSettings
@@ -122,7 +126,7 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
                   colour=args.light_colour)
     return SceneSettings(
         model=args.model, size_mm=args.size_mm if args.mm_per_unit is None else 50.0, mm_per_unit=args.mm_per_unit,
-        resolution=args.resolution, voxelize_method=args.voxelize, material=material,
+        resolution=defaults.RESOLUTION if args.resolution is None else args.resolution, voxelize_method=args.voxelize, material=material,
         coefficient_mode=args.coefficients, light=light, shadow_map_resolution=args.shadow_map,
         neighbourhood=args.neighbourhood, radiance_model=args.radiance_model,
     )
@@ -148,8 +152,19 @@ def _render(args: argparse.Namespace) -> int:
     from sss_core.io import write_fields, write_json, write_surface
     from sss_core.pipeline import run_scene
     from sss_core.render import render_png
+    from sss_core.scene_presets import list_presets, preset_with_options
 
-    settings = settings_from_args(args)
+    if args.list_presets:
+        print(list_presets())
+        return 0
+    chosen = None
+    if args.preset is not None:
+        parser = args.render_parser
+        given = [action.option_strings[0] for action in parser._actions
+                 if action.option_strings and action.dest not in PRESET_KEEPS
+                 and getattr(args, action.dest, None) != parser.get_default(action.dest)]
+        chosen = preset_with_options(args.preset, given)
+    settings = settings_from_args(args) if chosen is None else chosen.settings_at(args.resolution)
     default_out = not (args.out or args.fields or args.surface or args.json)
     if default_out:  # asked for nothing: the image, named after the model, in the current folder
         args.out = f"{Path(args.model).stem or 'image'}.png"
@@ -162,7 +177,7 @@ def _render(args: argparse.Namespace) -> int:
         print(f"note: {note}", file=sys.stderr)
     written = []
     if args.out:
-        camera = camera_from_args(args, result.mesh)
+        camera = camera_from_args(args, result.mesh) if chosen is None else chosen.camera(result.mesh)
         written.append(render_png(result, args.out, camera=camera, width=args.width, height=args.height,
                                   exposure=args.exposure))
     if args.fields:
@@ -177,6 +192,10 @@ def _render(args: argparse.Namespace) -> int:
         f"{result.grid.n_occupied} voxels, {len(result.seeds)} seeds, solver {result.paths.algorithm}"
     )
     print("  " + ", ".join(f"{k} {v:.1f} ms" for k, v in result.timings_ms.items()))
+    if chosen is not None:
+        from sss_core.scene_presets import scene_caption
+
+        print(f"  preset {chosen.name}: {scene_caption(chosen, result)}")
     for path in written:
         print(f"  wrote {path}" + (" (no output was named, so the image went to the current folder)"
                                    if default_out else ""))
@@ -383,7 +402,13 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--fields", help="VTK ImageData (.vti) with occupancy, kappa, seed_irradiance, optical_depth, radiance")
     out.add_argument("--surface", help="VTK PolyData (.vtp) with per-vertex radiance")
     out.add_argument("--json", help="run statistics (.json)")
-    render.set_defaults(run=_render)
+    presets = render.add_argument_group("scene presets")
+    presets.add_argument("--preset", default=None, metavar="NAME",
+                         help="a ready scene (its model, material, light and camera); only --resolution and the "
+                              "image size may be given with it")
+    presets.add_argument("--list-presets", action="store_true", help="print the scene presets and exit")
+    # --resolution is None when not given: a preset keeps its own, a plain scene gets the default.
+    render.set_defaults(run=_render, render_parser=render, resolution=None)
 
     animate = commands.add_parser(
         "animate", help="an object that moves (a deformer, the merging blobs, or mesh files), every frame in full, "

@@ -18,8 +18,10 @@ from typing import TYPE_CHECKING
 from sss_core.compare.console import ProgressPrinter, parse_method_options, sigterm_as_interrupt
 from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, compare
 from sss_core.compare.report import check_output_path, format_comparison, write_comparison_json, write_panel
+from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_table
 from sss_core.errors import SSSInputError
 from sss_core.plugins import available_methods, get_method, method_options, option_help
+from sss_core.tables import write_csv
 
 if TYPE_CHECKING:
     from sss_core.camera import Camera
@@ -55,6 +57,8 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
                            "each tile --width x --height pixels; with --suite, the folder of results")
     if "--json" not in parser._option_string_actions:
         group.add_argument("--json", help="metrics, timings and settings as JSON (.json)")
+    group.add_argument("--csv", default=None, help="the metrics table as CSV (.csv): one row per method, the "
+                       "columns of the window's table and the suite's")
 
 
 def describe_methods() -> str:
@@ -91,6 +95,9 @@ def run_compare(
         print(describe_methods())
         return 0
     if getattr(args, "suite", None) is not None:
+        if getattr(args, "csv", None):
+            raise SSSInputError("A suite writes its table as suite.csv in the --out folder; give --csv without "
+                                "--suite.")
         from sss_core.compare.suite_command import run_suite_command
 
         return run_suite_command(args)
@@ -119,6 +126,8 @@ def run_compare(
         check_output_path(args.out, ".png", "The comparison panel", "--out")
     if args.json:
         check_output_path(args.json, ".json", "The comparison report", "--json")
+    if args.csv:
+        check_output_path(args.csv, ".csv", "The comparison table", "--csv")
     for name in options:  # every option is checked before minutes of work, by the method's own declaration
         if name not in methods and name != args.reference:
             raise SSSInputError(f"--method-option names '{name}', which is not being compared; add it with --method.")
@@ -145,8 +154,10 @@ def run_compare(
         comparison.timings_ms.update(extra)
         if args.json:
             write_comparison_json(comparison, args.json)
+        if args.csv:
+            write_csv(args.csv, comparison_table(comparison), TABLE_COLUMNS)
     print(format_comparison(comparison))
-    for path in (args.out, args.json):
+    for path in (args.out, args.json, args.csv):
         if path:
             print(f"  wrote {path}")
     return 0

@@ -1,18 +1,20 @@
-"""The accuracy suite's table: its rows from a comparison, CSV and Markdown, and the medians per method.
+"""Comparison tables: rows from a comparison (the suite's and one comparison's), CSV and Markdown, medians.
 
 See :mod:`sss_core.compare.suite` for what the suite runs.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from sss_core import tables
 
 if TYPE_CHECKING:
     from sss_core.compare.result import Comparison
+    from sss_core.pipeline import SceneSettings
 
 #: The table's columns, in the CSV's order.
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -65,13 +67,37 @@ def format_csv(rows: Sequence[Mapping[str, Any]]) -> str:
     >>> print(format_csv([{"scene": "s", "method": "dijkstra", "best_scale": 0.123456}]).splitlines()[1])
     s,dijkstra,,,0.1235,,,,
     """
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(TABLE_COLUMNS)
-    for row in rows:
-        writer.writerow(["" if row.get(c) is None else f"{row[c]:.4g}" if isinstance(row[c], float) else row[c]
-                         for c in TABLE_COLUMNS])
-    return buffer.getvalue()
+    return tables.format_csv(rows, TABLE_COLUMNS, significant=4)
+
+
+def scene_label(settings: SceneSettings) -> str:
+    """The ``scene`` cell of one comparison's rows: model, material and resolution.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite_table import scene_label
+    >>> from sss_core.pipeline import SceneSettings
+    >>> scene_label(SceneSettings(model="meshes/statue.ply", resolution=32))
+    'statue, marble, resolution 32'
+    """
+    return f"{Path(settings.model).stem or settings.model}, {settings.material}, resolution {settings.resolution}"
+
+
+def comparison_table(comparison: Comparison) -> list[dict[str, Any]]:
+    """The rows of one comparison (every method it ran or left out), as ``sss compare --csv`` and the window
+    write them.
+
+    Examples
+    --------
+    >>> from sss_core.compare import compare
+    >>> from sss_core.compare.suite_table import comparison_table
+    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
+    >>> [(row["method"], row["note"]) for row in comparison_table(compare(scene, ["dijkstra"]))]
+    [('dijkstra', 'reference')]
+    """
+    methods = [*comparison.results, *[name for name in comparison.skipped if name not in comparison.results]]
+    return comparison_rows(comparison, scene_label(comparison.scene.settings), methods, ())
 
 
 def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
