@@ -23,7 +23,9 @@ from app.qt.animation_panel import AnimationPanel, MovieProgressDialog
 from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer, MovieExportBridge
 from app.qt.compare import ComparisonPanel
 from app.qt.layout import scrolling
+from app.qt.menus import install_teaching_menus
 from app.qt.panels import FrontPanel, LightPanel, ScenePanel, ViewPanel
+from app.qt.probe_panel import ProbePanel
 from app.qt.status import ComputeProgress, stage_text
 from app.qt.views import PathPanel, ShadowMapView
 from app.render.compare_view import ComparisonRenderer
@@ -114,6 +116,11 @@ class MainWindow(QtWidgets.QMainWindow):
         self.view_dock = self._dock("View and slices", view_and_front, left)
         # Docks that show something that grows (a plot, images, a table) get the height the controls leave.
         self.path_dock = self._dock("Light path", self.path_panel, right, fill=True)
+        #: The line probe: a tab beside the light path, which it resembles.
+        self.probe_panel = ProbePanel(self.state)
+        self.probe_dock = self._dock("Line probe", self.probe_panel, right, fill=True)
+        self.tabifyDockWidget(self.path_dock, self.probe_dock)
+        self.path_dock.raise_()
         self.shadow_dock = self._dock("Reflective shadow map", self.shadow_view, right, fill=True)
         # Objects that move: the player asks the engine for one frame at a time, through the same bridge.
         self.animation = AnimationState()
@@ -170,6 +177,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._busy_clear.timeout.connect(lambda: None if self.state.busy else self.busy.setText(""))
         self.state.busy_changed.connect(self._show_busy)
         self.state.error.connect(self.show_error)
+        self.state.probe.error.connect(self.show_error)
         self._build_menus()
         self.bridge.submit()
 
@@ -258,10 +266,12 @@ class MainWindow(QtWidgets.QMainWindow):
         view_menu.addSeparator()
         for dock in self.docks():
             view_menu.addAction(dock.toggleViewAction())
+        #: Scenes, View → Presentation mode and Help (:mod:`app.qt.menus`).
+        self.teaching = install_teaching_menus(self)
 
     def docks(self) -> list[QtWidgets.QDockWidget]:
         """Every dock, in the View menu's order."""
-        return [self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.shadow_dock,
+        return [self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.probe_dock, self.shadow_dock,
                 self.animation_dock, self.comparison_dock]
 
     def _ensure_comparison_view(self, comparison: object) -> None:

@@ -29,7 +29,7 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -44,6 +44,8 @@ if TYPE_CHECKING:
     from sss_core.pipeline import SceneResult
 
 Interpolation = Literal["linear", "nearest"]
+#: A field on the grid, or a function that makes it on a region (a tuple of three slices) of the grid.
+FieldSource = NDArray[np.floating] | Callable[[tuple[slice, slice, slice]], NDArray[np.floating]]
 #: How many samples a probe may take.
 SAMPLES_RANGE = (2, 100_000)
 #: The default number of samples: about two per voxel across a resolution-128 grid.
@@ -108,9 +110,12 @@ def _point(value: Any, what: str) -> NDArray[np.float64]:
     return point
 
 
-def probe_line(grid: VoxelGrid, fields: Mapping[str, NDArray[np.floating]], start: Any, end: Any, *,
+def probe_line(grid: VoxelGrid, fields: Mapping[str, FieldSource], start: Any, end: Any, *,
                samples: int = DEFAULT_SAMPLES, interpolation: Interpolation = "linear") -> LineProbe:
     """Sample named fields ``(nx, ny, nz, C)`` along the segment from ``start`` to ``end`` (mm).
+
+    A field may also be a function of a region (three slices of the grid) that returns the field there, so that
+    a derived field (the radiance from D) is made only around the line.
 
     Raises :class:`~sss_core.errors.SSSInputError` (one sentence) for a segment of zero length, one that never
     passes through an occupied voxel, a sample count out of range or a field that does not fit the grid.
@@ -138,43 +143,52 @@ def probe_line(grid: VoxelGrid, fields: Mapping[str, NDArray[np.floating]], star
             f"The probe line from ({', '.join(f'{c:.3g}' for c in a)}) to ({', '.join(f'{c:.3g}' for c in b)}) mm "
             f"does not pass through the object (its grid spans ({', '.join(f'{c:.3g}' for c in lower)}) to "
             f"({', '.join(f'{c:.3g}' for c in upper)}) mm); draw it across the object.")
+    # Only the block of voxels around the line is read: a probe costs the same on any grid.
+    lo = np.maximum(ijk.min(axis=0) - 1, 0)
+    hi = np.maximum(np.minimum(ijk.max(axis=0) + 2, grid.shape), np.minimum(lo + 2, grid.shape))
+    lo = np.minimum(lo, hi - 2)
+    region = (slice(lo[0], hi[0]), slice(lo[1], hi[1]), slice(lo[2], hi[2]))
+    block = VoxelGrid(grid.occupancy[region], grid.origin + lo * grid.voxel_size, grid.voxel_size)
+    local = ijk - lo
     values = {}
-    for name, field in fields.items():
-        array = np.asarray(field, dtype=np.float64)
-        if array.ndim != 4 or array.shape[:3] != grid.shape:
-            raise SSSInputError(f"The field '{name}' has shape {array.shape}; a probe needs (nx, ny, nz, C) on the "
-                                f"grid {grid.shape}.")
-        valid = grid.occupancy & np.all(np.isfinite(array), axis=-1)
+    for name, source in fields.items():
+        array = np.asarray(source(region) if callable(source) else source[region], dtype=np.float64)
+        if array.ndim != 4 or array.shape[:3] != block.shape:
+            shape = array.shape if callable(source) else np.shape(source)
+            raise SSSInputError(f"The field '{name}' has shape {shape}; a probe needs (nx, ny, nz, C) on the grid "
+                                f"{grid.shape}.")
+        valid = block.occupancy & np.all(np.isfinite(array), axis=-1)
         if interpolation == "linear" and valid.any():
-            sampled = sample_at_points(grid, np.where(valid[..., None], array, 0.0), points, valid=valid)
+            sampled = sample_at_points(block, np.where(valid[..., None], array, 0.0), points, valid=valid)
         else:
-            sampled = array[ijk[:, 0], ijk[:, 1], ijk[:, 2]].copy()
-        has_value = inside & valid[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
+            sampled = array[local[:, 0], local[:, 1], local[:, 2]].copy()
+        has_value = inside & valid[local[:, 0], local[:, 1], local[:, 2]]
         sampled[~has_value] = np.nan
         values[name] = sampled
     return LineProbe(a, b, points, t * length, inside, values)
 
 
-def scene_fields(result: SceneResult, comparison: Any = None) -> dict[str, NDArray[np.float64]]:
+def scene_fields(result: SceneResult, comparison: Any = None) -> dict[str, FieldSource]:
     """The fields a probe shows: D, radiance and κ of ``result``, and the compared methods' volume radiance.
 
     ``comparison`` is a :class:`sss_core.compare.Comparison` of this result's grid, or None. Each method with
-    a volume solution gives ``radiance:NAME`` times its best scale factor (the reference as it is). D is NaN
-    where no light arrives.
+    a volume solution gives ``radiance:NAME`` times its best scale factor (the reference as it is). The
+    radiance is made only where a probe reads it.
 
     Examples
     --------
     >>> from sss_core.pipeline import SceneSettings, run_scene
     >>> from sss_core.probe import scene_fields
     >>> fields = scene_fields(run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32)))
-    >>> list(fields), fields["kappa"].shape
-    (['optical_depth', 'radiance', 'kappa'], (10, 10, 10, 3))
+    >>> list(fields), fields["kappa"].shape, fields["radiance"]((slice(2, 4),) * 3).shape
+    (['optical_depth', 'radiance', 'kappa'], (10, 10, 10, 3), (2, 2, 2, 3))
     """
-    depth = result.paths.optical_depth
-    fields: dict[str, NDArray[np.float64]] = {
-        "optical_depth": np.where(np.isfinite(depth), depth, np.nan),
+    depth = result.paths.optical_depth  # inf where no light arrives: the probe leaves those samples NaN
+    intensity = result.settings.light.rgb_intensity
+    fields: dict[str, FieldSource] = {
+        "optical_depth": depth,
         # The path method's own radiance, I·exp(−D), whatever radiance model shades the surface.
-        "radiance": radiance_field(depth, result.settings.light.rgb_intensity),
+        "radiance": lambda region: radiance_field(depth[region], intensity),
         "kappa": result.kappa,
     }
     if comparison is not None:
@@ -183,5 +197,5 @@ def scene_fields(result: SceneResult, comparison: Any = None) -> dict[str, NDArr
             if volume is None or np.shape(volume)[:3] != result.grid.shape:
                 continue
             scale = 1.0 if method.metrics is None else float(method.metrics.get("scale", 1.0))
-            fields[f"radiance:{name}"] = scale * np.asarray(volume, dtype=np.float64)
+            fields[f"radiance:{name}"] = lambda region, volume=volume, scale=scale: scale * np.asarray(volume[region])
     return fields

@@ -1,4 +1,5 @@
-"""The comparison panel: methods, reference, Run and Cancel, progress, the metrics table and the view toggles.
+"""The comparison panel: methods, reference, Run and Cancel, progress, the metrics table (copy, save as CSV) and
+the view toggles.
 
 Like the other panels it only shows :class:`app.state.ComparisonState` and
 sets it; the comparison itself runs on the bridge's worker thread.
@@ -6,12 +7,16 @@ sets it; the comparison itself runs on the bridge's worker thread.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from qtpy import QtCore, QtWidgets
 
 from app.qt.panels import quiet
 from app.state import AppState, metric_rows
+from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_table
+from sss_core.errors import SSSInputError
+from sss_core.tables import format_csv, write_csv
 
 COLUMNS = ("Method", "Scale", "Rel. RMSE", "Corr. log L", "Time (s)")
 #: The progress bar counts in thousandths.
@@ -61,6 +66,14 @@ class ComparisonPanel(QtWidgets.QWidget):
         self.table.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.ResizeMode.ResizeToContents)
         self.table.setMinimumHeight(90)
         layout.addWidget(self.table, 1)
+        table_buttons = QtWidgets.QHBoxLayout()
+        self.copy_table = QtWidgets.QPushButton("Copy table")
+        self.copy_table.setToolTip("Copy every method's figures, tab-separated, to paste into a spreadsheet.")
+        self.save_table = QtWidgets.QPushButton("Save CSV…")
+        self.save_table.setToolTip("Save the table as CSV: the columns `sss compare --csv` writes.")
+        table_buttons.addWidget(self.copy_table)
+        table_buttons.addWidget(self.save_table)
+        layout.addLayout(table_buttons)
         view = QtWidgets.QFormLayout()
         self.shown = QtWidgets.QComboBox()
         self.shown.setToolTip("The method shown next to the reference in the side-by-side view.")
@@ -88,6 +101,8 @@ class ComparisonPanel(QtWidgets.QWidget):
         self.reference.activated.connect(lambda i: setattr(settings, "reference", self.reference.itemText(i)))
         self.run.clicked.connect(lambda: comparison.request_run(state.result))
         self.cancel.clicked.connect(comparison.request_cancel)
+        self.copy_table.clicked.connect(lambda: self.copy_to_clipboard())
+        self.save_table.clicked.connect(lambda: self.save_csv())
         self.shown.activated.connect(lambda i: setattr(settings, "shown", self.shown.itemText(i)))
         self.difference.toggled.connect(lambda on: setattr(settings, "show_difference", bool(on)))
         self.raw.toggled.connect(lambda on: setattr(settings, "raw_difference", bool(on)))
@@ -168,6 +183,39 @@ class ComparisonPanel(QtWidgets.QWidget):
             notes.append("The reference is an image: the metrics are over its pixels, the surface view shows "
                          "per-vertex values, which are zero where the reference cannot see.")
         self.scene_note.setText(" ".join(notes))
+
+    # -- the table as text and files -----------------------------------------------------------------------------
+    def _table(self) -> list[dict[str, Any]] | None:
+        comparison = self.state.comparison.comparison
+        if comparison is None:
+            self.state.error.emit("There is no comparison to copy or save yet; run one first.")
+            return None
+        return comparison_table(comparison)
+
+    def copy_to_clipboard(self) -> str | None:
+        """Put the table on the clipboard as tab-separated text (a header, then one row per method)."""
+        rows = self._table()
+        if rows is None:
+            return None
+        text = format_csv(rows, TABLE_COLUMNS, delimiter="\t")
+        QtWidgets.QApplication.clipboard().setText(text)
+        return text
+
+    def save_csv(self, path: str | Path | None = None) -> Path | None:
+        """Save the table as CSV (the columns of ``sss compare --csv``); a failed write is a message."""
+        rows = self._table()
+        if rows is None:
+            return None
+        if path is None:
+            name, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save comparison table", "", "CSV tables (*.csv)")
+            if not name:
+                return None
+            path = Path(name) if Path(name).suffix else Path(name).with_suffix(".csv")
+        try:
+            return write_csv(path, rows, TABLE_COLUMNS)
+        except SSSInputError as err:
+            self.state.error.emit(str(err))
+            return None
 
     def table_rows(self) -> list[list[str]]:
         """The table's text, row by row (for tests)."""

@@ -13,7 +13,7 @@ from sss_core.pipeline import SceneResult
 
 
 class PathPanel(QtWidgets.QWidget):
-    """The picked voxel's light path: where it starts, its seed, its optical depth, and D along the path."""
+    """The picked voxel's light path: where it starts, its seed, its optical depth, and D and radiance along it."""
 
     def __init__(self, state: AppState, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
@@ -92,6 +92,8 @@ class PathPanel(QtWidgets.QWidget):
         figure = Figure(figsize=(3.2, 2.2), dpi=90, layout="constrained")
         self.canvas = FigureCanvasQTAgg(figure)
         self._axes = figure.add_subplot()
+        #: The radiance along the path, on its own (log) axis at the right.
+        self._radiance_axes = self._axes.twinx()
         self._plot_area.addWidget(self.canvas)
 
     def _draw_plot(self) -> None:
@@ -101,6 +103,9 @@ class PathPanel(QtWidgets.QWidget):
         self._ensure_canvas()
         axes = self._axes
         axes.clear()
+        self._radiance_axes.clear()
+        self._radiance_axes.yaxis.tick_right()  # clearing a twin axis may put its ticks back on the left
+        self._radiance_axes.yaxis.set_label_position("right")
         if path is not None:
             # Distance measured from the seed, so the curve reads in the direction light travels.
             steps = np.linalg.norm(np.diff(path.points[::-1], axis=0), axis=1)
@@ -110,6 +115,14 @@ class PathPanel(QtWidgets.QWidget):
             axes.set_xlabel("distance from seed along path (mm)")
             axes.set_ylabel(f"optical depth D ({CHANNEL_NAMES[path.channel]})")
             axes.grid(alpha=0.3)
+            # L = I·exp(−D) of the path's channel: the light the path carries, falling as D grows.
+            assert self.state.result is not None
+            intensity = float(self.state.result.settings.light.rgb_intensity[path.channel])
+            radiance = intensity * np.exp(-path.optical_depth[::-1])
+            self._radiance_axes.plot(distance, radiance, color="0.75", linestyle="--", linewidth=1.2)
+            self._radiance_axes.set_ylabel("radiance L = I exp(-D), dashed")
+            if np.all(radiance > 0):
+                self._radiance_axes.set_yscale("log")
         self.canvas.draw_idle()
 
 

@@ -1,7 +1,7 @@
 """The render tier of the main view: a thin coordinator of one visual per layer.
 
 Like napari's ``_vispy`` layers, each visual in :mod:`app.render.visuals`
-owns its actors (surface, slices, front, seeds, light handle, picked path);
+owns its actors (surface, slices, front, seeds, light handle, picked path, probe line);
 :class:`SceneRenderer` listens to :class:`app.state.AppState`, hands each new
 result to every visual and decides when to render. The only things written
 back into the state are what a person does in the 3D view itself (dragging the
@@ -24,6 +24,7 @@ from app.render.view_camera import camera_of, initial_camera, put_camera
 from app.render.visuals.front import FrontVisual
 from app.render.visuals.light_handle import LightHandleVisual
 from app.render.visuals.picked_path import PathVisual, Picker
+from app.render.visuals.probe_line import ProbeLineVisual
 from app.render.visuals.seeds import SeedVisual
 from app.render.visuals.slices import SliceVisual
 from app.render.visuals.surface import SurfaceVisual
@@ -76,6 +77,7 @@ class SceneRenderer:
         self.seeds = SeedVisual(plotter, state)
         self.light = LightHandleVisual(plotter, state, interactive=interactive)
         self.path = PathVisual(plotter, state)
+        self.probe_line = ProbeLineVisual(plotter, state)
         self.picker = Picker(plotter, state, slices=lambda: self.slices.actors,
                              surface=lambda: (self.surface.actor, self.surface.see_through))
         self._camera_set = False
@@ -88,6 +90,7 @@ class SceneRenderer:
             plotter.enable_anti_aliasing("fxaa")
         state.result_changed.connect(self._on_result)
         state.path_changed.connect(self._on_path)
+        state.probe.probe_changed.connect(self._on_probe)
         state.settings_changed.connect(self._on_settings)
         view = state.view.events
         view.exposure.connect(self._recolour)
@@ -282,6 +285,10 @@ class SceneRenderer:
 
     def _on_path(self, path: LightPath | None) -> None:
         self.path.update(path)
+        self._render_unless_pending()
+
+    def _on_probe(self, probe: Any) -> None:
+        self.probe_line.update(probe)
         self._render_unless_pending()
 
     def _render_unless_pending(self) -> None:

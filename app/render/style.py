@@ -6,6 +6,8 @@ from __future__ import annotations
 BACKGROUND = (0.07, 0.075, 0.09)
 PATH_COLOUR = (0.2, 0.9, 1.0)
 SEED_COLOUR = (1.0, 0.85, 0.1)
+#: The line probe's segment: magenta, apart from the path's cyan and the seeds' yellow.
+PROBE_COLOUR = (0.95, 0.3, 0.95)
 #: The shortest-path front D = t: a warm pink that no slice colour map (viridis, inferno, hot, cividis) uses.
 FRONT_COLOUR = (1.0, 0.3, 0.6)
 FRONT_OPACITY = 0.35

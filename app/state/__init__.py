@@ -4,7 +4,7 @@ One module per concern: :mod:`~app.state.view` (how the result is shown),
 :mod:`~app.state.front` (the shortest-path front), :mod:`~app.state.light_path`
 (the picked voxel's path), :mod:`~app.state.light_angles` (the light as
 azimuth and elevation), :mod:`~app.state.comparison` (the comparison with
-other methods), :mod:`~app.state.app_state` (the whole state) and
+other methods), :mod:`~app.state.probe` (the line probe), :mod:`~app.state.app_state` (the whole state) and
 :mod:`~app.state.session` (session files, validated before they are applied).
 Every name is importable from ``app.state`` itself.
 
@@ -34,6 +34,7 @@ from app.state.comparison import (
 from app.state.front import FRONT_PLAY_S, FrontSettings, finite_max
 from app.state.light_angles import angles_from_direction, direction_from_angles
 from app.state.light_path import LightPath, light_path, nearest_occupied_voxel
+from app.state.probe import ProbeState
 from app.state.view import (
     CHANNEL_NAMES,
     DEFAULT_EXPOSURE,
@@ -48,5 +49,5 @@ __all__ = [
     "AppState", "default_settings", "PREFERRED_REFERENCE", "UNDER_TEST", "ComparisonRequest", "ComparisonSettings",
     "ComparisonState", "metric_rows", "FRONT_PLAY_S", "FrontSettings", "finite_max", "angles_from_direction",
     "direction_from_angles", "LightPath", "light_path", "nearest_occupied_voxel", "CHANNEL_NAMES", "DEFAULT_EXPOSURE",
-    "SEE_THROUGH_OPACITY", "SLICE_FIELDS", "ViewState", "validate_view", "view_values",
+    "SEE_THROUGH_OPACITY", "SLICE_FIELDS", "ViewState", "validate_view", "view_values", "ProbeState",
 ]

@@ -29,10 +29,16 @@ from psygnal import Signal
 from app.state.comparison import ComparisonState
 from app.state.front import FRONT_PLAY_S, FrontSettings, finite_max
 from app.state.light_path import LightPath, light_path, nearest_occupied_voxel
-from app.state.view import SEE_THROUGH_OPACITY, ViewState
+from app.state.probe import ProbeState
+from app.state.view import SEE_THROUGH_OPACITY, ViewState, validate_view
 from sss_core.defaults import default_scene
 from sss_core.errors import SSSInputError
 from sss_core.pipeline import SceneResult, SceneSettings
+from sss_core.scene_presets import ScenePreset, preset, scene_caption
+
+#: The view values a preset sets when it does not name them: the layers go back to showing the surface alone.
+PRESET_VIEW_DEFAULTS: dict[str, Any] = {"show_slices": False, "slice_field": "optical_depth", "slice_channel": 0,
+                                        "slice_position": (0.5, 0.5, 0.5), "show_seeds": False}
 
 
 class AppState:
@@ -53,6 +59,8 @@ class AppState:
     error = Signal(str)
     #: A human-readable line for the status bar (fps and stage timings).
     status_changed = Signal(str)
+    #: The scene preset shown now (a :class:`sss_core.scene_presets.ScenePreset`), or None after another edit.
+    preset_changed = Signal(object)
 
     def __init__(self, settings: SceneSettings | None = None) -> None:
         self._settings = settings if settings is not None else default_settings()
@@ -76,6 +84,15 @@ class AppState:
         self._good_settings: SceneSettings | None = None
         self.view.events.show_slices.connect(self._see_through)
         self.front.events.enabled.connect(self._see_through)
+        #: The line probe (two picked points and the fields along them).
+        self.probe = ProbeState()
+        self.result_changed.connect(lambda result: self.probe.resample(result, self.comparison.comparison))
+        self.comparison.comparison_changed.connect(lambda comparison: self.probe.resample(self._result, comparison))
+        self._preset: ScenePreset | None = None
+        self._preset_settings: SceneSettings | None = None
+        #: (preset, result, caption): the metrication figure of a caption is measured once per result.
+        self._caption_of: tuple[ScenePreset | None, SceneResult | None, str] | None = None
+        self.settings_changed.connect(self._forget_preset)
 
     # -- scene settings ------------------------------------------------------------------------------------------
     @property
@@ -169,7 +186,13 @@ class AppState:
         return self._picked_voxel
 
     def pick_point(self, point: tuple[float, float, float] | NDArray[np.floating] | None) -> None:
-        """Pick the occupied voxel nearest to a point in mm (None clears the pick)."""
+        """Pick the occupied voxel nearest to a point in mm (None clears the pick).
+
+        While the line probe waits for its ends, a point goes to the probe instead.
+        """
+        if point is not None and self.probe.waiting_for is not None:
+            self.probe.take_point(point, self._result, self.comparison.comparison)
+            return
         if point is None or self._result is None:
             self._picked_voxel = None
         else:
@@ -190,6 +213,44 @@ class AppState:
             return
         self._path = new
         self.path_changed.emit(new)
+
+    # -- scene presets -------------------------------------------------------------------------------------------
+    @property
+    def preset(self) -> ScenePreset | None:
+        """The preset whose scene is shown (or asked for), or None."""
+        return self._preset
+
+    def apply_preset(self, name: str, *, resolution: int | None = None) -> bool:
+        """Show a scene preset: its settings and view, as one edit; an unknown name is an ``error``, nothing changes.
+
+        ``resolution`` replaces the preset's own. The settings go through the engine like any edit, so a scene
+        the core refuses keeps the last good one.
+        """
+        try:
+            chosen = preset(name)
+            view = validate_view({**PRESET_VIEW_DEFAULTS, **chosen.view})
+        except SSSInputError as err:
+            self.error.emit(str(err))
+            return False
+        self._preset_settings = chosen.settings_at(resolution)
+        self.settings = self._preset_settings
+        for field_name, value in view.items():
+            setattr(self.view, field_name, value)
+        self._preset = chosen
+        self.preset_changed.emit(chosen)
+        return True
+
+    def _forget_preset(self, settings: SceneSettings) -> None:
+        if self._preset is not None and settings != self._preset_settings:
+            self._preset = None
+            self.preset_changed.emit(None)
+
+    def caption(self) -> str:
+        """What is shown, in words: the preset's caption, else a description of the scene on screen."""
+        key = (self._preset, self._result)
+        if self._caption_of is None or self._caption_of[0] is not key[0] or self._caption_of[1] is not key[1]:
+            self._caption_of = (self._preset, self._result, scene_caption(self._preset, self._result))
+        return self._caption_of[2]
 
     # -- shortest-path front -------------------------------------------------------------------------------------
     @property

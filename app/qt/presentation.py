@@ -1,0 +1,119 @@
+"""Presentation mode: the 3D view full screen with larger fonts, the docks hidden and a caption on top.
+
+Toggled from View → Presentation mode (F5 or F11); Esc leaves it (while a
+recompute runs, Esc cancels it first, as outside presentation mode). The
+caption says what is shown: the scene preset's caption, or a description of
+the scene on screen (:meth:`app.state.AppState.caption`). Leaving restores the
+docks that were shown, the menu bar, the fonts and the window's size.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from qtpy import QtCore, QtGui, QtWidgets
+
+#: Fonts grow by this factor in presentation mode.
+FONT_SCALE = 1.5
+#: The caption's font, points (at a 1280 x 720 screen: two lines of about 90 characters).
+CAPTION_POINTS = 17
+
+
+class Presentation(QtCore.QObject):
+    """Enters and leaves presentation mode on a main window; the caption is a title-less dock on top."""
+
+    toggled = QtCore.Signal(bool)
+
+    def __init__(self, window: Any) -> None:
+        super().__init__(window)
+        self.window = window
+        self.active = False
+        self.caption = QtWidgets.QLabel("")
+        self.caption.setWordWrap(True)
+        self.caption.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
+        self.caption.setStyleSheet(f"QLabel {{ background: #15161b; color: #f0f0f0; padding: 8px 16px; "
+                                   f"font-size: {CAPTION_POINTS}pt; }}")
+        self.caption_dock = QtWidgets.QDockWidget("Caption", window)
+        self.caption_dock.setObjectName("presentation-caption")
+        self.caption_dock.setTitleBarWidget(QtWidgets.QWidget())  # no title bar, no close button
+        self.caption_dock.setFeatures(QtWidgets.QDockWidget.DockWidgetFeature.NoDockWidgetFeatures)
+        self.caption_dock.setWidget(self.caption)
+        window.addDockWidget(QtCore.Qt.DockWidgetArea.TopDockWidgetArea, self.caption_dock)
+        self.caption_dock.hide()
+        self._escape = QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key.Key_Escape), window)
+        self._escape.setContext(QtCore.Qt.ShortcutContext.WindowShortcut)
+        self._escape.activated.connect(self._on_escape)
+        self._escape.setEnabled(False)
+        self._shown_docks: list[QtWidgets.QDockWidget] = []
+        self._font: QtGui.QFont | None = None
+        self._geometry: QtCore.QByteArray | None = None
+        state = window.state
+        for signal in (state.result_changed, state.preset_changed):
+            signal.connect(lambda *_: self._show_caption())
+        # After the window's own slot, which enables its Esc (Cancel) while busy: one Esc shortcut at a time.
+        state.busy_changed.connect(lambda _: self._share_escape())
+
+    def toggle(self) -> None:
+        """Enter presentation mode, or leave it."""
+        if self.active:
+            self.leave()
+        else:
+            self.enter()
+
+    def enter(self, *, full_screen: bool = True) -> None:
+        """Full screen (``full_screen=False`` keeps the window's size: screenshots), large fonts, docks hidden."""
+        if self.active:
+            return
+        window = self.window
+        self.active = True
+        self._geometry = window.saveGeometry()
+        self._shown_docks = [dock for dock in window.docks() if dock.isVisible()]
+        for dock in self._shown_docks:
+            dock.hide()
+        self._font = QtGui.QFont(window.font())
+        larger = QtGui.QFont(self._font)
+        larger.setPointSizeF(self._font.pointSizeF() * FONT_SCALE)
+        window.setFont(larger)
+        window.menuBar().hide()
+        self._show_caption()
+        self.caption_dock.show()
+        if full_screen:
+            window.showFullScreen()
+        self._share_escape()
+        self.toggled.emit(True)
+
+    def leave(self) -> None:
+        """Back to the window as it was: its docks, fonts, menu bar and size."""
+        if not self.active:
+            return
+        window = self.window
+        self.active = False
+        self.caption_dock.hide()
+        if self._font is not None:
+            window.setFont(self._font)
+        window.menuBar().show()
+        if window.isFullScreen():
+            window.showNormal()
+        if self._geometry is not None:
+            window.restoreGeometry(self._geometry)
+        for dock in self._shown_docks:
+            dock.show()
+        self._shown_docks = []
+        self._share_escape()
+        self.toggled.emit(False)
+
+    def _show_caption(self) -> None:
+        if self.active:
+            self.caption.setText(self.window.state.caption() or "SSS Explorer")
+
+    def caption_text(self) -> str:
+        """The caption shown (for tests)."""
+        return str(self.caption.text())
+
+    def _share_escape(self) -> None:
+        # While busy the window's Esc cancels the recompute; otherwise, in presentation mode, Esc leaves it.
+        busy = bool(self.window.state.busy)
+        self._escape.setEnabled(self.active and not busy)
+
+    def _on_escape(self) -> None:
+        self.leave()
