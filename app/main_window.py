@@ -116,11 +116,6 @@ class MainWindow(QtWidgets.QMainWindow):
         self.view_dock = self._dock("View and slices", view_and_front, left)
         # Docks that show something that grows (a plot, images, a table) get the height the controls leave.
         self.path_dock = self._dock("Light path", self.path_panel, right, fill=True)
-        #: The line probe: a tab beside the light path, which it resembles.
-        self.probe_panel = ProbePanel(self.state)
-        self.probe_dock = self._dock("Line probe", self.probe_panel, right, fill=True)
-        self.tabifyDockWidget(self.path_dock, self.probe_dock)
-        self.path_dock.raise_()
         self.shadow_dock = self._dock("Reflective shadow map", self.shadow_view, right, fill=True)
         # Objects that move: the player asks the engine for one frame at a time, through the same bridge.
         self.animation = AnimationState()
@@ -140,6 +135,12 @@ class MainWindow(QtWidgets.QMainWindow):
         self.comparison_dock.setObjectName("comparison")
         self.tabifyDockWidget(self.animation_dock, self.comparison_dock)
         self.comparison_dock.hide()
+        #: The line probe: like the comparison, hidden until asked for from the View menu, then a tab beside it.
+        self.probe_panel = ProbePanel(self.state)
+        self.probe_dock = self._dock("Line probe", self.probe_panel, right, fill=True)
+        self.tabifyDockWidget(self.comparison_dock, self.probe_dock)
+        self.probe_dock.hide()
+        self.probe_dock.toggleViewAction().triggered.connect(lambda shown: self.probe_dock.raise_() if shown else None)
         # After the dock's own slot has shown it (``toggled`` comes before that, when raising does nothing).
         self.comparison_dock.toggleViewAction().triggered.connect(
             lambda shown: self.comparison_dock.raise_() if shown else None)

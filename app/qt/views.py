@@ -120,7 +120,8 @@ class PathPanel(QtWidgets.QWidget):
             intensity = float(self.state.result.settings.light.rgb_intensity[path.channel])
             radiance = intensity * np.exp(-path.optical_depth[::-1])
             self._radiance_axes.plot(distance, radiance, color="0.75", linestyle="--", linewidth=1.2)
-            self._radiance_axes.set_ylabel("radiance L = I exp(-D), dashed")
+            # A title, not a second axis label: the dock's plot is small, and labels on both sides crowd it out.
+            axes.set_title("D (solid), radiance L = I exp(-D) (dashed)", fontsize="small")
             if np.all(radiance > 0):
                 self._radiance_axes.set_yscale("log")
         self.canvas.draw_idle()
