@@ -1,7 +1,7 @@
 """Regenerate the README screenshots in ``docs/screenshots/`` with the real window.
 
 Run: ``python -m app.screenshots`` (starts a private Xvfb when there is no display); name some of
-``backlit window veined front compare`` to write only those, ``--out FOLDER`` to write elsewhere,
+``backlit window veined front compare presentation probe`` to write only those, ``--out FOLDER`` to write elsewhere,
 ``--help`` for the usage.
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "screenshots"
 #: The screenshots this script makes, in the order it makes them.
-NAMES = ("backlit", "window", "veined", "front", "compare")
+NAMES = ("backlit", "window", "veined", "front", "compare", "presentation", "probe")
 
 
 def _front_point(window) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -93,6 +93,59 @@ def compare_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyp
     return path
 
 
+def presentation_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped-def]
+    """A scene preset in presentation mode, the window at 1280 x 720 (a projector's screen)."""
+    window.state.pick_point(None)
+    window.teaching.apply_preset("thin-thick")
+    window.wait_for_result(120)
+    size = window.size()
+    window.resize(1280, 720)
+    window.teaching.presentation.enter(full_screen=False)  # the size of a 1280 x 720 screen, whatever this one is
+    window.state.view.show_light_widget = False
+    for _ in range(30):
+        app.processEvents()
+    path = out / "presentation_thin_thick.png"
+    window.grab().save(str(path))
+    window.teaching.presentation.leave()
+    window.resize(size)
+    window.state.view.show_light_widget = True
+    return path
+
+
+def probe_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped-def]
+    """The line probe across the bunny lit from the side: D, radiance and κ per channel along the line."""
+    from app.state import direction_from_angles
+
+    window.teaching.apply_preset("material-skin")
+    window.wait_for_result(120)
+    window.state.update_light(direction=direction_from_angles(160.0, 30.0))
+    window.wait_for_result(60)
+    # The probe's plots get the right column: the light path and shadow map step aside for this picture.
+    window.path_dock.hide()
+    window.shadow_dock.hide()
+    window.probe_dock.show()
+    window.probe_dock.raise_()
+    result = window.state.result
+    lower, upper = result.mesh.bounds
+    centre = (lower + upper) / 2
+    # Left (the lit side) to right through the body, a little below the middle.
+    start = np.array([lower[0] - 2.0, centre[1], centre[2] - 0.1 * (upper[2] - lower[2])])
+    end = np.array([upper[0] + 2.0, centre[1], start[2]])
+    window.state.probe.set_line(start, end, result)
+    for _ in range(30):
+        app.processEvents()
+    window.probe_panel._draw()
+    for _ in range(10):
+        app.processEvents()
+    path = out / "explorer_probe.png"
+    window.statusBar().clearMessage()
+    window.grab().save(str(path))
+    window.state.probe.clear()
+    window.path_dock.show()
+    window.shadow_dock.show()
+    return path
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m app.screenshots",
@@ -116,7 +169,7 @@ def cli(argv: list[str] | None = None) -> int:
 
 
 def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
-    """Write every screenshot, or only those named (``backlit``, ``window``, ``veined``, ``front``, ``compare``)."""
+    """Write every screenshot, or only those named (see :data:`NAMES`)."""
     from app.display import Xvfb, has_display
 
     if not has_display():
@@ -169,6 +222,10 @@ def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
         front_screenshot(window, app, out)
     if not names or "compare" in names:
         compare_screenshot(window, app, out)
+    if not names or "presentation" in names:
+        presentation_screenshot(window, app, out)
+    if not names or "probe" in names:
+        probe_screenshot(window, app, out)
     window.close()
     print(f"wrote screenshots to {out}", file=sys.stderr)
     return 0

@@ -1,10 +1,10 @@
-"""Presentation mode: the 3D view full screen with larger fonts, the docks hidden and a caption on top.
+"""Presentation mode: the 3D view full screen with larger fonts, the docks (and bars) hidden, a caption on top.
 
 Toggled from View → Presentation mode (F5 or F11); Esc leaves it (while a
 recompute runs, Esc cancels it first, as outside presentation mode). The
 caption says what is shown: the scene preset's caption, or a description of
 the scene on screen (:meth:`app.state.AppState.caption`). Leaving restores the
-docks that were shown, the menu bar, the fonts and the window's size.
+docks that were shown, the menu and status bars, the fonts and the window's size.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from qtpy import QtCore, QtGui, QtWidgets
 FONT_SCALE = 1.5
 #: The caption's font, points (at a 1280 x 720 screen: two lines of about 90 characters).
 CAPTION_POINTS = 17
+CAPTION_BACKGROUND = "#15161b"
 
 
 class Presentation(QtCore.QObject):
@@ -31,13 +32,16 @@ class Presentation(QtCore.QObject):
         self.caption = QtWidgets.QLabel("")
         self.caption.setWordWrap(True)
         self.caption.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
-        self.caption.setStyleSheet(f"QLabel {{ background: #15161b; color: #f0f0f0; padding: 8px 16px; "
+        self.caption.setStyleSheet(f"QLabel {{ background: {CAPTION_BACKGROUND}; color: #f0f0f0; padding: 8px 16px; "
                                    f"font-size: {CAPTION_POINTS}pt; }}")
+        # As tall as its lines, no taller: the rest of the screen is the 3D view's.
+        self.caption.setSizePolicy(QtWidgets.QSizePolicy.Policy.Preferred, QtWidgets.QSizePolicy.Policy.Maximum)
         self.caption_dock = QtWidgets.QDockWidget("Caption", window)
         self.caption_dock.setObjectName("presentation-caption")
         self.caption_dock.setTitleBarWidget(QtWidgets.QWidget())  # no title bar, no close button
         self.caption_dock.setFeatures(QtWidgets.QDockWidget.DockWidgetFeature.NoDockWidgetFeatures)
         self.caption_dock.setWidget(self.caption)
+        self.caption_dock.setStyleSheet(f"QDockWidget {{ background: {CAPTION_BACKGROUND}; }}")
         window.addDockWidget(QtCore.Qt.DockWidgetArea.TopDockWidgetArea, self.caption_dock)
         self.caption_dock.hide()
         self._escape = QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key.Key_Escape), window)
@@ -47,9 +51,11 @@ class Presentation(QtCore.QObject):
         self._shown_docks: list[QtWidgets.QDockWidget] = []
         self._font: QtGui.QFont | None = None
         self._geometry: QtCore.QByteArray | None = None
+        self._style = ""
         state = window.state
         for signal in (state.result_changed, state.preset_changed):
             signal.connect(lambda *_: self._show_caption())
+        window.installEventFilter(self)
         # After the window's own slot, which enables its Esc (Cancel) while busy: one Esc shortcut at a time.
         state.busy_changed.connect(lambda _: self._share_escape())
 
@@ -75,6 +81,11 @@ class Presentation(QtCore.QObject):
         larger.setPointSizeF(self._font.pointSizeF() * FONT_SCALE)
         window.setFont(larger)
         window.menuBar().hide()
+        window.statusBar().hide()
+        self._style = window.styleSheet()
+        # The separator under the caption in the view's colour, not a bright line across the screen.
+        window.setStyleSheet(self._style + f" QMainWindow {{ background: {CAPTION_BACKGROUND}; }} "
+                             f"QMainWindow::separator {{ background: {CAPTION_BACKGROUND}; height: 1px; }}")
         self._show_caption()
         self.caption_dock.show()
         if full_screen:
@@ -92,6 +103,8 @@ class Presentation(QtCore.QObject):
         if self._font is not None:
             window.setFont(self._font)
         window.menuBar().show()
+        window.statusBar().show()
+        window.setStyleSheet(self._style)
         if window.isFullScreen():
             window.showNormal()
         if self._geometry is not None:
@@ -105,6 +118,17 @@ class Presentation(QtCore.QObject):
     def _show_caption(self) -> None:
         if self.active:
             self.caption.setText(self.window.state.caption() or "SSS Explorer")
+            self._fit_caption()
+
+    def _fit_caption(self) -> None:
+        """The caption dock as tall as its wrapped lines at the window's width (a dock takes a share otherwise)."""
+        width = max(self.window.width(), 320)
+        self.caption_dock.setFixedHeight(self.caption.heightForWidth(width))
+
+    def eventFilter(self, watched: QtCore.QObject, event: QtCore.QEvent) -> bool:  # noqa: N802 - Qt's name
+        if watched is self.window and event.type() == QtCore.QEvent.Type.Resize and self.active:
+            self._fit_caption()
+        return False
 
     def caption_text(self) -> str:
         """The caption shown (for tests)."""

@@ -106,6 +106,7 @@ class PathPanel(QtWidgets.QWidget):
         self._radiance_axes.clear()
         self._radiance_axes.yaxis.tick_right()  # clearing a twin axis may put its ticks back on the left
         self._radiance_axes.yaxis.set_label_position("right")
+        self._radiance_axes.set_visible(path is not None)
         if path is not None:
             # Distance measured from the seed, so the curve reads in the direction light travels.
             steps = np.linalg.norm(np.diff(path.points[::-1], axis=0), axis=1)
