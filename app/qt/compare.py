@@ -12,6 +12,7 @@ from typing import Any
 
 from qtpy import QtCore, QtWidgets
 
+from app.qt.files import ask_csv_path
 from app.qt.panels import quiet
 from app.state import AppState, metric_rows
 from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_table
@@ -207,10 +208,9 @@ class ComparisonPanel(QtWidgets.QWidget):
         if rows is None:
             return None
         if path is None:
-            name, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save comparison table", "", "CSV tables (*.csv)")
-            if not name:
+            path = ask_csv_path(self, "Save comparison table")
+            if path is None:
                 return None
-            path = Path(name) if Path(name).suffix else Path(name).with_suffix(".csv")
         try:
             return write_csv(path, rows, TABLE_COLUMNS)
         except SSSInputError as err:

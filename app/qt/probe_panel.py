@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 from qtpy import QtWidgets
 
+from app.qt.files import ask_csv_path
 from app.qt.throttle import REDRAW_MS, Coalescer
+from app.qt.views import info_and_plot_area
 from app.state import CHANNEL_NAMES, AppState
 from sss_core.errors import SSSInputError
 from sss_core.probe import LineProbe
@@ -51,13 +53,9 @@ class ProbePanel(QtWidgets.QWidget):
         self.interpolation.addItems(["linear", "nearest"])
         options.addWidget(self.interpolation, 1)
         layout.addLayout(options)
-        self.info = QtWidgets.QLabel(HINT)
-        self.info.setWordWrap(True)
-        layout.addWidget(self.info)
+        self.info, self._plot_area = info_and_plot_area(layout, HINT)
         self.canvas: Any = None
         self._axes: Any = None
-        self._plot_area = QtWidgets.QVBoxLayout()
-        layout.addLayout(self._plot_area, 1)
         self._redraw = Coalescer(self._draw, REDRAW_MS, self)
         self.pick.clicked.connect(probe.arm)
         self.from_path.clicked.connect(self.line_from_path)
@@ -83,10 +81,9 @@ class ProbePanel(QtWidgets.QWidget):
     def export_csv(self, path: str | Path | None = None) -> Path | None:
         """Save the samples as CSV; a message when there are none or the file cannot be written."""
         if path is None:
-            name, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Export probe samples", "", "CSV tables (*.csv)")
-            if not name:
+            path = ask_csv_path(self, "Export probe samples")
+            if path is None:
                 return None
-            path = Path(name) if Path(name).suffix else Path(name).with_suffix(".csv")
         try:
             return self.state.probe.export_csv(path)
         except SSSInputError as err:

@@ -12,6 +12,17 @@ from app.state import CHANNEL_NAMES, AppState, LightPath
 from sss_core.pipeline import SceneResult
 
 
+def info_and_plot_area(layout: QtWidgets.QBoxLayout, text: str) -> tuple[QtWidgets.QLabel, QtWidgets.QVBoxLayout]:
+    """A wrapping, selectable line of text and below it the (empty) place a plot's canvas goes when first drawn."""
+    info = QtWidgets.QLabel(text)
+    info.setWordWrap(True)
+    info.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
+    layout.addWidget(info)
+    plot_area = QtWidgets.QVBoxLayout()
+    layout.addLayout(plot_area, 1)
+    return info, plot_area
+
+
 class PathPanel(QtWidgets.QWidget):
     """The picked voxel's light path: where it starts, its seed, its optical depth, and D and radiance along it."""
 
@@ -27,14 +38,10 @@ class PathPanel(QtWidgets.QWidget):
         self.clear = QtWidgets.QPushButton("Clear")
         row.addWidget(self.clear)
         layout.addLayout(row)
-        self.info = QtWidgets.QLabel("Right-click the surface or a slice (or press P over it) to trace a light path.")
-        self.info.setWordWrap(True)
-        self.info.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
-        layout.addWidget(self.info)
+        self.info, self._plot_area = info_and_plot_area(
+            layout, "Right-click the surface or a slice (or press P over it) to trace a light path.")
         self.canvas: Any = None
         self._axes: Any = None
-        self._plot_area = QtWidgets.QVBoxLayout()
-        layout.addLayout(self._plot_area, 1)
         self._redraw = Coalescer(self._draw, REDRAW_MS, self)
         self.channel.activated.connect(lambda i: setattr(state.view, "path_channel", int(i)))
         self.clear.clicked.connect(lambda: state.pick_point(None))
