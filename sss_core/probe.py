@@ -197,5 +197,10 @@ def scene_fields(result: SceneResult, comparison: Any = None) -> dict[str, Field
             if volume is None or np.shape(volume)[:3] != result.grid.shape:
                 continue
             scale = 1.0 if method.metrics is None else float(method.metrics.get("scale", 1.0))
-            fields[f"radiance:{name}"] = lambda region, volume=volume, scale=scale: scale * np.asarray(volume[region])
+            fields[f"radiance:{name}"] = _scaled(np.asarray(volume, dtype=np.float64), scale)
     return fields
+
+
+def _scaled(volume: NDArray[np.float64], scale: float) -> Callable[[tuple[slice, slice, slice]], NDArray[np.float64]]:
+    """A field source: ``scale`` times ``volume`` on the region asked for."""
+    return lambda region: scale * volume[region]
