@@ -116,7 +116,6 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
     >>> settings.model, settings.resolution, settings.light.kind
     ('torus', 64, 'directional')
     """
-    from sss_core import defaults
     from sss_core.light import Light
     from sss_core.material import MaterialSpec
     from sss_core.pipeline import SceneSettings
@@ -126,7 +125,7 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
                   colour=args.light_colour)
     return SceneSettings(
         model=args.model, size_mm=args.size_mm if args.mm_per_unit is None else 50.0, mm_per_unit=args.mm_per_unit,
-        resolution=defaults.RESOLUTION if args.resolution is None else args.resolution, voxelize_method=args.voxelize, material=material,
+        resolution=args.resolution, voxelize_method=args.voxelize, material=material,
         coefficient_mode=args.coefficients, light=light, shadow_map_resolution=args.shadow_map,
         neighbourhood=args.neighbourhood, radiance_model=args.radiance_model,
     )
@@ -166,8 +165,8 @@ def _render(args: argparse.Namespace) -> int:
         chosen = preset_with_options(args.preset, given)
     settings = settings_from_args(args) if chosen is None else chosen.settings_at(args.resolution)
     default_out = not (args.out or args.fields or args.surface or args.json)
-    if default_out:  # asked for nothing: the image, named after the model, in the current folder
-        args.out = f"{Path(args.model).stem or 'image'}.png"
+    if default_out:  # asked for nothing: the image, named after the model (or preset), in the current folder
+        args.out = f"{chosen.name if chosen is not None else Path(args.model).stem or 'image'}.png"
     for option, path, suffix in (("--out", args.out, ".png"), ("--fields", args.fields, ".vti"),
                                  ("--surface", args.surface, ".vtp"), ("--json", args.json, ".json")):
         if path:  # a path that cannot be written is refused before the scene is computed
@@ -404,11 +403,10 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--json", help="run statistics (.json)")
     presets = render.add_argument_group("scene presets")
     presets.add_argument("--preset", default=None, metavar="NAME",
-                         help="a ready scene (its model, material, light and camera); only --resolution and the "
-                              "image size may be given with it")
+                         help="a ready scene (its model, material, light and camera) at --resolution; only "
+                              "--resolution, the image size, --exposure and the outputs may be given with it")
     presets.add_argument("--list-presets", action="store_true", help="print the scene presets and exit")
-    # --resolution is None when not given: a preset keeps its own, a plain scene gets the default.
-    render.set_defaults(run=_render, render_parser=render, resolution=None)
+    render.set_defaults(run=_render, render_parser=render)
 
     animate = commands.add_parser(
         "animate", help="an object that moves (a deformer, the merging blobs, or mesh files), every frame in full, "

@@ -7,8 +7,8 @@ which layers the explorer shows (view values such as ``show_slices`` and
 window's Scenes menu and ``sss render --preset NAME`` read the same table;
 ``sss render --list-presets`` prints it.
 
-Presets are computed at :data:`PRESET_RESOLUTION` unless the caller gives
-another resolution (:meth:`ScenePreset.settings_at`). The ``stencil-*``
+The window computes a preset at :data:`PRESET_RESOLUTION`; ``sss render
+--preset`` at its ``--resolution`` (:meth:`ScenePreset.settings_at`). The ``stencil-*``
 presets measure the metrication error on their sphere
 (:func:`sss_core.metrication.metrication_error`); :func:`scene_caption` adds
 it to the caption.

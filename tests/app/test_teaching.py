@@ -45,6 +45,14 @@ def test_every_preset_loads_and_renders_in_the_window(window) -> None:  # type: 
                                    rtol=1e-6, atol=1e-6)
 
 
+def test_the_scenes_menu_applies_a_preset_at_its_own_resolution(window) -> None:  # type: ignore[no-untyped-def]
+    action = next(a for a in window.teaching.scenes_menu.actions() if a.data() == "stencil-18")
+    action.trigger()
+    settle(window)
+    assert window.state.result.settings == PRESETS["stencil-18"].settings
+    assert window.state.view.show_slices and window.state.view.slice_field == "optical_depth"
+
+
 def test_an_unknown_preset_is_a_message_and_the_scene_stays(window) -> None:  # type: ignore[no-untyped-def]
     before = window.state.settings
     assert not window.teaching.apply_preset("statue")

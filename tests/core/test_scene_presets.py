@@ -80,6 +80,12 @@ def test_the_cli_lists_and_renders_presets(tmp_path: Path, capsys: pytest.Captur
     assert out.is_file() and "preset stencil-26: Metrication" in printed and "26-neighbour graph" in printed
 
 
+def test_a_preset_s_default_image_is_named_after_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["render", "--preset", "stencil-6", "--resolution", str(TINY), "--width", "32", "--height", "24"]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["stencil-6.png"]
+
+
 @pytest.mark.parametrize(("argv", "message"), [
     (["--preset", "nope"], "no scene preset 'nope'"),
     (["--preset", "thin-thick", "--material", "skin1"], "--material cannot be given with --preset thin-thick"),
