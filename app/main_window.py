@@ -23,7 +23,9 @@ from app.qt.animation_panel import AnimationPanel, MovieProgressDialog
 from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer, MovieExportBridge
 from app.qt.compare import ComparisonPanel
 from app.qt.layout import scrolling
+from app.qt.menus import install_teaching_menus
 from app.qt.panels import FrontPanel, LightPanel, ScenePanel, ViewPanel
+from app.qt.probe_panel import ProbePanel
 from app.qt.status import ComputeProgress, stage_text
 from app.qt.views import PathPanel, ShadowMapView
 from app.render.compare_view import ComparisonRenderer
@@ -133,6 +135,12 @@ class MainWindow(QtWidgets.QMainWindow):
         self.comparison_dock.setObjectName("comparison")
         self.tabifyDockWidget(self.animation_dock, self.comparison_dock)
         self.comparison_dock.hide()
+        #: The line probe: like the comparison, hidden until asked for from the View menu, then a tab beside it.
+        self.probe_panel = ProbePanel(self.state)
+        self.probe_dock = self._dock("Line probe", self.probe_panel, right, fill=True)
+        self.tabifyDockWidget(self.comparison_dock, self.probe_dock)
+        self.probe_dock.hide()
+        self.probe_dock.toggleViewAction().triggered.connect(lambda shown: self.probe_dock.raise_() if shown else None)
         # After the dock's own slot has shown it (``toggled`` comes before that, when raising does nothing).
         self.comparison_dock.toggleViewAction().triggered.connect(
             lambda shown: self.comparison_dock.raise_() if shown else None)
@@ -170,6 +178,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._busy_clear.timeout.connect(lambda: None if self.state.busy else self.busy.setText(""))
         self.state.busy_changed.connect(self._show_busy)
         self.state.error.connect(self.show_error)
+        self.state.probe.error.connect(self.show_error)
         self._build_menus()
         self.bridge.submit()
 
@@ -258,10 +267,12 @@ class MainWindow(QtWidgets.QMainWindow):
         view_menu.addSeparator()
         for dock in self.docks():
             view_menu.addAction(dock.toggleViewAction())
+        #: Scenes, View → Presentation mode and Help (:mod:`app.qt.menus`).
+        self.teaching = install_teaching_menus(self)
 
     def docks(self) -> list[QtWidgets.QDockWidget]:
         """Every dock, in the View menu's order."""
-        return [self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.shadow_dock,
+        return [self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.probe_dock, self.shadow_dock,
                 self.animation_dock, self.comparison_dock]
 
     def _ensure_comparison_view(self, comparison: object) -> None:

@@ -12,8 +12,19 @@ from app.state import CHANNEL_NAMES, AppState, LightPath
 from sss_core.pipeline import SceneResult
 
 
+def info_and_plot_area(layout: QtWidgets.QBoxLayout, text: str) -> tuple[QtWidgets.QLabel, QtWidgets.QVBoxLayout]:
+    """A wrapping, selectable line of text and below it the (empty) place a plot's canvas goes when first drawn."""
+    info = QtWidgets.QLabel(text)
+    info.setWordWrap(True)
+    info.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
+    layout.addWidget(info)
+    plot_area = QtWidgets.QVBoxLayout()
+    layout.addLayout(plot_area, 1)
+    return info, plot_area
+
+
 class PathPanel(QtWidgets.QWidget):
-    """The picked voxel's light path: where it starts, its seed, its optical depth, and D along the path."""
+    """The picked voxel's light path: where it starts, its seed, its optical depth, and D and radiance along it."""
 
     def __init__(self, state: AppState, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
@@ -27,14 +38,10 @@ class PathPanel(QtWidgets.QWidget):
         self.clear = QtWidgets.QPushButton("Clear")
         row.addWidget(self.clear)
         layout.addLayout(row)
-        self.info = QtWidgets.QLabel("Right-click the surface or a slice (or press P over it) to trace a light path.")
-        self.info.setWordWrap(True)
-        self.info.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
-        layout.addWidget(self.info)
+        self.info, self._plot_area = info_and_plot_area(
+            layout, "Right-click the surface or a slice (or press P over it) to trace a light path.")
         self.canvas: Any = None
         self._axes: Any = None
-        self._plot_area = QtWidgets.QVBoxLayout()
-        layout.addLayout(self._plot_area, 1)
         self._redraw = Coalescer(self._draw, REDRAW_MS, self)
         self.channel.activated.connect(lambda i: setattr(state.view, "path_channel", int(i)))
         self.clear.clicked.connect(lambda: state.pick_point(None))
@@ -92,6 +99,8 @@ class PathPanel(QtWidgets.QWidget):
         figure = Figure(figsize=(3.2, 2.2), dpi=90, layout="constrained")
         self.canvas = FigureCanvasQTAgg(figure)
         self._axes = figure.add_subplot()
+        #: The radiance along the path, on its own (log) axis at the right.
+        self._radiance_axes = self._axes.twinx()
         self._plot_area.addWidget(self.canvas)
 
     def _draw_plot(self) -> None:
@@ -101,6 +110,10 @@ class PathPanel(QtWidgets.QWidget):
         self._ensure_canvas()
         axes = self._axes
         axes.clear()
+        self._radiance_axes.clear()
+        self._radiance_axes.yaxis.tick_right()  # clearing a twin axis may put its ticks back on the left
+        self._radiance_axes.yaxis.set_label_position("right")
+        self._radiance_axes.set_visible(path is not None)
         if path is not None:
             # Distance measured from the seed, so the curve reads in the direction light travels.
             steps = np.linalg.norm(np.diff(path.points[::-1], axis=0), axis=1)
@@ -110,6 +123,15 @@ class PathPanel(QtWidgets.QWidget):
             axes.set_xlabel("distance from seed along path (mm)")
             axes.set_ylabel(f"optical depth D ({CHANNEL_NAMES[path.channel]})")
             axes.grid(alpha=0.3)
+            # L = I·exp(−D) of the path's channel: the light the path carries, falling as D grows.
+            assert self.state.result is not None
+            intensity = float(self.state.result.settings.light.rgb_intensity[path.channel])
+            radiance = intensity * np.exp(-path.optical_depth[::-1])
+            self._radiance_axes.plot(distance, radiance, color="0.75", linestyle="--", linewidth=1.2)
+            # A title, not a second axis label: the dock's plot is small, and labels on both sides crowd it out.
+            axes.set_title("D (solid), radiance L = I exp(-D) (dashed)", fontsize="small")
+            if np.all(radiance > 0):
+                self._radiance_axes.set_yscale("log")
         self.canvas.draw_idle()
 
 
