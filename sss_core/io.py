@@ -1,22 +1,29 @@
 """Writing results to files: fields (.vti), the shaded surface (.vtp), run statistics (.json).
 
-The names of arrays and field data are part of the interface (DESIGN.md, Exports):
+The names of arrays and field data are part of the interface (DESIGN.md, Exports;
+the README's table gives each array's shape, units and what empty voxels hold):
 point arrays ``occupancy``, ``kappa``, ``seed_irradiance``, ``optical_depth``,
-``radiance`` on voxel centres, with origin and spacing in mm; field data
-``light_intensity``, ``neighbourhood``, ``coefficient_mode``, ``radiance_model``, ``voxel_size_mm``.
+``radiance``, ``predecessor``, ``seed_index`` on voxel centres, with origin and
+spacing in mm; field data ``light_intensity``, ``neighbourhood``,
+``coefficient_mode``, ``radiance_model``, ``voxel_size_mm``. The surface's point
+arrays are ``radiance``, ``seed_irradiance`` and ``optical_depth``.
+
+Every array holds finite numbers or NaN, never inf, so the colour ranges of
+ParaView and PyVista are finite: ``optical_depth`` is NaN where a voxel is
+empty or no light reaches it. ``predecessor`` and ``seed_index`` are point ids
+of the file itself (x fastest, as ``image.points[id]``), -1 where there is none.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sss_core.atomic import atomic_path, write_text, write_with
+from sss_core.atomic import write_text, write_with
 from sss_core.errors import SSSInputError
 
 if TYPE_CHECKING:
@@ -48,6 +55,8 @@ def fields_image(result: SceneResult) -> pyvista.ImageData:
     """
     import pyvista as pv
 
+    from sss_core.path_seeds import path_seed_index
+
     grid = result.grid
     image = pv.ImageData(dimensions=grid.shape, spacing=(grid.voxel_size,) * 3, origin=tuple(grid.origin))
 
@@ -60,8 +69,11 @@ def fields_image(result: SceneResult) -> pyvista.ImageData:
     image.point_data["occupancy"] = point_array(grid.occupancy.astype(np.uint8))
     image.point_data["kappa"] = point_array(result.kappa)
     image.point_data["seed_irradiance"] = point_array(result.seed_irradiance)
-    image.point_data["optical_depth"] = point_array(result.paths.optical_depth)
+    image.point_data["optical_depth"] = point_array(_nan_where_unreached(result.paths.optical_depth))
     image.point_data["radiance"] = point_array(result.radiance)
+    image.point_data["predecessor"] = point_array(_point_ids(result.paths.predecessor, grid.shape))
+    seeds = np.moveaxis(path_seed_index(result.paths), 0, -1)
+    image.point_data["seed_index"] = point_array(_point_ids(seeds, grid.shape))
     image.field_data["light_intensity"] = np.asarray(result.settings.light.rgb_intensity)
     image.field_data["neighbourhood"] = np.array([result.settings.neighbourhood])
     image.field_data["coefficient_mode"] = np.array([result.settings.coefficient_mode])
@@ -71,22 +83,46 @@ def fields_image(result: SceneResult) -> pyvista.ImageData:
     return image
 
 
-def surface_mesh(result: SceneResult) -> pyvista.PolyData:
-    """The object's surface in mm with per-vertex ``radiance`` (3 components).
+def surface_mesh(result: SceneResult, *, radiance_only: bool = False) -> pyvista.PolyData:
+    """The object's surface in mm with per-vertex ``radiance``, ``seed_irradiance`` and ``optical_depth``.
+
+    Each has 3 components (red, green, blue). ``radiance`` is the surface's
+    shading (:func:`sss_core.radiance.vertex_radiance`); ``optical_depth`` is D
+    interpolated the same way, over the reached occupied voxels around the
+    vertex (the nearest reached voxel where none is around it); ``seed_irradiance``
+    is E_s interpolated over the seed voxels around the vertex, 0 where none of
+    the eight around it is a seed (the vertex is in shadow). ``radiance_only``
+    leaves the last two out (an image needs only the shading).
 
     Examples
     --------
     >>> from sss_core.io import surface_mesh
     >>> from sss_core.pipeline import SceneSettings, run_scene
     >>> result = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32))
-    >>> surface_mesh(result).point_data["radiance"].shape == (len(result.mesh.vertices), 3)
+    >>> surface = surface_mesh(result)
+    >>> surface.point_data["radiance"].shape == (len(result.mesh.vertices), 3)
     True
+    >>> sorted(surface.point_data.keys())
+    ['optical_depth', 'radiance', 'seed_irradiance']
     """
     import pyvista as pv
 
+    from sss_core.radiance import sample_at_points
+
+    grid, vertices = result.grid, result.mesh.vertices
     faces = np.hstack([np.full((len(result.mesh.faces), 1), 3), result.mesh.faces]).astype(np.int64)
-    surface = pv.PolyData(result.mesh.vertices, faces.reshape(-1))
+    surface = pv.PolyData(vertices, faces.reshape(-1))
     surface.point_data["radiance"] = result.vertex_radiance
+    if radiance_only:
+        return surface
+    seeds = np.zeros(grid.shape, dtype=bool)
+    seeds.reshape(-1)[result.seeds.voxel_index] = True
+    surface.point_data["seed_irradiance"] = sample_at_points(
+        grid, result.seed_irradiance, vertices, valid=seeds, nearest=False
+    )
+    depth = result.paths.optical_depth
+    reached = grid.occupancy & np.isfinite(depth[..., 0])
+    surface.point_data["optical_depth"] = sample_at_points(grid, depth, vertices, valid=reached)
     return surface
 
 
@@ -104,17 +140,27 @@ def write_fields(result: SceneResult, path: str | os.PathLike[str]) -> Path:
     True
     """
     target = _check_writable(path, ".vti")
-    with atomic_path(target, allow_empty=False) as temporary:
-        fields_image(result).save(temporary)
-        # The writer records each array's L2-norm range as an information key; for optical_depth, whose
-        # unreachable voxels are inf, VTK's reader cannot parse that key back and warns. The key is only
-        # a cache, so drop the ones holding inf (the arrays are base64 text and never contain the tag).
-        text = temporary.read_text(encoding="latin-1")
-        cleaned = re.sub(r"\s*<InformationKey name=\"L2_NORM_RANGE\"[^>]*>(?:(?!</InformationKey>).)*?inf"
-                         r"(?:(?!</InformationKey>).)*</InformationKey>", "", text, flags=re.S)
-        if cleaned != text:
-            temporary.write_text(cleaned, encoding="latin-1")
+    # The writer records each array's L2-norm range as an information key, and VTK's reader cannot parse a key
+    # holding inf or NaN back. No array holds inf, and NaN never fills a whole array (every seed is reached), so
+    # the keys are finite and the file is written as VTK writes it.
+    write_with(target, fields_image(result).save)
     return target
+
+
+def _nan_where_unreached(values: np.ndarray) -> np.ndarray:
+    """A float copy with NaN in place of inf (empty and unreached voxels), so colour ranges stay finite."""
+    out = np.array(values, dtype=np.float64, copy=True)
+    out[~np.isfinite(out)] = np.nan
+    return out
+
+
+def _point_ids(linear: np.ndarray, shape: tuple[int, int, int]) -> np.ndarray:
+    """C-order linear voxel indices (any array, -1 for none) as the ImageData's point ids (x fastest), int32."""
+    index = np.asarray(linear, dtype=np.int64)
+    none = index < 0
+    i, j, k = np.unravel_index(np.where(none, 0, index), shape)
+    ids = i + shape[0] * (j + shape[1] * k)
+    return np.where(none, -1, ids).astype(np.int32)
 
 
 def write_surface(result: SceneResult, path: str | os.PathLike[str]) -> Path:

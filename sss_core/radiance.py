@@ -30,12 +30,14 @@ def radiance_field(optical_depth: NDArray[np.float64], intensity: NDArray[np.flo
 
 
 def sample_at_points(
-    grid: VoxelGrid, field: NDArray[np.float64], points: NDArray[np.floating], *, valid: NDArray[np.bool_] | None = None
+    grid: VoxelGrid, field: NDArray[np.float64], points: NDArray[np.floating], *,
+    valid: NDArray[np.bool_] | None = None, nearest: bool = True,
 ) -> NDArray[np.float64]:
     """Interpolate a per-voxel field ``(nx, ny, nz, C)`` at points, using only ``valid`` voxels.
 
     ``valid`` defaults to the occupied voxels. Points with no valid voxel among
-    their eight neighbours take the value of the nearest valid voxel centre.
+    their eight neighbours take the value of the nearest valid voxel centre, or
+    0 when ``nearest`` is False.
     """
     from scipy.spatial import cKDTree
 
@@ -62,7 +64,7 @@ def sample_at_points(
     out = np.zeros_like(total)
     has = weight_sum > 1e-12
     out[has] = total[has] / weight_sum[has, None]
-    if (~has).any() and valid.any():
+    if nearest and (~has).any() and valid.any():
         valid_index = np.flatnonzero(valid)
         tree = cKDTree(grid.centres(valid_index))
         _, nearest = tree.query(points[~has])

@@ -62,7 +62,7 @@ def render_image(
             f"got {exposure}."
         )
     camera = camera or default_camera(result.mesh)
-    surface = surface_mesh(result)
+    surface = surface_mesh(result, radiance_only=True)
     surface.point_data["colour"] = tone_map(result.vertex_radiance, exposure=exposure)
     plotter = pv.Plotter(off_screen=True, window_size=[width, height])
     try:
