@@ -19,6 +19,14 @@ dependencies:
   - pyvistaqt>=0.11
   - psygnal>=0.11
   - pyamg>=5.0
+  # the notebook extra (app.notebook, examples/explore.ipynb) and what the tests run the notebook with
+  - trame>=3
+  - trame-vtk>=2.8
+  - ipywidgets>=8
+  - jupyterlab>=4
+  - nbclient>=0.10
+  - nbformat>=5.9
+  - ipykernel>=6.29
   - pytest>=8
   - pytest-qt>=4.4
   - mypy

@@ -13,6 +13,7 @@ import pytest
     "app.state.view", "app.state.front", "app.state.light_path", "app.state.light_angles", "app.state.comparison",
     "app.state.app_state", "app.state.session", "app.render.view_camera", "app.render.visuals.light_handle",
     "app.render.surface_mesh", "app.render.slice_fields", "app.render.front_geometry", "app.render.comparison_maps",
+    "app.notebook",
 ])
 def test_docstring_examples(module):
     failures, _ = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
