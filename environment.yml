@@ -39,4 +39,5 @@ dependencies:
       - mitsuba>=3.5
       - import-linter>=2.0
       - pytest-xvfb>=3.0
+      - pyvista[jupyter]  # PyVista's trame notebook backend (the trame-pyvista plugin since PyVista 0.48)
       - -e .

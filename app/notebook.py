@@ -204,10 +204,12 @@ def notebook_backend() -> str:
     """The PyVista notebook backend :func:`show` uses: ``trame`` (interactive) or ``static`` (a PNG).
 
     ``SSS_NOTEBOOK_BACKEND`` chooses when set. Otherwise ``trame`` where it
-    can work: trame, trame-vtk and ipywidgets are installed and the kernel was
-    started by a Jupyter server (JupyterLab, Notebook 7), which names its
-    session in ``JPY_SESSION_NAME``; ``static`` everywhere else (nbclient,
-    nbconvert, a kernel started by another frontend: set the variable there).
+    can work: PyVista has a trame backend (since PyVista 0.48 that is the
+    ``trame-pyvista`` plugin, which the notebook extra installs as
+    ``pyvista[jupyter]``) and the kernel was started by a Jupyter server
+    (JupyterLab, Notebook 7), which names its session in ``JPY_SESSION_NAME``;
+    ``static`` everywhere else (nbclient, nbconvert, a kernel started by
+    another frontend: set the variable there).
 
     Examples
     --------
@@ -228,8 +230,19 @@ def notebook_backend() -> str:
         if chosen not in BACKENDS:
             raise SSSInputError(f"{BACKEND_VARIABLE} is {chosen!r}; set it to {' or '.join(BACKENDS)}, or unset it.")
         return chosen
-    installed = all(importlib.util.find_spec(name) is not None for name in ("trame", "trame_vtk", "ipywidgets"))
-    return "trame" if installed and os.environ.get("JPY_SESSION_NAME") else "static"
+    return "trame" if os.environ.get("JPY_SESSION_NAME") and _has_trame_backend() else "static"
+
+
+def _has_trame_backend() -> bool:
+    """Whether PyVista can show a plotter with its trame backend here (the widgets as well as the server)."""
+    if importlib.util.find_spec("ipywidgets") is None:
+        return False
+    import pyvista.jupyter
+
+    registered = getattr(pyvista.jupyter, "registered_jupyter_backends", None)
+    if registered is not None:  # PyVista 0.48 on: the backends are plugins, found through entry points
+        return any(backend.name == "trame" for backend in registered())
+    return all(importlib.util.find_spec(name) is not None for name in ("trame", "trame_vtk", "trame_vuetify"))
 
 
 def show(result: SceneResult, *, backend: str | None = None, **view: Any) -> None:

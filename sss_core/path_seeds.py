@@ -36,21 +36,24 @@ def path_seed_index(paths: OpticalPaths) -> NDArray[np.int64]:
     [-1, 1, 1, 1, 5, 5, -1]
     """
     n_channels = paths.predecessor_by_channel.shape[0]
-    predecessor = paths.predecessor_by_channel.reshape(n_channels, -1).astype(np.int64)
-    n_voxels = predecessor.shape[1]
-    itself = np.arange(n_voxels, dtype=np.int64)
-    out = np.empty_like(predecessor)
-    # A path visits each voxel at most once, so more rounds than this mean the links form a cycle.
-    max_rounds = int(np.ceil(np.log2(max(n_voxels, 2)))) + 1
+    predecessor = paths.predecessor_by_channel.reshape(n_channels, -1)
+    depth = paths.depth_by_channel.reshape(n_channels, -1)
+    out = np.full(predecessor.shape, -1, dtype=np.int64)
+    compact = np.full(predecessor.shape[1], -1, dtype=np.int32)
     for channel in range(n_channels):
-        pointer = np.where(predecessor[channel] >= 0, predecessor[channel], itself)
-        for _ in range(max_rounds):
+        # Only the reached voxels, numbered 0..k-1 in int32: a third of the grid or less, in half the bytes.
+        reached = np.flatnonzero(np.isfinite(depth[channel]))
+        compact[reached] = np.arange(len(reached), dtype=np.int32)
+        before = predecessor[channel, reached]
+        pointer = np.where(before >= 0, compact[np.maximum(before, 0)], np.arange(len(reached), dtype=np.int32))
+        # A path visits each voxel at most once, so more rounds than this mean the links form a cycle.
+        for _ in range(int(np.ceil(np.log2(max(len(reached), 2)))) + 1):
             jumped = pointer[pointer]
             if np.array_equal(jumped, pointer):
                 break
             pointer = jumped
         else:
             raise RuntimeError("The predecessor links form a cycle; the solve is corrupt.")
-        reached = np.isfinite(paths.depth_by_channel[channel].reshape(-1))
-        out[channel] = np.where(reached, pointer, -1)
+        out[channel, reached] = reached[pointer]
+        compact[reached] = -1
     return out.reshape(paths.predecessor_by_channel.shape)

@@ -87,13 +87,27 @@ def test_the_drawn_path_is_the_tools_and_the_files(sphere, tmp_path):
                                                    * np.exp(-numbers["optical_depth"][1]))
 
 
-def test_the_backend_is_static_without_a_jupyter_server_and_trame_with_one(monkeypatch):
+def test_the_backend_is_trame_only_under_a_jupyter_server_with_pyvistas_trame_backend(sphere, monkeypatch):
+    import pyvista.jupyter
+
     monkeypatch.delenv(sss.BACKEND_VARIABLE, raising=False)
     monkeypatch.delenv("JPY_SESSION_NAME", raising=False)
-    assert sss.notebook_backend() == "static"
+    # A registry of PyVista's notebook backends of this test's own, holding a trame backend that keeps what it is given.
+    monkeypatch.setattr(pyvista.jupyter, "_custom_backends", {})
+    monkeypatch.setattr(pyvista.jupyter, "_custom_backend_sources", {})
+    shown = []
+    pv.register_jupyter_backend("trame", lambda plotter, **_: shown.append(plotter) or "a widget", override=True)
+    assert sss.notebook_backend() == "static"  # nbclient, nbconvert, a plain kernel
     monkeypatch.setenv("JPY_SESSION_NAME", "/home/someone/explore.ipynb")
-    assert sss.notebook_backend() == "trame"  # the notebook extra is installed here
+    assert sss.notebook_backend() == "trame"
+    sss.show(sphere, slices="radiance", path=(0.0, 0.0, 0.0))
+    assert len(shown) == 1 and {"path", "path-seed", "path-start"} <= set(shown[0].actors)
+    shown[0].close()  # a notebook keeps its plotters open; this one is done
     monkeypatch.setenv(sss.BACKEND_VARIABLE, "static")
+    assert sss.notebook_backend() == "static"
+    monkeypatch.delenv(sss.BACKEND_VARIABLE)
+    monkeypatch.setattr(pyvista.jupyter, "_custom_backends", {})
+    monkeypatch.setattr(pyvista.jupyter, "_entry_points_loaded", True)  # and no trame-pyvista plugin installed
     assert sss.notebook_backend() == "static"
 
 
