@@ -74,7 +74,10 @@ def compute(model: str = "bunny", *, resolution: int = 48, **settings: Any) -> S
     ...
     sss_core.errors.SSSInputError: Unknown scene settings ['colour']; known ones are [...].
     """
-    from tqdm.auto import tqdm
+    if importlib.util.find_spec("ipywidgets") is not None:
+        from tqdm.auto import tqdm  # a widget in a notebook, text elsewhere
+    else:  # tqdm's notebook bar needs ipywidgets: text then, in a notebook too
+        from tqdm import tqdm
 
     values = {**default_scene(resolution).to_dict(), "model": model, **settings}
     if "light" in settings:

@@ -126,6 +126,7 @@ def test_the_backend_is_trame_only_under_a_jupyter_server_with_pyvistas_trame_ba
     (lambda r: sss.compute("sphere", resolution=12, light=(1, 0, 0)), "light must be a Light or a table"),
     (lambda r: sss.compute("sphere", resolution=12, material="jelly"), "jelly"),
     (lambda r: sss.compute("no_such_model.ply", resolution=12), "no_such_model.ply"),
+    (lambda r: sss.compute("sphere", resolution=0), "resolution must be a whole number from 8"),
 ])
 def test_bad_input_is_one_sentence(sphere, call, message):
     with pytest.raises(SSSInputError, match=message):
