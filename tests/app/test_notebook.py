@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import base64
 import io
 import os
@@ -50,7 +51,7 @@ def test_the_example_notebook_runs_and_shows_static_images(tmp_path, monkeypatch
     # The three views differ: the surface, the slices through it, the path drawn over it.
     pixels = [np.asarray(image.convert("RGB"), dtype=np.int16) for image in images]
     assert all(np.abs(a - b).mean() > 0.5 for i, a in enumerate(pixels) for b in pixels[i + 1:])
-    shape = eval(cells[0].outputs[-1].data["text/plain"])  # noqa: S307  ((nx, ny, nz), seeds, backend)
+    shape = ast.literal_eval(cells[0].outputs[-1].data["text/plain"])  # ((nx, ny, nz), seeds, backend)
     assert shape[2] == "static" and max(shape[0]) == 26
     printed = "".join(output.get("text", "") for output in cells[-1].outputs)
     assert "optical_depth" in printed and "path_length_mm" in printed
