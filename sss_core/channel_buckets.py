@@ -115,14 +115,17 @@ def _crosses_empty(state: NDArray[np.uint8], p: np.int64, k: int, crossed_start:
 
 @numba.njit(cache=True, nogil=True)
 def settle_channel(
-    dist: NDArray[np.float64], pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64],
+    dist: NDArray[np.float64], pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None,
     steps: NDArray[np.int64], lengths: NDArray[np.float64], weights: NDArray[np.float64],
     crossed_start: NDArray[np.int64], crossed_steps: NDArray[np.int64] | None, unobstructed: NDArray[np.uint8],
-    homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int,
+    seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int,
     n_occupied: int,
 ) -> None:
     """Shortest paths of one channel over the whole grid from seeds whose values are already in ``dist``.
 
+    ``kappa`` is the channel's κ per voxel, or None for a homogeneous
+    medium (its edge weights are then ``weights``, and numba compiles the
+    kernel without the κ test: a sixth of its time on the bunny).
     ``state`` is :func:`channel_state`'s array (occupied voxels 0, changed
     in place to queued and settled); the occupied voxels hold +inf and -1 in
     ``dist`` and ``pred`` except the seeds' values. A bucket never holds a
@@ -167,7 +170,7 @@ def settle_channel(
                 continue  # a stale entry: settled from a lower bucket
             state[p] = _SETTLED
             d = dist[p]
-            kp = 0.0 if homogeneous else kappa[p]
+            kp = 0.0 if kappa is None else kappa[p]
             check = False
             if crossed_steps is not None:
                 check = unobstructed[p] == 0
@@ -176,7 +179,7 @@ def settle_channel(
                     if check and _crosses_empty(state, p, k, crossed_start, crossed_steps):
                         continue
                 q = p + steps[k]
-                if homogeneous:
+                if kappa is None:
                     nd = d + weights[k]
                 else:
                     nd = d + lengths[k] * (kp + kappa[q]) * 0.5
@@ -207,9 +210,10 @@ def settle_channel(
         current += 1
 
 
-def _solve_whole(c: int, state_template: NDArray[np.uint8], occupied: NDArray[np.int64], kappa: NDArray[np.float64],
+def _solve_whole(c: int, state_template: NDArray[np.uint8], occupied: NDArray[np.int64],
+                 kappa: NDArray[np.float64] | None,
                  steps: NDArray[np.int64], lengths: NDArray[np.float64], weights: NDArray[np.float64],
-                 crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]], homogeneous: bool,
+                 crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]],
                  seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], deltas: NDArray[np.float64],
                  n_buckets: NDArray[np.int64], dist: NDArray[np.float64], pred: NDArray[np.int32]) -> None:
     """Channel ``c`` whole, in the calling thread (its own copy of the state template)."""
@@ -217,8 +221,8 @@ def _solve_whole(c: int, state_template: NDArray[np.uint8], occupied: NDArray[np
     initialise_occupied(occupied, dist[c], pred[c], state)
     np.minimum.at(dist[c], seed_index, seed_depth[c])
     crossed_start, crossed_steps, unobstructed = crossing
-    settle_channel(dist[c], pred[c], state, kappa[c], steps, lengths, weights[c], crossed_start,
-                   crossed_steps if len(crossed_steps) else None, unobstructed, homogeneous, seed_index,
+    settle_channel(dist[c], pred[c], state, None if kappa is None else kappa[c], steps, lengths, weights[c],
+                   crossed_start, crossed_steps if len(crossed_steps) else None, unobstructed, seed_index,
                    seed_depth[c], float(deltas[c]), int(n_buckets[c]), len(occupied))
 
 
@@ -258,11 +262,12 @@ def _solve_all(
     crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]],
 ) -> None:
     n_channels = dist.shape[0]
-    homogeneous = uniform_kappa is not None
     weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]
     split = n_channels % n_workers if n_workers > 1 and len(occupied) >= SPLIT_MIN_VOXELS else 0
     whole = list(range(n_channels - split))
-    args = (state_template, occupied, kappa, steps, lengths, weights, crossing, homogeneous, seed_index, seed_depth,
+    # None for a homogeneous medium: numba then compiles the kernel without the per-edge κ test.
+    args = (state_template, occupied, None if uniform_kappa is not None else kappa, steps, lengths, weights, crossing,
+            seed_index, seed_depth,
             deltas, n_buckets, dist, pred)
     if n_workers == 1 or len(whole) == 1:
         for c in whole:

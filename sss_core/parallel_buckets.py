@@ -110,9 +110,9 @@ def _crosses_empty(owner: NDArray[np.uint8], p: np.int64, k: int, crossed_start:
 def _settle_bucket(
     ring: NDArray[np.int32], base: int, waiting: int, me: int, owner: NDArray[np.uint8], current: np.int64,
     inv_delta: float, mask: np.int64, queued: np.uint8, settled: np.uint8, dist: NDArray[np.float64],
-    pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64],
+    pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64],
     weights: NDArray[np.float64], lengths: NDArray[np.float64], crossed_start: NDArray[np.int64],
-    crossed_steps: NDArray[np.int64] | None, unobstructed: NDArray[np.uint8], homogeneous: bool,
+    crossed_steps: NDArray[np.int64] | None, unobstructed: NDArray[np.uint8],
     count: NDArray[np.int64], cap: int, msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64], n_msg: int,
 ) -> tuple[int, int]:
     """Settle the ``waiting`` entries of one bucket and relax their edges; returns (entries queued, messages written).
@@ -128,7 +128,7 @@ def _settle_bucket(
             continue  # a stale entry: the node was settled from a lower bucket
         state[p] = settled
         d = dist[p]
-        kp = 0.0 if homogeneous else kappa[p]
+        kp = 0.0 if kappa is None else kappa[p]
         # A long edge exists only over occupied voxels (any slab's), checked before its far end is read, which
         # then lies inside the padded grid; deep inside every edge exists. With 6, 18 or 26 neighbours
         # crossed_steps is None and numba compiles the check away (a test left in the loop cost a tenth of the solve).
@@ -140,7 +140,7 @@ def _settle_bucket(
                 if check and _crosses_empty(owner, p, k, crossed_start, crossed_steps):
                     continue
             q = p + steps[k]
-            if homogeneous:
+            if kappa is None:  # a homogeneous medium: numba compiles this test away
                 nd = d + weights[k]
             else:
                 nd = d + lengths[k] * (kp + kappa[q]) * 0.5
@@ -180,9 +180,9 @@ def _settle_bucket(
 @numba.njit(cache=True, nogil=True)
 def solve_slab(
     me: int, owner: NDArray[np.uint8], phase: int, dist: NDArray[np.float64], pred: NDArray[np.int32],
-    state: NDArray[np.uint8], kappa: NDArray[np.float64], steps: NDArray[np.int64], lengths: NDArray[np.float64],
+    state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64], lengths: NDArray[np.float64],
     weights: NDArray[np.float64], crossed_start: NDArray[np.int64], crossed_steps: NDArray[np.int64] | None,
-    unobstructed: NDArray[np.uint8], homogeneous: bool, seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int, ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
+    unobstructed: NDArray[np.uint8], seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int, ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
 ) -> tuple[int, NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     """One phase of one slab: settle everything its seeds improve, and write the messages to other slabs.
 
@@ -247,7 +247,7 @@ def solve_slab(
             msg_node, msg_value, msg_pred = _grow_messages(msg_node, msg_value, msg_pred, n_msg, msg_cap)
         added, n_msg = _settle_bucket(ring, slot * cap, waiting, me, owner, current, inv_delta, mask, queued, settled,
                                       dist, pred, state, kappa, steps, weights, lengths, crossed_start,
-                                      crossed_steps, unobstructed, homogeneous, count, cap,
+                                      crossed_steps, unobstructed, count, cap,
                                       msg_node, msg_value, msg_pred, n_msg)
         count[slot] = 0
         added -= waiting
@@ -443,8 +443,9 @@ def solve_slabs(
         if phase > MAX_PHASES:
             raise RuntimeError("the slab solver did not settle within its phase limit")
         keys = list(seeds)
-        tasks = [(s, owner, phase, dist[c], pred[c], state[c], kappa[c], steps, lengths, weights[c], crossed_start,
-                  crossed_steps_or_none, unobstructed, homogeneous,
+        # κ is None for a homogeneous medium, so the kernels are compiled without the per-edge κ test.
+        tasks = [(s, owner, phase, dist[c], pred[c], state[c], None if homogeneous else kappa[c], steps, lengths, weights[c], crossed_start,
+                  crossed_steps_or_none, unobstructed,
                   seeds[(c, s)][0], seeds[(c, s)][1], float(deltas[c]), int(n_buckets[c])) for c, s in keys]
         results = run_all(_solve_slab_with_scratch, tasks)
         seeds = {}

@@ -90,12 +90,17 @@ def test_the_drawn_path_is_the_tools_and_the_files(sphere, tmp_path):
 
 def test_the_backend_is_trame_only_under_a_jupyter_server_with_pyvistas_trame_backend(sphere, monkeypatch):
     import pyvista.jupyter
+    import pyvista.jupyter.notebook
 
     monkeypatch.delenv(sss.BACKEND_VARIABLE, raising=False)
     monkeypatch.delenv("JPY_SESSION_NAME", raising=False)
-    # A registry of PyVista's notebook backends of this test's own, holding a trame backend that keeps what it is given.
-    monkeypatch.setattr(pyvista.jupyter, "_custom_backends", {})
+    # A registry of PyVista's notebook backends of this test's own, holding a trame backend that keeps what it is given
+    # (pyvista.jupyter.notebook holds the registry too, and the real trame-pyvista plugin is not to be loaded into it).
+    registry: dict = {}
+    monkeypatch.setattr(pyvista.jupyter, "_custom_backends", registry)
+    monkeypatch.setattr(pyvista.jupyter.notebook, "_custom_backends", registry)
     monkeypatch.setattr(pyvista.jupyter, "_custom_backend_sources", {})
+    monkeypatch.setattr(pyvista.jupyter, "_entry_points_loaded", True)
     shown = []
     pv.register_jupyter_backend("trame", lambda plotter, **_: shown.append(plotter) or "a widget", override=True)
     assert sss.notebook_backend() == "static"  # nbclient, nbconvert, a plain kernel
