@@ -32,7 +32,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.parallel_buckets import initialise_occupied, solve_slabs, worker_pool
+from sss_core.parallel_buckets import initialise_occupied, solve_slabs
+from sss_core.threads import worker_pool
 
 #: The state of an empty voxel: the kernel drops any edge into it (and never reads its distance as a value).
 EMPTY = np.uint8(255)

@@ -38,14 +38,14 @@ equally short paths may pick another predecessor.
 
 from __future__ import annotations
 
-import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from sss_core.threads import worker_pool
 
 #: Rings longer than this (a strong κ contrast) would need too much room; the serial solver takes them.
 MAX_RING_BUCKETS = 8
@@ -323,32 +323,6 @@ def best_split_axis(shape: tuple[int, int, int], layers: list[NDArray[np.uint8]]
         if share > best_share:
             best_axis, best_share = axis, share
     return best_axis
-
-
-_POOL: ThreadPoolExecutor | None = None
-_POOL_SIZE = 0
-_POOL_LOCK = threading.Lock()
-
-
-def worker_pool(n_workers: int) -> ThreadPoolExecutor:
-    """One shared pool of solver threads (the kernels release the GIL)."""
-    global _POOL, _POOL_SIZE
-    with _POOL_LOCK:
-        if _POOL is None or _POOL_SIZE != n_workers:
-            if _POOL is not None:
-                _POOL.shutdown(wait=False)
-            _POOL = ThreadPoolExecutor(max_workers=n_workers, thread_name_prefix="sss-solver")
-            _POOL_SIZE = n_workers
-        return _POOL
-
-
-def default_workers() -> int:
-    """Solver threads: numba's thread count, at most the cores this process may use."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(cores, numba.get_num_threads()))
 
 
 _SCRATCH = threading.local()

@@ -55,12 +55,12 @@ from sss_core.graph import edge_clearance, linear_offsets, stencil
 from sss_core.parallel_buckets import (
     MAX_RING_BUCKETS,
     best_split_axis,
-    default_workers,
     layer_owner,
     owner_from_layers,
     solve_slabs,
 )
 from sss_core.serial_solvers import solve_channels_serial
+from sss_core.threads import default_workers
 
 Algorithm = Literal["auto", "parallel", "buckets", "heap"]
 
