@@ -79,6 +79,12 @@ class Mesh:
     name: str = "mesh"
     notes: tuple[str, ...] = field(default=())
 
+    def __post_init__(self) -> None:
+        # C-ordered once here (pymeshlab hands out Fortran-ordered arrays), so no kernel copies them per call:
+        # the shadow map alone copied the bunny's faces and vertices four times per light change.
+        object.__setattr__(self, "vertices", np.ascontiguousarray(self.vertices, dtype=np.float64))
+        object.__setattr__(self, "faces", np.ascontiguousarray(self.faces, dtype=np.int64))
+
     @property
     def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The lower and upper corners of the axis-aligned bounding box."""
@@ -91,10 +97,16 @@ class Mesh:
         return float(np.max(upper - lower))
 
     def face_normals(self) -> NDArray[np.float64]:
-        """Unit normals of the faces, ``(m, 3)``: (b − a) × (c − a) normalized, 0 for a face with no area."""
-        normals = np.empty((len(self.faces), 3))
-        _face_normals(np.ascontiguousarray(self.vertices, dtype=np.float64),
-                      np.ascontiguousarray(self.faces, dtype=np.int64), normals)
+        """Unit normals of the faces, ``(m, 3)``: (b − a) × (c − a) normalized, 0 for a face with no area.
+
+        Computed once per mesh (every light change's shadow map reads them) and read-only.
+        """
+        normals: NDArray[np.float64] | None = self.__dict__.get("_face_normals")
+        if normals is None:
+            normals = np.empty((len(self.faces), 3))
+            _face_normals(self.vertices, self.faces, normals)
+            normals.setflags(write=False)
+            self.__dict__["_face_normals"] = normals
         return normals
 
     def vertex_normals(self) -> NDArray[np.float64]:
