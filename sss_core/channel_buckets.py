@@ -32,7 +32,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.parallel_buckets import initialise_occupied, solve_slabs
+from sss_core.parallel_buckets import solve_slabs
 from sss_core.threads import worker_pool
 
 #: The state of an empty voxel: the kernel drops any edge into it (and never reads its distance as a value).
@@ -114,6 +114,46 @@ def _crosses_empty(state: NDArray[np.uint8], p: np.int64, k: int, crossed_start:
     return False
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _relax(k: np.int64, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
+           mask: np.int64, cap: np.int64, dist: NDArray[np.float64], pred: NDArray[np.int32],
+           state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64],
+           lengths: NDArray[np.float64], weights: NDArray[np.float64], crossed_start: NDArray[np.int64],
+           crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int:
+    """Relax edge k out of the voxel p being settled (value d); returns 1 when it queued an entry, else 0."""
+    if crossed_steps is not None:
+        if check and _crosses_empty(state, p, k, crossed_start, crossed_steps):
+            return 0
+    q = p + steps[k]
+    if kappa is None:
+        nd = d + weights[k]
+    else:
+        nd = d + lengths[k] * (kp + kappa[q]) * 0.5
+    old = dist[q]
+    # Settled voxels hold their final value, which rejects nd; the empty shell holds -inf and rejects it too.
+    if not nd < old:
+        return 0
+    sq = state[q]
+    if sq == EMPTY:
+        return 0
+    b = np.int64(nd * inv_delta)
+    if b <= current:
+        b = current + 1  # rounding can put a value a hair below the next bucket
+    dist[q] = nd
+    pred[q] = p
+    state[q] = _QUEUED
+    if sq == _QUEUED:
+        old_bucket = np.int64(old * inv_delta)
+        if old_bucket <= current:
+            old_bucket = current + 1
+        if old_bucket == b:
+            return 0  # already waiting in the bucket of its new value
+    sl = b & mask
+    ring[sl * cap + count[sl]] = q
+    count[sl] += 1
+    return 1
+
+
 @numba.njit(cache=True, nogil=True)
 def settle_channel(
     dist: NDArray[np.float64], pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None,
@@ -176,55 +216,54 @@ def settle_channel(
             if crossed_steps is not None:
                 check = unobstructed[p] == 0
             for k in range(nsteps):
-                if crossed_steps is not None:
-                    if check and _crosses_empty(state, p, k, crossed_start, crossed_steps):
-                        continue
-                q = p + steps[k]
-                if kappa is None:
-                    nd = d + weights[k]
-                else:
-                    nd = d + lengths[k] * (kp + kappa[q]) * 0.5
-                old = dist[q]
-                # Settled voxels hold their final value, which rejects nd; empty ones hold +inf and are dropped here.
-                if nd < old:
-                    sq = state[q]
-                    if sq == EMPTY:
-                        continue
-                    b = np.int64(nd * inv_delta)
-                    if b <= current:
-                        b = current + 1  # rounding can put a value a hair below the next bucket
-                    dist[q] = nd
-                    pred[q] = p
-                    if sq == _QUEUED:
-                        old_bucket = np.int64(old * inv_delta)
-                        if old_bucket <= current:
-                            old_bucket = current + 1
-                        if old_bucket == b:
-                            continue  # already waiting in the bucket of its new value
-                    state[q] = _QUEUED
-                    sl = b & mask
-                    ring[sl * cap + count[sl]] = q
-                    count[sl] += 1
-                    added += 1
+                added += _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, steps,
+                                lengths, weights, crossed_start, crossed_steps, ring, count)
         count[slot] = 0
         live += added - waiting
         current += 1
 
 
+@numba.njit(cache=True, nogil=True)
+def _prepare_channel(state_template: NDArray[np.uint8], state: NDArray[np.uint8], occupied: NDArray[np.int64],
+                     shell: NDArray[np.int64], seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64],
+                     dist: NDArray[np.float64], pred: NDArray[np.int32]) -> None:
+    """One pass before a channel's solve: the state template copied, the occupied voxels not reached, the shell
+    at −inf and each seed voxel at its smallest value (duplicates keep the least, as from the super-source)."""
+    state[:] = state_template
+    for j in range(occupied.shape[0]):
+        i = occupied[j]
+        dist[i] = np.inf
+        pred[i] = -1
+    for j in range(shell.shape[0]):
+        dist[shell[j]] = -np.inf
+    for j in range(seed_index.shape[0]):
+        s = seed_index[j]
+        if seed_depth[j] < dist[s]:
+            dist[s] = seed_depth[j]
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill(values: NDArray[np.float64], where: NDArray[np.int64], value: float) -> None:
+    for j in range(where.shape[0]):
+        values[where[j]] = value
+
+
 def _solve_whole(c: int, state_template: NDArray[np.uint8], occupied: NDArray[np.int64],
-                 kappa: NDArray[np.float64] | None,
-                 steps: NDArray[np.int64], lengths: NDArray[np.float64], weights: NDArray[np.float64],
-                 crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]],
+                 kappa: NDArray[np.float64] | None, steps: NDArray[np.int64], lengths: NDArray[np.float64],
+                 weights: NDArray[np.float64], crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]],
                  seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], deltas: NDArray[np.float64],
-                 n_buckets: NDArray[np.int64], dist: NDArray[np.float64], pred: NDArray[np.int32]) -> None:
-    """Channel ``c`` whole, in the calling thread (its own copy of the state template)."""
-    state = state_template.copy()
-    initialise_occupied(occupied, dist[c], pred[c], state)
-    np.minimum.at(dist[c], seed_index, seed_depth[c])
+                 n_buckets: NDArray[np.int64], dist: NDArray[np.float64], pred: NDArray[np.int32],
+                 shell: NDArray[np.int64]) -> None:
+    """Channel ``c`` whole, in the calling thread (with its own state array); the shell is +inf again after."""
+    state = np.empty_like(state_template)
     crossed_start, crossed_steps, unobstructed = crossing
-    settle_channel(dist[c], pred[c], state, None if kappa is None else kappa[c], steps, lengths, weights[c],
-                   crossed_start, crossed_steps if len(crossed_steps) else None, unobstructed, seed_index,
-                   seed_depth[c], float(deltas[c]), int(n_buckets[c]), len(occupied))
+    try:
+        _prepare_channel(state_template, state, occupied, shell, seed_index, seed_depth[c], dist[c], pred[c])
+        settle_channel(dist[c], pred[c], state, None if kappa is None else kappa[c], steps, lengths, weights[c],
+                       crossed_start, crossed_steps if len(crossed_steps) else None, unobstructed, seed_index,
+                       seed_depth[c], float(deltas[c]), int(n_buckets[c]), len(occupied))
+    finally:
+        _fill(dist[c], shell, np.inf)
 
 
 def solve_all_channels(
@@ -245,31 +284,15 @@ def solve_all_channels(
     stencil's reach: −inf there during the solve, +inf again after it
     (whatever happens), which spares a test per edge out of the object.
     """
-    if shell is not None:
-        dist[:, shell] = -np.inf
-    try:
-        _solve_all(occupied, state_template, slab_owner, kappa, steps, lengths, seed_index, seed_depth, deltas,
-                   n_buckets, uniform_kappa, dist, pred, n_workers=n_workers, crossing=crossing)
-    finally:
-        if shell is not None:
-            dist[:, shell] = np.inf
-
-
-def _solve_all(
-    occupied: NDArray[np.int64], state_template: NDArray[np.uint8], slab_owner: Any, kappa: NDArray[np.float64],
-    steps: NDArray[np.int64], lengths: NDArray[np.float64], seed_index: NDArray[np.int64],
-    seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64],
-    uniform_kappa: NDArray[np.float64] | None, dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
-    crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]],
-) -> None:
+    if shell is None:
+        shell = np.zeros(0, dtype=np.int64)
     n_channels = dist.shape[0]
     weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]
     split = n_channels % n_workers if n_workers > 1 and len(occupied) >= SPLIT_MIN_VOXELS else 0
     whole = list(range(n_channels - split))
     # None for a homogeneous medium: numba then compiles the kernel without the per-edge κ test.
     args = (state_template, occupied, None if uniform_kappa is not None else kappa, steps, lengths, weights, crossing,
-            seed_index, seed_depth,
-            deltas, n_buckets, dist, pred)
+            seed_index, seed_depth, deltas, n_buckets, dist, pred, shell)
     if n_workers == 1 or len(whole) == 1:
         for c in whole:
             _solve_whole(c, *args)
@@ -280,6 +303,10 @@ def _solve_all(
             future.result()
     for c in range(n_channels - split, n_channels):
         owner = slab_owner(n_workers)
-        solve_slabs(occupied, owner, n_workers, kappa[c:c + 1], steps, lengths, seed_index, seed_depth[c:c + 1],
-                    deltas[c:c + 1], n_buckets[c:c + 1], None if uniform_kappa is None else uniform_kappa[c:c + 1],
-                    dist[c:c + 1], pred[c:c + 1], n_workers=n_workers, empty_ready=True, crossing=crossing)
+        _fill(dist[c], shell, -np.inf)
+        try:
+            solve_slabs(occupied, owner, n_workers, kappa[c:c + 1], steps, lengths, seed_index, seed_depth[c:c + 1],
+                        deltas[c:c + 1], n_buckets[c:c + 1], None if uniform_kappa is None else uniform_kappa[c:c + 1],
+                        dist[c:c + 1], pred[c:c + 1], n_workers=n_workers, empty_ready=True, crossing=crossing)
+        finally:
+            _fill(dist[c], shell, np.inf)

@@ -91,3 +91,4 @@ def test_after_a_solve_every_empty_voxel_holds_plus_infinity_again():
     empty = ~occupancy
     assert (paths.depth_by_channel[:, empty] == np.inf).all()
     assert (paths.predecessor_by_channel[:, empty] == -1).all()
+
