@@ -37,15 +37,15 @@ import hashlib
 import json
 import os
 import platform
-import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from sss_core.atomic import write_text
+from sss_core.compare.case import compute_case, read_finished_rows, write_case_json
 from sss_core.compare.result import plain
-from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_rows, format_csv, summarize_rows
+from sss_core.compare.suite_table import TABLE_COLUMNS, format_csv, summarize_rows
 from sss_core.errors import SSSInputError
 from sss_core.plugins import ProgressCallback, available_methods, no_progress
 
@@ -264,8 +264,10 @@ def scene_key(settings: SceneSettings, methods: Sequence[str], options: Mapping[
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def check_suite_folder(path: str | os.PathLike[str]) -> Path:
-    """``path`` as the suite's folder, created if missing; one sentence when it is a file or cannot be made.
+def check_suite_folder(path: str | os.PathLike[str], *, what: str = "suite") -> Path:
+    """``path`` as the folder of results, created if missing; one sentence when it is a file or cannot be made.
+
+    ``what`` names the command in the sentences (the sweep uses it too).
 
     Examples
     --------
@@ -280,17 +282,17 @@ def check_suite_folder(path: str | os.PathLike[str]) -> Path:
 
     folder = Path(path)
     if folder.exists() and not folder.is_dir():
-        raise SSSInputError(f"The suite writes a folder of results, but '{folder}' is a file; give --out a folder.")
+        raise SSSInputError(f"The {what} writes a folder of results, but '{folder}' is a file; give --out a folder.")
     if not folder.exists():
         if not folder.parent.is_dir():
             raise SSSInputError(f"The folder '{folder.parent}' does not exist; create it or choose another --out "
-                                "folder for the suite.")
+                                f"folder for the {what}.")
         try:
             folder.mkdir()
         except OSError as error:
             raise SSSInputError(describe_os_error(error, folder)) from None
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise SSSInputError(f"The suite cannot write in '{folder}'; choose a folder you can write to.")
+        raise SSSInputError(f"The {what} cannot write in '{folder}'; choose a folder you can write to.")
     return folder
 
 
@@ -300,21 +302,11 @@ def _absent_rows(scene: SuiteScene, note: str) -> list[dict[str, Any]]:
     return [row]
 
 
-def _read_finished(path: Path, panel: Path, key: str) -> list[dict[str, Any]] | None:
-    """The rows a finished scene left in the folder, or None when it has to be computed (missing, stale, unreadable)."""
-    if not (path.is_file() and panel.is_file()):
+def _labelled(note: Callable[[str], None] | None, label: str) -> Callable[[str], None] | None:
+    """``note`` with the scene's label before each text (None stays None)."""
+    if note is None:
         return None
-    try:
-        document = json.loads(path.read_text())
-        suite_part = document["suite"]
-        if suite_part["key"] != key:
-            return None
-        rows = suite_part["rows"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return None  # a file we did not write, or an older format: compute it again
-    if not isinstance(rows, list) or not all(isinstance(r, dict) and set(TABLE_COLUMNS) <= set(r) for r in rows):
-        return None
-    return rows
+    return lambda text: note(f"{label}: {text}")
 
 
 @dataclass(frozen=True)
@@ -385,11 +377,8 @@ def run_suite(
     >>> [row["method"] for row in again.rows]
     ['dijkstra', 'path-traced']
     """
-    from sss_core.camera import default_camera
-    from sss_core.compare.engine import UNDER_TEST, compare
-    from sss_core.compare.report import write_panel
+    from sss_core.compare.engine import UNDER_TEST
     from sss_core.data import LARGE_MODELS, find_large_model
-    from sss_core.pipeline import Pipeline
 
     report = progress or no_progress
     target = check_suite_folder(folder)
@@ -443,7 +432,7 @@ def run_suite(
         options_here = scene_options(settings, method_options, run_methods)
         key = scene_key(settings, run_methods, options_here, panel)
         json_file, panel_file = target / f"{scene.slug}.json", target / f"{scene.slug}.png"
-        finished = _read_finished(json_file, panel_file, key)
+        finished = read_finished_rows(json_file, panel_file, key)
         if finished is not None:
             report(high, f"{heading}: already in {target}, not recomputed")
             rows.extend(finished)
@@ -451,33 +440,18 @@ def run_suite(
             pending.remove(scene.label)
             write_tables()
             continue
-        report(low, f"{heading}: voxel graph and shortest paths")
-        start = time.perf_counter()
-        result = Pipeline().update(settings)
-        scene_ms = (time.perf_counter() - start) * 1000.0
-        for text in result.mesh.notes:
-            if note is not None:
-                note(f"{scene.label}: {text}")
 
         def scene_progress(fraction: float, message: str, low: float = low, high: float = high,
                            heading: str = heading) -> None:
             report(low + (high - low) * fraction, f"{heading}: {message}")
 
-        comparison = compare(result, run_methods, reference=REFERENCE, camera=default_camera(result.mesh),
-                             options=options_here, progress=scene_progress, skip_refusals=True)
-        comparison.timings_ms["scene"] = scene_ms
-        if UNDER_TEST in comparison.results:  # the pipeline is that method: its time is the pipeline's
-            under_test = comparison.results[UNDER_TEST]
-            comparison.results[UNDER_TEST] = replace(under_test, wall_ms=under_test.wall_ms + scene_ms)
-        write_panel(comparison, panel_file, width=panel[0], height=panel[1], exposure=exposure)
-        scene_rows = comparison_rows(comparison, scene.label, SUITE_METHODS, absent)
-        for row in scene_rows:
-            if row["method"] == "dipole" and options_here.get("dipole", {}).get("heterogeneous") == "mean":
-                row["note"] = row["note"] or "mean coefficients (the dipole is homogeneous)"
-        document = comparison.to_dict()
-        document["suite"] = {"key": key, "suite": suite.name, "scene": scene.label, "rows": scene_rows}
+        case = compute_case(settings, run_methods, reference=REFERENCE, options=options_here, label=scene.label,
+                            panel_path=panel_file, panel_size=panel, table_methods=SUITE_METHODS, absent=absent,
+                            exposure=exposure, progress=scene_progress, note=_labelled(note, scene.label))
+        scene_rows = case.rows
         # The scene's JSON is written last: a scene interrupted before it is computed again next time.
-        write_text(json_file, json.dumps(plain(document), indent=2, allow_nan=False))
+        write_case_json(json_file, case.comparison, "suite",
+                        {"key": key, "suite": suite.name, "scene": scene.label, "rows": scene_rows})
         rows.extend(scene_rows)
         computed.append(scene.label)
         pending.remove(scene.label)
