@@ -1,4 +1,4 @@
-"""The ``sss`` command: ``sss render``, ``sss animate``, ``sss bench`` and ``sss compare``.
+"""The ``sss`` command: ``sss render``, ``sss animate``, ``sss bench``, ``sss compare`` and ``sss sweep``.
 
 Bad input gives one sentence on stderr and exit code 2, never a traceback.
 """
@@ -457,6 +457,11 @@ def build_parser() -> argparse.ArgumentParser:
         compare.set_defaults(run=functools.partial(run_compare, settings_from_args=settings_from_args,
                                                    camera_from_args=camera_from_args), width=None, height=None,
                              resolution=None)
+
+    from sss_core.sweep.command import add_sweep_parser
+
+    # The sweep reads its spec's scene options with this module's functions, so it never imports sss_core.cli.
+    add_sweep_parser(commands, add_scene_arguments=add_scene_arguments, settings_from_args=settings_from_args)
     return parser
 
 
