@@ -230,6 +230,8 @@ def run_sweep(
     """
     from sss_core.compare.suite import check_suite_folder
 
+    if workers is not None and scheduler is not None:
+        raise SSSInputError("Give --workers (a cluster on this machine) or --scheduler (a running one), not both.")
     target = check_suite_folder(folder, what="sweep")
     entries = {case.case_id: case.entry() for case in cases}
     rows_of: dict[str, list[dict[str, Any]]] = {}
@@ -239,7 +241,6 @@ def run_sweep(
         if done is not None:
             rows_of[case.case_id] = done
             run.reused.append(case.case_id)
-    write_sweep_json(target, spec or {}, cases)
     plan = placement(cases, finished=rows_of)
     for item in plan:  # until it finishes now; a failure of an earlier run is tried again
         rows_of[item.case.case_id] = pending_rows(entries[item.case.case_id])
@@ -250,8 +251,11 @@ def run_sweep(
     if plan:
         context = contextlib.nullcontext(client) if client is not None else client_for(
             workers=workers, scheduler=scheduler, connect_timeout=connect_timeout)
-        with context as active:
+        with context as active:  # a scheduler that does not answer is refused before anything is written
+            write_sweep_json(target, spec or {}, cases)
             _run_plan(active, plan, target, entries, rows_of, run, table, progress)
+    else:
+        write_sweep_json(target, spec or {}, cases)
     run.rows = table()
     run.table_paths = write_table(target, run.rows)
     if plots:
