@@ -14,7 +14,11 @@ mode or radiance model; and the tetrahedral mesh, which depends on the mesh
 alone. The first case to need each shared piece builds it: it is submitted
 first, with a higher priority (a reference's builder highest: it is the
 expensive part), and the cases that need the same piece wait for it, then
-read it from the cache instead of building it again at the same time.
+read it from the cache instead of building it again at the same time. So
+the first case of each mesh starts at once, the other materials and lights
+of that mesh follow when its tetrahedral mesh exists, and the other
+resolutions, stencils and radiance models of a scene when its reference
+image does.
 """
 
 from __future__ import annotations
@@ -215,6 +219,12 @@ def placement(cases: Sequence[SweepCase], finished: Mapping[str, object] | None 
     ``finished`` holds the ids of cases done before: what they built is in
     the cache already, so nobody waits for a builder among the rest.
 
+    A builder comes before every case that waits for it, in the spec's order
+    and in the order returned (the first case of a mesh is the first of its
+    tetrahedral mesh and of its reference image, so it has the highest
+    priority and waits for nobody), so submitting in this order never
+    refers to a case not submitted yet.
+
     Examples
     --------
     >>> from sss_core.cli import add_scene_arguments, settings_from_args
@@ -238,8 +248,6 @@ def placement(cases: Sequence[SweepCase], finished: Mapping[str, object] | None 
                     priority = max(priority, PRIORITY_REFERENCE if key.startswith("path-traced") else PRIORITY_TETS)
             elif builders[key] not in done and builders[key] != case.case_id:
                 after.append(builders[key])
-        if priority == PRIORITY_REFERENCE:
-            after = []  # the expensive part starts at once; it is submitted before any builder it could wait for
         if case.case_id not in done:
             plans.append(Placement(case, priority, tuple(dict.fromkeys(after))))
     return sorted(plans, key=lambda plan: -plan.priority)  # a stable sort: the spec's order within a priority

@@ -64,7 +64,8 @@ def _need_dask() -> None:
 def start_local_cluster(workers: int, environment: dict[str, str]) -> Any:
     """A ``LocalCluster`` of ``workers`` processes of one thread, started with ``environment``.
 
-    Its logs below CRITICAL are silenced: a failing case or a dying worker is
+    Its HTTP server (the dashboard) takes a free port, so that two sweeps, or another cluster, never clash over
+    8787. Its logs below CRITICAL are silenced: a failing case or a dying worker is
     reported in the table, not as a log line in the middle of the progress bar.
     """
     import dask
@@ -74,7 +75,7 @@ def start_local_cluster(workers: int, environment: dict[str, str]) -> Any:
         raise SSSInputError(f"--workers must be a whole number from 1 to 1024; got {workers!r}.")
     with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES_AFTER_WORKER_DEATH}):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, env=environment,
-                            dashboard_address=None, silence_logs=logging.CRITICAL)
+                            dashboard_address=":0", silence_logs=logging.CRITICAL)
 
 
 def connect(scheduler: str, *, timeout: float = CONNECT_TIMEOUT_S) -> Any:
@@ -274,7 +275,11 @@ def _run_plan(client: Any, plan: Sequence[Any], target: Path, entries: dict[str,
     from sss_core.sweep.worker_setup import SweepWorkerSetup
 
     environment = worker_environment()
-    client.register_plugin(SweepWorkerSetup(environment))
+    from distributed import LocalCluster
+
+    # A LocalCluster's workers share the terminal: Ctrl-C is the sweep's to handle, not theirs.
+    local = isinstance(getattr(client, "cluster", None), LocalCluster)
+    client.register_plugin(SweepWorkerSetup(environment, ignore_interrupt=local))
     futures: dict[str, Any] = {}
     for item in plan:  # builders first: a case's waits are always submitted before it
         key = f"sss-sweep-case-{item.case.case_id}-{time.time_ns()}"

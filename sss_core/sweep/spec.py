@@ -135,7 +135,7 @@ def option_text(name: str, value: Any) -> str:
         return value
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return repr(value)
-    if (isinstance(value, list) and value
+    if (isinstance(value, (list, tuple)) and value
             and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
         return ",".join(repr(v) for v in value)
     raise SSSInputError(f"The sweep's {name} = {value!r} is not a value of a scene option; give a number, a text "

@@ -11,6 +11,11 @@ on a ``LocalCluster`` and on a cluster started by hand alike.
 The environment (:func:`sss_core.sweep.task.worker_environment`) is set
 there too, before the worker imports numba, so that ``NUMBA_CACHE_DIR``
 takes effect on workers started without it.
+
+The workers of a ``LocalCluster`` are in the terminal's process group, so
+Ctrl-C reaches them as well as the sweep; they ignore it
+(``ignore_interrupt``) and the sweep, which handles it, closes them.
+Otherwise each would print a traceback of its own.
 """
 
 from __future__ import annotations
@@ -22,15 +27,21 @@ from distributed import WorkerPlugin
 
 
 class SweepWorkerSetup(WorkerPlugin):
-    """Sets ``environment`` and imports pymeshlab on the worker's main thread."""
+    """Sets ``environment``, imports pymeshlab on the worker's main thread and, if asked, ignores Ctrl-C."""
 
     name = "sss-sweep-worker-setup"
 
-    def __init__(self, environment: Mapping[str, str]) -> None:
+    def __init__(self, environment: Mapping[str, str], *, ignore_interrupt: bool = False) -> None:
         self.environment = dict(environment)
+        self.ignore_interrupt = ignore_interrupt
 
     def setup(self, worker: Any) -> None:
+        import signal
+        import threading
+
         from sss_core.sweep.task import apply_environment
 
         apply_environment(self.environment)
+        if self.ignore_interrupt and threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         import pymeshlab  # noqa: F401  (on this thread, see the module's docstring)
