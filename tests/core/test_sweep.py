@@ -228,3 +228,27 @@ def test_the_command_refuses_bad_input_before_starting_anything(tmp_path: Path,
     assert main(["sweep", str(spec), "--dry-run"]) == 0
     listing = capsys.readouterr().out.splitlines()
     assert listing[-1] == "2 case(s)" and "resolution=12" in listing[1]
+
+
+def test_the_example_spec_is_eight_cases_whose_shared_work_is_built_once() -> None:
+    from sss_core.sweep.cases import PRIORITY_REFERENCE, placement
+    from sss_core.sweep.spec import load_spec
+
+    root = Path(__file__).resolve().parents[2]
+    cases = expand(load_spec(root / "examples" / "sweep_small.toml", READER), READER)
+    assert len(cases) == 8 and len({c.case_id for c in cases}) == 8
+    plan = {p.case.label: p for p in placement(cases)}
+    ids = {c.label: c.case_id for c in cases}
+    first = "model=sphere, material=marble, resolution=12"
+    # The four references (a model and material each) are built first; the first case of a mesh builds its
+    # tetrahedral mesh too and waits for nobody.
+    assert [label.endswith("resolution=12") for label in plan] == [True] * 4 + [False] * 4
+    assert {plan[label].priority for label in list(plan)[:4]} == {PRIORITY_REFERENCE}
+    assert plan[first].after == () and plan["model=torus, material=marble, resolution=12"].after == ()
+    # Another material of that mesh waits for its tetrahedral mesh; another resolution for its reference image.
+    assert plan["model=sphere, material=skin1, resolution=12"].after == (ids[first],)
+    assert plan["model=sphere, material=skin1, resolution=16"].after == (
+        ids["model=sphere, material=skin1, resolution=12"], ids[first])
+    # Cases done before build nothing now: nobody waits for them.
+    assert all(p.after == () for p in placement(cases, finished={ids[first]: []}) if "sphere, material=marble" in
+               p.case.label)
