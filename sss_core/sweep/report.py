@@ -19,7 +19,7 @@ from typing import Any
 
 from sss_core.atomic import write_with
 from sss_core.errors import SSSInputError
-from sss_core.sweep.results import CASES, SWEEP_JSON, case_rows, table_columns, write_table
+from sss_core.sweep.results import CASES, SWEEP_JSON, case_rows, need_sweep_packages, table_columns, write_table
 
 #: The metrics plotted, with their axis labels.
 PLOT_METRICS: dict[str, str] = {
@@ -162,6 +162,7 @@ def redraw(folder: str | os.PathLike[str]) -> tuple[list[dict[str, Any]], tuple[
     Returns the rows, the table's paths and the plots' paths; one sentence
     when the folder holds no sweep.
     """
+    need_sweep_packages()
     target = Path(folder)
     if not target.is_dir():
         raise SSSInputError(f"'{target}' is not a folder; give --report the --out folder of a sweep.")

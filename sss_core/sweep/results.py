@@ -60,6 +60,16 @@ VERSION_COLUMNS: tuple[str, ...] = ("version_sss_explorer", "version_mitsuba", "
 TAIL_COLUMNS: tuple[str, ...] = (*TIMING_COLUMNS, "worker", *VERSION_COLUMNS)
 
 
+def need_sweep_packages() -> None:
+    """One sentence when dask.distributed or pyarrow (the ``sweep`` extra) is not installed."""
+    try:
+        import distributed  # noqa: F401
+        import pyarrow  # noqa: F401
+    except ImportError as error:
+        raise SSSInputError(f"sss sweep needs dask.distributed and pyarrow ({error.name} is missing); install them "
+                            "with pip install 'sss-explorer[sweep]'.") from None
+
+
 def table_columns(parameters: Sequence[str]) -> tuple[str, ...]:
     """The table's columns, in order, for cases with these scene options.
 

@@ -36,6 +36,7 @@ from sss_core.sweep.cases import SweepCase, placement
 from sss_core.sweep.results import (
     SWEEP_JSON,
     failed_rows,
+    need_sweep_packages,
     pending_rows,
     read_done,
     write_case_error,
@@ -50,15 +51,6 @@ TICK_S, TABLE_EVERY_S = 1.0, 5.0
 #: Times the scheduler gives a case to a new worker after the one running it died (a pre-empted node) before
 #: the case is recorded as failed.
 RETRIES_AFTER_WORKER_DEATH = 1
-
-
-def _need_dask() -> None:
-    try:
-        import distributed  # noqa: F401
-        import pyarrow  # noqa: F401
-    except ImportError as error:
-        raise SSSInputError(f"sss sweep needs dask.distributed and pyarrow ({error.name} is missing); install them "
-                            "with pip install 'sss-explorer[sweep]'.") from None
 
 
 def start_local_cluster(workers: int, environment: dict[str, str]) -> Any:
@@ -96,14 +88,15 @@ def connect(scheduler: str, *, timeout: float = CONNECT_TIMEOUT_S) -> Any:
 @contextlib.contextmanager
 def client_for(*, workers: int | None = None, scheduler: str | None = None,
                connect_timeout: float = CONNECT_TIMEOUT_S, environment: dict[str, str] | None = None) -> Iterator[Any]:
-    """A ``Client`` of a new ``LocalCluster`` (``workers``, default one per core) or of ``scheduler``; closed after."""
+    """A ``Client`` of a new ``LocalCluster`` (``workers``, default one per core) or of ``scheduler``; closed after.
+
+    ``scheduler`` wins when both are given (:func:`run_sweep` refuses that in a sentence).
+    """
     from distributed import Client
 
     from sss_core.sweep.task import worker_environment
 
-    _need_dask()
-    if workers is not None and scheduler is not None:
-        raise SSSInputError("Give --workers (a cluster on this machine) or --scheduler (a running one), not both.")
+    need_sweep_packages()
     if scheduler is not None:
         client = connect(scheduler, timeout=connect_timeout)
         try:
@@ -233,6 +226,7 @@ def run_sweep(
 
     if workers is not None and scheduler is not None:
         raise SSSInputError("Give --workers (a cluster on this machine) or --scheduler (a running one), not both.")
+    need_sweep_packages()
     target = check_suite_folder(folder, what="sweep")
     entries = {case.case_id: case.entry() for case in cases}
     rows_of: dict[str, list[dict[str, Any]]] = {}
@@ -287,6 +281,8 @@ def _run_plan(client: Any, plan: Sequence[Any], target: Path, entries: dict[str,
                                                    *(futures[i] for i in item.after if i in futures),
                                                    key=key, priority=item.priority, pure=False, retries=0)
     waits = {item.case.case_id: item.after for item in plan}
+    # A builder's future is kept until the end: whether it erred tells its waiting cases why they did.
+    builders = {case_id for after in waits.values() for case_id in after}
     owner = {future.key: case_id for case_id, future in futures.items()}
     pending = set(futures.values())
     bar = _Progress(len(futures), progress)
@@ -302,7 +298,8 @@ def _run_plan(client: Any, plan: Sequence[Any], target: Path, entries: dict[str,
                 case_id = owner[future.key]
                 record = _record_of(future, case_id, waits.get(case_id, ()), futures)
                 ok = _keep(record, target, entries[case_id], rows_of, run)
-                future.release()
+                if case_id not in builders:
+                    future.release()  # its record (a panel, a JSON) need not stay in the cluster's memory
                 bar.finished(ok)
             bar.running = _running(client, {f.key for f in pending})
             bar.show()
