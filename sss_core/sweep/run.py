@@ -22,6 +22,7 @@ Interrupting
 from __future__ import annotations
 
 import contextlib
+import json
 import logging
 import os
 import sys
@@ -34,6 +35,7 @@ from typing import Any
 from sss_core.errors import SSSInputError
 from sss_core.sweep.cases import SweepCase, placement
 from sss_core.sweep.results import (
+    SECTION,
     SWEEP_JSON,
     failed_rows,
     need_sweep_packages,
@@ -141,8 +143,6 @@ class SweepRun:
 
 def write_sweep_json(folder: Path, spec: dict[str, Any], cases: Sequence[SweepCase]) -> None:
     """The sweep's own JSON: the spec and each case's id, label and parameters (``--report`` reads it)."""
-    import json
-
     from sss_core.atomic import write_text
     from sss_core.compare.result import plain
 
@@ -341,7 +341,8 @@ def _keep(record: dict[str, Any], target: Path, entry: dict[str, Any], rows_of: 
         except SSSInputError as refusal:  # a full disk: this case fails, nothing half-written is left
             record = {**record, "status": "failed", "error": str(refusal)}
         else:
-            rows_of[case_id] = record["rows"]
+            # The rows as written (JSON: NaN as null), so that a table is the same read back or made now.
+            rows_of[case_id] = json.loads(record["document"])[SECTION]["rows"]
             run.computed.append(case_id)
             return True
     error = str(record["error"])

@@ -109,7 +109,13 @@ def test_a_sweep_writes_the_table_then_a_rerun_runs_nothing_and_a_deleted_result
     (case_folder(out, cases[1].case_id) / CASE_JSON).unlink()
     third = sweep(cases, out, client, plots=False)
     assert third.computed == [cases[1].case_id] and len(third.reused) == 2
-    assert [r["status"] for r in table(out)] == ["done"] * 6
+    completed = table(out)
+    assert [r["status"] for r in completed] == ["done"] * 6
+
+    (out / "results.parquet").unlink()
+    (out / "plots" / "resolution.png").unlink()
+    assert main(["sweep", "--report", str(out)]) == 0  # redrawn from the case files alone
+    assert table(out) == completed and (out / "plots" / "resolution.png").stat().st_size > 0
 
 
 def test_a_failing_case_is_recorded_and_the_others_finish(tmp_path: Path, client: Any) -> None:
