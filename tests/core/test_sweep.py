@@ -12,7 +12,9 @@ value given twice, an option given in [scene] and [axes], a model that is neithe
 method or reference, spp 0, an unknown [compare] key, options for a method not compared, an option a method does
 not declare, TOML that does not parse, a missing spec file; on the command line: an unreachable scheduler (within
 its timeout), --workers with --scheduler, no --out, --report of a folder without a sweep; and a full disk while a
-case's files are written (that case fails, nothing half-written is left).
+case's files are written (that case fails, nothing half-written is left). Ctrl-C (a KeyboardInterrupt in the sweep's
+own process as a case finishes) keeps what finished; that a LocalCluster's workers ignore the terminal's SIGINT was
+checked by hand (a signal to the whole process group: exit code 130, "sss: interrupted.", no worker traceback).
 """
 
 from __future__ import annotations
@@ -174,6 +176,31 @@ def test_a_full_disk_while_writing_a_case_fails_that_case_and_leaves_nothing_hal
 
     monkeypatch.setattr(results_module, "write_bytes", real_write_bytes)
     assert sweep(cases, out, client, plots=False).computed == [cases[0].case_id]
+
+
+def test_ctrl_c_keeps_what_finished_and_a_rerun_does_the_rest(tmp_path: Path, client: Any,
+                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    from sss_core.sweep import run as run_module
+
+    cases = cases_of("resolution = [8, 9, 10]")
+    out = tmp_path / "sweep"
+    keep = run_module._keep
+
+    def interrupted_after_the_first(*args: Any) -> bool:
+        keep(*args)
+        raise KeyboardInterrupt  # Ctrl-C as the first case is kept
+
+    monkeypatch.setattr(run_module, "_keep", interrupted_after_the_first)
+    with pytest.raises(KeyboardInterrupt):
+        sweep(cases, out, client, plots=False)
+    statuses = [r["status"] for r in table(out)]
+    assert sorted(statuses) == ["done"] * 2 + ["pending"] * 4
+    finished = {r["case_id"] for r in table(out) if r["status"] == "done"}
+
+    monkeypatch.setattr(run_module, "_keep", keep)
+    rerun = sweep(cases, out, client, plots=False)
+    assert rerun.reused == list(finished) and sorted(rerun.computed) == sorted({c.case_id for c in cases} - finished)
+    assert [r["status"] for r in table(out)] == ["done"] * 6
 
 
 @pytest.mark.parametrize(("text", "match"), [
