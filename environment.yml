@@ -27,6 +27,12 @@ dependencies:
   - nbclient>=0.10
   - nbformat>=5.9
   - ipykernel>=6.29
+  # the sweep extra (sss sweep on dask.distributed; Python 3.11 has tomllib, so no tomli)
+  - dask>=2024.8
+  - distributed>=2024.8
+  - pyarrow>=15
+  - pandas>=2
+  - dask-jobqueue>=0.8
   - pytest>=8
   - pytest-qt>=4.4
   - mypy
