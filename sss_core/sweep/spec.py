@@ -26,7 +26,8 @@ Names. An axis or a ``[scene]`` key is a scene option of ``sss render``, by
 its option name without the dashes (``light-dir``) or its argument name
 (``light_dir``): model, resolution, material, coefficients, size_mm,
 mm_per_unit, light, light_dir, light_pos, intensity, light_colour,
-neighbourhood, radiance_model, shadow_map, voxelize.
+neighbourhood, radiance_model, shadow_map, voxelize, backend: whatever
+``sss render`` has, read from its parser.
 
 Values are read exactly as ``sss render`` reads them (the same argparse
 types and choices, then the same settings), so a value that ``sss render``
@@ -293,10 +294,10 @@ def parse_spec(text: str, reader: SceneReader, *, source: str = "the sweep spec"
     ...                   reader)
     >>> spec.axes, spec.methods, spec.reference
     ({'resolution': (8, 12)}, ('dijkstra',), 'dipole')
-    >>> parse_spec('[axes]\\nresolutoin = [8]', reader)
+    >>> parse_spec('[axes]\\nresolutoin = [8]', reader)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    sss_core.errors.SSSInputError: 'resolutoin' in [axes] is not a scene option of sss render; the options are coefficients, intensity, light, light_colour, light_dir, light_pos, material, mm_per_unit, model, neighbourhood, radiance_model, resolution, shadow_map, size_mm, voxelize.
+    sss_core.errors.SSSInputError: 'resolutoin' in [axes] is not a scene option of sss render; the options are ..., resolution, ...
     """
     try:
         document = tomllib.loads(text)
