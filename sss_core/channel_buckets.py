@@ -105,7 +105,7 @@ def empty_shell(occupancy: NDArray[np.bool_], reach: int) -> NDArray[np.int64]:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _crosses_empty(state: NDArray[np.uint8], p: np.int64, k: int, crossed_start: NDArray[np.int64],
+def _crosses_empty(state: NDArray[np.uint8], p: np.int64, k: int | np.int64, crossed_start: NDArray[np.int64],
                    crossed_steps: NDArray[np.int64]) -> bool:
     """Whether edge k from p crosses an empty voxel."""
     for j in range(crossed_start[k], crossed_start[k + 1]):
@@ -115,7 +115,7 @@ def _crosses_empty(state: NDArray[np.uint8], p: np.int64, k: int, crossed_start:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _relax(k: np.int64, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
+def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
            mask: np.int64, cap: np.int64, dist: NDArray[np.float64], pred: NDArray[np.int32],
            state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64],
            lengths: NDArray[np.float64], weights: NDArray[np.float64], crossed_start: NDArray[np.int64],
