@@ -1,4 +1,4 @@
-"""The ``sss`` command: ``sss render``, ``sss animate``, ``sss bench`` and ``sss compare``.
+"""The ``sss`` command: ``sss render``, ``sss animate``, ``sss bench``, ``sss compare`` and ``sss teach``.
 
 Bad input gives one sentence on stderr and exit code 2, never a traceback.
 """
@@ -457,6 +457,14 @@ def build_parser() -> argparse.ArgumentParser:
         compare.set_defaults(run=functools.partial(run_compare, settings_from_args=settings_from_args,
                                                    camera_from_args=camera_from_args), width=None, height=None,
                              resolution=None)
+
+    from sss_core.teach.command import add_teach_arguments, run_teach
+
+    teach = commands.add_parser("teach", help="the search step by step: the method's rounds and Dijkstra's order on "
+                                              "the paper's six-node graph or a slice of the scene")
+    add_scene_arguments(teach)
+    add_teach_arguments(teach)
+    teach.set_defaults(run=functools.partial(run_teach, settings_from_args=settings_from_args))
     return parser
 
 

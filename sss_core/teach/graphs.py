@@ -20,12 +20,15 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
+
+if TYPE_CHECKING:
+    from sss_core.pipeline import SceneResult
 
 AXES = ("x", "y", "z")
 CHANNELS = ("red", "green", "blue")
@@ -278,25 +281,25 @@ def slice_graph(
     if index is None:
         index = busiest_layer(occupancy, seed_index, axis)
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < grid_shape[axis]:
-        raise SSSInputError(f"The slice index {index!r} is outside the grid: along {AXES[axis]} it runs from 0 to "
-                            f"{grid_shape[axis] - 1}; leave it out for the layer with the most seeds.")
+        raise SSSInputError(f"The slice index must be a layer of the grid, from 0 to {grid_shape[axis] - 1} along "
+                            f"{AXES[axis]}; got {index!r} (leave it out for the middle layer with the most seeds).")
     index = int(index)
     seed_coords = np.unravel_index(seed_index, grid_shape)
     in_layer = seed_coords[axis] == index
     if not in_layer.any():
         what = "no object voxel" if not occupancy.take(index, axis=axis).any() else "no seed (no lit voxel)"
         raise SSSInputError(f"Layer {index} across {AXES[axis]} has {what}, so the search cannot start there; "
-                            f"choose another --index or leave it out for the layer with the most seeds.")
+                            f"choose another index or leave it out for the middle layer with the most seeds.")
 
     # The thin grid: the layer between two empty ones, so that the scene's stencil keeps only in-plane edges.
-    def thin(field: NDArray[np.generic]) -> NDArray[np.generic]:
+    def thin(field: NDArray[Any]) -> NDArray[Any]:
         layer = np.expand_dims(field.take(index, axis=axis), axis)
         empty = np.zeros_like(layer)
         return np.concatenate([empty, layer, empty], axis=axis)
 
-    thin_occupancy = thin(occupancy)
+    thin_occupancy: NDArray[np.bool_] = thin(occupancy)
     field_kappa = kappa if kappa.ndim == 4 else kappa[..., None]
-    thin_kappa = thin(field_kappa[..., channel])
+    thin_kappa: NDArray[np.float64] = thin(np.asarray(field_kappa[..., channel], dtype=np.float64))
     thin_shape = thin_occupancy.shape
     plane_coords = [np.asarray(c) for c in seed_coords]
     plane_coords[axis] = np.ones(len(seed_index), dtype=np.int64)
@@ -324,3 +327,20 @@ def slice_graph(
         edge_cost=np.asarray(edges.data[keep], dtype=np.float64), seed_nodes=node_of[thin_seeds],
         seed_values=seed_depth[in_layer].copy(), slice=info,
     )
+
+
+def scene_slice_graph(result: SceneResult, *, axis: int | str = "z", index: int | None = None,
+                      channel: int = 0) -> TeachGraph:
+    """:func:`slice_graph` of a computed scene: its grid, κ, seeds and stencil.
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.teach.graphs import scene_slice_graph
+    >>> graph = scene_slice_graph(run_scene(SceneSettings(model="sphere", resolution=12)), axis="z")
+    >>> graph.kind, graph.slice.plane_shape, len(graph.seed_nodes) > 0
+    ('slice', (14, 14), True)
+    """
+    return slice_graph(result.grid.occupancy, result.kappa, result.grid.voxel_size, result.seeds.voxel_index,
+                       result.seeds.initial_depth, axis=axis, index=index, channel=channel,
+                       neighbourhood=result.settings.neighbourhood)

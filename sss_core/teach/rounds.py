@@ -20,8 +20,12 @@ settles the node with the smallest value not yet final, which is then never
 written again, and writes n + d into its neighbours where that is smaller.
 Both end with the same values. The rounds write a node again each time a
 cheaper path with more edges reaches it and send every new value on to its
-neighbours; Dijkstra sends on final values only, so it looks at each edge
-from each side once.
+neighbours; Dijkstra sends on final values only, so it sends each node's value
+on once and looks at each edge from each side once: never more of either than
+the rounds. Its writes (a value lowered in the queue) are usually fewer too,
+as on the paper graph (9 against 11), but not always: where many seeds of
+different values surround a node, Dijkstra may lower it once per seed in
+order while a round takes the smallest offer in one write.
 
 Both are plain Python and numpy, for graphs of a few thousand nodes: the
 lab's, not the solver's (:mod:`sss_core.paths`).
@@ -61,6 +65,8 @@ class SearchStep:
         ``(w,)`` the edge it came along (an index into the graph's edges); -1 for a seed's starting value.
     relaxations : int
         Edges looked at in this step.
+    expanded : int
+        Nodes that sent their value on to their neighbours in this step.
     settled : int, default: -1
         Dijkstra's order: the node settled in this step (-1 for the seeds' step).
     sentence : str
@@ -73,6 +79,7 @@ class SearchStep:
     sources: NDArray[np.int64] = field(repr=False)
     edges: NDArray[np.int64] = field(repr=False)
     relaxations: int
+    expanded: int = 0
     settled: int = -1
     sentence: str = ""
 
@@ -126,6 +133,12 @@ class SearchTrace:
     def relaxations(self) -> int:
         """Edges looked at in all (each direction of an edge counts once)."""
         return sum(step.relaxations for step in self.steps)
+
+    @property
+    def expansions(self) -> int:
+        """Nodes that sent a value on to their neighbours, in all: every write for the rounds, each node once for
+        Dijkstra's order."""
+        return sum(step.expanded for step in self.steps)
 
     @property
     def settle_order(self) -> list[int]:
@@ -252,7 +265,7 @@ def relaxation_rounds(graph: TeachGraph) -> SearchTrace:
         first[1:] = heads[1:] != heads[:-1]
         written = heads[first]
         step = SearchStep(written, candidates[first], values[written].copy(), tails[first], edges[first],
-                          int(len(slots)))
+                          int(len(slots)), expanded=len(frontier))
         number_of_round = len(steps)
         writers = (f"{'the node' if len(frontier) == 1 else f'the {len(frontier)} nodes'} written in round "
                    f"{number_of_round - 1} ({_names(graph, frontier)})")
@@ -273,7 +286,7 @@ def relaxation_rounds(graph: TeachGraph) -> SearchTrace:
 
 def _with_sentence(step: SearchStep, sentence: str) -> SearchStep:
     return SearchStep(step.written, step.values, step.before, step.sources, step.edges, step.relaxations,
-                      step.settled, sentence)
+                      step.expanded, step.settled, sentence)
 
 
 def dijkstra_order(graph: TeachGraph) -> SearchTrace:
@@ -320,7 +333,7 @@ def dijkstra_order(graph: TeachGraph) -> SearchTrace:
                 heapq.heappush(queue, (candidate, head))
         step = SearchStep(np.array(written, dtype=np.int64), np.array(new), np.array(before),
                           np.full(len(written), node, dtype=np.int64), np.array(edges, dtype=np.int64),
-                          int(start[node + 1] - start[node]), settled=node)
+                          int(start[node + 1] - start[node]), expanded=1, settled=node)
         what = (f"it writes {_changes(graph, step)}" if written
                 else "none of its neighbours gets a smaller value from it")
         sentence = (f"Step {len(steps)}: {graph.names[node]} holds the smallest value in the queue ({number(value)}), "

@@ -39,6 +39,7 @@ OUT_OF_RANGE: dict[str, list[str]] = {
     "--speed": ["-1", "1e6"],
     "--fps": ["0", "-24", "1000"],
     "--neighbourhood": ["0", "7", "27", "124", "98.0"],
+    "--index": ["-1", "14", "1000", "2.5"],
 }
 VECTORS: dict[str, list[str]] = {
     "--light-dir": ["0,0,0", "1,2", "1,2,3,4", "1e300,0,0", "nan,0,1", "a,b,c", "1,,0"],
@@ -51,6 +52,7 @@ BASE = {
     "animate": ["--model", "sphere", "--deform", "twist", "--resolution", "12", "--shadow-map", "64", "--frames", "2"],
     "bench": ["--models", "sphere", "--resolutions", "12", "--repeats", "1", "--no-scipy"],
     "compare": ["--model", "sphere", "--resolution", "12", "--shadow-map", "64"],
+    "teach": ["--graph", "slice", "--model", "sphere", "--resolution", "12", "--shadow-map", "64"],
 }
 #: Options that make sense only with another one.
 NEEDS = {"--amplitude": ["--deform", "twist"], "--speed": ["--deform", "twist"]}
