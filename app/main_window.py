@@ -22,6 +22,7 @@ from app.pictures import picture_path
 from app.qt.animation_panel import AnimationPanel, MovieProgressDialog
 from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer, MovieExportBridge
 from app.qt.compare import ComparisonPanel
+from app.qt.graph_lab import GraphLabWindow
 from app.qt.layout import scrolling
 from app.qt.menus import install_teaching_menus
 from app.qt.panels import FrontPanel, LightPanel, ScenePanel, ViewPanel
@@ -150,6 +151,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.compare_renderer: ComparisonRenderer | None = None
         self.state.comparison.comparison_changed.connect(self._ensure_comparison_view)
         self.state.comparison.error.connect(self.show_error)
+        #: The Graph lab (View menu), made when first opened.
+        self.graph_lab: GraphLabWindow | None = None
 
         self.status = QtWidgets.QLabel("Starting…")
         # A long status line must not set the window's minimum width: it is cut instead.
@@ -267,8 +270,18 @@ class MainWindow(QtWidgets.QMainWindow):
         view_menu.addSeparator()
         for dock in self.docks():
             view_menu.addAction(dock.toggleViewAction())
+        view_menu.addSeparator()
+        self._action(view_menu, "&Graph lab…", self.open_graph_lab)
         #: Scenes, View → Presentation mode and Help (:mod:`app.qt.menus`).
         self.teaching = install_teaching_menus(self)
+
+    def open_graph_lab(self) -> GraphLabWindow:
+        """Show the Graph lab (the search step by step on the paper graph or a slice of this scene), made once."""
+        if self.graph_lab is None:
+            self.graph_lab = GraphLabWindow(self.state, parent=self)
+        self.graph_lab.show()
+        self.graph_lab.raise_()
+        return self.graph_lab
 
     def docks(self) -> list[QtWidgets.QDockWidget]:
         """Every dock, in the View menu's order."""

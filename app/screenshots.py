@@ -1,8 +1,8 @@
 """Regenerate the README screenshots in ``docs/screenshots/`` with the real window.
 
 Run: ``python -m app.screenshots`` (starts a private Xvfb when there is no display); name some of
-``backlit window veined front compare presentation probe`` to write only those, ``--out FOLDER`` to write elsewhere,
-``--help`` for the usage.
+``backlit window veined front compare presentation probe graph_lab`` to write only those, ``--out FOLDER``
+to write elsewhere, ``--help`` for the usage.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "screenshots"
 #: The screenshots this script makes, in the order it makes them.
-NAMES = ("backlit", "window", "veined", "front", "compare", "presentation", "probe")
+NAMES = ("backlit", "window", "veined", "front", "compare", "presentation", "probe", "graph_lab")
 
 
 def _front_point(window) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -146,6 +146,23 @@ def probe_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped
     return path
 
 
+def graph_lab_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped-def]
+    """The Graph lab mid-way on the paper graph: round 3 beside Dijkstra's step 3, the path to E picked."""
+    lab_window = window.open_graph_lab()
+    lab_window.resize(1100, 680)
+    lab = lab_window.lab
+    lab.use_paper()
+    lab.set_step(3)
+    lab.pick(lab.graph.node_named("E"))
+    for _ in range(20):
+        app.processEvents()
+    lab_window.canvas.draw()
+    path = out / "graph_lab.png"
+    lab_window.grab().save(str(path))
+    lab_window.close()
+    return path
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m app.screenshots",
@@ -226,6 +243,8 @@ def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
         presentation_screenshot(window, app, out)
     if not names or "probe" in names:
         probe_screenshot(window, app, out)
+    if not names or "graph_lab" in names:
+        graph_lab_screenshot(window, app, out)
     window.close()
     print(f"wrote screenshots to {out}", file=sys.stderr)
     return 0
