@@ -11,7 +11,7 @@ import math
 from typing import Any
 
 import numpy as np
-from qtpy import QtCore, QtWidgets
+from qtpy import QtCore, QtGui, QtWidgets
 
 from app.state import CHANNEL_NAMES, AppState
 from app.state.graph_lab import GraphLabState, SliceChoice
@@ -166,6 +166,11 @@ class GraphLabWindow(QtWidgets.QWidget):
             self.timer.start(self.lab.play_interval_ms)
         else:
             self.timer.stop()
+
+    def hideEvent(self, event: QtGui.QHideEvent) -> None:  # noqa: N802 - Qt's name
+        """A closed lab stops playing."""
+        self.lab.playing = False
+        super().hideEvent(event)
 
     def _show_error(self, message: str) -> None:
         self.note.setText(message)

@@ -36,6 +36,8 @@ from sss_core.teach.rounds import number
 
 #: Milliseconds between two steps while playing: the paper graph slowly enough to read, a slice's many steps faster.
 PLAY_MS = {"paper": 900, "slice": 120}
+#: The largest slice the lab takes: both searches run on the GUI thread, about 0.1 s per 1 000 voxels.
+MAX_LAB_VOXELS = 8000
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,10 @@ class GraphLabState:
                 raise SSSInputError("No scene has been computed yet; wait for the view to show the object, then "
                                     "take its slice.")
             graph = scene_slice_graph(result, axis=choice.axis, index=choice.index, channel=choice.channel)
+            if graph.n_nodes > MAX_LAB_VOXELS:
+                raise SSSInputError(f"This slice holds {graph.n_nodes} voxels and the lab steps through at most "
+                                    f"{MAX_LAB_VOXELS}; lower the resolution (at 64 a slice holds about 1 500) or "
+                                    f"run sss teach --graph slice for the whole table.")
         except SSSInputError as err:
             self.note = str(err)
             self.error.emit(self.note)

@@ -55,6 +55,10 @@ def test_play_runs_to_the_end_and_a_click_on_a_node_shows_its_path(window, qtbot
     qtbot.mouseClick(lab_window.canvas, QtCore.Qt.MouseButton.LeftButton, pos=point)
     qtbot.waitUntil(lambda: lab.picked == lab.graph.node_named("F"), timeout=5_000)
     assert lab_window.path_label.text() == "Path to F: A → B → D → C → E → F, value 7."
+    lab_window.play_button.click()
+    assert lab.playing and lab.step == 0  # Play at the end starts again
+    lab_window.close()
+    assert not lab.playing and not lab_window.timer.isActive()
 
 
 def test_the_lab_takes_a_slice_of_the_scene_and_keeps_it_when_a_layer_is_refused(window, qtbot):

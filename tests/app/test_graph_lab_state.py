@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+import app.state.graph_lab
 from app.state.graph_lab import GraphLabState, SliceChoice
 from sss_core.pipeline import Pipeline, SceneSettings
 
@@ -82,3 +83,11 @@ def test_a_slice_of_the_scene_and_a_slice_that_cannot_be_made(sphere_result):
     assert lab.picked == 5 and lab.path()[-1] == 5
     lab.use_paper()
     assert lab.graph.kind == "paper" and lab.note == ""
+
+
+def test_a_slice_too_large_to_step_through_is_refused(sphere_result, monkeypatch):
+    lab = GraphLabState()
+    monkeypatch.setattr(app.state.graph_lab, "MAX_LAB_VOXELS", 20)
+    assert not lab.use_slice(sphere_result, SliceChoice(axis="z"))
+    assert "voxels and the lab steps through at most 20; lower the resolution" in lab.note
+    assert lab.graph.kind == "paper"
