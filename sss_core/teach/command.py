@@ -120,7 +120,21 @@ def lesson_json(graph: TeachGraph, rounds: SearchTrace, dijkstra: SearchTrace) -
 
 
 def lesson_table(graph: TeachGraph, rounds: SearchTrace, dijkstra: SearchTrace) -> str:
-    """The lesson as text: the values after each round (the paper graph) or the final values as a grid (a slice)."""
+    """The lesson as text: the values after each round (the paper graph) or the final values as a grid (a slice).
+
+    Then each step's sentence, both searches' counts and the path to the lesson's node.
+
+    Examples
+    --------
+    >>> from sss_core.teach import dijkstra_order, paper_graph, relaxation_rounds
+    >>> from sss_core.teach.command import lesson_table
+    >>> graph = paper_graph()
+    >>> table = lesson_table(graph, relaxation_rounds(graph), dijkstra_order(graph)).splitlines()
+    >>> print(table[1]); print(table[3]); print(table[-1])
+    round     A    B    C    D    E    F  writes
+        1     0    2    6    ∞    9    ∞       3
+    Shortest path to E: A → B → D → C → E (value 6).
+    """
     lines = []
     node = lesson_node(graph, rounds)
     if graph.slice is None:
