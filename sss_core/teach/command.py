@@ -36,6 +36,9 @@ def add_teach_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--channel", choices=CHANNELS, default=None, help="whose κ gives the slice's costs (default red)")
     group.add_argument("--json", action="store_true", help="print the rounds, the path and the counts as JSON")
     parser.set_defaults(resolution=TEACH_RESOLUTION)
+    resolution = parser._option_string_actions.get("--resolution")
+    if resolution is not None:  # the scene options' help gives the window's default
+        resolution.help = f"voxels along the longest side (8-512, default {TEACH_RESOLUTION} here: a slice to read)"
 
 
 def lesson_graph(args: argparse.Namespace, settings_from_args: Callable[[argparse.Namespace], SceneSettings]
