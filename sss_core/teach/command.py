@@ -23,6 +23,9 @@ if TYPE_CHECKING:
 
 #: The resolution of ``sss teach --graph slice`` when none is given: a slice small enough to read its values.
 TEACH_RESOLUTION = 20
+#: The scene options that most often go with the wrong graph, and their values for a slice when not given. None
+#: tells "not given" from the default, so that the paper graph, which has no scene, can refuse them.
+SCENE_DEFAULTS = {"model": "bunny", "resolution": TEACH_RESOLUTION, "material": "marble"}
 
 
 def add_teach_arguments(parser: argparse.ArgumentParser) -> None:
@@ -35,7 +38,7 @@ def add_teach_arguments(parser: argparse.ArgumentParser) -> None:
                        help="the layer across --axis (default: of the middle layers, the one with the most seeds)")
     group.add_argument("--channel", choices=CHANNELS, default=None, help="whose κ gives the slice's costs (default red)")
     group.add_argument("--json", action="store_true", help="print the rounds, the path and the counts as JSON")
-    parser.set_defaults(resolution=TEACH_RESOLUTION)
+    parser.set_defaults(**dict.fromkeys(SCENE_DEFAULTS))
     resolution = parser._option_string_actions.get("--resolution")
     if resolution is not None:  # the scene options' help gives the window's default
         resolution.help = f"voxels along the longest side (8-512, default {TEACH_RESOLUTION} here: a slice to read)"
@@ -45,13 +48,19 @@ def lesson_graph(args: argparse.Namespace, settings_from_args: Callable[[argpars
                  ) -> TeachGraph:
     """The graph the options name; for a slice, the scene is computed first."""
     if args.graph == "paper":
-        given = [f"--{name}" for name in ("axis", "index", "channel") if getattr(args, name) is not None]
-        if given:
-            raise SSSInputError(f"{' and '.join(given)} choose{'s' if len(given) == 1 else ''} the slice of "
-                                f"--graph slice; the paper graph has none, so leave {'it' if len(given) == 1 else 'them'}"
-                                f" out or give --graph slice.")
+        for names, what in ((("axis", "index", "channel"), "the slice"), (tuple(SCENE_DEFAULTS), "the scene")):
+            given = [f"--{name}" for name in names if getattr(args, name) is not None]
+            if given:
+                one = len(given) == 1
+                raise SSSInputError(f"{' and '.join(given)} choose{'s' if one else ''} {what} of --graph slice; the "
+                                    f"paper graph has none, so leave {'it' if one else 'them'} out or give "
+                                    f"--graph slice.")
         return paper_graph()
     from sss_core.pipeline import run_scene
+
+    for name, value in SCENE_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
 
     result = run_scene(settings_from_args(args))
     channel = CHANNELS.index(args.channel) if args.channel is not None else 0

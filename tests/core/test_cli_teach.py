@@ -83,6 +83,8 @@ def test_teach_slice_table_draws_the_slice(capsys):
         (["--graph", "slice", "--model", "teapot"], "Unknown model"),
         (["--graph", "paper", "--axis", "z"], "--axis chooses the slice of --graph slice"),
         (["--index", "3", "--channel", "red"], "--index and --channel choose the slice"),
+        (["--model", "sphere"], "--model chooses the scene of --graph slice; the paper graph has none"),
+        (["--resolution", "16", "--material", "skin1"], "--resolution and --material choose the scene"),
     ],
 )
 def test_bad_input_is_one_sentence_and_exit_2(argv, message, capsys):
