@@ -1,4 +1,4 @@
-"""The ``sss`` command: ``sss render``, ``sss animate``, ``sss bench``, ``sss compare`` and ``sss sweep``.
+"""The ``sss`` command: ``sss render``, ``sss animate``, ``sss bench``, ``sss compare``, ``sss sweep`` and ``sss teach``.
 
 Bad input gives one sentence on stderr and exit code 2, never a traceback.
 """
@@ -462,6 +462,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     # The sweep reads its spec's scene options with this module's functions, so it never imports sss_core.cli.
     add_sweep_parser(commands, add_scene_arguments=add_scene_arguments, settings_from_args=settings_from_args)
+
+    from sss_core.teach.command import add_teach_arguments, run_teach
+
+    teach = commands.add_parser("teach", help="the search step by step: the method's rounds and Dijkstra's order on "
+                                              "the paper's six-node graph or a slice of the scene")
+    add_scene_arguments(teach)
+    add_teach_arguments(teach)
+    teach.set_defaults(run=functools.partial(run_teach, settings_from_args=settings_from_args))
     return parser
 
 

@@ -41,6 +41,7 @@ OUT_OF_RANGE: dict[str, list[str]] = {
     "--neighbourhood": ["0", "7", "27", "124", "98.0"],
     "--workers": ["0", "-1", "1025", "2.5"],
     "--connect-timeout": ["0", "-1", "601"],
+    "--index": ["-1", "14", "1000", "2.5"],
 }
 VECTORS: dict[str, list[str]] = {
     "--light-dir": ["0,0,0", "1,2", "1,2,3,4", "1e300,0,0", "nan,0,1", "a,b,c", "1,,0"],
@@ -54,6 +55,7 @@ BASE = {
     "bench": ["--models", "sphere", "--resolutions", "12", "--repeats", "1", "--no-scipy"],
     "compare": ["--model", "sphere", "--resolution", "12", "--shadow-map", "64"],
     "sweep": ["--dry-run"],  # the bad number is refused while the options are read, before any spec is needed
+    "teach": ["--graph", "slice", "--model", "sphere", "--resolution", "12", "--shadow-map", "64"],
 }
 #: Options that make sense only with another one.
 NEEDS = {"--amplitude": ["--deform", "twist"], "--speed": ["--deform", "twist"]}
