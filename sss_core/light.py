@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.mesh import Mesh
-from sss_core.shadow_raster import rasterize_and_shade
+from sss_core.shadow_raster import _rasterize_nearest, _shade_shadow_map
 from sss_core.voxelize import o3d_tensor
 
 LightKind = Literal["directional", "point"]
@@ -406,7 +406,9 @@ def render_shadow_map(
     screen = np.empty((len(mesh.vertices), 2))
     screen[:, 0] = (px + 1.0) * (n / 2.0) - 0.5
     screen[:, 1] = (n - 1) - ((py + 1.0) * (n / 2.0) - 0.5)
-    faces = mesh.faces
+    nearest = np.full((n, n), np.inf)
+    face_of = np.full((n, n), -1, dtype=np.int64)
+    faces = mesh.faces  # C-ordered int64 already (Mesh makes it so)
     # Face normals, not smoothed vertex normals: a smoothed box would light its sides through its edges.
     normals = mesh.face_normals()
     if not cull_back_faces:
@@ -415,8 +417,10 @@ def render_shadow_map(
         drawn = normals @ w < 0.0
     else:
         drawn = np.einsum("ij,ij->i", relative[faces[:, 0]], normals) < 0.0  # the light on the face's outer side
-    data, distance = rasterize_and_shade(screen, np.ascontiguousarray(key), faces, drawn, normals,
-                                         light.kind == "point", eye, u, v, w, scale, n)
+    _rasterize_nearest(screen, np.ascontiguousarray(key), faces, drawn, nearest, face_of)
+    data = np.empty((n, n, 4), dtype=np.float32)
+    distance = np.empty((n, n), dtype=np.float32)
+    _shade_shadow_map(face_of, nearest, normals, light.kind == "point", eye, u, v, w, scale, data, distance)
     return ShadowMap(data, distance, frame)
 
 

@@ -75,7 +75,6 @@ def _shade_shadow_map(
     face_of: NDArray[np.int64], nearest: NDArray[np.float64], normals: NDArray[np.float64],
     perspective: bool, eye: NDArray[np.float64], u: NDArray[np.float64], v: NDArray[np.float64],
     w: NDArray[np.float64], scale: float, data: NDArray[np.float32], distance: NDArray[np.float32],
-    row_start: int, row_stop: int,
 ) -> None:
     """Positions, N·L and distances of the first hits, one pixel at a time.
 
@@ -83,11 +82,10 @@ def _shade_shadow_map(
     ``eye + scale (px u + py v)`` and runs along ``w``; ``nearest`` is its
     distance. Perspective: it starts at ``eye`` and runs along the unit vector
     of ``w + scale (px u + py v)``; ``nearest`` is −1/depth along ``w``.
-    px, py are in [−1, 1], py up, row 0 at the top. Only rows
-    ``row_start:row_stop`` are written (two threads share a map by rows).
+    px, py are in [−1, 1], py up, row 0 at the top.
     """
     rows, cols = face_of.shape
-    for row in range(row_start, row_stop):
+    for row in range(rows):
         py = (rows - 1 - row + 0.5) / rows * 2.0 - 1.0
         for col in range(cols):
             f = face_of[row, col]
@@ -119,59 +117,3 @@ def _shade_shadow_map(
             n_dot_l = -(normals[f, 0] * dx + normals[f, 1] * dy + normals[f, 2] * dz)
             data[row, col, 3] = max(n_dot_l, 0.0)
             distance[row, col] = t
-
-
-@numba.njit(cache=True, nogil=True)
-def _merge_nearest(nearest: NDArray[np.float64], face_of: NDArray[np.int64], other_nearest: NDArray[np.float64],
-                   other_face: NDArray[np.int64]) -> None:
-    """Keep, per pixel, the nearer of two depth buffers; a tie keeps the first (its faces come first)."""
-    rows, cols = nearest.shape
-    for row in range(rows):
-        for col in range(cols):
-            if other_nearest[row, col] < nearest[row, col]:
-                nearest[row, col] = other_nearest[row, col]
-                face_of[row, col] = other_face[row, col]
-
-
-#: Below this many pixels the map is drawn by one thread (starting a second costs more than it saves).
-PARALLEL_MIN_PIXELS = 128 * 128
-
-
-def rasterize_and_shade(
-    screen: NDArray[np.float64], key: NDArray[np.float64], faces: NDArray[np.int64], drawn: NDArray[np.bool_],
-    normals: NDArray[np.float64], perspective: bool, eye: NDArray[np.float64], u: NDArray[np.float64],
-    v: NDArray[np.float64], w: NDArray[np.float64], scale: float, n: int,
-) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-    """The map's ``(n, n, 4)`` data and ``(n, n)`` distances: :func:`_rasterize_nearest`, then the hits' channels.
-
-    With two worker threads or more, each rasterizes half the faces into a
-    depth buffer of its own and the two are merged, a tie going to the
-    lower face as in one pass, so the map is the same bit for bit; then
-    each fills half the rows.
-    """
-    from sss_core.threads import default_workers, worker_pool
-
-    data = np.empty((n, n, 4), dtype=np.float32)
-    distance = np.empty((n, n), dtype=np.float32)
-    nearest = np.full((n, n), np.inf)
-    face_of = np.full((n, n), -1, dtype=np.int64)
-    shade_args = (face_of, nearest, normals, perspective, eye, u, v, w, scale, data, distance)
-    if default_workers() < 2 or n * n < PARALLEL_MIN_PIXELS:
-        _rasterize_nearest(screen, key, faces, drawn, nearest, face_of)
-        _shade_shadow_map(*shade_args, 0, n)
-        return data, distance
-    pool = worker_pool(default_workers())
-    half = len(faces) // 2
-    first, second = drawn.copy(), drawn.copy()
-    first[half:] = False
-    second[:half] = False
-    other_nearest = np.full((n, n), np.inf)
-    other_face = np.full((n, n), -1, dtype=np.int64)
-    later = pool.submit(_rasterize_nearest, screen, key, faces, second, other_nearest, other_face)
-    _rasterize_nearest(screen, key, faces, first, nearest, face_of)
-    later.result()
-    _merge_nearest(nearest, face_of, other_nearest, other_face)
-    later = pool.submit(_shade_shadow_map, *shade_args, n // 2, n)
-    _shade_shadow_map(*shade_args, 0, n // 2)
-    later.result()
-    return data, distance

@@ -1,6 +1,6 @@
 """The process's worker threads for the numba kernels (which release the GIL): one shared pool.
 
-The solver's channels and slabs and the shadow map's two halves run on it;
+The solver's channels and slabs run on it;
 its size is the cores this process may use, at most numba's thread count.
 """
 
