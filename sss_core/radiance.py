@@ -75,7 +75,7 @@ def sample_at_points(
 
 
 @numba.njit(cache=True, nogil=True)
-def _radiance_at_points(
+def _nearest_reached_nearby(
     points: NDArray[np.float64],
     depth: NDArray[np.float64],
     occupancy: NDArray[np.bool_],
@@ -84,39 +84,16 @@ def _radiance_at_points(
     intensity: NDArray[np.float64],
     out: NDArray[np.float64],
 ) -> NDArray[np.bool_]:
-    """Trilinear I·exp(−D) over the reached occupied corners; returns points that found none."""
+    """I·exp(−D) of the nearest reached voxel centre within two voxels, for points with no reached corner.
+
+    Returns the points that found none there either.
+    """
     n_channels, nx, ny, nz = depth.shape
     missing = np.zeros(points.shape[0], dtype=np.bool_)
     for p in range(points.shape[0]):
         fx = (points[p, 0] - origin[0]) / voxel_size
         fy = (points[p, 1] - origin[1]) / voxel_size
         fz = (points[p, 2] - origin[2]) / voxel_size
-        i0 = min(max(int(np.floor(fx)), 0), nx - 2)
-        j0 = min(max(int(np.floor(fy)), 0), ny - 2)
-        k0 = min(max(int(np.floor(fz)), 0), nz - 2)
-        tx = min(max(fx - i0, 0.0), 1.0)
-        ty = min(max(fy - j0, 0.0), 1.0)
-        tz = min(max(fz - k0, 0.0), 1.0)
-        total_w = 0.0
-        for c in range(n_channels):
-            out[p, c] = 0.0
-        for di in range(2):
-            wx = tx if di else 1.0 - tx
-            for dj in range(2):
-                wy = ty if dj else 1.0 - ty
-                for dk in range(2):
-                    wz = tz if dk else 1.0 - tz
-                    i, j, k = i0 + di, j0 + dj, k0 + dk
-                    if not occupancy[i, j, k] or not np.isfinite(depth[0, i, j, k]):
-                        continue
-                    w = wx * wy * wz
-                    total_w += w
-                    for c in range(n_channels):
-                        out[p, c] += w * intensity[c] * np.exp(-depth[c, i, j, k])
-        if total_w > 1e-12:
-            for c in range(n_channels):
-                out[p, c] /= total_w
-            continue
         # No reached corner: the nearest reached voxel centre within two voxels.
         best = np.inf
         bi, bj, bk = -1, -1, -1
@@ -221,7 +198,7 @@ def vertex_sampler(grid: VoxelGrid, vertices: NDArray[np.floating]) -> VertexSam
 @numba.njit(cache=True, nogil=True)
 def _corner_voxels(points: NDArray[np.float64], occupancy: NDArray[np.bool_], origin: NDArray[np.float64],
                    voxel_size: float, corner: NDArray[np.int32], weight: NDArray[np.float64]) -> NDArray[np.int64]:
-    """Fill each point's corners and weights (the same clamping as :func:`_radiance_at_points`); return the voxels."""
+    """Fill each point's corners and their trilinear weights (clamped to the grid); return the corner voxels."""
     nx, ny, nz = occupancy.shape
     position = np.full(occupancy.size, -1, dtype=np.int32)
     voxels = np.empty(min(8 * points.shape[0], occupancy.size), dtype=np.int64)
@@ -317,7 +294,7 @@ def vertex_radiance(
     if missing.any():
         # No reached corner: the nearest reached voxel centre within two voxels, else the reached region's outline.
         part = np.zeros((int(missing.sum()), n_channels))
-        still = _radiance_at_points(np.ascontiguousarray(points[missing]), depth_by_channel, grid.occupancy,
+        still = _nearest_reached_nearby(np.ascontiguousarray(points[missing]), depth_by_channel, grid.occupancy,
                                     grid.origin, grid.voxel_size, rgb, part)
         out[missing] = part
         missing[np.flatnonzero(missing)[~still]] = False

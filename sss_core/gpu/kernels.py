@@ -384,7 +384,7 @@ def shade_vertices(
 ):
     """Trilinear I·exp(−D) over the reached occupied corners, else the nearest reached centre within two voxels.
 
-    The rule of :func:`sss_core.radiance._radiance_at_points`; ``missing`` marks the vertices that found neither.
+    The rule of :func:`sss_core.radiance.vertex_radiance`; ``missing`` marks the vertices that found neither.
     """
     p = wp.tid()
     nx = occupancy.shape[0]
