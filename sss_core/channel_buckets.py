@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.parallel_buckets import solve_slabs
+from sss_core.seed_buckets import first_bucket, next_bucket, seed_bucket
 from sss_core.threads import worker_pool
 
 #: The state of an empty voxel: the kernel drops any edge into it (and never reads its distance as a value).
@@ -183,17 +184,12 @@ def settle_channel(
     order = np.argsort(seed_depth)
     next_seed = 0
     n_seeds = order.shape[0]
-    current = np.int64(0)
-    if n_seeds > 0:
-        current = np.int64(seed_depth[order[0]] * inv_delta)
+    current = first_bucket(seed_depth, order, inv_delta)
     while next_seed < n_seeds or live > 0:
-        if live == 0:
-            b = np.int64(seed_depth[order[next_seed]] * inv_delta)
-            if b > current:
-                current = b
+        current = next_bucket(current, live, seed_depth, order, next_seed, inv_delta)
         slot = current & mask
         base = slot * cap
-        while next_seed < n_seeds and np.int64(seed_depth[order[next_seed]] * inv_delta) <= current:
+        while next_seed < n_seeds and seed_bucket(seed_depth, order, next_seed, inv_delta) <= current:
             i = order[next_seed]
             next_seed += 1
             s = seed_index[i]

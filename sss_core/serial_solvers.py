@@ -13,6 +13,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from sss_core.seed_buckets import first_bucket, next_bucket, seed_bucket
+
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _edge_weights(kappa: NDArray[np.float64], p: np.int64, lengths: NDArray[np.float64],
@@ -93,17 +95,11 @@ def _solve_buckets(
     order = np.argsort(seed_depth)
     next_seed = 0
     n_seeds = order.shape[0]
-    current = np.int64(0)
-    if n_seeds > 0:
-        current = np.int64(seed_depth[order[0]] * inv_delta)
+    current = first_bucket(seed_depth, order, inv_delta)
     while next_seed < n_seeds or live > 0:
-        if live == 0:
-            # Nothing queued: jump straight to the next seed's bucket.
-            b = np.int64(seed_depth[order[next_seed]] * inv_delta)
-            if b > current:
-                current = b
+        current = next_bucket(current, live, seed_depth, order, next_seed, inv_delta)
         # Seeds whose value falls in this bucket join now, unless a neighbour already beat them.
-        while next_seed < n_seeds and np.int64(seed_depth[order[next_seed]] * inv_delta) <= current:
+        while next_seed < n_seeds and seed_bucket(seed_depth, order, next_seed, inv_delta) <= current:
             i = order[next_seed]
             next_seed += 1
             s = seed_index[i]
