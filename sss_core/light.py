@@ -221,6 +221,31 @@ class ShadowMap:
         return self.data[..., 3] > 0
 
 
+def embedded_shadow_map(light: Light, mesh: Mesh) -> ShadowMap:
+    """The map of a point light inside the object: one pixel with no hit, framed at the light.
+
+    Nothing is traced: the light is its own seed (:func:`~sss_core.seeds.seeds_at_light`),
+    so the map carries only the frame (the light's position, for
+    :meth:`ShadowMapFrame.check_light`), and no pixel is lit.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_sphere
+    >>> from sss_core.light import Light, embedded_shadow_map
+    >>> rsm = embedded_shadow_map(Light(kind="point", position=(0, 0, 0)), load_sphere())
+    >>> rsm.data.shape, bool(rsm.lit.any())
+    ((1, 1, 4), False)
+    """
+    centre, radius = bounding_sphere(mesh)
+    eye = np.asarray(light.position, dtype=np.float64)
+    w = np.array([0.0, 0.0, 1.0])
+    u, v = _basis(-w)
+    frame = ShadowMapFrame("point", centre, radius, eye, u, v, w, 1.0, 1)
+    data = np.full((1, 1, 4), np.nan, dtype=np.float32)
+    data[..., 3] = 0.0
+    return ShadowMap(data, np.full((1, 1), np.inf, dtype=np.float32), frame)
+
+
 def _basis(axis: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
     u = np.cross(helper, axis)
@@ -336,7 +361,8 @@ def shadow_map_frame(
     if dist <= radius:
         raise SSSInputError(
             f"The point light at ({', '.join(f'{c:g}' for c in light.position)}) mm is inside the object's bounding "
-            f"sphere (radius {radius:.1f} mm around ({', '.join(f'{c:.1f}' for c in centre)})); move it further out."
+            f"sphere (radius {radius:.1f} mm around ({', '.join(f'{c:.1f}' for c in centre)})); move it further out, "
+            f"or into the object itself (a light there is its own seed)."
         )
     w = to_centre / dist
     u, v = _basis(-w)

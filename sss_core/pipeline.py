@@ -39,7 +39,7 @@ from sss_core.data import load_model
 from sss_core.errors import Cancelled, SSSInputError
 from sss_core.gpu.device import Backend, check_backend, resolve_backend
 from sss_core.graph import check_neighbourhood
-from sss_core.light import Light, ShadowMap, bounding_sphere, shadow_map_resolution_for
+from sss_core.light import Light, ShadowMap, bounding_sphere, embedded_shadow_map, shadow_map_resolution_for
 from sss_core.material import (
     CoefficientMode,
     MaterialField,
@@ -52,7 +52,7 @@ from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
 from sss_core.optics import check_eta
 from sss_core.paths import OpticalPaths
 from sss_core.radiance import VertexSampler, radiance_field, vertex_radiance, vertex_sampler
-from sss_core.seeds import Seeds
+from sss_core.seeds import Seeds, light_voxel, seeds_at_light
 from sss_core.spreading import (
     RadianceModel,
     check_radiance_model,
@@ -186,6 +186,11 @@ class SceneResult:
     radiance_depth: NDArray[np.float64] | None = None
     #: What ran the stages: "cpu" or "gpu" (``settings.backend`` resolved on this machine).
     backend: str = "cpu"
+
+    @property
+    def light_inside(self) -> bool:
+        """Whether the light is a point light inside the object (a source in the medium, its own seed)."""
+        return light_voxel(self.grid, self.settings.light) is not None
 
     @functools.cached_property
     def kappa(self) -> NDArray[np.float64]:
@@ -396,11 +401,24 @@ class Pipeline:
                              timings, ran)
         light = settings.light
         map_side = settings.shadow_map_side(grid.voxel_size, radius)
-        shadow_key = (mesh_key, _light_geometry(light, map_side), backend)
-        shadow_map: ShadowMap = self._stage("shadow", shadow_key, lambda: stages.shadow(mesh, light, map_side),
-                                            timings, ran)
+        # A point light in an occupied voxel is a source inside the medium: its own seed, no map traced.
+        inside = light_voxel(grid, light)
+        if inside is not None and backend != "cpu":
+            raise SSSInputError("A point light inside the object needs the cpu backend for now; "
+                                "choose --backend cpu or move the light outside.")
+        shadow_key = (mesh_key, _light_geometry(light, map_side), backend, inside)
+        shadow_map: ShadowMap = self._stage(
+            "shadow", shadow_key,
+            lambda: stages.shadow(mesh, light, map_side) if inside is None else embedded_shadow_map(light, mesh),
+            timings, ran)
+        if inside is not None and settings.radiance_model == "spreading":
+            raise SSSInputError("The spreading radiance model spreads light that enters through the surface; "
+                                "a point light inside the object needs the paper model (--radiance-model paper).")
         seeds_key = (grid_key, shadow_key)
-        seeds: Seeds = self._stage("seeds", seeds_key, lambda: stages.seeds(grid, shadow_map, light), timings, ran)
+        seeds: Seeds = self._stage(
+            "seeds", seeds_key,
+            lambda: stages.seeds(grid, shadow_map, light) if inside is None else seeds_at_light(grid, light),
+            timings, ran)
         solve_key = (medium_key, seeds_key)
         paths: OpticalPaths = self._stage(
             "solve", solve_key, lambda: stages.solve(medium, seeds), timings, ran

@@ -144,6 +144,12 @@ def _presets() -> dict[str, ScenePreset]:
         "veins, which absorb, so the veins show dark inside the glow; the slices show κ.",
         _scene(model="bunny", material="veined:marble+ketchup"),
         view={"show_slices": True, "slice_field": "kappa", "slice_channel": 1, "slice_position": (0.5, 0.55, 0.5)}))
+    found.append(ScenePreset(
+        "point-inside", "A point light inside the object",
+        "A lamp inside the marble bunny: a point light in the body is a source within the medium, its own seed "
+        "(D = 0 there). The body glows where the light is near; along the long path into the ears it fades to dark.",
+        _scene(model="bunny", material="marble", light=Light(kind="point", position=(0.0, 0.0, 0.0))),
+        view=DEPTH_SLICES))
     return {p.name: p for p in found}
 
 

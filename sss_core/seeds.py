@@ -12,6 +12,10 @@ area, so the mean over a voxel's hits is the projected-area-weighted mean
 irradiance of the voxel's lit surface: a voxel grazed at the silhouette gets a
 dim seed, a voxel facing the light a bright one, and the value changes smoothly
 as the light moves.
+
+A point light inside the object (in an occupied voxel) is a source within
+the medium, not light arriving at its surface: its seed is the one voxel
+that holds it, with E_s = I (D = 0 there), and :func:`seeds_at_light` gives it.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from sss_core.errors import SSSInputError
 from sss_core.light import Light, ShadowMap
 from sss_core.voxelize import VoxelGrid
 
@@ -50,7 +55,7 @@ class Seeds:
     @property
     def initial_depth(self) -> NDArray[np.float64]:
         """−ln(E_s / I) per seed, the weight of its edge from the virtual super-source."""
-        return -np.log(self.factor)
+        return -np.log(self.factor) + 0.0  # + 0.0: a seed with E_s = I starts at 0, not -0
 
     def __len__(self) -> int:
         return int(len(self.voxel_index))
@@ -244,3 +249,42 @@ def seeds_from_shadow_map(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) 
     voxel_index, hits = keys[filled], hit_count[filled]
     factor = weight_sum[filled] / hits
     return Seeds(voxel_index, factor, factor[:, None] * light.rgb_intensity, hits)
+
+
+def light_voxel(grid: VoxelGrid, light: Light) -> int | None:
+    """The occupied voxel holding a point light (its C-order index), or None for a directional light or one outside.
+
+    Examples
+    --------
+    >>> from sss_core.data import load_sphere
+    >>> from sss_core.light import Light
+    >>> from sss_core.mesh import scale_to_mm
+    >>> from sss_core.seeds import light_voxel
+    >>> from sss_core.voxelize import solid_voxelize
+    >>> grid = solid_voxelize(scale_to_mm(load_sphere(), size_mm=20), resolution=12)
+    >>> light_voxel(grid, Light(kind="point", position=(0, 0, 0))) is not None
+    True
+    >>> light_voxel(grid, Light(kind="point", position=(0, 0, 40))) is None
+    True
+    """
+    if light.kind != "point":
+        return None
+    position = np.asarray(light.position, dtype=np.float64)
+    local = (position - grid.origin) / grid.voxel_size
+    if np.any(local < -0.5) or np.any(local > np.asarray(grid.shape) - 0.5):
+        return None
+    i, j, k = (int(x) for x in grid.voxel_of(position[None, :])[0])
+    if not grid.occupancy[i, j, k]:
+        return None
+    return int(np.ravel_multi_index((i, j, k), grid.shape))
+
+
+def seeds_at_light(grid: VoxelGrid, light: Light) -> Seeds:
+    """The seed of a point light inside the object: the voxel holding it, with E_s = I (see the module doc)."""
+    voxel = light_voxel(grid, light)
+    if voxel is None:
+        raise SSSInputError("The point light is not inside the object, so it has no seed of its own; "
+                            "trace a shadow map for it instead.")
+    factor = np.ones(1)
+    return Seeds(np.array([voxel], dtype=np.int64), factor, factor[:, None] * light.rgb_intensity,
+                 np.ones(1, dtype=np.int64))

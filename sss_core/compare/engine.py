@@ -216,6 +216,11 @@ def compare(
     for name, entry in zip(names, entries, strict=True):
         if isinstance(entry, str) and name not in available_methods():
             raise SSSInputError(f"Unknown comparison method '{name}'; the known ones are {', '.join(available_methods())}.")
+    compared = [n for n in names if n != UNDER_TEST]
+    if scene.light_inside and compared:
+        raise SSSInputError(
+            f"The comparison methods ({', '.join(compared)}) model light entering through the surface, and this point "
+            "light is inside the object; compare with a light outside it, or show this scene with sss render.")
     camera = camera or default_camera(scene.mesh)
 
     # Load every method and check every option before any of them runs: a bad option costs no minutes.
