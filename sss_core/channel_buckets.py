@@ -57,32 +57,6 @@ def channel_state(occupancy: NDArray[np.uint8]) -> NDArray[np.uint8]:
     return np.where(np.asarray(occupancy, dtype=bool).reshape(-1), np.uint8(0), EMPTY).astype(np.uint8)
 
 
-@numba.njit(cache=True, nogil=True)
-def _dilate_axis(mask: NDArray[np.uint8], axis: int, reach: int) -> NDArray[np.uint8]:
-    """1 where ``mask`` is 1 within ``reach`` voxels along ``axis`` (a running window, one pass)."""
-    nx, ny, nz = mask.shape
-    out = np.zeros_like(mask)
-    n = mask.shape[axis]
-    for a in range(nx if axis != 0 else ny):
-        for b in range(nz if axis != 2 else ny):
-            last = -(1 << 30)  # the position of the last 1 seen
-            # Forwards: within reach after a 1; backwards: within reach before one.
-            for t in range(n):
-                i, j, k = (t, a, b) if axis == 0 else ((a, t, b) if axis == 1 else (a, b, t))
-                if mask[i, j, k]:
-                    last = t
-                if t - last <= reach:
-                    out[i, j, k] = 1
-            last = 1 << 30
-            for t in range(n - 1, -1, -1):
-                i, j, k = (t, a, b) if axis == 0 else ((a, t, b) if axis == 1 else (a, b, t))
-                if mask[i, j, k]:
-                    last = t
-                if last - t <= reach:
-                    out[i, j, k] = 1
-    return out
-
-
 def empty_shell(occupancy: NDArray[np.bool_], reach: int) -> NDArray[np.int64]:
     """Flat indices of the empty voxels within ``reach`` voxels (per axis) of an occupied one.
 
@@ -99,10 +73,20 @@ def empty_shell(occupancy: NDArray[np.bool_], reach: int) -> NDArray[np.int64]:
     >>> len(empty_shell(occupancy, 1)), len(empty_shell(occupancy, 2))
     (26, 124)
     """
-    mask = np.ascontiguousarray(occupancy, dtype=np.uint8)
+    occupied = np.asarray(occupancy, dtype=bool)
+    mask = occupied.copy()
+    # A cube is three one-axis dilations; each is a few in-place ORs of shifted slices (numpy, no per-voxel loop).
     for axis in range(3):
-        mask = _dilate_axis(mask, axis, reach)
-    return np.flatnonzero(mask.reshape(-1) > np.asarray(occupancy, dtype=np.uint8).reshape(-1))
+        grown = mask.copy()
+        for shift in range(1, reach + 1):
+            ahead = [slice(None)] * 3
+            behind = [slice(None)] * 3
+            ahead[axis], behind[axis] = slice(shift, None), slice(None, -shift)
+            grown[tuple(behind)] |= mask[tuple(ahead)]
+            grown[tuple(ahead)] |= mask[tuple(behind)]
+        mask = grown
+    mask &= ~occupied
+    return np.flatnonzero(mask)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
