@@ -23,6 +23,8 @@ if TYPE_CHECKING:
     from sss_core.pipeline import SceneSettings
 
 EXIT_BAD_INPUT = 2
+#: A pipe's reader closed it early (128 + SIGPIPE, what a shell reports for a command stopped that way).
+EXIT_BROKEN_PIPE = 141
 #: What ``sss render --preset`` still takes from the command line: the grid, the image and its outputs.
 PRESET_KEEPS = frozenset({"resolution", "width", "height", "exposure", "out", "fields", "surface", "json", "preset",
                           "list_presets", "help"})
@@ -483,7 +485,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Returns 0 on success, 2 for bad input (one sentence on stderr), 1 for an
     error of the program itself (one line asking for a report; the traceback
-    only with ``SSS_DEBUG=1``) and 130 when interrupted.
+    only with ``SSS_DEBUG=1``), 130 when interrupted and 141, silently, when the
+    reader of its output closes the pipe (``sss teach | head``).
 
     Examples
     --------
@@ -502,6 +505,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return stop.code if isinstance(stop.code, int) else EXIT_BAD_INPUT
     try:
         code: int = args.run(args)
+        sys.stdout.flush()  # a closed pipe shows here, inside the handlers, not in Python's flush at exit
     except SSSInputError as error:
         print(f"sss: {_one_line(error)}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -509,6 +513,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("sss: There was not enough memory for this scene; choose a lower resolution or a smaller shadow map.",
               file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # The reader went away (``sss teach | head``): nothing more to say, as for any command cut short in a pipe.
+        # Standard output is pointed at the null device so Python's own flush at exit does not fail again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
     except OSError as error:
         where = getattr(error, "filename", "") or "a file"
         print(f"sss: {_one_line(error.strerror or error)} ({where}).", file=sys.stderr)

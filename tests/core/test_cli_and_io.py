@@ -148,3 +148,15 @@ def test_the_default_view_is_the_windows_camera():
     np.testing.assert_allclose(camera.position, centre + radius / np.sin(np.radians(15.0)) * 0.95 * direction)
     np.testing.assert_allclose(camera.focal_point, centre)
     assert camera.view_angle == 30.0
+
+
+def test_a_reader_that_closes_the_pipe_early_ends_the_command_silently():
+    # `sss teach ... | head -c 20`: the reader goes away after a few bytes of a 1.7 MB answer.
+    process = subprocess.Popen([sys.executable, "-m", "sss_core.cli", "teach", "--graph", "slice", "--model", "sphere",
+                                "--resolution", "48", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert process.stdout is not None and process.stderr is not None
+    assert process.stdout.read(20).startswith(b"{")
+    process.stdout.close()
+    error = process.stderr.read().decode()
+    assert process.wait(timeout=120) == 141
+    assert error == ""
