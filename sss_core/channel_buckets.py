@@ -273,20 +273,26 @@ def solve_all_channels(
     # None for a homogeneous medium: numba then compiles the kernel without the per-edge κ test.
     args = (state_template, occupied, None if uniform_kappa is not None else kappa, steps, lengths, weights, crossing,
             seed_index, seed_depth, deltas, n_buckets, dist, pred, shell)
+    futures: list[Future[None]] = []
     if n_workers == 1 or len(whole) == 1:
         for c in whole:
             _solve_whole(c, *args)
     elif whole:
         pool = worker_pool(n_workers)
-        futures: list[Future[None]] = [pool.submit(_solve_whole, c, *args) for c in whole]
+        futures = [pool.submit(_solve_whole, c, *args) for c in whole]
+    try:
+        # The split channel does not wait for the whole ones: its first phase's slabs queue behind them, each
+        # starting on the first thread to come free, so a channel that runs late (a busy core) idles no thread.
+        for c in range(n_channels - split, n_channels):
+            owner = slab_owner(n_workers)
+            _fill(dist[c], shell, -np.inf)
+            try:
+                solve_slabs(occupied, owner, n_workers, kappa[c:c + 1], steps, lengths, seed_index,
+                            seed_depth[c:c + 1], deltas[c:c + 1], n_buckets[c:c + 1],
+                            None if uniform_kappa is None else uniform_kappa[c:c + 1], dist[c:c + 1], pred[c:c + 1],
+                            n_workers=n_workers, empty_ready=True, crossing=crossing, init_in_caller=bool(futures))
+            finally:
+                _fill(dist[c], shell, np.inf)
+    finally:
         for future in futures:
             future.result()
-    for c in range(n_channels - split, n_channels):
-        owner = slab_owner(n_workers)
-        _fill(dist[c], shell, -np.inf)
-        try:
-            solve_slabs(occupied, owner, n_workers, kappa[c:c + 1], steps, lengths, seed_index, seed_depth[c:c + 1],
-                        deltas[c:c + 1], n_buckets[c:c + 1], None if uniform_kappa is None else uniform_kappa[c:c + 1],
-                        dist[c:c + 1], pred[c:c + 1], n_workers=n_workers, empty_ready=True, crossing=crossing)
-        finally:
-            _fill(dist[c], shell, np.inf)

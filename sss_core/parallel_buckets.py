@@ -349,6 +349,7 @@ def solve_slabs(
     uniform_kappa: NDArray[np.float64] | None, dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
     empty_ready: bool = False,
     crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]] | None = None,
+    init_in_caller: bool = False,
 ) -> int:
     """Solve every channel over ``n_slabs`` slabs (see the module doc); returns the number of phases.
 
@@ -367,7 +368,10 @@ def solve_slabs(
     :attr:`~sss_core.paths.Medium.crossing` holds them for the stencils 98
     and 290; by default none (6, 18, 26).
     Raises RuntimeError past :data:`MAX_PHASES` (the caller then solves
-    serially).
+    serially). With ``init_in_caller`` the arrays are made ready in the
+    calling thread rather than on the pool, for a caller whose pool threads
+    are still busy with other work: the first phase's tasks then queue
+    behind that work and start as its threads come free.
     """
     if crossing is None:
         crossing = (np.zeros(len(steps) + 1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, np.uint8))
@@ -390,12 +394,18 @@ def solve_slabs(
         return list(pool.map(lambda task: function(*task), tasks))
 
     size = dist.shape[1]
-    if not empty_ready:
-        bounds = np.linspace(0, size, n_workers + 1).astype(np.int64)
-        run_all(initialise_range, [(int(bounds[w]), int(bounds[w + 1]), dist[c], pred[c])
-                                   for c in range(n_channels) for w in range(n_workers)])
-    run_all(initialise_occupied, [(part, dist[c], pred[c], state[c])
-                                  for c in range(n_channels) for part in np.array_split(occupied, n_workers)])
+    if init_in_caller:
+        for c in range(n_channels):
+            if not empty_ready:
+                initialise_range(0, size, dist[c], pred[c])
+            initialise_occupied(occupied, dist[c], pred[c], state[c])
+    else:
+        if not empty_ready:
+            bounds = np.linspace(0, size, n_workers + 1).astype(np.int64)
+            run_all(initialise_range, [(int(bounds[w]), int(bounds[w + 1]), dist[c], pred[c])
+                                       for c in range(n_channels) for w in range(n_workers)])
+        run_all(initialise_occupied, [(part, dist[c], pred[c], state[c])
+                                      for c in range(n_channels) for part in np.array_split(occupied, n_workers)])
     seed_owner = owner[seed_index]
     seeds: dict[tuple[int, int], tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
     for c in range(n_channels):
