@@ -105,15 +105,21 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
            state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64],
            lengths: NDArray[np.float64], weights: NDArray[np.float64], crossed_start: NDArray[np.int64],
            crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int:
-    """Relax edge k out of the voxel p being settled (value d); returns 1 when it queued an entry, else 0."""
+    """Relax edge k out of the voxel p being settled (value d); returns 1 when it queued an entry, else 0.
+
+    Every index is unsigned: numba then indexes without the test and fix for
+    a negative (wrap-around) index, which cost about a tenth of the kernel's
+    time (measured on the bunny at resolution 128, one thread).
+    """
+    ku = np.uint64(k)
     if crossed_steps is not None:
         if check and _crosses_empty(state, p, k, crossed_start, crossed_steps):
             return 0
-    q = p + steps[k]
+    q = np.uint64(p + steps[ku])
     if kappa is None:
-        nd = d + weights[k]
+        nd = d + weights[ku]
     else:
-        nd = d + lengths[k] * (kp + kappa[q]) * 0.5
+        nd = d + lengths[ku] * (kp + kappa[q]) * 0.5
     old = dist[q]
     # Settled voxels hold their final value, which rejects nd; the empty shell holds -inf and rejects it too.
     if not nd < old:
@@ -133,8 +139,8 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
             old_bucket = current + 1
         if old_bucket == b:
             return 0  # already waiting in the bucket of its new value
-    sl = b & mask
-    ring[sl * cap + count[sl]] = q
+    sl = np.uint64(b & mask)
+    ring[np.uint64(np.int64(sl) * cap + count[sl])] = q
     count[sl] += 1
     return 1
 
@@ -186,15 +192,16 @@ def settle_channel(
         waiting = count[slot]
         added = 0
         for e in range(waiting):
-            p = np.int64(ring[base + e])
-            if state[p] == _SETTLED:
+            p = np.int64(ring[np.uint64(base + e)])
+            pu = np.uint64(p)
+            if state[pu] == _SETTLED:
                 continue  # a stale entry: settled from a lower bucket
-            state[p] = _SETTLED
-            d = dist[p]
-            kp = 0.0 if kappa is None else kappa[p]
+            state[pu] = _SETTLED
+            d = dist[pu]
+            kp = 0.0 if kappa is None else kappa[pu]
             check = False
             if crossed_steps is not None:
-                check = unobstructed[p] == 0
+                check = unobstructed[pu] == 0
             for k in range(nsteps):
                 added += _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, steps,
                                 lengths, weights, crossed_start, crossed_steps, ring, count)

@@ -120,31 +120,35 @@ def _settle_bucket(
 
     Relaxing never queues into the bucket being settled (the ring holds more
     buckets than one edge can span), so its entries are read in place.
+    Indices are unsigned, as in :func:`~sss_core.channel_buckets.settle_channel`,
+    so numba reads and writes without a wrap-around test.
     """
     added = 0
     nsteps = steps.shape[0]
     for e in range(waiting):
-        p = np.int64(ring[base + e])
-        if state[p] == settled:
+        p = np.int64(ring[np.uint64(base + e)])
+        pu = np.uint64(p)
+        if state[pu] == settled:
             continue  # a stale entry: the node was settled from a lower bucket
-        state[p] = settled
-        d = dist[p]
-        kp = 0.0 if kappa is None else kappa[p]
+        state[pu] = settled
+        d = dist[pu]
+        kp = 0.0 if kappa is None else kappa[pu]
         # A long edge exists only over occupied voxels (any slab's), checked before its far end is read, which
         # then lies inside the padded grid; deep inside every edge exists. With 6, 18 or 26 neighbours
         # crossed_steps is None and numba compiles the check away (a test left in the loop cost a tenth of the solve).
         check = False
         if crossed_steps is not None:
-            check = unobstructed[p] == 0
+            check = unobstructed[pu] == 0
         for k in range(nsteps):
+            ku = np.uint64(k)
             if crossed_steps is not None:
                 if check and _crosses_empty(owner, p, k, crossed_start, crossed_steps):
                     continue
-            q = p + steps[k]
+            q = np.uint64(p + steps[ku])
             if kappa is None:  # a homogeneous medium: numba compiles this test away
-                nd = d + weights[k]
+                nd = d + weights[ku]
             else:
-                nd = d + lengths[k] * (kp + kappa[q]) * 0.5
+                nd = d + lengths[ku] * (kp + kappa[q]) * 0.5
             # No state check: settled voxels hold their final value, so this rejects them; an empty voxel (+inf)
             # passes, but only at the object's surface, and its owner (EMPTY) drops it below.
             old = dist[q]
@@ -153,7 +157,7 @@ def _settle_bucket(
                 if o != me:
                     if o == EMPTY:
                         continue
-                    msg_node[n_msg] = q
+                    msg_node[n_msg] = np.int64(q)
                     msg_value[n_msg] = nd
                     msg_pred[n_msg] = p
                     n_msg += 1
@@ -171,8 +175,8 @@ def _settle_bucket(
                     if old_bucket == b:
                         continue
                 state[q] = queued
-                slot = b & mask
-                ring[slot * cap + count[slot]] = q
+                slot = np.uint64(b & mask)
+                ring[np.uint64(np.int64(slot) * cap + count[slot])] = q
                 count[slot] += 1
                 added += 1
     return added, n_msg
