@@ -257,10 +257,15 @@ def bounding_sphere(mesh: Mesh) -> tuple[NDArray[np.float64], float]:
     """The sphere the shadow map covers: centre of the bounding box and the farthest vertex from it, in mm.
 
     The radius has 0.1 % to spare, so no vertex falls on the map's border.
+    Worked out once per mesh (every light change frames its map by it).
     """
-    lower, upper = mesh.bounds
-    centre = (lower + upper) / 2.0
-    return centre, float(np.linalg.norm(mesh.vertices - centre, axis=1).max()) * 1.001
+
+    def compute(mesh: Mesh) -> tuple[NDArray[np.float64], float]:
+        lower, upper = mesh.bounds
+        centre = (lower + upper) / 2.0
+        return centre, float(np.linalg.norm(mesh.vertices - centre, axis=1).max()) * 1.001
+
+    return mesh.derived("bounding sphere", compute)
 
 
 def shadow_map_resolution_for(

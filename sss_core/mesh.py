@@ -10,8 +10,9 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numba
 import numpy as np
@@ -24,6 +25,8 @@ from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.mesh_files import check_read_counts, declared_counts, display_path, pymeshlab_reason
+
+T = TypeVar("T")
 
 MESH_SUFFIXES = (".ply", ".obj", ".stl", ".off")
 #: The longest side of a scaled mesh, mm: 1 µm to 1 km keeps every length, area and volume far from float limits.
@@ -85,10 +88,36 @@ class Mesh:
         object.__setattr__(self, "vertices", np.ascontiguousarray(self.vertices, dtype=np.float64))
         object.__setattr__(self, "faces", np.ascontiguousarray(self.faces, dtype=np.int64))
 
+    def derived(self, name: str, compute: Callable[[Mesh], T]) -> T:
+        """``compute(self)``, made once per mesh and kept under ``name``: a value derived from the arrays alone.
+
+        A mesh's arrays are never changed in place (a deformed or repaired
+        surface is a new Mesh), so what follows from them alone, read on every
+        light change (face normals, the bounds, the shadow map's sphere), is
+        worked out once. Cached arrays are returned read-only.
+
+        Examples
+        --------
+        >>> from sss_core.data import load_box
+        >>> box = load_box()
+        >>> first = box.derived("vertex count", lambda mesh: len(mesh.vertices))
+        >>> box.derived("vertex count", lambda mesh: -1) == first  # kept: not computed again
+        True
+        """
+        cache: dict[str, Any] = self.__dict__.setdefault("_derived", {})
+        if name not in cache:
+            value = compute(self)
+            for array in value if isinstance(value, tuple) else (value,):
+                if isinstance(array, np.ndarray):
+                    array.setflags(write=False)
+            cache[name] = value
+        result: T = cache[name]
+        return result
+
     @property
     def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The lower and upper corners of the axis-aligned bounding box."""
-        return self.vertices.min(axis=0), self.vertices.max(axis=0)
+        """The lower and upper corners of the axis-aligned bounding box (read-only arrays)."""
+        return self.derived("bounds", lambda mesh: (mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)))
 
     @property
     def longest_side(self) -> float:
@@ -101,13 +130,13 @@ class Mesh:
 
         Computed once per mesh (every light change's shadow map reads them) and read-only.
         """
-        normals: NDArray[np.float64] | None = self.__dict__.get("_face_normals")
-        if normals is None:
-            normals = np.empty((len(self.faces), 3))
-            _face_normals(self.vertices, self.faces, normals)
-            normals.setflags(write=False)
-            self.__dict__["_face_normals"] = normals
-        return normals
+
+        def compute(mesh: Mesh) -> NDArray[np.float64]:
+            normals = np.empty((len(mesh.faces), 3))
+            _face_normals(mesh.vertices, mesh.faces, normals)
+            return normals
+
+        return self.derived("face normals", compute)
 
     def vertex_normals(self) -> NDArray[np.float64]:
         """Area-weighted unit vertex normals, ``(n, 3)``."""

@@ -189,3 +189,15 @@ def test_signed_volume_of_a_box_and_its_inverse():
 def test_a_scale_that_puts_the_mesh_outside_a_micrometre_to_a_kilometre_is_refused(mm_per_unit, size_mm):
     with pytest.raises(SSSInputError, match="choose a scale that makes it 0.001 to 1e\\+06 mm"):
         scale_to_mm(load_box(), size_mm=size_mm, mm_per_unit=mm_per_unit)
+
+
+def test_values_derived_from_a_mesh_are_worked_out_once_and_read_only():
+    from sss_core.light import bounding_sphere
+
+    mesh = load_model("bunny")
+    lower, upper = mesh.bounds
+    assert mesh.bounds[0] is lower and bounding_sphere(mesh) is bounding_sphere(mesh)
+    assert not lower.flags.writeable and not mesh.face_normals().flags.writeable
+    np.testing.assert_array_equal(lower, mesh.vertices.min(axis=0))
+    centre, radius = bounding_sphere(mesh)
+    assert radius == pytest.approx(float(np.linalg.norm(mesh.vertices - (lower + upper) / 2, axis=1).max()) * 1.001)
