@@ -78,9 +78,12 @@ def _slot_of(keys: NDArray[np.int64], shift: int, linear: int) -> int:
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _nearest_occupied(
-    occupancy: NDArray[np.bool_], i: int, j: int, k: int, fx: float, fy: float, fz: float
+    occupied: NDArray[np.bool_], i: int, j: int, k: int, fx: float, fy: float, fz: float, row: int, layer: int
 ) -> tuple[int, int, int]:
     """The occupied voxel of the 3×3×3 block around (i, j, k) whose centre is nearest to (fx, fy, fz).
+
+    ``occupied`` is the flat C-order occupancy, ``row`` and ``layer`` its
+    strides along j and i (read with unsigned indices: no wrap-around test).
 
     Ties go to the first in (di, dj, dk) order; (-1, -1, -1) when the block is
     empty. The point lies in voxel (i, j, k), so a neighbour on the far side of
@@ -93,6 +96,7 @@ def _nearest_occupied(
     si = 1 if fx >= i else -1
     sj = 1 if fy >= j else -1
     sk = 1 if fz >= k else -1
+    centre = i * layer + j * row + k
     for di in range(-1, 2):
         if di == -si:
             continue
@@ -102,7 +106,7 @@ def _nearest_occupied(
             for dk in range(-1, 2):
                 if dk == -sk:
                     continue
-                if occupancy[i + di, j + dj, k + dk]:
+                if occupied[np.uint64(centre + di * layer + dj * row + dk)]:
                     d2 = (i + di - fx) ** 2 + (j + dj - fy) ** 2 + (k + dk - fz) ** 2
                     if d2 < best:
                         best, bi, bj, bk = d2, i + di, j + dj, k + dk
@@ -113,7 +117,7 @@ def _nearest_occupied(
     for di in range(-1, 2):
         for dj in range(-1, 2):
             for dk in range(-1, 2):
-                if occupancy[i + di, j + dj, k + dk]:
+                if occupied[np.uint64(centre + di * layer + dj * row + dk)]:
                     d2 = (i + di - fx) ** 2 + (j + dj - fy) ** 2 + (k + dk - fz) ** 2
                     if d2 < best:
                         best, bi, bj, bk = d2, i + di, j + dj, k + dk
@@ -150,45 +154,48 @@ def _bin_hits(
     the hits dropped (a feature thinner than the grid resolves).
     """
     nx, ny, nz = occupancy.shape
+    occupied = occupancy.reshape(-1)
+    pixels = data.reshape(-1)  # (H·W·4,): read with unsigned indices, so numba tests no index for wrap-around
     height, width = data.shape[0], data.shape[1]
     capacity = keys.shape[0]
     dropped = 0
     # Neighbouring pixels mostly land in the same voxel: remember the last one's slot.
-    last_linear, last_slot = -1, -1
-    for row in range(start // width, height):
-        for col in range(start % width if row == start // width else 0, width):
-            n_dot_l = data[row, col, 3]
-            if not n_dot_l > 0.0:
+    last_linear, last_slot = -1, np.uint64(0)
+    for pixel in range(start, height * width):
+        at = np.uint64(4 * pixel)
+        n_dot_l = pixels[at + np.uint64(3)]
+        if not n_dot_l > 0.0:
+            continue
+        x, y, z = float(pixels[at]), float(pixels[at + np.uint64(1)]), float(pixels[at + np.uint64(2)])
+        weight = float(n_dot_l)
+        if point_light:
+            weight = weight / ((x - eye[0]) ** 2 + (y - eye[1]) ** 2 + (z - eye[2]) ** 2)
+        fx = (x - origin[0]) / voxel_size
+        fy = (y - origin[1]) / voxel_size
+        fz = (z - origin[2]) / voxel_size
+        i = min(max(int(np.floor(fx + 0.5)), 1), nx - 2)
+        j = min(max(int(np.floor(fy + 0.5)), 1), ny - 2)
+        k = min(max(int(np.floor(fz + 0.5)), 1), nz - 2)
+        linear = (i * ny + j) * nz + k
+        if not occupied[np.uint64(linear)]:
+            i, j, k = _nearest_occupied(occupied, i, j, k, fx, fy, fz, nz, ny * nz)
+            if i < 0:
+                dropped += 1
                 continue
-            x, y, z = float(data[row, col, 0]), float(data[row, col, 1]), float(data[row, col, 2])
-            weight = float(n_dot_l)
-            if point_light:
-                weight = weight / ((x - eye[0]) ** 2 + (y - eye[1]) ** 2 + (z - eye[2]) ** 2)
-            fx = (x - origin[0]) / voxel_size
-            fy = (y - origin[1]) / voxel_size
-            fz = (z - origin[2]) / voxel_size
-            i = min(max(int(np.floor(fx + 0.5)), 1), nx - 2)
-            j = min(max(int(np.floor(fy + 0.5)), 1), ny - 2)
-            k = min(max(int(np.floor(fz + 0.5)), 1), nz - 2)
-            if not occupancy[i, j, k]:
-                i, j, k = _nearest_occupied(occupancy, i, j, k, fx, fy, fz)
-                if i < 0:
-                    dropped += 1
-                    continue
             linear = (i * ny + j) * nz + k
-            if linear == last_linear:
-                weight_sum[last_slot] += weight
-                hit_count[last_slot] += 1
-                continue
-            slot = _slot_of(keys, shift, linear)
-            if keys[slot] == -1:
-                if 2 * (used + 1) > capacity:
-                    return row * width + col, used, dropped
-                keys[slot] = linear
-                used += 1
-            weight_sum[slot] += weight
-            hit_count[slot] += 1
-            last_linear, last_slot = linear, slot
+        if linear == last_linear:
+            weight_sum[last_slot] += weight
+            hit_count[last_slot] += 1
+            continue
+        slot = np.uint64(_slot_of(keys, shift, linear))
+        if keys[slot] == -1:
+            if 2 * (used + 1) > capacity:
+                return pixel, used, dropped
+            keys[slot] = linear
+            used += 1
+        weight_sum[slot] += weight
+        hit_count[slot] += 1
+        last_linear, last_slot = linear, slot
     return height * width, used, dropped
 
 
@@ -238,8 +245,9 @@ def seeds_from_shadow_map(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) 
     keys, shift = np.full(1 << bits, -1, dtype=np.int64), 64 - bits
     weight_sum, hit_count = np.zeros(1 << bits), np.zeros(1 << bits, dtype=np.int64)
     pixel, used = 0, 0
+    occupancy = np.ascontiguousarray(grid.occupancy)
     while True:
-        pixel, used, _ = _bin_hits(data, pixel, light.kind == "point", eye, grid.occupancy, origin,
+        pixel, used, _ = _bin_hits(data, pixel, light.kind == "point", eye, occupancy, origin,
                                    float(grid.voxel_size), keys, shift, weight_sum, hit_count, used)
         if pixel == data.shape[0] * data.shape[1]:
             break
