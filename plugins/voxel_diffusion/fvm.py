@@ -27,7 +27,9 @@ axis-aligned wall, 1/√3 on a 45° diagonal in all three axes).
 
 The matrix is symmetric positive definite (every row's diagonal is the sum of
 its off-diagonal conductances plus the Robin and absorption terms, which are
-positive), assembled once per channel with ``scipy.sparse``. The sources
+positive). It is assembled by numba kernels straight into the 7-point
+stencil of :mod:`plugins.voxel_diffusion.stencil` (all channels in one
+pass; 1.4 s with ``scipy.sparse`` at R = 128, see the package docstring). The sources
 and the reading of cell values at points are in
 :mod:`plugins.voxel_diffusion.sources`, the linear solve in
 :mod:`plugins.voxel_diffusion.solver`.
@@ -37,10 +39,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from plugins.voxel_diffusion.stencil import Stencil, neighbour_table, number_cells
 from sss_core.errors import SSSInputError
 from sss_core.optics import boundary_coefficient_a
 
@@ -55,9 +59,9 @@ class VoxelSystem:
         ``(nx, ny, nz)`` bool, the cells.
     voxel_size : float
         h in mm.
-    matrices : tuple of scipy.sparse.csr_matrix
-        One ``(n, n)`` SPD matrix per channel, n the number of occupied voxels
-        (in C order, ``np.flatnonzero(occupancy)``).
+    stencil : Stencil
+        The SPD operator of all channels as a 7-point stencil on the n occupied
+        voxels (in C order, ``np.flatnonzero(occupancy)``).
     open_cells : numpy.ndarray
         ``(b,)`` indices (into the n unknowns) of the cells with at least one open face.
     exit_conductance : numpy.ndarray
@@ -68,20 +72,25 @@ class VoxelSystem:
 
     occupancy: NDArray[np.bool_]
     voxel_size: float
-    matrices: tuple[sp.csr_matrix, ...]
+    stencil: Stencil
     open_cells: NDArray[np.int64]
     exit_conductance: NDArray[np.float64]
     open_area: NDArray[np.float64]
 
     @property
+    def matrices(self) -> tuple[sp.csr_matrix, ...]:
+        """One ``(n, n)`` ``scipy.sparse`` matrix per channel, made on first use (for pyamg and for checking)."""
+        return self.stencil.matrices
+
+    @property
     def n_cells(self) -> int:
         """Number of unknowns (occupied voxels)."""
-        return int(self.matrices[0].shape[0])
+        return self.stencil.n_cells
 
     @property
     def channels(self) -> int:
         """Number of colour channels."""
-        return len(self.matrices)
+        return self.stencil.channels
 
 
 def per_cell(values: NDArray[np.floating], n: int, what: str) -> NDArray[np.float64]:
@@ -115,24 +124,67 @@ def check_occupancy(occupancy: NDArray[np.bool_]) -> NDArray[np.bool_]:
     return grid
 
 
-def _open_face_weights(padded: NDArray[np.bool_], cells: NDArray[np.int64], robin_axes: tuple[int, ...]) -> NDArray[np.float64]:
-    """w = ‖n‖₂/‖n‖₁ of the smoothed occupancy's gradient at ``cells`` (padded-grid coordinates ``(b, 3)``)."""
-    from scipy.ndimage import uniform_filter
+@numba.njit(cache=True, nogil=True)
+def _smoothed(occupancy: NDArray[np.bool_], i: int, j: int, k: int) -> float:  # pragma: no cover
+    """The occupancy averaged over the 3×3×3 block around (i, j, k), 0 off the grid."""
+    nx, ny, nz = occupancy.shape
+    total = 0
+    for a in range(max(i - 1, 0), min(i + 2, nx)):
+        for b in range(max(j - 1, 0), min(j + 2, ny)):
+            for c in range(max(k - 1, 0), min(k + 2, nz)):
+                total += occupancy[a, b, c]
+    return total / 27.0
 
-    smooth = uniform_filter(padded.astype(np.float32), size=3, mode="constant")
-    normal = np.zeros((len(cells), 3))
-    for axis in range(3):
-        if axis not in robin_axes:
+
+@numba.njit(cache=True, nogil=True)
+def _fill_coefficients(occupancy: NDArray[np.bool_], coordinates: NDArray[np.int64], neighbours: NDArray[np.int32],
+                       diffusion: NDArray[np.float64], absorption: NDArray[np.float64], h: float,
+                       coefficient_a: float, robin: NDArray[np.bool_], area_correction: bool,
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                                  NDArray[np.float64]]:  # pragma: no cover
+    """Per cell: the diagonal ``(n, C)``, the upper conductances ``(n, 3, C)``, the open area and 1/(h/(2D) + 2A).
+
+    The open area of a cell is its open faces along the Robin axes times h²,
+    times w = ‖n‖₂/‖n‖₁ of the smoothed occupancy's gradient when
+    ``area_correction`` (1 where the gradient vanishes: a sheet one voxel
+    thin, whose open faces face opposite ways, has no defined normal).
+    """
+    n, channels = diffusion.shape
+    diagonal = np.empty((n, channels))
+    upper = np.zeros((n, 3, channels))
+    open_area = np.zeros(n)
+    exit_conductance = np.empty((n, channels))
+    for cell in range(n):
+        for c in range(channels):
+            diagonal[cell, c] = absorption[cell, c] * h**3
+            exit_conductance[cell, c] = 1.0 / (h / (2.0 * diffusion[cell, c]) + 2.0 * coefficient_a)
+        open_faces = 0
+        for face in range(6):
+            other = neighbours[cell, face]
+            if other < 0:
+                open_faces += robin[face // 2]
+                continue
+            for c in range(channels):
+                di, dj = diffusion[cell, c], diffusion[other, c]
+                g = h * 2.0 * di * dj / (di + dj)
+                diagonal[cell, c] += g
+                if face % 2 == 1:
+                    upper[cell, face // 2, c] = g
+        if open_faces == 0:
             continue
-        step = np.zeros(3, dtype=np.int64)
-        step[axis] = 1
-        upper = np.minimum(cells + step, np.asarray(padded.shape) - 1)
-        lower = np.maximum(cells - step, 0)
-        normal[:, axis] = smooth[tuple(lower.T)] - smooth[tuple(upper.T)]
-    one = np.abs(normal).sum(axis=1)
-    two = np.linalg.norm(normal, axis=1)
-    # A cell whose open faces face opposite ways (a sheet one voxel thin) has no defined normal: full area.
-    return np.where(one > 1e-6, two / np.maximum(one, 1e-300), 1.0)
+        weight = 1.0
+        if area_correction:
+            i, j, k = coordinates[cell, 0], coordinates[cell, 1], coordinates[cell, 2]
+            gx = _smoothed(occupancy, i - 1, j, k) - _smoothed(occupancy, i + 1, j, k) if robin[0] else 0.0
+            gy = _smoothed(occupancy, i, j - 1, k) - _smoothed(occupancy, i, j + 1, k) if robin[1] else 0.0
+            gz = _smoothed(occupancy, i, j, k - 1) - _smoothed(occupancy, i, j, k + 1) if robin[2] else 0.0
+            one = abs(gx) + abs(gy) + abs(gz)
+            if one > 1e-6:
+                weight = np.sqrt(gx * gx + gy * gy + gz * gz) / one
+        open_area[cell] = open_faces * weight * h * h
+        for c in range(channels):
+            diagonal[cell, c] += open_area[cell] * exit_conductance[cell, c]
+    return diagonal, upper, open_area, exit_conductance
 
 
 def assemble(
@@ -174,7 +226,7 @@ def assemble(
     array([[ 0.619 , -0.3333],
            [-0.3333,  0.619 ]])
     """
-    grid = check_occupancy(occupancy)
+    grid = np.ascontiguousarray(check_occupancy(occupancy))
     h = float(voxel_size)
     if not np.isfinite(h) or h <= 0:
         raise SSSInputError(f"The voxel size must be a positive number of mm; got {voxel_size}.")
@@ -190,45 +242,18 @@ def assemble(
     extinction = scattering + absorption
     if np.any(extinction <= 0):
         raise SSSInputError("Voxel diffusion needs σs' + σa > 0 in every occupied voxel; the material has one with neither.")
-    diffusion = 1.0 / (3.0 * extinction)
-    coefficient_a = boundary_coefficient_a(eta)
-
-    padded = np.pad(grid, 1)
-    index = np.full(padded.shape, -1, dtype=np.int64)
-    index[padded] = np.arange(n)
-    first: list[NDArray[np.int64]] = []
-    second: list[NDArray[np.int64]] = []
-    open_count = np.zeros(n, dtype=np.int64)
-    for axis in range(3):
-        low = index[tuple(slice(0, -1) if a == axis else slice(None) for a in range(3))]
-        high = index[tuple(slice(1, None) if a == axis else slice(None) for a in range(3))]
-        both = (low >= 0) & (high >= 0)
-        first.append(low[both])
-        second.append(high[both])
-        if axis in robin_axes:
-            open_count += np.bincount(low[(low >= 0) & (high < 0)], minlength=n)
-            open_count += np.bincount(high[(high >= 0) & (low < 0)], minlength=n)
-    i, j = np.concatenate(first), np.concatenate(second)
-    open_cells = np.flatnonzero(open_count)
-    weights = np.ones(len(open_cells))
-    if area_correction and len(open_cells):
-        cell_coordinates = np.argwhere(padded)[open_cells]
-        weights = _open_face_weights(padded, cell_coordinates, robin_axes)
-    open_area = open_count[open_cells] * weights * h * h
-    exit_conductance = 1.0 / (h / (2.0 * diffusion[open_cells]) + 2.0 * coefficient_a)
-
-    matrices = []
-    rows = np.concatenate([i, j, np.arange(n)])
-    cols = np.concatenate([j, i, np.arange(n)])
-    for channel in range(channels):
-        d = diffusion[:, channel]
-        conductance = h * 2.0 * d[i] * d[j] / (d[i] + d[j])
-        diagonal = absorption[:, channel] * h**3
-        diagonal += np.bincount(i, weights=conductance, minlength=n) + np.bincount(j, weights=conductance, minlength=n)
-        diagonal[open_cells] += open_area * exit_conductance[:, channel]
-        values = np.concatenate([-conductance, -conductance, diagonal])
-        matrices.append(sp.csr_matrix((values, (rows, cols)), shape=(n, n)))
-    return VoxelSystem(grid, h, tuple(matrices), open_cells.astype(np.int64), exit_conductance, open_area)
+    diffusion = np.ascontiguousarray(1.0 / (3.0 * extinction))
+    robin = np.zeros(3, dtype=np.bool_)
+    robin[[axis for axis in robin_axes if axis in (0, 1, 2)]] = True
+    index, coordinates = number_cells(grid)
+    neighbours = neighbour_table(index, coordinates)
+    diagonal, upper, open_area, exit_conductance = _fill_coefficients(
+        grid, coordinates, neighbours, diffusion, np.ascontiguousarray(absorption), h,
+        boundary_coefficient_a(eta), robin, bool(area_correction))
+    open_cells = np.flatnonzero(open_area > 0)
+    stencil = Stencil(grid.shape, coordinates, neighbours, diagonal, upper)
+    return VoxelSystem(grid, h, stencil, open_cells.astype(np.int64), exit_conductance[open_cells],
+                       open_area[open_cells])
 
 
 def exitance(system: VoxelSystem, phi: NDArray[np.floating]) -> NDArray[np.float64]:

@@ -19,9 +19,11 @@ class VoxelDiffusionOptions:
     ----------
     eta : float, default: 1.0
         Relative index of refraction of the boundary (1: index matched, as ``tet-diffusion``'s default).
-    solver : {"amg", "cg"}, default: "amg"
-        "amg": CG preconditioned by pyamg's classical multigrid, its hierarchy kept while only the light
-        changes; "cg": Jacobi-preconditioned CG, no set-up (the better choice when the object deforms).
+    solver : {"multigrid", "amg", "cg"}, default: "multigrid"
+        "multigrid": CG preconditioned by the voxels' own geometric multigrid, cheap to set up on every new
+        grid (see :mod:`plugins.voxel_diffusion.solver`); "amg": CG preconditioned by pyamg's classical
+        multigrid (seconds of set-up at R = 128); "cg": Jacobi-preconditioned CG. The last two are kept for
+        checking: all three reach the same φ to the tolerance.
     source : {"surface", "depth"}, default: "surface"
         Where each lit sample's entering power goes: into the voxels at its hit point, or one reduced mean
         free path 1/σt' along its ray (see :mod:`plugins.voxel_diffusion` for why "surface" is the default).
@@ -44,7 +46,7 @@ class VoxelDiffusionOptions:
     """
 
     eta: float = option(1.0, minimum=ETA_RANGE[0], maximum=ETA_RANGE[1], help="index of refraction of the boundary")
-    solver: Literal["amg", "cg"] = "amg"
+    solver: Literal["multigrid", "amg", "cg"] = "multigrid"
     source: SourcePlacement = "surface"
     tolerance: float = option(1e-3, minimum=1e-12, maximum=1e-2, help="relative residual of each channel's solve")
     area_correction: bool = option(True, help="count open faces at the surface's true area")

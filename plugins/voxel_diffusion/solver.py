@@ -1,11 +1,19 @@
 """The linear solve of the voxel finite volumes: conjugate gradients with a multigrid or Jacobi preconditioner.
 
-The CG loop is written out (:func:`_conjugate_gradients`) and its inner
-products come from numba, and the multigrid preconditioner is one V-cycle
-through the levels of a pyamg hierarchy (:func:`_v_cycle`), because the
-inner products of scipy's and pyamg's solvers go through numpy's
-multithreaded BLAS, which on a loaded two-core machine was measured 30 times
-slower than one thread.
+``solver="multigrid"`` (the default) runs conjugate gradients on the
+finite-volume stencil itself, preconditioned by one V-cycle of the voxels'
+own geometric multigrid (:mod:`plugins.voxel_diffusion.multigrid`), every
+loop a numba kernel, one channel per worker thread. The hierarchy is built
+in one pass per level with no algebraic set-up, so a new grid (a deforming
+object's next frame) costs little more than a relit one.
+
+``"amg"`` (pyamg's classical Ruge-Stüben multigrid as the preconditioner)
+and ``"cg"`` (Jacobi) are the earlier solvers, kept for checking: all three
+solve the same matrix to the same tolerance. Their CG loop is written out
+(:func:`_conjugate_gradients`) with numba inner products, because the inner
+products of scipy's and pyamg's solvers go through numpy's multithreaded
+BLAS, which on a loaded two-core machine was measured 30 times slower than
+one thread.
 """
 
 from __future__ import annotations
@@ -19,9 +27,12 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from plugins.voxel_diffusion.fvm import VoxelSystem, per_cell
+from plugins.voxel_diffusion.multigrid import Hierarchy, build_hierarchy, v_cycle
 from sss_core.errors import SSSInputError
+from sss_core.threads import default_workers, worker_pool
 
-LinearSolver = Literal["amg", "cg"]
+LinearSolver = Literal["multigrid", "amg", "cg"]
+LINEAR_SOLVERS: tuple[str, ...] = ("multigrid", "amg", "cg")
 
 
 @numba.njit(cache=True, nogil=True)
@@ -30,6 +41,122 @@ def _dot(x: NDArray[np.float64], y: NDArray[np.float64]) -> float:  # pragma: no
     for k in range(x.shape[0]):
         total += x[k] * y[k]
     return total
+
+
+@numba.njit(cache=True, nogil=True)
+def _apply_dot(neighbours: NDArray[np.int32], faces: NDArray[np.float64], diagonal: NDArray[np.float64],
+               p: NDArray[np.float64], q: NDArray[np.float64]) -> float:  # pragma: no cover
+    """q = A p for one channel of the stencil (self-pointing neighbours, six faces), and p·q."""
+    total = 0.0
+    for cell in range(p.shape[0]):
+        value = diagonal[cell] * p[cell]
+        for f in range(6):
+            value -= faces[cell, f] * p[neighbours[cell, f]]
+        q[cell] = value
+        total += value * p[cell]
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
+def _step(x: NDArray[np.float64], residual: NDArray[np.float64], p: NDArray[np.float64], q: NDArray[np.float64],
+          alpha: float) -> float:  # pragma: no cover
+    """x += αp, r −= αq; returns r·r."""
+    total = 0.0
+    for k in range(x.shape[0]):
+        x[k] += alpha * p[k]
+        residual[k] -= alpha * q[k]
+        total += residual[k] * residual[k]
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
+def _direction(p: NDArray[np.float64], z: NDArray[np.float32], beta: float) -> None:  # pragma: no cover
+    """p = z + βp."""
+    for k in range(p.shape[0]):
+        p[k] = z[k] + beta * p[k]
+
+
+@numba.njit(cache=True, nogil=True)
+def _mixed_dot(x: NDArray[np.float64], y: NDArray[np.float32]) -> float:  # pragma: no cover
+    total = 0.0
+    for k in range(x.shape[0]):
+        total += x[k] * y[k]
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
+def _to_channels(values: NDArray[np.float64], order: NDArray[np.int64]) -> NDArray[np.float64]:  # pragma: no cover
+    """``(C, n)``: row k of channel c is ``values[order[k], c]``."""
+    n, channels = values.shape
+    out = np.empty((channels, n))
+    for k in range(n):
+        for c in range(channels):
+            out[c, k] = values[order[k], c]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _from_channels(values: NDArray[np.float64], order: NDArray[np.int64]) -> NDArray[np.float64]:  # pragma: no cover
+    """The inverse of :func:`_to_channels`: ``(n, C)`` in the stencil's numbering."""
+    channels, n = values.shape
+    out = np.empty((n, channels))
+    for k in range(n):
+        for c in range(channels):
+            out[order[k], c] = values[c, k]
+    return out
+
+
+def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float64], start: NDArray[np.float64] | None,
+                       tolerance: float, limit: int) -> tuple[NDArray[np.float64], int, float]:
+    """CG on one channel in the hierarchy's numbering: φ, the iterations, and the relative residual reached."""
+    operator = hierarchy.neighbours, hierarchy.faces[channel], hierarchy.diagonal[channel]
+    dtype = hierarchy.levels[0].faces.dtype if hierarchy.levels else np.float64
+    norm = float(np.sqrt(_dot(rhs, rhs)))
+    x = np.zeros_like(rhs) if start is None else start
+    residual = rhs.copy()
+    product = np.empty_like(rhs)
+    if start is not None:
+        _apply_dot(*operator, x, product)
+        residual -= product
+    goal = tolerance * norm
+    squared = _dot(residual, residual)
+    iteration = 0
+    if np.sqrt(squared) > goal:
+        z = v_cycle(hierarchy, residual.astype(dtype), channel)
+        direction = z.astype(np.float64)
+        rz = _mixed_dot(residual, z)
+        for iteration in range(1, limit + 1):  # noqa: B007 - the count is returned
+            step = rz / _apply_dot(*operator, direction, product)
+            squared = _step(x, residual, direction, product, step)
+            if np.sqrt(squared) <= goal:
+                break
+            z = v_cycle(hierarchy, residual.astype(dtype), channel)
+            rz_next = _mixed_dot(residual, z)
+            _direction(direction, z, rz_next / rz)
+            rz = rz_next
+    _apply_dot(*operator, x, product)
+    achieved = float(np.sqrt(_dot(rhs - product, rhs - product))) / norm
+    return x, iteration, achieved
+
+
+def _solve_multigrid(hierarchy: Hierarchy, rhs: NDArray[np.float64], initial: NDArray[np.floating] | None,
+                     tolerance: float) -> tuple[NDArray[np.float64], list[int], list[float]]:
+    """All channels, each a task on the solver's worker threads (the kernels release the GIL)."""
+    order = hierarchy.order
+    local_rhs = _to_channels(rhs, order)
+    local_start = None if initial is None else _to_channels(np.ascontiguousarray(initial, dtype=np.float64), order)
+    channels = rhs.shape[1]
+
+    def one(channel: int) -> tuple[NDArray[np.float64], int, float]:
+        if not local_rhs[channel].any():
+            return np.zeros(len(order)), 0, 0.0
+        start = None if local_start is None else local_start[channel]
+        return _multigrid_channel(hierarchy, channel, local_rhs[channel], start, tolerance, 200)
+
+    workers = min(default_workers(), channels)
+    results = list(worker_pool(workers).map(one, range(channels))) if workers > 1 else [one(c) for c in range(channels)]
+    phi = _from_channels(np.stack([values for values, _, _ in results]), order)
+    return phi, [count for _, count, _ in results], [achieved for _, _, achieved in results]
 
 
 def _v_cycle(hierarchy: Any, level: int, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -87,7 +214,7 @@ def solve(
     system: VoxelSystem,
     source: NDArray[np.floating],
     *,
-    solver: LinearSolver = "amg",
+    solver: LinearSolver = "multigrid",
     tolerance: float = 1e-4,
     hierarchies: list[Any] | None = None,
     initial: NDArray[np.floating] | None = None,
@@ -99,17 +226,22 @@ def solve(
     system : VoxelSystem
     source : numpy.ndarray
         ``(n, C)`` power P per occupied voxel, W.
-    solver : {"amg", "cg"}, default: "amg"
-        "amg": conjugate gradients preconditioned by one V-cycle of pyamg's
-        classical (Ruge-Stüben) multigrid, Gauss-Seidel forward before and
-        backward after (a symmetric preconditioner); "cg": conjugate gradients with a
-        Jacobi preconditioner (no set-up, more iterations).
+    solver : {"multigrid", "amg", "cg"}, default: "multigrid"
+        "multigrid": conjugate gradients preconditioned by one V-cycle of the
+        voxels' geometric multigrid (:mod:`plugins.voxel_diffusion.multigrid`),
+        one channel per worker thread; "amg": conjugate gradients
+        preconditioned by one V-cycle of pyamg's classical (Ruge-Stüben)
+        multigrid, Gauss-Seidel forward before and backward after; "cg":
+        conjugate gradients with a Jacobi preconditioner (no set-up, many
+        iterations). All three are symmetric preconditioners of the same
+        matrix, so they reach the same φ to the tolerance.
     tolerance : float, default: 1e-4
         Relative residual ‖Aφ − P‖ / ‖P‖ per channel.
     hierarchies : list, optional
-        The multigrid hierarchy per channel, made here once and kept in this
-        list by the caller so that a later solve with the same matrices (only
-        the light moved) skips the set-up.
+        The multigrid hierarchy ("multigrid": one for all channels; "amg":
+        one per channel), made here once and kept in this list by the caller
+        so that a later solve with the same matrices (only the light moved)
+        skips the set-up.
     initial : numpy.ndarray, optional
         ``(n, C)`` a starting guess (the previous frame's φ).
 
@@ -123,10 +255,27 @@ def solve(
     >>> bool(np.allclose(system.matrices[0] @ phi[:, 0], 1.0, atol=1e-8))
     True
     """
-    if solver not in ("amg", "cg"):
-        raise SSSInputError(f"Unknown linear solver '{solver}'; use 'amg' or 'cg'.")
+    if solver not in LINEAR_SOLVERS:
+        raise SSSInputError(f"Unknown linear solver {solver!r}; use one of {', '.join(LINEAR_SOLVERS)}.")
     rhs_all = per_cell(source, system.n_cells, "source")
+    if rhs_all.shape[1] not in (1, system.channels):
+        raise SSSInputError(f"The source must have 1 or {system.channels} channels; got {rhs_all.shape[1]}.")
     rhs_all = np.broadcast_to(rhs_all, (system.n_cells, system.channels))
+    if initial is not None and np.shape(initial) != (system.n_cells, system.channels):
+        raise SSSInputError(f"The starting guess must have shape {(system.n_cells, system.channels)}; "
+                            f"got {np.shape(initial)}.")
+    if solver == "multigrid":
+        if hierarchies:
+            hierarchy = hierarchies[0]
+        else:
+            hierarchy = build_hierarchy(system.stencil)
+            if hierarchies is not None:
+                hierarchies.append(hierarchy)
+        phi, counts, reached = _solve_multigrid(hierarchy, np.ascontiguousarray(rhs_all, dtype=np.float64), initial,
+                                                tolerance)
+        for achieved in reached:
+            _check_residual(achieved, tolerance)
+        return phi, counts
     phi = np.zeros((system.n_cells, system.channels))
     iterations: list[int] = []
     for channel, matrix in enumerate(system.matrices):
@@ -167,10 +316,14 @@ def solve(
         phi[:, channel], count = _conjugate_gradients(matrix, rhs, precondition, start, tolerance, limit)
         iterations.append(count)
         residual = rhs - matrix @ phi[:, channel]
-        achieved = float(np.sqrt(_dot(residual, residual))) / norm
-        if not achieved <= 10.0 * tolerance:
-            raise SSSInputError(
-                f"The voxel diffusion solve reached a relative residual of {achieved:.1e} only (asked for "
-                f"{tolerance:.0e}); loosen the tolerance option or try the other solver."
-            )
+        _check_residual(float(np.sqrt(_dot(residual, residual))) / norm, tolerance)
     return phi, iterations
+
+
+def _check_residual(achieved: float, tolerance: float) -> None:
+    """One sentence unless a channel's relative residual came within ten times the tolerance."""
+    if not achieved <= 10.0 * tolerance:
+        raise SSSInputError(
+            f"The voxel diffusion solve reached a relative residual of {achieved:.1e} only (asked for "
+            f"{tolerance:.0e}); loosen the tolerance option or try another solver."
+        )

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
@@ -91,6 +92,46 @@ def trilinear_weights(
     return sp.csr_matrix(((weights / total[:, None])[used], (rows, cells[used])), shape=(len(points), n))
 
 
+@numba.njit(cache=True, nogil=True)
+def _trilinear_deposit(index: NDArray[np.int64], local: NDArray[np.float64], power: NDArray[np.float64],
+                       out: NDArray[np.float64]) -> NDArray[np.bool_]:  # pragma: no cover
+    """Add each point's power to the numbered cells around it (the weights of :func:`trilinear_weights`).
+
+    ``local`` are the points in voxel units from the grid's origin. Returns
+    which points had no numbered cell around them (the caller sends those
+    to the nearest one).
+    """
+    nx, ny, nz = index.shape
+    channels = power.shape[1]
+    stray = np.zeros(local.shape[0], dtype=np.bool_)
+    cells = np.empty(8, dtype=np.int64)
+    weights = np.empty(8)
+    for point in range(local.shape[0]):
+        base = np.floor(local[point])
+        frac = local[point] - base
+        total = 0.0
+        for corner in range(8):
+            offset = ((corner >> 2) & 1, (corner >> 1) & 1, corner & 1)
+            i, j, k = int(base[0]) + offset[0], int(base[1]) + offset[1], int(base[2]) + offset[2]
+            cells[corner] = -1
+            weights[corner] = 0.0
+            if 0 <= i < nx and 0 <= j < ny and 0 <= k < nz and index[i, j, k] >= 0:
+                weight = 1.0
+                for axis in range(3):
+                    weight *= frac[axis] if offset[axis] == 1 else 1.0 - frac[axis]
+                cells[corner] = index[i, j, k]
+                weights[corner] = min(max(weight, 0.0), 1.0)
+                total += weights[corner]
+        if total <= 1e-12:
+            stray[point] = True
+            continue
+        for corner in range(8):
+            if cells[corner] >= 0 and weights[corner] > 0.0:
+                for c in range(channels):
+                    out[cells[corner], c] += weights[corner] / total * power[point, c]
+    return stray
+
+
 def deposit(
     occupancy: NDArray[np.bool_],
     *,
@@ -129,7 +170,13 @@ def deposit(
     power = np.asarray(power, dtype=np.float64)
     power = power[:, None] if power.ndim == 1 else power
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    source = np.zeros((int(numbers.max()) + 1, power.shape[1]))
     if len(points) == 0:
-        return np.zeros((int(numbers.max()) + 1, power.shape[1]))
-    weights = trilinear_weights(numbers, origin=origin, voxel_size=voxel_size, points=points, nearest=nearest)
-    return np.asarray(weights.T @ power, dtype=np.float64)
+        return source
+    local = (points - np.asarray(origin, dtype=np.float64)) / float(voxel_size)
+    stray = _trilinear_deposit(numbers, local, np.ascontiguousarray(power), source)
+    if stray.any():
+        tree, cell_numbers = nearest_cells(numbers) if nearest is None else nearest
+        _, closest = tree.query(local[stray])
+        np.add.at(source, cell_numbers[closest], power[stray])
+    return source

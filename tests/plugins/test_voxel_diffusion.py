@@ -229,7 +229,7 @@ def test_a_heterogeneous_material_is_read_per_voxel() -> None:
     ("options", "message"),
     [
         ({"edge": 1.0}, "Unknown voxel-diffusion options \\['edge'\\]"),
-        ({"solver": "lu"}, "option solver must be one of amg, cg; got 'lu'"),
+        ({"solver": "lu"}, "option solver must be one of multigrid, amg, cg; got 'lu'"),
         ({"source": "boundary"}, "option source must be one of surface, depth"),
         ({"tolerance": 0.0}, "option tolerance must be a finite number from 1e-12 to 0.01; got 0.0"),
         ({"tolerance": float("nan")}, "option tolerance must be a finite number"),
