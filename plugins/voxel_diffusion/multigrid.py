@@ -274,7 +274,7 @@ def _prolong(x: NDArray[np.floating], coarse: NDArray[np.floating], parent: NDAr
 
 
 def v_cycle(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int, *, sweeps: int = 1,
-            level: int = 0) -> NDArray[np.floating]:
+            coarse_sweeps: int = 1, level: int = 0) -> NDArray[np.floating]:
     """One symmetric V-cycle from a zero guess: an approximation of A⁻¹ rhs for one channel, in ``level``'s numbering.
 
     Red then black ``sweeps`` times, the coarse correction, then black and
@@ -301,19 +301,21 @@ def v_cycle(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int, *, sw
     current = hierarchy.levels[level]
     arrays = current.neighbours, current.faces[channel], current.inverse_diagonal[channel]
     n_red, n = current.n_red, current.n_cells
+    count = sweeps if level == 0 else coarse_sweeps
     x = np.empty_like(rhs)
     x[n_red:] = 0.0
     x[:n_red] = rhs[:n_red] * arrays[2][:n_red]
     _relax(*arrays, rhs, x, n_red, n)
-    for _ in range(sweeps - 1):
+    for _ in range(count - 1):
         _relax(*arrays, rhs, x, 0, n_red)
         _relax(*arrays, rhs, x, n_red, n)
     coarse_n = hierarchy.levels[level + 1].n_cells if level + 1 < len(hierarchy.levels) \
         else hierarchy.coarsest_inverse.shape[1]
     coarse_rhs = np.empty(coarse_n, dtype=rhs.dtype)
     _restrict_residual(*arrays, rhs, x, current.parent, n_red, coarse_rhs)
-    _prolong(x, v_cycle(hierarchy, coarse_rhs, channel, sweeps=sweeps, level=level + 1), current.parent)
-    for _ in range(sweeps):
+    correction = v_cycle(hierarchy, coarse_rhs, channel, sweeps=sweeps, coarse_sweeps=coarse_sweeps, level=level + 1)
+    _prolong(x, correction, current.parent)
+    for _ in range(count):
         _relax(*arrays, rhs, x, n_red, n)
         _relax(*arrays, rhs, x, 0, n_red)
     return x

@@ -34,6 +34,9 @@ from sss_core.threads import default_workers, worker_pool
 LinearSolver = Literal["multigrid", "amg", "cg"]
 LINEAR_SOLVERS: tuple[str, ...] = ("multigrid", "amg", "cg")
 
+#: Red-black Gauss-Seidel sweeps before and after each coarse correction, on every level (see the module doc).
+SWEEPS = 2
+
 
 @numba.njit(cache=True, nogil=True)
 def _dot(x: NDArray[np.float64], y: NDArray[np.float64]) -> float:  # pragma: no cover
@@ -106,23 +109,20 @@ def _from_channels(values: NDArray[np.float64], order: NDArray[np.int64]) -> NDA
     return out
 
 
-def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float64], start: NDArray[np.float64] | None,
-                       tolerance: float, limit: int) -> tuple[NDArray[np.float64], int, float]:
-    """CG on one channel in the hierarchy's numbering: φ, the iterations, and the relative residual reached."""
+def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float64], x: NDArray[np.float64],
+                       tolerance: float, limit: int) -> tuple[int, float]:
+    """CG on one channel in the hierarchy's numbering, from and into ``x``: the iterations and the residual reached."""
     operator = hierarchy.neighbours, hierarchy.faces[channel], hierarchy.diagonal[channel]
     dtype = hierarchy.levels[0].faces.dtype if hierarchy.levels else np.float64
     norm = float(np.sqrt(_dot(rhs, rhs)))
-    x = np.zeros_like(rhs) if start is None else start
-    residual = rhs.copy()
     product = np.empty_like(rhs)
-    if start is not None:
-        _apply_dot(*operator, x, product)
-        residual -= product
+    _apply_dot(*operator, x, product)
+    residual = rhs - product
     goal = tolerance * norm
     squared = _dot(residual, residual)
     iteration = 0
     if np.sqrt(squared) > goal:
-        z = v_cycle(hierarchy, residual.astype(dtype), channel)
+        z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS)
         direction = z.astype(np.float64)
         rz = _mixed_dot(residual, z)
         for iteration in range(1, limit + 1):  # noqa: B007 - the count is returned
@@ -130,13 +130,13 @@ def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float
             squared = _step(x, residual, direction, product, step)
             if np.sqrt(squared) <= goal:
                 break
-            z = v_cycle(hierarchy, residual.astype(dtype), channel)
+            z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS)
             rz_next = _mixed_dot(residual, z)
             _direction(direction, z, rz_next / rz)
             rz = rz_next
     _apply_dot(*operator, x, product)
-    achieved = float(np.sqrt(_dot(rhs - product, rhs - product))) / norm
-    return x, iteration, achieved
+    residual = rhs - product
+    return iteration, float(np.sqrt(_dot(residual, residual))) / norm
 
 
 def _solve_multigrid(hierarchy: Hierarchy, rhs: NDArray[np.float64], initial: NDArray[np.floating] | None,
@@ -144,19 +144,19 @@ def _solve_multigrid(hierarchy: Hierarchy, rhs: NDArray[np.float64], initial: ND
     """All channels, each a task on the solver's worker threads (the kernels release the GIL)."""
     order = hierarchy.order
     local_rhs = _to_channels(rhs, order)
-    local_start = None if initial is None else _to_channels(np.ascontiguousarray(initial, dtype=np.float64), order)
     channels = rhs.shape[1]
+    local_x = (np.zeros((channels, len(order))) if initial is None
+               else _to_channels(np.ascontiguousarray(initial, dtype=np.float64), order))
 
-    def one(channel: int) -> tuple[NDArray[np.float64], int, float]:
+    def one(channel: int) -> tuple[int, float]:
         if not local_rhs[channel].any():
-            return np.zeros(len(order)), 0, 0.0
-        start = None if local_start is None else local_start[channel]
-        return _multigrid_channel(hierarchy, channel, local_rhs[channel], start, tolerance, 200)
+            local_x[channel] = 0.0
+            return 0, 0.0
+        return _multigrid_channel(hierarchy, channel, local_rhs[channel], local_x[channel], tolerance, 200)
 
     workers = min(default_workers(), channels)
     results = list(worker_pool(workers).map(one, range(channels))) if workers > 1 else [one(c) for c in range(channels)]
-    phi = _from_channels(np.stack([values for values, _, _ in results]), order)
-    return phi, [count for _, count, _ in results], [achieved for _, _, achieved in results]
+    return _from_channels(local_x, order), [count for count, _ in results], [achieved for _, achieved in results]
 
 
 def _v_cycle(hierarchy: Any, level: int, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
