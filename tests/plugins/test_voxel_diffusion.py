@@ -285,14 +285,19 @@ def test_the_plugin_is_declared_as_an_entry_point() -> None:
 
 
 def test_the_benchmark_prints_its_figures(capsys: pytest.CaptureFixture[str]) -> None:
-    assert bench_main(["--model", "sphere", "--resolution", "8", "--frames", "1", "--no-tet"]) == 0
+    assert bench_main(["--model", "sphere", "--resolution", "8", "--frames", "1", "--new-grids", "1", "--no-tet",
+                       "--solver", "multigrid", "cg"]) == 0
     figures = json.loads(capsys.readouterr().out)
     assert figures["voxel_relight_ms"] > 0 and figures["dijkstra_solve_ms"] > 0 and "tet_ms" not in figures
+    assert figures["solver"] == "multigrid" and set(figures["solvers"]) == {"multigrid", "cg"}
+    assert figures["solvers"]["multigrid"]["voxel_first_frame_ms"] == figures["voxel_first_frame_ms"]
+    assert len(figures["voxel_relight_iterations"]) == 1 and len(figures["voxel_relight_iterations"][0]) == 3
     assert figures["voxel_relight_over_dijkstra_solve"] == pytest.approx(
         figures["voxel_relight_ms"] / figures["dijkstra_solve_ms"])
 
 
-@pytest.mark.parametrize("argv", [["--resolution", "3"], ["--frames", "0"], ["--model", "no-such-model"]])
+@pytest.mark.parametrize("argv", [["--resolution", "3"], ["--frames", "0"], ["--model", "no-such-model"],
+                                  ["--solver", "lu"], ["--new-grids", "0"]])
 def test_the_benchmark_refuses_bad_input_in_one_sentence(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
     try:
         status = bench_main(argv)
