@@ -107,18 +107,17 @@ def _trilinear_deposit(index: NDArray[np.int64], local: NDArray[np.float64], pow
     cells = np.empty(8, dtype=np.int64)
     weights = np.empty(8)
     for point in range(local.shape[0]):
-        base = np.floor(local[point])
-        frac = local[point] - base
+        x, y, z = local[point, 0], local[point, 1], local[point, 2]
+        bx, by, bz = int(np.floor(x)), int(np.floor(y)), int(np.floor(z))
+        fx, fy, fz = x - bx, y - by, z - bz
         total = 0.0
         for corner in range(8):
-            offset = ((corner >> 2) & 1, (corner >> 1) & 1, corner & 1)
-            i, j, k = int(base[0]) + offset[0], int(base[1]) + offset[1], int(base[2]) + offset[2]
+            ox, oy, oz = (corner >> 2) & 1, (corner >> 1) & 1, corner & 1
+            i, j, k = bx + ox, by + oy, bz + oz
             cells[corner] = -1
             weights[corner] = 0.0
             if 0 <= i < nx and 0 <= j < ny and 0 <= k < nz and index[i, j, k] >= 0:
-                weight = 1.0
-                for axis in range(3):
-                    weight *= frac[axis] if offset[axis] == 1 else 1.0 - frac[axis]
+                weight = (fx if ox else 1.0 - fx) * (fy if oy else 1.0 - fy) * (fz if oz else 1.0 - fz)
                 cells[corner] = index[i, j, k]
                 weights[corner] = min(max(weight, 0.0), 1.0)
                 total += weights[corner]
