@@ -49,18 +49,25 @@ def _milliseconds(start: float) -> float:
     return (time.perf_counter() - start) * 1000.0
 
 
-def _voxel_figures(scenes: list[SceneResult], solver: str, new_grids: int) -> dict[str, Any]:
-    """First frame on a new grid (median over fresh instances) and relit frames for one solver."""
+def _voxel_figures(pipeline: Pipeline, settings: SceneSettings, solver: str, frames: int,
+                   new_grids: int) -> tuple[dict[str, Any], list[float], SceneResult]:
+    """For one solver: first frames on a new grid (fresh instances) and relit frames, each after its
+    pipeline update as an application would run them; with the Dijkstra solve of each relit frame, and
+    the last scene."""
     options = {"volume": False, "solver": solver}
+    scene = pipeline.update(settings)
     first_frames, first_stages = [], []
     for _ in range(new_grids):
         start = time.perf_counter()
-        first_stages.append(VoxelDiffusionMethod().estimate(scenes[0], options=options).timings_ms)
+        first_stages.append(VoxelDiffusionMethod().estimate(scene, options=options).timings_ms)
         first_frames.append(_milliseconds(start))
     method = VoxelDiffusionMethod()
-    method.estimate(scenes[0], options=options)
-    relight, relight_solve, iterations, stages = [], [], [], {}
-    for scene in scenes[1:]:
+    method.estimate(scene, options=options)
+    relight, relight_solve, iterations, dijkstra, stages = [], [], [], [], {}
+    for frame in range(frames):
+        angle = 0.15 * (frame + 1)
+        scene = pipeline.update(replace(settings, light=Light(direction=(-1.0, angle, 0.5 * angle))))
+        dijkstra.append(scene.timings_ms["solve"])
         start = time.perf_counter()
         estimate = method.estimate(scene, options=options)
         relight.append(_milliseconds(start))
@@ -68,9 +75,10 @@ def _voxel_figures(scenes: list[SceneResult], solver: str, new_grids: int) -> di
         iterations.append(estimate.info["iterations"])
         stages = estimate.timings_ms
     middle = int(np.argsort(first_frames)[len(first_frames) // 2])
-    return {"voxel_first_frame_ms": statistics.median(first_frames), "voxel_first_frame_stages_ms": first_stages[middle],
-            "voxel_relight_ms": statistics.median(relight), "voxel_relight_solve_ms": statistics.median(relight_solve),
-            "voxel_relight_iterations": iterations, "voxel_relight_stages_ms": stages}
+    figures = {"voxel_first_frame_ms": statistics.median(first_frames), "voxel_first_frame_stages_ms": first_stages[middle],
+               "voxel_relight_ms": statistics.median(relight), "voxel_relight_solve_ms": statistics.median(relight_solve),
+               "voxel_relight_iterations": iterations, "voxel_relight_stages_ms": stages}
+    return figures, dijkstra, scene
 
 
 def benchmark(model: str, resolution: int, *, frames: int = 4, tet: bool = True,
@@ -81,22 +89,18 @@ def benchmark(model: str, resolution: int, *, frames: int = 4, tet: bool = True,
     warm_up = Pipeline().update(replace(settings, resolution=16, shadow_map_resolution=32))  # has levels
     for solver in solvers:  # load every kernel from numba's cache before anything is timed
         VoxelDiffusionMethod().estimate(warm_up, options={"volume": False, "solver": solver})
-    scenes = [pipeline.update(settings)]
-    dijkstra = []
-    for frame in range(frames):
-        angle = 0.15 * (frame + 1)
-        scenes.append(pipeline.update(replace(settings, light=Light(direction=(-1.0, angle, 0.5 * angle)))))
-        dijkstra.append(scenes[-1].timings_ms["solve"])
-    grid = scenes[0].grid
+    per_solver, dijkstra = {}, []
+    for solver in solvers:
+        per_solver[solver], solves, scene = _voxel_figures(pipeline, settings, solver, frames, new_grids)
+        dijkstra.extend(solves)
+    grid = scene.grid
     figures: dict[str, Any] = {"model": model, "resolution": resolution, "grid_shape": list(grid.shape),
                                "occupied_voxels": grid.n_occupied, "dijkstra_solve_ms": statistics.median(dijkstra)}
-    per_solver = {solver: _voxel_figures(scenes, solver, new_grids) for solver in solvers}
     figures.update({"solver": solvers[0], **per_solver[solvers[0]], "solvers": per_solver})
     figures["voxel_relight_over_dijkstra_solve"] = figures["voxel_relight_ms"] / figures["dijkstra_solve_ms"]
     if tet:
         from plugins.tet_diffusion import TetDiffusionMethod
 
-        scene = scenes[-1]
         TetDiffusionMethod().estimate(scene, options={"volume": False})  # mesh it (or read it from the cache)
         start = time.perf_counter()
         estimate = TetDiffusionMethod().estimate(scene, options={"volume": False})

@@ -26,15 +26,28 @@ built by one cheap numba pass per level and needs no algebraic set-up:
   factor scales the coarse correction: the pre- and post-smoothers are each
   other's adjoints and S⁻ᵀ + S⁻¹ − A = D is positive.
 
-Piecewise-constant aggregation alone corrects too little (its coarse
-operator is twice as stiff as the rediscretised one for smooth error), which
-the over-correction factor makes up for (Braess; Blaheta): see
-:mod:`plugins.voxel_diffusion.solver` for the measured choice.
+- **Scaled coarse couplings.** Piecewise-constant aggregation corrects too
+  little: for smooth error its Galerkin operator is twice as stiff as the
+  operator rediscretised on the coarse grid (a 2×2×2 block's face sums four
+  fine conductances h·D where the coarse cell's own would be 2h·D). So the
+  couplings between blocks are scaled by ``scale`` (0.5 by default) while the
+  leak of each block (its absorption and Robin terms) is summed as it is.
+  This is Braess's over-correction applied where it belongs: the leak is
+  right as it stands. Any such coarse operator is still SPD.
+- **K-cycle.** On the coarse levels the correction can be two steps of
+  flexible conjugate gradients preconditioned by the next level's cycle
+  (``krylov``; Notay and Vassilevski), which makes the levels' weak
+  corrections add up as a better one. The preconditioner is then no longer a
+  fixed linear map, so the outer solver uses the flexible (Polak-Ribière) CG.
+
+See :mod:`plugins.voxel_diffusion.solver` for the measured choices.
 
 References
 ----------
 - D. Braess, "Towards algebraic multigrid for elliptic problems of second
   order", Computing 55, 1995: aggregation with an over-correction factor.
+- Y. Notay, P. S. Vassilevski, "Recursive Krylov-based multigrid cycles",
+  Numerical Linear Algebra with Applications 15, 2008: the K-cycle.
 - Y. Notay, "An aggregation-based algebraic multigrid method", ETNA 37, 2010.
 - U. Trottenberg, C. Oosterlee, A. Schüller, "Multigrid", Academic Press,
   2001: red-black Gauss-Seidel and the symmetric V-cycle.
@@ -273,14 +286,63 @@ def _prolong(x: NDArray[np.floating], coarse: NDArray[np.floating], parent: NDAr
         x[cell] += coarse[parent[cell]]
 
 
-def v_cycle(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int, *, sweeps: int = 1,
-            coarse_sweeps: int = 1, level: int = 0) -> NDArray[np.floating]:
-    """One symmetric V-cycle from a zero guess: an approximation of A⁻¹ rhs for one channel, in ``level``'s numbering.
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _apply_level(neighbours: NDArray[np.int32], faces: NDArray[np.floating], inverse_diagonal: NDArray[np.floating],
+                 x: NDArray[np.floating], out: NDArray[np.floating]) -> None:  # pragma: no cover
+    """out = A x on a level (one channel)."""
+    for cell in range(x.shape[0]):
+        value = x[cell] / inverse_diagonal[cell]
+        for f in range(6):
+            value -= faces[cell, f] * x[neighbours[cell, f]]
+        out[cell] = value
 
-    Red then black ``sweeps`` times, the coarse correction, then black and
-    red ``sweeps`` times. The first red sweep from zero is rhs/d; after the
-    last black sweep only the red cells have a residual, so only they are
-    restricted.
+
+def _coarse_solve(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int, level: int, sweeps: int,
+                  coarse_sweeps: int, krylov: bool) -> NDArray[np.floating]:
+    """An approximation of A⁻¹ rhs on ``level`` ≥ 1: exact on the coarsest, else one cycle or two K-cycle steps.
+
+    The two steps of flexible CG from zero, in the closed form of Notay and
+    Vassilevski (the second is skipped when the first has cut the residual
+    to a quarter, or when a curvature is not positive, which rounding in
+    float32 can cause on a nearly singular level).
+    """
+    def cycle(r: NDArray[np.floating]) -> NDArray[np.floating]:
+        return v_cycle(hierarchy, r, channel, sweeps=sweeps, coarse_sweeps=coarse_sweeps, level=level,
+                       krylov=krylov)
+
+    if level == len(hierarchy.levels) or not krylov:
+        return cycle(rhs)
+    current = hierarchy.levels[level]
+    operator = current.neighbours, current.faces[channel], current.inverse_diagonal[channel]
+    c1 = cycle(rhs)
+    v1 = np.empty_like(c1)
+    _apply_level(*operator, c1, v1)
+    rho1, alpha1 = float(c1 @ v1), float(c1 @ rhs)
+    if rho1 <= 0.0:
+        return c1
+    residual = rhs - (alpha1 / rho1) * v1
+    if float(residual @ residual) <= 0.0625 * float(rhs @ rhs):
+        return (alpha1 / rho1) * c1
+    c2 = cycle(residual)
+    v2 = np.empty_like(c2)
+    _apply_level(*operator, c2, v2)
+    gamma, beta, alpha2 = float(c2 @ v1), float(c2 @ v2), float(c2 @ residual)
+    rho2 = beta - gamma * gamma / rho1
+    if rho2 <= 0.0:
+        return (alpha1 / rho1) * c1
+    return (alpha1 / rho1 - gamma * alpha2 / (rho1 * rho2)) * c1 + (alpha2 / rho2) * c2
+
+
+def v_cycle(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int, *, sweeps: int = 1,
+            coarse_sweeps: int = 1, level: int = 0, krylov: bool = False) -> NDArray[np.floating]:
+    """One cycle from a zero guess: an approximation of A⁻¹ rhs for one channel, in ``level``'s numbering.
+
+    Red then black ``sweeps`` times (``coarse_sweeps`` below the finest
+    level), the coarse correction, then black and red as many times. The
+    first red sweep from zero is rhs/d; after the last black sweep only the
+    red cells have a residual, so only they are restricted. With ``krylov``
+    false this is the symmetric V-cycle (a fixed SPD preconditioner); with it
+    the coarse corrections are K-cycle steps (:func:`_coarse_solve`).
 
     Examples
     --------
@@ -313,7 +375,7 @@ def v_cycle(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int, *, sw
         else hierarchy.coarsest_inverse.shape[1]
     coarse_rhs = np.empty(coarse_n, dtype=rhs.dtype)
     _restrict_residual(*arrays, rhs, x, current.parent, n_red, coarse_rhs)
-    correction = v_cycle(hierarchy, coarse_rhs, channel, sweeps=sweeps, coarse_sweeps=coarse_sweeps, level=level + 1)
+    correction = _coarse_solve(hierarchy, coarse_rhs, channel, level + 1, sweeps, coarse_sweeps, krylov)
     _prolong(x, correction, current.parent)
     for _ in range(count):
         _relax(*arrays, rhs, x, n_red, n)

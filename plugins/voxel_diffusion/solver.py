@@ -1,11 +1,27 @@
 """The linear solve of the voxel finite volumes: conjugate gradients with a multigrid or Jacobi preconditioner.
 
-``solver="multigrid"`` (the default) runs conjugate gradients on the
-finite-volume stencil itself, preconditioned by one V-cycle of the voxels'
-own geometric multigrid (:mod:`plugins.voxel_diffusion.multigrid`), every
-loop a numba kernel, one channel per worker thread. The hierarchy is built
+``solver="multigrid"`` (the default) runs flexible conjugate gradients on
+the finite-volume stencil itself in float64, preconditioned by one cycle of
+the voxels' own geometric multigrid (:mod:`plugins.voxel_diffusion.multigrid`)
+in float32, every loop a numba kernel, one channel per task on the
+project's worker threads (:mod:`sss_core.threads`). The hierarchy is built
 in one pass per level with no algebraic set-up, so a new grid (a deforming
 object's next frame) costs little more than a relit one.
+
+Choices, measured at R = 128 (bunny, marble, 419 435 voxels, tolerance
+1e-3, five relit frames, medians, the shared two-core machine with another
+process on one core; each pair in one sitting):
+
+- coarse couplings scaled by 0.5 rather than Galerkin's 1: 9 CG iterations
+  from zero on a surface source instead of 16 (0.4: 9, 0.6: 9–12 relit);
+- two red-black sweeps (``SWEEPS``) rather than one: 6–9 iterations over the
+  three channels of a relit frame instead of 12, solve 110 against 135–141
+  ms; more sweeps on the coarse levels only: 137–144 ms; over-relaxation
+  (SOR ω = 1.3) 12–17 iterations and slower;
+- the K-cycle (``KRYLOV``) rather than the V-cycle: 2 iterations per channel
+  instead of 2–3, solve 133–139 against 155–166 ms in the same sitting;
+- float32 in the cycle: no slower than float64 and half the memory; the
+  outer CG stays float64, so φ is that of the float64 matrix.
 
 ``"amg"`` (pyamg's classical Ruge-Stüben multigrid as the preconditioner)
 and ``"cg"`` (Jacobi) are the earlier solvers, kept for checking: all three
@@ -36,6 +52,8 @@ LINEAR_SOLVERS: tuple[str, ...] = ("multigrid", "amg", "cg")
 
 #: Red-black Gauss-Seidel sweeps before and after each coarse correction, on every level (see the module doc).
 SWEEPS = 2
+#: Coarse corrections by two flexible-CG steps (the K-cycle) rather than one V-cycle (see the module doc).
+KRYLOV = True
 
 
 @numba.njit(cache=True, nogil=True)
@@ -122,7 +140,7 @@ def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float
     squared = _dot(residual, residual)
     iteration = 0
     if np.sqrt(squared) > goal:
-        z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS)
+        z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS, krylov=KRYLOV)
         direction = z.astype(np.float64)
         rz = _mixed_dot(residual, z)
         for iteration in range(1, limit + 1):  # noqa: B007 - the count is returned
@@ -130,9 +148,12 @@ def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float
             squared = _step(x, residual, direction, product, step)
             if np.sqrt(squared) <= goal:
                 break
-            z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS)
+            previous = z
+            z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS, krylov=KRYLOV)
             rz_next = _mixed_dot(residual, z)
-            _direction(direction, z, rz_next / rz)
+            # Polak-Ribiere: the flexible form, for a preconditioner that is not quite a fixed linear map.
+            beta = (rz_next - _mixed_dot(residual, previous)) / rz if KRYLOV else rz_next / rz
+            _direction(direction, z, beta)
             rz = rz_next
     _apply_dot(*operator, x, product)
     residual = rhs - product
@@ -227,14 +248,15 @@ def solve(
     source : numpy.ndarray
         ``(n, C)`` power P per occupied voxel, W.
     solver : {"multigrid", "amg", "cg"}, default: "multigrid"
-        "multigrid": conjugate gradients preconditioned by one V-cycle of the
-        voxels' geometric multigrid (:mod:`plugins.voxel_diffusion.multigrid`),
-        one channel per worker thread; "amg": conjugate gradients
+        "multigrid": flexible conjugate gradients preconditioned by one
+        K-cycle of the voxels' geometric multigrid
+        (:mod:`plugins.voxel_diffusion.multigrid`), one channel per worker
+        thread; "amg": conjugate gradients
         preconditioned by one V-cycle of pyamg's classical (Ruge-Stüben)
         multigrid, Gauss-Seidel forward before and backward after; "cg":
         conjugate gradients with a Jacobi preconditioner (no set-up, many
-        iterations). All three are symmetric preconditioners of the same
-        matrix, so they reach the same φ to the tolerance.
+        iterations). All three solve the same matrix, so they reach the
+        same φ to the tolerance.
     tolerance : float, default: 1e-4
         Relative residual ‖Aφ − P‖ / ‖P‖ per channel.
     hierarchies : list, optional
