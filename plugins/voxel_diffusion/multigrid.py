@@ -85,11 +85,6 @@ class Level:
     inverse_diagonal: NDArray[np.floating]
     parent: NDArray[np.int32]
 
-    @property
-    def n_cells(self) -> int:
-        """Number of cells."""
-        return int(self.parent.shape[0])
-
 
 @dataclass(frozen=True, eq=False)
 class Hierarchy:
@@ -229,7 +224,7 @@ def build_hierarchy(stencil: Stencil, *, scale: float = 0.5, dtype: type = np.fl
     >>> from plugins.voxel_diffusion.multigrid import build_hierarchy
     >>> from plugins.voxel_diffusion.stencil import stencil_of_grid
     >>> stencil = stencil_of_grid(np.ones((16, 16, 16), dtype=bool), np.full((4096, 1), 7.0), np.ones((4096, 3, 1)))
-    >>> [level.n_cells for level in build_hierarchy(stencil).levels]  # then 64 cells, solved exactly
+    >>> [len(level.parent) for level in build_hierarchy(stencil).levels]  # then 64 cells, solved exactly
     [4096, 512]
     """
     stencils, parents = [stencil], []
@@ -362,7 +357,7 @@ def v_cycle(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int, *, sw
         return np.asarray(inverse @ rhs.astype(np.float64), dtype=rhs.dtype)
     current = hierarchy.levels[level]
     arrays = current.neighbours, current.faces[channel], current.inverse_diagonal[channel]
-    n_red, n = current.n_red, current.n_cells
+    n_red, n = current.n_red, len(current.parent)
     count = sweeps if level == 0 else coarse_sweeps
     x = np.empty_like(rhs)
     x[n_red:] = 0.0
@@ -371,7 +366,7 @@ def v_cycle(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int, *, sw
     for _ in range(count - 1):
         _relax(*arrays, rhs, x, 0, n_red)
         _relax(*arrays, rhs, x, n_red, n)
-    coarse_n = hierarchy.levels[level + 1].n_cells if level + 1 < len(hierarchy.levels) \
+    coarse_n = len(hierarchy.levels[level + 1].parent) if level + 1 < len(hierarchy.levels) \
         else hierarchy.coarsest_inverse.shape[1]
     coarse_rhs = np.empty(coarse_n, dtype=rhs.dtype)
     _restrict_residual(*arrays, rhs, x, current.parent, n_red, coarse_rhs)

@@ -106,24 +106,18 @@ def _mixed_dot(x: NDArray[np.float64], y: NDArray[np.float32]) -> float:  # prag
 
 
 @numba.njit(cache=True, nogil=True)
-def _to_channels(values: NDArray[np.float64], order: NDArray[np.int64]) -> NDArray[np.float64]:  # pragma: no cover
-    """``(C, n)``: row k of channel c is ``values[order[k], c]``."""
-    n, channels = values.shape
-    out = np.empty((channels, n))
+def _reorder(values: NDArray[np.float64], order: NDArray[np.int64], to_channels: bool,
+             ) -> NDArray[np.float64]:  # pragma: no cover
+    """``(n, C)`` in the stencil's numbering to ``(C, n)`` in the hierarchy's (row k is cell ``order[k]``), or back."""
+    n = order.shape[0]
+    channels = values.shape[1] if to_channels else values.shape[0]
+    out = np.empty((channels, n)) if to_channels else np.empty((n, channels))
     for c in range(channels):
         for k in range(n):
-            out[c, k] = values[order[k], c]
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def _from_channels(values: NDArray[np.float64], order: NDArray[np.int64]) -> NDArray[np.float64]:  # pragma: no cover
-    """The inverse of :func:`_to_channels`: ``(n, C)`` in the stencil's numbering."""
-    channels, n = values.shape
-    out = np.empty((n, channels))
-    for c in range(channels):
-        for k in range(n):
-            out[order[k], c] = values[c, k]
+            if to_channels:
+                out[c, k] = values[order[k], c]
+            else:
+                out[order[k], c] = values[c, k]
     return out
 
 
@@ -164,10 +158,10 @@ def _solve_multigrid(hierarchy: Hierarchy, rhs: NDArray[np.float64], initial: ND
                      tolerance: float) -> tuple[NDArray[np.float64], list[int], list[float]]:
     """All channels, each a task on the solver's worker threads (the kernels release the GIL)."""
     order = hierarchy.order
-    local_rhs = _to_channels(rhs, order)
+    local_rhs = _reorder(rhs, order, True)
     channels = rhs.shape[1]
     local_x = (np.zeros((channels, len(order))) if initial is None
-               else _to_channels(np.ascontiguousarray(initial, dtype=np.float64), order))
+               else _reorder(np.ascontiguousarray(initial, dtype=np.float64), order, True))
 
     def one(channel: int) -> tuple[int, float]:
         if not local_rhs[channel].any():
@@ -177,7 +171,7 @@ def _solve_multigrid(hierarchy: Hierarchy, rhs: NDArray[np.float64], initial: ND
 
     workers = min(default_workers(), channels)
     results = list(worker_pool(workers).map(one, range(channels))) if workers > 1 else [one(c) for c in range(channels)]
-    return _from_channels(local_x, order), [count for count, _ in results], [achieved for _, achieved in results]
+    return _reorder(local_x, order, False), [count for count, _ in results], [achieved for _, achieved in results]
 
 
 def _v_cycle(hierarchy: Any, level: int, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
