@@ -57,7 +57,8 @@ KRYLOV = True
 
 
 @numba.njit(cache=True, nogil=True)
-def _dot(x: NDArray[np.float64], y: NDArray[np.float64]) -> float:  # pragma: no cover
+def _dot(x: NDArray[np.float64], y: NDArray[np.floating]) -> float:  # pragma: no cover
+    """x·y in float64 (y may be the float32 output of the multigrid cycle)."""
     total = 0.0
     for k in range(x.shape[0]):
         total += x[k] * y[k]
@@ -98,14 +99,6 @@ def _direction(p: NDArray[np.float64], z: NDArray[np.float32], beta: float) -> N
 
 
 @numba.njit(cache=True, nogil=True)
-def _mixed_dot(x: NDArray[np.float64], y: NDArray[np.float32]) -> float:  # pragma: no cover
-    total = 0.0
-    for k in range(x.shape[0]):
-        total += x[k] * y[k]
-    return total
-
-
-@numba.njit(cache=True, nogil=True)
 def _reorder(values: NDArray[np.float64], order: NDArray[np.int64], to_channels: bool,
              ) -> NDArray[np.float64]:  # pragma: no cover
     """``(n, C)`` in the stencil's numbering to ``(C, n)`` in the hierarchy's (row k is cell ``order[k]``), or back."""
@@ -136,7 +129,7 @@ def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float
     if np.sqrt(squared) > goal:
         z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS, krylov=KRYLOV)
         direction = z.astype(np.float64)
-        rz = _mixed_dot(residual, z)
+        rz = _dot(residual, z)
         for iteration in range(1, limit + 1):  # noqa: B007 - the count is returned
             step = rz / _apply_dot(*operator, direction, product)
             squared = _step(x, residual, direction, product, step)
@@ -144,9 +137,9 @@ def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float
                 break
             previous = z
             z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS, krylov=KRYLOV)
-            rz_next = _mixed_dot(residual, z)
+            rz_next = _dot(residual, z)
             # Polak-Ribiere: the flexible form, for a preconditioner that is not quite a fixed linear map.
-            beta = (rz_next - _mixed_dot(residual, previous)) / rz if KRYLOV else rz_next / rz
+            beta = (rz_next - _dot(residual, previous)) / rz if KRYLOV else rz_next / rz
             _direction(direction, z, beta)
             rz = rz_next
     # The residual of CG's own recurrence, r − αAp in float64 from the true r of the start: within rounding of
