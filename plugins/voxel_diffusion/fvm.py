@@ -236,11 +236,13 @@ def assemble(
     channels = max(scattering.shape[1], absorption.shape[1])
     scattering = np.broadcast_to(scattering, (n, channels))
     absorption = np.broadcast_to(absorption, (n, channels))
-    if not (np.all(np.isfinite(scattering)) and np.all(np.isfinite(absorption))) or np.any(scattering < 0) \
-            or np.any(absorption < 0):
+    # min and max, not np.all(np.isfinite(...)): no temporaries of (n, C); a NaN makes the minimum NaN, which
+    # fails the comparison.
+    if not (scattering.min() >= 0 and absorption.min() >= 0 and np.isfinite(scattering.max())
+            and np.isfinite(absorption.max())):
         raise SSSInputError("The scattering and absorption coefficients must be finite and non-negative in mm^-1.")
     extinction = scattering + absorption
-    if np.any(extinction <= 0):
+    if not extinction.min() > 0:
         raise SSSInputError("Voxel diffusion needs σs' + σa > 0 in every occupied voxel; the material has one with neither.")
     diffusion = np.ascontiguousarray(1.0 / (3.0 * extinction))
     robin = np.zeros(3, dtype=np.bool_)

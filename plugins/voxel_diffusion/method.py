@@ -151,9 +151,11 @@ class VoxelDiffusionMethod:
                 open_index = np.full(grid.shape, -1, dtype=np.int64)
                 open_index.reshape(-1)[np.flatnonzero(grid.occupancy)[system.open_cells]] = np.arange(
                     len(system.open_cells))
+                # One k-d tree over the open cells serves both numberings: the vertices' (open cells) and the sources'.
+                tree, open_numbers = nearest_cells(open_index)
                 weights = trilinear_weights(open_index, origin=grid.origin, voxel_size=grid.voxel_size,
-                                            points=scene.mesh.vertices)
-                nearest = nearest_cells(index, among=open_index >= 0)
+                                            points=scene.mesh.vertices, nearest=(tree, open_numbers))
+                nearest = (tree, system.open_cells[open_numbers])
                 prepared = _Prepared(grid, scene.material, scene.mesh, eta, opts.area_correction, opts.solver, system,
                                      index, nearest, weights)
                 self._prepared = prepared

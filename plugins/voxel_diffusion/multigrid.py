@@ -232,22 +232,28 @@ def build_hierarchy(stencil: Stencil, *, scale: float = 0.5, dtype: type = np.fl
         coarse, parent = coarsen(stencils[-1], scale=scale)
         stencils.append(coarse)
         parents.append(parent)
-    orders = [np.argsort(s.coordinates.sum(axis=1) % 2, kind="stable") for s in stencils[:-1]]
+    orders, reds = [], []
+    for level_stencil in stencils[:-1]:
+        coordinates = level_stencil.coordinates
+        black = ((coordinates[:, 0] + coordinates[:, 1] + coordinates[:, 2]) & 1).astype(bool)
+        orders.append(np.concatenate([np.flatnonzero(~black), np.flatnonzero(black)]))
+        reds.append(len(black) - int(np.count_nonzero(black)))
     orders.append(np.arange(stencils[-1].n_cells))
     ranks = []
     for order in orders:
         rank = np.empty(len(order), dtype=np.int64)
         rank[order] = np.arange(len(order))
         ranks.append(rank)
+    fine = _coloured(stencil, orders[0], ranks[0], np.float64)
     levels = []
     for k, parent in enumerate(parents):
-        neighbours, faces, diagonal = _coloured(stencils[k], orders[k], ranks[k], dtype)
-        n_red = int(np.count_nonzero(stencils[k].coordinates.sum(axis=1) % 2 == 0))
-        levels.append(Level(n_red, neighbours, faces, (1.0 / diagonal).astype(dtype),
+        # The finest level is the operator's own tables in the cycle's precision (one renumbering, not two).
+        neighbours, faces, diagonal = (fine[0], fine[1].astype(dtype), fine[2].astype(dtype)) if k == 0 \
+            else _coloured(stencils[k], orders[k], ranks[k], dtype)
+        levels.append(Level(reds[k], neighbours, faces, (1.0 / diagonal).astype(dtype),
                             ranks[k + 1][parent[orders[k]]].astype(np.int32)))
     inverse = np.stack([np.linalg.inv(matrix.toarray()) for matrix in stencils[-1].matrices])
-    neighbours, faces, diagonal = _coloured(stencil, orders[0], ranks[0], np.float64)
-    return Hierarchy(orders[0], neighbours, faces, diagonal, tuple(levels), inverse)
+    return Hierarchy(orders[0], *fine, tuple(levels), inverse)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
