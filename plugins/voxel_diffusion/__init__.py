@@ -69,45 +69,70 @@ and converges slowly with R. Hence "surface" is the default.
 
 The solve
 ---------
-The matrix is symmetric positive definite; it is solved per channel by
-conjugate gradients preconditioned by a V-cycle of pyamg's classical
-(Ruge-Stüben) multigrid (``solver="amg"``, default) or by Jacobi (``"cg"``, no set-up).
-The matrices and hierarchies are kept in the method instance, keyed by the
-identity of the scene's grid and material (which the pipeline keeps while
-only the light changes), and the previous frame's φ is the starting guess.
+The matrix is symmetric positive definite and a 7-point stencil
+(:mod:`plugins.voxel_diffusion.stencil`), assembled by numba straight into
+that form. By default (``solver="multigrid"``) each channel is solved by
+flexible conjugate gradients in float64, preconditioned by the voxels' own
+geometric multigrid in float32 (:mod:`plugins.voxel_diffusion.multigrid`:
+2×2×2 aggregation whose coarse levels are again 7-point stencils, each
+built in one numba pass with no algebraic set-up; red-black Gauss-Seidel;
+K-cycle), one channel per task on the project's worker threads
+(:mod:`plugins.voxel_diffusion.solver` has the measured choices). ``"amg"``
+(CG preconditioned by pyamg's classical Ruge-Stüben multigrid) and ``"cg"``
+(Jacobi) solve the same matrix and are kept for checking: the tests hold
+the three to the same φ. The matrices and hierarchies are kept in the
+method instance, keyed by the identity of the scene's grid and material
+(which the pipeline keeps while only the light changes), and the previous
+frame's φ is the starting guess.
 
 Speed
 -----
-``python -m plugins.voxel_diffusion.bench`` times, in one run, a first frame
-(assembly, multigrid set-up, solve: what every frame of a deforming object
-costs), relit frames (matrices kept) and, on the same scene, the pipeline's
-Dijkstra solve and ``tet-diffusion`` with its mesh cached. Measured on the
-project's shared two-core machine (load average 4.7 from other work; ratios
-within one run hold, absolute figures move with the load), bunny, marble,
-``OPENBLAS_NUM_THREADS=1``:
+``python -m plugins.voxel_diffusion.bench`` times, in one run, first frames
+on a new grid (a fresh method instance: assembly, multigrid set-up, solve:
+what every frame of a deforming object or one that changes topology
+costs), relit frames (matrices and hierarchies kept) and, on the same
+scene, the pipeline's Dijkstra solve and ``tet-diffusion`` with its mesh
+cached; ``--solver multigrid amg cg`` times the solvers side by side.
+Measured on the project's shared two-core machine (another session's
+benchmark on one core; figures move with the load, so the old and the new
+code were run alternately, twice, and both runs are given), bunny, marble,
+tolerance 1e-3, ``OPENBLAS_NUM_THREADS=1 python -m
+plugins.voxel_diffusion.bench --resolution 128 --no-tet --frames 6``
+(``--resolution 64`` with tet-diffusion), medians:
 
-========================  ====================  ====================
-figure                    R = 64 (52 372 vox)   R = 128 (419 435 vox)
-========================  ====================  ====================
-relit frame               105 ms                707 ms
-  of which solve          55 ms                 411–562 ms
-Dijkstra solve, same run  26 ms                 152 ms
-relit / Dijkstra          4.0                   4.7
-first frame (amg)         1.0 s                 8.2 s
-first frame (cg)          0.19 s                3.6 s
-tet-diffusion (cached)    246 ms                277 ms (4 636 vertices)
-========================  ====================  ====================
+==============================  ====================  =====================
+figure                          R = 64 (52 372 vox)   R = 128 (419 435 vox)
+==============================  ====================  =====================
+relit frame                     22.5 ms               138 / 131 ms
+  of which solve                16 ms                 113 / 106 ms
+  CG iterations per channel     2                     2
+first frame on a new grid       111 ms                511 / 470 ms
+Dijkstra solve, same run        10 ms                 51 / 53 ms
+relit / Dijkstra                2.2                   2.7 / 2.5
+before: relit frame (amg)       64 ms                 606 / 578 ms
+before: first frame (amg)       0.77 s                9.4 / 8.2 s
+before: first frame (cg)        0.19 s                3.1 / 3.0 s
+tet-diffusion (cached)          171 ms                (not run)
+==============================  ====================  =====================
 
-So the 150 ms target is met at R = 64 and not at R = 128 on this machine: a
-relit frame there is three channels times three CG iterations at about 46 ms
-each (a V-cycle of classical multigrid whose operator complexity is 2.8).
-Under heavier load (the test suite running beside it) the same R = 128 frame
-took 2.8 s against a 0.44–0.46 s Dijkstra solve (6×). For a deforming
-object ``solver="cg"`` is the faster choice (no set-up). numpy's
-multithreaded BLAS was the largest single cost before this plugin's CG loop
-took its inner products from numba: a dot product of 177 000 numbers took
-6.7 ms with two BLAS threads on the loaded machine and 0.23 ms with one, and
-pyamg's set-up was 9 times slower with two.
+So the 150 ms target is met at R = 128 on this machine, and a new grid
+costs half a second instead of eight: at R = 128 the first frame is
+assembly 155 ms (of which the stencil's numba pass is about 25 ms and the
+reading weights of the mesh vertices and a k-d tree over the open cells
+most of the rest), hierarchy 105 ms, and 3 iterations per channel from zero;
+a relit frame is the source (18 ms: the shadow map's 76 000 lit samples,
+deposited by a numba kernel) and 2 iterations per channel from the last φ.
+Before, a relit frame was 3 channels × 2–3 CG iterations of a Ruge-Stüben
+V-cycle at about 40 ms each and the new grid's AMG set-up alone 6.8 s.
+numpy's multithreaded BLAS was the largest single cost before this plugin's
+CG loops took their inner products from numba: a dot product of 177 000
+numbers took 6.7 ms with two BLAS threads on the loaded machine and 0.23 ms
+with one, and pyamg's set-up was 9 times slower with two. The numba
+kernels run on one thread each: with another process on the second core,
+``parallel=True`` kernels made a V-cycle 5 times slower (220 against 46 ms:
+every kernel's threads wait for the one that is descheduled), so the
+parallelism is per channel, on the worker pool, where no thread waits for
+another until the end.
 
 The output
 ----------
@@ -130,6 +155,9 @@ References
   regular grid (their polygrid) with this boundary.
 - R. Eymard, T. Gallouët, R. Herbin, "Finite volume methods", Handbook of
   Numerical Analysis VII, 2000: two-point fluxes with harmonic means.
+- Y. Notay, P. S. Vassilevski, "Recursive Krylov-based multigrid cycles",
+  Numerical Linear Algebra with Applications 15, 2008: the K-cycle (see
+  :mod:`plugins.voxel_diffusion.multigrid` for the multigrid's references).
 """
 
 from plugins.voxel_diffusion.method import VoxelDiffusionMethod
