@@ -20,6 +20,7 @@ from scipy.ndimage import uniform_filter
 
 import plugins.voxel_diffusion.multigrid as multigrid
 import plugins.voxel_diffusion.stencil as stencil_module
+from plugins.voxel_diffusion import VoxelDiffusionMethod
 from plugins.voxel_diffusion.analytic import layered_slab_fluence
 from plugins.voxel_diffusion.fvm import VoxelSystem, assemble
 from plugins.voxel_diffusion.multigrid import build_hierarchy, coarsen, v_cycle
@@ -27,6 +28,7 @@ from plugins.voxel_diffusion.solver import solve
 from plugins.voxel_diffusion.sources import deposit
 from sss_core.errors import SSSInputError
 from sss_core.optics import boundary_coefficient_a
+from sss_core.pipeline import Pipeline, SceneSettings
 
 
 def _reference_matrix(occupancy: np.ndarray, scattering: np.ndarray, absorption: np.ndarray, h: float, eta: float,
@@ -205,3 +207,16 @@ def test_the_module_examples() -> None:
     for module in (stencil_module, multigrid):
         failures, tried = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
         assert tried > 0 and failures == 0, module.__name__
+
+
+def test_the_method_gives_the_old_solvers_exitance_with_the_new_default() -> None:
+    scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20, resolution=16, shadow_map_resolution=64,
+                                            material="layered:skin1+marble"))
+    fast = VoxelDiffusionMethod().estimate(scene, options={"tolerance": 1e-10})
+    old = VoxelDiffusionMethod().estimate(scene, options={"tolerance": 1e-10, "solver": "amg"})
+    assert fast.info["solver"] == "multigrid" and old.info["solver"] == "amg"
+    np.testing.assert_allclose(fast.vertex_radiance, old.vertex_radiance, rtol=1e-7,
+                               atol=1e-9 * old.vertex_radiance.max())
+    assert fast.volume_radiance is not None and old.volume_radiance is not None
+    np.testing.assert_allclose(fast.volume_radiance, old.volume_radiance, rtol=1e-7,
+                               atol=1e-9 * old.volume_radiance.max())
