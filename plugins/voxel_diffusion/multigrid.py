@@ -61,7 +61,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from plugins.voxel_diffusion.stencil import Stencil, neighbour_table, number_cells
+from plugins.voxel_diffusion.stencil import Stencil, dot, neighbour_table, number_cells
 
 #: A level with at most this many cells is solved exactly (its dense inverse per channel).
 COARSEST_CELLS = 400
@@ -287,6 +287,18 @@ def _prolong(x: NDArray[np.floating], coarse: NDArray[np.floating], parent: NDAr
         x[cell] += coarse[parent[cell]]
 
 
+@numba.njit(cache=True, nogil=True)
+def _dense_solve(inverse: NDArray[np.float64], rhs: NDArray[np.floating]) -> NDArray[np.floating]:  # pragma: no cover
+    """inverse · rhs in float64, returned in rhs's precision (numba: numpy's would call the multithreaded BLAS)."""
+    out = np.empty_like(rhs)
+    for i in range(inverse.shape[0]):
+        total = 0.0
+        for j in range(inverse.shape[1]):
+            total += inverse[i, j] * rhs[j]
+        out[i] = total
+    return out
+
+
 @numba.njit(cache=True, nogil=True, fastmath=True)
 def _apply_level(neighbours: NDArray[np.int32], faces: NDArray[np.floating], inverse_diagonal: NDArray[np.floating],
                  x: NDArray[np.floating], out: NDArray[np.floating]) -> None:  # pragma: no cover
@@ -318,16 +330,16 @@ def _coarse_solve(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int,
     c1 = cycle(rhs)
     v1 = np.empty_like(c1)
     _apply_level(*operator, c1, v1)
-    rho1, alpha1 = float(c1 @ v1), float(c1 @ rhs)
+    rho1, alpha1 = dot(c1, v1), dot(c1, rhs)
     if rho1 <= 0.0:
         return c1
     residual = rhs - (alpha1 / rho1) * v1
-    if float(residual @ residual) <= 0.0625 * float(rhs @ rhs):
+    if dot(residual, residual) <= 0.0625 * dot(rhs, rhs):
         return (alpha1 / rho1) * c1
     c2 = cycle(residual)
     v2 = np.empty_like(c2)
     _apply_level(*operator, c2, v2)
-    gamma, beta, alpha2 = float(c2 @ v1), float(c2 @ v2), float(c2 @ residual)
+    gamma, beta, alpha2 = dot(c2, v1), dot(c2, v2), dot(c2, residual)
     rho2 = beta - gamma * gamma / rho1
     if rho2 <= 0.0:
         return (alpha1 / rho1) * c1
@@ -359,8 +371,7 @@ def v_cycle(hierarchy: Hierarchy, rhs: NDArray[np.floating], channel: int, *, sw
     True
     """
     if level == len(hierarchy.levels):
-        inverse = hierarchy.coarsest_inverse[channel]
-        return np.asarray(inverse @ rhs.astype(np.float64), dtype=rhs.dtype)
+        return _dense_solve(hierarchy.coarsest_inverse[channel], rhs)
     current = hierarchy.levels[level]
     arrays = current.neighbours, current.faces[channel], current.inverse_diagonal[channel]
     n_red, n = current.n_red, len(current.parent)

@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 
 from plugins.voxel_diffusion.fvm import VoxelSystem, per_cell
 from plugins.voxel_diffusion.multigrid import Hierarchy, build_hierarchy, v_cycle
+from plugins.voxel_diffusion.stencil import dot
 from sss_core.errors import SSSInputError
 from sss_core.threads import default_workers, worker_pool
 
@@ -54,15 +55,6 @@ LINEAR_SOLVERS: tuple[str, ...] = ("multigrid", "amg", "cg")
 SWEEPS = 2
 #: Coarse corrections by two flexible-CG steps (the K-cycle) rather than one V-cycle (see the module doc).
 KRYLOV = True
-
-
-@numba.njit(cache=True, nogil=True)
-def _dot(x: NDArray[np.float64], y: NDArray[np.floating]) -> float:  # pragma: no cover
-    """x·y in float64 (y may be the float32 output of the multigrid cycle)."""
-    total = 0.0
-    for k in range(x.shape[0]):
-        total += x[k] * y[k]
-    return total
 
 
 @numba.njit(cache=True, nogil=True)
@@ -119,17 +111,17 @@ def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float
     """CG on one channel in the hierarchy's numbering, from and into ``x``: the iterations and the residual reached."""
     operator = hierarchy.neighbours, hierarchy.faces[channel], hierarchy.diagonal[channel]
     dtype = hierarchy.levels[0].faces.dtype if hierarchy.levels else np.float64
-    norm = float(np.sqrt(_dot(rhs, rhs)))
+    norm = float(np.sqrt(dot(rhs, rhs)))
     product = np.empty_like(rhs)
     _apply_dot(*operator, x, product)
     residual = rhs - product
     goal = tolerance * norm
-    squared = _dot(residual, residual)
+    squared = dot(residual, residual)
     iteration = 0
     if np.sqrt(squared) > goal:
         z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS, krylov=KRYLOV)
         direction = z.astype(np.float64)
-        rz = _dot(residual, z)
+        rz = dot(residual, z)
         for iteration in range(1, limit + 1):  # noqa: B007 - the count is returned
             step = rz / _apply_dot(*operator, direction, product)
             squared = _step(x, residual, direction, product, step)
@@ -137,9 +129,9 @@ def _multigrid_channel(hierarchy: Hierarchy, channel: int, rhs: NDArray[np.float
                 break
             previous = z
             z = v_cycle(hierarchy, residual.astype(dtype), channel, sweeps=SWEEPS, coarse_sweeps=SWEEPS, krylov=KRYLOV)
-            rz_next = _dot(residual, z)
+            rz_next = dot(residual, z)
             # Polak-Ribiere: the flexible form, for a preconditioner that is not quite a fixed linear map.
-            beta = (rz_next - _dot(residual, previous)) / rz if KRYLOV else rz_next / rz
+            beta = (rz_next - dot(residual, previous)) / rz if KRYLOV else rz_next / rz
             _direction(direction, z, beta)
             rz = rz_next
     # The residual of CG's own recurrence, r − αAp in float64 from the true r of the start: within rounding of
@@ -198,21 +190,21 @@ def _conjugate_gradients(
     """
     x = np.zeros_like(rhs) if start is None else start.copy()
     residual = rhs - matrix @ x if start is not None else rhs.copy()
-    goal = tolerance * np.sqrt(_dot(rhs, rhs))
-    if np.sqrt(_dot(residual, residual)) <= goal:
+    goal = tolerance * np.sqrt(dot(rhs, rhs))
+    if np.sqrt(dot(residual, residual)) <= goal:
         return x, 0
     z = precondition(residual)
     direction = z.copy()
-    rz = _dot(residual, z)
+    rz = dot(residual, z)
     for iteration in range(1, limit + 1):
         product = matrix @ direction
-        step = rz / _dot(direction, product)
+        step = rz / dot(direction, product)
         x += step * direction
         residual -= step * product
-        if np.sqrt(_dot(residual, residual)) <= goal:
+        if np.sqrt(dot(residual, residual)) <= goal:
             return x, iteration
         z = precondition(residual)
-        rz_next = _dot(residual, z)
+        rz_next = dot(residual, z)
         direction = z + (rz_next / rz) * direction
         rz = rz_next
     return x, limit
@@ -289,7 +281,7 @@ def solve(
     iterations: list[int] = []
     for channel, matrix in enumerate(system.matrices):
         rhs = np.ascontiguousarray(rhs_all[:, channel])
-        norm = float(np.sqrt(_dot(rhs, rhs)))
+        norm = float(np.sqrt(dot(rhs, rhs)))
         if norm == 0.0:
             iterations.append(0)
             continue
@@ -325,7 +317,7 @@ def solve(
         phi[:, channel], count = _conjugate_gradients(matrix, rhs, precondition, start, tolerance, limit)
         iterations.append(count)
         residual = rhs - matrix @ phi[:, channel]
-        _check_residual(float(np.sqrt(_dot(residual, residual))) / norm, tolerance)
+        _check_residual(float(np.sqrt(dot(residual, residual))) / norm, tolerance)
     return phi, iterations
 
 

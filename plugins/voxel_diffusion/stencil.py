@@ -94,6 +94,20 @@ class Stencil:
 
 
 @numba.njit(cache=True, nogil=True)
+def dot(x: NDArray[np.floating], y: NDArray[np.floating]) -> float:  # pragma: no cover
+    """x·y accumulated in float64, for float64 or float32 vectors.
+
+    numba's, not numpy's: numpy's goes through the multithreaded BLAS, which
+    on a loaded two-core machine was measured 30 times slower than one thread
+    (6.7 ms against 0.23 ms for 177 000 numbers).
+    """
+    total = 0.0
+    for k in range(x.shape[0]):
+        total += x[k] * y[k]
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
 def number_cells(occupancy: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:  # pragma: no cover
     """The number of every occupied voxel (C order; -1 elsewhere) and the ``(n, 3)`` coordinates of each."""
     nx, ny, nz = occupancy.shape
