@@ -42,8 +42,9 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from plugins.voxel_diffusion.cycle import v_cycle
 from plugins.voxel_diffusion.fvm import VoxelSystem, per_cell
-from plugins.voxel_diffusion.multigrid import Hierarchy, build_hierarchy, v_cycle
+from plugins.voxel_diffusion.multigrid import Hierarchy, build_hierarchy
 from plugins.voxel_diffusion.stencil import dot
 from sss_core.errors import SSSInputError
 from sss_core.threads import default_workers, worker_pool

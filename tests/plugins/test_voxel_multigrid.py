@@ -18,12 +18,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.ndimage import uniform_filter
 
+import plugins.voxel_diffusion.cycle as cycle
 import plugins.voxel_diffusion.multigrid as multigrid
 import plugins.voxel_diffusion.stencil as stencil_module
 from plugins.voxel_diffusion import VoxelDiffusionMethod
 from plugins.voxel_diffusion.analytic import layered_slab_fluence
+from plugins.voxel_diffusion.cycle import v_cycle
 from plugins.voxel_diffusion.fvm import VoxelSystem, assemble
-from plugins.voxel_diffusion.multigrid import build_hierarchy, coarsen, v_cycle
+from plugins.voxel_diffusion.multigrid import build_hierarchy, coarsen
 from plugins.voxel_diffusion.solver import solve
 from plugins.voxel_diffusion.sources import deposit
 from sss_core.errors import SSSInputError
@@ -204,7 +206,7 @@ def test_bad_solver_input_is_refused_in_one_sentence(arguments: dict[str, object
 
 
 def test_the_module_examples() -> None:
-    for module in (stencil_module, multigrid):
+    for module in (stencil_module, multigrid, cycle):
         failures, tried = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
         assert tried > 0 and failures == 0, module.__name__
 
