@@ -93,46 +93,50 @@ what every frame of a deforming object or one that changes topology
 costs), relit frames (matrices and hierarchies kept) and, on the same
 scene, the pipeline's Dijkstra solve and ``tet-diffusion`` with its mesh
 cached; ``--solver multigrid amg cg`` times the solvers side by side.
-Measured on the project's shared two-core machine (another session's
-benchmark on one core; figures move with the load, so the old and the new
-code were run alternately, twice, and both runs are given), bunny, marble,
+Measured on the project's shared two-core machine (figures move with the
+load, so the old code (this plugin before this solver) and the new were
+run alternately, three times each, and every run is given), bunny, marble,
 tolerance 1e-3, ``OPENBLAS_NUM_THREADS=1 python -m
 plugins.voxel_diffusion.bench --resolution 128 --no-tet --frames 6``
-(``--resolution 64`` with tet-diffusion), medians:
+(``--resolution 64`` with tet-diffusion), medians within each run:
 
-==============================  ====================  =====================
+==============================  ====================  ========================
 figure                          R = 64 (52 372 vox)   R = 128 (419 435 vox)
-==============================  ====================  =====================
-relit frame                     22.5 ms               138 / 131 ms
-  of which solve                16 ms                 113 / 106 ms
+==============================  ====================  ========================
+relit frame                     19.6 ms               125 / 133 / 131 ms
+  of which solve                13 ms                 101 / 103 / 107 ms
   CG iterations per channel     2                     2
-first frame on a new grid       111 ms                511 / 470 ms
-Dijkstra solve, same run        10 ms                 51 / 53 ms
-relit / Dijkstra                2.2                   2.7 / 2.5
-before: relit frame (amg)       64 ms                 606 / 578 ms
-before: first frame (amg)       0.77 s                9.4 / 8.2 s
-before: first frame (cg)        0.19 s                3.1 / 3.0 s
-tet-diffusion (cached)          171 ms                (not run)
-==============================  ====================  =====================
+first frame on a new grid       75 ms                 358 / 386 / 427 ms
+Dijkstra solve, same run        9 ms                  40 / 49 / 43 ms
+relit / Dijkstra                2.2                   3.1 / 2.7 / 3.1
+before: relit frame (amg)       63 ms                 570 / 541 / 558 ms
+before: first frame (amg)       0.74 s                9.4 / 7.7 / 7.2 s
+before: first frame (cg)        0.17 s                2.95 / 2.69 / 3.03 s
+tet-diffusion (cached)          165–178 ms            (not run)
+==============================  ====================  ========================
 
-So the 150 ms target is met at R = 128 on this machine, and a new grid
-costs half a second instead of eight: at R = 128 the first frame is
-assembly 155 ms (of which the stencil's numba pass is about 25 ms and the
-reading weights of the mesh vertices and a k-d tree over the open cells
-most of the rest), hierarchy 105 ms, and 3 iterations per channel from zero;
-a relit frame is the source (18 ms: the shadow map's 76 000 lit samples,
-deposited by a numba kernel) and 2 iterations per channel from the last φ.
-Before, a relit frame was 3 channels × 2–3 CG iterations of a Ruge-Stüben
-V-cycle at about 40 ms each and the new grid's AMG set-up alone 6.8 s.
-numpy's multithreaded BLAS was the largest single cost before this plugin's
-CG loops took their inner products from numba: a dot product of 177 000
-numbers took 6.7 ms with two BLAS threads on the loaded machine and 0.23 ms
-with one, and pyamg's set-up was 9 times slower with two. The numba
-kernels run on one thread each: with another process on the second core,
-``parallel=True`` kernels made a V-cycle 5 times slower (220 against 46 ms:
-every kernel's threads wait for the one that is descheduled), so the
-parallelism is per channel, on the worker pool, where no thread waits for
-another until the end.
+Without ``OPENBLAS_NUM_THREADS=1`` the R = 128 figures are the same (relit
+127 ms, new grid 372 ms): no BLAS call is left in the solve. So the 150 ms
+target is met at R = 128 on this machine, and a new grid costs well under
+half a second instead of eight. At R = 128 a new grid's frame is the
+assembly stage 120–140 ms (the stencil's numba pass, the vertices' reading
+weights and one k-d tree over the open cells), the hierarchy about 80 ms,
+and 3 CG iterations per channel from zero; a relit frame is the source
+(17 ms: the shadow map's 76 000 lit samples deposited by a numba kernel)
+and 2 iterations per channel from the last φ. Before, a relit frame was 3
+channels × 2–3 CG iterations of a Ruge-Stüben V-cycle at about 40 ms each,
+and a new grid's assembly in ``scipy.sparse`` 0.5–1.9 s and AMG set-up
+6.4–7.4 s. numpy's multithreaded BLAS was the largest single cost before
+this plugin's CG loops took their inner products from numba: a dot product
+of 177 000 numbers took 6.7 ms with two BLAS threads on the loaded machine
+and 0.23 ms with one, pyamg's set-up was 9 times slower with two, and
+LAPACK's inverse of the 217 × 217 coarsest matrix took 136 ms a channel
+with its threads (hence the numba Cholesky). The numba kernels run on one
+thread each: with another process on the second core, ``parallel=True``
+kernels made a V-cycle 5 times slower (220 against 46 ms: every kernel's
+threads wait for the one that is descheduled), so the parallelism is per
+channel, on the worker pool, where no thread waits for another until the
+end.
 
 The output
 ----------
