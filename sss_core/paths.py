@@ -39,11 +39,8 @@ parallel, one thread each (:mod:`sss_core.serial_solvers`).
 from __future__ import annotations
 
 import functools
-import sys
-import threading
-import weakref
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numba
 import numpy as np
@@ -59,6 +56,7 @@ from sss_core.parallel_buckets import (
     owner_from_layers,
     solve_slabs,
 )
+from sss_core.recycle import Recycler
 from sss_core.serial_solvers import solve_channels_serial
 from sss_core.threads import default_workers
 
@@ -306,38 +304,21 @@ def _mark_unobstructed(occupancy: NDArray[np.uint8], nx: int, ny: int, nz: int, 
                 out[v] = clear
 
 
-#: Output arrays of earlier solves, for reuse once nothing else holds them (fresh pages cost ~10 % of a solve).
-_RECYCLED: list[list[Any]] = []
-_RECYCLED_LOCK = threading.Lock()
-#: Recycle only grids up to this many voxels times channels (resolution ~160), so large grids keep no spare copy.
-_RECYCLE_MAX_ENTRIES = 3 * 4_000_000
+#: Output arrays of earlier solves, for reuse once nothing else holds them (fresh pages cost ~10 % of a solve);
+#: grids up to 3 × 4 000 000 voxels times channels (resolution ~160), so large grids keep no spare copy.
+_OUTPUTS = Recycler(keep=3, max_entries=2 * 3 * 4_000_000)
 
 
 def _output_arrays(medium: Medium) -> tuple[NDArray[np.float64], NDArray[np.int32], bool]:
     """D and predecessor arrays ``(C, n)`` for a solve, and whether their empty voxels already hold inf and -1.
 
-    A recycled pair is used when nobody else references it (every result
-    keeps views of its arrays, whose ``base`` counts); it is ready when its
+    A recycled pair (:class:`~sss_core.recycle.Recycler`) is ready when its
     last solve was on this medium's grid, whose empty voxels the solver never
-    writes. The list keeps the three most recent pairs (a window holds the
-    result shown and the one being computed).
+    writes.
     """
-    n_channels, size = medium.n_channels, medium.occupancy.size
-    if n_channels * size > _RECYCLE_MAX_ENTRIES:
-        return np.empty((n_channels, size)), np.empty((n_channels, size), dtype=np.int32), False
-    with _RECYCLED_LOCK:
-        for i, entry in enumerate(_RECYCLED):
-            dist, pred, grid = entry
-            # References: the list's entry, this loop's name and getrefcount's own argument.
-            if dist.shape == (n_channels, size) and sys.getrefcount(dist) == 3 and sys.getrefcount(pred) == 3:
-                _RECYCLED.append(_RECYCLED.pop(i))
-                ready = grid() is medium.occupancy
-                entry[2] = weakref.ref(medium.occupancy)
-                return dist, pred, ready
-        dist, pred = np.empty((n_channels, size)), np.empty((n_channels, size), dtype=np.int32)
-        _RECYCLED.append([dist, pred, weakref.ref(medium.occupancy)])
-        del _RECYCLED[:-3]
-        return dist, pred, False
+    shape = (medium.n_channels, medium.occupancy.size)
+    (dist, pred), ready = _OUTPUTS.take([(shape, np.float64), (shape, np.int32)], tag=medium.occupancy)
+    return dist, pred, ready
 
 
 @numba.njit(cache=True, nogil=True)
