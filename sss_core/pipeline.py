@@ -290,6 +290,13 @@ class Pipeline:
         self._should_stop: Callable[[str], bool] | None = None
         # Where the vertices read the grid: made by the first shading of a grid and mesh, kept across light changes.
         self._sampler: tuple[Any, VertexSampler] | None = None
+        # The voxels the spreading model shades on a frame (the surface shell), kept per grid likewise.
+        self._shell: tuple[Any, NDArray[np.int64]] | None = None
+
+    def _surface_shell(self, grid_key: Any, grid: VoxelGrid) -> NDArray[np.int64]:
+        if self._shell is None or self._shell[0] != grid_key:
+            self._shell = (grid_key, surface_shell(grid.occupancy))
+        return self._shell[1]
 
     def set_mesh(
         self,
@@ -434,7 +441,7 @@ class Pipeline:
                                         coefficient_mode=settings.coefficient_mode,
                                         lit_area_mm2=lit_area(shadow_map, light),
                                         light_travel=light_travel(light, grid.centres(seeds.voxel_index)),
-                                        voxels=surface_shell(grid.occupancy))
+                                        voxels=self._surface_shell(grid_key, grid))
             if self._sampler is None or self._sampler[0] != grid_key:
                 self._sampler = (grid_key, vertex_sampler(grid, mesh.vertices))
             if depth is None:

@@ -120,7 +120,6 @@ from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.light import Light, ShadowMap
-from sss_core.lit_samples import lit_samples
 from sss_core.material import CoefficientMode, MaterialField
 from sss_core.optics import (
     boundary_coefficient_a,
@@ -129,6 +128,7 @@ from sss_core.optics import (
     transport_coefficient,
 )
 from sss_core.paths import OpticalPaths
+from sss_core.recycle import Recycler
 from sss_core.spreading_kernels import path_roots, spreading_kernel, surface_shell_kernel
 
 RadianceModel = Literal["paper", "spreading"]
@@ -247,11 +247,17 @@ def lit_area(shadow_map: ShadowMap, light: Light) -> float:
     >>> bool(abs(area / (np.pi * 100.0) - 1) < 0.01)  # the silhouette, a disc of radius 10 mm
     True
     """
-    samples = lit_samples(shadow_map, light)
-    if light.kind == "directional":
-        return float(samples.footprint.sum())
-    distance2 = np.sum((samples.positions - shadow_map.frame.eye) ** 2, axis=1)
-    return float(np.sum(samples.footprint * distance2))
+    shadow_map.frame.check_light(light)
+    # Only the lit pixels' footprints (and, for a point light, their hits' distances): not the whole set of lit
+    # samples, whose directions and fluxes this does not need (5.7 of a frame's spreading step at R=128).
+    lit = shadow_map.lit
+    if light.kind == "directional":  # every pixel of an orthographic map has the same footprint
+        return float(np.count_nonzero(lit)) * float(shadow_map.frame.pixel_footprint(np.zeros(1, np.int64), np.zeros(1, np.int64))[0])
+    rows, cols = np.nonzero(lit)
+    footprint = shadow_map.frame.pixel_footprint(rows, cols)
+    positions = shadow_map.position[rows, cols].astype(np.float64)
+    distance2 = np.sum((positions - shadow_map.frame.eye) ** 2, axis=1)
+    return float(np.sum(footprint * distance2))
 
 
 def light_travel(light: Light, points: NDArray[np.floating]) -> NDArray[np.float64]:
@@ -341,10 +347,18 @@ def spreading_depth(
     travel = np.broadcast_to(np.asarray(light_travel, dtype=np.float64), (len(seed_index), 3))
     travel = np.ascontiguousarray(travel / np.linalg.norm(travel, axis=1, keepdims=True))
     shape = paths.depth_by_channel.shape
-    seed_number = np.full(int(np.prod(shape[1:])), -1, dtype=np.int64)
-    seed_number[seed_index] = np.arange(len(seed_index))
-    out = np.full((n_channels, seed_number.size), np.inf)
+    size = int(np.prod(shape[1:]))
     occupied = np.flatnonzero(material.occupancy) if voxels is None else np.asarray(voxels, dtype=np.int64)
+    # Recycled (fresh pages were a fifth of a frame's step at R=128): a field last made for these same voxels
+    # holds inf everywhere else already, and the seeds' numbers are cleared where the last ones were.
+    tag = material.occupancy if voxels is None else voxels
+    (out, seed_number), ready = _FIELDS.take([((n_channels, size), np.float64), ((size,), np.int32)], tag=tag)
+    if ready:
+        out[:, occupied] = np.inf
+    else:
+        out.fill(np.inf)
+    seed_number.fill(-1)
+    seed_number[seed_index] = np.arange(len(seed_index))
 
     def channel_first(values: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.ascontiguousarray(np.broadcast_to(values, (len(seed_index), n_channels)).T)
@@ -357,6 +371,10 @@ def spreading_depth(
         channel_first(surface_const), channel_first(np.asarray(s0)), travel, (int(shape[1]), int(shape[2]), int(shape[3])), out,
     )
     return out.reshape(shape)
+
+
+#: The fields of earlier frames, for reuse once no result holds them (resolution ~160 at most, as the solver's).
+_FIELDS = Recycler(keep=3, max_entries=4 * 4_000_000)
 
 
 def surface_shell(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:

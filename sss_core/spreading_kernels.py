@@ -69,7 +69,7 @@ def spreading_kernel(
     depth: NDArray[np.float64],
     roots: NDArray[np.int32],
     occupied: NDArray[np.int64],
-    seed_number: NDArray[np.int64],
+    seed_number: NDArray[np.int32],
     seed_depth: NDArray[np.float64],
     level_loss: NDArray[np.float64],
     face_loss: NDArray[np.float64],
