@@ -32,7 +32,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.parallel_buckets import initialise_occupied, solve_slabs
+from sss_core.parallel_buckets import initialise_values, solve_slabs
 from sss_core.seed_buckets import first_bucket, next_bucket, seed_bucket
 from sss_core.threads import worker_pool
 
@@ -217,7 +217,7 @@ def _prepare_channel(state_template: NDArray[np.uint8], state: NDArray[np.uint8]
     """One pass before a channel's solve: the state template copied, the occupied voxels not reached, the shell
     at −inf and each seed voxel at its smallest value (duplicates keep the least, as from the super-source)."""
     state[:] = state_template
-    initialise_occupied(occupied, dist, pred, state)  # (the template already holds 0 there)
+    initialise_values(occupied, dist, pred)  # (the template holds 0 at them already)
     _fill(dist, shell, -np.inf)
     for j in range(seed_index.shape[0]):
         s = seed_index[j]

@@ -91,10 +91,19 @@ def initialise_occupied(occupied: NDArray[np.int64], dist: NDArray[np.float64], 
                         state: NDArray[np.uint8]) -> None:
     """The given occupied voxels not reached yet, with no predecessor and no mark."""
     for j in range(occupied.shape[0]):
-        i = occupied[j]
+        i = np.uint64(occupied[j])
         dist[i] = np.inf
         pred[i] = -1
         state[i] = 0
+
+
+@numba.njit(cache=True, nogil=True)
+def initialise_values(occupied: NDArray[np.int64], dist: NDArray[np.float64], pred: NDArray[np.int32]) -> None:
+    """:func:`initialise_occupied` for a state array made ready otherwise (a copy of a template)."""
+    for j in range(occupied.shape[0]):
+        i = np.uint64(occupied[j])
+        dist[i] = np.inf
+        pred[i] = -1
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
