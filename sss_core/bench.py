@@ -45,7 +45,7 @@ import numpy as np
 from sss_core.data import load_model
 from sss_core.optics import check_eta
 from sss_core.pipeline import Pipeline, SceneSettings
-from sss_core.spreading import light_travel, lit_area, spreading_depth, surface_shell
+from sss_core.spreading import seed_flux, spreading_depth, surface_shell
 
 
 def machine_info() -> dict[str, Any]:
@@ -145,9 +145,9 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
     for _ in range(repeats):  # the spreading model's step on a frame (the surface shell), beside the solve it follows
         start = time.perf_counter()
         spreading_depth(result.paths, result.seeds.voxel_index, result.seeds.initial_depth, result.material,
-                        eta=check_eta(settings.material.eta), coefficient_mode=settings.coefficient_mode,
-                        lit_area_mm2=lit_area(result.shadow_map, result.settings.light),
-                        light_travel=light_travel(result.settings.light, result.grid.centres(result.seeds.voxel_index)),
+                        eta=check_eta(settings.material.eta),
+                        seed_flux=seed_flux(result.shadow_map, result.settings.light, result.seeds.hits),
+                        voxel_size=result.grid.voxel_size,
                         voxels=shell)
         spreading.append((time.perf_counter() - start) * 1000.0)
     row: dict[str, Any] = {

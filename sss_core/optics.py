@@ -175,6 +175,64 @@ def total_diffuse_reflectance(albedo: NDArray[np.floating] | float, *, A: float 
     return np.asarray((albedo / 2.0) * (1.0 + np.exp(-(4.0 / 3.0) * A * root)) * np.exp(-root), dtype=np.float64)
 
 
+def dipole_profile(r: NDArray[np.floating] | float, sigma_s_prime: NDArray[np.floating],
+                   sigma_a: NDArray[np.floating], *, A: float = 1.0) -> NDArray[np.float64]:
+    """The dipole's diffuse reflectance profile R_d(r) in mm⁻², shape ``r.shape + sigma.shape`` (r in mm).
+
+    R_d(r) = α'/(4π) [z_r (σtr d_r + 1) e^(−σtr d_r) / d_r³ + z_v (σtr d_v + 1) e^(−σtr d_v) / d_v³]
+    with z_r = 1/σt', z_v = z_r (1 + 4A/3), d = sqrt(r² + z²) (Jensen et al. 2001, eq. 4).
+    The coefficients are taken as valid (positive extinction); the dipole
+    plugin and the spreading model's seed sum check theirs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.optics import dipole_profile
+    >>> profile = dipole_profile(np.array([0.0, 1.0, 10.0]), np.array([2.19]), np.array([0.0021]))
+    >>> bool(np.all(np.diff(profile[:, 0]) < 0))
+    True
+    """
+    sigma_s_prime = np.asarray(sigma_s_prime, dtype=np.float64)
+    sigma_a = np.asarray(sigma_a, dtype=np.float64)
+    sigma_t = sigma_s_prime + sigma_a
+    sigma_tr = transport_coefficient(sigma_s_prime, sigma_a)
+    r = np.asarray(r, dtype=np.float64)[..., None]
+    z_r = 1.0 / sigma_t
+    z_v = z_r * (1.0 + 4.0 * A / 3.0)
+    d_r = np.sqrt(r**2 + z_r**2)
+    d_v = np.sqrt(r**2 + z_v**2)
+    return np.asarray((sigma_s_prime / sigma_t / (4.0 * np.pi)) * (
+        z_r * (sigma_tr * d_r + 1.0) * np.exp(-sigma_tr * d_r) / d_r**3
+        + z_v * (sigma_tr * d_v + 1.0) * np.exp(-sigma_tr * d_v) / d_v**3), dtype=np.float64)
+
+
+def dipole_disc_reflectance(radius: float, sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating], *,
+                            A: float = 1.0) -> NDArray[np.float64]:
+    """∫₀^ρ R_d(r) 2πr dr, the dipole's reflectance within a disc of radius ρ (mm), in closed form.
+
+    Each source's term z (σtr d + 1) e^(−σtr d)/d³ · 2πr is the r-derivative
+    of −2πz e^(−σtr d)/d, so the disc holds (α'/2) Σ z (e^(−σtr z)/z − e^(−σtr d(ρ))/d(ρ)),
+    which is :func:`total_diffuse_reflectance` as ρ → ∞.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.optics import dipole_disc_reflectance, total_diffuse_reflectance
+    >>> ss, sa = np.array([2.19]), np.array([0.0021])
+    >>> bool(np.isclose(dipole_disc_reflectance(1e4, ss, sa)[0], total_diffuse_reflectance(ss / (ss + sa))[0]))
+    True
+    """
+    sigma_s_prime = np.asarray(sigma_s_prime, dtype=np.float64)
+    sigma_a = np.asarray(sigma_a, dtype=np.float64)
+    sigma_t = sigma_s_prime + sigma_a
+    sigma_tr = transport_coefficient(sigma_s_prime, sigma_a)
+    total = np.zeros_like(sigma_t)
+    for z in (1.0 / sigma_t, (1.0 / sigma_t) * (1.0 + 4.0 * A / 3.0)):
+        d = np.sqrt(radius * radius + z * z)
+        total += z * (np.exp(-sigma_tr * z) / z - np.exp(-sigma_tr * d) / d)
+    return np.asarray(sigma_s_prime / sigma_t / 2.0 * total, dtype=np.float64)
+
+
 def luminance(rgb: NDArray[np.floating]) -> NDArray[np.float64]:
     """Rec. 709 luminance of ``(..., 3)`` linear RGB (a single channel ``(..., 1)`` is its own luminance).
 

@@ -56,8 +56,7 @@ from sss_core.seeds import Seeds, light_voxel, seeds_at_light
 from sss_core.spreading import (
     RadianceModel,
     check_radiance_model,
-    light_travel,
-    lit_area,
+    seed_flux,
     spreading_depth,
     surface_shell,
 )
@@ -219,9 +218,8 @@ class SceneResult:
     def _spreading_depth(self) -> NDArray[np.float64]:
         return spreading_depth(
             self.paths, self.seeds.voxel_index, self.seeds.initial_depth, self.material,
-            eta=check_eta(self.settings.material.eta), coefficient_mode=self.settings.coefficient_mode,
-            lit_area_mm2=lit_area(self.shadow_map, self.settings.light),
-            light_travel=light_travel(self.settings.light, self.grid.centres(self.seeds.voxel_index)),
+            eta=check_eta(self.settings.material.eta),
+            seed_flux=seed_flux(self.shadow_map, self.settings.light, self.seeds.hits), voxel_size=self.grid.voxel_size,
         )
 
     @property
@@ -438,9 +436,7 @@ class Pipeline:
             depth = None
             if model == "spreading":
                 depth = spreading_depth(paths, seeds.voxel_index, seeds.initial_depth, material, eta=check_eta(spec.eta),
-                                        coefficient_mode=settings.coefficient_mode,
-                                        lit_area_mm2=lit_area(shadow_map, light),
-                                        light_travel=light_travel(light, grid.centres(seeds.voxel_index)),
+                                        seed_flux=seed_flux(shadow_map, light, seeds.hits), voxel_size=grid.voxel_size,
                                         voxels=self._surface_shell(grid_key, grid))
             if self._sampler is None or self._sampler[0] != grid_key:
                 self._sampler = (grid_key, vertex_sampler(grid, mesh.vertices))

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.optics import transport_coefficient
+from sss_core.optics import dipole_profile, transport_coefficient
 
 
 def _coefficients(
@@ -56,16 +56,8 @@ def diffuse_reflectance_profile(
     >>> bool(np.all(np.diff(profile[:, 0]) < 0))
     True
     """
-    sigma_t, albedo, sigma_tr = _coefficients(sigma_s_prime, sigma_a)
-    r = np.asarray(r, dtype=np.float64)[..., None]
-    z_r = 1.0 / sigma_t
-    z_v = z_r * (1.0 + 4.0 * A / 3.0)
-    d_r = np.sqrt(r**2 + z_r**2)
-    d_v = np.sqrt(r**2 + z_v**2)
-    return (albedo / (4.0 * np.pi)) * (
-        z_r * (sigma_tr * d_r + 1.0) * np.exp(-sigma_tr * d_r) / d_r**3
-        + z_v * (sigma_tr * d_v + 1.0) * np.exp(-sigma_tr * d_v) / d_v**3
-    )
+    _coefficients(sigma_s_prime, sigma_a)  # checked here: one sentence for impossible coefficients
+    return dipole_profile(r, sigma_s_prime, sigma_a, A=A)
 
 
 @numba.njit(cache=True)

@@ -139,8 +139,10 @@ def _cross(models: Sequence[str], materials: Sequence[str], lightings: Sequence[
 SUITES: dict[str, Suite] = {
     "standard": Suite(
         "standard",
-        _cross(("bunny", "sphere", "torus", "armadillo"), ("marble",), ("front", "back"))
-        + _cross(("bunny", "sphere", "torus", "armadillo"), ("skin1", "veined:marble+ketchup"), ("back",)),
+        # eta=1: the boundary the path-traced reference and the dipole have by default (index-matched), so that
+        # every method models the same physics; with each preset's own η the diffusion methods' boundary differs.
+        _cross(("bunny", "sphere", "torus", "armadillo"), ("marble,eta=1",), ("front", "back"))
+        + _cross(("bunny", "sphere", "torus", "armadillo"), ("skin1,eta=1", "veined:marble+ketchup,eta=1"), ("back",)),
         resolution=128, width=160, height=120, spp=128,
     ),
     "quick": Suite(

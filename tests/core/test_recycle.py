@@ -6,7 +6,7 @@ import numpy as np
 
 from sss_core.pipeline import SceneSettings, run_scene
 from sss_core.recycle import Recycler
-from sss_core.spreading import light_travel, lit_area, spreading_depth, surface_shell
+from sss_core.spreading import seed_flux, spreading_depth, surface_shell
 
 
 def test_an_array_or_a_view_of_it_still_held_is_never_handed_out_again():
@@ -35,11 +35,9 @@ def test_the_spreading_field_is_the_same_whether_its_memory_is_new_or_recycled_f
 
     def field(voxels):
         return spreading_depth(scene.paths, scene.seeds.voxel_index, scene.seeds.initial_depth, scene.material,
-                               eta=1.3, coefficient_mode="transport",
-                               lit_area_mm2=lit_area(scene.shadow_map, scene.settings.light),
-                               light_travel=light_travel(scene.settings.light,
-                                                         scene.grid.centres(scene.seeds.voxel_index)),
-                               voxels=voxels)
+                               eta=1.3,
+                               seed_flux=seed_flux(scene.shadow_map, scene.settings.light, scene.seeds.hits),
+                               voxel_size=scene.grid.voxel_size, voxels=voxels)
 
     whole = field(None).copy()
     on_shell = field(shell).copy()  # recycles the first field's memory, made for every occupied voxel

@@ -75,7 +75,7 @@ def test_contrast_refuses_bad_input_in_one_sentence(call: Any, match: str) -> No
 def test_the_standard_suite_covers_the_issues_scenes() -> None:
     scenes = SUITES["standard"].scenes
     assert {s.model for s in scenes} == {"bunny", "sphere", "torus", "armadillo"}
-    assert {s.material for s in scenes} == {"marble", "skin1", "veined:marble+ketchup"}
+    assert {s.material for s in scenes} == {"marble,eta=1", "skin1,eta=1", "veined:marble+ketchup,eta=1"}
     assert {s.lighting for s in scenes} == {"front", "back"}
     assert len({s.slug for s in scenes}) == len(scenes)  # one file per scene
 
