@@ -56,7 +56,7 @@ from numpy.typing import NDArray
 from scipy.optimize import nnls
 
 from sss_core.optics import dipole_disc_reflectance, dipole_profile
-from sss_core.seed_sum_kernels import accumulate, blur_axis, interpolate_add, near_sum, prolong_add, splat
+from sss_core.seed_sum_kernels import accumulate, blur_axis, interpolate_add, near_sum, splat
 
 #: The near table's radius in voxels, and the narrowest Gaussian's width and their spacing.
 NEAR_RADIUS = 3
@@ -98,13 +98,14 @@ def _plan(sigma_s_prime: tuple[float, ...], sigma_a: tuple[float, ...], h: float
     ss, sa = np.asarray(sigma_s_prime), np.asarray(sigma_a)
     count = max(1, int(np.ceil(np.log(max(extent, FIRST_WIDTH * h * 1.01) / (FIRST_WIDTH * h)) / np.log(WIDTH_RATIO))))
     widths = FIRST_WIDTH * h * WIDTH_RATIO ** np.arange(count)
+    r = np.geomspace(NEAR_RADIUS * h, max(extent, NEAR_RADIUS * h * 2.0), 400)
+    profile = dipole_profile(r, ss, sa, A=A)  # (400, C)
+    basis = np.exp(-r[:, None] ** 2 / (2.0 * widths[None, :] ** 2))
     weights = np.zeros((len(ss), count))
     for c in range(len(ss)):
-        r = np.geomspace(NEAR_RADIUS * h, max(extent, NEAR_RADIUS * h * 2.0), 400)
-        k = dipole_profile(r, ss[c:c + 1], sa[c:c + 1], A=A)[:, 0]
+        k = profile[:, c]
         keep = k > k[0] * 1e-6
-        basis = np.exp(-r[keep, None] ** 2 / (2.0 * widths[None, :] ** 2))
-        weights[c], _ = nnls(basis / k[keep, None], np.ones(int(keep.sum())), maxiter=20 * count)
+        weights[c], _ = nnls(basis[keep] / k[keep, None], np.ones(int(keep.sum())), maxiter=20 * count)
     span = np.arange(-NEAR_RADIUS, NEAR_RADIUS + 1)
     cube = np.stack(np.meshgrid(span, span, span, indexing="ij"), axis=-1).reshape(-1, 3)
     offsets = cube[np.sum(cube**2, axis=1) <= NEAR_RADIUS**2]
@@ -173,8 +174,8 @@ def dipole_seed_sum(
         step = 2**level
         nodes = tuple(int(n) // step + 3 for n in shape)
         channels = np.zeros((len(sigma_s_prime), *nodes))
-        if carried is not None and level > finest:
-            prolong_add(carried, 2, channels)
+        if carried is not None and level > finest:  # node n of this grid is at (n − 1)/2 + 1 of the coarser one's
+            interpolate_add(carried, _nodes_on_coarser(nodes), channels.reshape(len(sigma_s_prime), -1))
         elif carried is not None:
             interpolate_add(carried, np.ascontiguousarray(voxel_ijk / (2 * step) + 1.0), out)
         chosen = np.flatnonzero(plan.levels == level)
@@ -196,3 +197,11 @@ def dipole_seed_sum(
     assert carried is not None
     interpolate_add(carried, np.ascontiguousarray(voxel_ijk / 2**finest + 1.0), out)
     return out
+
+
+@functools.lru_cache(maxsize=16)
+def _nodes_on_coarser(nodes: tuple[int, ...]) -> NDArray[np.float64]:
+    """``(n, 3)`` every node of a grid of these dimensions, in the node units of the grid twice as coarse."""
+    points = np.ascontiguousarray(np.indices(nodes, dtype=np.float64).reshape(3, -1).T / 2.0 + 0.5)
+    points.flags.writeable = False
+    return points

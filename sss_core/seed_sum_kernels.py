@@ -3,8 +3,8 @@
 ``near_sum`` adds the exact short-range table around every seed; ``splat``,
 ``blur_axis`` and ``accumulate`` put the seeds' flux on a coarser grid, blur
 it with a Gaussian and add it to that grid's channels with their weights;
-``prolong_add`` carries a coarse grid's channels to the next finer one, and
-``interpolate_add`` reads the finest one, trilinearly, at the voxels.
+``interpolate_add`` reads a grid's channels trilinearly at given points: the
+next finer grid's nodes, or the voxels.
 """
 
 from __future__ import annotations
@@ -44,13 +44,20 @@ def near_sum(seed_ijk: NDArray[np.int64], flux: NDArray[np.float64], position: N
             out[ch, p] += parts[0, ch, p] + parts[1, ch, p]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _cell(x: float, nodes: int) -> tuple[int, float]:
+    """The lower node of the cell holding x along one axis (kept inside the grid) and x's offset from it."""
+    i = min(max(int(np.floor(x)), 0), nodes - 2)
+    return i, x - i
+
+
 @numba.njit(cache=True, nogil=True)
 def splat(points: NDArray[np.float64], flux: NDArray[np.float64], grid: NDArray[np.float64]) -> None:
     """Add each point's flux to its 8 surrounding nodes of ``grid`` with trilinear weights (points in node units)."""
     for s in range(points.shape[0]):
-        x, y, z = points[s, 0], points[s, 1], points[s, 2]
-        i, j, k = int(np.floor(x)), int(np.floor(y)), int(np.floor(z))
-        fx, fy, fz = x - i, y - j, z - k
+        i, fx = _cell(points[s, 0], grid.shape[0])
+        j, fy = _cell(points[s, 1], grid.shape[1])
+        k, fz = _cell(points[s, 2], grid.shape[2])
         for a in range(2):
             wa = fx if a else 1.0 - fx
             for b in range(2):
@@ -99,37 +106,17 @@ def accumulate(field: NDArray[np.float64], weight: NDArray[np.float64], out: NDA
 
 
 @numba.njit(cache=True, nogil=True)
-def prolong_add(coarse: NDArray[np.float64], ratio: int, fine: NDArray[np.float64]) -> None:
-    """``fine[c]`` += ``coarse[c]`` read trilinearly at every fine node (node n of fine at (n − 1)/ratio + 1 of coarse)."""
-    n_channels, nx, ny, nz = fine.shape
-    for c in range(n_channels):
-        for i in range(nx):
-            x = (i - 1.0) / ratio + 1.0
-            a = min(max(int(np.floor(x)), 0), coarse.shape[1] - 2)
-            fx = x - a
-            for j in range(ny):
-                y = (j - 1.0) / ratio + 1.0
-                b = min(max(int(np.floor(y)), 0), coarse.shape[2] - 2)
-                fy = y - b
-                for k in range(nz):
-                    z = (k - 1.0) / ratio + 1.0
-                    d = min(max(int(np.floor(z)), 0), coarse.shape[3] - 2)
-                    fz = z - d
-                    fine[c, i, j, k] += (
-                        (1 - fx) * ((1 - fy) * ((1 - fz) * coarse[c, a, b, d] + fz * coarse[c, a, b, d + 1])
-                                    + fy * ((1 - fz) * coarse[c, a, b + 1, d] + fz * coarse[c, a, b + 1, d + 1]))
-                        + fx * ((1 - fy) * ((1 - fz) * coarse[c, a + 1, b, d] + fz * coarse[c, a + 1, b, d + 1])
-                                + fy * ((1 - fz) * coarse[c, a + 1, b + 1, d] + fz * coarse[c, a + 1, b + 1, d + 1])))
-
-
-@numba.njit(cache=True, nogil=True)
 def interpolate_add(field: NDArray[np.float64], points: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-    """``out[c, p] += field[c](points[p])``, each channel of ``field`` read trilinearly (points in node units)."""
+    """``out[c, p] += field[c](points[p])``, each channel of ``field`` read trilinearly (points in node units).
+
+    A point beyond the last cell is read from it, extended linearly: a finer grid's outermost nodes, which
+    only a voxel's zero weight reaches, can lie there.
+    """
     n_channels = field.shape[0]
     for p in range(points.shape[0]):
-        x, y, z = points[p, 0], points[p, 1], points[p, 2]
-        i, j, k = int(np.floor(x)), int(np.floor(y)), int(np.floor(z))
-        fx, fy, fz = x - i, y - j, z - k
+        i, fx = _cell(points[p, 0], field.shape[1])
+        j, fy = _cell(points[p, 1], field.shape[2])
+        k, fz = _cell(points[p, 2], field.shape[3])
         for ch in range(n_channels):
             value = 0.0
             for a in range(2):

@@ -111,36 +111,9 @@ def lit_face_level(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floa
     >>> round(float(level[0] * np.pi), 4)  # Jensen's R_d for marble red, A = 1
     0.9142
     """
-    _, _, albedo = _optical_constants(sigma_s_prime, sigma_a, eta=eta)
+    albedo = _albedo(sigma_s_prime, sigma_a)
     reflectance = total_diffuse_reflectance(albedo, A=boundary_coefficient_a(eta))
     return np.asarray(float(fresnel_transmittance(1.0, eta)) ** 2 * reflectance / np.pi, dtype=np.float64)
-
-
-def lit_area(shadow_map: ShadowMap, light: Light) -> float:
-    """The lit area the light sees, mm²: its footprint on the plane facing it (directional), or at each hit.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sss_core.data import load_sphere
-    >>> from sss_core.light import Light, render_shadow_map
-    >>> from sss_core.spreading import lit_area
-    >>> light = Light(direction=(0, 0, 1))
-    >>> area = lit_area(render_shadow_map(load_sphere(radius=10.0), light, resolution=256), light)
-    >>> bool(abs(area / (np.pi * 100.0) - 1) < 0.01)  # the silhouette, a disc of radius 10 mm
-    True
-    """
-    shadow_map.frame.check_light(light)
-    # Only the lit pixels' footprints (and, for a point light, their hits' distances): not the whole set of lit
-    # samples, whose directions and fluxes this does not need (5.7 of a frame's spreading step at R=128).
-    lit = shadow_map.lit
-    if light.kind == "directional":  # every pixel of an orthographic map has the same footprint
-        return float(np.count_nonzero(lit)) * float(shadow_map.frame.pixel_footprint(np.zeros(1, np.int64), np.zeros(1, np.int64))[0])
-    rows, cols = np.nonzero(lit)
-    footprint = shadow_map.frame.pixel_footprint(rows, cols)
-    positions = shadow_map.position[rows, cols].astype(np.float64)
-    distance2 = np.sum((positions - shadow_map.frame.eye) ** 2, axis=1)
-    return float(np.sum(footprint * distance2))
 
 
 def seed_flux(shadow_map: ShadowMap, light: Light, hits: NDArray[np.integer]) -> NDArray[np.float64]:
@@ -155,11 +128,11 @@ def seed_flux(shadow_map: ShadowMap, light: Light, hits: NDArray[np.integer]) ->
     >>> import numpy as np
     >>> from sss_core.data import load_sphere
     >>> from sss_core.light import Light, render_shadow_map
-    >>> from sss_core.spreading import lit_area, seed_flux
+    >>> from sss_core.spreading import seed_flux
     >>> light = Light(direction=(0, 0, 1))
-    >>> shadow_map = render_shadow_map(load_sphere(radius=10.0), light, resolution=64)
-    >>> hits = np.array([int(shadow_map.lit.sum())])
-    >>> bool(np.isclose(seed_flux(shadow_map, light, hits)[0], lit_area(shadow_map, light)))
+    >>> shadow_map = render_shadow_map(load_sphere(radius=10.0), light, resolution=256)
+    >>> total = seed_flux(shadow_map, light, np.array([int(shadow_map.lit.sum())]))[0]
+    >>> bool(abs(total / (np.pi * 100.0) - 1) < 0.01)  # all of it: the silhouette, a disc of radius 10 mm
     True
     """
     shadow_map.frame.check_light(light)
@@ -271,16 +244,12 @@ def surface_shell(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
     return surface_shell_kernel(np.ascontiguousarray(occupancy, dtype=np.bool_))
 
 
-def _optical_constants(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating], *, eta: float
-                       ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """s0 = σtr/σt', sb = σtr z_b and α' per element (see the module doc)."""
+def _albedo(sigma_s_prime: NDArray[np.floating], sigma_a: NDArray[np.floating]) -> NDArray[np.float64]:
+    """α' = σs'/σt' per element, refused in one sentence for coefficients the model cannot use."""
     sigma_s_prime = np.asarray(sigma_s_prime, dtype=np.float64)
     sigma_a = np.asarray(sigma_a, dtype=np.float64)
     sigma_t = sigma_s_prime + sigma_a
     if np.any(~np.isfinite(sigma_t)) or np.any(sigma_t <= 0) or np.any(sigma_a < 0):
         raise SSSInputError("The spreading model needs finite, non-negative coefficients with a positive "
                             "extinction in every channel; choose another material or the paper model.")
-    albedo = sigma_s_prime / sigma_t
-    s0 = np.sqrt(3.0 * np.clip(1.0 - albedo, 0.0, None))
-    sb = (2.0 / 3.0) * boundary_coefficient_a(eta) * s0
-    return s0, sb, albedo
+    return np.asarray(sigma_s_prime / sigma_t, dtype=np.float64)

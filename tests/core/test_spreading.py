@@ -23,7 +23,7 @@ from sss_core.material import PRESETS
 from sss_core.optics import boundary_coefficient_a, fresnel_transmittance, total_diffuse_reflectance
 from sss_core.pipeline import Pipeline, SceneSettings
 from sss_core.plugins import get_method
-from sss_core.spreading import lit_area, lit_face_level, seed_flux, spreading_depth
+from sss_core.spreading import lit_face_level, seed_flux, spreading_depth
 
 MARBLE = PRESETS["marble"]
 
@@ -100,19 +100,14 @@ def test_slab_transmission_lies_between_the_half_space_sum_and_one_dimensional_d
         assert 1e-3 < ratio < 1.0 / (1.0 + 0.1 * t), (c, ratio, t)  # measured 0.02-0.3 for t from 7.5 down to 1.6
 
 
-def test_light_beside_the_lit_region_is_every_seed_summed_not_one_path():
-    """A half-lit slab: its shadowed half gets the seeds' summed light, which the best path alone misses."""
-    from sss_core.data import load_slab
-
+def test_every_reached_voxel_is_shaded_and_the_seeds_take_in_the_light_the_object_intercepts():
+    """The seeds' flux adds up to the silhouette's area (a directional light), and no reached voxel is left dark."""
     pipeline = Pipeline()
-    pipeline.set_mesh("slab-1", load_slab(thickness=1.0))
-    # Grazing light from the side: the top face is lit, and the light spreads beside it.
-    result = pipeline.update(SceneSettings(model="slab-1", size_mm=60.0, resolution=24, shadow_map_resolution=128,
+    result = pipeline.update(SceneSettings(model="sphere", size_mm=20.0, resolution=24, shadow_map_resolution=256,
                                            light=Light(direction=(0.3, 0, 1)), radiance_model="spreading"))
-    summed = np.isfinite(result.spreading_depth()).sum()
-    assert summed == np.isfinite(result.paths.depth_by_channel).sum()  # everything reached is shaded
+    assert np.array_equal(np.isfinite(result.spreading_depth()), np.isfinite(result.paths.depth_by_channel))
     flux = seed_flux(result.shadow_map, result.settings.light, result.seeds.hits)
-    assert flux.sum() == pytest.approx(lit_area(result.shadow_map, result.settings.light))
+    assert flux.sum() == pytest.approx(np.pi * 10.0**2, rel=0.02)
 
 
 def test_spreading_keeps_the_paths_and_only_shading_changes():
