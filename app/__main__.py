@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sss-explorer",
         description="Explore subsurface light paths: drag the light, pick paths, slice the fields.",
     )
+    cli_types.add_version_argument(parser)
     parser.add_argument("model", nargs="?", default="bunny", help="built-in model name or mesh file (default: bunny)")
     parser.add_argument("--resolution", type=cli_types.resolution, default=64, help="voxels along the longest side (default: 64)")
     parser.add_argument("--material", default="marble", help="preset, or layered:A+B / veined:A+B (default: marble)")

@@ -33,7 +33,23 @@ def numba_environment() -> dict[str, str]:
 
 os.environ.update(numba_environment())  # before any module imports numba
 
-__version__ = "0.1.0"
+
+
+def _installed_version() -> str:
+    """The version from the package's metadata (pyproject.toml is its one source).
+
+    A source tree that was never installed reports ``0+unknown``, so a figure or a
+    sweep table never claims a release it does not come from.
+    """
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("sss-explorer")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
+__version__ = _installed_version()
 
 # The public API in one flat namespace (``from sss_core import Pipeline, Animation``), imported on first use
 # so that ``import sss_core`` stays light for the CLI and the app's start-up. What a script needs to build a

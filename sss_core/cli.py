@@ -218,6 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     ('bench', '32,64', 2)
     """
     parser = _Parser(prog="sss", description="Shortest optical paths through translucent objects.")
+    cli_types.add_version_argument(parser)
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     render = commands.add_parser("render", help="run the method on a scene and write an image, fields, surface, stats")

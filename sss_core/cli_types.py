@@ -1,4 +1,4 @@
-"""Types of the ``sss`` command's options: numbers that are finite and in range, vectors, output paths.
+"""Types of the ``sss`` command's options: numbers that are finite and in range, vectors, output paths, ``--version``.
 
 Every numeric option is parsed by one of these, so a value that is not a
 number, not finite or out of range is refused while the options are read,
@@ -173,3 +173,27 @@ def check_output_path(path: str, suffix: str, *, option: str) -> Path:
     if not os.access(folder, os.W_OK):
         raise SSSInputError(f"There is no permission to write in '{folder}' for {option}; choose another folder.")
     return target
+
+
+def add_version_argument(parser: argparse.ArgumentParser) -> None:
+    """``--version``: the program's name and the installed package's version, then exit 0.
+
+    Examples
+    --------
+    >>> import argparse, contextlib, io, sss_core
+    >>> parser = argparse.ArgumentParser(prog="sss")
+    >>> from sss_core.cli_types import add_version_argument
+    >>> add_version_argument(parser)
+    >>> out = io.StringIO()
+    >>> with contextlib.redirect_stdout(out):
+    ...     try:
+    ...         parser.parse_args(["--version"])
+    ...     except SystemExit as stop:
+    ...         code = stop.code
+    >>> code, out.getvalue() == f"sss {sss_core.__version__}\\n"
+    (0, True)
+    """
+    from sss_core import __version__
+
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}",
+                        help="print the version and exit")

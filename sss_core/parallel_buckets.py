@@ -118,7 +118,7 @@ def _crosses_empty(owner: NDArray[np.uint8], p: np.int64, k: int, crossed_start:
 
 @numba.njit(cache=True, nogil=True)
 def _settle_bucket(
-    ring: NDArray[np.int32], base: int, waiting: int, me: int, owner: NDArray[np.uint8], current: np.int64,
+    ring: NDArray[np.int32], base: int | np.integer[Any], waiting: int, me: int, owner: NDArray[np.uint8], current: np.int64,
     inv_delta: float, mask: np.int64, queued: np.uint8, settled: np.uint8, dist: NDArray[np.float64],
     pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64],
     weights: NDArray[np.float64], lengths: NDArray[np.float64], crossed_start: NDArray[np.int64],

@@ -66,7 +66,7 @@ def render_image(
     surface.point_data["colour"] = tone_map(result.vertex_radiance, exposure=exposure)
     plotter = pv.Plotter(off_screen=True, window_size=[width, height])
     try:
-        plotter.set_background(BACKGROUND)  # type: ignore[arg-type]
+        plotter.set_background(BACKGROUND)
         plotter.add_mesh(surface, scalars="colour", rgb=True, lighting=False, smooth_shading=True)
         plotter.camera.position = camera.position
         plotter.camera.focal_point = camera.focal_point
