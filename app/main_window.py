@@ -1,12 +1,13 @@
-"""The explorer's main window: a PyVista view in the middle, panels in docks, menus for files.
+"""The explorer's main window: the 3D view, one side panel of sections, menus for files.
 
 The window wires the three tiers together (state, render layer, widgets) and
 owns the engine bridge; it holds no scene logic of its own.
 
-It fits a 1280 x 720 screen with every dock shown: each dock's panel scrolls
-when the dock is shorter than the panel, Animation and Comparison share one
-place as tabs, and the side-by-side comparison view is a tab of the central
-area rather than a dock below it.
+The view is the largest thing on screen: at 1280 x 720 it takes over two
+thirds of the window, beside one side panel (:class:`app.qt.side_panel.SidePanel`)
+whose sections (Scene, Light, View & slices, Path, Probe, Compare, Animate) each
+fit without scrolling and which folds to its tabs (Ctrl+B). The side-by-side
+comparison view is a tab of the central area.
 """
 
 from __future__ import annotations
@@ -23,15 +24,19 @@ from app.qt.animation_panel import AnimationPanel, MovieProgressDialog
 from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer, MovieExportBridge
 from app.qt.compare import ComparisonPanel
 from app.qt.graph_lab import GraphLabWindow
-from app.qt.layout import scrolling
 from app.qt.menus import install_teaching_menus
 from app.qt.panels import FrontPanel, LightPanel, ScenePanel, ViewPanel
 from app.qt.probe_panel import ProbePanel
+from app.qt.side_panel import SidePanel
 from app.qt.status import ComputeProgress, stage_text
 from app.qt.views import PathPanel, ShadowMapView
 from app.render.compare_view import ComparisonRenderer
 from app.render.scene import SceneRenderer
+from app.render.view_camera import STANDARD_VIEWS
+from app.render.visuals.hint import HintVisual
 from app.state import DEFAULT_EXPOSURE, AppState, default_settings
+from app.state.layout import SECTIONS
+from app.state.preferences import Preferences
 from app.state.session import apply_session, read_session, write_session
 from sss_core.atomic import atomic_path
 from sss_core.camera import Camera
@@ -79,7 +84,21 @@ class MainWindow(QtWidgets.QMainWindow):
         self.views.setDocumentMode(True)
         self.views.setTabBarAutoHide(True)
         self.views.addTab(self.plotter.interactor, "3D view")
-        self.setCentralWidget(self.views)
+        #: The preset's caption above the view (presentation mode shows its own, larger).
+        self.caption = QtWidgets.QLabel()
+        self.caption.setWordWrap(True)
+        self.caption.setObjectName("preset-caption")
+        self.caption.setContentsMargins(8, 4, 8, 4)
+        self.caption.hide()
+        central = QtWidgets.QWidget()
+        column = QtWidgets.QVBoxLayout(central)
+        column.setContentsMargins(0, 0, 0, 0)
+        column.setSpacing(0)
+        column.addWidget(self.caption)
+        column.addWidget(self.views, 1)
+        self.setCentralWidget(central)
+        #: Recent files and whether the first-start hint was used (kept between starts).
+        self.preferences = Preferences.load()
         self.renderer = SceneRenderer(
             self.plotter, self.state, defer=lambda draw: QtCore.QTimer.singleShot(0, draw),
             # Qt posts a window's repaint with low priority, after every other waiting event: compose a new frame
@@ -89,6 +108,8 @@ class MainWindow(QtWidgets.QMainWindow):
         # A result is on screen once Qt has composed the window and swapped its buffers (on software OpenGL that
         # costs as much as VTK's render): the frame clock counts and times it then.
         self.renderer.clock.reports_swaps = True
+        self.hint = HintVisual(self.plotter, self.state, show=not self.preferences.hint_seen,
+                               used=self.preferences.mark_hint_seen)
         self.plotter.frameSwapped.connect(self.renderer.frame_shown)
         self.bridge = EngineBridge(self.state, pipeline=pipeline, parent=self,
                                    fallback=default_settings() if fallback is None else fallback)
@@ -104,47 +125,41 @@ class MainWindow(QtWidgets.QMainWindow):
         self.front_player = FrontPlayer(self.state, parent=self)
         self.path_panel = PathPanel(self.state)
         self.shadow_view = ShadowMapView(self.state)
-        left = QtCore.Qt.DockWidgetArea.LeftDockWidgetArea
-        right = QtCore.Qt.DockWidgetArea.RightDockWidgetArea
-        self.scene_dock = self._dock("Material and grid", self.scene_panel, left)
-        self.light_dock = self._dock("Light", self.light_panel, left)
-        view_and_front = QtWidgets.QWidget()
-        column = QtWidgets.QVBoxLayout(view_and_front)
-        column.setContentsMargins(0, 0, 0, 0)
-        column.addWidget(self.view_panel)
-        column.addWidget(self.front_panel)
-        column.addStretch(1)
-        self.view_dock = self._dock("View and slices", view_and_front, left)
-        # Docks that show something that grows (a plot, images, a table) get the height the controls leave.
-        self.path_dock = self._dock("Light path", self.path_panel, right, fill=True)
-        self.shadow_dock = self._dock("Reflective shadow map", self.shadow_view, right, fill=True)
         # Objects that move: the player asks the engine for one frame at a time, through the same bridge.
         self.animation = AnimationState()
         self.animation_player = AnimationPlayer(self.state, self.animation, lambda frame: self.bridge.submit(frame=frame),
                                                 shown_rate=self.renderer.clock.rate)
         self.bridge.player = self.animation_player
         self.animation_panel = AnimationPanel(self.state, self.animation)
-        self.animation_dock = self._dock("Animation", self.animation_panel, right)
         self.movie_bridge = MovieExportBridge(self.state, self.animation, camera=self._movie_camera, parent=self)
         self.movie_progress = MovieProgressDialog(self.animation, self)
         self.animation.error.connect(self.show_error)
-        # The comparison with plugin methods (diffusion, path tracing): hidden until asked for from the View menu,
-        # then a tab beside Animation (raised when shown), so the right column does not grow taller.
+        # The comparison with plugin methods (diffusion, path tracing) and the line probe.
         self.compare_bridge = ComparisonBridge(self.state, parent=self)
         self.comparison_panel = ComparisonPanel(self.state)
-        self.comparison_dock = self._dock("Comparison", self.comparison_panel, right, fill=True)
-        self.comparison_dock.setObjectName("comparison")
-        self.tabifyDockWidget(self.animation_dock, self.comparison_dock)
-        self.comparison_dock.hide()
-        #: The line probe: like the comparison, hidden until asked for from the View menu, then a tab beside it.
         self.probe_panel = ProbePanel(self.state)
-        self.probe_dock = self._dock("Line probe", self.probe_panel, right, fill=True)
-        self.tabifyDockWidget(self.comparison_dock, self.probe_dock)
-        self.probe_dock.hide()
-        self.probe_dock.toggleViewAction().triggered.connect(lambda shown: self.probe_dock.raise_() if shown else None)
-        # After the dock's own slot has shown it (``toggled`` comes before that, when raising does nothing).
-        self.comparison_dock.toggleViewAction().triggered.connect(
-            lambda shown: self.comparison_dock.raise_() if shown else None)
+        #: Every control in one side panel of sections (the view stays the largest thing on screen).
+        self.side_panel = SidePanel()
+        self._add_sections()
+        self.side_dock = QtWidgets.QDockWidget("Panels", self)
+        self.side_dock.setObjectName("side-panel")
+        self.side_dock.setTitleBarWidget(QtWidgets.QWidget())  # the tabs say what it holds
+        self.side_dock.setFeatures(QtWidgets.QDockWidget.DockWidgetFeature.NoDockWidgetFeatures)
+        self.side_dock.setWidget(self.side_panel)
+        self.addDockWidget(QtCore.Qt.DockWidgetArea.LeftDockWidgetArea, self.side_dock)
+        self.state.comparison.comparison_changed.connect(
+            lambda comparison: self.side_panel.show_section("compare") if comparison is not None else None)
+        # The panel mirrors the layout state both ways (a session file sets the state).
+        self.side_panel.section_changed.connect(self._layout_from_panel)
+        self.state.layout.events.section.connect(lambda key: self._panel_from_layout())
+        self.state.layout.events.folded.connect(lambda folded: self._panel_from_layout())
+        self._panel_from_layout()
+        # A pick shows its path's details (and the plot of D along it), unless the panel is folded.
+        self.state.picked_changed.connect(
+            lambda voxel: self.side_panel.show_section("path") if voxel is not None and not self.side_panel.folded
+            else None)
+        self.state.preset_changed.connect(lambda _preset: self._show_caption())
+        self.state.result_changed.connect(lambda _result: self._show_caption())
         #: The side-by-side view (method | reference), made when the first comparison arrives: a second OpenGL
         #: view costs start-up time and memory that most sessions never need. A tab of :attr:`views`.
         self.compare_plotter: QtInteractor | None = None
@@ -160,7 +175,14 @@ class MainWindow(QtWidgets.QMainWindow):
         self.busy = QtWidgets.QLabel("")
         #: The stage and progress of a recompute, with Cancel (Esc does the same).
         self.progress = ComputeProgress()
+        #: The fields under the mouse (voxel, D, L, κ, E_s), as the mouse moves over the object or a slice.
+        self.readout = QtWidgets.QLabel("")
+        self.readout.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Preferred)
+        self.readout.setToolTip("The voxel under the mouse: optical depth D, radiance L, attenuation κ and seed "
+                                "irradiance E_s, red / green / blue")
+        self.state.hover_changed.connect(lambda found: self.readout.setText("" if found is None else found.text()))
         self.statusBar().addWidget(self.status, 1)
+        self.statusBar().addWidget(self.readout, 1)
         self.statusBar().addPermanentWidget(self.progress)
         self.statusBar().addPermanentWidget(self.busy)
         #: The status line of the result on screen, shown again when a recompute ends without a new one.
@@ -221,6 +243,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self._result_status = text
         self.progress.finish()
         self.status.setText(text)
+        result = self.state.result
+        self.status.setToolTip(self.renderer.status_details(result) if result is not None else "")
 
     def cancel_recompute(self) -> bool:
         """Stop the recompute under way (Cancel or Esc); the result on screen and its settings stay.
@@ -239,13 +263,60 @@ class MainWindow(QtWidgets.QMainWindow):
         shown = "the result on screen stays" if self.state.result is not None else "nothing is computed yet"
         self.status.setText(f"Cancelled; {shown}.")
 
-    def _dock(self, title: str, widget: QtWidgets.QWidget, area: QtCore.Qt.DockWidgetArea, *,
-              fill: bool = False) -> QtWidgets.QDockWidget:
-        dock = QtWidgets.QDockWidget(title, self)
-        dock.setObjectName(title.lower().replace(" ", "-"))
-        dock.setWidget(scrolling(widget, fill=fill))
-        self.addDockWidget(area, dock)
-        return dock
+    #: What each section of the side panel holds (its tooltip), and whether its widget takes the section's height.
+    SECTION_TIPS = {
+        "scene": ("The model, its material and the voxel grid", False),
+        "light": ("The light, and the reflective shadow map it makes", False),
+        "view": ("Exposure, layers, colour maps, slices through the fields, the shortest-path front", False),
+        "path": ("The picked voxel's light path, with D and the radiance along it", True),
+        "probe": ("The fields along a line through two picked points", True),
+        "compare": ("The method against diffusion, the dipole or a path-traced reference", True),
+        "animate": ("Objects that move: deformers, blobs, mesh sequences; movies", False),
+    }
+
+    def _layout_from_panel(self, key: str) -> None:
+        layout = self.state.layout
+        layout.folded = self.side_panel.folded
+        if key:
+            layout.section = key
+
+    def _panel_from_layout(self) -> None:
+        layout = self.state.layout
+        if self.side_panel.current() != layout.section and not layout.folded:
+            self.side_panel.show_section(layout.section)
+        if layout.folded != self.side_panel.folded:
+            self.side_panel.fold() if layout.folded else self.side_panel.show_section(layout.section)
+
+    def _show_caption(self) -> None:
+        """The preset's caption above the view while its scene is shown (not in presentation mode: it has its own)."""
+        preset = self.state.preset
+        presenting = getattr(getattr(self, "teaching", None), "presentation", None)
+        if preset is None or (presenting is not None and presenting.active):
+            self.caption.hide()
+            return
+        self.caption.setText(f"<b>{preset.title}.</b> {self.state.caption()}")
+        self.caption.show()
+
+    def _add_sections(self) -> None:
+        light = QtWidgets.QWidget()
+        column = QtWidgets.QVBoxLayout(light)
+        column.setContentsMargins(0, 0, 0, 0)
+        column.addWidget(self.light_panel)
+        shadow = QtWidgets.QGroupBox("Reflective shadow map")
+        box = QtWidgets.QVBoxLayout(shadow)
+        box.addWidget(self.shadow_view)
+        self.shadow_view.setMinimumHeight(110)
+        column.addWidget(shadow)
+        view = QtWidgets.QWidget()
+        column = QtWidgets.QVBoxLayout(view)
+        column.setContentsMargins(0, 0, 0, 0)
+        column.addWidget(self.view_panel)
+        column.addWidget(self.front_panel)
+        widgets = {"scene": self.scene_panel, "light": light, "view": view, "path": self.path_panel,
+                   "probe": self.probe_panel, "compare": self.comparison_panel, "animate": self.animation_panel}
+        for key, title in SECTIONS.items():
+            tip, fill = self.SECTION_TIPS[key]
+            self.side_panel.add_section(key, title.replace("&", "&&"), widgets[key], tip=tip, fill=fill)
 
     def _build_menus(self) -> None:
         bar = self.menuBar()
@@ -255,6 +326,9 @@ class MainWindow(QtWidgets.QMainWindow):
         for name in BUILTIN_MODELS:
             self._action(models, name, lambda name=name: self.state.update_settings(model=name))
         file_menu.addSeparator()
+        #: File → Open recent: meshes and sessions opened before (kept between starts).
+        self.recent_menu = file_menu.addMenu("Open &recent")
+        self.recent_menu.aboutToShow.connect(self._fill_recent)
         self._action(file_menu, "Open &session…", lambda: self.load_session())
         self._action(file_menu, "&Save session…", lambda: self.save_session(), QtGui.QKeySequence.StandardKey.Save)
         file_menu.addSeparator()
@@ -264,16 +338,66 @@ class MainWindow(QtWidgets.QMainWindow):
         self._action(file_menu, "Export animation as &movie…", lambda: self.animation_panel.export_movie())
         file_menu.addSeparator()
         self._action(file_menu, "&Quit", self.close, QtGui.QKeySequence.StandardKey.Quit)
+        edit_menu = bar.addMenu("&Edit")
+        self.undo_action = self._action(edit_menu, "&Undo", self.state.history.undo, QtGui.QKeySequence.StandardKey.Undo)
+        self.redo_action = self._action(edit_menu, "&Redo", self.state.history.redo, QtGui.QKeySequence.StandardKey.Redo)
+        self.state.history.changed.connect(self._enable_history)
+        self._enable_history()
         view_menu = bar.addMenu("&View")
         self._view_menu = view_menu
-        self._action(view_menu, "Reset camera", self.renderer.reset_camera)
+        self._action(view_menu, "Reset camera", self.renderer.reset_camera, QtGui.QKeySequence("R"))
+        #: The standard views and the projection, in the menu and in the camera toolbar above the view.
+        # In the menu bar's free corner, so the view keeps the window's height.
+        self.camera_toolbar = QtWidgets.QToolBar("Camera")
+        self.camera_toolbar.setObjectName("camera-toolbar")
+        self.camera_toolbar.setToolButtonStyle(QtCore.Qt.ToolButtonStyle.ToolButtonTextOnly)
+        self.camera_toolbar.setStyleSheet("QToolBar { border: none; spacing: 0px; } QToolButton { padding: 0px 4px; }")
+        reset = self.camera_toolbar.addAction("Reset")
+        reset.setToolTip("Frame the object as at the start (R)")
+        reset.triggered.connect(lambda _checked=False: self.renderer.reset_camera())
+        standard = view_menu.addMenu("Standard &views")
+        for name in STANDARD_VIEWS:
+            words = "Isometric" if name == "isometric" else f"From {name.replace('-', '−')}"
+            action = self._action(standard, words, lambda name=name: self.renderer.view_from(name))
+            action.setToolTip(f"Look at the object {'along the diagonal' if name == 'isometric' else 'from ' + name}")
+            action.setIconText("Iso" if name == "isometric" else name.replace("-", "−").upper())
+            self.camera_toolbar.addAction(action)
+        self.parallel_action = view_menu.addAction("&Orthographic projection")
+        self.parallel_action.setCheckable(True)
+        self.parallel_action.setIconText("Ortho")
+        self.parallel_action.setToolTip("Orthographic (parallel) projection instead of perspective")
+        self.parallel_action.toggled.connect(lambda on: self.renderer.set_parallel_projection(on))
+        self.camera_toolbar.addAction(self.parallel_action)
+        bar.setCornerWidget(self.camera_toolbar, QtCore.Qt.Corner.TopRightCorner)
         view_menu.addSeparator()
-        for dock in self.docks():
-            view_menu.addAction(dock.toggleViewAction())
+        sections = view_menu.addMenu("&Panel")
+        for number, (key, title) in enumerate(SECTIONS.items(), start=1):
+            self.addAction(self._action(sections, title.replace("&", "&&"),
+                                        lambda key=key: self.side_panel.show_section(key),
+                                        QtGui.QKeySequence(f"Alt+{number}")))
+        fold = self._action(view_menu, "&Fold the side panel", self.side_panel.toggle_folded,
+                            QtGui.QKeySequence("Ctrl+B"))
+        self.addAction(fold)
         view_menu.addSeparator()
         self._action(view_menu, "&Graph lab…", self.open_graph_lab)
         #: Scenes, View → Presentation mode and Help (:mod:`app.qt.menus`).
         self.teaching = install_teaching_menus(self)
+        # Presentation mode shows the view alone, with its own caption.
+        self.teaching.presentation.toggled.connect(lambda on: self.camera_toolbar.setVisible(not on))
+        self.teaching.presentation.toggled.connect(lambda _on: self._show_caption())
+
+    def _enable_history(self) -> None:
+        self.undo_action.setEnabled(self.state.history.can_undo())
+        self.redo_action.setEnabled(self.state.history.can_redo())
+
+    def _fill_recent(self) -> None:
+        self.recent_menu.clear()
+        files = self.preferences.existing_recent()
+        if not files:
+            self.recent_menu.addAction("(no recent files)").setEnabled(False)
+        for path in files:
+            opener = self.load_session if path.suffix.lower() == ".json" else self.open_mesh
+            self._action(self.recent_menu, f"{path.name}  ({path.parent})", lambda path=path, opener=opener: opener(path))
 
     def open_graph_lab(self) -> GraphLabWindow:
         """Show the Graph lab (the search step by step on the paper graph or a slice of this scene), made once."""
@@ -284,9 +408,8 @@ class MainWindow(QtWidgets.QMainWindow):
         return self.graph_lab
 
     def docks(self) -> list[QtWidgets.QDockWidget]:
-        """Every dock, in the View menu's order."""
-        return [self.scene_dock, self.light_dock, self.view_dock, self.path_dock, self.probe_dock, self.shadow_dock,
-                self.animation_dock, self.comparison_dock]
+        """Every dock: the side panel (presentation mode hides them)."""
+        return [self.side_dock]
 
     def _ensure_comparison_view(self, comparison: object) -> None:
         if comparison is None:
@@ -339,6 +462,8 @@ class MainWindow(QtWidgets.QMainWindow):
             if path is None:
                 return
         self.state.update_settings(model=str(path))
+        if Path(path).is_file():
+            self.preferences.add_recent(path)
 
     def save_session(self, path: str | Path | None = None) -> Path | None:
         """Write settings, view and camera as readable JSON; a failed save is a message and the old file stays."""
@@ -352,6 +477,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.show_error(str(err))  # names the file and what went wrong; the old file is unchanged
             return None
         self.statusBar().showMessage(f"Saved the session to {path}.", 5000)
+        self.preferences.add_recent(path)
         return path
 
     def load_session(self, path: str | Path | None = None) -> bool:
@@ -367,6 +493,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         apply_session(self.state, session)
         self.renderer.apply_camera(session.camera)
+        self.preferences.add_recent(path)
         return True
 
     def export_screenshot(self, path: str | Path | None = None) -> Path | None:

@@ -149,7 +149,8 @@ def _presets() -> dict[str, ScenePreset]:
         "A lamp inside the marble bunny: a point light in the body is a source within the medium, its own seed "
         "(D = 0 there). The body glows where the light is near; along the long path into the ears it fades to dark.",
         _scene(model="bunny", material="marble", light=Light(kind="point", position=(0.0, 0.0, 0.0))),
-        view=DEPTH_SLICES))
+        # The glow is inside: radiance slices through the lamp show it, bright near the lamp and dark in the ears.
+        view={**DEPTH_SLICES, "slice_field": "radiance"}))
     return {p.name: p for p in found}
 
 

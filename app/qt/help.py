@@ -32,8 +32,8 @@ sphere for each stencil that measures it.</p>
 <h3>What each view shows</h3>
 <ul>
 <li><b>3D view</b>: the surface shaded by L (exposure in stops), the light handle (drag it), slices, the
-picked light path (cyan, from the white voxel to the yellow seed), the probe line (magenta) and the
-shortest-path front.</li>
+picked light path (cyan, from the white voxel to the yellow seed; where the surface hides it, it shows
+through as a thinner line), the probe line (magenta) and the shortest-path front.</li>
 <li><b>Slices</b>: D, the radiance, the seed irradiance or κ through the volume, per channel.</li>
 <li><b>Light path</b>: the picked voxel's path back to its seed, with D and the radiance along it.</li>
 <li><b>Line probe</b>: D, radiance and κ per channel along a line through two picked points; with a
@@ -42,9 +42,24 @@ comparison, the other methods' radiance beside them. Export the samples as CSV.<
 <li><b>Comparison</b>: the method against tetrahedral diffusion, the dipole or a path-traced reference;
 the table can be copied or saved as CSV.</li>
 </ul>
-<h3>Shortcuts</h3>
+<h3>Mouse</h3>
 <table cellpadding="3">
+<tr><td>drag the yellow ball</td><td>move the light (a directional light turns around the object)</td></tr>
 <tr><td><b>Right-click</b> or <b>P</b></td><td>pick a point: its light path, or an end of the probe line</td></tr>
+<tr><td><b>Left-drag</b></td><td>turn the view</td></tr>
+<tr><td><b>Shift</b> + left-drag, or middle-drag</td><td>move the view sideways</td></tr>
+<tr><td><b>Scroll</b>, or right-drag on the background</td><td>zoom</td></tr>
+<tr><td>drag a slice's frame</td><td>move that slice</td></tr>
+<tr><td>hover</td><td>the status bar shows the voxel under the mouse: D, L, κ and E_s, red/green/blue</td></tr>
+</table>
+<h3>Keys</h3>
+<table cellpadding="3">
+<tr><td><b>P</b></td><td>pick the point under the mouse</td></tr>
+<tr><td><b>R</b></td><td>frame the object again; the toolbar at the top right has the standard views</td></tr>
+<tr><td><b>Ctrl+Z</b>, <b>Ctrl+Shift+Z</b></td><td>undo, redo a change of the scene (a light drag is one step)</td></tr>
+<tr><td><b>Alt+1</b> … <b>Alt+7</b></td><td>open a section of the side panel: Scene, Light, View &amp; slices, Path,
+Probe, Compare, Animate</td></tr>
+<tr><td><b>Ctrl+B</b></td><td>fold the side panel to its tabs (the view takes the window)</td></tr>
 <tr><td><b>F5</b> or <b>F11</b></td><td>presentation mode (full screen, large fonts, a caption)</td></tr>
 <tr><td><b>Esc</b></td><td>cancel a recompute; leave presentation mode</td></tr>
 <tr><td><b>F1</b></td><td>this page</td></tr>

@@ -18,8 +18,10 @@ from app.pictures import EXPOSURE_RANGE
 from app.qt.throttle import DRAG_REDRAW_MS, Coalescer
 from app.state import (
     CHANNEL_NAMES,
+    COLOUR_MAPS,
     FRONT_PLAY_S,
     SLICE_FIELDS,
+    SURFACE_COLOURINGS,
     AppState,
     angles_from_direction,
     direction_from_angles,
@@ -269,6 +271,66 @@ class LightPanel(QtWidgets.QWidget):
         self.colour.setStyleSheet(f"background-color: {colour.name()}; color: {'black' if colour.lightness() > 128 else 'white'}")
 
 
+class RangeEditor(QtWidgets.QWidget):
+    """A colour bar's data range: Auto (the data's own span) or two numbers, low before high.
+
+    ``changed`` carries None (automatic) or ``(low, high)``; :meth:`show_range` shows a range without emitting.
+    A low above the high is refused with ``refused`` (one sentence) and the last good range stays.
+    """
+
+    changed = QtCore.Signal(object)
+    refused = QtCore.Signal(str)
+
+    def __init__(self, what: str, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.what = what
+        row = QtWidgets.QHBoxLayout(self)
+        row.setContentsMargins(0, 0, 0, 0)
+        self.auto = QtWidgets.QCheckBox("Auto")
+        self.auto.setToolTip(f"The {what}: the data's whole span; untick to type the colour bar's ends")
+        self.low, self.high = (self._spin() for _ in range(2))
+        row.addWidget(self.auto)
+        row.addWidget(self.low, 1)
+        row.addWidget(QtWidgets.QLabel("to"))
+        row.addWidget(self.high, 1)
+        self.auto.toggled.connect(lambda _on: self._edited())
+        self.low.valueChanged.connect(lambda _value: self._edited())
+        self.high.valueChanged.connect(lambda _value: self._edited())
+
+    @staticmethod
+    def _spin() -> QtWidgets.QDoubleSpinBox:
+        spin = QtWidgets.QDoubleSpinBox()
+        spin.setRange(-1e12, 1e12)
+        spin.setDecimals(4)
+        spin.setKeyboardTracking(False)
+        # Its hint is as wide as the widest number it takes: the panel would grow by 200 px for a number never typed.
+        spin.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Fixed)
+        spin.setMinimumWidth(70)
+        return spin
+
+    def _edited(self) -> None:
+        if self.auto.isChecked():
+            self.changed.emit(None)
+            return
+        low, high = self.low.value(), self.high.value()
+        if low < high:
+            self.changed.emit((low, high))
+        else:
+            self.refused.emit(f"The {self.what} must run from low to high; got {low:g} to {high:g}.")
+
+    def show_range(self, chosen: tuple[float, float] | None, shown: tuple[float, float] | None,
+                   enabled: bool = True) -> None:
+        """Show the person's range (``chosen``, None for Auto) and the numbers now in use (``shown``)."""
+        with quiet(self.auto, self.low, self.high):
+            self.auto.setChecked(chosen is None)
+            if shown is not None:
+                self.low.setValue(shown[0])
+                self.high.setValue(shown[1])
+            self.auto.setEnabled(enabled)
+            for spin in (self.low, self.high):
+                spin.setEnabled(enabled and chosen is not None)
+
+
 class ViewPanel(QtWidgets.QWidget):
     """Exposure, reflection, and which layers show: surface, slices (field, channel, position), seeds."""
 
@@ -300,6 +362,21 @@ class ViewPanel(QtWidgets.QWidget):
             self.field.addItem(label, key)
         self.channel = QtWidgets.QComboBox()
         self.channel.addItems(list(CHANNEL_NAMES))
+        self.cmap = QtWidgets.QComboBox()
+        for name in COLOUR_MAPS:
+            self.cmap.addItem("the field's own" if name == "auto" else name, name)
+        self.cmap.setToolTip("The slices' colour map")
+        #: The slices' data range: Auto is the whole field's span; unticked, the two numbers are the colour bar's ends.
+        self.slice_range = RangeEditor("slices' range")
+        self.auto_range, self.range_low, self.range_high = (
+            self.slice_range.auto, self.slice_range.low, self.slice_range.high)
+        #: The surface: true colour (the radiance, tone mapped), or its luminance through a colour map and range.
+        self.surface_colours = QtWidgets.QComboBox()
+        for name in SURFACE_COLOURINGS:
+            self.surface_colours.addItem("radiance (true colour)" if name == "radiance" else f"luminance, {name}", name)
+        self.surface_colours.setToolTip("Colour the surface by its radiance as seen, or by its luminance "
+                                        "(log scale) through a colour map")
+        self.surface_range = RangeEditor("surface's luminance range")
         self.positions = []
         for _ in range(3):
             slider = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
@@ -314,9 +391,13 @@ class ViewPanel(QtWidgets.QWidget):
         form.addRow("Exposure", row)
         form.addRow("Reflection", self.reflection)
         form.addRow("Surface opacity", self.opacity)
+        form.addRow("Surface colours", self.surface_colours)
+        form.addRow("Luminance", self.surface_range)
         form.addRow(layers)
         form.addRow("Slice field", self.field)
         form.addRow("Channel", self.channel)
+        form.addRow("Colour map", self.cmap)
+        form.addRow("Range", self.slice_range)
         for axis, slider in zip("xyz", self.positions, strict=False):
             form.addRow(f"Slice {axis}", slider)
         self.exposure.valueChanged.connect(lambda v: setattr(view, "exposure", float(v)))
@@ -331,6 +412,16 @@ class ViewPanel(QtWidgets.QWidget):
         self.slice_handles.toggled.connect(lambda on: setattr(view, "slice_handles", bool(on)))
         self.field.activated.connect(lambda i: setattr(view, "slice_field", self.field.itemData(i)))
         self.channel.activated.connect(lambda i: setattr(view, "slice_channel", int(i)))
+        self.cmap.activated.connect(lambda i: setattr(view, "slice_cmap", self.cmap.itemData(i)))
+        self.slice_range.changed.connect(lambda chosen: setattr(view, "slice_range", chosen))
+        self.surface_colours.activated.connect(
+            lambda i: setattr(view, "surface_colours", self.surface_colours.itemData(i)))
+        self.surface_range.changed.connect(lambda chosen: setattr(view, "surface_range", chosen))
+        for editor in (self.slice_range, self.surface_range):
+            editor.refused.connect(state.error.emit)
+            editor.refused.connect(lambda _message: self._show())
+        # The automatic range follows the field of each new result (not while the light is dragged).
+        state.result_changed.connect(lambda _result: None if state.dragging else self._show_range())
         for axis, slider in enumerate(self.positions):
             slider.valueChanged.connect(lambda v, axis=axis: self._set_position(axis, v))
         view.events.connect(lambda *_: self._show())
@@ -342,6 +433,28 @@ class ViewPanel(QtWidgets.QWidget):
         if self.state.result is not None:
             self.state.view.exposure = round(auto_exposure(self.state.result), 2)
 
+    def shown_range(self) -> tuple[float, float] | None:
+        """The range the slices are coloured by now (the person's, else the field's span); None before a result."""
+        result = self.state.result
+        if result is None:
+            return None
+        from app.render.layers import result_field_range
+
+        view = self.state.view
+        if view.slice_range is not None:
+            return view.slice_range
+        return result_field_range(result, view.slice_field, int(view.slice_channel))
+
+    def shown_surface_range(self) -> tuple[float, float] | None:
+        """The luminance range the surface is coloured by now; None before a result."""
+        result = self.state.result
+        if result is None:
+            return None
+        from app.render.layers import luminance_range
+
+        view = self.state.view
+        return view.surface_range if view.surface_range is not None else luminance_range(result)
+
     def _set_position(self, axis: int, value: int) -> None:
         position = list(self.state.view.slice_position)
         position[axis] = value / 1000.0
@@ -350,7 +463,8 @@ class ViewPanel(QtWidgets.QWidget):
     def _show(self) -> None:
         view = self.state.view
         widgets = (self.exposure, self.reflection, self.opacity, self.show_surface, self.show_seeds, self.show_light,
-                   self.show_slices, self.slice_handles, self.field, self.channel, *self.positions)
+                   self.show_slices, self.slice_handles, self.field, self.channel, self.cmap, self.surface_colours,
+                   *self.positions)
         with quiet(*widgets):
             self.exposure.setValue(view.exposure)
             self.reflection.setValue(view.reflection)
@@ -364,8 +478,19 @@ class ViewPanel(QtWidgets.QWidget):
             self.channel.setCurrentIndex(int(view.slice_channel))
             for slider, fraction in zip(self.positions, view.slice_position, strict=False):
                 slider.setValue(round(fraction * 1000))
-            for w in (self.field, self.channel, self.slice_handles, *self.positions):
+            self.cmap.setCurrentIndex(max(0, self.cmap.findData(view.slice_cmap)))
+            self.surface_colours.setCurrentIndex(max(0, self.surface_colours.findData(view.surface_colours)))
+            for w in (self.field, self.channel, self.slice_handles, self.cmap, *self.positions):
                 w.setEnabled(view.show_slices)
+        self._show_range()
+
+    def _show_range(self) -> None:
+        view = self.state.view
+        # Only what is shown: the automatic ranges are reductions over the grid or the mesh.
+        self.slice_range.show_range(view.slice_range, self.shown_range() if view.show_slices else None,
+                                    view.show_slices)
+        mapped = view.surface_colours != "radiance"
+        self.surface_range.show_range(view.surface_range, self.shown_surface_range() if mapped else None, mapped)
 
 
 class FrontPanel(QtWidgets.QGroupBox):

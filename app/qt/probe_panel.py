@@ -37,15 +37,15 @@ class ProbePanel(QtWidgets.QWidget):
         self.state = state
         probe = state.probe
         layout = QtWidgets.QVBoxLayout(self)
-        buttons = QtWidgets.QHBoxLayout()
+        buttons = QtWidgets.QGridLayout()  # two by two: the side panel stays narrow
         self.pick = QtWidgets.QPushButton("Pick two points")
         self.pick.setToolTip("The next two picks in the 3D view (right-click or P) set the line's start and end.")
         self.from_path = QtWidgets.QPushButton("From light path")
         self.from_path.setToolTip("The line from the picked voxel to its seed.")
         self.clear = QtWidgets.QPushButton("Clear")
         self.export = QtWidgets.QPushButton("Export CSV…")
-        for button in (self.pick, self.from_path, self.clear, self.export):
-            buttons.addWidget(button)
+        for index, button in enumerate((self.pick, self.from_path, self.clear, self.export)):
+            buttons.addWidget(button, index // 2, index % 2)
         layout.addLayout(buttons)
         options = QtWidgets.QHBoxLayout()
         options.addWidget(QtWidgets.QLabel("Interpolation"))

@@ -16,6 +16,7 @@ def info_and_plot_area(layout: QtWidgets.QBoxLayout, text: str) -> tuple[QtWidge
     """A wrapping, selectable line of text and below it the (empty) place a plot's canvas goes when first drawn."""
     info = QtWidgets.QLabel(text)
     info.setWordWrap(True)
+    info.setAlignment(QtCore.Qt.AlignmentFlag.AlignTop | QtCore.Qt.AlignmentFlag.AlignLeft)
     info.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
     layout.addWidget(info)
     plot_area = QtWidgets.QVBoxLayout()
@@ -176,6 +177,7 @@ class ShadowMapView(QtWidgets.QWidget):
         self.state = state
         layout = QtWidgets.QVBoxLayout(self)
         self.caption = QtWidgets.QLabel("position x | position y | position z | N·L  (seen from the light)")
+        self.caption.setWordWrap(True)
         layout.addWidget(self.caption)
         self.image = ImageView()
         self.image.setMinimumSize(200, 60)

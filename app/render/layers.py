@@ -38,6 +38,8 @@ from app.render.surface_mesh import (
     MAX_DISPLAY_TRIANGLES,
     auto_exposure,
     direct_irradiance,
+    luminance_range,
+    mapped_surface_colours,
     surface_colours,
     surface_polydata,
 )
@@ -48,7 +50,7 @@ __all__ = [
     "FRONT_SUBSAMPLE_VOXELS", "beyond_front", "front_image", "front_surface", "FIELD_STYLES", "FieldStyle",
     "field_plane", "field_range", "field_values", "result_field_range", "set_slice_values", "slice_cells",
     "slice_dataset", "slice_index", "MAX_DISPLAY_TRIANGLES", "auto_exposure", "direct_irradiance", "surface_colours",
-    "surface_polydata", "seed_points", "path_polyline", "shadow_map_tiles",
+    "luminance_range", "mapped_surface_colours", "surface_polydata", "seed_points", "path_polyline", "shadow_map_tiles",
 ]
 
 

@@ -19,8 +19,9 @@ import pyvista as pv
 from numpy.typing import NDArray
 
 from app.render.frame_clock import FrameClock, ShownImage
+from app.render.status_line import status_details, status_summary
 from app.render.style import BACKGROUND, DRAG_REDRAW_S, STATUS_DRAG_S
-from app.render.view_camera import camera_of, initial_camera, put_camera
+from app.render.view_camera import camera_of, initial_camera, put_camera, standard_camera
 from app.render.visuals.front import FrontVisual
 from app.render.visuals.light_handle import LightHandleVisual
 from app.render.visuals.picked_path import PathVisual, Picker
@@ -32,6 +33,8 @@ from app.state import AppState, LightPath
 from sss_core.camera import Camera
 from sss_core.pipeline import SceneResult
 
+#: The hover readout is refreshed at most this often while the mouse moves (s).
+HOVER_S = 0.08
 #: The right-click pick's observer priority: above VTK's widgets (0.5) and interactor styles (0).
 PICK_PRIORITY = 10.0
 
@@ -83,11 +86,14 @@ class SceneRenderer:
         self._camera_set = False
         self._last_render = 0.0
         self._last_status = 0.0
+        self._last_hover = 0.0
         self._prepare_ms = 0.0
         plotter.set_background(BACKGROUND)
         if interactive:
             # Smooth edges when still; switched off while the light is dragged (FXAA costs ~30 ms a frame on llvmpipe).
             plotter.enable_anti_aliasing("fxaa")
+            # Which way is x, y, z, as in ParaView (a small widget in the lower-right corner, not pickable).
+            plotter.add_axes(interactive=False, line_width=2, viewport=(0.86, 0.0, 1.0, 0.2))
         state.result_changed.connect(self._on_result)
         state.path_changed.connect(self._on_path)
         state.probe.probe_changed.connect(self._on_probe)
@@ -95,9 +101,11 @@ class SceneRenderer:
         view = state.view.events
         view.exposure.connect(self._recolour)
         view.reflection.connect(self._recolour)
+        view.surface_colours.connect(self._recolour)
+        view.surface_range.connect(self._recolour)
         view.show_surface.connect(self._on_surface_style)
         view.surface_opacity.connect(self._on_surface_style)
-        for name in ("show_slices", "slice_field", "slice_channel", "slice_handles"):
+        for name in ("show_slices", "slice_field", "slice_channel", "slice_handles", "slice_cmap", "slice_range"):
             getattr(view, name).connect(self._on_slice_style)
         view.slice_position.connect(self._on_slice_position)
         view.show_seeds.connect(lambda _: self._update_seeds())
@@ -112,6 +120,8 @@ class SceneRenderer:
             plotter.iren.interactor.AddObserver("RightButtonPressEvent", lambda *_: self._pick_under_mouse(),
                                                 PICK_PRIORITY)
             plotter.add_key_event("p", self._pick_under_mouse)
+            # The value under the cursor, a few times a second while the mouse moves with no button held.
+            plotter.iren.interactor.AddObserver("MouseMoveEvent", lambda *_: self._hover_under_mouse())
             # The handle stays reachable when the camera turns, zooms or pans and when the view is resized: before
             # each render it is placed again if the light, camera or view size changed (a few dot products if so).
             plotter.renderer.AddObserver("StartEvent", lambda *_: self.light.place())
@@ -197,17 +207,12 @@ class SceneRenderer:
         self.plotter.render()
 
     def status_text(self, result: SceneResult) -> str:
-        """fps, per-stage timings and sizes, for the status bar."""
-        stages = " ".join(
-            f"{name} {ms:.0f}" for name, ms in result.timings_ms.items() if name != "total"
-        ) or "cached"
-        rate = self.clock.rate()
-        fps = f"{rate:.1f} updates/s" if rate > 0 else "ready"
-        return (
-            f"{fps} | stages ms: {stages} | compute {result.timings_ms.get('total', 0.0):.0f} ms, "
-            f"draw {self.clock.last_draw_ms:.0f} ms | grid {'x'.join(map(str, result.grid.shape))}, "
-            f"{result.grid.n_occupied} voxels, {len(result.seeds)} seeds, {result.paths.algorithm}"
-        )
+        """The status bar's line for a result (:func:`app.render.status_line.status_summary`)."""
+        return status_summary(result, self.clock.rate())
+
+    def status_details(self, result: SceneResult) -> str:
+        """The figures behind the status line, for its tooltip."""
+        return status_details(result, self.clock.last_draw_ms)
 
     # -- camera --------------------------------------------------------------------------------------------------
     def camera(self) -> Camera:
@@ -231,6 +236,41 @@ class SceneRenderer:
             return
         lower, upper = result.mesh.bounds
         self.apply_camera(initial_camera(lower, upper), render=render)
+
+    def _hover_under_mouse(self) -> None:
+        now = time.perf_counter()
+        interactor = self.plotter.iren.interactor
+        if (now - self._last_hover < HOVER_S or self.state.dragging or self.state.result is None
+                or interactor.GetShiftKey() or self._buttons_down()):
+            return
+        self._last_hover = now
+        x, y = interactor.GetEventPosition()
+        self.hover_at(x, y)
+
+    def _buttons_down(self) -> bool:
+        style = self.plotter.iren.interactor.GetInteractorStyle()
+        return style is not None and getattr(style, "GetState", lambda: 0)() != 0  # rotating, panning, zooming
+
+    def hover_at(self, x: float, y: float) -> None:
+        """Say what lies under display position (x, y) (the status bar's readout)."""
+        self.state.hover(self.picker.point_at(x, y))
+
+    def view_from(self, name: str, *, render: bool = True) -> None:
+        """One of the standard views (:data:`app.render.view_camera.STANDARD_VIEWS`: +x … -z, isometric)."""
+        result = self.state.result
+        if result is None:
+            return
+        lower, upper = result.mesh.bounds
+        self.apply_camera(standard_camera(lower, upper, name), render=render)
+
+    def set_parallel_projection(self, parallel: bool, *, render: bool = True) -> None:
+        """Orthographic (True) or perspective projection, keeping what the view frames."""
+        if parallel:
+            self.plotter.enable_parallel_projection()
+        else:
+            self.plotter.disable_parallel_projection()
+        if render:
+            self._render()
 
     # -- layers --------------------------------------------------------------------------------------------------
     def _recolour(self, *_: Any) -> None:

@@ -79,6 +79,47 @@ def surface_colours(
     return tone_map(linear, exposure=exposure)
 
 
+#: Rec. 709 weights: the luminance of linear RGB.
+LUMINANCE_WEIGHTS = np.array([0.2126, 0.7152, 0.0722])
+
+
+def luminance_range(result: SceneResult) -> tuple[float, float]:
+    """The span of the surface's luminance for a colour map: the brightest vertex down to 10⁻⁴ of it at most.
+
+    Examples
+    --------
+    >>> from app.render.surface_mesh import luminance_range
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> low, high = luminance_range(run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32)))
+    >>> 0 < low < high
+    True
+    """
+    luminance = result.vertex_radiance @ LUMINANCE_WEIGHTS
+    lit = luminance[luminance > 0]
+    if len(lit) == 0:
+        return (1e-4, 1.0)
+    high = float(lit.max())
+    return (max(float(lit.min()), high * 1e-4), high)
+
+
+def mapped_surface_colours(
+    result: SceneResult, surface: pv.PolyData, *, cmap: str, value_range: tuple[float, float] | None = None
+) -> NDArray[np.uint8]:
+    """8-bit sRGB per display vertex: the luminance of the method's radiance through ``cmap``, on a log scale over
+    ``value_range`` (the data's own span, :func:`luminance_range`, when None). Dark vertices take the map's low end.
+    """
+    import matplotlib
+
+    index = np.asarray(surface.point_data["vertex_index"])
+    luminance = result.vertex_radiance[index] @ LUMINANCE_WEIGHTS
+    low, high = value_range if value_range is not None else luminance_range(result)
+    low = max(low, 1e-30)
+    high = max(high, low * (1 + 1e-9))
+    where = (np.log(np.clip(luminance, low, high)) - np.log(low)) / (np.log(high) - np.log(low))
+    rgba = matplotlib.colormaps[cmap](where)
+    return np.ascontiguousarray(np.round(rgba[:, :3] * 255.0), dtype=np.uint8)
+
+
 def auto_exposure(result: SceneResult, *, percentile: float = 99.0) -> float:
     """The exposure (stops) that maps the given percentile of lit-vertex radiance to white.
 

@@ -51,3 +51,38 @@ def viewport_size(plotter: Any) -> tuple[int, int]:
     """Width and height of the plotter's active renderer in pixels (at least 1 each, before it has a size)."""
     width, height = plotter.renderer.GetSize()
     return max(int(width), 1), max(int(height), 1)
+
+
+#: The standard views: where the camera looks from (a direction from the object) and its up, as ParaView names
+#: them. z is up in every scene; the views along z look with +y up.
+STANDARD_VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    "+x": ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+    "-x": ((-1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+    "+y": ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+    "-y": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
+    "+z": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
+    "-z": ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0)),
+    "isometric": ((1.0, -1.0, 1.0), (0.0, 0.0, 1.0)),
+}
+
+
+def standard_camera(lower: NDArray[np.floating], upper: NDArray[np.floating], name: str) -> Camera:
+    """A standard view of the box ``lower``–``upper``: from ``name``'s side, as far as the first framing.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from app.render.view_camera import standard_camera
+    >>> camera = standard_camera(np.full(3, -1.0), np.full(3, 1.0), "+x")
+    >>> camera.position[0] > 0 and camera.position[1:] == (0.0, 0.0), camera.view_up
+    (True, (0.0, 0.0, 1.0))
+    """
+    if name not in STANDARD_VIEWS:
+        raise ValueError(f"There is no standard view '{name}'; choose from {', '.join(STANDARD_VIEWS)}.")
+    first = initial_camera(lower, upper)
+    distance = float(np.linalg.norm(np.subtract(first.position, first.focal_point)))
+    direction, up = STANDARD_VIEWS[name]
+    unit = np.asarray(direction, float) / np.linalg.norm(direction)
+    focal = np.asarray(first.focal_point, float)
+    position = tuple(float(v) for v in focal + distance * unit)
+    return Camera(position, first.focal_point, up, first.view_angle)

@@ -37,9 +37,11 @@ from app.state.light_path import LightPath, light_path, nearest_occupied_voxel
 from app.state.probe import ProbeState
 from app.state.view import (
     CHANNEL_NAMES,
+    COLOUR_MAPS,
     DEFAULT_EXPOSURE,
     SEE_THROUGH_OPACITY,
     SLICE_FIELDS,
+    SURFACE_COLOURINGS,
     ViewState,
     validate_view,
     view_values,
@@ -48,6 +50,6 @@ from app.state.view import (
 __all__ = [
     "AppState", "default_settings", "PREFERRED_REFERENCE", "UNDER_TEST", "ComparisonRequest", "ComparisonSettings",
     "ComparisonState", "metric_rows", "FRONT_PLAY_S", "FrontSettings", "finite_max", "angles_from_direction",
-    "direction_from_angles", "LightPath", "light_path", "nearest_occupied_voxel", "CHANNEL_NAMES", "DEFAULT_EXPOSURE",
-    "SEE_THROUGH_OPACITY", "SLICE_FIELDS", "ViewState", "validate_view", "view_values", "ProbeState",
+    "direction_from_angles", "LightPath", "light_path", "nearest_occupied_voxel", "CHANNEL_NAMES", "COLOUR_MAPS", "DEFAULT_EXPOSURE",
+    "SEE_THROUGH_OPACITY", "SLICE_FIELDS", "SURFACE_COLOURINGS", "ViewState", "validate_view", "view_values", "ProbeState",
 ]

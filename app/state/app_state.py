@@ -28,8 +28,11 @@ from psygnal import Signal
 
 from app.state.comparison import ComparisonState
 from app.state.front import FRONT_PLAY_S, FrontSettings, finite_max
+from app.state.history import SettingsHistory
+from app.state.layout import PanelLayout
 from app.state.light_path import LightPath, light_path, nearest_occupied_voxel
 from app.state.probe import ProbeState
+from app.state.readout import readout_at
 from app.state.view import SEE_THROUGH_OPACITY, ViewState, validate_view
 from sss_core.defaults import default_scene
 from sss_core.errors import SSSInputError
@@ -59,6 +62,8 @@ class AppState:
     error = Signal(str)
     #: A human-readable line for the status bar (fps and stage timings).
     status_changed = Signal(str)
+    #: The fields under the mouse (a :class:`app.state.readout.Readout`), or None when it is over nothing.
+    hover_changed = Signal(object)
     #: The scene preset shown now (a :class:`sss_core.scene_presets.ScenePreset`), or None after another edit.
     preset_changed = Signal(object)
 
@@ -83,6 +88,9 @@ class AppState:
         #: The settings of the newest result as they were asked for (before any drag-time reduction).
         self._good_settings: SceneSettings | None = None
         self.view.events.show_slices.connect(self._see_through)
+        # A typed range belongs to one field and channel: another one starts from its own span.
+        self.view.events.slice_field.connect(lambda _: setattr(self.view, "slice_range", None))
+        self.view.events.slice_channel.connect(lambda _: setattr(self.view, "slice_range", None))
         self.front.events.enabled.connect(self._see_through)
         #: The line probe (two picked points and the fields along them).
         self.probe = ProbeState()
@@ -93,6 +101,10 @@ class AppState:
         #: (preset, result, caption): the metrication figure of a caption is measured once per result.
         self._caption_of: tuple[ScenePreset | None, SceneResult | None, str] | None = None
         self.settings_changed.connect(self._forget_preset)
+        #: Undo and redo of the settings (Ctrl+Z).
+        self.history = SettingsHistory(self)
+        #: The side panel's open section and whether it is folded (kept in session files).
+        self.layout = PanelLayout()
 
     # -- scene settings ------------------------------------------------------------------------------------------
     @property
@@ -199,6 +211,13 @@ class AppState:
             self._picked_voxel = nearest_occupied_voxel(self._result.grid, point)
         self.picked_changed.emit(self._picked_voxel)
         self._retrace()
+
+    def hover(self, point: tuple[float, float, float] | NDArray[np.floating] | None) -> None:
+        """The mouse is over ``point`` (mm) of the object or a slice, or over nothing (None): say what is there."""
+        if point is None or self._result is None:
+            self.hover_changed.emit(None)
+            return
+        self.hover_changed.emit(readout_at(self._result, point))
 
     @property
     def path(self) -> LightPath | None:

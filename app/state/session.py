@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from app.state.app_state import AppState
+from app.state.layout import layout_values, validate_layout
 from app.state.view import validate_view, view_values
 from sss_core.atomic import write_text
 from sss_core.camera import Camera
@@ -51,7 +52,7 @@ from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION, VoxelizeMethod
 
 SESSION_FORMAT = "sss-explorer-session"
 SESSION_VERSION = 1
-SESSION_KEYS = ("format", "version", "settings", "view", "camera")
+SESSION_KEYS = ("format", "version", "settings", "view", "camera", "layout")
 #: Session files are small (a few kB); anything much larger is not one, and is not read into memory.
 MAX_SESSION_BYTES = 1 << 20
 #: Shadow-map pixels per side a session may ask for.
@@ -68,11 +69,15 @@ class Session:
     view : dict
         View values (some or all of :class:`~app.state.view.ViewState`'s fields), already checked.
     camera : Camera or None
+    layout : dict
+        Layout values (the side panel's section, folded), already checked.
     """
 
     settings: SceneSettings
     view: dict[str, Any] = field(default_factory=dict)
     camera: Camera | None = None
+    #: The side panel's section and folding (:mod:`app.state.layout`), already checked.
+    layout: dict[str, Any] = field(default_factory=dict)
 
 
 def session_data(state: AppState, camera: Camera | None) -> dict[str, Any]:
@@ -83,6 +88,7 @@ def session_data(state: AppState, camera: Camera | None) -> dict[str, Any]:
         "settings": state.settings.to_dict(),
         "view": view_values(state.view),
         "camera": None if camera is None else camera.to_dict(),
+        "layout": layout_values(state.layout),
     }
 
 
@@ -126,7 +132,7 @@ def read_session(path: str | os.PathLike[str]) -> Session:
 def parse_session(data: object) -> Session:
     """Check session data (from JSON) whole; returns a :class:`Session` or raises one sentence.
 
-    ``view`` and ``camera`` may be absent (the view stays, the camera is not moved).
+    ``view``, ``camera`` and ``layout`` may be absent (the view and layout stay, the camera is not moved).
     """
     if not isinstance(data, Mapping) or data.get("format") != SESSION_FORMAT:
         raise SSSInputError("The file is not an SSS Explorer session; save one with File > Save session.")
@@ -141,7 +147,8 @@ def parse_session(data: object) -> Session:
     view = validate_view(data.get("view") or {})
     camera_data = data.get("camera")
     camera = None if camera_data is None else Camera.from_dict(camera_data, what="session's camera")
-    return Session(settings, view, camera)
+    layout = validate_layout(data.get("layout") or {})
+    return Session(settings, view, camera, layout)
 
 
 def apply_session(state: AppState, session: Session) -> None:
@@ -150,6 +157,8 @@ def apply_session(state: AppState, session: Session) -> None:
     # The opacity last: showing slices turns an opaque surface see-through, and the file's opacity is what was saved.
     for name, value in sorted(session.view.items(), key=lambda item: item[0] == "surface_opacity"):
         setattr(state.view, name, value)
+    for name, value in session.layout.items():
+        setattr(state.layout, name, value)
 
 
 # -- the scene settings of a session -------------------------------------------------------------------------------

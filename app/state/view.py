@@ -32,6 +32,12 @@ SLICE_FIELDS: dict[str, str] = {
     "kappa": "Attenuation coefficient kappa (1/mm)",
 }
 CHANNEL_NAMES = ("red", "green", "blue")
+#: The slices' colour maps: ``auto`` is each field's own (:data:`app.render.slice_fields.FIELD_STYLES`); the rest
+#: are matplotlib's perceptually uniform maps, grey, and a diverging one.
+COLOUR_MAPS = ("auto", "viridis", "cividis", "magma", "inferno", "plasma", "turbo", "gray", "coolwarm")
+#: How the surface is coloured: ``radiance`` is true colour (tone mapped by the exposure); a colour map's name colours
+#: its luminance on a log scale.
+SURFACE_COLOURINGS = ("radiance", *COLOUR_MAPS[1:])
 #: The exposure the view opens with, in stops: the core's default (:data:`sss_core.defaults.EXPOSURE_STOPS`).
 DEFAULT_EXPOSURE = EXPOSURE_STOPS
 #: The exposure range the view accepts, in stops (the panel's spin box has the same).
@@ -49,12 +55,18 @@ class ViewState:
     reflection: float = 0.0
     show_surface: bool = True
     surface_opacity: float = 1.0
+    #: ``radiance`` (true colour) or a colour map for the surface's luminance, with its range (None: the data's span).
+    surface_colours: str = "radiance"
+    surface_range: tuple[float, float] | None = None
     show_slices: bool = False
     slice_handles: bool = True
     slice_field: str = "optical_depth"
     slice_channel: int = 0
     #: Slice positions as fractions (0 to 1) of the grid along x, y and z.
     slice_position: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    #: The slices' colour map (``auto``: the field's own) and data range (None: the whole field's span).
+    slice_cmap: str = "auto"
+    slice_range: tuple[float, float] | None = None
     show_seeds: bool = False
     show_light_widget: bool = True
     path_channel: int = 0
@@ -71,6 +83,9 @@ def view_values(view: ViewState) -> dict[str, Any]:
     """
     values = {name: getattr(view, name) for name in ViewState.__dataclass_fields__}
     values["slice_position"] = [float(v) for v in values["slice_position"]]
+    for name in ("slice_range", "surface_range"):
+        chosen = getattr(view, name)
+        values[name] = None if chosen is None else [float(v) for v in chosen]
     return values
 
 
@@ -117,6 +132,34 @@ def _slice_position(value: object) -> tuple[float, float, float]:
     return (x, y, z)
 
 
+def _choice(name: str, choices: tuple[str, ...]) -> Callable[[object], str]:
+    def check(value: object) -> str:
+        if not isinstance(value, str) or value not in choices:
+            raise SSSInputError(f"The view's {name} must be one of {', '.join(choices)}; got {value!r}.")
+        return value
+
+    return check
+
+
+def _value_range(name: str, *, positive: bool = False) -> Callable[[object], tuple[float, float] | None]:
+    def check(value: object) -> tuple[float, float] | None:
+        if value is None:
+            return None
+        kind = "positive" if positive else "finite"
+        message = (f"The view's {name} must be null (automatic) or two {kind} numbers, low before high; "
+                   f"got {value!r}.")
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise SSSInputError(message)
+        low, high = value
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in (low, high)):
+            raise SSSInputError(message)
+        if not low < high or (positive and low <= 0):
+            raise SSSInputError(message)
+        return (float(low), float(high))
+
+    return check
+
+
 #: One check per view field: each takes the raw value and returns the value to set, or raises one sentence.
 VIEW_CHECKS: dict[str, Callable[[object], Any]] = {
     "exposure": _number("exposure", *EXPOSURE_RANGE),
@@ -128,6 +171,10 @@ VIEW_CHECKS: dict[str, Callable[[object], Any]] = {
     "slice_field": _slice_field,
     "slice_channel": _channel("slice_channel"),
     "slice_position": _slice_position,
+    "slice_cmap": _choice("slice_cmap", COLOUR_MAPS),
+    "slice_range": _value_range("slice_range"),
+    "surface_colours": _choice("surface_colours", SURFACE_COLOURINGS),
+    "surface_range": _value_range("surface_range", positive=True),
     "show_seeds": _flag("show_seeds"),
     "show_light_widget": _flag("show_light_widget"),
     "path_channel": _channel("path_channel"),

@@ -11,7 +11,7 @@ import threading
 
 import numpy as np
 import pytest
-from qtpy import QtCore
+from qtpy import QtCore, QtWidgets
 
 from sss_core import plugins
 from sss_core.metrics import luminance
@@ -93,10 +93,9 @@ def fakes(monkeypatch):  # type: ignore[no-untyped-def]
 
 def open_panel(window, methods, reference="dijkstra"):  # type: ignore[no-untyped-def]
     """Show the Comparison dock and tick ``methods`` against ``reference`` with the panel's widgets."""
-    shown = window.comparison_dock.toggleViewAction()
-    if not shown.isChecked():
-        shown.trigger()  # as from the View menu: shown, and raised over the Animation tab it shares a place with
-    # On screen, not only "visible" behind the Animation tab (a tabified dock's widgets all report isVisible()).
+    window.side_panel.show_section("compare")  # as from its tab, or View > Panel > Compare
+    QtWidgets.QApplication.processEvents()
+    # On screen, not only "visible" behind another section.
     assert not window.comparison_panel.visibleRegion().isEmpty()
     panel = window.comparison_panel
     names = [panel.methods.item(i).text() for i in range(panel.methods.count())]
@@ -119,10 +118,9 @@ def run(window, qtbot, panel, timeout_ms=60000):  # type: ignore[no-untyped-def]
 
 
 def test_panel_lists_the_methods_and_defaults_to_the_diffusion_reference(window):
-    shown = window.comparison_dock.toggleViewAction()
-    if not shown.isChecked():
-        shown.trigger()  # as from the View menu: shown, and raised over the Animation tab it shares a place with
-    # On screen, not only "visible" behind the Animation tab (a tabified dock's widgets all report isVisible()).
+    window.side_panel.show_section("compare")  # as from its tab, or View > Panel > Compare
+    QtWidgets.QApplication.processEvents()
+    # On screen, not only "visible" behind another section.
     assert not window.comparison_panel.visibleRegion().isEmpty()
     panel = window.comparison_panel
     names = [panel.methods.item(i).text() for i in range(panel.methods.count())]

@@ -38,8 +38,9 @@ def test_window_opens_on_the_settings_and_shows_timings(window):
     result = window.state.result
     assert result.settings.model == "sphere" and result.grid.shape == (26, 26, 26)
     assert set(result.recomputed) == set(STAGES)
-    status = window.status.text()
-    assert "solve" in status and "shade" in status and "ms" in status
+    status, details = window.status.text(), window.status.toolTip()
+    assert status.startswith("Ready · new scene, ") and " ms · 26×26×26 grid, " in status and "seeds" in status
+    assert "paths (solve)" in details and "shading (shade)" in details and result.paths.algorithm in details
     colours = window.renderer.surface_colours()
     assert colours is not None and colours.dtype == np.uint8 and colours.max() > 100
 
@@ -331,10 +332,29 @@ def test_a_failed_screenshot_gives_a_message_and_keeps_the_old_file(window, tmp_
     assert good.read_bytes() == old and sorted(p.name for p in tmp_path.iterdir()) == ["view.png"]
 
 
-def test_comparison_dock_is_reserved(window):
-    dock = window.comparison_dock
-    assert dock.objectName() == "comparison" and not dock.isVisible()
-    assert dock.toggleViewAction() in window.menuBar().actions()[1].menu().actions()
+def test_every_section_opens_from_its_tab_and_the_view_menu_and_the_panel_folds(window, qtbot):
+    from app.state.layout import SECTIONS
+
+    panel = window.side_panel
+    assert panel.keys() == list(SECTIONS)
+    view_menu = next(a.menu() for a in window.menuBar().actions() if a.text() == "&View")
+    section_menu = next(a.menu() for a in view_menu.actions() if a.text() == "&Panel")
+    for number, (key, action) in enumerate(zip(SECTIONS, section_menu.actions(), strict=True), start=1):
+        panel.fold()
+        action.trigger()
+        QtWidgets.QApplication.processEvents()
+        assert panel.current() == key and not panel.folded and window.state.layout.section == key
+        assert action.shortcut().toString() == f"Alt+{number}"
+        assert not panel.section(key).widget().visibleRegion().isEmpty()
+    # A click on the open tab folds the panel to its tabs: the view takes the width; a second click opens it.
+    width = window.plotter.interactor.width()
+    panel.tabs.tabBarClicked.emit(panel.tabs.currentIndex())
+    QtWidgets.QApplication.processEvents()
+    qtbot.waitUntil(lambda: window.plotter.interactor.width() > width + 150, timeout=5000)
+    assert panel.folded and window.state.layout.folded and panel.width() <= panel.tabs.sizeHint().width() + 2
+    panel.tabs.tabBarClicked.emit(panel.tabs.currentIndex())
+    QtWidgets.QApplication.processEvents()
+    assert not panel.folded and not window.state.layout.folded
 
 
 def test_drag_benchmark_runs_and_the_image_follows_the_drag(qtbot):

@@ -72,7 +72,8 @@ def test_a_recompute_shows_each_stage_and_its_progress_in_the_status_bar(window)
         assert visible and value == index and cancellable
     # Done: the bar is gone and the status line describes the new result, not a stage.
     assert not window.progress.isVisible()
-    assert "Computing" not in window.status.text() and "solve" in window.status.text()
+    assert "Computing" not in window.status.text() and "new scene" in window.status.text()
+    assert "paths (solve)" in window.status.toolTip()
 
 
 def test_cancel_stops_the_recompute_and_keeps_the_result_on_screen(held_window, held, qtbot):
@@ -153,7 +154,7 @@ def test_a_mesh_that_cannot_be_opened_at_start_up_opens_the_default_scene_with_a
         assert message is not None and str(path.name) in message and "default scene" in message
         assert message.endswith(".") and "\n" not in message and "Traceback" not in message
         assert win.error_box.isVisible() and win.error_box.text() == message
-        assert win.status.text() != "Starting…" and "stages ms" in win.status.text()
+        assert win.status.text().startswith("Ready · new scene") and "(solve)" in win.status.toolTip()
     finally:
         win.close()
 

@@ -1,9 +1,10 @@
-"""The window fits a 1280 x 720 screen with every dock shown, before and after a comparison."""
+"""The window fits a 1280 x 720 screen view first: the 3D view has most of it, and every section of the side panel
+shows whole, before and after a comparison."""
 
 from __future__ import annotations
 
 import pytest
-from qtpy import QtCore, QtWidgets
+from qtpy import QtWidgets
 
 from sss_core import plugins
 from sss_core.plugins import MethodEstimate
@@ -37,39 +38,33 @@ def assert_fits(win) -> None:  # type: ignore[no-untyped-def]
         assert size.width() <= SCREEN[0] and size.height() <= SCREEN[1], f"the window needs {size}, more than {SCREEN}"
 
 
-def assert_every_dock_is_reachable(win, qtbot) -> None:  # type: ignore[no-untyped-def]
-    """At 1280 x 700, every dock (raised, when it shares its place) shows some lines and scrolls to the rest."""
-    win.resize(1280, 700)
+def assert_view_first_and_every_section_fits(win, qtbot) -> None:  # type: ignore[no-untyped-def]
+    """At 1280 x 680, the 3D view has at least 55 % of the window, and every section shows whole, unscrolled."""
+    win.resize(*SCREEN)
     process(qtbot)
-    assert win.height() <= 700 and win.width() <= 1280
-    for dock in win.docks():
-        dock.raise_()
+    assert win.height() <= SCREEN[1] and win.width() <= SCREEN[0]
+    view = win.views
+    share = view.width() * view.height() / (win.width() * win.height())
+    assert share >= 0.55, f"the view has {share:.0%} of the window"
+    panel = win.side_panel
+    for key in panel.keys():
+        panel.show_section(key)
         process(qtbot)
-        area = dock.widget()
-        assert isinstance(area, QtWidgets.QScrollArea), dock.windowTitle()
-        panel = area.widget()
-        assert not panel.visibleRegion().isEmpty(), f"'{dock.windowTitle()}' is not on screen when raised"
-        assert area.viewport().height() >= 40, f"'{dock.windowTitle()}' has no room"
-        # Not squashed below what its controls need: what does not fit is reachable by scrolling.
-        assert panel.height() >= panel.minimumSizeHint().height(), dock.windowTitle()
-        assert area.viewport().height() + area.verticalScrollBar().maximum() >= panel.height()
-        assert win.rect().contains(dock.geometry()), f"'{dock.windowTitle()}' lies outside the window"
+        area = panel.section(key)
+        content = area.widget()
+        assert not content.visibleRegion().isEmpty(), f"'{key}' is not on screen when opened"
+        # Nothing cut off and nothing to scroll: the section's controls fit its height as they are.
+        assert area.verticalScrollBar().maximum() == 0, f"'{key}' scrolls by {area.verticalScrollBar().maximum()} px"
+        assert content.height() >= content.minimumSizeHint().height(), key
+        assert win.rect().contains(win.side_dock.geometry())
     bar = win.statusBar()
     assert bar.isVisible() and bar.geometry().bottom() <= win.height() and bar.height() > 0
-    assert win.views.height() >= 200
 
 
-def test_every_dock_fits_a_small_screen_before_and_after_a_comparison(window, qtbot, monkeypatch):
-    for dock in window.docks():
-        action = dock.toggleViewAction()
-        if not action.isChecked():
-            action.trigger()
-    process(qtbot)
-    assert all(not dock.isFloating() and dock.toggleViewAction().isChecked() for dock in window.docks())
-    # Raised over Animation, with which it shares a place (behind it, it would still report isVisible()).
-    assert not window.comparison_panel.visibleRegion().isEmpty() and window.animation_panel.visibleRegion().isEmpty()
+def test_the_view_comes_first_and_every_section_fits_a_laptop_screen_before_and_after_a_comparison(
+        window, qtbot, monkeypatch):
     assert_fits(window)
-    assert_every_dock_is_reachable(window, qtbot)
+    assert_view_first_and_every_section_fits(window, qtbot)
 
     monkeypatch.setattr(plugins, "_registered", dict(plugins._registered))
     monkeypatch.setattr(plugins, "_instances", dict(plugins._instances))
@@ -82,11 +77,12 @@ def test_every_dock_fits_a_small_screen_before_and_after_a_comparison(window, qt
     qtbot.waitUntil(lambda: not comparison.running, timeout=60000)
     assert comparison.comparison is not None, comparison.note
     process(qtbot)
-    # The side-by-side view is a tab of the central area, not a dock that makes the window taller.
+    # The side-by-side view is a tab of the central area, and the Compare section opens with the result.
     assert window.views.currentWidget() is window.compare_plotter.interactor
+    assert window.side_panel.current() == "compare"
     assert window.compare_plotter.interactor.height() >= 200
     assert_fits(window)
-    assert_every_dock_is_reachable(window, qtbot)
+    assert_view_first_and_every_section_fits(window, qtbot)
     window.views.setCurrentIndex(0)
     process(qtbot)
     assert window.plotter.interactor.isVisible()
@@ -97,15 +93,6 @@ def test_a_long_status_line_does_not_widen_the_window(window, qtbot):
     process(qtbot)
     assert window.minimumSizeHint().width() <= SCREEN[0]
     assert window.status.text().startswith("a very long status line")
-
-
-@pytest.mark.parametrize("area", ["left", "right"])
-def test_a_column_of_docks_shrinks_to_what_fits(window, qtbot, area):
-    """Each dock's minimum height is a few lines, whatever its panel holds: they scroll."""
-    side = QtCore.Qt.DockWidgetArea.LeftDockWidgetArea if area == "left" else QtCore.Qt.DockWidgetArea.RightDockWidgetArea
-    docks = [dock for dock in window.docks() if window.dockWidgetArea(dock) == side and not dock.isHidden()]
-    assert len(docks) >= 3
-    assert sum(dock.minimumSizeHint().height() for dock in docks) <= SCREEN[1] - 100
 
 
 def test_on_a_1080p_screen_at_150_percent_the_window_opens_within_it(tmp_path):
@@ -137,18 +124,14 @@ from app.state import default_settings
 window = MainWindow(replace(default_settings(16), model="sphere", shadow_map_resolution=64))
 window.show()
 assert window.wait_for_result(120)
-for dock in window.docks():
-    if not dock.toggleViewAction().isChecked():
-        dock.toggleViewAction().trigger()
 for _ in range(20):
     app.processEvents()
 screen = window.screen().availableGeometry()
 inside = window.rect()
 print("FIT=" + json.dumps(dict(
     screen=[screen.width(), screen.height()], window=[window.width(), window.height()],
-    docks_inside=all(inside.contains(dock.geometry()) and dock.height() > 60 for dock in window.docks()
-                     if not dock.visibleRegion().isEmpty()),
-    shown=sum(not dock.visibleRegion().isEmpty() for dock in window.docks()),
+    docks_inside=all(inside.contains(dock.geometry()) and dock.height() > 60 for dock in window.docks()),
+    view=[window.views.width(), window.views.height()],
     status_inside=inside.contains(window.statusBar().geometry()))))
 window.close()
 """
@@ -161,6 +144,6 @@ window.close()
     fit = json.loads([line for line in done.stdout.splitlines() if line.startswith("FIT=")][-1][4:])
     assert fit["screen"] == [1280, 720]
     assert fit["window"][0] <= 1280 and fit["window"][1] <= 720 - 40
-    # Every dock but the one behind the raised Comparison tab is on screen, with room, inside the window.
-    assert fit["shown"] == len(("scene", "light", "view", "path", "shadow", "comparison")) and fit["docks_inside"]
+    # The side panel is inside the window and the view has most of it.
+    assert fit["docks_inside"] and fit["view"][0] * fit["view"][1] >= 0.55 * fit["window"][0] * fit["window"][1]
     assert fit["status_inside"]

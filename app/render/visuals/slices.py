@@ -52,11 +52,12 @@ class SliceVisual:
             return
         name, channel = view.slice_field, int(view.slice_channel)
         # The colours keep the whole field's range, so a voxel keeps its colour as the front passes it.
-        clim = layers.result_field_range(result, name, channel)
+        style = layers.FIELD_STYLES[name]
+        clim = self.colour_range(result)
+        cmap = style.cmap if view.slice_cmap == "auto" else view.slice_cmap
         front = self.state.front
         indices = [layers.slice_index(result, axis, view.slice_position[axis]) for axis in range(3)]
-        key = (id(result.grid), name, channel, view.slice_handles, front.enabled)
-        style = layers.FIELD_STYLES[name]
+        key = (id(result.grid), name, channel, view.slice_handles, front.enabled, cmap)
         if key != self._key:
             self.clear()
             self._key = key
@@ -68,7 +69,7 @@ class SliceVisual:
                 data = layers.slice_cells(result, axis, indices[axis])
                 self._fill(result, data, axis, indices[axis])
                 actor = self.plotter.add_mesh(
-                    data, scalars="field", cmap=style.cmap, log_scale=style.log_scale, clim=clim, **nan,
+                    data, scalars="field", cmap=cmap, log_scale=style.log_scale, clim=clim, **nan,
                     name=f"slice-{axis}", render=False, reset_camera=False, pickable=True, lighting=False,
                     scalar_bar_args={"title": title, "vertical": False, "position_x": 0.25, "position_y": 0.03,
                                      "height": 0.06, "width": 0.5, "title_font_size": 14, "label_font_size": 12,
@@ -89,6 +90,20 @@ class SliceVisual:
                 mapper.dataset = self._data[axis]
             self._fill(result, self._data[axis], axis, indices[axis])
             mapper.scalar_range = clim
+
+    def colour_range(self, result: SceneResult) -> tuple[float, float]:
+        """The slices' colour range: the person's (View & slices → Range), else the whole field's span.
+
+        A log-scaled field keeps its low end above zero.
+        """
+        view = self.state.view
+        auto = layers.result_field_range(result, view.slice_field, int(view.slice_channel))
+        if view.slice_range is None:
+            return auto
+        low, high = view.slice_range
+        if layers.FIELD_STYLES[view.slice_field].log_scale and low <= 0:
+            low = high * 1e-6 if high > 0 else auto[0]
+        return (low, high) if low < high else auto
 
     def _fill(self, result: SceneResult, cells: pv.UnstructuredGrid, axis: int, index: int) -> None:
         view, front = self.state.view, self.state.front

@@ -43,10 +43,7 @@ class SurfaceVisual:
         self.surface = layers.surface_polydata(result.mesh)
         # The core hands over closed meshes oriented outwards (positive signed volume); see apply_style.
         self._outward = result.mesh.volume() > 0.0
-        view = self.state.view
-        self.surface.point_data["colour"] = layers.surface_colours(
-            result, self.surface, exposure=view.exposure, reflection=view.reflection
-        )
+        self.surface.point_data["colour"] = self._colours(result)
         if self.actor is not None:
             self.plotter.remove_actor(self.actor, render=False)
         # The colours already are the method's radiance, so VTK's own lighting is switched off.
@@ -74,12 +71,19 @@ class SurfaceVisual:
         result = self.state.result
         if result is None or self.surface is None:
             return False
-        view = self.state.view
-        colours = layers.surface_colours(result, self.surface, exposure=view.exposure, reflection=view.reflection)
-        self.surface.point_data["colour"][:] = colours
+        self.surface.point_data["colour"][:] = self._colours(result)
         self.surface.point_data["colour"].Modified()
         self.surface.Modified()
         return True
+
+    def _colours(self, result: SceneResult) -> NDArray[np.uint8]:
+        """True colour (the radiance, tone mapped), or the luminance through the view's colour map and range."""
+        assert self.surface is not None
+        view = self.state.view
+        if view.surface_colours == "radiance":
+            return layers.surface_colours(result, self.surface, exposure=view.exposure, reflection=view.reflection)
+        return layers.mapped_surface_colours(result, self.surface, cmap=view.surface_colours,
+                                             value_range=view.surface_range)
 
     def colours(self) -> NDArray[np.uint8] | None:
         """The colours the surface shows now, ``(n, 3)`` uint8 (for tests and exports)."""
