@@ -1,4 +1,7 @@
-"""Twist a veined marble bunny and write a movie: every frame runs the whole method again.
+"""Twist a veined bunny into a movie
+=================================
+
+Twist a veined marble bunny and write a movie: every frame runs the whole method again.
 
 The veins are evaluated in the rest pose, so they twist with the bunny. The
 camera is fixed over the animation, framed on the rest pose. Run it with

@@ -1,4 +1,7 @@
-"""Write your own comparison method and measure the shortest-path method against it.
+"""Write your own comparison method
+================================
+
+Write your own comparison method and measure the shortest-path method against it.
 
 A method is any class with a ``name``, a ``label`` and an ``estimate(scene, *,
 camera, options, progress)`` that returns a :class:`sss_core.plugins.MethodEstimate`
@@ -92,5 +95,5 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main(sys.argv))
+if __name__ == "__main__" and (code := main(sys.argv)) != 0:  # no SystemExit on success: the docs' gallery runs it in-process
+    sys.exit(code)

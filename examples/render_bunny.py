@@ -1,4 +1,7 @@
-"""Render the built-in bunny lit from behind, and save the image, fields and statistics.
+"""Render the back-lit bunny
+=========================
+
+Render the built-in bunny lit from behind, and save the image, fields and statistics.
 
 Run it with ``python examples/render_bunny.py``; files go to ``$SSS_EXAMPLE_OUT``
 (default: the current folder).

@@ -1,4 +1,7 @@
-"""Find the most contributing light path into a voxel and print where it comes from.
+"""Trace a light path back to its seed
+===================================
+
+Find the most contributing light path into a voxel and print where it comes from.
 
 The solver keeps a predecessor per voxel and channel, so the path of any voxel
 can be followed back to the seed (the lit surface point) it starts from.

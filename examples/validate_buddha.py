@@ -1,4 +1,7 @@
-"""Reproduce the method's original validation: a marble Buddha lit from the side, against a path-traced reference.
+"""Validate against a path-traced reference
+========================================
+
+Reproduce the method's original validation: a marble Buddha lit from the side, against a path-traced reference.
 
 The paper compared its marble Buddha with a path-traced image that took
 hours. Here the reference is Mitsuba 3's volumetric path tracer (the
@@ -62,7 +65,7 @@ def front_camera(mesh: Mesh, view_angle: float = 30.0) -> Camera:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description="Compare the shortest-path method and the dipole with a path-traced reference.")
     parser.add_argument("--width", type=int, default=80)
     parser.add_argument("--height", type=int, default=60)
     parser.add_argument("--spp", type=int, default=16, help="path-traced samples per pixel and channel")
@@ -136,5 +139,5 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__" and (code := main()) != 0:  # no SystemExit on success: the docs' gallery runs it in-process
+    sys.exit(code)

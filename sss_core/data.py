@@ -215,7 +215,7 @@ def blob_distance(phase: float) -> float:
 def load_blobs(*, phase: float = 0.0, spacing: float = 1.0 / 12.0) -> Mesh:
     """Two metaballs on the x axis at a phase of their cycle: apart at 0, one blob at 0.5, apart again at 1.
 
-    The field exp(-|p - c₁|² / 2) + exp(-|p - c₂|² / 2) is sampled on a fixed
+    The field ``exp(-|p - c₁|² / 2) + exp(-|p - c₂|² / 2)`` is sampled on a fixed
     box that holds every phase (samples ``spacing`` apart, in blob widths) and
     its 0.5 level is meshed with VTK's flying edges. The surface is closed and
     outward; it has two connected parts at phases near 0 and one from about

@@ -30,7 +30,7 @@ layered medium: two half-cells of conductance in series). A face between an
 occupied and an empty voxel carries the Robin condition: half a cell of
 diffusion in series with the boundary's 1/(2A), so its outward flux density,
 which is also the radiant exitance there, is M = φ_i / (h/(2D_i) + 2A). A
-staircase of voxel faces has ‖n‖₁ = |n_x| + |n_y| + |n_z| times the area of
+staircase of voxel faces has ``‖n‖₁ = |n_x| + |n_y| + |n_z|`` times the area of
 the surface it stands for, so each open face counts 1/‖n‖₁ of its area
 (n from the smoothed occupancy; option ``area_correction``): without it a
 sphere leaks through 1.5 times its area and its exitance depends on how the
