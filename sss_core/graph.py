@@ -12,7 +12,7 @@ stencils are
   non-primitive offset such as (2, 0, 0) repeats a shorter one, so it would
   add nothing but edges.
 
-The cost of the edge, per channel, is
+The cost of the edge, per channel, is::
 
     c(u, v) = h · |o| · (κ(u) + κ(v)) / 2,
 
@@ -31,7 +31,7 @@ that touch only at a corner or an edge stay joined, as they are with 26.
 
 How much the stencils overestimate a straight optical length (metrication) is
 the largest ratio of the stencil's norm to the Euclidean one, the reciprocal
-of the inradius of the convex hull of the unit directions o/|o|. Its worst
+of the inradius of the convex hull of the unit directions ``o/|o|``. Its worst
 facet's normal gives it in closed form (see tests/core/test_metrication.py):
 
 ==== ======== ====================================== =================

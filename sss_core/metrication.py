@@ -1,7 +1,7 @@
 """Metrication: how much longer the graph's optical depth is than the straight-line value, in a scene.
 
 In a homogeneous convex object every straight segment between two voxels
-stays inside it, so the exact optical depth of the continuous problem is
+stays inside it, so the exact optical depth of the continuous problem is::
 
     D*(v) = min over seeds s of [ −ln(E_s / I) + κ · |x_v − x_s| ]
 

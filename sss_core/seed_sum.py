@@ -2,7 +2,7 @@
 
 The ``spreading`` model (:mod:`sss_core.spreading`) needs, at each shaded
 voxel v, the sum over all lit seeds s of the light each one's flux Φ_s
-brings there by diffusion along the surface,
+brings there by diffusion along the surface::
 
     M(v) = Σ_s Φ_s K(|x_v − x_s|),      K = R_d(r), the dipole's profile (Jensen et al. 2001, eq. 4),   (1)
 
@@ -13,7 +13,7 @@ Because the kernel depends on the offset only, (1) is a convolution of the
 seeds' flux with K, and it is computed in three parts:
 
 **Near.** Within 3 voxels (123 offsets), K is tabulated per offset and added
-seed by seed: the table holds K(|o| h) minus what the far part below already
+seed by seed: the table holds ``K(|o| h)`` minus what the far part below already
 gives there, so the sum is exact at these offsets whatever the far part does.
 The seed's own voxel holds the dipole's reflectance within a disc of one
 voxel's area (:func:`sss_core.optics.dipole_disc_reflectance`) spread over

@@ -8,7 +8,7 @@ a path's light never spreads out, and the light of the many seeds around the
 best one is never added. ``spreading`` keeps the same voxels, seeds and solve
 (the light-path view shows the same best path; a voxel no path reaches stays
 dark) and gives each reached voxel the light that diffusion brings it from
-every seed:
+every seed::
 
     L(v) = (F_t / π) · Σ_s F_t Φ_s · R_d(|x_v − x_s|),   at most the brightest seed's lit face,     (1)
 
