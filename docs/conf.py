@@ -11,7 +11,9 @@ import sys
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
-ROOT = DOCS.parent
+# The checkout whose code and examples the docs describe: this folder's parent, unless the test suite builds a
+# copy of docs/ elsewhere (so that its generated pages never touch the working tree) and names the checkout.
+ROOT = Path(os.environ.get("SSS_DOCS_CHECKOUT") or DOCS.parent).resolve()
 # This checkout's packages first (not an editable install of another one), then the local extensions.
 sys.path[:0] = [str(ROOT), str(DOCS / "_ext")]
 os.environ.setdefault("SSS_EXAMPLE_QUICK", "1")
