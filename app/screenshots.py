@@ -1,4 +1,4 @@
-"""Regenerate the README screenshots in ``docs/screenshots/`` with the real window.
+"""Regenerate the screenshots of the README and the docs in ``docs/screenshots/`` with the real window.
 
 Run: ``python -m app.screenshots`` (starts a private Xvfb when there is no display); name some of
 ``backlit window veined front compare presentation probe graph_lab`` to write only those, ``--out FOLDER``
@@ -166,7 +166,7 @@ def graph_lab_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-unt
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m app.screenshots",
-        description="Regenerate the README screenshots with the real window (a private Xvfb where there is no "
+        description="Regenerate the screenshots of the README and the docs with the real window (a private Xvfb where there is no "
                     "display).",
     )
     parser.add_argument("names", nargs="*", metavar="NAME",

@@ -2,7 +2,7 @@
 
 The marble bunny, lit from behind and a little above, seen from the front
 and slightly left: its thin ears glow and its thick body stays darker, the
-look of translucency (the README's hero image). The explorer and the ``sss``
+look of translucency (the picture on the README and the docs' front page). The explorer and the ``sss``
 command both read these values, so the two never drift apart.
 
 Angles are degrees. The light's azimuth is measured in the xy plane from +x

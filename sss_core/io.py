@@ -1,7 +1,7 @@
 """Writing results to files: fields (.vti), the shaded surface (.vtp), run statistics (.json).
 
 The names of arrays and field data are part of the interface (DESIGN.md, Exports;
-the README's table gives each array's shape, units and what empty voxels hold):
+docs/exports.md, the docs' Exports page, gives each array's shape, units and what empty voxels hold):
 point arrays ``occupancy``, ``kappa``, ``seed_irradiance``, ``optical_depth``,
 ``radiance``, ``predecessor``, ``seed_index`` on voxel centres, with origin and
 spacing in mm; field data ``light_intensity``, ``neighbourhood``,

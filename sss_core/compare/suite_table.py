@@ -101,7 +101,7 @@ def comparison_table(comparison: Comparison) -> list[dict[str, Any]]:
 
 
 def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The table as Markdown, for the terminal and the README.
+    """The table as Markdown, for the terminal and the docs (docs/benchmarks.md).
 
     Examples
     --------

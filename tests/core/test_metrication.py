@@ -4,7 +4,7 @@ A homogeneous block (κ = 1 mm⁻¹, h = 1 mm) lit at one corner voxel: the
 solver's optical depth of every voxel is then the length of its shortest
 lattice path from the corner. Over every direction the grid holds, the worst
 ratio to the straight (Euclidean) distance must stay within the stencil's
-bound and come close to it (so the README's figures are the real ones):
+bound and come close to it (so the figures on the docs' model page are the real ones):
 
 - 290 neighbours (primitive offsets up to 3): |(1, √10−3, √11−√10)| = 1.0248
   (2.48 %), near (1, 0.16, 0.15);
