@@ -22,8 +22,8 @@ os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 import sss_core  # noqa: E402
 
 project = "SSS Explorer"
-author = "the SSS Explorer authors"
-copyright = "2026, the SSS Explorer authors"
+author = "The SSS Explorer developers"
+copyright = "2026, The SSS Explorer developers (MIT licence)"
 release = sss_core.__version__
 version = release
 
