@@ -15,7 +15,19 @@ import numpy as np
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "screenshots"
 #: The screenshots this script makes, in the order it makes them.
-NAMES = ("backlit", "window", "veined", "front", "compare", "presentation", "probe", "graph_lab")
+NAMES = ("first_start", "backlit", "picked", "window", "veined", "front", "compare", "presentation", "probe",
+         "graph_lab")
+#: The window's size in every window screenshot: a 1280 x 720 laptop screen less a title bar.
+WINDOW_SIZE = (1280, 680)
+
+
+def _settle(app, seconds: float = 1.0) -> None:  # type: ignore[no-untyped-def]
+    """Process events for a while: the panels' plots redraw on timers."""
+    import time
+
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        app.processEvents()
 
 
 def _front_point(window) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -66,8 +78,7 @@ def compare_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyp
     window.state.update_settings(material="marble")
     window.state.update_light(direction=direction_from_angles(160.0, 30.0))
     window.wait_for_result(60)
-    window.comparison_dock.show()
-    window.comparison_dock.raise_()
+    window.side_panel.show_section("compare")
     comparison = window.state.comparison
     comparison.refresh_available()
     comparison.settings.reference = "tet-diffusion"
@@ -99,7 +110,7 @@ def presentation_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-
     window.teaching.apply_preset("thin-thick")
     window.wait_for_result(120)
     size = window.size()
-    window.resize(1280, 720)
+    window.resize(1280, 720)  # the whole screen, as presentation mode takes it
     window.teaching.presentation.enter(full_screen=False)  # the size of a 1280 x 720 screen, whatever this one is
     window.state.view.show_light_widget = False
     for _ in range(30):
@@ -120,11 +131,7 @@ def probe_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped
     window.wait_for_result(120)
     window.state.update_light(direction=direction_from_angles(160.0, 30.0))
     window.wait_for_result(60)
-    # The probe's plots get the right column: the light path and shadow map step aside for this picture.
-    window.path_dock.hide()
-    window.shadow_dock.hide()
-    window.probe_dock.show()
-    window.probe_dock.raise_()
+    window.side_panel.show_section("probe")
     result = window.state.result
     lower, upper = result.mesh.bounds
     centre = (lower + upper) / 2
@@ -141,8 +148,6 @@ def probe_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped
     window.statusBar().clearMessage()
     window.grab().save(str(path))
     window.state.probe.clear()
-    window.path_dock.show()
-    window.shadow_dock.show()
     return path
 
 
@@ -190,7 +195,7 @@ def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
     from app.display import Xvfb, has_display
 
     if not has_display():
-        Xvfb(1600, 1200, end_with_last_client=True).start()  # tall enough for the comparison view
+        Xvfb(1280, 720, end_with_last_client=True).start()  # a laptop's screen
     from qtpy import QtWidgets
 
     from app.main_window import MainWindow
@@ -198,18 +203,34 @@ def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     out.mkdir(parents=True, exist_ok=True)
+    # A first start: preferences of its own, so the first-start hint shows whatever this machine remembers.
+    import os
+    import tempfile
+
+    os.environ["SSS_CONFIG_DIR"] = tempfile.mkdtemp(prefix="sss-screenshots-")
     window = MainWindow(default_settings(64))
-    window.resize(1500, 950)
+    window.resize(*WINDOW_SIZE)
     window.show()
     if not window.wait_for_result(300):
         raise RuntimeError("The default scene did not finish computing.")
+    _settle(app)
+    if not names or "first_start" in names:
+        window.statusBar().clearMessage()
+        window.grab().save(str(out / "explorer_first_start.png"))
+    window.hint.dismiss()
     window.state.view.show_light_widget = False
     for _ in range(5):
         app.processEvents()
     if not names or "backlit" in names:
         window.export_screenshot(out / "bunny_backlit.png")
     window.state.view.show_light_widget = True
+    # A right-click on the opaque surface: the path shows through it, and the Path section opens with its plot.
     window.state.pick_point(_front_point(window))
+    window.wait_for_result(30)
+    _settle(app)
+    if not names or "picked" in names:
+        window.statusBar().clearMessage()
+        window.grab().save(str(out / "explorer_picked_path.png"))
     window.state.view.slice_field = "optical_depth"
     window.view_panel.show_slices.setChecked(True)
     window.state.view.slice_position = (0.5, 0.62, 0.45)
