@@ -22,17 +22,32 @@ def add_motion_arguments(parser: argparse.ArgumentParser, *, frames_default: int
                         help="deform the model: " + "; ".join(f"{d.name}: amplitude = {d.amplitude_meaning} "
                                                               f"(default {d.default_amplitude}, at most "
                                                               f"{d.max_amplitude})" for d in DEFORMERS.values()))
-    motion.add_argument("--amplitude", type=cli_types.finite, default=None, help="the deformer's amplitude (see --deform)")
-    motion.add_argument("--speed", type=cli_types.finite, default=None,
+    motion.add_argument("--amplitude", type=cli_types.amplitude, default=None, help="the deformer's amplitude (see --deform)")
+    motion.add_argument("--speed", type=cli_types.speed, default=None,
                         help="cycles per second of a deformer or the blobs (default: one cycle over the frames)")
     motion.add_argument("--frames", type=cli_types.frames, default=frames_default,
                         help=f"number of frames (default {frames_default or 'a sequence: one per file, else 48'})")
+
+
+def check_amplitude_option(args: argparse.Namespace) -> None:
+    """Refuse an --amplitude beyond the range of the chosen --deform, in a sentence that names both options.
+
+    The options' type keeps any amplitude within the largest deformer's range; each deformer has its own.
+    """
+    from sss_core.deform import DEFORMERS
+
+    deformer = DEFORMERS.get(args.deform) if args.deform is not None else None
+    if deformer is not None and args.amplitude is not None and abs(args.amplitude) > deformer.max_amplitude:
+        raise SSSInputError(f"--amplitude for --deform {deformer.name} must be from -{deformer.max_amplitude:g} to "
+                            f"{deformer.max_amplitude:g} ({deformer.amplitude_meaning}), so the mesh stays closed "
+                            f"and outward; got {args.amplitude:g}.")
 
 
 def _animation_spec(args: argparse.Namespace) -> Any:
     """The AnimationSpec that ``sss animate`` options describe; one sentence for a mix that says nothing clear."""
     from sss_core.animation import AnimationSpec
 
+    check_amplitude_option(args)
     if args.sequence is not None:
         if args.model is not None or args.deform is not None:
             raise SSSInputError("A sequence brings its own meshes; give --sequence without --model or --deform.")
@@ -130,7 +145,7 @@ def add_animate_parser(commands: Any, *, add_scene_arguments: Callable[[argparse
     add_camera_arguments(animate)
     add_motion_arguments(animate, frames_default=None)
     animate.add_argument("--sequence", help="a folder of PLY/OBJ/STL/OFF frames (natural order) or a ParaView .pvd")
-    animate.add_argument("--fps", type=cli_types.finite, default=24.0, help="frames per second (default 24)")
+    animate.add_argument("--fps", type=cli_types.frame_rate, default=24.0, help="frames per second (default 24)")
     out = animate.add_argument_group("outputs")
     out.add_argument("--out", help="X.mp4 (H.264), X.gif, or a folder (ending in /) for PNG frames")
     out.add_argument("--json", help="per-frame figures (.json): frames, frame_ms, components, ...")

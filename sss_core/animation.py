@@ -42,6 +42,7 @@ from sss_core.data import load_blobs, load_box, load_model
 from sss_core.deform import DEFORMERS, Deformation, check_amplitude, get_deformer
 from sss_core.errors import SSSInputError
 from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
+from sss_core.movie import MAX_FPS
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.sequence import SequenceFrame, load_frame, sequence_frames
 from sss_core.voxelize import VoxelGrid
@@ -116,8 +117,9 @@ class AnimationSpec:
     def __post_init__(self) -> None:
         if self.kind not in ANIMATION_KINDS:
             raise SSSInputError(f"Unknown animation kind '{self.kind}'; use one of {', '.join(ANIMATION_KINDS)}.")
-        if not (isinstance(self.fps, (int, float)) and np.isfinite(self.fps) and 0 < self.fps <= 240):
-            raise SSSInputError(f"The frame rate must be more than 0 and at most 240 frames per second; got {self.fps}.")
+        if not (isinstance(self.fps, (int, float)) and np.isfinite(self.fps) and 0 < self.fps <= MAX_FPS):
+            raise SSSInputError(f"The frame rate must be more than 0 and at most {MAX_FPS:g} frames per second; "
+                                f"got {self.fps}.")
         if self.n_frames is not None and not (
             isinstance(self.n_frames, (int, np.integer)) and 1 <= self.n_frames <= MAX_FRAMES
         ):

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from typing import Any
 
 from sss_core import cli_types
-from sss_core.animate_command import add_motion_arguments
+from sss_core.animate_command import add_motion_arguments, check_amplitude_option
 from sss_core.errors import SSSInputError
 
 
@@ -57,6 +57,7 @@ def run_bench(args: argparse.Namespace, *, settings_from_args: Callable[[argpars
         cli_types.check_output_path(args.json, ".json", option="--json")  # before minutes of benchmarks
     if args.deform is None and (args.amplitude is not None or args.speed is not None):
         raise SSSInputError("--amplitude and --speed describe a deformer; give them with --deform.")
+    check_amplitude_option(args)
     args.model, args.resolution = models[0], resolutions[0]
     base = settings_from_args(args)
     if args.deform is not None:

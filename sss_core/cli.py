@@ -70,14 +70,15 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     size.add_argument("--mm-per-unit", type=cli_types.real(0.0, 1e9, exclusive_low=True), default=None,
                       help="millimetres per mesh unit, instead of --size-mm")
     scene.add_argument("--light", choices=("directional", "point"), default="directional")
-    scene.add_argument("--light-dir", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "component"),
+    scene.add_argument("--light-dir", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "component", non_zero=True),
                        default=defaults.LIGHT_DIRECTION,
                        help="direction towards a directional light, X,Y,Z (default: from behind, a little above)")
     scene.add_argument("--light-pos", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "coordinate (mm)"),
                        default=defaults.LIGHT_POSITION,
                        help="point light position in mm, X,Y,Z (default: the default direction, 150 mm away)")
     scene.add_argument("--intensity", type=cli_types.real(0.0, cli_types.MAX_INTENSITY, exclusive_low=True), default=1.0)
-    scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True),
+    scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True,
+                                                                       non_zero=True),
                        default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
     scene.add_argument("--neighbourhood", type=int, choices=NEIGHBOURHOODS, default=26,
                        help="the solver's stencil: 26 (default) overestimates straight paths by up to 12.8 %%, "

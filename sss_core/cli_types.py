@@ -114,6 +114,26 @@ def frames(text: str) -> int:
     return whole(1, MAX_FRAMES, " (the number of frames)")(text)
 
 
+def frame_rate(text: str) -> float:
+    from sss_core.movie import MAX_FPS
+
+    return real(0.0, MAX_FPS, " frames per second", exclusive_low=True)(text)
+
+
+def speed(text: str) -> float:
+    from sss_core.animation import MAX_SPEED
+
+    return real(0.0, MAX_SPEED, " cycles per second")(text)
+
+
+def amplitude(text: str) -> float:
+    """Any deformer's amplitude: within the largest range; the chosen deformer's own is checked with --deform."""
+    from sss_core.deform import DEFORMERS
+
+    largest = max(deformer.max_amplitude for deformer in DEFORMERS.values())
+    return real(-largest, largest, " (see --deform for each deformer's range)")(text)
+
+
 #: The sizes :func:`sss_core.light.render_shadow_map` accepts.
 shadow_map_side = whole(4, 8192, " pixels a side")
 
@@ -131,21 +151,30 @@ def _triple(text: str) -> tuple[float, float, float]:
     return values[0], values[1], values[2]
 
 
-def vector_within(limit: float, what: str, *, non_negative: bool = False) -> Callable[[str], tuple[float, float, float]]:
+def vector_within(limit: float, what: str, *, non_negative: bool = False,
+                  non_zero: bool = False) -> Callable[[str], tuple[float, float, float]]:
     """An argparse type: three finite numbers, each within ±``limit`` (within 0 to ``limit`` when ``non_negative``).
+
+    With ``non_zero`` they must not all be zero (a direction, a colour), refused here so that the sentence names
+    the option and echoes the text as typed.
 
     Examples
     --------
     >>> from sss_core.cli_types import vector_within
     >>> vector_within(1e6, "coordinate")("-1,0,2e3")
     (-1.0, 0.0, 2000.0)
+    >>> vector_within(1e3, "factor", non_negative=True, non_zero=True)("0,0,0")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: each factor must be from 0 to 1000, not all zero; got '0,0,0'
     """
 
     def parse(text: str) -> tuple[float, float, float]:
         values = _triple(text)
-        if any(abs(v) > limit or (non_negative and v < 0) for v in values):
+        if any(abs(v) > limit or (non_negative and v < 0) for v in values) or (non_zero and not any(values)):
             span = f"from 0 to {limit:g}" if non_negative else f"within ±{limit:g}"
-            raise argparse.ArgumentTypeError(f"each {what} must be {span}; got '{text}'")
+            raise argparse.ArgumentTypeError(f"each {what} must be {span}{', not all zero' if non_zero else ''}; "
+                                             f"got '{text}'")
         return values
 
     return parse
@@ -169,7 +198,9 @@ def check_output_path(path: str, suffix: str, *, option: str) -> Path:
         raise SSSInputError(f"{option} names '{target}', which is a folder; give a file name ending in {suffix}.")
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
-        raise SSSInputError(f"The folder '{folder}' for {option} does not exist; create it or choose another path.")
+        raise SSSInputError(f"{option} names '{target}', whose folder '{folder}' does not exist; create it or "
+                            f"choose another path.")
     if not os.access(folder, os.W_OK):
-        raise SSSInputError(f"There is no permission to write in '{folder}' for {option}; choose another folder.")
+        raise SSSInputError(f"{option} names '{target}', in '{folder}', where there is no permission to write; "
+                            f"choose another folder.")
     return target

@@ -27,6 +27,9 @@ from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 
+#: The highest frame rate of a movie, frames per second.
+MAX_FPS = 240.0
+
 MovieKind = Literal["mp4", "gif", "png"]
 MOVIE_SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
 PNG_PATTERN = "frame_{:05d}.png"
@@ -96,8 +99,9 @@ class MovieWriter:
     """
 
     def __init__(self, path: str | os.PathLike[str], *, fps: float = 24.0) -> None:
-        if not (np.isfinite(fps) and 0 < fps <= 240):
-            raise SSSInputError(f"The frame rate must be more than 0 and at most 240 frames per second; got {fps}.")
+        if not (np.isfinite(fps) and 0 < fps <= MAX_FPS):
+            raise SSSInputError(f"The frame rate must be more than 0 and at most {MAX_FPS:g} frames per second; "
+                                f"got {fps}.")
         self.kind: MovieKind = movie_kind(path)
         self.path = Path(path)
         self.fps = float(fps)

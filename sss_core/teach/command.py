@@ -64,7 +64,14 @@ def lesson_graph(args: argparse.Namespace, settings_from_args: Callable[[argpars
 
     result = run_scene(settings_from_args(args))
     channel = CHANNELS.index(args.channel) if args.channel is not None else 0
-    return scene_slice_graph(result, axis=args.axis or "z", index=args.index, channel=channel)
+    try:
+        return scene_slice_graph(result, axis=args.axis or "z", index=args.index, channel=channel)
+    except SSSInputError as error:
+        if args.index is None:
+            raise
+        # The core speaks of "the slice index"; on the command line that is the option the user typed.
+        message = str(error)
+        raise SSSInputError(f"Argument --index: {message[0].lower()}{message[1:]}") from None
 
 
 def lesson_node(graph: TeachGraph, rounds: SearchTrace) -> int:

@@ -14,6 +14,8 @@ import pyvista as pv
 from sss_core.cli import main
 from sss_core.data import load_box, load_sphere
 
+from ..refusals import assert_one_sentence_refusal
+
 TINY = ["--resolution", "16", "--shadow-map", "64", "--width", "96", "--height", "72", "--no-progress"]
 
 
@@ -68,24 +70,28 @@ def _open_box_folder(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("args", "message"),
+    ("args", "names", "value", "message"),
     [
-        (["--model", "bunny", "--deform", "melt"], "Unknown deformer 'melt'; use one of twist, bend, squash, wave."),
-        (["--model", "bunny"], "Say what moves"),
-        (["--model", "dragon", "--deform", "twist"], "may not be animated"),
-        (["--model", "blobs", "--deform", "bend"], "blobs move on their own"),
-        (["--model", "sphere", "--deform", "twist", "--amplitude", "9"], "twist amplitude must be"),
-        (["--model", "sphere", "--deform", "twist", "--frames", "0"], "number of frames"),
-        (["--model", "sphere", "--deform", "twist", "--out", "{tmp}/movie.avi"], "cannot encode"),
-        (["--model", "sphere", "--deform", "twist", "--out", "{tmp}/nowhere/movie.mp4"], "does not exist"),
-        (["--model", "sphere", "--deform", "twist", "--json", "{tmp}/nowhere/x.json"], "does not exist"),
-        (["--sequence", "{tmp}/empty"], "holds no mesh frames"),
-        (["--sequence", "{tmp}/seq", "--model", "bunny"], "without --model or --deform"),
-        (["--sequence", "{tmp}/seq"], "'.*a2.ply' is not a closed mesh"),
-        (["--model", "sphere", "--deform", "wave", "--material", "jade"], "Unknown material"),
+        (["--model", "bunny", "--deform", "melt"], "deformer", "melt", "Unknown deformer 'melt'; use one of twist, bend"),
+        (["--model", "bunny"], ("--deform", "--model", "--sequence"), None, "Say what moves"),
+        (["--model", "dragon", "--deform", "twist"], (), "dragon", "may not be animated"),
+        (["--model", "blobs", "--deform", "bend"], ("--model blobs", "--deform"), None, "blobs move on their own"),
+        (["--model", "sphere", "--deform", "twist", "--amplitude", "9"], "--amplitude", "9", "from -1.5 to 1.5"),
+        (["--model", "sphere", "--deform", "wave", "--amplitude", "0.3"], ("--amplitude", "--deform wave"), "0.3",
+         "from -0.25 to 0.25"),
+        (["--model", "sphere", "--deform", "twist", "--frames", "0"], "--frames", "0", "number of frames"),
+        (["--model", "sphere", "--deform", "twist", "--out", "{tmp}/movie.avi"], (), "movie.avi", "cannot encode"),
+        (["--model", "sphere", "--deform", "twist", "--out", "{tmp}/nowhere/movie.mp4"], (), "nowhere",
+         "does not exist"),
+        (["--model", "sphere", "--deform", "twist", "--json", "{tmp}/nowhere/x.json"], "--json", "nowhere/x.json",
+         "does not exist"),
+        (["--sequence", "{tmp}/empty"], "folder", "empty", "holds no mesh frames"),
+        (["--sequence", "{tmp}/seq", "--model", "bunny"], ("--sequence", "--model"), None, "without --model or --deform"),
+        (["--sequence", "{tmp}/seq"], (), "a2.ply", "'.*a2.ply' is not a closed mesh"),
+        (["--model", "sphere", "--deform", "wave", "--material", "jade"], "material", "jade", "Unknown material"),
     ],
 )
-def test_bad_input_gives_one_sentence_and_exit_code_2(tmp_path, capsys, args, message):
+def test_bad_input_gives_one_sentence_and_exit_code_2(tmp_path, capsys, args, names, value, message):
     import re
 
     (tmp_path / "empty").mkdir()
@@ -95,7 +101,7 @@ def test_bad_input_gives_one_sentence_and_exit_code_2(tmp_path, capsys, args, me
     assert code == 2
     err = capsys.readouterr().err
     assert re.search(message if ".*" in message else re.escape(message), err), err
-    assert "Traceback" not in err and err.count("\n") == 1
+    assert_one_sentence_refusal(err, names=names, value=value)
     assert not list((tmp_path).glob("*.mp4")) and not list(tmp_path.glob(".movie*"))
 
 

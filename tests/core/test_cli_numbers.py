@@ -1,7 +1,9 @@
 """Every numeric option of every ``sss`` subcommand refuses a bad number in one sentence, with exit code 2.
 
 Through the real entry point in-process (``main(argv)``): the exit code, one
-line on stderr, no traceback and no numpy warning before the sentence. The
+sentence on stderr that names the option and echoes the bad value as typed
+(:func:`tests.refusals.assert_one_sentence_refusal`), no traceback and no
+numpy warning before the sentence. The
 bad values are refused while the options are read, or by the core's own
 check before any heavy work, so each case costs milliseconds.
 """
@@ -15,6 +17,8 @@ import pytest
 
 import sss_core.pipeline
 from sss_core.cli import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, build_parser, main
+
+from ..refusals import assert_one_sentence_refusal, one_sentence
 
 #: Values no numeric option accepts.
 NOT_NUMBERS = ["nan", "inf", "-inf", "1e300", "-1e300", "abc", ""]
@@ -87,8 +91,8 @@ def _refused(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
         code = main(argv)
     captured = capsys.readouterr()
     assert code == EXIT_BAD_INPUT, (argv, captured.err)
-    assert captured.err.startswith("sss: ") and captured.err.count("\n") == 1, captured.err
-    assert "Traceback" not in captured.err and "Warning" not in captured.err
+    assert captured.err.startswith("sss: ") and captured.err.endswith("\n"), captured.err
+    one_sentence(captured.err)
     return captured.err
 
 
@@ -107,8 +111,27 @@ def test_a_bad_number_is_one_sentence_and_exit_2(command, option, value, capsys,
     if command == "bench" and option == "--resolution":
         argv = [a for a in argv if a not in ("--resolutions", "12")]
     err = _refused([*argv, f"{option}={value}"], capsys)
-    assert option in err or "must" in err or "resolution" in err.lower()
+    assert_one_sentence_refusal(err, names=option, value=value)
     assert not list(tmp_path.iterdir()), "a refused command wrote a file"
+
+
+@pytest.mark.parametrize("command", ["animate", "bench"])
+@pytest.mark.parametrize(("deformer", "amplitude"), [("wave", "0.3"), ("bend", "-1.2"), ("squash", "0.75")])
+def test_an_amplitude_beyond_the_chosen_deformer_names_both_options(command, deformer, amplitude, capsys, tmp_path,
+                                                                      monkeypatch):
+    """Within the largest deformer's range (what the option's type checks) but beyond this deformer's own."""
+    monkeypatch.chdir(tmp_path)
+    argv = [a for a in BASE[command] if a not in ("--deform", "twist")]
+    err = _refused([command, *argv, "--deform", deformer, f"--amplitude={amplitude}"], capsys)
+    assert_one_sentence_refusal(err, names=("--amplitude", f"--deform {deformer}"), value=amplitude)
+
+
+@pytest.mark.parametrize("axis", ["x", "z"])
+def test_teach_names_index_for_a_layer_outside_the_grid(axis, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    err = _refused(["teach", *BASE["teach"], "--axis", axis, "--index", "14"], capsys)
+    assert_one_sentence_refusal(err, names="--index", value="14")
+    assert "from 0 to 13" in err  # 12 voxels and a padding voxel each side
 
 
 @pytest.mark.parametrize("command", ["bench", "animate"])
@@ -116,38 +139,38 @@ def test_a_bad_number_is_one_sentence_and_exit_2(command, option, value, capsys,
 def test_a_bad_json_path_is_refused_before_any_work(command, json_path, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     err = _refused([command, *BASE[command], "--json", json_path], capsys)
-    assert "--json" in err or "folder" in err
+    assert_one_sentence_refusal(err, names="--json", value=json_path)
     assert not list(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize("value", ["abc", "64,abc", "64,,128", "64,1000", "0", "nan", "1e9"])
 def test_bench_resolutions_lists_are_checked(value, capsys):
     err = _refused(["bench", "--models", "sphere", "--resolutions", value, "--repeats", "1"], capsys)
-    assert "--resolutions" in err
+    assert_one_sentence_refusal(err, names="--resolutions", value=value.split(",")[-1] if ",," not in value else "")
 
 
 @pytest.mark.parametrize(
-    ("args", "message"),
+    ("args", "names", "message"),
     [
-        (["--model", "missing.ply"], "does not exist"),
-        (["--model", "teapot"], "Unknown model"),
-        (["--material", "jade"], "Unknown material"),
-        (["--light-dir", "0,0,0"], "non-zero"),
-        (["--light-dir", "1,2"], "three comma-separated numbers"),
-        (["--intensity", "-1"], "above 0"),
-        (["--size-mm", "-5"], "from 0.001"),
-        (["--out", "/nonexistent/folder/x.png"], "does not exist"),
-        (["--out", "image.jpg"], "should end in .png"),
-        (["--json", "stats.txt"], "should end in .json"),
-        (["--fields", "fields.vtk"], "should end in .vti"),
-        (["--surface", "."], "should end in .vtp"),
+        (["--model", "missing.ply"], "mesh file", "does not exist"),
+        (["--model", "teapot"], "model", "Unknown model"),
+        (["--material", "jade"], "material", "Unknown material"),
+        (["--light-dir", "0,0,0"], "--light-dir", "not all zero"),
+        (["--light-dir", "1,2"], "--light-dir", "three comma-separated numbers"),
+        (["--intensity", "-1"], "--intensity", "above 0"),
+        (["--size-mm", "-5"], "--size-mm", "from 0.001"),
+        (["--out", "/nonexistent/folder/x.png"], "--out", "does not exist"),
+        (["--out", "image.jpg"], "--out", "should end in .png"),
+        (["--json", "stats.txt"], "--json", "should end in .json"),
+        (["--fields", "fields.vtk"], "--fields", "should end in .vti"),
+        (["--surface", "."], "--surface", "should end in .vtp"),
     ],
 )
-def test_render_refuses_bad_input_before_computing(args, message, capsys, tmp_path, monkeypatch):
+def test_render_refuses_bad_input_before_computing(args, names, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     model = [] if "--model" in args else ["--model", "sphere"]
     err = _refused(["render", *model, "--resolution", "12", "--shadow-map", "64", *args], capsys)
-    assert message in err
+    assert message in assert_one_sentence_refusal(err, names=names, value=args[1])
     assert not list(tmp_path.iterdir())
 
 

@@ -9,6 +9,8 @@ import pytest
 
 from sss_core.cli import EXIT_BAD_INPUT, main
 
+from ..refusals import assert_one_sentence_refusal
+
 SPHERE = ["--model", "sphere", "--resolution", "12", "--shadow-map", "64"]
 
 
@@ -72,22 +74,22 @@ def test_teach_slice_table_draws_the_slice(capsys):
 
 
 @pytest.mark.parametrize(
-    ("argv", "message"),
+    ("argv", "names", "value", "message"),
     [
-        (["--graph", "tree"], "invalid choice: 'tree'"),
-        (["--graph", "slice", "--axis", "w"], "invalid choice: 'w'"),
-        (["--graph", "slice", *SPHERE, "--index", "99"], "from 0 to 13 along z; got 99"),
-        (["--graph", "slice", *SPHERE, "--index", "0"], "Layer 0 across z has no object voxel"),
-        (["--graph", "slice", *SPHERE, "--light-dir", "1,0,0", "--axis", "x", "--index", "2"],
-         "Layer 2 across x has no seed"),
-        (["--graph", "slice", "--model", "teapot"], "Unknown model"),
-        (["--graph", "paper", "--axis", "z"], "--axis chooses the slice of --graph slice"),
-        (["--index", "3", "--channel", "red"], "--index and --channel choose the slice"),
-        (["--model", "sphere"], "--model chooses the scene of --graph slice; the paper graph has none"),
-        (["--resolution", "16", "--material", "skin1"], "--resolution and --material choose the scene"),
+        (["--graph", "tree"], "--graph", "tree", "invalid choice: 'tree'"),
+        (["--graph", "slice", "--axis", "w"], "--axis", "w", "invalid choice: 'w'"),
+        (["--graph", "slice", *SPHERE, "--index", "99"], "--index", "99", "from 0 to 13 along z; got 99"),
+        (["--graph", "slice", *SPHERE, "--index", "0"], "--index", "0", "layer 0 across z has no object voxel"),
+        (["--graph", "slice", *SPHERE, "--light-dir", "1,0,0", "--axis", "x", "--index", "2"], "--index", "2",
+         "layer 2 across x has no seed"),
+        (["--graph", "slice", "--model", "teapot"], "model", "teapot", "Unknown model"),
+        (["--graph", "paper", "--axis", "z"], ("--axis", "--graph slice"), None, "--axis chooses the slice of"),
+        (["--index", "3", "--channel", "red"], ("--index", "--channel"), None, "--index and --channel choose the slice"),
+        (["--model", "sphere"], ("--model", "--graph slice"), None, "the paper graph has none"),
+        (["--resolution", "16", "--material", "skin1"], ("--resolution", "--material"), None, "choose the scene"),
     ],
 )
-def test_bad_input_is_one_sentence_and_exit_2(argv, message, capsys):
+def test_bad_input_is_one_sentence_and_exit_2(argv, names, value, message, capsys):
     code, out, err = _run(argv, capsys)
     assert code == EXIT_BAD_INPUT and out == ""
-    assert err.startswith("sss: ") and err.count("\n") == 1 and message in err, err
+    assert message in assert_one_sentence_refusal(err, names=names, value=value), err
