@@ -9,6 +9,18 @@ import pytest
 
 from sss_core.cli import main
 
+#: Per method on this scene: the largest relative RMSE and the range of the best scale a correct build gives.
+#: Measured with this test's command and the path tracer's seed 0 to 3 (``--method-option path-traced.seed=N``,
+#: 8 spp, 23 December 2026): rRMSE dipole 0.285-0.323, tet-diffusion 0.321-0.352, dijkstra 0.437-0.461; best
+#: scale 1.16-1.24, 0.275-0.294 (about 1/pi: the diffusion gives exitance), 0.123-0.132 (the paper's model is
+#: about 8x too bright); correlation of log luminance 0.846-0.880. The bounds leave about four times that spread.
+ACCURACY: dict[str, tuple[float, tuple[float, float]]] = {
+    "dipole": (0.45, (0.85, 1.6)),
+    "tet-diffusion": (0.5, (0.2, 0.4)),
+    "dijkstra": (0.6, (0.09, 0.18)),
+}
+WORST_CORRELATION = 0.78
+
 
 @pytest.mark.slow
 def test_compare_all_methods_against_the_path_traced_reference(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
@@ -24,10 +36,13 @@ def test_compare_all_methods_against_the_path_traced_reference(tmp_path: Path, m
     text = json.dumps(data)
     assert out.stat().st_size > 1000
     assert data["reference"] == "path-traced" and data["space"] == "image"
-    for method in ("dipole", "tet-diffusion", "dijkstra"):
+    for method, (worst_rmse, scales) in ACCURACY.items():
         metrics = data["methods"][method]["metrics"]
-        assert 0.0 <= metrics["relative_rmse"] < 2.0
-        assert -1.0 <= metrics["correlation_log_luminance"] <= 1.0
-        assert metrics["scale"] > 0
+        assert metrics["relative_rmse"] < worst_rmse, (method, metrics)
+        assert metrics["correlation_log_luminance"] > WORST_CORRELATION, (method, metrics)
+        assert scales[0] < metrics["scale"] < scales[1], (method, metrics)
         assert data["methods"][method]["wall_ms"] > 0
+    # The physical model is closer to the truth than the single brightest path, by far more than the noise moves them.
+    rmse = {method: data["methods"][method]["metrics"]["relative_rmse"] for method in ACCURACY}
+    assert rmse["dipole"] < rmse["dijkstra"] - 0.05, rmse
     assert "path-traced" in text and data["methods"]["path-traced"]["metrics"] is None
