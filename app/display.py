@@ -15,6 +15,18 @@ def has_display() -> bool:
     Windows and macOS always have one. On Linux it needs an X or Wayland
     display; Qt's ``offscreen`` platform does not count, since it cannot host
     the OpenGL widget the 3D view is drawn in.
+
+    Examples
+    --------
+    >>> import os
+    >>> from unittest.mock import patch
+    >>> from app.display import has_display
+    >>> with patch.dict(os.environ, {"QT_QPA_PLATFORM": "offscreen", "DISPLAY": ":0"}):
+    ...     has_display()
+    False
+    >>> with patch.dict(os.environ, {"QT_QPA_PLATFORM": "xcb", "DISPLAY": ":99"}):
+    ...     has_display()
+    True
     """
     if os.environ.get("QT_QPA_PLATFORM", "").startswith(("offscreen", "minimal")):
         return False

@@ -53,14 +53,35 @@ __all__ = [
 
 
 def seed_points(result: SceneResult) -> pv.PolyData:
-    """Seed voxel centres with their light fraction ``E_s / I`` as ``factor``."""
+    """Seed voxel centres with their light fraction ``E_s / I`` as ``factor``.
+
+    Examples
+    --------
+    >>> from app.render.layers import seed_points
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
+    >>> points = seed_points(result)
+    >>> points.n_points == len(result.seeds), bool(0 < points["factor"].min() <= points["factor"].max() <= 1)
+    (True, True)
+    """
     points = pv.PolyData(result.grid.centres(result.seeds.voxel_index))
     points.point_data["factor"] = result.seeds.factor
     return points
 
 
 def path_polyline(points: NDArray[np.floating]) -> pv.PolyData:
-    """A polyline through path points (a single vertex when the picked voxel is itself a seed)."""
+    """A polyline through path points (a single vertex when the picked voxel is itself a seed).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from app.render.layers import path_polyline
+    >>> line = path_polyline(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 2.0, 0.0]]))
+    >>> line.n_points, line.n_lines  # one segment from voxel to voxel
+    (3, 2)
+    >>> path_polyline(np.array([[4.0, 5.0, 6.0]])).n_lines  # the picked voxel is a seed: its path is one point
+    0
+    """
     points = np.asarray(points, dtype=np.float64)
     if len(points) == 1:
         return pv.PolyData(points)
@@ -74,6 +95,16 @@ def shadow_map_tiles(result: SceneResult) -> NDArray[np.uint8]:
     mesh's bounding box, black where the map misses), and N·L (grey).
     Computed in float32 straight into the image (10 ms for a 512² map, three
     times less than in float64 with temporaries).
+
+    Examples
+    --------
+    >>> from app.render.layers import shadow_map_tiles
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> tiles = shadow_map_tiles(run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32)))
+    >>> tiles.shape, tiles.dtype.name  # four 32-pixel tiles and three 3-pixel gaps
+    ((32, 137, 3), 'uint8')
+    >>> bool((tiles[:, 32:35] == 40).all())  # the gaps are dark grey
+    True
     """
     data = result.shadow_map.data
     lower, upper = result.mesh.bounds

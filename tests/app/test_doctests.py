@@ -17,5 +17,6 @@ import pytest
     "app.state.graph_lab",
 ])
 def test_docstring_examples(module):
-    failures, _ = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
+    failures, tried = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
+    assert tried > 0, f"{module} has no examples to run"
     assert failures == 0
