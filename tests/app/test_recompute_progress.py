@@ -15,6 +15,7 @@ from qtpy import QtCore
 
 from app.qt.status import STAGE_WORDS
 from sss_core.data import load_model
+from sss_core.memory import available_memory_bytes
 from sss_core.pipeline import STAGES, Pipeline
 
 from .conftest import needs_window, open_window, settle
@@ -246,8 +247,6 @@ def test_a_resolution_that_will_not_fit_in_memory_is_refused_with_an_estimate(wi
     """The core's memory check, under a limit on this process's address space a little above what it uses."""
     import resource
 
-    pytest.importorskip("sss_core.memory", reason="the core has no memory check yet")
-    from sss_core.memory import available_memory_bytes
 
     good = window.state.result
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)

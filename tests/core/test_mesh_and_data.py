@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -8,6 +9,8 @@ import pytest
 from sss_core.data import BUILTIN_MODELS, LARGE_MODELS, find_large_model, load_box, load_model
 from sss_core.errors import SSSInputError
 from sss_core.mesh import check_and_repair, load_mesh, mesh_from_arrays, scale_to_mm
+
+from ..refusals import assert_one_sentence_refusal
 
 
 @pytest.mark.parametrize("name", BUILTIN_MODELS)
@@ -99,26 +102,25 @@ def test_a_surface_that_cannot_be_closed_is_refused():
         check_and_repair(mesh_from_arrays(vertices, faces, name="strip"))
 
 
-@pytest.mark.parametrize("name", LARGE_MODELS)
+@pytest.mark.parametrize("name", [pytest.param(name, marks=pytest.mark.data(name)) for name in LARGE_MODELS])
 def test_large_models_load_when_present(name):
-    path = find_large_model(name)
-    if path is None:
-        pytest.skip(f"{name}.ply is not in SSS_DATA_DIR or ../shared/data")
     mesh = load_model(name)
     assert len(mesh.faces) > 90_000
+    assert check_and_repair(mesh) is mesh  # closed and outward as shipped: nothing to repair
 
 
-def test_the_raw_dragon_scan_is_checked_and_repaired_or_refused():
-    path = find_large_model("dragon_raw_scan")
-    if path is None:
-        pytest.skip("dragon_raw_scan.ply is not in SSS_DATA_DIR or ../shared/data")
-    try:
-        repaired = check_and_repair(load_mesh(path))
-    except SSSInputError as error:
-        assert "not closed" in str(error)
-    else:
-        assert repaired.notes
-        assert repaired.volume() > 0
+@pytest.mark.data("dragon_raw_scan")
+def test_the_raw_dragon_scan_is_checked_and_refused_in_one_sentence():
+    """The scan as captured has holes no automatic repair should guess across: it is refused, never half-repaired.
+
+    Repair removes its duplicate faces and non-manifold edges and closes the small holes, but 1,168 open edges
+    remain (the scanner's unseen parts, measured with this call); a solid made up there would be a guess.
+    """
+    with pytest.raises(SSSInputError) as refused:
+        check_and_repair(load_mesh(find_large_model("dragon_raw_scan")))
+    sentence = assert_one_sentence_refusal(str(refused.value), names="'dragon_raw_scan'")
+    assert re.search(r"is not closed \(\d+ open edges remain after repair\)", sentence), sentence
+    assert "close it in a mesh editor" in sentence
 
 
 def test_sphere_volume_is_close_to_analytic():
