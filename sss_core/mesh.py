@@ -250,7 +250,8 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
             meshset = pymeshlab.MeshSet()
             meshset.load_new_mesh(readable)
     except pymeshlab.PyMeshLabException as error:
-        raise SSSInputError(f"The file '{shown}' could not be read as a mesh: {pymeshlab_reason(error)}.") from None
+        raise SSSInputError(f"The file '{shown}' could not be read as a mesh: {pymeshlab_reason(error)}; fix or "
+                            "re-export it.") from None
     except (ValueError, MemoryError, RuntimeError) as error:  # pymeshlab's allocation failures, among others
         raise SSSInputError(
             f"The file '{shown}' could not be read as a mesh ({pymeshlab_reason(error)}); it may be damaged."

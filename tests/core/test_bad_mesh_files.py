@@ -17,6 +17,8 @@ from sss_core.cli import main
 from sss_core.errors import SSSInputError
 from sss_core.mesh import check_and_repair, load_mesh
 
+from ..refusals import assert_one_sentence_refusal
+
 TETRA_VERTICES = ["0 0 0", "1 0 0", "0 1 0", "0 0 1"]
 TETRA_FACES = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
 
@@ -53,12 +55,11 @@ def write(tmp_path: Path, name: str, content: str | bytes) -> Path:
     return path
 
 
-def refused(path: Path | str, match: str) -> str:
+def refused(path: Path | str, match: str, *, shown: str | None = None) -> str:
+    """The sentence that refuses ``path``: it matches ``match`` and names the file (``shown``: as it prints)."""
     with pytest.raises(SSSInputError, match=match) as caught:
         check_and_repair(load_mesh(path))
-    message = str(caught.value)
-    assert "\n" not in message and message.endswith("."), message
-    return message
+    return assert_one_sentence_refusal(str(caught.value), names=Path(path).stem if shown is None else shown)
 
 
 def test_a_good_tetrahedron_loads_from_every_text_form(tmp_path):
@@ -154,10 +155,16 @@ def test_an_off_header_claiming_more_than_the_file_holds_is_refused(tmp_path):
     refused(write(tmp_path, "huge.off", text), "declares 4000000000 vertices")
 
 
-@pytest.mark.parametrize("suffix", [".ply", ".stl", ".obj", ".off"])
-def test_binary_garbage_is_refused_in_one_sentence(tmp_path, suffix):
+@pytest.mark.parametrize(("suffix", "says"), [
+    (".ply", "is not a PLY mesh: it has no PLY header; fix or re-export it"),
+    # 3000 bytes of noise: the STL's triangle count is whatever its bytes 80-83 hold (the garbage is fixed).
+    (".stl", r"declares \d+ triangles \(\d+ bytes\), but has 3000 bytes; it is truncated or damaged"),
+    (".obj", "could not be read as a mesh: no vertex found; fix or re-export it"),
+    (".off", "could not be read as a mesh: invalid file; fix or re-export it"),
+])
+def test_binary_garbage_is_refused_in_one_sentence(tmp_path, suffix, says):
     garbage = bytes((i * 7919 + 13) % 256 for i in range(3000))
-    refused(write(tmp_path, "garbage" + suffix, garbage), "mesh|PLY|triangles")
+    refused(write(tmp_path, "garbage" + suffix, garbage), says)
 
 
 def test_pymeshlab_messages_become_one_sentence(tmp_path):
@@ -174,7 +181,7 @@ def test_a_non_utf8_file_name_loads_and_its_name_prints(tmp_path):
     assert mesh.faces.shape == (4, 3)
     mesh.name.encode("utf-8")  # printable and writable to JSON: the bad byte became U+FFFD
     bad = write(tmp_path, os.fsdecode(b"d\xe9j\xe0.obj"), obj(TETRA_VERTICES, [*TETRA_FACES[:3], (1, 2, 7)]))
-    message = refused(bad, "names vertex 8")
+    message = refused(bad, "names vertex 8", shown="d\ufffdj\ufffd.obj")  # the bad bytes print as U+FFFD
     message.encode("utf-8")
 
 

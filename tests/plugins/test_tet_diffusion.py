@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import doctest
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -38,6 +38,8 @@ from sss_core.mesh import scale_to_mm
 from sss_core.optics import diffuse_fresnel_reflectance, fresnel_transmittance
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import ComparisonMethod
+
+from ..refusals import assert_one_sentence_refusal
 
 THICKNESS = 2.0  # mm
 SIGMA_S_PRIME, SIGMA_A = 1.0, 0.1  # mm^-1: transport length 1.74 mm, comparable to the thickness
@@ -188,12 +190,17 @@ def test_the_mesher_caches_on_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     assert not rebuilt_info["cache_hit"] and rebuilt.n_tets > 0
 
 
-@pytest.mark.parametrize(
-    "settings", [{"target_faces": 50}, {"edge_length_fac": 0.0}, {"stop_energy": 2.0}, {"epsilon": 1.0}]
-)
-def test_bad_mesher_settings_are_refused(settings: dict[str, Any]) -> None:
-    with pytest.raises(SSSInputError):
-        TetSettings(**settings)
+@pytest.mark.parametrize(("name", "value", "says"), [
+    ("target_faces", 50, "0 (no decimation) or at least 100"),
+    ("edge_length_fac", 0.0, "0.001 to 0.5 of the bounding-box diagonal"),
+    ("edge_length_fac", 0.9, "0.001 to 0.5 of the bounding-box diagonal"),
+    ("stop_energy", 2.0, "above 3 (the energy of a perfect tetrahedron)"),
+    ("epsilon", 1.0, "1e-5 to 0.1 of the bounding-box diagonal"),
+])
+def test_bad_mesher_settings_are_refused(name: str, value: float, says: str) -> None:
+    with pytest.raises(SSSInputError, match=re.escape(says)) as refused:
+        TetSettings(**{name: value})
+    assert_one_sentence_refusal(str(refused.value), names=name, value=repr(value))
 
 
 def test_the_method_on_a_lit_sphere(sphere_scene: SceneResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
