@@ -81,9 +81,18 @@ def _cpu_by_role(before: dict[int, tuple[str, float]], after: dict[int, tuple[st
     return {role: round(1000.0 * seconds / max(images, 1), 1) for role, seconds in roles.items()}
 
 
+#: However slow the machine, a drag that waits for images (``min_images``) gives up after this many seconds.
+MAX_DRAG_S = 300.0
+
+
 def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, window_size: tuple[int, int] = (1280, 800),
-        model: str = "bunny", drag_quality: bool = True) -> dict[str, Any]:
-    """Drag the light handle and measure; returns the figures as a dict."""
+        model: str = "bunny", drag_quality: bool = True, *, min_images: int = 0, min_moves: int = 0) -> dict[str, Any]:
+    """Drag the light handle and measure; returns the figures as a dict.
+
+    The drag lasts ``seconds``, and beyond them until ``min_images`` new images have been shown and ``min_moves``
+    mouse moves sent during it (a test's condition: it then holds however the machine stalls, instead of
+    depending on what fits in a time window), but at most :data:`MAX_DRAG_S`; the figures count the whole drag.
+    """
     from dataclasses import replace
 
     from qtpy import QtCore, QtWidgets
@@ -133,10 +142,16 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     moves = [0]
     t0 = time.perf_counter()
 
+    loop = QtCore.QEventLoop()
+
     def move() -> None:
         # The hand's position is a function of time (a smooth back-and-forth sweep across the view). Mouse moves
         # arrive as timer events, so while the GUI is busy they wait in the queue and coalesce, as real ones do.
         now = time.perf_counter() - t0
+        if now >= seconds and (now >= MAX_DRAG_S or (
+                moves[0] >= min_moves and sum(image.shown_at >= t0 for image in clock.images) >= min_images)):
+            loop.quit()
+            return
         phase = np.sin(2.0 * np.pi * now / seconds)
         x = int(start_xy[0] - span / 2 * phase)
         iren._mouse_move(x, start_xy[1] + int(40 * np.sin(6.0 * np.pi * now / seconds)))
@@ -146,9 +161,7 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     timer.setTimerType(QtCore.Qt.TimerType.PreciseTimer)
     timer.setInterval(max(1, int(round(1000.0 / rate_hz))))
     timer.timeout.connect(move)
-    loop = QtCore.QEventLoop()
     timer.start()
-    QtCore.QTimer.singleShot(int(seconds * 1000), loop.quit)
     loop.exec()
     timer.stop()
     steps = moves[0]

@@ -29,10 +29,13 @@ DRAG_REDRAW_MS = 300
 class Coalescer(QtCore.QObject):
     """Runs a function once after a burst of requests, or with a request once an interval has passed."""
 
-    def __init__(self, function: Callable[[], None], interval: int, parent: QtCore.QObject | None = None) -> None:
+    def __init__(self, function: Callable[[], None], interval: int, parent: QtCore.QObject | None = None, *,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         super().__init__(parent)
         self.interval = interval
         self._function = function
+        #: Seconds, for "how long since the last run": a test passes a clock it advances by hand.
+        self._clock = clock
         self._last = float("-inf")
         self._timer = QtCore.QTimer(self)
         self._timer.setSingleShot(True)
@@ -42,6 +45,11 @@ class Coalescer(QtCore.QObject):
     def pending(self) -> bool:
         """True while a run is scheduled."""
         return self._timer.isActive()
+
+    @property
+    def pending_delay_ms(self) -> int | None:
+        """The delay (ms) the pending run was scheduled with (0: with the current result's image), or None."""
+        return self._timer.interval() if self._timer.isActive() else None
 
     def request(self, interval: int | None = None) -> None:
         """Run the function after ``interval`` ms (the default interval when None), unless a run is pending."""
@@ -56,12 +64,12 @@ class Coalescer(QtCore.QObject):
         together. Otherwise the run comes twice the interval from now (so the last state of a burst is always
         shown), or sooner, with a later result once the interval has passed.
         """
-        if (time.monotonic() - self._last) * 1000.0 >= interval:
+        if (self._clock() - self._last) * 1000.0 >= interval:
             self._timer.start(0)  # with the render layer's zero-delay draw of this result, after it
         elif not self._timer.isActive():
             self._timer.start(2 * interval)
 
     def _run(self) -> None:
         self._timer.stop()
-        self._last = time.monotonic()
+        self._last = self._clock()
         self._function()

@@ -141,17 +141,39 @@ def test_the_light_panel_follows_a_drag_and_ends_on_its_last_direction(window, q
 
 
 def test_a_panel_refreshes_with_a_result_at_most_once_per_interval_and_always_catches_up(qtbot):
+    """On a clock advanced by hand: what runs and what is scheduled never depends on how fast the machine is.
+
+    Runs happen only in the event loop, so between two ``waitUntil`` calls none can sneak in; each wait is for an
+    event (a zero-delay timer, or the catch-up timer), however late it comes.
+    """
     from app.qt.throttle import Coalescer
 
+    now = [100_000]  # ms, so that the runs' times compare exactly
     runs: list[int] = []
-    refresh = Coalescer(lambda: runs.append(1), 150)
+    refresh = Coalescer(lambda: runs.append(now[0]), 150, clock=lambda: now[0] / 1000.0)
     refresh.request_with_result(200)
-    assert runs == [] and refresh.pending  # with the result's draw (the next pass of zero-delay timers), not inside it
-    qtbot.waitUntil(lambda: len(runs) == 1, timeout=1000)
-    refresh.request_with_result(200)  # too soon after the last: later, however many results come meanwhile
+    # With the result's draw (the next pass of zero-delay timers), not inside it.
+    assert runs == [] and refresh.pending_delay_ms == 0
+    qtbot.waitUntil(lambda: runs == [100_000], timeout=30_000)
+    assert not refresh.pending
+    now[0] += 100  # too soon after the last run: later, once for however many results come meanwhile
     refresh.request_with_result(200)
-    qtbot.wait(100)
-    assert len(runs) == 1
-    qtbot.waitUntil(lambda: len(runs) == 2, timeout=1000)  # the burst's last state is shown
-    qtbot.wait(500)
-    assert len(runs) == 2
+    refresh.request_with_result(200)
+    assert runs == [100_000] and refresh.pending_delay_ms == 400
+    now[0] += 50  # still too soon: the catch-up run stays where it was
+    refresh.request_with_result(200)
+    assert refresh.pending_delay_ms == 400
+    qtbot.waitUntil(lambda: len(runs) == 2, timeout=30_000)  # the burst's last state is shown
+    assert runs == [100_000, 100_150] and not refresh.pending  # once: nothing more is scheduled
+    now[0] += 250  # more than an interval after that run: the next result is shown with its image
+    refresh.request_with_result(200)
+    assert refresh.pending_delay_ms == 0
+    qtbot.waitUntil(lambda: len(runs) == 3, timeout=30_000)
+    now[0] += 100  # a catch-up run pending ...
+    refresh.request_with_result(200)
+    assert refresh.pending_delay_ms == 400
+    now[0] += 250  # ... is brought forward by a result that comes once the interval has passed
+    refresh.request_with_result(200)
+    assert refresh.pending_delay_ms == 0
+    qtbot.waitUntil(lambda: len(runs) == 4, timeout=30_000)
+    assert runs[2:] == [100_400, 100_750] and not refresh.pending

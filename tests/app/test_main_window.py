@@ -340,8 +340,11 @@ def test_comparison_dock_is_reserved(window):
 def test_drag_benchmark_runs_and_the_image_follows_the_drag(qtbot):
     from app import bench_drag
 
-    # The docks need about 760 pixels of the width: a window of 1280 leaves the 3D view about 500.
-    figures = bench_drag.run(resolution=48, seconds=1.5, model="sphere", window_size=(1280, 800))
+    # The docks need about 760 pixels of the width: a window of 1280 leaves the 3D view about 500. The drag goes on
+    # until images came during it (not for a fixed time), so a stalled machine makes it longer, never a failure.
+    figures = bench_drag.run(resolution=48, seconds=1.0, model="sphere", window_size=(1280, 800), min_images=2,
+                             min_moves=4)
+    assert figures["seconds"] < bench_drag.MAX_DRAG_S, "no image came during five minutes of dragging"
     from sss_core.data import load_sphere
     from sss_core.light import bounding_sphere, shadow_map_resolution_for
     from sss_core.mesh import scale_to_mm
