@@ -186,7 +186,10 @@ class MaterialSpec:
             if field_name in fields:
                 raise SSSInputError(f"The material option '{key}' is given twice in '{text}'; give it once.")
             fields[field_name] = _number(key, value, text, whole=key == "seed")
-        return MaterialSpec(**fields)
+        try:
+            return MaterialSpec(**fields)
+        except SSSInputError as error:  # a range check speaks of the field: say which text it came from
+            raise SSSInputError(f"{str(error).removesuffix('.')} (in '{text}').") from None
 
     def with_presets(self, kind: str, primary: str, secondary: str | None = None) -> MaterialSpec:
         """Another kind or presets, keeping this spec's scale, seed and an η that was given rather than defaulted.

@@ -42,7 +42,8 @@ def parse_method_options(items: Sequence[str] | None) -> dict[str, dict[str, Any
         if not equals or not dot or not method or not option:
             raise SSSInputError(f"'{item}' is not a method option; write METHOD.OPTION=VALUE, e.g. tet-diffusion.eta=1.3.")
         try:
-            value: Any = json.loads(text)
+            # NaN and Infinity are not JSON numbers: kept as typed, so the option's check echoes what was given.
+            value: Any = json.loads(text, parse_constant=str)
         except json.JSONDecodeError:
             value = text
         if option in parsed.get(method, {}):

@@ -15,6 +15,8 @@ from sss_core.errors import SSSInputError
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import method_options, option, option_help, validate_options
 
+from ..refusals import assert_one_sentence_refusal
+
 
 @dataclass(frozen=True)
 class Demo:
@@ -126,40 +128,43 @@ def test_compare_checks_options_before_any_method_runs(scene: SceneResult) -> No
 
 
 @pytest.mark.parametrize(
-    ("option_text", "message"),
+    ("option_text", "shown", "message"),
     [
-        ("dipole.eta=-1", "The dipole option eta must be a finite number from 1 to 3; got -1."),
-        ("dipole.eta=0", "The dipole option eta must be a finite number from 1 to 3; got 0."),
-        ("dipole.eta=NaN", "The dipole option eta must be a finite number from 1 to 3; got nan."),
-        ("dipole.eta=nan", "The dipole option eta must be a number from 1 to 3; got 'nan'."),
-        ("dipole.eta=Infinity", "The dipole option eta must be a finite number from 1 to 3; got inf."),
-        ("dipole.colour=red", "Unknown dipole options ['colour']"),
-        ("dipole.cluster_mm=true", "The dipole option cluster_mm must be a number"),
-        ("dipole.boundary=2", "The dipole option boundary must be one of index-matched, dielectric; got 2."),
-        ("tet-diffusion.volume=maybe", "The tet-diffusion option volume must be true or false; got 'maybe'."),
-        ("dipole", "is not a method option; write METHOD.OPTION=VALUE"),
+        ("dipole.eta=-1", "-1", "The dipole option eta must be a finite number from 1 to 3; got -1."),
+        ("dipole.eta=0", "0", "The dipole option eta must be a finite number from 1 to 3; got 0."),
+        ("dipole.eta=NaN", "NaN", "The dipole option eta must be a number from 1 to 3; got 'NaN'."),
+        ("dipole.eta=nan", "nan", "The dipole option eta must be a number from 1 to 3; got 'nan'."),
+        ("dipole.eta=Infinity", "Infinity", "The dipole option eta must be a number from 1 to 3; got 'Infinity'."),
+        ("dipole.colour=red", "colour", "Unknown dipole options ['colour']"),  # the name is what is wrong
+        ("dipole.cluster_mm=true", "True", "The dipole option cluster_mm must be a number"),  # JSON's true, read
+        ("dipole.boundary=2", "2", "The dipole option boundary must be one of index-matched, dielectric; got 2."),
+        ("tet-diffusion.volume=maybe", "maybe", "The tet-diffusion option volume must be true or false; got 'maybe'."),
+        ("dipole", "dipole", "is not a method option; write METHOD.OPTION=VALUE"),
     ],
 )
 def test_bad_method_options_on_the_command_line_are_one_sentence_and_exit_2(
-        option_text: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
+        option_text: str, shown: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["compare", "--model", "sphere", "--resolution", "8", "--method", "dipole,tet-diffusion",
                  "--method-option", option_text])
     captured = capsys.readouterr()
     assert code == 2 and captured.out == ""
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0] and "Traceback" not in captured.err
+    method, _, setting = option_text.partition(".")
+    name = setting.partition("=")[0]
+    assert message in assert_one_sentence_refusal(captured.err, names=[method, name] if name else [method],
+                                                  value=shown)
 
 
 def test_an_option_for_a_method_not_compared_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["compare", "--model", "sphere", "--resolution", "8", "--method", "dipole",
                  "--method-option", "tet-diffusion.eta=1.3"]) == 2
-    assert "'tet-diffusion', which is not being compared" in capsys.readouterr().err
+    err = assert_one_sentence_refusal(capsys.readouterr().err, names=["--method-option", "--method"])
+    assert "'tet-diffusion', which is not being compared" in err
 
 
 def test_an_option_given_twice_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["compare", "--model", "sphere", "--resolution", "8", "--method", "dipole",
                  "--method-option", "dipole.eta=1.3", "--method-option", "dipole.eta=1.4"]) == 2
-    assert "given twice" in capsys.readouterr().err
+    assert "given twice" in assert_one_sentence_refusal(capsys.readouterr().err, names="dipole.eta")
 
 
 def test_list_methods_shows_the_declared_options(capsys: pytest.CaptureFixture[str]) -> None:
