@@ -127,5 +127,5 @@ def check_memory(grid_shape: tuple[int, int, int], *, resolution: int | None = N
     what = f"Resolution {resolution}" if resolution is not None else f"A grid of {'x'.join(map(str, grid_shape))}"
     raise SSSInputError(
         f"{what} needs about {needed / _GB:.1f} GB for the grid and its fields; {available / _GB:.1f} GB is "
-        "available. Choose a lower resolution" + (" or a smaller shadow map." if map_share > 0.5 else ".")
+        "available, so choose a lower resolution" + (" or a smaller shadow map." if map_share > 0.5 else ".")
     )

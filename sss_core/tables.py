@@ -73,5 +73,5 @@ def write_csv(path: str | os.PathLike[str], rows: Sequence[Mapping[str, Any]], c
     """
     target = Path(path)
     if target.suffix.lower() != ".csv":
-        raise SSSInputError(f"A table is written as .csv; '{target}' has another suffix. Name a file ending in .csv.")
+        raise SSSInputError(f"A table is written as .csv; '{target}' has another suffix, so name a file ending in .csv.")
     return write_text(target, format_csv(rows, columns, significant=significant))

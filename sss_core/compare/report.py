@@ -37,7 +37,8 @@ def check_output_path(path: str | os.PathLike[str], suffix: str, what: str, opti
         raise SSSInputError(f"{what} is written as {suffix[1:].upper()}; give a {option} path ending in {suffix}, "
                             f"not '{target}'.")
     if not target.parent.exists():
-        raise SSSInputError(f"The folder '{target.parent}' does not exist; create it or choose another {option} path.")
+        raise SSSInputError(f"{option} names '{target}', whose folder '{target.parent}' does not exist; create it or "
+                            f"choose another {option} path.")
     return target
 
 

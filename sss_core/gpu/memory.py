@@ -105,5 +105,5 @@ def check_device_memory(grid_shape: tuple[int, int, int], *, resolution: int | N
     total = int(getattr(device, "total_memory", 0) or 0)
     raise SSSInputError(
         f"{what} needs about {needed / _GB:.1f} GB on the GPU ({device}); {free / _GB:.1f} GB of its "
-        f"{total / _GB:.1f} GB is free. Choose a lower resolution or --backend cpu."
+        f"{total / _GB:.1f} GB is free, so choose a lower resolution or --backend cpu."
     )

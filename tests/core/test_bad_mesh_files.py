@@ -208,7 +208,8 @@ def test_the_sss_command_refuses_each_bad_file_in_one_line(tmp_path, name, capsy
     code = main(["render", "--model", str(path), "--resolution", "12", "--json", str(tmp_path / "stats.json")])
     err = capsys.readouterr().err
     assert code == 2, err
-    assert err.startswith("sss: ") and err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("sss: ")
+    assert_one_sentence_refusal(err, names=Path(name).stem)
     assert not (tmp_path / "stats.json").exists()
 
 

@@ -15,6 +15,8 @@ from sss_core.cli import build_parser, main, settings_from_args
 from sss_core.io import fields_image
 from sss_core.pipeline import Pipeline, SceneSettings
 
+from ..refusals import assert_one_sentence_refusal
+
 
 def run_sss(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "sss_core.cli", *args], capture_output=True, text=True, timeout=300)
@@ -69,8 +71,8 @@ def test_a_file_that_is_not_a_mesh_fails_cleanly_in_a_real_process(tmp_path):
     bogus.write_bytes(b"\x00\x01garbage")
     out = run_sss("render", "--model", str(bogus), "--resolution", "12")
     assert out.returncode == 2
-    assert "Traceback" not in out.stderr
     assert out.stderr.startswith("sss: ")
+    assert_one_sentence_refusal(out.stderr, names="bogus.stl")
 
 
 def test_bench_prints_figures_beside_scipy(tmp_path, capsys):
@@ -96,16 +98,19 @@ def test_bench_times_several_stencils_side_by_side_each_exact_against_scipy(tmp_
     assert all(row["max_rel_diff_vs_scipy"] <= 1e-9 for row in rows)
 
 
-@pytest.mark.parametrize(("options", "message"), [
-    (["--neighbourhoods", "26,97"], "--neighbourhoods must be comma-separated stencils from 6, 18, 26, 98, 290"),
-    (["--neighbourhoods", "26,"], "'' is not one"),
-    (["--neighbourhoods", "98", "--neighbourhood", "26"], "Give --neighbourhood or --neighbourhoods"),
-    (["--neighbourhoods", "26,98", "--deform", "twist"], "--deform times one stencil"),
+@pytest.mark.parametrize(("options", "names", "value", "message"), [
+    (["--neighbourhoods", "26,97"], "--neighbourhoods", "97",
+     "--neighbourhoods must be comma-separated stencils from 6, 18, 26, 98, 290"),
+    (["--neighbourhoods", "26,"], "--neighbourhoods", "", "'' is not one"),
+    (["--neighbourhoods", "98", "--neighbourhood", "26"], ["--neighbourhood", "--neighbourhoods"], None,
+     "Give --neighbourhood or --neighbourhoods"),
+    (["--neighbourhoods", "26,98", "--deform", "twist"], ["--deform", "--neighbourhoods"], None,
+     "--deform times one stencil"),
 ])
-def test_bench_refuses_a_bad_stencil_list_in_one_sentence(options, message, capsys):
+def test_bench_refuses_a_bad_stencil_list_in_one_sentence(options, names, value, message, capsys):
     assert main(["bench", "--models", "sphere", "--resolutions", "12", "--repeats", "1", "--no-scipy", *options]) == 2
     err = capsys.readouterr().err
-    assert message in err and len(err.strip().splitlines()) == 1
+    assert message in assert_one_sentence_refusal(err, names=names, value=value)
 
 
 def test_render_with_no_output_writes_the_model_image_here_and_says_so(tmp_path, monkeypatch, capsys):

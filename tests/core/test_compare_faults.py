@@ -22,6 +22,8 @@ from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import MethodEstimate
 from sss_core.warnings import SSSWarning
 
+from ..refusals import assert_one_sentence_refusal
+
 
 @pytest.fixture(scope="module")
 def scene() -> SceneResult:
@@ -143,8 +145,8 @@ def test_an_output_path_of_the_wrong_kind_is_refused_before_any_work(
         tmp_path: Path, flag: str, name: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["compare", "--model", "sphere", "--resolution", "8", "--method", "dijkstra", flag,
                  str(tmp_path / name)])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and message in err[0]
+    err = capsys.readouterr().err
+    assert code == 2 and message in assert_one_sentence_refusal(err, names=flag, value=name), err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -20,6 +20,8 @@ from sss_core.gpu.device import DEVICE_VARIABLE, resolve_backend
 from sss_core.graph import NEIGHBOURHOODS, scipy_graph
 from sss_core.pipeline import Pipeline, SceneSettings
 
+from ..refusals import assert_one_sentence_refusal
+
 wp = pytest.importorskip("warp", reason="the gpu extra (warp-lang) is not installed")
 
 from sss_core.gpu.device import cuda_device_count  # noqa: E402
@@ -237,7 +239,7 @@ def test_the_gpu_backend_without_a_gpu_is_one_sentence_and_exit_2(no_override, t
         code = main(["render", "--model", "box", "--resolution", "8", "--backend", "gpu",
                      "--out", str(tmp_path / "box.png")])
     assert code == 2
-    assert stderr.getvalue().count("\n") == 1 and "--backend cpu" in stderr.getvalue()
+    assert "--backend cpu" in assert_one_sentence_refusal(stderr.getvalue(), names="--backend", value="gpu")
     assert not (tmp_path / "box.png").exists()
 
 
@@ -250,7 +252,7 @@ def test_bad_backend_names_are_refused(warp_cpu, monkeypatch):
     stderr = io.StringIO()
     with contextlib.redirect_stderr(stderr):
         assert main(["render", "--backend", "fast"]) == 2
-    assert stderr.getvalue().count("\n") == 1
+    assert_one_sentence_refusal(stderr.getvalue(), names="--backend", value="fast")
 
 
 def test_device_memory_is_reported_and_a_grid_that_does_not_fit_is_refused(warp_cpu):

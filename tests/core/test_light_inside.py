@@ -14,6 +14,8 @@ from sss_core.light import Light
 from sss_core.pipeline import SceneSettings, run_scene
 from sss_core.scene_presets import preset
 
+from ..refusals import assert_one_sentence_refusal
+
 CENTRE = Light(kind="point", position=(0.0, 0.0, 0.0))
 
 
@@ -76,7 +78,7 @@ def test_sss_render_draws_a_lamp_inside_and_refuses_the_spreading_model_in_one_l
     capsys.readouterr()
     assert main(["render", "--model", "sphere", "--size-mm", "20", "--resolution", "12", "--light", "point",
                  "--light-pos", "0,0,0", "--radiance-model", "spreading", "--out", str(out)]) == 2
-    assert capsys.readouterr().err.count("\n") == 1
+    assert_one_sentence_refusal(capsys.readouterr().err, names="spreading")
 
 
 def test_the_point_inside_preset_is_a_lamp_in_the_bunny():

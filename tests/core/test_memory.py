@@ -14,6 +14,8 @@ from sss_core.errors import SSSInputError
 from sss_core.memory import available_memory_bytes, check_memory, scene_memory_bytes
 from sss_core.pipeline import Pipeline, SceneSettings
 
+from ..refusals import assert_one_sentence_refusal
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -37,9 +39,9 @@ def test_resolution_512_under_a_3_gb_limit_is_refused_before_allocating(tmp_path
         sys.exit(main(["render", "--model", "sphere", "--resolution", "512", "--json", {str(tmp_path / "s.json")!r}]))
     """, 3)
     assert out.returncode == 2, out.stderr
-    assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr
+    assert_one_sentence_refusal(out.stderr, names="Resolution", value="512")
     assert out.stderr.startswith("sss: Resolution 512 needs about ") and "GB is available" in out.stderr
-    assert "Choose a lower resolution." in out.stderr
+    assert "GB is available, so choose a lower resolution." in out.stderr
     assert not (tmp_path / "s.json").exists()
 
 
@@ -71,7 +73,7 @@ def test_the_estimate_grows_with_voxels_channels_and_a_heterogeneous_material():
 def test_a_grid_no_machine_holds_is_refused_and_a_small_one_is_not():
     check_memory((16, 16, 16), resolution=14)
     with pytest.raises(SSSInputError, match=r"^Resolution 99999 needs about [\d.]+ GB for the grid and its fields; "
-                                            r"[\d.]+ GB is available\. Choose a lower resolution\.$"):
+                                            r"[\d.]+ GB is available, so choose a lower resolution\.$"):
         check_memory((100_000, 100_000, 100_000), resolution=99999)
 
 
@@ -85,5 +87,5 @@ def test_running_out_of_memory_anyway_is_one_sentence():
 
 def test_the_shadow_map_counts_and_a_huge_one_is_named():
     assert scene_memory_bytes((10, 10, 10), shadow_map_side=1000) == scene_memory_bytes((10, 10, 10)) + 40 * 10**6
-    with pytest.raises(SSSInputError, match=r"Choose a lower resolution or a smaller shadow map\.$"):
+    with pytest.raises(SSSInputError, match=r"so choose a lower resolution or a smaller shadow map\.$"):
         check_memory((10, 10, 10), resolution=8, shadow_map_side=10_000_000)

@@ -15,6 +15,8 @@ from sss_core.pipeline import Pipeline, SceneSettings, run_scene
 from sss_core.render import render_image
 from sss_core.scene_presets import PRESETS, describe_scene, list_presets, preset, scene_caption
 
+from ..refusals import assert_one_sentence_refusal
+
 TINY = 12
 
 
@@ -86,17 +88,20 @@ def test_a_preset_s_default_image_is_named_after_it(tmp_path: Path, monkeypatch:
     assert [p.name for p in tmp_path.iterdir()] == ["stencil-6.png"]
 
 
-@pytest.mark.parametrize(("argv", "message"), [
-    (["--preset", "nope"], "no scene preset 'nope'"),
-    (["--preset", "thin-thick", "--material", "skin1"], "--material cannot be given with --preset thin-thick"),
-    (["--preset", "thin-thick", "--azimuth", "10"], "--azimuth cannot be given with --preset"),
+@pytest.mark.parametrize(("argv", "names", "value", "message"), [
+    (["--preset", "nope"], "preset", "nope", "no scene preset 'nope'"),
+    (["--preset", "thin-thick", "--material", "skin1"], ["--material", "--preset thin-thick"], None,
+     "--material cannot be given with --preset thin-thick"),
+    (["--preset", "thin-thick", "--azimuth", "10"], ["--azimuth", "--preset thin-thick"], None,
+     "--azimuth cannot be given with --preset"),
 ])
-def test_bad_preset_options_are_one_sentence(argv: list[str], message: str, tmp_path: Path,
+def test_bad_preset_options_are_one_sentence(argv: list[str], names: str | list[str], value: str | None,
+                                             message: str, tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "never.png"
     assert main(["render", *argv, "--resolution", str(TINY), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert message in err and err.count("\n") == 1 and not out.exists()
+    assert message in assert_one_sentence_refusal(err, names=names, value=value) and not out.exists()
 
 
 def test_render_without_a_preset_keeps_its_default_resolution() -> None:

@@ -25,6 +25,8 @@ from sss_core.pipeline import Pipeline, SceneSettings
 from sss_core.plugins import get_method
 from sss_core.spreading import lit_face_level, seed_flux, spreading_depth
 
+from ..refusals import assert_one_sentence_refusal
+
 MARBLE = PRESETS["marble"]
 
 
@@ -160,7 +162,7 @@ def test_an_unknown_radiance_model_is_one_sentence(value):
 def test_the_cli_refuses_an_unknown_radiance_model(command, capsys):
     assert main([command, "--radiance-model", "dipole"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("sss: ") and err.count("\n") == 1 and "--radiance-model" in err and "spreading" in err
+    assert "spreading" in assert_one_sentence_refusal(err, names="--radiance-model", value="dipole")
 
 
 def test_impossible_inputs_of_the_model_are_one_sentence():

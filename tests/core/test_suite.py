@@ -35,6 +35,8 @@ from sss_core.pipeline import SceneResult
 from sss_core.plugins import MethodEstimate
 from sss_core.warnings import SSSWarning
 
+from ..refusals import assert_one_sentence_refusal
+
 ONE_SCENE = dataclasses.replace(SUITES["quick"], scenes=SUITES["quick"].scenes[:1])
 TWO_SCENES = SUITES["quick"]
 
@@ -196,27 +198,33 @@ def test_a_missing_large_model_is_a_row_with_a_note(tmp_path: Path, monkeypatch:
     assert json.loads((tmp_path / "suite.json").read_text())["complete"]
 
 
-@pytest.mark.parametrize(("extra", "match"), [
-    (["--suite", "huge"], "no suite called 'huge'"),
-    (["--suite", "quick"], "name it with --out FOLDER"),
-    (["--suite", "quick", "--out", "{file}"], "is a file"),
-    (["--suite", "quick", "--out", "{tmp}/missing/suite"], "does not exist"),
-    (["--suite", "quick", "--out", "{tmp}/s", "--json", "{tmp}/s.json"], "--json cannot be given with --suite"),
-    (["--suite", "quick", "--out", "{tmp}/s", "--model", "torus"], "--model cannot be given with --suite"),
-    (["--suite", "quick", "--out", "{tmp}/s", "--material", "skin1"], "--material cannot be given"),
-    (["--suite", "quick", "--out", "{tmp}/s", "--light-dir", "1,0,0"], "--light-dir cannot be given"),
-    (["--suite", "quick", "--out", "{tmp}/s", "--reference", "dipole"], "against path-traced"),
-    (["--suite", "quick", "--out", "{tmp}/s", "--method", "cow"], "'cow' is not one of them"),
-    (["--suite", "quick", "--out", "{tmp}/s", "--spp", "0"], "at least 1 sample"),
+@pytest.mark.parametrize(("extra", "names", "value", "match"), [
+    (["--suite", "huge"], "suite", "huge", "no suite called 'huge'"),
+    (["--suite", "quick"], ["--suite", "--out"], None, "name it with --out FOLDER"),
+    (["--suite", "quick", "--out", "{file}"], "--out", "a_file.txt", "is a file"),
+    (["--suite", "quick", "--out", "{tmp}/missing/suite"], "--out", "missing", "does not exist"),
+    (["--suite", "quick", "--out", "{tmp}/s", "--json", "{tmp}/s.json"], ["--json", "--suite"], None,
+     "--json cannot be given with --suite"),
+    (["--suite", "quick", "--out", "{tmp}/s", "--model", "torus"], ["--model", "--suite"], None,
+     "--model cannot be given with --suite"),
+    (["--suite", "quick", "--out", "{tmp}/s", "--material", "skin1"], ["--material", "--suite"], None,
+     "--material cannot be given"),
+    (["--suite", "quick", "--out", "{tmp}/s", "--light-dir", "1,0,0"], ["--light-dir", "--suite"], None,
+     "--light-dir cannot be given"),
+    (["--suite", "quick", "--out", "{tmp}/s", "--reference", "dipole"], "--reference", "dipole",
+     "against path-traced"),
+    (["--suite", "quick", "--out", "{tmp}/s", "--method", "cow"], "--method", "cow", "'cow' is not one of them"),
+    (["--suite", "quick", "--out", "{tmp}/s", "--spp", "0"], "--spp", "0", "at least 1 sample"),
 ])
-def test_bad_suite_input_is_one_sentence_and_exit_2(extra: list[str], match: str, tmp_path: Path,
+def test_bad_suite_input_is_one_sentence_and_exit_2(extra: list[str], names: str | list[str], value: str | None,
+                                                     match: str, tmp_path: Path,
                                                      capsys: pytest.CaptureFixture[str]) -> None:
     a_file = tmp_path / "a_file.txt"
     a_file.write_text("not a folder")
     argv = ["compare", *(item.format(tmp=tmp_path, file=a_file) for item in extra)]
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert match in err and err.count("\n") == 1 and "Traceback" not in err
+    assert match in assert_one_sentence_refusal(err, names=names, value=value)
     assert not (tmp_path / "s" / "suite.csv").exists()
 
 

@@ -39,6 +39,8 @@ from sss_core.sweep.run import run_sweep, start_local_cluster
 from sss_core.sweep.spec import SceneReader, parse_spec
 from sss_core.sweep.task import TEST_EXIT_VARIABLE, worker_environment
 
+from ..refusals import one_sentence
+
 READER = SceneReader(add_scene_arguments, settings_from_args)
 COMPARE = """
 [compare]
@@ -233,7 +235,8 @@ def test_spec_errors_are_one_sentence_naming_the_bad_part(text: str, match: str)
 def one_line_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
     code = main(argv)
     err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1 and err.startswith("sss: "), err
+    assert code == 2 and err.startswith("sss: "), err
+    one_sentence(err)
     return err
 
 

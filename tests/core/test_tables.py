@@ -17,6 +17,8 @@ from sss_core.pipeline import SceneResult, SceneSettings, run_scene
 from sss_core.plugins import MethodEstimate
 from sss_core.tables import format_csv, write_csv
 
+from ..refusals import assert_one_sentence_refusal
+
 
 class Halved:
     name, label = "half", "half the shortest-path radiance"
@@ -42,10 +44,12 @@ def test_numbers_round_trip_in_full_and_missing_ones_are_empty(tmp_path: Path) -
 
 
 def test_a_table_file_must_be_csv(tmp_path: Path) -> None:
-    with pytest.raises(SSSInputError, match="written as .csv"):
+    with pytest.raises(SSSInputError, match="written as .csv") as refused:
         write_csv(tmp_path / "t.txt", [], ("a",))
-    with pytest.raises(SSSInputError, match="does not exist"):
+    assert_one_sentence_refusal(str(refused.value), value="t.txt")  # one sentence: it was two
+    with pytest.raises(SSSInputError, match="does not exist") as refused:
         write_csv(tmp_path / "missing" / "t.csv", [], ("a",))
+    assert_one_sentence_refusal(str(refused.value), value="missing")
 
 
 @pytest.fixture(scope="module")
@@ -86,4 +90,6 @@ def test_a_bad_csv_option_is_one_sentence(argv: list[str], message: str, tmp_pat
     monkeypatch.chdir(tmp_path)
     assert main(["compare", "--model", "sphere", "--resolution", "12", "--method", "dijkstra", *argv]) == 2
     err = capsys.readouterr().err
-    assert message in err and err.count("\n") == 1
+    with_suite = "--suite" in argv  # then the refusal is of the pair, whatever the path
+    assert message in assert_one_sentence_refusal(err, names=["--csv", "--suite"] if with_suite else "--csv",
+                                                  value=None if with_suite else argv[argv.index("--csv") + 1])
