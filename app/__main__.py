@@ -25,7 +25,10 @@ _exposure = cli_types.real(*EXPOSURE_RANGE, " stops")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from sss_core.cli import OneSentenceParser
+
+    # A bad option is one sentence and exit code 2, as from the sss command (not argparse's usage and error lines).
+    parser = OneSentenceParser(
         prog="sss-explorer",
         description="Explore subsurface light paths: drag the light, pick paths, slice the fields.",
     )

@@ -36,6 +36,20 @@ class _Parser(argparse.ArgumentParser):
 
     It also reads ``--light-dir -1,0,0`` as a value: plain argparse takes only
     single negative numbers for values and would see ``-1,0,0`` as an option.
+    The sentence starts with the program's name (``sss``, or ``sss-explorer``,
+    whose command line reads options the same way).
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> from sss_core.cli import OneSentenceParser
+    >>> parser = OneSentenceParser(prog="demo")
+    >>> _ = parser.add_argument("--count", type=int)
+    >>> stderr = io.StringIO()
+    >>> with contextlib.redirect_stderr(stderr), contextlib.suppress(SystemExit):
+    ...     parser.parse_args(["--count", "many"])
+    >>> print(stderr.getvalue(), end="")
+    demo: Argument --count: invalid int value: 'many'; see 'demo --help'.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
@@ -43,8 +57,13 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-\d*\.?\d+(?:[eE][-+]?\d+)?(?:,-?\d*\.?\d+(?:[eE][-+]?\d+)?)*$")
 
     def error(self, message: str) -> NoReturn:
-        sys.stderr.write(f"sss: {message[0].upper() + message[1:]}; see '{self.prog} --help'.\n")
+        program = self.prog.split()[0]
+        sys.stderr.write(f"{program}: {message[0].upper() + message[1:]}; see '{self.prog} --help'.\n")
         raise SystemExit(EXIT_BAD_INPUT)
+
+
+#: The parser of the ``sss`` command, for other command lines that should refuse bad options the same way.
+OneSentenceParser = _Parser
 
 
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:

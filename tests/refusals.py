@@ -15,10 +15,12 @@ from collections.abc import Iterable
 
 #: A sentence ends at ., ! or ? followed by a space and a capital letter (so "12.5", "x.png" and "e.g. a" do not).
 _SENTENCE_END = re.compile(r"[.!?][\"')\]]?\s+(?=[A-Z])")
+#: The program's name before the sentence on stderr: ``sss: `` or ``sss-explorer: ``.
+_PROGRAM = re.compile(r"^(sss|sss-explorer): ")
 
 
 def one_sentence(message: str) -> str:
-    """``message`` without the program's ``sss:`` prefix and the final newline, after checking it is one sentence.
+    """``message`` without the program's name (``sss:``) and the final newline, after checking it is one sentence.
 
     Raises ``AssertionError`` for a traceback, a warning printed before the sentence, more than one line, an empty
     message, or two sentences.
@@ -27,7 +29,7 @@ def one_sentence(message: str) -> str:
     assert "Warning" not in message, f"a warning came with the sentence: {message!r}"
     text = message.removesuffix("\n")
     assert "\n" not in text, f"more than one line: {message!r}"
-    text = text.removeprefix("sss: ").strip()
+    text = _PROGRAM.sub("", text).strip()
     assert text, "an empty message"
     assert text[-1] in ".!?", f"the sentence does not end: {message!r}"
     boundaries = _SENTENCE_END.findall(text)

@@ -17,6 +17,8 @@ from app.state.session import apply_session, read_session, session_data, write_s
 from sss_core.camera import Camera
 from sss_core.errors import SSSInputError
 
+from ..refusals import assert_one_sentence_refusal
+
 ROOT = Path(__file__).resolve().parents[2]
 CAMERA = Camera(position=(10.0, -120.0, 30.0), focal_point=(0.0, 0.0, 5.0), view_angle=28.0)
 
@@ -174,6 +176,7 @@ def test_headless_explorer_with_a_bad_session_prints_one_sentence_and_exits_2(tm
     lines = [line for line in out.stderr.splitlines() if line.startswith("sss-explorer: ") and "no display" not in line]
     assert len(lines) == 1 and "light must be a table" in lines[0], out.stderr
     assert "Traceback" not in out.stderr and not (tmp_path / "x.png").exists()
+    assert_one_sentence_refusal(lines[0], names="light", value="list")
 
 
 def test_a_session_keeps_its_opacity_whatever_the_slices(tmp_path):

@@ -19,6 +19,7 @@ from PIL import Image
 
 from sss_core import numba_environment
 
+from ..refusals import assert_one_sentence_refusal
 from .conftest import needs_window
 
 OPTIONAL = ("plugins", "mitsuba", "pytetwild")
@@ -77,7 +78,9 @@ def test_a_bad_model_gives_one_sentence_and_exit_code_2(tmp_path):
     done = run_python("import sys; from app.__main__ import main; sys.exit(main(['no_such_model']))", tmp_path,
                       headless_env())
     assert done.returncode == 2
-    assert "Unknown model 'no_such_model'" in done.stderr and "Traceback" not in done.stderr
+    assert "no display" in done.stderr.splitlines()[0] and "Traceback" not in done.stderr
+    last = done.stderr.splitlines()[-1]  # after the note that no display is there
+    assert "Unknown model" in assert_one_sentence_refusal(last, names="model", value="'no_such_model'")
 
 
 @needs_window
@@ -118,8 +121,10 @@ def test_without_a_display_an_output_that_cannot_be_written_is_one_sentence(tmp_
             "sys.exit(main(['sphere', '--resolution', '12', '--output', 'taken/scene.png']))")
     done = run_python(code, tmp_path, headless_env())
     assert done.returncode == 2, done.stderr
-    last = done.stderr.strip().splitlines()[-1]
-    assert last.startswith("sss-explorer: ") and "taken" in last and "Traceback" not in done.stderr
+    assert "Traceback" not in done.stderr
+    last = done.stderr.strip().splitlines()[-1]  # after the note that no display is there
+    assert last.startswith("sss-explorer: ")
+    assert_one_sentence_refusal(last, value="taken")
     assert (tmp_path / "taken").read_text() == "a file where the folder should be\n"
 
 
@@ -157,9 +162,9 @@ def test_a_bad_number_on_the_command_line_is_one_line_and_exit_code_2(capsys, op
     with pytest.raises(SystemExit) as stopped:
         main(["sphere", option, value])
     assert stopped.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1].startswith(f"sss-explorer: error: argument {option}: ")
-    assert says in err[-1] and repr(value) in err[-1] and "Traceback" not in "\n".join(err)
+    err = capsys.readouterr().err
+    assert err.startswith(f"sss-explorer: Argument {option}: "), err  # one sentence, not argparse's usage lines
+    assert says in assert_one_sentence_refusal(err, names=option, value=value)
 
 
 def test_make_run_writes_where_the_makefile_says():
