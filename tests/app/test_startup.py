@@ -133,6 +133,7 @@ def test_without_a_display_an_output_that_is_no_picture_is_refused_before_any_wo
             "sys.exit(main(['no_such_model', '--output', 'scene.gif']))")
     done = run_python(code, tmp_path, headless_env())
     assert done.returncode == 2, done.stderr
+    assert_one_sentence_refusal(done.stderr, names="picture", value="'scene.gif'")
     # One line, about the name (checked before the model, so before any work), and nothing written.
     assert done.stderr.strip().splitlines() == [
         "sss-explorer: The picture 'scene.gif' must end in .png, .jpg, .jpeg, .bmp, .tif or .tiff; give a name such "

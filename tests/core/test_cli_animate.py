@@ -110,7 +110,8 @@ def test_a_bad_frame_in_a_real_process_leaves_no_movie_and_no_traceback(tmp_path
     out = subprocess.run([sys.executable, "-m", "sss_core.cli", "animate", "--sequence", str(folder), *TINY,
                           "--out", str(tmp_path / "seq.mp4")], capture_output=True, text=True, timeout=300)
     assert out.returncode == 2
-    assert "Traceback" not in out.stderr and "a2.ply" in out.stderr
+    assert_one_sentence_refusal(out.stderr.splitlines()[-1], names="a2.ply")
+    assert "Traceback" not in out.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["seq"]  # the partial movie is gone
 
 
@@ -132,9 +133,12 @@ def test_bench_model_means_models_and_the_mix_is_refused(tmp_path, capsys):
     rows = json.loads((tmp_path / "bench.json").read_text())["results"]
     assert [(r["model"], r["resolution"]) for r in rows] == [("sphere", 16)]
     capsys.readouterr()
-    for args, message in ((["--model", "sphere", "--models", "box"], "Give --model or --models to sss bench, not both"),
-                          (["--resolution", "16", "--resolutions", "32"], "Give --resolution or --resolutions"),
-                          (["--resolutions", "16,x"], "comma-separated whole numbers")):
+    for args, names, value, message in (
+            (["--model", "sphere", "--models", "box"], ["--model", "--models"], None,
+             "Give --model or --models to sss bench, not both"),
+            (["--resolution", "16", "--resolutions", "32"], ["--resolution", "--resolutions"], None,
+             "Give --resolution or --resolutions"),
+            (["--resolutions", "16,x"], "--resolutions", "x", "comma-separated whole numbers")):
         assert main(["bench", *args]) == 2
         err = capsys.readouterr().err
-        assert message in err and err.count("\n") == 1
+        assert message in assert_one_sentence_refusal(err, names=names, value=value)

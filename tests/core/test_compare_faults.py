@@ -108,6 +108,7 @@ def test_sss_compare_with_a_plugin_that_exits_writes_its_report(tmp_path: Path, 
     err = capsys.readouterr().err
     errors = [line for line in err.splitlines() if line.startswith("sss:")]  # the rest is progress
     assert code == 2 and len(errors) == 1 and "reference method 'exits' failed" in errors[0]
+    assert_one_sentence_refusal(errors[0], names="'exits'")
     assert "Traceback" not in err and not (tmp_path / "d.json").exists()
 
 
