@@ -36,6 +36,20 @@ class _Parser(argparse.ArgumentParser):
 
     It also reads ``--light-dir -1,0,0`` as a value: plain argparse takes only
     single negative numbers for values and would see ``-1,0,0`` as an option.
+    The sentence starts with the program's name (``sss``, or ``sss-explorer``,
+    whose command line reads options the same way).
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> from sss_core.cli import OneSentenceParser
+    >>> parser = OneSentenceParser(prog="demo")
+    >>> _ = parser.add_argument("--count", type=int)
+    >>> stderr = io.StringIO()
+    >>> with contextlib.redirect_stderr(stderr), contextlib.suppress(SystemExit):
+    ...     parser.parse_args(["--count", "many"])
+    >>> print(stderr.getvalue(), end="")
+    demo: Argument --count: invalid int value: 'many'; see 'demo --help'.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
@@ -43,8 +57,13 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-\d*\.?\d+(?:[eE][-+]?\d+)?(?:,-?\d*\.?\d+(?:[eE][-+]?\d+)?)*$")
 
     def error(self, message: str) -> NoReturn:
-        sys.stderr.write(f"sss: {message[0].upper() + message[1:]}; see '{self.prog} --help'.\n")
+        program = self.prog.split()[0]
+        sys.stderr.write(f"{program}: {message[0].upper() + message[1:]}; see '{self.prog} --help'.\n")
         raise SystemExit(EXIT_BAD_INPUT)
+
+
+#: The parser of the ``sss`` command, for other command lines that should refuse bad options the same way.
+OneSentenceParser = _Parser
 
 
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
@@ -70,14 +89,15 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     size.add_argument("--mm-per-unit", type=cli_types.real(0.0, 1e9, exclusive_low=True), default=None,
                       help="millimetres per mesh unit, instead of --size-mm")
     scene.add_argument("--light", choices=("directional", "point"), default="directional")
-    scene.add_argument("--light-dir", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "component"),
+    scene.add_argument("--light-dir", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "component", non_zero=True),
                        default=defaults.LIGHT_DIRECTION,
                        help="direction towards a directional light, X,Y,Z (default: from behind, a little above)")
     scene.add_argument("--light-pos", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "coordinate (mm)"),
                        default=defaults.LIGHT_POSITION,
                        help="point light position in mm, X,Y,Z (default: the default direction, 150 mm away)")
     scene.add_argument("--intensity", type=cli_types.real(0.0, cli_types.MAX_INTENSITY, exclusive_low=True), default=1.0)
-    scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True),
+    scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True,
+                                                                       non_zero=True),
                        default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
     scene.add_argument("--neighbourhood", type=int, choices=NEIGHBOURHOODS, default=26,
                        help="the solver's stencil: 26 (default) overestimates straight paths by up to 12.8 %%, "
