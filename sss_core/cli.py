@@ -51,7 +51,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     """The options that describe a scene, shared by render, bench and compare; their defaults are the window's."""
     from sss_core import defaults
     from sss_core.gpu.device import BACKENDS
-    from sss_core.graph import NEIGHBOURHOODS
+    from sss_core.graph import NEIGHBOURHOODS, metrication_bounds_sentence
     from sss_core.material import COEFFICIENT_MODES
     from sss_core.mesh import MAX_SIZE_MM, MIN_SIZE_MM
     from sss_core.spreading import RADIANCE_MODELS
@@ -80,8 +80,9 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True),
                        default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
     scene.add_argument("--neighbourhood", type=int, choices=NEIGHBOURHOODS, default=26,
-                       help="the solver's stencil: 26 (default) overestimates straight paths by up to 12.8 %%, "
-                            "98 by 4.9 %%, 290 by 2.5 %%")
+                       help="the solver's stencil (default 26): "
+                            + metrication_bounds_sentence().replace("%", "%%")
+                            + "; sss render --preset stencil-N measures it on a sphere")
     scene.add_argument("--radiance-model", choices=RADIANCE_MODELS, default="paper",
                        help="paper: I*exp(-D) (default); spreading: diffusion's level, depth law and lateral "
                        "spreading on the same paths")

@@ -69,6 +69,46 @@ NEIGHBOURHOODS = (6, 18, 26, 98, 290)
 #: The largest component of an offset in the primitive stencils.
 _PRIMITIVE_REACH = {98: 2, 290: 3}
 
+#: The metrication bound of each stencil, as a fraction (0.128 is 12.8 %): the most a graph path between two
+#: voxels exceeds the straight line, in the worst direction, from the closed forms of the table above (the norm of
+#: the worst facet's normal, minus 1). With 18 an odd offset may add up to 1 − √2/2 of a voxel beyond it.
+#: A measured value on a shape (:func:`sss_core.metrication.metrication_error`) is a mean and a largest excess
+#: over the directions that shape holds: below the bound on long paths, more scattered near the seeds.
+METRICATION_BOUNDS: dict[int, float] = {
+    6: math.sqrt(3.0) - 1.0,
+    18: math.sqrt(6.0) / 2.0 - 1.0,
+    26: math.hypot(1.0, math.sqrt(2.0) - 1.0, math.sqrt(3.0) - math.sqrt(2.0)) - 1.0,
+    98: math.hypot(1.0, math.sqrt(5.0) - 2.0, math.sqrt(6.0) - math.sqrt(5.0)) - 1.0,
+    290: math.hypot(1.0, math.sqrt(10.0) - 3.0, math.sqrt(11.0) - math.sqrt(10.0)) - 1.0,
+}
+
+
+def metrication_bound_text(neighbourhood: int) -> str:
+    """The stencil's metrication bound as people read it, ``'12.8 %'``: the one wording every text uses.
+
+    Examples
+    --------
+    >>> from sss_core.graph import metrication_bound_text
+    >>> [metrication_bound_text(n) for n in (6, 18, 26, 98, 290)]
+    ['73.2 %', '22.5 %', '12.8 %', '4.9 %', '2.5 %']
+    """
+    return f"{100.0 * METRICATION_BOUNDS[check_neighbourhood(neighbourhood)]:.1f} %"
+
+
+def metrication_bounds_sentence(neighbourhoods: tuple[int, ...] = NEIGHBOURHOODS) -> str:
+    """The bounds of ``neighbourhoods`` in one clause, said to be worst cases over directions.
+
+    Examples
+    --------
+    >>> from sss_core.graph import metrication_bounds_sentence
+    >>> metrication_bounds_sentence((6, 26, 290))
+    'a straight path is at most 73.2 % too long with 6 neighbours, 12.8 % with 26 and 2.5 % with 290, in its worst direction (the bound)'
+    """
+    parts = [f"{metrication_bound_text(n)} with {n}" for n in neighbourhoods]
+    parts[0] = parts[0].replace(" with ", " too long with ") + " neighbours"
+    listed = ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else parts[0]
+    return f"a straight path is at most {listed}, in its worst direction (the bound)"
+
 
 def check_neighbourhood(neighbourhood: object) -> int:
     """``neighbourhood`` as an int if it names a stencil; otherwise one sentence saying which do.

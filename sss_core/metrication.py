@@ -6,10 +6,12 @@ stays inside it, so the exact optical depth of the continuous problem is
     D*(v) = min over seeds s of [ −ln(E_s / I) + κ · |x_v − x_s| ]
 
 per channel. The voxel graph allows only the stencil's directions, so its
-D(v) ≥ D*(v), and (D − D*) / D* is the metrication error: up to 73 % with 6
-neighbours, 22.5 % with 18, 12.8 % with 26, 4.9 % with 98 and 2.5 % with 290
-(:mod:`sss_core.graph`). :func:`metrication_error` measures it on a result,
-over a sample of voxels far enough from the seeds that the path dominates D.
+D(v) ≥ D*(v), and (D − D*) / D* is the metrication error. Its bound, the
+worst case over directions, is :data:`sss_core.graph.METRICATION_BOUNDS`
+(73.2 % with 6 neighbours down to 2.5 % with 290). :func:`metrication_error`
+measures it on a result, over a sample of voxels far enough from the seeds that
+the path dominates D: a mean and a largest value over the directions that
+shape holds, which the caption of a stencil preset gives beside the bound.
 """
 
 from __future__ import annotations
@@ -89,9 +91,19 @@ class MetricationError:
     neighbourhood: int
 
     def sentence(self) -> str:
-        """The measure in words, for captions and the command line."""
-        return (f"On the {self.neighbourhood}-neighbour graph, D is on average {100 * self.mean:.1f} % and at most "
-                f"{100 * self.max:.1f} % longer than the exact straight-line value ({self.voxels} voxels measured).")
+        """The measure in words, for captions and the command line, told apart from the stencil's bound.
+
+        Examples
+        --------
+        >>> from sss_core.metrication import MetricationError
+        >>> MetricationError(0.151, 0.604, 3944, 6).sentence()
+        'Measured on this scene, on the 6-neighbour graph: D is on average 15.1 % and at most 60.4 % longer than the exact straight-line value (3944 voxels); the bound over all directions is 73.2 %.'
+        """
+        from sss_core.graph import metrication_bound_text
+
+        return (f"Measured on this scene, on the {self.neighbourhood}-neighbour graph: D is on average "
+                f"{100 * self.mean:.1f} % and at most {100 * self.max:.1f} % longer than the exact straight-line value "
+                f"({self.voxels} voxels); the bound over all directions is {metrication_bound_text(self.neighbourhood)}.")
 
 
 def metrication_error(result: SceneResult, *, max_voxels: int = MAX_VOXELS) -> MetricationError:

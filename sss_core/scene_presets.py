@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 from sss_core import defaults
 from sss_core.errors import SSSInputError
+from sss_core.graph import metrication_bound_text
 from sss_core.light import Light
 from sss_core.pipeline import SceneSettings
 
@@ -128,13 +129,13 @@ def _presets() -> dict[str, ScenePreset]:
             "Marble turns black within a centimetre (exp(−22) in red); only the lit skin stays bright.",
             _scene(model="bunny", material="marble", coefficient_mode="extinction")),
     ]
-    stencil_words = {6: "faces only: paths zig-zag, up to 73 % too long", 18: "faces and edges: up to 22 % too long",
-                     26: "faces, edges and corners: up to 12.8 % too long", 98: "offsets up to 2: up to 4.9 % too long",
-                     290: "offsets up to 3: up to 2.5 % too long"}
+    stencil_words = {6: "faces only: paths zig-zag", 18: "faces and edges", 26: "faces, edges and corners",
+                     98: "offsets up to 2", 290: "offsets up to 3"}
     for stencil, words in stencil_words.items():
         found.append(ScenePreset(
             f"stencil-{stencil}", f"Neighbourhood: {stencil}",
-            f"Metrication on a marble sphere lit from the left, {stencil} neighbours ({words}): a graph path can "
+            f"Metrication on a marble sphere lit from the left, {stencil} neighbours ({words}; a straight path is at "
+            f"most {metrication_bound_text(stencil)} too long in its worst direction, the bound): a graph path can "
             "only follow the stencil's directions, so D exceeds the straight-line optical length.",
             _scene(model="sphere", material="marble", light=SIDE_LIGHT, neighbourhood=stencil),
             camera_azimuth=0.0, camera_elevation=15.0, view=DEPTH_SLICES, measures_metrication=True))

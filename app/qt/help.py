@@ -5,8 +5,9 @@ from __future__ import annotations
 from qtpy import QtCore, QtWidgets
 
 import sss_core
+from sss_core.graph import metrication_bounds_sentence
 
-METHOD_HTML = """
+METHOD_HTML = f"""
 <h2>How SSS Explorer renders a translucent object</h2>
 <p>Light that enters marble, skin or milk scatters many times before it leaves. SSS Explorer follows only
 the <b>one path of largest contribution</b> from the light to every point inside the object, and shades the
@@ -27,8 +28,8 @@ from all seeds gives every voxel its optical depth D: the cost of its cheapest p
 glow, thick parts stay dark. The surface shows L at each vertex.</li>
 </ol>
 <p>The graph can only step along its stencil's directions, so its paths are a little longer than straight
-lines (metrication): up to 73 % with 6 neighbours, 12.8 % with 26, 2.5 % with 290. The Scenes menu has a
-sphere for each stencil that measures it.</p>
+lines (metrication): {metrication_bounds_sentence((6, 26, 290))}. The Scenes menu has a sphere for each
+stencil whose caption gives the value measured on it (the mean and the largest excess) beside the bound.</p>
 <h3>What each view shows</h3>
 <ul>
 <li><b>3D view</b>: the surface shaded by L (exposure in stops), the light handle (drag it), slices, the

@@ -26,7 +26,7 @@ from app.state import (
 )
 from sss_core.data import BUILTIN_MODELS
 from sss_core.gpu.device import BACKENDS
-from sss_core.graph import NEIGHBOURHOODS
+from sss_core.graph import NEIGHBOURHOODS, metrication_bounds_sentence
 from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS
 from sss_core.pipeline import SceneSettings
 from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
@@ -86,8 +86,8 @@ class ScenePanel(QtWidgets.QWidget):
         self.neighbourhood = QtWidgets.QComboBox()
         self.neighbourhood.addItems([str(n) for n in NEIGHBOURHOODS])
         self.neighbourhood.setToolTip(
-            "The solver's stencil. A straight path is up to 12.8 % too long with 26 neighbours, 4.9 % with 98 and "
-            "2.5 % with 290 (about 4 and 10 times the edges, 2-4 and 9-13 times the solve)."
+            f"The solver's stencil: {metrication_bounds_sentence((26, 98, 290))}; 98 and 290 have about 4 and 10 "
+            "times the edges and take 2-4 and 9-13 times the solve."
         )
         self.spreading = QtWidgets.QCheckBox("Diffusion level and spreading")
         self.spreading.setToolTip(

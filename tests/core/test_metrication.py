@@ -104,3 +104,11 @@ def test_oblique_straight_paths_are_overestimated_by_at_most_the_stencils_bound(
 def test_the_bounds_are_the_readmes_figures():
     assert [round(100 * (BOUNDS[n] - 1), 1) for n in (26, 18, 6)] == [12.8, 22.5, 73.2]
     assert [round(100 * (BOUNDS[n] - 1), 2) for n in (290, 98)] == [2.48, 4.94]
+
+
+@pytest.mark.parametrize("neighbourhood", [290, 98, 26, 18, 6])
+def test_the_bounds_every_text_reads_are_the_stencils_hull_bounds(neighbourhood):
+    """sss_core.graph.METRICATION_BOUNDS, which the captions, Help and --help print, is the bound tested above."""
+    from sss_core.graph import METRICATION_BOUNDS
+
+    assert METRICATION_BOUNDS[neighbourhood] == pytest.approx(hull_bound(neighbourhood) - 1.0, rel=1e-12)
