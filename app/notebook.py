@@ -41,6 +41,7 @@ from sss_core.defaults import default_scene
 from sss_core.errors import SSSInputError
 from sss_core.light import Light
 from sss_core.pipeline import STAGES, Pipeline, SceneResult, SceneSettings
+from sss_core.render import prefer_headless_opengl
 
 if TYPE_CHECKING:
     import pyvista
@@ -193,6 +194,7 @@ seed_irradiance, kappa; got 'temperature'.
         setattr(state.view, name, value)
     if exposure is None:
         state.view.exposure = auto_exposure(result)
+    prefer_headless_opengl()  # a kernel on a server without a display: no failed try of X on the cell's output
     plotter = pv.Plotter(notebook=True, off_screen=True, window_size=list(window_size))
     renderer = SceneRenderer(plotter, state, interactive=False)
     state.result = result

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -27,6 +28,41 @@ BACKGROUND = (0.08, 0.08, 0.1)
 MAX_EXPOSURE_STOPS = 30.0
 #: Pixels a side of an image.
 MIN_IMAGE_SIDE, MAX_IMAGE_SIDE = 16, 8192
+
+
+#: The variable VTK (9.4 and later) reads to choose its OpenGL window class, and the one chosen where no display is.
+VTK_WINDOW_VARIABLE, HEADLESS_VTK_WINDOW = "VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow"
+
+
+def prefer_headless_opengl() -> None:
+    """Where no display is expected, have VTK open its EGL window first instead of trying X.
+
+    On Linux without ``DISPLAY``, VTK tries X, prints ``WARN| bad X server
+    connection`` (in raw colour codes) and only then falls back to EGL or
+    OSMesa. Naming EGL first, as VTK's ``VTK_DEFAULT_OPENGL_WINDOW`` allows,
+    skips the failed try and its line; where EGL cannot start either, VTK
+    still falls back to OSMesa and says why. A value the user set is kept,
+    and where there is a display (or on Windows and macOS) nothing changes.
+    Call it before the first offscreen plotter of a process.
+
+    Examples
+    --------
+    >>> import os, sys
+    >>> from unittest import mock
+    >>> from sss_core.render import VTK_WINDOW_VARIABLE, prefer_headless_opengl
+    >>> with mock.patch.object(sys, "platform", "linux"), mock.patch.dict(os.environ, {"DISPLAY": ""}):
+    ...     _ = os.environ.pop(VTK_WINDOW_VARIABLE, None)
+    ...     prefer_headless_opengl()
+    ...     os.environ[VTK_WINDOW_VARIABLE]
+    'vtkEGLRenderWindow'
+    >>> with mock.patch.object(sys, "platform", "linux"), mock.patch.dict(os.environ, {"DISPLAY": ":1"}):
+    ...     _ = os.environ.pop(VTK_WINDOW_VARIABLE, None)
+    ...     prefer_headless_opengl()
+    ...     VTK_WINDOW_VARIABLE in os.environ
+    False
+    """
+    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+        os.environ.setdefault(VTK_WINDOW_VARIABLE, HEADLESS_VTK_WINDOW)
 
 
 def render_image(
@@ -63,6 +99,7 @@ def render_image(
         )
     camera = camera or default_camera(result.mesh)
     surface = surface_mesh(result, radiance_only=True)
+    prefer_headless_opengl()
     surface.point_data["colour"] = tone_map(result.vertex_radiance, exposure=exposure)
     plotter = pv.Plotter(off_screen=True, window_size=[width, height])
     try:

@@ -9,6 +9,7 @@ from app.state import AppState
 from sss_core.atomic import write_with
 from sss_core.camera import Camera
 from sss_core.pipeline import SceneResult
+from sss_core.render import prefer_headless_opengl
 
 WINDOW_SIZE = (1024, 768)
 
@@ -33,6 +34,7 @@ def render_scene_png(
     state = AppState(result.settings)
     state.view.exposure = exposure
     state.view.reflection = reflection
+    prefer_headless_opengl()  # no X to try where no window could open: no 'bad X server connection' line
     plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
     try:
         renderer = SceneRenderer(plotter, state, interactive=False)

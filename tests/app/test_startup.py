@@ -61,6 +61,8 @@ def test_without_a_display_it_says_so_and_writes_a_png(tmp_path):
     done = run_python(code, tmp_path, headless_env())
     assert done.returncode == 0, done.stderr
     assert "no display" in done.stderr and "wrote out/scene.png" in done.stderr
+    # VTK is asked for its offscreen window first, so it never tries X and prints no warning about it.
+    assert "bad X server" not in done.stderr and "\x1b[" not in done.stderr
     # Neither the optional plugins nor Qt are loaded for the headless picture.
     assert imported_optional(done.stdout) == []
     # The missing folder was made, and only the picture is in it (no temporary file left beside it).

@@ -20,6 +20,17 @@ def run_sss(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "sss_core.cli", *args], capture_output=True, text=True, timeout=300)
 
 
+def test_a_headless_render_prints_no_warning_of_vtks_about_x(tmp_path):
+    """Without a display VTK used to try X first and print 'WARN| bad X server connection' in raw colour codes."""
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "VTK_DEFAULT_OPENGL_WINDOW")}
+    done = subprocess.run([sys.executable, "-m", "sss_core.cli", "render", "--model", "sphere", "--resolution", "12",
+                           "--width", "32", "--height", "24", "--out", str(tmp_path / "image.png")],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "image.png").is_file()
+    assert "bad X server" not in done.stderr and "\x1b[" not in done.stderr, done.stderr
+
+
 def test_render_writes_every_export_with_the_interface_names(tmp_path):
     out = run_sss("render", "--model", "sphere", "--resolution", "16", "--shadow-map", "96", "--width", "160",
                   "--height", "120", "--out", str(tmp_path / "image.png"), "--fields", str(tmp_path / "fields.vti"),
