@@ -15,6 +15,8 @@ the window shows. It is interactive inline with PyVista's trame backend
 (``pip install -e '.[notebook]'``) in JupyterLab or Jupyter Notebook, and a
 static PNG where no widget frontend exists: a notebook run by nbclient or
 nbconvert, a viewer, CI (:func:`notebook_backend` says which it chooses).
+The progress bar follows the same choice: a widget beside a frontend that
+draws widgets, else text that the saved notebook keeps, finished.
 Nothing here imports Qt.
 """
 
@@ -23,6 +25,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -51,6 +54,12 @@ BACKEND_VARIABLE = "SSS_NOTEBOOK_BACKEND"
 BACKENDS = ("trame", "static")
 #: The view's size in pixels: small enough for a notebook column, large enough to see a path.
 WINDOW_SIZE = (640, 480)
+#: Programs that serve notebooks to a browser, as a kernel's parent process is named (``jupyter lab`` runs
+#: ``jupyter-lab``), and the modules that do it under ``python -m``. nbconvert sets ``JPY_SESSION_NAME`` too,
+#: but runs the kernel itself: no browser draws its widgets.
+JUPYTER_SERVER_PROGRAMS = ("jupyter-lab", "jupyter-notebook", "jupyter-server", "jupyterhub-singleuser",
+                           "jupyter-labhub", "voila")
+JUPYTER_SERVER_MODULES = ("jupyterlab", "notebook", "jupyter_server", "jupyterhub.singleuser", "voila")
 
 #: One pipeline for the notebook's session, so that changing the light re-runs only the light's stages.
 _PIPELINE = Pipeline()
@@ -75,16 +84,19 @@ def compute(model: str = "bunny", *, resolution: int = 48, **settings: Any) -> S
     ...
     sss_core.errors.SSSInputError: Unknown scene settings ['colour']; known ones are [...].
     """
-    if importlib.util.find_spec("ipywidgets") is not None:
-        from tqdm.auto import tqdm  # a widget in a notebook, text elsewhere
-    else:  # tqdm's notebook bar needs ipywidgets: text then, in a notebook too
+    if importlib.util.find_spec("ipywidgets") is not None and _widgets_are_drawn():
+        from tqdm.auto import tqdm  # a widget in JupyterLab, which goes when it is done
+        leave = False
+    else:  # text: nbconvert saves it as it ends (9/9), where a widget would be saved as it began (0/9)
         from tqdm import tqdm
+
+        leave = "ipykernel" in sys.modules  # a kernel keeps the finished bar in the cell; a script's goes
 
     values = {**default_scene(resolution).to_dict(), "model": model, **settings}
     if "light" in settings:
         values["light"] = _light_fields(settings["light"])
     scene = SceneSettings.from_dict(values)
-    with tqdm(total=len(STAGES), desc="sss", leave=False) as bar:
+    with tqdm(total=len(STAGES), desc="sss", leave=leave, file=sys.stderr) as bar:
 
         def report(stage: str) -> bool:
             # Asked before each stage that must run: the bar stands at the stages before it (cached ones count done).
@@ -212,8 +224,10 @@ def notebook_backend() -> str:
     can work: PyVista has a trame backend (since PyVista 0.48 that is the
     ``trame-pyvista`` plugin, which the notebook extra installs as
     ``pyvista[jupyter]``) and the kernel was started by a Jupyter server
-    (JupyterLab, Notebook 7), which names its session in ``JPY_SESSION_NAME``;
-    ``static`` everywhere else (nbclient, nbconvert, a kernel started by
+    (JupyterLab, Notebook 7), which names its session in ``JPY_SESSION_NAME``
+    and is the kernel's parent process (:data:`JUPYTER_SERVER_PROGRAMS`);
+    ``static`` everywhere else (nbclient; nbconvert, which sets
+    ``JPY_SESSION_NAME`` as well but draws no widget; a kernel started by
     another frontend: set the variable there).
 
     Examples
@@ -235,7 +249,45 @@ def notebook_backend() -> str:
         if chosen not in BACKENDS:
             raise SSSInputError(f"{BACKEND_VARIABLE} is {chosen!r}; set it to {' or '.join(BACKENDS)}, or unset it.")
         return chosen
-    return "trame" if os.environ.get("JPY_SESSION_NAME") and _has_trame_backend() else "static"
+    return "trame" if _widgets_are_drawn() and _has_trame_backend() else "static"
+
+
+def _widgets_are_drawn() -> bool:
+    """Whether this kernel's cells are shown live by a browser (a Jupyter server started it), not saved by nbconvert."""
+    if not os.environ.get("JPY_SESSION_NAME"):
+        return False
+    try:
+        import psutil  # ipykernel's own dependency, so any kernel has it
+
+        launcher = psutil.Process(os.getppid()).cmdline()
+    except Exception:  # the parent cannot be read (gone, not permitted): trust the session name, as Jupyter does
+        return True
+    return launched_by_a_jupyter_server(launcher)
+
+
+def launched_by_a_jupyter_server(command: Sequence[str]) -> bool:
+    """Whether a kernel's parent process, run as ``command``, is a Jupyter server (see :func:`notebook_backend`).
+
+    Examples
+    --------
+    >>> from app.notebook import launched_by_a_jupyter_server
+    >>> launched_by_a_jupyter_server(["/usr/bin/python3", "/home/me/.local/bin/jupyter-lab", "--no-browser"])
+    True
+    >>> launched_by_a_jupyter_server(["python", "-m", "jupyterlab"]), launched_by_a_jupyter_server(["jupyter-lab.exe"])
+    (True, True)
+    >>> launched_by_a_jupyter_server(["python", "-m", "nbconvert", "--execute", "explore.ipynb"])
+    False
+    >>> launched_by_a_jupyter_server(["/venv/bin/python", "/venv/bin/jupyter-nbconvert", "--execute", "lab.ipynb"])
+    False
+    """
+    words = list(command)
+    for index, word in enumerate(words[:3]):  # the interpreter, the script or -m, the module
+        name = os.path.basename(word).lower().removesuffix(".exe").removesuffix("-script.py").removesuffix(".py")
+        if name in JUPYTER_SERVER_PROGRAMS:
+            return True
+        if word == "-m" and index + 1 < len(words):
+            return words[index + 1] in JUPYTER_SERVER_MODULES
+    return False
 
 
 def _has_trame_backend() -> bool:
@@ -307,5 +359,6 @@ def path_numbers(result: SceneResult, point: Sequence[float], *, channel: int = 
     }
 
 
-__all__ = ["BACKEND_VARIABLE", "BACKENDS", "SLICE_FIELDS", "WINDOW_SIZE", "compute", "notebook_backend",
-           "path_numbers", "scene_view", "show"]
+__all__ = ["BACKEND_VARIABLE", "BACKENDS", "JUPYTER_SERVER_MODULES", "JUPYTER_SERVER_PROGRAMS", "SLICE_FIELDS",
+           "WINDOW_SIZE", "compute", "launched_by_a_jupyter_server", "notebook_backend", "path_numbers", "scene_view",
+           "show"]

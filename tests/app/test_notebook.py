@@ -6,10 +6,14 @@ import ast
 import base64
 import io
 import os
+import shutil
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
+import psutil
 import pytest
 import pyvista as pv
 
@@ -18,6 +22,7 @@ from sss_core.errors import SSSInputError
 from sss_core.io import write_fields
 from sss_core.light import Light
 from sss_core.paths import trace_path
+from sss_core.pipeline import STAGES
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOK = ROOT / "examples" / "explore.ipynb"
@@ -28,23 +33,36 @@ def sphere():  # type: ignore[no-untyped-def]
     return sss.compute("sphere", resolution=12, shadow_map_resolution=48)
 
 
-def test_the_example_notebook_runs_and_shows_static_images(tmp_path, monkeypatch):
-    """Executed as nbclient runs it: no widget frontend, so every view is a PNG; its files go to tmp_path."""
+def test_the_example_notebook_run_by_nbconvert_saves_pictures_and_a_finished_progress_bar(tmp_path):
+    """``jupyter nbconvert --execute``, a real process: no browser draws widgets, so every view is saved as a PNG.
+
+    nbconvert sets ``JPY_SESSION_NAME``, as a Jupyter server does, which once made the notebook take it for
+    JupyterLab: its views were saved as trame widgets that show nothing, and its progress bar as a widget
+    reading 0/9.
+    """
     import nbformat
-    from nbclient import NotebookClient
     from PIL import Image
 
     # The kernel is ipykernel's python3, which jupyter_client starts with this interpreter; it imports this
     # checkout's packages, not whichever checkout is installed in editable mode.
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p))
-    monkeypatch.delenv(sss.BACKEND_VARIABLE, raising=False)
-    monkeypatch.delenv("JPY_SESSION_NAME", raising=False)
-    notebook = nbformat.read(NOTEBOOK, as_version=4)
+    env = {k: v for k, v in os.environ.items() if k not in (sss.BACKEND_VARIABLE, "JPY_SESSION_NAME")}
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+    folder = tmp_path / "notebook"  # the kernel's working folder: the notebook's own
+    folder.mkdir()
+    shutil.copy(NOTEBOOK, folder / NOTEBOOK.name)
+    done = subprocess.run([sys.executable, "-m", "nbconvert", "--to", "notebook", "--execute",
+                           "--ExecutePreprocessor.timeout=240", "--output-dir", str(tmp_path / "out"),
+                           str(folder / NOTEBOOK.name)], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    notebook = nbformat.read(tmp_path / "out" / NOTEBOOK.name, as_version=4)
     cells = [cell for cell in notebook.cells if cell.cell_type == "code"]
     assert "resolution=24" in cells[0].source  # the executed notebook stays tiny
-    NotebookClient(notebook, kernel_name="python3", timeout=240, resources={"metadata": {"path": str(tmp_path)}}).execute()
     outputs = [output for cell in cells for output in cell.get("outputs", [])]
     assert not [output for output in outputs if output.output_type == "error"]
+    assert not [output for output in outputs if "application/vnd.jupyter.widget-view+json" in output.get("data", {})]
+    # The progress bar is text, saved as it ended: every stage done.
+    bar = "".join(output.text for output in cells[0].outputs if output.get("name") == "stderr")
+    assert f"{len(STAGES)}/{len(STAGES)}" in bar.replace("\n", "\r").strip().split("\r")[-1]
     images = [Image.open(io.BytesIO(base64.b64decode(output.data["image/png"])))
               for output in outputs if "image/png" in output.get("data", {})]
     assert len(images) == 3 and all(image.size == sss.WINDOW_SIZE for image in images)
@@ -55,7 +73,7 @@ def test_the_example_notebook_runs_and_shows_static_images(tmp_path, monkeypatch
     assert shape[2] == "static" and max(shape[0]) == 26
     printed = "".join(output.get("text", "") for output in cells[-1].outputs)
     assert "optical_depth" in printed and "path_length_mm" in printed
-    assert sorted(p.name for p in tmp_path.iterdir()) == []  # the notebook writes no file
+    assert sorted(p.name for p in folder.iterdir()) == [NOTEBOOK.name]  # the notebook writes no file
 
 
 def test_the_kernel_is_this_interpreter():
@@ -103,8 +121,22 @@ def test_the_backend_is_trame_only_under_a_jupyter_server_with_pyvistas_trame_ba
     monkeypatch.setattr(pyvista.jupyter, "_entry_points_loaded", True)
     shown = []
     pv.register_jupyter_backend("trame", lambda plotter, **_: shown.append(plotter) or "a widget", override=True)
-    assert sss.notebook_backend() == "static"  # nbclient, nbconvert, a plain kernel
+    assert sss.notebook_backend() == "static"  # nbclient, a plain kernel
     monkeypatch.setenv("JPY_SESSION_NAME", "/home/someone/explore.ipynb")
+    assert sss.notebook_backend() == "static"  # nbconvert names the session too, but this process's parent is no server
+    # A real process called jupyter-lab, as `jupyter lab` runs, standing as the kernel's parent.
+    server = subprocess.Popen(["bash", "-c", "exec -a jupyter-lab sleep 120"])
+    try:
+        monkeypatch.setattr(os, "getppid", lambda: server.pid)
+        for _ in range(200):  # until bash has replaced itself with the renamed sleep
+            if sss.launched_by_a_jupyter_server(psutil.Process(server.pid).cmdline()):
+                break
+            time.sleep(0.05)
+        assert sss.notebook_backend() == "trame"
+    finally:
+        server.kill()
+        server.wait()
+    monkeypatch.setattr(os, "getppid", lambda: server.pid)  # gone: the session name alone decides, as before
     assert sss.notebook_backend() == "trame"
     sss.show(sphere, slices="radiance", path=(0.0, 0.0, 0.0))
     assert len(shown) == 1 and {"path", "path-seed", "path-start"} <= set(shown[0].actors)
