@@ -51,6 +51,28 @@ def _animation_spec(args: argparse.Namespace) -> Any:
                          speed=args.speed, n_frames=args.frames, fps=args.fps)
 
 
+def default_movie_name(spec: Any, args: argparse.Namespace) -> str:
+    """The name of the movie when none is given: the model's (or the sequence's, or ``blobs``), without a folder.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from sss_core.animation import AnimationSpec
+    >>> from sss_core.animate_command import default_movie_name
+    >>> default_movie_name(AnimationSpec(kind="deform", model="meshes/horse.ply", deformer="twist"), argparse.Namespace())
+    'horse'
+    >>> default_movie_name(AnimationSpec(kind="blobs"), argparse.Namespace())
+    'blobs'
+    """
+    from pathlib import Path
+
+    if spec.kind == "deform":
+        return Path(spec.model).stem or "movie"
+    if spec.kind == "sequence":
+        return Path(str(spec.path).rstrip("/\\")).stem or "movie"
+    return str(spec.kind)
+
+
 def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argparse.Namespace], Any],
                 camera_from_args: Callable[[argparse.Namespace, Any], Any]) -> int:
     """``sss animate``: every frame of a moving object in full, as a movie, with per-frame figures."""
@@ -70,6 +92,9 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
     settings = settings_from_args(args)
     if args.json:
         cli_types.check_output_path(args.json, ".json", option="--json")  # refuse a bad path before minutes of frames
+    default_out = not (args.out or args.json)
+    if default_out:  # asked for nothing: the movie, named after what moves, in the current folder (as sss render does)
+        args.out = f"{default_movie_name(spec, args)}.mp4"
     # Opened before any frame is computed, so an output it cannot write is refused at once.
     movie = MovieWriter(args.out, fps=spec.fps) if args.out else None
     with movie if movie is not None else contextlib.nullcontext():
@@ -112,7 +137,8 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
           f"frame median {figures['median_frame_ms']:.0f} ms (min {figures['min_frame_ms']:.0f}, max "
           f"{figures['max_frame_ms']:.0f}), components per frame {sorted(set(figures['components']))}")
     if movie is not None:
-        print(f"  wrote {movie.path}" + ("/" if movie.kind == "png" else ""))
+        print(f"  wrote {movie.path}" + ("/" if movie.kind == "png" else "")
+              + (" (no output was named, so the movie went to the current folder)" if default_out else ""))
     if args.json:
         print(f"  wrote {write_json(report, args.json)}")
     return 0
@@ -132,7 +158,8 @@ def add_animate_parser(commands: Any, *, add_scene_arguments: Callable[[argparse
     animate.add_argument("--sequence", help="a folder of PLY/OBJ/STL/OFF frames (natural order) or a ParaView .pvd")
     animate.add_argument("--fps", type=cli_types.finite, default=24.0, help="frames per second (default 24)")
     out = animate.add_argument_group("outputs")
-    out.add_argument("--out", help="X.mp4 (H.264), X.gif, or a folder (ending in /) for PNG frames")
+    out.add_argument("--out", help="X.mp4 (H.264), X.gif, or a folder (ending in /) for PNG frames (when neither "
+                                   "--out nor --json is named: MODEL.mp4 here)")
     out.add_argument("--json", help="per-frame figures (.json): frames, frame_ms, components, ...")
     out.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar on stderr")
     # No default model: --model names what a deformer moves, and a sequence brings its own meshes.

@@ -85,9 +85,10 @@ def _open_box_folder(tmp_path):
         (["--model", "sphere", "--deform", "wave", "--material", "jade"], "Unknown material"),
     ],
 )
-def test_bad_input_gives_one_sentence_and_exit_code_2(tmp_path, capsys, args, message):
+def test_bad_input_gives_one_sentence_and_exit_code_2(tmp_path, capsys, monkeypatch, args, message):
     import re
 
+    monkeypatch.chdir(tmp_path)  # where the movie would go when no --out is named: nothing may be left there either
     (tmp_path / "empty").mkdir()
     _open_box_folder(tmp_path)
     # --frames 2 first: a case's own --frames comes later and wins.
@@ -132,3 +133,13 @@ def test_bench_model_means_models_and_the_mix_is_refused(tmp_path, capsys):
         assert main(["bench", *args]) == 2
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1
+
+
+def test_animate_with_no_output_named_writes_model_mp4_here_and_says_so(tmp_path, capsys, monkeypatch):
+    """It once computed every frame and wrote nothing, silently."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["animate", "--model", "sphere", "--deform", "squash", "--frames", "2", *TINY]) == 0
+    captured = capsys.readouterr()
+    assert "wrote sphere.mp4 (no output was named, so the movie went to the current folder)" in captured.out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sphere.mp4"]
+    assert iio.imread(tmp_path / "sphere.mp4", index=None).shape[:3] == (2, 72, 96)
