@@ -100,7 +100,8 @@ def add_bench_parser(commands: Any, *, add_scene_arguments: Callable[[argparse.A
     bench.add_argument("--neighbourhoods", default=None,
                        help="comma-separated stencils timed side by side in one run, such as 26,98,290 (default 26; "
                             "--neighbourhood N is --neighbourhoods N)")
-    bench.add_argument("--repeats", type=cli_types.whole(1, cli_types.MAX_REPEATS), default=5)
+    bench.add_argument("--repeats", type=cli_types.whole(1, cli_types.MAX_REPEATS), default=5,
+                       help="times each stage is run; the median is reported (default 5)")
     bench.add_argument("--no-scipy", action="store_true", help="skip the scipy baseline")
     bench.add_argument("--json", help="write the figures as JSON")
     add_motion_arguments(bench, frames_default=24)

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from sss_core import cli_types
-from sss_core.errors import SSSInputError
+from sss_core.errors import SSSInputError, closest_name
 
 if TYPE_CHECKING:
     from sss_core.camera import Camera
@@ -36,15 +36,53 @@ class _Parser(argparse.ArgumentParser):
 
     It also reads ``--light-dir -1,0,0`` as a value: plain argparse takes only
     single negative numbers for values and would see ``-1,0,0`` as an option.
+    A misspelt option or choice gets "did you mean" (argparse has it only
+    from Python 3.12, and only for choices).
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = re.compile(r"^-\d*\.?\d+(?:[eE][-+]?\d+)?(?:,-?\d*\.?\d+(?:[eE][-+]?\d+)?)*$")
 
+    def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                         namespace: argparse.Namespace | None = None) -> tuple[argparse.Namespace, list[str]]:
+        parsed, extras = super().parse_known_args(args, namespace)
+        # A command's parser sees its own options, so it names the one a misspelt option meant (the top parser,
+        # which reports what is left over, knows only --help and --version).
+        options = [option[2:] for option in self._option_string_actions if option.startswith("--")]
+        for extra in extras:
+            if extra.startswith("--"):
+                given = extra.split("=", 1)[0]
+                close = closest_name(given[2:], options)  # the names alone: every option shares the dashes
+                if close is not None:
+                    self.error(f"unknown option '{given}'; did you mean '--{close}'?")
+        return parsed, extras
+
     def error(self, message: str) -> NoReturn:
-        sys.stderr.write(f"sss: {message[0].upper() + message[1:]}; see '{self.prog} --help'.\n")
+        message = _suggest_choice(message)
+        text = message[0].upper() + message[1:]
+        sys.stderr.write(f"sss: {text}{' See' if text.endswith('?') else '; see'} '{self.prog} --help'.\n")
         raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _suggest_choice(message: str) -> str:
+    """argparse's "invalid choice: 'transprt' (choose from ...)" with the choice it most likely meant.
+
+    Examples
+    --------
+    >>> from sss_core.cli import _suggest_choice
+    >>> _suggest_choice("argument --coefficients: invalid choice: 'transprt' (choose from 'transport', 'extinction')")
+    "argument --coefficients: invalid choice: 'transprt'; did you mean 'transport'? (choose from 'transport', 'extinction')"
+    """
+    found = re.fullmatch(r"(?P<head>argument .+?: invalid choice: )(?P<value>'[^']*'|\S+) \(choose from (?P<choices>.*)\)",
+                         message)
+    if found is None:
+        return message
+    value = found["value"].strip("'")
+    close = closest_name(value, [choice.strip().strip("'") for choice in found["choices"].split(",")])
+    if close is None:
+        return message
+    return f"{found['head']}'{value}'; did you mean '{close}'? (choose from {found['choices']})"
 
 
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
@@ -69,14 +107,17 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
                       help="longest bounding-box side in mm (default 50)")
     size.add_argument("--mm-per-unit", type=cli_types.real(0.0, 1e9, exclusive_low=True), default=None,
                       help="millimetres per mesh unit, instead of --size-mm")
-    scene.add_argument("--light", choices=("directional", "point"), default="directional")
+    scene.add_argument("--light", choices=("directional", "point"), default="directional",
+                       help="directional: parallel light from --light-dir (default); point: a lamp at --light-pos")
     scene.add_argument("--light-dir", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "component"),
                        default=defaults.LIGHT_DIRECTION,
                        help="direction towards a directional light, X,Y,Z (default: from behind, a little above)")
     scene.add_argument("--light-pos", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "coordinate (mm)"),
                        default=defaults.LIGHT_POSITION,
                        help="point light position in mm, X,Y,Z (default: the default direction, 150 mm away)")
-    scene.add_argument("--intensity", type=cli_types.real(0.0, cli_types.MAX_INTENSITY, exclusive_low=True), default=1.0)
+    scene.add_argument("--intensity", type=cli_types.real(0.0, cli_types.MAX_INTENSITY, exclusive_low=True), default=1.0,
+                       help="I: the irradiance on a face turned to a directional light, or a point light's radiant "
+                            "intensity per steradian, r in mm (default 1)")
     scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True),
                        default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
     scene.add_argument("--neighbourhood", type=int, choices=NEIGHBOURHOODS, default=26,
@@ -84,8 +125,9 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
                             + metrication_bounds_sentence().replace("%", "%%")
                             + "; sss render --preset stencil-N measures it on a sphere")
     scene.add_argument("--radiance-model", choices=RADIANCE_MODELS, default="paper",
-                       help="paper: I*exp(-D) (default); spreading: diffusion's level, depth law and lateral "
-                       "spreading on the same paths")
+                       help="paper: I*exp(-D), the light of the one best path (default); spreading: on the same "
+                            "voxels and paths, every seed's light summed with diffusion's profile (the dipole's R_d) "
+                            "at diffusion's level")
     scene.add_argument("--shadow-map", type=cli_types.shadow_map_side, default=None,
                        help="shadow-map pixels per side (default: 3 pixels per voxel across the object)")
     scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
@@ -99,13 +141,15 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
     """Image size and camera options; their defaults are the window's view."""
     from sss_core import defaults
     view = parser.add_argument_group("camera")
-    view.add_argument("--width", type=cli_types.image_side, default=800)
-    view.add_argument("--height", type=cli_types.image_side, default=600)
+    view.add_argument("--width", type=cli_types.image_side, default=800, help="image width in pixels (default 800)")
+    view.add_argument("--height", type=cli_types.image_side, default=600, help="image height in pixels (default 600)")
     view.add_argument("--azimuth", type=cli_types.real(-360.0, 360.0, " degrees"), default=defaults.CAMERA_AZIMUTH_DEG,
                       help="degrees around z, from -y towards +x")
     view.add_argument("--elevation", type=cli_types.real(-90.0, 90.0, " degrees"), default=defaults.CAMERA_ELEVATION_DEG,
                       help="degrees above the xy plane")
-    view.add_argument("--zoom", type=cli_types.real(cli_types.MIN_ZOOM, cli_types.MAX_ZOOM), default=defaults.CAMERA_ZOOM)
+    view.add_argument("--zoom", type=cli_types.real(cli_types.MIN_ZOOM, cli_types.MAX_ZOOM), default=defaults.CAMERA_ZOOM,
+                      help=f"above 1 comes closer, below 1 backs off (default {defaults.CAMERA_ZOOM:.3g}: the object "
+                           "fills the view with a margin)")
     view.add_argument("--view-angle", type=cli_types.real(1.0, 170.0, " degrees"), default=defaults.CAMERA_VIEW_ANGLE_DEG,
                       help="vertical field of view, degrees")
     view.add_argument("--exposure", type=cli_types.exposure, default=defaults.EXPOSURE_STOPS,

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.errors import SSSInputError
+from sss_core.errors import SSSInputError, unknown_name
 from sss_core.mesh import Mesh, load_mesh, mesh_from_arrays
 
 PROCEDURAL_MODELS = ("sphere", "box", "slab", "torus", "blobs")
@@ -304,6 +304,6 @@ def load_model(name_or_path: str) -> Mesh:
         return y_up_to_z_up(load_mesh(path), name_or_path)
     if os.path.exists(name_or_path) or os.sep in name_or_path or "." in name_or_path:
         return load_mesh(name_or_path)
-    raise SSSInputError(
-        f"Unknown model '{name_or_path}'; use one of {', '.join(BUILTIN_MODELS + LARGE_MODELS)} or a mesh file path."
-    )
+    models = BUILTIN_MODELS + LARGE_MODELS
+    raise SSSInputError(unknown_name(f"Unknown model '{name_or_path}'", name_or_path, models,
+                                     f"use one of {', '.join(models)} or a mesh file path"))

@@ -42,7 +42,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from sss_core.errors import SSSInputError
+from sss_core.errors import SSSInputError, unknown_name
 from sss_core.mesh import Mesh
 
 
@@ -211,7 +211,8 @@ def get_deformer(name: str) -> Deformer:
     0.6
     """
     if name not in DEFORMERS:
-        raise SSSInputError(f"Unknown deformer '{name}'; use one of {', '.join(DEFORMERS)}.")
+        raise SSSInputError(unknown_name(f"Unknown deformer '{name}'", name, DEFORMERS,
+                                         f"use one of {', '.join(DEFORMERS)}"))
     return DEFORMERS[name]
 
 

@@ -28,7 +28,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.errors import SSSInputError
+from sss_core.errors import SSSInputError, unknown_name
 from sss_core.optics import check_eta, transport_coefficient
 from sss_core.voxelize import VoxelGrid
 
@@ -169,7 +169,8 @@ class MaterialSpec:
                 f"{' and '.join(HETEROGENEOUS_KINDS)} take two presets, as in layered:A+B."
             )
         elif colon:
-            raise SSSInputError(f"Unknown material kind '{kind}' in '{text}'; use {' or '.join(HETEROGENEOUS_KINDS)}.")
+            raise SSSInputError(unknown_name(f"Unknown material kind '{kind}' in '{text}'", kind, HETEROGENEOUS_KINDS,
+                                             f"use {' or '.join(HETEROGENEOUS_KINDS)}"))
         else:
             raise SSSInputError(_unknown_preset(base, text))
         allowed = {"preset": ("eta",), "layered": ("eta", "scale"), "veined": ("eta", "scale", "seed")}[fields["kind"]]
@@ -226,11 +227,14 @@ def _shortest(value: float) -> str:
 
 
 _KNOWN = f"the presets are {', '.join(sorted(PRESETS))}, and layered:A+B / veined:A+B mix two of them."
+#: What a misspelt material may have meant: a preset, or a kind of mix.
+_NAMES = (*sorted(PRESETS), *HETEROGENEOUS_KINDS)
 
 
 def _unknown_preset(name: str, text: str | None = None) -> str:
     where = f" in '{text}'" if text is not None and text.strip().lower() != name else ""
-    return f"Unknown material preset '{name}'{where}; {_KNOWN}"
+    return unknown_name(f"Unknown material preset '{name}'{where}", name, _NAMES if not where else sorted(PRESETS),
+                        _KNOWN.removesuffix("."))
 
 
 def _number(key: str, value: str, text: str, *, whole: bool) -> float | int:

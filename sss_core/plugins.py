@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING, Any, Literal, NoReturn, Protocol, TypeVar, run
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.errors import SSSInputError
+from sss_core.errors import SSSInputError, unknown_name
 from sss_core.warnings import SSSWarning
 
 if TYPE_CHECKING:
@@ -418,6 +418,27 @@ def available_methods() -> list[str]:
     return sorted(set(BUILTIN_METHODS) | set(method_entry_points()) | set(_registered))
 
 
+def check_method_name(name: str) -> str:
+    """``name`` if a comparison method has it (without importing it); one sentence, with "did you mean", otherwise.
+
+    Examples
+    --------
+    >>> from sss_core.plugins import check_method_name
+    >>> check_method_name("dipol")
+    Traceback (most recent call last):
+    ...
+    sss_core.errors.SSSInputError: Unknown comparison method 'dipol'; did you mean 'dipole'? (the known ones are ...)
+    """
+    if name not in available_methods():
+        raise SSSInputError(_unknown_method(name))
+    return name
+
+
+def _unknown_method(name: str) -> str:
+    known = available_methods()
+    return unknown_name(f"Unknown comparison method '{name}'", name, known, f"the known ones are {', '.join(known)}")
+
+
 def _instantiate(name: str, loaded: Any) -> ComparisonMethod:
     if inspect.isclass(loaded) or (callable(loaded) and not isinstance(loaded, ComparisonMethod)):
         loaded = loaded()
@@ -459,8 +480,7 @@ def get_method(name: str) -> ComparisonMethod:
         except Exception as error:  # a broken plugin must not take the tool down
             return _failed(name, origin, error)
     else:
-        known = ", ".join(available_methods())
-        raise SSSInputError(f"Unknown comparison method '{name}'; the known ones are {known}.")
+        raise SSSInputError(_unknown_method(name))
     try:
         method = _instantiate(name, factory)
     except Exception as error:

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sss_core import defaults
-from sss_core.errors import SSSInputError
+from sss_core.errors import SSSInputError, closest_name
 from sss_core.graph import metrication_bound_text
 from sss_core.light import Light
 from sss_core.pipeline import SceneSettings
@@ -171,8 +171,10 @@ def preset(name: str) -> ScenePreset:
     """
     if name not in PRESETS:
         names = list(PRESETS)
-        raise SSSInputError(f"There is no scene preset {name!r}; choose one of {', '.join(names[:2])}, ... "
-                            "(sss render --list-presets lists them all).")
+        close = closest_name(name, names)
+        choose = f"did you mean '{close}'?" if close else f"choose one of {', '.join(names[:2])}, ..."
+        raise SSSInputError(f"There is no scene preset {name!r}; {choose} (sss render --list-presets lists them all)"
+                            + ("" if close else "."))
     return PRESETS[name]
 
 

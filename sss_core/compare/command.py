@@ -20,7 +20,7 @@ from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, compare
 from sss_core.compare.report import check_output_path, format_comparison, write_comparison_json, write_panel
 from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_table
 from sss_core.errors import SSSInputError
-from sss_core.plugins import available_methods, get_method, method_options, option_help
+from sss_core.plugins import available_methods, check_method_name, get_method, method_options, option_help
 from sss_core.tables import write_csv
 
 if TYPE_CHECKING:
@@ -52,6 +52,11 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
                             "--height and --method override the suite's; finished scenes are not recomputed")
     # The suite has its own scenes: a scene option given with it is refused, which needs the options' defaults.
     parser.set_defaults(compare_parser=parser)
+    for option, side in (("--width", COMPARE_WIDTH), ("--height", COMPARE_HEIGHT)):
+        if option in parser._option_string_actions:  # the camera options' help gives sss render's image size
+            what = "width" if option == "--width" else "height"
+            parser._option_string_actions[option].help = (f"image {what} in pixels of each method (default {side}; "
+                                                          "with --suite, the suite's own)")
     if "--out" not in parser._option_string_actions:
         group.add_argument("--out", help="PNG panel: each method on the surface and the difference maps, "
                            "each tile --width x --height pixels; with --suite, the folder of results")
@@ -89,7 +94,7 @@ def run_compare(
     ``settings_from_args`` and ``camera_from_args`` read the scene and camera
     options (``sss_core.cli`` passes its own).
     """
-    from sss_core.pipeline import Pipeline
+    from sss_core.pipeline import STAGES, Pipeline
 
     if getattr(args, "list_methods", False):
         print(describe_methods())
@@ -111,6 +116,8 @@ def run_compare(
     # The method under test is the project's own, with the radiance model the scene options chose.
     under_test = "dijkstra-spreading" if getattr(args, "radiance_model", "paper") == "spreading" else UNDER_TEST
     methods = requested if under_test in requested else [*requested, under_test]
+    for name in [*methods, *([args.reference] if args.reference else [])]:
+        check_method_name(name)  # a misspelt name is refused before any progress line, with what it may have meant
     options = parse_method_options(args.method_option)
     if "path-traced" in methods or args.reference == "path-traced":
         # The reference renders the camera's image itself: its size and samples come from the command line
@@ -136,9 +143,15 @@ def run_compare(
         start_all = time.perf_counter()
         settings = settings_from_args(args)
         progress = ProgressPrinter()
-        progress(0.0, "scene: voxel graph and shortest paths")
+
+        def scene_progress(stage: str) -> bool:
+            # Said once the mesh has loaded, so that an unknown model or a missing file is refused on its own line.
+            if stage != STAGES[0]:
+                progress(0.0, "scene: voxel graph and shortest paths")
+            return False
+
         start = time.perf_counter()
-        scene = Pipeline().update(settings)
+        scene = Pipeline().update(settings, should_stop=scene_progress)
         scene_ms = (time.perf_counter() - start) * 1000.0
         for note in scene.mesh.notes:
             print(f"note: {note}", file=sys.stderr)

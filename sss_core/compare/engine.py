@@ -33,6 +33,7 @@ from sss_core.plugins import (
     MethodEstimate,
     ProgressCallback,
     available_methods,
+    check_method_name,
     get_method,
     method_options,
     no_progress,
@@ -214,8 +215,8 @@ def compare(
     if unknown_options:
         raise SSSInputError(f"Options were given for {sorted(unknown_options)}, which are not being compared.")
     for name, entry in zip(names, entries, strict=True):
-        if isinstance(entry, str) and name not in available_methods():
-            raise SSSInputError(f"Unknown comparison method '{name}'; the known ones are {', '.join(available_methods())}.")
+        if isinstance(entry, str):
+            check_method_name(name)
     compared = [n for n in names if n != UNDER_TEST]
     if scene.light_inside and compared:
         raise SSSInputError(

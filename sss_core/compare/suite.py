@@ -46,7 +46,7 @@ from sss_core.atomic import write_text
 from sss_core.compare.case import compute_case, read_finished_rows, write_case_json
 from sss_core.compare.result import plain
 from sss_core.compare.suite_table import TABLE_COLUMNS, format_csv, summarize_rows
-from sss_core.errors import SSSInputError
+from sss_core.errors import SSSInputError, unknown_name
 from sss_core.plugins import ProgressCallback, available_methods, no_progress
 
 if TYPE_CHECKING:
@@ -118,6 +118,9 @@ class Suite:
         The longest bounding-box side of every model.
     options : dict, optional
         Options per method (as ``--method-option`` gives them), under those of the command line.
+    smoke_test : bool, default: False
+        The suite shows that every method runs, and its figures measure nothing: its reference is too noisy
+        (``quick``'s 4 samples per pixel). Its report says so beside them.
     """
 
     name: str
@@ -128,6 +131,7 @@ class Suite:
     spp: int
     size_mm: float = 50.0
     options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    smoke_test: bool = False
 
 
 def _cross(models: Sequence[str], materials: Sequence[str], lightings: Sequence[Lighting]) -> tuple[SuiteScene, ...]:
@@ -151,6 +155,7 @@ SUITES: dict[str, Suite] = {
         resolution=12, width=24, height=18, spp=4, size_mm=20.0,
         # fTetWild's default mesh costs seconds even on a tiny scene; a coarse one is enough to see it run.
         options={"tet-diffusion": {"target_faces": 500, "edge_length_fac": 0.1}},
+        smoke_test=True,
     ),
 }
 
@@ -169,7 +174,8 @@ def get_suite(name: str) -> Suite:
     sss_core.errors.SSSInputError: There is no suite called 'huge'; the suites are quick, standard.
     """
     if name not in SUITES:
-        raise SSSInputError(f"There is no suite called '{name}'; the suites are {', '.join(sorted(SUITES))}.")
+        raise SSSInputError(unknown_name(f"There is no suite called '{name}'", name, sorted(SUITES),
+                                         f"the suites are {', '.join(sorted(SUITES))}"))
     return SUITES[name]
 
 
@@ -410,7 +416,7 @@ def run_suite(
     csv_path, json_path = target / TABLE_CSV, target / TABLE_JSON
     settings_of_suite = {"suite": suite.name, "resolution": suite.resolution, "size_mm": suite.size_mm,
                          "reference": REFERENCE, "methods": run_methods, "absent_methods": absent,
-                         "options": method_options}
+                         "options": method_options, "smoke_test": suite.smoke_test}
 
     def write_tables() -> None:
         write_text(csv_path, format_csv(rows))

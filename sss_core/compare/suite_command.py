@@ -15,7 +15,7 @@ import sys
 from sss_core.compare.console import ProgressPrinter, parse_method_options, sigterm_as_interrupt
 from sss_core.compare.suite import REFERENCE, SUITE_METHODS, get_suite, resized, run_suite
 from sss_core.compare.suite_table import format_summary, format_table, summarize_rows
-from sss_core.errors import SSSInputError
+from sss_core.errors import SSSInputError, closest_name
 
 #: Options that describe a scene or its camera, which a suite fixes itself.
 FIXED_BY_SUITE: tuple[str, ...] = (
@@ -71,8 +71,9 @@ def run_suite_command(args: argparse.Namespace) -> int:
         methods = [name.strip() for item in args.method for name in item.split(",") if name.strip()]
         unknown = [name for name in methods if name not in SUITE_METHODS]
         if unknown:
+            close = closest_name(unknown[0], SUITE_METHODS)
             raise SSSInputError(f"The suite compares {', '.join(SUITE_METHODS)}; --method '{unknown[0]}' is not one "
-                                "of them.")
+                                "of them" + (f"; did you mean '{close}'?" if close else "."))
     sized = resized(suite, **suite_overrides(args))
     options = parse_method_options(args.method_option)
     progress = ProgressPrinter()
@@ -81,6 +82,10 @@ def run_suite_command(args: argparse.Namespace) -> int:
                         progress=progress, note=lambda text: print(f"note: {text}", file=sys.stderr))
     print(f"suite {sized.name}: resolution {sized.resolution}, {sized.width}x{sized.height} pixels, "
           f"{sized.spp} spp, against {REFERENCE}")
+    if sized.smoke_test:
+        print(f"  a smoke test: it shows that every method runs; against a {sized.spp}-spp reference at "
+              f"{sized.width}x{sized.height} pixels these figures measure no accuracy (sss compare --suite standard "
+              "does)")
     print(format_table(run.rows))
     print()
     print(format_summary(summarize_rows(run.rows)))

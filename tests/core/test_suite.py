@@ -133,6 +133,9 @@ def test_quick_suite_end_to_end_then_resumed(tmp_path: Path, capsys: pytest.Capt
     first = capsys.readouterr()
     assert "scene 2/2: torus, skin1, front-lit" in first.err and "| dipole |" in first.out
     assert "median rRMSE" in first.out
+    # Its figures come from a 4-spp reference: the report says it is a smoke test before them, and so does its table.
+    assert first.out.index("a smoke test") < first.out.index("| dipole |") and "4-spp reference" in first.out
+    assert table["smoke_test"] is True
 
     # Again: nothing is recomputed, and the table is the same.
     panel_times = {p.name: p.stat().st_mtime_ns for p in out.glob("*.png")}
