@@ -37,7 +37,7 @@ def test_the_measured_caption_says_which_figure_is_measured_and_which_the_bound(
     measured = metrication_error(result)
     caption = scene_caption(sphere, result)
     mean, largest = f"{100 * measured.mean:.1f} %", f"{100 * measured.max:.1f} %"
-    assert f"Measured on this scene, on the 6-neighbour graph: D is on average {mean} and at most {largest}" in caption
+    assert f"Measured on this scene, on the 6-neighbour graph, D is on average {mean} and at most {largest}" in caption
     # The bound twice (the preset's words, the measure's comparison), the measure once each; nothing else.
     assert sorted(PERCENT.findall(caption)) == sorted(["73.2 %", "73.2 %", mean, largest])
     assert measured.max < 0.732  # on this sphere the measure stays below the bound the caption states
