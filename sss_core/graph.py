@@ -83,6 +83,27 @@ METRICATION_BOUNDS: dict[int, float] = {
 }
 
 
+#: Voxel lengths a path may add beyond the bound: with 18 an offset whose coordinates sum to an odd number needs
+#: one axis step more (diagonal steps keep the sum's parity), so a short path can exceed the bound's ratio.
+METRICATION_PARITY_EXCESS: dict[int, float] = {18: 1.0 - math.sqrt(2.0) / 2.0}
+
+
+def metrication_bound_note(neighbourhood: int) -> str:
+    """What the bound leaves out, as a clause to follow it (empty for every stencil but 18).
+
+    Examples
+    --------
+    >>> from sss_core.graph import metrication_bound_note
+    >>> metrication_bound_note(26)
+    ''
+    >>> print(metrication_bound_note(18))
+    , plus up to 0.29 of a voxel where the offset's coordinates sum to an odd number
+    """
+    excess = METRICATION_PARITY_EXCESS.get(check_neighbourhood(neighbourhood))
+    return "" if excess is None else (f", plus up to {excess:.2f} of a voxel where the offset's coordinates sum to an "
+                                      "odd number")
+
+
 def metrication_bound_text(neighbourhood: int) -> str:
     """The stencil's metrication bound as people read it, ``'12.8 %'``: the one wording every text uses.
 

@@ -99,11 +99,12 @@ class MetricationError:
         >>> MetricationError(0.151, 0.604, 3944, 6).sentence()
         'Measured on this scene, on the 6-neighbour graph, D is on average 15.1 % and at most 60.4 % longer than the exact straight-line value (3944 voxels); the bound over all directions is 73.2 %.'
         """
-        from sss_core.graph import metrication_bound_text
+        from sss_core.graph import metrication_bound_note, metrication_bound_text
 
         return (f"Measured on this scene, on the {self.neighbourhood}-neighbour graph, D is on average "
                 f"{100 * self.mean:.1f} % and at most {100 * self.max:.1f} % longer than the exact straight-line value "
-                f"({self.voxels} voxels); the bound over all directions is {metrication_bound_text(self.neighbourhood)}.")
+                f"({self.voxels} voxels); the bound over all directions is {metrication_bound_text(self.neighbourhood)}"
+                f"{metrication_bound_note(self.neighbourhood)}.")
 
 
 def metrication_error(result: SceneResult, *, max_voxels: int = MAX_VOXELS) -> MetricationError:

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 from sss_core import defaults
 from sss_core.errors import SSSInputError, closest_name
-from sss_core.graph import metrication_bound_text
+from sss_core.graph import metrication_bound_note, metrication_bound_text
 from sss_core.light import Light
 from sss_core.pipeline import SceneSettings
 
@@ -135,7 +135,8 @@ def _presets() -> dict[str, ScenePreset]:
         found.append(ScenePreset(
             f"stencil-{stencil}", f"Neighbourhood: {stencil}",
             f"Metrication on a marble sphere lit from the left, {stencil} neighbours ({words}; a straight path is at "
-            f"most {metrication_bound_text(stencil)} too long in its worst direction, the bound): a graph path can "
+            f"most {metrication_bound_text(stencil)} too long in its worst direction, the bound"
+            f"{metrication_bound_note(stencil)}): a graph path can "
             "only follow the stencil's directions, so D exceeds the straight-line optical length.",
             _scene(model="sphere", material="marble", light=SIDE_LIGHT, neighbourhood=stencil),
             camera_azimuth=0.0, camera_elevation=15.0, view=DEPTH_SLICES, measures_metrication=True))
