@@ -58,3 +58,21 @@ def test_sss_render_help_gives_every_stencils_bound_and_says_so(capsys):
     text = " ".join(capsys.readouterr().out.split())  # argparse wraps the help over lines
     assert PERCENT.findall(text) == [metrication_bound_text(n) for n in NEIGHBOURHOODS]
     assert "in its worst direction (the bound)" in text
+
+
+def test_the_docs_say_which_figure_is_the_bound_and_which_is_measured():
+    """The model page gives the bounds, from the one source; the benchmarks page gives both, each labelled."""
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parents[2] / "docs"
+    model = (docs / "model.md").read_text()
+    start = model.index("- Metrication:")
+    paragraphs = model[start:model.index("\n- ", model.index("- Less metrication:") + 3)]
+    assert set(PERCENT.findall(paragraphs)) == BOUNDS
+    benchmarks = (docs / "benchmarks.md").read_text()
+    section = benchmarks[benchmarks.index("## Metrication of the stencils"):benchmarks.index("## Sweeps")]
+    assert "**bound**" in section and "**measured**" in section
+    rows = [line.split("|")[1:-1] for line in section.splitlines() if re.match(r"\| \d+ \|", line)]
+    assert [int(row[0]) for row in rows] == list(NEIGHBOURHOODS)
+    for row in rows:
+        assert row[3].strip().startswith(metrication_bound_text(int(row[0])))
