@@ -25,6 +25,7 @@ if TYPE_CHECKING:
 def add_sweep_parser(commands: Any, *, add_scene_arguments: Callable[[argparse.ArgumentParser], None],
                      settings_from_args: Callable[[argparse.Namespace], SceneSettings]) -> None:
     """Register ``sss sweep`` on the ``sss`` command's sub-parsers."""
+    from sss_core.sweep.network import DEFAULT_DASHBOARD, TLS_CONFIG_KEYS
     from sss_core.sweep.run import CONNECT_TIMEOUT_S
 
     sweep = commands.add_parser(
@@ -36,8 +37,18 @@ def add_sweep_parser(commands: Any, *, add_scene_arguments: Callable[[argparse.A
     sweep.add_argument("--report", metavar="FOLDER", help="redraw the table and the plots of an existing sweep")
     sweep.add_argument("--workers", type=cli_types.whole(1, 1024), default=None,
                        help="worker processes of the cluster on this machine (default: one per core)")
-    sweep.add_argument("--scheduler", metavar="tcp://HOST:8786", default=None,
-                       help="run on the Dask cluster of this scheduler instead of one on this machine")
+    sweep.add_argument("--scheduler", metavar="tls://HOST:8786", default=None,
+                       help="run on the Dask cluster of this scheduler instead of one on this machine: tls:// "
+                            "(with the --tls options) or tcp://, which is unencrypted")
+    for option, what in (("--tls-ca-file", "the cluster's certificate authority"),
+                         ("--tls-cert", "this sweep's certificate, signed by that authority"),
+                         ("--tls-key", "the certificate's private key, unless it is in the certificate's file")):
+        sweep.add_argument(option, metavar="PEM", default=None,
+                           help=f"{what} (as for dask worker; default: Dask's configuration, "
+                                f"{TLS_CONFIG_KEYS[option]})")
+    sweep.add_argument("--dashboard", metavar="ADDRESS", default=None,
+                       help=f"where the dashboard of the cluster on this machine listens (default {DEFAULT_DASHBOARD}: "
+                            "this machine only, a free port; off for none; :8787 for every network interface)")
     sweep.add_argument("--connect-timeout", type=cli_types.real(0.0, 600.0, " s", exclusive_low=True),
                        default=CONNECT_TIMEOUT_S, help=f"seconds to wait for --scheduler (default {CONNECT_TIMEOUT_S:g})")
     sweep.add_argument("--dry-run", action="store_true", help="print the cases and their count; run nothing")
@@ -73,6 +84,35 @@ def _dry_run(cases: list[Any], folder: str | None) -> int:
     return 0
 
 
+def _where(args: argparse.Namespace) -> tuple[Any, str | None]:
+    """The scheduler's connection (its TLS files checked) or the local dashboard's address; notes on stderr.
+
+    Read before the spec, so that a bad certificate is refused, and an unencrypted address noted, first.
+    """
+    from sss_core.sweep.network import dashboard_address, dashboard_note, scheduler_connection
+
+    tls = {"tls_ca_file": args.tls_ca_file, "tls_cert": args.tls_cert, "tls_key": args.tls_key}
+    if args.scheduler is None:
+        given = [f"--{name.replace('_', '-')}" for name, value in tls.items() if value is not None]
+        if given:
+            raise SSSInputError(f"{', '.join(given)} {'is' if len(given) == 1 else 'are'} for a TLS scheduler; "
+                                "give its address with --scheduler tls://HOST:PORT.")
+        dashboard = dashboard_address(args.dashboard)
+        note = dashboard_note(dashboard)
+        if note is not None:
+            print(f"note: {note}", file=sys.stderr)
+        return None, dashboard
+    if args.workers is not None:
+        raise SSSInputError("Give --workers (a cluster on this machine) or --scheduler (a running one), not both.")
+    if args.dashboard is not None:
+        raise SSSInputError("--dashboard is for the cluster on this machine; a running scheduler has its own "
+                            "(dask scheduler --dashboard-address 127.0.0.1:8787).")
+    connection = scheduler_connection(args.scheduler, **tls)
+    for note in connection.notes:
+        print(f"note: {note}", file=sys.stderr)
+    return connection, None
+
+
 def run_sweep_command(args: argparse.Namespace, *, reader: SceneReader) -> int:
     """Run ``sss sweep`` from parsed arguments; returns the exit code."""
     from sss_core.compare.console import sigterm_as_interrupt
@@ -84,6 +124,7 @@ def run_sweep_command(args: argparse.Namespace, *, reader: SceneReader) -> int:
     if args.spec is None:
         raise SSSInputError("Name the sweep's spec (sss sweep SPEC.toml --out FOLDER), or redraw one with "
                             "--report FOLDER.")
+    connection, dashboard = (None, None) if args.dry_run else _where(args)
     spec = load_spec(args.spec, reader)
     cases = expand(spec, reader)
     if args.dry_run:
@@ -94,8 +135,9 @@ def run_sweep_command(args: argparse.Namespace, *, reader: SceneReader) -> int:
     from sss_core.sweep.run import run_sweep
 
     with sigterm_as_interrupt():
-        run = run_sweep(cases, args.out, spec=spec.to_dict(), workers=args.workers, scheduler=args.scheduler,
-                        connect_timeout=args.connect_timeout, progress=args.progress)
+        run = run_sweep(cases, args.out, spec=spec.to_dict(), workers=args.workers, scheduler=connection,
+                        connect_timeout=args.connect_timeout, dashboard=dashboard, progress=args.progress,
+                        announce=print)
     print(f"sweep: {len(cases)} case(s): computed {len(run.computed)}, read back {len(run.reused)}, "
           f"failed {len(run.failed)}")
     for case_id, error in list(run.failed.items())[:5]:

@@ -4,10 +4,15 @@ Where it runs
     By default a ``LocalCluster`` on this machine: ``n_workers`` worker
     processes (one per core unless told), one thread each (numba's kernels
     use the cores a case has; two cases per process would only contend).
-    With ``scheduler="tcp://HOST:8786"`` it connects to a running cluster
-    instead (``dask scheduler`` and ``dask worker``, or dask-jobqueue); an
-    address that does not answer within ``connect_timeout`` seconds is one
-    sentence.
+    Every socket of that cluster (the scheduler, the nannies, the workers,
+    the dashboard) listens on 127.0.0.1 only, the dashboard on a free port
+    unless ``dashboard`` names another address, or none (``dashboard=None``).
+    With ``scheduler="tcp://HOST:8786"`` or ``"tls://HOST:8786"`` it
+    connects to a running cluster instead (``dask scheduler`` and ``dask
+    worker``, or dask-jobqueue), with the TLS files of
+    :func:`sss_core.sweep.network.scheduler_connection`; an address that
+    does not answer within ``connect_timeout`` seconds, or that refuses the
+    TLS handshake, is one sentence, and nothing is written.
 What runs
     Only the cases without results in the folder (:func:`sss_core.sweep.results.read_done`),
     placed by :func:`sss_core.sweep.cases.placement`. A case that fails (its
@@ -25,15 +30,17 @@ import contextlib
 import json
 import logging
 import os
+import ssl
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from sss_core.errors import SSSInputError
 from sss_core.sweep.cases import SweepCase, placement
+from sss_core.sweep.network import DEFAULT_DASHBOARD, SchedulerConnection, scheduler_connection
 from sss_core.sweep.results import (
     SECTION,
     SWEEP_JSON,
@@ -55,11 +62,16 @@ TICK_S, TABLE_EVERY_S = 1.0, 5.0
 RETRIES_AFTER_WORKER_DEATH = 1
 
 
-def start_local_cluster(workers: int, environment: dict[str, str]) -> Any:
-    """A ``LocalCluster`` of ``workers`` processes of one thread, started with ``environment``.
+def start_local_cluster(workers: int, environment: dict[str, str], *,
+                        dashboard: str | None = DEFAULT_DASHBOARD) -> Any:
+    """A ``LocalCluster`` of ``workers`` processes of one thread, started with ``environment``, on 127.0.0.1 only.
 
-    Its HTTP server (the dashboard) takes a free port, so that two sweeps, or another cluster, never clash over
-    8787. Its logs below CRITICAL are silenced: a failing case or a dying worker is
+    Its scheduler, nannies and workers listen on loopback. Its HTTP server
+    (the dashboard, and Dask's JSON and Prometheus pages) listens on
+    ``dashboard``: by default 127.0.0.1 on a free port, so that two sweeps,
+    or another cluster, never clash over 8787; with ``dashboard=None`` it is
+    closed as soon as the cluster is up (Dask's scheduler always opens one).
+    Its logs below CRITICAL are silenced: a failing case or a dying worker is
     reported in the table, not as a log line in the middle of the progress bar.
     """
     import dask
@@ -68,31 +80,86 @@ def start_local_cluster(workers: int, environment: dict[str, str]) -> Any:
     if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= 1024:
         raise SSSInputError(f"--workers must be a whole number from 1 to 1024; got {workers!r}.")
     with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES_AFTER_WORKER_DEATH}):
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, env=environment,
-                            dashboard_address=":0", silence_logs=logging.CRITICAL)
+        try:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, env=environment,
+                                   host="127.0.0.1", dashboard_address=dashboard or DEFAULT_DASHBOARD,
+                                   scheduler_kwargs={"dashboard": dashboard is not None},
+                                   silence_logs=logging.CRITICAL)
+        except (OSError, RuntimeError) as error:  # the dashboard's address is not this machine's, say
+            raise SSSInputError(f"The cluster on this machine did not start ({' '.join(str(error).split())}); "
+                                f"give --dashboard an address of this machine (such as 127.0.0.1:8787) or off."
+                                ) from None
+    if dashboard is None:
+        async def close_http_server() -> None:
+            if cluster.scheduler is not None:
+                cluster.scheduler.http_server.stop()
+
+        cluster.sync(close_http_server)  # on the cluster's own event loop, which owns the socket
+    return cluster
 
 
-def connect(scheduler: str, *, timeout: float = CONNECT_TIMEOUT_S) -> Any:
-    """A ``Client`` of the scheduler at ``scheduler``; one sentence when it does not answer within ``timeout`` s."""
+def _connect_error(connection: SchedulerConnection, timeout: float, error: BaseException) -> SSSInputError:
+    """The sentence for a scheduler that could not be reached, by what went wrong."""
+    from distributed.comm.core import CommClosedError
+
+    address = connection.address
+    detail = " ".join(str(error).split())[:200] or type(error).__name__
+    handshake = isinstance(error, CommClosedError | ssl.SSLError) or (
+        connection.encrypted and isinstance(error, ValueError))
+    if handshake and connection.encrypted:
+        return SSSInputError(f"The Dask scheduler at '{address}' did not complete a TLS handshake with this sweep "
+                             f"({detail}); check that it runs with TLS (dask scheduler --protocol tls) and that its "
+                             "certificate and this sweep's (--tls-cert) are signed by the CA of --tls-ca-file.")
+    if handshake:
+        return SSSInputError(f"The Dask scheduler at '{address}' closed the connection ({detail}); if it runs with "
+                             "TLS, give tls://HOST:PORT with --tls-ca-file, --tls-cert and --tls-key.")
+    if isinstance(error, OSError | TimeoutError):
+        return SSSInputError(f"The Dask scheduler at '{address}' did not answer within {timeout:g} s ({detail}); "
+                             "start it (dask scheduler, then dask worker on each machine) or check the address.")
+    if isinstance(error, ValueError):
+        return SSSInputError(f"'{address}' is not a scheduler address ({detail}); give one such as "
+                             "tcp://HOST:8786.")
+    return SSSInputError(f"The Dask scheduler at '{address}' could not be reached ({detail}); check the address "
+                         "and the TLS options.")
+
+
+def connect(scheduler: str | SchedulerConnection, *, timeout: float = CONNECT_TIMEOUT_S) -> Any:
+    """A ``Client`` of the scheduler at ``scheduler``; one sentence when it does not answer within ``timeout`` s.
+
+    One connection is made first, on an event loop of its own, with Dask's
+    handshake and the TLS of ``scheduler``: a scheduler that is not there,
+    that speaks TLS to a ``tcp://`` address (or not to a ``tls://`` one) or
+    that refuses the certificate is a sentence, and no half-made
+    ``Client`` is left to complain when it is collected.
+    """
+    import asyncio
+
     from distributed import Client
+    from distributed.comm.core import connect as open_comm
+
+    connection = scheduler if isinstance(scheduler, SchedulerConnection) else scheduler_connection(scheduler)
+    arguments = connection.security.get_connection_args("client")
+
+    async def handshake() -> None:
+        comm = await open_comm(connection.address, timeout=timeout, **arguments)
+        await comm.close()
 
     try:
-        return Client(scheduler, timeout=timeout)
-    except (OSError, TimeoutError) as error:
-        raise SSSInputError(f"The Dask scheduler at '{scheduler}' did not answer within {timeout:g} s ({error}); "
-                            "start it (dask scheduler, then dask worker on each machine) or check the address."
-                            ) from None
-    except ValueError as error:
-        raise SSSInputError(f"'{scheduler}' is not a scheduler address ({error}); give one such as "
-                            "tcp://HOST:8786.") from None
+        asyncio.run(handshake())
+        return Client(connection.address, security=connection.security, timeout=timeout)
+    except (OSError, TimeoutError, ValueError, TypeError, RuntimeError) as error:
+        raise _connect_error(connection, timeout, error) from None
 
 
 @contextlib.contextmanager
-def client_for(*, workers: int | None = None, scheduler: str | None = None,
-               connect_timeout: float = CONNECT_TIMEOUT_S, environment: dict[str, str] | None = None) -> Iterator[Any]:
+def client_for(*, workers: int | None = None, scheduler: str | SchedulerConnection | None = None,
+               connect_timeout: float = CONNECT_TIMEOUT_S, environment: dict[str, str] | None = None,
+               dashboard: str | None = DEFAULT_DASHBOARD,
+               announce: Callable[[str], None] | None = None) -> Iterator[Any]:
     """A ``Client`` of a new ``LocalCluster`` (``workers``, default one per core) or of ``scheduler``; closed after.
 
-    ``scheduler`` wins when both are given (:func:`run_sweep` refuses that in a sentence).
+    ``scheduler`` wins when both are given (:func:`run_sweep` refuses that in a sentence). ``announce``, if
+    given, is told the local cluster's dashboard address when it has one.
     """
     from distributed import Client
 
@@ -106,8 +173,11 @@ def client_for(*, workers: int | None = None, scheduler: str | None = None,
         finally:
             client.close()
         return
-    cluster = start_local_cluster(workers or os.cpu_count() or 1, environment or worker_environment())
+    cluster = start_local_cluster(workers or os.cpu_count() or 1, environment or worker_environment(),
+                                  dashboard=dashboard)
     try:
+        if announce is not None and dashboard is not None:
+            announce(f"sweep: the Dask dashboard is at {cluster.dashboard_link}")
         with Client(cluster) as client:
             yield client
     finally:
@@ -195,8 +265,13 @@ def run_sweep(
     spec: dict[str, Any] | None = None,
     client: Any = None,
     workers: int | None = None,
-    scheduler: str | None = None,
+    scheduler: str | SchedulerConnection | None = None,
+    tls_ca_file: str | os.PathLike[str] | None = None,
+    tls_cert: str | os.PathLike[str] | None = None,
+    tls_key: str | os.PathLike[str] | None = None,
     connect_timeout: float = CONNECT_TIMEOUT_S,
+    dashboard: str | None = DEFAULT_DASHBOARD,
+    announce: Callable[[str], None] | None = None,
     progress: bool = True,
     plots: bool = True,
 ) -> SweepRun:
@@ -213,6 +288,16 @@ def run_sweep(
     client : distributed.Client, optional
         Run on this client's cluster (tests share one); else one is made by
         :func:`client_for` from ``workers``, ``scheduler`` and ``connect_timeout``.
+    scheduler : str or SchedulerConnection, optional
+        ``tcp://HOST:PORT`` or ``tls://HOST:PORT`` (with ``tls_ca_file``,
+        ``tls_cert``, ``tls_key`` or Dask's configuration, see
+        :func:`sss_core.sweep.network.scheduler_connection`), or one made by it.
+    dashboard : str or None, default: "127.0.0.1:0"
+        Where the local cluster's dashboard listens; None for none.
+    announce : callable, optional
+        Told, as one line, what a person may want to know as the sweep starts:
+        the notes of ``scheduler`` (unencrypted traffic beyond this machine)
+        and the local dashboard's address.
     progress : bool, default: True
         The progress bar on stderr.
     plots : bool, default: True
@@ -226,7 +311,18 @@ def run_sweep(
 
     if workers is not None and scheduler is not None:
         raise SSSInputError("Give --workers (a cluster on this machine) or --scheduler (a running one), not both.")
+    tls_given = [name for name, value in (("--tls-ca-file", tls_ca_file), ("--tls-cert", tls_cert),
+                                          ("--tls-key", tls_key)) if value is not None]
+    if isinstance(scheduler, str):
+        scheduler = scheduler_connection(scheduler, tls_ca_file=tls_ca_file, tls_cert=tls_cert, tls_key=tls_key)
+        for note in scheduler.notes:
+            if announce is not None:
+                announce(f"note: {note}")
+    elif scheduler is None and tls_given and client is None:
+        raise SSSInputError(f"{', '.join(tls_given)} {'is' if len(tls_given) == 1 else 'are'} for a TLS "
+                            "scheduler; give its address with --scheduler tls://HOST:PORT.")
     need_sweep_packages()
+    created = not Path(folder).exists()
     target = check_suite_folder(folder, what="sweep")
     entries = {case.case_id: case.entry() for case in cases}
     rows_of: dict[str, list[dict[str, Any]]] = {}
@@ -245,8 +341,16 @@ def run_sweep(
 
     if plan:
         context = contextlib.nullcontext(client) if client is not None else client_for(
-            workers=workers, scheduler=scheduler, connect_timeout=connect_timeout)
-        with context as active:  # a scheduler that does not answer is refused before anything is written
+            workers=workers, scheduler=scheduler, connect_timeout=connect_timeout, dashboard=dashboard,
+            announce=announce)
+        with contextlib.ExitStack() as stack:
+            try:
+                active = stack.enter_context(context)
+            except SSSInputError:  # a scheduler that does not answer: nothing is left behind, not even the folder
+                if created:
+                    with contextlib.suppress(OSError):
+                        target.rmdir()
+                raise
             write_sweep_json(target, spec or {}, cases)
             _run_plan(active, plan, target, entries, rows_of, run, table, progress)
     else:
