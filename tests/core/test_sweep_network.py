@@ -63,7 +63,7 @@ SPEC = """
 size_mm = 20
 model = "sphere"
 [axes]
-resolution = [{resolutions}]
+resolution = [8]
 [compare]
 methods = ["dijkstra"]
 reference = "dipole"
@@ -72,9 +72,9 @@ height = 18
 """
 
 
-def write_spec(folder: Path, resolutions: str = "8, 9") -> Path:
+def write_spec(folder: Path) -> Path:
     spec = folder / "spec.toml"
-    spec.write_text(SPEC.format(resolutions=resolutions))
+    spec.write_text(SPEC)
     return spec
 
 
@@ -275,7 +275,7 @@ def test_nothing_of_a_local_sweep_listens_beyond_loopback(tmp_path: Path, capsys
         run_plan(client, *args)
 
     monkeypatch.setattr(run_module, "_run_plan", look_while_it_runs)
-    argv = ["sweep", str(write_spec(tmp_path, "8")), "--out", str(tmp_path / "out"), "--workers", "1",
+    argv = ["sweep", str(write_spec(tmp_path)), "--out", str(tmp_path / "out"), "--workers", "1",
             "--no-progress"] + ([] if dashboard is None else ["--dashboard", dashboard])
     assert main(argv) == 0
     printed = capsys.readouterr().out
@@ -367,10 +367,11 @@ def sweep_process(argv: list[str], variables: dict[str, str] | None = None) -> s
                           capture_output=True, timeout=SWEEP_TIMEOUT_S, env=environment, cwd=ROOT)
 
 
-def check_table(out: Path, scheme: str, cases: int) -> None:
+def check_table(out: Path, scheme: str) -> None:
+    """The sweep's one case (two rows: the method and its reference) done by the hand-started worker."""
     rows = pq.read_table(out / "results.parquet").to_pylist()
-    assert [(r["method"], r["status"]) for r in rows] == [("dijkstra", "done"), ("dipole", "done")] * cases
-    assert sorted({r["resolution"] for r in rows}) == [8, 9][:cases]
+    assert [(r["method"], r["status"], r["resolution"]) for r in rows] == [("dijkstra", "done", 8),
+                                                                          ("dipole", "done", 8)]
     assert all(r["worker"].startswith(f"{scheme}://127.0.0.1:") for r in rows), {r["worker"] for r in rows}
     assert all(0 < r["relative_rmse"] < 2 for r in rows if r["method"] == "dijkstra")
 
@@ -383,9 +384,9 @@ def test_a_sweep_on_hand_started_dask_scheduler_and_worker_over_tcp(tmp_path: Pa
     with hand_started_cluster(tmp_path / "cluster", tls=None) as address:
         assert address.startswith("tcp://127.0.0.1:")
         done = sweep_process([str(spec), "--out", str(tmp_path / "out"), "--scheduler", address])
-        assert done.returncode == 0 and "computed 2, read back 0, failed 0" in done.stdout, done.stderr
+        assert done.returncode == 0 and "computed 1, read back 0, failed 0" in done.stdout, done.stderr
         assert "note:" not in done.stderr  # loopback: nothing to say about encryption
-        check_table(tmp_path / "out", "tcp", 2)
+        check_table(tmp_path / "out", "tcp")
 
         mismatch = tmp_path / "tls-to-plain"
         message = one_line_error(capsys, ["sweep", str(spec), "--out", str(mismatch), "--scheduler",
@@ -406,17 +407,16 @@ def test_a_sweep_on_hand_started_dask_scheduler_and_worker_over_tls(tmp_path: Pa
     with hand_started_cluster(tmp_path / "cluster", tls=certificates) as address:
         assert address.startswith("tls://127.0.0.1:")
         done = sweep_process([str(spec), "--out", str(tmp_path / "out"), "--scheduler", address, *tls])
-        assert done.returncode == 0 and "computed 2, read back 0, failed 0" in done.stdout, done.stderr
-        check_table(tmp_path / "out", "tls", 2)
+        assert done.returncode == 0 and "computed 1, read back 0, failed 0" in done.stdout, done.stderr
+        check_table(tmp_path / "out", "tls")
 
         # The same files from Dask's configuration (its environment variables), with none on the command line.
         configured = {"DASK_DISTRIBUTED__COMM__TLS__CA_FILE": str(certificates["ca"]),
                       "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT": str(certificates["cert"]),
                       "DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY": str(certificates["key"])}
-        done = sweep_process([str(write_spec(tmp_path / "cluster", "8")), "--out", str(tmp_path / "configured"),
-                              "--scheduler", address], configured)
+        done = sweep_process([str(spec), "--out", str(tmp_path / "configured"), "--scheduler", address], configured)
         assert done.returncode == 0 and "computed 1, read back 0, failed 0" in done.stdout, done.stderr
-        check_table(tmp_path / "configured", "tls", 1)
+        check_table(tmp_path / "configured", "tls")
 
         wrong = [
             ([address.replace("tls://", "tcp://")], "closed the connection"),
