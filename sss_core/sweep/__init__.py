@@ -17,6 +17,9 @@ The parts
     What a worker runs for one case.
 :mod:`sss_core.sweep.run`
     The cluster, submission, progress, resuming, Ctrl-C: :func:`~sss_core.sweep.run.run_sweep`.
+:mod:`sss_core.sweep.network`
+    What the local cluster listens on (loopback; the dashboard's address), and how a scheduler is reached
+    (``tcp://``, or ``tls://`` with its certificate files checked): :func:`~sss_core.sweep.network.scheduler_connection`.
 :mod:`sss_core.sweep.results`
     The case files and the table.
 :mod:`sss_core.sweep.report`

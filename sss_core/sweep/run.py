@@ -133,6 +133,7 @@ def connect(scheduler: str | SchedulerConnection, *, timeout: float = CONNECT_TI
     ``Client`` is left to complain when it is collected.
     """
     import asyncio
+    import concurrent.futures
 
     from distributed import Client
     from distributed.comm.core import connect as open_comm
@@ -145,7 +146,9 @@ def connect(scheduler: str | SchedulerConnection, *, timeout: float = CONNECT_TI
         await comm.close()
 
     try:
-        asyncio.run(handshake())
+        # On a thread of its own: the caller may be running an event loop already (a notebook's).
+        with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="sss-sweep-connect") as pool:
+            pool.submit(asyncio.run, handshake()).result()
         return Client(connection.address, security=connection.security, timeout=timeout)
     except (OSError, TimeoutError, ValueError, TypeError, RuntimeError) as error:
         raise _connect_error(connection, timeout, error) from None
