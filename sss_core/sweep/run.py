@@ -85,10 +85,13 @@ def start_local_cluster(workers: int, environment: dict[str, str], *,
                                    host="127.0.0.1", dashboard_address=dashboard or DEFAULT_DASHBOARD,
                                    scheduler_kwargs={"dashboard": dashboard is not None},
                                    silence_logs=logging.CRITICAL)
-        except (OSError, RuntimeError) as error:  # the dashboard's address is not this machine's, say
-            raise SSSInputError(f"The cluster on this machine did not start ({' '.join(str(error).split())}); "
-                                f"give --dashboard an address of this machine (such as 127.0.0.1:8787) or off."
-                                ) from None
+        except (OSError, RuntimeError) as error:
+            if dashboard in (DEFAULT_DASHBOARD, None):
+                raise
+            # An address given to --dashboard that this machine does not have, or a name that does not resolve.
+            raise SSSInputError(f"The cluster on this machine did not start with its dashboard on '{dashboard}' "
+                                f"({' '.join(str(error).split())}); give --dashboard an address of this machine "
+                                "(such as 127.0.0.1:8787) or off.") from None
     if dashboard is None:
         async def close_http_server() -> None:
             if cluster.scheduler is not None:
