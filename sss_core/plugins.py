@@ -427,7 +427,7 @@ def check_method_name(name: str) -> str:
     >>> check_method_name("dipol")
     Traceback (most recent call last):
     ...
-    sss_core.errors.SSSInputError: Unknown comparison method 'dipol'; did you mean 'dipole'? (the known ones are ...)
+    sss_core.errors.SSSInputError: Unknown comparison method 'dipol'; did you mean 'dipole'? (the known ones are ...).
     """
     if name not in available_methods():
         raise SSSInputError(_unknown_method(name))

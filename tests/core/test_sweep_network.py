@@ -43,6 +43,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from sss_core.cli import main
+
+from ..refusals import assert_one_sentence_refusal
 from sss_core.errors import SSSInputError
 from sss_core.sweep.network import (
     DEFAULT_DASHBOARD,
@@ -81,7 +83,8 @@ def write_spec(folder: Path) -> Path:
 def one_line_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
     code = main(argv)
     err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1 and err.startswith("sss: "), err
+    assert code == 2 and err.startswith("sss: "), err
+    assert_one_sentence_refusal(err)
     return err
 
 
@@ -218,6 +221,7 @@ def test_the_command_checks_where_it_runs_before_the_spec_and_connects_to_nothin
     note, refusal = capsys.readouterr().err.splitlines()
     assert note.startswith("note: the scheduler tcp://192.0.2.1:8786 is not on this machine and tcp:// is "
                            "unencrypted") and "does not exist" in refusal
+    assert_one_sentence_refusal(refusal, value="none.toml")
     assert "does not exist" in one_line_error(capsys, ["sweep", missing_spec, "--out", str(out), "--scheduler",
                                                        "tcp://127.0.0.1:8786"])  # loopback: no note
     assert "does not exist" in one_line_error(capsys, ["sweep", missing_spec, "--out", str(out), "--scheduler",
