@@ -7,6 +7,13 @@ target's own folder so that the rename never crosses file systems, and it
 keeps the target's suffix so that writers which choose a format by the name
 (VTK, Pillow, imageio) still do.
 
+Two ways to publish the finished temporary file: :func:`atomic_path` (and
+the writers built on it) renames it over any file already there, so the last
+writer wins; :func:`write_new` hard-links it under the target's name only if
+no file is there yet, so the first complete file wins and later writers keep
+it (what a shared cache needs: processes that build the same entry at once
+all end up using one).
+
 Failures of the operating system become one sentence (:class:`SSSInputError`)
 naming the file and what went wrong.
 """
@@ -23,7 +30,7 @@ from typing import IO, Any
 
 from sss_core.errors import SSSInputError
 
-__all__ = ["atomic_path", "atomic_open", "write_bytes", "write_text", "write_with", "describe_os_error"]
+__all__ = ["atomic_path", "atomic_open", "write_bytes", "write_text", "write_with", "write_new", "describe_os_error"]
 
 
 def describe_os_error(error: OSError, target: Path | str) -> str:
@@ -73,6 +80,19 @@ def atomic_path(path: str | os.PathLike[str], *, allow_empty: bool = True) -> It
     'hello'
     """
     target = _target(path)
+    with _temporary_beside(target) as temporary:
+        yield temporary
+        _check_written(temporary, target, allow_empty=allow_empty)
+        os.replace(temporary, target)
+
+
+@contextlib.contextmanager
+def _temporary_beside(target: Path) -> Iterator[Path]:
+    """A new empty temporary file in ``target``'s folder, removed on the way out whatever happens.
+
+    An ``OSError`` in the block (the caller's writer, the final rename or link)
+    becomes one :class:`SSSInputError` sentence naming ``target``.
+    """
     try:
         handle, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=f".part{target.suffix}", dir=target.parent)
     except OSError as error:
@@ -81,16 +101,19 @@ def atomic_path(path: str | os.PathLike[str], *, allow_empty: bool = True) -> It
     temporary = Path(name)
     try:
         yield temporary
-        if not temporary.exists() or (not allow_empty and temporary.stat().st_size == 0):
-            # A writer that failed quietly (VTK reports errors to its own log) left nothing usable.
-            raise SSSInputError(f"Nothing was written to '{target}'; any earlier file there is unchanged.")
-        _keep_mode(temporary, target)
-        os.replace(temporary, target)
     except OSError as error:
         raise SSSInputError(describe_os_error(error, target)) from None
     finally:
         with contextlib.suppress(OSError):
             temporary.unlink()
+
+
+def _check_written(temporary: Path, target: Path, *, allow_empty: bool) -> None:
+    """Refuse a missing or (unless allowed) empty temporary file; give it the mode the target should have."""
+    if not temporary.exists() or (not allow_empty and temporary.stat().st_size == 0):
+        # A writer that failed quietly (VTK reports errors to its own log) left nothing usable.
+        raise SSSInputError(f"Nothing was written to '{target}'; any earlier file there is unchanged.")
+    _keep_mode(temporary, target)
 
 
 def _keep_mode(temporary: Path, target: Path) -> None:
@@ -156,3 +179,67 @@ def write_with(path: str | os.PathLike[str], writer: Callable[[Path], object]) -
     with atomic_path(path, allow_empty=False) as temporary:
         writer(temporary)
     return Path(path)
+
+
+#: errno values of a file system that cannot make hard links (FAT, some network shares).
+_NO_HARD_LINKS = frozenset(
+    code for code in (getattr(errno, name, None) for name in ("EPERM", "ENOTSUP", "EOPNOTSUPP", "EMLINK", "ENOSYS"))
+    if code is not None
+)
+
+
+def write_new(path: str | os.PathLike[str], writer: Callable[[Path], object]) -> bool:
+    """Write ``path`` only if no file is there: the first complete file wins, later writers keep it.
+
+    ``writer(temporary_path)`` writes a temporary file beside ``path``; it is
+    synced to disk and then hard-linked under the target's name, which the
+    operating system does atomically and only when the name is free. Of
+    several processes writing the same path at once, the one whose file is
+    complete first publishes it; the others' files are discarded, and a file
+    already there is never replaced. On a file system without hard links a
+    rename is used after a check that the name is free, so two writers
+    finishing in the same instant may both publish (the later one wins);
+    readers still never see half a file.
+
+    Returns
+    -------
+    bool
+        True when this call's file is now at ``path``; False when a file was
+        already there (this call's file is discarded).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from sss_core.atomic import write_new
+    >>> target = pathlib.Path(tempfile.mkdtemp()) / "entry.txt"
+    >>> write_new(target, lambda path: path.write_text("first"))
+    True
+    >>> write_new(target, lambda path: path.write_text("second"))
+    False
+    >>> target.read_text()
+    'first'
+    """
+    target = _target(path)
+    with _temporary_beside(target) as temporary:
+        writer(temporary)
+        _check_written(temporary, target, allow_empty=False)
+        _sync(temporary)  # a published file is whole on disk, even after a power loss
+        try:
+            os.link(temporary, target)
+        except FileExistsError:
+            return False
+        except OSError as error:
+            if error.errno not in _NO_HARD_LINKS:
+                raise
+            if target.exists():
+                return False
+            os.replace(temporary, target)
+    return True
+
+
+def _sync(path: Path) -> None:
+    descriptor = os.open(path, os.O_RDWR)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)

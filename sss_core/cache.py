@@ -12,12 +12,17 @@ Keys
     A format number or library version belongs in the key, so that a new
     format never reads an old entry.
 Writes
-    Through :mod:`sss_core.atomic`: a temporary file beside the entry, then a
-    rename. Two processes that build the same entry at once both write it and
-    the last rename wins; a reader never sees half a file, and one that has
-    the old file open keeps reading the old data. A writer killed mid-write
-    leaves only its temporary file, which a later write removes once it is
-    an hour old.
+    The first complete entry wins (:func:`sss_core.atomic.write_new`): a
+    temporary file beside the entry, synced, then hard-linked under the
+    entry's name only if no entry is there. Of several processes that build
+    the same entry at once, the one that finishes first publishes it; the
+    others keep it, and :func:`write_npz` hands them its arrays, so every
+    process goes on with the same result (a slow computation that is not
+    bitwise repeatable, such as a tetrahedral mesh on a platform where its
+    seed cannot be fixed, still gives one answer per cache). An entry is
+    never replaced; only a damaged one is removed, and then rebuilt. A
+    reader never sees half a file. A writer killed mid-write leaves only its
+    temporary file, which a later write removes once it is an hour old.
 Damage
     An entry that cannot be read (empty, truncated, not a zip, wrong arrays or
     shapes, values the caller's check refuses) is removed and reported as
@@ -40,17 +45,18 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from sss_core.atomic import atomic_path
+from sss_core.atomic import write_new
 from sss_core.errors import SSSInputError
 from sss_core.warnings import SSSWarning
 
-__all__ = ["ENV_VAR", "CacheRead", "cache_folder", "cache_key", "cache_root", "read_npz", "write_npz"]
+__all__ = ["ENV_VAR", "CacheRead", "CacheWrite", "cache_folder", "cache_key", "cache_root", "read_npz", "write_npz"]
 
 #: Set it to a folder to keep the cache there (tests use a temporary one).
 ENV_VAR = "SSS_CACHE_DIR"
 APP_NAME = "sss-explorer"
 
 Status = Literal["hit", "miss", "damaged"]
+WriteStatus = Literal["stored", "kept", "off"]
 Arrays = dict[str, NDArray[Any]]
 
 
@@ -171,7 +177,9 @@ def read_npz(kind: str, key: str, *, required: Mapping[str, int | None],
     >>> del os.environ["SSS_CACHE_DIR"]
     """
     path = entry_path(kind, key)
-    if not path.is_file():
+    try:
+        identity = path.stat().st_ino
+    except OSError:
         return CacheRead("miss", path)
     try:
         with np.load(path, allow_pickle=False) as stored:
@@ -189,9 +197,10 @@ def read_npz(kind: str, key: str, *, required: Mapping[str, int | None],
         # np.load raises EOFError on an empty file, BadZipFile on a truncated one, ValueError on text, OSError...
         reason = f"{type(error).__name__}: {error}"
         try:
-            path.unlink()
+            if path.stat().st_ino == identity:  # not a good entry another process has published meanwhile
+                path.unlink()
         except OSError:
-            pass  # another process removed or replaced it first
+            pass  # another process removed it first
         return CacheRead("damaged", path, reason=reason)
     return CacheRead("hit", path, arrays)
 
@@ -211,20 +220,85 @@ def _remove_stale_temporaries(folder: Path) -> None:
             pass  # its writer renamed or removed it meanwhile
 
 
-def write_npz(kind: str, key: str, arrays: Mapping[str, ArrayLike], *, compressed: bool = False) -> Path | None:
-    """Store an entry atomically; returns its path, or None (with a warning) when the cache cannot be written."""
+@dataclass(frozen=True)
+class CacheWrite:
+    """What :func:`write_npz` did, and the arrays the caller should go on with.
+
+    Parameters
+    ----------
+    status : {"stored", "kept", "off"}
+        ``stored``: the caller's arrays are the entry now. ``kept``: another
+        writer's complete entry was there first and is kept; ``arrays`` are
+        that entry's, so that every process uses the same result. ``off``:
+        the cache could not be written (a warning says why); ``arrays`` are
+        the caller's own.
+    path : Path, optional
+        The entry, or None when ``status`` is ``off``.
+    arrays : dict
+    """
+
+    status: WriteStatus
+    path: Path | None
+    arrays: Arrays
+
+
+def write_npz(kind: str, key: str, arrays: Mapping[str, ArrayLike], *, required: Mapping[str, int | None] | None = None,
+              check: Callable[[Arrays], None] | None = None, compressed: bool = False) -> CacheWrite:
+    """Store an entry unless a complete one is there already: the first writer wins, later ones use its arrays.
+
+    Parameters
+    ----------
+    kind, key : str
+    arrays : dict
+        Array name to values.
+    required, check : optional
+        As for :func:`read_npz`, for the entry another writer left (default:
+        the names and dimensions of ``arrays``). A damaged one is removed and
+        this call's arrays are stored in its place.
+    compressed : bool, default: False
+
+    Returns
+    -------
+    CacheWrite
+        Its ``arrays`` are what the caller should use from now on.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> import numpy as np
+    >>> from sss_core.cache import write_npz
+    >>> os.environ["SSS_CACHE_DIR"] = tempfile.mkdtemp()
+    >>> write_npz("demo", "k2", {"values": np.arange(3.0)}).status
+    'stored'
+    >>> later = write_npz("demo", "k2", {"values": np.ones(3)})  # a second process with another result
+    >>> later.status, later.arrays["values"]
+    ('kept', array([0., 1., 2.]))
+    >>> del os.environ["SSS_CACHE_DIR"]
+    """
     path = entry_path(kind, key)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        _remove_stale_temporaries(path.parent)
-        with atomic_path(path, allow_empty=False) as temporary, open(temporary, "wb") as stream:
-            stored = {name: np.asarray(values) for name, values in arrays.items()}
+    own = {name: np.asarray(values) for name, values in arrays.items()}
+    shapes = dict(required) if required is not None else {name: values.ndim for name, values in own.items()}
+
+    def save(temporary: Path) -> None:
+        with open(temporary, "wb") as stream:
             if compressed:
-                np.savez_compressed(stream, **stored)  # type: ignore[arg-type]
+                np.savez_compressed(stream, **own)  # type: ignore[arg-type]
             else:
-                np.savez(stream, **stored)  # type: ignore[arg-type]
-    except (OSError, SSSInputError) as error:
-        warnings.warn(f"The {kind} cache could not be written at '{path}' ({error}); set {ENV_VAR} to a writable "
-                      "folder to reuse results.", SSSWarning, stacklevel=2)
-        return None
-    return path
+                np.savez(stream, **own)  # type: ignore[arg-type]
+
+    for _ in range(3):  # a damaged entry found in the way is removed and this one stored in its place
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            _remove_stale_temporaries(path.parent)
+            if write_new(path, save):
+                return CacheWrite("stored", path, own)
+        except (OSError, SSSInputError) as error:
+            warnings.warn(f"The {kind} cache could not be written at '{path}' ({error}); set {ENV_VAR} to a writable "
+                          "folder to reuse results.", SSSWarning, stacklevel=2)
+            return CacheWrite("off", None, own)
+        first = read_npz(kind, key, required=shapes, check=check)
+        if first.arrays is not None:
+            return CacheWrite("kept", first.path, first.arrays)
+    warnings.warn(f"The {kind} cache entry '{path}' was found damaged again and again; this result is not cached.",
+                  SSSWarning, stacklevel=2)
+    return CacheWrite("off", None, own)

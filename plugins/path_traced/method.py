@@ -418,9 +418,13 @@ class PathTracedMethod:
         image, info, timings = self._render(mi, variant, sampling, scene, camera, opts, report)
         if opts.cache:
             stored = cache.write_npz(CACHE_KIND, key, {"image": image, "info": np.array(json.dumps(info))},
-                                     compressed=True)
-            if stored is not None:
-                info["cache_file"] = str(stored)
+                                     required={"image": 3, "info": 0}, compressed=True,
+                                     check=lambda arrays: _check_entry(arrays, opts.width, opts.height))
+            if stored.status == "kept":  # another process rendered it first: use its image, as every other one will
+                image = np.asarray(stored.arrays["image"], dtype=np.float64)
+                info = {**json.loads(str(stored.arrays["info"])), "cache_kept": "another process's, stored first"}
+            if stored.path is not None:
+                info["cache_file"] = str(stored.path)
         info["cache"] = "off" if found is None else found.status  # "miss", or "damaged" (removed, rendered again)
         if found is not None and found.status == "damaged":
             info["cache_damaged"] = found.reason

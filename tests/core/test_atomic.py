@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from sss_core.atomic import atomic_open, atomic_path, describe_os_error, write_text, write_with
+from sss_core.atomic import atomic_open, atomic_path, describe_os_error, write_new, write_text, write_with
 from sss_core.errors import SSSInputError
 
 
@@ -62,3 +62,30 @@ def test_a_missing_folder_or_a_folder_as_target_is_one_sentence(tmp_path):
 def test_os_errors_become_sentences():
     assert "permission" in describe_os_error(OSError(errno.EACCES, "Permission denied"), "a.json")
     assert describe_os_error(OSError(errno.EIO, "Input/output error"), "a.json").endswith("input/output error.")
+
+
+def test_write_new_keeps_the_first_file_and_leaves_no_temporary_file(tmp_path):
+    target = tmp_path / "entry.npz"
+    assert write_new(target, lambda path: path.write_bytes(b"first"))
+    first_inode = target.stat().st_ino
+    assert not write_new(target, lambda path: path.write_bytes(b"second"))
+    assert target.read_bytes() == b"first" and target.stat().st_ino == first_inode
+    assert os.listdir(tmp_path) == ["entry.npz"]
+
+
+def test_write_new_refuses_a_writer_that_leaves_nothing_and_publishes_nothing(tmp_path):
+    target = tmp_path / "entry.npz"
+    with pytest.raises(SSSInputError, match="Nothing was written"):
+        write_new(target, lambda path: None)
+    assert os.listdir(tmp_path) == []
+
+
+def test_write_new_without_hard_links_still_keeps_an_existing_file(tmp_path, monkeypatch):
+    def no_links(source, destination):
+        raise OSError(errno.EPERM, "Operation not permitted")
+
+    monkeypatch.setattr(os, "link", no_links)  # as on a FAT or some network file systems
+    target = tmp_path / "entry.npz"
+    assert write_new(target, lambda path: path.write_bytes(b"first"))
+    assert not write_new(target, lambda path: path.write_bytes(b"second"))
+    assert target.read_bytes() == b"first" and os.listdir(tmp_path) == ["entry.npz"]

@@ -219,8 +219,6 @@ def test_lit_slab_seen_from_above_reflects_what_diffusion_theory_predicts(materi
 
 @pytest.mark.parametrize("damage", ["empty", "truncated", "text", "wrong image"])
 def test_a_damaged_cached_reference_is_removed_and_rendered_again(skin_sphere, damage):
-    from sss_core.cache import write_npz
-
     camera = _camera()
     first = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options())
     path = first.info["cache_file"]
@@ -232,8 +230,8 @@ def test_a_damaged_cached_reference_is_removed_and_rendered_again(skin_sphere, d
     elif damage == "text":
         open(path, "w").write("not a zip at all\n")
     else:  # a valid npz of the wrong image size, as another version might have left
-        key = os.path.basename(path).removesuffix(".npz")
-        write_npz("path-traced", key, {"image": np.zeros((3, 3, 3)), "info": np.array("{}")})
+        with open(path, "wb") as stream:
+            np.savez(stream, image=np.zeros((3, 3, 3)), info=np.array("{}"))
     again = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options())
     assert again.info["cache"] == "damaged" and again.info["cache_damaged"]
     assert again.image.shape == (HEIGHT, WIDTH, 3) and np.all(np.isfinite(again.image))
