@@ -13,6 +13,13 @@ reads it back in milliseconds; a damaged entry is removed and rebuilt.
 fTetWild runs in a child process (``ftetwild_worker.py``) that dies with its
 parent: killing ``sss compare`` (SIGTERM, SIGINT, even SIGKILL on Linux)
 leaves no fTetWild behind.
+
+The same surface and settings give the same tetrahedral mesh, bit for bit, in
+every fresh run: the child fixes the seed of fTetWild's triangle order and
+runs it on one thread (see ``ftetwild_worker.py``; ``info["repeatable"]``
+says whether that could be done here). Processes that mesh the same surface
+at once all use the first mesh stored in the cache (its first-writer-wins
+rule, :func:`sss_core.cache.write_npz`), repeatable or not.
 """
 
 from __future__ import annotations
@@ -30,13 +37,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from plugins.tet_diffusion import ftetwild_worker
 from plugins.tet_diffusion.fem import TetMesh, tet_mesh_from_arrays
 from sss_core import cache
 from sss_core.errors import SSSInputError
 from sss_core.mesh import Mesh
 from sss_core.plugins import ProgressCallback, no_progress
 
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2  # 2: the triangle order's seed fixed and one thread (repeatable meshes)
 
 
 @dataclass(frozen=True)
@@ -74,6 +82,8 @@ class TetSettings:
 
 
 CACHE_KIND = "tets"
+#: The arrays of a cache entry and their dimensions (None: any).
+ENTRY: dict[str, int | None] = {"vertices": 2, "tets": 2, "surface_faces": None, "repeatable": None}
 WORKER = Path(__file__).with_name("ftetwild_worker.py")
 
 
@@ -89,14 +99,15 @@ def cache_key(mesh: Mesh, settings: TetSettings) -> str:
     except importlib.metadata.PackageNotFoundError:
         version = "?"
     return cache.cache_key(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64),
-                           asdict(settings), f"pytetwild {version} format {CACHE_FORMAT}")
+                           asdict(settings), f"pytetwild {version} format {CACHE_FORMAT}",
+                           f"seed {ftetwild_worker.SEED} threads {ftetwild_worker.THREADS}")
 
 
 def _check_entry(arrays: dict[str, NDArray[Any]]) -> None:
     """A stored tetrahedral mesh must be a valid one (``tet_mesh_from_arrays`` refuses bad shapes and indices)."""
     tet_mesh_from_arrays(arrays["vertices"], arrays["tets"])
-    if arrays["surface_faces"].size != 1:
-        raise ValueError("its surface_faces is not one number")
+    if arrays["surface_faces"].size != 1 or arrays["repeatable"].size != 1:
+        raise ValueError("its surface_faces or repeatable is not one value")
 
 
 def decimate(mesh: Mesh, target_faces: int) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
@@ -147,6 +158,9 @@ def tetrahedralize(
     tet_mesh : TetMesh
     info : dict
         ``cache_hit``, ``cache_path``, ``surface_faces`` (after decimation),
+        ``repeatable`` (the same input gives this mesh bit for bit in any fresh
+        run), ``cache_write`` after a build (``stored``; ``kept`` when another
+        process stored its mesh first, which is then the one returned; ``off``),
         ``timings_ms`` of ``decimate``, ``tetrahedralize`` or ``cache_read``.
     """
     settings = settings or TetSettings()
@@ -156,53 +170,61 @@ def tetrahedralize(
     found: cache.CacheRead | None = None
     if use_cache:
         start = time.perf_counter()
-        found = cache.read_npz(CACHE_KIND, key, required={"vertices": 2, "tets": 2, "surface_faces": None},
-                               check=_check_entry)
+        found = cache.read_npz(CACHE_KIND, key, required=ENTRY, check=_check_entry)
         if found.arrays is not None:
             tet_mesh = tet_mesh_from_arrays(found.arrays["vertices"], found.arrays["tets"])
             timings["cache_read"] = (time.perf_counter() - start) * 1000.0
             report(1.0, f"tetrahedral mesh read from the cache ({tet_mesh.n_tets} tets)")
             return tet_mesh, {"cache_hit": True, "cache": "hit", "cache_path": str(found.path),
-                              "surface_faces": int(found.arrays["surface_faces"]), "timings_ms": timings}
+                              "surface_faces": int(found.arrays["surface_faces"]),
+                              "repeatable": bool(found.arrays["repeatable"]), "timings_ms": timings}
     report(0.0, f"decimating {len(mesh.faces)} faces to {settings.target_faces or len(mesh.faces)}")
     start = time.perf_counter()
     vertices, faces = decimate(mesh, settings.target_faces)
     timings["decimate"] = (time.perf_counter() - start) * 1000.0
     report(0.1, f"tetrahedralizing {len(faces)} faces with fTetWild")
     start = time.perf_counter()
-    tet_vertices, tets = _run_ftetwild(vertices, faces, settings, subprocess=subprocess, report=report)
+    tet_vertices, tets, repeatable = _run_ftetwild(vertices, faces, settings, subprocess=subprocess, report=report)
     timings["tetrahedralize"] = (time.perf_counter() - start) * 1000.0
     if len(tets) == 0:
         raise SSSInputError(
             f"fTetWild made no tetrahedra from '{mesh.name}'; the surface may be open or flat, so repair it first."
         )
     tet_mesh = tet_mesh_from_arrays(tet_vertices, tets)
-    stored = None
+    cache_path: Path | None = None
+    info: dict[str, Any] = {"cache_hit": False, "cache": "off" if found is None else found.status,
+                            "surface_faces": int(len(faces)), "repeatable": repeatable}
     if use_cache:
         stored = cache.write_npz(CACHE_KIND, key, {"vertices": tet_mesh.vertices, "tets": tet_mesh.tets.astype(np.int32),
-                                                   "surface_faces": np.int64(len(faces))})
+                                                   "surface_faces": np.int64(len(faces)),
+                                                   "repeatable": np.bool_(repeatable)},
+                                 required=ENTRY, check=_check_entry)
+        cache_path = stored.path
+        info["cache_write"] = stored.status
+        if stored.status == "kept":
+            # Another process stored its mesh of this surface first: use that one, as every process will.
+            tet_mesh = tet_mesh_from_arrays(stored.arrays["vertices"], stored.arrays["tets"])
+            info["repeatable"] = bool(stored.arrays["repeatable"])
     report(1.0, f"tetrahedral mesh built ({tet_mesh.n_tets} tets)")
-    info: dict[str, Any] = {"cache_hit": False, "cache": "off" if found is None else found.status,
-                            "cache_path": str(stored) if stored is not None else None,
-                            "surface_faces": int(len(faces)), "timings_ms": timings}
+    info.update(cache_path=str(cache_path) if cache_path is not None else None, timings_ms=timings)
     if found is not None and found.status == "damaged":
         info["cache_damaged"] = found.reason  # it was removed and has just been rebuilt
     return tet_mesh, info
 
 
-def _ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32],
-              settings: TetSettings) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
-    import pytetwild
+Meshed = tuple[NDArray[np.float64], NDArray[np.int32], bool]
 
-    tet_vertices, tets = pytetwild.tetrahedralize(  # type: ignore[attr-defined]
+
+def _ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32], settings: TetSettings) -> Meshed:
+    """fTetWild in this process (repeatable only for the process's first meshing)."""
+    tet_vertices, tets, repeatable = ftetwild_worker.tetrahedralize(
         vertices, faces, edge_length_fac=settings.edge_length_fac, stop_energy=settings.stop_energy,
-        epsilon=settings.epsilon, quiet=True,
-    )
-    return np.asarray(tet_vertices, dtype=np.float64), np.asarray(tets, dtype=np.int32)
+        epsilon=settings.epsilon)
+    return np.asarray(tet_vertices, dtype=np.float64), np.asarray(tets, dtype=np.int32), bool(repeatable)
 
 
 def _run_ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32], settings: TetSettings, *,
-                  subprocess: bool, report: ProgressCallback) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
+                  subprocess: bool, report: ProgressCallback) -> Meshed:
     if not subprocess:
         return _ftetwild(vertices, faces, settings)
     with tempfile.TemporaryDirectory(prefix="sss-ftetwild-") as scratch:
@@ -228,7 +250,8 @@ def _run_ftetwild(vertices: NDArray[np.float64], faces: NDArray[np.int32], setti
             raise RuntimeError(f"fTetWild's child process failed (exit code {child.returncode}"
                                + (f": {lines[-1]}" if lines else "") + ")")
         with np.load(target, allow_pickle=False) as result:
-            return np.asarray(result["vertices"], dtype=np.float64), np.asarray(result["tets"], dtype=np.int32)
+            return (np.asarray(result["vertices"], dtype=np.float64), np.asarray(result["tets"], dtype=np.int32),
+                    bool(result["repeatable"]))
 
 
 def _wait_for(child: child_processes.Popen[bytes], n_faces: int, report: ProgressCallback) -> None:
