@@ -263,3 +263,15 @@ def test_the_cache_key_follows_the_camera_through_its_dict(skin_sphere):
 def test_each_bad_option_is_one_sentence(options, message):
     with pytest.raises(SSSInputError, match=message):
         PathTracedOptions.from_mapping(options, material="marble")
+
+
+def test_the_reference_is_repeatable_for_a_seed_and_changes_with_it(skin_sphere):
+    # Mitsuba's samplers are seeded per pass from the seed option, so two renders without the cache are identical.
+    camera = _camera()
+    first = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options(cache=False))
+    second = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options(cache=False))
+    assert first.info["cache"] == second.info["cache"] == "off"
+    assert first.image.tobytes() == second.image.tobytes()
+    assert first.vertex_radiance.tobytes() == second.vertex_radiance.tobytes()
+    other = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options(cache=False, seed=1))
+    assert other.image.tobytes() != first.image.tobytes()  # the seed is what fixes it, not a constant image
