@@ -31,9 +31,15 @@ Repeatable meshes
     ``mt19937`` seeded with 42 once per process) repeats in a fresh process,
     which each meshing in this child is; a second meshing in the same
     process differs, so only a process's first one counts as repeatable.
-    It runs on one thread (:data:`THREADS`): its parallel loops collect
-    tetrahedra in TBB concurrent vectors, whose order follows the threads'
-    timing.
+    The mesh also depends on fTetWild's thread count (pytetwild's default
+    is every core): with the seed fixed, a 20 mm torus gives one mesh on 1
+    and 2 threads, another on 4 and another on 8, each repeatable. So the
+    count is fixed, at one (:data:`THREADS`): the same mesh on any machine,
+    and none of the races of its parallel loops (TBB concurrent vectors
+    filled in the threads' order, a shared counter). The price, from
+    per-thread CPU times on a 2-core machine: about 14.6 s instead of
+    11.6 s for the 50 mm torus at the default settings, 8.4 s instead of
+    6.7 s for the bunny.
 """
 
 from __future__ import annotations
