@@ -219,8 +219,6 @@ def test_lit_slab_seen_from_above_reflects_what_diffusion_theory_predicts(materi
 
 @pytest.mark.parametrize("damage", ["empty", "truncated", "text", "wrong image"])
 def test_a_damaged_cached_reference_is_removed_and_rendered_again(skin_sphere, damage):
-    from sss_core.cache import write_npz
-
     camera = _camera()
     first = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options())
     path = first.info["cache_file"]
@@ -232,8 +230,8 @@ def test_a_damaged_cached_reference_is_removed_and_rendered_again(skin_sphere, d
     elif damage == "text":
         open(path, "w").write("not a zip at all\n")
     else:  # a valid npz of the wrong image size, as another version might have left
-        key = os.path.basename(path).removesuffix(".npz")
-        write_npz("path-traced", key, {"image": np.zeros((3, 3, 3)), "info": np.array("{}")})
+        with open(path, "wb") as stream:
+            np.savez(stream, image=np.zeros((3, 3, 3)), info=np.array("{}"))
     again = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options())
     assert again.info["cache"] == "damaged" and again.info["cache_damaged"]
     assert again.image.shape == (HEIGHT, WIDTH, 3) and np.all(np.isfinite(again.image))
@@ -265,3 +263,15 @@ def test_the_cache_key_follows_the_camera_through_its_dict(skin_sphere):
 def test_each_bad_option_is_one_sentence(options, message):
     with pytest.raises(SSSInputError, match=message):
         PathTracedOptions.from_mapping(options, material="marble")
+
+
+def test_the_reference_is_repeatable_for_a_seed_and_changes_with_it(skin_sphere):
+    # Mitsuba's samplers are seeded per pass from the seed option, so two renders without the cache are identical.
+    camera = _camera()
+    first = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options(cache=False))
+    second = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options(cache=False))
+    assert first.info["cache"] == second.info["cache"] == "off"
+    assert first.image.tobytes() == second.image.tobytes()
+    assert first.vertex_radiance.tobytes() == second.vertex_radiance.tobytes()
+    other = PathTracedMethod().estimate(skin_sphere, camera=camera, options=_options(cache=False, seed=1))
+    assert other.image.tobytes() != first.image.tobytes()  # the seed is what fixes it, not a constant image
