@@ -1,5 +1,8 @@
 """Presentation mode: the 3D view full screen with larger fonts, the docks (and bars) hidden, a caption on top.
 
+The bars hidden are the menu and status bars and the views' tab bar ("3D view | Side by side"): the view shown
+when presentation mode starts fills the screen.
+
 Toggled from View → Presentation mode (F5 or F11); Esc leaves it (while a
 recompute runs, Esc cancels it first, as outside presentation mode). The
 caption says what is shown: the scene preset's caption, or a description of
@@ -52,6 +55,8 @@ class Presentation(QtCore.QObject):
         self._font: QtGui.QFont | None = None
         self._geometry: QtCore.QByteArray | None = None
         self._style = ""
+        #: The views' tab bar auto-hid itself (with one tab) before presentation mode: restored on leaving.
+        self._tabs_auto_hide: bool | None = None
         state = window.state
         for signal in (state.result_changed, state.preset_changed):
             signal.connect(lambda *_: self._show_caption())
@@ -82,6 +87,7 @@ class Presentation(QtCore.QObject):
         window.setFont(larger)
         window.menuBar().hide()
         window.statusBar().hide()
+        self._hide_view_tabs()
         self._style = window.styleSheet()
         # The separator under the caption in the view's colour, not a bright line across the screen.
         window.setStyleSheet(self._style + f" QMainWindow {{ background: {CAPTION_BACKGROUND}; }} "
@@ -104,6 +110,7 @@ class Presentation(QtCore.QObject):
             window.setFont(self._font)
         window.menuBar().show()
         window.statusBar().show()
+        self._restore_view_tabs()
         window.setStyleSheet(self._style)
         if window.isFullScreen():
             window.showNormal()
@@ -114,6 +121,27 @@ class Presentation(QtCore.QObject):
         self._shown_docks = []
         self._share_escape()
         self.toggled.emit(False)
+
+    def _view_tabs(self) -> QtWidgets.QTabBar | None:
+        views = getattr(self.window, "views", None)
+        return views.tabBar() if isinstance(views, QtWidgets.QTabWidget) else None
+
+    def _hide_view_tabs(self) -> None:
+        tabs = self._view_tabs()
+        if tabs is None:
+            return
+        # Auto-hide would show the bar again when a tab is added (a comparison arriving): off while presenting.
+        self._tabs_auto_hide = tabs.autoHide()
+        tabs.setAutoHide(False)
+        tabs.hide()
+
+    def _restore_view_tabs(self) -> None:
+        tabs = self._view_tabs()
+        if tabs is None or self._tabs_auto_hide is None:
+            return
+        tabs.show()
+        tabs.setAutoHide(self._tabs_auto_hide)  # hides it again where there is one tab
+        self._tabs_auto_hide = None
 
     def _show_caption(self) -> None:
         if self.active:
