@@ -17,6 +17,7 @@ from app.qt.files import ask_csv_path
 from app.qt.throttle import REDRAW_MS, Coalescer
 from app.qt.views import info_and_plot_area
 from app.state import CHANNEL_NAMES, AppState
+from app.state.probe import inside_segments
 from sss_core.errors import SSSInputError
 from sss_core.probe import LineProbe
 
@@ -99,10 +100,8 @@ class ProbePanel(QtWidgets.QWidget):
         if probe is None:
             return HINT
         a, b = probe.start, probe.end
-        inside = probe.distance_mm[probe.inside]
         return (f"From ({a[0]:.1f}, {a[1]:.1f}, {a[2]:.1f}) to ({b[0]:.1f}, {b[1]:.1f}, {b[2]:.1f}) mm: "
-                f"{probe.distance_mm[-1]:.1f} mm, {len(probe.distance_mm)} samples, inside the object from "
-                f"{inside.min():.1f} to {inside.max():.1f} mm.")
+                f"{probe.distance_mm[-1]:.1f} mm, {len(probe.distance_mm)} samples, {_inside_words(probe)}.")
 
     def _show_info(self) -> None:
         self.info.setText(self.describe(self.state.probe.probe))
@@ -124,6 +123,7 @@ class ProbePanel(QtWidgets.QWidget):
         self.canvas = FigureCanvasQTAgg(figure)
         self.canvas.setMinimumHeight(240)
         self._axes = figure.subplots(len(PLOTS), 1, sharex=True)
+        self._legend: Any = None
         self._plot_area.addWidget(self.canvas)
 
     def _draw(self) -> None:
@@ -132,6 +132,9 @@ class ProbePanel(QtWidgets.QWidget):
         if probe is None and self.canvas is None:
             return
         self._ensure_canvas()
+        if self._legend is not None:
+            self._legend.remove()
+            self._legend = None
         for axes, (field, label) in zip(self._axes, PLOTS, strict=True):
             axes.clear()
             axes.set_ylabel(label)
@@ -139,8 +142,7 @@ class ProbePanel(QtWidgets.QWidget):
             if probe is None:
                 continue
             for channel, colour in enumerate(COLOURS):
-                axes.plot(probe.distance_mm, probe.values[field][:, channel], color=colour, linewidth=1.2,
-                          label=f"dijkstra {CHANNEL_NAMES[channel]}" if field == "radiance" else None)
+                axes.plot(probe.distance_mm, probe.values[field][:, channel], color=colour, linewidth=1.2)
             if field == "radiance":
                 self._draw_methods(axes, probe)
         self._axes[-1].set_xlabel("distance along the line (mm)")
@@ -153,16 +155,42 @@ class ProbePanel(QtWidgets.QWidget):
             values = probe.values[name]
             style = METHOD_STYLES[index % len(METHOD_STYLES)]
             for channel, colour in enumerate(COLOURS):
-                axes.plot(probe.distance_mm, values[:, channel], color=colour, linestyle=style, linewidth=1.0,
-                          label=f"{name.split(':', 1)[1]} (scaled)" if channel == 0 else None)
+                axes.plot(probe.distance_mm, values[:, channel], color=colour, linestyle=style, linewidth=1.0)
         if methods:
-            axes.legend(fontsize="x-small", loc="best")
+            self._add_legend(methods)
         finite = np.concatenate([probe.values[n].ravel() for n in ("radiance", *methods)])
         if np.isfinite(finite).any() and np.nanmin(finite) > 0:
             axes.set_yscale("log")
+
+    def _add_legend(self, methods: list[str]) -> None:
+        """Colour is the channel, line style the method: one legend below the plots, where it covers no curve."""
+        from matplotlib.lines import Line2D
+
+        handles = [Line2D([], [], color=colour, linewidth=1.2, label=CHANNEL_NAMES[channel])
+                   for channel, colour in enumerate(COLOURS)]
+        handles.append(Line2D([], [], color="#555555", linewidth=1.2, label="this result"))
+        handles += [Line2D([], [], color="#555555", linewidth=1.0, linestyle=METHOD_STYLES[i % len(METHOD_STYLES)],
+                           label=f"{name.split(':', 1)[1]} (scaled)") for i, name in enumerate(methods)]
+        # "outside": the constrained layout makes room for it under the x axis' label.
+        self._legend = self.canvas.figure.legend(handles=handles, loc="outside lower center", ncols=3,
+                                                 fontsize="x-small", frameon=False)
+
+    def legend(self) -> Any:
+        """The plots' legend (a matplotlib Legend), or None when no method is compared (for tests)."""
+        return self._legend
 
     def plotted(self) -> list[tuple[str, int]]:
         """(plot's field, number of lines) per plot, for tests."""
         if self._axes is None:
             return []
         return [(field, len(axes.lines)) for axes, (field, _) in zip(self._axes, PLOTS, strict=True)]
+
+
+def _inside_words(probe: LineProbe) -> str:
+    """"inside the object from 2.0 to 9.5 mm and from 30.1 to 48.8 mm": each stretch where the line is inside."""
+    stretches = [f"from {start:.1f} to {stop:.1f} mm" for start, stop in inside_segments(probe)]
+    if not stretches:
+        return "nowhere inside the object"
+    if len(stretches) == 1:
+        return f"inside the object {stretches[0]}"
+    return f"inside the object {', '.join(stretches[:-1])} and {stretches[-1]}"

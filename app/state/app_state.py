@@ -88,6 +88,10 @@ class AppState:
         self.probe = ProbeState()
         self.result_changed.connect(lambda result: self.probe.resample(result, self.comparison.comparison))
         self.comparison.comparison_changed.connect(lambda comparison: self.probe.resample(self._result, comparison))
+        # A preset or another model: the line's ends were picked on the object that was there.
+        self.probe.follow_model(self._settings)
+        self.settings_changed.connect(self.probe.follow_model)
+        self.preset_changed.connect(lambda chosen: self.probe.clear() if chosen is not None else None)
         self._preset: ScenePreset | None = None
         self._preset_settings: SceneSettings | None = None
         #: (preset, result, caption): the metrication figure of a caption is measured once per result.

@@ -6,7 +6,8 @@ waits for them) or takes the light path's ends; the samples are
 comparison methods' volume radiance beside them when a comparison of this
 grid has run. A line the core refuses (zero length, not through the object)
 is an ``error`` and the last good line and samples stay. A new result is
-sampled along the same line.
+sampled along the same line; a scene preset or another model (mesh, size or
+scale) clears the line, whose ends were picked on the object that was there.
 
 Examples
 --------
@@ -35,6 +36,34 @@ from sss_core.tables import write_csv
 Point = tuple[float, float, float]
 
 
+def inside_segments(probe: LineProbe) -> list[tuple[float, float]]:
+    """The stretches of the line inside the object: ``(from_mm, to_mm)`` per run of inside samples, in order.
+
+    A line that leaves the body and enters it again (between a bunny's ears, across a U) has several.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.probe import LineProbe
+    >>> from app.state.probe import inside_segments
+    >>> inside = np.array([False, True, True, False, False, True, False])
+    >>> probe = LineProbe(np.zeros(3), np.ones(3), np.zeros((7, 3)), np.arange(7.0), inside, {})
+    >>> inside_segments(probe)
+    [(1.0, 2.0), (5.0, 5.0)]
+    """
+    inside = np.asarray(probe.inside, dtype=bool)
+    # Where a run starts (+1) or ends (-1), with the line padded outside at both ends.
+    change = np.diff(np.concatenate([[0], inside.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(change == 1), np.flatnonzero(change == -1) - 1
+    distance = probe.distance_mm
+    return [(float(distance[a]), float(distance[b])) for a, b in zip(starts, stops, strict=True)]
+
+
+def _model_of(settings: Any) -> tuple[Any, ...]:
+    """What decides the object's shape and place: another value means the line's ends may lie elsewhere."""
+    return (settings.model, settings.size_mm, settings.mm_per_unit)
+
+
 class ProbeState:
     """A line through the object, its samples, and the two-point pick."""
 
@@ -51,6 +80,7 @@ class ProbeState:
         self._first: NDArray[np.float64] | None = None
         self.samples = DEFAULT_SAMPLES
         self.interpolation: Interpolation = "linear"
+        self._model: tuple[Any, ...] | None = None
 
     @property
     def probe(self) -> LineProbe | None:
@@ -122,7 +152,15 @@ class ProbeState:
             self.error.emit(f"The probe line was cleared: {err}")
         self.probe_changed.emit(self._probe)
 
+    def follow_model(self, settings: Any) -> None:
+        """New scene settings: another model (mesh, size or scale) clears the line and a pick in progress."""
+        model = _model_of(settings)
+        if self._model is not None and model != self._model:
+            self.clear()
+        self._model = model
+
     def clear(self) -> None:
+        """No line, and no pick in progress."""
         self.disarm()
         if self._line is not None:
             self._line = self._probe = None

@@ -3,11 +3,24 @@ lab's slice and close, the probe's reset, legend and summary; each asserted on s
 
 from __future__ import annotations
 
+import numpy as np
 from qtpy import QtWidgets
 
-from .conftest import needs_window
+from app.qt.probe_panel import HINT
+from app.state.probe import inside_segments
+from sss_core.compare import compare
+from sss_core.plugins import MethodEstimate
+
+from .conftest import needs_window, settle
 
 pytestmark = needs_window
+
+
+class Doubled:
+    name, label = "double", "twice the shortest-path radiance"
+
+    def estimate(self, scene, **_):  # type: ignore[no-untyped-def]
+        return MethodEstimate(vertex_radiance=2.0 * scene.vertex_radiance, volume_radiance=2.0 * scene.radiance)
 
 
 def test_presentation_mode_hides_the_views_tab_bar(window) -> None:  # type: ignore[no-untyped-def]
@@ -30,3 +43,70 @@ def test_presentation_mode_hides_the_views_tab_bar(window) -> None:  # type: ign
     window.views.removeTab(1)
     QtWidgets.QApplication.processEvents()
     assert not tabs.isVisible()  # auto-hide is back: one view, no bar
+
+
+def test_the_probe_summary_lists_each_stretch_inside_a_torus(window) -> None:  # type: ignore[no-untyped-def]
+    state = window.state
+    state.update_settings(model="torus")
+    settle(window)
+    lower, upper = state.result.mesh.bounds
+    centre = (lower + upper) / 2
+    # Across the ring through its hole: inside, out through the hole, inside again.
+    start, end = centre.copy(), centre.copy()
+    start[0], end[0] = lower[0] - 1.0, upper[0] + 1.0
+    assert state.probe.set_line(start, end, state.result)
+    probe = state.probe.probe
+    stretches = inside_segments(probe)
+    assert len(stretches) == 2
+    (_, first_out), (second_in, _) = stretches
+    hole = float(np.linalg.norm(centre - start))  # the hole's centre, distance along the line
+    assert first_out < hole < second_in
+    # A torus of radii 1 and 0.4: the hole is 1.2 / 2.8 of the width, each tube 0.8 / 2.8 (a voxel or so less).
+    width = upper[0] - lower[0]
+    assert 0.38 * width < second_in - first_out < 0.48 * width
+    for stretch_in, stretch_out in stretches:
+        assert 0.22 * width < stretch_out - stretch_in < 0.3 * width
+    text = window.probe_panel.info.text()
+    assert f"inside the object from {stretches[0][0]:.1f} to {first_out:.1f} mm and from {second_in:.1f}" in text
+
+
+def test_a_preset_or_another_model_clears_the_probe_line(window) -> None:  # type: ignore[no-untyped-def]
+    state = window.state
+    lower, upper = state.result.mesh.bounds
+    assert state.probe.set_line(lower, upper, state.result)
+    assert "probe-line" in window.plotter.actors
+    state.update_light(direction=(0.0, 0.0, 1.0))  # the same object: the line stays, sampled again
+    settle(window)
+    assert state.probe.line is not None
+    assert window.teaching.apply_preset("thin-thick", resolution=12)
+    assert state.probe.line is None and state.probe.probe is None
+    assert "probe-line" not in window.plotter.actors and "probe-ends" not in window.plotter.actors
+    settle(window)
+    lower, upper = state.result.mesh.bounds
+    assert state.probe.set_line(lower, upper, state.result)
+    state.probe.arm()
+    state.update_settings(model="sphere")  # another model: the line and the pick in progress go
+    assert state.probe.line is None and state.probe.waiting_for is None
+    assert window.probe_panel.info.text() == HINT
+
+
+def test_the_probe_legend_is_outside_the_curves(window) -> None:  # type: ignore[no-untyped-def]
+    state, panel = window.state, window.probe_panel
+    lower, upper = state.result.mesh.bounds
+    state.probe.set_line(lower, upper, state.result)
+    state.comparison.accept(compare(state.result, [Doubled(), "dijkstra"], reference="double"))
+    panel._draw()
+    panel.canvas.draw()
+    legend = panel.legend()
+    assert legend is not None
+    labels = [text.get_text() for text in legend.get_texts()]
+    assert labels[:3] == ["red", "green", "blue"] and "double (scaled)" in labels and "dijkstra (scaled)" in labels
+    box = legend.get_window_extent()
+    for axes in panel._axes:
+        plot = axes.get_window_extent()
+        assert not box.overlaps(plot), (box, plot)
+    figure = panel.canvas.figure.bbox
+    assert figure.x0 <= box.x0 and box.x1 <= figure.x1 and figure.y0 <= box.y0  # whole, within the figure
+    state.probe.clear()
+    panel._draw()
+    assert panel.legend() is None
