@@ -2,7 +2,10 @@
 
 A thin client of :class:`app.state.graph_lab.GraphLabState`: the buttons and
 the click on a node set the state, and every change of it redraws the two
-panels (matplotlib's Qt canvas, imported when the lab first opens).
+panels (matplotlib's Qt canvas, imported when the lab first opens). The
+panels keep their size from step to step (fixed margins, the sentences in a
+box of fixed height), a slice writes its values only in cells large enough to
+read them, and Close or Esc closes the lab.
 """
 
 from __future__ import annotations
@@ -14,15 +17,19 @@ import numpy as np
 from qtpy import QtCore, QtGui, QtWidgets
 
 from app.state import CHANNEL_NAMES, AppState
-from app.state.graph_lab import GraphLabState, SliceChoice
+from app.state.graph_lab import GraphLabState, SliceChoice, cell_label_points
 from sss_core.teach import AXES, SearchStep
 from sss_core.teach.rounds import number
 
 #: Colours of the lab: a node written in the step shown, an edge that improved a value, the picked path, a node
 #: Dijkstra has settled, a seed's ring, a node nothing has reached yet.
 WRITTEN, IMPROVED, PATH, SETTLED, SEED, UNREACHED = "#ff9f1c", "#ff9f1c", "#1d4ed8", "#b7e4c7", "#f4d03f", "#e5e5e5"
-#: A slice shows the values in its cells up to this many voxels.
-MAX_LABELLED_VOXELS = 400
+#: A slice writes the values in its cells up to this many voxels (and only where the cells are large enough).
+MAX_LABELLED_VOXELS = 900
+#: The panels' margins, fractions of the figure: fixed, so the panels do not move or resize between steps.
+MARGINS = {"left": 0.06, "right": 0.99, "bottom": 0.11, "top": 0.92, "wspace": 0.18}
+#: Lines of text the box under the panels holds (the longest sentence and the counts); more scrolls.
+TEXT_LINES = 8
 
 
 class GraphLabWindow(QtWidgets.QWidget):
@@ -58,11 +65,16 @@ class GraphLabWindow(QtWidgets.QWidget):
         from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
         from matplotlib.figure import Figure
 
-        self.figure = Figure(figsize=(10, 4.4), dpi=90, layout="constrained")
+        self.figure = Figure(figsize=(10, 4.4), dpi=90)
+        self.figure.subplots_adjust(**MARGINS)
         self.canvas = FigureCanvasQTAgg(self.figure)
         self.canvas.setMinimumHeight(320)
         self.rounds_axes, self.dijkstra_axes = self.figure.subplots(1, 2)
         layout.addWidget(self.canvas, 1)
+        # The sentences grow and shrink from step to step: in a box of fixed height, so the panels above do not.
+        text_box = QtWidgets.QWidget()
+        text_column = QtWidgets.QVBoxLayout(text_box)
+        text_column.setContentsMargins(0, 0, 0, 0)
         texts = QtWidgets.QGridLayout()
         self.rounds_sentence, self.dijkstra_sentence = QtWidgets.QLabel(), QtWidgets.QLabel()
         self.rounds_counts, self.dijkstra_counts = QtWidgets.QLabel(), QtWidgets.QLabel()
@@ -73,17 +85,27 @@ class GraphLabWindow(QtWidgets.QWidget):
                 widget.setAlignment(QtCore.Qt.AlignmentFlag.AlignTop | QtCore.Qt.AlignmentFlag.AlignLeft)
                 texts.addWidget(widget, row, column)
             texts.setColumnStretch(column, 1)
-        layout.addLayout(texts)
+        text_column.addLayout(texts)
         self.path_label = QtWidgets.QLabel()
         self.path_label.setWordWrap(True)
         self.note = QtWidgets.QLabel()
         self.note.setWordWrap(True)
         self.note.setStyleSheet("color: #b00020")
-        layout.addWidget(self.path_label)
-        layout.addWidget(self.note)
+        text_column.addWidget(self.path_label)
+        text_column.addWidget(self.note)
+        text_column.addStretch(1)
+        self.text_area = QtWidgets.QScrollArea()
+        self.text_area.setWidget(text_box)
+        self.text_area.setWidgetResizable(True)
+        self.text_area.setFrameShape(QtWidgets.QFrame.Shape.NoFrame)
+        self.text_area.setHorizontalScrollBarPolicy(QtCore.Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        self.text_area.setFixedHeight(TEXT_LINES * self.fontMetrics().lineSpacing() + 8)
+        layout.addWidget(self.text_area)
         self.timer = QtCore.QTimer(self)
         self.timer.timeout.connect(self.lab.step_forward)
         self.canvas.mpl_connect("button_press_event", self._clicked)
+        # A slice's cell labels are sized for the cells on screen: sized again when the window is.
+        self.canvas.mpl_connect("resize_event", lambda _: self.refresh() if self.lab.graph.slice is not None else None)
         self.lab.changed.connect(self.refresh)
         self.lab.error.connect(self._show_error)
         self.lab.playing_changed.connect(self._on_playing)
@@ -130,6 +152,13 @@ class GraphLabWindow(QtWidgets.QWidget):
         for widget in (self.reset_button, self.back_button, self.step_button, self.play_button, self.step_label):
             row.addWidget(widget)
         row.addStretch(1)
+        self.close_button = QtWidgets.QPushButton("Close")
+        self.close_button.setToolTip("Close the Graph lab (Esc); View → Graph lab opens it again as it was")
+        row.addWidget(self.close_button)
+        self.close_button.clicked.connect(self.close)
+        self._escape = QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key.Key_Escape), self)
+        self._escape.setContext(QtCore.Qt.ShortcutContext.WindowShortcut)
+        self._escape.activated.connect(self.close)
         self.reset_button.clicked.connect(self.lab.reset)
         self.back_button.clicked.connect(self.lab.step_back)
         self.step_button.clicked.connect(self.lab.step_forward)
@@ -296,12 +325,44 @@ def draw_slice(axes: Any, lab: GraphLabState, values: np.ndarray, step: SearchSt
     if path:
         axes.plot(cols[path], rows[path], color=PATH, linewidth=2.0)
         axes.scatter([cols[path[-1]]], [rows[path[-1]]], s=40, c="white", edgecolors=PATH, linewidths=1.5, zorder=5)
-    if graph.n_nodes <= MAX_LABELLED_VOXELS:
-        for node in np.flatnonzero(reached):  # two digits: a cell is a few characters wide
-            axes.text(cols[node], rows[node], f"{values[node]:.2g}", fontsize=6, ha="center", va="center",
-                      color="white" if norm(values[node]) < 0.6 else "black")
     in_plane = [AXES[a] for a in range(3) if a != where.axis]
     axes.set_xlabel(f"{in_plane[1]} (voxels)")
     axes.set_ylabel(f"{in_plane[0]} (voxels)")
     axes.set_xlim(cols.min() - 1, cols.max() + 1)
     axes.set_ylim(rows.max() + 1, rows.min() - 1)
+    _label_cells(axes, cols, rows, values, reached, norm)
+
+
+def cell_text(value: float) -> str:
+    """A value as a slice's cell shows it: three characters at most below 1000 (the sentences give it exactly).
+
+    Examples
+    --------
+    >>> from app.qt.graph_lab import cell_text
+    >>> cell_text(0.0307), cell_text(4.25), cell_text(12.6)
+    ('0.0', '4.2', '13')
+    """
+    return f"{value:.1f}" if value < 10 else f"{value:.0f}"
+
+
+def cell_pixels(axes: Any) -> float:
+    """The width (= height) of one voxel's cell on the screen, pixels, as the axes are laid out and drawn."""
+    axes.apply_aspect()  # the equal aspect shrinks the axes' box at draw time: its final size now
+    box = axes.get_window_extent()
+    (x0, x1), (y0, y1) = axes.get_xlim(), axes.get_ylim()
+    return float(min(box.width / abs(x1 - x0), box.height / abs(y1 - y0)))
+
+
+def _label_cells(axes: Any, cols: np.ndarray, rows: np.ndarray, values: np.ndarray, reached: np.ndarray,
+                 norm: Any) -> None:
+    """The values in their cells, where the cells are large enough to read them; none otherwise (colour only)."""
+    shown = np.flatnonzero(reached)
+    if len(shown) == 0 or len(shown) > MAX_LABELLED_VOXELS:
+        return
+    labels = [cell_text(float(values[node])) for node in shown]
+    points = cell_label_points(cell_pixels(axes), max(len(label) for label in labels), axes.figure.dpi)
+    if points is None:
+        return
+    for node, label in zip(shown, labels, strict=True):
+        axes.text(cols[node], rows[node], label, fontsize=points, ha="center", va="center",
+                  color="white" if norm(values[node]) < 0.6 else "black")

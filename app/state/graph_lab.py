@@ -40,6 +40,31 @@ PLAY_MS = {"paper": 900, "slice": 120}
 MAX_LAB_VOXELS = 8000
 
 
+#: The smallest and largest font (points) of the values written in a slice's cells.
+CELL_LABEL_POINTS = (6.5, 9.0)
+
+
+def cell_label_points(cell_pixels: float, characters: int, dpi: float) -> float | None:
+    """The font size (points) at which a value of ``characters`` fits in a cell ``cell_pixels`` wide, or None.
+
+    None means the cells are too small for a readable value at :data:`CELL_LABEL_POINTS`'s smallest font: the
+    slice is then shown by colour alone. A character is taken as 0.62 of the font size wide (DejaVu Sans digits
+    are 0.64, a point 0.32), and a label may fill 90 % of its cell's width and 75 % of its height.
+
+    Examples
+    --------
+    >>> from app.state.graph_lab import cell_label_points
+    >>> cell_label_points(40.0, 3, 90.0), cell_label_points(8.0, 3, 90.0)
+    (9.0, None)
+    """
+    if cell_pixels <= 0 or characters <= 0 or dpi <= 0:
+        return None
+    pixels_per_point = dpi / 72.0
+    points = min(0.9 * cell_pixels / (0.62 * characters), 0.75 * cell_pixels) / pixels_per_point
+    smallest, largest = CELL_LABEL_POINTS
+    return None if points < smallest else min(points, largest)
+
+
 @dataclass(frozen=True)
 class SliceChoice:
     """Which slice of the scene the lab shows: the layer ``index`` across ``axis`` (None: the default layer)."""

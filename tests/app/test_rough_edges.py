@@ -4,9 +4,11 @@ lab's slice and close, the probe's reset, legend and summary; each asserted on s
 from __future__ import annotations
 
 import numpy as np
-from qtpy import QtWidgets
+import pytest
+from qtpy import QtCore, QtWidgets
 
 from app.qt.probe_panel import HINT
+from app.state.graph_lab import CELL_LABEL_POINTS
 from app.state.probe import inside_segments
 from sss_core.compare import compare
 from sss_core.plugins import MethodEstimate
@@ -110,3 +112,102 @@ def test_the_probe_legend_is_outside_the_curves(window) -> None:  # type: ignore
     state.probe.clear()
     panel._draw()
     assert panel.legend() is None
+
+
+def _slice_lab(window, qtbot, size=(1100, 680)):  # type: ignore[no-untyped-def]
+    lab_window = window.open_graph_lab()
+    lab_window.resize(*size)
+    qtbot.waitExposed(lab_window)
+    lab_window.source.setCurrentIndex(1)
+    lab_window.source.activated.emit(1)
+    assert lab_window.lab.graph.kind == "slice"
+    QtWidgets.QApplication.processEvents()
+    return lab_window
+
+
+def _cell_labels(lab_window):  # type: ignore[no-untyped-def]
+    """(label's box, its cell's box) in pixels for every value written in the left panel's cells."""
+    from matplotlib.transforms import Bbox
+
+    lab_window.canvas.draw()
+    axes = lab_window.rounds_axes
+    renderer = lab_window.canvas.get_renderer()
+    pairs = []
+    for text in axes.texts:
+        x, y = text.get_position()
+        corners = axes.transData.transform([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)])
+        pairs.append((text.get_window_extent(renderer), Bbox(np.sort(corners, axis=0))))
+    return pairs
+
+
+@pytest.mark.parametrize(("resolution", "size"), [(12, (1100, 680)), (16, (800, 520))])
+def test_the_graph_lab_slice_writes_values_only_where_they_fit_their_cells(window, qtbot, resolution, size):  # type: ignore[no-untyped-def]
+    window.state.update_settings(resolution=resolution)
+    settle(window)
+    lab_window = _slice_lab(window, qtbot, size)
+    lab_window.lab.set_step(4)
+    pairs = _cell_labels(lab_window)
+    if resolution == 12:  # cells of 25 pixels or so: every reached value is written
+        reached = int(np.isfinite(lab_window.lab.rounds_values()).sum())
+        assert len(pairs) == reached > 0
+    assert all(text.get_fontsize() >= CELL_LABEL_POINTS[0] for text in lab_window.rounds_axes.texts)
+    for label, cell in pairs:
+        # Inside its own cell (so no two labels overlap), with a pixel of rounding.
+        assert cell.x0 - 1 <= label.x0 and label.x1 <= cell.x1 + 1, (label, cell)
+        assert cell.y0 - 1 <= label.y0 and label.y1 <= cell.y1 + 1, (label, cell)
+    lab_window.close()
+
+
+def test_the_graph_lab_panels_keep_their_size_between_steps(window, qtbot) -> None:  # type: ignore[no-untyped-def]
+    lab_window = _slice_lab(window, qtbot)
+    lab = lab_window.lab
+    layouts = set()
+    for step in range(min(lab.last_step, 8) + 1):
+        lab.set_step(step)
+        QtWidgets.QApplication.processEvents()
+        lab_window.canvas.draw()
+        layouts.add((lab_window.canvas.size().toTuple(),
+                     tuple(np.round(lab_window.rounds_axes.get_position().bounds, 6)),
+                     tuple(np.round(lab_window.dijkstra_axes.get_position().bounds, 6))))
+    assert len(layouts) == 1, layouts
+    lab_window.close()
+
+
+def test_the_graph_lab_closes_with_its_button_and_esc(window, qtbot) -> None:  # type: ignore[no-untyped-def]
+    lab_window = window.open_graph_lab()
+    qtbot.waitExposed(lab_window)
+    assert lab_window.close_button.isVisible() and lab_window.close_button.text() == "Close"
+    qtbot.mouseClick(lab_window.close_button, QtCore.Qt.MouseButton.LeftButton)
+    assert not lab_window.isVisible()
+    assert window.open_graph_lab() is lab_window and lab_window.isVisible()
+    # (A shortcut needs the active window, which an X server without a window manager does not always grant:
+    # the test checks the key and its context, then triggers what the key triggers.)
+    escape = lab_window._escape
+    assert escape.key().toString() == "Esc" and escape.isEnabled()
+    assert escape.context() == QtCore.Qt.ShortcutContext.WindowShortcut and escape.parent() is lab_window
+    escape.activated.emit()
+    assert not lab_window.isVisible()
+
+
+def test_the_dialogs_close_with_esc_and_a_button(window, qtbot) -> None:  # type: ignore[no-untyped-def]
+    window.teaching.help_action.trigger()
+    dialog = window.teaching.help_dialog
+    qtbot.waitExposed(dialog)
+    qtbot.keyClick(dialog, QtCore.Qt.Key.Key_Escape)
+    assert not dialog.isVisible()
+    window.teaching.help_action.trigger()
+    qtbot.waitExposed(dialog)
+    close = dialog.findChild(QtWidgets.QDialogButtonBox).button(QtWidgets.QDialogButtonBox.StandardButton.Close)
+    assert close.isVisible()
+    qtbot.mouseClick(close, QtCore.Qt.MouseButton.LeftButton)
+    assert not dialog.isVisible()
+    for box in (window.teaching.show_about(), _error_box(window)):
+        qtbot.waitExposed(box)
+        assert box.button(QtWidgets.QMessageBox.StandardButton.Ok).isVisible()
+        qtbot.keyClick(box, QtCore.Qt.Key.Key_Escape)
+        assert not box.isVisible()
+
+
+def _error_box(window):  # type: ignore[no-untyped-def]
+    window.show_error("The resolution must be 8 to 512 voxels; got 2.")
+    return window.error_box
