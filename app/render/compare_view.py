@@ -7,10 +7,17 @@ coloured by log2 of the method's luminance over the reference's, on a
 diverging map with symmetric limits. It listens to
 :class:`app.state.ComparisonState` and the view's slice settings; it writes
 nothing back.
+
+Each half is narrower than the main view, and a colour bar takes the right
+edge of a half: before every render the shared camera is fitted to the part
+of a half the bars leave free (:meth:`ComparisonRenderer.fit_view`), so both
+objects are whole in their halves and clear of the bars, whatever the
+window's size.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -18,6 +25,7 @@ import pyvista as pv
 from numpy.typing import NDArray
 
 from app.render import layers
+from app.render.colour_bars import colour_bar_args, keep_colour_bars_fitted, reserved_width
 from app.render.style import BACKGROUND
 from app.render.view_camera import initial_camera, put_camera
 from app.state import AppState
@@ -45,6 +53,12 @@ class ComparisonRenderer:
         self.comparison = state.comparison
         plotter.set_background(BACKGROUND)
         plotter.link_views()
+        keep_colour_bars_fitted(plotter)
+        #: The view angle (degrees) across the shorter side of the free part of a half (see fit_view).
+        self.view_angle = float(initial_camera(np.zeros(3), np.ones(3)).view_angle)
+        for renderer in plotter.renderers:
+            # After the colour bars' own fit (observers run in the order they were added): their width is known.
+            renderer.AddObserver("StartEvent", lambda caller, _event: self.fit_view(caller))
         #: The log2 ratio shown on the left surface per display vertex (None when the difference is off).
         self.shown_difference: NDArray[np.float64] | None = None
         #: Its colour limit ±L.
@@ -98,9 +112,6 @@ class ComparisonRenderer:
             reference_volume = layers.volume_luminance(ref.estimate.volume_radiance * gain, scene.grid.occupancy)
             reference_range = _log_range(reference_volume)
         opacity = SEE_THROUGH if slices_on else 1.0
-        # Vertical bars at the right edge of each subplot: the title sits above, clear of the labels.
-        bar = {"vertical": True, "position_x": 0.86, "position_y": 0.12, "height": 0.72, "width": 0.07,
-               "title_font_size": 12, "label_font_size": 11, "fmt": "%.2g", "color": TEXT_COLOUR, "n_labels": 5}
 
         # Left: the method, as radiance or as its difference from the reference.
         plotter.subplot(0, 0)
@@ -115,7 +126,7 @@ class ComparisonRenderer:
             plotter.add_mesh(
                 left, scalars="log2 ratio", cmap=layers.DIFFERENCE_CMAP, clim=(-self.difference_limit, self.difference_limit),
                 lighting=False, name="method-surface", render=False, reset_camera=False, opacity=opacity,
-                scalar_bar_args={"title": "log2 ratio", **bar},
+                scalar_bar_args=colour_bar_args("log2 ratio", vertical=True, fmt="%.2g", color=TEXT_COLOUR),
             )
             title = f"{name} {scale_text} vs {reference}: log2 ratio"
         else:
@@ -146,7 +157,8 @@ class ComparisonRenderer:
         self._surfaces.append(right)
         if reference_volume is not None and reference_range is not None:
             self._add_slices(scene, reference_volume, "reference radiance", cmap="inferno", clim=reference_range,
-                             log_scale=True, bar={"title": "luminance (log)", **bar})
+                             log_scale=True,
+                             bar=colour_bar_args("luminance (log)", vertical=True, fmt="%.2g", color=TEXT_COLOUR))
         plotter.subplot(0, 0)
         if not self._camera_set:
             self.reset_camera()
@@ -179,17 +191,57 @@ class ComparisonRenderer:
         if comparison is None:
             return
         lower, upper = comparison.scene.mesh.bounds
-        put_camera(self.plotter, initial_camera(lower, upper))
-        self._camera_set = True
+        self._put(initial_camera(lower, upper))
 
     def apply_camera(self, camera: Camera | None) -> None:
-        """Take a camera (the main view's :meth:`app.render.scene.SceneRenderer.camera`, at first); both subplots
-        share it."""
+        """Look from a camera's direction (the main view's :meth:`app.render.scene.SceneRenderer.camera`, at first)
+        with both subplots sharing it, the object framed whole in each half as :meth:`reset_camera` frames it."""
         if camera is None:
             return
+        comparison = self.comparison.comparison
+        if comparison is not None:
+            # The main view's distance suits the main view: the halves get the framing distance, in its direction.
+            lower, upper = comparison.scene.mesh.bounds
+            framed = initial_camera(lower, upper)
+            centre = np.asarray(framed.focal_point)
+            distance = float(np.linalg.norm(np.asarray(framed.position) - centre))
+            direction = np.asarray(camera.position, float) - np.asarray(camera.focal_point, float)
+            length = float(np.linalg.norm(direction))
+            if length > 0:
+                eye = centre + distance * direction / length
+                camera = Camera(tuple(float(v) for v in eye), framed.focal_point, camera.view_up, framed.view_angle)
+        self._put(camera)
+        self.plotter.render()
+
+    def _put(self, camera: Camera) -> None:
+        self.view_angle = float(camera.view_angle)
         put_camera(self.plotter, camera)
         self._camera_set = True
-        self.plotter.render()
+
+    def fit_view(self, renderer: Any) -> None:
+        """Fit the shared camera to a half's free part: left of its colour bars, the view angle across its shorter side.
+
+        The camera's window centre moves the picture's centre to the middle of the free part, and its (vertical)
+        view angle grows where the free part is narrower than it is high, so that :attr:`view_angle` spans the
+        free part's shorter side, as it spans the main view's height. Run before every render of either half.
+        """
+        width, height = renderer.GetSize()
+        if width < 2 or height < 2:
+            return
+        reserved = max(reserved_width(other) for other in self.plotter.renderers)  # one camera for both halves
+        reserved = min(reserved, width // 2)
+        free = width - reserved
+        camera = renderer.GetActiveCamera()
+        camera.SetUseHorizontalViewAngle(False)
+        # VTK shifts the picture by minus the window centre (normalised coordinates, -1 to 1 across): +r/w moves
+        # the object's centre r/2 pixels left, to the middle of the free part.
+        camera.SetWindowCenter(reserved / width, 0.0)
+        half = math.tan(math.radians(self.view_angle) / 2.0)
+        if free < height:
+            half *= height / free
+        angle = math.degrees(2.0 * math.atan(half))
+        if abs(camera.GetViewAngle() - angle) > 1e-9:
+            camera.SetViewAngle(angle)
 
 
 def _log_range(values: NDArray[np.float64]) -> tuple[float, float]:

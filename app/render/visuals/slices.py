@@ -8,6 +8,7 @@ import numpy as np
 import pyvista as pv
 
 from app.render import layers
+from app.render.colour_bars import colour_bar_args, keep_colour_bars_fitted
 from app.render.style import NOT_REACHED_COLOUR, NOT_REACHED_OPACITY
 from app.state import CHANNEL_NAMES, AppState
 from sss_core.pipeline import SceneResult
@@ -20,6 +21,7 @@ class SliceVisual:
         self.plotter = plotter
         self.state = state
         self.interactive = interactive
+        keep_colour_bars_fitted(plotter)  # the field's bar: title, labels and bar apart at any view size
         self._key: tuple[Any, ...] | None = None
         self._actors: list[Any] = []
         self._data: list[pv.UnstructuredGrid] = []
@@ -70,9 +72,7 @@ class SliceVisual:
                 actor = self.plotter.add_mesh(
                     data, scalars="field", cmap=style.cmap, log_scale=style.log_scale, clim=clim, **nan,
                     name=f"slice-{axis}", render=False, reset_camera=False, pickable=True, lighting=False,
-                    scalar_bar_args={"title": title, "vertical": False, "position_x": 0.25, "position_y": 0.03,
-                                     "height": 0.06, "width": 0.5, "title_font_size": 14, "label_font_size": 12,
-                                     "fmt": "%.3g", "color": "white"},
+                    scalar_bar_args=colour_bar_args(title, vertical=False),
                     show_scalar_bar=axis == 0,
                 )
                 self._actors.append(actor)
