@@ -94,14 +94,9 @@ def reserved_width(renderer: Any) -> int:
 def _bars(renderer: Any) -> list[Any]:
     from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
 
-    actors = renderer.GetActors2D()
-    actors.InitTraversal()
-    found = []
-    for _ in range(actors.GetNumberOfItems()):
-        actor = actors.GetNextActor2D()
-        if isinstance(actor, vtkScalarBarActor) and actor.GetVisibility():
-            found.append(actor)
-    return found
+    props = renderer.GetViewProps()
+    found = [props.GetItemAsObject(i) for i in range(props.GetNumberOfItems())]
+    return [prop for prop in found if isinstance(prop, vtkScalarBarActor) and prop.GetVisibility()]
 
 
 def fit_colour_bars(renderer: Any) -> None:

@@ -211,3 +211,135 @@ def test_the_dialogs_close_with_esc_and_a_button(window, qtbot) -> None:  # type
 def _error_box(window):  # type: ignore[no-untyped-def]
     window.show_error("The resolution must be 8 to 512 voxels; got 2.")
     return window.error_box
+
+
+# -- colour bars and the side-by-side framing -------------------------------------------------------------------
+def _scalar_bars(renderer):  # type: ignore[no-untyped-def]
+    from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
+
+    props = renderer.GetViewProps()
+    return [props.GetItemAsObject(i) for i in range(props.GetNumberOfItems())
+            if isinstance(props.GetItemAsObject(i), vtkScalarBarActor)]
+
+
+def _box(mask, height):  # type: ignore[no-untyped-def]
+    """(x0, y0, x1, y1) in display pixels (y up, as VTK counts) of a mask's pixels, or None."""
+    rows, cols = np.nonzero(mask)
+    if len(rows) == 0:
+        return None
+    return (int(cols.min()), int(height - 1 - rows.max()), int(cols.max()), int(height - 1 - rows.min()))
+
+
+def _overlap(a, b) -> bool:  # type: ignore[no-untyped-def]
+    return a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]
+
+
+def _text_boxes(plotter, bar):  # type: ignore[no-untyped-def]
+    """The title's and the labels' boxes on screen: the pixels that change when each alone is made transparent."""
+    def shot():  # type: ignore[no-untyped-def]
+        plotter.render()
+        return np.asarray(plotter.screenshot(None, return_img=True), dtype=np.int32)
+
+    shot()  # a plotter not shown yet renders first in its first screenshot
+    full = shot()
+    title, labels = bar.GetTitleTextProperty(), bar.GetLabelTextProperty()
+    title.SetOpacity(0.0)
+    no_title = shot()
+    title.SetOpacity(1.0)
+    labels.SetOpacity(0.0)
+    no_labels = shot()
+    labels.SetOpacity(1.0)
+    height = full.shape[0]
+    changed = lambda other: np.abs(full - other).max(axis=2) > 40  # noqa: E731
+    return _box(changed(no_title), height), _box(changed(no_labels), height), full.shape[1], height
+
+
+def _assert_title_clear_of_labels(plotter, bar) -> None:  # type: ignore[no-untyped-def]
+    title, labels, width, height = _text_boxes(plotter, bar)
+    assert title is not None and labels is not None, "the bar shows no title or no labels"
+    assert not _overlap(title, labels), (title, labels)
+    for box in (title, labels):  # whole, inside the picture
+        assert 0 < box[0] and box[2] < width - 1 and 0 < box[1] and box[3] < height - 1, box
+
+
+def test_the_slice_colour_bar_title_is_clear_of_its_labels_in_the_window_and_presentation(window) -> None:  # type: ignore[no-untyped-def]
+    window.resize(1280, 720)
+    window.view_panel.show_slices.setChecked(True)
+    settle(window)
+    QtWidgets.QApplication.processEvents()
+    (bar,) = _scalar_bars(window.plotter.renderer)
+    _assert_title_clear_of_labels(window.plotter, bar)
+    window.teaching.presentation.enter(full_screen=False)
+    QtWidgets.QApplication.processEvents()
+    _assert_title_clear_of_labels(window.plotter, bar)
+    window.teaching.presentation.leave()
+
+
+def test_the_notebook_picture_colour_bar_title_is_clear_of_its_labels(window) -> None:  # type: ignore[no-untyped-def]
+    from app.notebook import WINDOW_SIZE, scene_view
+
+    for size in (WINDOW_SIZE, (400, 300)):
+        plotter = scene_view(window.state.result, slices="optical_depth", window_size=size)
+        try:
+            (bar,) = _scalar_bars(plotter.renderer)
+            _assert_title_clear_of_labels(plotter, bar)
+        finally:
+            plotter.close()
+
+
+def _projected_box(renderer, points):  # type: ignore[no-untyped-def]
+    """(x0, y0, x1, y1) display pixels of the points seen through the renderer's camera."""
+    camera = renderer.GetActiveCamera()
+    matrix = camera.GetCompositeProjectionTransformMatrix(renderer.GetTiledAspectRatio(), -1, 1)
+    m = np.array([[matrix.GetElement(i, j) for j in range(4)] for i in range(4)])
+    clip = np.c_[points, np.ones(len(points))] @ m.T
+    ndc = clip[:, :2] / clip[:, 3:4]
+    (x0, y0), (width, height) = renderer.GetOrigin(), renderer.GetSize()
+    x = x0 + (ndc[:, 0] + 1) / 2 * width
+    y = y0 + (ndc[:, 1] + 1) / 2 * height
+    return (x.min(), y.min(), x.max(), y.max())
+
+
+def _bar_box(renderer, bar):  # type: ignore[no-untyped-def]
+    lower = bar.GetPositionCoordinate().GetComputedDisplayValue(renderer)
+    upper = bar.GetPosition2Coordinate().GetComputedDisplayValue(renderer)
+    return (lower[0], lower[1], upper[0], upper[1])
+
+
+@pytest.mark.parametrize("docks", ["shown", "hidden"])
+def test_side_by_side_frames_both_objects_whole_and_clear_of_the_colour_bars(window, qtbot, docks) -> None:  # type: ignore[no-untyped-def]
+    window.resize(1280, 720)
+    if docks == "hidden":  # halves wider than high, instead of narrower
+        for dock in window.docks():
+            dock.hide()
+        window.resize(1400, 560)
+    state = window.state
+    state.comparison.accept(compare(state.result, [Doubled(), "dijkstra"], reference="dijkstra"))
+    qtbot.waitUntil(lambda: window.compare_renderer is not None and len(window.compare_renderer.surfaces()) == 2)
+    plotter, renderer = window.compare_plotter, window.compare_renderer
+    QtWidgets.QApplication.processEvents()
+    width, height = plotter.renderers[0].GetSize()
+    assert (width < height) == (docks == "shown"), (width, height)
+
+    def check(with_bars: bool) -> None:
+        plotter.render()
+        for half, surface in zip(plotter.renderers, renderer.surfaces(), strict=True):
+            (x0, y0), (width, height) = half.GetOrigin(), half.GetSize()
+            box = _projected_box(half, np.asarray(surface.points))
+            assert x0 <= box[0] and box[2] <= x0 + width and y0 <= box[1] and box[3] <= y0 + height, (box, width)
+            for bar in _scalar_bars(half):
+                assert with_bars
+                title, labels, _, _ = _text_boxes(plotter, bar)
+                for taken in (_bar_box(half, bar), title, labels):
+                    assert not _overlap(box, taken), (box, taken)
+
+    check(with_bars=False)
+    # The difference map's bar on the left, the slices' luminance bar on the right.
+    state.comparison.settings.show_difference = True
+    state.comparison.settings.show_slices = True
+    QtWidgets.QApplication.processEvents()
+    assert len(_scalar_bars(plotter.renderers[0])) == 1 and len(_scalar_bars(plotter.renderers[1])) == 1
+    check(with_bars=True)
+    state.comparison.settings.show_slices = False
+    QtWidgets.QApplication.processEvents()
+    check(with_bars=True)
