@@ -320,17 +320,20 @@ def draw_slice(axes: Any, lab: GraphLabState, values: np.ndarray, step: SearchSt
     if step.writes:
         axes.scatter(cols[step.written], rows[step.written], s=40, marker="s", facecolors="none", edgecolors=WRITTEN,
                      linewidths=1.5)
-    axes.scatter(cols[graph.seed_nodes], rows[graph.seed_nodes], s=10, c=SEED, edgecolors="black", linewidths=0.4)
-    path = lab.path()
-    if path:
-        axes.plot(cols[path], rows[path], color=PATH, linewidth=2.0)
-        axes.scatter([cols[path[-1]]], [rows[path[-1]]], s=40, c="white", edgecolors=PATH, linewidths=1.5, zorder=5)
     in_plane = [AXES[a] for a in range(3) if a != where.axis]
     axes.set_xlabel(f"{in_plane[1]} (voxels)")
     axes.set_ylabel(f"{in_plane[0]} (voxels)")
     axes.set_xlim(cols.min() - 1, cols.max() + 1)
     axes.set_ylim(rows.max() + 1, rows.min() - 1)
-    _label_cells(axes, cols, rows, values, reached, norm)
+    labelled = _label_cells(axes, cols, rows, values, reached, colours)
+    # A seed's dot in its cell's corner where the cell shows its value, so that the digits stay whole.
+    corner, size = (0.36, 7) if labelled else (0.0, 10)
+    axes.scatter(cols[graph.seed_nodes] - corner, rows[graph.seed_nodes] - corner, s=size, c=SEED,
+                 edgecolors="black", linewidths=0.4, zorder=5)
+    path = lab.path()
+    if path:
+        axes.plot(cols[path], rows[path], color=PATH, linewidth=2.0)
+        axes.scatter([cols[path[-1]]], [rows[path[-1]]], s=40, c="white", edgecolors=PATH, linewidths=1.5, zorder=5)
 
 
 def cell_text(value: float) -> str:
@@ -354,15 +357,25 @@ def cell_pixels(axes: Any) -> float:
 
 
 def _label_cells(axes: Any, cols: np.ndarray, rows: np.ndarray, values: np.ndarray, reached: np.ndarray,
-                 norm: Any) -> None:
-    """The values in their cells, where the cells are large enough to read them; none otherwise (colour only)."""
+                 colours: np.ndarray) -> bool:
+    """The values in their cells, where the cells are large enough to read them; none otherwise (colour only).
+
+    True when the values are written, white on dark cells and black on light ones (``colours``, RGBA per node). A
+    thin outline keeps the digits whole where an improving edge or the path crosses them.
+    """
+    from matplotlib import patheffects
+
     shown = np.flatnonzero(reached)
     if len(shown) == 0 or len(shown) > MAX_LABELLED_VOXELS:
-        return
+        return False
     labels = [cell_text(float(values[node])) for node in shown]
     points = cell_label_points(cell_pixels(axes), max(len(label) for label in labels), axes.figure.dpi)
     if points is None:
-        return
+        return False
     for node, label in zip(shown, labels, strict=True):
-        axes.text(cols[node], rows[node], label, fontsize=points, ha="center", va="center",
-                  color="white" if norm(values[node]) < 0.6 else "black")
+        red, green, blue = colours[node, :3]
+        dark_cell = 0.2126 * red + 0.7152 * green + 0.0722 * blue < 0.5
+        outline = patheffects.withStroke(linewidth=1.5, foreground="#202020" if dark_cell else "#f0f0f0")
+        axes.text(cols[node], rows[node], label, fontsize=points, ha="center", va="center", zorder=4,
+                  color="white" if dark_cell else "black", path_effects=[outline])
+    return True
