@@ -38,8 +38,9 @@ def test_window_opens_on_the_settings_and_shows_timings(window):
     result = window.state.result
     assert result.settings.model == "sphere" and result.grid.shape == (26, 26, 26)
     assert set(result.recomputed) == set(STAGES)
-    status = window.status.text()
-    assert "solve" in status and "shade" in status and "ms" in status
+    status, details = window.status.text(), window.status.toolTip()
+    assert status.startswith("Ready · new scene, ") and " ms · 26×26×26 grid, " in status and "seeds" in status
+    assert "paths (solve)" in details and "shading (shade)" in details and result.paths.algorithm in details
     colours = window.renderer.surface_colours()
     assert colours is not None and colours.dtype == np.uint8 and colours.max() > 100
 
@@ -331,17 +332,39 @@ def test_a_failed_screenshot_gives_a_message_and_keeps_the_old_file(window, tmp_
     assert good.read_bytes() == old and sorted(p.name for p in tmp_path.iterdir()) == ["view.png"]
 
 
-def test_comparison_dock_is_reserved(window):
-    dock = window.comparison_dock
-    assert dock.objectName() == "comparison" and not dock.isVisible()
-    assert dock.toggleViewAction() in window.menuBar().actions()[1].menu().actions()
+def test_every_section_opens_from_its_tab_and_the_view_menu_and_the_panel_folds(window, qtbot):
+    from app.state.layout import SECTIONS
+
+    panel = window.side_panel
+    assert panel.keys() == list(SECTIONS)
+    view_menu = next(a.menu() for a in window.menuBar().actions() if a.text() == "&View")
+    section_menu = next(a.menu() for a in view_menu.actions() if a.text() == "&Panel")
+    for number, (key, action) in enumerate(zip(SECTIONS, section_menu.actions(), strict=True), start=1):
+        panel.fold()
+        action.trigger()
+        QtWidgets.QApplication.processEvents()
+        assert panel.current() == key and not panel.folded and window.state.layout.section == key
+        assert action.shortcut().toString() == f"Alt+{number}"
+        assert not panel.section(key).widget().visibleRegion().isEmpty()
+    # A click on the open tab folds the panel to its tabs: the view takes the width; a second click opens it.
+    width = window.plotter.interactor.width()
+    panel.tabs.tabBarClicked.emit(panel.tabs.currentIndex())
+    QtWidgets.QApplication.processEvents()
+    qtbot.waitUntil(lambda: window.plotter.interactor.width() > width + 150, timeout=5000)
+    assert panel.folded and window.state.layout.folded and panel.width() <= panel.tabs.sizeHint().width() + 2
+    panel.tabs.tabBarClicked.emit(panel.tabs.currentIndex())
+    QtWidgets.QApplication.processEvents()
+    assert not panel.folded and not window.state.layout.folded
 
 
 def test_drag_benchmark_runs_and_the_image_follows_the_drag(qtbot):
     from app import bench_drag
 
-    # The docks need about 760 pixels of the width: a window of 1280 leaves the 3D view about 500.
-    figures = bench_drag.run(resolution=48, seconds=1.5, model="sphere", window_size=(1280, 800))
+    # The docks need about 760 pixels of the width: a window of 1280 leaves the 3D view about 500. The drag goes on
+    # until images came during it (not for a fixed time), so a stalled machine makes it longer, never a failure.
+    figures = bench_drag.run(resolution=48, seconds=1.0, model="sphere", window_size=(1280, 800), min_images=2,
+                             min_moves=4)
+    assert figures["seconds"] < bench_drag.MAX_DRAG_S, "no image came during five minutes of dragging"
     from sss_core.data import load_sphere
     from sss_core.light import bounding_sphere, shadow_map_resolution_for
     from sss_core.mesh import scale_to_mm

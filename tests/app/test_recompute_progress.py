@@ -15,6 +15,7 @@ from qtpy import QtCore
 
 from app.qt.status import STAGE_WORDS
 from sss_core.data import load_model
+from sss_core.memory import available_memory_bytes
 from sss_core.pipeline import STAGES, Pipeline
 
 from .conftest import needs_window, open_window, settle
@@ -72,7 +73,8 @@ def test_a_recompute_shows_each_stage_and_its_progress_in_the_status_bar(window)
         assert visible and value == index and cancellable
     # Done: the bar is gone and the status line describes the new result, not a stage.
     assert not window.progress.isVisible()
-    assert "Computing" not in window.status.text() and "solve" in window.status.text()
+    assert "Computing" not in window.status.text() and "new scene" in window.status.text()
+    assert "paths (solve)" in window.status.toolTip()
 
 
 def test_cancel_stops_the_recompute_and_keeps_the_result_on_screen(held_window, held, qtbot):
@@ -153,7 +155,7 @@ def test_a_mesh_that_cannot_be_opened_at_start_up_opens_the_default_scene_with_a
         assert message is not None and str(path.name) in message and "default scene" in message
         assert message.endswith(".") and "\n" not in message and "Traceback" not in message
         assert win.error_box.isVisible() and win.error_box.text() == message
-        assert win.status.text() != "Starting…" and "stages ms" in win.status.text()
+        assert win.status.text().startswith("Ready · new scene") and "(solve)" in win.status.toolTip()
     finally:
         win.close()
 
@@ -246,8 +248,6 @@ def test_a_resolution_that_will_not_fit_in_memory_is_refused_with_an_estimate(wi
     """The core's memory check, under a limit on this process's address space a little above what it uses."""
     import resource
 
-    pytest.importorskip("sss_core.memory", reason="the core has no memory check yet")
-    from sss_core.memory import available_memory_bytes
 
     good = window.state.result
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)

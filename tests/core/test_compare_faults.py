@@ -22,6 +22,8 @@ from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import MethodEstimate
 from sss_core.warnings import SSSWarning
 
+from ..refusals import assert_one_sentence_refusal
+
 
 @pytest.fixture(scope="module")
 def scene() -> SceneResult:
@@ -106,6 +108,7 @@ def test_sss_compare_with_a_plugin_that_exits_writes_its_report(tmp_path: Path, 
     err = capsys.readouterr().err
     errors = [line for line in err.splitlines() if line.startswith("sss:")]  # the rest is progress
     assert code == 2 and len(errors) == 1 and "reference method 'exits' failed" in errors[0]
+    assert_one_sentence_refusal(errors[0], names="'exits'")
     assert "Traceback" not in err and not (tmp_path / "d.json").exists()
 
 
@@ -143,8 +146,8 @@ def test_an_output_path_of_the_wrong_kind_is_refused_before_any_work(
         tmp_path: Path, flag: str, name: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["compare", "--model", "sphere", "--resolution", "8", "--method", "dijkstra", flag,
                  str(tmp_path / name)])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and message in err[0]
+    err = capsys.readouterr().err
+    assert code == 2 and message in assert_one_sentence_refusal(err, names=flag, value=name), err
     assert list(tmp_path.iterdir()) == []
 
 
