@@ -61,7 +61,7 @@ the table can be copied or saved as CSV.</li>
 Probe, Compare, Animate</td></tr>
 <tr><td><b>Ctrl+B</b></td><td>fold the side panel to its tabs (the view takes the window)</td></tr>
 <tr><td><b>F5</b> or <b>F11</b></td><td>presentation mode (full screen, large fonts, a caption)</td></tr>
-<tr><td><b>Esc</b></td><td>cancel a recompute; leave presentation mode</td></tr>
+<tr><td><b>Esc</b></td><td>cancel a recompute; leave presentation mode; close the Graph lab or a dialog</td></tr>
 <tr><td><b>F1</b></td><td>this page</td></tr>
 <tr><td><b>Ctrl+O</b>, <b>Ctrl+S</b>, <b>Ctrl+Q</b></td><td>open a mesh, save the session, quit</td></tr>
 </table>
