@@ -11,7 +11,8 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from types import TracebackType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,6 +66,115 @@ def prefer_headless_opengl() -> None:
         os.environ.setdefault(VTK_WINDOW_VARIABLE, HEADLESS_VTK_WINDOW)
 
 
+def _check_image(width: int, height: int, exposure: float) -> None:
+    if not (MIN_IMAGE_SIDE <= width <= MAX_IMAGE_SIDE and MIN_IMAGE_SIDE <= height <= MAX_IMAGE_SIDE):
+        raise SSSInputError(
+            f"The image size must be {MIN_IMAGE_SIDE} to {MAX_IMAGE_SIDE} pixels a side; got {width}x{height}."
+        )
+    if not (isinstance(exposure, (int, float)) and math.isfinite(exposure) and abs(exposure) <= MAX_EXPOSURE_STOPS):
+        raise SSSInputError(
+            f"The exposure must be a number of stops from -{MAX_EXPOSURE_STOPS:g} to {MAX_EXPOSURE_STOPS:g}; "
+            f"got {exposure}."
+        )
+
+
+class FrameRenderer:
+    """One offscreen plotter that draws frame after frame of a moving scene, as :func:`render_image` draws one.
+
+    Opening a plotter (an OpenGL context, a window, a renderer) costs far more
+    than drawing a frame, so a movie keeps one. The first frame adds the
+    surface; each later frame puts its vertices and colours into that same
+    surface in place when the triangles are the same (a deformer moves the
+    vertices only), and replaces the surface's contents when they are not (the
+    blobs merging, a mesh sequence). The smooth-shading normals follow, since
+    PyVista computes them in a pipeline stage fed by that surface. A frame is
+    the same picture :func:`render_image` gives for it (a test compares them).
+    Use it as a context manager, or call :meth:`close`.
+
+    Parameters
+    ----------
+    camera : Camera, optional
+        The view of every frame; by default each frame is framed on its own
+        mesh (:func:`~sss_core.camera.default_camera`), as :func:`render_image` does.
+    width, height : int, default: 800, 600
+        Pixels.
+    exposure : float, default: 0.0
+        Stops.
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.render import FrameRenderer
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
+    >>> with FrameRenderer(width=32, height=24) as frames:
+    ...     images = [frames.render(result) for _ in range(2)]
+    >>> images[1].shape, bool((images[0] == images[1]).all())
+    ((24, 32, 3), True)
+    """
+
+    def __init__(self, *, camera: Camera | None = None, width: int = 800, height: int = 600,
+                 exposure: float = 0.0) -> None:
+        _check_image(width, height, exposure)
+        self.camera = camera
+        self.width, self.height, self.exposure = width, height, float(exposure)
+        self._plotter: Any = None
+        self._surface: Any = None  # the PolyData the actor shows: each frame's vertices and colours go into it
+        self._faces: NDArray[np.int64] | None = None
+
+    def render(self, result: SceneResult, *, camera: Camera | None = None) -> NDArray[np.uint8]:
+        """The ``(height, width, 3)`` sRGB image of one frame's shaded surface.
+
+        ``camera`` replaces the renderer's camera for this frame.
+        """
+        import pyvista as pv
+
+        from sss_core.io import surface_mesh
+
+        camera = camera or self.camera or default_camera(result.mesh)
+        colour = tone_map(result.vertex_radiance, exposure=self.exposure)
+        if self._plotter is None:
+            prefer_headless_opengl()
+            self._plotter = pv.Plotter(off_screen=True, window_size=[self.width, self.height])
+            self._plotter.set_background(BACKGROUND)
+        if self._surface is None:
+            self._surface = surface_mesh(result, radiance_only=True)
+            self._surface.point_data["colour"] = colour
+            self._plotter.add_mesh(self._surface, scalars="colour", rgb=True, lighting=False, smooth_shading=True)
+            self._faces = np.asarray(result.mesh.faces)
+        elif (self._faces is not None and self._surface.n_points == len(result.mesh.vertices)
+              and np.array_equal(self._faces, result.mesh.faces)):
+            self._surface.points = np.asarray(result.mesh.vertices, dtype=self._surface.points.dtype)
+            self._surface.point_data["colour"][:] = colour
+            self._surface.Modified()
+        else:  # new triangles: the surface takes the new mesh's contents, and the actor keeps showing it
+            surface = surface_mesh(result, radiance_only=True)
+            surface.point_data["colour"] = colour
+            self._surface.copy_from(surface)
+            self._faces = np.asarray(result.mesh.faces)
+        plotter = self._plotter
+        plotter.camera.position = camera.position
+        plotter.camera.focal_point = camera.focal_point
+        plotter.camera.up = camera.view_up
+        plotter.camera.view_angle = camera.view_angle
+        plotter.camera.clipping_range = (1.0, 1e5)
+        # A screenshot renders only a plotter's first picture; later frames must be drawn before they are read.
+        plotter.render()
+        return np.asarray(plotter.screenshot(return_img=True))[..., :3]
+
+    def close(self) -> None:
+        """Release the plotter and its OpenGL context; a later :meth:`render` opens a new one."""
+        if self._plotter is not None:
+            self._plotter.close()
+        self._plotter = self._surface = self._faces = None
+
+    def __enter__(self) -> FrameRenderer:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 trace: TracebackType | None) -> None:
+        self.close()
+
+
 def render_image(
     result: SceneResult,
     *,
@@ -75,6 +185,9 @@ def render_image(
 ) -> NDArray[np.uint8]:
     """An ``(height, width, 3)`` sRGB image of the shaded surface.
 
+    Each call opens and closes its own plotter; to draw frame after frame, keep
+    one :class:`FrameRenderer`.
+
     Examples
     --------
     >>> from sss_core.pipeline import SceneSettings, run_scene
@@ -84,36 +197,8 @@ def render_image(
     >>> image.shape, image.dtype.name
     ((24, 32, 3), 'uint8')
     """
-    import pyvista as pv
-
-    from sss_core.io import surface_mesh
-
-    if not (MIN_IMAGE_SIDE <= width <= MAX_IMAGE_SIDE and MIN_IMAGE_SIDE <= height <= MAX_IMAGE_SIDE):
-        raise SSSInputError(
-            f"The image size must be {MIN_IMAGE_SIDE} to {MAX_IMAGE_SIDE} pixels a side; got {width}x{height}."
-        )
-    if not (isinstance(exposure, (int, float)) and math.isfinite(exposure) and abs(exposure) <= MAX_EXPOSURE_STOPS):
-        raise SSSInputError(
-            f"The exposure must be a number of stops from -{MAX_EXPOSURE_STOPS:g} to {MAX_EXPOSURE_STOPS:g}; "
-            f"got {exposure}."
-        )
-    camera = camera or default_camera(result.mesh)
-    surface = surface_mesh(result, radiance_only=True)
-    prefer_headless_opengl()
-    surface.point_data["colour"] = tone_map(result.vertex_radiance, exposure=exposure)
-    plotter = pv.Plotter(off_screen=True, window_size=[width, height])
-    try:
-        plotter.set_background(BACKGROUND)
-        plotter.add_mesh(surface, scalars="colour", rgb=True, lighting=False, smooth_shading=True)
-        plotter.camera.position = camera.position
-        plotter.camera.focal_point = camera.focal_point
-        plotter.camera.up = camera.view_up
-        plotter.camera.view_angle = camera.view_angle
-        plotter.camera.clipping_range = (1.0, 1e5)
-        image = plotter.screenshot(return_img=True)
-    finally:
-        plotter.close()
-    return np.asarray(image)[..., :3]
+    with FrameRenderer(camera=camera, width=width, height=height, exposure=exposure) as renderer:
+        return renderer.render(result)
 
 
 def render_png(

@@ -1,0 +1,69 @@
+"""One offscreen plotter for frame after frame: the same pictures as a new plotter per frame."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sss_core.animation import Animation, AnimationSpec, update_frame
+from sss_core.camera import default_camera
+from sss_core.errors import SSSInputError
+from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.render import FrameRenderer, render_image
+
+SMALL = SceneSettings(resolution=12, shadow_map_resolution=48)
+WIDTH, HEIGHT = 96, 72
+
+
+def _frames(spec: AnimationSpec):
+    settings = replace(SMALL, model=spec.model if spec.kind == "deform" else spec.kind)
+    animation = Animation.from_settings(spec, settings)
+    pipeline = Pipeline()
+    results = [update_frame(pipeline, settings, animation.frame(index)) for index in range(animation.n_frames)]
+    return results, default_camera(animation.framing_box())
+
+
+def _same_mesh(first, second) -> bool:
+    return first.mesh.vertices.shape == second.mesh.vertices.shape and np.array_equal(first.mesh.vertices,
+                                                                                      second.mesh.vertices)
+
+
+def _largest_difference(first: np.ndarray, second: np.ndarray) -> int:
+    return int(np.abs(first.astype(np.int16) - second.astype(np.int16)).max())
+
+
+@pytest.mark.parametrize("spec", [
+    AnimationSpec(kind="deform", model="bunny", deformer="twist", amplitude=0.8, n_frames=4),
+    AnimationSpec(kind="blobs", n_frames=5),
+], ids=["twist", "blobs"])
+def test_persistent_frames_equal_a_new_plotter_per_frame(spec):
+    results, camera = _frames(spec)
+    if spec.kind == "blobs":  # the blobs' triangles change: the renderer must rebuild its surface, not move it
+        assert len({len(result.mesh.faces) for result in results}) > 1
+    else:
+        assert all(np.array_equal(result.mesh.faces, results[0].mesh.faces) for result in results)
+    with FrameRenderer(camera=camera, width=WIDTH, height=HEIGHT, exposure=0.5) as renderer:
+        persistent = [renderer.render(result) for result in results]
+    fresh = [render_image(result, camera=camera, width=WIDTH, height=HEIGHT, exposure=0.5) for result in results]
+    for index, (kept, new) in enumerate(zip(persistent, fresh, strict=True)):
+        assert kept.shape == (HEIGHT, WIDTH, 3) and kept.dtype == np.uint8
+        assert _largest_difference(kept, new) <= 1, f"frame {index}"
+    # A frame whose mesh moved looks different from the one before, so a renderer stuck on an earlier frame fails.
+    moved = [index for index in range(1, len(results)) if not _same_mesh(results[index - 1], results[index])]
+    assert len(moved) >= 2
+    assert all(_largest_difference(persistent[index - 1], persistent[index]) > 10 for index in moved)
+
+
+def test_a_closed_renderer_opens_again_and_bad_sizes_are_refused():
+    results, camera = _frames(AnimationSpec(kind="deform", model="bunny", deformer="bend", n_frames=2))
+    renderer = FrameRenderer(camera=camera, width=WIDTH, height=HEIGHT)
+    first = renderer.render(results[0])
+    renderer.close()
+    assert _largest_difference(renderer.render(results[0]), first) <= 1
+    renderer.close()
+    with pytest.raises(SSSInputError, match="image size must be 16 to 8192 pixels a side; got 8x480"):
+        FrameRenderer(width=8, height=480)
+    with pytest.raises(SSSInputError, match="exposure must be a number of stops"):
+        FrameRenderer(exposure=float("nan"))
