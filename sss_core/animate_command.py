@@ -92,6 +92,7 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
                 camera_from_args: Callable[[argparse.Namespace, Any], Any]) -> int:
     """``sss animate``: every frame of a moving object in full, as a movie, with per-frame figures."""
     import contextlib
+    import statistics
     import time
 
     from tqdm import tqdm
@@ -100,7 +101,7 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
     from sss_core.io import write_json
     from sss_core.movie import MovieWriter
     from sss_core.pipeline import Pipeline
-    from sss_core.render import render_image
+    from sss_core.render import FrameRenderer
 
     spec = _animation_spec(args)
     args.model = spec.model if spec.kind == "deform" else spec.kind  # the frames replace it; the material is checked
@@ -112,11 +113,14 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
         args.out = f"{default_movie_name(spec, args)}.mp4"
     # Opened before any frame is computed, so an output it cannot write is refused at once.
     movie = MovieWriter(args.out, fps=spec.fps) if args.out else None
-    with movie if movie is not None else contextlib.nullcontext():
+    with movie if movie is not None else contextlib.nullcontext(), contextlib.ExitStack() as drawing:
         animation = Animation.from_settings(spec, settings)
         for note in animation.rest_mesh.notes:
             print(f"note: {note}", file=sys.stderr)
         camera = camera_from_args(args, animation.framing_box())  # fixed over the animation, framed on the rest pose
+        # One plotter for every frame: opening one costs more than drawing a frame. Closed before the movie is.
+        renderer = drawing.enter_context(FrameRenderer(camera=camera, width=args.width, height=args.height,
+                                                       exposure=args.exposure)) if movie is not None else None
         warm_up(animation, settings)  # so that frame_ms holds no compile time
         pipeline = Pipeline()
         frames, render_ms = [], []
@@ -126,10 +130,9 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
                 frame = animation.frame(index)
                 result = update_frame(pipeline, settings, frame)
                 frames.append(frame_statistics(frame, result))
-                if movie is not None:
+                if movie is not None and renderer is not None:
                     start = time.perf_counter()
-                    movie.append(render_image(result, camera=camera, width=args.width, height=args.height,
-                                              exposure=args.exposure))
+                    movie.append(renderer.render(result))
                     render_ms.append((time.perf_counter() - start) * 1000.0)
                 progress.set_postfix_str(f"{frames[-1].frame_ms:.0f} ms, {frames[-1].components} part(s)")
                 progress.update()
@@ -151,6 +154,9 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
     print(f"{spec.description}: {figures['frames']} frames at resolution {settings.resolution}, full recompute per "
           f"frame median {figures['median_frame_ms']:.0f} ms (min {figures['min_frame_ms']:.0f}, max "
           f"{figures['max_frame_ms']:.0f}), components per frame {sorted(set(figures['components']))}")
+    if render_ms:
+        print(f"  computing {sum(figures['frame_ms']) / 1000.0:.1f} s in all; drawing and encoding the movie "
+              f"{sum(render_ms) / 1000.0:.1f} s in all, median {statistics.median(render_ms):.0f} ms a frame")
     if movie is not None:
         print(f"  wrote {movie.path}" + ("/" if movie.kind == "png" else "")
               + (" (no output was named, so the movie went to the current folder)" if default_out else ""))
