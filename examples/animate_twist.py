@@ -17,13 +17,13 @@ from pathlib import Path
 from sss_core import (
     Animation,
     AnimationSpec,
+    FrameRenderer,
     Light,
     MovieWriter,
     Pipeline,
     SceneSettings,
     default_camera,
     occupancy_components,
-    render_image,
     update_frame,
 )
 
@@ -37,12 +37,13 @@ animation = Animation.from_settings(spec, settings)
 camera = default_camera(animation.framing_box(), azimuth=-30.0, elevation=15.0)
 
 pipeline = Pipeline()
-with MovieWriter(out / "bunny_twist.mp4", fps=spec.fps) as movie:
+# One offscreen renderer draws every frame (opening a plotter costs more than drawing a frame).
+with (MovieWriter(out / "bunny_twist.mp4", fps=spec.fps) as movie,
+      FrameRenderer(camera=camera, width=320 if quick else 640, height=240 if quick else 480) as renderer):
     for index in range(animation.n_frames):
         frame = animation.frame(index)
         result = update_frame(pipeline, settings, frame)
-        movie.append(render_image(result, camera=camera, width=320 if quick else 640, height=240 if quick else 480,
-                                  exposure=0.0))
+        movie.append(renderer.render(result))
         print(f"frame {index}: {frame.label}, {result.timings_ms['total']:.0f} ms, "
               f"{occupancy_components(result.grid)} part(s), {result.grid.n_occupied} voxels")
 print(f"wrote {movie.path}")

@@ -90,6 +90,7 @@ _EXPORTS: dict[str, str] = {
     "default_camera": "sss_core.camera",
     "framing": "sss_core.camera",
     "render_image": "sss_core.render",
+    "FrameRenderer": "sss_core.render",
     "render_png": "sss_core.render",
     "render_linear_image": "sss_core.raster",
     "tone_map": "sss_core.radiance",
@@ -123,7 +124,7 @@ __all__ = [
     "check_and_repair", "scale_to_mm", "load_model", "load_bunny", "load_blobs", "find_large_model", "Light",
     "MaterialSpec", "default_scene", "default_light", "default_view", "Pipeline", "SceneSettings", "SceneResult", "run_scene",
     "VoxelGrid", "solid_voxelize", "OpticalPaths", "shortest_optical_paths", "trace_path", "check_memory", "Camera",
-    "default_camera", "framing", "render_image", "render_png", "render_linear_image", "tone_map", "fields_image",
+    "default_camera", "framing", "render_image", "FrameRenderer", "render_png", "render_linear_image", "tone_map", "fields_image",
     "surface_mesh", "write_fields", "write_surface", "write_json", "DEFORMERS", "Deformation", "Animation",
     "AnimationFrame", "AnimationSpec", "occupancy_components", "update_frame", "MovieWriter", "write_movie",
     "comparison_metrics", "MethodEstimate", "ProgressCallback",
@@ -149,7 +150,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from sss_core.plugins import MethodEstimate, ProgressCallback, available_methods, get_method, register_method
     from sss_core.radiance import tone_map
     from sss_core.raster import render_linear_image
-    from sss_core.render import render_image, render_png
+    from sss_core.render import FrameRenderer, render_image, render_png
     from sss_core.voxelize import VoxelGrid, solid_voxelize
 
 

@@ -86,9 +86,8 @@ class FrameRenderer:
     surface; each later frame puts its vertices and colours into that same
     surface in place when the triangles are the same (a deformer moves the
     vertices only), and replaces the surface's contents when they are not (the
-    blobs merging, a mesh sequence). The smooth-shading normals follow, since
-    PyVista computes them in a pipeline stage fed by that surface. A frame is
-    the same picture :func:`render_image` gives for it (a test compares them).
+    blobs merging, a mesh sequence). A frame is the same picture that a new
+    plotter gives for it (a test compares them, to one level of 255).
     Use it as a context manager, or call :meth:`close`.
 
     Parameters
@@ -120,6 +119,7 @@ class FrameRenderer:
         self._plotter: Any = None
         self._surface: Any = None  # the PolyData the actor shows: each frame's vertices and colours go into it
         self._faces: NDArray[np.int64] | None = None
+        self._camera_shown: Camera | None = None
 
     def render(self, result: SceneResult, *, camera: Camera | None = None) -> NDArray[np.uint8]:
         """The ``(height, width, 3)`` sRGB image of one frame's shaded surface.
@@ -139,7 +139,9 @@ class FrameRenderer:
         if self._surface is None:
             self._surface = surface_mesh(result, radiance_only=True)
             self._surface.point_data["colour"] = colour
-            self._plotter.add_mesh(self._surface, scalars="colour", rgb=True, lighting=False, smooth_shading=True)
+            # No smooth shading: with VTK's lighting off, normals change no pixel (a test compares against the
+            # smooth-shaded plotter that drew one plotter a frame), and computing them was a third of a frame.
+            self._plotter.add_mesh(self._surface, scalars="colour", rgb=True, lighting=False, smooth_shading=False)
             self._faces = np.asarray(result.mesh.faces)
         elif (self._faces is not None and self._surface.n_points == len(result.mesh.vertices)
               and np.array_equal(self._faces, result.mesh.faces)):
@@ -152,11 +154,13 @@ class FrameRenderer:
             self._surface.copy_from(surface)
             self._faces = np.asarray(result.mesh.faces)
         plotter = self._plotter
-        plotter.camera.position = camera.position
-        plotter.camera.focal_point = camera.focal_point
-        plotter.camera.up = camera.view_up
-        plotter.camera.view_angle = camera.view_angle
-        plotter.camera.clipping_range = (1.0, 1e5)
+        if camera != self._camera_shown:
+            plotter.camera.position = camera.position
+            plotter.camera.focal_point = camera.focal_point
+            plotter.camera.up = camera.view_up
+            plotter.camera.view_angle = camera.view_angle
+            plotter.camera.clipping_range = (1.0, 1e5)
+            self._camera_shown = camera
         # A screenshot renders only a plotter's first picture; later frames must be drawn before they are read.
         plotter.render()
         return np.asarray(plotter.screenshot(return_img=True))[..., :3]
@@ -165,7 +169,7 @@ class FrameRenderer:
         """Release the plotter and its OpenGL context; a later :meth:`render` opens a new one."""
         if self._plotter is not None:
             self._plotter.close()
-        self._plotter = self._surface = self._faces = None
+        self._plotter = self._surface = self._faces = self._camera_shown = None
 
     def __enter__(self) -> FrameRenderer:
         return self

@@ -39,16 +39,18 @@ def export_movie(
 ) -> Path:
     """Compute and render every frame of an animation into a movie, as ``sss animate --out`` does.
 
-    Each frame runs the whole pipeline on its own :class:`~sss_core.pipeline.Pipeline` and is rendered
-    offscreen by :func:`sss_core.render.render_image`. The movie appears only when complete; a failure or a
+    Each frame runs the whole pipeline on its own :class:`~sss_core.pipeline.Pipeline` and is drawn by one
+    offscreen :class:`sss_core.render.FrameRenderer` kept for the whole movie. The movie appears only when complete; a failure or a
     cancellation (``cancelled()`` true between stages) leaves no partial file and raises
     :class:`ExportCancelled` or the core's :class:`~sss_core.errors.SSSInputError`.
     """
     from sss_core.movie import MovieWriter
-    from sss_core.render import render_image
+    from sss_core.render import FrameRenderer
 
     stop = cancelled or (lambda: False)
-    with MovieWriter(request.path, fps=request.spec.fps) as movie:  # refuses a bad output before any frame
+    with (MovieWriter(request.path, fps=request.spec.fps) as movie,  # refuses a bad output before any frame
+          FrameRenderer(camera=request.camera, width=request.width, height=request.height,
+                        exposure=request.exposure) as renderer):
         animation = Animation.from_settings(request.spec, request.settings)
         pipeline = Pipeline()
         total = animation.n_frames
@@ -62,8 +64,7 @@ def export_movie(
                 result = update_frame(pipeline, request.settings, frame, should_stop=lambda _stage: stop())
             except Cancelled:
                 raise ExportCancelled from None
-            movie.append(render_image(result, camera=request.camera, width=request.width, height=request.height,
-                                      exposure=request.exposure))
+            movie.append(renderer.render(result))
             if progress is not None:
                 progress(index + 1, total)
     return movie.path

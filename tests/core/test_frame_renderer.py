@@ -10,8 +10,10 @@ import pytest
 from sss_core.animation import Animation, AnimationSpec, update_frame
 from sss_core.camera import default_camera
 from sss_core.errors import SSSInputError
+from sss_core.io import surface_mesh
 from sss_core.pipeline import Pipeline, SceneSettings
-from sss_core.render import FrameRenderer, render_image
+from sss_core.radiance import tone_map
+from sss_core.render import BACKGROUND, FrameRenderer, prefer_headless_opengl, render_image
 
 SMALL = SceneSettings(resolution=12, shadow_map_resolution=48)
 WIDTH, HEIGHT = 96, 72
@@ -23,6 +25,27 @@ def _frames(spec: AnimationSpec):
     pipeline = Pipeline()
     results = [update_frame(pipeline, settings, animation.frame(index)) for index in range(animation.n_frames)]
     return results, default_camera(animation.framing_box())
+
+
+def _one_plotter_a_frame(result, camera, *, exposure: float) -> np.ndarray:
+    """The picture as ``render_image`` drew it before FrameRenderer: a new smooth-shaded plotter for each frame."""
+    import pyvista as pv
+
+    surface = surface_mesh(result, radiance_only=True)
+    surface.point_data["colour"] = tone_map(result.vertex_radiance, exposure=exposure)
+    prefer_headless_opengl()
+    plotter = pv.Plotter(off_screen=True, window_size=[WIDTH, HEIGHT])
+    try:
+        plotter.set_background(BACKGROUND)
+        plotter.add_mesh(surface, scalars="colour", rgb=True, lighting=False, smooth_shading=True)
+        plotter.camera.position = camera.position
+        plotter.camera.focal_point = camera.focal_point
+        plotter.camera.up = camera.view_up
+        plotter.camera.view_angle = camera.view_angle
+        plotter.camera.clipping_range = (1.0, 1e5)
+        return np.asarray(plotter.screenshot(return_img=True))[..., :3]
+    finally:
+        plotter.close()
 
 
 def _same_mesh(first, second) -> bool:
@@ -46,10 +69,12 @@ def test_persistent_frames_equal_a_new_plotter_per_frame(spec):
         assert all(np.array_equal(result.mesh.faces, results[0].mesh.faces) for result in results)
     with FrameRenderer(camera=camera, width=WIDTH, height=HEIGHT, exposure=0.5) as renderer:
         persistent = [renderer.render(result) for result in results]
+    old = [_one_plotter_a_frame(result, camera, exposure=0.5) for result in results]
     fresh = [render_image(result, camera=camera, width=WIDTH, height=HEIGHT, exposure=0.5) for result in results]
-    for index, (kept, new) in enumerate(zip(persistent, fresh, strict=True)):
+    for index, (kept, before, new) in enumerate(zip(persistent, old, fresh, strict=True)):
         assert kept.shape == (HEIGHT, WIDTH, 3) and kept.dtype == np.uint8
-        assert _largest_difference(kept, new) <= 1, f"frame {index}"
+        assert _largest_difference(kept, before) <= 1, f"frame {index}: the persistent renderer against the old path"
+        assert _largest_difference(new, before) <= 1, f"frame {index}: render_image against the old path"
     # A frame whose mesh moved looks different from the one before, so a renderer stuck on an earlier frame fails.
     moved = [index for index in range(1, len(results)) if not _same_mesh(results[index - 1], results[index])]
     assert len(moved) >= 2
