@@ -119,7 +119,7 @@ class FrameRenderer:
         self._plotter: Any = None
         self._surface: Any = None  # the PolyData the actor shows: each frame's vertices and colours go into it
         self._faces: NDArray[np.int64] | None = None
-        self._camera_shown: Camera | None = None
+        self._view_shown: tuple[object, ...] | None = None
 
     def render(self, result: SceneResult, *, camera: Camera | None = None) -> NDArray[np.uint8]:
         """The ``(height, width, 3)`` sRGB image of one frame's shaded surface.
@@ -142,7 +142,7 @@ class FrameRenderer:
             # No smooth shading: with VTK's lighting off, normals change no pixel (a test compares against the
             # smooth-shaded plotter that drew one plotter a frame), and computing them was a third of a frame.
             self._plotter.add_mesh(self._surface, scalars="colour", rgb=True, lighting=False, smooth_shading=False)
-            self._faces = np.asarray(result.mesh.faces)
+            self._faces = np.array(result.mesh.faces)  # a copy: the next frame's faces are compared with it
         elif (self._faces is not None and self._surface.n_points == len(result.mesh.vertices)
               and np.array_equal(self._faces, result.mesh.faces)):
             self._surface.points = np.asarray(result.mesh.vertices, dtype=self._surface.points.dtype)
@@ -152,15 +152,18 @@ class FrameRenderer:
             surface = surface_mesh(result, radiance_only=True)
             surface.point_data["colour"] = colour
             self._surface.copy_from(surface)
-            self._faces = np.asarray(result.mesh.faces)
+            self._faces = np.array(result.mesh.faces)  # a copy: the next frame's faces are compared with it
         plotter = self._plotter
-        if camera != self._camera_shown:
+        # As numbers: a camera may hold arrays, whose == is no yes or no.
+        view = tuple(tuple(float(v) for v in vector) for vector in (camera.position, camera.focal_point,
+                                                                   camera.view_up)) + (float(camera.view_angle),)
+        if view != self._view_shown:
             plotter.camera.position = camera.position
             plotter.camera.focal_point = camera.focal_point
             plotter.camera.up = camera.view_up
             plotter.camera.view_angle = camera.view_angle
             plotter.camera.clipping_range = (1.0, 1e5)
-            self._camera_shown = camera
+            self._view_shown = view
         # A screenshot renders only a plotter's first picture; later frames must be drawn before they are read.
         plotter.render()
         return np.asarray(plotter.screenshot(return_img=True))[..., :3]
@@ -169,7 +172,7 @@ class FrameRenderer:
         """Release the plotter and its OpenGL context; a later :meth:`render` opens a new one."""
         if self._plotter is not None:
             self._plotter.close()
-        self._plotter = self._surface = self._faces = self._camera_shown = None
+        self._plotter = self._surface = self._faces = self._view_shown = None
 
     def __enter__(self) -> FrameRenderer:
         return self

@@ -88,6 +88,10 @@ def test_a_closed_renderer_opens_again_and_bad_sizes_are_refused():
     renderer.close()
     assert _largest_difference(renderer.render(results[0]), first) <= 1
     renderer.close()
+    with FrameRenderer(width=WIDTH, height=HEIGHT) as framed_on_each_mesh:  # no camera: each frame frames its mesh
+        for result in results:
+            assert _largest_difference(framed_on_each_mesh.render(result),
+                                       _one_plotter_a_frame(result, default_camera(result.mesh), exposure=0.0)) <= 1
     with pytest.raises(SSSInputError, match="image size must be 16 to 8192 pixels a side; got 8x480"):
         FrameRenderer(width=8, height=480)
     with pytest.raises(SSSInputError, match="exposure must be a number of stops"):
