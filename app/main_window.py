@@ -158,8 +158,6 @@ class MainWindow(QtWidgets.QMainWindow):
         self.state.picked_changed.connect(
             lambda voxel: self.side_panel.show_section("path") if voxel is not None and not self.side_panel.folded
             else None)
-        self.state.preset_changed.connect(lambda _preset: self._show_caption())
-        self.state.result_changed.connect(lambda _result: self._show_caption())
         #: The side-by-side view (method | reference), made when the first comparison arrives: a second OpenGL
         #: view costs start-up time and memory that most sessions never need. A tab of :attr:`views`.
         self.compare_plotter: QtInteractor | None = None
@@ -290,8 +288,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _show_caption(self) -> None:
         """The preset's caption above the view while its scene is shown (not in presentation mode: it has its own)."""
         preset = self.state.preset
-        presenting = getattr(getattr(self, "teaching", None), "presentation", None)
-        if preset is None or (presenting is not None and presenting.active):
+        if preset is None or self.teaching.presentation.active:
             self.caption.hide()
             return
         self.caption.setText(f"<b>{preset.title}.</b> {self.state.caption()}")
@@ -385,6 +382,8 @@ class MainWindow(QtWidgets.QMainWindow):
         # Presentation mode shows the view alone, with its own caption.
         self.teaching.presentation.toggled.connect(lambda on: self.camera_toolbar.setVisible(not on))
         self.teaching.presentation.toggled.connect(lambda _on: self._show_caption())
+        self.state.preset_changed.connect(lambda _preset: self._show_caption())
+        self.state.result_changed.connect(lambda _result: self._show_caption())
 
     def _enable_history(self) -> None:
         self.undo_action.setEnabled(self.state.history.can_undo())

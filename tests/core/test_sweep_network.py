@@ -43,8 +43,6 @@ import pyarrow.parquet as pq
 import pytest
 
 from sss_core.cli import main
-
-from ..refusals import assert_one_sentence_refusal
 from sss_core.errors import SSSInputError
 from sss_core.sweep.network import (
     DEFAULT_DASHBOARD,
@@ -54,6 +52,8 @@ from sss_core.sweep.network import (
     scheduler_connection,
     split_scheduler_address,
 )
+
+from ..refusals import assert_one_sentence_refusal
 
 ROOT = Path(__file__).resolve().parents[2]
 OPENSSL = shutil.which("openssl")
