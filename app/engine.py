@@ -1,7 +1,10 @@
 """Runs the core pipeline off the GUI thread: one worker, the newest request wins.
 
 The engine owns one :class:`sss_core.pipeline.Pipeline`, so a light move only
-re-runs shadow, seeds, solve and shade. Requests are kept in a single slot:
+re-runs shadow, seeds, solve and shade, and a second one for the coarser
+previews shown while the light is dragged (``submit(..., preview=True)``): each
+keeps its own grid, graph and shadow map, so going from the preview grid to
+the full one and back never voxelizes again. Requests are kept in a single slot:
 while a computation runs, newer requests overwrite older waiting ones, which
 are dropped unseen, so a fast light drag never builds a queue. The numba
 solver and Open3D ray casting release the GIL, so the GUI thread keeps
@@ -88,6 +91,8 @@ class Engine(OneSlotWorker):
         on_cancelled: Callable[[int], None] | None = None,
     ) -> None:
         self.pipeline = pipeline if pipeline is not None else Pipeline()
+        #: The pipeline of the coarser previews (made on first use, with the main pipeline's mesh loader).
+        self.preview_pipeline: Pipeline | None = None
         #: Animation frames are made on this worker, the only thread that touches them.
         self.frames = FrameMaker()
         self._on_result = on_result
@@ -99,7 +104,7 @@ class Engine(OneSlotWorker):
         #: Requests up to this ticket were cancelled (:meth:`cancel`).
         self._cancelled_upto = 0
         self._condition = threading.Condition()
-        self._pending: tuple[tuple[SceneSettings, FrameRequest | None], int] | None = None
+        self._pending: tuple[tuple[SceneSettings, FrameRequest | None, bool], int] | None = None
         self._ticket = 0
         self._closed = False
         self._running = False
@@ -114,15 +119,21 @@ class Engine(OneSlotWorker):
         self._thread = threading.Thread(target=self._loop, name="sss-engine", daemon=True)
         self._thread.start()
 
-    def submit(self, settings: SceneSettings, *, frame: FrameRequest | None = None) -> int:
-        """Ask for the result of ``settings`` (on one frame of a moving object); returns the ticket (increasing)."""
+    def submit(self, settings: SceneSettings, *, frame: FrameRequest | None = None, preview: bool = False) -> int:
+        """Ask for the result of ``settings`` (on one frame of a moving object); returns the ticket (increasing).
+
+        ``preview``: a coarser variant shown while the light is dragged; it runs on :attr:`preview_pipeline`,
+        so that the main pipeline keeps the full grid's stages for the result asked for when the drag ends.
+        """
+        if preview and frame is not None:
+            raise ValueError("An animation frame cannot be a preview; submit it with preview=False.")
         with self._condition:
             if self._closed:
                 raise RuntimeError("The engine is closed.")
             self._ticket += 1
             if self._pending is not None:
                 self.dropped += 1
-            self._pending = ((settings, frame), self._ticket)
+            self._pending = ((settings, frame, preview), self._ticket)
             self._condition.notify()
             return self._ticket
 
@@ -152,6 +163,13 @@ class Engine(OneSlotWorker):
         with self._condition:
             while self._running:
                 self._condition.wait(30)
+
+    def _pipeline_for(self, preview: bool) -> Pipeline:
+        if not preview:
+            return self.pipeline
+        if self.preview_pipeline is None:
+            self.preview_pipeline = Pipeline(mesh_loader=self.pipeline.mesh_loader)
+        return self.preview_pipeline
 
     def _superseded(self, stage: str) -> bool:
         """Give up a stale request before a heavy stage; finish light ones, so a drag keeps showing images."""
@@ -183,7 +201,7 @@ class Engine(OneSlotWorker):
                     self._running = False
                     self._condition.notify_all()
                     break
-                (settings, frame), ticket = self._pending  # type: ignore[misc]
+                (settings, frame, preview), ticket = self._pending  # type: ignore[misc]
                 self._pending = None
                 if not self._running and self._on_busy is not None:
                     self._on_busy(True)
@@ -191,7 +209,7 @@ class Engine(OneSlotWorker):
             info = None
             try:
                 if frame is None:
-                    result = self.pipeline.update(settings, should_stop=self._should_stop_for(ticket))
+                    result = self._pipeline_for(preview).update(settings, should_stop=self._should_stop_for(ticket))
                 else:
                     # A frame always finishes: the player asks for the next one only when this one is back, so
                     # frames never queue, and an abandoned one would leave it waiting.

@@ -291,6 +291,11 @@ class Pipeline:
         # The voxels the spreading model shades on a frame (the surface shell), kept per grid likewise.
         self._shell: tuple[Any, NDArray[np.int64]] | None = None
 
+    @property
+    def mesh_loader(self) -> Callable[[str], Mesh]:
+        """How this pipeline loads a model by name (a second pipeline for the same scenes takes the same one)."""
+        return self._load
+
     def _surface_shell(self, grid_key: Any, grid: VoxelGrid) -> NDArray[np.int64]:
         if self._shell is None or self._shell[0] != grid_key:
             self._shell = (grid_key, surface_shell(grid.occupancy))

@@ -32,6 +32,33 @@ def drag_settings(settings: SceneSettings) -> SceneSettings:
     return replace(settings, shadow_map_resolution=min(reduced, settings.shadow_map_resolution))
 
 
+#: The coarsest grid a preview may have: at 48 voxels along the longest side the bunny still has its ears and the
+#: light's gradient across it reads the same; at 32 the ears are a few voxels thick and the preview misleads.
+PREVIEW_MIN_RESOLUTION = 48
+
+
+def preview_resolution(resolution: int, *, floor: int = PREVIEW_MIN_RESOLUTION) -> int | None:
+    """The grid of the coarser preview shown while the light is dragged, or None for no preview.
+
+    Half the resolution along each side: an eighth of the voxels, so the light
+    stages (shadow map, seeds, shortest paths, shading), which grow with the
+    voxel count, run several times faster, and the image keeps following the
+    hand. Halving, not any other factor, because the preview is there to show
+    where the light falls, which a grid twice as coarse still shows; a coarser
+    one would jump visibly when the full result replaces it. A half below
+    ``floor`` (:data:`PREVIEW_MIN_RESOLUTION`) gives no preview: the grid is
+    then small enough to relight at full resolution as fast as the view draws.
+
+    Examples
+    --------
+    >>> from app.qt.bridge import preview_resolution
+    >>> preview_resolution(128), preview_resolution(256), preview_resolution(96), preview_resolution(64)
+    (64, 128, 48, None)
+    """
+    half = int(resolution) // 2
+    return half if half >= floor else None
+
+
 class FramePlayer(Protocol):
     """What the bridge asks of an animation player (:class:`app.animation.AnimationPlayer`)."""
 
@@ -77,6 +104,8 @@ class EngineBridge(QtCore.QObject):
         self.cancelling = False
         #: Reduce the shadow map while the light is dragged (see :func:`drag_settings`).
         self.drag_quality = True
+        #: The coarsest preview grid (see :func:`preview_resolution`); tests lower it to keep their scenes tiny.
+        self.preview_floor = PREVIEW_MIN_RESOLUTION
         self._result_ready.connect(self._apply_result)
         self._frame_ready.connect(self._apply_frame)
         self._failed.connect(self._apply_error)
@@ -117,13 +146,28 @@ class EngineBridge(QtCore.QObject):
             self._discard_upto = self._latest
             self.engine.cancel()
             return self._latest
-        sent = drag_settings(settings) if self.state.dragging and self.drag_quality else settings
-        self._latest = self.engine.submit(sent, frame=frame)
+        sent, preview = self.drag_request(settings, frame)
+        self._latest = self.engine.submit(sent, frame=frame, preview=preview)
         if sent is not settings or frame is not None:
             self._requested[self._latest] = settings  # a frame's result names the frame as its model
         if frame is not None:
             self._frames[self._latest] = frame
         return self._latest
+
+    def drag_request(self, settings: SceneSettings, frame: FrameRequest | None = None) -> tuple[SceneSettings, bool]:
+        """What the engine is given for ``settings``, and whether it is a coarser preview.
+
+        While the light is dragged: the drag-time shadow map (:func:`drag_settings`) and, when the view's
+        ``drag_preview`` is on and the grid is fine enough, half the resolution (:func:`preview_resolution`).
+        Animation frames keep their grid (their meshes live in the main pipeline). Otherwise ``settings``.
+        """
+        if not self.state.dragging:
+            return settings, False
+        sent = drag_settings(settings) if self.drag_quality else settings
+        coarse = preview_resolution(settings.resolution, floor=self.preview_floor)
+        if frame is not None or coarse is None or not self.state.view.drag_preview:
+            return sent, False
+        return replace(sent, resolution=coarse), True
 
     def cancel(self) -> bool:
         """Stop the computation under way (before its next stage) and keep the result on screen.

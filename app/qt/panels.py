@@ -190,6 +190,15 @@ class LightPanel(QtWidgets.QWidget):
         hint = QtWidgets.QLabel("Drag the yellow handle in the 3D view to move the light.")
         hint.setWordWrap(True)
         form.addRow(hint)
+        self.drag_preview = QtWidgets.QCheckBox("Coarser preview while dragging")
+        self.drag_preview.setToolTip("While the handle is dragged, show the scene on a grid half as fine (faster), "
+                                     "and the full resolution as soon as the drag ends. Off: the full grid "
+                                     "throughout.")
+        self.drag_preview.setChecked(state.view.drag_preview)
+        form.addRow(self.drag_preview)
+        self.drag_preview.toggled.connect(lambda on: setattr(state.view, "drag_preview", bool(on)))
+        state.view.events.drag_preview.connect(
+            lambda on: None if self.drag_preview.isChecked() == on else self.drag_preview.setChecked(on))
         self.kind.activated.connect(lambda i: self._set_kind(self.kind.itemText(i)))
         self.azimuth.valueChanged.connect(lambda _: self._set_direction())
         self.elevation.valueChanged.connect(lambda _: self._set_direction())

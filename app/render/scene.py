@@ -208,7 +208,7 @@ class SceneRenderer:
 
     def status_text(self, result: SceneResult) -> str:
         """The status bar's line for a result (:func:`app.render.status_line.status_summary`)."""
-        return status_summary(result, self.clock.rate())
+        return status_summary(result, self.clock.rate(), preview_of=self.state.preview_of)
 
     def status_details(self, result: SceneResult) -> str:
         """The figures behind the status line, for its tooltip."""

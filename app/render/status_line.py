@@ -1,7 +1,8 @@
 """What the status bar says about the result on screen: a short line a person reads, and the details behind it.
 
 The line says how often the view is updating (while the light moves), what the
-last update recomputed, in words, and its size; the tooltip holds the
+last update recomputed, in words, and its size, and, while the light is dragged,
+when the image is a coarser preview (:func:`preview_words`); the tooltip holds the
 figures (each stage's milliseconds, the draw time, the solver) for whoever
 wants them.
 
@@ -14,6 +15,8 @@ Examples
 'new scene'
 >>> ran_words([])
 'nothing to recompute'
+>>> preview_words(64, 128)
+'Preview at R=64 while dragging (R=128 when the drag ends)'
 """
 
 from __future__ import annotations
@@ -42,13 +45,23 @@ def ran_words(stages: Iterable[str]) -> str:
     return f"{kind}: " + ", ".join(STAGE_NAMES.get(name, name) for name in ran)
 
 
-def status_summary(result: SceneResult, rate: float) -> str:
-    """The status bar's line for a result: the update rate (while it moves), what ran and in how long, the size."""
+def preview_words(shown: int, requested: int) -> str:
+    """What the status line says first when the image is a coarser preview of the resolution asked for."""
+    return f"Preview at R={shown} while dragging (R={requested} when the drag ends)"
+
+
+def status_summary(result: SceneResult, rate: float, *, preview_of: int | None = None) -> str:
+    """The status bar's line for a result: the update rate (while it moves), what ran and in how long, the size.
+
+    ``preview_of``: the resolution asked for when ``result`` is a coarser preview of it (the line starts by
+    saying so).
+    """
     ran = [name for name in result.timings_ms if name != "total"]
     total = float(result.timings_ms.get("total", 0.0))
     speed = f"{rate:.1f} images/s" if rate > 0 else "Ready"
     shape = "×".join(map(str, result.grid.shape))
-    return (f"{speed} · {ran_words(ran)}, {total:.0f} ms · {shape} grid, {result.grid.n_occupied:,} voxels, "
+    preview = "" if preview_of is None else preview_words(result.settings.resolution, preview_of) + " · "
+    return (f"{preview}{speed} · {ran_words(ran)}, {total:.0f} ms · {shape} grid, {result.grid.n_occupied:,} voxels, "
             f"{len(result.seeds):,} seeds")
 
 

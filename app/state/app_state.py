@@ -71,6 +71,11 @@ class AppState:
         self._settings = settings if settings is not None else default_settings()
         self._result: SceneResult | None = None
         self._picked_voxel: int | None = None
+        #: Where the pick is, in mm: a new grid (a coarser preview while dragging, another resolution) picks its
+        #: occupied voxel nearest to it, so the pick survives the preview and comes back to the same voxel.
+        self._picked_point: NDArray[np.float64] | None = None
+        #: The full resolution asked for when the result on screen is a coarser preview of it, else None.
+        self._preview_of: int | None = None
         self._path: LightPath | None = None
         self._busy = False
         self.view = ViewState()
@@ -149,8 +154,13 @@ class AppState:
             return
         old = self._result
         self._result = value
-        if value is not None and old is not None and value.grid is not old.grid:
-            self._picked_voxel = None  # a new grid has other voxels
+        if value is not None and old is not None and value.grid is not old.grid and self._picked_voxel is not None:
+            # The same pick on another grid: ``picked_changed`` is for a person's picks (it opens the Path section),
+            # the path that follows is ``path_changed``.
+            if _same_object(value.settings, old.settings) and self._picked_point is not None:
+                self._picked_voxel = nearest_occupied_voxel(value.grid, self._picked_point)
+            else:
+                self._picked_voxel = self._picked_point = None  # another object: the point means nothing there
         self.result_changed.emit(value)
         self._retrace()
         self.clamp_front()  # keep t where it was, within the new result's range
@@ -158,7 +168,17 @@ class AppState:
     def accept(self, result: SceneResult, requested: SceneSettings | None = None) -> None:
         """Take a new result; ``requested`` is what was asked for when the engine computed a reduced variant."""
         self._good_settings = requested if requested is not None else result.settings
+        coarser = requested is not None and requested.resolution > result.settings.resolution
+        self._preview_of = requested.resolution if requested is not None and coarser else None
         self.result = result
+
+    @property
+    def preview_of(self) -> int | None:
+        """The resolution asked for when the result on screen is a coarser preview of it (while dragging), else None.
+
+        The status line says so; the full-resolution result replaces the preview when the drag ends.
+        """
+        return self._preview_of if self._result is not None else None
 
     def reject(self, message: str) -> None:
         """The core refused the requested settings: say why and go back to the last good ones."""
@@ -206,9 +226,10 @@ class AppState:
             self.probe.take_point(point, self._result, self.comparison.comparison)
             return
         if point is None or self._result is None:
-            self._picked_voxel = None
+            self._picked_voxel = self._picked_point = None
         else:
-            self._picked_voxel = nearest_occupied_voxel(self._result.grid, point)
+            self._picked_point = np.asarray(point, dtype=np.float64).reshape(3).copy()
+            self._picked_voxel = nearest_occupied_voxel(self._result.grid, self._picked_point)
         self.picked_changed.emit(self._picked_voxel)
         self._retrace()
 
@@ -346,6 +367,11 @@ class AppState:
             self.view.surface_opacity = SEE_THROUGH_OPACITY
         elif not inside and self.view.surface_opacity == SEE_THROUGH_OPACITY:
             self.view.surface_opacity = 1.0
+
+
+def _same_object(a: SceneSettings, b: SceneSettings) -> bool:
+    """Both settings place the same object in mm (a pick's point in mm means the same spot on either grid)."""
+    return (a.model, a.size_mm, a.mm_per_unit) == (b.model, b.size_mm, b.mm_per_unit)
 
 
 def default_settings(resolution: int = 64) -> SceneSettings:

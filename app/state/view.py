@@ -1,6 +1,7 @@
 """How the result is shown: the view's settings, validated once for the panels and for session files.
 
-Nothing here changes what is computed. :func:`validate_view` is the one place
+Nothing here changes what is computed (``drag_preview`` only chooses what is
+shown while the light is dragged: the result after the drag is the same). :func:`validate_view` is the one place
 that says what a view value may be; a session file's ``view`` table goes
 through it before any of it is applied.
 
@@ -70,6 +71,8 @@ class ViewState:
     show_seeds: bool = False
     show_light_widget: bool = True
     path_channel: int = 0
+    #: While the light is dragged, show results on a grid half as fine (faster), and the full one when it stops.
+    drag_preview: bool = True
 
 
 def view_values(view: ViewState) -> dict[str, Any]:
@@ -178,6 +181,7 @@ VIEW_CHECKS: dict[str, Callable[[object], Any]] = {
     "show_seeds": _flag("show_seeds"),
     "show_light_widget": _flag("show_light_widget"),
     "path_channel": _channel("path_channel"),
+    "drag_preview": _flag("drag_preview"),
 }
 assert set(VIEW_CHECKS) == set(ViewState.__dataclass_fields__), "every view field has its check"
 
