@@ -14,6 +14,15 @@ fight over the CPU. It also prints how many requests were dropped as stale,
 how many results were replaced by a newer one before they were drawn, and the
 load average before and after.
 
+While dragging, the window shows a coarser preview where the grid allows one
+(:func:`app.qt.bridge.preview_resolution`; ``--no-preview`` turns it off, as the
+Light section's checkbox does). The figures say which grids were shown during
+the drag, how many of those results had to voxelize (the preview grid's first
+one; none after it while both grids stay cached), the grid on screen once the
+drag has ended (``final_resolution``) and how long the full-resolution image
+took to replace the preview. ``--json`` prints them all, ``rate`` being the
+new images per second during the drag.
+
 Run: ``python -m app.bench_drag --resolution 64``.
 """
 
@@ -86,12 +95,15 @@ MAX_DRAG_S = 300.0
 
 
 def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, window_size: tuple[int, int] = (1280, 800),
-        model: str = "bunny", drag_quality: bool = True, *, min_images: int = 0, min_moves: int = 0) -> dict[str, Any]:
+        model: str = "bunny", drag_quality: bool = True, *, min_images: int = 0, min_moves: int = 0,
+        preview: bool = True, preview_floor: int | None = None) -> dict[str, Any]:
     """Drag the light handle and measure; returns the figures as a dict.
 
     The drag lasts ``seconds``, and beyond them until ``min_images`` new images have been shown and ``min_moves``
     mouse moves sent during it (a test's condition: it then holds however the machine stalls, instead of
     depending on what fits in a time window), but at most :data:`MAX_DRAG_S`; the figures count the whole drag.
+    ``preview`` is the Light section's "Coarser preview while dragging"; ``preview_floor`` the coarsest preview grid
+    (:data:`app.qt.bridge.PREVIEW_MIN_RESOLUTION` by default).
     """
     from dataclasses import replace
 
@@ -103,6 +115,9 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     window = MainWindow(replace(default_settings(resolution), model=model))
     window.bridge.drag_quality = drag_quality
+    window.state.view.drag_preview = preview
+    if preview_floor is not None:
+        window.bridge.preview_floor = preview_floor
     window.resize(*window_size)
     window.show()
     if not window.wait_for_result(300):
@@ -128,6 +143,8 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
         raise RuntimeError("The scripted press did not grab the light handle.")
     timings: list[dict[str, float]] = []
     maps: set[int] = set()
+    grids: set[int] = set()
+    voxelized = [0]
     clock = window.renderer.clock
     completed_before = window.bridge.engine.completed
     load_before = os.getloadavg()[0]
@@ -136,6 +153,8 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     def seen(result: Any) -> None:
         timings.append(dict(result.timings_ms))
         maps.add(int(result.shadow_map.data.shape[0]))
+        grids.add(int(result.settings.resolution))
+        voxelized[0] += "grid" in result.recomputed
 
     window.state.result_changed.connect(seen)
     span = 0.6 * width
@@ -172,8 +191,10 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     accepted = len(timings)
     shown = [image for image in clock.images if t0 <= image.shown_at <= t_end]
     during = len(shown)
+    released = time.perf_counter()
     iren._mouse_left_button_release()
-    window.wait_for_result(60)
+    window.wait_for_result(600)
+    to_full = time.perf_counter() - released
     window.state.result_changed.disconnect(seen)
     stages: dict[str, float] = {}
     for name in ("shadow", "seeds", "solve", "shade", "total"):
@@ -197,10 +218,20 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
         "drag_quality": drag_quality,
         "shadow_map_during_drag": sorted(maps),
         "shadow_map_after_drag": int(window.state.result.shadow_map.data.shape[0]),
+        "preview": preview,
+        "resolutions_during_drag": sorted(grids),
+        # Results during the drag that voxelized (the preview grid's first one): both grids stay cached.
+        "voxelizations_during_drag": voxelized[0],
+        "final_resolution": int(window.state.result.settings.resolution),
+        # From the release until the full-resolution image is on screen (it replaces the last preview).
+        "seconds_to_final_image": round(to_full, 2),
+        # Whether the full-resolution image after the drag voxelized again (it should not: its grid stayed cached).
+        "final_voxelized": "grid" in window.state.result.recomputed,
         "input_events": steps,
         "seconds": round(elapsed, 2),
         "updates": during,
         "updates_per_second": round(during / elapsed, 2),
+        "rate": round(during / elapsed, 2),
         "results_computed": completed,
         # Results that arrived while the GUI was still drawing an older one and were replaced before being drawn.
         "results_not_drawn": max(accepted - during, 0),
@@ -266,6 +297,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rate", type=float, default=60.0, help="mouse events per second")
     parser.add_argument("--model", default="bunny")
     parser.add_argument("--full-quality", action="store_true", help="keep the full shadow map while dragging")
+    parser.add_argument("--no-preview", action="store_true",
+                        help="keep the full grid while dragging (no coarser preview)")
+    parser.add_argument("--preview-floor", type=int, metavar="RESOLUTION",
+                        help="the coarsest preview grid (default 48: R below 96 has no preview)")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON only")
     parser.add_argument("--responsiveness", type=int, metavar="RESOLUTION",
                         help="instead, measure the longest GUI stall while recomputing at this resolution")
@@ -284,7 +319,8 @@ def main(argv: list[str] | None = None) -> int:
               f"loop never waited longer than {figures['longest_event_loop_gap_ms']} ms "
               f"(median {figures['median_gap_ms']} ms)")
         return 0
-    figures = run(args.resolution, args.seconds, args.rate, model=args.model, drag_quality=not args.full_quality)
+    figures = run(args.resolution, args.seconds, args.rate, model=args.model, drag_quality=not args.full_quality,
+                  preview=not args.no_preview, preview_floor=args.preview_floor)
     if args.json:
         print(json.dumps(figures))
     else:
@@ -299,6 +335,9 @@ def main(argv: list[str] | None = None) -> int:
         cpu = figures["cpu_ms_per_image"]
         print(f"CPU per image: compute {cpu['compute']} ms, GUI thread {cpu['gui']} ms, software OpenGL threads "
               f"{cpu['opengl']} ms, other {cpu['other']} ms")
+        shown = ", ".join(f"R={r}" for r in figures["resolutions_during_drag"]) or "none"
+        print(f"grids shown during the drag: {shown} ({figures['voxelizations_during_drag']} voxelized); after it "
+              f"R={figures['final_resolution']}, on screen {figures['seconds_to_final_image']} s after the release")
         print(f"load average {figures['load_average_before']} before, {figures['load_average_1min']} after, "
               f"on {figures['cpu_count']} CPUs")
     return 0

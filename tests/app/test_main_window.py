@@ -376,6 +376,21 @@ def test_drag_benchmark_runs_and_the_image_follows_the_drag(qtbot):
     full = shadow_map_resolution_for(50.0 / 48, radius)
     during = shadow_map_resolution_for(50.0 / 48, radius, pixels_per_voxel=1.5)
     assert figures["shadow_map_during_drag"][0] == during < full == figures["shadow_map_after_drag"]
+    # R = 48 is too coarse for a preview (half would be 24): the drag keeps the full grid.
+    assert figures["resolutions_during_drag"] == [48] and figures["final_resolution"] == 48
+
+
+def test_drag_benchmark_with_a_preview_ends_on_the_full_grid_and_voxelizes_each_grid_once(qtbot):
+    from app import bench_drag
+
+    figures = bench_drag.run(resolution=24, seconds=1.0, model="sphere", window_size=(1280, 800), min_images=3,
+                             min_moves=4, preview_floor=8)
+    assert figures["seconds"] < bench_drag.MAX_DRAG_S, "no image came during five minutes of dragging"
+    assert 12 in figures["resolutions_during_drag"]
+    assert figures["final_resolution"] == 24
+    # The preview grid was voxelized by its first result only, and the full grid not again after the drag.
+    assert figures["voxelizations_during_drag"] == 1 and figures["final_voxelized"] is False
+    assert figures["rate"] == figures["updates_per_second"] > 0
 
 
 def test_point_light_and_colour(window):
