@@ -14,7 +14,7 @@ import pytest
     "app.state.app_state", "app.state.session", "app.render.view_camera", "app.render.visuals.light_handle",
     "app.render.surface_mesh", "app.render.slice_fields", "app.render.front_geometry", "app.render.comparison_maps",
     "app.notebook",
-    "app.state.graph_lab",
+    "app.state.graph_lab", "app.render.status_line", "app.qt.bridge",
 ])
 def test_docstring_examples(module):
     failures, tried = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
