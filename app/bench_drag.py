@@ -153,8 +153,9 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     def seen(result: Any) -> None:
         timings.append(dict(result.timings_ms))
         maps.add(int(result.shadow_map.data.shape[0]))
-        grids.add(int(result.settings.resolution))
-        voxelized[0] += "grid" in result.recomputed
+        if window.state.dragging:  # not the full-resolution result asked for at the release
+            grids.add(int(result.settings.resolution))
+            voxelized[0] += "grid" in result.recomputed
 
     window.state.result_changed.connect(seen)
     span = 0.6 * width

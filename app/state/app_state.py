@@ -150,8 +150,12 @@ class AppState:
 
     @result.setter
     def result(self, value: SceneResult | None) -> None:
+        self._show(value, None)
+
+    def _show(self, value: SceneResult | None, preview_of: int | None) -> None:
         if value is self._result:
             return
+        self._preview_of = preview_of
         old = self._result
         self._result = value
         if value is not None and old is not None and value.grid is not old.grid and self._picked_voxel is not None:
@@ -163,14 +167,15 @@ class AppState:
                 self._picked_voxel = self._picked_point = None  # another object: the point means nothing there
         self.result_changed.emit(value)
         self._retrace()
-        self.clamp_front()  # keep t where it was, within the new result's range
+        if preview_of is None:
+            # Keep t where it was, within the new result's range (a preview's coarser range would lower it for good).
+            self.clamp_front()
 
     def accept(self, result: SceneResult, requested: SceneSettings | None = None) -> None:
         """Take a new result; ``requested`` is what was asked for when the engine computed a reduced variant."""
         self._good_settings = requested if requested is not None else result.settings
         coarser = requested is not None and requested.resolution > result.settings.resolution
-        self._preview_of = requested.resolution if requested is not None and coarser else None
-        self.result = result
+        self._show(result, requested.resolution if requested is not None and coarser else None)
 
     @property
     def preview_of(self) -> int | None:
@@ -178,7 +183,7 @@ class AppState:
 
         The status line says so; the full-resolution result replaces the preview when the drag ends.
         """
-        return self._preview_of if self._result is not None else None
+        return self._preview_of
 
     def reject(self, message: str) -> None:
         """The core refused the requested settings: say why and go back to the last good ones."""

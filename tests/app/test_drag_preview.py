@@ -124,3 +124,23 @@ def test_the_setting_is_kept_in_session_files_and_checked():
     assert session.view["drag_preview"] is False
     with pytest.raises(SSSInputError, match="drag_preview must be true or false; got 'no'"):
         parse_session({**session_data(state, None), "view": {"drag_preview": "no"}})
+
+
+def test_a_preview_leaves_the_front_where_it_was_and_the_full_result_clamps_it(small_settings):
+    from dataclasses import replace
+
+    full = run_scene(small_settings)
+    preview = run_scene(replace(small_settings, resolution=PREVIEW))
+    state = AppState(small_settings)
+    state.accept(full)
+    state.front.enabled = True
+    limit = state.front_limit()
+    state.front.depth = limit
+    state.accept(preview, small_settings)
+    assert state.preview_of == FULL
+    assert state.front_limit() < limit  # the preview's range is narrower here: a clamp would lower t
+    assert state.front.depth == limit  # not lowered to the preview's coarser range
+    state.accept(full)
+    assert state.preview_of is None and state.front.depth == limit
+    state.result = preview  # a result set directly is never a preview
+    assert state.preview_of is None

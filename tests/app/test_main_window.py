@@ -386,7 +386,7 @@ def test_drag_benchmark_with_a_preview_ends_on_the_full_grid_and_voxelizes_each_
     figures = bench_drag.run(resolution=24, seconds=1.0, model="sphere", window_size=(1280, 800), min_images=3,
                              min_moves=4, preview_floor=8)
     assert figures["seconds"] < bench_drag.MAX_DRAG_S, "no image came during five minutes of dragging"
-    assert 12 in figures["resolutions_during_drag"]
+    assert figures["resolutions_during_drag"] == [12]
     assert figures["final_resolution"] == 24
     # The preview grid was voxelized by its first result only, and the full grid not again after the drag.
     assert figures["voxelizations_during_drag"] == 1 and figures["final_voxelized"] is False
