@@ -144,7 +144,8 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     timings: list[dict[str, float]] = []
     maps: set[int] = set()
     grids: set[int] = set()
-    voxelized = [0]
+    engine = window.bridge.engine
+    voxelized_before = engine.stages_started["grid"]
     clock = window.renderer.clock
     completed_before = window.bridge.engine.completed
     load_before = os.getloadavg()[0]
@@ -155,7 +156,6 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
         maps.add(int(result.shadow_map.data.shape[0]))
         if window.state.dragging:  # not the full-resolution result asked for at the release
             grids.add(int(result.settings.resolution))
-            voxelized[0] += "grid" in result.recomputed
 
     window.state.result_changed.connect(seen)
     span = 0.6 * width
@@ -185,6 +185,7 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     loop.exec()
     timer.stop()
     steps = moves[0]
+    voxelized = engine.stages_started["grid"] - voxelized_before
     t_end = time.perf_counter()
     cpu_after = _thread_cpu_s()
     elapsed = t_end - t0
@@ -196,6 +197,7 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
     iren._mouse_left_button_release()
     window.wait_for_result(600)
     to_full = time.perf_counter() - released
+    voxelized_after = engine.stages_started["grid"] - voxelized_before - voxelized
     window.state.result_changed.disconnect(seen)
     stages: dict[str, float] = {}
     for name in ("shadow", "seeds", "solve", "shade", "total"):
@@ -221,13 +223,13 @@ def run(resolution: int = 64, seconds: float = 6.0, rate_hz: float = 60.0, windo
         "shadow_map_after_drag": int(window.state.result.shadow_map.data.shape[0]),
         "preview": preview,
         "resolutions_during_drag": sorted(grids),
-        # Results during the drag that voxelized (the preview grid's first one): both grids stay cached.
-        "voxelizations_during_drag": voxelized[0],
+        # Voxelizations the engine started during the drag (the preview grid's first one): both grids stay cached.
+        "voxelizations_during_drag": voxelized,
         "final_resolution": int(window.state.result.settings.resolution),
         # From the release until the full-resolution image is on screen (it replaces the last preview).
         "seconds_to_final_image": round(to_full, 2),
-        # Whether the full-resolution image after the drag voxelized again (it should not: its grid stayed cached).
-        "final_voxelized": "grid" in window.state.result.recomputed,
+        # Voxelizations after the release, for the full-resolution image (none: its grid stayed cached).
+        "voxelizations_after_drag": voxelized_after,
         "input_events": steps,
         "seconds": round(elapsed, 2),
         "updates": during,

@@ -36,6 +36,7 @@ import contextlib
 import threading
 import time
 import traceback
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -116,6 +117,8 @@ class Engine(OneSlotWorker):
         self.abandoned = 0
         #: Computations stopped between stages by :meth:`cancel`.
         self.cancelled = 0
+        #: How many times each stage has started, on either pipeline (``stages_started["grid"]``: voxelizations).
+        self.stages_started: Counter[str] = Counter()
         self._thread = threading.Thread(target=self._loop, name="sss-engine", daemon=True)
         self._thread.start()
 
@@ -181,6 +184,7 @@ class Engine(OneSlotWorker):
         def should_stop(stage: str) -> bool:
             if ticket <= self._cancelled_upto or self._superseded(stage):
                 return True
+            self.stages_started[stage] += 1
             if self._on_stage is not None:
                 self._on_stage(stage, ticket)
             return False

@@ -389,7 +389,7 @@ def test_drag_benchmark_with_a_preview_ends_on_the_full_grid_and_voxelizes_each_
     assert figures["resolutions_during_drag"] == [12]
     assert figures["final_resolution"] == 24
     # The preview grid was voxelized by its first result only, and the full grid not again after the drag.
-    assert figures["voxelizations_during_drag"] == 1 and figures["final_voxelized"] is False
+    assert figures["voxelizations_during_drag"] == 1 and figures["voxelizations_after_drag"] == 0
     assert figures["rate"] == figures["updates_per_second"] > 0
 
 
