@@ -35,28 +35,37 @@ def drag_settings(settings: SceneSettings) -> SceneSettings:
 #: The coarsest grid a preview may have: at 48 voxels along the longest side the bunny still has its ears and the
 #: light's gradient across it reads the same; at 32 the ears are a few voxels thick and the preview misleads.
 PREVIEW_MIN_RESOLUTION = 48
+#: The finest grid a preview may have: a light drag on the bunny at R=64 computes an image in 22-35 ms, at R=128 in
+#: 100-170 ms (2 shared cores, bench_drag): a preview finer than 96 cannot follow the hand ten times a second.
+PREVIEW_MAX_RESOLUTION = 96
 
 
-def preview_resolution(resolution: int, *, floor: int = PREVIEW_MIN_RESOLUTION) -> int | None:
+def preview_resolution(resolution: int, *, floor: int = PREVIEW_MIN_RESOLUTION,
+                       ceiling: int = PREVIEW_MAX_RESOLUTION) -> int | None:
     """The grid of the coarser preview shown while the light is dragged, or None for no preview.
 
-    Half the resolution along each side: an eighth of the voxels, so the light
-    stages (shadow map, seeds, shortest paths, shading), which grow with the
-    voxel count, run several times faster, and the image keeps following the
-    hand. Halving, not any other factor, because the preview is there to show
-    where the light falls, which a grid twice as coarse still shows; a coarser
-    one would jump visibly when the full result replaces it. A half below
-    ``floor`` (:data:`PREVIEW_MIN_RESOLUTION`) gives no preview: the grid is
-    then small enough to relight at full resolution as fast as the view draws.
+    Half the resolution along each side (an eighth of the voxels), halved
+    again while it is finer than ``ceiling`` (:data:`PREVIEW_MAX_RESOLUTION`):
+    the light stages (shadow map, seeds, shortest paths, shading) grow with
+    the voxel count, and a preview is there to follow the hand, which a grid
+    finer than about 96 cannot do ten times a second (R=256 gives 128 after one
+    halving, whose relight alone takes 140-180 ms). Halving by whole steps keeps
+    the preview's voxels aligned with the full grid's, so the image changes
+    little when the full result replaces it. A preview coarser than ``floor``
+    (:data:`PREVIEW_MIN_RESOLUTION`) gives none: the full grid is then small
+    enough to relight as fast as the view draws (at R=64 drawing, not the
+    method, limits a drag), and a coarser one would mislead.
 
     Examples
     --------
     >>> from app.qt.bridge import preview_resolution
-    >>> preview_resolution(128), preview_resolution(256), preview_resolution(96), preview_resolution(64)
-    (64, 128, 48, None)
+    >>> [preview_resolution(r) for r in (512, 256, 192, 128, 96, 64)]
+    [64, 64, 96, 64, 48, None]
     """
-    half = int(resolution) // 2
-    return half if half >= floor else None
+    preview = int(resolution) // 2
+    while preview > ceiling and preview // 2 >= floor:
+        preview //= 2
+    return preview if preview >= floor else None
 
 
 class FramePlayer(Protocol):

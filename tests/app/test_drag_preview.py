@@ -44,10 +44,12 @@ def surface_point(result):  # type: ignore[no-untyped-def]
     return vertices[np.argmax(vertices[:, 0])]
 
 
-def test_preview_resolution_is_half_down_to_its_floor_and_none_below():
-    assert [preview_resolution(r) for r in (256, 128, 97, 96, 95, 64)] == [128, 64, 48, 48, None, None]
+def test_preview_resolution_halves_until_within_its_range_and_is_none_below():
+    assert [preview_resolution(r) for r in (512, 384, 256, 200, 192, 128, 97, 96, 95, 64)] == [
+        64, 96, 64, 50, 96, 64, 48, 48, None, None]
     assert preview_resolution(24, floor=8) == 12
     assert preview_resolution(15, floor=8) is None
+    assert preview_resolution(256, ceiling=128) == 128
 
 
 @needs_window
