@@ -146,3 +146,18 @@ def test_a_preview_leaves_the_front_where_it_was_and_the_full_result_clamps_it(s
     assert state.preview_of is None and state.front.depth == limit
     state.result = preview  # a result set directly is never a preview
     assert state.preview_of is None
+
+
+def test_the_pick_follows_its_point_onto_another_grid_of_the_object_and_not_onto_another_object(small_settings):
+    from dataclasses import replace
+
+    full = run_scene(small_settings)
+    state = AppState(small_settings)
+    state.accept(full)
+    point = surface_point(full)
+    state.pick_point(point)
+    finer = run_scene(replace(small_settings, resolution=FULL + 8))
+    state.accept(finer)  # another resolution asked for outright: the pick stays too
+    assert state.picked_voxel == nearest_occupied_voxel(finer.grid, point) and state.path is not None
+    state.accept(run_scene(replace(small_settings, model="box", resolution=8)))
+    assert state.picked_voxel is None and state.path is None
