@@ -29,8 +29,8 @@ class SidePanel(QtWidgets.QWidget):
     >>> from app.qt.side_panel import SidePanel
     >>> app = QtWidgets.QApplication.instance() or QtWidgets.QApplication([])
     >>> panel = SidePanel()
-    >>> panel.add_section("scene", "Scene", QtWidgets.QLabel("controls"), tip="The object and its material")
-    >>> panel.add_section("light", "Light", QtWidgets.QLabel("more"))
+    >>> _ = panel.add_section("scene", "Scene", QtWidgets.QLabel("controls"), tip="The object and its material")
+    >>> _ = panel.add_section("light", "Light", QtWidgets.QLabel("more"))
     >>> panel.show_section("light"); panel.current()
     'light'
     >>> panel.fold(); panel.folded, panel.current()

@@ -15,6 +15,8 @@ import pytest
     "app.render.surface_mesh", "app.render.slice_fields", "app.render.front_geometry", "app.render.comparison_maps",
     "app.notebook",
     "app.state.graph_lab", "app.state.probe", "app.render.colour_bars", "app.qt.graph_lab",
+    "app.render.status_line", "app.qt.bridge", "app.state.layout", "app.state.preferences", "app.state.history",
+    "app.state.readout", "app.qt.side_panel",
 ])
 def test_docstring_examples(module):
     failures, tried = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
