@@ -30,6 +30,7 @@ import contextlib
 import json
 import logging
 import os
+import re
 import ssl
 import sys
 import time
@@ -101,12 +102,28 @@ def start_local_cluster(workers: int, environment: dict[str, str], *,
     return cluster
 
 
+def _first_clause(error: BaseException) -> str:
+    """A library's message as a clause of our one sentence: its first sentence, without its full stop.
+
+    Examples
+    --------
+    >>> from sss_core.sweep.run import _first_clause
+    >>> _first_clause(ValueError("TLS certificate does not match. Check your security settings. More info at x"))
+    'TLS certificate does not match'
+    >>> _first_clause(OSError())
+    'OSError'
+    """
+    text = " ".join(str(error).split())
+    first = re.split(r"(?<=[.!?])\s+(?=[A-Z])", text, maxsplit=1)[0].rstrip(".")
+    return first[:200] or type(error).__name__
+
+
 def _connect_error(connection: SchedulerConnection, timeout: float, error: BaseException) -> SSSInputError:
     """The sentence for a scheduler that could not be reached, by what went wrong."""
     from distributed.comm.core import CommClosedError
 
     address = connection.address
-    detail = " ".join(str(error).split())[:200] or type(error).__name__
+    detail = _first_clause(error)
     handshake = isinstance(error, CommClosedError | ssl.SSLError) or (
         connection.encrypted and isinstance(error, ValueError))
     if handshake and connection.encrypted:
