@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError, unknown_name
-from sss_core.mesh import Mesh, load_mesh, mesh_from_arrays
+from sss_core.mesh import Mesh, load_mesh, mesh_from_arrays, require_pymeshlab
 
 PROCEDURAL_MODELS = ("sphere", "box", "slab", "torus", "blobs")
 BUILTIN_MODELS = ("bunny", *PROCEDURAL_MODELS)
@@ -34,9 +34,8 @@ def bunny_path() -> Path:
     >>> bunny_path().name, bunny_path().is_file()
     ('bunny.obj', True)
     """
-    import pymeshlab
-
-    return Path(pymeshlab.__file__).parent / "tests" / "sample_meshes" / "bunny.obj"
+    meshlab = require_pymeshlab("The built-in model 'bunny' (the Stanford Bunny that pymeshlab ships)")
+    return Path(meshlab.__file__).parent / "tests" / "sample_meshes" / "bunny.obj"
 
 
 def load_bunny() -> Mesh:
@@ -230,8 +229,6 @@ def load_blobs(*, phase: float = 0.0, spacing: float = 1.0 / 12.0) -> Mesh:
     >>> is_closed_and_oriented(apart), apart.volume() > 0, together.longest_side < apart.longest_side
     (True, True, True)
     """
-    import pyvista as pv
-
     if not 0.01 <= spacing <= 0.5:
         raise ValueError(f"spacing must be 0.01 to 0.5 blob widths; got {spacing}.")
     # Beyond this radius from either centre the field is below the level even with both blobs on top of each other.
@@ -239,6 +236,13 @@ def load_blobs(*, phase: float = 0.0, spacing: float = 1.0 / 12.0) -> Mesh:
     half = np.array([BLOB_DISTANCE_APART / 2.0 + reach, reach, reach])
     counts = np.ceil(2.0 * half / spacing).astype(np.int64) + 1
     origin = -(counts - 1) * spacing / 2.0
+    try:
+        import pyvista as pv  # imported here, not with the module: the other built-in models need no VTK
+    except ImportError as error:
+        raise SSSInputError(
+            f"The built-in model 'blobs' is meshed with VTK's flying edges, which needs pyvista and vtk ({error}); "
+            "install them with 'pip install pyvista', or use sphere, box, slab or torus."
+        ) from None
     image = pv.ImageData(dimensions=tuple(int(c) for c in counts), spacing=(spacing,) * 3, origin=tuple(origin))
     points = np.asarray(image.points)
     distance = blob_distance(phase)

@@ -17,20 +17,45 @@ from typing import Any, TypeVar
 import numba
 import numpy as np
 
-# pymeshlab is imported with this module, not lazily: first imported on a worker thread (the GUI's engine)
-# it corrupts the heap at interpreter exit ("malloc_consolidate(): unaligned fastbin chunk"); imported on
-# the main thread, as modules normally are, it does not.
-import pymeshlab
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.mesh_files import check_read_counts, declared_counts, display_path, pymeshlab_reason
+
+# pymeshlab is imported with this module when it is installed, not lazily inside the functions that use it:
+# first imported on a worker thread (the GUI's engine) it corrupts the heap at interpreter exit
+# ("malloc_consolidate(): unaligned fastbin chunk"); imported on the main thread, as modules normally are, it
+# does not. It is optional all the same: the built-in procedural models are closed and oriented, so they need
+# neither loading nor repair, and the pipeline runs on them without it (:func:`require_pymeshlab` says what to install).
+try:
+    import pymeshlab
+except ImportError as _error:  # not installed, or installed without its shared libraries
+    pymeshlab = None
+    _PYMESHLAB_MISSING: str | None = str(_error) or "it is not installed"
+else:
+    _PYMESHLAB_MISSING = None
 
 T = TypeVar("T")
 
 MESH_SUFFIXES = (".ply", ".obj", ".stl", ".off")
 #: The longest side of a scaled mesh, mm: 1 µm to 1 km keeps every length, area and volume far from float limits.
 MIN_SIZE_MM, MAX_SIZE_MM = 1e-3, 1e6
+
+
+def require_pymeshlab(needed_for: str) -> Any:
+    """The pymeshlab module, or one sentence saying that ``needed_for`` needs it and how to install it.
+
+    Raises
+    ------
+    SSSInputError
+        When pymeshlab could not be imported.
+    """
+    if pymeshlab is None:
+        raise SSSInputError(
+            f"{needed_for} needs pymeshlab, which could not be imported here ({_PYMESHLAB_MISSING}); install it "
+            "with 'pip install pymeshlab', or use a built-in procedural model (sphere, box, slab, torus)."
+        )
+    return pymeshlab
 
 
 @numba.njit(cache=True, nogil=True)
@@ -199,8 +224,9 @@ def _meshset_to_mesh(meshset: object, name: str) -> Mesh:
 
 
 def _mesh_to_meshset(mesh: Mesh) -> object:
-    meshset = pymeshlab.MeshSet()
-    meshset.add_mesh(pymeshlab.Mesh(vertex_matrix=mesh.vertices, face_matrix=mesh.faces.astype(np.int32)))
+    meshlab = require_pymeshlab(f"Repairing the mesh '{mesh.name}' (it is not closed and consistently oriented)")
+    meshset = meshlab.MeshSet()
+    meshset.add_mesh(meshlab.Mesh(vertex_matrix=mesh.vertices, face_matrix=mesh.faces.astype(np.int32)))
     return meshset
 
 
@@ -245,11 +271,12 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
         declared = declared_counts(path, os.path.getsize(path))
     except OSError as error:
         raise SSSInputError(f"The mesh file '{shown}' could not be read: {error.strerror or error}.") from None
+    meshlab = require_pymeshlab(f"Loading the mesh file '{shown}'")
     try:
         with _readable_name(path) as readable:
-            meshset = pymeshlab.MeshSet()
+            meshset = meshlab.MeshSet()
             meshset.load_new_mesh(readable)
-    except pymeshlab.PyMeshLabException as error:
+    except meshlab.PyMeshLabException as error:
         raise SSSInputError(f"The file '{shown}' could not be read as a mesh: {pymeshlab_reason(error)}; fix or "
                             "re-export it.") from None
     except (ValueError, MemoryError, RuntimeError) as error:  # pymeshlab's allocation failures, among others
@@ -402,7 +429,7 @@ def check_and_repair(mesh: Mesh) -> Mesh:
         for _ in range(2):
             try:
                 meshset.meshing_close_holes(maxholesize=1000)  # type: ignore[attr-defined]
-            except pymeshlab.PyMeshLabException:
+            except pymeshlab.PyMeshLabException:  # pymeshlab is there: _mesh_to_meshset needed it
                 break
         meshset.meshing_remove_unreferenced_vertices()  # type: ignore[attr-defined]
         after = meshset.get_topological_measures()  # type: ignore[attr-defined]
