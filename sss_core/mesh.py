@@ -16,7 +16,6 @@ from typing import Any, TypeVar
 
 import numba
 import numpy as np
-
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
@@ -49,6 +48,12 @@ def require_pymeshlab(needed_for: str) -> Any:
     ------
     SSSInputError
         When pymeshlab could not be imported.
+
+    Examples
+    --------
+    >>> from sss_core.mesh import require_pymeshlab
+    >>> require_pymeshlab("Loading a mesh file").__name__
+    'pymeshlab'
     """
     if pymeshlab is None:
         raise SSSInputError(
