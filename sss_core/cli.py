@@ -376,6 +376,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SSSInputError as error:
         print(f"sss: {_one_line(error)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except ModuleNotFoundError as error:  # an optional part of the core that this machine lacks (issue 28)
+        install = _OPTIONAL_PACKAGES.get((error.name or "").partition(".")[0])
+        if install is None:
+            return _internal_error(error)
+        print(f"sss: 'sss {args.command}' needs {install[0]}, which could not be imported here ({_one_line(error)}); "
+              f"install with 'pip install {install[1]}'.", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except MemoryError:
         print("sss: There was not enough memory for this scene; choose a lower resolution or a smaller shadow map.",
               file=sys.stderr)
@@ -393,15 +400,39 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("sss: interrupted.", file=sys.stderr)
         return 130
     except (Exception, SystemExit) as error:  # a plugin or a library failing: our fault, not the user's
-        if os.environ.get("SSS_DEBUG") == "1":
-            raise
-        what = _one_line(error) or type(error).__name__
-        if isinstance(error, SystemExit):
-            what = f"a component stopped the program (SystemExit {error.code!r})"
-        print(f"sss: internal error: {type(error).__name__}: {what}; please report it (SSS_DEBUG=1 shows where).",
-              file=sys.stderr)
-        return EXIT_INTERNAL_ERROR
+        return _internal_error(error)
     return code
+
+
+#: The core's optional parts, by the module a missing one raises for: what it is and what to install. The
+#: pipeline and ``sss bench`` on a procedural model need none of them; loading mesh files, the bunny, the blobs,
+#: images, movies, fields and the ray-casting voxelizers do.
+_OPTIONAL_PACKAGES = {
+    "pymeshlab": ("pymeshlab", "pymeshlab"),
+    "open3d": ("Open3D", "open3d"),
+    "pyvista": ("PyVista and VTK", "pyvista"),
+    "vtk": ("PyVista and VTK", "pyvista"),
+    "vtkmodules": ("PyVista and VTK", "pyvista"),
+    "mitsuba": ("Mitsuba 3", "mitsuba"),
+    "drjit": ("Mitsuba 3", "mitsuba"),
+    "matplotlib": ("matplotlib", "matplotlib"),
+    "PIL": ("Pillow", "pillow"),
+    "imageio": ("imageio", "imageio imageio-ffmpeg"),
+    "imageio_ffmpeg": ("imageio-ffmpeg", "imageio-ffmpeg"),
+    "tqdm": ("tqdm", "tqdm"),
+}
+
+
+def _internal_error(error: BaseException) -> int:
+    """One line asking for a report (the traceback only with ``SSS_DEBUG=1``): a failure of ours, not the user's."""
+    if os.environ.get("SSS_DEBUG") == "1":
+        raise error
+    what = _one_line(error) or type(error).__name__
+    if isinstance(error, SystemExit):
+        what = f"a component stopped the program (SystemExit {error.code!r})"
+    print(f"sss: internal error: {type(error).__name__}: {what}; please report it (SSS_DEBUG=1 shows where).",
+          file=sys.stderr)
+    return EXIT_INTERNAL_ERROR
 
 
 if __name__ == "__main__":

@@ -67,6 +67,15 @@ SCRIPT = textwrap.dedent(
         report["file_bench_rc"] = main(["bench", "--models", {mesh_file!r}, "--resolutions", "12", "--repeats", "1",
                                         "--no-scipy"])
     report["file_bench_err"] = err.getvalue()
+    try:
+        sss_core.pipeline.load_model("blobs")
+        report["blobs_error"] = None
+    except SSSInputError as error:
+        report["blobs_error"] = str(error)
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        report["render_rc"] = main(["render", "--model", "sphere", "--resolution", "12", "--out", {image!r}])
+    report["render_err"] = err.getvalue()
     report["at_end"] = sorted(m for m in sys.modules if m.split(".")[0] in HIDDEN)
     print(json.dumps(report))
     """
@@ -76,7 +85,7 @@ SCRIPT = textwrap.dedent(
 def test_pipeline_and_bench_run_with_the_heavy_packages_hidden(tmp_path: Path) -> None:
     mesh_file = tmp_path / "tetra.obj"
     mesh_file.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
-    code = SCRIPT.format(hidden=HIDDEN, mesh_file=str(mesh_file))
+    code = SCRIPT.format(hidden=HIDDEN, mesh_file=str(mesh_file), image=str(tmp_path / "sphere.png"))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600,
                          env=env)
@@ -95,4 +104,9 @@ def test_pipeline_and_bench_run_with_the_heavy_packages_hidden(tmp_path: Path) -
     assert sentence.count(". ") == 0 and sentence.endswith(".") and "\n" not in sentence
     assert report["file_bench_rc"] == 2
     assert "pymeshlab" in report["file_bench_err"] and "Traceback" not in report["file_bench_err"]
+    assert report["blobs_error"] is not None and "pip install pyvista" in report["blobs_error"]
+    # Rendering needs PyVista/VTK (or Open3D's ray casting): one sentence naming what to install, exit 2.
+    assert report["render_rc"] == 2, report["render_err"]
+    assert report["render_err"].count("\n") == 1 and "internal error" not in report["render_err"]
+    assert "pip install pyvista" in report["render_err"] or "pip install open3d" in report["render_err"]
     assert report["at_end"] == []
