@@ -2,7 +2,10 @@
 
 A :class:`Mesh` is plain arrays (vertices in millimetres once scaled, faces as
 vertex indices). Loading and repair go through pymeshlab, which reads every
-format a user is likely to have (PLY, OBJ, STL, OFF, ...).
+format a user is likely to have (PLY, OBJ, STL, OFF, ...). pymeshlab is
+optional: without it a mesh made from arrays that is already closed and
+oriented (every procedural model) still passes :func:`check_and_repair`, and
+loading a file or repairing says in one sentence what to install.
 """
 
 from __future__ import annotations
