@@ -341,25 +341,65 @@ def _preset_arrays(name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]
 
 
 def _value_noise(points: NDArray[np.float64], *, scale_mm: float, seed: int) -> NDArray[np.float64]:
-    """Smooth pseudo-random noise in [-1, 1] (trilinear value noise, three octaves)."""
+    """Smooth pseudo-random noise in [-1, 1] (trilinear value noise, three octaves).
+
+    The lattice is drawn with numpy's generator from ``seed``; the noise at each
+    point is summed by one compiled pass (:func:`_value_noise_kernel`), with no
+    per-corner temporaries over all points.
+    """
     rng = np.random.default_rng(seed)
     lattice = rng.uniform(-1.0, 1.0, size=(64, 64, 64))
-    total = np.zeros(len(points))
-    amplitude, norm = 1.0, 0.0
-    for octave in range(3):
-        p = points / (scale_mm / 2**octave) + 17.0 * octave
-        base = np.floor(p).astype(np.int64)
-        frac = p - base
-        frac = frac * frac * (3 - 2 * frac)
-        value = np.zeros(len(points))
-        for corner in np.ndindex(2, 2, 2):
-            idx = (base + corner) % 64
-            weight = np.prod(np.where(corner, frac, 1 - frac), axis=1)
-            value += weight * lattice[idx[:, 0], idx[:, 1], idx[:, 2]]
-        total += amplitude * value
-        norm += amplitude
-        amplitude *= 0.5
-    return total / norm
+    points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    out = np.empty(len(points))
+    _value_noise_kernel(points, lattice, float(scale_mm), out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _value_noise_kernel(points: NDArray[np.float64], lattice: NDArray[np.float64], scale_mm: float,
+                        out: NDArray[np.float64]) -> None:
+    """Three octaves of trilinear value noise at each point, into ``out``.
+
+    Every arithmetic step is the one of the former numpy formulation, in the
+    same order (the octave's cell ``p = x / (scale / 2^o) + 17 o``, the smoothstep
+    ``f² (3 - 2f)``, the corners in ``np.ndindex(2, 2, 2)`` order, each weight the
+    product over x, y, z), so the values are the same to rounding.
+    """
+    size = lattice.shape[0]
+    for i in numba.prange(points.shape[0]):
+        total = 0.0
+        amplitude = 1.0
+        norm = 0.0
+        for octave in range(3):
+            cell = scale_mm / 2.0**octave
+            shift = 17.0 * octave
+            bx = np.floor(points[i, 0] / cell + shift)
+            by = np.floor(points[i, 1] / cell + shift)
+            bz = np.floor(points[i, 2] / cell + shift)
+            fx = points[i, 0] / cell + shift - bx
+            fy = points[i, 1] / cell + shift - by
+            fz = points[i, 2] / cell + shift - bz
+            fx = fx * fx * (3 - 2 * fx)
+            fy = fy * fy * (3 - 2 * fy)
+            fz = fz * fz * (3 - 2 * fz)
+            ix = np.int64(bx)
+            iy = np.int64(by)
+            iz = np.int64(bz)
+            value = 0.0
+            for cx in range(2):
+                wx = fx if cx else 1 - fx
+                jx = (ix + cx) % size
+                for cy in range(2):
+                    wy = fy if cy else 1 - fy
+                    jy = (iy + cy) % size
+                    for cz in range(2):
+                        wz = fz if cz else 1 - fz
+                        jz = (iz + cz) % size
+                        value += wx * wy * wz * lattice[jx, jy, jz]
+            total += amplitude * value
+            norm += amplitude
+            amplitude *= 0.5
+        out[i] = total / norm
 
 
 def build_material(
