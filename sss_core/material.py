@@ -450,9 +450,6 @@ def build_material(
     s1, a1 = _preset_arrays(spec.primary)
     if spec.kind == "preset":
         return MaterialField.uniform(occupied, s1, a1, spec.primary)
-    shape = (*grid.shape, 3)
-    sigma_s = np.zeros(shape)
-    sigma_a = np.zeros(shape)
     s2, a2 = _preset_arrays(spec.secondary)
     index = np.flatnonzero(occupied)
     centres = grid.centres(index)
@@ -472,12 +469,34 @@ def build_material(
         weight = np.clip((0.09 - np.abs(noise)) / 0.06, 0.0, 1.0)  # solid veins with soft edges
     else:
         raise SSSInputError(f"Unknown material kind '{spec.kind}'; use preset, layered or veined.")
-    mix = weight[:, None]
-    flat_s = sigma_s.reshape(-1, 3)
-    flat_a = sigma_a.reshape(-1, 3)
-    flat_s[index] = (1 - mix) * s1 + mix * s2
-    flat_a[index] = (1 - mix) * a1 + mix * a2
+    shape = (*grid.shape, 3)
+    sigma_s = np.empty(shape)
+    sigma_a = np.empty(shape)
+    _fill_mix(np.ascontiguousarray(occupied).reshape(-1), np.ascontiguousarray(weight, dtype=np.float64),
+              np.stack([s1, s2]), np.stack([a1, a2]), sigma_s.reshape(-1, 3), sigma_a.reshape(-1, 3))
     return MaterialField(occupied, str(spec), arrays=(sigma_s, sigma_a))
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_mix(occupancy: NDArray[np.bool_], weight: NDArray[np.float64], sigma_s_pair: NDArray[np.float64],
+              sigma_a_pair: NDArray[np.float64], sigma_s: NDArray[np.float64], sigma_a: NDArray[np.float64]) -> None:
+    """Write ``(1 - w) first + w second`` per channel into the occupied voxels (in C order), 0 elsewhere.
+
+    ``weight`` holds one value per occupied voxel, in the order of
+    ``np.flatnonzero(occupancy)``; the two arrays are written in one pass.
+    """
+    k = 0
+    for i in range(occupancy.shape[0]):
+        if occupancy[i]:
+            w = weight[k]
+            k += 1
+            for c in range(3):
+                sigma_s[i, c] = (1 - w) * sigma_s_pair[0, c] + w * sigma_s_pair[1, c]
+                sigma_a[i, c] = (1 - w) * sigma_a_pair[0, c] + w * sigma_a_pair[1, c]
+        else:
+            for c in range(3):
+                sigma_s[i, c] = 0.0
+                sigma_a[i, c] = 0.0
 
 
 def attenuation_of(material: MaterialField, mode: CoefficientMode) -> NDArray[np.float64]:
