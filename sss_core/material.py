@@ -524,8 +524,36 @@ def attenuation_field(material: MaterialField, *, mode: CoefficientMode = "trans
         channel_first = np.empty((len(per_channel), *occupancy.shape))
         _fill_channels(occupancy.reshape(-1), per_channel, channel_first.reshape(len(per_channel), -1))
         return np.moveaxis(channel_first, 0, -1)
-    kappa = attenuation(material.sigma_s_prime, material.sigma_a, mode=mode)
-    return np.moveaxis(np.ascontiguousarray(np.moveaxis(kappa, -1, 0)), 0, -1)
+    if mode not in COEFFICIENT_MODES:
+        raise SSSInputError(f"Unknown coefficient mode '{mode}'; use 'transport' or 'extinction'.")
+    sigma_s = np.ascontiguousarray(material.sigma_s_prime, dtype=np.float64)
+    sigma_a = np.ascontiguousarray(material.sigma_a, dtype=np.float64)
+    channel_first = np.empty((sigma_s.shape[-1], *sigma_s.shape[:-1]))
+    valid = _attenuation_channels(sigma_s.reshape(-1, sigma_s.shape[-1]), sigma_a.reshape(-1, sigma_a.shape[-1]),
+                                  mode == "transport", channel_first.reshape(sigma_s.shape[-1], -1))
+    if not valid:  # say which coefficient is wrong, in attenuation's words
+        validate_coefficients(sigma_s, sigma_a)
+    return np.moveaxis(channel_first, 0, -1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _attenuation_channels(sigma_s: NDArray[np.float64], sigma_a: NDArray[np.float64], transport: bool,
+                          out: NDArray[np.float64]) -> bool:
+    """κ of :func:`attenuation`, voxel-major ``(n, 3)`` in, channel-first ``(3, n)`` out, in one pass.
+
+    The arithmetic is :func:`~sss_core.optics.transport_coefficient`'s
+    (``sqrt(3 σa (σa + σs'))``) or the extinction ``σa + σs'``. Returns False
+    when any coefficient is negative or not finite (the caller then refuses it).
+    """
+    valid = True
+    for i in range(sigma_s.shape[0]):
+        for c in range(sigma_s.shape[1]):
+            s = sigma_s[i, c]
+            a = sigma_a[i, c]
+            if not (np.isfinite(s) and np.isfinite(a) and s >= 0.0 and a >= 0.0):
+                valid = False
+            out[c, i] = np.sqrt(3.0 * a * (a + s)) if transport else a + s
+    return valid
 
 
 @numba.njit(cache=True, nogil=True)

@@ -1,4 +1,4 @@
-"""The compiled veined noise gives the values of the numpy formulation it replaced."""
+"""The compiled material kernels give the values of the numpy formulations they replaced."""
 
 from __future__ import annotations
 
@@ -6,7 +6,16 @@ import numpy as np
 import pytest
 
 from sss_core.data import load_bunny
-from sss_core.material import PRESETS, MaterialSpec, _value_noise, build_material
+from sss_core.errors import SSSInputError
+from sss_core.material import (
+    PRESETS,
+    MaterialField,
+    MaterialSpec,
+    _value_noise,
+    attenuation,
+    attenuation_field,
+    build_material,
+)
 from sss_core.mesh import scale_to_mm
 from sss_core.voxelize import solid_voxelize
 
@@ -55,3 +64,25 @@ def test_a_veined_bunny_equals_the_numpy_reference():
         expected.reshape(-1, 3)[index] = (1 - mix) * first + mix * second
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=0)
     assert 0.0 < weight.mean() < 1.0  # both presets appear
+
+
+@pytest.mark.parametrize("mode", ["transport", "extinction"])
+def test_a_heterogeneous_kappa_field_equals_the_numpy_attenuation(mode):
+    grid = solid_voxelize(scale_to_mm(load_bunny(), size_mm=40.0), resolution=20)
+    field = build_material(grid, MaterialSpec.parse("veined:marble+ketchup,scale=3"))
+    kappa = attenuation_field(field, mode=mode)
+    expected = attenuation(field.sigma_s_prime, field.sigma_a, mode=mode)
+    np.testing.assert_allclose(kappa, expected, rtol=1e-12, atol=0)
+    assert np.moveaxis(kappa, -1, 0).flags.c_contiguous  # the solver's layout
+    assert len(np.unique(kappa[grid.occupancy][:, 0])) > 2  # a mix, not one value
+
+
+@pytest.mark.parametrize(("where", "bad", "match"), [("sigma_a", -0.5, "absorption coefficient must not be negative"),
+                                                     ("sigma_s_prime", np.nan, "reduced scattering coefficient has non-finite")])
+def test_a_field_with_a_bad_coefficient_is_refused_with_one_sentence(where, bad, match):
+    occupancy = np.ones((3, 3, 3), dtype=bool)
+    arrays = {"sigma_s_prime": np.full((3, 3, 3, 3), 1.0), "sigma_a": np.full((3, 3, 3, 3), 0.01)}
+    arrays[where][1, 2, 0, 1] = bad
+    field = MaterialField(occupancy, "hand-made", arrays=(arrays["sigma_s_prime"], arrays["sigma_a"]))
+    with pytest.raises(SSSInputError, match=match):
+        attenuation_field(field)
