@@ -341,25 +341,65 @@ def _preset_arrays(name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]
 
 
 def _value_noise(points: NDArray[np.float64], *, scale_mm: float, seed: int) -> NDArray[np.float64]:
-    """Smooth pseudo-random noise in [-1, 1] (trilinear value noise, three octaves)."""
+    """Smooth pseudo-random noise in [-1, 1] (trilinear value noise, three octaves).
+
+    The lattice is drawn with numpy's generator from ``seed``; the noise at each
+    point is summed by one compiled pass (:func:`_value_noise_kernel`), with no
+    per-corner temporaries over all points.
+    """
     rng = np.random.default_rng(seed)
     lattice = rng.uniform(-1.0, 1.0, size=(64, 64, 64))
-    total = np.zeros(len(points))
-    amplitude, norm = 1.0, 0.0
-    for octave in range(3):
-        p = points / (scale_mm / 2**octave) + 17.0 * octave
-        base = np.floor(p).astype(np.int64)
-        frac = p - base
-        frac = frac * frac * (3 - 2 * frac)
-        value = np.zeros(len(points))
-        for corner in np.ndindex(2, 2, 2):
-            idx = (base + corner) % 64
-            weight = np.prod(np.where(corner, frac, 1 - frac), axis=1)
-            value += weight * lattice[idx[:, 0], idx[:, 1], idx[:, 2]]
-        total += amplitude * value
-        norm += amplitude
-        amplitude *= 0.5
-    return total / norm
+    points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    out = np.empty(len(points))
+    _value_noise_kernel(points, lattice, float(scale_mm), out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _value_noise_kernel(points: NDArray[np.float64], lattice: NDArray[np.float64], scale_mm: float,
+                        out: NDArray[np.float64]) -> None:
+    """Three octaves of trilinear value noise at each point, into ``out``.
+
+    Every arithmetic step is the one of the former numpy formulation, in the
+    same order (the octave's cell ``p = x / (scale / 2^o) + 17 o``, the smoothstep
+    ``f² (3 - 2f)``, the corners in ``np.ndindex(2, 2, 2)`` order, each weight the
+    product over x, y, z), so the values are the same to rounding.
+    """
+    size = lattice.shape[0]
+    for i in numba.prange(points.shape[0]):
+        total = 0.0
+        amplitude = 1.0
+        norm = 0.0
+        for octave in range(3):
+            cell = scale_mm / 2.0**octave
+            shift = 17.0 * octave
+            bx = np.floor(points[i, 0] / cell + shift)
+            by = np.floor(points[i, 1] / cell + shift)
+            bz = np.floor(points[i, 2] / cell + shift)
+            fx = points[i, 0] / cell + shift - bx
+            fy = points[i, 1] / cell + shift - by
+            fz = points[i, 2] / cell + shift - bz
+            fx = fx * fx * (3 - 2 * fx)
+            fy = fy * fy * (3 - 2 * fy)
+            fz = fz * fz * (3 - 2 * fz)
+            ix = np.int64(bx)
+            iy = np.int64(by)
+            iz = np.int64(bz)
+            value = 0.0
+            for cx in range(2):
+                wx = fx if cx else 1 - fx
+                jx = (ix + cx) % size
+                for cy in range(2):
+                    wy = fy if cy else 1 - fy
+                    jy = (iy + cy) % size
+                    for cz in range(2):
+                        wz = fz if cz else 1 - fz
+                        jz = (iz + cz) % size
+                        value += wx * wy * wz * lattice[jx, jy, jz]
+            total += amplitude * value
+            norm += amplitude
+            amplitude *= 0.5
+        out[i] = total / norm
 
 
 def build_material(
@@ -410,9 +450,6 @@ def build_material(
     s1, a1 = _preset_arrays(spec.primary)
     if spec.kind == "preset":
         return MaterialField.uniform(occupied, s1, a1, spec.primary)
-    shape = (*grid.shape, 3)
-    sigma_s = np.zeros(shape)
-    sigma_a = np.zeros(shape)
     s2, a2 = _preset_arrays(spec.secondary)
     index = np.flatnonzero(occupied)
     centres = grid.centres(index)
@@ -432,12 +469,34 @@ def build_material(
         weight = np.clip((0.09 - np.abs(noise)) / 0.06, 0.0, 1.0)  # solid veins with soft edges
     else:
         raise SSSInputError(f"Unknown material kind '{spec.kind}'; use preset, layered or veined.")
-    mix = weight[:, None]
-    flat_s = sigma_s.reshape(-1, 3)
-    flat_a = sigma_a.reshape(-1, 3)
-    flat_s[index] = (1 - mix) * s1 + mix * s2
-    flat_a[index] = (1 - mix) * a1 + mix * a2
+    shape = (*grid.shape, 3)
+    sigma_s = np.empty(shape)
+    sigma_a = np.empty(shape)
+    _fill_mix(np.ascontiguousarray(occupied).reshape(-1), np.ascontiguousarray(weight, dtype=np.float64),
+              np.stack([s1, s2]), np.stack([a1, a2]), sigma_s.reshape(-1, 3), sigma_a.reshape(-1, 3))
     return MaterialField(occupied, str(spec), arrays=(sigma_s, sigma_a))
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_mix(occupancy: NDArray[np.bool_], weight: NDArray[np.float64], sigma_s_pair: NDArray[np.float64],
+              sigma_a_pair: NDArray[np.float64], sigma_s: NDArray[np.float64], sigma_a: NDArray[np.float64]) -> None:
+    """Write ``(1 - w) first + w second`` per channel into the occupied voxels (in C order), 0 elsewhere.
+
+    ``weight`` holds one value per occupied voxel, in the order of
+    ``np.flatnonzero(occupancy)``; the two arrays are written in one pass.
+    """
+    k = 0
+    for i in range(occupancy.shape[0]):
+        if occupancy[i]:
+            w = weight[k]
+            k += 1
+            for c in range(3):
+                sigma_s[i, c] = (1 - w) * sigma_s_pair[0, c] + w * sigma_s_pair[1, c]
+                sigma_a[i, c] = (1 - w) * sigma_a_pair[0, c] + w * sigma_a_pair[1, c]
+        else:
+            for c in range(3):
+                sigma_s[i, c] = 0.0
+                sigma_a[i, c] = 0.0
 
 
 def attenuation_of(material: MaterialField, mode: CoefficientMode) -> NDArray[np.float64]:
@@ -465,8 +524,36 @@ def attenuation_field(material: MaterialField, *, mode: CoefficientMode = "trans
         channel_first = np.empty((len(per_channel), *occupancy.shape))
         _fill_channels(occupancy.reshape(-1), per_channel, channel_first.reshape(len(per_channel), -1))
         return np.moveaxis(channel_first, 0, -1)
-    kappa = attenuation(material.sigma_s_prime, material.sigma_a, mode=mode)
-    return np.moveaxis(np.ascontiguousarray(np.moveaxis(kappa, -1, 0)), 0, -1)
+    if mode not in COEFFICIENT_MODES:
+        raise SSSInputError(f"Unknown coefficient mode '{mode}'; use 'transport' or 'extinction'.")
+    sigma_s = np.ascontiguousarray(material.sigma_s_prime, dtype=np.float64)
+    sigma_a = np.ascontiguousarray(material.sigma_a, dtype=np.float64)
+    channel_first = np.empty((sigma_s.shape[-1], *sigma_s.shape[:-1]))
+    valid = _attenuation_channels(sigma_s.reshape(-1, sigma_s.shape[-1]), sigma_a.reshape(-1, sigma_a.shape[-1]),
+                                  mode == "transport", channel_first.reshape(sigma_s.shape[-1], -1))
+    if not valid:  # say which coefficient is wrong, in attenuation's words
+        validate_coefficients(sigma_s, sigma_a)
+    return np.moveaxis(channel_first, 0, -1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _attenuation_channels(sigma_s: NDArray[np.float64], sigma_a: NDArray[np.float64], transport: bool,
+                          out: NDArray[np.float64]) -> bool:
+    """κ of :func:`attenuation`, voxel-major ``(n, 3)`` in, channel-first ``(3, n)`` out, in one pass.
+
+    The arithmetic is :func:`~sss_core.optics.transport_coefficient`'s
+    (``sqrt(3 σa (σa + σs'))``) or the extinction ``σa + σs'``. Returns False
+    when any coefficient is negative or not finite (the caller then refuses it).
+    """
+    valid = True
+    for i in range(sigma_s.shape[0]):
+        for c in range(sigma_s.shape[1]):
+            s = sigma_s[i, c]
+            a = sigma_a[i, c]
+            if not (np.isfinite(s) and np.isfinite(a) and s >= 0.0 and a >= 0.0):
+                valid = False
+            out[c, i] = np.sqrt(3.0 * a * (a + s)) if transport else a + s
+    return valid
 
 
 @numba.njit(cache=True, nogil=True)
