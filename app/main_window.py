@@ -22,6 +22,7 @@ from app.animation import AnimationPlayer, AnimationState
 from app.pictures import picture_path
 from app.qt.animation_panel import AnimationPanel, MovieProgressDialog
 from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer, MovieExportBridge
+from app.qt.camera_controls import CameraControls
 from app.qt.compare import ComparisonPanel
 from app.qt.graph_lab import GraphLabWindow
 from app.qt.menus import install_teaching_menus
@@ -32,7 +33,6 @@ from app.qt.status import ComputeProgress, stage_text
 from app.qt.views import PathPanel, ShadowMapView
 from app.render.compare_view import ComparisonRenderer
 from app.render.scene import SceneRenderer
-from app.render.view_camera import STANDARD_VIEWS
 from app.render.visuals.hint import HintVisual
 from app.state import DEFAULT_EXPOSURE, AppState, default_settings
 from app.state.layout import SECTIONS
@@ -342,30 +342,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self._enable_history()
         view_menu = bar.addMenu("&View")
         self._view_menu = view_menu
-        self._action(view_menu, "Reset camera", self.renderer.reset_camera, QtGui.QKeySequence("R"))
-        #: The standard views and the projection, in the menu and in the camera toolbar above the view.
-        # In the menu bar's free corner, so the view keeps the window's height.
-        self.camera_toolbar = QtWidgets.QToolBar("Camera")
-        self.camera_toolbar.setObjectName("camera-toolbar")
-        self.camera_toolbar.setToolButtonStyle(QtCore.Qt.ToolButtonStyle.ToolButtonTextOnly)
-        self.camera_toolbar.setStyleSheet("QToolBar { border: none; spacing: 0px; } QToolButton { padding: 0px 4px; }")
-        reset = self.camera_toolbar.addAction("Reset")
-        reset.setToolTip("Frame the object as at the start (R)")
-        reset.triggered.connect(lambda _checked=False: self.renderer.reset_camera())
-        standard = view_menu.addMenu("Standard &views")
-        for name in STANDARD_VIEWS:
-            words = "Isometric" if name == "isometric" else f"From {name.replace('-', '−')}"
-            action = self._action(standard, words, lambda name=name: self.renderer.view_from(name))
-            action.setToolTip(f"Look at the object {'along the diagonal' if name == 'isometric' else 'from ' + name}")
-            action.setIconText("Iso" if name == "isometric" else name.replace("-", "−").upper())
-            self.camera_toolbar.addAction(action)
-        self.parallel_action = view_menu.addAction("&Orthographic projection")
-        self.parallel_action.setCheckable(True)
-        self.parallel_action.setIconText("Ortho")
-        self.parallel_action.setToolTip("Orthographic (parallel) projection instead of perspective")
-        self.parallel_action.toggled.connect(lambda on: self.renderer.set_parallel_projection(on))
-        self.camera_toolbar.addAction(self.parallel_action)
-        bar.setCornerWidget(self.camera_toolbar, QtCore.Qt.Corner.TopRightCorner)
+        #: Reset, the standard views and the projection (View menu, and a toolbar in the menu bar's corner).
+        self.camera_controls = CameraControls(self, view_menu)
+        self.camera_toolbar, self.parallel_action = self.camera_controls.toolbar, self.camera_controls.parallel
         view_menu.addSeparator()
         sections = view_menu.addMenu("&Panel")
         for number, (key, title) in enumerate(SECTIONS.items(), start=1):

@@ -12,7 +12,7 @@ from pathlib import Path
 from qtpy import QtCore, QtWidgets
 
 from app.animation import MOVIE_SIZES, SOURCES, AnimationState, FrameInfo
-from app.qt.panels import quiet
+from app.qt.quiet import quiet
 from app.state import AppState
 from sss_core.deform import DEFORMERS
 

@@ -13,7 +13,7 @@ from typing import Any
 from qtpy import QtCore, QtWidgets
 
 from app.qt.files import ask_csv_path
-from app.qt.panels import quiet
+from app.qt.quiet import quiet
 from app.state import AppState, metric_rows
 from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_table
 from sss_core.errors import SSSInputError

@@ -8,13 +8,13 @@ signal sets one thing in the state.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import Any
 
 from qtpy import QtCore, QtGui, QtWidgets
 
 from app.pictures import EXPOSURE_RANGE
+from app.qt.quiet import quiet
+from app.qt.range_editor import RangeEditor
 from app.qt.throttle import DRAG_REDRAW_MS, Coalescer
 from app.state import (
     CHANNEL_NAMES,
@@ -32,17 +32,6 @@ from sss_core.graph import NEIGHBOURHOODS, metrication_bounds_sentence
 from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS
 from sss_core.pipeline import SceneSettings
 from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
-
-
-@contextmanager
-def quiet(*widgets: QtWidgets.QWidget) -> Iterator[None]:
-    """Block the widgets' signals while the state is copied into them."""
-    blocked = [w.blockSignals(True) for w in widgets]
-    try:
-        yield
-    finally:
-        for w, was in zip(widgets, blocked, strict=False):
-            w.blockSignals(was)
 
 
 def _spin(low: float, high: float, step: float, decimals: int, suffix: str = "") -> QtWidgets.QDoubleSpinBox:
@@ -278,66 +267,6 @@ class LightPanel(QtWidgets.QWidget):
         colour = QtGui.QColor.fromRgbF(r / scale, g / scale, b / scale)
         self.colour.setText(f"{r:.2f}, {g:.2f}, {b:.2f}")
         self.colour.setStyleSheet(f"background-color: {colour.name()}; color: {'black' if colour.lightness() > 128 else 'white'}")
-
-
-class RangeEditor(QtWidgets.QWidget):
-    """A colour bar's data range: Auto (the data's own span) or two numbers, low before high.
-
-    ``changed`` carries None (automatic) or ``(low, high)``; :meth:`show_range` shows a range without emitting.
-    A low above the high is refused with ``refused`` (one sentence) and the last good range stays.
-    """
-
-    changed = QtCore.Signal(object)
-    refused = QtCore.Signal(str)
-
-    def __init__(self, what: str, parent: QtWidgets.QWidget | None = None) -> None:
-        super().__init__(parent)
-        self.what = what
-        row = QtWidgets.QHBoxLayout(self)
-        row.setContentsMargins(0, 0, 0, 0)
-        self.auto = QtWidgets.QCheckBox("Auto")
-        self.auto.setToolTip(f"The {what}: the data's whole span; untick to type the colour bar's ends")
-        self.low, self.high = (self._spin() for _ in range(2))
-        row.addWidget(self.auto)
-        row.addWidget(self.low, 1)
-        row.addWidget(QtWidgets.QLabel("to"))
-        row.addWidget(self.high, 1)
-        self.auto.toggled.connect(lambda _on: self._edited())
-        self.low.valueChanged.connect(lambda _value: self._edited())
-        self.high.valueChanged.connect(lambda _value: self._edited())
-
-    @staticmethod
-    def _spin() -> QtWidgets.QDoubleSpinBox:
-        spin = QtWidgets.QDoubleSpinBox()
-        spin.setRange(-1e12, 1e12)
-        spin.setDecimals(4)
-        spin.setKeyboardTracking(False)
-        # Its hint is as wide as the widest number it takes: the panel would grow by 200 px for a number never typed.
-        spin.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Fixed)
-        spin.setMinimumWidth(70)
-        return spin
-
-    def _edited(self) -> None:
-        if self.auto.isChecked():
-            self.changed.emit(None)
-            return
-        low, high = self.low.value(), self.high.value()
-        if low < high:
-            self.changed.emit((low, high))
-        else:
-            self.refused.emit(f"The {self.what} must run from low to high; got {low:g} to {high:g}.")
-
-    def show_range(self, chosen: tuple[float, float] | None, shown: tuple[float, float] | None,
-                   enabled: bool = True) -> None:
-        """Show the person's range (``chosen``, None for Auto) and the numbers now in use (``shown``)."""
-        with quiet(self.auto, self.low, self.high):
-            self.auto.setChecked(chosen is None)
-            if shown is not None:
-                self.low.setValue(shown[0])
-                self.high.setValue(shown[1])
-            self.auto.setEnabled(enabled)
-            for spin in (self.low, self.high):
-                spin.setEnabled(enabled and chosen is not None)
 
 
 class ViewPanel(QtWidgets.QWidget):
