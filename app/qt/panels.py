@@ -376,12 +376,10 @@ class ViewPanel(QtWidgets.QWidget):
         result = self.state.result
         if result is None:
             return None
-        from app.render.layers import result_field_range
+        from app.render.layers import slice_colour_range
 
         view = self.state.view
-        if view.slice_range is not None:
-            return view.slice_range
-        return result_field_range(result, view.slice_field, int(view.slice_channel))
+        return slice_colour_range(result, view.slice_field, int(view.slice_channel), view.slice_range)
 
     def shown_surface_range(self) -> tuple[float, float] | None:
         """The luminance range the surface is coloured by now; None before a result."""

@@ -170,3 +170,28 @@ def slice_index(result: SceneResult, axis: int, fraction: float) -> int:
     """Voxel index along an axis for a fractional position in the grid."""
     n = result.grid.shape[axis]
     return int(np.clip(round(float(fraction) * (n - 1)), 0, n - 1))
+
+
+def slice_colour_range(result: SceneResult, name: str, channel: int,
+                       chosen: tuple[float, float] | None) -> tuple[float, float]:
+    """The slices' colour range: ``chosen`` (the person's, View & slices → Range), else the field's whole span.
+
+    A log-scaled field keeps its low end above zero; the field's span is reduced over the grid only when it is
+    needed (no chosen range, or one that cannot be used).
+
+    Examples
+    --------
+    >>> from app.render.slice_fields import slice_colour_range
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
+    >>> slice_colour_range(result, "optical_depth", 0, (0.5, 1.5)), slice_colour_range(result, "radiance", 0, (0.0, 1.0))
+    ((0.5, 1.5), (1e-06, 1.0))
+    """
+    if chosen is None:
+        return result_field_range(result, name, channel)
+    low, high = chosen
+    if FIELD_STYLES[name].log_scale and low <= 0:
+        if high <= 0:
+            return result_field_range(result, name, channel)
+        low = high * 1e-6
+    return (low, high) if low < high else result_field_range(result, name, channel)

@@ -92,18 +92,9 @@ class SliceVisual:
             mapper.scalar_range = clim
 
     def colour_range(self, result: SceneResult) -> tuple[float, float]:
-        """The slices' colour range: the person's (View & slices → Range), else the whole field's span.
-
-        A log-scaled field keeps its low end above zero.
-        """
+        """The slices' colour range now (:func:`app.render.slice_fields.slice_colour_range`)."""
         view = self.state.view
-        auto = layers.result_field_range(result, view.slice_field, int(view.slice_channel))
-        if view.slice_range is None:
-            return auto
-        low, high = view.slice_range
-        if layers.FIELD_STYLES[view.slice_field].log_scale and low <= 0:
-            low = high * 1e-6 if high > 0 else auto[0]
-        return (low, high) if low < high else auto
+        return layers.slice_colour_range(result, view.slice_field, int(view.slice_channel), view.slice_range)
 
     def _fill(self, result: SceneResult, cells: pv.UnstructuredGrid, axis: int, index: int) -> None:
         view, front = self.state.view, self.state.front
