@@ -4,4 +4,4 @@ from __future__ import annotations
 
 import importlib.util
 
-collect_ignore = [] if importlib.util.find_spec("warp") else ["sss_core/gpu/kernels.py"]
+collect_ignore = [] if importlib.util.find_spec("warp") else ["sss_core/backends/gpu/kernels.py"]

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from app.pictures import EXPOSURE_RANGE, picture_path
 from app.state import DEFAULT_EXPOSURE
-from sss_core import cli_types
 from sss_core.atomic import describe_os_error
+from sss_core.commands import arguments as cli_types
 from sss_core.errors import SSSInputError
 
 #: The window's exposure range, read on the command line as the View panel reads it.
@@ -25,7 +25,7 @@ _exposure = cli_types.real(*EXPOSURE_RANGE, " stops")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from sss_core.cli import OneSentenceParser
+    from sss_core.commands.cli import OneSentenceParser
 
     # A bad option is one sentence and exit code 2, as from the sss command (not argparse's usage and error lines).
     parser = OneSentenceParser(

@@ -39,10 +39,10 @@ from app.state.layout import SECTIONS
 from app.state.preferences import Preferences
 from app.state.session import apply_session, read_session, write_session
 from sss_core.atomic import atomic_path
-from sss_core.camera import Camera
-from sss_core.data import BUILTIN_MODELS
 from sss_core.errors import SSSInputError
-from sss_core.mesh import MESH_SUFFIXES
+from sss_core.geometry.camera import Camera
+from sss_core.geometry.mesh import MESH_SUFFIXES
+from sss_core.geometry.models import BUILTIN_MODELS
 from sss_core.pipeline import Pipeline, SceneSettings
 
 MESH_FILTER = "Meshes (" + " ".join(f"*{s}" for s in MESH_SUFFIXES) + ");;All files (*)"
@@ -492,7 +492,7 @@ class MainWindow(QtWidgets.QMainWindow):
         return Path(path)
 
     def _export(self, kind: str, path: str | Path | None, writer_name: str) -> Path | None:
-        from sss_core import io as core_io  # on first export only: it imports the VTK writers
+        from sss_core.outputs import io as core_io  # on first export only: it imports the VTK writers
 
         result = self.state.result
         if result is None:

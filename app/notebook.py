@@ -40,11 +40,11 @@ from app.state import (
     nearest_occupied_voxel,
     validate_view,
 )
-from sss_core.defaults import default_scene
 from sss_core.errors import SSSInputError
-from sss_core.light import Light
+from sss_core.lighting.light import Light
+from sss_core.outputs.render import prefer_headless_opengl
 from sss_core.pipeline import STAGES, Pipeline, SceneResult, SceneSettings
-from sss_core.render import prefer_headless_opengl
+from sss_core.scenes.defaults import default_scene
 
 if TYPE_CHECKING:
     import pyvista
@@ -68,9 +68,9 @@ _PIPELINE = Pipeline()
 def compute(model: str = "bunny", *, resolution: int = 48, **settings: Any) -> SceneResult:
     """Run the method on a scene: a model name or mesh file and any :class:`~sss_core.pipeline.SceneSettings`.
 
-    What is not given is the explorer's first scene (:func:`sss_core.defaults.default_scene`: marble, lit from
+    What is not given is the explorer's first scene (:func:`sss_core.scenes.defaults.default_scene`: marble, lit from
     behind and a little above). ``material`` may be text (``"skin1"``, ``"veined:marble+ketchup"``) and ``light``
-    a :class:`~sss_core.light.Light` or a table of its fields. The stages run under a progress bar; a later call
+    a :class:`~sss_core.lighting.light.Light` or a table of its fields. The stages run under a progress bar; a later call
     with other settings re-runs only the stages that depend on what changed.
 
     Examples

@@ -44,8 +44,8 @@ FIRST=${RESOLUTIONS%%,*}
 
 step "Warp"
 "$PY" - <<'PYEOF'
-from sss_core.gpu.device import cuda_device_count, resolve_backend, warp_module
-from sss_core.gpu.memory import device_memory_report
+from sss_core.backends.gpu.device import cuda_device_count, resolve_backend, warp_module
+from sss_core.backends.gpu.memory import device_memory_report
 wp = warp_module()
 print("warp", wp.__version__ if wp else None, "cuda devices", cuda_device_count(), "auto ->", resolve_backend("auto"))
 if wp is not None and cuda_device_count():
@@ -61,7 +61,7 @@ tests=$?
 bench() {  # name, then the bench options
   local name=$1; shift
   step "bench $name"
-  timeout 900 "$PY" -m sss_core.cli bench --models bunny "$@" --json "$OUT/$name.json" || echo "device-check: bench $name failed"
+  timeout 900 "$PY" -m sss_core.commands.cli bench --models bunny "$@" --json "$OUT/$name.json" || echo "device-check: bench $name failed"
 }
 bench gpu --backend gpu --resolutions "$RESOLUTIONS" --repeats 5 --no-scipy
 bench cpu --backend cpu --resolutions "$RESOLUTIONS" --repeats 5 --no-scipy
@@ -71,8 +71,8 @@ bench gpu-vs-scipy --backend gpu --resolutions "$FIRST" --repeats 1
 step "solver sweeps per round at the last resolution (same result; rounds and ms, median of 5)"
 timeout 600 "$PY" - "${RESOLUTIONS##*,}" <<'PYEOF' || echo "device-check: the sweeps timing failed"
 import statistics, sys, time
-from sss_core.gpu.device import warp_device, warp_module
-from sss_core.gpu.solver import SWEEPS_PER_ROUND, prepare_device_medium, solve_on_device
+from sss_core.backends.gpu.device import warp_device, warp_module
+from sss_core.backends.gpu.solver import SWEEPS_PER_ROUND, prepare_device_medium, solve_on_device
 from sss_core.pipeline import SceneSettings, run_scene
 result = run_scene(SceneSettings(model="bunny", resolution=int(sys.argv[1]), backend="gpu"))
 grid, seeds, wp, device = result.grid, result.seeds, warp_module(), warp_device()

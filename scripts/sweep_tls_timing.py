@@ -76,7 +76,7 @@ def cluster(folder: Path, workers: int, tls: list[str], environment: dict[str, s
 
 def sweep(spec: str, out: Path, address: str, tls: list[str], environment: dict[str, str]) -> float:
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "sss_core.cli", "sweep", spec, "--out", str(out), "--scheduler",
+    done = subprocess.run([sys.executable, "-m", "sss_core.commands.cli", "sweep", spec, "--out", str(out), "--scheduler",
                            address, *tls, "--no-progress", "--connect-timeout", "60"], capture_output=True,
                           text=True, timeout=1800, env=environment)
     seconds = time.perf_counter() - start

@@ -60,58 +60,58 @@ _EXPORTS: dict[str, str] = {
     "SSSInputError": "sss_core.errors",
     "Cancelled": "sss_core.errors",
     # the scene: meshes, models, light, material, the defaults
-    "Mesh": "sss_core.mesh",
-    "load_mesh": "sss_core.mesh",
-    "mesh_from_arrays": "sss_core.mesh",
-    "check_and_repair": "sss_core.mesh",
-    "scale_to_mm": "sss_core.mesh",
-    "load_model": "sss_core.data",
-    "load_bunny": "sss_core.data",
-    "load_blobs": "sss_core.data",
-    "find_large_model": "sss_core.data",
-    "Light": "sss_core.light",
-    "MaterialSpec": "sss_core.material",
-    "default_scene": "sss_core.defaults",
-    "default_light": "sss_core.defaults",
-    "default_view": "sss_core.defaults",
+    "Mesh": "sss_core.geometry.mesh",
+    "load_mesh": "sss_core.geometry.mesh",
+    "mesh_from_arrays": "sss_core.geometry.mesh",
+    "check_and_repair": "sss_core.geometry.mesh",
+    "scale_to_mm": "sss_core.geometry.mesh",
+    "load_model": "sss_core.geometry.models",
+    "load_bunny": "sss_core.geometry.models",
+    "load_blobs": "sss_core.geometry.models",
+    "find_large_model": "sss_core.geometry.models",
+    "Light": "sss_core.lighting.light",
+    "MaterialSpec": "sss_core.medium.material",
+    "default_scene": "sss_core.scenes.defaults",
+    "default_light": "sss_core.scenes.defaults",
+    "default_view": "sss_core.scenes.defaults",
     # the pipeline and its parts
     "Pipeline": "sss_core.pipeline",
     "SceneSettings": "sss_core.pipeline",
     "SceneResult": "sss_core.pipeline",
     "run_scene": "sss_core.pipeline",
-    "VoxelGrid": "sss_core.voxelize",
-    "solid_voxelize": "sss_core.voxelize",
-    "OpticalPaths": "sss_core.paths",
-    "shortest_optical_paths": "sss_core.paths",
-    "trace_path": "sss_core.paths",
-    "check_memory": "sss_core.memory",
+    "VoxelGrid": "sss_core.geometry.voxelize",
+    "solid_voxelize": "sss_core.geometry.voxelize",
+    "OpticalPaths": "sss_core.solver.paths",
+    "shortest_optical_paths": "sss_core.solver.paths",
+    "trace_path": "sss_core.solver.paths",
+    "check_memory": "sss_core.backends.memory",
     # views and exporters
-    "Camera": "sss_core.camera",
-    "default_camera": "sss_core.camera",
-    "framing": "sss_core.camera",
-    "render_image": "sss_core.render",
-    "FrameRenderer": "sss_core.render",
-    "render_png": "sss_core.render",
-    "render_linear_image": "sss_core.raster",
-    "tone_map": "sss_core.radiance",
-    "fields_image": "sss_core.io",
-    "surface_mesh": "sss_core.io",
-    "write_fields": "sss_core.io",
-    "write_surface": "sss_core.io",
-    "write_json": "sss_core.io",
+    "Camera": "sss_core.geometry.camera",
+    "default_camera": "sss_core.geometry.camera",
+    "framing": "sss_core.geometry.camera",
+    "render_image": "sss_core.outputs.render",
+    "FrameRenderer": "sss_core.outputs.render",
+    "render_png": "sss_core.outputs.render",
+    "render_linear_image": "sss_core.outputs.raster",
+    "tone_map": "sss_core.shading.radiance",
+    "fields_image": "sss_core.outputs.io",
+    "surface_mesh": "sss_core.outputs.io",
+    "write_fields": "sss_core.outputs.io",
+    "write_surface": "sss_core.outputs.io",
+    "write_json": "sss_core.outputs.io",
     # objects that move
-    "DEFORMERS": "sss_core.deform",
-    "Deformation": "sss_core.deform",
-    "Animation": "sss_core.animation",
-    "AnimationFrame": "sss_core.animation",
-    "AnimationSpec": "sss_core.animation",
-    "occupancy_components": "sss_core.animation",
-    "update_frame": "sss_core.animation",
-    "MovieWriter": "sss_core.movie",
-    "write_movie": "sss_core.movie",
+    "DEFORMERS": "sss_core.geometry.deform",
+    "Deformation": "sss_core.geometry.deform",
+    "Animation": "sss_core.scenes.animation",
+    "AnimationFrame": "sss_core.scenes.animation",
+    "AnimationSpec": "sss_core.scenes.animation",
+    "occupancy_components": "sss_core.scenes.animation",
+    "update_frame": "sss_core.scenes.animation",
+    "MovieWriter": "sss_core.outputs.movie",
+    "write_movie": "sss_core.outputs.movie",
     # comparison with other methods (its engine, report and command are the public sss_core.compare package: a
     # function called compare here would be shadowed by that package), and plugins that add methods
-    "comparison_metrics": "sss_core.metrics",
+    "comparison_metrics": "sss_core.analysis.metrics",
     "MethodEstimate": "sss_core.plugins",
     "ProgressCallback": "sss_core.plugins",
     "available_methods": "sss_core.plugins",
@@ -132,26 +132,26 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__ imports on first use
-    from sss_core.animation import Animation, AnimationFrame, AnimationSpec, occupancy_components, update_frame
-    from sss_core.camera import Camera, default_camera, framing
-    from sss_core.data import find_large_model, load_blobs, load_bunny, load_model
-    from sss_core.defaults import default_light, default_scene, default_view
-    from sss_core.deform import DEFORMERS, Deformation
+    from sss_core.analysis.metrics import comparison_metrics
+    from sss_core.backends.memory import check_memory
     from sss_core.errors import Cancelled, SSSInputError
-    from sss_core.io import fields_image, surface_mesh, write_fields, write_json, write_surface
-    from sss_core.light import Light
-    from sss_core.material import MaterialSpec
-    from sss_core.memory import check_memory
-    from sss_core.mesh import Mesh, check_and_repair, load_mesh, mesh_from_arrays, scale_to_mm
-    from sss_core.metrics import comparison_metrics
-    from sss_core.movie import MovieWriter, write_movie
-    from sss_core.paths import OpticalPaths, shortest_optical_paths, trace_path
+    from sss_core.geometry.camera import Camera, default_camera, framing
+    from sss_core.geometry.deform import DEFORMERS, Deformation
+    from sss_core.geometry.mesh import Mesh, check_and_repair, load_mesh, mesh_from_arrays, scale_to_mm
+    from sss_core.geometry.models import find_large_model, load_blobs, load_bunny, load_model
+    from sss_core.geometry.voxelize import VoxelGrid, solid_voxelize
+    from sss_core.lighting.light import Light
+    from sss_core.medium.material import MaterialSpec
+    from sss_core.outputs.io import fields_image, surface_mesh, write_fields, write_json, write_surface
+    from sss_core.outputs.movie import MovieWriter, write_movie
+    from sss_core.outputs.raster import render_linear_image
+    from sss_core.outputs.render import FrameRenderer, render_image, render_png
     from sss_core.pipeline import Pipeline, SceneResult, SceneSettings, run_scene
     from sss_core.plugins import MethodEstimate, ProgressCallback, available_methods, get_method, register_method
-    from sss_core.radiance import tone_map
-    from sss_core.raster import render_linear_image
-    from sss_core.render import FrameRenderer, render_image, render_png
-    from sss_core.voxelize import VoxelGrid, solid_voxelize
+    from sss_core.scenes.animation import Animation, AnimationFrame, AnimationSpec, occupancy_components, update_frame
+    from sss_core.scenes.defaults import default_light, default_scene, default_view
+    from sss_core.shading.radiance import tone_map
+    from sss_core.solver.paths import OpticalPaths, shortest_optical_paths, trace_path
 
 
 def __getattr__(name: str) -> object:

@@ -19,7 +19,7 @@ model only shade.
 
 An object that moves registers each frame with :meth:`Pipeline.set_mesh`
 (``in_mm=True``, the rest pose's voxel size and the map back to the rest pose,
-see :mod:`sss_core.animation`): every registration is a new mesh, so every
+see :mod:`sss_core.scenes.animation`): every registration is a new mesh, so every
 stage from ``mesh`` on runs again for the frame.
 """
 
@@ -35,12 +35,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.backends import stages_for
-from sss_core.data import load_model
+from sss_core.backends.gpu.device import Backend, check_backend, resolve_backend
 from sss_core.errors import Cancelled, SSSInputError
-from sss_core.gpu.device import Backend, check_backend, resolve_backend
-from sss_core.graph import check_neighbourhood
-from sss_core.light import Light, ShadowMap, bounding_sphere, embedded_shadow_map, shadow_map_resolution_for
-from sss_core.material import (
+from sss_core.geometry.mesh import Mesh, check_and_repair, scale_to_mm
+from sss_core.geometry.models import load_model
+from sss_core.geometry.voxelize import VoxelGrid, VoxelizeMethod, grid_for_mesh
+from sss_core.lighting.light import Light, ShadowMap, bounding_sphere, embedded_shadow_map, shadow_map_resolution_for
+from sss_core.lighting.seeds import Seeds, light_voxel, seeds_at_light
+from sss_core.medium.material import (
     CoefficientMode,
     MaterialField,
     MaterialSpec,
@@ -48,19 +50,17 @@ from sss_core.material import (
     attenuation_of,
     build_material,
 )
-from sss_core.mesh import Mesh, check_and_repair, scale_to_mm
-from sss_core.optics import check_eta
-from sss_core.paths import OpticalPaths
-from sss_core.radiance import VertexSampler, radiance_field, vertex_radiance, vertex_sampler
-from sss_core.seeds import Seeds, light_voxel, seeds_at_light
-from sss_core.spreading import (
+from sss_core.medium.optics import check_eta
+from sss_core.shading.radiance import VertexSampler, radiance_field, vertex_radiance, vertex_sampler
+from sss_core.shading.spreading import (
     RadianceModel,
     check_radiance_model,
     seed_flux,
     spreading_depth,
     surface_shell,
 )
-from sss_core.voxelize import VoxelGrid, VoxelizeMethod, grid_for_mesh
+from sss_core.solver.graph import check_neighbourhood
+from sss_core.solver.paths import OpticalPaths
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
 
@@ -79,27 +79,27 @@ class SceneSettings:
     voxelize_method : {"scan", "parity", "occupancy"}, default: "scan"
     material : MaterialSpec, default: MaterialSpec() (marble)
         What the object is made of. Its text form (``"marble"``,
-        ``"veined:marble+ketchup"``, see :class:`~sss_core.material.MaterialSpec`)
+        ``"veined:marble+ketchup"``, see :class:`~sss_core.medium.material.MaterialSpec`)
         is accepted too and parsed once, here; :meth:`to_dict` writes it back.
     coefficient_mode : {"transport", "extinction"}, default: "transport"
     light : Light, default: Light()
     shadow_map_resolution : int, optional
         Shadow-map pixels per side; by default sized to the grid, with
         ``shadow_map_pixels_per_voxel`` pixels across a voxel
-        (:func:`~sss_core.light.shadow_map_resolution_for`).
+        (:func:`~sss_core.lighting.light.shadow_map_resolution_for`).
     shadow_map_pixels_per_voxel : float, default: 3.0
         Used when ``shadow_map_resolution`` is not given.
     neighbourhood : {6, 18, 26, 98, 290}, default: 26
-        The solver's stencil (:mod:`sss_core.graph`); 98 and 290 overestimate
+        The solver's stencil (:mod:`sss_core.solver.graph`); 98 and 290 overestimate
         straight optical lengths by at most 4.9 % and 2.5 % instead of 12.8 %.
     radiance_model : {"paper", "spreading"}, default: "paper"
         What is made of the shortest paths: the paper's L = I·exp(−D), or
         diffusion's level, depth law and lateral spreading on the same
-        paths (:mod:`sss_core.spreading`).
+        paths (:mod:`sss_core.shading.spreading`).
     backend : {"cpu", "gpu", "auto"}, default: "cpu"
         What computes the stages: numba on the CPU, NVIDIA Warp on a GPU
         (the ``gpu`` extra), or the GPU when one is usable and the CPU
-        otherwise (:mod:`sss_core.gpu.device`).
+        otherwise (:mod:`sss_core.backends.gpu.device`).
     """
 
     model: str = "bunny"
@@ -270,7 +270,7 @@ class Pipeline:
     Examples
     --------
     >>> from dataclasses import replace
-    >>> from sss_core.light import Light
+    >>> from sss_core.lighting.light import Light
     >>> from sss_core.pipeline import Pipeline, SceneSettings
     >>> pipeline = Pipeline()
     >>> first = pipeline.update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
@@ -329,7 +329,7 @@ class Pipeline:
         rest_position : callable, optional
             Maps ``(k, 3)`` points of this mesh's space (mm) to the rest pose,
             where heterogeneous materials are evaluated
-            (:func:`~sss_core.material.build_material`).
+            (:func:`~sss_core.medium.material.build_material`).
 
         Every call counts as a new mesh: the stages from ``mesh`` on run
         again at the next update that uses ``name``.

@@ -46,7 +46,7 @@ from sss_core.errors import SSSInputError, unknown_name
 from sss_core.warnings import SSSWarning
 
 if TYPE_CHECKING:
-    from sss_core.camera import Camera
+    from sss_core.geometry.camera import Camera
     from sss_core.pipeline import SceneResult
 
 ENTRY_POINT_GROUP = "sss_explorer.methods"
@@ -306,7 +306,7 @@ class ShortestPathMethod:
         """
         import time
 
-        from sss_core.radiance import radiance_field, vertex_radiance
+        from sss_core.shading.radiance import radiance_field, vertex_radiance
 
         if options:
             raise SSSInputError(f"The method '{self.name}' takes no options; got {sorted(options)}.")
@@ -335,7 +335,7 @@ class ShortestPathMethod:
 
 
 class SpreadingPathMethod(ShortestPathMethod):
-    """The same shortest paths shaded with the ``spreading`` radiance model (:mod:`sss_core.spreading`).
+    """The same shortest paths shaded with the ``spreading`` radiance model (:mod:`sss_core.shading.spreading`).
 
     Examples
     --------

@@ -24,7 +24,7 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
     marker = item.get_closest_marker("data")
     if marker is None:
         return
-    from sss_core.data import LARGE_MODELS, find_large_model
+    from sss_core.geometry.models import LARGE_MODELS, find_large_model
 
     names = marker.args or LARGE_MODELS
     missing = [f"{name}.ply" for name in names if find_large_model(name) is None]

@@ -4,7 +4,7 @@ Model tier (like :mod:`app.state`): plain Python with psygnal signals, no Qt
 and no VTK. The Animation panel sets :class:`AnimationSettings`; the
 :class:`AnimationPlayer` turns them into frame requests for the engine; the
 engine computes each one on its worker thread with a :class:`FrameMaker`
-(every stage, through :func:`sss_core.animation.update_frame`); the newest
+(every stage, through :func:`sss_core.scenes.animation.update_frame`); the newest
 frame comes back as a :class:`FrameInfo` beside the scene's result.
 
 Playing drops what cannot be shown in time: the player asks for one frame, the

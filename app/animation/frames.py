@@ -6,17 +6,17 @@ from dataclasses import replace
 from typing import Any
 
 from app.animation.state import FrameInfo, FrameRequest
-from sss_core.animation import FRAME_MODEL, Animation, AnimationSpec, occupancy_components, update_frame
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+from sss_core.scenes.animation import FRAME_MODEL, Animation, AnimationSpec, occupancy_components, update_frame
 
 
 class FrameMaker:
     """Computes requested frames on the engine's worker thread, and only there.
 
-    It keeps the :class:`~sss_core.animation.Animation` of the last spec (making
+    It keeps the :class:`~sss_core.scenes.animation.Animation` of the last spec (making
     one reads the model or the sequence's first file, and its frame cache is
     not thread-safe) and remembers which frame the pipeline holds as
-    :data:`~sss_core.animation.FRAME_MODEL`: asking again for the frame on
+    :data:`~sss_core.scenes.animation.FRAME_MODEL`: asking again for the frame on
     screen (a light move while paused) re-runs only the stages that changed.
     """
 

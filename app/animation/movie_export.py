@@ -9,10 +9,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.workers import OneSlotWorker
-from sss_core.animation import Animation, AnimationSpec, update_frame
-from sss_core.camera import Camera
 from sss_core.errors import Cancelled, SSSInputError
+from sss_core.geometry.camera import Camera
 from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.scenes.animation import Animation, AnimationSpec, update_frame
 
 
 @dataclass(frozen=True)
@@ -40,12 +40,12 @@ def export_movie(
     """Compute and render every frame of an animation into a movie, as ``sss animate --out`` does.
 
     Each frame runs the whole pipeline on its own :class:`~sss_core.pipeline.Pipeline` and is drawn by one
-    offscreen :class:`sss_core.render.FrameRenderer` kept for the whole movie. The movie appears only when complete; a failure or a
+    offscreen :class:`sss_core.outputs.render.FrameRenderer` kept for the whole movie. The movie appears only when complete; a failure or a
     cancellation (``cancelled()`` true between stages) leaves no partial file and raises
     :class:`ExportCancelled` or the core's :class:`~sss_core.errors.SSSInputError`.
     """
-    from sss_core.movie import MovieWriter
-    from sss_core.render import FrameRenderer
+    from sss_core.outputs.movie import MovieWriter
+    from sss_core.outputs.render import FrameRenderer
 
     stop = cancelled or (lambda: False)
     with (MovieWriter(request.path, fps=request.spec.fps) as movie,  # refuses a bad output before any frame

@@ -13,8 +13,8 @@ from typing import Any
 
 from psygnal import Signal, evented
 
-from sss_core.animation import AnimationSpec
-from sss_core.deform import DEFORMERS
+from sss_core.geometry.deform import DEFORMERS
+from sss_core.scenes.animation import AnimationSpec
 
 #: What the source list offers, in order: the four deformers (on the current model), the blobs, mesh files.
 SOURCES: tuple[str, ...] = (*DEFORMERS, "blobs", "sequence")
@@ -32,7 +32,7 @@ class AnimationSettings:
     #: ``deform`` (a deformer on the scene's model), ``blobs`` or ``sequence``.
     kind: str = "deform"
     deformer: str = "twist"
-    #: The deformer's amplitude, within ± its maximum (:data:`sss_core.deform.DEFORMERS`).
+    #: The deformer's amplitude, within ± its maximum (:data:`sss_core.geometry.deform.DEFORMERS`).
     amplitude: float = DEFORMERS["twist"].default_amplitude
     #: Cycles per second of a deformer or the blobs; 0 means one cycle over the animation, so it loops seamlessly.
     speed: float = 0.0
@@ -82,7 +82,7 @@ def fields_of(spec: AnimationSpec) -> dict[str, Any]:
     Examples
     --------
     >>> from app.animation import fields_of
-    >>> from sss_core.animation import AnimationSpec
+    >>> from sss_core.scenes.animation import AnimationSpec
     >>> fields_of(AnimationSpec(kind="blobs", n_frames=12))["n_frames"]
     12
     """

@@ -14,7 +14,7 @@ from qtpy import QtCore, QtWidgets
 from app.animation import MOVIE_SIZES, SOURCES, AnimationState, FrameInfo
 from app.qt.quiet import quiet
 from app.state import AppState
-from sss_core.deform import DEFORMERS
+from sss_core.geometry.deform import DEFORMERS
 
 #: The amplitude slider counts in these steps from -max to +max of the deformer.
 AMPLITUDE_STEPS = 200

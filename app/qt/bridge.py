@@ -11,8 +11,8 @@ from qtpy import QtCore
 from app.animation import AnimationState, ExportRequest, FrameInfo, FrameRequest, MovieExportRunner
 from app.engine import Engine
 from app.state import AppState
-from sss_core.camera import Camera
 from sss_core.errors import SSSInputError
+from sss_core.geometry.camera import Camera
 from sss_core.pipeline import STAGES, Pipeline, SceneResult, SceneSettings
 
 

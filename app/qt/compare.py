@@ -17,7 +17,7 @@ from app.qt.quiet import quiet
 from app.state import AppState, metric_rows
 from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_table
 from sss_core.errors import SSSInputError
-from sss_core.tables import format_csv, write_csv
+from sss_core.outputs.tables import format_csv, write_csv
 
 COLUMNS = ("Method", "Scale", "Rel. RMSE", "Corr. log L", "Time (s)")
 #: The progress bar counts in thousandths.

@@ -5,7 +5,7 @@ from __future__ import annotations
 from qtpy import QtCore, QtWidgets
 
 import sss_core
-from sss_core.graph import metrication_bounds_sentence
+from sss_core.solver.graph import metrication_bounds_sentence
 
 METHOD_HTML = f"""
 <h2>How SSS Explorer renders a translucent object</h2>

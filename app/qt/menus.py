@@ -14,7 +14,7 @@ from qtpy import QtCore, QtGui, QtWidgets
 
 from app.qt.help import HelpDialog, show_about
 from app.qt.presentation import Presentation
-from sss_core.scene_presets import PRESETS, ScenePreset
+from sss_core.scenes.presets import PRESETS, ScenePreset
 
 
 class TeachingMenus(QtCore.QObject):

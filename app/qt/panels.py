@@ -26,12 +26,12 @@ from app.state import (
     angles_from_direction,
     direction_from_angles,
 )
-from sss_core.data import BUILTIN_MODELS
-from sss_core.gpu.device import BACKENDS
-from sss_core.graph import NEIGHBOURHOODS, metrication_bounds_sentence
-from sss_core.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS
+from sss_core.backends.gpu.device import BACKENDS
+from sss_core.geometry.models import BUILTIN_MODELS
+from sss_core.geometry.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
+from sss_core.medium.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS
 from sss_core.pipeline import SceneSettings
-from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
+from sss_core.solver.graph import NEIGHBOURHOODS, metrication_bounds_sentence
 
 
 def _spin(low: float, high: float, step: float, decimals: int, suffix: str = "") -> QtWidgets.QDoubleSpinBox:

@@ -1,7 +1,7 @@
 """The line probe's panel: pick two points, see D, radiance and κ along the line per channel, export CSV.
 
 It shows :class:`app.state.ProbeState` and sets it; the samples come from the
-core (:func:`sss_core.probe.probe_line`). The plot is drawn at most a few
+core (:func:`sss_core.analysis.probe.probe_line`). The plot is drawn at most a few
 times a second while results arrive quickly (a light drag).
 """
 
@@ -18,8 +18,8 @@ from app.qt.throttle import REDRAW_MS, Coalescer
 from app.qt.views import info_and_plot_area
 from app.state import CHANNEL_NAMES, AppState
 from app.state.probe import inside_segments
+from sss_core.analysis.probe import LineProbe
 from sss_core.errors import SSSInputError
-from sss_core.probe import LineProbe
 
 HINT = ("Press Pick two points, then right-click (or press P over) the start and the end of a line through the "
         "object: its D, radiance and κ are plotted along it. From light path uses the picked path's ends.")

@@ -29,8 +29,8 @@ from app.render.colour_bars import colour_bar_args, keep_colour_bars_fitted, res
 from app.render.style import BACKGROUND
 from app.render.view_camera import initial_camera, put_camera
 from app.state import AppState
-from sss_core.camera import Camera
-from sss_core.radiance import tone_map
+from sss_core.geometry.camera import Camera
+from sss_core.shading.radiance import tone_map
 
 TEXT_COLOUR = "white"
 #: Surface opacity while slices show: enough of the outline to place them, without hiding them.

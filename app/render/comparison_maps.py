@@ -48,7 +48,7 @@ def symmetric_limit(values: NDArray[np.floating], *, quantile: float = 0.9, step
 
 def comparison_gain(reference_radiance: NDArray[np.floating]) -> float:
     """The factor that maps the reference's 99th-percentile vertex luminance to 0.9 (as ``sss compare`` panels do)."""
-    from sss_core.metrics import luminance
+    from sss_core.analysis.metrics import luminance
 
     lum = luminance(np.asarray(reference_radiance, dtype=np.float64))
     lum = lum[np.isfinite(lum) & (lum > 0)]
@@ -58,7 +58,7 @@ def comparison_gain(reference_radiance: NDArray[np.floating]) -> float:
 
 def volume_luminance(volume: NDArray[np.floating], occupancy: NDArray[np.bool_]) -> NDArray[np.float64]:
     """Luminance of a ``(nx, ny, nz, 3)`` volume field, NaN outside the object and where it is not positive."""
-    from sss_core.metrics import luminance
+    from sss_core.analysis.metrics import luminance
 
     values = np.asarray(luminance(np.asarray(volume, dtype=np.float64)), dtype=np.float64)
     values[~occupancy | ~np.isfinite(values) | (values <= 0)] = np.nan

@@ -7,9 +7,9 @@ from pathlib import Path
 
 from app.state import AppState
 from sss_core.atomic import write_with
-from sss_core.camera import Camera
+from sss_core.geometry.camera import Camera
+from sss_core.outputs.render import prefer_headless_opengl
 from sss_core.pipeline import SceneResult
-from sss_core.render import prefer_headless_opengl
 
 WINDOW_SIZE = (1024, 768)
 

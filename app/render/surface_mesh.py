@@ -6,9 +6,9 @@ import numpy as np
 import pyvista as pv
 from numpy.typing import NDArray
 
-from sss_core.mesh import Mesh
+from sss_core.geometry.mesh import Mesh
 from sss_core.pipeline import SceneResult
-from sss_core.radiance import tone_map
+from sss_core.shading.radiance import tone_map
 
 #: Surfaces with more triangles are shown decimated: software OpenGL draws a 56k-triangle bunny 3x slower
 #: than a 20k one, and the radiance, sampled from voxels, has no detail that the extra triangles would show.
@@ -27,7 +27,7 @@ def surface_polydata(mesh: Mesh, *, max_triangles: int | None = -1) -> pv.PolyDa
 
     Examples
     --------
-    >>> from sss_core.data import load_sphere
+    >>> from sss_core.geometry.models import load_sphere
     >>> from app.render.surface_mesh import surface_polydata
     >>> poly = surface_polydata(load_sphere(subdivisions=4), max_triangles=1000)
     >>> poly.n_cells <= 1100, sorted(poly.point_data.keys())

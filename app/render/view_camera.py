@@ -1,8 +1,8 @@
-"""The views' camera as a :class:`sss_core.camera.Camera`: read from a plotter, put on one, and the first framing.
+"""The views' camera as a :class:`sss_core.geometry.camera.Camera`: read from a plotter, put on one, and the first framing.
 
 Every 3D view of the app (the main view, the side-by-side comparison, the
 offscreen picture) frames an object with :func:`initial_camera`, which is
-:func:`sss_core.camera.framing` with the angles of :mod:`sss_core.defaults`
+:func:`sss_core.geometry.camera.framing` with the angles of :mod:`sss_core.scenes.defaults`
 (front-left, a little above), the same camera ``sss render`` uses.
 """
 
@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core import defaults
-from sss_core.camera import Camera, framing
+from sss_core.geometry.camera import Camera, framing
+from sss_core.scenes import defaults
 
 
 def initial_camera(lower: NDArray[np.floating], upper: NDArray[np.floating]) -> Camera:

@@ -34,10 +34,10 @@ from app.state.light_path import LightPath, light_path, nearest_occupied_voxel
 from app.state.probe import ProbeState
 from app.state.readout import readout_at
 from app.state.view import SEE_THROUGH_OPACITY, ViewState, validate_view
-from sss_core.defaults import default_scene
 from sss_core.errors import SSSInputError
 from sss_core.pipeline import SceneResult, SceneSettings
-from sss_core.scene_presets import ScenePreset, preset, scene_caption
+from sss_core.scenes.defaults import default_scene
+from sss_core.scenes.presets import ScenePreset, preset, scene_caption
 
 #: The view values a preset sets when it does not name them: the layers go back to showing the surface alone.
 PRESET_VIEW_DEFAULTS: dict[str, Any] = {"show_slices": False, "slice_field": "optical_depth", "slice_channel": 0,
@@ -64,7 +64,7 @@ class AppState:
     status_changed = Signal(str)
     #: The fields under the mouse (a :class:`app.state.readout.Readout`), or None when it is over nothing.
     hover_changed = Signal(object)
-    #: The scene preset shown now (a :class:`sss_core.scene_presets.ScenePreset`), or None after another edit.
+    #: The scene preset shown now (a :class:`sss_core.scenes.presets.ScenePreset`), or None after another edit.
     preset_changed = Signal(object)
 
     def __init__(self, settings: SceneSettings | None = None) -> None:
@@ -384,7 +384,7 @@ def _same_object(a: SceneSettings, b: SceneSettings) -> bool:
 
 
 def default_settings(resolution: int = 64) -> SceneSettings:
-    """The scene the explorer opens on: :func:`sss_core.defaults.default_scene` (the back-lit marble bunny of
+    """The scene the explorer opens on: :func:`sss_core.scenes.defaults.default_scene` (the back-lit marble bunny of
     ``sss render`` too) at a resolution low enough to open quickly."""
     return default_scene(resolution=resolution)
 

@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.paths import trace_path
+from sss_core.geometry.voxelize import VoxelGrid
 from sss_core.pipeline import SceneResult
-from sss_core.voxelize import VoxelGrid
+from sss_core.solver.paths import trace_path
 
 
 def nearest_occupied_voxel(grid: VoxelGrid, point: tuple[float, float, float] | NDArray[np.floating]) -> int:
@@ -18,7 +18,7 @@ def nearest_occupied_voxel(grid: VoxelGrid, point: tuple[float, float, float] | 
     Examples
     --------
     >>> import numpy as np
-    >>> from sss_core.voxelize import VoxelGrid
+    >>> from sss_core.geometry.voxelize import VoxelGrid
     >>> from app.state.light_path import nearest_occupied_voxel
     >>> occupancy = np.zeros((4, 4, 4), bool)
     >>> occupancy[1, 1, 1] = occupancy[2, 2, 2] = True

@@ -2,7 +2,7 @@
 
 The person picks two points (the next two picks go to the probe while it
 waits for them) or takes the light path's ends; the samples are
-:func:`sss_core.probe.probe_line` of the current result's fields, with the
+:func:`sss_core.analysis.probe.probe_line` of the current result's fields, with the
 comparison methods' volume radiance beside them when a comparison of this
 grid has run. A line the core refuses (zero length, not through the object)
 is an ``error`` and the last good line and samples stay. A new result is
@@ -28,10 +28,10 @@ import numpy as np
 from numpy.typing import NDArray
 from psygnal import Signal
 
+from sss_core.analysis.probe import DEFAULT_SAMPLES, Interpolation, LineProbe, probe_line, scene_fields
 from sss_core.errors import SSSInputError
+from sss_core.outputs.tables import write_csv
 from sss_core.pipeline import SceneResult
-from sss_core.probe import DEFAULT_SAMPLES, Interpolation, LineProbe, probe_line, scene_fields
-from sss_core.tables import write_csv
 
 Point = tuple[float, float, float]
 
@@ -44,7 +44,7 @@ def inside_segments(probe: LineProbe) -> list[tuple[float, float]]:
     Examples
     --------
     >>> import numpy as np
-    >>> from sss_core.probe import LineProbe
+    >>> from sss_core.analysis.probe import LineProbe
     >>> from app.state.probe import inside_segments
     >>> inside = np.array([False, True, True, False, False, True, False])
     >>> probe = LineProbe(np.zeros(3), np.ones(3), np.zeros((7, 3)), np.arange(7.0), inside, {})
@@ -67,7 +67,7 @@ def _model_of(settings: Any) -> tuple[Any, ...]:
 class ProbeState:
     """A line through the object, its samples, and the two-point pick."""
 
-    #: The new :class:`~sss_core.probe.LineProbe` (or None when cleared).
+    #: The new :class:`~sss_core.analysis.probe.LineProbe` (or None when cleared).
     probe_changed = Signal(object)
     #: "start", "end" or None: which end the next pick sets.
     waiting_changed = Signal(object)

@@ -39,16 +39,16 @@ from app.state.app_state import AppState
 from app.state.layout import layout_values, validate_layout
 from app.state.view import validate_view, view_values
 from sss_core.atomic import write_text
-from sss_core.camera import Camera
-from sss_core.data import BUILTIN_MODELS, LARGE_MODELS
+from sss_core.backends.gpu.device import BACKENDS
 from sss_core.errors import SSSInputError
-from sss_core.gpu.device import BACKENDS
-from sss_core.graph import NEIGHBOURHOODS
-from sss_core.light import Light
-from sss_core.material import CoefficientMode, MaterialSpec
+from sss_core.geometry.camera import Camera
+from sss_core.geometry.models import BUILTIN_MODELS, LARGE_MODELS
+from sss_core.geometry.voxelize import MAX_RESOLUTION, MIN_RESOLUTION, VoxelizeMethod
+from sss_core.lighting.light import Light
+from sss_core.medium.material import CoefficientMode, MaterialSpec
 from sss_core.pipeline import SceneSettings
-from sss_core.spreading import RADIANCE_MODELS
-from sss_core.voxelize import MAX_RESOLUTION, MIN_RESOLUTION, VoxelizeMethod
+from sss_core.shading.spreading import RADIANCE_MODELS
+from sss_core.solver.graph import NEIGHBOURHOODS
 
 SESSION_FORMAT = "sss-explorer-session"
 SESSION_VERSION = 1

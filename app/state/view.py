@@ -22,8 +22,8 @@ from typing import Any
 
 from psygnal import evented
 
-from sss_core.defaults import EXPOSURE_STOPS
 from sss_core.errors import SSSInputError
+from sss_core.scenes.defaults import EXPOSURE_STOPS
 
 #: The fields a slice can show, in menu order, with the label people read.
 SLICE_FIELDS: dict[str, str] = {
@@ -39,7 +39,7 @@ COLOUR_MAPS = ("auto", "viridis", "cividis", "magma", "inferno", "plasma", "turb
 #: How the surface is coloured: ``radiance`` is true colour (tone mapped by the exposure); a colour map's name colours
 #: its luminance on a log scale.
 SURFACE_COLOURINGS = ("radiance", *COLOUR_MAPS[1:])
-#: The exposure the view opens with, in stops: the core's default (:data:`sss_core.defaults.EXPOSURE_STOPS`).
+#: The exposure the view opens with, in stops: the core's default (:data:`sss_core.scenes.defaults.EXPOSURE_STOPS`).
 DEFAULT_EXPOSURE = EXPOSURE_STOPS
 #: The exposure range the view accepts, in stops (the panel's spin box has the same).
 EXPOSURE_RANGE = (-20.0, 40.0)

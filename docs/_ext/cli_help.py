@@ -3,7 +3,7 @@
 The options of ``sss`` and ``sss-explorer`` are declared once, on their parsers; the docs show what ``--help``
 prints instead of restating it, so a new option appears here without anyone editing a page::
 
-    ```{cli-help} sss_core.cli:build_parser render
+    ```{cli-help} sss_core.commands.cli:build_parser render
     ```
 
 The argument is ``module:function`` (a function returning an :class:`argparse.ArgumentParser`), then the
@@ -34,7 +34,7 @@ def help_text(target: str, *commands: str) -> str:
 
     Examples
     --------
-    >>> help_text("sss_core.cli:build_parser", "teach").startswith("usage: sss teach")
+    >>> help_text("sss_core.commands.cli:build_parser", "teach").startswith("usage: sss teach")
     True
     """
     module_name, _, function_name = target.partition(":")

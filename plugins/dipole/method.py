@@ -4,10 +4,10 @@ Surface samples. Every lit pixel of the shadow map (N·L > 0) is a sample
 x_i at its world position, with the flux Φ_i = E_i A_i that reaches its patch
 of surface: I times the pixel's area facing a directional light, or I times
 its solid angle seen from a point light, whatever the patch's N·L
-(:func:`sss_core.lit_samples.lit_samples`, which reads both from the map's
+(:func:`sss_core.lighting.lit_samples.lit_samples`, which reads both from the map's
 own frame). With a dielectric boundary the entering flux is further
 multiplied by the Fresnel transmittance F_t(η, N·L), and η defaults to the
-material's own (:attr:`sss_core.material.MaterialSpec.eta`).
+material's own (:attr:`sss_core.medium.material.MaterialSpec.eta`).
 
 Exitance and radiance. At every scene-mesh vertex x the radiant exitance is
 M(x) = Σ_i R_d(|x − x_i|) E_i A_i (Euclidean distance, as in the paper's use
@@ -33,10 +33,10 @@ from numpy.typing import NDArray
 
 from plugins.dipole.model import dipole_exitance
 from plugins.dipole.options import DipoleOptions
-from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
-from sss_core.lit_samples import lit_samples
-from sss_core.optics import (
+from sss_core.geometry.camera import Camera, default_camera
+from sss_core.lighting.lit_samples import lit_samples
+from sss_core.medium.optics import (
     boundary_coefficient_a,
     check_eta,
     diffuse_fresnel_reflectance,

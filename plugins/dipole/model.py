@@ -8,7 +8,7 @@ and relative index of refraction η, the diffuse reflectance profile is
 with σt' = σa + σs', α' = σs'/σt', σtr = sqrt(3 σa σt'), the real source at
 depth z_r = 1/σt', the virtual source at height z_v = z_r (1 + 4A/3),
 d_r = sqrt(r² + z_r²), d_v = sqrt(r² + z_v²), and A = (1 + F_dr)/(1 − F_dr)
-from the diffuse Fresnel reflectance F_dr (:mod:`sss_core.optics`, shared
+from the diffuse Fresnel reflectance F_dr (:mod:`sss_core.medium.optics`, shared
 with the other methods: A = 1 exactly at an index-matched boundary).
 
 Its integral over the plane has the closed form (Jensen et al., eq. 14)
@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.optics import dipole_profile, transport_coefficient
+from sss_core.medium.optics import dipole_profile, transport_coefficient
 
 
 def _coefficients(

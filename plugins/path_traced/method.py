@@ -14,7 +14,7 @@ The scene is the project's scene, unchanged:
 - **Boundary**: ``index-matched`` (default) is a ``null`` BSDF, as in the
   method, which has no Fresnel terms. ``dielectric`` is a *rough* dielectric
   (GGX, ``roughness`` 0.05 by default, η from ``eta``, by default the
-  material's own, :attr:`sss_core.material.MaterialSpec.eta`).
+  material's own, :attr:`sss_core.medium.material.MaterialSpec.eta`).
   A smooth dielectric would be black: the directional and point
   lights are delta lights, which neither a shadow ray through a refracting
   surface nor a sampled refracted path can ever reach.
@@ -23,7 +23,7 @@ The scene is the project's scene, unchanged:
   the ``point`` emitter with ``intensity`` I at its position.
 - **Camera**: by default every sample of pixel (row, col) is the ray
   ``Camera.rays(width, height)[row, col]`` through the pixel centre, exactly
-  the rays of :func:`sss_core.raster.render_linear_image`, so the reference
+  the rays of :func:`sss_core.outputs.raster.render_linear_image`, so the reference
   and a rasterized method agree pixel by pixel, silhouette included.
   ``sampling="sensor"`` uses Mitsuba's own ``perspective`` sensor instead
   (``fov`` = view angle, ``fov_axis`` "y", box filter over each pixel: edges
@@ -72,10 +72,10 @@ from numpy.typing import NDArray
 
 from plugins.path_traced.mitsuba_env import mitsuba
 from sss_core import cache
-from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
-from sss_core.material import MaterialSpec
-from sss_core.optics import ETA_RANGE, LUMINANCE_WEIGHTS, check_eta
+from sss_core.geometry.camera import Camera, default_camera
+from sss_core.medium.material import MaterialSpec
+from sss_core.medium.optics import ETA_RANGE, LUMINANCE_WEIGHTS, check_eta
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, option, validate_options
 
 if TYPE_CHECKING:
@@ -353,7 +353,7 @@ def _render_pass_sensor(mi: Any, scene: Any, spp: int, seed: int) -> NDArray[np.
 
 def object_mask(mesh: Any, camera: Camera, width: int, height: int) -> NDArray[np.bool_]:
     """Pixels whose centre ray hits the mesh (the raster's mask)."""
-    from sss_core.raster import render_linear_image
+    from sss_core.outputs.raster import render_linear_image
 
     return render_linear_image(mesh, np.zeros(len(mesh.vertices)), camera, width, height)[1]
 
@@ -362,9 +362,7 @@ def project_to_vertices(
     mesh: Any, image: NDArray[np.float64], camera: Camera
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Each camera-visible vertex takes the image pixel it projects to; hidden vertices 0."""
-    import open3d as o3d
-
-    from sss_core.voxelize import _raycasting_scene
+    from sss_core.geometry.voxelize import ray_hit_distances
 
     height, width = image.shape[:2]
     row, col, _, inside = camera.project(mesh.vertices, width, height)
@@ -372,8 +370,7 @@ def project_to_vertices(
     offset = mesh.vertices - eye
     distance = np.linalg.norm(offset, axis=1)
     directions = offset / np.maximum(distance, 1e-12)[:, None]
-    rays = np.concatenate([np.broadcast_to(eye, offset.shape), directions], axis=1).astype(np.float32)
-    t_hit = _raycasting_scene(mesh).cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()  # type: ignore[attr-defined,call-overload]
+    t_hit = ray_hit_distances(mesh, np.broadcast_to(eye, offset.shape), directions)
     visible = inside & (t_hit >= distance * (1.0 - 1e-3) - 1e-3)
     values = np.zeros((len(mesh.vertices), image.shape[2]))
     values[visible] = image[row[visible], col[visible]]

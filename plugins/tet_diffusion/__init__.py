@@ -17,7 +17,7 @@ steady diffusion equation
 
 with σs' and σa in mm⁻¹ taken per tetrahedron from the *same* per-voxel
 material field as the voxel graph (trilinear, at the tetrahedron's centroid,
-:func:`sss_core.radiance.sample_at_points`), so layered and veined
+:func:`sss_core.shading.radiance.sample_at_points`), so layered and veined
 materials work as they do for the graph.
 
 The boundary term
@@ -64,7 +64,7 @@ The incident light is the scene's reflective shadow map, the same one that
 seeds the voxel graph. Every lit pixel is a ray that hit the surface at a
 known point; it carries the power I·(2r/n)² for a directional light
 (I·dω for a point light), which is E = I N·L times the footprint of the
-pixel on the surface (:func:`sss_core.lit_samples.lit_samples`, which reads
+pixel on the surface (:func:`sss_core.lighting.lit_samples.lit_samples`, which reads
 r, n and dω from the map's own frame). Each hit is snapped to the nearest point of the
 tetrahedral mesh's boundary and its power is shared among that triangle's
 three vertices by barycentric weights, which is exactly the Galerkin load

@@ -31,7 +31,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
+from sss_core.medium.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
 
 LinearSolver = Literal["auto", "direct", "amg"]
 

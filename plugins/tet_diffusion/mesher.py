@@ -41,7 +41,7 @@ from plugins.tet_diffusion import ftetwild_worker
 from plugins.tet_diffusion.fem import TetMesh, tet_mesh_from_arrays
 from sss_core import cache
 from sss_core.errors import SSSInputError
-from sss_core.mesh import Mesh
+from sss_core.geometry.mesh import Mesh
 from sss_core.plugins import ProgressCallback, no_progress
 
 CACHE_FORMAT = 2  # 2: the triangle order's seed fixed and one thread (repeatable meshes)

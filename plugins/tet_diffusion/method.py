@@ -18,19 +18,19 @@ from plugins.tet_diffusion.fem import (
 )
 from plugins.tet_diffusion.mesher import TetSettings, tetrahedralize
 from plugins.tet_diffusion.options import TetDiffusionOptions
-from sss_core.lit_samples import LitSamples, lit_samples
-from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
+from sss_core.lighting.lit_samples import LitSamples, lit_samples
+from sss_core.medium.optics import boundary_coefficient_a, fresnel_transmittance
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
-from sss_core.radiance import sample_at_points
+from sss_core.shading.radiance import sample_at_points
 
 if TYPE_CHECKING:
-    from sss_core.camera import Camera
+    from sss_core.geometry.camera import Camera
     from sss_core.pipeline import SceneResult
 
 def entering_power(scene: SceneResult, eta: float) -> tuple[LitSamples, NDArray[np.float64]]:
     """The scene's lit samples and the power (W) each brings into the object, ``(k, 3)``: its flux times F_t(η, N·L).
 
-    The samples and their flux are the core's (:func:`sss_core.lit_samples.lit_samples`), read from the shadow
+    The samples and their flux are the core's (:func:`sss_core.lighting.lit_samples.lit_samples`), read from the shadow
     map's own frame, so this follows any change of the light's framing.
     """
     samples = lit_samples(scene.shadow_map, scene.settings.light)
@@ -40,7 +40,7 @@ def entering_power(scene: SceneResult, eta: float) -> tuple[LitSamples, NDArray[
 def material_at_tets(scene: SceneResult, tet_mesh: TetMesh) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """σs' and σa ``(m, 3)`` per tetrahedron: the scene's voxel material interpolated at the centroids.
 
-    Only occupied voxels take part (:func:`sss_core.radiance.sample_at_points`),
+    Only occupied voxels take part (:func:`sss_core.shading.radiance.sample_at_points`),
     so a tetrahedron at the surface is not diluted by the empty voxels outside.
     """
     centroids = tet_mesh.centroids()

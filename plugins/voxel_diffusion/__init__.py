@@ -16,10 +16,10 @@ Per RGB channel the fluence φ (W mm⁻²) satisfies
     -\nabla\cdot\big(D\,\nabla\phi\big) + \sigma_a\,\phi = q \quad\text{in } V,
     \qquad D = \frac{1}{3\sigma_t'}, \quad \sigma_t' = \sigma_a + \sigma_s',
 
-with σs' and σa per voxel from the scene's :class:`~sss_core.material.MaterialField`
+with σs' and σa per voxel from the scene's :class:`~sss_core.medium.material.MaterialField`
 (heterogeneous materials included) and the partial-current (Robin) condition
 φ + 2AD ∂φ/∂n = 0 on the surface, A = (1 + F_dr)/(1 − F_dr)
-(:func:`sss_core.optics.boundary_coefficient_a`; A = 1 index matched, the default
+(:func:`sss_core.medium.optics.boundary_coefficient_a`; A = 1 index matched, the default
 ``eta = 1`` as for ``tet-diffusion``).
 
 Finite volumes
@@ -40,8 +40,8 @@ The source: in the surface voxels, as a volume source
 -----------------------------------------------------
 The incident light is the scene's reflective shadow map, exactly as for
 ``tet-diffusion``: every lit pixel is a sample carrying the flux
-:func:`sss_core.lit_samples.lit_samples` gives it, of which F_t(η, N·L)
-enters (:func:`sss_core.optics.fresnel_transmittance`). Each sample's
+:func:`sss_core.lighting.lit_samples.lit_samples` gives it, of which F_t(η, N·L)
+enters (:func:`sss_core.medium.optics.fresnel_transmittance`). Each sample's
 entering power is a volume source P in the cells around its hit point
 (trilinear weights over the occupied voxels among the eight around it,
 renormalised: in practice the surface layer), and the Robin faces get no

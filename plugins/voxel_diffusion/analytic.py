@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.optics import boundary_coefficient_a
+from sss_core.medium.optics import boundary_coefficient_a
 
 
 def layered_slab_fluence(

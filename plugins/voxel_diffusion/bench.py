@@ -38,10 +38,10 @@ import numpy as np
 
 from plugins.voxel_diffusion.method import VoxelDiffusionMethod
 from plugins.voxel_diffusion.solver import LINEAR_SOLVERS
-from sss_core.bench import machine_info
-from sss_core.cli_types import resolution, whole
+from sss_core.analysis.benchmark import machine_info
+from sss_core.commands.arguments import resolution, whole
 from sss_core.errors import SSSInputError
-from sss_core.light import Light
+from sss_core.lighting.light import Light
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 
 

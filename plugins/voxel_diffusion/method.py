@@ -16,17 +16,17 @@ from plugins.voxel_diffusion.fvm import VoxelSystem, assemble, check_occupancy, 
 from plugins.voxel_diffusion.options import SourcePlacement, VoxelDiffusionOptions
 from plugins.voxel_diffusion.solver import solve
 from plugins.voxel_diffusion.sources import cell_index, deposit, nearest_cells, trilinear_weights
-from sss_core.lit_samples import LitSamples, lit_samples
-from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
+from sss_core.lighting.lit_samples import LitSamples, lit_samples
+from sss_core.medium.optics import boundary_coefficient_a, fresnel_transmittance
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
-from sss_core.radiance import sample_at_points
+from sss_core.shading.radiance import sample_at_points
 
 if TYPE_CHECKING:
-    from sss_core.camera import Camera
-    from sss_core.material import MaterialField
-    from sss_core.mesh import Mesh
+    from sss_core.geometry.camera import Camera
+    from sss_core.geometry.mesh import Mesh
+    from sss_core.geometry.voxelize import VoxelGrid
+    from sss_core.medium.material import MaterialField
     from sss_core.pipeline import SceneResult
-    from sss_core.voxelize import VoxelGrid
 
 
 def material_per_voxel(material: MaterialField, occupancy: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -4,7 +4,7 @@
 the finite-volume stencil itself in float64, preconditioned by one cycle of
 the voxels' own geometric multigrid (:mod:`plugins.voxel_diffusion.multigrid`)
 in float32, every loop a numba kernel, one channel per task on the
-project's worker threads (:mod:`sss_core.threads`). The hierarchy is built
+project's worker threads (:mod:`sss_core.solver.threads`). The hierarchy is built
 in one pass per level with no algebraic set-up, so a new grid (a deforming
 object's next frame) costs little more than a relit one.
 
@@ -47,7 +47,7 @@ from plugins.voxel_diffusion.fvm import VoxelSystem, per_cell
 from plugins.voxel_diffusion.multigrid import Hierarchy, build_hierarchy
 from plugins.voxel_diffusion.stencil import dot
 from sss_core.errors import SSSInputError
-from sss_core.threads import default_workers, worker_pool
+from sss_core.solver.threads import default_workers, worker_pool
 
 LinearSolver = Literal["multigrid", "amg", "cg"]
 LINEAR_SOLVERS: tuple[str, ...] = ("multigrid", "amg", "cg")

@@ -3,7 +3,7 @@
 :func:`compare` runs every named :class:`~sss_core.plugins.ComparisonMethod`
 on one :class:`~sss_core.pipeline.SceneResult` and measures each against a
 reference method after the best single scale factor (see
-:mod:`sss_core.metrics`).
+:mod:`sss_core.analysis.metrics`).
 
 Where the comparison happens
 ----------------------------
@@ -14,7 +14,7 @@ Where the comparison happens
     When the reference returns an ``image`` (a path tracer rendering with the
     comparison's camera), the others are put in the same image space, either
     their own ``image`` of the same size or their per-vertex values
-    ray-cast through :func:`sss_core.raster.render_linear_image`, and the
+    ray-cast through :func:`sss_core.outputs.raster.render_linear_image`, and the
     metrics are taken over the pixels where the object is seen.
 
 The reference defaults to the first method that is not ``dijkstra`` (the
@@ -30,16 +30,16 @@ The parts
     :func:`compare` and :func:`difference_maps`.
 :mod:`sss_core.compare.report`
     The PNG panel, the JSON report, the terminal table.
-:mod:`sss_core.compare.command`
-    ``sss compare``: :func:`add_compare_arguments` and :func:`run_compare`.
 :mod:`sss_core.compare.console`
     What the commands share: progress on stderr, SIGTERM as Ctrl-C, ``--method-option`` parsing.
-:mod:`sss_core.compare.suite`, :mod:`sss_core.compare.suite_table`, :mod:`sss_core.compare.suite_command`
+:mod:`sss_core.compare.suite`, :mod:`sss_core.compare.suite_table`
     The accuracy suite (``sss compare --suite standard|quick --out FOLDER``): fixed scenes against the
     path-traced reference, one table.
+
+The commands themselves (``sss compare`` and its ``--suite``) are :mod:`sss_core.commands.compare` and
+:mod:`sss_core.commands.suite`.
 """
 
-from sss_core.compare.command import add_compare_arguments, run_compare
 from sss_core.compare.console import parse_method_options
 from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, check_estimate, compare, difference_maps
 from sss_core.compare.report import format_comparison, write_comparison_json, write_panel
@@ -55,13 +55,11 @@ __all__ = [
     "Space",
     "Suite",
     "SuiteScene",
-    "add_compare_arguments",
     "check_estimate",
     "compare",
     "difference_maps",
     "format_comparison",
     "parse_method_options",
-    "run_compare",
     "run_suite",
     "write_comparison_json",
     "write_panel",

@@ -116,9 +116,9 @@ def compute_case(
     >>> [(row["method"], row["note"]) for row in case.rows]
     [('dijkstra', ''), ('dipole', 'reference')]
     """
-    from sss_core.camera import default_camera
     from sss_core.compare.engine import UNDER_TEST, compare
     from sss_core.compare.report import write_panel
+    from sss_core.geometry.camera import default_camera
     from sss_core.pipeline import Pipeline
     from sss_core.plugins import no_progress
 

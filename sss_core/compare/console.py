@@ -1,7 +1,7 @@
 """What the ``sss compare`` commands share at the console: progress on stderr, SIGTERM as Ctrl-C, method options.
 
-Both :mod:`sss_core.compare.command` (one comparison) and
-:mod:`sss_core.compare.suite_command` (the suite) use these, so neither
+Both :mod:`sss_core.commands.compare` (one comparison) and
+:mod:`sss_core.commands.suite` (the suite) use these, so neither
 imports the other's module for them.
 """
 

@@ -25,9 +25,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sss_core.analysis.metrics import best_scale, comparison_metrics, contrast_stops, luminance, vertex_area_weights
 from sss_core.compare.result import Comparison, MethodResult, Space
 from sss_core.errors import Cancelled, SSSInputError
-from sss_core.metrics import best_scale, comparison_metrics, contrast_stops, luminance, vertex_area_weights
 from sss_core.plugins import (
     ComparisonMethod,
     MethodEstimate,
@@ -41,8 +41,8 @@ from sss_core.plugins import (
 from sss_core.warnings import SSSWarning
 
 if TYPE_CHECKING:
-    from sss_core.camera import Camera
-    from sss_core.mesh import Mesh
+    from sss_core.geometry.camera import Camera
+    from sss_core.geometry.mesh import Mesh
     from sss_core.pipeline import SceneResult
 
 DEFAULT_METHOD = "tet-diffusion"
@@ -130,7 +130,7 @@ def _check_reference(name: str, values: NDArray[np.float64]) -> None:
 
 def _surface_image(mesh: Mesh, values: NDArray[np.float64], camera: Camera, width: int,
                    height: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    from sss_core.raster import render_linear_image
+    from sss_core.outputs.raster import render_linear_image
 
     return render_linear_image(mesh, values, camera, width, height)
 
@@ -160,7 +160,7 @@ def compare(
         first one that is not ``dijkstra``. It is added to ``methods`` if missing.
     camera : Camera, optional
         Given to the methods (a path tracer renders with it); default
-        :func:`sss_core.camera.default_camera` of the scene's mesh.
+        :func:`sss_core.geometry.camera.default_camera` of the scene's mesh.
     options : dict, optional
         Options per method name, e.g. ``{"tet-diffusion": {"edge_length_fac": 0.02}}``;
         validated by each method's declared options (:func:`sss_core.plugins.validate_options`)
@@ -192,7 +192,7 @@ def compare(
     >>> result.reference, result.space, list(result.results)
     ('dijkstra', 'vertex', ['dijkstra'])
     """
-    from sss_core.camera import default_camera
+    from sss_core.geometry.camera import default_camera
 
     if isinstance(methods, str):
         methods = [m for m in methods.split(",") if m]
@@ -324,7 +324,7 @@ def compare(
 
 
 def _contrast_or_nan(samples: NDArray[np.float64], weights: NDArray[np.float64] | None) -> float:
-    """:func:`sss_core.metrics.contrast_stops`, or NaN where there is nothing to measure (no sample on the mask)."""
+    """:func:`sss_core.analysis.metrics.contrast_stops`, or NaN where there is nothing to measure (no sample on the mask)."""
     if len(samples) == 0 or (weights is not None and not np.any(weights > 0)):
         return float("nan")
     return contrast_stops(samples, weights=weights)

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from sss_core.analysis.metrics import luminance
 from sss_core.atomic import atomic_path, write_text
 from sss_core.compare.engine import method_images
 from sss_core.compare.result import Comparison, plain
 from sss_core.errors import SSSInputError
-from sss_core.metrics import luminance
 
 
 def check_output_path(path: str | os.PathLike[str], suffix: str, what: str, option: str) -> Path:
@@ -64,7 +64,7 @@ def write_panel(
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from sss_core.radiance import tone_map
+    from sss_core.shading.radiance import tone_map
 
     target = check_output_path(path, ".png", "The comparison panel", "--out")
     results = comparison.results

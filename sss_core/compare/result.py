@@ -13,7 +13,7 @@ import numpy as np
 from sss_core.plugins import MethodEstimate
 
 if TYPE_CHECKING:
-    from sss_core.camera import Camera
+    from sss_core.geometry.camera import Camera
     from sss_core.pipeline import SceneResult
 
 Space = Literal["vertex", "image"]
@@ -32,7 +32,7 @@ class MethodResult:
     metrics : dict, optional
         Against the reference (None for the reference itself).
     contrast_stops : float, default: NaN
-        Its own contrast on the compared samples (:func:`sss_core.metrics.contrast_stops`),
+        Its own contrast on the compared samples (:func:`sss_core.analysis.metrics.contrast_stops`),
         the reference's included; NaN where there was nothing to measure.
     """
 

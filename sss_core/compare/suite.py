@@ -2,7 +2,7 @@
 
 ``sss compare --suite standard --out FOLDER`` runs :data:`SUITES` ``["standard"]``:
 the bunny, the sphere, the torus and (when its file is present, see
-:func:`sss_core.data.find_large_model`) the armadillo, in marble, skin1 and a
+:func:`sss_core.geometry.models.find_large_model`) the armadillo, in marble, skin1 and a
 veined marble, lit from the front (the camera's side) and from behind. Each
 scene is compared (:func:`sss_core.compare.compare`) in the reference's image
 space, and the suite writes
@@ -73,7 +73,7 @@ class SuiteScene:
         A material's text form (``marble``, ``veined:marble+ketchup``).
     lighting : {"front", "back"}
         ``back``: the default light, from behind and a little above
-        (:data:`sss_core.defaults.LIGHT_DIRECTION`); ``front``: the opposite
+        (:data:`sss_core.scenes.defaults.LIGHT_DIRECTION`); ``front``: the opposite
         azimuth at the same elevation, from the camera's side.
     """
 
@@ -185,11 +185,11 @@ def scene_light_direction(lighting: Lighting) -> tuple[float, float, float]:
     Examples
     --------
     >>> from sss_core.compare.suite import scene_light_direction
-    >>> from sss_core.defaults import LIGHT_DIRECTION
+    >>> from sss_core.scenes.defaults import LIGHT_DIRECTION
     >>> scene_light_direction("back") == LIGHT_DIRECTION
     True
     """
-    from sss_core import defaults
+    from sss_core.scenes import defaults
 
     if lighting == "back":
         return defaults.LIGHT_DIRECTION
@@ -208,8 +208,8 @@ def scene_settings(suite: Suite, scene: SuiteScene) -> SceneSettings:
     >>> settings.model, settings.resolution, str(settings.material)
     ('sphere', 12, 'marble')
     """
-    from sss_core.light import Light
-    from sss_core.material import MaterialSpec
+    from sss_core.lighting.light import Light
+    from sss_core.medium.material import MaterialSpec
     from sss_core.pipeline import SceneSettings
 
     return SceneSettings(model=scene.model, size_mm=suite.size_mm, resolution=suite.resolution,
@@ -233,7 +233,7 @@ def scene_options(settings: SceneSettings, options: Mapping[str, Mapping[str, An
     >>> "dipole" in scene_options(veined, {}, ["dijkstra", "path-traced"])
     False
     """
-    from sss_core.material import HETEROGENEOUS_KINDS
+    from sss_core.medium.material import HETEROGENEOUS_KINDS
 
     chosen = {name: dict(values) for name, values in options.items()}
     if settings.material.kind in HETEROGENEOUS_KINDS and "dipole" in methods:
@@ -260,7 +260,7 @@ def scene_key(settings: SceneSettings, methods: Sequence[str], options: Mapping[
     >>> key == scene_key(settings, ["dijkstra", "path-traced"], {"path-traced": {"spp": 8}}, (24, 18))
     False
     """
-    from sss_core import defaults
+    from sss_core.scenes import defaults
 
     document = {
         "settings": settings.to_dict(), "methods": list(methods), "panel": list(panel),
@@ -386,7 +386,7 @@ def run_suite(
     ['dijkstra', 'path-traced']
     """
     from sss_core.compare.engine import UNDER_TEST
-    from sss_core.data import LARGE_MODELS, find_large_model
+    from sss_core.geometry.models import LARGE_MODELS, find_large_model
 
     report = progress or no_progress
     target = check_suite_folder(folder)

@@ -10,7 +10,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from sss_core import tables
+from sss_core.outputs import tables
 
 if TYPE_CHECKING:
     from sss_core.compare.result import Comparison

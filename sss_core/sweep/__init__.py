@@ -24,7 +24,7 @@ The parts
     The case files and the table.
 :mod:`sss_core.sweep.report`
     The summary plots, and ``--report``'s redraw.
-:mod:`sss_core.sweep.command`
+:mod:`sss_core.commands.sweep`
     The ``sss sweep`` command.
 
 Nothing here imports Dask until a sweep runs (``import sss_core.sweep`` is light), and unpickling a case on a

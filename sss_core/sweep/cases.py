@@ -91,7 +91,7 @@ class SweepCase:
 
         Examples
         --------
-        >>> from sss_core.cli import add_scene_arguments, settings_from_args
+        >>> from sss_core.commands.cli import add_scene_arguments, settings_from_args
         >>> from sss_core.sweep.cases import SweepCase, expand
         >>> from sss_core.sweep.spec import SceneReader, SweepSpec
         >>> case = expand(SweepSpec(axes={"light_dir": ((0, -1, 0),)}, reference="dipole"),
@@ -132,7 +132,7 @@ def expand(spec: SweepSpec, reader: SceneReader) -> list[SweepCase]:
 
     Examples
     --------
-    >>> from sss_core.cli import add_scene_arguments, settings_from_args
+    >>> from sss_core.commands.cli import add_scene_arguments, settings_from_args
     >>> from sss_core.sweep.cases import expand
     >>> from sss_core.sweep.spec import SceneReader, SweepSpec
     >>> spec = SweepSpec(axes={"model": ("sphere", "torus"), "resolution": (8, 12)}, methods=("dijkstra",),
@@ -179,7 +179,7 @@ def shared_work(case: SweepCase) -> tuple[str, ...]:
 
     Examples
     --------
-    >>> from sss_core.cli import add_scene_arguments, settings_from_args
+    >>> from sss_core.commands.cli import add_scene_arguments, settings_from_args
     >>> from sss_core.sweep.cases import expand, shared_work
     >>> from sss_core.sweep.spec import SceneReader, SweepSpec
     >>> spec = SweepSpec(axes={"resolution": (8, 12)}, methods=("dijkstra", "tet-diffusion"), reference="path-traced")
@@ -187,7 +187,7 @@ def shared_work(case: SweepCase) -> tuple[str, ...]:
     >>> shared_work(low) == shared_work(high), len(shared_work(low))
     (True, 2)
     """
-    from sss_core.material import HETEROGENEOUS_KINDS
+    from sss_core.medium.material import HETEROGENEOUS_KINDS
 
     settings = case.settings.to_dict()
     keys = []
@@ -227,7 +227,7 @@ def placement(cases: Sequence[SweepCase], finished: Mapping[str, object] | None 
 
     Examples
     --------
-    >>> from sss_core.cli import add_scene_arguments, settings_from_args
+    >>> from sss_core.commands.cli import add_scene_arguments, settings_from_args
     >>> from sss_core.sweep.cases import expand, placement
     >>> from sss_core.sweep.spec import SceneReader, SweepSpec
     >>> spec = SweepSpec(axes={"model": ("sphere", "torus"), "resolution": (8, 12)}, methods=("dijkstra",))

@@ -8,7 +8,7 @@ Files in the sweep's folder::
                                a case is finished when this is there and names its id)
     cases/<id>/error.json      why the case failed, when it did (removed when it succeeds)
     results.parquet            the table (pyarrow), rebuilt from the case files after every case
-    results.csv                the same table as CSV (numbers in full, :func:`sss_core.tables.write_csv`)
+    results.csv                the same table as CSV (numbers in full, :func:`sss_core.outputs.tables.write_csv`)
     plots/<axis>.png           each metric against one swept axis, a line per method (:mod:`sss_core.sweep.report`)
 
 Every file is written through :mod:`sss_core.atomic`; an error while writing
@@ -38,8 +38,8 @@ from sss_core.atomic import write_bytes, write_text, write_with
 from sss_core.compare.case import read_finished_rows
 from sss_core.compare.suite_table import TABLE_COLUMNS
 from sss_core.errors import SSSInputError
+from sss_core.outputs.tables import write_csv
 from sss_core.pipeline import STAGES
-from sss_core.tables import write_csv
 
 if TYPE_CHECKING:
     from sss_core.compare.case import CaseResult

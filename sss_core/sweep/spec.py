@@ -39,7 +39,7 @@ elsewhere find it).
 
 The scene options are read through a :class:`SceneReader`, which the
 ``sss`` command builds from its own ``add_scene_arguments`` and
-``settings_from_args`` (this package does not import :mod:`sss_core.cli`).
+``settings_from_args`` (this package does not import :mod:`sss_core.commands.cli`).
 """
 
 from __future__ import annotations
@@ -85,10 +85,10 @@ class SceneReader:
     Parameters
     ----------
     add_arguments : callable
-        ``add_arguments(parser)`` adds the scene options (``sss_core.cli.add_scene_arguments``).
+        ``add_arguments(parser)`` adds the scene options (``sss_core.commands.cli.add_scene_arguments``).
     settings_from_args : callable
         ``settings_from_args(namespace)`` makes the :class:`~sss_core.pipeline.SceneSettings`
-        (``sss_core.cli.settings_from_args``).
+        (``sss_core.commands.cli.settings_from_args``).
     """
 
     add_arguments: Callable[[argparse.ArgumentParser], None]
@@ -197,7 +197,7 @@ def _argument_name(key: str, options: Mapping[str, str], where: str) -> str:
 
 def _check_model(value: Any, where: str) -> Any:
     """A built-in model, a large one present here, or an existing file (made absolute); one sentence otherwise."""
-    from sss_core.data import BUILTIN_MODELS, LARGE_MODELS, find_large_model
+    from sss_core.geometry.models import BUILTIN_MODELS, LARGE_MODELS, find_large_model
 
     if not isinstance(value, str) or value in BUILTIN_MODELS:
         return value  # a non-text value is refused by option_text
@@ -243,7 +243,7 @@ def _compare_settings(table: Any) -> dict[str, Any]:
                                 f"ones are {', '.join(known)}.")
     if len(set(methods)) != len(methods):
         raise SSSInputError(f"[compare] methods names a method twice: {', '.join(methods)}; name each once.")
-    from sss_core.render import MAX_IMAGE_SIDE, MIN_IMAGE_SIDE
+    from sss_core.outputs.render import MAX_IMAGE_SIDE, MIN_IMAGE_SIDE
 
     width = _whole(table, "width", DEFAULT_WIDTH, MIN_IMAGE_SIDE, MAX_IMAGE_SIDE)
     height = _whole(table, "height", DEFAULT_HEIGHT, MIN_IMAGE_SIDE, MAX_IMAGE_SIDE)
@@ -277,7 +277,7 @@ def parse_spec(text: str, reader: SceneReader, *, source: str = "the sweep spec"
     text : str
         The TOML.
     reader : SceneReader
-        How scene options are read (``sss_core.cli`` builds it).
+        How scene options are read (``sss_core.commands.cli`` builds it).
     source : str
         Named in the sentence about a TOML syntax error.
 
@@ -287,7 +287,7 @@ def parse_spec(text: str, reader: SceneReader, *, source: str = "the sweep spec"
 
     Examples
     --------
-    >>> from sss_core.cli import add_scene_arguments, settings_from_args
+    >>> from sss_core.commands.cli import add_scene_arguments, settings_from_args
     >>> from sss_core.sweep.spec import SceneReader, parse_spec
     >>> reader = SceneReader(add_scene_arguments, settings_from_args)
     >>> spec = parse_spec('[axes]\\nresolution = [8, 12]\\n[compare]\\nmethods = ["dijkstra"]\\nreference = "dipole"',
@@ -350,7 +350,7 @@ def load_spec(path: str | os.PathLike[str], reader: SceneReader) -> SweepSpec:
 
     Examples
     --------
-    >>> from sss_core.cli import add_scene_arguments, settings_from_args
+    >>> from sss_core.commands.cli import add_scene_arguments, settings_from_args
     >>> from sss_core.sweep.spec import SceneReader, load_spec
     >>> load_spec("no-such-spec.toml", SceneReader(add_scene_arguments, settings_from_args))
     Traceback (most recent call last):

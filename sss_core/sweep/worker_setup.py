@@ -3,7 +3,7 @@
 A Dask worker runs tasks on a thread of its own pool. pymeshlab first
 imported on such a thread corrupts the heap at the process's exit
 (``malloc_consolidate(): unaligned fastbin chunk detected``, the abort the
-GUI's engine avoids too, see :mod:`sss_core.mesh`); imported on the main
+GUI's engine avoids too, see :mod:`sss_core.geometry.mesh`); imported on the main
 thread it does not. A worker plugin's ``setup`` runs on the worker's main
 thread, for the workers there now and for any that join or restart later,
 on a ``LocalCluster`` and on a cluster started by hand alike.

@@ -3,7 +3,7 @@
 :mod:`sss_core.teach.graphs` holds the six-node paper graph and the 2-D slice
 of a scene's voxel graph; :mod:`sss_core.teach.rounds` runs the method's
 round-by-round search and Dijkstra's order on them, recording every write;
-:mod:`sss_core.teach.command` is ``sss teach``.
+:mod:`sss_core.commands.teach` is ``sss teach``.
 """
 
 from __future__ import annotations

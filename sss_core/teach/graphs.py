@@ -9,10 +9,10 @@ of one grid layer across ``axis``, the edges of the scene's stencil that join
 two of them (the in-plane offsets, with their clearance check), each costing
 h · |o| · (κ(u) + κ(v)) / 2 for one channel as everywhere in the solver, and
 the scene's seeds that lie in the layer with their depths −ln(E_s / I). The
-edges come from :func:`sss_core.graph.scipy_graph` on a copy of the grid in
+edges come from :func:`sss_core.solver.graph.scipy_graph` on a copy of the grid in
 which only that layer is occupied, so the stencil, its costs and which edges
 exist are the solver's, not derived again here; the same thin grid, solved
-by :func:`sss_core.paths.shortest_optical_paths`, is the restricted problem
+by :func:`sss_core.solver.paths.shortest_optical_paths`, is the restricted problem
 whose answer the lab's rounds must reproduce.
 """
 
@@ -266,7 +266,7 @@ def slice_graph(
     >>> graph.n_nodes, graph.n_edges, sorted(set(np.round(graph.edge_cost, 3).tolist()))  # 12 sides, 8 diagonals
     (9, 20, [1.0, 1.414])
     """
-    from sss_core.graph import scipy_graph
+    from sss_core.solver.graph import scipy_graph
 
     axis = check_axis(axis)
     occupancy = np.asarray(occupancy, dtype=bool)

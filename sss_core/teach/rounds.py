@@ -28,7 +28,7 @@ different values surround a node, Dijkstra may lower it once per seed in
 order while a round takes the smallest offer in one write.
 
 Both are plain Python and numpy, for graphs of a few thousand nodes: the
-lab's, not the solver's (:mod:`sss_core.paths`).
+lab's, not the solver's (:mod:`sss_core.solver.paths`).
 """
 
 from __future__ import annotations

@@ -14,9 +14,9 @@ import pyvista as pv
 from qtpy import QtWidgets
 
 from app.state import direction_from_angles
-from sss_core.animation import FRAME_MODEL, Animation
-from sss_core.data import load_box, load_sphere
-from sss_core.mesh import Mesh
+from sss_core.geometry.mesh import Mesh
+from sss_core.geometry.models import load_box, load_sphere
+from sss_core.scenes.animation import FRAME_MODEL, Animation
 
 from .conftest import needs_window, open_window, settle
 

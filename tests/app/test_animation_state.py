@@ -9,8 +9,8 @@ import pytest
 
 from app.animation import AnimationPlayer, AnimationState, FrameInfo, FrameMaker, FrameRequest, fields_of
 from app.state import AppState
-from sss_core.animation import AnimationSpec
 from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.scenes.animation import AnimationSpec
 
 
 class Clock:
@@ -151,7 +151,7 @@ def test_the_frame_maker_reruns_only_what_changed_for_the_frame_it_holds():
     assert info.index == 0 and info.components == 2 and "mesh" in result.recomputed
     from dataclasses import replace
 
-    from sss_core.light import Light
+    from sss_core.lighting.light import Light
 
     moved = replace(settings, light=Light(direction=(0.0, 1.0, 0.0)))
     again, _ = maker.compute(pipeline, moved, FrameRequest(spec, 0.0))

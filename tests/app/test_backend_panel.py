@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from app.state.session import session_data, validate_settings
+from sss_core.backends.gpu.device import DEVICE_VARIABLE, cuda_device_count
 from sss_core.errors import SSSInputError
-from sss_core.gpu.device import DEVICE_VARIABLE, cuda_device_count
 
 from .conftest import settle
 

@@ -14,7 +14,7 @@ import pytest
 from qtpy import QtCore, QtWidgets
 
 from sss_core import plugins
-from sss_core.metrics import luminance
+from sss_core.analysis.metrics import luminance
 from sss_core.plugins import MethodEstimate
 
 from .conftest import needs_window

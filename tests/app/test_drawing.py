@@ -14,7 +14,7 @@ import pyvista as pv
 
 from app.render import layers
 from app.state import direction_from_angles, light_path
-from sss_core.radiance import tone_map
+from sss_core.shading.radiance import tone_map
 
 from .conftest import needs_window, settle
 

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 from app.engine import Engine
 from app.state import direction_from_angles
-from sss_core.light import Light
+from sss_core.lighting.light import Light
 from sss_core.pipeline import SceneSettings
 
 SMALL = SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64)

@@ -10,7 +10,7 @@ import pyvista as pv
 from qtpy import QtCore, QtGui, QtWidgets
 
 from app.state import direction_from_angles
-from sss_core.material import PRESETS, attenuation
+from sss_core.medium.material import PRESETS, attenuation
 from sss_core.pipeline import STAGES
 
 from .conftest import needs_window, settle
@@ -365,9 +365,9 @@ def test_drag_benchmark_runs_and_the_image_follows_the_drag(qtbot):
     figures = bench_drag.run(resolution=48, seconds=1.0, model="sphere", window_size=(1280, 800), min_images=2,
                              min_moves=4)
     assert figures["seconds"] < bench_drag.MAX_DRAG_S, "no image came during five minutes of dragging"
-    from sss_core.data import load_sphere
-    from sss_core.light import bounding_sphere, shadow_map_resolution_for
-    from sss_core.mesh import scale_to_mm
+    from sss_core.geometry.mesh import scale_to_mm
+    from sss_core.geometry.models import load_sphere
+    from sss_core.lighting.light import bounding_sphere, shadow_map_resolution_for
 
     # The scripted drag reached the handle, moved the light, and new images came while dragging, computed with
     # the drag-time shadow map (1.5 pixels per voxel); the full one (3 per voxel) is traced once the drag ends.

@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 
 from app.state.session import session_data
-from sss_core.material import MaterialSpec
+from sss_core.medium.material import MaterialSpec
 
 from .conftest import open_window, settle
 

@@ -1,9 +1,9 @@
-"""The metrication figures people read come from one source: sss_core.graph's bounds and the measured value.
+"""The metrication figures people read come from one source: sss_core.solver.graph's bounds and the measured value.
 
 The 6-neighbour caption, Help and ``sss render --help`` once gave 73 %, 60.4 %, 12.8 % and 4.9 % with no word of
 which was the worst case over directions and which a measurement. Every percentage they print now is either a bound
-from :data:`sss_core.graph.METRICATION_BOUNDS`, said to be the bound, or the value
-:func:`sss_core.metrication.metrication_error` measured on the scene shown, said to be measured.
+from :data:`sss_core.solver.graph.METRICATION_BOUNDS`, said to be the bound, or the value
+:func:`sss_core.analysis.metrication.metrication_error` measured on the scene shown, said to be measured.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import re
 
 import pytest
 
-from sss_core.graph import NEIGHBOURHOODS, metrication_bound_text
+from sss_core.solver.graph import NEIGHBOURHOODS, metrication_bound_text
 
 PERCENT = re.compile(r"\d+(?:\.\d+)? %")
 BOUNDS = {metrication_bound_text(n) for n in NEIGHBOURHOODS}
@@ -20,7 +20,7 @@ BOUNDS = {metrication_bound_text(n) for n in NEIGHBOURHOODS}
 
 @pytest.mark.parametrize("neighbourhood", NEIGHBOURHOODS)
 def test_each_stencil_presets_caption_gives_its_bound_as_the_bound(neighbourhood):
-    from sss_core.scene_presets import preset
+    from sss_core.scenes.presets import preset
 
     caption = preset(f"stencil-{neighbourhood}").caption
     assert PERCENT.findall(caption) == [metrication_bound_text(neighbourhood)]
@@ -28,9 +28,9 @@ def test_each_stencil_presets_caption_gives_its_bound_as_the_bound(neighbourhood
 
 
 def test_the_measured_caption_says_which_figure_is_measured_and_which_the_bound():
-    from sss_core.metrication import metrication_error
+    from sss_core.analysis.metrication import metrication_error
     from sss_core.pipeline import run_scene
-    from sss_core.scene_presets import preset, scene_caption
+    from sss_core.scenes.presets import preset, scene_caption
 
     sphere = preset("stencil-6")
     result = run_scene(sphere.settings_at(16))
@@ -52,7 +52,7 @@ def test_help_gives_only_bounds_and_says_so():
 
 
 def test_sss_render_help_gives_every_stencils_bound_and_says_so(capsys):
-    from sss_core.cli import main
+    from sss_core.commands.cli import main
 
     assert main(["render", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())  # argparse wraps the help over lines

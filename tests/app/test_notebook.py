@@ -19,10 +19,10 @@ import pyvista as pv
 
 import app.notebook as sss
 from sss_core.errors import SSSInputError
-from sss_core.io import write_fields
-from sss_core.light import Light
-from sss_core.paths import trace_path
+from sss_core.lighting.light import Light
+from sss_core.outputs.io import write_fields
 from sss_core.pipeline import STAGES
+from sss_core.solver.paths import trace_path
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOK = ROOT / "examples" / "explore.ipynb"

@@ -14,8 +14,8 @@ import pyvista as pv
 from qtpy import QtCore
 
 from app.qt.status import STAGE_WORDS
-from sss_core.data import load_model
-from sss_core.memory import available_memory_bytes
+from sss_core.backends.memory import available_memory_bytes
+from sss_core.geometry.models import load_model
 from sss_core.pipeline import STAGES, Pipeline
 
 from .conftest import needs_window, open_window, settle

@@ -14,8 +14,8 @@ import pytest
 
 from app.state import AppState, default_settings, direction_from_angles, view_values
 from app.state.session import apply_session, read_session, session_data, write_session
-from sss_core.camera import Camera
 from sss_core.errors import SSSInputError
+from sss_core.geometry.camera import Camera
 
 from ..refusals import assert_one_sentence_refusal
 

@@ -12,7 +12,7 @@ from app.state import (
     direction_from_angles,
     nearest_occupied_voxel,
 )
-from sss_core.voxelize import VoxelGrid
+from sss_core.geometry.voxelize import VoxelGrid
 
 
 def test_angles_round_trip():

@@ -12,7 +12,7 @@ from qtpy import QtWidgets
 from sss_core.compare import compare
 from sss_core.compare.suite_table import comparison_table
 from sss_core.plugins import MethodEstimate
-from sss_core.scene_presets import PRESETS
+from sss_core.scenes.presets import PRESETS
 
 from .conftest import needs_window, settle
 

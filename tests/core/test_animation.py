@@ -9,7 +9,14 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 import sss_core
-from sss_core.animation import (
+from sss_core.errors import SSSInputError
+from sss_core.geometry.deform import DEFORMERS, Deformation, bend
+from sss_core.geometry.mesh import check_and_repair, is_closed_and_oriented, scale_to_mm
+from sss_core.geometry.models import load_blobs, load_model, load_torus
+from sss_core.geometry.voxelize import VoxelGrid, solid_voxelize
+from sss_core.medium.material import MaterialSpec, build_material
+from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.scenes.animation import (
     FRAME_MODEL,
     Animation,
     AnimationSpec,
@@ -17,14 +24,7 @@ from sss_core.animation import (
     occupancy_components,
     update_frame,
 )
-from sss_core.data import load_blobs, load_model, load_torus
-from sss_core.deform import DEFORMERS, Deformation, bend
-from sss_core.errors import SSSInputError
-from sss_core.graph import scipy_graph
-from sss_core.material import MaterialSpec, build_material
-from sss_core.mesh import check_and_repair, is_closed_and_oriented, scale_to_mm
-from sss_core.pipeline import Pipeline, SceneSettings
-from sss_core.voxelize import VoxelGrid, solid_voxelize
+from sss_core.solver.graph import scipy_graph
 
 SMALL = SceneSettings(resolution=16, shadow_map_resolution=64)
 
@@ -212,7 +212,7 @@ def test_every_blob_phase_is_a_clean_closed_surface(phase):
 
 
 def test_the_blobs_model_is_the_rest_frame_and_renders_still(tmp_path):
-    from sss_core.cli import main
+    from sss_core.commands.cli import main
 
     np.testing.assert_array_equal(load_model("blobs").vertices, load_blobs(phase=0.0).vertices)
     code = main(["render", "--model", "blobs", "--resolution", "16", "--shadow-map", "64",

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from sss_core.cli import main
+from sss_core.commands.cli import main
 from sss_core.errors import SSSInputError
-from sss_core.mesh import check_and_repair, load_mesh
+from sss_core.geometry.mesh import check_and_repair, load_mesh
 
 from ..refusals import assert_one_sentence_refusal
 

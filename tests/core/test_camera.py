@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.camera import Camera, framing
 from sss_core.errors import SSSInputError
+from sss_core.geometry.camera import Camera, framing
 
 
 def test_a_camera_round_trips_through_its_dict():

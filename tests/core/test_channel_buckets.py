@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core import channel_buckets
-from sss_core.channel_buckets import EMPTY, channel_state, solve_all_channels
-from sss_core.paths import prepare_medium, solve_medium
+from sss_core.solver import channels as channel_buckets
+from sss_core.solver.channels import EMPTY, channel_state, solve_all_channels
+from sss_core.solver.paths import prepare_medium, solve_medium
 
 from .test_paths import random_problem, scipy_depth
 
@@ -70,7 +70,7 @@ def test_the_state_template_is_never_changed_by_a_solve():
 
 @pytest.mark.parametrize("neighbourhood", [6, 18, 26, 98, 290])
 def test_the_empty_shell_holds_every_empty_voxel_an_edge_can_end_in_and_nothing_occupied(neighbourhood):
-    from sss_core.graph import stencil
+    from sss_core.solver.graph import stencil
 
     occupancy, kappa, h, _, _ = random_problem(neighbourhood, shape=(15, 13, 12), fill=0.5)
     medium = prepare_medium(occupancy, kappa, h, neighbourhood=neighbourhood)

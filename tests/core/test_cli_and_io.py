@@ -11,21 +11,21 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from sss_core.cli import build_parser, main, settings_from_args
-from sss_core.io import fields_image
+from sss_core.commands.cli import build_parser, main, settings_from_args
+from sss_core.outputs.io import fields_image
 from sss_core.pipeline import Pipeline, SceneSettings
 
 from ..refusals import assert_one_sentence_refusal
 
 
 def run_sss(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sss_core.cli", *args], capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, "-m", "sss_core.commands.cli", *args], capture_output=True, text=True, timeout=300)
 
 
 def test_a_headless_render_prints_no_warning_of_vtks_about_x(tmp_path):
     """Without a display VTK used to try X first and print 'WARN| bad X server connection' in raw colour codes."""
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "VTK_DEFAULT_OPENGL_WINDOW")}
-    done = subprocess.run([sys.executable, "-m", "sss_core.cli", "render", "--model", "sphere", "--resolution", "12",
+    done = subprocess.run([sys.executable, "-m", "sss_core.commands.cli", "render", "--model", "sphere", "--resolution", "12",
                            "--width", "32", "--height", "24", "--out", str(tmp_path / "image.png")],
                           capture_output=True, text=True, timeout=300, env=env)
     assert done.returncode == 0, done.stderr
@@ -135,8 +135,8 @@ def test_render_with_no_output_writes_the_model_image_here_and_says_so(tmp_path,
 
 
 def test_render_defaults_are_the_windows_back_lit_scene():
-    from sss_core import defaults
-    from sss_core.camera import framing
+    from sss_core.geometry.camera import framing
+    from sss_core.scenes import defaults
 
     args = build_parser().parse_args(["render"])
     assert (args.model, args.material, args.resolution) == ("bunny", "marble", defaults.RESOLUTION)
@@ -153,8 +153,8 @@ def test_render_defaults_are_the_windows_back_lit_scene():
 
 def test_the_default_view_is_the_windows_camera():
     """The window frames the object from centre + radius / sin(15°) · 0.95 along (-0.25, -1, 0.22) (app/render)."""
-    from sss_core.data import load_bunny
-    from sss_core.defaults import default_view
+    from sss_core.geometry.models import load_bunny
+    from sss_core.scenes.defaults import default_view
 
     mesh = load_bunny()
     lower, upper = mesh.bounds
@@ -168,7 +168,7 @@ def test_the_default_view_is_the_windows_camera():
 
 def test_a_reader_that_closes_the_pipe_early_ends_the_command_silently():
     # `sss teach ... | head -c 20`: the reader goes away after a few bytes of a 1.7 MB answer.
-    process = subprocess.Popen([sys.executable, "-m", "sss_core.cli", "teach", "--graph", "slice", "--model", "sphere",
+    process = subprocess.Popen([sys.executable, "-m", "sss_core.commands.cli", "teach", "--graph", "slice", "--model", "sphere",
                                 "--resolution", "48", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     assert process.stdout is not None and process.stderr is not None
     assert process.stdout.read(20).startswith(b"{")

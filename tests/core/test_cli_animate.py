@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from sss_core.cli import main
-from sss_core.data import load_box, load_sphere
+from sss_core.commands.cli import main
+from sss_core.geometry.models import load_box, load_sphere
 
 from ..refusals import assert_one_sentence_refusal
 
@@ -108,7 +108,7 @@ def test_bad_input_gives_one_sentence_and_exit_code_2(tmp_path, capsys, monkeypa
 
 def test_a_bad_frame_in_a_real_process_leaves_no_movie_and_no_traceback(tmp_path):
     folder = _open_box_folder(tmp_path)
-    out = subprocess.run([sys.executable, "-m", "sss_core.cli", "animate", "--sequence", str(folder), *TINY,
+    out = subprocess.run([sys.executable, "-m", "sss_core.commands.cli", "animate", "--sequence", str(folder), *TINY,
                           "--out", str(tmp_path / "seq.mp4")], capture_output=True, text=True, timeout=300)
     assert out.returncode == 2
     assert_one_sentence_refusal(out.stderr.splitlines()[-1], names="a2.ply")

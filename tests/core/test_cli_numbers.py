@@ -16,7 +16,7 @@ import warnings
 import pytest
 
 import sss_core.pipeline
-from sss_core.cli import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, build_parser, main
+from sss_core.commands.cli import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, build_parser, main
 
 from ..refusals import assert_one_sentence_refusal, one_sentence
 

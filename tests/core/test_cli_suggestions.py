@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from sss_core.cli import build_parser, main
+from sss_core.commands.cli import build_parser, main
 
 from ..refusals import assert_one_sentence_refusal
 

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from sss_core.cli import EXIT_BAD_INPUT, main
+from sss_core.commands.cli import EXIT_BAD_INPUT, main
 
 from ..refusals import assert_one_sentence_refusal
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from sss_core import plugins
-from sss_core.camera import default_camera
-from sss_core.cli import main
+from sss_core.analysis.metrics import best_scale, comparison_metrics, vertex_area_weights
+from sss_core.commands.cli import main
 from sss_core.compare import (
     compare,
     difference_maps,
@@ -21,10 +21,10 @@ from sss_core.compare import (
     write_panel,
 )
 from sss_core.errors import SSSInputError
-from sss_core.metrics import best_scale, comparison_metrics, vertex_area_weights
+from sss_core.geometry.camera import default_camera
+from sss_core.outputs.raster import render_linear_image
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import MethodEstimate
-from sss_core.raster import render_linear_image
 from sss_core.warnings import SSSWarning
 
 
@@ -231,7 +231,7 @@ def test_difference_maps_on_the_surface_and_in_the_volume(scene: SceneResult) ->
 
 def test_the_report_writes_the_camera_s_own_dict_and_keeps_an_old_file_on_failure(
         scene: SceneResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from sss_core.camera import Camera
+    from sss_core.geometry.camera import Camera
 
     camera = default_camera(scene.mesh, azimuth=30.0)
     result = compare(scene, ["dijkstra", Scaled("double", 2.0)], camera=camera)
@@ -261,7 +261,7 @@ def test_the_report_writes_the_camera_s_own_dict_and_keeps_an_old_file_on_failur
 
 def test_every_comparison_reports_the_contrast_of_each_method_and_the_reference(scene: SceneResult,
                                                                                    tmp_path: Path) -> None:
-    from sss_core.metrics import contrast_stops
+    from sss_core.analysis.metrics import contrast_stops
 
     result = compare(scene, ["dijkstra", Scaled("double", 2.0), Scaled("noisy", 1.0, noise=0.5)], reference="double")
     weights = vertex_area_weights(scene.mesh)
@@ -279,7 +279,7 @@ def test_every_comparison_reports_the_contrast_of_each_method_and_the_reference(
 
 
 def test_contrast_in_image_space_is_taken_on_the_objects_pixels(scene: SceneResult) -> None:
-    from sss_core.metrics import contrast_stops
+    from sss_core.analysis.metrics import contrast_stops
 
     camera = default_camera(scene.mesh)
     result = compare(scene, ["dijkstra", ImageReference()], reference="image-ref", camera=camera)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from sss_core import plugins
-from sss_core.cli import main
+from sss_core.commands.cli import main
 from sss_core.compare import compare
 from sss_core.errors import Cancelled, SSSInputError
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings

@@ -18,10 +18,10 @@ import pyvista as pv
 from PIL import Image
 
 from sss_core.errors import SSSInputError
-from sss_core.io import write_fields, write_json, write_surface
-from sss_core.movie import MovieWriter
+from sss_core.outputs.io import write_fields, write_json, write_surface
+from sss_core.outputs.movie import MovieWriter
+from sss_core.outputs.render import render_png
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
-from sss_core.render import render_png
 
 OLD = b"the earlier file, which must survive"
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from sss_core.io import surface_mesh, write_fields, write_surface
-from sss_core.light import Light
-from sss_core.path_seeds import path_seed_index
-from sss_core.paths import shortest_optical_paths, trace_path
+from sss_core.lighting.light import Light
+from sss_core.outputs.io import surface_mesh, write_fields, write_surface
 from sss_core.pipeline import SceneSettings, run_scene
+from sss_core.solver.path_seeds import path_seed_index
+from sss_core.solver.paths import shortest_optical_paths, trace_path
 
 #: Two blobs on the x axis lit along it: the far one lies in the near one's shadow, so it has occupied voxels that no
 #: light path reaches (the case that once wrote inf, and a "-nan inf" colour bar in PyVista).

@@ -14,20 +14,20 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sss_core.cli import main
+from sss_core.backends.gpu.device import DEVICE_VARIABLE, resolve_backend
+from sss_core.commands.cli import main
 from sss_core.errors import SSSInputError
-from sss_core.gpu.device import DEVICE_VARIABLE, resolve_backend
-from sss_core.graph import NEIGHBOURHOODS, scipy_graph
 from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.solver.graph import NEIGHBOURHOODS, scipy_graph
 
 from ..refusals import assert_one_sentence_refusal
 
 wp = pytest.importorskip("warp", reason="the gpu extra (warp-lang) is not installed")
 
-from sss_core.gpu.device import cuda_device_count  # noqa: E402
-from sss_core.gpu.geometry import seeds_on_device, shadow_map_on_device, voxelize_on_device  # noqa: E402
-from sss_core.gpu.memory import check_device_memory, device_memory_bytes  # noqa: E402
-from sss_core.gpu.solver import prepare_device_medium, solve_on_device  # noqa: E402
+from sss_core.backends.gpu.device import cuda_device_count  # noqa: E402
+from sss_core.backends.gpu.geometry import seeds_on_device, shadow_map_on_device, voxelize_on_device  # noqa: E402
+from sss_core.backends.gpu.memory import check_device_memory, device_memory_bytes  # noqa: E402
+from sss_core.backends.gpu.solver import prepare_device_medium, solve_on_device  # noqa: E402
 
 needs_cuda = pytest.mark.skipif(cuda_device_count() == 0, reason="no CUDA device: the GPU-only checks need one")
 
@@ -146,9 +146,9 @@ def test_the_device_solver_refuses_bad_grids_and_seeds_in_one_sentence(warp_cpu)
 
 @pytest.mark.parametrize(("model", "resolution"), [("bunny", 24), ("box", 8), ("torus", 16)])
 def test_voxelization_on_the_device_equals_the_scan_voxelizer(warp_cpu, model, resolution):
-    from sss_core.data import load_model
-    from sss_core.mesh import check_and_repair, scale_to_mm
-    from sss_core.voxelize import solid_voxelize
+    from sss_core.geometry.mesh import check_and_repair, scale_to_mm
+    from sss_core.geometry.models import load_model
+    from sss_core.geometry.voxelize import solid_voxelize
 
     mesh = scale_to_mm(check_and_repair(load_model(model)), size_mm=50.0)
     mine, reference = voxelize_on_device(mesh, resolution=resolution), solid_voxelize(mesh, resolution=resolution)
@@ -160,12 +160,12 @@ def test_voxelization_on_the_device_equals_the_scan_voxelizer(warp_cpu, model, r
 @pytest.mark.parametrize("model", ["bunny", "torus"])
 def test_the_winding_number_fallback_alone_gives_the_scan_voxelizer_s_grid(model):
     """The kernel that settles the columns whose ray crossings do not pair up, run here on every column."""
-    from sss_core.data import load_model
-    from sss_core.gpu import kernels
-    from sss_core.gpu.device import warp_device
-    from sss_core.gpu.geometry import device_mesh
-    from sss_core.mesh import check_and_repair, scale_to_mm
-    from sss_core.voxelize import grid_for_mesh, solid_voxelize
+    from sss_core.backends.gpu import kernels
+    from sss_core.backends.gpu.device import warp_device
+    from sss_core.backends.gpu.geometry import device_mesh
+    from sss_core.geometry.mesh import check_and_repair, scale_to_mm
+    from sss_core.geometry.models import load_model
+    from sss_core.geometry.voxelize import grid_for_mesh, solid_voxelize
 
     mesh = scale_to_mm(check_and_repair(load_model(model)), size_mm=50.0)
     origin, h, shape = grid_for_mesh(mesh, 20)
@@ -179,11 +179,11 @@ def test_the_winding_number_fallback_alone_gives_the_scan_voxelizer_s_grid(model
 
 
 def test_shadow_map_and_seeds_on_the_device_match_the_cpu_stages(warp_cpu):
-    from sss_core.data import load_model
-    from sss_core.light import Light, render_shadow_map
-    from sss_core.mesh import check_and_repair, scale_to_mm
-    from sss_core.seeds import seeds_from_shadow_map
-    from sss_core.voxelize import solid_voxelize
+    from sss_core.geometry.mesh import check_and_repair, scale_to_mm
+    from sss_core.geometry.models import load_model
+    from sss_core.geometry.voxelize import solid_voxelize
+    from sss_core.lighting.light import Light, render_shadow_map
+    from sss_core.lighting.seeds import seeds_from_shadow_map
 
     mesh = scale_to_mm(check_and_repair(load_model("bunny")), size_mm=50.0)
     grid = solid_voxelize(mesh, resolution=24)
@@ -296,7 +296,7 @@ def test_the_cuda_pipeline_gives_the_cpu_result(no_override):
 def test_a_gpu_result_converts_at_the_boundary_exports_paths_and_the_spreading_model(warp_cpu, tmp_path):
     import pyvista as pv
 
-    from sss_core.paths import trace_path
+    from sss_core.solver.paths import trace_path
 
     fields = {}
     for backend in ("cpu", "gpu"):
@@ -330,8 +330,8 @@ def test_the_kernels_compile_for_an_h100_with_nvrtc_even_without_a_gpu():
     import os
     from pathlib import Path
 
-    from sss_core.gpu import kernels
-    from sss_core.gpu.device import warp_module
+    from sss_core.backends.gpu import kernels
+    from sss_core.backends.gpu.device import warp_module
 
     warp_module()
     if 90 not in wp.get_cuda_supported_archs():
@@ -343,8 +343,8 @@ def test_the_kernels_compile_for_an_h100_with_nvrtc_even_without_a_gpu():
 
 
 def test_shading_on_the_device_equals_the_cpu_shading_from_the_same_depth(bunny_result):
-    from sss_core.gpu.geometry import vertex_radiance_on_device
-    from sss_core.gpu.solver import DeviceOpticalPaths
+    from sss_core.backends.gpu.geometry import vertex_radiance_on_device
+    from sss_core.backends.gpu.solver import DeviceOpticalPaths
 
     depth = bunny_result.paths.depth_by_channel
     flat = depth.reshape(depth.shape[0], -1)

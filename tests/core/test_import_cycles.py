@@ -106,8 +106,8 @@ def test_the_graph_sees_imports_inside_functions(tmp_path: Path) -> None:
 
 def test_no_import_cycles_in_the_project() -> None:
     modules = project_modules()
-    assert {"sss_core.compare.engine", "sss_core.cli", "plugins.tet_diffusion.mesher"} <= set(modules)
+    assert {"sss_core.compare.engine", "sss_core.commands.cli", "plugins.tet_diffusion.mesher"} <= set(modules)
     graph = {name: imports_of(name, path, modules) for name, path in modules.items()}
-    assert "sss_core.compare.command" in graph["sss_core.cli"]
+    assert "sss_core.commands.compare" in graph["sss_core.commands.cli"]
     cycle = find_cycle(graph)
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])

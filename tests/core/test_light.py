@@ -3,17 +3,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.data import load_box, load_sphere, load_torus
 from sss_core.errors import SSSInputError
-from sss_core.light import (
+from sss_core.geometry.mesh import scale_to_mm
+from sss_core.geometry.models import load_box, load_sphere, load_torus
+from sss_core.geometry.voxelize import solid_voxelize
+from sss_core.lighting.light import (
     Light,
     bounding_sphere,
     render_shadow_map,
     shadow_map_resolution_for,
 )
-from sss_core.mesh import scale_to_mm
-from sss_core.seeds import seeds_from_shadow_map
-from sss_core.voxelize import solid_voxelize
+from sss_core.lighting.seeds import seeds_from_shadow_map
 
 
 @pytest.mark.parametrize("direction", [(1, 0, 0), (0, -1, 0), (0.3, 0.5, -0.8)])
@@ -171,7 +171,7 @@ def _seeds_by_definition(grid, shadow_map, light):
     ],
 )
 def test_seeds_are_exactly_the_binning_rule(model, resolution, light):
-    from sss_core.data import load_model
+    from sss_core.geometry.models import load_model
 
     mesh = scale_to_mm(load_model(model), size_mm=40.0)
     grid = solid_voxelize(mesh, resolution=resolution)
@@ -204,7 +204,7 @@ def test_unknown_shadow_map_method_is_refused():
 def test_raster_tiles_a_triangulated_square_whose_edges_pass_through_pixel_centres():
     # Vertices on pixel centres: every internal edge and vertex of the 4×4 quads lies on pixel centres. With
     # the tie rule a pixel there belongs to one of its triangles; without it, cracks open along the edges.
-    from sss_core.shadow_raster import _rasterize_nearest
+    from sss_core.lighting.shadow_raster import _rasterize_nearest
 
     side = 5
     x, y = np.meshgrid(np.arange(side) * 2.0, np.arange(side) * 2.0, indexing="ij")
@@ -226,8 +226,8 @@ def test_a_hit_beside_an_empty_voxel_goes_to_the_nearest_occupied_one_even_acros
     # The hit sits just past the centre of empty voxel (4, 4, 4), towards +x +y +z. Of the voxels on that side
     # only the corner (5, 5, 5) is occupied (0.9² · 3 = 2.4 away); the face neighbour behind, (3, 4, 4), is
     # 1.1 away and must win.
-    from sss_core.light import ShadowMap, ShadowMapFrame
-    from sss_core.voxelize import VoxelGrid
+    from sss_core.geometry.voxelize import VoxelGrid
+    from sss_core.lighting.light import ShadowMap, ShadowMapFrame
 
     occupancy = np.zeros((9, 9, 9), dtype=bool)
     occupancy[5, 5, 5] = occupancy[3, 4, 4] = True
@@ -245,7 +245,7 @@ def test_a_hit_beside_an_empty_voxel_goes_to_the_nearest_occupied_one_even_acros
 
 def test_culling_back_faces_shows_the_inside_of_an_open_mesh_differently():
     # Not for open meshes: a box without its lit face shows its inner back wall, which culling removes.
-    from sss_core.mesh import Mesh
+    from sss_core.geometry.mesh import Mesh
 
     box = load_box(size=(2.0, 2.0, 2.0), divisions=2)
     top = box.face_normals()[:, 2] > 0.5
@@ -260,7 +260,7 @@ def test_culling_back_faces_shows_the_inside_of_an_open_mesh_differently():
 def test_a_pixel_on_an_unwelded_shared_edge_is_covered():
     # A diagonal through pixel (1, 1) whose edge function, rounded, puts the pixel on the same side of it seen
     # from either end; the two triangles do not share vertex indices, only coordinates.
-    from sss_core.shadow_raster import _rasterize_nearest
+    from sss_core.lighting.shadow_raster import _rasterize_nearest
 
     a, b = np.array([1.3036961372355746, 0.8540547880853835]), np.array([0.00618024416917784, 1.4775932818570983])
     across = np.array([b[1] - a[1], a[0] - b[0]])

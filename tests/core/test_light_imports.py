@@ -49,7 +49,7 @@ SCRIPT = textwrap.dedent(
     report["occupied"] = int(result.grid.occupancy.sum())
     report["lit_vertices"] = int((result.vertex_radiance.max(axis=1) > 0).sum())
 
-    from sss_core.cli import main
+    from sss_core.commands.cli import main
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):

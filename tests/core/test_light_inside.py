@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import dijkstra
 
-from sss_core.cli import main
+from sss_core.commands.cli import main
 from sss_core.compare.engine import compare
 from sss_core.errors import SSSInputError
-from sss_core.graph import scipy_graph
-from sss_core.light import Light
+from sss_core.lighting.light import Light
 from sss_core.pipeline import SceneSettings, run_scene
-from sss_core.scene_presets import preset
+from sss_core.scenes.presets import preset
+from sss_core.solver.graph import scipy_graph
 
 from ..refusals import assert_one_sentence_refusal
 

@@ -12,13 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.data import load_box, load_sphere
 from sss_core.errors import SSSInputError
-from sss_core.light import Light, bounding_sphere, render_shadow_map
-from sss_core.lit_samples import lit_samples
-from sss_core.mesh import scale_to_mm
-from sss_core.seeds import seeds_from_shadow_map
-from sss_core.voxelize import solid_voxelize
+from sss_core.geometry.mesh import scale_to_mm
+from sss_core.geometry.models import load_box, load_sphere
+from sss_core.geometry.voxelize import solid_voxelize
+from sss_core.lighting.light import Light, bounding_sphere, render_shadow_map
+from sss_core.lighting.lit_samples import lit_samples
+from sss_core.lighting.seeds import seeds_from_shadow_map
 
 SIDE = 20.0  # mm
 

@@ -3,11 +3,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.data import load_sphere
 from sss_core.errors import SSSInputError
-from sss_core.material import PRESETS, MaterialSpec, attenuation, attenuation_field, build_material
-from sss_core.mesh import scale_to_mm
-from sss_core.voxelize import solid_voxelize
+from sss_core.geometry.mesh import scale_to_mm
+from sss_core.geometry.models import load_sphere
+from sss_core.geometry.voxelize import solid_voxelize
+from sss_core.medium.material import PRESETS, MaterialSpec, attenuation, attenuation_field, build_material
 
 
 def test_twelve_jensen_presets_with_marble_as_published():

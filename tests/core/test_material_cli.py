@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from sss_core.cli import main
+from sss_core.commands.cli import main
 
 from ..refusals import assert_one_sentence_refusal
 

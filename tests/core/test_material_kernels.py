@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.data import load_bunny
 from sss_core.errors import SSSInputError
-from sss_core.material import (
+from sss_core.geometry.mesh import scale_to_mm
+from sss_core.geometry.models import load_bunny
+from sss_core.geometry.voxelize import solid_voxelize
+from sss_core.medium.material import (
     PRESETS,
     MaterialField,
     MaterialSpec,
@@ -16,8 +18,6 @@ from sss_core.material import (
     attenuation_field,
     build_material,
 )
-from sss_core.mesh import scale_to_mm
-from sss_core.voxelize import solid_voxelize
 
 
 def numpy_value_noise(points, *, scale_mm, seed):

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from sss_core.backends.memory import available_memory_bytes, check_memory, scene_memory_bytes
 from sss_core.errors import SSSInputError
-from sss_core.memory import available_memory_bytes, check_memory, scene_memory_bytes
 from sss_core.pipeline import Pipeline, SceneSettings
 
 from ..refusals import assert_one_sentence_refusal
@@ -35,7 +35,7 @@ def run_limited(code: str, limit_gb: float) -> subprocess.CompletedProcess[str]:
 def test_resolution_512_under_a_3_gb_limit_is_refused_before_allocating(tmp_path):
     out = run_limited(f"""
         import sys
-        from sss_core.cli import main
+        from sss_core.commands.cli import main
         sys.exit(main(["render", "--model", "sphere", "--resolution", "512", "--json", {str(tmp_path / "s.json")!r}]))
     """, 3)
     assert out.returncode == 2, out.stderr
@@ -47,7 +47,7 @@ def test_resolution_512_under_a_3_gb_limit_is_refused_before_allocating(tmp_path
 
 def test_the_process_limit_bounds_the_available_memory():
     out = run_limited("""
-        from sss_core.memory import available_memory_bytes
+        from sss_core.backends.memory import available_memory_bytes
         print(available_memory_bytes())
     """, 3)
     assert out.returncode == 0, out.stderr
@@ -62,7 +62,7 @@ def test_the_estimate_grows_with_voxels_channels_and_a_heterogeneous_material():
     assert scene_memory_bytes((132, 104, 132)) == 8 * small
     assert scene_memory_bytes((66, 52, 66), channels=1) * 3 == small
     assert scene_memory_bytes((66, 52, 66), heterogeneous=True) > 2 * small
-    # The bunny at R = 128 measured 106 bytes a voxel (see sss_core/memory.py); the estimate covers it.
+    # The bunny at R = 128 measured 106 bytes a voxel (see sss_core/backends/memory.py); the estimate covers it.
     assert 106 * 130 * 101 * 129 <= scene_memory_bytes((130, 101, 129)) < 1.5 * 106 * 130 * 101 * 129
     # The wider stencils cost more per voxel (measured: 98 about 40 bytes more, 290 about 180).
     base = scene_memory_bytes((130, 101, 129))

@@ -6,9 +6,9 @@ import re
 import numpy as np
 import pytest
 
-from sss_core.data import BUILTIN_MODELS, LARGE_MODELS, find_large_model, load_box, load_model
 from sss_core.errors import SSSInputError
-from sss_core.mesh import check_and_repair, load_mesh, mesh_from_arrays, scale_to_mm
+from sss_core.geometry.mesh import check_and_repair, load_mesh, mesh_from_arrays, scale_to_mm
+from sss_core.geometry.models import BUILTIN_MODELS, LARGE_MODELS, find_large_model, load_box, load_model
 
 from ..refusals import assert_one_sentence_refusal
 
@@ -158,7 +158,7 @@ def _broken_variants(faces):
 
 @pytest.mark.parametrize("name", ["box", "torus", "sphere"])
 def test_closed_and_oriented_check_agrees_with_its_definition(name):
-    from sss_core.mesh import is_closed_and_oriented
+    from sss_core.geometry.mesh import is_closed_and_oriented
 
     mesh = load_model(name)
     answers = {}
@@ -171,7 +171,7 @@ def test_closed_and_oriented_check_agrees_with_its_definition(name):
 
 
 def test_two_tetrahedra_sharing_only_an_edge_are_not_edge_manifold():
-    from sss_core.mesh import is_closed_and_oriented
+    from sss_core.geometry.mesh import is_closed_and_oriented
 
     tetra = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
     vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [0, 1, 1]]
@@ -194,7 +194,7 @@ def test_a_scale_that_puts_the_mesh_outside_a_micrometre_to_a_kilometre_is_refus
 
 
 def test_values_derived_from_a_mesh_are_worked_out_once_and_read_only():
-    from sss_core.light import bounding_sphere
+    from sss_core.lighting.light import bounding_sphere
 
     mesh = load_model("bunny")
     lower, upper = mesh.bounds

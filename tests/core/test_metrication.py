@@ -34,8 +34,8 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from sss_core.graph import stencil
-from sss_core.paths import shortest_optical_paths
+from sss_core.solver.graph import stencil
+from sss_core.solver.paths import shortest_optical_paths
 
 SIDE = 24  # occupied voxels along each side; offsets from the corner up to SIDE - 1
 BOUNDS = {
@@ -108,7 +108,7 @@ def test_the_bounds_are_the_readmes_figures():
 
 @pytest.mark.parametrize("neighbourhood", [290, 98, 26, 18, 6])
 def test_the_bounds_every_text_reads_are_the_stencils_hull_bounds(neighbourhood):
-    """sss_core.graph.METRICATION_BOUNDS, which the captions, Help and --help print, is the bound tested above."""
-    from sss_core.graph import METRICATION_BOUNDS
+    """sss_core.solver.graph.METRICATION_BOUNDS, which the captions, Help and --help print, is the bound tested above."""
+    from sss_core.solver.graph import METRICATION_BOUNDS
 
     assert METRICATION_BOUNDS[neighbourhood] == pytest.approx(hull_bound(neighbourhood) - 1.0, rel=1e-12)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sss_core.errors import SSSInputError
-from sss_core.movie import MovieWriter, write_movie
+from sss_core.outputs.movie import MovieWriter, write_movie
 
 
 def _frames(count: int, height: int = 42, width: int = 64) -> list[np.ndarray]:

@@ -8,7 +8,7 @@ import pytest
 from scipy import integrate
 
 from sss_core.errors import SSSInputError
-from sss_core.optics import (
+from sss_core.medium.optics import (
     ETA_RANGE,
     LUMINANCE_WEIGHTS,
     boundary_coefficient_a,

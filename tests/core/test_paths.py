@@ -7,9 +7,9 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 from sss_core.errors import SSSInputError
-from sss_core.graph import edge_clearance, linear_offsets, scipy_graph, segment_voxels, stencil
-from sss_core.parallel_buckets import EMPTY, MAX_PHASES, slab_owner, solve_slabs
-from sss_core.paths import prepare_medium, shortest_optical_paths, trace_path, unobstructed_voxels
+from sss_core.solver.buckets import EMPTY, MAX_PHASES, slab_owner, solve_slabs
+from sss_core.solver.graph import edge_clearance, linear_offsets, scipy_graph, segment_voxels, stencil
+from sss_core.solver.paths import prepare_medium, shortest_optical_paths, trace_path, unobstructed_voxels
 
 
 def scipy_depth(occupancy, kappa, h, seeds, depth, neighbourhood):
@@ -103,7 +103,7 @@ def test_a_uniform_kappa_given_per_channel_equals_its_field(algorithm):
     by_value = prepare_medium(occupancy, values, h, algorithm=algorithm)
     assert by_value.homogeneous and by_value.algorithm == algorithm
     assert by_value.kappa.shape[1] == (0 if algorithm == "parallel" else occupancy.size)  # no field unless needed
-    from sss_core.paths import solve_medium
+    from sss_core.solver.paths import solve_medium
 
     ours = solve_medium(by_value, seeds, depth).depth_by_channel.reshape(3, -1)
     expected = scipy_depth(occupancy, field, h, seeds, depth, 26)
@@ -210,7 +210,7 @@ def test_bad_solver_input_is_refused_with_a_sentence(change, message):
 def test_a_later_solve_never_writes_into_a_result_still_held():
     occupancy, kappa, h, seeds, depth = random_problem(9, shape=(20, 18, 10), contrast=1.2)
     medium = prepare_medium(occupancy, kappa, h, algorithm="parallel")
-    from sss_core.paths import solve_medium
+    from sss_core.solver.paths import solve_medium
 
     first = solve_medium(medium, seeds, depth)
     kept = first.depth_by_channel.copy()
@@ -225,7 +225,7 @@ def test_a_later_solve_never_writes_into_a_result_still_held():
 
 
 def test_recycled_arrays_from_another_grid_of_the_same_shape_are_reset():
-    from sss_core.paths import solve_medium
+    from sss_core.solver.paths import solve_medium
 
     first_occupancy, kappa, h, seeds, depth = random_problem(11, shape=(22, 18, 10), fill=0.9, contrast=1.0)
     second_occupancy = first_occupancy.copy()

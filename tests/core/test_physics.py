@@ -13,10 +13,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.light import Light
-from sss_core.material import PRESETS, attenuation
-from sss_core.paths import shortest_optical_paths
+from sss_core.lighting.light import Light
+from sss_core.medium.material import PRESETS, attenuation
 from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.solver.paths import shortest_optical_paths
 
 THICKNESS_MM = 10.0
 H_MM = 1.0

@@ -5,9 +5,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sss_core.data import load_sphere
 from sss_core.errors import SSSInputError
-from sss_core.light import Light
+from sss_core.geometry.models import load_sphere
+from sss_core.lighting.light import Light
 from sss_core.pipeline import Pipeline, SceneSettings
 
 BASE = SceneSettings(model="sphere", size_mm=20.0, resolution=20, shadow_map_resolution=96)

@@ -9,7 +9,7 @@ import pytest
 
 from plugins.dipole.options import DipoleOptions
 from plugins.tet_diffusion.options import TetDiffusionOptions
-from sss_core.cli import main
+from sss_core.commands.cli import main
 from sss_core.compare import compare
 from sss_core.errors import SSSInputError
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings

@@ -10,13 +10,13 @@ from typing import Any
 import numpy as np
 import pytest
 
+from sss_core.analysis.probe import probe_line, scene_fields
 from sss_core.compare import compare
 from sss_core.errors import SSSInputError
+from sss_core.geometry.voxelize import VoxelGrid
+from sss_core.outputs.tables import write_csv
 from sss_core.pipeline import SceneResult, SceneSettings, run_scene
 from sss_core.plugins import MethodEstimate
-from sss_core.probe import probe_line, scene_fields
-from sss_core.tables import write_csv
-from sss_core.voxelize import VoxelGrid
 
 H = 0.5  # mm per voxel
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.radiance import radiance_field, sample_at_points, vertex_radiance, vertex_sampler
-from sss_core.voxelize import VoxelGrid
+from sss_core.geometry.voxelize import VoxelGrid
+from sss_core.shading.radiance import radiance_field, sample_at_points, vertex_radiance, vertex_sampler
 
 
 def _grid_with_depth(seed: int) -> tuple[VoxelGrid, np.ndarray]:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.camera import Camera
-from sss_core.data import load_box, load_sphere
 from sss_core.errors import SSSInputError
-from sss_core.raster import render_linear_image
+from sss_core.geometry.camera import Camera
+from sss_core.geometry.models import load_box, load_sphere
+from sss_core.outputs.raster import render_linear_image
 
 RADIUS = 10.0
 DISTANCE = 60.0

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from sss_core.pipeline import SceneSettings, run_scene
-from sss_core.recycle import Recycler
-from sss_core.spreading import seed_flux, spreading_depth, surface_shell
+from sss_core.shading.spreading import seed_flux, spreading_depth, surface_shell
+from sss_core.solver.recycle import Recycler
 
 
 def test_an_array_or_a_view_of_it_still_held_is_never_handed_out_again():

@@ -119,8 +119,8 @@ def test_the_wheel_alone_renders_the_bunny_and_opens_the_explorer_outside_the_ch
     (sdist,) = dist.glob("sss_explorer-*.tar.gz")
 
     held = zipfile.ZipFile(wheel).namelist()
-    for module in ("sss_core/cli.py", "app/__main__.py", "plugins/dipole/__init__.py",
-                   "plugins/tet_diffusion/ftetwild_worker.py", "sss_core/scene_presets.py", "app/qt/help.py"):
+    for module in ("sss_core/commands/cli.py", "app/__main__.py", "plugins/dipole/__init__.py",
+                   "plugins/tet_diffusion/ftetwild_worker.py", "sss_core/scenes/presets.py", "app/qt/help.py"):
         assert module in held
     assert not [name for name in held if "__pycache__" in name or name.endswith((".nbi", ".nbc", ".pyc"))]
     assert any(name.endswith("licenses/LICENSE") for name in held)

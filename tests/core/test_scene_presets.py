@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sss_core.cli import main
+from sss_core.analysis.metrication import metrication_error
+from sss_core.commands.cli import main
 from sss_core.errors import SSSInputError
-from sss_core.metrication import metrication_error
+from sss_core.outputs.render import render_image
 from sss_core.pipeline import Pipeline, SceneSettings, run_scene
-from sss_core.render import render_image
-from sss_core.scene_presets import PRESETS, describe_scene, list_presets, preset, scene_caption
+from sss_core.scenes.presets import PRESETS, describe_scene, list_presets, preset, scene_caption
 
 from ..refusals import assert_one_sentence_refusal
 
@@ -105,8 +105,8 @@ def test_bad_preset_options_are_one_sentence(argv: list[str], names: str | list[
 
 
 def test_render_without_a_preset_keeps_its_default_resolution() -> None:
-    from sss_core.cli import build_parser, settings_from_args
-    from sss_core.defaults import RESOLUTION
+    from sss_core.commands.cli import build_parser, settings_from_args
+    from sss_core.scenes.defaults import RESOLUTION
 
     assert settings_from_args(build_parser().parse_args(["render"])).resolution == RESOLUTION
     assert np.isclose(settings_from_args(build_parser().parse_args(["render", "--resolution", "16"])).resolution, 16)

@@ -1,13 +1,13 @@
-"""The seed sum (sss_core.seed_sum) against the direct sum of every seed's dipole profile, and its plan."""
+"""The seed sum (sss_core.shading.seed_sum) against the direct sum of every seed's dipole profile, and its plan."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from sss_core.material import PRESETS
-from sss_core.optics import dipole_disc_reflectance, dipole_profile, total_diffuse_reflectance
-from sss_core.seed_sum import dipole_seed_sum, sum_plan
+from sss_core.medium.material import PRESETS
+from sss_core.medium.optics import dipole_disc_reflectance, dipole_profile, total_diffuse_reflectance
+from sss_core.shading.seed_sum import dipole_seed_sum, sum_plan
 
 
 def _direct(shape, h, seeds, flux, voxels, ss, sa):

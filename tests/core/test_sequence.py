@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from sss_core.animation import Animation, AnimationSpec
-from sss_core.data import load_box, load_sphere
 from sss_core.errors import SSSInputError
-from sss_core.mesh import Mesh, is_closed_and_oriented
-from sss_core.sequence import load_frame, sequence_frames
+from sss_core.geometry.mesh import Mesh, is_closed_and_oriented
+from sss_core.geometry.models import load_box, load_sphere
+from sss_core.geometry.sequence import load_frame, sequence_frames
+from sss_core.scenes.animation import Animation, AnimationSpec
 
 
 def _polydata(mesh: Mesh) -> pv.PolyData:

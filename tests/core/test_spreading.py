@@ -16,14 +16,14 @@ import pytest
 import scipy.sparse
 import scipy.sparse.linalg
 
-from sss_core.cli import main
+from sss_core.commands.cli import main
 from sss_core.errors import SSSInputError
-from sss_core.light import Light
-from sss_core.material import PRESETS
-from sss_core.optics import boundary_coefficient_a, fresnel_transmittance, total_diffuse_reflectance
+from sss_core.lighting.light import Light
+from sss_core.medium.material import PRESETS
+from sss_core.medium.optics import boundary_coefficient_a, fresnel_transmittance, total_diffuse_reflectance
 from sss_core.pipeline import Pipeline, SceneSettings
 from sss_core.plugins import get_method
-from sss_core.spreading import lit_face_level, seed_flux, spreading_depth
+from sss_core.shading.spreading import lit_face_level, seed_flux, spreading_depth
 
 from ..refusals import assert_one_sentence_refusal
 
@@ -32,7 +32,7 @@ MARBLE = PRESETS["marble"]
 
 def _slab(thickness: float, radiance_model: str = "spreading", material: str = "marble"):
     # load_slab is 4 × 4 × thickness units; size_mm scales the 4 to 200 mm.
-    from sss_core.data import load_slab
+    from sss_core.geometry.models import load_slab
 
     return SceneSettings(model=f"slab-{thickness}", size_mm=200.0, resolution=24, shadow_map_resolution=128,
                          light=Light(direction=(0, 0, 1)), radiance_model=radiance_model,  # type: ignore[arg-type]

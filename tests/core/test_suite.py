@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from sss_core import plugins
-from sss_core.camera import default_camera
-from sss_core.cli import main
+from sss_core.analysis.metrics import contrast_stops, weighted_quantile
+from sss_core.commands.cli import main
 from sss_core.compare import suite as suite_module
 from sss_core.compare.suite import (
     SUITES,
@@ -28,9 +28,9 @@ from sss_core.compare.suite import (
     scene_light_direction,
 )
 from sss_core.compare.suite_table import TABLE_COLUMNS
-from sss_core.data import load_sphere
 from sss_core.errors import SSSInputError
-from sss_core.metrics import contrast_stops, weighted_quantile
+from sss_core.geometry.camera import default_camera
+from sss_core.geometry.models import load_sphere
 from sss_core.pipeline import SceneResult
 from sss_core.plugins import MethodEstimate
 from sss_core.warnings import SSSWarning
@@ -194,7 +194,7 @@ def test_ctrl_c_leaves_a_consistent_table_and_the_next_run_finishes_it(tmp_path:
 
 
 def test_a_missing_large_model_is_a_row_with_a_note(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr("sss_core.data.find_large_model", lambda name: None)
+    monkeypatch.setattr("sss_core.geometry.models.find_large_model", lambda name: None)
     absent = dataclasses.replace(ONE_SCENE, scenes=(SuiteScene("armadillo", "marble", "back"),))
     run = run_suite(absent, tmp_path)
     assert run.computed == [] and len(run.rows) == 1 and "armadillo.ply is not in" in run.rows[0]["note"]

@@ -30,7 +30,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from sss_core.atomic import atomic_open
-from sss_core.cli import add_scene_arguments, main, settings_from_args
+from sss_core.commands.cli import add_scene_arguments, main, settings_from_args
 from sss_core.errors import SSSInputError
 from sss_core.sweep import results as results_module
 from sss_core.sweep.cases import SweepCase, expand

@@ -42,7 +42,7 @@ from typing import Any
 import pyarrow.parquet as pq
 import pytest
 
-from sss_core.cli import main
+from sss_core.commands.cli import main
 from sss_core.errors import SSSInputError
 from sss_core.sweep.network import (
     DEFAULT_DASHBOARD,
@@ -367,7 +367,7 @@ def sweep_process(argv: list[str], variables: dict[str, str] | None = None) -> s
     """``sss sweep`` in a process of its own, under a time limit, with ``variables`` added to its environment."""
     environment = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
                    **(variables or {})}
-    return subprocess.run([sys.executable, "-m", "sss_core.cli", "sweep", *argv, "--no-progress"], text=True,
+    return subprocess.run([sys.executable, "-m", "sss_core.commands.cli", "sweep", *argv, "--no-progress"], text=True,
                           capture_output=True, timeout=SWEEP_TIMEOUT_S, env=environment, cwd=ROOT)
 
 

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from sss_core.data import load_box, load_bunny, load_sphere, load_torus
 from sss_core.errors import SSSInputError
-from sss_core.mesh import mesh_from_arrays, scale_to_mm
-from sss_core.voxelize import scan_voxelize_occupancy, solid_voxelize
+from sss_core.geometry.mesh import mesh_from_arrays, scale_to_mm
+from sss_core.geometry.models import load_box, load_bunny, load_sphere, load_torus
+from sss_core.geometry.voxelize import scan_voxelize_occupancy, solid_voxelize
 
 
 def test_grid_has_padding_and_resolution_along_the_longest_side():

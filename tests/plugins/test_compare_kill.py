@@ -17,7 +17,7 @@ pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="ne
 ROOT = Path(__file__).resolve().parents[2]
 # fTetWild on the undecimated 56k-face bunny at its own stopping energy: minutes of work (bounded memory), so it
 # is surely still running when the parent is killed and for the seconds the test then watches.
-COMMAND = [sys.executable, "-m", "sss_core.cli", "compare", "--model", "bunny", "--resolution", "8",
+COMMAND = [sys.executable, "-m", "sss_core.commands.cli", "compare", "--model", "bunny", "--resolution", "8",
            "--shadow-map", "32", "--method", "tet-diffusion", "--method-option", "tet-diffusion.target_faces=0",
            "--method-option", "tet-diffusion.stop_energy=10", "--method-option", "tet-diffusion.use_cache=false"]
 

@@ -8,11 +8,11 @@ from scipy import integrate
 
 from plugins.dipole import DipoleMethod
 from plugins.dipole.model import diffuse_reflectance_profile, dipole_exitance
-from sss_core.camera import Camera
 from sss_core.errors import SSSInputError
-from sss_core.light import Light
-from sss_core.material import PRESETS
-from sss_core.optics import boundary_coefficient_a, fresnel_transmittance, total_diffuse_reflectance
+from sss_core.geometry.camera import Camera
+from sss_core.lighting.light import Light
+from sss_core.medium.material import PRESETS
+from sss_core.medium.optics import boundary_coefficient_a, fresnel_transmittance, total_diffuse_reflectance
 from sss_core.pipeline import Pipeline, SceneSettings
 
 

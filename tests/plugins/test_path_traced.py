@@ -16,11 +16,11 @@ pytest.importorskip("mitsuba")
 
 from plugins.path_traced import PathTracedMethod, PathTracedOptions  # noqa: E402
 from plugins.path_traced.mitsuba_env import _llvm_major, find_libllvm, mitsuba  # noqa: E402
-from sss_core.camera import Camera  # noqa: E402
 from sss_core.errors import SSSInputError  # noqa: E402
-from sss_core.light import Light  # noqa: E402
+from sss_core.geometry.camera import Camera  # noqa: E402
+from sss_core.lighting.light import Light  # noqa: E402
+from sss_core.outputs.raster import render_linear_image  # noqa: E402
 from sss_core.pipeline import Pipeline, SceneSettings  # noqa: E402
-from sss_core.raster import render_linear_image  # noqa: E402
 
 WIDTH, HEIGHT = 32, 24
 
@@ -175,7 +175,7 @@ def test_without_llvm_the_scalar_variant_renders_through_the_sensor(tmp_path):
 import plugins.path_traced.mitsuba_env as env
 env._LLVM_GLOBS = ()
 from plugins.path_traced import PathTracedMethod
-from sss_core.camera import Camera
+from sss_core.geometry.camera import Camera
 from sss_core.pipeline import Pipeline, SceneSettings
 scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="skin1",
                                         shadow_map_resolution=64))
@@ -191,8 +191,8 @@ print(estimate.info["variant"], estimate.info["sampling"], float(estimate.image.
 
 @pytest.mark.parametrize("material", ["marble", "skin1"])
 def test_lit_slab_seen_from_above_reflects_what_diffusion_theory_predicts(material):
-    from sss_core.material import PRESETS
-    from sss_core.optics import total_diffuse_reflectance
+    from sss_core.medium.material import PRESETS
+    from sss_core.medium.optics import total_diffuse_reflectance
 
     # 100 x 100 x 25 mm, index-matched, lit and seen straight from above: close to a lit half-space.
     scene = Pipeline().update(

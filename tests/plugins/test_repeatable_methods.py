@@ -24,7 +24,7 @@ pytest.importorskip("mitsuba")
 
 ROOT = Path(__file__).resolve().parents[2]
 METHODS = ("dijkstra", "dijkstra-spreading", "voxel-diffusion", "dipole", "tet-diffusion", "path-traced")
-COMMAND = [sys.executable, "-m", "sss_core.cli", "compare", "--model", "torus", "--size-mm", "10", "--resolution", "8",
+COMMAND = [sys.executable, "-m", "sss_core.commands.cli", "compare", "--model", "torus", "--size-mm", "10", "--resolution", "8",
            "--shadow-map", "32", "--width", "24", "--height", "18", "--spp", "4", "--method", ",".join(METHODS),
            "--reference", "path-traced", "--method-option", "tet-diffusion.target_faces=300",
            "--method-option", "tet-diffusion.edge_length_fac=0.3"]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from sss_core.cli import main
+from sss_core.commands.cli import main
 
 #: Per method on this scene: the largest relative RMSE and the range of the best scale a correct build gives.
 #: Measured with this test's command and the path tracer's seed 0 to 3 (``--method-option path-traced.seed=N``,

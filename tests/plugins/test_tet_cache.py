@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from sss_core import cache
-from sss_core.cli import main
+from sss_core.commands.cli import main
 
 pytest.importorskip("pytetwild")
 

@@ -30,12 +30,12 @@ from plugins.tet_diffusion.fem import (
 )
 from plugins.tet_diffusion.mesher import TetSettings, cache_key, tetrahedralize
 from plugins.tet_diffusion.method import boundary_source, entering_power, material_at_tets
-from sss_core.data import load_sphere
 from sss_core.errors import SSSInputError
-from sss_core.light import Light
-from sss_core.material import PRESETS
-from sss_core.mesh import scale_to_mm
-from sss_core.optics import diffuse_fresnel_reflectance, fresnel_transmittance
+from sss_core.geometry.mesh import scale_to_mm
+from sss_core.geometry.models import load_sphere
+from sss_core.lighting.light import Light
+from sss_core.medium.material import PRESETS
+from sss_core.medium.optics import diffuse_fresnel_reflectance, fresnel_transmittance
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import ComparisonMethod
 
@@ -138,7 +138,7 @@ def test_the_shadow_map_pixels_carry_the_light_the_object_intercepts(sphere_scen
 @pytest.mark.parametrize("map_side", [256, 480])
 def test_the_power_put_on_the_boundary_is_the_light_through_the_silhouette(map_side: int) -> None:
     # A 20 mm cube lit along (0.3, -0.5, 0.8) shadows s² (|dx| + |dy| + |dz|) of the plane facing the light.
-    # The plugin takes its samples from the core (sss_core.lit_samples), which reads the pixel footprint from the
+    # The plugin takes its samples from the core (sss_core.lighting.lit_samples), which reads the pixel footprint from the
     # map's own frame: two map sizes, two footprints, one total.
     direction = np.array([0.3, -0.5, 0.8])
     light = Light(direction=(0.3, -0.5, 0.8), intensity=2.0, colour=(1.0, 0.5, 0.25))

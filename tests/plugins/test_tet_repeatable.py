@@ -14,8 +14,8 @@ import pytest
 
 from plugins.tet_diffusion import ftetwild_worker
 from plugins.tet_diffusion.mesher import TetSettings, tetrahedralize
-from sss_core.data import load_torus
-from sss_core.mesh import scale_to_mm
+from sss_core.geometry.mesh import scale_to_mm
+from sss_core.geometry.models import load_torus
 
 pytest.importorskip("pytetwild")
 

@@ -33,11 +33,11 @@ from plugins.voxel_diffusion.fvm import assemble, check_occupancy, exitance
 from plugins.voxel_diffusion.solver import solve
 from plugins.voxel_diffusion.sources import deposit
 from sss_core.errors import SSSInputError
-from sss_core.light import Light
-from sss_core.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
+from sss_core.geometry.voxelize import VoxelGrid
+from sss_core.lighting.light import Light
+from sss_core.medium.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import ComparisonMethod
-from sss_core.voxelize import VoxelGrid
 
 THICKNESS = 2.0  # mm
 SIGMA_S_PRIME, SIGMA_A = 1.0, 0.1  # mm^-1, as the tet method's slab: transport length 1.74 mm

@@ -29,7 +29,7 @@ from plugins.voxel_diffusion.multigrid import build_hierarchy, coarsen
 from plugins.voxel_diffusion.solver import solve
 from plugins.voxel_diffusion.sources import deposit
 from sss_core.errors import SSSInputError
-from sss_core.optics import boundary_coefficient_a
+from sss_core.medium.optics import boundary_coefficient_a
 from sss_core.pipeline import Pipeline, SceneSettings
 
 

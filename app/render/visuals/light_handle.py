@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from app.render.style import DRAG_REDRAW_S, LIGHT_HANDLE_COLOUR, LIGHT_RAY_COLOUR
 from app.render.view_camera import camera_of, viewport_size
 from app.state import AppState
-from sss_core.camera import Camera
+from sss_core.geometry.camera import Camera
 from sss_core.pipeline import SceneResult
 
 #: The handle's distance from the centre, in bounding-box diagonals, when nothing pulls it in.
@@ -84,7 +84,7 @@ def handle_position(
     --------
     >>> import numpy as np
     >>> from app.render.visuals.light_handle import handle_position
-    >>> from sss_core.camera import Camera
+    >>> from sss_core.geometry.camera import Camera
     >>> camera = Camera(position=(0.0, -40.0, 0.0))
     >>> point, mirrored = handle_position(np.zeros(3), np.array([-1.0, 0.0, 0.0]), reach=45.0, radius=10.0,
     ...                                   camera=camera)

@@ -9,7 +9,7 @@ import pyvista as pv
 
 from app.render.style import PROBE_COLOUR
 from app.state import AppState
-from sss_core.probe import LineProbe
+from sss_core.analysis.probe import LineProbe
 
 
 class ProbeLineVisual:

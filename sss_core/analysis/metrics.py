@@ -1,0 +1,245 @@
+"""How close one radiance estimate is to another, up to one unknown scale.
+
+Methods disagree on units and normalisation (the voxel graph carries
+irradiance along its best path, diffusion gives radiant exitance, a path
+tracer gives radiance), so every comparison first finds the single scale
+factor s, the same for all samples and channels, that best fits the estimate
+to the reference in the weighted least-squares sense:
+
+    s = Σ w e·r / Σ w e·e
+
+and then reports
+
+``relative_rmse``
+    sqrt(Σ w |s e − r|²) / sqrt(Σ w |r|²) over all channels: 0 is a perfect
+    match, 1 is as far off as predicting black.
+``correlation_log_luminance``
+    Pearson correlation of log luminance (Rec. 709 weights), weighted: whether
+    the two agree on where the object is bright and dark, over its whole
+    dynamic range. It does not depend on s.
+``correlation_log_rgb``
+    The same over the three channels pooled.
+``log_rmse_stops``
+    The RMS difference of log₂ luminance after the best constant shift (in
+    stops; 1 means typically off by a factor of two).
+
+and, for each estimate on its own (the reference's too), ``contrast_stops``:
+log₂ of the 95th over the 5th percentile of its luminance on the samples
+(:func:`contrast_stops`), the dynamic range a viewer sees; it does not depend
+on scale, so a method that flattens the picture shows fewer stops than the
+reference.
+
+Values below ``floor`` times the reference's largest luminance are raised to
+it before taking logs, so unlit black regions count as "very dark" rather
+than as minus infinity.
+
+Samples are surface points: mesh vertices weighted by a third of the area of
+their triangles (so a densely meshed ear does not outvote a flat back), or
+image pixels on the object's mask, weighted equally.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.errors import SSSInputError
+from sss_core.geometry.mesh import Mesh
+from sss_core.medium.optics import luminance as luminance  # re-exported: the metrics are stated in luminance
+
+
+def vertex_area_weights(mesh: Mesh) -> NDArray[np.float64]:
+    """A third of the area of the triangles around each vertex, ``(n,)``."""
+    tri = mesh.vertices[mesh.faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    weights = np.repeat(area / 3.0, 3)
+    return np.bincount(mesh.faces.ravel(), weights=weights, minlength=len(mesh.vertices)).astype(np.float64)
+
+
+def best_scale(
+    estimate: NDArray[np.floating], reference: NDArray[np.floating], weights: NDArray[np.floating] | None = None
+) -> float:
+    """The factor s minimising Σ w |s · estimate − reference|² (1 when the estimate is all zero).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.analysis.metrics import best_scale
+    >>> best_scale(np.array([[1.0], [2.0]]), np.array([[3.0], [6.0]]))
+    3.0
+    """
+    e, r, w = _prepare(estimate, reference, weights)
+    denominator = float(np.sum(w[:, None] * e * e))
+    if denominator <= 0:
+        return 1.0
+    return float(np.sum(w[:, None] * e * r)) / denominator
+
+
+def _prepare(
+    estimate: NDArray[np.floating], reference: NDArray[np.floating], weights: NDArray[np.floating] | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    e = np.asarray(estimate, dtype=np.float64)
+    r = np.asarray(reference, dtype=np.float64)
+    e = e[:, None] if e.ndim == 1 else e
+    r = r[:, None] if r.ndim == 1 else r
+    if e.shape != r.shape or e.ndim != 2:
+        raise SSSInputError(f"An estimate and its reference must have the same (samples, channels) shape; "
+                            f"got {e.shape} and {r.shape}.")
+    if len(e) == 0:
+        raise SSSInputError("There is nothing to compare: the estimate has no samples (an empty mask or mesh).")
+    w = np.ones(len(e)) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
+    if len(w) != len(e) or np.any(w < 0) or not np.all(np.isfinite(w)):
+        raise SSSInputError(f"The weights must be {len(e)} finite non-negative numbers, one per sample.")
+    finite = np.all(np.isfinite(e), axis=1) & np.all(np.isfinite(r), axis=1)
+    return np.where(finite[:, None], e, 0.0), np.where(finite[:, None], r, 0.0), np.where(finite, w, 0.0)
+
+
+def _weighted_correlation(x: NDArray[np.float64], y: NDArray[np.float64], w: NDArray[np.float64]) -> float:
+    total = w.sum()
+    if total <= 0:
+        return float("nan")
+    mx, my = (w * x).sum() / total, (w * y).sum() / total
+    cov = (w * (x - mx) * (y - my)).sum()
+    var = np.sqrt((w * (x - mx) ** 2).sum() * (w * (y - my) ** 2).sum())
+    return float(cov / var) if var > 0 else float("nan")
+
+
+def comparison_metrics(
+    estimate: NDArray[np.floating],
+    reference: NDArray[np.floating],
+    *,
+    weights: NDArray[np.floating] | None = None,
+    floor: float = 1e-4,
+) -> dict[str, float]:
+    """Scale, relative RMSE and log correlations of an estimate against a reference (see the module doc).
+
+    Parameters
+    ----------
+    estimate, reference : numpy.ndarray
+        ``(samples, channels)`` linear values (or ``(samples,)``).
+    weights : numpy.ndarray, optional
+        ``(samples,)`` non-negative weights (e.g. vertex areas).
+    floor : float, default: 1e-4
+        Values below ``floor`` × the reference's largest luminance are raised to it before logs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.analysis.metrics import comparison_metrics
+    >>> reference = np.array([[1.0, 1.0, 1.0], [0.1, 0.1, 0.1], [0.01, 0.01, 0.01]])
+    >>> metrics = comparison_metrics(reference * 7.0, reference)
+    >>> round(metrics["scale"], 6), round(metrics["relative_rmse"], 6), round(metrics["correlation_log_luminance"], 6)
+    (0.142857, 0.0, 1.0)
+    """
+    if not np.isfinite(floor) or floor <= 0:
+        raise SSSInputError(f"The log floor must be a positive fraction; got {floor}.")
+    e, r, w = _prepare(estimate, reference, weights)
+    scale = best_scale(e, r, w)
+    residual = float(np.sqrt(np.sum(w[:, None] * (scale * e - r) ** 2)))
+    norm = float(np.sqrt(np.sum(w[:, None] * r * r)))
+    lum_e, lum_r = luminance(scale * e), luminance(r)
+    tiny = floor * max(float(lum_r.max()), 1e-300)
+    log_e, log_r = np.log2(np.maximum(lum_e, tiny)), np.log2(np.maximum(lum_r, tiny))
+    total = w.sum()
+    shift = float((w * (log_r - log_e)).sum() / total) if total > 0 else 0.0
+    log_rmse = float(np.sqrt((w * (log_e + shift - log_r) ** 2).sum() / total)) if total > 0 else float("nan")
+    tiny_rgb = floor * max(float(r.max()), 1e-300)
+    rgb_e = np.log(np.maximum(scale * e, tiny_rgb)).ravel()
+    rgb_r = np.log(np.maximum(r, tiny_rgb)).ravel()
+    return {
+        "scale": scale,
+        "relative_rmse": residual / norm if norm > 0 else float("nan"),
+        "correlation_log_luminance": _weighted_correlation(log_e, log_r, w),
+        "correlation_log_rgb": _weighted_correlation(rgb_e, rgb_r, np.repeat(w, e.shape[1])),
+        "log_rmse_stops": log_rmse,
+        "samples": float(np.count_nonzero(w > 0)),
+    }
+
+
+def weighted_quantile(values: NDArray[np.floating], quantile: float,
+                      weights: NDArray[np.floating] | None = None) -> float:
+    """The ``quantile`` (0-1) of ``values`` with ``weights`` (equal by default), by the inverted weighted CDF.
+
+    A sample's weight is its share of the total; the quantile is the smallest
+    value whose cumulative share reaches ``quantile`` (with equal weights, the
+    ``inverted_cdf`` method of :func:`numpy.quantile`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.analysis.metrics import weighted_quantile
+    >>> weighted_quantile(np.array([1.0, 2.0, 3.0, 4.0]), 0.5)
+    2.0
+    >>> weighted_quantile(np.array([1.0, 2.0, 3.0, 4.0]), 0.5, np.array([0.0, 0.0, 1.0, 1.0]))
+    3.0
+    """
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    w = np.ones(len(v)) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
+    if len(w) != len(v) or np.any(w < 0) or not np.all(np.isfinite(w)):
+        raise SSSInputError(f"The weights must be {len(v)} finite non-negative numbers, one per sample.")
+    if not 0.0 <= quantile <= 1.0:
+        raise SSSInputError(f"A quantile is a fraction from 0 to 1; got {quantile}.")
+    keep = np.isfinite(v) & (w > 0)
+    v, w = v[keep], w[keep]
+    if len(v) == 0:
+        raise SSSInputError("There is nothing to take a quantile of: no finite sample has a positive weight.")
+    order = np.argsort(v, kind="stable")
+    cumulative = np.cumsum(w[order])
+    index = int(np.searchsorted(cumulative, quantile * cumulative[-1], side="left"))
+    return float(v[order][min(index, len(v) - 1)])
+
+
+#: The percentiles :func:`contrast_stops` spans.
+CONTRAST_LOW, CONTRAST_HIGH = 0.05, 0.95
+
+
+def contrast_stops(
+    radiance: NDArray[np.floating],
+    *,
+    weights: NDArray[np.floating] | None = None,
+    floor: float = 1e-4,
+) -> float:
+    """Contrast in stops: log₂ of the 95th over the 5th percentile of luminance over the samples.
+
+    The dynamic range a viewer sees on the object, robust to a few hot or
+    black pixels. It does not depend on the estimate's scale, so the method's
+    and the reference's contrasts compare directly: a method that flattens
+    the picture has fewer stops than the reference. Luminance below ``floor``
+    × the largest is raised to it (as in :func:`comparison_metrics`), so an
+    unlit region counts as very dark rather than as infinitely many stops;
+    an all-black estimate has no contrast (0).
+
+    Parameters
+    ----------
+    radiance : numpy.ndarray
+        ``(samples, 3)`` linear RGB (or ``(samples,)``, ``(samples, 1)`` grey) on the
+        object: image pixels on its mask, or mesh vertices.
+    weights : numpy.ndarray, optional
+        ``(samples,)`` non-negative weights (vertex areas); pixels weigh the same.
+    floor : float, default: 1e-4
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.analysis.metrics import contrast_stops
+    >>> grey = np.geomspace(1.0, 1024.0, 101)  # 10 stops from end to end
+    >>> round(contrast_stops(grey), 6)  # the 5th to the 95th sample: 9 stops
+    9.0
+    """
+    if not np.isfinite(floor) or floor <= 0:
+        raise SSSInputError(f"The log floor must be a positive fraction; got {floor}.")
+    values = np.asarray(radiance, dtype=np.float64)
+    values = values[:, None] if values.ndim == 1 else values
+    if values.ndim != 2 or values.shape[1] not in (1, 3):
+        raise SSSInputError(f"Contrast is taken over (samples, 3) RGB or (samples,) grey values; got shape {values.shape}.")
+    lum = luminance(values)
+    finite = np.isfinite(lum)
+    if not finite.any():
+        raise SSSInputError("There is nothing to take a contrast of: the estimate has no finite samples.")
+    brightest = float(lum[finite].max())
+    if brightest <= 0:
+        return 0.0
+    lum = np.maximum(lum, floor * brightest)
+    low = weighted_quantile(lum, CONTRAST_LOW, weights)
+    high = weighted_quantile(lum, CONTRAST_HIGH, weights)
+    return float(np.log2(high / low))

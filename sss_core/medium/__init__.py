@@ -1,0 +1,1 @@
+"""What the object is made of: materials (homogeneous, layered, veined) and their optical coefficients."""

@@ -1,0 +1,1 @@
+"""What the tool writes: .vti/.vtp/.json exports, PNG renders, rasterized images, movies and tables."""

@@ -1,0 +1,243 @@
+"""Offscreen images of a result with PyVista (no window, no Qt).
+
+The surface is coloured by the method's per-vertex radiance, tone mapped
+(exposure, sRGB); VTK's own lighting is off, since the radiance *is* the
+shading.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+from types import TracebackType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.errors import SSSInputError
+from sss_core.geometry.camera import Camera, default_camera
+from sss_core.shading.radiance import tone_map
+
+if TYPE_CHECKING:
+    from sss_core.pipeline import SceneResult
+
+BACKGROUND = (0.08, 0.08, 0.1)
+#: Exposure in stops either way: the image is scaled by 2**exposure, and 2**30 is already far beyond use.
+MAX_EXPOSURE_STOPS = 30.0
+#: Pixels a side of an image.
+MIN_IMAGE_SIDE, MAX_IMAGE_SIDE = 16, 8192
+
+
+#: The variable VTK (9.4 and later) reads to choose its OpenGL window class, and the one chosen where no display is.
+VTK_WINDOW_VARIABLE, HEADLESS_VTK_WINDOW = "VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow"
+
+
+def prefer_headless_opengl() -> None:
+    """Where no display is expected, have VTK open its EGL window first instead of trying X.
+
+    On Linux without ``DISPLAY``, VTK tries X, prints ``WARN| bad X server
+    connection`` (in raw colour codes) and only then falls back to EGL or
+    OSMesa. Naming EGL first, as VTK's ``VTK_DEFAULT_OPENGL_WINDOW`` allows,
+    skips the failed try and its line; where EGL cannot start either, VTK
+    still falls back to OSMesa and says why. A value the user set is kept,
+    and where there is a display (or on Windows and macOS) nothing changes.
+    Call it before the first offscreen plotter of a process.
+
+    Examples
+    --------
+    >>> import os, sys
+    >>> from unittest import mock
+    >>> from sss_core.outputs.render import VTK_WINDOW_VARIABLE, prefer_headless_opengl
+    >>> with mock.patch.object(sys, "platform", "linux"), mock.patch.dict(os.environ, {"DISPLAY": ""}):
+    ...     _ = os.environ.pop(VTK_WINDOW_VARIABLE, None)
+    ...     prefer_headless_opengl()
+    ...     os.environ[VTK_WINDOW_VARIABLE]
+    'vtkEGLRenderWindow'
+    >>> with mock.patch.object(sys, "platform", "linux"), mock.patch.dict(os.environ, {"DISPLAY": ":1"}):
+    ...     _ = os.environ.pop(VTK_WINDOW_VARIABLE, None)
+    ...     prefer_headless_opengl()
+    ...     VTK_WINDOW_VARIABLE in os.environ
+    False
+    """
+    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+        os.environ.setdefault(VTK_WINDOW_VARIABLE, HEADLESS_VTK_WINDOW)
+
+
+def _check_image(width: int, height: int, exposure: float) -> None:
+    if not (MIN_IMAGE_SIDE <= width <= MAX_IMAGE_SIDE and MIN_IMAGE_SIDE <= height <= MAX_IMAGE_SIDE):
+        raise SSSInputError(
+            f"The image size must be {MIN_IMAGE_SIDE} to {MAX_IMAGE_SIDE} pixels a side; got {width}x{height}."
+        )
+    if not (isinstance(exposure, (int, float)) and math.isfinite(exposure) and abs(exposure) <= MAX_EXPOSURE_STOPS):
+        raise SSSInputError(
+            f"The exposure must be a number of stops from -{MAX_EXPOSURE_STOPS:g} to {MAX_EXPOSURE_STOPS:g}; "
+            f"got {exposure}."
+        )
+
+
+class FrameRenderer:
+    """One offscreen plotter that draws frame after frame of a moving scene, as :func:`render_image` draws one.
+
+    Opening a plotter (an OpenGL context, a window, a renderer) costs far more
+    than drawing a frame, so a movie keeps one. The first frame adds the
+    surface; each later frame puts its vertices and colours into that same
+    surface in place when the triangles are the same (a deformer moves the
+    vertices only), and replaces the surface's contents when they are not (the
+    blobs merging, a mesh sequence). A frame is the same picture that a new
+    plotter gives for it (a test compares them, to one level of 255).
+    Use it as a context manager, or call :meth:`close`.
+
+    Parameters
+    ----------
+    camera : Camera, optional
+        The view of every frame; by default each frame is framed on its own
+        mesh (:func:`~sss_core.geometry.camera.default_camera`), as :func:`render_image` does.
+    width, height : int, default: 800, 600
+        Pixels.
+    exposure : float, default: 0.0
+        Stops.
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.outputs.render import FrameRenderer
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
+    >>> with FrameRenderer(width=32, height=24) as frames:
+    ...     images = [frames.render(result) for _ in range(2)]
+    >>> images[1].shape, bool((images[0] == images[1]).all())
+    ((24, 32, 3), True)
+    """
+
+    def __init__(self, *, camera: Camera | None = None, width: int = 800, height: int = 600,
+                 exposure: float = 0.0) -> None:
+        _check_image(width, height, exposure)
+        self.camera = camera
+        self.width, self.height, self.exposure = width, height, float(exposure)
+        self._plotter: Any = None
+        self._surface: Any = None  # the PolyData the actor shows: each frame's vertices and colours go into it
+        self._faces: NDArray[np.int64] | None = None
+        self._view_shown: tuple[object, ...] | None = None
+
+    def render(self, result: SceneResult, *, camera: Camera | None = None) -> NDArray[np.uint8]:
+        """The ``(height, width, 3)`` sRGB image of one frame's shaded surface.
+
+        ``camera`` replaces the renderer's camera for this frame.
+        """
+        import pyvista as pv
+
+        from sss_core.outputs.io import surface_mesh
+
+        camera = camera or self.camera or default_camera(result.mesh)
+        colour = tone_map(result.vertex_radiance, exposure=self.exposure)
+        if self._plotter is None:
+            prefer_headless_opengl()
+            self._plotter = pv.Plotter(off_screen=True, window_size=[self.width, self.height])
+            self._plotter.set_background(BACKGROUND)
+        if self._surface is None:
+            self._surface = surface_mesh(result, radiance_only=True)
+            self._surface.point_data["colour"] = colour
+            # No smooth shading: with VTK's lighting off, normals change no pixel (a test compares against the
+            # smooth-shaded plotter that drew one plotter a frame), and computing them was a third of a frame.
+            self._plotter.add_mesh(self._surface, scalars="colour", rgb=True, lighting=False, smooth_shading=False)
+            self._faces = np.array(result.mesh.faces)  # a copy: the next frame's faces are compared with it
+        elif (self._faces is not None and self._surface.n_points == len(result.mesh.vertices)
+              and np.array_equal(self._faces, result.mesh.faces)):
+            self._surface.points = np.asarray(result.mesh.vertices, dtype=self._surface.points.dtype)
+            self._surface.point_data["colour"][:] = colour
+            self._surface.Modified()
+        else:  # new triangles: the surface takes the new mesh's contents, and the actor keeps showing it
+            surface = surface_mesh(result, radiance_only=True)
+            surface.point_data["colour"] = colour
+            self._surface.copy_from(surface)
+            self._faces = np.array(result.mesh.faces)  # a copy: the next frame's faces are compared with it
+        plotter = self._plotter
+        # As numbers: a camera may hold arrays, whose == is no yes or no.
+        view = tuple(tuple(float(v) for v in vector) for vector in (camera.position, camera.focal_point,
+                                                                   camera.view_up)) + (float(camera.view_angle),)
+        if view != self._view_shown:
+            plotter.camera.position = camera.position
+            plotter.camera.focal_point = camera.focal_point
+            plotter.camera.up = camera.view_up
+            plotter.camera.view_angle = camera.view_angle
+            plotter.camera.clipping_range = (1.0, 1e5)
+            self._view_shown = view
+        # A screenshot renders only a plotter's first picture; later frames must be drawn before they are read.
+        plotter.render()
+        return np.asarray(plotter.screenshot(return_img=True))[..., :3]
+
+    def close(self) -> None:
+        """Release the plotter and its OpenGL context; a later :meth:`render` opens a new one."""
+        if self._plotter is not None:
+            self._plotter.close()
+        self._plotter = self._surface = self._faces = self._view_shown = None
+
+    def __enter__(self) -> FrameRenderer:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 trace: TracebackType | None) -> None:
+        self.close()
+
+
+def render_image(
+    result: SceneResult,
+    *,
+    camera: Camera | None = None,
+    width: int = 800,
+    height: int = 600,
+    exposure: float = 0.0,
+) -> NDArray[np.uint8]:
+    """An ``(height, width, 3)`` sRGB image of the shaded surface.
+
+    Each call opens and closes its own plotter; to draw frame after frame, keep
+    one :class:`FrameRenderer`.
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.outputs.render import render_image
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
+    >>> image = render_image(result, width=32, height=24)
+    >>> image.shape, image.dtype.name
+    ((24, 32, 3), 'uint8')
+    """
+    with FrameRenderer(camera=camera, width=width, height=height, exposure=exposure) as renderer:
+        return renderer.render(result)
+
+
+def render_png(
+    result: SceneResult,
+    path: str | os.PathLike[str],
+    *,
+    camera: Camera | None = None,
+    width: int = 800,
+    height: int = 600,
+    exposure: float = 0.0,
+) -> Path:
+    """Render the shaded surface and save it as a PNG file (atomically: a failed write keeps any earlier file).
+
+    Examples
+    --------
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.outputs.render import render_png
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
+    >>> render_png(result, "image.jpg")
+    Traceback (most recent call last):
+    ...
+    sss_core.errors.SSSInputError: The image file 'image.jpg' should end in .png.
+    """
+    from PIL import Image
+
+    from sss_core.atomic import write_with
+
+    target = Path(path)
+    if target.suffix.lower() != ".png":
+        raise SSSInputError(f"The image file '{target}' should end in .png.")
+    if not (target.parent if str(target.parent) else Path(".")).is_dir():
+        raise SSSInputError(f"The folder '{target.parent}' does not exist; create it or choose another path.")
+    image = Image.fromarray(render_image(result, camera=camera, width=width, height=height, exposure=exposure))
+    write_with(target, lambda temporary: image.save(temporary, format="PNG"))  # a failed write keeps the old file
+    return target

@@ -1,0 +1,1 @@
+"""Ready-made scenes: the default scene, the named presets and animated scenes."""

@@ -1,0 +1,36 @@
+"""How the bucket solvers take in their seeds: in order of value, each when its bucket comes up (numba, inline).
+
+Every bucket solver (:mod:`sss_core.solver.serial`, :mod:`sss_core.solver.buckets`,
+:mod:`sss_core.solver.channels`) keeps its seeds sorted by value and lets
+each join when the bucket its value falls in is settled; when nothing is
+queued it jumps straight to the next seed's bucket.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def seed_bucket(seed_depth: NDArray[np.float64], order: NDArray[np.int64], next_seed: int, inv_delta: float) -> np.int64:
+    """The bucket of the next seed in value order."""
+    return np.int64(seed_depth[order[next_seed]] * inv_delta)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def first_bucket(seed_depth: NDArray[np.float64], order: NDArray[np.int64], inv_delta: float) -> np.int64:
+    """The bucket a solve starts at: the lowest seed's (0 with no seeds)."""
+    return seed_bucket(seed_depth, order, 0, inv_delta) if order.shape[0] > 0 else np.int64(0)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def next_bucket(current: np.int64, live: int, seed_depth: NDArray[np.float64], order: NDArray[np.int64],
+                next_seed: int, inv_delta: float) -> np.int64:
+    """The bucket to settle now: ``current``, or the next seed's when nothing is queued."""
+    if live == 0:
+        b = seed_bucket(seed_depth, order, next_seed, inv_delta)
+        if b > current:
+            return b
+    return current
