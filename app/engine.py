@@ -17,7 +17,7 @@ Examples
 --------
 >>> import threading
 >>> from app.engine import Engine
->>> from sss_core.pipeline import SceneSettings
+>>> from sss_core.settings import SceneSettings
 >>> done = threading.Event()
 >>> got = []
 >>> engine = Engine(on_result=lambda result, ticket: (got.append(result), done.set()))
@@ -43,7 +43,8 @@ from typing import Any
 from app.animation import FrameInfo, FrameMaker, FrameRequest
 from app.workers import OneSlotWorker
 from sss_core.errors import Cancelled, SSSInputError
-from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.settings import SceneSettings
 
 #: Stages that can take seconds at high resolution (a new mesh, grid or material); a request that a newer one
 #: has made stale is abandoned before them. Light stages (shadow, seeds, solve, shade) always finish, so
@@ -284,7 +285,8 @@ class ComparisonRunner(OneSlotWorker):
     >>> import threading
     >>> from app.engine import ComparisonRunner
     >>> from app.state import ComparisonRequest
-    >>> from sss_core.pipeline import run_scene, SceneSettings
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> scene = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
     >>> done, got = threading.Event(), []
     >>> runner = ComparisonRunner(lambda c, t: (got.append(c), done.set()), on_error=print,

@@ -43,7 +43,8 @@ from sss_core.errors import SSSInputError
 from sss_core.geometry.camera import Camera
 from sss_core.geometry.mesh import MESH_SUFFIXES
 from sss_core.geometry.models import BUILTIN_MODELS
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 
 MESH_FILTER = "Meshes (" + " ".join(f"*{s}" for s in MESH_SUFFIXES) + ");;All files (*)"
 

@@ -43,8 +43,9 @@ from app.state import (
 from sss_core.errors import SSSInputError
 from sss_core.lighting.light import Light
 from sss_core.outputs.render import prefer_headless_opengl
-from sss_core.pipeline import STAGES, Pipeline, SceneResult, SceneSettings
+from sss_core.pipeline import STAGES, Pipeline, SceneResult
 from sss_core.scenes.defaults import default_scene
+from sss_core.settings import SceneSettings
 
 if TYPE_CHECKING:
     import pyvista

@@ -76,7 +76,7 @@ _EXPORTS: dict[str, str] = {
     "default_view": "sss_core.scenes.defaults",
     # the pipeline and its parts
     "Pipeline": "sss_core.pipeline",
-    "SceneSettings": "sss_core.pipeline",
+    "SceneSettings": "sss_core.settings",
     "SceneResult": "sss_core.pipeline",
     "run_scene": "sss_core.pipeline",
     "VoxelGrid": "sss_core.geometry.voxelize",
@@ -146,10 +146,11 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from sss_core.outputs.movie import MovieWriter, write_movie
     from sss_core.outputs.raster import render_linear_image
     from sss_core.outputs.render import FrameRenderer, render_image, render_png
-    from sss_core.pipeline import Pipeline, SceneResult, SceneSettings, run_scene
+    from sss_core.pipeline import Pipeline, SceneResult, run_scene
     from sss_core.plugins import MethodEstimate, ProgressCallback, available_methods, get_method, register_method
     from sss_core.scenes.animation import Animation, AnimationFrame, AnimationSpec, occupancy_components, update_frame
     from sss_core.scenes.defaults import default_light, default_scene, default_view
+    from sss_core.settings import SceneSettings
     from sss_core.shading.radiance import tone_map
     from sss_core.solver.paths import OpticalPaths, shortest_optical_paths, trace_path
 

@@ -28,141 +28,37 @@ from __future__ import annotations
 import functools
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.backends import stages_for
-from sss_core.backends.gpu.device import Backend, check_backend, resolve_backend
+from sss_core.backends.gpu.device import resolve_backend
 from sss_core.errors import Cancelled, SSSInputError
 from sss_core.geometry.mesh import Mesh, check_and_repair, scale_to_mm
 from sss_core.geometry.models import load_model
-from sss_core.geometry.voxelize import VoxelGrid, VoxelizeMethod, grid_for_mesh
-from sss_core.lighting.light import Light, ShadowMap, bounding_sphere, embedded_shadow_map, shadow_map_resolution_for
+from sss_core.geometry.voxelize import VoxelGrid, grid_for_mesh
+from sss_core.lighting.light import Light, ShadowMap, bounding_sphere, embedded_shadow_map
 from sss_core.lighting.seeds import Seeds, light_voxel, seeds_at_light
 from sss_core.medium.material import (
-    CoefficientMode,
     MaterialField,
-    MaterialSpec,
     attenuation_field,
     attenuation_of,
     build_material,
 )
 from sss_core.medium.optics import check_eta
+from sss_core.settings import SceneSettings
 from sss_core.shading.radiance import VertexSampler, radiance_field, vertex_radiance, vertex_sampler
 from sss_core.shading.spreading import (
-    RadianceModel,
-    check_radiance_model,
     seed_flux,
     spreading_depth,
     surface_shell,
 )
-from sss_core.solver.graph import check_neighbourhood
 from sss_core.solver.paths import OpticalPaths
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
-
-
-@dataclass(frozen=True)
-class SceneSettings:
-    """Everything that determines a result. All lengths in mm.
-
-    Parameters
-    ----------
-    model : str, default: "bunny"
-        A built-in model name or a mesh file path.
-    size_mm : float, default: 50.0
-    mm_per_unit : float, optional
-    resolution : int, default: 128
-    voxelize_method : {"scan", "parity", "occupancy"}, default: "scan"
-    material : MaterialSpec, default: MaterialSpec() (marble)
-        What the object is made of. Its text form (``"marble"``,
-        ``"veined:marble+ketchup"``, see :class:`~sss_core.medium.material.MaterialSpec`)
-        is accepted too and parsed once, here; :meth:`to_dict` writes it back.
-    coefficient_mode : {"transport", "extinction"}, default: "transport"
-    light : Light, default: Light()
-    shadow_map_resolution : int, optional
-        Shadow-map pixels per side; by default sized to the grid, with
-        ``shadow_map_pixels_per_voxel`` pixels across a voxel
-        (:func:`~sss_core.lighting.light.shadow_map_resolution_for`).
-    shadow_map_pixels_per_voxel : float, default: 3.0
-        Used when ``shadow_map_resolution`` is not given.
-    neighbourhood : {6, 18, 26, 98, 290}, default: 26
-        The solver's stencil (:mod:`sss_core.solver.graph`); 98 and 290 overestimate
-        straight optical lengths by at most 4.9 % and 2.5 % instead of 12.8 %.
-    radiance_model : {"paper", "spreading"}, default: "paper"
-        What is made of the shortest paths: the paper's L = I·exp(−D), or
-        diffusion's level, depth law and lateral spreading on the same
-        paths (:mod:`sss_core.shading.spreading`).
-    backend : {"cpu", "gpu", "auto"}, default: "cpu"
-        What computes the stages: numba on the CPU, NVIDIA Warp on a GPU
-        (the ``gpu`` extra), or the GPU when one is usable and the CPU
-        otherwise (:mod:`sss_core.backends.gpu.device`).
-    """
-
-    model: str = "bunny"
-    size_mm: float = 50.0
-    mm_per_unit: float | None = None
-    resolution: int = 128
-    voxelize_method: VoxelizeMethod = "scan"
-    material: MaterialSpec = field(default_factory=MaterialSpec)
-    coefficient_mode: CoefficientMode = "transport"
-    light: Light = field(default_factory=Light)
-    shadow_map_resolution: int | None = None
-    shadow_map_pixels_per_voxel: float = 3.0
-    neighbourhood: int = 26
-    radiance_model: RadianceModel = "paper"
-    backend: Backend = "cpu"
-
-    def __post_init__(self) -> None:
-        check_backend(self.backend)
-        object.__setattr__(self, "material", MaterialSpec.coerce(self.material))
-        check_radiance_model(self.radiance_model)
-        object.__setattr__(self, "neighbourhood", check_neighbourhood(self.neighbourhood))
-        ppv = self.shadow_map_pixels_per_voxel
-        if not isinstance(ppv, (int, float)) or not np.isfinite(ppv) or not 0.25 <= ppv <= 64:
-            from sss_core.errors import SSSInputError
-
-            raise SSSInputError(f"The shadow map's pixels per voxel must be a number from 0.25 to 64; got {ppv!r}.")
-
-    def shadow_map_side(self, voxel_size: float, radius: float) -> int:
-        """The shadow map's pixels per side for a grid of ``voxel_size`` around a bounding sphere of ``radius`` mm."""
-        if self.shadow_map_resolution is not None:
-            return int(self.shadow_map_resolution)
-        return shadow_map_resolution_for(voxel_size, radius, pixels_per_voxel=self.shadow_map_pixels_per_voxel)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready values; the material as its canonical text."""
-        values = asdict(self)
-        values["material"] = str(self.material)
-        return values
-
-    @staticmethod
-    def from_dict(values: dict[str, Any]) -> SceneSettings:
-        """The inverse of :meth:`to_dict`; unknown keys are refused.
-
-        Examples
-        --------
-        >>> from sss_core.pipeline import SceneSettings
-        >>> settings = SceneSettings(model="torus", resolution=48, material="veined:marble+ketchup")
-        >>> SceneSettings.from_dict(settings.to_dict()) == settings
-        True
-        """
-        values = dict(values)
-        light = values.pop("light", None)
-        known = set(SceneSettings.__dataclass_fields__)
-        unknown = set(values) - known
-        if unknown:
-            from sss_core.errors import SSSInputError
-
-            raise SSSInputError(f"Unknown scene settings {sorted(unknown)}; known ones are {sorted(known)}.")
-        settings = SceneSettings(**values)
-        if light is not None:
-            light = {k: tuple(v) if isinstance(v, list) else v for k, v in light.items()}
-            settings = replace(settings, light=Light(**light))
-        return settings
 
 
 @dataclass(frozen=True, eq=False)
@@ -271,7 +167,8 @@ class Pipeline:
     --------
     >>> from dataclasses import replace
     >>> from sss_core.lighting.light import Light
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> pipeline = Pipeline()
     >>> first = pipeline.update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
     >>> moved = pipeline.update(replace(first.settings, light=Light(direction=(0, 0, 1))))
@@ -464,7 +361,8 @@ def run_scene(settings: SceneSettings) -> SceneResult:
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32))
     >>> result.grid.shape, result.recomputed[0], result.recomputed[-1]
     ((10, 10, 10), 'mesh', 'shade')

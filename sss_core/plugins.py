@@ -31,18 +31,21 @@ import dataclasses
 import functools
 import importlib.metadata
 import inspect
-import types
-import typing
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import EntryPoint
-from typing import TYPE_CHECKING, Any, Literal, NoReturn, Protocol, TypeVar, runtime_checkable
+from typing import TYPE_CHECKING, Any, NoReturn, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError, unknown_name
+
+# What a plugin declares its options with, re-exported: a plugin imports them from here.
+from sss_core.options import option as option
+from sss_core.options import option_help as option_help
+from sss_core.options import validate_options as validate_options
 from sss_core.warnings import SSSWarning
 
 if TYPE_CHECKING:
@@ -59,151 +62,7 @@ def no_progress(fraction: float, message: str) -> None:
     """The progress callback of nobody listening: plugins may always call the one they are given."""
 
 
-# --- Typed plugin options: declared once per plugin as a dataclass, validated here for the CLI and the app ---
-
-OptionsT = TypeVar("OptionsT")
-
-
-def option(default: Any, *, minimum: float | None = None, maximum: float | None = None,
-           above: float | None = None, help: str = "") -> Any:
-    """A field of a plugin's options dataclass, with its valid range.
-
-    ``minimum``/``maximum`` are inclusive bounds, ``above`` an exclusive lower
-    bound. Choices are written in the type, as ``Literal["a", "b"]``; ``X | None``
-    allows None (a default the plugin derives, e.g. from the material).
-
-    Examples
-    --------
-    >>> from dataclasses import dataclass
-    >>> from sss_core.plugins import option, validate_options
-    >>> @dataclass(frozen=True)
-    ... class Options:
-    ...     samples: int = option(16, minimum=1, help="samples per pixel")
-    >>> validate_options("demo", Options, {"samples": 4})
-    Options(samples=4)
-    """
-    return field(default=default, metadata={"minimum": minimum, "maximum": maximum, "above": above, "help": help})
-
-
-def _range_text(meta: Mapping[str, Any]) -> str:
-    low, high, above = meta.get("minimum"), meta.get("maximum"), meta.get("above")
-    if above is not None:
-        return f" above {above:g}" + (f" and at most {high:g}" if high is not None else "")
-    if low is not None and high is not None:
-        return f" from {low:g} to {high:g}"
-    if low is not None:
-        return f" of at least {low:g}"
-    if high is not None:
-        return f" of at most {high:g}"
-    return ""
-
-
-def _option_value(method: str, name: str, kind: Any, meta: Mapping[str, Any], value: Any) -> Any:
-    """One option's value checked against its declared type and range; one sentence when it does not fit."""
-    what = f"The {method} option {name}"
-    arguments = typing.get_args(kind)
-    if typing.get_origin(kind) in (typing.Union, types.UnionType) and type(None) in arguments:
-        if value is None:
-            return None
-        (kind,) = [a for a in arguments if a is not type(None)]
-        arguments = typing.get_args(kind)
-    if typing.get_origin(kind) is Literal:
-        if value not in arguments:
-            raise SSSInputError(f"{what} must be one of {', '.join(map(str, arguments))}; got {value!r}.")
-        return value
-    if kind is bool:
-        if not isinstance(value, (bool, np.bool_)):
-            raise SSSInputError(f"{what} must be true or false; got {value!r}.")
-        return bool(value)
-    if kind is str:
-        if not isinstance(value, str):
-            raise SSSInputError(f"{what} must be text; got {value!r}.")
-        return value
-    if kind not in (int, float):
-        raise TypeError(f"{method} option {name} has a type the options model does not handle: {kind!r}")
-    whole = kind is int
-    number_ok = isinstance(value, (int, np.integer)) if whole else isinstance(value, (int, float, np.integer, np.floating))
-    if isinstance(value, (bool, np.bool_)) or not number_ok:
-        noun = "a whole number" if whole else "a number"
-        raise SSSInputError(f"{what} must be {noun}{_range_text(meta)}; got {value!r}.")
-    number = int(value) if whole else float(value)
-    low, high, above = meta.get("minimum"), meta.get("maximum"), meta.get("above")
-    if (not np.isfinite(number) or (low is not None and number < low) or (high is not None and number > high)
-            or (above is not None and number <= above)):
-        noun = "a whole number" if whole else "a finite number"
-        raise SSSInputError(f"{what} must be {noun}{_range_text(meta)}; got {value!r}.")
-    return number
-
-
-def validate_options(method: str, schema: type[OptionsT], options: Mapping[str, Any] | OptionsT | None) -> OptionsT:
-    """A plugin's options as its validated dataclass: the one place every option is checked.
-
-    ``options`` may be None (all defaults), a mapping (from ``--method-option``,
-    the app or a script) or already an instance of ``schema`` (returned as it
-    is). Unknown names, wrong types, NaN or infinite numbers and values out of
-    the declared range are refused with one sentence.
-
-    Examples
-    --------
-    >>> from dataclasses import dataclass
-    >>> from typing import Literal
-    >>> from sss_core.plugins import option, validate_options
-    >>> @dataclass(frozen=True)
-    ... class Options:
-    ...     eta: float = option(1.3, minimum=1.0, maximum=3.0)
-    ...     boundary: Literal["index-matched", "dielectric"] = "index-matched"
-    >>> validate_options("demo", Options, {"eta": 1.5}).eta
-    1.5
-    >>> validate_options("demo", Options, {"eta": -1})
-    Traceback (most recent call last):
-    ...
-    sss_core.errors.SSSInputError: The demo option eta must be a finite number from 1 to 3; got -1.
-    """
-    if isinstance(options, schema):
-        return options
-    if options is not None and not isinstance(options, Mapping):
-        raise SSSInputError(f"The {method} options must be a table of names and values; got {options!r}.")
-    values = dict(options or {})
-    fields = {f.name: f for f in dataclasses.fields(schema)}  # type: ignore[arg-type]
-    unknown = sorted(set(values) - set(fields))
-    if unknown:
-        raise SSSInputError(f"Unknown {method} options {unknown}; the known ones are {sorted(fields)}.")
-    hints = typing.get_type_hints(schema)
-    checked = {name: _option_value(method, name, hints[name], fields[name].metadata, value)
-               for name, value in values.items()}
-    return schema(**checked)
-
-
-def option_help(schema: type) -> list[str]:
-    """One line per option of a plugin's options dataclass: name, type or choices, default, range, help.
-
-    Examples
-    --------
-    >>> from dataclasses import dataclass
-    >>> from sss_core.plugins import option, option_help
-    >>> @dataclass(frozen=True)
-    ... class Options:
-    ...     samples: int = option(16, minimum=1, help="samples per pixel")
-    >>> option_help(Options)
-    ['samples (int, default 16, at least 1): samples per pixel']
-    """
-    hints = typing.get_type_hints(schema)
-    lines = []
-    for item in dataclasses.fields(schema):
-        kind = hints[item.name]
-        arguments = [a for a in typing.get_args(kind) if a is not type(None)]
-        if typing.get_origin(kind) is Literal:
-            shown = "|".join(map(str, arguments))
-        elif arguments and typing.get_origin(arguments[0]) is Literal:
-            shown = "|".join(map(str, typing.get_args(arguments[0])))
-        else:
-            shown = getattr(arguments[0] if arguments else kind, "__name__", str(kind))
-        default = "derived" if item.default is None else repr(item.default).strip("'")
-        limits = _range_text(item.metadata).strip().removeprefix("of ")
-        help_text = item.metadata.get("help", "")
-        lines.append(f"{item.name} ({shown}, default {default}{', ' + limits if limits else ''})"
-                     + (f": {help_text}" if help_text else ""))
-    return lines
+# --- Typed plugin options: declared once per plugin as a dataclass (sss_core.options), validated there ---
 
 
 def method_options(method: ComparisonMethod, options: Mapping[str, Any] | None) -> Any:
@@ -280,7 +139,8 @@ class ShortestPathMethod:
 
     Examples
     --------
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.plugins import ShortestPathMethod
     >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
     >>> estimate = ShortestPathMethod().estimate(scene)
@@ -339,7 +199,8 @@ class SpreadingPathMethod(ShortestPathMethod):
 
     Examples
     --------
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.plugins import SpreadingPathMethod
     >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
     >>> estimate = SpreadingPathMethod().estimate(scene)

@@ -11,8 +11,9 @@ from pathlib import Path
 from app.workers import OneSlotWorker
 from sss_core.errors import Cancelled, SSSInputError
 from sss_core.geometry.camera import Camera
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
 from sss_core.scenes.animation import Animation, AnimationSpec, update_frame
+from sss_core.settings import SceneSettings
 
 
 @dataclass(frozen=True)

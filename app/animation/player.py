@@ -14,8 +14,8 @@ from typing import Any
 from app.animation.state import SPEC_FIELDS, AnimationState, FrameInfo, FrameRequest, fields_of
 from app.state import AppState
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import SceneSettings
 from sss_core.scenes.animation import AnimationSpec
+from sss_core.settings import SceneSettings
 
 
 class AnimationPlayer:

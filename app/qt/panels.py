@@ -26,12 +26,12 @@ from app.state import (
     angles_from_direction,
     direction_from_angles,
 )
-from sss_core.backends.gpu.device import BACKENDS
 from sss_core.geometry.models import BUILTIN_MODELS
-from sss_core.geometry.voxelize import MAX_RESOLUTION, MIN_RESOLUTION
-from sss_core.medium.material import COEFFICIENT_MODES, HETEROGENEOUS_KINDS, PRESETS
-from sss_core.pipeline import SceneSettings
-from sss_core.solver.graph import NEIGHBOURHOODS, metrication_bounds_sentence
+from sss_core.lighting.light import Light
+from sss_core.medium.material import HETEROGENEOUS_KINDS, PRESETS
+from sss_core.options import declared
+from sss_core.settings import SceneSettings
+from sss_core.solver.graph import metrication_bounds_sentence
 
 
 def _spin(low: float, high: float, step: float, decimals: int, suffix: str = "") -> QtWidgets.QDoubleSpinBox:
@@ -63,19 +63,20 @@ class ScenePanel(QtWidgets.QWidget):
         self.secondary = QtWidgets.QComboBox()
         self.secondary.addItems(sorted(PRESETS))
         self.mode = QtWidgets.QComboBox()
-        self.mode.addItems(list(COEFFICIENT_MODES))
+        self.mode.addItems([str(c) for c in declared(SceneSettings, "coefficient_mode").choices or ()])
         self.mode.setToolTip(
             "transport: kappa = sqrt(3 sa (sa + ss')), diffusion decay (default). "
             "extinction: kappa = sa + ss', the paper's wording; marble turns black within 1 cm."
         )
         self.size = _spin(1.0, 5000.0, 5.0, 1, " mm")
         self.resolution = QtWidgets.QSpinBox()
-        self.resolution.setRange(MIN_RESOLUTION, MAX_RESOLUTION)
+        low, high = declared(SceneSettings, "resolution").range
+        self.resolution.setRange(int(low or 0), int(high or 0))
         self.resolution.setSingleStep(8)
         self.resolution.setKeyboardTracking(False)
         self.resolution.setToolTip("Voxels along the longest side.")
         self.neighbourhood = QtWidgets.QComboBox()
-        self.neighbourhood.addItems([str(n) for n in NEIGHBOURHOODS])
+        self.neighbourhood.addItems([str(n) for n in declared(SceneSettings, "neighbourhood").choices or ()])
         self.neighbourhood.setToolTip(
             f"The solver's stencil: {metrication_bounds_sentence((26, 98, 290))}; 98 and 290 have about 4 and 10 "
             "times the edges and take 2-4 and 9-13 times the solve."
@@ -95,9 +96,9 @@ class ScenePanel(QtWidgets.QWidget):
         form.addRow("Neighbourhood", self.neighbourhood)
         form.addRow("Radiance", self.spreading)
         self.backend = QtWidgets.QComboBox()
-        self.backend.addItems(list(BACKENDS))
+        self.backend.addItems([str(b) for b in declared(SceneSettings, "backend").choices or ()])
         self.backend.setToolTip(
-            "What computes the scene: cpu (numba), gpu (NVIDIA Warp on a CUDA GPU, the gpu extra) or auto "
+            "What computes the scene: cpu (numba), gpu (numba-cuda kernels on an NVIDIA GPU, the gpu extra) or auto "
             "(the GPU where one is usable). A choice this machine cannot run is refused and the scene stays."
         )
         form.addRow("Backend", self.backend)
@@ -166,7 +167,7 @@ class LightPanel(QtWidgets.QWidget):
         self.elevation = _spin(-90.0, 90.0, 5.0, 1, "°")
         self.distance = _spin(1.0, 1e5, 10.0, 1, " mm")
         self.distance.setToolTip("Distance of a point light from the object's centre.")
-        self.intensity = _spin(1e-3, 1e9, 0.1, 3)
+        self.intensity = _spin(1e-3, float(declared(Light, "intensity").maximum or 1e6), 0.1, 3)
         self.intensity.setToolTip("Irradiance of a directional light; intensity per steradian of a point light (r in mm).")
         self.colour = QtWidgets.QPushButton()
         self.colour.setToolTip("Light colour")

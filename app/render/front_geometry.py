@@ -24,7 +24,8 @@ def front_image(result: SceneResult, channel: int, *, subsample: int = 1) -> pv.
     --------
     >>> import numpy as np
     >>> from app.render.front_geometry import front_image
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
     >>> image = front_image(result, 0)
     >>> depth = result.paths.depth_by_channel[0]

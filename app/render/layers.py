@@ -61,7 +61,8 @@ def seed_points(result: SceneResult) -> pv.PolyData:
     Examples
     --------
     >>> from app.render.layers import seed_points
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
     >>> points = seed_points(result)
     >>> points.n_points == len(result.seeds), bool(0 < points["factor"].min() <= points["factor"].max() <= 1)
@@ -102,7 +103,8 @@ def shadow_map_tiles(result: SceneResult) -> NDArray[np.uint8]:
     Examples
     --------
     >>> from app.render.layers import shadow_map_tiles
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> tiles = shadow_map_tiles(run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32)))
     >>> tiles.shape, tiles.dtype.name  # four 32-pixel tiles and three 3-pixel gaps
     ((32, 137, 3), 'uint8')

@@ -68,7 +68,8 @@ def field_plane(result: SceneResult, name: str, channel: int, axis: int, index: 
     --------
     >>> import numpy as np
     >>> from app.render.slice_fields import field_plane, field_values
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
     >>> whole = field_values(result, "optical_depth", 1)
     >>> np.array_equal(field_plane(result, "optical_depth", 1, 2, 6), whole[:, :, 6], equal_nan=True)
@@ -107,7 +108,8 @@ def result_field_range(result: SceneResult, name: str, channel: int) -> tuple[fl
     Examples
     --------
     >>> from app.render.slice_fields import field_range, field_values, result_field_range
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
     >>> all(result_field_range(result, name, 2) == field_range(field_values(result, name, 2), name)
     ...     for name in ("optical_depth", "radiance", "seed_irradiance", "kappa"))
@@ -182,7 +184,8 @@ def slice_colour_range(result: SceneResult, name: str, channel: int,
     Examples
     --------
     >>> from app.render.slice_fields import slice_colour_range
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
     >>> slice_colour_range(result, "optical_depth", 0, (0.5, 1.5)), slice_colour_range(result, "radiance", 0, (0.0, 1.0))
     ((0.5, 1.5), (1e-06, 1.0))

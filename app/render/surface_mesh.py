@@ -89,7 +89,8 @@ def luminance_range(result: SceneResult) -> tuple[float, float]:
     Examples
     --------
     >>> from app.render.surface_mesh import luminance_range
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> low, high = luminance_range(run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32)))
     >>> 0 < low < high
     True
@@ -126,7 +127,8 @@ def auto_exposure(result: SceneResult, *, percentile: float = 99.0) -> float:
     Examples
     --------
     >>> from app.render.surface_mesh import auto_exposure
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
     >>> -2.0 < auto_exposure(result) < 2.0
     True

@@ -35,9 +35,10 @@ from app.state.probe import ProbeState
 from app.state.readout import readout_at
 from app.state.view import SEE_THROUGH_OPACITY, ViewState, validate_view
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import SceneResult, SceneSettings
+from sss_core.pipeline import SceneResult
 from sss_core.scenes.defaults import default_scene
 from sss_core.scenes.presets import ScenePreset, preset, scene_caption
+from sss_core.settings import SceneSettings
 
 #: The view values a preset sets when it does not name them: the layers go back to showing the surface alone.
 PRESET_VIEW_DEFAULTS: dict[str, Any] = {"show_slices": False, "slice_field": "optical_depth", "slice_channel": 0,

@@ -52,7 +52,8 @@ def metric_rows(comparison: Any) -> list[tuple[str, str, str, str, str]]:
     Examples
     --------
     >>> from sss_core.compare import compare
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
     >>> metric_rows(compare(scene, ["dijkstra"]))[0][:2]
     ('dijkstra', 'reference')

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 
 from psygnal import Signal
 
-from sss_core.pipeline import SceneSettings
+from sss_core.settings import SceneSettings
 
 if TYPE_CHECKING:
     from app.state.app_state import AppState

@@ -7,15 +7,15 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.scenes.defaults import light_direction
+from sss_core.lighting.light import light_direction
 
 #: Unit vector towards the light from azimuth (xy plane, from +x towards +y) and elevation (towards +z), degrees:
-#: the core's rule (:func:`sss_core.scenes.defaults.light_direction`), under the name the panels use.
+#: the core's rule (:func:`sss_core.lighting.light.light_direction`), under the name the panels use.
 direction_from_angles = light_direction
 
 
 def angles_from_direction(direction: tuple[float, float, float] | NDArray[np.floating]) -> tuple[float, float]:
-    """The inverse of :func:`sss_core.scenes.defaults.light_direction`, degrees (azimuth in (-180, 180]).
+    """The inverse of :func:`sss_core.lighting.light.light_direction`, degrees (azimuth in (-180, 180]).
 
     Examples
     --------

@@ -8,7 +8,8 @@ from the result's own arrays (the same numbers the exports hold).
 Examples
 --------
 >>> import numpy as np
->>> from sss_core.pipeline import SceneSettings, run_scene
+>>> from sss_core.pipeline import run_scene
+>>> from sss_core.settings import SceneSettings
 >>> from app.state.readout import readout_at
 >>> result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
 >>> found = readout_at(result, (0.0, 0.0, 0.0))

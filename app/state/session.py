@@ -27,11 +27,9 @@ sss_core.errors.SSSInputError: The view's exposure must be a number from -20 to 
 from __future__ import annotations
 
 import json
-import math
 import os
-import typing
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -39,24 +37,16 @@ from app.state.app_state import AppState
 from app.state.layout import layout_values, validate_layout
 from app.state.view import validate_view, view_values
 from sss_core.atomic import write_text
-from sss_core.backends.gpu.device import BACKENDS
 from sss_core.errors import SSSInputError
 from sss_core.geometry.camera import Camera
 from sss_core.geometry.models import BUILTIN_MODELS, LARGE_MODELS
-from sss_core.geometry.voxelize import MAX_RESOLUTION, MIN_RESOLUTION, VoxelizeMethod
-from sss_core.lighting.light import Light
-from sss_core.medium.material import CoefficientMode, MaterialSpec
-from sss_core.pipeline import SceneSettings
-from sss_core.shading.spreading import RADIANCE_MODELS
-from sss_core.solver.graph import NEIGHBOURHOODS
+from sss_core.settings import SceneSettings
 
 SESSION_FORMAT = "sss-explorer-session"
 SESSION_VERSION = 1
 SESSION_KEYS = ("format", "version", "settings", "view", "camera", "layout")
 #: Session files are small (a few kB); anything much larger is not one, and is not read into memory.
 MAX_SESSION_BYTES = 1 << 20
-#: Shadow-map pixels per side a session may ask for.
-SHADOW_MAP_RANGE = (16, 8192)
 
 
 @dataclass(frozen=True)
@@ -162,56 +152,13 @@ def apply_session(state: AppState, session: Session) -> None:
 
 
 # -- the scene settings of a session -------------------------------------------------------------------------------
-def _number(values: Mapping[str, Any], key: str, *, optional: bool = False) -> None:
-    value = values.get(key)
-    if value is None and optional:
-        return
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise SSSInputError(f"The setting {key} must be a positive number; got {value!r}.")
-
-
-def _whole(values: Mapping[str, Any], key: str, low: int, high: int, *, optional: bool = False) -> None:
-    value = values.get(key)
-    if value is None and optional:
-        return
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise SSSInputError(f"The setting {key} must be a whole number from {low} to {high}; got {value!r}.")
-
-
-def _choice(values: Mapping[str, Any], key: str, choices: tuple[Any, ...]) -> None:
-    value = values.get(key)
-    if isinstance(value, bool) or value not in choices:
-        raise SSSInputError(f"The setting {key} must be one of {', '.join(map(str, choices))}; got {value!r}.")
-
-
-def _light(data: object) -> Light:
-    if not isinstance(data, Mapping):
-        raise SSSInputError(f"The light must be a table with kind, direction, position, intensity and colour; got "
-                            f"{type(data).__name__}.")
-    known = Light.__dataclass_fields__
-    unknown = sorted(str(key) for key in data if key not in known)
-    if unknown:
-        raise SSSInputError(f"Unknown light settings {unknown}; known ones are {sorted(known)}.")
-    values: dict[str, Any] = {}
-    for key, value in data.items():
-        if key in ("direction", "position", "colour"):
-            if (not isinstance(value, (list, tuple)) or len(value) != 3
-                    or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
-                raise SSSInputError(f"The light's {key} must be three numbers; got {value!r}.")
-            values[key] = tuple(float(v) for v in value)
-        elif key == "intensity":
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise SSSInputError(f"The light's intensity must be a positive number; got {value!r}.")
-            values[key] = float(value)
-        else:
-            if not isinstance(value, str):
-                raise SSSInputError(f"The light's kind must be 'directional' or 'point'; got {value!r}.")
-            values[key] = value
-    return Light(**values)  # checks directions, finiteness and ranges, one sentence each
-
-
 def validate_settings(data: object) -> SceneSettings:
     """Scene settings from a session's ``settings`` table, each value checked; raises one sentence.
+
+    The values are checked against the settings' own declarations
+    (:meth:`SceneSettings.from_dict <sss_core.settings.SceneSettings.from_dict>`: the same defaults, ranges and
+    choices as the ``sss`` command and the window); missing ones take the defaults. A session adds one check of its
+    own: its model must still exist.
 
     Examples
     --------
@@ -225,40 +172,9 @@ def validate_settings(data: object) -> SceneSettings:
     """
     if not isinstance(data, Mapping):
         raise SSSInputError(f"The session's settings must be a table of scene settings; got {type(data).__name__}.")
-    known = SceneSettings.__dataclass_fields__
-    unknown = sorted(str(key) for key in data if key not in known)
-    if unknown:
-        raise SSSInputError(f"Unknown scene settings {unknown}; known ones are {sorted(known)}.")
-    values = dict(data)
-    defaults = SceneSettings().to_dict()  # in the file's own form (the material as text, the light as a table)
-    for key in known:
-        values.setdefault(key, defaults[key])
-    model = values["model"]
-    if not isinstance(model, str) or not model.strip():
-        raise SSSInputError(f"The setting model must be a built-in model name or a mesh file; got {model!r}.")
+    settings = SceneSettings.from_dict(data)
+    model = settings.model
     if model not in BUILTIN_MODELS + LARGE_MODELS and not Path(model).is_file():
         raise SSSInputError(f"The session's model '{model}' is neither a built-in model ({', '.join(BUILTIN_MODELS)})"
                             " nor an existing mesh file; put the mesh back or edit the session's model.")
-    _number(values, "size_mm")
-    _number(values, "mm_per_unit", optional=True)
-    _whole(values, "resolution", MIN_RESOLUTION, MAX_RESOLUTION)
-    _choice(values, "voxelize_method", typing.get_args(VoxelizeMethod))
-    material = values["material"]
-    if not isinstance(material, str):
-        raise SSSInputError(f"The setting material must be text such as 'marble' or 'veined:marble+ketchup'; got "
-                            f"{material!r}.")
-    values["material"] = MaterialSpec.parse(material)  # one sentence naming what is wrong with the text
-    _choice(values, "coefficient_mode", typing.get_args(CoefficientMode))
-    light = values.pop("light")
-    _whole(values, "shadow_map_resolution", *SHADOW_MAP_RANGE, optional=True)
-    _number(values, "shadow_map_pixels_per_voxel")
-    _choice(values, "neighbourhood", NEIGHBOURHOODS)
-    _choice(values, "radiance_model", RADIANCE_MODELS)
-    _choice(values, "backend", BACKENDS)
-    light = _light(light)
-    try:
-        return replace(SceneSettings.from_dict(values), light=light)
-    except SSSInputError:
-        raise
-    except (TypeError, ValueError) as error:  # a check the core makes that the ones above do not
-        raise SSSInputError(f"The session's settings are not usable: {error}.") from None
+    return settings

@@ -44,7 +44,8 @@ import numpy as np
 
 from sss_core.geometry.models import load_model
 from sss_core.medium.optics import check_eta
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 from sss_core.shading.spreading import seed_flux, spreading_depth, surface_shell
 
 

@@ -116,7 +116,8 @@ def metrication_error(result: SceneResult, *, max_voxels: int = MAX_VOXELS) -> M
     Examples
     --------
     >>> from sss_core.analysis.metrication import metrication_error
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> error = metrication_error(run_scene(SceneSettings(model="sphere", resolution=16, neighbourhood=6)))
     >>> 0.05 < error.mean < error.max < 0.74
     True

@@ -177,7 +177,8 @@ def scene_fields(result: SceneResult, comparison: Any = None) -> dict[str, Field
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.analysis.probe import scene_fields
     >>> fields = scene_fields(run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32)))
     >>> list(fields), fields["kappa"].shape, fields["radiance"]((slice(2, 4),) * 3).shape

@@ -6,10 +6,14 @@ Bad input gives one sentence on stderr and exit code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
+import math
 import os
 import re
 import sys
+import types
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
@@ -20,7 +24,7 @@ from sss_core.errors import SSSInputError, closest_name
 if TYPE_CHECKING:
     from sss_core.geometry.camera import Camera
     from sss_core.geometry.mesh import Mesh
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
 EXIT_BAD_INPUT = 2
 #: A pipe's reader closed it early (128 + SIGPIPE, what a shell reports for a command stopped that way).
@@ -106,57 +110,66 @@ def _suggest_choice(message: str) -> str:
     return f"{found['head']}'{value}'; did you mean '{close}'? (choose from {found['choices']})"
 
 
+#: How the CLI names what a vector option's numbers are, and a number's unit, in its refusals.
+_VECTOR_WORDS = {"direction": "component", "position": "coordinate (mm)", "colour": "factor"}
+_UNITS = {"resolution": " voxels along the longest side", "size_mm": " mm", "shadow_map_resolution": " pixels a side"}
+
+
+def _declared_argument(group: Any, schema: type, name: str) -> None:
+    """One option of the ``sss`` command, made from a declared field: its flag, type, range, choices, default, help."""
+    from sss_core.medium.material import MaterialSpec
+    from sss_core.options import declared
+
+    field = declared(schema, name)
+    kind = field.kind
+    arguments = [a for a in typing.get_args(kind) if a is not type(None)]
+    if typing.get_origin(kind) in (typing.Union, types.UnionType) and len(arguments) == 1:
+        kind = arguments[0]
+    options: dict[str, Any] = {"default": field.default, "help": field.help.replace("%", "%%")}
+    low, high = field.range
+    if isinstance(field.default, MaterialSpec):
+        options["default"] = str(field.default)
+    elif field.choices is not None:
+        options["choices"] = field.choices
+        if kind is int:
+            options["type"] = int
+    elif kind is int:
+        options["type"] = cli_types.whole(int(low) if low is not None else -(2**62), int(high) if high is not None else 2**62,
+                                          _UNITS.get(name, ""))
+    elif kind is float:
+        options["type"] = cli_types.real(low if low is not None else -math.inf, high if high is not None else math.inf,
+                                         _UNITS.get(name, ""), exclusive_low=field.above is not None)
+    elif typing.get_origin(kind) is tuple:
+        meta = {f.name: f for f in dataclasses.fields(schema)}[name].metadata
+        options["type"] = cli_types.vector_within(float(high if high is not None else math.inf), _VECTOR_WORDS[name],
+                                                  non_negative=field.minimum == 0, non_zero=bool(meta["non_zero"]))
+    group.add_argument(field.flag, **options)
+
+
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options that describe a scene, shared by render, bench and compare; their defaults are the window's."""
-    from sss_core.backends.gpu.device import BACKENDS
-    from sss_core.geometry.mesh import MAX_SIZE_MM, MIN_SIZE_MM
-    from sss_core.medium.material import COEFFICIENT_MODES
-    from sss_core.scenes import defaults
-    from sss_core.shading.spreading import RADIANCE_MODELS
-    from sss_core.solver.graph import NEIGHBOURHOODS, metrication_bounds_sentence
+    """The options that describe a scene, shared by render, bench and compare, made from the settings' declarations.
+
+    Every flag, default, range, choice and help text comes from the fields of
+    :class:`~sss_core.settings.SceneSettings` and :class:`~sss_core.lighting.light.Light`
+    (:func:`sss_core.options.declared`); ``--size-mm`` and ``--mm-per-unit`` exclude each other.
+    """
+    from sss_core.lighting.light import Light
+    from sss_core.settings import SceneSettings
 
     scene = parser.add_argument_group("scene")
-    scene.add_argument("--model", default="bunny",
-                       help="bunny, sphere, box, slab, torus, blobs, dragon, buddha, armadillo, or a mesh file")
-    scene.add_argument("--resolution", type=cli_types.resolution, default=defaults.RESOLUTION,
-                       help=f"voxels along the longest side (8-512, default {defaults.RESOLUTION})")
-    scene.add_argument("--material", default="marble", help="a preset (marble, skin1, ...) or layered:A+B / veined:A+B, "
-                       "then options such as ,eta=1.4 ,scale=4 (mm) ,seed=3")
-    scene.add_argument("--coefficients", choices=COEFFICIENT_MODES, default="transport", help="edge attenuation: sigma_tr or sigma_t'")
+    for name in ("model", "resolution", "material", "coefficient_mode"):
+        _declared_argument(scene, SceneSettings, name)
     size = scene.add_mutually_exclusive_group()
-    size.add_argument("--size-mm", type=cli_types.real(MIN_SIZE_MM, MAX_SIZE_MM, " mm"), default=50.0,
-                      help="longest bounding-box side in mm (default 50)")
-    size.add_argument("--mm-per-unit", type=cli_types.real(0.0, 1e9, exclusive_low=True), default=None,
-                      help="millimetres per mesh unit, instead of --size-mm")
-    scene.add_argument("--light", choices=("directional", "point"), default="directional",
-                       help="directional: parallel light from --light-dir (default); point: a lamp at --light-pos")
-    scene.add_argument("--light-dir", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "component", non_zero=True),
-                       default=defaults.LIGHT_DIRECTION,
-                       help="direction towards a directional light, X,Y,Z (default: from behind, a little above)")
-    scene.add_argument("--light-pos", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "coordinate (mm)"),
-                       default=defaults.LIGHT_POSITION,
-                       help="point light position in mm, X,Y,Z (default: the default direction, 150 mm away)")
-    scene.add_argument("--intensity", type=cli_types.real(0.0, cli_types.MAX_INTENSITY, exclusive_low=True), default=1.0,
-                       help="I: the irradiance on a face turned to a directional light, or a point light's radiant "
-                            "intensity per steradian, r in mm (default 1)")
-    scene.add_argument("--light-colour", type=cli_types.vector_within(cli_types.MAX_COLOUR, "factor", non_negative=True,
-                                                                       non_zero=True),
-                       default=(1.0, 1.0, 1.0), help="R,G,B scale of the intensity")
-    scene.add_argument("--neighbourhood", type=int, choices=NEIGHBOURHOODS, default=26,
-                       help="the solver's stencil (default 26): "
-                            + metrication_bounds_sentence().replace("%", "%%")
-                            + "; sss render --preset stencil-N measures it on a sphere")
-    scene.add_argument("--radiance-model", choices=RADIANCE_MODELS, default="paper",
-                       help="paper: I*exp(-D), the light of the one best path (default); spreading: on the same "
-                            "voxels and paths, every seed's light summed with diffusion's profile (the dipole's R_d) "
-                            "at diffusion's level")
-    scene.add_argument("--shadow-map", type=cli_types.shadow_map_side, default=None,
-                       help="shadow-map pixels per side (default: 3 pixels per voxel across the object)")
-    scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
-                       help="scan: exact parity by scan conversion (default); parity, occupancy: Open3D ray casting")
-    scene.add_argument("--backend", choices=BACKENDS, default="cpu",
-                       help="cpu: numba (default); gpu: NVIDIA Warp on a CUDA GPU (the gpu extra); auto: the GPU "
-                            "where one is usable, else the CPU")
+    for name in ("size_mm", "mm_per_unit"):
+        _declared_argument(size, SceneSettings, name)
+    for name in ("kind", "direction", "position", "intensity", "colour"):
+        _declared_argument(scene, Light, name)
+    for name in ("neighbourhood", "radiance_model", "shadow_map_resolution", "voxelize_method", "backend"):
+        _declared_argument(scene, SceneSettings, name)
+
+
+def _destination(flag: str) -> str:
+    return flag.removeprefix("--").replace("-", "_")
 
 
 def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
@@ -191,17 +204,18 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
     """
     from sss_core.lighting.light import Light
     from sss_core.medium.material import MaterialSpec
-    from sss_core.pipeline import SceneSettings
+    from sss_core.options import declared
+    from sss_core.settings import SceneSettings
 
-    material = MaterialSpec.parse(args.material)  # the one parse, before any heavy work
-    light = Light(kind=args.light, direction=args.light_dir, position=args.light_pos, intensity=args.intensity,
-                  colour=args.light_colour)
-    return SceneSettings(
-        model=args.model, size_mm=args.size_mm if args.mm_per_unit is None else 50.0, mm_per_unit=args.mm_per_unit,
-        resolution=args.resolution, voxelize_method=args.voxelize, material=material,
-        coefficient_mode=args.coefficients, light=light, shadow_map_resolution=args.shadow_map,
-        neighbourhood=args.neighbourhood, radiance_model=args.radiance_model, backend=args.backend,
-    )
+    def given(schema: type) -> dict[str, Any]:
+        flags = {item.name: declared(schema, item.name).flag for item in dataclasses.fields(schema)}
+        return {name: getattr(args, _destination(flag)) for name, flag in flags.items() if flag is not None}
+
+    values = given(SceneSettings)
+    values["material"] = MaterialSpec.parse(values["material"])  # the one parse, before any heavy work
+    if values["mm_per_unit"] is not None:
+        values["size_mm"] = declared(SceneSettings, "size_mm").default
+    return SceneSettings(**values, light=Light(**given(Light)))
 
 
 def camera_from_args(args: argparse.Namespace, mesh: Mesh) -> Camera:

@@ -26,7 +26,7 @@ from sss_core.plugins import available_methods, check_method_name, get_method, m
 if TYPE_CHECKING:
     from sss_core.geometry.camera import Camera
     from sss_core.geometry.mesh import Mesh
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
 
 #: The image of one comparison, pixels: small, since a path-traced reference costs its pixel count times --spp.

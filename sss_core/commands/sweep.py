@@ -19,7 +19,7 @@ from sss_core.errors import SSSInputError
 from sss_core.sweep.spec import SceneReader
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
 
 def add_sweep_parser(commands: Any, *, add_scene_arguments: Callable[[argparse.ArgumentParser], None],

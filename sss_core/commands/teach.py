@@ -19,7 +19,7 @@ from sss_core.teach.graphs import AXES, CHANNELS, TeachGraph, paper_graph, scene
 from sss_core.teach.rounds import SearchTrace, dijkstra_order, number, relaxation_rounds
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
 #: The resolution of ``sss teach --graph slice`` when none is given: a slice small enough to read its values.
 TEACH_RESOLUTION = 20

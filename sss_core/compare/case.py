@@ -28,7 +28,7 @@ from sss_core.plugins import ProgressCallback
 
 if TYPE_CHECKING:
     from sss_core.compare.result import Comparison
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
 #: The note on a dipole row when the material was heterogeneous and the dipole used its mean coefficients.
 MEAN_DIPOLE_NOTE = "mean coefficients (the dipole is homogeneous)"
@@ -108,7 +108,7 @@ def compute_case(
     >>> import tempfile
     >>> from pathlib import Path
     >>> from sss_core.compare.case import compute_case
-    >>> from sss_core.pipeline import SceneSettings
+    >>> from sss_core.settings import SceneSettings
     >>> settings = SceneSettings(model="sphere", resolution=8, size_mm=20.0)
     >>> with tempfile.TemporaryDirectory() as folder:
     ...     case = compute_case(settings, ["dijkstra", "dipole"], reference="dipole", options={}, label="sphere",
@@ -157,7 +157,8 @@ def case_document(comparison: Comparison, section: str, record: Mapping[str, Any
     >>> import json
     >>> from sss_core.compare import compare
     >>> from sss_core.compare.case import case_document
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
     >>> json.loads(case_document(compare(scene, ["dijkstra"]), "suite", {"key": "k", "rows": []}))["suite"]
     {'key': 'k', 'rows': []}

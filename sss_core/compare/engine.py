@@ -186,7 +186,8 @@ def compare(
     Examples
     --------
     >>> from sss_core.compare import compare
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
     >>> result = compare(scene, ["dijkstra"])
     >>> result.reference, result.space, list(result.results)
@@ -367,7 +368,8 @@ def difference_maps(
     Examples
     --------
     >>> from sss_core.compare import compare, difference_maps
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64))
     >>> surface, volume = difference_maps(compare(scene, ["dijkstra"]), "dijkstra")
     >>> float(abs(surface).max()), volume.shape == scene.grid.shape

@@ -50,7 +50,7 @@ from sss_core.errors import SSSInputError, unknown_name
 from sss_core.plugins import ProgressCallback, available_methods, no_progress
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
 Lighting = Literal["front", "back"]
 
@@ -189,12 +189,13 @@ def scene_light_direction(lighting: Lighting) -> tuple[float, float, float]:
     >>> scene_light_direction("back") == LIGHT_DIRECTION
     True
     """
+    from sss_core.lighting.light import light_direction
     from sss_core.scenes import defaults
 
     if lighting == "back":
         return defaults.LIGHT_DIRECTION
     if lighting == "front":
-        return defaults.light_direction(defaults.LIGHT_AZIMUTH_DEG - 180.0, defaults.LIGHT_ELEVATION_DEG)
+        return light_direction(defaults.LIGHT_AZIMUTH_DEG - 180.0, defaults.LIGHT_ELEVATION_DEG)
     raise SSSInputError(f"A suite scene is lit from the 'front' or the 'back'; got {lighting!r}.")
 
 
@@ -210,7 +211,7 @@ def scene_settings(suite: Suite, scene: SuiteScene) -> SceneSettings:
     """
     from sss_core.lighting.light import Light
     from sss_core.medium.material import MaterialSpec
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
     return SceneSettings(model=scene.model, size_mm=suite.size_mm, resolution=suite.resolution,
                          material=MaterialSpec.parse(scene.material), light=Light(direction=scene_light_direction(scene.lighting)))

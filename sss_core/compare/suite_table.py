@@ -14,7 +14,7 @@ from sss_core.outputs import tables
 
 if TYPE_CHECKING:
     from sss_core.compare.result import Comparison
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
 #: The table's columns, in the CSV's order.
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -76,7 +76,7 @@ def scene_label(settings: SceneSettings) -> str:
     Examples
     --------
     >>> from sss_core.compare.suite_table import scene_label
-    >>> from sss_core.pipeline import SceneSettings
+    >>> from sss_core.settings import SceneSettings
     >>> scene_label(SceneSettings(model="meshes/statue.ply", resolution=32))
     'statue, marble, resolution 32'
     """
@@ -91,7 +91,8 @@ def comparison_table(comparison: Comparison) -> list[dict[str, Any]]:
     --------
     >>> from sss_core.compare import compare
     >>> from sss_core.compare.suite_table import comparison_table
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))
     >>> [(row["method"], row["note"]) for row in comparison_table(compare(scene, ["dijkstra"]))]
     [('dijkstra', 'reference')]

@@ -164,7 +164,7 @@ def ray_hit_distances(mesh: Mesh, origins: NDArray[np.floating], directions: NDA
     import open3d as o3d
 
     rays = np.concatenate([np.asarray(origins, np.float32), np.asarray(directions, np.float32)], axis=1)
-    hits = _raycasting_scene(mesh).cast_rays(o3d.core.Tensor(rays))  # type: ignore[attr-defined]
+    hits = _raycasting_scene(mesh).cast_rays(o3d.core.Tensor(rays))  # type: ignore[attr-defined,call-overload]
     return np.asarray(hits["t_hit"].numpy(), dtype=np.float64)
 
 

@@ -21,8 +21,11 @@ The seeds the map gives are made in :mod:`sss_core.lighting.seeds`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+import math
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,9 +34,40 @@ from sss_core.errors import SSSInputError
 from sss_core.geometry.mesh import Mesh
 from sss_core.geometry.voxelize import o3d_tensor
 from sss_core.lighting.shadow_raster import _rasterize_nearest, _shade_shadow_map
+from sss_core.options import check_value, option
 
 LightKind = Literal["directional", "point"]
 ShadowMapMethod = Literal["raster", "rays"]
+
+#: Where the default light comes from (towards the light), degrees: azimuth in the xy plane from +x towards +y,
+#: elevation towards +z. The default camera looks along +y, so a light at azimuth 75° sits behind the object.
+DEFAULT_LIGHT_AZIMUTH_DEG = 75.0
+DEFAULT_LIGHT_ELEVATION_DEG = 25.0
+#: A point light's default distance from the object's centre, mm.
+POINT_LIGHT_DISTANCE_MM = 150.0
+#: The largest light coordinate, direction component, intensity and colour factor a scene may ask for.
+MAX_COORDINATE_MM, MAX_INTENSITY, MAX_COLOUR = 1e6, 1e6, 1e3
+
+
+def light_direction(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
+    """Unit vector towards the light from azimuth (xy plane, from +x towards +y) and elevation (towards +z).
+
+    Examples
+    --------
+    >>> from sss_core.lighting.light import light_direction
+    >>> [round(c, 6) + 0.0 for c in light_direction(180.0, 0.0)]
+    [-1.0, 0.0, 0.0]
+    """
+    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+    return (math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el))
+
+
+#: Towards the default light: from behind and a little above.
+DEFAULT_LIGHT_DIRECTION = light_direction(DEFAULT_LIGHT_AZIMUTH_DEG, DEFAULT_LIGHT_ELEVATION_DEG)
+#: A point light's default position: the default direction, ``POINT_LIGHT_DISTANCE_MM`` away.
+DEFAULT_LIGHT_POSITION: tuple[float, float, float] = (POINT_LIGHT_DISTANCE_MM * DEFAULT_LIGHT_DIRECTION[0],
+                                                      POINT_LIGHT_DISTANCE_MM * DEFAULT_LIGHT_DIRECTION[1],
+                                                      POINT_LIGHT_DISTANCE_MM * DEFAULT_LIGHT_DIRECTION[2])
 
 
 def _unit(vector: tuple[float, float, float] | NDArray[np.floating], what: str) -> NDArray[np.float64]:
@@ -51,11 +85,12 @@ class Light:
     Parameters
     ----------
     kind : {"directional", "point"}, default: "directional"
-    direction : tuple of float, default: (-1, 0, 0)
+    direction : tuple of float, default: :data:`DEFAULT_LIGHT_DIRECTION`
         For a directional light, the direction from the object *towards* the
-        light (the L of N·L); (-1, 0, 0) lights the object from the left.
-    position : tuple of float, default: (-150, 0, 0)
-        For a point light, its position in mm.
+        light (the L of N·L); the default is from behind and a little above
+        (azimuth 75°, elevation 25°); (-1, 0, 0) lights the object from the left.
+    position : tuple of float, default: :data:`DEFAULT_LIGHT_POSITION`
+        For a point light, its position in mm (the default direction, 150 mm away).
     intensity : float, default: 1.0
         Irradiance on a surface facing a directional light, or radiant
         intensity (per steradian) of a point light; r is in mm.
@@ -63,11 +98,43 @@ class Light:
         RGB scale of the intensity.
     """
 
-    kind: LightKind = "directional"
-    direction: tuple[float, float, float] = (-1.0, 0.0, 0.0)
-    position: tuple[float, float, float] = (-150.0, 0.0, 0.0)
-    intensity: float = 1.0
-    colour: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    kind: LightKind = option("directional", flag="--light",
+                             help="directional: parallel light from --light-dir (default); point: a lamp at --light-pos")
+    direction: tuple[float, float, float] = option(DEFAULT_LIGHT_DIRECTION, minimum=-MAX_COORDINATE_MM,
+                                                   maximum=MAX_COORDINATE_MM, non_zero=True, flag="--light-dir",
+                                                   help="direction towards a directional light, X,Y,Z (default: from "
+                                                        "behind, a little above)")
+    position: tuple[float, float, float] = option(DEFAULT_LIGHT_POSITION, minimum=-MAX_COORDINATE_MM,
+                                                  maximum=MAX_COORDINATE_MM, flag="--light-pos",
+                                                  help="point light position in mm, X,Y,Z (default: the default "
+                                                       "direction, 150 mm away)")
+    intensity: float = option(1.0, above=0.0, maximum=MAX_INTENSITY, flag="--intensity",
+                              help="I: the irradiance on a face turned to a directional light, or a point light's "
+                                   "radiant intensity per steradian, r in mm (default 1)")
+    colour: tuple[float, float, float] = option((1.0, 1.0, 1.0), minimum=0.0, maximum=MAX_COLOUR, non_zero=True,
+                                                flag="--light-colour", help="R,G,B scale of the intensity")
+
+    @staticmethod
+    def from_dict(values: object) -> Light:
+        """A light from a table (a session file's), every value checked against its declaration; one sentence if not.
+
+        Examples
+        --------
+        >>> from sss_core.lighting.light import Light
+        >>> Light.from_dict({"kind": "point", "position": [0, -100, 0]}).position
+        (0.0, -100.0, 0.0)
+        """
+        if not isinstance(values, Mapping):
+            raise SSSInputError(f"The light must be a table with kind, direction, position, intensity and colour; got "
+                                f"{type(values).__name__}.")
+        declared = {item.name: item for item in fields(Light)}
+        unknown = sorted(str(key) for key in values if key not in declared)
+        if unknown:
+            raise SSSInputError(f"Unknown light settings {unknown}; known ones are {sorted(declared)}.")
+        hints = typing.get_type_hints(Light)
+        checked: dict[str, Any] = {name: check_value(f"The light's {name}", hints[name], declared[name].metadata, value)
+                                   for name, value in values.items()}
+        return Light(**checked)
 
     def __post_init__(self) -> None:
         if self.kind not in ("directional", "point"):

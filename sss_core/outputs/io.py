@@ -48,7 +48,8 @@ def fields_image(result: SceneResult) -> pyvista.ImageData:
     Examples
     --------
     >>> from sss_core.outputs.io import fields_image
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> image = fields_image(run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32)))
     >>> image.dimensions, sorted(image.point_data.keys())[:2]
     ((10, 10, 10), ['kappa', 'occupancy'])
@@ -97,7 +98,8 @@ def surface_mesh(result: SceneResult, *, radiance_only: bool = False) -> pyvista
     Examples
     --------
     >>> from sss_core.outputs.io import surface_mesh
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32))
     >>> surface = surface_mesh(result)
     >>> surface.point_data["radiance"].shape == (len(result.mesh.vertices), 3)
@@ -133,7 +135,8 @@ def write_fields(result: SceneResult, path: str | os.PathLike[str]) -> Path:
     --------
     >>> import pathlib, tempfile, pyvista
     >>> from sss_core.outputs.io import write_fields
-    >>> from sss_core.pipeline import run_scene, SceneSettings
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32))
     >>> path = write_fields(result, pathlib.Path(tempfile.mkdtemp()) / "box.vti")
     >>> "optical_depth" in pyvista.read(path).point_data
@@ -170,7 +173,8 @@ def write_surface(result: SceneResult, path: str | os.PathLike[str]) -> Path:
     --------
     >>> import pathlib, tempfile, pyvista
     >>> from sss_core.outputs.io import write_surface
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> result = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32))
     >>> "radiance" in pyvista.read(write_surface(result, pathlib.Path(tempfile.mkdtemp()) / "box.vtp")).point_data
     True

@@ -102,7 +102,8 @@ class FrameRenderer:
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.outputs.render import FrameRenderer
     >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
     >>> with FrameRenderer(width=32, height=24) as frames:
@@ -197,7 +198,8 @@ def render_image(
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.outputs.render import render_image
     >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
     >>> image = render_image(result, width=32, height=24)
@@ -221,7 +223,8 @@ def render_png(
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.outputs.render import render_png
     >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
     >>> render_png(result, "image.jpg")

@@ -45,7 +45,8 @@ from sss_core.geometry.models import load_blobs, load_box, load_model
 from sss_core.geometry.sequence import SequenceFrame, load_frame, sequence_frames
 from sss_core.geometry.voxelize import VoxelGrid
 from sss_core.outputs.movie import MAX_FPS
-from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.settings import SceneSettings
 
 AnimationKind = Literal["deform", "blobs", "sequence"]
 ANIMATION_KINDS: tuple[str, ...] = ("deform", "blobs", "sequence")
@@ -360,7 +361,8 @@ def update_frame(pipeline: Pipeline, settings: SceneSettings, frame: AnimationFr
     Examples
     --------
     >>> from sss_core.scenes.animation import Animation, AnimationSpec, update_frame
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> settings = SceneSettings(resolution=16, shadow_map_resolution=64, material="veined")
     >>> animation = Animation.from_settings(AnimationSpec(model="box", deformer="twist", n_frames=4), settings)
     >>> pipeline = Pipeline()

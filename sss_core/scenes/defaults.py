@@ -16,18 +16,24 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from sss_core.lighting.light import Light
+from sss_core.lighting.light import (
+    DEFAULT_LIGHT_AZIMUTH_DEG,
+    DEFAULT_LIGHT_DIRECTION,
+    DEFAULT_LIGHT_ELEVATION_DEG,
+    DEFAULT_LIGHT_POSITION,
+    Light,
+)
+from sss_core.settings import DEFAULT_RESOLUTION
 
 if TYPE_CHECKING:
     from sss_core.geometry.camera import Camera
     from sss_core.geometry.mesh import Mesh
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
-#: Where the light comes from (towards the light).
-LIGHT_AZIMUTH_DEG = 75.0
-LIGHT_ELEVATION_DEG = 25.0
-#: A point light's default distance from the object's centre, mm.
-POINT_LIGHT_DISTANCE_MM = 150.0
+#: Where the light comes from (towards the light): the light's own defaults (:class:`~sss_core.lighting.light.Light`).
+LIGHT_AZIMUTH_DEG = DEFAULT_LIGHT_AZIMUTH_DEG
+LIGHT_ELEVATION_DEG = DEFAULT_LIGHT_ELEVATION_DEG
+
 #: Half a stop down from 1:1: the back-lit ears glow near white while the thick body stays visibly darker
 #: (at 0 EV the brightest ears clip and the contrast reads flatter).
 EXPOSURE_STOPS = -0.5
@@ -38,26 +44,13 @@ CAMERA_ELEVATION_DEG = math.degrees(math.asin(0.22 / math.sqrt(0.25**2 + 1.0 + 0
 CAMERA_VIEW_ANGLE_DEG = 30.0
 CAMERA_ZOOM = 1.0 / 0.95
 #: Voxels along the longest side: ``sss render``'s default (the window opens at a lower one, for speed).
-RESOLUTION = 128
-
-
-def light_direction(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
-    """Unit vector towards the light from azimuth (xy plane, from +x towards +y) and elevation (towards +z).
-
-    Examples
-    --------
-    >>> from sss_core.scenes.defaults import light_direction
-    >>> [round(c, 6) + 0.0 for c in light_direction(180.0, 0.0)]
-    [-1.0, 0.0, 0.0]
-    """
-    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
-    return (math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el))
+RESOLUTION = DEFAULT_RESOLUTION
 
 
 #: Towards the default light.
-LIGHT_DIRECTION = light_direction(LIGHT_AZIMUTH_DEG, LIGHT_ELEVATION_DEG)
+LIGHT_DIRECTION = DEFAULT_LIGHT_DIRECTION
 #: A point light's default position: the default direction, ``POINT_LIGHT_DISTANCE_MM`` away.
-LIGHT_POSITION = tuple(POINT_LIGHT_DISTANCE_MM * c for c in LIGHT_DIRECTION)
+LIGHT_POSITION = DEFAULT_LIGHT_POSITION
 
 
 def default_light() -> Light:
@@ -69,12 +62,12 @@ def default_light() -> Light:
     >>> [round(c, 3) for c in default_light().direction]
     [0.235, 0.875, 0.423]
     """
-    x, y, z = LIGHT_POSITION
-    return Light(direction=LIGHT_DIRECTION, position=(x, y, z))
+    return Light()
 
 
 def default_scene(resolution: int = RESOLUTION) -> SceneSettings:
-    """The default scene: the marble bunny under :func:`default_light`.
+    """The default scene, :class:`~sss_core.settings.SceneSettings`'s defaults, at ``resolution``: the marble bunny under
+    :func:`default_light`.
 
     Examples
     --------
@@ -83,11 +76,9 @@ def default_scene(resolution: int = RESOLUTION) -> SceneSettings:
     >>> scene.model, str(scene.material), scene.resolution
     ('bunny', 'marble', 64)
     """
-    from sss_core.medium.material import MaterialSpec
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
-    return SceneSettings(model="bunny", material=MaterialSpec("preset", "marble"), resolution=resolution,
-                         light=default_light())
+    return SceneSettings(resolution=resolution)
 
 
 def default_view(mesh: Mesh) -> Camera:

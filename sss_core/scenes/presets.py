@@ -30,9 +30,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sss_core.errors import SSSInputError, closest_name
-from sss_core.lighting.light import Light
-from sss_core.pipeline import SceneSettings
+from sss_core.lighting.light import Light, light_direction
 from sss_core.scenes import defaults
+from sss_core.settings import SceneSettings
 from sss_core.solver.graph import metrication_bound_note, metrication_bound_text
 
 if TYPE_CHECKING:
@@ -43,7 +43,7 @@ if TYPE_CHECKING:
 #: Voxels along the longest side of a preset's scene: quick in the window, fine enough to read.
 PRESET_RESOLUTION = 64
 #: From the left and a little above (azimuth 160°, elevation 30°): the lit side and the shadowed one both show.
-SIDE_LIGHT = Light(direction=defaults.light_direction(160.0, 30.0))
+SIDE_LIGHT = Light(direction=light_direction(160.0, 30.0))
 #: From behind and a little above: the default scene's light.
 BACK_LIGHT = defaults.default_light()
 #: D on the slices, the red channel, through the middle: what the neighbourhood presets show.
@@ -203,7 +203,7 @@ def describe_scene(settings: SceneSettings) -> str:
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.scenes.presets import describe_scene
     >>> describe_scene(SceneSettings(model="torus", resolution=32))
     'torus in marble, κ = σtr (transport), 26 neighbours, directional light, 32 voxels across.'

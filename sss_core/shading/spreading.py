@@ -181,7 +181,8 @@ def spreading_depth(
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> scene = run_scene(SceneSettings(model="box", resolution=8, shadow_map_resolution=32,
     ...                                 radiance_model="spreading"))
     >>> bool((scene.radiance <= scene.settings.light.rgb_intensity).all())  # never above the paper's E at a seed

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 from sss_core.sweep.spec import SceneReader, SweepSpec, option_text
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
 #: Priorities of submission: the builder of a path-traced reference, of a tetrahedral mesh, any other case.
 PRIORITY_REFERENCE, PRIORITY_TETS, PRIORITY_OTHER = 20, 10, 0
@@ -100,7 +100,7 @@ class SweepCase:
         >>> again.settings == case.settings, again.payload() == case.payload()
         (True, True)
         """
-        from sss_core.pipeline import SceneSettings
+        from sss_core.settings import SceneSettings
 
         return SweepCase(str(values["case_id"]), str(values["label"]), dict(values["parameters"]),
                          SceneSettings.from_dict(values["settings"]), tuple(values["methods"]),

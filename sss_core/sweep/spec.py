@@ -61,7 +61,7 @@ else:  # Python 3.10: the same parser, as a package (the sweep extra installs it
     import tomli as tomllib
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
 #: The tables a spec may have.
 SPEC_TABLES = ("scene", "axes", "compare")

@@ -335,7 +335,8 @@ def scene_slice_graph(result: SceneResult, *, axis: int | str = "z", index: int 
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.teach.graphs import scene_slice_graph
     >>> graph = scene_slice_graph(run_scene(SceneSettings(model="sphere", resolution=12)), axis="z")
     >>> graph.kind, graph.slice.plane_shape, len(graph.seed_nodes) > 0

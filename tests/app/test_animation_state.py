@@ -9,8 +9,9 @@ import pytest
 
 from app.animation import AnimationPlayer, AnimationState, FrameInfo, FrameMaker, FrameRequest, fields_of
 from app.state import AppState
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
 from sss_core.scenes.animation import AnimationSpec
+from sss_core.settings import SceneSettings
 
 
 class Clock:

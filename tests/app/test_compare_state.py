@@ -13,8 +13,9 @@ from app.render.layers import difference_values
 from app.state import ComparisonRequest, ComparisonState
 from sss_core import plugins
 from sss_core.compare import compare
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
 from sss_core.plugins import MethodEstimate
+from sss_core.settings import SceneSettings
 
 
 @pytest.fixture(scope="module")

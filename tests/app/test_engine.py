@@ -8,7 +8,7 @@ from dataclasses import replace
 from app.engine import Engine
 from app.state import direction_from_angles
 from sss_core.lighting.light import Light
-from sss_core.pipeline import SceneSettings
+from sss_core.settings import SceneSettings
 
 SMALL = SceneSettings(model="sphere", resolution=16, shadow_map_resolution=64)
 
@@ -56,7 +56,8 @@ def test_a_stale_request_is_abandoned_before_heavy_stages_but_light_ones_finish(
     import threading
 
     from app.engine import HEAVY_STAGES, Engine
-    from sss_core.pipeline import Pipeline, SceneSettings
+    from sss_core.pipeline import Pipeline
+    from sss_core.settings import SceneSettings
 
     gate = threading.Event()
     results = []

@@ -7,7 +7,8 @@ import pytest
 
 from app.state import FRONT_PLAY_S, AppState
 from app.state.session import session_data
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 
 
 @pytest.fixture(scope="module")

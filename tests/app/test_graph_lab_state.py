@@ -8,7 +8,8 @@ import pytest
 
 import app.state.graph_lab
 from app.state.graph_lab import GraphLabState, SliceChoice
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 
 INF = math.inf
 

@@ -198,7 +198,7 @@ def test_the_examples_in_these_modules_run(module):
 
 def test_the_engine_cancels_before_the_next_stage_and_drops_a_waiting_request(held):
     from app.engine import Engine
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
     results, cancelled, stages = [], [], []
     engine = Engine(lambda result, ticket: results.append(ticket), pipeline=Pipeline(mesh_loader=held),

@@ -103,7 +103,7 @@ MALFORMED = [
     ("neighbourhood 125", _set("settings.neighbourhood", 125), "neighbourhood must be one of 6, 18, 26, 98, 290"),
     ("radiance model unknown", _set("settings.radiance_model", "dipole"), "radiance_model must be one of paper, spread"),
     ("radiance model not text", _set("settings.radiance_model", 1), "radiance_model must be one of paper, spreading"),
-    ("size negative", _set("settings.size_mm", -5), "size_mm must be a positive number"),
+    ("size negative", _set("settings.size_mm", -5), "size_mm must be a finite number from 0.001 to 1e"),
     ("missing mesh file", _set("settings.model", "/nowhere/missing.ply"), "neither a built-in model"),
     ("exposure as text", _set("view.exposure", "bright"), "exposure must be a number"),
     ("exposure nan", _set("view.exposure", float("nan")), "exposure must be a number"),

@@ -82,7 +82,8 @@ def test_slices_make_the_surface_see_through_and_hiding_them_makes_it_opaque_aga
 def test_reject_goes_back_to_what_was_asked_for_not_to_a_reduced_variant():
     from dataclasses import replace
 
-    from sss_core.pipeline import SceneSettings, run_scene
+    from sss_core.pipeline import run_scene
+    from sss_core.settings import SceneSettings
 
     asked = SceneSettings(model="sphere", resolution=12, shadow_map_resolution=256)
     reduced = run_scene(replace(asked, shadow_map_resolution=128))

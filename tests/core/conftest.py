@@ -2,7 +2,8 @@ from __future__ import annotations
 
 import pytest
 
-from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.settings import SceneSettings
 
 
 @pytest.fixture(scope="session")

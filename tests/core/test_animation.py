@@ -15,7 +15,7 @@ from sss_core.geometry.mesh import check_and_repair, is_closed_and_oriented, sca
 from sss_core.geometry.models import load_blobs, load_model, load_torus
 from sss_core.geometry.voxelize import VoxelGrid, solid_voxelize
 from sss_core.medium.material import MaterialSpec, build_material
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
 from sss_core.scenes.animation import (
     FRAME_MODEL,
     Animation,
@@ -24,6 +24,7 @@ from sss_core.scenes.animation import (
     occupancy_components,
     update_frame,
 )
+from sss_core.settings import SceneSettings
 from sss_core.solver.graph import scipy_graph
 
 SMALL = SceneSettings(resolution=16, shadow_map_resolution=64)

@@ -13,7 +13,8 @@ import pyvista as pv
 
 from sss_core.commands.cli import build_parser, main, settings_from_args
 from sss_core.outputs.io import fields_image
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 
 from ..refusals import assert_one_sentence_refusal
 

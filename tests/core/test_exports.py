@@ -10,7 +10,8 @@ import pyvista as pv
 
 from sss_core.lighting.light import Light
 from sss_core.outputs.io import surface_mesh, write_fields, write_surface
-from sss_core.pipeline import SceneSettings, run_scene
+from sss_core.pipeline import run_scene
+from sss_core.settings import SceneSettings
 from sss_core.solver.path_seeds import path_seed_index
 from sss_core.solver.paths import shortest_optical_paths, trace_path
 

@@ -11,8 +11,9 @@ from sss_core.errors import SSSInputError
 from sss_core.geometry.camera import default_camera
 from sss_core.outputs.io import surface_mesh
 from sss_core.outputs.render import BACKGROUND, FrameRenderer, prefer_headless_opengl, render_image
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
 from sss_core.scenes.animation import Animation, AnimationSpec, update_frame
+from sss_core.settings import SceneSettings
 from sss_core.shading.radiance import tone_map
 
 SMALL = SceneSettings(resolution=12, shadow_map_resolution=48)

@@ -17,7 +17,8 @@ import pytest
 from sss_core.backends.gpu.device import DEVICE_VARIABLE, resolve_backend
 from sss_core.commands.cli import main
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 from sss_core.solver.graph import NEIGHBOURHOODS, scipy_graph
 
 from ..refusals import assert_one_sentence_refusal

@@ -42,7 +42,8 @@ SCRIPT = textwrap.dedent(
 
     import sss_core.pipeline
     from sss_core.errors import SSSInputError
-    from sss_core.pipeline import SceneSettings, run_scene
+    from sss_core.pipeline import run_scene
+    from sss_core.settings import SceneSettings
 
     report["after_import"] = sorted(m for m in sys.modules if m.split(".")[0] in HIDDEN)
     result = run_scene(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32))

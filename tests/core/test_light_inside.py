@@ -10,8 +10,9 @@ from sss_core.commands.cli import main
 from sss_core.compare.engine import compare
 from sss_core.errors import SSSInputError
 from sss_core.lighting.light import Light
-from sss_core.pipeline import SceneSettings, run_scene
+from sss_core.pipeline import run_scene
 from sss_core.scenes.presets import preset
+from sss_core.settings import SceneSettings
 from sss_core.solver.graph import scipy_graph
 
 from ..refusals import assert_one_sentence_refusal

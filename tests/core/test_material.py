@@ -152,7 +152,7 @@ def test_mix_options_reach_the_built_material(sphere_grid):
 
 
 def test_scene_settings_hold_a_parsed_material_and_write_its_text():
-    from sss_core.pipeline import SceneSettings
+    from sss_core.settings import SceneSettings
 
     settings = SceneSettings(material="veined:marble+ketchup,scale=4")
     assert settings.material == MaterialSpec("veined", "marble", "ketchup", scale_mm=4.0)

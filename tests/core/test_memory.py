@@ -12,7 +12,8 @@ import pytest
 
 from sss_core.backends.memory import available_memory_bytes, check_memory, scene_memory_bytes
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 
 from ..refusals import assert_one_sentence_refusal
 

@@ -15,7 +15,8 @@ import pytest
 
 from sss_core.lighting.light import Light
 from sss_core.medium.material import PRESETS, attenuation
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 from sss_core.solver.paths import shortest_optical_paths
 
 THICKNESS_MM = 10.0

@@ -8,7 +8,8 @@ import pytest
 from sss_core.errors import SSSInputError
 from sss_core.geometry.models import load_sphere
 from sss_core.lighting.light import Light
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 
 BASE = SceneSettings(model="sphere", size_mm=20.0, resolution=20, shadow_map_resolution=96)
 
@@ -67,7 +68,7 @@ def test_settings_round_trip_through_dicts():
 
 @pytest.mark.parametrize("neighbourhood", [27, 0, "98", 98.0, True, None])
 def test_a_neighbourhood_that_is_no_stencil_is_refused_when_the_settings_are_made(neighbourhood):
-    with pytest.raises(SSSInputError, match=r"The neighbourhood must be 6, 18, 26, 98 or 290; got "):
+    with pytest.raises(SSSInputError, match=r"The setting neighbourhood must be one of 6, 18, 26, 98, 290; got "):
         SceneSettings(neighbourhood=neighbourhood)
 
 

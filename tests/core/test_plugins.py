@@ -13,7 +13,7 @@ import pytest
 
 from sss_core import plugins
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
 from sss_core.plugins import (
     ENTRY_POINT_GROUP,
     ComparisonMethod,
@@ -23,6 +23,7 @@ from sss_core.plugins import (
     get_method,
     register_method,
 )
+from sss_core.settings import SceneSettings
 from sss_core.warnings import SSSWarning
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from sss_core.pipeline import SceneSettings, run_scene
+from sss_core.pipeline import run_scene
+from sss_core.settings import SceneSettings
 from sss_core.shading.spreading import seed_flux, spreading_depth, surface_shell
 from sss_core.solver.recycle import Recycler
 

@@ -12,8 +12,9 @@ from sss_core.analysis.metrication import metrication_error
 from sss_core.commands.cli import main
 from sss_core.errors import SSSInputError
 from sss_core.outputs.render import render_image
-from sss_core.pipeline import Pipeline, SceneSettings, run_scene
+from sss_core.pipeline import Pipeline, run_scene
 from sss_core.scenes.presets import PRESETS, describe_scene, list_presets, preset, scene_caption
+from sss_core.settings import SceneSettings
 
 from ..refusals import assert_one_sentence_refusal
 

@@ -21,8 +21,9 @@ from sss_core.errors import SSSInputError
 from sss_core.lighting.light import Light
 from sss_core.medium.material import PRESETS
 from sss_core.medium.optics import boundary_coefficient_a, fresnel_transmittance, total_diffuse_reflectance
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
 from sss_core.plugins import get_method
+from sss_core.settings import SceneSettings
 from sss_core.shading.spreading import lit_face_level, seed_flux, spreading_depth
 
 from ..refusals import assert_one_sentence_refusal

@@ -11,7 +11,8 @@ import scipy.sparse
 from scipy.sparse.csgraph import dijkstra
 
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 from sss_core.solver.paths import shortest_optical_paths
 from sss_core.teach import dijkstra_order, paper_graph, relaxation_rounds, slice_graph
 from sss_core.teach.graphs import busiest_layer, check_axis, scene_slice_graph

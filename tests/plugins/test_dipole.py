@@ -13,7 +13,8 @@ from sss_core.geometry.camera import Camera
 from sss_core.lighting.light import Light
 from sss_core.medium.material import PRESETS
 from sss_core.medium.optics import boundary_coefficient_a, fresnel_transmittance, total_diffuse_reflectance
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 
 
 @pytest.mark.parametrize("preset", ["marble", "skin1", "ketchup"])

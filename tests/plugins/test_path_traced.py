@@ -176,7 +176,8 @@ import plugins.path_traced.mitsuba_env as env
 env._LLVM_GLOBS = ()
 from plugins.path_traced import PathTracedMethod
 from sss_core.geometry.camera import Camera
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 scene = Pipeline().update(SceneSettings(model="sphere", size_mm=20.0, resolution=12, material="skin1",
                                         shadow_map_resolution=64))
 estimate = PathTracedMethod().estimate(scene, camera=Camera(position=(0.0, -70.0, 0.0)),

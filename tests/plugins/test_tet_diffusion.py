@@ -36,8 +36,9 @@ from sss_core.geometry.models import load_sphere
 from sss_core.lighting.light import Light
 from sss_core.medium.material import PRESETS
 from sss_core.medium.optics import diffuse_fresnel_reflectance, fresnel_transmittance
-from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+from sss_core.pipeline import Pipeline, SceneResult
 from sss_core.plugins import ComparisonMethod
+from sss_core.settings import SceneSettings
 
 from ..refusals import assert_one_sentence_refusal
 

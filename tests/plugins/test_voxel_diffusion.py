@@ -36,8 +36,9 @@ from sss_core.errors import SSSInputError
 from sss_core.geometry.voxelize import VoxelGrid
 from sss_core.lighting.light import Light
 from sss_core.medium.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
-from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+from sss_core.pipeline import Pipeline, SceneResult
 from sss_core.plugins import ComparisonMethod
+from sss_core.settings import SceneSettings
 
 THICKNESS = 2.0  # mm
 SIGMA_S_PRIME, SIGMA_A = 1.0, 0.1  # mm^-1, as the tet method's slab: transport length 1.74 mm

@@ -30,7 +30,8 @@ from plugins.voxel_diffusion.solver import solve
 from plugins.voxel_diffusion.sources import deposit
 from sss_core.errors import SSSInputError
 from sss_core.medium.optics import boundary_coefficient_a
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 
 
 def _reference_matrix(occupancy: np.ndarray, scattering: np.ndarray, absorption: np.ndarray, h: float, eta: float,
