@@ -1,5 +1,10 @@
 """The method end to end, recomputing only the stages whose inputs changed.
 
+The stages are one table, :data:`STAGE_GRAPH`: each :class:`StageSpec` names the
+stages it comes after, what else it reads and how it is computed (the
+backend's stage functions, :mod:`sss_core.backends`). The pipeline runs them in
+order and keys each by its inputs and the keys of the stages before it:
+
 Stages and what each depends on::
 
     mesh      model, size_mm, mm_per_unit
@@ -193,6 +198,11 @@ class Pipeline:
         """How this pipeline loads a model by name (a second pipeline for the same scenes takes the same one)."""
         return self._load
 
+    def _vertex_sampler(self, grid_key: Any, grid: VoxelGrid, mesh: Mesh) -> VertexSampler:
+        if self._sampler is None or self._sampler[0] != grid_key:
+            self._sampler = (grid_key, vertex_sampler(grid, mesh.vertices))
+        return self._sampler[1]
+
     def _surface_shell(self, grid_key: Any, grid: VoxelGrid) -> NDArray[np.int64]:
         if self._shell is None or self._shell[0] != grid_key:
             self._shell = (grid_key, surface_shell(grid.occupancy))
@@ -268,92 +278,163 @@ class Pipeline:
     def _update(self, settings: SceneSettings) -> SceneResult:
         timings: dict[str, float] = {}
         ran: list[str] = []
-        backend = resolve_backend(settings.backend)
-        stages = stages_for(backend)
-        registered = self._meshes.get(settings.model)
-        # A registration's number, not id(): a replaced mesh may be freed and its id reused by the next frame.
-        mesh_key = (settings.model, registered.number if registered else None, settings.size_mm, settings.mm_per_unit)
-
-        def make_mesh() -> tuple[Mesh, float]:
-            raw = registered.mesh if registered else self._load(settings.model)
-            mesh = check_and_repair(raw)
-            if not (registered and registered.in_mm):
-                mesh = scale_to_mm(mesh, size_mm=settings.size_mm, mm_per_unit=settings.mm_per_unit)
-            return mesh, bounding_sphere(mesh)[1]
-
-        mesh, radius = self._stage("mesh", mesh_key, make_mesh, timings, ran)
-        voxel_size = registered.voxel_size if registered else None
-        grid_key = (mesh_key, settings.resolution, settings.voxelize_method, voxel_size, backend)
-        spec = settings.material
-
-        def make_grid() -> VoxelGrid:
-            # The shape is known before any array is: a grid that will not fit is refused here, not by a
-            # MemoryError minutes later.
-            _, h, shape = grid_for_mesh(mesh, settings.resolution, voxel_size=voxel_size)
-            stages.check_memory(shape, settings.resolution, spec.kind != "preset", settings.shadow_map_side(h, radius),
-                                settings.neighbourhood, len(mesh.faces))
-            return stages.voxelize(mesh, settings.resolution, settings.voxelize_method, voxel_size)
-
-        grid: VoxelGrid = self._stage("grid", grid_key, make_grid, timings, ran)
-        # η is for methods with a refracting boundary; the voxels' coefficients do not depend on it.
-        material_key = (grid_key, spec.kind, spec.primary, spec.secondary, spec.scale_mm, spec.seed)
-        rest_position = registered.rest_position if registered else None
-        material: MaterialField = self._stage(
-            "material", material_key, lambda: build_material(grid, spec, rest_position=rest_position), timings, ran
-        )
-        kappa_key = (material_key, settings.coefficient_mode)
-        kappa = self._stage("kappa", kappa_key, lambda: attenuation_of(material, settings.coefficient_mode), timings, ran)
-        medium_key = (kappa_key, settings.neighbourhood)
-        medium = self._stage("medium", medium_key, lambda: stages.medium(grid, kappa, settings.neighbourhood),
-                             timings, ran)
-        light = settings.light
-        map_side = settings.shadow_map_side(grid.voxel_size, radius)
-        # A point light in an occupied voxel is a source inside the medium: its own seed, no map traced.
-        inside = light_voxel(grid, light)
-        if inside is not None and backend != "cpu":
-            raise SSSInputError("A point light inside the object needs the cpu backend for now; "
-                                "choose --backend cpu or move the light outside.")
-        shadow_key = (mesh_key, _light_geometry(light, map_side), backend, inside)
-        shadow_map: ShadowMap = self._stage(
-            "shadow", shadow_key,
-            lambda: stages.shadow(mesh, light, map_side) if inside is None else embedded_shadow_map(light, mesh),
-            timings, ran)
-        if inside is not None and settings.radiance_model == "spreading":
-            raise SSSInputError("The spreading radiance model spreads light that enters through the surface; "
-                                "a point light inside the object needs the paper model (--radiance-model paper).")
-        seeds_key = (grid_key, shadow_key)
-        seeds: Seeds = self._stage(
-            "seeds", seeds_key,
-            lambda: stages.seeds(grid, shadow_map, light) if inside is None else seeds_at_light(grid, light),
-            timings, ran)
-        solve_key = (medium_key, seeds_key)
-        paths: OpticalPaths = self._stage(
-            "solve", solve_key, lambda: stages.solve(medium, seeds), timings, ran
-        )
-        model = settings.radiance_model
-        shade_key = (solve_key, tuple(light.rgb_intensity), model,
-                     (material_key, spec.eta, settings.coefficient_mode) if model == "spreading" else None)
-
-        def shade() -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
-            depth = None
-            if model == "spreading":
-                depth = spreading_depth(paths, seeds.voxel_index, seeds.initial_depth, material, eta=check_eta(spec.eta),
-                                        seed_flux=seed_flux(shadow_map, light, seeds.hits), voxel_size=grid.voxel_size,
-                                        voxels=self._surface_shell(grid_key, grid))
-            if self._sampler is None or self._sampler[0] != grid_key:
-                self._sampler = (grid_key, vertex_sampler(grid, mesh.vertices))
-            if depth is None:
-                return depth, stages.vertex_radiance(grid, paths, light.rgb_intensity, self._sampler[1])
-            return depth, vertex_radiance(grid, depth, light.rgb_intensity, mesh.vertices, sampler=self._sampler[1])
-
-        radiance_depth, per_vertex = self._stage("shade", shade_key, shade, timings, ran)
+        frame = _Frame(self, settings)
+        for stage in STAGE_GRAPH:
+            stage.check(frame)
+            key = (stage.inputs(frame), *(frame.keys[name] for name in stage.after))
+            frame.keys[stage.name] = key
+            frame.values[stage.name] = self._stage(stage.name, key, functools.partial(stage.compute, frame), timings, ran)
         timings["total"] = sum(timings.values())
+        values = frame.values
+        light = settings.light
         # The cached seeds depend on the light's geometry only; their irradiance follows its current intensity.
+        seeds: Seeds = values["seeds"]
         seeds = Seeds(seeds.voxel_index, seeds.factor, seeds.factor[:, None] * light.rgb_intensity, seeds.hits)
+        mesh, _ = values["mesh"]
+        radiance_depth, per_vertex = values["shade"]
         return SceneResult(
-            settings, mesh, grid, material, kappa, shadow_map, seeds, paths, per_vertex, timings, tuple(ran),
-            radiance_depth, backend,
+            settings, mesh, values["grid"], values["material"], values["kappa"], values["shadow"], seeds,
+            values["solve"], per_vertex, timings, tuple(ran), radiance_depth, frame.backend,
         )
+
+
+class _Frame:
+    """What one update knows: the settings, the backend and its stage functions, the registered mesh, and each
+    stage's key and value so far (a stage reads the values of the stages it comes after)."""
+
+    def __init__(self, pipeline: Pipeline, settings: SceneSettings) -> None:
+        self.pipeline = pipeline
+        self.settings = settings
+        self.backend = resolve_backend(settings.backend)
+        self.stages = stages_for(self.backend)
+        self.registered = pipeline._meshes.get(settings.model)
+        self.keys: dict[str, Any] = {}
+        self.values: dict[str, Any] = {}
+
+    @property
+    def voxel_size(self) -> float | None:
+        """The grid's voxel size when a registration fixes it (an animation's rest pose), else None."""
+        return self.registered.voxel_size if self.registered else None
+
+    @functools.cached_property
+    def map_side(self) -> int:
+        mesh, radius = self.values["mesh"]
+        return self.settings.shadow_map_side(self.values["grid"].voxel_size, radius)
+
+    @functools.cached_property
+    def inside(self) -> int | None:
+        """The voxel of a point light inside the object (a source in the medium, its own seed), else None."""
+        return light_voxel(self.values["grid"], self.settings.light)
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """One stage of the pipeline: the stages it comes after, what else it reads, how it is computed.
+
+    A stage's key is ``(inputs(frame), *keys of the stages it comes after)``:
+    it runs again exactly when one of those changed. ``check`` refuses a scene
+    the stage cannot compute, before anything runs for it.
+    """
+
+    name: str
+    after: tuple[str, ...]
+    inputs: Callable[[_Frame], tuple[Any, ...]]
+    compute: Callable[[_Frame], Any]
+    check: Callable[[_Frame], None] = lambda frame: None
+
+
+def _make_mesh(frame: _Frame) -> tuple[Mesh, float]:
+    registered, settings = frame.registered, frame.settings
+    raw = registered.mesh if registered else frame.pipeline.mesh_loader(settings.model)
+    mesh = check_and_repair(raw)
+    if not (registered and registered.in_mm):
+        mesh = scale_to_mm(mesh, size_mm=settings.size_mm, mm_per_unit=settings.mm_per_unit)
+    return mesh, bounding_sphere(mesh)[1]
+
+
+def _make_grid(frame: _Frame) -> VoxelGrid:
+    settings, stages = frame.settings, frame.stages
+    mesh, radius = frame.values["mesh"]
+    # The shape is known before any array is: a grid that will not fit is refused here, not by a MemoryError later.
+    _, h, shape = grid_for_mesh(mesh, settings.resolution, voxel_size=frame.voxel_size)
+    stages.check_memory(shape, settings.resolution, settings.material.kind != "preset", settings.shadow_map_side(h, radius),
+                        settings.neighbourhood, len(mesh.faces))
+    return stages.voxelize(mesh, settings.resolution, settings.voxelize_method, frame.voxel_size)
+
+
+def _material_inputs(frame: _Frame) -> tuple[Any, ...]:
+    # η is for methods with a refracting boundary; the voxels' coefficients do not depend on it.
+    spec = frame.settings.material
+    return (spec.kind, spec.primary, spec.secondary, spec.scale_mm, spec.seed)
+
+
+def _check_light(frame: _Frame) -> None:
+    if frame.inside is None:
+        return
+    if frame.backend != "cpu":
+        raise SSSInputError("A point light inside the object needs the cpu backend for now; "
+                            "choose --backend cpu or move the light outside.")
+    if frame.settings.radiance_model == "spreading":
+        raise SSSInputError("The spreading radiance model spreads light that enters through the surface; "
+                            "a point light inside the object needs the paper model (--radiance-model paper).")
+
+
+def _make_shadow(frame: _Frame) -> ShadowMap:
+    mesh, _ = frame.values["mesh"]
+    light = frame.settings.light
+    return frame.stages.shadow(mesh, light, frame.map_side) if frame.inside is None else embedded_shadow_map(light, mesh)
+
+
+def _make_seeds(frame: _Frame) -> Seeds:
+    grid, light = frame.values["grid"], frame.settings.light
+    return frame.stages.seeds(grid, frame.values["shadow"], light) if frame.inside is None else seeds_at_light(grid, light)
+
+
+def _shade_inputs(frame: _Frame) -> tuple[Any, ...]:
+    settings = frame.settings
+    spreading = settings.radiance_model == "spreading"
+    return (tuple(settings.light.rgb_intensity), settings.radiance_model,
+            (frame.keys["material"], settings.material.eta, settings.coefficient_mode) if spreading else None)
+
+
+def _shade(frame: _Frame) -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
+    pipeline, settings, values = frame.pipeline, frame.settings, frame.values
+    mesh, _ = values["mesh"]
+    grid, paths, seeds, light = values["grid"], values["solve"], values["seeds"], settings.light
+    grid_key = frame.keys["grid"]
+    depth = None
+    if settings.radiance_model == "spreading":
+        depth = spreading_depth(paths, seeds.voxel_index, seeds.initial_depth, values["material"],
+                                eta=check_eta(settings.material.eta), seed_flux=seed_flux(values["shadow"], light, seeds.hits),
+                                voxel_size=grid.voxel_size, voxels=pipeline._surface_shell(grid_key, grid))
+    sampler = pipeline._vertex_sampler(grid_key, grid, mesh)
+    if depth is None:
+        return depth, frame.stages.vertex_radiance(grid, paths, light.rgb_intensity, sampler)
+    return depth, vertex_radiance(grid, depth, light.rgb_intensity, mesh.vertices, sampler=sampler)
+
+
+#: The stages in the order they run, each with what it comes after and what else it reads (the module docstring's
+#: table). A registration's number stands for an in-memory mesh, not id(): a replaced mesh may be freed and its id
+#: reused by the next frame.
+STAGE_GRAPH: tuple[StageSpec, ...] = (
+    StageSpec("mesh", (), lambda f: (f.settings.model, f.registered.number if f.registered else None, f.settings.size_mm,
+                                     f.settings.mm_per_unit), _make_mesh),
+    StageSpec("grid", ("mesh",), lambda f: (f.settings.resolution, f.settings.voxelize_method, f.voxel_size, f.backend),
+              _make_grid),
+    StageSpec("material", ("grid",), _material_inputs,
+              lambda f: build_material(f.values["grid"], f.settings.material,
+                                       rest_position=f.registered.rest_position if f.registered else None)),
+    StageSpec("kappa", ("material",), lambda f: (f.settings.coefficient_mode,),
+              lambda f: attenuation_of(f.values["material"], f.settings.coefficient_mode)),
+    StageSpec("medium", ("kappa",), lambda f: (f.settings.neighbourhood,),
+              lambda f: f.stages.medium(f.values["grid"], f.values["kappa"], f.settings.neighbourhood)),
+    StageSpec("shadow", ("mesh",), lambda f: (_light_geometry(f.settings.light, f.map_side), f.backend, f.inside),
+              _make_shadow, check=_check_light),
+    StageSpec("seeds", ("grid", "shadow"), lambda f: (), _make_seeds),
+    StageSpec("solve", ("medium", "seeds"), lambda f: (), lambda f: f.stages.solve(f.values["medium"], f.values["seeds"])),
+    StageSpec("shade", ("solve",), _shade_inputs, _shade),
+)
+assert tuple(stage.name for stage in STAGE_GRAPH) == STAGES
 
 
 def run_scene(settings: SceneSettings) -> SceneResult:

@@ -114,3 +114,47 @@ def test_a_cancelled_update_keeps_its_finished_stages():
     resumed = pipeline.update(BASE)
     assert resumed.recomputed[0] == "material" and "grid" not in resumed.recomputed
     assert pipeline.update(BASE, should_stop=lambda stage: True).recomputed == ()  # nothing to run, nothing to stop
+
+
+def _downstream(name: str) -> set[str]:
+    from sss_core.pipeline import STAGE_GRAPH
+
+    found = {name}
+    for stage in STAGE_GRAPH:  # in run order, so one pass finds the whole closure
+        if found.intersection(stage.after):
+            found.add(stage.name)
+    return found
+
+
+def test_the_stage_graph_runs_each_stage_after_the_stages_it_reads():
+    from sss_core.pipeline import STAGE_GRAPH, STAGES
+
+    seen: set[str] = set()
+    for stage in STAGE_GRAPH:
+        assert set(stage.after) <= seen, stage.name
+        seen.add(stage.name)
+    assert tuple(s.name for s in STAGE_GRAPH) == STAGES
+
+
+@pytest.mark.parametrize(("change", "first"), [
+    ({"neighbourhood": 18}, "medium"),
+    ({"coefficient_mode": "extinction"}, "kappa"),
+    ({"material": "skin1"}, "material"),
+    ({"resolution": 14}, "grid"),
+    ({"light": "moved"}, "shadow"),
+])
+def test_a_change_recomputes_its_stage_and_exactly_the_stages_declared_after_it(change, first):
+    from dataclasses import replace
+
+    from sss_core.lighting.light import Light
+    from sss_core.pipeline import STAGES, Pipeline
+    from sss_core.settings import SceneSettings
+
+    pipeline = Pipeline()
+    base = SceneSettings(model="sphere", resolution=12, shadow_map_resolution=48)
+    pipeline.update(base)
+    if change.get("light") == "moved":
+        change = {"light": Light(direction=(0.0, 0.0, 1.0))}
+    result = pipeline.update(replace(base, **change))
+    assert set(result.recomputed) == _downstream(first)
+    assert result.recomputed == tuple(s for s in STAGES if s in _downstream(first))
