@@ -7,7 +7,7 @@ The paper compared its marble Buddha with a path-traced image that took
 hours. Here the reference is Mitsuba 3's volumetric path tracer (the
 ``path-traced`` plugin) seen by the same camera, and the shortest-path
 method's per-vertex radiance is put in the same image with the project's
-linear ray-cast renderer (:func:`sss_core.outputs.raster.render_linear_image`), so the
+linear ray-cast renderer (:func:`sss_core.geometry.raster.render_linear_image`), so the
 two compare pixel by pixel on the object's mask. The Jensen dipole is shown
 too. For each, after the best single scale factor: the relative RMSE and the
 correlation of log luminance (:func:`sss_core.analysis.metrics.comparison_metrics`).

@@ -92,7 +92,7 @@ _EXPORTS: dict[str, str] = {
     "render_image": "sss_core.outputs.render",
     "FrameRenderer": "sss_core.outputs.render",
     "render_png": "sss_core.outputs.render",
-    "render_linear_image": "sss_core.outputs.raster",
+    "render_linear_image": "sss_core.geometry.raster",
     "tone_map": "sss_core.shading.radiance",
     "fields_image": "sss_core.outputs.io",
     "surface_mesh": "sss_core.outputs.io",
@@ -144,7 +144,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from sss_core.medium.material import MaterialSpec
     from sss_core.outputs.io import fields_image, surface_mesh, write_fields, write_json, write_surface
     from sss_core.outputs.movie import MovieWriter, write_movie
-    from sss_core.outputs.raster import render_linear_image
+    from sss_core.geometry.raster import render_linear_image
     from sss_core.outputs.render import FrameRenderer, render_image, render_png
     from sss_core.pipeline import Pipeline, SceneResult, run_scene
     from sss_core.plugins import MethodEstimate, ProgressCallback, available_methods, get_method, register_method

@@ -35,22 +35,52 @@ import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import EntryPoint
-from typing import TYPE_CHECKING, Any, NoReturn, Protocol, runtime_checkable
+from typing import Any, NoReturn, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.errors import SSSInputError, unknown_name
-
-# What a plugin declares its options with, re-exported: a plugin imports them from here.
+# --- What a comparison method may use: the plugin-facing API, in one place ------------------------------------------
+# A method imports everything it needs of the core from here (``from sss_core.plugins import SceneResult, lit_samples``);
+# tests/core/test_architecture.py checks that the methods in plugins/ import nothing else of the core. What is here:
+# the scene a method is given (SceneResult, SceneSettings, its VoxelGrid, Mesh, Light, material), the shadow map's lit
+# samples, optics (coefficients, Fresnel, the dipole), the camera and its projection (render_linear_image,
+# ray_hit_distances), progress and cancellation (ProgressCallback, no_progress, Cancelled), typed options, the disk
+# cache and worker threads.
+from sss_core import cache as cache
+from sss_core.errors import Cancelled as Cancelled
+from sss_core.errors import SSSInputError as SSSInputError
+from sss_core.errors import unknown_name
+from sss_core.geometry.camera import Camera as Camera
+from sss_core.geometry.camera import default_camera as default_camera
+from sss_core.geometry.mesh import Mesh as Mesh
+from sss_core.geometry.raster import render_linear_image as render_linear_image
+from sss_core.geometry.voxelize import VoxelGrid as VoxelGrid
+from sss_core.geometry.voxelize import ray_hit_distances as ray_hit_distances
+from sss_core.lighting.light import Light as Light
+from sss_core.lighting.lit_samples import LitSamples as LitSamples
+from sss_core.lighting.lit_samples import lit_samples as lit_samples
+from sss_core.medium.material import MaterialField as MaterialField
+from sss_core.medium.material import MaterialSpec as MaterialSpec
+from sss_core.medium.optics import ETA_RANGE as ETA_RANGE
+from sss_core.medium.optics import LUMINANCE_WEIGHTS as LUMINANCE_WEIGHTS
+from sss_core.medium.optics import boundary_coefficient_a as boundary_coefficient_a
+from sss_core.medium.optics import check_eta as check_eta
+from sss_core.medium.optics import diffuse_fresnel_reflectance as diffuse_fresnel_reflectance
+from sss_core.medium.optics import dipole_profile as dipole_profile
+from sss_core.medium.optics import fresnel_transmittance as fresnel_transmittance
+from sss_core.medium.optics import total_diffuse_reflectance as total_diffuse_reflectance
+from sss_core.medium.optics import transport_coefficient as transport_coefficient
 from sss_core.options import option as option
 from sss_core.options import option_help as option_help
 from sss_core.options import validate_options as validate_options
+from sss_core.pipeline import Pipeline as Pipeline
+from sss_core.pipeline import SceneResult as SceneResult
+from sss_core.settings import SceneSettings as SceneSettings
+from sss_core.shading.radiance import sample_at_points as sample_at_points
+from sss_core.solver.threads import default_workers as default_workers
+from sss_core.solver.threads import worker_pool as worker_pool
 from sss_core.warnings import SSSWarning
-
-if TYPE_CHECKING:
-    from sss_core.geometry.camera import Camera
-    from sss_core.pipeline import SceneResult
 
 ENTRY_POINT_GROUP = "sss_explorer.methods"
 

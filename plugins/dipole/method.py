@@ -33,21 +33,25 @@ from numpy.typing import NDArray
 
 from plugins.dipole.model import dipole_exitance
 from plugins.dipole.options import DipoleOptions
-from sss_core.errors import SSSInputError
-from sss_core.geometry.camera import Camera, default_camera
-from sss_core.lighting.lit_samples import lit_samples
-from sss_core.medium.optics import (
+from sss_core.plugins import (
+    Camera,
+    MethodEstimate,
+    ProgressCallback,
+    SSSInputError,
     boundary_coefficient_a,
     check_eta,
+    default_camera,
     diffuse_fresnel_reflectance,
     fresnel_transmittance,
+    lit_samples,
+    no_progress,
     total_diffuse_reflectance,
     transport_coefficient,
+    validate_options,
 )
-from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneResult
+    from sss_core.plugins import SceneResult
 
 def homogeneous_coefficients(scene: SceneResult, policy: str) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
     """σs', σa ``(3,)`` of the scene's material, and a sentence on where they came from."""

@@ -24,8 +24,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.errors import SSSInputError
-from sss_core.medium.optics import dipole_profile, transport_coefficient
+from sss_core.plugins import SSSInputError, dipole_profile, transport_coefficient
 
 
 def _coefficients(

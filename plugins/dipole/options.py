@@ -5,8 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from sss_core.medium.optics import ETA_RANGE
-from sss_core.plugins import option
+from sss_core.plugins import ETA_RANGE, option
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ The scene is the project's scene, unchanged:
   the ``point`` emitter with ``intensity`` I at its position.
 - **Camera**: by default every sample of pixel (row, col) is the ray
   ``Camera.rays(width, height)[row, col]`` through the pixel centre, exactly
-  the rays of :func:`sss_core.outputs.raster.render_linear_image`, so the reference
+  the rays of :func:`sss_core.geometry.raster.render_linear_image`, so the reference
   and a rasterized method agree pixel by pixel, silhouette included.
   ``sampling="sensor"`` uses Mitsuba's own ``perspective`` sensor instead
   (``fov`` = view angle, ``fov_axis`` "y", box filter over each pixel: edges
@@ -71,15 +71,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plugins.path_traced.mitsuba_env import mitsuba
-from sss_core import cache
-from sss_core.errors import SSSInputError
-from sss_core.geometry.camera import Camera, default_camera
-from sss_core.medium.material import MaterialSpec
-from sss_core.medium.optics import ETA_RANGE, LUMINANCE_WEIGHTS, check_eta
-from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, option, validate_options
+from sss_core.plugins import (
+    ETA_RANGE,
+    LUMINANCE_WEIGHTS,
+    Camera,
+    MaterialSpec,
+    MethodEstimate,
+    ProgressCallback,
+    SSSInputError,
+    cache,
+    check_eta,
+    default_camera,
+    no_progress,
+    option,
+    validate_options,
+)
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneResult
+    from sss_core.plugins import SceneResult
 
 CACHE_FORMAT = 2
 
@@ -353,7 +362,7 @@ def _render_pass_sensor(mi: Any, scene: Any, spp: int, seed: int) -> NDArray[np.
 
 def object_mask(mesh: Any, camera: Camera, width: int, height: int) -> NDArray[np.bool_]:
     """Pixels whose centre ray hits the mesh (the raster's mask)."""
-    from sss_core.outputs.raster import render_linear_image
+    from sss_core.plugins import render_linear_image
 
     return render_linear_image(mesh, np.zeros(len(mesh.vertices)), camera, width, height)[1]
 
@@ -362,7 +371,7 @@ def project_to_vertices(
     mesh: Any, image: NDArray[np.float64], camera: Camera
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Each camera-visible vertex takes the image pixel it projects to; hidden vertices 0."""
-    from sss_core.geometry.voxelize import ray_hit_distances
+    from sss_core.plugins import ray_hit_distances
 
     height, width = image.shape[:2]
     row, col, _, inside = camera.project(mesh.vertices, width, height)

@@ -103,7 +103,7 @@ def mitsuba(preferred: tuple[str, ...] = JIT_VARIANTS) -> tuple[Any, str]:
         try:
             import mitsuba as mi
         except ImportError as error:  # pragma: no cover - depends on the installation
-            from sss_core.errors import SSSInputError
+            from sss_core.plugins import SSSInputError
 
             raise SSSInputError(
                 "The path-traced reference needs Mitsuba 3; install it with `pip install 'sss-explorer[reference]'` "

@@ -30,8 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from sss_core.errors import SSSInputError
-from sss_core.medium.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
+from sss_core.plugins import SSSInputError, boundary_coefficient_a, diffuse_fresnel_reflectance
 
 LinearSolver = Literal["auto", "direct", "amg"]
 

@@ -39,10 +39,7 @@ from numpy.typing import NDArray
 
 from plugins.tet_diffusion import ftetwild_worker
 from plugins.tet_diffusion.fem import TetMesh, tet_mesh_from_arrays
-from sss_core import cache
-from sss_core.errors import SSSInputError
-from sss_core.geometry.mesh import Mesh
-from sss_core.plugins import ProgressCallback, no_progress
+from sss_core.plugins import Mesh, ProgressCallback, SSSInputError, cache, no_progress
 
 CACHE_FORMAT = 2  # 2: the triangle order's seed fixed and one thread (repeatable meshes)
 

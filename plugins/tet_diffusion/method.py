@@ -18,14 +18,20 @@ from plugins.tet_diffusion.fem import (
 )
 from plugins.tet_diffusion.mesher import TetSettings, tetrahedralize
 from plugins.tet_diffusion.options import TetDiffusionOptions
-from sss_core.lighting.lit_samples import LitSamples, lit_samples
-from sss_core.medium.optics import boundary_coefficient_a, fresnel_transmittance
-from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
-from sss_core.shading.radiance import sample_at_points
+from sss_core.plugins import (
+    LitSamples,
+    MethodEstimate,
+    ProgressCallback,
+    boundary_coefficient_a,
+    fresnel_transmittance,
+    lit_samples,
+    no_progress,
+    sample_at_points,
+    validate_options,
+)
 
 if TYPE_CHECKING:
-    from sss_core.geometry.camera import Camera
-    from sss_core.pipeline import SceneResult
+    from sss_core.plugins import Camera, SceneResult
 
 def entering_power(scene: SceneResult, eta: float) -> tuple[LitSamples, NDArray[np.float64]]:
     """The scene's lit samples and the power (W) each brings into the object, ``(k, 3)``: its flux times F_t(η, N·L).

@@ -28,8 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.errors import SSSInputError
-from sss_core.medium.optics import boundary_coefficient_a
+from sss_core.plugins import SSSInputError, boundary_coefficient_a
 
 
 def layered_slab_fluence(

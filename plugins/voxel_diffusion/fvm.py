@@ -45,8 +45,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from plugins.voxel_diffusion.stencil import Stencil, neighbour_table, number_cells
-from sss_core.errors import SSSInputError
-from sss_core.medium.optics import boundary_coefficient_a
+from sss_core.plugins import SSSInputError, boundary_coefficient_a
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,17 +16,20 @@ from plugins.voxel_diffusion.fvm import VoxelSystem, assemble, check_occupancy, 
 from plugins.voxel_diffusion.options import SourcePlacement, VoxelDiffusionOptions
 from plugins.voxel_diffusion.solver import solve
 from plugins.voxel_diffusion.sources import cell_index, deposit, nearest_cells, trilinear_weights
-from sss_core.lighting.lit_samples import LitSamples, lit_samples
-from sss_core.medium.optics import boundary_coefficient_a, fresnel_transmittance
-from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
-from sss_core.shading.radiance import sample_at_points
+from sss_core.plugins import (
+    LitSamples,
+    MethodEstimate,
+    ProgressCallback,
+    boundary_coefficient_a,
+    fresnel_transmittance,
+    lit_samples,
+    no_progress,
+    sample_at_points,
+    validate_options,
+)
 
 if TYPE_CHECKING:
-    from sss_core.geometry.camera import Camera
-    from sss_core.geometry.mesh import Mesh
-    from sss_core.geometry.voxelize import VoxelGrid
-    from sss_core.medium.material import MaterialField
-    from sss_core.pipeline import SceneResult
+    from sss_core.plugins import Camera, MaterialField, Mesh, SceneResult, VoxelGrid
 
 
 def material_per_voxel(material: MaterialField, occupancy: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

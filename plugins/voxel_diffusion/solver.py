@@ -46,8 +46,7 @@ from plugins.voxel_diffusion.cycle import v_cycle
 from plugins.voxel_diffusion.fvm import VoxelSystem, per_cell
 from plugins.voxel_diffusion.multigrid import Hierarchy, build_hierarchy
 from plugins.voxel_diffusion.stencil import dot
-from sss_core.errors import SSSInputError
-from sss_core.solver.threads import default_workers, worker_pool
+from sss_core.plugins import SSSInputError, default_workers, worker_pool
 
 LinearSolver = Literal["multigrid", "amg", "cg"]
 LINEAR_SOLVERS: tuple[str, ...] = ("multigrid", "amg", "cg")

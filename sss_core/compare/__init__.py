@@ -14,7 +14,7 @@ Where the comparison happens
     When the reference returns an ``image`` (a path tracer rendering with the
     comparison's camera), the others are put in the same image space, either
     their own ``image`` of the same size or their per-vertex values
-    ray-cast through :func:`sss_core.outputs.raster.render_linear_image`, and the
+    ray-cast through :func:`sss_core.geometry.raster.render_linear_image`, and the
     metrics are taken over the pixels where the object is seen.
 
 The reference defaults to the first method that is not ``dijkstra`` (the

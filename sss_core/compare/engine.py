@@ -130,7 +130,7 @@ def _check_reference(name: str, values: NDArray[np.float64]) -> None:
 
 def _surface_image(mesh: Mesh, values: NDArray[np.float64], camera: Camera, width: int,
                    height: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    from sss_core.outputs.raster import render_linear_image
+    from sss_core.geometry.raster import render_linear_image
 
     return render_linear_image(mesh, values, camera, width, height)
 

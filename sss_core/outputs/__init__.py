@@ -1,1 +1,1 @@
-"""What the tool writes: .vti/.vtp/.json exports, PNG renders, rasterized images, movies and tables."""
+"""What the tool writes: .vti/.vtp/.json exports, PNG renders, movies and tables."""

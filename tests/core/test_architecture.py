@@ -82,3 +82,13 @@ def test_the_private_name_scan_finds_a_private_import(tmp_path):
     sample = tmp_path / "sample.py"
     sample.write_text("from sss_core.lighting.light import _hidden\nimport sss_core.solver._kernels\n")
     assert [name for _, name in _core_imports(sample)] == ["sss_core.lighting.light._hidden", "sss_core.solver._kernels"]
+
+
+def test_the_methods_in_plugins_use_the_core_only_through_its_plugin_api():
+    # What a comparison method may use is exported in one place, sss_core.plugins. A plugin's own benchmark script
+    # (bench.py) is a command, not a method: it may use the sss command's public helpers too.
+    elsewhere = [f"{path.relative_to(ROOT)}:{line} imports {name}"
+                 for path in sorted((ROOT / "plugins").rglob("*.py")) if path.name != "bench.py"
+                 for line, name in _core_imports(path)
+                 if not name.startswith("sss_core.plugins.")]
+    assert elsewhere == []

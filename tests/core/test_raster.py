@@ -8,7 +8,7 @@ import pytest
 from sss_core.errors import SSSInputError
 from sss_core.geometry.camera import Camera
 from sss_core.geometry.models import load_box, load_sphere
-from sss_core.outputs.raster import render_linear_image
+from sss_core.geometry.raster import render_linear_image
 
 RADIUS = 10.0
 DISTANCE = 60.0

@@ -61,7 +61,7 @@ def render_linear_image(
     >>> import numpy as np
     >>> from sss_core.geometry.camera import Camera
     >>> from sss_core.geometry.models import load_sphere
-    >>> from sss_core.outputs.raster import render_linear_image
+    >>> from sss_core.geometry.raster import render_linear_image
     >>> sphere = load_sphere()
     >>> image, mask = render_linear_image(sphere, np.full((len(sphere.vertices), 3), 0.5),
     ...                                   Camera(position=(0, -10, 0)), 32, 24)
