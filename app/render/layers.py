@@ -38,7 +38,6 @@ from app.render.slice_fields import (
 from app.render.surface_mesh import (
     MAX_DISPLAY_TRIANGLES,
     auto_exposure,
-    direct_irradiance,
     luminance_range,
     mapped_surface_colours,
     surface_colours,
@@ -50,7 +49,7 @@ __all__ = [
     "DIFFERENCE_CMAP", "comparison_gain", "difference_values", "symmetric_limit", "volume_luminance",
     "FRONT_SUBSAMPLE_VOXELS", "beyond_front", "front_image", "front_surface", "FIELD_STYLES", "FieldStyle",
     "field_plane", "field_range", "field_values", "result_field_range", "set_slice_values", "slice_cells", "slice_colour_range",
-    "slice_dataset", "slice_index", "MAX_DISPLAY_TRIANGLES", "auto_exposure", "direct_irradiance", "surface_colours",
+    "slice_dataset", "slice_index", "MAX_DISPLAY_TRIANGLES", "auto_exposure", "surface_colours",
     "luminance_range", "mapped_surface_colours", "surface_polydata", "seed_points", "path_polyline", "shadow_map_tiles",
 ]
 

@@ -1,14 +1,24 @@
-"""Render a scene to a PNG without Qt or a display (the fallback when no window can open)."""
+"""The explorer's picture without Qt or a display (the fallback when no window can open).
+
+The core's offscreen renderer (:func:`sss_core.outputs.render.render_image`,
+the one ``sss render --out`` draws with) given what only the explorer knows:
+its first framing (:func:`app.render.view_camera.initial_camera`) or a
+session's camera, the View panel's exposure and reflection, the window's
+background and size. What the window shows only for a person at it (the
+light handle and its ray, the first-start hint, the axes) is left out, and
+the surface is drawn with every triangle (the window decimates it to draw
+faster while the light is dragged).
+"""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
-from app.state import AppState
+from app.render.style import BACKGROUND
+from app.render.view_camera import initial_camera
 from sss_core.atomic import write_with
 from sss_core.geometry.camera import Camera
-from sss_core.outputs.render import prefer_headless_opengl
 from sss_core.pipeline import SceneResult
 
 WINDOW_SIZE = (1024, 768)
@@ -18,29 +28,21 @@ def render_scene_png(
     result: SceneResult, path: str | os.PathLike[str], *, exposure: float = 0.0, reflection: float = 0.0,
     window_size: tuple[int, int] = WINDOW_SIZE, camera: Camera | None = None,
 ) -> Path:
-    """Draw the result exactly as the explorer's 3D view does (same render layer and camera) into ``path``.
+    """Draw the result as the explorer's 3D view first shows it into ``path`` (any suffix of
+    :data:`app.pictures.PICTURE_SUFFIXES`; the format follows it).
 
-    An offscreen PyVista plotter (VTK picks EGL or OSMesa where there is no
-    display) drives :class:`app.render.scene.SceneRenderer` without its
-    interactive widgets, so the headless picture matches the window. ``camera``
-    (a session's, say) replaces the view's first framing. The PNG is written
-    atomically: a failure leaves any earlier file at ``path`` as it was.
+    ``camera`` (a session's, say) replaces the view's first framing. The
+    picture is written atomically: a failure leaves any earlier file at
+    ``path`` as it was.
     """
-    import pyvista as pv
+    from PIL import Image
 
-    from app.render.scene import SceneRenderer
+    from sss_core.outputs.render import render_image
 
+    width, height = window_size
+    camera = camera or initial_camera(*result.mesh.bounds)
+    image = Image.fromarray(render_image(result, camera=camera, width=width, height=height, exposure=exposure,
+                                         reflection=reflection, background=BACKGROUND))
     path = Path(path)
-    state = AppState(result.settings)
-    state.view.exposure = exposure
-    state.view.reflection = reflection
-    prefer_headless_opengl()  # no X to try where no window could open: no 'bad X server connection' line
-    plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
-    try:
-        renderer = SceneRenderer(plotter, state, interactive=False)
-        state.result = result
-        renderer.apply_camera(camera)
-        write_with(path, lambda temporary: plotter.screenshot(str(temporary)))
-    finally:
-        plotter.close()
+    write_with(path, lambda temporary: image.save(temporary))  # Pillow picks the format by the (kept) suffix
     return path

@@ -50,22 +50,6 @@ def surface_polydata(mesh: Mesh, *, max_triangles: int | None = -1) -> pv.PolyDa
     return poly
 
 
-def direct_irradiance(result: SceneResult, vertices: NDArray[np.floating], normals: NDArray[np.floating]) -> NDArray[np.float64]:
-    """Unshadowed Lambertian irradiance I max(0, N·L) (÷ r² for a point light) per vertex, ``(n, 3)``."""
-    light = result.settings.light
-    vertices = np.asarray(vertices, dtype=np.float64)
-    if light.kind == "directional":
-        towards = np.broadcast_to(light.unit_direction, vertices.shape)
-        falloff = np.ones(len(vertices))
-    else:
-        offset = np.asarray(light.position, dtype=np.float64) - vertices
-        r2 = np.maximum(np.sum(offset**2, axis=1), 1e-12)
-        towards = offset / np.sqrt(r2)[:, None]
-        falloff = 1.0 / r2
-    n_dot_l = np.maximum(np.einsum("ij,ij->i", normals, towards), 0.0)
-    return (n_dot_l * falloff)[:, None] * light.rgb_intensity[None, :]
-
-
 def surface_colours(
     result: SceneResult, surface: pv.PolyData, *, exposure: float = 0.0, reflection: float = 0.0
 ) -> NDArray[np.uint8]:
@@ -73,8 +57,8 @@ def surface_colours(
     index = np.asarray(surface.point_data["vertex_index"])
     linear = result.vertex_radiance[index]
     if reflection > 0.0:
-        linear = linear + reflection * direct_irradiance(
-            result, result.mesh.vertices[index], np.asarray(surface.point_data["Normals"])
+        linear = linear + reflection * result.settings.light.direct_irradiance(
+            result.mesh.vertices[index], np.asarray(surface.point_data["Normals"])
         )
     return tone_map(linear, exposure=exposure)
 

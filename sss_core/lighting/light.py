@@ -92,6 +92,33 @@ class Light:
         """Unit vector towards a directional light."""
         return _unit(self.direction, "light direction")
 
+    def direct_irradiance(self, points: NDArray[np.floating], normals: NDArray[np.floating]) -> NDArray[np.float64]:
+        """Unshadowed Lambertian irradiance I · max(0, N·L) (÷ r² for a point light) at points, ``(n, 3)``.
+
+        The direct term a picture may add to the method's radiance (a view's
+        ``reflection``); ``normals`` are unit normals at ``points`` (mm).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sss_core.lighting.light import Light
+        >>> light = Light(direction=(0.0, 0.0, 1.0), intensity=2.0)
+        >>> light.direct_irradiance(np.zeros((2, 3)), np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]))
+        array([[2., 2., 2.],
+               [0., 0., 0.]])
+        """
+        points = np.asarray(points, dtype=np.float64)
+        if self.kind == "directional":
+            towards = np.broadcast_to(self.unit_direction, points.shape)
+            falloff = np.ones(len(points))
+        else:
+            offset = np.asarray(self.position, dtype=np.float64) - points
+            r2 = np.maximum(np.sum(offset**2, axis=1), 1e-12)
+            towards = offset / np.sqrt(r2)[:, None]
+            falloff = 1.0 / r2
+        n_dot_l = np.maximum(np.einsum("ij,ij->i", np.asarray(normals, dtype=np.float64), towards), 0.0)
+        return np.asarray((n_dot_l * falloff)[:, None] * self.rgb_intensity[None, :], dtype=np.float64)
+
 
 @dataclass(frozen=True, eq=False)
 class ShadowMapFrame:

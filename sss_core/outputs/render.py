@@ -1,8 +1,12 @@
 """Offscreen images of a result with PyVista (no window, no Qt).
 
-The surface is coloured by the method's per-vertex radiance, tone mapped
-(exposure, sRGB); VTK's own lighting is off, since the radiance *is* the
-shading.
+The surface is coloured by the method's per-vertex radiance (plus, if asked,
+a share of the light's direct term), tone mapped (exposure, sRGB); VTK's own
+lighting is off, since the radiance *is* the shading. This is the one offscreen
+renderer of the project: ``sss render --out``, ``sss animate``, the
+explorer's movie export and its picture where no window can open
+(``sss-explorer --output``, which passes its view's camera, reflection and
+background) all draw with :class:`FrameRenderer`.
 """
 
 from __future__ import annotations
@@ -25,8 +29,12 @@ if TYPE_CHECKING:
     from sss_core.pipeline import SceneResult
 
 BACKGROUND = (0.08, 0.08, 0.1)
-#: Exposure in stops either way: the image is scaled by 2**exposure, and 2**30 is already far beyond use.
+#: Exposure in stops either way on the ``sss`` command line: the image is scaled by 2**exposure, and 2**30 is
+#: already far beyond use.
 MAX_EXPOSURE_STOPS = 30.0
+#: Exposure in stops either way that the renderer draws: wider than the command line's, since the explorer's
+#: View panel (whose pictures and movies this renderer draws too) reaches +40.
+MAX_RENDER_EXPOSURE_STOPS = 40.0
 #: Pixels a side of an image.
 MIN_IMAGE_SIDE, MAX_IMAGE_SIDE = 16, 8192
 
@@ -66,16 +74,44 @@ def prefer_headless_opengl() -> None:
         os.environ.setdefault(VTK_WINDOW_VARIABLE, HEADLESS_VTK_WINDOW)
 
 
-def _check_image(width: int, height: int, exposure: float) -> None:
+def _check_image(width: int, height: int, exposure: float, reflection: float,
+                 background: tuple[float, float, float]) -> None:
     if not (MIN_IMAGE_SIDE <= width <= MAX_IMAGE_SIDE and MIN_IMAGE_SIDE <= height <= MAX_IMAGE_SIDE):
         raise SSSInputError(
             f"The image size must be {MIN_IMAGE_SIDE} to {MAX_IMAGE_SIDE} pixels a side; got {width}x{height}."
         )
-    if not (isinstance(exposure, (int, float)) and math.isfinite(exposure) and abs(exposure) <= MAX_EXPOSURE_STOPS):
+    if not (isinstance(exposure, (int, float)) and math.isfinite(exposure)
+            and abs(exposure) <= MAX_RENDER_EXPOSURE_STOPS):
         raise SSSInputError(
-            f"The exposure must be a number of stops from -{MAX_EXPOSURE_STOPS:g} to {MAX_EXPOSURE_STOPS:g}; "
-            f"got {exposure}."
+            f"The exposure must be a number of stops from -{MAX_RENDER_EXPOSURE_STOPS:g} to "
+            f"{MAX_RENDER_EXPOSURE_STOPS:g}; got {exposure}."
         )
+    if not (isinstance(reflection, (int, float)) and math.isfinite(reflection) and reflection >= 0.0):
+        raise SSSInputError(f"The reflection must be a number from 0 up (the share of the direct light added); "
+                            f"got {reflection}.")
+    if not (isinstance(background, (tuple, list)) and len(background) == 3
+            and all(isinstance(c, (int, float)) and 0.0 <= c <= 1.0 for c in background)):
+        raise SSSInputError(f"The background must be three numbers from 0 to 1 (red, green, blue); got {background!r}.")
+
+
+def shown_colours(result: SceneResult, *, exposure: float = 0.0, reflection: float = 0.0) -> NDArray[np.uint8]:
+    """8-bit sRGB per mesh vertex: the method's radiance plus ``reflection`` times the light's direct term, tone mapped.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.outputs.render import shown_colours
+    >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
+    >>> plain, lit = shown_colours(result), shown_colours(result, reflection=0.5)
+    >>> plain.shape == (len(result.mesh.vertices), 3), bool((lit >= plain).all() and (lit > plain).any())
+    (True, True)
+    """
+    linear = result.vertex_radiance
+    if reflection > 0.0:
+        mesh = result.mesh
+        linear = linear + reflection * result.settings.light.direct_irradiance(mesh.vertices, mesh.vertex_normals())
+    return tone_map(linear, exposure=exposure)
 
 
 class FrameRenderer:
@@ -99,6 +135,11 @@ class FrameRenderer:
         Pixels.
     exposure : float, default: 0.0
         Stops.
+    reflection : float, default: 0.0
+        The share of the light's direct (unshadowed Lambertian) term added to
+        the radiance, as the explorer's View panel adds it; 0 shows the method alone.
+    background : tuple of float, default: BACKGROUND
+        RGB from 0 to 1.
 
     Examples
     --------
@@ -112,10 +153,13 @@ class FrameRenderer:
     """
 
     def __init__(self, *, camera: Camera | None = None, width: int = 800, height: int = 600,
-                 exposure: float = 0.0) -> None:
-        _check_image(width, height, exposure)
+                 exposure: float = 0.0, reflection: float = 0.0,
+                 background: tuple[float, float, float] = BACKGROUND) -> None:
+        _check_image(width, height, exposure, reflection, background)
         self.camera = camera
         self.width, self.height, self.exposure = width, height, float(exposure)
+        self.reflection = float(reflection)
+        self.background = (float(background[0]), float(background[1]), float(background[2]))
         self._plotter: Any = None
         self._surface: Any = None  # the PolyData the actor shows: each frame's vertices and colours go into it
         self._faces: NDArray[np.int64] | None = None
@@ -131,11 +175,11 @@ class FrameRenderer:
         from sss_core.outputs.io import surface_mesh
 
         camera = camera or self.camera or default_camera(result.mesh)
-        colour = tone_map(result.vertex_radiance, exposure=self.exposure)
+        colour = shown_colours(result, exposure=self.exposure, reflection=self.reflection)
         if self._plotter is None:
             prefer_headless_opengl()
             self._plotter = pv.Plotter(off_screen=True, window_size=[self.width, self.height])
-            self._plotter.set_background(BACKGROUND)
+            self._plotter.set_background(self.background)
         if self._surface is None:
             self._surface = surface_mesh(result, radiance_only=True)
             self._surface.point_data["colour"] = colour
@@ -189,11 +233,13 @@ def render_image(
     width: int = 800,
     height: int = 600,
     exposure: float = 0.0,
+    reflection: float = 0.0,
+    background: tuple[float, float, float] = BACKGROUND,
 ) -> NDArray[np.uint8]:
     """An ``(height, width, 3)`` sRGB image of the shaded surface.
 
     Each call opens and closes its own plotter; to draw frame after frame, keep
-    one :class:`FrameRenderer`.
+    one :class:`FrameRenderer` (whose options these are).
 
     Examples
     --------
@@ -204,7 +250,8 @@ def render_image(
     >>> image.shape, image.dtype.name
     ((24, 32, 3), 'uint8')
     """
-    with FrameRenderer(camera=camera, width=width, height=height, exposure=exposure) as renderer:
+    with FrameRenderer(camera=camera, width=width, height=height, exposure=exposure, reflection=reflection,
+                       background=background) as renderer:
         return renderer.render(result)
 
 
@@ -216,8 +263,12 @@ def render_png(
     width: int = 800,
     height: int = 600,
     exposure: float = 0.0,
+    reflection: float = 0.0,
+    background: tuple[float, float, float] = BACKGROUND,
 ) -> Path:
     """Render the shaded surface and save it as a PNG file (atomically: a failed write keeps any earlier file).
+
+    The picture is :func:`render_image`'s (the options are :class:`FrameRenderer`'s).
 
     Examples
     --------
@@ -238,6 +289,7 @@ def render_png(
         raise SSSInputError(f"The image file '{target}' should end in .png.")
     if not (target.parent if str(target.parent) else Path(".")).is_dir():
         raise SSSInputError(f"The folder '{target.parent}' does not exist; create it or choose another path.")
-    image = Image.fromarray(render_image(result, camera=camera, width=width, height=height, exposure=exposure))
+    image = Image.fromarray(render_image(result, camera=camera, width=width, height=height, exposure=exposure,
+                                         reflection=reflection, background=background))
     write_with(target, lambda temporary: image.save(temporary, format="PNG"))  # a failed write keeps the old file
     return target

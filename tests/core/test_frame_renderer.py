@@ -11,7 +11,7 @@ from sss_core.errors import SSSInputError
 from sss_core.geometry.camera import default_camera
 from sss_core.outputs.io import surface_mesh
 from sss_core.outputs.render import BACKGROUND, FrameRenderer, prefer_headless_opengl, render_image
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline, SceneSettings, run_scene
 from sss_core.scenes.animation import Animation, AnimationSpec, update_frame
 from sss_core.shading.radiance import tone_map
 
@@ -27,16 +27,19 @@ def _frames(spec: AnimationSpec):
     return results, default_camera(animation.framing_box())
 
 
-def _one_plotter_a_frame(result, camera, *, exposure: float) -> np.ndarray:
-    """The picture as ``render_image`` drew it before FrameRenderer: a new smooth-shaded plotter for each frame."""
+def _one_plotter_a_frame(result, camera, *, exposure: float, reflection: float = 0.0,
+                         background=BACKGROUND) -> np.ndarray:
+    """The picture as ``render_image`` drew it before FrameRenderer: a new smooth-shaded plotter for each frame
+    (with the explorer's reflection, as its View panel adds it: the light's direct term at the vertex normals)."""
     import pyvista as pv
 
     surface = surface_mesh(result, radiance_only=True)
-    surface.point_data["colour"] = tone_map(result.vertex_radiance, exposure=exposure)
+    direct = result.settings.light.direct_irradiance(result.mesh.vertices, result.mesh.vertex_normals())
+    surface.point_data["colour"] = tone_map(result.vertex_radiance + reflection * direct, exposure=exposure)
     prefer_headless_opengl()
     plotter = pv.Plotter(off_screen=True, window_size=[WIDTH, HEIGHT])
     try:
-        plotter.set_background(BACKGROUND)
+        plotter.set_background(background)
         plotter.add_mesh(surface, scalars="colour", rgb=True, lighting=False, smooth_shading=True)
         plotter.camera.position = camera.position
         plotter.camera.focal_point = camera.focal_point
@@ -96,3 +99,23 @@ def test_a_closed_renderer_opens_again_and_bad_sizes_are_refused():
         FrameRenderer(width=8, height=480)
     with pytest.raises(SSSInputError, match="exposure must be a number of stops"):
         FrameRenderer(exposure=float("nan"))
+    with pytest.raises(SSSInputError, match="exposure must be a number of stops from -40 to 40; got 41"):
+        FrameRenderer(exposure=41.0)
+    with pytest.raises(SSSInputError, match="reflection must be a number from 0 up"):
+        FrameRenderer(reflection=-0.1)
+    with pytest.raises(SSSInputError, match="background must be three numbers from 0 to 1"):
+        FrameRenderer(background=(0.0, 0.0, 2.0))
+
+
+def test_reflection_and_background_are_drawn_as_asked():
+    result = run_scene(SMALL)
+    camera = default_camera(result.mesh)
+    dark = (0.3, 0.0, 0.2)
+    asked = render_image(result, camera=camera, width=WIDTH, height=HEIGHT, exposure=-0.5, reflection=0.4,
+                         background=dark)
+    expected = _one_plotter_a_frame(result, camera, exposure=-0.5, reflection=0.4, background=dark)
+    assert _largest_difference(asked, expected) <= 1
+    assert tuple(asked[0, 0]) == tuple(round(255 * c) for c in dark)
+    # The direct term shows: the side facing the light is brighter than without it, by far more than rounding.
+    plain = render_image(result, camera=camera, width=WIDTH, height=HEIGHT, exposure=-0.5, background=dark)
+    assert _largest_difference(asked, plain) > 20 and asked.mean() > plain.mean() + 1.0

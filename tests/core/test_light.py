@@ -55,6 +55,17 @@ def test_point_light_irradiance_falls_with_distance_squared():
     assert seeds_near.factor.max() / seeds_far.factor.max() == pytest.approx((100 - 5) ** 2 / (50 - 5) ** 2, rel=0.05)
 
 
+def test_direct_irradiance_is_the_cosine_over_distance_squared_and_zero_facing_away():
+    points = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
+    point = Light(kind="point", position=(0.0, 0.0, 4.0), intensity=2.0, colour=(1.0, 0.5, 0.0))
+    # Straight below at 4 mm: 2 / 16; 3 mm aside: r = 5, cos = 4/5, so 2 * 0.8 / 25; facing away: 0.
+    expected = np.array([2.0 / 16.0, 2.0 * 0.8 / 25.0, 0.0])[:, None] * np.array([1.0, 0.5, 0.0])
+    np.testing.assert_allclose(point.direct_irradiance(points, normals), expected, rtol=1e-12, atol=0.0)
+    sun = Light(direction=(0.0, 3.0, 4.0), intensity=1.5)  # towards the light, normalized to (0, 0.6, 0.8)
+    np.testing.assert_allclose(sun.direct_irradiance(points, normals)[:, 0], [1.2, 1.2, 0.0], rtol=1e-12)
+
+
 def test_shadow_map_has_four_channels_of_position_and_n_dot_l():
     mesh = scale_to_mm(load_sphere(), size_mm=20.0)
     rsm = render_shadow_map(mesh, Light(direction=(0, 0, 1)), resolution=64)
