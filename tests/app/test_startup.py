@@ -74,6 +74,20 @@ def test_without_a_display_it_says_so_and_writes_a_png(tmp_path):
     # towards the light (behind it, above) is lit.
     difference = np.abs(image.astype(int) - image[0, 0].astype(int)).sum(axis=2)
     assert (difference > 15).mean() > 0.1 and image.max() > 100
+    # `sss render` draws the same default scene with the same renderer and camera: the same object, pixel for
+    # pixel, on the core's own background (the explorer's picture has the window's).
+    done = run_python("import sys; from sss_core.commands.cli import main; sys.exit(main(['render', '--model', "
+                      "'sphere', '--resolution', '24', '--width', '1024', '--height', '768', '--out', 'core.png']))",
+                      tmp_path, headless_env())
+    assert done.returncode == 0, done.stderr
+    core = np.asarray(Image.open(tmp_path / "core.png").convert("RGB")).astype(int)
+    explorer = image.astype(int)
+    assert (explorer[0, 0] != core[0, 0]).any()
+    on_object = (explorer != explorer[0, 0]).any(axis=2) & (core != core[0, 0]).any(axis=2)
+    inside = on_object.copy()  # no background blended into the pixel: its four neighbours are on the object too
+    inside[1:-1, 1:-1] &= on_object[:-2, 1:-1] & on_object[2:, 1:-1] & on_object[1:-1, :-2] & on_object[1:-1, 2:]
+    assert inside.mean() > 0.1
+    assert np.abs(explorer - core).max(axis=2)[inside].max() <= 1
 
 
 def test_a_bad_model_gives_one_sentence_and_exit_code_2(tmp_path):
