@@ -100,7 +100,8 @@ def shown_colours(result: SceneResult, *, exposure: float = 0.0, reflection: flo
     Examples
     --------
     >>> import numpy as np
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.outputs.render import shown_colours
     >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
     >>> plain, lit = shown_colours(result), shown_colours(result, reflection=0.5)
@@ -143,7 +144,8 @@ class FrameRenderer:
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.outputs.render import FrameRenderer
     >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
     >>> with FrameRenderer(width=32, height=24) as frames:
@@ -243,7 +245,8 @@ def render_image(
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.outputs.render import render_image
     >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
     >>> image = render_image(result, width=32, height=24)
@@ -272,7 +275,8 @@ def render_png(
 
     Examples
     --------
-    >>> from sss_core.pipeline import SceneSettings, run_scene
+    >>> from sss_core.pipeline import run_scene
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.outputs.render import render_png
     >>> result = run_scene(SceneSettings(model="sphere", resolution=8, shadow_map_resolution=32))
     >>> render_png(result, "image.jpg")

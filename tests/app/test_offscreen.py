@@ -12,7 +12,8 @@ from app.render.view_camera import initial_camera
 from sss_core.geometry.camera import Camera
 from sss_core.outputs.render import BACKGROUND as CORE_BACKGROUND
 from sss_core.outputs.render import FrameRenderer, prefer_headless_opengl, render_png
-from sss_core.pipeline import SceneSettings, run_scene
+from sss_core.pipeline import run_scene
+from sss_core.settings import SceneSettings
 
 WIDTH, HEIGHT = 96, 72
 
