@@ -9,9 +9,8 @@ In five lines::
     sss.path_numbers(result, (0, 0, 0))                      # that path's D, radiance, seed and length
 
 The picture is the desktop explorer's own render tier
-(:class:`app.render.scene.SceneRenderer` on a :class:`pyvista.Plotter`, the way
-:mod:`app.render.offscreen` draws without a window), so a notebook shows what
-the window shows. It is interactive inline with PyVista's trame backend
+(:class:`app.render.scene.SceneRenderer` on an offscreen :class:`pyvista.Plotter`),
+so a notebook shows what the window shows, slices and paths included. It is interactive inline with PyVista's trame backend
 (``pip install -e '.[notebook]'``) in JupyterLab or Jupyter Notebook, and a
 static PNG where no widget frontend exists: a notebook run by nbclient or
 nbconvert, a viewer, CI (:func:`notebook_backend` says which it chooses).

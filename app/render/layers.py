@@ -1,8 +1,7 @@
 """Pure functions from core results to PyVista datasets and display settings, for every view of the app.
 
 No Qt and no plotter here: the interactive view (:mod:`app.render.scene`), the
-comparison view and the offscreen fallback renderer (:mod:`app.render.offscreen`)
-build their actors from these. One module per layer holds them
+comparison view and the notebook's views build their actors from these. One module per layer holds them
 (:mod:`~app.render.surface_mesh`, :mod:`~app.render.slice_fields`,
 :mod:`~app.render.front_geometry`, :mod:`~app.render.comparison_maps`); this
 one holds the small ones (seeds, the path, the shadow map) and names them all.

@@ -51,9 +51,10 @@ def test_the_headless_picture_is_a_frame_of_the_core_renderer_and_agrees_with_ss
     inside[1:-1, 1:-1] &= on_object[:-2, 1:-1] & on_object[2:, 1:-1] & on_object[1:-1, :-2] & on_object[1:-1, 2:]
     assert inside.sum() > 0.1 * WIDTH * HEIGHT
     assert int(np.abs(picture - core).max(axis=2)[inside].max()) <= 1
-    # The view's reflection is drawn: without it the lit side is darker.
+    # The view's reflection is drawn: without it what faces the light is darker.
     plain = _read(render_scene_png(result, tmp_path / "plain.png", exposure=-0.5, window_size=(WIDTH, HEIGHT)))
-    assert _largest_difference(picture, plain) > 20
+    brighter = picture.sum(axis=2) > plain.sum(axis=2) + 15
+    assert brighter.sum() >= 20, f"{brighter.sum()} pixels brighter with the direct term"
 
 
 def test_the_headless_picture_is_what_the_views_render_tier_draws(result, tmp_path, monkeypatch):

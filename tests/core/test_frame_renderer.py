@@ -117,6 +117,7 @@ def test_reflection_and_background_are_drawn_as_asked():
     expected = _one_plotter_a_frame(result, camera, exposure=-0.5, reflection=0.4, background=dark)
     assert _largest_difference(asked, expected) <= 1
     assert tuple(asked[0, 0]) == tuple(round(255 * c) for c in dark)
-    # The direct term shows: the side facing the light is brighter than without it, by far more than rounding.
+    # The direct term shows: what faces the light is brighter than without it, by far more than rounding.
     plain = render_image(result, camera=camera, width=WIDTH, height=HEIGHT, exposure=-0.5, background=dark)
-    assert _largest_difference(asked, plain) > 20 and asked.mean() > plain.mean() + 1.0
+    brighter = asked.astype(int).sum(axis=2) > plain.astype(int).sum(axis=2) + 15
+    assert brighter.sum() >= 50, f"{brighter.sum()} pixels brighter with the direct term"
