@@ -1,8 +1,7 @@
 """Pure functions from core results to PyVista datasets and display settings, for every view of the app.
 
 No Qt and no plotter here: the interactive view (:mod:`app.render.scene`), the
-comparison view and the offscreen fallback renderer (:mod:`app.render.offscreen`)
-build their actors from these. One module per layer holds them
+comparison view and the notebook's views build their actors from these. One module per layer holds them
 (:mod:`~app.render.surface_mesh`, :mod:`~app.render.slice_fields`,
 :mod:`~app.render.front_geometry`, :mod:`~app.render.comparison_maps`); this
 one holds the small ones (seeds, the path, the shadow map) and names them all.
@@ -38,7 +37,6 @@ from app.render.slice_fields import (
 from app.render.surface_mesh import (
     MAX_DISPLAY_TRIANGLES,
     auto_exposure,
-    direct_irradiance,
     luminance_range,
     mapped_surface_colours,
     surface_colours,
@@ -50,7 +48,7 @@ __all__ = [
     "DIFFERENCE_CMAP", "comparison_gain", "difference_values", "symmetric_limit", "volume_luminance",
     "FRONT_SUBSAMPLE_VOXELS", "beyond_front", "front_image", "front_surface", "FIELD_STYLES", "FieldStyle",
     "field_plane", "field_range", "field_values", "result_field_range", "set_slice_values", "slice_cells", "slice_colour_range",
-    "slice_dataset", "slice_index", "MAX_DISPLAY_TRIANGLES", "auto_exposure", "direct_irradiance", "surface_colours",
+    "slice_dataset", "slice_index", "MAX_DISPLAY_TRIANGLES", "auto_exposure", "surface_colours",
     "luminance_range", "mapped_surface_colours", "surface_polydata", "seed_points", "path_polyline", "shadow_map_tiles",
 ]
 
