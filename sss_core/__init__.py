@@ -139,12 +139,12 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from sss_core.geometry.deform import DEFORMERS, Deformation
     from sss_core.geometry.mesh import Mesh, check_and_repair, load_mesh, mesh_from_arrays, scale_to_mm
     from sss_core.geometry.models import find_large_model, load_blobs, load_bunny, load_model
+    from sss_core.geometry.raster import render_linear_image
     from sss_core.geometry.voxelize import VoxelGrid, solid_voxelize
     from sss_core.lighting.light import Light
     from sss_core.medium.material import MaterialSpec
     from sss_core.outputs.io import fields_image, surface_mesh, write_fields, write_json, write_surface
     from sss_core.outputs.movie import MovieWriter, write_movie
-    from sss_core.geometry.raster import render_linear_image
     from sss_core.outputs.render import FrameRenderer, render_image, render_png
     from sss_core.pipeline import Pipeline, SceneResult, run_scene
     from sss_core.plugins import MethodEstimate, ProgressCallback, available_methods, get_method, register_method

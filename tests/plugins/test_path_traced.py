@@ -18,8 +18,8 @@ from plugins.path_traced import PathTracedMethod, PathTracedOptions  # noqa: E40
 from plugins.path_traced.mitsuba_env import _llvm_major, find_libllvm, mitsuba  # noqa: E402
 from sss_core.errors import SSSInputError  # noqa: E402
 from sss_core.geometry.camera import Camera  # noqa: E402
-from sss_core.lighting.light import Light  # noqa: E402
 from sss_core.geometry.raster import render_linear_image  # noqa: E402
+from sss_core.lighting.light import Light  # noqa: E402
 from sss_core.pipeline import Pipeline, SceneSettings  # noqa: E402
 
 WIDTH, HEIGHT = 32, 24
