@@ -1,0 +1,696 @@
+"""The ``soft`` radiance model: every path on the voxel graph, weighted by a random walk and its optical length.
+
+The solver (:mod:`sss_core.paths`) keeps the one path of least optical length.
+This module sums over *all* paths of the same graph, at a temperature T ≥ 0
+(Saerens, Achbany, Fouss and Yen, "Randomized shortest-path problems: two
+related models", Neural Computation 21, 2009; Kivimäki, Shimbo and Saerens,
+"Developments in the theory of randomized shortest paths with a comparison of
+graph node distances", Physica A 393, 2014)::
+
+    D_T(v) = −T · ln Σ_℘ P_ref(℘) · exp(−c(℘) / T),                                        (1)
+
+the sum over every walk ℘ (revisits allowed) from a seed s to v, where
+
+- c(℘) = d_s + Σ c(e) is the solver's optical length: the seed's starting value
+  d_s = −ln(E_s / I) plus the edge costs of :mod:`sss_core.graph`;
+- P_ref(℘) = Π 1/deg(u) over the walk's steps u → w is the probability of the
+  *reference random walk*, which steps from a node to each of its graph
+  neighbours alike (deg(u) of them; the seed a walk starts from is given, not
+  drawn). P_ref is stochastic on the graph: its rows sum to 1.
+
+**The linear system.** With W_T(u, w) = P_ref(u, w) · exp(−c(u, w) / T) and
+z(v) = exp(−D_T(v) / T), splitting each walk at its last step gives
+
+    z(v) = b(v) + Σ_u z(u) W_T(u, v),   b(v) = exp(−d_v / T) at seeds, 0 elsewhere,
+
+that is (I − W_Tᵀ) z = b, one sparse solve per channel. Every row of W_T sums
+to at most exp(−c_min / T) < 1 when every edge costs something (κ > 0), so the
+Neumann series Σ_n (W_Tᵀ)ⁿ b — which *is* the sum over walks by length —
+converges for every T > 0, and so does Gauss–Seidel on the system (it is a
+non-singular M-matrix).
+
+**The limits.** As T → 0 the largest term dominates (1):
+D_T = min_℘ [c(℘) − T ln P_ref(℘)] + O(T) → min_℘ c(℘) = D, the solver's
+value: the paper's model exactly. T = 0 is therefore not solved at all; it is
+the solver's D, bit for bit. At T = 1, z(v) = Σ_℘ P_ref(℘) Π e^(−c(e)) ·
+E_s/I is the expected light that an *absorbing random walk* on the voxels
+brings to v: a walker leaves each seed with the seed's light, steps to a
+neighbour at random and survives each step with the probability e^(−c) of the
+edge it takes; z(v) counts its visits to v. That is a discrete transport
+(diffusion-like) solution on the same graph, and D_1 = −ln z. Above T = 1 the
+costs count for less than the walk's spreading.
+
+**Small T without underflow.** z(v) ≈ e^(−D(v)/T) underflows in float64 below
+T ≈ D/700. The unknowns are therefore rescaled by the exact solve's tree::
+
+    u(v) = z(v) · exp(s(v)),   s(v) = D(v) / T + H(v),   H(v) = −ln P_ref(tree path to v),
+
+a diagonal similarity, so the solution is unchanged:
+u(v) = b(v) e^(s(v)) + Σ_w u(w) W_T(w, v) e^(s(v) − s(w)). The new coefficients
+are exp(−r / T + H(v) − H(w)) / deg(w) with the reduced cost
+r = c(w, v) + D(w) − D(v) ≥ 0 (the triangle inequality of the exact D), and
+the tree's own edge (w the predecessor of v) has r = 0 and coefficient exactly
+1, so u(v) ≥ 1 at every reached voxel: the tree path alone contributes 1.
+Then D_T = D + T·H − T·ln u, exact for every T > 0, and T·H, T·ln u → 0 with T.
+
+**The path density.** For a picked voxel t, the expected number of times the
+paths from the seeds to t pass through v is, splitting each such walk at each
+of its visits to v (a walk through v k times counts k times),
+
+    n(v) = z(v) · y(v) / z(t),   y(v) = Σ_{℘: v → t} P_ref(℘) exp(−c(℘) / T),
+
+y the backward solve (I − W_T) y = e_t (rescaled the same way by the exact
+distances to t and its tree). An edge u → w is used z(u) W_T(u, w) y(w) / z(t)
+times. At T → 0 all the weight is on the best path: n is 1 on its voxels and 0
+elsewhere, so it sums to the path's length in voxels; as T grows it widens
+into the region the light crosses.
+
+The solve: Gauss–Seidel sweeps over the voxels in order of the exact D
+(alternating up and down), starting from u = 1. At small T the rescaled system
+is nearly triangular in that order (only the tree's edges count), so one or
+two sweeps converge; as T grows, absorption per step weakens and more sweeps
+are needed (about 7 / (1 − e^(−c_min/T)) for the default tolerance).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.errors import SSSInputError
+from sss_core.graph import check_neighbourhood, edge_clearance, stencil
+from sss_core.paths import OpticalPaths, shortest_optical_paths
+from sss_core.threads import default_workers, worker_pool
+
+#: The highest temperature accepted: beyond it the walk's spreading swamps the costs and the solve slows down.
+MAX_TEMPERATURE = 100.0
+#: Gauss–Seidel stops when no value changes by more than this fraction in a sweep.
+DEFAULT_TOLERANCE = 1e-12
+#: Sweeps before the solve gives up (never reached below T = 10 on the project's materials).
+MAX_SWEEPS = 100_000
+
+
+def check_temperature(value: object) -> float:
+    """``value`` as a temperature T (a number from 0 to :data:`MAX_TEMPERATURE`), refused in one sentence otherwise.
+
+    Examples
+    --------
+    >>> from sss_core.soft_paths import check_temperature
+    >>> check_temperature(0.5)
+    0.5
+    >>> check_temperature(-1)
+    Traceback (most recent call last):
+    ...
+    sss_core.errors.SSSInputError: The temperature must be a number from 0 to 100 (0 is the paper's model); got -1.
+    """
+    number = value
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            number = None
+    if isinstance(number, bool) or not isinstance(number, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(float(number)) or not 0.0 <= float(number) <= MAX_TEMPERATURE:
+        raise SSSInputError(f"The temperature must be a number from 0 to {MAX_TEMPERATURE:g} (0 is the paper's model); "
+                            f"got {value!r}.")
+    return float(number)
+
+
+@dataclass(frozen=True, eq=False)
+class SoftGraph:
+    """An undirected graph in CSR form with per-channel edge costs: what the soft model solves on.
+
+    Parameters
+    ----------
+    start : numpy.ndarray
+        ``(n + 1,)`` node u's neighbours are ``neighbour[start[u]:start[u + 1]]``.
+    neighbour : numpy.ndarray
+        ``(s,)`` node ids; every edge appears in both of its rows.
+    cost : numpy.ndarray
+        ``(C, s)`` the cost of each slot's edge per channel (the same in both rows), > 0.
+    """
+
+    start: NDArray[np.int64]
+    neighbour: NDArray[np.int64]
+    cost: NDArray[np.float64]
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of nodes."""
+        return int(len(self.start) - 1)
+
+    @property
+    def degree(self) -> NDArray[np.int64]:
+        """``(n,)`` the number of neighbours of each node: the reference walk steps to each with 1/degree."""
+        return np.diff(self.start)
+
+    @property
+    def tail(self) -> NDArray[np.int64]:
+        """``(s,)`` the node whose row each slot is in."""
+        return np.repeat(np.arange(self.n_nodes, dtype=np.int64), self.degree)
+
+
+def graph_from_edges(n_nodes: int, edge_from: NDArray[np.integer], edge_to: NDArray[np.integer],
+                     edge_cost: NDArray[np.floating]) -> tuple[SoftGraph, NDArray[np.int64]]:
+    """A one-channel :class:`SoftGraph` from an edge list, and the edge of each slot.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.soft_paths import graph_from_edges
+    >>> graph, edge = graph_from_edges(3, np.array([0, 1]), np.array([1, 2]), np.array([1.0, 2.0]))
+    >>> graph.degree.tolist(), graph.neighbour.tolist(), edge.tolist()
+    ([1, 2, 1], [1, 0, 2, 1], [0, 0, 1, 1])
+    """
+    edge_from = np.asarray(edge_from, dtype=np.int64)
+    edge_to = np.asarray(edge_to, dtype=np.int64)
+    costs = np.asarray(edge_cost, dtype=np.float64).reshape(-1)
+    tails = np.concatenate([edge_from, edge_to])
+    heads = np.concatenate([edge_to, edge_from])
+    edges = np.concatenate([np.arange(len(costs))] * 2).astype(np.int64)
+    order = np.lexsort((heads, tails))
+    start = np.zeros(n_nodes + 1, dtype=np.int64)
+    np.cumsum(np.bincount(tails, minlength=n_nodes), out=start[1:])
+    return SoftGraph(start, heads[order], costs[edges[order]][None, :]), edges[order]
+
+
+@dataclass(frozen=True, eq=False)
+class VoxelAdjacency:
+    """The solver's voxel graph as CSR rows, without costs: it depends on the grid and the stencil only.
+
+    Build it with :func:`voxel_adjacency`; :meth:`graph` adds a κ field's costs.
+
+    Parameters
+    ----------
+    occupancy : numpy.ndarray
+        ``(nx, ny, nz)`` bool.
+    voxel_size : float
+        h in mm.
+    neighbourhood : int
+    voxels : numpy.ndarray
+        ``(n,)`` the C-order linear index of each node (the occupied voxels, in order).
+    start, neighbour : numpy.ndarray
+        The CSR rows, as in :class:`SoftGraph`.
+    length : numpy.ndarray
+        ``(s,)`` each slot's edge length h·|o| in mm.
+    """
+
+    occupancy: NDArray[np.bool_]
+    voxel_size: float
+    neighbourhood: int
+    voxels: NDArray[np.int64]
+    start: NDArray[np.int64]
+    neighbour: NDArray[np.int64]
+    length: NDArray[np.float64]
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """The grid's shape."""
+        nx, ny, nz = self.occupancy.shape
+        return int(nx), int(ny), int(nz)
+
+    def node_of(self) -> NDArray[np.int64]:
+        """``(nx·ny·nz,)`` the node of each voxel, -1 where empty."""
+        out = np.full(self.occupancy.size, -1, dtype=np.int64)
+        out[self.voxels] = np.arange(len(self.voxels))
+        return out
+
+    def graph(self, kappa: NDArray[np.floating]) -> SoftGraph:
+        """The costs c = h·|o|·(κ(u) + κ(w))/2 per channel of a κ field ``(nx, ny, nz, C)`` or uniform ``(C,)``."""
+        kappa = np.asarray(kappa, dtype=np.float64)
+        if kappa.ndim == 1:
+            cost = kappa[:, None] * self.length[None, :]
+        else:
+            per_node = kappa.reshape(-1, kappa.shape[-1])[self.voxels].T  # (C, n)
+            tail = np.repeat(np.arange(len(self.voxels)), np.diff(self.start))
+            cost = self.length[None, :] * (per_node[:, tail] + per_node[:, self.neighbour]) / 2.0
+        if cost.size and not (np.all(np.isfinite(cost)) and cost.min() > 0):
+            raise SSSInputError("The soft radiance model needs a positive, finite attenuation κ in every occupied voxel "
+                                "(without absorption its sum over paths has no end); choose another material or "
+                                "the paper model.")
+        return SoftGraph(self.start, self.neighbour, np.ascontiguousarray(cost))
+
+
+def voxel_adjacency(occupancy: NDArray[np.bool_], voxel_size: float, *, neighbourhood: int = 26) -> VoxelAdjacency:
+    """The voxel graph of :mod:`sss_core.graph` (the solver's: stencil and crossed-voxel rule) as CSR rows.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.soft_paths import voxel_adjacency
+    >>> occupancy = np.zeros((5, 3, 3), bool); occupancy[1:4, 1, 1] = True
+    >>> adjacency = voxel_adjacency(occupancy, 0.5, neighbourhood=6)
+    >>> np.diff(adjacency.start).tolist(), adjacency.neighbour.tolist(), adjacency.length.tolist()
+    ([1, 2, 1], [1, 0, 2, 1], [0.5, 0.5, 0.5, 0.5])
+    """
+    neighbourhood = check_neighbourhood(neighbourhood)
+    occupancy = np.asarray(occupancy, dtype=bool)
+    if not (math.isfinite(voxel_size) and voxel_size > 0):
+        raise SSSInputError(f"The voxel size must be positive; got {voxel_size}.")
+    occupied = np.flatnonzero(occupancy)
+    node_of = np.full(occupancy.size, -1, dtype=np.int64)
+    node_of[occupied] = np.arange(len(occupied))
+    coords = np.stack(np.unravel_index(occupied, occupancy.shape), axis=1)
+    shape = np.asarray(occupancy.shape)
+
+    def node_at(offset: NDArray[np.int64]) -> NDArray[np.int64]:
+        other = coords + offset
+        inside = np.all((other >= 0) & (other < shape), axis=1)
+        target = np.full(len(occupied), -1, dtype=np.int64)
+        target[inside] = node_of[np.ravel_multi_index(other[inside].T, occupancy.shape)]
+        return target
+
+    crossed_start, crossed = edge_clearance(neighbourhood)
+    offsets = stencil(neighbourhood)
+    targets = np.empty((len(offsets), len(occupied)), dtype=np.int64)
+    for k, offset in enumerate(offsets):
+        target = node_at(offset)
+        for step in crossed[crossed_start[k]:crossed_start[k + 1]]:
+            target[node_at(step) < 0] = -1
+        targets[k] = target
+    # Slots ordered by node, then by stencil offset: one row per node.
+    present = targets.T >= 0  # (n, K)
+    start = np.zeros(len(occupied) + 1, dtype=np.int64)
+    np.cumsum(present.sum(axis=1), out=start[1:])
+    neighbour = targets.T[present]
+    lengths = voxel_size * np.linalg.norm(offsets, axis=1)
+    length = np.broadcast_to(lengths, present.shape)[present]
+    return VoxelAdjacency(occupancy, float(voxel_size), neighbourhood, occupied.astype(np.int64), start,
+                          neighbour.astype(np.int64), np.ascontiguousarray(length, dtype=np.float64))
+
+
+@numba.njit(cache=True, nogil=True)
+def _tree_log_probability(phi: NDArray[np.float64], predecessor: NDArray[np.int64], degree: NDArray[np.int64],
+                          backward: bool) -> NDArray[np.float64]:
+    """H(v) = −ln P_ref of the tree path between v and its root (forward: seed → v; backward: v → root).
+
+    Forward, each step p → v of the path costs ln deg(p); backward, each step v → p costs ln deg(v).
+    Unreached nodes (phi = inf) get inf.
+    """
+    n = phi.shape[0]
+    out = np.full(n, np.nan)
+    stack = np.empty(n, dtype=np.int64)
+    for v0 in range(n):
+        if not np.isfinite(phi[v0]):
+            out[v0] = np.inf
+            continue
+        top = 0
+        v = v0
+        while np.isnan(out[v]):
+            p = predecessor[v]
+            if p < 0:
+                out[v] = 0.0
+                break
+            stack[top] = v
+            top += 1
+            v = p
+            if top > n:
+                raise RuntimeError("the predecessor links form a cycle")
+        while top > 0:
+            top -= 1
+            v = stack[top]
+            p = predecessor[v]
+            out[v] = out[p] + np.log(degree[v] if backward else degree[p])
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
+                    phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
+                    degree: NDArray[np.int64], rhs: NDArray[np.float64], order: NDArray[np.int64], backward: bool,
+                    temperature: float, tolerance: float, max_sweeps: int) -> tuple[NDArray[np.float64], int]:
+    """Gauss–Seidel on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
+
+    a(v, w) = exp(−r/T + H(v) − H(w)) / deg(x) with r = c + phi(w) − phi(v) (0 on the tree's edge), x = w forward
+    and v backward. Returns u (0 where phi is inf) and the sweeps taken (-1 if it did not converge).
+    """
+    n = phi.shape[0]
+    coefficient = np.zeros(neighbour.shape[0])
+    for v in range(n):
+        if not np.isfinite(phi[v]):
+            continue
+        for j in range(start[v], start[v + 1]):
+            w = neighbour[j]
+            if not np.isfinite(phi[w]):
+                continue
+            reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
+            x = v if backward else w
+            coefficient[j] = np.exp(-reduced / temperature + tree[v] - tree[w] - np.log(degree[x]))
+    u = np.zeros(n)
+    for v in range(n):
+        if np.isfinite(phi[v]):
+            u[v] = 1.0  # below the solution (u >= 1), so the sweeps rise to it
+    reached = 0
+    while reached < n and np.isfinite(phi[order[reached]]):
+        reached += 1
+    for sweep in range(max_sweeps):
+        change = 0.0
+        for i in range(reached):
+            v = order[i] if sweep % 2 == 0 else order[reached - 1 - i]
+            total = rhs[v]
+            for j in range(start[v], start[v + 1]):
+                total += coefficient[j] * u[neighbour[j]]
+            step = abs(total - u[v]) / total
+            if step > change:
+                change = step
+            u[v] = total
+        if change <= tolerance:
+            return u, sweep + 1
+    return u, -1
+
+
+@dataclass(frozen=True, eq=False)
+class _Rescaled:
+    """One channel's rescaled solve: u, and the scale s = phi/T + H so that z = u·exp(−s)."""
+
+    u: NDArray[np.float64]
+    phi: NDArray[np.float64]
+    tree: NDArray[np.float64]
+    sweeps: int
+
+    def log_z(self, temperature: float) -> NDArray[np.float64]:
+        """ln z = ln u − phi/T − H; −inf where unreached."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = np.log(self.u) - self.phi / temperature - self.tree
+        return np.where(np.isfinite(self.phi), out, -np.inf)
+
+
+def _solve(graph: SoftGraph, channel: int, phi: NDArray[np.float64], predecessor: NDArray[np.int64],
+           rhs: NDArray[np.float64], temperature: float, backward: bool, tolerance: float) -> _Rescaled:
+    degree = graph.degree
+    tree = _tree_log_probability(phi, predecessor, degree, backward)
+    order = np.argsort(phi, kind="stable")
+    u, sweeps = _solve_rescaled(graph.start, graph.neighbour, np.ascontiguousarray(graph.cost[channel]), phi, tree,
+                                predecessor, degree, rhs, order, backward, temperature, tolerance, MAX_SWEEPS)
+    if sweeps < 0:
+        raise RuntimeError(f"The soft solve did not converge in {MAX_SWEEPS} sweeps at T = {temperature:g}.")
+    if not np.all(np.isfinite(u)):
+        raise RuntimeError(f"The soft solve overflowed at T = {temperature:g}.")
+    return _Rescaled(u, phi, tree, sweeps)
+
+
+def exact_tree(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_values: NDArray[np.floating]
+               ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The exact values min over seeds of [d_s + τ] and predecessors ``(C, n)`` by scipy's Dijkstra (small graphs).
+
+    Predecessors are node ids, -1 at a seed that is its own best and where nothing is reached.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.soft_paths import exact_tree, graph_from_edges
+    >>> graph, _ = graph_from_edges(3, np.array([0, 1]), np.array([1, 2]), np.array([1.0, 2.0]))
+    >>> value, pred = exact_tree(graph, np.array([0]), np.array([[0.5]]))
+    >>> value.tolist(), pred.tolist()
+    ([[0.5, 1.5, 3.5]], [[-1, 0, 1]])
+    """
+    import scipy.sparse
+    from scipy.sparse.csgraph import dijkstra
+
+    seed_nodes = np.asarray(seed_nodes, dtype=np.int64)
+    values = _seed_values(seed_values, len(seed_nodes), graph.cost.shape[0])
+    n = graph.n_nodes
+    out = np.empty((graph.cost.shape[0], n))
+    pred = np.empty((graph.cost.shape[0], n), dtype=np.int64)
+    offset = 1.0 - min(0.0, float(values.min())) if values.size else 1.0  # scipy drops explicit zeros
+    for c in range(graph.cost.shape[0]):
+        rows = np.concatenate([graph.tail, np.full(len(seed_nodes), n)])
+        cols = np.concatenate([graph.neighbour, seed_nodes])
+        weights = np.concatenate([graph.cost[c], values[:, c] + offset])
+        matrix = scipy.sparse.csr_matrix((weights, (rows, cols)), shape=(n + 1, n + 1))
+        dist, found = dijkstra(matrix, indices=n, return_predecessors=True)
+        out[c] = dist[:n] - offset
+        pred[c] = np.where((found[:n] == n) | (found[:n] < 0), -1, found[:n])
+    return out, pred
+
+
+def _seed_values(seed_values: NDArray[np.floating], k: int, n_channels: int) -> NDArray[np.float64]:
+    values = np.asarray(seed_values, dtype=np.float64)
+    if values.ndim == 1:
+        values = np.repeat(values[:, None], n_channels, axis=1)
+    if values.shape != (k, n_channels):
+        raise SSSInputError(f"The seed values must be (k,) or (k, {n_channels}); got {values.shape}.")
+    return values
+
+
+def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np.float64], temperature: float,
+             exact: NDArray[np.float64], predecessor: NDArray[np.int64], tolerance: float) -> list[_Rescaled]:
+    """The forward rescaled solve of every channel, channels side by side on the solver's threads."""
+
+    def one(c: int) -> _Rescaled:
+        phi = exact[c]
+        tree = _tree_log_probability(phi, predecessor[c], graph.degree, False)
+        rhs = np.zeros(graph.n_nodes)
+        # b(v) e^{s(v)} = exp(−(d_v − D(v))/T + H(v)); 1 at a seed that is its own best.
+        np.add.at(rhs, seed_nodes, np.exp(-(values[:, c] - phi[seed_nodes]) / temperature + tree[seed_nodes]))
+        return _solve(graph, c, phi, predecessor[c], rhs, temperature, False, tolerance)
+
+    channels = range(graph.cost.shape[0])
+    if len(channels) == 1 or default_workers() == 1:
+        return [one(c) for c in channels]
+    return list(worker_pool(default_workers()).map(one, channels))
+
+
+def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_values: NDArray[np.floating], *,
+                     temperature: float, exact: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,
+                     tolerance: float = DEFAULT_TOLERANCE) -> NDArray[np.float64]:
+    """D_T of (1) at every node, ``(C, n)``; inf where no path reaches.
+
+    Parameters
+    ----------
+    graph : SoftGraph
+    seed_nodes : numpy.ndarray
+        ``(k,)`` distinct seed nodes.
+    seed_values : numpy.ndarray
+        ``(k,)`` or ``(k, C)`` their starting values d_s.
+    temperature : float
+        T ≥ 0; 0 gives the exact shortest-path values.
+    exact : tuple of numpy.ndarray, optional
+        ``(values, predecessors)``, each ``(C, n)``, of the exact shortest paths from the same seeds (node ids, -1 at
+        roots); computed with scipy's Dijkstra (:func:`exact_tree`) when not given.
+    tolerance : float, default: 1e-12
+        The relative change of a sweep below which Gauss–Seidel stops.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.soft_paths import graph_from_edges, soft_node_values
+    >>> graph, _ = graph_from_edges(2, np.array([0]), np.array([1]), np.array([1.0]))
+    >>> # Two nodes, one edge: walks 0 → 1, 0 → 1 → 0 → 1, ... each step with P = 1: z(1) = e^-1 / (1 − e^-2).
+    >>> value = soft_node_values(graph, np.array([0]), np.array([0.0]), temperature=1.0)[0, 1]
+    >>> bool(abs(value - (1.0 + np.log(1.0 - np.exp(-2.0)))) < 1e-12)
+    True
+    """
+    temperature = check_temperature(temperature)
+    seed_nodes = np.asarray(seed_nodes, dtype=np.int64)
+    values = _seed_values(seed_values, len(seed_nodes), graph.cost.shape[0])
+    if len(np.unique(seed_nodes)) != len(seed_nodes):
+        raise SSSInputError("Each seed node may be given once.")
+    if exact is None:
+        exact = exact_tree(graph, seed_nodes, values)
+    if temperature == 0.0:
+        return np.array(exact[0], dtype=np.float64)
+    _check_costs(graph)
+    solved = _forward(graph, seed_nodes, values, temperature, exact[0], exact[1], tolerance)
+    return np.stack([-temperature * part.log_z(temperature) for part in solved])
+
+
+def _check_costs(graph: SoftGraph) -> None:
+    if graph.cost.size and not (np.all(np.isfinite(graph.cost)) and graph.cost.min() > 0):
+        raise SSSInputError("The soft radiance model needs every edge to cost something (a positive attenuation κ); "
+                            "choose another material or the paper model.")
+
+
+@dataclass(frozen=True, eq=False)
+class PathUse:
+    """How the paths from the seeds to one node use the graph, at one temperature, per channel.
+
+    Parameters
+    ----------
+    target : int
+        The picked node.
+    visits : numpy.ndarray
+        ``(C, n)`` the expected number of times a path to ``target`` passes through each node (1 at ``target``
+        itself and at T → 0 on the best path).
+    slot_use : numpy.ndarray
+        ``(C, s)`` the expected number of times it steps along each slot's edge, from the slot's row to its
+        neighbour.
+    """
+
+    target: int
+    visits: NDArray[np.float64]
+    slot_use: NDArray[np.float64]
+
+
+def soft_path_use(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_values: NDArray[np.floating], target: int,
+                  *, temperature: float, exact: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,
+                  target_tree: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,
+                  tolerance: float = DEFAULT_TOLERANCE) -> PathUse:
+    """The path density of the module doc: visits per node and use per edge of the paths to ``target``.
+
+    ``exact`` is as in :func:`soft_node_values`; ``target_tree`` the same for the distances *to* ``target``
+    (a solve from ``target`` alone at 0, the costs being symmetric), computed with scipy when not given.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.soft_paths import graph_from_edges, soft_path_use
+    >>> graph, _ = graph_from_edges(3, np.array([0, 1]), np.array([1, 2]), np.array([1.0, 1.0]))
+    >>> use = soft_path_use(graph, np.array([0]), np.array([0.0]), 2, temperature=0.0)
+    >>> use.visits.tolist(), use.slot_use.tolist()  # T = 0: the best path 0 → 1 → 2, once each
+    ([[1.0, 1.0, 1.0]], [[1.0, 0.0, 1.0, 0.0]])
+    """
+    temperature = check_temperature(temperature)
+    seed_nodes = np.asarray(seed_nodes, dtype=np.int64)
+    n_channels = graph.cost.shape[0]
+    values = _seed_values(seed_values, len(seed_nodes), n_channels)
+    if not 0 <= int(target) < graph.n_nodes:
+        raise SSSInputError(f"The picked node {target} is not in the graph of {graph.n_nodes} nodes.")
+    target = int(target)
+    if exact is None:
+        exact = exact_tree(graph, seed_nodes, values)
+    if not np.all(np.isfinite(exact[0][:, target])):
+        raise SSSInputError("No light path reaches the picked voxel; pick one in a part of the object the light "
+                            "reaches.")
+    if target_tree is None:
+        target_tree = exact_tree(graph, np.array([target]), np.zeros((1, n_channels)))
+    tail = graph.tail
+    if temperature == 0.0:
+        visits = np.zeros((n_channels, graph.n_nodes))
+        use = np.zeros((n_channels, len(graph.neighbour)))
+        for c in range(n_channels):
+            node = target
+            visits[c, node] = 1.0
+            while exact[1][c, node] >= 0:
+                previous = int(exact[1][c, node])
+                visits[c, previous] += 1.0
+                use[c, (tail == previous) & (graph.neighbour == node)] += 1.0
+                node = previous
+        return PathUse(target, visits, use)
+    _check_costs(graph)
+    forward = _forward(graph, seed_nodes, values, temperature, exact[0], exact[1], tolerance)
+    visits = np.empty((n_channels, graph.n_nodes))
+    use = np.empty((n_channels, len(graph.neighbour)))
+    for c in range(n_channels):
+        rhs = np.zeros(graph.n_nodes)
+        rhs[target] = 1.0
+        backward = _solve(graph, c, target_tree[0][c], target_tree[1][c], rhs, temperature, True, tolerance)
+        log_z, log_y = forward[c].log_z(temperature), backward.log_z(temperature)
+        visits[c] = np.exp(log_z + log_y - log_z[target])
+        log_step = -graph.cost[c] / temperature - np.log(graph.degree[tail])
+        use[c] = np.exp(log_z[tail] + log_step + log_y[graph.neighbour] - log_z[target])
+    return PathUse(target, visits, use)
+
+
+def _voxel_inputs(adjacency: VoxelAdjacency, paths: OpticalPaths, seed_index: NDArray[np.integer]
+                  ) -> tuple[NDArray[np.int64], tuple[NDArray[np.float64], NDArray[np.int64]]]:
+    """The seeds as nodes and the solver's D and predecessors as node arrays."""
+    node_of = adjacency.node_of()
+    seed_nodes = node_of[np.asarray(seed_index, dtype=np.int64).reshape(-1)]
+    if np.any(seed_nodes < 0):
+        raise SSSInputError("A seed lies in an empty voxel; seeds must be occupied voxels.")
+    n_channels = paths.depth_by_channel.shape[0]
+    depth = paths.depth_by_channel.reshape(n_channels, -1)[:, adjacency.voxels]
+    pred_voxel = paths.predecessor_by_channel.reshape(n_channels, -1)[:, adjacency.voxels].astype(np.int64)
+    pred = np.where(pred_voxel >= 0, node_of[np.maximum(pred_voxel, 0)], -1)
+    return seed_nodes, (np.ascontiguousarray(depth), np.ascontiguousarray(pred))
+
+
+def _grid_field(adjacency: VoxelAdjacency, per_node: NDArray[np.float64], fill: float) -> NDArray[np.float64]:
+    out = np.full((per_node.shape[0], adjacency.occupancy.size), fill)
+    out[:, adjacency.voxels] = per_node
+    return out.reshape(per_node.shape[0], *adjacency.shape)
+
+
+def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], paths: OpticalPaths,
+                       seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating], *, temperature: float,
+                       tolerance: float = DEFAULT_TOLERANCE) -> NDArray[np.float64]:
+    """D_T of (1) on the voxel graph, ``(C, nx, ny, nz)``; inf where empty or unreached. T = 0 gives ``paths``' D.
+
+    Parameters
+    ----------
+    adjacency : VoxelAdjacency
+        The solver's graph (:func:`voxel_adjacency`, on the same grid and stencil as ``paths``).
+    kappa : numpy.ndarray
+        ``(nx, ny, nz, C)`` or uniform ``(C,)`` attenuation, mm⁻¹, > 0 in the object.
+    paths : OpticalPaths
+        The exact solve from the same seeds: its D and tree rescale the system (module doc).
+    seed_index, seed_depth : numpy.ndarray
+        ``(k,)`` seed voxels and their −ln(E_s / I), ``(k,)`` or ``(k, C)``, as given to the solver.
+    temperature : float
+        T ≥ 0.
+    tolerance : float, default: 1e-12
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.paths import shortest_optical_paths
+    >>> from sss_core.soft_paths import soft_optical_depth, voxel_adjacency
+    >>> occupancy = np.zeros((6, 3, 3), bool); occupancy[1:5, 1, 1] = True
+    >>> kappa = np.full((6, 3, 3, 1), 1.0)
+    >>> seed = np.array([np.ravel_multi_index((1, 1, 1), occupancy.shape)])
+    >>> paths = shortest_optical_paths(occupancy, kappa, 1.0, seed, np.zeros(1))
+    >>> adjacency = voxel_adjacency(occupancy, 1.0)
+    >>> soft = soft_optical_depth(adjacency, kappa, paths, seed, np.zeros(1), temperature=0.0)
+    >>> soft[0, 1:5, 1, 1].tolist()  # T = 0: the solver's D
+    [0.0, 1.0, 2.0, 3.0]
+    >>> warm = soft_optical_depth(adjacency, kappa, paths, seed, np.zeros(1), temperature=1.0)
+    >>> warm[0, 1:5, 1, 1].round(3).tolist()  # the walks that return add light; the walk's choices cost it
+    [-0.073, 0.89, 2.513, 4.206]
+    """
+    temperature = check_temperature(temperature)
+    if temperature == 0.0:
+        return np.array(paths.depth_by_channel, dtype=np.float64)
+    graph = adjacency.graph(kappa)
+    seed_nodes, exact = _voxel_inputs(adjacency, paths, seed_index)
+    values = _seed_values(seed_depth, len(seed_nodes), graph.cost.shape[0])
+    per_node = soft_node_values(graph, seed_nodes, values, temperature=temperature, exact=exact, tolerance=tolerance)
+    return _grid_field(adjacency, per_node, np.inf)
+
+
+def path_density(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], paths: OpticalPaths,
+                 seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating], voxel: int, *,
+                 temperature: float, tolerance: float = DEFAULT_TOLERANCE) -> NDArray[np.float64]:
+    """The picked voxel's path density ``(C, nx, ny, nz)``: how often the paths to ``voxel`` cross each voxel.
+
+    The arguments are those of :func:`soft_optical_depth`, with ``voxel`` the C-order linear index of the picked
+    (occupied, reached) voxel. At T = 0 it is 1 on the solver's best path to ``voxel`` and 0 elsewhere; it is 0
+    in empty voxels.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.paths import shortest_optical_paths
+    >>> from sss_core.soft_paths import path_density, voxel_adjacency
+    >>> occupancy = np.zeros((6, 4, 3), bool); occupancy[1:5, 1:3, 1] = True
+    >>> kappa = np.full((6, 4, 3, 1), 1.0)
+    >>> seed = np.array([np.ravel_multi_index((1, 1, 1), occupancy.shape)])
+    >>> paths = shortest_optical_paths(occupancy, kappa, 1.0, seed, np.zeros(1), neighbourhood=6)
+    >>> adjacency = voxel_adjacency(occupancy, 1.0, neighbourhood=6)
+    >>> picked = int(np.ravel_multi_index((4, 1, 1), occupancy.shape))
+    >>> density = path_density(adjacency, kappa, paths, seed, np.zeros(1), picked, temperature=0.0)
+    >>> density[0, 1:5, 1:3, 1].T.tolist()  # the straight row from the seed
+    [[1.0, 1.0, 1.0, 1.0], [0.0, 0.0, 0.0, 0.0]]
+    """
+    temperature = check_temperature(temperature)
+    node_of = adjacency.node_of()
+    if not 0 <= int(voxel) < len(node_of) or node_of[int(voxel)] < 0:
+        raise SSSInputError(f"The picked voxel {voxel} is not an occupied voxel of the grid.")
+    graph = adjacency.graph(kappa)
+    seed_nodes, exact = _voxel_inputs(adjacency, paths, seed_index)
+    n_channels = graph.cost.shape[0]
+    values = _seed_values(seed_depth, len(seed_nodes), n_channels)
+    kappa_field = np.asarray(kappa, dtype=np.float64)
+    if kappa_field.ndim == 1:
+        kappa_field = np.broadcast_to(kappa_field, (*adjacency.shape, n_channels))
+    # The distances to the picked voxel: the solver from it alone (the costs are symmetric).
+    back = shortest_optical_paths(adjacency.occupancy, kappa_field, adjacency.voxel_size, np.array([int(voxel)]),
+                                  np.zeros(1), neighbourhood=adjacency.neighbourhood)
+    _, target_tree = _voxel_inputs(adjacency, back, np.array([int(voxel)]))
+    use = soft_path_use(graph, seed_nodes, values, int(node_of[int(voxel)]), temperature=temperature, exact=exact,
+                        target_tree=target_tree, tolerance=tolerance)
+    return _grid_field(adjacency, use.visits, 0.0)
