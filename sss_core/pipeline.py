@@ -11,7 +11,9 @@ Stages and what each depends on::
     seeds     grid, shadow
     solve     kappa, seeds, neighbourhood
     shade     solve, light intensity and colour, radiance model (the
-              ``spreading`` model also reads the material, η and the shadow map)
+              ``spreading`` model also reads the material, η and the shadow map;
+              ``soft`` the temperature, and its solve is kept apart from the
+              light's intensity and colour)
 
 Moving the light re-runs shadow, seeds, solve and shade; changing the material
 re-runs material, kappa, medium, solve and shade; light colour or the radiance
@@ -53,6 +55,7 @@ from sss_core.optics import check_eta
 from sss_core.paths import OpticalPaths
 from sss_core.radiance import VertexSampler, radiance_field, vertex_radiance, vertex_sampler
 from sss_core.seeds import Seeds, light_voxel, seeds_at_light
+from sss_core.soft_paths import VoxelAdjacency, check_temperature, soft_optical_depth, voxel_adjacency
 from sss_core.spreading import (
     RadianceModel,
     check_radiance_model,
@@ -92,14 +95,18 @@ class SceneSettings:
     neighbourhood : {6, 18, 26, 98, 290}, default: 26
         The solver's stencil (:mod:`sss_core.graph`); 98 and 290 overestimate
         straight optical lengths by at most 4.9 % and 2.5 % instead of 12.8 %.
-    radiance_model : {"paper", "spreading"}, default: "paper"
-        What is made of the shortest paths: the paper's L = I·exp(−D), or
+    radiance_model : {"paper", "spreading", "soft"}, default: "paper"
+        What is made of the shortest paths: the paper's L = I·exp(−D),
         diffusion's level, depth law and lateral spreading on the same
-        paths (:mod:`sss_core.spreading`).
+        paths (:mod:`sss_core.spreading`), or I·exp(−D_T), the sum over every
+        path of the same graph at ``temperature`` (:mod:`sss_core.soft_paths`).
     backend : {"cpu", "gpu", "auto"}, default: "cpu"
         What computes the stages: numba on the CPU, NVIDIA Warp on a GPU
         (the ``gpu`` extra), or the GPU when one is usable and the CPU
         otherwise (:mod:`sss_core.gpu.device`).
+    temperature : float, default: 0.0
+        T of the ``soft`` model, 0 to 100: 0 is the paper's D exactly, 1 the
+        absorbing random walk on the voxels; the other models ignore it.
     """
 
     model: str = "bunny"
@@ -115,9 +122,11 @@ class SceneSettings:
     neighbourhood: int = 26
     radiance_model: RadianceModel = "paper"
     backend: Backend = "cpu"
+    temperature: float = 0.0
 
     def __post_init__(self) -> None:
         check_backend(self.backend)
+        object.__setattr__(self, "temperature", check_temperature(self.temperature))
         object.__setattr__(self, "material", MaterialSpec.coerce(self.material))
         check_radiance_model(self.radiance_model)
         object.__setattr__(self, "neighbourhood", check_neighbourhood(self.neighbourhood))
@@ -181,10 +190,12 @@ class SceneResult:
     timings_ms: dict[str, float]
     recomputed: tuple[str, ...]
     #: ``(C, nx, ny, nz)`` −ln(L/I) of the radiance model at the surface shell the vertices read (inf elsewhere);
-    #: None for ``paper``, where it is D itself.
+    #: None for ``paper``, where it is D itself; for ``soft``, D_T in every voxel.
     radiance_depth: NDArray[np.float64] | None = None
     #: What ran the stages: "cpu" or "gpu" (``settings.backend`` resolved on this machine).
     backend: str = "cpu"
+    #: The voxel graph the ``soft`` model solved on, when it ran (else made on first use by :attr:`adjacency`).
+    soft_graph: VoxelAdjacency | None = None
 
     @property
     def light_inside(self) -> bool:
@@ -206,9 +217,41 @@ class SceneResult:
     @functools.cached_property
     def radiance(self) -> NDArray[np.float64]:
         """``(nx, ny, nz, 3)`` radiance of the settings' model (``paper``: I·exp(−D)), made on first use."""
-        paper = self.settings.radiance_model == "paper"
-        depth = self.paths.optical_depth if paper else np.moveaxis(self.spreading_depth(), 0, -1)
+        model = self.settings.radiance_model
+        depth = self.paths.optical_depth if model == "paper" else np.moveaxis(
+            self.spreading_depth() if model == "spreading" else self.soft_depth(), 0, -1)
         return radiance_field(depth, self.settings.light.rgb_intensity)
+
+    @property
+    def optical_depth(self) -> NDArray[np.float64]:
+        """``(nx, ny, nz, 3)`` the optical depth the model shades with: D_T for ``soft``, the solver's D otherwise."""
+        if self.settings.radiance_model == "soft":
+            return np.moveaxis(self.soft_depth(), 0, -1)
+        return self.paths.optical_depth
+
+    def soft_depth(self, temperature: float | None = None) -> NDArray[np.float64]:
+        """``(C, nx, ny, nz)`` D_T of the ``soft`` model (:mod:`sss_core.soft_paths`) in every voxel.
+
+        At the settings' temperature by default (then kept: the shade stage's own when the model is ``soft``).
+        """
+        if temperature is None or check_temperature(temperature) == self.settings.temperature:
+            return self._soft_depth
+        return soft_optical_depth(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
+                                  self.seeds.initial_depth, temperature=temperature)
+
+    @functools.cached_property
+    def adjacency(self) -> VoxelAdjacency:
+        """The solver's voxel graph as CSR rows (:func:`~sss_core.soft_paths.voxel_adjacency`), made on first use."""
+        if self.soft_graph is not None:
+            return self.soft_graph
+        return voxel_adjacency(self.grid.occupancy, self.grid.voxel_size, neighbourhood=self.settings.neighbourhood)
+
+    @functools.cached_property
+    def _soft_depth(self) -> NDArray[np.float64]:
+        if self.settings.radiance_model == "soft" and self.radiance_depth is not None:
+            return self.radiance_depth
+        return soft_optical_depth(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
+                                  self.seeds.initial_depth, temperature=self.settings.temperature)
 
     def spreading_depth(self) -> NDArray[np.float64]:
         """``(C, nx, ny, nz)`` −ln(L/I) of the ``spreading`` model in every voxel, whatever the settings' model."""
@@ -243,6 +286,7 @@ class SceneResult:
             "solver": self.paths.algorithm,
             "backend": self.backend,
             "radiance_model": self.settings.radiance_model,
+            **({"temperature": self.settings.temperature} if self.settings.radiance_model == "soft" else {}),
             "timings_ms": dict(self.timings_ms),
             "mesh_notes": list(self.mesh.notes),
         }
@@ -290,6 +334,10 @@ class Pipeline:
         self._sampler: tuple[Any, VertexSampler] | None = None
         # The voxels the spreading model shades on a frame (the surface shell), kept per grid likewise.
         self._shell: tuple[Any, NDArray[np.int64]] | None = None
+        # The soft model's graph (per grid and stencil) and its last D_T (per solve and temperature): a change of
+        # the light's colour or intensity shades again without solving again.
+        self._adjacency: tuple[Any, VoxelAdjacency] | None = None
+        self._soft: tuple[Any, NDArray[np.float64]] | None = None
 
     @property
     def mesh_loader(self) -> Callable[[str], Mesh]:
@@ -435,7 +483,8 @@ class Pipeline:
         )
         model = settings.radiance_model
         shade_key = (solve_key, tuple(light.rgb_intensity), model,
-                     (material_key, spec.eta, settings.coefficient_mode) if model == "spreading" else None)
+                     (material_key, spec.eta, settings.coefficient_mode) if model == "spreading" else None,
+                     settings.temperature if model == "soft" else None)
 
         def shade() -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
             depth = None
@@ -443,6 +492,8 @@ class Pipeline:
                 depth = spreading_depth(paths, seeds.voxel_index, seeds.initial_depth, material, eta=check_eta(spec.eta),
                                         seed_flux=seed_flux(shadow_map, light, seeds.hits), voxel_size=grid.voxel_size,
                                         voxels=self._surface_shell(grid_key, grid))
+            elif model == "soft":
+                depth = self._soft_depth(solve_key, medium_key, grid, kappa, paths, seeds, settings)
             if self._sampler is None or self._sampler[0] != grid_key:
                 self._sampler = (grid_key, vertex_sampler(grid, mesh.vertices))
             if depth is None:
@@ -456,7 +507,20 @@ class Pipeline:
         return SceneResult(
             settings, mesh, grid, material, kappa, shadow_map, seeds, paths, per_vertex, timings, tuple(ran),
             radiance_depth, backend,
+            self._adjacency[1] if self._adjacency is not None and self._adjacency[0] == medium_key else None,
         )
+
+    def _soft_depth(self, solve_key: Any, medium_key: Any, grid: VoxelGrid, kappa: NDArray[np.float64], paths: OpticalPaths,
+                    seeds: Seeds, settings: SceneSettings) -> NDArray[np.float64]:
+        """D_T of the soft model, its graph kept per grid and stencil and the result per solve and temperature."""
+        if self._adjacency is None or self._adjacency[0] != medium_key:
+            self._adjacency = (medium_key, voxel_adjacency(grid.occupancy, grid.voxel_size,
+                                                           neighbourhood=settings.neighbourhood))
+        key = (solve_key, settings.temperature)
+        if self._soft is None or self._soft[0] != key:
+            self._soft = (key, soft_optical_depth(self._adjacency[1], kappa, paths, seeds.voxel_index,
+                                                  seeds.initial_depth, temperature=settings.temperature))
+        return self._soft[1]
 
 
 def run_scene(settings: SceneSettings) -> SceneResult:

@@ -79,10 +79,10 @@ from sss_core.recycle import Recycler
 from sss_core.seed_sum import dipole_seed_sum
 from sss_core.spreading_kernels import surface_shell_kernel
 
-RadianceModel = Literal["paper", "spreading"]
+RadianceModel = Literal["paper", "spreading", "soft"]
 
 #: The radiance models, the default first.
-RADIANCE_MODELS: tuple[RadianceModel, ...] = ("paper", "spreading")
+RADIANCE_MODELS: tuple[RadianceModel, ...] = ("paper", "spreading", "soft")
 
 
 def check_radiance_model(value: object) -> RadianceModel:
