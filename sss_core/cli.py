@@ -26,7 +26,7 @@ EXIT_BAD_INPUT = 2
 #: A pipe's reader closed it early (128 + SIGPIPE, what a shell reports for a command stopped that way).
 EXIT_BROKEN_PIPE = 141
 #: What ``sss render --preset`` still takes from the command line: the grid, the image and its outputs.
-PRESET_KEEPS = frozenset({"resolution", "width", "height", "exposure", "out", "fields", "surface", "json", "preset",
+PRESET_KEEPS = frozenset({"resolution", "width", "height", "exposure", "out", "fields", "surface", "json", "preset", "pick",
                           "list_presets", "help"})
 EXIT_INTERNAL_ERROR = 1
 
@@ -113,6 +113,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     from sss_core.graph import NEIGHBOURHOODS, metrication_bounds_sentence
     from sss_core.material import COEFFICIENT_MODES
     from sss_core.mesh import MAX_SIZE_MM, MIN_SIZE_MM
+    from sss_core.soft_paths import MAX_TEMPERATURE
     from sss_core.spreading import RADIANCE_MODELS
 
     scene = parser.add_argument_group("scene")
@@ -149,7 +150,11 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     scene.add_argument("--radiance-model", choices=RADIANCE_MODELS, default="paper",
                        help="paper: I*exp(-D), the light of the one best path (default); spreading: on the same "
                             "voxels and paths, every seed's light summed with diffusion's profile (the dipole's R_d) "
-                            "at diffusion's level")
+                            "at diffusion's level; soft: I*exp(-D_T), every path of the same graph weighted by a "
+                            "random walk and exp(-length/T), at --temperature")
+    scene.add_argument("--temperature", type=cli_types.real(0.0, MAX_TEMPERATURE), default=0.0, metavar="T",
+                       help=f"T of --radiance-model soft, 0 to {MAX_TEMPERATURE:g} (default 0: the paper's D and "
+                            "radiance exactly; 1: the absorbing random walk on the voxels, diffusion-like)")
     scene.add_argument("--shadow-map", type=cli_types.shadow_map_side, default=None,
                        help="shadow-map pixels per side (default: 3 pixels per voxel across the object)")
     scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
@@ -201,6 +206,7 @@ def settings_from_args(args: argparse.Namespace) -> SceneSettings:
         resolution=args.resolution, voxelize_method=args.voxelize, material=material,
         coefficient_mode=args.coefficients, light=light, shadow_map_resolution=args.shadow_map,
         neighbourhood=args.neighbourhood, radiance_model=args.radiance_model, backend=args.backend,
+        temperature=args.temperature,
     )
 
 
@@ -240,6 +246,9 @@ def _render(args: argparse.Namespace) -> int:
     default_out = not (args.out or args.fields or args.surface or args.json)
     if default_out:  # asked for nothing: the image, named after the model (or preset), in the current folder
         args.out = f"{chosen.name if chosen is not None else Path(args.model).stem or 'image'}.png"
+    if args.pick is not None and not args.fields:
+        raise SSSInputError("--pick exports the picked voxel's path_density in the fields file; give --fields "
+                            "NAME.vti with it.")
     for option, path, suffix in (("--out", args.out, ".png"), ("--fields", args.fields, ".vti"),
                                  ("--surface", args.surface, ".vtp"), ("--json", args.json, ".json")):
         if path:  # a path that cannot be written is refused before the scene is computed
@@ -253,7 +262,12 @@ def _render(args: argparse.Namespace) -> int:
         written.append(render_png(result, args.out, camera=camera, width=args.width, height=args.height,
                                   exposure=args.exposure))
     if args.fields:
-        written.append(write_fields(result, args.fields))
+        density = None
+        if args.pick is not None:
+            from sss_core.soft_paths import nearest_occupied_voxel
+
+            density = result.path_density(nearest_occupied_voxel(result.grid, args.pick))
+        written.append(write_fields(result, args.fields, path_density=density))
     if args.surface:
         written.append(write_surface(result, args.surface))
     stats = result.statistics()
@@ -296,6 +310,11 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--fields", help="VTK ImageData (.vti) with occupancy, kappa, seed_irradiance, optical_depth, radiance")
     out.add_argument("--surface", help="VTK PolyData (.vtp) with per-vertex radiance")
     out.add_argument("--json", help="run statistics (.json)")
+    out.add_argument("--pick", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "coordinate (mm)"), default=None,
+                     metavar="X,Y,Z",
+                     help="a point in mm: the occupied voxel nearest it (as a right-click picks) gets its "
+                          "path_density in --fields, how often the paths that bring it light cross each voxel at "
+                          "--temperature (at 0: its one best path)")
     presets = render.add_argument_group("scene presets")
     presets.add_argument("--preset", default=None, metavar="NAME",
                          help="a ready scene (its model, material, light and camera) at --resolution; only "

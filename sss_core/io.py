@@ -6,7 +6,9 @@ point arrays ``occupancy``, ``kappa``, ``seed_irradiance``, ``optical_depth``,
 ``radiance``, ``predecessor``, ``seed_index`` on voxel centres, with origin and
 spacing in mm; field data ``light_intensity``, ``neighbourhood``,
 ``coefficient_mode``, ``radiance_model``, ``voxel_size_mm``. The surface's point
-arrays are ``radiance``, ``seed_irradiance`` and ``optical_depth``.
+arrays are ``radiance``, ``seed_irradiance`` and ``optical_depth``. With the
+``soft`` model ``optical_depth`` is D_T and field data ``temperature`` gives T;
+a picked voxel's ``path_density`` (3 components) is written when given.
 
 Every array holds finite numbers or NaN, never inf, so the colour ranges of
 ParaView and PyVista are finite: ``optical_depth`` is NaN where a voxel is
@@ -42,7 +44,7 @@ def _check_writable(path: str | os.PathLike[str], suffix: str) -> Path:
     return target
 
 
-def fields_image(result: SceneResult) -> pyvista.ImageData:
+def fields_image(result: SceneResult, *, path_density: np.ndarray | None = None) -> pyvista.ImageData:
     """The voxel fields as a PyVista ImageData (points at voxel centres).
 
     Examples
@@ -69,7 +71,8 @@ def fields_image(result: SceneResult) -> pyvista.ImageData:
     image.point_data["occupancy"] = point_array(grid.occupancy.astype(np.uint8))
     image.point_data["kappa"] = point_array(result.kappa)
     image.point_data["seed_irradiance"] = point_array(result.seed_irradiance)
-    image.point_data["optical_depth"] = point_array(_nan_where_unreached(result.paths.optical_depth))
+    # The depth the model shades with: D_T for soft (the solver's D is its T = 0), D otherwise.
+    image.point_data["optical_depth"] = point_array(_nan_where_unreached(result.optical_depth))
     image.point_data["radiance"] = point_array(result.radiance)
     image.point_data["predecessor"] = point_array(_point_ids(result.paths.predecessor, grid.shape))
     seeds = np.moveaxis(path_seed_index(result.paths), 0, -1)
@@ -79,6 +82,11 @@ def fields_image(result: SceneResult) -> pyvista.ImageData:
     image.field_data["coefficient_mode"] = np.array([result.settings.coefficient_mode])
     # Which model made ``radiance`` (paper: I·exp(−D); spreading: see sss_core.spreading), so a file says it.
     image.field_data["radiance_model"] = np.array([result.settings.radiance_model])
+    if result.settings.radiance_model == "soft":
+        image.field_data["temperature"] = np.array([result.settings.temperature])
+    if path_density is not None:
+        # (C, nx, ny, nz) from SceneResult.path_density: 0 where no path to the picked voxel goes.
+        image.point_data["path_density"] = point_array(np.moveaxis(np.asarray(path_density, dtype=np.float64), 0, -1))
     image.field_data["voxel_size_mm"] = np.array([grid.voxel_size])
     return image
 
@@ -126,8 +134,11 @@ def surface_mesh(result: SceneResult, *, radiance_only: bool = False) -> pyvista
     return surface
 
 
-def write_fields(result: SceneResult, path: str | os.PathLike[str]) -> Path:
+def write_fields(result: SceneResult, path: str | os.PathLike[str], *, path_density: np.ndarray | None = None
+                 ) -> Path:
     """Write the voxel fields to a ``.vti`` file (atomically: a failed write keeps any earlier file).
+
+    ``path_density``, ``(C, nx, ny, nz)`` from :meth:`~sss_core.pipeline.SceneResult.path_density`, adds that array.
 
     Examples
     --------
@@ -143,7 +154,7 @@ def write_fields(result: SceneResult, path: str | os.PathLike[str]) -> Path:
     # The writer records each array's L2-norm range as an information key, and VTK's reader cannot parse a key
     # holding inf or NaN back. No array holds inf, and NaN never fills a whole array (every seed is reached), so
     # the keys are finite and the file is written as VTK writes it.
-    write_with(target, fields_image(result).save)
+    write_with(target, fields_image(result, path_density=path_density).save)
     return target
 
 

@@ -55,7 +55,13 @@ from sss_core.optics import check_eta
 from sss_core.paths import OpticalPaths
 from sss_core.radiance import VertexSampler, radiance_field, vertex_radiance, vertex_sampler
 from sss_core.seeds import Seeds, light_voxel, seeds_at_light
-from sss_core.soft_paths import VoxelAdjacency, check_temperature, soft_optical_depth, voxel_adjacency
+from sss_core.soft_paths import (
+    VoxelAdjacency,
+    check_temperature,
+    path_density,
+    soft_optical_depth,
+    voxel_adjacency,
+)
 from sss_core.spreading import (
     RadianceModel,
     check_radiance_model,
@@ -238,6 +244,17 @@ class SceneResult:
             return self._soft_depth
         return soft_optical_depth(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
                                   self.seeds.initial_depth, temperature=temperature)
+
+    def path_density(self, voxel: int, temperature: float | None = None) -> NDArray[np.float64]:
+        """``(C, nx, ny, nz)`` how often the paths that bring ``voxel`` its light cross each voxel, at T.
+
+        ``voxel`` is a C-order linear index of an occupied voxel (for a point in mm:
+        :func:`~sss_core.soft_paths.nearest_occupied_voxel`); T is the settings' temperature by default, and at 0 the
+        density is 1 on the solver's best path and 0 elsewhere (:func:`~sss_core.soft_paths.path_density`).
+        """
+        chosen = self.settings.temperature if temperature is None else check_temperature(temperature)
+        return path_density(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
+                            self.seeds.initial_depth, int(voxel), temperature=chosen)
 
     @functools.cached_property
     def adjacency(self) -> VoxelAdjacency:

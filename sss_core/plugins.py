@@ -21,7 +21,8 @@ whose fields are made with :func:`option` (type, default, valid range;
 ``--method-option``, the app or a script gives, in one sentence per fault.
 The project's own method, ``dijkstra``, is built in
 (:class:`ShortestPathMethod`), and so is ``dijkstra-spreading``, the same
-paths with the ``spreading`` radiance model (:class:`SpreadingPathMethod`); scripts can add one without installing
+paths with the ``spreading`` radiance model (:class:`SpreadingPathMethod`), and ``dijkstra-soft``, the sum over
+every path of the same graph at a temperature (:class:`SoftPathMethod`); scripts can add one without installing
 anything through :func:`register_method`.
 """
 
@@ -43,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError, unknown_name
+from sss_core.soft_paths import MAX_TEMPERATURE
 from sss_core.warnings import SSSWarning
 
 if TYPE_CHECKING:
@@ -352,11 +354,122 @@ class SpreadingPathMethod(ShortestPathMethod):
     radiance_model = "spreading"
 
 
+@dataclass(frozen=True)
+class SoftOptions:
+    """Options of the ``dijkstra-soft`` comparison method.
+
+    Parameters
+    ----------
+    temperature : float, optional
+        T of the soft model (:mod:`sss_core.soft_paths`), 0 to 100; by default the scene's.
+    level : {"paper", "spreading"}, default: "paper"
+        The radiance per unit of the paths' light: the paper's (I·exp(−D_T), a lit face shows E), or the
+        ``spreading`` model's lit-face level F_t²·R_d/π of the seeds' material (:func:`~sss_core.spreading.lit_face_level`).
+
+    Examples
+    --------
+    >>> from sss_core.plugins import SoftOptions, validate_options
+    >>> validate_options("dijkstra-soft", SoftOptions, {"temperature": 0.5}).temperature
+    0.5
+    """
+
+    temperature: float | None = option(None, minimum=0.0, maximum=MAX_TEMPERATURE,
+                                       help="T of the soft model (default: the scene's --temperature)")
+    level: Literal["paper", "spreading"] = "paper"
+
+
+class SoftPathMethod(ShortestPathMethod):
+    """The sum over every path of the solver's graph at a temperature T (:mod:`sss_core.soft_paths`).
+
+    T = 0 is ``dijkstra`` exactly; the scene's own D_T is reused when the scene is ``soft`` at the same T.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.plugins import SoftPathMethod
+    >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=48))
+    >>> cold = SoftPathMethod().estimate(scene, options={"temperature": 0.0})
+    >>> bool(np.array_equal(cold.vertex_radiance, scene.vertex_radiance))
+    True
+    """
+
+    name = "dijkstra-soft"
+    label = "Soft shortest paths: every path at a temperature (voxel graph)"
+    radiance_model = "soft"
+    options_type = SoftOptions
+
+    def estimate(
+        self,
+        scene: SceneResult,
+        *,
+        camera: Camera | None = None,
+        options: Mapping[str, Any] | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> MethodEstimate:
+        """D_T of the scene's paths at the options' temperature, shaded at the options' level."""
+        import time
+
+        from sss_core.optics import check_eta
+        from sss_core.radiance import radiance_field, vertex_radiance
+        from sss_core.spreading import lit_face_level
+
+        chosen = validate_options(self.name, SoftOptions, options)
+        temperature = scene.settings.temperature if chosen.temperature is None else chosen.temperature
+        (progress or no_progress)(0.0, f"soft paths at T = {temperature:g}")
+        timings = {f"pipeline_{stage}": value for stage, value in scene.timings_ms.items() if stage != "total"}
+        start = time.perf_counter()
+        depth = scene.soft_depth(temperature)
+        timings["soft_ms"] = (time.perf_counter() - start) * 1000.0
+        if chosen.level == "spreading":
+            seeds = scene.seeds.voxel_index
+            material = scene.material
+            if material.values is not None:
+                sigma_s_prime, sigma_a = material.values[0], material.values[1]
+            else:  # the seeds' mean medium, as the spreading model's profile takes
+                sigma_s_prime = material.sigma_s_prime.reshape(-1, 3)[seeds].mean(axis=0)
+                sigma_a = material.sigma_a.reshape(-1, 3)[seeds].mean(axis=0)
+            level = lit_face_level(np.asarray(sigma_s_prime), np.asarray(sigma_a), eta=check_eta(scene.settings.material.eta))
+            depth = depth - np.log(level).reshape(-1, 1, 1, 1)
+        start = time.perf_counter()
+        rgb = scene.settings.light.rgb_intensity
+        vertex = vertex_radiance(scene.grid, depth, rgb, scene.mesh.vertices)
+        volume = radiance_field(np.moveaxis(depth, 0, -1), rgb)
+        timings["shade_ms"] = (time.perf_counter() - start) * 1000.0
+        (progress or no_progress)(1.0, f"soft paths at T = {temperature:g}: done")
+        return MethodEstimate(
+            vertex_radiance=np.asarray(vertex, dtype=np.float64),
+            volume_radiance=np.asarray(volume, dtype=np.float64),
+            timings_ms=timings,
+            info={
+                "solver": scene.paths.algorithm,
+                "neighbourhood": scene.settings.neighbourhood,
+                "coefficient_mode": scene.settings.coefficient_mode,
+                "radiance_model": self.radiance_model,
+                "temperature": temperature,
+                "level": chosen.level,
+                "stages_recomputed": list(scene.recomputed),
+            },
+        )
+
+
+def method_for_radiance_model(model: str) -> str:
+    """The built-in comparison method that is the project's own under a radiance model.
+
+    Examples
+    --------
+    >>> from sss_core.plugins import method_for_radiance_model
+    >>> [method_for_radiance_model(m) for m in ("paper", "spreading", "soft")]
+    ['dijkstra', 'dijkstra-spreading', 'dijkstra-soft']
+    """
+    return {"spreading": "dijkstra-spreading", "soft": "dijkstra-soft"}.get(model, "dijkstra")
+
+
 #: Methods that come with the core itself and need no entry point. The core may
 #: not import ``plugins/`` (see the import-linter contracts), so the method the
 #: whole project is about lives here.
 BUILTIN_METHODS: dict[str, Callable[[], ComparisonMethod]] = {
-    "dijkstra": ShortestPathMethod, "dijkstra-spreading": SpreadingPathMethod,
+    "dijkstra": ShortestPathMethod, "dijkstra-spreading": SpreadingPathMethod, "dijkstra-soft": SoftPathMethod,
 }
 
 _registered: dict[str, Callable[[], ComparisonMethod]] = {}

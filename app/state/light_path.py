@@ -9,43 +9,9 @@ from numpy.typing import NDArray
 
 from sss_core.paths import trace_path
 from sss_core.pipeline import SceneResult
-from sss_core.voxelize import VoxelGrid
 
-
-def nearest_occupied_voxel(grid: VoxelGrid, point: tuple[float, float, float] | NDArray[np.floating]) -> int:
-    """C-order linear index of the occupied voxel whose centre is nearest to a point in mm.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sss_core.voxelize import VoxelGrid
-    >>> from app.state.light_path import nearest_occupied_voxel
-    >>> occupancy = np.zeros((4, 4, 4), bool)
-    >>> occupancy[1, 1, 1] = occupancy[2, 2, 2] = True
-    >>> grid = VoxelGrid(occupancy, np.zeros(3), 1.0)
-    >>> int(np.ravel_multi_index((2, 2, 2), grid.shape)) == nearest_occupied_voxel(grid, (3.0, 3.0, 2.5))
-    True
-    """
-    p = np.asarray(point, dtype=np.float64).reshape(3)
-    ijk = grid.voxel_of(p[None])[0]
-    shape = np.asarray(grid.shape)
-    # Search growing blocks around the containing voxel: a picked surface point is within a voxel or two of
-    # an occupied centre, so this almost always ends at radius 1 without touching the whole grid.
-    for radius in (1, 2, 4):
-        lo = np.maximum(ijk - radius, 0)
-        hi = np.minimum(ijk + radius + 1, shape)
-        block = grid.occupancy[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
-        if block.any():
-            local = np.argwhere(block) + lo
-            centres = grid.origin + local * grid.voxel_size
-            best = local[np.argmin(np.sum((centres - p) ** 2, axis=1))]
-            # A voxel outside the block can only be nearer when the best one is further than the block's margin.
-            if np.sqrt(np.sum((grid.origin + best * grid.voxel_size - p) ** 2)) <= radius * grid.voxel_size:
-                return int(np.ravel_multi_index(tuple(best), grid.shape))
-    index = np.flatnonzero(grid.occupancy)
-    if len(index) == 0:
-        raise ValueError("The grid has no occupied voxel to pick.")
-    return int(index[np.argmin(np.sum((grid.centres(index) - p) ** 2, axis=1))])
+# The picking rule lives in the core, where sss render --pick uses it too; re-exported for the window's callers.
+from sss_core.soft_paths import nearest_occupied_voxel as nearest_occupied_voxel
 
 
 @dataclass(frozen=True)

@@ -16,11 +16,18 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from sss_core.compare.console import ProgressPrinter, parse_method_options, sigterm_as_interrupt
-from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, compare
+from sss_core.compare.engine import DEFAULT_METHOD, compare
 from sss_core.compare.report import check_output_path, format_comparison, write_comparison_json, write_panel
 from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_table
 from sss_core.errors import SSSInputError
-from sss_core.plugins import available_methods, check_method_name, get_method, method_options, option_help
+from sss_core.plugins import (
+    available_methods,
+    check_method_name,
+    get_method,
+    method_for_radiance_model,
+    method_options,
+    option_help,
+)
 from sss_core.tables import write_csv
 
 if TYPE_CHECKING:
@@ -114,7 +121,7 @@ def run_compare(
             setattr(args, dest, value)
     requested = [name.strip() for item in (args.method or [DEFAULT_METHOD]) for name in item.split(",") if name.strip()]
     # The method under test is the project's own, with the radiance model the scene options chose.
-    under_test = "dijkstra-spreading" if getattr(args, "radiance_model", "paper") == "spreading" else UNDER_TEST
+    under_test = method_for_radiance_model(getattr(args, "radiance_model", "paper"))
     methods = requested if under_test in requested else [*requested, under_test]
     for name in [*methods, *([args.reference] if args.reference else [])]:
         check_method_name(name)  # a misspelt name is refused before any progress line, with what it may have meant

@@ -145,6 +145,7 @@ def expand(spec: SweepSpec, reader: SceneReader) -> list[SweepCase]:
     """
     from sss_core.compare.engine import UNDER_TEST
     from sss_core.compare.suite import scene_key, scene_options
+    from sss_core.plugins import method_for_radiance_model
 
     names = list(spec.axes)
     cases = []
@@ -153,8 +154,8 @@ def expand(spec: SweepSpec, reader: SceneReader) -> list[SweepCase]:
         parameters, settings = reader.read({**spec.scene, **values})
         methods = list(spec.methods)
         # The method under test is the project's own, with the radiance model of the case (as sss compare adds it).
-        under_test = "dijkstra-spreading" if settings.radiance_model == "spreading" else UNDER_TEST
-        if not {UNDER_TEST, "dijkstra-spreading"} & set(methods) and under_test != spec.reference:
+        under_test = method_for_radiance_model(settings.radiance_model)
+        if not {UNDER_TEST, "dijkstra-spreading", "dijkstra-soft"} & set(methods) and under_test != spec.reference:
             methods.append(under_test)
         options = scene_options(settings, spec.options, [*methods, spec.reference])
         panel = (spec.width, spec.height)
