@@ -39,6 +39,11 @@ def add_teach_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--channel", choices=CHANNELS, default=None, help="whose κ gives the slice's costs (default red)")
     group.add_argument("--json", action="store_true", help="print the rounds, the path and the counts as JSON")
     parser.set_defaults(**dict.fromkeys(SCENE_DEFAULTS))
+    temperature = parser._option_string_actions.get("--temperature")
+    if temperature is not None:  # given, the lesson adds the soft model's values and edge uses at T
+        temperature.help = ("also show each node's soft value D_T and each edge's expected use by the paths to the "
+                            "lesson's node at this T (0 to 100; 0: the best path only)")
+        parser.set_defaults(temperature=None)
     resolution = parser._option_string_actions.get("--resolution")
     if resolution is not None:  # the scene options' help gives the window's default
         resolution.help = f"voxels along the longest side (8-512, default {TEACH_RESOLUTION} here: a slice to read)"
@@ -61,6 +66,8 @@ def lesson_graph(args: argparse.Namespace, settings_from_args: Callable[[argpars
     for name, value in SCENE_DEFAULTS.items():
         if getattr(args, name) is None:
             setattr(args, name, value)
+    if getattr(args, "temperature", None) is None:
+        args.temperature = 0.0  # the scene's own model; the lesson's temperature is the soft part's
 
     result = run_scene(settings_from_args(args))
     channel = CHANNELS.index(args.channel) if args.channel is not None else 0
@@ -195,10 +202,26 @@ def lesson_table(graph: TeachGraph, rounds: SearchTrace, dijkstra: SearchTrace) 
 def run_teach(args: argparse.Namespace, *,
               settings_from_args: Callable[[argparse.Namespace], SceneSettings]) -> int:
     """``sss teach``: print the lesson as a table, or with ``--json`` as one JSON object."""
+    temperature = getattr(args, "temperature", None)
     graph = lesson_graph(args, settings_from_args)
     rounds, dijkstra = relaxation_rounds(graph), dijkstra_order(graph)
+    soft = None
+    if temperature is not None:
+        from sss_core.teach.soft import soft_lesson
+
+        soft = soft_lesson(graph, lesson_node(graph, rounds), temperature=temperature)
     if args.json:
-        print(json.dumps(lesson_json(graph, rounds, dijkstra)))
+        lesson = lesson_json(graph, rounds, dijkstra)
+        if soft is not None:
+            from sss_core.teach.soft import soft_json
+
+            lesson["soft"] = soft_json(graph, soft)
+        print(json.dumps(lesson))
     else:
-        print(lesson_table(graph, rounds, dijkstra))
+        text = lesson_table(graph, rounds, dijkstra)
+        if soft is not None:
+            from sss_core.teach.soft import soft_table
+
+            text += "\n\n" + "\n".join(soft_table(graph, soft))
+        print(text)
     return 0
