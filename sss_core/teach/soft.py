@@ -19,7 +19,6 @@ from numpy.typing import NDArray
 from sss_core.soft_paths import check_temperature, graph_from_edges, soft_node_values, soft_path_use
 from sss_core.teach.graphs import TeachGraph
 
-
 #: A table lists every edge of a graph up to this size, and the most used ones of a larger graph (a slice).
 MAX_EDGES_SHOWN = 16
 
