@@ -112,11 +112,6 @@ def check_temperature(value: object) -> float:
     sss_core.errors.SSSInputError: The temperature must be a number from 0 to 100 (0 is the paper's model); got -1.
     """
     number = value
-    if isinstance(value, str):
-        try:
-            number = float(value)
-        except ValueError:
-            number = None
     if isinstance(number, bool) or not isinstance(number, (int, float, np.integer, np.floating)) \
             or not math.isfinite(float(number)) or not 0.0 <= float(number) <= MAX_TEMPERATURE:
         raise SSSInputError(f"The temperature must be a number from 0 to {MAX_TEMPERATURE:g} (0 is the paper's model); "

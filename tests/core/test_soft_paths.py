@@ -249,12 +249,12 @@ def test_exact_tree_is_scipy_dijkstra_on_the_voxel_graph() -> None:
     np.testing.assert_allclose(values, paths.depth_by_channel.reshape(3, -1)[:, adjacency.voxels], atol=1e-12)
 
 
-@pytest.mark.parametrize("value", [-0.5, "warm", float("nan"), float("inf"), 1e6, None, True])
+@pytest.mark.parametrize("value", [-0.5, "warm", "0.25", float("nan"), float("inf"), 1e6, None, True])
 def test_a_bad_temperature_is_refused_in_one_sentence(value: object) -> None:
     with pytest.raises(SSSInputError, match=r"^The temperature must be a number from 0 to 100 \(0 is the paper's "
                                             r"model\); got .*\.$"):
         check_temperature(value)
-    assert check_temperature("0.25") == 0.25
+    assert check_temperature(np.float32(0.25)) == 0.25
 
 
 def test_no_absorption_is_refused() -> None:
