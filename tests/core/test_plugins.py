@@ -82,7 +82,7 @@ def small_scene() -> Any:
 
 def test_listing_reads_the_metadata_once_and_imports_nothing(fake_plugins: dict[str, int]) -> None:
     # Listing a broken plugin must not import it: the warnings-as-errors setting would fail this test if it did.
-    names = ["dijkstra", "dijkstra-spreading", "exploding", "good", "missing-module", "not-a-method"]
+    names = ["dijkstra", "dijkstra-soft", "dijkstra-spreading", "exploding", "good", "missing-module", "not-a-method"]
     assert available_methods() == names
     assert available_methods() == names
     assert fake_plugins["reads"] == 1
@@ -116,7 +116,7 @@ def test_a_constructor_that_raises_gives_a_warning(fake_plugins: dict[str, int])
 
 
 def test_an_unknown_name_lists_the_known_ones(fake_plugins: dict[str, int]) -> None:
-    with pytest.raises(SSSInputError, match=r"Unknown comparison method 'nope'; the known ones are dijkstra, dijkstra-spreading, exploding"):
+    with pytest.raises(SSSInputError, match=r"Unknown comparison method 'nope'; the known ones are dijkstra, dijkstra-soft, dijkstra-spreading, exploding"):
         get_method("nope")
 
 
@@ -127,7 +127,7 @@ def test_a_plugin_may_not_take_a_builtin_name(monkeypatch: pytest.MonkeyPatch) -
     try:
         with pytest.warns(SSSWarning, match="registered more than once"):
             names = available_methods()
-        assert names == ["dijkstra", "dijkstra-spreading"]
+        assert names == ["dijkstra", "dijkstra-soft", "dijkstra-spreading"]
         assert isinstance(get_method("dijkstra"), ShortestPathMethod)
     finally:
         plugins.clear_method_cache()
