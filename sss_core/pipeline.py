@@ -16,7 +16,9 @@ Stages and what each depends on::
     seeds     grid, shadow
     solve     kappa, seeds, neighbourhood
     shade     solve, light intensity and colour, radiance model (the
-              ``spreading`` model also reads the material, η and the shadow map)
+              ``spreading`` model also reads the material, η and the shadow map;
+              ``soft`` the temperature, and its solve is kept apart from the
+              light's intensity and colour)
 
 Moving the light re-runs shadow, seeds, solve and shade; changing the material
 re-runs material, kappa, medium, solve and shade; light colour or the radiance
@@ -62,6 +64,13 @@ from sss_core.shading.spreading import (
     surface_shell,
 )
 from sss_core.solver.paths import OpticalPaths
+from sss_core.solver.soft import (
+    VoxelAdjacency,
+    check_temperature,
+    path_density,
+    soft_optical_depth,
+    voxel_adjacency,
+)
 
 STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
 
@@ -82,10 +91,12 @@ class SceneResult:
     timings_ms: dict[str, float]
     recomputed: tuple[str, ...]
     #: ``(C, nx, ny, nz)`` −ln(L/I) of the radiance model at the surface shell the vertices read (inf elsewhere);
-    #: None for ``paper``, where it is D itself.
+    #: None for ``paper``, where it is D itself; for ``soft``, D_T in every voxel.
     radiance_depth: NDArray[np.float64] | None = None
     #: What ran the stages: "cpu" or "gpu" (``settings.backend`` resolved on this machine).
     backend: str = "cpu"
+    #: The voxel graph the ``soft`` model solved on, when it ran (else made on first use by :attr:`adjacency`).
+    soft_graph: VoxelAdjacency | None = None
 
     @property
     def light_inside(self) -> bool:
@@ -107,9 +118,52 @@ class SceneResult:
     @functools.cached_property
     def radiance(self) -> NDArray[np.float64]:
         """``(nx, ny, nz, 3)`` radiance of the settings' model (``paper``: I·exp(−D)), made on first use."""
-        paper = self.settings.radiance_model == "paper"
-        depth = self.paths.optical_depth if paper else np.moveaxis(self.spreading_depth(), 0, -1)
+        model = self.settings.radiance_model
+        depth = self.paths.optical_depth if model == "paper" else np.moveaxis(
+            self.spreading_depth() if model == "spreading" else self.soft_depth(), 0, -1)
         return radiance_field(depth, self.settings.light.rgb_intensity)
+
+    @property
+    def optical_depth(self) -> NDArray[np.float64]:
+        """``(nx, ny, nz, 3)`` the optical depth the model shades with: D_T for ``soft``, the solver's D otherwise."""
+        if self.settings.radiance_model == "soft":
+            return np.moveaxis(self.soft_depth(), 0, -1)
+        return self.paths.optical_depth
+
+    def soft_depth(self, temperature: float | None = None) -> NDArray[np.float64]:
+        """``(C, nx, ny, nz)`` D_T of the ``soft`` model (:mod:`sss_core.solver.soft`) in every voxel.
+
+        At the settings' temperature by default (then kept: the shade stage's own when the model is ``soft``).
+        """
+        if temperature is None or check_temperature(temperature) == self.settings.temperature:
+            return self._soft_depth
+        return soft_optical_depth(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
+                                  self.seeds.initial_depth, temperature=temperature)
+
+    def path_density(self, voxel: int, temperature: float | None = None) -> NDArray[np.float64]:
+        """``(C, nx, ny, nz)`` how often the paths that bring ``voxel`` its light cross each voxel, at T.
+
+        ``voxel`` is a C-order linear index of an occupied voxel (for a point in mm:
+        :func:`~sss_core.solver.soft.nearest_occupied_voxel`); T is the settings' temperature by default, and at 0 the
+        density is 1 on the solver's best path and 0 elsewhere (:func:`~sss_core.solver.soft.path_density`).
+        """
+        chosen = self.settings.temperature if temperature is None else check_temperature(temperature)
+        return path_density(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
+                            self.seeds.initial_depth, int(voxel), temperature=chosen)
+
+    @functools.cached_property
+    def adjacency(self) -> VoxelAdjacency:
+        """The solver's voxel graph as CSR rows (:func:`~sss_core.solver.soft.voxel_adjacency`), made on first use."""
+        if self.soft_graph is not None:
+            return self.soft_graph
+        return voxel_adjacency(self.grid.occupancy, self.grid.voxel_size, neighbourhood=self.settings.neighbourhood)
+
+    @functools.cached_property
+    def _soft_depth(self) -> NDArray[np.float64]:
+        if self.settings.radiance_model == "soft" and self.radiance_depth is not None:
+            return self.radiance_depth
+        return soft_optical_depth(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
+                                  self.seeds.initial_depth, temperature=self.settings.temperature)
 
     def spreading_depth(self) -> NDArray[np.float64]:
         """``(C, nx, ny, nz)`` −ln(L/I) of the ``spreading`` model in every voxel, whatever the settings' model."""
@@ -144,6 +198,7 @@ class SceneResult:
             "solver": self.paths.algorithm,
             "backend": self.backend,
             "radiance_model": self.settings.radiance_model,
+            **({"temperature": self.settings.temperature} if self.settings.radiance_model == "soft" else {}),
             "timings_ms": dict(self.timings_ms),
             "mesh_notes": list(self.mesh.notes),
         }
@@ -192,6 +247,10 @@ class Pipeline:
         self._sampler: tuple[Any, VertexSampler] | None = None
         # The voxels the spreading model shades on a frame (the surface shell), kept per grid likewise.
         self._shell: tuple[Any, NDArray[np.int64]] | None = None
+        # The soft model's graph (per grid and stencil) and its last D_T (per solve and temperature): a change of
+        # the light's colour or intensity shades again without solving again.
+        self._adjacency: tuple[Any, VoxelAdjacency] | None = None
+        self._soft: tuple[Any, NDArray[np.float64]] | None = None
 
     @property
     def mesh_loader(self) -> Callable[[str], Mesh]:
@@ -295,7 +354,21 @@ class Pipeline:
         return SceneResult(
             settings, mesh, values["grid"], values["material"], values["kappa"], values["shadow"], seeds,
             values["solve"], per_vertex, timings, tuple(ran), radiance_depth, frame.backend,
+            frame.pipeline._adjacency[1] if frame.pipeline._adjacency is not None
+            and frame.pipeline._adjacency[0] == frame.keys["medium"] else None,
         )
+
+    def _soft_depth(self, solve_key: Any, medium_key: Any, grid: VoxelGrid, kappa: NDArray[np.float64], paths: OpticalPaths,
+                    seeds: Seeds, settings: SceneSettings) -> NDArray[np.float64]:
+        """D_T of the soft model, its graph kept per grid and stencil and the result per solve and temperature."""
+        if self._adjacency is None or self._adjacency[0] != medium_key:
+            self._adjacency = (medium_key, voxel_adjacency(grid.occupancy, grid.voxel_size,
+                                                           neighbourhood=settings.neighbourhood))
+        key = (solve_key, settings.temperature)
+        if self._soft is None or self._soft[0] != key:
+            self._soft = (key, soft_optical_depth(self._adjacency[1], kappa, paths, seeds.voxel_index,
+                                                  seeds.initial_depth, temperature=settings.temperature))
+        return self._soft[1]
 
 
 class _Frame:
@@ -394,7 +467,8 @@ def _shade_inputs(frame: _Frame) -> tuple[Any, ...]:
     settings = frame.settings
     spreading = settings.radiance_model == "spreading"
     return (tuple(settings.light.rgb_intensity), settings.radiance_model,
-            (frame.keys["material"], settings.material.eta, settings.coefficient_mode) if spreading else None)
+            (frame.keys["material"], settings.material.eta, settings.coefficient_mode) if spreading else None,
+            settings.temperature if settings.radiance_model == "soft" else None)
 
 
 def _shade(frame: _Frame) -> tuple[NDArray[np.float64] | None, NDArray[np.float64]]:
@@ -407,6 +481,9 @@ def _shade(frame: _Frame) -> tuple[NDArray[np.float64] | None, NDArray[np.float6
         depth = spreading_depth(paths, seeds.voxel_index, seeds.initial_depth, values["material"],
                                 eta=check_eta(settings.material.eta), seed_flux=seed_flux(values["shadow"], light, seeds.hits),
                                 voxel_size=grid.voxel_size, voxels=pipeline._surface_shell(grid_key, grid))
+    elif settings.radiance_model == "soft":
+        depth = pipeline._soft_depth(frame.keys["solve"], frame.keys["medium"], grid, values["kappa"], paths, seeds,
+                                     settings)
     sampler = pipeline._vertex_sampler(grid_key, grid, mesh)
     if depth is None:
         return depth, frame.stages.vertex_radiance(grid, paths, light.rgb_intensity, sampler)

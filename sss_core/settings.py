@@ -31,6 +31,7 @@ from sss_core.medium.material import CoefficientMode, MaterialSpec
 from sss_core.options import check_value, option
 from sss_core.shading.spreading import RadianceModel
 from sss_core.solver.graph import NEIGHBOURHOODS, metrication_bounds_sentence
+from sss_core.solver.soft import MAX_TEMPERATURE
 
 #: Voxels along the longest side: ``sss render``'s default (the window opens at a lower one, for speed).
 DEFAULT_RESOLUTION = 128
@@ -71,14 +72,18 @@ class SceneSettings:
     neighbourhood : {6, 18, 26, 98, 290}, default: 26
         The solver's stencil (:mod:`sss_core.solver.graph`); 98 and 290 overestimate
         straight optical lengths by at most 4.9 % and 2.5 % instead of 12.8 %.
-    radiance_model : {"paper", "spreading"}, default: "paper"
-        What is made of the shortest paths: the paper's L = I·exp(−D), or
+    radiance_model : {"paper", "spreading", "soft"}, default: "paper"
+        What is made of the shortest paths: the paper's L = I·exp(−D),
         diffusion's level, depth law and lateral spreading on the same
-        paths (:mod:`sss_core.shading.spreading`).
+        paths (:mod:`sss_core.shading.spreading`), or I·exp(−D_T), the sum over every
+        path of the same graph at ``temperature`` (:mod:`sss_core.solver.soft`).
     backend : {"cpu", "gpu", "auto"}, default: "cpu"
         What computes the stages: numba on the CPU, a GPU (the ``gpu`` extra),
         or the GPU when one is usable and the CPU otherwise
         (:mod:`sss_core.backends.gpu.device`).
+    temperature : float, default: 0.0
+        T of the ``soft`` model, 0 to 100: 0 is the paper's D exactly, 1 the
+        absorbing random walk on the voxels; the other models ignore it.
 
     Examples
     --------
@@ -121,9 +126,14 @@ class SceneSettings:
     radiance_model: RadianceModel = option("paper", flag="--radiance-model",
                                            help="paper: I*exp(-D), the light of the one best path (default); "
                                                 "spreading: on the same voxels and paths, every seed's light summed "
-                                                "with diffusion's profile (the dipole's R_d) at diffusion's level")
+                                                "with diffusion's profile (the dipole's R_d) at diffusion's level; "
+                                                "soft: I*exp(-D_T), every path of the same graph weighted by a random "
+                                                "walk and exp(-length/T), at --temperature")
     backend: Backend = option("cpu", flag="--backend",
                               help="; ".join(f"{name}: {_BACKEND_HELP.get(name, name)}" for name in BACKENDS))
+    temperature: float = option(0.0, minimum=0.0, maximum=MAX_TEMPERATURE, flag="--temperature",
+                                help=f"T of --radiance-model soft, 0 to {MAX_TEMPERATURE:g} (default 0: the paper's D "
+                                     "and radiance exactly; 1: the absorbing random walk on the voxels, diffusion-like)")
 
     def __post_init__(self) -> None:
         hints = typing.get_type_hints(SceneSettings)

@@ -30,7 +30,7 @@ EXIT_BAD_INPUT = 2
 #: A pipe's reader closed it early (128 + SIGPIPE, what a shell reports for a command stopped that way).
 EXIT_BROKEN_PIPE = 141
 #: What ``sss render --preset`` still takes from the command line: the grid, the image and its outputs.
-PRESET_KEEPS = frozenset({"resolution", "width", "height", "exposure", "out", "fields", "surface", "json", "preset",
+PRESET_KEEPS = frozenset({"resolution", "width", "height", "exposure", "out", "fields", "surface", "json", "preset", "pick",
                           "list_presets", "help"})
 EXIT_INTERNAL_ERROR = 1
 
@@ -164,7 +164,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
         _declared_argument(size, SceneSettings, name)
     for name in ("kind", "direction", "position", "intensity", "colour"):
         _declared_argument(scene, Light, name)
-    for name in ("neighbourhood", "radiance_model", "shadow_map_resolution", "voxelize_method", "backend"):
+    for name in ("neighbourhood", "radiance_model", "temperature", "shadow_map_resolution", "voxelize_method", "backend"):
         _declared_argument(scene, SceneSettings, name)
 
 
@@ -254,6 +254,9 @@ def _render(args: argparse.Namespace) -> int:
     default_out = not (args.out or args.fields or args.surface or args.json)
     if default_out:  # asked for nothing: the image, named after the model (or preset), in the current folder
         args.out = f"{chosen.name if chosen is not None else Path(args.model).stem or 'image'}.png"
+    if args.pick is not None and not args.fields:
+        raise SSSInputError("--pick exports the picked voxel's path_density in the fields file; give --fields "
+                            "NAME.vti with it.")
     for option, path, suffix in (("--out", args.out, ".png"), ("--fields", args.fields, ".vti"),
                                  ("--surface", args.surface, ".vtp"), ("--json", args.json, ".json")):
         if path:  # a path that cannot be written is refused before the scene is computed
@@ -267,7 +270,12 @@ def _render(args: argparse.Namespace) -> int:
         written.append(render_png(result, args.out, camera=camera, width=args.width, height=args.height,
                                   exposure=args.exposure))
     if args.fields:
-        written.append(write_fields(result, args.fields))
+        density = None
+        if args.pick is not None:
+            from sss_core.solver.soft import nearest_occupied_voxel
+
+            density = result.path_density(nearest_occupied_voxel(result.grid, args.pick))
+        written.append(write_fields(result, args.fields, path_density=density))
     if args.surface:
         written.append(write_surface(result, args.surface))
     stats = result.statistics()
@@ -310,6 +318,11 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--fields", help="VTK ImageData (.vti) with occupancy, kappa, seed_irradiance, optical_depth, radiance")
     out.add_argument("--surface", help="VTK PolyData (.vtp) with per-vertex radiance")
     out.add_argument("--json", help="run statistics (.json)")
+    out.add_argument("--pick", type=cli_types.vector_within(cli_types.MAX_LENGTH_MM, "coordinate (mm)"), default=None,
+                     metavar="X,Y,Z",
+                     help="a point in mm: the occupied voxel nearest it (as a right-click picks) gets its "
+                          "path_density in --fields, how often the paths that bring it light cross each voxel at "
+                          "--temperature (at 0: its one best path)")
     presets = render.add_argument_group("scene presets")
     presets.add_argument("--preset", default=None, metavar="NAME",
                          help="a ready scene (its model, material, light and camera) at --resolution; only "
