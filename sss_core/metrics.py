@@ -22,12 +22,31 @@ and then reports
 ``log_rmse_stops``
     The RMS difference of log₂ luminance after the best constant shift (in
     stops; 1 means typically off by a factor of two).
+``relative_rmse_debiased``
+    ``relative_rmse`` with the Monte Carlo noise taken out. A noisy reference
+    r = t + ε (truth t, noise of variance var_r per sample, independent of the
+    estimate) gives E Σ w |s e − r|² = Σ w |s e − t|² + Σ w var_r, so even a
+    perfect estimate scores sqrt(Σ w var_r / Σ w r²), the reference's
+    relative noise (:func:`relative_noise`). The debiased figure is
+
+        sqrt(max(0, Σ w |s e − r|² − Σ w var_r − s² Σ w var_e)) / sqrt(Σ w r² − Σ w var_r)
+
+    (var_e: the estimate's own noise, where it is a Monte Carlo estimate too;
+    0 otherwise), the error of the estimate's expectation against the truth.
+    With no variances given it equals ``relative_rmse``. The variances come
+    from independent passes: two passes a and b of half the samples each give
+    var(mean) ≈ (a − b)² / 4 per sample, and P passes x_k of mean m give
+    var(mean) ≈ Σ_k (x_k − m)² / (P (P − 1)), which is the same for P = 2.
 
 and, for each estimate on its own (the reference's too), ``contrast_stops``:
 log₂ of the 95th over the 5th percentile of its luminance on the samples
 (:func:`contrast_stops`), the dynamic range a viewer sees; it does not depend
 on scale, so a method that flattens the picture shows fewer stops than the
-reference.
+reference. Noise spreads a reference's luminance, above all in its dark
+pixels, and so adds stops: :func:`contrast_noise` measures the relative
+noise of the samples at the two percentiles, and a contrast whose
+samples there are noisier than :data:`CONTRAST_NOISE_LIMIT` is not to be
+trusted.
 
 Values below ``floor`` times the reference's largest luminance are raised to
 it before taking logs, so unlit black regions count as "very dark" rather
@@ -94,6 +113,54 @@ def _prepare(
     return np.where(finite[:, None], e, 0.0), np.where(finite[:, None], r, 0.0), np.where(finite, w, 0.0)
 
 
+def _variance(variance: NDArray[np.floating] | None, shape: tuple[int, ...], weights: NDArray[np.float64],
+              what: str) -> NDArray[np.float64]:
+    """``variance`` as ``shape`` (zeros when None); one sentence when it is not finite and non-negative where used."""
+    if variance is None:
+        return np.zeros(shape)
+    v = np.asarray(variance, dtype=np.float64)
+    v = v[:, None] if v.ndim == 1 else v
+    if v.shape != shape:
+        raise SSSInputError(f"The {what}'s variance must have the shape of its values, {shape}; got {v.shape}.")
+    used = weights > 0
+    if not np.all(np.isfinite(v[used])) or np.any(v[used] < 0):
+        raise SSSInputError(f"The {what}'s variance must be finite and non-negative at every compared sample.")
+    return np.where(used[:, None], v, 0.0)
+
+
+def relative_noise(
+    reference: NDArray[np.floating],
+    variance: NDArray[np.floating],
+    *,
+    weights: NDArray[np.floating] | None = None,
+) -> float:
+    """sqrt(Σ w var) / sqrt(Σ w r²): the relative RMSE a perfect estimate would score against this noisy reference.
+
+    The same sums as ``relative_rmse`` (all channels), so the two compare
+    directly: a method whose ``relative_rmse`` is near this figure is as close
+    as the reference can tell.
+
+    Parameters
+    ----------
+    reference : numpy.ndarray
+        ``(samples, channels)`` (or ``(samples,)``) values.
+    variance : numpy.ndarray
+        The variance of each value (of the mean a Monte Carlo estimate gives).
+    weights : numpy.ndarray, optional
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.metrics import relative_noise
+    >>> relative_noise(np.full(4, 10.0), np.full(4, 1.0))  # a standard error of 1 on 10
+    0.1
+    """
+    r, _, w = _prepare(reference, reference, weights)
+    var = _variance(variance, r.shape, w, "reference")
+    signal = float(np.sum(w[:, None] * r * r))
+    return float(np.sqrt(np.sum(w[:, None] * var) / signal)) if signal > 0 else float("nan")
+
+
 def _weighted_correlation(x: NDArray[np.float64], y: NDArray[np.float64], w: NDArray[np.float64]) -> float:
     total = w.sum()
     if total <= 0:
@@ -110,8 +177,12 @@ def comparison_metrics(
     *,
     weights: NDArray[np.floating] | None = None,
     floor: float = 1e-4,
+    reference_variance: NDArray[np.floating] | None = None,
+    estimate_variance: NDArray[np.floating] | None = None,
 ) -> dict[str, float]:
-    """Scale, relative RMSE and log correlations of an estimate against a reference (see the module doc).
+    """Scale, relative RMSE (raw and debiased) and log correlations of an estimate against a reference.
+
+    See the module documentation for the definitions.
 
     Parameters
     ----------
@@ -121,6 +192,9 @@ def comparison_metrics(
         ``(samples,)`` non-negative weights (e.g. vertex areas).
     floor : float, default: 1e-4
         Values below ``floor`` × the reference's largest luminance are raised to it before logs.
+    reference_variance, estimate_variance : numpy.ndarray, optional
+        The variance of each value of the reference (of the estimate), the shape of the values: the noise
+        ``relative_rmse_debiased`` removes (none where not given).
 
     Examples
     --------
@@ -134,9 +208,17 @@ def comparison_metrics(
     if not np.isfinite(floor) or floor <= 0:
         raise SSSInputError(f"The log floor must be a positive fraction; got {floor}.")
     e, r, w = _prepare(estimate, reference, weights)
+    var_r = _variance(reference_variance, r.shape, w, "reference")
+    var_e = _variance(estimate_variance, e.shape, w, "estimate")
     scale = best_scale(e, r, w)
-    residual = float(np.sqrt(np.sum(w[:, None] * (scale * e - r) ** 2)))
+    squared_error = float(np.sum(w[:, None] * (scale * e - r) ** 2))
+    residual = float(np.sqrt(squared_error))
     norm = float(np.sqrt(np.sum(w[:, None] * r * r)))
+    noise_r = float(np.sum(w[:, None] * var_r))
+    noise_e = scale * scale * float(np.sum(w[:, None] * var_e))
+    signal = norm * norm - noise_r  # Σ w t², the truth's: E Σ w r² = Σ w t² + Σ w var_r
+    debiased = (float(np.sqrt(max(0.0, squared_error - noise_r - noise_e)) / np.sqrt(signal))
+                if signal > 0 else float("nan"))
     lum_e, lum_r = luminance(scale * e), luminance(r)
     tiny = floor * max(float(lum_r.max()), 1e-300)
     log_e, log_r = np.log2(np.maximum(lum_e, tiny)), np.log2(np.maximum(lum_r, tiny))
@@ -149,6 +231,7 @@ def comparison_metrics(
     return {
         "scale": scale,
         "relative_rmse": residual / norm if norm > 0 else float("nan"),
+        "relative_rmse_debiased": debiased,
         "correlation_log_luminance": _weighted_correlation(log_e, log_r, w),
         "correlation_log_rgb": _weighted_correlation(rgb_e, rgb_r, np.repeat(w, e.shape[1])),
         "log_rmse_stops": log_rmse,
@@ -243,3 +326,71 @@ def contrast_stops(
     low = weighted_quantile(lum, CONTRAST_LOW, weights)
     high = weighted_quantile(lum, CONTRAST_HIGH, weights)
     return float(np.log2(high / low))
+
+
+#: A contrast is trusted when the relative standard error of the samples at its percentiles is at most this:
+#: a 20 % error on the 5th-percentile pixels moves that percentile by about a quarter of a stop.
+CONTRAST_NOISE_LIMIT = 0.2
+
+
+def contrast_noise(
+    radiance: NDArray[np.floating],
+    variance: NDArray[np.floating],
+    *,
+    weights: NDArray[np.floating] | None = None,
+    floor: float = 1e-4,
+) -> float:
+    """The relative noise of the samples that set :func:`contrast_stops`: the larger of its two percentiles'.
+
+    For each percentile p (:data:`CONTRAST_LOW`, :data:`CONTRAST_HIGH`), the
+    samples whose luminance lies between the p/2 and 3p/2 quantiles (for the
+    high one, mirrored: 1 − 3(1 − p)/2 to 1 − (1 − p)/2), and their median
+    relative standard error σ_L / L, where σ_L = Σ_c w_c σ_c (Rec. 709
+    weights w_c; the bound for fully correlated channels, as the path
+    tracer's are, rendered with the same random numbers). A sample at or
+    below the floor has an infinite relative error: its value is the floor,
+    not a measurement. Noise spreads the luminance and so adds stops; a
+    contrast whose figure here exceeds :data:`CONTRAST_NOISE_LIMIT` is not to
+    be trusted.
+
+    Parameters
+    ----------
+    radiance : numpy.ndarray
+        ``(samples, 3)`` (or grey ``(samples,)``) linear values, as for :func:`contrast_stops`.
+    variance : numpy.ndarray
+        The variance of each value.
+    weights : numpy.ndarray, optional
+    floor : float, default: 1e-4
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.metrics import contrast_noise
+    >>> grey = np.geomspace(1.0, 1024.0, 101)
+    >>> round(contrast_noise(grey, (0.05 * grey) ** 2), 6)  # 5 % noise on every sample
+    0.05
+    """
+    values = np.asarray(radiance, dtype=np.float64)
+    values = values[:, None] if values.ndim == 1 else values
+    var = np.asarray(variance, dtype=np.float64)
+    var = var[:, None] if var.ndim == 1 else var
+    if values.ndim != 2 or values.shape[1] not in (1, 3) or var.shape != values.shape:
+        raise SSSInputError(f"Contrast noise needs (samples, 3) or (samples,) values and variances of the same shape; "
+                            f"got {values.shape} and {var.shape}.")
+    lum = luminance(values)
+    sd = luminance(np.sqrt(np.maximum(np.where(np.isfinite(var), var, np.inf), 0.0)))
+    finite = np.isfinite(lum)
+    if not finite.any() or float(lum[finite].max()) <= 0:
+        return float("inf")
+    tiny = floor * float(lum[finite].max())
+    # weighted_quantile drops non-finite values, so an unmeasured sample's infinite error is the largest float.
+    relative = np.minimum(np.where(lum > tiny, sd / np.maximum(lum, 1e-300), np.inf), np.finfo(np.float64).max)
+    w = np.ones(len(lum)) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
+    floored = np.maximum(lum, tiny)
+    worst = 0.0
+    for low_q, high_q in ((CONTRAST_LOW / 2, 3 * CONTRAST_LOW / 2),
+                          (1 - 3 * (1 - CONTRAST_HIGH) / 2, 1 - (1 - CONTRAST_HIGH) / 2)):
+        low, high = weighted_quantile(floored, low_q, w), weighted_quantile(floored, high_q, w)
+        band = finite & (floored >= low) & (floored <= high) & (w > 0)
+        worst = max(worst, weighted_quantile(relative[band], 0.5, w[band]))
+    return worst if worst < np.finfo(np.float64).max else float("inf")

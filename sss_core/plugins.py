@@ -230,6 +230,11 @@ class MethodEstimate:
         ``(nx, ny, nz, 3)`` on the scene's voxel grid, where the method has a volume solution.
     image : numpy.ndarray, optional
         ``(height, width, 3)`` linear radiance image seen by the given camera.
+    image_variance : numpy.ndarray, optional
+        ``(height, width, 3)``: the variance of each value of ``image``, for a Monte Carlo method (the path
+        tracer's, from the spread of its independent passes); None where the method gives no noise
+        estimate (a deterministic one has no noise). The comparison removes it from
+        ``relative_rmse_debiased`` (:mod:`sss_core.metrics`).
     timings_ms : dict
         Wall time of each of the method's stages.
     info : dict
@@ -241,6 +246,7 @@ class MethodEstimate:
     image: NDArray[np.float64] | None = None
     timings_ms: dict[str, float] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
+    image_variance: NDArray[np.float64] | None = None
 
 
 @runtime_checkable

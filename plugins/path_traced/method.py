@@ -41,10 +41,24 @@ defaults to 4096 and Russian roulette starts only at ``max_depth`` (volpath's
 default, depth 5, kills deep paths with probability ≥ 5% per event and leaves
 a back-lit image to a few huge-weight samples).
 
-Noise. The image is the mean of passes of ``pass_spp`` samples; the standard
-error per pixel is estimated from the spread of the passes, and
-``info["relative_noise"]`` is its mean over the mask divided by the mean
-luminance over the mask (None when there was a single pass).
+Noise. The image is the mean of independent passes of ``pass_spp`` samples
+(each with its own seed; when ``spp`` fits in one pass it is rendered as two
+halves, so that there are always two). The variance of the mean per pixel and
+channel comes from the spread of the P passes x_k (n_k samples each, N in
+all, mean m): var(m) = Σ_k n_k (x_k − m)² / ((P − 1) N), which for two equal
+halves a and b is (a − b)² / 4. It is the estimate's ``image_variance``, and
+``info["relative_noise"]`` is sqrt(Σ var) / sqrt(Σ image²) over the object's
+pixels and the three channels (:func:`sss_core.metrics.relative_noise`): the
+relative RMSE a perfect method would score against this image. It is None
+when there was a single pass (``spp`` 1): the noise is unknown, not zero.
+
+Target noise. With ``target_noise`` X, ``spp`` is the pilot: after it the
+relative noise R is measured and, since it falls as 1/sqrt(samples), the
+render goes on to N · (R / X)² samples (and 10 % more, as R is itself an
+estimate), measuring again after each round, until R ≤ X or ``max_spp`` (or
+:data:`TARGET_ROUNDS` rounds). ``info`` says how many samples were taken
+(``spp``), the pilot's (``pilot_spp``) and whether the target was reached
+(``target_noise_reached``).
 
 Vertex radiance. The estimate's ``vertex_radiance`` holds, at each vertex
 visible from the camera, the reference pixel it projects to; 0 at hidden
@@ -75,13 +89,16 @@ from sss_core import cache
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
 from sss_core.material import MaterialSpec
-from sss_core.optics import ETA_RANGE, LUMINANCE_WEIGHTS, check_eta
+from sss_core.optics import ETA_RANGE, check_eta
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, option, validate_options
 
 if TYPE_CHECKING:
     from sss_core.pipeline import SceneResult
 
-CACHE_FORMAT = 2
+CACHE_FORMAT = 3  # 3: the per-pixel variance is stored with the image
+
+#: Rounds of rendering at most when aiming at a target noise (the pilot is the first).
+TARGET_ROUNDS = 5
 
 
 @dataclass(frozen=True)
@@ -105,6 +122,10 @@ class PathTracedOptions:
         GGX roughness of the dielectric boundary.
     pass_spp : int, default: 4
         Samples per pixel in one pass; progress is reported after each pass.
+    target_noise : float, optional
+        Render until the relative noise is at most this (``spp`` is then the pilot); see the module doc.
+    max_spp : int, default: 16384
+        The most samples per pixel a ``target_noise`` may take.
     sampling : {"pixel-centre", "sensor"}, default: "pixel-centre"
     medium : {"auto", "grid"}, default: "auto"
         ``grid`` forces the grid medium even for a homogeneous material.
@@ -121,6 +142,9 @@ class PathTracedOptions:
     eta: float | None = option(None, minimum=ETA_RANGE[0], maximum=ETA_RANGE[1], help="index of refraction of a dielectric boundary")
     roughness: float = option(0.05, minimum=0.001, maximum=1.0, help="GGX roughness of the dielectric")
     pass_spp: int = option(4, minimum=1, maximum=1_000_000, help="samples per pixel in one pass")
+    target_noise: float | None = option(None, above=0.0, maximum=1.0,
+                                        help="render until the relative noise is at most this (spp: the pilot)")
+    max_spp: int = option(16384, minimum=2, maximum=1_000_000, help="the most samples a target_noise may take")
     sampling: Literal["pixel-centre", "sensor"] = "pixel-centre"
     medium: Literal["auto", "grid"] = "auto"
     seed: int = option(0, minimum=0, maximum=2**31 - 1, help="random seed")
@@ -146,13 +170,21 @@ def cache_dir() -> Path:
     return cache.cache_folder(CACHE_KIND)
 
 
+#: The arrays of a cache entry and their dimensions.
+CACHE_ARRAYS = {"image": 3, "variance": 3, "info": 0}
+
+
 def _check_entry(arrays: dict[str, NDArray[Any]], width: int, height: int) -> None:
-    """A cached reference must be the image asked for, finite, with its info as a JSON table."""
-    image = arrays["image"]
-    if image.shape != (height, width, 3) or not np.issubdtype(image.dtype, np.floating):
-        raise ValueError(f"its image has shape {image.shape} and type {image.dtype}, not ({height}, {width}, 3) floats")
-    if not np.all(np.isfinite(image)):
-        raise ValueError("its image has NaN or infinite values")
+    """A cached reference must be the image asked for, finite, its variance too, with its info as a JSON table."""
+    for name in ("image", "variance"):
+        values = arrays[name]
+        if values.shape != (height, width, 3) or not np.issubdtype(values.dtype, np.floating):
+            raise ValueError(f"its {name} has shape {values.shape} and type {values.dtype}, not ({height}, {width}, 3) "
+                             "floats")
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"its {name} has NaN or infinite values")
+    if np.any(arrays["variance"] < 0):
+        raise ValueError("its variance has negative values")
     if not isinstance(json.loads(str(arrays["info"])), dict):
         raise ValueError("its info is not a JSON table")
 
@@ -351,6 +383,43 @@ def _render_pass_sensor(mi: Any, scene: Any, spp: int, seed: int) -> NDArray[np.
     return image[..., 0].reshape(-1)
 
 
+def pass_sizes(spp: int, pass_spp: int) -> list[int]:
+    """The samples of each pass: ``pass_spp`` each, the last one what is left; two halves when one pass would do.
+
+    Two passes at least (where ``spp`` ≥ 2), so that the noise can always be estimated from their spread.
+
+    Examples
+    --------
+    >>> from plugins.path_traced.method import pass_sizes
+    >>> pass_sizes(10, 4), pass_sizes(4, 4), pass_sizes(3, 8), pass_sizes(1, 4)
+    ([4, 4, 2], [2, 2], [2, 1], [1])
+    """
+    if 2 <= spp <= pass_spp:
+        return [spp - spp // 2, spp // 2]
+    return [min(pass_spp, spp - done) for done in range(0, spp, pass_spp)]
+
+
+class _PassSums:
+    """Running sums over passes, per pixel and channel: Σ n_k x_k, Σ n_k x_k², the samples N and the passes P."""
+
+    def __init__(self, pixels: int) -> None:
+        self.first = np.zeros((pixels, 3))
+        self.second = np.zeros((pixels, 3))
+        self.samples = 0
+        self.passes = 0
+
+    def mean(self) -> NDArray[np.float64]:
+        return self.first / max(self.samples, 1)
+
+    def variance_of_mean(self) -> NDArray[np.float64]:
+        """Σ n_k (x_k − m)² / ((P − 1) N): unbiased for passes of any sizes; 0 with a single pass (unknown)."""
+        if self.passes < 2:
+            return np.zeros_like(self.first)
+        mean = self.mean()
+        spread = np.maximum(self.second - self.samples * mean**2, 0.0)
+        return spread / ((self.passes - 1) * self.samples)
+
+
 def object_mask(mesh: Any, camera: Camera, width: int, height: int) -> NDArray[np.bool_]:
     """Pixels whose centre ray hits the mesh (the raster's mask)."""
     from sss_core.raster import render_linear_image
@@ -405,23 +474,27 @@ class PathTracedMethod:
         key = scene_key(scene, camera, opts, variant, str(mi.__version__)) + ("-s" if sampling != opts.sampling else "")
         found = None
         if opts.cache:
-            found = cache.read_npz(CACHE_KIND, key, required={"image": 3, "info": 0},
+            found = cache.read_npz(CACHE_KIND, key, required=CACHE_ARRAYS,
                                    check=lambda arrays: _check_entry(arrays, opts.width, opts.height))
             if found.arrays is not None:
                 image = np.asarray(found.arrays["image"], dtype=np.float64)
+                variance = np.asarray(found.arrays["variance"], dtype=np.float64)
                 info = json.loads(str(found.arrays["info"]))
                 report(1.0, "from the cache")
                 vertex, visible = project_to_vertices(scene.mesh, image, camera)
                 info.update(cache="hit", cache_file=str(found.path), visible_vertices=int(visible.sum()))
                 elapsed = (time.perf_counter() - start) * 1000.0
-                return MethodEstimate(vertex, image=image, timings_ms={"total": elapsed}, info=info)
-        image, info, timings = self._render(mi, variant, sampling, scene, camera, opts, report)
+                return MethodEstimate(vertex, image=image, timings_ms={"total": elapsed}, info=info,
+                                      image_variance=_known(variance, info))
+        image, variance, info, timings = self._render(mi, variant, sampling, scene, camera, opts, report)
         if opts.cache:
-            stored = cache.write_npz(CACHE_KIND, key, {"image": image, "info": np.array(json.dumps(info))},
-                                     required={"image": 3, "info": 0}, compressed=True,
+            stored = cache.write_npz(CACHE_KIND, key, {"image": image, "variance": variance,
+                                                       "info": np.array(json.dumps(info))},
+                                     required=CACHE_ARRAYS, compressed=True,
                                      check=lambda arrays: _check_entry(arrays, opts.width, opts.height))
             if stored.status == "kept":  # another process rendered it first: use its image, as every other one will
                 image = np.asarray(stored.arrays["image"], dtype=np.float64)
+                variance = np.asarray(stored.arrays["variance"], dtype=np.float64)
                 info = {**json.loads(str(stored.arrays["info"])), "cache_kept": "another process's, stored first"}
             if stored.path is not None:
                 info["cache_file"] = str(stored.path)
@@ -431,7 +504,8 @@ class PathTracedMethod:
         vertex, visible = project_to_vertices(scene.mesh, image, camera)
         info["visible_vertices"] = int(visible.sum())
         timings["total"] = (time.perf_counter() - start) * 1000.0
-        return MethodEstimate(vertex, image=image, timings_ms=timings, info=info)
+        return MethodEstimate(vertex, image=image, timings_ms=timings, info=info,
+                              image_variance=_known(variance, info))
 
     def _render(
         self,
@@ -442,54 +516,62 @@ class PathTracedMethod:
         camera: Camera,
         opts: PathTracedOptions,
         progress: ProgressCallback,
-    ) -> tuple[NDArray[np.float64], dict[str, Any], dict[str, float]]:
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any], dict[str, float]]:
         width, height = opts.width, opts.height
-        passes = [min(opts.pass_spp, opts.spp - done) for done in range(0, opts.spp, opts.pass_spp)]
         t0 = time.perf_counter()
         builder = _Scenes(mi, scene, camera, opts)
         rays = camera.rays(width, height).reshape(-1, 6).astype(np.float32)
-        build_ms = render_ms = 0.0
-        accumulated = np.zeros((height * width, 3))
-        second_moment = np.zeros((height * width, 3))
-        total_steps = 3 * len(passes)
-        for channel in range(3):
-            t_build = time.perf_counter()
-            mitsuba_scene = builder.build(channel)
-            build_ms += (time.perf_counter() - t_build) * 1000.0
+        mask = object_mask(scene.mesh, camera, width, height).reshape(-1)
+        t_build = time.perf_counter()
+        channel_scenes = [builder.build(channel) for channel in range(3)]
+        build_ms = (time.perf_counter() - t_build) * 1000.0
+        render_ms = 0.0
+        sums = _PassSums(height * width)
+        target = opts.target_noise
+        sizes = pass_sizes(opts.spp, opts.pass_spp)
+        # Progress: the pilot is the whole job without a target; with one, each round's share of the planned total.
+        planned = opts.spp
+        rounds = 0
+        noise: float | None = None
+        while sizes:
+            rounds += 1
+            first_pass = sums.passes
             t_render = time.perf_counter()
-            for index, spp in enumerate(passes):
-                # The same random numbers in every channel: their noise is correlated, so it shows as grey
-                # speckle rather than colour speckle, and each channel on its own is as unbiased as before.
-                seed = opts.seed * 1_000_003 + index
-                if sampling == "sensor":
-                    values = _render_pass_sensor(mi, mitsuba_scene, spp, seed)
-                else:
-                    values = _render_pass_rays(mi, mitsuba_scene, rays, spp, seed)
-                accumulated[:, channel] += values * spp
-                second_moment[:, channel] += values**2 * spp
-                step = channel * len(passes) + index + 1
-                progress(step / total_steps, f"{'RGB'[channel]} channel, pass {index + 1}/{len(passes)}")
+            for index, spp in enumerate(sizes):
+                seed = opts.seed * 1_000_003 + first_pass + index
+                for channel in range(3):
+                    # The same random numbers in every channel: their noise is correlated, so it shows as grey
+                    # speckle rather than colour speckle, and each channel on its own is as unbiased as before.
+                    if sampling == "sensor":
+                        values = _render_pass_sensor(mi, channel_scenes[channel], spp, seed)
+                    else:
+                        values = _render_pass_rays(mi, channel_scenes[channel], rays, spp, seed)
+                    sums.first[:, channel] += values * spp
+                    sums.second[:, channel] += values**2 * spp
+                    what = f"round {rounds}, " if target is not None else ""
+                    progress(min((sums.samples + spp * (channel + 1) / 3.0) / planned, 1.0),
+                             f"{what}pass {first_pass + index + 1}/{first_pass + len(sizes)}, {'RGB'[channel]} channel")
+                sums.samples += spp
+                sums.passes += 1
             render_ms += (time.perf_counter() - t_render) * 1000.0
-        mean = accumulated / opts.spp
-        # Spread of the passes (weighted by their sample counts) gives the standard error of the mean.
-        variance = np.maximum(second_moment / opts.spp - mean**2, 0.0)
-        stderr = np.sqrt(variance / max(len(passes) - 1, 1)).reshape(height, width, 3)
-        image: NDArray[np.float64] = mean.reshape(height, width, 3)
-        mask = object_mask(scene.mesh, camera, width, height)
-        luminance = image @ LUMINANCE_WEIGHTS
-        mean_luminance = float(luminance[mask].mean()) if mask.any() else 0.0
-        # With one pass there is no spread to measure: the noise is unknown (None), not zero.
-        relative_noise = (
-            float((stderr @ LUMINANCE_WEIGHTS)[mask].mean() / mean_luminance)
-            if mean_luminance > 0 and len(passes) > 1
-            else None
-        )
+            image_flat, variance_flat = sums.mean(), sums.variance_of_mean()
+            samples, passes = sums.samples, sums.passes
+            noise = _relative_noise(image_flat, variance_flat, mask, passes)
+            sizes = []
+            if target is not None and noise is not None and noise > target and samples < opts.max_spp \
+                    and rounds < TARGET_ROUNDS:
+                wanted = min(opts.max_spp, int(np.ceil(samples * (noise / target) ** 2 * 1.1)))
+                planned = wanted
+                sizes = [min(opts.pass_spp, wanted - samples - done) for done in range(0, wanted - samples,
+                                                                                       opts.pass_spp)]
+        image: NDArray[np.float64] = image_flat.reshape(height, width, 3)
+        variance: NDArray[np.float64] = variance_flat.reshape(height, width, 3)
         info: dict[str, Any] = {
             "renderer": f"Mitsuba {mi.__version__} volpath",
             "variant": variant,
             "sampling": sampling,
-            "spp": opts.spp,
-            "passes": len(passes),
+            "spp": samples,
+            "passes": passes,
             "width": width,
             "height": height,
             "max_depth": opts.max_depth,
@@ -499,8 +581,27 @@ class PathTracedMethod:
             else f"rough dielectric eta {opts.eta} alpha {opts.roughness}",
             "medium": "grid (gridvolume)" if builder.grid_medium else "homogeneous",
             "material": scene.material.description,
-            "relative_noise": relative_noise,
+            "relative_noise": noise,
+            "noise_estimate": "variance of the mean from the spread of the independent passes",
             "vertex_radiance": "reference pixel at camera-visible vertices, 0 at hidden ones",
             "render_s": (time.perf_counter() - t0),
         }
-        return image, info, {"build_scene": build_ms, "render": render_ms}
+        if target is not None:
+            info.update(target_noise=target, pilot_spp=opts.spp, max_spp=opts.max_spp, rounds=rounds,
+                        target_noise_reached=noise is not None and noise <= target)
+        return image, variance, info, {"build_scene": build_ms, "render": render_ms}
+
+
+def _relative_noise(image: NDArray[np.float64], variance: NDArray[np.float64], mask: NDArray[np.bool_],
+                    passes: int) -> float | None:
+    """:func:`sss_core.metrics.relative_noise` on the object's pixels; None with one pass or no light on the mask."""
+    from sss_core.metrics import relative_noise
+
+    if passes < 2 or not mask.any() or not np.any(image[mask] > 0):
+        return None
+    return relative_noise(image[mask], variance[mask])
+
+
+def _known(variance: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float64] | None:
+    """The variance where the passes measured it (two or more); None (unknown) for a single pass."""
+    return variance if int(info.get("passes", 0)) >= 2 else None
