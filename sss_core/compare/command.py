@@ -15,6 +15,7 @@ import warnings
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from sss_core import cli_types
 from sss_core.compare.console import ProgressPrinter, parse_method_options, sigterm_as_interrupt
 from sss_core.compare.engine import DEFAULT_METHOD, UNDER_TEST, compare
 from sss_core.compare.report import check_output_path, format_comparison, write_comparison_json, write_panel
@@ -45,6 +46,10 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
                             "(--list-methods shows each method's options)")
     group.add_argument("--spp", type=int, default=None,
                        help="samples per pixel of the path-traced reference (its image is --width x --height)")
+    group.add_argument("--target-noise", type=cli_types.real(0.0, 1.0, exclusive_low=True), default=None,
+                       metavar="X", help="render the path-traced reference until its relative noise (the relative "
+                       "RMSE a perfect method would score) is at most X, e.g. 0.05; --spp is then the pilot's "
+                       "samples (with --suite, the suite's own: 0.05 for standard)")
     group.add_argument("--list-methods", action="store_true", help="print the available methods and their options")
     group.add_argument("--suite", default=None, metavar="NAME",
                        help="run a fixed list of scenes against path-traced and write one table and the panels "
@@ -129,6 +134,11 @@ def run_compare(
             if args.spp < 1:
                 raise SSSInputError(f"--spp must be at least 1 sample per pixel; got {args.spp}.")
             traced.setdefault("spp", args.spp)
+        if getattr(args, "target_noise", None) is not None:
+            traced.setdefault("target_noise", args.target_noise)
+    elif getattr(args, "target_noise", None) is not None:
+        raise SSSInputError(f"--target-noise {args.target_noise:g} sets how long the path-traced reference renders, "
+                            "and no path-traced method is compared; add --method path-traced or leave it out.")
     if args.out:
         check_output_path(args.out, ".png", "The comparison panel", "--out")
     if args.json:
@@ -156,8 +166,9 @@ def run_compare(
         for note in scene.mesh.notes:
             print(f"note: {note}", file=sys.stderr)
         camera = camera_from_args(args, scene.mesh)
+        # A method that cannot model this scene (the dipole and a veined material) is left out with its reason.
         comparison = compare(scene, methods, reference=args.reference, camera=camera, options=options,
-                             progress=progress)
+                             progress=progress, skip_refusals=True)
         extra = {"scene": scene_ms, **{f"scene_{k}": v for k, v in scene.timings_ms.items() if k != "total"}}
         if args.out:
             start = time.perf_counter()

@@ -27,7 +27,15 @@ from numpy.typing import NDArray
 
 from sss_core.compare.result import Comparison, MethodResult, Space
 from sss_core.errors import Cancelled, SSSInputError
-from sss_core.metrics import best_scale, comparison_metrics, contrast_stops, luminance, vertex_area_weights
+from sss_core.metrics import (
+    best_scale,
+    comparison_metrics,
+    contrast_noise,
+    contrast_stops,
+    luminance,
+    relative_noise,
+    vertex_area_weights,
+)
 from sss_core.plugins import (
     ComparisonMethod,
     MethodEstimate,
@@ -76,7 +84,12 @@ def check_estimate(estimate: Any, scene: SceneResult) -> MethodEstimate:
         raise MethodFault(f"its vertex_radiance has shape {shape}, not ({len(scene.mesh.vertices)}, 3)")
     if estimate.image is not None and (np.ndim(estimate.image) != 3 or np.shape(estimate.image)[2] != 3):
         raise MethodFault(f"its image has shape {np.shape(estimate.image)}, not (height, width, 3)")
-    for what, values in (("vertex_radiance", estimate.vertex_radiance), ("image", estimate.image)):
+    if estimate.image_variance is not None and (estimate.image is None
+                                                or np.shape(estimate.image_variance) != np.shape(estimate.image)):
+        raise MethodFault(f"its image_variance has shape {np.shape(estimate.image_variance)}, not its image's "
+                          f"{np.shape(estimate.image) if estimate.image is not None else '(it has no image)'}")
+    for what, values in (("vertex_radiance", estimate.vertex_radiance), ("image", estimate.image),
+                         ("image_variance", estimate.image_variance)):
         if values is None:
             continue
         try:
@@ -85,6 +98,8 @@ def check_estimate(estimate: Any, scene: SceneResult) -> MethodEstimate:
             raise MethodFault(f"its {what} is not numbers ({error})") from None
         if bad:
             raise MethodFault(f"its {what} has {bad} NaN or infinite values")
+    if estimate.image_variance is not None and np.any(np.asarray(estimate.image_variance, dtype=np.float64) < 0):
+        raise MethodFault("its image_variance has negative values")
     return estimate
 
 
@@ -301,6 +316,17 @@ def compare(
             _check_reference(reference, ref_image[mask])
     elif len(estimates) > 1:
         _check_reference(reference, ref_vertices[weights > 0])
+    # The noise of a Monte Carlo estimate (the path tracer's) on the compared pixels; None where none is given.
+    variances: dict[str, NDArray[np.float64] | None] = {name: None for name in estimates}
+    if space == "image":
+        for name, (_, estimate, _) in estimates.items():
+            own = estimate.image_variance
+            # Its own image is what is compared (method_images) when it has the reference's size.
+            if own is not None and estimate.image is not None and np.shape(estimate.image)[:2] == ref_image.shape[:2]:
+                variances[name] = np.asarray(own, dtype=np.float64)[mask]
+    ref_variance = variances[reference]
+    reference_noise = (relative_noise(ref_image[mask], ref_variance) if space == "image" and ref_variance is not None
+                       and mask.any() else None)
     for name, (label, estimate, wall) in estimates.items():
         metrics: dict[str, float] | None = None
         # In image space the reference's per-vertex values are only its visible pixels (a path
@@ -313,14 +339,18 @@ def compare(
             sample_weights = weights
         if name != reference:
             if space == "image":
-                metrics = comparison_metrics(samples, ref_image[mask])
+                metrics = comparison_metrics(samples, ref_image[mask], reference_variance=ref_variance,
+                                             estimate_variance=variances[name])
             else:
                 metrics = comparison_metrics(samples, ref_vertices, weights=weights)
+        own_variance = variances[name]
+        noise_at_contrast = (contrast_noise(samples, own_variance) if own_variance is not None and len(samples)
+                             else None)
         results[name] = MethodResult(name, label, estimate, wall, metrics,
-                                     _contrast_or_nan(samples, sample_weights))
+                                     _contrast_or_nan(samples, sample_weights), noise_at_contrast)
     timings["metrics"] = (time.perf_counter() - start) * 1000.0
     report(1.0, "comparison done")
-    return Comparison(scene, reference, space, results, camera, timings, skipped)
+    return Comparison(scene, reference, space, results, camera, timings, skipped, reference_noise)
 
 
 def _contrast_or_nan(samples: NDArray[np.float64], weights: NDArray[np.float64] | None) -> float:

@@ -125,14 +125,36 @@ def write_panel(
 def _summary_text(comparison: Comparison) -> str:
     lines = [f"reference: {comparison.reference} ({comparison.space} space)", ""]
     for name, result in comparison.results.items():
-        lines.append(f"{name}: {result.wall_ms / 1000.0:.2f} s, contrast {result.contrast_stops:.1f} stops")
+        noisy = "" if result.contrast_trusted else " (noisy)"
+        lines.append(f"{name}: {result.wall_ms / 1000.0:.2f} s, contrast {result.contrast_stops:.1f} stops{noisy}")
         if result.metrics:
             m = result.metrics
-            lines.append(f"  scale {m['scale']:.3g}, rel. RMSE {m['relative_rmse']:.3f}")
+            lines.append(f"  scale {m['scale']:.3g}, rel. RMSE {m['relative_rmse']:.3f} "
+                         f"({m['relative_rmse_debiased']:.3f} debiased)")
             lines.append(f"  corr log L {m['correlation_log_luminance']:.3f}, log RMSE {m['log_rmse_stops']:.2f} stops")
     for name, reason in comparison.skipped.items():
         lines.append(f"{name}: skipped ({reason[:40]})")
+    if comparison.reference_relative_noise is not None:
+        lines.append(f"reference noise {comparison.reference_relative_noise:.3f}")
     return "\n".join(lines)
+
+
+def noise_lines(comparison: Comparison) -> list[str]:
+    """What the reference's noise means for the figures: its relative noise, and a contrast it inflates."""
+    from sss_core.metrics import CONTRAST_NOISE_LIMIT
+
+    lines = []
+    noise = comparison.reference_relative_noise
+    if noise is not None:
+        info = comparison.results[comparison.reference].estimate.info
+        samples = f" at {info['spp']} spp" if isinstance(info.get("spp"), int) else ""
+        lines.append(f"  reference noise{samples}: {noise:.3f} (a perfect method's rel RMSE; 'debiased' has it "
+                     "taken out)")
+    for name, result in comparison.results.items():
+        if not result.contrast_trusted:
+            lines.append(f"  ? {name}'s contrast is inflated by its noise ({result.contrast_noise:.2f} relative at its "
+                         f"percentiles, over {CONTRAST_NOISE_LIMIT:g}): render more samples (--target-noise)")
+    return lines
 
 
 def write_comparison_json(comparison: Comparison, path: str | os.PathLike[str],
@@ -153,15 +175,18 @@ def format_comparison(comparison: Comparison) -> str:
         f"{scene.mesh.name} ({scene.material.description}, {scene.grid.shape[0]}x{scene.grid.shape[1]}x"
         f"{scene.grid.shape[2]} voxels, h = {scene.grid.voxel_size:.3f} mm): reference {comparison.reference}, "
         f"{comparison.space} space",
-        f"  {'method':<16}{'time s':>9}{'contrast':>9}{'scale':>11}{'rel RMSE':>10}{'corr logL':>11}{'log RMSE':>10}",
+        f"  {'method':<16}{'time s':>9}{'contrast':>9}{'scale':>11}{'rel RMSE':>10}{'debiased':>10}"
+        f"{'corr logL':>11}{'log RMSE':>10}",
     ]
     for name, result in comparison.results.items():
         m = result.metrics
-        figures = (f"{m['scale']:>11.4g}{m['relative_rmse']:>10.3f}{m['correlation_log_luminance']:>11.3f}"
-                   f"{m['log_rmse_stops']:>10.2f}") if m else "  (reference)"
-        lines.append(f"  {name:<16}{result.wall_ms / 1000.0:>9.2f}{result.contrast_stops:>9.2f}{figures}")
+        figures = (f"{m['scale']:>11.4g}{m['relative_rmse']:>10.3f}{m['relative_rmse_debiased']:>10.3f}"
+                   f"{m['correlation_log_luminance']:>11.3f}{m['log_rmse_stops']:>10.2f}") if m else "  (reference)"
+        flag = "" if result.contrast_trusted else "?"
+        lines.append(f"  {name:<16}{result.wall_ms / 1000.0:>9.2f}{result.contrast_stops:>8.2f}{flag or ' '}{figures}")
     for name, reason in comparison.skipped.items():
         lines.append(f"  {name:<16} skipped: {reason}")
+    lines.extend(noise_lines(comparison))
     if comparison.timings_ms:
         lines.append("  " + ", ".join(f"{k} {v:.0f} ms" for k, v in comparison.timings_ms.items()))
     return "\n".join(lines)

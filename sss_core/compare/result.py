@@ -34,6 +34,9 @@ class MethodResult:
     contrast_stops : float, default: NaN
         Its own contrast on the compared samples (:func:`sss_core.metrics.contrast_stops`),
         the reference's included; NaN where there was nothing to measure.
+    contrast_noise : float, optional
+        Where the method gives its noise (a path tracer), the relative noise of the samples at its
+        contrast's percentiles (:func:`sss_core.metrics.contrast_noise`); None otherwise.
     """
 
     name: str
@@ -42,6 +45,14 @@ class MethodResult:
     wall_ms: float
     metrics: dict[str, float] | None = None
     contrast_stops: float = float("nan")
+    contrast_noise: float | None = None
+
+    @property
+    def contrast_trusted(self) -> bool:
+        """Whether noise leaves its contrast alone: no noise given, or at most :data:`~sss_core.metrics.CONTRAST_NOISE_LIMIT`."""
+        from sss_core.metrics import CONTRAST_NOISE_LIMIT
+
+        return self.contrast_noise is None or self.contrast_noise <= CONTRAST_NOISE_LIMIT
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,7 +73,11 @@ class Comparison:
     timings_ms : dict
         Wall time of each stage of the comparison.
     skipped : dict
-        Methods that failed, with the reason.
+        Methods that failed or refused the scene, with the reason.
+    reference_relative_noise : float, optional
+        The reference's relative noise on the compared samples (:func:`sss_core.metrics.relative_noise`):
+        the relative RMSE a perfect method would score; None where the reference gives no noise
+        estimate (a deterministic method, or a path tracer of one pass).
     """
 
     scene: SceneResult
@@ -72,6 +87,7 @@ class Comparison:
     camera: Camera
     timings_ms: dict[str, float] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
+    reference_relative_noise: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values: settings, statistics, camera, per-method timings, info, metrics and contrast."""
@@ -84,12 +100,16 @@ class Comparison:
             "methods": {
                 name: {"label": r.label, "wall_ms": r.wall_ms, "timings_ms": r.estimate.timings_ms,
                        "info": r.estimate.info, "metrics": r.metrics,
-                       "contrast_stops": r.contrast_stops,
+                       "contrast_stops": r.contrast_stops, "contrast_noise": r.contrast_noise,
+                       "contrast_trusted": r.contrast_trusted,
                        "has_volume": r.estimate.volume_radiance is not None, "has_image": r.estimate.image is not None}
                 for name, r in self.results.items()
             },
             "reference_contrast_stops": self.results[self.reference].contrast_stops if self.reference in self.results
             else None,
+            "reference_contrast_trusted": self.results[self.reference].contrast_trusted
+            if self.reference in self.results else None,
+            "reference_relative_noise": self.reference_relative_noise,
             "skipped": self.skipped,
             "timings_ms": self.timings_ms,
             "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),

@@ -113,7 +113,7 @@ class Suite:
     width, height : int
         The reference's image, pixels (the others are compared in it).
     spp : int
-        The reference's samples per pixel.
+        The reference's samples per pixel (its pilot's, with a ``target_noise``).
     size_mm : float, default: 50.0
         The longest bounding-box side of every model.
     options : dict, optional
@@ -121,6 +121,8 @@ class Suite:
     smoke_test : bool, default: False
         The suite shows that every method runs, and its figures measure nothing: its reference is too noisy
         (``quick``'s 4 samples per pixel). Its report says so beside them.
+    target_noise : float, optional
+        The reference renders until its relative noise is at most this (the path tracer's ``target_noise``).
     """
 
     name: str
@@ -132,6 +134,7 @@ class Suite:
     size_mm: float = 50.0
     options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     smoke_test: bool = False
+    target_noise: float | None = None
 
 
 def _cross(models: Sequence[str], materials: Sequence[str], lightings: Sequence[Lighting]) -> tuple[SuiteScene, ...]:
@@ -147,7 +150,9 @@ SUITES: dict[str, Suite] = {
         # every method models the same physics; with each preset's own η the diffusion methods' boundary differs.
         _cross(("bunny", "sphere", "torus", "armadillo"), ("marble,eta=1",), ("front", "back"))
         + _cross(("bunny", "sphere", "torus", "armadillo"), ("skin1,eta=1", "veined:marble+ketchup,eta=1"), ("back",)),
-        resolution=128, width=160, height=120, spp=128,
+        # The reference renders until its noise is 5 % (from a 128-spp pilot): at a fixed 128 spp it was 7-25 %,
+        # as large as the differences between the methods it was to tell apart (issue 23).
+        resolution=128, width=160, height=120, spp=128, target_noise=0.05,
     ),
     "quick": Suite(
         "quick",
@@ -407,6 +412,8 @@ def run_suite(
     traced.setdefault("width", suite.width)
     traced.setdefault("height", suite.height)
     traced.setdefault("spp", suite.spp)
+    if suite.target_noise is not None:
+        traced.setdefault("target_noise", suite.target_noise)
     panel = (int(traced["width"]), int(traced["height"]))
 
     rows: list[dict[str, Any]] = []
@@ -416,7 +423,8 @@ def run_suite(
     csv_path, json_path = target / TABLE_CSV, target / TABLE_JSON
     settings_of_suite = {"suite": suite.name, "resolution": suite.resolution, "size_mm": suite.size_mm,
                          "reference": REFERENCE, "methods": run_methods, "absent_methods": absent,
-                         "options": method_options, "smoke_test": suite.smoke_test}
+                         "options": method_options, "smoke_test": suite.smoke_test,
+                         "target_noise": traced.get("target_noise")}
 
     def write_tables() -> None:
         write_text(csv_path, format_csv(rows))
@@ -471,7 +479,7 @@ def run_suite(
 
 
 def resized(suite: Suite, *, resolution: int | None = None, width: int | None = None, height: int | None = None,
-            spp: int | None = None) -> Suite:
+            spp: int | None = None, target_noise: float | None = None) -> Suite:
     """``suite`` at other sizes where given (a reduced ``standard`` on a small machine).
 
     Examples
@@ -482,4 +490,5 @@ def resized(suite: Suite, *, resolution: int | None = None, width: int | None = 
     """
     return replace(suite, resolution=suite.resolution if resolution is None else resolution,
                    width=suite.width if width is None else width, height=suite.height if height is None else height,
-                   spp=suite.spp if spp is None else spp)
+                   spp=suite.spp if spp is None else spp,
+                   target_noise=suite.target_noise if target_noise is None else target_noise)

@@ -2,7 +2,7 @@
 
 The suite picks its own scenes (:mod:`sss_core.compare.suite`), so the scene
 and camera options that would change them are refused with it, in one
-sentence; ``--resolution``, ``--spp``, ``--width``, ``--height``, ``--method``
+sentence; ``--resolution``, ``--spp``, ``--target-noise``, ``--width``, ``--height``, ``--method``
 (a subset of the suite's methods), ``--method-option`` and ``--exposure``
 (of the panels) apply.
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 from sss_core.compare.console import ProgressPrinter, parse_method_options, sigterm_as_interrupt
 from sss_core.compare.suite import REFERENCE, SUITE_METHODS, get_suite, resized, run_suite
@@ -31,7 +32,7 @@ def _option_name(parser: argparse.ArgumentParser | None, dest: str) -> str:
     return f"--{dest.replace('_', '-')}"
 
 
-def suite_overrides(args: argparse.Namespace) -> dict[str, int]:
+def suite_overrides(args: argparse.Namespace) -> dict[str, Any]:
     """The sizes given on the command line for the suite; one sentence for an option a suite fixes itself.
 
     Examples
@@ -47,7 +48,7 @@ def suite_overrides(args: argparse.Namespace) -> dict[str, int]:
             raise SSSInputError(f"{_option_name(parser, dest)} cannot be given with --suite, which fixes its own "
                                 "scenes, materials, lights and cameras; leave it out, or compare one scene without "
                                 "--suite.")
-    overrides = {dest: getattr(args, dest) for dest in ("resolution", "width", "height", "spp")
+    overrides = {dest: getattr(args, dest) for dest in ("resolution", "width", "height", "spp", "target_noise")
                  if getattr(args, dest, None) is not None}
     if "spp" in overrides and overrides["spp"] < 1:
         raise SSSInputError(f"--spp must be at least 1 sample per pixel; got {overrides['spp']}.")
@@ -80,8 +81,10 @@ def run_suite_command(args: argparse.Namespace) -> int:
     with sigterm_as_interrupt():
         run = run_suite(sized, args.out, methods=methods, options=options, exposure=args.exposure,
                         progress=progress, note=lambda text: print(f"note: {text}", file=sys.stderr))
+    samples = (f"{sized.spp} spp" if sized.target_noise is None else
+               f"to relative noise {sized.target_noise:g} from a {sized.spp}-spp pilot")
     print(f"suite {sized.name}: resolution {sized.resolution}, {sized.width}x{sized.height} pixels, "
-          f"{sized.spp} spp, against {REFERENCE}")
+          f"reference rendered {samples}, against {REFERENCE}")
     if sized.smoke_test:
         print(f"  a smoke test: it shows that every method runs; against a {sized.spp}-spp reference at "
               f"{sized.width}x{sized.height} pixels these figures measure no accuracy (sss compare --suite standard "

@@ -16,10 +16,13 @@ if TYPE_CHECKING:
     from sss_core.compare.result import Comparison
     from sss_core.pipeline import SceneSettings
 
-#: The table's columns, in the CSV's order.
+#: The table's columns, in the CSV's order. ``relative_rmse_debiased`` has the reference's noise taken out and
+#: ``reference_relative_noise`` is what a perfect method would score (:mod:`sss_core.metrics`);
+#: ``reference_contrast_trusted`` is false where noise at the reference's percentiles inflates its contrast.
 TABLE_COLUMNS: tuple[str, ...] = (
-    "scene", "method", "relative_rmse", "correlation_log_luminance", "best_scale", "contrast_stops",
-    "reference_contrast_stops", "time_s", "note",
+    "scene", "method", "relative_rmse", "relative_rmse_debiased", "correlation_log_luminance", "best_scale",
+    "contrast_stops", "reference_contrast_stops", "reference_contrast_trusted", "reference_relative_noise", "time_s",
+    "note",
 )
 
 def _number(value: Any) -> float | None:
@@ -37,11 +40,14 @@ def comparison_rows(comparison: Comparison, scene_label: str, methods: Sequence[
     rows: list[dict[str, Any]] = []
     for name in methods:
         row: dict[str, Any] = dict.fromkeys(TABLE_COLUMNS)
-        row.update(scene=scene_label, method=name, reference_contrast_stops=_number(reference.contrast_stops), note="")
+        row.update(scene=scene_label, method=name, reference_contrast_stops=_number(reference.contrast_stops),
+                   reference_contrast_trusted=reference.contrast_trusted,
+                   reference_relative_noise=_number(comparison.reference_relative_noise), note="")
         if name in comparison.results:
             result = comparison.results[name]
             metrics = result.metrics or {}
             row.update(relative_rmse=_number(metrics.get("relative_rmse")),
+                       relative_rmse_debiased=_number(metrics.get("relative_rmse_debiased")),
                        correlation_log_luminance=_number(metrics.get("correlation_log_luminance")),
                        best_scale=_number(metrics.get("scale")), contrast_stops=_number(result.contrast_stops),
                        time_s=_number(result.wall_ms / 1000.0))
@@ -65,7 +71,7 @@ def format_csv(rows: Sequence[Mapping[str, Any]]) -> str:
     --------
     >>> from sss_core.compare.suite_table import format_csv
     >>> print(format_csv([{"scene": "s", "method": "dijkstra", "best_scale": 0.123456}]).splitlines()[1])
-    s,dijkstra,,,0.1235,,,,
+    s,dijkstra,,,,0.1235,,,,,,
     """
     return tables.format_csv(rows, TABLE_COLUMNS, significant=4)
 
@@ -106,26 +112,39 @@ def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
     Examples
     --------
     >>> from sss_core.compare.suite_table import format_table
+    The reference's stops carry "(noisy)" where its noise inflates them (``reference_contrast_trusted`` false).
+
     >>> print(format_table([{"scene": "s", "method": "dijkstra", "best_scale": 0.5, "note": ""}]).splitlines()[2])
-    | s | dijkstra |  |  | 0.5 |  |  |  |  |
+    | s | dijkstra |  |  |  | 0.5 |  |  |  |  |  |
+    >>> print(format_table([{"scene": "s", "method": "dipole", "reference_contrast_stops": 12.6,
+    ...                      "reference_contrast_trusted": False}]).splitlines()[2])
+    | s | dipole |  |  |  |  |  | 12.6 (noisy) |  |  |  |
     """
-    headers = ("scene", "method", "rRMSE", "corr log L", "best scale", "stops", "ref stops", "time s", "note")
+    headers = ("scene", "method", "rRMSE", "rRMSE debiased", "ref noise", "corr log L", "best scale", "stops",
+               "ref stops", "time s", "note")
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for row in rows:
         cells = [str(row.get("scene") or ""), str(row.get("method") or "")]
-        for column, digits in (("relative_rmse", ".3f"), ("correlation_log_luminance", ".3f"), ("best_scale", ".3g"),
-                               ("contrast_stops", ".1f"), ("reference_contrast_stops", ".1f"), ("time_s", ".2f")):
+        for column, digits in (("relative_rmse", ".3f"), ("relative_rmse_debiased", ".3f"),
+                               ("reference_relative_noise", ".3f"), ("correlation_log_luminance", ".3f"),
+                               ("best_scale", ".3g"), ("contrast_stops", ".1f"), ("reference_contrast_stops", ".1f"),
+                               ("time_s", ".2f")):
             value = row.get(column)
-            cells.append("" if value is None else format(value, digits))
+            text = "" if value is None else format(value, digits)
+            if column == "reference_contrast_stops" and text and row.get("reference_contrast_trusted") is False:
+                text += " (noisy)"
+            cells.append(text)
         cells.append(str(row.get("note") or ""))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-#: The summary's columns: per method, medians over the scenes it ran on.
+#: The summary's columns: per method, medians over the scenes it ran on (the contrast gaps over those whose
+#: reference contrast is trusted, ``contrast_scenes`` of them).
 SUMMARY_COLUMNS: tuple[str, ...] = (
-    "method", "scenes", "median_relative_rmse", "median_correlation_log_luminance", "median_best_scale",
-    "median_contrast_gap_stops", "median_back_lit_contrast_gap_stops", "median_time_s",
+    "method", "scenes", "median_relative_rmse", "median_relative_rmse_debiased", "median_reference_relative_noise",
+    "median_correlation_log_luminance", "median_best_scale", "contrast_scenes", "median_contrast_gap_stops",
+    "median_back_lit_contrast_gap_stops", "median_time_s",
 )
 
 
@@ -134,7 +153,10 @@ def summarize_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
     The contrast gap is the method's stops minus the reference's (negative:
     flatter than the truth); the back-lit one is over the ``back-lit`` scenes.
-    Rows without figures (absent, failed, the reference's) are left out.
+    Both are taken only where the reference's contrast is trusted (noise does
+    not inflate it: ``reference_contrast_trusted`` is not false), and
+    ``contrast_scenes`` says over how many. Rows without figures (absent,
+    failed, the reference's) are left out.
 
     Examples
     --------
@@ -161,15 +183,18 @@ def summarize_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         def column(name: str, among: Sequence[Mapping[str, Any]] = measured) -> list[float]:
             return [float(r[name]) for r in among if r.get(name) is not None]
 
-        gaps = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in measured
-                if r.get("contrast_stops") is not None and r.get("reference_contrast_stops") is not None]
-        back = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in measured
-                if str(r.get("scene", "")).endswith("back-lit") and r.get("contrast_stops") is not None
-                and r.get("reference_contrast_stops") is not None]
+        contrasted = [r for r in measured if r.get("contrast_stops") is not None
+                      and r.get("reference_contrast_stops") is not None and r.get("reference_contrast_trusted") is not False]
+        gaps = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in contrasted]
+        back = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in contrasted
+                if str(r.get("scene", "")).endswith("back-lit")]
         summary.append({
             "method": method, "scenes": len(measured), "median_relative_rmse": median(column("relative_rmse")),
+            "median_relative_rmse_debiased": median(column("relative_rmse_debiased")),
+            "median_reference_relative_noise": median(column("reference_relative_noise")),
             "median_correlation_log_luminance": median(column("correlation_log_luminance")),
-            "median_best_scale": median(column("best_scale")), "median_contrast_gap_stops": median(gaps),
+            "median_best_scale": median(column("best_scale")), "contrast_scenes": len(contrasted),
+            "median_contrast_gap_stops": median(gaps),
             "median_back_lit_contrast_gap_stops": median(back), "median_time_s": median(column("time_s")),
         })
     return summary
@@ -182,16 +207,18 @@ def format_summary(summary: Sequence[Mapping[str, Any]]) -> str:
     --------
     >>> from sss_core.compare.suite_table import format_summary
     >>> print(format_summary([{"method": "dipole", "scenes": 3, "median_relative_rmse": 0.2}]).splitlines()[2])
-    | dipole | 3 | 0.200 |  |  |  |  |  |
+    | dipole | 3 | 0.200 |  |  |  |  |  |  |  |  |
     """
-    headers = ("method", "scenes", "median rRMSE", "median corr log L", "median best scale",
-               "median stops − ref", "back-lit stops − ref", "median time s")
+    headers = ("method", "scenes", "median rRMSE", "median rRMSE debiased", "median ref noise", "median corr log L",
+               "median best scale", "contrast scenes", "median stops − ref", "back-lit stops − ref", "median time s")
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for entry in summary:
         cells = [str(entry.get("method", "")), str(entry.get("scenes", ""))]
-        for column, digits in (("median_relative_rmse", ".3f"), ("median_correlation_log_luminance", ".3f"),
-                               ("median_best_scale", ".3g"), ("median_contrast_gap_stops", "+.1f"),
-                               ("median_back_lit_contrast_gap_stops", "+.1f"), ("median_time_s", ".2f")):
+        for column, digits in (("median_relative_rmse", ".3f"), ("median_relative_rmse_debiased", ".3f"),
+                               ("median_reference_relative_noise", ".3f"), ("median_correlation_log_luminance", ".3f"),
+                               ("median_best_scale", ".3g"), ("contrast_scenes", "d"),
+                               ("median_contrast_gap_stops", "+.1f"), ("median_back_lit_contrast_gap_stops", "+.1f"),
+                               ("median_time_s", ".2f")):
             value = entry.get(column)
             cells.append("" if value is None else format(value, digits))
         lines.append("| " + " | ".join(cells) + " |")
