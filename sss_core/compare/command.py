@@ -23,6 +23,7 @@ from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_table
 from sss_core.errors import SSSInputError
 from sss_core.plugins import available_methods, check_method_name, get_method, method_options, option_help
 from sss_core.tables import write_csv
+from sss_core.warnings import SSSWarning
 
 if TYPE_CHECKING:
     from sss_core.camera import Camera
@@ -166,9 +167,17 @@ def run_compare(
         for note in scene.mesh.notes:
             print(f"note: {note}", file=sys.stderr)
         camera = camera_from_args(args, scene.mesh)
-        # A method that cannot model this scene (the dipole and a veined material) is left out with its reason.
-        comparison = compare(scene, methods, reference=args.reference, camera=camera, options=options,
-                             progress=progress, skip_refusals=True)
+        # A method that cannot model this scene (the dipole and a veined material) is left out with its reason,
+        # said once on stderr as a line of its own (not Python's warning format) and in the table.
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SSSWarning)
+            comparison = compare(scene, methods, reference=args.reference, camera=camera, options=options,
+                                 progress=progress, skip_refusals=True)
+        for warning in caught:
+            if issubclass(warning.category, SSSWarning):
+                print(f"warning: {warning.message}", file=sys.stderr)
+            else:
+                warnings.warn_explicit(warning.message, warning.category, warning.filename, warning.lineno)
         extra = {"scene": scene_ms, **{f"scene_{k}": v for k, v in scene.timings_ms.items() if k != "total"}}
         if args.out:
             start = time.perf_counter()

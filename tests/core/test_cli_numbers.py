@@ -46,6 +46,7 @@ OUT_OF_RANGE: dict[str, list[str]] = {
     "--workers": ["0", "-1", "1025", "2.5"],
     "--connect-timeout": ["0", "-1", "601"],
     "--index": ["-1", "14", "1000", "2.5"],
+    "--target-noise": ["0", "-0.05", "1.5", "1e9"],
 }
 VECTORS: dict[str, list[str]] = {
     "--light-dir": ["0,0,0", "1,2", "1,2,3,4", "1e300,0,0", "nan,0,1", "a,b,c", "1,,0"],

@@ -114,6 +114,9 @@ def test_quick_suite_end_to_end_then_resumed(tmp_path: Path, capsys: pytest.Capt
         else:
             assert 0 < float(row["relative_rmse"]) < 2 and -1 <= float(row["correlation_log_luminance"]) <= 1
             assert float(row["best_scale"]) > 0
+            # The reference's noise variance is taken out of the squared error: lower, never higher.
+            assert 0 <= float(row["relative_rmse_debiased"]) < float(row["relative_rmse"])
+        assert 0.05 < float(row["reference_relative_noise"]) < 1  # 4 spp are noisy
     table = json.loads((out / "suite.json").read_text())
     assert table["complete"] and table["pending"] == [] and len(table["rows"]) == len(rows)
     summary = {entry["method"]: entry for entry in table["summary"]}
@@ -123,9 +126,12 @@ def test_quick_suite_end_to_end_then_resumed(tmp_path: Path, capsys: pytest.Capt
         assert entry["scenes"] == 2
         assert entry["median_relative_rmse"] == pytest.approx(np.median([float(r["relative_rmse"]) for r in mine]),
                                                               rel=1e-3)
+        assert entry["median_relative_rmse_debiased"] == pytest.approx(
+            np.median([float(r["relative_rmse_debiased"]) for r in mine]), rel=1e-3, abs=1e-4)
+        # A 4-spp reference's contrast is inflated by its noise: flagged, and no contrast gap is taken against it.
         back = next(r for r in mine if r["scene"].endswith("back-lit"))
-        assert entry["median_back_lit_contrast_gap_stops"] == pytest.approx(
-            float(back["contrast_stops"]) - float(back["reference_contrast_stops"]), rel=1e-3, abs=1e-3)
+        assert back["reference_contrast_trusted"] == "False"
+        assert entry["contrast_scenes"] == 0 and entry["median_back_lit_contrast_gap_stops"] is None
     for scene in TWO_SCENES.scenes:
         assert (out / f"{scene.slug}.png").stat().st_size > 0
         document = json.loads((out / f"{scene.slug}.json").read_text())
