@@ -109,16 +109,16 @@ def comparison_table(comparison: Comparison) -> list[dict[str, Any]]:
 def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
     """The table as Markdown, for the terminal and the docs (docs/benchmarks.md).
 
+    The reference's stops carry "(noisy)" where its noise inflates them (``reference_contrast_trusted`` false).
+
     Examples
     --------
     >>> from sss_core.compare.suite_table import format_table
-    The reference's stops carry "(noisy)" where its noise inflates them (``reference_contrast_trusted`` false).
-
     >>> print(format_table([{"scene": "s", "method": "dijkstra", "best_scale": 0.5, "note": ""}]).splitlines()[2])
-    | s | dijkstra |  |  |  | 0.5 |  |  |  |  |  |
+    | s | dijkstra |  |  |  |  | 0.5 |  |  |  |  |
     >>> print(format_table([{"scene": "s", "method": "dipole", "reference_contrast_stops": 12.6,
     ...                      "reference_contrast_trusted": False}]).splitlines()[2])
-    | s | dipole |  |  |  |  |  | 12.6 (noisy) |  |  |  |
+    | s | dipole |  |  |  |  |  |  | 12.6 (noisy) |  |  |
     """
     headers = ("scene", "method", "rRMSE", "rRMSE debiased", "ref noise", "corr log L", "best scale", "stops",
                "ref stops", "time s", "note")
