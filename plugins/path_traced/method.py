@@ -85,6 +85,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plugins.path_traced.mitsuba_env import mitsuba
+from plugins.path_traced.passes import PassSums, next_round, pass_sizes, relative_noise_on_mask
 from sss_core import cache
 from sss_core.camera import Camera, default_camera
 from sss_core.errors import SSSInputError
@@ -383,43 +384,6 @@ def _render_pass_sensor(mi: Any, scene: Any, spp: int, seed: int) -> NDArray[np.
     return image[..., 0].reshape(-1)
 
 
-def pass_sizes(spp: int, pass_spp: int) -> list[int]:
-    """The samples of each pass: ``pass_spp`` each, the last one what is left; two halves when one pass would do.
-
-    Two passes at least (where ``spp`` ≥ 2), so that the noise can always be estimated from their spread.
-
-    Examples
-    --------
-    >>> from plugins.path_traced.method import pass_sizes
-    >>> pass_sizes(10, 4), pass_sizes(4, 4), pass_sizes(3, 8), pass_sizes(1, 4)
-    ([4, 4, 2], [2, 2], [2, 1], [1])
-    """
-    if 2 <= spp <= pass_spp:
-        return [spp - spp // 2, spp // 2]
-    return [min(pass_spp, spp - done) for done in range(0, spp, pass_spp)]
-
-
-class _PassSums:
-    """Running sums over passes, per pixel and channel: Σ n_k x_k, Σ n_k x_k², the samples N and the passes P."""
-
-    def __init__(self, pixels: int) -> None:
-        self.first = np.zeros((pixels, 3))
-        self.second = np.zeros((pixels, 3))
-        self.samples = 0
-        self.passes = 0
-
-    def mean(self) -> NDArray[np.float64]:
-        return self.first / max(self.samples, 1)
-
-    def variance_of_mean(self) -> NDArray[np.float64]:
-        """Σ n_k (x_k − m)² / ((P − 1) N): unbiased for passes of any sizes; 0 with a single pass (unknown)."""
-        if self.passes < 2:
-            return np.zeros_like(self.first)
-        mean = self.mean()
-        spread = np.maximum(self.second - self.samples * mean**2, 0.0)
-        return spread / ((self.passes - 1) * self.samples)
-
-
 def object_mask(mesh: Any, camera: Camera, width: int, height: int) -> NDArray[np.bool_]:
     """Pixels whose centre ray hits the mesh (the raster's mask)."""
     from sss_core.raster import render_linear_image
@@ -526,7 +490,7 @@ class PathTracedMethod:
         channel_scenes = [builder.build(channel) for channel in range(3)]
         build_ms = (time.perf_counter() - t_build) * 1000.0
         render_ms = 0.0
-        sums = _PassSums(height * width)
+        sums = PassSums(height * width)
         target = opts.target_noise
         sizes = pass_sizes(opts.spp, opts.pass_spp)
         # Progress: the pilot is the whole job without a target; with one, each round's share of the planned total.
@@ -546,24 +510,19 @@ class PathTracedMethod:
                         values = _render_pass_sensor(mi, channel_scenes[channel], spp, seed)
                     else:
                         values = _render_pass_rays(mi, channel_scenes[channel], rays, spp, seed)
-                    sums.first[:, channel] += values * spp
-                    sums.second[:, channel] += values**2 * spp
+                    sums.add(channel, values, spp)
                     what = f"round {rounds}, " if target is not None else ""
                     progress(min((sums.samples + spp * (channel + 1) / 3.0) / planned, 1.0),
                              f"{what}pass {first_pass + index + 1}/{first_pass + len(sizes)}, {'RGB'[channel]} channel")
-                sums.samples += spp
-                sums.passes += 1
+                sums.count(spp)
             render_ms += (time.perf_counter() - t_render) * 1000.0
             image_flat, variance_flat = sums.mean(), sums.variance_of_mean()
             samples, passes = sums.samples, sums.passes
-            noise = _relative_noise(image_flat, variance_flat, mask, passes)
+            noise = relative_noise_on_mask(image_flat, variance_flat, mask, passes)
             sizes = []
-            if target is not None and noise is not None and noise > target and samples < opts.max_spp \
-                    and rounds < TARGET_ROUNDS:
-                wanted = min(opts.max_spp, int(np.ceil(samples * (noise / target) ** 2 * 1.1)))
-                planned = wanted
-                sizes = [min(opts.pass_spp, wanted - samples - done) for done in range(0, wanted - samples,
-                                                                                       opts.pass_spp)]
+            if target is not None and rounds < TARGET_ROUNDS:
+                sizes = next_round(samples, noise, target=target, max_spp=opts.max_spp, pass_spp=opts.pass_spp)
+                planned = samples + sum(sizes)
         image: NDArray[np.float64] = image_flat.reshape(height, width, 3)
         variance: NDArray[np.float64] = variance_flat.reshape(height, width, 3)
         info: dict[str, Any] = {
@@ -590,16 +549,6 @@ class PathTracedMethod:
             info.update(target_noise=target, pilot_spp=opts.spp, max_spp=opts.max_spp, rounds=rounds,
                         target_noise_reached=noise is not None and noise <= target)
         return image, variance, info, {"build_scene": build_ms, "render": render_ms}
-
-
-def _relative_noise(image: NDArray[np.float64], variance: NDArray[np.float64], mask: NDArray[np.bool_],
-                    passes: int) -> float | None:
-    """:func:`sss_core.metrics.relative_noise` on the object's pixels; None with one pass or no light on the mask."""
-    from sss_core.metrics import relative_noise
-
-    if passes < 2 or not mask.any() or not np.any(image[mask] > 0):
-        return None
-    return relative_noise(image[mask], variance[mask])
 
 
 def _known(variance: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float64] | None:

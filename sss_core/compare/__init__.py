@@ -20,7 +20,9 @@ Where the comparison happens
 The reference defaults to the first method that is not ``dijkstra`` (the
 method under test); a method that fails to load, crashes or returns NaN is
 skipped with an :class:`~sss_core.warnings.SSSWarning`, unless it is the
-reference.
+reference (``sss compare`` and the suite skip one that refuses the scene
+too, with its reason). A noisy reference's noise is reported and taken out
+of ``relative_rmse_debiased`` (:mod:`sss_core.metrics`).
 
 The parts
 ---------

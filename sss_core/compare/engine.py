@@ -9,6 +9,12 @@ that method is the reference, the comparison is refused in one sentence.
 A reference that is black or negative everywhere it is compared gives no
 measure at all, so it is refused too rather than reported as a match.
 
+Noise. Where an estimate carries its ``image_variance`` (the path tracer's),
+the comparison takes it out of the metrics (``relative_rmse_debiased``, see
+:mod:`sss_core.metrics`), reports the reference's relative noise
+(:attr:`Comparison.reference_relative_noise`) and flags a contrast that its
+noise inflates (:attr:`MethodResult.contrast_trusted`).
+
 Cancelling is the pipeline's mechanism: ``should_stop(method)`` is asked before
 each method, at each of its progress reports and after it returns; when it
 answers True, :class:`~sss_core.errors.Cancelled` (a ``BaseException``)

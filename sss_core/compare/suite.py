@@ -5,12 +5,14 @@ the bunny, the sphere, the torus and (when its file is present, see
 :func:`sss_core.data.find_large_model`) the armadillo, in marble, skin1 and a
 veined marble, lit from the front (the camera's side) and from behind. Each
 scene is compared (:func:`sss_core.compare.compare`) in the reference's image
-space, and the suite writes
+space, and the suite writes (``standard`` renders each reference until its
+relative noise is 0.05, from a 128-spp pilot)
 
 ``FOLDER/suite.csv``, ``FOLDER/suite.json``
-    One row per scene and method (:data:`~sss_core.compare.suite_table.TABLE_COLUMNS`): rRMSE, correlation of
-    log luminance and best scale against the reference, the method's and the
-    reference's contrast in stops, the method's wall time (for ``dijkstra``,
+    One row per scene and method (:data:`~sss_core.compare.suite_table.TABLE_COLUMNS`): rRMSE (raw and with
+    the reference's noise taken out), correlation of log luminance and best scale against the reference,
+    the method's and the reference's contrast in stops (and whether noise inflates the reference's), the
+    reference's relative noise, the method's wall time (for ``dijkstra``,
     the whole pipeline: voxels, shadow map, seeds, shortest paths, shading),
     and a note where a method is absent or failed. The JSON adds the suite's settings, the machine
     and which scenes are still to be computed.

@@ -15,7 +15,7 @@ import pytest
 pytest.importorskip("mitsuba")
 
 from plugins.path_traced import PathTracedMethod  # noqa: E402
-from plugins.path_traced.method import _PassSums, pass_sizes  # noqa: E402
+from plugins.path_traced.passes import PassSums, next_round, pass_sizes  # noqa: E402
 from sss_core.camera import Camera  # noqa: E402
 from sss_core.compare import compare  # noqa: E402
 from sss_core.light import Light  # noqa: E402
@@ -63,23 +63,32 @@ class SecondRender:
 def test_two_halves_give_the_variance_of_their_mean_and_passes_of_any_size_too():
     assert pass_sizes(4, 4) == [2, 2] and pass_sizes(9, 4) == [4, 4, 1] and pass_sizes(1, 4) == [1]
     a, b = np.array([1.0, 4.0, 2.0]), np.array([3.0, 0.0, 2.0])
-    sums = _PassSums(3)
+    sums = PassSums(3)
     for values in (a, b):
-        sums.first += 2 * values[:, None]
-        sums.second += 2 * values[:, None] ** 2
-        sums.samples += 2
-        sums.passes += 1
+        sums.add(0, values, 2)
+        sums.count(2)
     assert sums.mean()[:, 0] == pytest.approx((a + b) / 2)
     assert sums.variance_of_mean()[:, 0] == pytest.approx((a - b) ** 2 / 4)  # var(mean) of two equal halves
     # Passes of 3 and 1 samples: Σ n_k (x_k − m)² / ((P − 1) N), m weighted by the samples.
-    unequal = _PassSums(1)
+    unequal = PassSums(1)
     for n, x in ((3, 2.0), (1, 6.0)):
-        unequal.first += n * x
-        unequal.second += n * x * x
-        unequal.samples += n
-        unequal.passes += 1
+        unequal.add(0, np.array([x]), n)
+        unequal.count(n)
     assert unequal.mean()[0, 0] == pytest.approx(3.0)
     assert unequal.variance_of_mean()[0, 0] == pytest.approx((3 * 1.0 + 1 * 9.0) / (1 * 4))
+    # One pass measures nothing: its variance is unknown, never reported as zero noise.
+    single = PassSums(1)
+    single.add(0, np.array([5.0]), 4)
+    single.count(4)
+    assert single.variance_of_mean()[0, 0] == 0.0
+
+
+def test_the_next_round_aims_at_the_target_from_the_inverse_square_root_law():
+    # noise 0.2 at 100 samples: (0.2 / 0.05)² × 100 = 1600, and 10 % more for the estimate's own error.
+    assert 1760 <= 100 + sum(next_round(100, 0.2, target=0.05, max_spp=16384, pass_spp=50)) <= 1761  # ceil's rounding
+    assert next_round(100, 0.2, target=0.05, max_spp=400, pass_spp=500) == [300]
+    assert next_round(100, 0.05, target=0.05, max_spp=16384, pass_spp=50) == []
+    assert next_round(100, None, target=0.05, max_spp=16384, pass_spp=50) == []
 
 
 def test_a_second_independent_render_is_a_perfect_method_once_the_noise_is_taken_out(skin_sphere):
