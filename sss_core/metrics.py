@@ -331,6 +331,8 @@ def contrast_stops(
 #: A contrast is trusted when the relative standard error of the samples at its percentiles is at most this:
 #: a 20 % error on the 5th-percentile pixels moves that percentile by about a quarter of a stop.
 CONTRAST_NOISE_LIMIT = 0.2
+#: The relative error :func:`contrast_noise` gives a sample at the floor: as uncertain as its own size.
+FLOORED_NOISE = 1.0
 
 
 def contrast_noise(
@@ -348,8 +350,9 @@ def contrast_noise(
     relative standard error σ_L / L, where σ_L = Σ_c w_c σ_c (Rec. 709
     weights w_c; the bound for fully correlated channels, as the path
     tracer's are, rendered with the same random numbers). A sample at or
-    below the floor has an infinite relative error: its value is the floor,
-    not a measurement. Noise spreads the luminance and so adds stops; a
+    below the floor (or with no finite variance) counts as a relative error
+    of :data:`FLOORED_NOISE` (1): its value is the floor, not a measurement,
+    so a percentile among such samples is never trusted. Noise spreads the luminance and so adds stops; a
     contrast whose figure here exceeds :data:`CONTRAST_NOISE_LIMIT` is not to
     be trusted.
 
@@ -378,13 +381,13 @@ def contrast_noise(
         raise SSSInputError(f"Contrast noise needs (samples, 3) or (samples,) values and variances of the same shape; "
                             f"got {values.shape} and {var.shape}.")
     lum = luminance(values)
-    sd = luminance(np.sqrt(np.maximum(np.where(np.isfinite(var), var, np.inf), 0.0)))
+    measured = np.all(np.isfinite(var), axis=1)
+    sd = luminance(np.sqrt(np.maximum(np.where(np.isfinite(var), var, 0.0), 0.0)))
     finite = np.isfinite(lum)
     if not finite.any() or float(lum[finite].max()) <= 0:
-        return float("inf")
+        return FLOORED_NOISE
     tiny = floor * float(lum[finite].max())
-    # weighted_quantile drops non-finite values, so an unmeasured sample's infinite error is the largest float.
-    relative = np.minimum(np.where(lum > tiny, sd / np.maximum(lum, 1e-300), np.inf), np.finfo(np.float64).max)
+    relative = np.where((lum > tiny) & measured, sd / np.maximum(lum, 1e-300), FLOORED_NOISE)
     w = np.ones(len(lum)) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
     floored = np.maximum(lum, tiny)
     worst = 0.0
@@ -393,4 +396,4 @@ def contrast_noise(
         low, high = weighted_quantile(floored, low_q, w), weighted_quantile(floored, high_q, w)
         band = finite & (floored >= low) & (floored <= high) & (w > 0)
         worst = max(worst, weighted_quantile(relative[band], 0.5, w[band]))
-    return worst if worst < np.finfo(np.float64).max else float("inf")
+    return float(worst)

@@ -98,9 +98,10 @@ def test_sss_compare_with_a_plugin_that_exits_writes_its_report(tmp_path: Path, 
         "half", lambda s: MethodEstimate(vertex_radiance=0.5 * s.vertex_radiance))})
     monkeypatch.setattr(plugins, "_instances", {})
     base = ["compare", "--model", "sphere", "--size-mm", "20", "--resolution", "12", "--shadow-map", "32"]
-    with pytest.warns(SSSWarning, match="'exits' failed"):
-        code = main([*base, "--method", "half,exits", "--json", str(tmp_path / "c.json")])
+    code = main([*base, "--method", "half,exits", "--json", str(tmp_path / "c.json")])
     assert code == 0
+    # The command says it on one line of stderr (not in Python's warning format, with its source line).
+    assert "warning: The comparison method 'exits' failed and is left out" in capsys.readouterr().err
     document = json.loads((tmp_path / "c.json").read_text())
     assert "SystemExit" in document["skipped"]["exits"] and document["methods"]["dijkstra"]["metrics"]
     capsys.readouterr()
