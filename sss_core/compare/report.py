@@ -153,7 +153,7 @@ def noise_lines(comparison: Comparison) -> list[str]:
     for name, result in comparison.results.items():
         if not result.contrast_trusted:
             lines.append(f"  ? {name}'s contrast is inflated by its noise ({result.contrast_noise:.2f} relative at its "
-                         f"percentiles, over {CONTRAST_NOISE_LIMIT:g}): render more samples (--target-noise)")
+                         f"percentiles, over {CONTRAST_NOISE_LIMIT:g}): more samples (a lower --target-noise) would tell")
     return lines
 
 
