@@ -47,8 +47,9 @@ from numpy.typing import NDArray
 # the scene a method is given (SceneResult, SceneSettings, its VoxelGrid, Mesh, Light, material), the shadow map's lit
 # samples, optics (coefficients, Fresnel, the dipole), the camera and its projection (render_linear_image,
 # ray_hit_distances), progress and cancellation (ProgressCallback, no_progress, Cancelled), typed options, the disk
-# cache and worker threads.
+# cache, worker threads, and the metrics' relative noise of a Monte Carlo image.
 from sss_core import cache as cache
+from sss_core.analysis.metrics import relative_noise as relative_noise
 from sss_core.errors import Cancelled as Cancelled
 from sss_core.errors import SSSInputError as SSSInputError
 from sss_core.errors import unknown_name
@@ -121,6 +122,11 @@ class MethodEstimate:
         ``(nx, ny, nz, 3)`` on the scene's voxel grid, where the method has a volume solution.
     image : numpy.ndarray, optional
         ``(height, width, 3)`` linear radiance image seen by the given camera.
+    image_variance : numpy.ndarray, optional
+        ``(height, width, 3)``: the variance of each value of ``image``, for a Monte Carlo method (the path
+        tracer's, from the spread of its independent passes); None where the method gives no noise
+        estimate (a deterministic one has no noise). The comparison removes it from
+        ``relative_rmse_debiased`` (:mod:`sss_core.analysis.metrics`).
     timings_ms : dict
         Wall time of each of the method's stages.
     info : dict
@@ -132,6 +138,7 @@ class MethodEstimate:
     image: NDArray[np.float64] | None = None
     timings_ms: dict[str, float] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
+    image_variance: NDArray[np.float64] | None = None
 
 
 @runtime_checkable

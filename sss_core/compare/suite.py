@@ -5,12 +5,14 @@ the bunny, the sphere, the torus and (when its file is present, see
 :func:`sss_core.geometry.models.find_large_model`) the armadillo, in marble, skin1 and a
 veined marble, lit from the front (the camera's side) and from behind. Each
 scene is compared (:func:`sss_core.compare.compare`) in the reference's image
-space, and the suite writes
+space, and the suite writes (``standard`` renders each reference until its
+relative noise is 0.05, from a 128-spp pilot)
 
 ``FOLDER/suite.csv``, ``FOLDER/suite.json``
-    One row per scene and method (:data:`~sss_core.compare.suite_table.TABLE_COLUMNS`): rRMSE, correlation of
-    log luminance and best scale against the reference, the method's and the
-    reference's contrast in stops, the method's wall time (for ``dijkstra``,
+    One row per scene and method (:data:`~sss_core.compare.suite_table.TABLE_COLUMNS`): rRMSE (raw and with
+    the reference's noise taken out), correlation of log luminance and best scale against the reference,
+    the method's and the reference's contrast in stops (and whether noise inflates the reference's), the
+    reference's relative noise, the method's wall time (for ``dijkstra``,
     the whole pipeline: voxels, shadow map, seeds, shortest paths, shading),
     and a note where a method is absent or failed. The JSON adds the suite's settings, the machine
     and which scenes are still to be computed.
@@ -113,7 +115,7 @@ class Suite:
     width, height : int
         The reference's image, pixels (the others are compared in it).
     spp : int
-        The reference's samples per pixel.
+        The reference's samples per pixel (its pilot's, with a ``target_noise``).
     size_mm : float, default: 50.0
         The longest bounding-box side of every model.
     options : dict, optional
@@ -121,6 +123,8 @@ class Suite:
     smoke_test : bool, default: False
         The suite shows that every method runs, and its figures measure nothing: its reference is too noisy
         (``quick``'s 4 samples per pixel). Its report says so beside them.
+    target_noise : float, optional
+        The reference renders until its relative noise is at most this (the path tracer's ``target_noise``).
     """
 
     name: str
@@ -132,6 +136,7 @@ class Suite:
     size_mm: float = 50.0
     options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     smoke_test: bool = False
+    target_noise: float | None = None
 
 
 def _cross(models: Sequence[str], materials: Sequence[str], lightings: Sequence[Lighting]) -> tuple[SuiteScene, ...]:
@@ -147,7 +152,9 @@ SUITES: dict[str, Suite] = {
         # every method models the same physics; with each preset's own η the diffusion methods' boundary differs.
         _cross(("bunny", "sphere", "torus", "armadillo"), ("marble,eta=1",), ("front", "back"))
         + _cross(("bunny", "sphere", "torus", "armadillo"), ("skin1,eta=1", "veined:marble+ketchup,eta=1"), ("back",)),
-        resolution=128, width=160, height=120, spp=128,
+        # The reference renders until its noise is 5 % (from a 128-spp pilot): at a fixed 128 spp it was 7-25 %,
+        # as large as the differences between the methods it was to tell apart (issue 23).
+        resolution=128, width=160, height=120, spp=128, target_noise=0.05,
     ),
     "quick": Suite(
         "quick",
@@ -408,6 +415,8 @@ def run_suite(
     traced.setdefault("width", suite.width)
     traced.setdefault("height", suite.height)
     traced.setdefault("spp", suite.spp)
+    if suite.target_noise is not None:
+        traced.setdefault("target_noise", suite.target_noise)
     panel = (int(traced["width"]), int(traced["height"]))
 
     rows: list[dict[str, Any]] = []
@@ -417,7 +426,8 @@ def run_suite(
     csv_path, json_path = target / TABLE_CSV, target / TABLE_JSON
     settings_of_suite = {"suite": suite.name, "resolution": suite.resolution, "size_mm": suite.size_mm,
                          "reference": REFERENCE, "methods": run_methods, "absent_methods": absent,
-                         "options": method_options, "smoke_test": suite.smoke_test}
+                         "options": method_options, "smoke_test": suite.smoke_test,
+                         "target_noise": traced.get("target_noise")}
 
     def write_tables() -> None:
         write_text(csv_path, format_csv(rows))
@@ -472,7 +482,7 @@ def run_suite(
 
 
 def resized(suite: Suite, *, resolution: int | None = None, width: int | None = None, height: int | None = None,
-            spp: int | None = None) -> Suite:
+            spp: int | None = None, target_noise: float | None = None) -> Suite:
     """``suite`` at other sizes where given (a reduced ``standard`` on a small machine).
 
     Examples
@@ -483,4 +493,5 @@ def resized(suite: Suite, *, resolution: int | None = None, width: int | None = 
     """
     return replace(suite, resolution=suite.resolution if resolution is None else resolution,
                    width=suite.width if width is None else width, height=suite.height if height is None else height,
-                   spp=suite.spp if spp is None else spp)
+                   spp=suite.spp if spp is None else spp,
+                   target_noise=suite.target_noise if target_noise is None else target_noise)
