@@ -69,7 +69,11 @@ class Crashing:
 
 @pytest.fixture(scope="module")
 def scene() -> SceneResult:
-    return Pipeline().update(SceneSettings(model="sphere", size_mm=20, resolution=16, shadow_map_resolution=64))
+    from sss_core.lighting.light import Light
+
+    # Lit from the left (-x): a side-lit sphere, half of it dark.
+    return Pipeline().update(SceneSettings(model="sphere", size_mm=20, resolution=16, shadow_map_resolution=64,
+                                           light=Light(direction=(-1.0, 0.0, 0.0))))
 
 
 def test_best_scale_and_metrics_on_known_numbers() -> None:

@@ -162,7 +162,7 @@ def test_scene_settings_hold_a_parsed_material_and_write_its_text():
     assert SceneSettings().material == MaterialSpec.parse("marble")
     with pytest.raises(SSSInputError, match="Unknown material preset 'jelly'"):
         SceneSettings.from_dict({"material": "layered:jelly"})
-    with pytest.raises(SSSInputError, match="A material is text"):
+    with pytest.raises(SSSInputError, match="The setting material must be text"):
         SceneSettings.from_dict({"material": ["marble"]})
 
 

@@ -143,7 +143,11 @@ def test_the_two_solvers_agree() -> None:
 
 @pytest.fixture(scope="module")
 def sphere_scene() -> SceneResult:
-    return Pipeline().update(SceneSettings(model="sphere", size_mm=20, resolution=24, shadow_map_resolution=128))
+    from sss_core.lighting.light import Light
+
+    # Lit from the left (-x): the tests read the lit side at x < -0.9.
+    return Pipeline().update(SceneSettings(model="sphere", size_mm=20, resolution=24, shadow_map_resolution=128,
+                                           light=Light(direction=(-1.0, 0.0, 0.0))))
 
 
 def test_the_staircase_leaks_through_the_spheres_true_area(sphere_scene: SceneResult) -> None:
