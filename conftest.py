@@ -1,7 +1,23 @@
-"""Collection rules for the doctests in the packages: the optional gpu backend's kernels need Warp to import."""
+"""Collection rules for the doctests in the packages, and numba-cuda's simulator for the gpu backend's tests.
+
+The gpu backend's kernels run on numba-cuda's simulator here unless
+``NUMBA_ENABLE_CUDASIM`` is set already (``scripts/device-check-gpu.sh`` sets
+it to 0 to run them on a real GPU). numba reads the variable when it is first
+imported, and this file is loaded before any test module, so the simulator
+is on for the whole run (and for the processes the tests start); it changes
+nothing for the numba CPU kernels, and ``--backend auto`` never picks it.
+"""
 
 from __future__ import annotations
 
 import importlib.util
+import os
+import sys
 
-collect_ignore = [] if importlib.util.find_spec("warp") else ["sss_core/gpu/kernels.py"]
+os.environ.setdefault("NUMBA_ENABLE_CUDASIM", "1")
+if "numba" in sys.modules:  # imported by a pytest plugin already: read the variable again
+    from numba.core import config as _numba_config
+
+    _numba_config.reload_config()
+
+collect_ignore = [] if importlib.util.find_spec("numba_cuda") else ["sss_core/gpu/kernels.py"]

@@ -42,6 +42,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from sss_core.edge_functions import canonical_edge_of, edge_side_of
 from sss_core.errors import SSSInputError
 from sss_core.mesh import Mesh
 
@@ -161,19 +162,7 @@ def canonical_edge(
     raster both use it, so a column or pixel centre on a shared edge belongs to
     exactly one of its triangles in both.
     """
-    flip = 1.0
-    if screen[q, 0] < screen[p, 0] or (screen[q, 0] == screen[p, 0] and screen[q, 1] < screen[p, 1]):
-        p, q = q, p
-        flip = -1.0
-    x0, y0 = screen[p, 0], screen[p, 1]
-    dx, dy = screen[q, 0] - x0, screen[q, 1] - y0
-    if dy != 0.0:
-        tie = -1.0 if dy > 0.0 else 1.0
-    elif dx != 0.0:
-        tie = 1.0 if dx > 0.0 else -1.0
-    else:
-        tie = 0.0
-    return x0, y0, dx, dy, flip, tie * flip
+    return canonical_edge_of(screen[p, 0], screen[p, 1], screen[q, 0], screen[q, 1])
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -189,13 +178,7 @@ def _edge_side(
     the sign the column would have after a move by (ε, ε²) (simulation of
     simplicity); 0 only for an edge that projects to a point.
     """
-    x0, y0, dx, dy, flip, tie = canonical_edge(uv, p, q)
-    value = flip * (dx * (y - y0) - dy * (x - x0))
-    if value > 0.0:
-        return value, 1
-    if value < 0.0:
-        return value, -1
-    return value, int(tie)
+    return edge_side_of(uv[p, 0], uv[p, 1], uv[q, 0], uv[q, 1], x, y)
 
 
 @numba.njit(cache=True, nogil=True)

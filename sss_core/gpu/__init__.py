@@ -1,10 +1,12 @@
-"""The optional ``gpu`` backend: the pipeline's stages as NVIDIA Warp kernels (install the ``gpu`` extra).
+"""The optional ``gpu`` backend: the pipeline's stages as numba-cuda kernels (install the ``gpu`` extra).
 
-:mod:`sss_core.gpu.device` chooses the backend and the Warp device;
+:mod:`sss_core.gpu.device` chooses the backend and checks the device;
 :mod:`sss_core.gpu.kernels` holds every kernel; :mod:`sss_core.gpu.solver`
 the exact brick solver; :mod:`sss_core.gpu.geometry` voxelization, the shadow
 map, seeds and shading; :mod:`sss_core.gpu.memory` what a grid needs on the
-device. Only :mod:`~sss_core.gpu.device` imports without Warp.
+device. The kernels run on numba-cuda's simulator where there is no GPU
+(``NUMBA_ENABLE_CUDASIM=1``), which is how the tests check them. Only
+:mod:`~sss_core.gpu.device` imports without numba-cuda.
 """
 
 from sss_core.gpu.device import BACKENDS, Backend, check_backend, cuda_device_count, resolve_backend

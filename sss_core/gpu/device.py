@@ -1,36 +1,32 @@
-"""Which backend runs a scene, and the Warp device the ``gpu`` backend uses.
+"""Which backend runs a scene, and the numba-cuda that the ``gpu`` backend runs on.
 
 ``cpu``
     The numba stages; always available, the default.
 ``gpu``
-    The Warp stages (:mod:`sss_core.gpu.stages`) on the first CUDA device.
-    Without one it is refused in one sentence, unless ``SSS_WARP_DEVICE``
-    names another Warp device: ``SSS_WARP_DEVICE=cpu`` runs the very same
-    Warp kernels on Warp's CPU device, which is how the test suite checks
-    them on machines with no GPU (slowly: Warp's CPU device runs a kernel's
-    threads one after another).
+    The numba-cuda stages (:mod:`sss_core.gpu.stages`) on the current CUDA
+    device (the first, or the one ``CUDA_VISIBLE_DEVICES`` leaves). Without
+    one it is refused in one sentence, unless numba-cuda's simulator is on
+    (``NUMBA_ENABLE_CUDASIM=1`` before numba is imported): the simulator runs
+    the very same kernels in Python, one thread at a time, which is how the
+    test suite checks them on machines with no GPU (slowly: tiny grids only).
 ``auto``
-    ``gpu`` when Warp imports and a CUDA device exists, else ``cpu``;
-    ``SSS_WARP_DEVICE`` does not change it, so ``auto`` never picks the slow
-    CPU device.
+    ``gpu`` when numba-cuda imports and sees a real CUDA device, else
+    ``cpu``; it never picks the simulator.
 
-Warp is imported on first use only: the ``cpu`` backend never loads it.
+numba.cuda is imported on first use only: the ``cpu`` backend never loads it.
 """
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import os
-from collections.abc import Iterator
 from typing import Any, Literal
 
 from sss_core.errors import SSSInputError
 
 Backend = Literal["cpu", "gpu", "auto"]
 BACKENDS: tuple[str, ...] = ("cpu", "gpu", "auto")
-#: Environment variable naming the Warp device of the ``gpu`` backend (``cpu``, ``cuda:0``, ...); a test/dev override.
-DEVICE_VARIABLE = "SSS_WARP_DEVICE"
+#: numba's own switch for its CUDA simulator, read when numba is first imported.
+SIMULATOR_VARIABLE = "NUMBA_ENABLE_CUDASIM"
 
 
 def check_backend(backend: object) -> str:
@@ -47,43 +43,33 @@ def check_backend(backend: object) -> str:
     return backend
 
 
-@contextlib.contextmanager
-def _quiet_file_descriptors() -> Iterator[None]:
-    """Silence stdout and stderr at the file-descriptor level: Warp's CUDA probe writes there from C."""
-    saved = []
+@functools.cache
+def cuda_module() -> Any:
+    """``numba.cuda``; None when numba-cuda is not installed or does not import."""
     try:
-        with open(os.devnull, "w") as null:
-            for fd in (1, 2):
-                try:
-                    saved.append((fd, os.dup(fd)))
-                    os.dup2(null.fileno(), fd)
-                except OSError:
-                    pass
-            yield
-    finally:
-        for fd, copy in saved:
-            os.dup2(copy, fd)
-            os.close(copy)
+        from numba import cuda
+    except Exception:  # a broken install: the gpu backend is then unavailable, not a crash
+        return None
+    return cuda
+
+
+def simulated() -> bool:
+    """True when numba-cuda runs its simulator instead of a GPU (``NUMBA_ENABLE_CUDASIM=1`` at numba's import).
+
+    Examples
+    --------
+    >>> from sss_core.gpu.device import simulated
+    >>> isinstance(simulated(), bool)
+    True
+    """
+    import numba
+
+    return bool(getattr(numba.config, "ENABLE_CUDASIM", 0))
 
 
 @functools.cache
-def warp_module() -> Any:
-    """The initialised ``warp`` module, quiet; None when Warp is not installed or does not start."""
-    try:
-        import warp as wp
-    except ImportError:
-        return None
-    wp.config.log_level = wp.LOG_WARNING
-    try:
-        with _quiet_file_descriptors():
-            wp.init()
-    except Exception:  # a broken install: the gpu backend is then unavailable, not a crash
-        return None
-    return wp
-
-
 def cuda_device_count() -> int:
-    """CUDA devices Warp sees; 0 without Warp or a driver.
+    """Real CUDA devices numba-cuda sees; 0 without numba-cuda, a driver or a GPU, and under the simulator.
 
     Examples
     --------
@@ -91,8 +77,13 @@ def cuda_device_count() -> int:
     >>> cuda_device_count() >= 0
     True
     """
-    wp = warp_module()
-    return 0 if wp is None else int(wp.get_cuda_device_count())
+    cuda = cuda_module()
+    if cuda is None or simulated():
+        return 0
+    try:
+        return len(cuda.gpus) if cuda.is_available() else 0
+    except Exception:  # a driver that fails to start counts as none
+        return 0
 
 
 def resolve_backend(backend: str) -> str:
@@ -109,41 +100,73 @@ def resolve_backend(backend: str) -> str:
         return "cpu"
     if backend == "auto":
         return "gpu" if cuda_device_count() > 0 else "cpu"
-    warp_device()  # refuses in one sentence
+    cuda_device()  # refuses in one sentence
     return "gpu"
 
 
-def warp_device(name: Any = None) -> Any:
-    """The Warp device ``name`` (``"cpu"``, ``"cuda:0"``); by default the ``gpu`` backend's.
-
-    That is ``SSS_WARP_DEVICE`` if set, else the first CUDA device; without
-    one (or without Warp) one sentence says so.
+def cuda_device() -> Any:
+    """``numba.cuda`` ready for the ``gpu`` backend: a real device, or the simulator; else one sentence.
 
     Examples
     --------
-    >>> from sss_core.gpu.device import warp_device
-    >>> str(warp_device("cpu"))
-    'cpu'
+    >>> from sss_core.gpu.device import cuda_device
+    >>> cuda_device.__name__  # it refuses in one sentence on a machine with neither a GPU nor the simulator
+    'cuda_device'
     """
-    wp = warp_module()
-    if wp is None:
+    cuda = cuda_module()
+    if cuda is None:
         raise SSSInputError(
-            "The gpu backend needs NVIDIA Warp, which is not installed; install the gpu extra "
+            "The gpu backend needs numba-cuda, which is not installed; install the gpu extra "
             "(pip install -e '.[gpu]') or use --backend cpu."
         )
-    if name is not None and not isinstance(name, str):
-        return wp.get_device(name)  # already a device
-    wanted = (os.environ.get(DEVICE_VARIABLE, "") if name is None else name).strip()
-    if wanted:
-        try:
-            return wp.get_device(wanted)
-        except Exception:
-            names = ", ".join(str(d) for d in wp.get_devices())
-            what = f"{DEVICE_VARIABLE}={wanted!r}" if name is None else repr(wanted)
-            raise SSSInputError(f"{what} is not a Warp device on this machine; the devices are {names}.") from None
-    if wp.get_cuda_device_count() == 0:
+    if simulated():
+        return cuda
+    if cuda_device_count() == 0:
         raise SSSInputError(
             "The gpu backend needs an NVIDIA GPU with a working CUDA driver and this machine has none; "
-            "use --backend cpu or auto."
+            f"use --backend cpu or auto (or {SIMULATOR_VARIABLE}=1 to run its kernels on numba-cuda's slow simulator)."
         )
-    return wp.get_device("cuda:0")
+    return cuda
+
+
+def device_name() -> str:
+    """The GPU's name, or ``simulator``.
+
+    Examples
+    --------
+    >>> from sss_core.gpu.device import device_name
+    >>> isinstance(device_name(), str)
+    True
+    """
+    if simulated():
+        return "simulator"
+    cuda = cuda_module()
+    if cuda is None or cuda_device_count() == 0:
+        return "none"
+    name = cuda.get_current_device().name
+    return name.decode() if isinstance(name, bytes) else str(name)
+
+
+def threads_per_block(preferred: int = 256) -> int:
+    """``preferred`` on a GPU; 32 under the simulator, whose every thread is a Python thread.
+
+    Examples
+    --------
+    >>> from sss_core.gpu.device import threads_per_block
+    >>> threads_per_block(256) in (32, 256)
+    True
+    """
+    return min(int(preferred), 32) if simulated() else int(preferred)
+
+
+def blocks_for(n: int, threads: int) -> int:
+    """Blocks of ``threads`` that cover ``n`` items, at least one.
+
+    Examples
+    --------
+    >>> from sss_core.gpu.device import blocks_for
+    >>> blocks_for(1000, 256), blocks_for(0, 256)
+    (4, 1)
+    """
+    return max(-(-int(n) // int(threads)), 1)
+

@@ -1,32 +1,31 @@
-"""Voxelization, the reflective shadow map, seeds and vertex shading on a Warp device.
+"""Voxelization, the reflective shadow map, seeds and vertex shading with numba-cuda.
 
-- :func:`voxelize_on_device`: the grid of :func:`sss_core.voxelize.grid_for_mesh`
-  filled by ray parity up every column with Warp's BVH (``mesh_query_ray``),
-  a column whose crossings do not pair up settled voxel by voxel by the
-  generalized winding number (``mesh_query_point_sign_winding_number``).
-  The mesh is float32 on the device, so a voxel centre within about 1e-5
-  voxel of the surface may fall on the other side than the float64 ``scan``
-  voxelizer puts it: the two grids agree except for such boundary voxels
-  (none on the built-in models at the resolutions the tests use).
-- :func:`shadow_map_on_device`: the same framing (:func:`sss_core.light.shadow_map_frame`),
-  rays, positions and N·L as :func:`sss_core.light.render_shadow_map`, the
-  first hit found by ``mesh_query_ray`` in float32 (positions to about 1e-6 of
-  the object's size).
+- :func:`voxelize_on_device`: the ``scan`` voxelizer of :mod:`sss_core.voxelize`
+  (exact parity by scan conversion, the same edge functions and tie rule), one
+  thread per triangle, in float64: the same grid as the numba stage.
+- :func:`shadow_map_on_device`: the depth-buffer raster of
+  :func:`sss_core.light.render_shadow_map` (same framing, screen coordinates,
+  keys, culling and tie rule), one thread per triangle, then one per pixel.
 - :func:`seeds_on_device`: the rule of :func:`sss_core.seeds.seeds_from_shadow_map`
   with a dense per-voxel accumulator; from the same map, the same seed voxels
   and factors to rounding (the order of the atomic sums).
 - :func:`vertex_radiance_on_device`: :func:`sss_core.radiance.vertex_radiance`
-  reading D on the device.
+  reading D on the device at the :class:`~sss_core.radiance.VertexSampler`'s
+  corner voxels.
+
+A GPU may fuse a multiply and an add into one rounding where the CPU rounds
+twice, so a centre or pixel within about 1e-15 of an edge or of the surface
+may fall on the other side on a GPU; the simulator runs the kernels in
+Python and gives the numba stages' results exactly.
 
 The grid, the map and D stay on the device; :class:`DeviceVoxelGrid` and
-:class:`DeviceShadowMap` hold both forms (the small host copies the CPU
-stages and the window read).
+:class:`DeviceShadowMap` hold both forms (the host copies the CPU stages and
+the window read).
 """
 
 from __future__ import annotations
 
 import functools
-import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,14 +33,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.gpu.device import warp_device, warp_module
+from sss_core.gpu.device import blocks_for, cuda_device, threads_per_block
 from sss_core.gpu.solver import DeviceOpticalPaths
 from sss_core.light import Light, ShadowMap, ShadowMapFrame, shadow_map_frame
 from sss_core.mesh import Mesh
 from sss_core.paths import OpticalPaths
-from sss_core.radiance import vertex_radiance
+from sss_core.radiance import VertexSampler, vertex_radiance, vertex_sampler
 from sss_core.seeds import Seeds
 from sss_core.voxelize import VoxelGrid, grid_for_mesh
+
+#: The raster's "no face" (the atomic minimum's start).
+NO_FACE = np.iinfo(np.int32).max
 
 
 def _kernels() -> Any:
@@ -50,36 +52,14 @@ def _kernels() -> Any:
     return kernels
 
 
-#: What each mesh in use has on the device, dropped with the mesh: {(device, what): array or wp.Mesh}.
-_ON_DEVICE: weakref.WeakKeyDictionary[Mesh, dict[tuple[str, str], Any]] = weakref.WeakKeyDictionary()
+def _tile(threads: int) -> tuple[int, int]:
+    """A 2-D block of about ``threads`` threads."""
+    side = max(int(threads**0.5), 1)
+    return side, max(threads // side, 1)
 
 
-def device_mesh(mesh: Mesh, device: Any = None, *, winding_number: bool = False) -> Any:
-    """The mesh as a ``wp.Mesh`` (float32) on the Warp device, built once per mesh.
-
-    ``winding_number`` asks for the one that also answers winding-number
-    queries, built only when a voxelization needs it (a column whose ray
-    crossings do not pair up), since its extra data costs build time.
-    """
-    wp = warp_module()
-    device = warp_device(device)
-    held = _ON_DEVICE.setdefault(mesh, {})
-    key = (str(device), "winding" if winding_number else "rays")
-    if key not in held:
-        points = wp.array(np.asarray(mesh.vertices, dtype=np.float32), dtype=wp.vec3, device=device)
-        indices = wp.array(np.asarray(mesh.faces, dtype=np.int32).reshape(-1), dtype=wp.int32, device=device)
-        held[key] = wp.Mesh(points=points, indices=indices, support_winding_number=winding_number)
-    return held[key]
-
-
-def _face_normals(mesh: Mesh, device: Any) -> Any:
-    """The mesh's float64 face normals on the device (the CPU map's), uploaded once per mesh."""
-    held = _ON_DEVICE.setdefault(mesh, {})
-    key = (str(device), "normals")
-    if key not in held:
-        wp = warp_module()
-        held[key] = wp.array(mesh.face_normals(), dtype=wp.vec3d, device=device)
-    return held[key]
+def _blocks_2d(shape: tuple[int, int], tile: tuple[int, int]) -> tuple[int, int]:
+    return blocks_for(shape[0], tile[0]), blocks_for(shape[1], tile[1])
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,34 +69,31 @@ class DeviceVoxelGrid(VoxelGrid):
     device_occupancy: Any = None
 
 
-def voxelize_on_device(mesh: Mesh, *, resolution: int = 128, voxel_size: float | None = None,
-                       device: str | None = None) -> DeviceVoxelGrid:
-    """Solid voxelization on the Warp device (see the module doc).
+def voxelize_on_device(mesh: Mesh, *, resolution: int = 128, voxel_size: float | None = None) -> DeviceVoxelGrid:
+    """Solid voxelization on the device (see the module doc).
 
     Examples
     --------
     >>> from sss_core.data import load_box
     >>> from sss_core.gpu.geometry import voxelize_on_device
-    >>> grid = voxelize_on_device(load_box(), resolution=8, device="cpu")  # Warp's CPU device: no GPU needed
+    >>> grid = voxelize_on_device(load_box(), resolution=8)  # a GPU, or numba-cuda's simulator
     >>> grid.shape, grid.n_occupied
     ((10, 10, 10), 512)
     """
-    wp, kernels = warp_module(), _kernels()
-    device = warp_device(device)
+    cuda, kernels = cuda_device(), _kernels()
     origin, h, shape = grid_for_mesh(mesh, resolution, voxel_size=voxel_size)
-    wmesh = device_mesh(mesh, device)
-    inside = wp.zeros(shape, dtype=wp.uint8, device=device)
-    odd = wp.zeros(shape[:2], dtype=wp.int32, device=device)
-    corner = wp.vec3(*(float(c) for c in origin))
-    wp.launch(kernels.voxelize_columns, dim=shape[:2], device=device, inputs=[wmesh.id, corner, float(h), inside, odd])
-    columns = np.argwhere(odd.numpy() != 0).astype(np.int32)
-    if len(columns):
-        wp.launch(kernels.voxelize_by_winding, dim=(len(columns), shape[2]), device=device,
-                  inputs=[device_mesh(mesh, device, winding_number=True).id, wp.array(columns, dtype=wp.vec2i, device=device), corner, float(h), inside])
-    # The outer layer is empty by construction, with no clearing: the outer columns' centre lines pass outside the
-    # mesh's box, the bottom centres lie below its first crossing and the top ones above its last (where a column's
-    # parity is back to 0), and the winding number is 0 outside.
-    occupancy = inside.numpy().view(np.bool_)
+    # One transform per vertex, as the numba voxelizer does, so triangles sharing a vertex see the same coordinates.
+    uvw = (np.asarray(mesh.vertices, dtype=np.float64) - np.asarray(origin, dtype=np.float64)) / float(h)
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
+    toggles = cuda.to_device(np.zeros(shape, dtype=np.int32))
+    threads = threads_per_block(128)
+    kernels.scan_faces[blocks_for(len(faces), threads), threads](cuda.to_device(np.ascontiguousarray(uvw)),
+                                                                 cuda.to_device(faces), toggles)
+    inside = cuda.device_array(shape, dtype=np.uint8)
+    tile = _tile(threads_per_block())
+    kernels.column_parity[_blocks_2d(shape[:2], tile), tile](toggles, inside)
+    del toggles
+    occupancy = inside.copy_to_host().view(np.bool_)
     if not occupancy.any():
         raise SSSInputError(
             f"No voxel centre of '{mesh.name}' is inside the mesh at resolution {resolution}; the mesh may be open "
@@ -139,45 +116,76 @@ class DeviceShadowMap(ShadowMap):
     @functools.cached_property
     def data(self) -> NDArray[np.float32]:
         """``(H, W, 4)`` positions and N·L on the host."""
-        return np.asarray(self.device_data.numpy(), dtype=np.float32)
+        return np.asarray(self.device_data.copy_to_host(), dtype=np.float32)
 
     @functools.cached_property
     def distance(self) -> NDArray[np.float32]:
         """``(H, W)`` distances on the host."""
-        return np.asarray(self.device_distance.numpy(), dtype=np.float32)
+        return np.asarray(self.device_distance.copy_to_host(), dtype=np.float32)
 
 
 def shadow_map_on_device(mesh: Mesh, light: Light, *, resolution: int = 512,
-                         device: str | None = None) -> DeviceShadowMap:
-    """The reflective shadow map traced on the Warp device (see the module doc).
+                         cull_back_faces: bool = True) -> DeviceShadowMap:
+    """The reflective shadow map rasterized on the device (see the module doc).
+
+    ``cull_back_faces`` is :func:`~sss_core.light.render_shadow_map`'s (on by
+    default here, as the pipeline's cpu stage uses it).
 
     Examples
     --------
     >>> from sss_core.data import load_sphere
     >>> from sss_core.gpu.geometry import shadow_map_on_device
     >>> from sss_core.light import Light
-    >>> rsm = shadow_map_on_device(load_sphere(), Light(direction=(0, 0, 1)), resolution=32, device="cpu")
-    >>> rsm.data.shape, bool(rsm.n_dot_l.max() > 0.99)
-    ((32, 32, 4), True)
+    >>> rsm = shadow_map_on_device(load_sphere(), Light(direction=(0, 0, 1)), resolution=16)
+    >>> rsm.data.shape, bool(rsm.n_dot_l.max() > 0.95)
+    ((16, 16, 4), True)
     """
     if not 4 <= int(resolution) <= 8192:
         raise SSSInputError(f"The shadow-map resolution must be 4 to 8192 pixels; got {resolution}.")
-    wp, kernels = warp_module(), _kernels()
-    device = warp_device(device)
+    cuda, kernels = cuda_device(), _kernels()
     frame = shadow_map_frame(mesh, light, int(resolution))
-    n = frame.resolution
-    data = wp.empty((n, n, 4), dtype=wp.float32, device=device)
-    distance = wp.empty((n, n), dtype=wp.float32, device=device)
-    normals = _face_normals(mesh, device)
-    reach = float(np.linalg.norm(frame.eye - frame.centre) + 2.0 * frame.radius) * 1.01
-    wp.launch(kernels.trace_shadow_map, dim=(n, n), device=device,
-              inputs=[device_mesh(mesh, device).id, normals, int(frame.kind == "point"), wp.vec3d(*frame.eye),
-                      wp.vec3d(*frame.u), wp.vec3d(*frame.v), wp.vec3d(*frame.w), wp.float64(frame.scale), reach,
-                      data, distance])
+    n, eye, u, v, w, scale = frame.resolution, frame.eye, frame.u, frame.v, frame.w, frame.scale
+    # The screen coordinates and keys of render_shadow_map, on the host: one small pass over the vertices.
+    relative = mesh.vertices - (eye if light.kind == "point" else frame.centre)
+    along_u, along_v, along_w = relative @ u, relative @ v, relative @ w
+    if light.kind == "directional":
+        px, py = along_u / scale, along_v / scale
+        key = 1.5 * frame.radius + along_w
+    else:
+        px, py = along_u / (along_w * scale), along_v / (along_w * scale)
+        key = -1.0 / along_w
+    screen = np.empty((len(mesh.vertices), 2))
+    screen[:, 0] = (px + 1.0) * (n / 2.0) - 0.5
+    screen[:, 1] = (n - 1) - ((py + 1.0) * (n / 2.0) - 0.5)
+    faces = mesh.faces
+    normals = mesh.face_normals()
+    if not cull_back_faces:
+        drawn = np.ones(len(faces), dtype=np.uint8)
+    elif light.kind == "directional":
+        drawn = (normals @ w < 0.0).astype(np.uint8)
+    else:
+        drawn = (np.einsum("ij,ij->i", relative[faces[:, 0]], normals) < 0.0).astype(np.uint8)
+    nearest = cuda.to_device(np.full((n, n), np.inf))
+    face_of = cuda.to_device(np.full((n, n), NO_FACE, dtype=np.int32))
+    device_screen, device_key = cuda.to_device(screen), cuda.to_device(np.ascontiguousarray(key, dtype=np.float64))
+    device_faces, device_drawn = cuda.to_device(np.ascontiguousarray(faces, dtype=np.int32)), cuda.to_device(drawn)
+    threads = threads_per_block(128)
+    blocks = blocks_for(len(faces), threads)
+    for stage in (0, 1):
+        kernels.raster_faces[blocks, threads](device_screen, device_key, device_faces, device_drawn, stage, nearest,
+                                              face_of)
+    data = cuda.device_array((n, n, 4), dtype=np.float32)
+    distance = cuda.device_array((n, n), dtype=np.float32)
+    tile = _tile(threads_per_block())
+    kernels.shade_shadow_map[_blocks_2d((n, n), tile), tile](
+        face_of, nearest, cuda.to_device(np.ascontiguousarray(normals)), int(light.kind == "point"),
+        cuda.to_device(np.asarray(eye, dtype=np.float64)), cuda.to_device(np.asarray(u, dtype=np.float64)),
+        cuda.to_device(np.asarray(v, dtype=np.float64)), cuda.to_device(np.asarray(w, dtype=np.float64)),
+        float(scale), NO_FACE, data, distance)
     return DeviceShadowMap(data, distance, frame)
 
 
-def seeds_on_device(grid: VoxelGrid, shadow_map: ShadowMap, light: Light, *, device: str | None = None) -> Seeds:
+def seeds_on_device(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) -> Seeds:
     """Seed voxels and their irradiance from a shadow map, binned on the device (see the module doc).
 
     Examples
@@ -186,74 +194,108 @@ def seeds_on_device(grid: VoxelGrid, shadow_map: ShadowMap, light: Light, *, dev
     >>> from sss_core.gpu.geometry import seeds_on_device, shadow_map_on_device, voxelize_on_device
     >>> from sss_core.light import Light
     >>> light = Light(direction=(0, 0, 1))
-    >>> grid = voxelize_on_device(load_sphere(), resolution=12, device="cpu")
-    >>> seeds = seeds_on_device(grid, shadow_map_on_device(load_sphere(), light, resolution=48, device="cpu"), light,
-    ...                         device="cpu")
+    >>> grid = voxelize_on_device(load_sphere(), resolution=8)
+    >>> seeds = seeds_on_device(grid, shadow_map_on_device(load_sphere(), light, resolution=16), light)
     >>> bool(len(seeds) > 0 and (seeds.factor <= 1).all())
     True
     """
-    wp, kernels = warp_module(), _kernels()
-    device = warp_device(device)
+    cuda, kernels = cuda_device(), _kernels()
     shadow_map.frame.check_light(light)
     size = grid.occupancy.size
     data = getattr(shadow_map, "device_data", None)
     if data is None:
-        data = wp.array(np.ascontiguousarray(shadow_map.data, dtype=np.float32), dtype=wp.float32, device=device)
+        data = cuda.to_device(np.ascontiguousarray(shadow_map.data, dtype=np.float32))
     occupancy = getattr(grid, "device_occupancy", None)
     if occupancy is None:
-        occupancy = wp.array(grid.occupancy.view(np.uint8), dtype=wp.uint8, device=device)
-    weight_sum = wp.zeros(size, dtype=wp.float64, device=device)
-    hit_count = wp.zeros(size, dtype=wp.int32, device=device)
-    wp.launch(kernels.bin_seed_hits, dim=data.shape[:2], device=device,
-              inputs=[data, int(light.kind == "point"), wp.vec3d(*shadow_map.frame.eye), occupancy,
-                      wp.vec3d(*grid.origin), wp.float64(grid.voxel_size), weight_sum, hit_count])
-    flags = wp.empty(size, dtype=wp.int32, device=device)
-    wp.launch(kernels.seed_flags, dim=size, device=device, inputs=[hit_count, flags])
-    positions = wp.empty(size, dtype=wp.int32, device=device)
-    wp.utils.array_scan(flags, positions, inclusive=False)
-    found = wp.empty(size, dtype=wp.int32, device=device)
-    count = wp.zeros(1, dtype=wp.int32, device=device)
-    wp.launch(kernels.gather_flagged, dim=size, device=device, inputs=[flags, positions, found, count])
-    k = int(count.numpy()[0])
-    voxel_index = found[:k].numpy().astype(np.int64)
-    # Only the seeds' sums come back, not the grid-sized accumulators.
-    picked = wp.array(voxel_index.astype(np.int32), dtype=wp.int32, device=device)
-    sums = wp.empty(k, dtype=wp.float64, device=device)
-    hits = wp.empty(k, dtype=wp.int32, device=device)
+        occupancy = cuda.to_device(np.ascontiguousarray(grid.occupancy).view(np.uint8))
+    weight_sum = cuda.to_device(np.zeros(size))
+    hit_count = cuda.to_device(np.zeros(size, dtype=np.int32))
+    tile = _tile(threads_per_block())
+    kernels.bin_seed_hits[_blocks_2d(data.shape[:2], tile), tile](
+        data, int(light.kind == "point"), cuda.to_device(np.asarray(shadow_map.frame.eye, dtype=np.float64)),
+        occupancy, cuda.to_device(np.asarray(grid.origin, dtype=np.float64)), float(grid.voxel_size), weight_sum,
+        hit_count)
+    # At most one seed per lit pixel: the list needs no more room than the map has pixels.
+    room = min(size, int(data.shape[0]) * int(data.shape[1]))
+    found = cuda.device_array(max(room, 1), dtype=np.int32)
+    count = cuda.to_device(np.zeros(1, dtype=np.int32))
+    threads = threads_per_block()
+    kernels.gather_hit_voxels[blocks_for(size, threads), threads](hit_count, found, count)
+    k = int(count.copy_to_host()[0])
+    # The seeds in voxel order, as the cpu stage gives them; only their sums come back, not the accumulators.
+    voxel_index = np.sort(found[:k].copy_to_host()).astype(np.int64) if k else np.zeros(0, dtype=np.int64)
+    sums, hits = np.zeros(k), np.zeros(k, dtype=np.int32)
     if k:
-        wp.launch(kernels.gather_seed_sums, dim=k, device=device, inputs=[picked, weight_sum, hit_count, sums, hits])
-    hit_total = hits.numpy().astype(np.int64)
-    factor = sums.numpy() / np.maximum(hit_total, 1)
+        device_sums, device_hits = cuda.device_array(k, dtype=np.float64), cuda.device_array(k, dtype=np.int32)
+        kernels.gather_seed_sums[blocks_for(k, threads), threads](cuda.to_device(voxel_index.astype(np.int32)),
+                                                                  weight_sum, hit_count, device_sums, device_hits)
+        sums, hits = device_sums.copy_to_host(), device_hits.copy_to_host()
+    hit_total = hits.astype(np.int64)
+    factor = sums / np.maximum(hit_total, 1)
     return Seeds(voxel_index, factor, factor[:, None] * light.rgb_intensity, hit_total)
 
 
+@dataclass(frozen=True, eq=False)
+class DeviceSampler:
+    """A :class:`~sss_core.radiance.VertexSampler`'s corner voxels, corners and weights on the device."""
+
+    voxels: Any
+    corner: Any
+    weight: Any
+
+
+#: The device copy of each sampler in use, dropped with it.
+_DEVICE_SAMPLERS: dict[int, tuple[VertexSampler, DeviceSampler]] = {}
+
+
+def _device_sampler(sampler: VertexSampler) -> DeviceSampler:
+    """The sampler on the device, uploaded once per sampler (the pipeline keeps one per grid)."""
+    held = _DEVICE_SAMPLERS.get(id(sampler))
+    if held is not None and held[0] is sampler:
+        return held[1]
+    cuda = cuda_device()
+    made = DeviceSampler(cuda.to_device(np.ascontiguousarray(sampler.voxels, dtype=np.int64)),
+                         cuda.to_device(np.ascontiguousarray(sampler.corner, dtype=np.int32)),
+                         cuda.to_device(np.ascontiguousarray(sampler.weight, dtype=np.float64)))
+    _DEVICE_SAMPLERS.clear()  # one grid's sampler at a time
+    _DEVICE_SAMPLERS[id(sampler)] = (sampler, made)
+    return made
+
+
 def vertex_radiance_on_device(grid: VoxelGrid, paths: OpticalPaths, intensity: NDArray[np.floating],
-                              vertices: NDArray[np.floating]) -> NDArray[np.float64]:
+                              vertices: NDArray[np.floating], *,
+                              sampler: VertexSampler | None = None) -> NDArray[np.float64]:
     """Per-vertex radiance ``(n, C)`` read from D on the device (:func:`sss_core.radiance.vertex_radiance`'s rule).
 
-    A vertex with no reached voxel within two voxels (a part no light reaches)
-    needs the nearest reached voxel anywhere: those few are done on the host,
-    which copies D once.
+    A vertex with no reached corner (a part no light reaches nearby) needs
+    the nearest reached voxel: those few are done on the host, which copies D
+    once.
     """
+    if sampler is None:
+        sampler = vertex_sampler(grid, vertices)
     if not isinstance(paths, DeviceOpticalPaths):
-        return vertex_radiance(grid, paths.depth_by_channel, intensity, vertices)
-    wp, kernels = warp_module(), _kernels()
-    device = paths.device_depth.device
-    points = np.ascontiguousarray(vertices, dtype=np.float64)
-    n_channels = paths.device_depth.shape[0]
-    out = wp.zeros((len(points), n_channels), dtype=wp.float64, device=device)
-    missing = wp.zeros(len(points), dtype=wp.int32, device=device)
-    occupancy = getattr(grid, "device_occupancy", None)
-    if occupancy is None:
-        occupancy = wp.array(grid.occupancy.view(np.uint8), dtype=wp.uint8, device=device)
-    if len(points):
-        wp.launch(kernels.shade_vertices, dim=len(points), device=device,
-                  inputs=[wp.array(points, dtype=wp.vec3d, device=device), paths.device_depth, occupancy,
-                          wp.vec3d(*grid.origin), wp.float64(grid.voxel_size),
-                          wp.array(np.asarray(intensity, dtype=np.float64), dtype=wp.float64, device=device),
-                          out, missing])
-    result = np.asarray(out.numpy(), dtype=np.float64)
-    lost = missing.numpy() != 0
+        return vertex_radiance(grid, paths.depth_by_channel, intensity, vertices, sampler=sampler)
+    cuda, kernels = cuda_device(), _kernels()
+    rgb = np.asarray(intensity, dtype=np.float64)
+    n_channels = int(paths.device_depth.shape[0])
+    points = sampler.points
+    out = np.zeros((len(points), n_channels))
+    if len(points) == 0:
+        return out
+    on_device = _device_sampler(sampler)
+    n_corners = len(sampler.voxels)
+    radiance = cuda.device_array((n_channels, max(n_corners, 1)), dtype=np.float64)
+    reached = cuda.device_array(max(n_corners, 1), dtype=np.uint8)
+    threads = threads_per_block()
+    if n_corners:
+        kernels.gather_corner_radiance[blocks_for(n_corners, threads), threads](
+            paths.device_depth, on_device.voxels, cuda.to_device(rgb), radiance, reached)
+    device_out = cuda.device_array((len(points), n_channels), dtype=np.float64)
+    missing = cuda.device_array(len(points), dtype=np.uint8)
+    kernels.weighted_corners[blocks_for(len(points), threads), threads](radiance, reached, on_device.corner,
+                                                                       on_device.weight, device_out, missing)
+    out = device_out.copy_to_host()
+    lost = missing.copy_to_host() != 0
     if lost.any():
-        result[lost] = vertex_radiance(grid, paths.depth_by_channel, intensity, points[lost])
-    return result
+        out[lost] = vertex_radiance(grid, paths.depth_by_channel, rgb, points[lost])
+    return out

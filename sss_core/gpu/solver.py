@@ -1,4 +1,4 @@
-"""Exact multi-source shortest optical paths on a Warp device: the brick relaxation of :mod:`sss_core.gpu.kernels`.
+"""Exact multi-source shortest optical paths with numba-cuda: the brick relaxation of :mod:`sss_core.gpu.kernels`.
 
 The graph, its edge costs and the seeds' super-source edges are those of
 :mod:`sss_core.graph` and :func:`sss_core.paths.solve_medium` for every
@@ -18,20 +18,30 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.gpu.device import warp_device, warp_module
+from sss_core.gpu.device import blocks_for, cuda_device, simulated, threads_per_block
 from sss_core.graph import edge_clearance, stencil
 from sss_core.paths import OpticalPaths, check_seeds
 
 #: The solver's name in statistics and benchmarks.
-ALGORITHM = "warp-bricks"
-#: Voxels along a brick's side (kernels.BRICK).
-BRICK_SIDE = 8
-#: Relaxation sweeps of the active bricks between two updates of the active set (each update reads one count
-#: back from the device). On a GPU the threads of a sweep run side by side, so a front moves about one voxel a
-#: sweep, and within a round it can cross the bricks next to those that changed: 8 sweeps carry it across one.
-#: Warp's CPU device runs them in order (Gauss-Seidel), which moves it further, so 2 do there. (A guess for the
-#: GPU until measured: scripts/device-check-gpu.sh times 2 to 16.)
-SWEEPS_PER_ROUND = {"cuda": 8, "cpu": 2}
+ALGORITHM = "cuda-bricks"
+
+
+def brick_side() -> int:
+    """Voxels along a brick's side: 8 on a GPU (a block of 512 threads), 4 under the simulator (64 Python threads).
+
+    Examples
+    --------
+    >>> from sss_core.gpu.solver import brick_side
+    >>> brick_side() in (4, 8)
+    True
+    """
+    return 4 if simulated() else 8
+
+
+#: Sweeps of its brick a block makes at most in one launch, per voxel of the brick's side; it stops earlier when
+#: a sweep changes nothing, and a brick that hit the cap stays active, so the value trades launches against idle
+#: blocks and never changes the result.
+SWEEPS_PER_SIDE = 2
 
 
 def _kernels() -> Any:
@@ -42,12 +52,11 @@ def _kernels() -> Any:
 
 @dataclass(frozen=True, eq=False)
 class DeviceMedium:
-    """The graph and κ on a Warp device, reusable across light changes (made by :func:`prepare_device_medium`)."""
+    """The graph and κ on the device, reusable across light changes (made by :func:`prepare_device_medium`)."""
 
     shape: tuple[int, int, int]
     n_channels: int
     neighbourhood: int
-    device: Any
     #: Flat C-order uint8 occupancy on the host and the device.
     occupancy: NDArray[np.uint8]
     device_occupancy: Any
@@ -58,33 +67,31 @@ class DeviceMedium:
     lengths: Any
     crossed_start: Any
     crossed: Any
-    #: Bricks per axis, and 1 per brick holding an occupied voxel.
+    #: Voxels along a brick's side, bricks per axis, and 1 per brick holding an occupied voxel.
+    side: int
     bricks: tuple[int, int, int]
     brick_has_voxels: Any
 
 
 def prepare_device_medium(
     occupancy: NDArray[np.bool_], kappa: NDArray[np.floating], voxel_size: float, *, neighbourhood: int = 26,
-    device_occupancy: Any = None, device: str | None = None,
+    device_occupancy: Any = None,
 ) -> DeviceMedium:
-    """Check a grid and κ (``(nx, ny, nz[, C])`` or ``(C,)`` uniform) and put them on the Warp device.
+    """Check a grid and κ (``(nx, ny, nz[, C])`` or ``(C,)`` uniform) and put them on the device.
 
     ``device_occupancy``, when given, is the grid's occupancy already on the
-    device (``(nx, ny, nz)`` uint8, from :func:`sss_core.gpu.geometry.voxelize_on_device`). ``device`` names
-    a Warp device (``"cpu"``: Warp's CPU device); by default the ``gpu`` backend's
-    (:func:`~sss_core.gpu.device.warp_device`).
+    device (``(nx, ny, nz)`` uint8, from :func:`sss_core.gpu.geometry.voxelize_on_device`).
 
     Examples
     --------
     >>> import numpy as np
     >>> from sss_core.gpu.solver import prepare_device_medium
     >>> occ = np.zeros((5, 4, 4), bool); occ[1:4, 1:3, 1:3] = True
-    >>> medium = prepare_device_medium(occ, np.array([0.5, 1.0, 2.0]), 1.0, device="cpu")  # no GPU needed
+    >>> medium = prepare_device_medium(occ, np.array([0.5, 1.0, 2.0]), 1.0)
     >>> medium.bricks, medium.uniform
     ((1, 1, 1), True)
     """
-    wp = warp_module()
-    device = warp_device(device)
+    cuda, kernels = cuda_device(), _kernels()
     occupancy = np.asarray(occupancy, dtype=bool)
     if occupancy.ndim != 3:
         raise SSSInputError(f"The occupancy grid must be 3-D; got shape {occupancy.shape}.")
@@ -107,27 +114,29 @@ def prepare_device_medium(
     offsets = stencil(neighbourhood)
     start, crossed = edge_clearance(neighbourhood)
     flat = np.ascontiguousarray(occupancy.reshape(-1)).view(np.uint8)
-    bricks = tuple(-(-n // BRICK_SIDE) for n in occupancy.shape)
+    side = brick_side()
+    bricks = tuple(-(-n // side) for n in occupancy.shape)
     if device_occupancy is None:
-        device_occupancy = wp.array(flat, dtype=wp.uint8, device=device)
+        device_flat = cuda.to_device(flat)
     else:
-        device_occupancy = device_occupancy.flatten()
-    has_voxels = wp.zeros(int(np.prod(bricks)), dtype=wp.int32, device=device)
-    wp.launch(_kernels().mark_occupied_bricks, dim=flat.size, device=device,
-              inputs=[device_occupancy, occupancy.shape[1], occupancy.shape[2], bricks[1], bricks[2], has_voxels])
+        device_flat = device_occupancy.reshape(flat.size)
+    has_voxels = cuda.to_device(np.zeros(int(np.prod(bricks)), dtype=np.int32))
+    threads = threads_per_block()
+    kernels.mark_occupied_bricks[blocks_for(flat.size, threads), threads](
+        device_flat, occupancy.shape[1], occupancy.shape[2], side, bricks[1], bricks[2], has_voxels)
     return DeviceMedium(
-        tuple(int(n) for n in occupancy.shape), n_channels, int(neighbourhood), device, flat, device_occupancy,  # type: ignore[arg-type]
-        wp.array(np.ascontiguousarray(channel_first), dtype=wp.float64, device=device), uniform,
-        wp.array(offsets.astype(np.int32), dtype=wp.vec3i, device=device),
-        wp.array(voxel_size * np.linalg.norm(offsets, axis=1), dtype=wp.float64, device=device),
-        wp.array(start.astype(np.int32), dtype=wp.int32, device=device),
-        wp.array(crossed.astype(np.int32).reshape(-1, 3), dtype=wp.vec3i, device=device),
-        bricks, has_voxels,
+        (int(occupancy.shape[0]), int(occupancy.shape[1]), int(occupancy.shape[2])), n_channels, int(neighbourhood),
+        flat, device_flat, cuda.to_device(np.ascontiguousarray(channel_first)), uniform,
+        cuda.to_device(np.ascontiguousarray(offsets, dtype=np.int32)),
+        cuda.to_device(voxel_size * np.linalg.norm(offsets, axis=1)),
+        cuda.to_device(np.ascontiguousarray(start, dtype=np.int32)),
+        cuda.to_device(np.ascontiguousarray(crossed, dtype=np.int32).reshape(-1, 3)),
+        side, (int(bricks[0]), int(bricks[1]), int(bricks[2])), has_voxels,
     )
 
 
 class DeviceOpticalPaths(OpticalPaths):
-    """:class:`~sss_core.paths.OpticalPaths` whose arrays stay on the Warp device until read.
+    """:class:`~sss_core.paths.OpticalPaths` whose arrays stay on the device until read.
 
     ``device_depth`` ``(C, n)`` float64 and ``device_predecessor`` ``(C, n)``
     int32 are the solver's own arrays; ``depth_by_channel`` and
@@ -150,13 +159,13 @@ class DeviceOpticalPaths(OpticalPaths):
     @functools.cached_property
     def depth_by_channel(self) -> NDArray[np.float64]:
         """``(C, nx, ny, nz)`` D on the host, copied on first use."""
-        depth = self.device_depth.numpy()
+        depth = self.device_depth.copy_to_host()
         return np.asarray(depth.reshape(depth.shape[0], *self.shape), dtype=np.float64)
 
     @functools.cached_property
     def predecessor_by_channel(self) -> NDArray[np.int32]:
         """``(C, nx, ny, nz)`` predecessors on the host, copied on first use."""
-        pred = self.device_predecessor.numpy()
+        pred = self.device_predecessor.copy_to_host()
         return np.asarray(pred.reshape(pred.shape[0], *self.shape), dtype=np.int32)
 
 
@@ -173,7 +182,7 @@ def _unique_seeds(medium: DeviceMedium, seed_index: NDArray[np.integer],
 
 
 def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
-                    seed_depth: NDArray[np.floating], *, sweeps_per_round: int | None = None) -> DeviceOpticalPaths:
+                    seed_depth: NDArray[np.floating], *, sweeps_per_side: int = SWEEPS_PER_SIDE) -> DeviceOpticalPaths:
     """Shortest optical paths from seeds through a device medium (see :mod:`sss_core.gpu.kernels`).
 
     Parameters
@@ -183,59 +192,58 @@ def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
         ``(k,)`` C-order linear indices of occupied seed voxels.
     seed_depth : numpy.ndarray
         ``(k,)`` or ``(k, C)`` −ln(E_s / I) of each seed.
-    sweeps_per_round : int, optional
-        Relaxations of the active bricks between updates of the active set;
-        default :data:`SWEEPS_PER_ROUND` for the device. Any value gives the
-        same result; it only trades work against reads from the device.
+    sweeps_per_side : int, default: :data:`SWEEPS_PER_SIDE`
+        The cap on a block's sweeps of its brick in one launch, per voxel of
+        the brick's side. Any value gives the same result; it only trades
+        launches and reads from the device against idle sweeps.
 
     Examples
     --------
     >>> import numpy as np
     >>> from sss_core.gpu.solver import prepare_device_medium, solve_on_device
     >>> occ = np.zeros((7, 3, 3), bool); occ[1:6, 1, 1] = True
-    >>> medium = prepare_device_medium(occ, np.full((7, 3, 3, 1), 0.5), 2.0, neighbourhood=6, device="cpu")
+    >>> medium = prepare_device_medium(occ, np.full((7, 3, 3, 1), 0.5), 2.0, neighbourhood=6)
     >>> paths = solve_on_device(medium, np.array([np.ravel_multi_index((1, 1, 1), occ.shape)]), np.array([0.0]))
     >>> paths.optical_depth[1:6, 1, 1, 0]
     array([0., 1., 2., 3., 4.])
     """
-    wp, kernels = warp_module(), _kernels()
-    sweeps = SWEEPS_PER_ROUND["cuda" if medium.device.is_cuda else "cpu"] if sweeps_per_round is None else sweeps_per_round
-    if not isinstance(sweeps, int) or sweeps < 1:
-        raise SSSInputError(f"sweeps_per_round must be a whole number of at least 1; got {sweeps!r}.")
+    cuda, kernels = cuda_device(), _kernels()
+    if not isinstance(sweeps_per_side, int) or sweeps_per_side < 1:
+        raise SSSInputError(f"sweeps_per_side must be a whole number of at least 1; got {sweeps_per_side!r}.")
     index, depth = _unique_seeds(medium, seed_index, seed_depth)
-    device, (_, by, bz) = medium.device, medium.bricks
+    side, (bx, by, bz) = medium.side, medium.bricks
     nx, ny, nz = medium.shape
-    size, n_bricks = nx * ny * nz, int(np.prod(medium.bricks))
-    dist = wp.full((medium.n_channels, size), value=np.inf, dtype=wp.float64, device=device)
-    pred = wp.full((medium.n_channels, size), value=-1, dtype=wp.int32, device=device)
-    changed = wp.zeros(n_bricks, dtype=wp.int32, device=device)
-    flags = wp.zeros(n_bricks, dtype=wp.int32, device=device)
-    positions = wp.zeros(n_bricks, dtype=wp.int32, device=device)
-    active = wp.zeros(n_bricks, dtype=wp.int32, device=device)
-    count = wp.zeros(1, dtype=wp.int32, device=device)
+    size, n_bricks = nx * ny * nz, bx * by * bz
+    threads = threads_per_block()
+    dist = cuda.device_array((medium.n_channels, size), dtype=np.float64)
+    pred = cuda.device_array((medium.n_channels, size), dtype=np.int32)
+    cells = blocks_for(medium.n_channels * size, threads)
+    kernels.fill_float[cells, threads](dist, np.inf)
+    kernels.fill_int[cells, threads](pred, -1)
+    changed = cuda.to_device(np.zeros(n_bricks, dtype=np.int32))
+    active = cuda.device_array(n_bricks, dtype=np.int32)
+    count = cuda.to_device(np.zeros(1, dtype=np.int32))
     if len(index):
-        wp.launch(kernels.place_seeds, dim=len(index), device=device,
-                  inputs=[wp.array(index, dtype=wp.int32, device=device),
-                          wp.array(np.ascontiguousarray(depth), dtype=wp.float64, device=device),
-                          ny, nz, by, bz, dist, changed])
-    relax_inputs = [medium.device_occupancy, medium.kappa, int(medium.uniform), medium.offsets, medium.lengths,
-                    medium.crossed_start, medium.crossed, nx, ny, nz, by, bz, dist, pred, changed]
-    # Every round moves light at least one voxel; a label-correcting solve may need more rounds than the
-    # grid's diameter where a cheaper path arrives late, but never more than the voxels' count.
+        kernels.place_seeds[blocks_for(len(index), threads), threads](
+            cuda.to_device(index), cuda.to_device(np.ascontiguousarray(depth)), ny, nz, side, by, bz, dist, changed)
+    brick_blocks = blocks_for(n_bricks, threads)
+    # Every round moves light across at least one brick; a label-correcting solve may need more rounds than the
+    # grid's diameter in bricks where a cheaper path arrives late, but never more than the voxels' count.
     limit, rounds = max(size, 64), 0
+    host_count = np.zeros(1, dtype=np.int32)
     while True:
-        wp.launch(kernels.mark_next_bricks, dim=n_bricks, device=device,
-                  inputs=[changed, medium.brick_has_voxels, *medium.bricks, flags])
-        changed.zero_()
-        wp.utils.array_scan(flags, positions, inclusive=False)
-        wp.launch(kernels.gather_flagged, dim=n_bricks, device=device, inputs=[flags, positions, active, count])
-        n_active = int(count.numpy()[0])
+        kernels.clear_int[1, 1](count)
+        kernels.mark_next_bricks[brick_blocks, threads](changed, medium.brick_has_voxels, bx, by, bz, active, count)
+        kernels.clear_int[brick_blocks, threads](changed)
+        count.copy_to_host(host_count)
+        n_active = int(host_count[0])
         if n_active == 0:
             break
         rounds += 1
         if rounds > limit:
             raise RuntimeError("The brick relaxation did not converge; the solve is corrupt.")
-        for _ in range(sweeps):
-            wp.launch(kernels.relax_active_bricks, dim=n_active * BRICK_SIDE**3, device=device,
-                      inputs=[active, *relax_inputs])
+        kernels.relax_active_bricks[n_active, side**3](
+            active, side, sweeps_per_side * side, medium.device_occupancy, medium.kappa, int(medium.uniform),
+            medium.offsets, medium.lengths, medium.crossed_start, medium.crossed, nx, ny, nz, by, bz, dist, pred,
+            changed)
     return DeviceOpticalPaths(dist, pred, medium.shape, rounds)

@@ -1,10 +1,10 @@
-"""The ``gpu`` backend's stages (:class:`sss_core.stages.Stages`): every one on the Warp device.
+"""The ``gpu`` backend's stages (:class:`sss_core.stages.Stages`): every one on the CUDA device, by numba-cuda.
 
 The grid, the shadow map and D stay on the device between stages; what the
 host gets each frame is the seeds and the per-vertex radiance. The material
 and κ are made on the host (they change only with the mesh or the material)
-and uploaded once by the medium stage. The gpu backend has one voxelizer, so
-``voxelize_method`` is for the cpu backend only.
+and uploaded once by the medium stage. The gpu backend has one voxelizer (the
+``scan`` one), so ``voxelize_method`` is for the cpu backend only.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-from sss_core.gpu.device import warp_device, warp_module
+from sss_core.gpu.device import cuda_device
 from sss_core.gpu.geometry import seeds_on_device, shadow_map_on_device, vertex_radiance_on_device, voxelize_on_device
 from sss_core.gpu.memory import check_device_memory
 from sss_core.gpu.solver import prepare_device_medium, solve_on_device
@@ -22,19 +22,18 @@ _Result = TypeVar("_Result")
 
 
 def _on_device(compute: Callable[..., _Result]) -> Callable[..., _Result]:
-    """``compute`` with the device current on the calling thread, then a wait for the device.
+    """``compute``, then a wait for the device.
 
-    The window runs the pipeline on a worker thread: ``wp.ScopedDevice``
-    makes the device's CUDA context current there. Launches on a CUDA
-    device return at once; the wait keeps each stage's kernels in its own
-    time instead of that of the next stage that reads a result back.
+    Launches return at once; the wait keeps each stage's kernels in its own
+    time instead of that of the next stage that reads a result back. (The
+    window runs the pipeline on a worker thread: numba-cuda makes the
+    device's primary context current on whichever thread launches.)
     """
 
     def run(*args: Any) -> _Result:
-        wp, device = warp_module(), warp_device()
-        with wp.ScopedDevice(device):
-            out = compute(*args)
-            wp.synchronize_device(device)
+        cuda = cuda_device()
+        out = compute(*args)
+        cuda.synchronize()
         return out
 
     return run
@@ -57,7 +56,7 @@ GPU_STAGES = Stages(
     shadow=_on_device(lambda mesh, light, side: shadow_map_on_device(mesh, light, resolution=side)),
     seeds=_on_device(seeds_on_device),
     solve=_on_device(lambda medium, seeds: solve_on_device(medium, seeds.voxel_index, seeds.initial_depth)),
-    vertex_radiance=_on_device(lambda grid, paths, rgb, sampler: vertex_radiance_on_device(grid, paths, rgb,
-                                                                                           sampler.points)),
+    vertex_radiance=_on_device(lambda grid, paths, rgb, sampler: vertex_radiance_on_device(
+        grid, paths, rgb, sampler.points, sampler=sampler)),
     check_memory=_check_memory,
 )
