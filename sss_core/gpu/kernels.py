@@ -10,9 +10,9 @@ smallest, with u as predecessor. The block repeats that until a sweep of its
 brick changes nothing (a front crosses the brick in one launch), so only v's
 thread ever writes v: D and its predecessor always agree, and a read of a
 neighbour that another block is lowering sees the old or the new value, both
-upper bounds. A brick that changed activates itself and its 26 neighbouring
-bricks for the next round (the 290 stencil reaches 3 voxels, less than a
-brick). When a round changes nothing, every voxel satisfies
+upper bounds. A brick that changed activates itself and the bricks within
+the stencil's reach for the next round (its 26 neighbours on a GPU, whose
+bricks of 8 are wider than the 290 stencil's reach of 3 voxels). When a round changes nothing, every voxel satisfies
 D(v) = min over edges of D(u) + c(u, v) with its seeds' values as upper
 bounds: the fixed point of the Bellman equations, which for non-negative
 edge costs is exactly the shortest-path solution, with the same sums as
@@ -153,8 +153,8 @@ def relax_active_bricks(active, side, max_sweeps, occupancy, kappa, uniform_kapp
 
 
 @cuda.jit(cache=_CACHE)
-def mark_next_bricks(changed, has_voxels, bricks_x, bricks_y, bricks_z, active, count):  # type: ignore[no-untyped-def]
-    """Append to ``active`` every occupied brick next to (or being) a brick that changed; ``count`` counts them."""
+def mark_next_bricks(changed, has_voxels, reach, bricks_x, bricks_y, bricks_z, active, count):  # type: ignore[no-untyped-def]
+    """Append to ``active`` every occupied brick within ``reach`` bricks of one that changed; ``count`` counts them."""
     b = cuda.grid(1)
     if b >= has_voxels.shape[0] or has_voxels[b] == 0:
         return
@@ -162,9 +162,9 @@ def mark_next_bricks(changed, has_voxels, bricks_x, bricks_y, bricks_z, active, 
     by = (b // bricks_z) % bricks_y
     bx = b // (bricks_z * bricks_y)
     hit = False
-    for dx in range(-1, 2):
-        for dy in range(-1, 2):
-            for dz in range(-1, 2):
+    for dx in range(-reach, reach + 1):
+        for dy in range(-reach, reach + 1):
+            for dz in range(-reach, reach + 1):
                 cx = bx + dx
                 cy = by + dy
                 cz = bz + dz

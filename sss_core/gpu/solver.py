@@ -67,8 +67,10 @@ class DeviceMedium:
     lengths: Any
     crossed_start: Any
     crossed: Any
-    #: Voxels along a brick's side, bricks per axis, and 1 per brick holding an occupied voxel.
+    #: Voxels along a brick's side, bricks a stencil edge reaches across, bricks per axis, and 1 per brick
+    #: holding an occupied voxel.
     side: int
+    reach: int
     bricks: tuple[int, int, int]
     brick_has_voxels: Any
 
@@ -131,7 +133,7 @@ def prepare_device_medium(
         cuda.to_device(voxel_size * np.linalg.norm(offsets, axis=1)),
         cuda.to_device(np.ascontiguousarray(start, dtype=np.int32)),
         cuda.to_device(np.ascontiguousarray(crossed, dtype=np.int32).reshape(-1, 3)),
-        side, (int(bricks[0]), int(bricks[1]), int(bricks[2])), has_voxels,
+        side, -(-int(np.abs(offsets).max()) // side), (int(bricks[0]), int(bricks[1]), int(bricks[2])), has_voxels,
     )
 
 
@@ -233,7 +235,8 @@ def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
     host_count = np.zeros(1, dtype=np.int32)
     while True:
         kernels.clear_int[1, 1](count)
-        kernels.mark_next_bricks[brick_blocks, threads](changed, medium.brick_has_voxels, bx, by, bz, active, count)
+        kernels.mark_next_bricks[brick_blocks, threads](changed, medium.brick_has_voxels, medium.reach, bx, by, bz,
+                                                        active, count)
         kernels.clear_int[brick_blocks, threads](changed)
         count.copy_to_host(host_count)
         n_active = int(host_count[0])
