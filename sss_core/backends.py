@@ -1,4 +1,4 @@
-"""The stage functions of a backend: :data:`sss_core.stages.CPU_STAGES` or the Warp ones of :mod:`sss_core.gpu`."""
+"""The stage functions of a backend: :data:`sss_core.stages.CPU_STAGES` or the numba-cuda ones of :mod:`sss_core.gpu`."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ def stages_for(backend: str) -> Stages:
     'cpu'
     """
     if backend == "gpu":
-        from sss_core.gpu.stages import GPU_STAGES  # Warp is imported only when the gpu backend runs
+        from sss_core.gpu.stages import GPU_STAGES  # numba.cuda is imported only when the gpu backend runs
 
         return GPU_STAGES
     return CPU_STAGES

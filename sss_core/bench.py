@@ -19,7 +19,7 @@ For each model and resolution:
 - ``max_rel_diff_vs_scipy``: the largest relative difference of optical depth.
 - ``backend``: what ran the stages (``--backend cpu|gpu|auto`` resolved on this
   machine; :mod:`sss_core.gpu`). On ``gpu`` each stage's time includes waiting
-  for its kernels, and the warm-up run also compiles or loads Warp's.
+  for its kernels, and the warm-up run also compiles or loads numba-cuda's.
 
 Every figure is the median over ``repeats`` runs (scipy: over
 ``min(repeats, 3)``, since it is the slow part of a benchmark). One full run

@@ -155,7 +155,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     scene.add_argument("--voxelize", choices=("scan", "parity", "occupancy"), default="scan",
                        help="scan: exact parity by scan conversion (default); parity, occupancy: Open3D ray casting")
     scene.add_argument("--backend", choices=BACKENDS, default="cpu",
-                       help="cpu: numba (default); gpu: NVIDIA Warp on a CUDA GPU (the gpu extra); auto: the GPU "
+                       help="cpu: numba (default); gpu: numba-cuda kernels on an NVIDIA GPU (the gpu extra); auto: the GPU "
                             "where one is usable, else the CPU")
 
 

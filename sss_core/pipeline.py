@@ -97,7 +97,7 @@ class SceneSettings:
         diffusion's level, depth law and lateral spreading on the same
         paths (:mod:`sss_core.spreading`).
     backend : {"cpu", "gpu", "auto"}, default: "cpu"
-        What computes the stages: numba on the CPU, NVIDIA Warp on a GPU
+        What computes the stages: numba on the CPU, numba-cuda kernels on an NVIDIA GPU
         (the ``gpu`` extra), or the GPU when one is usable and the CPU
         otherwise (:mod:`sss_core.gpu.device`).
     """

@@ -1,4 +1,4 @@
-"""The pipeline's stage functions per backend: the numba ones, or the Warp ones of :mod:`sss_core.gpu`.
+"""The pipeline's stage functions per backend: the numba ones, or the numba-cuda ones of :mod:`sss_core.gpu`.
 
 :class:`~sss_core.pipeline.Pipeline` calls a stage through :func:`sss_core.backends.stages_for`,
 so the two backends share one pipeline, one cache of stage results and one

@@ -97,7 +97,7 @@ class ScenePanel(QtWidgets.QWidget):
         self.backend = QtWidgets.QComboBox()
         self.backend.addItems(list(BACKENDS))
         self.backend.setToolTip(
-            "What computes the scene: cpu (numba), gpu (NVIDIA Warp on a CUDA GPU, the gpu extra) or auto "
+            "What computes the scene: cpu (numba), gpu (numba-cuda kernels on an NVIDIA GPU, the gpu extra) or auto "
             "(the GPU where one is usable). A choice this machine cannot run is refused and the scene stays."
         )
         form.addRow("Backend", self.backend)

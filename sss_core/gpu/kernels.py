@@ -50,7 +50,7 @@ def _brick_of(x: int, y: int, z: int, side: int, bricks_y: int, bricks_z: int) -
 
 
 @cuda.jit(cache=_CACHE)
-def place_seeds(seed_index, seed_depth, ny, nz, side, bricks_y, bricks_z, dist, changed):  # type: ignore[no-untyped-def]
+def place_seeds(seed_index, seed_depth, ny, nz, side, bricks_y, bricks_z, dist, changed):
     """D at each (unique) seed voxel from its super-source edge; its brick starts active."""
     s = cuda.grid(1)
     if s >= seed_index.shape[0]:
@@ -62,7 +62,7 @@ def place_seeds(seed_index, seed_depth, ny, nz, side, bricks_y, bricks_z, dist, 
 
 
 @cuda.jit(cache=_CACHE)
-def fill_float(values, value):  # type: ignore[no-untyped-def]
+def fill_float(values, value):
     """Every element of the 2-D ``values`` set to ``value``."""
     i = cuda.grid(1)
     n = values.shape[1]
@@ -71,7 +71,7 @@ def fill_float(values, value):  # type: ignore[no-untyped-def]
 
 
 @cuda.jit(cache=_CACHE)
-def fill_int(values, value):  # type: ignore[no-untyped-def]
+def fill_int(values, value):
     """Every element of the 2-D ``values`` set to ``value``."""
     i = cuda.grid(1)
     n = values.shape[1]
@@ -80,7 +80,7 @@ def fill_int(values, value):  # type: ignore[no-untyped-def]
 
 
 @cuda.jit(cache=_CACHE)
-def mark_occupied_bricks(occupancy, ny, nz, side, bricks_y, bricks_z, has_voxels):  # type: ignore[no-untyped-def]
+def mark_occupied_bricks(occupancy, ny, nz, side, bricks_y, bricks_z, has_voxels):
     """has_voxels[b] = 1 for each brick holding an occupied voxel (zeros on entry)."""
     v = cuda.grid(1)
     if v < occupancy.shape[0] and occupancy[v] != 0:
@@ -88,7 +88,7 @@ def mark_occupied_bricks(occupancy, ny, nz, side, bricks_y, bricks_z, has_voxels
 
 
 @cuda.jit(cache=_CACHE)
-def relax_active_bricks(active, side, max_sweeps, occupancy, kappa, uniform_kappa, offsets, lengths,  # type: ignore[no-untyped-def]
+def relax_active_bricks(active, side, max_sweeps, occupancy, kappa, uniform_kappa, offsets, lengths,
                         crossed_start, crossed, nx, ny, nz, bricks_y, bricks_z, dist, pred, changed):
     """Pull relaxations of one active brick per block until a sweep changes nothing (see the module doc)."""
     brick = active[cuda.blockIdx.x]
@@ -153,7 +153,7 @@ def relax_active_bricks(active, side, max_sweeps, occupancy, kappa, uniform_kapp
 
 
 @cuda.jit(cache=_CACHE)
-def mark_next_bricks(changed, has_voxels, reach, bricks_x, bricks_y, bricks_z, active, count):  # type: ignore[no-untyped-def]
+def mark_next_bricks(changed, has_voxels, reach, bricks_x, bricks_y, bricks_z, active, count):
     """Append to ``active`` every occupied brick within ``reach`` bricks of one that changed; ``count`` counts them."""
     b = cuda.grid(1)
     if b >= has_voxels.shape[0] or has_voxels[b] == 0:
@@ -176,7 +176,7 @@ def mark_next_bricks(changed, has_voxels, reach, bricks_x, bricks_y, bricks_z, a
 
 
 @cuda.jit(cache=_CACHE)
-def clear_int(values):  # type: ignore[no-untyped-def]
+def clear_int(values):
     """Zero a 1-D int array."""
     i = cuda.grid(1)
     if i < values.shape[0]:
@@ -187,7 +187,7 @@ def clear_int(values):  # type: ignore[no-untyped-def]
 
 
 @cuda.jit(cache=_CACHE)
-def scan_faces(uvw, faces, toggles):  # type: ignore[no-untyped-def]
+def scan_faces(uvw, faces, toggles):
     """One triangle per thread: toggle the first voxel centre at or above its crossing of every column it covers.
 
     ``uvw`` holds the vertices in voxel units (voxel (i, j, k)'s centre at
@@ -231,7 +231,7 @@ def scan_faces(uvw, faces, toggles):  # type: ignore[no-untyped-def]
 
 
 @cuda.jit(cache=_CACHE)
-def column_parity(toggles, inside):  # type: ignore[no-untyped-def]
+def column_parity(toggles, inside):
     """The running XOR up each column (i, j): 1 where an odd number of crossings lie below the centre."""
     i, j = cuda.grid(2)
     nx, ny, nz = toggles.shape
@@ -247,7 +247,7 @@ def column_parity(toggles, inside):  # type: ignore[no-untyped-def]
 
 
 @cuda.jit(cache=_CACHE)
-def raster_faces(screen, key, faces, drawn, stage, nearest, face_of):  # type: ignore[no-untyped-def]
+def raster_faces(screen, key, faces, drawn, stage, nearest, face_of):
     """One triangle per thread over its pixels: stage 0 keeps the smallest ``key``, stage 1 the face that gives it.
 
     The pixel test and interpolation are :func:`sss_core.shadow_raster._rasterize_nearest`'s;
@@ -297,7 +297,7 @@ def raster_faces(screen, key, faces, drawn, stage, nearest, face_of):  # type: i
 
 
 @cuda.jit(cache=_CACHE)
-def shade_shadow_map(face_of, nearest, normals, perspective, eye, u, v, w, scale, no_face, data, distance):  # type: ignore[no-untyped-def]
+def shade_shadow_map(face_of, nearest, normals, perspective, eye, u, v, w, scale, no_face, data, distance):
     """Positions, N·L and distances of the first hits, one pixel per thread (:func:`sss_core.shadow_raster._shade_shadow_map`)."""
     row, col = cuda.grid(2)
     rows, cols = face_of.shape
@@ -338,7 +338,7 @@ def shade_shadow_map(face_of, nearest, normals, perspective, eye, u, v, w, scale
 
 
 @cuda.jit(cache=_CACHE)
-def bin_seed_hits(data, point_light, eye, occupancy, origin, voxel_size, weight_sum, hit_count):  # type: ignore[no-untyped-def]
+def bin_seed_hits(data, point_light, eye, occupancy, origin, voxel_size, weight_sum, hit_count):
     """Add each lit pixel's N·L (÷ r² for a point light) to its voxel, or the nearest occupied one of its 3×3×3 block.
 
     The rule of :func:`sss_core.seeds._bin_hits` (ties to the first in (di, dj, dk) order), in a dense accumulator.
@@ -381,7 +381,7 @@ def bin_seed_hits(data, point_light, eye, occupancy, origin, voxel_size, weight_
 
 
 @cuda.jit(cache=_CACHE)
-def gather_hit_voxels(hit_count, found, count):  # type: ignore[no-untyped-def]
+def gather_hit_voxels(hit_count, found, count):
     """Append every voxel holding a hit to ``found`` (in no order); ``count`` counts them."""
     v = cuda.grid(1)
     if v < hit_count.shape[0] and hit_count[v] != 0:
@@ -389,7 +389,7 @@ def gather_hit_voxels(hit_count, found, count):  # type: ignore[no-untyped-def]
 
 
 @cuda.jit(cache=_CACHE)
-def gather_seed_sums(picked, weight_sum, hit_count, sums, hits):  # type: ignore[no-untyped-def]
+def gather_seed_sums(picked, weight_sum, hit_count, sums, hits):
     """The accumulators of the seed voxels only."""
     s = cuda.grid(1)
     if s < picked.shape[0]:
@@ -401,7 +401,7 @@ def gather_seed_sums(picked, weight_sum, hit_count, sums, hits):  # type: ignore
 
 
 @cuda.jit(cache=_CACHE)
-def gather_corner_radiance(dist, voxels, intensity, radiance, reached):  # type: ignore[no-untyped-def]
+def gather_corner_radiance(dist, voxels, intensity, radiance, reached):
     """I·exp(−D) at the sampler's corner voxels, ``(C, U)``, and whether each is reached."""
     u = cuda.grid(1)
     if u >= voxels.shape[0]:
@@ -413,7 +413,7 @@ def gather_corner_radiance(dist, voxels, intensity, radiance, reached):  # type:
 
 
 @cuda.jit(cache=_CACHE)
-def weighted_corners(radiance, reached, corner, weight, out, missing):  # type: ignore[no-untyped-def]
+def weighted_corners(radiance, reached, corner, weight, out, missing):
     """Each point's trilinear mean over its reached corners (:func:`sss_core.radiance._weighted_corners`)."""
     p = cuda.grid(1)
     if p >= corner.shape[0]:

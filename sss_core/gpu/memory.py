@@ -104,8 +104,10 @@ def check_device_memory(grid_shape: tuple[int, int, int], *, resolution: int | N
                                  triangles=triangles)
     if free_and_total is None:
         info = cuda_device().current_context().get_memory_info()
-        free_and_total = (int(info[0]), int(info[1]))
-    free, total = free_and_total
+        # The simulator reports no limit (infinity): nothing to refuse.
+        free, total = (int(x) if math.isfinite(x) else 0 for x in info[:2])
+    else:
+        free, total = free_and_total
     if free <= 0 or needed <= free:
         return
     what = f"Resolution {resolution}" if resolution is not None else f"A grid of {'x'.join(map(str, grid_shape))}"

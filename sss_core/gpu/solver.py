@@ -217,11 +217,15 @@ def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
     nx, ny, nz = medium.shape
     size, n_bricks = nx * ny * nz, bx * by * bz
     threads = threads_per_block()
-    dist = cuda.device_array((medium.n_channels, size), dtype=np.float64)
-    pred = cuda.device_array((medium.n_channels, size), dtype=np.int32)
-    cells = blocks_for(medium.n_channels * size, threads)
-    kernels.fill_float[cells, threads](dist, np.inf)
-    kernels.fill_int[cells, threads](pred, -1)
+    if simulated():  # the simulator spends about a millisecond per thread: fill these on the host
+        dist = cuda.to_device(np.full((medium.n_channels, size), np.inf))
+        pred = cuda.to_device(np.full((medium.n_channels, size), -1, dtype=np.int32))
+    else:
+        dist = cuda.device_array((medium.n_channels, size), dtype=np.float64)
+        pred = cuda.device_array((medium.n_channels, size), dtype=np.int32)
+        cells = blocks_for(medium.n_channels * size, threads)
+        kernels.fill_float[cells, threads](dist, np.inf)
+        kernels.fill_int[cells, threads](pred, -1)
     changed = cuda.to_device(np.zeros(n_bricks, dtype=np.int32))
     active = cuda.device_array(n_bricks, dtype=np.int32)
     count = cuda.to_device(np.zeros(1, dtype=np.int32))

@@ -64,10 +64,10 @@ def test_the_spreading_model_and_the_comparison_methods_refuse_a_light_inside(la
         compare(lamp_in_sphere, ["dipole"], reference="dijkstra")
 
 
-def test_the_gpu_backend_refuses_a_light_inside(monkeypatch):
-    monkeypatch.setenv("SSS_WARP_DEVICE", "cpu")
+def test_the_gpu_backend_refuses_a_light_inside():
+    pytest.importorskip("numba_cuda", reason="the gpu extra (numba-cuda) is not installed")
     with pytest.raises(SSSInputError, match="needs the cpu backend"):
-        run_scene(SceneSettings(model="sphere", size_mm=20.0, resolution=10, light=CENTRE, backend="gpu"))
+        run_scene(SceneSettings(model="box", size_mm=20.0, resolution=8, light=CENTRE, backend="gpu"))
 
 
 def test_sss_render_draws_a_lamp_inside_and_refuses_the_spreading_model_in_one_line(tmp_path, capsys):
