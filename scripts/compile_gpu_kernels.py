@@ -46,8 +46,7 @@ def arr(dtype: types.Type, ndim: int) -> types.Array:
 
 SIGNATURES = {
     "place_seeds": (arr(i4, 1), arr(f8, 2), i8, i8, i8, i8, i8, arr(f8, 2), arr(i4, 1)),
-    "fill_float": (arr(f8, 2), f8),
-    "fill_int": (arr(i4, 2), i8),
+    "fill": (arr(f8, 1), f8),
     "mark_occupied_bricks": (arr(u1, 1), i8, i8, i8, i8, i8, arr(i4, 1)),
     "relax_active_bricks": (arr(i4, 1), i8, i8, arr(u1, 1), arr(f8, 2), i8, arr(i4, 2), arr(f8, 1), arr(i4, 1),
                             arr(i4, 2), i8, i8, i8, i8, i8, arr(f8, 2), arr(i4, 2), arr(i4, 1)),
@@ -74,7 +73,9 @@ def main() -> int:
     failed = 0
     for name, signature in SIGNATURES.items():
         try:
-            ptx, _ = cuda.compile_ptx(getattr(kernels, name).py_func, signature, cc=CC)
+            kernel = getattr(kernels, name)
+            ptx, _ = cuda.compile_ptx(kernel.py_func, signature, cc=CC,
+                                      launch_bounds=kernel.targetoptions.get("launch_bounds"))
             print(f"{name:24s} ok   {ptx.count(chr(10)):6d} lines of PTX")
         except Exception as error:  # report every kernel, then fail
             failed += 1

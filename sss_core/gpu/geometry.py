@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
 from sss_core.gpu.device import blocks_for, cuda_device, threads_per_block
-from sss_core.gpu.solver import DeviceOpticalPaths
+from sss_core.gpu.solver import DeviceOpticalPaths, device_full
 from sss_core.light import Light, ShadowMap, ShadowMapFrame, shadow_map_frame
 from sss_core.mesh import Mesh
 from sss_core.paths import OpticalPaths
@@ -85,7 +85,7 @@ def voxelize_on_device(mesh: Mesh, *, resolution: int = 128, voxel_size: float |
     # One transform per vertex, as the numba voxelizer does, so triangles sharing a vertex see the same coordinates.
     uvw = (np.asarray(mesh.vertices, dtype=np.float64) - np.asarray(origin, dtype=np.float64)) / float(h)
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
-    toggles = cuda.to_device(np.zeros(shape, dtype=np.int32))
+    toggles = device_full(shape, 0, np.int32)
     threads = threads_per_block(128)
     kernels.scan_faces[blocks_for(len(faces), threads), threads](cuda.to_device(np.ascontiguousarray(uvw)),
                                                                  cuda.to_device(faces), toggles)
@@ -136,7 +136,7 @@ def shadow_map_on_device(mesh: Mesh, light: Light, *, resolution: int = 512,
     >>> from sss_core.data import load_sphere
     >>> from sss_core.gpu.geometry import shadow_map_on_device
     >>> from sss_core.light import Light
-    >>> rsm = shadow_map_on_device(load_sphere(), Light(direction=(0, 0, 1)), resolution=16)
+    >>> rsm = shadow_map_on_device(load_sphere(subdivisions=2), Light(direction=(0, 0, 1)), resolution=16)
     >>> rsm.data.shape, bool(rsm.n_dot_l.max() > 0.95)
     ((16, 16, 4), True)
     """
@@ -165,8 +165,8 @@ def shadow_map_on_device(mesh: Mesh, light: Light, *, resolution: int = 512,
         drawn = (normals @ w < 0.0).astype(np.uint8)
     else:
         drawn = (np.einsum("ij,ij->i", relative[faces[:, 0]], normals) < 0.0).astype(np.uint8)
-    nearest = cuda.to_device(np.full((n, n), np.inf))
-    face_of = cuda.to_device(np.full((n, n), NO_FACE, dtype=np.int32))
+    nearest = device_full((n, n), np.inf, np.float64)
+    face_of = device_full((n, n), NO_FACE, np.int32)
     device_screen, device_key = cuda.to_device(screen), cuda.to_device(np.ascontiguousarray(key, dtype=np.float64))
     device_faces, device_drawn = cuda.to_device(np.ascontiguousarray(faces, dtype=np.int32)), cuda.to_device(drawn)
     threads = threads_per_block(128)
@@ -193,9 +193,9 @@ def seeds_on_device(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) -> See
     >>> from sss_core.data import load_sphere
     >>> from sss_core.gpu.geometry import seeds_on_device, shadow_map_on_device, voxelize_on_device
     >>> from sss_core.light import Light
-    >>> light = Light(direction=(0, 0, 1))
-    >>> grid = voxelize_on_device(load_sphere(), resolution=8)
-    >>> seeds = seeds_on_device(grid, shadow_map_on_device(load_sphere(), light, resolution=16), light)
+    >>> light, sphere = Light(direction=(0, 0, 1)), load_sphere(subdivisions=2)
+    >>> grid = voxelize_on_device(sphere, resolution=8)
+    >>> seeds = seeds_on_device(grid, shadow_map_on_device(sphere, light, resolution=16), light)
     >>> bool(len(seeds) > 0 and (seeds.factor <= 1).all())
     True
     """
@@ -208,8 +208,8 @@ def seeds_on_device(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) -> See
     occupancy = getattr(grid, "device_occupancy", None)
     if occupancy is None:
         occupancy = cuda.to_device(np.ascontiguousarray(grid.occupancy).view(np.uint8))
-    weight_sum = cuda.to_device(np.zeros(size))
-    hit_count = cuda.to_device(np.zeros(size, dtype=np.int32))
+    weight_sum = device_full(size, 0.0, np.float64)
+    hit_count = device_full(size, 0, np.int32)
     tile = _tile(threads_per_block())
     kernels.bin_seed_hits[_blocks_2d(data.shape[:2], tile), tile](
         data, int(light.kind == "point"), cuda.to_device(np.asarray(shadow_map.frame.eye, dtype=np.float64)),
@@ -218,7 +218,7 @@ def seeds_on_device(grid: VoxelGrid, shadow_map: ShadowMap, light: Light) -> See
     # At most one seed per lit pixel: the list needs no more room than the map has pixels.
     room = min(size, int(data.shape[0]) * int(data.shape[1]))
     found = cuda.device_array(max(room, 1), dtype=np.int32)
-    count = cuda.to_device(np.zeros(1, dtype=np.int32))
+    count = device_full(1, 0, np.int32)
     threads = threads_per_block()
     kernels.gather_hit_voxels[blocks_for(size, threads), threads](hit_count, found, count)
     k = int(count.copy_to_host()[0])

@@ -39,6 +39,9 @@ from numba import cuda
 from sss_core.edge_functions import canonical_edge_of, edge_side_of
 
 _CACHE = True
+#: The relaxation runs blocks of 8³ = 512 threads, which a kernel of more than 128 registers a thread could not
+#: launch with (65,536 a block): the launch bound makes the compiler fit them. (The simulator takes no such option.)
+_RELAX_OPTIONS = {} if numba.config.ENABLE_CUDASIM else {"launch_bounds": 512}
 
 
 # ---------------------------------------------------------------------------------------------------------- solver
@@ -62,21 +65,11 @@ def place_seeds(seed_index, seed_depth, ny, nz, side, bricks_y, bricks_z, dist, 
 
 
 @cuda.jit(cache=_CACHE)
-def fill_float(values, value):
-    """Every element of the 2-D ``values`` set to ``value``."""
+def fill(values, value):
+    """Every element of the 1-D ``values`` set to ``value`` (compiled once per element type)."""
     i = cuda.grid(1)
-    n = values.shape[1]
-    if i < values.shape[0] * n:
-        values[i // n, i % n] = value
-
-
-@cuda.jit(cache=_CACHE)
-def fill_int(values, value):
-    """Every element of the 2-D ``values`` set to ``value``."""
-    i = cuda.grid(1)
-    n = values.shape[1]
-    if i < values.shape[0] * n:
-        values[i // n, i % n] = value
+    if i < values.shape[0]:
+        values[i] = value
 
 
 @cuda.jit(cache=_CACHE)
@@ -87,7 +80,7 @@ def mark_occupied_bricks(occupancy, ny, nz, side, bricks_y, bricks_z, has_voxels
         has_voxels[_brick_of(v // (ny * nz), (v // nz) % ny, v % nz, side, bricks_y, bricks_z)] = 1
 
 
-@cuda.jit(cache=_CACHE)
+@cuda.jit(cache=_CACHE, **_RELAX_OPTIONS)
 def relax_active_bricks(active, side, max_sweeps, occupancy, kappa, uniform_kappa, offsets, lengths,
                         crossed_start, crossed, nx, ny, nz, bricks_y, bricks_z, dist, pred, changed):
     """Pull relaxations of one active brick per block until a sweep changes nothing (see the module doc)."""

@@ -50,6 +50,24 @@ def _kernels() -> Any:
     return kernels
 
 
+def device_full(shape: tuple[int, ...] | int, value: float, dtype: Any) -> Any:
+    """A new C-ordered device array of ``shape`` filled with ``value`` on the device, with no upload.
+
+    (At R = 512 an upload of zeros for the seeds' accumulators would move
+    1.6 GB over the bus on every light change.) Under the simulator, which
+    spends about a millisecond per thread, it is filled on the host instead.
+    """
+    cuda = cuda_device()
+    if simulated():
+        return cuda.to_device(np.full(shape, value, dtype=dtype))
+    out = cuda.device_array(shape, dtype=dtype)
+    flat = out.reshape(out.size)
+    threads = threads_per_block()
+    if out.size:
+        _kernels().fill[blocks_for(out.size, threads), threads](flat, value)
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class DeviceMedium:
     """The graph and κ on the device, reusable across light changes (made by :func:`prepare_device_medium`)."""
@@ -90,8 +108,8 @@ def prepare_device_medium(
     >>> from sss_core.gpu.solver import prepare_device_medium
     >>> occ = np.zeros((5, 4, 4), bool); occ[1:4, 1:3, 1:3] = True
     >>> medium = prepare_device_medium(occ, np.array([0.5, 1.0, 2.0]), 1.0)
-    >>> medium.bricks, medium.uniform
-    ((1, 1, 1), True)
+    >>> medium.uniform, medium.n_channels, medium.shape
+    (True, 3, (5, 4, 4))
     """
     cuda, kernels = cuda_device(), _kernels()
     occupancy = np.asarray(occupancy, dtype=bool)
@@ -122,7 +140,7 @@ def prepare_device_medium(
         device_flat = cuda.to_device(flat)
     else:
         device_flat = device_occupancy.reshape(flat.size)
-    has_voxels = cuda.to_device(np.zeros(int(np.prod(bricks)), dtype=np.int32))
+    has_voxels = device_full(int(np.prod(bricks)), 0, np.int32)
     threads = threads_per_block()
     kernels.mark_occupied_bricks[blocks_for(flat.size, threads), threads](
         device_flat, occupancy.shape[1], occupancy.shape[2], side, bricks[1], bricks[2], has_voxels)
@@ -217,16 +235,9 @@ def solve_on_device(medium: DeviceMedium, seed_index: NDArray[np.integer],
     nx, ny, nz = medium.shape
     size, n_bricks = nx * ny * nz, bx * by * bz
     threads = threads_per_block()
-    if simulated():  # the simulator spends about a millisecond per thread: fill these on the host
-        dist = cuda.to_device(np.full((medium.n_channels, size), np.inf))
-        pred = cuda.to_device(np.full((medium.n_channels, size), -1, dtype=np.int32))
-    else:
-        dist = cuda.device_array((medium.n_channels, size), dtype=np.float64)
-        pred = cuda.device_array((medium.n_channels, size), dtype=np.int32)
-        cells = blocks_for(medium.n_channels * size, threads)
-        kernels.fill_float[cells, threads](dist, np.inf)
-        kernels.fill_int[cells, threads](pred, -1)
-    changed = cuda.to_device(np.zeros(n_bricks, dtype=np.int32))
+    dist = device_full((medium.n_channels, size), np.inf, np.float64)
+    pred = device_full((medium.n_channels, size), -1, np.int32)
+    changed = device_full(n_bricks, 0, np.int32)
     active = cuda.device_array(n_bricks, dtype=np.int32)
     count = cuda.to_device(np.zeros(1, dtype=np.int32))
     if len(index):
