@@ -2,7 +2,8 @@
 
 numba-cuda's simulator runs the kernels as Python, so it cannot find what
 only CUDA code generation rejects (an unsupported type, a numpy call with no
-CUDA lowering). This compiles each kernel of :mod:`sss_core.gpu.kernels` for
+CUDA lowering). This compiles each kernel of :mod:`sss_core.gpu.kernels` and
+:mod:`sss_core.gpu.seed_sum_kernels` for
 the real target with NVVM and NVRTC alone::
 
     LD_LIBRARY_PATH=/path/to/nvrtc/lib:/usr/local/cuda/lib python scripts/compile_gpu_kernels.py [9.0]
@@ -35,7 +36,7 @@ class _Device:
 
 _dispatcher.get_current_device = lambda: _Device()  # type: ignore[attr-defined]
 
-from sss_core.gpu import kernels  # noqa: E402
+from sss_core.gpu import kernels, seed_sum_kernels  # noqa: E402
 
 f8, i4, i8, u1, f4 = types.float64, types.int32, types.int64, types.uint8, types.float32
 
@@ -62,18 +63,32 @@ SIGNATURES = {
     "gather_seed_sums": (arr(i4, 1), arr(f8, 1), arr(i4, 1), arr(f8, 1), arr(i4, 1)),
     "gather_corner_radiance": (arr(f8, 2), arr(i8, 1), arr(f8, 1), arr(f8, 2), arr(u1, 1)),
     "weighted_corners": (arr(f8, 2), arr(u1, 1), arr(i4, 2), arr(f8, 2), arr(f8, 2), arr(u1, 1)),
+    "gather_reached": (arr(f8, 2), arr(i8, 1), arr(u1, 2)),
+}
+SEED_SUM_SIGNATURES = {
+    "near_sum": (arr(i8, 2), arr(f8, 1), arr(i4, 3), arr(i8, 2), arr(f8, 2), arr(f8, 2)),
+    "splat": (arr(f8, 2), arr(f8, 1), arr(f8, 3)),
+    "blur_axis": (arr(f8, 3), arr(f8, 3), arr(f8, 1), i8),
+    "accumulate": (arr(f8, 3), arr(f8, 1), arr(f8, 4)),
+    "interpolate_points": (arr(f8, 4), arr(f8, 2), arr(f8, 2)),
+    "interpolate_nodes": (arr(f8, 4), arr(f8, 4)),
 }
 
 
+def _kernels_of(module: object) -> set[str]:
+    return {name for name in dir(module)
+            if isinstance(getattr(module, name), numba.cuda.dispatcher.CUDADispatcher)
+            and not getattr(module, name).targetoptions.get("device", False)}  # device functions: compiled in
+
+
 def main() -> int:
-    found = {name for name in dir(kernels)
-             if isinstance(getattr(kernels, name), numba.cuda.dispatcher.CUDADispatcher)
-             and not getattr(kernels, name).targetoptions.get("device", False)}  # device functions: compiled in
-    missing = found - set(SIGNATURES)
+    missing = (_kernels_of(kernels) - set(SIGNATURES)) | (_kernels_of(seed_sum_kernels) - set(SEED_SUM_SIGNATURES))
     failed = 0
-    for name, signature in SIGNATURES.items():
+    every = [(kernels, name, signature) for name, signature in SIGNATURES.items()]
+    every += [(seed_sum_kernels, name, signature) for name, signature in SEED_SUM_SIGNATURES.items()]
+    for module, name, signature in every:
         try:
-            kernel = getattr(kernels, name)
+            kernel = getattr(module, name)
             ptx, _ = cuda.compile_ptx(kernel.py_func, signature, cc=CC,
                                       launch_bounds=kernel.targetoptions.get("launch_bounds"))
             print(f"{name:24s} ok   {ptx.count(chr(10)):6d} lines of PTX")

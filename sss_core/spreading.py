@@ -193,7 +193,16 @@ def spreading_depth(
     if flux.shape != seed_index.shape or not np.all(np.isfinite(flux)) or np.any(flux < 0):
         raise SSSInputError(f"Each of the {len(seed_index)} seeds needs a finite, non-negative flux; "
                             f"got {flux.size} values.")
-    n_channels = paths.depth_by_channel.shape[0]
+    occupied = np.flatnonzero(material.occupancy) if voxels is None else np.asarray(voxels, dtype=np.int64)
+    # The gpu backend's paths answer these on the device, with no copy of D (sss_core.gpu.solver).
+    reached_at = getattr(paths, "reached_at", None)
+    seed_sum = getattr(paths, "seed_sum", dipole_seed_sum)
+    if reached_at is not None:
+        reached = reached_at(occupied)
+    else:
+        depth = paths.depth_by_channel
+        reached = np.isfinite(depth.reshape(depth.shape[0], -1)[:, occupied])
+    n_channels = int(reached.shape[0])
     if material.values is not None:
         sigma_s_prime = np.broadcast_to(material.values[0], (len(seed_index), n_channels))
         sigma_a = np.broadcast_to(material.values[1], (len(seed_index), n_channels))
@@ -201,9 +210,8 @@ def spreading_depth(
         sigma_s_prime = material.sigma_s_prime.reshape(-1, n_channels)[seed_index]
         sigma_a = material.sigma_a.reshape(-1, n_channels)[seed_index]
     level_loss = -np.log(lit_face_level(sigma_s_prime, sigma_a, eta=eta))  # checks the coefficients too
-    shape = paths.depth_by_channel.shape
+    shape = (n_channels, *material.occupancy.shape)
     size = int(np.prod(shape[1:]))
-    occupied = np.flatnonzero(material.occupancy) if voxels is None else np.asarray(voxels, dtype=np.int64)
     # Recycled (fresh pages were a fifth of a frame's step at R=128): a field last made for these same voxels
     # holds inf everywhere else already.
     tag = material.occupancy if voxels is None else voxels
@@ -213,10 +221,9 @@ def spreading_depth(
     weight = flux / max(float(flux.sum()), 1e-300)
     mean_s, mean_a = weight @ sigma_s_prime, weight @ sigma_a  # one profile: the seeds' flux-weighted mean medium
     transmitted = float(fresnel_transmittance(1.0, eta))
-    summed = dipole_seed_sum((int(shape[1]), int(shape[2]), int(shape[3])), voxel_size, seed_index,
-                             flux * transmitted, occupied, mean_s, mean_a, A=boundary_coefficient_a(eta))
+    summed = seed_sum((int(shape[1]), int(shape[2]), int(shape[3])), voxel_size, seed_index,
+                      flux * transmitted, occupied, mean_s, mean_a, A=boundary_coefficient_a(eta))
     brightest = np.min(seed_depth[:, None] + level_loss, axis=0)[:, None] if len(seed_index) else 0.0
-    reached = np.isfinite(paths.depth_by_channel.reshape(n_channels, -1)[:, occupied])
     with np.errstate(divide="ignore"):
         loss = np.maximum(-np.log(np.maximum(summed, 0.0) * (transmitted / np.pi)), brightest)
     out[:, occupied] = np.where(reached, loss, np.inf)

@@ -406,6 +406,16 @@ def gather_corner_radiance(dist, voxels, intensity, radiance, reached):
 
 
 @cuda.jit(cache=_CACHE)
+def gather_reached(dist, voxels, out):
+    """``out[c, p]`` = 1 where D of channel c is finite at ``voxels[p]``, else 0."""
+    p = cuda.grid(1)
+    if p >= voxels.shape[0]:
+        return
+    for c in range(dist.shape[0]):
+        out[c, p] = 1 if math.isfinite(dist[c, voxels[p]]) else 0
+
+
+@cuda.jit(cache=_CACHE)
 def weighted_corners(radiance, reached, corner, weight, out, missing):
     """Each point's trilinear mean over its reached corners (:func:`sss_core.radiance._weighted_corners`)."""
     p = cuda.grid(1)

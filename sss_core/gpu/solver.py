@@ -11,6 +11,7 @@ exports, a picked light path); shading reads them on the device.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -175,6 +176,33 @@ class DeviceOpticalPaths(OpticalPaths):
     shape: tuple[int, int, int]
     #: Rounds of the active-brick loop the solve took.
     rounds: int
+
+    def reached_at(self, voxels: NDArray[np.integer]) -> NDArray[np.bool_]:
+        """``(C, len(voxels))`` whether light reaches each voxel (D finite), gathered on the device: no copy of D.
+
+        :func:`sss_core.spreading.spreading_depth` asks this instead of reading D.
+        """
+        cuda, kernels = cuda_device(), _kernels()
+        picked = np.ascontiguousarray(voxels, dtype=np.int64).reshape(-1)
+        n_channels = int(self.device_depth.shape[0])
+        if len(picked) == 0:
+            return np.zeros((n_channels, 0), dtype=bool)
+        out = cuda.device_array((n_channels, len(picked)), dtype=np.uint8)
+        threads = threads_per_block()
+        kernels.gather_reached[blocks_for(len(picked), threads), threads](self.device_depth, cuda.to_device(picked),
+                                                                          out)
+        return np.asarray(out.copy_to_host(), dtype=bool)
+
+    @property
+    def seed_sum(self) -> Callable[..., NDArray[np.float64]]:
+        """The spreading model's seed sum on the device (:func:`sss_core.gpu.seed_sum.dipole_seed_sum_on_device`).
+
+        :func:`sss_core.spreading.spreading_depth` uses it for these paths, so
+        a gpu result's spreading model runs on the device too.
+        """
+        from sss_core.gpu.seed_sum import dipole_seed_sum_on_device
+
+        return dipole_seed_sum_on_device
 
     @functools.cached_property
     def depth_by_channel(self) -> NDArray[np.float64]:

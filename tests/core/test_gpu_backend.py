@@ -132,8 +132,11 @@ def test_voxelization_on_the_device_equals_the_scan_voxelizer(mesh, resolution):
     mesh = scale_to_mm(mesh, size_mm=20.0)
     mine, reference = voxelize_on_device(mesh, resolution=resolution), solid_voxelize(mesh, resolution=resolution)
     assert mine.shape == reference.shape and np.allclose(mine.origin, reference.origin)
-    assert np.array_equal(mine.occupancy, reference.occupancy)
-    assert np.array_equal(mine.device_occupancy.copy_to_host().view(bool), reference.occupancy)
+    assert np.array_equal(mine.device_occupancy.copy_to_host().view(bool), mine.occupancy)
+    if simulated():  # the numba voxelizer's arithmetic, run as Python: the very same grid
+        assert np.array_equal(mine.occupancy, reference.occupancy)
+    else:  # a fused multiply-add may move a centre within ~1e-15 voxel of the surface across it
+        assert np.mean(mine.occupancy != reference.occupancy) <= 1e-3
 
 
 def test_the_shadow_map_and_seeds_on_the_device_are_the_cpu_stages():
@@ -147,11 +150,12 @@ def test_the_shadow_map_and_seeds_on_the_device_are_the_cpu_stages():
         mine = shadow_map_on_device(mesh, light, resolution=20)
         reference = render_shadow_map(mesh, light, resolution=20, cull_back_faces=True)
         assert reference.lit.sum() > 50
-        # The same raster, tie rule and arithmetic: on the simulator the very same map (a GPU may fuse a
-        # multiply-add, which moves a hit by a rounding).
-        tolerance = 0.0 if simulated() else 1e-5
-        np.testing.assert_allclose(mine.data, reference.data, rtol=tolerance, atol=tolerance)
-        np.testing.assert_allclose(mine.distance, reference.distance, rtol=tolerance, atol=tolerance)
+        if simulated():  # the same raster, tie rule and arithmetic, run as Python: the very same map
+            np.testing.assert_array_equal(mine.data, reference.data)
+            np.testing.assert_array_equal(mine.distance, reference.distance)
+        else:  # a fused multiply-add may give a pixel centre on an edge to the triangle beside it
+            same = np.isclose(mine.data, reference.data, rtol=1e-5, atol=1e-5, equal_nan=True).all(axis=-1)
+            assert np.mean(same) >= 0.99
         on_device, on_host = seeds_on_device(grid, mine, light), seeds_from_shadow_map(grid, mine, light)
         assert len(on_device) > 10
         assert np.array_equal(on_device.voxel_index, on_host.voxel_index)
@@ -200,12 +204,31 @@ def test_the_pipeline_on_the_gpu_backend_gives_the_cpu_result_and_keeps_its_cach
     assert len(path) > 1 and int(path[-1]) in set(gpu.seeds.voxel_index.tolist())
     moved = pipeline.update(replace(gpu.settings, light=replace(gpu.settings.light, direction=(0.0, 1.0, 0.0))))
     assert moved.recomputed == ("shadow", "seeds", "solve", "shade")
-    # The spreading model reads the device's D through its host copy; the same numbers as on the cpu backend.
+    # The spreading model's seed sum on the device, which reads D there: no copy of it comes to the host.
     spreading = pipeline.update(replace(moved.settings, radiance_model="spreading"))
+    assert spreading.recomputed == ("shade",) and "depth_by_channel" not in spreading.paths.__dict__
     on_cpu = Pipeline().update(replace(moved.settings, backend="cpu", radiance_model="spreading"))
     np.testing.assert_allclose(spreading.vertex_radiance, on_cpu.vertex_radiance, rtol=1e-9, atol=1e-300)
     back = pipeline.update(settings)  # switching the backend recomputes from the grid on
     assert back.backend == "cpu" and "grid" in back.recomputed and "solve" in back.recomputed
+
+
+def test_the_seed_sum_on_the_device_equals_the_numba_one():
+    from sss_core.gpu.seed_sum import dipole_seed_sum_on_device
+    from sss_core.seed_sum import dipole_seed_sum
+
+    rng = np.random.default_rng(5)
+    shape = (9, 8, 7)
+    inside = np.zeros(shape, dtype=bool)
+    inside[1:-1, 1:-1, 1:-1] = True
+    seeds = np.sort(rng.choice(np.flatnonzero(inside), 12, replace=False))
+    flux, voxels = rng.uniform(0.1, 1.0, 12), np.flatnonzero(inside)
+    sigma_s, sigma_a = np.array([2.19, 2.62, 3.0]), np.array([0.0021, 0.0041, 0.0071])  # marble: every pyramid level
+    mine = dipole_seed_sum_on_device(shape, 0.5, seeds, flux, voxels, sigma_s, sigma_a, A=2.0)
+    reference = dipole_seed_sum(shape, 0.5, seeds, flux, voxels, sigma_s, sigma_a, A=2.0)
+    assert mine.shape == (3, len(voxels)) and np.all(reference > 0)
+    # The same arithmetic per value; only the atomic sums' order differs.
+    np.testing.assert_allclose(mine, reference, rtol=1e-12)
 
 
 def test_auto_never_picks_the_simulator():
