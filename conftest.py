@@ -20,4 +20,5 @@ if "numba" in sys.modules:  # imported by a pytest plugin already: read the vari
 
     _numba_config.reload_config()
 
-collect_ignore = [] if importlib.util.find_spec("numba_cuda") else ["sss_core/gpu/kernels.py"]
+collect_ignore = ([] if importlib.util.find_spec("numba_cuda")
+                  else ["sss_core/gpu/kernels.py", "sss_core/gpu/seed_sum_kernels.py"])
