@@ -170,3 +170,31 @@ def blocks_for(n: int, threads: int) -> int:
     """
     return max(-(-int(n) // int(threads)), 1)
 
+
+def device_full(shape: tuple[int, ...] | int, value: float, dtype: Any) -> Any:
+    """A new C-ordered device array of ``shape`` filled with ``value`` on the device, with no upload.
+
+    (At R = 512 an upload of zeros for the seeds' accumulators would move
+    1.6 GB over the bus on every light change.) Under the simulator, which
+    spends about a millisecond per thread, it is filled on the host instead.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.gpu.device import device_full
+    >>> device_full((2, 3), -1, np.int32).copy_to_host().tolist()  # a GPU, or numba-cuda's simulator
+    [[-1, -1, -1], [-1, -1, -1]]
+    """
+    import numpy as np
+
+    cuda = cuda_device()
+    if simulated():
+        return cuda.to_device(np.full(shape, value, dtype=dtype))
+    out = cuda.device_array(shape, dtype=dtype)
+    flat = out.reshape(out.size)
+    threads = threads_per_block()
+    if out.size:
+        from sss_core.gpu.kernels import fill
+
+        fill[blocks_for(out.size, threads), threads](flat, value)
+    return out

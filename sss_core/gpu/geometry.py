@@ -33,8 +33,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.gpu.device import blocks_for, cuda_device, threads_per_block
-from sss_core.gpu.solver import DeviceOpticalPaths, device_full
+from sss_core.gpu.device import blocks_for, cuda_device, device_full, threads_per_block
+from sss_core.gpu.solver import DeviceOpticalPaths
 from sss_core.light import Light, ShadowMap, ShadowMapFrame, shadow_map_frame
 from sss_core.mesh import Mesh
 from sss_core.paths import OpticalPaths

@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.gpu.device import blocks_for, cuda_device, threads_per_block
-from sss_core.gpu.solver import device_full
+from sss_core.gpu.device import blocks_for, cuda_device, device_full, threads_per_block
 from sss_core.seed_sum import sum_plan
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.gpu.device import blocks_for, cuda_device, simulated, threads_per_block
+from sss_core.gpu.device import blocks_for, cuda_device, device_full, simulated, threads_per_block
 from sss_core.graph import edge_clearance, stencil
 from sss_core.paths import OpticalPaths, check_seeds
 
@@ -49,24 +49,6 @@ def _kernels() -> Any:
     from sss_core.gpu import kernels
 
     return kernels
-
-
-def device_full(shape: tuple[int, ...] | int, value: float, dtype: Any) -> Any:
-    """A new C-ordered device array of ``shape`` filled with ``value`` on the device, with no upload.
-
-    (At R = 512 an upload of zeros for the seeds' accumulators would move
-    1.6 GB over the bus on every light change.) Under the simulator, which
-    spends about a millisecond per thread, it is filled on the host instead.
-    """
-    cuda = cuda_device()
-    if simulated():
-        return cuda.to_device(np.full(shape, value, dtype=dtype))
-    out = cuda.device_array(shape, dtype=dtype)
-    flat = out.reshape(out.size)
-    threads = threads_per_block()
-    if out.size:
-        _kernels().fill[blocks_for(out.size, threads), threads](flat, value)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
