@@ -30,6 +30,7 @@ def box_window(qtbot, small_settings):  # type: ignore[no-untyped-def]
                                           neighbourhood=6))
 
 
+@pytest.mark.slow  # the simulator: about a millisecond per CUDA thread
 def test_choosing_gpu_runs_the_numba_cuda_stages_and_the_session_keeps_it(box_window):
     if not (simulated() or cuda_device_count() > 0):
         pytest.skip("neither a CUDA device nor numba-cuda's simulator")

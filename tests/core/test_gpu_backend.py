@@ -77,6 +77,7 @@ def _assert_paths_consistent(paths, seeds):  # type: ignore[no-untyped-def]
         assert set(reached[pred[channel, reached] < 0]) <= set(seeds.tolist())
 
 
+@pytest.mark.slow  # the simulator: about a millisecond per CUDA thread
 @pytest.mark.parametrize("neighbourhood", [6, 290])
 def test_the_cuda_solver_equals_scipy_on_random_heterogeneous_grids(neighbourhood):
     rng = np.random.default_rng(neighbourhood)
@@ -184,6 +185,7 @@ def test_shading_on_the_device_equals_the_cpu_shading_from_the_same_depth():
                                rtol=1e-12, atol=1e-300)
 
 
+@pytest.mark.slow  # the simulator: about a millisecond per CUDA thread
 def test_the_pipeline_on_the_gpu_backend_gives_the_cpu_result_and_keeps_its_caching():
     from sss_core.paths import trace_path
 
