@@ -241,6 +241,7 @@ class SceneResult:
             "coefficient_mode": self.settings.coefficient_mode,
             "material": self.material.description,
             "solver": self.paths.algorithm,
+            "solver_reason": self.paths.reason,
             "backend": self.backend,
             "radiance_model": self.settings.radiance_model,
             "timings_ms": dict(self.timings_ms),

@@ -326,6 +326,7 @@ class ShortestPathMethod:
             timings_ms=timings,
             info={
                 "solver": scene.paths.algorithm,
+                "solver_reason": scene.paths.reason,
                 "neighbourhood": scene.settings.neighbourhood,
                 "coefficient_mode": scene.settings.coefficient_mode,
                 "radiance_model": self.radiance_model,

@@ -20,7 +20,7 @@ from sss_core.geometry.voxelize import VoxelGrid, VoxelizeMethod, solid_voxelize
 from sss_core.lighting.light import Light, ShadowMap, render_shadow_map
 from sss_core.lighting.seeds import Seeds, seeds_from_shadow_map
 from sss_core.shading.radiance import VertexSampler, vertex_radiance
-from sss_core.solver.paths import OpticalPaths, prepare_medium, solve_medium
+from sss_core.solver.paths import NumbaSolver, OpticalPaths
 
 
 @dataclass(frozen=True)
@@ -47,16 +47,21 @@ def _check_host_memory(shape: tuple[int, int, int], resolution: int, heterogeneo
                  neighbourhood=neighbourhood)
 
 
+#: The CPU's :class:`~sss_core.solver.paths.Solver`: which of its algorithms runs is chosen inside it, in one place
+#: (:func:`~sss_core.solver.choice.choose_algorithm`).
+CPU_SOLVER = NumbaSolver()
+
+
 CPU_STAGES = Stages(
     name="cpu",
     voxelize=lambda mesh, resolution, method, h: solid_voxelize(mesh, resolution=resolution, method=method,
                                                                 voxel_size=h),
-    medium=lambda grid, kappa, neighbourhood: prepare_medium(grid.occupancy, kappa, grid.voxel_size,
-                                                             neighbourhood=neighbourhood),
+    medium=lambda grid, kappa, neighbourhood: CPU_SOLVER.prepare(grid.occupancy, kappa, grid.voxel_size,
+                                                                 neighbourhood=neighbourhood),
     # check_and_repair gives a closed, outward-oriented surface, so culling back faces leaves the map unchanged.
     shadow=lambda mesh, light, side: render_shadow_map(mesh, light, resolution=side, cull_back_faces=True),
     seeds=seeds_from_shadow_map,
-    solve=lambda medium, seeds: solve_medium(medium, seeds.voxel_index, seeds.initial_depth),
+    solve=lambda medium, seeds: CPU_SOLVER.solve(medium, seeds.voxel_index, seeds.initial_depth),
     vertex_radiance=lambda grid, paths, rgb, sampler: vertex_radiance(grid, paths.depth_by_channel, rgb, sampler.points,
                                                                       sampler=sampler),
     check_memory=_check_host_memory,

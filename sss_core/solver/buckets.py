@@ -54,6 +54,10 @@ MAX_RING_BUCKETS = 8
 MAX_PHASES = 120
 
 
+class SlabsUnsettled(RuntimeError):
+    """The slabs did not settle within :data:`MAX_PHASES` phases (the caller solves again in one slab)."""
+
+
 @numba.njit(cache=True, nogil=True)
 def _grow_ring(ring: NDArray[np.int32], count: NDArray[np.int64], cap: int, new_cap: int) -> NDArray[np.int32]:
     out = np.empty(count.shape[0] * new_cap, dtype=np.int32)
@@ -380,8 +384,8 @@ def solve_slabs(
     can be empty (:func:`~sss_core.solver.paths.unobstructed_voxels`), as
     :attr:`~sss_core.solver.paths.Medium.crossing` holds them for the stencils 98
     and 290; by default none (6, 18, 26).
-    Raises RuntimeError past :data:`MAX_PHASES` (the caller then solves
-    serially). With ``init_in_caller`` the arrays are made ready in the
+    Raises :class:`SlabsUnsettled` past :data:`MAX_PHASES` (the caller then
+    solves in one slab: :func:`~sss_core.solver.choice.after_unsettled_split`). With ``init_in_caller`` the arrays are made ready in the
     calling thread rather than on the pool, for a caller whose pool threads
     are still busy with other work: the first phase's tasks then queue
     behind that work and start as its threads come free.
@@ -433,7 +437,7 @@ def solve_slabs(
     while seeds:
         phase += 1
         if phase > MAX_PHASES:
-            raise RuntimeError("the slab solver did not settle within its phase limit")
+            raise SlabsUnsettled("the slab solver did not settle within its phase limit")
         keys = list(seeds)
         # κ is None for a homogeneous medium, so the kernels are compiled without the per-edge κ test.
         tasks = [(s, owner, phase, dist[c], pred[c], state[c], None if homogeneous else kappa[c], steps, lengths, weights[c], crossed_start,

@@ -16,8 +16,10 @@ How the channels share the cores (:func:`solve_all_channels`)
     the whole ones are done, so no core idles while another finishes a
     channel. Three channels on two cores: two whole, then the third in
     halves, 1.5 channel-times instead of the 2 of one thread per channel.
-    A small grid (below :data:`SPLIT_MIN_VOXELS` occupied voxels), where a
-    cut's phases cost more than they save, runs every channel whole.
+    A small grid (below :data:`~sss_core.solver.choice.SPLIT_MIN_VOXELS`
+    occupied voxels), where a cut's phases cost more than they save, runs
+    every channel whole. How many are split is the caller's
+    :class:`~sss_core.solver.choice.Choice` (``split_channels``).
 
 The results equal the slab solver's and scipy's to rounding; ties between
 equally short paths may pick another predecessor.
@@ -26,7 +28,6 @@ equally short paths may pick another predecessor.
 from __future__ import annotations
 
 from concurrent.futures import Future
-from typing import Any
 
 import numba
 import numpy as np
@@ -40,8 +41,6 @@ from sss_core.solver.threads import worker_pool
 EMPTY = np.uint8(255)
 _QUEUED = np.uint8(1)
 _SETTLED = np.uint8(2)
-#: Below this many occupied voxels every channel runs whole: splitting one costs more than it saves.
-SPLIT_MIN_VOXELS = 150_000
 
 
 def channel_state(occupancy: NDArray[np.uint8]) -> NDArray[np.uint8]:
@@ -250,18 +249,21 @@ def _solve_whole(c: int, state_template: NDArray[np.uint8], occupied: NDArray[np
 
 
 def solve_all_channels(
-    occupied: NDArray[np.int64], state_template: NDArray[np.uint8], slab_owner: Any, kappa: NDArray[np.float64],
+    occupied: NDArray[np.int64], state_template: NDArray[np.uint8], owner: NDArray[np.uint8] | None,
+    kappa: NDArray[np.float64],
     steps: NDArray[np.int64], lengths: NDArray[np.float64], seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64],
     uniform_kappa: NDArray[np.float64] | None, dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
     crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]],
-    shell: NDArray[np.int64] | None = None,
+    shell: NDArray[np.int64] | None = None, split: int = 0,
 ) -> None:
     """Every channel's shortest paths, the channels sharing ``n_workers`` threads as the module doc says.
 
     The arguments are :func:`~sss_core.solver.buckets.solve_slabs`'s, with
-    ``state_template`` from :func:`channel_state` and ``slab_owner(n_slabs)``
-    returning the cut for a split channel (called only when one is split).
+    ``state_template`` from :func:`channel_state`; the last ``split``
+    channels are cut into ``n_workers`` slabs by ``owner``
+    (:func:`~sss_core.solver.buckets.slab_owner`; None when none is split),
+    as :func:`~sss_core.solver.choice.choose_algorithm` decides.
     The empty voxels of ``dist`` and ``pred`` must already hold +inf and -1:
     no solver writes there. ``shell`` is :func:`empty_shell` for the
     stencil's reach: −inf there during the solve, +inf again after it
@@ -271,7 +273,8 @@ def solve_all_channels(
         shell = np.zeros(0, dtype=np.int64)
     n_channels = dist.shape[0]
     weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]
-    split = n_channels % n_workers if n_workers > 1 and len(occupied) >= SPLIT_MIN_VOXELS else 0
+    if split and owner is None:
+        raise ValueError("A split channel needs the slab owner of its cut.")
     whole = list(range(n_channels - split))
     # None for a homogeneous medium: numba then compiles the kernel without the per-edge κ test.
     args = (state_template, occupied, None if uniform_kappa is not None else kappa, steps, lengths, weights, crossing,
@@ -287,7 +290,7 @@ def solve_all_channels(
         # The split channel does not wait for the whole ones: its first phase's slabs queue behind them, each
         # starting on the first thread to come free, so a channel that runs late (a busy core) idles no thread.
         for c in range(n_channels - split, n_channels):
-            owner = slab_owner(n_workers)
+            assert owner is not None
             _fill(dist[c], shell, -np.inf)
             try:
                 solve_slabs(occupied, owner, n_workers, kappa[c:c + 1], steps, lengths, seed_index,

@@ -34,36 +34,36 @@ Three exact algorithms are used:
 
 With ``buckets`` and ``heap`` the channels are independent and run in
 parallel, one thread each (:mod:`sss_core.solver.serial`).
+
+Which one runs, and how ``parallel`` shares the threads among the channels
+(whole, or cut into slabs), is decided in one place,
+:func:`sss_core.solver.choice.choose_algorithm`, and the result says which and
+why (:attr:`OpticalPaths.algorithm`, :attr:`OpticalPaths.reason`).
+:class:`NumbaSolver` is the :class:`Solver` interface over
+:func:`prepare_medium` and :func:`solve_medium`.
 """
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass
-from typing import Literal
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol, TypeVar
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.solver.buckets import (
-    MAX_RING_BUCKETS,
-    best_split_axis,
-    layer_owner,
-    owner_from_layers,
-    solve_slabs,
-)
+from sss_core.solver.buckets import SlabsUnsettled, best_split_axis, layer_owner, owner_from_layers, solve_slabs
 from sss_core.solver.channels import channel_state, empty_shell, solve_all_channels
+from sss_core.solver.choice import Algorithm, Choice, EdgeRange, after_unsettled_split, choose_algorithm
 from sss_core.solver.graph import edge_clearance, linear_offsets, stencil
 from sss_core.solver.recycle import Recycler
 from sss_core.solver.serial import solve_channels_serial
 from sss_core.solver.threads import default_workers
 
-Algorithm = Literal["auto", "parallel", "buckets", "heap"]
-
-#: Beyond this many circular buckets the heap is used instead.
-MAX_BUCKETS = 1 << 22
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,12 +78,16 @@ class OpticalPaths:
         ``(C, nx, ny, nz)`` int32 linear index of the previous voxel on the
         path; -1 at seeds, empty voxels and unreachable ones.
     algorithm : str
-        "parallel", "buckets" or "heap".
+        "parallel", "buckets" or "heap" (:mod:`sss_core.solver.choice`).
+    reason : str
+        Why that algorithm, as :func:`~sss_core.solver.choice.choose_algorithm`
+        says it ("asked for" when ``algorithm=`` named it).
     """
 
     depth_by_channel: NDArray[np.float64]
     predecessor_by_channel: NDArray[np.int32]
     algorithm: str
+    reason: str = ""
 
     @property
     def optical_depth(self) -> NDArray[np.float64]:
@@ -96,12 +100,34 @@ class OpticalPaths:
         return np.moveaxis(self.predecessor_by_channel, 0, -1)
 
 
+class DerivedArrays:
+    """Arrays a medium derives from its grid on first use and keeps for its later solves (one per key).
+
+    Owned by one :class:`Medium`; safe for two solves at once (the window and
+    a comparison), which then make each array once.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._arrays: dict[object, Any] = {}
+
+    def get(self, key: object, make: Callable[[], _T]) -> _T:
+        """The array kept under ``key``, made by ``make()`` the first time."""
+        with self._lock:
+            if key not in self._arrays:
+                self._arrays[key] = make()
+            value: _T = self._arrays[key]
+            return value
+
+
 @dataclass(frozen=True, eq=False)
 class Medium:
     """The graph and its edge weights prepared for solving, reusable across light changes.
 
     Build it with :func:`prepare_medium`; it depends on the grid, κ and the
-    neighbourhood only, so moving the light reuses it.
+    neighbourhood only, so moving the light reuses it. ``choice`` is what
+    :func:`~sss_core.solver.choice.choose_algorithm` chose for it (made again
+    at a solve only if the solver's threads have changed since).
     """
 
     shape: tuple[int, int, int]
@@ -109,17 +135,34 @@ class Medium:
     kappa: NDArray[np.float64]
     steps: NDArray[np.int64]
     lengths: NDArray[np.float64]
-    deltas: NDArray[np.float64]
-    n_buckets: NDArray[np.int64]
-    algorithm: str
     #: The voxels each edge crosses (:func:`~sss_core.solver.graph.edge_clearance`) as linear steps from its first end:
     #: edge k needs ``crossed_steps[crossed_start[k]:crossed_start[k + 1]]`` occupied (none for 6, 18 and 26).
     crossed_start: NDArray[np.int64]
     crossed_steps: NDArray[np.int64]
     #: 1 per voxel where no edge can be blocked (:func:`~sss_core.solver.paths.unobstructed_voxels`); ``(0,)`` if none can.
     unobstructed: NDArray[np.uint8]
+    #: What the selection rules read of this medium, and what ``algorithm=`` asked for.
+    edges: EdgeRange
+    requested: Algorithm
+    choice: Choice
     #: κ per channel of a homogeneous medium; the parallel solver then needs no κ field (``kappa`` is ``(C, 0)``).
     uniform_kappa: NDArray[np.float64] | None = None
+    derived: DerivedArrays = field(default_factory=DerivedArrays, repr=False)
+
+    @property
+    def algorithm(self) -> str:
+        """The chosen algorithm's name (:attr:`choice`)."""
+        return self.choice.name
+
+    @property
+    def deltas(self) -> NDArray[np.float64]:
+        """Bucket width per channel (0 for the heap)."""
+        return self.choice.deltas
+
+    @property
+    def n_buckets(self) -> NDArray[np.int64]:
+        """Ring length per channel (0 for the heap)."""
+        return self.choice.n_buckets
 
     @property
     def homogeneous(self) -> bool:
@@ -136,37 +179,36 @@ class Medium:
         """Number of channels C."""
         return int(self.kappa.shape[0])
 
-    @functools.cached_property
+    @property
     def occupied(self) -> NDArray[np.int64]:
         """Flat indices of the occupied voxels."""
-        return np.flatnonzero(self.occupancy)
+        return self.derived.get("occupied", lambda: np.flatnonzero(self.occupancy))
 
-    @functools.cached_property
+    @property
     def channel_state(self) -> NDArray[np.uint8]:
         """The whole-channel solver's state template: empty voxels marked (:func:`~sss_core.solver.channels.channel_state`)."""
-        return channel_state(self.occupancy)
+        return self.derived.get("channel_state", lambda: channel_state(self.occupancy))
 
-    @functools.cached_property
+    @property
     def empty_shell(self) -> NDArray[np.int64]:
         """The empty voxels an edge can end in (:func:`~sss_core.solver.channels.empty_shell` for the stencil's reach)."""
-        reach = int(np.abs(stencil(len(self.steps))).max())  # the stencil is named by its number of neighbours
-        return empty_shell(self.occupancy.reshape(self.shape).view(bool), reach)
+        def make() -> NDArray[np.int64]:
+            reach = int(np.abs(stencil(len(self.steps))).max())  # the stencil is named by its number of neighbours
+            return empty_shell(self.occupancy.reshape(self.shape).view(bool), reach)
+
+        return self.derived.get("empty_shell", make)
 
     def slab_layers(self, n_slabs: int) -> list[NDArray[np.uint8]]:
         """The parallel solver's slab of each grid layer, for a cut across each axis (made once per slab count)."""
-        cache: dict[int, list[NDArray[np.uint8]]] = self.__dict__.setdefault("_slab_layers", {})
-        if n_slabs not in cache:
-            occupancy = self.occupancy.reshape(self.shape).view(bool)
-            cache[n_slabs] = [layer_owner(occupancy, axis, n_slabs) for axis in range(3)]
-        return cache[n_slabs]
+        occupancy = self.occupancy.reshape(self.shape).view(bool)
+        return self.derived.get(("slab_layers", n_slabs),
+                                lambda: [layer_owner(occupancy, axis, n_slabs) for axis in range(3)])
 
     def slab_owner(self, n_slabs: int, axis: int) -> NDArray[np.uint8]:
         """The slab of every voxel for a cut across ``axis`` (made once per slab count and axis)."""
-        cache: dict[tuple[int, int], NDArray[np.uint8]] = self.__dict__.setdefault("_slab_owners", {})
-        if (n_slabs, axis) not in cache:
-            occupancy = self.occupancy.reshape(self.shape).view(bool)
-            cache[(n_slabs, axis)] = owner_from_layers(self.slab_layers(n_slabs)[axis], occupancy, axis)
-        return cache[(n_slabs, axis)]
+        layers = self.slab_layers(n_slabs)[axis]
+        occupancy = self.occupancy.reshape(self.shape).view(bool)
+        return self.derived.get(("slab_owner", n_slabs, axis), lambda: owner_from_layers(layers, occupancy, axis))
 
 
 def prepare_medium(
@@ -181,7 +223,9 @@ def prepare_medium(
 
     ``kappa`` is a field ``(nx, ny, nz[, C])``, or ``(C,)``: one value per
     channel in every occupied voxel. With the latter and the parallel solver
-    no field is made at all (0.4 GB at resolution 256).
+    no field is made at all (0.4 GB at resolution 256). The algorithm is
+    :func:`~sss_core.solver.choice.choose_algorithm`'s for the solver's
+    threads now.
     """
     occupancy = np.asarray(occupancy, dtype=bool)
     if occupancy.ndim != 3:
@@ -200,8 +244,6 @@ def prepare_medium(
         raise SSSInputError(f"The kappa field {kappa.shape} does not match the grid {occupancy.shape}.")
     if not np.isfinite(voxel_size) or voxel_size <= 0:
         raise SSSInputError(f"The voxel size must be positive; got {voxel_size}.")
-    if algorithm not in ("auto", "parallel", "buckets", "heap"):
-        raise SSSInputError(f"Unknown solver algorithm '{algorithm}'; use auto, parallel, buckets or heap.")
     n_channels = kappa.shape[3]
     offsets = stencil(neighbourhood)
     steps = linear_offsets(occupancy.shape, offsets)
@@ -220,34 +262,19 @@ def prepare_medium(
         kappa_cf = np.ascontiguousarray(np.moveaxis(kappa, -1, 0)).reshape(n_channels, -1)  # no copy if channel-first
         if not _kappa_range(kappa_cf, occ_flat, k_min, k_max):
             raise SSSInputError("The attenuation coefficient must be finite and non-negative everywhere.")
-    deltas = np.zeros(n_channels)
-    n_buckets = np.zeros(n_channels, dtype=np.int64)
-    used = "heap"
-    if algorithm != "heap" and np.isfinite(k_min).all():
-        lightest = lengths.min() * k_min
-        heaviest = lengths.max() * k_max
-        spans = np.divide(heaviest, lightest, out=np.full(n_channels, np.inf), where=lightest > 0)
-        fits = (lightest > 0) & (spans + 3 < MAX_BUCKETS)
-        if not fits.all() and algorithm in ("buckets", "parallel"):
-            raise SSSInputError("The bucket solvers need every κ > 0 and a moderate κ contrast; use 'heap'.")
-        if fits.all():
-            deltas = lightest * (1.0 - 1e-9)
-            n_buckets = (2 ** np.ceil(np.log2(np.floor(heaviest / deltas) + 3))).astype(np.int64)
-            short_ring = bool(n_buckets.max() <= MAX_RING_BUCKETS)
-            if algorithm == "parallel" and not short_ring:
-                raise SSSInputError(
-                    f"The parallel solver needs a κ contrast within each channel below about "
-                    f"{(MAX_RING_BUCKETS - 3) * lengths.min() / lengths.max():.2f} with {neighbourhood} neighbours; "
-                    f"this medium needs {int(n_buckets.max())} buckets, so use 'buckets'."
-                )
-            used = "parallel" if short_ring and algorithm in ("auto", "parallel") else "buckets"
+    edges = EdgeRange(lightest=lengths.min() * k_min, heaviest=lengths.max() * k_max,
+                      n_occupied=int(np.count_nonzero(occ_flat)), neighbourhood=neighbourhood,
+                      shortest_over_longest=float(lengths.min() / lengths.max()))
+    choice = choose_algorithm(edges, n_workers=default_workers(), requested=algorithm)
     homogeneous = bool(np.isfinite(k_min).all() and np.all(k_min == k_max))
-    if uniform and used != "parallel":
+    if uniform and choice.name != "parallel":
         # The serial solvers read κ per voxel.
         kappa_cf = occ_flat[None, :] * kappa.reshape(-1, 1)
     uniform_kappa = k_min.copy() if homogeneous else None
-    return Medium(occupancy.shape, occ_flat, kappa_cf, steps, lengths, deltas, n_buckets, used,
-                  np.array(crossed_start), crossed_steps, unobstructed_voxels(occupancy, neighbourhood), uniform_kappa)
+    return Medium(shape=occupancy.shape, occupancy=occ_flat, kappa=kappa_cf, steps=steps, lengths=lengths,
+                  crossed_start=np.array(crossed_start), crossed_steps=crossed_steps,
+                  unobstructed=unobstructed_voxels(occupancy, neighbourhood), edges=edges, requested=algorithm,
+                  choice=choice, uniform_kappa=uniform_kappa)
 
 
 def unobstructed_voxels(occupancy: NDArray[np.bool_], neighbourhood: int) -> NDArray[np.uint8]:
@@ -368,43 +395,137 @@ def check_seeds(occupancy: NDArray[np.uint8], n_channels: int, seed_index: NDArr
     return index, depth
 
 
+def current_choice(medium: Medium) -> Choice:
+    """The medium's :class:`~sss_core.solver.choice.Choice` for the solver's threads now (made again if they changed)."""
+    n_workers = default_workers()
+    if medium.choice.n_workers == n_workers:
+        return medium.choice
+    return medium.derived.get(("choice", n_workers), lambda: choose_algorithm(medium.edges, n_workers=n_workers,
+                                                                             requested=medium.requested))
+
+
 def solve_medium(medium: Medium, seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating]) -> OpticalPaths:
-    """Shortest optical paths from seeds through a prepared medium."""
+    """Shortest optical paths from seeds through a prepared medium, by the algorithm chosen for it.
+
+    The result's ``algorithm`` and ``reason`` say which and why
+    (:func:`~sss_core.solver.choice.choose_algorithm`).
+    """
     n_channels = medium.n_channels
     seed_index, seed_depth = check_seeds(medium.occupancy, n_channels, seed_index, seed_depth)
-    size = medium.occupancy.size
-    depth_by_seed = np.ascontiguousarray(seed_depth.T)
-    if medium.algorithm == "parallel":
-        # The slab solver fills every entry itself, so any memory will do: recycle an earlier result's.
-        dist, pred, empty_ready = _output_arrays(medium)
-        if not empty_ready:
-            dist.fill(np.inf)
-            pred.fill(-1)
-
-        def owner(n_slabs: int) -> NDArray[np.uint8]:
-            axis = best_split_axis(medium.shape, medium.slab_layers(n_slabs), seed_index, n_slabs)
-            return medium.slab_owner(n_slabs, axis)
-
-        try:
-            solve_all_channels(medium.occupied, medium.channel_state, owner, medium.kappa, medium.steps,
-                               medium.lengths, seed_index, depth_by_seed, medium.deltas, medium.n_buckets,
-                               medium.uniform_kappa, dist, pred, n_workers=default_workers(), crossing=medium.crossing,
-                               shell=medium.empty_shell)
-        except RuntimeError:  # a shape whose light paths cross the cut too often: one slab is always right
-            # The solver never writes empty voxels, so they are ready whatever happened above.
-            solve_slabs(medium.occupied, medium.slab_owner(1, 0), 1, medium.kappa, medium.steps, medium.lengths,
-                        seed_index, depth_by_seed, medium.deltas, medium.n_buckets, medium.uniform_kappa, dist, pred,
-                        n_workers=1, empty_ready=True, crossing=medium.crossing)
-    else:
-        dist = np.full((n_channels, size), np.inf)
-        pred = np.full((n_channels, size), -1, dtype=np.int32)
-        crossed_start, crossed_steps, unobstructed = medium.crossing
-        # None where no edge crosses a voxel (6, 18, 26): the kernels are then compiled without the check.
-        solve_channels_serial(medium.occupancy, medium.kappa, medium.steps, medium.lengths, crossed_start,
-                              crossed_steps if len(crossed_steps) else None, unobstructed, seed_index, depth_by_seed,
-                              medium.deltas, medium.n_buckets, medium.homogeneous, dist, pred)
+    choice = current_choice(medium)
+    dist, pred, choice = _RUNNERS[choice.name](medium, choice, seed_index, np.ascontiguousarray(seed_depth.T))
     return OpticalPaths(dist.reshape(n_channels, *medium.shape), pred.reshape(n_channels, *medium.shape),
-                        medium.algorithm)
+                        choice.name, choice.reason)
+
+
+def _run_parallel(medium: Medium, choice: Choice, seed_index: NDArray[np.int64],
+                  depth_by_seed: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int32], Choice]:
+    """Whole channels one per thread, the left-over ones cut into slabs (:mod:`sss_core.solver.channels`)."""
+    # The slab solver fills every entry itself, so any memory will do: recycle an earlier result's.
+    dist, pred, empty_ready = _output_arrays(medium)
+    if not empty_ready:
+        dist.fill(np.inf)
+        pred.fill(-1)
+    if choice.n_slabs == 1 and choice.split_channels:  # after an unsettled cut: every channel in one slab
+        # The solver never writes empty voxels, so they are ready whatever an earlier try did.
+        solve_slabs(medium.occupied, medium.slab_owner(1, 0), 1, medium.kappa, medium.steps, medium.lengths,
+                    seed_index, depth_by_seed, choice.deltas, choice.n_buckets, medium.uniform_kappa, dist, pred,
+                    n_workers=1, empty_ready=True, crossing=medium.crossing)
+        return dist, pred, choice
+    owner = None
+    if choice.split_channels:
+        axis = best_split_axis(medium.shape, medium.slab_layers(choice.n_slabs), seed_index, choice.n_slabs)
+        owner = medium.slab_owner(choice.n_slabs, axis)
+    try:
+        solve_all_channels(medium.occupied, medium.channel_state, owner, medium.kappa, medium.steps,
+                           medium.lengths, seed_index, depth_by_seed, choice.deltas, choice.n_buckets,
+                           medium.uniform_kappa, dist, pred, n_workers=choice.n_workers,
+                           split=choice.split_channels, crossing=medium.crossing, shell=medium.empty_shell)
+    except SlabsUnsettled:  # a shape whose light paths cross the cut too often: one slab is always right
+        return _run_parallel(medium, after_unsettled_split(choice), seed_index, depth_by_seed)
+    return dist, pred, choice
+
+
+def _run_serial(medium: Medium, choice: Choice, seed_index: NDArray[np.int64],
+                depth_by_seed: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int32], Choice]:
+    """The bucket queue or the heap, one thread per channel (:mod:`sss_core.solver.serial`)."""
+    n_channels, size = medium.n_channels, medium.occupancy.size
+    dist = np.full((n_channels, size), np.inf)
+    pred = np.full((n_channels, size), -1, dtype=np.int32)
+    crossed_start, crossed_steps, unobstructed = medium.crossing
+    # None where no edge crosses a voxel (6, 18, 26): the kernels are then compiled without the check.
+    # A channel whose bucket width is 0 (all of them for the heap) runs the heap.
+    solve_channels_serial(medium.occupancy, medium.kappa, medium.steps, medium.lengths, crossed_start,
+                          crossed_steps if len(crossed_steps) else None, unobstructed, seed_index, depth_by_seed,
+                          choice.deltas, choice.n_buckets, medium.homogeneous, dist, pred)
+    return dist, pred, choice
+
+
+#: The algorithms behind :func:`solve_medium`, by the names :func:`~sss_core.solver.choice.choose_algorithm` gives.
+_RUNNERS: dict[str, Callable[[Medium, Choice, NDArray[np.int64], NDArray[np.float64]],
+                             tuple[NDArray[np.float64], NDArray[np.int32], Choice]]] = {
+    "parallel": _run_parallel,
+    "buckets": _run_serial,
+    "heap": _run_serial,
+}
+
+
+class Solver(Protocol):
+    """What a backend solves with: a medium prepared once per grid, κ and stencil, then solved per light.
+
+    :class:`NumbaSolver` is the CPU's; every algorithm it can run sits behind
+    it, chosen by :func:`~sss_core.solver.choice.choose_algorithm`.
+    """
+
+    name: str
+
+    def prepare(self, occupancy: NDArray[np.bool_], kappa: NDArray[np.floating], voxel_size: float, *,
+                neighbourhood: int = 26) -> Any:
+        """The medium for a grid, κ and stencil (reused while the light moves)."""
+        ...
+
+    def solve(self, medium: Any, seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating]) -> OpticalPaths:
+        """The shortest optical paths from the seeds, with the algorithm and the reason it was chosen."""
+        ...
+
+
+@dataclass(frozen=True)
+class NumbaSolver:
+    """The CPU solver (numba): :func:`prepare_medium` and :func:`solve_medium` behind the :class:`Solver` interface.
+
+    Parameters
+    ----------
+    algorithm : {"auto", "parallel", "buckets", "heap"}, default: "auto"
+        ``"auto"`` lets :func:`~sss_core.solver.choice.choose_algorithm`
+        choose; another name is an override, recorded as "asked for".
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.solver.paths import NumbaSolver
+    >>> occ = np.zeros((7, 3, 3), bool); occ[1:6, 1, 1] = True
+    >>> seed = np.array([np.ravel_multi_index((1, 1, 1), occ.shape)])
+    >>> solver = NumbaSolver()
+    >>> paths = solver.solve(solver.prepare(occ, np.array([0.5]), 2.0, neighbourhood=6), seed, np.array([0.0]))
+    >>> paths.algorithm, paths.optical_depth[1:6, 1, 1, 0].tolist()
+    ('parallel', [0.0, 1.0, 2.0, 3.0, 4.0])
+    >>> heap = NumbaSolver("heap")
+    >>> heap.solve(heap.prepare(occ, np.array([0.5]), 2.0), seed, np.array([0.0])).reason
+    'asked for'
+    """
+
+    algorithm: Algorithm = "auto"
+    name: str = "numba"
+
+    def prepare(self, occupancy: NDArray[np.bool_], kappa: NDArray[np.floating], voxel_size: float, *,
+                neighbourhood: int = 26) -> Medium:
+        """:func:`prepare_medium` with this solver's ``algorithm``."""
+        return prepare_medium(occupancy, kappa, voxel_size, neighbourhood=neighbourhood, algorithm=self.algorithm)
+
+    def solve(self, medium: Medium, seed_index: NDArray[np.integer],
+              seed_depth: NDArray[np.floating]) -> OpticalPaths:
+        """:func:`solve_medium`."""
+        return solve_medium(medium, seed_index, seed_depth)
 
 
 def shortest_optical_paths(
@@ -437,7 +558,9 @@ def shortest_optical_paths(
         overestimate of a straight optical length from 12.8 % (26) to 4.9 %
         and 2.5 %, for about 3.7× and 10× the edges.
     algorithm : {"auto", "parallel", "buckets", "heap"}, default: "auto"
-        "auto" takes the first that applies of parallel, buckets and heap.
+        "auto" lets :func:`~sss_core.solver.choice.choose_algorithm` choose (the
+        first that applies of parallel, buckets and heap); another name is an
+        override, recorded as the result's reason "asked for".
 
     Examples
     --------
@@ -450,8 +573,9 @@ def shortest_optical_paths(
     >>> paths.optical_depth[1:6, 1, 1, 0]
     array([0., 1., 2., 3., 4.])
     """
-    medium = prepare_medium(occupancy, kappa, voxel_size, neighbourhood=neighbourhood, algorithm=algorithm)
-    return solve_medium(medium, seed_index, seed_depth)
+    solver = NumbaSolver(algorithm)
+    return solver.solve(solver.prepare(occupancy, kappa, voxel_size, neighbourhood=neighbourhood), seed_index,
+                        seed_depth)
 
 
 def trace_path(paths: OpticalPaths, voxel: int, *, channel: int = 0) -> NDArray[np.int64]:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sss_core.solver import channels as channel_buckets
+from sss_core.solver import choice as solver_choice
 from sss_core.solver.channels import EMPTY, channel_state, solve_all_channels
+from sss_core.solver.choice import choose_algorithm
 from sss_core.solver.paths import prepare_medium, solve_medium
 
 from .test_paths import random_problem, scipy_depth
@@ -15,17 +16,19 @@ from .test_paths import random_problem, scipy_depth
 def solve_with(medium, seeds, depth, *, n_workers):
     dist = np.full((medium.n_channels, medium.occupancy.size), np.inf)
     pred = np.full(dist.shape, -1, dtype=np.int32)
-    solve_all_channels(medium.occupied, medium.channel_state, lambda n: medium.slab_owner(n, 1), medium.kappa,
-                       medium.steps, medium.lengths, np.asarray(seeds, np.int64), np.ascontiguousarray(depth.T),
-                       medium.deltas, medium.n_buckets, medium.uniform_kappa, dist, pred, n_workers=n_workers,
-                       crossing=medium.crossing)
+    # The schedule the one selection point gives for this many threads (always_split lets tiny grids be cut).
+    split = choose_algorithm(medium.edges, n_workers=n_workers, requested="parallel").split_channels
+    solve_all_channels(medium.occupied, medium.channel_state, medium.slab_owner(n_workers, 1) if split else None,
+                       medium.kappa, medium.steps, medium.lengths, np.asarray(seeds, np.int64),
+                       np.ascontiguousarray(depth.T), medium.deltas, medium.n_buckets, medium.uniform_kappa, dist, pred,
+                       n_workers=n_workers, crossing=medium.crossing, split=split)
     return dist, pred
 
 
 @pytest.fixture
 def always_split(monkeypatch):
     """Split the left-over channel whatever the grid's size, so tiny grids take the path large ones take."""
-    monkeypatch.setattr(channel_buckets, "SPLIT_MIN_VOXELS", 0)
+    monkeypatch.setattr(solver_choice, "SPLIT_MIN_VOXELS", 0)
 
 
 @pytest.mark.parametrize("neighbourhood", [6, 18, 26, 98, 290])
