@@ -39,7 +39,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.solver.buckets import MAX_PHASES, MAX_RING_BUCKETS
+from sss_core.solver import buckets
+from sss_core.solver.buckets import MAX_RING_BUCKETS
 
 Algorithm = Literal["auto", "parallel", "buckets", "heap"]
 #: The names :func:`choose_algorithm` may choose.
@@ -222,5 +223,5 @@ def after_unsettled_split(choice: Choice) -> Choice:
     >>> again.n_slabs, again.n_workers, again.reason.endswith(f"did not settle within {120} phases, so solved again in one slab")
     (1, 1, True)
     """
-    return replace(choice, reason=f"{choice.reason}; the cut did not settle within {MAX_PHASES} phases, so solved "
+    return replace(choice, reason=f"{choice.reason}; the cut did not settle within {buckets.MAX_PHASES} phases, so solved "
                                   "again in one slab", split_channels=choice.deltas.shape[0], n_slabs=1, n_workers=1)
