@@ -45,7 +45,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.solver.seed_queue import first_bucket, next_bucket, seed_bucket
+from sss_core.solver.crossing import crosses_empty
+from sss_core.solver.seed_queue import due_seeds, first_bucket, next_bucket
 from sss_core.solver.threads import worker_pool
 
 #: Rings longer than this (a strong κ contrast) would need too much room; the serial solver takes them.
@@ -110,16 +111,6 @@ def initialise_values(occupied: NDArray[np.int64], dist: NDArray[np.float64], pr
         pred[i] = -1
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _crosses_empty(owner: NDArray[np.uint8], p: np.int64, k: int, crossed_start: NDArray[np.int64],
-                   crossed_steps: NDArray[np.int64]) -> bool:
-    """Whether edge k from p crosses an empty voxel (one of no slab)."""
-    for j in range(crossed_start[k], crossed_start[k + 1]):
-        if owner[p + crossed_steps[j]] == EMPTY:
-            return True
-    return False
-
-
 @numba.njit(cache=True, nogil=True)
 def _settle_bucket(
     ring: NDArray[np.int32], base: int | np.integer[Any], waiting: int, me: int, owner: NDArray[np.uint8], current: np.int64,
@@ -155,7 +146,7 @@ def _settle_bucket(
         for k in range(nsteps):
             ku = np.uint64(k)
             if crossed_steps is not None:
-                if check and _crosses_empty(owner, p, k, crossed_start, crossed_steps):
+                if check and crosses_empty(owner, p, k, crossed_start, crossed_steps, EMPTY):
                     continue
             q = np.uint64(p + steps[ku])
             if kappa is None:  # a homogeneous medium: numba compiles this test away
@@ -225,6 +216,7 @@ def solve_slab(
     msg_cap = msg_node.shape[0]
     n_msg = 0
     order = np.argsort(seed_depth)
+    due = np.empty(order.shape[0], dtype=np.int64)
     next_seed = 0
     n_seeds = order.shape[0]
     current = first_bucket(seed_depth, order, inv_delta)
@@ -232,11 +224,10 @@ def solve_slab(
         current = next_bucket(current, live, seed_depth, order, next_seed, inv_delta)
         slot = current & mask
         # Seeds whose value falls in this bucket join now, unless something already beat them.
-        while next_seed < n_seeds and seed_bucket(seed_depth, order, next_seed, inv_delta) <= current:
-            i = order[next_seed]
-            next_seed += 1
-            s = seed_index[i]
-            if state[s] != settled and dist[s] == seed_depth[i]:
+        next_seed, n_due = due_seeds(seed_index, seed_depth, order, next_seed, current, inv_delta, dist, due)
+        for j in range(n_due):
+            s = due[j]
+            if state[s] != settled:
                 if count[slot] == cap:
                     ring = _grow_ring(ring, count, cap, 2 * cap)
                     cap *= 2

@@ -34,7 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.solver.buckets import initialise_values, solve_slabs
-from sss_core.solver.seed_queue import first_bucket, next_bucket, seed_bucket
+from sss_core.solver.crossing import crosses_empty
+from sss_core.solver.seed_queue import due_seeds, first_bucket, next_bucket
 from sss_core.solver.threads import worker_pool
 
 #: The state of an empty voxel: the kernel drops any edge into it (and never reads its distance as a value).
@@ -89,16 +90,6 @@ def empty_shell(occupancy: NDArray[np.bool_], reach: int) -> NDArray[np.int64]:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _crosses_empty(state: NDArray[np.uint8], p: np.int64, k: int | np.int64, crossed_start: NDArray[np.int64],
-                   crossed_steps: NDArray[np.int64]) -> bool:
-    """Whether edge k from p crosses an empty voxel."""
-    for j in range(crossed_start[k], crossed_start[k + 1]):
-        if state[p + crossed_steps[j]] == EMPTY:
-            return True
-    return False
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
 def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
            mask: np.int64, cap: np.int64, dist: NDArray[np.float64], pred: NDArray[np.int32],
            state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64],
@@ -112,7 +103,7 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
     """
     ku = np.uint64(k)
     if crossed_steps is not None:
-        if check and _crosses_empty(state, p, k, crossed_start, crossed_steps):
+        if check and crosses_empty(state, p, k, crossed_start, crossed_steps, EMPTY):
             return 0
     q = np.uint64(p + steps[ku])
     if kappa is None:
@@ -171,6 +162,7 @@ def settle_channel(
     count = np.zeros(n_buckets, dtype=np.int64)
     live = 0
     order = np.argsort(seed_depth)
+    due = np.empty(order.shape[0], dtype=np.int64)
     next_seed = 0
     n_seeds = order.shape[0]
     current = first_bucket(seed_depth, order, inv_delta)
@@ -178,12 +170,10 @@ def settle_channel(
         current = next_bucket(current, live, seed_depth, order, next_seed, inv_delta)
         slot = current & mask
         base = slot * cap
-        while next_seed < n_seeds and seed_bucket(seed_depth, order, next_seed, inv_delta) <= current:
-            i = order[next_seed]
-            next_seed += 1
-            s = seed_index[i]
-            # A seed already queued (a duplicate voxel) or beaten by a neighbour's light is not queued again.
-            if state[s] == 0 and dist[s] == seed_depth[i]:
+        next_seed, n_due = due_seeds(seed_index, seed_depth, order, next_seed, current, inv_delta, dist, due)
+        for j in range(n_due):
+            s = due[j]
+            if state[s] == 0:  # not queued already (a duplicate voxel)
                 state[s] = _QUEUED
                 ring[base + count[slot]] = s
                 count[slot] += 1

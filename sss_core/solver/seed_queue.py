@@ -34,3 +34,26 @@ def next_bucket(current: np.int64, live: int, seed_depth: NDArray[np.float64], o
         if b > current:
             return b
     return current
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def due_seeds(seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], order: NDArray[np.int64],
+              next_seed: int, current: np.int64, inv_delta: float, dist: NDArray[np.float64],
+              due: NDArray[np.int64]) -> tuple[int, int]:
+    """The seeds whose bucket has come: from ``next_seed`` in value order, those in a bucket up to ``current``.
+
+    Writes the voxels of those whose value still stands in ``dist`` (not
+    beaten by a neighbour's light, nor a duplicate voxel's smaller value) to
+    ``due`` (room for every seed), and returns the next seed in order and how
+    many were written. Each solver then queues them in its own structure,
+    skipping what its state says is queued or settled already.
+    """
+    n_due = 0
+    while next_seed < order.shape[0] and seed_bucket(seed_depth, order, next_seed, inv_delta) <= current:
+        i = order[next_seed]
+        next_seed += 1
+        s = seed_index[i]
+        if dist[s] == seed_depth[i]:
+            due[n_due] = s
+            n_due += 1
+    return next_seed, n_due

@@ -13,7 +13,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.solver.seed_queue import first_bucket, next_bucket, seed_bucket
+from sss_core.solver.crossing import crosses_empty
+from sss_core.solver.seed_queue import due_seeds, first_bucket, next_bucket
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -22,20 +23,6 @@ def _edge_weights(kappa: NDArray[np.float64], p: np.int64, lengths: NDArray[np.f
     """Per-offset edge weights from a voxel of a homogeneous medium (κ(u) = κ(v))."""
     for k in range(lengths.shape[0]):
         out[k] = lengths[k] * kappa[p]
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _blocked(state: NDArray[np.uint8], p: np.int64, k: int, crossed_start: NDArray[np.int64],
-             crossed_steps: NDArray[np.int64]) -> bool:
-    """Whether edge k from p crosses an empty voxel (state 0); checked before its far end is read.
-
-    The crossed voxels lead from p to the far end in steps of at most one per axis, so once
-    they are occupied the far end lies inside the padded grid.
-    """
-    for j in range(crossed_start[k], crossed_start[k + 1]):
-        if state[p + crossed_steps[j]] == 0:
-            return True
-    return False
 
 
 @numba.njit(cache=True, nogil=True)
@@ -93,17 +80,17 @@ def _solve_buckets(
         if seed_depth[i] < dist[s]:
             dist[s] = seed_depth[i]
     order = np.argsort(seed_depth)
+    due = np.empty(order.shape[0], dtype=np.int64)
     next_seed = 0
     n_seeds = order.shape[0]
     current = first_bucket(seed_depth, order, inv_delta)
     while next_seed < n_seeds or live > 0:
         current = next_bucket(current, live, seed_depth, order, next_seed, inv_delta)
         # Seeds whose value falls in this bucket join now, unless a neighbour already beat them.
-        while next_seed < n_seeds and seed_bucket(seed_depth, order, next_seed, inv_delta) <= current:
-            i = order[next_seed]
-            next_seed += 1
-            s = seed_index[i]
-            if state[s] == 1 and pred[s] == -1 and dist[s] == seed_depth[i]:
+        next_seed, n_due = due_seeds(seed_index, seed_depth, order, next_seed, current, inv_delta, dist, due)
+        for j in range(n_due):
+            s = due[j]
+            if state[s] == 1 and pred[s] == -1:
                 if used == entry_node.shape[0]:
                     entry_node, entry_next = _grow_pool(entry_node, entry_next, used)
                 entry_node[used] = s
@@ -141,7 +128,7 @@ def _solve_buckets(
                 check = unobstructed[p] == 0
             for k in range(steps.shape[0]):
                 if crossed_steps is not None:
-                    if check and _blocked(state, p, k, crossed_start, crossed_steps):
+                    if check and crosses_empty(state, p, k, crossed_start, crossed_steps, 0):
                         continue
                 q = p + steps[k]
                 # No state check: empty voxels hold -inf and settled ones their final value, so the
@@ -256,7 +243,7 @@ def _solve_heap(
             check = unobstructed[p] == 0
         for k in range(steps.shape[0]):
             if crossed_steps is not None:
-                if check and _blocked(state, p, k, crossed_start, crossed_steps):
+                if check and crosses_empty(state, p, k, crossed_start, crossed_steps, 0):
                     continue
             q = p + steps[k]
             if state[q] != 1:
