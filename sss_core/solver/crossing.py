@@ -9,6 +9,8 @@ the test compiles to the loads and comparisons alone.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
 from numpy.typing import NDArray
@@ -16,7 +18,7 @@ from numpy.typing import NDArray
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def crosses_empty(marks: NDArray[np.uint8], p: np.int64, k: int | np.int64, crossed_start: NDArray[np.int64],
-                  crossed_steps: NDArray[np.int64], empty: int) -> bool:
+                  crossed_steps: NDArray[np.int64], empty: int | np.integer[Any]) -> bool:
     """Whether edge k from voxel p crosses a voxel whose mark is ``empty``.
 
     The crossed voxels lead from p to the far end in steps of at most one per
