@@ -39,13 +39,13 @@ equally short paths may pick another predecessor.
 from __future__ import annotations
 
 import threading
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.solver.crossing import crosses_empty
+from sss_core.solver.crossing import Edges, crosses_empty
 from sss_core.solver.seed_queue import due_seeds, first_bucket, next_bucket
 from sss_core.solver.threads import worker_pool
 
@@ -77,6 +77,14 @@ def _grow_messages(node: NDArray[np.int64], value: NDArray[np.float64], pred: ND
     grown_value[:used] = value[:used]
     grown_pred[:used] = pred[:used]
     return grown_node, grown_value, grown_pred
+
+
+class Messages(NamedTuple):
+    """What a slab writes for the other slabs: per message the voxel, its lowered value and its predecessor."""
+
+    node: NDArray[np.int64]
+    value: NDArray[np.float64]
+    pred: NDArray[np.int64]
 
 
 #: The owner of an empty voxel: no slab, so an edge into it is dropped where it would become a message.
@@ -115,10 +123,8 @@ def initialise_values(occupied: NDArray[np.int64], dist: NDArray[np.float64], pr
 def _settle_bucket(
     ring: NDArray[np.int32], base: int | np.integer[Any], waiting: int, me: int, owner: NDArray[np.uint8], current: np.int64,
     inv_delta: float, mask: np.int64, queued: np.uint8, settled: np.uint8, dist: NDArray[np.float64],
-    pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64],
-    weights: NDArray[np.float64], lengths: NDArray[np.float64], crossed_start: NDArray[np.int64],
-    crossed_steps: NDArray[np.int64] | None, unobstructed: NDArray[np.uint8],
-    count: NDArray[np.int64], cap: int, msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64], n_msg: int,
+    pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
+    crossed_steps: NDArray[np.int64] | None, count: NDArray[np.int64], cap: int, messages: Messages, n_msg: int,
 ) -> tuple[int, int]:
     """Settle the ``waiting`` entries of one bucket and relax their edges; returns (entries queued, messages written).
 
@@ -128,6 +134,8 @@ def _settle_bucket(
     so numba reads and writes without a wrap-around test.
     """
     added = 0
+    steps, lengths, weights, crossed_start, unobstructed = edges
+    msg_node, msg_value, msg_pred = messages
     nsteps = steps.shape[0]
     for e in range(waiting):
         p = np.int64(ring[np.uint64(base + e)])
@@ -189,9 +197,9 @@ def _settle_bucket(
 @numba.njit(cache=True, nogil=True)
 def solve_slab(
     me: int, owner: NDArray[np.uint8], phase: int, dist: NDArray[np.float64], pred: NDArray[np.int32],
-    state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64], lengths: NDArray[np.float64],
-    weights: NDArray[np.float64], crossed_start: NDArray[np.int64], crossed_steps: NDArray[np.int64] | None,
-    unobstructed: NDArray[np.uint8], seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int, ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
+    state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges, crossed_steps: NDArray[np.int64] | None,
+    seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int,
+    ring: NDArray[np.int32], msg_node: NDArray[np.int64], msg_value: NDArray[np.float64], msg_pred: NDArray[np.int64],
 ) -> tuple[int, NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     """One phase of one slab: settle everything its seeds improve, and write the messages to other slabs.
 
@@ -207,7 +215,7 @@ def solve_slab(
     settled = np.uint8(2 * phase)
     inv_delta = 1.0 / delta
     mask = np.int64(n_buckets - 1)
-    nsteps = steps.shape[0]
+    nsteps = edges.steps.shape[0]
     cap = max(1024, ring.shape[0] // n_buckets)
     if ring.shape[0] < n_buckets * cap:
         ring = np.empty(n_buckets * cap, dtype=np.int32)
@@ -249,9 +257,8 @@ def solve_slab(
                 msg_cap = max(2 * msg_cap, 4096)
             msg_node, msg_value, msg_pred = _grow_messages(msg_node, msg_value, msg_pred, n_msg, msg_cap)
         added, n_msg = _settle_bucket(ring, slot * cap, waiting, me, owner, current, inv_delta, mask, queued, settled,
-                                      dist, pred, state, kappa, steps, weights, lengths, crossed_start,
-                                      crossed_steps, unobstructed, count, cap,
-                                      msg_node, msg_value, msg_pred, n_msg)
+                                      dist, pred, state, kappa, edges, crossed_steps, count, cap,
+                                      Messages(msg_node, msg_value, msg_pred), n_msg)
         count[slot] = 0
         added -= waiting
         live += added
@@ -389,6 +396,7 @@ def solve_slabs(
     n_channels = kappa.shape[0]
     homogeneous = uniform_kappa is not None
     weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]
+    edges = [Edges(steps, lengths, weights[c], crossed_start, unobstructed) for c in range(n_channels)]
     # Per calling thread, so two solves at once (the window and a comparison) never share it.
     state = _scratch("state", np.uint8, 0)
     if state.shape[0] < dist.size:
@@ -431,9 +439,9 @@ def solve_slabs(
             raise SlabsUnsettled("the slab solver did not settle within its phase limit")
         keys = list(seeds)
         # κ is None for a homogeneous medium, so the kernels are compiled without the per-edge κ test.
-        tasks = [(s, owner, phase, dist[c], pred[c], state[c], None if homogeneous else kappa[c], steps, lengths, weights[c], crossed_start,
-                  crossed_steps_or_none, unobstructed,
-                  seeds[(c, s)][0], seeds[(c, s)][1], float(deltas[c]), int(n_buckets[c])) for c, s in keys]
+        tasks = [(s, owner, phase, dist[c], pred[c], state[c], None if homogeneous else kappa[c], edges[c],
+                  crossed_steps_or_none, seeds[(c, s)][0], seeds[(c, s)][1], float(deltas[c]), int(n_buckets[c]))
+                 for c, s in keys]
         results = run_all(_solve_slab_with_scratch, tasks)
         seeds = {}
         for c in range(n_channels):

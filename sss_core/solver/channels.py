@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.solver.buckets import initialise_values, solve_slabs
-from sss_core.solver.crossing import crosses_empty
+from sss_core.solver.crossing import Edges, crosses_empty
 from sss_core.solver.seed_queue import due_seeds, first_bucket, next_bucket
 from sss_core.solver.threads import worker_pool
 
@@ -92,8 +92,7 @@ def empty_shell(occupancy: NDArray[np.bool_], reach: int) -> NDArray[np.int64]:
 @numba.njit(cache=True, nogil=True, inline="always")
 def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
            mask: np.int64, cap: np.int64, dist: NDArray[np.float64], pred: NDArray[np.int32],
-           state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64],
-           lengths: NDArray[np.float64], weights: NDArray[np.float64], crossed_start: NDArray[np.int64],
+           state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
            crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int:
     """Relax edge k out of the voxel p being settled (value d); returns 1 when it queued an entry, else 0.
 
@@ -102,6 +101,7 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
     time (measured on the bunny at resolution 128, one thread).
     """
     ku = np.uint64(k)
+    steps, lengths, weights, crossed_start, _ = edges
     if crossed_steps is not None:
         if check and crosses_empty(state, p, k, crossed_start, crossed_steps, EMPTY):
             return 0
@@ -138,15 +138,13 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
 @numba.njit(cache=True, nogil=True)
 def settle_channel(
     dist: NDArray[np.float64], pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None,
-    steps: NDArray[np.int64], lengths: NDArray[np.float64], weights: NDArray[np.float64],
-    crossed_start: NDArray[np.int64], crossed_steps: NDArray[np.int64] | None, unobstructed: NDArray[np.uint8],
-    seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int,
-    n_occupied: int,
+    edges: Edges, crossed_steps: NDArray[np.int64] | None, seed_index: NDArray[np.int64],
+    seed_depth: NDArray[np.float64], delta: float, n_buckets: int, n_occupied: int,
 ) -> None:
     """Shortest paths of one channel over the whole grid from seeds whose values are already in ``dist``.
 
     ``kappa`` is the channel's κ per voxel, or None for a homogeneous
-    medium (its edge weights are then ``weights``, and numba compiles the
+    medium (its edge weights are then ``edges.weights``, and numba compiles the
     kernel without the κ test: a sixth of its time on the bunny).
     ``state`` is :func:`channel_state`'s array (occupied voxels 0, changed
     in place to queued and settled); the occupied voxels hold +inf and -1 in
@@ -156,7 +154,8 @@ def settle_channel(
     """
     inv_delta = 1.0 / delta
     mask = np.int64(n_buckets - 1)
-    nsteps = steps.shape[0]
+    nsteps = edges.steps.shape[0]
+    unobstructed = edges.unobstructed
     cap = np.int64(max(n_occupied, 1))
     ring = np.empty(n_buckets * cap, dtype=np.int32)
     count = np.zeros(n_buckets, dtype=np.int64)
@@ -192,8 +191,8 @@ def settle_channel(
             if crossed_steps is not None:
                 check = unobstructed[pu] == 0
             for k in range(nsteps):
-                added += _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, steps,
-                                lengths, weights, crossed_start, crossed_steps, ring, count)
+                added += _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, edges,
+                                crossed_steps, ring, count)
         count[slot] = 0
         live += added - waiting
         current += 1
@@ -231,9 +230,10 @@ def _solve_whole(c: int, state_template: NDArray[np.uint8], occupied: NDArray[np
     crossed_start, crossed_steps, unobstructed = crossing
     try:
         _prepare_channel(state_template, state, occupied, shell, seed_index, seed_depth[c], dist[c], pred[c])
-        settle_channel(dist[c], pred[c], state, None if kappa is None else kappa[c], steps, lengths, weights[c],
-                       crossed_start, crossed_steps if len(crossed_steps) else None, unobstructed, seed_index,
-                       seed_depth[c], float(deltas[c]), int(n_buckets[c]), len(occupied))
+        settle_channel(dist[c], pred[c], state, None if kappa is None else kappa[c],
+                       Edges(steps, lengths, weights[c], crossed_start, unobstructed),
+                       crossed_steps if len(crossed_steps) else None, seed_index, seed_depth[c], float(deltas[c]),
+                       int(n_buckets[c]), len(occupied))
     finally:
         _fill(dist[c], shell, np.inf)
 

@@ -1,4 +1,5 @@
-"""The crossed-voxel test every solver kernel makes before it reads a long edge's far end (numba, inline).
+"""The crossed-voxel test every solver kernel makes before it reads a long edge's far end (numba, inline), and the
+stencil's edges as the bucket kernels take them (:class:`Edges`).
 
 An edge of the 98 or 290 stencil exists only where every voxel its segment
 crosses is occupied (:func:`~sss_core.solver.graph.edge_clearance`). The
@@ -9,7 +10,7 @@ the test compiles to the loads and comparisons alone.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -38,3 +39,22 @@ def crosses_empty(marks: NDArray[np.uint8], p: np.int64, k: int | np.int64, cros
         if marks[p + crossed_steps[j]] == empty:
             return True
     return False
+
+
+class Edges(NamedTuple):
+    """The stencil's edges as the bucket kernels read them: one argument instead of five.
+
+    numba passes a tuple of arrays as it passes the arrays (the bunny's solve
+    took the same time within noise at 26 and 98 neighbours).
+    ``steps`` ``(K,)`` linear offsets, ``lengths`` ``(K,)`` h · |o|, ``weights`` ``(K,)`` the edge weights of a
+    homogeneous channel (zeros when κ varies), ``crossed_start`` ``(K + 1,)`` where each edge's crossed voxels start
+    in the crossed steps, and ``unobstructed`` 1 per voxel from which no edge can be blocked (``(0,)`` when none
+    can: :func:`~sss_core.solver.paths.unobstructed_voxels`). The crossed steps themselves stay a separate argument,
+    None for 6, 18 and 26, so that numba compiles the test away.
+    """
+
+    steps: NDArray[np.int64]
+    lengths: NDArray[np.float64]
+    weights: NDArray[np.float64]
+    crossed_start: NDArray[np.int64]
+    unobstructed: NDArray[np.uint8]
