@@ -16,8 +16,10 @@ How the channels share the cores (:func:`solve_all_channels`)
     the whole ones are done, so no core idles while another finishes a
     channel. Three channels on two cores: two whole, then the third in
     halves, 1.5 channel-times instead of the 2 of one thread per channel.
-    A small grid (below :data:`SPLIT_MIN_VOXELS` occupied voxels), where a
-    cut's phases cost more than they save, runs every channel whole.
+    A small grid (below :data:`~sss_core.solver.choice.SPLIT_MIN_VOXELS`
+    occupied voxels), where a cut's phases cost more than they save, runs
+    every channel whole. How many are split is the caller's
+    :class:`~sss_core.solver.choice.Choice` (``split_channels``).
 
 The results equal the slab solver's and scipy's to rounding; ties between
 equally short paths may pick another predecessor.
@@ -26,22 +28,20 @@ equally short paths may pick another predecessor.
 from __future__ import annotations
 
 from concurrent.futures import Future
-from typing import Any
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.solver.buckets import initialise_values, solve_slabs
-from sss_core.solver.seed_queue import first_bucket, next_bucket, seed_bucket
+from sss_core.solver.crossing import Edges, crosses_empty
+from sss_core.solver.seed_queue import due_seeds, first_bucket, next_bucket
 from sss_core.solver.threads import worker_pool
 
 #: The state of an empty voxel: the kernel drops any edge into it (and never reads its distance as a value).
 EMPTY = np.uint8(255)
 _QUEUED = np.uint8(1)
 _SETTLED = np.uint8(2)
-#: Below this many occupied voxels every channel runs whole: splitting one costs more than it saves.
-SPLIT_MIN_VOXELS = 150_000
 
 
 def channel_state(occupancy: NDArray[np.uint8]) -> NDArray[np.uint8]:
@@ -90,20 +90,9 @@ def empty_shell(occupancy: NDArray[np.bool_], reach: int) -> NDArray[np.int64]:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _crosses_empty(state: NDArray[np.uint8], p: np.int64, k: int | np.int64, crossed_start: NDArray[np.int64],
-                   crossed_steps: NDArray[np.int64]) -> bool:
-    """Whether edge k from p crosses an empty voxel."""
-    for j in range(crossed_start[k], crossed_start[k + 1]):
-        if state[p + crossed_steps[j]] == EMPTY:
-            return True
-    return False
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
 def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
            mask: np.int64, cap: np.int64, dist: NDArray[np.float64], pred: NDArray[np.int32],
-           state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, steps: NDArray[np.int64],
-           lengths: NDArray[np.float64], weights: NDArray[np.float64], crossed_start: NDArray[np.int64],
+           state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
            crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int:
     """Relax edge k out of the voxel p being settled (value d); returns 1 when it queued an entry, else 0.
 
@@ -112,8 +101,9 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
     time (measured on the bunny at resolution 128, one thread).
     """
     ku = np.uint64(k)
+    steps, lengths, weights, crossed_start, _ = edges
     if crossed_steps is not None:
-        if check and _crosses_empty(state, p, k, crossed_start, crossed_steps):
+        if check and crosses_empty(state, p, k, crossed_start, crossed_steps, EMPTY):
             return 0
     q = np.uint64(p + steps[ku])
     if kappa is None:
@@ -148,15 +138,13 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
 @numba.njit(cache=True, nogil=True)
 def settle_channel(
     dist: NDArray[np.float64], pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None,
-    steps: NDArray[np.int64], lengths: NDArray[np.float64], weights: NDArray[np.float64],
-    crossed_start: NDArray[np.int64], crossed_steps: NDArray[np.int64] | None, unobstructed: NDArray[np.uint8],
-    seed_index: NDArray[np.int64], seed_depth: NDArray[np.float64], delta: float, n_buckets: int,
-    n_occupied: int,
+    edges: Edges, crossed_steps: NDArray[np.int64] | None, seed_index: NDArray[np.int64],
+    seed_depth: NDArray[np.float64], delta: float, n_buckets: int, n_occupied: int,
 ) -> None:
     """Shortest paths of one channel over the whole grid from seeds whose values are already in ``dist``.
 
     ``kappa`` is the channel's κ per voxel, or None for a homogeneous
-    medium (its edge weights are then ``weights``, and numba compiles the
+    medium (its edge weights are then ``edges.weights``, and numba compiles the
     kernel without the κ test: a sixth of its time on the bunny).
     ``state`` is :func:`channel_state`'s array (occupied voxels 0, changed
     in place to queued and settled); the occupied voxels hold +inf and -1 in
@@ -166,12 +154,14 @@ def settle_channel(
     """
     inv_delta = 1.0 / delta
     mask = np.int64(n_buckets - 1)
-    nsteps = steps.shape[0]
+    nsteps = edges.steps.shape[0]
+    unobstructed = edges.unobstructed
     cap = np.int64(max(n_occupied, 1))
     ring = np.empty(n_buckets * cap, dtype=np.int32)
     count = np.zeros(n_buckets, dtype=np.int64)
     live = 0
     order = np.argsort(seed_depth)
+    due = np.empty(order.shape[0], dtype=np.int64)
     next_seed = 0
     n_seeds = order.shape[0]
     current = first_bucket(seed_depth, order, inv_delta)
@@ -179,12 +169,10 @@ def settle_channel(
         current = next_bucket(current, live, seed_depth, order, next_seed, inv_delta)
         slot = current & mask
         base = slot * cap
-        while next_seed < n_seeds and seed_bucket(seed_depth, order, next_seed, inv_delta) <= current:
-            i = order[next_seed]
-            next_seed += 1
-            s = seed_index[i]
-            # A seed already queued (a duplicate voxel) or beaten by a neighbour's light is not queued again.
-            if state[s] == 0 and dist[s] == seed_depth[i]:
+        next_seed, n_due = due_seeds(seed_index, seed_depth, order, next_seed, current, inv_delta, dist, due)
+        for j in range(n_due):
+            s = due[j]
+            if state[s] == 0:  # not queued already (a duplicate voxel)
                 state[s] = _QUEUED
                 ring[base + count[slot]] = s
                 count[slot] += 1
@@ -203,8 +191,8 @@ def settle_channel(
             if crossed_steps is not None:
                 check = unobstructed[pu] == 0
             for k in range(nsteps):
-                added += _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, steps,
-                                lengths, weights, crossed_start, crossed_steps, ring, count)
+                added += _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, edges,
+                                crossed_steps, ring, count)
         count[slot] = 0
         live += added - waiting
         current += 1
@@ -242,26 +230,30 @@ def _solve_whole(c: int, state_template: NDArray[np.uint8], occupied: NDArray[np
     crossed_start, crossed_steps, unobstructed = crossing
     try:
         _prepare_channel(state_template, state, occupied, shell, seed_index, seed_depth[c], dist[c], pred[c])
-        settle_channel(dist[c], pred[c], state, None if kappa is None else kappa[c], steps, lengths, weights[c],
-                       crossed_start, crossed_steps if len(crossed_steps) else None, unobstructed, seed_index,
-                       seed_depth[c], float(deltas[c]), int(n_buckets[c]), len(occupied))
+        settle_channel(dist[c], pred[c], state, None if kappa is None else kappa[c],
+                       Edges(steps, lengths, weights[c], crossed_start, unobstructed),
+                       crossed_steps if len(crossed_steps) else None, seed_index, seed_depth[c], float(deltas[c]),
+                       int(n_buckets[c]), len(occupied))
     finally:
         _fill(dist[c], shell, np.inf)
 
 
 def solve_all_channels(
-    occupied: NDArray[np.int64], state_template: NDArray[np.uint8], slab_owner: Any, kappa: NDArray[np.float64],
+    occupied: NDArray[np.int64], state_template: NDArray[np.uint8], owner: NDArray[np.uint8] | None,
+    kappa: NDArray[np.float64],
     steps: NDArray[np.int64], lengths: NDArray[np.float64], seed_index: NDArray[np.int64],
     seed_depth: NDArray[np.float64], deltas: NDArray[np.float64], n_buckets: NDArray[np.int64],
     uniform_kappa: NDArray[np.float64] | None, dist: NDArray[np.float64], pred: NDArray[np.int32], *, n_workers: int,
     crossing: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]],
-    shell: NDArray[np.int64] | None = None,
+    shell: NDArray[np.int64] | None = None, split: int = 0,
 ) -> None:
     """Every channel's shortest paths, the channels sharing ``n_workers`` threads as the module doc says.
 
     The arguments are :func:`~sss_core.solver.buckets.solve_slabs`'s, with
-    ``state_template`` from :func:`channel_state` and ``slab_owner(n_slabs)``
-    returning the cut for a split channel (called only when one is split).
+    ``state_template`` from :func:`channel_state`; the last ``split``
+    channels are cut into ``n_workers`` slabs by ``owner``
+    (:func:`~sss_core.solver.buckets.slab_owner`; None when none is split),
+    as :func:`~sss_core.solver.choice.choose_algorithm` decides.
     The empty voxels of ``dist`` and ``pred`` must already hold +inf and -1:
     no solver writes there. ``shell`` is :func:`empty_shell` for the
     stencil's reach: −inf there during the solve, +inf again after it
@@ -271,7 +263,8 @@ def solve_all_channels(
         shell = np.zeros(0, dtype=np.int64)
     n_channels = dist.shape[0]
     weights = np.zeros((n_channels, len(steps))) if uniform_kappa is None else uniform_kappa[:, None] * lengths[None, :]
-    split = n_channels % n_workers if n_workers > 1 and len(occupied) >= SPLIT_MIN_VOXELS else 0
+    if split and owner is None:
+        raise ValueError("A split channel needs the slab owner of its cut.")
     whole = list(range(n_channels - split))
     # None for a homogeneous medium: numba then compiles the kernel without the per-edge κ test.
     args = (state_template, occupied, None if uniform_kappa is not None else kappa, steps, lengths, weights, crossing,
@@ -287,7 +280,7 @@ def solve_all_channels(
         # The split channel does not wait for the whole ones: its first phase's slabs queue behind them, each
         # starting on the first thread to come free, so a channel that runs late (a busy core) idles no thread.
         for c in range(n_channels - split, n_channels):
-            owner = slab_owner(n_workers)
+            assert owner is not None
             _fill(dist[c], shell, -np.inf)
             try:
                 solve_slabs(occupied, owner, n_workers, kappa[c:c + 1], steps, lengths, seed_index,
