@@ -225,7 +225,8 @@ class MethodEstimate:
     Parameters
     ----------
     vertex_radiance : numpy.ndarray
-        ``(n_vertices, 3)`` linear radiance (or radiant exitance) at the scene mesh's vertices.
+        ``(n_vertices, 3)`` linear radiance at the scene mesh's vertices: for every physical method the
+        outgoing radiance towards the camera in the path tracer's unit (:mod:`sss_core.single_scattering`).
     volume_radiance : numpy.ndarray, optional
         ``(nx, ny, nz, 3)`` on the scene's voxel grid, where the method has a volume solution.
     image : numpy.ndarray, optional
@@ -350,6 +351,34 @@ class SpreadingPathMethod(ShortestPathMethod):
     name = "dijkstra-spreading"
     label = "Shortest optical path with diffusion's level and spreading (voxel graph)"
     radiance_model = "spreading"
+
+    def estimate(
+        self,
+        scene: SceneResult,
+        *,
+        camera: Camera | None = None,
+        options: Mapping[str, Any] | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> MethodEstimate:
+        """The spreading model's vertex radiance in the path tracer's unit, towards ``camera``.
+
+        The pipeline's field is the Lambertian (F_t/π) M of :mod:`sss_core.spreading`, the same from every
+        side; here its M leaves as diffusion's P1 radiance and the single-scattering term is added
+        (:func:`sss_core.single_scattering.method_radiance`), as for the dipole and both diffusions.
+        """
+        import time
+
+        from sss_core.optics import check_eta, fresnel_transmittance
+        from sss_core.single_scattering import method_radiance
+
+        estimate = super().estimate(scene, camera=camera, options=options, progress=progress)
+        start = time.perf_counter()
+        eta = check_eta(scene.settings.material.eta)
+        exitance = estimate.vertex_radiance * (np.pi / float(fresnel_transmittance(1.0, eta)))
+        radiance, unit_info = method_radiance(scene, camera, exitance, eta=eta)
+        timings = {**estimate.timings_ms, "radiance_ms": (time.perf_counter() - start) * 1000.0}
+        return MethodEstimate(vertex_radiance=radiance, volume_radiance=estimate.volume_radiance,
+                              timings_ms=timings, info={**estimate.info, **unit_info})
 
 
 #: Methods that come with the core itself and need no entry point. The core may

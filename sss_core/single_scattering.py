@@ -105,6 +105,7 @@ if TYPE_CHECKING:
     from sss_core.camera import Camera
     from sss_core.light import Light
     from sss_core.mesh import Mesh
+    from sss_core.pipeline import SceneResult
     from sss_core.voxelize import VoxelGrid
 
 #: Optical depths (in σt' of the surface point) of the camera ray's nodes: the integral's quadrature.
@@ -466,3 +467,62 @@ def _nearest_voxel(field: NDArray[np.float64], grid: VoxelGrid, points: NDArray[
     index = np.rint((points - np.asarray(grid.origin, dtype=np.float64)) / grid.voxel_size).astype(np.int64)
     index = np.clip(index, 0, np.asarray(grid.shape) - 1)
     return np.asarray(field[index[:, 0], index[:, 1], index[:, 2]], dtype=np.float64)
+
+
+def method_radiance(
+    scene: SceneResult,
+    camera: Camera | None,
+    exitance: NDArray[np.floating],
+    *,
+    eta: float,
+    coefficients: tuple[NDArray[np.floating], NDArray[np.floating]] | None = None,
+    with_single_scattering: bool = True,
+) -> tuple[NDArray[np.float64], dict[str, object]]:
+    """A method's vertex radiance in the path tracer's unit: :func:`exit_radiance` of M plus :func:`single_scattering`.
+
+    Parameters
+    ----------
+    scene : SceneResult
+        Its mesh, light and (unless ``coefficients`` are given) material.
+    camera : Camera, optional
+        The viewer; default :func:`sss_core.camera.default_camera` of the mesh.
+    exitance : numpy.ndarray
+        ``(n, 3)`` the method's radiant exitance M of multiple scattering per vertex.
+    eta : float
+        The boundary's relative index (1: index matched).
+    coefficients : tuple of numpy.ndarray, optional
+        ``(3,)`` σs' and σa the method assumes (the dipole's, say); default the scene's material.
+    with_single_scattering : bool, default: True
+
+    Returns
+    -------
+    radiance : numpy.ndarray
+        ``(n, 3)``.
+    info : dict
+        What the method's ``info`` should say about its unit and single scattering.
+    """
+    from sss_core.camera import default_camera
+
+    camera = camera if camera is not None else default_camera(scene.mesh)
+    _, cos_out = view_cosines(scene.mesh, camera)
+    diffuse = exit_radiance(exitance, cos_out, eta=eta)
+    info: dict[str, object] = {"vertex_radiance": RADIANCE_UNIT if with_single_scattering else
+                               RADIANCE_UNIT.replace(" plus single scattering", " (single scattering left out)")}
+    if not with_single_scattering:
+        return diffuse, info
+    if coefficients is not None:
+        scattering, absorption = (np.asarray(c, dtype=np.float64) for c in coefficients)
+        grid = None
+    elif scene.material.values is not None:
+        scattering, absorption = scene.material.values
+        grid = None
+    else:
+        scattering, absorption, grid = scene.material.sigma_s_prime, scene.material.sigma_a, scene.grid
+    single = single_scattering(scene.mesh, camera, scene.settings.light, sigma_s_prime=scattering,
+                               sigma_a=absorption, grid=grid, eta=eta)
+    total = diffuse + single
+    seen = cos_out > 0
+    summed = total[seen].sum(axis=0)
+    info["single_scattering_share"] = np.divide(single[seen].sum(axis=0), summed, out=np.zeros(3),
+                                                where=summed > 0).round(4).tolist()
+    return total, info

@@ -12,9 +12,13 @@ material's own (:attr:`sss_core.material.MaterialSpec.eta`).
 Exitance and radiance. At every scene-mesh vertex x the radiant exitance is
 M(x) = Σ_i R_d(|x − x_i|) E_i A_i (Euclidean distance, as in the paper's use
 of the dipole on curved objects), and the estimate's ``vertex_radiance`` is
-the outgoing radiance L = F_t(η, ω_o) M / π (S_d of Jensen et al. eq. 4, with
-ω_o towards the camera; F_t = 1 at an index-matched boundary). Only multiple
-scattering is modelled (no single-scattering term).
+the outgoing radiance towards the camera in the path tracer's unit
+(:mod:`sss_core.single_scattering`): diffusion's P1 radiance
+F_t(μ_o) (2A + 3μ_i) M / (4π η²), normalised to leave with M
+((2 + 3μ_o)/4 · M/π index matched, where Jensen et al.'s S_d has the
+Lambertian M/π), plus Jensen et al.'s single-scattering term (eq. 3-5)
+along the straight ray to the light, in the same homogeneous medium
+(option ``single_scattering``, on by default).
 
 Materials. The dipole needs a homogeneous medium. A heterogeneous material is
 refused with an :class:`~sss_core.errors.SSSInputError`, unless
@@ -33,7 +37,7 @@ from numpy.typing import NDArray
 
 from plugins.dipole.model import dipole_exitance
 from plugins.dipole.options import DipoleOptions
-from sss_core.camera import Camera, default_camera
+from sss_core.camera import Camera
 from sss_core.errors import SSSInputError
 from sss_core.lit_samples import lit_samples
 from sss_core.optics import (
@@ -45,6 +49,7 @@ from sss_core.optics import (
     transport_coefficient,
 )
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
+from sss_core.single_scattering import method_radiance
 
 if TYPE_CHECKING:
     from sss_core.pipeline import SceneResult
@@ -116,13 +121,11 @@ class DipoleMethod:
         )
         exitance = exitance * light.rgb_intensity
         t_sum = time.perf_counter()
-        radiance = exitance / np.pi
-        if not index_matched:
-            camera = camera if camera is not None else default_camera(scene.mesh)
-            to_eye = np.asarray(camera.position, float) - scene.mesh.vertices
-            to_eye /= np.maximum(np.linalg.norm(to_eye, axis=1, keepdims=True), 1e-12)
-            cos_out = np.einsum("ij,ij->i", scene.mesh.vertex_normals(), to_eye)
-            radiance = radiance * fresnel_transmittance(cos_out, eta)[:, None]
+        progress(0.9, "outgoing radiance" + (" and single scattering" if opts.single_scattering else ""))
+        radiance, unit_info = method_radiance(scene, camera, exitance, eta=1.0 if index_matched else eta,
+                                              coefficients=(sigma_s, sigma_a),
+                                              with_single_scattering=opts.single_scattering)
+        t_radiance = time.perf_counter()
         progress(1.0, "done")
         sigma_t = sigma_s + sigma_a
         info: dict[str, Any] = {
@@ -139,11 +142,12 @@ class DipoleMethod:
             "surface_samples": int(len(points)),
             "clusters": int(n_clusters),
             "cluster_mm": cluster_mm,
-            "vertex_radiance": "outgoing radiance F_t(w_o) M / pi of multiple scattering",
+            **unit_info,
         }
         timings = {
             "samples": (t_samples - start) * 1000.0,
             "sum": (t_sum - t_samples) * 1000.0,
+            "radiance": (t_radiance - t_sum) * 1000.0,
             "total": (time.perf_counter() - start) * 1000.0,
         }
         return MethodEstimate(radiance, timings_ms=timings, info=info)

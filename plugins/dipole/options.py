@@ -24,6 +24,8 @@ class DipoleOptions:
         Clusters closer than this many cluster sizes are summed sample by sample.
     heterogeneous : {"refuse", "mean"}, default: "refuse"
         What to do with a heterogeneous material: refuse it, or use its mean coefficients.
+    single_scattering : bool, default: True
+        Add the single-scattering term (:mod:`sss_core.single_scattering`) to the dipole's multiple scattering.
 
     Examples
     --------
@@ -38,3 +40,4 @@ class DipoleOptions:
     cluster_mm: float = option(1.0, above=0.0, maximum=1000.0, help="cluster size for far samples, mm")
     near_clusters: float = option(3.0, above=0.0, maximum=1000.0, help="cluster sizes summed sample by sample")
     heterogeneous: Literal["refuse", "mean"] = "refuse"
+    single_scattering: bool = option(True, help="add the single-scattering term")

@@ -80,8 +80,13 @@ The radiant exitance leaving the surface, per the same partial currents, is
 
 with q the incident flux density at the boundary vertex (its load over a
 third of the area of its triangles), clipped at 0. It is interpolated from the
-tetrahedral boundary to every scene-mesh vertex (nearest point, barycentric)
-and returned as :attr:`MethodEstimate.vertex_radiance`; the mean radiance
+tetrahedral boundary to every scene-mesh vertex (nearest point, barycentric),
+and :attr:`MethodEstimate.vertex_radiance` is the outgoing radiance towards
+the camera in the path tracer's unit (:mod:`sss_core.single_scattering`):
+diffusion's P1 radiance F_t(μ_o) (2A + 3μ_i) M / (4π η²) normalised to leave
+with M ((2 + 3μ_o)/4 · M/π index matched), plus the single-scattering term
+along the straight ray to the light (option ``single_scattering``). Before
+issue 23 it was M itself, about π times the radiance. The mean radiance
 φ/(4π) sampled at the occupied voxel centres is the volume field.
 
 The mesh

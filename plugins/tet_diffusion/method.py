@@ -1,4 +1,4 @@
-"""The tetrahedral diffusion comparison method: scene in, radiant exitance per scene-mesh vertex out."""
+"""The tetrahedral diffusion comparison method: scene in, outgoing radiance per scene-mesh vertex out."""
 
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ from sss_core.lit_samples import LitSamples, lit_samples
 from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
 from sss_core.radiance import sample_at_points
+from sss_core.single_scattering import method_radiance
 
 if TYPE_CHECKING:
     from sss_core.camera import Camera
@@ -97,7 +98,7 @@ class TetDiffusionMethod:
         options: Mapping[str, Any] | None = None,
         progress: ProgressCallback | None = None,
     ) -> MethodEstimate:
-        """Radiant exitance per scene-mesh vertex and mean radiance φ/4π on the occupied voxels."""
+        """Outgoing radiance per scene-mesh vertex (the path tracer's unit) and mean radiance φ/4π on the voxels."""
         opts = validate_options("tet-diffusion", TetDiffusionOptions, options)
         report = progress or no_progress
         eta = opts.eta  # its range (1 to 3, the optics' ETA_RANGE) is checked by validate_options
@@ -143,6 +144,11 @@ class TetDiffusionMethod:
         triangle, weights = _closest_on_surface(tet_mesh.vertices, boundary_faces, scene.mesh.vertices)
         vertex_exitance = np.einsum("vk,vkc->vc", weights, exitance[boundary_faces[triangle]])
         timings["exitance"] = (time.perf_counter() - start) * 1000.0
+        report(0.92, "outgoing radiance" + (" and single scattering" if opts.single_scattering else ""))
+        start = time.perf_counter()
+        vertex_radiance, unit_info = method_radiance(scene, camera, vertex_exitance, eta=eta,
+                                                     with_single_scattering=opts.single_scattering)
+        timings["radiance"] = (time.perf_counter() - start) * 1000.0
 
         volume: NDArray[np.float64] | None = None
         if opts.volume:
@@ -165,5 +171,6 @@ class TetDiffusionMethod:
             "entering_power_w": power.sum(axis=0).tolist(),
             "lit_hits": int(len(points)),
             "exitance": "M = (phi/2 - q)/A per scene vertex (W mm^-2); volume is phi/(4 pi)",
+            **unit_info,
         }
-        return MethodEstimate(vertex_radiance=vertex_exitance, volume_radiance=volume, timings_ms=timings, info=info)
+        return MethodEstimate(vertex_radiance=vertex_radiance, volume_radiance=volume, timings_ms=timings, info=info)

@@ -30,6 +30,8 @@ class TetDiffusionOptions:
         Read and write the tetrahedral mesh cache (:mod:`sss_core.cache`).
     volume : bool, default: True
         Also sample the fluence on the voxel grid.
+    single_scattering : bool, default: True
+        Add the single-scattering term (:mod:`sss_core.single_scattering`) to diffusion's radiance.
 
     Examples
     --------
@@ -47,3 +49,4 @@ class TetDiffusionOptions:
     solver: Literal["auto", "direct", "amg"] = "auto"
     use_cache: bool = option(True, help="use the tetrahedral mesh cache")
     volume: bool = option(True, help="also sample the fluence on the voxel grid")
+    single_scattering: bool = option(True, help="add the single-scattering term")

@@ -140,9 +140,15 @@ end.
 
 The output
 ----------
-``vertex_radiance`` is the radiant exitance M at every scene-mesh vertex,
-interpolated trilinearly from the voxels with open faces (as
-``tet-diffusion``, which also returns M); ``volume_radiance`` is the mean
+The radiant exitance M is interpolated trilinearly from the voxels with
+open faces to every scene-mesh vertex, and ``vertex_radiance`` is the
+outgoing radiance towards the camera in the path tracer's unit (as for
+``tet-diffusion``; :mod:`sss_core.single_scattering`): diffusion's P1
+radiance F_t(μ_o) (2A + 3μ_i) M / (4π η²) normalised to leave with M
+((2 + 3μ_o)/4 · M/π index matched; the open face's φ_b = 2A M is the P1
+fluence there), plus the single-scattering term along the straight ray to
+the light (option ``single_scattering``). Before issue 23 it was M itself,
+about π times the radiance. ``volume_radiance`` is the mean
 radiance φ/(4π) on the occupied voxels (4π times it is the fluence), 0 outside.
 
 References

@@ -1,4 +1,4 @@
-"""The voxel diffusion comparison method: scene in, radiant exitance per scene-mesh vertex and fluence per voxel out."""
+"""The voxel diffusion comparison method: scene in, outgoing radiance per scene-mesh vertex and fluence per voxel out."""
 
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ from sss_core.lit_samples import LitSamples, lit_samples
 from sss_core.optics import boundary_coefficient_a, fresnel_transmittance
 from sss_core.plugins import MethodEstimate, ProgressCallback, no_progress, validate_options
 from sss_core.radiance import sample_at_points
+from sss_core.single_scattering import method_radiance
 
 if TYPE_CHECKING:
     from sss_core.camera import Camera
@@ -130,7 +131,7 @@ class VoxelDiffusionMethod:
         options: Mapping[str, Any] | None = None,
         progress: ProgressCallback | None = None,
     ) -> MethodEstimate:
-        """Radiant exitance per scene-mesh vertex and mean radiance φ/4π on the occupied voxels."""
+        """Outgoing radiance per scene-mesh vertex (the path tracer's unit) and mean radiance φ/4π on the voxels."""
         opts = validate_options("voxel-diffusion", VoxelDiffusionOptions, options)
         report = progress or no_progress
         eta = opts.eta  # its range (1 to 3, the optics' ETA_RANGE) is checked by validate_options
@@ -181,6 +182,11 @@ class VoxelDiffusionMethod:
         leaving = exitance(system, phi)
         vertex_exitance = np.asarray(prepared.vertex_weights @ leaving, dtype=np.float64)
         timings["exitance"] = (time.perf_counter() - start) * 1000.0
+        report(0.9, "outgoing radiance" + (" and single scattering" if opts.single_scattering else ""))
+        start = time.perf_counter()
+        vertex_radiance, unit_info = method_radiance(scene, camera, vertex_exitance, eta=eta,
+                                                     with_single_scattering=opts.single_scattering)
+        timings["radiance"] = (time.perf_counter() - start) * 1000.0
 
         volume: NDArray[np.float64] | None = None
         if opts.volume:
@@ -210,5 +216,6 @@ class VoxelDiffusionMethod:
             "source": ("entering power (flux x F_t) of each shadow-map hit, " + (
                 "at the hit" if opts.source == "surface" else "one reduced mean free path 1/sigma_t' along its ray")),
             "exitance": "M = phi/(h/(2D) + 2A) at the open voxels, per scene vertex (W mm^-2); volume is phi/(4 pi)",
+            **unit_info,
         }
-        return MethodEstimate(vertex_radiance=vertex_exitance, volume_radiance=volume, timings_ms=timings, info=info)
+        return MethodEstimate(vertex_radiance=vertex_radiance, volume_radiance=volume, timings_ms=timings, info=info)

@@ -36,6 +36,8 @@ class VoxelDiffusionOptions:
         Start each solve from the previous frame's fluence when the matrices are the same.
     volume : bool, default: True
         Also return the mean radiance φ/(4π) on the voxel grid.
+    single_scattering : bool, default: True
+        Add the single-scattering term (:mod:`sss_core.single_scattering`) to diffusion's radiance.
 
     Examples
     --------
@@ -52,3 +54,4 @@ class VoxelDiffusionOptions:
     area_correction: bool = option(True, help="count open faces at the surface's true area")
     warm_start: bool = option(True, help="start from the previous frame's fluence")
     volume: bool = option(True, help="also return phi/(4 pi) on the voxel grid")
+    single_scattering: bool = option(True, help="add the single-scattering term")

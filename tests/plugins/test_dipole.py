@@ -14,6 +14,7 @@ from sss_core.light import Light
 from sss_core.material import PRESETS
 from sss_core.optics import boundary_coefficient_a, fresnel_transmittance, total_diffuse_reflectance
 from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.single_scattering import exit_normalisation
 
 
 @pytest.mark.parametrize("preset", ["marble", "skin1", "ketchup"])
@@ -101,30 +102,46 @@ def _top_centre(scene):
     return (v[:, 2] > v[:, 2].max() - 1e-6) & (np.abs(v[:, 0]) < 20.0) & (np.abs(v[:, 1]) < 20.0)
 
 
-def test_lit_slab_has_uniform_exitance_equal_to_the_total_diffuse_reflectance(slab_scene):
-    estimate = DipoleMethod().estimate(slab_scene)
+ABOVE = Camera(position=(0.0, 0.0, 300.0), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 1.0, 0.0))
+
+
+def test_lit_slab_has_the_radiance_of_the_total_diffuse_reflectance_plus_single_scattering(slab_scene):
+    # A lit half-space seen along its normal: diffusion's radiance (2 + 3)/4 · R_d E/π (the P1 exit radiance,
+    # index matched) plus single scattering's closed form α' E/(8π), in the path tracer's unit.
+    estimate = DipoleMethod().estimate(slab_scene, camera=ABOVE)
+    diffuse = DipoleMethod().estimate(slab_scene, camera=ABOVE, options={"single_scattering": False})
     centre = _top_centre(slab_scene)
     assert centre.sum() >= 25
-    exitance = estimate.vertex_radiance[centre] * np.pi / slab_scene.settings.light.intensity
-    expected = np.array(estimate.info["total_diffuse_reflectance"])
-    np.testing.assert_allclose(exitance, np.tile(expected, (int(centre.sum()), 1)), rtol=0.01)
+    irradiance = slab_scene.settings.light.intensity
+    reflectance = np.array(estimate.info["total_diffuse_reflectance"])
+    sigma_s, sigma_a = np.array(PRESETS["skin1"].sigma_s_prime), np.array(PRESETS["skin1"].sigma_a)
+    single = sigma_s / (sigma_s + sigma_a) * irradiance / (8.0 * np.pi)
+    # Vertices up to 20 mm off the centre see the camera at μ_o ≥ 0.998: (2 + 3μ_o)/5 within 0.2 %.
+    np.testing.assert_allclose(diffuse.vertex_radiance[centre],
+                               np.tile(1.25 * reflectance * irradiance / np.pi, (int(centre.sum()), 1)), rtol=0.01)
+    np.testing.assert_allclose(estimate.vertex_radiance[centre] - diffuse.vertex_radiance[centre],
+                               np.tile(single, (int(centre.sum()), 1)), rtol=0.01)
+    assert "path tracer's unit" in estimate.info["vertex_radiance"]
     # The bottom, 25 mm under the light, gets almost nothing.
     bottom = slab_scene.mesh.vertices[:, 2] < slab_scene.mesh.vertices[:, 2].min() + 1e-6
     assert estimate.vertex_radiance[bottom].max() < 1e-3 * estimate.vertex_radiance[centre].min()
 
 
 def test_dielectric_boundary_applies_fresnel_and_the_reflection_parameter(slab_scene):
-    camera = Camera(position=(0.0, 0.0, 300.0), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 1.0, 0.0))
-    matched = DipoleMethod().estimate(slab_scene, camera=camera)
-    dielectric = DipoleMethod().estimate(slab_scene, camera=camera, options={"boundary": "dielectric", "eta": 1.3})
+    options = {"single_scattering": False}
+    matched = DipoleMethod().estimate(slab_scene, camera=ABOVE, options=options)
+    dielectric = DipoleMethod().estimate(slab_scene, camera=ABOVE,
+                                         options={**options, "boundary": "dielectric", "eta": 1.3})
     centre = _top_centre(slab_scene)
     sigma_s, sigma_a = np.array(PRESETS["skin1"].sigma_s_prime), np.array(PRESETS["skin1"].sigma_a)
     albedo = sigma_s / (sigma_s + sigma_a)
     A = boundary_coefficient_a(1.3)
     transmit = float(fresnel_transmittance(1.0, 1.3))
-    expected = total_diffuse_reflectance(albedo, A=A) / total_diffuse_reflectance(albedo) * transmit**2
+    # In: F_t of the light and A's smaller R_d. Out along the normal: F_t (2A + 3)/(η² N) against 2 + 3.
+    out = transmit * (2.0 * A + 3.0) / (1.3**2 * exit_normalisation(1.3)) / 5.0
+    expected = total_diffuse_reflectance(albedo, A=A) / total_diffuse_reflectance(albedo) * transmit * out
     ratio = dielectric.vertex_radiance[centre] / matched.vertex_radiance[centre]
-    # Vertices away from the centre see the camera slightly off-normal: F_t there is within 0.2% of normal incidence.
+    # Vertices away from the centre see the camera slightly off-normal: within 0.3% of normal incidence.
     np.testing.assert_allclose(ratio, np.tile(expected, (int(centre.sum()), 1)), rtol=0.01)
     assert dielectric.info["A"] == pytest.approx(A)
 
