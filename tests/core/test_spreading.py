@@ -16,6 +16,7 @@ import pytest
 import scipy.sparse
 import scipy.sparse.linalg
 
+from sss_core.camera import Camera
 from sss_core.cli import main
 from sss_core.errors import SSSInputError
 from sss_core.light import Light
@@ -81,6 +82,22 @@ def test_lit_half_space_leaves_with_the_diffusion_reflectance():
     np.testing.assert_allclose(_centre_column(paper)[0][0], 1.0)  # the paper model's lit face is E itself
 
 
+def test_the_comparison_method_returns_the_path_tracer_s_radiance():
+    """dijkstra-spreading: the field's M leaves as the P1 radiance (2 + 3μ)/4 · M/π, plus single scattering."""
+    scene = _run(1.0, material="marble,eta=1")
+    camera = Camera(position=(0.0, 0.0, 1e4))  # along the lit face's normal: μ_o = 1
+    estimate = get_method("dijkstra-spreading").estimate(scene, camera=camera)
+    vertices = scene.mesh.vertices
+    top = (vertices[:, 2] > vertices[:, 2].max() - 1e-6) & (np.hypot(vertices[:, 0], vertices[:, 1]) < 40.0)
+    assert top.sum() >= 4
+    sigma_s, sigma_a = np.array(MARBLE.sigma_s_prime), np.array(MARBLE.sigma_a)
+    albedo = sigma_s / (sigma_s + sigma_a)
+    single = albedo / (8.0 * np.pi)  # a lit half-space seen along its normal, index matched
+    # The field's own level, R_d E/π at the face, is the test above; index matched the field is M/π.
+    np.testing.assert_allclose(estimate.vertex_radiance[top], 1.25 * scene.vertex_radiance[top] + single, rtol=0.005)
+    assert "path tracer's unit" in estimate.info["vertex_radiance"]
+
+
 @pytest.mark.parametrize("thickness", [0.5, 1.0])
 def test_slab_transmission_lies_between_the_half_space_sum_and_one_dimensional_diffusion(thickness):
     """Back face over lit face: the dipole summed over the lit face, e^(−t)/t-like, below the 1-D slab's e^(−t).
@@ -130,7 +147,7 @@ def test_spreading_keeps_the_paths_and_only_shading_changes():
     assert pipeline.update(paper.settings).recomputed == ("shade",)
     # The comparison methods give each model whatever the scene's own is.
     np.testing.assert_allclose(get_method("dijkstra-spreading").estimate(paper).vertex_radiance,
-                               spreading.vertex_radiance)
+                               get_method("dijkstra-spreading").estimate(spreading).vertex_radiance)
     np.testing.assert_allclose(get_method("dijkstra").estimate(spreading).vertex_radiance, paper.vertex_radiance)
     assert spreading.statistics()["radiance_model"] == "spreading"
 
