@@ -30,6 +30,7 @@ from plugins.tet_diffusion.fem import (
 )
 from plugins.tet_diffusion.mesher import TetSettings, cache_key, tetrahedralize
 from plugins.tet_diffusion.method import boundary_source, entering_power, material_at_tets
+from sss_core.camera import default_camera
 from sss_core.data import load_sphere
 from sss_core.errors import SSSInputError
 from sss_core.light import Light
@@ -38,6 +39,7 @@ from sss_core.mesh import scale_to_mm
 from sss_core.optics import diffuse_fresnel_reflectance, fresnel_transmittance
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import ComparisonMethod
+from sss_core.single_scattering import exit_radiance, view_cosines
 
 from ..refusals import assert_one_sentence_refusal
 
@@ -208,10 +210,17 @@ def test_the_method_on_a_lit_sphere(sphere_scene: SceneResult, tmp_path: Path, m
     method = TetDiffusionMethod()
     assert isinstance(method, ComparisonMethod)
     seen: list[float] = []
-    estimate = method.estimate(sphere_scene, options=FAST_MESH, progress=lambda f, m: seen.append(f))
-    exitance = estimate.vertex_radiance
+    options = {**FAST_MESH, "single_scattering": False}
+    estimate = method.estimate(sphere_scene, options=options, progress=lambda f, m: seen.append(f))
+    # The radiance towards the default camera is (2 + 3μ_o)/(4π) M index matched: M back from it.
+    _, cos_out = view_cosines(sphere_scene.mesh, default_camera(sphere_scene.mesh))
+    exitance = estimate.vertex_radiance / exit_radiance(np.ones((len(cos_out), 1)), cos_out, eta=1.0)
     assert exitance.shape == sphere_scene.vertex_radiance.shape and np.all(exitance >= 0)
     assert seen == sorted(seen) and seen[-1] == 1.0
+    with_single = method.estimate(sphere_scene, options={**FAST_MESH, "volume": False})
+    seen_vertices = cos_out > 0.1
+    assert np.all(with_single.vertex_radiance[seen_vertices] > estimate.vertex_radiance[seen_vertices])
+    assert "path tracer's unit" in with_single.info["vertex_radiance"]
     # Lit from -x: the lit cap is bright, about the diffuse albedo of marble; the far cap much darker.
     x = sphere_scene.mesh.vertices[:, 0] / 10.0
     lit, far = exitance[x < -0.9].mean(axis=0), exitance[x > 0.9].mean(axis=0)
@@ -229,9 +238,9 @@ def test_the_method_on_a_lit_sphere(sphere_scene: SceneResult, tmp_path: Path, m
     assert inside[:, 0].min() > -0.03 * inside[:, 0].max()
     assert not estimate.volume_radiance[~sphere_scene.grid.occupancy].any()
     assert estimate.info["cache_hit"] is False and estimate.info["tets"] > 100
-    again = method.estimate(sphere_scene, options={**FAST_MESH, "volume": False})
+    again = method.estimate(sphere_scene, options={**options, "volume": False})
     assert again.info["cache_hit"] is True and again.volume_radiance is None
-    np.testing.assert_allclose(again.vertex_radiance, exitance)
+    np.testing.assert_allclose(again.vertex_radiance, estimate.vertex_radiance)
 
 
 def test_the_coefficients_come_from_the_voxel_material() -> None:
