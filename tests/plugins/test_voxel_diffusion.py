@@ -32,8 +32,10 @@ from plugins.voxel_diffusion.bench import main as bench_main
 from plugins.voxel_diffusion.fvm import assemble, check_occupancy, exitance
 from plugins.voxel_diffusion.solver import solve
 from plugins.voxel_diffusion.sources import deposit
+from sss_core.camera import Camera
 from sss_core.errors import SSSInputError
 from sss_core.light import Light
+from sss_core.material import PRESETS
 from sss_core.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
 from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
 from sss_core.plugins import ComparisonMethod
@@ -305,3 +307,31 @@ def test_the_benchmark_refuses_bad_input_in_one_sentence(argv: list[str], capsys
         status = int(stop.code or 0)
     error = capsys.readouterr().err
     assert status == 2 and error.startswith("error: ") and len(error.strip().splitlines()) == 1
+
+
+def test_a_lit_slab_shows_diffusion_theory_s_radiance_on_both_faces() -> None:
+    # 60 x 60 x 15 mm of skin1 lit straight from above, seen along the normal from above and from below: the
+    # 1-D slab's exitance M (source at 1/σt', as the "depth" source puts it) leaves as (2 + 3)/4 · M/π.
+    # Tolerance 5 %, in red and green, at h = 0.94 mm. The finite
+    # volumes need σt' h and σtr h small: blue (σtr h = 1.4) and marble at this h (σt' h = 2-3) come out
+    # 10-40 % low on the lit face, the solve's error at a coarse grid, not the unit's.
+    light = Light(direction=(0.0, 0.0, 1.0))
+    scene = Pipeline().update(SceneSettings(model="slab", size_mm=60.0, resolution=64, material="skin1,eta=1",
+                                            light=light, shadow_map_resolution=256))
+    options = {"source": "depth", "single_scattering": False, "volume": False, "tolerance": 1e-8}
+    vertices = scene.mesh.vertices
+    thickness = float(np.ptp(vertices[:, 2]))
+    sigma_s, sigma_a = np.array(PRESETS["skin1"].sigma_s_prime[:2]), np.array(PRESETS["skin1"].sigma_a[:2])
+    for face, sign in (("top", 1.0), ("bottom", -1.0)):
+        camera = Camera(position=(0.0, 0.0, sign * 500.0), view_up=(0.0, 1.0, 0.0))
+        radiance = VoxelDiffusionMethod().estimate(scene, camera=camera, options=options).vertex_radiance
+        on_face = (sign * vertices[:, 2] > thickness / 2 - 1e-6) & (np.hypot(vertices[:, 0], vertices[:, 1]) < 10.0)
+        assert on_face.sum() >= 4
+        depth = 0.0 if face == "top" else thickness
+        leaving = np.array([layered_slab_fluence(depth, layers=[(thickness, s, a)], source_depth=1.0 / (s + a))
+                            / 2.0 for s, a in zip(sigma_s, sigma_a, strict=True)]).reshape(2)
+        # The far face in green is 10⁻⁵ of the light (σtr T = 10), where the grid's error is 22 %.
+        rtol = [0.05, 0.05] if face == "top" else [0.05, 0.25]
+        for channel in range(2):
+            np.testing.assert_allclose(radiance[on_face].mean(axis=0)[channel], 1.25 * leaving[channel] / np.pi,
+                                       rtol=rtol[channel], err_msg=f"{face}, channel {channel}")
