@@ -221,14 +221,14 @@ def _refract_inwards(to_eye: NDArray[np.float64], normals: NDArray[np.float64], 
     return np.asarray(direction / np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-12))
 
 
-def _crossings(mesh: Mesh, origins: NDArray[np.float64], directions: NDArray[np.float64]
+def _crossings(mesh: Mesh, scene: object, origins: NDArray[np.float64], directions: NDArray[np.float64]
                ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
     """Every crossing of each ray with the mesh: ray splits, distance, and the cosine of the ray with the face normal.
 
+    ``scene`` is the mesh's Open3D ``RaycastingScene``.
     """
-    from sss_core.voxelize import _raycasting_scene, o3d_tensor
+    from sss_core.voxelize import o3d_tensor
 
-    scene = _raycasting_scene(mesh)
     rays = np.concatenate([origins, directions], axis=1).astype(np.float32)
     hits = scene.list_intersections(o3d_tensor(rays))  # type: ignore[attr-defined]
     splits = hits["ray_splits"].numpy().astype(np.int64)
@@ -389,8 +389,11 @@ def single_scattering(
         filled_t = _filled(sigma_s_prime + sigma_a, grid.occupancy)
         filled_s = _filled(sigma_s_prime, grid.occupancy)
         extinction_here = _nearest_voxel(filled_t, grid, surface)
+    from sss_core.voxelize import _raycasting_scene
+
+    tracer = _raycasting_scene(mesh)
     # Where the camera ray leaves the object: no scattering beyond it.
-    splits, t_hit, cosine = _crossings(mesh, surface, inward)
+    splits, t_hit, cosine = _crossings(mesh, tracer, surface, inward)
     rays, lows, highs, _ = _inside_segments(splits, t_hit, cosine, 0.0)
     first = np.full(len(seen), np.inf)
     np.minimum.at(first, rays, highs)  # the end of each ray's first inside segment
@@ -411,7 +414,7 @@ def single_scattering(
         towards = offset / r[:, None]
         irradiance = 1.0 / r**2
     towards = np.ascontiguousarray(towards)
-    splits, t_hit, cosine = _crossings(mesh, flat_points, towards)
+    splits, t_hit, cosine = _crossings(mesh, tracer, flat_points, towards)
     rays, lows, highs, entry_cos = _inside_segments(splits, t_hit, cosine, 0.0)
     transmitted = np.ones(len(flat_points))
     if eta != 1.0:

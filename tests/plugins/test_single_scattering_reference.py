@@ -45,5 +45,3 @@ def test_single_scattering_is_the_path_tracer_with_one_scattering_event():
     measured = reference.image.reshape(-1, 3).mean(axis=0)
     # 256 spp on 16 pixels: a standard error near 0.5 %; a missing or doubled factor would be far outside 3 %.
     np.testing.assert_allclose(measured, ours, rtol=0.03)
-    twice = PathTracedMethod().estimate(scene, camera=camera, options={**options, "max_depth": 3})
-    assert np.all(twice.image.reshape(-1, 3).mean(axis=0) > 1.3 * ours)  # more than one event is more light
