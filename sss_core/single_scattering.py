@@ -35,6 +35,11 @@ which is 1.03-1.07 M for η from 1.05 to 2 (F_dr is a fit, and the boundary
 condition holds on average only), so it is divided by that integral
 (:func:`exit_normalisation`) and the flux leaving is M exactly. This is not
 fitted: it is what the diffusion methods' own φ and M say the radiance is.
+Where the light has diffused from deep inside (back-lit, or far from
+the lit area) this is Chandrasekhar's exact law of darkening H(μ_o)/H(1)
+for conservative isotropic scattering within 0.06 at every angle; on a face
+lit directly the low orders of scattering leave flatter, and P1 is about
+13 % too bright along the normal (diffusion's own error there).
 Lambert's M/π (Jensen et al. 2001, whose S_d is F_t R_d F_t/π) is its
 average: for η = 1 it is 1.25 M/π looking straight at the surface, M/π at
 μ_o = 2/3 and 0.5 M/π at grazing. The voxel and tetrahedral diffusions
