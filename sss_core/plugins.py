@@ -47,7 +47,8 @@ from numpy.typing import NDArray
 # the scene a method is given (SceneResult, SceneSettings, its VoxelGrid, Mesh, Light, material), the shadow map's lit
 # samples, optics (coefficients, Fresnel, the dipole), the camera and its projection (render_linear_image,
 # ray_hit_distances), progress and cancellation (ProgressCallback, no_progress, Cancelled), typed options, the disk
-# cache, worker threads, and the metrics' relative noise of a Monte Carlo image.
+# cache, worker threads, the metrics' relative noise of a Monte Carlo image, and method_radiance (one unit for every
+# method: the exit radiance of an exitance plus single scattering along the ray to the light).
 from sss_core import cache as cache
 from sss_core.analysis.metrics import relative_noise as relative_noise
 from sss_core.errors import Cancelled as Cancelled
@@ -80,6 +81,7 @@ from sss_core.pipeline import Pipeline as Pipeline
 from sss_core.pipeline import SceneResult as SceneResult
 from sss_core.settings import SceneSettings as SceneSettings
 from sss_core.shading.radiance import sample_at_points as sample_at_points
+from sss_core.shading.single_scattering import method_radiance as method_radiance
 from sss_core.solver.soft import MAX_TEMPERATURE
 from sss_core.solver.threads import default_workers as default_workers
 from sss_core.solver.threads import worker_pool as worker_pool
@@ -117,7 +119,8 @@ class MethodEstimate:
     Parameters
     ----------
     vertex_radiance : numpy.ndarray
-        ``(n_vertices, 3)`` linear radiance (or radiant exitance) at the scene mesh's vertices.
+        ``(n_vertices, 3)`` linear radiance at the scene mesh's vertices: for every physical method the
+        outgoing radiance towards the camera in the path tracer's unit (:mod:`sss_core.shading.single_scattering`).
     volume_radiance : numpy.ndarray, optional
         ``(nx, ny, nz, 3)`` on the scene's voxel grid, where the method has a volume solution.
     image : numpy.ndarray, optional
@@ -251,6 +254,34 @@ class SpreadingPathMethod(ShortestPathMethod):
     name = "dijkstra-spreading"
     label = "Shortest optical path with diffusion's level and spreading (voxel graph)"
     radiance_model = "spreading"
+
+    def estimate(
+        self,
+        scene: SceneResult,
+        *,
+        camera: Camera | None = None,
+        options: Mapping[str, Any] | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> MethodEstimate:
+        """The spreading model's vertex radiance in the path tracer's unit, towards ``camera``.
+
+        The pipeline's field is the Lambertian (F_t/π) M of :mod:`sss_core.shading.spreading`, the same from every
+        side; here its M leaves as diffusion's P1 radiance and the single-scattering term is added
+        (:func:`sss_core.shading.single_scattering.method_radiance`), as for the dipole and both diffusions.
+        """
+        import time
+
+        from sss_core.medium.optics import check_eta, fresnel_transmittance
+        from sss_core.shading.single_scattering import method_radiance
+
+        estimate = super().estimate(scene, camera=camera, options=options, progress=progress)
+        start = time.perf_counter()
+        eta = check_eta(scene.settings.material.eta)
+        exitance = estimate.vertex_radiance * (np.pi / float(fresnel_transmittance(1.0, eta)))
+        radiance, unit_info = method_radiance(scene, camera, exitance, eta=eta)
+        timings = {**estimate.timings_ms, "radiance_ms": (time.perf_counter() - start) * 1000.0}
+        return MethodEstimate(vertex_radiance=radiance, volume_radiance=estimate.volume_radiance,
+                              timings_ms=timings, info={**estimate.info, **unit_info})
 
 
 @dataclass(frozen=True)
