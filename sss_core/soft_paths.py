@@ -353,49 +353,85 @@ def _tree_log_probability(phi: NDArray[np.float64], predecessor: NDArray[np.int6
     return out
 
 
+#: A rescaled coefficient below e^-80 (1.8e-35) is left out of the sweeps: beside the tree's own 1 it changes no digit.
+_NEGLIGIBLE_EXPONENT = -80.0
+
+
 @numba.njit(cache=True, nogil=True)
 def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
                     phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
                     degree: NDArray[np.int64], rhs: NDArray[np.float64], order: NDArray[np.int64], backward: bool,
-                    temperature: float, tolerance: float, max_sweeps: int) -> tuple[NDArray[np.float64], int]:
-    """Gauss–Seidel on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
+                    temperature: float, relaxation: float, tolerance: float, max_sweeps: int
+                    ) -> tuple[NDArray[np.float64], int]:
+    """Successive over-relaxation on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
 
     a(v, w) = exp(−r/T + H(v) − H(w)) / deg(x) with r = c + phi(w) − phi(v) (0 on the tree's edge), x = w forward
-    and v backward. Returns u (0 where phi is inf) and the sweeps taken (-1 if it did not converge).
+    and v backward. The rows are laid out again in sweep order (``order``, the reached nodes first) with only the
+    coefficients that count, so a cold solve touches little more than the tree. Returns u (0 where phi is inf)
+    and the sweeps taken (-1 if it did not converge).
     """
     n = phi.shape[0]
-    coefficient = np.zeros(neighbour.shape[0])
-    for v in range(n):
-        if not np.isfinite(phi[v]):
-            continue
-        for j in range(start[v], start[v + 1]):
-            w = neighbour[j]
-            if not np.isfinite(phi[w]):
-                continue
-            reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
-            x = v if backward else w
-            coefficient[j] = np.exp(-reduced / temperature + tree[v] - tree[w] - np.log(degree[x]))
-    u = np.zeros(n)
-    for v in range(n):
-        if np.isfinite(phi[v]):
-            u[v] = 1.0  # below the solution (u >= 1), so the sweeps rise to it
     reached = 0
     while reached < n and np.isfinite(phi[order[reached]]):
         reached += 1
+    position = np.full(n, -1, dtype=np.int64)
+    for i in range(reached):
+        position[order[i]] = i
+    row_start = np.zeros(reached + 1, dtype=np.int64)
+    column = np.empty(neighbour.shape[0], dtype=np.int64)
+    coefficient = np.empty(neighbour.shape[0])
+    kept = 0
+    for i in range(reached):
+        v = order[i]
+        for j in range(start[v], start[v + 1]):
+            w = neighbour[j]
+            if position[w] < 0:
+                continue
+            reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
+            x = v if backward else w
+            exponent = -reduced / temperature + tree[v] - tree[w] - np.log(degree[x])
+            if exponent > _NEGLIGIBLE_EXPONENT:
+                column[kept] = position[w]
+                coefficient[kept] = np.exp(exponent)
+                kept += 1
+        row_start[i + 1] = kept
+    local_rhs = np.empty(reached)
+    for i in range(reached):
+        local_rhs[i] = rhs[order[i]]
+    u_local = np.ones(reached)  # below the solution (u >= 1)
+    converged = -1
     for sweep in range(max_sweeps):
         change = 0.0
-        for i in range(reached):
-            v = order[i] if sweep % 2 == 0 else order[reached - 1 - i]
-            total = rhs[v]
-            for j in range(start[v], start[v + 1]):
-                total += coefficient[j] * u[neighbour[j]]
-            step = abs(total - u[v]) / total
+        for k in range(reached):
+            i = k if sweep % 2 == 0 else reached - 1 - k
+            total = local_rhs[i]
+            for j in range(row_start[i], row_start[i + 1]):
+                total += coefficient[j] * u_local[column[j]]
+            value = u_local[i] + relaxation * (total - u_local[i])
+            step = abs(value - u_local[i]) / max(abs(value), 1e-300)
             if step > change:
                 change = step
-            u[v] = total
+            u_local[i] = value
         if change <= tolerance:
-            return u, sweep + 1
-    return u, -1
+            converged = sweep + 1
+            break
+    u = np.zeros(n)
+    for i in range(reached):
+        u[order[i]] = u_local[i]
+    return u, converged
+
+
+def _relaxation(graph: SoftGraph, channel: int, temperature: float) -> float:
+    """SOR's factor ω = 2 / (1 + sqrt(1 − ρ²)) for ρ = exp(−c_min / T), a bound on the walk's survival per step.
+
+    The system is a diagonal rescaling of a symmetric positive definite one ((Deg − A) y = b, A the symmetric
+    exp(−c/T)), so SOR converges for 0 < ω < 2; the bound gives ω at or above the best one, where SOR is safest.
+    At small T, ρ → 0 and ω → 1 (Gauss–Seidel, nearly exact in one sweep).
+    """
+    if graph.cost.shape[1] == 0:
+        return 1.0
+    survival = math.exp(-float(graph.cost[channel].min()) / temperature)
+    return 2.0 / (1.0 + math.sqrt(max(1.0 - survival * survival, 0.0)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -415,12 +451,15 @@ class _Rescaled:
 
 
 def _solve(graph: SoftGraph, channel: int, phi: NDArray[np.float64], predecessor: NDArray[np.int64],
-           rhs: NDArray[np.float64], temperature: float, backward: bool, tolerance: float) -> _Rescaled:
+           rhs: NDArray[np.float64], temperature: float, backward: bool, tolerance: float,
+           tree: NDArray[np.float64] | None = None) -> _Rescaled:
     degree = graph.degree
-    tree = _tree_log_probability(phi, predecessor, degree, backward)
+    if tree is None:
+        tree = _tree_log_probability(phi, predecessor, degree, backward)
     order = np.argsort(phi, kind="stable")
     u, sweeps = _solve_rescaled(graph.start, graph.neighbour, np.ascontiguousarray(graph.cost[channel]), phi, tree,
-                                predecessor, degree, rhs, order, backward, temperature, tolerance, MAX_SWEEPS)
+                                predecessor, degree, rhs, order, backward, temperature,
+                                _relaxation(graph, channel, temperature), tolerance, MAX_SWEEPS)
     if sweeps < 0:
         raise RuntimeError(f"The soft solve did not converge in {MAX_SWEEPS} sweeps at T = {temperature:g}.")
     if not np.all(np.isfinite(u)):
@@ -482,7 +521,7 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
         rhs = np.zeros(graph.n_nodes)
         # b(v) e^{s(v)} = exp(−(d_v − D(v))/T + H(v)); 1 at a seed that is its own best.
         np.add.at(rhs, seed_nodes, np.exp(-(values[:, c] - phi[seed_nodes]) / temperature + tree[seed_nodes]))
-        return _solve(graph, c, phi, predecessor[c], rhs, temperature, False, tolerance)
+        return _solve(graph, c, phi, predecessor[c], rhs, temperature, False, tolerance, tree)
 
     channels = range(graph.cost.shape[0])
     if len(channels) == 1 or default_workers() == 1:
