@@ -65,11 +65,20 @@ times. At T → 0 all the weight is on the best path: n is 1 on its voxels and 0
 elsewhere, so it sums to the path's length in voxels; as T grows it widens
 into the region the light crosses.
 
-The solve: Gauss–Seidel sweeps over the voxels in order of the exact D
-(alternating up and down), starting from u = 1. At small T the rescaled system
-is nearly triangular in that order (only the tree's edges count), so one or
-two sweeps converge; as T grows, absorption per step weakens and more sweeps
-are needed (about 7 / (1 − e^(−c_min/T)) for the default tolerance).
+The solve: successive over-relaxation over the voxels in order of the exact D
+(alternating up and down), from u = 1, with ω = 2/(1 + sqrt(1 − ρ²)) for the
+survival bound ρ = e^(−c_min/T). The system is a diagonal rescaling of the
+symmetric positive definite (Deg − A) y = b (A = e^(−c/T) on the edges, z =
+Deg·y), so SOR converges for 0 < ω < 2. Rescaled coefficients below e^(−80)
+are left out: at small T the system is then nearly the tree itself, and a few
+sweeps converge; as T grows absorption per step weakens and more are needed
+(about a hundred at T = 1 for marble at R=64).
+
+What T means in practice (docs/model.md says more): the walk's choices cost
+T·ln deg per step and far from the seeds the walk diffuses, its light falling
+as exp(−x·sqrt(2d·κ/(h·T))) per unit length on a lattice of 2d neighbours; so
+the useful range of T scales with an edge's cost h·κ, and the model at a fixed
+T depends on the grid.
 """
 
 from __future__ import annotations
