@@ -13,6 +13,13 @@ For each model and resolution:
   (:func:`sss_core.spreading.spreading_depth`), and
   ``spreading_solve_vs_paper`` = (solve + spreading) / solve, the model's
   cost beside the paper model's, measured in the same run.
+- ``soft_ms`` (with ``--radiance-model soft``): the soft model's D_T at
+  ``--temperature`` on the same paths, all three channels
+  (:func:`sss_core.soft_paths.soft_optical_depth`), what a change of T costs;
+  ``soft_graph_ms`` builds its graph, once per grid and stencil; and
+  ``soft_sweeps`` the most sweeps a channel took. A light's colour or
+  intensity change reuses D_T (``shade_ms`` of such a change is the
+  ``paper`` model's).
 - ``scipy_solve_ms``: ``scipy.sparse.csgraph.dijkstra`` from the virtual
   super-source on the same graph, all three channels one after the other;
   building the scipy matrix is not counted (``scipy_build_ms``).
@@ -150,6 +157,9 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
                         voxel_size=result.grid.voxel_size,
                         voxels=shell)
         spreading.append((time.perf_counter() - start) * 1000.0)
+    soft: dict[str, Any] = {}
+    if settings.radiance_model == "soft":
+        soft = _soft_figures(result, repeats)
     row: dict[str, Any] = {
         "model": model,
         "resolution": resolution,
@@ -167,6 +177,7 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
         "relight_ms": statistics.median(relight),
         **{f"{name}_ms": statistics.median(values) for name, values in stages.items()},
         "spreading_ms": statistics.median(spreading),
+        **soft,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "machine": machine_info(),
     }
@@ -175,6 +186,32 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
         row.update(scipy_baseline(result.settings, pipeline, repeats))
         row["speedup_vs_scipy"] = row["scipy_solve_ms"] / row["solve_ms"]
     return row
+
+
+def _soft_figures(result: Any, repeats: int) -> dict[str, Any]:
+    """The soft model's graph build and D_T solve on a result's paths, medians over ``repeats``."""
+    from sss_core import soft_paths
+
+    start = time.perf_counter()
+    adjacency = soft_paths.voxel_adjacency(result.grid.occupancy, result.grid.voxel_size,
+                                           neighbourhood=result.settings.neighbourhood)
+    graph_ms = (time.perf_counter() - start) * 1000.0
+    temperature = result.settings.temperature
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        soft_paths.soft_optical_depth(adjacency, result.attenuation, result.paths, result.seeds.voxel_index,
+                                      result.seeds.initial_depth, temperature=temperature)
+        times.append((time.perf_counter() - start) * 1000.0)
+    sweeps = 0
+    if temperature > 0:
+        graph = adjacency.graph(result.attenuation)
+        nodes, exact = soft_paths._voxel_inputs(adjacency, result.paths, result.seeds.voxel_index)
+        values = soft_paths._seed_values(result.seeds.initial_depth, len(nodes), graph.cost.shape[0])
+        sweeps = max(part.sweeps for part in soft_paths._forward(graph, nodes, values, temperature, exact[0],
+                                                                    exact[1], soft_paths.DEFAULT_TOLERANCE))
+    return {"temperature": temperature, "soft_ms": statistics.median(times), "soft_graph_ms": graph_ms,
+            "soft_sweeps": sweeps}
 
 
 def run_benchmarks(base: SceneSettings, *, models: list[str], resolutions: list[int], repeats: int = 5,
@@ -208,7 +245,9 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         ("model", "{}"), ("backend", "{}"), ("resolution", "{}"), ("neighbourhood", "{}"), ("occupied_voxels", "{}"), ("seeds", "{}"),
         ("full_ms", "{:.0f}"),
         ("grid_ms", "{:.1f}"), ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"),
-        ("solve_ms", "{:.0f}"), ("shade_ms", "{:.1f}"), ("spreading_ms", "{:.0f}"), ("spreading_solve_vs_paper", "{:.2f}"), ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
+        ("solve_ms", "{:.0f}"), ("shade_ms", "{:.1f}"), ("spreading_ms", "{:.0f}"), ("spreading_solve_vs_paper", "{:.2f}"),
+        ("temperature", "{:g}"), ("soft_ms", "{:.0f}"), ("soft_graph_ms", "{:.0f}"), ("soft_sweeps", "{}"),
+        ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
         ("max_rel_diff_vs_scipy", "{:.1e}"), ("peak_rss_mb", "{:.0f}"),
     ]
     header = [name for name, _ in columns]
