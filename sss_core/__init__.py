@@ -84,6 +84,11 @@ _EXPORTS: dict[str, str] = {
     "OpticalPaths": "sss_core.paths",
     "shortest_optical_paths": "sss_core.paths",
     "trace_path": "sss_core.paths",
+    # the soft model: every path at a temperature, and a picked voxel's path density
+    "voxel_adjacency": "sss_core.soft_paths",
+    "soft_optical_depth": "sss_core.soft_paths",
+    "path_density": "sss_core.soft_paths",
+    "nearest_occupied_voxel": "sss_core.soft_paths",
     "check_memory": "sss_core.memory",
     # views and exporters
     "Camera": "sss_core.camera",
@@ -123,7 +128,8 @@ __all__ = [
     "__version__", "numba_environment", "SSSInputError", "Cancelled", "Mesh", "load_mesh", "mesh_from_arrays",
     "check_and_repair", "scale_to_mm", "load_model", "load_bunny", "load_blobs", "find_large_model", "Light",
     "MaterialSpec", "default_scene", "default_light", "default_view", "Pipeline", "SceneSettings", "SceneResult", "run_scene",
-    "VoxelGrid", "solid_voxelize", "OpticalPaths", "shortest_optical_paths", "trace_path", "check_memory", "Camera",
+    "VoxelGrid", "solid_voxelize", "OpticalPaths", "shortest_optical_paths", "trace_path",
+    "voxel_adjacency", "soft_optical_depth", "path_density", "nearest_occupied_voxel", "check_memory", "Camera",
     "default_camera", "framing", "render_image", "FrameRenderer", "render_png", "render_linear_image", "tone_map", "fields_image",
     "surface_mesh", "write_fields", "write_surface", "write_json", "DEFORMERS", "Deformation", "Animation",
     "AnimationFrame", "AnimationSpec", "occupancy_components", "update_frame", "MovieWriter", "write_movie",
@@ -151,6 +157,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from sss_core.radiance import tone_map
     from sss_core.raster import render_linear_image
     from sss_core.render import FrameRenderer, render_image, render_png
+    from sss_core.soft_paths import nearest_occupied_voxel, path_density, soft_optical_depth, voxel_adjacency
     from sss_core.voxelize import VoxelGrid, solid_voxelize
 
 
