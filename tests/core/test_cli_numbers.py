@@ -46,11 +46,13 @@ OUT_OF_RANGE: dict[str, list[str]] = {
     "--workers": ["0", "-1", "1025", "2.5"],
     "--connect-timeout": ["0", "-1", "601"],
     "--index": ["-1", "14", "1000", "2.5"],
+    "--temperature": ["-1", "-0.001", "100.5"],
 }
 VECTORS: dict[str, list[str]] = {
     "--light-dir": ["0,0,0", "1,2", "1,2,3,4", "1e300,0,0", "nan,0,1", "a,b,c", "1,,0"],
     "--light-pos": ["1e300,0,0", "0,inf,0", "1,2", "x,y,z"],
     "--light-colour": ["-1,1,1", "0,0,0", "nan,1,1", "1e300,1,1", "1,1"],
+    "--pick": ["1e300,0,0", "nan,0,0", "1,2", "x,y,z"],
 }
 #: What each subcommand needs besides the bad option, so that nothing else is wrong.
 BASE = {
