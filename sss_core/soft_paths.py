@@ -362,21 +362,24 @@ def _tree_log_probability(phi: NDArray[np.float64], predecessor: NDArray[np.int6
     return out
 
 
-#: A rescaled coefficient below e^-80 (1.8e-35) is left out of the sweeps: beside the tree's own 1 it changes no digit.
+#: A rescaled coefficient a(v, w) below e^-80 (1.8e-35) is left out of the sweeps. The term it drops is
+#: a(v, w)·u(w) against u(v) >= 1, so it is negligible while u stays below e^52 (that keeps it under 1e-12); a solve
+#: whose u grows beyond that is done again with every coefficient (:func:`_solve`).
 _NEGLIGIBLE_EXPONENT = -80.0
+_LARGEST_SAFE_LOG_U = 52.0
 
 
 @numba.njit(cache=True, nogil=True)
 def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
                     phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
                     degree: NDArray[np.int64], rhs: NDArray[np.float64], order: NDArray[np.int64], backward: bool,
-                    temperature: float, relaxation: float, tolerance: float, max_sweeps: int
-                    ) -> tuple[NDArray[np.float64], int]:
+                    temperature: float, relaxation: float, tolerance: float, max_sweeps: int,
+                    cutoff: float) -> tuple[NDArray[np.float64], int]:
     """Successive over-relaxation on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
 
     a(v, w) = exp(−r/T + H(v) − H(w)) / deg(x) with r = c + phi(w) − phi(v) (0 on the tree's edge), x = w forward
     and v backward. The rows are laid out again in sweep order (``order``, the reached nodes first) with only the
-    coefficients that count, so a cold solve touches little more than the tree. Returns u (0 where phi is inf)
+    coefficients above e^cutoff, so a cold solve touches little more than the tree. Returns u (0 where phi is inf)
     and the sweeps taken (-1 if it did not converge).
     """
     n = phi.shape[0]
@@ -399,7 +402,7 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
             reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
             x = v if backward else w
             exponent = -reduced / temperature + tree[v] - tree[w] - np.log(degree[x])
-            if exponent > _NEGLIGIBLE_EXPONENT:
+            if exponent > cutoff:
                 column[kept] = position[w]
                 coefficient[kept] = np.exp(exponent)
                 kept += 1
@@ -466,9 +469,13 @@ def _solve(graph: SoftGraph, channel: int, phi: NDArray[np.float64], predecessor
     if tree is None:
         tree = _tree_log_probability(phi, predecessor, degree, backward)
     order = np.argsort(phi, kind="stable")
-    u, sweeps = _solve_rescaled(graph.start, graph.neighbour, np.ascontiguousarray(graph.cost[channel]), phi, tree,
-                                predecessor, degree, rhs, order, backward, temperature,
-                                _relaxation(graph, channel, temperature), tolerance, MAX_SWEEPS)
+    cost = np.ascontiguousarray(graph.cost[channel])
+    relaxation = _relaxation(graph, channel, temperature)
+    u, sweeps = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs, order,
+                                backward, temperature, relaxation, tolerance, MAX_SWEEPS, _NEGLIGIBLE_EXPONENT)
+    if sweeps > 0 and u.size and math.log(max(float(u.max()), 1.0)) > _LARGEST_SAFE_LOG_U:
+        u, sweeps = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs, order,
+                                    backward, temperature, relaxation, tolerance, MAX_SWEEPS, -np.inf)
     if sweeps < 0:
         raise RuntimeError(f"The soft solve did not converge in {MAX_SWEEPS} sweeps at T = {temperature:g}.")
     if not np.all(np.isfinite(u)):

@@ -13,6 +13,7 @@ import pytest
 import scipy.sparse
 import scipy.sparse.linalg
 
+from sss_core import soft_paths
 from sss_core.errors import SSSInputError
 from sss_core.paths import shortest_optical_paths, trace_path
 from sss_core.soft_paths import (
@@ -271,3 +272,22 @@ def test_walks_enumeration_helper_counts_every_walk() -> None:
     # The oracle itself: on one edge of cost 0 at T = 1, the walks of up to 3 steps from 0 are 1 + 1 + 1 + 1 visits.
     total = _brute_force(2, [(0, 1, 0.0)], {0: 0.0}, 1.0, 3)
     assert total.tolist() == [2.0, 2.0]
+
+
+def test_a_long_rod_at_a_high_temperature_equals_the_direct_solve() -> None:
+    """On a rod the rescaled u grows about as 2^k (each step's 1/2 is in the scale): past e^52 the solve is done
+    again with every coefficient, and it still equals the direct solve."""
+    occupancy = np.zeros((124, 3, 3), bool)
+    occupancy[1:-1, 1, 1] = True
+    kappa = np.array([0.1])
+    seed = np.array([np.ravel_multi_index((1, 1, 1), occupancy.shape)])
+    paths = shortest_optical_paths(occupancy, np.broadcast_to(kappa, (*occupancy.shape, 1)), 1.0, seed, np.zeros(1),
+                                   neighbourhood=6)
+    adjacency = voxel_adjacency(occupancy, 1.0, neighbourhood=6)
+    soft = soft_optical_depth(adjacency, kappa, paths, seed, np.zeros(1), temperature=50.0)[0].reshape(-1)
+    graph = adjacency.graph(kappa)
+    expected = _dense_soft(graph, adjacency.node_of()[seed], np.zeros((1, 1)), 50.0, 0)
+    np.testing.assert_allclose(soft[adjacency.voxels], expected, rtol=0, atol=1e-9 * 50.0)
+    graph_nodes, exact = soft_paths._voxel_inputs(adjacency, paths, seed)
+    solved = soft_paths._forward(graph, graph_nodes, np.zeros((1, 1)), 50.0, exact[0], exact[1], 1e-12)
+    assert np.log(solved[0].u.max()) > soft_paths._LARGEST_SAFE_LOG_U  # the case of the second solve
