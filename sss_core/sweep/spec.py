@@ -26,7 +26,7 @@ Names. An axis or a ``[scene]`` key is a scene option of ``sss render``, by
 its option name without the dashes (``light-dir``) or its argument name
 (``light_dir``): model, resolution, material, coefficients, size_mm,
 mm_per_unit, light, light_dir, light_pos, intensity, light_colour,
-neighbourhood, radiance_model, shadow_map, voxelize, backend: whatever
+neighbourhood, radiance_model, temperature, shadow_map, voxelize, backend: whatever
 ``sss render`` has, read from its parser.
 
 Values are read exactly as ``sss render`` reads them (the same argparse
