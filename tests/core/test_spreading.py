@@ -152,7 +152,7 @@ def test_settings_round_trip_the_radiance_model():
 
 @pytest.mark.parametrize("value", ["dipole", "Spreading", "", 1, None])
 def test_an_unknown_radiance_model_is_one_sentence(value):
-    with pytest.raises(SSSInputError, match=r"^Unknown radiance model .*; use one of paper, spreading\.$"):
+    with pytest.raises(SSSInputError, match=r"^Unknown radiance model .*; use one of paper, spreading, soft\.$"):
         SceneSettings(radiance_model=value)  # type: ignore[arg-type]
     with pytest.raises(SSSInputError, match="Unknown radiance model"):
         SceneSettings.from_dict({"radiance_model": value})
