@@ -535,8 +535,11 @@ class Pipeline:
                                                            neighbourhood=settings.neighbourhood))
         key = (solve_key, settings.temperature)
         if self._soft is None or self._soft[0] != key:
+            # The same solve at another T (a slider's step) is a close start: fewer sweeps, the same answer.
+            guess = self._soft[1] if self._soft is not None and self._soft[0][0] == solve_key and self._soft[0][1] > 0 \
+                else None
             self._soft = (key, soft_optical_depth(self._adjacency[1], kappa, paths, seeds.voxel_index,
-                                                  seeds.initial_depth, temperature=settings.temperature))
+                                                  seeds.initial_depth, temperature=settings.temperature, guess=guess))
         return self._soft[1]
 
 

@@ -363,8 +363,9 @@ def _tree_log_probability(phi: NDArray[np.float64], predecessor: NDArray[np.int6
 
 
 #: A rescaled coefficient a(v, w) below e^-80 (1.8e-35) is left out of the sweeps. The term it drops is
-#: a(v, w)·u(w) against u(v) >= 1, so it is negligible while u stays below e^52 (that keeps it under 1e-12); a solve
-#: whose u grows beyond that is done again with every coefficient (:func:`_solve`).
+#: a(v, w)·u(w) against u(v) >= 1, so it is negligible while u stays below e^52 (that keeps it under 1e-12); when u
+#: grows beyond that, the left-out terms are measured and, if one counts, the solve is done again with every
+#: coefficient (:func:`_solve`).
 _NEGLIGIBLE_EXPONENT = -80.0
 _LARGEST_SAFE_LOG_U = 52.0
 
@@ -374,13 +375,14 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
                     phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
                     degree: NDArray[np.int64], rhs: NDArray[np.float64], order: NDArray[np.int64], backward: bool,
                     temperature: float, relaxation: float, tolerance: float, max_sweeps: int,
-                    cutoff: float) -> tuple[NDArray[np.float64], int]:
+                    cutoff: float, guess: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
     """Successive over-relaxation on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
 
     a(v, w) = exp(−r/T + H(v) − H(w)) / deg(x) with r = c + phi(w) − phi(v) (0 on the tree's edge), x = w forward
     and v backward. The rows are laid out again in sweep order (``order``, the reached nodes first) with only the
     coefficients above e^cutoff, so a cold solve touches little more than the tree. Returns u (0 where phi is inf)
-    and the sweeps taken (-1 if it did not converge).
+    and the sweeps taken (-1 if it did not converge). ``guess`` (``(n,)``, or ``(0,)`` for none) starts the
+    sweeps nearer the answer, such as the solution at a nearby T; SOR converges from any start.
     """
     n = phi.shape[0]
     reached = 0
@@ -410,7 +412,12 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
     local_rhs = np.empty(reached)
     for i in range(reached):
         local_rhs[i] = rhs[order[i]]
-    u_local = np.ones(reached)  # below the solution (u >= 1)
+    u_local = np.ones(reached)  # below the solution (u >= 1), unless a guess is given
+    if guess.shape[0] == n:
+        for i in range(reached):
+            value = guess[order[i]]
+            if value >= 1.0 and value < np.inf:
+                u_local[i] = value
     converged = -1
     for sweep in range(max_sweeps):
         change = 0.0
@@ -431,6 +438,29 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
     for i in range(reached):
         u[order[i]] = u_local[i]
     return u, converged
+
+
+@numba.njit(cache=True, nogil=True)
+def _largest_dropped_term(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
+                          phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
+                          degree: NDArray[np.int64], backward: bool, temperature: float, cutoff: float,
+                          u: NDArray[np.float64]) -> float:
+    """ln of the largest a(v, w)·u(w)/u(v) among the coefficients :func:`_solve_rescaled` left out (-inf if none)."""
+    largest = -np.inf
+    for v in range(phi.shape[0]):
+        if not np.isfinite(phi[v]) or u[v] <= 0.0:
+            continue
+        log_v = np.log(u[v])
+        for j in range(start[v], start[v + 1]):
+            w = neighbour[j]
+            if not np.isfinite(phi[w]) or u[w] <= 0.0:
+                continue
+            reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
+            x = v if backward else w
+            exponent = -reduced / temperature + tree[v] - tree[w] - np.log(degree[x])
+            if exponent <= cutoff:
+                largest = max(largest, exponent + np.log(u[w]) - log_v)
+    return largest
 
 
 def _relaxation(graph: SoftGraph, channel: int, temperature: float) -> float:
@@ -464,18 +494,23 @@ class _Rescaled:
 
 def _solve(graph: SoftGraph, channel: int, phi: NDArray[np.float64], predecessor: NDArray[np.int64],
            rhs: NDArray[np.float64], temperature: float, backward: bool, tolerance: float,
-           tree: NDArray[np.float64] | None = None) -> _Rescaled:
+           tree: NDArray[np.float64] | None = None, guess: NDArray[np.float64] | None = None) -> _Rescaled:
     degree = graph.degree
     if tree is None:
         tree = _tree_log_probability(phi, predecessor, degree, backward)
     order = np.argsort(phi, kind="stable")
     cost = np.ascontiguousarray(graph.cost[channel])
     relaxation = _relaxation(graph, channel, temperature)
+    start = np.zeros(0) if guess is None else np.ascontiguousarray(guess, dtype=np.float64)
     u, sweeps = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs, order,
-                                backward, temperature, relaxation, tolerance, MAX_SWEEPS, _NEGLIGIBLE_EXPONENT)
-    if sweeps > 0 and u.size and math.log(max(float(u.max()), 1.0)) > _LARGEST_SAFE_LOG_U:
+                                backward, temperature, relaxation, tolerance, MAX_SWEEPS, _NEGLIGIBLE_EXPONENT, start)
+    # A left-out term is a(v, w)·u(w) < e^-80·u(w) against u(v) >= 1: negligible while u stays below e^52; beyond,
+    # the left-out terms are measured, and if one reaches a tenth of the tolerance the solve keeps them all.
+    if sweeps > 0 and u.size and math.log(max(float(u.max()), 1.0)) > _LARGEST_SAFE_LOG_U and \
+            _largest_dropped_term(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, backward,
+                                  temperature, _NEGLIGIBLE_EXPONENT, u) > math.log(0.1 * tolerance):
         u, sweeps = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs, order,
-                                    backward, temperature, relaxation, tolerance, MAX_SWEEPS, -np.inf)
+                                    backward, temperature, relaxation, tolerance, MAX_SWEEPS, -np.inf, u)
     if sweeps < 0:
         raise RuntimeError(f"The soft solve did not converge in {MAX_SWEEPS} sweeps at T = {temperature:g}.")
     if not np.all(np.isfinite(u)):
@@ -528,8 +563,12 @@ def _seed_values(seed_values: NDArray[np.floating], k: int, n_channels: int) -> 
 
 
 def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np.float64], temperature: float,
-             exact: NDArray[np.float64], predecessor: NDArray[np.int64], tolerance: float) -> list[_Rescaled]:
-    """The forward rescaled solve of every channel, channels side by side on the solver's threads."""
+             exact: NDArray[np.float64], predecessor: NDArray[np.int64], tolerance: float,
+             guess: NDArray[np.float64] | None = None) -> list[_Rescaled]:
+    """The forward rescaled solve of every channel, channels side by side on the solver's threads.
+
+    ``guess`` is a ``(C, n)`` D_T to start from (at a nearby T): u = exp((D − guess)/T + H).
+    """
 
     def one(c: int) -> _Rescaled:
         phi = exact[c]
@@ -537,7 +576,11 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
         rhs = np.zeros(graph.n_nodes)
         # b(v) e^{s(v)} = exp(−(d_v − D(v))/T + H(v)); 1 at a seed that is its own best.
         np.add.at(rhs, seed_nodes, np.exp(-(values[:, c] - phi[seed_nodes]) / temperature + tree[seed_nodes]))
-        return _solve(graph, c, phi, predecessor[c], rhs, temperature, False, tolerance, tree)
+        start = None
+        if guess is not None:
+            with np.errstate(invalid="ignore", over="ignore"):
+                start = np.exp((phi - guess[c]) / temperature + tree)
+        return _solve(graph, c, phi, predecessor[c], rhs, temperature, False, tolerance, tree, start)
 
     channels = range(graph.cost.shape[0])
     if len(channels) == 1 or default_workers() == 1:
@@ -547,7 +590,8 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
 
 def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_values: NDArray[np.floating], *,
                      temperature: float, exact: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,
-                     tolerance: float = DEFAULT_TOLERANCE) -> NDArray[np.float64]:
+                     tolerance: float = DEFAULT_TOLERANCE, guess: NDArray[np.floating] | None = None
+                     ) -> NDArray[np.float64]:
     """D_T of (1) at every node, ``(C, n)``; inf where no path reaches.
 
     Parameters
@@ -563,7 +607,9 @@ def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_val
         ``(values, predecessors)``, each ``(C, n)``, of the exact shortest paths from the same seeds (node ids, -1 at
         roots); computed with scipy's Dijkstra (:func:`exact_tree`) when not given.
     tolerance : float, default: 1e-12
-        The relative change of a sweep below which Gauss–Seidel stops.
+        The relative change of a sweep below which the sweeps stop.
+    guess : numpy.ndarray, optional
+        ``(C, n)`` D_T at a nearby temperature to start from: the same answer in fewer sweeps (a slider's step).
 
     Examples
     --------
@@ -585,7 +631,8 @@ def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_val
     if temperature == 0.0:
         return np.array(exact[0], dtype=np.float64)
     _check_costs(graph)
-    solved = _forward(graph, seed_nodes, values, temperature, exact[0], exact[1], tolerance)
+    start = None if guess is None else np.asarray(guess, dtype=np.float64).reshape(exact[0].shape)
+    solved = _forward(graph, seed_nodes, values, temperature, exact[0], exact[1], tolerance, start)
     return np.stack([-temperature * part.log_z(temperature) for part in solved])
 
 
@@ -698,7 +745,8 @@ def _grid_field(adjacency: VoxelAdjacency, per_node: NDArray[np.float64], fill: 
 
 def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], paths: OpticalPaths,
                        seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating], *, temperature: float,
-                       tolerance: float = DEFAULT_TOLERANCE) -> NDArray[np.float64]:
+                       tolerance: float = DEFAULT_TOLERANCE, guess: NDArray[np.floating] | None = None
+                       ) -> NDArray[np.float64]:
     """D_T of (1) on the voxel graph, ``(C, nx, ny, nz)``; inf where empty or unreached. T = 0 gives ``paths``' D.
 
     Parameters
@@ -714,6 +762,9 @@ def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], p
     temperature : float
         T ≥ 0.
     tolerance : float, default: 1e-12
+    guess : numpy.ndarray, optional
+        ``(C, nx, ny, nz)`` D_T of the same scene at a nearby T (a slider's last step): the solve starts from it and
+        reaches the same answer in fewer sweeps.
 
     Examples
     --------
@@ -738,7 +789,11 @@ def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], p
     graph = adjacency.graph(kappa)
     seed_nodes, exact = _voxel_inputs(adjacency, paths, seed_index)
     values = _seed_values(seed_depth, len(seed_nodes), graph.cost.shape[0])
-    per_node = soft_node_values(graph, seed_nodes, values, temperature=temperature, exact=exact, tolerance=tolerance)
+    start = None
+    if guess is not None:
+        start = np.asarray(guess, dtype=np.float64).reshape(values.shape[1], -1)[:, adjacency.voxels]
+    per_node = soft_node_values(graph, seed_nodes, values, temperature=temperature, exact=exact, tolerance=tolerance,
+                                guess=start)
     return _grid_field(adjacency, per_node, np.inf)
 
 
