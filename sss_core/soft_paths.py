@@ -362,12 +362,11 @@ def _tree_log_probability(phi: NDArray[np.float64], predecessor: NDArray[np.int6
     return out
 
 
-#: A rescaled coefficient a(v, w) below e^-80 (1.8e-35) is left out of the sweeps. The term it drops is
-#: a(v, w)·u(w) against u(v) >= 1, so it is negligible while u stays below e^52 (that keeps it under 1e-12); when u
-#: grows beyond that, the left-out terms are measured and, if one counts, the solve is done again with every
-#: coefficient (:func:`_solve`).
+#: A step whose own weight e^(−r/T)/deg is below e^-80 (1.8e-35) is left out of the sweeps; the terms left out are
+#: measured against the solution afterwards, and the solve is done again with every step if one counts
+#: (:func:`_solve`). The measure is needed: the rescaling makes u grow as e^H along long paths (ln u reaches 127 on
+#: the bunny at R=128), so a coefficient's size alone says nothing of its term's.
 _NEGLIGIBLE_EXPONENT = -80.0
-_LARGEST_SAFE_LOG_U = 52.0
 
 
 @numba.njit(cache=True, nogil=True)
@@ -375,13 +374,13 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
                     phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
                     degree: NDArray[np.int64], rhs: NDArray[np.float64], order: NDArray[np.int64], backward: bool,
                     temperature: float, relaxation: float, tolerance: float, max_sweeps: int,
-                    cutoff: float, guess: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
+                    cutoff: float, guess: NDArray[np.float64]) -> tuple[NDArray[np.float64], int, int]:
     """Successive over-relaxation on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
 
     a(v, w) = exp(−r/T + H(v) − H(w)) / deg(x) with r = c + phi(w) − phi(v) (0 on the tree's edge), x = w forward
     and v backward. The rows are laid out again in sweep order (``order``, the reached nodes first) with only the
-    coefficients above e^cutoff, so a cold solve touches little more than the tree. Returns u (0 where phi is inf)
-    and the sweeps taken (-1 if it did not converge). ``guess`` (``(n,)``, or ``(0,)`` for none) starts the
+    coefficients whose step weight e^(−r/T)/deg(x) is above e^cutoff, so a cold solve touches little more than the
+    tree. Returns u (0 where phi is inf), the sweeps taken (-1 if it did not converge) and how many were left out. ``guess`` (``(n,)``, or ``(0,)`` for none) starts the
     sweeps nearer the answer, such as the solution at a nearby T; SOR converges from any start.
     """
     n = phi.shape[0]
@@ -395,6 +394,7 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
     column = np.empty(neighbour.shape[0], dtype=np.int64)
     coefficient = np.empty(neighbour.shape[0])
     kept = 0
+    dropped = 0
     for i in range(reached):
         v = order[i]
         for j in range(start[v], start[v + 1]):
@@ -403,11 +403,13 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
                 continue
             reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
             x = v if backward else w
-            exponent = -reduced / temperature + tree[v] - tree[w] - np.log(degree[x])
-            if exponent > cutoff:
+            weight = -reduced / temperature - np.log(degree[x])  # the step's own weight, without the scale
+            if weight > cutoff:
                 column[kept] = position[w]
-                coefficient[kept] = np.exp(exponent)
+                coefficient[kept] = np.exp(weight + tree[v] - tree[w])
                 kept += 1
+            else:
+                dropped += 1
         row_start[i + 1] = kept
     local_rhs = np.empty(reached)
     for i in range(reached):
@@ -437,7 +439,7 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
     u = np.zeros(n)
     for i in range(reached):
         u[order[i]] = u_local[i]
-    return u, converged
+    return u, converged, dropped
 
 
 @numba.njit(cache=True, nogil=True)
@@ -457,9 +459,9 @@ def _largest_dropped_term(start: NDArray[np.int64], neighbour: NDArray[np.int64]
                 continue
             reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
             x = v if backward else w
-            exponent = -reduced / temperature + tree[v] - tree[w] - np.log(degree[x])
-            if exponent <= cutoff:
-                largest = max(largest, exponent + np.log(u[w]) - log_v)
+            weight = -reduced / temperature - np.log(degree[x])
+            if weight <= cutoff:
+                largest = max(largest, weight + tree[v] - tree[w] + np.log(u[w]) - log_v)
     return largest
 
 
@@ -502,15 +504,16 @@ def _solve(graph: SoftGraph, channel: int, phi: NDArray[np.float64], predecessor
     cost = np.ascontiguousarray(graph.cost[channel])
     relaxation = _relaxation(graph, channel, temperature)
     start = np.zeros(0) if guess is None else np.ascontiguousarray(guess, dtype=np.float64)
-    u, sweeps = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs, order,
-                                backward, temperature, relaxation, tolerance, MAX_SWEEPS, _NEGLIGIBLE_EXPONENT, start)
-    # A left-out term is a(v, w)·u(w) < e^-80·u(w) against u(v) >= 1: negligible while u stays below e^52; beyond,
-    # the left-out terms are measured, and if one reaches a tenth of the tolerance the solve keeps them all.
-    if sweeps > 0 and u.size and math.log(max(float(u.max()), 1.0)) > _LARGEST_SAFE_LOG_U and \
+    u, sweeps, dropped = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs,
+                                         order, backward, temperature, relaxation, tolerance, MAX_SWEEPS,
+                                         _NEGLIGIBLE_EXPONENT, start)
+    # A left-out step weighs below e^-80, but what it brings, a(v, w)·u(w) against u(v), depends on the solution:
+    # it is measured, and if one reaches a tenth of the tolerance the solve is done again with every step.
+    if sweeps > 0 and dropped > 0 and \
             _largest_dropped_term(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, backward,
                                   temperature, _NEGLIGIBLE_EXPONENT, u) > math.log(0.1 * tolerance):
-        u, sweeps = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs, order,
-                                    backward, temperature, relaxation, tolerance, MAX_SWEEPS, -np.inf, u)
+        u, sweeps, _ = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs, order,
+                                       backward, temperature, relaxation, tolerance, MAX_SWEEPS, -np.inf, u)
     if sweeps < 0:
         raise RuntimeError(f"The soft solve did not converge in {MAX_SWEEPS} sweeps at T = {temperature:g}.")
     if not np.all(np.isfinite(u)):
