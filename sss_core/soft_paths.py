@@ -69,10 +69,14 @@ The solve: successive over-relaxation over the voxels in order of the exact D
 (alternating up and down), from u = 1, with ω = 2/(1 + sqrt(1 − ρ²)) for the
 survival bound ρ = e^(−c_min/T). The system is a diagonal rescaling of the
 symmetric positive definite (Deg − A) y = b (A = e^(−c/T) on the edges, z =
-Deg·y), so SOR converges for 0 < ω < 2. Rescaled coefficients below e^(−80)
-are left out: at small T the system is then nearly the tree itself, and a few
-sweeps converge; as T grows absorption per step weakens and more are needed
-(about a hundred at T = 1 for marble at R=64).
+Deg·y), so SOR converges for 0 < ω < 2. Steps whose own weight e^(−r/T)/deg
+is below e^(−80) are left out (at very small T the system is then nearly the
+tree itself), and what they would have brought is measured against the
+solution afterwards: the rescaled u grows as e^H along long paths, so a
+small coefficient can still carry a real term, and then the solve is done
+again with every step. A few sweeps converge at small T; as T grows,
+absorption per step weakens and more are needed (about a hundred at T = 1
+for marble at R=64).
 
 What T means in practice (docs/model.md says more): the walk's choices cost
 T·ln deg per step and far from the seeds the walk diffuses, its light falling
