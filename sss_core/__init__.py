@@ -84,6 +84,11 @@ _EXPORTS: dict[str, str] = {
     "OpticalPaths": "sss_core.solver.paths",
     "shortest_optical_paths": "sss_core.solver.paths",
     "trace_path": "sss_core.solver.paths",
+    # the soft model: every path at a temperature, and a picked voxel's path density
+    "voxel_adjacency": "sss_core.solver.soft",
+    "soft_optical_depth": "sss_core.solver.soft",
+    "path_density": "sss_core.solver.soft",
+    "nearest_occupied_voxel": "sss_core.solver.soft",
     "check_memory": "sss_core.backends.memory",
     # views and exporters
     "Camera": "sss_core.geometry.camera",
@@ -123,7 +128,8 @@ __all__ = [
     "__version__", "numba_environment", "SSSInputError", "Cancelled", "Mesh", "load_mesh", "mesh_from_arrays",
     "check_and_repair", "scale_to_mm", "load_model", "load_bunny", "load_blobs", "find_large_model", "Light",
     "MaterialSpec", "default_scene", "default_light", "default_view", "Pipeline", "SceneSettings", "SceneResult", "run_scene",
-    "VoxelGrid", "solid_voxelize", "OpticalPaths", "shortest_optical_paths", "trace_path", "check_memory", "Camera",
+    "VoxelGrid", "solid_voxelize", "OpticalPaths", "shortest_optical_paths", "trace_path",
+    "voxel_adjacency", "soft_optical_depth", "path_density", "nearest_occupied_voxel", "check_memory", "Camera",
     "default_camera", "framing", "render_image", "FrameRenderer", "render_png", "render_linear_image", "tone_map", "fields_image",
     "surface_mesh", "write_fields", "write_surface", "write_json", "DEFORMERS", "Deformation", "Animation",
     "AnimationFrame", "AnimationSpec", "occupancy_components", "update_frame", "MovieWriter", "write_movie",
@@ -153,6 +159,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from sss_core.settings import SceneSettings
     from sss_core.shading.radiance import tone_map
     from sss_core.solver.paths import OpticalPaths, shortest_optical_paths, trace_path
+    from sss_core.solver.soft import nearest_occupied_voxel, path_density, soft_optical_depth, voxel_adjacency
 
 
 def __getattr__(name: str) -> object:

@@ -65,11 +65,24 @@ times. At T → 0 all the weight is on the best path: n is 1 on its voxels and 0
 elsewhere, so it sums to the path's length in voxels; as T grows it widens
 into the region the light crosses.
 
-The solve: Gauss–Seidel sweeps over the voxels in order of the exact D
-(alternating up and down), starting from u = 1. At small T the rescaled system
-is nearly triangular in that order (only the tree's edges count), so one or
-two sweeps converge; as T grows, absorption per step weakens and more sweeps
-are needed (about 7 / (1 − e^(−c_min/T)) for the default tolerance).
+The solve: successive over-relaxation over the voxels in order of the exact D
+(alternating up and down), from u = 1, with ω = 2/(1 + sqrt(1 − ρ²)) for the
+survival bound ρ = e^(−c_min/T). The system is a diagonal rescaling of the
+symmetric positive definite (Deg − A) y = b (A = e^(−c/T) on the edges, z =
+Deg·y), so SOR converges for 0 < ω < 2. Steps whose own weight e^(−r/T)/deg
+is below e^(−80) are left out (at very small T the system is then nearly the
+tree itself), and what they would have brought is measured against the
+solution afterwards: the rescaled u grows as e^H along long paths, so a
+small coefficient can still carry a real term, and then the solve is done
+again with every step. A few sweeps converge at small T; as T grows,
+absorption per step weakens and more are needed (about a hundred at T = 1
+for marble at R=64).
+
+What T means in practice (docs/model.md says more): the walk's choices cost
+T·ln deg per step and far from the seeds the walk diffuses, its light falling
+as exp(−x·sqrt(2d·κ/(h·T))) per unit length on a lattice of 2d neighbours; so
+the useful range of T scales with an edge's cost h·κ, and the model at a fixed
+T depends on the grid.
 """
 
 from __future__ import annotations
@@ -353,49 +366,120 @@ def _tree_log_probability(phi: NDArray[np.float64], predecessor: NDArray[np.int6
     return out
 
 
+#: A step whose own weight e^(−r/T)/deg is below e^-80 (1.8e-35) is left out of the sweeps; the terms left out are
+#: measured against the solution afterwards, and the solve is done again with every step if one counts
+#: (:func:`_solve`). The measure is needed: the rescaling makes u grow as e^H along long paths (ln u reaches 127 on
+#: the bunny at R=128), so a coefficient's size alone says nothing of its term's.
+_NEGLIGIBLE_EXPONENT = -80.0
+
+
 @numba.njit(cache=True, nogil=True)
 def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
                     phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
                     degree: NDArray[np.int64], rhs: NDArray[np.float64], order: NDArray[np.int64], backward: bool,
-                    temperature: float, tolerance: float, max_sweeps: int) -> tuple[NDArray[np.float64], int]:
-    """Gauss–Seidel on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
+                    temperature: float, relaxation: float, tolerance: float, max_sweeps: int,
+                    cutoff: float, guess: NDArray[np.float64]) -> tuple[NDArray[np.float64], int, int]:
+    """Successive over-relaxation on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
 
     a(v, w) = exp(−r/T + H(v) − H(w)) / deg(x) with r = c + phi(w) − phi(v) (0 on the tree's edge), x = w forward
-    and v backward. Returns u (0 where phi is inf) and the sweeps taken (-1 if it did not converge).
+    and v backward. The rows are laid out again in sweep order (``order``, the reached nodes first) with only the
+    coefficients whose step weight e^(−r/T)/deg(x) is above e^cutoff, so a cold solve touches little more than the
+    tree. Returns u (0 where phi is inf), the sweeps taken (-1 if it did not converge) and how many were left out. ``guess`` (``(n,)``, or ``(0,)`` for none) starts the
+    sweeps nearer the answer, such as the solution at a nearby T; SOR converges from any start.
     """
     n = phi.shape[0]
-    coefficient = np.zeros(neighbour.shape[0])
-    for v in range(n):
-        if not np.isfinite(phi[v]):
-            continue
-        for j in range(start[v], start[v + 1]):
-            w = neighbour[j]
-            if not np.isfinite(phi[w]):
-                continue
-            reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
-            x = v if backward else w
-            coefficient[j] = np.exp(-reduced / temperature + tree[v] - tree[w] - np.log(degree[x]))
-    u = np.zeros(n)
-    for v in range(n):
-        if np.isfinite(phi[v]):
-            u[v] = 1.0  # below the solution (u >= 1), so the sweeps rise to it
     reached = 0
     while reached < n and np.isfinite(phi[order[reached]]):
         reached += 1
+    position = np.full(n, -1, dtype=np.int64)
+    for i in range(reached):
+        position[order[i]] = i
+    row_start = np.zeros(reached + 1, dtype=np.int64)
+    column = np.empty(neighbour.shape[0], dtype=np.int64)
+    coefficient = np.empty(neighbour.shape[0])
+    kept = 0
+    dropped = 0
+    for i in range(reached):
+        v = order[i]
+        for j in range(start[v], start[v + 1]):
+            w = neighbour[j]
+            if position[w] < 0:
+                continue
+            reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
+            x = v if backward else w
+            weight = -reduced / temperature - np.log(degree[x])  # the step's own weight, without the scale
+            if weight > cutoff:
+                column[kept] = position[w]
+                coefficient[kept] = np.exp(weight + tree[v] - tree[w])
+                kept += 1
+            else:
+                dropped += 1
+        row_start[i + 1] = kept
+    local_rhs = np.empty(reached)
+    for i in range(reached):
+        local_rhs[i] = rhs[order[i]]
+    u_local = np.ones(reached)  # below the solution (u >= 1), unless a guess is given
+    if guess.shape[0] == n:
+        for i in range(reached):
+            value = guess[order[i]]
+            if value >= 1.0 and value < np.inf:
+                u_local[i] = value
+    converged = -1
     for sweep in range(max_sweeps):
         change = 0.0
-        for i in range(reached):
-            v = order[i] if sweep % 2 == 0 else order[reached - 1 - i]
-            total = rhs[v]
-            for j in range(start[v], start[v + 1]):
-                total += coefficient[j] * u[neighbour[j]]
-            step = abs(total - u[v]) / total
+        for k in range(reached):
+            i = k if sweep % 2 == 0 else reached - 1 - k
+            total = local_rhs[i]
+            for j in range(row_start[i], row_start[i + 1]):
+                total += coefficient[j] * u_local[column[j]]
+            value = u_local[i] + relaxation * (total - u_local[i])
+            step = abs(value - u_local[i]) / max(abs(value), 1e-300)
             if step > change:
                 change = step
-            u[v] = total
+            u_local[i] = value
         if change <= tolerance:
-            return u, sweep + 1
-    return u, -1
+            converged = sweep + 1
+            break
+    u = np.zeros(n)
+    for i in range(reached):
+        u[order[i]] = u_local[i]
+    return u, converged, dropped
+
+
+@numba.njit(cache=True, nogil=True)
+def _largest_dropped_term(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
+                          phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
+                          degree: NDArray[np.int64], backward: bool, temperature: float, cutoff: float,
+                          u: NDArray[np.float64]) -> float:
+    """ln of the largest a(v, w)·u(w)/u(v) among the coefficients :func:`_solve_rescaled` left out (-inf if none)."""
+    largest = -np.inf
+    for v in range(phi.shape[0]):
+        if not np.isfinite(phi[v]) or u[v] <= 0.0:
+            continue
+        log_v = np.log(u[v])
+        for j in range(start[v], start[v + 1]):
+            w = neighbour[j]
+            if not np.isfinite(phi[w]) or u[w] <= 0.0:
+                continue
+            reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
+            x = v if backward else w
+            weight = -reduced / temperature - np.log(degree[x])
+            if weight <= cutoff:
+                largest = max(largest, weight + tree[v] - tree[w] + np.log(u[w]) - log_v)
+    return largest
+
+
+def _relaxation(graph: SoftGraph, channel: int, temperature: float) -> float:
+    """SOR's factor ω = 2 / (1 + sqrt(1 − ρ²)) for ρ = exp(−c_min / T), a bound on the walk's survival per step.
+
+    The system is a diagonal rescaling of a symmetric positive definite one ((Deg − A) y = b, A the symmetric
+    exp(−c/T)), so SOR converges for 0 < ω < 2; the bound gives ω at or above the best one, where SOR is safest.
+    At small T, ρ → 0 and ω → 1 (Gauss–Seidel, nearly exact in one sweep).
+    """
+    if graph.cost.shape[1] == 0:
+        return 1.0
+    survival = math.exp(-float(graph.cost[channel].min()) / temperature)
+    return 2.0 / (1.0 + math.sqrt(max(1.0 - survival * survival, 0.0)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -415,12 +499,25 @@ class _Rescaled:
 
 
 def _solve(graph: SoftGraph, channel: int, phi: NDArray[np.float64], predecessor: NDArray[np.int64],
-           rhs: NDArray[np.float64], temperature: float, backward: bool, tolerance: float) -> _Rescaled:
+           rhs: NDArray[np.float64], temperature: float, backward: bool, tolerance: float,
+           tree: NDArray[np.float64] | None = None, guess: NDArray[np.float64] | None = None) -> _Rescaled:
     degree = graph.degree
-    tree = _tree_log_probability(phi, predecessor, degree, backward)
+    if tree is None:
+        tree = _tree_log_probability(phi, predecessor, degree, backward)
     order = np.argsort(phi, kind="stable")
-    u, sweeps = _solve_rescaled(graph.start, graph.neighbour, np.ascontiguousarray(graph.cost[channel]), phi, tree,
-                                predecessor, degree, rhs, order, backward, temperature, tolerance, MAX_SWEEPS)
+    cost = np.ascontiguousarray(graph.cost[channel])
+    relaxation = _relaxation(graph, channel, temperature)
+    start = np.zeros(0) if guess is None else np.ascontiguousarray(guess, dtype=np.float64)
+    u, sweeps, dropped = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs,
+                                         order, backward, temperature, relaxation, tolerance, MAX_SWEEPS,
+                                         _NEGLIGIBLE_EXPONENT, start)
+    # A left-out step weighs below e^-80, but what it brings, a(v, w)·u(w) against u(v), depends on the solution:
+    # it is measured, and if one reaches a tenth of the tolerance the solve is done again with every step.
+    if sweeps > 0 and dropped > 0 and \
+            _largest_dropped_term(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, backward,
+                                  temperature, _NEGLIGIBLE_EXPONENT, u) > math.log(0.1 * tolerance):
+        u, sweeps, _ = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs, order,
+                                       backward, temperature, relaxation, tolerance, MAX_SWEEPS, -np.inf, u)
     if sweeps < 0:
         raise RuntimeError(f"The soft solve did not converge in {MAX_SWEEPS} sweeps at T = {temperature:g}.")
     if not np.all(np.isfinite(u)):
@@ -473,8 +570,12 @@ def _seed_values(seed_values: NDArray[np.floating], k: int, n_channels: int) -> 
 
 
 def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np.float64], temperature: float,
-             exact: NDArray[np.float64], predecessor: NDArray[np.int64], tolerance: float) -> list[_Rescaled]:
-    """The forward rescaled solve of every channel, channels side by side on the solver's threads."""
+             exact: NDArray[np.float64], predecessor: NDArray[np.int64], tolerance: float,
+             guess: NDArray[np.float64] | None = None) -> list[_Rescaled]:
+    """The forward rescaled solve of every channel, channels side by side on the solver's threads.
+
+    ``guess`` is a ``(C, n)`` D_T to start from (at a nearby T): u = exp((D − guess)/T + H).
+    """
 
     def one(c: int) -> _Rescaled:
         phi = exact[c]
@@ -482,7 +583,11 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
         rhs = np.zeros(graph.n_nodes)
         # b(v) e^{s(v)} = exp(−(d_v − D(v))/T + H(v)); 1 at a seed that is its own best.
         np.add.at(rhs, seed_nodes, np.exp(-(values[:, c] - phi[seed_nodes]) / temperature + tree[seed_nodes]))
-        return _solve(graph, c, phi, predecessor[c], rhs, temperature, False, tolerance)
+        start = None
+        if guess is not None:
+            with np.errstate(invalid="ignore", over="ignore"):
+                start = np.exp((phi - guess[c]) / temperature + tree)
+        return _solve(graph, c, phi, predecessor[c], rhs, temperature, False, tolerance, tree, start)
 
     channels = range(graph.cost.shape[0])
     if len(channels) == 1 or default_workers() == 1:
@@ -492,7 +597,8 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
 
 def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_values: NDArray[np.floating], *,
                      temperature: float, exact: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,
-                     tolerance: float = DEFAULT_TOLERANCE) -> NDArray[np.float64]:
+                     tolerance: float = DEFAULT_TOLERANCE, guess: NDArray[np.floating] | None = None
+                     ) -> NDArray[np.float64]:
     """D_T of (1) at every node, ``(C, n)``; inf where no path reaches.
 
     Parameters
@@ -508,7 +614,9 @@ def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_val
         ``(values, predecessors)``, each ``(C, n)``, of the exact shortest paths from the same seeds (node ids, -1 at
         roots); computed with scipy's Dijkstra (:func:`exact_tree`) when not given.
     tolerance : float, default: 1e-12
-        The relative change of a sweep below which Gauss–Seidel stops.
+        The relative change of a sweep below which the sweeps stop.
+    guess : numpy.ndarray, optional
+        ``(C, n)`` D_T at a nearby temperature to start from: the same answer in fewer sweeps (a slider's step).
 
     Examples
     --------
@@ -530,7 +638,8 @@ def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_val
     if temperature == 0.0:
         return np.array(exact[0], dtype=np.float64)
     _check_costs(graph)
-    solved = _forward(graph, seed_nodes, values, temperature, exact[0], exact[1], tolerance)
+    start = None if guess is None else np.asarray(guess, dtype=np.float64).reshape(exact[0].shape)
+    solved = _forward(graph, seed_nodes, values, temperature, exact[0], exact[1], tolerance, start)
     return np.stack([-temperature * part.log_z(temperature) for part in solved])
 
 
@@ -643,7 +752,8 @@ def _grid_field(adjacency: VoxelAdjacency, per_node: NDArray[np.float64], fill: 
 
 def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], paths: OpticalPaths,
                        seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating], *, temperature: float,
-                       tolerance: float = DEFAULT_TOLERANCE) -> NDArray[np.float64]:
+                       tolerance: float = DEFAULT_TOLERANCE, guess: NDArray[np.floating] | None = None
+                       ) -> NDArray[np.float64]:
     """D_T of (1) on the voxel graph, ``(C, nx, ny, nz)``; inf where empty or unreached. T = 0 gives ``paths``' D.
 
     Parameters
@@ -659,6 +769,9 @@ def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], p
     temperature : float
         T ≥ 0.
     tolerance : float, default: 1e-12
+    guess : numpy.ndarray, optional
+        ``(C, nx, ny, nz)`` D_T of the same scene at a nearby T (a slider's last step): the solve starts from it and
+        reaches the same answer in fewer sweeps.
 
     Examples
     --------
@@ -683,7 +796,11 @@ def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], p
     graph = adjacency.graph(kappa)
     seed_nodes, exact = _voxel_inputs(adjacency, paths, seed_index)
     values = _seed_values(seed_depth, len(seed_nodes), graph.cost.shape[0])
-    per_node = soft_node_values(graph, seed_nodes, values, temperature=temperature, exact=exact, tolerance=tolerance)
+    start = None
+    if guess is not None:
+        start = np.asarray(guess, dtype=np.float64).reshape(values.shape[1], -1)[:, adjacency.voxels]
+    per_node = soft_node_values(graph, seed_nodes, values, temperature=temperature, exact=exact, tolerance=tolerance,
+                                guess=start)
     return _grid_field(adjacency, per_node, np.inf)
 
 

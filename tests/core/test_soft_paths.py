@@ -14,6 +14,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 
 from sss_core.errors import SSSInputError
+from sss_core.solver import soft as soft_paths
 from sss_core.solver.paths import shortest_optical_paths, trace_path
 from sss_core.solver.soft import (
     check_temperature,
@@ -271,3 +272,40 @@ def test_walks_enumeration_helper_counts_every_walk() -> None:
     # The oracle itself: on one edge of cost 0 at T = 1, the walks of up to 3 steps from 0 are 1 + 1 + 1 + 1 visits.
     total = _brute_force(2, [(0, 1, 0.0)], {0: 0.0}, 1.0, 3)
     assert total.tolist() == [2.0, 2.0]
+
+
+def test_a_long_rod_at_a_high_temperature_equals_the_direct_solve() -> None:
+    """On a rod the rescaled u grows about as 2^k (each step's 1/2 is in the scale), to e^50 and more: the solve
+    still equals the direct one."""
+    occupancy = np.zeros((124, 3, 3), bool)
+    occupancy[1:-1, 1, 1] = True
+    kappa = np.array([0.1])
+    seed = np.array([np.ravel_multi_index((1, 1, 1), occupancy.shape)])
+    paths = shortest_optical_paths(occupancy, np.broadcast_to(kappa, (*occupancy.shape, 1)), 1.0, seed, np.zeros(1),
+                                   neighbourhood=6)
+    adjacency = voxel_adjacency(occupancy, 1.0, neighbourhood=6)
+    soft = soft_optical_depth(adjacency, kappa, paths, seed, np.zeros(1), temperature=50.0)[0].reshape(-1)
+    graph = adjacency.graph(kappa)
+    expected = _dense_soft(graph, adjacency.node_of()[seed], np.zeros((1, 1)), 50.0, 0)
+    np.testing.assert_allclose(soft[adjacency.voxels], expected, rtol=0, atol=1e-9 * 50.0)
+    graph_nodes, exact = soft_paths._voxel_inputs(adjacency, paths, seed)
+    solved = soft_paths._forward(graph, graph_nodes, np.zeros((1, 1)), 50.0, exact[0], exact[1], 1e-12)
+    assert np.log(solved[0].u.max()) > 50
+
+
+def test_a_start_at_a_nearby_temperature_gives_the_same_answer_in_fewer_sweeps() -> None:
+    occupancy, kappa, seeds, depth = _random_grid(13, side=8)
+    paths = shortest_optical_paths(occupancy, kappa, 0.5, seeds, depth)
+    adjacency = voxel_adjacency(occupancy, 0.5)
+    near = soft_optical_depth(adjacency, kappa, paths, seeds, depth, temperature=0.9)
+    cold = soft_optical_depth(adjacency, kappa, paths, seeds, depth, temperature=1.0)
+    warm = soft_optical_depth(adjacency, kappa, paths, seeds, depth, temperature=1.0, guess=near)
+    reached = np.isfinite(cold)
+    assert np.array_equal(np.isfinite(warm), reached)
+    np.testing.assert_allclose(warm[reached], cold[reached], rtol=0, atol=1e-9)
+    graph = adjacency.graph(kappa)
+    nodes, exact = soft_paths._voxel_inputs(adjacency, paths, seeds)
+    start = near.reshape(3, -1)[:, adjacency.voxels]
+    sweeps = [[part.sweeps for part in soft_paths._forward(graph, nodes, depth, 1.0, exact[0], exact[1], 1e-12, g)]
+              for g in (None, start)]
+    assert all(w < c for c, w in zip(*sweeps, strict=True)), sweeps
