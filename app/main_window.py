@@ -21,7 +21,7 @@ from qtpy import QtCore, QtGui, QtWidgets
 from app.animation import AnimationPlayer, AnimationState
 from app.pictures import picture_path
 from app.qt.animation_panel import AnimationPanel, MovieProgressDialog
-from app.qt.bridge import ComparisonBridge, EngineBridge, FrontPlayer, MovieExportBridge
+from app.qt.bridge import ComparisonBridge, DensityBridge, EngineBridge, FrontPlayer, MovieExportBridge
 from app.qt.camera_controls import CameraControls
 from app.qt.compare import ComparisonPanel
 from app.qt.graph_lab import GraphLabWindow
@@ -114,6 +114,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.plotter.frameSwapped.connect(self.renderer.frame_shown)
         self.bridge = EngineBridge(self.state, pipeline=pipeline, parent=self,
                                    fallback=default_settings() if fallback is None else fallback)
+        #: The picked voxel's path density (the soft model), computed beside the engine.
+        self.density_bridge = DensityBridge(self.state, parent=self)
         #: The last error shown to the person (a non-modal message box, so nothing blocks).
         self.last_error: str | None = None
         self.error_box: QtWidgets.QMessageBox | None = None
@@ -542,6 +544,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.animation.settings.playing = False
         self.movie_bridge.close()
         self.bridge.close()
+        self.density_bridge.close()
         self.compare_bridge.close()
         self.plotter.close()
         if self.compare_plotter is not None:

@@ -382,3 +382,59 @@ class MovieExportBridge(QtCore.QObject):
 
     def close(self) -> None:
         self.runner.cancel()
+
+
+class DensityBridge(QtCore.QObject):
+    """Asks for the picked voxel's path density whenever the path on screen changes, and shows the newest answer.
+
+    The path changes with every new result (a temperature or light change), every pick and the path's
+    channel; under the ``soft`` model each of these asks :class:`app.density.DensityRunner` for the density
+    of the result on screen. Until it comes, the density drawn stays (marked pending); another model or no
+    pick clears it.
+    """
+
+    _done = QtCore.Signal(object, int)
+    _failed = QtCore.Signal(str, int)
+
+    def __init__(self, state: AppState, parent: QtCore.QObject | None = None) -> None:
+        super().__init__(parent)
+        from app.density import DensityRunner
+
+        self.state = state
+        self._latest = 0
+        self._done.connect(self._apply)
+        self._failed.connect(self._apply_error)
+        self.runner = DensityRunner(lambda density, ticket: self._done.emit(density, ticket),
+                                    on_error=lambda message, ticket: self._failed.emit(message, ticket))
+        state.path_changed.connect(lambda _path: self.request())
+
+    def request(self) -> None:
+        """Ask for the density of the pick on screen (or clear it when there is none to draw)."""
+        from app.state.path_density import wants_density
+
+        state = self.state
+        result, voxel = state.result, state.picked_voxel
+        if state.path is None or not wants_density(result, voxel):
+            self._latest = -1  # whatever still runs is stale
+            state.set_path_density(None)
+            return
+        assert result is not None and voxel is not None
+        self._latest = self.runner.submit(result, voxel, state.view.path_channel)
+        state.set_path_density(state.path_density, pending=True)
+
+    @property
+    def idle(self) -> bool:
+        """True when no density is being computed or waits (for tests and scripts)."""
+        return self.runner.idle and not self.state.density_pending
+
+    def _apply(self, density: object, ticket: int) -> None:
+        if ticket == self._latest:
+            self.state.set_path_density(density)  # type: ignore[arg-type]
+
+    def _apply_error(self, message: str, ticket: int) -> None:
+        if ticket == self._latest:
+            self.state.set_path_density(None)
+            self.state.error.emit(message)
+
+    def close(self) -> None:
+        self.runner.close()

@@ -26,6 +26,7 @@ from app.state import (
     angles_from_direction,
     direction_from_angles,
 )
+from app.state.path_density import STEPS_PER_DECADE, temperature_at, temperature_position, temperature_steps
 from sss_core.geometry.models import BUILTIN_MODELS
 from sss_core.lighting.light import Light
 from sss_core.medium.material import HETEROGENEOUS_KINDS, PRESETS
@@ -84,8 +85,32 @@ class ScenePanel(QtWidgets.QWidget):
         self.spreading = QtWidgets.QCheckBox("Diffusion level and spreading")
         self.spreading.setToolTip(
             "Off: the paper's model, L = I exp(-D) along the single best path. On: the same paths with "
-            "diffusion's lit-face level, its decay through a slab and the light of the whole lit patch added up."
+            "diffusion's lit-face level, its decay through a slab and the light of the whole lit patch added up. "
+            "It is a model of its own, beside the soft one of the slider below: choosing one sets the other aside."
         )
+        # "One path <-> all paths": the soft model's temperature on a log scale, T = 0 (the paper's model) at the left.
+        self._max_temperature = float(declared(SceneSettings, "temperature").maximum or 0.0)
+        self.temperature = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
+        self.temperature.setRange(0, temperature_steps(self._max_temperature))
+        self.temperature.setPageStep(STEPS_PER_DECADE // 2)
+        self.temperature.setToolTip(
+            "Left end: the paper's model, the light of the one best path to each voxel. To the right: the soft model, "
+            "every path of the same voxel graph weighted by exp(-optical length / T) (T on a log scale, 0.01 to "
+            f"{self._max_temperature:g}; 1 is the absorbing random walk, diffusion-like). Right-click the object to "
+            "see the picked voxel's path density."
+        )
+        self.temperature_label = QtWidgets.QLabel()
+        self.temperature_label.setWordWrap(True)
+        temperature_box = QtWidgets.QWidget()
+        column = QtWidgets.QVBoxLayout(temperature_box)
+        column.setContentsMargins(0, 0, 0, 0)
+        ends = QtWidgets.QHBoxLayout()
+        ends.addWidget(QtWidgets.QLabel("one path"))
+        ends.addStretch(1)
+        ends.addWidget(QtWidgets.QLabel("all paths"))
+        column.addWidget(self.temperature)
+        column.addLayout(ends)
+        column.addWidget(self.temperature_label)
         form.addRow("Model", self.model)
         form.addRow("Material", self.preset)
         form.addRow("Structure", self.mix)
@@ -95,6 +120,7 @@ class ScenePanel(QtWidgets.QWidget):
         form.addRow("Resolution", self.resolution)
         form.addRow("Neighbourhood", self.neighbourhood)
         form.addRow("Radiance", self.spreading)
+        form.addRow("One path ↔ all paths", temperature_box)
         self.backend = QtWidgets.QComboBox()
         self.backend.addItems([str(b) for b in declared(SceneSettings, "backend").choices or ()])
         self.backend.setToolTip(
@@ -115,9 +141,30 @@ class ScenePanel(QtWidgets.QWidget):
         self.spreading.toggled.connect(
             lambda on: state.update_settings(radiance_model="spreading" if on else "paper")
         )
+        self.temperature.valueChanged.connect(self._set_temperature)
+        # A held slider's moves are one undo step; each one is computed as it comes (the newest request wins).
+        self.temperature.sliderPressed.connect(state.history.hold)
+        self.temperature.sliderReleased.connect(state.history.release)
         self._shown: tuple[Any, ...] | None = None
         state.settings_changed.connect(self._show)
         self._show(state.settings)
+
+    def _set_temperature(self, position: int) -> None:
+        temperature = temperature_at(position, self._max_temperature)
+        if temperature == 0.0:
+            self.state.update_settings(radiance_model="paper", temperature=0.0)
+        else:
+            self.state.update_settings(radiance_model="soft", temperature=temperature)
+
+    def temperature_text(self, settings: SceneSettings) -> str:
+        """The slider's value in words."""
+        if settings.radiance_model == "spreading":
+            return "Off: diffusion level and spreading is chosen (another model); move the slider for the soft one."
+        if settings.radiance_model != "soft":
+            return "T = 0: the one best path (the paper's model)"
+        if settings.temperature == 0.0:
+            return "T = 0: the one best path (the soft model at T = 0 is the paper's exactly)"
+        return f"T = {settings.temperature:g}: every path, weighted by exp(-length / T)"
 
     def _set_material(self) -> None:
         primary, kind = self.preset.currentText(), self.mix.currentText()
@@ -129,12 +176,12 @@ class ScenePanel(QtWidgets.QWidget):
     def _show(self, settings: SceneSettings) -> None:
         # A light drag changes the settings at every mouse move; only the light's fields change then.
         shown = (settings.model, settings.material, settings.coefficient_mode, settings.size_mm, settings.resolution,
-                 settings.neighbourhood, settings.radiance_model, settings.backend)
+                 settings.neighbourhood, settings.radiance_model, settings.backend, settings.temperature)
         if shown == self._shown:
             return
         self._shown = shown
         widgets = (self.model, self.preset, self.mix, self.secondary, self.mode, self.size, self.resolution,
-                   self.neighbourhood, self.spreading, self.backend)
+                   self.neighbourhood, self.spreading, self.backend, self.temperature)
         with quiet(*widgets):
             if self.model.findText(settings.model) < 0:
                 self.model.addItem(settings.model)  # a file path opened from the menu
@@ -150,6 +197,9 @@ class ScenePanel(QtWidgets.QWidget):
             self.neighbourhood.setCurrentText(str(settings.neighbourhood))
             self.spreading.setChecked(settings.radiance_model == "spreading")
             self.backend.setCurrentText(settings.backend)
+            soft = settings.radiance_model == "soft"
+            self.temperature.setValue(temperature_position(settings.temperature, self._max_temperature) if soft else 0)
+            self.temperature_label.setText(self.temperature_text(settings))
 
 
 class LightPanel(QtWidgets.QWidget):

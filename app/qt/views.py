@@ -41,6 +41,11 @@ class PathPanel(QtWidgets.QWidget):
         layout.addLayout(row)
         self.info, self._plot_area = info_and_plot_area(
             layout, "Right-click the surface or a slice (or press P over it) to trace a light path.")
+        #: What the translucent surfaces around the path are (the soft model's path density), or why none show yet.
+        self.density_legend = QtWidgets.QLabel()
+        self.density_legend.setWordWrap(True)
+        self.density_legend.setVisible(False)
+        layout.insertWidget(layout.indexOf(self.info) + 1, self.density_legend)
         self.canvas: Any = None
         self._axes: Any = None
         self._redraw = Coalescer(self._draw, REDRAW_MS, self)
@@ -48,6 +53,20 @@ class PathPanel(QtWidgets.QWidget):
         self.clear.clicked.connect(lambda: state.pick_point(None))
         state.view.events.path_channel.connect(self._show_channel)
         state.path_changed.connect(self._on_path)
+        state.density_changed.connect(lambda _: self._show_density())
+
+    def density_text(self) -> str:
+        """The legend of the path density drawn (or being computed), or "" when the model draws none."""
+        state, density = self.state, self.state.path_density
+        if state.density_pending:
+            temperature = state.result.settings.temperature if state.result is not None else 0.0
+            return f"<b>Path density</b>: computing at T = {temperature:g}…"
+        return density.legend() if density is not None else ""
+
+    def _show_density(self) -> None:
+        text = self.density_text()
+        self.density_legend.setText(text)
+        self.density_legend.setVisible(bool(text))
 
     def _show_channel(self, channel: int) -> None:
         self.channel.blockSignals(True)

@@ -24,6 +24,7 @@ from app.render.style import BACKGROUND, DRAG_REDRAW_S, STATUS_DRAG_S
 from app.render.view_camera import camera_of, initial_camera, put_camera, standard_camera
 from app.render.visuals.front import FrontVisual
 from app.render.visuals.light_handle import LightHandleVisual
+from app.render.visuals.path_density import DensityVisual
 from app.render.visuals.picked_path import PathVisual, Picker
 from app.render.visuals.probe_line import ProbeLineVisual
 from app.render.visuals.seeds import SeedVisual
@@ -80,6 +81,7 @@ class SceneRenderer:
         self.seeds = SeedVisual(plotter, state)
         self.light = LightHandleVisual(plotter, state, interactive=interactive)
         self.path = PathVisual(plotter, state)
+        self.density = DensityVisual(plotter, state, self.path.overlay)
         self.probe_line = ProbeLineVisual(plotter, state)
         self.picker = Picker(plotter, state, slices=lambda: self.slices.actors,
                              surface=lambda: (self.surface.actor, self.surface.see_through))
@@ -96,6 +98,7 @@ class SceneRenderer:
             plotter.add_axes(interactive=False, line_width=2, viewport=(0.86, 0.0, 1.0, 0.2))
         state.result_changed.connect(self._on_result)
         state.path_changed.connect(self._on_path)
+        state.density_changed.connect(self._on_density)
         state.probe.probe_changed.connect(self._on_probe)
         state.settings_changed.connect(self._on_settings)
         view = state.view.events
@@ -325,6 +328,10 @@ class SceneRenderer:
 
     def _on_path(self, path: LightPath | None) -> None:
         self.path.update(path)
+        self._render_unless_pending()
+
+    def _on_density(self, density: Any) -> None:
+        self.density.update(density)
         self._render_unless_pending()
 
     def _on_probe(self, probe: Any) -> None:

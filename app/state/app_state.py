@@ -31,6 +31,7 @@ from app.state.front import FRONT_PLAY_S, FrontSettings, finite_max
 from app.state.history import SettingsHistory
 from app.state.layout import PanelLayout
 from app.state.light_path import LightPath, light_path, nearest_occupied_voxel
+from app.state.path_density import PathDensity
 from app.state.probe import ProbeState
 from app.state.readout import readout_at
 from app.state.view import SEE_THROUGH_OPACITY, ViewState, validate_view
@@ -67,6 +68,9 @@ class AppState:
     hover_changed = Signal(object)
     #: The scene preset shown now (a :class:`sss_core.scenes.presets.ScenePreset`), or None after another edit.
     preset_changed = Signal(object)
+    #: The picked voxel's path density changed (a :class:`app.state.path_density.PathDensity`, or None), or one
+    #: is being computed (then :attr:`AppState.density_pending` is True).
+    density_changed = Signal(object)
 
     def __init__(self, settings: SceneSettings | None = None) -> None:
         self._settings = settings if settings is not None else default_settings()
@@ -78,6 +82,8 @@ class AppState:
         #: The full resolution asked for when the result on screen is a coarser preview of it, else None.
         self._preview_of: int | None = None
         self._path: LightPath | None = None
+        self._density: PathDensity | None = None
+        self._density_pending = False
         self._busy = False
         self.view = ViewState()
         #: The comparison with other methods (its own settings, result and progress).
@@ -263,6 +269,24 @@ class AppState:
             return
         self._path = new
         self.path_changed.emit(new)
+
+    # -- the picked voxel's path density (soft model) ------------------------------------------------------------
+    @property
+    def path_density(self) -> PathDensity | None:
+        """The path density drawn around the picked path (the ``soft`` model), or None."""
+        return self._density
+
+    @property
+    def density_pending(self) -> bool:
+        """True while a path density for the pick on screen is being computed (the drawn one may be older)."""
+        return self._density_pending
+
+    def set_path_density(self, density: PathDensity | None, *, pending: bool = False) -> None:
+        """Show ``density`` (None: nothing), and whether a newer one is on its way; set from the GUI thread."""
+        if density is self._density and pending == self._density_pending:
+            return
+        self._density, self._density_pending = density, bool(pending)
+        self.density_changed.emit(density)
 
     # -- scene presets -------------------------------------------------------------------------------------------
     @property

@@ -1,7 +1,7 @@
 """Undo and redo of the scene settings: the model, material, grid, neighbourhood and light.
 
 Each edit is one step; a light drag is one step (recorded when the drag ends,
-not at every mouse move); a preset is one step. A change that goes straight
+not at every mouse move), and so is a slider's move while it is held; a preset is one step. A change that goes straight
 back to the settings before the last edit (a refusal restoring the last good
 scene) takes that edit off the list rather than adding one. How the result is
 shown (exposure, slices) is not part of it.
@@ -51,6 +51,8 @@ class SettingsHistory:
         self._redo: list[SceneSettings] = []
         self._current = state.settings
         self._applying = False
+        #: True while a slider is held (:meth:`hold`): its moves are one step, taken at :meth:`release`.
+        self._held = False
         state.settings_changed.connect(self._on_settings)
         state.dragging_changed.connect(self._on_dragging)
 
@@ -76,6 +78,16 @@ class SettingsHistory:
         self._apply(self._redo.pop())
         return True
 
+    def hold(self) -> None:
+        """Take the settings changes from now until :meth:`release` as one step (a slider held and moved)."""
+        self._held = True
+
+    def release(self) -> None:
+        """End a :meth:`hold`: the settings now are its one step."""
+        if self._held:
+            self._held = False
+            self._record(self.state.settings)
+
     def _apply(self, settings: SceneSettings) -> None:
         self._applying = True
         try:
@@ -86,7 +98,7 @@ class SettingsHistory:
         self.changed.emit()
 
     def _on_settings(self, settings: SceneSettings) -> None:
-        if self._applying or self.state.dragging:
+        if self._applying or self.state.dragging or self._held:
             return  # an undo's own change; a drag is one step, taken when it ends
         self._record(settings)
 

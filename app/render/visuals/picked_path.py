@@ -115,14 +115,20 @@ class PathVisual:
             name="path-seed", render=False, reset_camera=False, pickable=False,
         )
 
+    def overlay(self) -> OverlayLayer:
+        """The layer over the scene the ghost is drawn on (made on first use; the path density draws there too)."""
+        if self._overlay is None:
+            self._overlay = OverlayLayer(self.plotter)
+        return self._overlay
+
     def _show_ghosts(self, datasets: tuple[pv.PolyData, pv.PolyData, pv.PolyData]) -> None:
         if not self.ghosts:
-            self._overlay = OverlayLayer(self.plotter)
+            overlay = self.overlay()
             styles = {"path": dict(color=PATH_COLOUR, line_width=GHOST_LINE_WIDTH),
                       "path-start": dict(color=(1.0, 1.0, 1.0), point_size=10.0),
                       "path-seed": dict(color=SEED_COLOUR, point_size=12.0)}
             for name, data in zip(self.NAMES, datasets, strict=True):
-                self.ghosts[name] = self._overlay.add(data, opacity=GHOST_OPACITY, **styles[name])  # type: ignore[arg-type]
+                self.ghosts[name] = overlay.add(data, opacity=GHOST_OPACITY, **styles[name])  # type: ignore[arg-type]
             return
         for name, data in zip(self.NAMES, datasets, strict=True):
             ghost = self.ghosts[name]
