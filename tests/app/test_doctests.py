@@ -16,7 +16,7 @@ import pytest
     "app.notebook",
     "app.state.graph_lab", "app.state.probe", "app.render.colour_bars", "app.qt.graph_lab",
     "app.render.status_line", "app.qt.bridge", "app.state.layout", "app.state.preferences", "app.state.history",
-    "app.state.readout", "app.qt.side_panel",
+    "app.state.readout", "app.qt.side_panel", "app.state.path_density", "app.density",
 ])
 def test_docstring_examples(module):
     failures, tried = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)

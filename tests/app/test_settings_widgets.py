@@ -19,6 +19,12 @@ def test_the_scene_widgets_offer_the_declared_choices_and_ranges(window) -> None
     assert (panel.resolution.minimum(), panel.resolution.maximum()) == declared(SceneSettings, "resolution").range
     low, high = declared(SceneSettings, "size_mm").range
     assert low <= panel.size.minimum() < panel.size.maximum() <= high
+    # The temperature slider spans the declared range: 0 at its left end, the maximum at its right.
+    low, high = declared(SceneSettings, "temperature").range
+    panel.temperature.setValue(panel.temperature.maximum())
+    assert window.state.settings.temperature == high
+    panel.temperature.setValue(panel.temperature.minimum())
+    assert window.state.settings.temperature == low == 0.0
 
 
 def test_the_light_widgets_stay_inside_the_declared_ranges(window) -> None:  # type: ignore[no-untyped-def]
