@@ -16,7 +16,9 @@ import numpy as np
 OUT = Path(__file__).resolve().parent.parent / "docs" / "screenshots"
 #: The screenshots this script makes, in the order it makes them.
 NAMES = ("first_start", "backlit", "picked", "window", "veined", "front", "compare", "presentation", "probe",
-         "graph_lab")
+         "graph_lab", "soft")
+#: The temperatures of the "One path ↔ all paths" screenshots (slider positions of the soft model), and their files.
+SOFT_TEMPERATURES = {0.0: "explorer_soft_t0.png", 0.32: "explorer_soft_t0_32.png", 3.2: "explorer_soft_t3_2.png"}
 #: The window's size in every window screenshot: a 1280 x 720 laptop screen less a title bar.
 WINDOW_SIZE = (1280, 680)
 
@@ -39,6 +41,44 @@ def _front_point(window) -> np.ndarray:  # type: ignore[no-untyped-def]
     normals = result.mesh.vertex_normals()
     score = np.einsum("ij,ij->i", normals, facing) - 0.02 * np.abs(vertices[:, 2] - 0.0) - 0.01 * np.abs(vertices[:, 0])
     return vertices[np.argmax(score)]
+
+
+def soft_screenshots(window, app, out: Path, *, timeout_s: float = 900.0) -> list[Path]:  # type: ignore[no-untyped-def]
+    """The back-lit marble bunny at three positions of "One path ↔ all paths", then a picked voxel's path density."""
+    import time
+
+    from app.state import default_settings
+    from app.state.path_density import temperature_position
+
+    panel = window.scene_panel
+    window.state.pick_point(None)
+    window.view_panel.show_slices.setChecked(False)
+    window.state.view.surface_opacity = 1.0
+    window.state.view.show_light_widget = False
+    window.state.settings = default_settings(window.state.settings.resolution)
+    window.side_panel.show_section("scene")
+    written = []
+    maximum = panel._max_temperature
+    for temperature, name in SOFT_TEMPERATURES.items():
+        panel.temperature.setValue(temperature_position(temperature, maximum))
+        window.wait_for_result(120)
+        _settle(app)
+        window.statusBar().clearMessage()
+        window.grab().save(str(out / name))
+        written.append(out / name)
+    # The path density of a voxel on the flank facing the camera, at T = 0.32: the paths that bring it its light.
+    panel.temperature.setValue(temperature_position(0.32, maximum))
+    window.wait_for_result(120)
+    window.state.pick_point(_front_point(window))
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end and not (window.density_bridge.idle and window.state.path_density is not None):
+        app.processEvents()
+        time.sleep(0.02)
+    _settle(app)
+    window.statusBar().clearMessage()
+    window.grab().save(str(out / "explorer_path_density.png"))
+    written.append(out / "explorer_path_density.png")
+    return written
 
 
 def front_screenshot(window, app, out: Path) -> Path:  # type: ignore[no-untyped-def]
@@ -266,6 +306,8 @@ def main(out: Path = OUT, names: tuple[str, ...] = ()) -> int:
         probe_screenshot(window, app, out)
     if not names or "graph_lab" in names:
         graph_lab_screenshot(window, app, out)
+    if not names or "soft" in names:
+        soft_screenshots(window, app, out)
     window.close()
     print(f"wrote screenshots to {out}", file=sys.stderr)
     return 0
