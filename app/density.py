@@ -34,7 +34,7 @@ from collections.abc import Callable
 from app.state.path_density import PathDensity, compute_density
 from app.workers import OneSlotWorker
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 
 class DensityRunner(OneSlotWorker):

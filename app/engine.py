@@ -43,7 +43,8 @@ from typing import Any
 from app.animation import FrameInfo, FrameMaker, FrameRequest
 from app.workers import OneSlotWorker
 from sss_core.errors import Cancelled, SSSInputError
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 #: Stages that can take seconds at high resolution (a new mesh, grid or material); a request that a newer one

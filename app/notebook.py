@@ -42,7 +42,8 @@ from app.state import (
 from sss_core.errors import SSSInputError
 from sss_core.lighting.light import Light
 from sss_core.outputs.render import prefer_headless_opengl
-from sss_core.pipeline import STAGES, Pipeline, SceneResult
+from sss_core.pipeline import STAGES, Pipeline
+from sss_core.result import SceneResult
 from sss_core.scenes.defaults import default_scene
 from sss_core.settings import SceneSettings
 

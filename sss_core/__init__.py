@@ -77,7 +77,7 @@ _EXPORTS: dict[str, str] = {
     # the pipeline and its parts
     "Pipeline": "sss_core.pipeline",
     "SceneSettings": "sss_core.settings",
-    "SceneResult": "sss_core.pipeline",
+    "SceneResult": "sss_core.result",
     "run_scene": "sss_core.pipeline",
     "VoxelGrid": "sss_core.geometry.voxelize",
     "solid_voxelize": "sss_core.geometry.voxelize",
@@ -152,8 +152,9 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from sss_core.outputs.io import fields_image, surface_mesh, write_fields, write_json, write_surface
     from sss_core.outputs.movie import MovieWriter, write_movie
     from sss_core.outputs.render import FrameRenderer, render_image, render_png
-    from sss_core.pipeline import Pipeline, SceneResult, run_scene
+    from sss_core.pipeline import Pipeline, run_scene
     from sss_core.plugins import MethodEstimate, ProgressCallback, available_methods, get_method, register_method
+    from sss_core.result import SceneResult
     from sss_core.scenes.animation import Animation, AnimationFrame, AnimationSpec, occupancy_components, update_frame
     from sss_core.scenes.defaults import default_light, default_scene, default_view
     from sss_core.settings import SceneSettings

@@ -1,7 +1,7 @@
 """Comparison methods as plugins: the typed interface and the entry-point registry.
 
 A method (tetrahedral diffusion, a path-traced reference, the dipole, ...)
-takes a finished :class:`~sss_core.pipeline.SceneResult` and returns its own
+takes a finished :class:`~sss_core.result.SceneResult` and returns its own
 radiance estimate. Methods are found through the ``sss_explorer.methods``
 entry-point group; the project's built-ins in ``plugins/`` register through the
 same group in ``pyproject.toml``. Entry points are read once, a plugin is
@@ -78,7 +78,7 @@ from sss_core.options import option as option
 from sss_core.options import option_help as option_help
 from sss_core.options import validate_options as validate_options
 from sss_core.pipeline import Pipeline as Pipeline
-from sss_core.pipeline import SceneResult as SceneResult
+from sss_core.result import SceneResult as SceneResult
 from sss_core.settings import SceneSettings as SceneSettings
 from sss_core.shading.radiance import sample_at_points as sample_at_points
 from sss_core.shading.single_scattering import method_radiance as method_radiance
@@ -316,7 +316,8 @@ class SoftPathMethod(ShortestPathMethod):
     Examples
     --------
     >>> import numpy as np
-    >>> from sss_core.pipeline import Pipeline, SceneSettings
+    >>> from sss_core.pipeline import Pipeline
+    >>> from sss_core.settings import SceneSettings
     >>> from sss_core.plugins import SoftPathMethod
     >>> scene = Pipeline().update(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=48))
     >>> cold = SoftPathMethod().estimate(scene, options={"temperature": 0.0})

@@ -6,7 +6,8 @@ from dataclasses import replace
 from typing import Any
 
 from app.animation.state import FrameInfo, FrameRequest
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
+from sss_core.result import SceneResult
 from sss_core.scenes.animation import FRAME_MODEL, Animation, AnimationSpec, occupancy_components, update_frame
 from sss_core.settings import SceneSettings
 

@@ -13,7 +13,8 @@ from app.engine import Engine
 from app.state import AppState
 from sss_core.errors import SSSInputError
 from sss_core.geometry.camera import Camera
-from sss_core.pipeline import STAGES, Pipeline, SceneResult
+from sss_core.pipeline import STAGES, Pipeline
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 

@@ -9,7 +9,7 @@ from qtpy import QtCore, QtGui, QtWidgets
 
 from app.qt.throttle import REDRAW_MS, Coalescer
 from app.state import CHANNEL_NAMES, AppState, LightPath
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 
 def info_and_plot_area(layout: QtWidgets.QBoxLayout, text: str) -> tuple[QtWidgets.QLabel, QtWidgets.QVBoxLayout]:

@@ -6,7 +6,7 @@ import numpy as np
 import pyvista as pv
 from numpy.typing import NDArray
 
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 #: While Play runs on a grid with more voxels than this, the front's isosurface is contoured on every second
 #: voxel (eight times fewer voxels and four times fewer triangles to draw); it is contoured in full when Play stops.

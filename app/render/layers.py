@@ -42,7 +42,7 @@ from app.render.surface_mesh import (
     surface_colours,
     surface_polydata,
 )
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 __all__ = [
     "DIFFERENCE_CMAP", "comparison_gain", "difference_values", "symmetric_limit", "volume_luminance",

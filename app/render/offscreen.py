@@ -19,7 +19,7 @@ from app.render.style import BACKGROUND
 from app.render.view_camera import initial_camera
 from sss_core.atomic import write_with
 from sss_core.geometry.camera import Camera
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 WINDOW_SIZE = (1024, 768)
 

@@ -32,7 +32,7 @@ from app.render.visuals.slices import SliceVisual
 from app.render.visuals.surface import SurfaceVisual
 from app.state import AppState, LightPath
 from sss_core.geometry.camera import Camera
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 #: The hover readout is refreshed at most this often while the mouse moves (s).
 HOVER_S = 0.08

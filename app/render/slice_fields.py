@@ -8,7 +8,7 @@ import numpy as np
 import pyvista as pv
 from numpy.typing import NDArray
 
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 
 @dataclass(frozen=True)

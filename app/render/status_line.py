@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 #: Each pipeline stage in a word or two.
 STAGE_NAMES = {

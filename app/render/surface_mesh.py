@@ -7,7 +7,7 @@ import pyvista as pv
 from numpy.typing import NDArray
 
 from sss_core.geometry.mesh import Mesh
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 from sss_core.shading.radiance import tone_map
 
 #: Surfaces with more triangles are shown decimated: software OpenGL draws a 56k-triangle bunny 3x slower

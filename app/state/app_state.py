@@ -36,7 +36,7 @@ from app.state.probe import ProbeState
 from app.state.readout import readout_at
 from app.state.view import SEE_THROUGH_OPACITY, ViewState, validate_view
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 from sss_core.scenes.defaults import default_scene
 from sss_core.scenes.presets import ScenePreset, preset, scene_caption
 from sss_core.settings import SceneSettings

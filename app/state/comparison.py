@@ -7,7 +7,7 @@ from typing import Any
 
 from psygnal import Signal, evented
 
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 #: The method the explorer computes; the one measured against a reference.
 UNDER_TEST = "dijkstra"

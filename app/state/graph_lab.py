@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from psygnal import Signal
 
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 from sss_core.teach import AXES, SearchStep, SearchTrace, TeachGraph, dijkstra_order, paper_graph, relaxation_rounds
 from sss_core.teach.graphs import scene_slice_graph
 from sss_core.teach.rounds import number

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 from sss_core.solver.paths import trace_path
 
 # The picking rule lives in the core, where sss render --pick uses it too; re-exported for the window's callers.

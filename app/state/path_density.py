@@ -1,6 +1,6 @@
 """The picked voxel's path density (the ``soft`` model): what is drawn around the best path, and its two levels.
 
-:meth:`sss_core.pipeline.SceneResult.path_density` gives, for a picked voxel t
+:meth:`sss_core.result.SceneResult.path_density` gives, for a picked voxel t
 and a temperature T, how many times on average the paths that bring t its
 light cross each voxel (1 on the best path and 0 elsewhere at T = 0; wider as
 T grows). The window draws it as two translucent isosurfaces around the drawn
@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 #: The shares of all the visits the inner and the outer isosurface enclose.
 ENCLOSED_SHARES = (0.5, 0.9)

@@ -31,7 +31,7 @@ from psygnal import Signal
 from sss_core.analysis.probe import DEFAULT_SAMPLES, Interpolation, LineProbe, probe_line, scene_fields
 from sss_core.errors import SSSInputError
 from sss_core.outputs.tables import write_csv
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 Point = tuple[float, float, float]
 

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.state.light_path import nearest_occupied_voxel
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 
 @dataclass(frozen=True)

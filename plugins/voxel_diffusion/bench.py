@@ -42,7 +42,8 @@ from sss_core.analysis.benchmark import machine_info
 from sss_core.commands.arguments import resolution, whole
 from sss_core.errors import SSSInputError
 from sss_core.lighting.light import Light
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from sss_core.errors import SSSInputError
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneResult
+    from sss_core.result import SceneResult
 
 #: Voxels measured at most (evenly spread over the object), so a measure costs milliseconds at any resolution.
 MAX_VOXELS = 4096

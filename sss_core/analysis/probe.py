@@ -41,7 +41,7 @@ from sss_core.geometry.voxelize import VoxelGrid
 from sss_core.shading.radiance import radiance_field, sample_at_points
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneResult
+    from sss_core.result import SceneResult
 
 Interpolation = Literal["linear", "nearest"]
 #: A field on the grid, or a function that makes it on a region (a tuple of three slices) of the grid.

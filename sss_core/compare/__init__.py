@@ -1,7 +1,7 @@
 """Compare the shortest-path method with other estimates of the same scene: metrics, a PNG panel, JSON.
 
 :func:`compare` runs every named :class:`~sss_core.plugins.ComparisonMethod`
-on one :class:`~sss_core.pipeline.SceneResult` and measures each against a
+on one :class:`~sss_core.result.SceneResult` and measures each against a
 reference method after the best single scale factor (see
 :mod:`sss_core.analysis.metrics`).
 

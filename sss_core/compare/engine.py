@@ -57,7 +57,7 @@ from sss_core.warnings import SSSWarning
 if TYPE_CHECKING:
     from sss_core.geometry.camera import Camera
     from sss_core.geometry.mesh import Mesh
-    from sss_core.pipeline import SceneResult
+    from sss_core.result import SceneResult
 
 DEFAULT_METHOD = "tet-diffusion"
 UNDER_TEST = "dijkstra"

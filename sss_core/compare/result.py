@@ -14,7 +14,7 @@ from sss_core.plugins import MethodEstimate
 
 if TYPE_CHECKING:
     from sss_core.geometry.camera import Camera
-    from sss_core.pipeline import SceneResult
+    from sss_core.result import SceneResult
 
 Space = Literal["vertex", "image"]
 

@@ -31,7 +31,7 @@ from sss_core.errors import SSSInputError
 if TYPE_CHECKING:
     import pyvista
 
-    from sss_core.pipeline import SceneResult
+    from sss_core.result import SceneResult
 
 
 def _check_writable(path: str | os.PathLike[str], suffix: str) -> Path:
@@ -140,7 +140,7 @@ def write_fields(result: SceneResult, path: str | os.PathLike[str], *, path_dens
                  ) -> Path:
     """Write the voxel fields to a ``.vti`` file (atomically: a failed write keeps any earlier file).
 
-    ``path_density``, ``(C, nx, ny, nz)`` from :meth:`~sss_core.pipeline.SceneResult.path_density`, adds that array.
+    ``path_density``, ``(C, nx, ny, nz)`` from :meth:`~sss_core.result.SceneResult.path_density`, adds that array.
 
     Examples
     --------

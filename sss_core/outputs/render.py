@@ -26,7 +26,7 @@ from sss_core.geometry.camera import Camera, default_camera
 from sss_core.shading.radiance import tone_map
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneResult
+    from sss_core.result import SceneResult
 
 BACKGROUND = (0.08, 0.08, 0.1)
 #: Exposure in stops either way on the ``sss`` command line: the image is scaled by 2**exposure, and 2**30 is

@@ -45,7 +45,8 @@ from sss_core.geometry.models import load_blobs, load_box, load_model
 from sss_core.geometry.sequence import SequenceFrame, load_frame, sequence_frames
 from sss_core.geometry.voxelize import VoxelGrid
 from sss_core.outputs.movie import MAX_FPS
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 AnimationKind = Literal["deform", "blobs", "sequence"]

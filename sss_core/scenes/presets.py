@@ -38,7 +38,7 @@ from sss_core.solver.graph import metrication_bound_note, metrication_bound_text
 if TYPE_CHECKING:
     from sss_core.geometry.camera import Camera
     from sss_core.geometry.mesh import Mesh
-    from sss_core.pipeline import SceneResult
+    from sss_core.result import SceneResult
 
 #: Voxels along the longest side of a preset's scene: quick in the window, fine enough to read.
 PRESET_RESOLUTION = 64

@@ -111,7 +111,7 @@ if TYPE_CHECKING:
     from sss_core.geometry.mesh import Mesh
     from sss_core.geometry.voxelize import VoxelGrid
     from sss_core.lighting.light import Light
-    from sss_core.pipeline import SceneResult
+    from sss_core.result import SceneResult
 
 #: Optical depths (in σt' of the surface point) of the camera ray's nodes: the integral's quadrature.
 DEPTH_NODES: NDArray[np.float64] = np.array(

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from sss_core.errors import SSSInputError
 
 if TYPE_CHECKING:
-    from sss_core.pipeline import SceneResult
+    from sss_core.result import SceneResult
 
 AXES = ("x", "y", "z")
 CHANNELS = ("red", "green", "blue")

@@ -2,7 +2,8 @@ from __future__ import annotations
 
 import pytest
 
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 

@@ -18,8 +18,9 @@ from sss_core import plugins
 from sss_core.commands.cli import main
 from sss_core.compare import compare
 from sss_core.errors import Cancelled, SSSInputError
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
 from sss_core.plugins import MethodEstimate
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 from sss_core.warnings import SSSWarning
 

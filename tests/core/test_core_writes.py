@@ -21,7 +21,8 @@ from sss_core.errors import SSSInputError
 from sss_core.outputs.io import write_fields, write_json, write_surface
 from sss_core.outputs.movie import MovieWriter
 from sss_core.outputs.render import render_png
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 OLD = b"the earlier file, which must survive"

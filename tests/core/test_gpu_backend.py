@@ -23,7 +23,8 @@ from sss_core.errors import SSSInputError
 from sss_core.geometry.mesh import scale_to_mm
 from sss_core.geometry.models import load_box, load_sphere
 from sss_core.lighting.light import Light
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
+from sss_core.settings import SceneSettings
 from sss_core.solver.graph import scipy_graph
 
 from ..refusals import assert_one_sentence_refusal

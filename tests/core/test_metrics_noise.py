@@ -16,8 +16,10 @@ from sss_core.compare import compare
 from sss_core.errors import SSSInputError
 from sss_core.geometry.camera import default_camera
 from sss_core.geometry.raster import render_linear_image
-from sss_core.pipeline import Pipeline, SceneResult, SceneSettings
+from sss_core.pipeline import Pipeline
 from sss_core.plugins import MethodEstimate
+from sss_core.result import SceneResult
+from sss_core.settings import SceneSettings
 from sss_core.warnings import SSSWarning
 
 

@@ -12,8 +12,9 @@ from plugins.tet_diffusion.options import TetDiffusionOptions
 from sss_core.commands.cli import main
 from sss_core.compare import compare
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
 from sss_core.plugins import method_options, option, option_help, validate_options
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 from ..refusals import assert_one_sentence_refusal

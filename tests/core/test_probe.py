@@ -15,8 +15,9 @@ from sss_core.compare import compare
 from sss_core.errors import SSSInputError
 from sss_core.geometry.voxelize import VoxelGrid
 from sss_core.outputs.tables import write_csv
-from sss_core.pipeline import SceneResult, run_scene
+from sss_core.pipeline import run_scene
 from sss_core.plugins import MethodEstimate
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 H = 0.5  # mm per voxel

@@ -10,8 +10,9 @@ import pytest
 
 from sss_core.commands.cli import EXIT_BAD_INPUT, main
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import Pipeline, SceneSettings
+from sss_core.pipeline import Pipeline
 from sss_core.plugins import get_method
+from sss_core.settings import SceneSettings
 from sss_core.shading.spreading import lit_face_level
 from sss_core.solver.soft import nearest_occupied_voxel
 

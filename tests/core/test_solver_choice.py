@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from sss_core.errors import SSSInputError
-from sss_core.pipeline import SceneSettings, run_scene
+from sss_core.pipeline import run_scene
+from sss_core.settings import SceneSettings
 from sss_core.solver import buckets, choice, paths
 from sss_core.solver.choice import EdgeRange, choose_algorithm
 from sss_core.solver.paths import NumbaSolver

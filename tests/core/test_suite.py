@@ -31,8 +31,8 @@ from sss_core.compare.suite_table import TABLE_COLUMNS
 from sss_core.errors import SSSInputError
 from sss_core.geometry.camera import default_camera
 from sss_core.geometry.models import load_sphere
-from sss_core.pipeline import SceneResult
 from sss_core.plugins import MethodEstimate
+from sss_core.result import SceneResult
 from sss_core.warnings import SSSWarning
 
 from ..refusals import assert_one_sentence_refusal

@@ -14,8 +14,9 @@ from sss_core.compare import compare
 from sss_core.compare.suite_table import TABLE_COLUMNS, comparison_table
 from sss_core.errors import SSSInputError
 from sss_core.outputs.tables import format_csv, write_csv
-from sss_core.pipeline import SceneResult, run_scene
+from sss_core.pipeline import run_scene
 from sss_core.plugins import MethodEstimate
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 from ..refusals import assert_one_sentence_refusal

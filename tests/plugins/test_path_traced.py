@@ -20,7 +20,8 @@ from sss_core.errors import SSSInputError  # noqa: E402
 from sss_core.geometry.camera import Camera  # noqa: E402
 from sss_core.geometry.raster import render_linear_image  # noqa: E402
 from sss_core.lighting.light import Light  # noqa: E402
-from sss_core.pipeline import Pipeline, SceneSettings  # noqa: E402
+from sss_core.pipeline import Pipeline  # noqa: E402
+from sss_core.settings import SceneSettings  # noqa: E402
 
 WIDTH, HEIGHT = 32, 24
 

@@ -19,8 +19,10 @@ from plugins.path_traced.passes import PassSums, next_round, pass_sizes  # noqa:
 from sss_core.compare import compare  # noqa: E402
 from sss_core.geometry.camera import Camera  # noqa: E402
 from sss_core.lighting.light import Light  # noqa: E402
-from sss_core.pipeline import Pipeline, SceneResult, SceneSettings  # noqa: E402
+from sss_core.pipeline import Pipeline  # noqa: E402
 from sss_core.plugins import MethodEstimate  # noqa: E402
+from sss_core.result import SceneResult  # noqa: E402
+from sss_core.settings import SceneSettings  # noqa: E402
 
 WIDTH, HEIGHT = 32, 24
 

@@ -18,7 +18,8 @@ pytest.importorskip("mitsuba")
 from plugins.path_traced import PathTracedMethod  # noqa: E402
 from sss_core.geometry.camera import Camera  # noqa: E402
 from sss_core.lighting.light import Light  # noqa: E402
-from sss_core.pipeline import Pipeline, SceneSettings  # noqa: E402
+from sss_core.pipeline import Pipeline  # noqa: E402
+from sss_core.settings import SceneSettings  # noqa: E402
 from sss_core.shading.single_scattering import single_scattering, slab_single_scattering  # noqa: E402
 
 

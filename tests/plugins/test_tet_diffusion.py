@@ -37,8 +37,9 @@ from sss_core.geometry.models import load_sphere
 from sss_core.lighting.light import Light
 from sss_core.medium.material import PRESETS
 from sss_core.medium.optics import diffuse_fresnel_reflectance, fresnel_transmittance
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
 from sss_core.plugins import ComparisonMethod
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 from sss_core.shading.single_scattering import exit_radiance, view_cosines
 

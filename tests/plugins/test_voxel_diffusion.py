@@ -38,8 +38,9 @@ from sss_core.geometry.voxelize import VoxelGrid
 from sss_core.lighting.light import Light
 from sss_core.medium.material import PRESETS
 from sss_core.medium.optics import boundary_coefficient_a, diffuse_fresnel_reflectance
-from sss_core.pipeline import Pipeline, SceneResult
+from sss_core.pipeline import Pipeline
 from sss_core.plugins import ComparisonMethod
+from sss_core.result import SceneResult
 from sss_core.settings import SceneSettings
 
 THICKNESS = 2.0  # mm

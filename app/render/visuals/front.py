@@ -9,7 +9,7 @@ import pyvista as pv
 from app.render import layers
 from app.render.style import FRONT_COLOUR, FRONT_OPACITY
 from app.state import AppState
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 
 class FrontVisual:

@@ -23,7 +23,7 @@ from app.render.style import DRAG_REDRAW_S, LIGHT_HANDLE_COLOUR, LIGHT_RAY_COLOU
 from app.render.view_camera import camera_of, viewport_size
 from app.state import AppState
 from sss_core.geometry.camera import Camera
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 #: The handle's distance from the centre, in bounding-box diagonals, when nothing pulls it in.
 HANDLE_REACH = 0.9

@@ -6,7 +6,7 @@ from typing import Any
 
 from app.render import layers
 from app.state import AppState
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 
 class SeedVisual:

@@ -11,7 +11,7 @@ from app.render import layers
 from app.render.colour_bars import colour_bar_args, keep_colour_bars_fitted
 from app.render.style import NOT_REACHED_COLOUR, NOT_REACHED_OPACITY
 from app.state import CHANNEL_NAMES, AppState
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 
 class SliceVisual:

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from app.render import layers
 from app.state import AppState
-from sss_core.pipeline import SceneResult
+from sss_core.result import SceneResult
 
 
 class SurfaceVisual:
