@@ -79,7 +79,7 @@ def compute(model: str = "bunny", *, resolution: int = 48, **settings: Any) -> S
     >>> import app.notebook as sss
     >>> result = sss.compute("sphere", resolution=12, shadow_map_resolution=48, light={"direction": (0, 0, 1)})
     >>> result.grid.shape, result.settings.light.direction, str(result.settings.material)
-    ((14, 14, 14), (0, 0, 1), 'marble')
+    ((14, 14, 14), (0.0, 0.0, 1.0), 'marble')
     >>> sss.compute("sphere", resolution=12, colour="red")
     Traceback (most recent call last):
     ...

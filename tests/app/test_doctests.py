@@ -10,7 +10,7 @@ import pytest
 
 @pytest.mark.parametrize("module", [
     "app.state", "app.engine", "app.animation", "app.animation.state", "app.render.layers", "app.display",
-    "app.state.view", "app.state.front", "app.state.light_path", "app.state.light_angles", "app.state.comparison",
+    "app.state.view", "app.state.front", "app.state.light_angles", "app.state.comparison",
     "app.state.app_state", "app.state.session", "app.render.view_camera", "app.render.visuals.light_handle",
     "app.render.surface_mesh", "app.render.slice_fields", "app.render.front_geometry", "app.render.comparison_maps",
     "app.notebook",

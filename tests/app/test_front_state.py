@@ -14,11 +14,14 @@ from sss_core.settings import SceneSettings
 @pytest.fixture(scope="module")
 def results():  # type: ignore[no-untyped-def]
     """The same small sphere at two sizes: the smaller one has half the optical depths."""
+    from sss_core.lighting.light import Light
+
     pipeline = Pipeline()
-    settings = SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32)
+    side = Light(direction=(-1.0, 0.0, 0.0))  # lit from the left: the deepest path crosses the whole sphere
+    settings = SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32, light=side)
     big = pipeline.update(settings)
     small = pipeline.update(SceneSettings(model="sphere", resolution=12, shadow_map_resolution=32,
-                                          size_mm=settings.size_mm / 2))
+                                          size_mm=settings.size_mm / 2, light=side))
     return big, small
 
 

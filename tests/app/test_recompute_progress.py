@@ -228,7 +228,7 @@ def test_the_engine_cancels_before_the_next_stage_and_drops_a_waiting_request(he
 @pytest.mark.parametrize(
     ("change", "says"),
     [
-        ({"shadow_map_pixels_per_voxel": float("nan")}, "pixels per voxel"),
+        ({"shadow_map_pixels_per_voxel": float("nan")}, "shadow_map_pixels_per_voxel"),
         ({"material": "layered:jelly"}, "Unknown material preset 'jelly'"),
         ({"material": "layered:"}, "needs two presets"),
     ],
