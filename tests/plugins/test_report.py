@@ -10,13 +10,14 @@ import pytest
 from sss_core.commands.cli import main
 
 #: Per method on this scene: the largest relative RMSE and the range of the best scale a correct build gives.
-#: Measured with this test's command and the path tracer's seed 0 to 3 (``--method-option path-traced.seed=N``,
-#: 8 spp, 23 December 2026): rRMSE dipole 0.285-0.323, tet-diffusion 0.321-0.352, dijkstra 0.437-0.461; best
-#: scale 1.16-1.24, 0.275-0.294 (about 1/pi: the diffusion gives exitance), 0.123-0.132 (the paper's model is
-#: about 8x too bright); correlation of log luminance 0.846-0.880. The bounds leave about four times that spread.
+#: Measured with this test's command and the path tracer's seed 0 to 2 (``--method-option path-traced.seed=N``,
+#: 8 spp, 24 December 2026, every method in the path tracer's unit with single scattering): rRMSE dipole
+#: 0.281-0.319, tet-diffusion 0.303-0.335, dijkstra 0.437-0.461; best scale 0.80-0.85, 0.65-0.69 (a 16-voxel
+#: sphere lit from the front: P1's exit law is too bright on a face lit directly), 0.123-0.132 (the paper's model
+#: is about 8x too bright); correlation of log luminance 0.846-0.895. The bounds leave about four times that spread.
 ACCURACY: dict[str, tuple[float, tuple[float, float]]] = {
-    "dipole": (0.45, (0.85, 1.6)),
-    "tet-diffusion": (0.5, (0.2, 0.4)),
+    "dipole": (0.45, (0.65, 1.0)),
+    "tet-diffusion": (0.5, (0.5, 0.85)),
     "dijkstra": (0.6, (0.09, 0.18)),
 }
 WORST_CORRELATION = 0.78
