@@ -106,7 +106,7 @@ def declared(schema: type, name: str) -> Declared:
     >>> resolution.default, resolution.range, resolution.flag
     (128, (8, 512), '--resolution')
     >>> declared(SceneSettings, "radiance_model").choices
-    ('paper', 'spreading')
+    ('paper', 'spreading', 'soft')
     """
     item = {f.name: f for f in dataclasses.fields(schema)}[name]
     kind = typing.get_type_hints(schema)[name]
