@@ -85,10 +85,10 @@ _EXPORTS: dict[str, str] = {
     "shortest_optical_paths": "sss_core.solver.paths",
     "trace_path": "sss_core.solver.paths",
     # the soft model: every path at a temperature, and a picked voxel's path density
-    "voxel_adjacency": "sss_core.solver.soft",
-    "soft_optical_depth": "sss_core.solver.soft",
-    "path_density": "sss_core.solver.soft",
-    "nearest_occupied_voxel": "sss_core.solver.soft",
+    "voxel_adjacency": "sss_core.solver.soft_voxels",
+    "soft_optical_depth": "sss_core.solver.soft_voxels",
+    "path_density": "sss_core.solver.soft_voxels",
+    "nearest_occupied_voxel": "sss_core.solver.soft_voxels",
     "check_memory": "sss_core.backends.memory",
     # views and exporters
     "Camera": "sss_core.geometry.camera",
@@ -160,7 +160,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from sss_core.settings import SceneSettings
     from sss_core.shading.radiance import tone_map
     from sss_core.solver.paths import OpticalPaths, shortest_optical_paths, trace_path
-    from sss_core.solver.soft import nearest_occupied_voxel, path_density, soft_optical_depth, voxel_adjacency
+    from sss_core.solver.soft_voxels import nearest_occupied_voxel, path_density, soft_optical_depth, voxel_adjacency
 
 
 def __getattr__(name: str) -> object:

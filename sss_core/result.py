@@ -25,7 +25,8 @@ from sss_core.settings import SceneSettings
 from sss_core.shading.radiance import radiance_field
 from sss_core.shading.spreading import seed_flux, spreading_depth
 from sss_core.solver.paths import OpticalPaths
-from sss_core.solver.soft import VoxelAdjacency, check_temperature, path_density, soft_optical_depth, voxel_adjacency
+from sss_core.solver.soft import check_temperature
+from sss_core.solver.soft_voxels import VoxelAdjacency, path_density, soft_optical_depth, voxel_adjacency
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,8 +98,8 @@ class SceneResult:
         """``(C, nx, ny, nz)`` how often the paths that bring ``voxel`` its light cross each voxel, at T.
 
         ``voxel`` is a C-order linear index of an occupied voxel (for a point in mm:
-        :func:`~sss_core.solver.soft.nearest_occupied_voxel`); T is the settings' temperature by default, and at 0 the
-        density is 1 on the solver's best path and 0 elsewhere (:func:`~sss_core.solver.soft.path_density`).
+        :func:`~sss_core.solver.soft_voxels.nearest_occupied_voxel`); T is the settings' temperature by default, and at 0 the
+        density is 1 on the solver's best path and 0 elsewhere (:func:`~sss_core.solver.soft_voxels.path_density`).
         """
         chosen = self.settings.temperature if temperature is None else check_temperature(temperature)
         return path_density(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
@@ -106,7 +107,7 @@ class SceneResult:
 
     @functools.cached_property
     def adjacency(self) -> VoxelAdjacency:
-        """The solver's voxel graph as CSR rows (:func:`~sss_core.solver.soft.voxel_adjacency`), made on first use."""
+        """The solver's voxel graph as CSR rows (:func:`~sss_core.solver.soft_voxels.voxel_adjacency`), made on first use."""
         if self.soft_graph is not None:
             return self.soft_graph
         return voxel_adjacency(self.grid.occupancy, self.grid.voxel_size, neighbourhood=self.settings.neighbourhood)

@@ -11,7 +11,7 @@ from sss_core.result import SceneResult
 from sss_core.solver.paths import trace_path
 
 # The picking rule lives in the core, where sss render --pick uses it too; re-exported for the window's callers.
-from sss_core.solver.soft import nearest_occupied_voxel as nearest_occupied_voxel
+from sss_core.solver.soft_voxels import nearest_occupied_voxel as nearest_occupied_voxel
 
 
 @dataclass(frozen=True)

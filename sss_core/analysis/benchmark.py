@@ -15,7 +15,7 @@ For each model and resolution:
   cost beside the paper model's, measured in the same run.
 - ``soft_ms`` (with ``--radiance-model soft``): the soft model's D_T at
   ``--temperature`` on the same paths, all three channels
-  (:func:`sss_core.solver.soft.soft_optical_depth`), what a change of T costs;
+  (:func:`sss_core.solver.soft_voxels.soft_optical_depth`), what a change of T costs;
   ``soft_graph_ms`` builds its graph, once per grid and stencil; and
   ``soft_sweeps`` the most sweeps a channel took. A light's colour or
   intensity change reuses D_T (``shade_ms`` of such a change is the
@@ -192,22 +192,23 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
 def _soft_figures(result: Any, repeats: int) -> dict[str, Any]:
     """The soft model's graph build and D_T solve on a result's paths, medians over ``repeats``."""
     from sss_core.solver import soft as soft_paths
+    from sss_core.solver import soft_voxels
 
     start = time.perf_counter()
-    adjacency = soft_paths.voxel_adjacency(result.grid.occupancy, result.grid.voxel_size,
+    adjacency = soft_voxels.voxel_adjacency(result.grid.occupancy, result.grid.voxel_size,
                                            neighbourhood=result.settings.neighbourhood)
     graph_ms = (time.perf_counter() - start) * 1000.0
     temperature = result.settings.temperature
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        soft_paths.soft_optical_depth(adjacency, result.attenuation, result.paths, result.seeds.voxel_index,
+        soft_voxels.soft_optical_depth(adjacency, result.attenuation, result.paths, result.seeds.voxel_index,
                                       result.seeds.initial_depth, temperature=temperature)
         times.append((time.perf_counter() - start) * 1000.0)
     sweeps = 0
     if temperature > 0:
         graph = adjacency.graph(result.attenuation)
-        nodes, exact = soft_paths._voxel_inputs(adjacency, result.paths, result.seeds.voxel_index)
+        nodes, exact = soft_voxels._voxel_inputs(adjacency, result.paths, result.seeds.voxel_index)
         values = soft_paths._seed_values(result.seeds.initial_depth, len(nodes), graph.cost.shape[0])
         sweeps = max(part.sweeps for part in soft_paths._forward(graph, nodes, values, temperature, exact[0],
                                                                     exact[1], soft_paths.DEFAULT_TOLERANCE))

@@ -272,7 +272,7 @@ def _render(args: argparse.Namespace) -> int:
     if args.fields:
         density = None
         if args.pick is not None:
-            from sss_core.solver.soft import nearest_occupied_voxel
+            from sss_core.solver.soft_voxels import nearest_occupied_voxel
 
             density = result.path_density(nearest_occupied_voxel(result.grid, args.pick))
         written.append(write_fields(result, args.fields, path_density=density))

@@ -14,7 +14,7 @@ from sss_core.pipeline import Pipeline
 from sss_core.plugins import get_method
 from sss_core.settings import SceneSettings
 from sss_core.shading.spreading import lit_face_level
-from sss_core.solver.soft import nearest_occupied_voxel
+from sss_core.solver.soft_voxels import nearest_occupied_voxel
 
 from ..refusals import assert_one_sentence_refusal
 

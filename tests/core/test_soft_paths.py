@@ -15,17 +15,10 @@ import scipy.sparse.linalg
 
 from sss_core.errors import SSSInputError
 from sss_core.solver import soft as soft_paths
+from sss_core.solver import soft_voxels
 from sss_core.solver.paths import shortest_optical_paths, trace_path
-from sss_core.solver.soft import (
-    check_temperature,
-    exact_tree,
-    graph_from_edges,
-    path_density,
-    soft_node_values,
-    soft_optical_depth,
-    soft_path_use,
-    voxel_adjacency,
-)
+from sss_core.solver.soft import check_temperature, exact_tree, graph_from_edges, soft_node_values, soft_path_use
+from sss_core.solver.soft_voxels import path_density, soft_optical_depth, voxel_adjacency
 from sss_core.teach.graphs import paper_graph
 
 
@@ -288,7 +281,7 @@ def test_a_long_rod_at_a_high_temperature_equals_the_direct_solve() -> None:
     graph = adjacency.graph(kappa)
     expected = _dense_soft(graph, adjacency.node_of()[seed], np.zeros((1, 1)), 50.0, 0)
     np.testing.assert_allclose(soft[adjacency.voxels], expected, rtol=0, atol=1e-9 * 50.0)
-    graph_nodes, exact = soft_paths._voxel_inputs(adjacency, paths, seed)
+    graph_nodes, exact = soft_voxels._voxel_inputs(adjacency, paths, seed)
     solved = soft_paths._forward(graph, graph_nodes, np.zeros((1, 1)), 50.0, exact[0], exact[1], 1e-12)
     assert np.log(solved[0].u.max()) > 50
 
@@ -304,7 +297,7 @@ def test_a_start_at_a_nearby_temperature_gives_the_same_answer_in_fewer_sweeps()
     assert np.array_equal(np.isfinite(warm), reached)
     np.testing.assert_allclose(warm[reached], cold[reached], rtol=0, atol=1e-9)
     graph = adjacency.graph(kappa)
-    nodes, exact = soft_paths._voxel_inputs(adjacency, paths, seeds)
+    nodes, exact = soft_voxels._voxel_inputs(adjacency, paths, seeds)
     start = near.reshape(3, -1)[:, adjacency.voxels]
     sweeps = [[part.sweeps for part in soft_paths._forward(graph, nodes, depth, 1.0, exact[0], exact[1], 1e-12, g)]
               for g in (None, start)]
