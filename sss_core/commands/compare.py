@@ -120,9 +120,9 @@ def run_compare(
 
         return run_suite_command(args)
     # None means "not given" (the suite has sizes of its own); one comparison gets these.
-    from sss_core.scenes.defaults import RESOLUTION
+    from sss_core.settings import DEFAULT_RESOLUTION
 
-    for dest, value in (("width", COMPARE_WIDTH), ("height", COMPARE_HEIGHT), ("resolution", RESOLUTION)):
+    for dest, value in (("width", COMPARE_WIDTH), ("height", COMPARE_HEIGHT), ("resolution", DEFAULT_RESOLUTION)):
         if getattr(args, dest, None) is None:
             setattr(args, dest, value)
     requested = [name.strip() for item in (args.method or [DEFAULT_METHOD]) for name in item.split(",") if name.strip()]

@@ -75,7 +75,7 @@ class SuiteScene:
         A material's text form (``marble``, ``veined:marble+ketchup``).
     lighting : {"front", "back"}
         ``back``: the default light, from behind and a little above
-        (:data:`sss_core.scenes.defaults.LIGHT_DIRECTION`); ``front``: the opposite
+        (:data:`sss_core.lighting.light.DEFAULT_LIGHT_DIRECTION`); ``front``: the opposite
         azimuth at the same elevation, from the camera's side.
     """
 
@@ -192,17 +192,21 @@ def scene_light_direction(lighting: Lighting) -> tuple[float, float, float]:
     Examples
     --------
     >>> from sss_core.compare.suite import scene_light_direction
-    >>> from sss_core.scenes.defaults import LIGHT_DIRECTION
-    >>> scene_light_direction("back") == LIGHT_DIRECTION
+    >>> from sss_core.lighting.light import DEFAULT_LIGHT_DIRECTION
+    >>> scene_light_direction("back") == DEFAULT_LIGHT_DIRECTION
     True
     """
-    from sss_core.lighting.light import light_direction
-    from sss_core.scenes import defaults
+    from sss_core.lighting.light import (
+        DEFAULT_LIGHT_AZIMUTH_DEG,
+        DEFAULT_LIGHT_DIRECTION,
+        DEFAULT_LIGHT_ELEVATION_DEG,
+        light_direction,
+    )
 
     if lighting == "back":
-        return defaults.LIGHT_DIRECTION
+        return DEFAULT_LIGHT_DIRECTION
     if lighting == "front":
-        return light_direction(defaults.LIGHT_AZIMUTH_DEG - 180.0, defaults.LIGHT_ELEVATION_DEG)
+        return light_direction(DEFAULT_LIGHT_AZIMUTH_DEG - 180.0, DEFAULT_LIGHT_ELEVATION_DEG)
     raise SSSInputError(f"A suite scene is lit from the 'front' or the 'back'; got {lighting!r}.")
 
 

@@ -16,23 +16,13 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from sss_core.lighting.light import (
-    DEFAULT_LIGHT_AZIMUTH_DEG,
-    DEFAULT_LIGHT_DIRECTION,
-    DEFAULT_LIGHT_ELEVATION_DEG,
-    DEFAULT_LIGHT_POSITION,
-    Light,
-)
+from sss_core.lighting.light import Light
 from sss_core.settings import DEFAULT_RESOLUTION
 
 if TYPE_CHECKING:
     from sss_core.geometry.camera import Camera
     from sss_core.geometry.mesh import Mesh
     from sss_core.settings import SceneSettings
-
-#: Where the light comes from (towards the light): the light's own defaults (:class:`~sss_core.lighting.light.Light`).
-LIGHT_AZIMUTH_DEG = DEFAULT_LIGHT_AZIMUTH_DEG
-LIGHT_ELEVATION_DEG = DEFAULT_LIGHT_ELEVATION_DEG
 
 #: Half a stop down from 1:1: the back-lit ears glow near white while the thick body stays visibly darker
 #: (at 0 EV the brightest ears clip and the contrast reads flatter).
@@ -43,14 +33,6 @@ CAMERA_AZIMUTH_DEG = math.degrees(math.atan2(-0.25, 1.0))
 CAMERA_ELEVATION_DEG = math.degrees(math.asin(0.22 / math.sqrt(0.25**2 + 1.0 + 0.22**2)))
 CAMERA_VIEW_ANGLE_DEG = 30.0
 CAMERA_ZOOM = 1.0 / 0.95
-#: Voxels along the longest side: ``sss render``'s default (the window opens at a lower one, for speed).
-RESOLUTION = DEFAULT_RESOLUTION
-
-
-#: Towards the default light.
-LIGHT_DIRECTION = DEFAULT_LIGHT_DIRECTION
-#: A point light's default position: the default direction, ``POINT_LIGHT_DISTANCE_MM`` away.
-LIGHT_POSITION = DEFAULT_LIGHT_POSITION
 
 
 def default_light() -> Light:
@@ -65,7 +47,7 @@ def default_light() -> Light:
     return Light()
 
 
-def default_scene(resolution: int = RESOLUTION) -> SceneSettings:
+def default_scene(resolution: int = DEFAULT_RESOLUTION) -> SceneSettings:
     """The default scene, :class:`~sss_core.settings.SceneSettings`'s defaults, at ``resolution``: the marble bunny under
     :func:`default_light`.
 

@@ -12,9 +12,10 @@ import pytest
 import pyvista as pv
 
 from sss_core.commands.cli import build_parser, main, settings_from_args
+from sss_core.lighting.light import DEFAULT_LIGHT_DIRECTION
 from sss_core.outputs.io import fields_image
 from sss_core.pipeline import Pipeline
-from sss_core.settings import SceneSettings
+from sss_core.settings import DEFAULT_RESOLUTION, SceneSettings
 
 from ..refusals import assert_one_sentence_refusal
 
@@ -140,8 +141,8 @@ def test_render_defaults_are_the_windows_back_lit_scene():
     from sss_core.scenes import defaults
 
     args = build_parser().parse_args(["render"])
-    assert (args.model, args.material, args.resolution) == ("bunny", "marble", defaults.RESOLUTION)
-    assert args.light_dir == defaults.LIGHT_DIRECTION and args.exposure == defaults.EXPOSURE_STOPS
+    assert (args.model, args.material, args.resolution) == ("bunny", "marble", DEFAULT_RESOLUTION)
+    assert args.light_dir == DEFAULT_LIGHT_DIRECTION and args.exposure == defaults.EXPOSURE_STOPS
     settings = settings_from_args(args)
     assert settings.light == defaults.default_scene().light
     camera = framing(np.full(3, -1.0), np.full(3, 1.0), azimuth=args.azimuth, elevation=args.elevation,

@@ -107,7 +107,7 @@ def test_bad_preset_options_are_one_sentence(argv: list[str], names: str | list[
 
 def test_render_without_a_preset_keeps_its_default_resolution() -> None:
     from sss_core.commands.cli import build_parser, settings_from_args
-    from sss_core.scenes.defaults import RESOLUTION
+    from sss_core.settings import DEFAULT_RESOLUTION as RESOLUTION
 
     assert settings_from_args(build_parser().parse_args(["render"])).resolution == RESOLUTION
     assert np.isclose(settings_from_args(build_parser().parse_args(["render", "--resolution", "16"])).resolution, 16)
