@@ -75,6 +75,7 @@ class Declared:
     maximum: float | None
     above: float | None
     choices: tuple[Any, ...] | None
+    non_zero: bool
     help: str
     flag: str | None
 
@@ -118,8 +119,8 @@ def declared(schema: type, name: str) -> Declared:
         default = None
     meta = item.metadata
     return Declared(name=name, kind=kind, default=default, minimum=meta.get("minimum"), maximum=meta.get("maximum"),
-                    above=meta.get("above"), choices=_choices_of(kind, meta), help=meta.get("help", ""),
-                    flag=meta.get("flag"))
+                    above=meta.get("above"), choices=_choices_of(kind, meta), non_zero=bool(meta.get("non_zero")),
+                    help=meta.get("help", ""), flag=meta.get("flag"))
 
 
 def range_text(meta: Mapping[str, Any]) -> str:
@@ -202,6 +203,24 @@ def check_value(what: str, kind: Any, meta: Mapping[str, Any], value: Any) -> An
     return _number(what, kind is int, meta, value)
 
 
+def check_fields(schema: type, values: Mapping[str, Any], what: Callable[[str], str]) -> dict[str, Any]:
+    """Each of ``values`` checked against the declaration of its field of ``schema`` (:func:`check_value`).
+
+    ``what(name)`` begins a refusal's sentence; the names must be fields of
+    ``schema`` (the caller refuses unknown ones in its own words).
+
+    Examples
+    --------
+    >>> from sss_core.lighting.light import Light
+    >>> from sss_core.options import check_fields
+    >>> check_fields(Light, {"intensity": 2}, lambda name: f"The light's {name}")
+    {'intensity': 2.0}
+    """
+    fields = {f.name: f for f in dataclasses.fields(schema)}
+    hints = typing.get_type_hints(schema)
+    return {name: check_value(what(name), hints[name], fields[name].metadata, value) for name, value in values.items()}
+
+
 def validate_options(owner: str, schema: type[OptionsT], options: Mapping[str, Any] | OptionsT | None) -> OptionsT:
     """A plugin's options as its validated dataclass: the one place every option is checked.
 
@@ -235,10 +254,7 @@ def validate_options(owner: str, schema: type[OptionsT], options: Mapping[str, A
     unknown = sorted(set(values) - set(fields))
     if unknown:
         raise SSSInputError(f"Unknown {owner} options {unknown}; the known ones are {sorted(fields)}.")
-    hints = typing.get_type_hints(schema)
-    checked = {name: check_value(f"The {owner} option {name}", hints[name], fields[name].metadata, value)
-               for name, value in values.items()}
-    return schema(**checked)
+    return schema(**check_fields(schema, values, lambda name: f"The {owner} option {name}"))
 
 
 def option_help(schema: type) -> list[str]:

@@ -65,8 +65,6 @@ from sss_core.shading.spreading import (
 from sss_core.solver.paths import OpticalPaths
 from sss_core.solver.soft_voxels import VoxelAdjacency, soft_optical_depth, voxel_adjacency
 
-STAGES = ("mesh", "grid", "material", "kappa", "medium", "shadow", "seeds", "solve", "shade")
-
 
 @dataclass(frozen=True, eq=False)
 class _RegisteredMesh:
@@ -378,7 +376,8 @@ STAGE_GRAPH: tuple[StageSpec, ...] = (
     StageSpec("solve", ("medium", "seeds"), lambda f: (), lambda f: f.stages.solve(f.values["medium"], f.values["seeds"])),
     StageSpec("shade", ("solve",), _shade_inputs, _shade),
 )
-assert tuple(stage.name for stage in STAGE_GRAPH) == STAGES
+#: The stages' names in the order they run.
+STAGES: tuple[str, ...] = tuple(stage.name for stage in STAGE_GRAPH)
 
 
 def run_scene(settings: SceneSettings) -> SceneResult:

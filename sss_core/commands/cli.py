@@ -140,9 +140,8 @@ def _declared_argument(group: Any, schema: type, name: str) -> None:
         options["type"] = cli_types.real(low if low is not None else -math.inf, high if high is not None else math.inf,
                                          _UNITS.get(name, ""), exclusive_low=field.above is not None)
     elif typing.get_origin(kind) is tuple:
-        meta = {f.name: f for f in dataclasses.fields(schema)}[name].metadata
         options["type"] = cli_types.vector_within(float(high if high is not None else math.inf), _VECTOR_WORDS[name],
-                                                  non_negative=field.minimum == 0, non_zero=bool(meta["non_zero"]))
+                                                  non_negative=field.minimum == 0, non_zero=field.non_zero)
     group.add_argument(field.flag, **options)
 
 

@@ -22,10 +22,9 @@ The seeds the map gives are made in :mod:`sss_core.lighting.seeds`.
 from __future__ import annotations
 
 import math
-import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +33,7 @@ from sss_core.errors import SSSInputError
 from sss_core.geometry.mesh import Mesh
 from sss_core.geometry.voxelize import o3d_tensor
 from sss_core.lighting.shadow_raster import _rasterize_nearest, _shade_shadow_map
-from sss_core.options import check_value, option
+from sss_core.options import check_fields, option
 
 LightKind = Literal["directional", "point"]
 ShadowMapMethod = Literal["raster", "rays"]
@@ -131,10 +130,7 @@ class Light:
         unknown = sorted(str(key) for key in values if key not in declared)
         if unknown:
             raise SSSInputError(f"Unknown light settings {unknown}; known ones are {sorted(declared)}.")
-        hints = typing.get_type_hints(Light)
-        checked: dict[str, Any] = {name: check_value(f"The light's {name}", hints[name], declared[name].metadata, value)
-                                   for name, value in values.items()}
-        return Light(**checked)
+        return Light(**check_fields(Light, values, lambda name: f"The light's {name}"))
 
     def __post_init__(self) -> None:
         if self.kind not in ("directional", "point"):
