@@ -9,7 +9,7 @@ How a solve was chosen before issue 21 (the starting point of the one selection 
     2. The algorithm, in ``paths.prepare_medium``: ``heap`` when some channel's
        lightest edge h · min κ is 0 or its heaviest over lightest edge spans
        ``MAX_BUCKETS`` (2²²) buckets or more; else ``parallel`` when every
-       channel's ring of buckets is at most ``buckets.MAX_RING_BUCKETS`` (8)
+       channel's ring of buckets is at most ``buckets.MAX_RING_BUCKETS`` (256)
        long; else ``buckets``. An ``algorithm=`` argument (reachable only from
        tests and ``shortest_optical_paths``) forces one, refused in a sentence
        when it cannot run.

@@ -49,8 +49,9 @@ from sss_core.solver.crossing import Edges, crosses_empty
 from sss_core.solver.seed_queue import due_seeds, first_bucket, next_bucket
 from sss_core.solver.threads import worker_pool
 
-#: Rings longer than this (a strong κ contrast) would need too much room; the serial solver takes them.
-MAX_RING_BUCKETS = 8
+#: Rings longer than this (a κ contrast above about 145 with 26 neighbours) are left to the serial solver: the
+#: slabs size their rows for the worst case of a bucket before settling it, which a long ring multiplies.
+MAX_RING_BUCKETS = 256
 #: Each phase's marks are two values of a uint8 per voxel; past this many phases the solve starts over serially.
 MAX_PHASES = 120
 
@@ -60,7 +61,7 @@ class SlabsUnsettled(RuntimeError):
 
 
 @numba.njit(cache=True, nogil=True)
-def _grow_ring(ring: NDArray[np.int32], count: NDArray[np.int64], cap: int, new_cap: int) -> NDArray[np.int32]:
+def grow_ring(ring: NDArray[np.int32], count: NDArray[np.int64], cap: int, new_cap: int) -> NDArray[np.int32]:
     out = np.empty(count.shape[0] * new_cap, dtype=np.int32)
     for b in range(count.shape[0]):
         out[b * new_cap:b * new_cap + count[b]] = ring[b * cap:b * cap + count[b]]
@@ -237,7 +238,7 @@ def solve_slab(
             s = due[j]
             if state[s] != settled:
                 if count[slot] == cap:
-                    ring = _grow_ring(ring, count, cap, 2 * cap)
+                    ring = grow_ring(ring, count, cap, 2 * cap)
                     cap *= 2
                 state[s] = queued
                 ring[slot * cap + count[slot]] = s
@@ -250,7 +251,7 @@ def solve_slab(
             new_cap = cap
             while new_cap < need:
                 new_cap *= 2
-            ring = _grow_ring(ring, count, cap, new_cap)
+            ring = grow_ring(ring, count, cap, new_cap)
             cap = new_cap
         if n_msg + waiting * nsteps > msg_cap:
             while msg_cap < n_msg + waiting * nsteps:

@@ -33,7 +33,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sss_core.solver.buckets import initialise_values, solve_slabs
+from sss_core.solver.buckets import grow_ring, initialise_values, solve_slabs
 from sss_core.solver.crossing import Edges, crosses_empty
 from sss_core.solver.seed_queue import due_seeds, first_bucket, next_bucket
 from sss_core.solver.threads import worker_pool
@@ -89,12 +89,32 @@ def empty_shell(occupancy: NDArray[np.bool_], reach: int) -> NDArray[np.int64]:
     return np.flatnonzero(mask)
 
 
+#: The rows of a ring start with room for the occupied voxels over this many buckets (four: a homogeneous
+#: medium's ring, whose rows never grow), and at least :data:`MIN_RING_ROW` entries.
+RING_ROWS_FOR = 4
+MIN_RING_ROW = 4096
+
+
+def ring_rows(n_occupied: int, n_buckets: int) -> int:
+    """Entries per row a ring of ``n_buckets`` starts with: all occupied voxels for a short ring, a share for a long one.
+
+    Examples
+    --------
+    >>> from sss_core.solver.channels import ring_rows
+    >>> ring_rows(400_000, 4), ring_rows(400_000, 32), ring_rows(100, 32)
+    (400000, 50000, 100)
+    """
+    full = max(n_occupied, 1)
+    share = max(full * RING_ROWS_FOR // max(n_buckets, 1), MIN_RING_ROW)
+    return min(full, share)
+
+
 @numba.njit(cache=True, nogil=True, inline="always")
 def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
            mask: np.int64, cap: np.int64, dist: NDArray[np.float64], pred: NDArray[np.int32],
            state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
            crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int:
-    """Relax edge k out of the voxel p being settled (value d); returns 1 when it queued an entry, else 0.
+    """Relax edge k out of the voxel p being settled (value d); returns the count of the bucket it queued into, else 0.
 
     Every index is unsigned: numba then indexes without the test and fix for
     a negative (wrap-around) index, which cost about a tenth of the kernel's
@@ -132,14 +152,14 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
     sl = np.uint64(b & mask)
     ring[np.uint64(np.int64(sl) * cap + count[sl])] = q
     count[sl] += 1
-    return 1
+    return count[sl]
 
 
 @numba.njit(cache=True, nogil=True)
 def settle_channel(
     dist: NDArray[np.float64], pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None,
     edges: Edges, crossed_steps: NDArray[np.int64] | None, seed_index: NDArray[np.int64],
-    seed_depth: NDArray[np.float64], delta: float, n_buckets: int, n_occupied: int,
+    seed_depth: NDArray[np.float64], delta: float, n_buckets: int, n_occupied: int, row: int,
 ) -> None:
     """Shortest paths of one channel over the whole grid from seeds whose values are already in ``dist``.
 
@@ -148,17 +168,25 @@ def settle_channel(
     kernel without the κ test: a sixth of its time on the bunny).
     ``state`` is :func:`channel_state`'s array (occupied voxels 0, changed
     in place to queued and settled); the occupied voxels hold +inf and -1 in
-    ``dist`` and ``pred`` except the seeds' values. A bucket never holds a
-    voxel twice, so a ring of ``n_buckets`` rows of ``n_occupied`` entries
-    never overflows: nothing is checked or grown inside the loop.
+    ``dist`` and ``pred`` except the seeds' values.
+
+    The ring starts with rows of ``row`` entries (:func:`ring_rows`) and doubles them
+    when a row could overflow while the next voxel is settled (its fullest
+    row within one stencil of the end); a bucket never holds a voxel twice,
+    so rows of ``n_occupied`` entries are never grown. A strong κ contrast
+    needs a long ring (32 buckets for marble veined with ketchup) whose rows
+    hold only the light front's voxels, so it costs the memory of the front,
+    not ``n_buckets × n_occupied``.
     """
     inv_delta = 1.0 / delta
     mask = np.int64(n_buckets - 1)
     nsteps = edges.steps.shape[0]
     unobstructed = edges.unobstructed
-    cap = np.int64(max(n_occupied, 1))
+    full = np.int64(max(n_occupied, 1))
+    cap = np.int64(min(max(row, 1), full))
     ring = np.empty(n_buckets * cap, dtype=np.int32)
     count = np.zeros(n_buckets, dtype=np.int64)
+    fullest = np.int64(0)  # at least the fullest row's count
     live = 0
     order = np.argsort(seed_depth)
     due = np.empty(order.shape[0], dtype=np.int64)
@@ -170,6 +198,12 @@ def settle_channel(
         slot = current & mask
         base = slot * cap
         next_seed, n_due = due_seeds(seed_index, seed_depth, order, next_seed, current, inv_delta, dist, due)
+        if count[slot] + n_due > cap:
+            new_cap = cap
+            while new_cap < count[slot] + n_due:
+                new_cap *= 2
+            ring, cap = grow_ring(ring, count, cap, min(new_cap, full)), min(new_cap, full)
+            base = slot * cap
         for j in range(n_due):
             s = due[j]
             if state[s] == 0:  # not queued already (a duplicate voxel)
@@ -180,6 +214,12 @@ def settle_channel(
         waiting = count[slot]
         added = 0
         for e in range(waiting):
+            if fullest + nsteps > cap and cap < full:  # the next voxel's edges could overflow a row
+                fullest = count.max()
+                if fullest + nsteps > cap:
+                    new_cap = min(max(2 * cap, fullest + nsteps), full)
+                    ring, cap = grow_ring(ring, count, cap, new_cap), new_cap
+                    base = slot * cap
             p = np.int64(ring[np.uint64(base + e)])
             pu = np.uint64(p)
             if state[pu] == _SETTLED:
@@ -191,8 +231,12 @@ def settle_channel(
             if crossed_steps is not None:
                 check = unobstructed[pu] == 0
             for k in range(nsteps):
-                added += _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, edges,
+                filled = _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, edges,
                                 crossed_steps, ring, count)
+                if filled:
+                    added += 1
+                    if filled > fullest:
+                        fullest = filled
         count[slot] = 0
         live += added - waiting
         current += 1
@@ -233,7 +277,7 @@ def _solve_whole(c: int, state_template: NDArray[np.uint8], occupied: NDArray[np
         settle_channel(dist[c], pred[c], state, None if kappa is None else kappa[c],
                        Edges(steps, lengths, weights[c], crossed_start, unobstructed),
                        crossed_steps if len(crossed_steps) else None, seed_index, seed_depth[c], float(deltas[c]),
-                       int(n_buckets[c]), len(occupied))
+                       int(n_buckets[c]), len(occupied), ring_rows(len(occupied), int(n_buckets[c])))
     finally:
         _fill(dist[c], shell, np.inf)
 

@@ -13,8 +13,8 @@ threads, and the reason in words, which the result keeps
    grid with no occupied voxel.
 3. ``parallel`` when every channel's ring of buckets is at most
    :data:`~sss_core.solver.buckets.MAX_RING_BUCKETS` long (a κ contrast below
-   about 3 with 26 neighbours, as in every homogeneous medium); else
-   ``buckets``.
+   about 145 with 26 neighbours: every homogeneous medium, and the veined and
+   layered mixes of the presets); else ``buckets``.
 4. How ``parallel`` shares W threads among C channels: the first C - C % W
    run whole, one per thread; each of the C % W left over is cut into W
    slabs, unless there is one thread or fewer than :data:`SPLIT_MIN_VOXELS`
@@ -162,7 +162,7 @@ def choose_algorithm(edges: EdgeRange, *, n_workers: int, requested: Algorithm =
     >>> choice.name, choice.split_channels, choice.n_slabs
     ('parallel', 1, 2)
     >>> print(choice.reason)
-    every channel's ring fits 4 buckets (at most 8): 2 channels whole, one per thread, and 1 cut into 2 slabs
+    every channel's ring fits 4 buckets (at most 256): 2 channels whole, one per thread, and 1 cut into 2 slabs
     >>> print(choose_algorithm(homogeneous, n_workers=2, requested="heap").reason)
     asked for
     """

@@ -62,6 +62,35 @@ def test_parallel_solver_equals_scipy_on_random_low_contrast_grids(neighbourhood
     np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.parametrize("neighbourhood", [6, 18, 26, 98, 290])
+@pytest.mark.parametrize("schedule", ["whole", "split"])
+@pytest.mark.parametrize("rows", ["all voxels", "grown from one entry"])
+def test_parallel_solver_equals_scipy_on_random_high_contrast_grids(monkeypatch, neighbourhood, schedule, rows):
+    """A κ contrast of 20 (a ring of 64 to 128 buckets), as a veined marble and ketchup has, on the parallel solver.
+
+    The whole-channel kernel's ring rows start at one entry in the second case, so every row is grown while
+    light is being settled (and the seeds' row before it is filled), as a long ring on a large grid does.
+    """
+    from sss_core.solver import channels, choice
+    from sss_core.solver import paths as paths_module
+
+    monkeypatch.setattr(paths_module, "default_workers", lambda: 2)
+    if schedule == "split":
+        monkeypatch.setattr(choice, "SPLIT_MIN_VOXELS", 0)  # the third channel cut into two slabs
+    if rows != "all voxels":
+        monkeypatch.setattr(channels, "ring_rows", lambda n_occupied, n_buckets: 1)
+    occupancy, kappa, h, seeds, depth = random_problem(neighbourhood, shape=(26, 22, 14), fill=0.8, n_seeds=30,
+                                                       contrast=20.0)
+    paths = shortest_optical_paths(occupancy, kappa, h, seeds, depth, neighbourhood=neighbourhood)
+    assert paths.algorithm == "parallel"
+    assert ("cut into 2 slabs" in paths.reason) == (schedule == "split")
+    expected = scipy_depth(occupancy, kappa, h, seeds, depth, neighbourhood)
+    ours = paths.depth_by_channel.reshape(3, -1)
+    assert np.array_equal(np.isfinite(ours), np.isfinite(expected))
+    finite = np.isfinite(expected)
+    np.testing.assert_allclose(ours[finite], expected[finite], rtol=1e-9, atol=1e-12)
+
+
 @pytest.mark.parametrize("axis", [0, 1, 2])
 @pytest.mark.parametrize(("n_slabs", "n_workers"), [(1, 1), (2, 2), (3, 2), (5, 1)])
 def test_slab_solver_gives_the_same_answer_for_any_cut(axis, n_slabs, n_workers):
@@ -113,7 +142,7 @@ def test_a_uniform_kappa_given_per_channel_equals_its_field(algorithm):
 
 
 def test_parallel_solver_refuses_a_strong_contrast():
-    occupancy, kappa, h, seeds, depth = random_problem(0, contrast=20.0)
+    occupancy, kappa, h, seeds, depth = random_problem(0, contrast=1000.0)
     with pytest.raises(SSSInputError, match="parallel solver needs a κ contrast"):
         shortest_optical_paths(occupancy, kappa, h, seeds, depth, algorithm="parallel")
     assert shortest_optical_paths(occupancy, kappa, h, seeds, depth).algorithm == "buckets"

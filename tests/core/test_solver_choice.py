@@ -22,7 +22,7 @@ from .test_paths import random_problem, scipy_depth
 #: reason holds.
 CASES = {
     "heap": ("heap", "some κ is 0"),
-    "buckets": ("buckets", "more than the parallel solver's 8"),
+    "buckets": ("buckets", "more than the parallel solver's 256"),
     "parallel-whole": ("parallel", "every channel whole"),
     "parallel-split": ("parallel", "cut into 4 slabs"),
     "parallel-one-slab": ("parallel", "did not settle within 1 phases, so solved again in one slab"),
@@ -33,7 +33,7 @@ def problem(case: str, neighbourhood: int, seed: int):
     """A tiny random heterogeneous grid whose κ makes the natural rule choose ``case``."""
     # The ring holds the longest edge over the shortest times the κ contrast: 290's (|(3, 3, 2)| = 4.7) fits less.
     low_contrast = 1.05 if neighbourhood == 290 else 1.4
-    contrast = 20.0 if case in ("heap", "buckets") else low_contrast
+    contrast = {"heap": 20.0, "buckets": 1000.0}.get(case, low_contrast)
     occupancy, kappa, h, seeds, depth = random_problem(seed + neighbourhood, shape=(14, 12, 9), fill=0.75,
                                                        n_seeds=10, contrast=contrast)
     if case == "heap":
@@ -103,7 +103,7 @@ def edges(lightest, heaviest, n_occupied=1000):
 @pytest.mark.parametrize(
     ("edge_range", "n_workers", "name", "reason"),
     [
-        (edges([0.1] * 3, [0.17] * 3), 1, "parallel", "every channel's ring fits 4 buckets (at most 8): every "
+        (edges([0.1] * 3, [0.17] * 3), 1, "parallel", "every channel's ring fits 4 buckets (at most 256): every "
                                                      "channel whole on one thread"),
         (edges([0.1] * 3, [0.17] * 3), 3, "parallel", "every channel whole, one per thread"),
         (edges([0.1] * 3, [0.17] * 3), 2, "parallel", "every channel whole, one per thread (fewer than 150000 "
@@ -111,7 +111,9 @@ def edges(lightest, heaviest, n_occupied=1000):
         (edges([0.1] * 3, [0.17] * 3, 150_000), 2, "parallel", "2 channels whole, one per thread, and 1 cut into "
                                                                "2 slabs"),
         (edges([0.1], [0.17], 150_000), 2, "parallel", ": 1 channel cut into 2 slabs"),
-        (edges([0.1] * 3, [1.0] * 3), 2, "buckets", "needs a ring of 16 buckets, more than the parallel solver's 8"),
+        (edges([0.1] * 3, [1.0] * 3), 2, "parallel", "ring fits 16 buckets (at most 256): every channel whole, one per "
+                                                    "thread (fewer than 150000 occupied voxels to cut)"),
+        (edges([0.01] * 3, [10.0] * 3), 2, "buckets", "needs a ring of 1024 buckets, more than the parallel solver's 256"),
         (edges([0.1, 0.0, 0.1], [1.0] * 3), 2, "heap", "some κ is 0, so no bucket width fits"),
         (edges([1e-9] * 3, [1.0] * 3), 2, "heap", f"span more than {choice.MAX_BUCKETS} buckets"),
         (edges([np.inf] * 3, [-np.inf] * 3, 0), 2, "heap", "no voxel is occupied"),
@@ -127,7 +129,7 @@ def test_each_rule_gives_its_algorithm_and_says_why(edge_range, n_workers, name,
 @pytest.mark.parametrize(
     ("requested", "edge_range", "message"),
     [
-        ("parallel", edges([0.1] * 3, [1.0] * 3), "parallel solver needs a κ contrast .* so use 'buckets'"),
+        ("parallel", edges([0.01] * 3, [10.0] * 3), "parallel solver needs a κ contrast .* so use 'buckets'"),
         ("buckets", edges([0.1, 0.0, 0.1], [1.0] * 3), "bucket solvers need every κ > 0 .* use 'heap'"),
         ("fastest", edges([0.1] * 3, [0.17] * 3), "Unknown solver algorithm 'fastest'; use auto, parallel"),
     ],
