@@ -61,7 +61,9 @@ class SlabsUnsettled(RuntimeError):
 
 
 @numba.njit(cache=True, nogil=True)
-def grow_ring(ring: NDArray[np.int32], count: NDArray[np.int64], cap: int, new_cap: int) -> NDArray[np.int32]:
+def grow_ring(ring: NDArray[np.int32], count: NDArray[np.int64], cap: int | np.int64,
+              new_cap: int | np.int64) -> NDArray[np.int32]:
+    """The ring with rows of ``new_cap`` entries, each row's ``count`` entries kept."""
     out = np.empty(count.shape[0] * new_cap, dtype=np.int32)
     for b in range(count.shape[0]):
         out[b * new_cap:b * new_cap + count[b]] = ring[b * cap:b * cap + count[b]]

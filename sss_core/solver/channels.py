@@ -113,7 +113,7 @@ def ring_rows(n_occupied: int, n_buckets: int) -> int:
 def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
            mask: np.int64, cap: np.int64, dist: NDArray[np.float64], pred: NDArray[np.int32],
            state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
-           crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int:
+           crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int | np.int64:
     """Relax edge k out of the voxel p being settled (value d); returns the count of the bucket it queued into, else 0.
 
     Every index is unsigned: numba then indexes without the test and fix for
@@ -183,10 +183,12 @@ def settle_channel(
     nsteps = edges.steps.shape[0]
     unobstructed = edges.unobstructed
     full = np.int64(max(n_occupied, 1))
-    cap = np.int64(min(max(row, 1), full))
+    cap = np.int64(max(row, 1))
+    if cap > full:
+        cap = full
     ring = np.empty(n_buckets * cap, dtype=np.int32)
     count = np.zeros(n_buckets, dtype=np.int64)
-    fullest = np.int64(0)  # at least the fullest row's count
+    fullest: int | np.int64 = np.int64(0)  # at least the fullest row's count
     live = 0
     order = np.argsort(seed_depth)
     due = np.empty(order.shape[0], dtype=np.int64)
@@ -202,7 +204,9 @@ def settle_channel(
             new_cap = cap
             while new_cap < count[slot] + n_due:
                 new_cap *= 2
-            ring, cap = grow_ring(ring, count, cap, min(new_cap, full)), min(new_cap, full)
+            if new_cap > full:
+                new_cap = full
+            ring, cap = grow_ring(ring, count, cap, new_cap), new_cap
             base = slot * cap
         for j in range(n_due):
             s = due[j]
@@ -217,7 +221,9 @@ def settle_channel(
             if fullest + nsteps > cap and cap < full:  # the next voxel's edges could overflow a row
                 fullest = count.max()
                 if fullest + nsteps > cap:
-                    new_cap = min(max(2 * cap, fullest + nsteps), full)
+                    new_cap = max(2 * cap, fullest + nsteps)
+                    if new_cap > full:
+                        new_cap = full
                     ring, cap = grow_ring(ring, count, cap, new_cap), new_cap
                     base = slot * cap
             p = np.int64(ring[np.uint64(base + e)])
