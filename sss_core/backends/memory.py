@@ -10,7 +10,10 @@ and 128 and on the box at R = 128 (a grid almost full), the peak of
 ``tracemalloc`` and the growth of ``ru_maxrss`` per grid voxel after a
 warm-up run. They gave 99–131 bytes per voxel for a uniform material (106 at
 R = 128, the larger grid's figure being the steadier one) and 252–296 for a
-layered one, all three channels. The constants round those up a little.
+layered one, all three channels; since the material is compiled (no numpy
+temporaries), a layered or veined one takes 177–179 at R = 128. The constants
+round those up a little, and ``tests/core/test_memory.py`` measures the peak
+of a real scene against the estimate.
 
 What is available is the least of the machine's ``MemAvailable``
 (``/proc/meminfo``) and, for each of the process's own limits
@@ -28,8 +31,9 @@ from sss_core.errors import SSSInputError
 
 #: Bytes per grid voxel and colour channel of a uniform material's scene (measured: 106 per voxel for 3 channels).
 BYTES_PER_VOXEL_CHANNEL = 40
-#: The same for a heterogeneous material (layered, veined), whose coefficients are per-voxel arrays (measured: 296).
-HETEROGENEOUS_BYTES_PER_VOXEL_CHANNEL = 100
+#: The same for a heterogeneous material (layered, veined), whose coefficients are per-voxel arrays (measured:
+#: 296 before the material was compiled; 177 and 179 per voxel for layered and veined at R = 128 since).
+HETEROGENEOUS_BYTES_PER_VOXEL_CHANNEL = 66
 #: Bytes per shadow-map pixel while the map is made (measured with tracemalloc at 1024² and 2048²: 36 at the peak).
 BYTES_PER_SHADOW_MAP_PIXEL = 40
 #: Extra bytes per voxel of the wider stencils (their crossed-voxel tables and the solver's larger working set),

@@ -62,13 +62,57 @@ def test_the_estimate_grows_with_voxels_channels_and_a_heterogeneous_material():
     small = scene_memory_bytes((66, 52, 66))
     assert scene_memory_bytes((132, 104, 132)) == 8 * small
     assert scene_memory_bytes((66, 52, 66), channels=1) * 3 == small
-    assert scene_memory_bytes((66, 52, 66), heterogeneous=True) > 2 * small
+    assert scene_memory_bytes((66, 52, 66), heterogeneous=True) > 1.5 * small
     # The bunny at R = 128 measured 106 bytes a voxel (see sss_core/backends/memory.py); the estimate covers it.
     assert 106 * 130 * 101 * 129 <= scene_memory_bytes((130, 101, 129)) < 1.5 * 106 * 130 * 101 * 129
     # The wider stencils cost more per voxel (measured: 98 about 40 bytes more, 290 about 180).
     base = scene_memory_bytes((130, 101, 129))
     wide, wider = (scene_memory_bytes((130, 101, 129), neighbourhood=n) for n in (98, 290))
     assert base + 37 * 130 * 101 * 129 <= wide < wider and wider >= base + 168 * 130 * 101 * 129
+
+
+#: A scene's peak growth in its own process: a warm-up run at R=24 (every library imported, every kernel loaded),
+#: then the scene with its radiance and κ fields, as the estimate's constants were measured.
+PEAK_PROBE = """
+import gc, json, resource, sys
+from dataclasses import replace
+from sss_core.backends.memory import scene_memory_bytes
+from sss_core.pipeline import run_scene
+from sss_core.settings import SceneSettings
+
+settings = SceneSettings(model="bunny", resolution=24, material=sys.argv[1])
+warm = run_scene(settings)
+warm.radiance, warm.kappa
+del warm
+gc.collect()
+with open("/proc/self/statm") as stream:
+    before = int(stream.read().split()[1]) * resource.getpagesize()
+result = run_scene(replace(settings, resolution=int(sys.argv[2])))
+result.radiance, result.kappa
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+grid, used = result.grid, result.settings
+radius = 0.5 * float(max(grid.occupancy.shape)) * grid.voxel_size
+estimate = scene_memory_bytes(grid.occupancy.shape, heterogeneous=used.material.kind != "preset",
+                              shadow_map_side=used.shadow_map_side(grid.voxel_size, radius))
+print(json.dumps({"measured": peak - before, "estimate": estimate}))
+"""
+
+
+@pytest.mark.parametrize("material", ["marble", "veined:marble+ketchup"])
+def test_the_estimate_covers_the_measured_peak_and_is_not_far_above_it(material):
+    """The guard's estimate against the peak a real scene reaches (bunny, R=128), uniform and heterogeneous.
+
+    Above it, so that the guard never lets through a grid that will not fit; within 1.5× of it, so that it does
+    not refuse grids that would (measured on the 2-core CI machine: 171 against 210 MB uniform, 302 against
+    354 MB veined).
+    """
+    import json
+
+    done = subprocess.run([sys.executable, "-c", PEAK_PROBE, material, "128"], capture_output=True, text=True,
+                          timeout=300, cwd=ROOT, env=dict(os.environ, MALLOC_ARENA_MAX="2"))
+    assert done.returncode == 0, done.stderr
+    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    assert figures["measured"] <= figures["estimate"] <= 1.5 * figures["measured"], figures
 
 
 def test_a_grid_no_machine_holds_is_refused_and_a_small_one_is_not():
