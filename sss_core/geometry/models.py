@@ -2,7 +2,9 @@
 
 Everything here works offline. The bunny ships inside the installed pymeshlab
 package; the sphere, box, slab and torus are generated, closed and outward
-oriented, and so are the ``blobs``: two metaballs, an implicit surface meshed
+oriented, and so are the ``ushape`` (a thick U whose arms face each other across
+0.7 mm of air) and the ``gap`` (two boxes 0.3 mm apart), the shapes on which light
+must go round a bend or cross air (:func:`load_ushape`, :func:`load_gap`), and the ``blobs``: two metaballs, an implicit surface meshed
 with VTK's flying edges, that merge and split again over a cycle
 (:func:`load_blobs`; ``load_model("blobs")`` is their rest frame, apart). Larger public scans (Dragon, Buddha, Armadillo) are looked up in a
 local folder: ``$SSS_DATA_DIR`` or the ``shared/data`` folder beside the
@@ -20,7 +22,7 @@ from numpy.typing import NDArray
 from sss_core.errors import SSSInputError, unknown_name
 from sss_core.geometry.mesh import Mesh, load_mesh, mesh_from_arrays, require_pymeshlab
 
-PROCEDURAL_MODELS = ("sphere", "box", "slab", "torus", "blobs")
+PROCEDURAL_MODELS = ("sphere", "box", "slab", "torus", "ushape", "gap", "blobs")
 BUILTIN_MODELS = ("bunny", *PROCEDURAL_MODELS)
 LARGE_MODELS = ("dragon", "buddha", "armadillo")
 
@@ -190,6 +192,114 @@ def load_torus(*, major_radius: float = 1.0, minor_radius: float = 0.4, segments
     return mesh_from_arrays(vertices, faces, name="torus")
 
 
+def load_cells(edges: tuple[NDArray[np.floating], NDArray[np.floating], NDArray[np.floating]],
+               filled: NDArray[np.bool_], *, name: str) -> Mesh:
+    """The closed surface of a union of cells of a rectilinear lattice: their faces towards empty cells or outside.
+
+    ``edges`` are the lattice's increasing coordinates along x, y and z and
+    ``filled`` ``(len(x) − 1, len(y) − 1, len(z) − 1)`` says which cells are
+    solid. Every face is split in two triangles, outward, and the cells share
+    the lattice's vertices, so the surface is watertight (cells that touch
+    only along an edge would make it non-manifold: keep them apart).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.geometry.models import load_cells
+    >>> edges = (np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0]), np.array([0.0, 1.0]))
+    >>> round(load_cells(edges, np.ones((2, 1, 1), bool), name="two").volume(), 6)
+    2.0
+    """
+    axes = [np.asarray(e, dtype=np.float64) for e in edges]
+    filled = np.asarray(filled, dtype=np.bool_)
+    counts = tuple(len(a) for a in axes)
+    padded = np.zeros(tuple(n + 1 for n in counts), dtype=np.bool_)  # one empty cell beyond every side
+    padded[1:-1, 1:-1, 1:-1] = filled
+    quads: list[NDArray[np.int64]] = []
+    for axis in range(3):
+        b, c = (axis + 1) % 3, (axis + 2) % 3  # e_b × e_c = e_axis
+        low = np.take(padded, range(padded.shape[axis] - 1), axis=axis)
+        high = np.take(padded, range(1, padded.shape[axis]), axis=axis)
+        for sign, where in ((1, low & ~high), (-1, high & ~low)):
+            cells = np.argwhere(where[tuple(slice(1, -1) if k != axis else slice(None) for k in range(3))])
+            # cells[:, axis] is the lattice plane of the face; the other two index the cell's lower corner.
+            corners = []
+            for db, dc in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                point = cells.copy()
+                point[:, b] += db
+                point[:, c] += dc
+                corners.append(np.ravel_multi_index((point[:, 0], point[:, 1], point[:, 2]), counts))
+            quad = np.stack(corners, axis=1)
+            quads.append(quad if sign > 0 else quad[:, ::-1])
+    quad = np.concatenate(quads)
+    faces = np.concatenate([quad[:, [0, 1, 2]], quad[:, [0, 2, 3]]])
+    used, faces = np.unique(faces, return_inverse=True)
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return mesh_from_arrays(grid[used], faces.reshape(-1, 3), name=name)
+
+
+def _lattice(breaks: list[float], cell: float) -> NDArray[np.float64]:
+    """Increasing coordinates through every break, each interval cut in equal cells of at most ``cell``."""
+    parts = [np.linspace(a, b, max(1, int(np.ceil((b - a) / cell - 1e-9))) + 1)[:-1]
+             for a, b in zip(breaks[:-1], breaks[1:], strict=True)]
+    return np.concatenate([*parts, [breaks[-1]]])
+
+
+def load_ushape(*, width: float = 3.0, arm: float = 1.5, gap: float = 0.7, height: float = 5.0, base: float = 1.5,
+                cell: float = 0.125) -> Mesh:
+    """A thick U standing on the xy plane: two arms along z, ``gap`` apart along y, joined by a ``base``.
+
+    In millimetres as made: ``width`` along x (towards the default camera),
+    arms ``arm`` thick along y with ``gap`` of air between them (0.7 mm: about
+    1.5 of marble's mean free paths 1/σt'), ``height`` along z of which the
+    ``base`` joins the arms. Light that reaches one arm reaches the other
+    round the bend through the medium, or across the air between them. The
+    faces are cut in squares of at most ``cell`` (so that a surface vertex's
+    shading has the detail of the voxels).
+
+    Examples
+    --------
+    >>> from sss_core.geometry.models import load_ushape
+    >>> u = load_ushape()
+    >>> round(u.volume(), 6) == round(3.0 * (3.7 * 5.0 - 0.7 * 3.5), 6)
+    True
+    """
+    span = 2 * arm + gap
+    xs = _lattice([0.0, width], cell) - width / 2
+    ys = _lattice([0.0, arm, arm + gap, span], cell) - span / 2
+    zs = _lattice([0.0, base, height], cell)
+    cy = 0.5 * (ys[:-1] + ys[1:])
+    cz = 0.5 * (zs[:-1] + zs[1:])
+    in_gap = (np.abs(cy) < gap / 2)[:, None] & (cz > base)[None, :]
+    filled = np.broadcast_to(~in_gap[None, :, :], (len(xs) - 1, len(ys) - 1, len(zs) - 1))
+    return load_cells((xs, ys, zs), filled, name="ushape")
+
+
+def load_gap(*, width: float = 3.0, thickness: float = 1.5, gap: float = 0.3, height: float = 4.0,
+             cell: float = 0.125) -> Mesh:
+    """Two equal boxes side by side along y with ``gap`` of air between them: two parts, one mesh.
+
+    In millimetres as made: each box ``width`` along x, ``thickness`` along y
+    and ``height`` along z, ``gap`` apart (0.3 mm, under one of marble's mean
+    free paths). Nothing joins them, so no path through the medium goes from
+    one to the other: light lit into one part reaches the other only across
+    the air. Faces cut in squares of at most ``cell``.
+
+    Examples
+    --------
+    >>> from sss_core.geometry.models import load_gap
+    >>> round(load_gap().volume(), 6)
+    36.0
+    """
+    span = 2 * thickness + gap
+    xs = _lattice([0.0, width], cell) - width / 2
+    ys = _lattice([0.0, thickness, thickness + gap, span], cell) - span / 2
+    zs = _lattice([0.0, height], cell)
+    cy = 0.5 * (ys[:-1] + ys[1:])
+    filled = np.broadcast_to((np.abs(cy) > gap / 2)[None, :, None], (len(xs) - 1, len(ys) - 1, len(zs) - 1))
+    return load_cells((xs, ys, zs), filled, name="gap")
+
+
 #: The metaballs' field is a sum of two Gaussians exp(-r² / 2) (unit width); the surface is where it is 0.5.
 BLOB_LEVEL = 0.5
 #: Distance between the two centres when furthest apart (phase 0) and closest (phase 0.5), in blob widths.
@@ -295,7 +405,7 @@ def load_model(name_or_path: str) -> Mesh:
     'torus'
     """
     loaders = {"bunny": load_bunny, "sphere": load_sphere, "box": load_box, "slab": load_slab, "torus": load_torus,
-               "blobs": load_blobs}
+               "ushape": load_ushape, "gap": load_gap, "blobs": load_blobs}
     if name_or_path in loaders:
         return loaders[name_or_path]()
     if name_or_path in LARGE_MODELS:
