@@ -245,17 +245,17 @@ def _lattice(breaks: list[float], cell: float) -> NDArray[np.float64]:
     return np.concatenate([*parts, [breaks[-1]]])
 
 
-def load_ushape(*, width: float = 3.0, arm: float = 1.5, gap: float = 0.7, height: float = 5.0, base: float = 1.5,
+def load_ushape(*, depth: float = 3.0, arm: float = 1.5, gap: float = 0.7, height: float = 5.0, base: float = 1.5,
                 cell: float = 0.125) -> Mesh:
-    """A thick U standing on the xy plane: two arms along z, ``gap`` apart along y, joined by a ``base``.
+    """A thick U standing on the xy plane: two arms along z, ``gap`` apart along x, joined by a ``base``.
 
-    In millimetres as made: ``width`` along x (towards the default camera),
-    arms ``arm`` thick along y with ``gap`` of air between them (0.7 mm: about
-    1.5 of marble's mean free paths 1/σt'), ``height`` along z of which the
-    ``base`` joins the arms. Light that reaches one arm reaches the other
-    round the bend through the medium, or across the air between them. The
-    faces are cut in squares of at most ``cell`` (so that a surface vertex's
-    shading has the detail of the voxels).
+    In millimetres as made: arms ``arm`` thick along x with ``gap`` of air
+    between them (0.7 mm: about 1.5 of marble's mean free paths 1/σt'),
+    ``depth`` along y (the default camera looks along +y, so it sees the U's
+    outline), ``height`` along z of which the ``base`` joins the arms. Light
+    that reaches one arm reaches the other round the bend through the medium,
+    or across the air between them. The faces are cut in squares of at most
+    ``cell`` (so that a surface vertex's shading has the detail of the voxels).
 
     Examples
     --------
@@ -265,21 +265,21 @@ def load_ushape(*, width: float = 3.0, arm: float = 1.5, gap: float = 0.7, heigh
     True
     """
     span = 2 * arm + gap
-    xs = _lattice([0.0, width], cell) - width / 2
-    ys = _lattice([0.0, arm, arm + gap, span], cell) - span / 2
+    xs = _lattice([0.0, arm, arm + gap, span], cell) - span / 2
+    ys = _lattice([0.0, depth], cell) - depth / 2
     zs = _lattice([0.0, base, height], cell)
-    cy = 0.5 * (ys[:-1] + ys[1:])
+    cx = 0.5 * (xs[:-1] + xs[1:])
     cz = 0.5 * (zs[:-1] + zs[1:])
-    in_gap = (np.abs(cy) < gap / 2)[:, None] & (cz > base)[None, :]
-    filled = np.broadcast_to(~in_gap[None, :, :], (len(xs) - 1, len(ys) - 1, len(zs) - 1))
+    in_gap = (np.abs(cx) < gap / 2)[:, None] & (cz > base)[None, :]
+    filled = np.broadcast_to(~in_gap[:, None, :], (len(xs) - 1, len(ys) - 1, len(zs) - 1))
     return load_cells((xs, ys, zs), filled, name="ushape")
 
 
-def load_gap(*, width: float = 3.0, thickness: float = 1.5, gap: float = 0.3, height: float = 4.0,
+def load_gap(*, depth: float = 3.0, thickness: float = 1.5, gap: float = 0.3, height: float = 4.0,
              cell: float = 0.125) -> Mesh:
-    """Two equal boxes side by side along y with ``gap`` of air between them: two parts, one mesh.
+    """Two equal boxes side by side along x with ``gap`` of air between them: two parts, one mesh.
 
-    In millimetres as made: each box ``width`` along x, ``thickness`` along y
+    In millimetres as made: each box ``thickness`` along x, ``depth`` along y
     and ``height`` along z, ``gap`` apart (0.3 mm, under one of marble's mean
     free paths). Nothing joins them, so no path through the medium goes from
     one to the other: light lit into one part reaches the other only across
@@ -292,11 +292,11 @@ def load_gap(*, width: float = 3.0, thickness: float = 1.5, gap: float = 0.3, he
     36.0
     """
     span = 2 * thickness + gap
-    xs = _lattice([0.0, width], cell) - width / 2
-    ys = _lattice([0.0, thickness, thickness + gap, span], cell) - span / 2
+    xs = _lattice([0.0, thickness, thickness + gap, span], cell) - span / 2
+    ys = _lattice([0.0, depth], cell) - depth / 2
     zs = _lattice([0.0, height], cell)
-    cy = 0.5 * (ys[:-1] + ys[1:])
-    filled = np.broadcast_to((np.abs(cy) > gap / 2)[None, :, None], (len(xs) - 1, len(ys) - 1, len(zs) - 1))
+    cx = 0.5 * (xs[:-1] + xs[1:])
+    filled = np.broadcast_to((np.abs(cx) > gap / 2)[:, None, None], (len(xs) - 1, len(ys) - 1, len(zs) - 1))
     return load_cells((xs, ys, zs), filled, name="gap")
 
 
