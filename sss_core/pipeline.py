@@ -345,7 +345,8 @@ def _shade(frame: _Frame) -> tuple[NDArray[np.float64] | None, NDArray[np.float6
     if settings.radiance_model == "spreading":
         depth = spreading_depth(paths, seeds.voxel_index, seeds.initial_depth, values["material"],
                                 eta=check_eta(settings.material.eta), seed_flux=seed_flux(values["shadow"], light, seeds.hits),
-                                voxel_size=grid.voxel_size, voxels=pipeline._surface_shell(grid_key, grid))
+                                voxel_size=grid.voxel_size, voxels=pipeline._surface_shell(grid_key, grid),
+                                neighbourhood=settings.neighbourhood)
     elif settings.radiance_model == "soft":
         depth = pipeline._soft_depth(frame.keys["solve"], frame.keys["medium"], grid, values["kappa"], paths, seeds,
                                      settings)

@@ -129,6 +129,7 @@ class SceneResult:
             self.paths, self.seeds.voxel_index, self.seeds.initial_depth, self.material,
             eta=check_eta(self.settings.material.eta),
             seed_flux=seed_flux(self.shadow_map, self.settings.light, self.seeds.hits), voxel_size=self.grid.voxel_size,
+            neighbourhood=self.settings.neighbourhood,
         )
 
     @property

@@ -156,7 +156,7 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
                         eta=check_eta(settings.material.eta),
                         seed_flux=seed_flux(result.shadow_map, result.settings.light, result.seeds.hits),
                         voxel_size=result.grid.voxel_size,
-                        voxels=shell)
+                        voxels=shell, neighbourhood=settings.neighbourhood)
         spreading.append((time.perf_counter() - start) * 1000.0)
     soft: dict[str, Any] = {}
     if settings.radiance_model == "soft":

@@ -3,7 +3,9 @@
 ``sss compare --suite standard --out FOLDER`` runs :data:`SUITES` ``["standard"]``:
 the bunny, the sphere, the torus and (when its file is present, see
 :func:`sss_core.geometry.models.find_large_model`) the armadillo, in marble, skin1 and a
-veined marble, lit from the front (the camera's side) and from behind. Each
+veined marble, lit from the front (the camera's side) and from behind, and the
+``ushape`` and the ``gap`` (light that must go round a bend or cross air) in marble lit
+from one side. Each
 scene is compared (:func:`sss_core.compare.compare`) in the reference's image
 space, and the suite writes (``standard`` renders each reference until its
 relative noise is 0.05, from a 128-spp pilot)
@@ -54,7 +56,7 @@ from sss_core.plugins import ProgressCallback, available_methods, no_progress
 if TYPE_CHECKING:
     from sss_core.settings import SceneSettings
 
-Lighting = Literal["front", "back"]
+Lighting = Literal["front", "back", "side"]
 
 #: The methods a suite compares, in table order; the last is the reference.
 SUITE_METHODS: tuple[str, ...] = ("dijkstra", "dijkstra-spreading", "voxel-diffusion", "dipole", "tet-diffusion",
@@ -73,15 +75,21 @@ class SuiteScene:
         A built-in model or a large scan's name (``armadillo``).
     material : str
         A material's text form (``marble``, ``veined:marble+ketchup``).
-    lighting : {"front", "back"}
+    lighting : {"front", "back", "side"}
         ``back``: the default light, from behind and a little above
         (:data:`sss_core.lighting.light.DEFAULT_LIGHT_DIRECTION`); ``front``: the opposite
-        azimuth at the same elevation, from the camera's side.
+        azimuth at the same elevation, from the camera's side; ``side``: from +x (the
+        camera's right) at the same elevation, across the ``ushape``'s and the ``gap``'s
+        parts, so that light must go round the bend or cross the air.
+    size_mm : float, optional
+        The model's longest side, instead of the suite's (``ushape`` and ``gap`` are
+        a few mm, so that their air gaps are one or two of marble's mean free paths).
     """
 
     model: str
     material: str
     lighting: Lighting
+    size_mm: float | None = None
 
     @property
     def label(self) -> str:
@@ -151,7 +159,10 @@ SUITES: dict[str, Suite] = {
         # eta=1: the boundary the path-traced reference and the dipole have by default (index-matched), so that
         # every method models the same physics; with each preset's own η the diffusion methods' boundary differs.
         _cross(("bunny", "sphere", "torus", "armadillo"), ("marble,eta=1",), ("front", "back"))
-        + _cross(("bunny", "sphere", "torus", "armadillo"), ("skin1,eta=1", "veined:marble+ketchup,eta=1"), ("back",)),
+        + _cross(("bunny", "sphere", "torus", "armadillo"), ("skin1,eta=1", "veined:marble+ketchup,eta=1"), ("back",))
+        # Light that must go round a bend or cross air (issue 23, item 4): the U's arms 0.7 mm apart, the two
+        # boxes 0.3 mm apart (18 and 10 voxels across at R=128), lit from one side.
+        + (SuiteScene("ushape", "marble,eta=1", "side", size_mm=5.0), SuiteScene("gap", "marble,eta=1", "side", size_mm=4.0)),
         # The reference renders until its noise is 5 % (from a 128-spp pilot): at a fixed 128 spp it was 7-25 %,
         # as large as the differences between the methods it was to tell apart (issue 23).
         resolution=128, width=160, height=120, spp=128, target_noise=0.05,
@@ -207,7 +218,9 @@ def scene_light_direction(lighting: Lighting) -> tuple[float, float, float]:
         return DEFAULT_LIGHT_DIRECTION
     if lighting == "front":
         return light_direction(DEFAULT_LIGHT_AZIMUTH_DEG - 180.0, DEFAULT_LIGHT_ELEVATION_DEG)
-    raise SSSInputError(f"A suite scene is lit from the 'front' or the 'back'; got {lighting!r}.")
+    if lighting == "side":
+        return light_direction(0.0, DEFAULT_LIGHT_ELEVATION_DEG)
+    raise SSSInputError(f"A suite scene is lit from the 'front', the 'back' or the 'side'; got {lighting!r}.")
 
 
 def scene_settings(suite: Suite, scene: SuiteScene) -> SceneSettings:
@@ -224,7 +237,8 @@ def scene_settings(suite: Suite, scene: SuiteScene) -> SceneSettings:
     from sss_core.medium.material import MaterialSpec
     from sss_core.settings import SceneSettings
 
-    return SceneSettings(model=scene.model, size_mm=suite.size_mm, resolution=suite.resolution,
+    size_mm = suite.size_mm if scene.size_mm is None else scene.size_mm
+    return SceneSettings(model=scene.model, size_mm=size_mm, resolution=suite.resolution,
                          material=MaterialSpec.parse(scene.material), light=Light(direction=scene_light_direction(scene.lighting)))
 
 

@@ -61,21 +61,26 @@ D. Luebke, E. Enderton, "Efficient rendering of human skin", EGSR 2007.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from typing import Literal
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from sss_core.errors import SSSInputError
 from sss_core.lighting.light import Light, ShadowMap
 from sss_core.medium.material import MaterialField
 from sss_core.medium.optics import (
     boundary_coefficient_a,
+    dipole_profile,
     fresnel_transmittance,
     total_diffuse_reflectance,
 )
 from sss_core.shading.seed_sum import dipole_seed_sum
+from sss_core.solver.graph import METRICATION_BOUNDS, METRICATION_PARITY_EXCESS, check_neighbourhood
 from sss_core.solver.paths import OpticalPaths
 from sss_core.solver.recycle import Recycler
 
@@ -158,6 +163,8 @@ def spreading_depth(
     seed_flux: NDArray[np.floating],
     voxel_size: float,
     voxels: NDArray[np.integer] | None = None,
+    neighbourhood: int = 26,
+    follow_medium: bool = True,
 ) -> NDArray[np.float64]:
     """−ln(L/I) of the spreading model (1), ``(C, nx, ny, nz)``; inf where no light path reaches.
 
@@ -178,6 +185,16 @@ def spreading_depth(
     voxels : numpy.ndarray, optional
         Linear indices of the occupied voxels to shade (others stay inf), such
         as :func:`surface_shell`; by default every occupied voxel.
+    neighbourhood : int, default: 26
+        The solver's stencil: how far its paths may exceed the straight line
+        (:data:`sss_core.solver.graph.METRICATION_BOUNDS`) before a path is
+        taken as going round something, and which voxels touch.
+    follow_medium : bool, default: True
+        Seeds light only their own connected part, and a voxel whose solved
+        path is longer than the straight line by more than the stencil allows
+        has its sum scaled by the profile at the path's length over the
+        profile at the straight one (:func:`medium_route_factor`). False: the
+        straight-line sum over every seed (the model before issue 23, item 4).
 
     Examples
     --------
@@ -222,8 +239,22 @@ def spreading_depth(
     weight = flux / max(float(flux.sum()), 1e-300)
     mean_s, mean_a = weight @ sigma_s_prime, weight @ sigma_a  # one profile: the seeds' flux-weighted mean medium
     transmitted = float(fresnel_transmittance(1.0, eta))
-    summed = seed_sum((int(shape[1]), int(shape[2]), int(shape[3])), voxel_size, seed_index,
-                      flux * transmitted, occupied, mean_s, mean_a, A=boundary_coefficient_a(eta))
+    grid = (int(shape[1]), int(shape[2]), int(shape[3]))
+    A = boundary_coefficient_a(eta)
+    labels = connected_parts(material.occupancy, neighbourhood) if follow_medium and len(seed_index) else None
+    if labels is None:
+        summed = seed_sum(grid, voxel_size, seed_index, flux * transmitted, occupied, mean_s, mean_a, A=A)
+    else:  # each part's seeds light that part only: no light is counted across the air between parts
+        summed = np.zeros((n_channels, len(occupied)))
+        seed_part, voxel_part = labels[seed_index], labels[occupied]
+        for part in np.unique(seed_part):
+            mine, lit = seed_part == part, np.flatnonzero(voxel_part == part)
+            if len(lit):
+                summed[:, lit] = seed_sum(grid, voxel_size, seed_index[mine], flux[mine] * transmitted,
+                                          occupied[lit], mean_s, mean_a, A=A)
+    if follow_medium and len(seed_index):
+        summed *= medium_route_factor(paths.predecessor_by_channel, occupied, voxel_size, mean_s, mean_a, A=A,
+                                      neighbourhood=neighbourhood)
     brightest = np.min(seed_depth[:, None] + level_loss, axis=0)[:, None] if len(seed_index) else 0.0
     with np.errstate(divide="ignore"):
         loss = np.maximum(-np.log(np.maximum(summed, 0.0) * (transmitted / np.pi)), brightest)
@@ -233,6 +264,123 @@ def spreading_depth(
 
 #: The fields of earlier frames, for reuse once no result holds them (resolution ~160 at most, as the solver's).
 _FIELDS = Recycler(keep=3, max_entries=4 * 4_000_000)
+
+
+#: Labels of the connected parts of recent grids, by a digest of their occupancy (labelling costs ~30 ms at R=128).
+_PARTS: OrderedDict[tuple[bytes, int], NDArray[np.int32] | None] = OrderedDict()
+
+
+def connected_parts(occupancy: NDArray[np.bool_], neighbourhood: int = 26) -> NDArray[np.int32] | None:
+    """The occupied voxels' connected part, flat (1, 2, ...; 0 empty), or None when they are one part.
+
+    Voxels touch as the stencil joins them: faces with 6 neighbours, faces
+    and edges with 18, and faces, edges and corners with 26 or more (the
+    longer edges of 98 and 290 never cross an empty voxel). Kept for the last
+    few grids, so that a frame that moves only the light labels nothing.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.shading.spreading import connected_parts
+    >>> grid = np.zeros((7, 3, 3), bool); grid[1:3, 1, 1] = grid[4:6, 1, 1] = True
+    >>> labels = connected_parts(grid)
+    >>> labels.reshape(grid.shape)[:, 1, 1].tolist()
+    [0, 1, 1, 0, 2, 2, 0]
+    >>> grid[3, 1, 1] = True
+    >>> connected_parts(grid) is None
+    True
+    """
+    occupancy = np.ascontiguousarray(occupancy, dtype=np.bool_)
+    neighbourhood = check_neighbourhood(neighbourhood)
+    key = (hashlib.blake2b(np.packbits(occupancy).tobytes() + repr(occupancy.shape).encode(), digest_size=16).digest(),
+           neighbourhood)
+    if key in _PARTS:
+        _PARTS.move_to_end(key)
+        return _PARTS[key]
+    structure = ndimage.generate_binary_structure(3, {6: 1, 18: 2}.get(neighbourhood, 3))
+    labels, count = ndimage.label(occupancy, structure=structure)
+    found = np.asarray(labels, dtype=np.int32).reshape(-1) if count > 1 else None
+    _PARTS[key] = found
+    while len(_PARTS) > 3:
+        _PARTS.popitem(last=False)
+    return found
+
+
+def medium_route_factor(
+    predecessor: NDArray[np.integer],
+    voxels: NDArray[np.integer],
+    voxel_size: float,
+    sigma_s_prime: NDArray[np.floating],
+    sigma_a: NDArray[np.floating],
+    *,
+    A: float = 1.0,
+    neighbourhood: int = 26,
+) -> NDArray[np.float64]:
+    """``(C, len(voxels))`` R_d(ℓ)/R_d(r): how much less light reaches a voxel when the medium makes it go round.
+
+    For each voxel v and channel, the solved path is followed back to its
+    seed s: its length ℓ through the voxels against the straight distance
+    r = |x_v − x_s|. A path on the stencil may exceed the straight line by
+    its metrication bound b (12.8 % with 26 neighbours) and, near a staircase
+    surface, by a voxel or two: where ℓ ≤ (1 + b)·r + (2 + p)·h (p the 18
+    stencil's parity excess) the factor is exactly 1, so a convex body keeps
+    the straight sum. Beyond that the path goes round something that is not
+    medium (a bend, a hole): the sum is scaled by the profile at r plus that
+    excess over the profile at r. Only the best seed's path is known, so the
+    factor scales the whole sum, the light of every seed, by that one path's.
+
+    Parameters
+    ----------
+    predecessor : numpy.ndarray
+        ``(C, nx, ny, nz)`` the solve's predecessors (-1 at seeds and unreached voxels).
+    voxels : numpy.ndarray
+        Linear indices of the voxels wanted.
+    voxel_size : float
+        h, mm.
+    sigma_s_prime, sigma_a : numpy.ndarray
+        ``(C,)`` the profile's medium, mm⁻¹.
+    A : float, default: 1.0
+        The boundary's internal reflection parameter.
+    neighbourhood : int, default: 26
+        The solver's stencil.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.shading.spreading import medium_route_factor
+    >>> pred = -np.ones((1, 5, 5, 3), np.int32)  # a seed at (0, 0, 1), paths along x then back along y
+    >>> ijk = lambda i, j: np.ravel_multi_index((i, j, 1), (5, 5, 3))
+    >>> for i in range(1, 5): pred[0].reshape(-1)[ijk(i, 0)] = ijk(i - 1, 0)
+    >>> for j in range(1, 5): pred[0].reshape(-1)[ijk(4, j)] = ijk(4, j - 1)
+    >>> for i in range(3, -1, -1): pred[0].reshape(-1)[ijk(i, 4)] = ijk(i + 1, 4)
+    >>> f = medium_route_factor(pred, np.array([ijk(4, 0), ijk(0, 4)]), 1.0, np.array([2.19]), np.array([0.0021]))
+    >>> float(f[0, 0]), bool(f[0, 1] < 0.1)  # straight along x: 1; 12 voxels round for 4 straight: much less
+    (1.0, True)
+    """
+    predecessor = np.asarray(predecessor)
+    shape = predecessor.shape[1:]
+    flat = predecessor.reshape(predecessor.shape[0], -1)
+    voxels = np.asarray(voxels, dtype=np.int64).reshape(-1)
+    h = float(voxel_size)
+    neighbourhood = check_neighbourhood(neighbourhood)
+    stretch = 1.0 + METRICATION_BOUNDS[neighbourhood]
+    slack = (2.0 + METRICATION_PARITY_EXCESS.get(neighbourhood, 0.0)) * h
+    sigma_s_prime = np.asarray(sigma_s_prime, dtype=np.float64).reshape(-1)
+    sigma_a = np.asarray(sigma_a, dtype=np.float64).reshape(-1)
+    factor = np.ones((flat.shape[0], len(voxels)))
+    at = np.stack(np.unravel_index(voxels, shape), axis=1)
+    for c in range(flat.shape[0]):
+        roots, lengths = path_roots(np.ascontiguousarray(flat[c], dtype=np.int32), voxels, int(shape[1]),
+                                    int(shape[2]), h)
+        straight = h * np.sqrt(np.sum((at - np.stack(np.unravel_index(roots, shape), axis=1)) ** 2, axis=1))
+        excess = lengths - stretch * straight - slack
+        round_about = np.flatnonzero(excess > 0)
+        if len(round_about):
+            r = straight[round_about]
+            near = dipole_profile(r, sigma_s_prime[c:c + 1], sigma_a[c:c + 1], A=A)[:, 0]
+            far = dipole_profile(r + excess[round_about], sigma_s_prime[c:c + 1], sigma_a[c:c + 1], A=A)[:, 0]
+            factor[c, round_about] = far / near
+    return factor
 
 
 def surface_shell(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
@@ -287,3 +435,44 @@ def surface_shell_kernel(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
                     found[count] = (i * ny + j) * nz + k
                     count += 1
     return found[:count].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def path_roots(predecessor: NDArray[np.int32], voxels: NDArray[np.int64], ny: int, nz: int,
+               h: float) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Each voxel's seed (the root of its predecessor chain) and the chain's length in mm, each chain walked once."""
+    n = predecessor.shape[0]
+    known = np.zeros(n, dtype=np.bool_)
+    root = np.empty(n, dtype=np.int64)
+    length = np.empty(n, dtype=np.float64)
+    stack = np.empty(n, dtype=np.int64)
+    roots = np.empty(voxels.shape[0], dtype=np.int64)
+    lengths = np.empty(voxels.shape[0], dtype=np.float64)
+    nyz = ny * nz
+    for q in range(voxels.shape[0]):
+        v = voxels[q]
+        top = 0
+        u = v
+        while not known[u]:
+            p = predecessor[u]
+            if p < 0 or top >= n:  # a seed (or an unreached voxel): its own root
+                known[u] = True
+                root[u] = u
+                length[u] = 0.0
+                break
+            stack[top] = u
+            top += 1
+            u = p
+        while top > 0:
+            top -= 1
+            w = stack[top]
+            p = predecessor[w]
+            di = w // nyz - p // nyz
+            dj = (w // nz) % ny - (p // nz) % ny
+            dk = w % nz - p % nz
+            known[w] = True
+            root[w] = root[p]
+            length[w] = length[p] + h * np.sqrt(float(di * di + dj * dj + dk * dk))
+        roots[q] = root[v]
+        lengths[q] = length[v]
+    return roots, lengths

@@ -76,9 +76,9 @@ def test_contrast_refuses_bad_input_in_one_sentence(call: Any, match: str) -> No
 
 def test_the_standard_suite_covers_the_issues_scenes() -> None:
     scenes = SUITES["standard"].scenes
-    assert {s.model for s in scenes} == {"bunny", "sphere", "torus", "armadillo"}
+    assert {s.model for s in scenes} == {"bunny", "sphere", "torus", "armadillo", "ushape", "gap"}
     assert {s.material for s in scenes} == {"marble,eta=1", "skin1,eta=1", "veined:marble+ketchup,eta=1"}
-    assert {s.lighting for s in scenes} == {"front", "back"}
+    assert {s.lighting for s in scenes} == {"front", "back", "side"}
     assert len({s.slug for s in scenes}) == len(scenes)  # one file per scene
 
 
@@ -88,7 +88,7 @@ def test_front_light_is_on_the_cameras_side_and_back_light_behind() -> None:
     assert np.dot(scene_light_direction("front"), towards_camera) > 0
     assert np.dot(scene_light_direction("back"), towards_camera) < 0
     with pytest.raises(SSSInputError, match="front"):
-        scene_light_direction("side")  # type: ignore[arg-type]
+        scene_light_direction("above")  # type: ignore[arg-type]
 
 
 def read_csv(path: Path) -> list[dict[str, str]]:
