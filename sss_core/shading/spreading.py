@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import Literal
 
 import numba
@@ -244,7 +245,7 @@ def spreading_depth(
     labels = connected_parts(material.occupancy, neighbourhood) if follow_medium and len(seed_index) else None
     if labels is None:
         summed = seed_sum(grid, voxel_size, seed_index, flux * transmitted, occupied, mean_s, mean_a, A=A)
-    else:  # each part's seeds light that part only: no light is counted across the air between parts
+    else:  # each part's seeds light that part only; what crosses the air between parts is exchanged below
         summed = np.zeros((n_channels, len(occupied)))
         seed_part, voxel_part = labels[seed_index], labels[occupied]
         for part in np.unique(seed_part):
@@ -252,6 +253,8 @@ def spreading_depth(
             if len(lit):
                 summed[:, lit] = seed_sum(grid, voxel_size, seed_index[mine], flux[mine] * transmitted,
                                           occupied[lit], mean_s, mean_a, A=A)
+        summed += across_air(summed, labels, material.occupancy, occupied, voxel_size, transmitted, seed_sum,
+                             mean_s, mean_a, A=A)
     if follow_medium and len(seed_index):
         summed *= medium_route_factor(paths.predecessor_by_channel, occupied, voxel_size, mean_s, mean_a, A=A,
                                       neighbourhood=neighbourhood)
@@ -304,6 +307,54 @@ def connected_parts(occupancy: NDArray[np.bool_], neighbourhood: int = 26) -> ND
     while len(_PARTS) > 3:
         _PARTS.popitem(last=False)
     return found
+
+
+#: How far (voxels, along an axis through empty ones) a surface voxel looks for another part's face across air.
+EXCHANGE_REACH = 16
+
+
+def across_air(
+    summed: NDArray[np.float64],
+    labels: NDArray[np.int32],
+    occupancy: NDArray[np.bool_],
+    voxels: NDArray[np.int64],
+    voxel_size: float,
+    transmitted: float,
+    seed_sum: Callable[..., NDArray[np.float64]],
+    sigma_s_prime: NDArray[np.floating],
+    sigma_a: NDArray[np.floating],
+    *,
+    A: float = 1.0,
+) -> NDArray[np.float64]:
+    """``(C, len(voxels))`` the light that leaves one part's face and enters another's across a narrow gap of air.
+
+    A shaded voxel v that sees, along one of the six axes and through at most
+    :data:`EXCHANGE_REACH` empty voxels, a shaded voxel u of another part
+    receives u's exitance as a new seed: F_t·M(u) leaves u's face of h², F_t of
+    it enters v, and it spreads in v's part with the same profile as a lit
+    seed's (one pass: the light that comes back is left out). Across a gap
+    narrow beside the faces nearly all of a face's exitance lands on the face
+    opposite; a wide gap's view factor is smaller and this overestimates it.
+    """
+    out = np.zeros_like(summed)
+    position = np.full(occupancy.size, -1, dtype=np.int32)
+    position[voxels] = np.arange(len(voxels), dtype=np.int32)
+    receiver, sender = facing_pairs(np.ascontiguousarray(occupancy, dtype=np.bool_), labels, position, voxels,
+                                    EXCHANGE_REACH)
+    if len(receiver) == 0:
+        return out
+    shape = occupancy.shape
+    h2 = float(voxel_size) ** 2
+    part_of = labels[voxels[receiver]]
+    for part in np.unique(part_of):
+        mine = part_of == part
+        lit = np.flatnonzero(labels[voxels] == part)
+        seeds = voxels[receiver[mine]]
+        for c in range(summed.shape[0]):
+            flux = transmitted * transmitted * h2 * summed[c, sender[mine]]
+            out[c, lit] += seed_sum(shape, voxel_size, seeds, flux, voxels[lit], sigma_s_prime[c:c + 1],
+                                    sigma_a[c:c + 1], A=A)[0]
+    return out
 
 
 def medium_route_factor(
@@ -476,3 +527,40 @@ def path_roots(predecessor: NDArray[np.int32], voxels: NDArray[np.int64], ny: in
         roots[q] = root[v]
         lengths[q] = length[v]
     return roots, lengths
+
+
+@numba.njit(cache=True, nogil=True)
+def facing_pairs(occupancy: NDArray[np.bool_], labels: NDArray[np.int32], position: NDArray[np.int32],
+                 voxels: NDArray[np.int64], reach: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Positions (in ``voxels``) of each voxel v and of the first voxel u of another part that v sees along an axis.
+
+    From v, each of the six axes is walked through empty voxels for at most ``reach`` of them; the first
+    occupied voxel ends the walk, and is kept when it is of another part and shaded (in ``voxels``).
+    """
+    nx, ny, nz = occupancy.shape
+    receiver = np.empty(6 * voxels.shape[0], dtype=np.int64)
+    sender = np.empty(6 * voxels.shape[0], dtype=np.int64)
+    count = 0
+    for q in range(voxels.shape[0]):
+        v = voxels[q]
+        i, j, k = v // (ny * nz), (v // nz) % ny, v % nz
+        for axis in range(3):
+            for sign in (-1, 1):
+                a, b, c = i, j, k
+                for step in range(reach + 1):
+                    if axis == 0:
+                        a += sign
+                    elif axis == 1:
+                        b += sign
+                    else:
+                        c += sign
+                    if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz:
+                        break
+                    if occupancy[a, b, c]:
+                        u = (a * ny + b) * nz + c
+                        if step > 0 and labels[u] != labels[v] and position[u] >= 0:
+                            receiver[count] = q
+                            sender[count] = position[u]
+                            count += 1
+                        break
+    return receiver[:count].copy(), sender[:count].copy()
