@@ -76,12 +76,11 @@ from sss_core.lighting.light import Light, ShadowMap
 from sss_core.medium.material import MaterialField
 from sss_core.medium.optics import (
     boundary_coefficient_a,
-    dipole_profile,
     fresnel_transmittance,
     total_diffuse_reflectance,
 )
 from sss_core.shading.seed_sum import dipole_seed_sum
-from sss_core.solver.graph import METRICATION_BOUNDS, METRICATION_PARITY_EXCESS, check_neighbourhood
+from sss_core.solver.graph import check_neighbourhood
 from sss_core.solver.paths import OpticalPaths
 from sss_core.solver.recycle import Recycler
 
@@ -187,15 +186,12 @@ def spreading_depth(
         Linear indices of the occupied voxels to shade (others stay inf), such
         as :func:`surface_shell`; by default every occupied voxel.
     neighbourhood : int, default: 26
-        The solver's stencil: how far its paths may exceed the straight line
-        (:data:`sss_core.solver.graph.METRICATION_BOUNDS`) before a path is
-        taken as going round something, and which voxels touch.
+        The solver's stencil, which says which voxels touch (:func:`connected_parts`).
     follow_medium : bool, default: True
-        Seeds light only their own connected part, and a voxel whose solved
-        path is longer than the straight line by more than the stencil allows
-        has its sum scaled by the profile at the path's length over the
-        profile at the straight one (:func:`medium_route_factor`). False: the
-        straight-line sum over every seed (the model before issue 23, item 4).
+        Seeds light only their own connected part, and light crosses a narrow
+        gap of air between parts only from face to face (:func:`across_air`).
+        False: the straight-line sum over every seed, through the air too (the
+        model before issue 23, item 4); on a body of one part the two agree.
 
     Examples
     --------
@@ -253,11 +249,11 @@ def spreading_depth(
             if len(lit):
                 summed[:, lit] = seed_sum(grid, voxel_size, seed_index[mine], flux[mine] * transmitted,
                                           occupied[lit], mean_s, mean_a, A=A)
-        summed += across_air(summed, labels, material.occupancy, occupied, voxel_size, transmitted, seed_sum,
-                             mean_s, mean_a, A=A)
-    if follow_medium and len(seed_index):
-        summed *= medium_route_factor(paths.predecessor_by_channel, occupied, voxel_size, mean_s, mean_a, A=A,
-                                      neighbourhood=neighbourhood)
+        crossing = summed
+        for _ in range(EXCHANGE_PASSES):
+            crossing = across_air(crossing, labels, material.occupancy, occupied, voxel_size, transmitted, seed_sum,
+                                  mean_s, mean_a, A=A)
+            summed = summed + crossing
     brightest = np.min(seed_depth[:, None] + level_loss, axis=0)[:, None] if len(seed_index) else 0.0
     with np.errstate(divide="ignore"):
         loss = np.maximum(-np.log(np.maximum(summed, 0.0) * (transmitted / np.pi)), brightest)
@@ -312,6 +308,9 @@ def connected_parts(occupancy: NDArray[np.bool_], neighbourhood: int = 26) -> ND
 #: How far (voxels, along an axis through empty ones) a surface voxel looks for another part's face across air.
 EXCHANGE_REACH = 16
 
+#: How many times light crosses: each pass sends on what the last one brought.
+EXCHANGE_PASSES = 4
+
 
 def across_air(
     summed: NDArray[np.float64],
@@ -332,9 +331,25 @@ def across_air(
     :data:`EXCHANGE_REACH` empty voxels, a shaded voxel u of another part
     receives u's exitance as a new seed: F_t·M(u) leaves u's face of h², F_t of
     it enters v, and it spreads in v's part with the same profile as a lit
-    seed's (one pass: the light that comes back is left out). Across a gap
-    narrow beside the faces nearly all of a face's exitance lands on the face
-    opposite; a wide gap's view factor is smaller and this overestimates it.
+    seed's. ``summed`` is M at ``voxels`` of what crossed last (the lit seeds'
+    sum for the first pass); :func:`spreading_depth` runs
+    :data:`EXCHANGE_PASSES` passes, each sending on what the last one brought,
+    as light goes to and fro between the faces. Across a gap narrow beside
+    the faces nearly all of a face's exitance lands on the face opposite; a
+    wide gap's view factor is smaller and this overestimates it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.shading.seed_sum import dipole_seed_sum
+    >>> from sss_core.shading.spreading import across_air, connected_parts
+    >>> grid = np.zeros((9, 3, 3), bool); grid[1:4, 1, 1] = grid[5:8, 1, 1] = True  # two rods, one voxel apart
+    >>> voxels = np.flatnonzero(grid.reshape(-1))
+    >>> lit = np.where(voxels // 9 < 4, 1.0, 0.0)[None, :]  # M = 1 on the first rod, 0 on the second
+    >>> got = across_air(lit, connected_parts(grid), grid, voxels, 1.0, 1.0, dipole_seed_sum,
+    ...                  np.array([2.19]), np.array([0.0021]))
+    >>> bool(np.all(got[0, voxels // 9 < 4] == 0)), bool(np.all(got[0, voxels // 9 > 4] > 0))
+    (True, True)
     """
     out = np.zeros_like(summed)
     position = np.full(occupancy.size, -1, dtype=np.int32)
@@ -355,83 +370,6 @@ def across_air(
             out[c, lit] += seed_sum(shape, voxel_size, seeds, flux, voxels[lit], sigma_s_prime[c:c + 1],
                                     sigma_a[c:c + 1], A=A)[0]
     return out
-
-
-def medium_route_factor(
-    predecessor: NDArray[np.integer],
-    voxels: NDArray[np.integer],
-    voxel_size: float,
-    sigma_s_prime: NDArray[np.floating],
-    sigma_a: NDArray[np.floating],
-    *,
-    A: float = 1.0,
-    neighbourhood: int = 26,
-) -> NDArray[np.float64]:
-    """``(C, len(voxels))`` R_d(ℓ)/R_d(r): how much less light reaches a voxel when the medium makes it go round.
-
-    For each voxel v and channel, the solved path is followed back to its
-    seed s: its length ℓ through the voxels against the straight distance
-    r = |x_v − x_s|. A path on the stencil may exceed the straight line by
-    its metrication bound b (12.8 % with 26 neighbours) and, near a staircase
-    surface, by a voxel or two: where ℓ ≤ (1 + b)·r + (2 + p)·h (p the 18
-    stencil's parity excess) the factor is exactly 1, so a convex body keeps
-    the straight sum. Beyond that the path goes round something that is not
-    medium (a bend, a hole): the sum is scaled by the profile at r plus that
-    excess over the profile at r. Only the best seed's path is known, so the
-    factor scales the whole sum, the light of every seed, by that one path's.
-
-    Parameters
-    ----------
-    predecessor : numpy.ndarray
-        ``(C, nx, ny, nz)`` the solve's predecessors (-1 at seeds and unreached voxels).
-    voxels : numpy.ndarray
-        Linear indices of the voxels wanted.
-    voxel_size : float
-        h, mm.
-    sigma_s_prime, sigma_a : numpy.ndarray
-        ``(C,)`` the profile's medium, mm⁻¹.
-    A : float, default: 1.0
-        The boundary's internal reflection parameter.
-    neighbourhood : int, default: 26
-        The solver's stencil.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sss_core.shading.spreading import medium_route_factor
-    >>> pred = -np.ones((1, 5, 5, 3), np.int32)  # a seed at (0, 0, 1), paths along x then back along y
-    >>> ijk = lambda i, j: np.ravel_multi_index((i, j, 1), (5, 5, 3))
-    >>> for i in range(1, 5): pred[0].reshape(-1)[ijk(i, 0)] = ijk(i - 1, 0)
-    >>> for j in range(1, 5): pred[0].reshape(-1)[ijk(4, j)] = ijk(4, j - 1)
-    >>> for i in range(3, -1, -1): pred[0].reshape(-1)[ijk(i, 4)] = ijk(i + 1, 4)
-    >>> f = medium_route_factor(pred, np.array([ijk(4, 0), ijk(0, 4)]), 1.0, np.array([2.19]), np.array([0.0021]))
-    >>> float(f[0, 0]), bool(f[0, 1] < 0.1)  # straight along x: 1; 12 voxels round for 4 straight: much less
-    (1.0, True)
-    """
-    predecessor = np.asarray(predecessor)
-    shape = predecessor.shape[1:]
-    flat = predecessor.reshape(predecessor.shape[0], -1)
-    voxels = np.asarray(voxels, dtype=np.int64).reshape(-1)
-    h = float(voxel_size)
-    neighbourhood = check_neighbourhood(neighbourhood)
-    stretch = 1.0 + METRICATION_BOUNDS[neighbourhood]
-    slack = (2.0 + METRICATION_PARITY_EXCESS.get(neighbourhood, 0.0)) * h
-    sigma_s_prime = np.asarray(sigma_s_prime, dtype=np.float64).reshape(-1)
-    sigma_a = np.asarray(sigma_a, dtype=np.float64).reshape(-1)
-    factor = np.ones((flat.shape[0], len(voxels)))
-    at = np.stack(np.unravel_index(voxels, shape), axis=1)
-    for c in range(flat.shape[0]):
-        roots, lengths = path_roots(np.ascontiguousarray(flat[c], dtype=np.int32), voxels, int(shape[1]),
-                                    int(shape[2]), h)
-        straight = h * np.sqrt(np.sum((at - np.stack(np.unravel_index(roots, shape), axis=1)) ** 2, axis=1))
-        excess = lengths - stretch * straight - slack
-        round_about = np.flatnonzero(excess > 0)
-        if len(round_about):
-            r = straight[round_about]
-            near = dipole_profile(r, sigma_s_prime[c:c + 1], sigma_a[c:c + 1], A=A)[:, 0]
-            far = dipole_profile(r + excess[round_about], sigma_s_prime[c:c + 1], sigma_a[c:c + 1], A=A)[:, 0]
-            factor[c, round_about] = far / near
-    return factor
 
 
 def surface_shell(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
@@ -486,47 +424,6 @@ def surface_shell_kernel(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
                     found[count] = (i * ny + j) * nz + k
                     count += 1
     return found[:count].copy()
-
-
-@numba.njit(cache=True, nogil=True)
-def path_roots(predecessor: NDArray[np.int32], voxels: NDArray[np.int64], ny: int, nz: int,
-               h: float) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Each voxel's seed (the root of its predecessor chain) and the chain's length in mm, each chain walked once."""
-    n = predecessor.shape[0]
-    known = np.zeros(n, dtype=np.bool_)
-    root = np.empty(n, dtype=np.int64)
-    length = np.empty(n, dtype=np.float64)
-    stack = np.empty(n, dtype=np.int64)
-    roots = np.empty(voxels.shape[0], dtype=np.int64)
-    lengths = np.empty(voxels.shape[0], dtype=np.float64)
-    nyz = ny * nz
-    for q in range(voxels.shape[0]):
-        v = voxels[q]
-        top = 0
-        u = v
-        while not known[u]:
-            p = predecessor[u]
-            if p < 0 or top >= n:  # a seed (or an unreached voxel): its own root
-                known[u] = True
-                root[u] = u
-                length[u] = 0.0
-                break
-            stack[top] = u
-            top += 1
-            u = p
-        while top > 0:
-            top -= 1
-            w = stack[top]
-            p = predecessor[w]
-            di = w // nyz - p // nyz
-            dj = (w // nz) % ny - (p // nz) % ny
-            dk = w % nz - p % nz
-            known[w] = True
-            root[w] = root[p]
-            length[w] = length[p] + h * np.sqrt(float(di * di + dj * dj + dk * dk))
-        roots[q] = root[v]
-        lengths[q] = length[v]
-    return roots, lengths
 
 
 @numba.njit(cache=True, nogil=True)
