@@ -249,11 +249,16 @@ def spreading_depth(
             if len(lit):
                 summed[:, lit] = seed_sum(grid, voxel_size, seed_index[mine], flux[mine] * transmitted,
                                           occupied[lit], mean_s, mean_a, A=A)
-        crossing = summed
+        crossing, passes = summed, []
         for _ in range(EXCHANGE_PASSES):
             crossing = across_air(crossing, labels, material.occupancy, occupied, voxel_size, transmitted, seed_sum,
                                   mean_s, mean_a, A=A)
-            summed = summed + crossing
+            passes.append(crossing)
+        if len(passes) >= 2:  # the passes after the last fall off geometrically: add them as the last one's series
+            ratio = passes[-1].sum(axis=1) / np.maximum(passes[-2].sum(axis=1), 1e-300)
+            passes[-1] = passes[-1] / (1.0 - np.clip(ratio, 0.0, 0.9))[:, None]
+        for crossed in passes:
+            summed = summed + crossed
     brightest = np.min(seed_depth[:, None] + level_loss, axis=0)[:, None] if len(seed_index) else 0.0
     with np.errstate(divide="ignore"):
         loss = np.maximum(-np.log(np.maximum(summed, 0.0) * (transmitted / np.pi)), brightest)
@@ -308,8 +313,10 @@ def connected_parts(occupancy: NDArray[np.bool_], neighbourhood: int = 26) -> ND
 #: How far (voxels, along an axis through empty ones) a surface voxel looks for another part's face across air.
 EXCHANGE_REACH = 16
 
-#: How many times light crosses: each pass sends on what the last one brought.
-EXCHANGE_PASSES = 4
+#: How many times light crosses, each pass sending on what the last one brought; the passes after the last are
+#: taken to fall off as the last two did (a geometric series). Measured on the gap at R=96 against the path
+#: tracer: debiased rRMSE 0.331 with one pass, 0.308 two, 0.294 four, 0.289 eight (each pass costs a seed sum).
+EXCHANGE_PASSES = 2
 
 
 def across_air(
@@ -334,7 +341,8 @@ def across_air(
     seed's. ``summed`` is M at ``voxels`` of what crossed last (the lit seeds'
     sum for the first pass); :func:`spreading_depth` runs
     :data:`EXCHANGE_PASSES` passes, each sending on what the last one brought,
-    as light goes to and fro between the faces. Across a gap narrow beside
+    as light goes to and fro between the faces, and adds the rest of the series.
+    The channels share one sum of their mean flux, each scaled to its own total. Across a gap narrow beside
     the faces nearly all of a face's exitance lands on the face opposite; a
     wide gap's view factor is smaller and this overestimates it.
 
@@ -365,10 +373,13 @@ def across_air(
         mine = part_of == part
         lit = np.flatnonzero(labels[voxels] == part)
         seeds = voxels[receiver[mine]]
-        for c in range(summed.shape[0]):
-            flux = transmitted * transmitted * h2 * summed[c, sender[mine]]
-            out[c, lit] += seed_sum(shape, voxel_size, seeds, flux, voxels[lit], sigma_s_prime[c:c + 1],
-                                    sigma_a[c:c + 1], A=A)[0]
+        flux = transmitted * transmitted * h2 * summed[:, sender[mine]]  # (C, k)
+        # One sum for every channel, of the channels' mean flux, each channel's then scaled to its own total: the
+        # exchanged light's colour is right in the whole, its pattern the mean channel's (a third of the cost).
+        mean_flux = flux.mean(axis=0)
+        scale = flux.sum(axis=1) / max(float(mean_flux.sum()), 1e-300)
+        out[:, lit] += scale[:, None] * seed_sum(shape, voxel_size, seeds, mean_flux, voxels[lit], sigma_s_prime,
+                                                 sigma_a, A=A)
     return out
 
 
