@@ -46,10 +46,19 @@ voxels and a sum of Gaussians on a pyramid beyond). The distance is the
 straight line: issue 10's experiment found the path length through the
 voxels no better on the suite's shapes. It assumes each seed's surface is a
 half-space: light summed over a thick slab's lit face reaches its back face
-as e^(−t)/t (t the optical thickness) instead of the 1-D slab's e^(−t), and
-light that jumps across a narrow gap of air between two parts is counted
-through the air. The medium is the seeds' (their flux-weighted mean for a
-heterogeneous material). A channel without absorption (σtr = 0) spreads
+as e^(−t)/t (t the optical thickness) instead of the 1-D slab's e^(−t). The
+medium is the seeds' (their flux-weighted mean for a heterogeneous material).
+
+**Following the medium** (issue 23, item 4). A seed lights only its own
+connected part (:func:`connected_parts`); light crosses a narrow gap of air
+between parts from face to face (:func:`across_air`: a facing voxel of the
+other part takes the exitance as a new seed, to and fro). On the ``gap``
+model against the path tracer this brought the debiased rRMSE from 0.318
+(the straight line through the air) to 0.285; each part on its own, with
+nothing across, was 0.372. Inside one part (the ``ushape``'s arms) the line
+is still straight, through the part's air too: only the best seed's path is
+known per voxel, and scaling the sum by that path's length changed nothing
+measurable there (docs/model.md). A channel without absorption (σtr = 0) spreads
 without loss.
 
 References: H. W. Jensen, S. R. Marschner, M. Levoy, P. Hanrahan, "A

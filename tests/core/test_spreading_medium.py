@@ -7,8 +7,11 @@ Tiny scenes (resolution 16–24): the ``gap`` is two marble boxes 0.3 mm apart
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from sss_core.lighting.light import Light
 from sss_core.pipeline import run_scene
@@ -19,11 +22,11 @@ from sss_core.shading.spreading import connected_parts, seed_flux, spreading_dep
 SIDE = Light(direction=(0.906, 0.0, 0.423))  # from +x, 25° up: the suite's "side" light
 
 
-def _scene(model: str, resolution: int, **settings: object):  # type: ignore[no-untyped-def]
-    return run_scene(SceneSettings(model=model, resolution=resolution, light=SIDE, **settings))  # type: ignore[arg-type]
+def _scene(model: str, resolution: int, **settings: Any) -> Any:
+    return run_scene(SceneSettings(model=model, resolution=resolution, light=SIDE, **settings))
 
 
-def _depth(result, flux_scale=None, **options):  # type: ignore[no-untyped-def]
+def _depth(result: Any, flux_scale: NDArray[np.float64] | None = None, **options: Any) -> NDArray[np.float64]:
     flux = seed_flux(result.shadow_map, result.settings.light, result.seeds.hits)
     if flux_scale is not None:
         flux = flux * flux_scale
