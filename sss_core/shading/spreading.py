@@ -50,8 +50,8 @@ as e^(−t)/t (t the optical thickness) instead of the 1-D slab's e^(−t). The
 medium is the seeds' (their flux-weighted mean for a heterogeneous material).
 
 **Following the medium** (issue 23, item 4). A seed lights only its own
-connected part (:func:`connected_parts`); light crosses a narrow gap of air
-between parts from face to face (:func:`across_air`: a facing voxel of the
+connected part (:func:`~sss_core.shading.between_parts.connected_parts`); light crosses a narrow gap of air
+between parts from face to face (:func:`~sss_core.shading.between_parts.across_air`: a facing voxel of the
 other part takes the exitance as a new seed, to and fro). On the ``gap``
 model against the path tracer this brought the debiased rRMSE from 0.318
 (the straight line through the air) to 0.285; each part on its own, with
@@ -70,15 +70,11 @@ D. Luebke, E. Enderton, "Efficient rendering of human skin", EGSR 2007.
 
 from __future__ import annotations
 
-import hashlib
-from collections import OrderedDict
-from collections.abc import Callable
 from typing import Literal
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from sss_core.errors import SSSInputError
 from sss_core.lighting.light import Light, ShadowMap
@@ -88,8 +84,8 @@ from sss_core.medium.optics import (
     fresnel_transmittance,
     total_diffuse_reflectance,
 )
+from sss_core.shading.between_parts import connected_parts, sum_by_parts
 from sss_core.shading.seed_sum import dipole_seed_sum
-from sss_core.solver.graph import check_neighbourhood
 from sss_core.solver.paths import OpticalPaths
 from sss_core.solver.recycle import Recycler
 
@@ -195,10 +191,10 @@ def spreading_depth(
         Linear indices of the occupied voxels to shade (others stay inf), such
         as :func:`surface_shell`; by default every occupied voxel.
     neighbourhood : int, default: 26
-        The solver's stencil, which says which voxels touch (:func:`connected_parts`).
+        The solver's stencil, which says which voxels touch (:func:`~sss_core.shading.between_parts.connected_parts`).
     follow_medium : bool, default: True
         Seeds light only their own connected part, and light crosses a narrow
-        gap of air between parts only from face to face (:func:`across_air`).
+        gap of air between parts only from face to face (:func:`~sss_core.shading.between_parts.across_air`).
         False: the straight-line sum over every seed, through the air too (the
         model before issue 23, item 4); on a body of one part the two agree.
 
@@ -250,24 +246,9 @@ def spreading_depth(
     labels = connected_parts(material.occupancy, neighbourhood) if follow_medium and len(seed_index) else None
     if labels is None:
         summed = seed_sum(grid, voxel_size, seed_index, flux * transmitted, occupied, mean_s, mean_a, A=A)
-    else:  # each part's seeds light that part only; what crosses the air between parts is exchanged below
-        summed = np.zeros((n_channels, len(occupied)))
-        seed_part, voxel_part = labels[seed_index], labels[occupied]
-        for part in np.unique(seed_part):
-            mine, lit = seed_part == part, np.flatnonzero(voxel_part == part)
-            if len(lit):
-                summed[:, lit] = seed_sum(grid, voxel_size, seed_index[mine], flux[mine] * transmitted,
-                                          occupied[lit], mean_s, mean_a, A=A)
-        crossing, passes = summed, []
-        for _ in range(EXCHANGE_PASSES):
-            crossing = across_air(crossing, labels, material.occupancy, occupied, voxel_size, transmitted, seed_sum,
-                                  mean_s, mean_a, A=A)
-            passes.append(crossing)
-        if len(passes) >= 2:  # the passes after the last fall off geometrically: add them as the last one's series
-            ratio = passes[-1].sum(axis=1) / np.maximum(passes[-2].sum(axis=1), 1e-300)
-            passes[-1] = passes[-1] / (1.0 - np.clip(ratio, 0.0, 0.9))[:, None]
-        for crossed in passes:
-            summed = summed + crossed
+    else:  # each part's seeds light that part only, and what crosses the air between parts is exchanged
+        summed = sum_by_parts(labels, material.occupancy, seed_index, flux * transmitted, occupied, voxel_size,
+                              transmitted, seed_sum, mean_s, mean_a, A=A)
     brightest = np.min(seed_depth[:, None] + level_loss, axis=0)[:, None] if len(seed_index) else 0.0
     with np.errstate(divide="ignore"):
         loss = np.maximum(-np.log(np.maximum(summed, 0.0) * (transmitted / np.pi)), brightest)
@@ -277,119 +258,6 @@ def spreading_depth(
 
 #: The fields of earlier frames, for reuse once no result holds them (resolution ~160 at most, as the solver's).
 _FIELDS = Recycler(keep=3, max_entries=4 * 4_000_000)
-
-
-#: Labels of the connected parts of recent grids, by a digest of their occupancy (labelling costs ~30 ms at R=128).
-_PARTS: OrderedDict[tuple[bytes, int], NDArray[np.int32] | None] = OrderedDict()
-
-
-def connected_parts(occupancy: NDArray[np.bool_], neighbourhood: int = 26) -> NDArray[np.int32] | None:
-    """The occupied voxels' connected part, flat (1, 2, ...; 0 empty), or None when they are one part.
-
-    Voxels touch as the stencil joins them: faces with 6 neighbours, faces
-    and edges with 18, and faces, edges and corners with 26 or more (the
-    longer edges of 98 and 290 never cross an empty voxel). Kept for the last
-    few grids, so that a frame that moves only the light labels nothing.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sss_core.shading.spreading import connected_parts
-    >>> grid = np.zeros((7, 3, 3), bool); grid[1:3, 1, 1] = grid[4:6, 1, 1] = True
-    >>> labels = connected_parts(grid)
-    >>> labels.reshape(grid.shape)[:, 1, 1].tolist()
-    [0, 1, 1, 0, 2, 2, 0]
-    >>> grid[3, 1, 1] = True
-    >>> connected_parts(grid) is None
-    True
-    """
-    occupancy = np.ascontiguousarray(occupancy, dtype=np.bool_)
-    neighbourhood = check_neighbourhood(neighbourhood)
-    key = (hashlib.blake2b(np.packbits(occupancy).tobytes() + repr(occupancy.shape).encode(), digest_size=16).digest(),
-           neighbourhood)
-    if key in _PARTS:
-        _PARTS.move_to_end(key)
-        return _PARTS[key]
-    structure = ndimage.generate_binary_structure(3, {6: 1, 18: 2}.get(neighbourhood, 3))
-    labels, count = ndimage.label(occupancy, structure=structure)
-    found = np.asarray(labels, dtype=np.int32).reshape(-1) if count > 1 else None
-    _PARTS[key] = found
-    while len(_PARTS) > 3:
-        _PARTS.popitem(last=False)
-    return found
-
-
-#: How far (voxels, along an axis through empty ones) a surface voxel looks for another part's face across air.
-EXCHANGE_REACH = 16
-
-#: How many times light crosses, each pass sending on what the last one brought; the passes after the last are
-#: taken to fall off as the last two did (a geometric series). Measured on the gap at R=96 against the path
-#: tracer: debiased rRMSE 0.331 with one pass, 0.308 two, 0.294 four, 0.289 eight (each pass costs a seed sum).
-EXCHANGE_PASSES = 2
-
-
-def across_air(
-    summed: NDArray[np.float64],
-    labels: NDArray[np.int32],
-    occupancy: NDArray[np.bool_],
-    voxels: NDArray[np.int64],
-    voxel_size: float,
-    transmitted: float,
-    seed_sum: Callable[..., NDArray[np.float64]],
-    sigma_s_prime: NDArray[np.floating],
-    sigma_a: NDArray[np.floating],
-    *,
-    A: float = 1.0,
-) -> NDArray[np.float64]:
-    """``(C, len(voxels))`` the light that leaves one part's face and enters another's across a narrow gap of air.
-
-    A shaded voxel v that sees, along one of the six axes and through at most
-    :data:`EXCHANGE_REACH` empty voxels, a shaded voxel u of another part
-    receives u's exitance as a new seed: F_t·M(u) leaves u's face of h², F_t of
-    it enters v, and it spreads in v's part with the same profile as a lit
-    seed's. ``summed`` is M at ``voxels`` of what crossed last (the lit seeds'
-    sum for the first pass); :func:`spreading_depth` runs
-    :data:`EXCHANGE_PASSES` passes, each sending on what the last one brought,
-    as light goes to and fro between the faces, and adds the rest of the series.
-    The channels share one sum of their mean flux, each scaled to its own total. Across a gap narrow beside
-    the faces nearly all of a face's exitance lands on the face opposite; a
-    wide gap's view factor is smaller and this overestimates it.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sss_core.shading.seed_sum import dipole_seed_sum
-    >>> from sss_core.shading.spreading import across_air, connected_parts
-    >>> grid = np.zeros((9, 3, 3), bool); grid[1:4, 1, 1] = grid[5:8, 1, 1] = True  # two rods, one voxel apart
-    >>> voxels = np.flatnonzero(grid.reshape(-1))
-    >>> lit = np.where(voxels // 9 < 4, 1.0, 0.0)[None, :]  # M = 1 on the first rod, 0 on the second
-    >>> got = across_air(lit, connected_parts(grid), grid, voxels, 1.0, 1.0, dipole_seed_sum,
-    ...                  np.array([2.19]), np.array([0.0021]))
-    >>> bool(np.all(got[0, voxels // 9 < 4] == 0)), bool(np.all(got[0, voxels // 9 > 4] > 0))
-    (True, True)
-    """
-    out = np.zeros_like(summed)
-    position = np.full(occupancy.size, -1, dtype=np.int32)
-    position[voxels] = np.arange(len(voxels), dtype=np.int32)
-    receiver, sender = facing_pairs(np.ascontiguousarray(occupancy, dtype=np.bool_), labels, position, voxels,
-                                    EXCHANGE_REACH)
-    if len(receiver) == 0:
-        return out
-    shape = occupancy.shape
-    h2 = float(voxel_size) ** 2
-    part_of = labels[voxels[receiver]]
-    for part in np.unique(part_of):
-        mine = part_of == part
-        lit = np.flatnonzero(labels[voxels] == part)
-        seeds = voxels[receiver[mine]]
-        flux = transmitted * transmitted * h2 * summed[:, sender[mine]]  # (C, k)
-        # One sum for every channel, of the channels' mean flux, each channel's then scaled to its own total: the
-        # exchanged light's colour is right in the whole, its pattern the mean channel's (a third of the cost).
-        mean_flux = flux.mean(axis=0)
-        scale = flux.sum(axis=1) / max(float(mean_flux.sum()), 1e-300)
-        out[:, lit] += scale[:, None] * seed_sum(shape, voxel_size, seeds, mean_flux, voxels[lit], sigma_s_prime,
-                                                 sigma_a, A=A)
-    return out
 
 
 def surface_shell(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
@@ -444,40 +312,3 @@ def surface_shell_kernel(occupancy: NDArray[np.bool_]) -> NDArray[np.int64]:
                     found[count] = (i * ny + j) * nz + k
                     count += 1
     return found[:count].copy()
-
-
-@numba.njit(cache=True, nogil=True)
-def facing_pairs(occupancy: NDArray[np.bool_], labels: NDArray[np.int32], position: NDArray[np.int32],
-                 voxels: NDArray[np.int64], reach: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Positions (in ``voxels``) of each voxel v and of the first voxel u of another part that v sees along an axis.
-
-    From v, each of the six axes is walked through empty voxels for at most ``reach`` of them; the first
-    occupied voxel ends the walk, and is kept when it is of another part and shaded (in ``voxels``).
-    """
-    nx, ny, nz = occupancy.shape
-    receiver = np.empty(6 * voxels.shape[0], dtype=np.int64)
-    sender = np.empty(6 * voxels.shape[0], dtype=np.int64)
-    count = 0
-    for q in range(voxels.shape[0]):
-        v = voxels[q]
-        i, j, k = v // (ny * nz), (v // nz) % ny, v % nz
-        for axis in range(3):
-            for sign in (-1, 1):
-                a, b, c = i, j, k
-                for step in range(reach + 1):
-                    if axis == 0:
-                        a += sign
-                    elif axis == 1:
-                        b += sign
-                    else:
-                        c += sign
-                    if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz:
-                        break
-                    if occupancy[a, b, c]:
-                        u = (a * ny + b) * nz + c
-                        if step > 0 and labels[u] != labels[v] and position[u] >= 0:
-                            receiver[count] = q
-                            sender[count] = position[u]
-                            count += 1
-                        break
-    return receiver[:count].copy(), sender[:count].copy()

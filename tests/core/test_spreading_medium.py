@@ -16,8 +16,9 @@ from numpy.typing import NDArray
 from sss_core.lighting.light import Light
 from sss_core.pipeline import run_scene
 from sss_core.settings import SceneSettings
-from sss_core.shading import spreading
-from sss_core.shading.spreading import connected_parts, seed_flux, spreading_depth
+from sss_core.shading import between_parts
+from sss_core.shading.between_parts import connected_parts
+from sss_core.shading.spreading import seed_flux, spreading_depth
 
 SIDE = Light(direction=(0.906, 0.0, 0.423))  # from +x, 25° up: the suite's "side" light
 
@@ -56,8 +57,8 @@ def test_the_lit_part_s_light_reaches_the_far_part_only_from_face_to_face_across
     # Its own seeds' light alone: the old straight sum with the lit part's seeds taken out.
     own = np.exp(-_depth(result, flux_scale=(seed_part == far).astype(float), follow_medium=False)).reshape(3, -1)
     assert np.all(old[:, in_far].mean(axis=1) > 1.5 * own[:, in_far].mean(axis=1))  # the straight sum crossed the air
-    monkeypatch.setattr(spreading, "EXCHANGE_PASSES", 0)  # nothing crosses the air: the far part's own light, exactly
+    monkeypatch.setattr(between_parts, "EXCHANGE_PASSES", 0)  # nothing crosses the air: the far part's own light, exactly
     np.testing.assert_allclose(np.exp(-_depth(result)).reshape(3, -1)[:, in_far], own[:, in_far], rtol=1e-9)
-    monkeypatch.setattr(spreading, "EXCHANGE_PASSES", 1)  # what leaves the lit part's face enters the far one's
+    monkeypatch.setattr(between_parts, "EXCHANGE_PASSES", 1)  # what leaves the lit part's face enters the far one's
     crossed = np.exp(-_depth(result)).reshape(3, -1)[:, in_far] - own[:, in_far]
     assert np.all(crossed >= -1e-12) and np.all(crossed.mean(axis=1) > 0.3 * own[:, in_far].mean(axis=1))
