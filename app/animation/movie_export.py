@@ -11,6 +11,7 @@ from pathlib import Path
 from app.workers import OneSlotWorker
 from sss_core.errors import Cancelled, SSSInputError
 from sss_core.geometry.camera import Camera
+from sss_core.outputs.render import MOVIE_ANTIALIAS
 from sss_core.pipeline import Pipeline
 from sss_core.scenes.animation import Animation, AnimationSpec, update_frame
 from sss_core.settings import SceneSettings
@@ -27,7 +28,8 @@ class ExportRequest:
     width: int
     height: int
     exposure: float
-
+    #: How edges are smoothed (:data:`sss_core.outputs.render.ANTIALIAS`), as ``sss animate --antialias``.
+    antialias: str = MOVIE_ANTIALIAS
 
 
 class ExportCancelled(Exception):
@@ -51,7 +53,7 @@ def export_movie(
     stop = cancelled or (lambda: False)
     with (MovieWriter(request.path, fps=request.spec.fps) as movie,  # refuses a bad output before any frame
           FrameRenderer(camera=request.camera, width=request.width, height=request.height,
-                        exposure=request.exposure) as renderer):
+                        exposure=request.exposure, antialias=request.antialias) as renderer):
         animation = Animation.from_settings(request.spec, request.settings)
         pipeline = Pipeline()
         total = animation.n_frames

@@ -14,11 +14,13 @@ from typing import Any
 from psygnal import Signal, evented
 
 from sss_core.geometry.deform import DEFORMERS
+from sss_core.outputs.render import MOVIE_ANTIALIAS
 from sss_core.scenes.animation import AnimationSpec
 
 #: What the source list offers, in order: the four deformers (on the current model), the blobs, mesh files.
 SOURCES: tuple[str, ...] = (*DEFORMERS, "blobs", "sequence")
-#: The settings that change what is computed (``loop``, ``playing``, ``time_s`` and the movie size do not).
+#: The settings that change what is computed (``loop``, ``playing``, ``time_s`` and the movie's size and
+#: anti-aliasing do not).
 SPEC_FIELDS: tuple[str, ...] = ("kind", "deformer", "amplitude", "speed", "path", "n_frames", "fps")
 #: Movie sizes the panel offers (width, height).
 MOVIE_SIZES: tuple[tuple[int, int], ...] = ((320, 240), (640, 480), (1280, 720), (1920, 1080))
@@ -49,6 +51,9 @@ class AnimationSettings:
     #: The animation time shown or asked for, seconds from 0 to its duration.
     time_s: float = 0.0
     movie_size: tuple[int, int] = (640, 480)
+    #: How a movie's edges are smoothed: a name of :data:`sss_core.outputs.render.ANTIALIAS` (``sss animate
+    #: --antialias``); ``msaa`` gives the pictures of earlier versions, slower.
+    movie_antialias: str = MOVIE_ANTIALIAS
 
 
 @dataclass(frozen=True)

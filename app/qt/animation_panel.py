@@ -15,6 +15,7 @@ from app.animation import MOVIE_SIZES, SOURCES, AnimationState, FrameInfo
 from app.qt.quiet import quiet
 from app.state import AppState
 from sss_core.geometry.deform import DEFORMERS
+from sss_core.outputs.render import ANTIALIAS
 
 #: The amplitude slider counts in these steps from -max to +max of the deformer.
 AMPLITUDE_STEPS = 200
@@ -103,11 +104,20 @@ class AnimationPanel(QtWidgets.QWidget):
         self.movie_size = QtWidgets.QComboBox()
         for width, height in MOVIE_SIZES:
             self.movie_size.addItem(f"{width} x {height}", f"{width}x{height}")  # a tuple would come back a list
+        self.movie_antialias = QtWidgets.QComboBox()
+        for name, meaning in ANTIALIAS.items():
+            self.movie_antialias.addItem(name, name)
+            self.movie_antialias.setItemData(self.movie_antialias.count() - 1, meaning,
+                                             QtCore.Qt.ItemDataRole.ToolTipRole)
+        self.movie_antialias.setToolTip("How the movie's edges are smoothed (sss animate --antialias): fxaa as the "
+                                        "window when still; msaa the pictures of earlier versions, slower; none the "
+                                        "fastest, with stair-stepped edges.")
         self.export = QtWidgets.QPushButton("Export movie…")
         self.export.setToolTip("Every frame of the animation, computed in full and rendered offscreen, as .mp4, "
                                ".gif or a folder of PNGs.")
         movie = QtWidgets.QHBoxLayout()
         movie.addWidget(self.movie_size)
+        movie.addWidget(self.movie_antialias)
         movie.addWidget(self.export, 1)
         self.export_note = QtWidgets.QLabel("")
         self.export_note.setWordWrap(True)
@@ -138,6 +148,8 @@ class AnimationPanel(QtWidgets.QWidget):
         self.time.valueChanged.connect(lambda i: setattr(settings, "time_s", i / float(settings.fps)))
         self.movie_size.activated.connect(
             lambda i: setattr(settings, "movie_size", tuple(int(n) for n in self.movie_size.itemData(i).split("x"))))
+        self.movie_antialias.activated.connect(
+            lambda i: setattr(settings, "movie_antialias", str(self.movie_antialias.itemData(i))))
         self.export.clicked.connect(lambda: self.export_movie())
         settings.events.connect(lambda *_: self._show())
         animation.frame_changed.connect(lambda _: self._show())
@@ -206,7 +218,7 @@ class AnimationPanel(QtWidgets.QWidget):
         largest = deformer.max_amplitude if deformer is not None else 1.0
         frames = animation.n_frames()
         widgets = (self.source, self.amplitude_slider, self.amplitude, self.speed, self.frames, self.fps, self.loop,
-                   self.time, self.movie_size)
+                   self.time, self.movie_size, self.movie_antialias)
         with quiet(*widgets):
             self.source.setCurrentIndex(max(0, self.source.findData(animation.source)))
             self.path.setText(settings.path)
@@ -226,6 +238,7 @@ class AnimationPanel(QtWidgets.QWidget):
             self.time.setValue(min(index, (frames or 1) - 1))
             width, height = settings.movie_size
             self.movie_size.setCurrentIndex(max(0, self.movie_size.findData(f"{width}x{height}")))
+            self.movie_antialias.setCurrentIndex(max(0, self.movie_antialias.findData(settings.movie_antialias)))
         self.amplitude.setEnabled(deform)
         self.amplitude_slider.setEnabled(deform)
         self.speed.setEnabled(settings.kind != "sequence")

@@ -374,7 +374,7 @@ class MovieExportBridge(QtCore.QObject):
             spec = self.animation.spec(settings.model)
             width, height = self.animation.settings.movie_size
             request = ExportRequest(spec, settings, path, self._camera(), int(width), int(height),
-                                    float(self.state.view.exposure))
+                                    float(self.state.view.exposure), self.animation.settings.movie_antialias)
         except SSSInputError as err:
             self.animation.export_failed(f"The movie was not written: {err}")
             return

@@ -120,7 +120,8 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
         camera = camera_from_args(args, animation.framing_box())  # fixed over the animation, framed on the rest pose
         # One plotter for every frame: opening one costs more than drawing a frame. Closed before the movie is.
         renderer = drawing.enter_context(FrameRenderer(camera=camera, width=args.width, height=args.height,
-                                                       exposure=args.exposure)) if movie is not None else None
+                                                       exposure=args.exposure, antialias=args.antialias)
+                                         ) if movie is not None else None
         warm_up(animation, settings)  # so that frame_ms holds no compile time
         pipeline = Pipeline()
         frames, render_ms = [], []
@@ -149,6 +150,7 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
         "material": str(settings.material),
         **figures,
         "render_ms": render_ms,
+        "antialias": args.antialias if movie is not None else None,
         "settings": settings.to_dict(),
     }
     print(f"{spec.description}: {figures['frames']} frames at resolution {settings.resolution}, full recompute per "
@@ -156,7 +158,8 @@ def run_animate(args: argparse.Namespace, *, settings_from_args: Callable[[argpa
           f"{figures['max_frame_ms']:.0f}), components per frame {sorted(set(figures['components']))}")
     if render_ms:
         print(f"  computing {sum(figures['frame_ms']) / 1000.0:.1f} s in all; drawing and encoding the movie "
-              f"{sum(render_ms) / 1000.0:.1f} s in all, median {statistics.median(render_ms):.0f} ms a frame")
+              f"{sum(render_ms) / 1000.0:.1f} s in all, median {statistics.median(render_ms):.0f} ms a frame "
+              f"(anti-aliasing {args.antialias})")
     if movie is not None:
         print(f"  wrote {movie.path}" + ("/" if movie.kind == "png" else "")
               + (" (no output was named, so the movie went to the current folder)" if default_out else ""))
@@ -170,6 +173,8 @@ def add_animate_parser(commands: Any, *, add_scene_arguments: Callable[[argparse
                        settings_from_args: Callable[[argparse.Namespace], Any],
                        camera_from_args: Callable[[argparse.Namespace, Any], Any]) -> None:
     """Register ``sss animate`` on the ``sss`` command's subparsers."""
+    from sss_core.outputs.render import ANTIALIAS, MOVIE_ANTIALIAS
+
     animate = commands.add_parser(
         "animate", help="an object that moves (a deformer, the merging blobs, or mesh files), every frame in full, "
                         "as a movie")
@@ -181,7 +186,12 @@ def add_animate_parser(commands: Any, *, add_scene_arguments: Callable[[argparse
     out = animate.add_argument_group("outputs")
     out.add_argument("--out", help="X.mp4 (H.264), X.gif, or a folder (ending in /) for PNG frames (when neither "
                                    "--out nor --json is named: MODEL.mp4 here)")
-    out.add_argument("--json", help="per-frame figures (.json): frames, frame_ms, components, ...")
+    out.add_argument("--antialias", choices=tuple(ANTIALIAS), default=MOVIE_ANTIALIAS,
+                     help="how the movie's edges are smoothed: " + "; ".join(
+                         f"{name}: {meaning}" for name, meaning in ANTIALIAS.items())
+                          + f" (default {MOVIE_ANTIALIAS}; msaa gives the pictures of earlier versions)")
+    out.add_argument("--json", help="per-frame figures (.json): frames, frame_ms, components, render_ms (drawing "
+                                    "and encoding each frame), ...")
     out.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar on stderr")
     # No default model: --model names what a deformer moves, and a sequence brings its own meshes.
     animate.set_defaults(run=functools.partial(run_animate, settings_from_args=settings_from_args,

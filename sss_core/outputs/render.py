@@ -37,6 +37,19 @@ MAX_EXPOSURE_STOPS = 30.0
 MAX_RENDER_EXPOSURE_STOPS = 40.0
 #: Pixels a side of an image.
 MIN_IMAGE_SIDE, MAX_IMAGE_SIDE = 16, 8192
+#: How the renderer smooths the silhouette's stair steps, and what each choice means (``sss animate --antialias``
+#: and the window's movie export read both). ``msaa`` is what every picture had before the choice existed.
+ANTIALIAS: dict[str, str] = {
+    "fxaa": "a smoothing pass over the finished picture, as the window draws when still; about twice as fast as "
+            "msaa on software OpenGL",
+    "msaa": "multisampling, PyVista's default (4 samples a pixel on software OpenGL): the smoothest edges, the slowest",
+    "none": "no smoothing: stair-stepped edges, the fastest",
+}
+#: What a picture of :func:`render_image` (``sss render --out``, ``sss-explorer --output``) is drawn with.
+IMAGE_ANTIALIAS = "msaa"
+#: What a movie (``sss animate``, the window's movie export) is drawn with unless told otherwise: with
+#: FXAA drawing keeps up with computing, and its pictures differ from msaa's only at the silhouette.
+MOVIE_ANTIALIAS = "fxaa"
 
 
 #: The variable VTK (9.4 and later) reads to choose its OpenGL window class, and the one chosen where no display is.
@@ -75,7 +88,9 @@ def prefer_headless_opengl() -> None:
 
 
 def _check_image(width: int, height: int, exposure: float, reflection: float,
-                 background: tuple[float, float, float]) -> None:
+                 background: tuple[float, float, float], antialias: str = IMAGE_ANTIALIAS) -> None:
+    if antialias not in ANTIALIAS:
+        raise SSSInputError(f"The anti-aliasing must be one of {', '.join(ANTIALIAS)}; got {antialias!r}.")
     if not (MIN_IMAGE_SIDE <= width <= MAX_IMAGE_SIDE and MIN_IMAGE_SIDE <= height <= MAX_IMAGE_SIDE):
         raise SSSInputError(
             f"The image size must be {MIN_IMAGE_SIDE} to {MAX_IMAGE_SIDE} pixels a side; got {width}x{height}."
@@ -141,6 +156,11 @@ class FrameRenderer:
         the radiance, as the explorer's View panel adds it; 0 shows the method alone.
     background : tuple of float, default: BACKGROUND
         RGB from 0 to 1.
+    antialias : {"msaa", "fxaa", "none"}, default: "msaa"
+        How silhouettes are smoothed (:data:`ANTIALIAS`). ``msaa`` gives the
+        pictures the renderer always gave; ``fxaa`` draws about twice as fast on
+        software OpenGL and differs from it only along the silhouette (the movies'
+        default, :data:`MOVIE_ANTIALIAS`); ``none`` is faster still.
 
     Examples
     --------
@@ -156,9 +176,10 @@ class FrameRenderer:
 
     def __init__(self, *, camera: Camera | None = None, width: int = 800, height: int = 600,
                  exposure: float = 0.0, reflection: float = 0.0,
-                 background: tuple[float, float, float] = BACKGROUND) -> None:
-        _check_image(width, height, exposure, reflection, background)
+                 background: tuple[float, float, float] = BACKGROUND, antialias: str = IMAGE_ANTIALIAS) -> None:
+        _check_image(width, height, exposure, reflection, background, antialias)
         self.camera = camera
+        self.antialias = antialias
         self.width, self.height, self.exposure = width, height, float(exposure)
         self.reflection = float(reflection)
         self.background = (float(background[0]), float(background[1]), float(background[2]))
@@ -182,6 +203,12 @@ class FrameRenderer:
             prefer_headless_opengl()
             self._plotter = pv.Plotter(off_screen=True, window_size=[self.width, self.height])
             self._plotter.set_background(self.background)
+            if self.antialias != "msaa":  # the theme's msaa is on from the start; the others draw one sample a pixel
+                self._plotter.render_window.SetMultiSamples(0)
+            if self.antialias == "fxaa":
+                # VTK's own switch, not PyVista's enable_anti_aliasing("fxaa"): under EGL (the headless window)
+                # that one turns on SSAA instead, which draws far slower than msaa.
+                self._plotter.renderer.SetUseFXAA(True)
         if self._surface is None:
             self._surface = surface_mesh(result, radiance_only=True)
             self._surface.point_data["colour"] = colour

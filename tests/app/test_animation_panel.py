@@ -261,9 +261,19 @@ def test_movie_export_from_the_panel_writes_every_frame(box_window, qtbot, tmp_p
     combo.setCurrentIndex(combo.findText("320 x 240"))
     combo.activated.emit(combo.currentIndex())
     assert win.animation.settings.movie_size == (320, 240)
+    aa = win.animation_panel.movie_antialias
+    assert aa.currentText() == "fxaa" and win.animation.settings.movie_antialias == "fxaa"
+    aa.setCurrentIndex(aa.findText("msaa"))
+    aa.activated.emit(aa.currentIndex())
+    assert win.animation.settings.movie_antialias == "msaa"
     win.animation.settings.movie_size = (32, 24)  # tiny, for the test
     target = tmp_path / "twist.mp4"
+    runner = win.movie_bridge.runner
+    submitted = []
+    submit = runner.submit
+    runner.submit = lambda request: (submitted.append(request), submit(request))  # the real runner writes it
     assert win.animation_panel.export_movie(target)
+    assert [request.antialias for request in submitted] == ["msaa"]
     assert win.animation.export_running and win.movie_progress.isVisible()
     assert not win.animation_panel.export.isEnabled()
     qtbot.waitUntil(lambda: not win.animation.export_running, timeout=120_000)

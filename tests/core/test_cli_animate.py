@@ -29,6 +29,7 @@ def test_animate_a_twist_to_a_gif_with_per_frame_json(tmp_path, capsys):
         assert len(report[key]) == 4, key
     assert report["components"] == [1, 1, 1, 1]
     assert report["resolution"] == 16 and report["model"] == "bunny" and report["deformer"] == "twist"
+    assert report["antialias"] == "fxaa"  # the movies' default
     assert report["amplitude"] == 0.6 and report["speed"] == pytest.approx(24.0 / 4)
     assert all(ms > 0 for ms in report["frame_ms"])
     frames = iio.imread(tmp_path / "twist.gif", index=None)
@@ -89,6 +90,7 @@ def _open_box_folder(tmp_path):
         (["--sequence", "{tmp}/seq", "--model", "bunny"], ("--sequence", "--model"), None, "without --model or --deform"),
         (["--sequence", "{tmp}/seq"], (), "a2.ply", "'.*a2.ply' is not a closed mesh"),
         (["--model", "sphere", "--deform", "wave", "--material", "jade"], "material", "jade", "Unknown material"),
+        (["--model", "sphere", "--deform", "twist", "--antialias", "ssaa"], "--antialias", "ssaa", "fxaa"),
     ],
 )
 def test_bad_input_gives_one_sentence_and_exit_code_2(tmp_path, capsys, monkeypatch, args, names, value, message):

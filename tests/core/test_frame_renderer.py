@@ -71,7 +71,7 @@ def test_persistent_frames_equal_a_new_plotter_per_frame(spec):
         assert len({len(result.mesh.faces) for result in results}) > 1
     else:
         assert all(np.array_equal(result.mesh.faces, results[0].mesh.faces) for result in results)
-    with FrameRenderer(camera=camera, width=WIDTH, height=HEIGHT, exposure=0.5) as renderer:
+    with FrameRenderer(camera=camera, width=WIDTH, height=HEIGHT, exposure=0.5, antialias="msaa") as renderer:
         persistent = [renderer.render(result) for result in results]
     old = [_one_plotter_a_frame(result, camera, exposure=0.5) for result in results]
     fresh = [render_image(result, camera=camera, width=WIDTH, height=HEIGHT, exposure=0.5) for result in results]
@@ -106,6 +106,8 @@ def test_a_closed_renderer_opens_again_and_bad_sizes_are_refused():
         FrameRenderer(reflection=-0.1)
     with pytest.raises(SSSInputError, match="background must be three numbers from 0 to 1"):
         FrameRenderer(background=(0.0, 0.0, 2.0))
+    with pytest.raises(SSSInputError, match="anti-aliasing must be one of fxaa, msaa, none; got 'ssaa'"):
+        FrameRenderer(antialias="ssaa")
 
 
 def test_reflection_and_background_are_drawn_as_asked():
@@ -121,3 +123,30 @@ def test_reflection_and_background_are_drawn_as_asked():
     plain = render_image(result, camera=camera, width=WIDTH, height=HEIGHT, exposure=-0.5, background=dark)
     brighter = asked.astype(int).sum(axis=2) > plain.astype(int).sum(axis=2) + 15
     assert brighter.sum() >= 50, f"{brighter.sum()} pixels brighter with the direct term"
+
+
+def test_fxaa_and_no_antialiasing_differ_from_msaa_only_along_edges():
+    """The movies' default (FXAA) and ``none`` against the pictures of earlier versions (MSAA).
+
+    The edges are where multisampling changes a pixel (against ``none``: the silhouette, and where one part of
+    the bunny hides another), widened by 2 pixels, since FXAA blends a pixel with its neighbours. Away from
+    them at most 0.5 % of the pixels may differ by more than 1 level of 255 (FXAA also softens a steep change
+    of colour) and none by more than 32; along them FXAA must come closer to MSAA than no smoothing does.
+    """
+    from scipy import ndimage
+
+    results, camera = _frames(AnimationSpec(kind="deform", model="bunny", deformer="twist", amplitude=0.8, n_frames=2))
+    pictures = {}
+    for antialias in ("msaa", "fxaa", "none"):
+        with FrameRenderer(camera=camera, width=WIDTH, height=HEIGHT, exposure=0.5, antialias=antialias) as renderer:
+            pictures[antialias] = [renderer.render(result).astype(np.int16) for result in results]
+    for index, (msaa, fxaa, none) in enumerate(zip(pictures["msaa"], pictures["fxaa"], pictures["none"], strict=True)):
+        unsmoothed = np.abs(none - msaa).max(axis=2)
+        edges = ndimage.binary_dilation(unsmoothed > 1, iterations=2)
+        assert 100 <= edges.sum() <= 0.3 * edges.size, f"frame {index}: {edges.sum()} edge pixels"
+        smoothed = np.abs(fxaa - msaa).max(axis=2)
+        away = smoothed[~edges]
+        assert (away > 1).mean() <= 0.005 and away.max() <= 32, (
+            f"frame {index}: {(away > 1).sum()} pixels away from edges differ, by up to {away.max()}")
+        assert smoothed[edges].mean() < unsmoothed[edges].mean(), f"frame {index}: FXAA smooths no edge"
+        assert (np.abs(fxaa - none).max(axis=2) > 10).sum() >= 20, f"frame {index}: FXAA changed nothing"
