@@ -185,6 +185,7 @@ class FrameRenderer:
         self.background = (float(background[0]), float(background[1]), float(background[2]))
         self._plotter: Any = None
         self._surface: Any = None  # the PolyData the actor shows: each frame's vertices and colours go into it
+        self._actor: Any = None
         self._faces: NDArray[np.int64] | None = None
         self._view_shown: tuple[object, ...] | None = None
 
@@ -214,8 +215,10 @@ class FrameRenderer:
             self._surface.point_data["colour"] = colour
             # No smooth shading: with VTK's lighting off, normals change no pixel (a test compares against the
             # smooth-shaded plotter that drew one plotter a frame), and computing them was a third of a frame.
-            self._plotter.add_mesh(self._surface, scalars="colour", rgb=True, lighting=False, smooth_shading=False)
+            self._actor = self._plotter.add_mesh(self._surface, scalars="colour", rgb=True, lighting=False,
+                                                 smooth_shading=False)
             self._faces = np.array(result.mesh.faces)  # a copy: the next frame's faces are compared with it
+            self._cull_hidden_faces(result)
         elif (self._faces is not None and self._surface.n_points == len(result.mesh.vertices)
               and np.array_equal(self._faces, result.mesh.faces)):
             self._surface.points = np.asarray(result.mesh.vertices, dtype=self._surface.points.dtype)
@@ -226,6 +229,7 @@ class FrameRenderer:
             surface.point_data["colour"] = colour
             self._surface.copy_from(surface)
             self._faces = np.array(result.mesh.faces)  # a copy: the next frame's faces are compared with it
+            self._cull_hidden_faces(result)
         plotter = self._plotter
         # As numbers: a camera may hold arrays, whose == is no yes or no.
         view = tuple(tuple(float(v) for v in vector) for vector in (camera.position, camera.focal_point,
@@ -241,11 +245,20 @@ class FrameRenderer:
         plotter.render()
         return np.asarray(plotter.screenshot(return_img=True))[..., :3]
 
+    def _cull_hidden_faces(self, result: SceneResult) -> None:
+        # The core's meshes are closed; oriented outwards (a positive signed volume, which a deformer keeps), their
+        # back faces lie behind front faces, so not drawing them saves software OpenGL a third to a half of a frame
+        # and changes only a few silhouette pixels, by a few levels (where a sample on an edge between a front and a
+        # back face falls to the back one). msaa keeps every face, and with them the pictures of earlier versions;
+        # a mesh oriented inwards has every face drawn.
+        outward = result.mesh.volume() > 0.0
+        self._actor.prop.culling = "back" if outward and self.antialias != "msaa" else "none"
+
     def close(self) -> None:
         """Release the plotter and its OpenGL context; a later :meth:`render` opens a new one."""
         if self._plotter is not None:
             self._plotter.close()
-        self._plotter = self._surface = self._faces = self._view_shown = None
+        self._plotter = self._surface = self._faces = self._view_shown = self._actor = None
 
     def __enter__(self) -> FrameRenderer:
         return self
