@@ -160,3 +160,17 @@ def test_the_light_handle_follows_the_camera_into_the_view(window):
     window.plotter.camera.zoom(2.5)
     window.plotter.render()
     _handle_on_screen(window)
+
+
+def test_the_light_ray_follows_the_light_from_the_object_s_centre(window):
+    from app.render.visuals.light_handle import HANDLE_REACH
+
+    ray = window.plotter.actors["light-ray"].mapper.dataset
+    for azimuth in (30.0, 150.0):
+        direction = direction_from_angles(azimuth, 20.0)
+        window.state.update_light(direction=direction)
+        settle(window)
+        centre, diagonal = window.renderer.light.anchor(window.state.result)
+        start = centre + np.asarray(direction) / np.linalg.norm(direction) * diagonal * HANDLE_REACH
+        np.testing.assert_allclose(np.asarray(ray.points), [start, centre], atol=1e-4)
+        assert window.plotter.actors["light-ray"].mapper.dataset is ray  # moved in place, not replaced

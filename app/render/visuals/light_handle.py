@@ -211,16 +211,17 @@ class LightHandleVisual:
         # The ray shows where the light really is, also while the handle is mirrored to the near side.
         start = np.asarray(light.position, float) if light.kind == "point" else (
             centre + light.unit_direction * diagonal * HANDLE_REACH)
-        line = pv.Line(start, centre)
         if self._line is None:
-            self._line = line
+            self._line = pv.Line(start, centre)
             self.plotter.add_mesh(
                 self._line, color=LIGHT_RAY_COLOUR, line_width=2, name="light-ray",
                 render=False, reset_camera=False, pickable=False, lighting=False,
             )
             self.plotter.actors["light-ray"].SetVisibility(self.state.view.show_light_widget)
-        else:
-            self._line.points = line.points
+        else:  # in place: a new line source for every result of a drag cost a millisecond of the GUI thread each
+            self._line.points[0] = start
+            self._line.points[1] = centre
+            self._line.GetPoints().Modified()
 
     def _add_widget(self, result: SceneResult, position: NDArray[np.float64]) -> None:
         _, diagonal = self.anchor(result)
