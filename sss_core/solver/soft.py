@@ -65,18 +65,41 @@ times. At T → 0 all the weight is on the best path: n is 1 on its voxels and 0
 elsewhere, so it sums to the path's length in voxels; as T grows it widens
 into the region the light crosses.
 
-The solve: successive over-relaxation over the voxels in order of the exact D
-(alternating up and down), from u = 1, with ω = 2/(1 + sqrt(1 − ρ²)) for the
-survival bound ρ = e^(−c_min/T). The system is a diagonal rescaling of the
-symmetric positive definite (Deg − A) y = b (A = e^(−c/T) on the edges, z =
-Deg·y), so SOR converges for 0 < ω < 2. Steps whose own weight e^(−r/T)/deg
-is below e^(−80) are left out (at very small T the system is then nearly the
-tree itself), and what they would have brought is measured against the
-solution afterwards: the rescaled u grows as e^H along long paths, so a
-small coefficient can still carry a real term, and then the solve is done
-again with every step. A few sweeps converge at small T; as T grows,
-absorption per step weakens and more are needed (about a hundred at T = 1
-for marble at R=64).
+**The system is symmetric in disguise.** On the voxel graph of :mod:`sss_core.solver.graph` an edge joins u and
+w = u + o when both are occupied, o is in the stencil and every voxel the segment between their centres crosses
+is occupied (the crossed-voxel rule). Those crossed voxels are the same set seen from w with the offset −o, and
+the stencil holds −o with o, so the graph is undirected; its cost c(u, w) = h·|o|·(κ(u) + κ(w))/2 is symmetric
+too (``tests/core/test_soft_paths.py`` checks both). With A_T(u, w) = exp(−c(u, w)/T) (symmetric, 0 off the
+edges) and Deg = diag(deg), W_T = Deg⁻¹ A_T, so W_Tᵀ = A_T Deg⁻¹ and
+
+    (I − W_Tᵀ) z = b  ⇔  (Deg − A_T) Deg⁻¹ z = b  ⇔  K_T y = b,   K_T = Deg − A_T,   z = Deg·y.
+
+The seeds enter b alone (b(v) = exp(−d_v/T) at a seed, 0 elsewhere: a walk passes a seed voxel like any other),
+never K_T. K_T is symmetric with off-diagonals −A_T < 0 and row sums deg(v) − Σ_w e^(−c/T) ≥
+deg(v)(1 − e^(−c_min/T)) > 0: strictly diagonally dominant, so a symmetric positive definite M-matrix
+(K_T⁻¹ ≥ 0 entrywise; y ≥ 0, and 0 exactly on the parts of the graph no seed reaches). The backward solve of
+the path density is the same matrix: (I − W_T) y' = e_t ⇔ K_T y' = Deg·e_t. K_T depends on the grid, κ and T
+only, not on the light.
+
+Why the solve still works on the rescaled, unsymmetric form: a Krylov method (CG, or algebraic multigrid as its
+preconditioner) on K_T y = b minimises an error that its inner products weigh by y's own size, and y spans
+e^(−D_T/T): 55 orders of e at T = 0.3 on the bunny at R=64, 720 at T = 0.01. It gets the bright voxels right and
+the dark ones not at all. Measured (pyamg's smoothed aggregation with CG to a residual of 1e-13, marble bunny,
+R=64, 2 shared cores): at T = 1, D_T off by up to 2e-6; at T = 0.3 by up to 4.7, and z negative (no D_T at all) in 668 voxel values;
+and the hierarchy took 1.3–4.6 s to build per channel and T, the solve 0.2–1.2 s, against the few hundred ms of
+the whole rescaled solve. In the rescaled unknowns every voxel is solved to the same relative accuracy.
+
+**The solve.** Symmetric successive over-relaxation (a sweep over the voxels in order of the exact D, then one
+back), from u = 1, with ω = 2/(1 + sqrt(1 − ρ²)) for the survival bound ρ = e^(−c_min/T) (at or a little above
+the best ω, measured: 1.0–1.7 tried at T = 0.1–1), accelerated by Chebyshev's semi-iteration once the ratio of
+two steps' changes has settled (:func:`_solve_rescaled`). The rescaled system is the diagonal similarity
+F K̂ F⁻¹ of K̂ = Deg^(−1/2) K_T Deg^(−1/2) (F = e^s·Deg^(1/2)), and the similarity carries SSOR's splitting
+with it, so the SSOR step's eigenvalues are those of K̂'s: real, in [0, 1), for 0 < ω < 2, which is what
+Chebyshev's iteration needs. Steps whose own weight e^(−r/T)/deg is below e^(−80) are left out (at very small T
+the system is then nearly the tree itself), and what they would have brought is measured against the solution
+afterwards: the rescaled u grows as e^H along long paths, so a small coefficient can still carry a real term,
+and then the solve is done again with every step. A few sweeps converge at small T (8–10 at T = 0.01); as T grows,
+absorption per step weakens and more are needed (64 at T = 1 for marble's red at R=64, 88 without Chebyshev).
 
 What T means in practice (docs/model.md says more): the walk's choices cost
 T·ln deg per step and far from the seeds the walk diffuses, its light falling
@@ -231,18 +254,49 @@ _NEGLIGIBLE_EXPONENT = -80.0
 
 
 @numba.njit(cache=True, nogil=True)
+def _ssor_pair(row_start: NDArray[np.int64], column: NDArray[np.int32], coefficient: NDArray[np.float64],
+               rhs: NDArray[np.float64], relaxation: float, u: NDArray[np.float64]) -> float:
+    """One symmetric SOR step in place: a sweep up the rows and one down; the largest relative change of a value."""
+    reached = u.shape[0]
+    change = 0.0
+    for k in range(2 * reached):
+        i = k if k < reached else 2 * reached - 1 - k
+        total = rhs[i]
+        for j in range(row_start[i], row_start[i + 1]):
+            total += coefficient[j] * u[column[j]]
+        value = u[i] + relaxation * (total - u[i])
+        step = abs(value - u[i]) / max(abs(value), 1e-300)
+        if step > change:
+            change = step
+        u[i] = value
+    return change
+
+
+@numba.njit(cache=True, nogil=True)
 def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
                     phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
                     degree: NDArray[np.int64], rhs: NDArray[np.float64], order: NDArray[np.int64], backward: bool,
                     temperature: float, relaxation: float, tolerance: float, max_sweeps: int,
-                    cutoff: float, guess: NDArray[np.float64]) -> tuple[NDArray[np.float64], int, int]:
-    """Successive over-relaxation on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
+                    cutoff: float, guess: NDArray[np.float64], accelerate_above: float = 0.05,
+                    settled: float = 0.05) -> tuple[NDArray[np.float64], int, int]:
+    """Symmetric SOR, Chebyshev-accelerated, on u(v) = rhs(v) + Σ_w a(v, w) u(w), the rescaled system of the module doc.
 
     a(v, w) = exp(−r/T + H(v) − H(w)) / deg(x) with r = c + phi(w) − phi(v) (0 on the tree's edge), x = w forward
     and v backward. The rows are laid out again in sweep order (``order``, the reached nodes first) with only the
     coefficients whose step weight e^(−r/T)/deg(x) is above e^cutoff, so a cold solve touches little more than the
-    tree. Returns u (0 where phi is inf), the sweeps taken (-1 if it did not converge) and how many were left out. ``guess`` (``(n,)``, or ``(0,)`` for none) starts the
-    sweeps nearer the answer, such as the solution at a nearby T; SOR converges from any start.
+    tree. Returns u (0 where phi is inf), the sweeps taken (-1 if it did not converge) and how many were left out.
+    ``guess`` (``(n,)``, or ``(0,)`` for none) starts the sweeps nearer the answer, such as the solution at a nearby
+    T; the iteration converges from any start.
+
+    The iteration: symmetric SOR steps G (a sweep up the order of D, one down), whose eigenvalues lie in [0, ρ]
+    with ρ < 1 since the system is a diagonal similarity of the symmetric positive definite (Deg − A) (module doc;
+    the similarity carries SSOR's splitting with it). While the ratio of successive steps' changes still moves
+    or is small, plain steps; once it has settled at q (an estimate of ρ), Chebyshev's semi-iteration on the
+    extrapolated step γ(Gy + g) + (1 − γ)y, γ = 2/(2 − q), whose eigenvalues lie in [−σ, σ], σ = q/(2 − q):
+    y ← ω_k (γ(Gy + g) + (1 − γ)y − y_prev) + y_prev, ω_1 = 1, ω_2 = 1/(1 − σ²/2), ω_k = 1/(1 − σ² ω_(k−1)/4).
+    Its error falls by about σ/(1 + sqrt(1 − σ²)) a step instead of ρ; an eigenvalue above q (q too low) is
+    still damped, only more slowly, since every eigenvalue of G is below 1. Each step is a combination of values
+    at the same node, so the relative accuracy the rescaling gives every node is kept.
     """
     n = phi.shape[0]
     reached = 0
@@ -251,23 +305,30 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
     position = np.full(n, -1, dtype=np.int64)
     for i in range(reached):
         position[order[i]] = i
+    log_degree = np.empty(n)
+    for v in range(n):
+        log_degree[v] = np.log(max(degree[v], 1))
     row_start = np.zeros(reached + 1, dtype=np.int64)
-    column = np.empty(neighbour.shape[0], dtype=np.int64)
+    column = np.empty(neighbour.shape[0], dtype=np.int32)
     coefficient = np.empty(neighbour.shape[0])
     kept = 0
     dropped = 0
+    inverse_t = 1.0 / temperature
     for i in range(reached):
         v = order[i]
+        phi_v = phi[v]
+        tree_v = tree[v]
+        own = log_degree[v]
         for j in range(start[v], start[v + 1]):
             w = neighbour[j]
-            if position[w] < 0:
+            p = position[w]
+            if p < 0:
                 continue
-            reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi[v], 0.0)
-            x = v if backward else w
-            weight = -reduced / temperature - np.log(degree[x])  # the step's own weight, without the scale
+            reduced = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi_v, 0.0)
+            weight = -reduced * inverse_t - (own if backward else log_degree[w])  # the step's weight, unscaled
             if weight > cutoff:
-                column[kept] = position[w]
-                coefficient[kept] = np.exp(weight + tree[v] - tree[w])
+                column[kept] = p
+                coefficient[kept] = np.exp(weight + tree_v - tree[w])
                 kept += 1
             else:
                 dropped += 1
@@ -275,31 +336,60 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
     local_rhs = np.empty(reached)
     for i in range(reached):
         local_rhs[i] = rhs[order[i]]
-    u_local = np.ones(reached)  # below the solution (u >= 1), unless a guess is given
+    y = np.ones(reached)  # below the solution (u >= 1), unless a guess is given
     if guess.shape[0] == n:
         for i in range(reached):
             value = guess[order[i]]
             if value >= 1.0 and value < np.inf:
-                u_local[i] = value
+                y[i] = value
     converged = -1
-    for sweep in range(max_sweeps):
+    work = np.empty(reached)
+    previous = np.empty(reached)
+    last_change = -1.0
+    last_ratio = -1.0
+    sigma = -1.0  # < 0: plain SSOR steps
+    gamma = 1.0
+    omega_k = 1.0
+    chebyshev_steps = 0
+    for step in range(max_sweeps // 2):
+        if sigma < 0.0:
+            change = _ssor_pair(row_start, column, coefficient, local_rhs, relaxation, y)
+            if change <= tolerance:
+                converged = 2 * step + 2
+                break
+            if last_change > 0.0:
+                ratio = change / last_change
+                if ratio > accelerate_above and last_ratio > 0.0 and ratio < 1.0 \
+                        and abs(ratio - last_ratio) <= settled * ratio:
+                    sigma = ratio / (2.0 - ratio)
+                    gamma = 2.0 / (2.0 - ratio)
+                    previous[:] = y
+                last_ratio = ratio
+            last_change = change
+            continue
+        work[:] = y
+        _ssor_pair(row_start, column, coefficient, local_rhs, relaxation, work)
+        if chebyshev_steps == 0:
+            omega_k = 1.0
+        elif chebyshev_steps == 1:
+            omega_k = 1.0 / (1.0 - 0.5 * sigma * sigma)
+        else:
+            omega_k = 1.0 / (1.0 - 0.25 * sigma * sigma * omega_k)
+        chebyshev_steps += 1
         change = 0.0
-        for k in range(reached):
-            i = k if sweep % 2 == 0 else reached - 1 - k
-            total = local_rhs[i]
-            for j in range(row_start[i], row_start[i + 1]):
-                total += coefficient[j] * u_local[column[j]]
-            value = u_local[i] + relaxation * (total - u_local[i])
-            step = abs(value - u_local[i]) / max(abs(value), 1e-300)
-            if step > change:
-                change = step
-            u_local[i] = value
+        for i in range(reached):
+            value = omega_k * (gamma * work[i] + (1.0 - gamma) * y[i] - previous[i]) + previous[i]
+            relative = abs(value - y[i]) / max(abs(value), 1e-300)
+            if relative > change:
+                change = relative
+            previous[i] = y[i]
+            y[i] = value
         if change <= tolerance:
-            converged = sweep + 1
+            converged = 2 * step + 2
             break
     u = np.zeros(n)
     for i in range(reached):
-        u[order[i]] = u_local[i]
+        u[order[i]] = y[i]
     return u, converged, dropped
 
 

@@ -301,4 +301,43 @@ def test_a_start_at_a_nearby_temperature_gives_the_same_answer_in_fewer_sweeps()
     start = near.reshape(3, -1)[:, adjacency.voxels]
     sweeps = [[part.sweeps for part in soft_paths._forward(graph, nodes, depth, 1.0, exact[0], exact[1], 1e-12, g)]
               for g in (None, start)]
-    assert all(w < c for c, w in zip(*sweeps, strict=True)), sweeps
+    # Chebyshev's acceleration leaves the start little to gain (its slowest error is not the one a change of T
+    # makes): no channel takes more sweeps, and all of them together fewer.
+    assert all(w <= c for c, w in zip(*sweeps, strict=True)) and sum(sweeps[1]) < sum(sweeps[0]), sweeps
+
+
+@pytest.mark.parametrize("neighbourhood", [6, 26, 98])
+def test_the_voxel_graph_is_symmetric_so_the_system_is_a_symmetric_m_matrix(neighbourhood: int) -> None:
+    """The stencil and the crossed-voxel rule join u to w exactly when they join w to u, with the same cost: A = Aᵀ."""
+    occupancy, kappa, _, _ = _random_grid(17, side=7)
+    adjacency = voxel_adjacency(occupancy, 0.5, neighbourhood=neighbourhood)
+    graph = adjacency.graph(kappa)
+    n = graph.n_nodes
+    for channel in range(3):
+        a = scipy.sparse.csr_matrix((np.exp(-graph.cost[channel] / 0.3), (graph.tail, graph.neighbour)), shape=(n, n))
+        assert abs(a - a.T).max() == 0.0
+        k = scipy.sparse.diags(graph.degree.astype(float)) - a
+        assert np.all(np.asarray(k.sum(axis=1)).ravel() > 0)  # strictly diagonally dominant, off-diagonals < 0
+
+
+@pytest.mark.parametrize("temperature", [0.1, 0.3, 1.0, 2.5])
+def test_the_solve_equals_a_direct_solve_of_the_symmetric_system(temperature: float) -> None:
+    """(Deg − A_T) y = b with z = Deg·y (the module doc's symmetric form), by spsolve: z to 1e-8 relative."""
+    occupancy, kappa, seeds, depth = _random_grid(19, side=7)
+    paths = shortest_optical_paths(occupancy, kappa, 0.5, seeds, depth)
+    adjacency = voxel_adjacency(occupancy, 0.5)
+    soft = soft_optical_depth(adjacency, kappa, paths, seeds, depth, temperature=temperature)
+    graph = adjacency.graph(kappa)
+    nodes = adjacency.node_of()[seeds]
+    n = graph.n_nodes
+    degree = graph.degree.astype(float)
+    for channel in range(3):
+        a = scipy.sparse.csr_matrix((np.exp(-graph.cost[channel] / temperature), (graph.tail, graph.neighbour)),
+                                    shape=(n, n))
+        b = np.zeros(n)
+        b[nodes] = np.exp(-depth[:, channel] / temperature)
+        z = degree * scipy.sparse.linalg.spsolve((scipy.sparse.diags(degree) - a).tocsc(), b)
+        got = np.exp(-soft[channel].reshape(-1)[adjacency.voxels] / temperature)
+        reached = z > 0
+        assert np.array_equal(got > 0, reached)
+        np.testing.assert_allclose(got[reached], z[reached], rtol=1e-8, atol=0)
