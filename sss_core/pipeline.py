@@ -63,6 +63,7 @@ from sss_core.shading.spreading import (
     surface_shell,
 )
 from sss_core.solver.paths import OpticalPaths
+from sss_core.solver.soft import SoftRows
 from sss_core.solver.soft_voxels import VoxelAdjacency, soft_optical_depth, voxel_adjacency
 
 
@@ -113,6 +114,8 @@ class Pipeline:
         # the light's colour or intensity shades again without solving again.
         self._adjacency: tuple[Any, VoxelAdjacency] | None = None
         self._soft: tuple[Any, NDArray[np.float64]] | None = None
+        # The soft solve's rows without T, for the last solve: a change of T alone fills them and iterates.
+        self._soft_rows = SoftRows()
 
     @property
     def mesh_loader(self) -> Callable[[str], Mesh]:
@@ -232,7 +235,8 @@ class Pipeline:
             guess = self._soft[1] if self._soft is not None and self._soft[0][0] == solve_key and self._soft[0][1] > 0 \
                 else None
             self._soft = (key, soft_optical_depth(self._adjacency[1], kappa, paths, seeds.voxel_index,
-                                                  seeds.initial_depth, temperature=settings.temperature, guess=guess))
+                                                  seeds.initial_depth, temperature=settings.temperature, guess=guess,
+                                                  rows=self._soft_rows))
         return self._soft[1]
 
 

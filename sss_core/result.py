@@ -25,7 +25,7 @@ from sss_core.settings import SceneSettings
 from sss_core.shading.radiance import radiance_field
 from sss_core.shading.spreading import seed_flux, spreading_depth
 from sss_core.solver.paths import OpticalPaths
-from sss_core.solver.soft import check_temperature
+from sss_core.solver.soft import SoftRows, check_temperature
 from sss_core.solver.soft_voxels import VoxelAdjacency, path_density, soft_optical_depth, voxel_adjacency
 
 
@@ -92,7 +92,12 @@ class SceneResult:
         if temperature is None or check_temperature(temperature) == self.settings.temperature:
             return self._soft_depth
         return soft_optical_depth(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
-                                  self.seeds.initial_depth, temperature=temperature)
+                                  self.seeds.initial_depth, temperature=temperature, rows=self._soft_rows)
+
+    @functools.cached_property
+    def _soft_rows(self) -> SoftRows:
+        """The soft solve's rows without T for this result's paths, kept from one temperature to the next."""
+        return SoftRows()
 
     def path_density(self, voxel: int, temperature: float | None = None) -> NDArray[np.float64]:
         """``(C, nx, ny, nz)`` how often the paths that bring ``voxel`` its light cross each voxel, at T.
@@ -117,7 +122,7 @@ class SceneResult:
         if self.settings.radiance_model == "soft" and self.radiance_depth is not None:
             return self.radiance_depth
         return soft_optical_depth(self.adjacency, self.attenuation, self.paths, self.seeds.voxel_index,
-                                  self.seeds.initial_depth, temperature=self.settings.temperature)
+                                  self.seeds.initial_depth, temperature=self.settings.temperature, rows=self._soft_rows)
 
     def spreading_depth(self) -> NDArray[np.float64]:
         """``(C, nx, ny, nz)`` −ln(L/I) of the ``spreading`` model in every voxel, whatever the settings' model."""

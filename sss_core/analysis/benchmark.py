@@ -15,7 +15,9 @@ For each model and resolution:
   cost beside the paper model's, measured in the same run.
 - ``soft_ms`` (with ``--radiance-model soft``): the soft model's D_T at
   ``--temperature`` on the same paths, all three channels
-  (:func:`sss_core.solver.soft_voxels.soft_optical_depth`), what a change of T costs;
+  (:func:`sss_core.solver.soft_voxels.soft_optical_depth`), what a change of T costs
+  (the rows laid out without T kept, :class:`sss_core.solver.soft.SoftRows`, as the window keeps them);
+  ``soft_first_ms`` the first solve on the paths, which lays the rows out (a light change's soft step);
   ``soft_graph_ms`` builds its graph, once per grid and stencil; and
   ``soft_sweeps`` the most sweeps a channel took. A light's colour or
   intensity change reuses D_T (``shade_ms`` of such a change is the
@@ -199,12 +201,20 @@ def _soft_figures(result: Any, repeats: int) -> dict[str, Any]:
                                            neighbourhood=result.settings.neighbourhood)
     graph_ms = (time.perf_counter() - start) * 1000.0
     temperature = result.settings.temperature
+    # The first solve on these paths lays the rows out (what a light change costs besides the exact solve); the
+    # next ones, with the rows kept, are what a change of T alone costs (the window's slider).
+    rows = soft_paths.SoftRows()
     times = []
-    for _ in range(repeats):
+    first_ms = 0.0
+    for repeat in range(repeats + 1):
         start = time.perf_counter()
         soft_voxels.soft_optical_depth(adjacency, result.attenuation, result.paths, result.seeds.voxel_index,
-                                      result.seeds.initial_depth, temperature=temperature)
-        times.append((time.perf_counter() - start) * 1000.0)
+                                      result.seeds.initial_depth, temperature=temperature, rows=rows)
+        elapsed = (time.perf_counter() - start) * 1000.0
+        if repeat == 0:
+            first_ms = elapsed
+        else:
+            times.append(elapsed)
     sweeps = 0
     if temperature > 0:
         graph = adjacency.graph(result.attenuation)
@@ -212,8 +222,8 @@ def _soft_figures(result: Any, repeats: int) -> dict[str, Any]:
         values = soft_paths._seed_values(result.seeds.initial_depth, len(nodes), graph.cost.shape[0])
         sweeps = max(part.sweeps for part in soft_paths._forward(graph, nodes, values, temperature, exact[0],
                                                                     exact[1], soft_paths.DEFAULT_TOLERANCE))
-    return {"temperature": temperature, "soft_ms": statistics.median(times), "soft_graph_ms": graph_ms,
-            "soft_sweeps": sweeps}
+    return {"temperature": temperature, "soft_ms": statistics.median(times), "soft_first_ms": first_ms,
+            "soft_graph_ms": graph_ms, "soft_sweeps": sweeps}
 
 
 def run_benchmarks(base: SceneSettings, *, models: list[str], resolutions: list[int], repeats: int = 5,
@@ -248,7 +258,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         ("full_ms", "{:.0f}"),
         ("grid_ms", "{:.1f}"), ("relight_ms", "{:.0f}"), ("shadow_ms", "{:.1f}"), ("seeds_ms", "{:.1f}"),
         ("solve_ms", "{:.0f}"), ("shade_ms", "{:.1f}"), ("spreading_ms", "{:.0f}"), ("spreading_solve_vs_paper", "{:.2f}"),
-        ("temperature", "{:g}"), ("soft_ms", "{:.0f}"), ("soft_graph_ms", "{:.0f}"), ("soft_sweeps", "{}"),
+        ("temperature", "{:g}"), ("soft_ms", "{:.0f}"), ("soft_first_ms", "{:.0f}"), ("soft_graph_ms", "{:.0f}"), ("soft_sweeps", "{}"),
         ("scipy_solve_ms", "{:.0f}"), ("speedup_vs_scipy", "{:.2f}"),
         ("max_rel_diff_vs_scipy", "{:.1e}"), ("peak_rss_mb", "{:.0f}"),
     ]

@@ -112,7 +112,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
@@ -272,6 +272,67 @@ def _ssor_pair(row_start: NDArray[np.int64], column: NDArray[np.int32], coeffici
     return change
 
 
+#: Symmetric SOR steps are accelerated (:func:`_iterate`) once the ratio of two successive steps' changes is above
+#: this and within :data:`_SETTLED` of the one before (measured on the bunny at R=64, T = 0.1–1: starting earlier,
+#: from a ratio still rising, is slower).
+_ACCELERATE_ABOVE = 0.05
+_SETTLED = 0.05
+
+
+@numba.njit(cache=True, nogil=True)
+def _iterate(row_start: NDArray[np.int64], column: NDArray[np.int32], coefficient: NDArray[np.float64],
+             local_rhs: NDArray[np.float64], relaxation: float, tolerance: float, max_sweeps: int,
+             accelerate_above: float, settled: float, y: NDArray[np.float64]) -> int:
+    """The iteration of :func:`_solve_rescaled` on rows already laid out, in place on ``y``; the sweeps taken or -1."""
+    reached = y.shape[0]
+    converged = -1
+    work = np.empty(reached)
+    previous = np.empty(reached)
+    last_change = -1.0
+    last_ratio = -1.0
+    sigma = -1.0  # < 0: plain SSOR steps
+    gamma = 1.0
+    omega_k = 1.0
+    chebyshev_steps = 0
+    for step in range(max_sweeps // 2):
+        if sigma < 0.0:
+            change = _ssor_pair(row_start, column, coefficient, local_rhs, relaxation, y)
+            if change <= tolerance:
+                converged = 2 * step + 2
+                break
+            if last_change > 0.0:
+                ratio = change / last_change
+                if ratio > accelerate_above and last_ratio > 0.0 and ratio < 1.0 \
+                        and abs(ratio - last_ratio) <= settled * ratio:
+                    sigma = ratio / (2.0 - ratio)
+                    gamma = 2.0 / (2.0 - ratio)
+                    previous[:] = y
+                last_ratio = ratio
+            last_change = change
+            continue
+        work[:] = y
+        _ssor_pair(row_start, column, coefficient, local_rhs, relaxation, work)
+        if chebyshev_steps == 0:
+            omega_k = 1.0
+        elif chebyshev_steps == 1:
+            omega_k = 1.0 / (1.0 - 0.5 * sigma * sigma)
+        else:
+            omega_k = 1.0 / (1.0 - 0.25 * sigma * sigma * omega_k)
+        chebyshev_steps += 1
+        change = 0.0
+        for i in range(reached):
+            value = omega_k * (gamma * work[i] + (1.0 - gamma) * y[i] - previous[i]) + previous[i]
+            relative = abs(value - y[i]) / max(abs(value), 1e-300)
+            if relative > change:
+                change = relative
+            previous[i] = y[i]
+            y[i] = value
+        if change <= tolerance:
+            converged = 2 * step + 2
+            break
+    return converged
+
+
 @numba.njit(cache=True, nogil=True)
 def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
                     phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
@@ -342,55 +403,114 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
             value = guess[order[i]]
             if value >= 1.0 and value < np.inf:
                 y[i] = value
-    converged = -1
-    work = np.empty(reached)
-    previous = np.empty(reached)
-    last_change = -1.0
-    last_ratio = -1.0
-    sigma = -1.0  # < 0: plain SSOR steps
-    gamma = 1.0
-    omega_k = 1.0
-    chebyshev_steps = 0
-    for step in range(max_sweeps // 2):
-        if sigma < 0.0:
-            change = _ssor_pair(row_start, column, coefficient, local_rhs, relaxation, y)
-            if change <= tolerance:
-                converged = 2 * step + 2
-                break
-            if last_change > 0.0:
-                ratio = change / last_change
-                if ratio > accelerate_above and last_ratio > 0.0 and ratio < 1.0 \
-                        and abs(ratio - last_ratio) <= settled * ratio:
-                    sigma = ratio / (2.0 - ratio)
-                    gamma = 2.0 / (2.0 - ratio)
-                    previous[:] = y
-                last_ratio = ratio
-            last_change = change
-            continue
-        work[:] = y
-        _ssor_pair(row_start, column, coefficient, local_rhs, relaxation, work)
-        if chebyshev_steps == 0:
-            omega_k = 1.0
-        elif chebyshev_steps == 1:
-            omega_k = 1.0 / (1.0 - 0.5 * sigma * sigma)
-        else:
-            omega_k = 1.0 / (1.0 - 0.25 * sigma * sigma * omega_k)
-        chebyshev_steps += 1
-        change = 0.0
-        for i in range(reached):
-            value = omega_k * (gamma * work[i] + (1.0 - gamma) * y[i] - previous[i]) + previous[i]
-            relative = abs(value - y[i]) / max(abs(value), 1e-300)
-            if relative > change:
-                change = relative
-            previous[i] = y[i]
-            y[i] = value
-        if change <= tolerance:
-            converged = 2 * step + 2
-            break
+    converged = _iterate(row_start, column, coefficient, local_rhs, relaxation, tolerance, max_sweeps,
+                         accelerate_above, settled, y)
     u = np.zeros(n)
     for i in range(reached):
         u[order[i]] = y[i]
     return u, converged, dropped
+
+
+@numba.njit(cache=True, nogil=True)
+def _rows_layout(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
+                 phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
+                 degree: NDArray[np.int64], order: NDArray[np.int64], backward: bool
+                 ) -> tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.float64], NDArray[np.float64]]:
+    """The rows of :func:`_solve_rescaled` without T: per kept slot its column, r and H(v) − H(w) − ln deg(x).
+
+    ``order`` holds the reached nodes in sweep order. The coefficient at T is exp(scale − r/T) (:func:`_fill`).
+    """
+    n = phi.shape[0]
+    reached = order.shape[0]
+    position = np.full(n, -1, dtype=np.int64)
+    for i in range(reached):
+        position[order[i]] = i
+    log_degree = np.empty(n)
+    for v in range(n):
+        log_degree[v] = np.log(max(degree[v], 1))
+    row_start = np.zeros(reached + 1, dtype=np.int64)
+    column = np.empty(neighbour.shape[0], dtype=np.int32)
+    reduced = np.empty(neighbour.shape[0])
+    scale = np.empty(neighbour.shape[0])
+    kept = 0
+    for i in range(reached):
+        v = order[i]
+        phi_v = phi[v]
+        tree_v = tree[v]
+        own = log_degree[v]
+        for j in range(start[v], start[v + 1]):
+            w = neighbour[j]
+            p = position[w]
+            if p < 0:
+                continue
+            column[kept] = p
+            reduced[kept] = 0.0 if w == predecessor[v] else max(cost[j] + phi[w] - phi_v, 0.0)
+            scale[kept] = tree_v - tree[w] - (own if backward else log_degree[w])
+            kept += 1
+        row_start[i + 1] = kept
+    return row_start, column[:kept].copy(), reduced[:kept].copy(), scale[:kept].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill(reduced: NDArray[np.float64], scale: NDArray[np.float64], inverse_temperature: float,
+          out: NDArray[np.float64]) -> None:
+    """The rows' coefficients at one T: exp(scale − r/T), one pass."""
+    for k in range(reduced.shape[0]):
+        out[k] = np.exp(scale[k] - reduced[k] * inverse_temperature)
+
+
+@dataclass(frozen=True, eq=False)
+class _Rows:
+    """One channel's rows in sweep order without T (:func:`_rows_layout`), and what sizes their smallest weight."""
+
+    order: NDArray[np.int64]
+    tree: NDArray[np.float64]
+    row_start: NDArray[np.int64]
+    column: NDArray[np.int32]
+    reduced: NDArray[np.float64]
+    scale: NDArray[np.float64]
+    largest_reduced: float
+    largest_log_degree: float
+
+    def keeps_every_step(self, temperature: float) -> bool:
+        """Whether every step's weight −r/T − ln deg is above e^-80, so that none would be left out at T."""
+        return self.largest_reduced / temperature + self.largest_log_degree < -_NEGLIGIBLE_EXPONENT
+
+
+class SoftRows:
+    """What the soft solve keeps from one temperature to the next for the same graph and exact solve.
+
+    The rescaled system's rows in sweep order, per channel, hold everything but T (the reduced costs r and the
+    scale H(v) − H(w) − ln deg): a change of T alone (the window's slider) then fills each coefficient
+    exp(scale − r/T) in one pass instead of laying the rows out again. Give the same object call after call
+    (:func:`soft_node_values`, :func:`~sss_core.solver.soft_voxels.soft_optical_depth`): the inputs it was made
+    for are recognised by identity, and other inputs lay the rows out afresh, so a stale row is never used.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.solver.soft import SoftRows, graph_from_edges, soft_node_values
+    >>> graph, _ = graph_from_edges(3, np.array([0, 1]), np.array([1, 2]), np.array([1.0, 2.0]))
+    >>> rows = SoftRows()
+    >>> first = soft_node_values(graph, np.array([0]), np.array([0.0]), temperature=1.0, rows=rows)
+    >>> again = soft_node_values(graph, np.array([0]), np.array([0.0]), temperature=1.0, rows=rows)
+    >>> bool(np.allclose(first, again, rtol=0, atol=1e-12)), len(rows.channels)
+    (True, 1)
+    """
+
+    def __init__(self) -> None:
+        self._owner: tuple[object, ...] = ()
+        self.channels: dict[int, _Rows] = {}
+        #: What a caller derives once for its own inputs (the voxel layer: the graph's costs and the node arrays,
+        #: with the grid's objects they came from), so that the same graph and exact solve come back next time.
+        self.inputs: Any = None
+
+    def for_inputs(self, owner: tuple[object, ...]) -> bool:
+        """Whether the rows are for ``owner`` (compared by identity); if not, they are dropped and it becomes it."""
+        if len(owner) == len(self._owner) and all(a is b for a, b in zip(owner, self._owner, strict=True)):
+            return True
+        self._owner, self.channels = owner, {}
+        return False
 
 
 @numba.njit(cache=True, nogil=True)
@@ -445,26 +565,65 @@ class _Rescaled:
         return np.where(np.isfinite(self.phi), out, -np.inf)
 
 
+def _channel_rows(graph: SoftGraph, channel: int, phi: NDArray[np.float64], predecessor: NDArray[np.int64],
+                  tree: NDArray[np.float64], backward: bool) -> _Rows:
+    """One channel's rows without T (:func:`_rows_layout`), the reached nodes in order of the exact values."""
+    order = np.argsort(phi, kind="stable")
+    order = np.ascontiguousarray(order[: int(np.count_nonzero(np.isfinite(phi)))])
+    row_start, column, reduced, scale = _rows_layout(graph.start, graph.neighbour,
+                                                     np.ascontiguousarray(graph.cost[channel]), phi, tree,
+                                                     predecessor, graph.degree, order, backward)
+    largest = float(reduced.max()) if reduced.size else 0.0
+    return _Rows(order, tree, row_start, column, reduced, scale, largest,
+                 float(np.log(max(int(graph.degree.max(initial=1)), 1))))
+
+
+def _solve_rows(rows: _Rows, n_nodes: int, phi: NDArray[np.float64], rhs: NDArray[np.float64], temperature: float,
+                relaxation: float, tolerance: float, guess: NDArray[np.float64] | None) -> _Rescaled:
+    """The iteration of :func:`_solve_rescaled` on kept rows (every step kept at this T), their coefficients filled."""
+    coefficient = np.empty(len(rows.reduced))
+    _fill(rows.reduced, rows.scale, 1.0 / temperature, coefficient)
+    y = np.ones(len(rows.order))
+    if guess is not None:
+        start = guess[rows.order]
+        usable = (start >= 1.0) & (start < np.inf)
+        y[usable] = start[usable]
+    sweeps = _iterate(rows.row_start, rows.column, coefficient, np.ascontiguousarray(rhs[rows.order]), relaxation,
+                      tolerance, MAX_SWEEPS, _ACCELERATE_ABOVE, _SETTLED, y)
+    u = np.zeros(n_nodes)
+    u[rows.order] = y
+    if sweeps < 0:
+        raise RuntimeError(f"The soft solve did not converge in {MAX_SWEEPS} sweeps at T = {temperature:g}.")
+    if not np.all(np.isfinite(u)):
+        raise RuntimeError(f"The soft solve overflowed at T = {temperature:g}.")
+    return _Rescaled(u, phi, rows.tree, sweeps)
+
+
 def _solve(graph: SoftGraph, channel: int, phi: NDArray[np.float64], predecessor: NDArray[np.int64],
            rhs: NDArray[np.float64], temperature: float, backward: bool, tolerance: float,
-           tree: NDArray[np.float64] | None = None, guess: NDArray[np.float64] | None = None) -> _Rescaled:
+           tree: NDArray[np.float64] | None = None, guess: NDArray[np.float64] | None = None,
+           rows: _Rows | None = None) -> _Rescaled:
+    """One channel's rescaled solve; on ``rows`` (laid out without T) when they keep every step at this T."""
     degree = graph.degree
+    relaxation = _relaxation(graph, channel, temperature)
+    if rows is not None and rows.keeps_every_step(temperature):
+        return _solve_rows(rows, graph.n_nodes, phi, rhs, temperature, relaxation, tolerance, guess)
     if tree is None:
         tree = _tree_log_probability(phi, predecessor, degree, backward)
     order = np.argsort(phi, kind="stable")
     cost = np.ascontiguousarray(graph.cost[channel])
-    relaxation = _relaxation(graph, channel, temperature)
     start = np.zeros(0) if guess is None else np.ascontiguousarray(guess, dtype=np.float64)
     u, sweeps, dropped = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs,
                                          order, backward, temperature, relaxation, tolerance, MAX_SWEEPS,
-                                         _NEGLIGIBLE_EXPONENT, start)
+                                         _NEGLIGIBLE_EXPONENT, start, _ACCELERATE_ABOVE, _SETTLED)
     # A left-out step weighs below e^-80, but what it brings, a(v, w)·u(w) against u(v), depends on the solution:
     # it is measured, and if one reaches a tenth of the tolerance the solve is done again with every step.
     if sweeps > 0 and dropped > 0 and \
             _largest_dropped_term(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, backward,
                                   temperature, _NEGLIGIBLE_EXPONENT, u) > math.log(0.1 * tolerance):
         u, sweeps, _ = _solve_rescaled(graph.start, graph.neighbour, cost, phi, tree, predecessor, degree, rhs, order,
-                                       backward, temperature, relaxation, tolerance, MAX_SWEEPS, -np.inf, u)
+                                       backward, temperature, relaxation, tolerance, MAX_SWEEPS, -np.inf, u,
+                                       _ACCELERATE_ABOVE, _SETTLED)
     if sweeps < 0:
         raise RuntimeError(f"The soft solve did not converge in {MAX_SWEEPS} sweeps at T = {temperature:g}.")
     if not np.all(np.isfinite(u)):
@@ -518,15 +677,26 @@ def _seed_values(seed_values: NDArray[np.floating], k: int, n_channels: int) -> 
 
 def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np.float64], temperature: float,
              exact: NDArray[np.float64], predecessor: NDArray[np.int64], tolerance: float,
-             guess: NDArray[np.float64] | None = None) -> list[_Rescaled]:
+             guess: NDArray[np.float64] | None = None, rows: SoftRows | None = None) -> list[_Rescaled]:
     """The forward rescaled solve of every channel, channels side by side on the solver's threads.
 
-    ``guess`` is a ``(C, n)`` D_T to start from (at a nearby T): u = exp((D − guess)/T + H).
+    ``guess`` is a ``(C, n)`` D_T to start from (at a nearby T): u = exp((D − guess)/T + H). ``rows`` keeps each
+    channel's rows without T for the next call on the same graph and exact solve (:class:`SoftRows`).
     """
+    kept = None
+    if rows is not None:
+        rows.for_inputs((graph, exact, predecessor))
+        kept = rows.channels
 
     def one(c: int) -> _Rescaled:
         phi = exact[c]
-        tree = _tree_log_probability(phi, predecessor[c], graph.degree, False)
+        channel_rows = kept.get(c) if kept is not None else None
+        if channel_rows is not None:
+            tree = channel_rows.tree
+        else:
+            tree = _tree_log_probability(phi, predecessor[c], graph.degree, False)
+            if kept is not None:
+                channel_rows = kept[c] = _channel_rows(graph, c, phi, predecessor[c], tree, False)
         rhs = np.zeros(graph.n_nodes)
         # b(v) e^{s(v)} = exp(−(d_v − D(v))/T + H(v)); 1 at a seed that is its own best.
         np.add.at(rhs, seed_nodes, np.exp(-(values[:, c] - phi[seed_nodes]) / temperature + tree[seed_nodes]))
@@ -534,7 +704,7 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
         if guess is not None:
             with np.errstate(invalid="ignore", over="ignore"):
                 start = np.exp((phi - guess[c]) / temperature + tree)
-        return _solve(graph, c, phi, predecessor[c], rhs, temperature, False, tolerance, tree, start)
+        return _solve(graph, c, phi, predecessor[c], rhs, temperature, False, tolerance, tree, start, channel_rows)
 
     channels = range(graph.cost.shape[0])
     if len(channels) == 1 or default_workers() == 1:
@@ -544,8 +714,8 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
 
 def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_values: NDArray[np.floating], *,
                      temperature: float, exact: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,
-                     tolerance: float = DEFAULT_TOLERANCE, guess: NDArray[np.floating] | None = None
-                     ) -> NDArray[np.float64]:
+                     tolerance: float = DEFAULT_TOLERANCE, guess: NDArray[np.floating] | None = None,
+                     rows: SoftRows | None = None) -> NDArray[np.float64]:
     """D_T of (1) at every node, ``(C, n)``; inf where no path reaches.
 
     Parameters
@@ -563,7 +733,10 @@ def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_val
     tolerance : float, default: 1e-12
         The relative change of a sweep below which the sweeps stop.
     guess : numpy.ndarray, optional
-        ``(C, n)`` D_T at a nearby temperature to start from: the same answer in fewer sweeps (a slider's step).
+        ``(C, n)`` D_T at a nearby temperature to start from: the same answer in a few fewer sweeps (a slider's step).
+    rows : SoftRows, optional
+        Kept from one call to the next with the same ``graph`` and ``exact`` (the same objects): a change of T
+        alone then skips laying the rows out.
 
     Examples
     --------
@@ -586,7 +759,7 @@ def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_val
         return np.array(exact[0], dtype=np.float64)
     _check_costs(graph)
     start = None if guess is None else np.asarray(guess, dtype=np.float64).reshape(exact[0].shape)
-    solved = _forward(graph, seed_nodes, values, temperature, exact[0], exact[1], tolerance, start)
+    solved = _forward(graph, seed_nodes, values, temperature, exact[0], exact[1], tolerance, start, rows)
     return np.stack([-temperature * part.log_z(temperature) for part in solved])
 
 

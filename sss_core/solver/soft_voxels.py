@@ -22,6 +22,7 @@ from sss_core.solver.paths import OpticalPaths, shortest_optical_paths
 from sss_core.solver.soft import (
     DEFAULT_TOLERANCE,
     SoftGraph,
+    SoftRows,
     _seed_values,
     check_temperature,
     soft_node_values,
@@ -195,8 +196,8 @@ def _grid_field(adjacency: VoxelAdjacency, per_node: NDArray[np.float64], fill: 
 
 def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], paths: OpticalPaths,
                        seed_index: NDArray[np.integer], seed_depth: NDArray[np.floating], *, temperature: float,
-                       tolerance: float = DEFAULT_TOLERANCE, guess: NDArray[np.floating] | None = None
-                       ) -> NDArray[np.float64]:
+                       tolerance: float = DEFAULT_TOLERANCE, guess: NDArray[np.floating] | None = None,
+                       rows: SoftRows | None = None) -> NDArray[np.float64]:
     """D_T of (1) on the voxel graph, ``(C, nx, ny, nz)``; inf where empty or unreached. T = 0 gives ``paths``' D.
 
     Parameters
@@ -214,7 +215,11 @@ def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], p
     tolerance : float, default: 1e-12
     guess : numpy.ndarray, optional
         ``(C, nx, ny, nz)`` D_T of the same scene at a nearby T (a slider's last step): the solve starts from it and
-        reaches the same answer in fewer sweeps.
+        reaches the same answer in a few fewer sweeps.
+    rows : SoftRows, optional
+        Kept by the caller from one call to the next: with the same ``adjacency``, ``kappa``, ``paths`` and
+        ``seed_index`` (the same objects) a change of T alone reuses the graph's costs and the rows laid out
+        without T (what the pipeline does for the window's slider).
 
     Examples
     --------
@@ -236,14 +241,20 @@ def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], p
     temperature = check_temperature(temperature)
     if temperature == 0.0:
         return np.array(paths.depth_by_channel, dtype=np.float64)
-    graph = adjacency.graph(kappa)
-    seed_nodes, exact = _voxel_inputs(adjacency, paths, seed_index)
+    owner = (adjacency, kappa, paths, seed_index)
+    if rows is not None and rows.inputs is not None and all(a is b for a, b in zip(rows.inputs[0], owner, strict=True)):
+        graph, seed_nodes, exact = rows.inputs[1]
+    else:
+        graph = adjacency.graph(kappa)
+        seed_nodes, exact = _voxel_inputs(adjacency, paths, seed_index)
+        if rows is not None:
+            rows.inputs = (owner, (graph, seed_nodes, exact))
     values = _seed_values(seed_depth, len(seed_nodes), graph.cost.shape[0])
     start = None
     if guess is not None:
         start = np.asarray(guess, dtype=np.float64).reshape(values.shape[1], -1)[:, adjacency.voxels]
     per_node = soft_node_values(graph, seed_nodes, values, temperature=temperature, exact=exact, tolerance=tolerance,
-                                guess=start)
+                                guess=start, rows=rows)
     return _grid_field(adjacency, per_node, np.inf)
 
 

@@ -341,3 +341,26 @@ def test_the_solve_equals_a_direct_solve_of_the_symmetric_system(temperature: fl
         reached = z > 0
         assert np.array_equal(got > 0, reached)
         np.testing.assert_allclose(got[reached], z[reached], rtol=1e-8, atol=0)
+
+
+def test_rows_kept_across_temperatures_give_the_same_answer_and_are_never_stale() -> None:
+    occupancy, kappa, seeds, depth = _random_grid(23, side=7)
+    adjacency = voxel_adjacency(occupancy, 0.5)
+    paths = shortest_optical_paths(occupancy, kappa, 0.5, seeds, depth)
+    rows = soft_paths.SoftRows()
+    for temperature in (0.3, 1.0, 0.05):
+        kept = soft_optical_depth(adjacency, kappa, paths, seeds, depth, temperature=temperature, rows=rows)
+        fresh = soft_optical_depth(adjacency, kappa, paths, seeds, depth, temperature=temperature)
+        reached = np.isfinite(fresh)
+        assert np.array_equal(np.isfinite(kept), reached)
+        np.testing.assert_allclose(kept[reached], fresh[reached], rtol=0, atol=1e-12)
+    assert sorted(rows.channels) == [0, 1, 2]
+    laid_out = rows.channels[0]
+    # Another light (other seeds, another exact solve) with the same rows object: laid out again, not reused.
+    other_seeds = np.flatnonzero(occupancy)[:2]
+    other = shortest_optical_paths(occupancy, kappa, 0.5, other_seeds, np.zeros(2))
+    moved = soft_optical_depth(adjacency, kappa, other, other_seeds, np.zeros(2), temperature=0.3, rows=rows)
+    expected = soft_optical_depth(adjacency, kappa, other, other_seeds, np.zeros(2), temperature=0.3)
+    assert rows.channels[0] is not laid_out
+    np.testing.assert_array_equal(np.isfinite(moved), np.isfinite(expected))
+    np.testing.assert_allclose(moved[np.isfinite(moved)], expected[np.isfinite(expected)], rtol=0, atol=1e-12)
