@@ -288,12 +288,16 @@ def _iterate(row_start: NDArray[np.int64], column: NDArray[np.int32], coefficien
     converged = -1
     work = np.empty(reached)
     previous = np.empty(reached)
+    snapshot = np.empty(reached)
     last_change = -1.0
     last_ratio = -1.0
     sigma = -1.0  # < 0: plain SSOR steps
     gamma = 1.0
     omega_k = 1.0
     chebyshev_steps = 0
+    may_accelerate = True
+    best = np.inf
+    since_best = 0
     for step in range(max_sweeps // 2):
         if sigma < 0.0:
             change = _ssor_pair(row_start, column, coefficient, local_rhs, relaxation, y)
@@ -302,11 +306,12 @@ def _iterate(row_start: NDArray[np.int64], column: NDArray[np.int32], coefficien
                 break
             if last_change > 0.0:
                 ratio = change / last_change
-                if ratio > accelerate_above and last_ratio > 0.0 and ratio < 1.0 \
+                if may_accelerate and ratio > accelerate_above and last_ratio > 0.0 and ratio < 1.0 \
                         and abs(ratio - last_ratio) <= settled * ratio:
                     sigma = ratio / (2.0 - ratio)
                     gamma = 2.0 / (2.0 - ratio)
                     previous[:] = y
+                    snapshot[:] = y
                 last_ratio = ratio
             last_change = change
             continue
@@ -330,6 +335,19 @@ def _iterate(row_start: NDArray[np.int64], column: NDArray[np.int32], coefficien
         if change <= tolerance:
             converged = 2 * step + 2
             break
+        # Chebyshev's bound holds for the eigenvalues; where the rescaling makes the step far from normal (u spans
+        # e^166 on the bunny at R=128) its polynomial can grow for a long while before it falls. Five steps without
+        # a new least change: back to where it began, and plain steps to the end.
+        if change < best:
+            best = change
+            since_best = 0
+        else:
+            since_best += 1
+            if since_best >= 5:
+                y[:] = snapshot
+                sigma = -1.0
+                may_accelerate = False
+                last_change = -1.0
     return converged
 
 
