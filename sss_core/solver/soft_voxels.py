@@ -217,9 +217,9 @@ def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], p
         ``(C, nx, ny, nz)`` D_T of the same scene at a nearby T (a slider's last step): the solve starts from it and
         reaches the same answer in a few fewer sweeps.
     rows : SoftRows, optional
-        Kept by the caller from one call to the next: with the same ``adjacency``, ``kappa``, ``paths`` and
-        ``seed_index`` (the same objects) a change of T alone reuses the graph's costs and the rows laid out
-        without T (what the pipeline does for the window's slider).
+        Kept by the caller from one call to the next: with the same ``adjacency`` and ``kappa`` (the same
+        objects) the graph's costs are reused, and with the same ``paths`` and ``seed_index`` too, a change of T
+        alone reuses the rows laid out without T (what the pipeline does for the window's slider).
 
     Examples
     --------
@@ -241,14 +241,17 @@ def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], p
     temperature = check_temperature(temperature)
     if temperature == 0.0:
         return np.array(paths.depth_by_channel, dtype=np.float64)
-    owner = (adjacency, kappa, paths, seed_index)
-    if rows is not None and rows.inputs is not None and all(a is b for a, b in zip(rows.inputs[0], owner, strict=True)):
-        graph, seed_nodes, exact = rows.inputs[1]
+    # With rows kept: the graph's costs per grid and κ (the same across light changes), the node arrays per solve.
+    graph_owner, node_owner = (adjacency, kappa), (paths, seed_index)
+    kept = rows.inputs if rows is not None else None
+    same_graph = kept is not None and all(a is b for a, b in zip(kept[0], graph_owner, strict=True))
+    graph = kept[1] if kept is not None and same_graph else adjacency.graph(kappa)
+    if kept is not None and same_graph and all(a is b for a, b in zip(kept[2], node_owner, strict=True)):
+        seed_nodes, exact = kept[3]
     else:
-        graph = adjacency.graph(kappa)
         seed_nodes, exact = _voxel_inputs(adjacency, paths, seed_index)
-        if rows is not None:
-            rows.inputs = (owner, (graph, seed_nodes, exact))
+    if rows is not None:
+        rows.inputs = (graph_owner, graph, node_owner, (seed_nodes, exact))
     values = _seed_values(seed_depth, len(seed_nodes), graph.cost.shape[0])
     start = None
     if guess is not None:
