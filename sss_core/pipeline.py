@@ -63,7 +63,7 @@ from sss_core.shading.spreading import (
     surface_shell,
 )
 from sss_core.solver.paths import OpticalPaths
-from sss_core.solver.soft import SoftRows
+from sss_core.solver.soft_solve import SoftRows
 from sss_core.solver.soft_voxels import VoxelAdjacency, soft_optical_depth, voxel_adjacency
 
 

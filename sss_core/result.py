@@ -25,7 +25,8 @@ from sss_core.settings import SceneSettings
 from sss_core.shading.radiance import radiance_field
 from sss_core.shading.spreading import seed_flux, spreading_depth
 from sss_core.solver.paths import OpticalPaths
-from sss_core.solver.soft import SoftRows, check_temperature
+from sss_core.solver.soft import check_temperature
+from sss_core.solver.soft_solve import SoftRows
 from sss_core.solver.soft_voxels import VoxelAdjacency, path_density, soft_optical_depth, voxel_adjacency
 
 

@@ -16,7 +16,7 @@ For each model and resolution:
 - ``soft_ms`` (with ``--radiance-model soft``): the soft model's D_T at
   ``--temperature`` on the same paths, all three channels
   (:func:`sss_core.solver.soft_voxels.soft_optical_depth`), what a change of T costs
-  (the rows laid out without T kept, :class:`sss_core.solver.soft.SoftRows`, as the window keeps them);
+  (the rows laid out without T kept, :class:`sss_core.solver.soft_solve.SoftRows`, as the window keeps them);
   ``soft_first_ms`` the first solve on the paths, which lays the rows out (a light change's soft step);
   ``soft_graph_ms`` builds its graph, once per grid and stencil; and
   ``soft_sweeps`` the most sweeps a channel took. A light's colour or
@@ -194,7 +194,7 @@ def benchmark_one(base: SceneSettings, model: str, resolution: int, *, repeats: 
 def _soft_figures(result: Any, repeats: int) -> dict[str, Any]:
     """The soft model's graph build and D_T solve on a result's paths, medians over ``repeats``."""
     from sss_core.solver import soft as soft_paths
-    from sss_core.solver import soft_voxels
+    from sss_core.solver import soft_solve, soft_voxels
 
     start = time.perf_counter()
     adjacency = soft_voxels.voxel_adjacency(result.grid.occupancy, result.grid.voxel_size,
@@ -203,7 +203,7 @@ def _soft_figures(result: Any, repeats: int) -> dict[str, Any]:
     temperature = result.settings.temperature
     # The first solve on these paths lays the rows out (what a light change costs besides the exact solve); the
     # next ones, with the rows kept, are what a change of T alone costs (the window's slider).
-    rows = soft_paths.SoftRows()
+    rows = soft_solve.SoftRows()
     times = []
     first_ms = 0.0
     for repeat in range(repeats + 1):
@@ -221,7 +221,7 @@ def _soft_figures(result: Any, repeats: int) -> dict[str, Any]:
         nodes, exact = soft_voxels._voxel_inputs(adjacency, result.paths, result.seeds.voxel_index)
         values = soft_paths._seed_values(result.seeds.initial_depth, len(nodes), graph.cost.shape[0])
         sweeps = max(part.sweeps for part in soft_paths._forward(graph, nodes, values, temperature, exact[0],
-                                                                    exact[1], soft_paths.DEFAULT_TOLERANCE))
+                                                                    exact[1], soft_solve.DEFAULT_TOLERANCE))
     return {"temperature": temperature, "soft_ms": statistics.median(times), "soft_first_ms": first_ms,
             "soft_graph_ms": graph_ms, "soft_sweeps": sweeps}
 

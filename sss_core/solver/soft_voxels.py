@@ -1,6 +1,6 @@
 """The soft model on the voxel grid: the solver's graph as CSR rows, D_T in every voxel, a picked voxel's path density.
 
-:mod:`sss_core.solver.soft` holds the model on any graph (its derivation, the rescaled solve, the path use);
+:mod:`sss_core.solver.soft` holds the model on any graph (its derivation, the path use) and :mod:`sss_core.solver.soft_solve` its solve;
 this module puts it on the voxels: :func:`voxel_adjacency` makes the solver's own graph (the same stencil and
 crossed-voxel rule) once per grid, :func:`soft_optical_depth` gives D_T for a solved scene, :func:`path_density`
 how often the paths that bring a picked voxel its light cross each voxel, and :func:`nearest_occupied_voxel` the
@@ -20,14 +20,13 @@ from sss_core.errors import SSSInputError
 from sss_core.solver.graph import check_neighbourhood, edge_clearance, stencil
 from sss_core.solver.paths import OpticalPaths, shortest_optical_paths
 from sss_core.solver.soft import (
-    DEFAULT_TOLERANCE,
     SoftGraph,
-    SoftRows,
     _seed_values,
     check_temperature,
     soft_node_values,
     soft_path_use,
 )
+from sss_core.solver.soft_solve import DEFAULT_TOLERANCE, SoftRows
 
 if TYPE_CHECKING:
     from sss_core.geometry.voxelize import VoxelGrid
