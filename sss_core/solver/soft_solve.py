@@ -8,7 +8,7 @@ alone can reuse (:class:`SoftRows`).
 **The system is symmetric in disguise.** On the voxel graph of :mod:`sss_core.solver.graph` an edge joins u and
 w = u + o when both are occupied, o is in the stencil and every voxel the segment between their centres crosses
 is occupied (the crossed-voxel rule). Those crossed voxels are the same set seen from w with the offset −o, and
-the stencil holds −o with o, so the graph is undirected; its cost c(u, w) = h·|o|·(κ(u) + κ(w))/2 is symmetric
+the stencil holds −o with o, so the graph is undirected; its cost c(u, w) = h·‖o‖·(κ(u) + κ(w))/2 is symmetric
 too (``tests/core/test_soft_paths.py`` checks both). With A_T(u, w) = exp(−c(u, w)/T) (symmetric, 0 off the
 edges) and Deg = diag(deg), W_T = Deg⁻¹ A_T, so W_Tᵀ = A_T Deg⁻¹ and
 
