@@ -91,6 +91,7 @@ from numpy.typing import NDArray
 from sss_core.errors import SSSInputError
 from sss_core.solver.soft_solve import (
     DEFAULT_TOLERANCE,
+    ChannelRows,
     Rescaled,
     SoftRows,
     layout_channel_rows,
@@ -237,10 +238,11 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
     ``guess`` is a ``(C, n)`` D_T to start from (at a nearby T): u = exp((D − guess)/T + H). ``rows`` keeps each
     channel's rows without T for the next call on the same graph and exact solve (:class:`SoftRows`).
     """
-    kept = None
+    kept: dict[int, ChannelRows] | None = None
+    spare: dict[int, ChannelRows] = {}
     if rows is not None:
         rows.for_inputs((graph, exact, predecessor))
-        kept = rows.channels
+        kept, spare = rows.channels, rows.spare
 
     def one(c: int) -> Rescaled:
         phi = exact[c]
@@ -250,7 +252,8 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
         else:
             tree = tree_log_probability(phi, predecessor[c], graph.degree, False)
             if kept is not None:
-                channel_rows = kept[c] = layout_channel_rows(graph, c, phi, predecessor[c], tree, False)
+                channel_rows = kept[c] = layout_channel_rows(graph, c, phi, predecessor[c], tree, False,
+                                                             spare.pop(c, None))
         rhs = np.zeros(graph.n_nodes)
         # b(v) e^{s(v)} = exp(−(d_v − D(v))/T + H(v)); 1 at a seed that is its own best.
         np.add.at(rhs, seed_nodes, np.exp(-(values[:, c] - phi[seed_nodes]) / temperature + tree[seed_nodes]))

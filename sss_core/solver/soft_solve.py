@@ -283,11 +283,13 @@ def _solve_rescaled(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost
 @numba.njit(cache=True, nogil=True)
 def _rows_layout(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: NDArray[np.float64],
                  phi: NDArray[np.float64], tree: NDArray[np.float64], predecessor: NDArray[np.int64],
-                 degree: NDArray[np.int64], order: NDArray[np.int64], backward: bool
-                 ) -> tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.float64], NDArray[np.float64]]:
+                 degree: NDArray[np.int64], order: NDArray[np.int64], backward: bool, column: NDArray[np.int32],
+                 reduced: NDArray[np.float64], scale: NDArray[np.float64]) -> tuple[NDArray[np.int64], int]:
     """The rows of :func:`_solve_rescaled` without T: per kept slot its column, r and H(v) − H(w) − ln deg(x).
 
     ``order`` holds the reached nodes in sweep order. The coefficient at T is exp(scale − r/T) (:func:`_fill`).
+    The slots are written into ``column``, ``reduced`` and ``scale`` (one entry per graph slot at least);
+    returns the rows' starts and how many slots were kept.
     """
     n = phi.shape[0]
     reached = order.shape[0]
@@ -298,9 +300,6 @@ def _rows_layout(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: N
     for v in range(n):
         log_degree[v] = np.log(max(degree[v], 1))
     row_start = np.zeros(reached + 1, dtype=np.int64)
-    column = np.empty(neighbour.shape[0], dtype=np.int32)
-    reduced = np.empty(neighbour.shape[0])
-    scale = np.empty(neighbour.shape[0])
     kept = 0
     for i in range(reached):
         v = order[i]
@@ -317,7 +316,7 @@ def _rows_layout(start: NDArray[np.int64], neighbour: NDArray[np.int64], cost: N
             scale[kept] = tree_v - tree[w] - (own if backward else log_degree[w])
             kept += 1
         row_start[i + 1] = kept
-    return row_start, column[:kept].copy(), reduced[:kept].copy(), scale[:kept].copy()
+    return row_start, kept
 
 
 @numba.njit(cache=True, nogil=True)
@@ -340,6 +339,8 @@ class ChannelRows:
     scale: NDArray[np.float64]
     largest_reduced: float
     largest_log_degree: float
+    #: The whole arrays ``column``, ``reduced`` and ``scale`` are the first slots of (one entry per graph slot).
+    buffers: tuple[NDArray[np.int32], NDArray[np.float64], NDArray[np.float64]]
 
     def keeps_every_step(self, temperature: float) -> bool:
         """Whether every step's weight −r/T − ln deg is above e^-80, so that none would be left out at T."""
@@ -370,6 +371,9 @@ class SoftRows:
     def __init__(self) -> None:
         self._owner: tuple[object, ...] = ()
         self.channels: dict[int, ChannelRows] = {}
+        #: The rows of the inputs before, whose arrays the next layout writes into (fresh pages of tens of MB cost
+        #: a light change about as much as the layout itself: 37 against 20 ms a channel on the bunny at R=64).
+        self.spare: dict[int, ChannelRows] = {}
         #: What a caller derives once for its own inputs (the voxel layer: the graph's costs and the node arrays,
         #: with the grid's objects they came from), so that the same graph and exact solve come back next time.
         self.inputs: Any = None
@@ -378,7 +382,7 @@ class SoftRows:
         """Whether the rows are for ``owner`` (compared by identity); if not, they are dropped and it becomes it."""
         if len(owner) == len(self._owner) and all(a is b for a, b in zip(owner, self._owner, strict=True)):
             return True
-        self._owner, self.channels = owner, {}
+        self._owner, self.spare, self.channels = owner, self.channels or self.spare, {}
         return False
 
 
@@ -435,16 +439,24 @@ class Rescaled:
 
 
 def layout_channel_rows(graph: SoftGraph, channel: int, phi: NDArray[np.float64], predecessor: NDArray[np.int64],
-                  tree: NDArray[np.float64], backward: bool) -> ChannelRows:
-    """One channel's rows without T (:func:`_rows_layout`), the reached nodes in order of the exact values."""
+                        tree: NDArray[np.float64], backward: bool, spare: ChannelRows | None = None) -> ChannelRows:
+    """One channel's rows without T (:func:`_rows_layout`), the reached nodes in order of the exact values.
+
+    ``spare`` is rows no longer used (:attr:`SoftRows.spare`) whose arrays are written over when they fit.
+    """
     order = np.argsort(phi, kind="stable")
     order = np.ascontiguousarray(order[: int(np.count_nonzero(np.isfinite(phi)))])
-    row_start, column, reduced, scale = _rows_layout(graph.start, graph.neighbour,
-                                                     np.ascontiguousarray(graph.cost[channel]), phi, tree,
-                                                     predecessor, graph.degree, order, backward)
+    slots = graph.neighbour.shape[0]
+    if spare is not None and spare.buffers[0].shape[0] == slots:
+        buffers = spare.buffers
+    else:
+        buffers = (np.empty(slots, dtype=np.int32), np.empty(slots), np.empty(slots))
+    row_start, kept = _rows_layout(graph.start, graph.neighbour, np.ascontiguousarray(graph.cost[channel]), phi,
+                                   tree, predecessor, graph.degree, order, backward, *buffers)
+    column, reduced, scale = buffers[0][:kept], buffers[1][:kept], buffers[2][:kept]
     largest = float(reduced.max()) if reduced.size else 0.0
     return ChannelRows(order, tree, row_start, column, reduced, scale, largest,
-                 float(np.log(max(int(graph.degree.max(initial=1)), 1))))
+                       float(np.log(max(int(graph.degree.max(initial=1)), 1))), buffers)
 
 
 def _solve_rows(rows: ChannelRows, n_nodes: int, phi: NDArray[np.float64], rhs: NDArray[np.float64], temperature: float,

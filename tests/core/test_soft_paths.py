@@ -362,5 +362,6 @@ def test_rows_kept_across_temperatures_give_the_same_answer_and_are_never_stale(
     moved = soft_optical_depth(adjacency, kappa, other, other_seeds, np.zeros(2), temperature=0.3, rows=rows)
     expected = soft_optical_depth(adjacency, kappa, other, other_seeds, np.zeros(2), temperature=0.3)
     assert rows.channels[0] is not laid_out
+    assert rows.channels[0].buffers[1] is laid_out.buffers[1]  # written over: the old light's rows are not used again
     np.testing.assert_array_equal(np.isfinite(moved), np.isfinite(expected))
     np.testing.assert_allclose(moved[np.isfinite(moved)], expected[np.isfinite(expected)], rtol=0, atol=1e-12)
