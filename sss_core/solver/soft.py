@@ -80,8 +80,6 @@ T depends on the grid.
 from __future__ import annotations
 
 import math
-import threading
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -98,7 +96,7 @@ from sss_core.solver.soft_solve import (
     solve_channel,
     tree_log_probability,
 )
-from sss_core.solver.threads import default_workers
+from sss_core.solver.threads import default_workers, worker_pool
 
 if TYPE_CHECKING:
     pass
@@ -266,22 +264,9 @@ def _forward(graph: SoftGraph, seed_nodes: NDArray[np.int64], values: NDArray[np
     channels = range(graph.cost.shape[0])
     if len(channels) == 1 or default_workers() == 1:
         return [one(c) for c in channels]
-    return list(_channel_pool(max(default_workers(), len(channels))).map(one, channels))
-
-
-_CHANNEL_POOL: list[tuple[int, ThreadPoolExecutor]] = []
-_CHANNEL_POOL_LOCK = threading.Lock()
-
-
-def _channel_pool(n_workers: int) -> ThreadPoolExecutor:
-    """Threads for the channels, one each at least: on 2 cores, three channels on two threads leave one core idle
-    while the last channel runs alone (measured on the bunny at R=64: 201 → 182 ms at T = 1, 56 → 47 at 0.01)."""
-    with _CHANNEL_POOL_LOCK:
-        if not _CHANNEL_POOL or _CHANNEL_POOL[0][0] < n_workers:
-            if _CHANNEL_POOL:
-                _CHANNEL_POOL.pop()[1].shutdown(wait=False)
-            _CHANNEL_POOL.append((n_workers, ThreadPoolExecutor(max_workers=n_workers, thread_name_prefix="sss-soft")))
-        return _CHANNEL_POOL[0][1]
+    # One thread per channel: on 2 cores, three channels on two threads leave one core idle while the last runs
+    # alone (measured on the bunny at R=64: 201 -> 182 ms at T = 1, 56 -> 47 at 0.01).
+    return list(worker_pool(max(default_workers(), len(channels))).map(one, channels))
 
 
 def soft_node_values(graph: SoftGraph, seed_nodes: NDArray[np.integer], seed_values: NDArray[np.floating], *,

@@ -1,7 +1,10 @@
-"""The process's worker threads for the numba kernels (which release the GIL): one shared pool.
+"""The process's worker threads for the numba kernels (which release the GIL): shared pools, one per size.
 
-The solver's channels and slabs run on it;
-its size is the cores this process may use, at most numba's thread count.
+The solver's channels and slabs run on a pool of as many threads as the
+cores this process may use (at most numba's thread count), and the soft
+model's channels (:mod:`sss_core.solver.soft`) on one of a thread per
+channel. Each size is made once and kept, so callers of different sizes do
+not replace each other's pool, and none runs on more threads than it asked for.
 """
 
 from __future__ import annotations
@@ -12,21 +15,18 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numba
 
-_POOL: ThreadPoolExecutor | None = None
-_POOL_SIZE = 0
+_POOLS: dict[int, ThreadPoolExecutor] = {}
 _POOL_LOCK = threading.Lock()
 
 
 def worker_pool(n_workers: int) -> ThreadPoolExecutor:
-    """One shared pool of solver threads (the kernels release the GIL)."""
-    global _POOL, _POOL_SIZE
+    """The shared pool of ``n_workers`` solver threads (the kernels release the GIL), made on first use."""
     with _POOL_LOCK:
-        if _POOL is None or _POOL_SIZE != n_workers:
-            if _POOL is not None:
-                _POOL.shutdown(wait=False)
-            _POOL = ThreadPoolExecutor(max_workers=n_workers, thread_name_prefix="sss-solver")
-            _POOL_SIZE = n_workers
-        return _POOL
+        pool = _POOLS.get(n_workers)
+        if pool is None:
+            pool = _POOLS[n_workers] = ThreadPoolExecutor(max_workers=n_workers,
+                                                          thread_name_prefix=f"sss-solver-{n_workers}")
+        return pool
 
 
 def default_workers() -> int:
