@@ -71,25 +71,37 @@ def test_the_estimate_grows_with_voxels_channels_and_a_heterogeneous_material():
     assert base + 37 * 130 * 101 * 129 <= wide < wider and wider >= base + 168 * 130 * 101 * 129
 
 
-#: A scene's peak growth in its own process: a warm-up run at R=24 (every library imported, every kernel loaded),
-#: then the scene with its radiance and κ fields, as the estimate's constants were measured.
+#: A scene's peak growth in its own process: warm-up runs of the bunny at R=24 and of another model at the same size
+#: (every library imported, every kernel compiled or loaded from numba's cache, the split-channel solver included;
+#: a cold cache's compilation alone peaks near 3 GB), the peak reset
+#: (``/proc/self/clear_refs``), then the scene with its radiance and κ fields, as the estimate's constants were
+#: measured. Exit 3 where the kernel cannot reset the peak.
 PEAK_PROBE = """
-import gc, json, resource, sys
+import gc, json, sys
 from dataclasses import replace
 from sss_core.backends.memory import scene_memory_bytes
 from sss_core.pipeline import run_scene
 from sss_core.settings import SceneSettings
 
-settings = SceneSettings(model="bunny", resolution=24, material=sys.argv[1])
-warm = run_scene(settings)
-warm.radiance, warm.kappa
-del warm
+def status(key):
+    with open("/proc/self/status") as stream:
+        return next(int(line.split()[1]) * 1024 for line in stream if line.startswith(key + ":"))
+
+settings = SceneSettings(model="bunny", resolution=int(sys.argv[2]), material=sys.argv[1])
+for warm_up in (replace(settings, resolution=24), replace(settings, model="sphere")):  # the mesh's kernels, the solver's
+    warm = run_scene(warm_up)
+    warm.radiance, warm.kappa
+    del warm
 gc.collect()
-with open("/proc/self/statm") as stream:
-    before = int(stream.read().split()[1]) * resource.getpagesize()
-result = run_scene(replace(settings, resolution=int(sys.argv[2])))
+try:
+    with open("/proc/self/clear_refs", "w") as stream:
+        stream.write("5")
+except OSError:
+    sys.exit(3)
+before = status("VmRSS")
+result = run_scene(settings)
 result.radiance, result.kappa
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+peak = status("VmHWM")
 grid, used = result.grid, result.settings
 radius = 0.5 * float(max(grid.occupancy.shape)) * grid.voxel_size
 estimate = scene_memory_bytes(grid.occupancy.shape, heterogeneous=used.material.kind != "preset",
@@ -103,13 +115,15 @@ def test_the_estimate_covers_the_measured_peak_and_is_not_far_above_it(material)
     """The guard's estimate against the peak a real scene reaches (bunny, R=128), uniform and heterogeneous.
 
     Above it, so that the guard never lets through a grid that will not fit; within 1.5× of it, so that it does
-    not refuse grids that would (measured on the 2-core CI machine: 171 against 210 MB uniform, 302 against
-    354 MB veined).
+    not refuse grids that would (measured on the 2-core CI machine: 159 against 210 MB uniform, 269 against
+    342 MB veined).
     """
     import json
 
     done = subprocess.run([sys.executable, "-c", PEAK_PROBE, material, "128"], capture_output=True, text=True,
                           timeout=300, cwd=ROOT, env=dict(os.environ, MALLOC_ARENA_MAX="2"))
+    if done.returncode == 3:
+        pytest.skip("This kernel cannot reset a process's peak memory (/proc/self/clear_refs).")
     assert done.returncode == 0, done.stderr
     figures = json.loads(done.stdout.strip().splitlines()[-1])
     assert figures["measured"] <= figures["estimate"] <= 1.5 * figures["measured"], figures
