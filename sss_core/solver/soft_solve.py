@@ -347,6 +347,20 @@ class ChannelRows:
         return self.largest_reduced / temperature + self.largest_log_degree < -_NEGLIGIBLE_EXPONENT
 
 
+def same_objects(first: tuple[object, ...], second: tuple[object, ...]) -> bool:
+    """Whether two tuples hold the same objects, one by one (by identity, as the soft solve's kept inputs are told).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.solver.soft_solve import same_objects
+    >>> a = np.zeros(3)
+    >>> same_objects((a,), (a,)), same_objects((a,), (a.copy(),)), same_objects((a,), ())
+    (True, False, False)
+    """
+    return len(first) == len(second) and all(x is y for x, y in zip(first, second, strict=True))
+
+
 class SoftRows:
     """What the soft solve keeps from one temperature to the next for the same graph and exact solve.
 
@@ -380,7 +394,7 @@ class SoftRows:
 
     def for_inputs(self, owner: tuple[object, ...]) -> bool:
         """Whether the rows are for ``owner`` (compared by identity); if not, they are dropped and it becomes it."""
-        if len(owner) == len(self._owner) and all(a is b for a, b in zip(owner, self._owner, strict=True)):
+        if same_objects(owner, self._owner):
             return True
         self._owner, self.spare, self.channels = owner, self.channels or self.spare, {}
         return False

@@ -26,7 +26,7 @@ from sss_core.solver.soft import (
     soft_node_values,
     soft_path_use,
 )
-from sss_core.solver.soft_solve import DEFAULT_TOLERANCE, SoftRows
+from sss_core.solver.soft_solve import DEFAULT_TOLERANCE, SoftRows, same_objects
 
 if TYPE_CHECKING:
     from sss_core.geometry.voxelize import VoxelGrid
@@ -243,9 +243,9 @@ def soft_optical_depth(adjacency: VoxelAdjacency, kappa: NDArray[np.floating], p
     # With rows kept: the graph's costs per grid and κ (the same across light changes), the node arrays per solve.
     graph_owner, node_owner = (adjacency, kappa), (paths, seed_index)
     kept = rows.inputs if rows is not None else None
-    same_graph = kept is not None and all(a is b for a, b in zip(kept[0], graph_owner, strict=True))
+    same_graph = kept is not None and same_objects(kept[0], graph_owner)
     graph = kept[1] if kept is not None and same_graph else adjacency.graph(kappa)
-    if kept is not None and same_graph and all(a is b for a, b in zip(kept[2], node_owner, strict=True)):
+    if kept is not None and same_graph and same_objects(kept[2], node_owner):
         seed_nodes, exact = kept[3]
     else:
         seed_nodes, exact = _voxel_inputs(adjacency, paths, seed_index)
