@@ -71,8 +71,22 @@ EXCHANGE_REACH = 16
 EXCHANGE_PASSES = 2
 
 
+def facing_voxels(labels: NDArray[np.int32], occupancy: NDArray[np.bool_], voxels: NDArray[np.int64]
+                  ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Positions in ``voxels`` of each voxel that faces another part across air, and of the voxel it faces.
+
+    The pairs of :func:`facing_pairs` (along the six axes, through at most
+    :data:`EXCHANGE_REACH` empty voxels), found once per grid and used by every
+    pass of :func:`across_air`.
+    """
+    position = np.full(occupancy.size, -1, dtype=np.int32)
+    position[voxels] = np.arange(len(voxels), dtype=np.int32)
+    return facing_pairs(np.ascontiguousarray(occupancy, dtype=np.bool_), labels, position, voxels, EXCHANGE_REACH)
+
+
 def across_air(
     summed: NDArray[np.float64],
+    pairs: tuple[NDArray[np.int64], NDArray[np.int64]],
     labels: NDArray[np.int32],
     occupancy: NDArray[np.bool_],
     voxels: NDArray[np.int64],
@@ -94,7 +108,7 @@ def across_air(
     sum for the first pass); :func:`sum_by_parts` runs
     :data:`EXCHANGE_PASSES` passes, each sending on what the last one brought,
     as light goes to and fro between the faces, and adds the rest of the series.
-    The channels share one sum of their mean flux, each scaled to its own total. Across a gap narrow beside
+    ``pairs`` are :func:`facing_voxels`' receivers and senders. The channels share one sum of their mean flux, each scaled to its own total. Across a gap narrow beside
     the faces nearly all of a face's exitance lands on the face opposite; a
     wide gap's view factor is smaller and this overestimates it.
 
@@ -102,20 +116,18 @@ def across_air(
     --------
     >>> import numpy as np
     >>> from sss_core.shading.seed_sum import dipole_seed_sum
-    >>> from sss_core.shading.between_parts import across_air, connected_parts
+    >>> from sss_core.shading.between_parts import across_air, connected_parts, facing_voxels
     >>> grid = np.zeros((9, 3, 3), bool); grid[1:4, 1, 1] = grid[5:8, 1, 1] = True  # two rods, one voxel apart
     >>> voxels = np.flatnonzero(grid.reshape(-1))
     >>> lit = np.where(voxels // 9 < 4, 1.0, 0.0)[None, :]  # M = 1 on the first rod, 0 on the second
-    >>> got = across_air(lit, connected_parts(grid), grid, voxels, 1.0, 1.0, dipole_seed_sum,
+    >>> labels = connected_parts(grid)
+    >>> got = across_air(lit, facing_voxels(labels, grid, voxels), labels, grid, voxels, 1.0, 1.0, dipole_seed_sum,
     ...                  np.array([2.19]), np.array([0.0021]))
     >>> bool(np.all(got[0, voxels // 9 < 4] == 0)), bool(np.all(got[0, voxels // 9 > 4] > 0))
     (True, True)
     """
     out = np.zeros_like(summed)
-    position = np.full(occupancy.size, -1, dtype=np.int32)
-    position[voxels] = np.arange(len(voxels), dtype=np.int32)
-    receiver, sender = facing_pairs(np.ascontiguousarray(occupancy, dtype=np.bool_), labels, position, voxels,
-                                    EXCHANGE_REACH)
+    receiver, sender = pairs
     if len(receiver) == 0:
         return out
     shape = occupancy.shape
@@ -167,8 +179,9 @@ def sum_by_parts(
             summed[:, lit] = seed_sum(occupancy.shape, voxel_size, seed_index[mine], seed_flux[mine], voxels[lit],
                                       sigma_s_prime, sigma_a, A=A)
     crossing, passes = summed, []
+    pairs = facing_voxels(labels, occupancy, voxels)  # the same for every pass
     for _ in range(EXCHANGE_PASSES):
-        crossing = across_air(crossing, labels, occupancy, voxels, voxel_size, transmitted, seed_sum,
+        crossing = across_air(crossing, pairs, labels, occupancy, voxels, voxel_size, transmitted, seed_sum,
                               sigma_s_prime, sigma_a, A=A)
         passes.append(crossing)
     if len(passes) >= 2:  # the passes after the last fall off geometrically: add them as the last one's series
