@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from sss_core.solver.buckets import grow_ring, initialise_values, solve_slabs
 from sss_core.solver.crossing import Edges, crosses_empty
+from sss_core.solver.edge_masks import CHUNK, full_chunk, improving_edges, lowest_bit
 from sss_core.solver.seed_queue import due_seeds, first_bucket, next_bucket
 from sss_core.solver.threads import worker_pool
 
@@ -93,6 +94,8 @@ def empty_shell(occupancy: NDArray[np.bool_], reach: int) -> NDArray[np.int64]:
 #: medium's ring, whose rows never grow), and at least :data:`MIN_RING_ROW` entries.
 RING_ROWS_FOR = 4
 MIN_RING_ROW = 4096
+#: A bucket is settled in blocks of at least this many voxels where its rows may overflow: fewer make the rows grow.
+MIN_BLOCK = 64
 
 
 def ring_rows(n_occupied: int, n_buckets: int) -> int:
@@ -110,7 +113,7 @@ def ring_rows(n_occupied: int, n_buckets: int) -> int:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
+def _relax(k: int | np.int64, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
            mask: np.int64, cap: np.int64, dist: NDArray[np.float64], pred: NDArray[np.int32],
            state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
            crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int | np.int64:
@@ -131,8 +134,9 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
     else:
         nd = d + lengths[ku] * (kp + kappa[q]) * 0.5
     old = dist[q]
-    # Settled voxels hold their final value, which rejects nd; the empty shell holds -inf and rejects it too.
-    if not nd < old:
+    # Settled voxels hold their final value, which rejects nd; the empty shell holds -inf and rejects it too. Only an
+    # edge of a voxel with ``check`` set is relaxed untested: the others' tests were made for their edge mask.
+    if check and not nd < old:
         return 0
     sq = state[q]
     if sq == EMPTY:
@@ -155,6 +159,65 @@ def _relax(k: int, p: np.int64, d: float, kp: float, check: bool, current: np.in
     return count[sl]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _relax_marked(todo: np.uint64, first: int | np.int64, p: np.int64, d: float, kp: float, check: bool,
+                  current: np.int64, inv_delta: float, mask: np.int64, cap: np.int64, dist: NDArray[np.float64],
+                  pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
+                  crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int:
+    """Relax the edges ``first + b`` for each set bit b of ``todo``; returns the entries queued."""
+    added = 0
+    while todo:
+        k = first + np.int64(lowest_bit(todo))
+        todo &= todo - np.uint64(1)
+        if _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, edges, crossed_steps,
+                  ring, count):
+            added += 1
+    return added
+
+
+@numba.njit(cache=True, nogil=True)
+def _settle_entries(
+    ring: NDArray[np.int32], base: np.int64, first_entry: int | np.int64, stop_entry: int | np.int64,
+    current: np.int64, inv_delta: float, mask: np.int64, cap: np.int64, dist: NDArray[np.float64],
+    pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
+    crossed_steps: NDArray[np.int64] | None, count: NDArray[np.int64],
+) -> int:
+    """Settle the bucket's entries [first_entry, stop_entry) and relax their edges; returns the entries queued.
+
+    The rows must have room for every edge of these entries: this loop never
+    grows the ring, so numba keeps the ring and its row length in registers
+    (a test and a possible growth per voxel inside it cost a sixth of the
+    kernel on the bunny at resolution 128).
+    """
+    nsteps = edges.steps.shape[0]
+    unobstructed = edges.unobstructed
+    added = 0
+    for e in range(first_entry, stop_entry):
+        p = np.int64(ring[np.uint64(base + e)])
+        pu = np.uint64(p)
+        if state[pu] == _SETTLED:
+            continue  # a stale entry: settled from a lower bucket
+        state[pu] = _SETTLED
+        d = dist[pu]
+        kp = 0.0 if kappa is None else kappa[pu]
+        check = False
+        if crossed_steps is not None:
+            check = unobstructed[pu] == 0
+        if nsteps <= CHUNK and not check:  # 6, 18 and 26 neighbours, and deep inside with more
+            added += _relax_marked(improving_edges(p, d, kp, 0, nsteps, dist, kappa, edges), 0, p, d, kp, check,
+                                   current, inv_delta, mask, cap, dist, pred, state, kappa, edges, crossed_steps,
+                                   ring, count)
+            continue
+        for first in range(0, nsteps, CHUNK):
+            stop = min(first + CHUNK, nsteps)
+            # The edges worth relaxing, tested without branches (edge_masks); all of them where a long edge
+            # may cross an empty voxel, each then tested for that before its far end is read.
+            todo = full_chunk(first, stop) if check else improving_edges(p, d, kp, first, stop, dist, kappa, edges)
+            added += _relax_marked(todo, first, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state,
+                                   kappa, edges, crossed_steps, ring, count)
+    return added
+
+
 @numba.njit(cache=True, nogil=True)
 def settle_channel(
     dist: NDArray[np.float64], pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None,
@@ -170,10 +233,12 @@ def settle_channel(
     in place to queued and settled); the occupied voxels hold +inf and -1 in
     ``dist`` and ``pred`` except the seeds' values.
 
-    The ring starts with rows of ``row`` entries (:func:`ring_rows`) and doubles them
-    when a row could overflow while the next voxel is settled (its fullest
-    row within one stencil of the end); a bucket never holds a voxel twice,
-    so rows of ``n_occupied`` entries are never grown. A strong κ contrast
+    The ring starts with rows of ``row`` entries (:func:`ring_rows`). A
+    bucket is settled in blocks of entries that cannot overflow a row (each
+    voxel queues at most one entry an edge); between blocks the rows double
+    when the fullest has room for fewer than :data:`MIN_BLOCK` voxels' edges.
+    A bucket never holds a voxel twice, so rows of ``n_occupied`` entries are
+    never grown and their bucket is settled in one block. A strong κ contrast
     needs a long ring (32 buckets for marble veined with ketchup) whose rows
     hold only the light front's voxels, so it costs the memory of the front,
     not ``n_buckets × n_occupied``.
@@ -181,14 +246,12 @@ def settle_channel(
     inv_delta = 1.0 / delta
     mask = np.int64(n_buckets - 1)
     nsteps = edges.steps.shape[0]
-    unobstructed = edges.unobstructed
     full = np.int64(max(n_occupied, 1))
     cap = np.int64(max(row, 1))
     if cap > full:
         cap = full
     ring = np.empty(n_buckets * cap, dtype=np.int32)
     count = np.zeros(n_buckets, dtype=np.int64)
-    fullest: int | np.int64 = np.int64(0)  # at least the fullest row's count
     live = 0
     order = np.argsort(seed_depth)
     due = np.empty(order.shape[0], dtype=np.int64)
@@ -217,32 +280,21 @@ def settle_channel(
                 live += 1
         waiting = count[slot]
         added = 0
-        for e in range(waiting):
-            if fullest + nsteps > cap and cap < full:  # the next voxel's edges could overflow a row
-                fullest = count.max()
-                if fullest + nsteps > cap:
-                    new_cap = max(2 * cap, fullest + nsteps)
-                    if new_cap > full:
-                        new_cap = full
+        e = np.int64(0)
+        while e < waiting:
+            stop = waiting
+            if cap < full:  # rows that may overflow: a block of voxels whose edges fit in the fullest row
+                room = (cap - count.max()) // nsteps
+                if room < MIN_BLOCK and room < waiting - e:
+                    new_cap = min(max(2 * cap, count.max() + MIN_BLOCK * nsteps), full)
                     ring, cap = grow_ring(ring, count, cap, new_cap), new_cap
                     base = slot * cap
-            p = np.int64(ring[np.uint64(base + e)])
-            pu = np.uint64(p)
-            if state[pu] == _SETTLED:
-                continue  # a stale entry: settled from a lower bucket
-            state[pu] = _SETTLED
-            d = dist[pu]
-            kp = 0.0 if kappa is None else kappa[pu]
-            check = False
-            if crossed_steps is not None:
-                check = unobstructed[pu] == 0
-            for k in range(nsteps):
-                filled = _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, edges,
-                                crossed_steps, ring, count)
-                if filled:
-                    added += 1
-                    if filled > fullest:
-                        fullest = filled
+                    room = (cap - count.max()) // nsteps
+                if cap < full:
+                    stop = min(waiting, e + max(room, 1))
+            added += _settle_entries(ring, base, e, stop, current, inv_delta, mask, cap, dist, pred, state, kappa,
+                                     edges, crossed_steps, count)
+            e = stop
         count[slot] = 0
         live += added - waiting
         current += 1
