@@ -235,9 +235,9 @@ def spreading_depth(
     # Recycled (fresh pages were a fifth of a frame's step at R=128): a field last made for these same voxels
     # holds inf everywhere else already.
     tag = material.occupancy if voxels is None else voxels
-    (out,), ready = _FIELDS.take([((n_channels, size), np.float64)], tag=tag)
-    if not ready:
-        out.fill(np.inf)
+    (out,), ready, written = _FIELDS.take([((n_channels, size), np.float64)], tag=tag, written=occupied)
+    if not ready:  # inf again where the field's last use wrote (another shape), or everywhere (new memory)
+        out[:, slice(None) if written is None else written] = np.inf
     weight = flux / max(float(flux.sum()), 1e-300)
     mean_s, mean_a = weight @ sigma_s_prime, weight @ sigma_a  # one profile: the seeds' flux-weighted mean medium
     transmitted = float(fresnel_transmittance(1.0, eta))

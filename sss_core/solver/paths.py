@@ -55,7 +55,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sss_core.errors import SSSInputError
-from sss_core.solver.buckets import SlabsUnsettled, best_split_axis, layer_owner, owner_from_layers, solve_slabs
+from sss_core.solver.buckets import (
+    SlabsUnsettled,
+    best_split_axis,
+    initialise_values,
+    layer_owner,
+    owner_from_layers,
+    solve_slabs,
+)
 from sss_core.solver.channels import channel_state, empty_shell, solve_all_channels
 from sss_core.solver.choice import Algorithm, Choice, EdgeRange, after_unsettled_split, choose_algorithm
 from sss_core.solver.graph import edge_clearance, linear_offsets, stencil
@@ -341,10 +348,17 @@ def _output_arrays(medium: Medium) -> tuple[NDArray[np.float64], NDArray[np.int3
 
     A recycled pair (:class:`~sss_core.solver.recycle.Recycler`) is ready when its
     last solve was on this medium's grid, whose empty voxels the solver never
-    writes.
+    writes; after a solve on another grid of the same shape only that grid's
+    occupied voxels are set to inf and -1 again (a new shape of a deforming
+    object), not the whole arrays.
     """
     shape = (medium.n_channels, medium.occupancy.size)
-    (dist, pred), ready = _OUTPUTS.take([(shape, np.float64), (shape, np.int32)], tag=medium.occupancy)
+    (dist, pred), ready, written = _OUTPUTS.take([(shape, np.float64), (shape, np.int32)], tag=medium.occupancy,
+                                                 written=medium.occupied)
+    if not ready and written is not None:
+        for c in range(shape[0]):
+            initialise_values(written, dist[c], pred[c])
+        ready = True
     return dist, pred, ready
 
 

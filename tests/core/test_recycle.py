@@ -12,21 +12,21 @@ from sss_core.solver.recycle import Recycler
 
 def test_an_array_or_a_view_of_it_still_held_is_never_handed_out_again():
     recycler, tag = Recycler(keep=3, max_entries=1000), np.zeros(1)
-    (first,), _ = recycler.take([((10,), np.float64)], tag=tag)
+    (first,), _, _ = recycler.take([((10,), np.float64)], tag=tag)
     view = first[2:5]
     del first
-    (second,), ready = recycler.take([((10,), np.float64)], tag=tag)
+    (second,), ready, _ = recycler.take([((10,), np.float64)], tag=tag)
     assert not ready and not np.shares_memory(second, view)
     del view, second
-    (third,), ready = recycler.take([((10,), np.float64)], tag=tag)
+    (third,), ready, _ = recycler.take([((10,), np.float64)], tag=tag)
     assert ready
 
 
 def test_a_set_larger_than_the_limit_is_never_kept():
     recycler, tag = Recycler(keep=3, max_entries=10), np.zeros(1)
-    (big,), ready = recycler.take([((11,), np.float64)], tag=tag)
+    (big,), ready, _ = recycler.take([((11,), np.float64)], tag=tag)
     del big
-    (again,), ready = recycler.take([((11,), np.float64)], tag=tag)
+    (again,), ready, _ = recycler.take([((11,), np.float64)], tag=tag)
     assert not ready and again.shape == (11,)
 
 
