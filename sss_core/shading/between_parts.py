@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from sss_core.shading.routes import following_routes, route_correction
 from sss_core.solver.graph import check_neighbourhood
 
 #: Labels of the connected parts of recent grids, by a digest of their occupancy (labelling costs ~30 ms at R=128).
@@ -71,17 +72,22 @@ EXCHANGE_REACH = 16
 EXCHANGE_PASSES = 2
 
 
-def facing_voxels(labels: NDArray[np.int32], occupancy: NDArray[np.bool_], voxels: NDArray[np.int64]
-                  ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def facing_voxels(labels: NDArray[np.int32], occupancy: NDArray[np.bool_], voxels: NDArray[np.int64],
+                  cut: NDArray[np.bool_] | None = None) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Positions in ``voxels`` of each voxel that faces another part across air, and of the voxel it faces.
 
     The pairs of :func:`facing_pairs` (along the six axes, through at most
     :data:`EXCHANGE_REACH` empty voxels), found once per grid and used by every
-    pass of :func:`across_air`.
+    pass of :func:`across_air`. A voxel marked in ``cut`` (one whose straight
+    light from some seeds of its own part was taken out because their route
+    goes round through the medium, :mod:`~sss_core.shading.routes`) also
+    faces a voxel of its own part across the air.
     """
     position = np.full(occupancy.size, -1, dtype=np.int32)
     position[voxels] = np.arange(len(voxels), dtype=np.int32)
-    return facing_pairs(np.ascontiguousarray(occupancy, dtype=np.bool_), labels, position, voxels, EXCHANGE_REACH)
+    own = np.zeros(len(voxels), dtype=np.bool_) if cut is None else np.ascontiguousarray(cut, dtype=np.bool_)
+    return facing_pairs(np.ascontiguousarray(occupancy, dtype=np.bool_), labels, position, voxels, EXCHANGE_REACH,
+                        own)
 
 
 def across_air(
@@ -160,6 +166,7 @@ def sum_by_parts(
     sigma_a: NDArray[np.floating],
     *,
     A: float = 1.0,
+    routes: bool = True,
 ) -> NDArray[np.float64]:
     """``(C, len(voxels))`` the seeds' summed exitance when each part is lit by its own seeds and light crosses gaps.
 
@@ -169,17 +176,31 @@ def sum_by_parts(
     :data:`EXCHANGE_PASSES` passes of :func:`across_air` follow the lit
     parts' own sums, each sending on what the last one brought; the passes
     after the last are taken to fall off as the last two did, and added as
-    the rest of that geometric series.
+    the rest of that geometric series. With ``routes``, a lit seed's light
+    inside its part goes round a bend through the medium instead of straight
+    across the part's air (:func:`~sss_core.shading.routes.route_correction`),
+    and a voxel it was taken from also takes what crosses that air from its
+    own part's face opposite. ``labels`` may hold a single part (all 1).
     """
     summed = np.zeros((len(sigma_s_prime), len(voxels)))
+    cut = np.zeros(len(voxels), dtype=np.bool_)
     seed_part, voxel_part = labels[seed_index], labels[voxels]
     for part in np.unique(seed_part):
         mine, lit = seed_part == part, np.flatnonzero(voxel_part == part)
         if len(lit):
             summed[:, lit] = seed_sum(occupancy.shape, voxel_size, seed_index[mine], seed_flux[mine], voxels[lit],
                                       sigma_s_prime, sigma_a, A=A)
+            found = route_correction(occupancy, voxel_size, seed_index[mine], seed_flux[mine], voxels[lit],
+                                     sigma_s_prime, sigma_a, A=A) if routes else None
+            if found is not None:  # the sum's own few per cent could take a voxel below what its routes bring
+                change, brought, cut[lit] = found
+                summed[:, lit] = np.maximum(summed[:, lit] + change, brought)
+    if len(np.unique(voxel_part)) < 2 and not cut.any():
+        return summed  # one part, every route straight: nothing crosses any air
     crossing, passes = summed, []
-    pairs = facing_voxels(labels, occupancy, voxels)  # the same for every pass
+    pairs = facing_voxels(labels, occupancy, voxels, cut)  # the same for every pass
+    if routes:
+        seed_sum = following_routes(seed_sum, occupancy)
     for _ in range(EXCHANGE_PASSES):
         crossing = across_air(crossing, pairs, labels, occupancy, voxels, voxel_size, transmitted, seed_sum,
                               sigma_s_prime, sigma_a, A=A)
@@ -194,11 +215,13 @@ def sum_by_parts(
 
 @numba.njit(cache=True, nogil=True)
 def facing_pairs(occupancy: NDArray[np.bool_], labels: NDArray[np.int32], position: NDArray[np.int32],
-                 voxels: NDArray[np.int64], reach: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+                 voxels: NDArray[np.int64], reach: int, own: NDArray[np.bool_]
+                 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Positions (in ``voxels``) of each voxel v and of the first voxel u of another part that v sees along an axis.
 
     From v, each of the six axes is walked through empty voxels for at most ``reach`` of them; the first
-    occupied voxel ends the walk, and is kept when it is of another part and shaded (in ``voxels``).
+    occupied voxel ends the walk, and is kept when it is shaded (in ``voxels``) and of another part, or of v's
+    own part where ``own[v]``.
     """
     nx, ny, nz = occupancy.shape
     receiver = np.empty(6 * voxels.shape[0], dtype=np.int64)
@@ -221,7 +244,7 @@ def facing_pairs(occupancy: NDArray[np.bool_], labels: NDArray[np.int32], positi
                         break
                     if occupancy[a, b, c]:
                         u = (a * ny + b) * nz + c
-                        if step > 0 and labels[u] != labels[v] and position[u] >= 0:
+                        if step > 0 and (labels[u] != labels[v] or own[q]) and position[u] >= 0:
                             receiver[count] = q
                             sender[count] = position[u]
                             count += 1

@@ -244,6 +244,8 @@ def spreading_depth(
     grid = (int(shape[1]), int(shape[2]), int(shape[3]))
     A = boundary_coefficient_a(eta)
     labels = connected_parts(material.occupancy, neighbourhood) if follow_medium and len(seed_index) else None
+    if follow_medium and len(seed_index) and labels is None:  # one part: its routes may still go round a bend
+        labels = material.occupancy.reshape(-1).astype(np.int32)
     if labels is None:
         summed = seed_sum(grid, voxel_size, seed_index, flux * transmitted, occupied, mean_s, mean_a, A=A)
     else:  # each part's seeds light that part only, and what crosses the air between parts is exchanged

@@ -1,0 +1,355 @@
+"""The route a seed's light takes inside one part: round a bend through the medium, not straight across its air.
+
+The spreading model's sum (:mod:`sss_core.shading.seed_sum`) gives a voxel v
+the light of every seed s of its part at the straight distance,
+Φ_s·R_d(|x_v − x_s|). Where the straight line leaves the medium, as between
+the arms of a U, light must go round through the medium instead, and the
+distance it diffuses is the route's, not the line's. This module corrects the
+sum there, and only there::
+
+    M'(v) = M(v) + Σ_c Σ_{s ∈ c} Φ_s [K(max(r_s, g_c(v))) − K(r_s)],    r_s = |x_v − x_s|,       (1)
+
+where the seeds are grouped into clusters c (the cells of a coarse grid),
+g_c(v) is the length of the shortest route from cluster c's seeds to v
+through the occupied voxels, and K is the profile the sum uses (the near
+table within three voxels, the Gaussians beyond). Since the sum is linear in
+the seeds, (1) is the whole sum with each cluster's share recomputed at the
+route's length wherever that is longer than the line; elsewhere a term is
+zero.
+
+**The routes.** One shortest-route search per cluster, from the coarse cells
+holding its seeds, on a grid coarser by a factor f (a coarse cell is
+occupied when any of its voxels is; at most about 32 cells along a side),
+with the 26 neighbours and their lengths 1, √2, √3 cells. Such a route
+overestimates a straight line by at most 12.8 % (:data:`CHAMFER_RATIO`),
+and a voxel lies up to half a cell's diagonal from its cell's centre, so the
+route length used is::
+
+    g_c(v) = (route − slack) / 1.128,   slack = 1.128·√3·f·h + f·h + h,
+
+which is never above the straight line to any seed of the cluster on a
+convex body: there (1) adds exactly zero and the sum is today's. A cluster
+whose seeds' routes all run near the line is left alone, and a part in
+which no cluster has such a voxel costs only the searches.
+
+**Far clusters.** Beyond 2.5 times a cluster's radius its seeds are taken at
+their flux-weighted centre (one term instead of one per seed); nearer, each
+seed has its own term. A voxel keeps at least the light its routes bring it
+(the sum's own approximation, a few per cent, could otherwise take it below).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from sss_core.medium.optics import dipole_disc_reflectance, dipole_profile
+from sss_core.shading.seed_sum import NEAR_RADIUS, sum_plan
+
+#: The most a route of 26-neighbour steps (lengths 1, √2, √3) exceeds the straight line, as a ratio: along (3, 1, 1).
+CHAMFER_RATIO = 1.1281
+
+#: The route searches' grid has at most about this many cells along its longest side.
+ROUTE_GRID_SIDE = 16
+
+#: Beyond this many of its radii a cluster's seeds are taken at their centre.
+FAR_RADII = 2.5
+
+#: Table steps per voxel for the profile beyond the near table.
+TABLE_STEPS = 8
+
+
+class Clusters(NamedTuple):
+    """The seeds grouped into the cells of a coarse grid, in voxel units."""
+
+    start: NDArray[np.int64]  # (m + 1,) cluster c's seeds are order[start[c]:start[c + 1]]
+    order: NDArray[np.int64]  # (k,) positions in the seed arrays, cluster by cluster
+    centre: NDArray[np.float64]  # (m, 3) flux-weighted centre, voxels
+    radius: NDArray[np.float64]  # (m,) the farthest seed from the centre, voxels
+    flux: NDArray[np.float64]  # (m,) the cluster's flux
+
+
+def route_factor(shape: tuple[int, ...]) -> int:
+    """f: the route searches' grid is coarser than the voxels by this factor (1 up to a grid of 24 voxels a side)."""
+    return max(1, int(round(max(shape) / ROUTE_GRID_SIDE)))
+
+
+def cluster_seeds(seed_ijk: NDArray[np.int64], flux: NDArray[np.float64], cell: int) -> Clusters:
+    """The seeds grouped by the cell of side ``cell`` voxels that holds them.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.shading.routes import cluster_seeds
+    >>> clusters = cluster_seeds(np.array([[0, 0, 0], [1, 1, 1], [9, 0, 0]]), np.ones(3), 4)
+    >>> clusters.start.tolist(), clusters.flux.tolist()
+    ([0, 2, 3], [2.0, 1.0])
+    """
+    key = seed_ijk // cell
+    _, inverse = np.unique(key, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    order = np.argsort(inverse, kind="stable").astype(np.int64)
+    counts = np.bincount(inverse)
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    weight = np.maximum(flux, 1e-300)
+    total = np.bincount(inverse, weights=weight)
+    centre = np.stack([np.bincount(inverse, weights=weight * seed_ijk[:, a]) for a in range(3)], axis=1) / total[:, None]
+    spread = np.linalg.norm(seed_ijk - centre[inverse], axis=1)
+    radius = np.zeros(len(counts))
+    np.maximum.at(radius, inverse, spread)
+    return Clusters(start, order, centre, radius, np.bincount(inverse, weights=flux))
+
+
+def route_correction(
+    occupancy: NDArray[np.bool_],
+    voxel_size: float,
+    seed_index: NDArray[np.integer],
+    flux: NDArray[np.floating],
+    voxels: NDArray[np.integer],
+    sigma_s_prime: NDArray[np.floating],
+    sigma_a: NDArray[np.floating],
+    *,
+    A: float = 1.0,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]] | None:
+    """The sum's change (1) at ``voxels``, the light the routes bring there (``(C, n)`` each), and where it changed.
+
+    ``seed_index``, ``flux`` and ``voxels`` are as :func:`~sss_core.shading.seed_sum.dipole_seed_sum`'s, all
+    in one connected part of ``occupancy``. None when no voxel lies farther from a cluster by its route than by
+    the straight line (a convex part), so that the caller keeps the sum as it is.
+    """
+    shape = occupancy.shape
+    seed_index = np.asarray(seed_index, dtype=np.int64).reshape(-1)
+    voxels = np.asarray(voxels, dtype=np.int64).reshape(-1)
+    flux = np.ascontiguousarray(flux, dtype=np.float64).reshape(-1)
+    if len(seed_index) == 0 or len(voxels) == 0:
+        return None
+    f = route_factor(shape)
+    seed_ijk = np.stack(np.unravel_index(seed_index, shape), axis=1).astype(np.int64)
+    voxel_ijk = np.stack(np.unravel_index(voxels, shape), axis=1).astype(np.int64)
+    clusters = cluster_seeds(seed_ijk, flux, 2 * f)
+    coarse = _coarse_occupancy(occupancy, f)
+    cell_id = np.full(coarse.shape, -1, dtype=np.int32)
+    cell_id[coarse] = np.arange(int(coarse.sum()), dtype=np.int32)
+    seed_cell = cell_id[tuple((seed_ijk // f).T)]
+    sources = seed_cell[clusters.order]
+    routes = cluster_routes(cell_id, clusters.start, sources.astype(np.int64))  # (m, cells), coarse cells
+    voxel_cell = cell_id[tuple((voxel_ijk // f).T)].astype(np.int64)
+    slack = CHAMFER_RATIO * np.sqrt(3.0) * f + f + 1.0  # voxels
+    h = float(voxel_size)
+    ss = np.asarray(sigma_s_prime, dtype=np.float64).reshape(-1)
+    sa = np.asarray(sigma_a, dtype=np.float64).reshape(-1)
+    extent = float(np.sqrt(sum(n * n for n in shape)))
+    near, far = _profile_tables(tuple(ss), tuple(sa), h, extent, float(A))
+    change = np.zeros((len(ss), len(voxels)))
+    routed = np.zeros((len(ss), len(voxels)))
+    cut = np.zeros(len(voxels), dtype=np.bool_)
+    correct_sum(voxel_ijk.astype(np.float64), voxel_cell, routes, float(f), slack, CHAMFER_RATIO,
+                          clusters.start, clusters.order, clusters.centre, clusters.radius, clusters.flux,
+                          seed_ijk, flux, near, far, float(TABLE_STEPS), FAR_RADII, change, routed, cut)
+    return (change, routed, cut) if cut.any() else None
+
+
+def _coarse_occupancy(occupancy: NDArray[np.bool_], f: int) -> NDArray[np.bool_]:
+    """Cells of f³ voxels, occupied when any of their voxels is."""
+    if f == 1:
+        return np.ascontiguousarray(occupancy, dtype=np.bool_)
+    padded = [(0, (-n) % f) for n in occupancy.shape]
+    grid = np.pad(occupancy, padded)
+    nx, ny, nz = (n // f for n in grid.shape)
+    return np.ascontiguousarray(grid.reshape(nx, f, ny, f, nz, f).any(axis=(1, 3, 5)))
+
+
+@functools.lru_cache(maxsize=8)
+def _profile_tables(sigma_s_prime: tuple[float, ...], sigma_a: tuple[float, ...], h: float, extent: float,
+                    A: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """K as the sum gives it: ``near[c, |o|²]`` within the near table (exact), ``far[c, i]`` at r = i/steps voxels.
+
+    Beyond the near table the sum gives the Gaussians' fit, so ``far`` holds that; within it, at r ≤ 3 voxels
+    where an argument is not a voxel's offset (a route's length), ``far`` holds the exact profile.
+    """
+    plan = sum_plan(sigma_s_prime, sigma_a, h, h * extent, A)
+    ss, sa = np.asarray(sigma_s_prime), np.asarray(sigma_a)
+    squared = np.arange(NEAR_RADIUS**2 + 1, dtype=np.float64)
+    near = dipole_profile(h * np.sqrt(squared), ss, sa, A=A).T.copy()
+    near[:, 0] = dipole_disc_reflectance(h / np.sqrt(np.pi), ss, sa, A=A) / (h * h)
+    r = np.arange(int(np.ceil(extent * TABLE_STEPS)) + 2) / TABLE_STEPS  # voxels
+    fit = (np.exp(-(h * r[:, None]) ** 2 / (2.0 * plan.widths[None, :] ** 2)) @ plan.weights.T).T
+    inside = r <= NEAR_RADIUS
+    exact = dipole_profile(h * np.maximum(r[inside], 0.5), ss, sa, A=A).T
+    far = np.ascontiguousarray(np.where(inside[None, :], np.pad(exact, ((0, 0), (0, len(r) - exact.shape[1]))), fit))
+    return np.ascontiguousarray(near), far
+
+
+# The numba kernels: one shortest-route search per cluster on the coarse cells, and the sum's change (1).
+
+_STEPS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)],
+                  dtype=np.int64)
+_LENGTHS = np.sqrt(np.sum(_STEPS**2, axis=1)).astype(np.float64)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def cluster_routes(cell_id: NDArray[np.int32], start: NDArray[np.int64], sources: NDArray[np.int64]
+                   ) -> NDArray[np.float32]:
+    """``(m, cells)`` the shortest route (cells, 26 neighbours) from each cluster's sources to every occupied cell."""
+    nx, ny, nz = cell_id.shape
+    n_cells = 0
+    for value in cell_id.ravel():
+        if value >= 0:
+            n_cells += 1
+    where = np.empty((n_cells, 3), dtype=np.int64)
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                if cell_id[i, j, k] >= 0:
+                    where[cell_id[i, j, k], 0] = i
+                    where[cell_id[i, j, k], 1] = j
+                    where[cell_id[i, j, k], 2] = k
+    steps, lengths = _STEPS, _LENGTHS
+    m = start.shape[0] - 1
+    out = np.empty((m, n_cells), dtype=np.float32)
+    for c in numba.prange(m):
+        dist = np.full(n_cells, np.inf)
+        heap_d = np.empty(27 * n_cells + sources.shape[0], dtype=np.float64)
+        heap_v = np.empty(27 * n_cells + sources.shape[0], dtype=np.int64)
+        size = 0
+        for q in range(start[c], start[c + 1]):
+            u = sources[q]
+            if dist[u] > 0.0:
+                dist[u] = 0.0
+                size = _push(heap_d, heap_v, size, 0.0, u)
+        while size > 0:
+            d, u = heap_d[0], heap_v[0]
+            size = _pop(heap_d, heap_v, size)
+            if d > dist[u]:
+                continue
+            i, j, k = where[u, 0], where[u, 1], where[u, 2]
+            for s in range(26):
+                a, b, e = i + steps[s, 0], j + steps[s, 1], k + steps[s, 2]
+                if a < 0 or b < 0 or e < 0 or a >= nx or b >= ny or e >= nz:
+                    continue
+                w = cell_id[a, b, e]
+                if w < 0:
+                    continue
+                nd = d + lengths[s]
+                if nd < dist[w]:
+                    dist[w] = nd
+                    size = _push(heap_d, heap_v, size, nd, w)
+        for u in range(n_cells):
+            out[c, u] = dist[u]
+    return out
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _push(heap_d: NDArray[np.float64], heap_v: NDArray[np.int64], size: int, d: float, v: int) -> int:
+    i = size
+    heap_d[i], heap_v[i] = d, v
+    while i > 0:
+        parent = (i - 1) // 2
+        if heap_d[parent] <= heap_d[i]:
+            break
+        heap_d[parent], heap_d[i] = heap_d[i], heap_d[parent]
+        heap_v[parent], heap_v[i] = heap_v[i], heap_v[parent]
+        i = parent
+    return size + 1
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _pop(heap_d: NDArray[np.float64], heap_v: NDArray[np.int64], size: int) -> int:
+    size -= 1
+    heap_d[0], heap_v[0] = heap_d[size], heap_v[size]
+    i = 0
+    while True:
+        left, right, least = 2 * i + 1, 2 * i + 2, i
+        if left < size and heap_d[left] < heap_d[least]:
+            least = left
+        if right < size and heap_d[right] < heap_d[least]:
+            least = right
+        if least == i:
+            break
+        heap_d[least], heap_d[i] = heap_d[i], heap_d[least]
+        heap_v[least], heap_v[i] = heap_v[i], heap_v[least]
+        i = least
+    return size
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _far_profile(far: NDArray[np.float64], ch: int, r: float, steps: float) -> float:
+    x = r * steps
+    i = min(int(x), far.shape[1] - 2)
+    t = x - i
+    return (1.0 - t) * far[ch, i] + t * far[ch, i + 1]
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def correct_sum(voxel_ijk: NDArray[np.float64], voxel_cell: NDArray[np.int64], routes: NDArray[np.float32],
+                f: float, slack: float, ratio: float, start: NDArray[np.int64], order: NDArray[np.int64],
+                centre: NDArray[np.float64], radius: NDArray[np.float64], cluster_flux: NDArray[np.float64],
+                seed_ijk: NDArray[np.int64], flux: NDArray[np.float64], near: NDArray[np.float64],
+                far: NDArray[np.float64], steps: float, far_radii: float, change: NDArray[np.float64],
+                routed: NDArray[np.float64], cut: NDArray[np.bool_]) -> None:
+    """Add (1)'s terms to ``change`` and the routed light to ``routed``; ``cut`` where a voxel had a term."""
+    n_channels = near.shape[0]
+    m = start.shape[0] - 1
+    n = voxel_ijk.shape[0]
+    for p in numba.prange(n):
+        x, y, z = voxel_ijk[p, 0], voxel_ijk[p, 1], voxel_ijk[p, 2]
+        cell = voxel_cell[p]
+        for c in range(m):
+            route = routes[c, cell] * f
+            if not np.isfinite(route):
+                continue
+            length = (route - slack) / ratio
+            dx, dy, dz = x - centre[c, 0], y - centre[c, 1], z - centre[c, 2]
+            r_centre = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if length <= r_centre - radius[c]:
+                continue  # no seed of this cluster is nearer than its route: the straight line stands
+            cut[p] = True
+            if r_centre > far_radii * radius[c] and r_centre > 0.0:
+                if length > r_centre:
+                    for ch in range(n_channels):
+                        now = cluster_flux[c] * _far_profile(far, ch, length, steps)
+                        change[ch, p] += now - cluster_flux[c] * _far_profile(far, ch, r_centre, steps)
+                        routed[ch, p] += now
+                continue
+            for q in range(start[c], start[c + 1]):
+                s = order[q]
+                a, b, e = x - seed_ijk[s, 0], y - seed_ijk[s, 1], z - seed_ijk[s, 2]
+                squared = a * a + b * b + e * e
+                r = np.sqrt(squared)
+                if length <= r:
+                    continue
+                for ch in range(n_channels):
+                    if squared <= 9.0:
+                        straight = near[ch, int(squared + 0.5)]
+                    else:
+                        straight = _far_profile(far, ch, r, steps)
+                    now = flux[s] * _far_profile(far, ch, length, steps)
+                    change[ch, p] += now - flux[s] * straight
+                    routed[ch, p] += now
+
+
+
+def following_routes(seed_sum: Callable[..., NDArray[np.float64]], occupancy: NDArray[np.bool_]
+                     ) -> Callable[..., NDArray[np.float64]]:
+    """``seed_sum`` (:func:`~sss_core.shading.seed_sum.dipole_seed_sum`'s signature) with (1)'s change added.
+
+    For the seeds that light crossing the air brings (:func:`~sss_core.shading.between_parts.across_air`): they
+    too light their part round its bends, not back across the air they came over.
+    """
+
+    def routed(shape: tuple[int, int, int], voxel_size: float, seed_index: NDArray[np.integer],
+               flux: NDArray[np.floating], voxels: NDArray[np.integer], sigma_s_prime: NDArray[np.floating],
+               sigma_a: NDArray[np.floating], *, A: float = 1.0) -> NDArray[np.float64]:
+        summed = seed_sum(shape, voxel_size, seed_index, flux, voxels, sigma_s_prime, sigma_a, A=A)
+        found = route_correction(occupancy, voxel_size, seed_index, flux, voxels, sigma_s_prime, sigma_a, A=A)
+        if found is None:
+            return summed
+        change, brought, _ = found
+        return np.maximum(summed + change, brought)
+
+    return routed
