@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from sss_core.shading.routes import following_routes, route_correction
+from sss_core.shading.routes import following_routes, route_correction, route_grid
 from sss_core.solver.graph import check_neighbourhood
 
 #: Labels of the connected parts of recent grids, by a digest of their occupancy (labelling costs ~30 ms at R=128).
@@ -65,6 +65,9 @@ def connected_parts(occupancy: NDArray[np.bool_], neighbourhood: int = 26) -> ND
 
 #: How far (voxels, along an axis through empty ones) a surface voxel looks for another part's face across air.
 EXCHANGE_REACH = 16
+
+#: A voxel that a route took this fraction of its straight light from also takes what crosses its own part's air.
+CUT_LOSS = 0.05
 
 #: How many times light crosses, each pass sending on what the last one brought; the passes after the last are
 #: taken to fall off as the last two did (a geometric series). Measured on the gap at R=96 against the path
@@ -185,22 +188,26 @@ def sum_by_parts(
     summed = np.zeros((len(sigma_s_prime), len(voxels)))
     cut = np.zeros(len(voxels), dtype=np.bool_)
     seed_part, voxel_part = labels[seed_index], labels[voxels]
+    grid = route_grid(occupancy) if routes else None
     for part in np.unique(seed_part):
         mine, lit = seed_part == part, np.flatnonzero(voxel_part == part)
         if len(lit):
-            summed[:, lit] = seed_sum(occupancy.shape, voxel_size, seed_index[mine], seed_flux[mine], voxels[lit],
-                                      sigma_s_prime, sigma_a, A=A)
-            found = route_correction(occupancy, voxel_size, seed_index[mine], seed_flux[mine], voxels[lit],
-                                     sigma_s_prime, sigma_a, A=A) if routes else None
-            if found is not None:  # the sum's own few per cent could take a voxel below what its routes bring
-                change, brought, cut[lit] = found
-                summed[:, lit] = np.maximum(summed[:, lit] + change, brought)
+            straight = seed_sum(occupancy.shape, voxel_size, seed_index[mine], seed_flux[mine], voxels[lit],
+                                sigma_s_prime, sigma_a, A=A)
+            found = None if grid is None else route_correction(grid, voxel_size, seed_index[mine], seed_flux[mine],
+                                                               voxels[lit], sigma_s_prime, sigma_a, A=A)
+            if found is None:
+                summed[:, lit] = straight
+                continue
+            change, brought, _ = found  # the sum's own few per cent could take a voxel below what its routes bring
+            summed[:, lit] = np.maximum(straight + change, brought)
+            cut[lit] = summed[:, lit].sum(axis=0) < (1.0 - CUT_LOSS) * straight.sum(axis=0)
     if len(np.unique(voxel_part)) < 2 and not cut.any():
-        return summed  # one part, every route straight: nothing crosses any air
+        return summed  # one part, and no voxel lost much to a route: nothing crosses any air
     crossing, passes = summed, []
     pairs = facing_voxels(labels, occupancy, voxels, cut)  # the same for every pass
-    if routes:
-        seed_sum = following_routes(seed_sum, occupancy)
+    if grid is not None:
+        seed_sum = following_routes(seed_sum, grid)
     for _ in range(EXCHANGE_PASSES):
         crossing = across_air(crossing, pairs, labels, occupancy, voxels, voxel_size, transmitted, seed_sum,
                               sigma_s_prime, sigma_a, A=A)

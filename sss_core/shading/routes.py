@@ -41,6 +41,8 @@ seed has its own term. A voxel keeps at least the light its routes bring it
 from __future__ import annotations
 
 import functools
+import hashlib
+from collections import OrderedDict
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -79,6 +81,52 @@ def route_factor(shape: tuple[int, ...]) -> int:
     return max(1, int(round(max(shape) / ROUTE_GRID_SIDE)))
 
 
+class RouteGrid(NamedTuple):
+    """The route searches' coarse cells: f³ voxels each, occupied when any of them is."""
+
+    shape: tuple[int, int, int]  # the voxels' grid
+    factor: int
+    cell_id: NDArray[np.int32]  # (nx, ny, nz) the occupied cells' numbers, −1 where empty
+    where: NDArray[np.int64]  # (cells, 3) each occupied cell's indices
+
+
+#: The coarse cells of recent grids, by a digest of their occupancy (a frame that moves the light makes none).
+_GRIDS: OrderedDict[bytes, RouteGrid] = OrderedDict()
+
+
+def route_grid(occupancy: NDArray[np.bool_]) -> RouteGrid:
+    """The coarse cells of :func:`route_factor` for this grid, kept for the last few grids.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.shading.routes import route_grid
+    >>> grid = route_grid(np.ones((4, 4, 4), bool))
+    >>> grid.factor, len(grid.where)
+    (1, 64)
+    """
+    occupancy = np.ascontiguousarray(occupancy, dtype=np.bool_)
+    key = hashlib.blake2b(np.packbits(occupancy).tobytes() + repr(occupancy.shape).encode(), digest_size=16).digest()
+    if key in _GRIDS:
+        _GRIDS.move_to_end(key)
+        return _GRIDS[key]
+    f = route_factor(occupancy.shape)
+    if f > 1:
+        padded = np.pad(occupancy, [(0, (-n) % f) for n in occupancy.shape])
+        nx, ny, nz = (n // f for n in padded.shape)
+        coarse = padded.reshape(nx, f, ny, f, nz, f).any(axis=(1, 3, 5))
+    else:
+        coarse = occupancy
+    cell_id = np.full(coarse.shape, -1, dtype=np.int32)
+    cell_id[coarse] = np.arange(int(np.count_nonzero(coarse)), dtype=np.int32)
+    nx, ny, nz = occupancy.shape
+    found = RouteGrid((int(nx), int(ny), int(nz)), f, cell_id, np.ascontiguousarray(np.argwhere(coarse), dtype=np.int64))
+    _GRIDS[key] = found
+    while len(_GRIDS) > 3:
+        _GRIDS.popitem(last=False)
+    return found
+
+
 def cluster_seeds(seed_ijk: NDArray[np.int64], flux: NDArray[np.float64], cell: int) -> Clusters:
     """The seeds grouped by the cell of side ``cell`` voxels that holds them.
 
@@ -90,8 +138,9 @@ def cluster_seeds(seed_ijk: NDArray[np.int64], flux: NDArray[np.float64], cell: 
     >>> clusters.start.tolist(), clusters.flux.tolist()
     ([0, 2, 3], [2.0, 1.0])
     """
-    key = seed_ijk // cell
-    _, inverse = np.unique(key, axis=0, return_inverse=True)
+    block = seed_ijk // cell
+    side = int(block.max(initial=0)) + 1
+    _, inverse = np.unique((block[:, 0] * side + block[:, 1]) * side + block[:, 2], return_inverse=True)
     inverse = inverse.reshape(-1)
     order = np.argsort(inverse, kind="stable").astype(np.int64)
     counts = np.bincount(inverse)
@@ -106,7 +155,7 @@ def cluster_seeds(seed_ijk: NDArray[np.int64], flux: NDArray[np.float64], cell: 
 
 
 def route_correction(
-    occupancy: NDArray[np.bool_],
+    grid: RouteGrid,
     voxel_size: float,
     seed_index: NDArray[np.integer],
     flux: NDArray[np.floating],
@@ -119,25 +168,20 @@ def route_correction(
     """The sum's change (1) at ``voxels``, the light the routes bring there (``(C, n)`` each), and where it changed.
 
     ``seed_index``, ``flux`` and ``voxels`` are as :func:`~sss_core.shading.seed_sum.dipole_seed_sum`'s, all
-    in one connected part of ``occupancy``. None when no voxel lies farther from a cluster by its route than by
+    in one connected part of the grid whose coarse cells ``grid`` holds (:func:`route_grid`). None when no voxel lies farther from a cluster by its route than by
     the straight line (a convex part), so that the caller keeps the sum as it is.
     """
-    shape = occupancy.shape
+    shape, f, cell_id = grid.shape, grid.factor, grid.cell_id
     seed_index = np.asarray(seed_index, dtype=np.int64).reshape(-1)
     voxels = np.asarray(voxels, dtype=np.int64).reshape(-1)
     flux = np.ascontiguousarray(flux, dtype=np.float64).reshape(-1)
     if len(seed_index) == 0 or len(voxels) == 0:
         return None
-    f = route_factor(shape)
     seed_ijk = np.stack(np.unravel_index(seed_index, shape), axis=1).astype(np.int64)
     voxel_ijk = np.stack(np.unravel_index(voxels, shape), axis=1).astype(np.int64)
     clusters = cluster_seeds(seed_ijk, flux, 2 * f)
-    coarse = _coarse_occupancy(occupancy, f)
-    cell_id = np.full(coarse.shape, -1, dtype=np.int32)
-    cell_id[coarse] = np.arange(int(coarse.sum()), dtype=np.int32)
-    seed_cell = cell_id[tuple((seed_ijk // f).T)]
-    sources = seed_cell[clusters.order]
-    routes = cluster_routes(cell_id, clusters.start, sources.astype(np.int64))  # (m, cells), coarse cells
+    sources = cell_id[tuple((seed_ijk[clusters.order] // f).T)].astype(np.int64)
+    routes = cluster_routes(cell_id, grid.where, clusters.start, sources)  # (m, cells), in cells
     voxel_cell = cell_id[tuple((voxel_ijk // f).T)].astype(np.int64)
     slack = CHAMFER_RATIO * np.sqrt(3.0) * f + f + 1.0  # voxels
     h = float(voxel_size)
@@ -148,20 +192,15 @@ def route_correction(
     change = np.zeros((len(ss), len(voxels)))
     routed = np.zeros((len(ss), len(voxels)))
     cut = np.zeros(len(voxels), dtype=np.bool_)
-    correct_sum(voxel_ijk.astype(np.float64), voxel_cell, routes, float(f), slack, CHAMFER_RATIO,
+    cell_start, clusters_of_cell = cell_clusters(routes, grid.where, float(f), slack, CHAMFER_RATIO, clusters.centre,
+                                                 clusters.radius)
+    if len(clusters_of_cell) == 0:
+        return None  # every route runs near its line: the sum stands as it is
+    correct_sum(voxel_ijk.astype(np.float64), voxel_cell, routes, cell_start, clusters_of_cell, float(f), slack,
+                CHAMFER_RATIO,
                           clusters.start, clusters.order, clusters.centre, clusters.radius, clusters.flux,
                           seed_ijk, flux, near, far, float(TABLE_STEPS), FAR_RADII, change, routed, cut)
     return (change, routed, cut) if cut.any() else None
-
-
-def _coarse_occupancy(occupancy: NDArray[np.bool_], f: int) -> NDArray[np.bool_]:
-    """Cells of f³ voxels, occupied when any of their voxels is."""
-    if f == 1:
-        return np.ascontiguousarray(occupancy, dtype=np.bool_)
-    padded = [(0, (-n) % f) for n in occupancy.shape]
-    grid = np.pad(occupancy, padded)
-    nx, ny, nz = (n // f for n in grid.shape)
-    return np.ascontiguousarray(grid.reshape(nx, f, ny, f, nz, f).any(axis=(1, 3, 5)))
 
 
 @functools.lru_cache(maxsize=8)
@@ -192,89 +231,83 @@ _STEPS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-
 _LENGTHS = np.sqrt(np.sum(_STEPS**2, axis=1)).astype(np.float64)
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
-def cluster_routes(cell_id: NDArray[np.int32], start: NDArray[np.int64], sources: NDArray[np.int64]
-                   ) -> NDArray[np.float32]:
-    """``(m, cells)`` the shortest route (cells, 26 neighbours) from each cluster's sources to every occupied cell."""
+@numba.njit(cache=True, nogil=True)
+def cluster_routes(cell_id: NDArray[np.int32], where: NDArray[np.int64], start: NDArray[np.int64],
+                   sources: NDArray[np.int64]) -> NDArray[np.float32]:
+    """``(m, cells)`` the shortest route (cells, 26 neighbours) from each cluster's sources to every occupied cell.
+
+    Every cluster at once: each cell holds its m distances side by side, and sweeps over the cells, in
+    index order taking the 13 neighbours before a cell and then backwards the 13 after it, relax them all
+    until a pair of sweeps changes nothing (a route with more turns needs more sweeps; on the U, four).
+    """
     nx, ny, nz = cell_id.shape
-    n_cells = 0
-    for value in cell_id.ravel():
-        if value >= 0:
-            n_cells += 1
-    where = np.empty((n_cells, 3), dtype=np.int64)
-    for i in range(nx):
-        for j in range(ny):
-            for k in range(nz):
-                if cell_id[i, j, k] >= 0:
-                    where[cell_id[i, j, k], 0] = i
-                    where[cell_id[i, j, k], 1] = j
-                    where[cell_id[i, j, k], 2] = k
-    steps, lengths = _STEPS, _LENGTHS
+    n_cells = where.shape[0]
     m = start.shape[0] - 1
-    out = np.empty((m, n_cells), dtype=np.float32)
-    for c in numba.prange(m):
-        dist = np.full(n_cells, np.inf)
-        heap_d = np.empty(27 * n_cells + sources.shape[0], dtype=np.float64)
-        heap_v = np.empty(27 * n_cells + sources.shape[0], dtype=np.int64)
-        size = 0
+    dist = np.full((n_cells, m), np.inf, dtype=np.float32)
+    for c in range(m):
         for q in range(start[c], start[c + 1]):
-            u = sources[q]
-            if dist[u] > 0.0:
-                dist[u] = 0.0
-                size = _push(heap_d, heap_v, size, 0.0, u)
-        while size > 0:
-            d, u = heap_d[0], heap_v[0]
-            size = _pop(heap_d, heap_v, size)
-            if d > dist[u]:
-                continue
-            i, j, k = where[u, 0], where[u, 1], where[u, 2]
-            for s in range(26):
-                a, b, e = i + steps[s, 0], j + steps[s, 1], k + steps[s, 2]
-                if a < 0 or b < 0 or e < 0 or a >= nx or b >= ny or e >= nz:
-                    continue
-                w = cell_id[a, b, e]
-                if w < 0:
-                    continue
-                nd = d + lengths[s]
-                if nd < dist[w]:
-                    dist[w] = nd
-                    size = _push(heap_d, heap_v, size, nd, w)
+            dist[sources[q], c] = 0.0
+    steps, lengths = _STEPS, _LENGTHS.astype(np.float32)
+    changed = True
+    while changed:
+        changed = False
+        for direction in (1, -1):
+            for t in range(n_cells):
+                u = t if direction == 1 else n_cells - 1 - t  # the cells are numbered in index order
+                i, j, k = where[u, 0], where[u, 1], where[u, 2]
+                mine = dist[u]
+                for s in range(26):
+                    if (s < 13) != (direction == 1):
+                        continue  # the first 13 steps lead to cells before this one, the last 13 after
+                    a, b, e = i + steps[s, 0], j + steps[s, 1], k + steps[s, 2]
+                    if a < 0 or b < 0 or e < 0 or a >= nx or b >= ny or e >= nz:
+                        continue
+                    w = cell_id[a, b, e]
+                    if w < 0:
+                        continue
+                    theirs = dist[w]
+                    step = lengths[s]
+                    for c in range(m):
+                        through = theirs[c] + step
+                        if through < mine[c]:
+                            mine[c] = through
+                            changed = True
+    return np.ascontiguousarray(dist.T)
+
+
+@numba.njit(cache=True, nogil=True)
+def cell_clusters(routes: NDArray[np.float32], where: NDArray[np.int64], f: float, slack: float, ratio: float,
+                  centre: NDArray[np.float64], radius: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Per coarse cell, the clusters whose route may exceed the line to some voxel of it (``start``, ``clusters``).
+
+    A cell's voxels lie within half its diagonal of its centre, so a cluster whose route length (:mod:`routes`'
+    ``g``) stays below the centres' distance less the two radii changes none of them.
+    """
+    m, n_cells = routes.shape
+    half = 0.5 * np.sqrt(3.0) * f
+    count = np.zeros(n_cells + 1, dtype=np.int64)
+    keep = np.zeros((m, n_cells), dtype=np.bool_)
+    for c in range(m):
         for u in range(n_cells):
-            out[c, u] = dist[u]
-    return out
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _push(heap_d: NDArray[np.float64], heap_v: NDArray[np.int64], size: int, d: float, v: int) -> int:
-    i = size
-    heap_d[i], heap_v[i] = d, v
-    while i > 0:
-        parent = (i - 1) // 2
-        if heap_d[parent] <= heap_d[i]:
-            break
-        heap_d[parent], heap_d[i] = heap_d[i], heap_d[parent]
-        heap_v[parent], heap_v[i] = heap_v[i], heap_v[parent]
-        i = parent
-    return size + 1
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _pop(heap_d: NDArray[np.float64], heap_v: NDArray[np.int64], size: int) -> int:
-    size -= 1
-    heap_d[0], heap_v[0] = heap_d[size], heap_v[size]
-    i = 0
-    while True:
-        left, right, least = 2 * i + 1, 2 * i + 2, i
-        if left < size and heap_d[left] < heap_d[least]:
-            least = left
-        if right < size and heap_d[right] < heap_d[least]:
-            least = right
-        if least == i:
-            break
-        heap_d[least], heap_d[i] = heap_d[i], heap_d[least]
-        heap_v[least], heap_v[i] = heap_v[i], heap_v[least]
-        i = least
-    return size
+            route = routes[c, u] * f
+            if not np.isfinite(route):
+                continue
+            dx = (where[u, 0] + 0.5) * f - 0.5 - centre[c, 0]
+            dy = (where[u, 1] + 0.5) * f - 0.5 - centre[c, 1]
+            dz = (where[u, 2] + 0.5) * f - 0.5 - centre[c, 2]
+            if (route - slack) / ratio > np.sqrt(dx * dx + dy * dy + dz * dz) - radius[c] - half:
+                keep[c, u] = True
+                count[u + 1] += 1
+    start = np.cumsum(count)
+    clusters = np.empty(start[-1], dtype=np.int64)
+    fill = start[:-1].copy()
+    for c in range(m):
+        for u in range(n_cells):
+            if keep[c, u]:
+                clusters[fill[u]] = c
+                fill[u] += 1
+    return start, clusters
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -285,8 +318,9 @@ def _far_profile(far: NDArray[np.float64], ch: int, r: float, steps: float) -> f
     return (1.0 - t) * far[ch, i] + t * far[ch, i + 1]
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def correct_sum(voxel_ijk: NDArray[np.float64], voxel_cell: NDArray[np.int64], routes: NDArray[np.float32],
+                cell_start: NDArray[np.int64], cell_clusters: NDArray[np.int64],
                 f: float, slack: float, ratio: float, start: NDArray[np.int64], order: NDArray[np.int64],
                 centre: NDArray[np.float64], radius: NDArray[np.float64], cluster_flux: NDArray[np.float64],
                 seed_ijk: NDArray[np.int64], flux: NDArray[np.float64], near: NDArray[np.float64],
@@ -294,15 +328,13 @@ def correct_sum(voxel_ijk: NDArray[np.float64], voxel_cell: NDArray[np.int64], r
                 routed: NDArray[np.float64], cut: NDArray[np.bool_]) -> None:
     """Add (1)'s terms to ``change`` and the routed light to ``routed``; ``cut`` where a voxel had a term."""
     n_channels = near.shape[0]
-    m = start.shape[0] - 1
     n = voxel_ijk.shape[0]
-    for p in numba.prange(n):
+    for p in range(n):
         x, y, z = voxel_ijk[p, 0], voxel_ijk[p, 1], voxel_ijk[p, 2]
         cell = voxel_cell[p]
-        for c in range(m):
+        for t in range(cell_start[cell], cell_start[cell + 1]):
+            c = cell_clusters[t]
             route = routes[c, cell] * f
-            if not np.isfinite(route):
-                continue
             length = (route - slack) / ratio
             dx, dy, dz = x - centre[c, 0], y - centre[c, 1], z - centre[c, 2]
             r_centre = np.sqrt(dx * dx + dy * dy + dz * dz)
@@ -334,7 +366,7 @@ def correct_sum(voxel_ijk: NDArray[np.float64], voxel_cell: NDArray[np.int64], r
 
 
 
-def following_routes(seed_sum: Callable[..., NDArray[np.float64]], occupancy: NDArray[np.bool_]
+def following_routes(seed_sum: Callable[..., NDArray[np.float64]], grid: RouteGrid
                      ) -> Callable[..., NDArray[np.float64]]:
     """``seed_sum`` (:func:`~sss_core.shading.seed_sum.dipole_seed_sum`'s signature) with (1)'s change added.
 
@@ -346,7 +378,7 @@ def following_routes(seed_sum: Callable[..., NDArray[np.float64]], occupancy: ND
                flux: NDArray[np.floating], voxels: NDArray[np.integer], sigma_s_prime: NDArray[np.floating],
                sigma_a: NDArray[np.floating], *, A: float = 1.0) -> NDArray[np.float64]:
         summed = seed_sum(shape, voxel_size, seed_index, flux, voxels, sigma_s_prime, sigma_a, A=A)
-        found = route_correction(occupancy, voxel_size, seed_index, flux, voxels, sigma_s_prime, sigma_a, A=A)
+        found = route_correction(grid, voxel_size, seed_index, flux, voxels, sigma_s_prime, sigma_a, A=A)
         if found is None:
             return summed
         change, brought, _ = found
