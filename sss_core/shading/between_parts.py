@@ -4,9 +4,12 @@ The spreading model (:mod:`sss_core.shading.spreading`) sums each seed's
 light over the voxels around it. On a body of several parts a seed lights
 only its own part (:func:`connected_parts`), and light that leaves one
 part's face enters the face opposite across a narrow gap (:func:`across_air`),
-to and fro: :func:`sum_by_parts` does both. On a body of one part none of
-this runs, and the straight-line sum is unchanged (issue 23, item 4; the
-figures against the path tracer are on the model page).
+to and fro: :func:`sum_by_parts` does both. Inside a part, light goes round
+a bend through the medium (:mod:`~sss_core.shading.routes`), and a voxel whose
+straight light that took a share of also takes what crosses its own part's
+air. On a convex body of one part none of this changes anything, and the
+straight-line sum is unchanged (issue 23, item 4; the figures against the
+path tracer are on the model page).
 """
 
 from __future__ import annotations

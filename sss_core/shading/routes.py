@@ -9,28 +9,31 @@ sum there, and only there::
 
     M'(v) = M(v) + Σ_c Σ_{s ∈ c} Φ_s [K(max(r_s, g_c(v))) − K(r_s)],    r_s = |x_v − x_s|,       (1)
 
-where the seeds are grouped into clusters c (the cells of a coarse grid),
-g_c(v) is the length of the shortest route from cluster c's seeds to v
-through the occupied voxels, and K is the profile the sum uses (the near
-table within three voxels, the Gaussians beyond). Since the sum is linear in
-the seeds, (1) is the whole sum with each cluster's share recomputed at the
-route's length wherever that is longer than the line; elsewhere a term is
-zero.
+where the seeds are grouped into clusters c (the cells of 2f voxels a side
+that hold them, f below), g_c(v) is the length of the shortest route from
+cluster c's seeds to v through the occupied voxels, and K is the profile the
+sum uses (the near table within three voxels, the Gaussians beyond). Since
+the sum is linear in the seeds, (1) is the whole sum with each cluster's
+share recomputed at the route's length wherever that is longer than the
+line; elsewhere a term is zero.
 
-**The routes.** One shortest-route search per cluster, from the coarse cells
-holding its seeds, on a grid coarser by a factor f (a coarse cell is
-occupied when any of its voxels is; at most about 32 cells along a side),
-with the 26 neighbours and their lengths 1, √2, √3 cells. Such a route
-overestimates a straight line by at most 12.8 % (:data:`CHAMFER_RATIO`),
-and a voxel lies up to half a cell's diagonal from its cell's centre, so the
-route length used is::
+**The routes.** On a grid coarser by a factor f (a coarse cell is occupied
+when any of its f³ voxels is; about 16 cells along the longest side, f = 6
+at R=96), a route is a chain of the 26 neighbours, of lengths 1, √2, √3
+cells, from a cell holding one of the cluster's seeds. Every cluster's
+search runs at once (:func:`cluster_routes`: sweeps over the cells, each
+holding the clusters' distances side by side, until nothing changes; the
+same distances as Dijkstra's). Such a route overestimates a straight line
+by at most 12.8 % (:data:`CHAMFER_RATIO`), and a voxel lies up to half a
+cell's diagonal from its cell's centre, so the route length used is::
 
     g_c(v) = (route − slack) / 1.128,   slack = 1.128·√3·f·h + f·h + h,
 
 which is never above the straight line to any seed of the cluster on a
-convex body: there (1) adds exactly zero and the sum is today's. A cluster
-whose seeds' routes all run near the line is left alone, and a part in
-which no cluster has such a voxel costs only the searches.
+convex body: there (1) adds exactly zero, and :func:`route_correction`
+says so, so that the sum stays today's bit for bit. A gap of air narrower
+than about 2f voxels may be closed on the coarse grid, and a route shorter
+than its line by the slack (about 1 mm at R=96 on 5 mm) counts as straight.
 
 **Far clusters.** Beyond 2.5 times a cluster's radius its seeds are taken at
 their flux-weighted centre (one term instead of one per seed); nearer, each
@@ -151,7 +154,7 @@ def cluster_seeds(seed_ijk: NDArray[np.int64], flux: NDArray[np.float64], cell: 
     spread = np.linalg.norm(seed_ijk - centre[inverse], axis=1)
     radius = np.zeros(len(counts))
     np.maximum.at(radius, inverse, spread)
-    return Clusters(start, order, centre, radius, np.bincount(inverse, weights=flux))
+    return Clusters(start, order, centre, radius, np.asarray(np.bincount(inverse, weights=flux), dtype=np.float64))
 
 
 def route_correction(

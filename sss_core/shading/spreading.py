@@ -55,10 +55,14 @@ between parts from face to face (:func:`~sss_core.shading.between_parts.across_a
 other part takes the exitance as a new seed, to and fro). On the ``gap``
 model against the path tracer this brought the debiased rRMSE from 0.318
 (the straight line through the air) to 0.285; each part on its own, with
-nothing across, was 0.372. Inside one part (the ``ushape``'s arms) the line
-is still straight, through the part's air too: only the best seed's path is
-known per voxel, and scaling the sum by that path's length changed nothing
-measurable there (docs/model.md). A channel without absorption (σtr = 0) spreads
+nothing across, was 0.372. Inside one part a cluster of seeds lights a voxel
+at the length of its route through the medium where that is longer than the
+straight line (:mod:`sss_core.shading.routes`: one route search per cluster
+on a coarse grid), and a voxel that lost at least 5 % of its light so takes
+what crosses its own part's air from face to face, as between parts. On the
+side-lit ``ushape`` (its arms 0.7 mm apart) at R=96 the debiased rRMSE went
+from 0.320 to 0.283 (the dipole 0.314); a convex part is unchanged bit for
+bit (docs/benchmarks.md). A channel without absorption (σtr = 0) spreads
 without loss.
 
 References: H. W. Jensen, S. R. Marschner, M. Levoy, P. Hanrahan, "A
