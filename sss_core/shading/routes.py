@@ -321,7 +321,7 @@ def _far_profile(far: NDArray[np.float64], ch: int, r: float, steps: float) -> f
     return (1.0 - t) * far[ch, i] + t * far[ch, i + 1]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, parallel=True)
 def correct_sum(voxel_ijk: NDArray[np.float64], voxel_cell: NDArray[np.int64], routes: NDArray[np.float32],
                 cell_start: NDArray[np.int64], cell_clusters: NDArray[np.int64],
                 f: float, slack: float, ratio: float, start: NDArray[np.int64], order: NDArray[np.int64],
@@ -332,9 +332,10 @@ def correct_sum(voxel_ijk: NDArray[np.float64], voxel_cell: NDArray[np.int64], r
     """Add (1)'s terms to ``change`` and the routed light to ``routed``; ``cut`` where a voxel had a term."""
     n_channels = near.shape[0]
     n = voxel_ijk.shape[0]
-    for p in range(n):
+    for p in numba.prange(n):
         x, y, z = voxel_ijk[p, 0], voxel_ijk[p, 1], voxel_ijk[p, 2]
         cell = voxel_cell[p]
+        straight = np.zeros(n_channels)
         for t in range(cell_start[cell], cell_start[cell + 1]):
             c = cell_clusters[t]
             route = routes[c, cell] * f
@@ -351,22 +352,29 @@ def correct_sum(voxel_ijk: NDArray[np.float64], voxel_cell: NDArray[np.int64], r
                         change[ch, p] += now - cluster_flux[c] * _far_profile(far, ch, r_centre, steps)
                         routed[ch, p] += now
                 continue
+            # Each seed nearer than the route: its straight term out, and its flux at the route's length in.
+            rerouted = 0.0
+            straight[:] = 0.0
+            reach = length * length
             for q in range(start[c], start[c + 1]):
                 s = order[q]
                 a, b, e = x - seed_ijk[s, 0], y - seed_ijk[s, 1], z - seed_ijk[s, 2]
                 squared = a * a + b * b + e * e
-                r = np.sqrt(squared)
-                if length <= r:
+                if squared >= reach:
                     continue
+                rerouted += flux[s]
+                if squared <= 9.0:
+                    for ch in range(n_channels):
+                        straight[ch] += flux[s] * near[ch, int(squared + 0.5)]
+                else:
+                    r = np.sqrt(squared)
+                    for ch in range(n_channels):
+                        straight[ch] += flux[s] * _far_profile(far, ch, r, steps)
+            if rerouted > 0.0:
                 for ch in range(n_channels):
-                    if squared <= 9.0:
-                        straight = near[ch, int(squared + 0.5)]
-                    else:
-                        straight = _far_profile(far, ch, r, steps)
-                    now = flux[s] * _far_profile(far, ch, length, steps)
-                    change[ch, p] += now - flux[s] * straight
+                    now = rerouted * _far_profile(far, ch, length, steps)
+                    change[ch, p] += now - straight[ch]
                     routed[ch, p] += now
-
 
 
 def following_routes(seed_sum: Callable[..., NDArray[np.float64]], grid: RouteGrid
