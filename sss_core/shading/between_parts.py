@@ -92,8 +92,10 @@ def facing_voxels(labels: NDArray[np.int32], occupancy: NDArray[np.bool_], voxel
     position = np.full(occupancy.size, -1, dtype=np.int32)
     position[voxels] = np.arange(len(voxels), dtype=np.int32)
     own = np.zeros(len(voxels), dtype=np.bool_) if cut is None else np.ascontiguousarray(cut, dtype=np.bool_)
+    several = len(np.unique(labels[voxels])) > 1
+    walkers = np.arange(len(voxels), dtype=np.int64) if several else np.flatnonzero(own).astype(np.int64)
     return facing_pairs(np.ascontiguousarray(occupancy, dtype=np.bool_), labels, position, voxels, EXCHANGE_REACH,
-                        own)
+                        own, walkers)
 
 
 def across_air(
@@ -225,19 +227,19 @@ def sum_by_parts(
 
 @numba.njit(cache=True, nogil=True)
 def facing_pairs(occupancy: NDArray[np.bool_], labels: NDArray[np.int32], position: NDArray[np.int32],
-                 voxels: NDArray[np.int64], reach: int, own: NDArray[np.bool_]
+                 voxels: NDArray[np.int64], reach: int, own: NDArray[np.bool_], walkers: NDArray[np.int64]
                  ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Positions (in ``voxels``) of each voxel v and of the first voxel u of another part that v sees along an axis.
 
-    From v, each of the six axes is walked through empty voxels for at most ``reach`` of them; the first
-    occupied voxel ends the walk, and is kept when it is shaded (in ``voxels``) and of another part, or of v's
-    own part where ``own[v]``.
+    From v (each of ``walkers``, positions in ``voxels``), each of the six axes is walked through empty voxels
+    for at most ``reach`` of them; the first occupied voxel ends the walk, and is kept when it is shaded (in
+    ``voxels``) and of another part, or of v's own part where ``own[v]``.
     """
     nx, ny, nz = occupancy.shape
-    receiver = np.empty(6 * voxels.shape[0], dtype=np.int64)
-    sender = np.empty(6 * voxels.shape[0], dtype=np.int64)
+    receiver = np.empty(6 * walkers.shape[0], dtype=np.int64)
+    sender = np.empty(6 * walkers.shape[0], dtype=np.int64)
     count = 0
-    for q in range(voxels.shape[0]):
+    for q in walkers:
         v = voxels[q]
         i, j, k = v // (ny * nz), (v // nz) % ny, v % nz
         for axis in range(3):
