@@ -197,10 +197,12 @@ def spreading_depth(
     neighbourhood : int, default: 26
         The solver's stencil, which says which voxels touch (:func:`~sss_core.shading.between_parts.connected_parts`).
     follow_medium : bool, default: True
-        Seeds light only their own connected part, and light crosses a narrow
-        gap of air between parts only from face to face (:func:`~sss_core.shading.between_parts.across_air`).
-        False: the straight-line sum over every seed, through the air too (the
-        model before issue 23, item 4); on a body of one part the two agree.
+        Seeds light only their own connected part, along their routes through
+        it where a straight line would cross its air (:mod:`sss_core.shading.routes`),
+        and light crosses a narrow gap of air only from face to face
+        (:func:`~sss_core.shading.between_parts.across_air`). False: the
+        straight-line sum over every seed, through the air too (the model
+        before issue 23, item 4); on a convex body the two agree bit for bit.
 
     Examples
     --------
