@@ -335,6 +335,8 @@ def correct_sum(voxel_ijk: NDArray[np.float64], voxel_cell: NDArray[np.int64], r
     for p in numba.prange(n):
         x, y, z = voxel_ijk[p, 0], voxel_ijk[p, 1], voxel_ijk[p, 2]
         cell = voxel_cell[p]
+        if cell < 0:
+            continue  # an empty voxel (none of the model's): no route reaches it
         straight = np.zeros(n_channels)
         for t in range(cell_start[cell], cell_start[cell + 1]):
             c = cell_clusters[t]
