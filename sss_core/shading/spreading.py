@@ -55,10 +55,14 @@ between parts from face to face (:func:`~sss_core.shading.between_parts.across_a
 other part takes the exitance as a new seed, to and fro). On the ``gap``
 model against the path tracer this brought the debiased rRMSE from 0.318
 (the straight line through the air) to 0.285; each part on its own, with
-nothing across, was 0.372. Inside one part (the ``ushape``'s arms) the line
-is still straight, through the part's air too: only the best seed's path is
-known per voxel, and scaling the sum by that path's length changed nothing
-measurable there (docs/model.md). A channel without absorption (σtr = 0) spreads
+nothing across, was 0.372. Inside one part a cluster of seeds lights a voxel
+at the length of its route through the medium where that is longer than the
+straight line (:mod:`sss_core.shading.routes`: one route search per cluster
+on a coarse grid), and a voxel that lost at least 5 % of its light so takes
+what crosses its own part's air from face to face, as between parts. On the
+side-lit ``ushape`` (its arms 0.7 mm apart) at R=96 the debiased rRMSE went
+from 0.320 to 0.283 (the dipole 0.314); a convex part is unchanged bit for
+bit (docs/benchmarks.md). A channel without absorption (σtr = 0) spreads
 without loss.
 
 References: H. W. Jensen, S. R. Marschner, M. Levoy, P. Hanrahan, "A
@@ -193,10 +197,12 @@ def spreading_depth(
     neighbourhood : int, default: 26
         The solver's stencil, which says which voxels touch (:func:`~sss_core.shading.between_parts.connected_parts`).
     follow_medium : bool, default: True
-        Seeds light only their own connected part, and light crosses a narrow
-        gap of air between parts only from face to face (:func:`~sss_core.shading.between_parts.across_air`).
-        False: the straight-line sum over every seed, through the air too (the
-        model before issue 23, item 4); on a body of one part the two agree.
+        Seeds light only their own connected part, along their routes through
+        it where a straight line would cross its air (:mod:`sss_core.shading.routes`),
+        and light crosses a narrow gap of air only from face to face
+        (:func:`~sss_core.shading.between_parts.across_air`). False: the
+        straight-line sum over every seed, through the air too (the model
+        before issue 23, item 4); on a convex body the two agree bit for bit.
 
     Examples
     --------
@@ -244,6 +250,8 @@ def spreading_depth(
     grid = (int(shape[1]), int(shape[2]), int(shape[3]))
     A = boundary_coefficient_a(eta)
     labels = connected_parts(material.occupancy, neighbourhood) if follow_medium and len(seed_index) else None
+    if follow_medium and len(seed_index) and labels is None:  # one part: its routes may still go round a bend
+        labels = material.occupancy.reshape(-1).astype(np.int32)
     if labels is None:
         summed = seed_sum(grid, voxel_size, seed_index, flux * transmitted, occupied, mean_s, mean_a, A=A)
     else:  # each part's seeds light that part only, and what crosses the air between parts is exchanged
