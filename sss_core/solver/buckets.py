@@ -123,60 +123,6 @@ def initialise_values(occupied: NDArray[np.int64], dist: NDArray[np.float64], pr
         pred[i] = -1
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _relax_edge(
-    k: int | np.int64, p: np.int64, d: float, kp: float, check: bool, me: int, owner: NDArray[np.uint8],
-    current: np.int64, inv_delta: float, mask: np.int64, queued: np.uint8, dist: NDArray[np.float64],
-    pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
-    crossed_steps: NDArray[np.int64] | None, count: NDArray[np.int64], cap: int, ring: NDArray[np.int32],
-    messages: Messages, added: int, n_msg: int,
-) -> tuple[int, int]:
-    """Relax edge k out of the voxel p being settled (value d): queue its far end, or write a message for another
-    slab; returns the updated (entries queued, messages written)."""
-    ku = np.uint64(k)
-    steps, lengths, weights, crossed_start, _ = edges
-    if crossed_steps is not None:
-        if check and crosses_empty(owner, p, k, crossed_start, crossed_steps, EMPTY):
-            return added, n_msg
-    q = np.uint64(p + steps[ku])
-    if kappa is None:  # a homogeneous medium: numba compiles this test away
-        nd = d + weights[ku]
-    else:
-        nd = d + lengths[ku] * (kp + kappa[q]) * 0.5
-    # No state check: settled voxels hold their final value, so this rejects them; an empty voxel (+inf)
-    # passes, but only at the object's surface, and its owner (EMPTY) drops it below. Only an edge of a voxel with
-    # ``check`` set comes here untested: the others' tests were made for their edge mask.
-    old = dist[q]
-    if check and not nd < old:
-        return added, n_msg
-    o = owner[q]
-    if o != me:
-        if o == EMPTY:
-            return added, n_msg
-        msg_node, msg_value, msg_pred = messages
-        msg_node[n_msg] = np.int64(q)
-        msg_value[n_msg] = nd
-        msg_pred[n_msg] = p
-        return added, n_msg + 1
-    b = np.int64(nd * inv_delta)
-    if b <= current:
-        b = current + 1  # rounding can put a value a hair below the next bucket
-    dist[q] = nd
-    pred[q] = p
-    if state[q] == queued:
-        # q waits in the bucket of its old value already: queue it again only if that changed.
-        old_bucket = np.int64(old * inv_delta)
-        if old_bucket <= current:
-            old_bucket = current + 1
-        if old_bucket == b:
-            return added, n_msg
-    state[q] = queued
-    slot = np.uint64(b & mask)
-    ring[np.uint64(np.int64(slot) * cap + count[slot])] = q
-    count[slot] += 1
-    return added + 1, n_msg
-
-
 @numba.njit(cache=True, nogil=True)
 def _settle_bucket(
     ring: NDArray[np.int32], base: int | np.integer[Any], waiting: int, me: int, owner: NDArray[np.uint8], current: np.int64,
@@ -192,8 +138,9 @@ def _settle_bucket(
     so numba reads and writes without a wrap-around test.
     """
     added = 0
-    nsteps = edges.steps.shape[0]
-    unobstructed = edges.unobstructed
+    steps, lengths, weights, crossed_start, unobstructed = edges
+    msg_node, msg_value, msg_pred = messages
+    nsteps = steps.shape[0]
     for e in range(waiting):
         p = np.int64(ring[np.uint64(base + e)])
         pu = np.uint64(p)
@@ -214,11 +161,48 @@ def _settle_bucket(
             # long edge may cross an empty voxel.
             todo = full_chunk(first, stop) if check else improving_edges(p, d, kp, first, stop, dist, kappa, edges)
             while todo:
-                k = first + np.int64(lowest_bit(todo))
+                ku = np.uint64(first) + lowest_bit(todo)
                 todo &= todo - np.uint64(1)
-                added, n_msg = _relax_edge(k, p, d, kp, check, me, owner, current, inv_delta, mask, queued, dist,
-                                           pred, state, kappa, edges, crossed_steps, count, cap, ring, messages,
-                                           added, n_msg)
+                if crossed_steps is not None:
+                    if check and crosses_empty(owner, p, np.int64(ku), crossed_start, crossed_steps, EMPTY):
+                        continue
+                q = np.uint64(p + steps[ku])
+                if kappa is None:
+                    nd = d + weights[ku]
+                else:
+                    nd = d + lengths[ku] * (kp + kappa[q]) * 0.5
+                # No state check: settled voxels hold their final value, so the test rejects them; an empty voxel
+                # (+inf) passes, but only at the object's surface, and its owner (EMPTY) drops it below. Only an
+                # edge of a voxel with ``check`` set comes here untested (the others' tests made the mask).
+                old = dist[q]
+                if check and not nd < old:
+                    continue
+                o = owner[q]
+                if o != me:
+                    if o == EMPTY:
+                        continue
+                    msg_node[n_msg] = np.int64(q)
+                    msg_value[n_msg] = nd
+                    msg_pred[n_msg] = p
+                    n_msg += 1
+                    continue
+                b = np.int64(nd * inv_delta)
+                if b <= current:
+                    b = current + 1  # rounding can put a value a hair below the next bucket
+                dist[q] = nd
+                pred[q] = p
+                if state[q] == queued:
+                    # q waits in the bucket of its old value already: queue it again only if that changed.
+                    old_bucket = np.int64(old * inv_delta)
+                    if old_bucket <= current:
+                        old_bucket = current + 1
+                    if old_bucket == b:
+                        continue
+                state[q] = queued
+                slot = np.uint64(b & mask)
+                ring[np.uint64(np.int64(slot) * cap + count[slot])] = q
+                count[slot] += 1
+                added += 1
     return added, n_msg
 
 
