@@ -113,65 +113,57 @@ def ring_rows(n_occupied: int, n_buckets: int) -> int:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _relax(k: int | np.int64, p: np.int64, d: float, kp: float, check: bool, current: np.int64, inv_delta: float,
-           mask: np.int64, cap: np.int64, dist: NDArray[np.float64], pred: NDArray[np.int32],
-           state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
-           crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int | np.int64:
-    """Relax edge k out of the voxel p being settled (value d); returns the count of the bucket it queued into, else 0.
-
-    Every index is unsigned: numba then indexes without the test and fix for
-    a negative (wrap-around) index, which cost about a tenth of the kernel's
-    time (measured on the bunny at resolution 128, one thread).
-    """
-    ku = np.uint64(k)
-    steps, lengths, weights, crossed_start, _ = edges
-    if crossed_steps is not None:
-        if check and crosses_empty(state, p, k, crossed_start, crossed_steps, EMPTY):
-            return 0
-    q = np.uint64(p + steps[ku])
-    if kappa is None:
-        nd = d + weights[ku]
-    else:
-        nd = d + lengths[ku] * (kp + kappa[q]) * 0.5
-    old = dist[q]
-    # Settled voxels hold their final value, which rejects nd; the empty shell holds -inf and rejects it too. Only an
-    # edge of a voxel with ``check`` set is relaxed untested: the others' tests were made for their edge mask.
-    if check and not nd < old:
-        return 0
-    sq = state[q]
-    if sq == EMPTY:
-        return 0
-    b = np.int64(nd * inv_delta)
-    if b <= current:
-        b = current + 1  # rounding can put a value a hair below the next bucket
-    dist[q] = nd
-    pred[q] = p
-    state[q] = _QUEUED
-    if sq == _QUEUED:
-        old_bucket = np.int64(old * inv_delta)
-        if old_bucket <= current:
-            old_bucket = current + 1
-        if old_bucket == b:
-            return 0  # already waiting in the bucket of its new value
-    sl = np.uint64(b & mask)
-    ring[np.uint64(np.int64(sl) * cap + count[sl])] = q
-    count[sl] += 1
-    return count[sl]
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
 def _relax_marked(todo: np.uint64, first: int | np.int64, p: np.int64, d: float, kp: float, check: bool,
                   current: np.int64, inv_delta: float, mask: np.int64, cap: np.int64, dist: NDArray[np.float64],
                   pred: NDArray[np.int32], state: NDArray[np.uint8], kappa: NDArray[np.float64] | None, edges: Edges,
                   crossed_steps: NDArray[np.int64] | None, ring: NDArray[np.int32], count: NDArray[np.int64]) -> int:
-    """Relax the edges ``first + b`` for each set bit b of ``todo``; returns the entries queued."""
+    """Relax the edges ``first + b`` for each set bit b of ``todo`` out of the voxel p being settled (value d);
+    returns the entries queued.
+
+    Every index is unsigned: numba then indexes without the test and fix for
+    a negative (wrap-around) index, which cost about a tenth of the kernel's
+    time (measured on the bunny at resolution 128, one thread). The body is
+    written here, in the loop, not in a function of its own: inlined with its
+    early returns, such a function made the kernel 5× slower with 98
+    neighbours (the slab kernel's twin, 2×).
+    """
     added = 0
+    steps, lengths, weights, crossed_start, _ = edges
     while todo:
-        k = first + np.int64(lowest_bit(todo))
+        ku = np.uint64(first) + lowest_bit(todo)
         todo &= todo - np.uint64(1)
-        if _relax(k, p, d, kp, check, current, inv_delta, mask, cap, dist, pred, state, kappa, edges, crossed_steps,
-                  ring, count):
-            added += 1
+        if crossed_steps is not None:
+            if check and crosses_empty(state, p, np.int64(ku), crossed_start, crossed_steps, EMPTY):
+                continue
+        q = np.uint64(p + steps[ku])
+        if kappa is None:
+            nd = d + weights[ku]
+        else:
+            nd = d + lengths[ku] * (kp + kappa[q]) * 0.5
+        old = dist[q]
+        # Settled voxels hold their final value, which rejects nd; the empty shell holds -inf and rejects it too.
+        # Only an edge of a voxel with ``check`` set comes here untested: the others' tests made the mask.
+        if check and not nd < old:
+            continue
+        sq = state[q]
+        if sq == EMPTY:
+            continue
+        b = np.int64(nd * inv_delta)
+        if b <= current:
+            b = current + 1  # rounding can put a value a hair below the next bucket
+        dist[q] = nd
+        pred[q] = p
+        state[q] = _QUEUED
+        if sq == _QUEUED:
+            old_bucket = np.int64(old * inv_delta)
+            if old_bucket <= current:
+                old_bucket = current + 1
+            if old_bucket == b:
+                continue  # already waiting in the bucket of its new value
+        sl = np.uint64(b & mask)
+        ring[np.uint64(np.int64(sl) * cap + count[sl])] = q
+        count[sl] += 1
+        added += 1
     return added
 
 
