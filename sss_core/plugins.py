@@ -130,6 +130,11 @@ class MethodEstimate:
         tracer's, from the spread of its independent passes); None where the method gives no noise
         estimate (a deterministic one has no noise). The comparison removes it from
         ``relative_rmse_debiased`` (:mod:`sss_core.analysis.metrics`).
+    image_halves : numpy.ndarray, optional
+        ``(2, height, width, 3)``: two independent estimates of ``image`` whose noise is independent (the path
+        tracer's even and odd passes), of which ``image`` is the sample-weighted mean; None where the method
+        gives none. The comparison takes the noise-aware contrast from them
+        (:func:`sss_core.analysis.metrics.noise_aware_contrast_stops`).
     timings_ms : dict
         Wall time of each of the method's stages.
     info : dict
@@ -142,6 +147,7 @@ class MethodEstimate:
     timings_ms: dict[str, float] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
     image_variance: NDArray[np.float64] | None = None
+    image_halves: NDArray[np.float64] | None = None
 
 
 @runtime_checkable

@@ -65,11 +65,19 @@ visible from the camera, the reference pixel it projects to; 0 at hidden
 vertices (``info["visible_vertices"]`` says how many). The ``image`` is the
 reference; the per-vertex values are for display only.
 
+Halves. The estimate's ``image_halves`` are the sample-weighted means of the
+even and of the odd passes (:class:`~plugins.path_traced.passes.PassSums`):
+two independent images, whose noise is independent, for the noise-aware
+contrast (:func:`sss_core.analysis.metrics.noise_aware_contrast_stops`).
+None with a single pass.
+
 Results are kept in the project's cache (:mod:`sss_core.cache`, kind
 ``path-traced``) keyed by a hash of the mesh arrays, the material
 coefficients, the light, the camera (``Camera.to_dict()``), the resolved
 options and the Mitsuba version and variant; a damaged entry is removed and
-rendered again.
+rendered again. An entry cached before the halves were kept has the same key:
+it is rendered again (the same seeds give the same image) with
+``info["cache"]`` ``"outdated"`` and the reason in ``info["cache_outdated"]``.
 """
 
 from __future__ import annotations
@@ -179,17 +187,29 @@ def cache_dir() -> Path:
     return cache.cache_folder(CACHE_KIND)
 
 
-#: The arrays of a cache entry and their dimensions.
+#: The arrays of a cache entry and their dimensions (``halves`` is checked by :func:`_check_entry`: an entry
+#: without it is outdated rather than damaged).
 CACHE_ARRAYS = {"image": 3, "variance": 3, "info": 0}
 
 
+class OutdatedEntry(ValueError):
+    """A cache entry from before the half images were kept: rendered again, not reported as damaged."""
+
+
+#: Why an outdated entry is rendered again, as ``info["cache_outdated"]`` says it.
+OUTDATED_REASON = ("it was cached before the reference kept its two half images (for the noise-aware contrast), "
+                   "so it was rendered again")
+
+
 def _check_entry(arrays: dict[str, NDArray[Any]], width: int, height: int) -> None:
-    """A cached reference must be the image asked for, finite, its variance too, with its info as a JSON table."""
-    for name in ("image", "variance"):
+    """A cached reference must be the image asked for, finite, its variance and halves too, its info a JSON table."""
+    if "halves" not in arrays:
+        raise OutdatedEntry(OUTDATED_REASON)
+    for name, shape in (("image", (height, width, 3)), ("variance", (height, width, 3)),
+                        ("halves", (2, height, width, 3))):
         values = arrays[name]
-        if values.shape != (height, width, 3) or not np.issubdtype(values.dtype, np.floating):
-            raise ValueError(f"its {name} has shape {values.shape} and type {values.dtype}, not ({height}, {width}, 3) "
-                             "floats")
+        if values.shape != shape or not np.issubdtype(values.dtype, np.floating):
+            raise ValueError(f"its {name} has shape {values.shape} and type {values.dtype}, not {shape} floats")
         if not np.all(np.isfinite(values)):
             raise ValueError(f"its {name} has NaN or infinite values")
     if np.any(arrays["variance"] < 0):
@@ -448,33 +468,40 @@ class PathTracedMethod:
             if found.arrays is not None:
                 image = np.asarray(found.arrays["image"], dtype=np.float64)
                 variance = np.asarray(found.arrays["variance"], dtype=np.float64)
+                halves = np.asarray(found.arrays["halves"], dtype=np.float64)
                 info = json.loads(str(found.arrays["info"]))
                 report(1.0, "from the cache")
                 vertex, visible = project_to_vertices(scene.mesh, image, camera)
                 info.update(cache="hit", cache_file=str(found.path), visible_vertices=int(visible.sum()))
                 elapsed = (time.perf_counter() - start) * 1000.0
                 return MethodEstimate(vertex, image=image, timings_ms={"total": elapsed}, info=info,
-                                      image_variance=_known(variance, info))
-        image, variance, info, timings = self._render(mi, variant, sampling, scene, camera, opts, report)
+                                      image_variance=_known(variance, info), image_halves=_known(halves, info))
+        outdated = found is not None and found.status == "damaged" and found.reason.startswith(OutdatedEntry.__name__)
+        if outdated:
+            report(0.0, "the cached reference lacks its half images: rendering it again")
+        image, variance, halves, info, timings = self._render(mi, variant, sampling, scene, camera, opts, report)
         if opts.cache:
-            stored = cache.write_npz(CACHE_KIND, key, {"image": image, "variance": variance,
+            stored = cache.write_npz(CACHE_KIND, key, {"image": image, "variance": variance, "halves": halves,
                                                        "info": np.array(json.dumps(info))},
                                      required=CACHE_ARRAYS, compressed=True,
                                      check=lambda arrays: _check_entry(arrays, opts.width, opts.height))
             if stored.status == "kept":  # another process rendered it first: use its image, as every other one will
                 image = np.asarray(stored.arrays["image"], dtype=np.float64)
                 variance = np.asarray(stored.arrays["variance"], dtype=np.float64)
+                halves = np.asarray(stored.arrays["halves"], dtype=np.float64)
                 info = {**json.loads(str(stored.arrays["info"])), "cache_kept": "another process's, stored first"}
             if stored.path is not None:
                 info["cache_file"] = str(stored.path)
         info["cache"] = "off" if found is None else found.status  # "miss", or "damaged" (removed, rendered again)
-        if found is not None and found.status == "damaged":
+        if outdated:
+            info.update(cache="outdated", cache_outdated=OUTDATED_REASON)
+        elif found is not None and found.status == "damaged":
             info["cache_damaged"] = found.reason
         vertex, visible = project_to_vertices(scene.mesh, image, camera)
         info["visible_vertices"] = int(visible.sum())
         timings["total"] = (time.perf_counter() - start) * 1000.0
         return MethodEstimate(vertex, image=image, timings_ms=timings, info=info,
-                              image_variance=_known(variance, info))
+                              image_variance=_known(variance, info), image_halves=_known(halves, info))
 
     def _render(
         self,
@@ -485,7 +512,7 @@ class PathTracedMethod:
         camera: Camera,
         opts: PathTracedOptions,
         progress: ProgressCallback,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any], dict[str, float]]:
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], dict[str, Any], dict[str, float]]:
         width, height = opts.width, opts.height
         t0 = time.perf_counter()
         builder = _Scenes(mi, scene, camera, opts)
@@ -530,6 +557,7 @@ class PathTracedMethod:
                 planned = samples + sum(sizes)
         image: NDArray[np.float64] = image_flat.reshape(height, width, 3)
         variance: NDArray[np.float64] = variance_flat.reshape(height, width, 3)
+        halves: NDArray[np.float64] = sums.halves().reshape(2, height, width, 3)
         info: dict[str, Any] = {
             "renderer": f"Mitsuba {mi.__version__} volpath",
             "variant": variant,
@@ -547,15 +575,16 @@ class PathTracedMethod:
             "material": scene.material.description,
             "relative_noise": noise,
             "noise_estimate": "variance of the mean from the spread of the independent passes",
+            "half_spp": list(sums.half_samples),
             "vertex_radiance": "reference pixel at camera-visible vertices, 0 at hidden ones",
             "render_s": (time.perf_counter() - t0),
         }
         if target is not None:
             info.update(target_noise=target, pilot_spp=opts.spp, max_spp=opts.max_spp, rounds=rounds,
                         target_noise_reached=noise is not None and noise <= target)
-        return image, variance, info, {"build_scene": build_ms, "render": render_ms}
+        return image, variance, halves, info, {"build_scene": build_ms, "render": render_ms}
 
 
-def _known(variance: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float64] | None:
-    """The variance where the passes measured it (two or more); None (unknown) for a single pass."""
-    return variance if int(info.get("passes", 0)) >= 2 else None
+def _known(values: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float64] | None:
+    """The variance (or the halves) where the passes measured it (two or more); None (unknown) for a single pass."""
+    return values if int(info.get("passes", 0)) >= 2 else None

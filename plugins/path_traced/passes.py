@@ -10,6 +10,13 @@ unbiased for passes of any sizes (E Σ n_k (x_k − m)² = (P − 1) σ² for a
 per-sample variance σ²); for two equal halves a and b it is (a − b)² / 4.
 So there are always two passes at least (:func:`pass_sizes`).
 
+Two half images come from the same passes: A, the sample-weighted mean of
+the even passes (the first, third, ...), and B, that of the odd ones. Their
+noise is independent, so one can pick pixels by A's values and read them in
+B without the selection favouring B's noise (the noise-aware contrast,
+:func:`sss_core.analysis.metrics.noise_aware_contrast_stops`). The image is
+their sample-weighted mean.
+
 The relative noise of an image is sqrt(Σ var) / sqrt(Σ image²) over the
 object's pixels and the channels (:func:`sss_core.analysis.metrics.relative_noise`):
 the relative RMSE a perfect method would score against it. It falls as
@@ -47,29 +54,37 @@ def pass_sizes(spp: int, pass_spp: int) -> list[int]:
 class PassSums:
     """Running sums over passes, per pixel and channel: Σ n_k x_k, Σ n_k x_k², the samples N and the passes P.
 
+    And Σ n_k x_k over the even and over the odd passes (:meth:`halves`).
+
     Examples
     --------
     >>> import numpy as np
     >>> from plugins.path_traced.passes import PassSums
     >>> sums = PassSums(1)
-    >>> sums.add(0, np.array([1.0]), 2); sums.add(0, np.array([3.0]), 2); sums.count(2); sums.count(2)
+    >>> sums.add(0, np.array([1.0]), 2); sums.count(2); sums.add(0, np.array([3.0]), 2); sums.count(2)
     >>> float(sums.mean()[0, 0]), float(sums.variance_of_mean()[0, 0])  # (a + b) / 2 and (a − b)² / 4
     (2.0, 1.0)
+    >>> sums.halves()[:, 0, 0].tolist()  # the even passes' mean, the odd passes'
+    [1.0, 3.0]
     """
 
     def __init__(self, pixels: int) -> None:
         self.first = np.zeros((pixels, 3))
         self.second = np.zeros((pixels, 3))
+        self.half_sums = np.zeros((2, pixels, 3))
+        self.half_samples = [0, 0]
         self.samples = 0
         self.passes = 0
 
     def add(self, channel: int, values: NDArray[np.float64], spp: int) -> None:
-        """One pass's mean ``values`` ``(pixels,)`` of ``spp`` samples in one channel."""
+        """One pass's mean ``values`` ``(pixels,)`` of ``spp`` samples in one channel (the pass :meth:`count` ends)."""
         self.first[:, channel] += values * spp
         self.second[:, channel] += values**2 * spp
+        self.half_sums[self.passes % 2, :, channel] += values * spp
 
     def count(self, spp: int) -> None:
         """A pass of ``spp`` samples is done in every channel."""
+        self.half_samples[self.passes % 2] += spp
         self.samples += spp
         self.passes += 1
 
@@ -84,6 +99,13 @@ class PassSums:
         mean = self.mean()
         spread = np.maximum(self.second - self.samples * mean**2, 0.0)
         return spread / ((self.passes - 1) * self.samples)
+
+    def halves(self) -> NDArray[np.float64]:
+        """``(2, pixels, 3)``: the even passes' and the odd passes' sample-weighted means; zeros with a single pass."""
+        if self.passes < 2:
+            return np.zeros_like(self.half_sums)
+        counts = np.asarray(self.half_samples, dtype=np.float64)[:, None, None]
+        return np.asarray(self.half_sums / counts, dtype=np.float64)
 
 
 def relative_noise_on_mask(image: NDArray[np.float64], variance: NDArray[np.float64], mask: NDArray[np.bool_],

@@ -59,6 +59,8 @@ image pixels on the object's mask, weighted equally.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -391,9 +393,220 @@ def contrast_noise(
     w = np.ones(len(lum)) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
     floored = np.maximum(lum, tiny)
     worst = 0.0
-    for low_q, high_q in ((CONTRAST_LOW / 2, 3 * CONTRAST_LOW / 2),
-                          (1 - 3 * (1 - CONTRAST_HIGH) / 2, 1 - (1 - CONTRAST_HIGH) / 2)):
-        low, high = weighted_quantile(floored, low_q, w), weighted_quantile(floored, high_q, w)
-        band = finite & (floored >= low) & (floored <= high) & (w > 0)
+    for percentile in (CONTRAST_LOW, CONTRAST_HIGH):
+        band = finite & _percentile_band(floored, w, percentile)
         worst = max(worst, weighted_quantile(relative[band], 0.5, w[band]))
     return float(worst)
+
+
+def _percentile_band(values: NDArray[np.float64], weights: NDArray[np.float64], percentile: float) -> NDArray[np.bool_]:
+    """The samples around a contrast percentile p: between the p/2 and 3p/2 quantiles of ``values``.
+
+    For the high percentile mirrored: 1 − 3(1 − p)/2 to 1 − (1 − p)/2. Samples
+    tied at an edge (at the floor) are all in; weightless ones never.
+    """
+    tail = min(percentile, 1.0 - percentile)
+    centre = percentile
+    low = weighted_quantile(values, max(centre - tail / 2, 0.0), weights)
+    high = weighted_quantile(values, min(centre + tail / 2, 1.0), weights)
+    return np.asarray((values >= low) & (values <= high) & (weights > 0), dtype=np.bool_)
+
+
+def noise_aware_contrast_stops(
+    half_a: NDArray[np.floating],
+    half_b: NDArray[np.floating],
+    *,
+    weights: NDArray[np.floating] | None = None,
+    floor: float = 1e-4,
+) -> float:
+    """Contrast in stops of a Monte Carlo estimate, from two independent halves, which its noise does not inflate.
+
+    Each percentile p of :func:`contrast_stops` is taken by cross-validation:
+    the samples are ranked by half A's luminance, those around A's p-th
+    quantile are picked (between its p/2 and 3p/2 quantiles, mirrored for the
+    high one; :func:`contrast_noise` takes the same band) and their luminance
+    is read in half B, as a weighted mean. B's noise is independent of the
+    choice, so the choice no longer picks the samples that noise made dark
+    (or bright): the mean of B over them is an unbiased estimate of the
+    mean of the truth over them. The same with A and B swapped, and the two
+    reads averaged; the contrast is log₂ of the high level over the low one.
+    Values below ``floor`` × the largest luminance of the halves' mean are
+    raised to it, as in :func:`contrast_stops`.
+
+    On a noiseless estimate (A = B) it is the plain contrast up to the band's
+    spread: the mean over the band against the quantile, within 0.02 stops
+    for a luminance spread evenly in log over 9 stops. With noise it errs the
+    other way from the plain contrast: where the noise shuffles the ranking
+    among samples whose truth differs, the picked samples are a mixture
+    around the percentile and their mean lies nearer the middle (0.2 stops
+    low where each half's relative noise is 0.5 at the dark end and falls
+    with brightness, on a luminance spread evenly over 7 stops; nothing
+    where the dark end is a plateau of equal truth). Where a half leaves
+    more samples at the floor than the band holds (pixels no sample lit),
+    the band takes them all and the low level is the mean of every unlit
+    pixel. :func:`noise_aware_contrast_noise` measures both, and
+    :data:`NOISE_AWARE_NOISE_LIMITS` says when the figure is to be trusted.
+
+    Parameters
+    ----------
+    half_a, half_b : numpy.ndarray
+        ``(samples, 3)`` (or grey ``(samples,)``) linear values: two estimates of the same image with
+        independent noise (the path tracer's even and odd passes).
+    weights : numpy.ndarray, optional
+        ``(samples,)`` non-negative weights; pixels weigh the same.
+    floor : float, default: 1e-4
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.analysis.metrics import contrast_stops, noise_aware_contrast_stops
+    >>> grey = np.geomspace(1.0, 1024.0, 1001)
+    >>> round(noise_aware_contrast_stops(grey, grey), 2), round(contrast_stops(grey), 2)  # noiseless: the same
+    (9.0, 9.0)
+    >>> truth = np.concatenate([np.full(500, 1.0), np.geomspace(1.0, 256.0, 500)])  # a dark half, then 8 stops
+    >>> rng = np.random.default_rng(0)  # each half's relative noise 1/sqrt(2 truth), the mean's 0.5 in the dark
+    >>> a, b = (rng.gamma(2 * truth, 0.5) for _ in range(2))
+    >>> [round(c, 1) for c in (contrast_stops(truth), contrast_stops((a + b) / 2), noise_aware_contrast_stops(a, b))]
+    [7.2, 8.5, 7.1]
+    """
+    levels = [max(0.5 * (band.read_mean + other.read_mean), band.tiny)
+              for band, other in _cross_bands(half_a, half_b, weights=weights, floor=floor)]
+    if not levels:
+        return 0.0
+    return float(np.log2(levels[1] / levels[0]))
+
+
+def noise_aware_contrast_noise(
+    half_a: NDArray[np.floating],
+    half_b: NDArray[np.floating],
+    variance: NDArray[np.floating],
+    *,
+    weights: NDArray[np.floating] | None = None,
+    floor: float = 1e-4,
+) -> tuple[float, float]:
+    """Each half's relative noise among the samples :func:`noise_aware_contrast_stops` picks, at its low and high percentile.
+
+    For each percentile, the larger over the two ways round (picked by A, by
+    B) of the weighted median of σ_half / L over the picked samples, L the
+    band's level as the other half reads it and σ_half = sqrt(2) σ_L (σ_L = Σ_c w_c σ_c from
+    the ``variance`` of the halves' mean, as :func:`contrast_noise` takes it;
+    a half of half the samples has twice the variance). A picked sample at or
+    below the floor counts :data:`FLOORED_NOISE` (1): where a half leaves more
+    samples unlit than the band holds, the band is every unlit sample and the
+    percentile is not resolved at all.
+
+    The noise-aware contrast is low (never high) by what the picking noise
+    mixes into the band: samples whose truth lies nearer the middle. How much
+    depends on how fast the truth's distribution falls at the percentile
+    (nothing inside a plateau of equal values, the dark side of a back-lit
+    body), so :data:`NOISE_AWARE_NOISE_LIMITS` bounds the two ends apart.
+
+    Parameters
+    ----------
+    half_a, half_b : numpy.ndarray
+        As for :func:`noise_aware_contrast_stops`.
+    variance : numpy.ndarray
+        The variance of each value of the halves' mean (the estimate's own), of their shape.
+    weights : numpy.ndarray, optional
+    floor : float, default: 1e-4
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sss_core.analysis.metrics import noise_aware_contrast_noise
+    >>> grey = np.geomspace(1.0, 1024.0, 1000)
+    >>> [round(x, 2) for x in noise_aware_contrast_noise(grey, grey, (0.05 * grey) ** 2)]  # each half 0.05 sqrt(2)
+    [0.07, 0.07]
+    >>> unlit = np.concatenate([np.zeros(100), grey])
+    >>> noise_aware_contrast_noise(unlit, unlit, np.zeros(1100))[0]
+    1.0
+    """
+    half = _samples(half_a, "half")
+    var = np.asarray(variance, dtype=np.float64)
+    var = var[:, None] if var.ndim == 1 else var
+    if var.shape != half.shape:
+        raise SSSInputError(f"The variance must have the halves' shape, {half.shape}; got {var.shape}.")
+    sd_half = np.sqrt(2.0) * luminance(np.sqrt(np.maximum(np.where(np.isfinite(var), var, 0.0), 0.0)))
+    noise = []
+    for pair in _cross_bands(half_a, half_b, weights=weights, floor=floor):
+        worst = 0.0
+        for band in pair:
+            # Relative to the band's level as the other half reads it: the picking half's own values are those
+            # its noise made dark (or bright), so the noise over them would read larger (smaller) than it is.
+            relative = np.where(band.chosen > band.tiny, sd_half[band.picked] / max(band.read_mean, band.tiny),
+                                FLOORED_NOISE)
+            worst = max(worst, weighted_quantile(relative, 0.5, band.weights))
+        noise.append(float(worst))
+    if not noise:
+        return FLOORED_NOISE, FLOORED_NOISE
+    return noise[0], noise[1]
+
+
+#: The noise-aware contrast is trusted while each half's relative noise at its percentiles
+#: (:func:`noise_aware_contrast_noise`) is at most these, at the low and at the high one. In synthetic tests
+#: (luminance spread evenly in log, log-normal, a dark plateau under a ramp; 3-7 stops; gamma noise falling
+#: with brightness as a path tracer's or the same everywhere) it was then at most about 0.3 stops low; the
+#: bright end is bound harder because there the truth's distribution falls fast, so noise mixes more in.
+NOISE_AWARE_NOISE_LIMITS = (0.5, 0.25)
+
+
+@dataclass(frozen=True)
+class _Band:
+    """The samples picked around one percentile by one half, and their values in the other."""
+
+    picked: NDArray[np.bool_]
+    chosen: NDArray[np.float64]
+    read: NDArray[np.float64]
+    weights: NDArray[np.float64]
+    read_mean: float
+    floored_share: float
+    tiny: float
+
+
+def _cross_bands(half_a: NDArray[np.floating], half_b: NDArray[np.floating], *,
+                 weights: NDArray[np.floating] | None, floor: float) -> list[tuple[_Band, _Band]]:
+    """For the low and the high percentile: the band picked by A and read in B, and the reverse (empty: all black)."""
+    if not np.isfinite(floor) or floor <= 0:
+        raise SSSInputError(f"The log floor must be a positive fraction; got {floor}.")
+    lum_a, lum_b = (luminance(_samples(half, "half")) for half in (half_a, half_b))
+    if lum_a.shape != lum_b.shape:
+        raise SSSInputError(f"The two halves must have the same samples; got {lum_a.shape[0]} and {lum_b.shape[0]}.")
+    w = _sample_weights(weights, len(lum_a))
+    finite = np.isfinite(lum_a) & np.isfinite(lum_b)
+    if not np.any(finite & (w > 0)):
+        raise SSSInputError("There is nothing to take a contrast of: the halves have no finite samples.")
+    w = np.where(finite, w, 0.0)
+    lum_a, lum_b = np.where(finite, lum_a, 0.0), np.where(finite, lum_b, 0.0)
+    brightest = float(np.max((lum_a + lum_b)[w > 0])) / 2.0
+    if brightest <= 0:
+        return []
+    tiny = floor * brightest
+    pairs = []
+    for percentile in (CONTRAST_LOW, CONTRAST_HIGH):
+        bands = []
+        for chosen, read in ((lum_a, lum_b), (lum_b, lum_a)):
+            picked = _percentile_band(np.maximum(chosen, tiny), w, percentile)
+            band_w = w[picked]
+            total = float(np.sum(band_w))
+            bands.append(_Band(picked, chosen[picked], read[picked], band_w, float(np.sum(band_w * read[picked]) / total),
+                               float(np.sum(band_w * (chosen[picked] <= tiny)) / total), tiny))
+        pairs.append((bands[0], bands[1]))
+    return pairs
+
+
+def _samples(values: NDArray[np.floating], what: str) -> NDArray[np.float64]:
+    """``values`` as ``(samples, 1 or 3)`` floats; one sentence otherwise."""
+    array = np.asarray(values, dtype=np.float64)
+    array = array[:, None] if array.ndim == 1 else array
+    if array.ndim != 2 or array.shape[1] not in (1, 3):
+        raise SSSInputError(f"Contrast is taken over (samples, 3) RGB or (samples,) grey values; the {what} has "
+                            f"shape {array.shape}.")
+    return array
+
+
+def _sample_weights(weights: NDArray[np.floating] | None, count: int) -> NDArray[np.float64]:
+    """``weights`` as ``(count,)`` (ones by default); one sentence when they are not finite non-negative numbers."""
+    w = np.ones(count) if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
+    if len(w) != count or np.any(w < 0) or not np.all(np.isfinite(w)):
+        raise SSSInputError(f"The weights must be {count} finite non-negative numbers, one per sample.")
+    return w

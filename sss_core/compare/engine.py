@@ -12,8 +12,12 @@ measure at all, so it is refused too rather than reported as a match.
 Noise. Where an estimate carries its ``image_variance`` (the path tracer's),
 the comparison takes it out of the metrics (``relative_rmse_debiased``, see
 :mod:`sss_core.analysis.metrics`), reports the reference's relative noise
-(:attr:`Comparison.reference_relative_noise`) and flags a contrast that its
-noise inflates (:attr:`MethodResult.contrast_trusted`).
+(:attr:`Comparison.reference_relative_noise`). Where it also carries two
+independent ``image_halves``, its contrast is measured a second time so that
+the noise does not inflate it (:attr:`MethodResult.contrast_stops_noise_aware`,
+:func:`sss_core.analysis.metrics.noise_aware_contrast_stops`), and that one
+is the contrast the others are judged against; a contrast that even so is
+not to be trusted is flagged (:attr:`MethodResult.contrast_trusted`).
 
 Cancelling is the pipeline's mechanism: ``should_stop(method)`` is asked before
 each method, at each of its progress reports and after it returns; when it
@@ -37,6 +41,8 @@ from sss_core.analysis.metrics import (
     contrast_noise,
     contrast_stops,
     luminance,
+    noise_aware_contrast_noise,
+    noise_aware_contrast_stops,
     relative_noise,
     vertex_area_weights,
 )
@@ -106,6 +112,17 @@ def check_estimate(estimate: Any, scene: SceneResult) -> MethodEstimate:
             raise MethodFault(f"its {what} has {bad} NaN or infinite values")
     if estimate.image_variance is not None and np.any(np.asarray(estimate.image_variance, dtype=np.float64) < 0):
         raise MethodFault("its image_variance has negative values")
+    if estimate.image_halves is not None:
+        wanted = (2, *np.shape(estimate.image)) if estimate.image is not None else None
+        if wanted is None or np.shape(estimate.image_halves) != wanted:
+            raise MethodFault(f"its image_halves has shape {np.shape(estimate.image_halves)}, not "
+                              f"{wanted if wanted is not None else '(2, its image shape): it has no image'}")
+        try:
+            bad = int(np.count_nonzero(~np.isfinite(np.asarray(estimate.image_halves, dtype=np.float64))))
+        except (TypeError, ValueError) as error:
+            raise MethodFault(f"its image_halves is not numbers ({error})") from None
+        if bad:
+            raise MethodFault(f"its image_halves has {bad} NaN or infinite values")
     return estimate
 
 
@@ -323,14 +340,19 @@ def compare(
             _check_reference(reference, ref_image[mask])
     elif len(estimates) > 1:
         _check_reference(reference, ref_vertices[weights > 0])
-    # The noise of a Monte Carlo estimate (the path tracer's) on the compared pixels; None where none is given.
+    # The noise of a Monte Carlo estimate (the path tracer's) on the compared pixels, and its two independent
+    # halves; None where none is given.
     variances: dict[str, NDArray[np.float64] | None] = {name: None for name in estimates}
+    halves: dict[str, NDArray[np.float64] | None] = {name: None for name in estimates}
     if space == "image":
         for name, (_, estimate, _) in estimates.items():
-            own = estimate.image_variance
             # Its own image is what is compared (method_images) when it has the reference's size.
-            if own is not None and estimate.image is not None and np.shape(estimate.image)[:2] == ref_image.shape[:2]:
-                variances[name] = np.asarray(own, dtype=np.float64)[mask]
+            if estimate.image is None or np.shape(estimate.image)[:2] != ref_image.shape[:2]:
+                continue
+            if estimate.image_variance is not None:
+                variances[name] = np.asarray(estimate.image_variance, dtype=np.float64)[mask]
+            if estimate.image_halves is not None:
+                halves[name] = without_rounding_negatives(np.asarray(estimate.image_halves, dtype=np.float64))[:, mask]
     ref_variance = variances[reference]
     reference_noise = (relative_noise(ref_image[mask], ref_variance) if space == "image" and ref_variance is not None
                        and mask.any() else None)
@@ -350,11 +372,17 @@ def compare(
                                              estimate_variance=variances[name])
             else:
                 metrics = comparison_metrics(samples, ref_vertices, weights=weights)
-        own_variance = variances[name]
+        own_variance, own_halves = variances[name], halves[name]
         noise_at_contrast = (contrast_noise(samples, own_variance) if own_variance is not None and len(samples)
                              else None)
-        results[name] = MethodResult(name, label, estimate, wall, metrics,
-                                     _contrast_or_nan(samples, sample_weights), noise_at_contrast)
+        noise_aware = halves_noise = None
+        if own_halves is not None and len(samples):
+            noise_aware = noise_aware_contrast_stops(own_halves[0], own_halves[1])
+            # Without a variance the halves' noise is unknown: the noise-aware contrast is then not trusted.
+            halves_noise = (noise_aware_contrast_noise(own_halves[0], own_halves[1], own_variance)
+                            if own_variance is not None else None)
+        results[name] = MethodResult(name, label, estimate, wall, metrics, _contrast_or_nan(samples, sample_weights),
+                                     noise_at_contrast, noise_aware, halves_noise)
     timings["metrics"] = (time.perf_counter() - start) * 1000.0
     report(1.0, "comparison done")
     return Comparison(scene, reference, space, results, camera, timings, skipped, reference_noise)

@@ -126,7 +126,9 @@ def _summary_text(comparison: Comparison) -> str:
     lines = [f"reference: {comparison.reference} ({comparison.space} space)", ""]
     for name, result in comparison.results.items():
         noisy = "" if result.contrast_trusted else " (noisy)"
-        lines.append(f"{name}: {result.wall_ms / 1000.0:.2f} s, contrast {result.contrast_stops:.1f} stops{noisy}")
+        aware = (f" ({result.contrast_stops_noise_aware:.1f} noise-aware)"
+                 if result.contrast_stops_noise_aware is not None else "")
+        lines.append(f"{name}: {result.wall_ms / 1000.0:.2f} s, contrast {result.contrast_stops:.1f} stops{aware}{noisy}")
         if result.metrics:
             m = result.metrics
             lines.append(f"  scale {m['scale']:.3g}, rel. RMSE {m['relative_rmse']:.3f} "
@@ -140,8 +142,9 @@ def _summary_text(comparison: Comparison) -> str:
 
 
 def noise_lines(comparison: Comparison) -> list[str]:
-    """What the reference's noise means for the figures: its relative noise, and a contrast it inflates."""
-    from sss_core.analysis.metrics import CONTRAST_NOISE_LIMIT
+    """What the reference's noise means for the figures: its relative noise, its noise-aware contrast, and a
+    contrast that even so is not to be trusted."""
+    from sss_core.analysis.metrics import CONTRAST_NOISE_LIMIT, NOISE_AWARE_NOISE_LIMITS
 
     lines = []
     noise = comparison.reference_relative_noise
@@ -150,8 +153,20 @@ def noise_lines(comparison: Comparison) -> list[str]:
         samples = f" at {info['spp']} spp" if isinstance(info.get("spp"), int) else ""
         lines.append(f"  reference noise{samples}: {noise:.3f} (a perfect method's rel RMSE; 'debiased' has it "
                      "taken out)")
+    reference = comparison.results.get(comparison.reference)
+    if reference is not None and reference.contrast_stops_noise_aware is not None:
+        lines.append(f"  reference contrast {reference.contrast_stops_noise_aware:.2f} stops noise-aware "
+                     f"({reference.contrast_stops:.2f} plain): the methods' contrast is judged against the first")
     for name, result in comparison.results.items():
-        if not result.contrast_trusted:
+        if result.contrast_trusted:
+            continue
+        if result.contrast_stops_noise_aware is not None:
+            halves = result.contrast_noise_halves
+            measured = "unknown" if halves is None else f"{halves[0]:.2f} and {halves[1]:.2f}"
+            lines.append(f"  ? {name}'s contrast is not resolved even noise-aware (each half's relative noise at its "
+                         f"percentiles {measured}, over {NOISE_AWARE_NOISE_LIMITS[0]:g} and {NOISE_AWARE_NOISE_LIMITS[1]:g}; "
+                         "1 where unlit pixels set them): more samples (a lower --target-noise) would tell")
+        else:
             lines.append(f"  ? {name}'s contrast is inflated by its noise ({result.contrast_noise:.2f} relative at its "
                          f"percentiles, over {CONTRAST_NOISE_LIMIT:g}): more samples (a lower --target-noise) would tell")
     return lines
@@ -183,7 +198,9 @@ def format_comparison(comparison: Comparison) -> str:
         figures = (f"{m['scale']:>11.4g}{m['relative_rmse']:>10.3f}{m['relative_rmse_debiased']:>10.3f}"
                    f"{m['correlation_log_luminance']:>11.3f}{m['log_rmse_stops']:>10.2f}") if m else "  (reference)"
         flag = "" if result.contrast_trusted else "?"
-        lines.append(f"  {name:<16}{result.wall_ms / 1000.0:>9.2f}{result.contrast_stops:>8.2f}{flag or ' '}{figures}")
+        # The contrast column is the one the methods are judged by: the noise-aware one where there is one.
+        lines.append(f"  {name:<16}{result.wall_ms / 1000.0:>9.2f}{result.compared_contrast_stops:>8.2f}{flag or ' '}"
+                     f"{figures}")
     for name, reason in comparison.skipped.items():
         lines.append(f"  {name:<16} skipped: {reason}")
     lines.extend(noise_lines(comparison))

@@ -37,6 +37,13 @@ class MethodResult:
     contrast_noise : float, optional
         Where the method gives its noise (a path tracer), the relative noise of the samples at its
         contrast's percentiles (:func:`sss_core.analysis.metrics.contrast_noise`); None otherwise.
+    contrast_stops_noise_aware : float, optional
+        Where the method gives two independent halves of its image (a path tracer), its contrast taken so
+        that its noise does not inflate it (:func:`sss_core.analysis.metrics.noise_aware_contrast_stops`);
+        None otherwise.
+    contrast_noise_halves : tuple of float, optional
+        With it, each half's relative noise among the samples it picks at the low and the high percentile
+        (:func:`sss_core.analysis.metrics.noise_aware_contrast_noise`; 1 where unlit pixels set a percentile).
     """
 
     name: str
@@ -46,12 +53,31 @@ class MethodResult:
     metrics: dict[str, float] | None = None
     contrast_stops: float = float("nan")
     contrast_noise: float | None = None
+    contrast_stops_noise_aware: float | None = None
+    contrast_noise_halves: tuple[float, float] | None = None
+
+    @property
+    def compared_contrast_stops(self) -> float:
+        """The contrast that contrast gaps use: the noise-aware one where there is one, else the plain one."""
+        if self.contrast_stops_noise_aware is not None:
+            return self.contrast_stops_noise_aware
+        return self.contrast_stops
 
     @property
     def contrast_trusted(self) -> bool:
-        """Whether noise leaves its contrast alone: no noise given, or at most :data:`~sss_core.analysis.metrics.CONTRAST_NOISE_LIMIT`."""
-        from sss_core.analysis.metrics import CONTRAST_NOISE_LIMIT
+        """Whether :attr:`compared_contrast_stops` is to be trusted.
 
+        The noise-aware contrast while :attr:`contrast_noise_halves` is within
+        :data:`~sss_core.analysis.metrics.NOISE_AWARE_NOISE_LIMITS` at both percentiles (they are resolved: not set
+        by unlit pixels, nor by a mixture that the noise shuffled); the plain one while the noise at its
+        percentiles, :attr:`contrast_noise`, is at most :data:`~sss_core.analysis.metrics.CONTRAST_NOISE_LIMIT`;
+        a method without noise always.
+        """
+        from sss_core.analysis.metrics import CONTRAST_NOISE_LIMIT, NOISE_AWARE_NOISE_LIMITS
+
+        if self.contrast_stops_noise_aware is not None:
+            halves = self.contrast_noise_halves
+            return halves is not None and all(n <= limit for n, limit in zip(halves, NOISE_AWARE_NOISE_LIMITS, strict=True))
         return self.contrast_noise is None or self.contrast_noise <= CONTRAST_NOISE_LIMIT
 
 
@@ -100,13 +126,16 @@ class Comparison:
             "methods": {
                 name: {"label": r.label, "wall_ms": r.wall_ms, "timings_ms": r.estimate.timings_ms,
                        "info": r.estimate.info, "metrics": r.metrics,
-                       "contrast_stops": r.contrast_stops, "contrast_noise": r.contrast_noise,
+                       "contrast_stops": r.contrast_stops, "contrast_stops_noise_aware": r.contrast_stops_noise_aware,
+                       "contrast_noise": r.contrast_noise, "contrast_noise_halves": r.contrast_noise_halves,
                        "contrast_trusted": r.contrast_trusted,
                        "has_volume": r.estimate.volume_radiance is not None, "has_image": r.estimate.image is not None}
                 for name, r in self.results.items()
             },
             "reference_contrast_stops": self.results[self.reference].contrast_stops if self.reference in self.results
             else None,
+            "reference_contrast_stops_noise_aware": self.results[self.reference].contrast_stops_noise_aware
+            if self.reference in self.results else None,
             "reference_contrast_trusted": self.results[self.reference].contrast_trusted
             if self.reference in self.results else None,
             "reference_relative_noise": self.reference_relative_noise,

@@ -18,11 +18,14 @@ if TYPE_CHECKING:
 
 #: The table's columns, in the CSV's order. ``relative_rmse_debiased`` has the reference's noise taken out and
 #: ``reference_relative_noise`` is what a perfect method would score (:mod:`sss_core.analysis.metrics`);
-#: ``reference_contrast_trusted`` is false where noise at the reference's percentiles inflates its contrast.
+#: ``reference_contrast_stops_noise_aware`` is the reference's contrast that its noise does not inflate (from its
+#: two halves; empty where it has none), the one contrast gaps are taken against, and
+#: ``reference_contrast_trusted`` is false where even that is not resolved (the plain one, for a reference
+#: without halves: where its noise inflates it).
 TABLE_COLUMNS: tuple[str, ...] = (
     "scene", "method", "relative_rmse", "relative_rmse_debiased", "correlation_log_luminance", "best_scale",
-    "contrast_stops", "reference_contrast_stops", "reference_contrast_trusted", "reference_relative_noise", "time_s",
-    "note",
+    "contrast_stops", "reference_contrast_stops", "reference_contrast_stops_noise_aware", "reference_contrast_trusted",
+    "reference_relative_noise", "time_s", "note",
 )
 
 def _number(value: Any) -> float | None:
@@ -41,6 +44,7 @@ def comparison_rows(comparison: Comparison, scene_label: str, methods: Sequence[
     for name in methods:
         row: dict[str, Any] = dict.fromkeys(TABLE_COLUMNS)
         row.update(scene=scene_label, method=name, reference_contrast_stops=_number(reference.contrast_stops),
+                   reference_contrast_stops_noise_aware=_number(reference.contrast_stops_noise_aware),
                    reference_contrast_trusted=reference.contrast_trusted,
                    reference_relative_noise=_number(comparison.reference_relative_noise), note="")
         if name in comparison.results:
@@ -71,7 +75,7 @@ def format_csv(rows: Sequence[Mapping[str, Any]]) -> str:
     --------
     >>> from sss_core.compare.suite_table import format_csv
     >>> print(format_csv([{"scene": "s", "method": "dijkstra", "best_scale": 0.123456}]).splitlines()[1])
-    s,dijkstra,,,,0.1235,,,,,,
+    s,dijkstra,,,,0.1235,,,,,,,
     """
     return tables.format_csv(rows, TABLE_COLUMNS, significant=4)
 
@@ -110,29 +114,34 @@ def comparison_table(comparison: Comparison) -> list[dict[str, Any]]:
 def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
     """The table as Markdown, for the terminal and the docs (docs/benchmarks.md).
 
-    The reference's stops carry "(noisy)" where its noise inflates them (``reference_contrast_trusted`` false).
+    "ref stops" is the reference's plain contrast, "ref stops noise-aware" the one contrast gaps are taken
+    against; the latter (the former, for a reference without halves) carries "(noisy)" where it is not to be
+    trusted (``reference_contrast_trusted`` false).
 
     Examples
     --------
     >>> from sss_core.compare.suite_table import format_table
     >>> print(format_table([{"scene": "s", "method": "dijkstra", "best_scale": 0.5, "note": ""}]).splitlines()[2])
-    | s | dijkstra |  |  |  |  | 0.5 |  |  |  |  |
+    | s | dijkstra |  |  |  |  | 0.5 |  |  |  |  |  |
     >>> print(format_table([{"scene": "s", "method": "dipole", "reference_contrast_stops": 12.6,
+    ...                      "reference_contrast_stops_noise_aware": 7.4,
     ...                      "reference_contrast_trusted": False}]).splitlines()[2])
-    | s | dipole |  |  |  |  |  |  | 12.6 (noisy) |  |  |
+    | s | dipole |  |  |  |  |  |  | 12.6 | 7.4 (noisy) |  |  |
     """
     headers = ("scene", "method", "rRMSE", "rRMSE debiased", "ref noise", "corr log L", "best scale", "stops",
-               "ref stops", "time s", "note")
+               "ref stops", "ref stops noise-aware", "time s", "note")
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for row in rows:
         cells = [str(row.get("scene") or ""), str(row.get("method") or "")]
+        judged = ("reference_contrast_stops_noise_aware" if row.get("reference_contrast_stops_noise_aware") is not None
+                  else "reference_contrast_stops")
         for column, digits in (("relative_rmse", ".3f"), ("relative_rmse_debiased", ".3f"),
                                ("reference_relative_noise", ".3f"), ("correlation_log_luminance", ".3f"),
                                ("best_scale", ".3g"), ("contrast_stops", ".1f"), ("reference_contrast_stops", ".1f"),
-                               ("time_s", ".2f")):
+                               ("reference_contrast_stops_noise_aware", ".1f"), ("time_s", ".2f")):
             value = row.get(column)
             text = "" if value is None else format(value, digits)
-            if column == "reference_contrast_stops" and text and row.get("reference_contrast_trusted") is False:
+            if column == judged and text and row.get("reference_contrast_trusted") is False:
                 text += " (noisy)"
             cells.append(text)
         cells.append(str(row.get("note") or ""))
@@ -153,9 +162,10 @@ def summarize_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per method, the medians over the scenes it ran on: the figures the issue's goals are stated in.
 
     The contrast gap is the method's stops minus the reference's (negative:
-    flatter than the truth); the back-lit one is over the ``back-lit`` scenes.
-    Both are taken only where the reference's contrast is trusted (noise does
-    not inflate it: ``reference_contrast_trusted`` is not false), and
+    flatter than the truth), the reference's being its noise-aware contrast
+    where the row has one (its plain one otherwise); the back-lit one is over
+    the ``back-lit`` scenes. Both are taken only where that reference contrast
+    is trusted (``reference_contrast_trusted`` is not false), and
     ``contrast_scenes`` says over how many. Rows without figures (absent,
     failed, the reference's) are left out.
 
@@ -185,9 +195,9 @@ def summarize_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             return [float(r[name]) for r in among if r.get(name) is not None]
 
         contrasted = [r for r in measured if r.get("contrast_stops") is not None
-                      and r.get("reference_contrast_stops") is not None and r.get("reference_contrast_trusted") is not False]
-        gaps = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in contrasted]
-        back = [float(r["contrast_stops"]) - float(r["reference_contrast_stops"]) for r in contrasted
+                      and reference_contrast(r) is not None and r.get("reference_contrast_trusted") is not False]
+        gaps = [float(r["contrast_stops"]) - float(reference_contrast(r) or 0.0) for r in contrasted]
+        back = [float(r["contrast_stops"]) - float(reference_contrast(r) or 0.0) for r in contrasted
                 if str(r.get("scene", "")).endswith("back-lit")]
         summary.append({
             "method": method, "scenes": len(measured), "median_relative_rmse": median(column("relative_rmse")),
@@ -199,6 +209,24 @@ def summarize_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             "median_back_lit_contrast_gap_stops": median(back), "median_time_s": median(column("time_s")),
         })
     return summary
+
+
+def reference_contrast(row: Mapping[str, Any]) -> float | None:
+    """The reference contrast a row's method is judged against: the noise-aware one where there is one.
+
+    Examples
+    --------
+    >>> from sss_core.compare.suite_table import reference_contrast
+    >>> reference_contrast({"reference_contrast_stops": 11.2, "reference_contrast_stops_noise_aware": 7.3})
+    7.3
+    >>> reference_contrast({"reference_contrast_stops": 6.0, "reference_contrast_stops_noise_aware": None})
+    6.0
+    """
+    for column in ("reference_contrast_stops_noise_aware", "reference_contrast_stops"):
+        value = row.get(column)
+        if value is not None:
+            return float(value)
+    return None
 
 
 def format_summary(summary: Sequence[Mapping[str, Any]]) -> str:

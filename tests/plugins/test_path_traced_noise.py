@@ -7,6 +7,8 @@ taken out or is wrongly estimated (a factor of two in the variance).
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -146,3 +148,42 @@ def test_a_target_beyond_max_spp_stops_there_and_says_so(skin_sphere):
         skin_sphere, camera=_camera(), options=_options(spp=4, pass_spp=2, target_noise=0.01, max_spp=8, cache=False)
     ).info
     assert info["spp"] == 8 and info["target_noise_reached"] is False and info["relative_noise"] > 0.01
+
+
+def test_a_render_keeps_its_two_halves_and_an_entry_cached_without_them_is_rendered_again(skin_sphere, tmp_path):
+    from plugins.path_traced.method import CACHE_KIND, OUTDATED_REASON
+    from sss_core import cache
+    from sss_core.compare import write_comparison_json
+
+    options = _options(spp=8, pass_spp=2)  # four passes: the first and third are half A, the second and fourth B
+    first = PathTracedMethod().estimate(skin_sphere, camera=_camera(), options=options)
+    halves, image = first.image_halves, first.image
+    assert halves is not None and image is not None and halves.shape == (2, HEIGHT, WIDTH, 3)
+    assert first.info["half_spp"] == [4, 4] and first.info["cache"] == "miss"
+    assert np.allclose((halves[0] + halves[1]) / 2.0, image)
+    assert not np.allclose(halves[0], halves[1])  # independent passes: different noise
+    # The variance of the mean of two halves is at least what their own spread says, on average over the pixels
+    # ((a − b)² / 4 is one estimate of it, the spread of four passes another).
+    assert first.image_variance is not None
+    assert np.mean((halves[0] - halves[1]) ** 2 / 4.0) == pytest.approx(np.mean(first.image_variance), rel=0.3)
+    # An entry from before the halves were kept (the same key): rendered again, and said so; the same seeds
+    # give the same image.
+    path = Path(first.info["cache_file"])
+    with np.load(path) as stored:
+        old = {name: stored[name] for name in stored.files if name != "halves"}
+    np.savez_compressed(path, **old)
+    again = PathTracedMethod().estimate(skin_sphere, camera=_camera(), options=options)
+    assert again.info["cache"] == "outdated" and again.info["cache_outdated"] == OUTDATED_REASON
+    assert again.image_halves is not None and np.allclose(again.image_halves, halves)
+    hit = PathTracedMethod().estimate(skin_sphere, camera=_camera(), options=options)
+    assert hit.info["cache"] == "hit" and hit.image_halves is not None and np.allclose(hit.image_halves, halves)
+    assert cache.read_npz(CACHE_KIND, path.stem, required={"halves": 4}).status == "hit"
+    # The comparison's JSON has the reference's noise-aware contrast beside its plain one.
+    result = compare(skin_sphere, ["path-traced", "dijkstra"], reference="path-traced", camera=_camera(),
+                     options={"path-traced": options})
+    document = json.loads(write_comparison_json(result, tmp_path / "report.json").read_text())
+    reference = document["methods"]["path-traced"]
+    assert isinstance(reference["contrast_stops_noise_aware"], float) and reference["contrast_stops"] > 0
+    assert document["reference_contrast_stops_noise_aware"] == reference["contrast_stops_noise_aware"]
+    assert len(reference["contrast_noise_halves"]) == 2
+    assert document["methods"]["dijkstra"]["contrast_stops_noise_aware"] is None
