@@ -48,6 +48,16 @@ noise of the samples at the two percentiles, and a contrast whose
 samples there are noisier than :data:`CONTRAST_NOISE_LIMIT` is not to be
 trusted.
 
+``contrast_stops_noise_aware`` is the contrast of a Monte Carlo estimate
+that gives two independent halves A and B (the path tracer's even and odd
+passes) with its noise kept out (:func:`noise_aware_contrast_stops`): the
+samples around each percentile are picked by A's luminance and read in B
+(and the reverse, averaged), so the choice no longer favours the samples
+that noise made dark. It reads a little low, never high, where the picking
+noise mixes samples of different truth; :func:`noise_aware_contrast_noise`
+gives each half's noise among the picked samples, and the figure is trusted
+within :data:`NOISE_AWARE_NOISE_LIMITS`.
+
 Values below ``floor`` times the reference's largest luminance are raised to
 it before taking logs, so unlit black regions count as "very dark" rather
 than as minus infinity.
