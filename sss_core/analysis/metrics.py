@@ -435,23 +435,26 @@ def noise_aware_contrast_stops(
     the samples are ranked by half A's luminance, those around A's p-th
     quantile are picked (between its p/2 and 3p/2 quantiles, mirrored for the
     high one; :func:`contrast_noise` takes the same band) and their luminance
-    is read in half B, as a weighted mean. B's noise is independent of the
-    choice, so the choice no longer picks the samples that noise made dark
-    (or bright): the mean of B over them is an unbiased estimate of the
-    mean of the truth over them. The same with A and B swapped, and the two
-    reads averaged; the contrast is log₂ of the high level over the low one.
+    is read in half B: its weighted mean over them, an unbiased estimate of
+    the truth's mean over them since B's noise is independent of the choice
+    (the choice no longer picks the samples that noise made dark), times A's
+    own ratio of its p-th quantile to its mean over the band (1 where the
+    band is straight; it turns the mean over a curved band, such as a
+    back-lit body's steep bright end, into the percentile). The same with A
+    and B swapped, and the two levels averaged; the contrast is log₂ of the
+    high level over the low one.
     Values below ``floor`` × the largest luminance of the halves' mean are
     raised to it, as in :func:`contrast_stops`.
 
-    On a noiseless estimate (A = B) it is the plain contrast up to the band's
-    spread: the mean over the band against the quantile, within 0.02 stops
-    for a luminance spread evenly in log over 9 stops. With noise it errs the
-    other way from the plain contrast: where the noise shuffles the ranking
-    among samples whose truth differs, the picked samples are a mixture
-    around the percentile and their mean lies nearer the middle (0.2 stops
-    low where each half's relative noise is 0.5 at the dark end and falls
-    with brightness, on a luminance spread evenly over 7 stops; nothing
-    where the dark end is a plateau of equal truth). Where a half leaves
+    On a noiseless estimate (A = B) it is the plain contrast exactly (the
+    band's mean alone was 0.3 stops high on a back-lit sphere's image). With
+    noise it errs the other way from the plain contrast, never high: where
+    the noise shuffles the ranking among samples whose truth differs, the
+    picked samples are a mixture around the percentile whose mean lies
+    nearer the middle (0.1 stops low where each half's relative noise at the
+    dark end is 0.5 and falls with brightness, on a luminance spread evenly
+    over 7 stops; nothing where the dark end is a plateau of equal truth,
+    the far side of a back-lit body). Where a half leaves
     more samples at the floor than the band holds (pixels no sample lit),
     the band takes them all and the low level is the mean of every unlit
     pixel. :func:`noise_aware_contrast_noise` measures both, and
@@ -479,7 +482,7 @@ def noise_aware_contrast_stops(
     >>> [round(c, 1) for c in (contrast_stops(truth), contrast_stops((a + b) / 2), noise_aware_contrast_stops(a, b))]
     [7.2, 8.5, 7.1]
     """
-    levels = [max(0.5 * (band.read_mean + other.read_mean), band.tiny)
+    levels = [max(0.5 * (band.read_level + other.read_level), band.tiny)
               for band, other in _cross_bands(half_a, half_b, weights=weights, floor=floor)]
     if not levels:
         return 0.0
@@ -543,9 +546,11 @@ def noise_aware_contrast_noise(
         for band in pair:
             # Relative to the band's level as the other half reads it: the picking half's own values are those
             # its noise made dark (or bright), so the noise over them would read larger (smaller) than it is.
-            relative = np.where(band.chosen > band.tiny, sd_half[band.picked] / max(band.read_mean, band.tiny),
+            relative = np.where(band.chosen > band.tiny, sd_half[band.picked] / max(band.read_level, band.tiny),
                                 FLOORED_NOISE)
-            worst = max(worst, weighted_quantile(relative, 0.5, band.weights))
+            # A level read at the floor (most of the picked samples unlit in the other half) is no measurement.
+            worst = max(worst, FLOORED_NOISE if band.read_level <= band.tiny
+                        else weighted_quantile(relative, 0.5, band.weights))
         noise.append(float(worst))
     if not noise:
         return FLOORED_NOISE, FLOORED_NOISE
@@ -555,8 +560,9 @@ def noise_aware_contrast_noise(
 #: The noise-aware contrast is trusted while each half's relative noise at its percentiles
 #: (:func:`noise_aware_contrast_noise`) is at most these, at the low and at the high one. In synthetic tests
 #: (luminance spread evenly in log, log-normal, a dark plateau under a ramp; 3-7 stops; gamma noise falling
-#: with brightness as a path tracer's or the same everywhere) it was then at most about 0.3 stops low; the
-#: bright end is bound harder because there the truth's distribution falls fast, so noise mixes more in.
+#: with brightness as a path tracer's or the same everywhere; ``scripts/noise_aware_contrast_check.py``) it was
+#: then at most 0.34 stops low; the bright end is bound harder because there the truth's distribution falls
+#: fast, so noise mixes more in.
 NOISE_AWARE_NOISE_LIMITS = (0.5, 0.25)
 
 
@@ -568,7 +574,7 @@ class _Band:
     chosen: NDArray[np.float64]
     read: NDArray[np.float64]
     weights: NDArray[np.float64]
-    read_mean: float
+    read_level: float
     floored_share: float
     tiny: float
 
@@ -595,10 +601,15 @@ def _cross_bands(half_a: NDArray[np.floating], half_b: NDArray[np.floating], *,
     for percentile in (CONTRAST_LOW, CONTRAST_HIGH):
         bands = []
         for chosen, read in ((lum_a, lum_b), (lum_b, lum_a)):
-            picked = _percentile_band(np.maximum(chosen, tiny), w, percentile)
+            floored = np.maximum(chosen, tiny)
+            picked = _percentile_band(floored, w, percentile)
             band_w = w[picked]
             total = float(np.sum(band_w))
-            bands.append(_Band(picked, chosen[picked], read[picked], band_w, float(np.sum(band_w * read[picked]) / total),
+            # The picking half's own percentile over its own mean on the band: 1 where the band is straight, and
+            # what turns a mean over a curved band (a steep bright end) into the percentile, exactly when A = B.
+            shape = weighted_quantile(floored, percentile, w) / (float(np.sum(band_w * floored[picked])) / total)
+            level = float(np.sum(band_w * read[picked])) / total * shape
+            bands.append(_Band(picked, chosen[picked], read[picked], band_w, level,
                                float(np.sum(band_w * (chosen[picked] <= tiny)) / total), tiny))
         pairs.append((bands[0], bands[1]))
     return pairs
