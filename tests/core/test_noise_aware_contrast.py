@@ -62,16 +62,20 @@ def test_heavy_noise_inflates_the_plain_contrast_by_more_than_a_stop_but_not_the
     2.0 ** np.random.default_rng(5).normal(0.0, 2.0, 3000),  # log-normal, about 6.6 stops
 ])
 def test_on_a_noiseless_image_it_is_the_plain_contrast(truth: np.ndarray) -> None:
-    assert noise_aware_contrast_stops(truth, truth) == pytest.approx(contrast_stops(truth), abs=0.02)
+    # Exactly: the picking half's own quantile over its mean on the band undoes the band's curvature.
+    assert noise_aware_contrast_stops(truth, truth) == pytest.approx(contrast_stops(truth), abs=1e-9)
+    # The band's mean alone would not be: on a steep end (a lit rim) it reads high.
+    steep = 2.0 ** -np.random.default_rng(6).exponential(1.5, 3000)
+    assert noise_aware_contrast_stops(steep, steep) == pytest.approx(contrast_stops(steep), abs=1e-9)
 
 
 def test_the_floor_and_weights_are_those_of_the_plain_contrast() -> None:
     unlit = np.concatenate([np.zeros(300), np.geomspace(1.0, 64.0, 700)])
     # A third of the samples black: the 5th percentile is the floor, 1e-4 of the brightest, either way.
-    assert noise_aware_contrast_stops(unlit, unlit) == pytest.approx(contrast_stops(unlit), abs=0.02)
+    assert noise_aware_contrast_stops(unlit, unlit) == pytest.approx(contrast_stops(unlit), abs=1e-9)
     weights = np.where(np.arange(1000) < 300, 0.0, 1.0)  # the black ones weigh nothing: the ramp's 6 stops
     assert noise_aware_contrast_stops(unlit, unlit, weights=weights) == pytest.approx(
-        contrast_stops(unlit, weights=weights), abs=0.02)
+        contrast_stops(unlit, weights=weights), abs=1e-9)
     assert noise_aware_contrast_stops(np.zeros(10), np.zeros(10)) == 0.0
 
 
