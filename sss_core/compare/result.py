@@ -81,6 +81,46 @@ class MethodResult:
         return self.contrast_noise is None or self.contrast_noise <= CONTRAST_NOISE_LIMIT
 
 
+#: How near the reference's contrast a method's must be to be "within" it, in stops (issue 23's goal).
+CONTRAST_GOAL_STOPS = 1.0
+
+
+def contrast_within(stops: float | None, *, reference_stops: float | None, reference_noise_aware: float | None,
+                    reference_trusted: bool, tolerance: float = CONTRAST_GOAL_STOPS) -> bool | None:
+    """Whether a method's contrast is within ``tolerance`` stops of the reference's truth; None where undecided.
+
+    A trusted reference contrast (the noise-aware one where there is one) is the truth. An untrusted one
+    still brackets it: noise only inflates the plain contrast, and the noise-aware one errs only low (see
+    :func:`sss_core.analysis.metrics.noise_aware_contrast_stops`), so the truth lies between them (below the
+    plain one, with no noise-aware one). Within ``tolerance`` of both ends is within it whatever the truth;
+    more than ``tolerance`` beyond the bracket is not; anything else is undecided.
+
+    Examples
+    --------
+    >>> from sss_core.compare.result import contrast_within
+    >>> contrast_within(8.2, reference_stops=8.7, reference_noise_aware=7.6, reference_trusted=False)
+    True
+    >>> contrast_within(4.2, reference_stops=8.7, reference_noise_aware=7.6, reference_trusted=False)
+    False
+    >>> contrast_within(10.7, reference_stops=10.3, reference_noise_aware=8.6, reference_trusted=False) is None
+    True
+    >>> contrast_within(6.5, reference_stops=7.5, reference_noise_aware=None, reference_trusted=True)
+    True
+    """
+    if stops is None or reference_stops is None or not np.isfinite(stops) or not np.isfinite(reference_stops):
+        return None
+    if reference_trusted:
+        judged = reference_stops if reference_noise_aware is None else reference_noise_aware
+        return bool(abs(stops - judged) <= tolerance)
+    low = -np.inf if reference_noise_aware is None else min(reference_noise_aware, reference_stops)
+    high = reference_stops if reference_noise_aware is None else max(reference_noise_aware, reference_stops)
+    if stops < low - tolerance or stops > high + tolerance:
+        return False
+    if abs(stops - low) <= tolerance and abs(stops - high) <= tolerance:
+        return True
+    return None
+
+
 @dataclass(frozen=True, eq=False)
 class Comparison:
     """The outcome of :func:`sss_core.compare.compare`.
@@ -115,6 +155,15 @@ class Comparison:
     skipped: dict[str, str] = field(default_factory=dict)
     reference_relative_noise: float | None = None
 
+    def contrast_within_goal(self, name: str) -> bool | None:
+        """Whether method ``name``'s contrast is within a stop of the reference's (:func:`contrast_within`)."""
+        if name == self.reference or self.reference not in self.results:
+            return None
+        reference = self.results[self.reference]
+        return contrast_within(self.results[name].contrast_stops, reference_stops=reference.contrast_stops,
+                               reference_noise_aware=reference.contrast_stops_noise_aware,
+                               reference_trusted=reference.contrast_trusted)
+
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values: settings, statistics, camera, per-method timings, info, metrics and contrast."""
         return plain({
@@ -129,6 +178,7 @@ class Comparison:
                        "contrast_stops": r.contrast_stops, "contrast_stops_noise_aware": r.contrast_stops_noise_aware,
                        "contrast_noise": r.contrast_noise, "contrast_noise_halves": r.contrast_noise_halves,
                        "contrast_trusted": r.contrast_trusted,
+                       "contrast_within_1_stop": self.contrast_within_goal(name),
                        "has_volume": r.estimate.volume_radiance is not None, "has_image": r.estimate.image is not None}
                 for name, r in self.results.items()
             },

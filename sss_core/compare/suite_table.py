@@ -21,11 +21,12 @@ if TYPE_CHECKING:
 #: ``reference_contrast_stops_noise_aware`` is the reference's contrast that its noise does not inflate (from its
 #: two halves; empty where it has none), the one contrast gaps are taken against, and
 #: ``reference_contrast_trusted`` is false where even that is not resolved (the plain one, for a reference
-#: without halves: where its noise inflates it).
+#: without halves: where its noise inflates it); ``contrast_within_1_stop`` is whether the method's contrast is
+#: within a stop of the reference's truth, empty where undecided (:func:`sss_core.compare.result.contrast_within`).
 TABLE_COLUMNS: tuple[str, ...] = (
     "scene", "method", "relative_rmse", "relative_rmse_debiased", "correlation_log_luminance", "best_scale",
     "contrast_stops", "reference_contrast_stops", "reference_contrast_stops_noise_aware", "reference_contrast_trusted",
-    "reference_relative_noise", "time_s", "note",
+    "contrast_within_1_stop", "reference_relative_noise", "time_s", "note",
 )
 
 def _number(value: Any) -> float | None:
@@ -54,6 +55,7 @@ def comparison_rows(comparison: Comparison, scene_label: str, methods: Sequence[
                        relative_rmse_debiased=_number(metrics.get("relative_rmse_debiased")),
                        correlation_log_luminance=_number(metrics.get("correlation_log_luminance")),
                        best_scale=_number(metrics.get("scale")), contrast_stops=_number(result.contrast_stops),
+                       contrast_within_1_stop=comparison.contrast_within_goal(name),
                        time_s=_number(result.wall_ms / 1000.0))
             if name == comparison.reference:
                 row["note"] = "reference"
@@ -75,7 +77,7 @@ def format_csv(rows: Sequence[Mapping[str, Any]]) -> str:
     --------
     >>> from sss_core.compare.suite_table import format_csv
     >>> print(format_csv([{"scene": "s", "method": "dijkstra", "best_scale": 0.123456}]).splitlines()[1])
-    s,dijkstra,,,,0.1235,,,,,,,
+    s,dijkstra,,,,0.1235,,,,,,,,
     """
     return tables.format_csv(rows, TABLE_COLUMNS, significant=4)
 
@@ -116,20 +118,20 @@ def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
 
     "ref stops" is the reference's plain contrast, "ref stops noise-aware" the one contrast gaps are taken
     against; the latter (the former, for a reference without halves) carries "(noisy)" where it is not to be
-    trusted (``reference_contrast_trusted`` false).
+    trusted (``reference_contrast_trusted`` false). "within 1 stop" is ``contrast_within_1_stop``.
 
     Examples
     --------
     >>> from sss_core.compare.suite_table import format_table
     >>> print(format_table([{"scene": "s", "method": "dijkstra", "best_scale": 0.5, "note": ""}]).splitlines()[2])
-    | s | dijkstra |  |  |  |  | 0.5 |  |  |  |  |  |
+    | s | dijkstra |  |  |  |  | 0.5 |  |  |  |  |  |  |
     >>> print(format_table([{"scene": "s", "method": "dipole", "reference_contrast_stops": 12.6,
     ...                      "reference_contrast_stops_noise_aware": 7.4,
     ...                      "reference_contrast_trusted": False}]).splitlines()[2])
-    | s | dipole |  |  |  |  |  |  | 12.6 | 7.4 (noisy) |  |  |
+    | s | dipole |  |  |  |  |  |  | 12.6 | 7.4 (noisy) |  |  |  |
     """
     headers = ("scene", "method", "rRMSE", "rRMSE debiased", "ref noise", "corr log L", "best scale", "stops",
-               "ref stops", "ref stops noise-aware", "time s", "note")
+               "ref stops", "ref stops noise-aware", "within 1 stop", "time s", "note")
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for row in rows:
         cells = [str(row.get("scene") or ""), str(row.get("method") or "")]
@@ -144,6 +146,9 @@ def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
             if column == judged and text and row.get("reference_contrast_trusted") is False:
                 text += " (noisy)"
             cells.append(text)
+            if column == "reference_contrast_stops_noise_aware":
+                within = row.get("contrast_within_1_stop")
+                cells.append("" if within is None else ("yes" if within is True or within == "True" else "no"))
         cells.append(str(row.get("note") or ""))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -154,7 +159,7 @@ def format_table(rows: Sequence[Mapping[str, Any]]) -> str:
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "method", "scenes", "median_relative_rmse", "median_relative_rmse_debiased", "median_reference_relative_noise",
     "median_correlation_log_luminance", "median_best_scale", "contrast_scenes", "median_contrast_gap_stops",
-    "median_back_lit_contrast_gap_stops", "median_time_s",
+    "median_back_lit_contrast_gap_stops", "contrast_judged_scenes", "contrast_within_1_stop_scenes", "median_time_s",
 )
 
 
@@ -166,8 +171,11 @@ def summarize_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     where the row has one (its plain one otherwise); the back-lit one is over
     the ``back-lit`` scenes. Both are taken only where that reference contrast
     is trusted (``reference_contrast_trusted`` is not false), and
-    ``contrast_scenes`` says over how many. Rows without figures (absent,
-    failed, the reference's) are left out.
+    ``contrast_scenes`` says over how many. ``contrast_within_1_stop_scenes``
+    counts the scenes whose ``contrast_within_1_stop`` is true, of the
+    ``contrast_judged_scenes`` where it is decided (a bracketing untrusted
+    reference decides some). Rows without figures (absent, failed, the
+    reference's) are left out.
 
     Examples
     --------
@@ -206,7 +214,10 @@ def summarize_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             "median_correlation_log_luminance": median(column("correlation_log_luminance")),
             "median_best_scale": median(column("best_scale")), "contrast_scenes": len(contrasted),
             "median_contrast_gap_stops": median(gaps),
-            "median_back_lit_contrast_gap_stops": median(back), "median_time_s": median(column("time_s")),
+            "median_back_lit_contrast_gap_stops": median(back),
+            "contrast_judged_scenes": sum(r.get("contrast_within_1_stop") is not None for r in measured),
+            "contrast_within_1_stop_scenes": sum(r.get("contrast_within_1_stop") is True for r in measured),
+            "median_time_s": median(column("time_s")),
         })
     return summary
 
@@ -236,10 +247,11 @@ def format_summary(summary: Sequence[Mapping[str, Any]]) -> str:
     --------
     >>> from sss_core.compare.suite_table import format_summary
     >>> print(format_summary([{"method": "dipole", "scenes": 3, "median_relative_rmse": 0.2}]).splitlines()[2])
-    | dipole | 3 | 0.200 |  |  |  |  |  |  |  |  |
+    | dipole | 3 | 0.200 |  |  |  |  |  |  |  |  |  |
     """
     headers = ("method", "scenes", "median rRMSE", "median rRMSE debiased", "median ref noise", "median corr log L",
-               "median best scale", "contrast scenes", "median stops − ref", "back-lit stops − ref", "median time s")
+               "median best scale", "contrast scenes", "median stops − ref", "back-lit stops − ref",
+               "within 1 stop (judged)", "median time s")
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for entry in summary:
         cells = [str(entry.get("method", "")), str(entry.get("scenes", ""))]
@@ -247,8 +259,11 @@ def format_summary(summary: Sequence[Mapping[str, Any]]) -> str:
                                ("median_reference_relative_noise", ".3f"), ("median_correlation_log_luminance", ".3f"),
                                ("median_best_scale", ".3g"), ("contrast_scenes", "d"),
                                ("median_contrast_gap_stops", "+.1f"), ("median_back_lit_contrast_gap_stops", "+.1f"),
-                               ("median_time_s", ".2f")):
+                               ("contrast_within_1_stop_scenes", "d"), ("median_time_s", ".2f")):
             value = entry.get(column)
-            cells.append("" if value is None else format(value, digits))
+            text = "" if value is None else format(value, digits)
+            if column == "contrast_within_1_stop_scenes" and text:
+                text += f" ({entry.get('contrast_judged_scenes', '')})"
+            cells.append(text)
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -19,6 +19,7 @@ from sss_core.analysis.metrics import (
     noise_aware_contrast_stops,
 )
 from sss_core.compare import compare
+from sss_core.compare.result import contrast_within
 from sss_core.compare.suite_table import comparison_table, summarize_rows
 from sss_core.errors import SSSInputError
 from sss_core.geometry.camera import default_camera
@@ -158,6 +159,8 @@ def test_a_reference_with_halves_is_judged_by_its_noise_aware_contrast(scene: Sc
     summary = summarize_rows([{**row, "scene": row["scene"] + ", back-lit"} for row in rows])
     assert summary[0]["method"] == "dijkstra" and summary[0]["contrast_scenes"] == 1
     assert summary[0]["median_back_lit_contrast_gap_stops"] == pytest.approx(0.0, abs=0.3)
+    assert document["methods"]["dijkstra"]["contrast_within_1_stop"] is True and rows[0]["contrast_within_1_stop"]
+    assert summary[0]["contrast_judged_scenes"] == summary[0]["contrast_within_1_stop_scenes"] == 1
 
 
 @pytest.mark.parametrize("reference", [HalvesReference(unlit=0.2), HalvesReference(constant=0.7)],
@@ -193,3 +196,22 @@ def test_halves_of_the_wrong_shape_leave_the_method_out(scene: SceneResult) -> N
         result = compare(scene, ["dijkstra", HalvesReference(halves_shape=(2, 4, 4, 3))], reference="dijkstra",
                          camera=default_camera(scene.mesh))
     assert "image_halves has shape (2, 4, 4, 3)" in result.skipped["halves-ref"]
+
+
+@pytest.mark.parametrize(("stops", "trusted", "expected"), [
+    (7.4, True, True), (8.6, True, False),  # a trusted noise-aware contrast of 7.5 is the truth
+    (8.2, False, True),  # within a stop of both ends of the bracket [7.5, 8.7]: of the truth too
+    (9.9, False, False), (6.3, False, False),  # more than a stop beyond the bracket
+    (6.9, False, None), (9.3, False, None),  # within a stop of one end only: undecided
+])
+def test_an_untrusted_reference_still_decides_the_contrast_goal_by_its_bracket(stops: float, trusted: bool,
+                                                                             expected: bool | None) -> None:
+    assert contrast_within(stops, reference_stops=8.7, reference_noise_aware=7.5,
+                           reference_trusted=trusted) is expected
+
+
+def test_without_halves_an_untrusted_plain_contrast_is_only_an_upper_bound() -> None:
+    assert contrast_within(9.9, reference_stops=8.7, reference_noise_aware=None, reference_trusted=False) is False
+    assert contrast_within(4.0, reference_stops=8.7, reference_noise_aware=None, reference_trusted=False) is None
+    assert contrast_within(8.0, reference_stops=8.7, reference_noise_aware=None, reference_trusted=True) is True
+    assert contrast_within(None, reference_stops=8.7, reference_noise_aware=None, reference_trusted=True) is None
