@@ -68,8 +68,8 @@ reference; the per-vertex values are for display only.
 Halves. The estimate's ``image_halves`` are the sample-weighted means of the
 even and of the odd passes (:class:`~plugins.path_traced.passes.PassSums`):
 two independent images, whose noise is independent, for the noise-aware
-contrast (:func:`sss_core.analysis.metrics.noise_aware_contrast_stops`).
-None with a single pass.
+contrast (:func:`sss_core.analysis.metrics.noise_aware_contrast_stops`);
+``info["half_spp"]`` gives their samples. None with a single pass.
 
 Results are kept in the project's cache (:mod:`sss_core.cache`, kind
 ``path-traced``) keyed by a hash of the mesh arrays, the material
