@@ -568,14 +568,12 @@ NOISE_AWARE_NOISE_LIMITS = (0.5, 0.25)
 
 @dataclass(frozen=True)
 class _Band:
-    """The samples picked around one percentile by one half, and their values in the other."""
+    """The samples one half picks around one percentile (their values in it) and the level the other half reads."""
 
     picked: NDArray[np.bool_]
     chosen: NDArray[np.float64]
-    read: NDArray[np.float64]
     weights: NDArray[np.float64]
     read_level: float
-    floored_share: float
     tiny: float
 
 
@@ -609,8 +607,7 @@ def _cross_bands(half_a: NDArray[np.floating], half_b: NDArray[np.floating], *,
             # what turns a mean over a curved band (a steep bright end) into the percentile, exactly when A = B.
             shape = weighted_quantile(floored, percentile, w) / (float(np.sum(band_w * floored[picked])) / total)
             level = float(np.sum(band_w * read[picked])) / total * shape
-            bands.append(_Band(picked, chosen[picked], read[picked], band_w, level,
-                               float(np.sum(band_w * (chosen[picked] <= tiny)) / total), tiny))
+            bands.append(_Band(picked, chosen[picked], band_w, level, tiny))
         pairs.append((bands[0], bands[1]))
     return pairs
 
