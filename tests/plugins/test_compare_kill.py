@@ -46,10 +46,21 @@ def _alive(pid: int) -> bool:
     return state != "Z"  # a zombie has ended; only its exit status is left for a reaper
 
 
+def _as_from_a_terminal() -> None:
+    """In the child before it runs: SIGINT handled and unblocked, as a shell gives a command it starts.
+
+    Whatever the test process inherited or a library in it set (an ignored or blocked SIGINT passes to its
+    children, and Python then leaves it ignored) must not decide what Ctrl-C does to the command under test.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL], ids=["TERM", "INT", "KILL"])
 def test_no_ftetwild_worker_outlives_a_killed_compare(signum: int, tmp_path: Path) -> None:
     env = {**os.environ, "SSS_CACHE_DIR": str(tmp_path), "PYTHONPATH": str(ROOT)}
-    parent = subprocess.Popen(COMMAND, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    parent = subprocess.Popen(COMMAND, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              preexec_fn=_as_from_a_terminal)
     workers: list[int] = []
     try:
         deadline = time.monotonic() + 120
