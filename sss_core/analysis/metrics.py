@@ -394,7 +394,7 @@ def contrast_noise(
                             f"got {values.shape} and {var.shape}.")
     lum = luminance(values)
     measured = np.all(np.isfinite(var), axis=1)
-    sd = luminance(np.sqrt(np.maximum(np.where(np.isfinite(var), var, 0.0), 0.0)))
+    sd = _luminance_sd(var)
     finite = np.isfinite(lum)
     if not finite.any() or float(lum[finite].max()) <= 0:
         return FLOORED_NOISE
@@ -539,7 +539,7 @@ def noise_aware_contrast_noise(
     var = var[:, None] if var.ndim == 1 else var
     if var.shape != half.shape:
         raise SSSInputError(f"The variance must have the halves' shape, {half.shape}; got {var.shape}.")
-    sd_half = np.sqrt(2.0) * luminance(np.sqrt(np.maximum(np.where(np.isfinite(var), var, 0.0), 0.0)))
+    sd_half = np.sqrt(2.0) * _luminance_sd(var)
     noise = []
     for pair in _cross_bands(half_a, half_b, weights=weights, floor=floor):
         worst = 0.0
@@ -610,6 +610,12 @@ def _cross_bands(half_a: NDArray[np.floating], half_b: NDArray[np.floating], *,
             bands.append(_Band(picked, chosen[picked], band_w, level, tiny))
         pairs.append((bands[0], bands[1]))
     return pairs
+
+
+def _luminance_sd(variance: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The luminance of each sample's standard deviation per channel, from ``(samples, 1 or 3)`` variances; an
+    unmeasured (non-finite) or negative variance counts as none."""
+    return luminance(np.sqrt(np.maximum(np.where(np.isfinite(variance), variance, 0.0), 0.0)))
 
 
 def _samples(values: NDArray[np.floating], what: str) -> NDArray[np.float64]:
