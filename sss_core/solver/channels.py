@@ -195,7 +195,7 @@ def _settle_entries(
         check = False
         if crossed_steps is not None:
             check = unobstructed[pu] == 0
-        if nsteps <= CHUNK and not check:  # 6, 18 and 26 neighbours, and deep inside with more
+        if nsteps <= CHUNK and not check:  # 6, 18 and 26 neighbours: one mask, no chunk loop (a tenth of the kernel)
             added += _relax_marked(improving_edges(p, d, kp, 0, nsteps, dist, kappa, edges), 0, p, d, kp, check,
                                    current, inv_delta, mask, cap, dist, pred, state, kappa, edges, crossed_steps,
                                    ring, count)
